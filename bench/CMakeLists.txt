@@ -1,0 +1,8 @@
+# bench_core: encode/decode throughput, one-frame latency and encoder peak memory on
+# every data set of ../shared/data (issue: libstm core, item 12).  Not a test.
+add_executable(bench_core bench_core.c)
+target_link_libraries(bench_core PRIVATE stm::stm_static stm_anim_io m)
+target_compile_options(bench_core PRIVATE -Wall -Wextra)
+target_compile_definitions(bench_core PRIVATE _POSIX_C_SOURCE=200809L
+  STM_SHARED_DATA_DIR="${STM_SHARED_DATA_DIR}")
+set_target_properties(bench_core PROPERTIES C_STANDARD 99)

@@ -1,0 +1,318 @@
+/*
+ * bench_core.c - speed and memory of libstm's core on every shared data set.
+ *
+ * For each animation (../shared/data/NAME/NAME.{obj,pc2}) and the default parameters
+ * (fixed blocks of 25 frames, omega 0.99, float32 payload), it measures:
+ *  - encode throughput: MB/s of float32 input, pushing 16 frames at a time into an
+ *    in-memory callback (the PC2 is loaded first and not timed);
+ *  - full decode throughput: MB/s of float32 output of stm_decoder_read_frames over
+ *    the whole sequence, from a freshly opened in-memory decoder (open included);
+ *  - one-frame latency, cold: open done, then the first frame of a segment not yet
+ *    decoded (inflate + reconstruct), over every segment; warm: the next frame of the
+ *    segment just decoded;
+ *  - encoder peak memory: the largest number of bytes live through the encoder's
+ *    allocator hook (so it counts exactly libstm's heap; LAPACK's and zlib's internal
+ *    workspaces that bypass the hook are not in it - zlib's are routed through it),
+ *    compared with one block of frames (block * 3V * 4 bytes) plus the connectivity.
+ * Each timing is the median of REPEAT runs.  Run with OPENBLAS_NUM_THREADS=1 for
+ * single-threaded figures (bench/run_bench_core.sh does).
+ *
+ * Usage: bench_core [--repeat N] [--json OUT.json] [--data DIR] [NAME ...]
+ */
+#include "anim_io.h"
+#include "stm.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static double median(double *v, int n)
+{
+    qsort(v, (size_t)n, sizeof(double), cmp_double);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+typedef struct counting {
+    size_t live, peak;
+} counting;
+
+/* Each block carries its size in a 16-byte prefix so that free can subtract it. */
+static void *count_alloc(void *opaque, size_t size)
+{
+    counting *c = (counting *)opaque;
+    unsigned char *p = (unsigned char *)malloc(size + 16);
+    if (!p)
+        return NULL;
+    memcpy(p, &size, sizeof(size));
+    c->live += size;
+    if (c->live > c->peak)
+        c->peak = c->live;
+    return p + 16;
+}
+
+static void count_free(void *opaque, void *ptr)
+{
+    counting *c = (counting *)opaque;
+    size_t size;
+    unsigned char *p;
+    if (!ptr)
+        return;
+    p = (unsigned char *)ptr - 16;
+    memcpy(&size, p, sizeof(size));
+    c->live -= size;
+    free(p);
+}
+
+typedef struct membuf {
+    unsigned char *data;
+    size_t size, cap;
+} membuf;
+
+static int membuf_write(void *opaque, const void *data, size_t size)
+{
+    membuf *m = (membuf *)opaque;
+    if (m->size + size > m->cap) {
+        size_t cap = m->cap ? m->cap : 1 << 20;
+        unsigned char *p;
+        while (cap < m->size + size)
+            cap *= 2;
+        p = (unsigned char *)realloc(m->data, cap);
+        if (!p)
+            return 1;
+        m->data = p;
+        m->cap = cap;
+    }
+    memcpy(m->data + m->size, data, size);
+    m->size += size;
+    return 0;
+}
+
+typedef struct result {
+    const char *name;
+    uint32_t V;
+    uint64_t F;
+    size_t bytes;
+    double bpvf, kg;
+    double enc_mbs, dec_mbs, cold_ms, warm_ms;
+    size_t peak, block_bytes, conn_bytes;
+} result;
+
+static int die(const char *what, const char *detail)
+{
+    fprintf(stderr, "bench_core: %s: %s\n", what, detail);
+    exit(2);
+}
+
+static void run(const char *dir, const char *name, int repeat, result *r)
+{
+    char path[4096], err[512];
+    stm_aio_mesh mesh;
+    stm_aio_reader *rd;
+    float *xyz, *out;
+    size_t frame_floats, got;
+    double *t_enc, *t_dec, *t_cold, *t_warm;
+    int i;
+    membuf m = {NULL, 0, 0};
+    uint32_t s, nseg;
+    const int block = 25;
+
+    memset(&mesh, 0, sizeof(mesh));
+    snprintf(path, sizeof(path), "%s/%s/%s.obj", dir, name, name);
+    if (stm_aio_read_obj(path, &mesh, err, sizeof(err)) != STM_AIO_OK)
+        die(path, err);
+    snprintf(path, sizeof(path), "%s/%s/%s.pc2", dir, name, name);
+    if (stm_aio_reader_open(&rd, path, STM_AIO_FORMAT_PC2, err, sizeof(err)) != STM_AIO_OK)
+        die(path, err);
+    r->name = name;
+    r->V = stm_aio_reader_num_vertices(rd);
+    r->F = stm_aio_reader_num_frames(rd);
+    frame_floats = 3 * (size_t)r->V;
+    xyz = (float *)malloc(frame_floats * r->F * sizeof(float));
+    out = (float *)malloc(frame_floats * r->F * sizeof(float));
+    if (!xyz || !out)
+        die(name, "out of memory");
+    if (stm_aio_reader_read(rd, xyz, r->F, &got, err, sizeof(err)) != STM_AIO_OK)
+        die(path, err);
+    stm_aio_reader_close(rd);
+
+    t_enc = (double *)calloc((size_t)repeat, sizeof(double));
+    t_dec = (double *)calloc((size_t)repeat, sizeof(double));
+    t_cold = (double *)calloc((size_t)repeat, sizeof(double));
+    t_warm = (double *)calloc((size_t)repeat, sizeof(double));
+    for (i = 0; i < repeat; i++) {
+        counting c = {0, 0};
+        stm_allocator alloc;
+        stm_encoder *enc;
+        uint64_t f;
+        double t0;
+        alloc.alloc = count_alloc;
+        alloc.free = count_free;
+        alloc.opaque = &c;
+        m.size = 0;
+        t0 = now();
+        if (stm_encoder_create(&enc, &alloc) != STM_OK)
+            die(name, "create");
+        stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, block);
+        if (stm_encoder_set_mesh(enc, r->V, mesh.num_cells, mesh.cell_types, mesh.cell_offsets,
+                                 mesh.connectivity) != STM_OK ||
+            stm_encoder_open_callback(enc, membuf_write, &m) != STM_OK)
+            die(name, stm_encoder_error_detail(enc));
+        for (f = 0; f < r->F; f += 16) {
+            size_t n = r->F - f < 16 ? (size_t)(r->F - f) : 16;
+            if (stm_encoder_push_frames(enc, xyz + f * frame_floats, n, NULL) != STM_OK)
+                die(name, stm_encoder_error_detail(enc));
+        }
+        if (stm_encoder_finish(enc) != STM_OK)
+            die(name, stm_encoder_error_detail(enc));
+        stm_encoder_free(enc);
+        t_enc[i] = now() - t0;
+        r->peak = c.peak;
+    }
+    r->bytes = m.size;
+    r->bpvf = stm_metric_bpvf(m.size, r->V, r->F);
+    r->block_bytes = (size_t)block * frame_floats * sizeof(float);
+    r->conn_bytes = mesh.num_cells * 5 + mesh.cell_offsets[mesh.num_cells] * 4;
+
+    for (i = 0; i < repeat; i++) {
+        stm_decoder *dec;
+        double t0 = now(), cold = 0, warm = 0;
+        if (stm_decoder_create(&dec, NULL) != STM_OK ||
+            stm_decoder_open_memory(dec, m.data, m.size) != STM_OK)
+            die(name, "open");
+        if (stm_decoder_read_frames(dec, 0, r->F, out) != STM_OK)
+            die(name, stm_decoder_error_detail(dec));
+        t_dec[i] = now() - t0;
+        stm_decoder_free(dec);
+
+        /* Latency: a fresh decoder; for each segment, its first frame (cold) then the
+         * next one (warm). */
+        stm_decoder_create(&dec, NULL);
+        stm_decoder_open_memory(dec, m.data, m.size);
+        nseg = stm_decoder_num_segments(dec);
+        for (s = 0; s < nseg; s++) {
+            uint64_t first;
+            uint32_t n;
+            stm_decoder_segment_info(dec, s, &first, &n, NULL, NULL, NULL, NULL);
+            /* segment_info decodes the segment; move to another one first so the
+             * next read is cold. */
+            stm_decoder_segment_info(dec, (s + 1) % nseg, NULL, NULL, NULL, NULL, NULL, NULL);
+            if (nseg == 1) {
+                stm_decoder_free(dec);
+                stm_decoder_create(&dec, NULL);
+                stm_decoder_open_memory(dec, m.data, m.size);
+            }
+            t0 = now();
+            stm_decoder_read_frame(dec, first, out);
+            cold += now() - t0;
+            t0 = now();
+            stm_decoder_read_frame(dec, first + (n > 1 ? 1 : 0), out);
+            warm += now() - t0;
+        }
+        t_cold[i] = cold / nseg;
+        t_warm[i] = warm / nseg;
+        stm_decoder_free(dec);
+    }
+    {
+        stm_decoder *dec;
+        stm_decoder_create(&dec, NULL);
+        stm_decoder_open_memory(dec, m.data, m.size);
+        stm_decoder_read_frames(dec, 0, r->F, out);
+        stm_decoder_free(dec);
+        stm_metric_kg_error(r->V, r->F, xyz, out, &r->kg);
+    }
+    {
+        double mb = frame_floats * r->F * sizeof(float) / 1e6;
+        r->enc_mbs = mb / median(t_enc, repeat);
+        r->dec_mbs = mb / median(t_dec, repeat);
+        r->cold_ms = 1e3 * median(t_cold, repeat);
+        r->warm_ms = 1e3 * median(t_warm, repeat);
+    }
+    free(t_enc);
+    free(t_dec);
+    free(t_cold);
+    free(t_warm);
+    free(m.data);
+    free(xyz);
+    free(out);
+    stm_aio_mesh_free(&mesh);
+}
+
+int main(int argc, char **argv)
+{
+    static const char *all[] = {"bone", "chicken", "cow", "horse-gallop", "robot-dance",
+                                "samba", "vellum-cloth"};
+    const char *names[16];
+    int num_names = 0, repeat = 5, i;
+    const char *json = NULL, *dir = STM_SHARED_DATA_DIR;
+    result res[16];
+    FILE *jf;
+    for (i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--repeat") && i + 1 < argc)
+            repeat = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--json") && i + 1 < argc)
+            json = argv[++i];
+        else if (!strcmp(argv[i], "--data") && i + 1 < argc)
+            dir = argv[++i];
+        else if (num_names < 16)
+            names[num_names++] = argv[i];
+    }
+    if (repeat < 1)
+        repeat = 1;
+    if (num_names == 0)
+        for (i = 0; i < 7; i++)
+            names[num_names++] = all[i];
+    printf("libstm %s bench_core: fixed blocks of 25, omega 0.99, float32 payload; "
+           "median of %d runs\n",
+           stm_version_string(), repeat);
+    printf("%-13s %6s %4s %9s %6s %7s %9s %9s %8s %8s %9s %7s\n", "data", "V", "F", "bytes",
+           "bpvf", "KG%", "enc MB/s", "dec MB/s", "cold ms", "warm ms", "peak MB",
+           "x block");
+    for (i = 0; i < num_names; i++) {
+        result *r = &res[i];
+        run(dir, names[i], repeat, r);
+        printf("%-13s %6u %4llu %9zu %6.2f %7.3f %9.1f %9.1f %8.3f %8.4f %9.2f %7.2f\n",
+               r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg, r->enc_mbs,
+               r->dec_mbs, r->cold_ms, r->warm_ms, r->peak / 1e6,
+               (double)r->peak / (double)(r->block_bytes + r->conn_bytes));
+        fflush(stdout);
+    }
+    if (json) {
+        jf = fopen(json, "w");
+        if (!jf)
+            die(json, "cannot write");
+        fprintf(jf, "{\n  \"library_version\": \"%s\",\n  \"repeat\": %d,\n"
+                    "  \"params\": {\"block_frames\": 25, \"omega\": 0.99, \"quant_bits\": 0},\n"
+                    "  \"results\": [\n",
+                stm_version_string(), repeat);
+        for (i = 0; i < num_names; i++) {
+            result *r = &res[i];
+            fprintf(jf,
+                    "    {\"data\": \"%s\", \"vertices\": %u, \"frames\": %llu, \"bytes\": %zu, "
+                    "\"bpvf\": %.4f, \"kg_percent\": %.5f, \"encode_mb_s\": %.2f, "
+                    "\"decode_mb_s\": %.2f, \"frame_cold_ms\": %.4f, \"frame_warm_ms\": %.5f, "
+                    "\"encoder_peak_bytes\": %zu, \"block_bytes\": %zu, "
+                    "\"connectivity_bytes\": %zu}%s\n",
+                    r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg,
+                    r->enc_mbs, r->dec_mbs, r->cold_ms, r->warm_ms, r->peak, r->block_bytes,
+                    r->conn_bytes, i + 1 < num_names ? "," : "");
+        }
+        fprintf(jf, "  ]\n}\n");
+        fclose(jf);
+    }
+    return 0;
+}

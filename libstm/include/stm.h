@@ -1,0 +1,466 @@
+/*
+ * stm.h - libstm, compression of deforming mesh animations.
+ *
+ * This header is the manual of the library's stable C API.
+ *
+ * A deforming mesh animation is a fixed set of cells (triangles, quads, polygons,
+ * tetrahedra, hexahedra, ...) over V vertices whose positions change in each of F
+ * frames.  libstm stores it in a `.stm` file (docs/format.md) by cutting the sequence
+ * into temporal segments, splitting each segment into vertex groups, and storing every
+ * group as a mean plus a truncated PCA (the method of "Spatio-temporal segmentation
+ * based adaptive compression of dynamic mesh sequences", Sections 4.4-4.5).
+ *
+ * Conventions used by every function below:
+ *  - Frames are arrays of 3*V floats laid out x0,y0,z0,x1,y1,z1,... (vertex-major,
+ *    the numpy shape [V, 3]); several frames are concatenated ([F, V, 3]).
+ *  - Every function that can fail returns an stm_status.  No function sets errno or
+ *    any global state.  Objects that can fail keep a human-readable detail message
+ *    of their last error, valid until the next call on the same object.
+ *  - The caller owns every buffer it passes in, and the library never returns memory
+ *    that the caller must free: sizes are queried first, then the caller provides
+ *    the buffer.
+ *  - Threads: the library has no mutable global state.  One object may be used by one
+ *    thread at a time; different objects may be used from different threads at once.
+ *  - Pointers documented as "may be NULL" may be NULL; all others must not be.
+ *  - `*_free(NULL)` is a no-op.
+ *
+ * Copyright the libstm authors.  Licensed under the MIT licence (see LICENSE).
+ */
+#ifndef STM_H
+#define STM_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---------------------------------------------------------------------------------
+ * Export control.  The build defines STM_BUILDING_LIBRARY while compiling libstm;
+ * consumers of the static library define STM_STATIC (the CMake target and stm.pc do
+ * this for them).
+ * ------------------------------------------------------------------------------ */
+#if defined(STM_STATIC)
+#  define STM_API
+#elif defined(_WIN32)
+#  if defined(STM_BUILDING_LIBRARY)
+#    define STM_API __declspec(dllexport)
+#  else
+#    define STM_API __declspec(dllimport)
+#  endif
+#elif defined(__GNUC__) && __GNUC__ >= 4
+#  define STM_API __attribute__((visibility("default")))
+#else
+#  define STM_API
+#endif
+
+/* ---------------------------------------------------------------------------------
+ * Versions
+ * ------------------------------------------------------------------------------ */
+
+/** Library version.  CMake reads these three lines to set the project version. */
+#define STM_VERSION_MAJOR 0
+#define STM_VERSION_MINOR 1
+#define STM_VERSION_PATCH 0
+/** The library version as one number, major*10000 + minor*100 + patch. */
+#define STM_VERSION_NUMBER \
+    (STM_VERSION_MAJOR * 10000 + STM_VERSION_MINOR * 100 + STM_VERSION_PATCH)
+
+/**
+ * Version of the `.stm` file format written by this library (docs/format.md).
+ * A reader accepts every file whose major format version equals its own and whose
+ * minor version is not newer; others give STM_ERROR_UNSUPPORTED.
+ */
+#define STM_FORMAT_VERSION_MAJOR 1
+#define STM_FORMAT_VERSION_MINOR 0
+
+/**
+ * The version of the library actually linked, as STM_VERSION_NUMBER.  Compare it with
+ * STM_VERSION_NUMBER to detect a header/library mismatch.
+ */
+STM_API unsigned stm_version_number(void);
+
+/** The linked library's version as a static string "MAJOR.MINOR.PATCH". */
+STM_API const char *stm_version_string(void);
+
+/* ---------------------------------------------------------------------------------
+ * Status codes.  Explicitly numbered; a number is never reused for another meaning.
+ * ------------------------------------------------------------------------------ */
+typedef enum stm_status {
+    STM_OK = 0,
+    /** An argument is invalid: NULL where forbidden, out of range, NaN/Inf
+     *  coordinates, a cell index >= the vertex count, a wrong array size... */
+    STM_ERROR_INVALID_ARGUMENT = 1,
+    /** An allocation failed (through the object's allocator). */
+    STM_ERROR_OUT_OF_MEMORY = 2,
+    /** Reading or writing failed: cannot open the file, a short write, or a write
+     *  callback returned non-zero. */
+    STM_ERROR_IO = 3,
+    /** The data is not a valid `.stm` stream: bad magic, failed CRC, inconsistent or
+     *  absurd sizes, undecodable payload. */
+    STM_ERROR_CORRUPT = 4,
+    /** The stream ends before the requested data (a file cut short).  Complete
+     *  segments before the cut remain readable. */
+    STM_ERROR_TRUNCATED = 5,
+    /** Valid data this library version cannot handle: a newer format version, an
+     *  unknown payload codec, a parameter value reserved for later use. */
+    STM_ERROR_UNSUPPORTED = 6,
+    /** A call made in the wrong order (pushing frames before the mesh is set,
+     *  changing parameters after the first frame, using a finished encoder...). */
+    STM_ERROR_BAD_STATE = 7,
+    /** LAPACK reported a failure (e.g. an eigensolver that did not converge). */
+    STM_ERROR_NUMERIC = 8
+} stm_status;
+
+/**
+ * A static, English, one-line description of a status (never NULL; unknown values
+ * give "unknown status").
+ */
+STM_API const char *stm_status_string(stm_status status);
+
+/* ---------------------------------------------------------------------------------
+ * Allocation and output hooks
+ * ------------------------------------------------------------------------------ */
+
+/**
+ * Custom allocator, per object.  `alloc` returns NULL on failure; `free` accepts NULL.
+ * Memory from `alloc` needs the alignment of malloc.  Pass NULL wherever an
+ * `const stm_allocator *` is asked for to use malloc/free.  The structure is copied;
+ * it need not outlive the call.  Its layout is frozen.
+ */
+typedef struct stm_allocator {
+    void *(*alloc)(void *opaque, size_t size);
+    void (*free)(void *opaque, void *ptr);
+    void *opaque;
+} stm_allocator;
+
+/**
+ * Output callback: write `size` bytes.  Return 0 on success, any other value on
+ * failure (the encoder then stops with STM_ERROR_IO).  Bytes are handed over in order
+ * and never revisited: the output never needs to be seekable.
+ */
+typedef int (*stm_write_fn)(void *opaque, const void *data, size_t size);
+
+/* ---------------------------------------------------------------------------------
+ * Cell types: the VTK cell-type numbers, so that VTK arrays can be passed unchanged.
+ * Edges used by the codec and by STED are derived from the cells: the boundary
+ * edges of each face for 2D cells, the edges of the solid for 3D cells.
+ * ------------------------------------------------------------------------------ */
+typedef enum stm_cell_type {
+    STM_CELL_VERTEX = 1,      /* 1 point, no edge */
+    STM_CELL_LINE = 3,        /* 2 points */
+    STM_CELL_POLY_LINE = 4,   /* n >= 2 points, n-1 edges */
+    STM_CELL_TRIANGLE = 5,    /* 3 points */
+    STM_CELL_POLYGON = 7,     /* n >= 3 points, n edges */
+    STM_CELL_QUAD = 9,        /* 4 points */
+    STM_CELL_TETRA = 10,      /* 4 points, 6 edges */
+    STM_CELL_HEXAHEDRON = 12, /* 8 points, 12 edges, VTK point order */
+    STM_CELL_WEDGE = 13,      /* 6 points, 9 edges, VTK point order */
+    STM_CELL_PYRAMID = 14     /* 5 points, 8 edges, VTK point order */
+} stm_cell_type;
+
+/* ---------------------------------------------------------------------------------
+ * Encoder parameters.  Numbered explicitly; new parameters get new numbers, so that
+ * the set can grow without breaking the ABI.  Every value is passed as a double;
+ * integer parameters must hold integral values.  stm_param_bounds() gives the valid
+ * range and the default of each.
+ * ------------------------------------------------------------------------------ */
+typedef enum stm_param {
+    /** Segmentation mode: 0 = fixed temporal blocks, one vertex group (the paper's
+     *  "Adapted PCA" baseline, Section 5.3.1); 1 = the paper's adaptive
+     *  spatio-temporal segmentation (Sections 4.1-4.5; not in this version:
+     *  STM_ERROR_UNSUPPORTED).  Default 0. */
+    STM_PARAM_MODE = 1,
+    /** Frames per block in fixed mode (the last block may be shorter).  Default 25. */
+    STM_PARAM_BLOCK_FRAMES = 2,
+    /** w, smoothing window of the initial temporal cut (Section 4.1).  Default 5. */
+    STM_PARAM_W = 3,
+    /** gamma_init, range of the initial temporal cut (Section 4.1).  Default 20. */
+    STM_PARAM_GAMMA_INIT = 4,
+    /** gamma_max, longest temporal segment (Section 4.3).  Default 50. */
+    STM_PARAM_GAMMA_MAX = 5,
+    /** N_g, maximal number of vertex groups (Section 4.2.2).  Default 4. */
+    STM_PARAM_GROUPS = 6,
+    /** omega, information persistence rate: each PCA keeps the fewest components
+     *  whose squared singular values sum to at least omega of the total (Sections
+     *  4.3-4.4).  In (0, 1].  Default 0.99. */
+    STM_PARAM_OMEGA = 7,
+    /** rho, fraction of edges labelled rigid (Section 4.2.1).  Default 0.2. */
+    STM_PARAM_RHO = 8,
+    /** eta, rings of overlap added to each vertex group for its PCA (Section 4.4).
+     *  Default 2. */
+    STM_PARAM_ETA = 9,
+    /** lambda, kernel parameter of Eq. 3; 0 chooses it from the data.  Default 0. */
+    STM_PARAM_LAMBDA = 10,
+    /** Quantization: 0 = float32 payload as the paper stores it; 8..24 = uniform
+     *  quantization of centres, bases and coefficients with that many bits.
+     *  Default 0. */
+    STM_PARAM_QUANT_BITS = 11,
+    /** Worker threads the encoder may use; 1 = run in the calling thread.
+     *  Default 1.  Results do not depend on it. */
+    STM_PARAM_THREADS = 12,
+    /** zlib level of the payload (Section 4.4, Eq. 6), 1..9.  Default 6. */
+    STM_PARAM_ZLIB_LEVEL = 13
+} stm_param;
+
+/**
+ * Valid range and default of a parameter.  Any of the output pointers may be NULL.
+ * Returns STM_ERROR_INVALID_ARGUMENT for an unknown parameter.
+ */
+STM_API stm_status stm_param_bounds(stm_param param, double *min_value,
+                                    double *max_value, double *default_value);
+
+/** A static name for a parameter ("omega", "gamma_max", ...), or NULL if unknown. */
+STM_API const char *stm_param_name(stm_param param);
+
+/* ---------------------------------------------------------------------------------
+ * Encoder, streaming (Section 4.5: the sequence is processed block by block).
+ *
+ *   stm_encoder *enc;
+ *   stm_encoder_create(&enc, NULL);
+ *   stm_encoder_set_param(enc, STM_PARAM_OMEGA, 0.999);      optional
+ *   stm_encoder_set_triangles(enc, V, T, tris);               or set_mesh
+ *   stm_encoder_open_file(enc, "out.stm");                    or open_callback
+ *   stm_encoder_push_frames(enc, xyz, n, NULL);               any number of times
+ *   stm_encoder_finish(enc);
+ *   stm_encoder_free(enc);
+ *
+ * Memory stays bounded by the frames of the block being segmented (a few times
+ * 3*V*block floats) plus the connectivity, whatever the length of the sequence.
+ * Each completed segment is written as soon as it is encoded, so that a crash leaves
+ * a file whose complete segments can still be read.  When writing to a path the
+ * encoder writes "PATH.partial" and renames it to PATH on a successful finish, so a
+ * file at PATH is always complete; on failure or free before finish the partial file
+ * is removed.
+ * ------------------------------------------------------------------------------ */
+typedef struct stm_encoder stm_encoder;
+
+/**
+ * Create an encoder with default parameters.  `allocator` may be NULL.
+ * Returns STM_ERROR_INVALID_ARGUMENT if `out` is NULL, STM_ERROR_OUT_OF_MEMORY.
+ * On failure *out is NULL.
+ */
+STM_API stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *allocator);
+
+/** Free an encoder; an unfinished output file is removed.  NULL is a no-op. */
+STM_API void stm_encoder_free(stm_encoder *enc);
+
+/**
+ * Set a parameter.  Allowed until the first frame is pushed (then
+ * STM_ERROR_BAD_STATE).  STM_ERROR_INVALID_ARGUMENT for an unknown parameter or a
+ * value outside stm_param_bounds(); STM_ERROR_UNSUPPORTED for a value reserved for a
+ * later version (STM_PARAM_MODE = 1).
+ */
+STM_API stm_status stm_encoder_set_param(stm_encoder *enc, stm_param param, double value);
+
+/** Read a parameter's current value into *value. */
+STM_API stm_status stm_encoder_get_param(const stm_encoder *enc, stm_param param,
+                                         double *value);
+
+/**
+ * Set the mesh: `num_vertices` points and `num_cells` cells in the VTK layout.
+ * Cell c has type `cell_types[c]` (an stm_cell_type) and the point ids
+ * `connectivity[cell_offsets[c] .. cell_offsets[c+1]-1]`; `cell_offsets` has
+ * num_cells+1 entries starting at 0.  `cell_types` may be NULL, meaning all cells are
+ * polygons (triangles when they have 3 points).  With num_cells = 0 the three arrays
+ * may be NULL (a point cloud: no edges).
+ * The arrays are copied.  Must be called once, before the output is opened.
+ * STM_ERROR_INVALID_ARGUMENT: num_vertices = 0, a point id >= num_vertices, an unknown
+ * cell type, a point count that does not fit the cell type, non-monotone offsets.
+ */
+STM_API stm_status stm_encoder_set_mesh(stm_encoder *enc, uint32_t num_vertices,
+                                        size_t num_cells, const uint8_t *cell_types,
+                                        const uint32_t *cell_offsets,
+                                        const uint32_t *connectivity);
+
+/** Convenience: set a triangle mesh, `triangles` holding 3*num_triangles point ids. */
+STM_API stm_status stm_encoder_set_triangles(stm_encoder *enc, uint32_t num_vertices,
+                                             size_t num_triangles,
+                                             const uint32_t *triangles);
+
+/**
+ * Write the output to a file (see the crash-safety note above).
+ * STM_ERROR_IO if PATH.partial cannot be created; STM_ERROR_BAD_STATE if the mesh is
+ * not set or an output is already open.
+ */
+STM_API stm_status stm_encoder_open_file(stm_encoder *enc, const char *path);
+
+/** Write the output through `write` (called with `opaque`), in order, unseekable. */
+STM_API stm_status stm_encoder_open_callback(stm_encoder *enc, stm_write_fn write,
+                                             void *opaque);
+
+/**
+ * Push `num_frames` frames (3*V floats each, concatenated).  `times` may be NULL
+ * (frame f then gets time f, counted over the whole sequence); otherwise it holds one
+ * time per frame, and times must increase strictly over the whole sequence.
+ * Coordinates must be finite (NaN/Inf give STM_ERROR_INVALID_ARGUMENT and nothing of
+ * the batch is kept).  Frames are copied; encoding and writing happen as blocks fill.
+ * num_frames = 0 is allowed and does nothing.
+ */
+STM_API stm_status stm_encoder_push_frames(stm_encoder *enc, const float *xyz,
+                                           size_t num_frames, const double *times);
+
+/**
+ * Encode the frames still buffered, write the index and the trailer, and close the
+ * output (renaming PATH.partial to PATH).  At least one frame must have been pushed
+ * (else STM_ERROR_BAD_STATE).  After finish, only free and the queries below work.
+ */
+STM_API stm_status stm_encoder_finish(stm_encoder *enc);
+
+/** Bytes written so far. */
+STM_API uint64_t stm_encoder_bytes_written(const stm_encoder *enc);
+
+/** Frames pushed so far. */
+STM_API uint64_t stm_encoder_frames_pushed(const stm_encoder *enc);
+
+/** Detail message of the encoder's last error ("" if none).  Never NULL. */
+STM_API const char *stm_encoder_error_detail(const stm_encoder *enc);
+
+/* ---------------------------------------------------------------------------------
+ * Decoder, random access.
+ *
+ * Opening reads the header, the connectivity and the index at the end of the file.
+ * If the file was cut short (no valid index), the decoder scans the segments instead
+ * and exposes every complete one; stm_decoder_is_truncated() then returns 1.
+ * Reading a frame decodes its segment once and keeps it, so that stepping through
+ * the frames of one segment does not inflate it again.
+ * ------------------------------------------------------------------------------ */
+typedef struct stm_decoder stm_decoder;
+
+/** Create a decoder (no file yet).  `allocator` may be NULL. */
+STM_API stm_status stm_decoder_create(stm_decoder **out, const stm_allocator *allocator);
+
+/** Free a decoder and close its file.  NULL is a no-op. */
+STM_API void stm_decoder_free(stm_decoder *dec);
+
+/**
+ * Open a `.stm` file.  The file stays open until free or the next open.
+ * STM_ERROR_IO (cannot open/read), STM_ERROR_CORRUPT, STM_ERROR_TRUNCATED (not even the
+ * header and connectivity are complete), STM_ERROR_UNSUPPORTED (newer format).
+ */
+STM_API stm_status stm_decoder_open_file(stm_decoder *dec, const char *path);
+
+/**
+ * Open a `.stm` stream held in memory.  The memory is borrowed, not copied: it must
+ * stay valid and unchanged until free or the next open.  Same statuses as open_file.
+ */
+STM_API stm_status stm_decoder_open_memory(stm_decoder *dec, const void *data,
+                                           size_t size);
+
+/** 1 if the stream has no valid index (cut short), 0 otherwise. */
+STM_API int stm_decoder_is_truncated(const stm_decoder *dec);
+
+/** Format version of the open stream as major*256 + minor; 0 if none is open. */
+STM_API unsigned stm_decoder_format_version(const stm_decoder *dec);
+
+/** Vertex count of the open stream (0 if none). */
+STM_API uint32_t stm_decoder_num_vertices(const stm_decoder *dec);
+
+/** Frames readable from the open stream (complete segments only). */
+STM_API uint64_t stm_decoder_num_frames(const stm_decoder *dec);
+
+/** Number of cells, and the length of the connectivity array. */
+STM_API size_t stm_decoder_num_cells(const stm_decoder *dec);
+STM_API size_t stm_decoder_connectivity_size(const stm_decoder *dec);
+
+/**
+ * Copy the cells out, in the layout of stm_encoder_set_mesh: `cell_types` holds
+ * num_cells bytes, `cell_offsets` num_cells+1 entries, `connectivity`
+ * connectivity_size entries.  Any of the three may be NULL to skip it.
+ */
+STM_API stm_status stm_decoder_get_cells(const stm_decoder *dec, uint8_t *cell_types,
+                                         uint32_t *cell_offsets, uint32_t *connectivity);
+
+/** Copy the time of every readable frame into `times` (num_frames doubles). */
+STM_API stm_status stm_decoder_get_times(const stm_decoder *dec, double *times);
+
+/** The encoder parameter recorded in the stream (STM_ERROR_INVALID_ARGUMENT if
+ *  unknown to this library or absent). */
+STM_API stm_status stm_decoder_get_param(const stm_decoder *dec, stm_param param,
+                                         double *value);
+
+/** Number of complete temporal segments. */
+STM_API uint32_t stm_decoder_num_segments(const stm_decoder *dec);
+
+/**
+ * Facts about segment s: its first frame and frame count, the bytes it takes in the
+ * stream (its whole chunk), its segmentation case (0 = fixed block, 1..4 = the cases
+ * I..IV of the paper's Section 4.5), its payload codec id (docs/format.md) and its
+ * number of vertex groups.  Any output pointer may be NULL.  Reads and checks the
+ * segment's chunk (STM_ERROR_CORRUPT on a failed CRC).
+ */
+STM_API stm_status stm_decoder_segment_info(stm_decoder *dec, uint32_t segment,
+                                            uint64_t *first_frame, uint32_t *num_frames,
+                                            uint64_t *bytes, uint32_t *segmentation_case,
+                                            uint32_t *codec, uint32_t *num_groups);
+
+/** Vertex count and number of PCA components of group g of segment s. */
+STM_API stm_status stm_decoder_segment_group(stm_decoder *dec, uint32_t segment,
+                                             uint32_t group, uint32_t *num_vertices,
+                                             uint32_t *num_components);
+
+/** Per-vertex group label (0-based) of segment s, num_vertices entries. */
+STM_API stm_status stm_decoder_segment_labels(stm_decoder *dec, uint32_t segment,
+                                              uint32_t *labels);
+
+/**
+ * Decode frame t (0-based) into `xyz` (3*V floats).  STM_ERROR_INVALID_ARGUMENT if
+ * t >= num_frames; STM_ERROR_CORRUPT if its segment fails its CRC or cannot be decoded.
+ */
+STM_API stm_status stm_decoder_read_frame(stm_decoder *dec, uint64_t t, float *xyz);
+
+/** Decode `count` consecutive frames starting at `first` into `xyz`
+ *  (3*V*count floats). */
+STM_API stm_status stm_decoder_read_frames(stm_decoder *dec, uint64_t first,
+                                           uint64_t count, float *xyz);
+
+/** Detail message of the decoder's last error ("" if none).  Never NULL. */
+STM_API const char *stm_decoder_error_detail(const stm_decoder *dec);
+
+/* ---------------------------------------------------------------------------------
+ * Metrics (docs/metrics.md; ../shared/METRICS.md).  `original` and `decoded` hold
+ * num_frames frames of 3*num_vertices floats each.  Computation is in double.
+ * ------------------------------------------------------------------------------ */
+
+/**
+ * KG error (Karni & Gotsman 2004; the paper's Eq. 11), in percent:
+ * 100 * ||A - A'||_F / ||A - E(A)||_F, E(A) holding each frame's centroid.
+ * STM_ERROR_INVALID_ARGUMENT if a size is 0 or the denominator is 0.
+ */
+STM_API stm_status stm_metric_kg_error(uint32_t num_vertices, uint64_t num_frames,
+                                       const float *original, const float *decoded,
+                                       double *kg_percent);
+
+/**
+ * Largest absolute coordinate error max |a - a'| over all coordinates, and the
+ * diagonal of the bounding box of the whole original animation.  `bbox_diagonal`
+ * may be NULL.
+ */
+STM_API stm_status stm_metric_max_error(uint32_t num_vertices, uint64_t num_frames,
+                                        const float *original, const float *decoded,
+                                        double *max_abs_error, double *bbox_diagonal);
+
+/**
+ * STED (Vasa & Skala 2011) with the defaults of the authors' tool: neighbourhood
+ * width 1 ring, dt = 0.0003, temporal window half-size 5, c = 9.144e-05.  Edges come
+ * from the cells (layout of stm_encoder_set_mesh).  Outputs as fractions; `sted_s` and
+ * `sted_t` (the spatial and temporal parts) may be NULL.  `allocator` may be NULL.
+ */
+STM_API stm_status stm_metric_sted(uint32_t num_vertices, uint64_t num_frames,
+                                   const float *original, const float *decoded,
+                                   size_t num_cells, const uint8_t *cell_types,
+                                   const uint32_t *cell_offsets,
+                                   const uint32_t *connectivity,
+                                   const stm_allocator *allocator, double *sted,
+                                   double *sted_s, double *sted_t);
+
+/** Bits per vertex per frame: 8 * bytes / (V * F); 0 if V or F is 0. */
+STM_API double stm_metric_bpvf(uint64_t bytes, uint32_t num_vertices,
+                               uint64_t num_frames);
+
+#ifdef __cplusplus
+} /* extern "C" */
+#endif
+
+#endif /* STM_H */

@@ -1,0 +1,117 @@
+/*
+ * container.h - the .stm container of docs/format.md: header, chunks, index, trailer.
+ *
+ * The container knows nothing of PCA: a SEGM chunk carries a payload codec id and an
+ * opaque zlib payload, so that new codecs need no new container.
+ */
+#ifndef STM_CONTAINER_H
+#define STM_CONTAINER_H
+
+#include "internal.h"
+#include "io_stream.h"
+#include "mesh.h"
+#include "params.h"
+
+#define STM__MAGIC "\x89STM\r\n\x1a\n"
+#define STM__MAGIC_SIZE 8
+#define STM__HEADER_FIXED 48          /* header bytes without the parameters */
+#define STM__HEADER_MAX 65536
+#define STM__CHUNK_HEADER 24
+#define STM__TRAILER_SIZE 16
+#define STM__TRAILER_MAGIC "STME"
+#define STM__INDEX_ENTRY 32
+
+#define STM__TAG_CONN 0x4E4E4F43u   /* "CONN" read as a little-endian u32 */
+#define STM__TAG_SEGM 0x4D474553u   /* "SEGM" */
+#define STM__TAG_INDX 0x58444E49u   /* "INDX" */
+
+/* Payload codec ids (docs/format.md). */
+#define STM__CODEC_PCA_F32 1u
+#define STM__CODEC_PCA_QUANT 2u
+
+/* Fixed part of a SEGM body, before the times. */
+#define STM__SEGM_FIXED 32
+
+typedef struct stm__group_desc {
+    uint32_t num_vertices;
+    uint32_t components;
+} stm__group_desc;
+
+/* A parsed SEGM body.  Pointers point into the body buffer, except labels, which are
+ * inflated into memory owned by the structure (NULL when there is one group). */
+typedef struct stm__segment {
+    uint32_t index, codec, num_frames, seg_case, num_groups, quant_bits;
+    uint64_t first_frame;
+    const uint8_t *times;          /* num_frames little-endian f64 */
+    stm__group_desc *groups;       /* owned */
+    uint16_t *labels;              /* owned; NULL when num_groups == 1 */
+    const uint8_t *payload;
+    uint64_t payload_size, payload_raw_size;
+} stm__segment;
+
+/* ---- writing ---- */
+
+/* Header with the vertex count, cell counts and every parameter. */
+stm_status stm__write_header(stm__sink *sink, uint32_t num_vertices,
+                             const stm__cells *cells, const stm__params *params,
+                             char *detail);
+
+/* Writes one chunk whose body is the concatenation of `num_parts` pieces. */
+stm_status stm__write_chunk(stm__sink *sink, uint32_t tag, const void *const *parts,
+                            const size_t *sizes, size_t num_parts, char *detail);
+
+stm_status stm__write_conn(stm__sink *sink, const stm__mem *mem, const stm__cells *cells,
+                           int level, char *detail);
+
+/* Writes a SEGM chunk.  `labels` (num_vertices entries) may be NULL when
+ * num_groups == 1.  `payload` is the zlib stream of payload_raw_size bytes. */
+stm_status stm__write_segment(stm__sink *sink, const stm__mem *mem, const stm__segment *seg,
+                              const double *times, uint32_t num_vertices,
+                              const uint32_t *labels, int level, const uint8_t *payload,
+                              size_t payload_size, char *detail);
+
+/* One index entry, kept by the encoder for every segment it wrote. */
+typedef struct stm__index_entry {
+    uint64_t offset, size, first_frame;
+    uint32_t num_frames;
+} stm__index_entry;
+
+/* Writes the INDX chunk and the trailer. */
+stm_status stm__write_index(stm__sink *sink, const stm__mem *mem,
+                            const stm__index_entry *entries, uint32_t num_segments,
+                            const double *times, uint64_t num_frames, char *detail);
+
+/* ---- reading ---- */
+
+typedef struct stm__header {
+    uint16_t major, minor;
+    uint32_t header_size;
+    uint32_t num_vertices;
+    uint64_t num_cells, connectivity_size;
+    stm__params params;
+    unsigned char has_param[STM__NUM_PARAMS];
+} stm__header;
+
+stm_status stm__read_header(const stm__source *src, const stm__mem *mem, stm__header *hdr,
+                            char *detail);
+
+/* Reads and checks a chunk header at `offset`: its CRC, and that the body fits. */
+stm_status stm__read_chunk_header(const stm__source *src, uint64_t offset, uint32_t *tag,
+                                  uint64_t *body_size, uint32_t *body_crc, char *detail);
+
+/* Reads a whole chunk body into `body` (resized) and checks its CRC. */
+stm_status stm__read_chunk_body(const stm__source *src, uint64_t offset,
+                                uint64_t body_size, uint32_t body_crc, stm__buf *body,
+                                char *detail);
+
+/* Parses the CONN chunk at `offset` into `cells` (validated). */
+stm_status stm__read_conn(const stm__source *src, const stm__mem *mem, uint64_t offset,
+                          const stm__header *hdr, stm__cells *cells, uint64_t *chunk_end,
+                          char *detail);
+
+/* Parses a SEGM body (checked structure, sizes and labels). */
+stm_status stm__parse_segment(const stm__mem *mem, const uint8_t *body, size_t size,
+                              uint32_t num_vertices, stm__segment *seg, char *detail);
+void stm__segment_free(const stm__mem *mem, stm__segment *seg);
+
+#endif

@@ -1,0 +1,209 @@
+/*
+ * container_write.c - writing the .stm container (docs/format.md), strictly forward.
+ */
+#include "container.h"
+#include "zlib_codec.h"
+
+stm_status stm__write_header(stm__sink *sink, uint32_t num_vertices,
+                             const stm__cells *cells, const stm__params *params,
+                             char *detail)
+{
+    uint8_t h[STM__HEADER_FIXED + 16 * STM__NUM_PARAMS];
+    uint32_t size = (uint32_t)sizeof(h);
+    int i;
+    memset(h, 0, sizeof(h));
+    memcpy(h, STM__MAGIC, STM__MAGIC_SIZE);
+    stm__put_u16(h + 8, STM_FORMAT_VERSION_MAJOR);
+    stm__put_u16(h + 10, STM_FORMAT_VERSION_MINOR);
+    stm__put_u32(h + 12, size);
+    stm__put_u32(h + 16, 0);
+    stm__put_u32(h + 20, num_vertices);
+    stm__put_u64(h + 24, cells->num_cells);
+    stm__put_u64(h + 32, cells->num_cells ? cells->offsets[cells->num_cells] : 0);
+    stm__put_u32(h + 40, STM__NUM_PARAMS);
+    for (i = 0; i < STM__NUM_PARAMS; i++) {
+        uint8_t *p = h + 44 + 16 * i;
+        stm__put_u32(p, (uint32_t)stm__param_table[i].id);
+        stm__put_u32(p + 4, 0);
+        stm__put_f64(p + 8, params->value[i]);
+    }
+    stm__put_u32(h + size - 4, stm__crc32(0, h, size - 4));
+    return stm__sink_write(sink, h, size, detail);
+}
+
+stm_status stm__write_chunk(stm__sink *sink, uint32_t tag, const void *const *parts,
+                            const size_t *sizes, size_t num_parts, char *detail)
+{
+    uint8_t h[STM__CHUNK_HEADER];
+    uint64_t body = 0;
+    uint32_t crc = 0;
+    size_t i;
+    stm_status st;
+    for (i = 0; i < num_parts; i++) {
+        body += sizes[i];
+        crc = stm__crc32(crc, parts[i], sizes[i]);
+    }
+    stm__put_u32(h, tag);
+    stm__put_u32(h + 4, 0);
+    stm__put_u64(h + 8, body);
+    stm__put_u32(h + 16, crc);
+    stm__put_u32(h + 20, stm__crc32(0, h, 20));
+    st = stm__sink_write(sink, h, sizeof(h), detail);
+    for (i = 0; st == STM_OK && i < num_parts; i++)
+        st = stm__sink_write(sink, parts[i], sizes[i], detail);
+    return st;
+}
+
+stm_status stm__write_conn(stm__sink *sink, const stm__mem *mem, const stm__cells *cells,
+                           int level, char *detail)
+{
+    size_t n = cells->num_cells, total = n ? cells->offsets[n] : 0, raw_size, c;
+    stm__buf raw, out;
+    uint8_t head[16];
+    stm_status st;
+    const void *parts[2];
+    size_t sizes[2];
+    stm__buf_init(&raw, mem);
+    stm__buf_init(&out, mem);
+    raw_size = 5 * n + 4 * total;
+    if (!stm__buf_reserve(&raw, raw_size + 1)) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (connectivity)");
+        goto done;
+    }
+    stm__buf_append(&raw, cells->types, n);
+    for (c = 0; c < n; c++)
+        stm__buf_put_u32(&raw, cells->offsets[c + 1] - cells->offsets[c]);
+    for (c = 0; c < total; c++)
+        stm__buf_put_u32(&raw, cells->points[c]);
+    st = stm__deflate_all(mem, &out, raw.data, raw.size, level);
+    if (st != STM_OK) {
+        st = stm__fail(detail, st, "compressing the connectivity failed");
+        goto done;
+    }
+    stm__put_u32(head, 1);
+    stm__put_u32(head + 4, 0);
+    stm__put_u64(head + 8, raw_size);
+    parts[0] = head;
+    sizes[0] = sizeof(head);
+    parts[1] = out.data;
+    sizes[1] = out.size;
+    st = stm__write_chunk(sink, STM__TAG_CONN, parts, sizes, 2, detail);
+done:
+    stm__buf_free(&raw);
+    stm__buf_free(&out);
+    return st;
+}
+
+stm_status stm__write_segment(stm__sink *sink, const stm__mem *mem, const stm__segment *seg,
+                              const double *times, uint32_t num_vertices,
+                              const uint32_t *labels, int level, const uint8_t *payload,
+                              size_t payload_size, char *detail)
+{
+    stm__buf head, lab, tail;
+    stm_status st = STM_OK;
+    uint32_t i;
+    const void *parts[4];
+    size_t sizes[4];
+    stm__buf_init(&head, mem);
+    stm__buf_init(&lab, mem);
+    stm__buf_init(&tail, mem);
+    if (!stm__buf_reserve(&head, STM__SEGM_FIXED + 8 * (size_t)seg->num_frames +
+                                     8 * (size_t)seg->num_groups + 16)) {
+        st = STM_ERROR_OUT_OF_MEMORY;
+        goto done;
+    }
+    stm__buf_put_u32(&head, seg->index);
+    stm__buf_put_u32(&head, seg->codec);
+    stm__buf_put_u64(&head, seg->first_frame);
+    stm__buf_put_u32(&head, seg->num_frames);
+    stm__buf_put_u32(&head, seg->seg_case);
+    stm__buf_put_u32(&head, seg->num_groups);
+    stm__buf_put_u32(&head, seg->quant_bits);
+    for (i = 0; i < seg->num_frames; i++)
+        stm__buf_put_f64(&head, times[i]);
+    for (i = 0; i < seg->num_groups; i++) {
+        stm__buf_put_u32(&head, seg->groups[i].num_vertices);
+        stm__buf_put_u32(&head, seg->groups[i].components);
+    }
+    if (seg->num_groups > 1) {
+        stm__buf raw;
+        stm__buf_init(&raw, mem);
+        if (!stm__buf_reserve(&raw, 2 * (size_t)num_vertices)) {
+            st = STM_ERROR_OUT_OF_MEMORY;
+            goto done;
+        }
+        for (i = 0; i < num_vertices; i++) {
+            uint8_t *p = stm__buf_append(&raw, NULL, 2);
+            stm__put_u16(p, (uint16_t)labels[i]);
+        }
+        st = stm__deflate_all(mem, &lab, raw.data, raw.size, level);
+        stm__buf_free(&raw);
+        if (st != STM_OK)
+            goto done;
+    }
+    stm__buf_put_u32(&head, seg->num_groups > 1 ? 1 : 0);
+    stm__buf_put_u32(&head, 0);
+    stm__buf_put_u64(&head, lab.size);
+    if (!stm__buf_put_u64(&tail, seg->payload_raw_size) ||
+        !stm__buf_put_u64(&tail, payload_size)) {
+        st = STM_ERROR_OUT_OF_MEMORY;
+        goto done;
+    }
+    parts[0] = head.data;
+    sizes[0] = head.size;
+    parts[1] = lab.data;
+    sizes[1] = lab.size;
+    parts[2] = tail.data;
+    sizes[2] = tail.size;
+    parts[3] = payload;
+    sizes[3] = payload_size;
+    st = stm__write_chunk(sink, STM__TAG_SEGM, parts, sizes, 4, detail);
+    stm__buf_free(&head);
+    stm__buf_free(&lab);
+    stm__buf_free(&tail);
+    return st;
+done:
+    stm__buf_free(&head);
+    stm__buf_free(&lab);
+    stm__buf_free(&tail);
+    return stm__fail(detail, st, "out of memory writing segment %u", seg->index);
+}
+
+stm_status stm__write_index(stm__sink *sink, const stm__mem *mem,
+                            const stm__index_entry *entries, uint32_t num_segments,
+                            const double *times, uint64_t num_frames, char *detail)
+{
+    stm__buf b;
+    uint32_t s;
+    uint64_t f, offset = sink->written;
+    uint8_t trailer[STM__TRAILER_SIZE];
+    stm_status st;
+    const void *parts[1];
+    size_t sizes[1];
+    stm__buf_init(&b, mem);
+    if (!stm__buf_reserve(&b, 16 + (size_t)STM__INDEX_ENTRY * num_segments +
+                                  8 * (size_t)num_frames))
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory writing the index");
+    stm__buf_put_u32(&b, num_segments);
+    stm__buf_put_u32(&b, 0);
+    stm__buf_put_u64(&b, num_frames);
+    for (s = 0; s < num_segments; s++) {
+        stm__buf_put_u64(&b, entries[s].offset);
+        stm__buf_put_u64(&b, entries[s].size);
+        stm__buf_put_u64(&b, entries[s].first_frame);
+        stm__buf_put_u32(&b, entries[s].num_frames);
+        stm__buf_put_u32(&b, 0);
+    }
+    for (f = 0; f < num_frames; f++)
+        stm__buf_put_f64(&b, times[f]);
+    parts[0] = b.data;
+    sizes[0] = b.size;
+    st = stm__write_chunk(sink, STM__TAG_INDX, parts, sizes, 1, detail);
+    stm__buf_free(&b);
+    if (st != STM_OK)
+        return st;
+    stm__put_u64(trailer, offset);
+    stm__put_u32(trailer + 8, stm__crc32(0, trailer, 8));
+    memcpy(trailer + 12, STM__TRAILER_MAGIC, 4);
+    return stm__sink_write(sink, trailer, sizeof(trailer), detail);
+}

@@ -1,0 +1,166 @@
+/*
+ * io_stream.c - byte sinks and sources (see io_stream.h).
+ */
+#include "io_stream.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <string.h>
+
+void stm__sink_init(stm__sink *s, const stm__mem *mem)
+{
+    memset(s, 0, sizeof(*s));
+    s->mem = mem;
+}
+
+static char *dup_string(const stm__mem *mem, const char *a, const char *b)
+{
+    size_t la = strlen(a), lb = b ? strlen(b) : 0;
+    char *p = (char *)stm__alloc(mem, la + lb + 1);
+    if (!p)
+        return NULL;
+    memcpy(p, a, la);
+    if (lb)
+        memcpy(p + la, b, lb);
+    p[la + lb] = 0;
+    return p;
+}
+
+stm_status stm__sink_open_file(stm__sink *s, const char *path, char *detail)
+{
+    s->path = dup_string(s->mem, path, NULL);
+    s->partial_path = dup_string(s->mem, path, ".partial");
+    if (!s->path || !s->partial_path) {
+        stm__free(s->mem, s->path);
+        stm__free(s->mem, s->partial_path);
+        s->path = s->partial_path = NULL;
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
+    }
+    s->file = fopen(s->partial_path, "wb");
+    if (!s->file) {
+        stm_status st = stm__fail(detail, STM_ERROR_IO, "cannot create '%s': %s",
+                                  s->partial_path, strerror(errno));
+        stm__free(s->mem, s->path);
+        stm__free(s->mem, s->partial_path);
+        s->path = s->partial_path = NULL;
+        return st;
+    }
+    s->open = 1;
+    return STM_OK;
+}
+
+void stm__sink_open_callback(stm__sink *s, stm_write_fn write, void *opaque)
+{
+    s->write = write;
+    s->opaque = opaque;
+    s->open = 1;
+}
+
+stm_status stm__sink_write(stm__sink *s, const void *data, size_t size, char *detail)
+{
+    if (!s->open)
+        return stm__fail(detail, STM_ERROR_BAD_STATE, "no output is open");
+    if (size == 0)
+        return STM_OK;
+    if (s->file) {
+        if (fwrite(data, 1, size, s->file) != size)
+            return stm__fail(detail, STM_ERROR_IO, "writing '%s' failed: %s",
+                             s->partial_path, strerror(errno));
+    } else if (s->write(s->opaque, data, size) != 0) {
+        return stm__fail(detail, STM_ERROR_IO, "the write callback failed after %llu bytes",
+                         (unsigned long long)s->written);
+    }
+    s->written += size;
+    return STM_OK;
+}
+
+static void release_paths(stm__sink *s)
+{
+    stm__free(s->mem, s->path);
+    stm__free(s->mem, s->partial_path);
+    s->path = s->partial_path = NULL;
+}
+
+stm_status stm__sink_commit(stm__sink *s, char *detail)
+{
+    stm_status st = STM_OK;
+    if (!s->open)
+        return stm__fail(detail, STM_ERROR_BAD_STATE, "no output is open");
+    if (s->file) {
+        int bad = fflush(s->file) != 0;
+        bad |= fclose(s->file) != 0;
+        s->file = NULL;
+        if (bad) {
+            st = stm__fail(detail, STM_ERROR_IO, "closing '%s' failed: %s", s->partial_path,
+                           strerror(errno));
+            remove(s->partial_path);
+        } else if (rename(s->partial_path, s->path) != 0) {
+            st = stm__fail(detail, STM_ERROR_IO, "cannot rename '%s' to '%s': %s",
+                           s->partial_path, s->path, strerror(errno));
+            remove(s->partial_path);
+        }
+        release_paths(s);
+    }
+    s->open = 0;
+    return st;
+}
+
+void stm__sink_abort(stm__sink *s)
+{
+    if (s->file) {
+        fclose(s->file);
+        s->file = NULL;
+        remove(s->partial_path);
+    }
+    release_paths(s);
+    s->open = 0;
+}
+
+stm_status stm__source_open_file(stm__source *src, const char *path, char *detail)
+{
+    long long end;
+    memset(src, 0, sizeof(*src));
+    src->file = fopen(path, "rb");
+    if (!src->file)
+        return stm__fail(detail, STM_ERROR_IO, "cannot open '%s': %s", path, strerror(errno));
+    if (fseeko(src->file, 0, SEEK_END) != 0 || (end = (long long)ftello(src->file)) < 0) {
+        fclose(src->file);
+        src->file = NULL;
+        return stm__fail(detail, STM_ERROR_IO, "cannot seek in '%s'", path);
+    }
+    src->size = (uint64_t)end;
+    return STM_OK;
+}
+
+void stm__source_open_memory(stm__source *src, const void *data, size_t size)
+{
+    memset(src, 0, sizeof(*src));
+    src->data = (const uint8_t *)data;
+    src->size = size;
+}
+
+void stm__source_close(stm__source *src)
+{
+    if (src->file)
+        fclose(src->file);
+    memset(src, 0, sizeof(*src));
+}
+
+stm_status stm__source_read(const stm__source *src, uint64_t offset, void *buf, size_t n,
+                            char *detail)
+{
+    if (offset > src->size || n > src->size - offset)
+        return stm__fail(detail, STM_ERROR_TRUNCATED,
+                         "the stream ends at byte %llu, before %zu bytes at offset %llu",
+                         (unsigned long long)src->size, n, (unsigned long long)offset);
+    if (n == 0)
+        return STM_OK;
+    if (src->data) {
+        memcpy(buf, src->data + offset, n);
+        return STM_OK;
+    }
+    if (fseeko(src->file, (off_t)offset, SEEK_SET) != 0 || fread(buf, 1, n, src->file) != n)
+        return stm__fail(detail, STM_ERROR_IO, "reading %zu bytes at offset %llu failed", n,
+                         (unsigned long long)offset);
+    return STM_OK;
+}

@@ -1,0 +1,562 @@
+/*
+ * metrics.c - quality and rate measures of a decoded animation (the paper's Section 5.1,
+ * Eq. 10-11), computed as the field computes them: ../shared/METRICS.md is the
+ * definition followed here, docs/metrics.md the user's account of it.
+ *
+ *  - KG error (Karni & Gotsman 2004, "Compression of soft-body animation sequences";
+ *    the paper's Eq. 11): 100 * ||A - A'||_F / ||A - E(A)||_F, where E(A) holds the
+ *    centroid of each frame (not the per-vertex temporal mean).  A percentage.
+ *  - STED (Vasa & Skala 2011, "A perception correlated comparison method for dynamic
+ *    meshes"; the paper's Eq. 10) with the defaults of the authors' comparison tool:
+ *    neighbourhood width 1 topological ring, dt = 0.0003, temporal window half-size 5,
+ *    c = 9.144e-05.  STED = sqrt(STED_s^2 + c^2 STED_t^2), a fraction.
+ *  - The largest absolute coordinate error and the bounding-box diagonal of the whole
+ *    original animation, the bound that error-bounded compressors promise.
+ *  - bpvf = 8 * bytes / (V * F).
+ *
+ * Every sum is accumulated in double, from the float inputs converted exactly.
+ */
+#include "internal.h"
+#include "mesh.h"
+
+#include <math.h>
+#include <stdlib.h>
+
+/* Defaults of Vasa & Skala's comparison tool (METRICS.md). */
+#define STED_WIDTH 1          /* topological rings grown around each vertex */
+#define STED_DT 0.0003        /* temporal distance between frames */
+#define STED_WINDOW 5         /* half-size of the speed normaliser's window */
+#define STED_C 9.144e-05      /* weight of the temporal part */
+
+/* 1 when an array of `count` items of `per_item` floats each can be addressed.  Takes
+ * size_t so that the comparisons mean the same on 32- and 64-bit hosts. */
+static int floats_fit(size_t per_item, uint64_t count)
+{
+    size_t max_floats = SIZE_MAX / sizeof(float);
+    return per_item <= max_floats && count <= max_floats / per_item;
+}
+
+static stm_status check_animation(uint32_t num_vertices, uint64_t num_frames,
+                                  const float *original, const float *decoded)
+{
+    size_t per_frame, n, i;
+    if (!original || !decoded || num_vertices == 0 || num_frames == 0)
+        return STM_ERROR_INVALID_ARGUMENT;
+    if (!floats_fit(3, num_vertices))
+        return STM_ERROR_INVALID_ARGUMENT;
+    per_frame = (size_t)3 * num_vertices;
+    if (!floats_fit(per_frame, num_frames))
+        return STM_ERROR_INVALID_ARGUMENT;
+    /* NaN/Inf coordinates are invalid arguments everywhere in the API; checked here
+     * because a NaN would otherwise vanish silently from a max() or a comparison. */
+    n = per_frame * (size_t)num_frames;
+    for (i = 0; i < n; i++)
+        if (!isfinite(original[i]) || !isfinite(decoded[i]))
+            return STM_ERROR_INVALID_ARGUMENT;
+    return STM_OK;
+}
+
+/* ---------------------------------------------------------------------------------
+ * KG error (Eq. 11)
+ * ------------------------------------------------------------------------------ */
+
+stm_status stm_metric_kg_error(uint32_t num_vertices, uint64_t num_frames,
+                               const float *original, const float *decoded,
+                               double *kg_percent)
+{
+    size_t per_frame = (size_t)3 * num_vertices, f, i;
+    double error2 = 0.0, spread2 = 0.0;
+    stm_status st;
+    if (!kg_percent)
+        return STM_ERROR_INVALID_ARGUMENT;
+    st = check_animation(num_vertices, num_frames, original, decoded);
+    if (st != STM_OK)
+        return st;
+    for (f = 0; f < (size_t)num_frames; f++) {
+        const float *a = original + f * per_frame, *b = decoded + f * per_frame;
+        double centroid[3] = {0.0, 0.0, 0.0}, frame_error2 = 0.0, frame_spread2 = 0.0;
+        int k;
+        for (i = 0; i < num_vertices; i++)
+            for (k = 0; k < 3; k++)
+                centroid[k] += a[3 * i + k];
+        for (k = 0; k < 3; k++)
+            centroid[k] /= (double)num_vertices;
+        for (i = 0; i < num_vertices; i++) {
+            for (k = 0; k < 3; k++) {
+                double spread = (double)a[3 * i + k] - centroid[k];
+                double error = (double)a[3 * i + k] - (double)b[3 * i + k];
+                frame_spread2 += spread * spread;
+                frame_error2 += error * error;
+            }
+        }
+        spread2 += frame_spread2;
+        error2 += frame_error2;
+    }
+    if (!(spread2 > 0.0))
+        return STM_ERROR_INVALID_ARGUMENT; /* every frame collapsed to a point */
+    *kg_percent = 100.0 * sqrt(error2) / sqrt(spread2);
+    return STM_OK;
+}
+
+/* ---------------------------------------------------------------------------------
+ * Maximum absolute error
+ * ------------------------------------------------------------------------------ */
+
+stm_status stm_metric_max_error(uint32_t num_vertices, uint64_t num_frames,
+                                const float *original, const float *decoded,
+                                double *max_abs_error, double *bbox_diagonal)
+{
+    size_t n, i;
+    double worst = 0.0, lo[3], hi[3], diagonal2 = 0.0;
+    int k;
+    stm_status st;
+    if (!max_abs_error)
+        return STM_ERROR_INVALID_ARGUMENT;
+    st = check_animation(num_vertices, num_frames, original, decoded);
+    if (st != STM_OK)
+        return st;
+    for (k = 0; k < 3; k++)
+        lo[k] = hi[k] = original[k];
+    n = (size_t)num_vertices * (size_t)num_frames;
+    for (i = 0; i < n; i++) {
+        for (k = 0; k < 3; k++) {
+            double a = original[3 * i + k], e = fabs(a - (double)decoded[3 * i + k]);
+            if (e > worst)
+                worst = e;
+            if (a < lo[k])
+                lo[k] = a;
+            if (a > hi[k])
+                hi[k] = a;
+        }
+    }
+    for (k = 0; k < 3; k++)
+        diagonal2 += (hi[k] - lo[k]) * (hi[k] - lo[k]);
+    *max_abs_error = worst;
+    if (bbox_diagonal)
+        *bbox_diagonal = sqrt(diagonal2);
+    return STM_OK;
+}
+
+/* ---------------------------------------------------------------------------------
+ * STED (Eq. 10)
+ * ------------------------------------------------------------------------------ */
+
+typedef struct diameter_point {
+    double r; /* distance to the bounding-box centre */
+    double x, y, z;
+} diameter_point;
+
+/* Scratch of one STED computation; every pointer is freed by sted_work_free. */
+typedef struct sted_work {
+    stm__mem mem;
+    stm__graph graph;
+    uint32_t *edge_ends;   /* 2 per edge: the endpoints of edge e */
+    size_t *adj_edge;      /* the edge id of each entry of graph.adj */
+    size_t *nbr_start;     /* V + 1: N(v) is nbr_edges[nbr_start[v] .. nbr_start[v+1]-1] */
+    size_t *nbr_edges;
+    uint32_t *vertex_mark; /* V: marks while growing a neighbourhood */
+    uint32_t *edge_mark;   /* E: marks while collecting its edges */
+    uint32_t *queue;       /* V: the vertices of the neighbourhood being grown */
+    double *length;        /* E: original edge lengths of the current frame */
+    double *difference;    /* E: relative edge differences of the current frame */
+    double *speed;         /* F: original temporal edge lengths of one vertex */
+    diameter_point *points; /* V: frame 0, for the diameter */
+} sted_work;
+
+static void sted_work_free(sted_work *w)
+{
+    const stm__mem *mem = &w->mem;
+    stm__graph_free(mem, &w->graph);
+    stm__free(mem, w->edge_ends);
+    stm__free(mem, w->adj_edge);
+    stm__free(mem, w->nbr_start);
+    stm__free(mem, w->nbr_edges);
+    stm__free(mem, w->vertex_mark);
+    stm__free(mem, w->edge_mark);
+    stm__free(mem, w->queue);
+    stm__free(mem, w->length);
+    stm__free(mem, w->difference);
+    stm__free(mem, w->speed);
+    stm__free(mem, w->points);
+}
+
+/* Numbers the undirected edges of the graph: edge e joins edge_ends[2e] < edge_ends[2e+1],
+ * and adj_edge gives the edge id of both directions of every adjacency entry. */
+static stm_status number_edges(sted_work *w)
+{
+    const stm__graph *g = &w->graph;
+    size_t next = 0, k;
+    uint32_t u;
+    w->edge_ends = (uint32_t *)stm__alloc_array(&w->mem, 2 * g->num_edges + 1,
+                                                sizeof(uint32_t));
+    w->adj_edge = (size_t *)stm__alloc_array(&w->mem, 2 * g->num_edges + 1, sizeof(size_t));
+    if (!w->edge_ends || !w->adj_edge)
+        return STM_ERROR_OUT_OF_MEMORY;
+    for (u = 0; u < g->num_vertices; u++) {
+        for (k = g->start[u]; k < g->start[u + 1]; k++) {
+            uint32_t x = g->adj[k];
+            if (x > u) {
+                w->edge_ends[2 * next] = u;
+                w->edge_ends[2 * next + 1] = x;
+                w->adj_edge[k] = next++;
+            } else {
+                /* Numbered while visiting x < u: find u in x's sorted list. */
+                size_t lo = g->start[x], hi = g->start[x + 1];
+                while (hi - lo > 1) {
+                    size_t mid = lo + (hi - lo) / 2;
+                    if (g->adj[mid] <= u)
+                        lo = mid;
+                    else
+                        hi = mid;
+                }
+                w->adj_edge[k] = w->adj_edge[lo];
+            }
+        }
+    }
+    return STM_OK;
+}
+
+/* The edges N(v) of vertex v: S = {v} grown by STED_WIDTH rings, N(v) = every edge with
+ * at least one endpoint in S.  Writes them to `out` when it is not NULL and returns
+ * their count.  `mark` must differ from every mark left in the mark arrays. */
+static size_t neighbourhood_edges(sted_work *w, uint32_t v, uint32_t mark, size_t *out)
+{
+    const stm__graph *g = &w->graph;
+    size_t head = 0, tail = 0, count = 0, i, k;
+    int ring;
+    w->queue[tail++] = v;
+    w->vertex_mark[v] = mark;
+    for (ring = 0; ring < STED_WIDTH; ring++) {
+        size_t ring_end = tail;
+        for (; head < ring_end; head++) {
+            uint32_t u = w->queue[head];
+            for (k = g->start[u]; k < g->start[u + 1]; k++) {
+                uint32_t x = g->adj[k];
+                if (w->vertex_mark[x] != mark) {
+                    w->vertex_mark[x] = mark;
+                    w->queue[tail++] = x;
+                }
+            }
+        }
+    }
+    for (i = 0; i < tail; i++) {
+        uint32_t u = w->queue[i];
+        for (k = g->start[u]; k < g->start[u + 1]; k++) {
+            size_t e = w->adj_edge[k];
+            if (w->edge_mark[e] != mark) {
+                w->edge_mark[e] = mark;
+                if (out)
+                    out[count] = e;
+                count++;
+            }
+        }
+    }
+    return count;
+}
+
+/* The neighbourhood edge lists of every vertex, as CSR.  They do not depend on the
+ * frame, so they are built once.  A vertex of very high valence makes them large
+ * (a star of V vertices gives V^2 entries); an allocation failure then reports
+ * STM_ERROR_OUT_OF_MEMORY. */
+static stm_status build_neighbourhoods(sted_work *w)
+{
+    uint32_t num_vertices = w->graph.num_vertices, v;
+    size_t num_edges = w->graph.num_edges, total = 0;
+    w->nbr_start = (size_t *)stm__alloc_array(&w->mem, (size_t)num_vertices + 1,
+                                              sizeof(size_t));
+    w->vertex_mark = (uint32_t *)stm__calloc_array(&w->mem, num_vertices, sizeof(uint32_t));
+    w->edge_mark = (uint32_t *)stm__calloc_array(&w->mem, num_edges + 1, sizeof(uint32_t));
+    w->queue = (uint32_t *)stm__alloc_array(&w->mem, num_vertices, sizeof(uint32_t));
+    if (!w->nbr_start || !w->vertex_mark || !w->edge_mark || !w->queue)
+        return STM_ERROR_OUT_OF_MEMORY;
+    /* Marks are v + 1 (<= UINT32_MAX); the arrays start at 0 and are cleared between
+     * the counting pass and the filling pass. */
+    w->nbr_start[0] = 0;
+    for (v = 0; v < num_vertices; v++) {
+        size_t count = neighbourhood_edges(w, v, v + 1, NULL);
+        if (!stm__add_size(total, count, &total))
+            return STM_ERROR_OUT_OF_MEMORY;
+        w->nbr_start[v + 1] = total;
+    }
+    w->nbr_edges = (size_t *)stm__alloc_array(&w->mem, total + 1, sizeof(size_t));
+    if (!w->nbr_edges)
+        return STM_ERROR_OUT_OF_MEMORY;
+    memset(w->vertex_mark, 0, (size_t)num_vertices * sizeof(uint32_t));
+    memset(w->edge_mark, 0, (num_edges + 1) * sizeof(uint32_t));
+    for (v = 0; v < num_vertices; v++)
+        neighbourhood_edges(w, v, v + 1, w->nbr_edges + w->nbr_start[v]);
+    return STM_OK;
+}
+
+static double distance(const float *xyz, uint32_t i, uint32_t j)
+{
+    double dx = (double)xyz[3 * i] - (double)xyz[3 * j];
+    double dy = (double)xyz[3 * i + 1] - (double)xyz[3 * j + 1];
+    double dz = (double)xyz[3 * i + 2] - (double)xyz[3 * j + 2];
+    return sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+/* STED_s summed over frames and vertices (not yet divided by V * F). */
+static double spatial_sum(sted_work *w, uint64_t num_frames, const float *original,
+                          const float *decoded)
+{
+    uint32_t num_vertices = w->graph.num_vertices, v;
+    size_t num_edges = w->graph.num_edges, per_frame = (size_t)3 * num_vertices, f, e, k;
+    double sum = 0.0;
+    for (f = 0; f < (size_t)num_frames; f++) {
+        const float *a = original + f * per_frame, *b = decoded + f * per_frame;
+        double frame_sum = 0.0;
+        /* Per-frame edge lengths once, shared by every neighbourhood. */
+        for (e = 0; e < num_edges; e++) {
+            uint32_t i = w->edge_ends[2 * e], j = w->edge_ends[2 * e + 1];
+            double l = distance(a, i, j), l_decoded = distance(b, i, j);
+            w->length[e] = l;
+            w->difference[e] = l > 0.0 ? (l - l_decoded) / l : 0.0;
+        }
+        for (v = 0; v < num_vertices; v++) {
+            const size_t *nbr = w->nbr_edges + w->nbr_start[v];
+            size_t count = w->nbr_start[v + 1] - w->nbr_start[v];
+            double weight = 0.0, weighted = 0.0, mean, variance = 0.0;
+            for (k = 0; k < count; k++) {
+                weight += w->length[nbr[k]];
+                weighted += w->length[nbr[k]] * w->difference[nbr[k]];
+            }
+            if (!(weight > 0.0))
+                continue; /* contributes 0, still counted in V */
+            mean = weighted / weight;
+            /* Two passes: the one-pass formula cancels when the differences are
+             * nearly equal (a uniform scaling), where the deviation must be ~0. */
+            for (k = 0; k < count; k++) {
+                double d = w->difference[nbr[k]] - mean;
+                variance += w->length[nbr[k]] * d * d;
+            }
+            frame_sum += sqrt(variance / weight);
+        }
+        sum += frame_sum;
+    }
+    return sum;
+}
+
+static int farther_first(const void *pa, const void *pb)
+{
+    double a = ((const diameter_point *)pa)->r, b = ((const diameter_point *)pb)->r;
+    return a > b ? -1 : a < b;
+}
+
+static double squared_distance(const diameter_point *p, const diameter_point *q)
+{
+    double dx = p->x - q->x, dy = p->y - q->y, dz = p->z - q->z;
+    return dx * dx + dy * dy + dz * dz;
+}
+
+/* The index of the point farthest from point i, and that squared distance. */
+static size_t farthest_from(const diameter_point *pts, size_t n, size_t i, double *d2)
+{
+    size_t j, best = i;
+    *d2 = 0.0;
+    for (j = 0; j < n; j++) {
+        double d = squared_distance(pts + i, pts + j);
+        if (d > *d2) {
+            *d2 = d;
+            best = j;
+        }
+    }
+    return best;
+}
+
+/*
+ * The exact point-set diameter of one frame: the largest distance between two of its
+ * vertices (METRICS.md; not the bounding-box diagonal).
+ *
+ * Exhaustive over pairs, pruned by the triangle inequality: with r_i the distance of
+ * point i to a centre, |p_i - p_j| <= r_i + r_j.  The points are sorted by decreasing
+ * r, so once r_i + r_j falls below the best distance found no later j (or i) can beat
+ * it.  A few farthest-point sweeps give a good first bound.  A pair is skipped only
+ * when its bound is below the best by a relative margin of 1e-12, far above rounding,
+ * so the result is bit-identical to the plain O(V^2) maximum.
+ *
+ * Cost: elongated shapes (bodies, cloth) prune nearly every pair, but the worst case
+ * stays O(V^2) (points on a sphere around the centre): 10^4 vertices are 5e7 pair
+ * tests (well under a second); beyond 2*10^4 vertices such shapes take seconds
+ * (10^5: 5e9 tests), a cost paid once per STED call, not per frame.
+ */
+static double point_set_diameter(diameter_point *pts, const float *xyz,
+                                 uint32_t num_vertices)
+{
+    const double margin = 1.0 + 1e-12;
+    double lo[3], hi[3], centre[3], best2 = 0.0, best, d2;
+    size_t n = num_vertices, i, j, a;
+    int k, sweep;
+    for (k = 0; k < 3; k++)
+        lo[k] = hi[k] = xyz[k];
+    for (i = 0; i < n; i++) {
+        for (k = 0; k < 3; k++) {
+            double c = xyz[3 * i + k];
+            if (c < lo[k])
+                lo[k] = c;
+            if (c > hi[k])
+                hi[k] = c;
+        }
+    }
+    for (k = 0; k < 3; k++)
+        centre[k] = 0.5 * (lo[k] + hi[k]);
+    for (i = 0; i < n; i++) {
+        double dx, dy, dz;
+        pts[i].x = xyz[3 * i];
+        pts[i].y = xyz[3 * i + 1];
+        pts[i].z = xyz[3 * i + 2];
+        dx = pts[i].x - centre[0];
+        dy = pts[i].y - centre[1];
+        dz = pts[i].z - centre[2];
+        pts[i].r = sqrt(dx * dx + dy * dy + dz * dz);
+    }
+    /* First bound: hop to the farthest point a few times (a distance actually found
+     * between two points, hence a valid lower bound). */
+    a = 0;
+    for (sweep = 0; sweep < 3; sweep++) {
+        a = farthest_from(pts, n, a, &d2);
+        if (d2 > best2)
+            best2 = d2;
+    }
+    qsort(pts, n, sizeof(*pts), farther_first);
+    best = sqrt(best2);
+    for (i = 0; i + 1 < n; i++) {
+        if ((pts[i].r + pts[i + 1].r) * margin < best)
+            break;
+        for (j = i + 1; j < n; j++) {
+            if ((pts[i].r + pts[j].r) * margin < best)
+                break;
+            d2 = squared_distance(pts + i, pts + j);
+            if (d2 > best2) {
+                best2 = d2;
+                best = sqrt(best2);
+            }
+        }
+    }
+    return best;
+}
+
+/* STED_t summed over frames 1..F-1 and vertices (not yet divided by V * (F-1)), for
+ * F >= 2 and a diameter > 0. */
+static double temporal_sum(sted_work *w, uint64_t num_frames, const float *original,
+                           const float *decoded, double diameter)
+{
+    const double dt2 = STED_DT * STED_DT, diameter2 = diameter * diameter;
+    uint32_t num_vertices = w->graph.num_vertices, v;
+    size_t frames = (size_t)num_frames, per_frame = (size_t)3 * num_vertices, f, g;
+    double sum = 0.0;
+    double *speed = w->speed;
+    for (v = 0; v < num_vertices; v++) {
+        const float *a = original + (size_t)3 * v, *b = decoded + (size_t)3 * v;
+        double vertex_sum = 0.0;
+        /* speed[f] = l_t(v, f), the original temporal edge from frame f-1 to f. */
+        for (f = 1; f < frames; f++) {
+            const float *p = a + (f - 1) * per_frame, *q = a + f * per_frame;
+            double dx = (double)q[0] - p[0], dy = (double)q[1] - p[1],
+                   dz = (double)q[2] - p[2];
+            speed[f] = sqrt((dx * dx + dy * dy + dz * dz) / diameter2 + dt2);
+        }
+        for (f = 1; f < frames; f++) {
+            const float *p = b + (f - 1) * per_frame, *q = b + f * per_frame;
+            double dx = (double)q[0] - p[0], dy = (double)q[1] - p[1],
+                   dz = (double)q[2] - p[2];
+            double decoded_speed = sqrt((dx * dx + dy * dy + dz * dz) / diameter2 + dt2);
+            /* sbar: mean of speed[g] over f-5 < g <= f+5, clipped to 1..F-1.  Every
+             * speed is >= dt, so sbar > 0. */
+            size_t first = f > STED_WINDOW ? f - STED_WINDOW + 1 : 1;
+            size_t last = f + STED_WINDOW < frames - 1 ? f + STED_WINDOW : frames - 1;
+            double window = 0.0, sbar;
+            for (g = first; g <= last; g++)
+                window += speed[g];
+            sbar = window / (double)(last - first + 1);
+            vertex_sum += fabs(decoded_speed - speed[f]) / sbar;
+        }
+        sum += vertex_sum;
+    }
+    return sum;
+}
+
+stm_status stm_metric_sted(uint32_t num_vertices, uint64_t num_frames,
+                           const float *original, const float *decoded, size_t num_cells,
+                           const uint8_t *cell_types, const uint32_t *cell_offsets,
+                           const uint32_t *connectivity, const stm_allocator *allocator,
+                           double *sted, double *sted_s, double *sted_t)
+{
+    sted_work w;
+    double spatial, temporal = 0.0;
+    stm_status st;
+    if (!sted)
+        return STM_ERROR_INVALID_ARGUMENT;
+    st = check_animation(num_vertices, num_frames, original, decoded);
+    if (st != STM_OK)
+        return st;
+    st = stm__cells_validate(num_vertices, num_cells, cell_types, cell_offsets,
+                             connectivity, NULL);
+    if (st != STM_OK)
+        return st;
+
+    memset(&w, 0, sizeof(w));
+    stm__mem_init(&w.mem, allocator);
+    st = stm__graph_build(&w.mem, &w.graph, num_vertices, num_cells, cell_types,
+                          cell_offsets, connectivity);
+    if (st != STM_OK)
+        goto done;
+    st = number_edges(&w);
+    if (st == STM_OK)
+        st = build_neighbourhoods(&w);
+    if (st != STM_OK)
+        goto done;
+    /* The neighbourhoods are built: their marks and queue are no longer needed. */
+    stm__free(&w.mem, w.vertex_mark);
+    stm__free(&w.mem, w.edge_mark);
+    stm__free(&w.mem, w.queue);
+    w.vertex_mark = w.edge_mark = w.queue = NULL;
+
+    w.length = (double *)stm__alloc_array(&w.mem, w.graph.num_edges + 1, sizeof(double));
+    w.difference = (double *)stm__alloc_array(&w.mem, w.graph.num_edges + 1,
+                                              sizeof(double));
+    if (!w.length || !w.difference) {
+        st = STM_ERROR_OUT_OF_MEMORY;
+        goto done;
+    }
+    spatial = spatial_sum(&w, num_frames, original, decoded) /
+              ((double)num_vertices * (double)num_frames);
+
+    if (num_frames > 1) {
+        double diameter;
+        w.points = (diameter_point *)stm__alloc_array(&w.mem, num_vertices,
+                                                      sizeof(diameter_point));
+        w.speed = (double *)stm__alloc_array(&w.mem, (size_t)num_frames, sizeof(double));
+        if (!w.points || !w.speed) {
+            st = STM_ERROR_OUT_OF_MEMORY;
+            goto done;
+        }
+        diameter = point_set_diameter(w.points, original, num_vertices);
+        if (!(diameter > 0.0)) {
+            st = STM_ERROR_INVALID_ARGUMENT; /* frame 0 is a single point: no scale */
+            goto done;
+        }
+        temporal = temporal_sum(&w, num_frames, original, decoded, diameter) /
+                   ((double)num_vertices * (double)(num_frames - 1));
+    }
+
+    *sted = sqrt(spatial * spatial + STED_C * STED_C * temporal * temporal);
+    if (sted_s)
+        *sted_s = spatial;
+    if (sted_t)
+        *sted_t = temporal;
+done:
+    sted_work_free(&w);
+    return st;
+}
+
+/* ---------------------------------------------------------------------------------
+ * Rate
+ * ------------------------------------------------------------------------------ */
+
+double stm_metric_bpvf(uint64_t bytes, uint32_t num_vertices, uint64_t num_frames)
+{
+    if (num_vertices == 0 || num_frames == 0)
+        return 0.0;
+    return 8.0 * (double)bytes / ((double)num_vertices * (double)num_frames);
+}

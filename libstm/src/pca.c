@@ -1,0 +1,333 @@
+/*
+ * pca.c - Section 4.4, Eq. 5 of the paper: for vertex group L(delta)_ij of temporal
+ * segment tau_i, X^ = X - mean ~= A_ij B_ij with A (3|V_g| x k) the score matrix and
+ * B (k x |tau_i|) the coefficient matrix; k from the information persistence rate
+ * omega.
+ *
+ * Choices the paper leaves open (docs/paper-notes.md):
+ *  - The mean removed is the per-frame, per-axis centroid of the group (3 values a
+ *    frame).  Eq. 8 counts one mean value per frame mixing x, y and z, which makes the
+ *    coder depend on where the mesh sits in space.
+ *  - omega is a fraction of the energy, sum of squared singular values.
+ *  - The PCA is computed from the tau x tau Gram matrix X^T X (LAPACK dsyevd) when the
+ *    group has at least as many rows as frames, accumulated in double from float rows
+ *    in chunks so that no double copy of the block is made; otherwise from the thin
+ *    SVD of X itself (LAPACK dgesdd).  Both give A = U_k S_k and B = V_k^T.
+ */
+#include "pca.h"
+
+#include <cblas.h>
+#include <lapacke.h>
+#include <math.h>
+
+/* Rows gathered per chunk when accumulating products in double. */
+#define STM__CHUNK_VERTICES 512
+
+stm_status stm__pca_group_alloc(const stm__mem *mem, stm__pca_group *g, uint32_t n,
+                                uint32_t tau, uint32_t k)
+{
+    g->n = n;
+    g->tau = tau;
+    g->k = k;
+    g->centre = (float *)stm__alloc_array(mem, (size_t)tau * 3, sizeof(float));
+    g->score = (float *)stm__alloc_array(mem, (size_t)k * n + 1, sizeof(float));
+    g->coeff = (float *)stm__alloc_array(mem, (size_t)tau * k + 1, sizeof(float));
+    if (!g->centre || !g->score || !g->coeff) {
+        stm__pca_group_free(mem, g);
+        return STM_ERROR_OUT_OF_MEMORY;
+    }
+    return STM_OK;
+}
+
+void stm__pca_group_free(const stm__mem *mem, stm__pca_group *g)
+{
+    stm__free(mem, g->centre);
+    stm__free(mem, g->score);
+    stm__free(mem, g->coeff);
+    g->centre = g->score = g->coeff = NULL;
+}
+
+uint32_t stm__components_for_omega(const double *ev_desc, uint32_t count, double omega)
+{
+    double total = 0.0, acc = 0.0;
+    uint32_t k;
+    for (k = 0; k < count; k++)
+        total += ev_desc[k] > 0 ? ev_desc[k] : 0.0;
+    if (!(total > 0.0))
+        return 0;
+    for (k = 0; k < count; k++) {
+        acc += ev_desc[k] > 0 ? ev_desc[k] : 0.0;
+        /* A relative slack keeps omega = 1 from asking for rounding noise. */
+        if (acc >= omega * total * (1.0 - 1e-12))
+            return k + 1;
+    }
+    return count;
+}
+
+/* Gathers the centred rows of vertices list[first .. first+count-1] into the
+ * column-major (3*count) x tau double matrix d (leading dimension 3*count). */
+static void gather_rows(const stm__frames_view *view, const float *centre,
+                        const uint32_t *list, uint32_t first, uint32_t count, double *d)
+{
+    uint32_t t, i;
+    size_t ld = 3 * (size_t)count;
+    for (t = 0; t < view->tau; t++) {
+        const float *f = view->frames + t * view->stride;
+        const double cx = centre[3 * t], cy = centre[3 * t + 1], cz = centre[3 * t + 2];
+        double *col = d + t * ld;
+        for (i = 0; i < count; i++) {
+            const float *p = f + 3 * (size_t)list[first + i];
+            col[3 * i] = (double)p[0] - cx;
+            col[3 * i + 1] = (double)p[1] - cy;
+            col[3 * i + 2] = (double)p[2] - cz;
+        }
+    }
+}
+
+static void compute_centre(const stm__frames_view *view, const uint32_t *own,
+                           uint32_t num_own, float *centre)
+{
+    uint32_t t, i;
+    for (t = 0; t < view->tau; t++) {
+        const float *f = view->frames + t * view->stride;
+        double s[3] = {0, 0, 0};
+        for (i = 0; i < num_own; i++) {
+            const float *p = f + 3 * (size_t)own[i];
+            s[0] += p[0];
+            s[1] += p[1];
+            s[2] += p[2];
+        }
+        centre[3 * t] = (float)(s[0] / num_own);
+        centre[3 * t + 1] = (float)(s[1] / num_own);
+        centre[3 * t + 2] = (float)(s[2] / num_own);
+    }
+}
+
+/* Scores of the owned rows: A_own = Xc_own * W, W tau x k column-major (ld tau). */
+static stm_status project_rows(const stm__mem *mem, const stm__frames_view *view,
+                               const uint32_t *own, uint32_t num_own, const double *w,
+                               uint32_t k, stm__pca_group *out)
+{
+    uint32_t tau = view->tau, first;
+    size_t n = 3 * (size_t)num_own;
+    uint32_t chunk = num_own < STM__CHUNK_VERTICES ? num_own : STM__CHUNK_VERTICES;
+    double *d = (double *)stm__alloc_array(mem, 3 * (size_t)chunk * tau, sizeof(double));
+    double *a = (double *)stm__alloc_array(mem, 3 * (size_t)chunk * k + 1, sizeof(double));
+    if (!d || !a) {
+        stm__free(mem, d);
+        stm__free(mem, a);
+        return STM_ERROR_OUT_OF_MEMORY;
+    }
+    for (first = 0; first < num_own; first += chunk) {
+        uint32_t count = num_own - first < chunk ? num_own - first : chunk;
+        int rows = (int)(3 * count);
+        uint32_t j, r;
+        gather_rows(view, out->centre, own, first, count, d);
+        cblas_dgemm(CblasColMajor, CblasNoTrans, CblasNoTrans, rows, (int)k, (int)tau, 1.0,
+                    d, rows, w, (int)tau, 0.0, a, rows);
+        for (j = 0; j < k; j++)
+            for (r = 0; r < (uint32_t)rows; r++)
+                out->score[j * n + 3 * (size_t)first + r] = (float)a[(size_t)j * rows + r];
+    }
+    stm__free(mem, d);
+    stm__free(mem, a);
+    return STM_OK;
+}
+
+/* Gram route: G = Xc_fit^T Xc_fit (tau x tau), eigenvectors V, A = Xc V_k. */
+static stm_status fit_by_gram(const stm__mem *mem, const stm__frames_view *view,
+                              const uint32_t *own, uint32_t num_own, const uint32_t *fit,
+                              uint32_t num_fit, double omega, stm__pca_group *out,
+                              char *detail)
+{
+    uint32_t tau = view->tau, first, k, j, t;
+    uint32_t chunk = num_fit < STM__CHUNK_VERTICES ? num_fit : STM__CHUNK_VERTICES;
+    double *gram = (double *)stm__calloc_array(mem, (size_t)tau * tau, sizeof(double));
+    double *ev = (double *)stm__alloc_array(mem, tau, sizeof(double));
+    double *ev_desc = (double *)stm__alloc_array(mem, tau, sizeof(double));
+    double *d = (double *)stm__alloc_array(mem, 3 * (size_t)chunk * tau, sizeof(double));
+    double *w = NULL;
+    stm_status st = STM_OK;
+    lapack_int info;
+    if (!gram || !ev || !ev_desc || !d) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (PCA of %u frames)",
+                       tau);
+        goto done;
+    }
+    for (first = 0; first < num_fit; first += chunk) {
+        uint32_t count = num_fit - first < chunk ? num_fit - first : chunk;
+        gather_rows(view, out->centre, fit, first, count, d);
+        cblas_dsyrk(CblasColMajor, CblasUpper, CblasTrans, (int)tau, (int)(3 * count), 1.0,
+                    d, (int)(3 * count), 1.0, gram, (int)tau);
+    }
+    stm__free(mem, d);
+    d = NULL;
+    info = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)tau, gram,
+                          (lapack_int)tau, ev);
+    if (info != 0) {
+        st = stm__fail(detail, info < 0 ? STM_ERROR_OUT_OF_MEMORY : STM_ERROR_NUMERIC,
+                       "LAPACK dsyevd failed (info %d) on a %u x %u Gram matrix", (int)info,
+                       tau, tau);
+        goto done;
+    }
+    /* dsyevd sorts ascending; components are taken from the top. */
+    for (j = 0; j < tau; j++)
+        ev_desc[j] = ev[tau - 1 - j];
+    k = stm__components_for_omega(ev_desc, tau, omega);
+    w = (double *)stm__alloc_array(mem, (size_t)tau * k + 1, sizeof(double));
+    out->score = (float *)stm__alloc_array(mem, (size_t)k * 3 * num_own + 1, sizeof(float));
+    out->coeff = (float *)stm__alloc_array(mem, (size_t)tau * k + 1, sizeof(float));
+    if (!w || !out->score || !out->coeff) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (PCA scores)");
+        goto done;
+    }
+    for (j = 0; j < k; j++)
+        for (t = 0; t < tau; t++) {
+            double v = gram[(size_t)(tau - 1 - j) * tau + t];
+            w[(size_t)j * tau + t] = v;
+            out->coeff[(size_t)t * k + j] = (float)v;
+        }
+    out->k = k;
+    if (k > 0 && project_rows(mem, view, own, num_own, w, k, out) != STM_OK)
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (PCA scores)");
+done:
+    stm__free(mem, gram);
+    stm__free(mem, ev);
+    stm__free(mem, ev_desc);
+    stm__free(mem, d);
+    stm__free(mem, w);
+    return st;
+}
+
+/* SVD route for groups with fewer rows than frames: the thin SVD of Xc_fit itself
+ * gives V; the owned scores are then Xc_own V_k as in the Gram route. */
+static stm_status fit_by_svd(const stm__mem *mem, const stm__frames_view *view,
+                             const uint32_t *own, uint32_t num_own, const uint32_t *fit,
+                             uint32_t num_fit, double omega, stm__pca_group *out,
+                             char *detail)
+{
+    uint32_t tau = view->tau, rows = 3 * num_fit, r, k, j, t;
+    uint32_t m = rows < tau ? rows : tau;
+    double *x = (double *)stm__alloc_array(mem, (size_t)rows * tau, sizeof(double));
+    double *s = (double *)stm__alloc_array(mem, m, sizeof(double));
+    double *vt = (double *)stm__alloc_array(mem, (size_t)m * tau, sizeof(double));
+    double *ev = (double *)stm__alloc_array(mem, m, sizeof(double));
+    double *w = NULL, *u = NULL;
+    stm_status st = STM_OK;
+    lapack_int info;
+    if (!x || !s || !vt || !ev) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (SVD)");
+        goto done;
+    }
+    gather_rows(view, out->centre, fit, 0, num_fit, x);
+    /* Thin SVD, jobz 'S': U (rows x m) is computed but only V^T (m x tau) is used. */
+    u = (double *)stm__alloc_array(mem, (size_t)rows * m, sizeof(double));
+    if (!u) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (SVD)");
+        goto done;
+    }
+    info = LAPACKE_dgesdd(LAPACK_COL_MAJOR, 'S', (lapack_int)rows, (lapack_int)tau, x,
+                          (lapack_int)rows, s, u, (lapack_int)rows, vt, (lapack_int)m);
+    if (info != 0) {
+        st = stm__fail(detail, info < 0 ? STM_ERROR_OUT_OF_MEMORY : STM_ERROR_NUMERIC,
+                       "LAPACK dgesdd failed (info %d) on a %u x %u matrix", (int)info,
+                       rows, tau);
+        goto done;
+    }
+    for (r = 0; r < m; r++)
+        ev[r] = s[r] * s[r];
+    k = stm__components_for_omega(ev, m, omega);
+    w = (double *)stm__alloc_array(mem, (size_t)tau * k + 1, sizeof(double));
+    out->score = (float *)stm__alloc_array(mem, (size_t)k * 3 * num_own + 1, sizeof(float));
+    out->coeff = (float *)stm__alloc_array(mem, (size_t)tau * k + 1, sizeof(float));
+    if (!w || !out->score || !out->coeff) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (SVD)");
+        goto done;
+    }
+    for (j = 0; j < k; j++)
+        for (t = 0; t < tau; t++) {
+            double v = vt[(size_t)t * m + j]; /* row j of V^T */
+            w[(size_t)j * tau + t] = v;
+            out->coeff[(size_t)t * k + j] = (float)v;
+        }
+    out->k = k;
+    if (k > 0 && project_rows(mem, view, own, num_own, w, k, out) != STM_OK)
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (SVD)");
+done:
+    stm__free(mem, x);
+    stm__free(mem, u);
+    stm__free(mem, s);
+    stm__free(mem, vt);
+    stm__free(mem, ev);
+    stm__free(mem, w);
+    return st;
+}
+
+stm_status stm__pca_fit(const stm__mem *mem, const stm__frames_view *view,
+                        const uint32_t *own, uint32_t num_own, const uint32_t *fit,
+                        uint32_t num_fit, double omega, stm__pca_group *out, char *detail)
+{
+    stm_status st;
+    memset(out, 0, sizeof(*out));
+    out->n = 3 * num_own;
+    out->tau = view->tau;
+    out->centre = (float *)stm__alloc_array(mem, (size_t)view->tau * 3, sizeof(float));
+    if (!out->centre)
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (PCA)");
+    compute_centre(view, own, num_own, out->centre);
+    if ((uint64_t)3 * num_fit >= view->tau)
+        st = fit_by_gram(mem, view, own, num_own, fit, num_fit, omega, out, detail);
+    else
+        st = fit_by_svd(mem, view, own, num_own, fit, num_fit, omega, out, detail);
+    if (st != STM_OK)
+        stm__pca_group_free(mem, out);
+    return st;
+}
+
+stm_status stm__pca_refit_coeff(const stm__mem *mem, const stm__frames_view *view,
+                                const uint32_t *own, stm__pca_group *g, char *detail)
+{
+    uint32_t k = g->k, tau = view->tau, num_own = g->n / 3, first, j, t;
+    uint32_t chunk = num_own < STM__CHUNK_VERTICES ? num_own : STM__CHUNK_VERTICES;
+    double *ata, *atx, *d, *a;
+    stm_status st = STM_OK;
+    lapack_int info;
+    if (k == 0)
+        return STM_OK;
+    ata = (double *)stm__calloc_array(mem, (size_t)k * k, sizeof(double));
+    atx = (double *)stm__calloc_array(mem, (size_t)k * tau, sizeof(double));
+    d = (double *)stm__alloc_array(mem, 3 * (size_t)chunk * tau, sizeof(double));
+    a = (double *)stm__alloc_array(mem, 3 * (size_t)chunk * k, sizeof(double));
+    if (!ata || !atx || !d || !a) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (coefficient fit)");
+        goto done;
+    }
+    for (first = 0; first < num_own; first += chunk) {
+        uint32_t count = num_own - first < chunk ? num_own - first : chunk;
+        int rows = (int)(3 * count);
+        uint32_t r;
+        gather_rows(view, g->centre, own, first, count, d);
+        for (j = 0; j < k; j++)
+            for (r = 0; r < (uint32_t)rows; r++)
+                a[(size_t)j * rows + r] = g->score[(size_t)j * g->n + 3 * (size_t)first + r];
+        cblas_dsyrk(CblasColMajor, CblasUpper, CblasTrans, (int)k, rows, 1.0, a, rows, 1.0,
+                    ata, (int)k);
+        cblas_dgemm(CblasColMajor, CblasTrans, CblasNoTrans, (int)k, (int)tau, rows, 1.0, a,
+                    rows, d, rows, 1.0, atx, (int)k);
+    }
+    /* Normal equations (A^T A) B = A^T X; A^T A is positive definite unless the
+     * quantized basis lost rank, in which case the coefficients are kept. */
+    info = LAPACKE_dposv(LAPACK_COL_MAJOR, 'U', (lapack_int)k, (lapack_int)tau, ata,
+                         (lapack_int)k, atx, (lapack_int)k);
+    if (info == 0) {
+        for (t = 0; t < tau; t++)
+            for (j = 0; j < k; j++)
+                g->coeff[(size_t)t * k + j] = (float)atx[(size_t)t * k + j];
+    }
+done:
+    stm__free(mem, ata);
+    stm__free(mem, atx);
+    stm__free(mem, d);
+    stm__free(mem, a);
+    return st;
+}

@@ -1,0 +1,24 @@
+find_package(Catch2 2 REQUIRED)
+find_package(ZLIB REQUIRED)
+include(Catch)
+
+# One executable for the C API tests; each file holds the tests of one property area.
+add_executable(stm_tests
+  test_main.cpp
+  test_support.cpp
+  test_api.cpp
+  test_roundtrip.cpp
+  test_container.cpp
+  test_metrics.cpp
+  test_mesh.cpp
+)
+target_link_libraries(stm_tests PRIVATE stm::stm_static stm_anim_io Catch2::Catch2 ZLIB::ZLIB)
+# The white-box tests include internal headers.
+target_include_directories(stm_tests PRIVATE ${PROJECT_SOURCE_DIR}/libstm/src)
+target_compile_definitions(stm_tests PRIVATE STM_SHARED_DATA_DIR="${STM_SHARED_DATA_DIR}")
+catch_discover_tests(stm_tests)
+
+# The public header is strict C99 (compile-only check).
+add_library(stm_header_c99 OBJECT header_c99.c)
+target_include_directories(stm_header_c99 PRIVATE ${PROJECT_SOURCE_DIR}/libstm/include)
+target_compile_options(stm_header_c99 PRIVATE -std=c99 -pedantic-errors -Wall -Wextra -Werror)

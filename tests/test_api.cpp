@@ -1,0 +1,331 @@
+// The public API's contract: versions, statuses, parameters, argument checks and
+// call order.  Compiling this file also checks that stm.h is valid C++.
+#include "stm.h"
+#include "test_support.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+TEST_CASE("the linked library has the header's version", "[api]")
+{
+    REQUIRE(stm_version_number() == STM_VERSION_NUMBER);
+    const std::string expect = std::to_string(STM_VERSION_MAJOR) + "." +
+                               std::to_string(STM_VERSION_MINOR) + "." +
+                               std::to_string(STM_VERSION_PATCH);
+    REQUIRE(expect == stm_version_string());
+}
+
+TEST_CASE("every status has a distinct description", "[api]")
+{
+    const stm_status all[] = {STM_OK, STM_ERROR_INVALID_ARGUMENT, STM_ERROR_OUT_OF_MEMORY,
+                              STM_ERROR_IO, STM_ERROR_CORRUPT, STM_ERROR_TRUNCATED,
+                              STM_ERROR_UNSUPPORTED, STM_ERROR_BAD_STATE, STM_ERROR_NUMERIC};
+    // The numbers are part of the ABI.
+    REQUIRE(STM_ERROR_INVALID_ARGUMENT == 1);
+    REQUIRE(STM_ERROR_CORRUPT == 4);
+    REQUIRE(STM_ERROR_NUMERIC == 8);
+    for (size_t i = 0; i < sizeof(all) / sizeof(all[0]); i++) {
+        REQUIRE(stm_status_string(all[i]) != nullptr);
+        for (size_t j = 0; j < i; j++)
+            REQUIRE(std::string(stm_status_string(all[i])) != stm_status_string(all[j]));
+    }
+    REQUIRE(std::string(stm_status_string((stm_status)1000)) == "unknown status");
+}
+
+TEST_CASE("parameters have names bounds and the paper's defaults", "[api]")
+{
+    double lo, hi, def;
+    REQUIRE(stm_param_bounds(STM_PARAM_OMEGA, &lo, &hi, &def) == STM_OK);
+    REQUIRE(def == 0.99);
+    REQUIRE(hi == 1.0);
+    REQUIRE(stm_param_bounds(STM_PARAM_W, nullptr, nullptr, &def) == STM_OK);
+    REQUIRE(def == 5);
+    REQUIRE(stm_param_bounds(STM_PARAM_GAMMA_INIT, nullptr, nullptr, &def) == STM_OK);
+    REQUIRE(def == 20);
+    REQUIRE(stm_param_bounds(STM_PARAM_GAMMA_MAX, nullptr, nullptr, &def) == STM_OK);
+    REQUIRE(def == 50);
+    REQUIRE(stm_param_bounds(STM_PARAM_GROUPS, nullptr, nullptr, &def) == STM_OK);
+    REQUIRE(def == 4);
+    REQUIRE(stm_param_bounds(STM_PARAM_RHO, nullptr, nullptr, &def) == STM_OK);
+    REQUIRE(def == 0.2);
+    REQUIRE(stm_param_bounds(STM_PARAM_ETA, nullptr, nullptr, &def) == STM_OK);
+    REQUIRE(def == 2);
+    REQUIRE(stm_param_bounds((stm_param)999, &lo, &hi, &def) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(std::string(stm_param_name(STM_PARAM_GAMMA_MAX)) == "gamma_max");
+    REQUIRE(stm_param_name((stm_param)999) == nullptr);
+}
+
+TEST_CASE("free of NULL is a no-op and create rejects NULL", "[api]")
+{
+    stm_encoder_free(nullptr);
+    stm_decoder_free(nullptr);
+    REQUIRE(stm_encoder_create(nullptr, nullptr) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_decoder_create(nullptr, nullptr) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(std::string(stm_encoder_error_detail(nullptr)) == "");
+}
+
+TEST_CASE("set_param rejects values outside the bounds", "[api]")
+{
+    stm_encoder *enc;
+    REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_OMEGA, 1.5) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(std::string(stm_encoder_error_detail(enc)).find("omega") != std::string::npos);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_OMEGA, NAN) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, 2.5) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_QUANT_BITS, 4) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_QUANT_BITS, 25) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_param(enc, (stm_param)999, 1) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 1) == STM_ERROR_UNSUPPORTED);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_QUANT_BITS, 16) == STM_OK);
+    double v = 0;
+    REQUIRE(stm_encoder_get_param(enc, STM_PARAM_QUANT_BITS, &v) == STM_OK);
+    REQUIRE(v == 16);
+    stm_encoder_free(enc);
+}
+
+TEST_CASE("set_mesh rejects bad cells with invalid argument", "[api]")
+{
+    stm_encoder *enc;
+    REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    const uint32_t tri_out_of_range[3] = {0, 1, 3};
+    REQUIRE(stm_encoder_set_triangles(enc, 3, 1, tri_out_of_range) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(std::string(stm_encoder_error_detail(enc)).find("vertex 3") != std::string::npos);
+    REQUIRE(stm_encoder_set_triangles(enc, 0, 0, nullptr) == STM_ERROR_INVALID_ARGUMENT);
+    const uint8_t bad_type[1] = {42};
+    const uint32_t offsets[2] = {0, 3}, pts[3] = {0, 1, 2};
+    REQUIRE(stm_encoder_set_mesh(enc, 3, 1, bad_type, offsets, pts) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    const uint8_t tetra[1] = {STM_CELL_TETRA};
+    REQUIRE(stm_encoder_set_mesh(enc, 3, 1, tetra, offsets, pts) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    const uint32_t bad_offsets[2] = {1, 3};
+    REQUIRE(stm_encoder_set_mesh(enc, 3, 1, nullptr, bad_offsets, pts) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_mesh(enc, 3, 1, nullptr, offsets, pts) == STM_OK);
+    REQUIRE(stm_encoder_set_mesh(enc, 3, 1, nullptr, offsets, pts) == STM_ERROR_BAD_STATE);
+    stm_encoder_free(enc);
+}
+
+TEST_CASE("calls out of order give bad state", "[api]")
+{
+    stm_encoder *enc;
+    const float frame[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    const uint32_t tri[3] = {0, 1, 2};
+    REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_push_frames(enc, frame, 1, nullptr) == STM_ERROR_BAD_STATE);
+    REQUIRE(stm_encoder_open_callback(enc, [](void *, const void *, size_t) { return 0; },
+                                      nullptr) == STM_ERROR_BAD_STATE);
+    REQUIRE(stm_encoder_set_triangles(enc, 3, 1, tri) == STM_OK);
+    REQUIRE(stm_encoder_finish(enc) == STM_ERROR_BAD_STATE);
+    REQUIRE(stm_encoder_open_callback(enc, [](void *, const void *, size_t) { return 0; },
+                                      nullptr) == STM_OK);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_OMEGA, 0.9) == STM_ERROR_BAD_STATE);
+    REQUIRE(stm_encoder_finish(enc) == STM_ERROR_BAD_STATE); // no frame yet
+    REQUIRE(stm_encoder_push_frames(enc, frame, 1, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_finish(enc) == STM_OK);
+    REQUIRE(stm_encoder_push_frames(enc, frame, 1, nullptr) == STM_ERROR_BAD_STATE);
+    stm_encoder_free(enc);
+
+    stm_decoder *dec;
+    float out[9];
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_read_frame(dec, 0, out) == STM_ERROR_BAD_STATE);
+    REQUIRE(stm_decoder_num_frames(dec) == 0);
+    stm_decoder_free(dec);
+}
+
+TEST_CASE("non-finite coordinates and non-increasing times are rejected", "[api]")
+{
+    stm_encoder *enc;
+    float frames[18] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0};
+    const uint32_t tri[3] = {0, 1, 2};
+    REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_set_triangles(enc, 3, 1, tri) == STM_OK);
+    REQUIRE(stm_encoder_open_callback(enc, [](void *, const void *, size_t) { return 0; },
+                                      nullptr) == STM_OK);
+    frames[13] = NAN;
+    REQUIRE(stm_encoder_push_frames(enc, frames, 2, nullptr) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(std::string(stm_encoder_error_detail(enc)).find("frame 1") != std::string::npos);
+    REQUIRE(stm_encoder_frames_pushed(enc) == 0); // nothing of the batch was kept
+    frames[13] = INFINITY;
+    REQUIRE(stm_encoder_push_frames(enc, frames, 2, nullptr) == STM_ERROR_INVALID_ARGUMENT);
+    frames[13] = 0;
+    const double times[2] = {1.0, 1.0};
+    REQUIRE(stm_encoder_push_frames(enc, frames, 2, times) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_push_frames(enc, frames, 2, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_finish(enc) == STM_OK);
+    stm_encoder_free(enc);
+}
+
+TEST_CASE("decoder reports its stream's facts", "[api]")
+{
+    auto a = stmtest::make_wave(9, 7, 30);
+    std::vector<double> times(a.num_frames);
+    for (size_t i = 0; i < times.size(); i++)
+        times[i] = 0.5 + i / 24.0;
+    auto bytes = stmtest::encode(a, {{STM_PARAM_BLOCK_FRAMES, 8}, {STM_PARAM_OMEGA, 0.999}},
+                                 5, &times);
+    stm_decoder *dec;
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+    REQUIRE(stm_decoder_is_truncated(dec) == 0);
+    REQUIRE(stm_decoder_format_version(dec) ==
+            STM_FORMAT_VERSION_MAJOR * 256 + STM_FORMAT_VERSION_MINOR);
+    REQUIRE(stm_decoder_num_vertices(dec) == a.num_vertices);
+    REQUIRE(stm_decoder_num_frames(dec) == a.num_frames);
+    REQUIRE(stm_decoder_num_cells(dec) == a.cell_types.size());
+    REQUIRE(stm_decoder_connectivity_size(dec) == a.connectivity.size());
+    std::vector<uint8_t> types(a.cell_types.size());
+    std::vector<uint32_t> offsets(a.cell_offsets.size()), conn(a.connectivity.size());
+    REQUIRE(stm_decoder_get_cells(dec, types.data(), offsets.data(), conn.data()) == STM_OK);
+    REQUIRE(types == a.cell_types);
+    REQUIRE(offsets == a.cell_offsets);
+    REQUIRE(conn == a.connectivity);
+    std::vector<double> got(a.num_frames);
+    REQUIRE(stm_decoder_get_times(dec, got.data()) == STM_OK);
+    REQUIRE(got == times);
+    double omega = 0;
+    REQUIRE(stm_decoder_get_param(dec, STM_PARAM_OMEGA, &omega) == STM_OK);
+    REQUIRE(omega == 0.999);
+    // 30 frames in blocks of 8: 8 + 8 + 8 + 6.
+    REQUIRE(stm_decoder_num_segments(dec) == 4);
+    uint64_t first = 0, bytes_total = 0;
+    for (uint32_t s = 0; s < 4; s++) {
+        uint64_t f, b;
+        uint32_t n, c, codec, groups, verts, comps;
+        REQUIRE(stm_decoder_segment_info(dec, s, &f, &n, &b, &c, &codec, &groups) == STM_OK);
+        REQUIRE(f == first);
+        REQUIRE(n == (s < 3 ? 8u : 6u));
+        REQUIRE(c == 0);
+        REQUIRE(codec == 1);
+        REQUIRE(groups == 1);
+        REQUIRE(stm_decoder_segment_group(dec, s, 0, &verts, &comps) == STM_OK);
+        REQUIRE(verts == a.num_vertices);
+        REQUIRE(comps >= 1);
+        REQUIRE(comps <= n);
+        REQUIRE(stm_decoder_segment_group(dec, s, 1, &verts, &comps) ==
+                STM_ERROR_INVALID_ARGUMENT);
+        std::vector<uint32_t> labels(a.num_vertices, 7);
+        REQUIRE(stm_decoder_segment_labels(dec, s, labels.data()) == STM_OK);
+        REQUIRE(labels == std::vector<uint32_t>(a.num_vertices, 0));
+        first += n;
+        bytes_total += b;
+    }
+    REQUIRE(bytes_total < bytes.size());
+    REQUIRE(stm_decoder_segment_info(dec, 4, nullptr, nullptr, nullptr, nullptr, nullptr,
+                                     nullptr) == STM_ERROR_INVALID_ARGUMENT);
+    std::vector<float> frame(3 * a.num_vertices);
+    REQUIRE(stm_decoder_read_frame(dec, a.num_frames, frame.data()) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_decoder_read_frames(dec, 25, 6, nullptr) == STM_ERROR_INVALID_ARGUMENT);
+    stm_decoder_free(dec);
+}
+
+TEST_CASE("a custom allocator sees every allocation and every free", "[api]")
+{
+    struct Counter {
+        long live = 0, total = 0;
+    } counter;
+    stm_allocator alloc;
+    alloc.opaque = &counter;
+    alloc.alloc = [](void *o, size_t n) -> void * {
+        auto *c = static_cast<Counter *>(o);
+        c->live++;
+        c->total++;
+        return std::malloc(n);
+    };
+    alloc.free = [](void *o, void *p) {
+        if (p)
+            static_cast<Counter *>(o)->live--;
+        std::free(p);
+    };
+    auto a = stmtest::make_wave(6, 6, 20);
+    std::vector<uint8_t> out;
+    stm_encoder *enc;
+    REQUIRE(stm_encoder_create(&enc, &alloc) == STM_OK);
+    REQUIRE(stm_encoder_set_mesh(enc, a.num_vertices, a.cell_types.size(), a.cell_types.data(),
+                                 a.cell_offsets.data(), a.connectivity.data()) == STM_OK);
+    REQUIRE(stm_encoder_open_callback(
+                enc,
+                [](void *o, const void *d, size_t n) {
+                    auto *v = static_cast<std::vector<uint8_t> *>(o);
+                    v->insert(v->end(), (const uint8_t *)d, (const uint8_t *)d + n);
+                    return 0;
+                },
+                &out) == STM_OK);
+    REQUIRE(stm_encoder_push_frames(enc, a.xyz.data(), a.num_frames, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_finish(enc) == STM_OK);
+    stm_encoder_free(enc);
+    REQUIRE(counter.total > 0);
+    REQUIRE(counter.live == 0);
+    stm_decoder *dec;
+    counter.total = 0;
+    REQUIRE(stm_decoder_create(&dec, &alloc) == STM_OK);
+    REQUIRE(stm_decoder_open_memory(dec, out.data(), out.size()) == STM_OK);
+    std::vector<float> frames(a.xyz.size());
+    REQUIRE(stm_decoder_read_frames(dec, 0, a.num_frames, frames.data()) == STM_OK);
+    stm_decoder_free(dec);
+    REQUIRE(counter.total > 0);
+    REQUIRE(counter.live == 0);
+}
+
+TEST_CASE("encoding to a path leaves only a complete file", "[api]")
+{
+    auto a = stmtest::make_wave(5, 5, 12);
+    const std::string path = "test_api_output.stm";
+    std::remove(path.c_str());
+    stm_encoder *enc;
+    REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, 4) == STM_OK);
+    REQUIRE(stm_encoder_set_mesh(enc, a.num_vertices, a.cell_types.size(), a.cell_types.data(),
+                                 a.cell_offsets.data(), a.connectivity.data()) == STM_OK);
+    REQUIRE(stm_encoder_open_file(enc, path.c_str()) == STM_OK);
+    REQUIRE(stm_encoder_push_frames(enc, a.xyz.data(), 9, nullptr) == STM_OK);
+    // Two segments are written, but nothing exists under the final name yet.
+    REQUIRE(std::fopen(path.c_str(), "rb") == nullptr);
+    FILE *partial = std::fopen((path + ".partial").c_str(), "rb");
+    REQUIRE(partial != nullptr);
+    std::fclose(partial);
+    SECTION("finish renames it into place")
+    {
+        REQUIRE(stm_encoder_push_frames(enc, a.frame(9), 3, nullptr) == STM_OK);
+        REQUIRE(stm_encoder_finish(enc) == STM_OK);
+        stm_encoder_free(enc);
+        REQUIRE(std::fopen((path + ".partial").c_str(), "rb") == nullptr);
+        stm_decoder *dec;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_open_file(dec, path.c_str()) == STM_OK);
+        REQUIRE(stm_decoder_num_frames(dec) == 12);
+        stm_decoder_free(dec);
+    }
+    SECTION("free without finish removes the partial file")
+    {
+        stm_encoder_free(enc);
+        REQUIRE(std::fopen((path + ".partial").c_str(), "rb") == nullptr);
+        REQUIRE(std::fopen(path.c_str(), "rb") == nullptr);
+    }
+    std::remove(path.c_str());
+}
+
+TEST_CASE("opening a missing file gives an IO error with the path", "[api]")
+{
+    stm_decoder *dec;
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_open_file(dec, "/nonexistent/x.stm") == STM_ERROR_IO);
+    REQUIRE(std::string(stm_decoder_error_detail(dec)).find("/nonexistent/x.stm") !=
+            std::string::npos);
+    stm_decoder_free(dec);
+    stm_encoder *enc;
+    const uint32_t tri[3] = {0, 1, 2};
+    REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_set_triangles(enc, 3, 1, tri) == STM_OK);
+    REQUIRE(stm_encoder_open_file(enc, "/nonexistent/dir/x.stm") == STM_ERROR_IO);
+    stm_encoder_free(enc);
+}

@@ -1,0 +1,44 @@
+// Shared helpers of the C API tests: loading the shared animations, encoding to
+// memory, decoding, and the error measures the tests assert.
+#pragma once
+
+#include "stm.h"
+
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace stmtest {
+
+struct Animation {
+    uint32_t num_vertices = 0;
+    uint64_t num_frames = 0;
+    std::vector<float> xyz;            // [F][V][3]
+    std::vector<uint8_t> cell_types;
+    std::vector<uint32_t> cell_offsets{0};
+    std::vector<uint32_t> connectivity;
+    const float *frame(uint64_t f) const { return xyz.data() + f * 3 * num_vertices; }
+};
+
+// Names of every data set in ../shared/data.
+const std::vector<std::string> &dataset_names();
+// Loads NAME.obj + NAME.pc2 from the shared data folder; at most max_frames frames
+// (0 = all).  Fails the current test if the data is missing.
+Animation load_dataset(const std::string &name, uint64_t max_frames = 0);
+
+// A small synthetic animation: a grid of triangles bending and moving.
+Animation make_wave(uint32_t nx, uint32_t ny, uint64_t frames);
+
+using Params = std::vector<std::pair<stm_param, double>>;
+
+// Encodes through the write callback into memory.  REQUIREs success.
+std::vector<uint8_t> encode(const Animation &a, const Params &params,
+                            size_t batch = 7, const std::vector<double> *times = nullptr);
+
+// Decodes every frame of an in-memory stream.  REQUIREs success.
+std::vector<float> decode_all(const std::vector<uint8_t> &bytes);
+
+double kg_error(const Animation &a, const std::vector<float> &decoded);
+
+}  // namespace stmtest
