@@ -56,11 +56,8 @@ if(STM_BUILD_STATIC)
   stm_configure_library(stm_static)
   target_compile_definitions(stm_static PUBLIC STM_STATIC)
   set_target_properties(stm_static PROPERTIES EXPORT_NAME stm_static)
-  # Static consumers need the dependencies on their own link line.
-  target_link_libraries(stm_static INTERFACE
-    $<BUILD_INTERFACE:PkgConfig::LAPACKE> $<BUILD_INTERFACE:PkgConfig::CBLAS>
-    $<INSTALL_INTERFACE:${LAPACKE_LINK_LIBRARIES}> $<INSTALL_INTERFACE:${CBLAS_LINK_LIBRARIES}>
-    ZLIB::ZLIB m)
+  # Static consumers get LAPACKE, BLAS and zlib through the PRIVATE links above
+  # ($<LINK_ONLY:...>); stmConfig.cmake recreates those imported targets.
   list(APPEND STM_INSTALL_TARGETS stm_static)
 endif()
 

@@ -22,3 +22,10 @@ catch_discover_tests(stm_tests)
 add_library(stm_header_c99 OBJECT header_c99.c)
 target_include_directories(stm_header_c99 PRIVATE ${PROJECT_SOURCE_DIR}/libstm/include)
 target_compile_options(stm_header_c99 PRIVATE -std=c99 -pedantic-errors -Wall -Wextra -Werror)
+
+if(TARGET stm_shared)
+  add_test(NAME exported_symbols_have_stm_prefix
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.sh $<TARGET_FILE:stm_shared>)
+  add_test(NAME install_and_consumer_build
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+endif()

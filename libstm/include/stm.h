@@ -420,7 +420,8 @@ STM_API const char *stm_decoder_error_detail(const stm_decoder *dec);
 
 /* ---------------------------------------------------------------------------------
  * Metrics (docs/metrics.md; ../shared/METRICS.md).  `original` and `decoded` hold
- * num_frames frames of 3*num_vertices floats each.  Computation is in double.
+ * num_frames frames of 3*num_vertices floats each.  Computation is in double.  NaN/Inf
+ * coordinates give STM_ERROR_INVALID_ARGUMENT.
  * ------------------------------------------------------------------------------ */
 
 /**
@@ -446,6 +447,9 @@ STM_API stm_status stm_metric_max_error(uint32_t num_vertices, uint64_t num_fram
  * width 1 ring, dt = 0.0003, temporal window half-size 5, c = 9.144e-05.  Edges come
  * from the cells (layout of stm_encoder_set_mesh).  Outputs as fractions; `sted_s` and
  * `sted_t` (the spatial and temporal parts) may be NULL.  `allocator` may be NULL.
+ * STM_ERROR_INVALID_ARGUMENT also for NaN/Inf coordinates, invalid cells, and, with more
+ * than one frame, an original frame 0 of zero extent (no length scale D).
+ * STM_ERROR_OUT_OF_MEMORY.  On failure the outputs are not written.
  */
 STM_API stm_status stm_metric_sted(uint32_t num_vertices, uint64_t num_frames,
                                    const float *original, const float *decoded,

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# The README's first command: installs what libstm needs on Debian 12, builds
+# everything into build/, and runs the quickstart on a generated animation.
+# Needs root (or sudo) for apt-get.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages=(cmake ninja-build gcc g++ make pkg-config python3
+          liblapacke-dev libopenblas-dev zlib1g-dev catch2 libgfortran-12-dev binutils)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  sudo_cmd=""
+  [ "$(id -u)" -eq 0 ] || sudo_cmd="sudo"
+  $sudo_cmd apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DSTM_WERROR=ON
+cmake --build build
+(cd build && ./examples/stm_quickstart quickstart.stm)
