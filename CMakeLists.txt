@@ -42,14 +42,14 @@ if(STM_SANITIZE)
 endif()
 
 add_subdirectory(libstm)
-if(STM_BUILD_TOOLS)
-  add_subdirectory(tools)
-endif()
+# tools/ holds the PC2/MDD/OBJ readers used by the tests and benchmarks too; the stm
+# executable inside it follows STM_BUILD_TOOLS.
+add_subdirectory(tools)
 option(STM_BUILD_EXAMPLES "Build the examples" ON)
 if(STM_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()
-if(STM_BUILD_BENCH AND STM_BUILD_TOOLS)
+if(STM_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 if(STM_BUILD_TESTS)

@@ -11,6 +11,7 @@ add_executable(stm_tests
   test_container.cpp
   test_metrics.cpp
   test_mesh.cpp
+  test_anim_io.cpp
 )
 target_link_libraries(stm_tests PRIVATE stm::stm_static stm_anim_io Catch2::Catch2 ZLIB::ZLIB)
 # The white-box tests include internal headers.
@@ -28,4 +29,10 @@ if(TARGET stm_shared)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.sh $<TARGET_FILE:stm_shared>)
   add_test(NAME install_and_consumer_build
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+endif()
+
+# End-to-end test of the stm tool (needs bash and python3).
+if(TARGET stm)
+  add_test(NAME stm_cli
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:stm> ${STM_SHARED_DATA_DIR})
 endif()

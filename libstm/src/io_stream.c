@@ -6,6 +6,7 @@
 #include <errno.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 
 void stm__sink_init(stm__sink *s, const stm__mem *mem)
 {
@@ -28,6 +29,10 @@ static char *dup_string(const stm__mem *mem, const char *a, const char *b)
 
 stm_status stm__sink_open_file(stm__sink *s, const char *path, char *detail)
 {
+    struct stat info;
+    /* The final rename would fail only after the whole sequence is encoded. */
+    if (stat(path, &info) == 0 && S_ISDIR(info.st_mode))
+        return stm__fail(detail, STM_ERROR_IO, "'%s' is a directory", path);
     s->path = dup_string(s->mem, path, NULL);
     s->partial_path = dup_string(s->mem, path, ".partial");
     if (!s->path || !s->partial_path) {

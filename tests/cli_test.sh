@@ -1,0 +1,486 @@
+#!/usr/bin/env bash
+# End-to-end test of the `stm` command-line tool on the real data (`bone`: 754
+# vertices, 400 frames) and on bad inputs.
+#
+#   usage: cli_test.sh PATH/TO/stm PATH/TO/shared/data
+#
+# The good path: encode (PC2, MDD, OBJ directory, OBJ glob), info, info --json,
+# decode (PC2, OBJ directory, --frame), compare.  The bad inputs: each must exit with
+# the expected non-zero status (1 usage, 2 data/IO; never a signal), print exactly one
+# "stm: error:" line, and leave no output (nor OUTPUT.partial) behind.
+# Needs bash and python3.  Prints "N passed, M failed"; exits 1 if any failed.
+# STM_CLI_TEST_VERBOSE=1 also prints the error message of every bad-input case.
+set -u
+
+if [ $# -ne 2 ]; then
+    echo "usage: $0 PATH/TO/stm PATH/TO/shared/data" >&2
+    exit 2
+fi
+STM=$(cd "$(dirname "$1")" && pwd)/$(basename "$1")
+DATA=$2
+BONE_OBJ=$DATA/bone/bone.obj
+BONE_PC2=$DATA/bone/bone.pc2
+if [ ! -x "$STM" ]; then
+    echo "$0: $STM is not an executable" >&2
+    exit 2
+fi
+if [ ! -f "$BONE_OBJ" ] || [ ! -f "$BONE_PC2" ]; then
+    echo "$0: $DATA/bone/bone.{obj,pc2} not found" >&2
+    exit 2
+fi
+
+WORK=$(mktemp -d "${TMPDIR:-/tmp}/stm_cli_test.XXXXXX")
+trap 'rm -rf "$WORK"' EXIT
+cd "$WORK" || exit 2
+
+PASS=0
+FAIL=0
+RC=0
+
+ok() {
+    PASS=$((PASS + 1))
+    echo "ok    $1"
+}
+
+not_ok() {
+    FAIL=$((FAIL + 1))
+    echo "FAIL  $1"
+    shift
+    for line in "$@"; do
+        echo "      $line"
+    done
+    if [ -s stderr.txt ]; then
+        sed 's/^/      stderr: /' stderr.txt | head -5
+    fi
+}
+
+# run CMD ARGS...: runs with a time limit, stdout to stdout.txt, stderr to stderr.txt.
+run() {
+    timeout 300 "$@" >stdout.txt 2>stderr.txt
+    RC=$?
+}
+
+# expect_ok NAME CMD ARGS...
+expect_ok() {
+    local name=$1
+    shift
+    run "$@"
+    if [ "$RC" -eq 0 ]; then
+        ok "$name"
+    else
+        not_ok "$name" "exit status $RC, expected 0" "command: $*"
+    fi
+}
+
+# leftovers PATH...: prints each path, or PATH.partial*, that exists.
+leftovers() {
+    local p q
+    for p in "$@"; do
+        [ -e "$p" ] && echo "$p"
+        for q in "$p".partial*; do
+            [ -e "$q" ] && echo "$q"
+        done
+    done
+}
+
+# expect_fail NAME STATUS "OUTPUT PATHS" CMD ARGS...
+expect_fail() {
+    local name=$1 want=$2 outputs=$3
+    shift 3
+    # shellcheck disable=SC2086
+    rm -rf $outputs
+    run "$@"
+    local errors left problems=()
+    errors=$(grep -c '^stm: error: ' stderr.txt)
+    # shellcheck disable=SC2086
+    left=$(leftovers $outputs)
+    if [ "$RC" -ge 124 ]; then
+        problems+=("exit status $RC: a crash, a signal or a time-out")
+    elif [ "$RC" -ne "$want" ]; then
+        problems+=("exit status $RC, expected $want")
+    fi
+    [ "$errors" -eq 1 ] || problems+=("$errors 'stm: error:' lines on stderr, expected 1")
+    [ "$(wc -l <stderr.txt)" -le 3 ] || problems+=("more than 3 lines on stderr")
+    [ -z "$left" ] || problems+=("output left behind: $left")
+    if grep -q -e 'Sanitizer' -e 'Segmentation fault' -e 'core dumped' stderr.txt; then
+        problems+=("crash report on stderr")
+    fi
+    if [ ${#problems[@]} -eq 0 ]; then
+        ok "$name"
+        if [ -n "${STM_CLI_TEST_VERBOSE:-}" ]; then
+            sed 's/^/      /' stderr.txt
+        fi
+    else
+        not_ok "$name" "${problems[@]}" "command: $*"
+    fi
+}
+
+# check NAME CONDITION-COMMAND...: passes when the command succeeds.
+check() {
+    local name=$1
+    shift
+    if "$@" >check.txt 2>&1; then
+        ok "$name"
+    else
+        not_ok "$name" "$(head -5 check.txt)"
+    fi
+}
+
+# A helper for binary files and JSON checks.
+cat >helper.py <<'PYEOF'
+import json, math, os, struct, sys
+
+def read_pc2(path):
+    with open(path, "rb") as f:
+        data = f.read()
+    sig, version, points, start, rate, samples = struct.unpack("<12siiffi", data[:32])
+    assert sig == b"POINTCACHE2\0", sig
+    return points, start, rate, samples, data[32:]
+
+def write_pc2(path, points, start, rate, samples, body):
+    with open(path, "wb") as f:
+        f.write(struct.pack("<12siiffi", b"POINTCACHE2\0", 1, points, start, rate, samples))
+        f.write(body)
+
+cmd, args = sys.argv[1], sys.argv[2:]
+if cmd == "pc2-to-mdd":  # SRC DST: same frames, times 0, 1/25, 2/25, ...
+    points, start, rate, samples, body = read_pc2(args[0])
+    floats = struct.unpack("<%df" % (len(body) // 4), body)
+    with open(args[1], "wb") as f:
+        f.write(struct.pack(">ii", samples, points))
+        f.write(struct.pack(">%df" % samples, *[i / 25.0 for i in range(samples)]))
+        f.write(struct.pack(">%df" % len(floats), *floats))
+elif cmd == "pc2-nan":  # SRC DST FRAME VERTEX VALUE
+    points, start, rate, samples, body = read_pc2(args[0])
+    body = bytearray(body)
+    frame, vertex, value = int(args[2]), int(args[3]), float(args[4])
+    struct.pack_into("<f", body, (frame * points + vertex) * 12 + 4, value)
+    write_pc2(args[1], points, start, rate, samples, bytes(body))
+elif cmd == "pc2-patch":  # SRC DST FIELD VALUE  (field: sig, version, points, samples, cut)
+    points, start, rate, samples, body = read_pc2(args[0])
+    field, value = args[2], args[3]
+    version = 1
+    if field == "version": version = int(value)
+    if field == "points": points = int(value)
+    if field == "samples": samples = int(value)
+    if field == "cut": body = body[: len(body) - int(value)]
+    with open(args[1], "wb") as f:
+        sig = b"POINTCACHX2\0" if field == "sig" else b"POINTCACHE2\0"
+        f.write(struct.pack("<12siiffi", sig, version, points, start, rate, samples))
+        f.write(body)
+elif cmd == "pc2-prefix":  # SRC DST FRAMES
+    points, start, rate, samples, body = read_pc2(args[0])
+    n = int(args[2])
+    write_pc2(args[1], points, start, rate, n, body[: n * points * 12])
+elif cmd == "pc2-header":  # FILE -> "points start rate samples"
+    points, start, rate, samples, body = read_pc2(args[0])
+    assert len(body) == points * samples * 12, "size"
+    print(points, start, rate, samples)
+elif cmd == "pc2-frame-equals":  # A.pc2 FRAME B.pc2 (one sample): frame FRAME of A == B
+    pa, _, _, sa, ba = read_pc2(args[0])
+    pb, _, _, sb, bb = read_pc2(args[2])
+    f = int(args[1])
+    assert pa == pb and sb == 1, (pa, pb, sb)
+    assert ba[f * pa * 12:(f + 1) * pa * 12] == bb, "frame differs"
+elif cmd == "stm-flip-segment-byte":  # SRC DST: flip one byte inside the first SEGM body
+    data = bytearray(open(args[0], "rb").read())
+    header_size = struct.unpack_from("<I", data, 12)[0]
+    assert data[header_size:header_size + 4] == b"CONN"
+    conn_body = struct.unpack_from("<Q", data, header_size + 8)[0]
+    segm = header_size + 24 + conn_body
+    assert data[segm:segm + 4] == b"SEGM"
+    data[segm + 24 + 100] ^= 0x5A
+    open(args[1], "wb").write(bytes(data))
+elif cmd == "cut":  # SRC DST BYTES: keep the first BYTES bytes (negative: drop from the end)
+    data = open(args[0], "rb").read()
+    n = int(args[2])
+    open(args[1], "wb").write(data[:n])
+elif cmd == "obj-edit":  # SRC DST MODE: vertex-count / faces / nan / bad-index / bad-number
+    lines = open(args[0]).read().splitlines()
+    mode = args[2]
+    out = []
+    done = False
+    for line in lines:
+        if not done and mode == "faces" and line.startswith("f "):
+            a, b, c = line.split()[1:4]
+            line = "f %s %s %s" % (a, c, b)
+            done = True
+        elif not done and mode == "nan" and line.startswith("v "):
+            line = "v nan 0 0"
+            done = True
+        elif not done and mode == "inf" and line.startswith("v "):
+            line = "v 0 inf 0"
+            done = True
+        elif not done and mode == "bad-index" and line.startswith("f "):
+            line = "f 1 2 99999"
+            done = True
+        elif not done and mode == "bad-number" and line.startswith("v "):
+            line = "v 0 1.2.3 0"
+            done = True
+        out.append(line)
+    if mode == "vertex-count":
+        out.append("v 0 0 0")
+    open(args[1], "w").write("\n".join(out) + "\n")
+elif cmd == "info-json":  # FILE V F: check the stable keys and their consistency
+    j = json.load(open(args[0]))
+    V, F = int(args[1]), int(args[2])
+    for key, typ in [("vertices", int), ("frames", int), ("bytes", int), ("bpvf", float),
+                     ("segments", list), ("truncated", bool), ("format_version", str),
+                     ("cells", int), ("params", dict)]:
+        assert key in j, "missing key " + key
+        assert isinstance(j[key], typ) or (typ is float and isinstance(j[key], int)), key
+    assert j["vertices"] == V and j["frames"] == F, (j["vertices"], j["frames"])
+    assert j["bytes"] == os.path.getsize(args[3]), "bytes"
+    assert abs(j["bpvf"] - 8.0 * j["bytes"] / (V * F)) < 1e-9, "bpvf"
+    assert j["truncated"] is (len(args) > 4 and args[4] == "truncated"), "truncated flag"
+    nxt = 0
+    for s in j["segments"]:
+        for key in ("first_frame", "last_frame", "bytes", "case", "groups"):
+            assert key in s, "segment key " + key
+        assert s["first_frame"] == nxt, "segments not contiguous"
+        assert s["last_frame"] >= s["first_frame"]
+        nxt = s["last_frame"] + 1
+        assert sum(g["vertices"] for g in s["groups"]) == V, "group vertices"
+        assert all(g["components"] >= 0 for g in s["groups"])
+    assert nxt == F, "segments cover %d of %d frames" % (nxt, F)
+    assert sum(s["bytes"] for s in j["segments"]) < j["bytes"]
+    assert "omega" in j["params"] and "mode" in j["params"], "params"
+elif cmd == "compare-json":  # FILE MAX_KG [sted|nosted]
+    j = json.load(open(args[0]))
+    for key in ("kg_percent", "sted", "max_abs_error", "bbox_diagonal", "max_rel_error",
+                "vertices", "frames"):
+        assert key in j, "missing key " + key
+    assert 0 <= j["kg_percent"] <= float(args[1]), j["kg_percent"]
+    if args[2] == "sted":
+        assert isinstance(j["sted"], float) and j["sted"] >= 0, j["sted"]
+    else:
+        assert j["sted"] is None, j["sted"]
+    assert j["max_abs_error"] >= 0 and j["bbox_diagonal"] > 0
+else:
+    sys.exit("unknown helper command " + cmd)
+PYEOF
+py() { python3 "$WORK/helper.py" "$@"; }
+
+echo "== stm $("$STM" --version 2>&1)"
+
+# ---------------------------------------------------------------------------------
+# The good path on bone
+# ---------------------------------------------------------------------------------
+expect_ok "--version" "$STM" --version
+check "--version names the version" grep -q '^stm [0-9]' stdout.txt
+expect_ok "help" "$STM" help
+for c in encode decode info compare; do
+    expect_ok "$c --help" "$STM" "$c" --help
+    check "$c --help prints a usage" grep -q "^usage: stm $c" stdout.txt
+    expect_ok "help $c" "$STM" help "$c"
+done
+
+expect_ok "encode PC2" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o bone.stm
+check "encode wrote bone.stm" test -s bone.stm
+check "no bone.stm.partial left" test ! -e bone.stm.partial
+check "encode summary line" grep -E -q '400 frames, 754 vertices, [0-9]+ bytes, [0-9.]+ bpvf' stdout.txt
+
+expect_ok "encode with every parameter flag" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" \
+    -o params.stm --mode fixed --block 40 --omega 0.999 --quant-bits 12 --threads 2 \
+    --zlib-level 9 --w 5 --gamma-init 20 --gamma-max 50 --groups 4 --rho 0.2 --eta 2 \
+    --lambda 0 --quiet
+expect_ok "info --json of the parameter run" "$STM" info params.stm --json
+check "parameters recorded" python3 -c "
+import json; p = json.load(open('stdout.txt'))['params']
+assert p['block_frames'] == 40 and p['quant_bits'] == 12 and p['zlib_level'] == 9, p
+assert abs(p['omega'] - 0.999) < 1e-12, p"
+
+expect_ok "info" "$STM" info bone.stm
+check "info shows the vertices" grep -E -q '^vertices: +754' stdout.txt
+check "info shows the frames" grep -E -q '^frames: +400' stdout.txt
+check "info shows bpvf" grep -E -q '^bpvf: ' stdout.txt
+
+expect_ok "info --json" "$STM" info bone.stm --json
+cp stdout.txt info.json
+check "info --json is valid JSON" python3 -m json.tool info.json
+check "info --json keys and consistency" py info-json info.json 754 400 bone.stm
+
+expect_ok "decode to PC2" "$STM" decode bone.stm -o bone_dec.pc2
+check "decoded PC2 header" bash -c "[ \"\$(python3 '$WORK/helper.py' pc2-header bone_dec.pc2)\" = '754 0.0 1.0 400' ]"
+check "no bone_dec.pc2.partial left" test ! -e bone_dec.pc2.partial
+
+expect_ok "decode to an OBJ directory" "$STM" decode bone.stm -o objs/
+check "400 OBJ frames" bash -c '[ "$(ls objs | wc -l)" -eq 400 ] && [ -f objs/frame_00000.obj ] && [ -f objs/frame_00399.obj ]'
+check "OBJ frames have the faces" bash -c '[ "$(grep -c "^f " objs/frame_00123.obj)" -eq 1504 ]'
+
+expect_ok "decode --frame to PC2" "$STM" decode bone.stm --frame 123 -o frame123.pc2
+check "one-sample PC2 holds frame 123" py pc2-frame-equals bone_dec.pc2 123 frame123.pc2
+check "one-sample PC2 header" bash -c "python3 '$WORK/helper.py' pc2-header frame123.pc2 | grep -q '^754 123.0 1.0 1$'"
+expect_ok "decode --frame to OBJ" "$STM" decode bone.stm --frame 399 -o frame399.obj
+check "one OBJ frame" bash -c '[ "$(grep -c "^v " frame399.obj)" -eq 754 ] && cmp -s frame399.obj objs/frame_00399.obj'
+
+expect_ok "compare PC2 with .stm (STED from the .stm cells)" "$STM" compare "$BONE_PC2" bone.stm --json
+cp stdout.txt compare.json
+check "compare --json is valid JSON" python3 -m json.tool compare.json
+check "compare --json values" py compare-json compare.json 50 sted
+expect_ok "compare text" "$STM" compare "$BONE_PC2" bone.stm
+check "compare prints KG, STED, max error" bash -c 'grep -q "^KG error:" stdout.txt && grep -q "^STED:" stdout.txt && grep -q "^max error:" stdout.txt'
+expect_ok "compare PC2 with PC2 (no cells)" "$STM" compare "$BONE_PC2" bone_dec.pc2 --json
+check "STED unavailable without cells" py compare-json stdout.txt 50 nosted
+expect_ok "compare PC2 with PC2 --mesh" "$STM" compare "$BONE_PC2" bone_dec.pc2 --mesh "$BONE_OBJ" --json
+check "STED with --mesh" py compare-json stdout.txt 50 sted
+expect_ok "compare decoded PC2 with .stm is exact" "$STM" compare bone_dec.pc2 bone.stm --json
+check "decoded PC2 equals the .stm" python3 -c "
+import json; j = json.load(open('stdout.txt')); assert j['max_abs_error'] == 0 and j['kg_percent'] == 0, j"
+
+# Other input formats.
+py pc2-to-mdd "$BONE_PC2" bone.mdd
+expect_ok "encode MDD" "$STM" encode --mesh "$BONE_OBJ" bone.mdd -o bone_mdd.stm
+expect_ok "info of the MDD encoding" "$STM" info bone_mdd.stm --json
+check "MDD times recorded" python3 -c "
+import json; j = json.load(open('stdout.txt'))
+assert abs(j['last_time'] - 399 / 25.0) < 1e-5, j['last_time']"
+expect_ok "compare MDD with its encoding" "$STM" compare bone.mdd bone_mdd.stm --json
+check "MDD encoding error is small" py compare-json stdout.txt 50 sted
+
+expect_ok "encode an OBJ directory" "$STM" encode objs -o objs.stm
+expect_ok "encode an OBJ glob" "$STM" encode 'objs/frame_001*.obj' -o glob.stm
+expect_ok "info of the glob encoding" "$STM" info glob.stm --json
+check "glob encoding has 100 frames" python3 -c "
+import json; j = json.load(open('stdout.txt')); assert j['frames'] == 100 and j['cells'] == 1504, j"
+
+# A truncated .stm: the complete segments decode, with a warning.
+size=$(wc -c <bone.stm)
+py cut bone.stm cut.stm $((size / 2))
+expect_ok "info of a truncated .stm" "$STM" info cut.stm --json
+check "truncated flag" python3 -c "
+import json; j = json.load(open('stdout.txt')); assert j['truncated'] is True and 0 < j['frames'] < 400, j"
+expect_ok "decode a truncated .stm" "$STM" decode cut.stm -o cut.pc2
+check "truncation warning" grep -q '^stm: warning: .*truncated' stderr.txt
+check "the complete frames are decoded" bash -c "python3 '$WORK/helper.py' pc2-header cut.pc2 | awk '{ exit !(\$4 > 0 && \$4 < 400) }'"
+
+# A long input (over 1000 frames) shows progress on a non-TTY stderr, not with --quiet.
+python3 - "$BONE_PC2" long.pc2 <<'PYEOF'
+import struct, sys
+data = open(sys.argv[1], "rb").read()
+sig, version, points, start, rate, samples = struct.unpack("<12siiffi", data[:32])
+body = data[32:] * 3
+open(sys.argv[2], "wb").write(struct.pack("<12siiffi", sig, version, points, start, rate,
+                                          samples * 3) + body)
+PYEOF
+expect_ok "encode 1200 frames" "$STM" encode --mesh "$BONE_OBJ" long.pc2 -o long.stm
+check "progress lines" grep -q 'encoding: frame .*/1200' stderr.txt
+expect_ok "encode 1200 frames --quiet" "$STM" encode --quiet --mesh "$BONE_OBJ" long.pc2 -o long.stm
+check "no progress with --quiet" test ! -s stderr.txt
+
+# ---------------------------------------------------------------------------------
+# Usage errors: exit 1
+# ---------------------------------------------------------------------------------
+expect_fail "no command" 1 "" "$STM"
+expect_fail "unknown command" 1 "" "$STM" frobnicate
+expect_fail "unknown option" 1 "out.stm" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o out.stm --bogus
+expect_fail "encode without -o" 1 "" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2"
+expect_fail "encode without input" 1 "out.stm" "$STM" encode -o out.stm
+expect_fail "encode two inputs" 1 "out.stm" "$STM" encode "$BONE_PC2" "$BONE_PC2" -o out.stm
+expect_fail "encode PC2 without --mesh" 1 "out.stm" "$STM" encode "$BONE_PC2" -o out.stm
+expect_fail "option missing its value" 1 "out.stm" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o out.stm --omega
+expect_fail "non-numeric parameter" 1 "out.stm" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o out.stm --groups many
+expect_fail "parameter out of range" 1 "out.stm" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o out.stm --omega 1.5
+expect_fail "non-integral integer parameter" 1 "out.stm" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o out.stm --block 2.5
+expect_fail "--mode adaptive (unsupported)" 1 "out.stm" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o out.stm --mode adaptive
+check "--mode adaptive prints the library's message" grep -q -i 'not in this version\|unsupported' stderr.txt
+expect_fail "--mode typo" 1 "out.stm" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o out.stm --mode fast
+expect_fail "--mesh with OBJ frames" 1 "out.stm" "$STM" encode --mesh "$BONE_OBJ" objs -o out.stm
+expect_fail "decode without -o" 1 "" "$STM" decode bone.stm
+expect_fail "decode to an unknown extension" 1 "out.xyz" "$STM" decode bone.stm -o out.xyz
+expect_fail "decode every frame to one .obj" 1 "out.obj" "$STM" decode bone.stm -o out.obj
+expect_fail "decode --frame out of range" 1 "out.pc2" "$STM" decode bone.stm --frame 400 -o out.pc2
+expect_fail "decode --frame not a number" 1 "out.pc2" "$STM" decode bone.stm --frame -1 -o out.pc2
+expect_fail "info without input" 1 "" "$STM" info
+expect_fail "compare with one input" 1 "" "$STM" compare bone.stm
+
+# ---------------------------------------------------------------------------------
+# Data and I/O errors: exit 2, nothing left behind
+# ---------------------------------------------------------------------------------
+expect_fail "missing input" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" missing.pc2 -o out.stm
+expect_fail "missing --mesh" 2 "out.stm" "$STM" encode --mesh missing.obj "$BONE_PC2" -o out.stm
+expect_fail "missing OBJ directory" 2 "out.stm" "$STM" encode missing_dir/ -o out.stm
+expect_fail "glob matching nothing" 2 "out.stm" "$STM" encode 'objs/nothing*.obj' -o out.stm
+expect_fail "unwritable output" 2 "" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o no/such/dir/out.stm
+
+py pc2-prefix "$BONE_PC2" short.pc2 399
+py obj-edit "$BONE_OBJ" extra_vertex.obj vertex-count
+expect_fail "--mesh with one vertex more than the PC2" 2 "out.stm" \
+    "$STM" encode --mesh extra_vertex.obj "$BONE_PC2" -o out.stm
+check "the message gives both counts" grep -q '755.*754' stderr.txt
+py obj-edit "$BONE_OBJ" bad_index.obj bad-index
+expect_fail "cell index out of range in --mesh" 2 "out.stm" \
+    "$STM" encode --mesh bad_index.obj "$BONE_PC2" -o out.stm
+py obj-edit "$BONE_OBJ" bad_number.obj bad-number
+expect_fail "malformed number in --mesh" 2 "out.stm" \
+    "$STM" encode --mesh bad_number.obj "$BONE_PC2" -o out.stm
+py obj-edit "$BONE_OBJ" nan_mesh.obj nan
+expect_fail "NaN in --mesh" 2 "out.stm" "$STM" encode --mesh nan_mesh.obj "$BONE_PC2" -o out.stm
+
+py pc2-nan "$BONE_PC2" nan0.pc2 0 5 nan
+expect_fail "NaN in the first PC2 frame" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" nan0.pc2 -o out.stm
+check "the message names frame and vertex" grep -q 'frame 0, vertex 5' stderr.txt
+py pc2-nan "$BONE_PC2" nan350.pc2 350 17 inf
+expect_fail "Inf in PC2 frame 350 (after segments were written)" 2 "out.stm" \
+    "$STM" encode --mesh "$BONE_OBJ" nan350.pc2 -o out.stm
+check "the message names frame 350, vertex 17" grep -q 'frame 350, vertex 17' stderr.txt
+
+py pc2-patch "$BONE_PC2" badsig.pc2 sig 0
+expect_fail "PC2 with a wrong signature" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" badsig.pc2 -o out.stm
+py pc2-patch "$BONE_PC2" badver.pc2 version 3
+expect_fail "PC2 with version 3" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" badver.pc2 -o out.stm
+py pc2-patch "$BONE_PC2" trunc.pc2 cut 100
+expect_fail "truncated PC2 data" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" trunc.pc2 -o out.stm
+py pc2-patch "$BONE_PC2" absurd.pc2 samples 2147483647
+expect_fail "PC2 with an absurd sample count" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" absurd.pc2 -o out.stm
+py pc2-patch "$BONE_PC2" negpts.pc2 points -754
+expect_fail "PC2 with a negative point count" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" negpts.pc2 -o out.stm
+py cut "$BONE_PC2" header_only.pc2 20
+expect_fail "PC2 shorter than its header" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" header_only.pc2 -o out.stm
+py cut bone.mdd trunc.mdd 1000
+expect_fail "truncated MDD" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" trunc.mdd -o out.stm
+printf 'garbage' >tiny.mdd
+expect_fail "MDD shorter than its header" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" tiny.mdd -o out.stm
+printf 'hello\n' >notes.txt
+expect_fail "unknown input format" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" notes.txt -o out.stm
+
+# OBJ frame sequences whose frames disagree.
+for mode in vertex-count faces nan inf; do
+    rm -rf "seq_$mode"
+    mkdir "seq_$mode"
+    for f in 0 1 2 3; do
+        cp "objs/frame_0000$f.obj" "seq_$mode/"
+    done
+    py obj-edit objs/frame_00002.obj "seq_$mode/frame_00002.obj" "$mode"
+    expect_fail "OBJ frames: $mode differs in frame 2" 2 "out.stm" "$STM" encode "seq_$mode" -o out.stm
+    check "the message names frame_00002.obj ($mode)" grep -q 'frame_00002.obj' stderr.txt
+done
+
+# Corrupt and truncated .stm files.
+py stm-flip-segment-byte bone.stm corrupt.stm
+expect_fail "decode a .stm with a corrupt segment" 2 "out.pc2" "$STM" decode corrupt.stm -o out.pc2
+expect_fail "decode a corrupt .stm to OBJ frames" 2 "outdir" "$STM" decode corrupt.stm -o outdir/
+expect_fail "info of a .stm with a corrupt segment" 2 "" "$STM" info corrupt.stm
+expect_fail "compare with a corrupt .stm" 2 "" "$STM" compare "$BONE_PC2" corrupt.stm
+py cut bone.stm header_cut.stm 30
+expect_fail "decode a .stm cut inside its header" 2 "out.pc2" "$STM" decode header_cut.stm -o out.pc2
+expect_fail "info of a .stm cut inside its header" 2 "" "$STM" info header_cut.stm
+expect_fail "decode a PC2 as if it were a .stm" 2 "out.pc2" "$STM" decode "$BONE_PC2" -o out.pc2
+expect_fail "decode a missing .stm" 2 "out.pc2" "$STM" decode missing.stm -o out.pc2
+printf '\211STM\r\n\032\n' >magic_only.stm
+expect_fail "info of a .stm holding only its magic" 2 "" "$STM" info magic_only.stm
+
+mkdir -p full_dir
+echo keep >full_dir/existing.txt
+expect_fail "decode into a non-empty directory" 2 "" "$STM" decode bone.stm -o full_dir/
+check "the non-empty directory is untouched" bash -c '[ "$(ls full_dir)" = existing.txt ] && [ -z "$(ls -d full_dir.partial* 2>/dev/null)" ]'
+expect_fail "decode into a missing parent directory" 2 "" "$STM" decode bone.stm -o no/such/out.pc2
+
+expect_fail "compare with different frame counts" 2 "" "$STM" compare "$BONE_PC2" short.pc2
+expect_fail "compare with a missing file" 2 "" "$STM" compare "$BONE_PC2" missing.pc2
+expect_fail "compare with a --mesh of another vertex count" 2 "" \
+    "$STM" compare "$BONE_PC2" bone.stm --mesh extra_vertex.obj
+
+echo
+echo "$PASS passed, $FAIL failed"
+[ "$FAIL" -eq 0 ]

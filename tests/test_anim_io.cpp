@@ -1,0 +1,805 @@
+// Tests of tools/anim_io (the exchange-format I/O of the stm tool): round trips of the
+// writers, reading of hand-made PC2/MDD/OBJ files, and a clear error for every
+// malformed input.
+#include <catch2/catch.hpp>
+
+#include "anim_io.h"
+
+#include <dirent.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace {
+
+// A fresh directory under /tmp, removed (with everything in it) at the end of the test.
+class TempDir {
+public:
+    TempDir()
+    {
+        char tmpl[] = "/tmp/stm_anim_io_test_XXXXXX";
+        const char *d = mkdtemp(tmpl);
+        REQUIRE(d != nullptr);
+        path_ = d;
+    }
+    ~TempDir() { remove_tree(path_); }
+    TempDir(const TempDir &) = delete;
+    TempDir &operator=(const TempDir &) = delete;
+    std::string file(const std::string &name) const { return path_ + "/" + name; }
+    const std::string &path() const { return path_; }
+
+private:
+    static void remove_tree(const std::string &p)
+    {
+        struct stat sb;
+        if (lstat(p.c_str(), &sb) != 0)
+            return;
+        if (S_ISDIR(sb.st_mode)) {
+            if (DIR *d = opendir(p.c_str())) {
+                while (struct dirent *de = readdir(d)) {
+                    std::string n = de->d_name;
+                    if (n != "." && n != "..")
+                        remove_tree(p + "/" + n);
+                }
+                closedir(d);
+            }
+            rmdir(p.c_str());
+        } else {
+            unlink(p.c_str());
+        }
+    }
+    std::string path_;
+};
+
+bool exists(const std::string &p)
+{
+    struct stat sb;
+    return stat(p.c_str(), &sb) == 0;
+}
+
+// Names in a directory other than . and ..
+std::vector<std::string> list_dir(const std::string &p)
+{
+    std::vector<std::string> names;
+    if (DIR *d = opendir(p.c_str())) {
+        while (struct dirent *de = readdir(d)) {
+            std::string n = de->d_name;
+            if (n != "." && n != "..")
+                names.push_back(n);
+        }
+        closedir(d);
+    }
+    return names;
+}
+
+void write_bytes(const std::string &path, const std::vector<unsigned char> &bytes)
+{
+    FILE *fp = std::fopen(path.c_str(), "wb");
+    REQUIRE(fp != nullptr);
+    if (!bytes.empty())
+        REQUIRE(std::fwrite(bytes.data(), 1, bytes.size(), fp) == bytes.size());
+    std::fclose(fp);
+}
+
+void write_text(const std::string &path, const std::string &text)
+{
+    write_bytes(path, std::vector<unsigned char>(text.begin(), text.end()));
+}
+
+uint32_t float_bits(float f)
+{
+    uint32_t u;
+    std::memcpy(&u, &f, 4);
+    return u;
+}
+
+void put_le32(std::vector<unsigned char> &b, uint32_t v)
+{
+    for (int i = 0; i < 4; ++i)
+        b.push_back(static_cast<unsigned char>((v >> (8 * i)) & 0xff));
+}
+
+void put_be32(std::vector<unsigned char> &b, uint32_t v)
+{
+    for (int i = 3; i >= 0; --i)
+        b.push_back(static_cast<unsigned char>((v >> (8 * i)) & 0xff));
+}
+
+// A PC2 file image: header fields as given, then `data` floats.
+std::vector<unsigned char> pc2_image(int32_t version, int32_t points, float start, float rate,
+                                     int32_t samples, const std::vector<float> &data)
+{
+    std::vector<unsigned char> b;
+    b.reserve(32 + 4 * data.size());
+    for (char c : std::string("POINTCACHE2", 12))  // 11 letters and the NUL
+        b.push_back(static_cast<unsigned char>(c));
+    put_le32(b, static_cast<uint32_t>(version));
+    put_le32(b, static_cast<uint32_t>(points));
+    put_le32(b, float_bits(start));
+    put_le32(b, float_bits(rate));
+    put_le32(b, static_cast<uint32_t>(samples));
+    for (float f : data)
+        put_le32(b, float_bits(f));
+    return b;
+}
+
+// An MDD file image (big-endian).
+std::vector<unsigned char> mdd_image(int32_t frames, int32_t points,
+                                     const std::vector<float> &times,
+                                     const std::vector<float> &data)
+{
+    std::vector<unsigned char> b;
+    put_be32(b, static_cast<uint32_t>(frames));
+    put_be32(b, static_cast<uint32_t>(points));
+    for (float t : times)
+        put_be32(b, float_bits(t));
+    for (float f : data)
+        put_be32(b, float_bits(f));
+    return b;
+}
+
+std::vector<float> ramp(size_t n, float scale = 0.25f)
+{
+    std::vector<float> v(n);
+    for (size_t i = 0; i < n; ++i)
+        v[i] = static_cast<float>(i) * scale - 3.0f;
+    return v;
+}
+
+struct Reader {
+    stm_aio_reader *r = nullptr;
+    ~Reader() { stm_aio_reader_close(r); }
+};
+
+struct Mesh {
+    stm_aio_mesh m;
+    Mesh() { std::memset(&m, 0, sizeof m); }
+    ~Mesh() { stm_aio_mesh_free(&m); }
+};
+
+// Opens `path`, expecting failure with `status`; returns the message.
+std::string open_error(const std::string &path, stm_aio_status expected,
+                       stm_aio_format format = STM_AIO_FORMAT_AUTO)
+{
+    char err[512] = "unset";
+    stm_aio_reader *r = reinterpret_cast<stm_aio_reader *>(&err); // must be reset to NULL
+    stm_aio_status st = stm_aio_reader_open(&r, path.c_str(), format, err, sizeof err);
+    CHECK(st == expected);
+    CHECK(r == nullptr);
+    stm_aio_reader_close(st == STM_AIO_OK ? r : nullptr);
+    CHECK(std::strlen(err) > 0);
+    return err;
+}
+
+// Opens `path` successfully, then reads every frame, expecting the read to fail.
+std::string read_error(const std::string &path, stm_aio_status expected)
+{
+    char err[512];
+    Reader rd;
+    REQUIRE(stm_aio_reader_open(&rd.r, path.c_str(), STM_AIO_FORMAT_AUTO, err, sizeof err) ==
+            STM_AIO_OK);
+    size_t n = 3 * static_cast<size_t>(stm_aio_reader_num_vertices(rd.r));
+    std::vector<float> buf(n * 4);
+    stm_aio_status st = STM_AIO_OK;
+    size_t got = 0;
+    do {
+        st = stm_aio_reader_read(rd.r, buf.data(), 4, &got, err, sizeof err);
+    } while (st == STM_AIO_OK && got > 0);
+    CHECK(st == expected);
+    CHECK(std::strlen(err) > 0);
+    return err;
+}
+
+std::string parse_error(const std::string &text)
+{
+    char err[512] = "";
+    Mesh mesh;
+    stm_aio_status st =
+        stm_aio_parse_obj(text.data(), text.size(), "test.obj", &mesh.m, err, sizeof err);
+    CHECK(st == STM_AIO_ERROR_FORMAT);
+    CHECK(mesh.m.positions == nullptr);
+    CHECK(mesh.m.num_vertices == 0);
+    CHECK(std::strlen(err) > 0);
+    return err;
+}
+
+bool contains(const std::string &haystack, const std::string &needle)
+{
+    return haystack.find(needle) != std::string::npos;
+}
+
+} // namespace
+
+TEST_CASE("PC2 written by the streaming writer reads back identically", "[anim_io]")
+{
+    TempDir tmp;
+    const uint32_t V = 5;
+    const uint64_t F = 7;
+    const std::string path = tmp.file("anim.pc2");
+    std::vector<float> frames = ramp(3 * V * F);
+    char err[512];
+
+    stm_aio_pc2_writer *w = nullptr;
+    REQUIRE(stm_aio_pc2_writer_open(&w, path.c_str(), V, F, 10.0f, 0.5f, err, sizeof err) ==
+            STM_AIO_OK);
+    // In two batches; only the partial file exists until close.
+    REQUIRE(stm_aio_pc2_writer_write(w, frames.data(), 3, err, sizeof err) == STM_AIO_OK);
+    REQUIRE(stm_aio_pc2_writer_write(w, frames.data() + 3 * 3 * V, 4, err, sizeof err) ==
+            STM_AIO_OK);
+    CHECK_FALSE(exists(path));
+    CHECK(exists(path + ".partial"));
+    REQUIRE(stm_aio_pc2_writer_close(w, err, sizeof err) == STM_AIO_OK);
+    CHECK(exists(path));
+    CHECK_FALSE(exists(path + ".partial"));
+
+    struct stat sb;
+    REQUIRE(stat(path.c_str(), &sb) == 0);
+    CHECK(static_cast<uint64_t>(sb.st_size) == 32 + 12 * V * F);
+
+    Reader rd;
+    REQUIRE(stm_aio_reader_open(&rd.r, path.c_str(), STM_AIO_FORMAT_AUTO, err, sizeof err) ==
+            STM_AIO_OK);
+    CHECK(stm_aio_reader_format(rd.r) == STM_AIO_FORMAT_PC2);
+    CHECK(stm_aio_reader_num_vertices(rd.r) == V);
+    CHECK(stm_aio_reader_num_frames(rd.r) == F);
+    CHECK(stm_aio_reader_has_times(rd.r) == 1);
+    CHECK(stm_aio_reader_frame_time(rd.r, 0) == 10.0);
+    CHECK(stm_aio_reader_frame_time(rd.r, 3) == 11.5);
+    float start = 0, rate = 0;
+    CHECK(stm_aio_reader_pc2_timing(rd.r, &start, &rate) == 1);
+    CHECK(start == 10.0f);
+    CHECK(rate == 0.5f);
+    CHECK(stm_aio_reader_mesh(rd.r) == nullptr);
+
+    std::vector<float> back(3 * V * F, -1.0f);
+    size_t got = 0, total = 0;
+    // Read in uneven batches: 4, then 3, then 0 at the end.
+    REQUIRE(stm_aio_reader_read(rd.r, back.data(), 4, &got, err, sizeof err) == STM_AIO_OK);
+    CHECK(got == 4);
+    total += got;
+    REQUIRE(stm_aio_reader_read(rd.r, back.data() + 3 * V * total, 4, &got, err, sizeof err) ==
+            STM_AIO_OK);
+    CHECK(got == 3);
+    total += got;
+    REQUIRE(stm_aio_reader_read(rd.r, back.data(), 4, &got, err, sizeof err) == STM_AIO_OK);
+    CHECK(got == 0);
+    CHECK(total == F);
+    CHECK(back == frames);
+
+    // Seeking back gives the same frame again.
+    REQUIRE(stm_aio_reader_seek(rd.r, 5, err, sizeof err) == STM_AIO_OK);
+    CHECK(stm_aio_reader_tell(rd.r) == 5);
+    std::vector<float> one(3 * V);
+    REQUIRE(stm_aio_reader_read(rd.r, one.data(), 1, &got, err, sizeof err) == STM_AIO_OK);
+    CHECK(got == 1);
+    CHECK(std::vector<float>(frames.begin() + 5 * 3 * V, frames.begin() + 6 * 3 * V) == one);
+    CHECK(stm_aio_reader_seek(rd.r, F + 1, err, sizeof err) == STM_AIO_ERROR_INVALID_ARGUMENT);
+}
+
+TEST_CASE("PC2 writer leaves no output on failure or abort", "[anim_io]")
+{
+    TempDir tmp;
+    const std::string path = tmp.file("out.pc2");
+    std::vector<float> frame = ramp(3 * 4);
+    char err[512];
+    stm_aio_pc2_writer *w = nullptr;
+
+    SECTION("abort")
+    {
+        REQUIRE(stm_aio_pc2_writer_open(&w, path.c_str(), 4, 2, 0, 1, err, sizeof err) ==
+                STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_write(w, frame.data(), 1, err, sizeof err) == STM_AIO_OK);
+        stm_aio_pc2_writer_abort(w);
+    }
+    SECTION("close before every announced frame is written")
+    {
+        REQUIRE(stm_aio_pc2_writer_open(&w, path.c_str(), 4, 2, 0, 1, err, sizeof err) ==
+                STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_write(w, frame.data(), 1, err, sizeof err) == STM_AIO_OK);
+        CHECK(stm_aio_pc2_writer_close(w, err, sizeof err) != STM_AIO_OK);
+        CHECK(contains(err, "1 of the 2"));
+    }
+    SECTION("more frames than announced")
+    {
+        REQUIRE(stm_aio_pc2_writer_open(&w, path.c_str(), 4, 0, 0, 1, err, sizeof err) ==
+                STM_AIO_OK);
+        CHECK(stm_aio_pc2_writer_write(w, frame.data(), 1, err, sizeof err) ==
+              STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(std::strlen(err) > 0);
+        CHECK(stm_aio_pc2_writer_close(w, err, sizeof err) != STM_AIO_OK);
+    }
+    SECTION("a NaN coordinate")
+    {
+        frame[7] = std::numeric_limits<float>::quiet_NaN();
+        REQUIRE(stm_aio_pc2_writer_open(&w, path.c_str(), 4, 1, 0, 1, err, sizeof err) ==
+                STM_AIO_OK);
+        CHECK(stm_aio_pc2_writer_write(w, frame.data(), 1, err, sizeof err) ==
+              STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(contains(err, "vertex 2"));
+        CHECK(stm_aio_pc2_writer_close(w, err, sizeof err) != STM_AIO_OK);
+    }
+    SECTION("an unwritable place")
+    {
+        std::string bad = tmp.file("no/such/dir/out.pc2");
+        CHECK(stm_aio_pc2_writer_open(&w, bad.c_str(), 4, 1, 0, 1, err, sizeof err) ==
+              STM_AIO_ERROR_IO);
+        CHECK(w == nullptr);
+        CHECK(contains(err, "no/such/dir"));
+    }
+    stm_aio_pc2_writer_abort(nullptr);
+    CHECK(list_dir(tmp.path()).empty());
+}
+
+TEST_CASE("MDD written big-endian by hand is read with its times", "[anim_io]")
+{
+    TempDir tmp;
+    const int32_t V = 3, F = 4;
+    std::vector<float> times = {0.0f, 0.04f, 0.08f, 0.12f};
+    std::vector<float> data = ramp(3 * V * F, 0.5f);
+    const std::string path = tmp.file("anim.mdd");
+    write_bytes(path, mdd_image(F, V, times, data));
+    char err[512];
+    Reader rd;
+    REQUIRE(stm_aio_reader_open(&rd.r, path.c_str(), STM_AIO_FORMAT_AUTO, err, sizeof err) ==
+            STM_AIO_OK);
+    CHECK(stm_aio_reader_format(rd.r) == STM_AIO_FORMAT_MDD);
+    CHECK(stm_aio_reader_num_vertices(rd.r) == static_cast<uint32_t>(V));
+    CHECK(stm_aio_reader_num_frames(rd.r) == static_cast<uint64_t>(F));
+    CHECK(stm_aio_reader_has_times(rd.r) == 1);
+    for (int f = 0; f < F; ++f)
+        CHECK(stm_aio_reader_frame_time(rd.r, static_cast<uint64_t>(f)) ==
+              static_cast<double>(times[static_cast<size_t>(f)]));
+    CHECK(stm_aio_reader_pc2_timing(rd.r, nullptr, nullptr) == 0);
+    std::vector<float> back(data.size());
+    size_t got = 0;
+    REQUIRE(stm_aio_reader_read(rd.r, back.data(), 10, &got, err, sizeof err) == STM_AIO_OK);
+    CHECK(got == static_cast<size_t>(F));
+    CHECK(back == data);
+
+    // Seek to frame 2 and read it again.
+    REQUIRE(stm_aio_reader_seek(rd.r, 2, err, sizeof err) == STM_AIO_OK);
+    REQUIRE(stm_aio_reader_read(rd.r, back.data(), 1, &got, err, sizeof err) == STM_AIO_OK);
+    CHECK(got == 1);
+    CHECK(back[0] == data[2 * 3 * V]);
+
+    // The explicit format works on any extension.
+    const std::string other = tmp.file("anim.bin");
+    write_bytes(other, mdd_image(F, V, times, data));
+    Reader rd2;
+    REQUIRE(stm_aio_reader_open(&rd2.r, other.c_str(), STM_AIO_FORMAT_MDD, err, sizeof err) ==
+            STM_AIO_OK);
+    CHECK(stm_aio_reader_num_frames(rd2.r) == static_cast<uint64_t>(F));
+}
+
+TEST_CASE("OBJ parser keeps polygons and understands slashes and negative indices",
+          "[anim_io]")
+{
+    const std::string text =
+        "# a comment\r\n"
+        "mtllib x.mtl\n"
+        "o thing\n"
+        "v 0 0 0\n"
+        "v 1 0 0 1.0\n"            // w is ignored
+        "v 1 1 0 0.5 0.5 0.5\n"    // vertex colours are ignored
+        "v 0 1 0\r\n"
+        "vt 0 0\nvt 1 0\nvt 1 1\n"
+        "vn 0 0 1\n"
+        "v 2 0 0\n"
+        "v 2 1 -1.5e0   # trailing comment\n"
+        "  v\t3 0.5 +2\n"
+        "s off\n"
+        "usemtl m\n"
+        "f 1/1/1 2/2/1 3/3/1\n"    // triangle with slashes
+        "f 1//1 3//1 4//1 -6\n"    // quad, 'i//n' and a relative index (vertex 2)
+        "f -6 -3 -2 -1 3\n"        // pentagon from relative indices: 2 5 6 7 3
+        "l 1 2\n"
+        "f 2 5 6\n";
+    char err[512];
+    Mesh mesh;
+    REQUIRE(stm_aio_parse_obj(text.data(), text.size(), "poly.obj", &mesh.m, err, sizeof err) ==
+            STM_AIO_OK);
+    CHECK(std::string(err).empty());
+    const stm_aio_mesh &m = mesh.m;
+    REQUIRE(m.num_vertices == 7);
+    CHECK(m.positions[3 * 6 + 0] == 3.0f);
+    CHECK(m.positions[3 * 6 + 1] == 0.5f);
+    CHECK(m.positions[3 * 6 + 2] == 2.0f);
+    CHECK(m.positions[3 * 5 + 2] == -1.5f);
+    REQUIRE(m.num_cells == 4);
+    CHECK(m.cell_types[0] == 5);
+    CHECK(m.cell_types[1] == 9);
+    CHECK(m.cell_types[2] == 7);
+    CHECK(m.cell_types[3] == 5);
+    std::vector<uint32_t> offsets(m.cell_offsets, m.cell_offsets + 5);
+    CHECK(offsets == std::vector<uint32_t>{0, 3, 7, 12, 15});
+    std::vector<uint32_t> conn(m.connectivity, m.connectivity + 15);
+    CHECK(conn == std::vector<uint32_t>{0, 1, 2, 0, 2, 3, 1, 1, 4, 5, 6, 2, 1, 4, 5});
+}
+
+TEST_CASE("OBJ file with no faces is a point cloud; a file read from disk gives the path",
+          "[anim_io]")
+{
+    TempDir tmp;
+    const std::string path = tmp.file("cloud.obj");
+    write_text(path, "v 1 2 3\nv 4 5 6");  // no final newline
+    char err[512];
+    Mesh mesh;
+    REQUIRE(stm_aio_read_obj(path.c_str(), &mesh.m, err, sizeof err) == STM_AIO_OK);
+    CHECK(mesh.m.num_vertices == 2);
+    CHECK(mesh.m.num_cells == 0);
+    CHECK(mesh.m.cell_offsets[0] == 0);
+    CHECK(mesh.m.positions[5] == 6.0f);
+
+    write_text(path, "v 1 2 3\nf 1 2 3\n");
+    Mesh bad;
+    CHECK(stm_aio_read_obj(path.c_str(), &bad.m, err, sizeof err) == STM_AIO_ERROR_FORMAT);
+    CHECK(contains(err, path + ":2:"));
+
+    CHECK(stm_aio_read_obj(tmp.file("missing.obj").c_str(), &bad.m, err, sizeof err) ==
+          STM_AIO_ERROR_IO);
+    CHECK(contains(err, "missing.obj"));
+}
+
+TEST_CASE("Malformed OBJ text gives a format error with the line", "[anim_io]")
+{
+    CHECK(contains(parse_error("v 1 2 x\n"), "test.obj:1:"));
+    CHECK(contains(parse_error("v 1 2 3\nv 1 2\n"), "test.obj:2:"));
+    CHECK(contains(parse_error("v 1 2 3junk\n"), "malformed number"));
+    CHECK(contains(parse_error("v nan 0 0\n"), "non-finite"));
+    CHECK(contains(parse_error("v 0 inf 0\n"), "non-finite"));
+    CHECK(contains(parse_error("v 0 0 1e999\n"), "non-finite"));
+    CHECK(contains(parse_error("v 0 0 1e300\n"), "non-finite")); // overflows float
+    const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+    CHECK(contains(parse_error(tri + "f 1 2 0\n"), "index 0"));
+    CHECK(contains(parse_error(tri + "f 1 2 4\n"), "test.obj:4: face index 4 out of range"));
+    CHECK(contains(parse_error(tri + "f 1 2 99999999999999999999\n"), "out of range"));
+    CHECK(contains(parse_error(tri + "f -4 1 2\n"), "relative face index -4"));
+    CHECK(contains(parse_error(tri + "f 1 2\n"), "at least 3"));
+    CHECK(contains(parse_error(tri + "f 1/a 2 3\n"), "malformed face index"));
+    CHECK(contains(parse_error(tri + "f 1/1/1/1 2 3\n"), "malformed face index"));
+    CHECK(contains(parse_error(tri + "f 1.5 2 3\n"), "malformed face index"));
+    CHECK(contains(parse_error(""), "no vertices"));
+    CHECK(contains(parse_error("# only a comment\nvn 0 0 1\n"), "no vertices"));
+    CHECK(contains(parse_error(std::string("v 0 0 0\0\n", 9)), "NUL"));
+    // A face before the vertices it uses is fine; one beyond the end is not.
+    char err[256];
+    Mesh ok;
+    const std::string forward = "f 1 2 3\nv 0 0 0\nv 1 0 0\nv 0 1 0\n";
+    CHECK(stm_aio_parse_obj(forward.data(), forward.size(), nullptr, &ok.m, err, sizeof err) ==
+          STM_AIO_OK);
+    CHECK(contains(parse_error("f 1 2 4\nv 0 0 0\nv 1 0 0\nv 0 1 0\n"), "test.obj:1:"));
+}
+
+TEST_CASE("Malformed PC2 files give a format error with a message", "[anim_io]")
+{
+    TempDir tmp;
+    const std::string path = tmp.file("bad.pc2");
+    const std::vector<float> two = ramp(3 * 2 * 2); // 2 points, 2 samples
+
+    write_bytes(path, {});
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "too short"));
+    {
+        std::vector<unsigned char> b = pc2_image(1, 2, 0, 1, 2, two);
+        b[0] = 'X';
+        write_bytes(path, b);
+        CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "signature"));
+    }
+    write_bytes(path, pc2_image(2, 2, 0, 1, 2, two));
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "version 2"));
+    write_bytes(path, pc2_image(1, 0, 0, 1, 2, two));
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "point count 0"));
+    write_bytes(path, pc2_image(1, -5, 0, 1, 2, two));
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "point count -5"));
+    write_bytes(path, pc2_image(1, 2, 0, 1, -1, two));
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "sample count -1"));
+    write_bytes(path, pc2_image(1, 2, 0, std::numeric_limits<float>::quiet_NaN(), 2, two));
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "non-finite"));
+    write_bytes(path, pc2_image(1, 2, 0, 1, 3, two));  // one sample missing
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "truncated"));
+    {
+        std::vector<unsigned char> b = pc2_image(1, 2, 0, 1, 2, two);
+        b.pop_back();  // last float cut
+        write_bytes(path, b);
+        CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "truncated"));
+    }
+    write_bytes(path, pc2_image(1, 2, 0, 1, 1, two));  // data for 2 samples, header says 1
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "after the 1 announced"));
+    // Absurd counts: 2^31-1 samples of 2^31-1 points in a tiny file.
+    write_bytes(path, pc2_image(1, 0x7fffffff, 0, 1, 0x7fffffff, two));
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "truncated"));
+
+    // NaN and Inf are found while reading, with frame and vertex.
+    std::vector<float> nan_data = two;
+    nan_data[3 * 2 + 3 + 1] = std::numeric_limits<float>::quiet_NaN();  // frame 1, vertex 1, y
+    write_bytes(path, pc2_image(1, 2, 0, 1, 2, nan_data));
+    std::string msg = read_error(path, STM_AIO_ERROR_FORMAT);
+    CHECK(contains(msg, "frame 1, vertex 1"));
+    CHECK(contains(msg, "NaN"));
+    std::vector<float> inf_data = two;
+    inf_data[2] = -std::numeric_limits<float>::infinity();  // frame 0, vertex 0, z
+    write_bytes(path, pc2_image(1, 2, 0, 1, 2, inf_data));
+    CHECK(contains(read_error(path, STM_AIO_ERROR_FORMAT), "frame 0, vertex 0: non-finite z"));
+
+    // A missing file is an I/O error naming the file.
+    CHECK(contains(open_error(tmp.file("missing.pc2"), STM_AIO_ERROR_IO), "missing.pc2"));
+    // A directory given as PC2 is not a regular file.
+    CHECK(contains(open_error(tmp.path(), STM_AIO_ERROR_IO, STM_AIO_FORMAT_PC2),
+                   "not a regular file"));
+}
+
+TEST_CASE("Malformed MDD files give a format error with a message", "[anim_io]")
+{
+    TempDir tmp;
+    const std::string path = tmp.file("bad.mdd");
+    const std::vector<float> times = {0, 1};
+    const std::vector<float> data = ramp(3 * 2 * 2);
+
+    write_bytes(path, {0, 0, 0});
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "too short"));
+    write_bytes(path, mdd_image(-1, 2, times, data));
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "frame count -1"));
+    write_bytes(path, mdd_image(2, 0, times, data));
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "point count 0"));
+    write_bytes(path, mdd_image(3, 2, {0, 1, 2}, data));  // a frame missing
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "truncated"));
+    write_bytes(path, mdd_image(0x7fffffff, 0x7fffffff, times, data));  // absurd
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "truncated"));
+    write_bytes(path, mdd_image(2, 1, times, data));  // twice too much data
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "malformed MDD header"));
+    write_bytes(path, mdd_image(2, 2, {0, std::numeric_limits<float>::infinity()}, data));
+    CHECK(contains(open_error(path, STM_AIO_ERROR_FORMAT), "time of frame 1"));
+    // Little-endian data read as MDD: absurd counts.
+    write_bytes(path, pc2_image(1, 2, 0, 1, 2, data));
+    CHECK(open_error(path, STM_AIO_ERROR_FORMAT).size() > 0);
+
+    std::vector<float> nan_data = data;
+    nan_data[3 * 2 + 0] = std::numeric_limits<float>::quiet_NaN();  // frame 1, vertex 0, x
+    write_bytes(path, mdd_image(2, 2, times, nan_data));
+    CHECK(contains(read_error(path, STM_AIO_ERROR_FORMAT), "frame 1, vertex 0: non-finite x"));
+}
+
+TEST_CASE("Unknown or missing inputs give a clear error", "[anim_io]")
+{
+    TempDir tmp;
+    write_text(tmp.file("notes.txt"), "hello\n");
+    CHECK(contains(open_error(tmp.file("notes.txt"), STM_AIO_ERROR_FORMAT),
+                   "unknown animation format"));
+    CHECK(contains(open_error(tmp.file("nothing.xyz"), STM_AIO_ERROR_IO), "nothing.xyz"));
+    CHECK(contains(open_error(tmp.file("nothing.mdd"), STM_AIO_ERROR_IO), "nothing.mdd"));
+
+    // A PC2 under another extension is recognised by its signature.
+    write_bytes(tmp.file("cache.dat"), pc2_image(1, 1, 0, 1, 1, {1, 2, 3}));
+    Reader rd;
+    char err[256];
+    REQUIRE(stm_aio_reader_open(&rd.r, tmp.file("cache.dat").c_str(), STM_AIO_FORMAT_AUTO, err,
+                                sizeof err) == STM_AIO_OK);
+    CHECK(stm_aio_reader_format(rd.r) == STM_AIO_FORMAT_PC2);
+}
+
+TEST_CASE("OBJ sequences are read in natural order from a directory or a glob",
+          "[anim_io]")
+{
+    TempDir tmp;
+    const std::string dir = tmp.file("frames");
+    REQUIRE(mkdir(dir.c_str(), 0777) == 0);
+    // Vertex 0's x coordinate holds the frame number; names sort naturally 2 < 10.
+    const int numbers[] = {1, 2, 10, 11, 3};
+    for (int k : numbers) {
+        write_text(dir + "/f" + std::to_string(k) + ".obj",
+                   "v " + std::to_string(k) + " 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 4 3\n");
+    }
+    write_text(dir + "/readme.txt", "not a frame\n");
+    write_text(dir + "/.hidden.obj", "garbage\n");
+    const float expected[] = {1, 2, 3, 10, 11};
+
+    for (const std::string &source : {dir, dir + "/", dir + "/f*.obj"}) {
+        char err[512];
+        Reader rd;
+        REQUIRE(stm_aio_reader_open(&rd.r, source.c_str(), STM_AIO_FORMAT_AUTO, err,
+                                    sizeof err) == STM_AIO_OK);
+        CHECK(stm_aio_reader_format(rd.r) == STM_AIO_FORMAT_OBJ_SEQUENCE);
+        CHECK(stm_aio_reader_num_frames(rd.r) == 5);
+        CHECK(stm_aio_reader_num_vertices(rd.r) == 4);
+        CHECK(stm_aio_reader_has_times(rd.r) == 0);
+        CHECK(stm_aio_reader_frame_time(rd.r, 3) == 3.0);
+        const stm_aio_mesh *mesh = stm_aio_reader_mesh(rd.r);
+        REQUIRE(mesh != nullptr);
+        CHECK(mesh->num_cells == 1);
+        CHECK(mesh->cell_types[0] == 9);
+        std::vector<float> buf(3 * 4 * 5);
+        size_t got = 0;
+        REQUIRE(stm_aio_reader_read(rd.r, buf.data(), 5, &got, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(got == 5);
+        for (int f = 0; f < 5; ++f)
+            CHECK(buf[static_cast<size_t>(12 * f)] == expected[f]);
+    }
+
+    // A single existing .obj file is a one-frame sequence.
+    char err[512];
+    Reader one;
+    REQUIRE(stm_aio_reader_open(&one.r, (dir + "/f3.obj").c_str(), STM_AIO_FORMAT_AUTO, err,
+                                sizeof err) == STM_AIO_OK);
+    CHECK(stm_aio_reader_num_frames(one.r) == 1);
+}
+
+TEST_CASE("OBJ sequence frames that differ from the first are rejected naming the file",
+          "[anim_io]")
+{
+    TempDir tmp;
+    const std::string dir = tmp.file("frames");
+    REQUIRE(mkdir(dir.c_str(), 0777) == 0);
+    const std::string quad = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 4 3\n";
+    write_text(dir + "/frame_000.obj", quad);
+    write_text(dir + "/frame_001.obj", quad);
+
+    SECTION("vertex count")
+    {
+        write_text(dir + "/frame_002.obj", quad + "v 5 5 5\n");
+        std::string msg = read_error(dir, STM_AIO_ERROR_MISMATCH);
+        CHECK(contains(msg, "frame_002.obj"));
+        CHECK(contains(msg, "5 vertices"));
+    }
+    SECTION("faces")
+    {
+        write_text(dir + "/frame_002.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3 4\n");
+        std::string msg = read_error(dir, STM_AIO_ERROR_MISMATCH);
+        CHECK(contains(msg, "frame_002.obj"));
+        CHECK(contains(msg, "face 0"));
+    }
+    SECTION("face count")
+    {
+        write_text(dir + "/frame_002.obj", quad + "f 1 2 3\n");
+        CHECK(contains(read_error(dir, STM_AIO_ERROR_MISMATCH), "frame_002.obj: 2 faces"));
+    }
+    SECTION("malformed later frame")
+    {
+        write_text(dir + "/frame_002.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nv 1 1 0\nf 1 2 4 3\n");
+        CHECK(contains(read_error(dir, STM_AIO_ERROR_FORMAT), "frame_002.obj:2:"));
+    }
+    SECTION("empty directory and unmatched glob")
+    {
+        const std::string empty = tmp.file("empty");
+        REQUIRE(mkdir(empty.c_str(), 0777) == 0);
+        CHECK(contains(open_error(empty, STM_AIO_ERROR_IO), "no .obj file"));
+        CHECK(contains(open_error(empty + "/*.obj", STM_AIO_ERROR_IO), "no file matches"));
+    }
+}
+
+TEST_CASE("OBJ directory writer round trip, and no output on failure", "[anim_io]")
+{
+    TempDir tmp;
+    const uint32_t V = 5;
+    const uint8_t types[] = {5, 9, 3};
+    const uint32_t offsets[] = {0, 3, 7, 9};
+    const uint32_t conn[] = {0, 1, 2, 1, 2, 3, 4, 0, 4};
+    std::vector<float> frames = ramp(3 * V * 3, 0.123456789f);
+    const std::string out = tmp.file("out");
+    char err[512];
+
+    stm_aio_obj_dir_writer *w = nullptr;
+    REQUIRE(stm_aio_obj_dir_writer_open(&w, (out + "/").c_str(), V, 3, types, offsets, conn, 0,
+                                        err, sizeof err) == STM_AIO_OK);
+    REQUIRE(stm_aio_obj_dir_writer_write(w, frames.data(), 2, err, sizeof err) == STM_AIO_OK);
+    REQUIRE(stm_aio_obj_dir_writer_write(w, frames.data() + 2 * 3 * V, 1, err, sizeof err) ==
+            STM_AIO_OK);
+    CHECK_FALSE(exists(out));
+    REQUIRE(stm_aio_obj_dir_writer_close(w, err, sizeof err) == STM_AIO_OK);
+    CHECK(exists(out + "/frame_00000.obj"));
+    CHECK(exists(out + "/frame_00002.obj"));
+    CHECK(list_dir(out).size() == 3);
+    CHECK(list_dir(tmp.path()).size() == 1);  // no leftover temporary directory
+
+    Reader rd;
+    REQUIRE(stm_aio_reader_open(&rd.r, out.c_str(), STM_AIO_FORMAT_AUTO, err, sizeof err) ==
+            STM_AIO_OK);
+    REQUIRE(stm_aio_reader_num_frames(rd.r) == 3);
+    const stm_aio_mesh *mesh = stm_aio_reader_mesh(rd.r);
+    REQUIRE(mesh->num_cells == 2);  // the line cell is not a face
+    CHECK(mesh->cell_types[1] == 9);
+    std::vector<float> back(frames.size());
+    size_t got = 0;
+    REQUIRE(stm_aio_reader_read(rd.r, back.data(), 3, &got, err, sizeof err) == STM_AIO_OK);
+    CHECK(got == 3);
+    CHECK(back == frames);  // %.9g round-trips float32 exactly
+
+    SECTION("a non-empty target is refused")
+    {
+        stm_aio_obj_dir_writer *w2 = nullptr;
+        CHECK(stm_aio_obj_dir_writer_open(&w2, out.c_str(), V, 0, nullptr, nullptr, nullptr, 0,
+                                          err, sizeof err) == STM_AIO_ERROR_IO);
+        CHECK(contains(err, "not empty"));
+        CHECK(w2 == nullptr);
+    }
+    SECTION("abort removes everything")
+    {
+        const std::string out2 = tmp.file("out2");
+        stm_aio_obj_dir_writer *w2 = nullptr;
+        REQUIRE(stm_aio_obj_dir_writer_open(&w2, out2.c_str(), V, 3, types, offsets, conn, 7,
+                                            err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_obj_dir_writer_write(w2, frames.data(), 2, err, sizeof err) ==
+                STM_AIO_OK);
+        stm_aio_obj_dir_writer_abort(w2);
+        CHECK(list_dir(tmp.path()).size() == 1);
+    }
+    SECTION("a NaN frame fails and close removes the partial directory")
+    {
+        const std::string out2 = tmp.file("out2");
+        stm_aio_obj_dir_writer *w2 = nullptr;
+        REQUIRE(stm_aio_obj_dir_writer_open(&w2, out2.c_str(), V, 0, nullptr, nullptr, nullptr,
+                                            0, err, sizeof err) == STM_AIO_OK);
+        std::vector<float> bad = frames;
+        bad[3 * V + 4] = std::numeric_limits<float>::infinity();
+        CHECK(stm_aio_obj_dir_writer_write(w2, bad.data(), 2, err, sizeof err) ==
+              STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(contains(err, "frame 1, vertex 1"));
+        CHECK(stm_aio_obj_dir_writer_close(w2, err, sizeof err) != STM_AIO_OK);
+        CHECK(list_dir(tmp.path()).size() == 1);
+    }
+    SECTION("cells that OBJ cannot hold or that are out of range")
+    {
+        const uint8_t tet[] = {10};
+        const uint32_t tet_off[] = {0, 4};
+        const uint32_t tet_conn[] = {0, 1, 2, 3};
+        stm_aio_obj_dir_writer *w2 = nullptr;
+        CHECK(stm_aio_obj_dir_writer_open(&w2, tmp.file("tet").c_str(), V, 1, tet, tet_off,
+                                          tet_conn, 0, err, sizeof err) ==
+              STM_AIO_ERROR_UNSUPPORTED);
+        CHECK(contains(err, "3D cells"));
+        const uint32_t bad_conn[] = {0, 1, 5};
+        const uint32_t tri_off[] = {0, 3};
+        CHECK(stm_aio_obj_dir_writer_open(&w2, tmp.file("bad").c_str(), V, 1, nullptr,
+                                          tri_off, bad_conn, 0, err, sizeof err) ==
+              STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(contains(err, "vertex 5"));
+        CHECK(list_dir(tmp.path()).size() == 1);
+    }
+}
+
+TEST_CASE("A single OBJ frame is written atomically and reads back", "[anim_io]")
+{
+    TempDir tmp;
+    const std::string path = tmp.file("one.obj");
+    const float xyz[] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 1.5f, 1.25f, -0.5f, 2, 2, 2};
+    const uint32_t offsets[] = {0, 5};
+    const uint32_t conn[] = {0, 1, 3, 2, 4};
+    char err[512];
+    REQUIRE(stm_aio_write_obj(path.c_str(), 5, xyz, 1, nullptr, offsets, conn, err,
+                              sizeof err) == STM_AIO_OK);
+    CHECK_FALSE(exists(path + ".partial"));
+    Mesh mesh;
+    REQUIRE(stm_aio_read_obj(path.c_str(), &mesh.m, err, sizeof err) == STM_AIO_OK);
+    CHECK(mesh.m.num_vertices == 5);
+    REQUIRE(mesh.m.num_cells == 1);
+    CHECK(mesh.m.cell_types[0] == 7);
+    CHECK(std::vector<float>(mesh.m.positions, mesh.m.positions + 15) ==
+          std::vector<float>(xyz, xyz + 15));
+    CHECK(std::vector<uint32_t>(mesh.m.connectivity, mesh.m.connectivity + 5) ==
+          std::vector<uint32_t>(conn, conn + 5));
+
+    float nan_xyz[15];
+    std::memcpy(nan_xyz, xyz, sizeof xyz);
+    nan_xyz[4] = std::numeric_limits<float>::quiet_NaN();
+    const std::string bad = tmp.file("bad.obj");
+    CHECK(stm_aio_write_obj(bad.c_str(), 5, nan_xyz, 1, nullptr, offsets, conn, err,
+                            sizeof err) == STM_AIO_ERROR_INVALID_ARGUMENT);
+    CHECK(contains(err, "vertex 1"));
+    CHECK(stm_aio_write_obj(tmp.file("no/dir/x.obj").c_str(), 5, xyz, 1, nullptr, offsets, conn,
+                            err, sizeof err) == STM_AIO_ERROR_IO);
+    CHECK(list_dir(tmp.path()) == std::vector<std::string>{"one.obj"});
+}
+
+TEST_CASE("Status strings exist for every status", "[anim_io]")
+{
+    for (int s = 0; s <= 6; ++s)
+        CHECK(std::strlen(stm_aio_status_string(static_cast<stm_aio_status>(s))) > 0);
+    CHECK(std::string(stm_aio_status_string(static_cast<stm_aio_status>(99))) ==
+          "unknown status");
+}
