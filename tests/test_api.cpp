@@ -159,7 +159,13 @@ TEST_CASE("non-finite coordinates and non-increasing times are rejected", "[api]
     frames[13] = 0;
     const double times[2] = {1.0, 1.0};
     REQUIRE(stm_encoder_push_frames(enc, frames, 2, times) == STM_ERROR_INVALID_ARGUMENT);
-    REQUIRE(stm_encoder_push_frames(enc, frames, 2, nullptr) == STM_OK);
+    const double later[2] = {10.0, 20.0};
+    REQUIRE(stm_encoder_push_frames(enc, frames, 2, later) == STM_OK);
+    // Without times the next frame would get time 2, before 20: refused, and the
+    // encoder stays usable.
+    REQUIRE(stm_encoder_push_frames(enc, frames, 1, nullptr) == STM_ERROR_INVALID_ARGUMENT);
+    const double next[1] = {21.0};
+    REQUIRE(stm_encoder_push_frames(enc, frames, 1, next) == STM_OK);
     REQUIRE(stm_encoder_finish(enc) == STM_OK);
     stm_encoder_free(enc);
 }

@@ -123,7 +123,7 @@ static int reserve(void **p, size_t *cap, size_t need, size_t elem)
     return 1;
 }
 
-static int ends_with_ci(const char *s, const char *suffix)
+int stm_aio_ends_with_ci(const char *s, const char *suffix)
 {
     size_t ns = strlen(s), nx = strlen(suffix), i;
     if (nx > ns)
@@ -1010,7 +1010,7 @@ static stm_aio_status list_obj_files(stm_aio_reader *r, char *err, size_t err_si
             char *full;
             size_t nlen;
             struct stat fsb;
-            if (de->d_name[0] == '.' || !ends_with_ci(de->d_name, ".obj"))
+            if (de->d_name[0] == '.' || !stm_aio_ends_with_ci(de->d_name, ".obj"))
                 continue;
             nlen = strlen(de->d_name);
             full = (char *)malloc(plen + 1 + nlen + 1);
@@ -1092,11 +1092,11 @@ static stm_aio_format guess_format(const char *path)
     int exists = stat(path, &sb) == 0;
     if (exists && S_ISDIR(sb.st_mode))
         return STM_AIO_FORMAT_OBJ_SEQUENCE;
-    if (ends_with_ci(path, ".pc2"))
+    if (stm_aio_ends_with_ci(path, ".pc2"))
         return STM_AIO_FORMAT_PC2;
-    if (ends_with_ci(path, ".mdd"))
+    if (stm_aio_ends_with_ci(path, ".mdd"))
         return STM_AIO_FORMAT_MDD;
-    if (ends_with_ci(path, ".obj") || (!exists && has_glob_chars(path)))
+    if (stm_aio_ends_with_ci(path, ".obj") || (!exists && has_glob_chars(path)))
         return STM_AIO_FORMAT_OBJ_SEQUENCE;
     if (exists) {
         unsigned char sig[12];

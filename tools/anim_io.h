@@ -60,6 +60,9 @@ typedef enum stm_aio_status {
 /** Static one-line description of a status (never NULL). */
 const char *stm_aio_status_string(stm_aio_status status);
 
+/** 1 if `s` ends with `suffix`, compared case-insensitively (ASCII), else 0. */
+int stm_aio_ends_with_ci(const char *s, const char *suffix);
+
 /* ---------------------------------------------------------------------------------
  * Meshes
  * ------------------------------------------------------------------------------ */

@@ -84,16 +84,6 @@ static double now_seconds(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static int ends_with_ci(const char *s, const char *suffix)
-{
-    size_t ns = strlen(s), nx = strlen(suffix), i;
-    if (nx > ns)
-        return 0;
-    for (i = 0; i < nx; ++i)
-        if (tolower((unsigned char)s[ns - nx + i]) != tolower((unsigned char)suffix[i]))
-            return 0;
-    return 1;
-}
 
 static int is_directory(const char *path)
 {
@@ -433,7 +423,7 @@ static int file_has_stm_magic(const char *path)
 
 static int is_stm_path(const char *path)
 {
-    return ends_with_ci(path, ".stm") || file_has_stm_magic(path);
+    return stm_aio_ends_with_ci(path, ".stm") || file_has_stm_magic(path);
 }
 
 /* Open an animation (not .stm) for streaming; prints the error and returns the exit
@@ -767,9 +757,9 @@ static output_kind classify_output(const char *path)
         return OUT_OBJ_DIR;
     if (is_directory(path))
         return OUT_OBJ_DIR;
-    if (ends_with_ci(path, ".pc2"))
+    if (stm_aio_ends_with_ci(path, ".pc2"))
         return OUT_PC2;
-    if (ends_with_ci(path, ".obj"))
+    if (stm_aio_ends_with_ci(path, ".obj"))
         return OUT_OBJ_FILE;
     if (strchr(base, '.') && base[0] != '.')
         return OUT_UNKNOWN;

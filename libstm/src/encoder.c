@@ -483,13 +483,16 @@ stm_status stm_encoder_push_frames(stm_encoder *enc, const float *xyz, size_t nu
                                  (unsigned long long)(enc->frames_pushed + f), times[f]);
             last = times[f];
         }
+    /* Default times are the frame numbers; after explicit times they may not
+     * increase. */
+    if (!times && enc->frames_pushed && !((double)enc->frames_pushed > last))
+        return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
+                         "frame %llu: no times given, and the default time %llu is not after "
+                         "the previous frame's time %g",
+                         (unsigned long long)enc->frames_pushed,
+                         (unsigned long long)enc->frames_pushed, last);
     for (f = 0; f < num_frames; f++) {
         double t = times ? times[f] : (double)enc->frames_pushed;
-        if (!times && enc->frames_pushed && !(t > enc->times[enc->frames_pushed - 1]))
-            return fail(enc, stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
-                                       "frame %llu: default time %g is not after the "
-                                       "previous frame's",
-                                       (unsigned long long)enc->frames_pushed, t));
         if (remember_time(enc, t) != STM_OK)
             return fail(enc, stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY,
                                        "out of memory (frame times)"));
