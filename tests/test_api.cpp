@@ -225,6 +225,10 @@ TEST_CASE("decoder reports its stream's facts", "[api]")
         bytes_total += b;
     }
     REQUIRE(bytes_total < bytes.size());
+    // Header + connectivity + segments + index + trailer make up the stream.
+    const uint64_t conn_bytes = stm_decoder_connectivity_bytes(dec);
+    REQUIRE(conn_bytes > 24);
+    REQUIRE(conn_bytes + bytes_total < bytes.size());
     REQUIRE(stm_decoder_segment_info(dec, 4, nullptr, nullptr, nullptr, nullptr, nullptr,
                                      nullptr) == STM_ERROR_INVALID_ARGUMENT);
     std::vector<float> frame(3 * a.num_vertices);

@@ -1037,36 +1037,6 @@ static void json_number(FILE *out, double x)
  * info
  * ------------------------------------------------------------------------------ */
 
-/* Size of the CONN chunk (chunk header included), read from the file per
- * docs/format.md; 0 if it cannot be found. */
-static uint64_t conn_chunk_bytes(const char *path, uint64_t file_size)
-{
-    unsigned char h[24];
-    uint32_t header_size;
-    uint64_t body = 0;
-    int i;
-    FILE *fp = fopen(path, "rb");
-    if (!fp)
-        return 0;
-    if (fread(h, 1, 16, fp) != 16 || memcmp(h, stm_magic, 8) != 0) {
-        fclose(fp);
-        return 0;
-    }
-    header_size = (uint32_t)h[12] | ((uint32_t)h[13] << 8) | ((uint32_t)h[14] << 16) |
-                  ((uint32_t)h[15] << 24);
-    if (fseeko(fp, (off_t)header_size, SEEK_SET) != 0 || fread(h, 1, 24, fp) != 24 ||
-        memcmp(h, "CONN", 4) != 0) {
-        fclose(fp);
-        return 0;
-    }
-    fclose(fp);
-    for (i = 7; i >= 0; --i)
-        body = (body << 8) | h[8 + i];
-    if (body > file_size || 24 + body + header_size > file_size)
-        return 0;
-    return 24 + body;
-}
-
 typedef struct segment_row {
     uint64_t first_frame;
     uint32_t num_frames;
@@ -1126,7 +1096,7 @@ static int cmd_info(int argc, char **argv)
     num_cells = stm_decoder_num_cells(dec);
     conn_size = stm_decoder_connectivity_size(dec);
     fv = stm_decoder_format_version(dec);
-    conn_bytes = conn_chunk_bytes(input, file_size);
+    conn_bytes = stm_decoder_connectivity_bytes(dec);
     bpvf = stm_metric_bpvf(file_size, V, F);
     if (conn_bytes)
         bpvf_nc = stm_metric_bpvf(file_size - conn_bytes, V, F);

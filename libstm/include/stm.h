@@ -372,6 +372,12 @@ STM_API size_t stm_decoder_connectivity_size(const stm_decoder *dec);
 STM_API stm_status stm_decoder_get_cells(const stm_decoder *dec, uint8_t *cell_types,
                                          uint32_t *cell_offsets, uint32_t *connectivity);
 
+/**
+ * Bytes the connectivity takes in the stream: its whole CONN chunk (docs/format.md),
+ * so that rates can be reported with and without it.  0 if no stream is open.
+ */
+STM_API uint64_t stm_decoder_connectivity_bytes(const stm_decoder *dec);
+
 /** Copy the time of every readable frame into `times` (num_frames doubles). */
 STM_API stm_status stm_decoder_get_times(const stm_decoder *dec, double *times);
 

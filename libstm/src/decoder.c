@@ -24,6 +24,7 @@ struct stm_decoder {
     stm__source source;
     stm__header header;
     stm__cells cells;
+    uint64_t data_start;             /* end of the CONN chunk */
     int truncated;
 
     segment_entry *segments;
@@ -95,6 +96,7 @@ static void close_stream(stm_decoder *dec)
     dec->num_segments = 0;
     dec->num_frames = 0;
     dec->truncated = 0;
+    dec->data_start = 0;
     dec->is_open = 0;
     memset(&dec->header, 0, sizeof(dec->header));
 }
@@ -294,15 +296,14 @@ static stm_status scan_segments(stm_decoder *dec, uint64_t offset)
 
 static stm_status open_stream(stm_decoder *dec)
 {
-    uint64_t data_start;
     stm_status st;
     dec->detail[0] = 0;
     st = stm__read_header(&dec->source, &dec->mem, &dec->header, dec->detail);
     if (st == STM_OK)
         st = stm__read_conn(&dec->source, &dec->mem, dec->header.header_size, &dec->header,
-                            &dec->cells, &data_start, dec->detail);
+                            &dec->cells, &dec->data_start, dec->detail);
     if (st == STM_OK) {
-        st = read_index(dec, data_start);
+        st = read_index(dec, dec->data_start);
         if (st == STM_ERROR_TRUNCATED) {
             stm__free(&dec->mem, dec->segments);
             stm__free(&dec->mem, dec->times);
@@ -310,7 +311,7 @@ static stm_status open_stream(stm_decoder *dec)
             dec->times = NULL;
             dec->num_segments = 0;
             dec->num_frames = 0;
-            st = scan_segments(dec, data_start);
+            st = scan_segments(dec, dec->data_start);
             if (st == STM_OK)
                 stm__fail(dec->detail, STM_OK,
                           "the stream has no index (cut short): %u complete segments, "
@@ -384,6 +385,11 @@ size_t stm_decoder_connectivity_size(const stm_decoder *dec)
 {
     return dec && dec->is_open && dec->cells.num_cells ? dec->cells.offsets[dec->cells.num_cells]
                                                        : 0;
+}
+
+uint64_t stm_decoder_connectivity_bytes(const stm_decoder *dec)
+{
+    return dec && dec->is_open ? dec->data_start - dec->header.header_size : 0;
 }
 
 static stm_status check_open(stm_decoder *dec)
