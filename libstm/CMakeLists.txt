@@ -1,5 +1,8 @@
 find_package(PkgConfig REQUIRED)
 find_package(ZLIB REQUIRED)
+# Worker threads of the temporal segmentation (Section 4.3), opt-in per encoder.
+set(THREADS_PREFER_PTHREAD_FLAG ON)
+find_package(Threads REQUIRED)
 # Debian: lapacke.pc pulls LAPACK in; OpenBLAS provides BLAS (with CBLAS) as blas.pc.
 pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
 pkg_check_modules(CBLAS REQUIRED IMPORTED_TARGET blas)
@@ -14,6 +17,13 @@ set(STM_SOURCES
   src/pca.c              # Section 4.4, Eq. 5: centring and truncated PCA of one group
   src/payload_pca.c      # Section 4.4, Eq. 6-7: payload codecs 1 (float32) and 2 (quantized)
   src/segment_fixed.c    # Section 5.3.1: fixed temporal blocks ("Adapted PCA")
+  src/temporal_cut.c     # Section 4.1, Eq. 1-3: initial temporal cut (kernel MMD)
+  src/vertex_clustering.c # Section 4.2.1: rigid edges, rigid regions, region growing
+  src/cluster_grouping.c # Section 4.2.2, Algorithm 1: iterative clustered PCA
+  src/temporal_segmentation.c # Section 4.3, Algorithm 2: PC counts in a sliding window
+  src/eta_ring.c         # Section 4.4: boundary consistency (eta-ring overlap)
+  src/segment_adaptive.c # Section 4.5: block cases I-IV, the adaptive segmenter
+  src/parallel.c         # opt-in worker threads (Section 4.3, parallel computing)
   src/encoder.c          # Section 4.5: streaming, block-by-block encoder
   src/decoder.c          # random-access decoder
   src/zlib_codec.c       # Section 4.4, Eq. 6-7: zlib streams; CRC32
@@ -32,7 +42,8 @@ function(stm_configure_library target)
     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_compile_options(${target} PRIVATE ${STM_WARNINGS})
   target_compile_definitions(${target} PRIVATE STM_BUILDING_LIBRARY _POSIX_C_SOURCE=200809L _FILE_OFFSET_BITS=64)
-  target_link_libraries(${target} PRIVATE PkgConfig::LAPACKE PkgConfig::CBLAS ZLIB::ZLIB m)
+  target_link_libraries(${target} PRIVATE PkgConfig::LAPACKE PkgConfig::CBLAS ZLIB::ZLIB
+                        Threads::Threads m)
   set_target_properties(${target} PROPERTIES
     C_VISIBILITY_PRESET hidden
     VISIBILITY_INLINES_HIDDEN ON

@@ -243,6 +243,14 @@ elif cmd == "info-json":  # FILE V F: check the stable keys and their consistenc
         assert sum(g["vertices"] for g in s["groups"]) == V, "group vertices"
         assert all(g["components"] >= 0 for g in s["groups"])
     assert nxt == F, "segments cover %d of %d frames" % (nxt, F)
+    # Cases: 0 for fixed blocks; 1-4 (Section 4.5) for the adaptive mode, where case
+    # IV only follows a segment of case III or IV (it reuses that grouping).
+    cases = [s["case"] for s in j["segments"]]
+    if j["params"]["mode"] == 0:
+        assert set(cases) == {0}, cases
+    else:
+        assert all(1 <= c <= 4 for c in cases), cases
+        assert all(c != 4 or (i > 0 and cases[i - 1] in (3, 4)) for i, c in enumerate(cases)), cases
     assert sum(s["bytes"] for s in j["segments"]) < j["bytes"]
     assert "omega" in j["params"] and "mode" in j["params"], "params"
 elif cmd == "compare-json":  # FILE MAX_KG [sted|nosted]
@@ -382,8 +390,12 @@ expect_fail "option missing its value" 1 "out.stm" "$STM" encode --mesh "$BONE_O
 expect_fail "non-numeric parameter" 1 "out.stm" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o out.stm --groups many
 expect_fail "parameter out of range" 1 "out.stm" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o out.stm --omega 1.5
 expect_fail "non-integral integer parameter" 1 "out.stm" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o out.stm --block 2.5
-expect_fail "--mode adaptive (unsupported)" 1 "out.stm" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o out.stm --mode adaptive
-check "--mode adaptive prints the library's message" grep -q -i 'not in this version\|unsupported' stderr.txt
+expect_ok "--mode adaptive" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o adaptive.stm --mode adaptive --quiet
+expect_ok "info --json of the adaptive run" "$STM" info adaptive.stm --json
+cp stdout.txt adaptive.json
+check "adaptive segments carry cases 1-4 and their groups" py info-json adaptive.json 754 400 adaptive.stm
+expect_ok "info of the adaptive run shows the cases" "$STM" info adaptive.stm
+check "info prints a case column" grep -q 'case' stdout.txt
 expect_fail "--mode typo" 1 "out.stm" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o out.stm --mode fast
 expect_fail "--mesh with OBJ frames" 1 "out.stm" "$STM" encode --mesh "$BONE_OBJ" objs -o out.stm
 expect_fail "decode without -o" 1 "" "$STM" decode bone.stm

@@ -81,7 +81,9 @@ TEST_CASE("set_param rejects values outside the bounds", "[api]")
     REQUIRE(stm_encoder_set_param(enc, STM_PARAM_QUANT_BITS, 25) ==
             STM_ERROR_INVALID_ARGUMENT);
     REQUIRE(stm_encoder_set_param(enc, (stm_param)999, 1) == STM_ERROR_INVALID_ARGUMENT);
-    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 1) == STM_ERROR_UNSUPPORTED);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 2) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 0) == STM_OK);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 1) == STM_OK);
     REQUIRE(stm_encoder_set_param(enc, STM_PARAM_QUANT_BITS, 16) == STM_OK);
     double v = 0;
     REQUIRE(stm_encoder_get_param(enc, STM_PARAM_QUANT_BITS, &v) == STM_OK);
@@ -176,8 +178,9 @@ TEST_CASE("decoder reports its stream's facts", "[api]")
     std::vector<double> times(a.num_frames);
     for (size_t i = 0; i < times.size(); i++)
         times[i] = 0.5 + i / 24.0;
-    auto bytes = stmtest::encode(a, {{STM_PARAM_BLOCK_FRAMES, 8}, {STM_PARAM_OMEGA, 0.999}},
-                                 5, &times);
+    auto bytes = stmtest::encode(
+        a, {{STM_PARAM_MODE, 0}, {STM_PARAM_BLOCK_FRAMES, 8}, {STM_PARAM_OMEGA, 0.999}}, 5,
+        &times);
     stm_decoder *dec;
     REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
     REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
@@ -293,6 +296,7 @@ TEST_CASE("encoding to a path leaves only a complete file", "[api]")
     std::remove(path.c_str());
     stm_encoder *enc;
     REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 0) == STM_OK);
     REQUIRE(stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, 4) == STM_OK);
     REQUIRE(stm_encoder_set_mesh(enc, a.num_vertices, a.cell_types.size(), a.cell_types.data(),
                                  a.cell_offsets.data(), a.connectivity.data()) == STM_OK);

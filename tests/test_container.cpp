@@ -35,7 +35,7 @@ void fix_header_crc(std::vector<uint8_t> &b)
 
 struct Fixture {
     Animation a = make_wave(6, 5, 30);
-    std::vector<uint8_t> bytes = encode(a, {{STM_PARAM_BLOCK_FRAMES, 8}});
+    std::vector<uint8_t> bytes = encode(a, {{STM_PARAM_MODE, 0}, {STM_PARAM_BLOCK_FRAMES, 8}});
     std::vector<float> all = decode_all(bytes);
 };
 
@@ -188,6 +188,7 @@ TEST_CASE("a failing write callback gives an IO error", "[container]")
     } budget{400};
     stm_encoder *enc;
     REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 0) == STM_OK);
     REQUIRE(stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, 8) == STM_OK);
     REQUIRE(stm_encoder_set_mesh(enc, a.num_vertices, a.cell_types.size(), a.cell_types.data(),
                                  a.cell_offsets.data(), a.connectivity.data()) == STM_OK);

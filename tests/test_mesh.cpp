@@ -71,7 +71,7 @@ TEST_CASE("mixed volume and surface cells round-trip with the animation", "[mesh
             a.xyz.push_back(float((v / 2) % 2) * (1.0f + 0.02f * f));
             a.xyz.push_back(float(v / 4) + 0.1f * std::sin(0.3f * f + v));
         }
-    auto bytes = encode(a, {{STM_PARAM_OMEGA, 0.9999}, {STM_PARAM_BLOCK_FRAMES, 16}});
+    auto bytes = encode(a, {{STM_PARAM_MODE, 0}, {STM_PARAM_OMEGA, 0.9999}, {STM_PARAM_BLOCK_FRAMES, 16}});
     stm_decoder *dec;
     REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
     REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);

@@ -26,20 +26,28 @@ TEST_CASE("every shared data set round-trips within the omega bound", "[roundtri
         DYNAMIC_SECTION(name)
         {
             Animation a = load_dataset(name);
-            for (double omega : {0.99, 0.9999}) {
-                auto bytes = encode(a, {{STM_PARAM_OMEGA, omega}}, 16);
-                auto out = decode_all(bytes);
-                double kg = kg_error(a, out);
-                double bpvf = stm_metric_bpvf(bytes.size(), a.num_vertices, a.num_frames);
-                INFO(name << " omega " << omega << ": KG " << kg << "% at " << bpvf << " bpvf");
-                CHECK(kg <= kg_bound(omega));
-                // At omega 0.99 the factors are far smaller than the frames; at
-                // 0.9999 short blocks keep nearly every component and float32
-                // factors can cost more than the raw frames (horse-gallop: about 46
-                // bpvf), which is the paper's storage, reported, not hidden.
-                if (omega == 0.99)
-                    CHECK(bpvf < 16.0);
-            }
+            for (int mode : {0, 1})
+                for (double omega : {0.99, 0.9999}) {
+                    auto bytes =
+                        encode(a, {{STM_PARAM_MODE, mode}, {STM_PARAM_OMEGA, omega}}, 16);
+                    auto out = decode_all(bytes);
+                    double kg = kg_error(a, out);
+                    double bpvf = stm_metric_bpvf(bytes.size(), a.num_vertices, a.num_frames);
+                    INFO(name << " mode " << mode << " omega " << omega << ": KG " << kg
+                              << "% at " << bpvf << " bpvf");
+                    // The bound holds for any vertex grouping: each group keeps omega
+                    // of its own energy (pca.c), and the energies about the group
+                    // centroids sum to at most the energy about the mesh centroid.
+                    CHECK(kg <= kg_bound(omega));
+                    // At omega 0.99 the factors are far smaller than the frames; at
+                    // 0.9999 short blocks keep nearly every component and float32
+                    // factors can cost more than the raw frames (horse-gallop: about
+                    // 46 bpvf), which is the paper's storage, reported, not hidden.
+                    // The adaptive mode keeps omega per group, so more components
+                    // at the same omega (and a lower KG): bounded by the raw 32.
+                    if (omega == 0.99)
+                        CHECK(bpvf < (mode == 0 ? 16.0 : 32.0));
+                }
         }
     }
 }
@@ -73,7 +81,7 @@ TEST_CASE("one-frame decoding equals full decoding", "[roundtrip]")
 {
     Animation a = load_dataset("robot-dance");
     for (int bits : {0, 12}) {
-        auto bytes = encode(a, {{STM_PARAM_QUANT_BITS, bits}, {STM_PARAM_BLOCK_FRAMES, 13}});
+        auto bytes = encode(a, {{STM_PARAM_MODE, 0}, {STM_PARAM_QUANT_BITS, bits}, {STM_PARAM_BLOCK_FRAMES, 13}});
         auto all = decode_all(bytes);
         stm_decoder *dec;
         REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
@@ -99,11 +107,13 @@ TEST_CASE("one-frame decoding equals full decoding", "[roundtrip]")
 TEST_CASE("streaming in any batch size gives the same stream", "[roundtrip]")
 {
     Animation a = make_wave(20, 15, 61);
-    const Params p = {{STM_PARAM_BLOCK_FRAMES, 10}};
-    auto one = encode(a, p, 1);
-    REQUIRE(encode(a, p, 3) == one);
-    REQUIRE(encode(a, p, 10) == one);
-    REQUIRE(encode(a, p, 61) == one);
+    for (const Params &p : {Params{{STM_PARAM_MODE, 0}, {STM_PARAM_BLOCK_FRAMES, 10}},
+                            Params{{STM_PARAM_MODE, 1}}}) {
+        auto one = encode(a, p, 1);
+        REQUIRE(encode(a, p, 3) == one);
+        REQUIRE(encode(a, p, 10) == one);
+        REQUIRE(encode(a, p, 61) == one);
+    }
 }
 
 TEST_CASE("a higher omega keeps more components and lowers the error", "[roundtrip]")
@@ -129,7 +139,7 @@ TEST_CASE("a higher omega keeps more components and lowers the error", "[roundtr
 TEST_CASE("omega 1 reproduces the frames to float precision", "[roundtrip]")
 {
     Animation a = make_wave(12, 10, 20);
-    auto out = decode_all(encode(a, {{STM_PARAM_OMEGA, 1.0}, {STM_PARAM_BLOCK_FRAMES, 20}}));
+    auto out = decode_all(encode(a, {{STM_PARAM_MODE, 0}, {STM_PARAM_OMEGA, 1.0}, {STM_PARAM_BLOCK_FRAMES, 20}}));
     double max_err = 0, diag = 0;
     REQUIRE(stm_metric_max_error(a.num_vertices, a.num_frames, a.xyz.data(), out.data(),
                                  &max_err, &diag) == STM_OK);

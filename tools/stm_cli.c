@@ -279,7 +279,8 @@ static void print_encode_help(FILE *out)
             "options:\n"
             "  -o, --output OUT.stm   output file (written as OUT.stm.partial until done)\n"
             "  --mesh REST.obj        faces of a PC2/MDD input\n"
-            "  --mode fixed|adaptive  segmentation (adaptive: not in this version)\n");
+            "  --mode adaptive|fixed  segmentation: adaptive (Sections 4.1-4.5, the default)\n"
+            "                         or fixed blocks of --block frames (Section 5.3.1)\n");
     for (k = 0; k < NUM_PARAM_FLAGS; ++k) {
         double lo, hi, def;
         char flag[40], d[32], l[32], h[32];

@@ -167,10 +167,11 @@ typedef enum stm_cell_type {
  * range and the default of each.
  * ------------------------------------------------------------------------------ */
 typedef enum stm_param {
-    /** Segmentation mode: 0 = fixed temporal blocks, one vertex group (the paper's
-     *  "Adapted PCA" baseline, Section 5.3.1); 1 = the paper's adaptive
-     *  spatio-temporal segmentation (Sections 4.1-4.5; not in this version:
-     *  STM_ERROR_UNSUPPORTED).  Default 0. */
+    /** Segmentation mode: 1 = the paper's adaptive spatio-temporal segmentation
+     *  (Sections 4.1-4.5: initial temporal cut, vertex clustering and grouping,
+     *  temporal segmentation, block cases I-IV; docs/segmentation.md); 0 = fixed
+     *  temporal blocks of STM_PARAM_BLOCK_FRAMES, one vertex group (the paper's
+     *  "Adapted PCA" baseline, Section 5.3.1).  Default 1. */
     STM_PARAM_MODE = 1,
     /** Frames per block in fixed mode (the last block may be shorter).  Default 25. */
     STM_PARAM_BLOCK_FRAMES = 2,
@@ -178,7 +179,8 @@ typedef enum stm_param {
     STM_PARAM_W = 3,
     /** gamma_init, range of the initial temporal cut (Section 4.1).  Default 20. */
     STM_PARAM_GAMMA_INIT = 4,
-    /** gamma_max, longest temporal segment (Section 4.3).  Default 50. */
+    /** gamma_max, longest temporal segment (Section 4.3).  Default 50.  The adaptive
+     *  encoder buffers max(gamma_init, gamma_max) frames. */
     STM_PARAM_GAMMA_MAX = 5,
     /** N_g, maximal number of vertex groups (Section 4.2.2).  Default 4. */
     STM_PARAM_GROUPS = 6,
@@ -186,19 +188,24 @@ typedef enum stm_param {
      *  whose squared singular values sum to at least omega of the total (Sections
      *  4.3-4.4).  In (0, 1].  Default 0.99. */
     STM_PARAM_OMEGA = 7,
-    /** rho, fraction of edges labelled rigid (Section 4.2.1).  Default 0.2. */
+    /** rho, fraction of edges labelled rigid: the quantile of the exponential
+     *  distribution fitted to the edges' maximal length changes (Section 4.2.1).
+     *  Default 0.2. */
     STM_PARAM_RHO = 8,
     /** eta, rings of overlap added to each vertex group for its PCA (Section 4.4).
      *  Default 2. */
     STM_PARAM_ETA = 9,
-    /** lambda, kernel parameter of Eq. 3; 0 chooses it from the data.  Default 0. */
+    /** lambda, kernel parameter of Eq. 3, in 1/length^2 of the displacements; 0
+     *  chooses 1 / (median pairwise squared distance of the windows), which is
+     *  scale-free.  Default 0. */
     STM_PARAM_LAMBDA = 10,
     /** Quantization: 0 = float32 payload as the paper stores it; 8..24 = uniform
      *  quantization of centres, bases and coefficients with that many bits.
      *  Default 0. */
     STM_PARAM_QUANT_BITS = 11,
-    /** Worker threads the encoder may use; 1 = run in the calling thread.
-     *  Default 1.  Results do not depend on it. */
+    /** Worker threads the encoder may use (the vertex groups of the temporal
+     *  segmentation, Section 4.3, run in parallel); 1 = everything in the calling
+     *  thread.  Default 1.  The output does not depend on it. */
     STM_PARAM_THREADS = 12,
     /** zlib level of the payload (Section 4.4, Eq. 6), 1..9.  Default 6. */
     STM_PARAM_ZLIB_LEVEL = 13
@@ -247,10 +254,9 @@ STM_API stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *al
 STM_API void stm_encoder_free(stm_encoder *enc);
 
 /**
- * Set a parameter.  Allowed until the first frame is pushed (then
- * STM_ERROR_BAD_STATE).  STM_ERROR_INVALID_ARGUMENT for an unknown parameter or a
- * value outside stm_param_bounds(); STM_ERROR_UNSUPPORTED for a value reserved for a
- * later version (STM_PARAM_MODE = 1).
+ * Set a parameter.  Allowed until the output is opened (then STM_ERROR_BAD_STATE).
+ * STM_ERROR_INVALID_ARGUMENT for an unknown parameter or a value outside
+ * stm_param_bounds().
  */
 STM_API stm_status stm_encoder_set_param(stm_encoder *enc, stm_param param, double value);
 

@@ -140,10 +140,6 @@ stm_status stm_encoder_set_param(stm_encoder *enc, stm_param param, double value
     if (param == STM_PARAM_QUANT_BITS && value != 0 && value < 8)
         return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
                          "quant_bits = %g is invalid: 0 (float32) or 8..24", value);
-    if (param == STM_PARAM_MODE && value == 1)
-        return stm__fail(enc->detail, STM_ERROR_UNSUPPORTED,
-                         "mode 1 (adaptive segmentation, Sections 4.1-4.3) is not in this "
-                         "version; use mode 0 (fixed blocks)");
     enc->params.value[stm__param_index(param)] = value;
     return STM_OK;
 }
@@ -229,7 +225,12 @@ static stm_status start_output(stm_encoder *enc)
 {
     stm_status st;
     size_t frame_floats = 3 * (size_t)enc->num_vertices;
-    st = stm__segmenter_fixed_create(&enc->mem, &enc->params, &enc->graph, &enc->segmenter);
+    if (stm__param_u32(&enc->params, STM_PARAM_MODE) == 1)
+        st = stm__segmenter_adaptive_create(&enc->mem, &enc->params, &enc->graph,
+                                            &enc->segmenter);
+    else
+        st = stm__segmenter_fixed_create(&enc->mem, &enc->params, &enc->graph,
+                                         &enc->segmenter);
     if (st != STM_OK)
         return fail(enc, stm__fail(enc->detail, st, "out of memory (segmenter)"));
     enc->capacity = enc->segmenter->ops->max_buffered(enc->segmenter);

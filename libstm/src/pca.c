@@ -65,15 +65,19 @@ uint32_t stm__components_for_omega(const double *ev_desc, uint32_t count, double
 }
 
 /* Gathers the centred rows of vertices list[first .. first+count-1] into the
- * column-major (3*count) x tau double matrix d (leading dimension 3*count). */
-static void gather_rows(const stm__frames_view *view, const float *centre,
-                        const uint32_t *list, uint32_t first, uint32_t count, double *d)
+ * column-major (3*count) x tau double matrix d (leading dimension 3*count).  The
+ * centre is given in float (fc) or in double (dc); the other is NULL. */
+static void gather_rows_centred(const stm__frames_view *view, const float *fc,
+                                const double *dc, const uint32_t *list, uint32_t first,
+                                uint32_t count, double *d)
 {
     uint32_t t, i;
     size_t ld = 3 * (size_t)count;
     for (t = 0; t < view->tau; t++) {
         const float *f = view->frames + t * view->stride;
-        const double cx = centre[3 * t], cy = centre[3 * t + 1], cz = centre[3 * t + 2];
+        const double cx = fc ? fc[3 * t] : dc[3 * t];
+        const double cy = fc ? fc[3 * t + 1] : dc[3 * t + 1];
+        const double cz = fc ? fc[3 * t + 2] : dc[3 * t + 2];
         double *col = d + t * ld;
         for (i = 0; i < count; i++) {
             const float *p = f + 3 * (size_t)list[first + i];
@@ -82,6 +86,61 @@ static void gather_rows(const stm__frames_view *view, const float *centre,
             col[3 * i + 2] = (double)p[2] - cz;
         }
     }
+}
+
+static void gather_rows(const stm__frames_view *view, const float *centre,
+                        const uint32_t *list, uint32_t first, uint32_t count, double *d)
+{
+    gather_rows_centred(view, centre, NULL, list, first, count, d);
+}
+
+/* Accumulates the upper triangle of X^T X for the centred rows of `list` into the
+ * tau x tau matrix gram, in chunks of rows (d holds one chunk). */
+static void accumulate_gram(const stm__frames_view *view, const float *fc, const double *dc,
+                            const uint32_t *list, uint32_t count, uint32_t chunk, double *d,
+                            double *gram)
+{
+    uint32_t first;
+    for (first = 0; first < count; first += chunk) {
+        uint32_t n = count - first < chunk ? count - first : chunk;
+        gather_rows_centred(view, fc, dc, list, first, n, d);
+        cblas_dsyrk(CblasColMajor, CblasUpper, CblasTrans, (int)view->tau, (int)(3 * n), 1.0,
+                    d, (int)(3 * n), 1.0, gram, (int)view->tau);
+    }
+}
+
+/*
+ * Section 4.4, "Boundary consistency": the basis is fitted on the group and its
+ * eta-ring, but only the group's rows are stored, and the error that matters is the
+ * group's.  Choice: k is raised, if needed, until the owned rows keep omega of their
+ * own energy in the fitted basis (w: tau x m, orthonormal columns in decreasing
+ * order; gram_own: upper triangle of the owned rows' Gram).  This keeps the bound
+ * KG <= 100 sqrt(1 - omega) of a single group for any grouping.
+ */
+static uint32_t components_for_own(const double *gram_own, const double *w, uint32_t tau,
+                                   uint32_t m, double omega, uint32_t k_fit)
+{
+    double total = 0.0, acc = 0.0;
+    uint32_t j, r, c;
+    for (r = 0; r < tau; r++)
+        total += gram_own[(size_t)r * tau + r];
+    if (!(total > 0.0))
+        return k_fit;
+    for (j = 0; j < m; j++) {
+        const double *v = w + (size_t)j * tau;
+        double q = 0.0;
+        /* v^T G v from the upper triangle (column-major: G[r + c*tau], r <= c). */
+        for (c = 0; c < tau; c++) {
+            double s = 0.0;
+            for (r = 0; r < c; r++)
+                s += gram_own[(size_t)c * tau + r] * v[r];
+            q += 2.0 * s * v[c] + gram_own[(size_t)c * tau + c] * v[c] * v[c];
+        }
+        acc += q;
+        if (j + 1 >= k_fit && acc >= omega * total * (1.0 - 1e-12))
+            return j + 1;
+    }
+    return m;
 }
 
 static void compute_centre(const stm__frames_view *view, const uint32_t *own,
@@ -134,15 +193,17 @@ static stm_status project_rows(const stm__mem *mem, const stm__frames_view *view
     return STM_OK;
 }
 
-/* Gram route: G = Xc_fit^T Xc_fit (tau x tau), eigenvectors V, A = Xc V_k. */
+/* Gram route: G = Xc_fit^T Xc_fit (tau x tau), eigenvectors V, A = Xc_own V_k.
+ * The fit rows are the owned ones plus `ring` (the eta-ring, possibly empty). */
 static stm_status fit_by_gram(const stm__mem *mem, const stm__frames_view *view,
-                              const uint32_t *own, uint32_t num_own, const uint32_t *fit,
-                              uint32_t num_fit, double omega, stm__pca_group *out,
+                              const uint32_t *own, uint32_t num_own, const uint32_t *ring,
+                              uint32_t num_ring, double omega, stm__pca_group *out,
                               char *detail)
 {
-    uint32_t tau = view->tau, first, k, j, t;
-    uint32_t chunk = num_fit < STM__CHUNK_VERTICES ? num_fit : STM__CHUNK_VERTICES;
+    uint32_t tau = view->tau, k, j, t, big = num_own > num_ring ? num_own : num_ring;
+    uint32_t chunk = big < STM__CHUNK_VERTICES ? big : STM__CHUNK_VERTICES;
     double *gram = (double *)stm__calloc_array(mem, (size_t)tau * tau, sizeof(double));
+    double *gram_own = NULL;
     double *ev = (double *)stm__alloc_array(mem, tau, sizeof(double));
     double *ev_desc = (double *)stm__alloc_array(mem, tau, sizeof(double));
     double *d = (double *)stm__alloc_array(mem, 3 * (size_t)chunk * tau, sizeof(double));
@@ -154,11 +215,15 @@ static stm_status fit_by_gram(const stm__mem *mem, const stm__frames_view *view,
                        tau);
         goto done;
     }
-    for (first = 0; first < num_fit; first += chunk) {
-        uint32_t count = num_fit - first < chunk ? num_fit - first : chunk;
-        gather_rows(view, out->centre, fit, first, count, d);
-        cblas_dsyrk(CblasColMajor, CblasUpper, CblasTrans, (int)tau, (int)(3 * count), 1.0,
-                    d, (int)(3 * count), 1.0, gram, (int)tau);
+    accumulate_gram(view, out->centre, NULL, own, num_own, chunk, d, gram);
+    if (num_ring > 0) {
+        gram_own = (double *)stm__alloc_array(mem, (size_t)tau * tau, sizeof(double));
+        if (!gram_own) {
+            st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (PCA)");
+            goto done;
+        }
+        memcpy(gram_own, gram, (size_t)tau * tau * sizeof(double));
+        accumulate_gram(view, out->centre, NULL, ring, num_ring, chunk, d, gram);
     }
     stm__free(mem, d);
     d = NULL;
@@ -174,24 +239,30 @@ static stm_status fit_by_gram(const stm__mem *mem, const stm__frames_view *view,
     for (j = 0; j < tau; j++)
         ev_desc[j] = ev[tau - 1 - j];
     k = stm__components_for_omega(ev_desc, tau, omega);
-    w = (double *)stm__alloc_array(mem, (size_t)tau * k + 1, sizeof(double));
+    w = (double *)stm__alloc_array(mem, (size_t)tau * tau, sizeof(double));
+    if (!w) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (PCA scores)");
+        goto done;
+    }
+    for (j = 0; j < tau; j++)
+        memcpy(w + (size_t)j * tau, gram + (size_t)(tau - 1 - j) * tau, tau * sizeof(double));
+    if (gram_own)
+        k = components_for_own(gram_own, w, tau, tau, omega, k);
     out->score = (float *)stm__alloc_array(mem, (size_t)k * 3 * num_own + 1, sizeof(float));
     out->coeff = (float *)stm__alloc_array(mem, (size_t)tau * k + 1, sizeof(float));
-    if (!w || !out->score || !out->coeff) {
+    if (!out->score || !out->coeff) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (PCA scores)");
         goto done;
     }
     for (j = 0; j < k; j++)
-        for (t = 0; t < tau; t++) {
-            double v = gram[(size_t)(tau - 1 - j) * tau + t];
-            w[(size_t)j * tau + t] = v;
-            out->coeff[(size_t)t * k + j] = (float)v;
-        }
+        for (t = 0; t < tau; t++)
+            out->coeff[(size_t)t * k + j] = (float)w[(size_t)j * tau + t];
     out->k = k;
     if (k > 0 && project_rows(mem, view, own, num_own, w, k, out) != STM_OK)
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (PCA scores)");
 done:
     stm__free(mem, gram);
+    stm__free(mem, gram_own);
     stm__free(mem, ev);
     stm__free(mem, ev_desc);
     stm__free(mem, d);
@@ -237,19 +308,35 @@ static stm_status fit_by_svd(const stm__mem *mem, const stm__frames_view *view,
     for (r = 0; r < m; r++)
         ev[r] = s[r] * s[r];
     k = stm__components_for_omega(ev, m, omega);
-    w = (double *)stm__alloc_array(mem, (size_t)tau * k + 1, sizeof(double));
+    w = (double *)stm__alloc_array(mem, (size_t)tau * m + 1, sizeof(double));
+    if (!w) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (SVD)");
+        goto done;
+    }
+    for (j = 0; j < m; j++)
+        for (t = 0; t < tau; t++)
+            w[(size_t)j * tau + t] = vt[(size_t)t * m + j]; /* row j of V^T */
+    if (num_fit > num_own) {
+        /* The owned rows are a subset of x's rows; their Gram decides k (see
+         * components_for_own).  x was overwritten by dgesdd: gather again. */
+        double *gram_own = (double *)stm__calloc_array(mem, (size_t)tau * tau, sizeof(double));
+        if (!gram_own) {
+            st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (SVD)");
+            goto done;
+        }
+        accumulate_gram(view, out->centre, NULL, own, num_own, num_own, x, gram_own);
+        k = components_for_own(gram_own, w, tau, m, omega, k);
+        stm__free(mem, gram_own);
+    }
     out->score = (float *)stm__alloc_array(mem, (size_t)k * 3 * num_own + 1, sizeof(float));
     out->coeff = (float *)stm__alloc_array(mem, (size_t)tau * k + 1, sizeof(float));
-    if (!w || !out->score || !out->coeff) {
+    if (!out->score || !out->coeff) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (SVD)");
         goto done;
     }
     for (j = 0; j < k; j++)
-        for (t = 0; t < tau; t++) {
-            double v = vt[(size_t)t * m + j]; /* row j of V^T */
-            w[(size_t)j * tau + t] = v;
-            out->coeff[(size_t)t * k + j] = (float)v;
-        }
+        for (t = 0; t < tau; t++)
+            out->coeff[(size_t)t * k + j] = (float)w[(size_t)j * tau + t];
     out->k = k;
     if (k > 0 && project_rows(mem, view, own, num_own, w, k, out) != STM_OK)
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (SVD)");
@@ -275,10 +362,27 @@ stm_status stm__pca_fit(const stm__mem *mem, const stm__frames_view *view,
     if (!out->centre)
         return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (PCA)");
     compute_centre(view, own, num_own, out->centre);
-    if ((uint64_t)3 * num_fit >= view->tau)
-        st = fit_by_gram(mem, view, own, num_own, fit, num_fit, omega, out, detail);
-    else
+    if ((uint64_t)3 * num_fit >= view->tau) {
+        /* The ring: fit minus own (both sorted, own a subset of fit). */
+        uint32_t *ring = NULL, num_ring = 0, i = 0, j;
+        if (fit != own && num_fit > num_own) {
+            ring = (uint32_t *)stm__alloc_array(mem, num_fit - num_own, sizeof(uint32_t));
+            if (!ring) {
+                stm__pca_group_free(mem, out);
+                return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (PCA)");
+            }
+            for (j = 0; j < num_fit; j++) {
+                if (i < num_own && own[i] == fit[j])
+                    i++;
+                else if (num_ring < num_fit - num_own)
+                    ring[num_ring++] = fit[j];
+            }
+        }
+        st = fit_by_gram(mem, view, own, num_own, ring, num_ring, omega, out, detail);
+        stm__free(mem, ring);
+    } else {
         st = fit_by_svd(mem, view, own, num_own, fit, num_fit, omega, out, detail);
+    }
     if (st != STM_OK)
         stm__pca_group_free(mem, out);
     return st;
@@ -329,5 +433,78 @@ done:
     stm__free(mem, atx);
     stm__free(mem, d);
     stm__free(mem, a);
+    return st;
+}
+
+stm_status stm__gram_components(const stm__mem *mem, double *gram, uint32_t tau, double omega,
+                                uint32_t *k, char *detail)
+{
+    double *ev = (double *)stm__alloc_array(mem, (size_t)tau * 2, sizeof(double));
+    lapack_int info;
+    uint32_t j;
+    if (!ev)
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (PC count)");
+    info = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'N', 'U', (lapack_int)tau, gram, (lapack_int)tau,
+                          ev);
+    if (info != 0) {
+        stm__free(mem, ev);
+        return stm__fail(detail, info < 0 ? STM_ERROR_OUT_OF_MEMORY : STM_ERROR_NUMERIC,
+                         "LAPACK dsyevd failed (info %d) on a %u x %u Gram matrix",
+                         (int)info, tau, tau);
+    }
+    for (j = 0; j < tau; j++)
+        ev[tau + j] = ev[tau - 1 - j];
+    *k = stm__components_for_omega(ev + tau, tau, omega);
+    stm__free(mem, ev);
+    return STM_OK;
+}
+
+stm_status stm__pca_temporal_basis(const stm__mem *mem, const stm__frames_view *view,
+                                   const uint32_t *list, uint32_t count, double omega,
+                                   double *centre, double *basis, uint32_t *k, char *detail)
+{
+    uint32_t tau = view->tau, t, i, j;
+    uint32_t chunk = count < STM__CHUNK_VERTICES ? count : STM__CHUNK_VERTICES;
+    double *gram = (double *)stm__calloc_array(mem, (size_t)tau * tau, sizeof(double));
+    double *ev = (double *)stm__alloc_array(mem, (size_t)tau * 2, sizeof(double));
+    double *d = (double *)stm__alloc_array(mem, 3 * (size_t)(chunk ? chunk : 1) * tau,
+                                           sizeof(double));
+    stm_status st = STM_OK;
+    lapack_int info;
+    if (!gram || !ev || !d) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (group PCA)");
+        goto done;
+    }
+    for (t = 0; t < tau; t++) {
+        const float *f = view->frames + t * view->stride;
+        double s[3] = {0, 0, 0};
+        for (i = 0; i < count; i++) {
+            const float *p = f + 3 * (size_t)list[i];
+            s[0] += p[0];
+            s[1] += p[1];
+            s[2] += p[2];
+        }
+        for (j = 0; j < 3; j++)
+            centre[3 * t + j] = count ? s[j] / count : 0.0;
+    }
+    accumulate_gram(view, NULL, centre, list, count, chunk ? chunk : 1, d, gram);
+    info = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)tau, gram, (lapack_int)tau,
+                          ev);
+    if (info != 0) {
+        st = stm__fail(detail, info < 0 ? STM_ERROR_OUT_OF_MEMORY : STM_ERROR_NUMERIC,
+                       "LAPACK dsyevd failed (info %d) on a %u x %u Gram matrix", (int)info,
+                       tau, tau);
+        goto done;
+    }
+    for (j = 0; j < tau; j++) {
+        ev[tau + j] = ev[tau - 1 - j];
+        memcpy(basis + (size_t)j * tau, gram + (size_t)(tau - 1 - j) * tau,
+               tau * sizeof(double));
+    }
+    *k = stm__components_for_omega(ev + tau, tau, omega);
+done:
+    stm__free(mem, gram);
+    stm__free(mem, ev);
+    stm__free(mem, d);
     return st;
 }

@@ -57,4 +57,19 @@ void stm__pca_group_free(const stm__mem *mem, stm__pca_group *g);
  * is 0. */
 uint32_t stm__components_for_omega(const double *ev_desc, uint32_t count, double omega);
 
+/*
+ * The temporal PCA of a vertex list, for the segmentation steps (Algorithm 1):
+ * centre (3 * tau doubles) receives the per-frame, per-axis centroid, basis (tau * tau,
+ * column-major) the eigenvectors of the centred Gram matrix in decreasing order of
+ * eigenvalue, and *k the number of components at omega.
+ */
+stm_status stm__pca_temporal_basis(const stm__mem *mem, const stm__frames_view *view,
+                                   const uint32_t *list, uint32_t count, double omega,
+                                   double *centre, double *basis, uint32_t *k, char *detail);
+
+/* The number of components at omega of the symmetric tau x tau matrix `gram` (upper
+ * triangle used, destroyed), for the window counts of Algorithm 2. */
+stm_status stm__gram_components(const stm__mem *mem, double *gram, uint32_t tau, double omega,
+                                uint32_t *k, char *detail);
+
 #endif

@@ -55,4 +55,9 @@ struct stm__segmenter {
 stm_status stm__segmenter_fixed_create(const stm__mem *mem, const stm__params *params,
                                        const stm__graph *graph, stm__segmenter **out);
 
+/* Sections 4.1-4.5: the paper's adaptive spatio-temporal segmentation
+ * (segment_adaptive.c). */
+stm_status stm__segmenter_adaptive_create(const stm__mem *mem, const stm__params *params,
+                                          const stm__graph *graph, stm__segmenter **out);
+
 #endif

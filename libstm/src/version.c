@@ -39,7 +39,7 @@ const char *stm_status_string(stm_status status)
  * gamma_init = 20, gamma_max = 50, N_g = 4, omega = 0.99, rho = 20%, eta = 2).
  * The paper gives no lambda; 0 asks for a data-driven value. */
 const stm__param_info stm__param_table[STM__NUM_PARAMS] = {
-    {STM_PARAM_MODE, "mode", 0, 1, 0, 1},
+    {STM_PARAM_MODE, "mode", 0, 1, 1, 1},
     {STM_PARAM_BLOCK_FRAMES, "block_frames", 1, 4096, 25, 1},
     {STM_PARAM_W, "w", 1, 1000, 5, 1},
     {STM_PARAM_GAMMA_INIT, "gamma_init", 2, 4096, 20, 1},
