@@ -13,6 +13,7 @@ add_executable(stm_tests
   test_mesh.cpp
   test_anim_io.cpp
   test_groups.cpp
+  test_segmentation.cpp
 )
 target_link_libraries(stm_tests PRIVATE stm::stm_static stm_anim_io Catch2::Catch2 ZLIB::ZLIB)
 # The white-box tests include internal headers.

@@ -388,7 +388,8 @@ STM_API uint64_t stm_decoder_connectivity_bytes(const stm_decoder *dec);
 STM_API stm_status stm_decoder_get_times(const stm_decoder *dec, double *times);
 
 /** The encoder parameter recorded in the stream (STM_ERROR_INVALID_ARGUMENT if
- *  unknown to this library or absent). */
+ *  unknown to this library or absent).  STM_PARAM_THREADS is never recorded: it
+ *  does not change the output. */
 STM_API stm_status stm_decoder_get_param(const stm_decoder *dec, stm_param param,
                                          double *value);
 

@@ -8,9 +8,11 @@ stm_status stm__write_header(stm__sink *sink, uint32_t num_vertices,
                              const stm__cells *cells, const stm__params *params,
                              char *detail)
 {
-    uint8_t h[STM__HEADER_FIXED + 16 * STM__NUM_PARAMS];
+    /* Every parameter but the thread count, which does not change the output (so
+     * that files encoded with any number of threads are identical). */
+    uint8_t h[STM__HEADER_FIXED + 16 * (STM__NUM_PARAMS - 1)];
     uint32_t size = (uint32_t)sizeof(h);
-    int i;
+    int i, n = 0;
     memset(h, 0, sizeof(h));
     memcpy(h, STM__MAGIC, STM__MAGIC_SIZE);
     stm__put_u16(h + 8, STM_FORMAT_VERSION_MAJOR);
@@ -20,9 +22,12 @@ stm_status stm__write_header(stm__sink *sink, uint32_t num_vertices,
     stm__put_u32(h + 20, num_vertices);
     stm__put_u64(h + 24, cells->num_cells);
     stm__put_u64(h + 32, cells->num_cells ? cells->offsets[cells->num_cells] : 0);
-    stm__put_u32(h + 40, STM__NUM_PARAMS);
+    stm__put_u32(h + 40, STM__NUM_PARAMS - 1);
     for (i = 0; i < STM__NUM_PARAMS; i++) {
-        uint8_t *p = h + 44 + 16 * i;
+        uint8_t *p = h + 44 + 16 * n;
+        if (stm__param_table[i].id == STM_PARAM_THREADS)
+            continue;
+        n++;
         stm__put_u32(p, (uint32_t)stm__param_table[i].id);
         stm__put_u32(p + 4, 0);
         stm__put_f64(p + 8, params->value[i]);

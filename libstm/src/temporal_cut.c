@@ -56,9 +56,10 @@ static int cmp_double(const void *a, const void *b)
 }
 
 /* Max over c in [2, m-2] of the unbiased MMD^2 of splitting the windows, in the order
- * perm, into [0, c) and [c, m).  K is m x m, row-major; pre is (m+1)^2 scratch. */
-static double max_mmd(const double *K, const uint32_t *perm, uint32_t m, double *pre,
-                      uint32_t *best_c)
+ * perm, into [0, c) and [c, m), each split's MMD weighted by c (m - c) / m^2 when
+ * `weighted`.  K is m x m, row-major; pre is (m+1)^2 scratch. */
+static double max_mmd(const double *K, const uint32_t *perm, uint32_t m, int weighted,
+                      double *pre, uint32_t *best_c)
 {
     uint32_t i, j, c;
     size_t ld = (size_t)m + 1;
@@ -84,6 +85,8 @@ static double max_mmd(const double *K, const uint32_t *perm, uint32_t m, double 
         double h3 = (s22 - n2) / (n2 * (n2 - 1.0));
         double h2 = s12 / (n1 * n2);
         double mmd = h1 - 2.0 * h2 + h3;
+        if (weighted)
+            mmd *= n1 * n2 / ((double)m * m);
         if (mmd > best) {
             best = mmd;
             if (best_c)
@@ -193,17 +196,17 @@ stm_status stm__temporal_cut(const stm__mem *mem, const stm__frames_view *view, 
             K[(size_t)i * m + j] = exp(-lambda * W[(size_t)i * m + j]); /* Eq. 3 */
     for (i = 0; i < m; i++)
         perm[i] = i;
-    observed = max_mmd(K, perm, m, pre, &best_c);
+    out->mmd = max_mmd(K, perm, m, 0, pre, &best_c);
+    observed = max_mmd(K, perm, m, 1, pre, NULL);
     for (p = 0; p < STM__CUT_PERMUTATIONS; p++) {
         for (i = m - 1; i > 0; i--) { /* Fisher-Yates */
             uint32_t r = next_random(&rng) % (i + 1), t = perm[i];
             perm[i] = perm[r];
             perm[r] = t;
         }
-        if (max_mmd(K, perm, m, pre, NULL) >= observed)
+        if (max_mmd(K, perm, m, 1, pre, NULL) >= observed)
             beaten++;
     }
-    out->mmd = observed;
     out->b = best_c;
     out->p_value = (1.0 + beaten) / (1.0 + STM__CUT_PERMUTATIONS);
     out->distinct = out->p_value <= STM__CUT_ALPHA;
