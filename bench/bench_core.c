@@ -2,7 +2,9 @@
  * bench_core.c - speed and memory of libstm's core on every shared data set.
  *
  * For each animation (../shared/data/NAME/NAME.{obj,pc2}) and the default parameters
- * (fixed blocks of 25 frames, omega 0.99, float32 payload), it measures:
+ * (fixed blocks of 25 frames, omega 0.99, float32 payload; STM_PARAM_MODE is set to 0
+ * explicitly since the library's default is the adaptive segmentation, whose speed
+ * bench_segmentation.c measures), it measures:
  *  - encode throughput: MB/s of float32 input, pushing 16 frames at a time into an
  *    in-memory callback (the PC2 is loaded first and not timed);
  *  - full decode throughput: MB/s of float32 output of stm_decoder_read_frames over
@@ -167,6 +169,7 @@ static void run(const char *dir, const char *name, int repeat, result *r)
         t0 = now();
         if (stm_encoder_create(&enc, &alloc) != STM_OK)
             die(name, "create");
+        stm_encoder_set_param(enc, STM_PARAM_MODE, 0);
         stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, block);
         if (stm_encoder_set_mesh(enc, r->V, mesh.num_cells, mesh.cell_types, mesh.cell_offsets,
                                  mesh.connectivity) != STM_OK ||
@@ -296,7 +299,7 @@ int main(int argc, char **argv)
         if (!jf)
             die(json, "cannot write");
         fprintf(jf, "{\n  \"library_version\": \"%s\",\n  \"repeat\": %d,\n"
-                    "  \"params\": {\"block_frames\": 25, \"omega\": 0.99, \"quant_bits\": 0},\n"
+                    "  \"params\": {\"mode\": 0, \"block_frames\": 25, \"omega\": 0.99, \"quant_bits\": 0},\n"
                     "  \"results\": [\n",
                 stm_version_string(), repeat);
         for (i = 0; i < num_names; i++) {

@@ -18,6 +18,7 @@
 #include "stm.h"
 
 #include <ctype.h>
+#include <dlfcn.h>
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
@@ -1527,9 +1528,32 @@ static int show_help_for(const char *command)
     return 0;
 }
 
+/*
+ * libstm's LAPACK and BLAS calls work on small matrices (frames x frames, a few
+ * thousand rows), where a multi-threaded OpenBLAS spends more time waking and
+ * spinning its threads than computing (samba encode, 2 cores: 0.45-2 s instead of
+ * 0.38 s).  The library cannot change that (it would be global state); the tool is an
+ * application and asks OpenBLAS, when it is the BLAS in use, for one thread unless the
+ * user chose a count through OPENBLAS_NUM_THREADS or OMP_NUM_THREADS.  libstm's own
+ * threads (--threads) are separate.
+ */
+static void prefer_single_threaded_blas(void)
+{
+    void *sym;
+    void (*set_threads)(int);
+    if (getenv("OPENBLAS_NUM_THREADS") || getenv("OMP_NUM_THREADS"))
+        return;
+    sym = dlsym(RTLD_DEFAULT, "openblas_set_num_threads");
+    if (!sym)
+        return;
+    memcpy(&set_threads, &sym, sizeof(set_threads)); /* object to function pointer */
+    set_threads(1);
+}
+
 int main(int argc, char **argv)
 {
     const char *cmd;
+    prefer_single_threaded_blas();
     if (argc < 2)
         return report(EXIT_USAGE, "no command given (see 'stm help')");
     cmd = argv[1];

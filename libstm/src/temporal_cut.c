@@ -19,10 +19,13 @@
  *    scale-free.  A positive STM_PARAM_LAMBDA is used as is (units 1/length^2).
  *  - Case I as printed (b = gamma_init) cannot happen since b <= gamma_init - w, and
  *    with a data-adaptive lambda the raw discrepancy is about the same for every block.
- *    Choice: the maximal MMD over b is compared with its distribution under random
- *    permutations of the windows (STM__CUT_PERMUTATIONS, a fixed seed, so the result
- *    is deterministic); behaviours are "distinct" when the observed maximum beats
- *    all but a fraction STM__CUT_ALPHA of them.  Windows that differ by less than
+ *    Choice: a permutation test.  The statistic is the maximum over b of the MMD
+ *    weighted by b (m - b) / m^2 (m windows), which keeps the noisy splits with very
+ *    few windows on one side from dominating; its value for the block is compared
+ *    with its values under random permutations of the windows
+ *    (STM__CUT_PERMUTATIONS, a fixed seed, so the result is deterministic), and
+ *    behaviours are "distinct" when the permutation p-value is at most
+ *    STM__CUT_ALPHA.  The boundary itself is the unweighted maximiser of Eq. 2.  Windows that differ by less than
  *    STM__CUT_STEADY of the motion's own size are one steady motion (not distinct)
  *    without any test.
  *  - b counts windows in the first subsequence (both sides keep at least two, as the
