@@ -19,7 +19,11 @@
  * Each timing is the median of REPEAT runs.  Run with OPENBLAS_NUM_THREADS=1 for
  * single-threaded figures (bench/run_bench_core.sh does).
  *
- * Usage: bench_core [--repeat N] [--json OUT.json] [--data DIR] [NAME ...]
+ * With --mode adaptive it measures the default (adaptive) mode instead; the memory
+ * reference is then the 50 frames (max(gamma_init, gamma_max)) the encoder buffers.
+ *
+ * Usage: bench_core [--repeat N] [--json OUT.json] [--data DIR] [--mode fixed|adaptive]
+ *                   [NAME ...]
  */
 #include "anim_io.h"
 #include "stm.h"
@@ -120,7 +124,7 @@ static int die(const char *what, const char *detail)
     exit(2);
 }
 
-static void run(const char *dir, const char *name, int repeat, result *r)
+static void run(const char *dir, const char *name, int repeat, int mode, result *r)
 {
     char path[4096], err[512];
     stm_aio_mesh mesh;
@@ -131,7 +135,9 @@ static void run(const char *dir, const char *name, int repeat, result *r)
     int i;
     membuf m = {NULL, 0, 0};
     uint32_t s, nseg;
-    const int block = 25;
+    /* The frames the encoder buffers: one block (fixed) or max(gamma_init, gamma_max)
+     * (adaptive, default parameters). */
+    const int block = mode ? 50 : 25;
 
     memset(&mesh, 0, sizeof(mesh));
     snprintf(path, sizeof(path), "%s/%s/%s.obj", dir, name, name);
@@ -169,7 +175,7 @@ static void run(const char *dir, const char *name, int repeat, result *r)
         t0 = now();
         if (stm_encoder_create(&enc, &alloc) != STM_OK)
             die(name, "create");
-        stm_encoder_set_param(enc, STM_PARAM_MODE, 0);
+        stm_encoder_set_param(enc, STM_PARAM_MODE, mode);
         stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, block);
         if (stm_encoder_set_mesh(enc, r->V, mesh.num_cells, mesh.cell_types, mesh.cell_offsets,
                                  mesh.connectivity) != STM_OK ||
@@ -260,7 +266,7 @@ int main(int argc, char **argv)
     static const char *all[] = {"bone", "chicken", "cow", "horse-gallop", "robot-dance",
                                 "samba", "vellum-cloth"};
     const char *names[16];
-    int num_names = 0, repeat = 5, i;
+    int num_names = 0, repeat = 5, i, mode = 0;
     const char *json = NULL, *dir = STM_SHARED_DATA_DIR;
     result res[16];
     FILE *jf;
@@ -271,6 +277,8 @@ int main(int argc, char **argv)
             json = argv[++i];
         else if (!strcmp(argv[i], "--data") && i + 1 < argc)
             dir = argv[++i];
+        else if (!strcmp(argv[i], "--mode") && i + 1 < argc)
+            mode = !strcmp(argv[++i], "adaptive");
         else if (num_names < 16)
             names[num_names++] = argv[i];
     }
@@ -279,15 +287,19 @@ int main(int argc, char **argv)
     if (num_names == 0)
         for (i = 0; i < 7; i++)
             names[num_names++] = all[i];
-    printf("libstm %s bench_core: fixed blocks of 25, omega 0.99, float32 payload; "
+    printf("libstm %s bench_core: %s, omega 0.99, float32 payload; "
            "median of %d runs\n",
-           stm_version_string(), repeat);
+           stm_version_string(),
+           mode ? "adaptive segmentation (default parameters; 'x block' is against "
+                  "50 buffered frames)"
+                : "fixed blocks of 25",
+           repeat);
     printf("%-13s %6s %4s %9s %6s %7s %9s %9s %8s %8s %9s %7s\n", "data", "V", "F", "bytes",
            "bpvf", "KG%", "enc MB/s", "dec MB/s", "cold ms", "warm ms", "peak MB",
            "x block");
     for (i = 0; i < num_names; i++) {
         result *r = &res[i];
-        run(dir, names[i], repeat, r);
+        run(dir, names[i], repeat, mode, r);
         printf("%-13s %6u %4llu %9zu %6.2f %7.3f %9.1f %9.1f %8.3f %8.4f %9.2f %7.2f\n",
                r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg, r->enc_mbs,
                r->dec_mbs, r->cold_ms, r->warm_ms, r->peak / 1e6,
@@ -299,9 +311,10 @@ int main(int argc, char **argv)
         if (!jf)
             die(json, "cannot write");
         fprintf(jf, "{\n  \"library_version\": \"%s\",\n  \"repeat\": %d,\n"
-                    "  \"params\": {\"mode\": 0, \"block_frames\": 25, \"omega\": 0.99, \"quant_bits\": 0},\n"
+                    "  \"params\": {\"mode\": %d, \"block_frames\": 25, \"omega\": 0.99, "
+                    "\"quant_bits\": 0},\n  \"buffered_frames\": %d,\n"
                     "  \"results\": [\n",
-                stm_version_string(), repeat);
+                stm_version_string(), repeat, mode, mode ? 50 : 25);
         for (i = 0; i < num_names; i++) {
             result *r = &res[i];
             fprintf(jf,
