@@ -203,9 +203,11 @@ typedef enum stm_param {
      *  quantization of centres, bases and coefficients with that many bits.
      *  Default 0. */
     STM_PARAM_QUANT_BITS = 11,
-    /** Worker threads the encoder may use (the vertex groups of the temporal
-     *  segmentation, Section 4.3, run in parallel); 1 = everything in the calling
-     *  thread.  Default 1.  The output does not depend on it. */
+    /** Worker threads the encoder may use: the vertex groups of the temporal
+     *  segmentation (Section 4.3) and of each segment's PCA run in parallel; 1 =
+     *  everything in the calling thread.  Default 1.  The output does not depend on
+     *  it.  With more than 1, the encoder's allocator hooks are called from its worker
+     *  threads too (they must be thread-safe; malloc is). */
     STM_PARAM_THREADS = 12,
     /** zlib level of the payload (Section 4.4, Eq. 6), 1..9.  Default 6. */
     STM_PARAM_ZLIB_LEVEL = 13

@@ -8,6 +8,7 @@
  * bounded by the window, not by the length of the sequence; only the index (32 bytes
  * per segment, 8 per frame) grows with it.
  */
+#include "adaptive.h"
 #include "container.h"
 #include "payload_pca.h"
 #include "segmenter.h"
@@ -290,7 +291,52 @@ stm_status stm_encoder_open_callback(stm_encoder *enc, stm_write_fn write, void 
     return start_output(enc);
 }
 
-/* Encodes and writes the segment a plan describes (Section 4.4). */
+/* The PCA of every group of a segment (Section 4.4), as independent tasks. */
+typedef struct group_task {
+    stm_encoder *enc;
+    const stm__segment_plan *plan;
+    const stm__frames_view *view;
+    stm__pca_group *groups;
+    stm__quant_group *quant;
+    stm__group_desc *desc;
+    char (*details)[STM__DETAIL_SIZE];
+} group_task;
+
+static stm_status fit_group(void *ctx, uint32_t g)
+{
+    const group_task *t = (const group_task *)ctx;
+    stm_encoder *enc = t->enc;
+    const stm__segment_plan *plan = t->plan;
+    uint32_t bits = stm__param_u32(&enc->params, STM_PARAM_QUANT_BITS);
+    double omega = stm__param_get(&enc->params, STM_PARAM_OMEGA);
+    const uint32_t *own = plan->own ? plan->own[g] : enc->all_vertices;
+    uint32_t num_own = plan->own ? plan->num_own[g] : enc->num_vertices;
+    const uint32_t *fit = plan->fit ? plan->fit[g] : own;
+    uint32_t num_fit = plan->fit ? plan->num_fit[g] : num_own;
+    char *detail = t->details[g];
+    stm_status st = stm__pca_fit(&enc->mem, t->view, own, num_own, fit, num_fit, omega,
+                                 &t->groups[g], detail);
+    if (st == STM_OK && bits > 0) {
+        /* Codec 2: quantize the basis, fit the coefficients to the quantized basis
+         * (what the decoder will have), then quantize them. */
+        st = stm__quantize_basis(&enc->mem, &t->groups[g], bits, &t->quant[g]);
+        if (st == STM_OK)
+            st = stm__pca_refit_coeff(&enc->mem, t->view, own, &t->groups[g], detail);
+        if (st == STM_OK)
+            stm__quantize_coeff(&t->groups[g], bits, &t->quant[g]);
+        else if (st == STM_ERROR_OUT_OF_MEMORY)
+            stm__fail(detail, st, "out of memory (quantization)");
+    }
+    if (st == STM_OK) {
+        t->desc[g].num_vertices = num_own;
+        t->desc[g].components = t->groups[g].k;
+    }
+    return st;
+}
+
+/* Encodes and writes the segment a plan describes (Section 4.4).  The groups are fitted
+ * on up to STM_PARAM_THREADS threads; each group's numbers do not depend on the thread
+ * that computes them. */
 static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan)
 {
     stm__frames_view view;
@@ -298,10 +344,10 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     stm__quant_group *quant;
     stm__segment seg;
     stm__group_desc *desc;
+    group_task task;
     uint32_t g, bits = stm__param_u32(&enc->params, STM_PARAM_QUANT_BITS);
     uint32_t G = plan->num_groups;
     int level = (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL);
-    double omega = stm__param_get(&enc->params, STM_PARAM_OMEGA);
     uint64_t offset = enc->sink.written, raw_size = 0;
     stm_status st = STM_OK;
 
@@ -313,32 +359,27 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     groups = (stm__pca_group *)stm__calloc_array(&enc->mem, G, sizeof(*groups));
     quant = (stm__quant_group *)stm__calloc_array(&enc->mem, G, sizeof(*quant));
     desc = (stm__group_desc *)stm__alloc_array(&enc->mem, G, sizeof(*desc));
-    if (!groups || !quant || !desc) {
+    task.details = (char(*)[STM__DETAIL_SIZE])stm__calloc_array(&enc->mem, G,
+                                                                STM__DETAIL_SIZE);
+    if (!groups || !quant || !desc || !task.details) {
         st = stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (segment)");
         goto done;
     }
-    for (g = 0; st == STM_OK && g < G; g++) {
-        const uint32_t *own = plan->own ? plan->own[g] : enc->all_vertices;
-        uint32_t num_own = plan->own ? plan->num_own[g] : enc->num_vertices;
-        const uint32_t *fit = plan->fit ? plan->fit[g] : own;
-        uint32_t num_fit = plan->fit ? plan->num_fit[g] : num_own;
-        st = stm__pca_fit(&enc->mem, &view, own, num_own, fit, num_fit, omega, &groups[g],
-                          enc->detail);
-        if (st == STM_OK && bits > 0) {
-            /* Codec 2: quantize the basis, fit the coefficients to the quantized basis
-             * (what the decoder will have), then quantize them. */
-            st = stm__quantize_basis(&enc->mem, &groups[g], bits, &quant[g]);
-            if (st == STM_OK)
-                st = stm__pca_refit_coeff(&enc->mem, &view, own, &groups[g], enc->detail);
-            if (st == STM_OK)
-                stm__quantize_coeff(&groups[g], bits, &quant[g]);
-            else if (st == STM_ERROR_OUT_OF_MEMORY)
-                stm__fail(enc->detail, st, "out of memory (quantization)");
-        }
-        if (st == STM_OK) {
-            desc[g].num_vertices = num_own;
-            desc[g].components = groups[g].k;
-        }
+    task.enc = enc;
+    task.plan = plan;
+    task.view = &view;
+    task.groups = groups;
+    task.quant = quant;
+    task.desc = desc;
+    st = stm__parallel_for(stm__param_u32(&enc->params, STM_PARAM_THREADS), G, fit_group,
+                           &task);
+    if (st != STM_OK) {
+        stm__fail(enc->detail, st, "the PCA of a vertex group failed");
+        for (g = 0; g < G; g++)
+            if (task.details[g][0]) {
+                memcpy(enc->detail, task.details[g], STM__DETAIL_SIZE);
+                break;
+            }
     }
     if (st != STM_OK)
         goto done;
@@ -391,6 +432,7 @@ done:
     stm__free(&enc->mem, groups);
     stm__free(&enc->mem, quant);
     stm__free(&enc->mem, desc);
+    stm__free(&enc->mem, task.details);
     return st;
 }
 
