@@ -140,9 +140,10 @@ static void free_stats(const stm__mem *mem, error_ctx *e, double *storage)
     stm__free(mem, storage);
 }
 
-/* The per-frame centroid c0 and the statistics of every cluster with more rows than
- * frames (3 n > tau); smaller clusters are evaluated by rows.  The statistics take
- * at most about 3 V tau doubles. */
+/* The per-frame centroid c0 and the statistics of every cluster of at least 2 tau
+ * vertices, for which they are at least 6 times cheaper than the rows; smaller
+ * clusters are evaluated by rows.  The statistics take at most V tau / 2 doubles
+ * (a quarter of the block's frames in float). */
 static stm_status build_stats(const stm__mem *mem, const stm__frames_view *view,
                               const uint32_t *list, const uint32_t *start,
                               uint32_t num_clusters, error_ctx *e, double **storage,
@@ -173,7 +174,7 @@ static stm_status build_stats(const stm__mem *mem, const stm__frames_view *view,
             c0[3 * t + a] /= V;
     }
     for (c = 0; c < num_clusters; c++)
-        if (3 * (uint64_t)(start[c + 1] - start[c]) > tau)
+        if ((uint64_t)(start[c + 1] - start[c]) >= 2 * (uint64_t)tau)
             total += (size_t)tau * tau + 3 * (size_t)tau;
     if (total) {
         *storage = (double *)stm__calloc_array(mem, total, sizeof(double));
@@ -182,7 +183,7 @@ static stm_status build_stats(const stm__mem *mem, const stm__frames_view *view,
     }
     for (c = 0; c < num_clusters; c++) {
         cs[c].n = start[c + 1] - start[c];
-        if (!(3 * cs[c].n > tau))
+        if (!(cs[c].n >= 2.0 * tau))
             continue;
         cs[c].G = *storage + pos;
         cs[c].S = cs[c].G + (size_t)tau * tau;

@@ -40,6 +40,8 @@
 #define STM__CUT_ALPHA 0.05
 #define STM__CUT_STEADY 1e-6
 #define STM__CUT_SEED 0x9e3779b97f4a7c15ull
+/* Coordinates per chunk when accumulating the frame distances. */
+#define STM__CUT_CHUNK 12288
 
 /* xorshift64*: a small deterministic generator local to one call. */
 static uint32_t next_random(uint64_t *state)
@@ -103,8 +105,9 @@ stm_status stm__temporal_cut(const stm__mem *mem, const stm__frames_view *view, 
                              double lambda, stm__cut_result *out, char *detail)
 {
     uint32_t n = view->tau, nd, m, i, j, s, best_c = 0;
-    size_t len = 3 * (size_t)view->num_vertices, x;
+    size_t len = 3 * (size_t)view->num_vertices, x, first, chunk;
     double *disp = NULL, *D = NULL, *W = NULL, *K = NULL, *pre = NULL, *sorted = NULL;
+    double *norms = NULL;
     uint32_t *perm = NULL;
     double energy = 0.0, wmax = 0.0, observed;
     uint64_t rng = STM__CUT_SEED;
@@ -119,46 +122,56 @@ stm_status stm__temporal_cut(const stm__mem *mem, const stm__frames_view *view, 
     nd = n - 1;       /* displacements */
     m = nd - w + 1;   /* windows */
 
-    disp = (double *)stm__alloc_array(mem, (size_t)nd, len * sizeof(double));
-    D = (double *)stm__alloc_array(mem, (size_t)nd * nd, sizeof(double));
+    chunk = len < STM__CUT_CHUNK ? len : STM__CUT_CHUNK;
+    disp = (double *)stm__alloc_array(mem, (size_t)nd, chunk * sizeof(double));
+    D = (double *)stm__calloc_array(mem, (size_t)nd * nd, sizeof(double));
+    norms = (double *)stm__calloc_array(mem, (size_t)nd, sizeof(double));
     W = (double *)stm__alloc_array(mem, (size_t)m * m, sizeof(double));
     K = (double *)stm__alloc_array(mem, (size_t)m * m, sizeof(double));
     pre = (double *)stm__alloc_array(mem, ((size_t)m + 1) * (m + 1), sizeof(double));
     sorted = (double *)stm__alloc_array(mem, (size_t)m * m, sizeof(double));
     perm = (uint32_t *)stm__alloc_array(mem, m, sizeof(uint32_t));
-    if (!disp || !D || !W || !K || !pre || !sorted || !perm) {
+    if (!disp || !D || !norms || !W || !K || !pre || !sorted || !perm) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (temporal cut)");
         goto done;
     }
-    for (i = 0; i < nd; i++) {
-        const float *a = view->frames + (size_t)i * view->stride;
-        const float *b = a + view->stride;
-        double *d = disp + (size_t)i * len;
-        for (x = 0; x < len; x++)
-            d[x] = (double)b[x] - (double)a[x];
+    /* Squared distances between displacement frames, accumulated over chunks of
+     * coordinates (memory: nd x chunk doubles, whatever V) and computed directly (not
+     * from a Gram matrix) so that equal motions give an exact 0. */
+    for (first = 0; first < len; first += chunk) {
+        size_t cnt = len - first < chunk ? len - first : chunk;
+        for (i = 0; i < nd; i++) {
+            const float *a = view->frames + (size_t)i * view->stride + first;
+            const float *b = a + view->stride;
+            double *d = disp + (size_t)i * chunk;
+            double e = 0.0;
+            for (x = 0; x < cnt; x++) {
+                d[x] = (double)b[x] - (double)a[x];
+                e += d[x] * d[x];
+            }
+            norms[i] += e;
+        }
+        for (i = 0; i < nd; i++) {
+            const double *a = disp + (size_t)i * chunk;
+            for (j = i + 1; j < nd; j++) {
+                const double *b = disp + (size_t)j * chunk;
+                double acc = 0.0;
+                for (x = 0; x < cnt; x++) {
+                    double t = a[x] - b[x];
+                    acc += t * t;
+                }
+                D[(size_t)i * nd + j] += acc;
+            }
+        }
     }
-    /* Squared distances between displacement frames, computed directly (not from
-     * a Gram matrix) so that equal motions give an exact 0. */
     for (i = 0; i < nd; i++) {
-        const double *a = disp + (size_t)i * len;
-        double e = 0.0;
-        for (x = 0; x < len; x++)
-            e += a[x] * a[x];
         /* Energy of the windows (each displacement counted once per window holding
          * it), the scale of the steady-motion test. */
         for (s = 0; s < w; s++)
             if (i >= s && i - s < m)
-                energy += e;
-        D[(size_t)i * nd + i] = 0.0;
-        for (j = i + 1; j < nd; j++) {
-            const double *b = disp + (size_t)j * len;
-            double acc = 0.0;
-            for (x = 0; x < len; x++) {
-                double t = a[x] - b[x];
-                acc += t * t;
-            }
-            D[(size_t)i * nd + j] = D[(size_t)j * nd + i] = acc;
-        }
+                energy += norms[i];
+        for (j = i + 1; j < nd; j++)
+            D[(size_t)j * nd + i] = D[(size_t)i * nd + j];
     }
     energy /= m;
     for (i = 0; i < m; i++)
@@ -217,6 +230,7 @@ stm_status stm__temporal_cut(const stm__mem *mem, const stm__frames_view *view, 
         out->tau_init = best_c + w;
 done:
     stm__free(mem, disp);
+    stm__free(mem, norms);
     stm__free(mem, D);
     stm__free(mem, W);
     stm__free(mem, K);

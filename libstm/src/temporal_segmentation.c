@@ -18,7 +18,7 @@
  *    rows of the group's own vertices, k the least with omega of the energy.
  *  - Incremental window: the window's tau_init x tau_init Gram matrix of centred frames
  *    is kept, and a step computes only the inner products of the entering frame with
- *    the others, O(|V_g| |tau_init|); the eigenvalues of the small matrix (LAPACK
+ *    the others, O(|V_g| |tau_init|), straight from the buffered frames; the eigenvalues of the small matrix (LAPACK
  *    dsyevd, O(|tau_init|^3)) give the count.  The Gram matrix is kept in ring order:
  *    a symmetric permutation does not change eigenvalues.
  *  - Groups are independent (Section 4.3, "Parallel computing") and run as tasks on
@@ -41,38 +41,40 @@ typedef struct tseg_ctx {
     char (*details)[STM__DETAIL_SIZE];
 } tseg_ctx;
 
-/* Centred rows of frame t for the group (3n doubles). */
-static void centred_frame(const stm__frames_view *view, const uint32_t *list, uint32_t n,
-                          uint32_t t, double *y)
+/* The group's centroid at frame t (3 doubles). */
+static void centroid(const stm__frames_view *view, const uint32_t *list, uint32_t n,
+                     uint32_t t, double *c)
 {
     const float *f = view->frames + (size_t)t * view->stride;
     double s[3] = {0, 0, 0};
     uint32_t i;
     for (i = 0; i < n; i++) {
         const float *p = f + 3 * (size_t)list[i];
-        y[3 * i] = p[0];
-        y[3 * i + 1] = p[1];
-        y[3 * i + 2] = p[2];
         s[0] += p[0];
         s[1] += p[1];
         s[2] += p[2];
     }
-    s[0] /= n;
-    s[1] /= n;
-    s[2] /= n;
-    for (i = 0; i < n; i++) {
-        y[3 * i] -= s[0];
-        y[3 * i + 1] -= s[1];
-        y[3 * i + 2] -= s[2];
-    }
+    c[0] = s[0] / n;
+    c[1] = s[1] / n;
+    c[2] = s[2] / n;
 }
 
-static double dot(const double *a, const double *b, size_t n)
+/* Inner product of the group's rows at frames t1 and t2, each centred by its frame's
+ * centroid, read straight from the frames (no copy of the rows is kept, so the memory
+ * of a group's task is O(tau_init^2) whatever its size). */
+static double centred_dot(const stm__frames_view *view, const uint32_t *list, uint32_t n,
+                          uint32_t t1, const double *c1, uint32_t t2, const double *c2)
 {
+    const float *f1 = view->frames + (size_t)t1 * view->stride;
+    const float *f2 = view->frames + (size_t)t2 * view->stride;
     double acc = 0.0;
-    size_t i;
-    for (i = 0; i < n; i++)
-        acc += a[i] * b[i];
+    uint32_t i;
+    for (i = 0; i < n; i++) {
+        const float *p = f1 + 3 * (size_t)list[i], *q = f2 + 3 * (size_t)list[i];
+        acc += ((double)p[0] - c1[0]) * ((double)q[0] - c2[0]) +
+               ((double)p[1] - c1[1]) * ((double)q[1] - c2[1]) +
+               ((double)p[2] - c1[2]) * ((double)q[2] - c2[2]);
+    }
     return acc;
 }
 
@@ -83,37 +85,39 @@ static stm_status tseg_group(void *vctx, uint32_t g)
     const uint32_t *list = ctx->members[g];
     uint32_t n = ctx->num_members[g], L = ctx->window, tau = view->tau, e, i, j, k0, k;
     uint32_t limit = ctx->sequential ? ctx->limit : tau;
-    size_t len = 3 * (size_t)n;
-    double *rows = (double *)stm__alloc_array(ctx->mem, (size_t)L, len * sizeof(double));
+    double *cen = (double *)stm__alloc_array(ctx->mem, (size_t)L * 3, sizeof(double));
+    uint32_t *frame_of = (uint32_t *)stm__alloc_array(ctx->mem, L, sizeof(uint32_t));
     double *P = (double *)stm__alloc_array(ctx->mem, (size_t)L * L, sizeof(double));
     double *work = (double *)stm__alloc_array(ctx->mem, (size_t)L * L, sizeof(double));
     char *detail = ctx->details[g];
     stm_status st = STM_OK;
 
     ctx->end[g] = tau;
-    if (!rows || !P || !work) {
+    if (!cen || !frame_of || !P || !work) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY,
                        "out of memory (temporal segmentation)");
         goto done;
     }
     if (n == 0)
         goto done;
-    /* The initial window [0, L). */
+    /* The initial window [0, L); ring slot i holds frame frame_of[i]. */
     for (i = 0; i < L; i++) {
-        centred_frame(view, list, n, i, rows + i * len);
+        frame_of[i] = i;
+        centroid(view, list, n, i, cen + 3 * i);
         for (j = 0; j <= i; j++)
             P[(size_t)i * L + j] = P[(size_t)j * L + i] =
-                dot(rows + i * len, rows + j * len, len);
+                centred_dot(view, list, n, i, cen + 3 * i, j, cen + 3 * j);
     }
     memcpy(work, P, (size_t)L * L * sizeof(double));
     st = stm__gram_components(ctx->mem, work, L, ctx->omega, &k0, detail);
     /* Slide: the window ending at e replaces frame e - L (ring slot e % L). */
     for (e = L; st == STM_OK && e < limit; e++) {
         uint32_t slot = e % L;
-        double *y = rows + slot * len;
-        centred_frame(view, list, n, e, y);
+        frame_of[slot] = e;
+        centroid(view, list, n, e, cen + 3 * slot);
         for (j = 0; j < L; j++)
-            P[(size_t)slot * L + j] = P[(size_t)j * L + slot] = dot(y, rows + j * len, len);
+            P[(size_t)slot * L + j] = P[(size_t)j * L + slot] =
+                centred_dot(view, list, n, e, cen + 3 * slot, frame_of[j], cen + 3 * j);
         memcpy(work, P, (size_t)L * L * sizeof(double));
         st = stm__gram_components(ctx->mem, work, L, ctx->omega, &k, detail);
         if (st == STM_OK && k != k0) {
@@ -124,7 +128,8 @@ static stm_status tseg_group(void *vctx, uint32_t g)
     if (ctx->sequential && ctx->end[g] < ctx->limit)
         ctx->limit = ctx->end[g];
 done:
-    stm__free(ctx->mem, rows);
+    stm__free(ctx->mem, cen);
+    stm__free(ctx->mem, frame_of);
     stm__free(ctx->mem, P);
     stm__free(ctx->mem, work);
     return st;
