@@ -6,3 +6,12 @@ target_compile_options(bench_core PRIVATE -Wall -Wextra)
 target_compile_definitions(bench_core PRIVATE _POSIX_C_SOURCE=200809L
   STM_SHARED_DATA_DIR="${STM_SHARED_DATA_DIR}")
 set_target_properties(bench_core PROPERTIES C_STANDARD 99)
+
+# bench_segmentation: adaptive segmentation vs fixed blocks (rate at equal KG, the
+# paper's Table 1 rows for Samba and Horse, timings).  Not a test.
+add_executable(bench_segmentation bench_segmentation.c)
+target_link_libraries(bench_segmentation PRIVATE stm::stm_static stm_anim_io m)
+target_compile_options(bench_segmentation PRIVATE -Wall -Wextra)
+target_compile_definitions(bench_segmentation PRIVATE _POSIX_C_SOURCE=200809L
+  STM_SHARED_DATA_DIR="${STM_SHARED_DATA_DIR}")
+set_target_properties(bench_segmentation PROPERTIES C_STANDARD 99)
