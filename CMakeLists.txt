@@ -52,6 +52,12 @@ endif()
 if(STM_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+# --- Python package (issue #4): pip install . turns this on --------------------
+option(STM_BUILD_PYTHON "Build the pystm Python extension (pybind11)" OFF)
+if(STM_BUILD_PYTHON)
+  add_subdirectory(bindings/python)
+endif()
+# --- end Python package ---------------------------------------------------------
 if(STM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

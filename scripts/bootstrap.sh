@@ -6,7 +6,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(cmake ninja-build gcc g++ make pkg-config python3
-          liblapacke-dev libopenblas-dev zlib1g-dev catch2 libgfortran-12-dev binutils)
+          liblapacke-dev libopenblas-dev zlib1g-dev catch2 libgfortran-12-dev binutils
+          python3-venv python3-dev)  # python3-venv, python3-dev: pystm (issue #4)
 missing=()
 for p in "${packages[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
@@ -21,3 +22,5 @@ fi
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DSTM_WERROR=ON
 cmake --build build
 (cd build && ./examples/stm_quickstart quickstart.stm)
+# Python package (issue #4): pip install . into build/venv, for ctest's python_pytest.
+bash scripts/python_setup.sh

@@ -38,3 +38,13 @@ if(TARGET stm)
   add_test(NAME stm_cli
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:stm> ${STM_SHARED_DATA_DIR})
 endif()
+
+# --- Python package (issue #4) ----------------------------------------------------
+# pytest on the pystm installed by scripts/python_setup.sh (bootstrap.sh calls it);
+# reported as skipped when that virtual environment is absent.
+set(STM_PYTHON_VENV "${PROJECT_BINARY_DIR}/venv" CACHE PATH
+  "Virtual environment holding pystm and pytest (scripts/python_setup.sh)")
+add_test(NAME python_pytest
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/python/run_pytest.sh ${STM_PYTHON_VENV} ${STM_SHARED_DATA_DIR})
+set_tests_properties(python_pytest PROPERTIES SKIP_RETURN_CODE 77)
+# --- end Python package -------------------------------------------------------------

@@ -1,0 +1,74 @@
+"""pystm - compression of deforming mesh animations (Python bindings of libstm).
+
+A deforming mesh animation is a fixed set of cells over V vertices whose positions
+change in each of F frames, held as a float32 [F, V, 3] array.  pystm stores it in a
+compact ``.stm`` stream with controlled error and reads any frame back at once::
+
+    import pystm
+    anim = pystm.formats.load("horse.obj", "horse.pc2")
+    data = pystm.encode(anim.verts, anim.faces, omega=0.999)
+    reader = pystm.open(data)
+    frame10 = reader[10]                                  # float32 [V, 3]
+    print(pystm.metrics.kg_error(anim.verts, reader[:]))  # percent
+
+Main names: :func:`encode`, :func:`encode_file`, :class:`Encoder` (streaming),
+:func:`open` / :class:`Reader` (random access), :mod:`pystm.metrics`,
+:mod:`pystm.formats`, :func:`parameters`, and the :class:`STMError` hierarchy.
+C work runs with the GIL released.
+"""
+
+from __future__ import annotations
+
+from . import _core
+from ._arrays import Cells, CellsLike
+from ._encode import Encoder, ParamInfo, encode, encode_file, parameters
+from ._errors import (
+    BadStateError,
+    CorruptDataError,
+    FormatError,
+    InvalidArgumentError,
+    MismatchError,
+    NumericError,
+    OutOfMemoryError,
+    STMError,
+    STMIOError,
+    TruncatedError,
+    UnsupportedError,
+)
+from ._reader import Group, Reader, Segment, open
+from . import formats, metrics
+
+#: Version of the linked libstm ("MAJOR.MINOR.PATCH"), which is also the package's.
+__version__: str = _core.version_string()
+
+#: The ``.stm`` format version this library writes, (major, minor).
+FORMAT_VERSION: tuple[int, int] = (_core.FORMAT_VERSION_MAJOR, _core.FORMAT_VERSION_MINOR)
+
+__all__ = [
+    "__version__",
+    "FORMAT_VERSION",
+    "Cells",
+    "CellsLike",
+    "Encoder",
+    "ParamInfo",
+    "encode",
+    "encode_file",
+    "parameters",
+    "Reader",
+    "Segment",
+    "Group",
+    "open",
+    "formats",
+    "metrics",
+    "STMError",
+    "InvalidArgumentError",
+    "OutOfMemoryError",
+    "STMIOError",
+    "CorruptDataError",
+    "TruncatedError",
+    "UnsupportedError",
+    "BadStateError",
+    "NumericError",
+    "FormatError",
+    "MismatchError",
+]

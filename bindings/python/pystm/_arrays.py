@@ -1,0 +1,147 @@
+"""Argument checking shared by the encoder, metrics and formats: arrays are checked
+for shape, dtype and finiteness and converted once to what the C API reads, before
+any C work starts."""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple, Optional, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from ._errors import InvalidArgumentError
+
+__all__ = ["Cells", "CellsLike", "as_frames", "as_cells", "as_times"]
+
+#: VTK cell-type numbers of stm.h used below.
+CELL_TRIANGLE = 5
+CELL_POLYGON = 7
+
+
+class Cells(NamedTuple):
+    """Cells in the VTK layout of ``stm_encoder_set_mesh``.
+
+    ``types`` holds one VTK cell-type number per cell (uint8; None means every cell is
+    a polygon, a triangle when it has 3 points), ``offsets`` num_cells + 1 uint32
+    entries from 0, and ``connectivity`` the uint32 point ids of cell c at
+    ``connectivity[offsets[c]:offsets[c + 1]]``.
+    """
+
+    types: Optional[npt.NDArray[np.uint8]]
+    offsets: npt.NDArray[np.uint32]
+    connectivity: npt.NDArray[np.uint32]
+
+    def as_triangles(self) -> Optional[npt.NDArray[np.uint32]]:
+        """The cells as a [T, 3] array if every cell is a triangle, else None."""
+        n = len(self.offsets) - 1
+        if n == 0 or not np.array_equal(np.diff(self.offsets), np.full(n, 3)):
+            return None
+        if self.types is not None and not np.all(
+            (self.types == CELL_TRIANGLE) | (self.types == CELL_POLYGON)
+        ):
+            return None
+        return self.connectivity[: 3 * n].reshape(n, 3)
+
+
+#: What the functions taking cells accept: a [T, 3] (or [T, k] polygon) integer
+#: array, a (types, offsets, connectivity) triple such as :class:`Cells`, or None.
+CellsLike = Union[npt.ArrayLike, Cells, tuple[Any, Any, Any], None]
+
+
+def _float_array(data: Any, name: str) -> npt.NDArray[Any]:
+    arr = np.asarray(data)
+    if arr.dtype == object or not np.issubdtype(arr.dtype, np.floating):
+        if np.issubdtype(arr.dtype, np.integer) and arr.dtype != np.bool_:
+            # Integer coordinates are exact in float32 up to 2**24; accept them.
+            return arr
+        raise TypeError(f"{name} must be a floating-point array, not {arr.dtype}")
+    return arr
+
+
+def as_frames(data: Any, name: str = "verts", *, allow_single: bool = False,
+              num_vertices: Optional[int] = None) -> npt.NDArray[np.float32]:
+    """``data`` as a C-contiguous float32 [F, V, 3] array (a [V, 3] frame becomes
+    [1, V, 3] when ``allow_single``), checked finite."""
+    arr = _float_array(data, name)
+    if arr.ndim == 2 and allow_single:
+        arr = arr[np.newaxis]
+    if arr.ndim != 3 or arr.shape[2] != 3:
+        want = "[V, 3] or [n, V, 3]" if allow_single else "[F, V, 3]"
+        raise InvalidArgumentError(f"{name} must have shape {want}, got {list(arr.shape)}")
+    if num_vertices is not None and arr.shape[1] != num_vertices:
+        raise InvalidArgumentError(
+            f"{name} has {arr.shape[1]} vertices per frame, expected {num_vertices}")
+    out = np.ascontiguousarray(arr, dtype=np.float32)
+    if not np.isfinite(out).all():
+        bad = np.argwhere(~np.isfinite(out))[0]
+        raise InvalidArgumentError(
+            f"{name} holds a NaN or infinite coordinate (frame {bad[0]}, vertex {bad[1]})")
+    return out
+
+
+def as_frame(data: Any, name: str = "verts") -> npt.NDArray[np.float32]:
+    """``data`` as a C-contiguous float32 [V, 3] array, checked finite."""
+    arr = _float_array(data, name)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise InvalidArgumentError(f"{name} must have shape [V, 3], got {list(arr.shape)}")
+    frames = as_frames(arr, name, allow_single=True)
+    return frames.reshape(frames.shape[1:])
+
+
+def as_times(times: Any, num_frames: int) -> Optional[npt.NDArray[np.float64]]:
+    """``times`` as float64 [num_frames], or None."""
+    if times is None:
+        return None
+    arr = np.ascontiguousarray(times, dtype=np.float64)
+    if arr.shape != (num_frames,):
+        raise InvalidArgumentError(
+            f"times must have shape [{num_frames}], got {list(arr.shape)}")
+    if not np.isfinite(arr).all():
+        raise InvalidArgumentError("times must be finite")
+    return arr
+
+
+def _index_array(data: Any, name: str, dtype: Any) -> npt.NDArray[Any]:
+    arr = np.asarray(data)
+    if arr.size == 0:
+        return np.zeros(arr.shape, dtype=dtype)
+    if not np.issubdtype(arr.dtype, np.integer):
+        raise TypeError(f"{name} must be an integer array, not {arr.dtype}")
+    if arr.min() < 0 or arr.max() > np.iinfo(dtype).max:
+        raise InvalidArgumentError(f"{name} holds a value out of range")
+    return np.ascontiguousarray(arr, dtype=dtype)
+
+
+def as_cells(cells: Any, num_vertices: Optional[int] = None) -> Cells:
+    """Normalise a cell description to :class:`Cells` (see :data:`CellsLike`),
+    checking point ids against ``num_vertices`` when given."""
+    if cells is None:
+        return Cells(None, np.zeros(1, np.uint32), np.zeros(0, np.uint32))
+    if isinstance(cells, tuple) and len(cells) == 3:
+        types_in, offsets_in, conn_in = cells
+        types = None if types_in is None else _index_array(types_in, "cell types", np.uint8)
+        offsets = _index_array(offsets_in, "cell offsets", np.uint32)
+        conn = _index_array(conn_in, "connectivity", np.uint32)
+        if offsets.ndim != 1 or offsets.size < 1 or offsets[0] != 0:
+            raise InvalidArgumentError("cell offsets must be 1-D, num_cells + 1 entries from 0")
+        if np.any(np.diff(offsets.astype(np.int64)) < 0):
+            raise InvalidArgumentError("cell offsets must not decrease")
+        if conn.ndim != 1 or conn.size < offsets[-1]:
+            raise InvalidArgumentError("connectivity must be 1-D and hold offsets[-1] ids")
+        if types is not None and types.shape != (offsets.size - 1,):
+            raise InvalidArgumentError("cell types must hold one entry per cell")
+        conn = conn[: int(offsets[-1])]
+    else:
+        arr = _index_array(cells, "cells", np.uint32)
+        if arr.ndim != 2 or arr.shape[1] < 3:
+            raise InvalidArgumentError(
+                f"cells must be a [T, 3] triangle array (or [T, k] polygons, or a "
+                f"(types, offsets, connectivity) tuple), got shape {list(arr.shape)}")
+        n, k = arr.shape
+        types = None
+        offsets = np.arange(0, (n + 1) * k, k, dtype=np.uint32)
+        conn = np.ascontiguousarray(arr.reshape(-1))
+    if num_vertices is not None and conn.size and int(conn.max()) >= num_vertices:
+        raise InvalidArgumentError(
+            f"cells use point id {int(conn.max())} but there are {num_vertices} vertices")
+    return Cells(types, offsets, conn)

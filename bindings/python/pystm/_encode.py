@@ -1,0 +1,263 @@
+"""Encoding: :func:`encode`, :func:`encode_file` and the streaming :class:`Encoder`."""
+
+from __future__ import annotations
+
+import os
+from types import TracebackType
+from typing import Any, BinaryIO, NamedTuple, Optional, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _core
+from ._arrays import CellsLike, as_cells, as_frames, as_times
+from ._errors import BadStateError, InvalidArgumentError
+
+__all__ = ["ParamInfo", "parameters", "Encoder", "encode", "encode_file"]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+class ParamInfo(NamedTuple):
+    """One encoder parameter of stm.h: its ``STM_PARAM_*`` number, keyword name,
+    valid range and default (read from the linked libstm)."""
+
+    id: int
+    name: str
+    min: float
+    max: float
+    default: float
+
+
+_PARAMS: dict[str, ParamInfo] = {
+    row[1]: ParamInfo(*row) for row in _core.param_table()
+}
+
+
+def parameters() -> dict[str, ParamInfo]:
+    """The encoder parameters by keyword name ("mode", "omega", ...), with their
+    ranges and defaults as the linked libstm reports them (stm_param_bounds)."""
+    return dict(_PARAMS)
+
+
+def _param_doc() -> str:
+    return "\n".join(
+        f"        {p.name}: default {p.default:g}, range [{p.min:g}, {p.max:g}]"
+        for p in _PARAMS.values()
+    )
+
+
+def _resolve_params(params: dict[str, Any]) -> list[tuple[int, float]]:
+    out = []
+    for key, value in params.items():
+        # `lambda` is a Python keyword: accept lambda_ too.
+        name = "lambda" if key == "lambda_" else key
+        info = _PARAMS.get(name)
+        if info is None:
+            raise TypeError(
+                f"unknown encoder parameter {key!r}; known: {', '.join(_PARAMS)}")
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+            raise TypeError(f"parameter {key} must be a number, not {type(value).__name__}")
+        out.append((info.id, float(value)))
+    return out
+
+
+class Encoder:
+    """Streaming encoder (stm_encoder): frames are pushed in batches of any size and
+    written as blocks complete, so memory stays bounded by one block.
+
+    ``output`` is a path (written as PATH.partial and renamed on success) or a binary
+    file-like object with ``write(bytes)`` (it is not closed).  ``cells`` is a [T, 3]
+    triangle array, a [T, k] polygon array, a (types, offsets, connectivity) triple or
+    None (a point cloud).  ``num_vertices`` may be omitted: the first push gives it.
+    Keyword arguments are the codec parameters (see :func:`parameters`; ``lambda_``
+    for ``lambda``); unset ones keep libstm's defaults.
+
+    Use as a context manager: leaving the block normally finishes the stream, leaving
+    it through an exception abandons it (a partial file is removed)::
+
+        with pystm.Encoder("out.stm", faces, omega=0.999) as enc:
+            for batch in batches:
+                enc.push(batch)
+    """
+
+    def __init__(self, output: Union[PathLike, BinaryIO], cells: CellsLike,
+                 num_vertices: Optional[int] = None, **params: Any) -> None:
+        self._params = _resolve_params(params)
+        if isinstance(output, (str, bytes, os.PathLike)):
+            self._path: Optional[str] = os.fsdecode(os.fspath(output))
+            self._file: Optional[BinaryIO] = None
+        elif callable(getattr(output, "write", None)):
+            self._path = None
+            self._file = output
+        else:
+            raise TypeError("output must be a path or a binary file-like object")
+        self._cells = as_cells(cells, num_vertices)
+        self._core: Optional[_core.Encoder] = None
+        self._num_vertices: Optional[int] = None
+        self._finished = False
+        self._closed = False
+        self._counts = (0, 0)
+        self._memory = False
+        if num_vertices is not None:
+            self._start(int(num_vertices))
+
+    @classmethod
+    def _to_memory(cls, cells: CellsLike, num_vertices: int, **params: Any) -> "Encoder":
+        enc = cls.__new__(cls)
+        enc._params = _resolve_params(params)
+        enc._path, enc._file = None, None
+        enc._memory = True
+        enc._cells = as_cells(cells, num_vertices)
+        enc._core = None
+        enc._num_vertices = None
+        enc._finished = False
+        enc._closed = False
+        enc._counts = (0, 0)
+        enc._start(num_vertices)
+        return enc
+
+    def _start(self, num_vertices: int) -> None:
+        if num_vertices < 1:
+            raise InvalidArgumentError("num_vertices must be at least 1")
+        cells = as_cells(self._cells, num_vertices)  # checks ids against V
+        core = _core.Encoder()
+        for pid, value in self._params:
+            core.set_param(pid, value)
+        tris = cells.as_triangles()
+        if tris is not None:
+            core.set_triangles(num_vertices, tris)
+        else:
+            core.set_mesh(num_vertices, cells.types, cells.offsets, cells.connectivity)
+        if self._memory:
+            core.open_memory()
+        elif self._path is not None:
+            core.open_file(self._path)
+        else:
+            core.open_writer(self._file)
+        self._core = core
+        self._num_vertices = num_vertices
+
+    @property
+    def num_vertices(self) -> Optional[int]:
+        """Vertices per frame (None until given or until the first push)."""
+        return self._num_vertices
+
+    @property
+    def frames_pushed(self) -> int:
+        """Frames pushed so far."""
+        if self._core is None or self._closed:
+            return self._counts[0]
+        return self._core.frames_pushed()
+
+    @property
+    def bytes_written(self) -> int:
+        """Bytes written to the output so far."""
+        if self._core is None or self._closed:
+            return self._counts[1]
+        return self._core.bytes_written()
+
+    def push(self, frames: npt.ArrayLike, times: Optional[npt.ArrayLike] = None) -> None:
+        """Push one frame [V, 3] or a batch [n, V, 3] (any float dtype; converted once
+        to float32).  ``times`` (optional, one per frame) must increase strictly over
+        the whole sequence; without it frame f gets time f.  NaN/Inf or a wrong shape
+        raise InvalidArgumentError before anything is kept."""
+        if self._finished:
+            raise BadStateError("push: the encoder is finished or closed", 7)
+        xyz = as_frames(frames, "frames", allow_single=True,
+                        num_vertices=self._num_vertices)
+        t = as_times(times, xyz.shape[0])
+        if self._core is None:
+            self._start(xyz.shape[1])
+        assert self._core is not None
+        self._core.push(xyz, t)
+
+    def finish(self) -> int:
+        """Encode the buffered frames, write the index and close the output (renaming
+        PATH.partial to PATH).  Returns the total bytes written."""
+        if self._finished:
+            raise BadStateError("finish: the encoder is already finished or closed", 7)
+        if self._core is None:
+            raise BadStateError("finish: no frame was pushed", 7)
+        self._core.finish()
+        self._finished = True
+        n = self._core.bytes_written()
+        if self._file is not None and callable(getattr(self._file, "flush", None)):
+            self._file.flush()
+        return n
+
+    def _take_bytes(self) -> bytes:
+        assert self._core is not None
+        return self._core.take_bytes()
+
+    def close(self) -> None:
+        """Release the C encoder.  An unfinished stream is abandoned (a partial file
+        is removed).  Closing twice is allowed."""
+        self._finished = True
+        if self._core is not None and not self._closed:
+            self._counts = (self._core.frames_pushed(), self._core.bytes_written())
+            self._core.close()
+        self._closed = True
+
+    def abort(self) -> None:
+        """Abandon the stream: same as :meth:`close` before :meth:`finish`."""
+        self.close()
+
+    def __enter__(self) -> "Encoder":
+        return self
+
+    def __exit__(self, exc_type: Optional[type[BaseException]],
+                 exc: Optional[BaseException], tb: Optional[TracebackType]) -> None:
+        try:
+            if exc_type is None and not self._finished:
+                self.finish()
+        finally:
+            self.close()
+
+
+def _whole_animation(verts: npt.ArrayLike) -> npt.NDArray[np.float32]:
+    xyz = as_frames(verts)
+    if xyz.shape[0] == 0 or xyz.shape[1] == 0:
+        raise InvalidArgumentError(
+            f"verts must hold at least one frame of one vertex, got shape {list(xyz.shape)}")
+    return xyz
+
+
+def encode(verts: npt.ArrayLike, cells: CellsLike, times: Optional[npt.ArrayLike] = None,
+           **params: Any) -> bytes:
+    """Compress an animation to the bytes of a ``.stm`` stream.
+
+    ``verts`` is [F, V, 3] (any float dtype, converted once to float32 C order),
+    ``cells`` a [T, 3] triangle array, a [T, k] polygon array, a
+    (types, offsets, connectivity) VTK triple (see :class:`pystm.Cells`) or None;
+    ``times`` optional, F strictly increasing values.  Keyword arguments are the codec
+    parameters, defaulting to libstm's (see :func:`pystm.parameters`).
+    """
+    xyz = _whole_animation(verts)
+    t = as_times(times, xyz.shape[0])
+    enc = Encoder._to_memory(cells, xyz.shape[1], **params)
+    try:
+        assert enc._core is not None
+        enc._core.push(xyz, t)
+        enc.finish()
+        return enc._take_bytes()
+    finally:
+        enc.close()
+
+
+def encode_file(path: PathLike, verts: npt.ArrayLike, cells: CellsLike,
+                times: Optional[npt.ArrayLike] = None, **params: Any) -> int:
+    """Compress an animation into the file ``path`` (as :func:`encode`); returns the
+    bytes written.  The file appears only when complete (PATH.partial is renamed)."""
+    xyz = _whole_animation(verts)
+    t = as_times(times, xyz.shape[0])
+    with Encoder(path, cells, xyz.shape[1], **params) as enc:
+        assert enc._core is not None
+        enc._core.push(xyz, t)
+        return enc.finish()
+
+
+_DOC_PARAMS = "\n\n    Codec parameters (libstm defaults):\n\n" + _param_doc()
+encode.__doc__ = (encode.__doc__ or "") + _DOC_PARAMS
+encode_file.__doc__ = (encode_file.__doc__ or "") + _DOC_PARAMS
+Encoder.__doc__ = (Encoder.__doc__ or "") + _DOC_PARAMS

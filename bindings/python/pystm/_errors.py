@@ -1,0 +1,124 @@
+"""The exceptions of pystm: one hierarchy under :class:`STMError`.
+
+Every failure reported by libstm (an ``stm_status``) or by the exchange-format
+helpers (an ``stm_aio_status``) becomes an instance of one of these classes, carrying
+the C status number in ``.status`` and the C detail message in ``.detail``.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "STMError",
+    "InvalidArgumentError",
+    "OutOfMemoryError",
+    "STMIOError",
+    "CorruptDataError",
+    "TruncatedError",
+    "UnsupportedError",
+    "BadStateError",
+    "NumericError",
+    "FormatError",
+    "MismatchError",
+]
+
+
+class STMError(Exception):
+    """Base class of every error raised by libstm through pystm.
+
+    Attributes:
+        status: the C status code (``stm_status`` of stm.h, or ``stm_aio_status`` of
+            tools/anim_io.h for :mod:`pystm.formats`); 0 for errors found in Python
+            before calling C.
+        detail: the C library's detail message ("" if none).
+    """
+
+    status: int
+    detail: str
+
+    def __init__(self, message: str, status: int = 0, detail: str = "") -> None:
+        super().__init__(message)
+        self.status = status
+        self.detail = detail
+
+
+class InvalidArgumentError(STMError, ValueError):
+    """An argument is invalid: wrong shape, NaN/Inf, out-of-range value or cell index."""
+
+
+class OutOfMemoryError(STMError, MemoryError):
+    """An allocation failed inside libstm."""
+
+
+class STMIOError(STMError, OSError):
+    """Reading or writing failed: cannot open a file, short write, write callback error."""
+
+
+class CorruptDataError(STMError):
+    """The data is not a valid ``.stm`` stream (bad magic, failed CRC, absurd sizes)."""
+
+
+class TruncatedError(STMError):
+    """The stream ends before the requested data (a file cut short)."""
+
+
+class UnsupportedError(STMError):
+    """Valid data or a parameter value this libstm version cannot handle."""
+
+
+class BadStateError(STMError):
+    """A call made in the wrong order (e.g. pushing to a finished or closed encoder)."""
+
+
+class NumericError(STMError):
+    """LAPACK reported a failure."""
+
+
+class FormatError(STMError, ValueError):
+    """A PC2, MDD or OBJ file is malformed (pystm.formats)."""
+
+
+class MismatchError(FormatError):
+    """The frames of an OBJ sequence disagree in vertex count or faces."""
+
+
+# stm_status numbers (stm.h); numbered explicitly there, never reused.
+_STATUS_CLASSES: dict[int, type[STMError]] = {
+    1: InvalidArgumentError,
+    2: OutOfMemoryError,
+    3: STMIOError,
+    4: CorruptDataError,
+    5: TruncatedError,
+    6: UnsupportedError,
+    7: BadStateError,
+    8: NumericError,
+}
+
+# stm_aio_status numbers (tools/anim_io.h).
+_AIO_STATUS_CLASSES: dict[int, type[STMError]] = {
+    1: InvalidArgumentError,
+    2: OutOfMemoryError,
+    3: STMIOError,
+    4: FormatError,
+    5: MismatchError,
+    6: UnsupportedError,
+}
+
+
+def _from_status(status: int, context: str, detail: str) -> STMError:
+    """Build the exception for an stm_status (called by the C extension)."""
+    from . import _core
+
+    cls = _STATUS_CLASSES.get(status, STMError)
+    message = f"{context}: {_core.status_string(status)}"
+    if detail:
+        message += f": {detail}"
+    return cls(message, status, detail)
+
+
+def _from_aio_status(status: int, context: str, detail: str) -> STMError:
+    """Build the exception for an stm_aio_status (called by the C extension)."""
+    from . import _core
+
+    cls = _AIO_STATUS_CLASSES.get(status, STMError)
+    message = detail if detail else f"{context}: {_core.aio_status_string(status)}"
+    return cls(message, status, detail)

@@ -1,0 +1,246 @@
+"""Decoding: :func:`open` returns a random-access :class:`Reader` of a ``.stm`` stream."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from types import TracebackType
+from typing import BinaryIO, Iterator, Optional, Union, overload
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _core
+from ._arrays import Cells
+from ._encode import _PARAMS
+
+__all__ = ["Group", "Segment", "Reader", "open"]
+
+#: What :func:`open` reads: a path, the bytes of a stream, or a binary file object.
+Source = Union[str, "os.PathLike[str]", bytes, bytearray, memoryview, BinaryIO]
+
+
+@dataclass(frozen=True)
+class Group:
+    """One vertex group of a temporal segment: its vertex count and the number of PCA
+    components kept for it (Section 4.4)."""
+
+    num_vertices: int
+    num_components: int
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One temporal segment of a stream (stm_decoder_segment_info).
+
+    ``case`` is 0 for a fixed block, 1..4 for the cases I..IV of the paper's Section
+    4.5; ``codec`` the payload codec id (docs/format.md); ``bytes`` the size of the
+    segment's chunk in the stream.
+    """
+
+    index: int
+    first_frame: int
+    num_frames: int
+    bytes: int
+    case: int
+    codec: int
+    groups: tuple[Group, ...]
+
+    @property
+    def frames(self) -> range:
+        """The frame indices of the segment."""
+        return range(self.first_frame, self.first_frame + self.num_frames)
+
+
+class Reader:
+    """Random-access reader of a ``.stm`` stream (stm_decoder); see :func:`open`.
+
+    ``len(reader)`` is the number of readable frames; ``reader[t]`` decodes frame t
+    (negative indices count from the end) as a new float32 [V, 3] array, and
+    ``reader[a:b:s]`` (or a sequence of indices) a float32 [n, V, 3] array; iterating
+    yields the frames in order.  A segment is decoded once and kept, so stepping
+    through its frames is cheap.  A reader may be shared between threads (calls are
+    serialised); use one reader per thread to decode in parallel.
+    """
+
+    def __init__(self, source: Source) -> None:
+        self._dec = _core.Decoder()
+        if not isinstance(source, (bytes, bytearray, memoryview, str, os.PathLike)) and \
+                callable(getattr(source, "read", None)):
+            source = source.read()  # a binary file-like object: read it whole
+            if not isinstance(source, bytes):
+                raise TypeError("the file-like object must be opened in binary mode")
+        if isinstance(source, (bytes, bytearray, memoryview)):
+            # open_memory borrows the buffer: keep an immutable bytes object alive.
+            self._dec.open_memory(bytes(source) if not isinstance(source, bytes) else source)
+            self._name = "<memory>"
+        elif isinstance(source, (str, os.PathLike)):
+            self._name = os.fsdecode(os.fspath(source))
+            self._dec.open_file(self._name)
+        else:
+            raise TypeError("source must be a path, a bytes-like object or a binary file")
+        self._num_frames = int(self._dec.num_frames())
+        self._segments: Optional[list[Segment]] = None
+
+    # -- sequence protocol -------------------------------------------------------
+    def __len__(self) -> int:
+        return self._num_frames
+
+    @overload
+    def __getitem__(self, index: int) -> npt.NDArray[np.float32]: ...
+    @overload
+    def __getitem__(self, index: Union[slice, "npt.ArrayLike"]) -> npt.NDArray[np.float32]: ...
+
+    def __getitem__(self, index: object) -> npt.NDArray[np.float32]:
+        """Frame ``index`` as [V, 3], or the frames of a slice / index sequence as
+        [n, V, 3] (float32, decoded straight into a new array)."""
+        n = self._num_frames
+        if isinstance(index, slice):
+            start, stop, step = index.indices(n)
+            if step == 1:
+                return self._dec.read_frames(start, max(0, stop - start))
+            return self._dec.read_indices(np.arange(start, stop, step, dtype=np.uint64))
+        if isinstance(index, (int, np.integer)) and not isinstance(index, bool):
+            t = int(index)
+            if t < 0:
+                t += n
+            if not 0 <= t < n:
+                raise IndexError(f"frame index {index} out of range for {n} frames")
+            return self._dec.read_frame(t)
+        idx = np.asarray(index)
+        if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer):
+            raise TypeError("frame indices must be an int, a slice or a 1-D integer sequence")
+        idx = np.where(idx < 0, idx + n, idx)
+        if idx.size and (idx.min() < 0 or idx.max() >= n):
+            raise IndexError(f"frame index out of range for {n} frames")
+        return self._dec.read_indices(np.ascontiguousarray(idx, dtype=np.uint64))
+
+    def __iter__(self) -> Iterator[npt.NDArray[np.float32]]:
+        for t in range(self._num_frames):
+            yield self._dec.read_frame(t)
+
+    def read(self, first: int = 0, count: Optional[int] = None) -> npt.NDArray[np.float32]:
+        """``count`` consecutive frames from ``first`` (default: to the end) as
+        [count, V, 3] float32 (stm_decoder_read_frames)."""
+        if count is None:
+            count = self._num_frames - first
+        if first < 0 or count < 0 or first + count > self._num_frames:
+            raise IndexError("frame range out of range")
+        return self._dec.read_frames(first, count)
+
+    # -- facts about the stream --------------------------------------------------
+    @property
+    def num_frames(self) -> int:
+        """Number of readable frames (complete segments only), as len()."""
+        return self._num_frames
+
+    @property
+    def num_vertices(self) -> int:
+        """Vertices per frame."""
+        return int(self._dec.num_vertices())
+
+    @property
+    def times(self) -> npt.NDArray[np.float64]:
+        """The time of every readable frame, float64 [F]."""
+        return self._dec.get_times()
+
+    @property
+    def cells(self) -> Cells:
+        """The cells as a (types, offsets, connectivity) :class:`Cells` triple."""
+        types, offsets, conn = self._dec.get_cells()
+        return Cells(types, offsets, conn)
+
+    @property
+    def faces(self) -> npt.NDArray[np.uint32]:
+        """The cells as a [T, 3] uint32 triangle array; ValueError unless every cell
+        is a triangle (use :attr:`cells` then)."""
+        tris = self.cells.as_triangles()
+        if tris is None:
+            if self._dec.num_cells() == 0:
+                return np.zeros((0, 3), np.uint32)
+            raise ValueError("not every cell is a triangle; use Reader.cells")
+        return tris
+
+    @property
+    def is_truncated(self) -> bool:
+        """True if the stream has no valid index (a file cut short): only its
+        complete segments are readable."""
+        return bool(self._dec.is_truncated())
+
+    @property
+    def format_version(self) -> tuple[int, int]:
+        """The stream's format version (major, minor)."""
+        v = int(self._dec.format_version())
+        return (v >> 8, v & 0xFF)
+
+    @property
+    def connectivity_bytes(self) -> int:
+        """Bytes the connectivity takes in the stream (its CONN chunk)."""
+        return int(self._dec.connectivity_bytes())
+
+    @property
+    def params(self) -> dict[str, float]:
+        """The encoder parameters recorded in the stream, by name."""
+        out = {}
+        for name, info in _PARAMS.items():
+            value = self._dec.get_param(info.id)
+            if value is not None:
+                out[name] = float(value)
+        return out
+
+    @property
+    def segments(self) -> list[Segment]:
+        """The temporal segments with their groups (each segment's chunk is read and
+        CRC-checked: CorruptDataError for a damaged one)."""
+        if self._segments is None:
+            segs = []
+            for s in range(int(self._dec.num_segments())):
+                first, n, nbytes, case, codec, ngroups = self._dec.segment_info(s)
+                groups = tuple(Group(*self._dec.segment_group(s, g)) for g in range(ngroups))
+                segs.append(Segment(s, first, n, nbytes, case, codec, groups))
+            self._segments = segs
+        return list(self._segments)
+
+    def segment_labels(self, segment: int) -> npt.NDArray[np.uint32]:
+        """The vertex-group label (0-based) of every vertex in segment ``segment``,
+        uint32 [V]."""
+        count = int(self._dec.num_segments())
+        if segment < 0:
+            segment += count
+        if not 0 <= segment < count:
+            raise IndexError(f"segment {segment} out of range for {count} segments")
+        return self._dec.segment_labels(segment)
+
+    # -- lifetime ----------------------------------------------------------------
+    @property
+    def closed(self) -> bool:
+        """True after :meth:`close`."""
+        return bool(self._dec.closed)
+
+    def close(self) -> None:
+        """Close the stream and release the decoder (and the bytes it borrowed).
+        Later reads raise BadStateError.  Closing twice is allowed."""
+        self._dec.close()
+
+    def __enter__(self) -> "Reader":
+        return self
+
+    def __exit__(self, exc_type: Optional[type[BaseException]],
+                 exc: Optional[BaseException], tb: Optional[TracebackType]) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        if self.closed:
+            return "<pystm.Reader closed>"
+        return (f"<pystm.Reader {self._name!r}: {self._num_frames} frames, "
+                f"{self.num_vertices} vertices>")
+
+
+def open(source: Source) -> Reader:
+    """Open a ``.stm`` stream from a path, from bytes (kept alive by the reader; a
+    bytearray or memoryview is copied once), or from a binary file object (read whole).
+
+    Raises STMIOError (cannot open), CorruptDataError, TruncatedError (not even the
+    header is complete) or UnsupportedError (newer format).
+    """
+    return Reader(source)

@@ -1,0 +1,496 @@
+// codec.cpp - the streaming encoder and the random-access decoder of stm.h, wrapped
+// as the private classes _core.Encoder and _core.Decoder.
+//
+// Every C call runs with the GIL released.  A C object may be used by one thread at
+// a time (stm.h), so each wrapper holds a mutex, always taken after the GIL is
+// released (never the other way round: no lock-order deadlock).  Arrays handed out
+// are allocated first and decoded into directly.
+#include "common.hpp"
+
+#include <utility>
+
+namespace pystm {
+
+namespace {
+
+// Status plus the detail message read while the object was still locked.
+struct call_result {
+    stm_status status = STM_OK;
+    std::string detail;
+};
+
+class Encoder {
+public:
+    Encoder()
+    {
+        stm_status st = stm_encoder_create(&enc_, nullptr);
+        if (st != STM_OK)
+            raise_status(st, "stm_encoder_create", "");
+    }
+    ~Encoder()
+    {
+        // Free without finish: an unfinished PATH.partial is removed by libstm.
+        stm_encoder_free(enc_);
+    }
+    Encoder(const Encoder &) = delete;
+    Encoder &operator=(const Encoder &) = delete;
+
+    void set_param(int id, double value)
+    {
+        check(run([&] { return stm_encoder_set_param(enc_, static_cast<stm_param>(id), value); }),
+              "set_param");
+    }
+
+    double get_param(int id)
+    {
+        double v = 0;
+        check(run([&] { return stm_encoder_get_param(enc_, static_cast<stm_param>(id), &v); }),
+              "get_param");
+        return v;
+    }
+
+    void set_triangles(uint32_t num_vertices, const u32_array &triangles)
+    {
+        if (triangles.size() % 3 != 0)
+            throw py::value_error("triangles must hold 3 point ids per triangle");
+        size_t T = static_cast<size_t>(triangles.size() / 3);
+        check(run([&] {
+                  return stm_encoder_set_triangles(enc_, num_vertices, T, triangles.data());
+              }),
+              "set_triangles");
+        num_vertices_ = num_vertices;
+    }
+
+    void set_mesh(uint32_t num_vertices, const std::optional<u8_array> &types,
+                  const u32_array &offsets, const u32_array &connectivity)
+    {
+        size_t num_cells = check_cell_arrays(types, offsets, connectivity);
+        const uint8_t *tp = types ? types->data() : nullptr;
+        check(run([&] {
+                  return stm_encoder_set_mesh(enc_, num_vertices, num_cells,
+                                              num_cells ? tp : nullptr,
+                                              num_cells ? offsets.data() : nullptr,
+                                              num_cells ? connectivity.data() : nullptr);
+              }),
+              "set_mesh");
+        num_vertices_ = num_vertices;
+    }
+
+    void open_file(const std::string &path)
+    {
+        check(run([&] { return stm_encoder_open_file(enc_, path.c_str()); }), "open_file");
+    }
+
+    // Collect the stream in memory (for pystm.encode -> bytes); no GIL needed to write.
+    void open_memory()
+    {
+        check(run([&] { return stm_encoder_open_callback(enc_, &Encoder::memory_write, this); }),
+              "open_callback");
+    }
+
+    // Write through file.write(bytes): the callback reacquires the GIL.
+    void open_writer(py::object file)
+    {
+        writer_ = file.attr("write");
+        check(run([&] { return stm_encoder_open_callback(enc_, &Encoder::python_write, this); }),
+              "open_callback");
+    }
+
+    void push(const f32_array &xyz, const std::optional<f64_array> &times)
+    {
+        if (num_vertices_ == 0)
+            throw py::value_error("the mesh is not set");
+        const size_t per_frame = 3 * static_cast<size_t>(num_vertices_);
+        if (static_cast<size_t>(xyz.size()) % per_frame != 0)
+            throw py::value_error("frames must hold 3 * num_vertices floats each");
+        size_t n = static_cast<size_t>(xyz.size()) / per_frame;
+        if (times && static_cast<size_t>(times->size()) != n)
+            throw py::value_error("times must hold one entry per frame");
+        const double *tp = times ? times->data() : nullptr;
+        check(run([&] { return stm_encoder_push_frames(enc_, xyz.data(), n, tp); }),
+              "push_frames");
+    }
+
+    void finish() { check(run([&] { return stm_encoder_finish(enc_); }), "finish"); }
+
+    py::bytes take_bytes()
+    {
+        std::string out;
+        {
+            py::gil_scoped_release nogil;
+            std::lock_guard<std::mutex> lock(mu_);
+            out.swap(memory_);
+        }
+        return py::bytes(out);
+    }
+
+    uint64_t bytes_written()
+    {
+        py::gil_scoped_release nogil;
+        std::lock_guard<std::mutex> lock(mu_);
+        return stm_encoder_bytes_written(enc_);
+    }
+
+    uint64_t frames_pushed()
+    {
+        py::gil_scoped_release nogil;
+        std::lock_guard<std::mutex> lock(mu_);
+        return stm_encoder_frames_pushed(enc_);
+    }
+
+    // Free the C encoder now (an unfinished file output is removed).
+    void close()
+    {
+        {
+            py::gil_scoped_release nogil;
+            std::lock_guard<std::mutex> lock(mu_);
+            stm_encoder_free(enc_);
+            enc_ = nullptr;
+        }
+        writer_ = py::object();
+    }
+
+private:
+    template <class F> call_result run(F &&f)
+    {
+        call_result r;
+        py::gil_scoped_release nogil;
+        std::lock_guard<std::mutex> lock(mu_);
+        if (!enc_) {
+            r.status = STM_ERROR_BAD_STATE;
+            r.detail = "the encoder is closed";
+            return r;
+        }
+        r.status = f();
+        if (r.status != STM_OK)
+            r.detail = stm_encoder_error_detail(enc_);
+        return r;
+    }
+
+    void check(const call_result &r, const char *what)
+    {
+        if (pending_) {
+            // The write callback raised: report the Python exception itself.
+            py::error_already_set e = std::move(*pending_);
+            pending_.reset();
+            throw e;
+        }
+        if (r.status != STM_OK)
+            raise_status(r.status, what, r.detail);
+    }
+
+    static int memory_write(void *opaque, const void *data, size_t size)
+    {
+        auto *self = static_cast<Encoder *>(opaque);
+        try {
+            self->memory_.append(static_cast<const char *>(data), size);
+        } catch (...) {
+            return 1;
+        }
+        return 0;
+    }
+
+    static int python_write(void *opaque, const void *data, size_t size)
+    {
+        auto *self = static_cast<Encoder *>(opaque);
+        py::gil_scoped_acquire gil;
+        try {
+            const char *p = static_cast<const char *>(data);
+            while (size > 0) {
+                py::object n = self->writer_(py::bytes(p, size));
+                // Raw files may write less than asked and return the count.
+                size_t done = size;
+                if (!n.is_none()) {
+                    long long k = n.cast<long long>();
+                    if (k <= 0)
+                        throw py::value_error("file.write wrote nothing");
+                    done = static_cast<size_t>(k) < size ? static_cast<size_t>(k) : size;
+                }
+                p += done;
+                size -= done;
+            }
+        } catch (py::error_already_set &e) {
+            self->pending_ = std::move(e);
+            return 1;
+        } catch (const std::exception &e) {
+            PyErr_SetString(PyExc_OSError, e.what());
+            self->pending_ = py::error_already_set();
+            return 1;
+        }
+        return 0;
+    }
+
+    stm_encoder *enc_ = nullptr;
+    std::mutex mu_;
+    uint32_t num_vertices_ = 0;
+    std::string memory_;
+    py::object writer_;
+    std::optional<py::error_already_set> pending_;
+};
+
+class Decoder {
+public:
+    Decoder()
+    {
+        stm_status st = stm_decoder_create(&dec_, nullptr);
+        if (st != STM_OK)
+            raise_status(st, "stm_decoder_create", "");
+    }
+    ~Decoder() { stm_decoder_free(dec_); }
+    Decoder(const Decoder &) = delete;
+    Decoder &operator=(const Decoder &) = delete;
+
+    void open_file(const std::string &path)
+    {
+        check(run([&] { return stm_decoder_open_file(dec_, path.c_str()); }), "open_file");
+        data_ = py::object();
+    }
+
+    // open_memory borrows: keep the (immutable) bytes object alive with the decoder.
+    void open_memory(py::bytes data)
+    {
+        char *p = nullptr;
+        Py_ssize_t n = 0;
+        if (PyBytes_AsStringAndSize(data.ptr(), &p, &n) != 0)
+            throw py::error_already_set();
+        check(run([&] { return stm_decoder_open_memory(dec_, p, static_cast<size_t>(n)); }),
+              "open_memory");
+        data_ = data;
+    }
+
+    void close()
+    {
+        {
+            py::gil_scoped_release nogil;
+            std::lock_guard<std::mutex> lock(mu_);
+            stm_decoder_free(dec_);
+            dec_ = nullptr;
+        }
+        data_ = py::object();
+    }
+
+    bool closed() const { return dec_ == nullptr; }
+
+    template <class T, class F> T query(F &&f)
+    {
+        py::gil_scoped_release nogil;
+        std::lock_guard<std::mutex> lock(mu_);
+        if (!dec_)
+            return T();
+        return f(dec_);
+    }
+
+    py::tuple get_cells()
+    {
+        size_t nc = query<size_t>([](stm_decoder *d) { return stm_decoder_num_cells(d); });
+        size_t ns =
+            query<size_t>([](stm_decoder *d) { return stm_decoder_connectivity_size(d); });
+        u8_array types(static_cast<py::ssize_t>(nc));
+        u32_array offsets(static_cast<py::ssize_t>(nc + 1));
+        u32_array conn(static_cast<py::ssize_t>(ns));
+        uint8_t *tp = types.mutable_data();
+        uint32_t *op = offsets.mutable_data();
+        uint32_t *cp = conn.mutable_data();
+        check(run([&] { return stm_decoder_get_cells(dec_, tp, op, cp); }), "get_cells");
+        return py::make_tuple(types, offsets, conn);
+    }
+
+    f64_array get_times()
+    {
+        uint64_t n = query<uint64_t>([](stm_decoder *d) { return stm_decoder_num_frames(d); });
+        f64_array times(static_cast<py::ssize_t>(n));
+        double *tp = times.mutable_data();
+        check(run([&] { return stm_decoder_get_times(dec_, tp); }), "get_times");
+        return times;
+    }
+
+    // The recorded parameter, or None when the stream does not record it.
+    py::object get_param(int id)
+    {
+        double v = 0;
+        call_result r =
+            run([&] { return stm_decoder_get_param(dec_, static_cast<stm_param>(id), &v); });
+        if (r.status == STM_ERROR_INVALID_ARGUMENT)
+            return py::none();
+        check(r, "get_param");
+        return py::float_(v);
+    }
+
+    py::tuple segment_info(uint32_t s)
+    {
+        uint64_t first = 0, bytes = 0;
+        uint32_t n = 0, scase = 0, codec = 0, groups = 0;
+        check(run([&] {
+                  return stm_decoder_segment_info(dec_, s, &first, &n, &bytes, &scase, &codec,
+                                                  &groups);
+              }),
+              "segment_info");
+        return py::make_tuple(first, n, bytes, scase, codec, groups);
+    }
+
+    py::tuple segment_group(uint32_t s, uint32_t g)
+    {
+        uint32_t nv = 0, nc = 0;
+        check(run([&] { return stm_decoder_segment_group(dec_, s, g, &nv, &nc); }),
+              "segment_group");
+        return py::make_tuple(nv, nc);
+    }
+
+    u32_array segment_labels(uint32_t s)
+    {
+        u32_array labels(static_cast<py::ssize_t>(num_vertices()));
+        uint32_t *lp = labels.mutable_data();
+        check(run([&] { return stm_decoder_segment_labels(dec_, s, lp); }), "segment_labels");
+        return labels;
+    }
+
+    f32_array read_frame(uint64_t t)
+    {
+        f32_array out({static_cast<py::ssize_t>(num_vertices()), py::ssize_t(3)});
+        float *p = out.mutable_data();
+        check(run([&] { return stm_decoder_read_frame(dec_, t, p); }), "read_frame");
+        return out;
+    }
+
+    f32_array read_frames(uint64_t first, uint64_t count)
+    {
+        f32_array out({static_cast<py::ssize_t>(count),
+                       static_cast<py::ssize_t>(num_vertices()), py::ssize_t(3)});
+        float *p = out.mutable_data();
+        if (count == 0)
+            return out;
+        check(run([&] { return stm_decoder_read_frames(dec_, first, count, p); }),
+              "read_frames");
+        return out;
+    }
+
+    // Frames at arbitrary indices (slices with a step, fancy indexing): each decoded
+    // straight into its place; runs of consecutive indices go through read_frames.
+    f32_array read_indices(const u64_array &indices)
+    {
+        const size_t n = static_cast<size_t>(indices.size());
+        const size_t per_frame = 3 * static_cast<size_t>(num_vertices());
+        f32_array out({static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(num_vertices()),
+                       py::ssize_t(3)});
+        float *p = out.mutable_data();
+        const uint64_t *idx = indices.data();
+        check(run([&] {
+                  size_t i = 0;
+                  while (i < n) {
+                      size_t j = i + 1;
+                      while (j < n && idx[j] == idx[j - 1] + 1)
+                          j++;
+                      stm_status st =
+                          stm_decoder_read_frames(dec_, idx[i], j - i, p + i * per_frame);
+                      if (st != STM_OK)
+                          return st;
+                      i = j;
+                  }
+                  return STM_OK;
+              }),
+              "read_frames");
+        return out;
+    }
+
+    uint32_t num_vertices()
+    {
+        return query<uint32_t>([](stm_decoder *d) { return stm_decoder_num_vertices(d); });
+    }
+
+private:
+    template <class F> call_result run(F &&f)
+    {
+        call_result r;
+        py::gil_scoped_release nogil;
+        std::lock_guard<std::mutex> lock(mu_);
+        if (!dec_) {
+            r.status = STM_ERROR_BAD_STATE;
+            r.detail = "the reader is closed";
+            return r;
+        }
+        r.status = f();
+        if (r.status != STM_OK)
+            r.detail = stm_decoder_error_detail(dec_);
+        return r;
+    }
+
+    void check(const call_result &r, const char *what)
+    {
+        if (r.status != STM_OK)
+            raise_status(r.status, what, r.detail);
+    }
+
+    stm_decoder *dec_ = nullptr;
+    std::mutex mu_;
+    py::object data_;
+};
+
+} // namespace
+
+void bind_codec(py::module_ &m)
+{
+    py::class_<Encoder>(m, "Encoder", "Private wrapper of stm_encoder; use pystm.Encoder.")
+        .def(py::init<>())
+        .def("set_param", &Encoder::set_param, py::arg("id"), py::arg("value"))
+        .def("get_param", &Encoder::get_param, py::arg("id"))
+        .def("set_triangles", &Encoder::set_triangles, py::arg("num_vertices"),
+             py::arg("triangles"))
+        .def("set_mesh", &Encoder::set_mesh, py::arg("num_vertices"), py::arg("types"),
+             py::arg("offsets"), py::arg("connectivity"))
+        .def("open_file", &Encoder::open_file, py::arg("path"))
+        .def("open_memory", &Encoder::open_memory)
+        .def("open_writer", &Encoder::open_writer, py::arg("file"))
+        .def("push", &Encoder::push, py::arg("xyz"), py::arg("times"))
+        .def("finish", &Encoder::finish)
+        .def("take_bytes", &Encoder::take_bytes)
+        .def("bytes_written", &Encoder::bytes_written)
+        .def("frames_pushed", &Encoder::frames_pushed)
+        .def("close", &Encoder::close);
+
+    py::class_<Decoder>(m, "Decoder", "Private wrapper of stm_decoder; use pystm.open.")
+        .def(py::init<>())
+        .def("open_file", &Decoder::open_file, py::arg("path"))
+        .def("open_memory", &Decoder::open_memory, py::arg("data"))
+        .def("close", &Decoder::close)
+        .def_property_readonly("closed", &Decoder::closed)
+        .def("num_vertices", &Decoder::num_vertices)
+        .def("num_frames",
+             [](Decoder &d) {
+                 return d.query<uint64_t>([](stm_decoder *p) { return stm_decoder_num_frames(p); });
+             })
+        .def("num_cells",
+             [](Decoder &d) {
+                 return d.query<size_t>([](stm_decoder *p) { return stm_decoder_num_cells(p); });
+             })
+        .def("num_segments",
+             [](Decoder &d) {
+                 return d.query<uint32_t>(
+                     [](stm_decoder *p) { return stm_decoder_num_segments(p); });
+             })
+        .def("is_truncated",
+             [](Decoder &d) {
+                 return d.query<int>([](stm_decoder *p) { return stm_decoder_is_truncated(p); }) !=
+                        0;
+             })
+        .def("format_version",
+             [](Decoder &d) {
+                 return d.query<unsigned>(
+                     [](stm_decoder *p) { return stm_decoder_format_version(p); });
+             })
+        .def("connectivity_bytes",
+             [](Decoder &d) {
+                 return d.query<uint64_t>(
+                     [](stm_decoder *p) { return stm_decoder_connectivity_bytes(p); });
+             })
+        .def("get_cells", &Decoder::get_cells)
+        .def("get_times", &Decoder::get_times)
+        .def("get_param", &Decoder::get_param, py::arg("id"))
+        .def("segment_info", &Decoder::segment_info, py::arg("segment"))
+        .def("segment_group", &Decoder::segment_group, py::arg("segment"), py::arg("group"))
+        .def("segment_labels", &Decoder::segment_labels, py::arg("segment"))
+        .def("read_frame", &Decoder::read_frame, py::arg("t"))
+        .def("read_frames", &Decoder::read_frames, py::arg("first"), py::arg("count"))
+        .def("read_indices", &Decoder::read_indices, py::arg("indices"));
+}
+
+} // namespace pystm

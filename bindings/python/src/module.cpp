@@ -1,0 +1,164 @@
+// module.cpp - the pystm._core extension: versions, status codes, the encoder
+// parameter table and the metrics of stm.h (Section 5.1 of the paper).  The encoder,
+// decoder and exchange formats are bound in codec.cpp and formats.cpp.  This module is
+// private: the pure-Python package pystm validates arguments and documents the API.
+#include "common.hpp"
+
+#include <cmath>
+
+namespace pystm {
+
+namespace {
+
+py::object errors_module()
+{
+    // Imported lazily (pystm/__init__ imports _core first).
+    return py::module_::import("pystm._errors");
+}
+
+[[noreturn]] void raise_from(const char *factory, int status, const std::string &context,
+                             const std::string &detail)
+{
+    py::object exc = errors_module().attr(factory)(status, context, detail);
+    PyErr_SetObject(reinterpret_cast<PyObject *>(Py_TYPE(exc.ptr())), exc.ptr());
+    throw py::error_already_set();
+}
+
+// Frames of original and decoded animations: [F, V, 3] float32, same shape.
+void check_pair(const f32_array &a, const f32_array &b, uint32_t &V, uint64_t &F)
+{
+    if (a.ndim() != 3 || a.shape(2) != 3)
+        throw py::value_error("original must have shape [F, V, 3]");
+    if (b.ndim() != 3 || b.shape(0) != a.shape(0) || b.shape(1) != a.shape(1) ||
+        b.shape(2) != 3)
+        throw py::value_error("decoded must have the shape of original");
+    if (a.shape(1) > static_cast<py::ssize_t>(UINT32_MAX))
+        throw py::value_error("too many vertices");
+    V = static_cast<uint32_t>(a.shape(1));
+    F = static_cast<uint64_t>(a.shape(0));
+}
+
+double kg_error(const f32_array &original, const f32_array &decoded)
+{
+    uint32_t V;
+    uint64_t F;
+    check_pair(original, decoded, V, F);
+    double kg = 0;
+    stm_status st;
+    {
+        py::gil_scoped_release nogil;
+        st = stm_metric_kg_error(V, F, original.data(), decoded.data(), &kg);
+    }
+    if (st != STM_OK)
+        raise_status(st, "kg_error", "");
+    return kg;
+}
+
+py::tuple max_error(const f32_array &original, const f32_array &decoded)
+{
+    uint32_t V;
+    uint64_t F;
+    check_pair(original, decoded, V, F);
+    double err = 0, diag = 0;
+    stm_status st;
+    {
+        py::gil_scoped_release nogil;
+        st = stm_metric_max_error(V, F, original.data(), decoded.data(), &err, &diag);
+    }
+    if (st != STM_OK)
+        raise_status(st, "max_error", "");
+    return py::make_tuple(err, diag);
+}
+
+py::tuple sted(const f32_array &original, const f32_array &decoded,
+               const std::optional<u8_array> &types, const u32_array &offsets,
+               const u32_array &connectivity)
+{
+    uint32_t V;
+    uint64_t F;
+    check_pair(original, decoded, V, F);
+    size_t num_cells = check_cell_arrays(types, offsets, connectivity);
+    const uint8_t *tp = types ? types->data() : nullptr;
+    double s = 0, ss = 0, stt = 0;
+    stm_status st;
+    {
+        py::gil_scoped_release nogil;
+        st = stm_metric_sted(V, F, original.data(), decoded.data(), num_cells, tp,
+                             offsets.data(), connectivity.data(), nullptr, &s, &ss, &stt);
+    }
+    if (st != STM_OK)
+        raise_status(st, "sted", "");
+    return py::make_tuple(s, ss, stt);
+}
+
+py::list param_table()
+{
+    // Parameters are numbered from 1; the table is read from the library so that a
+    // newer libstm brings its new parameters and defaults without touching Python.
+    py::list out;
+    for (int id = 1; id < 256; id++) {
+        const char *name = stm_param_name(static_cast<stm_param>(id));
+        if (!name)
+            continue;
+        double lo = 0, hi = 0, def = 0;
+        if (stm_param_bounds(static_cast<stm_param>(id), &lo, &hi, &def) != STM_OK)
+            continue;
+        out.append(py::make_tuple(id, name, lo, hi, def));
+    }
+    return out;
+}
+
+} // namespace
+
+void raise_status(int status, const std::string &context, const std::string &detail)
+{
+    raise_from("_from_status", status, context, detail);
+}
+
+void raise_aio_status(int status, const std::string &context, const std::string &message)
+{
+    raise_from("_from_aio_status", status, context, message);
+}
+
+} // namespace pystm
+
+PYBIND11_MODULE(_core, m)
+{
+    using namespace pystm;
+    m.doc() = "Private C extension of pystm (libstm bindings). Use the pystm package.";
+
+    m.attr("VERSION_NUMBER") = static_cast<unsigned>(STM_VERSION_NUMBER);
+    m.attr("FORMAT_VERSION_MAJOR") = STM_FORMAT_VERSION_MAJOR;
+    m.attr("FORMAT_VERSION_MINOR") = STM_FORMAT_VERSION_MINOR;
+    m.def("version_number", &stm_version_number,
+          "Version of the linked libstm as major*10000 + minor*100 + patch.");
+    m.def("version_string", &stm_version_string, "Version of the linked libstm, 'X.Y.Z'.");
+    m.def(
+        "status_string",
+        [](int status) { return std::string(stm_status_string(static_cast<stm_status>(status))); },
+        py::arg("status"), "English description of an stm_status.");
+    m.def(
+        "aio_status_string",
+        [](int status) {
+            return std::string(stm_aio_status_string(static_cast<stm_aio_status>(status)));
+        },
+        py::arg("status"), "English description of an stm_aio_status.");
+    m.def("param_table", &param_table,
+          "The encoder parameters: list of (id, name, min, max, default).");
+
+    m.def("kg_error", &kg_error, py::arg("original"), py::arg("decoded"),
+          "KG error in percent (stm_metric_kg_error).");
+    m.def("max_error", &max_error, py::arg("original"), py::arg("decoded"),
+          "(max abs coordinate error, bbox diagonal) (stm_metric_max_error).");
+    m.def("sted", &sted, py::arg("original"), py::arg("decoded"), py::arg("types"),
+          py::arg("offsets"), py::arg("connectivity"),
+          "(sted, sted_s, sted_t) as fractions (stm_metric_sted).");
+    m.def(
+        "bpvf",
+        [](uint64_t bytes, uint32_t V, uint64_t F) { return stm_metric_bpvf(bytes, V, F); },
+        py::arg("bytes"), py::arg("num_vertices"), py::arg("num_frames"),
+        "Bits per vertex per frame (stm_metric_bpvf).");
+
+    bind_codec(m);
+    bind_formats(m);
+}

@@ -1,0 +1,129 @@
+"""Random access: frames, slices (with steps), negative and fancy indices, iteration
+and range reads equal the full decode bit for bit; stream facts are exposed."""
+
+from __future__ import annotations
+
+import gc
+
+import numpy as np
+import pytest
+
+import pystm
+
+
+@pytest.fixture(scope="module")
+def full(bone_stream: bytes) -> np.ndarray:
+    return pystm.open(bone_stream)[:]
+
+
+def test_single_frames_equal_full_decode(bone_stream: bytes, full: np.ndarray) -> None:
+    reader = pystm.open(bone_stream)
+    for t in [0, 1, 15, 16, 17, 33, 59, 5, 40, 0]:  # jumps across segments
+        frame = reader[t]
+        assert frame.shape == (reader.num_vertices, 3) and frame.dtype == np.float32
+        assert frame.flags.c_contiguous and frame.flags.writeable
+        np.testing.assert_array_equal(frame, full[t])
+    np.testing.assert_array_equal(reader[-1], full[-1])
+    np.testing.assert_array_equal(reader[-60], full[0])
+
+
+@pytest.mark.parametrize("key", [slice(None), slice(3, 40), slice(10, 50, 7),
+                                 slice(None, None, -1), slice(-5, None), slice(50, 10, -3),
+                                 slice(20, 20), slice(100, 200)])
+def test_slices_equal_full_decode(bone_stream: bytes, full: np.ndarray, key: slice) -> None:
+    got = pystm.open(bone_stream)[key]
+    assert got.dtype == np.float32 and got.ndim == 3
+    np.testing.assert_array_equal(got, full[key])
+
+
+def test_index_sequences_and_ranges(bone_stream: bytes, full: np.ndarray) -> None:
+    reader = pystm.open(bone_stream)
+    idx = [5, 6, 7, 30, 2, -1]
+    np.testing.assert_array_equal(reader[idx], full[idx])
+    np.testing.assert_array_equal(reader[np.array([59, 0])], full[[59, 0]])
+    np.testing.assert_array_equal(reader.read(10, 20), full[10:30])
+    np.testing.assert_array_equal(reader.read(), full)
+
+
+def test_iteration_equals_full_decode(bone_stream: bytes, full: np.ndarray) -> None:
+    frames = list(pystm.open(bone_stream))
+    assert len(frames) == len(full)
+    np.testing.assert_array_equal(np.stack(frames), full)
+
+
+def test_index_errors(bone_stream: bytes) -> None:
+    reader = pystm.open(bone_stream)
+    for bad in (60, -61, 10**12):
+        with pytest.raises(IndexError):
+            reader[bad]
+    with pytest.raises(IndexError):
+        reader[[0, 60]]
+    with pytest.raises(TypeError):
+        reader[1.5]  # type: ignore[index]
+    with pytest.raises(IndexError):
+        reader.read(50, 20)
+
+
+def test_stream_facts(bone_stream: bytes, bone: tuple[np.ndarray, np.ndarray]) -> None:
+    verts, faces = bone
+    reader = pystm.open(bone_stream)
+    assert len(reader) == reader.num_frames == 60
+    assert reader.num_vertices == verts.shape[1]
+    np.testing.assert_array_equal(reader.faces, faces)
+    assert reader.faces.dtype == np.uint32
+    assert reader.cells.offsets[-1] == faces.size
+    np.testing.assert_array_equal(reader.times, np.arange(60.0))
+    assert not reader.is_truncated
+    assert reader.format_version == pystm.FORMAT_VERSION
+    assert 0 < reader.connectivity_bytes < len(bone_stream)
+    assert reader.params["block_frames"] == 16 and reader.params["omega"] == 0.999
+
+
+def test_segments_and_labels(bone_stream: bytes) -> None:
+    reader = pystm.open(bone_stream)
+    segs = reader.segments
+    assert [s.first_frame for s in segs] == [0, 16, 32, 48]
+    assert [s.num_frames for s in segs] == [16, 16, 16, 12]
+    assert sum(s.num_frames for s in segs) == len(reader)
+    assert segs[1].frames == range(16, 32)
+    for s in segs:
+        assert s.case == 0 and s.bytes > 0 and len(s.groups) >= 1
+        assert all(g.num_vertices > 0 and g.num_components >= 0 for g in s.groups)
+        labels = reader.segment_labels(s.index)
+        assert labels.dtype == np.uint32 and labels.shape == (reader.num_vertices,)
+        assert labels.max() < len(s.groups)
+    assert sum(s.bytes for s in segs) < len(bone_stream)
+    np.testing.assert_array_equal(reader.segment_labels(-1), reader.segment_labels(3))
+    with pytest.raises(IndexError):
+        reader.segment_labels(4)
+
+
+def test_open_from_path_and_buffers(tmp_path, bone_stream: bytes, full: np.ndarray) -> None:
+    path = tmp_path / "x.stm"
+    path.write_bytes(bone_stream)
+    for source in (path, str(path), bytearray(bone_stream), memoryview(bone_stream)):
+        with pystm.open(source) as reader:
+            np.testing.assert_array_equal(reader[7], full[7])
+    with path.open("rb") as f, pystm.open(f) as reader:
+        np.testing.assert_array_equal(reader[7], full[7])
+    with pytest.raises(TypeError):
+        pystm.open(12)  # type: ignore[arg-type]
+
+
+def test_reader_keeps_bytes_alive(bone: tuple[np.ndarray, np.ndarray]) -> None:
+    verts, faces = bone
+    reader = pystm.open(pystm.encode(verts, faces, mode=0))  # only the reader holds it
+    gc.collect()
+    junk = [bytes(1000) for _ in range(1000)]  # reuse freed memory if it was freed
+    assert reader[:].shape == verts.shape
+    del junk
+
+
+def test_close(bone_stream: bytes) -> None:
+    with pystm.open(bone_stream) as reader:
+        reader[0]
+    assert reader.closed
+    with pytest.raises(pystm.BadStateError):
+        reader[0]
+    reader.close()  # twice is fine
+    assert "closed" in repr(reader)
