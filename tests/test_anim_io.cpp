@@ -89,6 +89,18 @@ void write_bytes(const std::string &path, const std::vector<unsigned char> &byte
     std::fclose(fp);
 }
 
+std::vector<unsigned char> read_bytes(const std::string &path)
+{
+    std::vector<unsigned char> out;
+    FILE *fp = std::fopen(path.c_str(), "rb");
+    REQUIRE(fp != nullptr);
+    int c;
+    while ((c = std::fgetc(fp)) != EOF)
+        out.push_back(static_cast<unsigned char>(c));
+    std::fclose(fp);
+    return out;
+}
+
 void write_text(const std::string &path, const std::string &text)
 {
     write_bytes(path, std::vector<unsigned char>(text.begin(), text.end()));
@@ -377,6 +389,38 @@ TEST_CASE("MDD written big-endian by hand is read with its times", "[anim_io]")
     REQUIRE(stm_aio_reader_open(&rd2.r, other.c_str(), STM_AIO_FORMAT_MDD, err, sizeof err) ==
             STM_AIO_OK);
     CHECK(stm_aio_reader_num_frames(rd2.r) == static_cast<uint64_t>(F));
+}
+
+TEST_CASE("MDD writer gives the bytes of the format and leaves nothing on failure",
+          "[anim_io]")
+{
+    TempDir tmp;
+    const int32_t V = 3, F = 4;
+    std::vector<float> times = {0.0f, 0.25f, 0.5f, 2.0f};
+    std::vector<float> data = ramp(3 * V * F, 0.5f);
+    const std::string path = tmp.file("out.mdd"), byhand = tmp.file("hand.mdd");
+    char err[512];
+    REQUIRE(stm_aio_write_mdd(path.c_str(), V, F, data.data(), times.data(), err, sizeof err) ==
+            STM_AIO_OK);
+    CHECK_FALSE(exists(path + ".partial"));
+    write_bytes(byhand, mdd_image(F, V, times, data));
+    CHECK(read_bytes(path) == read_bytes(byhand));
+
+    // NaN coordinates or times, no frames: an error and no file at all.
+    const std::string bad = tmp.file("bad.mdd");
+    std::vector<float> nan_data = data;
+    nan_data[7] = std::numeric_limits<float>::quiet_NaN();
+    CHECK(stm_aio_write_mdd(bad.c_str(), V, F, nan_data.data(), nullptr, err, sizeof err) ==
+          STM_AIO_ERROR_INVALID_ARGUMENT);
+    std::vector<float> nan_times = times;
+    nan_times[2] = std::numeric_limits<float>::infinity();
+    CHECK(stm_aio_write_mdd(bad.c_str(), V, F, data.data(), nan_times.data(), err,
+                            sizeof err) == STM_AIO_ERROR_INVALID_ARGUMENT);
+    CHECK(contains(err, "frame 2"));
+    CHECK(stm_aio_write_mdd(bad.c_str(), V, 0, data.data(), nullptr, err, sizeof err) ==
+          STM_AIO_ERROR_INVALID_ARGUMENT);
+    CHECK_FALSE(exists(bad));
+    CHECK_FALSE(exists(bad + ".partial"));
 }
 
 TEST_CASE("OBJ parser keeps polygons and understands slashes and negative indices",

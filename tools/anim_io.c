@@ -161,6 +161,14 @@ static float bits_to_float(uint32_t u)
     return f;
 }
 
+static void store_be32(unsigned char *p, uint32_t v)
+{
+    p[0] = (unsigned char)(v >> 24);
+    p[1] = (unsigned char)(v >> 16);
+    p[2] = (unsigned char)(v >> 8);
+    p[3] = (unsigned char)v;
+}
+
 static uint32_t float_to_bits(float f)
 {
     uint32_t u;
@@ -1511,6 +1519,82 @@ stm_aio_status stm_aio_pc2_writer_close(stm_aio_pc2_writer *w, char *err, size_t
     pc2_writer_destroy(w, 0);
     clear_err(err, err_size);
     return STM_AIO_OK;
+}
+
+/* ---------------------------------------------------------------------------------
+ * MDD (one shot: the frame times come before every position)
+ * ------------------------------------------------------------------------------ */
+
+stm_aio_status stm_aio_write_mdd(const char *path, uint32_t num_vertices, uint64_t num_frames,
+                                 const float *xyz, const float *times, char *err,
+                                 size_t err_size)
+{
+    unsigned char *buf;
+    char *partial;
+    FILE *fp;
+    size_t n = 3 * (size_t)num_vertices, i;
+    uint64_t f;
+    stm_aio_status st = STM_AIO_OK;
+    if (!path || !*path || num_vertices == 0 || num_frames == 0 || !xyz)
+        return fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                    "MDD writer: empty path, no vertex, no frame or no data");
+    if (num_vertices > 0x7fffffffu || num_frames > 0x7fffffffu)
+        return fail(STM_AIO_ERROR_UNSUPPORTED, err, err_size,
+                    "MDD cannot hold %lu vertices x %llu frames (int32 counts)",
+                    (unsigned long)num_vertices, (unsigned long long)num_frames);
+    for (f = 0; f < num_frames; ++f) {
+        if (times && !isfinite(times[f]))
+            return fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                        "MDD writer: the time of frame %llu is not finite",
+                        (unsigned long long)f);
+        if (check_finite_frame(xyz + f * n, num_vertices, f, err, err_size) != STM_AIO_OK)
+            return STM_AIO_ERROR_INVALID_ARGUMENT;
+    }
+    partial = concat(path, ".partial");
+    buf = (unsigned char *)malloc(n * 4 > 8 ? n * 4 : 8);
+    if (!partial || !buf) {
+        free(partial);
+        free(buf);
+        return fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
+    }
+    fp = fopen(partial, "wb");
+    if (!fp) {
+        st = fail(STM_AIO_ERROR_IO, err, err_size, "cannot create %s: %s", partial,
+                  strerror(errno));
+        free(partial);
+        free(buf);
+        return st;
+    }
+    store_be32(buf, (uint32_t)num_frames);
+    store_be32(buf + 4, num_vertices);
+    if (fwrite(buf, 1, 8, fp) != 8)
+        st = STM_AIO_ERROR_IO;
+    for (f = 0; st == STM_AIO_OK && f < num_frames; ++f) {
+        store_be32(buf, float_to_bits(times ? times[f] : (float)f));
+        if (fwrite(buf, 1, 4, fp) != 4)
+            st = STM_AIO_ERROR_IO;
+    }
+    for (f = 0; st == STM_AIO_OK && f < num_frames; ++f) {
+        const float *src = xyz + f * n;
+        for (i = 0; i < n; ++i)
+            store_be32(buf + 4 * i, float_to_bits(src[i]));
+        if (fwrite(buf, 4, n, fp) != n)
+            st = STM_AIO_ERROR_IO;
+    }
+    if (fclose(fp) != 0)
+        st = STM_AIO_ERROR_IO;
+    if (st == STM_AIO_OK && rename(partial, path) != 0)
+        st = fail(STM_AIO_ERROR_IO, err, err_size, "cannot rename %s to %s: %s", partial,
+                  path, strerror(errno));
+    else if (st != STM_AIO_OK)
+        fail(st, err, err_size, "cannot write %s: %s", partial, strerror(errno));
+    if (st != STM_AIO_OK)
+        remove(partial);
+    else
+        clear_err(err, err_size);
+    free(partial);
+    free(buf);
+    return st;
 }
 
 /* ---------------------------------------------------------------------------------

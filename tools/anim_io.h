@@ -231,6 +231,17 @@ stm_aio_status stm_aio_pc2_writer_close(stm_aio_pc2_writer *writer, char *err,
 /** Remove the partial output and free the writer.  NULL is a no-op. */
 void stm_aio_pc2_writer_abort(stm_aio_pc2_writer *writer);
 
+/**
+ * Write `num_frames` frames of `num_vertices` points as an MDD file (big-endian
+ * counts, frame times, then the frames), through "PATH.partial" renamed at the end
+ * (removed on failure).  `times` (num_frames floats) may be NULL: times 0, 1, 2...
+ * Both counts <= INT32_MAX (else STM_AIO_ERROR_UNSUPPORTED); a NaN/Inf coordinate or
+ * time gives STM_AIO_ERROR_INVALID_ARGUMENT before anything is written.
+ */
+stm_aio_status stm_aio_write_mdd(const char *path, uint32_t num_vertices, uint64_t num_frames,
+                                 const float *xyz, const float *times, char *err,
+                                 size_t err_size);
+
 /** Directory of OBJ frames: DIR/frame_00000.obj, frame_00001.obj, ... */
 typedef struct stm_aio_obj_dir_writer stm_aio_obj_dir_writer;
 

@@ -50,6 +50,26 @@ def test_pc2_round_trip(tmp_path, sheet: tuple[np.ndarray, np.ndarray]) -> None:
     np.testing.assert_allclose(info.times, 3.0 + 0.5 * np.arange(len(verts)))
 
 
+def test_mdd_round_trip(tmp_path, sheet: tuple[np.ndarray, np.ndarray]) -> None:
+    verts, _ = sheet
+    times = np.arange(len(verts)) / 24.0
+    path = tmp_path / "a.mdd"
+    formats.write_mdd(path, verts, times)
+    back, info = formats.read_mdd(path)
+    np.testing.assert_array_equal(back, verts.astype(np.float32))
+    np.testing.assert_allclose(info.times, times.astype(np.float32))
+    assert not (tmp_path / "a.mdd.partial").exists()
+    formats.write_mdd(path, verts)  # default times 0, 1, 2, ...
+    np.testing.assert_array_equal(formats.read_mdd(path)[1].times, np.arange(len(verts)))
+    bad = verts.copy()
+    bad[1, 2, 0] = np.nan
+    with pytest.raises(pystm.InvalidArgumentError):
+        formats.write_mdd(tmp_path / "b.mdd", bad)
+    assert not (tmp_path / "b.mdd").exists() and not (tmp_path / "b.mdd.partial").exists()
+    with pytest.raises(pystm.InvalidArgumentError):
+        formats.write_mdd(tmp_path / "c.mdd", verts, times[:-1])
+
+
 def test_read_mdd(tmp_path, sheet: tuple[np.ndarray, np.ndarray]) -> None:
     verts, _ = sheet
     F, V, _ = verts.shape

@@ -23,7 +23,7 @@ from ._errors import FormatError, InvalidArgumentError
 
 __all__ = ["CacheInfo", "Animation", "read_pc2", "read_mdd", "read_obj_sequence",
            "read_animation", "read_obj", "read_obj_cells", "parse_obj", "write_pc2",
-           "write_obj", "write_obj_sequence", "load"]
+           "write_mdd", "write_obj", "write_obj_sequence", "load"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -161,6 +161,20 @@ def write_pc2(path: PathLike, verts: npt.ArrayLike, start: float = 0.0,
     sample rate."""
     xyz = as_frames(verts)
     _core.write_pc2(_path(path), xyz, float(start), float(rate))
+
+
+def write_mdd(path: PathLike, verts: npt.ArrayLike,
+              times: Optional[npt.ArrayLike] = None) -> None:
+    """Write [F, V, 3] frames as an MDD file (LightWave / Blender point cache) with
+    one float32 time per frame (default 0, 1, 2, ...), through ``PATH.partial``."""
+    xyz = as_frames(verts)
+    t = None
+    if times is not None:
+        t = np.ascontiguousarray(np.asarray(times, dtype=np.float64).astype(np.float32))
+        if t.shape != (xyz.shape[0],):
+            raise InvalidArgumentError(
+                f"times must have one value per frame ({xyz.shape[0]}), not shape {t.shape}")
+    _core.write_mdd(_path(path), xyz, t)
 
 
 def write_obj(path: PathLike, verts: npt.ArrayLike, cells: CellsLike = None) -> None:

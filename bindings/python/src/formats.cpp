@@ -197,6 +197,26 @@ void write_pc2(const std::string &path, const f32_array &verts, double start, do
         raise_aio_status(st, "write_pc2", err);
 }
 
+void write_mdd(const std::string &path, const f32_array &verts,
+               const std::optional<f32_array> &times)
+{
+    if (verts.ndim() != 3 || verts.shape(2) != 3)
+        throw py::value_error("verts must have shape [F, V, 3]");
+    const uint64_t F = static_cast<uint64_t>(verts.shape(0));
+    const uint32_t V = static_cast<uint32_t>(verts.shape(1));
+    if (times && (times->ndim() != 1 || static_cast<uint64_t>(times->shape(0)) != F))
+        throw py::value_error("times must have one value per frame");
+    const float *tp = times ? times->data() : nullptr;
+    char err[kErrSize] = "";
+    stm_aio_status st;
+    {
+        py::gil_scoped_release nogil;
+        st = stm_aio_write_mdd(path.c_str(), V, F, verts.data(), tp, err, sizeof err);
+    }
+    if (st != STM_AIO_OK)
+        raise_aio_status(st, "write_mdd", err);
+}
+
 void write_obj_sequence(const std::string &dir, const f32_array &verts,
                         const std::optional<u8_array> &types, const u32_array &offsets,
                         const u32_array &connectivity, uint64_t first_index)
@@ -242,6 +262,8 @@ void bind_formats(py::module_ &m)
           "Read a PC2, MDD or OBJ-sequence animation into a dict.");
     m.def("write_obj", &write_obj, py::arg("path"), py::arg("verts"), py::arg("types"),
           py::arg("offsets"), py::arg("connectivity"), "Write one frame as OBJ.");
+    m.def("write_mdd", &write_mdd, py::arg("path"), py::arg("verts"), py::arg("times"),
+          "Write an MDD file (big-endian frame times then frames) via PATH.partial.");
     m.def("write_pc2", &write_pc2, py::arg("path"), py::arg("verts"), py::arg("start"),
           py::arg("rate"), "Write frames as PC2.");
     m.def("write_obj_sequence", &write_obj_sequence, py::arg("dir"), py::arg("verts"),
