@@ -370,6 +370,43 @@ TEST_CASE("eta-rings hold the group and its neighbours within eta edges",
     }
 }
 
+TEST_CASE("a group smaller than its eta-ring keeps at most 3 |V_g| components within omega",
+          "[segmentation][eta]")
+{
+    // Three far-apart vertices fitted with 40 others over 30 frames: the fitted basis
+    // needs many components to keep omega of the group's energy, the group's 9 rows
+    // (rank 6 once centred) never more than 9.
+    Animation a = load_dataset("samba", 30);
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    char detail[STM__DETAIL_SIZE] = "";
+    stm__frames_view v = view_of(a, 0, 30);
+    std::vector<uint32_t> own = {20, 4000, 9000}, fit = own;
+    for (uint32_t i = 1; i <= 40; i++)
+        fit.push_back(i * 240 + 7);
+    std::sort(fit.begin(), fit.end());
+    for (double omega : {0.99, 0.999999, 1.0}) {
+        stm__pca_group g;
+        REQUIRE(stm__pca_fit(&mem, &v, own.data(), 3, fit.data(), (uint32_t)fit.size(), omega,
+                             &g, detail) == STM_OK);
+        INFO("omega " << omega << ": k " << g.k);
+        CHECK(g.k <= 9);
+        double err = 0, energy = 0;
+        for (uint32_t t = 0; t < 30; t++)
+            for (uint32_t r = 0; r < 9; r++) {
+                double x = a.frame(t)[3 * own[r / 3] + r % 3], c = g.centre[3 * t + r % 3];
+                double y = c;
+                for (uint32_t j = 0; j < g.k; j++)
+                    y += double(g.score[j * g.n + r]) * g.coeff[t * g.k + j];
+                err += (x - y) * (x - y);
+                energy += (x - c) * (x - c);
+            }
+        CHECK(energy > 0);
+        CHECK(err <= (1 - omega) * energy * 1.0001 + 1e-9 * energy);
+        stm__pca_group_free(&mem, &g);
+    }
+}
+
 TEST_CASE("the file is the same with one thread and with several", "[segmentation][threads]")
 {
     Strip s = make_strip(Motion::two_hinges, 90, 7);

@@ -248,6 +248,8 @@ static stm_status fit_by_gram(const stm__mem *mem, const stm__frames_view *view,
         memcpy(w + (size_t)j * tau, gram + (size_t)(tau - 1 - j) * tau, tau * sizeof(double));
     if (gram_own)
         k = components_for_own(gram_own, w, tau, tau, omega, k);
+    else if ((uint64_t)k > 3 * (uint64_t)num_own)
+        k = 3 * num_own; /* the rest is rounding noise: the rank is at most 3|V_g| */
     out->score = (float *)stm__alloc_array(mem, (size_t)k * 3 * num_own + 1, sizeof(float));
     out->coeff = (float *)stm__alloc_array(mem, (size_t)tau * k + 1, sizeof(float));
     if (!out->score || !out->coeff) {
@@ -382,6 +384,14 @@ stm_status stm__pca_fit(const stm__mem *mem, const stm__frames_view *view,
         stm__free(mem, ring);
     } else {
         st = fit_by_svd(mem, view, own, num_own, fit, num_fit, omega, out, detail);
+    }
+    if (st == STM_OK && (uint64_t)out->k > 3 * (uint64_t)num_own && fit != own) {
+        /* A group this small (3|V_g| rows) has rank at most 3|V_g|, but a basis
+         * fitted on its eta-ring too may need more components to keep omega of the
+         * group's energy; more than 3|V_g| would be wasted bits (and the format does
+         * not allow them).  Such a group is fitted on its own rows instead. */
+        stm__pca_group_free(mem, out);
+        return stm__pca_fit(mem, view, own, num_own, own, num_own, omega, out, detail);
     }
     if (st != STM_OK)
         stm__pca_group_free(mem, out);
