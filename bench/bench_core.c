@@ -27,31 +27,13 @@
  */
 #include "anim_io.h"
 #include "stm.h"
+#include "bench_util.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-static double median(double *v, int n)
-{
-    qsort(v, (size_t)n, sizeof(double), cmp_double);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 typedef struct counting {
     size_t live, peak;
@@ -82,30 +64,6 @@ static void count_free(void *opaque, void *ptr)
     memcpy(&size, p, sizeof(size));
     c->live -= size;
     free(p);
-}
-
-typedef struct membuf {
-    unsigned char *data;
-    size_t size, cap;
-} membuf;
-
-static int membuf_write(void *opaque, const void *data, size_t size)
-{
-    membuf *m = (membuf *)opaque;
-    if (m->size + size > m->cap) {
-        size_t cap = m->cap ? m->cap : 1 << 20;
-        unsigned char *p;
-        while (cap < m->size + size)
-            cap *= 2;
-        p = (unsigned char *)realloc(m->data, cap);
-        if (!p)
-            return 1;
-        m->data = p;
-        m->cap = cap;
-    }
-    memcpy(m->data + m->size, data, size);
-    m->size += size;
-    return 0;
 }
 
 typedef struct result {

@@ -28,6 +28,7 @@
  */
 #include "anim_io.h"
 #include "stm.h"
+#include "bench_util.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -40,13 +41,6 @@
 #define BISECT_TOL 0.01
 #define MAX_DATA 16
 
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
 /* CPU time of the whole process (all threads): less sensitive to other loads than the
  * wall time; for a single-threaded encode it is close to what a quiet machine shows. */
 static double cpu_now(void)
@@ -58,46 +52,10 @@ static double cpu_now(void)
 
 static double last_encode_cpu; /* CPU seconds of the last encode() */
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-static double median(double *v, int n)
-{
-    qsort(v, (size_t)n, sizeof(double), cmp_double);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 static void die(const char *what, const char *detail)
 {
     fprintf(stderr, "bench_segmentation: %s: %s\n", what, detail);
     exit(2);
-}
-
-typedef struct membuf {
-    unsigned char *data;
-    size_t size, cap;
-} membuf;
-
-static int membuf_write(void *opaque, const void *data, size_t size)
-{
-    membuf *m = (membuf *)opaque;
-    if (m->size + size > m->cap) {
-        size_t cap = m->cap ? m->cap : 1 << 20;
-        unsigned char *p;
-        while (cap < m->size + size)
-            cap *= 2;
-        p = (unsigned char *)realloc(m->data, cap);
-        if (!p)
-            return 1;
-        m->data = p;
-        m->cap = cap;
-    }
-    memcpy(m->data + m->size, data, size);
-    m->size += size;
-    return 0;
 }
 
 /* One animation, loaded once. */

@@ -143,23 +143,35 @@ static uint32_t components_for_own(const double *gram_own, const double *w, uint
     return m;
 }
 
-static void compute_centre(const stm__frames_view *view, const uint32_t *own,
-                           uint32_t num_own, float *centre)
+/* The per-frame, per-axis centroid of the vertices `list`, in double (dc) or float
+ * (fc); the other is NULL.  0 for an empty list. */
+static void centroids(const stm__frames_view *view, const uint32_t *list, uint32_t count,
+                      double *dc, float *fc)
 {
-    uint32_t t, i;
+    uint32_t t, i, a;
     for (t = 0; t < view->tau; t++) {
         const float *f = view->frames + t * view->stride;
         double s[3] = {0, 0, 0};
-        for (i = 0; i < num_own; i++) {
-            const float *p = f + 3 * (size_t)own[i];
+        for (i = 0; i < count; i++) {
+            const float *p = f + 3 * (size_t)list[i];
             s[0] += p[0];
             s[1] += p[1];
             s[2] += p[2];
         }
-        centre[3 * t] = (float)(s[0] / num_own);
-        centre[3 * t + 1] = (float)(s[1] / num_own);
-        centre[3 * t + 2] = (float)(s[2] / num_own);
+        for (a = 0; a < 3; a++) {
+            double c = count ? s[a] / count : 0.0;
+            if (dc)
+                dc[3 * t + a] = c;
+            else
+                fc[3 * t + a] = (float)c;
+        }
     }
+}
+
+static void compute_centre(const stm__frames_view *view, const uint32_t *own,
+                           uint32_t num_own, float *centre)
+{
+    centroids(view, own, num_own, NULL, centre);
 }
 
 /* Scores of the owned rows: A_own = Xc_own * W, W tau x k column-major (ld tau). */
@@ -473,7 +485,7 @@ stm_status stm__pca_temporal_basis(const stm__mem *mem, const stm__frames_view *
                                    const uint32_t *list, uint32_t count, double omega,
                                    double *centre, double *basis, uint32_t *k, char *detail)
 {
-    uint32_t tau = view->tau, t, i, j;
+    uint32_t tau = view->tau, j;
     uint32_t chunk = count < STM__CHUNK_VERTICES ? count : STM__CHUNK_VERTICES;
     double *gram = (double *)stm__calloc_array(mem, (size_t)tau * tau, sizeof(double));
     double *ev = (double *)stm__alloc_array(mem, (size_t)tau * 2, sizeof(double));
@@ -485,18 +497,7 @@ stm_status stm__pca_temporal_basis(const stm__mem *mem, const stm__frames_view *
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (group PCA)");
         goto done;
     }
-    for (t = 0; t < tau; t++) {
-        const float *f = view->frames + t * view->stride;
-        double s[3] = {0, 0, 0};
-        for (i = 0; i < count; i++) {
-            const float *p = f + 3 * (size_t)list[i];
-            s[0] += p[0];
-            s[1] += p[1];
-            s[2] += p[2];
-        }
-        for (j = 0; j < 3; j++)
-            centre[3 * t + j] = count ? s[j] / count : 0.0;
-    }
+    centroids(view, list, count, centre, NULL);
     accumulate_gram(view, NULL, centre, list, count, chunk ? chunk : 1, d, gram);
     info = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)tau, gram, (lapack_int)tau,
                           ev);
