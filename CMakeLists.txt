@@ -62,3 +62,10 @@ if(STM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# --- ParaView plugin (issue #5): paraview_plugin/, needs Debian's paraview-dev -------
+option(STM_BUILD_PARAVIEW "Build the ParaView reader/writer plugin (paraview_plugin/)" OFF)
+if(STM_BUILD_PARAVIEW)
+  add_subdirectory(paraview_plugin)
+endif()
+# --- end ParaView plugin ---------------------------------------------------------------

@@ -19,7 +19,13 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DSTM_WERROR=ON
+# --- ParaView plugin (issue #5): ParaView's Debian packages, then the plugin is built
+# and tested too.  STM_BUILD_PARAVIEW=OFF bash scripts/bootstrap.sh skips both.
+paraview="${STM_BUILD_PARAVIEW:-ON}"
+[ "$paraview" = OFF ] || bash scripts/paraview_setup.sh
+# --- end ParaView plugin ---
+
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DSTM_WERROR=ON -DSTM_BUILD_PARAVIEW="$paraview"
 cmake --build build
 (cd build && ./examples/stm_quickstart quickstart.stm)
 # Python package (issue #4): pip install . into build/venv, for ctest's python_pytest.

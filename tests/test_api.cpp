@@ -289,6 +289,37 @@ TEST_CASE("a custom allocator sees every allocation and every free", "[api]")
     REQUIRE(counter.live == 0);
 }
 
+TEST_CASE("segment_of_frame maps every frame to the segment segment_info describes",
+          "[api]")
+{
+    auto a = stmtest::make_wave(9, 7, 53);
+    auto bytes = stmtest::encode(a, {{STM_PARAM_MODE, 0}, {STM_PARAM_BLOCK_FRAMES, 8}});
+    stm_decoder *dec;
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    uint32_t s = 0;
+    CHECK(stm_decoder_segment_of_frame(dec, 0, &s, nullptr, nullptr) == STM_ERROR_BAD_STATE);
+    REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+    for (uint64_t f = 0; f < a.num_frames; f++) {
+        uint64_t first = 0, info_first = 0;
+        uint32_t n = 0, info_n = 0;
+        REQUIRE(stm_decoder_segment_of_frame(dec, f, &s, &first, &n) == STM_OK);
+        CHECK(s == f / 8);
+        REQUIRE(stm_decoder_segment_info(dec, s, &info_first, &info_n, nullptr, nullptr,
+                                         nullptr, nullptr) == STM_OK);
+        CHECK(first == info_first);
+        CHECK(n == info_n);
+        CHECK(first <= f);
+        CHECK(f < first + n);
+    }
+    CHECK(stm_decoder_segment_of_frame(dec, a.num_frames, &s, nullptr, nullptr) ==
+          STM_ERROR_INVALID_ARGUMENT);
+    CHECK(stm_decoder_segment_of_frame(dec, 0, nullptr, nullptr, nullptr) ==
+          STM_ERROR_INVALID_ARGUMENT);
+    CHECK(stm_decoder_segment_of_frame(nullptr, 0, &s, nullptr, nullptr) ==
+          STM_ERROR_INVALID_ARGUMENT);
+    stm_decoder_free(dec);
+}
+
 TEST_CASE("encoding to a path leaves only a complete file", "[api]")
 {
     auto a = stmtest::make_wave(5, 5, 12);

@@ -399,6 +399,17 @@ STM_API stm_status stm_decoder_get_param(const stm_decoder *dec, stm_param param
 STM_API uint32_t stm_decoder_num_segments(const stm_decoder *dec);
 
 /**
+ * The segment that holds frame `frame`, and that segment's first frame and frame
+ * count (any output pointer but `segment` may be NULL).  Answered from the index
+ * (or the scan of a truncated file) without reading any segment: a viewer can map
+ * time steps to segments cheaply.  STM_ERROR_INVALID_ARGUMENT for a frame at or past
+ * stm_decoder_num_frames().
+ */
+STM_API stm_status stm_decoder_segment_of_frame(const stm_decoder *dec, uint64_t frame,
+                                                uint32_t *segment, uint64_t *first_frame,
+                                                uint32_t *num_frames);
+
+/**
  * Facts about segment s: its first frame and frame count, the bytes it takes in the
  * stream (its whole chunk), its segmentation case (0 = fixed block, 1..4 = the cases
  * I..IV of the paper's Section 4.5), its payload codec id (docs/format.md) and its

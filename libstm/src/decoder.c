@@ -630,6 +630,26 @@ stm_status stm_decoder_read_frame(stm_decoder *dec, uint64_t t, float *xyz)
     return stm_decoder_read_frames(dec, t, 1, xyz);
 }
 
+stm_status stm_decoder_segment_of_frame(const stm_decoder *dec, uint64_t frame,
+                                        uint32_t *segment, uint64_t *first_frame,
+                                        uint32_t *num_frames)
+{
+    uint32_t s;
+    if (!dec || !segment)
+        return STM_ERROR_INVALID_ARGUMENT;
+    if (!dec->is_open)
+        return STM_ERROR_BAD_STATE;
+    if (dec->num_segments == 0 || frame >= dec->num_frames)
+        return STM_ERROR_INVALID_ARGUMENT;
+    s = find_segment(dec, frame);
+    *segment = s;
+    if (first_frame)
+        *first_frame = dec->segments[s].first_frame;
+    if (num_frames)
+        *num_frames = dec->segments[s].num_frames;
+    return STM_OK;
+}
+
 stm_status stm_decoder_segment_info(stm_decoder *dec, uint32_t segment, uint64_t *first_frame,
                                     uint32_t *num_frames, uint64_t *bytes,
                                     uint32_t *segmentation_case, uint32_t *codec,
