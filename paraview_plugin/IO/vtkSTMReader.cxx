@@ -1,0 +1,383 @@
+// vtkSTMReader: a temporal vtkUnstructuredGrid from a libstm (.stm) file.
+// Follows the habits of VTK's vtkNetCDFUGRIDReader (TIME_STEPS in RequestInformation,
+// UPDATE_TIME_STEP honoured in RequestData) and caches what does not change with time
+// as vtkOpenFOAMReader's CacheMesh does.
+#include "vtkSTMReader.h"
+
+#include "vtkAlgorithm.h"
+#include "vtkCellArray.h"
+#include "vtkCellType.h"
+#include "vtkFieldData.h"
+#include "vtkFloatArray.h"
+#include "vtkIdTypeArray.h"
+#include "vtkInformation.h"
+#include "vtkInformationVector.h"
+#include "vtkIntArray.h"
+#include "vtkNew.h"
+#include "vtkObjectFactory.h"
+#include "vtkPointData.h"
+#include "vtkPoints.h"
+#include "vtkSmartPointer.h"
+#include "vtkStreamingDemandDrivenPipeline.h"
+#include "vtkUnsignedCharArray.h"
+#include "vtkUnsignedIntArray.h"
+#include "vtkUnstructuredGrid.h"
+
+#include <stm.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <vector>
+
+vtkStandardNewMacro(vtkSTMReader);
+
+struct vtkSTMReader::Internals
+{
+  stm_decoder* Decoder = nullptr;
+  bool Truncated = false;
+  uint32_t NumVertices = 0;
+  std::vector<double> Times;
+  // Per segment, filled once at open: first frame, segmentation case, group count.
+  std::vector<uint64_t> SegmentFirst;
+  std::vector<uint32_t> SegmentCase;
+  std::vector<uint32_t> SegmentGroups;
+  // Cells, shared by every output.
+  vtkSmartPointer<vtkCellArray> Cells;
+  vtkSmartPointer<vtkUnsignedCharArray> CellTypes;
+  // Group labels of one segment, shared by the outputs of that segment.
+  vtkSmartPointer<vtkUnsignedIntArray> Labels;
+  int64_t LabelsSegment = -1;
+
+  void Close()
+  {
+    stm_decoder_free(this->Decoder);
+    this->Decoder = nullptr;
+    this->Truncated = false;
+    this->NumVertices = 0;
+    this->Times.clear();
+    this->SegmentFirst.clear();
+    this->SegmentCase.clear();
+    this->SegmentGroups.clear();
+    this->Cells = nullptr;
+    this->CellTypes = nullptr;
+    this->Labels = nullptr;
+    this->LabelsSegment = -1;
+  }
+
+  // The frame whose time is nearest to t (ties go to the earlier frame).
+  vtkIdType NearestFrame(double t) const
+  {
+    auto it = std::lower_bound(this->Times.begin(), this->Times.end(), t);
+    if (it == this->Times.begin())
+      return 0;
+    if (it == this->Times.end())
+      return static_cast<vtkIdType>(this->Times.size()) - 1;
+    vtkIdType hi = static_cast<vtkIdType>(it - this->Times.begin());
+    return (t - this->Times[hi - 1] <= this->Times[hi] - t) ? hi - 1 : hi;
+  }
+
+  uint32_t SegmentOf(uint64_t frame) const
+  {
+    auto it = std::upper_bound(this->SegmentFirst.begin(), this->SegmentFirst.end(), frame);
+    return static_cast<uint32_t>(it - this->SegmentFirst.begin()) - 1;
+  }
+};
+
+namespace
+{
+const unsigned char StmMagic[8] = { 0x89, 'S', 'T', 'M', '\r', '\n', 0x1a, '\n' };
+}
+
+//------------------------------------------------------------------------------
+vtkSTMReader::vtkSTMReader()
+  : Internal(new Internals)
+{
+  this->SetNumberOfInputPorts(0);
+}
+
+//------------------------------------------------------------------------------
+vtkSTMReader::~vtkSTMReader()
+{
+  this->Internal->Close();
+  delete this->Internal;
+  delete[] this->FileName;
+}
+
+//------------------------------------------------------------------------------
+void vtkSTMReader::SetFileName(const char* name)
+{
+  if ((name == nullptr && this->FileName == nullptr) ||
+    (name && this->FileName && std::strcmp(name, this->FileName) == 0))
+  {
+    return;
+  }
+  delete[] this->FileName;
+  this->FileName = nullptr;
+  if (name)
+  {
+    this->FileName = new char[std::strlen(name) + 1];
+    std::strcpy(this->FileName, name);
+  }
+  // A new file: drop the decoder and every cache; RequestInformation reopens.
+  this->Internal->Close();
+  this->CurrentFrame = -1;
+  this->Modified();
+}
+
+//------------------------------------------------------------------------------
+int vtkSTMReader::CanReadFile(const char* name)
+{
+  if (!name)
+    return 0;
+  FILE* f = std::fopen(name, "rb");
+  if (!f)
+    return 0;
+  unsigned char magic[8];
+  size_t got = std::fread(magic, 1, sizeof magic, f);
+  std::fclose(f);
+  return got == sizeof magic && std::memcmp(magic, StmMagic, sizeof magic) == 0;
+}
+
+vtkIdType vtkSTMReader::GetNumberOfFrames() const
+{
+  return static_cast<vtkIdType>(this->Internal->Times.size());
+}
+
+vtkIdType vtkSTMReader::GetNumberOfVertices() const
+{
+  return static_cast<vtkIdType>(this->Internal->NumVertices);
+}
+
+vtkIdType vtkSTMReader::GetNumberOfSegments() const
+{
+  return static_cast<vtkIdType>(this->Internal->SegmentFirst.size());
+}
+
+bool vtkSTMReader::GetIsTruncated() const
+{
+  return this->Internal->Truncated;
+}
+
+//------------------------------------------------------------------------------
+int vtkSTMReader::RequestInformation(
+  vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
+{
+  Internals& in = *this->Internal;
+  if (!in.Decoder)
+  {
+    if (!this->FileName || !*this->FileName)
+    {
+      vtkErrorMacro("No file name set.");
+      return 0;
+    }
+    stm_decoder* dec = nullptr;
+    stm_status st = stm_decoder_create(&dec, nullptr);
+    if (st == STM_OK)
+      st = stm_decoder_open_file(dec, this->FileName);
+    if (st != STM_OK)
+    {
+      vtkErrorMacro("Cannot read " << this->FileName << ": " << stm_status_string(st)
+                                   << (dec ? " (" : "") << (dec ? stm_decoder_error_detail(dec) : "")
+                                   << (dec ? ")" : ""));
+      stm_decoder_free(dec);
+      return 0;
+    }
+    in.Decoder = dec;
+    in.Truncated = stm_decoder_is_truncated(dec) != 0;
+    in.NumVertices = stm_decoder_num_vertices(dec);
+    const uint64_t numFrames = stm_decoder_num_frames(dec);
+    if (numFrames == 0)
+    {
+      vtkErrorMacro("Cannot read " << this->FileName
+                                   << ": the file holds no complete frame (cut short)");
+      in.Close();
+      return 0;
+    }
+    in.Times.resize(numFrames);
+    st = stm_decoder_get_times(dec, in.Times.data());
+
+    // Segment table: which segment holds which frames, from the file's index
+    // (stm_decoder_segment_of_frame reads no segment).  A segment's case and group
+    // count are asked for when it is first decoded (RequestData).
+    const uint32_t numSegments = stm_decoder_num_segments(dec);
+    in.SegmentFirst.resize(numSegments);
+    in.SegmentCase.assign(numSegments, 0);
+    in.SegmentGroups.assign(numSegments, 0);
+    for (uint64_t f = 0; f < numFrames && st == STM_OK;)
+    {
+      uint32_t s = 0, n = 0;
+      uint64_t first = 0;
+      st = stm_decoder_segment_of_frame(dec, f, &s, &first, &n);
+      if (st == STM_OK)
+      {
+        in.SegmentFirst[s] = first;
+        f = first + n;
+      }
+    }
+
+    // Cells: VTK cell types and layout already, so the arrays go in unchanged.
+    const size_t numCells = stm_decoder_num_cells(dec);
+    const size_t connSize = stm_decoder_connectivity_size(dec);
+    std::vector<uint32_t> offsets(numCells + 1), conn(connSize);
+    vtkNew<vtkUnsignedCharArray> types;
+    types->SetNumberOfTuples(static_cast<vtkIdType>(numCells));
+    if (st == STM_OK)
+      st = stm_decoder_get_cells(dec, types->GetPointer(0), offsets.data(), conn.data());
+    if (st != STM_OK)
+    {
+      vtkErrorMacro("Cannot read " << this->FileName << ": " << stm_status_string(st) << " ("
+                                   << stm_decoder_error_detail(dec) << ")");
+      in.Close();
+      return 0;
+    }
+    vtkNew<vtkIdTypeArray> vtkOffsets, vtkConn;
+    if (numCells == 0)
+    {
+      // A point cloud: one VTK_VERTEX per point, so that ParaView shows the points.
+      const vtkIdType n = static_cast<vtkIdType>(in.NumVertices);
+      types->SetNumberOfTuples(n);
+      types->FillValue(VTK_VERTEX);
+      vtkOffsets->SetNumberOfTuples(n + 1);
+      vtkConn->SetNumberOfTuples(n);
+      for (vtkIdType i = 0; i <= n; i++)
+        vtkOffsets->SetValue(i, i);
+      for (vtkIdType i = 0; i < n; i++)
+        vtkConn->SetValue(i, i);
+    }
+    else
+    {
+      vtkOffsets->SetNumberOfTuples(static_cast<vtkIdType>(numCells + 1));
+      vtkConn->SetNumberOfTuples(static_cast<vtkIdType>(connSize));
+      std::copy(offsets.begin(), offsets.end(), vtkOffsets->GetPointer(0));
+      std::copy(conn.begin(), conn.end(), vtkConn->GetPointer(0));
+    }
+    in.Cells = vtkSmartPointer<vtkCellArray>::New();
+    in.Cells->SetData(vtkOffsets, vtkConn);
+    in.CellTypes = types;
+
+    if (in.Truncated)
+    {
+      vtkWarningMacro(<< this->FileName << " was cut short (no index); showing its "
+                      << numFrames << " complete frames.");
+    }
+  }
+
+  vtkInformation* outInfo = outputVector->GetInformationObject(0);
+  outInfo->Set(vtkAlgorithm::CAN_HANDLE_PIECE_REQUEST(), 1);
+  outInfo->Set(vtkStreamingDemandDrivenPipeline::TIME_STEPS(), in.Times.data(),
+    static_cast<int>(in.Times.size()));
+  double range[2] = { in.Times.front(), in.Times.back() };
+  outInfo->Set(vtkStreamingDemandDrivenPipeline::TIME_RANGE(), range, 2);
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+static void AddIntField(vtkFieldData* fd, const char* name, int value)
+{
+  vtkNew<vtkIntArray> a;
+  a->SetName(name);
+  a->SetNumberOfTuples(1);
+  a->SetValue(0, value);
+  fd->AddArray(a);
+}
+
+int vtkSTMReader::RequestData(
+  vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
+{
+  Internals& in = *this->Internal;
+  vtkInformation* outInfo = outputVector->GetInformationObject(0);
+  vtkUnstructuredGrid* output = vtkUnstructuredGrid::GetData(outInfo);
+  if (!in.Decoder || in.Times.empty())
+  {
+    vtkErrorMacro("No .stm file is open.");
+    return 0;
+  }
+
+  vtkIdType frame = 0;
+  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_TIME_STEP()))
+    frame = in.NearestFrame(outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_TIME_STEP()));
+
+  // The file is not split: in a parallel run piece 0 holds everything, the other
+  // pieces are empty (rather than each rank showing a copy).
+  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER()) &&
+    outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER()) > 0)
+  {
+    output->Initialize();
+    output->GetInformation()->Set(vtkDataObject::DATA_TIME_STEP(), in.Times[frame]);
+    return 1;
+  }
+
+  // One frame, decoded straight into the points' float32 storage.  A new array each
+  // time: outputs handed downstream earlier must not change under their consumers.
+  vtkNew<vtkFloatArray> xyz;
+  xyz->SetNumberOfComponents(3);
+  xyz->SetNumberOfTuples(static_cast<vtkIdType>(in.NumVertices));
+  stm_status st =
+    stm_decoder_read_frame(in.Decoder, static_cast<uint64_t>(frame), xyz->GetPointer(0));
+  if (st != STM_OK)
+  {
+    vtkErrorMacro("Cannot decode frame " << frame << " of " << this->FileName << ": "
+                                         << stm_status_string(st) << " ("
+                                         << stm_decoder_error_detail(in.Decoder) << ")");
+    return 0;
+  }
+  vtkNew<vtkPoints> points;
+  points->SetData(xyz);
+
+  const uint32_t segment = in.SegmentOf(static_cast<uint64_t>(frame));
+  if (in.LabelsSegment != static_cast<int64_t>(segment))
+  {
+    // The segment was just decoded by read_frame: its labels cost a copy only.
+    vtkSmartPointer<vtkUnsignedIntArray> labels = vtkSmartPointer<vtkUnsignedIntArray>::New();
+    labels->SetName("stm_group");
+    labels->SetNumberOfTuples(static_cast<vtkIdType>(in.NumVertices));
+    st = stm_decoder_segment_labels(in.Decoder, segment, labels->GetPointer(0));
+    if (st != STM_OK)
+    {
+      vtkErrorMacro("Cannot read the groups of segment " << segment << " of " << this->FileName
+                                                         << ": " << stm_status_string(st) << " ("
+                                                         << stm_decoder_error_detail(in.Decoder)
+                                                         << ")");
+      return 0;
+    }
+    // The segment is decoded now: its facts cost nothing more.
+    st = stm_decoder_segment_info(in.Decoder, segment, nullptr, nullptr, nullptr,
+      &in.SegmentCase[segment], nullptr, &in.SegmentGroups[segment]);
+    if (st != STM_OK)
+    {
+      vtkErrorMacro("Cannot read segment " << segment << " of " << this->FileName << ": "
+                                           << stm_status_string(st) << " ("
+                                           << stm_decoder_error_detail(in.Decoder) << ")");
+      return 0;
+    }
+    in.Labels = labels;
+    in.LabelsSegment = segment;
+  }
+
+  output->SetPoints(points);
+  output->SetCells(in.CellTypes, in.Cells);
+  output->GetPointData()->AddArray(in.Labels);
+  output->GetPointData()->SetActiveScalars("stm_group");
+  vtkFieldData* fd = output->GetFieldData();
+  AddIntField(fd, "stm_segment", static_cast<int>(segment));
+  AddIntField(fd, "stm_segment_case", static_cast<int>(in.SegmentCase[segment]));
+  AddIntField(fd, "stm_num_groups", static_cast<int>(in.SegmentGroups[segment]));
+  AddIntField(fd, "stm_frame", static_cast<int>(frame));
+
+  output->GetInformation()->Set(vtkDataObject::DATA_TIME_STEP(), in.Times[frame]);
+  this->CurrentFrame = frame;
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+void vtkSTMReader::PrintSelf(ostream& os, vtkIndent indent)
+{
+  this->Superclass::PrintSelf(os, indent);
+  os << indent << "FileName: " << (this->FileName ? this->FileName : "(none)") << "\n";
+  os << indent << "Frames: " << this->GetNumberOfFrames() << "\n";
+  os << indent << "Vertices: " << this->GetNumberOfVertices() << "\n";
+  os << indent << "Segments: " << this->GetNumberOfSegments() << "\n";
+  os << indent << "Truncated: " << this->GetIsTruncated() << "\n";
+  os << indent << "CurrentFrame: " << this->CurrentFrame << "\n";
+}

@@ -1,0 +1,80 @@
+/**
+ * @class   vtkSTMReader
+ * @brief   Reads a libstm (.stm) deforming mesh animation as a temporal
+ *          vtkUnstructuredGrid.
+ *
+ * The reader has no input.  RequestInformation opens the file with libstm's
+ * decoder and publishes the frame times as TIME_STEPS and TIME_RANGE.  RequestData
+ * picks the frame nearest to UPDATE_TIME_STEP, decodes it straight into the float32
+ * array of the output's vtkPoints and sets DATA_TIME_STEP.
+ *
+ * What does not change with time is kept between time steps: the open decoder
+ * (which itself keeps the last decoded segment, so stepping inside one segment does
+ * not inflate it again), the cells (shared by every output, never copied) and the
+ * group labels of the current segment.
+ *
+ * Output arrays:
+ *  - point data "stm_group" (int): the vertex group (0-based) of each vertex in the
+ *    temporal segment of the current frame, to colour the segmentation;
+ *  - field data "stm_segment", "stm_segment_case" (0 = fixed block, 1..4 = the
+ *    paper's cases I..IV), "stm_num_groups" and "stm_frame" (one int each).
+ *
+ * Errors (missing file, not a .stm file, corrupt data) go through vtkErrorMacro and
+ * make the request fail.  A file cut short (no index: a crashed encoder) is read with
+ * a warning and shows its complete frames.
+ */
+#ifndef vtkSTMReader_h
+#define vtkSTMReader_h
+
+#include "vtkIOSTMModule.h" // For export macro
+#include "vtkUnstructuredGridAlgorithm.h"
+
+#include <string>
+
+class VTKIOSTM_EXPORT vtkSTMReader : public vtkUnstructuredGridAlgorithm
+{
+public:
+  static vtkSTMReader* New();
+  vtkTypeMacro(vtkSTMReader, vtkUnstructuredGridAlgorithm);
+  void PrintSelf(ostream& os, vtkIndent indent) override;
+
+  ///@{
+  /// The .stm file to read.
+  void SetFileName(const char* name);
+  vtkGetStringMacro(FileName);
+  ///@}
+
+  /// 1 if the file starts with the .stm magic bytes, else 0 (ParaView's reader
+  /// factory calls it after matching the extension).
+  int CanReadFile(const char* name);
+
+  ///@{
+  /// Facts of the open file (valid after UpdateInformation()).
+  vtkIdType GetNumberOfFrames() const;
+  vtkIdType GetNumberOfVertices() const;
+  vtkIdType GetNumberOfSegments() const;
+  bool GetIsTruncated() const;
+  ///@}
+
+  /// The frame index that RequestData chose last (-1 before the first).
+  vtkGetMacro(CurrentFrame, vtkIdType);
+
+protected:
+  vtkSTMReader();
+  ~vtkSTMReader() override;
+
+  int RequestInformation(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
+  int RequestData(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
+
+  char* FileName = nullptr;
+  vtkIdType CurrentFrame = -1;
+
+private:
+  vtkSTMReader(const vtkSTMReader&) = delete;
+  void operator=(const vtkSTMReader&) = delete;
+
+  struct Internals;
+  Internals* Internal;
+};
+
+#endif

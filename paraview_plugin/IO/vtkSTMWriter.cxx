@@ -1,0 +1,401 @@
+// vtkSTMWriter: a temporal vtkPointSet with fixed cells to a libstm (.stm) file.
+// All time steps are written in one Write(), which updates the pipeline once per step
+// (REQUEST_UPDATE_EXTENT asks for step k's time).  The loop lives in Write() rather
+// than in the executive's CONTINUE_EXECUTING loop: when an upstream algorithm fails
+// in the middle of that loop, vtkStreamingDemandDrivenPipeline::Update spins forever
+// (ContinueExecuting stays set while nothing executes any more).
+#include "vtkSTMWriter.h"
+
+#include "vtkDataObject.h"
+#include "vtkErrorCode.h"
+#include "vtkIdList.h"
+#include "vtkInformation.h"
+#include "vtkInformationVector.h"
+#include "vtkNew.h"
+#include "vtkObjectFactory.h"
+#include "vtkPointSet.h"
+#include "vtkPoints.h"
+#include "vtkStreamingDemandDrivenPipeline.h"
+
+#include <stm.h>
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+vtkStandardNewMacro(vtkSTMWriter);
+
+namespace
+{
+// The VTK cell types libstm accepts (stm.h, stm_cell_type).
+bool IsSupportedCellType(int type)
+{
+  switch (type)
+  {
+    case STM_CELL_VERTEX:
+    case STM_CELL_LINE:
+    case STM_CELL_POLY_LINE:
+    case STM_CELL_TRIANGLE:
+    case STM_CELL_POLYGON:
+    case STM_CELL_QUAD:
+    case STM_CELL_TETRA:
+    case STM_CELL_HEXAHEDRON:
+    case STM_CELL_WEDGE:
+    case STM_CELL_PYRAMID:
+      return true;
+    default:
+      return false;
+  }
+}
+
+struct CellLayout
+{
+  std::vector<uint8_t> Types;
+  std::vector<uint32_t> Offsets{ 0 };
+  std::vector<uint32_t> Connectivity;
+
+  bool operator==(const CellLayout& o) const
+  {
+    return this->Types == o.Types && this->Offsets == o.Offsets &&
+      this->Connectivity == o.Connectivity;
+  }
+};
+
+// The cells of any vtkPointSet in libstm's layout; false (with a reason) for a cell
+// libstm cannot store.
+bool GatherCells(vtkPointSet* ds, CellLayout& out, std::string& why)
+{
+  out = CellLayout();
+  const vtkIdType numCells = ds->GetNumberOfCells();
+  out.Types.reserve(static_cast<size_t>(numCells));
+  out.Offsets.reserve(static_cast<size_t>(numCells) + 1);
+  vtkNew<vtkIdList> ids;
+  for (vtkIdType c = 0; c < numCells; c++)
+  {
+    const int type = ds->GetCellType(c);
+    if (!IsSupportedCellType(type))
+    {
+      why = "cell " + std::to_string(c) + " has VTK type " + std::to_string(type) +
+        ", which libstm does not store (triangulate triangle strips first)";
+      return false;
+    }
+    ds->GetCellPoints(c, ids);
+    out.Types.push_back(static_cast<uint8_t>(type));
+    for (vtkIdType i = 0; i < ids->GetNumberOfIds(); i++)
+      out.Connectivity.push_back(static_cast<uint32_t>(ids->GetId(i)));
+    out.Offsets.push_back(static_cast<uint32_t>(out.Connectivity.size()));
+  }
+  return true;
+}
+}
+
+struct vtkSTMWriter::Internals
+{
+  stm_encoder* Encoder = nullptr;
+  std::vector<double> Times; // the input's TIME_STEPS; empty = one frame
+  size_t Step = 0;           // the time step being written
+  bool InWrite = false;      // inside Write()'s loop over the time steps
+  vtkIdType NumPoints = 0;
+  CellLayout Cells;
+  std::vector<float> Frame;
+
+  void Reset()
+  {
+    stm_encoder_free(this->Encoder); // removes FILE.partial when unfinished
+    this->Encoder = nullptr;
+    this->Step = 0;
+    this->NumPoints = 0;
+    this->Cells = CellLayout();
+  }
+};
+
+//------------------------------------------------------------------------------
+vtkSTMWriter::vtkSTMWriter()
+  : Internal(new Internals)
+{
+  // libstm's own defaults, so the writer and the stm tool agree.
+  double v = 0;
+  stm_param_bounds(STM_PARAM_OMEGA, nullptr, nullptr, &v);
+  this->Omega = v;
+  stm_param_bounds(STM_PARAM_MODE, nullptr, nullptr, &v);
+  this->Mode = static_cast<int>(v);
+  stm_param_bounds(STM_PARAM_QUANT_BITS, nullptr, nullptr, &v);
+  this->QuantBits = static_cast<int>(v);
+  stm_param_bounds(STM_PARAM_BLOCK_FRAMES, nullptr, nullptr, &v);
+  this->BlockFrames = static_cast<int>(v);
+  stm_param_bounds(STM_PARAM_GROUPS, nullptr, nullptr, &v);
+  this->Groups = static_cast<int>(v);
+  stm_param_bounds(STM_PARAM_GAMMA_MAX, nullptr, nullptr, &v);
+  this->GammaMax = static_cast<int>(v);
+}
+
+vtkSTMWriter::~vtkSTMWriter()
+{
+  this->Internal->Reset();
+  delete this->Internal;
+  this->SetFileName(nullptr);
+}
+
+int vtkSTMWriter::FillInputPortInformation(int, vtkInformation* info)
+{
+  info->Set(vtkAlgorithm::INPUT_REQUIRED_DATA_TYPE(), "vtkPointSet");
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+vtkTypeBool vtkSTMWriter::ProcessRequest(
+  vtkInformation* request, vtkInformationVector** inputVector, vtkInformationVector* outputVector)
+{
+  if (request->Has(vtkDemandDrivenPipeline::REQUEST_INFORMATION()))
+    return this->RequestInformation(request, inputVector, outputVector);
+  if (request->Has(vtkStreamingDemandDrivenPipeline::REQUEST_UPDATE_EXTENT()))
+    return this->RequestUpdateExtent(request, inputVector, outputVector);
+  return this->Superclass::ProcessRequest(request, inputVector, outputVector);
+}
+
+int vtkSTMWriter::RequestInformation(vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector*)
+{
+  Internals& in = *this->Internal;
+  vtkInformation* inInfo = inputVector[0]->GetInformationObject(0);
+  in.Times.clear();
+  if (this->WriteAllTimeSteps && inInfo->Has(vtkStreamingDemandDrivenPipeline::TIME_STEPS()))
+  {
+    const int n = inInfo->Length(vtkStreamingDemandDrivenPipeline::TIME_STEPS());
+    const double* t = inInfo->Get(vtkStreamingDemandDrivenPipeline::TIME_STEPS());
+    in.Times.assign(t, t + n);
+  }
+  return 1;
+}
+
+int vtkSTMWriter::RequestUpdateExtent(vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector*)
+{
+  Internals& in = *this->Internal;
+  vtkInformation* inInfo = inputVector[0]->GetInformationObject(0);
+  if (!in.Times.empty() && in.Step < in.Times.size())
+    inInfo->Set(vtkStreamingDemandDrivenPipeline::UPDATE_TIME_STEP(), in.Times[in.Step]);
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+int vtkSTMWriter::RequestData(
+  vtkInformation* request, vtkInformationVector** inputVector, vtkInformationVector*)
+{
+  Internals& in = *this->Internal;
+  this->SetErrorCode(vtkErrorCode::NoError);
+  // On any failure: stop the time loop, drop the encoder (and its partial file).
+  (void)request;
+  auto fail = [&]() {
+    in.Reset();
+    this->SetErrorCode(vtkErrorCode::UserError);
+    return 0;
+  };
+
+  if (!in.InWrite)
+  {
+    vtkErrorMacro("vtkSTMWriter writes in Write(), not in Update().");
+    return fail();
+  }
+  vtkInformation* inInfo = inputVector[0]->GetInformationObject(0);
+  vtkPointSet* input = vtkPointSet::GetData(inInfo);
+  if (!input)
+  {
+    vtkErrorMacro("The input is not a vtkPointSet (unstructured grid or polydata).");
+    return fail();
+  }
+  if (!this->FileName || !*this->FileName)
+  {
+    vtkErrorMacro("No file name set.");
+    return fail();
+  }
+  const size_t numSteps = in.Times.empty() ? 1 : in.Times.size();
+  double time = 0;
+  if (!in.Times.empty())
+    time = in.Times[in.Step];
+  else if (input->GetInformation()->Has(vtkDataObject::DATA_TIME_STEP()))
+    time = input->GetInformation()->Get(vtkDataObject::DATA_TIME_STEP());
+
+  const vtkIdType numPoints = input->GetNumberOfPoints();
+  if (in.Step == 0)
+  {
+    if (numPoints == 0)
+    {
+      vtkErrorMacro("The input has no points.");
+      return fail();
+    }
+    std::string why;
+    if (!GatherCells(input, in.Cells, why))
+    {
+      vtkErrorMacro("Cannot write " << this->FileName << ": " << why << ".");
+      return fail();
+    }
+    in.NumPoints = numPoints;
+    stm_status st = stm_encoder_create(&in.Encoder, nullptr);
+    struct
+    {
+      stm_param param;
+      double value;
+    } params[] = { { STM_PARAM_OMEGA, this->Omega }, { STM_PARAM_MODE, double(this->Mode) },
+      { STM_PARAM_QUANT_BITS, double(this->QuantBits) },
+      { STM_PARAM_BLOCK_FRAMES, double(this->BlockFrames) },
+      { STM_PARAM_GROUPS, double(this->Groups) }, { STM_PARAM_GAMMA_MAX, double(this->GammaMax) } };
+    for (size_t i = 0; st == STM_OK && i < sizeof params / sizeof params[0]; i++)
+    {
+      st = stm_encoder_set_param(in.Encoder, params[i].param, params[i].value);
+      if (st != STM_OK)
+      {
+        vtkErrorMacro("Invalid " << stm_param_name(params[i].param) << " = " << params[i].value
+                                 << ": " << stm_encoder_error_detail(in.Encoder));
+        return fail();
+      }
+    }
+    if (st == STM_OK)
+    {
+      const size_t numCells = in.Cells.Types.size();
+      st = stm_encoder_set_mesh(in.Encoder, static_cast<uint32_t>(numPoints), numCells,
+        numCells ? in.Cells.Types.data() : nullptr, numCells ? in.Cells.Offsets.data() : nullptr,
+        numCells ? in.Cells.Connectivity.data() : nullptr);
+    }
+    if (st == STM_OK)
+      st = stm_encoder_open_file(in.Encoder, this->FileName);
+    if (st != STM_OK)
+    {
+      vtkErrorMacro("Cannot write " << this->FileName << ": " << stm_status_string(st) << " ("
+                                    << (in.Encoder ? stm_encoder_error_detail(in.Encoder) : "")
+                                    << ")");
+      return fail();
+    }
+  }
+  else
+  {
+    CellLayout cells;
+    std::string why;
+    if (numPoints != in.NumPoints)
+    {
+      why = std::to_string(numPoints) + " points where step 0 has " + std::to_string(in.NumPoints);
+    }
+    else if (!GatherCells(input, cells, why))
+    {
+      // why says which cell libstm cannot store
+    }
+    else if (cells.Types.size() != in.Cells.Types.size())
+    {
+      why = std::to_string(cells.Types.size()) + " cells where step 0 has " +
+        std::to_string(in.Cells.Types.size());
+    }
+    else if (!(cells == in.Cells))
+    {
+      why = "the same number of cells as step 0 but not the same cells";
+    }
+    if (!why.empty())
+    {
+      vtkErrorMacro("Cannot write " << this->FileName << ": the connectivity changes at time step "
+                                    << in.Step << " (t = " << time << "): " << why
+                                    << ".  A .stm file needs the same points and cells in "
+                                       "every time step.");
+      return fail();
+    }
+  }
+
+  // Points as float32, vertex-major: the input's own array when it already is one.
+  vtkPoints* pts = input->GetPoints();
+  const float* xyz = nullptr;
+  if (pts->GetDataType() == VTK_FLOAT && pts->GetData()->HasStandardMemoryLayout())
+  {
+    xyz = static_cast<const float*>(pts->GetData()->GetVoidPointer(0));
+  }
+  else
+  {
+    in.Frame.resize(3 * static_cast<size_t>(numPoints));
+    double p[3];
+    for (vtkIdType i = 0; i < numPoints; i++)
+    {
+      pts->GetPoint(i, p);
+      for (int k = 0; k < 3; k++)
+        in.Frame[3 * i + k] = static_cast<float>(p[k]);
+    }
+    xyz = in.Frame.data();
+  }
+  stm_status st = stm_encoder_push_frames(in.Encoder, xyz, 1, &time);
+  if (st != STM_OK)
+  {
+    vtkErrorMacro("Cannot write time step " << in.Step << " to " << this->FileName << ": "
+                                            << stm_status_string(st) << " ("
+                                            << stm_encoder_error_detail(in.Encoder) << ")");
+    return fail();
+  }
+
+  in.Step++;
+  this->UpdateProgress(static_cast<double>(in.Step) / static_cast<double>(numSteps));
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+int vtkSTMWriter::Write()
+{
+  Internals& in = *this->Internal;
+  if (this->GetNumberOfInputConnections(0) < 1)
+  {
+    vtkErrorMacro("No input.");
+    return 0;
+  }
+  in.Reset();
+  this->FramesWritten = 0;
+  this->SetErrorCode(vtkErrorCode::NoError);
+  this->Modified();
+  this->UpdateInformation(); // RequestInformation: the input's time steps
+  const size_t numSteps = in.Times.empty() ? 1 : in.Times.size();
+  in.InWrite = true;
+  while (in.Step < numSteps)
+  {
+    const size_t step = in.Step;
+    this->Modified(); // a writer has no output to mark out of date: force RequestData
+    this->UpdateWholeExtent();
+    if (this->GetErrorCode() != vtkErrorCode::NoError)
+    {
+      break; // RequestData said why and dropped the encoder
+    }
+    if (in.Step == step)
+    {
+      vtkErrorMacro("Cannot write " << (this->FileName ? this->FileName : "")
+                                    << ": the input failed to produce time step " << step
+                                    << (in.Times.empty() ? "" : " (t = ")
+                                    << (in.Times.empty() ? 0.0 : in.Times[step])
+                                    << (in.Times.empty() ? "" : ")") << ".");
+      in.Reset();
+      this->SetErrorCode(vtkErrorCode::UserError);
+      break;
+    }
+  }
+  in.InWrite = false;
+  if (this->GetErrorCode() != vtkErrorCode::NoError)
+    return 0;
+
+  stm_status st = stm_encoder_finish(in.Encoder);
+  if (st != STM_OK)
+  {
+    vtkErrorMacro("Cannot finish " << this->FileName << ": " << stm_status_string(st) << " ("
+                                   << stm_encoder_error_detail(in.Encoder) << ")");
+    in.Reset();
+    this->SetErrorCode(vtkErrorCode::UserError);
+    return 0;
+  }
+  this->FramesWritten = static_cast<vtkIdType>(numSteps);
+  in.Reset();
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+void vtkSTMWriter::PrintSelf(ostream& os, vtkIndent indent)
+{
+  this->Superclass::PrintSelf(os, indent);
+  os << indent << "FileName: " << (this->FileName ? this->FileName : "(none)") << "\n";
+  os << indent << "Omega: " << this->Omega << "\n";
+  os << indent << "Mode: " << this->Mode << "\n";
+  os << indent << "QuantBits: " << this->QuantBits << "\n";
+  os << indent << "BlockFrames: " << this->BlockFrames << "\n";
+  os << indent << "Groups: " << this->Groups << "\n";
+  os << indent << "GammaMax: " << this->GammaMax << "\n";
+  os << indent << "WriteAllTimeSteps: " << this->WriteAllTimeSteps << "\n";
+  os << indent << "FramesWritten: " << this->FramesWritten << "\n";
+}

@@ -1,0 +1,50 @@
+# Tests of the ParaView integration, all headless: the VTK module alone (C++), the
+# plugin in pvpython, rendering in pvbatch under xvfb-run, and the pvd <-> stm
+# round trip.  Scratch files go to build/paraview_plugin/tests/tmp.
+find_package(Catch2 2 REQUIRED)
+find_program(STM_PVPYTHON pvpython REQUIRED)
+find_program(STM_PVBATCH pvbatch REQUIRED)
+find_program(STM_XVFB_RUN xvfb-run REQUIRED)
+
+set(STM_PV_TEST_TMP "${CMAKE_CURRENT_BINARY_DIR}/tmp")
+file(MAKE_DIRECTORY "${STM_PV_TEST_TMP}")
+set(STM_PV_SCRIPTS "${CMAKE_CURRENT_SOURCE_DIR}/../scripts")
+set(STM_PV_PLUGIN "${STM_PARAVIEW_PLUGIN_DIR}/STMReader/STMReader.so")
+
+# Fixture: samba encoded by the stm tool (skipped, not failed, without ../shared/data).
+add_test(NAME paraview_encode_samba
+  COMMAND bash -c "if [ ! -f \"$1/samba/samba.pc2\" ]; then echo 'no shared data: skipped'; exit 0; fi; \"$0\" encode --mesh \"$1/samba/samba.obj\" \"$1/samba/samba.pc2\" -o \"$2/samba.stm\""
+          $<TARGET_FILE:stm> "${STM_SHARED_DATA_DIR}" "${STM_PV_TEST_TMP}")
+set_tests_properties(paraview_encode_samba PROPERTIES FIXTURES_SETUP stm_pv_samba)
+
+add_executable(test_vtkSTMReader test_vtkSTMReader.cxx)
+target_link_libraries(test_vtkSTMReader PRIVATE STM::IOSTM stm::stm_static Catch2::Catch2
+  VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel)
+target_compile_definitions(test_vtkSTMReader PRIVATE STM_PV_TEST_TMP="${STM_PV_TEST_TMP}")
+add_test(NAME paraview_vtk_reader_writer COMMAND test_vtkSTMReader)
+set_tests_properties(paraview_vtk_reader_writer PROPERTIES FIXTURES_REQUIRED stm_pv_samba)
+
+# pvpython: the plugin loads, OpenDataFile picks vtkSTMReader, TimestepValues and the
+# points at several times equal the stm tool's decode.
+add_test(NAME paraview_pvpython_reader
+  COMMAND ${STM_PVPYTHON} --force-offscreen-rendering
+          ${CMAKE_CURRENT_SOURCE_DIR}/test_pvpython_reader.py
+          --plugin "${STM_PV_PLUGIN}" --stm $<TARGET_FILE:stm> --tmp "${STM_PV_TEST_TMP}"
+          --data "${STM_SHARED_DATA_DIR}")
+set_tests_properties(paraview_pvpython_reader PROPERTIES FIXTURES_REQUIRED stm_pv_samba)
+
+# pvbatch under a virtual X server: two time steps rendered to PNG, not blank, differ.
+add_test(NAME paraview_pvbatch_render
+  COMMAND ${STM_XVFB_RUN} -a ${STM_PVBATCH}
+          ${CMAKE_CURRENT_SOURCE_DIR}/test_pvbatch_render.py
+          --plugin "${STM_PV_PLUGIN}" --stm $<TARGET_FILE:stm> --tmp "${STM_PV_TEST_TMP}")
+
+# .pvd -> .stm (the ParaView writer, through pvd2stm.py) within the codec's error
+# bound, .stm -> .pvd back, and the error on changing connectivity.
+add_test(NAME paraview_pvd_roundtrip
+  COMMAND ${STM_PVPYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_pvd_roundtrip.py
+          --plugin "${STM_PV_PLUGIN}" --pvpython ${STM_PVPYTHON} --scripts "${STM_PV_SCRIPTS}"
+          --tmp "${STM_PV_TEST_TMP}" --data "${STM_SHARED_DATA_DIR}")
+
+set_tests_properties(paraview_vtk_reader_writer paraview_pvpython_reader
+  paraview_pvbatch_render paraview_pvd_roundtrip PROPERTIES TIMEOUT 300 LABELS paraview)

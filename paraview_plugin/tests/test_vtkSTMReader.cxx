@@ -1,0 +1,582 @@
+// Tests of the VTK module alone (no ParaView): vtkSTMReader against libstm's own
+// decoder, its error reporting, and vtkSTMWriter's time loop.
+#define CATCH_CONFIG_MAIN
+#include <catch2/catch.hpp>
+
+#include "vtkSTMReader.h"
+#include "vtkSTMWriter.h"
+
+#include <vtkCallbackCommand.h>
+#include <vtkCellArray.h>
+#include <vtkCellType.h>
+#include <vtkCommand.h>
+#include <vtkDataArray.h>
+#include <vtkFieldData.h>
+#include <vtkFloatArray.h>
+#include <vtkIdList.h>
+#include <vtkInformation.h>
+#include <vtkInformationVector.h>
+#include <vtkNew.h>
+#include <vtkObjectFactory.h>
+#include <vtkPointData.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkPolyDataAlgorithm.h>
+#include <vtkStreamingDemandDrivenPipeline.h>
+#include <vtkUnsignedIntArray.h>
+#include <vtkUnstructuredGrid.h>
+
+#include <stm.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+namespace
+{
+std::string TempPath(const std::string& name)
+{
+  return std::string(STM_PV_TEST_TMP) + "/" + name;
+}
+
+// A waving sheet of nx*ny vertices, two triangles per quad, F frames.
+struct Sheet
+{
+  uint32_t nx = 24, ny = 16;
+  uint32_t V() const { return nx * ny; }
+  std::vector<uint32_t> Triangles() const
+  {
+    std::vector<uint32_t> t;
+    for (uint32_t j = 0; j + 1 < ny; j++)
+      for (uint32_t i = 0; i + 1 < nx; i++)
+      {
+        uint32_t a = j * nx + i, b = a + 1, c = a + nx, d = c + 1;
+        t.insert(t.end(), { a, b, d, a, d, c });
+      }
+    return t;
+  }
+  void Frame(uint32_t f, float* xyz) const
+  {
+    for (uint32_t j = 0; j < ny; j++)
+      for (uint32_t i = 0; i < nx; i++)
+      {
+        float* p = xyz + 3 * (j * nx + i);
+        float x = float(i) / float(nx - 1), y = float(j) / float(ny - 1);
+        // Two motions in turn, so the adaptive encoder cuts segments.
+        float phase = 0.15f * float(f);
+        p[0] = x;
+        p[1] = y + (f > 30 ? 0.1f * std::sin(3.0f * x + phase) : 0.0f);
+        p[2] = 0.2f * std::sin(4.0f * x + phase) * (f > 30 ? 0.3f : 1.0f) + 0.05f * y * y;
+      }
+  }
+};
+
+// Encodes the sheet (frames at times 0.5 + 0.25 f) and returns the path.
+std::string EncodeSheet(const std::string& name, uint32_t frames)
+{
+  Sheet s;
+  std::vector<uint32_t> tris = s.Triangles();
+  std::vector<float> xyz(3 * size_t(s.V()) * frames);
+  std::vector<double> times(frames);
+  for (uint32_t f = 0; f < frames; f++)
+  {
+    s.Frame(f, xyz.data() + 3 * size_t(s.V()) * f);
+    times[f] = 0.5 + 0.25 * f;
+  }
+  std::string path = TempPath(name);
+  stm_encoder* enc = nullptr;
+  REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+  REQUIRE(stm_encoder_set_param(enc, STM_PARAM_GAMMA_MAX, 20) == STM_OK);
+  REQUIRE(stm_encoder_set_triangles(enc, s.V(), tris.size() / 3, tris.data()) == STM_OK);
+  REQUIRE(stm_encoder_open_file(enc, path.c_str()) == STM_OK);
+  REQUIRE(stm_encoder_push_frames(enc, xyz.data(), frames, times.data()) == STM_OK);
+  REQUIRE(stm_encoder_finish(enc) == STM_OK);
+  stm_encoder_free(enc);
+  return path;
+}
+
+std::vector<char> ReadBytes(const std::string& path)
+{
+  std::ifstream f(path, std::ios::binary);
+  return std::vector<char>(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
+void WriteBytes(const std::string& path, const char* data, size_t size)
+{
+  std::ofstream f(path, std::ios::binary);
+  f.write(data, static_cast<std::streamsize>(size));
+}
+
+// Counts ErrorEvents and WarningEvents of one object and keeps the last message.
+struct Messages
+{
+  int errors = 0, warnings = 0;
+  std::string last;
+  vtkNew<vtkCallbackCommand> cb;
+  explicit Messages(vtkObject* o)
+  {
+    cb->SetClientData(this);
+    cb->SetCallback([](vtkObject*, unsigned long event, void* self, void* data) {
+      Messages* m = static_cast<Messages*>(self);
+      (event == vtkCommand::ErrorEvent ? m->errors : m->warnings)++;
+      m->last = data ? static_cast<const char*>(data) : "";
+    });
+    o->AddObserver(vtkCommand::ErrorEvent, cb);
+    o->AddObserver(vtkCommand::WarningEvent, cb);
+  }
+};
+
+// Update the reader to time t; returns the output.
+vtkUnstructuredGrid* UpdateAt(vtkSTMReader* reader, double t)
+{
+  reader->UpdateTimeStep(t);
+  return reader->GetOutput();
+}
+
+// The reader's output at frame f equals libstm's own decode of frame f, bit for bit,
+// with the cells, the labels and the segment facts of that frame.
+void CheckFrame(vtkSTMReader* reader, stm_decoder* dec, uint64_t f, double t)
+{
+  vtkUnstructuredGrid* out = UpdateAt(reader, t);
+  const uint32_t V = stm_decoder_num_vertices(dec);
+  REQUIRE(out->GetNumberOfPoints() == vtkIdType(V));
+  REQUIRE(reader->GetCurrentFrame() == vtkIdType(f));
+  std::vector<float> expected(3 * size_t(V));
+  REQUIRE(stm_decoder_read_frame(dec, f, expected.data()) == STM_OK);
+  vtkDataArray* pts = out->GetPoints()->GetData();
+  REQUIRE(pts->GetDataType() == VTK_FLOAT);
+  CHECK(std::memcmp(pts->GetVoidPointer(0), expected.data(), expected.size() * sizeof(float)) == 0);
+
+  std::vector<double> times(stm_decoder_num_frames(dec));
+  stm_decoder_get_times(dec, times.data());
+  CHECK(out->GetInformation()->Get(vtkDataObject::DATA_TIME_STEP()) == times[f]);
+
+  // The segment of frame f, found from segment_info's frame ranges.
+  uint32_t segment = 0;
+  for (uint32_t s = 0; s < stm_decoder_num_segments(dec); s++)
+  {
+    uint64_t first = 0;
+    uint32_t n = 0;
+    REQUIRE(stm_decoder_segment_info(dec, s, &first, &n, nullptr, nullptr, nullptr, nullptr) == STM_OK);
+    if (f >= first && f < first + n)
+      segment = s;
+  }
+  uint32_t segCase = 0, groups = 0;
+  REQUIRE(stm_decoder_segment_info(dec, segment, nullptr, nullptr, nullptr, &segCase, nullptr, &groups) == STM_OK);
+  vtkFieldData* fd = out->GetFieldData();
+  REQUIRE(fd->GetArray("stm_segment"));
+  CHECK(fd->GetArray("stm_segment")->GetTuple1(0) == segment);
+  CHECK(fd->GetArray("stm_segment_case")->GetTuple1(0) == segCase);
+  CHECK(fd->GetArray("stm_num_groups")->GetTuple1(0) == groups);
+  CHECK(fd->GetArray("stm_frame")->GetTuple1(0) == double(f));
+
+  std::vector<uint32_t> labels(V);
+  REQUIRE(stm_decoder_segment_labels(dec, segment, labels.data()) == STM_OK);
+  vtkUnsignedIntArray* group =
+    vtkUnsignedIntArray::SafeDownCast(out->GetPointData()->GetArray("stm_group"));
+  REQUIRE(group);
+  REQUIRE(group->GetNumberOfTuples() == vtkIdType(V));
+  CHECK(std::memcmp(group->GetPointer(0), labels.data(), V * sizeof(uint32_t)) == 0);
+}
+
+void CheckCells(vtkUnstructuredGrid* out, stm_decoder* dec)
+{
+  const size_t n = stm_decoder_num_cells(dec);
+  std::vector<uint8_t> types(n);
+  std::vector<uint32_t> offsets(n + 1), conn(stm_decoder_connectivity_size(dec));
+  REQUIRE(stm_decoder_get_cells(dec, types.data(), offsets.data(), conn.data()) == STM_OK);
+  REQUIRE(out->GetNumberOfCells() == vtkIdType(n));
+  vtkNew<vtkIdList> ids;
+  bool same = true;
+  for (size_t c = 0; c < n && same; c++)
+  {
+    out->GetCellPoints(vtkIdType(c), ids);
+    same = out->GetCellType(vtkIdType(c)) == types[c] &&
+      ids->GetNumberOfIds() == vtkIdType(offsets[c + 1] - offsets[c]);
+    for (vtkIdType i = 0; same && i < ids->GetNumberOfIds(); i++)
+      same = ids->GetId(i) == vtkIdType(conn[offsets[c] + i]);
+  }
+  CHECK(same);
+}
+
+stm_decoder* OpenDecoder(const std::string& path)
+{
+  stm_decoder* dec = nullptr;
+  REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+  REQUIRE(stm_decoder_open_file(dec, path.c_str()) == STM_OK);
+  return dec;
+}
+
+// A temporal polydata source: the sheet at times 0..N-1; from step ChangeAt on (if
+// >= 0) the last triangle is dropped, so the connectivity changes.
+class SheetSource : public vtkPolyDataAlgorithm
+{
+public:
+  static SheetSource* New();
+  vtkTypeMacro(SheetSource, vtkPolyDataAlgorithm);
+  int NumSteps = 40;
+  int ChangeAt = -1;
+  int FailAt = -1;
+  int Executions = 0;
+
+protected:
+  SheetSource() { this->SetNumberOfInputPorts(0); }
+  int RequestInformation(vtkInformation*, vtkInformationVector**, vtkInformationVector* ov) override
+  {
+    std::vector<double> t(this->NumSteps);
+    for (int i = 0; i < this->NumSteps; i++)
+      t[i] = i;
+    vtkInformation* info = ov->GetInformationObject(0);
+    info->Set(vtkStreamingDemandDrivenPipeline::TIME_STEPS(), t.data(), this->NumSteps);
+    double range[2] = { 0, double(this->NumSteps - 1) };
+    info->Set(vtkStreamingDemandDrivenPipeline::TIME_RANGE(), range, 2);
+    return 1;
+  }
+  int RequestData(vtkInformation*, vtkInformationVector**, vtkInformationVector* ov) override
+  {
+    vtkInformation* info = ov->GetInformationObject(0);
+    int step = 0;
+    if (info->Has(vtkStreamingDemandDrivenPipeline::UPDATE_TIME_STEP()))
+      step = int(std::lround(info->Get(vtkStreamingDemandDrivenPipeline::UPDATE_TIME_STEP())));
+    this->Executions++;
+    if (step == this->FailAt)
+    {
+      vtkErrorMacro("SheetSource fails at step " << step << " (on purpose)");
+      return 0;
+    }
+    Sheet s;
+    vtkNew<vtkFloatArray> xyz;
+    xyz->SetNumberOfComponents(3);
+    xyz->SetNumberOfTuples(s.V());
+    s.Frame(uint32_t(step), xyz->GetPointer(0));
+    vtkNew<vtkPoints> pts;
+    pts->SetData(xyz);
+    std::vector<uint32_t> tris = s.Triangles();
+    size_t numTris = tris.size() / 3;
+    if (this->ChangeAt >= 0 && step >= this->ChangeAt)
+      numTris--;
+    vtkNew<vtkCellArray> polys;
+    for (size_t i = 0; i < numTris; i++)
+    {
+      vtkIdType ids[3] = { tris[3 * i], tris[3 * i + 1], tris[3 * i + 2] };
+      polys->InsertNextCell(3, ids);
+    }
+    vtkPolyData* out = vtkPolyData::GetData(info);
+    out->SetPoints(pts);
+    out->SetPolys(polys);
+    out->GetInformation()->Set(vtkDataObject::DATA_TIME_STEP(), double(step));
+    return 1;
+  }
+};
+vtkStandardNewMacro(SheetSource);
+
+bool FileExists(const std::string& path)
+{
+  FILE* f = std::fopen(path.c_str(), "rb");
+  if (f)
+    std::fclose(f);
+  return f != nullptr;
+}
+}
+
+TEST_CASE("reader publishes the frame times as TIME_STEPS and TIME_RANGE")
+{
+  std::string path = EncodeSheet("sheet_times.stm", 80);
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(path.c_str());
+  REQUIRE(reader->CanReadFile(path.c_str()) == 1);
+  reader->UpdateInformation();
+  vtkInformation* info = reader->GetOutputInformation(0);
+  REQUIRE(info->Has(vtkStreamingDemandDrivenPipeline::TIME_STEPS()));
+  REQUIRE(info->Length(vtkStreamingDemandDrivenPipeline::TIME_STEPS()) == 80);
+  const double* t = info->Get(vtkStreamingDemandDrivenPipeline::TIME_STEPS());
+  for (int f = 0; f < 80; f++)
+    CHECK(t[f] == 0.5 + 0.25 * f);
+  const double* range = info->Get(vtkStreamingDemandDrivenPipeline::TIME_RANGE());
+  CHECK(range[0] == 0.5);
+  CHECK(range[1] == 0.5 + 0.25 * 79);
+  CHECK(reader->GetNumberOfFrames() == 80);
+  CHECK(reader->GetNumberOfSegments() > 1);
+}
+
+TEST_CASE("reader points equal the C decoder's frames exactly, with cells and arrays")
+{
+  std::string path = EncodeSheet("sheet_points.stm", 80);
+  stm_decoder* dec = OpenDecoder(path);
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(path.c_str());
+  // Exact times, times between frames (nearest frame), before and after the range,
+  // and jumps back and forth across segments.
+  CheckFrame(reader, dec, 0, 0.5);
+  CheckFrame(reader, dec, 1, 0.5 + 0.25 * 1);
+  CheckFrame(reader, dec, 2, 0.5 + 0.25 * 2.4);
+  CheckFrame(reader, dec, 3, 0.5 + 0.25 * 2.6);
+  CheckFrame(reader, dec, 79, 1000.0);
+  CheckFrame(reader, dec, 0, -5.0);
+  CheckFrame(reader, dec, 45, 0.5 + 0.25 * 45);
+  CheckFrame(reader, dec, 44, 0.5 + 0.25 * 44);
+  CheckFrame(reader, dec, 30, 0.5 + 0.25 * 30);
+  CheckCells(reader->GetOutput(), dec);
+  stm_decoder_free(dec);
+}
+
+TEST_CASE("reader keeps the cells between time steps")
+{
+  std::string path = EncodeSheet("sheet_cache.stm", 40);
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(path.c_str());
+  vtkCellArray* cells0 = UpdateAt(reader, 0.5)->GetCells();
+  vtkCellArray* cells1 = UpdateAt(reader, 5.0)->GetCells();
+  CHECK(cells0 == cells1);
+  CHECK(reader->GetCurrentFrame() == 18);
+}
+
+TEST_CASE("reader points equal the C decoder on the samba animation")
+{
+  // Encoded by the stm tool from ../shared/data when the test runs (CTest fixture).
+  std::string path = TempPath("samba.stm");
+  if (!FileExists(path))
+  {
+    WARN("no " << path << ": skipped");
+    return;
+  }
+  stm_decoder* dec = OpenDecoder(path);
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(path.c_str());
+  for (uint64_t f : { 0, 1, 60, 174, 100, 101 })
+    CheckFrame(reader, dec, f, double(f));
+  CheckCells(reader->GetOutput(), dec);
+  stm_decoder_free(dec);
+}
+
+TEST_CASE("reader reports a missing file through vtkErrorMacro")
+{
+  vtkNew<vtkSTMReader> reader;
+  Messages m(reader);
+  reader->SetFileName(TempPath("does_not_exist.stm").c_str());
+  reader->Update();
+  CHECK(m.errors >= 1);
+  CHECK(m.last.find("does_not_exist.stm") != std::string::npos);
+  CHECK(reader->CanReadFile(TempPath("does_not_exist.stm").c_str()) == 0);
+}
+
+TEST_CASE("reader reports a corrupt file through vtkErrorMacro")
+{
+  std::string path = EncodeSheet("sheet_corrupt_src.stm", 60);
+  std::vector<char> bytes = ReadBytes(path);
+  SECTION("bad magic")
+  {
+    bytes[1] = 'X';
+    std::string bad = TempPath("sheet_bad_magic.stm");
+    WriteBytes(bad, bytes.data(), bytes.size());
+    vtkNew<vtkSTMReader> reader;
+    Messages m(reader);
+    CHECK(reader->CanReadFile(bad.c_str()) == 0);
+    reader->SetFileName(bad.c_str());
+    reader->Update();
+    CHECK(m.errors >= 1);
+    CHECK(m.last.find("Cannot read") != std::string::npos);
+  }
+  SECTION("a damaged segment")
+  {
+    bytes[bytes.size() / 2] ^= 0x5a;
+    bytes[bytes.size() / 2 + 1] ^= 0x5a;
+    std::string bad = TempPath("sheet_bad_segment.stm");
+    WriteBytes(bad, bytes.data(), bytes.size());
+    vtkNew<vtkSTMReader> reader;
+    Messages m(reader);
+    reader->SetFileName(bad.c_str());
+    // Opening reads no segment (the index maps frames to segments), so the damage is
+    // reported when a time step inside the damaged segment is asked for.
+    reader->UpdateInformation();
+    vtkInformation* info = reader->GetOutputInformation(0);
+    const int n = info->Length(vtkStreamingDemandDrivenPipeline::TIME_STEPS());
+    REQUIRE(n > 0);
+    std::vector<double> times(static_cast<size_t>(n));
+    info->Get(vtkStreamingDemandDrivenPipeline::TIME_STEPS(), times.data());
+    for (double t : times)
+      reader->UpdateTimeStep(t);
+    CHECK(m.errors >= 1);
+  }
+}
+
+TEST_CASE("reader shows the complete frames of a truncated file, with a warning")
+{
+  std::string path = EncodeSheet("sheet_trunc_src.stm", 80);
+  std::vector<char> bytes = ReadBytes(path);
+  std::string cut = TempPath("sheet_truncated.stm");
+  WriteBytes(cut, bytes.data(), bytes.size() * 6 / 10);
+  stm_decoder* dec = OpenDecoder(cut);
+  REQUIRE(stm_decoder_is_truncated(dec) == 1);
+  const uint64_t frames = stm_decoder_num_frames(dec);
+  REQUIRE(frames > 0);
+  REQUIRE(frames < 80);
+
+  vtkNew<vtkSTMReader> reader;
+  Messages m(reader);
+  reader->SetFileName(cut.c_str());
+  reader->UpdateInformation();
+  CHECK(m.errors == 0);
+  CHECK(m.warnings == 1);
+  CHECK(reader->GetIsTruncated());
+  CHECK(reader->GetNumberOfFrames() == vtkIdType(frames));
+  CheckFrame(reader, dec, 0, 0.5);
+  CheckFrame(reader, dec, frames - 1, 1e9);
+  CHECK(m.errors == 0);
+  stm_decoder_free(dec);
+
+  // Cut inside the header: nothing to show, an error.
+  std::string stub = TempPath("sheet_stub.stm");
+  WriteBytes(stub, bytes.data(), 20);
+  vtkNew<vtkSTMReader> r2;
+  Messages m2(r2);
+  r2->SetFileName(stub.c_str());
+  r2->Update();
+  CHECK(m2.errors >= 1);
+}
+
+TEST_CASE("writer writes every time step within the codec's error bound")
+{
+  vtkNew<SheetSource> source;
+  vtkNew<vtkSTMWriter> writer;
+  const double omega = 0.999;
+  std::string out = TempPath("sheet_written.stm");
+  std::remove(out.c_str());
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  writer->SetOmega(omega);
+  REQUIRE(writer->Write() == 1);
+  CHECK(writer->GetFramesWritten() == 40);
+  CHECK(source->Executions == 40);
+
+  stm_decoder* dec = OpenDecoder(out);
+  REQUIRE(stm_decoder_num_frames(dec) == 40);
+  Sheet s;
+  std::vector<float> original(3 * size_t(s.V()) * 40), decoded(original.size());
+  for (uint32_t f = 0; f < 40; f++)
+    s.Frame(f, original.data() + 3 * size_t(s.V()) * f);
+  REQUIRE(stm_decoder_read_frames(dec, 0, 40, decoded.data()) == STM_OK);
+  double kg = 0;
+  REQUIRE(stm_metric_kg_error(s.V(), 40, original.data(), decoded.data(), &kg) == STM_OK);
+  CHECK(kg <= 100.0 * std::sqrt(1.0 - omega));
+  double value = 0;
+  REQUIRE(stm_decoder_get_param(dec, STM_PARAM_OMEGA, &value) == STM_OK);
+  CHECK(value == omega);
+  std::vector<double> times(40);
+  stm_decoder_get_times(dec, times.data());
+  CHECK(times[39] == 39.0);
+  CHECK(stm_decoder_num_cells(dec) == s.Triangles().size() / 3);
+  stm_decoder_free(dec);
+}
+
+TEST_CASE("writer passes the codec parameters to libstm")
+{
+  vtkNew<SheetSource> source;
+  source->NumSteps = 30;
+  vtkNew<vtkSTMWriter> writer;
+  std::string out = TempPath("sheet_params.stm");
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  writer->SetMode(0);
+  writer->SetBlockFrames(10);
+  writer->SetQuantBits(12);
+  REQUIRE(writer->Write() == 1);
+  stm_decoder* dec = OpenDecoder(out);
+  double mode = -1, bits = -1;
+  stm_decoder_get_param(dec, STM_PARAM_MODE, &mode);
+  stm_decoder_get_param(dec, STM_PARAM_QUANT_BITS, &bits);
+  CHECK(mode == 0);
+  CHECK(bits == 12);
+  CHECK(stm_decoder_num_segments(dec) == 3);
+  stm_decoder_free(dec);
+}
+
+TEST_CASE("writer stops with an error when the connectivity changes")
+{
+  vtkNew<SheetSource> source;
+  source->ChangeAt = 7;
+  vtkNew<vtkSTMWriter> writer;
+  Messages m(writer);
+  std::string out = TempPath("sheet_changing.stm");
+  std::remove(out.c_str());
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  CHECK(writer->Write() == 0);
+  CHECK(m.errors == 1);
+  CHECK(m.last.find("connectivity changes at time step 7") != std::string::npos);
+  CHECK_FALSE(FileExists(out));
+  CHECK_FALSE(FileExists(out + ".partial"));
+
+  // The same writer works again once the input is fixed.
+  source->ChangeAt = -1;
+  source->Modified();
+  CHECK(writer->Write() == 1);
+  CHECK(FileExists(out));
+}
+
+TEST_CASE("writer stops, leaving no file, when its input fails at a time step")
+{
+  vtkNew<SheetSource> source;
+  source->FailAt = 6;
+  Messages sourceMessages(source);
+  vtkNew<vtkSTMWriter> writer;
+  std::string out = TempPath("sheet_failing.stm");
+  std::remove(out.c_str());
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  writer->Write();
+  CHECK(sourceMessages.errors >= 1);
+  CHECK(source->Executions < 20);
+  CHECK_FALSE(FileExists(out));
+
+  // Once the input works again, a new Write() starts from step 0.
+  source->FailAt = -1;
+  source->Modified();
+  CHECK(writer->Write() == 1);
+  CHECK(writer->GetFramesWritten() == 40);
+  stm_decoder* dec = OpenDecoder(out);
+  CHECK(stm_decoder_num_frames(dec) == 40);
+  stm_decoder_free(dec);
+}
+
+TEST_CASE("reader shows a point cloud as one vertex cell per point")
+{
+  Sheet s;
+  std::vector<float> xyz(3 * size_t(s.V()) * 10);
+  for (uint32_t f = 0; f < 10; f++)
+    s.Frame(f, xyz.data() + 3 * size_t(s.V()) * f);
+  std::string path = TempPath("cloud.stm");
+  stm_encoder* enc = nullptr;
+  REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+  REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 0) == STM_OK);
+  REQUIRE(stm_encoder_set_mesh(enc, s.V(), 0, nullptr, nullptr, nullptr) == STM_OK);
+  REQUIRE(stm_encoder_open_file(enc, path.c_str()) == STM_OK);
+  REQUIRE(stm_encoder_push_frames(enc, xyz.data(), 10, nullptr) == STM_OK);
+  REQUIRE(stm_encoder_finish(enc) == STM_OK);
+  stm_encoder_free(enc);
+
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(path.c_str());
+  vtkUnstructuredGrid* out = UpdateAt(reader, 3.0);
+  REQUIRE(out->GetNumberOfCells() == vtkIdType(s.V()));
+  CHECK(out->GetCellType(0) == VTK_VERTEX);
+  CHECK(out->GetCellType(vtkIdType(s.V()) - 1) == VTK_VERTEX);
+  stm_decoder* dec = OpenDecoder(path);
+  CheckFrame(reader, dec, 3, 3.0);
+  stm_decoder_free(dec);
+}
+
+TEST_CASE("reader gives the whole mesh to piece 0 and nothing to the other pieces")
+{
+  std::string path = EncodeSheet("sheet_pieces.stm", 20);
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(path.c_str());
+  reader->UpdatePiece(1, 2, 0);
+  CHECK(reader->GetOutput()->GetNumberOfPoints() == 0);
+  reader->UpdatePiece(0, 2, 0);
+  CHECK(reader->GetOutput()->GetNumberOfPoints() == vtkIdType(Sheet().V()));
+}
