@@ -22,11 +22,15 @@
  *    dsyevd, O(|tau_init|^3)) give the count.  The Gram matrix is kept in ring order:
  *    a symmetric permutation does not change eigenvalues.
  *  - Groups are independent (Section 4.3, "Parallel computing") and run as tasks on
- *    up to `threads` threads.  Each task is computed the same way on any thread, so
- *    the boundary does not depend on the thread count; run sequentially, a group
- *    stops at the boundary found so far, which saves work but not the result.
+ *    up to `threads` threads.  A group stops at the earliest change any group has
+ *    found so far (shared under a mutex), which saves work; the boundary is the
+ *    minimum over the groups of their first change, and a group that stops early
+ *    only leaves out ends past that minimum, so the result does not depend on the
+ *    thread count or on the order in which the tasks run.
  */
 #include "adaptive.h"
+
+#include <pthread.h>
 
 typedef struct tseg_ctx {
     const stm__mem *mem;
@@ -36,8 +40,10 @@ typedef struct tseg_ctx {
     uint32_t window;
     double omega;
     uint32_t *end;       /* per group: first window end whose count changed, or tau */
-    uint32_t limit;      /* sequential runs: no need to look at or past this end */
+    uint32_t limit;      /* the earliest change found so far: no group needs to look at
+                            or past it (under `lock` when tasks run in parallel) */
     int sequential;
+    pthread_mutex_t lock;
     char (*details)[STM__DETAIL_SIZE];
 } tseg_ctx;
 
@@ -78,13 +84,34 @@ static double centred_dot(const stm__frames_view *view, const uint32_t *list, ui
     return acc;
 }
 
+/* The earliest change found so far, and recording a new one. */
+static uint32_t get_limit(tseg_ctx *ctx)
+{
+    uint32_t l;
+    if (ctx->sequential)
+        return ctx->limit;
+    pthread_mutex_lock(&ctx->lock);
+    l = ctx->limit;
+    pthread_mutex_unlock(&ctx->lock);
+    return l;
+}
+
+static void lower_limit(tseg_ctx *ctx, uint32_t e)
+{
+    if (!ctx->sequential)
+        pthread_mutex_lock(&ctx->lock);
+    if (e < ctx->limit)
+        ctx->limit = e;
+    if (!ctx->sequential)
+        pthread_mutex_unlock(&ctx->lock);
+}
+
 static stm_status tseg_group(void *vctx, uint32_t g)
 {
     tseg_ctx *ctx = (tseg_ctx *)vctx;
     const stm__frames_view *view = ctx->view;
     const uint32_t *list = ctx->members[g];
     uint32_t n = ctx->num_members[g], L = ctx->window, tau = view->tau, e, i, j, k0, k;
-    uint32_t limit = ctx->sequential ? ctx->limit : tau;
     double *cen = (double *)stm__alloc_array(ctx->mem, (size_t)L * 3, sizeof(double));
     uint32_t *frame_of = (uint32_t *)stm__alloc_array(ctx->mem, L, sizeof(uint32_t));
     double *P = (double *)stm__alloc_array(ctx->mem, (size_t)L * L, sizeof(double));
@@ -111,7 +138,7 @@ static stm_status tseg_group(void *vctx, uint32_t g)
     memcpy(work, P, (size_t)L * L * sizeof(double));
     st = stm__gram_components(ctx->mem, work, L, ctx->omega, &k0, detail);
     /* Slide: the window ending at e replaces frame e - L (ring slot e % L). */
-    for (e = L; st == STM_OK && e < limit; e++) {
+    for (e = L; st == STM_OK && e < get_limit(ctx); e++) {
         uint32_t slot = e % L;
         frame_of[slot] = e;
         centroid(view, list, n, e, cen + 3 * slot);
@@ -122,11 +149,10 @@ static stm_status tseg_group(void *vctx, uint32_t g)
         st = stm__gram_components(ctx->mem, work, L, ctx->omega, &k, detail);
         if (st == STM_OK && k != k0) {
             ctx->end[g] = e;
+            lower_limit(ctx, e);
             break;
         }
     }
-    if (ctx->sequential && ctx->end[g] < ctx->limit)
-        ctx->limit = ctx->end[g];
 done:
     stm__free(ctx->mem, cen);
     stm__free(ctx->mem, frame_of);
@@ -156,6 +182,8 @@ stm_status stm__temporal_segmentation(const stm__mem *mem, const stm__frames_vie
     ctx.omega = omega;
     ctx.limit = view->tau;
     ctx.sequential = threads <= 1 || num_groups == 1;
+    if (!ctx.sequential && pthread_mutex_init(&ctx.lock, NULL) != 0)
+        ctx.sequential = 1;
     ctx.end = (uint32_t *)stm__alloc_array(mem, num_groups, sizeof(uint32_t));
     ctx.details = (char(*)[STM__DETAIL_SIZE])stm__alloc_array(mem, num_groups,
                                                                STM__DETAIL_SIZE);
@@ -180,6 +208,8 @@ stm_status stm__temporal_segmentation(const stm__mem *mem, const stm__frames_vie
                 break;
             }
     }
+    if (!ctx.sequential)
+        pthread_mutex_destroy(&ctx.lock);
     stm__free(mem, ctx.end);
     stm__free(mem, ctx.details);
     return st;
