@@ -24,6 +24,7 @@ option(STM_BUILD_TESTS "Build the Catch2 tests" ON)
 option(STM_BUILD_BENCH "Build the benchmarks" ON)
 option(STM_WERROR "Treat warnings as errors" OFF)
 option(STM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(STM_FUZZ "Build the libFuzzer targets of fuzz/ (clang; scripts/fuzz.sh)" OFF)
 
 set(STM_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
   "Folder of the real animations (../shared/data) read by tests and benchmarks")
@@ -39,6 +40,10 @@ set(CMAKE_C_EXTENSIONS OFF)
 if(STM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(STM_FUZZ)
+  # Coverage instrumentation for libFuzzer everywhere; the targets add -fsanitize=fuzzer.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 add_subdirectory(libstm)
@@ -69,3 +74,6 @@ if(STM_BUILD_PARAVIEW)
   add_subdirectory(paraview_plugin)
 endif()
 # --- end ParaView plugin ---------------------------------------------------------------
+if(STM_BUILD_TESTS OR STM_FUZZ)
+  add_subdirectory(fuzz)
+endif()

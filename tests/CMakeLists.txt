@@ -36,7 +36,8 @@ endif()
 # End-to-end test of the stm tool (needs bash and python3).
 if(TARGET stm)
   add_test(NAME stm_cli
-    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:stm> ${STM_SHARED_DATA_DIR})
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:stm> ${STM_SHARED_DATA_DIR}
+            ${CMAKE_CURRENT_SOURCE_DIR}/data)
 endif()
 
 # --- Python package (issue #4) ----------------------------------------------------
@@ -48,3 +49,17 @@ add_test(NAME python_pytest
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/python/run_pytest.sh ${STM_PYTHON_VENV} ${STM_SHARED_DATA_DIR})
 set_tests_properties(python_pytest PROPERTIES SKIP_RETURN_CODE 77)
 # --- end Python package -------------------------------------------------------------
+# Robustness (docs/robustness.md): golden files, allocation limits and failure
+# injection, bad encoder input, threads.
+target_sources(stm_tests PRIVATE test_golden.cpp test_robustness.cpp)
+target_compile_definitions(stm_tests PRIVATE STM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+# The writer of tests/data/ and fuzz/corpus/ (scripts/make_test_files.sh); not a test.
+add_executable(make_test_files make_test_files.c)
+target_link_libraries(make_test_files PRIVATE stm::stm_static ZLIB::ZLIB m)
+
+# Independent encoders and decoders in several threads at once (pthreads); also built
+# alone under ThreadSanitizer by scripts/sanitize.sh.
+find_package(Threads REQUIRED)
+add_executable(stm_thread_test test_threads.c)
+target_link_libraries(stm_thread_test PRIVATE stm::stm_static Threads::Threads m)
+add_test(NAME threads_give_the_results_of_one_thread COMMAND stm_thread_test)

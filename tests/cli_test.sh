@@ -2,19 +2,29 @@
 # End-to-end test of the `stm` command-line tool on the real data (`bone`: 754
 # vertices, 400 frames) and on bad inputs.
 #
-#   usage: cli_test.sh PATH/TO/stm PATH/TO/shared/data
+#   usage: cli_test.sh PATH/TO/stm PATH/TO/shared/data [PATH/TO/tests/data]
 #
 # The good path: encode (PC2, MDD, OBJ directory, OBJ glob), info, info --json,
 # decode (PC2, OBJ directory, --frame), compare.  The bad inputs: each must exit with
 # the expected non-zero status (1 usage, 2 data/IO; never a signal), print exactly one
 # "stm: error:" line, and leave no output (nor OUTPUT.partial) behind.
+# With tests/data (the golden files of tests/make_test_files.c), also: every golden file
+# that must fail makes `info` and `decode` fail with status 2, and every golden file
+# that must decode decodes; and the bad encoder inputs of docs/robustness.md (one
+# vertex, one frame, fewer frames than w, isolated vertices, two components,
+# degenerate and duplicated vertices, zero vertices) either encode within the error
+# bound or fail with status 2.
 # Needs bash and python3.  Prints "N passed, M failed"; exits 1 if any failed.
 # STM_CLI_TEST_VERBOSE=1 also prints the error message of every bad-input case.
 set -u
 
-if [ $# -ne 2 ]; then
-    echo "usage: $0 PATH/TO/stm PATH/TO/shared/data" >&2
+if [ $# -ne 2 ] && [ $# -ne 3 ]; then
+    echo "usage: $0 PATH/TO/stm PATH/TO/shared/data [PATH/TO/tests/data]" >&2
     exit 2
+fi
+GOLDEN=""
+if [ $# -eq 3 ]; then
+    GOLDEN=$(cd "$3" && pwd)
 fi
 STM=$(cd "$(dirname "$1")" && pwd)/$(basename "$1")
 DATA=$2
@@ -264,6 +274,47 @@ elif cmd == "compare-json":  # FILE MAX_KG [sted|nosted]
     else:
         assert j["sted"] is None, j["sted"]
     assert j["max_abs_error"] >= 0 and j["bbox_diagonal"] > 0
+elif cmd == "synth":  # KIND OBJ PC2: a small animation with one oddity (see below)
+    kind, obj, pc2 = args
+    nx, ny, frames = 6, 5, 12
+    verts, faces = [], []
+    for j in range(ny):
+        for i in range(nx):
+            verts.append((i / nx, j / ny))
+    for j in range(ny - 1):
+        for i in range(nx - 1):
+            v = j * nx + i
+            faces += [(v, v + 1, v + nx), (v + 1, v + nx + 1, v + nx)]
+    def pos(x, y, f):
+        t = f / 10.0
+        return (x + 0.1 * t, y, 0.2 * math.sin(6 * x + t) * math.cos(3 * y - 0.5 * t))
+    if kind == "one-frame": frames = 1
+    if kind == "three-frames": frames = 3
+    if kind == "isolated": verts += [(3.0, 3.0), (4.0, -1.0)]
+    if kind == "two-components":
+        n = len(verts)
+        verts += [(x + 2.0, y) for x, y in verts]
+        faces += [(a + n, b + n, c + n) for a, b, c in faces]
+    if kind == "degenerate": faces[0] = (faces[0][0], faces[0][0], faces[0][1]); faces[1] = (7, 7, 7)
+    if kind == "duplicated":
+        n = len(verts)
+        verts += list(verts)
+        faces += [(a + n, b + n, c + n) for a, b, c in faces[:4]]
+    if kind == "one-vertex": verts, faces = [(0.5, 0.5)], []
+    if kind == "zero-vertices": verts, faces = [], []
+    with open(obj, "w") as f:
+        for x, y in verts:
+            f.write("v %r %r %r\n" % pos(x, y, 0))
+        for a, b, c in faces:
+            f.write("f %d %d %d\n" % (a + 1, b + 1, c + 1))
+    body = b"".join(struct.pack("<3f", *pos(x, y, fr)) for fr in range(frames) for x, y in verts)
+    write_pc2(pc2, len(verts), 0.0, 1.0, frames, body)
+elif cmd == "roundtrip-json":  # FILE MAX_KG: KG within bound, or no KG and a tiny error
+    j = json.load(open(args[0]))
+    if j["kg_percent"] is None:
+        assert j["max_abs_error"] <= 1e-4 * (1 + j["bbox_diagonal"]), j["max_abs_error"]
+    else:
+        assert 0 <= j["kg_percent"] <= float(args[1]), j["kg_percent"]
 else:
     sys.exit("unknown helper command " + cmd)
 PYEOF
@@ -492,6 +543,43 @@ expect_fail "compare with different frame counts" 2 "" "$STM" compare "$BONE_PC2
 expect_fail "compare with a missing file" 2 "" "$STM" compare "$BONE_PC2" missing.pc2
 expect_fail "compare with a --mesh of another vertex count" 2 "" \
     "$STM" compare "$BONE_PC2" bone.stm --mesh extra_vertex.obj
+
+# Bad encoder input (docs/robustness.md): each encodes within the bound
+# KG <= 100 sqrt(1 - 0.999) = 3.17 % (fixed blocks, --mode fixed) or fails with status 2.
+for kind in one-vertex one-frame three-frames isolated two-components degenerate duplicated; do
+    py synth "$kind" "synth_$kind.obj" "synth_$kind.pc2"
+    expect_ok "encode input with $kind" "$STM" encode --mesh "synth_$kind.obj" "synth_$kind.pc2" \
+        -o "synth_$kind.stm" --mode fixed --omega 0.999 --block 5
+    expect_ok "compare input with $kind" "$STM" compare "synth_$kind.pc2" "synth_$kind.stm" --json
+    check "input with $kind round-trips within the bound" py roundtrip-json stdout.txt 3.17
+done
+py synth zero-vertices synth_zero.obj synth_zero.pc2
+expect_fail "encode input with zero vertices" 2 "out.stm" \
+    "$STM" encode --mesh synth_zero.obj synth_zero.pc2 -o out.stm --mode fixed
+py synth degenerate synth_bad.obj synth_bad.pc2
+py obj-edit synth_bad.obj synth_bad_index.obj bad-index
+expect_fail "encode a mesh whose cell index is past the vertices" 2 "out.stm" \
+    "$STM" encode --mesh synth_bad_index.obj synth_bad.pc2 -o out.stm --mode fixed
+py pc2-nan synth_bad.pc2 synth_inf.pc2 2 3 -inf
+expect_fail "encode a PC2 holding -inf" 2 "out.stm" \
+    "$STM" encode --mesh synth_bad.obj synth_inf.pc2 -o out.stm --mode fixed
+
+# The golden files of tests/data/: the bad ones fail with status 2, leaving nothing.
+if [ -n "$GOLDEN" ]; then
+    while read -r file open_status read_status frames truncated source max_kg; do
+        case $file in ''|'#'*) continue ;; esac
+        if [ "$open_status" != OK ]; then
+            expect_fail "info of golden $file" 2 "" "$STM" info "$GOLDEN/$file"
+            expect_fail "decode of golden $file" 2 "out.pc2" "$STM" decode "$GOLDEN/$file" -o out.pc2
+        elif [ "$read_status" != OK ] && [ "$frames" -gt 0 ]; then
+            expect_fail "decode of golden $file" 2 "out.pc2" "$STM" decode "$GOLDEN/$file" -o out.pc2
+        elif [ "$frames" -gt 0 ]; then
+            expect_ok "decode of golden $file" "$STM" decode "$GOLDEN/$file" -o "golden_$file.pc2"
+            check "golden $file gives $frames frames" bash -c \
+                "python3 '$WORK/helper.py' pc2-header 'golden_$file.pc2' | grep -q ' $frames\$'"
+        fi
+    done <"$GOLDEN/expected.txt"
+fi
 
 echo
 echo "$PASS passed, $FAIL failed"

@@ -167,15 +167,9 @@ TEST_CASE("foreign and newer streams are refused", "[container]")
         bad[23] = 0x80;
         fix_header_crc(bad);
         Opened o = open(bad, bad.size());
-        // The cells still fit, but no segment can: every read fails as corrupt.
-        if (o.status == STM_OK) {
-            float frame[3];
-            REQUIRE(stm_decoder_segment_info(o.dec, 0, nullptr, nullptr, nullptr, nullptr,
-                                             nullptr, nullptr) == STM_ERROR_CORRUPT);
-            (void)frame;
-        } else {
-            REQUIRE(o.status == STM_ERROR_CORRUPT);
-        }
+        // More than the 2^30 vertices any encoder writes: refused at open.
+        REQUIRE(o.status == STM_ERROR_CORRUPT);
+        REQUIRE(std::string(stm_decoder_error_detail(o.dec)).find("vertex") != std::string::npos);
         stm_decoder_free(o.dec);
     }
 }

@@ -20,6 +20,7 @@
 #define STM__TRAILER_SIZE 16
 #define STM__TRAILER_MAGIC "STME"
 #define STM__INDEX_ENTRY 32
+#define STM__MAX_VERTICES (1u << 30) /* the encoder's limit (stm_encoder_set_mesh) */
 
 #define STM__TAG_CONN 0x4E4E4F43u   /* "CONN" read as a little-endian u32 */
 #define STM__TAG_SEGM 0x4D474553u   /* "SEGM" */

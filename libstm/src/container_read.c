@@ -56,10 +56,17 @@ stm_status stm__read_header(const stm__source *src, const stm__mem *mem, stm__he
         hdr->num_vertices = stm__get_u32(all + 20);
         hdr->num_cells = stm__get_u64(all + 24);
         hdr->connectivity_size = stm__get_u64(all + 32);
+        /* docs/format.md: flags other than 0 are corrupt in a 1.x file (a new flag
+         * would come with a newer minor version, refused above as unsupported). */
         if (flags != 0)
-            st = stm__fail(detail, STM_ERROR_UNSUPPORTED, "unknown header flags 0x%x", flags);
+            st = stm__fail(detail, STM_ERROR_CORRUPT, "unknown header flags 0x%x", flags);
         else if (hdr->num_vertices == 0)
             st = stm__fail(detail, STM_ERROR_CORRUPT, "the header has 0 vertices");
+        else if (hdr->num_vertices > STM__MAX_VERTICES)
+            /* More than any encoder writes; 3 V must also fit the u32 row counts. */
+            st = stm__fail(detail, STM_ERROR_CORRUPT,
+                           "absurd vertex count %u in the header (at most 2^30)",
+                           (unsigned)hdr->num_vertices);
         else if (hdr->num_cells >= UINT32_MAX || hdr->connectivity_size >= UINT32_MAX ||
                  (hdr->num_cells == 0) != (hdr->connectivity_size == 0))
             st = stm__fail(detail, STM_ERROR_CORRUPT, "absurd cell counts in the header");

@@ -294,14 +294,32 @@ static stm_status scan_segments(stm_decoder *dec, uint64_t offset)
     return STM_OK;
 }
 
+/* 1 if the stream ends in a trailer whose CRC checks: the file was written to the
+ * end, so a chunk running past its end is corrupt, not cut short. */
+static int has_valid_trailer(const stm__source *src)
+{
+    uint8_t trailer[STM__TRAILER_SIZE];
+    char ignored[STM__DETAIL_SIZE];
+    if (src->size < STM__TRAILER_SIZE ||
+        stm__source_read(src, src->size - STM__TRAILER_SIZE, trailer, sizeof(trailer),
+                         ignored) != STM_OK)
+        return 0;
+    return memcmp(trailer + 12, STM__TRAILER_MAGIC, 4) == 0 &&
+           stm__get_u32(trailer + 8) == stm__crc32(0, trailer, 8);
+}
+
 static stm_status open_stream(stm_decoder *dec)
 {
     stm_status st;
     dec->detail[0] = 0;
     st = stm__read_header(&dec->source, &dec->mem, &dec->header, dec->detail);
-    if (st == STM_OK)
+    if (st == STM_OK) {
         st = stm__read_conn(&dec->source, &dec->mem, dec->header.header_size, &dec->header,
                             &dec->cells, &dec->data_start, dec->detail);
+        if (st == STM_ERROR_TRUNCATED && has_valid_trailer(&dec->source))
+            st = stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                           "the connectivity chunk runs past the end of a complete stream");
+    }
     if (st == STM_OK) {
         st = read_index(dec, dec->data_start);
         if (st == STM_ERROR_TRUNCATED) {

@@ -1,0 +1,216 @@
+/*
+ * fuzz_roundtrip.c - fuzz target (c): encode a small animation derived from the input
+ * with the fixed-block mode (STM_PARAM_MODE 0, one vertex group per segment) and
+ * decode it back, checking the error bound.
+ *
+ * With one group per segment every segment keeps at least omega of its centred energy
+ * (Section 4.4), so over the whole sequence
+ *     ||A - A'||_F <= sqrt(1 - omega) ||A - E(A)||_F,
+ * that is KG <= 100 sqrt(1 - omega) percent, up to float32 rounding (the slack below).
+ * Quantized payloads (codec 2) add quantization error: for them only the decode and
+ * finite output are checked.
+ *
+ * Input layout: 8 bytes of settings, then cells, then coordinates (missing bytes read
+ * as 0).  Cells are triangles with any ids below V (degenerate ones included) or, for
+ * a quarter of the inputs each, arbitrary VTK cells with or without types: those the
+ * encoder refuses must be refused as STM_ERROR_INVALID_ARGUMENT with a detail
+ * message, and those it takes come back unchanged from the decoder.  Coordinates are small integers plus a fraction, so float32 rounding stays
+ * far below the bound.
+ */
+#include "stm.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fuzz_common.h"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+typedef struct input {
+    const uint8_t *p;
+    size_t left;
+} input;
+
+static uint8_t take(input *in)
+{
+    uint8_t b = 0;
+    if (in->left) {
+        b = *in->p++;
+        in->left--;
+    }
+    return b;
+}
+
+static int collect(void *opaque, const void *bytes, size_t size)
+{
+    struct out {
+        uint8_t *data;
+        size_t size, cap;
+    } *o = (struct out *)opaque;
+    if (o->size + size > o->cap) {
+        size_t cap = o->cap ? o->cap : 4096;
+        uint8_t *grown;
+        while (cap < o->size + size)
+            cap *= 2;
+        grown = (uint8_t *)realloc(o->data, cap);
+        FUZZ_CHECK(grown);
+        o->data = grown;
+        o->cap = cap;
+    }
+    memcpy(o->data + o->size, bytes, size);
+    o->size += size;
+    return 0;
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    struct out {
+        uint8_t *data;
+        size_t size, cap;
+    } out = {NULL, 0, 0};
+    input in;
+    uint32_t V, F, block, num_tris, quant, t, v, batch, mesh_mode;
+    uint8_t types[8];
+    uint32_t offsets[9], points[64];
+    size_t num_cells = 0;
+    double omega;
+    uint32_t *tris;
+    float *xyz, *back;
+    size_t n, i;
+    stm_encoder *enc;
+    stm_decoder *dec;
+    stm_status st;
+
+    in.p = data;
+    in.left = size;
+    V = 1 + take(&in) % 24;
+    F = 1 + take(&in) % 40;
+    block = 1 + take(&in) % 30;
+    omega = 0.5 + 0.5 * (double)take(&in) / 255.0; /* 0.5 .. 1 */
+    quant = take(&in);
+    quant = quant < 200 ? 0 : 8 + quant % 17;      /* mostly float32 */
+    batch = 1 + take(&in) % 16;
+    num_tris = take(&in) % 16;
+    mesh_mode = take(&in) % 4; /* 0, 1: triangles; 2: any cells, typed; 3: untyped */
+    n = 3 * (size_t)V * F;
+
+    tris = (uint32_t *)malloc((3 * (size_t)num_tris + 1) * sizeof(uint32_t));
+    xyz = (float *)malloc(n * sizeof(float));
+    back = (float *)malloc(n * sizeof(float));
+    FUZZ_CHECK(tris && xyz && back);
+    /* Any ids below V: degenerate triangles (a repeated id) included. */
+    for (i = 0; i < 3 * (size_t)num_tris; i++)
+        tris[i] = take(&in) % V;
+    /* Coordinates: a base shape from the input, moved frame by frame by the input. */
+    for (i = 0; i < n; i++) {
+        int8_t c = (int8_t)take(&in);
+        xyz[i] = (float)c / 8.0f + (i >= 3 * (size_t)V ? xyz[i - 3 * (size_t)V] : 0.0f);
+    }
+
+    FUZZ_CHECK(stm_encoder_create(&enc, NULL) == STM_OK);
+    FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_MODE, 0) == STM_OK);
+    FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, block) == STM_OK);
+    FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_OMEGA, omega) == STM_OK);
+    FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_QUANT_BITS, quant) == STM_OK);
+    FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_ZLIB_LEVEL, 1) == STM_OK);
+    if (mesh_mode < 2) {
+        FUZZ_CHECK(stm_encoder_set_triangles(enc, V, num_tris, tris) == STM_OK);
+    } else {
+        /* Arbitrary cells: any type byte, any point count, ids up to V + 1.  The
+         * encoder either accepts them or says why (STM_ERROR_INVALID_ARGUMENT). */
+        static const uint8_t known[] = {1, 3, 4, 5, 7, 9, 10, 12, 13, 14};
+        size_t c;
+        num_cells = num_tris % 8;
+        offsets[0] = 0;
+        for (c = 0; c < num_cells; c++) {
+            uint8_t b = take(&in);
+            types[c] = b < 240 ? known[b % 10] : b;
+            offsets[c + 1] = offsets[c] + take(&in) % 9;
+        }
+        for (i = 0; i < offsets[num_cells]; i++)
+            points[i] = take(&in) % (V + 2);
+        st = stm_encoder_set_mesh(enc, V, num_cells, mesh_mode == 2 ? types : NULL, offsets,
+                                  points);
+        if (st != STM_OK) {
+            FUZZ_CHECK(st == STM_ERROR_INVALID_ARGUMENT);
+            FUZZ_CHECK(stm_encoder_error_detail(enc)[0] != 0);
+            stm_encoder_free(enc);
+            free(tris);
+            free(xyz);
+            free(back);
+            return 0;
+        }
+        num_tris = (uint32_t)num_cells;
+    }
+    FUZZ_CHECK(stm_encoder_open_callback(enc, collect, &out) == STM_OK);
+    for (t = 0; t < F; t += batch) {
+        uint32_t m = F - t < batch ? F - t : batch;
+        st = stm_encoder_push_frames(enc, xyz + 3 * (size_t)V * t, m, NULL);
+        if (st != STM_OK)
+            fprintf(stderr, "push: %s\n", stm_encoder_error_detail(enc));
+        FUZZ_CHECK(st == STM_OK);
+    }
+    st = stm_encoder_finish(enc);
+    if (st != STM_OK)
+        fprintf(stderr, "finish: %s\n", stm_encoder_error_detail(enc));
+    FUZZ_CHECK(st == STM_OK);
+    FUZZ_CHECK(stm_encoder_bytes_written(enc) == out.size);
+    stm_encoder_free(enc);
+
+    FUZZ_CHECK(stm_decoder_create(&dec, NULL) == STM_OK);
+    FUZZ_CHECK(stm_decoder_open_memory(dec, out.data, out.size) == STM_OK);
+    FUZZ_CHECK(stm_decoder_is_truncated(dec) == 0);
+    FUZZ_CHECK(stm_decoder_num_vertices(dec) == V && stm_decoder_num_frames(dec) == F);
+    FUZZ_CHECK(stm_decoder_num_cells(dec) == num_tris);
+    FUZZ_CHECK(stm_decoder_num_segments(dec) == (F + block - 1) / block);
+    FUZZ_CHECK(stm_decoder_read_frames(dec, 0, F, back) == STM_OK);
+    if (mesh_mode >= 2 && num_cells) {
+        /* The cells come back as they were given. */
+        uint8_t got_types[8];
+        uint32_t got_offsets[9], got_points[64];
+        FUZZ_CHECK(stm_decoder_connectivity_size(dec) == offsets[num_cells]);
+        FUZZ_CHECK(stm_decoder_get_cells(dec, got_types, got_offsets, got_points) == STM_OK);
+        FUZZ_CHECK(memcmp(got_offsets, offsets, (num_cells + 1) * sizeof(uint32_t)) == 0);
+        FUZZ_CHECK(memcmp(got_points, points, offsets[num_cells] * sizeof(uint32_t)) == 0);
+        FUZZ_CHECK(mesh_mode == 3 || memcmp(got_types, types, num_cells) == 0);
+    }
+    stm_decoder_free(dec);
+
+    {
+        /* ||A - A'|| against sqrt(1 - omega) ||A - E(A)||, in double. */
+        double err2 = 0, dev2 = 0, amax = 0, err, bound, slack;
+        for (t = 0; t < F; t++) {
+            const float *a = xyz + 3 * (size_t)V * t, *b = back + 3 * (size_t)V * t;
+            double c[3] = {0, 0, 0};
+            for (v = 0; v < V; v++)
+                for (i = 0; i < 3; i++)
+                    c[i] += a[3 * v + i] / (double)V;
+            for (v = 0; v < 3 * V; v++) {
+                double d = (double)a[v] - b[v], e = (double)a[v] - c[v % 3];
+                FUZZ_CHECK(isfinite(b[v]));
+                err2 += d * d;
+                dev2 += e * e;
+                amax = fabs(a[v]) > amax ? fabs(a[v]) : amax;
+            }
+        }
+        err = sqrt(err2);
+        bound = sqrt(1.0 - omega) * sqrt(dev2);
+        /* float32 storage of centre, scores and coefficients: a few ulps of the
+         * largest coordinate per value. */
+        slack = 1e-5 * (amax + 1.0) * sqrt((double)n) + 1e-9;
+        if (!quant && !(err <= bound + slack)) {
+            fprintf(stderr,
+                    "error bound violated: V=%u F=%u block=%u omega=%.17g quant=%u: "
+                    "|A-A'|=%.9g bound=%.9g slack=%.3g\n",
+                    V, F, block, omega, quant, err, bound, slack);
+            abort();
+        }
+    }
+    free(out.data);
+    free(tris);
+    free(xyz);
+    free(back);
+    return 0;
+}

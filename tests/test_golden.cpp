@@ -1,0 +1,133 @@
+// The golden files of tests/data/ (written by tests/make_test_files.c, listed with what
+// reading them must give in tests/data/expected.txt): files this version wrote keep
+// decoding within their error bound, and damaged or foreign files keep failing with
+// the same named status.
+#include "stm.h"
+
+#include "golden_source.h"
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+struct Expected {
+    std::string file, open_status, read_status, source, max_kg;
+    uint64_t frames = 0;
+    int truncated = 0;
+};
+
+std::vector<Expected> read_manifest()
+{
+    std::ifstream in(std::string(STM_TEST_DATA_DIR) + "/expected.txt");
+    REQUIRE(in.good());
+    std::vector<Expected> all;
+    std::string line;
+    while (std::getline(in, line)) {
+        if (line.empty() || line[0] == '#')
+            continue;
+        std::istringstream fields(line);
+        Expected e;
+        fields >> e.file >> e.open_status >> e.read_status >> e.frames >> e.truncated >>
+            e.source >> e.max_kg;
+        INFO(line);
+        REQUIRE(!fields.fail());
+        all.push_back(e);
+    }
+    return all;
+}
+
+std::string status_name(stm_status st)
+{
+    switch (st) {
+    case STM_OK: return "OK";
+    case STM_ERROR_INVALID_ARGUMENT: return "INVALID_ARGUMENT";
+    case STM_ERROR_OUT_OF_MEMORY: return "OUT_OF_MEMORY";
+    case STM_ERROR_IO: return "IO";
+    case STM_ERROR_CORRUPT: return "CORRUPT";
+    case STM_ERROR_TRUNCATED: return "TRUNCATED";
+    case STM_ERROR_UNSUPPORTED: return "UNSUPPORTED";
+    case STM_ERROR_BAD_STATE: return "BAD_STATE";
+    case STM_ERROR_NUMERIC: return "NUMERIC";
+    }
+    return "unknown";
+}
+
+std::vector<uint8_t> read_file(const std::string &path)
+{
+    std::ifstream in(path, std::ios::binary);
+    REQUIRE(in.good());
+    return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)),
+                                std::istreambuf_iterator<char>());
+}
+
+}  // namespace
+
+TEST_CASE("golden files decode within their bound or fail with their status", "[golden]")
+{
+    const std::vector<Expected> all = read_manifest();
+    int good = 0, bad = 0;
+    REQUIRE(all.size() >= 20);
+    for (const Expected &e : all) {
+        const std::string path = std::string(STM_TEST_DATA_DIR) + "/" + e.file;
+        INFO(e.file);
+        // Both ways in: from memory and from the file.
+        for (int from_file = 0; from_file < 2; from_file++) {
+            std::vector<uint8_t> bytes = read_file(path);
+            stm_decoder *dec = nullptr;
+            REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+            stm_status st = from_file ? stm_decoder_open_file(dec, path.c_str())
+                                      : stm_decoder_open_memory(dec, bytes.data(), bytes.size());
+            INFO((from_file ? "open_file: " : "open_memory: ")
+                 << stm_decoder_error_detail(dec));
+            REQUIRE(status_name(st) == e.open_status);
+            if (st != STM_OK) {
+                REQUIRE(std::string(stm_decoder_error_detail(dec)) != "");
+                stm_decoder_free(dec);
+                bad += from_file;
+                continue;
+            }
+            REQUIRE(stm_decoder_num_frames(dec) == e.frames);
+            REQUIRE(stm_decoder_is_truncated(dec) == e.truncated);
+            const uint32_t V = stm_decoder_num_vertices(dec);
+            std::vector<float> out(3 * (size_t)V * e.frames);
+            if (e.frames) {
+                st = stm_decoder_read_frames(dec, 0, e.frames, out.data());
+                INFO(stm_decoder_error_detail(dec));
+                REQUIRE(status_name(st) == e.read_status);
+                if (st != STM_OK)
+                    REQUIRE(std::string(stm_decoder_error_detail(dec)) != "");
+            }
+            if (e.source != "-") {
+                unsigned nx = 0, ny = 0, nf = 0;
+                REQUIRE(std::sscanf(e.source.c_str(), "wave-%u-%u-%u", &nx, &ny, &nf) == 3);
+                REQUIRE(V == nx * ny);
+                std::vector<float> src(3 * (size_t)V * nf);
+                golden_wave_frames(nx, ny, nf, src.data());
+                src.resize(out.size()); // a cut file holds the first frames only
+                double kg = -1;
+                REQUIRE(stm_metric_kg_error(V, e.frames, src.data(), out.data(), &kg) ==
+                        STM_OK);
+                INFO("KG " << kg << " % (bound " << e.max_kg << ")");
+                REQUIRE(kg <= std::stod(e.max_kg));
+                // The cells come back as they were written.
+                std::vector<uint32_t> tris(3 * golden_wave_triangles(nx, ny, nullptr));
+                golden_wave_triangles(nx, ny, tris.data());
+                std::vector<uint32_t> conn(stm_decoder_connectivity_size(dec));
+                REQUIRE(stm_decoder_get_cells(dec, nullptr, nullptr, conn.data()) == STM_OK);
+                REQUIRE(conn == tris);
+                good += from_file;
+            }
+            stm_decoder_free(dec);
+        }
+    }
+    INFO(good << " good, " << bad << " bad files");
+    REQUIRE(good >= 5);
+    REQUIRE(bad >= 10);
+}
