@@ -223,9 +223,18 @@ def main(argv):
         w("")
         slower = [r for r, _ in t1
                   if r["adaptive"]["encode_parallel_s"] >= r["adaptive"]["encode_s"]]
-        w("- THREADS %d was not faster than THREADS 1 on %d of %d rows (the paper's sp is"
-          " also slower than s on its Samba rows). On a loaded 2-core machine this figure"
-          " is mostly noise." % (res["parallel_threads"], len(slower), len(res["table1"])))
+        ratios = sorted(r["adaptive"]["encode_parallel_s"] / r["adaptive"]["encode_s"]
+                        for r, _ in t1 if r["adaptive"]["encode_s"] > 0)
+        med = ratios[len(ratios) // 2] if ratios else float("nan")
+        w("- THREADS %d / THREADS 1 encode time: median %.2f (%.2f to %.2f); THREADS %d was"
+          " not faster on %d of %d rows (the paper's sp is also slower than s on its Samba"
+          " rows). Only Algorithm 2 and the PCA of each segment's groups run on the"
+          " threads; the initial cut, the clustering and Algorithm 1 are sequential, so"
+          " the gain is small at these sizes, and on a 2-core machine shared with other"
+          " work it is within the noise."
+          % (res["parallel_threads"], med, ratios[0] if ratios else float("nan"),
+             ratios[-1] if ratios else float("nan"), res["parallel_threads"], len(slower),
+             len(res["table1"])))
         if t1:
             br = [r["adaptive"]["bpvf"] / p["bpvf"] for r, p in t1]
             kr = [r["adaptive"]["kg_percent"] / p["kg_percent"] for r, p in t1]
