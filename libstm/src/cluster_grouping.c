@@ -331,7 +331,7 @@ stm_status stm__cluster_grouping(const stm__mem *mem, const stm__frames_view *vi
 
     /* Algorithm 1, lines 6-14. */
     for (iter = 0; iter < STM__GROUPING_MAX_ITERATIONS; iter++) {
-        uint32_t changed = 0, live = 0;
+        uint32_t changed = 0;
         stats->iterations = iter + 1;
         /* Line 13: re-fit every group on its members (empty groups are dropped). */
         for (g = 0; g < G; g++) {
@@ -344,7 +344,6 @@ stm_status stm__cluster_grouping(const stm__mem *mem, const stm__frames_view *vi
                                          models[g].basis, &models[g].k, detail);
             if (st != STM_OK)
                 goto done;
-            live++;
         }
         /* Lines 8-12: assign every cluster to the group with the least error. */
         for (c = 0; c < num_clusters; c++) {
@@ -365,7 +364,6 @@ stm_status stm__cluster_grouping(const stm__mem *mem, const stm__frames_view *vi
                 changed++;
             }
         }
-        (void)live;
         if (changed == 0) {
             stats->converged = 1;
             break;
