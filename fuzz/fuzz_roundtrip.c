@@ -1,10 +1,13 @@
 /*
  * fuzz_roundtrip.c - fuzz target (c): encode a small animation derived from the input
- * with the fixed-block mode (STM_PARAM_MODE 0, one vertex group per segment) and
- * decode it back, checking the error bound.
+ * with the fixed-block mode (STM_PARAM_MODE 0) or, for half of the inputs, the
+ * adaptive segmentation (mode 1, with small gamma_init, gamma_max and w drawn from the
+ * input so that the cut, the clustering, Algorithm 1 and Algorithm 2 all run on a few
+ * frames) and decode it back, checking the error bound.
  *
- * With one group per segment every segment keeps at least omega of its centred energy
- * (Section 4.4), so over the whole sequence
+ * Every vertex group of every segment keeps at least omega of its own centred energy
+ * (Section 4.4; pca.c), and the group energies sum to at most the energy about the
+ * mesh centroid, so over the whole sequence
  *     ||A - A'||_F <= sqrt(1 - omega) ||A - E(A)||_F,
  * that is KG <= 100 sqrt(1 - omega) percent, up to float32 rounding (the slack below).
  * Quantized payloads (codec 2) add quantization error: for them only the decode and
@@ -76,6 +79,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     uint32_t offsets[9], points[64];
     size_t num_cells = 0;
     double omega;
+    unsigned adaptive, groups;
     uint32_t *tris;
     float *xyz, *back;
     size_t n, i;
@@ -91,8 +95,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     omega = 0.5 + 0.5 * (double)take(&in) / 255.0; /* 0.5 .. 1 */
     quant = take(&in);
     quant = quant < 200 ? 0 : 8 + quant % 17;      /* mostly float32 */
-    batch = 1 + take(&in) % 16;
-    num_tris = take(&in) % 16;
+    batch = take(&in);
+    adaptive = (batch >> 4) & 1;
+    batch = 1 + batch % 16;
+    num_tris = take(&in);
+    groups = 1 + (num_tris >> 4) % 8;
+    num_tris %= 16;
     mesh_mode = take(&in) % 4; /* 0, 1: triangles; 2: any cells, typed; 3: untyped */
     n = 3 * (size_t)V * F;
 
@@ -110,8 +118,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
 
     FUZZ_CHECK(stm_encoder_create(&enc, NULL) == STM_OK);
-    FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_MODE, 0) == STM_OK);
+    FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_MODE, adaptive) == STM_OK);
     FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, block) == STM_OK);
+    if (adaptive) {
+        FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_W, 1 + block % 4) == STM_OK);
+        FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_GAMMA_INIT, 4 + block % 20) == STM_OK);
+        FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_GAMMA_MAX, 2 + block) == STM_OK);
+        FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_GROUPS, groups) == STM_OK);
+        FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_ETA, block % 3) == STM_OK);
+    }
     FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_OMEGA, omega) == STM_OK);
     FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_QUANT_BITS, quant) == STM_OK);
     FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_ZLIB_LEVEL, 1) == STM_OK);
@@ -164,7 +179,28 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     FUZZ_CHECK(stm_decoder_is_truncated(dec) == 0);
     FUZZ_CHECK(stm_decoder_num_vertices(dec) == V && stm_decoder_num_frames(dec) == F);
     FUZZ_CHECK(stm_decoder_num_cells(dec) == num_tris);
-    FUZZ_CHECK(stm_decoder_num_segments(dec) == (F + block - 1) / block);
+    if (!adaptive) {
+        FUZZ_CHECK(stm_decoder_num_segments(dec) == (F + block - 1) / block);
+    } else {
+        /* Adaptive segments tile the frames, each at most gamma_max (2 + block) long,
+         * with a case of 1..4, case IV only after III or IV. */
+        uint32_t s, prev_case = 0;
+        uint64_t next = 0;
+        for (s = 0; s < stm_decoder_num_segments(dec); s++) {
+            uint64_t first;
+            uint32_t frames, seg_case, codec, num_groups;
+            FUZZ_CHECK(stm_decoder_segment_info(dec, s, &first, &frames, NULL, &seg_case,
+                                                &codec, &num_groups) == STM_OK);
+            FUZZ_CHECK(first == next && frames >= 1);
+            FUZZ_CHECK(frames <= 2 + block || seg_case == 1);
+            FUZZ_CHECK(seg_case >= 1 && seg_case <= 4);
+            FUZZ_CHECK(seg_case != 4 || prev_case == 3 || prev_case == 4);
+            FUZZ_CHECK(num_groups >= 1 && num_groups <= groups);
+            next += frames;
+            prev_case = seg_case;
+        }
+        FUZZ_CHECK(next == F);
+    }
     FUZZ_CHECK(stm_decoder_read_frames(dec, 0, F, back) == STM_OK);
     if (mesh_mode >= 2 && num_cells) {
         /* The cells come back as they were given. */
@@ -202,9 +238,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         slack = 1e-5 * (amax + 1.0) * sqrt((double)n) + 1e-9;
         if (!quant && !(err <= bound + slack)) {
             fprintf(stderr,
-                    "error bound violated: V=%u F=%u block=%u omega=%.17g quant=%u: "
-                    "|A-A'|=%.9g bound=%.9g slack=%.3g\n",
-                    V, F, block, omega, quant, err, bound, slack);
+                    "error bound violated: mode=%u V=%u F=%u block=%u omega=%.17g "
+                    "quant=%u: |A-A'|=%.9g bound=%.9g slack=%.3g\n",
+                    adaptive, V, F, block, omega, quant, err, bound, slack);
             abort();
         }
     }
