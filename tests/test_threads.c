@@ -54,10 +54,15 @@ static float source[3 * NX * NY * FRAMES];
 static uint32_t tris[3 * 2 * (NX - 1) * (NY - 1)];
 static size_t num_tris;
 
-/* The two configurations the threads alternate between. */
-static const double quant_bits[2] = {0, 12};
-static bytes lone_bytes[2];
-static float *lone_frames[2];
+/* The configurations the threads alternate between: fixed blocks in float32 and
+ * quantized, and the adaptive segmentation with 3 worker threads of its own (its
+ * Algorithm 2 and group PCAs then run on threads inside each encoder). */
+#define CONFIGS 3
+static const double quant_bits[CONFIGS] = {0, 12, 0};
+static const double mode[CONFIGS] = {0, 0, 1};
+static const double inner_threads[CONFIGS] = {1, 1, 3};
+static bytes lone_bytes[CONFIGS];
+static float *lone_frames[CONFIGS];
 
 static int encode(int config, bytes *out)
 {
@@ -66,7 +71,10 @@ static int encode(int config, bytes *out)
     out->size = 0;
     if (stm_encoder_create(&enc, NULL) != STM_OK)
         return 0;
-    ok = stm_encoder_set_param(enc, STM_PARAM_MODE, 0) == STM_OK &&
+    ok = stm_encoder_set_param(enc, STM_PARAM_MODE, mode[config]) == STM_OK &&
+         stm_encoder_set_param(enc, STM_PARAM_THREADS, inner_threads[config]) == STM_OK &&
+         stm_encoder_set_param(enc, STM_PARAM_GAMMA_INIT, 12) == STM_OK &&
+         stm_encoder_set_param(enc, STM_PARAM_GAMMA_MAX, 16) == STM_OK &&
          stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, 9) == STM_OK &&
          stm_encoder_set_param(enc, STM_PARAM_OMEGA, 0.999) == STM_OK &&
          stm_encoder_set_param(enc, STM_PARAM_QUANT_BITS, quant_bits[config]) == STM_OK &&
@@ -116,7 +124,7 @@ static void *work(void *arg)
         return NULL;
     }
     for (r = 0; r < ROUNDS; r++) {
-        int config = (j->id + r) % 2;
+        int config = (j->id + r) % CONFIGS;
         size_t i;
         /* Decode the lone encoding: bitwise equal to the lone decoding. */
         if (!decode(&lone_bytes[config], (j->id + r) % 3, frames) ||
@@ -156,13 +164,33 @@ int main(void)
     int c, t, failures = 0, differences = 0;
     golden_wave_frames(NX, NY, FRAMES, source);
     num_tris = golden_wave_triangles(NX, NY, tris);
-    for (c = 0; c < 2; c++) {
+    for (c = 0; c < CONFIGS; c++) {
         lone_frames[c] = (float *)malloc(sizeof(source));
         if (!lone_frames[c] || !encode(c, &lone_bytes[c]) ||
             !decode(&lone_bytes[c], 0, lone_frames[c])) {
             fprintf(stderr, "the single-thread reference failed\n");
             return 1;
         }
+    }
+    {
+        /* The adaptive configuration must really have several groups somewhere, or
+         * its worker threads would have nothing to do. */
+        stm_decoder *dec;
+        uint32_t s, groups, most = 0;
+        if (stm_decoder_create(&dec, NULL) != STM_OK ||
+            stm_decoder_open_memory(dec, lone_bytes[2].data, lone_bytes[2].size) != STM_OK)
+            return 1;
+        for (s = 0; s < stm_decoder_num_segments(dec); s++)
+            if (stm_decoder_segment_info(dec, s, NULL, NULL, NULL, NULL, NULL, &groups) ==
+                    STM_OK &&
+                groups > most)
+                most = groups;
+        stm_decoder_free(dec);
+        if (most < 2) {
+            fprintf(stderr, "the adaptive configuration made one group per segment\n");
+            return 1;
+        }
+        printf("adaptive configuration: up to %u vertex groups per segment\n", most);
     }
     for (t = 0; t < THREADS; t++) {
         jobs[t].id = t;
@@ -180,7 +208,7 @@ int main(void)
     printf("%d threads x %d rounds: %d failures, %d encodings not byte-identical to the "
            "lone one\n",
            THREADS, ROUNDS, failures, differences);
-    for (c = 0; c < 2; c++) {
+    for (c = 0; c < CONFIGS; c++) {
         free(lone_bytes[c].data);
         free(lone_frames[c]);
     }
