@@ -8,16 +8,7 @@ cd "$(dirname "$0")/.."
 packages=(cmake ninja-build gcc g++ make pkg-config python3
           liblapacke-dev libopenblas-dev zlib1g-dev catch2 libgfortran-12-dev binutils
           python3-venv python3-dev)  # python3-venv, python3-dev: pystm (issue #4)
-missing=()
-for p in "${packages[@]}"; do
-  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-  sudo_cmd=""
-  [ "$(id -u)" -eq 0 ] || sudo_cmd="sudo"
-  $sudo_cmd apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq --no-install-recommends "${missing[@]}"
-fi
+bash scripts/ensure_packages.sh "${packages[@]}"
 
 # --- ParaView plugin (issue #5): ParaView's Debian packages, then the plugin is built
 # and tested too.  STM_BUILD_PARAVIEW=OFF bash scripts/bootstrap.sh skips both.

@@ -9,15 +9,6 @@ set -euo pipefail
 packages=(paraview paraview-dev python3-paraview libopenmpi-dev
           libdouble-conversion-dev liblz4-dev liblzma-dev libexpat1-dev libutfcpp-dev
           xvfb xauth)
-missing=()
-for p in "${packages[@]}"; do
-  dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-  sudo_cmd=""
-  [ "$(id -u)" -eq 0 ] || sudo_cmd="sudo"
-  start=$(date +%s)
-  $sudo_cmd apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq --no-install-recommends "${missing[@]}"
-  echo "paraview_setup: installed ${missing[*]} in $(( $(date +%s) - start )) s"
-fi
+start=$(date +%s)
+bash "$(dirname "$0")/ensure_packages.sh" "${packages[@]}"
+echo "paraview_setup: packages ready in $(( $(date +%s) - start )) s"
