@@ -39,8 +39,9 @@ typedef struct adaptive_segmenter {
     uint32_t w, gamma_init, gamma_max, max_groups, eta, threads;
     double omega, rho, lambda;
 
-    /* The current grouping (valid when have_grouping). */
-    int have_grouping, reuse;
+    /* The current grouping (num_groups > 0 once one is made); reuse: the next segment
+     * keeps it (case IV). */
+    int reuse;
     uint32_t window;          /* |tau_init| of the cut that made the grouping */
     uint32_t num_groups;
     uint32_t *labels;         /* V */
@@ -66,7 +67,6 @@ static void drop_grouping(adaptive_segmenter *a)
 {
     if (a->fit)
         stm__eta_rings_free(a->base.mem, a->fit, a->num_groups);
-    a->have_grouping = 0;
     a->reuse = 0;
     a->num_groups = 0;
 }
@@ -117,7 +117,6 @@ static stm_status make_grouping(adaptive_segmenter *a, const stm__frames_view *c
             return stm__fail(detail, st, "out of memory (eta-rings)");
         }
     }
-    a->have_grouping = 1;
     return STM_OK;
 }
 
