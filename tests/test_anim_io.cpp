@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include "anim_io.h"
+#include "test_support.hpp"
 
 #include <dirent.h>
 #include <sys/stat.h>
@@ -87,18 +88,6 @@ void write_bytes(const std::string &path, const std::vector<unsigned char> &byte
     if (!bytes.empty())
         REQUIRE(std::fwrite(bytes.data(), 1, bytes.size(), fp) == bytes.size());
     std::fclose(fp);
-}
-
-std::vector<unsigned char> read_bytes(const std::string &path)
-{
-    std::vector<unsigned char> out;
-    FILE *fp = std::fopen(path.c_str(), "rb");
-    REQUIRE(fp != nullptr);
-    int c;
-    while ((c = std::fgetc(fp)) != EOF)
-        out.push_back(static_cast<unsigned char>(c));
-    std::fclose(fp);
-    return out;
 }
 
 void write_text(const std::string &path, const std::string &text)
@@ -404,7 +393,7 @@ TEST_CASE("MDD writer gives the bytes of the format and leaves nothing on failur
             STM_AIO_OK);
     CHECK_FALSE(exists(path + ".partial"));
     write_bytes(byhand, mdd_image(F, V, times, data));
-    CHECK(read_bytes(path) == read_bytes(byhand));
+    CHECK(stmtest::read_file(path) == stmtest::read_file(byhand));
 
     // NaN coordinates or times, no frames: an error and no file at all.
     const std::string bad = tmp.file("bad.mdd");

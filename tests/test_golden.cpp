@@ -5,6 +5,7 @@
 #include "stm.h"
 
 #include "golden_source.h"
+#include "test_support.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -59,14 +60,6 @@ std::string status_name(stm_status st)
     return "unknown";
 }
 
-std::vector<uint8_t> read_file(const std::string &path)
-{
-    std::ifstream in(path, std::ios::binary);
-    REQUIRE(in.good());
-    return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)),
-                                std::istreambuf_iterator<char>());
-}
-
 }  // namespace
 
 TEST_CASE("golden files decode within their bound or fail with their status", "[golden]")
@@ -79,7 +72,7 @@ TEST_CASE("golden files decode within their bound or fail with their status", "[
         INFO(e.file);
         // Both ways in: from memory and from the file.
         for (int from_file = 0; from_file < 2; from_file++) {
-            std::vector<uint8_t> bytes = read_file(path);
+            std::vector<uint8_t> bytes = stmtest::read_file(path);
             stm_decoder *dec = nullptr;
             REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
             stm_status st = from_file ? stm_decoder_open_file(dec, path.c_str())

@@ -126,7 +126,6 @@ struct Stream {
     std::vector<uint64_t> segment_first; // its first frame
 };
 
-std::vector<uint8_t> read_file(const std::string &path);
 
 // Fills the segment layout of s.bytes (and s.all, the frame count and vertex count).
 void describe(Stream &s)
@@ -182,14 +181,6 @@ bool file_exists(const std::string &path)
     if (f)
         std::fclose(f);
     return f != nullptr;
-}
-
-std::vector<uint8_t> read_file(const std::string &path)
-{
-    std::ifstream in(path, std::ios::binary);
-    REQUIRE(in.good());
-    return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)),
-                                std::istreambuf_iterator<char>());
 }
 
 }  // namespace

@@ -41,4 +41,7 @@ std::vector<float> decode_all(const std::vector<uint8_t> &bytes);
 
 double kg_error(const Animation &a, const std::vector<float> &decoded);
 
+// Every byte of a file.  REQUIREs that it can be read.
+std::vector<uint8_t> read_file(const std::string &path);
+
 }  // namespace stmtest
