@@ -11,7 +11,10 @@
  *     ||A - A'||_F <= sqrt(1 - omega) ||A - E(A)||_F,
  * that is KG <= 100 sqrt(1 - omega) percent, up to float32 rounding (the slack below).
  * Quantized payloads (codec 2) add quantization error: for them only the decode and
- * finite output are checked.
+ * finite output are checked.  Codec 3 (the libstm codec) is checked against what it
+ * promises: with a target KG, KG <= target (up to the same slack); in the
+ * error-bounded mode, every decoded coordinate within max_error of the original,
+ * exactly, with no slack.
  *
  * Input layout: 8 bytes of settings, then cells, then coordinates (missing bytes read
  * as 0).  Cells are triangles with any ids below V (degenerate ones included) or, for
@@ -78,8 +81,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     uint8_t types[8];
     uint32_t offsets[9], points[64];
     size_t num_cells = 0;
-    double omega;
-    unsigned adaptive, groups;
+    double omega, max_error, target_kg;
+    unsigned adaptive, groups, codec, bounded;
     uint32_t *tris;
     float *xyz, *back;
     size_t n, i;
@@ -94,7 +97,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     block = 1 + take(&in) % 30;
     omega = 0.5 + 0.5 * (double)take(&in) / 255.0; /* 0.5 .. 1 */
     quant = take(&in);
-    quant = quant < 200 ? 0 : 8 + quant % 17;      /* mostly float32 */
+    /* codec 1 (float32), codec 3 with a KG target or an error bound, codec 2 */
+    codec = quant < 110 ? 1 : quant < 200 ? 3 : 2;
+    bounded = codec == 3 && (quant & 1);
+    max_error = 0.001 + (1.0 - omega);             /* 0.001 .. 0.5 absolute */
+    target_kg = 100.0 * sqrt(1.0 - omega) + 1e-3;  /* percent */
+    quant = codec == 2 ? 8 + quant % 17 : 0;
     batch = take(&in);
     adaptive = (batch >> 4) & 1;
     batch = 1 + batch % 16;
@@ -129,6 +137,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_OMEGA, omega) == STM_OK);
     FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_QUANT_BITS, quant) == STM_OK);
+    FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_CODEC, codec == 3 ? 3 : 1) == STM_OK);
+    if (codec == 3)
+        FUZZ_CHECK(stm_encoder_set_param(enc, bounded ? STM_PARAM_MAX_ERROR : STM_PARAM_TARGET_KG,
+                                         bounded ? max_error : target_kg) == STM_OK);
     FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_ZLIB_LEVEL, 1) == STM_OK);
     if (mesh_mode < 2) {
         FUZZ_CHECK(stm_encoder_set_triangles(enc, V, num_tris, tris) == STM_OK);
@@ -188,9 +200,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         uint64_t next = 0;
         for (s = 0; s < stm_decoder_num_segments(dec); s++) {
             uint64_t first;
-            uint32_t frames, seg_case, codec, num_groups;
+            uint32_t frames, seg_case, seg_codec, num_groups;
             FUZZ_CHECK(stm_decoder_segment_info(dec, s, &first, &frames, NULL, &seg_case,
-                                                &codec, &num_groups) == STM_OK);
+                                                &seg_codec, &num_groups) == STM_OK);
             FUZZ_CHECK(first == next && frames >= 1);
             FUZZ_CHECK(frames <= 2 + block || seg_case == 1);
             FUZZ_CHECK(seg_case >= 1 && seg_case <= 4);
@@ -236,11 +248,26 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         /* float32 storage of centre, scores and coefficients: a few ulps of the
          * largest coordinate per value. */
         slack = 1e-5 * (amax + 1.0) * sqrt((double)n) + 1e-9;
-        if (!quant && !(err <= bound + slack)) {
+        if (codec == 3) {
+            /* The KG target holds for the whole sequence as it holds per segment; a
+             * target below float32 rounding is met as closely as float32 allows. */
+            bound = target_kg / 100.0 * sqrt(dev2);
+            if (bounded) {
+                for (i = 0; i < n; i++)
+                    if (!(fabs((double)xyz[i] - back[i]) <= max_error)) {
+                        fprintf(stderr, "max error violated: V=%u F=%u mode=%u: coordinate "
+                                "%zu: |%.9g - %.9g| > %.9g\n", V, F, adaptive, i, xyz[i],
+                                back[i], max_error);
+                        abort();
+                    }
+                bound = HUGE_VAL;
+            }
+        }
+        if (codec != 2 && !(err <= bound + slack)) {
             fprintf(stderr,
                     "error bound violated: mode=%u V=%u F=%u block=%u omega=%.17g "
-                    "quant=%u: |A-A'|=%.9g bound=%.9g slack=%.3g\n",
-                    adaptive, V, F, block, omega, quant, err, bound, slack);
+                    "codec=%u: |A-A'|=%.9g bound=%.9g slack=%.3g\n",
+                    adaptive, V, F, block, omega, codec, err, bound, slack);
             abort();
         }
     }

@@ -28,7 +28,17 @@ set(STM_SOURCES
   src/decoder.c          # random-access decoder
   src/zlib_codec.c       # Section 4.4, Eq. 6-7: zlib streams; CRC32
   src/metrics.c          # Section 5.1: KG error, STED, max error, bpvf
+  src/range_coder.c      # codec 3: adaptive binary range coder, integer models
+  src/traj_predict.c     # codec 3: traversal and integer spatial prediction
+  src/traj_reconstruct.c # codec 3: the one reconstruction loop (decoder and encoder)
+  src/traj_encode.c      # codec 3: trajectory PCA, tied quantization, rate control
+  src/payload_traj.c     # codec 3: the payload bytes (docs/format.md)
 )
+# Codec 3's reconstruction must give the same floats in the encoder (error-bounded
+# mode) and in every decoder: no fused multiply-adds anywhere in the library.  Its
+# loop is vectorised across vertices, which changes no element's operations.
+set_source_files_properties(src/traj_reconstruct.c PROPERTIES COMPILE_OPTIONS
+  "$<$<NOT:$<CONFIG:Debug>>:-O3>")
 
 set(STM_WARNINGS -Wall -Wextra -pedantic -Wshadow -Wstrict-prototypes -Wmissing-prototypes)
 if(STM_WERROR)
@@ -40,7 +50,7 @@ function(stm_configure_library target)
     PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-  target_compile_options(${target} PRIVATE ${STM_WARNINGS})
+  target_compile_options(${target} PRIVATE ${STM_WARNINGS} -ffp-contract=off)
   target_compile_definitions(${target} PRIVATE STM_BUILDING_LIBRARY _POSIX_C_SOURCE=200809L _FILE_OFFSET_BITS=64)
   target_link_libraries(${target} PRIVATE PkgConfig::LAPACKE PkgConfig::CBLAS ZLIB::ZLIB
                         Threads::Threads m)

@@ -256,7 +256,7 @@ elif cmd == "info-json":  # FILE V F: check the stable keys and their consistenc
     # Cases: 0 for fixed blocks; 1-4 (Section 4.5) for the adaptive mode, where case
     # IV only follows a segment of case III or IV (it reuses that grouping).
     cases = [s["case"] for s in j["segments"]]
-    if j["params"]["mode"] == 0:
+    if j["params"]["mode"] in (0, 2):  # fixed blocks, long blocks
         assert set(cases) == {0}, cases
     else:
         assert all(1 <= c <= 4 for c in cases), cases
@@ -403,9 +403,11 @@ expect_ok "info of the glob encoding" "$STM" info glob.stm --json
 check "glob encoding has 100 frames" python3 -c "
 import json; j = json.load(open('stdout.txt')); assert j['frames'] == 100 and j['cells'] == 1504, j"
 
-# A truncated .stm: the complete segments decode, with a warning.
-size=$(wc -c <bone.stm)
-py cut bone.stm cut.stm $((size / 2))
+# A truncated .stm: the complete segments decode, with a warning.  (Fixed blocks of
+# 25 frames: the default long block holds all 400 frames of bone in one segment.)
+expect_ok "encode in fixed blocks" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o blocks.stm --mode fixed --quiet
+size=$(wc -c <blocks.stm)
+py cut blocks.stm cut.stm $((size / 2))
 expect_ok "info of a truncated .stm" "$STM" info cut.stm --json
 check "truncated flag" python3 -c "
 import json; j = json.load(open('stdout.txt')); assert j['truncated'] is True and 0 < j['frames'] < 400, j"

@@ -56,9 +56,12 @@ static bytes copy_of(const bytes *b)
     return c;
 }
 
-/* Encodes the wave nx x ny x frames (fixed blocks, mode 0). */
-static bytes encode_wave(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t block,
-                         double omega, uint32_t quant_bits)
+/* Encodes the wave nx x ny x frames (fixed blocks, mode 0) with the paper's codec 1
+ * (or 2 with quant_bits), or with codec 3 at a target KG when target_kg > 0 (and an
+ * absolute error bound when max_error > 0). */
+static bytes encode_wave_codec(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t block,
+                               double omega, uint32_t quant_bits, double target_kg,
+                               double max_error)
 {
     bytes out = {NULL, 0, 0};
     uint32_t V = nx * ny;
@@ -75,6 +78,9 @@ static bytes encode_wave(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t blo
         stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, block) != STM_OK ||
         stm_encoder_set_param(enc, STM_PARAM_OMEGA, omega) != STM_OK ||
         stm_encoder_set_param(enc, STM_PARAM_QUANT_BITS, quant_bits) != STM_OK ||
+        stm_encoder_set_param(enc, STM_PARAM_CODEC, target_kg > 0 ? 3 : 1) != STM_OK ||
+        (target_kg > 0 && stm_encoder_set_param(enc, STM_PARAM_TARGET_KG, target_kg) != STM_OK) ||
+        stm_encoder_set_param(enc, STM_PARAM_MAX_ERROR, max_error) != STM_OK ||
         stm_encoder_set_triangles(enc, V, T, tris) != STM_OK ||
         stm_encoder_open_callback(enc, append, &out) != STM_OK ||
         stm_encoder_push_frames(enc, xyz, frames, NULL) != STM_OK ||
@@ -84,6 +90,12 @@ static bytes encode_wave(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t blo
     free(tris);
     free(xyz);
     return out;
+}
+
+static bytes encode_wave(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t block,
+                         double omega, uint32_t quant_bits)
+{
+    return encode_wave_codec(nx, ny, frames, block, omega, quant_bits, 0, 0);
 }
 
 /* ---- byte surgery on a valid stream (docs/format.md) ---- */
@@ -313,7 +325,7 @@ static void golden(const char *name, const bytes *b, size_t size, const char *op
 int main(int argc, char **argv)
 {
     char path[4096];
-    bytes f32, q16, one, two, b;
+    bytes f32, q16, one, two, b, c3, c3b;
     size_t conn, seg0, seg1, seg2, idx;
     if (argc != 3)
         die("usage: make_test_files TESTS_DATA_DIR FUZZ_CORPUS_DIR");
@@ -340,6 +352,13 @@ int main(int argc, char **argv)
     golden("good-wave-f32.stm", &f32, f32.size, "OK", "OK", 30, 0, "wave-6-5-30", "3.17");
     golden("good-wave-quant16.stm", &q16, q16.size, "OK", "OK", 30, 0, "wave-6-5-30", "3.5");
     golden("good-one-frame.stm", &one, one.size, "OK", "OK", 1, 0, "wave-4-4-1", "10.1");
+    /* Codec 3 (format 1.1) at KG 1 %, and in the error-bounded mode with the absolute
+     * bound 0.01 on every coordinate (the manifest's optional 8th column). */
+    c3 = encode_wave_codec(6, 5, 30, 8, 0.99, 0, 1.0, 0);
+    c3b = encode_wave_codec(6, 5, 30, 8, 0.99, 0, 1.0, 0.01);
+    golden("good-wave-libstm.stm", &c3, c3.size, "OK", "OK", 30, 0, "wave-6-5-30", "1.0");
+    golden("good-wave-libstm-bounded.stm", &c3b, c3b.size, "OK", "OK", 30, 0, "wave-6-5-30",
+           "- 0.01");
     /* Cut in the middle of the third segment: two complete segments remain. */
     golden("good-cut-in-segment-3.stm", &f32, seg2 + 40, "OK", "OK", 16, 1, "wave-6-5-30",
            "3.17");
@@ -459,6 +478,8 @@ int main(int argc, char **argv)
     write_file(path, "seed-one-frame.stm", one.data, one.size);
     write_file(path, "seed-cut.stm", f32.data, seg2 + 40);
     write_file(path, "seed-two-groups.stm", two.data, two.size);
+    write_file(path, "seed-wave-libstm.stm", c3.data, c3.size);
+    write_file(path, "seed-wave-libstm-bounded.stm", c3b.data, c3b.size);
     {
         /* 32 operations (the most the target reads), from a fixed LCG. */
         uint8_t ops[1 + 4 * 32];
@@ -483,6 +504,12 @@ int main(int argc, char **argv)
         r.size = sizeof(ops);
         append(&r, two.data, two.size);
         write_file(path, "seed-two-groups", r.data, r.size);
+        r.size = sizeof(ops);
+        append(&r, c3.data, c3.size);
+        write_file(path, "seed-wave-libstm", r.data, r.size);
+        r.size = sizeof(ops);
+        append(&r, c3b.data, c3b.size);
+        write_file(path, "seed-wave-libstm-bounded", r.data, r.size);
         free(r.data);
     }
     {
@@ -512,5 +539,7 @@ int main(int argc, char **argv)
     free(q16.data);
     free(one.data);
     free(two.data);
+    free(c3.data);
+    free(c3b.data);
     return 0;
 }

@@ -81,7 +81,7 @@ TEST_CASE("set_param rejects values outside the bounds", "[api]")
     REQUIRE(stm_encoder_set_param(enc, STM_PARAM_QUANT_BITS, 25) ==
             STM_ERROR_INVALID_ARGUMENT);
     REQUIRE(stm_encoder_set_param(enc, (stm_param)999, 1) == STM_ERROR_INVALID_ARGUMENT);
-    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 2) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 3) == STM_ERROR_INVALID_ARGUMENT);
     REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 0) == STM_OK);
     REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 1) == STM_OK);
     REQUIRE(stm_encoder_set_param(enc, STM_PARAM_QUANT_BITS, 16) == STM_OK);
@@ -185,8 +185,9 @@ TEST_CASE("decoder reports its stream's facts", "[api]")
     REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
     REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
     REQUIRE(stm_decoder_is_truncated(dec) == 0);
-    REQUIRE(stm_decoder_format_version(dec) ==
-            STM_FORMAT_VERSION_MAJOR * 256 + STM_FORMAT_VERSION_MINOR);
+    // Codec 1 files are written as format 1.0 (readable by 1.0 readers); codec 3
+    // files as 1.1 (test_traj.cpp).
+    REQUIRE(stm_decoder_format_version(dec) == STM_FORMAT_VERSION_MAJOR * 256 + 0);
     REQUIRE(stm_decoder_num_vertices(dec) == a.num_vertices);
     REQUIRE(stm_decoder_num_frames(dec) == a.num_frames);
     REQUIRE(stm_decoder_num_cells(dec) == a.cell_types.size());

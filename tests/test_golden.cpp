@@ -20,13 +20,16 @@ namespace {
 
 struct Expected {
     std::string file, open_status, read_status, source, max_kg;
+    std::string max_abs; // optional 8th column: bound of every coordinate's error
     uint64_t frames = 0;
     int truncated = 0;
 };
 
-std::vector<Expected> read_manifest()
+// `sub` is "" for the files this version writes, "/compat" for files written by
+// earlier versions (format 1.0 before codec 3), which are never regenerated.
+std::vector<Expected> read_manifest(const std::string &sub)
 {
-    std::ifstream in(std::string(STM_TEST_DATA_DIR) + "/expected.txt");
+    std::ifstream in(std::string(STM_TEST_DATA_DIR) + sub + "/expected.txt");
     REQUIRE(in.good());
     std::vector<Expected> all;
     std::string line;
@@ -39,6 +42,8 @@ std::vector<Expected> read_manifest()
             e.source >> e.max_kg;
         INFO(line);
         REQUIRE(!fields.fail());
+        fields >> e.max_abs;
+        e.file = sub.empty() ? e.file : sub.substr(1) + "/" + e.file;
         all.push_back(e);
     }
     return all;
@@ -64,9 +69,11 @@ std::string status_name(stm_status st)
 
 TEST_CASE("golden files decode within their bound or fail with their status", "[golden]")
 {
-    const std::vector<Expected> all = read_manifest();
-    int good = 0, bad = 0;
+    std::vector<Expected> all = read_manifest("");
     REQUIRE(all.size() >= 20);
+    for (const Expected &e : read_manifest("/compat"))
+        all.push_back(e);
+    int good = 0, bad = 0;
     for (const Expected &e : all) {
         const std::string path = std::string(STM_TEST_DATA_DIR) + "/" + e.file;
         INFO(e.file);
@@ -108,7 +115,14 @@ TEST_CASE("golden files decode within their bound or fail with their status", "[
                 REQUIRE(stm_metric_kg_error(V, e.frames, src.data(), out.data(), &kg) ==
                         STM_OK);
                 INFO("KG " << kg << " % (bound " << e.max_kg << ")");
-                REQUIRE(kg <= std::stod(e.max_kg));
+                if (e.max_kg != "-")
+                    REQUIRE(kg <= std::stod(e.max_kg));
+                if (!e.max_abs.empty()) {
+                    // The error-bounded mode: every coordinate, no slack.
+                    const double bound = std::stod(e.max_abs);
+                    for (size_t i = 0; i < out.size(); i++)
+                        REQUIRE(std::fabs((double)src[i] - (double)out[i]) <= bound);
+                }
                 // The cells come back as they were written.
                 std::vector<uint32_t> tris(3 * golden_wave_triangles(nx, ny, nullptr));
                 golden_wave_triangles(nx, ny, tris.data());

@@ -152,11 +152,20 @@ void describe(Stream &s)
 // quant_bits 0 or 8..24: the wave encoded in blocks of 8 frames (one vertex group);
 // 1: the golden file of segments of two vertex groups, written by hand
 // (tests/make_test_files.c), so that labels and group payloads are damaged too.
+// quant_bits 0 or 8..24: codec 1 or 2; 1: a two-group golden file; 3: codec 3;
+// 4: codec 3 in the error-bounded mode (with a correction block).
 Stream make_stream(uint32_t quant_bits)
 {
     Stream s;
     if (quant_bits == 1) {
         s.bytes = read_file(std::string(STM_TEST_DATA_DIR) + "/good-two-groups.stm");
+    } else if (quant_bits == 3 || quant_bits == 4) {
+        s.a = make_wave(6, 5, 30);
+        s.bytes = encode(s.a, {{STM_PARAM_CODEC, 3},
+                               {STM_PARAM_MODE, 0},
+                               {STM_PARAM_BLOCK_FRAMES, 8},
+                               {STM_PARAM_TARGET_KG, 2},
+                               {STM_PARAM_MAX_ERROR_REL, quant_bits == 4 ? 1e-3 : 0}});
     } else {
         s.a = make_wave(6, 5, 30);
         s.bytes = encode(s.a, {{STM_PARAM_MODE, 0},
@@ -247,6 +256,8 @@ namespace {
 
 // Runs a whole encode (create .. free) with `alloc`, to memory or to `path`.
 // Returns the first failing status (STM_OK if none).
+// quant_bits 0 or 8..24: the paper's codec 1 or 2; 3: codec 3; 4: codec 3 with an
+// error bound.
 stm_status encode_with(const Animation &a, uint32_t quant_bits, CountingAllocator &alloc,
                        const char *path, std::vector<uint8_t> *out, std::string *detail)
 {
@@ -261,6 +272,10 @@ stm_status encode_with(const Animation &a, uint32_t quant_bits, CountingAllocato
     if (st == STM_OK)
         st = stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, 8);
     if (st == STM_OK)
+        st = stm_encoder_set_param(enc, STM_PARAM_CODEC, quant_bits >= 3 && quant_bits <= 4 ? 3 : 1);
+    if (st == STM_OK && quant_bits == 4)
+        st = stm_encoder_set_param(enc, STM_PARAM_MAX_ERROR_REL, 1e-3);
+    if (st == STM_OK && (quant_bits < 3 || quant_bits > 4))
         st = stm_encoder_set_param(enc, STM_PARAM_QUANT_BITS, quant_bits);
     if (st == STM_OK)
         st = stm_encoder_set_mesh(enc, a.num_vertices, a.cell_types.size(),
@@ -287,7 +302,7 @@ TEST_CASE("every failed allocation of an encode gives out of memory and leaks no
     const Animation a = make_wave(6, 5, 30);
     const std::string path = "test_robustness_oom.stm";
     int tried = 0;
-    for (uint32_t quant : {0u, 12u})
+    for (uint32_t quant : {0u, 12u, 3u, 4u})
         for (int to_file = 0; to_file < 2; to_file++) {
             CountingAllocator count;
             std::vector<uint8_t> out;
@@ -326,7 +341,7 @@ TEST_CASE("every failed allocation of a decode gives out of memory and leaks not
           "[robustness][oom]")
 {
     int tried = 0;
-    for (uint32_t quant : {0u, 12u, 1u})
+    for (uint32_t quant : {0u, 12u, 1u, 3u, 4u})
         for (int cut = 0; cut < 2; cut++) {
             Stream s = make_stream(quant);
             // Whole (through the index), or cut inside segment 3 (the scan).
@@ -474,7 +489,7 @@ TEST_CASE("a cut at any byte recovers exactly the segments completed before it",
           "[robustness][container]")
 {
     long tried = 0;
-    for (uint32_t quant : {0u, 16u, 1u}) {
+    for (uint32_t quant : {0u, 16u, 1u, 3u, 4u}) {
         Stream s = make_stream(quant);
         const size_t frame = 3 * s.a.num_vertices;
         for (size_t cut = 0; cut <= s.bytes.size(); cut++) {
@@ -512,7 +527,7 @@ TEST_CASE("every single-byte change of every pattern is harmless or reported",
           "[robustness][container]")
 {
     long tried = 0, reported = 0, harmless = 0;
-    for (uint32_t quant : {0u, 16u, 1u}) {
+    for (uint32_t quant : {0u, 16u, 1u, 3u, 4u}) {
         Stream s = make_stream(quant);
         for (size_t i = 0; i < s.bytes.size(); i++)
             for (uint8_t pattern : {0x01, 0x80, 0xFF}) {
@@ -763,6 +778,7 @@ TEST_CASE("a NULL batch and an empty batch are handled", "[robustness][input]")
     std::vector<uint8_t> out;
     REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
     REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 0) == STM_OK);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_CODEC, 1) == STM_OK); // exact for one frame
     REQUIRE(stm_encoder_set_triangles(enc, 3, 1, nullptr) == STM_ERROR_INVALID_ARGUMENT);
     REQUIRE(std::string(stm_encoder_error_detail(enc)) != "");
     REQUIRE(stm_encoder_set_triangles(enc, 3, 1, tri) == STM_OK);

@@ -102,6 +102,11 @@ std::vector<uint8_t> encode(const Animation &a, const Params &params, size_t bat
     std::vector<uint8_t> out;
     stm_encoder *enc = nullptr;
     REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    // The tests of the paper's pipeline were written when its codec (1) and its
+    // adaptive segmentation (mode 1) were the defaults; they keep them unless they
+    // set the codec or the mode themselves.  Codec 3 tests set STM_PARAM_CODEC.
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_CODEC, 1) == STM_OK);
+    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 1) == STM_OK);
     for (const auto &p : params) {
         INFO(stm_param_name(p.first) << " = " << p.second);
         REQUIRE(stm_encoder_set_param(enc, p.first, p.second) == STM_OK);

@@ -73,7 +73,7 @@ extern "C" {
  * minor version is not newer; others give STM_ERROR_UNSUPPORTED.
  */
 #define STM_FORMAT_VERSION_MAJOR 1
-#define STM_FORMAT_VERSION_MINOR 0
+#define STM_FORMAT_VERSION_MINOR 1
 
 /**
  * The version of the library actually linked, as STM_VERSION_NUMBER.  Compare it with
@@ -171,7 +171,9 @@ typedef enum stm_param {
      *  (Sections 4.1-4.5: initial temporal cut, vertex clustering and grouping,
      *  temporal segmentation, block cases I-IV; docs/segmentation.md); 0 = fixed
      *  temporal blocks of STM_PARAM_BLOCK_FRAMES, one vertex group (the paper's
-     *  "Adapted PCA" baseline, Section 5.3.1).  Default 1. */
+     *  "Adapted PCA" baseline, Section 5.3.1); 2 = long fixed blocks of
+     *  STM_PARAM_LONG_BLOCK_FRAMES, one vertex group, which serve codec 3 best
+     *  (docs/codec.md).  Default 2. */
     STM_PARAM_MODE = 1,
     /** Frames per block in fixed mode (the last block may be shorter).  Default 25. */
     STM_PARAM_BLOCK_FRAMES = 2,
@@ -210,7 +212,42 @@ typedef enum stm_param {
      *  threads too (they must be thread-safe; malloc is). */
     STM_PARAM_THREADS = 12,
     /** zlib level of the payload (Section 4.4, Eq. 6), 1..9.  Default 6. */
-    STM_PARAM_ZLIB_LEVEL = 13
+    STM_PARAM_ZLIB_LEVEL = 13,
+    /** Payload codec (docs/format.md, docs/codec.md): 3 = the libstm codec
+     *  (trajectory-space PCA, one tied quantization step, spatial prediction of the
+     *  per-vertex coefficients, adaptive range coding; rate-controlled by
+     *  STM_PARAM_TARGET_KG, STM_PARAM_TARGET_STED, STM_PARAM_STEP or
+     *  STM_PARAM_MAX_ERROR); 1 = the paper's PCA storage (float32 + zlib, Section
+     *  4.4; with STM_PARAM_QUANT_BITS > 0 its uniformly quantized variant); 2 = the
+     *  uniformly quantized PCA payload (STM_PARAM_QUANT_BITS bits, 16 when that is 0).
+     *  Default 3. */
+    STM_PARAM_CODEC = 14,
+    /** Codec 3: the quantization step D of the per-vertex coefficients, in the units
+     *  of the coordinates; 0 = chosen by the rate control.  Default 0. */
+    STM_PARAM_STEP = 15,
+    /** Codec 3: target KG error in percent (docs/metrics.md); the encoder finds the
+     *  coarsest step whose decoded segment meets it (closed loop, per segment, so
+     *  the whole stream meets it too).  Used when STM_PARAM_STEP, STM_PARAM_TARGET_STED
+     *  and the max-error parameters are 0.  Default 0.5. */
+    STM_PARAM_TARGET_KG = 16,
+    /** Codec 3: target STED (a fraction, docs/metrics.md) of every segment; 0 = off.
+     *  Takes precedence over STM_PARAM_TARGET_KG.  Default 0. */
+    STM_PARAM_TARGET_STED = 17,
+    /** Codec 3: error bound.  Every decoded coordinate is within this absolute
+     *  distance of the original (a residual correction is coded where the PCA model
+     *  misses); 0 = off.  Default 0. */
+    STM_PARAM_MAX_ERROR = 18,
+    /** Codec 3: the same bound relative to the bounding-box diagonal of the frames
+     *  of the first segment (the tool and pystm convert it with the diagonal of the
+     *  whole animation when they have it); 0 = off.  STM_PARAM_MAX_ERROR wins when
+     *  both are set.  Default 0. */
+    STM_PARAM_MAX_ERROR_REL = 19,
+    /** Frames per block in long-block mode (STM_PARAM_MODE = 2), capped so that
+     *  the frame buffer stays within STM_PARAM_BUFFER_MB.  Default 512. */
+    STM_PARAM_LONG_BLOCK_FRAMES = 20,
+    /** Memory budget of the long-block frame buffer, in MiB (at least 2 frames are
+     *  always buffered).  Default 1024. */
+    STM_PARAM_BUFFER_MB = 21
 } stm_param;
 
 /**

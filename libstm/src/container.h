@@ -29,6 +29,7 @@
 /* Payload codec ids (docs/format.md). */
 #define STM__CODEC_PCA_F32 1u
 #define STM__CODEC_PCA_QUANT 2u
+#define STM__CODEC_TRAJ 3u          /* the libstm codec, traj.h */
 
 /* Fixed part of a SEGM body, before the times. */
 #define STM__SEGM_FIXED 32

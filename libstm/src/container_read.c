@@ -234,8 +234,15 @@ stm_status stm__parse_segment(const stm__mem *mem, const uint8_t *body, size_t s
         seg->groups[g].num_vertices = stm__take_u32(&c);
         seg->groups[g].components = stm__take_u32(&c);
         vertex_sum += seg->groups[g].num_vertices;
-        if (seg->groups[g].num_vertices == 0 || seg->groups[g].components > seg->num_frames ||
-            (uint64_t)seg->groups[g].components > 3 * (uint64_t)seg->groups[g].num_vertices)
+        /* The rank bounds: shape space (codecs 1, 2) k <= min(tau, 3 V_g); trajectory
+         * space (codec 3) k <= min(3 tau, V_g). */
+        if (seg->groups[g].num_vertices == 0 ||
+            (seg->codec == STM__CODEC_TRAJ
+                 ? ((uint64_t)seg->groups[g].components > 3 * (uint64_t)seg->num_frames ||
+                    seg->groups[g].components > seg->groups[g].num_vertices)
+                 : (seg->groups[g].components > seg->num_frames ||
+                    (uint64_t)seg->groups[g].components >
+                        3 * (uint64_t)seg->groups[g].num_vertices)))
             st = STM_ERROR_CORRUPT;
     }
     labels_encoding = stm__take_u32(&c);

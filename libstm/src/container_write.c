@@ -16,7 +16,8 @@ stm_status stm__write_header(stm__sink *sink, uint32_t num_vertices,
     memset(h, 0, sizeof(h));
     memcpy(h, STM__MAGIC, STM__MAGIC_SIZE);
     stm__put_u16(h + 8, STM_FORMAT_VERSION_MAJOR);
-    stm__put_u16(h + 10, STM_FORMAT_VERSION_MINOR);
+    /* Version 1.1 added payload codec 3; files without it stay readable by 1.0. */
+    stm__put_u16(h + 10, stm__param_u32(params, STM_PARAM_CODEC) == 3 ? STM_FORMAT_VERSION_MINOR : 0);
     stm__put_u32(h + 12, size);
     stm__put_u32(h + 16, 0);
     stm__put_u32(h + 20, num_vertices);

@@ -8,6 +8,7 @@
  */
 #include "container.h"
 #include "payload_pca.h"
+#include "traj.h"
 #include "zlib_codec.h"
 
 #include <math.h>
@@ -40,6 +41,21 @@ struct stm_decoder {
     stm__pca_group *groups;
     uint32_t **group_vertices;       /* per group, when num_groups > 1 */
     float *row;                      /* one group's rows of one frame */
+
+    /* Codec 3 (traj.h): the decoded groups, the correction block and its decoded
+     * chunk, and the mesh structures of the prediction (built on first use; the
+     * one-group traversal is kept across segments). */
+    stm__traj_group *traj;
+    stm__traj_corr_index corr;
+    stm__buf corr_bytes;             /* the correction block, owned */
+    int32_t *corr_chunk;             /* chunk_frames x 3V */
+    int64_t corr_cached;             /* chunk in corr_chunk, -1 if none */
+    float *traj_scratch;             /* 3 STM__TRAJ_CHUNK */
+    int mesh_ready;
+    stm__graph graph;
+    stm__tri_mesh tri;
+    stm__traversal trav_all;         /* every vertex, for one-group segments */
+    int trav_all_ready;
 };
 
 stm_status stm_decoder_create(stm_decoder **out, const stm_allocator *allocator)
@@ -58,6 +74,8 @@ stm_status stm_decoder_create(stm_decoder **out, const stm_allocator *allocator)
     dec->cached = -1;
     stm__buf_init(&dec->body, &dec->mem);
     stm__buf_init(&dec->scratch, &dec->mem);
+    stm__buf_init(&dec->corr_bytes, &dec->mem);
+    dec->corr_cached = -1;
     *out = dec;
     return STM_OK;
 }
@@ -76,6 +94,16 @@ static void drop_cache(stm_decoder *dec)
         stm__free(&dec->mem, dec->group_vertices);
     }
     stm__free(&dec->mem, dec->row);
+    if (dec->traj) {
+        for (g = 0; g < dec->seg.num_groups; g++)
+            stm__traj_group_free(&dec->mem, &dec->traj[g]);
+        stm__free(&dec->mem, dec->traj);
+        dec->traj = NULL;
+    }
+    stm__traj_corr_index_free(&dec->mem, &dec->corr);
+    stm__free(&dec->mem, dec->corr_chunk);
+    dec->corr_chunk = NULL;
+    dec->corr_cached = -1;
     stm__segment_free(&dec->mem, &dec->seg);
     memset(&dec->seg, 0, sizeof(dec->seg));
     dec->groups = NULL;
@@ -87,6 +115,15 @@ static void drop_cache(stm_decoder *dec)
 static void close_stream(stm_decoder *dec)
 {
     drop_cache(dec);
+    if (dec->mesh_ready) {
+        stm__graph_free(&dec->mem, &dec->graph);
+        stm__tri_mesh_free(&dec->mem, &dec->tri);
+        dec->mesh_ready = 0;
+    }
+    if (dec->trav_all_ready) {
+        stm__traversal_free(&dec->mem, &dec->trav_all);
+        dec->trav_all_ready = 0;
+    }
     stm__source_close(&dec->source);
     stm__cells_free(&dec->mem, &dec->cells);
     stm__free(&dec->mem, dec->segments);
@@ -110,6 +147,8 @@ void stm_decoder_free(stm_decoder *dec)
     close_stream(dec);
     stm__buf_free(&dec->body);
     stm__buf_free(&dec->scratch);
+    stm__buf_free(&dec->corr_bytes);
+    stm__free(&mem, dec->traj_scratch);
     stm__free(&mem, dec);
 }
 
@@ -496,6 +535,155 @@ static stm_status load_segment(stm_decoder *dec, uint32_t s)
     return st;
 }
 
+/* Codec 3: the traversal of group g (cached for one-group segments), building the
+ * mesh structures on first use. */
+static stm_status traj_traversal(stm_decoder *dec, const uint32_t *verts, uint32_t n,
+                                 stm__traversal *own, const stm__traversal **out)
+{
+    stm_status st;
+    if (!dec->mesh_ready) {
+        st = stm__graph_build(&dec->mem, &dec->graph, dec->header.num_vertices,
+                              dec->cells.num_cells, dec->cells.types, dec->cells.offsets,
+                              dec->cells.points);
+        if (st != STM_OK)
+            return st;
+        st = stm__tri_mesh_build(&dec->mem, &dec->cells, dec->header.num_vertices, &dec->tri);
+        if (st != STM_OK) {
+            stm__graph_free(&dec->mem, &dec->graph);
+            return st;
+        }
+        dec->mesh_ready = 1;
+    }
+    if (!verts) {
+        if (!dec->trav_all_ready) {
+            uint32_t *all = (uint32_t *)stm__alloc_array(&dec->mem, (size_t)n + 1,
+                                                         sizeof(uint32_t));
+            uint32_t v;
+            if (!all)
+                return STM_ERROR_OUT_OF_MEMORY;
+            for (v = 0; v < n; v++)
+                all[v] = v;
+            st = stm__traversal_build(&dec->mem, &dec->graph, &dec->tri, all, n,
+                                      &dec->trav_all);
+            stm__free(&dec->mem, all);
+            if (st != STM_OK)
+                return st;
+            dec->trav_all_ready = 1;
+        }
+        *out = &dec->trav_all;
+        return STM_OK;
+    }
+    st = stm__traversal_build(&dec->mem, &dec->graph, &dec->tri, verts, n, own);
+    *out = own;
+    return st;
+}
+
+/* Codec 3 (traj.h, docs/format.md): parses and dequantizes every group of dec->seg
+ * into dec->traj, and indexes its correction block. */
+static stm_status decode_traj(stm_decoder *dec)
+{
+    const stm__segment *seg = &dec->seg;
+    uint32_t G = seg->num_groups, g, v, flags, tau = seg->num_frames;
+    uint32_t *verts = NULL, *fill = NULL;
+    stm__cursor c;
+    stm_status st = STM_OK;
+    if (seg->quant_bits != 0 || seg->payload_raw_size != seg->payload_size)
+        return stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                         "segment %u: codec 3 payloads are stored, not deflated", seg->index);
+    for (g = 0; g < G; g++) {
+        uint32_t nv = seg->groups[g].num_vertices, k = seg->groups[g].components;
+        if (k > nv || k > 3 * tau)
+            return stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                             "segment %u: group %u has %u components for %u vertices and %u "
+                             "frames", seg->index, g, k, nv, tau);
+    }
+    dec->traj = (stm__traj_group *)stm__calloc_array(&dec->mem, G, sizeof(stm__traj_group));
+    if (!dec->traj_scratch)
+        dec->traj_scratch = (float *)stm__alloc_array(&dec->mem, 3 * STM__TRAJ_CHUNK,
+                                                      sizeof(float));
+    if (G > 1) {
+        verts = (uint32_t *)stm__alloc_array(&dec->mem, dec->header.num_vertices,
+                                             sizeof(uint32_t));
+        fill = (uint32_t *)stm__calloc_array(&dec->mem, G + 1, sizeof(uint32_t));
+    }
+    if (!dec->traj || !dec->traj_scratch || (G > 1 && (!verts || !fill))) {
+        st = stm__fail(dec->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
+        goto done;
+    }
+    if (G > 1) {
+        /* Group vertex lists, back to back, in increasing id order. */
+        for (g = 1; g <= G; g++)
+            fill[g] = fill[g - 1] + seg->groups[g - 1].num_vertices;
+        for (v = 0; v < dec->header.num_vertices; v++)
+            verts[fill[seg->labels[v]]++] = v;
+        for (g = G; g > 0; g--)
+            fill[g] = fill[g - 1];
+        fill[0] = 0;
+    }
+    c.p = seg->payload;
+    c.left = (size_t)seg->payload_size;
+    c.bad = 0;
+    flags = stm__take_u32(&c);
+    if (c.bad || flags > 1) {
+        st = stm__fail(dec->detail, STM_ERROR_CORRUPT, "segment %u: invalid codec 3 flags",
+                       seg->index);
+        goto done;
+    }
+    for (g = 0; g < G && st == STM_OK; g++) {
+        uint32_t nv = seg->groups[g].num_vertices;
+        stm__traversal own;
+        const stm__traversal *trav;
+        stm__traj_codes codes;
+        memset(&own, 0, sizeof(own));
+        st = traj_traversal(dec, G > 1 ? verts + fill[g] : NULL, nv, &own, &trav);
+        if (st != STM_OK) {
+            stm__fail(dec->detail, st, "out of memory (traversal)");
+            break;
+        }
+        st = stm__traj_read_group(&dec->mem, &c, nv, tau, seg->groups[g].components, trav,
+                                  &codes, dec->detail);
+        if (G > 1)
+            stm__traversal_free(&dec->mem, &own);
+        if (st != STM_OK)
+            break;
+        st = stm__traj_codes_dequantize(&dec->mem, &codes, &dec->traj[g]);
+        stm__traj_codes_free(&dec->mem, &codes);
+        if (st != STM_OK)
+            stm__fail(dec->detail, st, "out of memory (segment %u)", seg->index);
+    }
+    if (st == STM_OK && flags & 1) {
+        /* Keep the correction bytes: the body buffer is reused by the next segment. */
+        dec->corr_bytes.size = 0;
+        if (!stm__buf_append(&dec->corr_bytes, c.p, c.left)) {
+            st = stm__fail(dec->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
+            goto done;
+        }
+        c.p = dec->corr_bytes.data;
+        st = stm__traj_read_corr_index(&dec->mem, &c, tau, &dec->corr, dec->detail);
+        if (st == STM_OK) {
+            dec->corr_chunk = (int32_t *)stm__alloc_array(
+                &dec->mem, 3 * (size_t)dec->header.num_vertices,
+                (size_t)dec->corr.chunk_frames * sizeof(int32_t));
+            if (!dec->corr_chunk)
+                st = stm__fail(dec->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
+        }
+    }
+    if (st == STM_OK && c.left != 0)
+        st = stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                       "segment %u: %zu bytes after the codec 3 payload", seg->index, c.left);
+done:
+    stm__free(&dec->mem, verts);
+    stm__free(&dec->mem, fill);
+    if (st != STM_OK && dec->traj) {
+        for (g = 0; g < G; g++)
+            stm__traj_group_free(&dec->mem, &dec->traj[g]);
+        stm__free(&dec->mem, dec->traj);
+        dec->traj = NULL;
+        stm__traj_corr_index_free(&dec->mem, &dec->corr);
+    }
+    return st;
+}
+
 /* Makes segment s the decoded, cached one. */
 static stm_status ensure_decoded(stm_decoder *dec, uint32_t s)
 {
@@ -513,7 +701,11 @@ static stm_status ensure_decoded(stm_decoder *dec, uint32_t s)
         drop_cache(dec);
         return stm__fail(dec->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
     }
-    st = stm__payload_decode(&dec->mem, &dec->seg, dec->groups, &dec->scratch, dec->detail);
+    if (dec->seg.codec == STM__CODEC_TRAJ)
+        st = decode_traj(dec);
+    else
+        st = stm__payload_decode(&dec->mem, &dec->seg, dec->groups, &dec->scratch,
+                                 dec->detail);
     if (st != STM_OK) {
         stm__free(&dec->mem, dec->groups);
         dec->groups = NULL;
@@ -536,8 +728,8 @@ static stm_status ensure_decoded(stm_decoder *dec, uint32_t s)
                 drop_cache(dec);
                 return stm__fail(dec->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
             }
-            if (dec->groups[g].n > largest)
-                largest = dec->groups[g].n;
+            if (3 * (size_t)dec->seg.groups[g].num_vertices > largest)
+                largest = 3 * (size_t)dec->seg.groups[g].num_vertices;
         }
         for (v = 0; v < dec->header.num_vertices; v++) {
             g = dec->seg.labels[v];
@@ -591,11 +783,55 @@ static void reconstruct_rows(const stm__pca_group *p, uint32_t t, float *rows)
     }
 }
 
+/* Codec 3: frame t of the cached segment, corrections applied (traj.h). */
+static stm_status decode_traj_frame(stm_decoder *dec, uint32_t t, float *f)
+{
+    uint32_t G = dec->seg.num_groups, g, v;
+    size_t fv = 3 * (size_t)dec->header.num_vertices, i;
+    for (g = 0; g < G; g++) {
+        const stm__traj_group *p = &dec->traj[g];
+        if (G == 1) {
+            stm__traj_reconstruct(p, t, f, dec->traj_scratch);
+            continue;
+        }
+        stm__traj_reconstruct(p, t, dec->row, dec->traj_scratch);
+        for (v = 0; v < p->num_vertices; v++)
+            memcpy(f + 3 * (size_t)dec->group_vertices[g][v], dec->row + 3 * (size_t)v,
+                   3 * sizeof(float));
+    }
+    if (dec->corr.present) {
+        uint32_t chunk = t / dec->corr.chunk_frames;
+        const int32_t *q;
+        if (dec->corr_cached != (int64_t)chunk) {
+            stm_status st = stm__traj_decode_corr_chunk(&dec->corr, chunk, dec->seg.num_frames,
+                                                        dec->header.num_vertices,
+                                                        dec->corr_chunk, dec->detail);
+            dec->corr_cached = -1;
+            if (st != STM_OK)
+                return st;
+            dec->corr_cached = chunk;
+        }
+        q = dec->corr_chunk + (size_t)(t - chunk * dec->corr.chunk_frames) * fv;
+        for (i = 0; i < fv; i++)
+            if (q[i])
+                f[i] = stm__traj_apply_corr(f[i], q[i], dec->corr.step);
+    }
+    return STM_OK;
+}
+
 /* Decodes `count` frames from segment frame `t0` of the cached segment into xyz. */
-static void decode_cached(stm_decoder *dec, uint32_t t0, uint32_t count, float *xyz)
+static stm_status decode_cached(stm_decoder *dec, uint32_t t0, uint32_t count, float *xyz)
 {
     uint32_t G = dec->seg.num_groups, g, i, v;
     size_t frame_floats = 3 * (size_t)dec->header.num_vertices;
+    if (dec->seg.codec == STM__CODEC_TRAJ) {
+        for (i = 0; i < count; i++) {
+            stm_status st = decode_traj_frame(dec, t0 + i, xyz + i * frame_floats);
+            if (st != STM_OK)
+                return st;
+        }
+        return STM_OK;
+    }
     for (i = 0; i < count; i++) {
         float *f = xyz + i * frame_floats;
         if (G == 1) {
@@ -610,6 +846,7 @@ static void decode_cached(stm_decoder *dec, uint32_t t0, uint32_t count, float *
                 memcpy(f + 3 * (size_t)verts[v], dec->row + 3 * (size_t)v, 3 * sizeof(float));
         }
     }
+    return STM_OK;
 }
 
 stm_status stm_decoder_read_frames(stm_decoder *dec, uint64_t first, uint64_t count,
@@ -635,7 +872,9 @@ stm_status stm_decoder_read_frames(stm_decoder *dec, uint64_t first, uint64_t co
         st = ensure_decoded(dec, s);
         if (st != STM_OK)
             return st;
-        decode_cached(dec, t0, n, xyz);
+        st = decode_cached(dec, t0, n, xyz);
+        if (st != STM_OK)
+            return st;
         xyz += n * frame_floats;
         first += n;
         count -= n;

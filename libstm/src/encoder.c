@@ -12,6 +12,7 @@
 #include "container.h"
 #include "payload_pca.h"
 #include "segmenter.h"
+#include "traj.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -42,6 +43,14 @@ struct stm_encoder {
     uint64_t frames_pushed, times_capacity;
 
     stm__buf payload;              /* reused between segments */
+
+    /* Codec 3 (traj.h): the triangles for the spatial prediction, and the absolute
+     * error bound (STM_PARAM_MAX_ERROR_REL resolved on the first segment). */
+    uint32_t codec;                /* payload codec id of every segment */
+    uint32_t bits;                 /* quantization bits of codec 2 */
+    stm__tri_mesh tri;
+    double max_error;
+    int max_error_resolved;
 };
 
 stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *allocator)
@@ -76,6 +85,7 @@ void stm_encoder_free(stm_encoder *enc)
         enc->segmenter->ops->destroy(enc->segmenter);
     stm__cells_free(&mem, &enc->cells);
     stm__graph_free(&mem, &enc->graph);
+    stm__tri_mesh_free(&mem, &enc->tri);
     stm__free(&mem, enc->all_vertices);
     stm__free(&mem, enc->buffer);
     stm__free(&mem, enc->buffer_times);
@@ -226,9 +236,32 @@ static stm_status start_output(stm_encoder *enc)
 {
     stm_status st;
     size_t frame_floats = 3 * (size_t)enc->num_vertices;
-    if (stm__param_u32(&enc->params, STM_PARAM_MODE) == 1)
+    uint32_t mode = stm__param_u32(&enc->params, STM_PARAM_MODE);
+    /* The payload codec (STM_PARAM_CODEC): 1 = the paper's float32, or codec 2 when
+     * quantization bits are set (as before codec 3 existed); 2 = quantized, 16 bits
+     * unless set; 3 = the libstm codec. */
+    enc->codec = stm__param_u32(&enc->params, STM_PARAM_CODEC);
+    enc->bits = stm__param_u32(&enc->params, STM_PARAM_QUANT_BITS);
+    if (enc->codec == 1 && enc->bits > 0)
+        enc->codec = STM__CODEC_PCA_QUANT;
+    else if (enc->codec == 2 && enc->bits == 0)
+        enc->bits = 16;
+    if (enc->codec != STM__CODEC_PCA_QUANT)
+        enc->bits = 0;
+    if (enc->codec == STM__CODEC_TRAJ) {
+        st = stm__tri_mesh_build(&enc->mem, &enc->cells, enc->num_vertices, &enc->tri);
+        if (st != STM_OK)
+            return fail(enc, stm__fail(enc->detail, st, "out of memory (triangles)"));
+        enc->max_error = stm__param_get(&enc->params, STM_PARAM_MAX_ERROR);
+        enc->max_error_resolved =
+            enc->max_error > 0 || stm__param_get(&enc->params, STM_PARAM_MAX_ERROR_REL) == 0;
+    }
+    if (mode == 1)
         st = stm__segmenter_adaptive_create(&enc->mem, &enc->params, &enc->graph,
                                             &enc->segmenter);
+    else if (mode == 2)
+        st = stm__segmenter_long_create(&enc->mem, &enc->params, &enc->graph,
+                                        &enc->segmenter);
     else
         st = stm__segmenter_fixed_create(&enc->mem, &enc->params, &enc->graph,
                                          &enc->segmenter);
@@ -307,7 +340,7 @@ static stm_status fit_group(void *ctx, uint32_t g)
     const group_task *t = (const group_task *)ctx;
     stm_encoder *enc = t->enc;
     const stm__segment_plan *plan = t->plan;
-    uint32_t bits = stm__param_u32(&enc->params, STM_PARAM_QUANT_BITS);
+    uint32_t bits = enc->bits;
     double omega = stm__param_get(&enc->params, STM_PARAM_OMEGA);
     const uint32_t *own = plan->own ? plan->own[g] : enc->all_vertices;
     uint32_t num_own = plan->own ? plan->num_own[g] : enc->num_vertices;
@@ -334,6 +367,69 @@ static stm_status fit_group(void *ctx, uint32_t g)
     return st;
 }
 
+/* Bounding-box diagonal of the frames of a view. */
+static double view_diagonal(const stm__frames_view *view)
+{
+    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    double d2 = 0;
+    uint32_t t, v, a;
+    for (t = 0; t < view->tau; t++)
+        for (v = 0; v < view->num_vertices; v++)
+            for (a = 0; a < 3; a++) {
+                double x = view->frames[(size_t)t * view->stride + 3 * (size_t)v + a];
+                if (x < lo[a])
+                    lo[a] = x;
+                if (x > hi[a])
+                    hi[a] = x;
+            }
+    for (a = 0; a < 3; a++)
+        d2 += (hi[a] - lo[a]) * (hi[a] - lo[a]);
+    return sqrt(d2);
+}
+
+/* Codec 3 (traj.h): the payload of the plan's groups into enc->payload. */
+static stm_status encode_traj(stm_encoder *enc, const stm__segment_plan *plan,
+                              const stm__frames_view *view, stm__group_desc *desc)
+{
+    uint32_t G = plan->num_groups, g, *k;
+    const uint32_t *one_list[1];
+    uint32_t one_count[1];
+    stm__traj_settings set;
+    stm_status st;
+    if (!enc->max_error_resolved) {
+        /* STM_PARAM_MAX_ERROR_REL: relative to the first segment's bounding box. */
+        enc->max_error = stm__param_get(&enc->params, STM_PARAM_MAX_ERROR_REL) *
+                         view_diagonal(view);
+        enc->max_error_resolved = 1;
+        if (!(enc->max_error > 0))
+            return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
+                             "max_error_rel: the first segment's bounding box is a point, so "
+                             "a relative bound is 0; give max_error instead");
+    }
+    memset(&set, 0, sizeof(set));
+    set.step = stm__param_get(&enc->params, STM_PARAM_STEP);
+    set.target_kg = stm__param_get(&enc->params, STM_PARAM_TARGET_KG);
+    set.target_sted = stm__param_get(&enc->params, STM_PARAM_TARGET_STED);
+    set.max_error = enc->max_error;
+    set.cells = &enc->cells;
+    k = (uint32_t *)stm__calloc_array(&enc->mem, G, sizeof(uint32_t));
+    if (!k)
+        return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (segment)");
+    one_list[0] = enc->all_vertices;
+    one_count[0] = enc->num_vertices;
+    st = stm__traj_encode_segment(&enc->mem, view, &enc->graph, &enc->tri, G,
+                                  plan->own ? plan->own : one_list,
+                                  plan->own ? plan->num_own : one_count, &set,
+                                  stm__param_u32(&enc->params, STM_PARAM_THREADS),
+                                  &enc->payload, k, enc->detail);
+    for (g = 0; g < G && st == STM_OK; g++) {
+        desc[g].num_vertices = plan->own ? plan->num_own[g] : enc->num_vertices;
+        desc[g].components = k[g];
+    }
+    stm__free(&enc->mem, k);
+    return st;
+}
+
 /* Encodes and writes the segment a plan describes (Section 4.4).  The groups are fitted
  * on up to STM_PARAM_THREADS threads; each group's numbers do not depend on the thread
  * that computes them. */
@@ -345,7 +441,7 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     stm__segment seg;
     stm__group_desc *desc;
     group_task task;
-    uint32_t g, bits = stm__param_u32(&enc->params, STM_PARAM_QUANT_BITS);
+    uint32_t g, bits = enc->bits;
     uint32_t G = plan->num_groups;
     int level = (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL);
     uint64_t offset = enc->sink.written, raw_size = 0;
@@ -365,32 +461,39 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
         st = stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (segment)");
         goto done;
     }
-    task.enc = enc;
-    task.plan = plan;
-    task.view = &view;
-    task.groups = groups;
-    task.quant = quant;
-    task.desc = desc;
-    st = stm__parallel_for(stm__param_u32(&enc->params, STM_PARAM_THREADS), G, fit_group,
-                           &task);
-    if (st != STM_OK) {
-        stm__fail(enc->detail, st, "the PCA of a vertex group failed");
-        for (g = 0; g < G; g++)
-            if (task.details[g][0]) {
-                memcpy(enc->detail, task.details[g], STM__DETAIL_SIZE);
-                break;
-            }
-    }
-    if (st != STM_OK)
-        goto done;
     enc->payload.size = 0;
-    st = stm__payload_encode(&enc->mem, bits ? STM__CODEC_PCA_QUANT : STM__CODEC_PCA_F32, bits,
-                             groups, quant, G, level, &enc->payload, &raw_size, enc->detail);
-    if (st != STM_OK)
-        goto done;
+    if (enc->codec == STM__CODEC_TRAJ) {
+        st = encode_traj(enc, plan, &view, desc);
+        raw_size = enc->payload.size; /* codec 3 is stored as is, not deflated */
+        if (st != STM_OK)
+            goto done;
+    } else {
+        task.enc = enc;
+        task.plan = plan;
+        task.view = &view;
+        task.groups = groups;
+        task.quant = quant;
+        task.desc = desc;
+        st = stm__parallel_for(stm__param_u32(&enc->params, STM_PARAM_THREADS), G, fit_group,
+                               &task);
+        if (st != STM_OK) {
+            stm__fail(enc->detail, st, "the PCA of a vertex group failed");
+            for (g = 0; g < G; g++)
+                if (task.details[g][0]) {
+                    memcpy(enc->detail, task.details[g], STM__DETAIL_SIZE);
+                    break;
+                }
+        }
+        if (st != STM_OK)
+            goto done;
+        st = stm__payload_encode(&enc->mem, enc->codec, bits, groups, quant, G, level,
+                                 &enc->payload, &raw_size, enc->detail);
+        if (st != STM_OK)
+            goto done;
+    }
     memset(&seg, 0, sizeof(seg));
     seg.index = enc->num_segments;
-    seg.codec = bits ? STM__CODEC_PCA_QUANT : STM__CODEC_PCA_F32;
+    seg.codec = enc->codec;
     seg.first_frame = enc->frames_pushed - enc->buffered;
     seg.num_frames = plan->num_frames;
     seg.seg_case = plan->seg_case;

@@ -2,8 +2,12 @@
  * segment_fixed.c - the paper's "Adapted PCA" baseline (Section 5.3.1): the sequence
  * is cut into temporal blocks of the same length (the idea of Lalo et al. [30]) and
  * every block is one vertex group.  The last block holds the remaining frames.
+ * Long blocks (STM_PARAM_MODE = 2) are the same with another length: the libstm codec
+ * (codec 3) loses bits at every temporal cut (docs/codec.md).
  */
 #include "segmenter.h"
+
+#include <math.h>
 
 typedef struct fixed_segmenter {
     stm__segmenter base;
@@ -51,4 +55,20 @@ stm_status stm__segmenter_fixed_create(const stm__mem *mem, const stm__params *p
     f->block = stm__param_u32(params, STM_PARAM_BLOCK_FRAMES);
     *out = &f->base;
     return STM_OK;
+}
+
+stm_status stm__segmenter_long_create(const stm__mem *mem, const stm__params *params,
+                                      const stm__graph *graph, stm__segmenter **out)
+{
+    stm_status st = stm__segmenter_fixed_create(mem, params, graph, out);
+    if (st == STM_OK) {
+        /* The buffer budget caps the block: 12 bytes per vertex and frame. */
+        double budget = stm__param_get(params, STM_PARAM_BUFFER_MB) * 1048576.0;
+        double frames = floor(budget / (12.0 * (graph->num_vertices ? graph->num_vertices : 1)));
+        uint32_t block = stm__param_u32(params, STM_PARAM_LONG_BLOCK_FRAMES);
+        if (frames < block)
+            block = frames < 2 ? 2 : (uint32_t)frames;
+        ((fixed_segmenter *)*out)->block = block;
+    }
+    return st;
 }

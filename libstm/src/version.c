@@ -39,7 +39,7 @@ const char *stm_status_string(stm_status status)
  * gamma_init = 20, gamma_max = 50, N_g = 4, omega = 0.99, rho = 20%, eta = 2).
  * The paper gives no lambda; 0 asks for a data-driven value. */
 const stm__param_info stm__param_table[STM__NUM_PARAMS] = {
-    {STM_PARAM_MODE, "mode", 0, 1, 1, 1},
+    {STM_PARAM_MODE, "mode", 0, 2, 2, 1},
     {STM_PARAM_BLOCK_FRAMES, "block_frames", 1, 4096, 25, 1},
     {STM_PARAM_W, "w", 1, 1000, 5, 1},
     {STM_PARAM_GAMMA_INIT, "gamma_init", 2, 4096, 20, 1},
@@ -52,6 +52,14 @@ const stm__param_info stm__param_table[STM__NUM_PARAMS] = {
     {STM_PARAM_QUANT_BITS, "quant_bits", 0, 24, 0, 1},
     {STM_PARAM_THREADS, "threads", 1, 256, 1, 1},
     {STM_PARAM_ZLIB_LEVEL, "zlib_level", 1, 9, 6, 1},
+    {STM_PARAM_CODEC, "codec", 1, 3, 3, 1},
+    {STM_PARAM_STEP, "step", 0, 1e30, 0, 0},
+    {STM_PARAM_TARGET_KG, "target_kg", 1e-6, 100, 0.5, 0},
+    {STM_PARAM_TARGET_STED, "target_sted", 0, 10, 0, 0},
+    {STM_PARAM_MAX_ERROR, "max_error", 0, 1e30, 0, 0},
+    {STM_PARAM_MAX_ERROR_REL, "max_error_rel", 0, 1, 0, 0},
+    {STM_PARAM_LONG_BLOCK_FRAMES, "long_block_frames", 2, 65536, 512, 1},
+    {STM_PARAM_BUFFER_MB, "buffer_mb", 1, 1048576, 1024, 1},
 };
 
 int stm__param_index(stm_param id)

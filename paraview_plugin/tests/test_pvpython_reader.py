@@ -77,7 +77,8 @@ def main():
     obj, pc2 = os.path.join(a.tmp, "sheet.obj"), os.path.join(a.tmp, "sheet.pc2")
     anim2pvd.write_sheet(obj, pc2)
     sheet = os.path.join(a.tmp, "sheet_pvpython.stm")
-    subprocess.run([a.stm, "encode", "--mesh", obj, pc2, "-o", sheet, "--gamma-max", "20"],
+    subprocess.run([a.stm, "encode", "--mesh", obj, pc2, "-o", sheet, "--mode", "adaptive",
+                    "--gamma-max", "20"],
                    check=True, stdout=subprocess.DEVNULL)
     check_file(a.stm, a.tmp, sheet, "sheet", [0, 1, 17, 59, 30])
 

@@ -90,6 +90,8 @@ std::string EncodeSheet(const std::string& name, uint32_t frames)
   std::string path = TempPath(name);
   stm_encoder* enc = nullptr;
   REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+  // The adaptive segmentation (several segments, several groups) with the default codec.
+  REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 1) == STM_OK);
   REQUIRE(stm_encoder_set_param(enc, STM_PARAM_GAMMA_MAX, 20) == STM_OK);
   REQUIRE(stm_encoder_set_triangles(enc, s.V(), tris.size() / 3, tris.data()) == STM_OK);
   REQUIRE(stm_encoder_open_file(enc, path.c_str()) == STM_OK);

@@ -38,7 +38,7 @@ int main(void)
             frames[f][3 * i + 2] = 0.05f * f * (float)i;
         }
     if (stm_encoder_create(&enc, NULL) != STM_OK ||
-        stm_encoder_set_param(enc, STM_PARAM_OMEGA, 1.0) != STM_OK ||
+        stm_encoder_set_param(enc, STM_PARAM_TARGET_KG, 0.01) != STM_OK ||
         stm_encoder_set_triangles(enc, 4, 2, tris) != STM_OK ||
         stm_encoder_open_callback(enc, to_memory, NULL) != STM_OK ||
         stm_encoder_push_frames(enc, &frames[0][0], 10, NULL) != STM_OK ||
@@ -56,5 +56,5 @@ int main(void)
     stm_decoder_free(dec);
     stm_metric_kg_error(4, 10, &frames[0][0], &out[0][0], &kg);
     printf("libstm %s: %zu bytes, KG %.2e%%\n", stm_version_string(), stream_size, kg);
-    return kg < 1e-3 ? 0 : 1;
+    return kg <= 0.01 ? 0 : 1; /* the default codec meets its KG target */
 }

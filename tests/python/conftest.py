@@ -46,9 +46,10 @@ def bone() -> tuple[np.ndarray, np.ndarray]:
 
 @pytest.fixture(scope="session")
 def bone_stream(bone: tuple[np.ndarray, np.ndarray]) -> bytes:
-    """bone (60 frames) encoded with mode 0, blocks of 16 frames (4 segments)."""
+    """bone (60 frames) encoded with the paper's codec (1), mode 0, blocks of 16 frames
+    (4 segments)."""
     verts, faces = bone
-    return pystm.encode(verts, faces, mode=0, block_frames=16, omega=0.999)
+    return pystm.encode(verts, faces, mode=0, block_frames=16, codec=1, omega=0.999)
 
 
 @pytest.fixture()

@@ -150,7 +150,7 @@ def test_unsupported_value_passes_through_c(sheet: tuple[np.ndarray, np.ndarray]
     # Whatever a mode does, an unknown value must come back as a C error, not a crash.
     verts, faces = sheet
     with pytest.raises(pystm.STMError):
-        pystm.encode(verts, faces, mode=2)
+        pystm.encode(verts, faces, mode=3)
 
 
 def test_truncated_file_on_disk(tmp_path, bone_stream: bytes) -> None:

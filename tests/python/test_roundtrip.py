@@ -1,5 +1,6 @@
 """Round trips on the shared data: the decoded animation stays within the KG error
-bound that omega gives (mode 0, one vertex group: KG <= 100 * sqrt(1 - omega) %)."""
+bound that omega gives (the paper's codec 1, mode 0, one vertex group: KG <= 100 *
+sqrt(1 - omega) %)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ from conftest import load_cut
 @pytest.mark.parametrize("omega", [0.99, 0.9999])
 def test_kg_error_within_omega_bound(name: str, omega: float) -> None:
     verts, faces = load_cut(name, 50)
-    data = pystm.encode(verts, faces, mode=0, groups=1, omega=omega)
+    data = pystm.encode(verts, faces, mode=0, groups=1, codec=1, omega=omega)
     with pystm.open(data) as reader:
         assert len(reader) == verts.shape[0]
         assert reader.num_vertices == verts.shape[1]
@@ -40,7 +41,7 @@ def test_default_parameters_round_trip(bone: tuple[np.ndarray, np.ndarray]) -> N
 
 def test_generated_sheet_round_trip(sheet: tuple[np.ndarray, np.ndarray]) -> None:
     verts, faces = sheet  # float64 and int64 in: converted once
-    data = pystm.encode(verts, faces, mode=0, groups=1, omega=0.9999)
+    data = pystm.encode(verts, faces, mode=0, groups=1, codec=1, omega=0.9999)
     decoded = pystm.open(data)[:]
     assert pystm.metrics.kg_error(verts, decoded) <= 1.0 + 1e-6
 
@@ -86,7 +87,7 @@ def test_encode_file_equals_encode(tmp_path, bone_stream: bytes,
                                    bone: tuple[np.ndarray, np.ndarray]) -> None:
     verts, faces = bone
     path = tmp_path / "bone.stm"
-    n = pystm.encode_file(path, verts, faces, mode=0, block_frames=16, omega=0.999)
+    n = pystm.encode_file(path, verts, faces, mode=0, block_frames=16, codec=1, omega=0.999)
     assert n == path.stat().st_size
     assert path.read_bytes() == bone_stream
     with pystm.open(path) as reader:

@@ -10,7 +10,7 @@ import pytest
 
 import pystm
 
-PARAMS = dict(mode=0, block_frames=16, omega=0.999)
+PARAMS = dict(mode=0, block_frames=16, codec=1, omega=0.999)  # bone_stream's
 
 
 @pytest.mark.parametrize("batch", [1, 7, 16, 25, 60])
@@ -23,6 +23,19 @@ def test_batches_equal_one_shot(bone: tuple[np.ndarray, np.ndarray], bone_stream
             enc.push(verts[i:i + batch])
         assert enc.frames_pushed == len(verts)
     assert out.getvalue() == bone_stream
+
+
+@pytest.mark.parametrize("batch", [1, 25, 60])
+def test_batches_equal_one_shot_libstm_codec(bone: tuple[np.ndarray, np.ndarray],
+                                             batch: int) -> None:
+    # Codec 3 (the default) with its rate control and an error bound, in blocks.
+    verts, faces = bone
+    params = dict(mode=0, block_frames=16, target_kg=0.3, max_error=1e-3)
+    out = io.BytesIO()
+    with pystm.Encoder(out, faces, **params) as enc:
+        for i in range(0, len(verts), batch):
+            enc.push(verts[i:i + batch])
+    assert out.getvalue() == pystm.encode(verts, faces, **params)
 
 
 def test_single_frames_to_path(tmp_path, bone: tuple[np.ndarray, np.ndarray],

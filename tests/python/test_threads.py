@@ -45,7 +45,7 @@ def test_shared_reader_between_threads(bone_stream: bytes) -> None:
 def test_two_encoders_at_once(bone: tuple[np.ndarray, np.ndarray], bone_stream: bytes) -> None:
     verts, faces = bone
     with ThreadPoolExecutor(2) as pool:
-        futures = [pool.submit(pystm.encode, verts, faces, mode=0, block_frames=16,
+        futures = [pool.submit(pystm.encode, verts, faces, mode=0, block_frames=16, codec=1,
                                omega=0.999) for _ in range(2)]
         results = [f.result() for f in futures]
     assert results[0] == results[1] == bone_stream

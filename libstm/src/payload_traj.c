@@ -1,0 +1,468 @@
+/*
+ * payload_traj.c - the bytes of payload codec 3 (docs/format.md, traj.h).
+ *
+ * Per group: the steps and the per-column choices in the clear, then one range-coded
+ * stream with the mean trajectory, the basis columns (each predicted along time with
+ * the order recorded for it) and the coefficient columns (each predicted on the mesh
+ * with the predictor recorded for it, traj_predict.c).  One adaptive integer model
+ * per column (range_coder.c).  The error-bounded mode appends a correction block cut
+ * into chunks of frames, each its own range-coded stream, so that reading one frame
+ * decodes one chunk.
+ */
+#include "range_coder.h"
+#include "traj.h"
+
+#include <math.h>
+
+#define QMAX STM__TRAJ_QMAX
+
+stm_status stm__traj_codes_alloc(const stm__mem *mem, stm__traj_codes *c, uint32_t nv,
+                                 uint32_t tau, uint32_t k)
+{
+    memset(c, 0, sizeof(*c));
+    c->nv = nv;
+    c->tau = tau;
+    c->k = k;
+    c->basis_step = (float *)stm__alloc_array(mem, (size_t)k + 1, sizeof(float));
+    c->mean_q = (int32_t *)stm__alloc_array(mem, 3 * (size_t)tau, sizeof(int32_t));
+    c->basis_q = (int32_t *)stm__alloc_array(mem, 3 * (size_t)tau * k + 1, sizeof(int32_t));
+    c->coeff_q = (int32_t *)stm__alloc_array(mem, (size_t)k * nv + 1, sizeof(int32_t));
+    if (!c->basis_step || !c->mean_q || !c->basis_q || !c->coeff_q) {
+        stm__traj_codes_free(mem, c);
+        return STM_ERROR_OUT_OF_MEMORY;
+    }
+    return STM_OK;
+}
+
+void stm__traj_codes_free(const stm__mem *mem, stm__traj_codes *c)
+{
+    stm__free(mem, c->basis_step);
+    stm__free(mem, c->mean_q);
+    stm__free(mem, c->basis_q);
+    stm__free(mem, c->coeff_q);
+    memset(c, 0, sizeof(*c));
+}
+
+stm_status stm__traj_codes_dequantize(const stm__mem *mem, const stm__traj_codes *c,
+                                      stm__traj_group *out)
+{
+    size_t i, n3 = 3 * (size_t)c->tau;
+    uint32_t j;
+    stm_status st = stm__traj_group_alloc(mem, out, c->nv, c->tau, c->k);
+    if (st != STM_OK)
+        return st;
+    for (i = 0; i < n3; i++)
+        out->mean[i] = (float)c->mean_q[i] * c->mean_step;
+    for (j = 0; j < c->k; j++)
+        for (i = 0; i < n3; i++)
+            out->basis[i * c->k + j] = (float)c->basis_q[j * n3 + i] * c->basis_step[j];
+    for (i = 0; i < (size_t)c->k * c->nv; i++)
+        out->coeff[i] = (float)c->coeff_q[i] * c->step;
+    return STM_OK;
+}
+
+/* ---- temporal sequences (mean axes, basis columns) ---- */
+
+static int64_t time_pred(const int32_t *s, size_t stride, uint32_t t, uint32_t order)
+{
+    if (order == 0 || t == 0)
+        return 0;
+    if (order == 1 || t == 1)
+        return s[(t - 1) * stride];
+    return 2 * (int64_t)s[(t - 1) * stride] - s[(t - 2) * stride];
+}
+
+static unsigned mag_ctx(int64_t r)
+{
+    if (r == 0)
+        return 0;
+    return (r >= -2 && r <= 2) ? 1 : 2;
+}
+
+/* The order (0, 1 or 2) with the smallest estimated cost. */
+static uint32_t choose_order(const int32_t *s, size_t stride, uint32_t tau)
+{
+    double best = HUGE_VAL;
+    uint32_t o, t, pick = 0;
+    for (o = 0; o < 3; o++) {
+        double cost = 0;
+        for (t = 0; t < tau; t++) {
+            int64_t r = s[t * stride] - time_pred(s, stride, t, o);
+            cost += log2(1.0 + 2.0 * fabs((double)r));
+        }
+        if (cost < best) {
+            best = cost;
+            pick = o;
+        }
+    }
+    return pick;
+}
+
+static void enc_sequence(stm__rc_enc *e, const int32_t *s, size_t stride, uint32_t tau,
+                         uint32_t order)
+{
+    stm__int_model m;
+    uint32_t t;
+    unsigned ctx = 1;
+    stm__int_model_init(&m);
+    for (t = 0; t < tau; t++) {
+        int64_t r = s[t * stride] - time_pred(s, stride, t, order);
+        stm__rc_enc_int(e, &m, ctx, (int32_t)r);
+        ctx = mag_ctx(r);
+    }
+}
+
+static int dec_sequence(stm__rc_dec *d, int32_t *s, size_t stride, uint32_t tau,
+                        uint32_t order)
+{
+    stm__int_model m;
+    uint32_t t;
+    unsigned ctx = 1;
+    stm__int_model_init(&m);
+    for (t = 0; t < tau; t++) {
+        int64_t r = stm__rc_dec_int(d, &m, ctx);
+        int64_t v = time_pred(s, stride, t, order) + r;
+        if (v > QMAX || v < -QMAX)
+            return 0;
+        s[t * stride] = (int32_t)v;
+        ctx = mag_ctx(r);
+    }
+    return 1;
+}
+
+/* ---- coefficient columns ---- */
+
+static uint32_t choose_pred(const stm__traversal *trav, const int32_t *vals)
+{
+    double best = HUGE_VAL;
+    uint32_t p, i, pick = STM__PRED_NONE;
+    for (p = 0; p < STM__PRED_COUNT; p++) {
+        double cost = 0;
+        for (i = 0; i < trav->n; i++) {
+            int64_t r = vals[i] - stm__predict(trav, p, vals, i);
+            cost += log2(1.0 + 2.0 * fabs((double)r));
+        }
+        if (cost < best) {
+            best = cost;
+            pick = p;
+        }
+    }
+    return pick;
+}
+
+stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
+                                 const stm__traversal *trav, stm__buf *out, char *detail)
+{
+    size_t n3 = 3 * (size_t)c->tau, size_at;
+    uint32_t j, i, a;
+    uint8_t *orders = NULL, *preds = NULL;
+    int32_t *byp = NULL, *resid = NULL;
+    uint8_t mean_order[4] = {0, 0, 0, 0};
+    stm__rc_enc e;
+    stm_status st = STM_OK;
+    int ok = 1;
+
+    orders = (uint8_t *)stm__alloc(mem, (size_t)c->k + 1);
+    preds = (uint8_t *)stm__alloc(mem, (size_t)c->k + 1);
+    byp = (int32_t *)stm__alloc_array(mem, (size_t)c->nv + 1, sizeof(int32_t));
+    resid = (int32_t *)stm__alloc_array(mem, (size_t)c->nv + 1, sizeof(int32_t));
+    if (!orders || !preds || !byp || !resid) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3 payload)");
+        goto done;
+    }
+    for (a = 0; a < 3; a++)
+        mean_order[a] = (uint8_t)choose_order(c->mean_q + a, 3, c->tau);
+    for (j = 0; j < c->k; j++) {
+        /* One order per column, judged on its x axis sequence. */
+        orders[j] = (uint8_t)choose_order(c->basis_q + j * n3, 3, c->tau);
+        for (i = 0; i < trav->n; i++)
+            byp[i] = c->coeff_q[(size_t)j * c->nv + trav->order[i]];
+        preds[j] = (uint8_t)choose_pred(trav, byp);
+    }
+    ok &= stm__buf_put_u32(out, c->k);
+    ok &= stm__buf_put_f32(out, c->step);
+    ok &= stm__buf_put_f32(out, c->mean_step);
+    ok &= stm__buf_append(out, mean_order, 4) != NULL;
+    for (j = 0; j < c->k; j++)
+        ok &= stm__buf_put_f32(out, c->basis_step[j]);
+    if (c->k) {
+        ok &= stm__buf_append(out, orders, c->k) != NULL;
+        ok &= stm__buf_append(out, preds, c->k) != NULL;
+    }
+    size_at = out->size;
+    ok &= stm__buf_put_u64(out, 0);
+    if (!ok) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3 payload)");
+        goto done;
+    }
+    stm__rc_enc_init(&e, out);
+    for (a = 0; a < 3; a++)
+        enc_sequence(&e, c->mean_q + a, 3, c->tau, mean_order[a]);
+    for (j = 0; j < c->k; j++)
+        for (a = 0; a < 3; a++)
+            enc_sequence(&e, c->basis_q + j * n3 + a, 3, c->tau, orders[j]);
+    for (j = 0; j < c->k; j++) {
+        stm__int_model m;
+        stm__int_model_init(&m);
+        for (i = 0; i < trav->n; i++)
+            byp[i] = c->coeff_q[(size_t)j * c->nv + trav->order[i]];
+        for (i = 0; i < trav->n; i++) {
+            int64_t r = byp[i] - stm__predict(trav, preds[j], byp, i);
+            unsigned ctx = stm__predict_ctx(trav, resid, i);
+            resid[i] = (int32_t)r;
+            stm__rc_enc_int(&e, &m, ctx, (int32_t)r);
+        }
+    }
+    st = stm__rc_enc_finish(&e);
+    if (st != STM_OK) {
+        stm__fail(detail, st, "out of memory (codec 3 payload)");
+        goto done;
+    }
+    stm__put_u64(out->data + size_at, (uint64_t)(out->size - size_at - 8));
+done:
+    stm__free(mem, orders);
+    stm__free(mem, preds);
+    stm__free(mem, byp);
+    stm__free(mem, resid);
+    return st;
+}
+
+static int step_ok(float s)
+{
+    return isfinite(s) && s > 0 && s <= STM__TRAJ_STEP_MAX;
+}
+
+stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv,
+                                uint32_t tau, uint32_t k, const stm__traversal *trav,
+                                stm__traj_codes *out, char *detail)
+{
+    size_t n3 = 3 * (size_t)tau;
+    uint32_t j, i, a, kk;
+    const uint8_t *mean_order, *orders = NULL, *preds = NULL, *p, *stream;
+    uint64_t stream_size;
+    int32_t *byp = NULL, *resid = NULL;
+    stm__rc_dec d;
+    stm_status st;
+
+    memset(out, 0, sizeof(*out));
+    kk = stm__take_u32(c);
+    if (c->bad || kk != k)
+        return stm__fail(detail, STM_ERROR_CORRUPT,
+                         "codec 3: the group's component count disagrees with the segment");
+    /* Check that the byte counts the header implies are present before allocating. */
+    if (c->left < 12 + 6 * (size_t)k + 8)
+        return stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: the group is cut short");
+    st = stm__traj_codes_alloc(mem, out, nv, tau, k);
+    if (st != STM_OK)
+        return stm__fail(detail, st, "out of memory (codec 3 group)");
+    p = stm__take(c, 4);
+    out->step = p ? stm__get_f32(p) : 0;
+    p = stm__take(c, 4);
+    out->mean_step = p ? stm__get_f32(p) : 0;
+    mean_order = stm__take(c, 4);
+    for (j = 0; j < k; j++) {
+        p = stm__take(c, 4);
+        out->basis_step[j] = p ? stm__get_f32(p) : 0;
+    }
+    if (k) {
+        orders = stm__take(c, k);
+        preds = stm__take(c, k);
+    }
+    stream_size = stm__take_u64(c);
+    if (c->bad || stream_size > c->left) {
+        st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: the group is cut short");
+        goto fail;
+    }
+    stream = stm__take(c, (size_t)stream_size);
+    if (!step_ok(out->step) || !step_ok(out->mean_step) || mean_order[0] > 2 ||
+        mean_order[1] > 2 || mean_order[2] > 2 || mean_order[3] != 0) {
+        st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: invalid steps or orders");
+        goto fail;
+    }
+    for (j = 0; j < k; j++)
+        if (!step_ok(out->basis_step[j]) || orders[j] > 2 || preds[j] >= STM__PRED_COUNT) {
+            st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: invalid column %u", j);
+            goto fail;
+        }
+    byp = (int32_t *)stm__alloc_array(mem, (size_t)nv + 1, sizeof(int32_t));
+    resid = (int32_t *)stm__alloc_array(mem, (size_t)nv + 1, sizeof(int32_t));
+    if (!byp || !resid) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3 group)");
+        goto fail;
+    }
+    stm__rc_dec_init(&d, stream, (size_t)stream_size);
+    for (a = 0; a < 3; a++)
+        if (!dec_sequence(&d, out->mean_q + a, 3, tau, mean_order[a]))
+            goto bad_values;
+    for (j = 0; j < k; j++)
+        for (a = 0; a < 3; a++)
+            if (!dec_sequence(&d, out->basis_q + j * n3 + a, 3, tau, orders[j]))
+                goto bad_values;
+    for (j = 0; j < k; j++) {
+        stm__int_model m;
+        stm__int_model_init(&m);
+        for (i = 0; i < trav->n; i++) {
+            unsigned ctx = stm__predict_ctx(trav, resid, i);
+            int64_t r = stm__rc_dec_int(&d, &m, ctx);
+            int64_t v = stm__predict(trav, preds[j], byp, i) + r;
+            if (v > QMAX || v < -QMAX)
+                goto bad_values;
+            resid[i] = (int32_t)r;
+            byp[i] = (int32_t)v;
+        }
+        for (i = 0; i < trav->n; i++)
+            out->coeff_q[(size_t)j * nv + trav->order[i]] = byp[i];
+    }
+    if (stm__rc_dec_overrun(&d)) {
+        st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: the coded stream is cut short");
+        goto fail;
+    }
+    stm__free(mem, byp);
+    stm__free(mem, resid);
+    return STM_OK;
+bad_values:
+    st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: a decoded value is out of range");
+fail:
+    stm__free(mem, byp);
+    stm__free(mem, resid);
+    stm__traj_codes_free(mem, out);
+    return st;
+}
+
+/* ---- the correction block of the error-bounded mode ---- */
+
+/* Codes frames [t0, t1) of the corrections (corr is the whole segment). */
+static void enc_corr_chunk(stm__rc_enc *e, const int32_t *corr, uint32_t num_vertices,
+                           uint32_t t0, uint32_t t1)
+{
+    stm__rc_prob any = STM__RC_PROB_INIT;
+    stm__int_model m;
+    uint32_t v, t, a;
+    size_t fv = 3 * (size_t)num_vertices;
+    stm__int_model_init(&m);
+    for (v = 0; v < num_vertices; v++) {
+        int has = 0;
+        for (t = t0; t < t1 && !has; t++)
+            for (a = 0; a < 3; a++)
+                if (corr[t * fv + 3 * (size_t)v + a]) {
+                    has = 1;
+                    break;
+                }
+        stm__rc_enc_bit(e, &any, has);
+        if (!has)
+            continue;
+        for (t = t0; t < t1; t++)
+            for (a = 0; a < 3; a++) {
+                const int32_t *q = corr + t * fv + 3 * (size_t)v + a;
+                unsigned ctx = (t > t0 && q[-(ptrdiff_t)fv] != 0) + (a > 0 && q[-1] != 0);
+                stm__rc_enc_int(e, &m, ctx, *q);
+            }
+    }
+}
+
+stm_status stm__traj_write_corr(const stm__mem *mem, float step, uint32_t chunk_frames,
+                                uint32_t tau, uint32_t num_vertices, const int32_t *corr,
+                                stm__buf *out, char *detail)
+{
+    uint32_t chunks = (tau + chunk_frames - 1) / chunk_frames, ci;
+    size_t table;
+    int ok = 1;
+    (void)mem;
+    ok &= stm__buf_put_f32(out, step);
+    ok &= stm__buf_put_u32(out, chunk_frames);
+    ok &= stm__buf_put_u32(out, chunks);
+    table = out->size;
+    for (ci = 0; ci < chunks; ci++)
+        ok &= stm__buf_put_u64(out, 0);
+    if (!ok)
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (corrections)");
+    for (ci = 0; ci < chunks; ci++) {
+        size_t at = out->size;
+        uint32_t t0 = ci * chunk_frames;
+        uint32_t t1 = t0 + chunk_frames < tau ? t0 + chunk_frames : tau;
+        stm__rc_enc e;
+        stm__rc_enc_init(&e, out);
+        enc_corr_chunk(&e, corr, num_vertices, t0, t1);
+        if (stm__rc_enc_finish(&e) != STM_OK)
+            return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (corrections)");
+        stm__put_u64(out->data + table + 8 * (size_t)ci, (uint64_t)(out->size - at));
+    }
+    return STM_OK;
+}
+
+stm_status stm__traj_read_corr_index(const stm__mem *mem, stm__cursor *c, uint32_t tau,
+                                     stm__traj_corr_index *out, char *detail)
+{
+    const uint8_t *p;
+    uint32_t ci;
+    memset(out, 0, sizeof(*out));
+    p = stm__take(c, 4);
+    out->step = p ? stm__get_f32(p) : 0;
+    out->chunk_frames = stm__take_u32(c);
+    out->num_chunks = stm__take_u32(c);
+    if (c->bad || !step_ok(out->step) || out->chunk_frames == 0 ||
+        out->num_chunks != (tau + out->chunk_frames - 1) / out->chunk_frames ||
+        (size_t)out->num_chunks * 8 > c->left)
+        return stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: invalid correction block");
+    out->chunk = (const uint8_t **)stm__calloc_array(mem, out->num_chunks, sizeof(uint8_t *));
+    out->chunk_size = (size_t *)stm__calloc_array(mem, out->num_chunks, sizeof(size_t));
+    if (!out->chunk || !out->chunk_size) {
+        stm__traj_corr_index_free(mem, out);
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (corrections)");
+    }
+    for (ci = 0; ci < out->num_chunks; ci++) {
+        uint64_t s = stm__take_u64(c);
+        out->chunk_size[ci] = (size_t)s;
+        if (s > SIZE_MAX)
+            c->bad = 1;
+    }
+    for (ci = 0; ci < out->num_chunks && !c->bad; ci++)
+        out->chunk[ci] = stm__take(c, out->chunk_size[ci]);
+    if (c->bad) {
+        stm__traj_corr_index_free(mem, out);
+        return stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: the correction block is cut short");
+    }
+    out->present = 1;
+    return STM_OK;
+}
+
+void stm__traj_corr_index_free(const stm__mem *mem, stm__traj_corr_index *ci)
+{
+    stm__free(mem, (void *)ci->chunk);
+    stm__free(mem, ci->chunk_size);
+    memset(ci, 0, sizeof(*ci));
+}
+
+stm_status stm__traj_decode_corr_chunk(const stm__traj_corr_index *idx, uint32_t chunk,
+                                       uint32_t tau, uint32_t num_vertices, int32_t *corr,
+                                       char *detail)
+{
+    stm__rc_dec d;
+    stm__rc_prob any = STM__RC_PROB_INIT;
+    stm__int_model m;
+    uint32_t v, t, a, t0 = chunk * idx->chunk_frames;
+    uint32_t t1 = t0 + idx->chunk_frames < tau ? t0 + idx->chunk_frames : tau;
+    size_t fv = 3 * (size_t)num_vertices;
+    memset(corr, 0, (size_t)(t1 - t0) * fv * sizeof(int32_t));
+    stm__int_model_init(&m);
+    stm__rc_dec_init(&d, idx->chunk[chunk], idx->chunk_size[chunk]);
+    for (v = 0; v < num_vertices; v++) {
+        if (!stm__rc_dec_bit(&d, &any))
+            continue;
+        for (t = t0; t < t1; t++)
+            for (a = 0; a < 3; a++) {
+                int32_t *q = corr + (t - t0) * fv + 3 * (size_t)v + a;
+                unsigned ctx = (t > t0 && q[-(ptrdiff_t)fv] != 0) + (a > 0 && q[-1] != 0);
+                int32_t val = stm__rc_dec_int(&d, &m, ctx);
+                if (val > QMAX || val < -QMAX)
+                    return stm__fail(detail, STM_ERROR_CORRUPT,
+                                     "codec 3: a correction is out of range");
+                *q = val;
+            }
+        if (stm__rc_dec_overrun(&d))
+            break;
+    }
+    if (stm__rc_dec_overrun(&d))
+        return stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: the correction chunk is cut short");
+    return STM_OK;
+}

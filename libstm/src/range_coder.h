@@ -1,0 +1,106 @@
+/*
+ * range_coder.h - an adaptive binary range coder and, on top of it, an adaptive model
+ * for signed 32-bit integers (one model per data column).
+ *
+ * The coder is the classic carry-propagating range coder (as in LZMA's rc): a 32-bit
+ * range, a 64-bit low whose bit 32 is a pending carry, and a cached byte followed by a
+ * run of 0xFF bytes that a carry may still change.  The range is renormalised by a
+ * byte whenever it drops below 2^24.  Binary contexts hold P(bit == 0) in 12 bits and
+ * move 1/32 of the way towards each coded bit.
+ *
+ * Stream layout: only the bytes that carry information.  The first byte of LZMA's
+ * stream (always 0) is not written, and the flush writes only as many bytes of the
+ * final interval (0 to 4) as are needed for the zero bytes the decoder feeds itself
+ * past the end to land inside it.  The empty stream (finish right after init) is 0
+ * bytes.  A decoder of a valid stream therefore reads at most STM__RC_SLACK bytes past
+ * the end; more than that means the stream was truncated or corrupt.
+ *
+ * The encoder is deterministic and allocates only through its output buffer.  The
+ * decoder never reads outside its input and never fails: garbage decodes to garbage
+ * of the documented ranges, reported by stm__rc_dec_overrun() where it runs out.
+ */
+#ifndef STM_RANGE_CODER_H
+#define STM_RANGE_CODER_H
+
+#include "internal.h"
+
+/* ---- Binary range coder ------------------------------------------------------- */
+
+#define STM__RC_PROB_BITS 12 /* probabilities are 12-bit: P(bit==0) = p / 4096 */
+#define STM__RC_PROB_INIT (1u << (STM__RC_PROB_BITS - 1))
+/* Zero bytes a decoder of a valid stream may feed itself past the end. */
+#define STM__RC_SLACK 4
+
+typedef uint16_t stm__rc_prob; /* one adaptive binary context, init STM__RC_PROB_INIT */
+
+/* Sets every context of an array to STM__RC_PROB_INIT. */
+void stm__rc_prob_init(stm__rc_prob *p, size_t count);
+
+typedef struct stm__rc_enc {
+    stm__buf *out;
+    uint64_t low;        /* bits 0-31: low end of the interval; bit 32: carry */
+    uint32_t range;
+    uint8_t cache;       /* last byte that a carry may still increment */
+    uint64_t cache_size; /* cache plus pending 0xFF bytes; 0 before the first byte */
+    int failed;          /* an append to out failed; later bytes are dropped */
+} stm__rc_enc;
+
+/* Starts a stream appended to `out` (its current contents are kept). */
+void stm__rc_enc_init(stm__rc_enc *e, stm__buf *out);
+/* Codes `bit` (0 or nonzero) with the adaptive context *p, and updates *p. */
+void stm__rc_enc_bit(stm__rc_enc *e, stm__rc_prob *p, int bit);
+/* Codes the low `nbits` bits of value (nbits in 0..32) as equiprobable bits, MSB first. */
+void stm__rc_enc_direct(stm__rc_enc *e, uint32_t value, int nbits);
+/* Flushes the stream; STM_ERROR_OUT_OF_MEMORY if any append failed (out then holds an
+ * unusable stream).  Nothing more may be coded with e afterwards. */
+stm_status stm__rc_enc_finish(stm__rc_enc *e);
+
+typedef struct stm__rc_dec {
+    const uint8_t *p, *end;
+    uint32_t range, code;
+    uint32_t overrun; /* zero bytes fed past the end (saturating) */
+} stm__rc_dec;
+
+/* Starts decoding the `size` bytes at data (data may be NULL when size is 0). */
+void stm__rc_dec_init(stm__rc_dec *d, const uint8_t *data, size_t size);
+/* Decodes one bit (0 or 1) with the adaptive context *p, and updates *p. */
+int stm__rc_dec_bit(stm__rc_dec *d, stm__rc_prob *p);
+/* Decodes nbits (0..32) equiprobable bits, MSB first. */
+uint32_t stm__rc_dec_direct(stm__rc_dec *d, int nbits);
+/* 1 if the decoder needed more bytes than the stream had beyond what the encoder's
+ * flush guarantees (STM__RC_SLACK), i.e. the stream was corrupt or truncated. */
+int stm__rc_dec_overrun(const stm__rc_dec *d);
+
+/* ---- Adaptive signed integers ------------------------------------------------- */
+
+/*
+ * Binarization of v: a zero flag; for v != 0 a sign; the magnitude m = |v| >= 1 as
+ * its bit length class e = floor(log2 m) in 0..30 (unary: e ones then a zero, the
+ * zero left out for e = 30; one context per position), then the e bits below the
+ * leading one, MSB first: the first two adaptive (a context tree of 3 nodes per e, so
+ * the second bit is conditioned on the first), the rest direct.
+ *
+ * ctx (0..STM__INT_CTX-1; larger values act as STM__INT_CTX-1) selects the context set
+ * of the zero flag and of the class; the caller derives it from the magnitudes of
+ * already coded neighbours.  Values lie in [-(2^31-1), 2^31-1]; INT32_MIN is never
+ * passed (it is coded as -(2^31-1)).
+ */
+#define STM__INT_CTX 3
+#define STM__INT_CLASSES 31 /* e = 0..30 */
+
+typedef struct stm__int_model {
+    stm__rc_prob zero[STM__INT_CTX];
+    stm__rc_prob sign;
+    stm__rc_prob cls[STM__INT_CTX][STM__INT_CLASSES - 1]; /* unary position i: e > i? */
+    stm__rc_prob mant[STM__INT_CLASSES][3]; /* tree nodes 1, 2, 3 stored at 0, 1, 2 */
+} stm__int_model;
+
+void stm__int_model_init(stm__int_model *m);
+void stm__rc_enc_int(stm__rc_enc *e, stm__int_model *m, unsigned ctx, int32_t v);
+/* Never fails on garbage: returns a value in [-(2^31-1), 2^31-1]. */
+int32_t stm__rc_dec_int(stm__rc_dec *d, stm__int_model *m, unsigned ctx);
+/* Estimated cost in bits of coding v in the model's current state (for encoder
+ * decisions); the model is not updated. */
+double stm__int_model_cost(const stm__int_model *m, unsigned ctx, int32_t v);
+
+#endif /* STM_RANGE_CODER_H */

@@ -1,0 +1,190 @@
+/*
+ * traj.h - payload codec 3, the libstm codec (docs/codec.md, docs/format.md).
+ *
+ * Each vertex group of a segment is coded in trajectory space (the layout of Vasa
+ * and Skala's Coddyac): the trajectory of a vertex, its 3 tau coordinates over the
+ * segment's frames, is one sample; the mean trajectory is removed; the basis is
+ * temporal (3 tau x k) and the coefficients are per vertex (V_g x k).  One step D
+ * quantizes every coefficient; basis vector j is quantized with step D / S_j (S_j its
+ * singular value) and the mean with D / sqrt(V_g), so that every part adds about the
+ * same noise; the coefficients are fitted to the decoded basis and mean.  The
+ * integer coefficients are predicted from already decoded neighbours on the mesh
+ * (parallelogram or neighbour average, traj_predict.c) and the residuals are coded
+ * with an adaptive range coder (range_coder.c).  Optionally a sparse residual
+ * correction bounds the error of every coordinate (the error-bounded mode).
+ *
+ * The files:
+ *   traj.h             this interface
+ *   traj_reconstruct.c the one reconstruction loop used by the decoder and by the
+ *                      encoder's error-bounded mode (so both see the same floats)
+ *   traj_predict.c     the traversal of a group and the integer prediction
+ *   traj_encode.c      PCA in trajectory space, quantization, rate control
+ *   payload_traj.c     the byte layout: writing and parsing the payload
+ */
+#ifndef STM_TRAJ_H
+#define STM_TRAJ_H
+
+#include "internal.h"
+#include "mesh.h"
+#include "params.h"
+#include "pca.h"
+
+/* The decoded form of one group.  Position of group vertex v (in increasing id
+ * order), segment frame t, axis a:
+ *     mean[3t + a] + sum_j coeff[j * V_g + v] * basis[(3t + a) * k + j]
+ * summed in increasing j, in float32. */
+typedef struct stm__traj_group {
+    uint32_t num_vertices; /* V_g */
+    uint32_t tau;
+    uint32_t k;
+    float *mean;           /* 3 tau */
+    float *basis;          /* 3 tau * k */
+    float *coeff;          /* k * V_g */
+} stm__traj_group;
+
+stm_status stm__traj_group_alloc(const stm__mem *mem, stm__traj_group *g, uint32_t nv,
+                                 uint32_t tau, uint32_t k);
+void stm__traj_group_free(const stm__mem *mem, stm__traj_group *g);
+
+/* Writes frame t of the group into rows (3 V_g floats, vertex-major xyz).  `scratch`
+ * holds at least 3 * STM__TRAJ_CHUNK floats.  Every caller uses this function, so a
+ * frame decoded alone, in a batch or by the encoder is bitwise the same. */
+#define STM__TRAJ_CHUNK 1024
+void stm__traj_reconstruct(const stm__traj_group *g, uint32_t t, float *rows,
+                           float *scratch);
+
+/* ---- the traversal and prediction (traj_predict.c) ---- */
+
+/* Triangles of the cells (triangles, quads and polygons fan-split; other cells have
+ * none) with a vertex -> triangle incidence list. */
+typedef struct stm__tri_mesh {
+    uint32_t num_vertices;
+    size_t num_tris;
+    uint32_t *tris;        /* 3 per triangle */
+    size_t *start;         /* num_vertices + 1 */
+    uint32_t *inc;         /* triangles of each vertex */
+} stm__tri_mesh;
+
+stm_status stm__tri_mesh_build(const stm__mem *mem, const stm__cells *cells,
+                               uint32_t num_vertices, stm__tri_mesh *out);
+void stm__tri_mesh_free(const stm__mem *mem, stm__tri_mesh *m);
+
+/* The coding order of one group and, per vertex in that order, the already decoded
+ * neighbours and parallelogram triples (a, b, d: prediction a + b - d), all as
+ * positions in the order. */
+typedef struct stm__traversal {
+    uint32_t n;            /* vertices of the group */
+    uint32_t *order;       /* local vertex index (position in the sorted group) */
+    size_t *nb_start;      /* n + 1 */
+    uint32_t *nb;          /* earlier neighbours, as positions */
+    size_t *pg_start;      /* n + 1 */
+    uint32_t *pg;          /* 3 per triple, as positions */
+} stm__traversal;
+
+/* Builds the traversal of the group `verts` (sorted global ids, n of them) over the
+ * edge graph and the triangles. */
+stm_status stm__traversal_build(const stm__mem *mem, const stm__graph *graph,
+                                const stm__tri_mesh *tri, const uint32_t *verts, uint32_t n,
+                                stm__traversal *out);
+void stm__traversal_free(const stm__mem *mem, stm__traversal *t);
+
+/* Predictors of a coefficient column. */
+#define STM__PRED_NONE 0
+#define STM__PRED_NEIGHBOURS 1     /* average of the earlier neighbours */
+#define STM__PRED_PARALLELOGRAM 2  /* average of the parallelograms, else neighbours */
+#define STM__PRED_COUNT 3
+
+/* The integer prediction of the value at position i from the values at earlier
+ * positions (vals indexed by position).  Exact integer arithmetic; the average is
+ * rounded half away from zero. */
+int64_t stm__predict(const stm__traversal *t, uint32_t pred, const int32_t *vals, uint32_t i);
+
+/* The context (0..2) of the residual at position i from the earlier residuals of its
+ * neighbours (indexed by position). */
+unsigned stm__predict_ctx(const stm__traversal *t, const int32_t *resid, uint32_t i);
+
+/* ---- the payload (payload_traj.c) ---- */
+
+/* Bound of every quantized integer (so that predictions and residuals fit in 32
+ * bits) and of every step (so that a dequantized value is a finite float). */
+#define STM__TRAJ_QMAX (1 << 28)
+#define STM__TRAJ_STEP_MAX 1e29f
+
+/* One group ready to be written: the integers and the steps. */
+typedef struct stm__traj_codes {
+    uint32_t nv, tau, k;
+    float step;            /* D */
+    float mean_step;
+    float *basis_step;     /* k */
+    int32_t *mean_q;       /* 3 tau, [3t + a] */
+    int32_t *basis_q;      /* k * 3 tau: column j is basis_q[j * 3 tau + 3t + a] */
+    int32_t *coeff_q;      /* k * V_g: column j, vertex v (sorted order) */
+} stm__traj_codes;
+
+stm_status stm__traj_codes_alloc(const stm__mem *mem, stm__traj_codes *c, uint32_t nv,
+                                 uint32_t tau, uint32_t k);
+void stm__traj_codes_free(const stm__mem *mem, stm__traj_codes *c);
+
+/* The decoded values of the codes. */
+stm_status stm__traj_codes_dequantize(const stm__mem *mem, const stm__traj_codes *c,
+                                      stm__traj_group *out);
+
+/* Appends one group's codes (range coded) to out. */
+stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
+                                 const stm__traversal *trav, stm__buf *out, char *detail);
+
+/* Appends the correction block: corrections for tau frames of V vertices. */
+stm_status stm__traj_write_corr(const stm__mem *mem, float step, uint32_t chunk_frames,
+                                uint32_t tau, uint32_t num_vertices, const int32_t *corr,
+                                stm__buf *out, char *detail);
+
+/* Parses one group at the cursor into codes (allocated here) using its traversal. */
+stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv,
+                                uint32_t tau, uint32_t k, const stm__traversal *trav,
+                                stm__traj_codes *out, char *detail);
+
+/* The parsed correction block: chunk offsets into the payload, decoded on demand. */
+typedef struct stm__traj_corr_index {
+    int present;
+    float step;
+    uint32_t chunk_frames, num_chunks;
+    const uint8_t **chunk;  /* num_chunks pointers into the payload */
+    size_t *chunk_size;
+} stm__traj_corr_index;
+
+stm_status stm__traj_read_corr_index(const stm__mem *mem, stm__cursor *c, uint32_t tau,
+                                     stm__traj_corr_index *out, char *detail);
+void stm__traj_corr_index_free(const stm__mem *mem, stm__traj_corr_index *ci);
+
+/* Decodes chunk `ci` (frames [ci * chunk_frames, ...)) into corr (frames x 3V). */
+stm_status stm__traj_decode_corr_chunk(const stm__traj_corr_index *idx, uint32_t chunk,
+                                       uint32_t tau, uint32_t num_vertices, int32_t *corr,
+                                       char *detail);
+
+/* The value of a corrected coordinate, computed the same way everywhere. */
+static inline float stm__traj_apply_corr(float model, int32_t q, float step)
+{
+    return model + (float)q * step;
+}
+
+/* ---- the encoder side (traj_encode.c) ---- */
+
+/* What the encoder needs besides the frames. */
+typedef struct stm__traj_settings {
+    double step;           /* > 0: fixed D */
+    double target_kg;      /* percent, when step == 0 and target_sted == 0 */
+    double target_sted;    /* fraction, 0 = off */
+    double max_error;      /* absolute, 0 = off */
+    const stm__cells *cells; /* for STED */
+} stm__traj_settings;
+
+/* Encodes one segment (all its groups, and the correction in the error-bounded mode)
+ * as the codec 3 payload appended to `out`; components[g] receives group g's k. */
+stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view *view,
+                                    const stm__graph *graph, const stm__tri_mesh *tri,
+                                    uint32_t num_groups, const uint32_t *const *own,
+                                    const uint32_t *num_own, const stm__traj_settings *set,
+                                    uint32_t threads, stm__buf *out, uint32_t *components,
+                                    char *detail);
+
+#endif

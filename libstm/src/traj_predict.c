@@ -1,0 +1,278 @@
+/*
+ * traj_predict.c - codec 3's spatial prediction of the per-vertex coefficients
+ * (traj.h, docs/codec.md).
+ *
+ * A group's vertices are visited breadth first over the edge graph, from the
+ * smallest unvisited vertex of every connected piece, neighbours in increasing id
+ * order.  When vertex v is reached, its decoded neighbours are those visited before
+ * it; every triangle (v, a, b) with a and b decoded whose edge ab borders another
+ * triangle (a, b, d) with d decoded gives the parallelogram prediction a + b - d.
+ * The prediction of a coefficient is the average of every parallelogram prediction,
+ * else the average of the decoded neighbours, else 0.  Everything here is integer
+ * arithmetic on the quantized coefficients, so the encoder and every decoder compute
+ * the same predictions bit for bit; the traversal depends on the connectivity only.
+ */
+#include "traj.h"
+
+/* ---- triangles of the cells ---- */
+
+static int add_tri(stm__tri_mesh *m, size_t *cap, uint32_t a, uint32_t b, uint32_t c,
+                   const stm__mem *mem)
+{
+    if (a == b || b == c || a == c)
+        return 1; /* degenerate: predicts nothing */
+    if (m->num_tris == *cap) {
+        size_t ncap = *cap ? 2 * *cap : 256;
+        uint32_t *grown = (uint32_t *)stm__alloc_array(mem, ncap, 3 * sizeof(uint32_t));
+        if (!grown)
+            return 0;
+        if (m->num_tris)
+            memcpy(grown, m->tris, m->num_tris * 3 * sizeof(uint32_t));
+        stm__free(mem, m->tris);
+        m->tris = grown;
+        *cap = ncap;
+    }
+    m->tris[3 * m->num_tris] = a;
+    m->tris[3 * m->num_tris + 1] = b;
+    m->tris[3 * m->num_tris + 2] = c;
+    m->num_tris++;
+    return 1;
+}
+
+stm_status stm__tri_mesh_build(const stm__mem *mem, const stm__cells *cells,
+                               uint32_t num_vertices, stm__tri_mesh *out)
+{
+    size_t cap = 0, c, t, *fill;
+    uint32_t i;
+    memset(out, 0, sizeof(*out));
+    out->num_vertices = num_vertices;
+    for (c = 0; c < cells->num_cells; c++) {
+        const uint32_t *p = cells->points + cells->offsets[c];
+        uint32_t n = cells->offsets[c + 1] - cells->offsets[c];
+        uint8_t type = cells->types ? cells->types[c] : STM_CELL_POLYGON;
+        if (type != STM_CELL_TRIANGLE && type != STM_CELL_QUAD && type != STM_CELL_POLYGON)
+            continue;
+        for (i = 2; i < n; i++) /* a fan from the first point */
+            if (!add_tri(out, &cap, p[0], p[i - 1], p[i], mem))
+                goto oom;
+    }
+    out->start = (size_t *)stm__calloc_array(mem, (size_t)num_vertices + 1, sizeof(size_t));
+    out->inc = (uint32_t *)stm__alloc_array(mem, 3 * out->num_tris + 1, sizeof(uint32_t));
+    fill = (size_t *)stm__alloc_array(mem, (size_t)num_vertices + 1, sizeof(size_t));
+    if (!out->start || !out->inc || !fill) {
+        stm__free(mem, fill);
+        goto oom;
+    }
+    for (t = 0; t < 3 * out->num_tris; t++)
+        out->start[out->tris[t] + 1]++;
+    for (i = 0; i < num_vertices; i++)
+        out->start[i + 1] += out->start[i];
+    memcpy(fill, out->start, ((size_t)num_vertices + 1) * sizeof(size_t));
+    for (t = 0; t < out->num_tris; t++)
+        for (i = 0; i < 3; i++)
+            out->inc[fill[out->tris[3 * t + i]]++] = (uint32_t)t;
+    stm__free(mem, fill);
+    return STM_OK;
+oom:
+    stm__tri_mesh_free(mem, out);
+    return STM_ERROR_OUT_OF_MEMORY;
+}
+
+void stm__tri_mesh_free(const stm__mem *mem, stm__tri_mesh *m)
+{
+    stm__free(mem, m->tris);
+    stm__free(mem, m->start);
+    stm__free(mem, m->inc);
+    memset(m, 0, sizeof(*m));
+}
+
+/* ---- the traversal ---- */
+
+#define NONE UINT32_MAX
+
+/* Fills (or, with out arrays NULL, counts) the earlier neighbours and parallelogram
+ * triples of every position. */
+static void list_predictors(const stm__graph *graph, const stm__tri_mesh *tri,
+                            const uint32_t *verts, const uint32_t *pos_of, stm__traversal *t,
+                            int fill)
+{
+    size_t nnb = 0, npg = 0, e, x, y;
+    uint32_t i, j;
+    for (i = 0; i < t->n; i++) {
+        uint32_t gv = verts[t->order[i]];
+        if (fill) {
+            t->nb_start[i] = nnb;
+            t->pg_start[i] = npg;
+        }
+        for (e = graph->start[gv]; e < graph->start[gv + 1]; e++) {
+            uint32_t p = pos_of[graph->adj[e]];
+            if (p != NONE && p < i) {
+                if (fill)
+                    t->nb[nnb] = p;
+                nnb++;
+            }
+        }
+        for (x = tri->start[gv]; x < tri->start[gv + 1]; x++) {
+            const uint32_t *tv = tri->tris + 3 * (size_t)tri->inc[x];
+            uint32_t a = NONE, b = NONE, pa, pb;
+            for (j = 0; j < 3; j++)
+                if (tv[j] != gv) {
+                    if (a == NONE)
+                        a = tv[j];
+                    else
+                        b = tv[j];
+                }
+            pa = pos_of[a];
+            pb = pos_of[b];
+            if (pa == NONE || pb == NONE || pa >= i || pb >= i)
+                continue;
+            /* Triangles across the edge ab: those of a that also hold b. */
+            for (y = tri->start[a]; y < tri->start[a + 1]; y++) {
+                const uint32_t *ov = tri->tris + 3 * (size_t)tri->inc[y];
+                uint32_t d = NONE, pd, has_b = 0;
+                if (tri->inc[y] == tri->inc[x])
+                    continue;
+                for (j = 0; j < 3; j++) {
+                    if (ov[j] == b)
+                        has_b = 1;
+                    else if (ov[j] != a)
+                        d = ov[j];
+                }
+                if (!has_b || d == NONE || d == gv)
+                    continue;
+                pd = pos_of[d];
+                if (pd == NONE || pd >= i)
+                    continue;
+                if (fill) {
+                    t->pg[3 * npg] = pa;
+                    t->pg[3 * npg + 1] = pb;
+                    t->pg[3 * npg + 2] = pd;
+                }
+                npg++;
+            }
+        }
+    }
+    if (fill) {
+        t->nb_start[t->n] = nnb;
+        t->pg_start[t->n] = npg;
+    } else {
+        t->nb_start[0] = nnb; /* totals, read by the caller */
+        t->pg_start[0] = npg;
+    }
+}
+
+stm_status stm__traversal_build(const stm__mem *mem, const stm__graph *graph,
+                                const stm__tri_mesh *tri, const uint32_t *verts, uint32_t n,
+                                stm__traversal *out)
+{
+    uint32_t *local = NULL, *pos_of = NULL, head, tail, s, i;
+    size_t e, total_nb, total_pg;
+    uint32_t V = graph->num_vertices;
+    memset(out, 0, sizeof(*out));
+    out->n = n;
+    local = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
+    pos_of = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
+    out->order = (uint32_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint32_t));
+    out->nb_start = (size_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(size_t));
+    out->pg_start = (size_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(size_t));
+    if (!local || !pos_of || !out->order || !out->nb_start || !out->pg_start)
+        goto oom;
+    for (i = 0; i < V; i++)
+        local[i] = pos_of[i] = NONE;
+    for (i = 0; i < n; i++)
+        local[verts[i]] = i;
+    /* Breadth first; pos_of (by global id) doubles as the visited mark. */
+    head = tail = 0;
+    for (s = 0; s < n; s++) {
+        if (pos_of[verts[s]] != NONE)
+            continue;
+        pos_of[verts[s]] = tail;
+        out->order[tail++] = s;
+        while (head < tail) {
+            uint32_t gv = verts[out->order[head++]];
+            for (e = graph->start[gv]; e < graph->start[gv + 1]; e++) {
+                uint32_t w = graph->adj[e];
+                if (local[w] != NONE && pos_of[w] == NONE) {
+                    pos_of[w] = tail;
+                    out->order[tail++] = local[w];
+                }
+            }
+        }
+    }
+    list_predictors(graph, tri, verts, pos_of, out, 0);
+    total_nb = out->nb_start[0];
+    total_pg = out->pg_start[0];
+    out->nb = (uint32_t *)stm__alloc_array(mem, total_nb + 1, sizeof(uint32_t));
+    out->pg = (uint32_t *)stm__alloc_array(mem, 3 * total_pg + 1, sizeof(uint32_t));
+    if (!out->nb || !out->pg)
+        goto oom;
+    list_predictors(graph, tri, verts, pos_of, out, 1);
+    stm__free(mem, local);
+    stm__free(mem, pos_of);
+    return STM_OK;
+oom:
+    stm__free(mem, local);
+    stm__free(mem, pos_of);
+    stm__traversal_free(mem, out);
+    return STM_ERROR_OUT_OF_MEMORY;
+}
+
+void stm__traversal_free(const stm__mem *mem, stm__traversal *t)
+{
+    stm__free(mem, t->order);
+    stm__free(mem, t->nb_start);
+    stm__free(mem, t->nb);
+    stm__free(mem, t->pg_start);
+    stm__free(mem, t->pg);
+    memset(t, 0, sizeof(*t));
+}
+
+/* ---- prediction ---- */
+
+/* s / n rounded to nearest, halves away from zero (n > 0). */
+static int64_t round_div(int64_t s, int64_t n)
+{
+    return s >= 0 ? (s + n / 2) / n : -((-s + n / 2) / n);
+}
+
+int64_t stm__predict(const stm__traversal *t, uint32_t pred, const int32_t *vals, uint32_t i)
+{
+    size_t x, b, e;
+    int64_t sum = 0;
+    if (pred == STM__PRED_PARALLELOGRAM) {
+        b = t->pg_start[i];
+        e = t->pg_start[i + 1];
+        if (e > b) {
+            for (x = b; x < e; x++)
+                sum += (int64_t)vals[t->pg[3 * x]] + vals[t->pg[3 * x + 1]] -
+                       vals[t->pg[3 * x + 2]];
+            return round_div(sum, (int64_t)(e - b));
+        }
+        pred = STM__PRED_NEIGHBOURS;
+    }
+    if (pred == STM__PRED_NEIGHBOURS) {
+        b = t->nb_start[i];
+        e = t->nb_start[i + 1];
+        if (e > b) {
+            for (x = b; x < e; x++)
+                sum += vals[t->nb[x]];
+            return round_div(sum, (int64_t)(e - b));
+        }
+    }
+    return 0;
+}
+
+unsigned stm__predict_ctx(const stm__traversal *t, const int32_t *resid, uint32_t i)
+{
+    size_t x, b = t->nb_start[i], e = t->nb_start[i + 1];
+    uint64_t s = 0;
+    if (e == b)
+        return 1;
+    for (x = b; x < e; x++) {
+        int32_t r = resid[t->nb[x]];
+        s += (uint64_t)(r < 0 ? -(int64_t)r : r);
+    }
+    if (s == 0)
+        return 0;
+    return s <= (uint64_t)(e - b) ? 1 : 2;
+}
