@@ -32,6 +32,7 @@ set(STM_SOURCES
   src/traj_predict.c     # codec 3: traversal and integer spatial prediction
   src/traj_reconstruct.c # codec 3: the one reconstruction loop (decoder and encoder)
   src/traj_encode.c      # codec 3: trajectory PCA, tied quantization, rate control
+  src/traj_groups.c      # codec 3: vertex groups by k-means of the trajectories
   src/payload_traj.c     # codec 3: the payload bytes (docs/format.md)
 )
 # Codec 3's reconstruction must give the same floats in the encoder (error-bounded

@@ -237,6 +237,12 @@ static const param_flag param_flags[] = {
     {"--rho", STM_PARAM_RHO, "X", "rho, fraction of edges labelled rigid (4.2.1)"},
     {"--eta", STM_PARAM_ETA, "N", "eta, rings of overlap per vertex group (4.4)"},
     {"--lambda", STM_PARAM_LAMBDA, "X", "lambda, kernel parameter of Eq. 3 (0 = auto)"},
+    {"--target-kg", STM_PARAM_TARGET_KG, "X", "codec libstm: target KG error, percent"},
+    {"--target-sted", STM_PARAM_TARGET_STED, "X", "codec libstm: target STED (a fraction)"},
+    {"--step", STM_PARAM_STEP, "D", "codec libstm: fixed quantization step (0 = rate control)"},
+    {"--max-error", STM_PARAM_MAX_ERROR, "E", "codec libstm: bound on every coordinate's error"},
+    {"--long-block", STM_PARAM_LONG_BLOCK_FRAMES, "N", "frames per block in long mode"},
+    {"--buffer-mb", STM_PARAM_BUFFER_MB, "N", "memory budget of the long-block buffer, MiB"},
     {"--quant-bits", STM_PARAM_QUANT_BITS, "N", "0 = float32 payload; 8..24 = quantized"},
     {"--block", STM_PARAM_BLOCK_FRAMES, "N", "frames per block in fixed mode"},
     {"--threads", STM_PARAM_THREADS, "N", "worker threads of the encoder"},
@@ -280,8 +286,18 @@ static void print_encode_help(FILE *out)
             "options:\n"
             "  -o, --output OUT.stm   output file (written as OUT.stm.partial until done)\n"
             "  --mesh REST.obj        faces of a PC2/MDD input\n"
-            "  --mode adaptive|fixed  segmentation: adaptive (Sections 4.1-4.5, the default)\n"
-            "                         or fixed blocks of --block frames (Section 5.3.1)\n");
+            "  --codec libstm|paper|quantized\n"
+            "                         payload: libstm (the default: trajectory PCA, tied\n"
+            "                         quantization, spatial prediction, range coding;\n"
+            "                         docs/codec.md), paper (float32 PCA + zlib, Section\n"
+            "                         4.4) or quantized (the same, --quant-bits, default 16)\n"
+            "  --mode long|adaptive|fixed\n"
+            "                         segmentation: long blocks (the default, best for the\n"
+            "                         libstm codec), adaptive (Sections 4.1-4.5) or fixed\n"
+            "                         blocks of --block frames (Section 5.3.1); the paper's\n"
+            "                         pipeline is --codec paper --mode adaptive\n"
+            "  --max-error-rel X      codec libstm: --max-error as a fraction of the bounding-\n"
+            "                         box diagonal of the whole input (read once first)\n");
     for (k = 0; k < NUM_PARAM_FLAGS; ++k) {
         double lo, hi, def;
         char flag[40], d[32], l[32], h[32];
@@ -507,6 +523,51 @@ static size_t batch_frames(uint32_t num_vertices)
  * encode
  * ------------------------------------------------------------------------------ */
 
+/* The bounding-box diagonal of every frame of an animation file (a separate pass). */
+static int animation_diagonal(const char *path, double *diag)
+{
+    stm_aio_reader *r = NULL;
+    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    uint32_t V;
+    size_t batch, got, i;
+    uint64_t F, done = 0;
+    float *buf;
+    char err[1024];
+    int rc, a;
+    if ((rc = open_animation(path, &r)) != 0)
+        return rc;
+    V = stm_aio_reader_num_vertices(r);
+    F = stm_aio_reader_num_frames(r);
+    batch = batch_frames(V);
+    buf = (float *)malloc(batch * (size_t)V * 3 * sizeof(float));
+    if (!buf) {
+        stm_aio_reader_close(r);
+        return report(EXIT_DATA, "out of memory for %lu frames of %lu vertices",
+                      (unsigned long)batch, (unsigned long)V);
+    }
+    while (done < F) {
+        if (stm_aio_reader_read(r, buf, batch, &got, err, sizeof err) != STM_AIO_OK || !got) {
+            free(buf);
+            stm_aio_reader_close(r);
+            return report(EXIT_DATA, "%s", got ? err : "the input ended early");
+        }
+        for (i = 0; i < got * (size_t)V; i++)
+            for (a = 0; a < 3; a++) {
+                double x = buf[3 * i + a];
+                lo[a] = x < lo[a] ? x : lo[a];
+                hi[a] = x > hi[a] ? x : hi[a];
+            }
+        done += got;
+    }
+    free(buf);
+    stm_aio_reader_close(r);
+    *diag = 0;
+    for (a = 0; a < 3 && F > 0; a++)
+        *diag += (hi[a] - lo[a]) * (hi[a] - lo[a]);
+    *diag = sqrt(*diag);
+    return 0;
+}
+
 static int cmd_encode(int argc, char **argv)
 {
     args a = {0, NULL, 0, 0, "encode", NULL, NULL, NULL};
@@ -524,7 +585,7 @@ static int cmd_encode(int argc, char **argv)
     float *buf = NULL;
     double *times = NULL;
     int use_times = 0;
-    double t0;
+    double t0, max_error_rel = 0;
     progress prog;
     char err[1024];
 
@@ -560,6 +621,40 @@ static int cmd_encode(int argc, char **argv)
                 rc = EXIT_USAGE;
                 goto out;
             }
+        } else if (args_is(&a, "--codec", NULL)) {
+            double codec;
+            if (!(v = args_value(&a))) {
+                rc = EXIT_USAGE;
+                goto out;
+            }
+            if (strcmp(v, "libstm") == 0)
+                codec = 3;
+            else if (strcmp(v, "paper") == 0)
+                codec = 1;
+            else if (strcmp(v, "quantized") == 0)
+                codec = 2;
+            else {
+                rc = report(EXIT_USAGE, "encode: --codec must be 'libstm', 'paper' or "
+                                        "'quantized', not '%s'",
+                            v);
+                goto out;
+            }
+            st = stm_encoder_set_param(enc, STM_PARAM_CODEC, codec);
+            if (st != STM_OK) {
+                rc = report(EXIT_USAGE, "encode: --codec %s: %s", v,
+                            detail_or_status(stm_encoder_error_detail(enc), st));
+                goto out;
+            }
+        } else if (args_is(&a, "--max-error-rel", NULL)) {
+            if (!(v = args_value(&a))) {
+                rc = EXIT_USAGE;
+                goto out;
+            }
+            if (!parse_number(v, &max_error_rel) || !(max_error_rel > 0 && max_error_rel <= 1)) {
+                rc = report(EXIT_USAGE, "encode: --max-error-rel expects a number in (0, 1], "
+                                        "not '%s'", v);
+                goto out;
+            }
         } else if (args_is(&a, "--mode", NULL)) {
             double mode;
             if (!(v = args_value(&a))) {
@@ -570,9 +665,11 @@ static int cmd_encode(int argc, char **argv)
                 mode = 0;
             else if (strcmp(v, "adaptive") == 0)
                 mode = 1;
+            else if (strcmp(v, "long") == 0)
+                mode = 2;
             else {
-                rc = report(EXIT_USAGE, "encode: --mode must be 'fixed' or 'adaptive', not "
-                                        "'%s'",
+                rc = report(EXIT_USAGE, "encode: --mode must be 'long', 'adaptive' or "
+                                        "'fixed', not '%s'",
                             v);
                 goto out;
             }
@@ -670,6 +767,21 @@ static int cmd_encode(int argc, char **argv)
                  stm_aio_reader_frame_time(reader, f - 2));
     }
 
+    if (max_error_rel > 0) {
+        /* Relative to the whole input's bounding box: one pass over the frames first. */
+        double diag = 0, bound;
+        if ((rc = animation_diagonal(input, &diag)) != 0)
+            goto out;
+        bound = max_error_rel * diag;
+        st = stm_encoder_set_param(enc, STM_PARAM_MAX_ERROR, bound);
+        if (st != STM_OK || !(bound > 0)) {
+            rc = report(EXIT_DATA, "encode: --max-error-rel %g of the diagonal %g: %s",
+                        max_error_rel, diag,
+                        st != STM_OK ? detail_or_status(stm_encoder_error_detail(enc), st)
+                                     : "the bound is 0 (every frame is one point)");
+            goto out;
+        }
+    }
     st = stm_encoder_set_mesh(enc, V, faces->num_cells, faces->cell_types,
                               faces->cell_offsets, faces->connectivity);
     if (st != STM_OK) {

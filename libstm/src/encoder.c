@@ -13,6 +13,7 @@
 #include "payload_pca.h"
 #include "segmenter.h"
 #include "traj.h"
+#include "zlib_codec.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -49,6 +50,7 @@ struct stm_encoder {
     uint32_t codec;                /* payload codec id of every segment */
     uint32_t bits;                 /* quantization bits of codec 2 */
     stm__tri_mesh tri;
+    uint32_t *traj_labels;         /* the chosen grouping of a long block */
     double max_error;
     int max_error_resolved;
 };
@@ -86,6 +88,7 @@ void stm_encoder_free(stm_encoder *enc)
     stm__cells_free(&mem, &enc->cells);
     stm__graph_free(&mem, &enc->graph);
     stm__tri_mesh_free(&mem, &enc->tri);
+    stm__free(&mem, enc->traj_labels);
     stm__free(&mem, enc->all_vertices);
     stm__free(&mem, enc->buffer);
     stm__free(&mem, enc->buffer_times);
@@ -250,6 +253,10 @@ static stm_status start_output(stm_encoder *enc)
         enc->bits = 0;
     if (enc->codec == STM__CODEC_TRAJ) {
         st = stm__tri_mesh_build(&enc->mem, &enc->cells, enc->num_vertices, &enc->tri);
+        enc->traj_labels = (uint32_t *)stm__alloc_array(&enc->mem, enc->num_vertices,
+                                                        sizeof(uint32_t));
+        if (st == STM_OK && !enc->traj_labels)
+            st = STM_ERROR_OUT_OF_MEMORY;
         if (st != STM_OK)
             return fail(enc, stm__fail(enc->detail, st, "out of memory (triangles)"));
         enc->max_error = stm__param_get(&enc->params, STM_PARAM_MAX_ERROR);
@@ -387,14 +394,85 @@ static double view_diagonal(const stm__frames_view *view)
     return sqrt(d2);
 }
 
-/* Codec 3 (traj.h): the payload of the plan's groups into enc->payload. */
-static stm_status encode_traj(stm_encoder *enc, const stm__segment_plan *plan,
-                              const stm__frames_view *view, stm__group_desc *desc)
+/* The most vertex groups codec 3 tries in long blocks (docs/codec.md). */
+#define TRAJ_MAX_GROUPS 16
+
+/* One codec 3 encoding of the view with G groups given by labels (NULL: one group)
+ * into out; *cost is its size with the zlib labels the SEGM chunk will carry. */
+static stm_status traj_trial(stm_encoder *enc, const stm__frames_view *view,
+                             const stm__traj_settings *set, uint32_t G, const uint32_t *labels,
+                             stm__buf *out, uint32_t *k, size_t *cost)
 {
-    uint32_t G = plan->num_groups, g, *k;
-    const uint32_t *one_list[1];
-    uint32_t one_count[1];
+    const uint32_t *one_list[1], **own = one_list;
+    uint32_t one_count[1], *num_own = one_count, *lists = NULL, *fill = NULL, v, g;
+    stm_status st;
+    one_list[0] = enc->all_vertices;
+    one_count[0] = enc->num_vertices;
+    *cost = 0;
+    if (G > 1) {
+        /* Group lists in increasing vertex order, and the size of the labels. */
+        uint16_t *lab16 = (uint16_t *)stm__alloc_array(&enc->mem, enc->num_vertices,
+                                                       sizeof(uint16_t));
+        stm__buf z;
+        lists = (uint32_t *)stm__alloc_array(&enc->mem, enc->num_vertices, sizeof(uint32_t));
+        fill = (uint32_t *)stm__calloc_array(&enc->mem, G + 1, sizeof(uint32_t));
+        own = (const uint32_t **)stm__alloc_array(&enc->mem, G, sizeof(uint32_t *));
+        num_own = (uint32_t *)stm__calloc_array(&enc->mem, G, sizeof(uint32_t));
+        if (!lab16 || !lists || !fill || !own || !num_own) {
+            stm__free(&enc->mem, lab16);
+            st = stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (groups)");
+            goto done;
+        }
+        for (v = 0; v < enc->num_vertices; v++) {
+            num_own[labels[v]]++;
+            lab16[v] = (uint16_t)labels[v];
+        }
+        for (g = 0; g < G; g++) {
+            fill[g + 1] = fill[g] + num_own[g];
+            own[g] = lists + fill[g];
+        }
+        for (v = 0; v < enc->num_vertices; v++)
+            lists[fill[labels[v]]++] = v;
+        stm__buf_init(&z, &enc->mem);
+        st = stm__deflate_all(&enc->mem, &z, (const uint8_t *)lab16,
+                              (size_t)enc->num_vertices * 2,
+                              (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL));
+        *cost = z.size;
+        stm__buf_free(&z);
+        stm__free(&enc->mem, lab16);
+        if (st != STM_OK) {
+            stm__fail(enc->detail, st, "out of memory (labels)");
+            goto done;
+        }
+    }
+    out->size = 0;
+    st = stm__traj_encode_segment(&enc->mem, view, &enc->graph, &enc->tri, G, own, num_own, set,
+                                  stm__param_u32(&enc->params, STM_PARAM_THREADS), out, k,
+                                  enc->detail);
+    *cost += out->size;
+done:
+    if (G > 1) {
+        stm__free(&enc->mem, lists);
+        stm__free(&enc->mem, fill);
+        stm__free(&enc->mem, (void *)own);
+        stm__free(&enc->mem, num_own);
+    }
+    return st;
+}
+
+/* Codec 3 (traj.h): the payload of a segment into enc->payload, and its grouping:
+ * *G and *labels (NULL for one group) and desc (room for TRAJ_MAX_GROUPS).  A plan
+ * with groups (the adaptive mode) is coded as planned; a one-group plan of the
+ * long-block mode tries k-means groupings and keeps the smallest result. */
+static stm_status encode_traj(stm_encoder *enc, const stm__segment_plan *plan,
+                              const stm__frames_view *view, stm__group_desc *desc, uint32_t *G,
+                              const uint32_t **labels)
+{
+    uint32_t g, k[TRAJ_MAX_GROUPS], best_k[TRAJ_MAX_GROUPS], best_G = 1, trial_G;
+    uint32_t *trial_labels = NULL;
     stm__traj_settings set;
+    stm__buf trial;
+    size_t cost, best_cost;
     stm_status st;
     if (!enc->max_error_resolved) {
         /* STM_PARAM_MAX_ERROR_REL: relative to the first segment's bounding box. */
@@ -412,22 +490,113 @@ static stm_status encode_traj(stm_encoder *enc, const stm__segment_plan *plan,
     set.target_sted = stm__param_get(&enc->params, STM_PARAM_TARGET_STED);
     set.max_error = enc->max_error;
     set.cells = &enc->cells;
-    k = (uint32_t *)stm__calloc_array(&enc->mem, G, sizeof(uint32_t));
-    if (!k)
-        return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (segment)");
-    one_list[0] = enc->all_vertices;
-    one_count[0] = enc->num_vertices;
-    st = stm__traj_encode_segment(&enc->mem, view, &enc->graph, &enc->tri, G,
-                                  plan->own ? plan->own : one_list,
-                                  plan->own ? plan->num_own : one_count, &set,
-                                  stm__param_u32(&enc->params, STM_PARAM_THREADS),
-                                  &enc->payload, k, enc->detail);
-    for (g = 0; g < G && st == STM_OK; g++) {
-        desc[g].num_vertices = plan->own ? plan->num_own[g] : enc->num_vertices;
-        desc[g].components = k[g];
+    if (plan->num_groups > 1) {
+        uint32_t *kk = (uint32_t *)stm__calloc_array(&enc->mem, plan->num_groups,
+                                                     sizeof(uint32_t));
+        if (!kk)
+            return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (segment)");
+        enc->payload.size = 0;
+        st = stm__traj_encode_segment(&enc->mem, view, &enc->graph, &enc->tri, plan->num_groups,
+                                      plan->own, plan->num_own, &set,
+                                      stm__param_u32(&enc->params, STM_PARAM_THREADS),
+                                      &enc->payload, kk, enc->detail);
+        for (g = 0; g < plan->num_groups && st == STM_OK; g++) {
+            desc[g].num_vertices = plan->num_own[g];
+            desc[g].components = kk[g];
+        }
+        stm__free(&enc->mem, kk);
+        *G = plan->num_groups;
+        *labels = plan->labels;
+        return st;
     }
-    stm__free(&enc->mem, k);
-    return st;
+    /* One group first; then k-means groupings: 4, then 8 and 16 while each wins,
+     * else 2.  (Measured in docs/codec.md: the best count was 1 to 16.) */
+    {
+        /* The one-group encoding also gives the temporal subspace in which the
+         * groupings' PCAs are then computed (cheaply). */
+        double *basis = NULL;
+        uint32_t rank = 0;
+        set.export_basis = &basis;
+        set.export_rank = &rank;
+        st = traj_trial(enc, view, &set, 1, NULL, &enc->payload, best_k, &best_cost);
+        set.export_basis = NULL;
+        set.export_rank = NULL;
+        set.prior = basis;
+        set.prior_rank = rank;
+        if (st != STM_OK) {
+            stm__free(&enc->mem, basis);
+            return st;
+        }
+    }
+    *G = 1;
+    *labels = NULL;
+    if (stm__param_u32(&enc->params, STM_PARAM_MODE) != 2 || enc->num_vertices < 256 ||
+        set.prior_rank == 0) {
+        desc[0].num_vertices = enc->num_vertices;
+        desc[0].components = best_k[0];
+        stm__free(&enc->mem, (void *)set.prior);
+        return STM_OK;
+    }
+    stm__buf_init(&trial, &enc->mem);
+    trial_labels = (uint32_t *)stm__alloc_array(&enc->mem, enc->num_vertices, sizeof(uint32_t));
+    if (!trial_labels || !enc->traj_labels) {
+        stm__buf_free(&trial);
+        stm__free(&enc->mem, trial_labels);
+        stm__free(&enc->mem, (void *)set.prior);
+        return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (groups)");
+    }
+    {
+        uint32_t want = 4;
+        int grew = 0;
+        while (want >= 2 && want <= TRAJ_MAX_GROUPS) {
+            st = stm__traj_kmeans(&enc->mem, view, want, trial_labels, &trial_G);
+            if (st != STM_OK) {
+                stm__fail(enc->detail, st, "out of memory (k-means)");
+                break;
+            }
+            if (trial_G > 1) {
+                st = traj_trial(enc, view, &set, trial_G, trial_labels, &trial, k, &cost);
+                if (st != STM_OK)
+                    break;
+            } else {
+                cost = SIZE_MAX;
+            }
+            if (cost < best_cost) {
+                stm__buf tmp = enc->payload;
+                enc->payload = trial;
+                trial = tmp;
+                best_cost = cost;
+                best_G = trial_G;
+                memcpy(best_k, k, trial_G * sizeof(uint32_t));
+                memcpy(enc->traj_labels, trial_labels, enc->num_vertices * sizeof(uint32_t));
+                if (want == 2)
+                    break;
+                grew = 1;
+                want *= 2;
+            } else {
+                if (grew || want == 2)
+                    break;
+                want = 2;
+            }
+        }
+    }
+    stm__buf_free(&trial);
+    stm__free(&enc->mem, trial_labels);
+    stm__free(&enc->mem, (void *)set.prior);
+    if (st != STM_OK)
+        return st;
+    *G = best_G;
+    *labels = best_G > 1 ? enc->traj_labels : NULL;
+    for (g = 0; g < best_G; g++) {
+        desc[g].num_vertices = 0;
+        desc[g].components = best_k[g];
+    }
+    if (best_G == 1)
+        desc[0].num_vertices = enc->num_vertices;
+    else
+        for (g = 0; g < enc->num_vertices; g++)
+            desc[enc->traj_labels[g]].num_vertices++;
+    return STM_OK;
 }
 
 /* Encodes and writes the segment a plan describes (Section 4.4).  The groups are fitted
@@ -443,6 +612,7 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     group_task task;
     uint32_t g, bits = enc->bits;
     uint32_t G = plan->num_groups;
+    const uint32_t *labels = plan->labels;
     int level = (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL);
     uint64_t offset = enc->sink.written, raw_size = 0;
     stm_status st = STM_OK;
@@ -454,7 +624,8 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
 
     groups = (stm__pca_group *)stm__calloc_array(&enc->mem, G, sizeof(*groups));
     quant = (stm__quant_group *)stm__calloc_array(&enc->mem, G, sizeof(*quant));
-    desc = (stm__group_desc *)stm__alloc_array(&enc->mem, G, sizeof(*desc));
+    desc = (stm__group_desc *)stm__alloc_array(&enc->mem, G > TRAJ_MAX_GROUPS ? G : TRAJ_MAX_GROUPS,
+                                               sizeof(*desc));
     task.details = (char(*)[STM__DETAIL_SIZE])stm__calloc_array(&enc->mem, G,
                                                                 STM__DETAIL_SIZE);
     if (!groups || !quant || !desc || !task.details) {
@@ -463,7 +634,7 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     }
     enc->payload.size = 0;
     if (enc->codec == STM__CODEC_TRAJ) {
-        st = encode_traj(enc, plan, &view, desc);
+        st = encode_traj(enc, plan, &view, desc, &G, &labels);
         raw_size = enc->payload.size; /* codec 3 is stored as is, not deflated */
         if (st != STM_OK)
             goto done;
@@ -516,8 +687,7 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
         enc->index_capacity = cap;
     }
     st = stm__write_segment(&enc->sink, &enc->mem, &seg, enc->buffer_times, enc->num_vertices,
-                            plan->labels, level, enc->payload.data, enc->payload.size,
-                            enc->detail);
+                            labels, level, enc->payload.data, enc->payload.size, enc->detail);
     if (st != STM_OK)
         goto done;
     enc->index[enc->num_segments].offset = offset;
@@ -527,10 +697,10 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     enc->num_segments++;
 done:
     if (groups)
-        for (g = 0; g < G; g++)
+        for (g = 0; g < plan->num_groups; g++)
             stm__pca_group_free(&enc->mem, &groups[g]);
     if (quant)
-        for (g = 0; g < G; g++)
+        for (g = 0; g < plan->num_groups; g++)
             stm__quant_group_free(&enc->mem, &quant[g]);
     stm__free(&enc->mem, groups);
     stm__free(&enc->mem, quant);

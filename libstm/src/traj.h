@@ -167,6 +167,13 @@ static inline float stm__traj_apply_corr(float model, int32_t q, float step)
     return model + (float)q * step;
 }
 
+/* ---- vertex groups (traj_groups.c) ---- */
+
+/* k-means of the vertex trajectories into at most G groups: labels[v] in
+ * [0, *num_groups), every group non-empty. */
+stm_status stm__traj_kmeans(const stm__mem *mem, const stm__frames_view *view, uint32_t G,
+                            uint32_t *labels, uint32_t *num_groups);
+
 /* ---- the encoder side (traj_encode.c) ---- */
 
 /* What the encoder needs besides the frames. */
@@ -176,6 +183,15 @@ typedef struct stm__traj_settings {
     double target_sted;    /* fraction, 0 = off */
     double max_error;      /* absolute, 0 = off */
     const stm__cells *cells; /* for STED */
+    /* Optional temporal subspace (3 tau x rank, column j at prior[j * 3 tau]) from a
+     * one-group encoding of the same frames: the group PCAs are then computed inside
+     * it, which makes trying groupings cheap; errors are still measured exactly. */
+    const double *prior;
+    uint32_t prior_rank;
+    /* When not NULL (and one group): receives the first group's basis, rank
+     * min(its rank, max(2 k, k + 32)), allocated with mem; the caller frees it. */
+    double **export_basis;
+    uint32_t *export_rank;
 } stm__traj_settings;
 
 /* Encodes one segment (all its groups, and the correction in the error-bounded mode)

@@ -54,15 +54,19 @@ typedef struct group_fit {
 static void gather(const stm__frames_view *view, const group_fit *f, uint32_t v0, uint32_t cnt,
                    double *out)
 {
-    uint32_t v, t;
-    for (t = 0; t < f->tau; t++) {
-        const float *fr = view->frames + (size_t)t * view->stride;
-        for (v = 0; v < cnt; v++) {
-            const float *p = fr + 3 * (size_t)f->verts[v0 + v];
-            double *o = out + (size_t)v * f->n3 + 3 * (size_t)t;
-            o[0] = p[0];
-            o[1] = p[1];
-            o[2] = p[2];
+    uint32_t v, t, b, bn;
+    /* In blocks of 16 rows, so that the rows being written stay in cache. */
+    for (b = 0; b < cnt; b += bn) {
+        bn = cnt - b < 16 ? cnt - b : 16;
+        for (t = 0; t < f->tau; t++) {
+            const float *fr = view->frames + (size_t)t * view->stride;
+            for (v = b; v < b + bn; v++) {
+                const float *p = fr + 3 * (size_t)f->verts[v0 + v];
+                double *o = out + (size_t)v * f->n3 + 3 * (size_t)t;
+                o[0] = p[0];
+                o[1] = p[1];
+                o[2] = p[2];
+            }
         }
     }
 }
@@ -73,6 +77,78 @@ static void group_fit_free(const stm__mem *mem, group_fit *f)
     stm__free(mem, f->sv2);
     stm__free(mem, f->W);
     f->mean = f->sv2 = f->W = NULL;
+}
+
+/* The PCA of one group inside a given temporal subspace P (n3 x R, orthonormal
+ * columns): Z = X0 P (V_g x R), the eigenvectors U of Z^T Z give the basis P U. */
+static stm_status fit_group_in(const stm__mem *mem, const stm__frames_view *view, group_fit *f,
+                               const double *P, uint32_t R, char *detail)
+{
+    size_t n3 = f->n3, i;
+    uint32_t v0, cnt, j, nv = f->nv, r;
+    double *rows = NULL, *Z = NULL, *gram = NULL, *ev = NULL;
+    stm_status st = STM_OK;
+    lapack_int info;
+    f->mean = (double *)stm__calloc_array(mem, n3, sizeof(double));
+    rows = (double *)stm__alloc_array(mem, (size_t)GATHER_ROWS * n3, sizeof(double));
+    Z = (double *)stm__alloc_array(mem, (size_t)GATHER_ROWS * R + 1, sizeof(double));
+    gram = (double *)stm__calloc_array(mem, (size_t)R * R + 1, sizeof(double));
+    ev = (double *)stm__alloc_array(mem, (size_t)R + 1, sizeof(double));
+    if (!f->mean || !rows || !Z || !gram || !ev)
+        goto oom;
+    for (v0 = 0; v0 < nv; v0 += cnt) {
+        cnt = nv - v0 < GATHER_ROWS ? nv - v0 : GATHER_ROWS;
+        gather(view, f, v0, cnt, rows);
+        for (j = 0; j < cnt; j++)
+            for (i = 0; i < n3; i++)
+                f->mean[i] += rows[(size_t)j * n3 + i];
+    }
+    for (i = 0; i < n3; i++)
+        f->mean[i] /= nv;
+    f->total = 0;
+    for (v0 = 0; v0 < nv; v0 += cnt) {
+        cnt = nv - v0 < GATHER_ROWS ? nv - v0 : GATHER_ROWS;
+        gather(view, f, v0, cnt, rows);
+        for (j = 0; j < cnt; j++)
+            for (i = 0; i < n3; i++) {
+                double d = rows[(size_t)j * n3 + i] - f->mean[i];
+                rows[(size_t)j * n3 + i] = d;
+                f->total += d * d;
+            }
+        /* Z = rows P: rows is row-major cnt x n3, P column-major n3 x R. */
+        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)cnt, (int)R, (int)n3, 1.0,
+                    rows, (int)n3, P, (int)n3, 0.0, Z, (int)R);
+        cblas_dsyrk(CblasColMajor, CblasUpper, CblasNoTrans, (int)R, (int)cnt, 1.0, Z, (int)R,
+                    1.0, gram, (int)R);
+    }
+    info = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)R, gram, (lapack_int)R, ev);
+    if (info != 0) {
+        st = stm__fail(detail, STM_ERROR_NUMERIC, "codec 3: the eigensolver failed (%d)",
+                       (int)info);
+        goto done;
+    }
+    for (r = 0; r < R && ev[R - 1 - r] > 1e-13 * (ev[R - 1] > 0 ? ev[R - 1] : 0);)
+        r++;
+    f->r = r;
+    f->sv2 = (double *)stm__alloc_array(mem, (size_t)r + 1, sizeof(double));
+    f->W = (double *)stm__alloc_array(mem, (size_t)r * n3 + 1, sizeof(double));
+    if (!f->sv2 || !f->W)
+        goto oom;
+    for (j = 0; j < r; j++) {
+        f->sv2[j] = ev[R - 1 - j];
+        cblas_dgemv(CblasColMajor, CblasNoTrans, (int)n3, (int)R, 1.0, P, (int)n3,
+                    gram + (size_t)(R - 1 - j) * R, 1, 0.0, f->W + (size_t)j * n3, 1);
+    }
+    goto done;
+oom:
+    st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY,
+                   "out of memory (codec 3: the PCA of %u vertices x %u frames)", nv, f->tau);
+done:
+    stm__free(mem, rows);
+    stm__free(mem, Z);
+    stm__free(mem, gram);
+    stm__free(mem, ev);
+    return st;
 }
 
 /* The trajectory-space PCA of one group: mean, squared singular values and basis. */
@@ -363,12 +439,17 @@ typedef struct seg_work {
     char (*details)[STM__DETAIL_SIZE];
     double D;
     double D_min;             /* the finest step worth trying: float32 resolution */
+    const double *prior;      /* stm__traj_settings.prior */
+    uint32_t prior_rank;
     double floor_sse;         /* the squared error of float32 rounding, about */
 } seg_work;
 
 static stm_status fit_task(void *ctx, uint32_t g)
 {
     seg_work *w = (seg_work *)ctx;
+    if (w->prior)
+        return fit_group_in(w->mem, w->view, &w->fits[g], w->prior, w->prior_rank,
+                            w->details[g]);
     return fit_group(w->mem, w->view, &w->fits[g], w->details[g]);
 }
 
@@ -712,6 +793,10 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
         w.fits[g].tau = view->tau;
         w.fits[g].n3 = 3 * (size_t)view->tau;
     }
+    if (set->prior && set->prior_rank > 0) {
+        w.prior = set->prior;
+        w.prior_rank = set->prior_rank;
+    }
     st = stm__parallel_for(threads, num_groups, fit_task, &w);
     if (st != STM_OK) {
         first_detail(&w, st, detail);
@@ -794,6 +879,24 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
     if (st == STM_OK)
         for (g = 0; g < num_groups; g++)
             components[g] = w.codes[g].k;
+    if (st == STM_OK && set->export_basis && num_groups == 1) {
+        const group_fit *f = &w.fits[0];
+        uint32_t k = w.codes[0].k, R = k + 32 > 2 * k ? k + 32 : 2 * k;
+        if (R > f->r)
+            R = f->r;
+        *set->export_basis = NULL;
+        *set->export_rank = 0;
+        if (R > 0) {
+            *set->export_basis = (double *)stm__alloc_array(mem, (size_t)R * f->n3,
+                                                            sizeof(double));
+            if (!*set->export_basis) {
+                st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3)");
+                goto done;
+            }
+            memcpy(*set->export_basis, f->W, (size_t)R * f->n3 * sizeof(double));
+            *set->export_rank = R;
+        }
+    }
 done:
     if (st != STM_OK)
         out->size = start;

@@ -47,11 +47,23 @@ def _param_doc() -> str:
     )
 
 
+# Names accepted for the two enumerated parameters, as the `stm` tool spells them.
+_NAMED = {
+    "codec": {"libstm": 3, "paper": 1, "quantized": 2},
+    "mode": {"long": 2, "adaptive": 1, "fixed": 0},
+}
+
+
 def _resolve_params(params: dict[str, Any]) -> list[tuple[int, float]]:
     out = []
     for key, value in params.items():
         # `lambda` is a Python keyword: accept lambda_ too.
         name = "lambda" if key == "lambda_" else key
+        if name in _NAMED and isinstance(value, str):
+            if value not in _NAMED[name]:
+                raise InvalidArgumentError(
+                    f"{name}={value!r}: expected one of {', '.join(_NAMED[name])}")
+            value = _NAMED[name][value]
         info = _PARAMS.get(name)
         if info is None:
             raise TypeError(
@@ -223,6 +235,27 @@ def _whole_animation(verts: npt.ArrayLike) -> npt.NDArray[np.float32]:
     return xyz
 
 
+def _absolute_bound(xyz: np.ndarray, params: dict[str, Any]) -> dict[str, Any]:
+    """With the whole animation at hand, ``max_error_rel`` is taken relative to its
+    bounding-box diagonal (the C parameter, for streams, uses the first segment's):
+    it is passed to C as the absolute ``max_error``."""
+    rel = params.get("max_error_rel")
+    if not rel or params.get("max_error"):
+        return params
+    if isinstance(rel, bool) or not isinstance(rel, (int, float, np.number)):
+        raise TypeError(f"parameter max_error_rel must be a number, not {type(rel).__name__}")
+    if not 0 < rel <= 1:
+        raise InvalidArgumentError(f"max_error_rel = {rel} is invalid: it must be in (0, 1]")
+    flat = xyz.reshape(-1, 3)
+    diag = float(np.linalg.norm(flat.max(axis=0).astype(np.float64) - flat.min(axis=0)))
+    if not diag > 0:
+        raise InvalidArgumentError("max_error_rel: every frame is one point, so the "
+                                   "bound would be 0; give max_error instead")
+    out = {k: v for k, v in params.items() if k != "max_error_rel"}
+    out["max_error"] = float(rel) * diag
+    return out
+
+
 def encode(verts: npt.ArrayLike, cells: CellsLike, times: Optional[npt.ArrayLike] = None,
            **params: Any) -> bytes:
     """Compress an animation to the bytes of a ``.stm`` stream.
@@ -231,10 +264,16 @@ def encode(verts: npt.ArrayLike, cells: CellsLike, times: Optional[npt.ArrayLike
     ``cells`` a [T, 3] triangle array, a [T, k] polygon array, a
     (types, offsets, connectivity) VTK triple (see :class:`pystm.Cells`) or None;
     ``times`` optional, F strictly increasing values.  Keyword arguments are the codec
-    parameters, defaulting to libstm's (see :func:`pystm.parameters`).
+    parameters, defaulting to libstm's (see :func:`pystm.parameters`); ``codec`` and
+    ``mode`` also take the names ``"libstm"``/``"paper"``/``"quantized"`` and
+    ``"long"``/``"adaptive"``/``"fixed"``.  By default the libstm codec meets KG 0.5 %;
+    ``target_kg``, ``target_sted``, ``step`` or ``max_error``/``max_error_rel`` (every
+    coordinate within the bound; relative to the animation's bounding-box diagonal)
+    choose otherwise.
     """
     xyz = _whole_animation(verts)
     t = as_times(times, xyz.shape[0])
+    params = _absolute_bound(xyz, params)
     enc = Encoder._to_memory(cells, xyz.shape[1], **params)
     try:
         assert enc._core is not None
@@ -251,6 +290,7 @@ def encode_file(path: PathLike, verts: npt.ArrayLike, cells: CellsLike,
     bytes written.  The file appears only when complete (PATH.partial is renamed)."""
     xyz = _whole_animation(verts)
     t = as_times(times, xyz.shape[0])
+    params = _absolute_bound(xyz, params)
     with Encoder(path, cells, xyz.shape[1], **params) as enc:
         assert enc._core is not None
         enc._core.push(xyz, t)

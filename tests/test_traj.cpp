@@ -1,0 +1,369 @@
+// Codec 3, the libstm codec (docs/codec.md): what it promises.  The rate control
+// meets its KG and STED targets, the error-bounded mode bounds every coordinate,
+// the decoder's integers equal the encoder's, frames read alone equal frames read in
+// a batch, and threads and batches do not change the file.
+#include "stm.h"
+
+#include "test_support.hpp"
+extern "C" {
+#include "traj.h"
+}
+
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+using stmtest::Animation;
+using stmtest::Params;
+
+namespace {
+
+double max_abs_error(const Animation &a, const std::vector<float> &b)
+{
+    double m = 0;
+    for (size_t i = 0; i < a.xyz.size(); i++)
+        m = std::max(m, std::fabs((double)a.xyz[i] - (double)b[i]));
+    return m;
+}
+
+double diagonal(const Animation &a)
+{
+    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    for (size_t i = 0; i < a.xyz.size(); i++) {
+        lo[i % 3] = std::min(lo[i % 3], (double)a.xyz[i]);
+        hi[i % 3] = std::max(hi[i % 3], (double)a.xyz[i]);
+    }
+    return std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
+                     (hi[2] - lo[2]) * (hi[2] - lo[2]));
+}
+
+double sted(const Animation &a, const std::vector<float> &b)
+{
+    double s = -1;
+    REQUIRE(stm_metric_sted(a.num_vertices, a.num_frames, a.xyz.data(), b.data(),
+                            a.cell_types.size(), a.cell_types.data(), a.cell_offsets.data(),
+                            a.connectivity.data(), nullptr, &s, nullptr, nullptr) == STM_OK);
+    return s;
+}
+
+uint32_t segment_codec(const std::vector<uint8_t> &bytes, uint32_t s)
+{
+    stm_decoder *dec;
+    uint32_t codec = 0;
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+    REQUIRE(stm_decoder_segment_info(dec, s, nullptr, nullptr, nullptr, nullptr, &codec,
+                                     nullptr) == STM_OK);
+    REQUIRE(stm_decoder_format_version(dec) == 257);
+    stm_decoder_free(dec);
+    return codec;
+}
+
+} // namespace
+
+TEST_CASE("codec 3 meets its KG target on every shared data set", "[traj]")
+{
+    for (const std::string &name : stmtest::dataset_names()) {
+        const Animation a = stmtest::load_dataset(name, 120);
+        for (double target : {1.0, 0.5, 0.1}) {
+            INFO(name << ", target KG " << target << " %");
+            auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, 3}, {STM_PARAM_MODE, 2},
+                                             {STM_PARAM_TARGET_KG, target}},
+                                         50);
+            REQUIRE(segment_codec(bytes, 0) == 3);
+            auto back = stmtest::decode_all(bytes);
+            const double kg = stmtest::kg_error(a, back);
+            INFO("KG " << kg << " %, " << bytes.size() << " bytes");
+            // The search works on the exact error of the decoded integers; float32
+            // rounding of the reconstruction is far below 1e-4 of the target.
+            REQUIRE(kg <= target * (1 + 1e-4));
+            // ... and it does not waste bits: the coarsest step within 5 % below.
+            REQUIRE(kg >= 0.85 * target);
+        }
+    }
+}
+
+TEST_CASE("codec 3 spends fewer bits on a looser target", "[traj]")
+{
+    const Animation a = stmtest::load_dataset("robot-dance");
+    size_t last = 0;
+    for (double target : {0.05, 0.2, 1.0, 4.0}) {
+        auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, 3}, {STM_PARAM_TARGET_KG, target}});
+        INFO("target " << target << ": " << bytes.size() << " bytes");
+        if (last)
+            REQUIRE(bytes.size() < last);
+        last = bytes.size();
+    }
+}
+
+TEST_CASE("the error-bounded mode bounds every coordinate", "[traj]")
+{
+    for (const char *name : {"bone", "robot-dance", "vellum-cloth"}) {
+        const Animation a = stmtest::load_dataset(name, 90);
+        const double diag = diagonal(a);
+        for (double rel : {1e-2, 1e-3, 1e-4}) {
+            const double E = rel * diag;
+            INFO(name << ": bound " << rel << " of the diagonal (" << E << ")");
+            // Absolute bound, and the same through max_error_rel (first segment's
+            // diagonal, which here is the whole animation's: one long block).
+            for (int use_rel = 0; use_rel < 2; use_rel++) {
+                auto bytes = stmtest::encode(
+                    a, {{STM_PARAM_CODEC, 3},
+                        {STM_PARAM_MODE, 2},
+                        {use_rel ? STM_PARAM_MAX_ERROR_REL : STM_PARAM_MAX_ERROR,
+                         use_rel ? rel : E}});
+                auto back = stmtest::decode_all(bytes);
+                const double m = max_abs_error(a, back);
+                INFO("max error " << m << ", " << bytes.size() << " bytes");
+                REQUIRE(m <= E * (use_rel ? 1 + 1e-12 : 1.0));
+            }
+        }
+    }
+}
+
+TEST_CASE("the error bound holds in several segments, groups and the adaptive mode", "[traj]")
+{
+    const Animation a = stmtest::load_dataset("samba", 60);
+    const double E = 2e-3 * diagonal(a);
+    for (int mode : {0, 1, 2}) {
+        INFO("mode " << mode);
+        auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, 3},
+                                         {STM_PARAM_MODE, (double)mode},
+                                         {STM_PARAM_BLOCK_FRAMES, 25},
+                                         {STM_PARAM_GAMMA_MAX, 20},
+                                         {STM_PARAM_MAX_ERROR, E}});
+        auto back = stmtest::decode_all(bytes);
+        REQUIRE(max_abs_error(a, back) <= E);
+    }
+}
+
+TEST_CASE("codec 3 meets a STED target", "[traj]")
+{
+    const Animation a = stmtest::load_dataset("robot-dance");
+    for (double target : {0.05, 0.01}) {
+        auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, 3}, {STM_PARAM_TARGET_STED, target}});
+        auto back = stmtest::decode_all(bytes);
+        const double s = sted(a, back);
+        INFO("target " << target << ": STED " << s << ", " << bytes.size() << " bytes");
+        // One segment: the segment's STED is the sequence's.
+        REQUIRE(s <= target * (1 + 1e-9));
+        REQUIRE(s >= 0.8 * target);
+    }
+}
+
+TEST_CASE("a fixed step gives a smaller error for a finer step", "[traj]")
+{
+    const Animation a = stmtest::load_dataset("bone", 100);
+    double last = HUGE_VAL;
+    for (double step : {0.1, 0.01, 0.001}) {
+        auto back = stmtest::decode_all(
+            stmtest::encode(a, {{STM_PARAM_CODEC, 3}, {STM_PARAM_STEP, step}}));
+        const double kg = stmtest::kg_error(a, back);
+        INFO("step " << step << ": KG " << kg);
+        REQUIRE(kg < last);
+        last = kg;
+    }
+}
+
+TEST_CASE("codec 3 frames read alone equal frames read in a batch", "[traj]")
+{
+    const Animation a = stmtest::load_dataset("samba", 80);
+    for (double bound : {0.0, 0.002}) {
+        auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, 3},
+                                         {STM_PARAM_MODE, 2},
+                                         {STM_PARAM_LONG_BLOCK_FRAMES, 30},
+                                         {STM_PARAM_MAX_ERROR, bound}});
+        const auto all = stmtest::decode_all(bytes);
+        stm_decoder *dec;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+        REQUIRE(stm_decoder_num_segments(dec) == 3);
+        std::vector<uint64_t> order(a.num_frames);
+        for (uint64_t f = 0; f < a.num_frames; f++)
+            order[f] = f;
+        std::shuffle(order.begin(), order.end(), std::mt19937(7));
+        std::vector<float> one(3 * (size_t)a.num_vertices);
+        for (uint64_t f : order) {
+            REQUIRE(stm_decoder_read_frame(dec, f, one.data()) == STM_OK);
+            REQUIRE(std::equal(one.begin(), one.end(),
+                               all.begin() + (ptrdiff_t)(f * one.size())));
+        }
+        stm_decoder_free(dec);
+    }
+}
+
+TEST_CASE("threads and batch sizes do not change a codec 3 file", "[traj]")
+{
+    const Animation a = stmtest::load_dataset("samba", 40);
+    const Params p = {{STM_PARAM_CODEC, 3}, {STM_PARAM_MODE, 2}, {STM_PARAM_TARGET_KG, 0.3}};
+    auto one = stmtest::encode(a, p, 40);
+    Params p2 = p;
+    p2.push_back({STM_PARAM_THREADS, 2});
+    REQUIRE(stmtest::encode(a, p2, 3) == one);
+    // Several groups were tried and, on samba, chosen.
+    stm_decoder *dec;
+    uint32_t groups = 0;
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_open_memory(dec, one.data(), one.size()) == STM_OK);
+    REQUIRE(stm_decoder_segment_info(dec, 0, nullptr, nullptr, nullptr, nullptr, nullptr,
+                                     &groups) == STM_OK);
+    REQUIRE(groups > 1);
+    stm_decoder_free(dec);
+}
+
+TEST_CASE("codec 3 handles degenerate animations", "[traj]")
+{
+    SECTION("static frames")
+    {
+        Animation a = stmtest::make_wave(6, 5, 1);
+        for (int f = 1; f < 10; f++)
+            a.xyz.insert(a.xyz.end(), a.xyz.begin(), a.xyz.begin() + 3 * a.num_vertices);
+        a.num_frames = 10;
+        auto back = stmtest::decode_all(stmtest::encode(a, {{STM_PARAM_CODEC, 3}}));
+        REQUIRE(stmtest::kg_error(a, back) <= 0.5 * (1 + 1e-4));
+    }
+    SECTION("every vertex at the origin, and a point cloud without cells")
+    {
+        Animation a;
+        a.num_vertices = 5;
+        a.num_frames = 4;
+        a.xyz.assign(3 * 5 * 4, 0.0f);
+        auto back = stmtest::decode_all(stmtest::encode(a, {{STM_PARAM_CODEC, 3}}));
+        REQUIRE(back == a.xyz);
+        for (size_t i = 0; i < a.xyz.size(); i++)
+            a.xyz[i] = (float)(i % 7) * 0.25f - 1.0f;
+        back = stmtest::decode_all(
+            stmtest::encode(a, {{STM_PARAM_CODEC, 3}, {STM_PARAM_MAX_ERROR, 1e-3}}));
+        REQUIRE(max_abs_error(a, back) <= 1e-3);
+    }
+    SECTION("a bound below float32 resolution is refused")
+    {
+        Animation a = stmtest::make_wave(4, 4, 5);
+        for (float &x : a.xyz)
+            x += 1000.0f;
+        stm_encoder *enc;
+        std::vector<uint8_t> out;
+        REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+        REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MAX_ERROR, 1e-9) == STM_OK);
+        REQUIRE(stm_encoder_set_mesh(enc, a.num_vertices, a.cell_types.size(),
+                                     a.cell_types.data(), a.cell_offsets.data(),
+                                     a.connectivity.data()) == STM_OK);
+        REQUIRE(stm_encoder_open_callback(
+                    enc,
+                    [](void *o, const void *d, size_t n) {
+                        auto *v = static_cast<std::vector<uint8_t> *>(o);
+                        v->insert(v->end(), (const uint8_t *)d, (const uint8_t *)d + n);
+                        return 0;
+                    },
+                    &out) == STM_OK);
+        REQUIRE(stm_encoder_push_frames(enc, a.xyz.data(), a.num_frames, nullptr) == STM_OK);
+        REQUIRE(stm_encoder_finish(enc) == STM_ERROR_INVALID_ARGUMENT);
+        REQUIRE(std::string(stm_encoder_error_detail(enc)).find("float32") != std::string::npos);
+        stm_encoder_free(enc);
+    }
+}
+
+TEST_CASE("the decoder's integers equal the encoder's", "[traj][predict]")
+{
+    // White box: codes written by the encoder's writer and parsed by the decoder's
+    // reader, over the traversal of a real mesh, with large and small values.
+    const Animation a = stmtest::load_dataset("robot-dance", 2);
+    stm_allocator none{};
+    (void)none;
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    stm__cells cells;
+    REQUIRE(stm__cells_copy(&mem, &cells, a.num_vertices, a.cell_types.size(),
+                            a.cell_types.data(), a.cell_offsets.data(), a.connectivity.data(),
+                            nullptr) == STM_OK);
+    stm__graph graph;
+    REQUIRE(stm__graph_build(&mem, &graph, a.num_vertices, cells.num_cells, cells.types,
+                             cells.offsets, cells.points) == STM_OK);
+    stm__tri_mesh tri;
+    REQUIRE(stm__tri_mesh_build(&mem, &cells, a.num_vertices, &tri) == STM_OK);
+    // A group: every third vertex plus a block (its borders cut triangles).
+    std::vector<uint32_t> verts;
+    for (uint32_t v = 0; v < a.num_vertices; v++)
+        if (v % 3 == 0 || v < a.num_vertices / 2)
+            verts.push_back(v);
+    stm__traversal trav;
+    REQUIRE(stm__traversal_build(&mem, &graph, &tri, verts.data(), (uint32_t)verts.size(),
+                                 &trav) == STM_OK);
+    // Every position is visited once; parallelograms exist on this mesh.
+    std::vector<uint32_t> seen(verts.size(), 0);
+    for (uint32_t i = 0; i < trav.n; i++)
+        seen[trav.order[i]]++;
+    REQUIRE(std::all_of(seen.begin(), seen.end(), [](uint32_t c) { return c == 1; }));
+    REQUIRE(trav.pg_start[trav.n] > trav.n / 2);
+
+    const uint32_t nv = (uint32_t)verts.size(), tau = 7, k = 5;
+    stm__traj_codes codes;
+    REQUIRE(stm__traj_codes_alloc(&mem, &codes, nv, tau, k) == STM_OK);
+    std::mt19937 rng(3);
+    std::uniform_int_distribution<int32_t> small(-40, 40);
+    std::uniform_int_distribution<int32_t> big(-STM__TRAJ_QMAX / 8, STM__TRAJ_QMAX / 8);
+    codes.step = 0.01f;
+    codes.mean_step = 0.001f;
+    for (uint32_t j = 0; j < k; j++)
+        codes.basis_step[j] = 0.1f / (float)(j + 1);
+    for (size_t i = 0; i < 3 * (size_t)tau; i++)
+        codes.mean_q[i] = big(rng);
+    for (size_t i = 0; i < 3 * (size_t)tau * k; i++)
+        codes.basis_q[i] = small(rng);
+    for (uint32_t j = 0; j < k; j++)
+        for (uint32_t v = 0; v < nv; v++) // smooth columns, one extreme, one random
+            codes.coeff_q[(size_t)j * nv + v] =
+                j == 0 ? (int32_t)(verts[v] % 97) - 48
+                : j == 1 ? (v % 2 ? STM__TRAJ_QMAX / 4 : -STM__TRAJ_QMAX / 4)
+                         : small(rng);
+    stm__buf out;
+    stm__buf_init(&out, &mem);
+    char detail[STM__DETAIL_SIZE] = "";
+    REQUIRE(stm__traj_write_group(&mem, &codes, &trav, &out, detail) == STM_OK);
+    stm__cursor c{out.data, out.size, 0};
+    stm__traj_codes back;
+    REQUIRE(stm__traj_read_group(&mem, &c, nv, tau, k, &trav, &back, detail) == STM_OK);
+    REQUIRE(c.left == 0);
+    REQUIRE(std::equal(codes.mean_q, codes.mean_q + 3 * tau, back.mean_q));
+    REQUIRE(std::equal(codes.basis_q, codes.basis_q + 3 * tau * k, back.basis_q));
+    REQUIRE(std::equal(codes.coeff_q, codes.coeff_q + (size_t)k * nv, back.coeff_q));
+    REQUIRE(back.step == codes.step);
+    REQUIRE(back.mean_step == codes.mean_step);
+    // Every cut of the stream is refused, never read past.
+    for (size_t cut = 0; cut < out.size; cut += 1 + out.size / 200) {
+        stm__cursor cc{out.data, cut, 0};
+        stm__traj_codes junk;
+        REQUIRE(stm__traj_read_group(&mem, &cc, nv, tau, k, &trav, &junk, detail) ==
+                STM_ERROR_CORRUPT);
+    }
+    stm__traj_codes_free(&mem, &codes);
+    stm__traj_codes_free(&mem, &back);
+    stm__buf_free(&out);
+    stm__traversal_free(&mem, &trav);
+    stm__tri_mesh_free(&mem, &tri);
+    stm__graph_free(&mem, &graph);
+    stm__cells_free(&mem, &cells);
+}
+
+TEST_CASE("the prediction rounds halves away from zero, the same on both sides", "[predict]")
+{
+    // Two earlier neighbours 1 and 2: the average 1.5 rounds to 2; -1 and -2 to -2.
+    stm__traversal t{};
+    uint32_t order[3] = {0, 1, 2};
+    size_t nb_start[4] = {0, 0, 1, 3};
+    uint32_t nb[3] = {0, 0, 1};
+    size_t pg_start[4] = {0, 0, 0, 0};
+    t.n = 3;
+    t.order = order;
+    t.nb_start = nb_start;
+    t.nb = nb;
+    t.pg_start = pg_start;
+    int32_t pos[3] = {1, 2, 0}, neg[3] = {-1, -2, 0};
+    REQUIRE(stm__predict(&t, STM__PRED_NEIGHBOURS, pos, 2) == 2);
+    REQUIRE(stm__predict(&t, STM__PRED_NEIGHBOURS, neg, 2) == -2);
+    REQUIRE(stm__predict(&t, STM__PRED_PARALLELOGRAM, pos, 2) == 2); // falls back
+    REQUIRE(stm__predict(&t, STM__PRED_NONE, pos, 2) == 0);
+    REQUIRE(stm__predict(&t, STM__PRED_NEIGHBOURS, pos, 0) == 0);    // no neighbour
+}
