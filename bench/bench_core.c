@@ -1,10 +1,10 @@
 /*
  * bench_core.c - speed and memory of libstm's core on every shared data set.
  *
- * For each animation (../shared/data/NAME/NAME.{obj,pc2}) and the default parameters
- * (fixed blocks of 25 frames, omega 0.99, float32 payload; STM_PARAM_MODE is set to 0
- * explicitly since the library's default is the adaptive segmentation, whose speed
- * bench_segmentation.c measures), it measures:
+ * For each animation (../shared/data/NAME/NAME.{obj,pc2}) and a codec and mode
+ * (--codec libstm|paper, default libstm: codec 3 at its default target KG 0.5 %;
+ * --mode long|fixed|adaptive, default long; paper means codec 1 with omega 0.99,
+ * float32 payload; fixed means blocks of 25 frames), it measures:
  *  - encode throughput: MB/s of float32 input, pushing 16 frames at a time into an
  *    in-memory callback (the PC2 is loaded first and not timed);
  *  - full decode throughput: MB/s of float32 output of stm_decoder_read_frames over
@@ -19,11 +19,11 @@
  * Each timing is the median of REPEAT runs.  Run with OPENBLAS_NUM_THREADS=1 for
  * single-threaded figures (bench/run_bench_core.sh does).
  *
- * With --mode adaptive it measures the default (adaptive) mode instead; the memory
- * reference is then the 50 frames (max(gamma_init, gamma_max)) the encoder buffers.
+ * The memory reference is the frames the encoder buffers: 25 (fixed), 50
+ * (adaptive: max(gamma_init, gamma_max)) or min(F, 512) (long).
  *
- * Usage: bench_core [--repeat N] [--json OUT.json] [--data DIR] [--mode fixed|adaptive]
- *                   [NAME ...]
+ * Usage: bench_core [--repeat N] [--json OUT.json] [--data DIR]
+ *                   [--mode long|fixed|adaptive] [--codec libstm|paper] [NAME ...]
  */
 #include "anim_io.h"
 #include "stm.h"
@@ -82,7 +82,12 @@ static int die(const char *what, const char *detail)
     exit(2);
 }
 
-static void run(const char *dir, const char *name, int repeat, int mode, result *r)
+static int buffered_frames(int mode, uint64_t F)
+{
+    return mode == 1 ? 50 : mode == 0 ? 25 : (int)(F < 512 ? F : 512);
+}
+
+static void run(const char *dir, const char *name, int repeat, int mode, int codec, result *r)
 {
     char path[4096], err[512];
     stm_aio_mesh mesh;
@@ -93,9 +98,7 @@ static void run(const char *dir, const char *name, int repeat, int mode, result 
     int i;
     membuf m = {NULL, 0, 0};
     uint32_t s, nseg;
-    /* The frames the encoder buffers: one block (fixed) or max(gamma_init, gamma_max)
-     * (adaptive, default parameters). */
-    const int block = mode ? 50 : 25;
+    int block;
 
     memset(&mesh, 0, sizeof(mesh));
     snprintf(path, sizeof(path), "%s/%s/%s.obj", dir, name, name);
@@ -115,6 +118,7 @@ static void run(const char *dir, const char *name, int repeat, int mode, result 
     if (stm_aio_reader_read(rd, xyz, r->F, &got, err, sizeof(err)) != STM_AIO_OK)
         die(path, err);
     stm_aio_reader_close(rd);
+    block = buffered_frames(mode, r->F);
 
     t_enc = (double *)calloc((size_t)repeat, sizeof(double));
     t_dec = (double *)calloc((size_t)repeat, sizeof(double));
@@ -134,7 +138,9 @@ static void run(const char *dir, const char *name, int repeat, int mode, result 
         if (stm_encoder_create(&enc, &alloc) != STM_OK)
             die(name, "create");
         stm_encoder_set_param(enc, STM_PARAM_MODE, mode);
-        stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, block);
+        stm_encoder_set_param(enc, STM_PARAM_CODEC, codec);
+        if (mode == 0)
+            stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, 25);
         if (stm_encoder_set_mesh(enc, r->V, mesh.num_cells, mesh.cell_types, mesh.cell_offsets,
                                  mesh.connectivity) != STM_OK ||
             stm_encoder_open_callback(enc, membuf_write, &m) != STM_OK)
@@ -224,7 +230,7 @@ int main(int argc, char **argv)
     static const char *all[] = {"bone", "chicken", "cow", "horse-gallop", "robot-dance",
                                 "samba", "vellum-cloth"};
     const char *names[16];
-    int num_names = 0, repeat = 5, i, mode = 0;
+    int num_names = 0, repeat = 5, i, mode = 2, codec = 3;
     const char *json = NULL, *dir = STM_SHARED_DATA_DIR;
     result res[16];
     FILE *jf;
@@ -235,8 +241,11 @@ int main(int argc, char **argv)
             json = argv[++i];
         else if (!strcmp(argv[i], "--data") && i + 1 < argc)
             dir = argv[++i];
-        else if (!strcmp(argv[i], "--mode") && i + 1 < argc)
-            mode = !strcmp(argv[++i], "adaptive");
+        else if (!strcmp(argv[i], "--mode") && i + 1 < argc) {
+            i++;
+            mode = !strcmp(argv[i], "adaptive") ? 1 : !strcmp(argv[i], "fixed") ? 0 : 2;
+        } else if (!strcmp(argv[i], "--codec") && i + 1 < argc)
+            codec = !strcmp(argv[++i], "paper") ? 1 : 3;
         else if (num_names < 16)
             names[num_names++] = argv[i];
     }
@@ -245,19 +254,20 @@ int main(int argc, char **argv)
     if (num_names == 0)
         for (i = 0; i < 7; i++)
             names[num_names++] = all[i];
-    printf("libstm %s bench_core: %s, omega 0.99, float32 payload; "
+    printf("libstm %s bench_core: %s, %s; 'x block' is against the buffered frames; "
            "median of %d runs\n",
            stm_version_string(),
-           mode ? "adaptive segmentation (default parameters; 'x block' is against "
-                  "50 buffered frames)"
-                : "fixed blocks of 25",
+           mode == 1 ? "adaptive segmentation" : mode == 0 ? "fixed blocks of 25"
+                                                           : "long blocks of up to 512",
+           codec == 1 ? "paper codec (float32 PCA + zlib, omega 0.99)"
+                      : "libstm codec at KG 0.5 %",
            repeat);
     printf("%-13s %6s %4s %9s %6s %7s %9s %9s %8s %8s %9s %7s\n", "data", "V", "F", "bytes",
            "bpvf", "KG%", "enc MB/s", "dec MB/s", "cold ms", "warm ms", "peak MB",
            "x block");
     for (i = 0; i < num_names; i++) {
         result *r = &res[i];
-        run(dir, names[i], repeat, mode, r);
+        run(dir, names[i], repeat, mode, codec, r);
         printf("%-13s %6u %4llu %9zu %6.2f %7.3f %9.1f %9.1f %8.3f %8.4f %9.2f %7.2f\n",
                r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg, r->enc_mbs,
                r->dec_mbs, r->cold_ms, r->warm_ms, r->peak / 1e6,
@@ -269,10 +279,10 @@ int main(int argc, char **argv)
         if (!jf)
             die(json, "cannot write");
         fprintf(jf, "{\n  \"library_version\": \"%s\",\n  \"repeat\": %d,\n"
-                    "  \"params\": {\"mode\": %d, \"block_frames\": 25, \"omega\": 0.99, "
-                    "\"quant_bits\": 0},\n  \"buffered_frames\": %d,\n"
+                    "  \"params\": {\"mode\": %d, \"codec\": %d, \"block_frames\": 25, "
+                    "\"omega\": 0.99, \"target_kg\": 0.5},\n"
                     "  \"results\": [\n",
-                stm_version_string(), repeat, mode, mode ? 50 : 25);
+                stm_version_string(), repeat, mode, codec);
         for (i = 0; i < num_names; i++) {
             result *r = &res[i];
             fprintf(jf,

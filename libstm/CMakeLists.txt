@@ -29,6 +29,7 @@ set(STM_SOURCES
   src/zlib_codec.c       # Section 4.4, Eq. 6-7: zlib streams; CRC32
   src/metrics.c          # Section 5.1: KG error, STED, max error, bpvf
   src/range_coder.c      # codec 3: adaptive binary range coder, integer models
+  src/conn_codec.c       # connectivity encoding 2: range-coded cells (docs/connectivity.md)
   src/traj_predict.c     # codec 3: traversal and integer spatial prediction
   src/traj_reconstruct.c # codec 3: the one reconstruction loop (decoder and encoder)
   src/traj_encode.c      # codec 3: trajectory PCA, tied quantization, rate control

@@ -41,7 +41,7 @@ TEST_CASE("segments with several vertex groups decode every vertex from its grou
     stm__params params;
     stm__params_defaults(&params);
     REQUIRE(stm__write_header(&sink, V, &cells, &params, detail) == STM_OK);
-    REQUIRE(stm__write_conn(&sink, &mem, &cells, 6, detail) == STM_OK);
+    REQUIRE(stm__write_conn(&sink, &mem, &cells, 6, 0, detail) == STM_OK);
 
     // Two segments of 6 frames; labels differ between them.
     std::vector<stm__index_entry> index;

@@ -62,8 +62,10 @@ stm_status stm__write_header(stm__sink *sink, uint32_t num_vertices,
 stm_status stm__write_chunk(stm__sink *sink, uint32_t tag, const void *const *parts,
                             const size_t *sizes, size_t num_parts, char *detail);
 
+/* The CONN chunk: encoding 1 (zlib, level) or, with `coded`, encoding 2 (range
+ * coded, format 1.1: written with codec 3). */
 stm_status stm__write_conn(stm__sink *sink, const stm__mem *mem, const stm__cells *cells,
-                           int level, char *detail);
+                           int level, int coded, char *detail);
 
 /* Writes a SEGM chunk.  `labels` (num_vertices entries) may be NULL when
  * num_groups == 1.  `payload` is the zlib stream of payload_raw_size bytes. */

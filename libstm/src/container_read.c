@@ -3,6 +3,7 @@
  * from the stream is checked against the bytes present before it is used.
  */
 #include "container.h"
+#include "conn_codec.h"
 #include "zlib_codec.h"
 
 #include <math.h>
@@ -151,6 +152,28 @@ stm_status stm__read_conn(const stm__source *src, const stm__mem *mem, uint64_t 
         goto done;
     expect = 5 * (uint64_t)n + 4 * (uint64_t)total;
     raw_size = body.size >= 16 ? stm__get_u64(body.data + 8) : 0;
+    if (body.size >= 16 && stm__get_u32(body.data) == 2) {
+        /* Encoding 2 (format 1.1): raw_size is the coded size.  No mesh codes below
+         * 1/4096 byte per cell or point id (the densest measured: ~0.05 byte), so
+         * larger counts are not believed before allocating. */
+        if (hdr->minor < 1 || raw_size != body.size - 16 ||
+            expect > 4096 * (uint64_t)(body.size - 16) + 4096) {
+            st = stm__fail(detail, STM_ERROR_CORRUPT, "the connectivity chunk is inconsistent");
+            goto done;
+        }
+        st = stm__conn_decode(mem, body.data + 16, body.size - 16, hdr->num_vertices, n, total,
+                              cells, detail);
+        if (st == STM_OK) {
+            cells->num_vertices = hdr->num_vertices;
+            st = stm__cells_validate(hdr->num_vertices, n, cells->types, cells->offsets,
+                                     cells->points, detail);
+            if (st != STM_OK)
+                st = STM_ERROR_CORRUPT;
+        }
+        if (st == STM_OK)
+            *chunk_end = offset + STM__CHUNK_HEADER + body_size;
+        goto done;
+    }
     if (body.size < 16 || stm__get_u32(body.data) != 1 || raw_size != expect ||
         raw_size > stm__inflate_bound(body.size - 16)) {
         st = stm__fail(detail, STM_ERROR_CORRUPT, "the connectivity chunk is inconsistent");

@@ -2,6 +2,7 @@
  * container_write.c - writing the .stm container (docs/format.md), strictly forward.
  */
 #include "container.h"
+#include "conn_codec.h"
 #include "zlib_codec.h"
 
 stm_status stm__write_header(stm__sink *sink, uint32_t num_vertices,
@@ -60,8 +61,34 @@ stm_status stm__write_chunk(stm__sink *sink, uint32_t tag, const void *const *pa
     return st;
 }
 
+/* CONN encoding 2 (format 1.1): the range-coded cells of docs/connectivity.md, about
+ * half of zlib's bytes. */
+static stm_status write_conn_coded(stm__sink *sink, const stm__mem *mem,
+                                   const stm__cells *cells, char *detail)
+{
+    stm__buf out;
+    uint8_t head[16];
+    const void *parts[2];
+    size_t sizes[2];
+    stm_status st;
+    stm__buf_init(&out, mem);
+    st = stm__conn_encode(mem, cells, &out, detail);
+    if (st == STM_OK) {
+        stm__put_u32(head, 2);
+        stm__put_u32(head + 4, 0);
+        stm__put_u64(head + 8, out.size);
+        parts[0] = head;
+        sizes[0] = sizeof(head);
+        parts[1] = out.data;
+        sizes[1] = out.size;
+        st = stm__write_chunk(sink, STM__TAG_CONN, parts, sizes, 2, detail);
+    }
+    stm__buf_free(&out);
+    return st;
+}
+
 stm_status stm__write_conn(stm__sink *sink, const stm__mem *mem, const stm__cells *cells,
-                           int level, char *detail)
+                           int level, int coded, char *detail)
 {
     size_t n = cells->num_cells, total = n ? cells->offsets[n] : 0, raw_size, c;
     stm__buf raw, out;
@@ -69,6 +96,8 @@ stm_status stm__write_conn(stm__sink *sink, const stm__mem *mem, const stm__cell
     stm_status st;
     const void *parts[2];
     size_t sizes[2];
+    if (coded)
+        return write_conn_coded(sink, mem, cells, detail);
     stm__buf_init(&raw, mem);
     stm__buf_init(&out, mem);
     raw_size = 5 * n + 4 * total;

@@ -288,7 +288,7 @@ static stm_status start_output(stm_encoder *enc)
     if (st == STM_OK)
         st = stm__write_conn(&enc->sink, &enc->mem, &enc->cells,
                              (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL),
-                             enc->detail);
+                             enc->codec == STM__CODEC_TRAJ, enc->detail);
     return st == STM_OK ? STM_OK : fail(enc, st);
 }
 
@@ -394,8 +394,11 @@ static double view_diagonal(const stm__frames_view *view)
     return sqrt(d2);
 }
 
-/* The most vertex groups codec 3 tries in long blocks (docs/codec.md). */
+/* The most vertex groups codec 3 tries in long blocks (docs/codec.md), and the KG
+ * target (percent) with which the groupings of the STED and error-bounded searches
+ * are compared. */
 #define TRAJ_MAX_GROUPS 16
+#define PROXY_KG 0.1
 
 /* One codec 3 encoding of the view with G groups given by labels (NULL: one group)
  * into out; *cost is its size with the zlib labels the SEGM chunk will carry. */
@@ -470,7 +473,8 @@ static stm_status encode_traj(stm_encoder *enc, const stm__segment_plan *plan,
 {
     uint32_t g, k[TRAJ_MAX_GROUPS], best_k[TRAJ_MAX_GROUPS], best_G = 1, trial_G;
     uint32_t *trial_labels = NULL;
-    stm__traj_settings set;
+    stm__traj_settings set, trial_set;
+    int grouping, proxy;
     stm__buf trial;
     size_t cost, best_cost;
     stm_status st;
@@ -510,17 +514,31 @@ static stm_status encode_traj(stm_encoder *enc, const stm__segment_plan *plan,
         return st;
     }
     /* One group first; then k-means groupings: 4, then 8 and 16 while each wins,
-     * else 2.  (Measured in docs/codec.md: the best count was 1 to 16.) */
+     * else 2.  (Measured in docs/codec.md: the best count was 1 to 16.)  The STED
+     * and error-bounded searches are slow, so the grouping is chosen with a KG
+     * target of PROXY_KG instead, and only the chosen grouping runs the real search. */
+    grouping = stm__param_u32(&enc->params, STM_PARAM_MODE) == 2 && enc->num_vertices >= 256;
+    trial_set = set;
+    proxy = grouping && (set.target_sted > 0 || set.max_error > 0);
+    if (proxy) {
+        trial_set.target_sted = 0;
+        trial_set.max_error = 0;
+        trial_set.step = 0;
+        trial_set.target_kg = PROXY_KG;
+    }
     {
         /* The one-group encoding also gives the temporal subspace in which the
          * groupings' PCAs are then computed (cheaply). */
         double *basis = NULL;
         uint32_t rank = 0;
-        set.export_basis = &basis;
-        set.export_rank = &rank;
-        st = traj_trial(enc, view, &set, 1, NULL, &enc->payload, best_k, &best_cost);
-        set.export_basis = NULL;
-        set.export_rank = NULL;
+        trial_set.export_basis = &basis;
+        trial_set.export_rank = &rank;
+        st = traj_trial(enc, view, grouping ? &trial_set : &set, 1, NULL, &enc->payload, best_k,
+                        &best_cost);
+        trial_set.export_basis = NULL;
+        trial_set.export_rank = NULL;
+        trial_set.prior = basis;
+        trial_set.prior_rank = rank;
         set.prior = basis;
         set.prior_rank = rank;
         if (st != STM_OK) {
@@ -530,11 +548,10 @@ static stm_status encode_traj(stm_encoder *enc, const stm__segment_plan *plan,
     }
     *G = 1;
     *labels = NULL;
-    if (stm__param_u32(&enc->params, STM_PARAM_MODE) != 2 || enc->num_vertices < 256 ||
-        set.prior_rank == 0) {
+    if (!grouping || set.prior_rank == 0) {
         desc[0].num_vertices = enc->num_vertices;
         desc[0].components = best_k[0];
-        stm__free(&enc->mem, (void *)set.prior);
+        stm__free(&enc->mem, (void *)trial_set.prior);
         return STM_OK;
     }
     stm__buf_init(&trial, &enc->mem);
@@ -542,7 +559,7 @@ static stm_status encode_traj(stm_encoder *enc, const stm__segment_plan *plan,
     if (!trial_labels || !enc->traj_labels) {
         stm__buf_free(&trial);
         stm__free(&enc->mem, trial_labels);
-        stm__free(&enc->mem, (void *)set.prior);
+        stm__free(&enc->mem, (void *)trial_set.prior);
         return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (groups)");
     }
     {
@@ -555,7 +572,8 @@ static stm_status encode_traj(stm_encoder *enc, const stm__segment_plan *plan,
                 break;
             }
             if (trial_G > 1) {
-                st = traj_trial(enc, view, &set, trial_G, trial_labels, &trial, k, &cost);
+                st = traj_trial(enc, view, &trial_set, trial_G, trial_labels, &trial, k,
+                                &cost);
                 if (st != STM_OK)
                     break;
             } else {
@@ -580,9 +598,18 @@ static stm_status encode_traj(stm_encoder *enc, const stm__segment_plan *plan,
             }
         }
     }
+    if (st == STM_OK && proxy) {
+        /* The real search on the chosen grouping (one group: the full PCA). */
+        if (best_G == 1) {
+            set.prior = NULL;
+            set.prior_rank = 0;
+        }
+        st = traj_trial(enc, view, &set, best_G, best_G > 1 ? enc->traj_labels : NULL,
+                        &enc->payload, best_k, &cost);
+    }
     stm__buf_free(&trial);
     stm__free(&enc->mem, trial_labels);
-    stm__free(&enc->mem, (void *)set.prior);
+    stm__free(&enc->mem, (void *)trial_set.prior);
     if (st != STM_OK)
         return st;
     *G = best_G;
