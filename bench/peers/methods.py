@@ -79,15 +79,27 @@ def libstm_codecs():
     omegas = [0.9, 0.97, 0.99, 0.997, 0.999, 0.9997, 0.9999, 0.99999, 0.999999]
     quant = [(0.999, 10), (0.9997, 11), (0.9999, 12), (0.99997, 13), (0.99999, 14),
              (0.999997, 15), (0.999999, 16), (0.9999999, 18)]
+    kg = [4.0, 2.0, 1.0, 0.5, 0.25, 0.1, 0.05, 0.025]
+    sted = [0.1, 0.05, 0.02, 0.01, 0.005]
+    bound = [1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5]
     return [
+        # The libstm codec (codec 3, the default; docs/codec.md) in long blocks, by its
+        # three rate controls.
+        Libstm("libstm codec, target KG", 2,
+               [{"target_kg": t} for t in kg]),
+        Libstm("libstm codec, target STED", 2,
+               [{"target_sted": t} for t in sted]),
+        Libstm("libstm codec, error-bounded", 2,
+               [{"max_error_rel": b} for b in bound]),
+        # The paper's pipeline and its variants (codecs 1 and 2).
         Libstm("libstm adaptive, float32 (the paper)", 1,
-               [{"omega": w} for w in omegas]),
+               [{"codec": 1, "omega": w} for w in omegas]),
         Libstm("libstm fixed blocks, float32 (Adapted PCA)", 0,
-               [{"omega": w} for w in omegas]),
+               [{"codec": 1, "omega": w} for w in omegas]),
         Libstm("libstm adaptive, quantized", 1,
-               [{"omega": w, "quant_bits": b} for w, b in quant]),
+               [{"codec": 1, "omega": w, "quant_bits": b} for w, b in quant]),
         Libstm("libstm fixed blocks, quantized", 0,
-               [{"omega": w, "quant_bits": b} for w, b in quant]),
+               [{"codec": 1, "omega": w, "quant_bits": b} for w, b in quant]),
     ]
 
 

@@ -80,6 +80,105 @@ def plot(ds, path):
     plt.close(fig)
 
 
+def best_peer(ds, target, key):
+    """(rate tuple, name) of the non-libstm codec with the lowest rate at key <= target."""
+    best = ((None, None, None), None)
+    for c in ds["codecs"]:
+        if c["family"] == "libstm":
+            continue
+        r = rate_at(c["points"], target, key)
+        if r[0] is not None and (best[0][0] is None or r[0] < best[0][0]):
+            best = (r, c["name"])
+    return best
+
+
+def codec_of(ds, name):
+    for c in ds["codecs"]:
+        if c["name"] == name:
+            return c
+    return None
+
+
+def whole_at(points, target, key="kg"):
+    """bpvf of the whole file (connectivity included) at the front point used by
+    rate_at, scaled by that point's whole/position ratio."""
+    r = rate_at(points, target, key)
+    if r[0] is None or r[2] is None:
+        return None
+    p = r[2]
+    return r[0] * p["bpvf_whole"] / p["bpvf"] if p["bpvf"] > 0 else None
+
+
+def codec_sections(run, w):
+    """The libstm codec (codec 3) against the targets of issue #8."""
+    w("## The libstm codec (codec 3) against its targets")
+    w("")
+    w("Positions only, as everywhere on this page; \"whole\" adds the connectivity (CONN "
+      "encoding 2, docs/connectivity.md), i.e. the entire `.stm` file. Targets: at KG "
+      "0.5 % at most 0.5 bpvf (0.7 on cow), at KG 0.1 % at most 2 bpvf.")
+    w("")
+    w("| data | KG 1 % | KG 0.5 % | whole at 0.5 % | KG 0.1 % | whole at 0.1 % | best peer at 0.5 % "
+      "| ratio | encode s at 0.5 % | decode MB/s |")
+    w("|---|---|---|---|---|---|---|---|---|---|")
+    for ds in run["datasets"]:
+        c = codec_of(ds, "libstm codec, target KG")
+        if not c:
+            continue
+        rates = [rate_at(c["points"], t) for t in (1.0, 0.5, 0.1)]
+        wh = [whole_at(c["points"], t) for t in (0.5, 0.1)]
+        (pr, _, _), pn = best_peer(ds, 0.5, "kg")
+        near = rates[1][2]
+        ratio = f"{rates[1][0] / pr:.3f} (1/{pr / rates[1][0]:.0f})" if rates[1][0] and pr else "-"
+        w(f"| {ds['name']} | {fmt_rate(rates[0])} | {fmt_rate(rates[1])} | "
+          f"{wh[0]:.3g} | {fmt_rate(rates[2])} | {wh[1]:.3g} | "
+          f"{pn or '-'}: {pr:.3g} | {ratio} | "
+          f"{near['encode_s']:.2f} | {near['decode_mb_s']:.0f} |" if near and wh[0] and wh[1] and pr
+          else f"| {ds['name']} | " + " | ".join(fmt_rate(r) for r in rates) + " | - | - | - | - | - | - |")
+    w("")
+    w("### At STED 0.01")
+    w("")
+    w("Rate at STED 0.01 (a fraction): the libstm codec with `target_sted`, and with "
+      "`target_kg` (whichever is lower is libstm's), against the best peer at the same STED. "
+      "Target: at most 1/5 of the best peer's bits.")
+    w("")
+    w("| data | libstm, target STED | libstm, target KG | best peer | bpvf | ratio |")
+    w("|---|---|---|---|---|---|")
+    for ds in run["datasets"]:
+        cs = codec_of(ds, "libstm codec, target STED")
+        ck = codec_of(ds, "libstm codec, target KG")
+        if not cs or not ck:
+            continue
+        rs = rate_at(cs["points"], 0.01, "sted")
+        rk = rate_at(ck["points"], 0.01, "sted")
+        (pr, pf, _), pn = best_peer(ds, 0.01, "sted")
+        mine = min(x for x in (rs[0], rk[0], math.inf) if x is not None)
+        ratio = f"{mine / pr:.3f} (1/{pr / mine:.1f})" if pr and mine < math.inf else "-"
+        w(f"| {ds['name']} | {fmt_rate(rs)} | {fmt_rate(rk)} | {pn or 'not reached'} | "
+          f"{(pf or '') + format(pr, '.3g') if pr else '-'} | {ratio} |")
+    w("")
+    w("### Error-bounded: against SZ3 at the same bound")
+    w("")
+    w("Rate at a maximum coordinate error of 1e-3 and 1e-4 of the bounding-box diagonal "
+      "(every coordinate, measured on the decoded output). Target: at most 1/5 of SZ3's "
+      "bits.")
+    w("")
+    w("| data | libstm 1e-3 | SZ3 1e-3 | ratio | libstm 1e-4 | SZ3 1e-4 | ratio |")
+    w("|---|---|---|---|---|---|---|")
+    for ds in run["datasets"]:
+        cb = codec_of(ds, "libstm codec, error-bounded")
+        sz = codec_of(ds, "SZ3 (absolute bound)")
+        if not cb or not sz:
+            continue
+        cells = []
+        for t in (1e-3, 1e-4):
+            a = rate_at(cb["points"], t * (1 + 1e-9), "max_error_rel")
+            b = rate_at(sz["points"], t * (1 + 1e-9), "max_error_rel")
+            ratio = f"{a[0] / b[0]:.3f} (1/{b[0] / a[0]:.1f})" if a[0] and b[0] else "-"
+            cells += [fmt_rate(a), fmt_rate(b), ratio]
+        w(f"| {ds['name']} | " + " | ".join(cells) + " |")
+    w("")
+
+
 def main():
     peers_path, out_md = sys.argv[1], sys.argv[2]
     scale_path = sys.argv[3] if len(sys.argv) > 3 else None
@@ -107,6 +206,8 @@ def main():
       "(libstm's CONN chunk is subtracted; the peers store none). libstm's whole-file rate, "
       "connectivity included, is in `peers.json` (`bpvf_whole`).")
     w("")
+
+    codec_sections(run, w)
 
     # Ratio table at KG 0.5 % for every data set.
     w("## libstm's rate against the best peer at KG 0.5 %")
@@ -165,7 +266,8 @@ def main():
         w("")
         w(f"A generated animation of {s['vertices']:,} vertices and {s['frames']} frames "
           f"({s['input_bytes'] / 1e9:.2f} GB of float32), pushed one frame at a time into "
-          f"`pystm.Encoder` (mode {s['mode']}, omega {s['omega']}), written to a file. "
+          f"`pystm.Encoder` ({', '.join(f'{k} {v}' for k, v in s['params'].items())}), "
+          f"written to a file. "
           f"The frames are generated one by one, so the input never exists in memory whole.")
         w("")
         w("| encode time | throughput | output | bpvf | peak RSS of the process | peak / input |")
@@ -194,6 +296,9 @@ def main():
       "median of the repeats, OPENBLAS_NUM_THREADS=1 (numpy's BLAS included). MB/s are of "
       "float32 positions (12 V F bytes).")
     w("- Codecs and sweeps (`bench/peers/methods.py`):")
+    w("  - the libstm codec (codec 3, long blocks) over target KG 4 % .. 0.025 %, target "
+      "STED 0.1 .. 0.005 and error bounds 1e-2 .. 3e-5 of the diagonal (`max_error_rel`, "
+      "relative to the whole animation's bounding box);")
     w("  - libstm (through pystm): the adaptive segmentation (the paper) and fixed blocks "
       "(its Adapted PCA), float32 payload over an omega sweep, and quantized payloads over "
       "(omega, bits) pairs;")

@@ -43,8 +43,10 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=1000)
     ap.add_argument("--frames", type=int, default=200)
-    ap.add_argument("--mode", type=int, default=1)
-    ap.add_argument("--omega", type=float, default=0.999)
+    ap.add_argument("--mode", type=int, default=2)
+    ap.add_argument("--codec", type=int, default=3)
+    ap.add_argument("--target-kg", type=float, default=0.5)
+    ap.add_argument("--omega", type=float, default=0.999)  # codec 1 only
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
                                                   "scale.json"))
     ap.add_argument("--path", default="scale.stm")
@@ -55,7 +57,9 @@ def main():
     xy = (x.ravel(), y.ravel())
     faces = grid_faces(n)
     gen = enc = 0.0
-    with pystm.Encoder(args.path, faces, mode=args.mode, omega=args.omega) as e:
+    params = dict(mode=args.mode, codec=args.codec)
+    params.update(target_kg=args.target_kg) if args.codec == 3 else params.update(omega=args.omega)
+    with pystm.Encoder(args.path, faces, **params) as e:
         for t in range(F):
             t0 = time.perf_counter()
             f = frame(n, t, xy)
@@ -74,7 +78,7 @@ def main():
     ref = np.stack([frame(n, t, xy) for t in sample])
     kg = pystm.metrics.kg_error(ref, dec)
     input_bytes = 12 * n * n * F
-    res = {"vertices": n * n, "frames": F, "mode": args.mode, "omega": args.omega,
+    res = {"vertices": n * n, "frames": F, "params": params,
            "input_bytes": input_bytes, "output_bytes": size, "bpvf": 8.0 * size / (n * n * F),
            "encode_s": enc, "generate_s": gen, "throughput_mb_s": input_bytes / 1e6 / enc,
            "peak_rss_bytes": peak, "kg_sample": kg, "sample_frames": sample}

@@ -654,12 +654,21 @@ static stm_status decode_traj(stm_decoder *dec)
     if (st == STM_OK && flags & 1) {
         /* Keep the correction bytes: the body buffer is reused by the next segment. */
         dec->corr_bytes.size = 0;
+        if (c.left < 12) {
+            st = stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                           "segment %u: the correction block is cut short", seg->index);
+            goto done;
+        }
         if (!stm__buf_append(&dec->corr_bytes, c.p, c.left)) {
             st = stm__fail(dec->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
             goto done;
         }
         c.p = dec->corr_bytes.data;
         st = stm__traj_read_corr_index(&dec->mem, &c, tau, &dec->corr, dec->detail);
+        if (st == STM_OK && (uint64_t)dec->header.num_vertices > 1024 * (uint64_t)dec->corr_bytes.size + 4096)
+            st = stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                           "segment %u: the correction block is too short for its vertices",
+                           seg->index);
         if (st == STM_OK) {
             dec->corr_chunk = (int32_t *)stm__alloc_array(
                 &dec->mem, 3 * (size_t)dec->header.num_vertices,

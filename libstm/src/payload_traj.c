@@ -274,6 +274,13 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
         goto fail;
     }
     stream = stm__take(c, (size_t)stream_size);
+    /* Every coded integer costs at least one binary decision, and a decision at least
+     * -log2(1 - 31/4096) > 0.01 bit: more than 1024 integers per byte cannot be
+     * there.  Checked before anything large is allocated. */
+    if ((uint64_t)k * nv + 3 * (uint64_t)tau * (k + 1) > 1024 * stream_size + 4096) {
+        st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: the group is larger than its stream");
+        goto fail;
+    }
     if (!step_ok(out->step) || !step_ok(out->mean_step) || mean_order[0] > 2 ||
         mean_order[1] > 2 || mean_order[2] > 2 || mean_order[3] != 0) {
         st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: invalid steps or orders");
@@ -401,6 +408,7 @@ stm_status stm__traj_read_corr_index(const stm__mem *mem, stm__cursor *c, uint32
     out->chunk_frames = stm__take_u32(c);
     out->num_chunks = stm__take_u32(c);
     if (c->bad || !step_ok(out->step) || out->chunk_frames == 0 ||
+        out->chunk_frames > STM__TRAJ_CORR_CHUNK_MAX ||
         out->num_chunks != (tau + out->chunk_frames - 1) / out->chunk_frames ||
         (size_t)out->num_chunks * 8 > c->left)
         return stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: invalid correction block");
@@ -443,6 +451,9 @@ stm_status stm__traj_decode_corr_chunk(const stm__traj_corr_index *idx, uint32_t
     uint32_t v, t, a, t0 = chunk * idx->chunk_frames;
     uint32_t t1 = t0 + idx->chunk_frames < tau ? t0 + idx->chunk_frames : tau;
     size_t fv = 3 * (size_t)num_vertices;
+    if ((uint64_t)num_vertices > 1024 * (uint64_t)idx->chunk_size[chunk] + 4096)
+        return stm__fail(detail, STM_ERROR_CORRUPT,
+                         "codec 3: a correction chunk is too short for its vertices");
     memset(corr, 0, (size_t)(t1 - t0) * fv * sizeof(int32_t));
     stm__int_model_init(&m);
     stm__rc_dec_init(&d, idx->chunk[chunk], idx->chunk_size[chunk]);

@@ -109,6 +109,9 @@ unsigned stm__predict_ctx(const stm__traversal *t, const int32_t *resid, uint32_
  * bits) and of every step (so that a dequantized value is a finite float). */
 #define STM__TRAJ_QMAX (1 << 28)
 #define STM__TRAJ_STEP_MAX 1e29f
+/* The most frames per correction chunk a reader accepts (the encoder writes 16), so
+ * that a chunk's decoded integers take at most this many frames of memory. */
+#define STM__TRAJ_CORR_CHUNK_MAX 64
 
 /* One group ready to be written: the integers and the steps. */
 typedef struct stm__traj_codes {
