@@ -599,13 +599,30 @@ static stm_status encode_traj(stm_encoder *enc, const stm__segment_plan *plan,
         }
     }
     if (st == STM_OK && proxy) {
-        /* The real search on the chosen grouping (one group: the full PCA). */
+        /* The real search on the chosen grouping (one group: the full PCA).  For STED
+         * also with fewer components at finer steps (keep factors 64 and 1024: the
+         * white noise of the coefficients is what STED punishes; vellum-cloth at STED
+         * 0.01: 1.61 bpvf with 4, 0.87 with 1024); the smallest result is kept. */
+        static const double keeps[] = {4, 64, 1024};
+        unsigned n = set.target_sted > 0 ? 3 : 1, i;
+        uint32_t kk[TRAJ_MAX_GROUPS];
         if (best_G == 1) {
             set.prior = NULL;
             set.prior_rank = 0;
         }
-        st = traj_trial(enc, view, &set, best_G, best_G > 1 ? enc->traj_labels : NULL,
-                        &enc->payload, best_k, &cost);
+        best_cost = SIZE_MAX;
+        for (i = 0; i < n && st == STM_OK; i++) {
+            set.keep_factor = keeps[i];
+            st = traj_trial(enc, view, &set, best_G, best_G > 1 ? enc->traj_labels : NULL,
+                            &trial, kk, &cost);
+            if (st == STM_OK && cost < best_cost) {
+                stm__buf tmp = enc->payload;
+                enc->payload = trial;
+                trial = tmp;
+                best_cost = cost;
+                memcpy(best_k, kk, best_G * sizeof(uint32_t));
+            }
+        }
     }
     stm__buf_free(&trial);
     stm__free(&enc->mem, trial_labels);

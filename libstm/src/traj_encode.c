@@ -33,7 +33,9 @@
 #include <math.h>
 
 /* Choice: the study in issue #8 found 3-10 to work; 4 measured best on the shared
- * data (docs/codec.md). */
+ * data for KG (docs/codec.md).  The STED search passes larger factors too
+ * (stm__traj_settings.keep_factor): fewer components at a finer step trade white
+ * coefficient noise, which STED punishes, for smooth truncation error. */
 #define KEEP_FACTOR 4.0
 #define GATHER_ROWS 2048
 /* Frames per correction chunk of the error-bounded mode. */
@@ -48,6 +50,7 @@ typedef struct group_fit {
     double *sv2;         /* r squared singular values, decreasing */
     double *W;           /* r columns of n3: W[j * n3 + i] */
     double total;        /* ||X0||^2 */
+    double keep;         /* the keep factor of components_at */
 } group_fit;
 
 /* Rows [v0, v0 + cnt) of the group's trajectory matrix, row-major cnt x n3. */
@@ -256,7 +259,7 @@ static int32_t quantize(double x, double step)
 static uint32_t components_at(const group_fit *f, double D)
 {
     uint32_t k = 0;
-    while (k < f->r && f->sv2[k] / f->nv > KEEP_FACTOR * D * D / 12.0)
+    while (k < f->r && f->sv2[k] / f->nv > f->keep * D * D / 12.0)
         k++;
     return k;
 }
@@ -792,6 +795,7 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
         w.fits[g].nv = num_own[g];
         w.fits[g].tau = view->tau;
         w.fits[g].n3 = 3 * (size_t)view->tau;
+        w.fits[g].keep = set->keep_factor > 0 ? set->keep_factor : KEEP_FACTOR;
     }
     if (set->prior && set->prior_rank > 0) {
         w.prior = set->prior;
