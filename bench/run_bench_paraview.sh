@@ -47,7 +47,7 @@ out = {
                "cxx_reader: vtkSTMReader::UpdateTimeStep(t) in C++; pvpython_reader: "
                "STMReader proxy UpdatePipeline(t).  Sizes: every frame written as a "
                ".vtu (appended raw, zlib) plus the .pvd, against the .stm written by the "
-               "plugin's writer through pvd2stm.py (adaptive mode, float32 payload)."),
+               "plugin's writer through pvd2stm.py (paper codec, adaptive mode, float32 payload)."),
     "targets_ms": {"cold_update": 20, "warm_update": 2},
     "cxx_reader": cxx,
     "pvpython_reader": pv["pvpython_reader"],

@@ -94,35 +94,37 @@ static stm_status fit_group_in(const stm__mem *mem, const stm__frames_view *view
     lapack_int info;
     f->mean = (double *)stm__calloc_array(mem, n3, sizeof(double));
     rows = (double *)stm__alloc_array(mem, (size_t)GATHER_ROWS * n3, sizeof(double));
-    Z = (double *)stm__alloc_array(mem, (size_t)GATHER_ROWS * R + 1, sizeof(double));
+    Z = (double *)stm__alloc_array(mem, (size_t)GATHER_ROWS * R + n3 + R, sizeof(double));
     gram = (double *)stm__calloc_array(mem, (size_t)R * R + 1, sizeof(double));
     ev = (double *)stm__alloc_array(mem, (size_t)R + 1, sizeof(double));
     if (!f->mean || !rows || !Z || !gram || !ev)
         goto oom;
-    for (v0 = 0; v0 < nv; v0 += cnt) {
-        cnt = nv - v0 < GATHER_ROWS ? nv - v0 : GATHER_ROWS;
-        gather(view, f, v0, cnt, rows);
-        for (j = 0; j < cnt; j++)
-            for (i = 0; i < n3; i++)
-                f->mean[i] += rows[(size_t)j * n3 + i];
-    }
-    for (i = 0; i < n3; i++)
-        f->mean[i] /= nv;
-    f->total = 0;
-    for (v0 = 0; v0 < nv; v0 += cnt) {
-        cnt = nv - v0 < GATHER_ROWS ? nv - v0 : GATHER_ROWS;
-        gather(view, f, v0, cnt, rows);
-        for (j = 0; j < cnt; j++)
-            for (i = 0; i < n3; i++) {
-                double d = rows[(size_t)j * n3 + i] - f->mean[i];
-                rows[(size_t)j * n3 + i] = d;
-                f->total += d * d;
-            }
-        /* Z = rows P: rows is row-major cnt x n3, P column-major n3 x R. */
-        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)cnt, (int)R, (int)n3, 1.0,
-                    rows, (int)n3, P, (int)n3, 0.0, Z, (int)R);
-        cblas_dsyrk(CblasColMajor, CblasUpper, CblasNoTrans, (int)R, (int)cnt, 1.0, Z, (int)R,
-                    1.0, gram, (int)R);
+    /* One pass over the rows: with m the mean, Z = X P - 1 (P^T m)^T, so
+     * Z^T Z = (X P)^T (X P) - n (P^T m)(P^T m)^T and ||X0||^2 = ||X||^2 - n ||m||^2. */
+    {
+        double sumsq = 0, *mP = Z + (size_t)GATHER_ROWS * R;
+        for (v0 = 0; v0 < nv; v0 += cnt) {
+            cnt = nv - v0 < GATHER_ROWS ? nv - v0 : GATHER_ROWS;
+            gather(view, f, v0, cnt, rows);
+            for (j = 0; j < cnt; j++)
+                for (i = 0; i < n3; i++) {
+                    double x = rows[(size_t)j * n3 + i];
+                    f->mean[i] += x;
+                    sumsq += x * x;
+                }
+            cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)cnt, (int)R, (int)n3, 1.0,
+                        rows, (int)n3, P, (int)n3, 0.0, Z, (int)R);
+            cblas_dsyrk(CblasColMajor, CblasUpper, CblasNoTrans, (int)R, (int)cnt, 1.0, Z,
+                        (int)R, 1.0, gram, (int)R);
+        }
+        for (i = 0; i < n3; i++) {
+            f->mean[i] /= nv;
+            sumsq -= nv * f->mean[i] * f->mean[i];
+        }
+        f->total = sumsq > 0 ? sumsq : 0;
+        cblas_dgemv(CblasColMajor, CblasTrans, (int)n3, (int)R, 1.0, P, (int)n3, f->mean, 1,
+                    0.0, mP, 1);
+        cblas_dsyr(CblasColMajor, CblasUpper, (int)R, -(double)nv, mP, 1, gram, (int)R);
     }
     info = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)R, gram, (lapack_int)R, ev);
     if (info != 0) {

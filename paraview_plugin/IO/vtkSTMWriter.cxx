@@ -116,10 +116,20 @@ vtkSTMWriter::vtkSTMWriter()
 {
   // libstm's own defaults, so the writer and the stm tool agree.
   double v = 0;
-  stm_param_bounds(STM_PARAM_OMEGA, nullptr, nullptr, &v);
-  this->Omega = v;
+  stm_param_bounds(STM_PARAM_CODEC, nullptr, nullptr, &v);
+  this->Codec = static_cast<int>(v);
   stm_param_bounds(STM_PARAM_MODE, nullptr, nullptr, &v);
   this->Mode = static_cast<int>(v);
+  stm_param_bounds(STM_PARAM_TARGET_KG, nullptr, nullptr, &v);
+  this->TargetKG = v;
+  stm_param_bounds(STM_PARAM_TARGET_STED, nullptr, nullptr, &v);
+  this->TargetSTED = v;
+  stm_param_bounds(STM_PARAM_MAX_ERROR, nullptr, nullptr, &v);
+  this->MaxError = v;
+  stm_param_bounds(STM_PARAM_MAX_ERROR_REL, nullptr, nullptr, &v);
+  this->MaxErrorRel = v;
+  stm_param_bounds(STM_PARAM_OMEGA, nullptr, nullptr, &v);
+  this->Omega = v;
   stm_param_bounds(STM_PARAM_QUANT_BITS, nullptr, nullptr, &v);
   this->QuantBits = static_cast<int>(v);
   stm_param_bounds(STM_PARAM_BLOCK_FRAMES, nullptr, nullptr, &v);
@@ -235,8 +245,10 @@ int vtkSTMWriter::RequestData(
     {
       stm_param param;
       double value;
-    } params[] = { { STM_PARAM_OMEGA, this->Omega }, { STM_PARAM_MODE, double(this->Mode) },
-      { STM_PARAM_QUANT_BITS, double(this->QuantBits) },
+    } params[] = { { STM_PARAM_CODEC, double(this->Codec) }, { STM_PARAM_MODE, double(this->Mode) },
+      { STM_PARAM_TARGET_KG, this->TargetKG }, { STM_PARAM_TARGET_STED, this->TargetSTED },
+      { STM_PARAM_MAX_ERROR, this->MaxError }, { STM_PARAM_MAX_ERROR_REL, this->MaxErrorRel },
+      { STM_PARAM_OMEGA, this->Omega }, { STM_PARAM_QUANT_BITS, double(this->QuantBits) },
       { STM_PARAM_BLOCK_FRAMES, double(this->BlockFrames) },
       { STM_PARAM_GROUPS, double(this->Groups) }, { STM_PARAM_GAMMA_MAX, double(this->GammaMax) } };
     for (size_t i = 0; st == STM_OK && i < sizeof params / sizeof params[0]; i++)
@@ -390,8 +402,13 @@ void vtkSTMWriter::PrintSelf(ostream& os, vtkIndent indent)
 {
   this->Superclass::PrintSelf(os, indent);
   os << indent << "FileName: " << (this->FileName ? this->FileName : "(none)") << "\n";
-  os << indent << "Omega: " << this->Omega << "\n";
+  os << indent << "Codec: " << this->Codec << "\n";
   os << indent << "Mode: " << this->Mode << "\n";
+  os << indent << "TargetKG: " << this->TargetKG << "\n";
+  os << indent << "TargetSTED: " << this->TargetSTED << "\n";
+  os << indent << "MaxError: " << this->MaxError << "\n";
+  os << indent << "MaxErrorRel: " << this->MaxErrorRel << "\n";
+  os << indent << "Omega: " << this->Omega << "\n";
   os << indent << "QuantBits: " << this->QuantBits << "\n";
   os << indent << "BlockFrames: " << this->BlockFrames << "\n";
   os << indent << "Groups: " << this->Groups << "\n";

@@ -10,8 +10,18 @@
  * cells differ stops the write with an error naming the step, and no file is left.
  * An input without time steps is written as one frame.
  *
- * The codec parameters mirror stm.h's STM_PARAM_*: Omega, Mode, QuantBits,
- * BlockFrames, Groups, GammaMax.  Defaults are libstm's.
+ * The codec parameters mirror stm.h's STM_PARAM_*: Codec, Mode, TargetKG,
+ * TargetSTED, MaxError, MaxErrorRel (the libstm codec, codec 3), Omega and QuantBits
+ * (the paper codecs 1 and 2), BlockFrames, Groups, GammaMax.  Defaults are libstm's
+ * (stm_param_bounds), so the writer and the stm tool write the same file: codec 3 in
+ * long blocks, rate-controlled to a KG error of TargetKG percent.
+ *
+ * MaxErrorRel is passed as STM_PARAM_MAX_ERROR_REL: libstm scales it by the
+ * bounding-box diagonal of the frames of the first temporal segment, because a
+ * streaming writer does not see the later frames before it encodes the first ones.
+ * That diagonal is never larger than the whole animation's, so every coordinate is
+ * also within MaxErrorRel times the whole diagonal (the stm tool, which reads its
+ * input twice, scales by the whole diagonal and may allow a little more error).
  */
 #ifndef vtkSTMWriter_h
 #define vtkSTMWriter_h
@@ -33,19 +43,59 @@ public:
   ///@}
 
   ///@{
-  /// omega, information persistence rate of each PCA, in (0, 1] (STM_PARAM_OMEGA).
+  /// Payload codec (STM_PARAM_CODEC): 3 = the libstm codec (default), 1 = the paper's
+  /// PCA storage (float32, or quantized with QuantBits > 0), 2 = quantized PCA.
+  vtkSetClampMacro(Codec, int, 1, 3);
+  vtkGetMacro(Codec, int);
+  ///@}
+
+  ///@{
+  /// Segmentation (STM_PARAM_MODE): 2 = long fixed blocks, one vertex group (default,
+  /// what the libstm codec wants), 1 = the paper's adaptive segmentation, 0 = fixed
+  /// blocks of BlockFrames frames.
+  vtkSetClampMacro(Mode, int, 0, 2);
+  vtkGetMacro(Mode, int);
+  ///@}
+
+  ///@{
+  /// Codec 3: target KG error in percent (STM_PARAM_TARGET_KG, default 0.5); used
+  /// when TargetSTED, MaxError and MaxErrorRel are 0.
+  vtkSetMacro(TargetKG, double);
+  vtkGetMacro(TargetKG, double);
+  ///@}
+
+  ///@{
+  /// Codec 3: target STED of every segment, a fraction (STM_PARAM_TARGET_STED); 0 =
+  /// off (default).  Takes precedence over TargetKG.
+  vtkSetMacro(TargetSTED, double);
+  vtkGetMacro(TargetSTED, double);
+  ///@}
+
+  ///@{
+  /// Codec 3: every decoded coordinate within this absolute distance of the input
+  /// (STM_PARAM_MAX_ERROR); 0 = off (default).  Wins over MaxErrorRel.
+  vtkSetMacro(MaxError, double);
+  vtkGetMacro(MaxError, double);
+  ///@}
+
+  ///@{
+  /// Codec 3: the same bound relative to the bounding-box diagonal of the first
+  /// temporal segment's frames (STM_PARAM_MAX_ERROR_REL, see the class comment),
+  /// in [0, 1]; 0 = off (default).
+  vtkSetMacro(MaxErrorRel, double);
+  vtkGetMacro(MaxErrorRel, double);
+  ///@}
+
+  ///@{
+  /// Codecs 1 and 2: omega, information persistence rate of each PCA, in (0, 1]
+  /// (STM_PARAM_OMEGA).  Ignored by the libstm codec.
   vtkSetClampMacro(Omega, double, 1e-6, 1.0);
   vtkGetMacro(Omega, double);
   ///@}
 
   ///@{
-  /// 1 = the paper's adaptive segmentation, 0 = fixed blocks (STM_PARAM_MODE).
-  vtkSetClampMacro(Mode, int, 0, 1);
-  vtkGetMacro(Mode, int);
-  ///@}
-
-  ///@{
-  /// 0 = float32 payload, 8..24 = uniform quantization bits (STM_PARAM_QUANT_BITS).
+  /// Codecs 1 and 2: 0 = float32 payload, 8..24 = uniform quantization bits
+  /// (STM_PARAM_QUANT_BITS).  Ignored by the libstm codec.
   vtkSetMacro(QuantBits, int);
   vtkGetMacro(QuantBits, int);
   ///@}
@@ -95,8 +145,13 @@ protected:
   void WriteData() override {} // RequestData does the work, one time step per pass
 
   char* FileName = nullptr;
-  double Omega;
+  int Codec;
   int Mode;
+  double TargetKG;
+  double TargetSTED;
+  double MaxError;
+  double MaxErrorRel;
+  double Omega;
   int QuantBits;
   int BlockFrames;
   int Groups;

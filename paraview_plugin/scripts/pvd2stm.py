@@ -2,7 +2,9 @@
 """pvd2stm: convert a .pvd series of .vtu/.vtp files with fixed connectivity to a
 libstm .stm animation, and back.
 
-    pvpython pvd2stm.py series.pvd out.stm [--omega 0.999] [--mode adaptive|fixed]
+    pvpython pvd2stm.py series.pvd out.stm [--codec libstm|paper|quantized]
+                        [--mode long|adaptive|fixed] [--target-kg X] [--target-sted X]
+                        [--max-error E] [--max-error-rel X] [--omega 0.999]
                         [--quant-bits N] [--block N] [--groups N] [--json]
     pvpython pvd2stm.py anim.stm back.pvd [--reference series.pvd] [--json]
 
@@ -10,7 +12,12 @@ libstm .stm animation, and back.
 STMReader plugin's writer (vtkSTMWriter: every time step, streamed), then reads the
 .stm back with the plugin's reader and reports the sizes before and after and the
 error: KG error (Karni & Gotsman, the paper's Eq. 11, in percent) and the largest
-coordinate error.  .stm -> .pvd writes one zlib-compressed .vtu per frame (as ParaView
+coordinate error.  The defaults are libstm's (and the stm tool's): the libstm codec in
+long blocks at a KG error of 0.5 %.  --max-error-rel goes to the writer's MaxErrorRel,
+which libstm scales by the bounding-box diagonal of the first temporal segment (at
+most the whole series' diagonal, so the bound also holds against that one); the
+report gives the whole series' diagonal.  --omega and --quant-bits apply to the paper
+codecs (--codec paper|quantized).  .stm -> .pvd writes one zlib-compressed .vtu per frame (as ParaView
 writes them) into a folder next to the .pvd; with --reference it also reports the
 error against the original series.
 
@@ -24,6 +31,11 @@ import sys
 import xml.etree.ElementTree as ET
 
 import numpy as np
+
+
+# The writer's Codec and Mode values (stm.h: STM_PARAM_CODEC, STM_PARAM_MODE).
+CODECS = {"libstm": 3, "paper": 1, "quantized": 2}
+MODES = {"long": 2, "adaptive": 1, "fixed": 0}
 
 
 def fail(msg):
@@ -96,6 +108,12 @@ def errors(original, decoded):
     return kg, float(np.abs(a - b).max())
 
 
+def diagonal(frames):
+    """Diagonal of the bounding box of every point of every frame [F, V, 3]."""
+    pts = frames.reshape(-1, 3).astype(np.float64)
+    return float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+
+
 def open_pvd(path):
     from paraview.simple import PVDReader
     return PVDReader(FileName=path)
@@ -107,8 +125,9 @@ def encode(args):
     times, original = point_frames(src, args.input)
     if os.path.exists(args.output):
         os.remove(args.output)
-    SaveData(args.output, proxy=src, Omega=args.omega,
-             Mode=1 if args.mode == "adaptive" else 0, QuantBits=args.quant_bits,
+    SaveData(args.output, proxy=src, Codec=CODECS[args.codec], Mode=MODES[args.mode],
+             TargetKG=args.target_kg, TargetSTED=args.target_sted, MaxError=args.max_error,
+             MaxErrorRel=args.max_error_rel, Omega=args.omega, QuantBits=args.quant_bits,
              BlockFrames=args.block, Groups=args.groups)
     Delete(src)
     if not os.path.isfile(args.output):
@@ -120,8 +139,11 @@ def encode(args):
     return {"input": args.input, "output": args.output, "frames": len(times),
             "vertices": int(original.shape[1]), "input_bytes": series_bytes(args.input),
             "output_bytes": os.path.getsize(args.output), "kg_error_percent": kg,
-            "max_error": maxerr, "omega": args.omega, "mode": args.mode,
-            "quant_bits": args.quant_bits}
+            "max_error": maxerr, "diagonal": diagonal(original), "codec": args.codec,
+            "mode": args.mode, "target_kg": args.target_kg, "target_sted": args.target_sted,
+            "max_error_bound": args.max_error, "max_error_rel": args.max_error_rel,
+            "omega": args.omega, "quant_bits": args.quant_bits, "block": args.block,
+            "groups": args.groups}
 
 
 def write_vtk_xml(data, path):
@@ -178,6 +200,7 @@ def decode(args):
         if original.shape != np.stack(frames).shape:
             fail("%s does not have the frames and points of %s" % (args.reference, args.input))
         out["kg_error_percent"], out["max_error"] = errors(original, np.stack(frames))
+        out["diagonal"] = diagonal(original)
     return out
 
 
@@ -186,9 +209,23 @@ def main(argv=None):
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", help=".pvd series (to encode) or .stm file (to decode)")
     p.add_argument("output", help=".stm (from a .pvd) or .pvd (from a .stm)")
-    p.add_argument("--omega", type=float, default=0.99, help="PCA persistence rate (0, 1]")
-    p.add_argument("--mode", choices=("adaptive", "fixed"), default="adaptive")
-    p.add_argument("--quant-bits", type=int, default=0, help="0 = float32, 8..24 = quantized")
+    p.add_argument("--codec", choices=("libstm", "paper", "quantized"), default="libstm",
+                   help="payload codec (default libstm)")
+    p.add_argument("--mode", choices=("long", "adaptive", "fixed"), default="long",
+                   help="segmentation (default long blocks)")
+    p.add_argument("--target-kg", type=float, default=0.5,
+                   help="libstm codec: target KG error in percent")
+    p.add_argument("--target-sted", type=float, default=0.0,
+                   help="libstm codec: target STED, a fraction (0 = off)")
+    p.add_argument("--max-error", type=float, default=0.0,
+                   help="libstm codec: bound on every coordinate's error (0 = off)")
+    p.add_argument("--max-error-rel", type=float, default=0.0,
+                   help="libstm codec: the bound as a fraction of the bounding-box diagonal "
+                        "(of the first segment; 0 = off)")
+    p.add_argument("--omega", type=float, default=0.99,
+                   help="paper codecs: PCA persistence rate (0, 1]")
+    p.add_argument("--quant-bits", type=int, default=0,
+                   help="paper codecs: 0 = float32, 8..24 = quantized")
     p.add_argument("--block", type=int, default=25, help="frames per block in fixed mode")
     p.add_argument("--groups", type=int, default=4, help="maximal vertex groups")
     p.add_argument("--reference", help="original .pvd, to report the error of a decode")
@@ -216,9 +253,19 @@ def main(argv=None):
         print("%s -> %s: %d frames" % (report["input"], report["output"], report["frames"]))
         print("size: %d -> %d bytes (ratio %.2f)" % (report["input_bytes"],
                                                       report["output_bytes"], ratio))
+        if "codec" in report:
+            print("codec %s, mode %s, --target-kg %g, --target-sted %g, --max-error %g, "
+                  "--max-error-rel %g, --omega %g, --quant-bits %d, --block %d, --groups %d"
+                  % (report["codec"], report["mode"], report["target_kg"],
+                     report["target_sted"], report["max_error_bound"],
+                     report["max_error_rel"], report["omega"], report["quant_bits"],
+                     report["block"], report["groups"]))
         if "kg_error_percent" in report:
             print("KG error: %.4f %%, max error: %g" % (report["kg_error_percent"],
-                                                       report["max_error"]))
+                                                       report["max_error"]), end="")
+            print(" (%g of the diagonal %g)" % (report["max_error"] / report["diagonal"],
+                                                report["diagonal"])
+                  if report.get("diagonal") else "")
     return 0
 
 

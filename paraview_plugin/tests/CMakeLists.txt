@@ -20,7 +20,8 @@ set_tests_properties(paraview_encode_samba PROPERTIES FIXTURES_SETUP stm_pv_samb
 add_executable(test_vtkSTMReader test_vtkSTMReader.cxx)
 target_link_libraries(test_vtkSTMReader PRIVATE STM::IOSTM stm::stm_static Catch2::Catch2
   VTK::CommonCore VTK::CommonDataModel VTK::CommonExecutionModel)
-target_compile_definitions(test_vtkSTMReader PRIVATE STM_PV_TEST_TMP="${STM_PV_TEST_TMP}")
+target_compile_definitions(test_vtkSTMReader PRIVATE STM_PV_TEST_TMP="${STM_PV_TEST_TMP}"
+  STM_PV_PLUGIN_XML="${CMAKE_CURRENT_SOURCE_DIR}/../plugin/STMReader.xml")
 add_test(NAME paraview_vtk_reader_writer COMMAND test_vtkSTMReader)
 set_tests_properties(paraview_vtk_reader_writer PROPERTIES FIXTURES_REQUIRED stm_pv_samba)
 
@@ -40,10 +41,12 @@ add_test(NAME paraview_pvbatch_render
           --plugin "${STM_PV_PLUGIN}" --stm $<TARGET_FILE:stm> --tmp "${STM_PV_TEST_TMP}")
 
 # .pvd -> .stm (the ParaView writer, through pvd2stm.py) within the codec's error
-# bound, .stm -> .pvd back, and the error on changing connectivity.
+# bound (default codec, --max-error-rel, paper codec with omega), .stm -> .pvd back,
+# and the error on changing connectivity.  The stm tool reads the segment codecs.
 add_test(NAME paraview_pvd_roundtrip
   COMMAND ${STM_PVPYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_pvd_roundtrip.py
-          --plugin "${STM_PV_PLUGIN}" --pvpython ${STM_PVPYTHON} --scripts "${STM_PV_SCRIPTS}"
+          --plugin "${STM_PV_PLUGIN}" --pvpython ${STM_PVPYTHON} --stm $<TARGET_FILE:stm>
+          --scripts "${STM_PV_SCRIPTS}"
           --tmp "${STM_PV_TEST_TMP}" --data "${STM_SHARED_DATA_DIR}")
 
 set_tests_properties(paraview_vtk_reader_writer paraview_pvpython_reader

@@ -1,8 +1,10 @@
 """pvpython test of the writer and the converter: .pvd (.vtu and .vtp) -> .stm through
 pvd2stm.py (ParaView's PVD reader + the plugin's writer) stays within the codec's error
-bound (with omega w, KG <= 100*sqrt(1-w) percent), .stm -> .pvd gives back exactly
-the reader's frames, codec parameters reach the file, and a series whose connectivity
-changes is refused with a clear error and no output file."""
+bound (by default the libstm codec: KG <= the 0.5 % target; with --max-error-rel X
+every coordinate within X times the bounding-box diagonal; with --codec paper and
+omega w, KG <= 100*sqrt(1-w) percent), .stm -> .pvd gives back exactly the reader's
+frames, codec parameters reach the file, and a series whose connectivity changes is
+refused with a clear error and no output file."""
 import argparse
 import json
 import math
@@ -33,48 +35,91 @@ def run_pvd2stm(a, *args):
     return subprocess.run(cmd, capture_output=True, text=True)
 
 
-def roundtrip(a, name, frames, times, faces, polydata, omega):
-    ext = "vtp" if polydata else "vtu"
-    pvd = os.path.join(a.tmp, "%s_%s.pvd" % (name, ext))
-    stm = os.path.join(a.tmp, "%s_%s.stm" % (name, ext))
-    back = os.path.join(a.tmp, "%s_%s_back.pvd" % (name, ext))
-    anim2pvd.write_series(frames, times, faces, pvd, polydata)
+def stm_info(a, path):
+    res = subprocess.run([a.stm, "info", "--json", path], capture_output=True, text=True)
+    return json.loads(res.stdout) if res.returncode == 0 else None
 
-    res = run_pvd2stm(a, pvd, stm, "--omega", str(omega))
-    check(res.returncode == 0, "%s.%s: pvd2stm .pvd -> .stm succeeds %s" % (name, ext, res.stderr[-400:]))
+
+def diagonal(frames):
+    pts = frames.reshape(-1, 3).astype(np.float64)
+    return float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+
+
+def roundtrip(a, name, frames, times, faces, polydata, omega=None, max_error_rel=None):
+    """omega: --codec paper --mode adaptive --omega w, KG <= 100*sqrt(1-w); max_error_rel:
+    the default codec with --max-error-rel X, every coordinate within X * diagonal;
+    neither: the defaults (the libstm codec, long blocks), KG <= 0.5 %."""
+    ext = "vtp" if polydata else "vtu"
+    tag = "paper" if omega is not None else "rel" if max_error_rel is not None else "default"
+    what = "%s.%s (%s)" % (name, ext, tag)
+    pvd = os.path.join(a.tmp, "%s_%s.pvd" % (name, ext))
+    stm = os.path.join(a.tmp, "%s_%s_%s.stm" % (name, ext, tag))
+    back = os.path.join(a.tmp, "%s_%s_%s_back.pvd" % (name, ext, tag))
+    if not os.path.isfile(pvd):
+        anim2pvd.write_series(frames, times, faces, pvd, polydata)
+
+    if omega is not None:
+        args, codec = ["--codec", "paper", "--mode", "adaptive", "--omega", str(omega)], 1
+    elif max_error_rel is not None:
+        args, codec = ["--max-error-rel", str(max_error_rel)], 3
+    else:
+        args, codec = [], 3
+    res = run_pvd2stm(a, pvd, stm, *args)
+    check(res.returncode == 0, "%s: pvd2stm .pvd -> .stm succeeds %s" % (what, res.stderr[-400:]))
     if res.returncode:
         return
     report = json.loads(res.stdout[res.stdout.index("{"):])
-    bound = 100 * math.sqrt(1 - omega)
-    check(report["frames"] == len(frames), "%s.%s: %d frames written" % (name, ext, len(frames)))
+    check(report["frames"] == len(frames), "%s: %d frames written" % (what, len(frames)))
+    check(report["codec"] == ("paper" if omega is not None else "libstm") and
+          report["mode"] == ("adaptive" if omega is not None else "long"),
+          "%s: the report lists codec %s, mode %s" % (what, report["codec"], report["mode"]))
+    for key in ("target_kg", "target_sted", "max_error_bound", "max_error_rel", "omega",
+                "quant_bits", "block", "groups"):
+        check(key in report, "%s: the report lists %s" % (what, key))
+    info = stm_info(a, stm)
+    check(info is not None and {s["codec"] for s in info["segments"]} == {codec},
+          "%s: every segment has codec %d" % (what, codec))
     check(report["output_bytes"] < report["input_bytes"],
-          "%s.%s: %d -> %d bytes" % (name, ext, report["input_bytes"], report["output_bytes"]))
+          "%s: %d -> %d bytes" % (what, report["input_bytes"], report["output_bytes"]))
 
     # Check independently of the script: the plugin's reader against the originals.
     reader = OpenDataFile(stm)
     got_times, decoded = pvd2stm.point_frames(reader, stm)
     Delete(reader)
-    check(np.allclose(got_times, times, rtol=0, atol=1e-6), "%s.%s: times kept" % (name, ext))
+    check(np.allclose(got_times, times, rtol=0, atol=1e-6), "%s: times kept" % what)
     kg, maxerr = pvd2stm.errors(frames, decoded)
-    check(kg <= bound, "%s.%s: KG %.4f %% <= 100*sqrt(1-%g) = %.3f %% (max error %g)"
-          % (name, ext, kg, omega, bound, maxerr))
-    check(abs(kg - report["kg_error_percent"]) < 1e-9, "%s.%s: pvd2stm reports that KG" % (name, ext))
+    if omega is not None:
+        bound = 100 * math.sqrt(1 - omega)
+        check(kg <= bound, "%s: KG %.4f %% <= 100*sqrt(1-%g) = %.3f %% (max error %g)"
+              % (what, kg, omega, bound, maxerr))
+    elif max_error_rel is not None:
+        diag = diagonal(frames)
+        check(0 < maxerr <= max_error_rel * diag,
+              "%s: max error %g <= %g * diagonal %g = %g (KG %.4f %%)"
+              % (what, maxerr, max_error_rel, diag, max_error_rel * diag, kg))
+        check(abs(report["diagonal"] - diag) <= 1e-9 * diag, "%s: pvd2stm reports the diagonal" % what)
+    else:
+        check(0 < kg <= 0.5 * (1 + 1e-4), "%s: KG %.4f %% <= the 0.5 %% target (max error %g)"
+              % (what, kg, maxerr))
+    check(abs(kg - report["kg_error_percent"]) < 1e-9, "%s: pvd2stm reports that KG" % what)
+    check(abs(maxerr - report["max_error"]) < 1e-12, "%s: pvd2stm reports that max error" % what)
 
     res = run_pvd2stm(a, stm, back, "--reference", pvd)
-    check(res.returncode == 0, "%s.%s: pvd2stm .stm -> .pvd succeeds %s" % (name, ext, res.stderr[-400:]))
+    check(res.returncode == 0, "%s: pvd2stm .stm -> .pvd succeeds %s" % (what, res.stderr[-400:]))
     if res.returncode:
         return
     src = PVDReader(FileName=back)
     _, again = pvd2stm.point_frames(src, back)
     Delete(src)
-    check(np.array_equal(again, decoded), "%s.%s: the .pvd written back holds the reader's frames exactly"
-          % (name, ext))
+    check(np.array_equal(again, decoded), "%s: the .pvd written back holds the reader's frames exactly"
+          % what)
 
 
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--plugin", required=True)
     p.add_argument("--pvpython", required=True)
+    p.add_argument("--stm", required=True, help="the stm tool (stm info: segment codecs)")
     p.add_argument("--scripts")
     p.add_argument("--tmp", required=True)
     p.add_argument("--data", required=True)
@@ -86,6 +131,9 @@ def main():
     anim2pvd.write_sheet(obj, pc2, frames=50)
     _, faces = anim2pvd.read_obj(obj)
     frames, times = anim2pvd.read_pc2(pc2)
+    roundtrip(a, "sheet", frames, times, faces, polydata=False)
+    roundtrip(a, "sheet", frames, times, faces, polydata=True)
+    roundtrip(a, "sheet", frames, times, faces, polydata=False, max_error_rel=1e-3)
     roundtrip(a, "sheet", frames, times, faces, polydata=False, omega=0.999)
     roundtrip(a, "sheet", frames, times, faces, polydata=True, omega=0.99)
 
@@ -93,14 +141,17 @@ def main():
     if os.path.isfile(real + ".pc2"):
         _, faces_r = anim2pvd.read_obj(real + ".obj")
         frames_r, times_r = anim2pvd.read_pc2(real + ".pc2", 60)
+        roundtrip(a, "robot-dance", frames_r, times_r, faces_r, polydata=False)
+        roundtrip(a, "robot-dance", frames_r, times_r, faces_r, polydata=False, max_error_rel=1e-3)
         roundtrip(a, "robot-dance", frames_r, times_r, faces_r, polydata=False, omega=0.999)
     else:
         print("skip robot-dance: no shared data")
 
-    # Codec parameters reach the file (fixed mode, 12-bit quantization, 10-frame blocks).
+    # Codec parameters reach the file (quantized PCA, fixed mode, 12 bits, 10-frame blocks).
     pvd = os.path.join(a.tmp, "sheet_vtu.pvd")
     stm = os.path.join(a.tmp, "sheet_params.stm")
-    res = run_pvd2stm(a, pvd, stm, "--mode", "fixed", "--quant-bits", "12", "--block", "10")
+    res = run_pvd2stm(a, pvd, stm, "--codec", "quantized", "--mode", "fixed", "--quant-bits", "12",
+                      "--block", "10")
     check(res.returncode == 0, "parameters: pvd2stm succeeds %s" % res.stderr[-400:])
     if res.returncode == 0:
         reader = OpenDataFile(stm)
@@ -113,6 +164,28 @@ def main():
         check(segments == set(range(5)), "parameters: 50 frames in 10-frame fixed blocks = 5 segments")
         check(cases == {0}, "parameters: fixed mode gives segment case 0")
         Delete(reader)
+        info = stm_info(a, stm)
+        check(info is not None and {s["codec"] for s in info["segments"]} == {2} and
+              info["params"].get("quant_bits") == 12 and info["params"].get("mode") == 0,
+              "parameters: codec 2, quant_bits 12, mode 0 in the file")
+
+    # The libstm codec's parameters reach the file too.
+    stm = os.path.join(a.tmp, "sheet_params_libstm.stm")
+    res = run_pvd2stm(a, pvd, stm, "--mode", "adaptive", "--target-kg", "1.5",
+                      "--target-sted", "0.02", "--max-error", "0.004", "--max-error-rel", "0.01")
+    check(res.returncode == 0, "libstm parameters: pvd2stm succeeds %s" % res.stderr[-400:])
+    if res.returncode == 0:
+        report = json.loads(res.stdout[res.stdout.index("{"):])
+        info = stm_info(a, stm)
+        params = info["params"] if info else {}
+        check(params.get("codec") == 3 and params.get("mode") == 1 and
+              params.get("target_kg") == 1.5 and params.get("target_sted") == 0.02 and
+              params.get("max_error") == 0.004 and params.get("max_error_rel") == 0.01,
+              "libstm parameters: codec 3, mode 1, the targets and bounds in the file (%s)"
+              % {k: params.get(k) for k in ("codec", "mode", "target_kg", "target_sted",
+                                            "max_error", "max_error_rel")})
+        check(report["max_error"] <= 0.004, "libstm parameters: --max-error 0.004 wins (max error %g)"
+              % report["max_error"])
 
     # Changing connectivity: step 5 loses a face.
     bad = os.path.join(a.tmp, "changing.pvd")

@@ -28,11 +28,13 @@
 
 #include <stm.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -441,7 +443,177 @@ TEST_CASE("reader shows the complete frames of a truncated file, with a warning"
   CHECK(m2.errors >= 1);
 }
 
-TEST_CASE("writer writes every time step within the codec's error bound")
+namespace
+{
+// The sheet source's 40 frames, and libstm's decode of the file at path.
+void OriginalAndDecoded(const std::string& path, uint32_t frames, std::vector<float>& original,
+  std::vector<float>& decoded)
+{
+  Sheet s;
+  original.assign(3 * size_t(s.V()) * frames, 0.0f);
+  decoded.assign(original.size(), 0.0f);
+  for (uint32_t f = 0; f < frames; f++)
+    s.Frame(f, original.data() + 3 * size_t(s.V()) * f);
+  stm_decoder* dec = OpenDecoder(path);
+  REQUIRE(stm_decoder_num_frames(dec) == frames);
+  REQUIRE(stm_decoder_read_frames(dec, 0, frames, decoded.data()) == STM_OK);
+  stm_decoder_free(dec);
+}
+
+// The codec of every segment of the file at path, or 0 if they differ.
+uint32_t FileCodec(const std::string& path)
+{
+  stm_decoder* dec = OpenDecoder(path);
+  uint32_t codec = 0;
+  for (uint32_t s = 0; s < stm_decoder_num_segments(dec); s++)
+  {
+    uint32_t c = 0;
+    REQUIRE(stm_decoder_segment_info(dec, s, nullptr, nullptr, nullptr, nullptr, &c, nullptr) == STM_OK);
+    codec = (s == 0 || c == codec) ? c : 0;
+  }
+  stm_decoder_free(dec);
+  return codec;
+}
+
+double MaxAbsDifference(const std::vector<float>& a, const std::vector<float>& b)
+{
+  double m = 0;
+  for (size_t i = 0; i < a.size(); i++)
+    m = std::max(m, std::fabs(double(a[i]) - double(b[i])));
+  return m;
+}
+
+double DefaultOf(stm_param param)
+{
+  double v = -1;
+  REQUIRE(stm_param_bounds(param, nullptr, nullptr, &v) == STM_OK);
+  return v;
+}
+}
+
+TEST_CASE("writer defaults are libstm's: the libstm codec in long blocks, KG <= TargetKG")
+{
+  vtkNew<vtkSTMWriter> writer;
+  CHECK(writer->GetCodec() == DefaultOf(STM_PARAM_CODEC));
+  CHECK(writer->GetCodec() == 3);
+  CHECK(writer->GetMode() == DefaultOf(STM_PARAM_MODE));
+  CHECK(writer->GetMode() == 2);
+  CHECK(writer->GetTargetKG() == DefaultOf(STM_PARAM_TARGET_KG));
+  CHECK(writer->GetTargetSTED() == DefaultOf(STM_PARAM_TARGET_STED));
+  CHECK(writer->GetMaxError() == DefaultOf(STM_PARAM_MAX_ERROR));
+  CHECK(writer->GetMaxErrorRel() == DefaultOf(STM_PARAM_MAX_ERROR_REL));
+  CHECK(writer->GetOmega() == DefaultOf(STM_PARAM_OMEGA));
+  CHECK(writer->GetQuantBits() == DefaultOf(STM_PARAM_QUANT_BITS));
+  std::ostringstream printed;
+  writer->Print(printed);
+  CHECK(printed.str().find("Codec: 3") != std::string::npos);
+  CHECK(printed.str().find("MaxErrorRel: 0") != std::string::npos);
+
+  vtkNew<SheetSource> source;
+  std::string out = TempPath("sheet_default.stm");
+  std::remove(out.c_str());
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  REQUIRE(writer->Write() == 1);
+  CHECK(writer->GetFramesWritten() == 40);
+  CHECK(FileCodec(out) == 3);
+  stm_decoder* dec = OpenDecoder(out);
+  double mode = -1;
+  REQUIRE(stm_decoder_get_param(dec, STM_PARAM_MODE, &mode) == STM_OK);
+  CHECK(mode == 2);
+  stm_decoder_free(dec);
+
+  std::vector<float> original, decoded;
+  OriginalAndDecoded(out, 40, original, decoded);
+  double kg = 0;
+  REQUIRE(stm_metric_kg_error(Sheet().V(), 40, original.data(), decoded.data(), &kg) == STM_OK);
+  CHECK(kg > 0);
+  CHECK(kg <= writer->GetTargetKG() * (1 + 1e-4));
+}
+
+TEST_CASE("the writer proxy's XML defaults are libstm's")
+{
+  // ParaView shows the XML's default_values, not the C++ object's: they must agree.
+  std::vector<char> bytes = ReadBytes(STM_PV_PLUGIN_XML);
+  const std::string xml(bytes.begin(), bytes.end());
+  const size_t writer = xml.find("<WriterProxy name=\"STMWriter\"");
+  REQUIRE(writer != std::string::npos);
+  struct
+  {
+    const char* name;
+    stm_param param;
+  } props[] = { { "Codec", STM_PARAM_CODEC }, { "Mode", STM_PARAM_MODE },
+    { "TargetKG", STM_PARAM_TARGET_KG }, { "TargetSTED", STM_PARAM_TARGET_STED },
+    { "MaxError", STM_PARAM_MAX_ERROR }, { "MaxErrorRel", STM_PARAM_MAX_ERROR_REL },
+    { "Omega", STM_PARAM_OMEGA }, { "QuantBits", STM_PARAM_QUANT_BITS },
+    { "BlockFrames", STM_PARAM_BLOCK_FRAMES }, { "Groups", STM_PARAM_GROUPS },
+    { "GammaMax", STM_PARAM_GAMMA_MAX } };
+  for (const auto& p : props)
+  {
+    INFO(p.name);
+    const size_t at = xml.find("name=\"" + std::string(p.name) + "\"", writer);
+    REQUIRE(at != std::string::npos);
+    const size_t end = xml.find('>', at);
+    const size_t def = xml.find("default_values=\"", at);
+    REQUIRE(def < end);
+    CHECK(std::stod(xml.substr(def + 16)) == DefaultOf(p.param));
+  }
+}
+
+TEST_CASE("writer with MaxError keeps every coordinate within the bound")
+{
+  vtkNew<SheetSource> source;
+  vtkNew<vtkSTMWriter> writer;
+  const double bound = 1e-3;
+  std::string out = TempPath("sheet_max_error.stm");
+  std::remove(out.c_str());
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  writer->SetMaxError(bound);
+  REQUIRE(writer->Write() == 1);
+  CHECK(FileCodec(out) == 3);
+  std::vector<float> original, decoded;
+  OriginalAndDecoded(out, 40, original, decoded);
+  const double err = MaxAbsDifference(original, decoded);
+  INFO("max error " << err);
+  CHECK(err > 0);
+  CHECK(err <= bound);
+  stm_decoder* dec = OpenDecoder(out);
+  double value = 0;
+  REQUIRE(stm_decoder_get_param(dec, STM_PARAM_MAX_ERROR, &value) == STM_OK);
+  CHECK(value == bound);
+  stm_decoder_free(dec);
+}
+
+TEST_CASE("writer with MaxErrorRel keeps every coordinate within that part of the diagonal")
+{
+  vtkNew<SheetSource> source;
+  vtkNew<vtkSTMWriter> writer;
+  const double rel = 1e-3;
+  std::string out = TempPath("sheet_max_error_rel.stm");
+  std::remove(out.c_str());
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  writer->SetMaxErrorRel(rel);
+  REQUIRE(writer->Write() == 1);
+  std::vector<float> original, decoded;
+  OriginalAndDecoded(out, 40, original, decoded);
+  // The bounding box of every point of every frame: the first segment's is inside it.
+  double lo[3] = { 1e30, 1e30, 1e30 }, hi[3] = { -1e30, -1e30, -1e30 };
+  for (size_t i = 0; i < original.size(); i++)
+  {
+    lo[i % 3] = std::min(lo[i % 3], double(original[i]));
+    hi[i % 3] = std::max(hi[i % 3], double(original[i]));
+  }
+  const double diagonal = std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) +
+    (hi[1] - lo[1]) * (hi[1] - lo[1]) + (hi[2] - lo[2]) * (hi[2] - lo[2]));
+  const double err = MaxAbsDifference(original, decoded);
+  INFO("max error " << err << ", diagonal " << diagonal);
+  CHECK(err > 0);
+  CHECK(err <= rel * diagonal);
+}
+
+TEST_CASE("writer with Codec 1 (the paper's float32 PCA) stays within the Omega bound")
 {
   vtkNew<SheetSource> source;
   vtkNew<vtkSTMWriter> writer;
@@ -450,24 +622,27 @@ TEST_CASE("writer writes every time step within the codec's error bound")
   std::remove(out.c_str());
   writer->SetInputConnection(source->GetOutputPort());
   writer->SetFileName(out.c_str());
+  writer->SetCodec(1);
+  writer->SetMode(1);
   writer->SetOmega(omega);
   REQUIRE(writer->Write() == 1);
   CHECK(writer->GetFramesWritten() == 40);
   CHECK(source->Executions == 40);
+  CHECK(FileCodec(out) == 1);
 
   stm_decoder* dec = OpenDecoder(out);
   REQUIRE(stm_decoder_num_frames(dec) == 40);
   Sheet s;
-  std::vector<float> original(3 * size_t(s.V()) * 40), decoded(original.size());
-  for (uint32_t f = 0; f < 40; f++)
-    s.Frame(f, original.data() + 3 * size_t(s.V()) * f);
-  REQUIRE(stm_decoder_read_frames(dec, 0, 40, decoded.data()) == STM_OK);
+  std::vector<float> original, decoded;
+  OriginalAndDecoded(out, 40, original, decoded);
   double kg = 0;
   REQUIRE(stm_metric_kg_error(s.V(), 40, original.data(), decoded.data(), &kg) == STM_OK);
   CHECK(kg <= 100.0 * std::sqrt(1.0 - omega));
   double value = 0;
   REQUIRE(stm_decoder_get_param(dec, STM_PARAM_OMEGA, &value) == STM_OK);
   CHECK(value == omega);
+  REQUIRE(stm_decoder_get_param(dec, STM_PARAM_MODE, &value) == STM_OK);
+  CHECK(value == 1);
   std::vector<double> times(40);
   stm_decoder_get_times(dec, times.data());
   CHECK(times[39] == 39.0);
@@ -483,18 +658,66 @@ TEST_CASE("writer passes the codec parameters to libstm")
   std::string out = TempPath("sheet_params.stm");
   writer->SetInputConnection(source->GetOutputPort());
   writer->SetFileName(out.c_str());
-  writer->SetMode(0);
-  writer->SetBlockFrames(10);
-  writer->SetQuantBits(12);
-  REQUIRE(writer->Write() == 1);
-  stm_decoder* dec = OpenDecoder(out);
-  double mode = -1, bits = -1;
-  stm_decoder_get_param(dec, STM_PARAM_MODE, &mode);
-  stm_decoder_get_param(dec, STM_PARAM_QUANT_BITS, &bits);
-  CHECK(mode == 0);
-  CHECK(bits == 12);
-  CHECK(stm_decoder_num_segments(dec) == 3);
-  stm_decoder_free(dec);
+  SECTION("quantized PCA in fixed blocks")
+  {
+    writer->SetCodec(2);
+    writer->SetMode(0);
+    writer->SetBlockFrames(10);
+    writer->SetQuantBits(12);
+    REQUIRE(writer->Write() == 1);
+    CHECK(FileCodec(out) == 2);
+    stm_decoder* dec = OpenDecoder(out);
+    double codec = -1, mode = -1, bits = -1;
+    stm_decoder_get_param(dec, STM_PARAM_CODEC, &codec);
+    stm_decoder_get_param(dec, STM_PARAM_MODE, &mode);
+    stm_decoder_get_param(dec, STM_PARAM_QUANT_BITS, &bits);
+    CHECK(codec == 2);
+    CHECK(mode == 0);
+    CHECK(bits == 12);
+    CHECK(stm_decoder_num_segments(dec) == 3);
+    stm_decoder_free(dec);
+  }
+  SECTION("the libstm codec's rate control")
+  {
+    writer->SetMode(1);
+    writer->SetTargetKG(1.5);
+    writer->SetTargetSTED(0.02);
+    writer->SetMaxErrorRel(0.01);
+    REQUIRE(writer->Write() == 1);
+    CHECK(FileCodec(out) == 3);
+    stm_decoder* dec = OpenDecoder(out);
+    double mode = -1, kg = -1, sted = -1, rel = -1;
+    stm_decoder_get_param(dec, STM_PARAM_MODE, &mode);
+    stm_decoder_get_param(dec, STM_PARAM_TARGET_KG, &kg);
+    stm_decoder_get_param(dec, STM_PARAM_TARGET_STED, &sted);
+    stm_decoder_get_param(dec, STM_PARAM_MAX_ERROR_REL, &rel);
+    CHECK(mode == 1);
+    CHECK(kg == 1.5);
+    CHECK(sted == 0.02);
+    CHECK(rel == 0.01);
+    stm_decoder_free(dec);
+  }
+  SECTION("an invalid value is reported, and no file is written")
+  {
+    Messages m(writer);
+    std::remove(out.c_str());
+    writer->SetMaxErrorRel(2.0);
+    CHECK(writer->Write() == 0);
+    CHECK(m.errors >= 1);
+    CHECK(m.last.find("max_error_rel") != std::string::npos);
+    CHECK_FALSE(FileExists(out));
+  }
+  SECTION("Codec and Mode are clamped to their ranges")
+  {
+    writer->SetCodec(7);
+    writer->SetMode(5);
+    CHECK(writer->GetCodec() == 3);
+    CHECK(writer->GetMode() == 2);
+    writer->SetCodec(0);
+    writer->SetMode(-1);
+    CHECK(writer->GetCodec() == 1);
+    CHECK(writer->GetMode() == 0);
+  }
 }
 
 TEST_CASE("writer stops with an error when the connectivity changes")

@@ -1,0 +1,69 @@
+"""The libstm codec (codec 3, the default) through pystm: its rate controls, the
+error-bounded mode with the bound relative to the whole animation, and the names
+accepted for `codec` and `mode`."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import pystm
+
+from conftest import load_cut
+
+
+def _diag(verts: np.ndarray) -> float:
+    flat = verts.reshape(-1, 3).astype(np.float64)
+    return float(np.linalg.norm(flat.max(axis=0) - flat.min(axis=0)))
+
+
+def test_default_is_codec_3_at_kg_half_percent(bone: tuple[np.ndarray, np.ndarray]) -> None:
+    verts, faces = bone
+    reader = pystm.open(pystm.encode(verts, faces))
+    assert [s.codec for s in reader.segments] == [3]
+    assert reader.format_version == (1, 1)
+    kg = pystm.metrics.kg_error(verts, reader[:])
+    assert 0.4 < kg <= 0.5 * (1 + 1e-4)
+
+
+@pytest.mark.parametrize("target", [1.0, 0.1])
+def test_target_kg(target: float) -> None:
+    verts, faces = load_cut("robot-dance", 60)
+    kg = pystm.metrics.kg_error(verts, pystm.open(pystm.encode(verts, faces,
+                                                               target_kg=target))[:])
+    assert kg <= target * (1 + 1e-4)
+
+
+@pytest.mark.parametrize("rel", [1e-3, 1e-4])
+def test_max_error_rel_is_relative_to_the_whole_animation(rel: float) -> None:
+    verts, faces = load_cut("samba", 40)
+    bound = rel * _diag(verts)
+    data = pystm.encode(verts, faces, max_error_rel=rel)
+    err = np.abs(pystm.open(data)[:].astype(np.float64) - verts.astype(np.float64)).max()
+    assert err <= bound
+    # The same as the absolute bound computed here.
+    assert data == pystm.encode(verts, faces, max_error=float(rel) * _diag(verts))
+
+
+def test_codec_and_mode_names(bone: tuple[np.ndarray, np.ndarray]) -> None:
+    verts, faces = bone
+    assert pystm.encode(verts, faces, codec="paper", mode="adaptive") == \
+        pystm.encode(verts, faces, codec=1, mode=1)
+    assert pystm.encode(verts, faces, codec="libstm", mode="long") == pystm.encode(verts, faces)
+    reader = pystm.open(pystm.encode(verts, faces, codec="quantized", mode="fixed"))
+    assert {s.codec for s in reader.segments} == {2}
+    with pytest.raises(pystm.InvalidArgumentError):
+        pystm.encode(verts, faces, codec="zip")
+    with pytest.raises(pystm.InvalidArgumentError):
+        pystm.encode(verts, faces, max_error_rel=2.0)
+
+
+def test_step_and_sted(bone: tuple[np.ndarray, np.ndarray]) -> None:
+    verts, faces = bone
+    fine = pystm.open(pystm.encode(verts, faces, step=1e-3))[:]
+    coarse = pystm.open(pystm.encode(verts, faces, step=1e-2))[:]
+    assert pystm.metrics.kg_error(verts, fine) < pystm.metrics.kg_error(verts, coarse)
+    s = pystm.metrics.sted(verts, pystm.open(pystm.encode(verts, faces, target_sted=0.02))[:],
+                           faces)
+    s = s[0] if isinstance(s, tuple) else s
+    assert s <= 0.02 * (1 + 1e-9)
