@@ -90,27 +90,45 @@ void stm__tri_mesh_free(const stm__mem *mem, stm__tri_mesh *m)
 
 #define NONE UINT32_MAX
 
-/* Fills (or, with out arrays NULL, counts) the earlier neighbours and parallelogram
- * triples of every position. */
-static void list_predictors(const stm__graph *graph, const stm__tri_mesh *tri,
-                            const uint32_t *verts, const uint32_t *pos_of, stm__traversal *t,
-                            int fill)
+/* Grows a uint32 array to hold at least `need` entries (doubling). */
+static int grow(const stm__mem *mem, uint32_t **arr, size_t *cap, size_t need)
 {
-    size_t nnb = 0, npg = 0, e, x, y;
+    size_t ncap;
+    uint32_t *bigger;
+    if (need <= *cap)
+        return 1;
+    ncap = *cap ? *cap : 1024;
+    while (ncap < need)
+        ncap *= 2;
+    bigger = (uint32_t *)stm__alloc_array(mem, ncap, sizeof(uint32_t));
+    if (!bigger)
+        return 0;
+    if (*cap)
+        memcpy(bigger, *arr, *cap * sizeof(uint32_t));
+    stm__free(mem, *arr);
+    *arr = bigger;
+    *cap = ncap;
+    return 1;
+}
+
+/* Lists, in one pass, the earlier neighbours and parallelogram triples of every
+ * position (0 on allocation failure). */
+static int list_predictors(const stm__mem *mem, const stm__graph *graph,
+                           const stm__tri_mesh *tri, const uint32_t *verts,
+                           const uint32_t *pos_of, stm__traversal *t)
+{
+    size_t nnb = 0, npg = 0, e, x, y, cap_nb = 0, cap_pg = 0;
     uint32_t i, j;
     for (i = 0; i < t->n; i++) {
         uint32_t gv = verts[t->order[i]];
-        if (fill) {
-            t->nb_start[i] = nnb;
-            t->pg_start[i] = npg;
-        }
+        t->nb_start[i] = nnb;
+        t->pg_start[i] = npg;
+        if (!grow(mem, &t->nb, &cap_nb, nnb + (graph->start[gv + 1] - graph->start[gv])))
+            return 0;
         for (e = graph->start[gv]; e < graph->start[gv + 1]; e++) {
             uint32_t p = pos_of[graph->adj[e]];
-            if (p != NONE && p < i) {
-                if (fill)
-                    t->nb[nnb] = p;
-                nnb++;
-            }
+            if (p != NONE && p < i)
+                t->nb[nnb++] = p;
         }
         for (x = tri->start[gv]; x < tri->start[gv + 1]; x++) {
             const uint32_t *tv = tri->tris + 3 * (size_t)tri->inc[x];
@@ -143,22 +161,19 @@ static void list_predictors(const stm__graph *graph, const stm__tri_mesh *tri,
                 pd = pos_of[d];
                 if (pd == NONE || pd >= i)
                     continue;
-                if (fill) {
-                    t->pg[3 * npg] = pa;
-                    t->pg[3 * npg + 1] = pb;
-                    t->pg[3 * npg + 2] = pd;
-                }
+                if (!grow(mem, &t->pg, &cap_pg, 3 * (npg + 1)))
+                    return 0;
+                t->pg[3 * npg] = pa;
+                t->pg[3 * npg + 1] = pb;
+                t->pg[3 * npg + 2] = pd;
                 npg++;
             }
         }
     }
-    if (fill) {
-        t->nb_start[t->n] = nnb;
-        t->pg_start[t->n] = npg;
-    } else {
-        t->nb_start[0] = nnb; /* totals, read by the caller */
-        t->pg_start[0] = npg;
-    }
+    t->nb_start[t->n] = nnb;
+    t->pg_start[t->n] = npg;
+    /* Never NULL, so that the traversal of a group without edges is valid too. */
+    return grow(mem, &t->nb, &cap_nb, 1) && grow(mem, &t->pg, &cap_pg, 1);
 }
 
 stm_status stm__traversal_build(const stm__mem *mem, const stm__graph *graph,
@@ -166,7 +181,7 @@ stm_status stm__traversal_build(const stm__mem *mem, const stm__graph *graph,
                                 stm__traversal *out)
 {
     uint32_t *local = NULL, *pos_of = NULL, head, tail, s, i;
-    size_t e, total_nb, total_pg;
+    size_t e;
     uint32_t V = graph->num_vertices;
     memset(out, 0, sizeof(*out));
     out->n = n;
@@ -199,14 +214,8 @@ stm_status stm__traversal_build(const stm__mem *mem, const stm__graph *graph,
             }
         }
     }
-    list_predictors(graph, tri, verts, pos_of, out, 0);
-    total_nb = out->nb_start[0];
-    total_pg = out->pg_start[0];
-    out->nb = (uint32_t *)stm__alloc_array(mem, total_nb + 1, sizeof(uint32_t));
-    out->pg = (uint32_t *)stm__alloc_array(mem, 3 * total_pg + 1, sizeof(uint32_t));
-    if (!out->nb || !out->pg)
+    if (!list_predictors(mem, graph, tri, verts, pos_of, out))
         goto oom;
-    list_predictors(graph, tri, verts, pos_of, out, 1);
     stm__free(mem, local);
     stm__free(mem, pos_of);
     return STM_OK;
