@@ -321,7 +321,7 @@ TEST_CASE("the decoder's integers equal the encoder's", "[traj][predict]")
     stm__buf out;
     stm__buf_init(&out, &mem);
     char detail[STM__DETAIL_SIZE] = "";
-    REQUIRE(stm__traj_write_group(&mem, &codes, &trav, &out, detail) == STM_OK);
+    REQUIRE(stm__traj_write_group(&mem, &codes, &trav, 0, &out, detail) == STM_OK);
     stm__cursor c{out.data, out.size, 0};
     stm__traj_codes back;
     REQUIRE(stm__traj_read_group(&mem, &c, nv, tau, k, &trav, &back, detail) == STM_OK);

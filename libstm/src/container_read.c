@@ -153,11 +153,12 @@ stm_status stm__read_conn(const stm__source *src, const stm__mem *mem, uint64_t 
     expect = 5 * (uint64_t)n + 4 * (uint64_t)total;
     raw_size = body.size >= 16 ? stm__get_u64(body.data + 8) : 0;
     if (body.size >= 16 && stm__get_u32(body.data) == 2) {
-        /* Encoding 2 (format 1.1): raw_size is the coded size.  No mesh codes below
-         * 1/4096 byte per cell or point id (the densest measured: ~0.05 byte), so
-         * larger counts are not believed before allocating. */
+        /* Encoding 2 (format 1.1): raw_size is the coded size.  The writer keeps the
+         * raw arrays within 1024 bytes per coded byte (else it writes encoding 1;
+         * the densest measured mesh is at ~24:1), so larger counts are not believed
+         * before allocating, as zlib's 1032:1 for encoding 1. */
         if (hdr->minor < 1 || raw_size != body.size - 16 ||
-            expect > 4096 * (uint64_t)(body.size - 16) + 4096) {
+            expect > 1024 * (uint64_t)(body.size - 16) + 4096) {
             st = stm__fail(detail, STM_ERROR_CORRUPT, "the connectivity chunk is inconsistent");
             goto done;
         }

@@ -73,6 +73,13 @@ static stm_status write_conn_coded(stm__sink *sink, const stm__mem *mem,
     stm_status st;
     stm__buf_init(&out, mem);
     st = stm__conn_encode(mem, cells, &out, detail);
+    if (st == STM_OK && 5 * (uint64_t)cells->num_cells +
+                                4 * (uint64_t)(cells->num_cells ? cells->offsets[cells->num_cells] : 0) >
+                            1024 * (uint64_t)out.size + 4096) {
+        /* Denser than a reader believes (docs/format.md): zlib instead. */
+        stm__buf_free(&out);
+        return STM_ERROR_NUMERIC; /* the caller falls back to encoding 1 */
+    }
     if (st == STM_OK) {
         stm__put_u32(head, 2);
         stm__put_u32(head + 4, 0);
@@ -96,8 +103,11 @@ stm_status stm__write_conn(stm__sink *sink, const stm__mem *mem, const stm__cell
     stm_status st;
     const void *parts[2];
     size_t sizes[2];
-    if (coded)
-        return write_conn_coded(sink, mem, cells, detail);
+    if (coded) {
+        st = write_conn_coded(sink, mem, cells, detail);
+        if (st != STM_ERROR_NUMERIC)
+            return st;
+    }
     stm__buf_init(&raw, mem);
     stm__buf_init(&out, mem);
     raw_size = 5 * n + 4 * total;

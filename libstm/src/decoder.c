@@ -48,7 +48,7 @@ struct stm_decoder {
     stm__traj_group *traj;
     stm__traj_corr_index corr;
     stm__buf corr_bytes;             /* the correction block, owned */
-    int32_t *corr_chunk;             /* chunk_frames x 3V */
+    stm__traj_corr_chunk corr_chunk; /* the decoded chunk's nonzero corrections */
     int64_t corr_cached;             /* chunk in corr_chunk, -1 if none */
     float *traj_scratch;             /* 3 STM__TRAJ_CHUNK */
     int mesh_ready;
@@ -101,8 +101,6 @@ static void drop_cache(stm_decoder *dec)
         dec->traj = NULL;
     }
     stm__traj_corr_index_free(&dec->mem, &dec->corr);
-    stm__free(&dec->mem, dec->corr_chunk);
-    dec->corr_chunk = NULL;
     dec->corr_cached = -1;
     stm__segment_free(&dec->mem, &dec->seg);
     memset(&dec->seg, 0, sizeof(dec->seg));
@@ -148,6 +146,7 @@ void stm_decoder_free(stm_decoder *dec)
     stm__buf_free(&dec->body);
     stm__buf_free(&dec->scratch);
     stm__buf_free(&dec->corr_bytes);
+    stm__traj_corr_chunk_free(&mem, &dec->corr_chunk);
     stm__free(&mem, dec->traj_scratch);
     stm__free(&mem, dec);
 }
@@ -597,6 +596,14 @@ static stm_status decode_traj(stm_decoder *dec)
                              "segment %u: group %u has %u components for %u vertices and %u "
                              "frames", seg->index, g, k, nv, tau);
     }
+    /* The writer pads the payload so that its vertices are at most
+     * STM__TRAJ_INTS_PER_BYTE per byte: more are not believed before the per-vertex
+     * arrays are allocated. */
+    if ((uint64_t)dec->header.num_vertices >
+        STM__TRAJ_INTS_PER_BYTE * (uint64_t)seg->payload_size + 4096)
+        return stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                         "segment %u: the payload is too short for %u vertices", seg->index,
+                         dec->header.num_vertices);
     dec->traj = (stm__traj_group *)stm__calloc_array(&dec->mem, G, sizeof(stm__traj_group));
     if (!dec->traj_scratch)
         dec->traj_scratch = (float *)stm__alloc_array(&dec->mem, 3 * STM__TRAJ_CHUNK,
@@ -665,17 +672,6 @@ static stm_status decode_traj(stm_decoder *dec)
         }
         c.p = dec->corr_bytes.data;
         st = stm__traj_read_corr_index(&dec->mem, &c, tau, &dec->corr, dec->detail);
-        if (st == STM_OK && (uint64_t)dec->header.num_vertices > 1024 * (uint64_t)dec->corr_bytes.size + 4096)
-            st = stm__fail(dec->detail, STM_ERROR_CORRUPT,
-                           "segment %u: the correction block is too short for its vertices",
-                           seg->index);
-        if (st == STM_OK) {
-            dec->corr_chunk = (int32_t *)stm__alloc_array(
-                &dec->mem, 3 * (size_t)dec->header.num_vertices,
-                (size_t)dec->corr.chunk_frames * sizeof(int32_t));
-            if (!dec->corr_chunk)
-                st = stm__fail(dec->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
-        }
     }
     if (st == STM_OK && c.left != 0)
         st = stm__fail(dec->detail, STM_ERROR_CORRUPT,
@@ -796,7 +792,6 @@ static void reconstruct_rows(const stm__pca_group *p, uint32_t t, float *rows)
 static stm_status decode_traj_frame(stm_decoder *dec, uint32_t t, float *f)
 {
     uint32_t G = dec->seg.num_groups, g, v;
-    size_t fv = 3 * (size_t)dec->header.num_vertices, i;
     for (g = 0; g < G; g++) {
         const stm__traj_group *p = &dec->traj[g];
         if (G == 1) {
@@ -809,21 +804,22 @@ static stm_status decode_traj_frame(stm_decoder *dec, uint32_t t, float *f)
                    3 * sizeof(float));
     }
     if (dec->corr.present) {
-        uint32_t chunk = t / dec->corr.chunk_frames;
-        const int32_t *q;
+        uint32_t chunk = t / dec->corr.chunk_frames, local, e;
+        const stm__traj_corr_chunk *cc = &dec->corr_chunk;
         if (dec->corr_cached != (int64_t)chunk) {
-            stm_status st = stm__traj_decode_corr_chunk(&dec->corr, chunk, dec->seg.num_frames,
+            stm_status st = stm__traj_decode_corr_chunk(&dec->mem, &dec->corr, chunk,
+                                                        dec->seg.num_frames,
                                                         dec->header.num_vertices,
-                                                        dec->corr_chunk, dec->detail);
+                                                        &dec->corr_chunk, dec->detail);
             dec->corr_cached = -1;
             if (st != STM_OK)
                 return st;
             dec->corr_cached = chunk;
         }
-        q = dec->corr_chunk + (size_t)(t - chunk * dec->corr.chunk_frames) * fv;
-        for (i = 0; i < fv; i++)
-            if (q[i])
-                f[i] = stm__traj_apply_corr(f[i], q[i], dec->corr.step);
+        local = t - chunk * dec->corr.chunk_frames;
+        for (e = cc->frame_start[local]; e < cc->frame_start[local + 1]; e++)
+            f[cc->index[e]] = stm__traj_apply_corr(f[cc->index[e]], cc->value[e],
+                                                   dec->corr.step);
     }
     return STM_OK;
 }

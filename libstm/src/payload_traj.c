@@ -150,8 +150,27 @@ static uint32_t choose_pred(const stm__traversal *trav, const int32_t *vals)
     return pick;
 }
 
+/* Pads the coded stream that started at `at` with zero bytes to `min_bytes`. */
+static int pad_stream(stm__buf *out, size_t at, size_t min_bytes)
+{
+    static const uint8_t zeros[64] = {0};
+    while (out->size - at < min_bytes) {
+        size_t n = min_bytes - (out->size - at);
+        if (!stm__buf_append(out, zeros, n < sizeof(zeros) ? n : sizeof(zeros)))
+            return 0;
+    }
+    return 1;
+}
+
+/* The fewest bytes a stream of `ints` coded integers may have. */
+static size_t min_bytes_for(uint64_t ints)
+{
+    return (size_t)((ints + STM__TRAJ_INTS_PER_BYTE - 1) / STM__TRAJ_INTS_PER_BYTE);
+}
+
 stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
-                                 const stm__traversal *trav, stm__buf *out, char *detail)
+                                 const stm__traversal *trav, size_t min_stream, stm__buf *out,
+                                 char *detail)
 {
     size_t n3 = 3 * (size_t)c->tau, size_at;
     uint32_t j, i, a;
@@ -214,6 +233,11 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
         }
     }
     st = stm__rc_enc_finish(&e);
+    if (st == STM_OK) {
+        size_t need = min_bytes_for((uint64_t)c->k * c->nv + 3 * (uint64_t)c->tau * (c->k + 1));
+        if (!pad_stream(out, size_at + 8, need > min_stream ? need : min_stream))
+            st = STM_ERROR_OUT_OF_MEMORY;
+    }
     if (st != STM_OK) {
         stm__fail(detail, st, "out of memory (codec 3 payload)");
         goto done;
@@ -274,10 +298,10 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
         goto fail;
     }
     stream = stm__take(c, (size_t)stream_size);
-    /* Every coded integer costs at least one binary decision, and a decision at least
-     * -log2(1 - 31/4096) > 0.01 bit: more than 1024 integers per byte cannot be
-     * there.  Checked before anything large is allocated. */
-    if ((uint64_t)k * nv + 3 * (uint64_t)tau * (k + 1) > 1024 * stream_size + 4096) {
+    /* The writer pads every stream to STM__TRAJ_INTS_PER_BYTE integers per byte at
+     * most: more are not believed (checked before anything large is allocated). */
+    if ((uint64_t)k * nv + 3 * (uint64_t)tau * (k + 1) >
+        STM__TRAJ_INTS_PER_BYTE * stream_size + 4096) {
         st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: the group is larger than its stream");
         goto fail;
     }
@@ -339,9 +363,11 @@ fail:
 /* ---- the correction block of the error-bounded mode ---- */
 
 /* Codes frames [t0, t1) of the corrections (corr is the whole segment). */
-static void enc_corr_chunk(stm__rc_enc *e, const int32_t *corr, uint32_t num_vertices,
-                           uint32_t t0, uint32_t t1)
+/* Codes the chunk; returns the integers it coded plus the vertex flags. */
+static uint64_t enc_corr_chunk(stm__rc_enc *e, const int32_t *corr, uint32_t num_vertices,
+                               uint32_t t0, uint32_t t1)
 {
+    uint64_t coded = num_vertices;
     stm__rc_prob any = STM__RC_PROB_INIT;
     stm__int_model m;
     uint32_t v, t, a;
@@ -358,6 +384,7 @@ static void enc_corr_chunk(stm__rc_enc *e, const int32_t *corr, uint32_t num_ver
         stm__rc_enc_bit(e, &any, has);
         if (!has)
             continue;
+        coded += 3 * (uint64_t)(t1 - t0);
         for (t = t0; t < t1; t++)
             for (a = 0; a < 3; a++) {
                 const int32_t *q = corr + t * fv + 3 * (size_t)v + a;
@@ -365,6 +392,7 @@ static void enc_corr_chunk(stm__rc_enc *e, const int32_t *corr, uint32_t num_ver
                 stm__rc_enc_int(e, &m, ctx, *q);
             }
     }
+    return coded;
 }
 
 stm_status stm__traj_write_corr(const stm__mem *mem, float step, uint32_t chunk_frames,
@@ -388,9 +416,10 @@ stm_status stm__traj_write_corr(const stm__mem *mem, float step, uint32_t chunk_
         uint32_t t0 = ci * chunk_frames;
         uint32_t t1 = t0 + chunk_frames < tau ? t0 + chunk_frames : tau;
         stm__rc_enc e;
+        uint64_t coded;
         stm__rc_enc_init(&e, out);
-        enc_corr_chunk(&e, corr, num_vertices, t0, t1);
-        if (stm__rc_enc_finish(&e) != STM_OK)
+        coded = enc_corr_chunk(&e, corr, num_vertices, t0, t1);
+        if (stm__rc_enc_finish(&e) != STM_OK || !pad_stream(out, at, min_bytes_for(coded)))
             return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (corrections)");
         stm__put_u64(out->data + table + 8 * (size_t)ci, (uint64_t)(out->size - at));
     }
@@ -441,39 +470,150 @@ void stm__traj_corr_index_free(const stm__mem *mem, stm__traj_corr_index *ci)
     memset(ci, 0, sizeof(*ci));
 }
 
-stm_status stm__traj_decode_corr_chunk(const stm__traj_corr_index *idx, uint32_t chunk,
-                                       uint32_t tau, uint32_t num_vertices, int32_t *corr,
-                                       char *detail)
+void stm__traj_corr_chunk_free(const stm__mem *mem, stm__traj_corr_chunk *c)
+{
+    stm__free(mem, c->frame_start);
+    stm__free(mem, c->index);
+    stm__free(mem, c->value);
+    stm__free(mem, c->frame);
+    memset(c, 0, sizeof(*c));
+}
+
+/* Appends one entry (growing the arrays). */
+static int corr_push(const stm__mem *mem, stm__traj_corr_chunk *c, uint8_t frame,
+                     uint32_t index, int32_t v)
+{
+    if (c->count == c->capacity) {
+        size_t cap = c->capacity ? 2 * c->capacity : 256;
+        uint32_t *ni = (uint32_t *)stm__alloc_array(mem, cap, sizeof(uint32_t));
+        int32_t *nv = (int32_t *)stm__alloc_array(mem, cap, sizeof(int32_t));
+        uint8_t *nf = (uint8_t *)stm__alloc(mem, cap);
+        if (!ni || !nv || !nf) {
+            stm__free(mem, ni);
+            stm__free(mem, nv);
+            stm__free(mem, nf);
+            return 0;
+        }
+        if (c->count) {
+            memcpy(ni, c->index, c->count * sizeof(uint32_t));
+            memcpy(nv, c->value, c->count * sizeof(int32_t));
+            memcpy(nf, c->frame, c->count);
+        }
+        stm__free(mem, c->index);
+        stm__free(mem, c->value);
+        stm__free(mem, c->frame);
+        c->index = ni;
+        c->value = nv;
+        c->frame = nf;
+        c->capacity = cap;
+    }
+    c->index[c->count] = index;
+    c->value[c->count] = v;
+    c->frame[c->count] = frame;
+    c->count++;
+    return 1;
+}
+
+stm_status stm__traj_decode_corr_chunk(const stm__mem *mem, const stm__traj_corr_index *idx,
+                                       uint32_t chunk, uint32_t tau, uint32_t num_vertices,
+                                       stm__traj_corr_chunk *out, char *detail)
 {
     stm__rc_dec d;
     stm__rc_prob any = STM__RC_PROB_INIT;
     stm__int_model m;
-    uint32_t v, t, a, t0 = chunk * idx->chunk_frames;
+    uint32_t v, t, a, f, t0 = chunk * idx->chunk_frames;
     uint32_t t1 = t0 + idx->chunk_frames < tau ? t0 + idx->chunk_frames : tau;
-    size_t fv = 3 * (size_t)num_vertices;
-    if ((uint64_t)num_vertices > 1024 * (uint64_t)idx->chunk_size[chunk] + 4096)
+    uint32_t frames = t1 - t0;
+    /* The integers of the flagged vertex being decoded: its previous frame and axis
+     * give the contexts. */
+    int32_t prev[3 * STM__TRAJ_CORR_CHUNK_MAX];
+    uint64_t coded = num_vertices, limit = STM__TRAJ_INTS_PER_BYTE *
+                                               (uint64_t)idx->chunk_size[chunk] + 4096;
+    uint32_t *count_of = NULL;
+    stm_status st = STM_OK;
+    if (coded > limit)
         return stm__fail(detail, STM_ERROR_CORRUPT,
                          "codec 3: a correction chunk is too short for its vertices");
-    memset(corr, 0, (size_t)(t1 - t0) * fv * sizeof(int32_t));
+    if (!out->frame_start) {
+        out->frame_start = (uint32_t *)stm__alloc_array(mem, STM__TRAJ_CORR_CHUNK_MAX + 1,
+                                                        sizeof(uint32_t));
+        if (!out->frame_start)
+            return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (corrections)");
+    }
+    out->count = 0;
+    out->frames = frames;
     stm__int_model_init(&m);
     stm__rc_dec_init(&d, idx->chunk[chunk], idx->chunk_size[chunk]);
-    for (v = 0; v < num_vertices; v++) {
+    for (v = 0; v < num_vertices && st == STM_OK; v++) {
         if (!stm__rc_dec_bit(&d, &any))
             continue;
-        for (t = t0; t < t1; t++)
-            for (a = 0; a < 3; a++) {
-                int32_t *q = corr + (t - t0) * fv + 3 * (size_t)v + a;
-                unsigned ctx = (t > t0 && q[-(ptrdiff_t)fv] != 0) + (a > 0 && q[-1] != 0);
-                int32_t val = stm__rc_dec_int(&d, &m, ctx);
-                if (val > QMAX || val < -QMAX)
-                    return stm__fail(detail, STM_ERROR_CORRUPT,
-                                     "codec 3: a correction is out of range");
-                *q = val;
-            }
-        if (stm__rc_dec_overrun(&d))
+        coded += 3 * (uint64_t)frames;
+        if (coded > limit || stm__rc_dec_overrun(&d)) {
+            st = stm__fail(detail, STM_ERROR_CORRUPT,
+                           "codec 3: a correction chunk is too short for its integers");
             break;
+        }
+        for (t = 0; t < frames && st == STM_OK; t++)
+            for (a = 0; a < 3; a++) {
+                unsigned ctx = (t > 0 && prev[3 * (t - 1) + a] != 0) + (a > 0 && prev[3 * t + a - 1] != 0);
+                int32_t val = stm__rc_dec_int(&d, &m, ctx);
+                if (val > QMAX || val < -QMAX) {
+                    st = stm__fail(detail, STM_ERROR_CORRUPT,
+                                   "codec 3: a correction is out of range");
+                    break;
+                }
+                prev[3 * t + a] = val;
+                if (val && !corr_push(mem, out, (uint8_t)t, 3 * v + a, val)) {
+                    st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (corrections)");
+                    break;
+                }
+            }
     }
-    if (stm__rc_dec_overrun(&d))
-        return stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: the correction chunk is cut short");
+    if (st == STM_OK && stm__rc_dec_overrun(&d))
+        st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: the correction chunk is cut short");
+    if (st != STM_OK) {
+        out->count = 0;
+        return st;
+    }
+    /* By frame: a stable counting sort of the entries (decoded vertex by vertex). */
+    count_of = (uint32_t *)stm__calloc_array(mem, frames + 1, sizeof(uint32_t));
+    if (!count_of) {
+        out->count = 0;
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (corrections)");
+    }
+    {
+        size_t i;
+        uint32_t *si = NULL;
+        int32_t *sv = NULL;
+        for (i = 0; i < out->count; i++)
+            count_of[out->frame[i] + 1]++;
+        for (f = 0; f < frames; f++)
+            count_of[f + 1] += count_of[f];
+        memcpy(out->frame_start, count_of, (frames + 1) * sizeof(uint32_t));
+        if (out->count) {
+            si = (uint32_t *)stm__alloc_array(mem, out->count, sizeof(uint32_t));
+            sv = (int32_t *)stm__alloc_array(mem, out->count, sizeof(int32_t));
+            if (!si || !sv) {
+                stm__free(mem, si);
+                stm__free(mem, sv);
+                stm__free(mem, count_of);
+                out->count = 0;
+                return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (corrections)");
+            }
+            for (i = 0; i < out->count; i++) {
+                uint32_t fr = out->frame[i];
+                si[count_of[fr]] = out->index[i];
+                sv[count_of[fr]++] = out->value[i];
+            }
+            stm__free(mem, out->index);
+            stm__free(mem, out->value);
+            stm__free(mem, out->frame);
+            out->index = si;
+            out->value = sv;
+            out->frame = NULL;
+            out->capacity = 0; /* the next push reallocates all three */
+        }
+    }
+    stm__free(mem, count_of);
     return STM_OK;
 }

@@ -112,6 +112,12 @@ unsigned stm__predict_ctx(const stm__traversal *t, const int32_t *resid, uint32_
 /* The most frames per correction chunk a reader accepts (the encoder writes 16), so
  * that a chunk's decoded integers take at most this many frames of memory. */
 #define STM__TRAJ_CORR_CHUNK_MAX 64
+/* The most coded integers (and vertices) a reader believes per byte of a coded
+ * stream.  The coder itself could reach ~700 (a decision costs at least 0.011 bit);
+ * the writer pads a stream with zero bytes, which the decoder never reads, so that
+ * no valid file exceeds this, and every allocation stays within about 1024 bytes
+ * per byte of the file, like zlib's 1032:1 (docs/format.md). */
+#define STM__TRAJ_INTS_PER_BYTE 128
 
 /* One group ready to be written: the integers and the steps. */
 typedef struct stm__traj_codes {
@@ -132,9 +138,11 @@ void stm__traj_codes_free(const stm__mem *mem, stm__traj_codes *c);
 stm_status stm__traj_codes_dequantize(const stm__mem *mem, const stm__traj_codes *c,
                                       stm__traj_group *out);
 
-/* Appends one group's codes (range coded) to out. */
+/* Appends one group's codes (range coded) to out; the coded stream is padded to at
+ * least `min_stream` bytes (and to what STM__TRAJ_INTS_PER_BYTE requires). */
 stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
-                                 const stm__traversal *trav, stm__buf *out, char *detail);
+                                 const stm__traversal *trav, size_t min_stream, stm__buf *out,
+                                 char *detail);
 
 /* Appends the correction block: corrections for tau frames of V vertices. */
 stm_status stm__traj_write_corr(const stm__mem *mem, float step, uint32_t chunk_frames,
@@ -159,10 +167,24 @@ stm_status stm__traj_read_corr_index(const stm__mem *mem, stm__cursor *c, uint32
                                      stm__traj_corr_index *out, char *detail);
 void stm__traj_corr_index_free(const stm__mem *mem, stm__traj_corr_index *ci);
 
-/* Decodes chunk `ci` (frames [ci * chunk_frames, ...)) into corr (frames x 3V). */
-stm_status stm__traj_decode_corr_chunk(const stm__traj_corr_index *idx, uint32_t chunk,
-                                       uint32_t tau, uint32_t num_vertices, int32_t *corr,
-                                       char *detail);
+/* The nonzero corrections of one decoded chunk, by frame: the entries of chunk frame
+ * f are at [frame_start[f], frame_start[f + 1]), each a coordinate index (3v + a) and
+ * its integer. */
+typedef struct stm__traj_corr_chunk {
+    uint32_t frames;
+    uint32_t *frame_start;  /* STM__TRAJ_CORR_CHUNK_MAX + 1 */
+    uint32_t *index;
+    int32_t *value;
+    uint8_t *frame;         /* while decoding only */
+    size_t count, capacity;
+} stm__traj_corr_chunk;
+
+void stm__traj_corr_chunk_free(const stm__mem *mem, stm__traj_corr_chunk *c);
+
+/* Decodes chunk `ci` (frames [ci * chunk_frames, ...)) into out (reused). */
+stm_status stm__traj_decode_corr_chunk(const stm__mem *mem, const stm__traj_corr_index *idx,
+                                       uint32_t chunk, uint32_t tau, uint32_t num_vertices,
+                                       stm__traj_corr_chunk *out, char *detail);
 
 /* The value of a corrected coordinate, computed the same way everywhere. */
 static inline float stm__traj_apply_corr(float model, int32_t q, float step)

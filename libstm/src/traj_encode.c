@@ -548,7 +548,12 @@ static stm_status write_payload(seg_work *w, const int32_t *corr, float corr_ste
                                   &trav);
         if (st != STM_OK)
             return stm__fail(detail, st, "out of memory (codec 3 traversal)");
-        st = stm__traj_write_group(w->mem, &w->codes[g], &trav, out, detail);
+        /* The first group's stream also pads the payload to the vertex count
+         * (STM__TRAJ_INTS_PER_BYTE vertices per payload byte at most). */
+        size_t min_stream = g == 0 ? (w->view->num_vertices + STM__TRAJ_INTS_PER_BYTE - 1) /
+                                         STM__TRAJ_INTS_PER_BYTE
+                                   : 0;
+        st = stm__traj_write_group(w->mem, &w->codes[g], &trav, min_stream, out, detail);
         stm__traversal_free(w->mem, &trav);
     }
     if (st == STM_OK && corr)

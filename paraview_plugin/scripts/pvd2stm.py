@@ -13,10 +13,9 @@ STMReader plugin's writer (vtkSTMWriter: every time step, streamed), then reads 
 .stm back with the plugin's reader and reports the sizes before and after and the
 error: KG error (Karni & Gotsman, the paper's Eq. 11, in percent) and the largest
 coordinate error.  The defaults are libstm's (and the stm tool's): the libstm codec in
-long blocks at a KG error of 0.5 %.  --max-error-rel goes to the writer's MaxErrorRel,
-which libstm scales by the bounding-box diagonal of the first temporal segment (at
-most the whole series' diagonal, so the bound also holds against that one); the
-report gives the whole series' diagonal.  --omega and --quant-bits apply to the paper
+long blocks at a KG error of 0.5 %.  --max-error-rel is taken against the bounding-box
+diagonal of the whole series, as `stm encode` and pystm.encode do, and passed to the
+writer as the absolute MaxError; the report gives that diagonal.  --omega and --quant-bits apply to the paper
 codecs (--codec paper|quantized).  .stm -> .pvd writes one zlib-compressed .vtu per frame (as ParaView
 writes them) into a folder next to the .pvd; with --reference it also reports the
 error against the original series.
@@ -125,9 +124,14 @@ def encode(args):
     times, original = point_frames(src, args.input)
     if os.path.exists(args.output):
         os.remove(args.output)
+    # As the stm tool and pystm.encode do: a relative bound is taken against the whole
+    # series' diagonal (every frame is loaded anyway) and passed as the absolute one.
+    max_error = args.max_error
+    if args.max_error_rel and not max_error:
+        max_error = args.max_error_rel * diagonal(original)
     SaveData(args.output, proxy=src, Codec=CODECS[args.codec], Mode=MODES[args.mode],
-             TargetKG=args.target_kg, TargetSTED=args.target_sted, MaxError=args.max_error,
-             MaxErrorRel=args.max_error_rel, Omega=args.omega, QuantBits=args.quant_bits,
+             TargetKG=args.target_kg, TargetSTED=args.target_sted, MaxError=max_error,
+             MaxErrorRel=0.0, Omega=args.omega, QuantBits=args.quant_bits,
              BlockFrames=args.block, Groups=args.groups)
     Delete(src)
     if not os.path.isfile(args.output):
