@@ -184,7 +184,8 @@ typedef enum stm_param {
     /** gamma_max, longest temporal segment (Section 4.3).  Default 50.  The adaptive
      *  encoder buffers max(gamma_init, gamma_max) frames. */
     STM_PARAM_GAMMA_MAX = 5,
-    /** N_g, maximal number of vertex groups (Section 4.2.2).  Default 4. */
+    /** N_g, maximal number of vertex groups of the adaptive mode (Section 4.2.2).
+     *  In long blocks (mode 2) codec 3 chooses 1 to 16 groups itself.  Default 4. */
     STM_PARAM_GROUPS = 6,
     /** omega, information persistence rate: each PCA keeps the fewest components
      *  whose squared singular values sum to at least omega of the total (Sections
@@ -223,7 +224,8 @@ typedef enum stm_param {
      *  Default 3. */
     STM_PARAM_CODEC = 14,
     /** Codec 3: the quantization step D of the per-vertex coefficients, in the units
-     *  of the coordinates; 0 = chosen by the rate control.  Default 0. */
+     *  of the coordinates; 0 = chosen by the rate control.  A step takes precedence
+     *  over the targets below.  Default 0. */
     STM_PARAM_STEP = 15,
     /** Codec 3: target KG error in percent (docs/metrics.md); the encoder finds the
      *  coarsest step whose decoded segment meets it (closed loop, per segment, so
@@ -235,7 +237,9 @@ typedef enum stm_param {
     STM_PARAM_TARGET_STED = 17,
     /** Codec 3: error bound.  Every decoded coordinate is within this absolute
      *  distance of the original (a residual correction is coded where the PCA model
-     *  misses); 0 = off.  Default 0. */
+     *  misses); 0 = off.  Takes precedence over the step and the targets; a bound
+     *  below the float32 resolution of the coordinates fails the encode with
+     *  STM_ERROR_INVALID_ARGUMENT.  Default 0. */
     STM_PARAM_MAX_ERROR = 18,
     /** Codec 3: the same bound relative to the bounding-box diagonal of the frames
      *  of the first segment (the tool and pystm convert it with the diagonal of the

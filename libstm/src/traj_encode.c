@@ -38,6 +38,8 @@
  * coefficient noise, which STED punishes, for smooth truncation error. */
 #define KEEP_FACTOR 4.0
 #define GATHER_ROWS 2048
+/* Rows of the gather buffer of a group of nv vertices. */
+#define CHUNK_ROWS(nv) ((nv) < GATHER_ROWS ? (nv) : GATHER_ROWS)
 /* Frames per correction chunk of the error-bounded mode. */
 #define CORR_CHUNK 16
 
@@ -93,8 +95,8 @@ static stm_status fit_group_in(const stm__mem *mem, const stm__frames_view *view
     stm_status st = STM_OK;
     lapack_int info;
     f->mean = (double *)stm__calloc_array(mem, n3, sizeof(double));
-    rows = (double *)stm__alloc_array(mem, (size_t)GATHER_ROWS * n3, sizeof(double));
-    Z = (double *)stm__alloc_array(mem, (size_t)GATHER_ROWS * R + n3 + R, sizeof(double));
+    rows = (double *)stm__alloc_array(mem, (size_t)CHUNK_ROWS(f->nv) * n3, sizeof(double));
+    Z = (double *)stm__alloc_array(mem, (size_t)CHUNK_ROWS(nv) * R + n3 + R, sizeof(double));
     gram = (double *)stm__calloc_array(mem, (size_t)R * R + 1, sizeof(double));
     ev = (double *)stm__alloc_array(mem, (size_t)R + 1, sizeof(double));
     if (!f->mean || !rows || !Z || !gram || !ev)
@@ -102,7 +104,7 @@ static stm_status fit_group_in(const stm__mem *mem, const stm__frames_view *view
     /* One pass over the rows: with m the mean, Z = X P - 1 (P^T m)^T, so
      * Z^T Z = (X P)^T (X P) - n (P^T m)(P^T m)^T and ||X0||^2 = ||X||^2 - n ||m||^2. */
     {
-        double sumsq = 0, *mP = Z + (size_t)GATHER_ROWS * R;
+        double sumsq = 0, *mP = Z + (size_t)CHUNK_ROWS(nv) * R;
         for (v0 = 0; v0 < nv; v0 += cnt) {
             cnt = nv - v0 < GATHER_ROWS ? nv - v0 : GATHER_ROWS;
             gather(view, f, v0, cnt, rows);
@@ -167,7 +169,7 @@ static stm_status fit_group(const stm__mem *mem, const stm__frames_view *view, g
     lapack_int info;
 
     f->mean = (double *)stm__calloc_array(mem, n3, sizeof(double));
-    rows = (double *)stm__alloc_array(mem, (size_t)GATHER_ROWS * n3, sizeof(double));
+    rows = (double *)stm__alloc_array(mem, (size_t)CHUNK_ROWS(f->nv) * n3, sizeof(double));
     side = (uint32_t)(n3 <= nv ? n3 : nv);
     gram = (double *)stm__calloc_array(mem, (size_t)side * side, sizeof(double));
     ev = (double *)stm__alloc_array(mem, (size_t)side + 1, sizeof(double));
@@ -307,7 +309,7 @@ static stm_status quantize_group(const stm__mem *mem, const stm__frames_view *vi
     codes->mean_step = mean_step;
     mhat = (double *)stm__alloc_array(mem, n3, sizeof(double));
     What = (double *)stm__alloc_array(mem, n3 * k + 1, sizeof(double));
-    rows = (double *)stm__alloc_array(mem, (size_t)GATHER_ROWS * n3, sizeof(double));
+    rows = (double *)stm__alloc_array(mem, (size_t)CHUNK_ROWS(f->nv) * n3, sizeof(double));
     Y = (double *)stm__calloc_array(mem, (size_t)f->nv * k + 1, sizeof(double));
     H = (double *)stm__calloc_array(mem, (size_t)k * k + 1, sizeof(double));
     Hc = (double *)stm__calloc_array(mem, (size_t)k * k + 1, sizeof(double));
@@ -360,7 +362,7 @@ static stm_status quantize_group(const stm__mem *mem, const stm__frames_view *vi
             double *C = rows; /* reuse as scratch when large enough */
             double *Cown = NULL;
             size_t need = (size_t)f->nv * k;
-            if (need > (size_t)GATHER_ROWS * n3) {
+            if (need > (size_t)CHUNK_ROWS(f->nv) * n3) {
                 Cown = (double *)stm__alloc_array(mem, need, sizeof(double));
                 if (!Cown) {
                     st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3)");

@@ -125,13 +125,14 @@ def encode(args):
     if os.path.exists(args.output):
         os.remove(args.output)
     # As the stm tool and pystm.encode do: a relative bound is taken against the whole
-    # series' diagonal (every frame is loaded anyway) and passed as the absolute one.
+    # series' diagonal (every frame is loaded anyway) and passed as the absolute one,
+    # which libstm uses when both are set; MaxErrorRel is still recorded in the file.
     max_error = args.max_error
     if args.max_error_rel and not max_error:
         max_error = args.max_error_rel * diagonal(original)
     SaveData(args.output, proxy=src, Codec=CODECS[args.codec], Mode=MODES[args.mode],
              TargetKG=args.target_kg, TargetSTED=args.target_sted, MaxError=max_error,
-             MaxErrorRel=0.0, Omega=args.omega, QuantBits=args.quant_bits,
+             MaxErrorRel=args.max_error_rel, Omega=args.omega, QuantBits=args.quant_bits,
              BlockFrames=args.block, Groups=args.groups)
     Delete(src)
     if not os.path.isfile(args.output):
