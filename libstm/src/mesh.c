@@ -169,10 +169,10 @@ static void cell_edges(edge_sink *s, uint8_t type, const uint32_t *p, uint32_t n
         sink_edge(s, p[table[i][0]], p[table[i][1]]);
 }
 
-static int cmp_u64(const void *a, const void *b)
+static int cmp_u32(const void *a, const void *b)
 {
-    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
-    return x < y ? -1 : x > y;
+    uint32_t x = *(const uint32_t *)a, y = *(const uint32_t *)b;
+    return (x > y) - (x < y);
 }
 
 stm_status stm__graph_build(const stm__mem *mem, stm__graph *g, uint32_t num_vertices,
@@ -196,10 +196,45 @@ stm_status stm__graph_build(const stm__mem *mem, stm__graph *g, uint32_t num_ver
         uint32_t n = offsets[c + 1] - offsets[c];
         cell_edges(&s, types ? types[c] : (uint8_t)STM_CELL_POLYGON, points + offsets[c], n);
     }
-    qsort(s.pairs, s.count, sizeof(uint64_t), cmp_u64);
-    for (i = 0; i < s.count; i++)
-        if (i == 0 || s.pairs[i] != s.pairs[i - 1])
-            s.pairs[unique++] = s.pairs[i];
+    {
+        /* Sort the pairs (lo << 32 | hi) and drop duplicates: a counting sort by lo,
+         * then an insertion sort of each lo's short list of hi (the same order as
+         * sorting the 64-bit keys, several times faster than qsort). */
+        size_t *bucket = (size_t *)stm__calloc_array(mem, (size_t)num_vertices + 1,
+                                                     sizeof(size_t));
+        uint32_t *his = (uint32_t *)stm__alloc_array(mem, s.count + 1, sizeof(uint32_t));
+        size_t v, a, b;
+        if (!bucket || !his) {
+            stm__free(mem, bucket);
+            stm__free(mem, his);
+            goto oom;
+        }
+        for (i = 0; i < s.count; i++)
+            bucket[(uint32_t)(s.pairs[i] >> 32) + 1]++;
+        for (v = 0; v < num_vertices; v++)
+            bucket[v + 1] += bucket[v];
+        for (i = 0; i < s.count; i++)
+            his[bucket[(uint32_t)(s.pairs[i] >> 32)]++] = (uint32_t)s.pairs[i];
+        /* bucket[v] is now the end of v's list; its start is bucket[v - 1]. */
+        for (v = 0; v < num_vertices; v++) {
+            size_t lo = v ? bucket[v - 1] : 0, hi = bucket[v];
+            if (hi - lo > 32) {
+                qsort(his + lo, hi - lo, sizeof(uint32_t), cmp_u32); /* a hub */
+            } else {
+                for (a = lo + 1; a < hi; a++) {
+                    uint32_t x = his[a];
+                    for (b = a; b > lo && his[b - 1] > x; b--)
+                        his[b] = his[b - 1];
+                    his[b] = x;
+                }
+            }
+            for (a = lo; a < hi; a++)
+                if (a == lo || his[a] != his[a - 1])
+                    s.pairs[unique++] = (uint64_t)v << 32 | his[a];
+        }
+        stm__free(mem, bucket);
+        stm__free(mem, his);
+    }
     g->num_edges = unique;
     g->adj = (uint32_t *)stm__alloc_array(mem, 2 * unique + 1, sizeof(uint32_t));
     if (!g->adj)
