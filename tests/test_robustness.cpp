@@ -176,14 +176,6 @@ Stream make_stream(uint32_t quant_bits)
     return s;
 }
 
-int append_bytes(void *opaque, const void *data, size_t size)
-{
-    auto *out = static_cast<std::vector<uint8_t> *>(opaque);
-    const auto *p = static_cast<const uint8_t *>(data);
-    out->insert(out->end(), p, p + size);
-    return 0;
-}
-
 bool file_exists(const std::string &path)
 {
     FILE *f = std::fopen(path.c_str(), "rb");

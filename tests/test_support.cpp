@@ -88,7 +88,7 @@ Animation make_wave(uint32_t nx, uint32_t ny, uint64_t frames)
     return a;
 }
 
-static int append_bytes(void *opaque, const void *data, size_t size)
+int append_bytes(void *opaque, const void *data, size_t size)
 {
     auto *out = static_cast<std::vector<uint8_t> *>(opaque);
     const auto *p = static_cast<const uint8_t *>(data);

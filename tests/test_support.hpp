@@ -32,6 +32,9 @@ Animation make_wave(uint32_t nx, uint32_t ny, uint64_t frames);
 
 using Params = std::vector<std::pair<stm_param, double>>;
 
+// A stm_write_fn appending to the std::vector<uint8_t> that opaque points to.
+int append_bytes(void *opaque, const void *data, size_t size);
+
 // Encodes through the write callback into memory.  REQUIREs success.
 std::vector<uint8_t> encode(const Animation &a, const Params &params,
                             size_t batch = 7, const std::vector<double> *times = nullptr);

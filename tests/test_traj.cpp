@@ -250,14 +250,7 @@ TEST_CASE("codec 3 handles degenerate animations", "[traj]")
         REQUIRE(stm_encoder_set_mesh(enc, a.num_vertices, a.cell_types.size(),
                                      a.cell_types.data(), a.cell_offsets.data(),
                                      a.connectivity.data()) == STM_OK);
-        REQUIRE(stm_encoder_open_callback(
-                    enc,
-                    [](void *o, const void *d, size_t n) {
-                        auto *v = static_cast<std::vector<uint8_t> *>(o);
-                        v->insert(v->end(), (const uint8_t *)d, (const uint8_t *)d + n);
-                        return 0;
-                    },
-                    &out) == STM_OK);
+        REQUIRE(stm_encoder_open_callback(enc, stmtest::append_bytes, &out) == STM_OK);
         REQUIRE(stm_encoder_push_frames(enc, a.xyz.data(), a.num_frames, nullptr) == STM_OK);
         REQUIRE(stm_encoder_finish(enc) == STM_ERROR_INVALID_ARGUMENT);
         REQUIRE(std::string(stm_encoder_error_detail(enc)).find("float32") != std::string::npos);

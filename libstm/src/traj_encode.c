@@ -84,16 +84,42 @@ static void group_fit_free(const stm__mem *mem, group_fit *f)
     f->mean = f->sv2 = f->W = NULL;
 }
 
+/* The eigendecomposition of a group's Gram matrix (side x side, destroyed: its
+ * columns become the eigenvectors, increasing): f->r, the count of components with
+ * energy, and f->sv2 (decreasing) are set and f->W is allocated (r columns of n3),
+ * for the caller to fill from the eigenvectors gram + (side - 1 - j) * side. */
+static stm_status eigen_components(const stm__mem *mem, double *gram, double *ev,
+                                   uint32_t side, group_fit *f, char *detail)
+{
+    uint32_t r, j;
+    lapack_int info = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)side, gram,
+                                     (lapack_int)side, ev);
+    if (info != 0)
+        return stm__fail(detail, STM_ERROR_NUMERIC, "codec 3: the eigensolver failed (%d)",
+                         (int)info);
+    for (r = 0; r < side && ev[side - 1 - r] > 1e-13 * (ev[side - 1] > 0 ? ev[side - 1] : 0);)
+        r++;
+    f->r = r;
+    f->sv2 = (double *)stm__alloc_array(mem, (size_t)r + 1, sizeof(double));
+    f->W = (double *)stm__alloc_array(mem, (size_t)r * f->n3 + 1, sizeof(double));
+    if (!f->sv2 || !f->W)
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY,
+                         "out of memory (codec 3: the PCA of %u vertices x %u frames)", f->nv,
+                         f->tau);
+    for (j = 0; j < r; j++)
+        f->sv2[j] = ev[side - 1 - j];
+    return STM_OK;
+}
+
 /* The PCA of one group inside a given temporal subspace P (n3 x R, orthonormal
  * columns): Z = X0 P (V_g x R), the eigenvectors U of Z^T Z give the basis P U. */
 static stm_status fit_group_in(const stm__mem *mem, const stm__frames_view *view, group_fit *f,
                                const double *P, uint32_t R, char *detail)
 {
     size_t n3 = f->n3, i;
-    uint32_t v0, cnt, j, nv = f->nv, r;
+    uint32_t v0, cnt, j, nv = f->nv;
     double *rows = NULL, *Z = NULL, *gram = NULL, *ev = NULL;
     stm_status st = STM_OK;
-    lapack_int info;
     f->mean = (double *)stm__calloc_array(mem, n3, sizeof(double));
     rows = (double *)stm__alloc_array(mem, (size_t)CHUNK_ROWS(f->nv) * n3, sizeof(double));
     Z = (double *)stm__alloc_array(mem, (size_t)CHUNK_ROWS(nv) * R + n3 + R, sizeof(double));
@@ -128,21 +154,9 @@ static stm_status fit_group_in(const stm__mem *mem, const stm__frames_view *view
                     0.0, mP, 1);
         cblas_dsyr(CblasColMajor, CblasUpper, (int)R, -(double)nv, mP, 1, gram, (int)R);
     }
-    info = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)R, gram, (lapack_int)R, ev);
-    if (info != 0) {
-        st = stm__fail(detail, STM_ERROR_NUMERIC, "codec 3: the eigensolver failed (%d)",
-                       (int)info);
+    if ((st = eigen_components(mem, gram, ev, R, f, detail)) != STM_OK)
         goto done;
-    }
-    for (r = 0; r < R && ev[R - 1 - r] > 1e-13 * (ev[R - 1] > 0 ? ev[R - 1] : 0);)
-        r++;
-    f->r = r;
-    f->sv2 = (double *)stm__alloc_array(mem, (size_t)r + 1, sizeof(double));
-    f->W = (double *)stm__alloc_array(mem, (size_t)r * n3 + 1, sizeof(double));
-    if (!f->sv2 || !f->W)
-        goto oom;
-    for (j = 0; j < r; j++) {
-        f->sv2[j] = ev[R - 1 - j];
+    for (j = 0; j < f->r; j++) {
         cblas_dgemv(CblasColMajor, CblasNoTrans, (int)n3, (int)R, 1.0, P, (int)n3,
                     gram + (size_t)(R - 1 - j) * R, 1, 0.0, f->W + (size_t)j * n3, 1);
     }
@@ -163,10 +177,9 @@ static stm_status fit_group(const stm__mem *mem, const stm__frames_view *view, g
                             char *detail)
 {
     size_t n3 = f->n3, i;
-    uint32_t v0, cnt, j, nv = f->nv, side, r;
+    uint32_t v0, cnt, j, nv = f->nv, side;
     double *rows = NULL, *gram = NULL, *ev = NULL, *full = NULL;
     stm_status st = STM_OK;
-    lapack_int info;
 
     f->mean = (double *)stm__calloc_array(mem, n3, sizeof(double));
     rows = (double *)stm__alloc_array(mem, (size_t)CHUNK_ROWS(f->nv) * n3, sizeof(double));
@@ -210,24 +223,10 @@ static stm_status fit_group(const stm__mem *mem, const stm__frames_view *view, g
     f->total = 0;
     for (i = 0; i < side; i++)
         f->total += gram[i * side + i];
-    info = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)side, gram, (lapack_int)side,
-                          ev);
-    if (info != 0) {
-        st = stm__fail(detail, STM_ERROR_NUMERIC, "codec 3: the eigensolver failed (%d)",
-                       (int)info);
+    if ((st = eigen_components(mem, gram, ev, side, f, detail)) != STM_OK)
         goto done;
-    }
-    /* Decreasing order; components with no energy are dropped. */
-    for (r = 0; r < side && ev[side - 1 - r] > 1e-13 * (ev[side - 1] > 0 ? ev[side - 1] : 0);)
-        r++;
-    f->r = r;
-    f->sv2 = (double *)stm__alloc_array(mem, (size_t)r + 1, sizeof(double));
-    f->W = (double *)stm__alloc_array(mem, (size_t)r * n3 + 1, sizeof(double));
-    if (!f->sv2 || !f->W)
-        goto oom;
-    for (j = 0; j < r; j++) {
+    for (j = 0; j < f->r; j++) {
         const double *vec = gram + (size_t)(side - 1 - j) * side;
-        f->sv2[j] = ev[side - 1 - j];
         if (n3 <= nv) {
             memcpy(f->W + (size_t)j * n3, vec, n3 * sizeof(double));
         } else {
@@ -446,6 +445,7 @@ typedef struct seg_work {
     char (*details)[STM__DETAIL_SIZE];
     double D;
     double D_min;             /* the finest step worth trying: float32 resolution */
+    double max_abs;           /* the largest |coordinate| of the segment */
     const double *prior;      /* stm__traj_settings.prior */
     uint32_t prior_rank;
     double floor_sse;         /* the squared error of float32 rounding, about */
@@ -724,7 +724,7 @@ static stm_status corrections(seg_work *w, double E, float *decoded, int32_t *co
 {
     const stm__frames_view *view = w->view;
     size_t fv = 3 * (size_t)view->num_vertices, i;
-    double big = max_abs(view) + E;
+    double big = w->max_abs + E;
     double ulp = big * FLT_EPSILON;
     double Ep = E - 4 * ulp;
     float s;
@@ -819,7 +819,7 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
         /* Steps below the float32 resolution of the coordinates buy nothing; errors
          * below float32 rounding cannot be asked for (a KG target on a point, whose
          * KG denominator is 0, means "as exact as float32"). */
-        double m = max_abs(view);
+        double m = w.max_abs = max_abs(view);
         w.D_min = m > 0 ? m * FLT_EPSILON : 1e-30;
         w.floor_sse = (double)frame_floats * view->tau * (m * FLT_EPSILON) * (m * FLT_EPSILON);
     }
