@@ -11,35 +11,35 @@ set(STM_SOURCES
   src/version.c          # versions, status strings, parameter table
   src/memory.c           # allocator hooks, byte buffers
   src/mesh.c             # cells and their edge graph
-  src/io_stream.c        # byte sinks (file, callback) and sources (file, memory)
-  src/container_write.c  # the .stm container, writing side (docs/format.md)
-  src/container_read.c   # the .stm container, reading side (docs/format.md)
-  src/pca.c              # Section 4.4, Eq. 5: centring and truncated PCA of one group
-  src/payload_pca.c      # Section 4.4, Eq. 6-7: payload codecs 1 (float32) and 2 (quantized)
+  src/format/io_stream.c        # byte sinks (file, callback) and sources (file, memory)
+  src/format/container_write.c  # the .stm container, writing side (docs/format.md)
+  src/format/container_read.c   # the .stm container, reading side (docs/format.md)
+  src/paper/pca.c              # Section 4.4, Eq. 5: centring and truncated PCA of one group
+  src/paper/payload_pca.c      # Section 4.4, Eq. 6-7: payload codecs 1 (float32) and 2 (quantized)
   src/segment_fixed.c    # Section 5.3.1: fixed temporal blocks ("Adapted PCA")
-  src/temporal_cut.c     # Section 4.1, Eq. 1-3: initial temporal cut (kernel MMD)
-  src/vertex_clustering.c # Section 4.2.1: rigid edges, rigid regions, region growing
-  src/cluster_grouping.c # Section 4.2.2, Algorithm 1: iterative clustered PCA
-  src/temporal_segmentation.c # Section 4.3, Algorithm 2: PC counts in a sliding window
-  src/eta_ring.c         # Section 4.4: boundary consistency (eta-ring overlap)
-  src/segment_adaptive.c # Section 4.5: block cases I-IV, the adaptive segmenter
+  src/paper/temporal_cut.c     # Section 4.1, Eq. 1-3: initial temporal cut (kernel MMD)
+  src/paper/vertex_clustering.c # Section 4.2.1: rigid edges, rigid regions, region growing
+  src/paper/cluster_grouping.c # Section 4.2.2, Algorithm 1: iterative clustered PCA
+  src/paper/temporal_segmentation.c # Section 4.3, Algorithm 2: PC counts in a sliding window
+  src/paper/eta_ring.c         # Section 4.4: boundary consistency (eta-ring overlap)
+  src/paper/segment_adaptive.c # Section 4.5: block cases I-IV, the adaptive segmenter
   src/parallel.c         # opt-in worker threads (Section 4.3, parallel computing)
   src/encoder.c          # Section 4.5: streaming, block-by-block encoder
   src/decoder.c          # random-access decoder
-  src/zlib_codec.c       # Section 4.4, Eq. 6-7: zlib streams; CRC32
+  src/coding/zlib_codec.c       # Section 4.4, Eq. 6-7: zlib streams; CRC32
   src/metrics.c          # Section 5.1: KG error, STED, max error, bpvf
-  src/range_coder.c      # codec 3: adaptive binary range coder, integer models
-  src/conn_codec.c       # connectivity encoding 2: range-coded cells (docs/connectivity.md)
-  src/traj_predict.c     # codec 3: traversal and integer spatial prediction
-  src/traj_reconstruct.c # codec 3: the one reconstruction loop (decoder and encoder)
-  src/traj_encode.c      # codec 3: trajectory PCA, tied quantization, rate control
-  src/traj_groups.c      # codec 3: vertex groups by k-means of the trajectories
-  src/payload_traj.c     # codec 3: the payload bytes (docs/format.md)
+  src/coding/range_coder.c      # codec 3: adaptive binary range coder, integer models
+  src/coding/conn_codec.c       # connectivity encoding 2: range-coded cells (docs/connectivity.md)
+  src/traj/traj_predict.c     # codec 3: traversal and integer spatial prediction
+  src/traj/traj_reconstruct.c # codec 3: the one reconstruction loop (decoder and encoder)
+  src/traj/traj_encode.c      # codec 3: trajectory PCA, tied quantization, rate control
+  src/traj/traj_groups.c      # codec 3: vertex groups by k-means of the trajectories
+  src/traj/payload_traj.c     # codec 3: the payload bytes (docs/format.md)
 )
 # Codec 3's reconstruction must give the same floats in the encoder (error-bounded
 # mode) and in every decoder: no fused multiply-adds anywhere in the library.  Its
 # loop is vectorised across vertices, which changes no element's operations.
-set_source_files_properties(src/traj_reconstruct.c PROPERTIES COMPILE_OPTIONS
+set_source_files_properties(src/traj/traj_reconstruct.c PROPERTIES COMPILE_OPTIONS
   "$<$<NOT:$<CONFIG:Debug>>:-O3>")
 
 set(STM_WARNINGS -Wall -Wextra -pedantic -Wshadow -Wstrict-prototypes -Wmissing-prototypes)

@@ -2,7 +2,7 @@
 // of synthetic and real meshes of every cell type, and decoding of truncated and
 // garbage streams, which must fail cleanly or give valid cells.
 extern "C" {
-#include "conn_codec.h"
+#include "coding/conn_codec.h"
 }
 
 #include "test_support.hpp"

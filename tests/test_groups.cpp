@@ -5,9 +5,9 @@
 #include "test_support.hpp"
 
 extern "C" {
-#include "container.h"
-#include "payload_pca.h"
-#include "pca.h"
+#include "format/container.h"
+#include "paper/payload_pca.h"
+#include "paper/pca.h"
 }
 
 #include <catch2/catch.hpp>

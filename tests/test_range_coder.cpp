@@ -2,7 +2,7 @@
 // trips of bits, direct bits and integers, coded sizes against the entropy, the cost
 // estimate, and decoding of truncated and garbage streams.
 extern "C" {
-#include "range_coder.h"
+#include "coding/range_coder.h"
 }
 
 #include <catch2/catch.hpp>

@@ -5,7 +5,7 @@
 #include "test_support.hpp"
 
 extern "C" {
-#include "adaptive.h"
+#include "paper/adaptive.h"
 }
 
 #include <catch2/catch.hpp>

@@ -6,7 +6,7 @@
 
 #include "test_support.hpp"
 extern "C" {
-#include "traj.h"
+#include "traj/traj.h"
 }
 
 #include <catch2/catch.hpp>

@@ -6,10 +6,10 @@
  * scans the segments).  One segment at a time is kept decoded: stepping through the
  * frames of a segment costs 3 |V| k multiply-adds per frame, without inflating again.
  */
-#include "container.h"
-#include "payload_pca.h"
-#include "traj.h"
-#include "zlib_codec.h"
+#include "format/container.h"
+#include "paper/payload_pca.h"
+#include "traj/traj.h"
+#include "coding/zlib_codec.h"
 
 #include <math.h>
 

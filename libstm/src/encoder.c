@@ -8,12 +8,13 @@
  * bounded by the window, not by the length of the sequence; only the index (32 bytes
  * per segment, 8 per frame) grows with it.
  */
-#include "adaptive.h"
-#include "container.h"
-#include "payload_pca.h"
+#include "paper/adaptive.h"
+#include "parallel.h"
+#include "format/container.h"
+#include "paper/payload_pca.h"
 #include "segmenter.h"
-#include "traj.h"
-#include "zlib_codec.h"
+#include "traj/traj.h"
+#include "coding/zlib_codec.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -156,4 +156,13 @@ static inline double stm__take_f64(stm__cursor *c)
     return p ? stm__get_f64(p) : 0.0;
 }
 
+/* A view of buffered frames, shared by the segmenters and every payload codec: frame t
+ * (of tau) is frames + t * stride, 3 * num_vertices floats laid out x0 y0 z0 x1 ... */
+typedef struct stm__frames_view {
+    const float *frames;
+    size_t stride;     /* floats between frames, >= 3V */
+    uint32_t tau;
+    uint32_t num_vertices;
+} stm__frames_view;
+
 #endif /* STM_INTERNAL_H */

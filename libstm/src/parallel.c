@@ -6,7 +6,7 @@
  * between calls, so there is no global state.  Tasks are handed out in index order
  * from a counter under a mutex; each task must write only its own outputs.
  */
-#include "adaptive.h"
+#include "parallel.h"
 
 #include <pthread.h>
 

@@ -13,9 +13,9 @@
 #ifndef STM_SEGMENTER_H
 #define STM_SEGMENTER_H
 
+#include "internal.h"
 #include "mesh.h"
 #include "params.h"
-#include "pca.h"
 
 typedef struct stm__segment_plan {
     uint32_t num_frames;        /* frames from the front of the buffer, >= 1 */

@@ -6,8 +6,8 @@
 #ifndef STM_PAYLOAD_PCA_H
 #define STM_PAYLOAD_PCA_H
 
-#include "container.h"
-#include "pca.h"
+#include "format/container.h"
+#include "paper/pca.h"
 
 /* Quantized form of a group for codec 2: integer codes and (min, step) per run, in
  * the run order of docs/format.md (3 centre axes, k score columns, k coefficient

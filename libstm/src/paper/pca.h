@@ -20,14 +20,6 @@ typedef struct stm__pca_group {
     float *coeff;      /* tau * k, frame-major (the coefficient matrix B, transposed) */
 } stm__pca_group;
 
-/* A view of the frames of a segment: frame t is frames + t * stride (3V floats). */
-typedef struct stm__frames_view {
-    const float *frames;
-    size_t stride;     /* floats between frames, >= 3V */
-    uint32_t tau;
-    uint32_t num_vertices;
-} stm__frames_view;
-
 /*
  * Fits the PCA of one group.  `own` lists the group's vertices (sorted), whose rows
  * are stored; `fit` lists the vertices the basis is computed from (the group grown by

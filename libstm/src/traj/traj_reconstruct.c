@@ -9,7 +9,7 @@
  * Work is V_g x 3 x k multiply-adds per frame, in chunks of STM__TRAJ_CHUNK vertices
  * so that the planar accumulators and the coefficient rows stay in cache.
  */
-#include "traj.h"
+#include "traj/traj.h"
 
 static void accumulate(const float *restrict coeff, size_t stride, uint32_t k,
                        const float *restrict bx, const float *restrict by,

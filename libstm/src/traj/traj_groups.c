@@ -8,7 +8,7 @@
  * Seeds are chosen farthest-first from vertex 0 and at most 10 Lloyd iterations follow;
  * everything is deterministic.  Empty groups are dropped.
  */
-#include "traj.h"
+#include "traj/traj.h"
 
 #include <math.h>
 

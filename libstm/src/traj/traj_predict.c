@@ -12,7 +12,7 @@
  * arithmetic on the quantized coefficients, so the encoder and every decoder compute
  * the same predictions bit for bit; the traversal depends on the connectivity only.
  */
-#include "traj.h"
+#include "traj/traj.h"
 
 /* ---- triangles of the cells ---- */
 

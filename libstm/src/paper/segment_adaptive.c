@@ -29,7 +29,7 @@
  *    without a change is case III (case IV when it reused a grouping).
  *  - A grouping that comes out with one group is coded as one group without labels.
  */
-#include "adaptive.h"
+#include "paper/adaptive.h"
 #include "segmenter.h"
 
 typedef struct adaptive_segmenter {

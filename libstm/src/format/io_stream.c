@@ -1,7 +1,7 @@
 /*
  * io_stream.c - byte sinks and sources (see io_stream.h).
  */
-#include "io_stream.h"
+#include "format/io_stream.h"
 
 #include <errno.h>
 #include <stdio.h>

@@ -9,8 +9,8 @@
  * into chunks of frames, each its own range-coded stream, so that reading one frame
  * decodes one chunk.
  */
-#include "range_coder.h"
-#include "traj.h"
+#include "coding/range_coder.h"
+#include "traj/traj.h"
 
 #include <math.h>
 

@@ -23,7 +23,7 @@
 #define STM_ADAPTIVE_H
 
 #include "mesh.h"
-#include "pca.h"
+#include "paper/pca.h"
 
 /* ---- 4.1 Initial temporal cut ------------------------------------------------- */
 
@@ -108,13 +108,5 @@ stm_status stm__eta_rings(const stm__mem *mem, const stm__graph *graph,
                           const uint32_t *group, uint32_t num_groups, uint32_t eta,
                           uint32_t **fit, uint32_t *num_fit);
 void stm__eta_rings_free(const stm__mem *mem, uint32_t **fit, uint32_t num_groups);
-
-/* ---- threads ------------------------------------------------------------------ */
-
-/* Runs fn(ctx, i) for i in [0, count) on up to `threads` threads (the calling thread
- * included); returns the first non-OK status in index order.  threads <= 1 runs
- * everything in the calling thread. */
-typedef stm_status (*stm__task_fn)(void *ctx, uint32_t i);
-stm_status stm__parallel_for(uint32_t threads, uint32_t count, stm__task_fn fn, void *ctx);
 
 #endif /* STM_ADAPTIVE_H */

@@ -23,7 +23,7 @@
  *    are dropped, and the final ids are ordered by each group's lowest vertex.  The
  *    result is a function of the input only.
  */
-#include "adaptive.h"
+#include "paper/adaptive.h"
 
 #include <math.h>
 

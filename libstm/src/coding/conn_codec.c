@@ -24,9 +24,9 @@
  * memory depends on the number of points only.  docs/connectivity.md is the normative
  * description of the stream; keep the two in step.
  */
-#include "conn_codec.h"
+#include "coding/conn_codec.h"
 
-#include "range_coder.h"
+#include "coding/range_coder.h"
 
 #include <math.h>
 

@@ -2,9 +2,9 @@
  * container_read.c - reading the .stm container (docs/format.md).  Every size read
  * from the stream is checked against the bytes present before it is used.
  */
-#include "container.h"
-#include "conn_codec.h"
-#include "zlib_codec.h"
+#include "format/container.h"
+#include "coding/conn_codec.h"
+#include "coding/zlib_codec.h"
 
 #include <math.h>
 

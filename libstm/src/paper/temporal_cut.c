@@ -31,7 +31,7 @@
  *  - b counts windows in the first subsequence (both sides keep at least two, as the
  *    unbiased estimate needs); |tau_init| = b + w (Section 4.1).
  */
-#include "adaptive.h"
+#include "paper/adaptive.h"
 
 #include <math.h>
 #include <stdlib.h>

@@ -2,7 +2,7 @@
  * zlib_codec.c - zlib streams for the payloads (Section 4.4, Eq. 6-7), the labels and
  * the connectivity; CRC32 for the container.
  */
-#include "zlib_codec.h"
+#include "coding/zlib_codec.h"
 
 #include <limits.h>
 #include <zlib.h>

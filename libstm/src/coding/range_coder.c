@@ -12,7 +12,7 @@
  * [0, 2^32 - 1) in units of the first window, so no carry can ever reach past the
  * first byte written; the first byte therefore simply becomes the cache.
  */
-#include "range_coder.h"
+#include "coding/range_coder.h"
 
 #include <math.h>
 

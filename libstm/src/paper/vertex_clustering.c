@@ -24,7 +24,7 @@
  *  - A connected component without any rigid vertex grows from its lowest-numbered
  *    vertex as a cluster of its own; vertices without any edge form one cluster.
  */
-#include "adaptive.h"
+#include "paper/adaptive.h"
 
 #include <math.h>
 

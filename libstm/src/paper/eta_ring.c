@@ -5,7 +5,7 @@
  * group only, but every group's basis has also seen the motion just across its
  * border.  pca.c fits on the extended list and stores the group's own rows.
  */
-#include "adaptive.h"
+#include "paper/adaptive.h"
 
 void stm__eta_rings_free(const stm__mem *mem, uint32_t **fit, uint32_t num_groups)
 {

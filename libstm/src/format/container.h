@@ -8,7 +8,7 @@
 #define STM_CONTAINER_H
 
 #include "internal.h"
-#include "io_stream.h"
+#include "format/io_stream.h"
 #include "mesh.h"
 #include "params.h"
 

@@ -14,7 +14,7 @@
  *    in chunks so that no double copy of the block is made; otherwise from the thin
  *    SVD of X itself (LAPACK dgesdd).  Both give A = U_k S_k and B = V_k^T.
  */
-#include "pca.h"
+#include "paper/pca.h"
 
 #include <cblas.h>
 #include <lapacke.h>

@@ -1,9 +1,9 @@
 /*
  * container_write.c - writing the .stm container (docs/format.md), strictly forward.
  */
-#include "container.h"
-#include "conn_codec.h"
-#include "zlib_codec.h"
+#include "format/container.h"
+#include "coding/conn_codec.h"
+#include "coding/zlib_codec.h"
 
 stm_status stm__write_header(stm__sink *sink, uint32_t num_vertices,
                              const stm__cells *cells, const stm__params *params,

@@ -23,9 +23,9 @@
  * D, then closed-loop evaluations of the true error of the decoded segment move it
  * to the coarsest step that meets the target.
  */
-#include "adaptive.h" /* stm__parallel_for */
-#include "range_coder.h"
-#include "traj.h"
+#include "parallel.h"
+#include "coding/range_coder.h"
+#include "traj/traj.h"
 
 #include <cblas.h>
 #include <float.h>

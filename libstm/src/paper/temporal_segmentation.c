@@ -28,7 +28,8 @@
  *    only leaves out ends past that minimum, so the result does not depend on the
  *    thread count or on the order in which the tasks run.
  */
-#include "adaptive.h"
+#include "paper/adaptive.h"
+#include "parallel.h"
 
 #include <pthread.h>
 

@@ -5,8 +5,8 @@
  * the paper's Eq. 8 counts; codec 2 replaces each run of values by uniform b-bit codes
  * with a float32 (min, step) pair.  Both are deflated as one zlib stream (Eq. 6).
  */
-#include "payload_pca.h"
-#include "zlib_codec.h"
+#include "paper/payload_pca.h"
+#include "coding/zlib_codec.h"
 
 #include <math.h>
 

@@ -27,7 +27,6 @@
 #include "internal.h"
 #include "mesh.h"
 #include "params.h"
-#include "pca.h"
 
 /* The decoded form of one group.  Position of group vertex v (in increasing id
  * order), segment frame t, axis a:
