@@ -7,34 +7,46 @@ find_package(Threads REQUIRED)
 pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
 pkg_check_modules(CBLAS REQUIRED IMPORTED_TARGET blas)
 
+# The sources, folder by folder (README.md, "Layout").
 set(STM_SOURCES
-  src/version.c          # versions, status strings, parameter table
+  # The library's core: API objects, parameters, the codec and segmenter interfaces.
+  src/version.c          # versions, names, status strings, parameter table, stm_probe
   src/memory.c           # allocator hooks, byte buffers
   src/mesh.c             # cells and their edge graph
-  src/format/io_stream.c        # byte sinks (file, callback) and sources (file, memory)
-  src/format/container_write.c  # the .stm container, writing side (docs/format.md)
-  src/format/container_read.c   # the .stm container, reading side (docs/format.md)
-  src/paper/pca.c              # Section 4.4, Eq. 5: centring and truncated PCA of one group
-  src/paper/payload_pca.c      # Section 4.4, Eq. 6-7: payload codecs 1 (float32) and 2 (quantized)
-  src/segment_fixed.c    # Section 5.3.1: fixed temporal blocks ("Adapted PCA")
-  src/paper/temporal_cut.c     # Section 4.1, Eq. 1-3: initial temporal cut (kernel MMD)
-  src/paper/vertex_clustering.c # Section 4.2.1: rigid edges, rigid regions, region growing
-  src/paper/cluster_grouping.c # Section 4.2.2, Algorithm 1: iterative clustered PCA
-  src/paper/temporal_segmentation.c # Section 4.3, Algorithm 2: PC counts in a sliding window
-  src/paper/eta_ring.c         # Section 4.4: boundary consistency (eta-ring overlap)
-  src/paper/segment_adaptive.c # Section 4.5: block cases I-IV, the adaptive segmenter
-  src/parallel.c         # opt-in worker threads (Section 4.3, parallel computing)
+  src/groups.c           # vertex groups: labels to sorted vertex lists
+  src/parallel.c         # opt-in worker threads
+  src/codec.c            # the table of payload codecs (codec.h)
+  src/segment_fixed.c    # fixed and long temporal blocks (Section 5.3.1 "Adapted PCA")
   src/encoder.c          # Section 4.5: streaming, block-by-block encoder
   src/decoder.c          # random-access decoder
+  src/metrics.c          # Section 5.1: KG error, STED, max error, bounding box, bpvf
+  # format/: the .stm container of docs/format.md and the byte streams under it.
+  src/format/io_stream.c        # byte sinks (file, callback) and sources (file, memory)
+  src/format/container_write.c  # writing: header, CONN, SEGM, INDX, trailer
+  src/format/container_read.c   # reading: the same, the index, the scan of a cut file
+  # coding/: entropy coders shared by the payloads and the connectivity.
   src/coding/zlib_codec.c       # Section 4.4, Eq. 6-7: zlib streams; CRC32
-  src/metrics.c          # Section 5.1: KG error, STED, max error, bpvf
-  src/coding/range_coder.c      # codec 3: adaptive binary range coder, integer models
-  src/coding/conn_codec.c       # connectivity encoding 2: range-coded cells (docs/connectivity.md)
-  src/traj/traj_predict.c     # codec 3: traversal and integer spatial prediction
-  src/traj/traj_reconstruct.c # codec 3: the one reconstruction loop (decoder and encoder)
-  src/traj/traj_encode.c      # codec 3: trajectory PCA, tied quantization, rate control
-  src/traj/traj_groups.c      # codec 3: vertex groups by k-means of the trajectories
-  src/traj/payload_traj.c     # codec 3: the payload bytes (docs/format.md)
+  src/coding/range_coder.c      # adaptive binary range coder, integer models
+  src/coding/conn_codec.c       # CONN encoding 2: range-coded cells (docs/connectivity.md)
+  # paper/: the paper's method (Sections 4.1-4.5) and its PCA payloads (codecs 1, 2).
+  src/paper/temporal_cut.c      # Section 4.1, Eq. 1-3: initial temporal cut (kernel MMD)
+  src/paper/vertex_clustering.c # Section 4.2.1: rigid edges, rigid regions, region growing
+  src/paper/cluster_grouping.c  # Section 4.2.2, Algorithm 1: iterative clustered PCA
+  src/paper/temporal_segmentation.c # Section 4.3, Algorithm 2: PC counts in a sliding window
+  src/paper/eta_ring.c          # Section 4.4: boundary consistency (eta-ring overlap)
+  src/paper/segment_adaptive.c  # Section 4.5: block cases I-IV, the adaptive segmenter
+  src/paper/pca.c               # Section 4.4, Eq. 5: centring and truncated PCA of one group
+  src/paper/payload_pca.c       # Section 4.4, Eq. 6-7: the float32 and quantized payloads
+  src/paper/pca_codec.c         # codecs 1 and 2 behind the codec interface
+  # traj/: the trajectory codec, codec 3, the default (docs/codec.md).
+  src/traj/traj_codec.c         # the codec interface: grouping policy, decoder cache
+  src/traj/traj_fit.c           # trajectory-space PCA of one group
+  src/traj/traj_quantize.c      # the tied quantization, the refit, the noise model
+  src/traj/traj_rate.c          # rate control (KG, STED, step) and the error bound
+  src/traj/traj_groups.c        # vertex groups by k-means of the trajectories
+  src/traj/traj_predict.c       # traversal and integer spatial prediction
+  src/traj/traj_reconstruct.c   # the one reconstruction loop (decoder and encoder)
+  src/traj/payload_traj.c       # the payload bytes (docs/format.md)
 )
 # Codec 3's reconstruction must give the same floats in the encoder (error-bounded
 # mode) and in every decoder: no fused multiply-adds anywhere in the library.  Its
@@ -53,7 +65,7 @@ function(stm_configure_library target)
            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_compile_options(${target} PRIVATE ${STM_WARNINGS} -ffp-contract=off)
-  target_compile_definitions(${target} PRIVATE STM_BUILDING_LIBRARY _POSIX_C_SOURCE=200809L _FILE_OFFSET_BITS=64)
+  target_compile_definitions(${target} PRIVATE STM_BUILDING_LIBRARY STM_EXPERIMENTAL _POSIX_C_SOURCE=200809L _FILE_OFFSET_BITS=64)
   target_link_libraries(${target} PRIVATE PkgConfig::LAPACKE PkgConfig::CBLAS ZLIB::ZLIB
                         Threads::Threads m)
   set_target_properties(${target} PROPERTIES

@@ -40,7 +40,7 @@ TEST_CASE("segments with several vertex groups decode every vertex from its grou
                             a.cell_offsets.data(), a.connectivity.data(), detail) == STM_OK);
     stm__params params;
     stm__params_defaults(&params);
-    REQUIRE(stm__write_header(&sink, V, &cells, &params, detail) == STM_OK);
+    REQUIRE(stm__write_header(&sink, V, &cells, &params, 0, detail) == STM_OK);
     REQUIRE(stm__write_conn(&sink, &mem, &cells, 6, 0, detail) == STM_OK);
 
     // Two segments of 6 frames; labels differ between them.
@@ -69,12 +69,12 @@ TEST_CASE("segments with several vertex groups decode every vertex from its grou
         stm__buf payload;
         stm__buf_init(&payload, &mem);
         uint64_t raw = 0;
-        REQUIRE(stm__payload_encode(&mem, STM__CODEC_PCA_F32, 0, groups.data(), nullptr, G, 6,
+        REQUIRE(stm__payload_encode(&mem, STM_CODEC_PAPER, 0, groups.data(), nullptr, G, 6,
                                     &payload, &raw, detail) == STM_OK);
         stm__segment seg;
         std::memset(&seg, 0, sizeof(seg));
         seg.index = s;
-        seg.codec = STM__CODEC_PCA_F32;
+        seg.codec = STM_CODEC_PAPER;
         seg.first_frame = 6 * s;
         seg.num_frames = 6;
         seg.seg_case = 2;

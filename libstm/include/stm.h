@@ -5,10 +5,21 @@
  *
  * A deforming mesh animation is a fixed set of cells (triangles, quads, polygons,
  * tetrahedra, hexahedra, ...) over V vertices whose positions change in each of F
- * frames.  libstm stores it in a `.stm` file (docs/format.md) by cutting the sequence
- * into temporal segments, splitting each segment into vertex groups, and storing every
- * group as a mean plus a truncated PCA (the method of "Spatio-temporal segmentation
- * based adaptive compression of dynamic mesh sequences", Sections 4.4-4.5).
+ * frames.  libstm stores it in a `.stm` file (docs/format.md): the sequence is cut into
+ * temporal segments, each written as soon as it is encoded, and each segment's
+ * positions are coded by a payload codec (stm_codec):
+ *  - the trajectory codec (STM_CODEC_TRAJECTORY, the default; docs/codec.md): per
+ *    vertex group, a PCA of the vertex trajectories, one quantization step tied across
+ *    basis, mean and coefficients, integer prediction of the coefficients from their
+ *    mesh neighbours, and adaptive range coding.  It meets a target KG error
+ *    (STM_PARAM_TARGET_KG, 0.5 % by default), a target STED, a fixed step, or a bound
+ *    on every coordinate's error (STM_PARAM_MAX_ERROR, STM_PARAM_MAX_ERROR_REL);
+ *  - the paper's storage (STM_CODEC_PAPER; "Spatio-temporal segmentation based
+ *    adaptive compression of dynamic mesh sequences", Sections 4.4-4.5): every vertex
+ *    group as a mean plus a truncated PCA in float32, deflated, with the paper's
+ *    adaptive segmentation (STM_MODE_ADAPTIVE, docs/segmentation.md) or fixed blocks;
+ *    and its uniformly quantized variant (STM_CODEC_QUANTIZED).
+ * Any frame reads back at once (random access), from a file or from memory.
  *
  * Conventions used by every function below:
  *  - Frames are arrays of 3*V floats laid out x0,y0,z0,x1,y1,z1,... (vertex-major,
@@ -161,21 +172,60 @@ typedef enum stm_cell_type {
 } stm_cell_type;
 
 /* ---------------------------------------------------------------------------------
+ * Payload codecs and segmentation modes: the values of STM_PARAM_CODEC and
+ * STM_PARAM_MODE, and the codec ids stm_decoder_segment_info() reports.
+ * ------------------------------------------------------------------------------ */
+typedef enum stm_codec {
+    /** The paper's storage (Section 4.4, Eq. 5-6): every vertex group as its per-frame
+     *  centroid plus a truncated PCA (the number of components chosen by
+     *  STM_PARAM_OMEGA), in float32, deflated.  With STM_PARAM_QUANT_BITS > 0 the
+     *  encoder writes STM_CODEC_QUANTIZED instead. */
+    STM_CODEC_PAPER = 1,
+    /** The same PCA, every factor uniformly quantized with STM_PARAM_QUANT_BITS bits
+     *  (16 when that is 0), deflated. */
+    STM_CODEC_QUANTIZED = 2,
+    /** The trajectory codec, the default (docs/codec.md): a PCA of the vertex
+     *  trajectories per vertex group, one tied quantization step, integer spatial
+     *  prediction and range coding; rate-controlled by STM_PARAM_TARGET_KG,
+     *  STM_PARAM_TARGET_STED, STM_PARAM_STEP or bounded by STM_PARAM_MAX_ERROR. */
+    STM_CODEC_TRAJECTORY = 3
+} stm_codec;
+
+typedef enum stm_mode {
+    /** Fixed temporal blocks of STM_PARAM_BLOCK_FRAMES frames, one vertex group: the
+     *  paper's "Adapted PCA" baseline (Section 5.3.1). */
+    STM_MODE_FIXED = 0,
+    /** The paper's adaptive spatio-temporal segmentation (Sections 4.1-4.5: initial
+     *  temporal cut, vertex clustering and grouping, temporal segmentation, block cases
+     *  I-IV; docs/segmentation.md). */
+    STM_MODE_ADAPTIVE = 1,
+    /** Long fixed blocks of STM_PARAM_LONG_BLOCK_FRAMES frames; the trajectory codec
+     *  then chooses its own vertex groups (1 to 16).  The default: the trajectory codec
+     *  loses bits at every temporal cut (docs/codec.md). */
+    STM_MODE_LONG = 2
+} stm_mode;
+
+/** A static name of a codec ("paper", "quantized", "trajectory"; what the `stm` tool's
+ *  --codec, pystm and the ParaView writer accept), or NULL for an unknown id. */
+STM_API const char *stm_codec_name(stm_codec codec);
+
+/** A static name of a mode ("fixed", "adaptive", "long"), or NULL if unknown. */
+STM_API const char *stm_mode_name(stm_mode mode);
+
+/* ---------------------------------------------------------------------------------
  * Encoder parameters.  Numbered explicitly; new parameters get new numbers, so that
  * the set can grow without breaking the ABI.  Every value is passed as a double;
  * integer parameters must hold integral values.  stm_param_bounds() gives the valid
- * range and the default of each.
+ * range and the default of each; stm_param_count() and stm_param_at() enumerate them.
+ * Of the rate controls of the trajectory codec, the first that is set wins:
+ * STM_PARAM_MAX_ERROR (or STM_PARAM_MAX_ERROR_REL), STM_PARAM_STEP,
+ * STM_PARAM_TARGET_STED, STM_PARAM_TARGET_KG.
  * ------------------------------------------------------------------------------ */
 typedef enum stm_param {
-    /** Segmentation mode: 1 = the paper's adaptive spatio-temporal segmentation
-     *  (Sections 4.1-4.5: initial temporal cut, vertex clustering and grouping,
-     *  temporal segmentation, block cases I-IV; docs/segmentation.md); 0 = fixed
-     *  temporal blocks of STM_PARAM_BLOCK_FRAMES, one vertex group (the paper's
-     *  "Adapted PCA" baseline, Section 5.3.1); 2 = long fixed blocks of
-     *  STM_PARAM_LONG_BLOCK_FRAMES, one vertex group, which serve codec 3 best
-     *  (docs/codec.md).  Default 2. */
+    /** Segmentation mode, an stm_mode.  Default STM_MODE_LONG (2). */
     STM_PARAM_MODE = 1,
-    /** Frames per block in fixed mode (the last block may be shorter).  Default 25. */
+    /** Frames per block in STM_MODE_FIXED (the last block may be shorter).
+     *  Default 25. */
     STM_PARAM_BLOCK_FRAMES = 2,
     /** w, smoothing window of the initial temporal cut (Section 4.1).  Default 5. */
     STM_PARAM_W = 3,
@@ -184,12 +234,14 @@ typedef enum stm_param {
     /** gamma_max, longest temporal segment (Section 4.3).  Default 50.  The adaptive
      *  encoder buffers max(gamma_init, gamma_max) frames. */
     STM_PARAM_GAMMA_MAX = 5,
-    /** N_g, maximal number of vertex groups of the adaptive mode (Section 4.2.2).
-     *  In long blocks (mode 2) codec 3 chooses 1 to 16 groups itself.  Default 4. */
+    /** N_g, maximal number of vertex groups of STM_MODE_ADAPTIVE (Section 4.2.2).
+     *  In STM_MODE_LONG the trajectory codec chooses 1 to 16 groups itself.
+     *  Default 4. */
     STM_PARAM_GROUPS = 6,
-    /** omega, information persistence rate: each PCA keeps the fewest components
-     *  whose squared singular values sum to at least omega of the total (Sections
-     *  4.3-4.4).  In (0, 1].  Default 0.99. */
+    /** omega, information persistence rate of the paper's codecs: each PCA keeps the
+     *  fewest components whose squared singular values sum to at least omega of the
+     *  total (Sections 4.3-4.4); also the persistence rate of the adaptive
+     *  segmentation.  In (0, 1].  Default 0.99. */
     STM_PARAM_OMEGA = 7,
     /** rho, fraction of edges labelled rigid: the quantile of the exponential
      *  distribution fitted to the edges' maximal length changes (Section 4.2.1).
@@ -202,9 +254,9 @@ typedef enum stm_param {
      *  chooses 1 / (median pairwise squared distance of the windows), which is
      *  scale-free.  Default 0. */
     STM_PARAM_LAMBDA = 10,
-    /** Quantization: 0 = float32 payload as the paper stores it; 8..24 = uniform
-     *  quantization of centres, bases and coefficients with that many bits.
-     *  Default 0. */
+    /** Quantization of the paper's codecs: 0 = float32 payload as the paper stores it;
+     *  8..24 = uniform quantization of centres, bases and coefficients with that many
+     *  bits (STM_CODEC_QUANTIZED).  Default 0. */
     STM_PARAM_QUANT_BITS = 11,
     /** Worker threads the encoder may use: the vertex groups of the temporal
      *  segmentation (Section 4.3) and of each segment's PCA run in parallel; 1 =
@@ -212,57 +264,80 @@ typedef enum stm_param {
      *  it.  With more than 1, the encoder's allocator hooks are called from its worker
      *  threads too (they must be thread-safe; malloc is). */
     STM_PARAM_THREADS = 12,
-    /** zlib level of the payload (Section 4.4, Eq. 6), 1..9.  Default 6. */
+    /** zlib level of the paper's payloads (Section 4.4, Eq. 6) and of the group
+     *  labels, 1..9.  Default 6. */
     STM_PARAM_ZLIB_LEVEL = 13,
-    /** Payload codec (docs/format.md, docs/codec.md): 3 = the libstm codec
-     *  (trajectory-space PCA, one tied quantization step, spatial prediction of the
-     *  per-vertex coefficients, adaptive range coding; rate-controlled by
-     *  STM_PARAM_TARGET_KG, STM_PARAM_TARGET_STED, STM_PARAM_STEP or
-     *  STM_PARAM_MAX_ERROR); 1 = the paper's PCA storage (float32 + zlib, Section
-     *  4.4; with STM_PARAM_QUANT_BITS > 0 its uniformly quantized variant); 2 = the
-     *  uniformly quantized PCA payload (STM_PARAM_QUANT_BITS bits, 16 when that is 0).
-     *  Default 3. */
+    /** Payload codec, an stm_codec.  Default STM_CODEC_TRAJECTORY (3). */
     STM_PARAM_CODEC = 14,
-    /** Codec 3: the quantization step D of the per-vertex coefficients, in the units
-     *  of the coordinates; 0 = chosen by the rate control.  A step takes precedence
-     *  over the targets below.  Default 0. */
+    /** Trajectory codec: the quantization step D of the per-vertex coefficients, in
+     *  the units of the coordinates; 0 = chosen by the rate control.  Default 0. */
     STM_PARAM_STEP = 15,
-    /** Codec 3: target KG error in percent (docs/metrics.md); the encoder finds the
-     *  coarsest step whose decoded segment meets it (closed loop, per segment, so
-     *  the whole stream meets it too).  Used when STM_PARAM_STEP, STM_PARAM_TARGET_STED
-     *  and the max-error parameters are 0.  Default 0.5. */
+    /** Trajectory codec: target KG error in percent (docs/metrics.md); the encoder
+     *  finds the coarsest step whose decoded segment meets it (closed loop, per
+     *  segment, so the whole stream meets it too).  Used when no other rate control is
+     *  set.  Default 0.5. */
     STM_PARAM_TARGET_KG = 16,
-    /** Codec 3: target STED (a fraction, docs/metrics.md) of every segment; 0 = off.
-     *  Takes precedence over STM_PARAM_TARGET_KG.  Default 0. */
+    /** Trajectory codec: target STED (a fraction, docs/metrics.md) of every segment;
+     *  0 = off.  Default 0. */
     STM_PARAM_TARGET_STED = 17,
-    /** Codec 3: error bound.  Every decoded coordinate is within this absolute
-     *  distance of the original (a residual correction is coded where the PCA model
-     *  misses); 0 = off.  Takes precedence over the step and the targets; a bound
-     *  below the float32 resolution of the coordinates fails the encode with
-     *  STM_ERROR_INVALID_ARGUMENT.  Default 0. */
+    /** Trajectory codec: error bound.  Every decoded coordinate is within this
+     *  absolute distance of the original (a residual correction is coded where the PCA
+     *  model misses); 0 = off.  A bound below the float32 resolution of the
+     *  coordinates fails the encode with STM_ERROR_INVALID_ARGUMENT.  Default 0. */
     STM_PARAM_MAX_ERROR = 18,
-    /** Codec 3: the same bound relative to the bounding-box diagonal of the frames
-     *  of the first segment (the tool and pystm convert it with the diagonal of the
-     *  whole animation when they have it); 0 = off.  STM_PARAM_MAX_ERROR wins when
-     *  both are set.  Default 0. */
+    /** Trajectory codec: the same bound as a fraction of a reference length, the
+     *  bounding-box diagonal the caller declares in STM_PARAM_REFERENCE_EXTENT, or,
+     *  when that is 0, the diagonal of the bounding box of the first frame; 0 = off.
+     *  STM_PARAM_MAX_ERROR wins when both are set.  (The `stm` tool, pystm.encode and
+     *  pvd2stm declare the diagonal of the whole animation, which they read first.)
+     *  Default 0. */
     STM_PARAM_MAX_ERROR_REL = 19,
-    /** Frames per block in long-block mode (STM_PARAM_MODE = 2), capped so that
-     *  the frame buffer stays within STM_PARAM_BUFFER_MB.  Default 512. */
+    /** Frames per block in STM_MODE_LONG, capped so that the frame buffer stays within
+     *  STM_PARAM_BUFFER_MB.  Default 512. */
     STM_PARAM_LONG_BLOCK_FRAMES = 20,
     /** Memory budget of the long-block frame buffer, in MiB (at least 2 frames are
      *  always buffered).  Default 1024. */
-    STM_PARAM_BUFFER_MB = 21
+    STM_PARAM_BUFFER_MB = 21,
+    /** The reference length of STM_PARAM_MAX_ERROR_REL, in the units of the
+     *  coordinates: typically the bounding-box diagonal of the whole animation
+     *  (stm_metric_bbox_diagonal()) when the caller knows it before streaming, so that
+     *  a relative bound means the same for every part of a dataset; 0 = the diagonal
+     *  of the first frame.  Default 0. */
+    STM_PARAM_REFERENCE_EXTENT = 22
+#ifdef STM_EXPERIMENTAL
+    ,
+    /* Tuning knobs of the trajectory codec for experiments (issue 17's studies, say).
+     * Their meaning and their ids may change in any release: they are not part of
+     * the stable API and appear only when STM_EXPERIMENTAL is defined before stm.h is
+     * included.  stm_param_count() does not count them; stm_param_bounds(),
+     * stm_param_name() and stm_encoder_set_param() know them. */
+
+    /** Components are kept while their coefficients' variance exceeds this many times
+     *  the quantization noise D^2/12; 0 = the codec's choice (4 for KG and the error
+     *  bound; the STED search also tries 64 and 1024).  Default 0. */
+    STM_PARAM_EXPERIMENTAL_KEEP_FACTOR = 1001,
+    /** The most k-means vertex groups the trajectory codec tries in STM_MODE_LONG
+     *  (1 = one group only).  Default 16. */
+    STM_PARAM_EXPERIMENTAL_MAX_GROUPS = 1002
+#endif
 } stm_param;
 
 /**
  * Valid range and default of a parameter.  Any of the output pointers may be NULL.
- * Returns STM_ERROR_INVALID_ARGUMENT for an unknown parameter.
+ * Returns STM_OK, or STM_ERROR_INVALID_ARGUMENT for an unknown parameter.
  */
 STM_API stm_status stm_param_bounds(stm_param param, double *min_value,
                                     double *max_value, double *default_value);
 
 /** A static name for a parameter ("omega", "gamma_max", ...), or NULL if unknown. */
 STM_API const char *stm_param_name(stm_param param);
+
+/** The number of stable parameters this library knows (experimental ones excluded). */
+STM_API unsigned stm_param_count(void);
+
+/** The id of stable parameter `index` (0 <= index < stm_param_count()), in increasing
+ *  id order; 0 for an index out of range. */
+STM_API stm_param stm_param_at(unsigned index);
 
 /* ---------------------------------------------------------------------------------
  * Encoder, streaming (Section 4.5: the sequence is processed block by block).
@@ -283,12 +358,19 @@ STM_API const char *stm_param_name(stm_param param);
  * encoder writes "PATH.partial" and renames it to PATH on a successful finish, so a
  * file at PATH is always complete; on failure or free before finish the partial file
  * is removed.
+ *
+ * Failures: a call that returns STM_ERROR_INVALID_ARGUMENT for its own arguments, or
+ * STM_ERROR_BAD_STATE, changes nothing.  Any other failure of open, push or finish
+ * (out of memory, an I/O error, a numerical failure, a bound the data cannot meet)
+ * leaves the encoder failed: its output is abandoned (a partial file is removed) and
+ * every later call but the queries and free returns STM_ERROR_BAD_STATE, keeping the
+ * detail message of the first failure.
  * ------------------------------------------------------------------------------ */
 typedef struct stm_encoder stm_encoder;
 
 /**
  * Create an encoder with default parameters.  `allocator` may be NULL.
- * Returns STM_ERROR_INVALID_ARGUMENT if `out` is NULL, STM_ERROR_OUT_OF_MEMORY.
+ * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT if `out` is NULL; STM_ERROR_OUT_OF_MEMORY.
  * On failure *out is NULL.
  */
 STM_API stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *allocator);
@@ -297,13 +379,15 @@ STM_API stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *al
 STM_API void stm_encoder_free(stm_encoder *enc);
 
 /**
- * Set a parameter.  Allowed until the output is opened (then STM_ERROR_BAD_STATE).
- * STM_ERROR_INVALID_ARGUMENT for an unknown parameter or a value outside
- * stm_param_bounds().
+ * Set a parameter.  Allowed until the output is opened.
+ * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL encoder, an unknown parameter
+ * or a value outside stm_param_bounds() (or not integral for an integer parameter);
+ * STM_ERROR_BAD_STATE once the output is open, or after finish or a failure.
  */
 STM_API stm_status stm_encoder_set_param(stm_encoder *enc, stm_param param, double value);
 
-/** Read a parameter's current value into *value. */
+/** Read a parameter's current value into *value.  Returns STM_OK, or
+ *  STM_ERROR_INVALID_ARGUMENT for a NULL pointer or an unknown parameter. */
 STM_API stm_status stm_encoder_get_param(const stm_encoder *enc, stm_param param,
                                          double *value);
 
@@ -315,27 +399,35 @@ STM_API stm_status stm_encoder_get_param(const stm_encoder *enc, stm_param param
  * polygons (triangles when they have 3 points).  With num_cells = 0 the three arrays
  * may be NULL (a point cloud: no edges).
  * The arrays are copied.  Must be called once, before the output is opened.
- * STM_ERROR_INVALID_ARGUMENT: num_vertices = 0, a point id >= num_vertices, an unknown
- * cell type, a point count that does not fit the cell type, non-monotone offsets.
+ * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for num_vertices = 0 or above 2^30, a
+ * point id >= num_vertices, an unknown cell type, a point count that does not fit the
+ * cell type, offsets not starting at 0 or decreasing, NULL arrays with cells;
+ * STM_ERROR_OUT_OF_MEMORY; STM_ERROR_BAD_STATE if the mesh is already set.
  */
 STM_API stm_status stm_encoder_set_mesh(stm_encoder *enc, uint32_t num_vertices,
                                         size_t num_cells, const uint8_t *cell_types,
                                         const uint32_t *cell_offsets,
                                         const uint32_t *connectivity);
 
-/** Convenience: set a triangle mesh, `triangles` holding 3*num_triangles point ids. */
+/** Convenience: set a triangle mesh, `triangles` holding 3*num_triangles point ids.
+ *  Returns what stm_encoder_set_mesh() returns. */
 STM_API stm_status stm_encoder_set_triangles(stm_encoder *enc, uint32_t num_vertices,
                                              size_t num_triangles,
                                              const uint32_t *triangles);
 
 /**
- * Write the output to a file (see the crash-safety note above).
- * STM_ERROR_IO if PATH.partial cannot be created; STM_ERROR_BAD_STATE if the mesh is
+ * Write the output to a file (see the crash-safety note above).  The header and the
+ * connectivity are written at once.
+ * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL path or parameters the codec
+ * cannot honour together; STM_ERROR_IO if PATH is a directory or PATH.partial cannot
+ * be created or written; STM_ERROR_OUT_OF_MEMORY; STM_ERROR_BAD_STATE if the mesh is
  * not set or an output is already open.
  */
 STM_API stm_status stm_encoder_open_file(stm_encoder *enc, const char *path);
 
-/** Write the output through `write` (called with `opaque`), in order, unseekable. */
+/** Write the output through `write` (called with `opaque`), in order, unseekable.
+ *  Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL `write`; STM_ERROR_IO if the
+ *  callback fails on the header or the connectivity; otherwise as open_file. */
 STM_API stm_status stm_encoder_open_callback(stm_encoder *enc, stm_write_fn write,
                                              void *opaque);
 
@@ -346,21 +438,30 @@ STM_API stm_status stm_encoder_open_callback(stm_encoder *enc, stm_write_fn writ
  * Coordinates must be finite (NaN/Inf give STM_ERROR_INVALID_ARGUMENT and nothing of
  * the batch is kept).  Frames are copied; encoding and writing happen as blocks fill.
  * num_frames = 0 is allowed and does nothing.
+ * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL xyz, a coordinate that is not
+ * finite or a time that is not finite or not after the previous one (nothing of the
+ * batch kept, the encoder still usable), or, when a segment is encoded, a bound below
+ * the float32 resolution of its coordinates; STM_ERROR_BAD_STATE if no output is open;
+ * STM_ERROR_OUT_OF_MEMORY; STM_ERROR_IO (writing a segment); STM_ERROR_NUMERIC (an
+ * eigensolver failed).
  */
 STM_API stm_status stm_encoder_push_frames(stm_encoder *enc, const float *xyz,
                                            size_t num_frames, const double *times);
 
 /**
  * Encode the frames still buffered, write the index and the trailer, and close the
- * output (renaming PATH.partial to PATH).  At least one frame must have been pushed
- * (else STM_ERROR_BAD_STATE).  After finish, only free and the queries below work.
+ * output (renaming PATH.partial to PATH).  After finish, only free and the queries
+ * below work.
+ * Returns STM_OK; STM_ERROR_BAD_STATE if no output is open or no frame was pushed;
+ * otherwise the failures of stm_encoder_push_frames() and STM_ERROR_IO when closing or
+ * renaming the file fails.
  */
 STM_API stm_status stm_encoder_finish(stm_encoder *enc);
 
-/** Bytes written so far. */
+/** Bytes written so far (0 for NULL). */
 STM_API uint64_t stm_encoder_bytes_written(const stm_encoder *enc);
 
-/** Frames pushed so far. */
+/** Frames pushed so far (0 for NULL). */
 STM_API uint64_t stm_encoder_frames_pushed(const stm_encoder *enc);
 
 /** Detail message of the encoder's last error ("" if none).  Never NULL. */
@@ -373,26 +474,39 @@ STM_API const char *stm_encoder_error_detail(const stm_encoder *enc);
  * If the file was cut short (no valid index), the decoder scans the segments instead
  * and exposes every complete one; stm_decoder_is_truncated() then returns 1.
  * Reading a frame decodes its segment once and keeps it, so that stepping through
- * the frames of one segment does not inflate it again.
+ * the frames of one segment does not inflate it again.  The segment queries
+ * (stm_decoder_segment_info() and the two after it) read and check a segment's chunk
+ * and parse its header, but never decode its payload, and leave the decoded segment
+ * kept as it was.
+ * Queries that return a count or a version return 0 for NULL or for a decoder
+ * without an open stream.
  * ------------------------------------------------------------------------------ */
 typedef struct stm_decoder stm_decoder;
 
-/** Create a decoder (no file yet).  `allocator` may be NULL. */
+/** Create a decoder (no file yet).  `allocator` may be NULL.  Returns STM_OK;
+ *  STM_ERROR_INVALID_ARGUMENT if `out` is NULL; STM_ERROR_OUT_OF_MEMORY.  On failure
+ *  *out is NULL. */
 STM_API stm_status stm_decoder_create(stm_decoder **out, const stm_allocator *allocator);
 
 /** Free a decoder and close its file.  NULL is a no-op. */
 STM_API void stm_decoder_free(stm_decoder *dec);
 
 /**
- * Open a `.stm` file.  The file stays open until free or the next open.
- * STM_ERROR_IO (cannot open/read), STM_ERROR_CORRUPT, STM_ERROR_TRUNCATED (not even the
- * header and connectivity are complete), STM_ERROR_UNSUPPORTED (newer format).
+ * Open a `.stm` file, closing the stream open before.  The file stays open until free
+ * or the next open.
+ * Returns STM_OK (also for a file cut short after its connectivity: see
+ * stm_decoder_is_truncated()); STM_ERROR_INVALID_ARGUMENT for a NULL path; STM_ERROR_IO
+ * (cannot open or read); STM_ERROR_CORRUPT (not a .stm stream, or damaged);
+ * STM_ERROR_TRUNCATED (not even the header and connectivity are complete);
+ * STM_ERROR_UNSUPPORTED (a newer format version); STM_ERROR_OUT_OF_MEMORY.  After a
+ * failure no stream is open.
  */
 STM_API stm_status stm_decoder_open_file(stm_decoder *dec, const char *path);
 
 /**
  * Open a `.stm` stream held in memory.  The memory is borrowed, not copied: it must
- * stay valid and unchanged until free or the next open.  Same statuses as open_file.
+ * stay valid and unchanged until free or the next open.  Same statuses as open_file
+ * (STM_ERROR_INVALID_ARGUMENT for NULL data with a size, never STM_ERROR_IO).
  */
 STM_API stm_status stm_decoder_open_memory(stm_decoder *dec, const void *data,
                                            size_t size);
@@ -417,6 +531,8 @@ STM_API size_t stm_decoder_connectivity_size(const stm_decoder *dec);
  * Copy the cells out, in the layout of stm_encoder_set_mesh: `cell_types` holds
  * num_cells bytes, `cell_offsets` num_cells+1 entries, `connectivity`
  * connectivity_size entries.  Any of the three may be NULL to skip it.
+ * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL decoder; STM_ERROR_BAD_STATE if
+ * no stream is open.
  */
 STM_API stm_status stm_decoder_get_cells(const stm_decoder *dec, uint8_t *cell_types,
                                          uint32_t *cell_offsets, uint32_t *connectivity);
@@ -427,12 +543,17 @@ STM_API stm_status stm_decoder_get_cells(const stm_decoder *dec, uint8_t *cell_t
  */
 STM_API uint64_t stm_decoder_connectivity_bytes(const stm_decoder *dec);
 
-/** Copy the time of every readable frame into `times` (num_frames doubles). */
+/** Copy the time of every readable frame into `times` (num_frames doubles).
+ *  Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL pointer; STM_ERROR_BAD_STATE if
+ *  no stream is open. */
 STM_API stm_status stm_decoder_get_times(const stm_decoder *dec, double *times);
 
-/** The encoder parameter recorded in the stream (STM_ERROR_INVALID_ARGUMENT if
- *  unknown to this library or absent).  STM_PARAM_THREADS is never recorded: it
- *  does not change the output. */
+/** The encoder parameter recorded in the stream.  Returns STM_OK;
+ *  STM_ERROR_INVALID_ARGUMENT for a NULL pointer or a parameter unknown to this library
+ *  or not recorded; STM_ERROR_BAD_STATE if no stream is open.  STM_PARAM_THREADS is
+ *  never recorded: it does not change the output.  Parameters that came after format
+ *  1.1 (STM_PARAM_REFERENCE_EXTENT on) are recorded only when not at their default,
+ *  and read back as their default when absent. */
 STM_API stm_status stm_decoder_get_param(const stm_decoder *dec, stm_param param,
                                          double *value);
 
@@ -443,8 +564,9 @@ STM_API uint32_t stm_decoder_num_segments(const stm_decoder *dec);
  * The segment that holds frame `frame`, and that segment's first frame and frame
  * count (any output pointer but `segment` may be NULL).  Answered from the index
  * (or the scan of a truncated file) without reading any segment: a viewer can map
- * time steps to segments cheaply.  STM_ERROR_INVALID_ARGUMENT for a frame at or past
- * stm_decoder_num_frames().
+ * time steps to segments cheaply.  Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a
+ * NULL decoder or `segment`, or a frame at or past stm_decoder_num_frames();
+ * STM_ERROR_BAD_STATE if no stream is open.
  */
 STM_API stm_status stm_decoder_segment_of_frame(const stm_decoder *dec, uint64_t frame,
                                                 uint32_t *segment, uint64_t *first_frame,
@@ -455,30 +577,42 @@ STM_API stm_status stm_decoder_segment_of_frame(const stm_decoder *dec, uint64_t
  * stream (its whole chunk), its segmentation case (0 = fixed block, 1..4 = the cases
  * I..IV of the paper's Section 4.5), its payload codec id (docs/format.md) and its
  * number of vertex groups.  Any output pointer may be NULL.  Reads and checks the
- * segment's chunk (STM_ERROR_CORRUPT on a failed CRC).
+ * segment's chunk and parses its header; does not decode its payload.
+ * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL decoder or a segment at or past
+ * stm_decoder_num_segments(); STM_ERROR_BAD_STATE if no stream is open;
+ * STM_ERROR_CORRUPT if the chunk fails its CRC, disagrees with the index or its header
+ * is invalid; STM_ERROR_IO (a file that cannot be read); STM_ERROR_OUT_OF_MEMORY.
  */
 STM_API stm_status stm_decoder_segment_info(stm_decoder *dec, uint32_t segment,
                                             uint64_t *first_frame, uint32_t *num_frames,
                                             uint64_t *bytes, uint32_t *segmentation_case,
                                             uint32_t *codec, uint32_t *num_groups);
 
-/** Vertex count and number of PCA components of group g of segment s. */
+/** Vertex count and number of PCA components of group g of segment s.  Returns what
+ *  stm_decoder_segment_info() returns, and STM_ERROR_INVALID_ARGUMENT for a group at or
+ *  past the segment's group count. */
 STM_API stm_status stm_decoder_segment_group(stm_decoder *dec, uint32_t segment,
                                              uint32_t group, uint32_t *num_vertices,
                                              uint32_t *num_components);
 
-/** Per-vertex group label (0-based) of segment s, num_vertices entries. */
+/** Per-vertex group label (0-based) of segment s, num_vertices entries.  Returns what
+ *  stm_decoder_segment_info() returns, and STM_ERROR_INVALID_ARGUMENT for NULL labels. */
 STM_API stm_status stm_decoder_segment_labels(stm_decoder *dec, uint32_t segment,
                                               uint32_t *labels);
 
 /**
- * Decode frame t (0-based) into `xyz` (3*V floats).  STM_ERROR_INVALID_ARGUMENT if
- * t >= num_frames; STM_ERROR_CORRUPT if its segment fails its CRC or cannot be decoded.
+ * Decode frame t (0-based) into `xyz` (3*V floats).
+ * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL pointer or t >= num_frames;
+ * STM_ERROR_BAD_STATE if no stream is open; STM_ERROR_CORRUPT if its segment fails its
+ * CRC or cannot be decoded; STM_ERROR_UNSUPPORTED if its segment uses a payload codec
+ * this library does not know; STM_ERROR_IO; STM_ERROR_OUT_OF_MEMORY.  On failure the
+ * contents of xyz are unspecified.
  */
 STM_API stm_status stm_decoder_read_frame(stm_decoder *dec, uint64_t t, float *xyz);
 
 /** Decode `count` consecutive frames starting at `first` into `xyz`
- *  (3*V*count floats). */
+ *  (3*V*count floats).  Same statuses as stm_decoder_read_frame(); the frames must lie
+ *  in [0, num_frames). */
 STM_API stm_status stm_decoder_read_frames(stm_decoder *dec, uint64_t first,
                                            uint64_t count, float *xyz);
 
@@ -486,9 +620,28 @@ STM_API stm_status stm_decoder_read_frames(stm_decoder *dec, uint64_t first,
 STM_API const char *stm_decoder_error_detail(const stm_decoder *dec);
 
 /* ---------------------------------------------------------------------------------
- * Metrics (docs/metrics.md; ../shared/METRICS.md).  `original` and `decoded` hold
- * num_frames frames of 3*num_vertices floats each.  Computation is in double.  NaN/Inf
- * coordinates give STM_ERROR_INVALID_ARGUMENT.
+ * Probing: is this a .stm stream?
+ * ------------------------------------------------------------------------------ */
+
+/** Bytes of a stream's start that stm_probe() needs. */
+#define STM_PROBE_BYTES 12
+
+/**
+ * Checks the first `size` bytes of a stream (STM_PROBE_BYTES suffice; more are
+ * ignored) without allocating or reading anything else.  Returns STM_OK for the
+ * `.stm` magic with a format version this library reads, storing that version as
+ * major*256 + minor in *format_version (which may be NULL); STM_ERROR_UNSUPPORTED for
+ * the magic with another version (stored too); STM_ERROR_TRUNCATED for fewer than
+ * STM_PROBE_BYTES bytes that begin like a `.stm` stream; STM_ERROR_CORRUPT for anything
+ * else (not a `.stm` stream); STM_ERROR_INVALID_ARGUMENT for NULL data with a size.
+ */
+STM_API stm_status stm_probe(const void *data, size_t size, unsigned *format_version);
+
+/* ---------------------------------------------------------------------------------
+ * Metrics (docs/metrics.md: their definitions and the defaults the field uses).
+ * `original` and `decoded` hold num_frames frames of 3*num_vertices floats each.
+ * Computation is in double.  Each returns STM_OK, or STM_ERROR_INVALID_ARGUMENT for
+ * NULL arrays, NaN/Inf coordinates and the cases listed with it.
  * ------------------------------------------------------------------------------ */
 
 /**
@@ -503,11 +656,30 @@ STM_API stm_status stm_metric_kg_error(uint32_t num_vertices, uint64_t num_frame
 /**
  * Largest absolute coordinate error max |a - a'| over all coordinates, and the
  * diagonal of the bounding box of the whole original animation.  `bbox_diagonal`
- * may be NULL.
+ * may be NULL.  STM_ERROR_INVALID_ARGUMENT also if a size is 0.
  */
 STM_API stm_status stm_metric_max_error(uint32_t num_vertices, uint64_t num_frames,
                                         const float *original, const float *decoded,
                                         double *max_abs_error, double *bbox_diagonal);
+
+/**
+ * The axis-aligned bounding box of every point of `num_frames` frames of `xyz` (3V
+ * floats each), merged into `box` (x, y, z minima, then x, y, z maxima): start from an
+ * empty box (minima +HUGE_VAL, maxima -HUGE_VAL) and call it once per batch to get the
+ * box of a stream read in batches.  `diagonal` (may be NULL) receives the diagonal of
+ * the merged box, 0 while it is empty.  num_frames may be 0.  STM_ERROR_INVALID_ARGUMENT
+ * also for num_vertices = 0 or a NULL box.
+ */
+STM_API stm_status stm_metric_bbox(uint32_t num_vertices, uint64_t num_frames,
+                                   const float *xyz, double box[6], double *diagonal);
+
+/**
+ * The diagonal of the bounding box of every point of every frame: the length that
+ * STM_PARAM_MAX_ERROR_REL and STM_PARAM_REFERENCE_EXTENT refer to, and the second
+ * result of stm_metric_max_error().  STM_ERROR_INVALID_ARGUMENT also if a size is 0.
+ */
+STM_API stm_status stm_metric_bbox_diagonal(uint32_t num_vertices, uint64_t num_frames,
+                                            const float *xyz, double *diagonal);
 
 /**
  * STED (Vasa & Skala 2011) with the defaults of the authors' tool: neighbourhood

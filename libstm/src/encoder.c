@@ -2,19 +2,15 @@
  * encoder.c - the streaming encoder (Section 4.5, "Sequential Processing").
  *
  * Frames are copied into a buffer of at most the segmenter's window; whenever it
- * fills, the segmenter plans the segment at its front, which is PCA-coded group by
- * group (Section 4.4, pca.c), serialised and deflated (payload_pca.c) and written as
- * one SEGM chunk (container_write.c) before the buffer moves on.  Memory is therefore
- * bounded by the window, not by the length of the sequence; only the index (32 bytes
- * per segment, 8 per frame) grows with it.
+ * fills, the segmenter (segmenter.h) plans the segment at its front, the payload codec
+ * (codec.h) encodes it, and it is written as one SEGM chunk (format/container_write.c)
+ * before the buffer moves on.  Memory is therefore bounded by the window, not by the
+ * length of the sequence; only the index (32 bytes per segment, 8 per frame) grows
+ * with it.
  */
-#include "paper/adaptive.h"
-#include "parallel.h"
+#include "codec.h"
 #include "format/container.h"
-#include "paper/payload_pca.h"
 #include "segmenter.h"
-#include "traj/traj.h"
-#include "coding/zlib_codec.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -34,6 +30,9 @@ struct stm_encoder {
 
     stm__sink sink;
     stm__segmenter *segmenter;
+    const stm__codec_ops *codec;   /* the payload codec of every segment */
+    stm__encoder_env env;          /* what the codec sees of the stream */
+    stm__payload_encoder *payload;
 
     float *buffer;                 /* capacity frames of 3V floats */
     double *buffer_times;
@@ -43,17 +42,6 @@ struct stm_encoder {
     uint32_t num_segments, index_capacity;
     double *times;                 /* every frame's time, for the index */
     uint64_t frames_pushed, times_capacity;
-
-    stm__buf payload;              /* reused between segments */
-
-    /* Codec 3 (traj.h): the triangles for the spatial prediction, and the absolute
-     * error bound (STM_PARAM_MAX_ERROR_REL resolved on the first segment). */
-    uint32_t codec;                /* payload codec id of every segment */
-    uint32_t bits;                 /* quantization bits of codec 2 */
-    stm__tri_mesh tri;
-    uint32_t *traj_labels;         /* the chosen grouping of a long block */
-    double max_error;
-    int max_error_resolved;
 };
 
 stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *allocator)
@@ -71,7 +59,6 @@ stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *allocator)
     enc->mem = mem;
     stm__params_defaults(&enc->params);
     stm__sink_init(&enc->sink, &enc->mem);
-    stm__buf_init(&enc->payload, &enc->mem);
     enc->state = ENC_NEW;
     *out = enc;
     return STM_OK;
@@ -86,16 +73,15 @@ void stm_encoder_free(stm_encoder *enc)
     stm__sink_abort(&enc->sink);
     if (enc->segmenter)
         enc->segmenter->ops->destroy(enc->segmenter);
+    if (enc->payload)
+        enc->codec->encoder_free(enc->payload);
     stm__cells_free(&mem, &enc->cells);
     stm__graph_free(&mem, &enc->graph);
-    stm__tri_mesh_free(&mem, &enc->tri);
-    stm__free(&mem, enc->traj_labels);
     stm__free(&mem, enc->all_vertices);
     stm__free(&mem, enc->buffer);
     stm__free(&mem, enc->buffer_times);
     stm__free(&mem, enc->index);
     stm__free(&mem, enc->times);
-    stm__buf_free(&enc->payload);
     stm__free(&mem, enc);
 }
 
@@ -235,44 +221,39 @@ stm_status stm_encoder_set_triangles(stm_encoder *enc, uint32_t num_vertices,
     return st;
 }
 
+/* The segmenter of STM_PARAM_MODE. */
+static stm_status create_segmenter(stm_encoder *enc)
+{
+    switch (stm__param_u32(&enc->params, STM_PARAM_MODE)) {
+    case STM_MODE_ADAPTIVE:
+        return stm__segmenter_adaptive_create(&enc->mem, &enc->params, &enc->graph,
+                                              &enc->segmenter);
+    case STM_MODE_LONG:
+        return stm__segmenter_long_create(&enc->mem, &enc->params, &enc->graph,
+                                          &enc->segmenter);
+    default:
+        return stm__segmenter_fixed_create(&enc->mem, &enc->params, &enc->graph,
+                                           &enc->segmenter);
+    }
+}
+
 /* Common part of the two open calls, after the sink is set up. */
 static stm_status start_output(stm_encoder *enc)
 {
     stm_status st;
     size_t frame_floats = 3 * (size_t)enc->num_vertices;
-    uint32_t mode = stm__param_u32(&enc->params, STM_PARAM_MODE);
-    /* The payload codec (STM_PARAM_CODEC): 1 = the paper's float32, or codec 2 when
-     * quantization bits are set (as before codec 3 existed); 2 = quantized, 16 bits
-     * unless set; 3 = the libstm codec. */
-    enc->codec = stm__param_u32(&enc->params, STM_PARAM_CODEC);
-    enc->bits = stm__param_u32(&enc->params, STM_PARAM_QUANT_BITS);
-    if (enc->codec == 1 && enc->bits > 0)
-        enc->codec = STM__CODEC_PCA_QUANT;
-    else if (enc->codec == 2 && enc->bits == 0)
-        enc->bits = 16;
-    if (enc->codec != STM__CODEC_PCA_QUANT)
-        enc->bits = 0;
-    if (enc->codec == STM__CODEC_TRAJ) {
-        st = stm__tri_mesh_build(&enc->mem, &enc->cells, enc->num_vertices, &enc->tri);
-        enc->traj_labels = (uint32_t *)stm__alloc_array(&enc->mem, enc->num_vertices,
-                                                        sizeof(uint32_t));
-        if (st == STM_OK && !enc->traj_labels)
-            st = STM_ERROR_OUT_OF_MEMORY;
-        if (st != STM_OK)
-            return fail(enc, stm__fail(enc->detail, st, "out of memory (triangles)"));
-        enc->max_error = stm__param_get(&enc->params, STM_PARAM_MAX_ERROR);
-        enc->max_error_resolved =
-            enc->max_error > 0 || stm__param_get(&enc->params, STM_PARAM_MAX_ERROR_REL) == 0;
-    }
-    if (mode == 1)
-        st = stm__segmenter_adaptive_create(&enc->mem, &enc->params, &enc->graph,
-                                            &enc->segmenter);
-    else if (mode == 2)
-        st = stm__segmenter_long_create(&enc->mem, &enc->params, &enc->graph,
-                                        &enc->segmenter);
-    else
-        st = stm__segmenter_fixed_create(&enc->mem, &enc->params, &enc->graph,
-                                         &enc->segmenter);
+    enc->codec = stm__codec_for_params(&enc->params);
+    enc->env.mem = &enc->mem;
+    enc->env.params = &enc->params;
+    enc->env.num_vertices = enc->num_vertices;
+    enc->env.cells = &enc->cells;
+    enc->env.graph = &enc->graph;
+    enc->env.all_vertices = enc->all_vertices;
+    enc->env.threads = stm__param_u32(&enc->params, STM_PARAM_THREADS);
+    st = enc->codec->encoder_create(enc->codec, &enc->env, &enc->payload, enc->detail);
+    if (st != STM_OK)
+        return fail(enc, st);
+    st = create_segmenter(enc);
     if (st != STM_OK)
         return fail(enc, stm__fail(enc->detail, st, "out of memory (segmenter)"));
     enc->capacity = enc->segmenter->ops->max_buffered(enc->segmenter);
@@ -285,11 +266,11 @@ static stm_status start_output(stm_encoder *enc)
                                    enc->capacity, enc->num_vertices));
     enc->state = ENC_OPEN;
     st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params,
-                           enc->detail);
+                           enc->codec->format_minor, enc->detail);
     if (st == STM_OK)
         st = stm__write_conn(&enc->sink, &enc->mem, &enc->cells,
                              (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL),
-                             enc->codec == STM__CODEC_TRAJ, enc->detail);
+                             enc->codec->coded_connectivity, enc->detail);
     return st == STM_OK ? STM_OK : fail(enc, st);
 }
 
@@ -332,426 +313,65 @@ stm_status stm_encoder_open_callback(stm_encoder *enc, stm_write_fn write, void 
     return start_output(enc);
 }
 
-/* The PCA of every group of a segment (Section 4.4), as independent tasks. */
-typedef struct group_task {
-    stm_encoder *enc;
-    const stm__segment_plan *plan;
-    const stm__frames_view *view;
-    stm__pca_group *groups;
-    stm__quant_group *quant;
-    stm__group_desc *desc;
-    char (*details)[STM__DETAIL_SIZE];
-} group_task;
-
-static stm_status fit_group(void *ctx, uint32_t g)
+/* Appends an index entry (the index grows by doubling). */
+static stm_status add_index_entry(stm_encoder *enc, const stm__index_entry *e)
 {
-    const group_task *t = (const group_task *)ctx;
-    stm_encoder *enc = t->enc;
-    const stm__segment_plan *plan = t->plan;
-    uint32_t bits = enc->bits;
-    double omega = stm__param_get(&enc->params, STM_PARAM_OMEGA);
-    const uint32_t *own = plan->own ? plan->own[g] : enc->all_vertices;
-    uint32_t num_own = plan->own ? plan->num_own[g] : enc->num_vertices;
-    const uint32_t *fit = plan->fit ? plan->fit[g] : own;
-    uint32_t num_fit = plan->fit ? plan->num_fit[g] : num_own;
-    char *detail = t->details[g];
-    stm_status st = stm__pca_fit(&enc->mem, t->view, own, num_own, fit, num_fit, omega,
-                                 &t->groups[g], detail);
-    if (st == STM_OK && bits > 0) {
-        /* Codec 2: quantize the basis, fit the coefficients to the quantized basis
-         * (what the decoder will have), then quantize them. */
-        st = stm__quantize_basis(&enc->mem, &t->groups[g], bits, &t->quant[g]);
-        if (st == STM_OK)
-            st = stm__pca_refit_coeff(&enc->mem, t->view, own, &t->groups[g], detail);
-        if (st == STM_OK)
-            stm__quantize_coeff(&t->groups[g], bits, &t->quant[g]);
-        else if (st == STM_ERROR_OUT_OF_MEMORY)
-            stm__fail(detail, st, "out of memory (quantization)");
-    }
-    if (st == STM_OK) {
-        t->desc[g].num_vertices = num_own;
-        t->desc[g].components = t->groups[g].k;
-    }
-    return st;
-}
-
-/* Bounding-box diagonal of the frames of a view. */
-static double view_diagonal(const stm__frames_view *view)
-{
-    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
-    double d2 = 0;
-    uint32_t t, v, a;
-    for (t = 0; t < view->tau; t++)
-        for (v = 0; v < view->num_vertices; v++)
-            for (a = 0; a < 3; a++) {
-                double x = view->frames[(size_t)t * view->stride + 3 * (size_t)v + a];
-                if (x < lo[a])
-                    lo[a] = x;
-                if (x > hi[a])
-                    hi[a] = x;
-            }
-    for (a = 0; a < 3; a++)
-        d2 += (hi[a] - lo[a]) * (hi[a] - lo[a]);
-    return sqrt(d2);
-}
-
-/* The most vertex groups codec 3 tries in long blocks (docs/codec.md), and the KG
- * target (percent) with which the groupings of the STED and error-bounded searches
- * are compared. */
-#define TRAJ_MAX_GROUPS 16
-#define PROXY_KG 0.1
-
-/* One codec 3 encoding of the view with G groups given by labels (NULL: one group)
- * into out; *cost is its size with the zlib labels the SEGM chunk will carry. */
-static stm_status traj_trial(stm_encoder *enc, const stm__frames_view *view,
-                             const stm__traj_settings *set, uint32_t G, const uint32_t *labels,
-                             stm__buf *out, uint32_t *k, size_t *cost)
-{
-    const uint32_t *one_list[1], **own = one_list;
-    uint32_t one_count[1], *num_own = one_count, *lists = NULL, *fill = NULL, v, g;
-    stm_status st;
-    one_list[0] = enc->all_vertices;
-    one_count[0] = enc->num_vertices;
-    *cost = 0;
-    if (G > 1) {
-        /* Group lists in increasing vertex order, and the size of the labels. */
-        uint16_t *lab16 = (uint16_t *)stm__alloc_array(&enc->mem, enc->num_vertices,
-                                                       sizeof(uint16_t));
-        stm__buf z;
-        lists = (uint32_t *)stm__alloc_array(&enc->mem, enc->num_vertices, sizeof(uint32_t));
-        fill = (uint32_t *)stm__calloc_array(&enc->mem, G + 1, sizeof(uint32_t));
-        own = (const uint32_t **)stm__alloc_array(&enc->mem, G, sizeof(uint32_t *));
-        num_own = (uint32_t *)stm__calloc_array(&enc->mem, G, sizeof(uint32_t));
-        if (!lab16 || !lists || !fill || !own || !num_own) {
-            stm__free(&enc->mem, lab16);
-            st = stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (groups)");
-            goto done;
-        }
-        for (v = 0; v < enc->num_vertices; v++) {
-            num_own[labels[v]]++;
-            lab16[v] = (uint16_t)labels[v];
-        }
-        for (g = 0; g < G; g++) {
-            fill[g + 1] = fill[g] + num_own[g];
-            own[g] = lists + fill[g];
-        }
-        for (v = 0; v < enc->num_vertices; v++)
-            lists[fill[labels[v]]++] = v;
-        stm__buf_init(&z, &enc->mem);
-        st = stm__deflate_all(&enc->mem, &z, (const uint8_t *)lab16,
-                              (size_t)enc->num_vertices * 2,
-                              (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL));
-        *cost = z.size;
-        stm__buf_free(&z);
-        stm__free(&enc->mem, lab16);
-        if (st != STM_OK) {
-            stm__fail(enc->detail, st, "out of memory (labels)");
-            goto done;
-        }
-    }
-    out->size = 0;
-    st = stm__traj_encode_segment(&enc->mem, view, &enc->graph, &enc->tri, G, own, num_own, set,
-                                  stm__param_u32(&enc->params, STM_PARAM_THREADS), out, k,
-                                  enc->detail);
-    *cost += out->size;
-done:
-    if (G > 1) {
-        stm__free(&enc->mem, lists);
-        stm__free(&enc->mem, fill);
-        stm__free(&enc->mem, (void *)own);
-        stm__free(&enc->mem, num_own);
-    }
-    return st;
-}
-
-/* Codec 3 (traj.h): the payload of a segment into enc->payload, and its grouping:
- * *G and *labels (NULL for one group) and desc (room for TRAJ_MAX_GROUPS).  A plan
- * with groups (the adaptive mode) is coded as planned; a one-group plan of the
- * long-block mode tries k-means groupings and keeps the smallest result. */
-static stm_status encode_traj(stm_encoder *enc, const stm__segment_plan *plan,
-                              const stm__frames_view *view, stm__group_desc *desc, uint32_t *G,
-                              const uint32_t **labels)
-{
-    uint32_t g, k[TRAJ_MAX_GROUPS], best_k[TRAJ_MAX_GROUPS], best_G = 1, trial_G;
-    uint32_t *trial_labels = NULL;
-    stm__traj_settings set, trial_set;
-    int grouping, proxy;
-    stm__buf trial;
-    size_t cost, best_cost;
-    stm_status st;
-    if (!enc->max_error_resolved) {
-        /* STM_PARAM_MAX_ERROR_REL: relative to the first segment's bounding box. */
-        enc->max_error = stm__param_get(&enc->params, STM_PARAM_MAX_ERROR_REL) *
-                         view_diagonal(view);
-        enc->max_error_resolved = 1;
-        if (!(enc->max_error > 0))
-            return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
-                             "max_error_rel: the first segment's bounding box is a point, so "
-                             "a relative bound is 0; give max_error instead");
-    }
-    memset(&set, 0, sizeof(set));
-    set.step = stm__param_get(&enc->params, STM_PARAM_STEP);
-    set.target_kg = stm__param_get(&enc->params, STM_PARAM_TARGET_KG);
-    set.target_sted = stm__param_get(&enc->params, STM_PARAM_TARGET_STED);
-    set.max_error = enc->max_error;
-    set.cells = &enc->cells;
-    if (plan->num_groups > 1) {
-        uint32_t *kk = (uint32_t *)stm__calloc_array(&enc->mem, plan->num_groups,
-                                                     sizeof(uint32_t));
-        if (!kk)
-            return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (segment)");
-        enc->payload.size = 0;
-        st = stm__traj_encode_segment(&enc->mem, view, &enc->graph, &enc->tri, plan->num_groups,
-                                      plan->own, plan->num_own, &set,
-                                      stm__param_u32(&enc->params, STM_PARAM_THREADS),
-                                      &enc->payload, kk, enc->detail);
-        for (g = 0; g < plan->num_groups && st == STM_OK; g++) {
-            desc[g].num_vertices = plan->num_own[g];
-            desc[g].components = kk[g];
-        }
-        stm__free(&enc->mem, kk);
-        *G = plan->num_groups;
-        *labels = plan->labels;
-        return st;
-    }
-    /* One group first; then k-means groupings: 4, then 8 and 16 while each wins,
-     * else 2.  (Measured in docs/codec.md: the best count was 1 to 16.)  The STED
-     * and error-bounded searches are slow, so the grouping is chosen with a KG
-     * target of PROXY_KG instead, and only the chosen grouping runs the real search. */
-    grouping = stm__param_u32(&enc->params, STM_PARAM_MODE) == 2 && enc->num_vertices >= 256;
-    trial_set = set;
-    proxy = grouping && (set.target_sted > 0 || set.max_error > 0);
-    if (proxy) {
-        trial_set.target_sted = 0;
-        trial_set.max_error = 0;
-        trial_set.step = 0;
-        trial_set.target_kg = PROXY_KG;
-    }
-    {
-        /* The one-group encoding also gives the temporal subspace in which the
-         * groupings' PCAs are then computed (cheaply). */
-        double *basis = NULL;
-        uint32_t rank = 0;
-        trial_set.export_basis = &basis;
-        trial_set.export_rank = &rank;
-        st = traj_trial(enc, view, grouping ? &trial_set : &set, 1, NULL, &enc->payload, best_k,
-                        &best_cost);
-        trial_set.export_basis = NULL;
-        trial_set.export_rank = NULL;
-        trial_set.prior = basis;
-        trial_set.prior_rank = rank;
-        set.prior = basis;
-        set.prior_rank = rank;
-        if (st != STM_OK) {
-            stm__free(&enc->mem, basis);
-            return st;
-        }
-    }
-    *G = 1;
-    *labels = NULL;
-    if (!grouping || set.prior_rank == 0) {
-        desc[0].num_vertices = enc->num_vertices;
-        desc[0].components = best_k[0];
-        stm__free(&enc->mem, (void *)trial_set.prior);
-        return STM_OK;
-    }
-    stm__buf_init(&trial, &enc->mem);
-    trial_labels = (uint32_t *)stm__alloc_array(&enc->mem, enc->num_vertices, sizeof(uint32_t));
-    if (!trial_labels || !enc->traj_labels) {
-        stm__buf_free(&trial);
-        stm__free(&enc->mem, trial_labels);
-        stm__free(&enc->mem, (void *)trial_set.prior);
-        return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (groups)");
-    }
-    {
-        uint32_t want = 4;
-        int grew = 0;
-        while (want >= 2 && want <= TRAJ_MAX_GROUPS) {
-            st = stm__traj_kmeans(&enc->mem, view, want, trial_labels, &trial_G);
-            if (st != STM_OK) {
-                stm__fail(enc->detail, st, "out of memory (k-means)");
-                break;
-            }
-            if (trial_G > 1) {
-                st = traj_trial(enc, view, &trial_set, trial_G, trial_labels, &trial, k,
-                                &cost);
-                if (st != STM_OK)
-                    break;
-            } else {
-                cost = SIZE_MAX;
-            }
-            if (cost < best_cost) {
-                stm__buf tmp = enc->payload;
-                enc->payload = trial;
-                trial = tmp;
-                best_cost = cost;
-                best_G = trial_G;
-                memcpy(best_k, k, trial_G * sizeof(uint32_t));
-                memcpy(enc->traj_labels, trial_labels, enc->num_vertices * sizeof(uint32_t));
-                if (want == 2)
-                    break;
-                grew = 1;
-                want *= 2;
-            } else {
-                if (grew || want == 2)
-                    break;
-                want = 2;
-            }
-        }
-    }
-    if (st == STM_OK && proxy) {
-        /* The real search on the chosen grouping (one group: the full PCA).  For STED
-         * also with fewer components at finer steps (keep factors 64 and 1024: the
-         * white noise of the coefficients is what STED punishes; vellum-cloth at STED
-         * 0.01: 1.61 bpvf with 4, 0.87 with 1024); the smallest result is kept. */
-        static const double keeps[] = {4, 64, 1024};
-        unsigned n = set.target_sted > 0 ? 3 : 1, i;
-        uint32_t kk[TRAJ_MAX_GROUPS];
-        if (best_G == 1) {
-            set.prior = NULL;
-            set.prior_rank = 0;
-        }
-        best_cost = SIZE_MAX;
-        for (i = 0; i < n && st == STM_OK; i++) {
-            set.keep_factor = keeps[i];
-            st = traj_trial(enc, view, &set, best_G, best_G > 1 ? enc->traj_labels : NULL,
-                            &trial, kk, &cost);
-            if (st == STM_OK && cost < best_cost) {
-                stm__buf tmp = enc->payload;
-                enc->payload = trial;
-                trial = tmp;
-                best_cost = cost;
-                memcpy(best_k, kk, best_G * sizeof(uint32_t));
-            }
-        }
-    }
-    stm__buf_free(&trial);
-    stm__free(&enc->mem, trial_labels);
-    stm__free(&enc->mem, (void *)trial_set.prior);
-    if (st != STM_OK)
-        return st;
-    *G = best_G;
-    *labels = best_G > 1 ? enc->traj_labels : NULL;
-    for (g = 0; g < best_G; g++) {
-        desc[g].num_vertices = 0;
-        desc[g].components = best_k[g];
-    }
-    if (best_G == 1)
-        desc[0].num_vertices = enc->num_vertices;
-    else
-        for (g = 0; g < enc->num_vertices; g++)
-            desc[enc->traj_labels[g]].num_vertices++;
-    return STM_OK;
-}
-
-/* Encodes and writes the segment a plan describes (Section 4.4).  The groups are fitted
- * on up to STM_PARAM_THREADS threads; each group's numbers do not depend on the thread
- * that computes them. */
-static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan)
-{
-    stm__frames_view view;
-    stm__pca_group *groups;
-    stm__quant_group *quant;
-    stm__segment seg;
-    stm__group_desc *desc;
-    group_task task;
-    uint32_t g, bits = enc->bits;
-    uint32_t G = plan->num_groups;
-    const uint32_t *labels = plan->labels;
-    int level = (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL);
-    uint64_t offset = enc->sink.written, raw_size = 0;
-    stm_status st = STM_OK;
-
-    view.frames = enc->buffer;
-    view.stride = 3 * (size_t)enc->num_vertices;
-    view.tau = plan->num_frames;
-    view.num_vertices = enc->num_vertices;
-
-    groups = (stm__pca_group *)stm__calloc_array(&enc->mem, G, sizeof(*groups));
-    quant = (stm__quant_group *)stm__calloc_array(&enc->mem, G, sizeof(*quant));
-    desc = (stm__group_desc *)stm__alloc_array(&enc->mem, G > TRAJ_MAX_GROUPS ? G : TRAJ_MAX_GROUPS,
-                                               sizeof(*desc));
-    task.details = (char(*)[STM__DETAIL_SIZE])stm__calloc_array(&enc->mem, G,
-                                                                STM__DETAIL_SIZE);
-    if (!groups || !quant || !desc || !task.details) {
-        st = stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (segment)");
-        goto done;
-    }
-    enc->payload.size = 0;
-    if (enc->codec == STM__CODEC_TRAJ) {
-        st = encode_traj(enc, plan, &view, desc, &G, &labels);
-        raw_size = enc->payload.size; /* codec 3 is stored as is, not deflated */
-        if (st != STM_OK)
-            goto done;
-    } else {
-        task.enc = enc;
-        task.plan = plan;
-        task.view = &view;
-        task.groups = groups;
-        task.quant = quant;
-        task.desc = desc;
-        st = stm__parallel_for(stm__param_u32(&enc->params, STM_PARAM_THREADS), G, fit_group,
-                               &task);
-        if (st != STM_OK) {
-            stm__fail(enc->detail, st, "the PCA of a vertex group failed");
-            for (g = 0; g < G; g++)
-                if (task.details[g][0]) {
-                    memcpy(enc->detail, task.details[g], STM__DETAIL_SIZE);
-                    break;
-                }
-        }
-        if (st != STM_OK)
-            goto done;
-        st = stm__payload_encode(&enc->mem, enc->codec, bits, groups, quant, G, level,
-                                 &enc->payload, &raw_size, enc->detail);
-        if (st != STM_OK)
-            goto done;
-    }
-    memset(&seg, 0, sizeof(seg));
-    seg.index = enc->num_segments;
-    seg.codec = enc->codec;
-    seg.first_frame = enc->frames_pushed - enc->buffered;
-    seg.num_frames = plan->num_frames;
-    seg.seg_case = plan->seg_case;
-    seg.num_groups = G;
-    seg.quant_bits = bits;
-    seg.groups = desc;
-    seg.payload_raw_size = raw_size;
     if (enc->num_segments == enc->index_capacity) {
         uint32_t cap = enc->index_capacity ? 2 * enc->index_capacity : 64;
         stm__index_entry *grown =
             (stm__index_entry *)stm__alloc_array(&enc->mem, cap, sizeof(*grown));
-        if (!grown) {
-            st = stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (index)");
-            goto done;
-        }
+        if (!grown)
+            return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (index)");
         if (enc->num_segments)
             memcpy(grown, enc->index, enc->num_segments * sizeof(*grown));
         stm__free(&enc->mem, enc->index);
         enc->index = grown;
         enc->index_capacity = cap;
     }
-    st = stm__write_segment(&enc->sink, &enc->mem, &seg, enc->buffer_times, enc->num_vertices,
-                            labels, level, enc->payload.data, enc->payload.size, enc->detail);
+    enc->index[enc->num_segments++] = *e;
+    return STM_OK;
+}
+
+/* Encodes the segment a plan describes with the stream's codec and writes it as one
+ * SEGM chunk (Section 4.5: each segment as soon as it is complete). */
+static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan)
+{
+    stm__frames_view view;
+    stm__encoded_segment out;
+    stm__segment seg;
+    stm__index_entry entry;
+    uint64_t offset = enc->sink.written;
+    stm_status st;
+
+    view.frames = enc->buffer;
+    view.stride = 3 * (size_t)enc->num_vertices;
+    view.tau = plan->num_frames;
+    view.num_vertices = enc->num_vertices;
+    memset(&out, 0, sizeof(out));
+    st = enc->codec->encode_segment(enc->payload, plan, &view, &out, enc->detail);
     if (st != STM_OK)
-        goto done;
-    enc->index[enc->num_segments].offset = offset;
-    enc->index[enc->num_segments].size = enc->sink.written - offset;
-    enc->index[enc->num_segments].first_frame = seg.first_frame;
-    enc->index[enc->num_segments].num_frames = seg.num_frames;
-    enc->num_segments++;
-done:
-    if (groups)
-        for (g = 0; g < plan->num_groups; g++)
-            stm__pca_group_free(&enc->mem, &groups[g]);
-    if (quant)
-        for (g = 0; g < plan->num_groups; g++)
-            stm__quant_group_free(&enc->mem, &quant[g]);
-    stm__free(&enc->mem, groups);
-    stm__free(&enc->mem, quant);
-    stm__free(&enc->mem, desc);
-    stm__free(&enc->mem, task.details);
-    return st;
+        return st;
+    memset(&seg, 0, sizeof(seg));
+    seg.index = enc->num_segments;
+    seg.codec = enc->codec->id;
+    seg.first_frame = enc->frames_pushed - enc->buffered;
+    seg.num_frames = plan->num_frames;
+    seg.seg_case = plan->seg_case;
+    seg.num_groups = out.num_groups;
+    seg.quant_bits = out.quant_bits;
+    seg.groups = (stm__group_desc *)out.groups;
+    seg.payload_raw_size = out.payload_raw_size;
+    st = stm__write_segment(&enc->sink, &enc->mem, &seg, enc->buffer_times, enc->num_vertices,
+                            out.labels,
+                            (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL),
+                            out.payload, out.payload_size, enc->detail);
+    if (st != STM_OK)
+        return st;
+    entry.offset = offset;
+    entry.size = enc->sink.written - offset;
+    entry.first_frame = seg.first_frame;
+    entry.num_frames = seg.num_frames;
+    return add_index_entry(enc, &entry);
 }
 
 /* Plans and writes segments from the front of the buffer while the segmenter can. */

@@ -1,7 +1,7 @@
 /*
  * metrics.c - quality and rate measures of a decoded animation (the paper's Section 5.1,
- * Eq. 10-11), computed as the field computes them: ../shared/METRICS.md is the
- * definition followed here, docs/metrics.md the user's account of it.
+ * Eq. 10-11), computed as the field computes them, with the field's defaults:
+ * docs/metrics.md is the definition followed here.
  *
  *  - KG error (Karni & Gotsman 2004, "Compression of soft-body animation sequences";
  *    the paper's Eq. 11): 100 * ||A - A'||_F / ||A - E(A)||_F, where E(A) holds the
@@ -11,7 +11,8 @@
  *    neighbourhood width 1 topological ring, dt = 0.0003, temporal window half-size 5,
  *    c = 9.144e-05.  STED = sqrt(STED_s^2 + c^2 STED_t^2), a fraction.
  *  - The largest absolute coordinate error and the bounding-box diagonal of the whole
- *    original animation, the bound that error-bounded compressors promise.
+ *    original animation, the bound that error-bounded compressors promise; the
+ *    bounding box of frames read in batches.
  *  - bpvf = 8 * bytes / (V * F).
  *
  * Every sum is accumulated in double, from the float inputs converted exactly.
@@ -22,7 +23,7 @@
 #include <math.h>
 #include <stdlib.h>
 
-/* Defaults of Vasa & Skala's comparison tool (METRICS.md). */
+/* Defaults of Vasa & Skala's comparison tool (docs/metrics.md). */
 #define STED_WIDTH 1          /* topological rings grown around each vertex */
 #define STED_DT 0.0003        /* temporal distance between frames */
 #define STED_WINDOW 5         /* half-size of the speed normaliser's window */
@@ -99,6 +100,58 @@ stm_status stm_metric_kg_error(uint32_t num_vertices, uint64_t num_frames,
 }
 
 /* ---------------------------------------------------------------------------------
+ * Bounding box
+ * ------------------------------------------------------------------------------ */
+
+/* The diagonal of a box (0 while it is empty); the one formula every bounding-box
+ * length of the library uses (metrics, the relative error bound). */
+static double box_diagonal(const double box[6])
+{
+    double d2 = 0.0;
+    int k;
+    for (k = 0; k < 3; k++) {
+        if (!(box[3 + k] >= box[k]))
+            return 0.0;
+        d2 += (box[3 + k] - box[k]) * (box[3 + k] - box[k]);
+    }
+    return sqrt(d2);
+}
+
+stm_status stm_metric_bbox(uint32_t num_vertices, uint64_t num_frames, const float *xyz,
+                           double box[6], double *diagonal)
+{
+    size_t n, i;
+    int k;
+    if (!box || num_vertices == 0 || (num_frames > 0 && !xyz) ||
+        !floats_fit(3, num_vertices) || !floats_fit((size_t)3 * num_vertices, num_frames))
+        return STM_ERROR_INVALID_ARGUMENT;
+    n = (size_t)3 * num_vertices * (size_t)num_frames;
+    for (i = 0; i < n; i++)
+        if (!isfinite(xyz[i]))
+            return STM_ERROR_INVALID_ARGUMENT;
+    for (i = 0; i < n; i += 3)
+        for (k = 0; k < 3; k++) {
+            double x = xyz[i + k];
+            if (x < box[k])
+                box[k] = x;
+            if (x > box[3 + k])
+                box[3 + k] = x;
+        }
+    if (diagonal)
+        *diagonal = box_diagonal(box);
+    return STM_OK;
+}
+
+stm_status stm_metric_bbox_diagonal(uint32_t num_vertices, uint64_t num_frames,
+                                    const float *xyz, double *diagonal)
+{
+    double box[6] = {HUGE_VAL, HUGE_VAL, HUGE_VAL, -HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    if (!diagonal || num_frames == 0)
+        return STM_ERROR_INVALID_ARGUMENT;
+    return stm_metric_bbox(num_vertices, num_frames, xyz, box, diagonal);
+}
+
+/* ---------------------------------------------------------------------------------
  * Maximum absolute error
  * ------------------------------------------------------------------------------ */
 
@@ -107,7 +160,7 @@ stm_status stm_metric_max_error(uint32_t num_vertices, uint64_t num_frames,
                                 double *max_abs_error, double *bbox_diagonal)
 {
     size_t n, i;
-    double worst = 0.0, lo[3], hi[3], diagonal2 = 0.0;
+    double worst = 0.0, lo[3], hi[3];
     int k;
     stm_status st;
     if (!max_abs_error)
@@ -129,11 +182,15 @@ stm_status stm_metric_max_error(uint32_t num_vertices, uint64_t num_frames,
                 hi[k] = a;
         }
     }
-    for (k = 0; k < 3; k++)
-        diagonal2 += (hi[k] - lo[k]) * (hi[k] - lo[k]);
     *max_abs_error = worst;
-    if (bbox_diagonal)
-        *bbox_diagonal = sqrt(diagonal2);
+    if (bbox_diagonal) {
+        double box[6];
+        for (k = 0; k < 3; k++) {
+            box[k] = lo[k];
+            box[3 + k] = hi[k];
+        }
+        *bbox_diagonal = box_diagonal(box);
+    }
     return STM_OK;
 }
 

@@ -7,15 +7,23 @@
 
 #include "internal.h"
 
+/* How a parameter is recorded in a file's header (docs/format.md). */
+#define STM__RECORD_ALWAYS 0   /* ids 1-21 (format 1.0 and 1.1), thread count aside */
+#define STM__RECORD_NEVER 1    /* the thread count: it does not change the output */
+#define STM__RECORD_IF_SET 2   /* later ids: only when not at the default, so that files
+                                * that do not use them keep their bytes */
+
 typedef struct stm__param_info {
     stm_param id;
     const char *name;
     double min_value, max_value, default_value;
     int integral;        /* 1: the value must be an integer */
+    int record;          /* STM__RECORD_* */
+    int experimental;    /* 1: behind STM_EXPERIMENTAL, not enumerated by stm_param_at */
 } stm__param_info;
 
 /* Number of entries in the table, and the entries in id order. */
-#define STM__NUM_PARAMS 21
+#define STM__NUM_PARAMS 24
 extern const stm__param_info stm__param_table[STM__NUM_PARAMS];
 
 /* The table entry of `id`, or NULL if unknown. */

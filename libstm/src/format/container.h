@@ -2,7 +2,7 @@
  * container.h - the .stm container of docs/format.md: header, chunks, index, trailer.
  *
  * The container knows nothing of PCA: a SEGM chunk carries a payload codec id and an
- * opaque zlib payload, so that new codecs need no new container.
+ * opaque payload, so that new codecs need no new container (codec.h has the codecs).
  */
 #ifndef STM_CONTAINER_H
 #define STM_CONTAINER_H
@@ -26,11 +26,6 @@
 #define STM__TAG_SEGM 0x4D474553u   /* "SEGM" */
 #define STM__TAG_INDX 0x58444E49u   /* "INDX" */
 
-/* Payload codec ids (docs/format.md). */
-#define STM__CODEC_PCA_F32 1u
-#define STM__CODEC_PCA_QUANT 2u
-#define STM__CODEC_TRAJ 3u          /* the libstm codec, traj.h */
-
 /* Fixed part of a SEGM body, before the times. */
 #define STM__SEGM_FIXED 32
 
@@ -53,10 +48,11 @@ typedef struct stm__segment {
 
 /* ---- writing ---- */
 
-/* Header with the vertex count, cell counts and every parameter. */
+/* The header: format version 1.`format_minor` (the codec's, codec.h), the vertex
+ * and cell counts and the parameters (docs/format.md says which are recorded). */
 stm_status stm__write_header(stm__sink *sink, uint32_t num_vertices,
                              const stm__cells *cells, const stm__params *params,
-                             char *detail);
+                             unsigned format_minor, char *detail);
 
 /* Writes one chunk whose body is the concatenation of `num_parts` pieces. */
 stm_status stm__write_chunk(stm__sink *sink, uint32_t tag, const void *const *parts,
@@ -113,9 +109,39 @@ stm_status stm__read_conn(const stm__source *src, const stm__mem *mem, uint64_t 
                           const stm__header *hdr, stm__cells *cells, uint64_t *chunk_end,
                           char *detail);
 
-/* Parses a SEGM body (checked structure, sizes and labels). */
+/* The rank rule of a payload codec: 1 if a group of nv vertices in a segment of tau
+ * frames may have k components (stm__codec_group_fits in codec.h). */
+typedef int (*stm__group_rule)(uint32_t codec, uint32_t nv, uint32_t tau, uint32_t k);
+
+/* Parses a SEGM body (checked structure, sizes, labels and, with `rule`, the groups'
+ * ranks). */
 stm_status stm__parse_segment(const stm__mem *mem, const uint8_t *body, size_t size,
-                              uint32_t num_vertices, stm__segment *seg, char *detail);
+                              uint32_t num_vertices, stm__group_rule rule, stm__segment *seg,
+                              char *detail);
 void stm__segment_free(const stm__mem *mem, stm__segment *seg);
+
+/* The segments of a stream and the time of every frame. */
+typedef struct stm__stream_index {
+    stm__index_entry *segments;  /* num_segments, in file order */
+    uint32_t num_segments;
+    double *times;               /* num_frames */
+    uint64_t num_frames;
+    int truncated;               /* 1: found by scanning a stream without its index */
+} stm__stream_index;
+
+/* Reads the index of a stream whose data (the SEGM chunks) start at data_start, through
+ * its trailer; when there is no trailer (a file cut short), scans the chunks from
+ * data_start and keeps every complete segment (idx->truncated = 1, and `detail` says
+ * how many were recovered, with status STM_OK).  A trailer that is present but fails,
+ * or an index that disagrees with itself, is STM_ERROR_CORRUPT.  `body` is a scratch
+ * buffer. */
+stm_status stm__read_stream_index(const stm__source *src, const stm__mem *mem,
+                                  uint64_t data_start, uint32_t num_vertices,
+                                  stm__group_rule rule, stm__buf *body,
+                                  stm__stream_index *idx, char *detail);
+void stm__stream_index_free(const stm__mem *mem, stm__stream_index *idx);
+
+/* 1 if the stream ends in a trailer whose CRC checks (it was written to its end). */
+int stm__has_valid_trailer(const stm__source *src);
 
 #endif

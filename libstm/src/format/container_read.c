@@ -225,7 +225,8 @@ done:
 }
 
 stm_status stm__parse_segment(const stm__mem *mem, const uint8_t *body, size_t size,
-                              uint32_t num_vertices, stm__segment *seg, char *detail)
+                              uint32_t num_vertices, stm__group_rule rule, stm__segment *seg,
+                              char *detail)
 {
     stm__cursor c;
     uint32_t g, labels_encoding;
@@ -258,15 +259,11 @@ stm_status stm__parse_segment(const stm__mem *mem, const uint8_t *body, size_t s
         seg->groups[g].num_vertices = stm__take_u32(&c);
         seg->groups[g].components = stm__take_u32(&c);
         vertex_sum += seg->groups[g].num_vertices;
-        /* The rank bounds: shape space (codecs 1, 2) k <= min(tau, 3 V_g); trajectory
-         * space (codec 3) k <= min(3 tau, V_g). */
+        /* The rank bound is the codec's (shape space, codecs 1 and 2: k <= min(tau,
+         * 3 V_g); trajectory space, codec 3: k <= min(3 tau, V_g)). */
         if (seg->groups[g].num_vertices == 0 ||
-            (seg->codec == STM__CODEC_TRAJ
-                 ? ((uint64_t)seg->groups[g].components > 3 * (uint64_t)seg->num_frames ||
-                    seg->groups[g].components > seg->groups[g].num_vertices)
-                 : (seg->groups[g].components > seg->num_frames ||
-                    (uint64_t)seg->groups[g].components >
-                        3 * (uint64_t)seg->groups[g].num_vertices)))
+            (rule && !rule(seg->codec, seg->groups[g].num_vertices, seg->num_frames,
+                           seg->groups[g].components)))
             st = STM_ERROR_CORRUPT;
     }
     labels_encoding = stm__take_u32(&c);
@@ -335,4 +332,225 @@ void stm__segment_free(const stm__mem *mem, stm__segment *seg)
     stm__free(mem, seg->labels);
     seg->groups = NULL;
     seg->labels = NULL;
+}
+
+/* ---- the index, or a scan of a stream cut short ---- */
+
+int stm__has_valid_trailer(const stm__source *src)
+{
+    uint8_t trailer[STM__TRAILER_SIZE];
+    char ignored[STM__DETAIL_SIZE];
+    if (src->size < STM__TRAILER_SIZE ||
+        stm__source_read(src, src->size - STM__TRAILER_SIZE, trailer, sizeof(trailer),
+                         ignored) != STM_OK)
+        return 0;
+    return memcmp(trailer + 12, STM__TRAILER_MAGIC, 4) == 0 &&
+           stm__get_u32(trailer + 8) == stm__crc32(0, trailer, 8);
+}
+
+void stm__stream_index_free(const stm__mem *mem, stm__stream_index *idx)
+{
+    stm__free(mem, idx->segments);
+    stm__free(mem, idx->times);
+    memset(idx, 0, sizeof(*idx));
+}
+
+/* Reads the index through the trailer.  STM_ERROR_TRUNCATED means "no trailer". */
+static stm_status read_index(const stm__source *src, const stm__mem *mem, uint64_t data_start,
+                             stm__buf *body, stm__stream_index *idx, char *detail)
+{
+    uint8_t trailer[STM__TRAILER_SIZE];
+    uint64_t index_offset, body_size = 0, s, f, expect_first = 0;
+    uint32_t tag = 0, crc = 0;
+    stm__cursor c;
+    stm_status st;
+    if (src->size < data_start + STM__TRAILER_SIZE)
+        return STM_ERROR_TRUNCATED;
+    st = stm__source_read(src, src->size - STM__TRAILER_SIZE, trailer, sizeof(trailer),
+                          detail);
+    if (st != STM_OK)
+        return st;
+    if (memcmp(trailer + 12, STM__TRAILER_MAGIC, 4) != 0)
+        return STM_ERROR_TRUNCATED;
+    if (stm__get_u32(trailer + 8) != stm__crc32(0, trailer, 8))
+        return stm__fail(detail, STM_ERROR_CORRUPT, "the trailer fails its CRC");
+    index_offset = stm__get_u64(trailer);
+    if (index_offset < data_start ||
+        index_offset > src->size - STM__TRAILER_SIZE - STM__CHUNK_HEADER)
+        return stm__fail(detail, STM_ERROR_CORRUPT, "the trailer points outside the file");
+    st = stm__read_chunk_header(src, index_offset, &tag, &body_size, &crc, detail);
+    if (st != STM_OK)
+        return STM_ERROR_CORRUPT;
+    if (tag != STM__TAG_INDX ||
+        index_offset + STM__CHUNK_HEADER + body_size != src->size - STM__TRAILER_SIZE)
+        return stm__fail(detail, STM_ERROR_CORRUPT, "the index chunk is misplaced");
+    st = stm__read_chunk_body(src, index_offset, body_size, crc, body, detail);
+    if (st != STM_OK)
+        return st == STM_ERROR_OUT_OF_MEMORY ? st : STM_ERROR_CORRUPT;
+    c.p = body->data;
+    c.left = body->size;
+    c.bad = 0;
+    idx->num_segments = stm__take_u32(&c);
+    (void)stm__take_u32(&c);
+    idx->num_frames = stm__take_u64(&c);
+    /* The counts must account for the body exactly: nothing is allocated beyond
+     * what the file holds. */
+    if (c.bad || idx->num_frames > c.left / 8 ||
+        (uint64_t)idx->num_segments * STM__INDEX_ENTRY + 8 * idx->num_frames != c.left ||
+        idx->num_segments == 0 || idx->num_frames == 0)
+        return stm__fail(detail, STM_ERROR_CORRUPT, "the index sizes are inconsistent");
+    idx->segments = (stm__index_entry *)stm__alloc_array(mem, idx->num_segments,
+                                                         sizeof(stm__index_entry));
+    idx->times = (double *)stm__alloc_array(mem, (size_t)idx->num_frames, sizeof(double));
+    if (!idx->segments || !idx->times)
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (index)");
+    for (s = 0; s < idx->num_segments; s++) {
+        stm__index_entry *e = &idx->segments[s];
+        e->offset = stm__take_u64(&c);
+        e->size = stm__take_u64(&c);
+        e->first_frame = stm__take_u64(&c);
+        e->num_frames = stm__take_u32(&c);
+        (void)stm__take_u32(&c);
+        if (e->offset < data_start || e->size < STM__CHUNK_HEADER ||
+            e->size > index_offset - e->offset || e->first_frame != expect_first ||
+            e->num_frames == 0 || e->num_frames > idx->num_frames - expect_first ||
+            (s > 0 && e->offset < idx->segments[s - 1].offset + idx->segments[s - 1].size))
+            return stm__fail(detail, STM_ERROR_CORRUPT, "index entry %llu is invalid",
+                             (unsigned long long)s);
+        expect_first += e->num_frames;
+    }
+    if (expect_first != idx->num_frames)
+        return stm__fail(detail, STM_ERROR_CORRUPT,
+                         "the index segments do not cover its frames");
+    for (f = 0; f < idx->num_frames; f++) {
+        idx->times[f] = stm__take_f64(&c);
+        if (!isfinite(idx->times[f]) || (f > 0 && !(idx->times[f] > idx->times[f - 1])))
+            return stm__fail(detail, STM_ERROR_CORRUPT, "the frame times are invalid");
+    }
+    return STM_OK;
+}
+
+/* Appends one segment found by scanning; 0 on allocation failure. */
+static int scan_append(const stm__mem *mem, stm__stream_index *idx, uint32_t *cap_segments,
+                       uint64_t *cap_times, const stm__index_entry *e, const uint8_t *times)
+{
+    uint32_t i;
+    if (idx->num_segments == *cap_segments) {
+        uint32_t cap = *cap_segments ? 2 * *cap_segments : 16;
+        stm__index_entry *grown =
+            (stm__index_entry *)stm__alloc_array(mem, cap, sizeof(*grown));
+        if (!grown)
+            return 0;
+        if (idx->num_segments)
+            memcpy(grown, idx->segments, idx->num_segments * sizeof(*grown));
+        stm__free(mem, idx->segments);
+        idx->segments = grown;
+        *cap_segments = cap;
+    }
+    if (idx->num_frames + e->num_frames > *cap_times) {
+        uint64_t cap = *cap_times ? 2 * *cap_times : 256;
+        double *grown;
+        while (cap < idx->num_frames + e->num_frames)
+            cap *= 2;
+        grown = (double *)stm__alloc_array(mem, (size_t)cap, sizeof(double));
+        if (!grown)
+            return 0;
+        if (idx->num_frames)
+            memcpy(grown, idx->times, (size_t)idx->num_frames * sizeof(double));
+        stm__free(mem, idx->times);
+        idx->times = grown;
+        *cap_times = cap;
+    }
+    idx->segments[idx->num_segments++] = *e;
+    for (i = 0; i < e->num_frames; i++)
+        idx->times[idx->num_frames + i] = stm__get_f64(times + 8 * (size_t)i);
+    idx->num_frames += e->num_frames;
+    return 1;
+}
+
+/* Recovery for a stream without a valid trailer: keep every complete segment. */
+static stm_status scan_segments(const stm__source *src, const stm__mem *mem, uint64_t offset,
+                                uint32_t num_vertices, stm__group_rule rule, stm__buf *body,
+                                stm__stream_index *idx, char *detail)
+{
+    uint32_t cap_segments = 0;
+    uint64_t cap_times = 0;
+    char ignored[STM__DETAIL_SIZE];
+    idx->truncated = 1;
+    for (;;) {
+        uint32_t tag = 0, crc = 0, i;
+        uint64_t body_size = 0;
+        stm__segment seg;
+        stm__index_entry e;
+        stm_status st = stm__read_chunk_header(src, offset, &tag, &body_size, &crc, ignored);
+        if (st != STM_OK)
+            break;
+        if (tag != STM__TAG_SEGM) {
+            if (tag == STM__TAG_INDX)
+                break;
+            offset += STM__CHUNK_HEADER + body_size; /* unknown chunk: skip */
+            continue;
+        }
+        st = stm__read_chunk_body(src, offset, body_size, crc, body, ignored);
+        if (st == STM_ERROR_OUT_OF_MEMORY)
+            return stm__fail(detail, st, "out of memory scanning segments");
+        if (st != STM_OK)
+            break;
+        st = stm__parse_segment(mem, body->data, body->size, num_vertices, rule, &seg, ignored);
+        if (st == STM_ERROR_OUT_OF_MEMORY)
+            return stm__fail(detail, st, "out of memory scanning segments");
+        if (st != STM_OK)
+            break;
+        st = STM_OK;
+        if (seg.first_frame != idx->num_frames || seg.index != idx->num_segments)
+            st = STM_ERROR_CORRUPT;
+        for (i = 0; st == STM_OK && i < seg.num_frames; i++) {
+            double t = stm__get_f64(seg.times + 8 * (size_t)i);
+            double prev = i ? stm__get_f64(seg.times + 8 * (size_t)(i - 1))
+                            : idx->num_frames ? idx->times[idx->num_frames - 1] : -HUGE_VAL;
+            if (!isfinite(t) || !(t > prev))
+                st = STM_ERROR_CORRUPT;
+        }
+        if (st == STM_OK) {
+            e.offset = offset;
+            e.size = STM__CHUNK_HEADER + body_size;
+            e.first_frame = seg.first_frame;
+            e.num_frames = seg.num_frames;
+            if (!scan_append(mem, idx, &cap_segments, &cap_times, &e, seg.times)) {
+                stm__segment_free(mem, &seg);
+                return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY,
+                                 "out of memory scanning segments");
+            }
+        }
+        stm__segment_free(mem, &seg);
+        if (st != STM_OK)
+            break;
+        offset += STM__CHUNK_HEADER + body_size;
+    }
+    return STM_OK;
+}
+
+stm_status stm__read_stream_index(const stm__source *src, const stm__mem *mem,
+                                  uint64_t data_start, uint32_t num_vertices,
+                                  stm__group_rule rule, stm__buf *body,
+                                  stm__stream_index *idx, char *detail)
+{
+    stm_status st;
+    memset(idx, 0, sizeof(*idx));
+    st = read_index(src, mem, data_start, body, idx, detail);
+    if (st == STM_ERROR_TRUNCATED) {
+        stm__stream_index_free(mem, idx);
+        st = scan_segments(src, mem, data_start, num_vertices, rule, body, idx, detail);
+        if (st == STM_OK)
+            stm__fail(detail, STM_OK,
+                      "the stream has no index (cut short): %u complete segments, "
+                      "%llu frames recovered",
+                      idx->num_segments, (unsigned long long)idx->num_frames);
+    } else if (st == STM_ERROR_CORRUPT && detail[0] == 0) {
+        stm__fail(detail, st, "the index is corrupt");
+    }
+    body->size = 0;
+    if (st != STM_OK)
+        stm__stream_index_free(mem, idx);
+    return st;
 }

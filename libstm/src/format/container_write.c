@@ -7,33 +7,37 @@
 
 stm_status stm__write_header(stm__sink *sink, uint32_t num_vertices,
                              const stm__cells *cells, const stm__params *params,
-                             char *detail)
+                             unsigned format_minor, char *detail)
 {
-    /* Every parameter but the thread count, which does not change the output (so
-     * that files encoded with any number of threads are identical). */
-    uint8_t h[STM__HEADER_FIXED + 16 * (STM__NUM_PARAMS - 1)];
-    uint32_t size = (uint32_t)sizeof(h);
+    /* Every parameter of formats 1.0 and 1.1 but the thread count, which does not
+     * change the output (so that files encoded with any number of threads are
+     * identical); later parameters only when they are not at their default, so that a
+     * file that does not use them has the bytes it always had (docs/format.md). */
+    uint8_t h[STM__HEADER_FIXED + 16 * STM__NUM_PARAMS];
+    uint32_t size;
     int i, n = 0;
     memset(h, 0, sizeof(h));
     memcpy(h, STM__MAGIC, STM__MAGIC_SIZE);
     stm__put_u16(h + 8, STM_FORMAT_VERSION_MAJOR);
-    /* Version 1.1 added payload codec 3; files without it stay readable by 1.0. */
-    stm__put_u16(h + 10, stm__param_u32(params, STM_PARAM_CODEC) == 3 ? STM_FORMAT_VERSION_MINOR : 0);
-    stm__put_u32(h + 12, size);
+    stm__put_u16(h + 10, (uint16_t)format_minor);
     stm__put_u32(h + 16, 0);
     stm__put_u32(h + 20, num_vertices);
     stm__put_u64(h + 24, cells->num_cells);
     stm__put_u64(h + 32, cells->num_cells ? cells->offsets[cells->num_cells] : 0);
-    stm__put_u32(h + 40, STM__NUM_PARAMS - 1);
     for (i = 0; i < STM__NUM_PARAMS; i++) {
+        const stm__param_info *info = &stm__param_table[i];
         uint8_t *p = h + 44 + 16 * n;
-        if (stm__param_table[i].id == STM_PARAM_THREADS)
+        if (info->record == STM__RECORD_NEVER ||
+            (info->record == STM__RECORD_IF_SET && params->value[i] == info->default_value))
             continue;
         n++;
-        stm__put_u32(p, (uint32_t)stm__param_table[i].id);
+        stm__put_u32(p, (uint32_t)info->id);
         stm__put_u32(p + 4, 0);
         stm__put_f64(p + 8, params->value[i]);
     }
+    size = (uint32_t)(STM__HEADER_FIXED + 16 * n);
+    stm__put_u32(h + 12, size);
+    stm__put_u32(h + 40, (uint32_t)n);
     stm__put_u32(h + size - 4, stm__crc32(0, h, size - 4));
     return stm__sink_write(sink, h, size, detail);
 }

@@ -14,7 +14,7 @@ uint64_t stm__payload_group_size(uint32_t codec, uint32_t bits, uint32_t n, uint
                                  uint32_t k)
 {
     uint64_t values = 3 * (uint64_t)tau + (uint64_t)k * n + (uint64_t)k * tau;
-    if (codec == STM__CODEC_PCA_F32)
+    if (codec == STM_CODEC_PAPER)
         return 4 * values;
     return 8 * (3 + 2 * (uint64_t)k) + (uint64_t)((bits + 7) / 8) * values;
 }
@@ -144,7 +144,7 @@ stm_status stm__payload_encode(const stm__mem *mem, uint32_t codec, uint32_t bit
         return stm__fail(detail, st, "out of memory (zlib)");
     for (g = 0; st == STM_OK && g < num_groups; g++) {
         const stm__pca_group *p = &groups[g];
-        if (codec == STM__CODEC_PCA_F32) {
+        if (codec == STM_CODEC_PAPER) {
             st = put_floats(&d, p->centre, 3 * (size_t)p->tau);
             if (st == STM_OK)
                 st = put_floats(&d, p->score, (size_t)p->k * p->n);
@@ -213,11 +213,11 @@ stm_status stm__payload_decode(const stm__mem *mem, const stm__segment *seg,
     uint32_t g, tau = seg->num_frames, bits = seg->quant_bits;
     const uint8_t *p;
     stm_status st;
-    if (seg->codec != STM__CODEC_PCA_F32 && seg->codec != STM__CODEC_PCA_QUANT)
+    if (seg->codec != STM_CODEC_PAPER && seg->codec != STM_CODEC_QUANTIZED)
         return stm__fail(detail, STM_ERROR_UNSUPPORTED,
                          "segment %u uses payload codec %u, unknown to this version",
                          seg->index, seg->codec);
-    if (seg->codec == STM__CODEC_PCA_QUANT ? (bits < 1 || bits > 24) : bits != 0)
+    if (seg->codec == STM_CODEC_QUANTIZED ? (bits < 1 || bits > 24) : bits != 0)
         return stm__fail(detail, STM_ERROR_CORRUPT, "segment %u: invalid quantization bits %u",
                          seg->index, bits);
     for (g = 0; g < seg->num_groups; g++)
@@ -243,7 +243,7 @@ stm_status stm__payload_decode(const stm__mem *mem, const stm__segment *seg,
         st = stm__pca_group_alloc(mem, pg, n, tau, k);
         if (st != STM_OK)
             goto fail;
-        if (seg->codec == STM__CODEC_PCA_F32) {
+        if (seg->codec == STM_CODEC_PAPER) {
             get_floats(pg->centre, p, 3 * (size_t)tau);
             p += 12 * (size_t)tau;
             get_floats(pg->score, p, (size_t)k * n);

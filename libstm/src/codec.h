@@ -1,0 +1,125 @@
+/*
+ * codec.h - the interface between the encoder and decoder and a payload codec.
+ *
+ * A SEGM chunk (docs/format.md) carries a payload codec id and the payload bytes; the
+ * container never looks inside them.  Each codec is one table of operations, indexed
+ * by its id (codec.c), as segmenter.h does for segmentations:
+ *
+ *   id 1  paper       the paper's PCA storage, float32 + zlib (Section 4.4)    paper/pca_codec.c
+ *   id 2  quantized   the same PCA, uniformly quantized + zlib                  paper/pca_codec.c
+ *   id 3  trajectory  the trajectory codec, libstm's default (docs/codec.md)   traj/traj_codec.c
+ *
+ * The encoder (encoder.c) buffers frames, asks its segmenter for a plan and hands each
+ * planned segment to its codec's encoder, then writes what comes back as one SEGM
+ * chunk.  The decoder (decoder.c) reads and parses a segment's chunk (the container's
+ * job) and hands the parsed segment to the codec's decoder, which keeps it decoded for
+ * any number of frame reads.  A new payload kind is one more table here.
+ */
+#ifndef STM_CODEC_H
+#define STM_CODEC_H
+
+#include "format/container.h"
+#include "internal.h"
+#include "mesh.h"
+#include "params.h"
+#include "segmenter.h"
+
+typedef struct stm__codec_ops stm__codec_ops;
+
+/* ---- encoding ---- */
+
+/* What a codec's encoder sees of the stream, valid for the encoder's whole life. */
+typedef struct stm__encoder_env {
+    const stm__mem *mem;
+    const stm__params *params;     /* the encoder's parameters (fixed once opened) */
+    uint32_t num_vertices;
+    const stm__cells *cells;
+    const stm__graph *graph;       /* the edge graph of the cells */
+    const uint32_t *all_vertices;  /* 0 .. V-1: the vertex list of a one-group segment */
+    uint32_t threads;              /* STM_PARAM_THREADS */
+} stm__encoder_env;
+
+/* One encoded segment, as the container writes it (everything owned by the codec's
+ * encoder, valid until its next encode or free). */
+typedef struct stm__encoded_segment {
+    const uint8_t *payload;
+    size_t payload_size;
+    uint64_t payload_raw_size;     /* its inflated size; = payload_size when stored */
+    uint32_t num_groups;
+    const uint32_t *labels;        /* the group of every vertex; NULL for one group */
+    const stm__group_desc *groups; /* vertices and components of every group */
+    uint32_t quant_bits;           /* the SEGM field (0 unless codec 2) */
+} stm__encoded_segment;
+
+/* Every codec's encoder starts with this. */
+typedef struct stm__payload_encoder {
+    const stm__codec_ops *ops;
+    const stm__encoder_env *env;
+} stm__payload_encoder;
+
+/* ---- decoding ---- */
+
+/* What a codec's decoder sees of the stream, valid for the decoder's whole life. */
+typedef struct stm__decoder_env {
+    const stm__mem *mem;
+    uint32_t num_vertices;
+    const stm__cells *cells;
+} stm__decoder_env;
+
+/* Every codec's decoder starts with this. */
+typedef struct stm__payload_decoder {
+    const stm__codec_ops *ops;
+    const stm__decoder_env *env;
+} stm__payload_decoder;
+
+struct stm__codec_ops {
+    uint32_t id;                   /* the SEGM codec id */
+    const char *name;              /* stm_codec_name() */
+    unsigned format_minor;         /* format minor version of files it writes */
+    int coded_connectivity;        /* 1: its files carry CONN encoding 2 */
+
+    /* The rank bound of the codec: 1 if a group of nv vertices in a segment of tau
+     * frames may have k components (checked when a SEGM is parsed). */
+    int (*group_fits)(uint32_t nv, uint32_t tau, uint32_t k);
+
+    /* Creates the codec's encoder for a stream (STM_ERROR_OUT_OF_MEMORY, or
+     * STM_ERROR_INVALID_ARGUMENT for parameters it cannot honour). */
+    stm_status (*encoder_create)(const stm__codec_ops *ops, const stm__encoder_env *env,
+                                 stm__payload_encoder **out, char *detail);
+    /* Encodes the segment of `plan` (frames in `view`, frame 0 its first). */
+    stm_status (*encode_segment)(stm__payload_encoder *e, const stm__segment_plan *plan,
+                                 const stm__frames_view *view, stm__encoded_segment *out,
+                                 char *detail);
+    void (*encoder_free)(stm__payload_encoder *e);
+
+    stm_status (*decoder_create)(const stm__codec_ops *ops, const stm__decoder_env *env,
+                                 stm__payload_decoder **out, char *detail);
+    /* Decodes the payload of a parsed segment (its pointers are valid during the call
+     * only) and keeps it, replacing the segment kept before.  On failure nothing is
+     * kept. */
+    stm_status (*decode_segment)(stm__payload_decoder *d, const stm__segment *seg,
+                                 char *detail);
+    /* Frames t0 .. t0 + count - 1 of the kept segment into xyz (3V floats each).
+     * Every frame is computed the same way, alone or in a batch. */
+    stm_status (*read_frames)(stm__payload_decoder *d, uint32_t t0, uint32_t count,
+                              float *xyz, char *detail);
+    void (*decoder_free)(stm__payload_decoder *d);
+};
+
+/* The codec of a SEGM codec id, NULL if this library does not know it. */
+const stm__codec_ops *stm__codec_find(uint32_t id);
+
+/* The codec an encoder with these parameters writes: STM_PARAM_CODEC, except that
+ * codec 1 with STM_PARAM_QUANT_BITS > 0 is codec 2 (as before codec 2 had an id). */
+const stm__codec_ops *stm__codec_for_params(const stm__params *params);
+
+/* stm__parse_segment's rank rule: the rule of the segment's codec; 1 (no rule) for
+ * an unknown codec, whose segments fail as unsupported when they are decoded. */
+int stm__codec_group_fits(uint32_t codec, uint32_t nv, uint32_t tau, uint32_t k);
+
+/* The codecs (defined in their own folders). */
+extern const stm__codec_ops stm__codec_paper;       /* id 1, paper/pca_codec.c */
+extern const stm__codec_ops stm__codec_quantized;   /* id 2, paper/pca_codec.c */
+extern const stm__codec_ops stm__codec_trajectory;  /* id 3, traj/traj_codec.c */
+
+#endif /* STM_CODEC_H */

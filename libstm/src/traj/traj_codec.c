@@ -1,0 +1,681 @@
+/*
+ * traj_codec.c - payload codec 3, the trajectory codec, behind the codec interface
+ * (codec.h): the encoder's policy (which vertex groups to try, how each rate control
+ * is searched) and the decoder's segment cache.  The parts it calls are in traj.h.
+ */
+#include "codec.h"
+#include "groups.h"
+#include "coding/zlib_codec.h"
+#include "traj/traj.h"
+
+#include <math.h>
+
+/* The most vertex groups the codec tries in long blocks (docs/codec.md), and the KG
+ * target (percent) with which the groupings of the STED and error-bounded searches
+ * are compared. */
+#define TRAJ_MAX_GROUPS 16
+#define PROXY_KG 0.1
+
+/* ==== encoder ==== */
+
+typedef struct traj_encoder {
+    stm__payload_encoder base;
+    stm__tri_mesh tri;              /* the triangles of the spatial prediction */
+    uint32_t *labels;               /* the chosen grouping of a long block */
+    uint32_t *trial_labels;
+    double max_error;               /* absolute; STM_PARAM_MAX_ERROR_REL resolved */
+    int max_error_resolved;
+    double keep_factor;             /* STM_PARAM_EXPERIMENTAL_KEEP_FACTOR (0: auto) */
+    uint32_t max_groups;            /* STM_PARAM_EXPERIMENTAL_MAX_GROUPS */
+    stm__buf payload, trial;
+    stm__group_desc *desc;
+    uint32_t desc_capacity;
+} traj_encoder;
+
+/* The bounding-box diagonal of frame 0 of a view: the reference length of
+ * STM_PARAM_MAX_ERROR_REL when the caller declares none (stm.h). */
+static double first_frame_diagonal(const stm__frames_view *view)
+{
+    double box[6] = {HUGE_VAL, HUGE_VAL, HUGE_VAL, -HUGE_VAL, -HUGE_VAL, -HUGE_VAL}, d = 0;
+    if (stm_metric_bbox(view->num_vertices, 1, view->frames, box, &d) != STM_OK)
+        return 0;
+    return d;
+}
+
+/* Room for G group descriptions. */
+static stm_status reserve_desc(traj_encoder *enc, uint32_t G, char *detail)
+{
+    const stm__mem *mem = enc->base.env->mem;
+    stm__group_desc *grown;
+    if (G <= enc->desc_capacity)
+        return STM_OK;
+    grown = (stm__group_desc *)stm__alloc_array(mem, G, sizeof(stm__group_desc));
+    if (!grown)
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (segment)");
+    stm__free(mem, enc->desc);
+    enc->desc = grown;
+    enc->desc_capacity = G;
+    return STM_OK;
+}
+
+/* One encoding of the view with G groups given by labels (NULL: one group) into out;
+ * *cost is its size with the zlib labels the SEGM chunk will carry. */
+static stm_status trial(traj_encoder *enc, const stm__frames_view *view,
+                        const stm__traj_settings *set, uint32_t G, const uint32_t *labels,
+                        stm__buf *out, uint32_t *k, size_t *cost, char *detail)
+{
+    const stm__encoder_env *env = enc->base.env;
+    const stm__mem *mem = env->mem;
+    const uint32_t *one_list[1], **own = one_list;
+    uint32_t one_count[1], *num_own = one_count, *lists = NULL, *start = NULL, v, g;
+    stm_status st;
+    one_list[0] = env->all_vertices;
+    one_count[0] = env->num_vertices;
+    *cost = 0;
+    if (G > 1) {
+        /* Group lists in increasing vertex order, and the size of the labels. */
+        uint16_t *lab16 = (uint16_t *)stm__alloc_array(mem, env->num_vertices,
+                                                       sizeof(uint16_t));
+        stm__buf z;
+        lists = (uint32_t *)stm__alloc_array(mem, env->num_vertices, sizeof(uint32_t));
+        start = (uint32_t *)stm__alloc_array(mem, (size_t)G + 1, sizeof(uint32_t));
+        own = (const uint32_t **)stm__alloc_array(mem, G, sizeof(uint32_t *));
+        num_own = (uint32_t *)stm__alloc_array(mem, G, sizeof(uint32_t));
+        if (!lab16 || !lists || !start || !own || !num_own) {
+            stm__free(mem, lab16);
+            st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (groups)");
+            goto done;
+        }
+        stm__group_lists(env->num_vertices, G, labels, NULL, start, lists);
+        for (g = 0; g < G; g++) {
+            own[g] = lists + start[g];
+            num_own[g] = start[g + 1] - start[g];
+        }
+        for (v = 0; v < env->num_vertices; v++)
+            lab16[v] = (uint16_t)labels[v];
+        stm__buf_init(&z, mem);
+        st = stm__deflate_all(mem, &z, (const uint8_t *)lab16, (size_t)env->num_vertices * 2,
+                              (int)stm__param_u32(env->params, STM_PARAM_ZLIB_LEVEL));
+        *cost = z.size;
+        stm__buf_free(&z);
+        stm__free(mem, lab16);
+        if (st != STM_OK) {
+            stm__fail(detail, st, "out of memory (labels)");
+            goto done;
+        }
+    }
+    out->size = 0;
+    st = stm__traj_encode_segment(mem, view, env->graph, &enc->tri, G, own, num_own, set,
+                                  env->threads, out, k, detail);
+    *cost += out->size;
+done:
+    if (G > 1) {
+        stm__free(mem, lists);
+        stm__free(mem, start);
+        stm__free(mem, (void *)own);
+        stm__free(mem, num_own);
+    }
+    return st;
+}
+
+static void swap_bufs(stm__buf *a, stm__buf *b)
+{
+    stm__buf tmp = *a;
+    *a = *b;
+    *b = tmp;
+}
+
+/* A plan with groups (the adaptive mode) is coded as planned. */
+static stm_status encode_planned(traj_encoder *enc, const stm__segment_plan *plan,
+                                 const stm__frames_view *view, const stm__traj_settings *set,
+                                 stm__encoded_segment *out, char *detail)
+{
+    const stm__encoder_env *env = enc->base.env;
+    uint32_t G = plan->num_groups, g;
+    uint32_t *kk = (uint32_t *)stm__calloc_array(env->mem, G, sizeof(uint32_t));
+    stm_status st;
+    if (!kk)
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (segment)");
+    enc->payload.size = 0;
+    st = stm__traj_encode_segment(env->mem, view, env->graph, &enc->tri, G, plan->own,
+                                  plan->num_own, set, env->threads, &enc->payload, kk,
+                                  detail);
+    for (g = 0; g < G && st == STM_OK; g++) {
+        enc->desc[g].num_vertices = plan->num_own[g];
+        enc->desc[g].components = kk[g];
+    }
+    stm__free(env->mem, kk);
+    out->num_groups = G;
+    out->labels = plan->labels;
+    return st;
+}
+
+/* The k-means groupings of a long block: 4 groups, then 8 and 16 while each wins over
+ * the best so far, else 2.  (Measured in docs/codec.md: the best count was 1 to 16.)
+ * On return enc->payload and enc->labels hold the best encoding of those tried with
+ * trial_set, starting from the one-group result already in enc->payload. */
+static stm_status try_groupings(traj_encoder *enc, const stm__frames_view *view,
+                                const stm__traj_settings *trial_set, uint32_t *best_G,
+                                uint32_t *best_k, size_t *best_cost, char *detail)
+{
+    const stm__encoder_env *env = enc->base.env;
+    uint32_t want = 4, trial_G, k[TRAJ_MAX_GROUPS];
+    size_t cost;
+    int grew = 0;
+    stm_status st = STM_OK;
+    while (want >= 2 && want <= enc->max_groups) {
+        st = stm__traj_kmeans(env->mem, view, want, enc->trial_labels, &trial_G);
+        if (st != STM_OK)
+            return stm__fail(detail, st, "out of memory (k-means)");
+        if (trial_G > 1) {
+            st = trial(enc, view, trial_set, trial_G, enc->trial_labels, &enc->trial, k,
+                       &cost, detail);
+            if (st != STM_OK)
+                return st;
+        } else {
+            cost = SIZE_MAX;
+        }
+        if (cost < *best_cost) {
+            swap_bufs(&enc->payload, &enc->trial);
+            *best_cost = cost;
+            *best_G = trial_G;
+            memcpy(best_k, k, trial_G * sizeof(uint32_t));
+            memcpy(enc->labels, enc->trial_labels, env->num_vertices * sizeof(uint32_t));
+            if (want == 2)
+                break;
+            grew = 1;
+            want *= 2;
+        } else {
+            if (grew || want == 2)
+                break;
+            want = 2;
+        }
+    }
+    return st;
+}
+
+/* A one-group plan of the long-block mode: one group first; then k-means groupings,
+ * keeping the smallest result.  The STED and error-bounded searches are slow, so the
+ * grouping is chosen with a KG target of PROXY_KG instead, and only the chosen
+ * grouping runs the real search. */
+static stm_status encode_grouped(traj_encoder *enc, const stm__frames_view *view,
+                                 stm__traj_settings set, stm__encoded_segment *out,
+                                 char *detail)
+{
+    const stm__encoder_env *env = enc->base.env;
+    const stm__mem *mem = env->mem;
+    uint32_t g, best_k[TRAJ_MAX_GROUPS], best_G = 1;
+    stm__traj_settings trial_set = set;
+    size_t cost, best_cost;
+    double *basis = NULL;
+    uint32_t rank = 0;
+    int grouping, proxy;
+    stm_status st;
+    grouping = stm__param_u32(env->params, STM_PARAM_MODE) == STM_MODE_LONG &&
+               env->num_vertices >= 256 && enc->max_groups > 1;
+    proxy = grouping && (set.target_sted > 0 || set.max_error > 0);
+    if (proxy) {
+        trial_set.target_sted = 0;
+        trial_set.max_error = 0;
+        trial_set.step = 0;
+        trial_set.target_kg = PROXY_KG;
+    }
+    /* The one-group encoding also gives the temporal subspace in which the groupings'
+     * PCAs are then computed (cheaply). */
+    trial_set.export_basis = &basis;
+    trial_set.export_rank = &rank;
+    st = trial(enc, view, grouping ? &trial_set : &set, 1, NULL, &enc->payload, best_k,
+               &best_cost, detail);
+    trial_set.export_basis = NULL;
+    trial_set.export_rank = NULL;
+    trial_set.prior = basis;
+    trial_set.prior_rank = rank;
+    set.prior = basis;
+    set.prior_rank = rank;
+    if (st == STM_OK && grouping && rank > 0)
+        st = try_groupings(enc, view, &trial_set, &best_G, best_k, &best_cost, detail);
+    if (st == STM_OK && grouping && rank > 0 && proxy) {
+        /* The real search on the chosen grouping (one group: the full PCA).  For STED
+         * also with fewer components at finer steps (keep factors 64 and 1024: the
+         * white noise of the coefficients is what STED punishes; vellum-cloth at STED
+         * 0.01: 1.61 bpvf with 4, 0.87 with 1024); the smallest result is kept. */
+        static const double keeps[] = {4, 64, 1024};
+        unsigned n = set.target_sted > 0 && enc->keep_factor == 0 ? 3 : 1, i;
+        uint32_t kk[TRAJ_MAX_GROUPS];
+        if (best_G == 1) {
+            set.prior = NULL;
+            set.prior_rank = 0;
+        }
+        best_cost = SIZE_MAX;
+        for (i = 0; i < n && st == STM_OK; i++) {
+            set.keep_factor = enc->keep_factor > 0 ? enc->keep_factor : keeps[i];
+            st = trial(enc, view, &set, best_G, best_G > 1 ? enc->labels : NULL, &enc->trial,
+                       kk, &cost, detail);
+            if (st == STM_OK && cost < best_cost) {
+                swap_bufs(&enc->payload, &enc->trial);
+                best_cost = cost;
+                memcpy(best_k, kk, best_G * sizeof(uint32_t));
+            }
+        }
+    }
+    stm__free(mem, basis);
+    if (st != STM_OK)
+        return st;
+    out->num_groups = best_G;
+    out->labels = best_G > 1 ? enc->labels : NULL;
+    for (g = 0; g < best_G; g++) {
+        enc->desc[g].num_vertices = 0;
+        enc->desc[g].components = best_k[g];
+    }
+    if (best_G == 1)
+        enc->desc[0].num_vertices = env->num_vertices;
+    else
+        for (g = 0; g < env->num_vertices; g++)
+            enc->desc[enc->labels[g]].num_vertices++;
+    return STM_OK;
+}
+
+static stm_status traj_encode_segment(stm__payload_encoder *e, const stm__segment_plan *plan,
+                                      const stm__frames_view *view, stm__encoded_segment *out,
+                                      char *detail)
+{
+    traj_encoder *enc = (traj_encoder *)e;
+    const stm__encoder_env *env = e->env;
+    stm__traj_settings set;
+    stm_status st;
+    if (!enc->max_error_resolved) {
+        /* STM_PARAM_MAX_ERROR_REL without a declared extent: relative to the first
+         * frame's bounding-box diagonal (stm.h). */
+        enc->max_error = stm__param_get(env->params, STM_PARAM_MAX_ERROR_REL) *
+                         first_frame_diagonal(view);
+        enc->max_error_resolved = 1;
+        if (!(enc->max_error > 0))
+            return stm__fail(detail, STM_ERROR_INVALID_ARGUMENT,
+                             "max_error_rel: the first frame's bounding box is a point, so a "
+                             "relative bound is 0; give max_error or reference_extent");
+    }
+    st = reserve_desc(enc, plan->num_groups > TRAJ_MAX_GROUPS ? plan->num_groups
+                                                              : TRAJ_MAX_GROUPS, detail);
+    if (st != STM_OK)
+        return st;
+    memset(&set, 0, sizeof(set));
+    set.step = stm__param_get(env->params, STM_PARAM_STEP);
+    set.target_kg = stm__param_get(env->params, STM_PARAM_TARGET_KG);
+    set.target_sted = stm__param_get(env->params, STM_PARAM_TARGET_STED);
+    set.max_error = enc->max_error;
+    set.keep_factor = enc->keep_factor;
+    set.cells = env->cells;
+    if (plan->num_groups > 1)
+        st = encode_planned(enc, plan, view, &set, out, detail);
+    else
+        st = encode_grouped(enc, view, set, out, detail);
+    if (st != STM_OK)
+        return st;
+    out->payload = enc->payload.data;
+    out->payload_size = enc->payload.size;
+    out->payload_raw_size = enc->payload.size; /* stored as is, not deflated */
+    out->groups = enc->desc;
+    out->quant_bits = 0;
+    return STM_OK;
+}
+
+static void traj_encoder_free(stm__payload_encoder *e)
+{
+    traj_encoder *enc = (traj_encoder *)e;
+    const stm__mem *mem;
+    if (!enc)
+        return;
+    mem = e->env->mem;
+    stm__tri_mesh_free(mem, &enc->tri);
+    stm__free(mem, enc->labels);
+    stm__free(mem, enc->trial_labels);
+    stm__buf_free(&enc->payload);
+    stm__buf_free(&enc->trial);
+    stm__free(mem, enc->desc);
+    stm__free(mem, enc);
+}
+
+static stm_status traj_encoder_create(const stm__codec_ops *ops, const stm__encoder_env *env,
+                                      stm__payload_encoder **out, char *detail)
+{
+    const stm__mem *mem = env->mem;
+    traj_encoder *enc = (traj_encoder *)stm__alloc(mem, sizeof(*enc));
+    double extent, rel;
+    stm_status st;
+    *out = NULL;
+    if (!enc)
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec)");
+    memset(enc, 0, sizeof(*enc));
+    enc->base.ops = ops;
+    enc->base.env = env;
+    stm__buf_init(&enc->payload, mem);
+    stm__buf_init(&enc->trial, mem);
+    st = stm__tri_mesh_build(mem, env->cells, env->num_vertices, &enc->tri);
+    enc->labels = (uint32_t *)stm__alloc_array(mem, env->num_vertices, sizeof(uint32_t));
+    enc->trial_labels = (uint32_t *)stm__alloc_array(mem, env->num_vertices, sizeof(uint32_t));
+    if (st == STM_OK && (!enc->labels || !enc->trial_labels))
+        st = STM_ERROR_OUT_OF_MEMORY;
+    if (st != STM_OK) {
+        traj_encoder_free(&enc->base);
+        return stm__fail(detail, st, "out of memory (triangles)");
+    }
+    enc->keep_factor = stm__param_get(env->params, STM_PARAM_EXPERIMENTAL_KEEP_FACTOR);
+    enc->max_groups = stm__param_u32(env->params, STM_PARAM_EXPERIMENTAL_MAX_GROUPS);
+    /* The bound: absolute, or relative to the declared extent (resolved now), or to
+     * the first frame's diagonal (resolved with the first segment). */
+    enc->max_error = stm__param_get(env->params, STM_PARAM_MAX_ERROR);
+    rel = stm__param_get(env->params, STM_PARAM_MAX_ERROR_REL);
+    extent = stm__param_get(env->params, STM_PARAM_REFERENCE_EXTENT);
+    enc->max_error_resolved = 1;
+    if (enc->max_error == 0 && rel > 0) {
+        if (extent > 0)
+            enc->max_error = rel * extent;
+        else
+            enc->max_error_resolved = 0;
+    }
+    *out = &enc->base;
+    return STM_OK;
+}
+
+/* ==== decoder ==== */
+
+typedef struct traj_decoder {
+    stm__payload_decoder base;
+    /* The kept segment: its groups, the vertices of each, the correction block and
+     * its decoded chunk. */
+    uint32_t num_groups;             /* 0 when none is kept */
+    uint32_t tau;
+    stm__traj_group *groups;
+    uint32_t *group_start;           /* G + 1, with more than one group */
+    uint32_t *group_vertices;        /* V: each group's vertices in id order */
+    float *row;                      /* one group's rows of one frame */
+    stm__traj_corr_index corr;
+    stm__buf corr_bytes;             /* the correction block, owned */
+    stm__traj_corr_chunk corr_chunk; /* the decoded chunk's nonzero corrections */
+    int64_t corr_cached;             /* chunk in corr_chunk, -1 if none */
+    float *scratch;                  /* 3 STM__TRAJ_CHUNK */
+    /* The mesh structures of the prediction, built on first use; the traversal of
+     * every vertex (one-group segments) is kept across segments. */
+    int mesh_ready;
+    stm__graph graph;
+    stm__tri_mesh tri;
+    stm__traversal trav_all;
+    int trav_all_ready;
+} traj_decoder;
+
+static void traj_drop(traj_decoder *d)
+{
+    const stm__mem *mem = d->base.env->mem;
+    uint32_t g;
+    if (d->groups)
+        for (g = 0; g < d->num_groups; g++)
+            stm__traj_group_free(mem, &d->groups[g]);
+    stm__free(mem, d->groups);
+    stm__free(mem, d->group_start);
+    stm__free(mem, d->group_vertices);
+    stm__free(mem, d->row);
+    d->groups = NULL;
+    d->group_start = NULL;
+    d->group_vertices = NULL;
+    d->row = NULL;
+    d->num_groups = 0;
+    stm__traj_corr_index_free(mem, &d->corr);
+    d->corr_cached = -1;
+}
+
+/* The traversal of a group (verts NULL: every vertex, kept across segments), building
+ * the mesh structures on first use. */
+static stm_status traversal_of(traj_decoder *d, const uint32_t *verts, uint32_t n,
+                               stm__traversal *own, const stm__traversal **out)
+{
+    const stm__decoder_env *env = d->base.env;
+    const stm__mem *mem = env->mem;
+    stm_status st;
+    if (!d->mesh_ready) {
+        st = stm__graph_build(mem, &d->graph, env->num_vertices, env->cells->num_cells,
+                              env->cells->types, env->cells->offsets, env->cells->points);
+        if (st != STM_OK)
+            return st;
+        st = stm__tri_mesh_build(mem, env->cells, env->num_vertices, &d->tri);
+        if (st != STM_OK) {
+            stm__graph_free(mem, &d->graph);
+            return st;
+        }
+        d->mesh_ready = 1;
+    }
+    if (!verts) {
+        if (!d->trav_all_ready) {
+            uint32_t *all = (uint32_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint32_t));
+            uint32_t v;
+            if (!all)
+                return STM_ERROR_OUT_OF_MEMORY;
+            for (v = 0; v < n; v++)
+                all[v] = v;
+            st = stm__traversal_build(mem, &d->graph, &d->tri, all, n, &d->trav_all);
+            stm__free(mem, all);
+            if (st != STM_OK)
+                return st;
+            d->trav_all_ready = 1;
+        }
+        *out = &d->trav_all;
+        return STM_OK;
+    }
+    st = stm__traversal_build(mem, &d->graph, &d->tri, verts, n, own);
+    *out = own;
+    return st;
+}
+
+/* Checks a segment's header against the codec's limits before anything is allocated
+ * (docs/format.md). */
+static stm_status check_segment(const traj_decoder *d, const stm__segment *seg, char *detail)
+{
+    uint32_t g;
+    if (seg->quant_bits != 0 || seg->payload_raw_size != seg->payload_size)
+        return stm__fail(detail, STM_ERROR_CORRUPT,
+                         "segment %u: codec 3 payloads are stored, not deflated", seg->index);
+    for (g = 0; g < seg->num_groups; g++) {
+        uint32_t nv = seg->groups[g].num_vertices, k = seg->groups[g].components;
+        if (k > nv || k > 3 * seg->num_frames)
+            return stm__fail(detail, STM_ERROR_CORRUPT,
+                             "segment %u: group %u has %u components for %u vertices and %u "
+                             "frames", seg->index, g, k, nv, seg->num_frames);
+    }
+    /* The writer pads the payload so that its vertices are at most
+     * STM__TRAJ_INTS_PER_BYTE per byte: more are not believed before the per-vertex
+     * arrays are allocated. */
+    if ((uint64_t)d->base.env->num_vertices >
+        STM__TRAJ_INTS_PER_BYTE * (uint64_t)seg->payload_size + 4096)
+        return stm__fail(detail, STM_ERROR_CORRUPT,
+                         "segment %u: the payload is too short for %u vertices", seg->index,
+                         d->base.env->num_vertices);
+    return STM_OK;
+}
+
+/* Parses and dequantizes every group of the segment (traj.h, docs/format.md), and
+ * indexes its correction block. */
+static stm_status traj_decode_segment(stm__payload_decoder *base, const stm__segment *seg,
+                                      char *detail)
+{
+    traj_decoder *d = (traj_decoder *)base;
+    const stm__mem *mem = base->env->mem;
+    uint32_t V = base->env->num_vertices;
+    uint32_t G = seg->num_groups, g, flags, tau = seg->num_frames;
+    stm__cursor c;
+    stm_status st;
+    traj_drop(d);
+    if ((st = check_segment(d, seg, detail)) != STM_OK)
+        return st;
+    d->groups = (stm__traj_group *)stm__calloc_array(mem, G, sizeof(stm__traj_group));
+    if (!d->scratch)
+        d->scratch = (float *)stm__alloc_array(mem, 3 * STM__TRAJ_CHUNK, sizeof(float));
+    if (G > 1) {
+        size_t largest = 0;
+        d->group_start = (uint32_t *)stm__alloc_array(mem, (size_t)G + 1, sizeof(uint32_t));
+        d->group_vertices = (uint32_t *)stm__alloc_array(mem, V, sizeof(uint32_t));
+        for (g = 0; g < G; g++)
+            if (3 * (size_t)seg->groups[g].num_vertices > largest)
+                largest = 3 * (size_t)seg->groups[g].num_vertices;
+        d->row = (float *)stm__alloc_array(mem, largest, sizeof(float));
+    }
+    if (!d->groups || !d->scratch ||
+        (G > 1 && (!d->group_start || !d->group_vertices || !d->row))) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
+        goto done;
+    }
+    d->num_groups = G;
+    d->tau = tau;
+    if (G > 1)
+        stm__group_lists(V, G, NULL, seg->labels, d->group_start, d->group_vertices);
+    c.p = seg->payload;
+    c.left = (size_t)seg->payload_size;
+    c.bad = 0;
+    flags = stm__take_u32(&c);
+    if (c.bad || flags > 1) {
+        st = stm__fail(detail, STM_ERROR_CORRUPT, "segment %u: invalid codec 3 flags",
+                       seg->index);
+        goto done;
+    }
+    for (g = 0; g < G && st == STM_OK; g++) {
+        uint32_t nv = seg->groups[g].num_vertices;
+        stm__traversal own;
+        const stm__traversal *trav;
+        stm__traj_codes codes;
+        memset(&own, 0, sizeof(own));
+        st = traversal_of(d, G > 1 ? d->group_vertices + d->group_start[g] : NULL, nv, &own,
+                          &trav);
+        if (st != STM_OK) {
+            stm__fail(detail, st, "out of memory (traversal)");
+            break;
+        }
+        st = stm__traj_read_group(mem, &c, nv, tau, seg->groups[g].components, trav, &codes,
+                                  detail);
+        if (G > 1)
+            stm__traversal_free(mem, &own);
+        if (st != STM_OK)
+            break;
+        st = stm__traj_codes_dequantize(mem, &codes, &d->groups[g]);
+        stm__traj_codes_free(mem, &codes);
+        if (st != STM_OK)
+            stm__fail(detail, st, "out of memory (segment %u)", seg->index);
+    }
+    if (st == STM_OK && flags & 1) {
+        /* Keep the correction bytes: the segment's body is reused by the next read. */
+        d->corr_bytes.size = 0;
+        if (c.left < 12) {
+            st = stm__fail(detail, STM_ERROR_CORRUPT,
+                           "segment %u: the correction block is cut short", seg->index);
+            goto done;
+        }
+        if (!stm__buf_append(&d->corr_bytes, c.p, c.left)) {
+            st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
+            goto done;
+        }
+        c.p = d->corr_bytes.data;
+        st = stm__traj_read_corr_index(mem, &c, tau, &d->corr, detail);
+    }
+    if (st == STM_OK && c.left != 0)
+        st = stm__fail(detail, STM_ERROR_CORRUPT,
+                       "segment %u: %zu bytes after the codec 3 payload", seg->index, c.left);
+done:
+    if (st != STM_OK)
+        traj_drop(d);
+    return st;
+}
+
+/* Frame t of the kept segment, corrections applied. */
+static stm_status read_frame(traj_decoder *d, uint32_t t, float *f, char *detail)
+{
+    uint32_t G = d->num_groups, g, v;
+    for (g = 0; g < G; g++) {
+        const stm__traj_group *p = &d->groups[g];
+        const uint32_t *verts;
+        if (G == 1) {
+            stm__traj_reconstruct(p, t, f, d->scratch);
+            continue;
+        }
+        verts = d->group_vertices + d->group_start[g];
+        stm__traj_reconstruct(p, t, d->row, d->scratch);
+        for (v = 0; v < p->num_vertices; v++)
+            memcpy(f + 3 * (size_t)verts[v], d->row + 3 * (size_t)v, 3 * sizeof(float));
+    }
+    if (d->corr.present) {
+        uint32_t chunk = t / d->corr.chunk_frames, local, e;
+        const stm__traj_corr_chunk *cc = &d->corr_chunk;
+        if (d->corr_cached != (int64_t)chunk) {
+            stm_status st = stm__traj_decode_corr_chunk(d->base.env->mem, &d->corr, chunk,
+                                                        d->tau, d->base.env->num_vertices,
+                                                        &d->corr_chunk, detail);
+            d->corr_cached = -1;
+            if (st != STM_OK)
+                return st;
+            d->corr_cached = chunk;
+        }
+        local = t - chunk * d->corr.chunk_frames;
+        for (e = cc->frame_start[local]; e < cc->frame_start[local + 1]; e++)
+            f[cc->index[e]] = stm__traj_apply_corr(f[cc->index[e]], cc->value[e], d->corr.step);
+    }
+    return STM_OK;
+}
+
+static stm_status traj_read_frames(stm__payload_decoder *base, uint32_t t0, uint32_t count,
+                                   float *xyz, char *detail)
+{
+    traj_decoder *d = (traj_decoder *)base;
+    size_t frame_floats = 3 * (size_t)base->env->num_vertices;
+    uint32_t i;
+    for (i = 0; i < count; i++) {
+        stm_status st = read_frame(d, t0 + i, xyz + i * frame_floats, detail);
+        if (st != STM_OK)
+            return st;
+    }
+    return STM_OK;
+}
+
+static void traj_decoder_free(stm__payload_decoder *base)
+{
+    traj_decoder *d = (traj_decoder *)base;
+    const stm__mem *mem;
+    if (!d)
+        return;
+    mem = base->env->mem;
+    traj_drop(d);
+    if (d->mesh_ready) {
+        stm__graph_free(mem, &d->graph);
+        stm__tri_mesh_free(mem, &d->tri);
+    }
+    if (d->trav_all_ready)
+        stm__traversal_free(mem, &d->trav_all);
+    stm__buf_free(&d->corr_bytes);
+    stm__traj_corr_chunk_free(mem, &d->corr_chunk);
+    stm__free(mem, d->scratch);
+    stm__free(mem, d);
+}
+
+static stm_status traj_decoder_create(const stm__codec_ops *ops, const stm__decoder_env *env,
+                                      stm__payload_decoder **out, char *detail)
+{
+    traj_decoder *d = (traj_decoder *)stm__alloc(env->mem, sizeof(*d));
+    *out = NULL;
+    if (!d)
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
+    memset(d, 0, sizeof(*d));
+    d->base.ops = ops;
+    d->base.env = env;
+    d->corr_cached = -1;
+    stm__buf_init(&d->corr_bytes, env->mem);
+    *out = &d->base;
+    return STM_OK;
+}
+
+/* Trajectory space: a group of nv vertices over tau frames has at most
+ * min(3 tau, nv) components. */
+static int traj_group_fits(uint32_t nv, uint32_t tau, uint32_t k)
+{
+    return (uint64_t)k <= 3 * (uint64_t)tau && k <= nv;
+}
+
+const stm__codec_ops stm__codec_trajectory = {
+    STM_CODEC_TRAJECTORY, "trajectory", 1, 1, traj_group_fits,
+    traj_encoder_create, traj_encode_segment, traj_encoder_free,
+    traj_decoder_create, traj_decode_segment, traj_read_frames, traj_decoder_free,
+};
