@@ -30,6 +30,7 @@
  *  - A grouping that comes out with one group is coded as one group without labels.
  */
 #include "paper/adaptive.h"
+#include "groups.h"
 #include "segmenter.h"
 
 typedef struct adaptive_segmenter {
@@ -47,6 +48,7 @@ typedef struct adaptive_segmenter {
     uint32_t *labels;         /* V */
     uint32_t *cluster;        /* V, scratch */
     uint32_t *own_storage;    /* V: vertices sorted by group */
+    uint32_t *own_start;      /* G + 1: group g is own_storage[own_start[g] ..] */
     uint32_t **own;           /* per group, into own_storage */
     uint32_t *num_own;
     uint32_t **fit;           /* per group, allocated by stm__eta_rings */
@@ -76,8 +78,7 @@ static stm_status make_grouping(adaptive_segmenter *a, const stm__frames_view *c
                                 char *detail)
 {
     const stm__mem *mem = a->base.mem;
-    uint32_t V = a->num_vertices, num_clusters = 0, G = 0, g, v;
-    uint32_t *count;
+    uint32_t V = a->num_vertices, num_clusters = 0, G = 0, g;
     stm_status st;
     drop_grouping(a);
     st = stm__vertex_clustering(mem, cut_view, a->graph, a->rho, a->cluster, &num_clusters,
@@ -91,23 +92,11 @@ static stm_status make_grouping(adaptive_segmenter *a, const stm__frames_view *c
         /* max_groups bounds G; the arrays are allocated for it at creation. */
         return stm__fail(detail, STM_ERROR_NUMERIC, "internal error: %u groups", G);
     }
-    /* Own lists: counting sort of the vertices by group (each list sorted). */
-    count = a->num_own;
-    for (g = 0; g < G; g++)
-        count[g] = 0;
-    for (v = 0; v < V; v++)
-        count[a->labels[v]]++;
-    {
-        uint32_t pos = 0;
-        for (g = 0; g < G; g++) {
-            a->own[g] = a->own_storage + pos;
-            pos += count[g];
-            count[g] = 0;
-        }
-    }
-    for (v = 0; v < V; v++) {
-        g = a->labels[v];
-        a->own[g][count[g]++] = v;
+    /* Own lists: the vertices of each group, sorted. */
+    stm__group_lists(V, G, a->labels, NULL, a->own_start, a->own_storage);
+    for (g = 0; g < G; g++) {
+        a->own[g] = a->own_storage + a->own_start[g];
+        a->num_own[g] = a->own_start[g + 1] - a->own_start[g];
     }
     a->num_groups = G;
     if (G > 1) {
@@ -187,6 +176,7 @@ static void adaptive_destroy(stm__segmenter *s)
     stm__free(mem, a->labels);
     stm__free(mem, a->cluster);
     stm__free(mem, a->own_storage);
+    stm__free(mem, a->own_start);
     stm__free(mem, a->own);
     stm__free(mem, a->num_own);
     stm__free(mem, a->fit);
@@ -224,12 +214,13 @@ stm_status stm__segmenter_adaptive_create(const stm__mem *mem, const stm__params
     a->labels = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
     a->cluster = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
     a->own_storage = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
+    a->own_start = (uint32_t *)stm__alloc_array(mem, (size_t)G + 1, sizeof(uint32_t));
     a->own = (uint32_t **)stm__calloc_array(mem, G, sizeof(uint32_t *));
     a->num_own = (uint32_t *)stm__calloc_array(mem, G, sizeof(uint32_t));
     a->fit = (uint32_t **)stm__calloc_array(mem, G, sizeof(uint32_t *));
     a->num_fit = (uint32_t *)stm__calloc_array(mem, G, sizeof(uint32_t));
-    if (!a->labels || !a->cluster || !a->own_storage || !a->own || !a->num_own || !a->fit ||
-        !a->num_fit) {
+    if (!a->labels || !a->cluster || !a->own_storage || !a->own_start || !a->own ||
+        !a->num_own || !a->fit || !a->num_fit) {
         adaptive_destroy(&a->base);
         return STM_ERROR_OUT_OF_MEMORY;
     }
