@@ -21,13 +21,21 @@ add_executable(stm_tests
 target_link_libraries(stm_tests PRIVATE stm::stm_static stm_anim_io Catch2::Catch2 ZLIB::ZLIB)
 # The white-box tests include internal headers.
 target_include_directories(stm_tests PRIVATE ${PROJECT_SOURCE_DIR}/libstm/src)
-target_compile_definitions(stm_tests PRIVATE STM_SHARED_DATA_DIR="${STM_SHARED_DATA_DIR}")
+# STM_EXPERIMENTAL in every file of the suite, so that stm_param is one type in all of
+# them (test_traj.cpp tests the experimental knobs).
+target_compile_definitions(stm_tests PRIVATE STM_SHARED_DATA_DIR="${STM_SHARED_DATA_DIR}"
+                           STM_EXPERIMENTAL)
 catch_discover_tests(stm_tests)
 
 # The public header is strict C99 (compile-only check).
 add_library(stm_header_c99 OBJECT header_c99.c)
 target_include_directories(stm_header_c99 PRIVATE ${PROJECT_SOURCE_DIR}/libstm/include)
 target_compile_options(stm_header_c99 PRIVATE -std=c99 -pedantic-errors -Wall -Wextra -Werror)
+# ... and so is its experimental part.
+add_library(stm_header_c99_experimental OBJECT header_c99.c)
+target_include_directories(stm_header_c99_experimental PRIVATE ${PROJECT_SOURCE_DIR}/libstm/include)
+target_compile_definitions(stm_header_c99_experimental PRIVATE STM_EXPERIMENTAL)
+target_compile_options(stm_header_c99_experimental PRIVATE -std=c99 -pedantic-errors -Wall -Wextra -Werror)
 
 if(TARGET stm_shared)
   add_test(NAME exported_symbols_have_stm_prefix

@@ -5,8 +5,10 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 
@@ -374,4 +376,217 @@ TEST_CASE("opening a missing file gives an IO error with the path", "[api]")
     REQUIRE(stm_encoder_set_triangles(enc, 3, 1, tri) == STM_OK);
     REQUIRE(stm_encoder_open_file(enc, "/nonexistent/dir/x.stm") == STM_ERROR_IO);
     stm_encoder_free(enc);
+}
+
+TEST_CASE("codecs and modes have the names the tools use", "[api]")
+{
+    // The numbers are part of the ABI and of the file format (the SEGM codec id).
+    REQUIRE(STM_CODEC_PAPER == 1);
+    REQUIRE(STM_CODEC_QUANTIZED == 2);
+    REQUIRE(STM_CODEC_TRAJECTORY == 3);
+    REQUIRE(STM_MODE_FIXED == 0);
+    REQUIRE(STM_MODE_ADAPTIVE == 1);
+    REQUIRE(STM_MODE_LONG == 2);
+    REQUIRE(std::string(stm_codec_name(STM_CODEC_PAPER)) == "paper");
+    REQUIRE(std::string(stm_codec_name(STM_CODEC_QUANTIZED)) == "quantized");
+    REQUIRE(std::string(stm_codec_name(STM_CODEC_TRAJECTORY)) == "trajectory");
+    REQUIRE(stm_codec_name((stm_codec)0) == nullptr);
+    REQUIRE(stm_codec_name((stm_codec)4) == nullptr);
+    REQUIRE(std::string(stm_mode_name(STM_MODE_FIXED)) == "fixed");
+    REQUIRE(std::string(stm_mode_name(STM_MODE_ADAPTIVE)) == "adaptive");
+    REQUIRE(std::string(stm_mode_name(STM_MODE_LONG)) == "long");
+    REQUIRE(stm_mode_name((stm_mode)3) == nullptr);
+    // The defaults are spelled with the enums.
+    double def;
+    REQUIRE(stm_param_bounds(STM_PARAM_CODEC, nullptr, nullptr, &def) == STM_OK);
+    REQUIRE(def == STM_CODEC_TRAJECTORY);
+    REQUIRE(stm_param_bounds(STM_PARAM_MODE, nullptr, nullptr, &def) == STM_OK);
+    REQUIRE(def == STM_MODE_LONG);
+}
+
+TEST_CASE("the stable parameters are enumerated in id order", "[api]")
+{
+    const unsigned n = stm_param_count();
+    REQUIRE(n == 22);
+    int last = 0;
+    for (unsigned i = 0; i < n; i++) {
+        const stm_param p = stm_param_at(i);
+        INFO("index " << i);
+        REQUIRE((int)p > last);
+        last = (int)p;
+        REQUIRE(stm_param_name(p) != nullptr);
+        REQUIRE(stm_param_bounds(p, nullptr, nullptr, nullptr) == STM_OK);
+    }
+    REQUIRE(stm_param_at(0) == STM_PARAM_MODE);
+    REQUIRE(stm_param_at(n - 1) == STM_PARAM_REFERENCE_EXTENT);
+    REQUIRE((int)stm_param_at(n) == 0);
+    // Every id a caller could probe before enumeration existed is either enumerated
+    // or unknown; the experimental ones are known but not enumerated.
+    unsigned known = 0;
+    for (int id = 1; id < 4096; id++)
+        if (stm_param_name((stm_param)id) != nullptr)
+            known++;
+    REQUIRE(known == n + 2);
+    REQUIRE(std::string(stm_param_name((stm_param)1001)) == "experimental_keep_factor");
+    REQUIRE(std::string(stm_param_name((stm_param)1002)) == "experimental_max_groups");
+}
+
+TEST_CASE("stm_probe recognises the start of a stream", "[api]")
+{
+    const auto a = stmtest::make_wave(4, 4, 3);
+    const auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY}});
+    unsigned version = 0;
+    REQUIRE(stm_probe(bytes.data(), bytes.size(), &version) == STM_OK);
+    REQUIRE(version == 256u * STM_FORMAT_VERSION_MAJOR + STM_FORMAT_VERSION_MINOR);
+    REQUIRE(stm_probe(bytes.data(), STM_PROBE_BYTES, nullptr) == STM_OK);
+    // Cut short: a prefix of the magic is "truncated", any other start "corrupt".
+    REQUIRE(stm_probe(bytes.data(), 5, nullptr) == STM_ERROR_TRUNCATED);
+    REQUIRE(stm_probe(bytes.data(), STM_PROBE_BYTES - 1, nullptr) == STM_ERROR_TRUNCATED);
+    REQUIRE(stm_probe(bytes.data(), 0, nullptr) == STM_ERROR_TRUNCATED);
+    std::vector<uint8_t> other(bytes.begin(), bytes.begin() + 16);
+    other[3] = 'X';
+    REQUIRE(stm_probe(other.data(), other.size(), nullptr) == STM_ERROR_CORRUPT);
+    REQUIRE(stm_probe("PK\x03\x04", 4, nullptr) == STM_ERROR_CORRUPT);
+    // A newer version: recognised, not readable.
+    other = std::vector<uint8_t>(bytes.begin(), bytes.begin() + 16);
+    other[10] = (uint8_t)(STM_FORMAT_VERSION_MINOR + 1);
+    REQUIRE(stm_probe(other.data(), other.size(), &version) == STM_ERROR_UNSUPPORTED);
+    REQUIRE(version == 256u * STM_FORMAT_VERSION_MAJOR + STM_FORMAT_VERSION_MINOR + 1);
+    other[8] = (uint8_t)(STM_FORMAT_VERSION_MAJOR + 1);
+    REQUIRE(stm_probe(other.data(), other.size(), nullptr) == STM_ERROR_UNSUPPORTED);
+    REQUIRE(stm_probe(nullptr, 12, nullptr) == STM_ERROR_INVALID_ARGUMENT);
+}
+
+TEST_CASE("the bounding box merges batches and gives the metrics' diagonal", "[api]")
+{
+    const auto a = stmtest::make_wave(6, 5, 20);
+    const uint32_t V = a.num_vertices;
+    double diag_all = 0, err = 0, diag_metric = 0;
+    REQUIRE(stm_metric_bbox_diagonal(V, a.num_frames, a.xyz.data(), &diag_all) == STM_OK);
+    REQUIRE(stm_metric_max_error(V, a.num_frames, a.xyz.data(), a.xyz.data(), &err,
+                                 &diag_metric) == STM_OK);
+    REQUIRE(err == 0);
+    REQUIRE(diag_all == diag_metric);
+    REQUIRE(diag_all > 0);
+    // In batches of 7 frames, with an empty call in the middle.
+    double box[6] = {HUGE_VAL, HUGE_VAL, HUGE_VAL, -HUGE_VAL, -HUGE_VAL, -HUGE_VAL}, d = -1;
+    REQUIRE(stm_metric_bbox(V, 0, nullptr, box, &d) == STM_OK);
+    REQUIRE(d == 0); // still empty
+    for (uint64_t f = 0; f < a.num_frames; f += 7) {
+        const uint64_t n = std::min<uint64_t>(7, a.num_frames - f);
+        REQUIRE(stm_metric_bbox(V, n, a.frame(f), box, &d) == STM_OK);
+    }
+    REQUIRE(d == diag_all);
+    for (int k = 0; k < 3; k++)
+        REQUIRE(box[k] <= box[3 + k]);
+    // The box of every point, not of every frame's first point.
+    double lo = HUGE_VAL, hi = -HUGE_VAL;
+    for (size_t i = 0; i < a.xyz.size(); i += 3) {
+        lo = std::min(lo, (double)a.xyz[i]);
+        hi = std::max(hi, (double)a.xyz[i]);
+    }
+    REQUIRE(box[0] == lo);
+    REQUIRE(box[3] == hi);
+    // Bad input.
+    std::vector<float> bad(a.xyz.begin(), a.xyz.begin() + 3 * V);
+    bad[4] = NAN;
+    REQUIRE(stm_metric_bbox(V, 1, bad.data(), box, &d) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_metric_bbox(0, 1, a.xyz.data(), box, &d) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_metric_bbox(V, 1, a.xyz.data(), nullptr, &d) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_metric_bbox_diagonal(V, 0, a.xyz.data(), &d) == STM_ERROR_INVALID_ARGUMENT);
+}
+
+TEST_CASE("parameters after format 1.1 are recorded only when set", "[api]")
+{
+    const auto a = stmtest::make_wave(6, 5, 12);
+    const stmtest::Params p = {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY},
+                               {STM_PARAM_MODE, STM_MODE_LONG}};
+    stmtest::Params q = p;
+    q.push_back({STM_PARAM_REFERENCE_EXTENT, 2.5});
+    const auto plain = stmtest::encode(a, p);
+    const auto with = stmtest::encode(a, q);
+    // One more recorded parameter: 16 header bytes, the rest the same size.
+    REQUIRE(with.size() == plain.size() + 16);
+    for (const auto *bytes : {&plain, &with}) {
+        stm_decoder *dec;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_open_memory(dec, bytes->data(), bytes->size()) == STM_OK);
+        double v = -1;
+        REQUIRE(stm_decoder_get_param(dec, STM_PARAM_REFERENCE_EXTENT, &v) == STM_OK);
+        REQUIRE(v == (bytes == &plain ? 0.0 : 2.5));
+        // Older parameters are always recorded; the thread count never.
+        REQUIRE(stm_decoder_get_param(dec, STM_PARAM_OMEGA, &v) == STM_OK);
+        REQUIRE(stm_decoder_get_param(dec, STM_PARAM_THREADS, &v) == STM_ERROR_INVALID_ARGUMENT);
+        stm_decoder_free(dec);
+    }
+}
+
+namespace {
+// Counts the bytes allocated through it (frees are not subtracted).
+struct CountingAlloc {
+    size_t bytes = 0;
+    stm_allocator hooks{};
+    CountingAlloc()
+    {
+        hooks.alloc = [](void *o, size_t n) -> void * {
+            static_cast<CountingAlloc *>(o)->bytes += n;
+            return std::malloc(n);
+        };
+        hooks.free = [](void *, void *p) { std::free(p); };
+        hooks.opaque = this;
+    }
+};
+} // namespace
+
+TEST_CASE("segment queries read a segment's header, never its payload", "[api]")
+{
+    // A segment whose payload codec is unknown: its facts are readable, its frames not.
+    {
+        const auto bytes =
+            stmtest::read_file(std::string(STM_TEST_DATA_DIR) + "/bad-segment-unknown-codec.stm");
+        stm_decoder *dec;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+        uint32_t codec = 0, groups = 0, nv = 0;
+        REQUIRE(stm_decoder_segment_info(dec, 0, nullptr, nullptr, nullptr, nullptr, &codec,
+                                         &groups) == STM_OK);
+        REQUIRE(stm_codec_name((stm_codec)codec) == nullptr);
+        REQUIRE(stm_decoder_segment_group(dec, 0, 0, &nv, nullptr) == STM_OK);
+        REQUIRE(nv > 0);
+        std::vector<float> frame(3 * (size_t)stm_decoder_num_vertices(dec));
+        REQUIRE(stm_decoder_read_frame(dec, 0, frame.data()) == STM_ERROR_UNSUPPORTED);
+        stm_decoder_free(dec);
+    }
+    // What the queries allocate is the chunk and the labels, far less than a decode.
+    const auto a = stmtest::load_dataset("samba", 60);
+    const auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY},
+                                           {STM_PARAM_MODE, STM_MODE_LONG}});
+    CountingAlloc count;
+    stm_decoder *dec;
+    REQUIRE(stm_decoder_create(&dec, &count.hooks) == STM_OK);
+    REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+    const size_t at_open = count.bytes;
+    uint32_t groups = 0;
+    std::vector<uint32_t> labels(a.num_vertices);
+    REQUIRE(stm_decoder_segment_info(dec, 0, nullptr, nullptr, nullptr, nullptr, nullptr,
+                                     &groups) == STM_OK);
+    for (uint32_t g = 0; g < groups; g++)
+        REQUIRE(stm_decoder_segment_group(dec, 0, g, nullptr, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_segment_labels(dec, 0, labels.data()) == STM_OK);
+    const size_t queries = count.bytes - at_open;
+    std::vector<float> frame(3 * (size_t)a.num_vertices);
+    REQUIRE(stm_decoder_read_frame(dec, 0, frame.data()) == STM_OK);
+    const size_t decode = count.bytes - at_open - queries;
+    INFO("queries " << queries << " bytes, decode " << decode << " bytes, file "
+                    << bytes.size());
+    REQUIRE(queries <= bytes.size() + 8 * (size_t)a.num_vertices + 65536);
+    REQUIRE(4 * queries < decode);
+    // A query after the decode keeps the decoded segment: reading another of its
+    // frames allocates nothing.
+    const size_t before = count.bytes;
+    REQUIRE(stm_decoder_segment_info(dec, 0, nullptr, nullptr, nullptr, nullptr, nullptr,
+                                     nullptr) == STM_OK);
+    REQUIRE(stm_decoder_read_frame(dec, 1, frame.data()) == STM_OK);
+    REQUIRE(count.bytes == before);
+    stm_decoder_free(dec);
 }

@@ -30,13 +30,16 @@ double max_abs_error(const Animation &a, const std::vector<float> &b)
 
 double diagonal(const Animation &a)
 {
-    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
-    for (size_t i = 0; i < a.xyz.size(); i++) {
-        lo[i % 3] = std::min(lo[i % 3], (double)a.xyz[i]);
-        hi[i % 3] = std::max(hi[i % 3], (double)a.xyz[i]);
-    }
-    return std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
-                     (hi[2] - lo[2]) * (hi[2] - lo[2]));
+    double d = 0;
+    REQUIRE(stm_metric_bbox_diagonal(a.num_vertices, a.num_frames, a.xyz.data(), &d) == STM_OK);
+    return d;
+}
+
+double first_frame_diagonal(const Animation &a)
+{
+    double d = 0;
+    REQUIRE(stm_metric_bbox_diagonal(a.num_vertices, 1, a.xyz.data(), &d) == STM_OK);
+    return d;
 }
 
 double sted(const Animation &a, const std::vector<float> &b)
@@ -106,21 +109,56 @@ TEST_CASE("the error-bounded mode bounds every coordinate", "[traj]")
         for (double rel : {1e-2, 1e-3, 1e-4}) {
             const double E = rel * diag;
             INFO(name << ": bound " << rel << " of the diagonal (" << E << ")");
-            // Absolute bound, and the same through max_error_rel (first segment's
-            // diagonal, which here is the whole animation's: one long block).
-            for (int use_rel = 0; use_rel < 2; use_rel++) {
-                auto bytes = stmtest::encode(
-                    a, {{STM_PARAM_CODEC, 3},
-                        {STM_PARAM_MODE, 2},
-                        {use_rel ? STM_PARAM_MAX_ERROR_REL : STM_PARAM_MAX_ERROR,
-                         use_rel ? rel : E}});
+            // Absolute bound; the same through max_error_rel against a declared
+            // reference extent; and max_error_rel alone, relative to the first frame's
+            // diagonal (stm.h).
+            const double first = rel * first_frame_diagonal(a);
+            for (int way = 0; way < 3; way++) {
+                Params p = {{STM_PARAM_CODEC, 3}, {STM_PARAM_MODE, 2}};
+                if (way == 0)
+                    p.push_back({STM_PARAM_MAX_ERROR, E});
+                else
+                    p.push_back({STM_PARAM_MAX_ERROR_REL, rel});
+                if (way == 1)
+                    p.push_back({STM_PARAM_REFERENCE_EXTENT, diag});
+                auto bytes = stmtest::encode(a, p);
                 auto back = stmtest::decode_all(bytes);
                 const double m = max_abs_error(a, back);
-                INFO("max error " << m << ", " << bytes.size() << " bytes");
-                REQUIRE(m <= E * (use_rel ? 1 + 1e-12 : 1.0));
+                INFO("way " << way << ": max error " << m << ", " << bytes.size() << " bytes");
+                REQUIRE(m <= (way == 2 ? first : E));
+                // Not far below either: the bound is used, not a tighter one.
+                REQUIRE(m > 0.5 * (way == 2 ? first : E));
             }
         }
     }
+}
+
+TEST_CASE("the experimental knobs change what they say", "[traj]")
+{
+    const Animation a = stmtest::load_dataset("samba", 40);
+    auto info = [](const std::vector<uint8_t> &bytes, uint32_t *groups, uint32_t *k0) {
+        stm_decoder *dec;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+        REQUIRE(stm_decoder_segment_info(dec, 0, nullptr, nullptr, nullptr, nullptr, nullptr,
+                                         groups) == STM_OK);
+        REQUIRE(stm_decoder_segment_group(dec, 0, 0, nullptr, k0) == STM_OK);
+        stm_decoder_free(dec);
+    };
+    const Params base = {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY}, {STM_PARAM_MODE, STM_MODE_LONG}};
+    Params one = base, keep = base;
+    one.push_back({STM_PARAM_EXPERIMENTAL_MAX_GROUPS, 1});
+    keep = one;
+    keep.push_back({STM_PARAM_EXPERIMENTAL_KEEP_FACTOR, 400});
+    uint32_t G_default, G_one, G_keep, k_default, k1, k2;
+    info(stmtest::encode(a, base), &G_default, &k_default);
+    info(stmtest::encode(a, one), &G_one, &k1);
+    info(stmtest::encode(a, keep), &G_keep, &k2);
+    REQUIRE(G_default > 1); // samba is grouped at the default
+    REQUIRE(G_one == 1);
+    REQUIRE(G_keep == 1);
+    // A larger keep factor keeps fewer components of the one group.
+    REQUIRE(k2 < k1);
 }
 
 TEST_CASE("the error bound holds in several segments, groups and the adaptive mode", "[traj]")
