@@ -12,6 +12,10 @@
  *  - one-frame latency, cold: open done, then the first frame of a segment not yet
  *    decoded (inflate + reconstruct), over every segment; warm: the next frame of the
  *    segment just decoded;
+ *  - metadata: what `stm info` asks, from a freshly opened in-memory decoder (open
+ *    included): every segment's facts and every group's vertices and components,
+ *    which read and check each segment's chunk but decode no payload; reported in ms
+ *    and as a fraction of the full decode's time (issue 13: at most 1/10);
  *  - encoder peak memory: the largest number of bytes live through the encoder's
  *    allocator hook (so it counts exactly libstm's heap; LAPACK's and zlib's internal
  *    workspaces that bypass the hook are not in it - zlib's are routed through it),
@@ -72,7 +76,7 @@ typedef struct result {
     uint64_t F;
     size_t bytes;
     double bpvf, kg;
-    double enc_mbs, dec_mbs, cold_ms, warm_ms;
+    double enc_mbs, dec_mbs, cold_ms, warm_ms, info_ms, info_ratio;
     size_t peak, block_bytes, conn_bytes;
 } result;
 
@@ -94,7 +98,7 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
     stm_aio_reader *rd;
     float *xyz, *out;
     size_t frame_floats, got;
-    double *t_enc, *t_dec, *t_cold, *t_warm;
+    double *t_enc, *t_dec, *t_cold, *t_warm, *t_info;
     int i;
     membuf m = {NULL, 0, 0};
     uint32_t s, nseg;
@@ -124,6 +128,7 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
     t_dec = (double *)calloc((size_t)repeat, sizeof(double));
     t_cold = (double *)calloc((size_t)repeat, sizeof(double));
     t_warm = (double *)calloc((size_t)repeat, sizeof(double));
+    t_info = (double *)calloc((size_t)repeat, sizeof(double));
     for (i = 0; i < repeat; i++) {
         counting c = {0, 0};
         stm_allocator alloc;
@@ -172,8 +177,8 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
         t_dec[i] = now() - t0;
         stm_decoder_free(dec);
 
-        /* Latency: a fresh decoder; for each segment, its first frame (cold) then the
-         * next one (warm). */
+        /* Latency: a fresh decoder; for each segment, its first frame (cold: the
+         * segment decoded before is another one) then the next one (warm). */
         stm_decoder_create(&dec, NULL);
         stm_decoder_open_memory(dec, m.data, m.size);
         nseg = stm_decoder_num_segments(dec);
@@ -181,14 +186,6 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
             uint64_t first;
             uint32_t n;
             stm_decoder_segment_info(dec, s, &first, &n, NULL, NULL, NULL, NULL);
-            /* segment_info decodes the segment; move to another one first so the
-             * next read is cold. */
-            stm_decoder_segment_info(dec, (s + 1) % nseg, NULL, NULL, NULL, NULL, NULL, NULL);
-            if (nseg == 1) {
-                stm_decoder_free(dec);
-                stm_decoder_create(&dec, NULL);
-                stm_decoder_open_memory(dec, m.data, m.size);
-            }
             t0 = now();
             stm_decoder_read_frame(dec, first, out);
             cold += now() - t0;
@@ -199,6 +196,22 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
         t_cold[i] = cold / nseg;
         t_warm[i] = warm / nseg;
         stm_decoder_free(dec);
+
+        /* Metadata, as `stm info` reads it. */
+        t0 = now();
+        if (stm_decoder_create(&dec, NULL) != STM_OK ||
+            stm_decoder_open_memory(dec, m.data, m.size) != STM_OK)
+            die(name, "open");
+        for (s = 0; s < nseg; s++) {
+            uint32_t g, groups = 0, nv, k;
+            if (stm_decoder_segment_info(dec, s, NULL, NULL, NULL, NULL, NULL, &groups) !=
+                STM_OK)
+                die(name, stm_decoder_error_detail(dec));
+            for (g = 0; g < groups; g++)
+                stm_decoder_segment_group(dec, s, g, &nv, &k);
+        }
+        stm_decoder_free(dec);
+        t_info[i] = now() - t0;
     }
     {
         stm_decoder *dec;
@@ -214,11 +227,14 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
         r->dec_mbs = mb / median(t_dec, repeat);
         r->cold_ms = 1e3 * median(t_cold, repeat);
         r->warm_ms = 1e3 * median(t_warm, repeat);
+        r->info_ms = 1e3 * median(t_info, repeat);
+        r->info_ratio = median(t_info, repeat) / median(t_dec, repeat);
     }
     free(t_enc);
     free(t_dec);
     free(t_cold);
     free(t_warm);
+    free(t_info);
     free(m.data);
     free(xyz);
     free(out);
@@ -260,17 +276,18 @@ int main(int argc, char **argv)
            mode == 1 ? "adaptive segmentation" : mode == 0 ? "fixed blocks of 25"
                                                            : "long blocks of up to 512",
            codec == 1 ? "paper codec (float32 PCA + zlib, omega 0.99)"
-                      : "libstm codec at KG 0.5 %",
+                      : "trajectory codec at KG 0.5 %",
            repeat);
-    printf("%-13s %6s %4s %9s %6s %7s %9s %9s %8s %8s %9s %7s\n", "data", "V", "F", "bytes",
-           "bpvf", "KG%", "enc MB/s", "dec MB/s", "cold ms", "warm ms", "peak MB",
-           "x block");
+    printf("%-13s %6s %4s %9s %6s %7s %9s %9s %8s %8s %8s %6s %9s %7s\n", "data", "V", "F",
+           "bytes", "bpvf", "KG%", "enc MB/s", "dec MB/s", "cold ms", "warm ms", "info ms",
+           "/dec", "peak MB", "x block");
     for (i = 0; i < num_names; i++) {
         result *r = &res[i];
         run(dir, names[i], repeat, mode, codec, r);
-        printf("%-13s %6u %4llu %9zu %6.2f %7.3f %9.1f %9.1f %8.3f %8.4f %9.2f %7.2f\n",
+        printf("%-13s %6u %4llu %9zu %6.2f %7.3f %9.1f %9.1f %8.3f %8.4f %8.3f %6.3f %9.2f "
+               "%7.2f\n",
                r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg, r->enc_mbs,
-               r->dec_mbs, r->cold_ms, r->warm_ms, r->peak / 1e6,
+               r->dec_mbs, r->cold_ms, r->warm_ms, r->info_ms, r->info_ratio, r->peak / 1e6,
                (double)r->peak / (double)(r->block_bytes + r->conn_bytes));
         fflush(stdout);
     }
@@ -289,10 +306,12 @@ int main(int argc, char **argv)
                     "    {\"data\": \"%s\", \"vertices\": %u, \"frames\": %llu, \"bytes\": %zu, "
                     "\"bpvf\": %.4f, \"kg_percent\": %.5f, \"encode_mb_s\": %.2f, "
                     "\"decode_mb_s\": %.2f, \"frame_cold_ms\": %.4f, \"frame_warm_ms\": %.5f, "
+                    "\"info_ms\": %.4f, \"info_over_decode\": %.4f, "
                     "\"encoder_peak_bytes\": %zu, \"block_bytes\": %zu, "
                     "\"connectivity_bytes\": %zu}%s\n",
                     r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg,
-                    r->enc_mbs, r->dec_mbs, r->cold_ms, r->warm_ms, r->peak, r->block_bytes,
+                    r->enc_mbs, r->dec_mbs, r->cold_ms, r->warm_ms, r->info_ms, r->info_ratio,
+                    r->peak, r->block_bytes,
                     r->conn_bytes, i + 1 < num_names ? "," : "");
         }
         fprintf(jf, "  ]\n}\n");

@@ -74,10 +74,16 @@ static void decode_everything(const uint8_t *data, size_t size)
         uint32_t *points = (uint32_t *)malloc((conn_size + 1) * sizeof(uint32_t));
         size_t c;
         FUZZ_CHECK(types && offsets && points);
-        FUZZ_CHECK(stm_decoder_get_cells(dec, types, offsets, points) == STM_OK);
-        FUZZ_CHECK(offsets[0] == 0 && (num_cells == 0 || offsets[num_cells] == conn_size));
-        for (c = 0; c < conn_size; c++)
-            FUZZ_CHECK(points[c] < num_vertices);
+        /* The connectivity is decoded on first use: a chunk whose CRC holds but whose
+         * cells do not decode fails here, as corrupt. */
+        st = stm_decoder_get_cells(dec, types, offsets, points);
+        if (st != STM_OK) {
+            fuzz_check_failure(st, stm_decoder_error_detail(dec));
+        } else {
+            FUZZ_CHECK(offsets[0] == 0 && (num_cells == 0 || offsets[num_cells] == conn_size));
+            for (c = 0; c < conn_size; c++)
+                FUZZ_CHECK(points[c] < num_vertices);
+        }
         free(types);
         free(offsets);
         free(points);

@@ -470,7 +470,8 @@ STM_API const char *stm_encoder_error_detail(const stm_encoder *enc);
 /* ---------------------------------------------------------------------------------
  * Decoder, random access.
  *
- * Opening reads the header, the connectivity and the index at the end of the file.
+ * Opening reads the header, checks the connectivity chunk and reads the index at the
+ * end of the file; the cells are decoded when first needed.
  * If the file was cut short (no valid index), the decoder scans the segments instead
  * and exposes every complete one; stm_decoder_is_truncated() then returns 1.
  * Reading a frame decodes its segment once and keeps it, so that stepping through
@@ -523,16 +524,20 @@ STM_API uint32_t stm_decoder_num_vertices(const stm_decoder *dec);
 /** Frames readable from the open stream (complete segments only). */
 STM_API uint64_t stm_decoder_num_frames(const stm_decoder *dec);
 
-/** Number of cells, and the length of the connectivity array. */
+/** Number of cells, and the length of the connectivity array (from the header: no
+ *  decoding). */
 STM_API size_t stm_decoder_num_cells(const stm_decoder *dec);
 STM_API size_t stm_decoder_connectivity_size(const stm_decoder *dec);
 
 /**
  * Copy the cells out, in the layout of stm_encoder_set_mesh: `cell_types` holds
  * num_cells bytes, `cell_offsets` num_cells+1 entries, `connectivity`
- * connectivity_size entries.  Any of the three may be NULL to skip it.
+ * connectivity_size entries.  Any of the three may be NULL to skip it.  Opening checks
+ * the connectivity chunk (its CRC and sizes); its cells are decoded by the first call
+ * that needs them (this one, or reading a frame of a trajectory-codec segment).
  * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL decoder; STM_ERROR_BAD_STATE if
- * no stream is open.
+ * no stream is open; STM_ERROR_CORRUPT if the cells do not decode or disagree with the
+ * header's counts; STM_ERROR_OUT_OF_MEMORY.
  */
 STM_API stm_status stm_decoder_get_cells(const stm_decoder *dec, uint8_t *cell_types,
                                          uint32_t *cell_offsets, uint32_t *connectivity);
@@ -604,7 +609,8 @@ STM_API stm_status stm_decoder_segment_labels(stm_decoder *dec, uint32_t segment
  * Decode frame t (0-based) into `xyz` (3*V floats).
  * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL pointer or t >= num_frames;
  * STM_ERROR_BAD_STATE if no stream is open; STM_ERROR_CORRUPT if its segment fails its
- * CRC or cannot be decoded; STM_ERROR_UNSUPPORTED if its segment uses a payload codec
+ * CRC or cannot be decoded (or, for a trajectory-codec segment, the connectivity it
+ * predicts along does not decode); STM_ERROR_UNSUPPORTED if its segment uses a payload codec
  * this library does not know; STM_ERROR_IO; STM_ERROR_OUT_OF_MEMORY.  On failure the
  * contents of xyz are unspecified.
  */

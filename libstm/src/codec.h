@@ -63,7 +63,7 @@ typedef struct stm__payload_encoder {
 typedef struct stm__decoder_env {
     const stm__mem *mem;
     uint32_t num_vertices;
-    const stm__cells *cells;
+    const stm__cells *cells;       /* decoded before decode_segment if needs_cells */
 } stm__decoder_env;
 
 /* Every codec's decoder starts with this. */
@@ -77,6 +77,7 @@ struct stm__codec_ops {
     const char *name;              /* stm_codec_name() */
     unsigned format_minor;         /* format minor version of files it writes */
     int coded_connectivity;        /* 1: its files carry CONN encoding 2 */
+    int needs_cells;               /* 1: its decoder reads the cells (decoder_env) */
 
     /* The rank bound of the codec: 1 if a group of nv vertices in a segment of tau
      * frames may have k components (checked when a SEGM is parsed). */

@@ -22,6 +22,11 @@ struct stm_decoder {
     int is_open;
     stm__source source;
     stm__header header;
+    /* The connectivity: its chunk is read and checked at open, decoded on first use
+     * (stm_decoder_get_cells, or a segment whose codec predicts along the mesh), so
+     * that opening and the segment queries cost no connectivity decoding. */
+    stm__buf conn;                   /* the CONN body until decoded */
+    int cells_ready;
     stm__cells cells;
     uint64_t data_start;             /* end of the CONN chunk */
     stm__stream_index index;         /* the segments and the frame times */
@@ -55,6 +60,7 @@ stm_status stm_decoder_create(stm_decoder **out, const stm_allocator *allocator)
     dec->parsed = -1;
     dec->decoded = -1;
     stm__buf_init(&dec->body, &dec->mem);
+    stm__buf_init(&dec->conn, &dec->mem);
     *out = dec;
     return STM_OK;
 }
@@ -79,6 +85,9 @@ static void close_stream(stm_decoder *dec)
     dec->decoded_by = NULL;
     stm__source_close(&dec->source);
     stm__cells_free(&dec->mem, &dec->cells);
+    dec->cells_ready = 0;
+    stm__buf_free(&dec->conn);
+    stm__buf_init(&dec->conn, &dec->mem);
     stm__stream_index_free(&dec->mem, &dec->index);
     dec->data_start = 0;
     dec->is_open = 0;
@@ -93,6 +102,7 @@ void stm_decoder_free(stm_decoder *dec)
     mem = dec->mem;
     close_stream(dec);
     stm__buf_free(&dec->body);
+    stm__buf_free(&dec->conn);
     stm__free(&mem, dec);
 }
 
@@ -107,8 +117,8 @@ static stm_status open_stream(stm_decoder *dec)
     dec->detail[0] = 0;
     st = stm__read_header(&dec->source, &dec->mem, &dec->header, dec->detail);
     if (st == STM_OK) {
-        st = stm__read_conn(&dec->source, &dec->mem, dec->header.header_size, &dec->header,
-                            &dec->cells, &dec->data_start, dec->detail);
+        st = stm__read_conn_chunk(&dec->source, dec->header.header_size, &dec->header,
+                                  &dec->conn, &dec->data_start, dec->detail);
         if (st == STM_ERROR_TRUNCATED && stm__has_valid_trailer(&dec->source))
             st = stm__fail(dec->detail, STM_ERROR_CORRUPT,
                            "the connectivity chunk runs past the end of a complete stream");
@@ -176,13 +186,34 @@ uint64_t stm_decoder_num_frames(const stm_decoder *dec)
 
 size_t stm_decoder_num_cells(const stm_decoder *dec)
 {
-    return dec && dec->is_open ? dec->cells.num_cells : 0;
+    /* The header's counts, which the decoded cells must match (stm__decode_conn). */
+    return dec && dec->is_open ? (size_t)dec->header.num_cells : 0;
 }
 
 size_t stm_decoder_connectivity_size(const stm_decoder *dec)
 {
-    return dec && dec->is_open && dec->cells.num_cells ? dec->cells.offsets[dec->cells.num_cells]
-                                                       : 0;
+    return dec && dec->is_open ? (size_t)dec->header.connectivity_size : 0;
+}
+
+/* Decodes the connectivity on first use. */
+static stm_status ensure_cells(stm_decoder *dec)
+{
+    stm_status st;
+    if (dec->cells_ready)
+        return STM_OK;
+    st = stm__decode_conn(&dec->mem, &dec->header, &dec->conn, &dec->cells, dec->detail);
+    if (st != STM_OK) {
+        char why[STM__DETAIL_SIZE];
+        memcpy(why, dec->detail, sizeof(why));
+        return st == STM_ERROR_OUT_OF_MEMORY
+                   ? st
+                   : stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                               "the connectivity does not decode: %.200s", why);
+    }
+    dec->cells_ready = 1;
+    stm__buf_free(&dec->conn);
+    stm__buf_init(&dec->conn, &dec->mem);
+    return STM_OK;
 }
 
 uint64_t stm_decoder_connectivity_bytes(const stm_decoder *dec)
@@ -202,9 +233,15 @@ static stm_status check_open(stm_decoder *dec)
 stm_status stm_decoder_get_cells(const stm_decoder *dec, uint8_t *cell_types,
                                  uint32_t *cell_offsets, uint32_t *connectivity)
 {
+    /* The connectivity is decoded on the first call (stm.h): one object per thread,
+     * so the decoder may change inside this const call. */
+    stm_decoder *d = (stm_decoder *)dec;
+    stm_status st;
     size_t n;
     if (!dec || !dec->is_open)
         return dec ? STM_ERROR_BAD_STATE : STM_ERROR_INVALID_ARGUMENT;
+    if ((st = ensure_cells(d)) != STM_OK)
+        return st;
     n = dec->cells.num_cells;
     if (cell_types && n)
         memcpy(cell_types, dec->cells.types, n);
@@ -305,6 +342,8 @@ static stm_status ensure_decoded(stm_decoder *dec, uint32_t s)
         return stm__fail(dec->detail, STM_ERROR_UNSUPPORTED,
                          "segment %u uses payload codec %u, unknown to this version",
                          dec->seg.index, dec->seg.codec);
+    if (ops->needs_cells && (st = ensure_cells(dec)) != STM_OK)
+        return st;
     slot = &dec->codecs[ops->id];
     if (!*slot) {
         st = ops->decoder_create(ops, &dec->env, slot, dec->detail);

@@ -104,10 +104,17 @@ stm_status stm__read_chunk_body(const stm__source *src, uint64_t offset,
                                 uint64_t body_size, uint32_t body_crc, stm__buf *body,
                                 char *detail);
 
-/* Parses the CONN chunk at `offset` into `cells` (validated). */
-stm_status stm__read_conn(const stm__source *src, const stm__mem *mem, uint64_t offset,
-                          const stm__header *hdr, stm__cells *cells, uint64_t *chunk_end,
-                          char *detail);
+/* Reads the CONN chunk at `offset` into `body` and checks its CRC, its encoding and
+ * its sizes against the header; *chunk_end receives the offset after it.  Decoding
+ * (stm__decode_conn) can wait until the cells are needed. */
+stm_status stm__read_conn_chunk(const stm__source *src, uint64_t offset,
+                                const stm__header *hdr, stm__buf *body, uint64_t *chunk_end,
+                                char *detail);
+
+/* Decodes a CONN body checked by stm__read_conn_chunk into `cells` (validated;
+ * STM_ERROR_CORRUPT when they do not decode or do not fit the header). */
+stm_status stm__decode_conn(const stm__mem *mem, const stm__header *hdr, const stm__buf *body,
+                            stm__cells *cells, char *detail);
 
 /* The rank rule of a payload codec: 1 if a group of nv vertices in a segment of tau
  * frames may have k components (stm__codec_group_fits in codec.h). */

@@ -130,40 +130,53 @@ stm_status stm__read_chunk_body(const stm__source *src, uint64_t offset,
     return STM_OK;
 }
 
-stm_status stm__read_conn(const stm__source *src, const stm__mem *mem, uint64_t offset,
-                          const stm__header *hdr, stm__cells *cells, uint64_t *chunk_end,
-                          char *detail)
+stm_status stm__read_conn_chunk(const stm__source *src, uint64_t offset,
+                                const stm__header *hdr, stm__buf *body, uint64_t *chunk_end,
+                                char *detail)
 {
-    uint32_t tag, crc;
-    uint64_t body_size, raw_size, expect;
-    stm__buf body;
-    uint8_t *raw = NULL;
+    uint32_t tag = 0, crc = 0, encoding;
+    uint64_t body_size = 0, raw_size, expect;
     stm_status st;
-    size_t n = (size_t)hdr->num_cells, total = (size_t)hdr->connectivity_size, c;
-    memset(cells, 0, sizeof(*cells));
+    body->size = 0;
     st = stm__read_chunk_header(src, offset, &tag, &body_size, &crc, detail);
     if (st != STM_OK)
         return st;
     if (tag != STM__TAG_CONN)
         return stm__fail(detail, STM_ERROR_CORRUPT, "the connectivity chunk is missing");
-    stm__buf_init(&body, mem);
-    st = stm__read_chunk_body(src, offset, body_size, crc, &body, detail);
+    st = stm__read_chunk_body(src, offset, body_size, crc, body, detail);
     if (st != STM_OK)
-        goto done;
-    expect = 5 * (uint64_t)n + 4 * (uint64_t)total;
-    raw_size = body.size >= 16 ? stm__get_u64(body.data + 8) : 0;
-    if (body.size >= 16 && stm__get_u32(body.data) == 2) {
+        return st;
+    expect = 5 * hdr->num_cells + 4 * hdr->connectivity_size;
+    encoding = body->size >= 16 ? stm__get_u32(body->data) : 0;
+    raw_size = body->size >= 16 ? stm__get_u64(body->data + 8) : 0;
+    if (encoding == 2) {
         /* Encoding 2 (format 1.1): raw_size is the coded size.  The writer keeps the
          * raw arrays within 1024 bytes per coded byte (else it writes encoding 1;
          * the densest measured mesh is at ~24:1), so larger counts are not believed
          * before allocating, as zlib's 1032:1 for encoding 1. */
-        if (hdr->minor < 1 || raw_size != body.size - 16 ||
-            expect > 1024 * (uint64_t)(body.size - 16) + 4096) {
-            st = stm__fail(detail, STM_ERROR_CORRUPT, "the connectivity chunk is inconsistent");
-            goto done;
-        }
-        st = stm__conn_decode(mem, body.data + 16, body.size - 16, hdr->num_vertices, n, total,
-                              cells, detail);
+        if (hdr->minor < 1 || raw_size != body->size - 16 ||
+            expect > 1024 * (uint64_t)(body->size - 16) + 4096)
+            return stm__fail(detail, STM_ERROR_CORRUPT,
+                             "the connectivity chunk is inconsistent");
+    } else if (encoding != 1 || raw_size != expect ||
+               raw_size > stm__inflate_bound(body->size - 16)) {
+        return stm__fail(detail, STM_ERROR_CORRUPT, "the connectivity chunk is inconsistent");
+    }
+    *chunk_end = offset + STM__CHUNK_HEADER + body_size;
+    return STM_OK;
+}
+
+stm_status stm__decode_conn(const stm__mem *mem, const stm__header *hdr, const stm__buf *body,
+                            stm__cells *cells, char *detail)
+{
+    uint8_t *raw = NULL;
+    stm_status st;
+    size_t n = (size_t)hdr->num_cells, total = (size_t)hdr->connectivity_size, c;
+    uint64_t raw_size = stm__get_u64(body->data + 8);
+    memset(cells, 0, sizeof(*cells));
+    if (stm__get_u32(body->data) == 2) {
+        st = stm__conn_decode(mem, body->data + 16, body->size - 16, hdr->num_vertices, n,
+                              total, cells, detail);
         if (st == STM_OK) {
             cells->num_vertices = hdr->num_vertices;
             st = stm__cells_validate(hdr->num_vertices, n, cells->types, cells->offsets,
@@ -171,13 +184,6 @@ stm_status stm__read_conn(const stm__source *src, const stm__mem *mem, uint64_t 
             if (st != STM_OK)
                 st = STM_ERROR_CORRUPT;
         }
-        if (st == STM_OK)
-            *chunk_end = offset + STM__CHUNK_HEADER + body_size;
-        goto done;
-    }
-    if (body.size < 16 || stm__get_u32(body.data) != 1 || raw_size != expect ||
-        raw_size > stm__inflate_bound(body.size - 16)) {
-        st = stm__fail(detail, STM_ERROR_CORRUPT, "the connectivity chunk is inconsistent");
         goto done;
     }
     raw = (uint8_t *)stm__alloc(mem, (size_t)raw_size);
@@ -188,7 +194,7 @@ stm_status stm__read_conn(const stm__source *src, const stm__mem *mem, uint64_t 
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (connectivity)");
         goto done;
     }
-    st = stm__inflate_exact(mem, body.data + 16, body.size - 16, raw, (size_t)raw_size);
+    st = stm__inflate_exact(mem, body->data + 16, body->size - 16, raw, (size_t)raw_size);
     if (st != STM_OK) {
         st = stm__fail(detail, st, "the connectivity does not inflate");
         goto done;
@@ -215,10 +221,8 @@ stm_status stm__read_conn(const stm__source *src, const stm__mem *mem, uint64_t 
                              detail);
     if (st != STM_OK)
         st = STM_ERROR_CORRUPT;
-    *chunk_end = offset + STM__CHUNK_HEADER + body_size;
 done:
     stm__free(mem, raw);
-    stm__buf_free(&body);
     if (st != STM_OK)
         stm__cells_free(mem, cells);
     return st;

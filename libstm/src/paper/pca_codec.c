@@ -310,13 +310,13 @@ static int pca_group_fits(uint32_t nv, uint32_t tau, uint32_t k)
 }
 
 const stm__codec_ops stm__codec_paper = {
-    STM_CODEC_PAPER, "paper", 0, 0, pca_group_fits,
+    STM_CODEC_PAPER, "paper", 0, 0, 0, pca_group_fits,
     pca_encoder_create, pca_encode_segment, pca_encoder_free,
     pca_decoder_create, pca_decode_segment, pca_read_frames, pca_decoder_free,
 };
 
 const stm__codec_ops stm__codec_quantized = {
-    STM_CODEC_QUANTIZED, "quantized", 0, 0, pca_group_fits,
+    STM_CODEC_QUANTIZED, "quantized", 0, 0, 0, pca_group_fits,
     pca_encoder_create, pca_encode_segment, pca_encoder_free,
     pca_decoder_create, pca_decode_segment, pca_read_frames, pca_decoder_free,
 };

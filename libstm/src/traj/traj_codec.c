@@ -675,7 +675,7 @@ static int traj_group_fits(uint32_t nv, uint32_t tau, uint32_t k)
 }
 
 const stm__codec_ops stm__codec_trajectory = {
-    STM_CODEC_TRAJECTORY, "trajectory", 1, 1, traj_group_fits,
+    STM_CODEC_TRAJECTORY, "trajectory", 1, 1, 1, traj_group_fits,
     traj_encoder_create, traj_encode_segment, traj_encoder_free,
     traj_decoder_create, traj_decode_segment, traj_read_frames, traj_decoder_free,
 };
