@@ -38,16 +38,14 @@ struct vtkSTMReader::Internals
   bool Truncated = false;
   uint32_t NumVertices = 0;
   std::vector<double> Times;
-  // Per segment, filled once at open: first frame, segmentation case, group count.
-  std::vector<uint64_t> SegmentFirst;
-  std::vector<uint32_t> SegmentCase;
-  std::vector<uint32_t> SegmentGroups;
   // Cells, shared by every output.
   vtkSmartPointer<vtkCellArray> Cells;
   vtkSmartPointer<vtkUnsignedCharArray> CellTypes;
-  // Group labels of one segment, shared by the outputs of that segment.
+  // Group labels and facts of one segment, shared by the outputs of that segment.
   vtkSmartPointer<vtkUnsignedIntArray> Labels;
   int64_t LabelsSegment = -1;
+  uint32_t SegmentCase = 0;
+  uint32_t SegmentGroups = 0;
 
   void Close()
   {
@@ -56,9 +54,6 @@ struct vtkSTMReader::Internals
     this->Truncated = false;
     this->NumVertices = 0;
     this->Times.clear();
-    this->SegmentFirst.clear();
-    this->SegmentCase.clear();
-    this->SegmentGroups.clear();
     this->Cells = nullptr;
     this->CellTypes = nullptr;
     this->Labels = nullptr;
@@ -76,18 +71,7 @@ struct vtkSTMReader::Internals
     vtkIdType hi = static_cast<vtkIdType>(it - this->Times.begin());
     return (t - this->Times[hi - 1] <= this->Times[hi] - t) ? hi - 1 : hi;
   }
-
-  uint32_t SegmentOf(uint64_t frame) const
-  {
-    auto it = std::upper_bound(this->SegmentFirst.begin(), this->SegmentFirst.end(), frame);
-    return static_cast<uint32_t>(it - this->SegmentFirst.begin()) - 1;
-  }
 };
-
-namespace
-{
-const unsigned char StmMagic[8] = { 0x89, 'S', 'T', 'M', '\r', '\n', 0x1a, '\n' };
-}
 
 //------------------------------------------------------------------------------
 vtkSTMReader::vtkSTMReader()
@@ -133,10 +117,13 @@ int vtkSTMReader::CanReadFile(const char* name)
   FILE* f = std::fopen(name, "rb");
   if (!f)
     return 0;
-  unsigned char magic[8];
-  size_t got = std::fread(magic, 1, sizeof magic, f);
+  unsigned char head[STM_PROBE_BYTES];
+  size_t got = std::fread(head, 1, sizeof head, f);
   std::fclose(f);
-  return got == sizeof magic && std::memcmp(magic, StmMagic, sizeof magic) == 0;
+  // A .stm stream of a newer format version is still ours: opening it says why it
+  // cannot be read.
+  const stm_status st = stm_probe(head, got, nullptr);
+  return st == STM_OK || st == STM_ERROR_UNSUPPORTED;
 }
 
 vtkIdType vtkSTMReader::GetNumberOfFrames() const
@@ -151,7 +138,9 @@ vtkIdType vtkSTMReader::GetNumberOfVertices() const
 
 vtkIdType vtkSTMReader::GetNumberOfSegments() const
 {
-  return static_cast<vtkIdType>(this->Internal->SegmentFirst.size());
+  return this->Internal->Decoder
+    ? static_cast<vtkIdType>(stm_decoder_num_segments(this->Internal->Decoder))
+    : 0;
 }
 
 bool vtkSTMReader::GetIsTruncated() const
@@ -196,25 +185,6 @@ int vtkSTMReader::RequestInformation(
     }
     in.Times.resize(numFrames);
     st = stm_decoder_get_times(dec, in.Times.data());
-
-    // Segment table: which segment holds which frames, from the file's index
-    // (stm_decoder_segment_of_frame reads no segment).  A segment's case and group
-    // count are asked for when it is first decoded (RequestData).
-    const uint32_t numSegments = stm_decoder_num_segments(dec);
-    in.SegmentFirst.resize(numSegments);
-    in.SegmentCase.assign(numSegments, 0);
-    in.SegmentGroups.assign(numSegments, 0);
-    for (uint64_t f = 0; f < numFrames && st == STM_OK;)
-    {
-      uint32_t s = 0, n = 0;
-      uint64_t first = 0;
-      st = stm_decoder_segment_of_frame(dec, f, &s, &first, &n);
-      if (st == STM_OK)
-      {
-        in.SegmentFirst[s] = first;
-        f = first + n;
-      }
-    }
 
     // Cells: VTK cell types and layout already, so the arrays go in unchanged.
     const size_t numCells = stm_decoder_num_cells(dec);
@@ -325,10 +295,13 @@ int vtkSTMReader::RequestData(
   vtkNew<vtkPoints> points;
   points->SetData(xyz);
 
-  const uint32_t segment = in.SegmentOf(static_cast<uint64_t>(frame));
-  if (in.LabelsSegment != static_cast<int64_t>(segment))
+  // The segment of the frame, from the file's index; read_frame has just read and
+  // parsed its chunk, so its labels and facts cost a copy only.
+  uint32_t segment = 0;
+  st = stm_decoder_segment_of_frame(in.Decoder, static_cast<uint64_t>(frame), &segment,
+    nullptr, nullptr);
+  if (st == STM_OK && in.LabelsSegment != static_cast<int64_t>(segment))
   {
-    // The segment was just decoded by read_frame: its labels cost a copy only.
     vtkSmartPointer<vtkUnsignedIntArray> labels = vtkSmartPointer<vtkUnsignedIntArray>::New();
     labels->SetName("stm_group");
     labels->SetNumberOfTuples(static_cast<vtkIdType>(in.NumVertices));
@@ -341,9 +314,8 @@ int vtkSTMReader::RequestData(
                                                          << ")");
       return 0;
     }
-    // The segment is decoded now: its facts cost nothing more.
     st = stm_decoder_segment_info(in.Decoder, segment, nullptr, nullptr, nullptr,
-      &in.SegmentCase[segment], nullptr, &in.SegmentGroups[segment]);
+      &in.SegmentCase, nullptr, &in.SegmentGroups);
     if (st != STM_OK)
     {
       vtkErrorMacro("Cannot read segment " << segment << " of " << this->FileName << ": "
@@ -361,8 +333,8 @@ int vtkSTMReader::RequestData(
   output->GetPointData()->SetActiveScalars("stm_group");
   vtkFieldData* fd = output->GetFieldData();
   AddIntField(fd, "stm_segment", static_cast<int>(segment));
-  AddIntField(fd, "stm_segment_case", static_cast<int>(in.SegmentCase[segment]));
-  AddIntField(fd, "stm_num_groups", static_cast<int>(in.SegmentGroups[segment]));
+  AddIntField(fd, "stm_segment_case", static_cast<int>(in.SegmentCase));
+  AddIntField(fd, "stm_num_groups", static_cast<int>(in.SegmentGroups));
   AddIntField(fd, "stm_frame", static_cast<int>(frame));
 
   output->GetInformation()->Set(vtkDataObject::DATA_TIME_STEP(), in.Times[frame]);
