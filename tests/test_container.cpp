@@ -1,5 +1,6 @@
-// The .stm container (docs/format.md): files cut short keep their complete segments,
-// damaged bytes are reported as corruption, and foreign or newer streams are refused.
+// The .stm container (docs/format.md): a damaged segment is reported by its CRC, and
+// foreign or newer streams are refused.  The exhaustive checks (a cut at every byte,
+// every byte changed, a write failing at every call) are in test_robustness.cpp.
 #include "test_support.hpp"
 
 #include <catch2/catch.hpp>
@@ -40,74 +41,6 @@ struct Fixture {
 };
 
 }  // namespace
-
-TEST_CASE("a stream cut at any byte keeps every complete segment", "[container]")
-{
-    Fixture fx;
-    const size_t frame = 3 * fx.a.num_vertices;
-    uint64_t best = 0;
-    for (size_t cut = 0; cut < fx.bytes.size(); cut++) {
-        Opened o = open(fx.bytes, cut);
-        INFO("cut at " << cut << " of " << fx.bytes.size() << ": "
-                       << stm_decoder_error_detail(o.dec));
-        if (o.status != STM_OK) {
-            // Only a stream without its header and connectivity cannot be opened.
-            REQUIRE((o.status == STM_ERROR_TRUNCATED || o.status == STM_ERROR_CORRUPT));
-            REQUIRE(best == 0);
-        } else {
-            REQUIRE(stm_decoder_is_truncated(o.dec) == 1);
-            uint64_t n = stm_decoder_num_frames(o.dec);
-            // More bytes never recover fewer frames; complete segments are whole.
-            REQUIRE(n >= best);
-            REQUIRE((n % 8 == 0 || n == fx.a.num_frames));
-            best = n;
-            if (n) {
-                std::vector<float> out(n * frame);
-                REQUIRE(stm_decoder_read_frames(o.dec, 0, n, out.data()) == STM_OK);
-                REQUIRE(std::equal(out.begin(), out.end(), fx.all.begin()));
-            }
-        }
-        stm_decoder_free(o.dec);
-    }
-    // Once the last segment is complete, every frame is recovered without the index.
-    REQUIRE(best == fx.a.num_frames);
-}
-
-TEST_CASE("every single-byte change is harmless or reported", "[container]")
-{
-    Fixture fx;
-    const size_t n = fx.all.size();
-    int reported = 0, harmless = 0;
-    for (size_t i = 0; i < fx.bytes.size(); i++) {
-        std::vector<uint8_t> bad = fx.bytes;
-        bad[i] ^= 0x5A;
-        Opened o = open(bad, bad.size());
-        INFO("byte " << i << ": " << stm_decoder_error_detail(o.dec));
-        if (o.status != STM_OK) {
-            REQUIRE((o.status == STM_ERROR_CORRUPT || o.status == STM_ERROR_UNSUPPORTED ||
-                     o.status == STM_ERROR_TRUNCATED));
-            reported++;
-        } else {
-            std::vector<float> out(n);
-            uint64_t frames = stm_decoder_num_frames(o.dec);
-            stm_status st = frames ? stm_decoder_read_frames(o.dec, 0, frames, out.data())
-                                   : STM_OK;
-            if (st == STM_OK) {
-                // Decoded frames must be exactly the original ones.
-                REQUIRE(frames <= fx.a.num_frames);
-                REQUIRE(std::equal(out.begin(), out.begin() + frames * 3 * fx.a.num_vertices,
-                                   fx.all.begin()));
-                harmless++;
-            } else {
-                REQUIRE(st == STM_ERROR_CORRUPT);
-                reported++;
-            }
-        }
-        stm_decoder_free(o.dec);
-    }
-    INFO(reported << " reported, " << harmless << " harmless");
-    REQUIRE(reported > 0);
-}
 
 TEST_CASE("a flipped payload byte gives the corruption status", "[container]")
 {
@@ -172,35 +105,4 @@ TEST_CASE("foreign and newer streams are refused", "[container]")
         REQUIRE(std::string(stm_decoder_error_detail(o.dec)).find("vertex") != std::string::npos);
         stm_decoder_free(o.dec);
     }
-}
-
-TEST_CASE("a failing write callback gives an IO error", "[container]")
-{
-    Animation a = make_wave(6, 5, 30);
-    struct Budget {
-        size_t left;
-    } budget{400};
-    stm_encoder *enc;
-    REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
-    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MODE, 0) == STM_OK);
-    REQUIRE(stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, 8) == STM_OK);
-    REQUIRE(stm_encoder_set_mesh(enc, a.num_vertices, a.cell_types.size(), a.cell_types.data(),
-                                 a.cell_offsets.data(), a.connectivity.data()) == STM_OK);
-    auto write = [](void *o, const void *, size_t n) {
-        auto *b = static_cast<Budget *>(o);
-        if (n > b->left)
-            return 1;
-        b->left -= n;
-        return 0;
-    };
-    stm_status st = stm_encoder_open_callback(enc, write, &budget);
-    if (st == STM_OK)
-        st = stm_encoder_push_frames(enc, a.xyz.data(), a.num_frames, nullptr);
-    if (st == STM_OK)
-        st = stm_encoder_finish(enc);
-    REQUIRE(st == STM_ERROR_IO);
-    REQUIRE(std::string(stm_encoder_error_detail(enc)).find("callback") != std::string::npos);
-    // The encoder stays failed.
-    REQUIRE(stm_encoder_finish(enc) == STM_ERROR_BAD_STATE);
-    stm_encoder_free(enc);
 }

@@ -149,11 +149,11 @@ void describe(Stream &s)
     stm_decoder_free(dec);
 }
 
-// quant_bits 0 or 8..24: the wave encoded in blocks of 8 frames (one vertex group);
-// 1: the golden file of segments of two vertex groups, written by hand
+// The wave encoded in blocks of 8 frames (one vertex group), by quant_bits:
+// 0: codec 1 (float32, the default of encode()); 8..24: codec 2 (quantized);
+// 3: codec 3 at KG 2 %; 4: codec 3 in the error-bounded mode (with a correction
+// block); 1: the golden file of segments of two vertex groups, written by hand
 // (tests/make_test_files.c), so that labels and group payloads are damaged too.
-// quant_bits 0 or 8..24: codec 1 or 2; 1: a two-group golden file; 3: codec 3;
-// 4: codec 3 in the error-bounded mode (with a correction block).
 Stream make_stream(uint32_t quant_bits)
 {
     Stream s;
@@ -484,6 +484,10 @@ TEST_CASE("a cut at any byte recovers exactly the segments completed before it",
     for (uint32_t quant : {0u, 16u, 1u, 3u, 4u}) {
         Stream s = make_stream(quant);
         const size_t frame = 3 * s.a.num_vertices;
+        // The last segment chunk ends before the index and the trailer, so some cuts
+        // recover every frame from the segment chunks alone.
+        REQUIRE(s.segment_end.back() < s.bytes.size());
+        long all_without_index = 0;
         for (size_t cut = 0; cut <= s.bytes.size(); cut++) {
             CountingAllocator alloc;
             Decoded d = decode_with(s.bytes, cut, alloc);
@@ -507,9 +511,13 @@ TEST_CASE("a cut at any byte recovers exactly the segments completed before it",
                 REQUIRE(d.read == STM_OK);
                 REQUIRE(std::equal(d.xyz.begin(), d.xyz.end(), s.all.begin()));
                 REQUIRE(d.xyz.size() == expect * frame);
+                if (d.truncated && d.frames == s.a.num_frames)
+                    all_without_index++;
             }
             tried++;
         }
+        INFO("quant " << quant);
+        REQUIRE(all_without_index == (long)(s.bytes.size() - s.segment_end.back()));
     }
     WARN(tried << " cuts");
     REQUIRE(tried > 1000);
@@ -522,7 +530,7 @@ TEST_CASE("every single-byte change of every pattern is harmless or reported",
     for (uint32_t quant : {0u, 16u, 1u, 3u, 4u}) {
         Stream s = make_stream(quant);
         for (size_t i = 0; i < s.bytes.size(); i++)
-            for (uint8_t pattern : {0x01, 0x80, 0xFF}) {
+            for (uint8_t pattern : {0x01, 0x5A, 0x80, 0xFF}) {
                 std::vector<uint8_t> bad = s.bytes;
                 bad[i] ^= pattern;
                 CountingAllocator alloc;
@@ -531,10 +539,14 @@ TEST_CASE("every single-byte change of every pattern is harmless or reported",
                               << d.detail);
                 REQUIRE(alloc.live == 0);
                 REQUIRE(alloc.largest <= tight_largest_allowed(bad.size()));
-                if (d.open != STM_OK || d.read != STM_OK) {
-                    stm_status st = d.open != STM_OK ? d.open : d.read;
-                    REQUIRE((st == STM_ERROR_CORRUPT || st == STM_ERROR_UNSUPPORTED ||
-                             st == STM_ERROR_TRUNCATED));
+                if (d.open != STM_OK) {
+                    REQUIRE((d.open == STM_ERROR_CORRUPT || d.open == STM_ERROR_UNSUPPORTED ||
+                             d.open == STM_ERROR_TRUNCATED));
+                    REQUIRE(!d.detail.empty());
+                    reported++;
+                } else if (d.read != STM_OK) {
+                    // Once a stream is open, damage found while reading is corruption.
+                    REQUIRE(d.read == STM_ERROR_CORRUPT);
                     REQUIRE(!d.detail.empty());
                     reported++;
                 } else {
