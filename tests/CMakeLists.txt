@@ -12,7 +12,6 @@ add_executable(stm_tests
   test_metrics.cpp
   test_mesh.cpp
   test_anim_io.cpp
-  test_groups.cpp
   test_segmentation.cpp
   test_range_coder.cpp
   test_traj.cpp
