@@ -1,7 +1,8 @@
 // Codec 3, the libstm codec (docs/codec.md): what it promises.  The rate control
 // meets its KG and STED targets, the error-bounded mode bounds every coordinate,
 // the decoder's integers equal the encoder's, frames read alone equal frames read in
-// a batch, and threads and batches do not change the file.
+// a batch, and threads and batches do not change the file.  White-box: the k-means
+// of the vertex trajectories that makes its vertex groups (traj_groups.c).
 #include "stm.h"
 
 #include "test_support.hpp"
@@ -13,6 +14,7 @@ extern "C" {
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <random>
 
 using stmtest::Animation;
@@ -359,4 +361,236 @@ TEST_CASE("the prediction rounds halves away from zero, the same on both sides",
     REQUIRE(stm__predict(&t, STM__PRED_PARALLELOGRAM, pos, 2) == 2); // falls back
     REQUIRE(stm__predict(&t, STM__PRED_NONE, pos, 2) == 0);
     REQUIRE(stm__predict(&t, STM__PRED_NEIGHBOURS, pos, 0) == 0);    // no neighbour
+}
+
+// ---------------------------------------------------------------------------------
+// Vertex groups: k-means of the trajectories (traj_groups.c, stm__traj_kmeans)
+// ---------------------------------------------------------------------------------
+
+namespace {
+
+// tau frames of V vertices, [tau][V][3].
+struct Trajectories {
+    uint32_t V = 0, tau = 0;
+    std::vector<float> xyz;
+    float *at(uint32_t t, uint32_t v) { return &xyz[(3 * ((size_t)t * V + v))]; }
+    stm__frames_view view() const { return {xyz.data(), 3 * (size_t)V, tau, V}; }
+};
+
+// K clusters of V vertices, assigned in a shuffled order (truth[v] = cluster of v).
+// Cluster c moves along a straight line with its own velocity; every vertex stays
+// within 0.01 of its cluster's path.  same_start: every cluster starts at the origin,
+// so only the later frames tell the clusters apart; otherwise the starts are 10 apart.
+Trajectories clustered(uint32_t V, uint32_t tau, uint32_t K, bool same_start,
+                       std::vector<uint32_t> &truth, unsigned seed)
+{
+    std::mt19937 rng(seed);
+    truth.resize(V);
+    for (uint32_t v = 0; v < V; v++)
+        truth[v] = v % K;
+    std::shuffle(truth.begin(), truth.end(), rng);
+    std::uniform_real_distribution<float> jitter(-0.005f, 0.005f);
+    Trajectories tr;
+    tr.V = V;
+    tr.tau = tau;
+    tr.xyz.resize(3 * (size_t)V * tau);
+    std::vector<float> offset(3 * (size_t)V);
+    for (float &o : offset)
+        o = jitter(rng);
+    for (uint32_t t = 0; t < tau; t++)
+        for (uint32_t v = 0; v < V; v++) {
+            const uint32_t c = truth[v];
+            const double angle = 2 * M_PI * c / K;
+            const double start[3] = {same_start ? 0.0 : 10.0 * c, 0.0, 0.0};
+            const double vel[3] = {std::cos(angle), std::sin(angle), 0.1 * c};
+            for (int k = 0; k < 3; k++)
+                tr.at(t, v)[k] = (float)(start[k] + 0.2 * vel[k] * t) + offset[3 * v + k];
+        }
+    return tr;
+}
+
+// Random walks: no cluster structure at all.
+Trajectories random_walks(uint32_t V, uint32_t tau, unsigned seed)
+{
+    std::mt19937 rng(seed);
+    std::normal_distribution<float> step(0.0f, 0.1f);
+    Trajectories tr;
+    tr.V = V;
+    tr.tau = tau;
+    tr.xyz.resize(3 * (size_t)V * tau);
+    for (uint32_t v = 0; v < V; v++)
+        for (int k = 0; k < 3; k++) {
+            float x = 3 * step(rng);
+            for (uint32_t t = 0; t < tau; t++)
+                tr.at(t, v)[k] = x += step(rng);
+        }
+    return tr;
+}
+
+struct KMeans {
+    std::vector<uint32_t> labels;
+    uint32_t groups = 0;
+};
+
+KMeans kmeans(const stm__frames_view &view, uint32_t G)
+{
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    KMeans r;
+    r.labels.assign(view.num_vertices, UINT32_MAX); // a label never written shows
+    REQUIRE(stm__traj_kmeans(&mem, &view, G, r.labels.data(), &r.groups) == STM_OK);
+    return r;
+}
+
+// traj.h's contract: labels in [0, groups), every group non-empty, at most G groups
+// (and at most V), at least one.
+void require_valid(const KMeans &r, uint32_t G)
+{
+    const uint32_t V = (uint32_t)r.labels.size();
+    INFO(r.groups << " groups for G = " << G << ", V = " << V);
+    REQUIRE(r.groups >= 1);
+    REQUIRE(r.groups <= std::max<uint32_t>(1, std::min(G, V)));
+    std::vector<uint32_t> size(r.groups, 0);
+    for (uint32_t v = 0; v < V; v++) {
+        INFO("vertex " << v);
+        REQUIRE(r.labels[v] < r.groups);
+        size[r.labels[v]]++;
+    }
+    for (uint32_t g = 0; g < r.groups; g++) {
+        INFO("group " << g);
+        REQUIRE(size[g] > 0);
+    }
+}
+
+// a and b put the same vertices together: equal up to a renaming of the labels.
+bool same_partition(const std::vector<uint32_t> &a, const std::vector<uint32_t> &b)
+{
+    std::map<uint32_t, uint32_t> ab, ba;
+    if (a.size() != b.size())
+        return false;
+    for (size_t i = 0; i < a.size(); i++)
+        if (ab.emplace(a[i], b[i]).first->second != b[i] ||
+            ba.emplace(b[i], a[i]).first->second != a[i])
+            return false;
+    return true;
+}
+
+} // namespace
+
+TEST_CASE("k-means gives at most G groups, none empty, every label in range",
+          "[traj][kmeans]")
+{
+    const Animation dance = stmtest::load_dataset("robot-dance", 40);
+    const stm__frames_view real{dance.xyz.data(), 3 * (size_t)dance.num_vertices,
+                                (uint32_t)dance.num_frames, dance.num_vertices};
+    const Trajectories walks = random_walks(300, 23, 5);
+    std::vector<uint32_t> truth;
+    const Trajectories three = clustered(90, 30, 3, false, truth, 2);
+    for (uint32_t G : {1u, 2u, 3u, 7u, 16u, 64u}) {
+        INFO("G = " << G);
+        require_valid(kmeans(real, G), G);
+        require_valid(kmeans(walks.view(), G), G);
+        // Three tight clusters asked for more groups: still at most G, none empty.
+        require_valid(kmeans(three.view(), G), G);
+    }
+    // With structure-free data every group asked for is used.
+    CHECK(kmeans(walks.view(), 7).groups == 7);
+    CHECK(kmeans(real, 16).groups == 16);
+}
+
+TEST_CASE("k-means depends only on the trajectories", "[traj][kmeans]")
+{
+    const Trajectories walks = random_walks(500, 40, 9);
+    const KMeans a = kmeans(walks.view(), 8), b = kmeans(walks.view(), 8);
+    CHECK(a.groups == b.groups);
+    CHECK(a.labels == b.labels);
+    // The same frames in a buffer with a wider stride (as the encoder's ring buffer
+    // is), with garbage between the frames.
+    const size_t stride = 3 * (size_t)walks.V + 11;
+    std::vector<float> wide(stride * walks.tau, 1e6f);
+    for (uint32_t t = 0; t < walks.tau; t++)
+        std::copy(walks.xyz.begin() + 3 * (size_t)walks.V * t,
+                  walks.xyz.begin() + 3 * (size_t)walks.V * (t + 1), wide.begin() + stride * t);
+    const stm__frames_view strided{wide.data(), stride, walks.tau, walks.V};
+    const KMeans c = kmeans(strided, 8);
+    CHECK(c.groups == a.groups);
+    CHECK(c.labels == a.labels);
+}
+
+TEST_CASE("k-means recovers well-separated trajectory clusters exactly", "[traj][kmeans]")
+{
+    for (uint32_t K : {2u, 3u, 5u})
+        for (bool same_start : {false, true})
+            // 9 frames are all used; 100 are subsampled to 15.
+            for (uint32_t tau : {9u, 100u}) {
+                INFO(K << " clusters, " << tau << " frames"
+                       << (same_start ? ", all starting at the origin" : ""));
+                std::vector<uint32_t> truth;
+                const Trajectories tr = clustered(200, tau, K, same_start, truth, 17 + K);
+                const KMeans r = kmeans(tr.view(), K);
+                CHECK(r.groups == K);
+                CHECK(same_partition(r.labels, truth));
+            }
+}
+
+TEST_CASE("k-means with fewer vertices than groups, and with identical trajectories",
+          "[traj][kmeans]")
+{
+    SECTION("three distinct vertices, eight groups asked: one group each")
+    {
+        std::vector<uint32_t> truth;
+        const Trajectories tr = clustered(3, 12, 3, false, truth, 4);
+        const KMeans r = kmeans(tr.view(), 8);
+        require_valid(r, 8);
+        CHECK(r.groups == 3);
+        CHECK(same_partition(r.labels, {0, 1, 2}));
+    }
+    SECTION("one vertex")
+    {
+        const Trajectories tr = random_walks(1, 12, 4);
+        const KMeans r = kmeans(tr.view(), 5);
+        CHECK(r.groups == 1);
+        CHECK(r.labels == std::vector<uint32_t>{0});
+    }
+    SECTION("G of 0 and 1 give one group")
+    {
+        const Trajectories tr = random_walks(50, 12, 4);
+        for (uint32_t G : {0u, 1u}) {
+            const KMeans r = kmeans(tr.view(), G);
+            CHECK(r.groups == 1);
+            CHECK(r.labels == std::vector<uint32_t>(50, 0));
+        }
+    }
+    SECTION("identical trajectories make one group")
+    {
+        const Trajectories one = random_walks(1, 30, 6);
+        Trajectories tr;
+        tr.V = 40;
+        tr.tau = one.tau;
+        for (uint32_t t = 0; t < tr.tau; t++)
+            for (uint32_t v = 0; v < tr.V; v++)
+                tr.xyz.insert(tr.xyz.end(), one.xyz.begin() + 3 * t,
+                              one.xyz.begin() + 3 * t + 3);
+        const KMeans r = kmeans(tr.view(), 6);
+        CHECK(r.groups == 1);
+        CHECK(r.labels == std::vector<uint32_t>(40, 0));
+    }
+    SECTION("two trajectories, each repeated, make two groups")
+    {
+        const Trajectories two = random_walks(2, 30, 8);
+        Trajectories tr;
+        tr.V = 40;
+        tr.tau = two.tau;
+        std::vector<uint32_t> truth(tr.V);
+        for (uint32_t v = 0; v < tr.V; v++)
+            truth[v] = (v * 7) % 3 == 0; // interleaved, 14 and 26 vertices
+        for (uint32_t t = 0; t < tr.tau; t++)
+            for (uint32_t v = 0; v < tr.V; v++)
+                tr.xyz.insert(tr.xyz.end(), two.xyz.begin() + 3 * (2 * t + truth[v]),
+                              two.xyz.begin() + 3 * (2 * t + truth[v]) + 3);
+        const KMeans r = kmeans(tr.view(), 6);
+        require_valid(r, 6);
+        CHECK(r.groups == 2);
+        CHECK(same_partition(r.labels, truth));
+    }
 }
