@@ -1,7 +1,8 @@
 // The adaptive spatio-temporal segmentation (Sections 4.1-4.5) on controlled
 // synthetic animations whose answer is known, plus its properties on the real data:
 // where the temporal cut lands, which vertices the clustering puts together, the
-// block cases I-IV, Algorithm 1's convergence, eta-rings, and determinism with threads.
+// block cases I-IV, Algorithm 1's convergence, where Algorithm 2 ends a segment,
+// eta-rings, and determinism with threads.
 #include "test_support.hpp"
 
 extern "C" {
@@ -298,6 +299,239 @@ TEST_CASE("Algorithm 1 converges and its result depends only on the input",
             CHECK(g1 == g2);
             CHECK(*std::max_element(g1.begin(), g1.end()) + 1 == n1);
         }
+    }
+}
+
+namespace {
+
+// Section 4.3's input, made to order: a planar n x n grid on [-1,1]^2 turning rigidly
+// about its centre by 10 degrees a frame.  Centred per frame and axis, every window of
+// L frames of any vertex set then has the same Gram matrix, so the same number of
+// components (two at omega 0.99).  The grid is cut into bands of columns, one vertex
+// group each; from frame change[b] on, band b also lifts out of the plane in a
+// travelling wave of the given amplitude: a non-rigid motion, one more component.
+// change[b] = never: band b only turns.
+const uint32_t never = UINT32_MAX;
+
+struct Turning {
+    uint32_t V = 0, frames = 0;
+    std::vector<float> xyz;
+    std::vector<std::vector<uint32_t>> bands;
+    stm__frames_view view() const { return {xyz.data(), 3 * (size_t)V, frames, V}; }
+};
+
+Turning turning_grid(uint32_t frames, const std::vector<uint32_t> &change,
+                     double amplitude = 0.5, uint32_t n = 12)
+{
+    Turning m;
+    m.V = n * n;
+    m.frames = frames;
+    m.bands.resize(change.size());
+    std::vector<uint32_t> band_of(m.V);
+    for (uint32_t j = 0; j < n; j++)
+        for (uint32_t i = 0; i < n; i++) {
+            band_of[j * n + i] = (uint32_t)(i * change.size() / n);
+            m.bands[band_of[j * n + i]].push_back(j * n + i);
+        }
+    for (uint32_t t = 0; t < frames; t++) {
+        const double a = 10.0 * t * M_PI / 180.0, ca = std::cos(a), sa = std::sin(a);
+        for (uint32_t v = 0; v < m.V; v++) {
+            const double x = -1 + 2.0 * (v % n) / (n - 1), y = -1 + 2.0 * (v / n) / (n - 1);
+            const uint32_t c = change[band_of[v]];
+            const double z = t >= c ? amplitude * std::sin(3 * y + 2 * x + 0.5 * (t - c)) : 0;
+            m.xyz.push_back(float(ca * x - sa * y));
+            m.xyz.push_back(float(sa * x + ca * y));
+            m.xyz.push_back(float(z));
+        }
+    }
+    return m;
+}
+
+struct Alg2 {
+    uint32_t tau;
+    int changed;
+};
+
+// Runs Algorithm 2 on the groups `groups` of m's frames.
+Alg2 temporal_segmentation(const Turning &m, const std::vector<std::vector<uint32_t>> &groups,
+                           uint32_t window, double omega = 0.99, uint32_t threads = 1)
+{
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    char detail[STM__DETAIL_SIZE] = "";
+    std::vector<const uint32_t *> members;
+    std::vector<uint32_t> counts;
+    for (const auto &g : groups) {
+        members.push_back(g.data());
+        counts.push_back((uint32_t)g.size());
+    }
+    const stm__frames_view view = m.view();
+    Alg2 r{0, -1};
+    REQUIRE(stm__temporal_segmentation(&mem, &view, (uint32_t)groups.size(), members.data(),
+                                       counts.data(), window, omega, threads, &r.tau,
+                                       &r.changed, detail) == STM_OK);
+    return r;
+}
+
+std::vector<std::vector<uint32_t>> one_group(const Turning &m)
+{
+    std::vector<uint32_t> all(m.V);
+    for (uint32_t v = 0; v < m.V; v++)
+        all[v] = v;
+    return {all};
+}
+
+}  // namespace
+
+TEST_CASE("Algorithm 2 ends the segment where a rigid turn becomes a wave",
+          "[segmentation][temporal]")
+{
+    // Window of 8 frames in 40: the window ending at frame c is the first to hold a
+    // frame of the wave, and the segment is frames [0, c).  c = 8 is the first window
+    // that slides, c = 39 the last.
+    for (uint32_t c : {8u, 13u, 27u, 39u}) {
+        INFO("the wave starts at frame " << c);
+        const Turning m = turning_grid(40, {c});
+        const Alg2 r = temporal_segmentation(m, one_group(m), 8);
+        CHECK(r.tau == c);
+        CHECK(r.changed == 1);
+    }
+}
+
+TEST_CASE("Algorithm 2 gives the whole view, unchanged, for a steady motion",
+          "[segmentation][temporal]")
+{
+    const Turning turn = turning_grid(40, {never});
+    for (double omega : {0.99, 0.999})
+        for (uint32_t window : {2u, 8u, 20u, 39u}) {
+            INFO("window " << window << ", omega " << omega);
+            const Alg2 r = temporal_segmentation(turn, one_group(turn), window, omega);
+            CHECK(r.tau == 40);
+            CHECK(r.changed == 0);
+        }
+    // The count is the number of components at omega, not the rank: a wave of 1e-4
+    // holds far less than 1 % of the energy and changes nothing at omega = 0.99.
+    const Turning faint = turning_grid(40, {20}, 1e-4);
+    const Alg2 r = temporal_segmentation(faint, one_group(faint), 8, 0.99);
+    CHECK(r.tau == 40);
+    CHECK(r.changed == 0);
+}
+
+TEST_CASE("Algorithm 2 ends at the earliest change of any group, with any thread count",
+          "[segmentation][temporal][threads]")
+{
+    struct Case {
+        std::vector<uint32_t> change;
+        uint32_t tau;
+    };
+    const std::vector<Case> cases = {
+        {{never, 30, 14, 22, never, 17}, 14},
+        {{30, 25, never, 12}, 12},  // the earliest in the last group
+        {{9, never, never}, 9},     // ... and in the first
+        {{never, never, never, never}, 40},
+    };
+    for (const Case &c : cases) {
+        const Turning m = turning_grid(40, c.change);
+        for (uint32_t threads : {1u, 2u, 4u, 7u}) {
+            INFO(c.change.size() << " groups, " << threads << " threads");
+            const Alg2 r = temporal_segmentation(m, m.bands, 8, 0.99, threads);
+            CHECK(r.tau == c.tau);
+            CHECK(r.changed == (c.tau < 40));
+        }
+    }
+}
+
+TEST_CASE("Algorithm 2 gives the same segment with 1 and 4 threads on real groups",
+          "[segmentation][temporal][threads][data]")
+{
+    for (const char *name : {"samba", "robot-dance"}) {
+        DYNAMIC_SECTION(name)
+        {
+            Animation a = load_dataset(name, 50);
+            Graph graph(a);
+            char detail[STM__DETAIL_SIZE] = "";
+            const uint32_t window = 12;
+            stm__frames_view first = view_of(a, 0, window);
+            std::vector<uint32_t> cluster(a.num_vertices), group(a.num_vertices);
+            uint32_t nc = 0, ng = 0;
+            REQUIRE(stm__vertex_clustering(&graph.mem, &first, &graph.g, 0.2, cluster.data(),
+                                           &nc, detail) == STM_OK);
+            stm__grouping_stats stats;
+            REQUIRE(stm__cluster_grouping(&graph.mem, &first, cluster.data(), nc, 4, 0.99,
+                                          group.data(), &ng, &stats, detail) == STM_OK);
+            REQUIRE(ng >= 2);  // there is something to run in parallel
+            std::vector<std::vector<uint32_t>> own(ng);
+            for (uint32_t v = 0; v < a.num_vertices; v++)
+                own[group[v]].push_back(v);
+            std::vector<const uint32_t *> members;
+            std::vector<uint32_t> counts;
+            for (const auto &g : own) {
+                members.push_back(g.data());
+                counts.push_back((uint32_t)g.size());
+            }
+            stm__frames_view all = view_of(a, 0, (uint32_t)a.num_frames);
+            uint32_t tau1 = 0, tau4 = 0;
+            int changed1 = -1, changed4 = -1;
+            REQUIRE(stm__temporal_segmentation(&graph.mem, &all, ng, members.data(),
+                                               counts.data(), window, 0.99, 1, &tau1,
+                                               &changed1, detail) == STM_OK);
+            REQUIRE(stm__temporal_segmentation(&graph.mem, &all, ng, members.data(),
+                                               counts.data(), window, 0.99, 4, &tau4,
+                                               &changed4, detail) == STM_OK);
+            INFO(ng << " groups: tau " << tau1 << ", changed " << changed1);
+            CHECK(tau4 == tau1);
+            CHECK(changed4 == changed1);
+            CHECK(tau1 >= window);
+            CHECK(tau1 <= a.num_frames);
+            CHECK(changed1 == (tau1 < a.num_frames));
+        }
+    }
+}
+
+TEST_CASE("Algorithm 2's window length and group edge cases", "[segmentation][temporal]")
+{
+    const Turning m = turning_grid(40, {10});
+    const auto all = one_group(m);
+    SECTION("a window that cannot slide: the whole view, unchanged")
+    {
+        for (uint32_t window : {0u, 40u, 41u, 1000u}) {
+            INFO("window " << window);
+            const Alg2 r = temporal_segmentation(m, all, window);
+            CHECK(r.tau == 40);
+            CHECK(r.changed == 0);
+        }
+    }
+    SECTION("a window one frame shorter than the view slides once")
+    {
+        // One frame of the wave among 39: a larger one, to hold 1 % of the energy.
+        const Turning last = turning_grid(40, {39}, 1.0);
+        Alg2 r = temporal_segmentation(last, all, 39);
+        CHECK(r.tau == 39);
+        CHECK(r.changed == 1);
+        const Turning turn = turning_grid(40, {never});
+        r = temporal_segmentation(turn, all, 39);
+        CHECK(r.tau == 40);
+        CHECK(r.changed == 0);
+    }
+    SECTION("a one-frame window always has one component")
+    {
+        const Alg2 r = temporal_segmentation(m, all, 1);
+        CHECK(r.tau == 40);
+        CHECK(r.changed == 0);
+    }
+    SECTION("no group, an empty group, a group of one vertex")
+    {
+        Alg2 r = temporal_segmentation(m, {}, 8);
+        CHECK(r.tau == 40);
+        CHECK(r.changed == 0);
+        // A vertex alone is its own centroid: no energy, no component, no change.
+        r = temporal_segmentation(m, {{}, {5}}, 8);
+        CHECK(r.tau == 40);
+        CHECK(r.changed == 0);
+        // They do not hide the change of a group beside them.
+        r = temporal_segmentation(m, {{}, {5}, all[0]}, 8, 0.99, 4);
+        CHECK(r.tau == 10);
+        CHECK(r.changed == 1);
     }
 }
 
