@@ -1,13 +1,15 @@
 /*
  * vertex_clustering.c - Section 4.2.1, the initial vertex clustering over the frames
- * of the initial temporal cut (Fig. 4 I-III):
- *   1. the Maximal Edge-length Change (MEC) of every edge over |tau_init| frames;
- *   2. an exponential distribution fitted to the MECs; the edges below its inverse
- *      CDF at rho are rigid, and vertices on a rigid edge are rigid;
- *   3. rigid vertices joined by rigid edges form the rigid regions, the first clusters;
- *   4. deformed vertices join, repeatedly, the neighbouring cluster with the most
- *      similar trajectory, and the cluster centres are updated, until every vertex
- *      belongs to a cluster.
+ * of the initial temporal cut (Fig. 4(I-III)), one function per step:
+ *   1. edge_mec: the Maximal Edge-length Change (MEC) of every edge over |tau_init|
+ *      frames;
+ *   2. rigid_threshold: an exponential distribution fitted to the MECs; the edges
+ *      below its inverse CDF at rho are rigid, and vertices on a rigid edge are rigid;
+ *   3. rigid_regions: rigid vertices joined by rigid edges form the rigid regions, the
+ *      first clusters;
+ *   4. grow_regions: deformed vertices join, repeatedly, the neighbouring cluster with
+ *      the most similar trajectory, and the cluster centres are updated, until every
+ *      vertex belongs to a cluster (gather_isolated: those without an edge).
  *
  * Choices (docs/segmentation.md):
  *  - The MEC of an edge is (max_t len - min_t len) / mean_t len: relative, so that
@@ -67,28 +69,14 @@ static void add_trajectory(const stm__frames_view *view, uint32_t v, double *sum
     }
 }
 
-stm_status stm__vertex_clustering(const stm__mem *mem, const stm__frames_view *view,
-                                  const stm__graph *graph, double rho, uint32_t *cluster,
-                                  uint32_t *num_clusters, char *detail)
-{
-    uint32_t V = view->num_vertices, tau = view->tau, v, t, k = 0, isolated = NONE;
-    size_t E = graph->num_edges, e, i, dim = 3 * (size_t)(tau > 1 ? tau - 1 : 1);
-    double *mec = (double *)stm__alloc_array(mem, E + 1, sizeof(double));
-    uint32_t *parent = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
-    uint8_t *rigid = (uint8_t *)stm__calloc_array(mem, (size_t)V + 1, 1);
-    uint32_t *frontier = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
-    uint32_t *choice = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
-    uint8_t *queued = (uint8_t *)stm__calloc_array(mem, (size_t)V + 1, 1);
-    double *sums = NULL, *counts = NULL, mean = 0.0, threshold;
-    uint32_t num_frontier = 0, next_seed = 0, capacity;
-    stm_status st = STM_OK;
+/* ---- Step 1 (Section 4.2.1, "Compute the MEC", Fig. 4(I)) ------------------------ */
 
-    if (!mec || !parent || !rigid || !frontier || !choice || !queued) {
-        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (vertex clustering)");
-        goto done;
-    }
-    /* 1. MEC per edge (each undirected edge once: u < adj). */
-    e = 0;
+/* mec[e] for every undirected edge, in the order of the edge graph (each edge once, as
+ * u > v in v's list): (max_t len - min_t len) / mean_t len over the view's frames. */
+static void edge_mec(const stm__frames_view *view, const stm__graph *graph, double *mec)
+{
+    uint32_t V = view->num_vertices, tau = view->tau, v, t;
+    size_t e = 0, i;
     for (v = 0; v < V; v++)
         for (i = graph->start[v]; i < graph->start[v + 1]; i++) {
             uint32_t u = graph->adj[i];
@@ -106,16 +94,38 @@ stm_status stm__vertex_clustering(const stm__mem *mem, const stm__frames_view *v
                 sum += len;
             }
             mec[e] = sum > 0.0 ? (hi - lo) / (sum / tau) : 0.0;
-            mean += mec[e];
             e++;
         }
-    /* 2. Exponential fit and its inverse CDF at rho. */
+}
+
+/* ---- Step 2 (Section 4.2.1, "Binary labeling": the fit at the top of Fig. 4(I)) --- */
+
+/* The maximum-likelihood exponential distribution of the E MECs (rate 1 / mean) and
+ * its inverse CDF at rho: the largest MEC of a rigid edge. */
+static double rigid_threshold(const double *mec, size_t E, double rho)
+{
+    double mean = 0.0;
+    size_t e;
+    for (e = 0; e < E; e++)
+        mean += mec[e];
     mean = E ? mean / (double)E : 0.0;
-    threshold = rho >= 1.0 ? HUGE_VAL : -mean * log(1.0 - rho);
-    /* 3. Rigid edges join rigid vertices into regions (union-find). */
+    return rho >= 1.0 ? HUGE_VAL : -mean * log(1.0 - rho);
+}
+
+/* ---- Step 3 (Section 4.2.1, rigid vertices (Fig. 4(II)) and "the rigid regions") -- */
+
+/* Rigid edges (MEC <= threshold) make their two vertices rigid and join them
+ * (union-find over parent, V entries); the rigid regions become the first clusters,
+ * numbered in the order of their lowest vertex.  cluster[v] is the region of every
+ * rigid vertex and NONE for the others; returns the number of regions. */
+static uint32_t rigid_regions(const stm__graph *graph, uint32_t V, const double *mec,
+                              double threshold, uint32_t *parent, uint8_t *rigid,
+                              uint32_t *cluster)
+{
+    uint32_t v, k = 0;
+    size_t e = 0, i;
     for (v = 0; v < V; v++)
         parent[v] = v;
-    e = 0;
     for (v = 0; v < V; v++)
         for (i = graph->start[v]; i < graph->start[v + 1]; i++) {
             uint32_t u = graph->adj[i];
@@ -138,22 +148,132 @@ stm_status stm__vertex_clustering(const stm__mem *mem, const stm__frames_view *v
                 cluster[r] = k++;
             cluster[v] = cluster[r];
         }
-    /* 4. Growing.  Centres are kept as sums of trajectories, in an array that grows
-     * when a component without rigid vertices adds a cluster. */
-    capacity = k + 16;
-    sums = (double *)stm__calloc_array(mem, (size_t)capacity * dim, sizeof(double));
-    counts = (double *)stm__calloc_array(mem, capacity, sizeof(double));
-    if (!sums || !counts) {
+    return k;
+}
+
+/* ---- Step 4 (Section 4.2.1, "Rigid clusters growing", Fig. 4(III)) ---------------- */
+
+/* The cluster centres of step 4: sums of their members' trajectories and member
+ * counts, in arrays that grow when a component without rigid vertices adds a
+ * cluster. */
+typedef struct centres {
+    double *sums;      /* capacity x dim */
+    double *counts;    /* capacity */
+    uint32_t capacity;
+    size_t dim;        /* values of a trajectory: 3 (tau - 1), at least 3 */
+} centres;
+
+static void join(const stm__frames_view *view, centres *c, uint32_t id, uint32_t v)
+{
+    add_trajectory(view, v, c->sums + (size_t)id * c->dim);
+    c->counts[id] += 1.0;
+}
+
+/* Room for centre k: the arrays double when full. */
+static stm_status reserve_centre(const stm__mem *mem, centres *c, uint32_t k, char *detail)
+{
+    size_t cap2;
+    double *s2, *c2;
+    if (k < c->capacity)
+        return STM_OK;
+    cap2 = 2 * (size_t)c->capacity;
+    s2 = (double *)stm__calloc_array(mem, cap2 * c->dim, sizeof(double));
+    c2 = (double *)stm__calloc_array(mem, cap2, sizeof(double));
+    if (!s2 || !c2) {
+        stm__free(mem, s2);
+        stm__free(mem, c2);
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (cluster centres)");
+    }
+    memcpy(s2, c->sums, (size_t)c->capacity * c->dim * sizeof(double));
+    memcpy(c2, c->counts, (size_t)c->capacity * sizeof(double));
+    stm__free(mem, c->sums);
+    stm__free(mem, c->counts);
+    c->sums = s2;
+    c->counts = c2;
+    c->capacity = (uint32_t)cap2;
+    return STM_OK;
+}
+
+/* Appends v's unassigned neighbours that are not queued yet to list. */
+static uint32_t queue_neighbours(const stm__graph *graph, const uint32_t *cluster, uint32_t v,
+                                 uint8_t *queued, uint32_t *list, uint32_t n)
+{
+    size_t i;
+    for (i = graph->start[v]; i < graph->start[v + 1]; i++) {
+        uint32_t u = graph->adj[i];
+        if (cluster[u] == NONE && !queued[u]) {
+            queued[u] = 1;
+            list[n++] = u;
+        }
+    }
+    return n;
+}
+
+/* One round: every frontier vertex joins the neighbouring cluster whose centre, as of
+ * the round's start, is nearest to its trajectory (ties to the lower id); then the
+ * centres take in the new members, and the unassigned neighbours of the vertices just
+ * assigned are the next frontier (built in `choice`, whose entries are no longer
+ * needed, and copied to `frontier`).  Returns the next frontier's size. */
+static uint32_t grow_round(const stm__frames_view *view, const stm__graph *graph,
+                           uint32_t *cluster, centres *c, uint32_t *frontier,
+                           uint32_t num_frontier, uint32_t *choice, uint8_t *queued)
+{
+    uint32_t f, v, num_next = 0;
+    size_t i;
+    for (f = 0; f < num_frontier; f++) {
+        uint32_t best = NONE;
+        double best_d = HUGE_VAL;
+        v = frontier[f];
+        for (i = graph->start[v]; i < graph->start[v + 1]; i++) {
+            uint32_t id = cluster[graph->adj[i]];
+            double d;
+            if (id == NONE || id == best)
+                continue;
+            d = trajectory_distance(view, v, c->sums + (size_t)id * c->dim, c->counts[id]);
+            if (d < best_d || (d == best_d && id < best)) {
+                best_d = d;
+                best = id;
+            }
+        }
+        choice[f] = best;
+    }
+    for (f = 0; f < num_frontier; f++) {
+        cluster[frontier[f]] = choice[f];
+        join(view, c, choice[f], frontier[f]);
+    }
+    for (f = 0; f < num_frontier; f++)
+        num_next = queue_neighbours(graph, cluster, frontier[f], queued, choice, num_next);
+    memcpy(frontier, choice, (size_t)num_next * sizeof(uint32_t));
+    return num_next;
+}
+
+/* Grows the *k rigid regions of cluster[] over the mesh edges until every vertex with
+ * an edge is in a cluster, round by round from the frontier (unassigned vertices with
+ * an assigned neighbour).  Choice: a connected component without any rigid vertex
+ * grows from its lowest-numbered vertex as a new cluster (*k grows).  frontier,
+ * choice and queued (zeroed) have V entries. */
+static stm_status grow_regions(const stm__mem *mem, const stm__frames_view *view,
+                               const stm__graph *graph, uint32_t *cluster, uint32_t *k,
+                               uint32_t *frontier, uint32_t *choice, uint8_t *queued,
+                               char *detail)
+{
+    uint32_t V = view->num_vertices, tau = view->tau, v, num_frontier = 0, next_seed = 0;
+    centres c;
+    stm_status st = STM_OK;
+    c.dim = 3 * (size_t)(tau > 1 ? tau - 1 : 1);
+    c.capacity = *k + 16;
+    c.sums = (double *)stm__calloc_array(mem, (size_t)c.capacity * c.dim, sizeof(double));
+    c.counts = (double *)stm__calloc_array(mem, c.capacity, sizeof(double));
+    if (!c.sums || !c.counts) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (cluster centres)");
         goto done;
     }
     for (v = 0; v < V; v++)
-        if (cluster[v] != NONE) {
-            add_trajectory(view, v, sums + (size_t)cluster[v] * dim);
-            counts[cluster[v]] += 1.0;
-        }
+        if (cluster[v] != NONE)
+            join(view, &c, cluster[v], v);
     /* The first frontier: unassigned vertices with an assigned neighbour. */
     for (v = 0; v < V; v++) {
+        size_t i;
         if (cluster[v] != NONE)
             continue;
         for (i = graph->start[v]; i < graph->start[v + 1]; i++)
@@ -164,90 +284,68 @@ stm_status stm__vertex_clustering(const stm__mem *mem, const stm__frames_view *v
             }
     }
     for (;;) {
-        uint32_t f, num_next = 0;
-        if (num_frontier == 0) {
-            /* A component without rigid vertices: seed its lowest vertex. */
-            while (next_seed < V && (cluster[next_seed] != NONE ||
-                                     graph->start[next_seed] == graph->start[next_seed + 1]))
-                next_seed++;
-            if (next_seed == V)
-                break;
-            if (k == capacity) {
-                size_t cap2 = 2 * (size_t)capacity;
-                double *s2 = (double *)stm__calloc_array(mem, cap2 * dim, sizeof(double));
-                double *c2 = (double *)stm__calloc_array(mem, cap2, sizeof(double));
-                if (!s2 || !c2) {
-                    stm__free(mem, s2);
-                    stm__free(mem, c2);
-                    st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY,
-                                   "out of memory (cluster centres)");
-                    goto done;
-                }
-                memcpy(s2, sums, (size_t)capacity * dim * sizeof(double));
-                memcpy(c2, counts, (size_t)capacity * sizeof(double));
-                stm__free(mem, sums);
-                stm__free(mem, counts);
-                sums = s2;
-                counts = c2;
-                capacity = (uint32_t)cap2;
-            }
-            cluster[next_seed] = k;
-            add_trajectory(view, next_seed, sums + (size_t)k * dim);
-            counts[k] = 1.0;
-            k++;
-            for (i = graph->start[next_seed]; i < graph->start[next_seed + 1]; i++) {
-                uint32_t u = graph->adj[i];
-                if (cluster[u] == NONE && !queued[u]) {
-                    queued[u] = 1;
-                    frontier[num_frontier++] = u;
-                }
-            }
+        if (num_frontier > 0) {
+            num_frontier = grow_round(view, graph, cluster, &c, frontier, num_frontier, choice,
+                                      queued);
             continue;
         }
-        for (f = 0; f < num_frontier; f++) {
-            uint32_t best = NONE;
-            double best_d = HUGE_VAL;
-            v = frontier[f];
-            for (i = graph->start[v]; i < graph->start[v + 1]; i++) {
-                uint32_t c = cluster[graph->adj[i]];
-                double d;
-                if (c == NONE || c == best)
-                    continue;
-                d = trajectory_distance(view, v, sums + (size_t)c * dim, counts[c]);
-                if (d < best_d || (d == best_d && c < best)) {
-                    best_d = d;
-                    best = c;
-                }
-            }
-            choice[f] = best;
-        }
-        for (f = 0; f < num_frontier; f++) {
-            v = frontier[f];
-            cluster[v] = choice[f];
-            add_trajectory(view, v, sums + (size_t)choice[f] * dim);
-            counts[choice[f]] += 1.0;
-        }
-        /* The next frontier: unassigned neighbours of the vertices just assigned
-         * (kept in `choice`, whose entries are no longer needed). */
-        for (f = 0; f < num_frontier; f++) {
-            v = frontier[f];
-            for (i = graph->start[v]; i < graph->start[v + 1]; i++) {
-                uint32_t u = graph->adj[i];
-                if (cluster[u] == NONE && !queued[u]) {
-                    queued[u] = 1;
-                    choice[num_next++] = u;
-                }
-            }
-        }
-        memcpy(frontier, choice, (size_t)num_next * sizeof(uint32_t));
-        num_frontier = num_next;
+        /* A component without rigid vertices: seed its lowest vertex. */
+        while (next_seed < V && (cluster[next_seed] != NONE ||
+                                 graph->start[next_seed] == graph->start[next_seed + 1]))
+            next_seed++;
+        if (next_seed == V)
+            break;
+        st = reserve_centre(mem, &c, *k, detail);
+        if (st != STM_OK)
+            goto done;
+        cluster[next_seed] = *k;
+        join(view, &c, *k, next_seed);
+        (*k)++;
+        num_frontier = queue_neighbours(graph, cluster, next_seed, queued, frontier, 0);
     }
+done:
+    stm__free(mem, c.sums);
+    stm__free(mem, c.counts);
+    return st;
+}
+
+/* Choice: the vertices without any edge, which no region reaches, form one cluster
+ * together (id k, then *k grows). */
+static void gather_isolated(uint32_t V, uint32_t *cluster, uint32_t *k)
+{
+    uint32_t v, isolated = NONE;
     for (v = 0; v < V; v++)
-        if (cluster[v] == NONE) { /* no edge at all */
+        if (cluster[v] == NONE) {
             if (isolated == NONE)
-                isolated = k++;
+                isolated = (*k)++;
             cluster[v] = isolated;
         }
+}
+
+stm_status stm__vertex_clustering(const stm__mem *mem, const stm__frames_view *view,
+                                  const stm__graph *graph, double rho, uint32_t *cluster,
+                                  uint32_t *num_clusters, char *detail)
+{
+    uint32_t V = view->num_vertices, k;
+    size_t E = graph->num_edges;
+    double *mec = (double *)stm__alloc_array(mem, E + 1, sizeof(double));
+    uint32_t *parent = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
+    uint8_t *rigid = (uint8_t *)stm__calloc_array(mem, (size_t)V + 1, 1);
+    uint32_t *frontier = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
+    uint32_t *choice = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
+    uint8_t *queued = (uint8_t *)stm__calloc_array(mem, (size_t)V + 1, 1);
+    stm_status st = STM_OK;
+
+    if (!mec || !parent || !rigid || !frontier || !choice || !queued) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (vertex clustering)");
+        goto done;
+    }
+    edge_mec(view, graph, mec);
+    k = rigid_regions(graph, V, mec, rigid_threshold(mec, E, rho), parent, rigid, cluster);
+    st = grow_regions(mem, view, graph, cluster, &k, frontier, choice, queued, detail);
+    if (st != STM_OK)
+        goto done;
+    gather_isolated(V, cluster, &k);
     *num_clusters = k;
 done:
     stm__free(mem, mec);
@@ -256,7 +354,5 @@ done:
     stm__free(mem, frontier);
     stm__free(mem, choice);
     stm__free(mem, queued);
-    stm__free(mem, sums);
-    stm__free(mem, counts);
     return st;
 }
