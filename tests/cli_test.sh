@@ -82,12 +82,13 @@ expect_ok() {
     fi
 }
 
-# leftovers PATH...: prints each path, or PATH.partial*, that exists.
+# leftovers PATH...: prints each path, or temporary file of it (PATH.partial* of the
+# exchange-format writers, PATH.XXXXXXXX.partial of libstm's encoder), that exists.
 leftovers() {
     local p q
     for p in "$@"; do
         [ -e "$p" ] && echo "$p"
-        for q in "$p".partial*; do
+        for q in "$p".partial* "$p".*.partial; do
             [ -e "$q" ] && echo "$q"
         done
     done
@@ -336,7 +337,7 @@ done
 
 expect_ok "encode PC2" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o bone.stm
 check "encode wrote bone.stm" test -s bone.stm
-check "no bone.stm.partial left" test ! -e bone.stm.partial
+check "no temporary file of bone.stm left" bash -c '[ -z "$(ls bone.stm*.partial 2>/dev/null)" ]'
 check "encode summary line" grep -E -q '400 frames, 754 vertices, [0-9]+ bytes, [0-9.]+ bpvf' stdout.txt
 
 expect_ok "encode with every parameter flag" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" \

@@ -12,6 +12,9 @@
 #include <cstring>
 #include <string>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 TEST_CASE("the linked library has the header's version", "[api]")
 {
     REQUIRE(stm_version_number() == STM_VERSION_NUMBER);
@@ -336,17 +339,25 @@ TEST_CASE("encoding to a path leaves only a complete file", "[api]")
                                  a.cell_offsets.data(), a.connectivity.data()) == STM_OK);
     REQUIRE(stm_encoder_open_file(enc, path.c_str()) == STM_OK);
     REQUIRE(stm_encoder_push_frames(enc, a.xyz.data(), 9, nullptr) == STM_OK);
-    // Two segments are written, but nothing exists under the final name yet.
+    // Two segments are written, but nothing exists under the final name yet: they are
+    // in the temporary file the encoder names, PATH.XXXXXXXX.partial.
     REQUIRE(std::fopen(path.c_str(), "rb") == nullptr);
-    FILE *partial = std::fopen((path + ".partial").c_str(), "rb");
+    const char *temporary = stm_encoder_temporary_path(enc);
+    REQUIRE(temporary != nullptr);
+    const std::string partial_name = temporary;
+    REQUIRE(partial_name.compare(0, path.size() + 1, path + ".") == 0);
+    REQUIRE(partial_name.size() == path.size() + 1 + 8 + 8);
+    REQUIRE(stmtest::partial_files(path) == std::vector<std::string>{partial_name});
+    FILE *partial = std::fopen(partial_name.c_str(), "rb");
     REQUIRE(partial != nullptr);
     std::fclose(partial);
     SECTION("finish renames it into place")
     {
         REQUIRE(stm_encoder_push_frames(enc, a.frame(9), 3, nullptr) == STM_OK);
         REQUIRE(stm_encoder_finish(enc) == STM_OK);
+        REQUIRE(stm_encoder_temporary_path(enc) == nullptr);
         stm_encoder_free(enc);
-        REQUIRE(std::fopen((path + ".partial").c_str(), "rb") == nullptr);
+        REQUIRE(stmtest::partial_files(path).empty());
         stm_decoder *dec;
         REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
         REQUIRE(stm_decoder_open_file(dec, path.c_str()) == STM_OK);
@@ -356,7 +367,7 @@ TEST_CASE("encoding to a path leaves only a complete file", "[api]")
     SECTION("free without finish removes the partial file")
     {
         stm_encoder_free(enc);
-        REQUIRE(std::fopen((path + ".partial").c_str(), "rb") == nullptr);
+        REQUIRE(stmtest::partial_files(path).empty());
         REQUIRE(std::fopen(path.c_str(), "rb") == nullptr);
     }
     std::remove(path.c_str());
@@ -589,4 +600,71 @@ TEST_CASE("segment queries read a segment's header, never its payload", "[api]")
     REQUIRE(stm_decoder_read_frame(dec, 1, frame.data()) == STM_OK);
     REQUIRE(count.bytes == before);
     stm_decoder_free(dec);
+}
+
+TEST_CASE("two encoders writing one path never touch each other's file", "[api]")
+{
+    const auto a = stmtest::make_wave(5, 4, 12);
+    const std::string path = "stm_test_two_writers.stm";
+    std::remove(path.c_str());
+    auto start = [&](stm_encoder **enc) {
+        REQUIRE(stm_encoder_create(enc, nullptr) == STM_OK);
+        REQUIRE(stm_encoder_set_param(*enc, STM_PARAM_MODE, STM_MODE_FIXED) == STM_OK);
+        REQUIRE(stm_encoder_set_param(*enc, STM_PARAM_BLOCK_FRAMES, 4) == STM_OK);
+        REQUIRE(stm_encoder_set_mesh(*enc, a.num_vertices, a.cell_types.size(),
+                                     a.cell_types.data(), a.cell_offsets.data(),
+                                     a.connectivity.data()) == STM_OK);
+        REQUIRE(stm_encoder_open_file(*enc, path.c_str()) == STM_OK);
+        REQUIRE(stm_encoder_push_frames(*enc, a.xyz.data(), 6, nullptr) == STM_OK);
+    };
+    stm_encoder *first, *second;
+    start(&first);
+    start(&second);
+    const std::string t1 = stm_encoder_temporary_path(first);
+    const std::string t2 = stm_encoder_temporary_path(second);
+    REQUIRE(t1 != t2);
+    REQUIRE(stmtest::partial_files(path).size() == 2);
+    // The second gives up: only its own temporary file goes.
+    stm_encoder_free(second);
+    REQUIRE(stmtest::partial_files(path) == std::vector<std::string>{t1});
+    REQUIRE(stm_encoder_push_frames(first, a.frame(6), 6, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_finish(first) == STM_OK);
+    stm_encoder_free(first);
+    REQUIRE(stmtest::partial_files(path).empty());
+    stm_decoder *dec;
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_open_file(dec, path.c_str()) == STM_OK);
+    REQUIRE(stm_decoder_num_frames(dec) == 12);
+    REQUIRE(stm_decoder_is_truncated(dec) == 0);
+    stm_decoder_free(dec);
+    std::remove(path.c_str());
+}
+
+TEST_CASE("a symbolic link at the output path is replaced, its target untouched", "[api]")
+{
+    const auto a = stmtest::make_wave(5, 4, 6);
+    const std::string path = "stm_test_link.stm", victim = "stm_test_link_victim.txt";
+    std::remove(path.c_str());
+    {
+        FILE *f = std::fopen(victim.c_str(), "wb");
+        REQUIRE(f);
+        std::fputs("precious", f);
+        std::fclose(f);
+    }
+    REQUIRE(symlink(victim.c_str(), path.c_str()) == 0);
+    stm_encoder *enc;
+    REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_set_mesh(enc, a.num_vertices, a.cell_types.size(), a.cell_types.data(),
+                                 a.cell_offsets.data(), a.connectivity.data()) == STM_OK);
+    REQUIRE(stm_encoder_open_file(enc, path.c_str()) == STM_OK);
+    REQUIRE(stm_encoder_push_frames(enc, a.xyz.data(), 6, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_finish(enc) == STM_OK);
+    stm_encoder_free(enc);
+    struct stat info;
+    REQUIRE(lstat(path.c_str(), &info) == 0);
+    REQUIRE(S_ISREG(info.st_mode));
+    const auto kept = stmtest::read_file(victim);
+    REQUIRE(std::string(kept.begin(), kept.end()) == "precious");
+    std::remove(path.c_str());
+    std::remove(victim.c_str());
 }

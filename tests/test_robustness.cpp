@@ -320,7 +320,7 @@ TEST_CASE("every failed allocation of an encode gives out of memory and leaks no
                 REQUIRE(alloc.live_bytes == 0);
                 if (to_file) {
                     REQUIRE(!file_exists(path));
-                    REQUIRE(!file_exists(path + ".partial"));
+                    REQUIRE(stmtest::partial_files(path).empty());
                 }
                 tried++;
             }
@@ -464,7 +464,7 @@ TEST_CASE("a file write failing at any point leaves neither the file nor a parti
         REQUIRE(st == STM_ERROR_IO);
         REQUIRE(!detail.empty());
         REQUIRE(!file_exists(path));
-        REQUIRE(!file_exists(path + ".partial"));
+        REQUIRE(stmtest::partial_files(path).empty());
         REQUIRE(alloc.live == 0);
         tried++;
     }

@@ -4,6 +4,8 @@
 
 #include <catch2/catch.hpp>
 
+#include <dirent.h>
+
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -152,6 +154,26 @@ double kg_error(const Animation &a, const std::vector<float> &decoded)
     REQUIRE(stm_metric_kg_error(a.num_vertices, a.num_frames, a.xyz.data(), decoded.data(),
                                 &kg) == STM_OK);
     return kg;
+}
+
+std::vector<std::string> partial_files(const std::string &path)
+{
+    const size_t slash = path.rfind('/');
+    const std::string folder = slash == std::string::npos ? "." : path.substr(0, slash);
+    const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
+    std::vector<std::string> out;
+    DIR *d = opendir(folder.c_str());
+    if (!d)
+        return out;
+    while (const struct dirent *e = readdir(d)) {
+        const std::string name = e->d_name;
+        const std::string tail = ".partial";
+        if (name.size() > base.size() + tail.size() && name.compare(0, base.size() + 1, base + ".") == 0 &&
+            name.compare(name.size() - tail.size(), tail.size(), tail) == 0)
+            out.push_back(slash == std::string::npos ? name : folder + "/" + name);
+    }
+    closedir(d);
+    return out;
 }
 
 }  // namespace stmtest

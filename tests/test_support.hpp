@@ -47,4 +47,8 @@ double kg_error(const Animation &a, const std::vector<float> &decoded);
 // Every byte of a file.  REQUIREs that it can be read.
 std::vector<uint8_t> read_file(const std::string &path);
 
+// The temporary files of an encoder writing `path` that exist now: the names
+// "PATH.XXXXXXXX.partial" of the path API (stm.h).
+std::vector<std::string> partial_files(const std::string &path);
+
 }  // namespace stmtest

@@ -355,9 +355,13 @@ STM_API stm_param stm_param_at(unsigned index);
  * 3*V*block floats) plus the connectivity, whatever the length of the sequence.
  * Each completed segment is written as soon as it is encoded, so that a crash leaves
  * a file whose complete segments can still be read.  When writing to a path the
- * encoder writes "PATH.partial" and renames it to PATH on a successful finish, so a
- * file at PATH is always complete; on failure or free before finish the partial file
- * is removed.
+ * encoder writes a temporary file in PATH's folder, "PATH.XXXXXXXX.partial" with a
+ * name no other writer uses (created exclusively, never through a symbolic link),
+ * and on a successful finish syncs it to disk and renames it to PATH, so a file at
+ * PATH is always complete and two encoders writing the same PATH never touch each
+ * other's output; on failure or free before finish the temporary file is removed
+ * (stm_encoder_temporary_path() names it, for a program that must remove it from a
+ * signal handler).
  *
  * Failures: a call that returns STM_ERROR_INVALID_ARGUMENT for its own arguments, or
  * STM_ERROR_BAD_STATE, changes nothing.  Any other failure of open, push or finish
@@ -419,9 +423,9 @@ STM_API stm_status stm_encoder_set_triangles(stm_encoder *enc, uint32_t num_vert
  * Write the output to a file (see the crash-safety note above).  The header and the
  * connectivity are written at once.
  * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL path or parameters the codec
- * cannot honour together; STM_ERROR_IO if PATH is a directory or PATH.partial cannot
- * be created or written; STM_ERROR_OUT_OF_MEMORY; STM_ERROR_BAD_STATE if the mesh is
- * not set or an output is already open.
+ * cannot honour together; STM_ERROR_IO if PATH is a directory or the temporary file
+ * cannot be created or written; STM_ERROR_OUT_OF_MEMORY; STM_ERROR_BAD_STATE if the
+ * mesh is not set or an output is already open.
  */
 STM_API stm_status stm_encoder_open_file(stm_encoder *enc, const char *path);
 
@@ -450,7 +454,7 @@ STM_API stm_status stm_encoder_push_frames(stm_encoder *enc, const float *xyz,
 
 /**
  * Encode the frames still buffered, write the index and the trailer, and close the
- * output (renaming PATH.partial to PATH).  After finish, only free and the queries
+ * output (syncing the temporary file and renaming it to PATH).  After finish, only free and the queries
  * below work.
  * Returns STM_OK; STM_ERROR_BAD_STATE if no output is open or no frame was pushed;
  * otherwise the failures of stm_encoder_push_frames() and STM_ERROR_IO when closing or
@@ -463,6 +467,13 @@ STM_API uint64_t stm_encoder_bytes_written(const stm_encoder *enc);
 
 /** Frames pushed so far (0 for NULL). */
 STM_API uint64_t stm_encoder_frames_pushed(const stm_encoder *enc);
+
+/** The temporary file being written while an output opened with
+ *  stm_encoder_open_file() is unfinished; NULL otherwise (a callback output, before
+ *  open, after finish, after a failure or for NULL).  Valid until the next call on the
+ *  encoder.  A program that is interrupted may remove this file (unlink() is safe in
+ *  a signal handler); the encoder removes it itself on failure and on free. */
+STM_API const char *stm_encoder_temporary_path(const stm_encoder *enc);
 
 /** Detail message of the encoder's last error ("" if none).  Never NULL. */
 STM_API const char *stm_encoder_error_detail(const stm_encoder *enc);

@@ -100,6 +100,11 @@ uint64_t stm_encoder_frames_pushed(const stm_encoder *enc)
     return enc ? enc->frames_pushed : 0;
 }
 
+const char *stm_encoder_temporary_path(const stm_encoder *enc)
+{
+    return enc && enc->sink.file ? enc->sink.partial_path : NULL;
+}
+
 /* Puts the encoder in the failed state: the partial output is removed. */
 static stm_status fail(stm_encoder *enc, stm_status st)
 {

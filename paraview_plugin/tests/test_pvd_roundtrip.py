@@ -7,6 +7,7 @@ frames, codec parameters reach the file, and a series whose connectivity changes
 refused with a clear error and no output file."""
 import argparse
 import json
+import glob
 import math
 import os
 import subprocess
@@ -202,7 +203,7 @@ def main():
     check("connectivity changes at time step 5" in res.stderr,
           "changing connectivity: the error names the step (%s)"
           % [l for l in res.stderr.splitlines() if "connectivity" in l][:1])
-    check(not os.path.exists(bad_stm) and not os.path.exists(bad_stm + ".partial"),
+    check(not os.path.exists(bad_stm) and not glob.glob(bad_stm + "*.partial"),
           "changing connectivity: no output file left")
 
     print("%d failure(s)" % len(failures))

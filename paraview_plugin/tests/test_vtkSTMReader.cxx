@@ -28,6 +28,8 @@
 
 #include <stm.h>
 
+#include <glob.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -284,6 +286,16 @@ bool FileExists(const std::string& path)
   if (f)
     std::fclose(f);
   return f != nullptr;
+}
+
+// Whether a temporary file of an encoder writing `path` exists: libstm writes
+// PATH.XXXXXXXX.partial (stm.h).
+bool PartialExists(const std::string& path)
+{
+  glob_t g;
+  const bool any = glob((path + ".*.partial").c_str(), 0, nullptr, &g) == 0 && g.gl_pathc > 0;
+  globfree(&g);
+  return any;
 }
 }
 
@@ -734,7 +746,7 @@ TEST_CASE("writer stops with an error when the connectivity changes")
   CHECK(m.errors == 1);
   CHECK(m.last.find("connectivity changes at time step 7") != std::string::npos);
   CHECK_FALSE(FileExists(out));
-  CHECK_FALSE(FileExists(out + ".partial"));
+  CHECK_FALSE(PartialExists(out));
 
   // The same writer works again once the input is fixed.
   source->ChangeAt = -1;

@@ -92,4 +92,4 @@ def test_encode_file_equals_encode(tmp_path, bone_stream: bytes,
     assert path.read_bytes() == bone_stream
     with pystm.open(path) as reader:
         np.testing.assert_array_equal(reader[:], pystm.open(bone_stream)[:])
-    assert not (tmp_path / "bone.stm.partial").exists()
+    assert not list(tmp_path.glob("bone.stm*.partial"))

@@ -46,12 +46,13 @@ def test_single_frames_to_path(tmp_path, bone: tuple[np.ndarray, np.ndarray],
     assert enc.num_vertices == verts.shape[1]
     for frame in verts:  # [V, 3] each
         enc.push(frame.astype(np.float64))
-    assert (tmp_path / "s.stm.partial").exists() and not path.exists()
+    # The encoder's own temporary file, PATH.XXXXXXXX.partial (stm.h).
+    assert len(list(tmp_path.glob("s.stm.*.partial"))) == 1 and not path.exists()
     total = enc.finish()
     enc.close()
     assert total == path.stat().st_size == enc.bytes_written
     assert path.read_bytes() == bone_stream
-    assert not (tmp_path / "s.stm.partial").exists()
+    assert not list(tmp_path.glob("s.stm*.partial"))
 
 
 def test_times_in_batches(sheet: tuple[np.ndarray, np.ndarray]) -> None:
@@ -71,7 +72,7 @@ def test_exception_abandons_partial_file(tmp_path, bone: tuple[np.ndarray, np.nd
         with pystm.Encoder(path, faces, **PARAMS) as enc:
             enc.push(verts[:20])
             raise RuntimeError("stop")
-    assert not path.exists() and not (tmp_path / "a.stm.partial").exists()
+    assert not path.exists() and not list(tmp_path.glob("a.stm*.partial"))
 
 
 def test_push_after_finish_is_bad_state(bone: tuple[np.ndarray, np.ndarray]) -> None:

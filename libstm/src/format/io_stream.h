@@ -2,7 +2,9 @@
  * io_stream.h - where bytes go (sinks) and come from (sources).
  *
  * The encoder writes strictly forward (docs/format.md), so a sink is either a file
- * written through "PATH.partial" and renamed on commit, or the caller's callback.
+ * written as a temporary "PATH.XXXXXXXX.partial" of its own (created exclusively,
+ * never through a symbolic link), synced and renamed on commit, or the caller's
+ * callback.
  * A source reads at arbitrary offsets from a file or from borrowed memory.
  */
 #ifndef STM_IO_STREAM_H
