@@ -47,9 +47,12 @@ if(STM_FUZZ)
 endif()
 
 add_subdirectory(libstm)
-# tools/ holds the PC2/MDD/OBJ readers used by the tests and benchmarks too; the stm
-# executable inside it follows STM_BUILD_TOOLS.
-add_subdirectory(tools)
+# anim_io/ holds the PC2/MDD/OBJ readers and writers of the tool, the tests, the
+# benchmarks and the Python bindings: built whatever STM_BUILD_TOOLS says.
+add_subdirectory(anim_io)
+if(STM_BUILD_TOOLS)
+  add_subdirectory(tools)
+endif()
 option(STM_BUILD_EXAMPLES "Build the examples" ON)
 if(STM_BUILD_EXAMPLES)
   add_subdirectory(examples)

@@ -1,5 +1,5 @@
-// Tests of tools/anim_io (the exchange-format I/O of the stm tool): round trips of the
-// writers, reading of hand-made PC2/MDD/OBJ files, and a clear error for every
+// Tests of anim_io/ (the exchange-format I/O of the stm tool and pystm): round trips
+// of the writers, reading of hand-made PC2/MDD/OBJ files, and a clear error for every
 // malformed input.
 #include <catch2/catch.hpp>
 

@@ -1,5 +1,5 @@
 """pystm.formats: PC2, MDD, OBJ and OBJ sequences through the C readers and writers
-of tools/anim_io.c."""
+of anim_io/."""
 
 from __future__ import annotations
 

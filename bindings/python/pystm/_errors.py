@@ -27,7 +27,7 @@ class STMError(Exception):
 
     Attributes:
         status: the C status code (``stm_status`` of stm.h, or ``stm_aio_status`` of
-            tools/anim_io.h for :mod:`pystm.formats`); 0 for errors found in Python
+            anim_io/anim_io.h for :mod:`pystm.formats`); 0 for errors found in Python
             before calling C.
         detail: the C library's detail message ("" if none).
     """
@@ -93,7 +93,7 @@ _STATUS_CLASSES: dict[int, type[STMError]] = {
     8: NumericError,
 }
 
-# stm_aio_status numbers (tools/anim_io.h).
+# stm_aio_status numbers (anim_io/anim_io.h).
 _AIO_STATUS_CLASSES: dict[int, type[STMError]] = {
     1: InvalidArgumentError,
     2: OutOfMemoryError,

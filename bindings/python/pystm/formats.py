@@ -1,6 +1,6 @@
 """Reading and writing PC2, MDD, OBJ and OBJ-sequence animations.
 
-These call the C readers and writers of tools/anim_io.c, the same parsers the
+These call the C readers and writers of anim_io/, the same parsers the
 ``stm`` command-line tool uses, and return numpy arrays: frames as float32 [F, V, 3],
 faces as uint32 [T, 3] (or a :class:`pystm.Cells` triple for quads and polygons).
 Writers write ``PATH.partial`` and rename it on success.  Errors raise

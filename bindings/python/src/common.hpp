@@ -31,7 +31,7 @@ using u8_array = py::array_t<uint8_t, py::array::c_style>;
 [[noreturn]] void raise_status(int status, const std::string &context,
                                const std::string &detail);
 
-// Same for the stm_aio_status of tools/anim_io.h, with its message buffer.
+// Same for the stm_aio_status of anim_io/anim_io.h, with its message buffer.
 [[noreturn]] void raise_aio_status(int status, const std::string &context,
                                    const std::string &message);
 

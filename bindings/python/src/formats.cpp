@@ -1,5 +1,5 @@
 // formats.cpp - PC2, MDD, OBJ and OBJ-sequence reading and writing through the C
-// helpers of tools/anim_io.h (the parsers of the stm tool), returning numpy arrays.
+// helpers of anim_io/anim_io.h (the parsers of the stm tool), returning numpy arrays.
 // Every parse and write runs with the GIL released; each call owns its C objects.
 #include "common.hpp"
 

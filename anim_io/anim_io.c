@@ -1,5 +1,5 @@
 /*
- * anim_io.c - OBJ, PC2, MDD and OBJ-sequence input/output for the stm tool.
+ * anim_io.c - OBJ, PC2, MDD and OBJ-sequence input/output for the stm tool and pystm.
  *
  * Formats:
  *  - OBJ (Wavefront): only `v` and `f` records matter here.

@@ -2,9 +2,9 @@
  * anim_io.h - reading and writing deforming-mesh animations in common exchange
  * formats: OBJ meshes, POINTCACHE2 (.pc2), MDD (.mdd) and sequences of OBJ frames.
  *
- * This is a helper library of the `stm` tool (and later of the Python bindings).  It
- * is NOT part of libstm's stable ABI: names, structures and functions may change
- * between releases.
+ * This is the I/O library (anim_io/, CMake target stm_anim_io) of the `stm` tool, the
+ * tests, the benchmarks and the Python bindings.  It is NOT part of libstm's stable
+ * ABI: names, structures and functions may change between releases.
  *
  * Conventions:
  *  - Every function that can fail returns an stm_aio_status and takes a caller-owned
