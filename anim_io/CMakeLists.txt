@@ -8,7 +8,16 @@ if(STM_WERROR)
   list(APPEND STM_ANIM_IO_WARNINGS -Werror)
 endif()
 
-add_library(stm_anim_io STATIC anim_io.c anim_io.h)
+add_library(stm_anim_io STATIC
+  anim_io.h        # the public interface (stm_aio_*)
+  aio_internal.h   # what the files below share
+  common.c         # messages, strings, natural order, whole-file reading
+  obj.c            # OBJ meshes: parse, read, write one frame
+  obj_sequence.c   # OBJ sequences: the reader's frames, the directory writer
+  pc2.c            # PC2: the reader's opener, the streaming writer
+  mdd.c            # MDD: the reader's opener, the writer
+  reader.c         # the format-dispatching streaming reader
+)
 target_include_directories(stm_anim_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(stm_anim_io PRIVATE ${STM_ANIM_IO_WARNINGS})
 target_compile_definitions(stm_anim_io PRIVATE _POSIX_C_SOURCE=200809L _FILE_OFFSET_BITS=64)

@@ -1,0 +1,217 @@
+/*
+ * common.c - what every format of anim_io/ uses: error messages, status strings,
+ * strings and growing arrays, whole-file reading, natural order of file names, the
+ * finiteness check of frames to write.
+ */
+#include "aio_internal.h"
+
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ---------------------------------------------------------------------------------
+ * Messages
+ * ------------------------------------------------------------------------------ */
+
+stm_aio_status stm_aio__fail(stm_aio_status status, char *err, size_t err_size,
+                             const char *fmt, ...)
+{
+    if (err && err_size > 0) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(err, err_size, fmt, ap);
+        va_end(ap);
+    }
+    return status;
+}
+
+void stm_aio__clear_err(char *err, size_t err_size)
+{
+    if (err && err_size > 0)
+        err[0] = '\0';
+}
+
+const char *stm_aio_status_string(stm_aio_status status)
+{
+    switch (status) {
+    case STM_AIO_OK: return "success";
+    case STM_AIO_ERROR_INVALID_ARGUMENT: return "invalid argument";
+    case STM_AIO_ERROR_OUT_OF_MEMORY: return "out of memory";
+    case STM_AIO_ERROR_IO: return "input/output error";
+    case STM_AIO_ERROR_FORMAT: return "malformed file";
+    case STM_AIO_ERROR_MISMATCH: return "frames disagree";
+    case STM_AIO_ERROR_UNSUPPORTED: return "not representable in this format";
+    }
+    return "unknown status";
+}
+
+/* ---------------------------------------------------------------------------------
+ * Small helpers
+ * ------------------------------------------------------------------------------ */
+
+char *stm_aio__dup_string(const char *s)
+{
+    size_t n = strlen(s) + 1;
+    char *d = (char *)malloc(n);
+    if (d)
+        memcpy(d, s, n);
+    return d;
+}
+
+char *stm_aio__concat(const char *a, const char *b)
+{
+    size_t na = strlen(a), nb = strlen(b);
+    char *d = (char *)malloc(na + nb + 1);
+    if (d) {
+        memcpy(d, a, na);
+        memcpy(d + na, b, nb + 1);
+    }
+    return d;
+}
+
+/* Make room for `need` elements of `elem` bytes in *p (capacity *cap elements). */
+int stm_aio__reserve(void **p, size_t *cap, size_t need, size_t elem)
+{
+    size_t ncap;
+    void *np;
+    if (need <= *cap)
+        return 1;
+    ncap = *cap ? *cap : 64;
+    while (ncap < need) {
+        if (ncap > ((size_t)-1) / 2)
+            return 0;
+        ncap *= 2;
+    }
+    if (ncap > ((size_t)-1) / elem)
+        return 0;
+    np = realloc(*p, ncap * elem);
+    if (!np)
+        return 0;
+    *p = np;
+    *cap = ncap;
+    return 1;
+}
+
+int stm_aio_ends_with_ci(const char *s, const char *suffix)
+{
+    size_t ns = strlen(s), nx = strlen(suffix), i;
+    if (nx > ns)
+        return 0;
+    for (i = 0; i < nx; ++i)
+        if (tolower((unsigned char)s[ns - nx + i]) != tolower((unsigned char)suffix[i]))
+            return 0;
+    return 1;
+}
+
+const char *stm_aio__axis_name(size_t axis)
+{
+    return axis == 0 ? "x" : axis == 1 ? "y" : "z";
+}
+
+int stm_aio__has_glob_chars(const char *s)
+{
+    return strpbrk(s, "*?[") != NULL;
+}
+
+stm_aio_status stm_aio__check_finite_frame(const float *xyz, uint32_t num_vertices,
+                                           uint64_t frame, char *err, size_t err_size)
+{
+    size_t i, n = (size_t)num_vertices * 3;
+    for (i = 0; i < n; ++i)
+        if (!isfinite(xyz[i]))
+            return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                                 "frame %llu, vertex %lu: non-finite %s coordinate",
+                                 (unsigned long long)frame, (unsigned long)(i / 3),
+                                 stm_aio__axis_name(i % 3));
+    return STM_AIO_OK;
+}
+
+/* Compare file names in natural order: runs of digits compare as numbers. */
+static int natural_compare(const char *a, const char *b)
+{
+    const unsigned char *p = (const unsigned char *)a, *q = (const unsigned char *)b;
+    while (*p && *q) {
+        if (isdigit(*p) && isdigit(*q)) {
+            const unsigned char *pe, *qe;
+            size_t lp, lq;
+            while (*p == '0' && isdigit(p[1]))
+                ++p;
+            while (*q == '0' && isdigit(q[1]))
+                ++q;
+            for (pe = p; isdigit(*pe); ++pe) {
+            }
+            for (qe = q; isdigit(*qe); ++qe) {
+            }
+            lp = (size_t)(pe - p);
+            lq = (size_t)(qe - q);
+            if (lp != lq)
+                return lp < lq ? -1 : 1;
+            for (; p < pe; ++p, ++q)
+                if (*p != *q)
+                    return *p < *q ? -1 : 1;
+            continue;
+        }
+        if (*p != *q)
+            return *p < *q ? -1 : 1;
+        ++p;
+        ++q;
+    }
+    if (*p || *q)
+        return *p ? 1 : -1;
+    return strcmp(a, b); /* "frame01" vs "frame1": decide by bytes, deterministically */
+}
+
+static int natural_compare_qsort(const void *a, const void *b)
+{
+    return natural_compare(*(const char *const *)a, *(const char *const *)b);
+}
+
+void stm_aio__sort_natural(char **names, size_t count)
+{
+    qsort(names, count, sizeof *names, natural_compare_qsort);
+}
+
+/* Read a whole file into a malloc()ed, NUL-terminated buffer. */
+stm_aio_status stm_aio__read_whole_file(const char *path, char **out, size_t *out_size,
+                                        char *err, size_t err_size)
+{
+    FILE *fp;
+    char *buf = NULL;
+    size_t cap = 0, size = 0;
+    *out = NULL;
+    *out_size = 0;
+    fp = fopen(path, "rb");
+    if (!fp)
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot open %s: %s", path,
+                             strerror(errno));
+    for (;;) {
+        size_t got;
+        if (!stm_aio__reserve((void **)&buf, &cap, size + 65536 + 1, 1)) {
+            free(buf);
+            fclose(fp);
+            return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
+                                 "%s: out of memory reading the file", path);
+        }
+        got = fread(buf + size, 1, cap - size - 1, fp);
+        size += got;
+        if (got == 0) {
+            if (ferror(fp)) {
+                int e = errno;
+                free(buf);
+                fclose(fp);
+                return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
+                                     "cannot read %s: %s", path, strerror(e));
+            }
+            break;
+        }
+    }
+    fclose(fp);
+    buf[size] = '\0';
+    *out = buf;
+    *out_size = size;
+    return STM_AIO_OK;
+}

@@ -1,0 +1,537 @@
+/*
+ * obj.c - OBJ (Wavefront) meshes: parsing (only `v` and `f` records matter here) and
+ * writing one frame.  The face text and the file writer are shared with the OBJ
+ * directory writer of obj_sequence.c.
+ */
+#include "aio_internal.h"
+
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ---------------------------------------------------------------------------------
+ * OBJ reading
+ * ------------------------------------------------------------------------------ */
+
+void stm_aio_mesh_free(stm_aio_mesh *mesh)
+{
+    if (!mesh)
+        return;
+    free(mesh->positions);
+    free(mesh->cell_types);
+    free(mesh->cell_offsets);
+    free(mesh->connectivity);
+    memset(mesh, 0, sizeof *mesh);
+}
+
+static int is_space(char c)
+{
+    return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
+}
+
+/* Next whitespace-delimited token of a NUL-terminated line; NUL-terminates it in place
+ * and advances *cursor.  NULL at the end of the line. */
+static char *next_token(char **cursor)
+{
+    char *p = *cursor, *start;
+    while (is_space(*p))
+        ++p;
+    if (*p == '\0') {
+        *cursor = p;
+        return NULL;
+    }
+    start = p;
+    while (*p && !is_space(*p))
+        ++p;
+    if (*p) {
+        *p = '\0';
+        ++p;
+    }
+    *cursor = p;
+    return start;
+}
+
+/* Parse a decimal integer filling the whole of [s, *end-of-part) where the part ends at
+ * '/' or NUL.  Returns 1 and sets *value and *rest (pointing at '/' or NUL). */
+static int parse_int_part(const char *s, long long *value, const char **rest)
+{
+    const char *p = s;
+    int neg = 0;
+    long long v = 0;
+    if (*p == '+' || *p == '-') {
+        neg = *p == '-';
+        ++p;
+    }
+    if (!isdigit((unsigned char)*p))
+        return 0;
+    while (isdigit((unsigned char)*p)) {
+        if (v > 1000000000000000LL)
+            v = 1000000000000000LL; /* saturate: certainly out of range anyway */
+        else
+            v = v * 10 + (*p - '0');
+        ++p;
+    }
+    if (*p != '\0' && *p != '/')
+        return 0;
+    *value = neg ? -v : v;
+    *rest = p;
+    return 1;
+}
+
+typedef struct obj_builder {
+    float *pos;
+    size_t pos_cap;
+    size_t num_vertices;
+    uint8_t *types;
+    size_t types_cap;
+    uint32_t *offsets;
+    size_t offsets_cap;
+    unsigned long *cell_line;
+    size_t cell_line_cap;
+    size_t num_cells;
+    uint32_t *conn;
+    size_t conn_cap;
+    size_t conn_size;
+} obj_builder;
+
+static void obj_builder_free(obj_builder *b)
+{
+    free(b->pos);
+    free(b->types);
+    free(b->offsets);
+    free(b->cell_line);
+    free(b->conn);
+}
+
+/* Parse NUL-terminated text `buf` of `size` bytes, modifying it in place. */
+static stm_aio_status parse_obj_in_place(char *buf, size_t size, const char *name,
+                                         stm_aio_mesh *mesh, char *err, size_t err_size)
+{
+    obj_builder b;
+    char *p = buf, *end = buf + size;
+    unsigned long line = 0;
+    stm_aio_status st = STM_AIO_OK;
+    size_t c;
+
+    memset(&b, 0, sizeof b);
+    memset(mesh, 0, sizeof *mesh);
+    if (!name)
+        name = "<obj>";
+
+    if (!stm_aio__reserve((void **)&b.offsets, &b.offsets_cap, 1, sizeof *b.offsets)) {
+        st = stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
+                           "%s: out of memory", name);
+        goto done;
+    }
+    b.offsets[0] = 0;
+
+    while (p < end) {
+        char *eol = p, *cursor, *kw, *hash;
+        while (eol < end && *eol != '\n')
+            ++eol;
+        *eol = '\0';
+        ++line;
+        cursor = p;
+        p = eol + 1;
+        /* Embedded NULs would silently cut the line: treat them as malformed. */
+        if (strlen(cursor) != (size_t)(eol - cursor)) {
+            st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                               "%s:%lu: unexpected NUL byte (not a text OBJ file?)", name,
+                               line);
+            goto done;
+        }
+        hash = strchr(cursor, '#');
+        if (hash)
+            *hash = '\0';
+        kw = next_token(&cursor);
+        if (!kw)
+            continue;
+        if (strcmp(kw, "v") == 0) {
+            char *tok;
+            int count = 0;
+            double xyz[3] = {0, 0, 0};
+            while ((tok = next_token(&cursor)) != NULL) {
+                char *num_end;
+                double d = strtod(tok, &num_end);
+                if (num_end == tok || *num_end != '\0') {
+                    st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                                       "%s:%lu: malformed number '%s' in a vertex", name,
+                                       line, tok);
+                    goto done;
+                }
+                if (count < 3) {
+                    if (!isfinite(d) || !isfinite((float)d)) {
+                        st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                                           "%s:%lu: vertex %lu has a non-finite %s "
+                                           "coordinate (%s)", name, line,
+                                           (unsigned long)b.num_vertices,
+                                           stm_aio__axis_name((size_t)count), tok);
+                        goto done;
+                    }
+                    xyz[count] = d;
+                }
+                ++count;
+            }
+            if (count < 3) {
+                st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                                   "%s:%lu: vertex with %d coordinate%s (need 3)", name,
+                                   line, count, count == 1 ? "" : "s");
+                goto done;
+            }
+            if (b.num_vertices >= UINT32_MAX) {
+                st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                                   "%s:%lu: more than %lu vertices", name, line,
+                                   (unsigned long)UINT32_MAX);
+                goto done;
+            }
+            if (!stm_aio__reserve((void **)&b.pos, &b.pos_cap, 3 * (b.num_vertices + 1),
+                                  sizeof *b.pos)) {
+                st = stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
+                                   "%s: out of memory", name);
+                goto done;
+            }
+            b.pos[3 * b.num_vertices + 0] = (float)xyz[0];
+            b.pos[3 * b.num_vertices + 1] = (float)xyz[1];
+            b.pos[3 * b.num_vertices + 2] = (float)xyz[2];
+            ++b.num_vertices;
+        } else if (strcmp(kw, "f") == 0) {
+            char *tok;
+            size_t points = 0;
+            while ((tok = next_token(&cursor)) != NULL) {
+                long long idx, other;
+                const char *rest;
+                int parts = 1;
+                long long resolved;
+                if (!parse_int_part(tok, &idx, &rest)) {
+                    st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                                       "%s:%lu: malformed face index '%s'", name, line,
+                                       tok);
+                    goto done;
+                }
+                while (*rest == '/') {
+                    ++rest;
+                    ++parts;
+                    if (parts > 3 ||
+                        (*rest != '/' && *rest != '\0' &&
+                         !parse_int_part(rest, &other, &rest))) {
+                        st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                                           "%s:%lu: malformed face index '%s'", name,
+                                           line, tok);
+                        goto done;
+                    }
+                }
+                if (idx == 0) {
+                    st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                                       "%s:%lu: face index 0 is invalid (OBJ indices "
+                                       "start at 1)", name, line);
+                    goto done;
+                }
+                if (idx < 0) {
+                    resolved = (long long)b.num_vertices + idx;
+                    if (resolved < 0) {
+                        st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                                           "%s:%lu: relative face index %lld out of "
+                                           "range (only %lu vertices so far)", name, line,
+                                           idx, (unsigned long)b.num_vertices);
+                        goto done;
+                    }
+                } else {
+                    resolved = idx - 1;
+                    if (resolved >= (long long)UINT32_MAX) {
+                        st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                                           "%s:%lu: face index %lld out of range", name,
+                                           line, idx);
+                        goto done;
+                    }
+                }
+                if (b.conn_size >= UINT32_MAX) {
+                    st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                                       "%s:%lu: more than %lu face corners in total",
+                                       name, line, (unsigned long)UINT32_MAX);
+                    goto done;
+                }
+                if (!stm_aio__reserve((void **)&b.conn, &b.conn_cap, b.conn_size + 1,
+                                      sizeof *b.conn)) {
+                    st = stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
+                                       "%s: out of memory", name);
+                    goto done;
+                }
+                b.conn[b.conn_size++] = (uint32_t)resolved;
+                ++points;
+            }
+            if (points < 3) {
+                st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                                   "%s:%lu: face with %lu point%s (need at least 3)",
+                                   name, line, (unsigned long)points,
+                                   points == 1 ? "" : "s");
+                goto done;
+            }
+            if (!stm_aio__reserve((void **)&b.types, &b.types_cap, b.num_cells + 1,
+                                  sizeof *b.types) ||
+                !stm_aio__reserve((void **)&b.offsets, &b.offsets_cap, b.num_cells + 2,
+                                  sizeof *b.offsets) ||
+                !stm_aio__reserve((void **)&b.cell_line, &b.cell_line_cap,
+                                  b.num_cells + 1, sizeof *b.cell_line)) {
+                st = stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
+                                   "%s: out of memory", name);
+                goto done;
+            }
+            b.types[b.num_cells] = (uint8_t)(points == 3 ? 5 : points == 4 ? 9 : 7);
+            b.cell_line[b.num_cells] = line;
+            b.offsets[b.num_cells + 1] = (uint32_t)b.conn_size;
+            ++b.num_cells;
+        }
+        /* Every other record (vn, vt, vp, g, o, s, l, usemtl, mtllib, ...) is ignored. */
+    }
+
+    if (b.num_vertices == 0) {
+        st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                           "%s: no vertices (no 'v' line)", name);
+        goto done;
+    }
+    for (c = 0; c < b.num_cells; ++c) {
+        uint32_t k;
+        for (k = b.offsets[c]; k < b.offsets[c + 1]; ++k) {
+            if (b.conn[k] >= b.num_vertices) {
+                st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                                   "%s:%lu: face index %lu out of range (the file has "
+                                   "%lu vertices)", name, b.cell_line[c],
+                                   (unsigned long)b.conn[k] + 1,
+                                   (unsigned long)b.num_vertices);
+                goto done;
+            }
+        }
+    }
+
+    mesh->num_vertices = (uint32_t)b.num_vertices;
+    mesh->positions = b.pos;
+    b.pos = NULL;
+    mesh->num_cells = b.num_cells;
+    /* Keep non-NULL arrays even for 0 cells, so that callers can pass them on. */
+    if (!b.types)
+        b.types = (uint8_t *)malloc(1);
+    if (!b.conn)
+        b.conn = (uint32_t *)malloc(sizeof(uint32_t));
+    if (!b.types || !b.conn) {
+        stm_aio_mesh_free(mesh);
+        st = stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
+                           "%s: out of memory", name);
+        goto done;
+    }
+    mesh->cell_types = b.types;
+    b.types = NULL;
+    mesh->cell_offsets = b.offsets;
+    b.offsets = NULL;
+    mesh->connectivity = b.conn;
+    b.conn = NULL;
+    stm_aio__clear_err(err, err_size);
+
+done:
+    obj_builder_free(&b);
+    return st;
+}
+
+stm_aio_status stm_aio_parse_obj(const char *text, size_t size, const char *name,
+                                 stm_aio_mesh *mesh, char *err, size_t err_size)
+{
+    char *copy;
+    stm_aio_status st;
+    if (!mesh)
+        return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                             "mesh is NULL");
+    memset(mesh, 0, sizeof *mesh);
+    if (!text && size > 0)
+        return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                             "text is NULL");
+    copy = (char *)malloc(size + 1);
+    if (!copy)
+        return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
+    if (size)
+        memcpy(copy, text, size);
+    copy[size] = '\0';
+    st = parse_obj_in_place(copy, size, name, mesh, err, err_size);
+    free(copy);
+    return st;
+}
+
+stm_aio_status stm_aio_read_obj(const char *path, stm_aio_mesh *mesh, char *err,
+                                size_t err_size)
+{
+    char *buf;
+    size_t size;
+    stm_aio_status st;
+    if (!mesh)
+        return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                             "mesh is NULL");
+    memset(mesh, 0, sizeof *mesh);
+    if (!path)
+        return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                             "path is NULL");
+    st = stm_aio__read_whole_file(path, &buf, &size, err, err_size);
+    if (st != STM_AIO_OK)
+        return st;
+    st = parse_obj_in_place(buf, size, path, mesh, err, err_size);
+    free(buf);
+    return st;
+}
+
+/* ---------------------------------------------------------------------------------
+ * OBJ writing
+ * ------------------------------------------------------------------------------ */
+
+static int is_3d_cell(unsigned t)
+{
+    return t == 10 || t == 12 || t == 13 || t == 14;
+}
+
+/* Format the face/line/point records of the cells once, as OBJ text. */
+stm_aio_status stm_aio__cells_to_obj_text(uint32_t num_vertices, size_t num_cells,
+                                          const uint8_t *types, const uint32_t *offsets,
+                                          const uint32_t *conn, char **out,
+                                          size_t *out_len, char *err, size_t err_size)
+{
+    char *text = NULL;
+    size_t cap = 0, len = 0, c;
+    stm_aio_status st = STM_AIO_OK;
+    *out = NULL;
+    *out_len = 0;
+    if (num_cells > 0 && (!offsets || !conn))
+        return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                             "cell arrays are NULL");
+    if (num_cells > 0 && offsets[0] != 0)
+        return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                             "cell_offsets[0] is %lu, not 0", (unsigned long)offsets[0]);
+    for (c = 0; c < num_cells; ++c) {
+        unsigned t = types ? types[c] : 7u;
+        char kw;
+        uint32_t k, n;
+        if (offsets[c + 1] < offsets[c]) {
+            st = stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                               "cell offsets decrease at cell %lu", (unsigned long)c);
+            goto bad;
+        }
+        n = offsets[c + 1] - offsets[c];
+        if (t == 5 || t == 7 || t == 9) {
+            kw = 'f';
+        } else if (t == 3 || t == 4) {
+            kw = 'l';
+        } else if (t == 1) {
+            kw = 'p';
+        } else if (is_3d_cell(t)) {
+            st = stm_aio__fail(STM_AIO_ERROR_UNSUPPORTED, err, err_size,
+                               "OBJ cannot hold 3D cells (cell %lu has VTK type %u); "
+                               "write a .pc2 instead", (unsigned long)c, t);
+            goto bad;
+        } else {
+            st = stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                               "cell %lu has unknown type %u", (unsigned long)c, t);
+            goto bad;
+        }
+        /* keyword + n * (space + up to 10 digits) + newline */
+        if (!stm_aio__reserve((void **)&text, &cap, len + 2 + (size_t)n * 11 + 1, 1)) {
+            st = stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
+                               "out of memory formatting the faces");
+            goto bad;
+        }
+        text[len++] = kw;
+        for (k = offsets[c]; k < offsets[c + 1]; ++k) {
+            char digits[12];
+            int nd = 0;
+            uint64_t v;
+            if (conn[k] >= num_vertices) {
+                st = stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                                   "cell %lu uses vertex %lu, but there are %lu vertices",
+                                   (unsigned long)c, (unsigned long)conn[k],
+                                   (unsigned long)num_vertices);
+                goto bad;
+            }
+            v = (uint64_t)conn[k] + 1;
+            do {
+                digits[nd++] = (char)('0' + (int)(v % 10));
+                v /= 10;
+            } while (v);
+            text[len++] = ' ';
+            while (nd)
+                text[len++] = digits[--nd];
+        }
+        text[len++] = '\n';
+    }
+    *out = text;
+    *out_len = len;
+    return STM_AIO_OK;
+bad:
+    free(text);
+    return st;
+}
+
+/* Write one OBJ file at `path` (no renaming here). */
+stm_aio_status stm_aio__write_obj_text_file(const char *path, uint32_t num_vertices,
+                                            const float *xyz, const char *faces,
+                                            size_t faces_len, char *err, size_t err_size)
+{
+    FILE *fp = fopen(path, "wb");
+    uint32_t v;
+    int ok = 1;
+    if (!fp)
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot create %s: %s",
+                             path, strerror(errno));
+    for (v = 0; v < num_vertices && ok; ++v)
+        ok = fprintf(fp, "v %.9g %.9g %.9g\n", (double)xyz[3 * (size_t)v],
+                     (double)xyz[3 * (size_t)v + 1], (double)xyz[3 * (size_t)v + 2]) > 0;
+    if (ok && faces_len)
+        ok = fwrite(faces, 1, faces_len, fp) == faces_len;
+    if (!ok) {
+        int e = errno;
+        fclose(fp);
+        remove(path);
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s", path,
+                             strerror(e));
+    }
+    if (fclose(fp) != 0) {
+        int e = errno;
+        remove(path);
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s", path,
+                             strerror(e));
+    }
+    return STM_AIO_OK;
+}
+
+stm_aio_status stm_aio_write_obj(const char *path, uint32_t num_vertices,
+                                 const float *xyz, size_t num_cells,
+                                 const uint8_t *cell_types, const uint32_t *cell_offsets,
+                                 const uint32_t *connectivity, char *err, size_t err_size)
+{
+    char *faces, *partial;
+    size_t faces_len;
+    stm_aio_status st;
+    if (!path || !xyz || num_vertices == 0)
+        return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                             "stm_aio_write_obj: NULL path or frame, or no vertex");
+    st = stm_aio__check_finite_frame(xyz, num_vertices, 0, err, err_size);
+    if (st != STM_AIO_OK)
+        return st;
+    st = stm_aio__cells_to_obj_text(num_vertices, num_cells, cell_types, cell_offsets,
+                                    connectivity, &faces, &faces_len, err, err_size);
+    if (st != STM_AIO_OK)
+        return st;
+    partial = stm_aio__concat(path, ".partial");
+    if (!partial) {
+        free(faces);
+        return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
+    }
+    st = stm_aio__write_obj_text_file(partial, num_vertices, xyz, faces, faces_len, err,
+                                      err_size);
+    free(faces);
+    if (st == STM_AIO_OK && rename(partial, path) != 0) {
+        st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot rename %s to %s: %s",
+                           partial, path, strerror(errno));
+        remove(partial);
+    }
+    free(partial);
+    if (st == STM_AIO_OK)
+        stm_aio__clear_err(err, err_size);
+    return st;
+}

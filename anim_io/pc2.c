@@ -1,0 +1,238 @@
+/*
+ * pc2.c - POINTCACHE2 (.pc2, Blender / 3ds Max): a 32-byte little-endian header
+ * (signature, version 1, points, start frame, sample rate, samples), then float32
+ * x,y,z per point per sample.  The reader's opener and the streaming writer.
+ */
+#include "aio_internal.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+const unsigned char stm_aio__pc2_signature[12] = {'P', 'O', 'I', 'N', 'T', 'C',
+                                                 'A', 'C', 'H', 'E', '2', 0};
+
+/* ---------------------------------------------------------------------------------
+ * Reading
+ * ------------------------------------------------------------------------------ */
+
+stm_aio_status stm_aio__open_pc2(stm_aio_reader *r, char *err, size_t err_size)
+{
+    unsigned char h[32];
+    uint64_t size;
+    int32_t version, points, samples;
+    stm_aio_status st = stm_aio__open_sized(r->path, &r->fp, &size, err, err_size);
+    if (st != STM_AIO_OK)
+        return st;
+    if (size < 32 || fread(h, 1, 32, r->fp) != 32)
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                             "%s: too short for a PC2 header (%llu bytes, need 32)",
+                             r->path, (unsigned long long)size);
+    if (memcmp(h, stm_aio__pc2_signature, 12) != 0)
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                             "%s: not a PC2 file (the signature is not \"POINTCACHE2\")",
+                             r->path);
+    version = as_int32(load_le32(h + 12));
+    points = as_int32(load_le32(h + 16));
+    r->pc2_start = bits_to_float(load_le32(h + 20));
+    r->pc2_rate = bits_to_float(load_le32(h + 24));
+    samples = as_int32(load_le32(h + 28));
+    if (version != 1)
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                             "%s: unsupported PC2 version %ld (expected 1)", r->path,
+                             (long)version);
+    if (points <= 0)
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                             "%s: malformed PC2 header: point count %ld", r->path,
+                             (long)points);
+    if (samples < 0)
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                             "%s: malformed PC2 header: sample count %ld", r->path,
+                             (long)samples);
+    if (!isfinite(r->pc2_start) || !isfinite(r->pc2_rate))
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
+                             "%s: malformed PC2 header: non-finite start frame or "
+                             "sample rate", r->path);
+    st = stm_aio__check_data_size(r->path, "PC2", (uint64_t)samples, (uint32_t)points,
+                                  (uint64_t)points * 12u, size - 32, size, err, err_size);
+    if (st != STM_AIO_OK)
+        return st;
+    r->num_vertices = (uint32_t)points;
+    r->num_frames = (uint64_t)samples;
+    r->data_offset = 32;
+    r->big_endian = 0;
+    return STM_AIO_OK;
+}
+
+/* ---------------------------------------------------------------------------------
+ * PC2 writer
+ * ------------------------------------------------------------------------------ */
+
+struct stm_aio_pc2_writer {
+    FILE *fp;
+    char *path;
+    char *partial;
+    uint32_t num_vertices;
+    uint64_t num_frames;
+    uint64_t written;
+    int failed;
+    unsigned char *buf; /* one frame */
+};
+
+static void pc2_writer_destroy(stm_aio_pc2_writer *w, int remove_partial)
+{
+    if (w->fp)
+        fclose(w->fp);
+    if (remove_partial && w->partial)
+        remove(w->partial);
+    free(w->path);
+    free(w->partial);
+    free(w->buf);
+    free(w);
+}
+
+void stm_aio_pc2_writer_abort(stm_aio_pc2_writer *w)
+{
+    if (w)
+        pc2_writer_destroy(w, 1);
+}
+
+stm_aio_status stm_aio_pc2_writer_open(stm_aio_pc2_writer **out, const char *path,
+                                       uint32_t num_vertices, uint64_t num_frames,
+                                       float start, float rate, char *err,
+                                       size_t err_size)
+{
+    stm_aio_pc2_writer *w;
+    unsigned char h[32];
+    if (!out)
+        return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                             "out is NULL");
+    *out = NULL;
+    if (!path || !*path || num_vertices == 0)
+        return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                             "PC2 writer: empty path or no vertex");
+    if (num_vertices > 0x7fffffffu || num_frames > 0x7fffffffu)
+        return stm_aio__fail(STM_AIO_ERROR_UNSUPPORTED, err, err_size,
+                             "PC2 cannot hold %lu vertices x %llu frames (int32 counts)",
+                             (unsigned long)num_vertices, (unsigned long long)num_frames);
+    if ((uint64_t)num_vertices * 12u > (uint64_t)((size_t)-1))
+        return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
+                             "frame too large");
+    w = (stm_aio_pc2_writer *)calloc(1, sizeof *w);
+    if (!w)
+        return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
+    w->path = stm_aio__dup_string(path);
+    w->partial = stm_aio__concat(path, ".partial");
+    w->buf = (unsigned char *)malloc((size_t)num_vertices * 12u);
+    if (!w->path || !w->partial || !w->buf) {
+        free(w->partial);
+        w->partial = NULL; /* nothing created yet */
+        pc2_writer_destroy(w, 0);
+        return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
+    }
+    w->num_vertices = num_vertices;
+    w->num_frames = num_frames;
+    w->fp = fopen(w->partial, "wb");
+    if (!w->fp) {
+        stm_aio_status st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
+                                          "cannot create %s: %s", w->partial,
+                                          strerror(errno));
+        pc2_writer_destroy(w, 0);
+        return st;
+    }
+    memcpy(h, stm_aio__pc2_signature, 12);
+    store_le32(h + 12, 1);
+    store_le32(h + 16, num_vertices);
+    store_le32(h + 20, float_to_bits(start));
+    store_le32(h + 24, float_to_bits(rate));
+    store_le32(h + 28, (uint32_t)num_frames);
+    if (fwrite(h, 1, 32, w->fp) != 32) {
+        stm_aio_status st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
+                                          "cannot write %s: %s", w->partial,
+                                          strerror(errno));
+        pc2_writer_destroy(w, 1);
+        return st;
+    }
+    *out = w;
+    stm_aio__clear_err(err, err_size);
+    return STM_AIO_OK;
+}
+
+stm_aio_status stm_aio_pc2_writer_write(stm_aio_pc2_writer *w, const float *xyz,
+                                        size_t num_frames, char *err, size_t err_size)
+{
+    size_t f, i, n;
+    if (!w || (!xyz && num_frames > 0))
+        return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                             "PC2 writer: NULL writer or frames");
+    if (w->failed)
+        return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                             "PC2 writer: an earlier write failed");
+    if (num_frames > w->num_frames - w->written) {
+        w->failed = 1;
+        return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                             "PC2 writer: more frames than the %llu announced",
+                             (unsigned long long)w->num_frames);
+    }
+    n = (size_t)w->num_vertices * 3;
+    for (f = 0; f < num_frames; ++f) {
+        const float *src = xyz + f * n;
+        if (stm_aio__check_finite_frame(src, w->num_vertices, w->written, err,
+                                        err_size) != STM_AIO_OK) {
+            w->failed = 1;
+            return STM_AIO_ERROR_INVALID_ARGUMENT;
+        }
+        for (i = 0; i < n; ++i)
+            store_le32(w->buf + 4 * i, float_to_bits(src[i]));
+        if (fwrite(w->buf, 4, n, w->fp) != n) {
+            w->failed = 1;
+            return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s",
+                                 w->partial, strerror(errno));
+        }
+        w->written++;
+    }
+    stm_aio__clear_err(err, err_size);
+    return STM_AIO_OK;
+}
+
+stm_aio_status stm_aio_pc2_writer_close(stm_aio_pc2_writer *w, char *err, size_t err_size)
+{
+    stm_aio_status st = STM_AIO_OK;
+    FILE *fp;
+    if (!w)
+        return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                             "writer is NULL");
+    if (w->failed) {
+        st = stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                           "PC2 writer: an earlier write failed; %s removed", w->partial);
+        pc2_writer_destroy(w, 1);
+        return st;
+    }
+    if (w->written != w->num_frames) {
+        st = stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                           "PC2 writer: %llu of the %llu announced frames written; %s "
+                           "removed", (unsigned long long)w->written,
+                           (unsigned long long)w->num_frames, w->partial);
+        pc2_writer_destroy(w, 1);
+        return st;
+    }
+    fp = w->fp;
+    w->fp = NULL;
+    if (fclose(fp) != 0) {
+        st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s",
+                           w->partial, strerror(errno));
+        pc2_writer_destroy(w, 1);
+        return st;
+    }
+    if (rename(w->partial, w->path) != 0) {
+        st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot rename %s to %s: %s",
+                           w->partial, w->path, strerror(errno));
+        pc2_writer_destroy(w, 1);
+        return st;
+    }
+    pc2_writer_destroy(w, 0);
+    stm_aio__clear_err(err, err_size);
+    return STM_AIO_OK;
+}
