@@ -81,7 +81,9 @@ static int parse_int_part(const char *s, long long *value, const char **rest)
     return 1;
 }
 
-typedef struct obj_builder {
+/* One parse: the arrays of the mesh being built, and where the parse is, for the
+ * messages ("NAME:LINE: ..."). */
+typedef struct obj_parser {
     float *pos;
     size_t pos_cap;
     size_t num_vertices;
@@ -89,248 +91,271 @@ typedef struct obj_builder {
     size_t types_cap;
     uint32_t *offsets;
     size_t offsets_cap;
-    unsigned long *cell_line;
+    unsigned long *cell_line; /* line of each face, for the final index check */
     size_t cell_line_cap;
     size_t num_cells;
     uint32_t *conn;
     size_t conn_cap;
     size_t conn_size;
-} obj_builder;
+    const char *name;
+    unsigned long line;
+    char *err;
+    size_t err_size;
+} obj_parser;
 
-static void obj_builder_free(obj_builder *b)
+static void obj_parser_free(obj_parser *ps)
 {
-    free(b->pos);
-    free(b->types);
-    free(b->offsets);
-    free(b->cell_line);
-    free(b->conn);
+    free(ps->pos);
+    free(ps->types);
+    free(ps->offsets);
+    free(ps->cell_line);
+    free(ps->conn);
+}
+
+/* A `v` record (after its keyword): x y z, then any further numbers (w, vertex
+ * colours), which must be numbers but are ignored. */
+static stm_aio_status parse_vertex_line(obj_parser *ps, char *cursor)
+{
+    char *tok;
+    int count = 0;
+    double xyz[3] = {0, 0, 0};
+    while ((tok = next_token(&cursor)) != NULL) {
+        char *num_end;
+        double d = strtod(tok, &num_end);
+        if (num_end == tok || *num_end != '\0')
+            return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                                 "%s:%lu: malformed number '%s' in a vertex", ps->name,
+                                 ps->line, tok);
+        if (count < 3) {
+            if (!isfinite(d) || !isfinite((float)d))
+                return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                                     "%s:%lu: vertex %lu has a non-finite %s coordinate "
+                                     "(%s)",
+                                     ps->name, ps->line, (unsigned long)ps->num_vertices,
+                                     stm_aio__axis_name((size_t)count), tok);
+            xyz[count] = d;
+        }
+        ++count;
+    }
+    if (count < 3)
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                             "%s:%lu: vertex with %d coordinate%s (need 3)", ps->name,
+                             ps->line, count, count == 1 ? "" : "s");
+    if (ps->num_vertices >= UINT32_MAX)
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                             "%s:%lu: more than %lu vertices", ps->name, ps->line,
+                             (unsigned long)UINT32_MAX);
+    if (!stm_aio__reserve((void **)&ps->pos, &ps->pos_cap, 3 * (ps->num_vertices + 1),
+                          sizeof *ps->pos))
+        return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, ps->err, ps->err_size,
+                             "%s: out of memory", ps->name);
+    ps->pos[3 * ps->num_vertices + 0] = (float)xyz[0];
+    ps->pos[3 * ps->num_vertices + 1] = (float)xyz[1];
+    ps->pos[3 * ps->num_vertices + 2] = (float)xyz[2];
+    ++ps->num_vertices;
+    return STM_AIO_OK;
+}
+
+/* One corner of an `f` record: `i`, `i/t`, `i//n` or `i/t/n`, where the vertex index i
+ * counts from 1, or back from the last vertex read when negative.  *vertex receives
+ * the 0-based index; a positive one is checked against the vertex count only once
+ * the whole file is read (faces may come before their vertices). */
+static stm_aio_status parse_face_corner(const obj_parser *ps, const char *tok,
+                                        long long *vertex)
+{
+    long long idx, other;
+    const char *rest;
+    int parts = 1;
+    if (!parse_int_part(tok, &idx, &rest))
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                             "%s:%lu: malformed face index '%s'", ps->name, ps->line,
+                             tok);
+    while (*rest == '/') {
+        ++rest;
+        ++parts;
+        if (parts > 3 ||
+            (*rest != '/' && *rest != '\0' && !parse_int_part(rest, &other, &rest)))
+            return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                                 "%s:%lu: malformed face index '%s'", ps->name, ps->line,
+                                 tok);
+    }
+    if (idx == 0)
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                             "%s:%lu: face index 0 is invalid (OBJ indices start at 1)",
+                             ps->name, ps->line);
+    if (idx < 0) {
+        *vertex = (long long)ps->num_vertices + idx;
+        if (*vertex < 0)
+            return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                                 "%s:%lu: relative face index %lld out of range (only "
+                                 "%lu vertices so far)",
+                                 ps->name, ps->line, idx,
+                                 (unsigned long)ps->num_vertices);
+    } else {
+        *vertex = idx - 1;
+        if (*vertex >= (long long)UINT32_MAX)
+            return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                                 "%s:%lu: face index %lld out of range", ps->name,
+                                 ps->line, idx);
+    }
+    return STM_AIO_OK;
+}
+
+/* Close the face whose `points` corners were just appended to conn: a triangle, quad
+ * or polygon cell of this line. */
+static stm_aio_status add_face(obj_parser *ps, size_t points)
+{
+    if (points < 3)
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                             "%s:%lu: face with %lu point%s (need at least 3)", ps->name,
+                             ps->line, (unsigned long)points, points == 1 ? "" : "s");
+    if (!stm_aio__reserve((void **)&ps->types, &ps->types_cap, ps->num_cells + 1,
+                          sizeof *ps->types) ||
+        !stm_aio__reserve((void **)&ps->offsets, &ps->offsets_cap, ps->num_cells + 2,
+                          sizeof *ps->offsets) ||
+        !stm_aio__reserve((void **)&ps->cell_line, &ps->cell_line_cap, ps->num_cells + 1,
+                          sizeof *ps->cell_line))
+        return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, ps->err, ps->err_size,
+                             "%s: out of memory", ps->name);
+    ps->types[ps->num_cells] = (uint8_t)(points == 3 ? 5 : points == 4 ? 9 : 7);
+    ps->cell_line[ps->num_cells] = ps->line;
+    ps->offsets[ps->num_cells + 1] = (uint32_t)ps->conn_size;
+    ++ps->num_cells;
+    return STM_AIO_OK;
+}
+
+/* An `f` record (after its keyword): its corners, then the face. */
+static stm_aio_status parse_face_line(obj_parser *ps, char *cursor)
+{
+    char *tok;
+    size_t points = 0;
+    while ((tok = next_token(&cursor)) != NULL) {
+        long long vertex = 0;
+        stm_aio_status st = parse_face_corner(ps, tok, &vertex);
+        if (st != STM_AIO_OK)
+            return st;
+        if (ps->conn_size >= UINT32_MAX)
+            return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                                 "%s:%lu: more than %lu face corners in total", ps->name,
+                                 ps->line, (unsigned long)UINT32_MAX);
+        if (!stm_aio__reserve((void **)&ps->conn, &ps->conn_cap, ps->conn_size + 1,
+                              sizeof *ps->conn))
+            return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, ps->err, ps->err_size,
+                                 "%s: out of memory", ps->name);
+        ps->conn[ps->conn_size++] = (uint32_t)vertex;
+        ++points;
+    }
+    return add_face(ps, points);
+}
+
+/* One line, NUL-terminated at `eol`: the comment cut off, then the record handed to
+ * its parser by keyword. */
+static stm_aio_status parse_line(obj_parser *ps, char *line, const char *eol)
+{
+    char *cursor = line, *kw, *hash;
+    /* Embedded NULs would silently cut the line: treat them as malformed. */
+    if (strlen(cursor) != (size_t)(eol - cursor))
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                             "%s:%lu: unexpected NUL byte (not a text OBJ file?)",
+                             ps->name, ps->line);
+    hash = strchr(cursor, '#');
+    if (hash)
+        *hash = '\0';
+    kw = next_token(&cursor);
+    if (!kw)
+        return STM_AIO_OK;
+    if (strcmp(kw, "v") == 0)
+        return parse_vertex_line(ps, cursor);
+    if (strcmp(kw, "f") == 0)
+        return parse_face_line(ps, cursor);
+    /* Every other record (vn, vt, vp, g, o, s, l, usemtl, mtllib, ...) is ignored. */
+    return STM_AIO_OK;
+}
+
+/* After the last line: a vertex at least, and every face index below the vertex
+ * count. */
+static stm_aio_status check_faces(const obj_parser *ps)
+{
+    size_t c;
+    if (ps->num_vertices == 0)
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                             "%s: no vertices (no 'v' line)", ps->name);
+    for (c = 0; c < ps->num_cells; ++c) {
+        uint32_t k;
+        for (k = ps->offsets[c]; k < ps->offsets[c + 1]; ++k)
+            if (ps->conn[k] >= ps->num_vertices)
+                return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                                     "%s:%lu: face index %lu out of range (the file has "
+                                     "%lu vertices)",
+                                     ps->name, ps->cell_line[c],
+                                     (unsigned long)ps->conn[k] + 1,
+                                     (unsigned long)ps->num_vertices);
+    }
+    return STM_AIO_OK;
+}
+
+/* Hand the arrays over to *mesh; the parser keeps none of them (on failure *mesh is
+ * zeroed again). */
+static stm_aio_status finish_mesh(obj_parser *ps, stm_aio_mesh *mesh)
+{
+    mesh->num_vertices = (uint32_t)ps->num_vertices;
+    mesh->positions = ps->pos;
+    ps->pos = NULL;
+    mesh->num_cells = ps->num_cells;
+    /* Keep non-NULL arrays even for 0 cells, so that callers can pass them on. */
+    if (!ps->types)
+        ps->types = (uint8_t *)malloc(1);
+    if (!ps->conn)
+        ps->conn = (uint32_t *)malloc(sizeof(uint32_t));
+    if (!ps->types || !ps->conn) {
+        stm_aio_mesh_free(mesh);
+        return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, ps->err, ps->err_size,
+                             "%s: out of memory", ps->name);
+    }
+    mesh->cell_types = ps->types;
+    ps->types = NULL;
+    mesh->cell_offsets = ps->offsets;
+    ps->offsets = NULL;
+    mesh->connectivity = ps->conn;
+    ps->conn = NULL;
+    return STM_AIO_OK;
 }
 
 /* Parse NUL-terminated text `buf` of `size` bytes, modifying it in place. */
 static stm_aio_status parse_obj_in_place(char *buf, size_t size, const char *name,
                                          stm_aio_mesh *mesh, char *err, size_t err_size)
 {
-    obj_builder b;
+    obj_parser ps;
     char *p = buf, *end = buf + size;
-    unsigned long line = 0;
     stm_aio_status st = STM_AIO_OK;
-    size_t c;
 
-    memset(&b, 0, sizeof b);
+    memset(&ps, 0, sizeof ps);
     memset(mesh, 0, sizeof *mesh);
-    if (!name)
-        name = "<obj>";
+    ps.name = name ? name : "<obj>";
+    ps.err = err;
+    ps.err_size = err_size;
 
-    if (!stm_aio__reserve((void **)&b.offsets, &b.offsets_cap, 1, sizeof *b.offsets)) {
+    if (!stm_aio__reserve((void **)&ps.offsets, &ps.offsets_cap, 1, sizeof *ps.offsets))
         st = stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
-                           "%s: out of memory", name);
-        goto done;
-    }
-    b.offsets[0] = 0;
-
-    while (p < end) {
-        char *eol = p, *cursor, *kw, *hash;
+                           "%s: out of memory", ps.name);
+    else
+        ps.offsets[0] = 0;
+    while (st == STM_AIO_OK && p < end) {
+        char *eol = p;
         while (eol < end && *eol != '\n')
             ++eol;
         *eol = '\0';
-        ++line;
-        cursor = p;
+        ++ps.line;
+        st = parse_line(&ps, p, eol);
         p = eol + 1;
-        /* Embedded NULs would silently cut the line: treat them as malformed. */
-        if (strlen(cursor) != (size_t)(eol - cursor)) {
-            st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
-                               "%s:%lu: unexpected NUL byte (not a text OBJ file?)", name,
-                               line);
-            goto done;
-        }
-        hash = strchr(cursor, '#');
-        if (hash)
-            *hash = '\0';
-        kw = next_token(&cursor);
-        if (!kw)
-            continue;
-        if (strcmp(kw, "v") == 0) {
-            char *tok;
-            int count = 0;
-            double xyz[3] = {0, 0, 0};
-            while ((tok = next_token(&cursor)) != NULL) {
-                char *num_end;
-                double d = strtod(tok, &num_end);
-                if (num_end == tok || *num_end != '\0') {
-                    st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
-                                       "%s:%lu: malformed number '%s' in a vertex", name,
-                                       line, tok);
-                    goto done;
-                }
-                if (count < 3) {
-                    if (!isfinite(d) || !isfinite((float)d)) {
-                        st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
-                                           "%s:%lu: vertex %lu has a non-finite %s "
-                                           "coordinate (%s)", name, line,
-                                           (unsigned long)b.num_vertices,
-                                           stm_aio__axis_name((size_t)count), tok);
-                        goto done;
-                    }
-                    xyz[count] = d;
-                }
-                ++count;
-            }
-            if (count < 3) {
-                st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
-                                   "%s:%lu: vertex with %d coordinate%s (need 3)", name,
-                                   line, count, count == 1 ? "" : "s");
-                goto done;
-            }
-            if (b.num_vertices >= UINT32_MAX) {
-                st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
-                                   "%s:%lu: more than %lu vertices", name, line,
-                                   (unsigned long)UINT32_MAX);
-                goto done;
-            }
-            if (!stm_aio__reserve((void **)&b.pos, &b.pos_cap, 3 * (b.num_vertices + 1),
-                                  sizeof *b.pos)) {
-                st = stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
-                                   "%s: out of memory", name);
-                goto done;
-            }
-            b.pos[3 * b.num_vertices + 0] = (float)xyz[0];
-            b.pos[3 * b.num_vertices + 1] = (float)xyz[1];
-            b.pos[3 * b.num_vertices + 2] = (float)xyz[2];
-            ++b.num_vertices;
-        } else if (strcmp(kw, "f") == 0) {
-            char *tok;
-            size_t points = 0;
-            while ((tok = next_token(&cursor)) != NULL) {
-                long long idx, other;
-                const char *rest;
-                int parts = 1;
-                long long resolved;
-                if (!parse_int_part(tok, &idx, &rest)) {
-                    st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
-                                       "%s:%lu: malformed face index '%s'", name, line,
-                                       tok);
-                    goto done;
-                }
-                while (*rest == '/') {
-                    ++rest;
-                    ++parts;
-                    if (parts > 3 ||
-                        (*rest != '/' && *rest != '\0' &&
-                         !parse_int_part(rest, &other, &rest))) {
-                        st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
-                                           "%s:%lu: malformed face index '%s'", name,
-                                           line, tok);
-                        goto done;
-                    }
-                }
-                if (idx == 0) {
-                    st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
-                                       "%s:%lu: face index 0 is invalid (OBJ indices "
-                                       "start at 1)", name, line);
-                    goto done;
-                }
-                if (idx < 0) {
-                    resolved = (long long)b.num_vertices + idx;
-                    if (resolved < 0) {
-                        st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
-                                           "%s:%lu: relative face index %lld out of "
-                                           "range (only %lu vertices so far)", name, line,
-                                           idx, (unsigned long)b.num_vertices);
-                        goto done;
-                    }
-                } else {
-                    resolved = idx - 1;
-                    if (resolved >= (long long)UINT32_MAX) {
-                        st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
-                                           "%s:%lu: face index %lld out of range", name,
-                                           line, idx);
-                        goto done;
-                    }
-                }
-                if (b.conn_size >= UINT32_MAX) {
-                    st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
-                                       "%s:%lu: more than %lu face corners in total",
-                                       name, line, (unsigned long)UINT32_MAX);
-                    goto done;
-                }
-                if (!stm_aio__reserve((void **)&b.conn, &b.conn_cap, b.conn_size + 1,
-                                      sizeof *b.conn)) {
-                    st = stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
-                                       "%s: out of memory", name);
-                    goto done;
-                }
-                b.conn[b.conn_size++] = (uint32_t)resolved;
-                ++points;
-            }
-            if (points < 3) {
-                st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
-                                   "%s:%lu: face with %lu point%s (need at least 3)",
-                                   name, line, (unsigned long)points,
-                                   points == 1 ? "" : "s");
-                goto done;
-            }
-            if (!stm_aio__reserve((void **)&b.types, &b.types_cap, b.num_cells + 1,
-                                  sizeof *b.types) ||
-                !stm_aio__reserve((void **)&b.offsets, &b.offsets_cap, b.num_cells + 2,
-                                  sizeof *b.offsets) ||
-                !stm_aio__reserve((void **)&b.cell_line, &b.cell_line_cap,
-                                  b.num_cells + 1, sizeof *b.cell_line)) {
-                st = stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
-                                   "%s: out of memory", name);
-                goto done;
-            }
-            b.types[b.num_cells] = (uint8_t)(points == 3 ? 5 : points == 4 ? 9 : 7);
-            b.cell_line[b.num_cells] = line;
-            b.offsets[b.num_cells + 1] = (uint32_t)b.conn_size;
-            ++b.num_cells;
-        }
-        /* Every other record (vn, vt, vp, g, o, s, l, usemtl, mtllib, ...) is ignored. */
     }
-
-    if (b.num_vertices == 0) {
-        st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
-                           "%s: no vertices (no 'v' line)", name);
-        goto done;
-    }
-    for (c = 0; c < b.num_cells; ++c) {
-        uint32_t k;
-        for (k = b.offsets[c]; k < b.offsets[c + 1]; ++k) {
-            if (b.conn[k] >= b.num_vertices) {
-                st = stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
-                                   "%s:%lu: face index %lu out of range (the file has "
-                                   "%lu vertices)", name, b.cell_line[c],
-                                   (unsigned long)b.conn[k] + 1,
-                                   (unsigned long)b.num_vertices);
-                goto done;
-            }
-        }
-    }
-
-    mesh->num_vertices = (uint32_t)b.num_vertices;
-    mesh->positions = b.pos;
-    b.pos = NULL;
-    mesh->num_cells = b.num_cells;
-    /* Keep non-NULL arrays even for 0 cells, so that callers can pass them on. */
-    if (!b.types)
-        b.types = (uint8_t *)malloc(1);
-    if (!b.conn)
-        b.conn = (uint32_t *)malloc(sizeof(uint32_t));
-    if (!b.types || !b.conn) {
-        stm_aio_mesh_free(mesh);
-        st = stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
-                           "%s: out of memory", name);
-        goto done;
-    }
-    mesh->cell_types = b.types;
-    b.types = NULL;
-    mesh->cell_offsets = b.offsets;
-    b.offsets = NULL;
-    mesh->connectivity = b.conn;
-    b.conn = NULL;
-    stm_aio__clear_err(err, err_size);
-
-done:
-    obj_builder_free(&b);
+    if (st == STM_AIO_OK)
+        st = check_faces(&ps);
+    if (st == STM_AIO_OK)
+        st = finish_mesh(&ps, mesh);
+    if (st == STM_AIO_OK)
+        stm_aio__clear_err(err, err_size);
+    obj_parser_free(&ps);
     return st;
 }
 
