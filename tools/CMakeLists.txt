@@ -6,7 +6,14 @@ if(STM_WERROR)
   list(APPEND STM_TOOLS_WARNINGS -Werror)
 endif()
 
-add_executable(stm stm_cli.c)
+add_executable(stm
+  stm_cli.c       # main, the command dispatch, the main help
+  cli_common.c    # what the commands share (cli_common.h)
+  cmd_encode.c
+  cmd_decode.c
+  cmd_info.c
+  cmd_compare.c
+)
 target_compile_options(stm PRIVATE ${STM_TOOLS_WARNINGS})
 target_compile_definitions(stm PRIVATE _POSIX_C_SOURCE=200809L _FILE_OFFSET_BITS=64)
 target_link_libraries(stm PRIVATE stm::stm_static stm_anim_io m ${CMAKE_DL_LIBS})

@@ -1,0 +1,384 @@
+/*
+ * cli_common.c - what the commands of the `stm` tool share: messages, the command-line
+ * parser, number parsing, the progress line, inputs (.stm or animation), cells, batch
+ * sizes and the JSON writers.
+ */
+#include "cli_common.h"
+
+#include <ctype.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+/* ---------------------------------------------------------------------------------
+ * Messages
+ * ------------------------------------------------------------------------------ */
+
+/* Print "stm: error: ..." and return `code`. */
+int report(int code, const char *fmt, ...)
+{
+    va_list ap;
+    fflush(stdout);
+    fputs("stm: error: ", stderr);
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fputc('\n', stderr);
+    return code;
+}
+
+void warning(const char *fmt, ...)
+{
+    va_list ap;
+    fflush(stdout);
+    fputs("stm: warning: ", stderr);
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fputc('\n', stderr);
+}
+
+/* The library's detail message if it has one, else the status string. */
+const char *detail_or_status(const char *detail, stm_status st)
+{
+    return detail && *detail ? detail : stm_status_string(st);
+}
+
+double now_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+int is_directory(const char *path)
+{
+    struct stat sb;
+    return stat(path, &sb) == 0 && S_ISDIR(sb.st_mode);
+}
+
+/* Shortest %g form of x that reads back as the same double. */
+void format_double(char *buf, size_t size, double x)
+{
+    int prec;
+    if (x == floor(x) && fabs(x) < 1e15) {
+        snprintf(buf, size, "%.0f", x);
+        return;
+    }
+    for (prec = 1; prec <= 17; ++prec) {
+        snprintf(buf, size, "%.*g", prec, x);
+        if (strtod(buf, NULL) == x)
+            return;
+    }
+}
+
+/* ---------------------------------------------------------------------------------
+ * Command-line parsing: options anywhere, "--name value" or "--name=value",
+ * "-o value", and "--" ending the options.
+ * ------------------------------------------------------------------------------ */
+
+/* Advance; returns 0 at the end. */
+int args_next(args *a)
+{
+    const char *s;
+    a->name = a->inline_value = a->positional = NULL;
+    if (a->i >= a->argc)
+        return 0;
+    s = a->argv[a->i++];
+    if (!a->options_done && strcmp(s, "--") == 0) {
+        a->options_done = 1;
+        return args_next(a);
+    }
+    if (!a->options_done && s[0] == '-' && s[1] != '\0') {
+        static char namebuf[64];
+        const char *eq = strchr(s, '=');
+        if (s[1] == '-' && eq && (size_t)(eq - s) < sizeof namebuf) {
+            memcpy(namebuf, s, (size_t)(eq - s));
+            namebuf[eq - s] = '\0';
+            a->name = namebuf;
+            a->inline_value = eq + 1;
+        } else {
+            a->name = s;
+        }
+        return 1;
+    }
+    a->positional = s;
+    return 1;
+}
+
+/* Value of the current option: inline or the next argument.  NULL (after printing a
+ * usage error) if missing. */
+const char *args_value(args *a)
+{
+    if (a->inline_value)
+        return a->inline_value;
+    if (a->i < a->argc)
+        return a->argv[a->i++];
+    report(EXIT_USAGE, "%s: option %s needs a value (see 'stm %s --help')", a->command,
+           a->name, a->command);
+    return NULL;
+}
+
+int args_is(const args *a, const char *long_name, const char *short_name)
+{
+    if (!a->name)
+        return 0;
+    return strcmp(a->name, long_name) == 0 ||
+           (short_name && strcmp(a->name, short_name) == 0);
+}
+
+int unknown_option(const args *a)
+{
+    return report(EXIT_USAGE, "%s: unknown option %s (see 'stm %s --help')", a->command,
+                  a->name, a->command);
+}
+
+int reject_inline_value(const args *a)
+{
+    if (a->inline_value)
+        return report(EXIT_USAGE, "%s: option %s takes no value", a->command, a->name);
+    return 0;
+}
+
+int parse_number(const char *s, double *out)
+{
+    char *end;
+    double d;
+    if (!s || !*s || isspace((unsigned char)*s))
+        return 0;
+    d = strtod(s, &end);
+    if (end == s || *end != '\0' || !isfinite(d))
+        return 0;
+    *out = d;
+    return 1;
+}
+
+int parse_u64(const char *s, uint64_t *out)
+{
+    uint64_t v = 0;
+    if (!s || !*s)
+        return 0;
+    for (; *s; ++s) {
+        if (!isdigit((unsigned char)*s))
+            return 0;
+        if (v > (UINT64_MAX - 9) / 10)
+            return 0;
+        v = v * 10 + (uint64_t)(*s - '0');
+    }
+    *out = v;
+    return 1;
+}
+
+/* ---------------------------------------------------------------------------------
+ * Progress line
+ * ------------------------------------------------------------------------------ */
+
+void progress_init(progress *p, const char *verb, uint64_t total, int quiet)
+{
+    p->verb = verb;
+    p->total = total;
+    p->last_time = 0;
+    p->last_decile = 0;
+    if (quiet || total == 0)
+        p->mode = 0;
+    else if (isatty(STDERR_FILENO))
+        p->mode = 1;
+    else
+        p->mode = total > 1000 ? 2 : 0;
+}
+
+void progress_update(progress *p, uint64_t done)
+{
+    double t;
+    int pct = (int)(100.0 * (double)done / (double)p->total);
+    if (p->mode == 1) {
+        t = now_seconds();
+        if (done < p->total && t - p->last_time < 0.1)
+            return;
+        p->last_time = t;
+        fprintf(stderr, "\r%s: frame %llu/%llu (%d%%)", p->verb, (unsigned long long)done,
+                (unsigned long long)p->total, pct);
+        fflush(stderr);
+    } else if (p->mode == 2) {
+        int decile = pct / 10;
+        if (decile > p->last_decile) {
+            p->last_decile = decile;
+            fprintf(stderr, "%s: frame %llu/%llu (%d%%)\n", p->verb,
+                    (unsigned long long)done, (unsigned long long)p->total, pct);
+        }
+    }
+}
+
+/* End the carriage-return line (also before an error message). */
+void progress_end(progress *p)
+{
+    if (p->mode == 1 && p->last_time > 0)
+        fputc('\n', stderr);
+    p->mode = 0;
+}
+
+/* ---------------------------------------------------------------------------------
+ * Inputs
+ * ------------------------------------------------------------------------------ */
+
+static const unsigned char stm_magic[8] = {0x89, 'S', 'T', 'M', 0x0d, 0x0a, 0x1a, 0x0a};
+
+static int file_has_stm_magic(const char *path)
+{
+    unsigned char m[8];
+    int yes = 0;
+    FILE *fp;
+    if (is_directory(path))
+        return 0;
+    fp = fopen(path, "rb");
+    if (fp) {
+        yes = fread(m, 1, 8, fp) == 8 && memcmp(m, stm_magic, 8) == 0;
+        fclose(fp);
+    }
+    return yes;
+}
+
+int is_stm_path(const char *path)
+{
+    return stm_aio_ends_with_ci(path, ".stm") || file_has_stm_magic(path);
+}
+
+/* Open an animation (not .stm) for streaming; prints the error and returns the exit
+ * code on failure. */
+int open_animation(const char *path, stm_aio_reader **reader)
+{
+    char err[1024];
+    stm_aio_status st = stm_aio_reader_open(reader, path, STM_AIO_FORMAT_AUTO, err,
+                                            sizeof err);
+    if (st != STM_AIO_OK)
+        return report(EXIT_DATA, "%s", err);
+    return 0;
+}
+
+void cells_free(cells *c)
+{
+    free(c->types);
+    free(c->offsets);
+    free(c->conn);
+    memset(c, 0, sizeof *c);
+}
+
+int cells_from_mesh(cells *c, const stm_aio_mesh *m)
+{
+    size_t nconn = m->cell_offsets[m->num_cells];
+    memset(c, 0, sizeof *c);
+    c->types = (uint8_t *)malloc(m->num_cells ? m->num_cells : 1);
+    c->offsets = (uint32_t *)malloc((m->num_cells + 1) * sizeof(uint32_t));
+    c->conn = (uint32_t *)malloc((nconn ? nconn : 1) * sizeof(uint32_t));
+    if (!c->types || !c->offsets || !c->conn) {
+        cells_free(c);
+        return 0;
+    }
+    memcpy(c->types, m->cell_types, m->num_cells);
+    memcpy(c->offsets, m->cell_offsets, (m->num_cells + 1) * sizeof(uint32_t));
+    memcpy(c->conn, m->connectivity, nconn * sizeof(uint32_t));
+    c->num_cells = m->num_cells;
+    c->present = 1;
+    return 1;
+}
+
+int cells_from_decoder(cells *c, const stm_decoder *dec)
+{
+    size_t n = stm_decoder_num_cells(dec), k = stm_decoder_connectivity_size(dec);
+    memset(c, 0, sizeof *c);
+    c->types = (uint8_t *)malloc(n ? n : 1);
+    c->offsets = (uint32_t *)malloc((n + 1) * sizeof(uint32_t));
+    c->conn = (uint32_t *)malloc((k ? k : 1) * sizeof(uint32_t));
+    if (!c->types || !c->offsets || !c->conn ||
+        stm_decoder_get_cells(dec, c->types, c->offsets, c->conn) != STM_OK) {
+        cells_free(c);
+        return 0;
+    }
+    c->num_cells = n;
+    c->present = 1;
+    return 1;
+}
+
+/* Frames per batch for frames of V vertices. */
+size_t batch_frames(uint32_t num_vertices)
+{
+    size_t per = (size_t)num_vertices * 3 * sizeof(float);
+    size_t n = BATCH_FRAMES;
+    while (n > 1 && per * n > BATCH_BYTES)
+        n /= 2;
+    return n;
+}
+
+int open_decoder(const char *path, stm_decoder **dec)
+{
+    stm_status st;
+    if (stm_decoder_create(dec, NULL) != STM_OK)
+        return report(EXIT_DATA, "out of memory");
+    st = stm_decoder_open_file(*dec, path);
+    if (st != STM_OK) {
+        int rc = report(EXIT_DATA, "%s: %s", path,
+                        detail_or_status(stm_decoder_error_detail(*dec), st));
+        stm_decoder_free(*dec);
+        *dec = NULL;
+        return rc;
+    }
+    return 0;
+}
+
+/* ---------------------------------------------------------------------------------
+ * JSON output (hand-written)
+ * ------------------------------------------------------------------------------ */
+
+void json_string(FILE *out, const char *s)
+{
+    const unsigned char *p = (const unsigned char *)s;
+    fputc('"', out);
+    while (*p) {
+        unsigned char ch = *p;
+        if (ch == '"' || ch == '\\') {
+            fputc('\\', out);
+            fputc(ch, out);
+            ++p;
+        } else if (ch < 0x20) {
+            fprintf(out, "\\u%04x", ch);
+            ++p;
+        } else if (ch < 0x80) {
+            fputc(ch, out);
+            ++p;
+        } else {
+            /* Pass valid UTF-8 through; replace invalid bytes by U+FFFD. */
+            int len = ch >= 0xf0 && ch <= 0xf4 ? 4 : ch >= 0xe0 ? 3 : ch >= 0xc2 ? 2 : 0;
+            int k, ok = len > 0 && ch < 0xf5;
+            for (k = 1; ok && k < len; ++k)
+                ok = (p[k] & 0xc0) == 0x80;
+            if (ok) {
+                fwrite(p, 1, (size_t)len, out);
+                p += len;
+            } else {
+                fputs("\\ufffd", out);
+                ++p;
+            }
+        }
+    }
+    fputc('"', out);
+}
+
+void json_number(FILE *out, double x)
+{
+    char buf[40];
+    if (!isfinite(x)) {
+        fputs("null", out);
+        return;
+    }
+    if (x == floor(x) && fabs(x) < 9007199254740992.0) {
+        fprintf(out, "%.0f", x);
+        return;
+    }
+    format_double(buf, sizeof buf, x);
+    fputs(buf, out);
+}
