@@ -82,6 +82,14 @@ void format_double(char *buf, size_t size, double x)
  * "-o value", and "--" ending the options.
  * ------------------------------------------------------------------------------ */
 
+void args_init(args *a, const char *command, int argc, char **argv)
+{
+    memset(a, 0, sizeof *a);
+    a->argc = argc;
+    a->argv = argv;
+    a->command = command;
+}
+
 /* Advance; returns 0 at the end. */
 int args_next(args *a)
 {

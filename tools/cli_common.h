@@ -75,6 +75,10 @@ typedef struct args {
     const char *positional;
 } args;
 
+/* Start parsing argv (the arguments after the command name) of `command`, which
+ * messages name. */
+void args_init(args *a, const char *command, int argc, char **argv);
+
 /* Advance; returns 0 at the end. */
 int args_next(args *a);
 

@@ -130,290 +130,329 @@ static int animation_diagonal(const char *path, double *diag)
     return 0;
 }
 
-int cmd_encode(int argc, char **argv)
+/* What the command line asks for besides the encoder parameters, which are set on the
+ * encoder as they are parsed (the library checks each one in command-line order). */
+typedef struct encode_options {
+    const char *input, *output, *mesh_path;
+    int quiet;
+    int help_shown;       /* --help: the help is printed, nothing else is done */
+    double max_error_rel; /* 0 when not given */
+} encode_options;
+
+/* The input being encoded. */
+typedef struct encode_input {
+    stm_aio_reader *reader;
+    stm_aio_mesh mesh;         /* the --mesh of a PC2/MDD input */
+    const stm_aio_mesh *faces; /* &mesh, or the first frame of OBJ frames */
+    uint32_t num_vertices;
+    uint64_t num_frames;
+    int use_times;             /* pass the file's frame times to the encoder */
+} encode_input;
+
+/* Set one encoder parameter given on the command line as `flag text`. */
+static int set_param(stm_encoder *enc, const char *flag, const char *text, stm_param param,
+                     double value)
 {
-    args a = {0, NULL, 0, 0, "encode", NULL, NULL, NULL};
-    const char *input = NULL, *output = NULL, *mesh_path = NULL;
-    int quiet = 0, rc = 0;
+    stm_status st = stm_encoder_set_param(enc, param, value);
+    if (st != STM_OK)
+        return report(EXIT_USAGE, "encode: %s %s: %s", flag, text,
+                      detail_or_status(stm_encoder_error_detail(enc), st));
+    return 0;
+}
+
+static int set_codec(stm_encoder *enc, const char *v)
+{
+    double codec;
+    if (strcmp(v, "libstm") == 0)
+        codec = 3;
+    else if (strcmp(v, "paper") == 0)
+        codec = 1;
+    else if (strcmp(v, "quantized") == 0)
+        codec = 2;
+    else
+        return report(EXIT_USAGE, "encode: --codec must be 'libstm', 'paper' or "
+                                  "'quantized', not '%s'",
+                      v);
+    return set_param(enc, "--codec", v, STM_PARAM_CODEC, codec);
+}
+
+static int set_mode(stm_encoder *enc, const char *v)
+{
+    double mode;
+    if (strcmp(v, "fixed") == 0)
+        mode = 0;
+    else if (strcmp(v, "adaptive") == 0)
+        mode = 1;
+    else if (strcmp(v, "long") == 0)
+        mode = 2;
+    else
+        return report(EXIT_USAGE, "encode: --mode must be 'long', 'adaptive' or "
+                                  "'fixed', not '%s'",
+                      v);
+    return set_param(enc, "--mode", v, STM_PARAM_MODE, mode);
+}
+
+/* One of the numeric parameter flags of param_flags, or an unknown option. */
+static int set_param_flag(stm_encoder *enc, args *a)
+{
+    const param_flag *pf = NULL;
+    const char *v;
+    double value;
     size_t k;
-    stm_status st;
-    stm_encoder *enc = NULL;
-    stm_aio_reader *reader = NULL;
-    stm_aio_mesh mesh;
-    const stm_aio_mesh *faces;
-    uint32_t V;
-    uint64_t F, done = 0, f;
-    size_t batch;
-    float *buf = NULL;
-    double *times = NULL;
-    int use_times = 0;
-    double t0, max_error_rel = 0;
-    progress prog;
-    char err[1024];
+    for (k = 0; k < NUM_PARAM_FLAGS; ++k)
+        if (args_is(a, param_flags[k].flag, NULL))
+            pf = &param_flags[k];
+    if (!pf)
+        return unknown_option(a);
+    if (!(v = args_value(a)))
+        return EXIT_USAGE;
+    if (!parse_number(v, &value))
+        return report(EXIT_USAGE, "encode: %s expects a number, not '%s'", pf->flag, v);
+    return set_param(enc, pf->flag, v, pf->param, value);
+}
 
-    memset(&mesh, 0, sizeof mesh);
-    a.argc = argc;
-    a.argv = argv;
-    if (stm_encoder_create(&enc, NULL) != STM_OK)
-        return report(EXIT_DATA, "out of memory");
+/* The current option, one that takes a value: sets the parameter on `enc` or the
+ * field of `o`. */
+static int parse_encode_option(args *a, stm_encoder *enc, encode_options *o)
+{
+    const char *v;
+    if (args_is(a, "--output", "-o")) {
+        o->output = args_value(a);
+        return o->output ? 0 : EXIT_USAGE;
+    }
+    if (args_is(a, "--mesh", NULL)) {
+        o->mesh_path = args_value(a);
+        return o->mesh_path ? 0 : EXIT_USAGE;
+    }
+    if (args_is(a, "--codec", NULL)) {
+        v = args_value(a);
+        return v ? set_codec(enc, v) : EXIT_USAGE;
+    }
+    if (args_is(a, "--mode", NULL)) {
+        v = args_value(a);
+        return v ? set_mode(enc, v) : EXIT_USAGE;
+    }
+    if (args_is(a, "--max-error-rel", NULL)) {
+        if (!(v = args_value(a)))
+            return EXIT_USAGE;
+        if (!parse_number(v, &o->max_error_rel) ||
+            !(o->max_error_rel > 0 && o->max_error_rel <= 1))
+            return report(EXIT_USAGE, "encode: --max-error-rel expects a number in (0, 1], "
+                                      "not '%s'",
+                          v);
+        return 0;
+    }
+    return set_param_flag(enc, a);
+}
 
+/* The whole command line; 0 with o->help_shown after --help. */
+static int parse_encode_args(int argc, char **argv, stm_encoder *enc, encode_options *o)
+{
+    args a;
+    int rc;
+    memset(o, 0, sizeof *o);
+    args_init(&a, "encode", argc, argv);
     while (args_next(&a)) {
-        const char *v;
         if (a.positional) {
-            if (input) {
-                rc = report(EXIT_USAGE, "encode: one input expected, got '%s' and '%s'",
-                            input, a.positional);
-                goto out;
-            }
-            input = a.positional;
+            if (o->input)
+                return report(EXIT_USAGE, "encode: one input expected, got '%s' and '%s'",
+                              o->input, a.positional);
+            o->input = a.positional;
         } else if (args_is(&a, "--help", "-h")) {
             print_encode_help(stdout);
-            goto out;
+            o->help_shown = 1;
+            return 0;
         } else if (args_is(&a, "--quiet", "-q")) {
             if ((rc = reject_inline_value(&a)) != 0)
-                goto out;
-            quiet = 1;
-        } else if (args_is(&a, "--output", "-o")) {
-            if (!(output = args_value(&a))) {
-                rc = EXIT_USAGE;
-                goto out;
-            }
-        } else if (args_is(&a, "--mesh", NULL)) {
-            if (!(mesh_path = args_value(&a))) {
-                rc = EXIT_USAGE;
-                goto out;
-            }
-        } else if (args_is(&a, "--codec", NULL)) {
-            double codec;
-            if (!(v = args_value(&a))) {
-                rc = EXIT_USAGE;
-                goto out;
-            }
-            if (strcmp(v, "libstm") == 0)
-                codec = 3;
-            else if (strcmp(v, "paper") == 0)
-                codec = 1;
-            else if (strcmp(v, "quantized") == 0)
-                codec = 2;
-            else {
-                rc = report(EXIT_USAGE, "encode: --codec must be 'libstm', 'paper' or "
-                                        "'quantized', not '%s'",
-                            v);
-                goto out;
-            }
-            st = stm_encoder_set_param(enc, STM_PARAM_CODEC, codec);
-            if (st != STM_OK) {
-                rc = report(EXIT_USAGE, "encode: --codec %s: %s", v,
-                            detail_or_status(stm_encoder_error_detail(enc), st));
-                goto out;
-            }
-        } else if (args_is(&a, "--max-error-rel", NULL)) {
-            if (!(v = args_value(&a))) {
-                rc = EXIT_USAGE;
-                goto out;
-            }
-            if (!parse_number(v, &max_error_rel) || !(max_error_rel > 0 && max_error_rel <= 1)) {
-                rc = report(EXIT_USAGE, "encode: --max-error-rel expects a number in (0, 1], "
-                                        "not '%s'", v);
-                goto out;
-            }
-        } else if (args_is(&a, "--mode", NULL)) {
-            double mode;
-            if (!(v = args_value(&a))) {
-                rc = EXIT_USAGE;
-                goto out;
-            }
-            if (strcmp(v, "fixed") == 0)
-                mode = 0;
-            else if (strcmp(v, "adaptive") == 0)
-                mode = 1;
-            else if (strcmp(v, "long") == 0)
-                mode = 2;
-            else {
-                rc = report(EXIT_USAGE, "encode: --mode must be 'long', 'adaptive' or "
-                                        "'fixed', not '%s'",
-                            v);
-                goto out;
-            }
-            st = stm_encoder_set_param(enc, STM_PARAM_MODE, mode);
-            if (st != STM_OK) {
-                rc = report(EXIT_USAGE, "encode: --mode %s: %s", v,
-                            detail_or_status(stm_encoder_error_detail(enc), st));
-                goto out;
-            }
-        } else {
-            const param_flag *pf = NULL;
-            double value;
-            for (k = 0; k < NUM_PARAM_FLAGS; ++k)
-                if (args_is(&a, param_flags[k].flag, NULL))
-                    pf = &param_flags[k];
-            if (!pf) {
-                rc = unknown_option(&a);
-                goto out;
-            }
-            if (!(v = args_value(&a))) {
-                rc = EXIT_USAGE;
-                goto out;
-            }
-            if (!parse_number(v, &value)) {
-                rc = report(EXIT_USAGE, "encode: %s expects a number, not '%s'", pf->flag, v);
-                goto out;
-            }
-            st = stm_encoder_set_param(enc, pf->param, value);
-            if (st != STM_OK) {
-                rc = report(EXIT_USAGE, "encode: %s %s: %s", pf->flag, v,
-                            detail_or_status(stm_encoder_error_detail(enc), st));
-                goto out;
-            }
+                return rc;
+            o->quiet = 1;
+        } else if ((rc = parse_encode_option(&a, enc, o)) != 0) {
+            return rc;
         }
     }
-    if (!input) {
-        rc = report(EXIT_USAGE, "encode: no input given (see 'stm encode --help')");
-        goto out;
-    }
-    if (!output) {
-        rc = report(EXIT_USAGE, "encode: no output given: use -o OUT.stm");
-        goto out;
-    }
+    if (!o->input)
+        return report(EXIT_USAGE, "encode: no input given (see 'stm encode --help')");
+    if (!o->output)
+        return report(EXIT_USAGE, "encode: no output given: use -o OUT.stm");
+    return 0;
+}
 
-    if (is_directory(output)) {
-        rc = report(EXIT_DATA, "encode: the output %s is a directory", output);
-        goto out;
-    }
-    if ((rc = open_animation(input, &reader)) != 0)
-        goto out;
-    V = stm_aio_reader_num_vertices(reader);
-    F = stm_aio_reader_num_frames(reader);
-    if (stm_aio_reader_format(reader) == STM_AIO_FORMAT_OBJ_SEQUENCE) {
-        if (mesh_path) {
-            rc = report(EXIT_USAGE, "encode: --mesh is for PC2/MDD inputs; the OBJ frames "
-                                    "of %s carry their own faces",
-                        input);
-            goto out;
-        }
-        faces = stm_aio_reader_mesh(reader);
+/* Open the input and find its faces: an OBJ sequence's own, or those of --mesh. */
+static int open_encode_input(const encode_options *o, encode_input *in)
+{
+    char err[1024];
+    int rc;
+    if ((rc = open_animation(o->input, &in->reader)) != 0)
+        return rc;
+    in->num_vertices = stm_aio_reader_num_vertices(in->reader);
+    in->num_frames = stm_aio_reader_num_frames(in->reader);
+    if (stm_aio_reader_format(in->reader) == STM_AIO_FORMAT_OBJ_SEQUENCE) {
+        if (o->mesh_path)
+            return report(EXIT_USAGE, "encode: --mesh is for PC2/MDD inputs; the OBJ frames "
+                                      "of %s carry their own faces",
+                          o->input);
+        in->faces = stm_aio_reader_mesh(in->reader);
     } else {
-        if (!mesh_path) {
-            rc = report(EXIT_USAGE, "encode: %s holds no faces: give the rest mesh with "
-                                    "--mesh REST.obj",
-                        input);
-            goto out;
-        }
-        if (stm_aio_read_obj(mesh_path, &mesh, err, sizeof err) != STM_AIO_OK) {
-            rc = report(EXIT_DATA, "%s", err);
-            goto out;
-        }
-        if (mesh.num_vertices != V) {
-            rc = report(EXIT_DATA, "the mesh %s has %lu vertices but %s has %lu", mesh_path,
-                        (unsigned long)mesh.num_vertices, input, (unsigned long)V);
-            goto out;
-        }
-        faces = &mesh;
+        if (!o->mesh_path)
+            return report(EXIT_USAGE, "encode: %s holds no faces: give the rest mesh with "
+                                      "--mesh REST.obj",
+                          o->input);
+        if (stm_aio_read_obj(o->mesh_path, &in->mesh, err, sizeof err) != STM_AIO_OK)
+            return report(EXIT_DATA, "%s", err);
+        if (in->mesh.num_vertices != in->num_vertices)
+            return report(EXIT_DATA, "the mesh %s has %lu vertices but %s has %lu",
+                          o->mesh_path, (unsigned long)in->mesh.num_vertices, o->input,
+                          (unsigned long)in->num_vertices);
+        in->faces = &in->mesh;
     }
-    if (F == 0) {
-        rc = report(EXIT_DATA, "%s holds no frame", input);
-        goto out;
-    }
+    if (in->num_frames == 0)
+        return report(EXIT_DATA, "%s holds no frame", o->input);
+    return 0;
+}
 
-    /* Frame times: the file's own, when they increase strictly. */
-    if (stm_aio_reader_has_times(reader)) {
-        use_times = 1;
-        for (f = 1; f < F && use_times; ++f)
-            if (!(stm_aio_reader_frame_time(reader, f) >
-                  stm_aio_reader_frame_time(reader, f - 1)))
-                use_times = 0;
-        if (!use_times)
-            warning("the frame times of %s do not increase (frame %llu: %g after %g); using "
-                    "0, 1, 2, ... instead",
-                    input, (unsigned long long)(f - 1), stm_aio_reader_frame_time(reader, f - 1),
-                    stm_aio_reader_frame_time(reader, f - 2));
-    }
+/* Frame times: the file's own, when it has them and they increase strictly. */
+static int use_file_times(stm_aio_reader *reader, const char *input)
+{
+    uint64_t F = stm_aio_reader_num_frames(reader), f;
+    int use_times;
+    if (!stm_aio_reader_has_times(reader))
+        return 0;
+    use_times = 1;
+    for (f = 1; f < F && use_times; ++f)
+        if (!(stm_aio_reader_frame_time(reader, f) > stm_aio_reader_frame_time(reader, f - 1)))
+            use_times = 0;
+    if (!use_times)
+        warning("the frame times of %s do not increase (frame %llu: %g after %g); using "
+                "0, 1, 2, ... instead",
+                input, (unsigned long long)(f - 1), stm_aio_reader_frame_time(reader, f - 1),
+                stm_aio_reader_frame_time(reader, f - 2));
+    return use_times;
+}
 
-    if (max_error_rel > 0) {
-        /* Relative to the whole input's bounding box: one pass over the frames first. */
-        double diag = 0, bound;
-        if ((rc = animation_diagonal(input, &diag)) != 0)
-            goto out;
-        bound = max_error_rel * diag;
-        st = stm_encoder_set_param(enc, STM_PARAM_MAX_ERROR, bound);
-        if (st != STM_OK || !(bound > 0)) {
-            rc = report(EXIT_DATA, "encode: --max-error-rel %g of the diagonal %g: %s",
-                        max_error_rel, diag,
-                        st != STM_OK ? detail_or_status(stm_encoder_error_detail(enc), st)
-                                     : "the bound is 0 (every frame is one point)");
-            goto out;
-        }
-    }
-    st = stm_encoder_set_mesh(enc, V, faces->num_cells, faces->cell_types,
-                              faces->cell_offsets, faces->connectivity);
-    if (st != STM_OK) {
-        rc = report(EXIT_DATA, "%s: %s", mesh_path ? mesh_path : input,
-                    detail_or_status(stm_encoder_error_detail(enc), st));
-        goto out;
-    }
-    batch = batch_frames(V);
-    buf = (float *)malloc(batch * (size_t)V * 3 * sizeof(float));
-    times = (double *)malloc(batch * sizeof(double));
-    if (!buf || !times) {
-        rc = report(EXIT_DATA, "out of memory for %lu frames of %lu vertices",
-                    (unsigned long)batch, (unsigned long)V);
-        goto out;
-    }
-    st = stm_encoder_open_file(enc, output);
-    if (st != STM_OK) {
-        rc = report(EXIT_DATA, "%s: %s", output,
-                    detail_or_status(stm_encoder_error_detail(enc), st));
-        goto out;
-    }
+/* --max-error-rel: relative to the whole input's bounding box, so one pass over the
+ * frames first. */
+static int set_max_error_rel(stm_encoder *enc, const char *input, double max_error_rel)
+{
+    double diag = 0, bound;
+    stm_status st;
+    int rc;
+    if ((rc = animation_diagonal(input, &diag)) != 0)
+        return rc;
+    bound = max_error_rel * diag;
+    st = stm_encoder_set_param(enc, STM_PARAM_MAX_ERROR, bound);
+    if (st != STM_OK || !(bound > 0))
+        return report(EXIT_DATA, "encode: --max-error-rel %g of the diagonal %g: %s",
+                      max_error_rel, diag,
+                      st != STM_OK ? detail_or_status(stm_encoder_error_detail(enc), st)
+                                   : "the bound is 0 (every frame is one point)");
+    return 0;
+}
 
-    t0 = now_seconds();
-    progress_init(&prog, "encoding", F, quiet);
+/* Read the input batch by batch and push every frame to the encoder. */
+static int push_all_frames(stm_encoder *enc, encode_input *in, const encode_options *o,
+                           float *buf, double *times, size_t batch)
+{
+    uint64_t F = in->num_frames, done = 0;
+    progress prog;
+    char err[1024];
+    stm_status st;
+    progress_init(&prog, "encoding", F, o->quiet);
     while (done < F) {
         size_t got = 0, i;
-        if (stm_aio_reader_read(reader, buf, batch, &got, err, sizeof err) != STM_AIO_OK) {
+        if (stm_aio_reader_read(in->reader, buf, batch, &got, err, sizeof err) != STM_AIO_OK) {
             progress_end(&prog);
-            rc = report(EXIT_DATA, "%s", err);
-            goto out;
+            return report(EXIT_DATA, "%s", err);
         }
         if (got == 0)
             break;
         for (i = 0; i < got; ++i)
-            times[i] = stm_aio_reader_frame_time(reader, done + i);
-        st = stm_encoder_push_frames(enc, buf, got, use_times ? times : NULL);
+            times[i] = stm_aio_reader_frame_time(in->reader, done + i);
+        st = stm_encoder_push_frames(enc, buf, got, in->use_times ? times : NULL);
         if (st != STM_OK) {
             progress_end(&prog);
-            rc = report(EXIT_DATA, "encoding frames %llu..%llu: %s",
-                        (unsigned long long)done, (unsigned long long)(done + got - 1),
-                        detail_or_status(stm_encoder_error_detail(enc), st));
-            goto out;
+            return report(EXIT_DATA, "encoding frames %llu..%llu: %s",
+                          (unsigned long long)done, (unsigned long long)(done + got - 1),
+                          detail_or_status(stm_encoder_error_detail(enc), st));
         }
         done += got;
         progress_update(&prog, done);
     }
     progress_end(&prog);
-    if (done != F) {
-        rc = report(EXIT_DATA, "%s: read %llu of %llu frames", input,
-                    (unsigned long long)done, (unsigned long long)F);
-        goto out;
-    }
-    st = stm_encoder_finish(enc);
-    if (st != STM_OK) {
-        rc = report(EXIT_DATA, "%s: %s", output,
-                    detail_or_status(stm_encoder_error_detail(enc), st));
-        goto out;
-    }
-    {
-        uint64_t bytes = stm_encoder_bytes_written(enc);
-        printf("encoded %s -> %s: %llu frames, %lu vertices, %llu bytes, %.4f bpvf, %.2f s\n",
-               input, output, (unsigned long long)F, (unsigned long)V,
-               (unsigned long long)bytes, stm_metric_bpvf(bytes, V, F), now_seconds() - t0);
-    }
+    if (done != F)
+        return report(EXIT_DATA, "%s: read %llu of %llu frames", o->input,
+                      (unsigned long long)done, (unsigned long long)F);
+    return 0;
+}
 
-out:
-    stm_encoder_free(enc); /* removes OUT.stm.partial if unfinished */
-    stm_aio_reader_close(reader);
-    stm_aio_mesh_free(&mesh);
+/* Give the encoder the faces, the batch buffers and the output, push the frames,
+ * finish, and print the summary line. */
+static int run_encoder(stm_encoder *enc, encode_input *in, const encode_options *o)
+{
+    uint32_t V = in->num_vertices;
+    size_t batch = batch_frames(V);
+    float *buf = NULL;
+    double *times = NULL, t0;
+    stm_status st;
+    int rc = 0;
+    st = stm_encoder_set_mesh(enc, V, in->faces->num_cells, in->faces->cell_types,
+                              in->faces->cell_offsets, in->faces->connectivity);
+    if (st != STM_OK)
+        return report(EXIT_DATA, "%s: %s", o->mesh_path ? o->mesh_path : o->input,
+                      detail_or_status(stm_encoder_error_detail(enc), st));
+    buf = (float *)malloc(batch * (size_t)V * 3 * sizeof(float));
+    times = (double *)malloc(batch * sizeof(double));
+    if (!buf || !times) {
+        rc = report(EXIT_DATA, "out of memory for %lu frames of %lu vertices",
+                    (unsigned long)batch, (unsigned long)V);
+    } else if ((st = stm_encoder_open_file(enc, o->output)) != STM_OK) {
+        rc = report(EXIT_DATA, "%s: %s", o->output,
+                    detail_or_status(stm_encoder_error_detail(enc), st));
+    } else {
+        t0 = now_seconds();
+        rc = push_all_frames(enc, in, o, buf, times, batch);
+        if (rc == 0 && (st = stm_encoder_finish(enc)) != STM_OK)
+            rc = report(EXIT_DATA, "%s: %s", o->output,
+                        detail_or_status(stm_encoder_error_detail(enc), st));
+        if (rc == 0) {
+            uint64_t bytes = stm_encoder_bytes_written(enc);
+            printf("encoded %s -> %s: %llu frames, %lu vertices, %llu bytes, %.4f bpvf, "
+                   "%.2f s\n",
+                   o->input, o->output, (unsigned long long)in->num_frames,
+                   (unsigned long)V, (unsigned long long)bytes,
+                   stm_metric_bpvf(bytes, V, in->num_frames), now_seconds() - t0);
+        }
+    }
     free(buf);
     free(times);
+    return rc;
+}
+
+int cmd_encode(int argc, char **argv)
+{
+    encode_options o;
+    encode_input in;
+    stm_encoder *enc = NULL;
+    int rc;
+
+    memset(&in, 0, sizeof in);
+    if (stm_encoder_create(&enc, NULL) != STM_OK)
+        return report(EXIT_DATA, "out of memory");
+    rc = parse_encode_args(argc, argv, enc, &o);
+    if (rc == 0 && !o.help_shown) {
+        if (is_directory(o.output))
+            rc = report(EXIT_DATA, "encode: the output %s is a directory", o.output);
+        else
+            rc = open_encode_input(&o, &in);
+        if (rc == 0) {
+            in.use_times = use_file_times(in.reader, o.input);
+            if (o.max_error_rel > 0)
+                rc = set_max_error_rel(enc, o.input, o.max_error_rel);
+        }
+        if (rc == 0)
+            rc = run_encoder(enc, &in, &o);
+    }
+    stm_encoder_free(enc); /* removes OUT.stm.partial if unfinished */
+    stm_aio_reader_close(in.reader);
+    stm_aio_mesh_free(&in.mesh);
     return rc;
 }
