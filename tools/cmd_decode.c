@@ -48,200 +48,257 @@ static output_kind classify_output(const char *path)
     return OUT_OBJ_DIR;
 }
 
-int cmd_decode(int argc, char **argv)
-{
-    args a = {0, NULL, 0, 0, "decode", NULL, NULL, NULL};
-    const char *input = NULL, *output = NULL, *frame_arg = NULL;
-    int quiet = 0, rc = 0;
-    stm_decoder *dec = NULL;
-    stm_status st;
-    output_kind kind;
-    uint32_t V;
-    uint64_t F, first = 0, count, done = 0;
-    double *times = NULL;
-    float *buf = NULL;
-    cells c;
-    size_t batch;
-    stm_aio_pc2_writer *pw = NULL;
-    stm_aio_obj_dir_writer *dw = NULL;
-    char err[1024];
-    progress prog;
+typedef struct decode_options {
+    const char *input, *output;
+    const char *frame_arg; /* --frame as given; NULL: every frame */
+    uint64_t first;        /* the frame of --frame, else 0 */
+    int quiet;
+    int help_shown;        /* --help: the help is printed, nothing else is done */
+} decode_options;
 
-    memset(&c, 0, sizeof c);
-    a.argc = argc;
-    a.argv = argv;
+/* One decoding: the file, the frames to write, and the writer. */
+typedef struct decode_job {
+    stm_decoder *dec;
+    output_kind kind;
+    uint32_t num_vertices;
+    uint64_t num_frames;        /* every readable frame of the file */
+    uint64_t first, count;      /* the frames written */
+    double *times;              /* the times of every frame */
+    cells c;                    /* the cells, for OBJ outputs */
+    stm_aio_pc2_writer *pw;     /* a PC2 output */
+    stm_aio_obj_dir_writer *dw; /* a directory of OBJ frames; neither: one OBJ file */
+} decode_job;
+
+/* The whole command line; 0 with o->help_shown after --help. */
+static int parse_decode_args(int argc, char **argv, decode_options *o)
+{
+    args a;
+    int rc;
+    memset(o, 0, sizeof *o);
+    args_init(&a, "decode", argc, argv);
     while (args_next(&a)) {
         if (a.positional) {
-            if (input)
+            if (o->input)
                 return report(EXIT_USAGE, "decode: one input expected, got '%s' and '%s'",
-                              input, a.positional);
-            input = a.positional;
+                              o->input, a.positional);
+            o->input = a.positional;
         } else if (args_is(&a, "--help", "-h")) {
             print_decode_help(stdout);
+            o->help_shown = 1;
             return 0;
         } else if (args_is(&a, "--quiet", "-q")) {
             if ((rc = reject_inline_value(&a)) != 0)
                 return rc;
-            quiet = 1;
+            o->quiet = 1;
         } else if (args_is(&a, "--output", "-o")) {
-            if (!(output = args_value(&a)))
+            if (!(o->output = args_value(&a)))
                 return EXIT_USAGE;
         } else if (args_is(&a, "--frame", NULL)) {
-            if (!(frame_arg = args_value(&a)))
+            if (!(o->frame_arg = args_value(&a)))
                 return EXIT_USAGE;
-            if (!parse_u64(frame_arg, &first))
+            if (!parse_u64(o->frame_arg, &o->first))
                 return report(EXIT_USAGE, "decode: --frame expects a frame number (from 0), "
                                           "not '%s'",
-                              frame_arg);
+                              o->frame_arg);
         } else {
             return unknown_option(&a);
         }
     }
-    if (!input)
+    if (!o->input)
         return report(EXIT_USAGE, "decode: no input given (see 'stm decode --help')");
-    if (!output)
+    if (!o->output)
         return report(EXIT_USAGE, "decode: no output given: use -o OUT.pc2 or -o DIR/");
-    kind = classify_output(output);
-    if (kind == OUT_UNKNOWN)
-        return report(EXIT_USAGE, "decode: cannot tell the output format of '%s' (use .pc2, "
-                                  ".obj with --frame, or a directory ending in '/')",
-                      output);
+    return 0;
+}
 
-    if ((rc = open_decoder(input, &dec)) != 0)
-        return rc;
-    V = stm_decoder_num_vertices(dec);
-    F = stm_decoder_num_frames(dec);
-    if (stm_decoder_is_truncated(dec))
-        warning("%s is truncated (no valid index): decoding its %llu complete frames", input,
-                (unsigned long long)F);
-    if (F == 0) {
-        rc = report(EXIT_DATA, "%s holds no complete frame", input);
-        goto out;
-    }
-    if (frame_arg) {
-        if (first >= F) {
-            rc = report(EXIT_USAGE, "decode: --frame %llu is out of range (%s has frames 0 "
-                                    "to %llu)",
-                        (unsigned long long)first, input, (unsigned long long)(F - 1));
-            goto out;
-        }
-        count = 1;
+/* The frames to write: --frame's one, or all; an .obj output holds one frame only. */
+static int choose_frames(const decode_options *o, decode_job *job)
+{
+    uint64_t F = job->num_frames;
+    job->first = o->first;
+    if (o->frame_arg) {
+        if (job->first >= F)
+            return report(EXIT_USAGE, "decode: --frame %llu is out of range (%s has frames 0 "
+                                      "to %llu)",
+                          (unsigned long long)job->first, o->input,
+                          (unsigned long long)(F - 1));
+        job->count = 1;
     } else {
-        count = F;
+        job->count = F;
     }
-    if (kind == OUT_OBJ_FILE && count != 1) {
-        rc = report(EXIT_USAGE, "decode: an .obj output holds one frame: add --frame T, or "
-                                "give a directory (%s/) for every frame",
-                    output);
-        goto out;
-    }
-    times = (double *)malloc((size_t)F * sizeof(double));
-    if (!times) {
-        rc = report(EXIT_DATA, "out of memory");
-        goto out;
-    }
-    st = stm_decoder_get_times(dec, times);
-    if (st != STM_OK) {
-        rc = report(EXIT_DATA, "%s: %s", input,
-                    detail_or_status(stm_decoder_error_detail(dec), st));
-        goto out;
-    }
-    if (kind != OUT_PC2 && !cells_from_decoder(&c, dec)) {
-        rc = report(EXIT_DATA, "%s: cannot read the cells", input);
-        goto out;
-    }
+    if (job->kind == OUT_OBJ_FILE && job->count != 1)
+        return report(EXIT_USAGE, "decode: an .obj output holds one frame: add --frame T, or "
+                                  "give a directory (%s/) for every frame",
+                      o->output);
+    return 0;
+}
 
-    if (kind == OUT_PC2) {
-        /* PC2 stores start + i * rate: take the rate over the whole file. */
-        float start = (float)times[first];
-        float rate = F > 1 ? (float)((times[F - 1] - times[0]) / (double)(F - 1)) : 1.0f;
-        uint64_t i;
-        double worst = 0;
-        for (i = 0; i < count; ++i) {
-            double expect = (double)start + (double)i * (double)rate;
-            double d = fabs(times[first + i] - expect);
-            if (d > worst)
-                worst = d;
-        }
-        if (worst > 1e-4 * (fabs((double)rate) > 1 ? fabs((double)rate) : 1.0))
-            warning("the frame times of %s are not evenly spaced; PC2 stores start %g and "
-                    "rate %g (off by up to %g)",
-                    input, (double)start, (double)rate, worst);
-        if (stm_aio_pc2_writer_open(&pw, output, V, count, start, rate, err, sizeof err) !=
-            STM_AIO_OK) {
-            rc = report(EXIT_DATA, "%s", err);
-            goto out;
-        }
-    } else if (kind == OUT_OBJ_DIR) {
-        if (stm_aio_obj_dir_writer_open(&dw, output, V, c.num_cells, c.types, c.offsets,
-                                        c.conn, first, err, sizeof err) != STM_AIO_OK) {
-            rc = report(EXIT_DATA, "%s", err);
-            goto out;
-        }
-    }
+/* Open the .stm file, choose the frames, and read the frame times and (for OBJ
+ * outputs) the cells. */
+static int open_decode_input(const decode_options *o, decode_job *job)
+{
+    stm_status st;
+    int rc;
+    if ((rc = open_decoder(o->input, &job->dec)) != 0)
+        return rc;
+    job->num_vertices = stm_decoder_num_vertices(job->dec);
+    job->num_frames = stm_decoder_num_frames(job->dec);
+    if (stm_decoder_is_truncated(job->dec))
+        warning("%s is truncated (no valid index): decoding its %llu complete frames",
+                o->input, (unsigned long long)job->num_frames);
+    if (job->num_frames == 0)
+        return report(EXIT_DATA, "%s holds no complete frame", o->input);
+    if ((rc = choose_frames(o, job)) != 0)
+        return rc;
+    job->times = (double *)malloc((size_t)job->num_frames * sizeof(double));
+    if (!job->times)
+        return report(EXIT_DATA, "out of memory");
+    st = stm_decoder_get_times(job->dec, job->times);
+    if (st != STM_OK)
+        return report(EXIT_DATA, "%s: %s", o->input,
+                      detail_or_status(stm_decoder_error_detail(job->dec), st));
+    if (job->kind != OUT_PC2 && !cells_from_decoder(&job->c, job->dec))
+        return report(EXIT_DATA, "%s: cannot read the cells", o->input);
+    return 0;
+}
 
-    batch = batch_frames(V);
-    buf = (float *)malloc(batch * (size_t)V * 3 * sizeof(float));
-    if (!buf) {
-        rc = report(EXIT_DATA, "out of memory");
-        goto out;
+/* The PC2 writer.  PC2 stores start + i * rate: take the rate over the whole file,
+ * and warn when the times written are not evenly spaced. */
+static int open_pc2_output(const decode_options *o, decode_job *job)
+{
+    const double *times = job->times;
+    uint64_t F = job->num_frames, i;
+    float start = (float)times[job->first];
+    float rate = F > 1 ? (float)((times[F - 1] - times[0]) / (double)(F - 1)) : 1.0f;
+    double worst = 0;
+    char err[1024];
+    for (i = 0; i < job->count; ++i) {
+        double expect = (double)start + (double)i * (double)rate;
+        double d = fabs(times[job->first + i] - expect);
+        if (d > worst)
+            worst = d;
     }
-    progress_init(&prog, "decoding", count, quiet);
-    while (done < count) {
-        uint64_t n = count - done < batch ? count - done : batch;
-        stm_aio_status ws = STM_AIO_OK;
-        st = stm_decoder_read_frames(dec, first + done, n, buf);
+    if (worst > 1e-4 * (fabs((double)rate) > 1 ? fabs((double)rate) : 1.0))
+        warning("the frame times of %s are not evenly spaced; PC2 stores start %g and "
+                "rate %g (off by up to %g)",
+                o->input, (double)start, (double)rate, worst);
+    if (stm_aio_pc2_writer_open(&job->pw, o->output, job->num_vertices, job->count, start,
+                                rate, err, sizeof err) != STM_AIO_OK)
+        return report(EXIT_DATA, "%s", err);
+    return 0;
+}
+
+/* The writer of the output: PC2, a directory of OBJ frames, or none (one OBJ file is
+ * written at once). */
+static int open_output(const decode_options *o, decode_job *job)
+{
+    char err[1024];
+    if (job->kind == OUT_PC2)
+        return open_pc2_output(o, job);
+    if (job->kind == OUT_OBJ_DIR &&
+        stm_aio_obj_dir_writer_open(&job->dw, o->output, job->num_vertices,
+                                    job->c.num_cells, job->c.types, job->c.offsets,
+                                    job->c.conn, job->first, err, sizeof err) != STM_AIO_OK)
+        return report(EXIT_DATA, "%s", err);
+    return 0;
+}
+
+/* Hand n decoded frames to the writer (or write the one OBJ file). */
+static stm_aio_status write_frames(const decode_options *o, decode_job *job,
+                                   const float *buf, uint64_t n, char *err, size_t err_size)
+{
+    const cells *c = &job->c;
+    if (job->pw)
+        return stm_aio_pc2_writer_write(job->pw, buf, (size_t)n, err, err_size);
+    if (job->dw)
+        return stm_aio_obj_dir_writer_write(job->dw, buf, (size_t)n, err, err_size);
+    return stm_aio_write_obj(o->output, job->num_vertices, buf, c->num_cells, c->types,
+                             c->offsets, c->conn, err, err_size);
+}
+
+/* Decode the frames batch by batch and write them. */
+static int decode_all_frames(const decode_options *o, decode_job *job)
+{
+    size_t batch = batch_frames(job->num_vertices);
+    float *buf = (float *)malloc(batch * (size_t)job->num_vertices * 3 * sizeof(float));
+    uint64_t done = 0, first = job->first;
+    progress prog;
+    char err[1024];
+    int rc = 0;
+    if (!buf)
+        return report(EXIT_DATA, "out of memory");
+    progress_init(&prog, "decoding", job->count, o->quiet);
+    while (rc == 0 && done < job->count) {
+        uint64_t n = job->count - done < batch ? job->count - done : batch;
+        stm_status st = stm_decoder_read_frames(job->dec, first + done, n, buf);
         if (st != STM_OK) {
             progress_end(&prog);
-            rc = report(EXIT_DATA, "%s: frames %llu..%llu: %s", input,
+            rc = report(EXIT_DATA, "%s: frames %llu..%llu: %s", o->input,
                         (unsigned long long)(first + done),
                         (unsigned long long)(first + done + n - 1),
-                        detail_or_status(stm_decoder_error_detail(dec), st));
-            goto out;
-        }
-        if (pw)
-            ws = stm_aio_pc2_writer_write(pw, buf, (size_t)n, err, sizeof err);
-        else if (dw)
-            ws = stm_aio_obj_dir_writer_write(dw, buf, (size_t)n, err, sizeof err);
-        else
-            ws = stm_aio_write_obj(output, V, buf, c.num_cells, c.types, c.offsets, c.conn,
-                                   err, sizeof err);
-        if (ws != STM_AIO_OK) {
+                        detail_or_status(stm_decoder_error_detail(job->dec), st));
+        } else if (write_frames(o, job, buf, n, err, sizeof err) != STM_AIO_OK) {
             progress_end(&prog);
             rc = report(EXIT_DATA, "%s", err);
-            goto out;
+        } else {
+            done += n;
+            progress_update(&prog, done);
         }
-        done += n;
-        progress_update(&prog, done);
     }
     progress_end(&prog);
-    if (pw) {
-        stm_aio_status ws = stm_aio_pc2_writer_close(pw, err, sizeof err);
-        pw = NULL;
-        if (ws != STM_AIO_OK) {
-            rc = report(EXIT_DATA, "%s", err);
-            goto out;
-        }
-    } else if (dw) {
-        stm_aio_status ws = stm_aio_obj_dir_writer_close(dw, err, sizeof err);
-        dw = NULL;
-        if (ws != STM_AIO_OK) {
-            rc = report(EXIT_DATA, "%s", err);
-            goto out;
-        }
-    }
-    if (frame_arg)
-        printf("decoded %s frame %llu -> %s\n", input, (unsigned long long)first, output);
-    else
-        printf("decoded %s -> %s: %llu frames, %lu vertices\n", input, output,
-               (unsigned long long)count, (unsigned long)V);
-
-out:
-    stm_aio_pc2_writer_abort(pw);
-    stm_aio_obj_dir_writer_abort(dw);
-    stm_decoder_free(dec);
-    cells_free(&c);
-    free(times);
     free(buf);
+    return rc;
+}
+
+/* Close the writer, which renames its output into place. */
+static int close_output(decode_job *job)
+{
+    stm_aio_status ws = STM_AIO_OK;
+    char err[1024];
+    if (job->pw) {
+        ws = stm_aio_pc2_writer_close(job->pw, err, sizeof err);
+        job->pw = NULL;
+    } else if (job->dw) {
+        ws = stm_aio_obj_dir_writer_close(job->dw, err, sizeof err);
+        job->dw = NULL;
+    }
+    if (ws != STM_AIO_OK)
+        return report(EXIT_DATA, "%s", err);
+    return 0;
+}
+
+int cmd_decode(int argc, char **argv)
+{
+    decode_options o;
+    decode_job job;
+    int rc;
+
+    memset(&job, 0, sizeof job);
+    rc = parse_decode_args(argc, argv, &o);
+    if (rc != 0 || o.help_shown)
+        return rc;
+    job.kind = classify_output(o.output);
+    if (job.kind == OUT_UNKNOWN)
+        return report(EXIT_USAGE, "decode: cannot tell the output format of '%s' (use .pc2, "
+                                  ".obj with --frame, or a directory ending in '/')",
+                      o.output);
+    rc = open_decode_input(&o, &job);
+    if (rc == 0)
+        rc = open_output(&o, &job);
+    if (rc == 0)
+        rc = decode_all_frames(&o, &job);
+    if (rc == 0)
+        rc = close_output(&job);
+    if (rc == 0 && o.frame_arg)
+        printf("decoded %s frame %llu -> %s\n", o.input, (unsigned long long)job.first,
+               o.output);
+    else if (rc == 0)
+        printf("decoded %s -> %s: %llu frames, %lu vertices\n", o.input, o.output,
+               (unsigned long long)job.count, (unsigned long)job.num_vertices);
+    stm_aio_pc2_writer_abort(job.pw);
+    stm_aio_obj_dir_writer_abort(job.dw);
+    stm_decoder_free(job.dec);
+    cells_free(&job.c);
+    free(job.times);
     return rc;
 }
