@@ -31,88 +31,108 @@ static int add_file(stm_aio_reader *r, size_t *cap, const char *path)
     return 1;
 }
 
+/* Every non-hidden regular *.obj file of the directory r->path. */
+static stm_aio_status list_directory(stm_aio_reader *r, size_t *cap, char *err,
+                                     size_t err_size)
+{
+    DIR *d = opendir(r->path);
+    struct dirent *de;
+    size_t plen = strlen(r->path);
+    int need_slash = plen > 0 && r->path[plen - 1] != '/';
+    if (!d)
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot list %s: %s",
+                             r->path, strerror(errno));
+    while ((de = readdir(d)) != NULL) {
+        char *full;
+        size_t nlen;
+        struct stat fsb;
+        if (de->d_name[0] == '.' || !stm_aio_ends_with_ci(de->d_name, ".obj"))
+            continue;
+        nlen = strlen(de->d_name);
+        full = (char *)malloc(plen + 1 + nlen + 1);
+        if (!full) {
+            closedir(d);
+            return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
+                                 "out of memory");
+        }
+        memcpy(full, r->path, plen);
+        if (need_slash)
+            full[plen] = '/';
+        memcpy(full + plen + (need_slash ? 1 : 0), de->d_name, nlen + 1);
+        if (stat(full, &fsb) != 0 || !S_ISREG(fsb.st_mode)) {
+            free(full);
+            continue;
+        }
+        if (!add_file(r, cap, full)) {
+            free(full);
+            closedir(d);
+            return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
+                                 "out of memory");
+        }
+        free(full);
+    }
+    closedir(d);
+    if (r->num_files == 0)
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
+                             "no .obj file in directory %s", r->path);
+    return STM_AIO_OK;
+}
+
+/* The files (not directories) matching the glob(3) pattern r->path. */
+static stm_aio_status list_glob(stm_aio_reader *r, size_t *cap, char *err,
+                                size_t err_size)
+{
+    glob_t g;
+    size_t i;
+    int rc = glob(r->path, 0, NULL, &g);
+    if (rc == GLOB_NOMATCH)
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "no file matches %s",
+                             r->path);
+    if (rc != 0) {
+        if (rc != GLOB_NOSPACE)
+            globfree(&g);
+        return stm_aio__fail(rc == GLOB_NOSPACE ? STM_AIO_ERROR_OUT_OF_MEMORY
+                                                : STM_AIO_ERROR_IO,
+                             err, err_size, "cannot expand the pattern %s", r->path);
+    }
+    for (i = 0; i < g.gl_pathc; ++i) {
+        struct stat fsb;
+        if (stat(g.gl_pathv[i], &fsb) == 0 && S_ISDIR(fsb.st_mode))
+            continue;
+        if (!add_file(r, cap, g.gl_pathv[i])) {
+            globfree(&g);
+            return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
+                                 "out of memory");
+        }
+    }
+    globfree(&g);
+    if (r->num_files == 0)
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "no file matches %s",
+                             r->path);
+    return STM_AIO_OK;
+}
+
+/* The frames of r->path, in natural order: a directory, an existing file (one frame,
+ * even if its name has glob characters), or a glob pattern. */
 static stm_aio_status list_obj_files(stm_aio_reader *r, char *err, size_t err_size)
 {
     struct stat sb;
     size_t cap = 0;
+    stm_aio_status st = STM_AIO_OK;
     if (stat(r->path, &sb) == 0 && S_ISDIR(sb.st_mode)) {
-        DIR *d = opendir(r->path);
-        struct dirent *de;
-        size_t plen = strlen(r->path);
-        int need_slash = plen > 0 && r->path[plen - 1] != '/';
-        if (!d)
-            return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot list %s: %s",
-                                 r->path, strerror(errno));
-        while ((de = readdir(d)) != NULL) {
-            char *full;
-            size_t nlen;
-            struct stat fsb;
-            if (de->d_name[0] == '.' || !stm_aio_ends_with_ci(de->d_name, ".obj"))
-                continue;
-            nlen = strlen(de->d_name);
-            full = (char *)malloc(plen + 1 + nlen + 1);
-            if (!full) {
-                closedir(d);
-                return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
-                                     "out of memory");
-            }
-            memcpy(full, r->path, plen);
-            if (need_slash)
-                full[plen] = '/';
-            memcpy(full + plen + (need_slash ? 1 : 0), de->d_name, nlen + 1);
-            if (stat(full, &fsb) != 0 || !S_ISREG(fsb.st_mode)) {
-                free(full);
-                continue;
-            }
-            if (!add_file(r, &cap, full)) {
-                free(full);
-                closedir(d);
-                return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
-                                     "out of memory");
-            }
-            free(full);
-        }
-        closedir(d);
-        if (r->num_files == 0)
-            return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
-                                 "no .obj file in directory %s", r->path);
+        st = list_directory(r, &cap, err, err_size);
     } else if (stat(r->path, &sb) == 0 && !S_ISDIR(sb.st_mode)) {
-        /* An existing file, even if its name has glob characters: one frame. */
         if (!add_file(r, &cap, r->path))
             return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
                                  "out of memory");
     } else if (stm_aio__has_glob_chars(r->path)) {
-        glob_t g;
-        size_t i;
-        int rc = glob(r->path, 0, NULL, &g);
-        if (rc == GLOB_NOMATCH)
-            return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "no file matches %s",
-                                 r->path);
-        if (rc != 0) {
-            if (rc != GLOB_NOSPACE)
-                globfree(&g);
-            return stm_aio__fail(rc == GLOB_NOSPACE ? STM_AIO_ERROR_OUT_OF_MEMORY
-                                                    : STM_AIO_ERROR_IO,
-                                 err, err_size, "cannot expand the pattern %s", r->path);
-        }
-        for (i = 0; i < g.gl_pathc; ++i) {
-            struct stat fsb;
-            if (stat(g.gl_pathv[i], &fsb) == 0 && S_ISDIR(fsb.st_mode))
-                continue;
-            if (!add_file(r, &cap, g.gl_pathv[i])) {
-                globfree(&g);
-                return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
-                                     "out of memory");
-            }
-        }
-        globfree(&g);
-        if (r->num_files == 0)
-            return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "no file matches %s",
-                                 r->path);
+        st = list_glob(r, &cap, err, err_size);
     } else {
         return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot open %s: %s",
                              r->path, strerror(ENOENT));
     }
+    if (st != STM_AIO_OK)
+        return st;
     stm_aio__sort_natural(r->files, r->num_files);
     return STM_AIO_OK;
 }
