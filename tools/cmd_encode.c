@@ -1,0 +1,458 @@
+/*
+ * cmd_encode.c - `stm encode`: a PC2/MDD cache (with the faces of --mesh) or a
+ * sequence of OBJ frames, read batch by batch and pushed to the streaming encoder.
+ */
+#include "cli_common.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Encoder parameter flags, named after the paper's symbols. */
+typedef struct param_flag {
+    const char *flag;
+    stm_param param;
+    const char *metavar;
+    const char *help;
+} param_flag;
+
+static const param_flag param_flags[] = {
+    {"--w", STM_PARAM_W, "N", "w, smoothing window of the initial temporal cut (4.1)"},
+    {"--gamma-init", STM_PARAM_GAMMA_INIT, "N", "gamma_init, range of the initial cut (4.1)"},
+    {"--gamma-max", STM_PARAM_GAMMA_MAX, "N", "gamma_max, longest temporal segment (4.3)"},
+    {"--groups", STM_PARAM_GROUPS, "N", "N_g, maximal number of vertex groups (4.2.2)"},
+    {"--omega", STM_PARAM_OMEGA, "X", "omega, information persistence rate (4.3-4.4)"},
+    {"--rho", STM_PARAM_RHO, "X", "rho, fraction of edges labelled rigid (4.2.1)"},
+    {"--eta", STM_PARAM_ETA, "N", "eta, rings of overlap per vertex group (4.4)"},
+    {"--lambda", STM_PARAM_LAMBDA, "X", "lambda, kernel parameter of Eq. 3 (0 = auto)"},
+    {"--target-kg", STM_PARAM_TARGET_KG, "X", "codec libstm: target KG error, percent"},
+    {"--target-sted", STM_PARAM_TARGET_STED, "X", "codec libstm: target STED (a fraction)"},
+    {"--step", STM_PARAM_STEP, "D", "codec libstm: fixed quantization step (0 = rate control)"},
+    {"--max-error", STM_PARAM_MAX_ERROR, "E", "codec libstm: bound on every coordinate's error"},
+    {"--long-block", STM_PARAM_LONG_BLOCK_FRAMES, "N", "frames per block in long mode"},
+    {"--buffer-mb", STM_PARAM_BUFFER_MB, "N", "memory budget of the long-block buffer, MiB"},
+    {"--quant-bits", STM_PARAM_QUANT_BITS, "N", "0 = float32 payload; 8..24 = quantized"},
+    {"--block", STM_PARAM_BLOCK_FRAMES, "N", "frames per block in fixed mode"},
+    {"--threads", STM_PARAM_THREADS, "N", "worker threads of the encoder"},
+    {"--zlib-level", STM_PARAM_ZLIB_LEVEL, "N", "zlib level of the payload (Eq. 6)"},
+};
+#define NUM_PARAM_FLAGS (sizeof param_flags / sizeof param_flags[0])
+
+void print_encode_help(FILE *out)
+{
+    size_t k;
+    fprintf(out,
+            "usage: stm encode --mesh REST.obj IN.pc2 -o OUT.stm [options]\n"
+            "       stm encode --mesh REST.obj IN.mdd -o OUT.stm [options]\n"
+            "       stm encode FRAMES_DIR/ -o OUT.stm [options]\n"
+            "       stm encode 'frames/*.obj' -o OUT.stm [options]\n"
+            "\n"
+            "The rest mesh (--mesh) gives the faces of a PC2/MDD cache, whose vertex order\n"
+            "it must share.  OBJ frames (all *.obj of a directory, or a glob pattern, in\n"
+            "natural order) carry their own faces, which must be the same in every frame.\n"
+            "PC2 frame times are start + i * rate, MDD times come from the file.\n"
+            "\n"
+            "options:\n"
+            "  -o, --output OUT.stm   output file (written as OUT.stm.partial until done)\n"
+            "  --mesh REST.obj        faces of a PC2/MDD input\n"
+            "  --codec libstm|paper|quantized\n"
+            "                         payload: libstm (the default: trajectory PCA, tied\n"
+            "                         quantization, spatial prediction, range coding;\n"
+            "                         docs/codec.md), paper (float32 PCA + zlib, Section\n"
+            "                         4.4) or quantized (the same, --quant-bits, default 16)\n"
+            "  --mode long|adaptive|fixed\n"
+            "                         segmentation: long blocks (the default, best for the\n"
+            "                         libstm codec), adaptive (Sections 4.1-4.5) or fixed\n"
+            "                         blocks of --block frames (Section 5.3.1); the paper's\n"
+            "                         pipeline is --codec paper --mode adaptive\n"
+            "  --max-error-rel X      codec libstm: --max-error as a fraction of the bounding-\n"
+            "                         box diagonal of the whole input (read once first)\n");
+    for (k = 0; k < NUM_PARAM_FLAGS; ++k) {
+        double lo, hi, def;
+        char flag[40], d[32], l[32], h[32];
+        snprintf(flag, sizeof flag, "%s %s", param_flags[k].flag, param_flags[k].metavar);
+        if (stm_param_bounds(param_flags[k].param, &lo, &hi, &def) == STM_OK) {
+            format_double(d, sizeof d, def);
+            format_double(l, sizeof l, lo);
+            format_double(h, sizeof h, hi);
+            fprintf(out, "  %-22s %s\n  %-22s default %s, range %s..%s\n", flag,
+                    param_flags[k].help, "", d, l, h);
+        } else {
+            fprintf(out, "  %-22s %s\n", flag, param_flags[k].help);
+        }
+    }
+    fprintf(out, "  --quiet                no progress line\n");
+}
+
+/* The bounding-box diagonal of every frame of an animation file (a separate pass). */
+static int animation_diagonal(const char *path, double *diag)
+{
+    stm_aio_reader *r = NULL;
+    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    uint32_t V;
+    size_t batch, got, i;
+    uint64_t F, done = 0;
+    float *buf;
+    char err[1024];
+    int rc, a;
+    if ((rc = open_animation(path, &r)) != 0)
+        return rc;
+    V = stm_aio_reader_num_vertices(r);
+    F = stm_aio_reader_num_frames(r);
+    batch = batch_frames(V);
+    buf = (float *)malloc(batch * (size_t)V * 3 * sizeof(float));
+    if (!buf) {
+        stm_aio_reader_close(r);
+        return report(EXIT_DATA, "out of memory for %lu frames of %lu vertices",
+                      (unsigned long)batch, (unsigned long)V);
+    }
+    while (done < F) {
+        if (stm_aio_reader_read(r, buf, batch, &got, err, sizeof err) != STM_AIO_OK || !got) {
+            free(buf);
+            stm_aio_reader_close(r);
+            return report(EXIT_DATA, "%s", got ? err : "the input ended early");
+        }
+        for (i = 0; i < got * (size_t)V; i++)
+            for (a = 0; a < 3; a++) {
+                double x = buf[3 * i + a];
+                lo[a] = x < lo[a] ? x : lo[a];
+                hi[a] = x > hi[a] ? x : hi[a];
+            }
+        done += got;
+    }
+    free(buf);
+    stm_aio_reader_close(r);
+    *diag = 0;
+    for (a = 0; a < 3 && F > 0; a++)
+        *diag += (hi[a] - lo[a]) * (hi[a] - lo[a]);
+    *diag = sqrt(*diag);
+    return 0;
+}
+
+/* What the command line asks for besides the encoder parameters, which are set on the
+ * encoder as they are parsed (the library checks each one in command-line order). */
+typedef struct encode_options {
+    const char *input, *output, *mesh_path;
+    int quiet;
+    int help_shown;       /* --help: the help is printed, nothing else is done */
+    double max_error_rel; /* 0 when not given */
+} encode_options;
+
+/* The input being encoded. */
+typedef struct encode_input {
+    stm_aio_reader *reader;
+    stm_aio_mesh mesh;         /* the --mesh of a PC2/MDD input */
+    const stm_aio_mesh *faces; /* &mesh, or the first frame of OBJ frames */
+    uint32_t num_vertices;
+    uint64_t num_frames;
+    int use_times;             /* pass the file's frame times to the encoder */
+} encode_input;
+
+/* Set one encoder parameter given on the command line as `flag text`. */
+static int set_param(stm_encoder *enc, const char *flag, const char *text, stm_param param,
+                     double value)
+{
+    stm_status st = stm_encoder_set_param(enc, param, value);
+    if (st != STM_OK)
+        return report(EXIT_USAGE, "encode: %s %s: %s", flag, text,
+                      detail_or_status(stm_encoder_error_detail(enc), st));
+    return 0;
+}
+
+static int set_codec(stm_encoder *enc, const char *v)
+{
+    double codec;
+    if (strcmp(v, "libstm") == 0)
+        codec = 3;
+    else if (strcmp(v, "paper") == 0)
+        codec = 1;
+    else if (strcmp(v, "quantized") == 0)
+        codec = 2;
+    else
+        return report(EXIT_USAGE, "encode: --codec must be 'libstm', 'paper' or "
+                                  "'quantized', not '%s'",
+                      v);
+    return set_param(enc, "--codec", v, STM_PARAM_CODEC, codec);
+}
+
+static int set_mode(stm_encoder *enc, const char *v)
+{
+    double mode;
+    if (strcmp(v, "fixed") == 0)
+        mode = 0;
+    else if (strcmp(v, "adaptive") == 0)
+        mode = 1;
+    else if (strcmp(v, "long") == 0)
+        mode = 2;
+    else
+        return report(EXIT_USAGE, "encode: --mode must be 'long', 'adaptive' or "
+                                  "'fixed', not '%s'",
+                      v);
+    return set_param(enc, "--mode", v, STM_PARAM_MODE, mode);
+}
+
+/* One of the numeric parameter flags of param_flags, or an unknown option. */
+static int set_param_flag(stm_encoder *enc, args *a)
+{
+    const param_flag *pf = NULL;
+    const char *v;
+    double value;
+    size_t k;
+    for (k = 0; k < NUM_PARAM_FLAGS; ++k)
+        if (args_is(a, param_flags[k].flag, NULL))
+            pf = &param_flags[k];
+    if (!pf)
+        return unknown_option(a);
+    if (!(v = args_value(a)))
+        return EXIT_USAGE;
+    if (!parse_number(v, &value))
+        return report(EXIT_USAGE, "encode: %s expects a number, not '%s'", pf->flag, v);
+    return set_param(enc, pf->flag, v, pf->param, value);
+}
+
+/* The current option, one that takes a value: sets the parameter on `enc` or the
+ * field of `o`. */
+static int parse_encode_option(args *a, stm_encoder *enc, encode_options *o)
+{
+    const char *v;
+    if (args_is(a, "--output", "-o")) {
+        o->output = args_value(a);
+        return o->output ? 0 : EXIT_USAGE;
+    }
+    if (args_is(a, "--mesh", NULL)) {
+        o->mesh_path = args_value(a);
+        return o->mesh_path ? 0 : EXIT_USAGE;
+    }
+    if (args_is(a, "--codec", NULL)) {
+        v = args_value(a);
+        return v ? set_codec(enc, v) : EXIT_USAGE;
+    }
+    if (args_is(a, "--mode", NULL)) {
+        v = args_value(a);
+        return v ? set_mode(enc, v) : EXIT_USAGE;
+    }
+    if (args_is(a, "--max-error-rel", NULL)) {
+        if (!(v = args_value(a)))
+            return EXIT_USAGE;
+        if (!parse_number(v, &o->max_error_rel) ||
+            !(o->max_error_rel > 0 && o->max_error_rel <= 1))
+            return report(EXIT_USAGE, "encode: --max-error-rel expects a number in (0, 1], "
+                                      "not '%s'",
+                          v);
+        return 0;
+    }
+    return set_param_flag(enc, a);
+}
+
+/* The whole command line; 0 with o->help_shown after --help. */
+static int parse_encode_args(int argc, char **argv, stm_encoder *enc, encode_options *o)
+{
+    args a;
+    int rc;
+    memset(o, 0, sizeof *o);
+    args_init(&a, "encode", argc, argv);
+    while (args_next(&a)) {
+        if (a.positional) {
+            if (o->input)
+                return report(EXIT_USAGE, "encode: one input expected, got '%s' and '%s'",
+                              o->input, a.positional);
+            o->input = a.positional;
+        } else if (args_is(&a, "--help", "-h")) {
+            print_encode_help(stdout);
+            o->help_shown = 1;
+            return 0;
+        } else if (args_is(&a, "--quiet", "-q")) {
+            if ((rc = reject_inline_value(&a)) != 0)
+                return rc;
+            o->quiet = 1;
+        } else if ((rc = parse_encode_option(&a, enc, o)) != 0) {
+            return rc;
+        }
+    }
+    if (!o->input)
+        return report(EXIT_USAGE, "encode: no input given (see 'stm encode --help')");
+    if (!o->output)
+        return report(EXIT_USAGE, "encode: no output given: use -o OUT.stm");
+    return 0;
+}
+
+/* Open the input and find its faces: an OBJ sequence's own, or those of --mesh. */
+static int open_encode_input(const encode_options *o, encode_input *in)
+{
+    char err[1024];
+    int rc;
+    if ((rc = open_animation(o->input, &in->reader)) != 0)
+        return rc;
+    in->num_vertices = stm_aio_reader_num_vertices(in->reader);
+    in->num_frames = stm_aio_reader_num_frames(in->reader);
+    if (stm_aio_reader_format(in->reader) == STM_AIO_FORMAT_OBJ_SEQUENCE) {
+        if (o->mesh_path)
+            return report(EXIT_USAGE, "encode: --mesh is for PC2/MDD inputs; the OBJ frames "
+                                      "of %s carry their own faces",
+                          o->input);
+        in->faces = stm_aio_reader_mesh(in->reader);
+    } else {
+        if (!o->mesh_path)
+            return report(EXIT_USAGE, "encode: %s holds no faces: give the rest mesh with "
+                                      "--mesh REST.obj",
+                          o->input);
+        if (stm_aio_read_obj(o->mesh_path, &in->mesh, err, sizeof err) != STM_AIO_OK)
+            return report(EXIT_DATA, "%s", err);
+        if (in->mesh.num_vertices != in->num_vertices)
+            return report(EXIT_DATA, "the mesh %s has %lu vertices but %s has %lu",
+                          o->mesh_path, (unsigned long)in->mesh.num_vertices, o->input,
+                          (unsigned long)in->num_vertices);
+        in->faces = &in->mesh;
+    }
+    if (in->num_frames == 0)
+        return report(EXIT_DATA, "%s holds no frame", o->input);
+    return 0;
+}
+
+/* Frame times: the file's own, when it has them and they increase strictly. */
+static int use_file_times(stm_aio_reader *reader, const char *input)
+{
+    uint64_t F = stm_aio_reader_num_frames(reader), f;
+    int use_times;
+    if (!stm_aio_reader_has_times(reader))
+        return 0;
+    use_times = 1;
+    for (f = 1; f < F && use_times; ++f)
+        if (!(stm_aio_reader_frame_time(reader, f) > stm_aio_reader_frame_time(reader, f - 1)))
+            use_times = 0;
+    if (!use_times)
+        warning("the frame times of %s do not increase (frame %llu: %g after %g); using "
+                "0, 1, 2, ... instead",
+                input, (unsigned long long)(f - 1), stm_aio_reader_frame_time(reader, f - 1),
+                stm_aio_reader_frame_time(reader, f - 2));
+    return use_times;
+}
+
+/* --max-error-rel: relative to the whole input's bounding box, so one pass over the
+ * frames first. */
+static int set_max_error_rel(stm_encoder *enc, const char *input, double max_error_rel)
+{
+    double diag = 0, bound;
+    stm_status st;
+    int rc;
+    if ((rc = animation_diagonal(input, &diag)) != 0)
+        return rc;
+    bound = max_error_rel * diag;
+    st = stm_encoder_set_param(enc, STM_PARAM_MAX_ERROR, bound);
+    if (st != STM_OK || !(bound > 0))
+        return report(EXIT_DATA, "encode: --max-error-rel %g of the diagonal %g: %s",
+                      max_error_rel, diag,
+                      st != STM_OK ? detail_or_status(stm_encoder_error_detail(enc), st)
+                                   : "the bound is 0 (every frame is one point)");
+    return 0;
+}
+
+/* Read the input batch by batch and push every frame to the encoder. */
+static int push_all_frames(stm_encoder *enc, encode_input *in, const encode_options *o,
+                           float *buf, double *times, size_t batch)
+{
+    uint64_t F = in->num_frames, done = 0;
+    progress prog;
+    char err[1024];
+    stm_status st;
+    progress_init(&prog, "encoding", F, o->quiet);
+    while (done < F) {
+        size_t got = 0, i;
+        if (stm_aio_reader_read(in->reader, buf, batch, &got, err, sizeof err) != STM_AIO_OK) {
+            progress_end(&prog);
+            return report(EXIT_DATA, "%s", err);
+        }
+        if (got == 0)
+            break;
+        for (i = 0; i < got; ++i)
+            times[i] = stm_aio_reader_frame_time(in->reader, done + i);
+        st = stm_encoder_push_frames(enc, buf, got, in->use_times ? times : NULL);
+        if (st != STM_OK) {
+            progress_end(&prog);
+            return report(EXIT_DATA, "encoding frames %llu..%llu: %s",
+                          (unsigned long long)done, (unsigned long long)(done + got - 1),
+                          detail_or_status(stm_encoder_error_detail(enc), st));
+        }
+        done += got;
+        progress_update(&prog, done);
+    }
+    progress_end(&prog);
+    if (done != F)
+        return report(EXIT_DATA, "%s: read %llu of %llu frames", o->input,
+                      (unsigned long long)done, (unsigned long long)F);
+    return 0;
+}
+
+/* Give the encoder the faces, the batch buffers and the output, push the frames,
+ * finish, and print the summary line. */
+static int run_encoder(stm_encoder *enc, encode_input *in, const encode_options *o)
+{
+    uint32_t V = in->num_vertices;
+    size_t batch = batch_frames(V);
+    float *buf = NULL;
+    double *times = NULL, t0;
+    stm_status st;
+    int rc = 0;
+    st = stm_encoder_set_mesh(enc, V, in->faces->num_cells, in->faces->cell_types,
+                              in->faces->cell_offsets, in->faces->connectivity);
+    if (st != STM_OK)
+        return report(EXIT_DATA, "%s: %s", o->mesh_path ? o->mesh_path : o->input,
+                      detail_or_status(stm_encoder_error_detail(enc), st));
+    buf = (float *)malloc(batch * (size_t)V * 3 * sizeof(float));
+    times = (double *)malloc(batch * sizeof(double));
+    if (!buf || !times) {
+        rc = report(EXIT_DATA, "out of memory for %lu frames of %lu vertices",
+                    (unsigned long)batch, (unsigned long)V);
+    } else if ((st = stm_encoder_open_file(enc, o->output)) != STM_OK) {
+        rc = report(EXIT_DATA, "%s: %s", o->output,
+                    detail_or_status(stm_encoder_error_detail(enc), st));
+    } else {
+        t0 = now_seconds();
+        rc = push_all_frames(enc, in, o, buf, times, batch);
+        if (rc == 0 && (st = stm_encoder_finish(enc)) != STM_OK)
+            rc = report(EXIT_DATA, "%s: %s", o->output,
+                        detail_or_status(stm_encoder_error_detail(enc), st));
+        if (rc == 0) {
+            uint64_t bytes = stm_encoder_bytes_written(enc);
+            printf("encoded %s -> %s: %llu frames, %lu vertices, %llu bytes, %.4f bpvf, "
+                   "%.2f s\n",
+                   o->input, o->output, (unsigned long long)in->num_frames,
+                   (unsigned long)V, (unsigned long long)bytes,
+                   stm_metric_bpvf(bytes, V, in->num_frames), now_seconds() - t0);
+        }
+    }
+    free(buf);
+    free(times);
+    return rc;
+}
+
+int cmd_encode(int argc, char **argv)
+{
+    encode_options o;
+    encode_input in;
+    stm_encoder *enc = NULL;
+    int rc;
+
+    memset(&in, 0, sizeof in);
+    if (stm_encoder_create(&enc, NULL) != STM_OK)
+        return report(EXIT_DATA, "out of memory");
+    rc = parse_encode_args(argc, argv, enc, &o);
+    if (rc == 0 && !o.help_shown) {
+        if (is_directory(o.output))
+            rc = report(EXIT_DATA, "encode: the output %s is a directory", o.output);
+        else
+            rc = open_encode_input(&o, &in);
+        if (rc == 0) {
+            in.use_times = use_file_times(in.reader, o.input);
+            if (o.max_error_rel > 0)
+                rc = set_max_error_rel(enc, o.input, o.max_error_rel);
+        }
+        if (rc == 0)
+            rc = run_encoder(enc, &in, &o);
+    }
+    stm_encoder_free(enc); /* removes OUT.stm.partial if unfinished */
+    stm_aio_reader_close(in.reader);
+    stm_aio_mesh_free(&in.mesh);
+    return rc;
+}
