@@ -234,21 +234,21 @@ void progress_end(progress *p)
  * Inputs
  * ------------------------------------------------------------------------------ */
 
-static const unsigned char stm_magic[8] = {0x89, 'S', 'T', 'M', 0x0d, 0x0a, 0x1a, 0x0a};
-
+/* A .stm stream by its first bytes (stm_probe; one of a newer version too, so that
+ * opening it says why it cannot be read). */
 static int file_has_stm_magic(const char *path)
 {
-    unsigned char m[8];
-    int yes = 0;
+    unsigned char head[STM_PROBE_BYTES];
+    stm_status st = STM_ERROR_CORRUPT;
     FILE *fp;
     if (is_directory(path))
         return 0;
     fp = fopen(path, "rb");
     if (fp) {
-        yes = fread(m, 1, 8, fp) == 8 && memcmp(m, stm_magic, 8) == 0;
+        st = stm_probe(head, fread(head, 1, sizeof head, fp), NULL);
         fclose(fp);
     }
-    return yes;
+    return st == STM_OK || st == STM_ERROR_UNSUPPORTED;
 }
 
 int is_stm_path(const char *path)

@@ -26,10 +26,10 @@ static const param_flag param_flags[] = {
     {"--rho", STM_PARAM_RHO, "X", "rho, fraction of edges labelled rigid (4.2.1)"},
     {"--eta", STM_PARAM_ETA, "N", "eta, rings of overlap per vertex group (4.4)"},
     {"--lambda", STM_PARAM_LAMBDA, "X", "lambda, kernel parameter of Eq. 3 (0 = auto)"},
-    {"--target-kg", STM_PARAM_TARGET_KG, "X", "codec libstm: target KG error, percent"},
-    {"--target-sted", STM_PARAM_TARGET_STED, "X", "codec libstm: target STED (a fraction)"},
-    {"--step", STM_PARAM_STEP, "D", "codec libstm: fixed quantization step (0 = rate control)"},
-    {"--max-error", STM_PARAM_MAX_ERROR, "E", "codec libstm: bound on every coordinate's error"},
+    {"--target-kg", STM_PARAM_TARGET_KG, "X", "trajectory codec: target KG error, percent"},
+    {"--target-sted", STM_PARAM_TARGET_STED, "X", "trajectory codec: target STED (a fraction)"},
+    {"--step", STM_PARAM_STEP, "D", "trajectory codec: fixed step (0 = rate control)"},
+    {"--max-error", STM_PARAM_MAX_ERROR, "E", "trajectory codec: bound on every coordinate"},
     {"--long-block", STM_PARAM_LONG_BLOCK_FRAMES, "N", "frames per block in long mode"},
     {"--buffer-mb", STM_PARAM_BUFFER_MB, "N", "memory budget of the long-block buffer, MiB"},
     {"--quant-bits", STM_PARAM_QUANT_BITS, "N", "0 = float32 payload; 8..24 = quantized"},
@@ -54,20 +54,23 @@ void print_encode_help(FILE *out)
             "PC2 frame times are start + i * rate, MDD times come from the file.\n"
             "\n"
             "options:\n"
-            "  -o, --output OUT.stm   output file (written as OUT.stm.partial until done)\n"
+            "  -o, --output OUT.stm   output file (written as a temporary\n"
+            "                         OUT.stm.XXXXXXXX.partial, renamed when complete)\n"
             "  --mesh REST.obj        faces of a PC2/MDD input\n"
-            "  --codec libstm|paper|quantized\n"
-            "                         payload: libstm (the default: trajectory PCA, tied\n"
+            "  --codec trajectory|paper|quantized\n"
+            "                         payload: trajectory (the default: trajectory PCA, tied\n"
             "                         quantization, spatial prediction, range coding;\n"
-            "                         docs/codec.md), paper (float32 PCA + zlib, Section\n"
-            "                         4.4) or quantized (the same, --quant-bits, default 16)\n"
+            "                         docs/codec.md; 'libstm' is its former name), paper\n"
+            "                         (float32 PCA + zlib, Section 4.4) or quantized (the\n"
+            "                         same, --quant-bits, default 16)\n"
             "  --mode long|adaptive|fixed\n"
             "                         segmentation: long blocks (the default, best for the\n"
-            "                         libstm codec), adaptive (Sections 4.1-4.5) or fixed\n"
+            "                         trajectory codec), adaptive (Sections 4.1-4.5) or fixed\n"
             "                         blocks of --block frames (Section 5.3.1); the paper's\n"
             "                         pipeline is --codec paper --mode adaptive\n"
-            "  --max-error-rel X      codec libstm: --max-error as a fraction of the bounding-\n"
-            "                         box diagonal of the whole input (read once first)\n");
+            "  --max-error-rel X      trajectory codec: --max-error as a fraction of the\n"
+            "                         bounding-box diagonal of the whole input (read once\n"
+            "                         first; recorded as the file's reference extent)\n");
     for (k = 0; k < NUM_PARAM_FLAGS; ++k) {
         double lo, hi, def;
         char flag[40], d[32], l[32], h[32];
@@ -89,13 +92,13 @@ void print_encode_help(FILE *out)
 static int animation_diagonal(const char *path, double *diag)
 {
     stm_aio_reader *r = NULL;
-    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    double box[6] = {HUGE_VAL, HUGE_VAL, HUGE_VAL, -HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
     uint32_t V;
-    size_t batch, got, i;
+    size_t batch, got = 0;
     uint64_t F, done = 0;
     float *buf;
     char err[1024];
-    int rc, a;
+    int rc;
     if ((rc = open_animation(path, &r)) != 0)
         return rc;
     V = stm_aio_reader_num_vertices(r);
@@ -107,26 +110,24 @@ static int animation_diagonal(const char *path, double *diag)
         return report(EXIT_DATA, "out of memory for %lu frames of %lu vertices",
                       (unsigned long)batch, (unsigned long)V);
     }
+    *diag = 0;
     while (done < F) {
         if (stm_aio_reader_read(r, buf, batch, &got, err, sizeof err) != STM_AIO_OK || !got) {
             free(buf);
             stm_aio_reader_close(r);
-            return report(EXIT_DATA, "%s", got ? err : "the input ended early");
+            return report(EXIT_DATA, "%s", err[0] ? err : "the input ended early");
         }
-        for (i = 0; i < got * (size_t)V; i++)
-            for (a = 0; a < 3; a++) {
-                double x = buf[3 * i + a];
-                lo[a] = x < lo[a] ? x : lo[a];
-                hi[a] = x > hi[a] ? x : hi[a];
-            }
+        if (stm_metric_bbox(V, got, buf, box, diag) != STM_OK) {
+            free(buf);
+            stm_aio_reader_close(r);
+            return report(EXIT_DATA, "%s: a coordinate in frames %llu..%llu is not finite",
+                          path, (unsigned long long)done,
+                          (unsigned long long)(done + got - 1));
+        }
         done += got;
     }
     free(buf);
     stm_aio_reader_close(r);
-    *diag = 0;
-    for (a = 0; a < 3 && F > 0; a++)
-        *diag += (hi[a] - lo[a]) * (hi[a] - lo[a]);
-    *diag = sqrt(*diag);
     return 0;
 }
 
@@ -160,36 +161,30 @@ static int set_param(stm_encoder *enc, const char *flag, const char *text, stm_p
     return 0;
 }
 
+/* --codec NAME: the names of stm_codec_name(), and 'libstm', the trajectory codec's
+ * former name. */
 static int set_codec(stm_encoder *enc, const char *v)
 {
-    double codec;
+    int id;
     if (strcmp(v, "libstm") == 0)
-        codec = 3;
-    else if (strcmp(v, "paper") == 0)
-        codec = 1;
-    else if (strcmp(v, "quantized") == 0)
-        codec = 2;
-    else
-        return report(EXIT_USAGE, "encode: --codec must be 'libstm', 'paper' or "
-                                  "'quantized', not '%s'",
-                      v);
-    return set_param(enc, "--codec", v, STM_PARAM_CODEC, codec);
+        return set_param(enc, "--codec", v, STM_PARAM_CODEC, STM_CODEC_TRAJECTORY);
+    for (id = STM_CODEC_PAPER; id <= STM_CODEC_TRAJECTORY; id++)
+        if (strcmp(v, stm_codec_name((stm_codec)id)) == 0)
+            return set_param(enc, "--codec", v, STM_PARAM_CODEC, id);
+    return report(EXIT_USAGE, "encode: --codec must be 'trajectory', 'paper' or 'quantized', "
+                              "not '%s'",
+                  v);
 }
 
+/* --mode NAME: the names of stm_mode_name(). */
 static int set_mode(stm_encoder *enc, const char *v)
 {
-    double mode;
-    if (strcmp(v, "fixed") == 0)
-        mode = 0;
-    else if (strcmp(v, "adaptive") == 0)
-        mode = 1;
-    else if (strcmp(v, "long") == 0)
-        mode = 2;
-    else
-        return report(EXIT_USAGE, "encode: --mode must be 'long', 'adaptive' or "
-                                  "'fixed', not '%s'",
-                      v);
-    return set_param(enc, "--mode", v, STM_PARAM_MODE, mode);
+    int id;
+    for (id = STM_MODE_FIXED; id <= STM_MODE_LONG; id++)
+        if (strcmp(v, stm_mode_name((stm_mode)id)) == 0)
+            return set_param(enc, "--mode", v, STM_PARAM_MODE, id);
+    return report(EXIT_USAGE, "encode: --mode must be 'long', 'adaptive' or 'fixed', not '%s'",
+                  v);
 }
 
 /* One of the numeric parameter flags of param_flags, or an unknown option. */
@@ -330,21 +325,24 @@ static int use_file_times(stm_aio_reader *reader, const char *input)
 }
 
 /* --max-error-rel: relative to the whole input's bounding box, so one pass over the
- * frames first. */
+ * frames first; its diagonal is declared as the reference extent (stm.h). */
 static int set_max_error_rel(stm_encoder *enc, const char *input, double max_error_rel)
 {
-    double diag = 0, bound;
+    double diag = 0;
     stm_status st;
     int rc;
     if ((rc = animation_diagonal(input, &diag)) != 0)
         return rc;
-    bound = max_error_rel * diag;
-    st = stm_encoder_set_param(enc, STM_PARAM_MAX_ERROR, bound);
-    if (st != STM_OK || !(bound > 0))
+    if (!(diag > 0))
+        return report(EXIT_DATA, "encode: --max-error-rel %g of the diagonal %g: the bound "
+                                 "is 0 (every frame is one point)",
+                      max_error_rel, diag);
+    st = stm_encoder_set_param(enc, STM_PARAM_REFERENCE_EXTENT, diag);
+    if (st == STM_OK)
+        st = stm_encoder_set_param(enc, STM_PARAM_MAX_ERROR_REL, max_error_rel);
+    if (st != STM_OK)
         return report(EXIT_DATA, "encode: --max-error-rel %g of the diagonal %g: %s",
-                      max_error_rel, diag,
-                      st != STM_OK ? detail_or_status(stm_encoder_error_detail(enc), st)
-                                   : "the bound is 0 (every frame is one point)");
+                      max_error_rel, diag, detail_or_status(stm_encoder_error_detail(enc), st));
     return 0;
 }
 
@@ -451,7 +449,7 @@ int cmd_encode(int argc, char **argv)
         if (rc == 0)
             rc = run_encoder(enc, &in, &o);
     }
-    stm_encoder_free(enc); /* removes OUT.stm.partial if unfinished */
+    stm_encoder_free(enc); /* removes the temporary file if unfinished */
     stm_aio_reader_close(in.reader);
     stm_aio_mesh_free(&in.mesh);
     return rc;

@@ -156,12 +156,14 @@ static int read_file_info(const char *input, file_info *fi)
 /* "params": every parameter this library knows that the file records. */
 static void print_params_json(FILE *o, const stm_decoder *dec)
 {
-    int first_param = 1, p;
+    int first_param = 1;
+    unsigned i;
     fputs(",\n  \"params\": {", o);
-    for (p = 1; p < 256; ++p) {
-        const char *name = stm_param_name((stm_param)p);
+    for (i = 0; i < stm_param_count(); ++i) {
+        const stm_param p = stm_param_at(i);
+        const char *name = stm_param_name(p);
         double value;
-        if (!name || stm_decoder_get_param(dec, (stm_param)p, &value) != STM_OK)
+        if (stm_decoder_get_param(dec, p, &value) != STM_OK)
             continue;
         fputs(first_param ? "\n    " : ",\n    ", o);
         first_param = 0;
@@ -233,13 +235,14 @@ static void print_info_json(const file_info *fi)
 
 static void print_params_text(const stm_decoder *dec)
 {
-    int p;
+    unsigned i;
     printf("parameters:\n");
-    for (p = 1; p < 256; ++p) {
-        const char *name = stm_param_name((stm_param)p);
+    for (i = 0; i < stm_param_count(); ++i) {
+        const stm_param p = stm_param_at(i);
+        const char *name = stm_param_name(p);
         double value;
         char vb[40];
-        if (!name || stm_decoder_get_param(dec, (stm_param)p, &value) != STM_OK)
+        if (stm_decoder_get_param(dec, p, &value) != STM_OK)
             continue;
         format_double(vb, sizeof vb, value);
         printf("  %-12s %s\n", name, vb);
