@@ -102,7 +102,7 @@ struct vtkSTMWriter::Internals
 
   void Reset()
   {
-    stm_encoder_free(this->Encoder); // removes FILE.partial when unfinished
+    stm_encoder_free(this->Encoder); // removes the temporary file when unfinished
     this->Encoder = nullptr;
     this->Step = 0;
     this->NumPoints = 0;
@@ -128,6 +128,8 @@ vtkSTMWriter::vtkSTMWriter()
   this->MaxError = v;
   stm_param_bounds(STM_PARAM_MAX_ERROR_REL, nullptr, nullptr, &v);
   this->MaxErrorRel = v;
+  stm_param_bounds(STM_PARAM_REFERENCE_EXTENT, nullptr, nullptr, &v);
+  this->ReferenceExtent = v;
   stm_param_bounds(STM_PARAM_OMEGA, nullptr, nullptr, &v);
   this->Omega = v;
   stm_param_bounds(STM_PARAM_QUANT_BITS, nullptr, nullptr, &v);
@@ -248,6 +250,7 @@ int vtkSTMWriter::RequestData(
     } params[] = { { STM_PARAM_CODEC, double(this->Codec) }, { STM_PARAM_MODE, double(this->Mode) },
       { STM_PARAM_TARGET_KG, this->TargetKG }, { STM_PARAM_TARGET_STED, this->TargetSTED },
       { STM_PARAM_MAX_ERROR, this->MaxError }, { STM_PARAM_MAX_ERROR_REL, this->MaxErrorRel },
+      { STM_PARAM_REFERENCE_EXTENT, this->ReferenceExtent },
       { STM_PARAM_OMEGA, this->Omega }, { STM_PARAM_QUANT_BITS, double(this->QuantBits) },
       { STM_PARAM_BLOCK_FRAMES, double(this->BlockFrames) },
       { STM_PARAM_GROUPS, double(this->Groups) }, { STM_PARAM_GAMMA_MAX, double(this->GammaMax) } };
@@ -408,6 +411,7 @@ void vtkSTMWriter::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "TargetSTED: " << this->TargetSTED << "\n";
   os << indent << "MaxError: " << this->MaxError << "\n";
   os << indent << "MaxErrorRel: " << this->MaxErrorRel << "\n";
+  os << indent << "ReferenceExtent: " << this->ReferenceExtent << "\n";
   os << indent << "Omega: " << this->Omega << "\n";
   os << indent << "QuantBits: " << this->QuantBits << "\n";
   os << indent << "BlockFrames: " << this->BlockFrames << "\n";

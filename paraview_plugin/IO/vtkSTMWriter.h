@@ -11,17 +11,17 @@
  * An input without time steps is written as one frame.
  *
  * The codec parameters mirror stm.h's STM_PARAM_*: Codec, Mode, TargetKG,
- * TargetSTED, MaxError, MaxErrorRel (the libstm codec, codec 3), Omega and QuantBits
- * (the paper codecs 1 and 2), BlockFrames, Groups, GammaMax.  Defaults are libstm's
- * (stm_param_bounds), so the writer and the stm tool write the same file: codec 3 in
- * long blocks, rate-controlled to a KG error of TargetKG percent.
+ * TargetSTED, MaxError, MaxErrorRel, ReferenceExtent (the trajectory codec, codec 3),
+ * Omega and QuantBits (the paper codecs 1 and 2), BlockFrames, Groups, GammaMax.
+ * Defaults are libstm's (stm_param_bounds), so the writer and the stm tool write the
+ * same file: the trajectory codec in long blocks, rate-controlled to a KG error of
+ * TargetKG percent.
  *
- * MaxErrorRel is passed as STM_PARAM_MAX_ERROR_REL: libstm scales it by the
- * bounding-box diagonal of the frames of the first temporal segment, because a
- * streaming writer does not see the later frames before it encodes the first ones.
- * That diagonal is never larger than the whole animation's, so every coordinate is
- * also within MaxErrorRel times the whole diagonal (the stm tool, which reads its
- * input twice, scales by the whole diagonal and may allow a little more error).
+ * MaxErrorRel is passed as STM_PARAM_MAX_ERROR_REL and ReferenceExtent as
+ * STM_PARAM_REFERENCE_EXTENT: the bound is MaxErrorRel times ReferenceExtent when that
+ * is set (pvd2stm sets the diagonal of the whole series, as the stm tool does), else
+ * times the bounding-box diagonal of the first time step, because a streaming writer
+ * does not see the later steps before it encodes the first ones.
  */
 #ifndef vtkSTMWriter_h
 #define vtkSTMWriter_h
@@ -43,7 +43,7 @@ public:
   ///@}
 
   ///@{
-  /// Payload codec (STM_PARAM_CODEC): 3 = the libstm codec (default), 1 = the paper's
+  /// Payload codec (STM_PARAM_CODEC): 3 = the trajectory codec (default), 1 = the paper's
   /// PCA storage (float32, or quantized with QuantBits > 0), 2 = quantized PCA.
   vtkSetClampMacro(Codec, int, 1, 3);
   vtkGetMacro(Codec, int);
@@ -51,7 +51,7 @@ public:
 
   ///@{
   /// Segmentation (STM_PARAM_MODE): 2 = long fixed blocks, one vertex group (default,
-  /// what the libstm codec wants), 1 = the paper's adaptive segmentation, 0 = fixed
+  /// what the trajectory codec wants), 1 = the paper's adaptive segmentation, 0 = fixed
   /// blocks of BlockFrames frames.
   vtkSetClampMacro(Mode, int, 0, 2);
   vtkGetMacro(Mode, int);
@@ -79,23 +79,31 @@ public:
   ///@}
 
   ///@{
-  /// Codec 3: the same bound relative to the bounding-box diagonal of the first
-  /// temporal segment's frames (STM_PARAM_MAX_ERROR_REL, see the class comment),
-  /// in [0, 1]; 0 = off (default).
+  /// Codec 3: the same bound relative to ReferenceExtent, or to the bounding-box
+  /// diagonal of the first time step when that is 0 (STM_PARAM_MAX_ERROR_REL, see the
+  /// class comment), in [0, 1]; 0 = off (default).
   vtkSetMacro(MaxErrorRel, double);
   vtkGetMacro(MaxErrorRel, double);
   ///@}
 
   ///@{
+  /// Codec 3: the length MaxErrorRel is relative to, in the units of the points
+  /// (STM_PARAM_REFERENCE_EXTENT), typically the diagonal of the whole series' bounding
+  /// box; 0 = the first time step's diagonal (default).
+  vtkSetMacro(ReferenceExtent, double);
+  vtkGetMacro(ReferenceExtent, double);
+  ///@}
+
+  ///@{
   /// Codecs 1 and 2: omega, information persistence rate of each PCA, in (0, 1]
-  /// (STM_PARAM_OMEGA).  Ignored by the libstm codec.
+  /// (STM_PARAM_OMEGA).  Ignored by the trajectory codec.
   vtkSetClampMacro(Omega, double, 1e-6, 1.0);
   vtkGetMacro(Omega, double);
   ///@}
 
   ///@{
   /// Codecs 1 and 2: 0 = float32 payload, 8..24 = uniform quantization bits
-  /// (STM_PARAM_QUANT_BITS).  Ignored by the libstm codec.
+  /// (STM_PARAM_QUANT_BITS).  Ignored by the trajectory codec.
   vtkSetMacro(QuantBits, int);
   vtkGetMacro(QuantBits, int);
   ///@}
@@ -151,6 +159,7 @@ protected:
   double TargetSTED;
   double MaxError;
   double MaxErrorRel;
+  double ReferenceExtent;
   double Omega;
   int QuantBits;
   int BlockFrames;

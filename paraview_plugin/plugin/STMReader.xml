@@ -27,9 +27,9 @@
     <WriterProxy name="STMWriter" class="vtkSTMWriter" label="STM Writer">
       <Documentation short_help="Writes every time step as a libstm (.stm) animation.">
         Writes a temporal unstructured grid or polydata whose cells do not change as a
-        .stm file (all time steps), compressed by libstm.  The default libstm codec keeps
-        the KG error at TargetKG percent, or every coordinate within MaxError (or
-        MaxErrorRel of the bounding-box diagonal); the paper codecs use Omega.
+        .stm file (all time steps), compressed by libstm.  The default trajectory codec
+        keeps the KG error at TargetKG percent, or every coordinate within MaxError (or
+        MaxErrorRel of a bounding-box diagonal); the paper codecs use Omega.
       </Documentation>
       <InputProperty name="Input" command="SetInputConnection">
         <ProxyGroupDomain name="groups">
@@ -46,11 +46,13 @@
       <IntVectorProperty name="Codec" command="SetCodec" number_of_elements="1"
                          default_values="3">
         <EnumerationDomain name="enum">
-          <Entry value="3" text="libstm codec (default)"/>
+          <!-- The values are stm.h's stm_codec ids; each text begins with its
+               stm_codec_name (test_vtkSTMReader.cxx checks both). -->
+          <Entry value="3" text="trajectory codec (default)"/>
           <Entry value="1" text="paper: float32 PCA"/>
           <Entry value="2" text="quantized PCA"/>
         </EnumerationDomain>
-        <Documentation>Payload codec (stm --codec): the libstm codec (trajectory PCA,
+        <Documentation>Payload codec (stm --codec): the trajectory codec (trajectory PCA,
         spatial prediction, range coding; its error is set by TargetKG, TargetSTED,
         MaxError or MaxErrorRel), the paper's PCA storage (float32 + zlib; error set by
         Omega, quantized when QuantBits is above 0) or the uniformly quantized PCA
@@ -58,57 +60,64 @@
       </IntVectorProperty>
       <IntVectorProperty name="Mode" command="SetMode" number_of_elements="1" default_values="2">
         <EnumerationDomain name="enum">
+          <!-- stm.h's stm_mode ids; each text begins with its stm_mode_name. -->
           <Entry value="2" text="Long blocks"/>
           <Entry value="1" text="Adaptive segmentation"/>
           <Entry value="0" text="Fixed blocks"/>
         </EnumerationDomain>
         <Documentation>Long fixed blocks with one vertex group (the default, what the
-        libstm codec compresses best), the paper's adaptive spatio-temporal segmentation,
+        trajectory codec compresses best), the paper's adaptive spatio-temporal segmentation,
         or fixed temporal blocks of BlockFrames frames with one vertex group
         (stm --mode long|adaptive|fixed).</Documentation>
       </IntVectorProperty>
       <DoubleVectorProperty name="TargetKG" command="SetTargetKG" number_of_elements="1"
                             default_values="0.5">
         <DoubleRangeDomain name="range" min="0.000001" max="100"/>
-        <Documentation>libstm codec: target KG error in percent (stm --target-kg); each
+        <Documentation>trajectory codec: target KG error in percent (stm --target-kg); each
         segment is coded with the coarsest step that meets it.  Used when TargetSTED,
         MaxError and MaxErrorRel are 0.</Documentation>
       </DoubleVectorProperty>
       <DoubleVectorProperty name="TargetSTED" command="SetTargetSTED" number_of_elements="1"
                             default_values="0" panel_visibility="advanced">
         <DoubleRangeDomain name="range" min="0" max="10"/>
-        <Documentation>libstm codec: target STED of every segment, a fraction
+        <Documentation>trajectory codec: target STED of every segment, a fraction
         (stm --target-sted); 0 = off.  Takes precedence over TargetKG.</Documentation>
       </DoubleVectorProperty>
       <DoubleVectorProperty name="MaxError" command="SetMaxError" number_of_elements="1"
                             default_values="0">
         <DoubleRangeDomain name="range" min="0"/>
-        <Documentation>libstm codec: error bound in the units of the coordinates
+        <Documentation>trajectory codec: error bound in the units of the coordinates
         (stm --max-error): every decoded coordinate of every time step is within MaxError
         of the input.  0 = off.  Wins over MaxErrorRel and the targets.</Documentation>
       </DoubleVectorProperty>
       <DoubleVectorProperty name="MaxErrorRel" command="SetMaxErrorRel" number_of_elements="1"
                             default_values="0">
         <DoubleRangeDomain name="range" min="0" max="1"/>
-        <Documentation>libstm codec: the same bound as a fraction of a bounding-box
-        diagonal: every decoded coordinate is within MaxErrorRel times the diagonal of
-        the bounding box of the first temporal segment's frames (the writer streams the
-        time steps, so it does not know the later ones in advance).  That diagonal is at
-        most the whole animation's, so the bound holds against the whole animation's
-        diagonal too.  0 = off.</Documentation>
+        <Documentation>trajectory codec: the same bound as a fraction of a length: every
+        decoded coordinate is within MaxErrorRel times ReferenceExtent, or, when that is
+        0, times the bounding-box diagonal of the first time step (the writer streams
+        the time steps, so it does not know the later ones in advance).  0 = off.</Documentation>
+      </DoubleVectorProperty>
+      <DoubleVectorProperty name="ReferenceExtent" command="SetReferenceExtent"
+                            number_of_elements="1" default_values="0"
+                            panel_visibility="advanced">
+        <DoubleRangeDomain name="range" min="0"/>
+        <Documentation>trajectory codec: the length MaxErrorRel is a fraction of, in the
+        units of the points, typically the diagonal of the whole series' bounding box
+        (pvd2stm gives it); 0 = the first time step's diagonal.</Documentation>
       </DoubleVectorProperty>
       <DoubleVectorProperty name="Omega" command="SetOmega" number_of_elements="1"
                             default_values="0.99">
         <DoubleRangeDomain name="range" min="0.5" max="1.0"/>
         <Documentation>Paper codecs (Codec 1 and 2) only: information persistence rate of
         each PCA (stm --omega); with omega w, the KG error stays near or below
-        100*sqrt(1-w) percent.  Ignored by the libstm codec.</Documentation>
+        100*sqrt(1-w) percent.  Ignored by the trajectory codec.</Documentation>
       </DoubleVectorProperty>
       <IntVectorProperty name="QuantBits" command="SetQuantBits" number_of_elements="1"
                          default_values="0">
         <IntRangeDomain name="range" min="0" max="24"/>
         <Documentation>Paper codecs (Codec 1 and 2) only: 0 = float32 payload; 8..24 =
-        uniform quantization bits (stm --quant-bits).  Ignored by the libstm
+        uniform quantization bits (stm --quant-bits).  Ignored by the trajectory
         codec.</Documentation>
       </IntVectorProperty>
       <IntVectorProperty name="BlockFrames" command="SetBlockFrames" number_of_elements="1"

@@ -2,7 +2,7 @@
 """pvd2stm: convert a .pvd series of .vtu/.vtp files with fixed connectivity to a
 libstm .stm animation, and back.
 
-    pvpython pvd2stm.py series.pvd out.stm [--codec libstm|paper|quantized]
+    pvpython pvd2stm.py series.pvd out.stm [--codec trajectory|paper|quantized]
                         [--mode long|adaptive|fixed] [--target-kg X] [--target-sted X]
                         [--max-error E] [--max-error-rel X] [--omega 0.999]
                         [--quant-bits N] [--block N] [--groups N] [--json]
@@ -12,10 +12,10 @@ libstm .stm animation, and back.
 STMReader plugin's writer (vtkSTMWriter: every time step, streamed), then reads the
 .stm back with the plugin's reader and reports the sizes before and after and the
 error: KG error (Karni & Gotsman, the paper's Eq. 11, in percent) and the largest
-coordinate error.  The defaults are libstm's (and the stm tool's): the libstm codec in
-long blocks at a KG error of 0.5 %.  --max-error-rel is taken against the bounding-box
-diagonal of the whole series, as `stm encode` and pystm.encode do, and passed to the
-writer as the absolute MaxError; the report gives that diagonal.  --omega and --quant-bits apply to the paper
+coordinate error.  The defaults are libstm's (and the stm tool's): the trajectory
+codec in long blocks at a KG error of 0.5 %.  --max-error-rel is taken against the
+bounding-box diagonal of the whole series, as `stm encode` and pystm.encode do, and
+passed to the writer as its ReferenceExtent; the report gives that diagonal.  --omega and --quant-bits apply to the paper
 codecs (--codec paper|quantized).  .stm -> .pvd writes one zlib-compressed .vtu per frame (as ParaView
 writes them) into a folder next to the .pvd; with --reference it also reports the
 error against the original series.
@@ -32,8 +32,11 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 
-# The writer's Codec and Mode values (stm.h: STM_PARAM_CODEC, STM_PARAM_MODE).
-CODECS = {"libstm": 3, "paper": 1, "quantized": 2}
+# The writer's Codec and Mode values: stm.h's stm_codec and stm_mode ids under their
+# stm_codec_name / stm_mode_name (pvpython cannot call libstm itself; the plugin's test
+# checks the writer's XML against the library), and "libstm", the trajectory codec's
+# former name.
+CODECS = {"trajectory": 3, "libstm": 3, "paper": 1, "quantized": 2}
 MODES = {"long": 2, "adaptive": 1, "fixed": 0}
 
 
@@ -125,15 +128,13 @@ def encode(args):
     if os.path.exists(args.output):
         os.remove(args.output)
     # As the stm tool and pystm.encode do: a relative bound is taken against the whole
-    # series' diagonal (every frame is loaded anyway) and passed as the absolute one,
-    # which libstm uses when both are set; MaxErrorRel is still recorded in the file.
-    max_error = args.max_error
-    if args.max_error_rel and not max_error:
-        max_error = args.max_error_rel * diagonal(original)
+    # series' diagonal (every frame is loaded anyway), declared to libstm as the
+    # reference extent and recorded in the file with MaxErrorRel.
+    extent = diagonal(original) if args.max_error_rel and not args.max_error else 0.0
     SaveData(args.output, proxy=src, Codec=CODECS[args.codec], Mode=MODES[args.mode],
-             TargetKG=args.target_kg, TargetSTED=args.target_sted, MaxError=max_error,
-             MaxErrorRel=args.max_error_rel, Omega=args.omega, QuantBits=args.quant_bits,
-             BlockFrames=args.block, Groups=args.groups)
+             TargetKG=args.target_kg, TargetSTED=args.target_sted, MaxError=args.max_error,
+             MaxErrorRel=args.max_error_rel, ReferenceExtent=extent, Omega=args.omega,
+             QuantBits=args.quant_bits, BlockFrames=args.block, Groups=args.groups)
     Delete(src)
     if not os.path.isfile(args.output):
         fail("writing %s failed (see the message above)" % args.output)
@@ -214,19 +215,20 @@ def main(argv=None):
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", help=".pvd series (to encode) or .stm file (to decode)")
     p.add_argument("output", help=".stm (from a .pvd) or .pvd (from a .stm)")
-    p.add_argument("--codec", choices=("libstm", "paper", "quantized"), default="libstm",
-                   help="payload codec (default libstm)")
+    p.add_argument("--codec", choices=("trajectory", "libstm", "paper", "quantized"),
+                   default="trajectory",
+                   help="payload codec (default trajectory; libstm is its former name)")
     p.add_argument("--mode", choices=("long", "adaptive", "fixed"), default="long",
                    help="segmentation (default long blocks)")
     p.add_argument("--target-kg", type=float, default=0.5,
-                   help="libstm codec: target KG error in percent")
+                   help="trajectory codec: target KG error in percent")
     p.add_argument("--target-sted", type=float, default=0.0,
-                   help="libstm codec: target STED, a fraction (0 = off)")
+                   help="trajectory codec: target STED, a fraction (0 = off)")
     p.add_argument("--max-error", type=float, default=0.0,
-                   help="libstm codec: bound on every coordinate's error (0 = off)")
+                   help="trajectory codec: bound on every coordinate's error (0 = off)")
     p.add_argument("--max-error-rel", type=float, default=0.0,
-                   help="libstm codec: the bound as a fraction of the bounding-box diagonal "
-                        "(of the first segment; 0 = off)")
+                   help="trajectory codec: the bound as a fraction of the bounding-box "
+                        "diagonal of the whole series (0 = off)")
     p.add_argument("--omega", type=float, default=0.99,
                    help="paper codecs: PCA persistence rate (0, 1]")
     p.add_argument("--quant-bits", type=int, default=0,

@@ -1,6 +1,6 @@
 """pvpython test of the writer and the converter: .pvd (.vtu and .vtp) -> .stm through
 pvd2stm.py (ParaView's PVD reader + the plugin's writer) stays within the codec's error
-bound (by default the libstm codec: KG <= the 0.5 % target; with --max-error-rel X
+bound (by default the trajectory codec: KG <= the 0.5 % target; with --max-error-rel X
 every coordinate within X times the bounding-box diagonal; with --codec paper and
 omega w, KG <= 100*sqrt(1-w) percent), .stm -> .pvd gives back exactly the reader's
 frames, codec parameters reach the file, and a series whose connectivity changes is
@@ -49,7 +49,7 @@ def diagonal(frames):
 def roundtrip(a, name, frames, times, faces, polydata, omega=None, max_error_rel=None):
     """omega: --codec paper --mode adaptive --omega w, KG <= 100*sqrt(1-w); max_error_rel:
     the default codec with --max-error-rel X, every coordinate within X * diagonal;
-    neither: the defaults (the libstm codec, long blocks), KG <= 0.5 %."""
+    neither: the defaults (the trajectory codec, long blocks), KG <= 0.5 %."""
     ext = "vtp" if polydata else "vtu"
     tag = "paper" if omega is not None else "rel" if max_error_rel is not None else "default"
     what = "%s.%s (%s)" % (name, ext, tag)
@@ -71,7 +71,7 @@ def roundtrip(a, name, frames, times, faces, polydata, omega=None, max_error_rel
         return
     report = json.loads(res.stdout[res.stdout.index("{"):])
     check(report["frames"] == len(frames), "%s: %d frames written" % (what, len(frames)))
-    check(report["codec"] == ("paper" if omega is not None else "libstm") and
+    check(report["codec"] == ("paper" if omega is not None else "trajectory") and
           report["mode"] == ("adaptive" if omega is not None else "long"),
           "%s: the report lists codec %s, mode %s" % (what, report["codec"], report["mode"]))
     for key in ("target_kg", "target_sted", "max_error_bound", "max_error_rel", "omega",
@@ -99,6 +99,10 @@ def roundtrip(a, name, frames, times, faces, polydata, omega=None, max_error_rel
               "%s: max error %g <= %g * diagonal %g = %g (KG %.4f %%)"
               % (what, maxerr, max_error_rel, diag, max_error_rel * diag, kg))
         check(abs(report["diagonal"] - diag) <= 1e-9 * diag, "%s: pvd2stm reports the diagonal" % what)
+        extent = info["params"].get("reference_extent") if info else None
+        check(extent is not None and abs(extent - diag) <= 1e-9 * diag,
+              "%s: the whole series' diagonal is the file's reference extent (%s, %g)"
+              % (what, extent, diag))
     else:
         check(0 < kg <= 0.5 * (1 + 1e-4), "%s: KG %.4f %% <= the 0.5 %% target (max error %g)"
               % (what, kg, maxerr))
@@ -170,7 +174,7 @@ def main():
               info["params"].get("quant_bits") == 12 and info["params"].get("mode") == 0,
               "parameters: codec 2, quant_bits 12, mode 0 in the file")
 
-    # The libstm codec's parameters reach the file too.
+    # The trajectory codec's parameters reach the file too.
     stm = os.path.join(a.tmp, "sheet_params_libstm.stm")
     res = run_pvd2stm(a, pvd, stm, "--mode", "adaptive", "--target-kg", "1.5",
                       "--target-sted", "0.02", "--max-error", "0.004", "--max-error-rel", "0.01")

@@ -33,6 +33,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cctype>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -557,6 +558,7 @@ TEST_CASE("the writer proxy's XML defaults are libstm's")
   } props[] = { { "Codec", STM_PARAM_CODEC }, { "Mode", STM_PARAM_MODE },
     { "TargetKG", STM_PARAM_TARGET_KG }, { "TargetSTED", STM_PARAM_TARGET_STED },
     { "MaxError", STM_PARAM_MAX_ERROR }, { "MaxErrorRel", STM_PARAM_MAX_ERROR_REL },
+    { "ReferenceExtent", STM_PARAM_REFERENCE_EXTENT },
     { "Omega", STM_PARAM_OMEGA }, { "QuantBits", STM_PARAM_QUANT_BITS },
     { "BlockFrames", STM_PARAM_BLOCK_FRAMES }, { "Groups", STM_PARAM_GROUPS },
     { "GammaMax", STM_PARAM_GAMMA_MAX } };
@@ -569,6 +571,40 @@ TEST_CASE("the writer proxy's XML defaults are libstm's")
     const size_t def = xml.find("default_values=\"", at);
     REQUIRE(def < end);
     CHECK(std::stod(xml.substr(def + 16)) == DefaultOf(p.param));
+  }
+  // The Codec and Mode enumerations spell stm.h's ids: each entry's text begins with
+  // the library's name of its value, and every id the library names is offered.
+  struct
+  {
+    const char* property;
+    const char* (*name)(int);
+  } enums[] = { { "Codec", [](int id) { return stm_codec_name(static_cast<stm_codec>(id)); } },
+    { "Mode", [](int id) { return stm_mode_name(static_cast<stm_mode>(id)); } } };
+  for (const auto& e : enums)
+  {
+    INFO(e.property);
+    const size_t at = xml.find("name=\"" + std::string(e.property) + "\"", writer);
+    const size_t end = xml.find("</EnumerationDomain>", at);
+    REQUIRE(end != std::string::npos);
+    int entries = 0;
+    for (size_t pos = xml.find("<Entry value=\"", at); pos < end;
+         pos = xml.find("<Entry value=\"", pos + 1))
+    {
+      const int id = std::stoi(xml.substr(pos + 14));
+      const size_t text = xml.find("text=\"", pos) + 6;
+      const char* name = e.name(id);
+      INFO("entry " << id);
+      REQUIRE(name != nullptr);
+      std::string label = xml.substr(text, std::strlen(name));
+      for (auto& c : label)
+        c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      CHECK(label == name);
+      entries++;
+    }
+    int named = 0;
+    for (int id = 0; id < 256; id++)
+      named += e.name(id) != nullptr;
+    CHECK(entries == named);
   }
 }
 

@@ -1,4 +1,4 @@
-"""The libstm codec (codec 3, the default) through pystm: its rate controls, the
+"""The trajectory codec (codec 3, the default) through pystm: its rate controls, the
 error-bounded mode with the bound relative to the whole animation, and the names
 accepted for `codec` and `mode`."""
 
@@ -13,8 +13,7 @@ from conftest import load_cut
 
 
 def _diag(verts: np.ndarray) -> float:
-    flat = verts.reshape(-1, 3).astype(np.float64)
-    return float(np.linalg.norm(flat.max(axis=0) - flat.min(axis=0)))
+    return pystm.metrics.bbox_diagonal(verts)
 
 
 def test_default_is_codec_3_at_kg_half_percent(bone: tuple[np.ndarray, np.ndarray]) -> None:
@@ -41,15 +40,25 @@ def test_max_error_rel_is_relative_to_the_whole_animation(rel: float) -> None:
     data = pystm.encode(verts, faces, max_error_rel=rel)
     err = np.abs(pystm.open(data)[:].astype(np.float64) - verts.astype(np.float64)).max()
     assert err <= bound
-    # The same as the absolute bound computed here.
-    assert data == pystm.encode(verts, faces, max_error=float(rel) * _diag(verts))
+    # The whole animation's diagonal is declared as the reference extent and recorded.
+    reader = pystm.open(data)
+    assert reader.params["reference_extent"] == _diag(verts)
+    assert reader.params["max_error_rel"] == rel
+    # The same bound as the absolute one: the same segments, only the header's record
+    # of how the bound was given differs.
+    absolute = pystm.encode(verts, faces, max_error=float(rel) * _diag(verts))
+    assert len(data) == len(absolute) + 16
+    np.testing.assert_array_equal(pystm.open(absolute)[:], reader[:])
 
 
 def test_codec_and_mode_names(bone: tuple[np.ndarray, np.ndarray]) -> None:
     verts, faces = bone
     assert pystm.encode(verts, faces, codec="paper", mode="adaptive") == \
         pystm.encode(verts, faces, codec=1, mode=1)
-    assert pystm.encode(verts, faces, codec="libstm", mode="long") == pystm.encode(verts, faces)
+    assert pystm.encode(verts, faces, codec="trajectory", mode="long") == \
+        pystm.encode(verts, faces)
+    # "libstm" is the trajectory codec's former name.
+    assert pystm.encode(verts, faces, codec="libstm") == pystm.encode(verts, faces)
     reader = pystm.open(pystm.encode(verts, faces, codec="quantized", mode="fixed"))
     assert {s.codec for s in reader.segments} == {2}
     with pytest.raises(pystm.InvalidArgumentError):

@@ -47,11 +47,13 @@ def _param_doc() -> str:
     )
 
 
-# Names accepted for the two enumerated parameters, as the `stm` tool spells them.
+# Names accepted for the two enumerated parameters, as libstm names them
+# (stm_codec_name, stm_mode_name); "libstm" is the trajectory codec's former name.
 _NAMED = {
-    "codec": {"libstm": 3, "paper": 1, "quantized": 2},
-    "mode": {"long": 2, "adaptive": 1, "fixed": 0},
+    "codec": {name: id_ for id_, name in _core.codec_names().items()},
+    "mode": {name: id_ for id_, name in _core.mode_names().items()},
 }
+_NAMED["codec"]["libstm"] = _NAMED["codec"]["trajectory"]
 
 
 def _resolve_params(params: dict[str, Any]) -> list[tuple[int, float]]:
@@ -78,7 +80,8 @@ class Encoder:
     """Streaming encoder (stm_encoder): frames are pushed in batches of any size and
     written as blocks complete, so memory stays bounded by one block.
 
-    ``output`` is a path (written as PATH.partial and renamed on success) or a binary
+    ``output`` is a path (written as a temporary PATH.XXXXXXXX.partial and renamed on
+    success) or a binary
     file-like object with ``write(bytes)`` (it is not closed).  ``cells`` is a [T, 3]
     triangle array, a [T, k] polygon array, a (types, offsets, connectivity) triple or
     None (a point cloud).  ``num_vertices`` may be omitted: the first push gives it.
@@ -186,7 +189,7 @@ class Encoder:
 
     def finish(self) -> int:
         """Encode the buffered frames, write the index and close the output (renaming
-        PATH.partial to PATH).  Returns the total bytes written."""
+        the temporary file to PATH).  Returns the total bytes written."""
         if self._finished:
             raise BadStateError("finish: the encoder is already finished or closed", 7)
         if self._core is None:
@@ -235,25 +238,22 @@ def _whole_animation(verts: npt.ArrayLike) -> npt.NDArray[np.float32]:
     return xyz
 
 
-def _absolute_bound(xyz: np.ndarray, params: dict[str, Any]) -> dict[str, Any]:
+def _reference_extent(xyz: np.ndarray, params: dict[str, Any]) -> dict[str, Any]:
     """With the whole animation at hand, ``max_error_rel`` is taken relative to its
-    bounding-box diagonal (the C parameter, for streams, uses the first segment's):
-    it is passed to C as the absolute ``max_error``."""
+    bounding-box diagonal, declared to libstm as ``reference_extent`` (without it, the
+    C library, which streams, uses the first frame's diagonal)."""
     rel = params.get("max_error_rel")
-    if not rel or params.get("max_error"):
+    if not rel or params.get("max_error") or params.get("reference_extent"):
         return params
     if isinstance(rel, bool) or not isinstance(rel, (int, float, np.number)):
         raise TypeError(f"parameter max_error_rel must be a number, not {type(rel).__name__}")
     if not 0 < rel <= 1:
         raise InvalidArgumentError(f"max_error_rel = {rel} is invalid: it must be in (0, 1]")
-    flat = xyz.reshape(-1, 3)
-    diag = float(np.linalg.norm(flat.max(axis=0).astype(np.float64) - flat.min(axis=0)))
+    diag = _core.bbox_diagonal(xyz)
     if not diag > 0:
         raise InvalidArgumentError("max_error_rel: every frame is one point, so the "
                                    "bound would be 0; give max_error instead")
-    out = {k: v for k, v in params.items() if k != "max_error_rel"}
-    out["max_error"] = float(rel) * diag
-    return out
+    return dict(params, reference_extent=diag)
 
 
 def encode(verts: npt.ArrayLike, cells: CellsLike, times: Optional[npt.ArrayLike] = None,
@@ -265,15 +265,16 @@ def encode(verts: npt.ArrayLike, cells: CellsLike, times: Optional[npt.ArrayLike
     (types, offsets, connectivity) VTK triple (see :class:`pystm.Cells`) or None;
     ``times`` optional, F strictly increasing values.  Keyword arguments are the codec
     parameters, defaulting to libstm's (see :func:`pystm.parameters`); ``codec`` and
-    ``mode`` also take the names ``"libstm"``/``"paper"``/``"quantized"`` and
-    ``"long"``/``"adaptive"``/``"fixed"``.  By default the libstm codec meets KG 0.5 %;
-    ``target_kg``, ``target_sted``, ``step`` or ``max_error``/``max_error_rel`` (every
-    coordinate within the bound; relative to the animation's bounding-box diagonal)
-    choose otherwise.
+    ``mode`` also take the names ``"trajectory"``/``"paper"``/``"quantized"``
+    (``"libstm"`` is the trajectory codec's former name) and
+    ``"long"``/``"adaptive"``/``"fixed"``.  By default the trajectory codec meets KG
+    0.5 %; ``target_kg``, ``target_sted``, ``step`` or ``max_error``/``max_error_rel``
+    (every coordinate within the bound; relative to the animation's bounding-box
+    diagonal, which is recorded as ``reference_extent``) choose otherwise.
     """
     xyz = _whole_animation(verts)
     t = as_times(times, xyz.shape[0])
-    params = _absolute_bound(xyz, params)
+    params = _reference_extent(xyz, params)
     enc = Encoder._to_memory(cells, xyz.shape[1], **params)
     try:
         assert enc._core is not None
@@ -287,10 +288,11 @@ def encode(verts: npt.ArrayLike, cells: CellsLike, times: Optional[npt.ArrayLike
 def encode_file(path: PathLike, verts: npt.ArrayLike, cells: CellsLike,
                 times: Optional[npt.ArrayLike] = None, **params: Any) -> int:
     """Compress an animation into the file ``path`` (as :func:`encode`); returns the
-    bytes written.  The file appears only when complete (PATH.partial is renamed)."""
+    bytes written.  The file appears only when complete (its temporary
+    PATH.XXXXXXXX.partial is renamed)."""
     xyz = _whole_animation(verts)
     t = as_times(times, xyz.shape[0])
-    params = _absolute_bound(xyz, params)
+    params = _reference_extent(xyz, params)
     with Encoder(path, cells, xyz.shape[1], **params) as enc:
         assert enc._core is not None
         enc._core.push(xyz, t)

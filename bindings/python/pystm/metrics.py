@@ -48,7 +48,7 @@ def bbox_diagonal(original: npt.ArrayLike) -> float:
     """Diagonal of the bounding box of the whole animation (the scale that
     :func:`max_error` is usually divided by)."""
     a = as_frames(original, "original", allow_single=True)
-    return float(_core.max_error(a, a)[1])
+    return float(_core.bbox_diagonal(a))
 
 
 class StedComponents(NamedTuple):

@@ -91,21 +91,66 @@ py::tuple sted(const f32_array &original, const f32_array &decoded,
     return py::make_tuple(s, ss, stt);
 }
 
+double bbox_diagonal(const f32_array &frames)
+{
+    if (frames.ndim() != 3 || frames.shape(2) != 3)
+        throw py::value_error("frames must have shape [F, V, 3]");
+    if (frames.shape(1) > static_cast<py::ssize_t>(UINT32_MAX))
+        throw py::value_error("too many vertices");
+    double diag = 0;
+    stm_status st;
+    {
+        py::gil_scoped_release nogil;
+        st = stm_metric_bbox_diagonal(static_cast<uint32_t>(frames.shape(1)),
+                                      static_cast<uint64_t>(frames.shape(0)), frames.data(),
+                                      &diag);
+    }
+    if (st != STM_OK)
+        raise_status(st, "bbox_diagonal", "");
+    return diag;
+}
+
 py::list param_table()
 {
-    // Parameters are numbered from 1; the table is read from the library so that a
-    // newer libstm brings its new parameters and defaults without touching Python.
+    // The stable parameters, enumerated by the library, so that a newer libstm brings
+    // its new parameters and defaults without touching Python.
     py::list out;
-    for (int id = 1; id < 256; id++) {
-        const char *name = stm_param_name(static_cast<stm_param>(id));
-        if (!name)
-            continue;
+    for (unsigned i = 0; i < stm_param_count(); i++) {
+        const stm_param id = stm_param_at(i);
         double lo = 0, hi = 0, def = 0;
-        if (stm_param_bounds(static_cast<stm_param>(id), &lo, &hi, &def) != STM_OK)
+        if (stm_param_bounds(id, &lo, &hi, &def) != STM_OK)
             continue;
-        out.append(py::make_tuple(id, name, lo, hi, def));
+        out.append(py::make_tuple(static_cast<int>(id), stm_param_name(id), lo, hi, def));
     }
     return out;
+}
+
+// Names of the payload codecs and segmentation modes (stm_codec, stm_mode): id -> name.
+py::dict codec_names()
+{
+    py::dict out;
+    for (int id = 0; id < 256; id++)
+        if (const char *name = stm_codec_name(static_cast<stm_codec>(id)))
+            out[py::int_(id)] = name;
+    return out;
+}
+
+py::dict mode_names()
+{
+    py::dict out;
+    for (int id = 0; id < 256; id++)
+        if (const char *name = stm_mode_name(static_cast<stm_mode>(id)))
+            out[py::int_(id)] = name;
+    return out;
+}
+
+// stm_probe of the first bytes of a stream: (status, format version).
+py::tuple probe(const py::bytes &head)
+{
+    std::string s = head;
+    unsigned version = 0;
+    stm_status st = stm_probe(s.data(), s.size(), &version);
+    return py::make_tuple(static_cast<int>(st), version);
 }
 
 } // namespace
@@ -145,6 +190,13 @@ PYBIND11_MODULE(_core, m)
         py::arg("status"), "English description of an stm_aio_status.");
     m.def("param_table", &param_table,
           "The encoder parameters: list of (id, name, min, max, default).");
+    m.def("codec_names", &codec_names, "Payload codec names by id (stm_codec_name).");
+    m.def("mode_names", &mode_names, "Segmentation mode names by id (stm_mode_name).");
+    m.def("probe", &probe, py::arg("head"),
+          "(status, format version) of a stream's first bytes (stm_probe).");
+    m.attr("PROBE_BYTES") = STM_PROBE_BYTES;
+    m.def("bbox_diagonal", &bbox_diagonal, py::arg("frames"),
+          "Bounding-box diagonal of every point of every frame (stm_metric_bbox_diagonal).");
 
     m.def("kg_error", &kg_error, py::arg("original"), py::arg("decoded"),
           "KG error in percent (stm_metric_kg_error).");
