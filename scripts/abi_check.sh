@@ -20,7 +20,9 @@ cmake -S . -B build-abi -G Ninja -DCMAKE_BUILD_TYPE=Debug -DSTM_BUILD_STATIC=OFF
   -DSTM_BUILD_TESTS=OFF -DSTM_BUILD_TOOLS=OFF -DSTM_BUILD_BENCH=OFF \
   -DSTM_BUILD_EXAMPLES=OFF >/dev/null
 cmake --build build-abi -j"${STM_JOBS:-2}" --target stm_shared
-lib=$(ls build-abi/libstm/libstm.so.*.*.* | head -1)
+# The library the soname link points to: a folder that built an older version too
+# still holds that version's file.
+lib=$(readlink -f build-abi/libstm/libstm.so.0)
 current=build-abi/libstm.current.abi
 abidw --headers-dir libstm/include --no-corpus-path --out-file "$current" "$lib"
 
