@@ -1,4 +1,4 @@
-// Codec 3, the libstm codec (docs/codec.md): what it promises.  The rate control
+// Codec 3, the trajectory codec (docs/codec.md): what it promises.  The rate control
 // meets its KG and STED targets, the error-bounded mode bounds every coordinate,
 // the decoder's integers equal the encoder's, frames read alone equal frames read in
 // a batch, and threads and batches do not change the file.  White-box: the k-means
@@ -380,6 +380,172 @@ TEST_CASE("the decoder's integers equal the encoder's", "[traj][predict]")
     stm__cells_free(&mem, &cells);
 }
 
+namespace {
+
+// The parallelogram rule as docs/format.md states it, by listing every parallelogram
+// (quadratic; for small meshes): the reference the per-edge sums must equal.
+int64_t reference_predict(const stm__traversal &t, const stm__tri_mesh &tri,
+                          const std::vector<uint32_t> &verts, const std::vector<uint32_t> &pos,
+                          const int32_t *vals, uint32_t i)
+{
+    const uint32_t NONE = UINT32_MAX, gv = verts[t.order[i]];
+    auto rdiv = [](int64_t s, int64_t n) { return s >= 0 ? (s + n / 2) / n : -((-s + n / 2) / n); };
+    auto earlier = [&](uint32_t v) { return pos[v] != NONE && pos[v] < i; };
+    int64_t sum = 0, count = 0;
+    for (size_t x = 0; x < tri.num_tris; x++) {
+        const uint32_t *tv = tri.tris + 3 * x;
+        if (tv[0] != gv && tv[1] != gv && tv[2] != gv)
+            continue;
+        uint32_t ab[2], m = 0;
+        for (int c = 0; c < 3; c++)
+            if (tv[c] != gv)
+                ab[m++] = tv[c];
+        if (!earlier(ab[0]) || !earlier(ab[1]))
+            continue;
+        for (size_t y = 0; y < tri.num_tris; y++) {
+            const uint32_t *ov = tri.tris + 3 * y;
+            if (y == x)
+                continue;
+            bool has_a = false, has_b = false;
+            uint32_t d = NONE;
+            for (int c = 0; c < 3; c++) {
+                if (ov[c] == ab[0])
+                    has_a = true;
+                else if (ov[c] == ab[1])
+                    has_b = true;
+                else
+                    d = ov[c];
+            }
+            if (!has_a || !has_b || d == NONE || d == gv || !earlier(d))
+                continue;
+            sum += (int64_t)vals[pos[ab[0]]] + vals[pos[ab[1]]] - vals[pos[d]];
+            count++;
+        }
+    }
+    if (count)
+        return rdiv(sum, count);
+    int64_t nsum = 0, n = 0;
+    for (size_t e = t.nb_start[i]; e < t.nb_start[i + 1]; e++, n++)
+        nsum += vals[t.nb[e]];
+    return n ? rdiv(nsum, n) : 0;
+}
+
+// Every position's prediction, computed as the codec does (running per-edge sums),
+// against the reference, for several columns of values.
+void check_against_reference(const std::vector<uint8_t> &types, const std::vector<uint32_t> &offsets,
+                             const std::vector<uint32_t> &points, uint32_t V,
+                             const std::vector<uint32_t> &verts)
+{
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    stm__cells cells;
+    REQUIRE(stm__cells_copy(&mem, &cells, V, types.size(), types.data(), offsets.data(),
+                            points.data(), nullptr) == STM_OK);
+    stm__graph graph;
+    REQUIRE(stm__graph_build(&mem, &graph, V, cells.num_cells, cells.types, cells.offsets,
+                             cells.points) == STM_OK);
+    stm__tri_mesh tri;
+    REQUIRE(stm__tri_mesh_build(&mem, &cells, V, &tri) == STM_OK);
+    stm__traversal trav;
+    REQUIRE(stm__traversal_build(&mem, &graph, &tri, verts.data(), (uint32_t)verts.size(),
+                                 &trav) == STM_OK);
+    std::vector<uint32_t> pos(V, UINT32_MAX);
+    for (uint32_t i = 0; i < trav.n; i++)
+        pos[verts[trav.order[i]]] = i;
+    stm__pg_state pg;
+    REQUIRE(stm__pg_state_alloc(&mem, &trav, &pg) == STM_OK);
+    std::mt19937 rng(11);
+    size_t with_parallelograms = 0;
+    for (int column = 0; column < 4; column++) {
+        std::uniform_int_distribution<int32_t> dist(column < 2 ? -1000 : -STM__TRAJ_QMAX / 4,
+                                                    column < 2 ? 1000 : STM__TRAJ_QMAX / 4);
+        std::vector<int32_t> vals(trav.n);
+        for (auto &v : vals)
+            v = dist(rng);
+        stm__pg_state_reset(&pg);
+        for (uint32_t i = 0; i < trav.n; i++) {
+            INFO("column " << column << ", position " << i);
+            const int64_t want = reference_predict(trav, tri, verts, pos, vals.data(), i);
+            REQUIRE(stm__predict(&trav, STM__PRED_PARALLELOGRAM, vals.data(), i, &pg) == want);
+            if (trav.pg_start[i + 1] > trav.pg_start[i])
+                with_parallelograms++;
+            stm__predict_decoded(&trav, vals.data(), i, &pg);
+        }
+    }
+    REQUIRE(with_parallelograms > 0); // the meshes do exercise the rule
+    stm__pg_state_free(&mem, &pg);
+    stm__traversal_free(&mem, &trav);
+    stm__tri_mesh_free(&mem, &tri);
+    stm__graph_free(&mem, &graph);
+    stm__cells_free(&mem, &cells);
+}
+
+void add_cell(std::vector<uint8_t> &types, std::vector<uint32_t> &offsets,
+              std::vector<uint32_t> &points, std::initializer_list<uint32_t> ids)
+{
+    types.push_back(ids.size() == 3 ? STM_CELL_TRIANGLE : STM_CELL_POLYGON);
+    points.insert(points.end(), ids);
+    offsets.push_back((uint32_t)points.size());
+}
+
+} // namespace
+
+TEST_CASE("the per-edge parallelogram sums predict what the listed parallelograms do",
+          "[traj][predict]")
+{
+    SECTION("a real mesh, a group with cut triangles")
+    {
+        const Animation a = stmtest::load_dataset("robot-dance", 1);
+        std::vector<uint32_t> verts;
+        for (uint32_t v = 0; v < a.num_vertices && verts.size() < 900; v++)
+            if (v % 3 == 0 || v < a.num_vertices / 2)
+                verts.push_back(v);
+        check_against_reference(a.cell_types, a.cell_offsets, a.connectivity, a.num_vertices,
+                                verts);
+    }
+    SECTION("a fan, repeated triangles, a polygon, a non-manifold edge")
+    {
+        std::vector<uint8_t> types;
+        std::vector<uint32_t> offsets{0}, points;
+        const uint32_t rim = 60;
+        for (uint32_t i = 0; i < rim; i++)
+            add_cell(types, offsets, points, {0, 1 + i, 1 + (i + 1) % rim});
+        for (int r = 0; r < 25; r++) // one triangle 25 times, another in both windings
+            add_cell(types, offsets, points, {3, 4, 40});
+        for (int r = 0; r < 5; r++) {
+            add_cell(types, offsets, points, {5, 6, 41});
+            add_cell(types, offsets, points, {6, 5, 42});
+        }
+        add_cell(types, offsets, points, {61, 62, 63, 64, 65, 66, 67}); // a fan-split polygon
+        for (uint32_t d = 43; d < 52; d++) // nine triangles on the edge 7-8
+            add_cell(types, offsets, points, {7, 8, d});
+        std::vector<uint32_t> all(68), some;
+        for (uint32_t v = 0; v < 68; v++) {
+            all[v] = v;
+            if (v % 4 != 1)
+                some.push_back(v);
+        }
+        check_against_reference(types, offsets, points, 68, all);
+        check_against_reference(types, offsets, points, 68, some);
+    }
+    SECTION("random triangles on few vertices")
+    {
+        std::vector<uint8_t> types;
+        std::vector<uint32_t> offsets{0}, points;
+        std::mt19937 rng(5);
+        std::uniform_int_distribution<uint32_t> pick(0, 11);
+        while (types.size() < 300) {
+            uint32_t a = pick(rng), b = pick(rng), c = pick(rng);
+            if (a != b && b != c && a != c)
+                add_cell(types, offsets, points, {a, b, c});
+        }
+        std::vector<uint32_t> all(12);
+        for (uint32_t v = 0; v < 12; v++)
+            all[v] = v;
+        check_against_reference(types, offsets, points, 12, all);
+    }
+}
+
 TEST_CASE("the prediction rounds halves away from zero, the same on both sides", "[predict]")
 {
     // Two earlier neighbours 1 and 2: the average 1.5 rounds to 2; -1 and -2 to -2.
@@ -394,11 +560,11 @@ TEST_CASE("the prediction rounds halves away from zero, the same on both sides",
     t.nb = nb;
     t.pg_start = pg_start;
     int32_t pos[3] = {1, 2, 0}, neg[3] = {-1, -2, 0};
-    REQUIRE(stm__predict(&t, STM__PRED_NEIGHBOURS, pos, 2) == 2);
-    REQUIRE(stm__predict(&t, STM__PRED_NEIGHBOURS, neg, 2) == -2);
-    REQUIRE(stm__predict(&t, STM__PRED_PARALLELOGRAM, pos, 2) == 2); // falls back
-    REQUIRE(stm__predict(&t, STM__PRED_NONE, pos, 2) == 0);
-    REQUIRE(stm__predict(&t, STM__PRED_NEIGHBOURS, pos, 0) == 0);    // no neighbour
+    REQUIRE(stm__predict(&t, STM__PRED_NEIGHBOURS, pos, 2, nullptr) == 2);
+    REQUIRE(stm__predict(&t, STM__PRED_NEIGHBOURS, neg, 2, nullptr) == -2);
+    REQUIRE(stm__predict(&t, STM__PRED_PARALLELOGRAM, pos, 2, nullptr) == 2); // falls back
+    REQUIRE(stm__predict(&t, STM__PRED_NONE, pos, 2, nullptr) == 0);
+    REQUIRE(stm__predict(&t, STM__PRED_NEIGHBOURS, pos, 0, nullptr) == 0);    // no neighbour
 }
 
 // ---------------------------------------------------------------------------------

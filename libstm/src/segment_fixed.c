@@ -2,7 +2,7 @@
  * segment_fixed.c - the paper's "Adapted PCA" baseline (Section 5.3.1): the sequence
  * is cut into temporal blocks of the same length (the idea of Lalo et al. [30]) and
  * every block is one vertex group.  The last block holds the remaining frames.
- * Long blocks (STM_PARAM_MODE = 2) are the same with another length: the libstm codec
+ * Long blocks (STM_PARAM_MODE = 2) are the same with another length: the trajectory codec
  * (codec 3) loses bits at every temporal cut (docs/codec.md).
  */
 #include "segmenter.h"

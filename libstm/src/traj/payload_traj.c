@@ -132,14 +132,18 @@ static int dec_sequence(stm__rc_dec *d, int32_t *s, size_t stride, uint32_t tau,
 
 /* ---- coefficient columns ---- */
 
-static uint32_t choose_pred(const stm__traversal *trav, const int32_t *vals)
+static uint32_t choose_pred(const stm__traversal *trav, const int32_t *vals,
+                            stm__pg_state *pg)
 {
     double best = HUGE_VAL;
     uint32_t p, i, pick = STM__PRED_NONE;
     for (p = 0; p < STM__PRED_COUNT; p++) {
         double cost = 0;
+        stm__pg_state_reset(pg);
         for (i = 0; i < trav->n; i++) {
-            int64_t r = vals[i] - stm__predict(trav, p, vals, i);
+            int64_t r = vals[i] - stm__predict(trav, p, vals, i, pg);
+            if (p == STM__PRED_PARALLELOGRAM)
+                stm__predict_decoded(trav, vals, i, pg);
             cost += log2(1.0 + 2.0 * fabs((double)r));
         }
         if (cost < best) {
@@ -177,15 +181,17 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
     uint8_t *orders = NULL, *preds = NULL;
     int32_t *byp = NULL, *resid = NULL;
     uint8_t mean_order[4] = {0, 0, 0, 0};
+    stm__pg_state pg;
     stm__rc_enc e;
     stm_status st = STM_OK;
     int ok = 1;
 
+    memset(&pg, 0, sizeof(pg));
     orders = (uint8_t *)stm__alloc(mem, (size_t)c->k + 1);
     preds = (uint8_t *)stm__alloc(mem, (size_t)c->k + 1);
     byp = (int32_t *)stm__alloc_array(mem, (size_t)c->nv + 1, sizeof(int32_t));
     resid = (int32_t *)stm__alloc_array(mem, (size_t)c->nv + 1, sizeof(int32_t));
-    if (!orders || !preds || !byp || !resid) {
+    if (!orders || !preds || !byp || !resid || stm__pg_state_alloc(mem, trav, &pg) != STM_OK) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3 payload)");
         goto done;
     }
@@ -196,7 +202,7 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
         orders[j] = (uint8_t)choose_order(c->basis_q + j * n3, 3, c->tau);
         for (i = 0; i < trav->n; i++)
             byp[i] = c->coeff_q[(size_t)j * c->nv + trav->order[i]];
-        preds[j] = (uint8_t)choose_pred(trav, byp);
+        preds[j] = (uint8_t)choose_pred(trav, byp, &pg);
     }
     ok &= stm__buf_put_u32(out, c->k);
     ok &= stm__buf_put_f32(out, c->step);
@@ -225,9 +231,12 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
         stm__int_model_init(&m);
         for (i = 0; i < trav->n; i++)
             byp[i] = c->coeff_q[(size_t)j * c->nv + trav->order[i]];
+        stm__pg_state_reset(&pg);
         for (i = 0; i < trav->n; i++) {
-            int64_t r = byp[i] - stm__predict(trav, preds[j], byp, i);
+            int64_t r = byp[i] - stm__predict(trav, preds[j], byp, i, &pg);
             unsigned ctx = stm__predict_ctx(trav, resid, i);
+            if (preds[j] == STM__PRED_PARALLELOGRAM)
+                stm__predict_decoded(trav, byp, i, &pg);
             resid[i] = (int32_t)r;
             stm__rc_enc_int(&e, &m, ctx, (int32_t)r);
         }
@@ -248,6 +257,7 @@ done:
     stm__free(mem, preds);
     stm__free(mem, byp);
     stm__free(mem, resid);
+    stm__pg_state_free(mem, &pg);
     return st;
 }
 
@@ -265,10 +275,12 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
     const uint8_t *mean_order, *orders = NULL, *preds = NULL, *p, *stream;
     uint64_t stream_size;
     int32_t *byp = NULL, *resid = NULL;
+    stm__pg_state pg;
     stm__rc_dec d;
     stm_status st;
 
     memset(out, 0, sizeof(*out));
+    memset(&pg, 0, sizeof(pg));
     kk = stm__take_u32(c);
     if (c->bad || kk != k)
         return stm__fail(detail, STM_ERROR_CORRUPT,
@@ -317,7 +329,7 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
         }
     byp = (int32_t *)stm__alloc_array(mem, (size_t)nv + 1, sizeof(int32_t));
     resid = (int32_t *)stm__alloc_array(mem, (size_t)nv + 1, sizeof(int32_t));
-    if (!byp || !resid) {
+    if (!byp || !resid || stm__pg_state_alloc(mem, trav, &pg) != STM_OK) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3 group)");
         goto fail;
     }
@@ -332,14 +344,17 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
     for (j = 0; j < k; j++) {
         stm__int_model m;
         stm__int_model_init(&m);
+        stm__pg_state_reset(&pg);
         for (i = 0; i < trav->n; i++) {
             unsigned ctx = stm__predict_ctx(trav, resid, i);
             int64_t r = stm__rc_dec_int(&d, &m, ctx);
-            int64_t v = stm__predict(trav, preds[j], byp, i) + r;
+            int64_t v = stm__predict(trav, preds[j], byp, i, &pg) + r;
             if (v > QMAX || v < -QMAX)
                 goto bad_values;
             resid[i] = (int32_t)r;
             byp[i] = (int32_t)v;
+            if (preds[j] == STM__PRED_PARALLELOGRAM)
+                stm__predict_decoded(trav, byp, i, &pg);
         }
         for (i = 0; i < trav->n; i++)
             out->coeff_q[(size_t)j * nv + trav->order[i]] = byp[i];
@@ -350,12 +365,14 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
     }
     stm__free(mem, byp);
     stm__free(mem, resid);
+    stm__pg_state_free(mem, &pg);
     return STM_OK;
 bad_values:
     st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: a decoded value is out of range");
 fail:
     stm__free(mem, byp);
     stm__free(mem, resid);
+    stm__pg_state_free(mem, &pg);
     stm__traj_codes_free(mem, out);
     return st;
 }

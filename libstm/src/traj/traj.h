@@ -1,5 +1,5 @@
 /*
- * traj.h - payload codec 3, the libstm codec (docs/codec.md, docs/format.md).
+ * traj.h - payload codec 3, the trajectory codec (docs/codec.md, docs/format.md).
  *
  * Each vertex group of a segment is coded in trajectory space (the layout of Vasa
  * and Skala's Coddyac): the trajectory of a vertex, its 3 tau coordinates over the
@@ -18,7 +18,9 @@
  *   traj_reconstruct.c the one reconstruction loop used by the decoder and by the
  *                      encoder's error-bounded mode (so both see the same floats)
  *   traj_predict.c     the traversal of a group and the integer prediction
- *   traj_encode.c      PCA in trajectory space, quantization, rate control
+ *   traj_fit.c, traj_quantize.c, traj_rate.c
+ *                      the encoder (traj_encode.h): PCA in trajectory space,
+ *                      quantization, rate control
  *   payload_traj.c     the byte layout: writing and parsing the payload
  */
 #ifndef STM_TRAJ_H
@@ -68,20 +70,32 @@ stm_status stm__tri_mesh_build(const stm__mem *mem, const stm__cells *cells,
                                uint32_t num_vertices, stm__tri_mesh *out);
 void stm__tri_mesh_free(const stm__mem *mem, stm__tri_mesh *m);
 
-/* The coding order of one group and, per vertex in that order, the already decoded
- * neighbours and parallelogram triples (a, b, d: prediction a + b - d), all as
- * positions in the order. */
+/* The coding order of one group and, per position in that order, what its prediction
+ * reads: the already decoded neighbours, and the triangles whose parallelograms it
+ * averages.  Everything is indexed by position in the order.
+ *
+ * Parallelograms (docs/codec.md): for the vertex at position i, every triangle
+ * (i, a, b) with a and b decoded, and every other triangle (a, b, d) on the edge ab
+ * with d decoded, predicts a + b - d.  Their number can grow with the square of the
+ * mesh (a fan, a repeated triangle, a dense mesh on few vertices), so they are never
+ * listed: each edge keeps the count and the sum of its decoded opposite vertices
+ * (stm__pg_state), updated as the values are decoded, and position i reads, per
+ * triangle (i, a, b), count x (a + b) - sum.  Work and memory are O(triangles +
+ * edges) per column, whatever the mesh. */
 typedef struct stm__traversal {
     uint32_t n;            /* vertices of the group */
     uint32_t *order;       /* local vertex index (position in the sorted group) */
     size_t *nb_start;      /* n + 1 */
     uint32_t *nb;          /* earlier neighbours, as positions */
     size_t *pg_start;      /* n + 1 */
-    uint32_t *pg;          /* 3 per triple, as positions */
+    uint32_t *pg;          /* 3 per triangle (i, a, b) with a, b earlier: edge ab, a, b */
+    size_t *up_start;      /* n + 1 */
+    uint32_t *up;          /* per position p: the edges opposite p in its triangles */
+    uint32_t num_edges;    /* edges of the group's triangles, numbered locally */
 } stm__traversal;
 
 /* Builds the traversal of the group `verts` (sorted global ids, n of them) over the
- * edge graph and the triangles. */
+ * edge graph and the triangles (those with all three vertices in the group). */
 stm_status stm__traversal_build(const stm__mem *mem, const stm__graph *graph,
                                 const stm__tri_mesh *tri, const uint32_t *verts, uint32_t n,
                                 stm__traversal *out);
@@ -93,10 +107,31 @@ void stm__traversal_free(const stm__mem *mem, stm__traversal *t);
 #define STM__PRED_PARALLELOGRAM 2  /* average of the parallelograms, else neighbours */
 #define STM__PRED_COUNT 3
 
+/* The running parallelogram sums of one column: per edge, the count and the sum of
+ * its decoded opposite vertices' values (sums modulo 2^64, so that even a crafted mesh
+ * gives every decoder the same numbers). */
+typedef struct stm__pg_state {
+    uint32_t num_edges;
+    uint32_t *count;
+    uint64_t *sum;
+} stm__pg_state;
+
+stm_status stm__pg_state_alloc(const stm__mem *mem, const stm__traversal *t,
+                               stm__pg_state *s);
+/* Forgets every value: call before each column. */
+void stm__pg_state_reset(stm__pg_state *s);
+void stm__pg_state_free(const stm__mem *mem, stm__pg_state *s);
+
 /* The integer prediction of the value at position i from the values at earlier
  * positions (vals indexed by position).  Exact integer arithmetic; the average is
- * rounded half away from zero. */
-int64_t stm__predict(const stm__traversal *t, uint32_t pred, const int32_t *vals, uint32_t i);
+ * rounded half away from zero.  PARALLELOGRAM reads `pg` (NULL for the others), which
+ * must hold positions 0 .. i-1: call stm__predict_decoded(i) once vals[i] is known. */
+int64_t stm__predict(const stm__traversal *t, uint32_t pred, const int32_t *vals, uint32_t i,
+                     const stm__pg_state *pg);
+
+/* Records vals[i] in the running sums of the edges opposite position i. */
+void stm__predict_decoded(const stm__traversal *t, const int32_t *vals, uint32_t i,
+                          stm__pg_state *pg);
 
 /* The context (0..2) of the residual at position i from the earlier residuals of its
  * neighbours (indexed by position). */
@@ -198,7 +233,7 @@ static inline float stm__traj_apply_corr(float model, int32_t q, float step)
 stm_status stm__traj_kmeans(const stm__mem *mem, const stm__frames_view *view, uint32_t G,
                             uint32_t *labels, uint32_t *num_groups);
 
-/* ---- the encoder side (traj_encode.c) ---- */
+/* ---- the encoder side (traj_fit.c, traj_quantize.c, traj_rate.c) ---- */
 
 /* What the encoder needs besides the frames. */
 typedef struct stm__traj_settings {

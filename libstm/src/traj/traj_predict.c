@@ -11,6 +11,11 @@
  * else the average of the decoded neighbours, else 0.  Everything here is integer
  * arithmetic on the quantized coefficients, so the encoder and every decoder compute
  * the same predictions bit for bit; the traversal depends on the connectivity only.
+ *
+ * The parallelograms are summed per edge as values are decoded (traj.h), never listed:
+ * their number grows with the square of the triangles around a fan's centre or on a
+ * repeated triangle (issue 19: a 200k-triangle disc took 114 s to decode), while the
+ * sums take O(triangles) per column.
  */
 #include "traj/traj.h"
 
@@ -111,18 +116,64 @@ static int grow(const stm__mem *mem, uint32_t **arr, size_t *cap, size_t need)
     return 1;
 }
 
-/* Lists, in one pass, the earlier neighbours and parallelogram triples of every
- * position (0 on allocation failure). */
+/* Appends v to a growable list; 0 on allocation failure. */
+static int push(const stm__mem *mem, uint32_t **arr, size_t *cap, size_t *len, uint32_t v)
+{
+    if (!grow(mem, arr, cap, *len + 1))
+        return 0;
+    (*arr)[(*len)++] = v;
+    return 1;
+}
+
+/* Numbers the edges of the group's triangles (those with all three vertices in the
+ * group): edge[3 t + c] receives the local id of the edge opposite corner c of
+ * triangle t.  An edge {u, w}, u < w, is numbered while visiting u, with the mark of
+ * w (mark[w] == u) telling whether {u, w} already has an id; so the work is the
+ * incidences of the group's vertices, whatever the mesh. */
+static uint32_t number_edges(const stm__tri_mesh *tri, const uint32_t *verts, uint32_t n,
+                             const uint32_t *pos_of, uint32_t *mark, uint32_t *idof,
+                             uint32_t *edge)
+{
+    uint32_t s, count = 0, c;
+    size_t x;
+    for (s = 0; s < n; s++) {
+        const uint32_t u = verts[s];
+        for (x = tri->start[u]; x < tri->start[u + 1]; x++) {
+            const uint32_t t = tri->inc[x], *tv = tri->tris + 3 * (size_t)t;
+            if (pos_of[tv[0]] == NONE || pos_of[tv[1]] == NONE || pos_of[tv[2]] == NONE)
+                continue;
+            for (c = 0; c < 3; c++) {
+                /* The edge opposite corner c, when u is its lower end. */
+                uint32_t p = tv[(c + 1) % 3], q = tv[(c + 2) % 3], w;
+                if (p != u && q != u)
+                    continue;
+                w = p == u ? q : p;
+                if (w < u)
+                    continue;
+                if (mark[w] != u) {
+                    mark[w] = u;
+                    idof[w] = count++;
+                }
+                edge[3 * (size_t)t + c] = idof[w];
+            }
+        }
+    }
+    return count;
+}
+
+/* Lists, in one pass, the earlier neighbours, the triangles (i, a, b) with a and b
+ * earlier, and the edges opposite each position (0 on allocation failure). */
 static int list_predictors(const stm__mem *mem, const stm__graph *graph,
                            const stm__tri_mesh *tri, const uint32_t *verts,
-                           const uint32_t *pos_of, stm__traversal *t)
+                           const uint32_t *pos_of, const uint32_t *edge, stm__traversal *t)
 {
-    size_t nnb = 0, npg = 0, e, x, y, cap_nb = 0, cap_pg = 0;
-    uint32_t i, j;
+    size_t nnb = 0, npg = 0, nup = 0, e, x, cap_nb = 0, cap_pg = 0, cap_up = 0;
+    uint32_t i, c;
     for (i = 0; i < t->n; i++) {
         uint32_t gv = verts[t->order[i]];
         t->nb_start[i] = nnb;
         t->pg_start[i] = npg;
+        t->up_start[i] = nup;
         if (!grow(mem, &t->nb, &cap_nb, nnb + (graph->start[gv + 1] - graph->start[gv])))
             return 0;
         for (e = graph->start[gv]; e < graph->start[gv + 1]; e++) {
@@ -131,69 +182,62 @@ static int list_predictors(const stm__mem *mem, const stm__graph *graph,
                 t->nb[nnb++] = p;
         }
         for (x = tri->start[gv]; x < tri->start[gv + 1]; x++) {
-            const uint32_t *tv = tri->tris + 3 * (size_t)tri->inc[x];
-            uint32_t a = NONE, b = NONE, pa, pb;
-            for (j = 0; j < 3; j++)
-                if (tv[j] != gv) {
-                    if (a == NONE)
-                        a = tv[j];
-                    else
-                        b = tv[j];
-                }
-            pa = pos_of[a];
-            pb = pos_of[b];
-            if (pa == NONE || pb == NONE || pa >= i || pb >= i)
+            const uint32_t tt = tri->inc[x], *tv = tri->tris + 3 * (size_t)tt;
+            uint32_t pa, pb, id;
+            if (pos_of[tv[0]] == NONE || pos_of[tv[1]] == NONE || pos_of[tv[2]] == NONE)
                 continue;
-            /* Triangles across the edge ab: those of a that also hold b. */
-            for (y = tri->start[a]; y < tri->start[a + 1]; y++) {
-                const uint32_t *ov = tri->tris + 3 * (size_t)tri->inc[y];
-                uint32_t d = NONE, pd, has_b = 0;
-                if (tri->inc[y] == tri->inc[x])
-                    continue;
-                for (j = 0; j < 3; j++) {
-                    if (ov[j] == b)
-                        has_b = 1;
-                    else if (ov[j] != a)
-                        d = ov[j];
-                }
-                if (!has_b || d == NONE || d == gv)
-                    continue;
-                pd = pos_of[d];
-                if (pd == NONE || pd >= i)
-                    continue;
+            for (c = 0; tv[c] != gv; c++)
+                ;
+            id = edge[3 * (size_t)tt + c];
+            /* gv is the opposite vertex d of the parallelograms across this edge. */
+            if (!push(mem, &t->up, &cap_up, &nup, id))
+                return 0;
+            pa = pos_of[tv[(c + 1) % 3]];
+            pb = pos_of[tv[(c + 2) % 3]];
+            if (pa < i && pb < i) {
                 if (!grow(mem, &t->pg, &cap_pg, 3 * (npg + 1)))
                     return 0;
-                t->pg[3 * npg] = pa;
-                t->pg[3 * npg + 1] = pb;
-                t->pg[3 * npg + 2] = pd;
+                t->pg[3 * npg] = id;
+                t->pg[3 * npg + 1] = pa;
+                t->pg[3 * npg + 2] = pb;
                 npg++;
             }
         }
     }
     t->nb_start[t->n] = nnb;
     t->pg_start[t->n] = npg;
+    t->up_start[t->n] = nup;
     /* Never NULL, so that the traversal of a group without edges is valid too. */
-    return grow(mem, &t->nb, &cap_nb, 1) && grow(mem, &t->pg, &cap_pg, 1);
+    return grow(mem, &t->nb, &cap_nb, 1) && grow(mem, &t->pg, &cap_pg, 1) &&
+           grow(mem, &t->up, &cap_up, 1);
 }
 
 stm_status stm__traversal_build(const stm__mem *mem, const stm__graph *graph,
                                 const stm__tri_mesh *tri, const uint32_t *verts, uint32_t n,
                                 stm__traversal *out)
 {
-    uint32_t *local = NULL, *pos_of = NULL, head, tail, s, i;
+    uint32_t *local = NULL, *pos_of = NULL, *mark = NULL, *idof = NULL, *edge = NULL;
+    uint32_t head, tail, s, i;
     size_t e;
     uint32_t V = graph->num_vertices;
     memset(out, 0, sizeof(*out));
     out->n = n;
+    if (tri->num_tris > (UINT32_MAX - 1) / 3)
+        return STM_ERROR_OUT_OF_MEMORY; /* edge ids are 32-bit */
     local = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
     pos_of = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
+    mark = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
+    idof = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
+    edge = (uint32_t *)stm__alloc_array(mem, 3 * tri->num_tris + 1, sizeof(uint32_t));
     out->order = (uint32_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint32_t));
     out->nb_start = (size_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(size_t));
     out->pg_start = (size_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(size_t));
-    if (!local || !pos_of || !out->order || !out->nb_start || !out->pg_start)
+    out->up_start = (size_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(size_t));
+    if (!local || !pos_of || !mark || !idof || !edge || !out->order || !out->nb_start ||
+        !out->pg_start || !out->up_start)
         goto oom;
     for (i = 0; i < V; i++)
-        local[i] = pos_of[i] = NONE;
+        local[i] = pos_of[i] = mark[i] = NONE;
     for (i = 0; i < n; i++)
         local[verts[i]] = i;
     /* Breadth first; pos_of (by global id) doubles as the visited mark. */
@@ -214,14 +258,21 @@ stm_status stm__traversal_build(const stm__mem *mem, const stm__graph *graph,
             }
         }
     }
-    if (!list_predictors(mem, graph, tri, verts, pos_of, out))
+    out->num_edges = number_edges(tri, verts, n, pos_of, mark, idof, edge);
+    if (!list_predictors(mem, graph, tri, verts, pos_of, edge, out))
         goto oom;
     stm__free(mem, local);
     stm__free(mem, pos_of);
+    stm__free(mem, mark);
+    stm__free(mem, idof);
+    stm__free(mem, edge);
     return STM_OK;
 oom:
     stm__free(mem, local);
     stm__free(mem, pos_of);
+    stm__free(mem, mark);
+    stm__free(mem, idof);
+    stm__free(mem, edge);
     stm__traversal_free(mem, out);
     return STM_ERROR_OUT_OF_MEMORY;
 }
@@ -233,7 +284,37 @@ void stm__traversal_free(const stm__mem *mem, stm__traversal *t)
     stm__free(mem, t->nb);
     stm__free(mem, t->pg_start);
     stm__free(mem, t->pg);
+    stm__free(mem, t->up_start);
+    stm__free(mem, t->up);
     memset(t, 0, sizeof(*t));
+}
+
+stm_status stm__pg_state_alloc(const stm__mem *mem, const stm__traversal *t, stm__pg_state *s)
+{
+    s->num_edges = t->num_edges;
+    s->count = (uint32_t *)stm__alloc_array(mem, (size_t)t->num_edges + 1, sizeof(uint32_t));
+    s->sum = (uint64_t *)stm__alloc_array(mem, (size_t)t->num_edges + 1, sizeof(uint64_t));
+    if (!s->count || !s->sum) {
+        stm__pg_state_free(mem, s);
+        return STM_ERROR_OUT_OF_MEMORY;
+    }
+    stm__pg_state_reset(s);
+    return STM_OK;
+}
+
+void stm__pg_state_reset(stm__pg_state *s)
+{
+    memset(s->count, 0, (size_t)s->num_edges * sizeof(uint32_t));
+    memset(s->sum, 0, (size_t)s->num_edges * sizeof(uint64_t));
+}
+
+void stm__pg_state_free(const stm__mem *mem, stm__pg_state *s)
+{
+    stm__free(mem, s->count);
+    stm__free(mem, s->sum);
+    s->count = NULL;
+    s->sum = NULL;
+    s->num_edges = 0;
 }
 
 /* ---- prediction ---- */
@@ -244,18 +325,33 @@ static int64_t round_div(int64_t s, int64_t n)
     return s >= 0 ? (s + n / 2) / n : -((-s + n / 2) / n);
 }
 
-int64_t stm__predict(const stm__traversal *t, uint32_t pred, const int32_t *vals, uint32_t i)
+/* Predictions are averages of values within +-STM__TRAJ_QMAX (parallelograms of
+ * three), so within this bound; a crafted mesh whose sums wrapped modulo 2^64 is held
+ * to it too, so that a residual always fits 32 bits. */
+#define PRED_LIMIT (3 * (int64_t)STM__TRAJ_QMAX)
+
+int64_t stm__predict(const stm__traversal *t, uint32_t pred, const int32_t *vals, uint32_t i,
+                     const stm__pg_state *pg)
 {
     size_t x, b, e;
     int64_t sum = 0;
     if (pred == STM__PRED_PARALLELOGRAM) {
+        /* Per triangle (i, a, b): every decoded d across ab gives a + b - d, so the
+         * triangle adds count x (a + b) - sum(d); modulo 2^64, exact for any real mesh
+         * (docs/format.md gives the rule as the average over the listed
+         * parallelograms). */
+        uint64_t total = 0, count = 0;
         b = t->pg_start[i];
         e = t->pg_start[i + 1];
-        if (e > b) {
-            for (x = b; x < e; x++)
-                sum += (int64_t)vals[t->pg[3 * x]] + vals[t->pg[3 * x + 1]] -
-                       vals[t->pg[3 * x + 2]];
-            return round_div(sum, (int64_t)(e - b));
+        for (x = b; x < e; x++) {
+            const uint32_t *r = t->pg + 3 * x;
+            const uint64_t c = pg->count[r[0]];
+            total += c * (uint64_t)((int64_t)vals[r[1]] + vals[r[2]]) - pg->sum[r[0]];
+            count += c;
+        }
+        if (count > 0) {
+            int64_t p = round_div((int64_t)total, (int64_t)count);
+            return p > PRED_LIMIT ? PRED_LIMIT : p < -PRED_LIMIT ? -PRED_LIMIT : p;
         }
         pred = STM__PRED_NEIGHBOURS;
     }
@@ -269,6 +365,17 @@ int64_t stm__predict(const stm__traversal *t, uint32_t pred, const int32_t *vals
         }
     }
     return 0;
+}
+
+void stm__predict_decoded(const stm__traversal *t, const int32_t *vals, uint32_t i,
+                          stm__pg_state *pg)
+{
+    size_t x;
+    const uint64_t v = (uint64_t)(int64_t)vals[i];
+    for (x = t->up_start[i]; x < t->up_start[i + 1]; x++) {
+        pg->count[t->up[x]]++;
+        pg->sum[t->up[x]] += v;
+    }
 }
 
 unsigned stm__predict_ctx(const stm__traversal *t, const int32_t *resid, uint32_t i)
