@@ -54,7 +54,7 @@ const stm__param_info stm__param_table[STM__NUM_PARAMS] = {
     {STM_PARAM_THREADS, "threads", 1, 256, 1, 1, STM__RECORD_NEVER, 0},
     {STM_PARAM_ZLIB_LEVEL, "zlib_level", 1, 9, 6, 1, STM__RECORD_ALWAYS, 0},
     {STM_PARAM_CODEC, "codec", 1, 3, STM_CODEC_TRAJECTORY, 1, STM__RECORD_ALWAYS, 0},
-    {STM_PARAM_STEP, "step", 0, 1e30, 0, 0, STM__RECORD_ALWAYS, 0},
+    {STM_PARAM_STEP, "step", 0, 1e29, 0, 0, STM__RECORD_ALWAYS, 0}, /* STM__TRAJ_STEP_MAX */
     {STM_PARAM_TARGET_KG, "target_kg", 1e-6, 100, 0.5, 0, STM__RECORD_ALWAYS, 0},
     {STM_PARAM_TARGET_STED, "target_sted", 0, 10, 0, 0, STM__RECORD_ALWAYS, 0},
     {STM_PARAM_MAX_ERROR, "max_error", 0, 1e30, 0, 0, STM__RECORD_ALWAYS, 0},

@@ -10,6 +10,9 @@
 #include "paper/payload_pca.h"
 #include "parallel.h"
 
+#include <float.h>
+#include <math.h>
+
 /* ---- encoder ---- */
 
 typedef struct pca_encoder {
@@ -59,6 +62,40 @@ static stm_status fit_group(void *ctx, uint32_t g)
     return st;
 }
 
+/* 1 if the decoder's float32 reconstruction of the group (Eq. 5) stays finite, even in
+ * its partial sums: every stored value finite and |centre| + sum_j |score_j| |coeff_j|
+ * at most FLT_MAX / 4.  The values of codec 2 are its dequantized ones. */
+static int group_in_range(const stm__pca_group *p)
+{
+    double centre = 0, bound;
+    size_t i;
+    uint32_t j, t;
+    for (i = 0; i < 3 * (size_t)p->tau; i++) {
+        if (!isfinite(p->centre[i]))
+            return 0;
+        if (fabs(p->centre[i]) > centre)
+            centre = fabs(p->centre[i]);
+    }
+    bound = centre;
+    for (j = 0; j < p->k; j++) {
+        double smax = 0, cmax = 0;
+        for (i = 0; i < p->n; i++) {
+            if (!isfinite(p->score[(size_t)j * p->n + i]))
+                return 0;
+            if (fabs(p->score[(size_t)j * p->n + i]) > smax)
+                smax = fabs(p->score[(size_t)j * p->n + i]);
+        }
+        for (t = 0; t < p->tau; t++) {
+            if (!isfinite(p->coeff[(size_t)t * p->k + j]))
+                return 0;
+            if (fabs(p->coeff[(size_t)t * p->k + j]) > cmax)
+                cmax = fabs(p->coeff[(size_t)t * p->k + j]);
+        }
+        bound += smax * cmax;
+    }
+    return bound <= FLT_MAX / 4;
+}
+
 static stm_status pca_encode_segment(stm__payload_encoder *e, const stm__segment_plan *plan,
                                      const stm__frames_view *view, stm__encoded_segment *out,
                                      char *detail)
@@ -100,6 +137,14 @@ static stm_status pca_encode_segment(stm__payload_encoder *e, const stm__segment
             }
         goto done;
     }
+    for (g = 0; g < G; g++)
+        if (!group_in_range(&task.groups[g])) {
+            st = stm__fail(detail, STM_ERROR_INVALID_ARGUMENT,
+                           "segment of %u frames, group %u: its PCA factors overflow float32 "
+                           "(coordinates too large for the paper codecs): scale them down",
+                           view->tau, g);
+            goto done;
+        }
     enc->payload.size = 0;
     st = stm__payload_encode(mem, e->ops->id, enc->bits, task.groups, task.quant, G,
                              enc->level, &enc->payload, &raw_size, detail);

@@ -26,6 +26,7 @@ typedef struct seg_work {
     char (*details)[STM__DETAIL_SIZE];
     double D;
     double D_min;             /* the finest step worth trying: float32 resolution */
+    double D_max;             /* the coarsest the format allows: STM__TRAJ_STEP_MAX */
     double max_abs;           /* the largest |coordinate| of the segment */
     const double *prior;      /* stm__traj_settings.prior */
     uint32_t prior_rank;
@@ -117,12 +118,54 @@ done:
     return st;
 }
 
+/* Checks what the decoder will compute from the codes before they are written: every
+ * step within the format's limits (docs/format.md) and every reconstructed coordinate
+ * a finite float32, even in its partial sums (|mean| + sum_j |coeff_j| |basis_j| at
+ * most FLT_MAX / 4).  Coordinates too large for that are refused, never written as a
+ * file that cannot be decoded. */
+static stm_status check_codes(const seg_work *w, char *detail)
+{
+    uint32_t g, j;
+    size_t i;
+    for (g = 0; g < w->G; g++) {
+        const stm__traj_codes *c = &w->codes[g];
+        size_t n3 = 3 * (size_t)c->tau;
+        double mean = 0, bound;
+        int ok = c->step > 0 && c->step <= STM__TRAJ_STEP_MAX && c->mean_step > 0 &&
+                 c->mean_step <= STM__TRAJ_STEP_MAX;
+        for (i = 0; i < n3; i++)
+            if (fabs((double)c->mean_q[i]) > mean)
+                mean = fabs((double)c->mean_q[i]);
+        bound = mean * c->mean_step;
+        for (j = 0; ok && j < c->k; j++) {
+            double cmax = 0, bmax = 0;
+            ok = c->basis_step[j] > 0 && c->basis_step[j] <= STM__TRAJ_STEP_MAX;
+            for (i = 0; i < c->nv; i++)
+                if (fabs((double)c->coeff_q[(size_t)j * c->nv + i]) > cmax)
+                    cmax = fabs((double)c->coeff_q[(size_t)j * c->nv + i]);
+            for (i = 0; i < n3; i++)
+                if (fabs((double)c->basis_q[j * n3 + i]) > bmax)
+                    bmax = fabs((double)c->basis_q[j * n3 + i]);
+            bound += cmax * c->step * bmax * c->basis_step[j];
+        }
+        if (!ok || !(bound <= FLT_MAX / 4))
+            return stm__fail(detail, STM_ERROR_INVALID_ARGUMENT,
+                             "coordinates up to %g are beyond what the trajectory codec can "
+                             "code (its steps are at most %g and its decoded values must stay "
+                             "finite in float32): scale them down",
+                             w->max_abs, (double)STM__TRAJ_STEP_MAX);
+    }
+    return STM_OK;
+}
+
 /* The payload: flags, the groups, and the correction block when corr != NULL. */
 static stm_status write_payload(seg_work *w, const int32_t *corr, float corr_step,
                                 stm__buf *out, char *detail)
 {
     uint32_t g;
-    stm_status st = STM_OK;
+    stm_status st = check_codes(w, detail);
+    if (st != STM_OK)
+        return st;
     if (!stm__buf_put_u32(out, corr ? 1u : 0u))
         return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3)");
     for (g = 0; g < w->G && st == STM_OK; g++) {
@@ -211,6 +254,8 @@ static stm_status search_step(seg_work *w, uint32_t threads, double D0, double t
     stm_status st;
     if (D < D_min)
         D = D_min;
+    if (D > w->D_max)
+        D = w->D_max;
     for (it = 0; it < 12; it++) {
         double next;
         w->D = D;
@@ -234,6 +279,10 @@ static stm_status search_step(seg_work *w, uint32_t threads, double D0, double t
             break;
         if (next < D_min)
             next = D_min;
+        if (next > w->D_max)
+            next = w->D_max;
+        if (next == D && value <= target)
+            break; /* at the format's coarsest step, and it meets the target */
         if (next == D && value > target)
             return STM_OK; /* at the float32 floor: as close as it gets */
         D = next;
@@ -315,7 +364,9 @@ static stm_status corrections(seg_work *w, double E, float *decoded, int32_t *co
         return stm__fail(detail, STM_ERROR_INVALID_ARGUMENT,
                          "max_error %g is below the float32 resolution of coordinates up to "
                          "%g", E, big);
-    s = (float)(2 * Ep);
+    /* The correction step is at most the format's largest (a finer one still meets the
+     * bound: every correction is checked below). */
+    s = (float)(2 * Ep < STM__TRAJ_STEP_MAX ? 2 * Ep : STM__TRAJ_STEP_MAX);
     st = decode_codes(w, decoded, detail);
     if (st != STM_OK)
         return st;
@@ -402,6 +453,7 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
          * KG denominator is 0, means "as exact as float32"). */
         double m = w.max_abs = max_abs(view);
         w.D_min = m > 0 ? m * FLT_EPSILON : 1e-30;
+        w.D_max = STM__TRAJ_STEP_MAX;
         w.floor_sse = (double)frame_floats * view->tau * (m * FLT_EPSILON) * (m * FLT_EPSILON);
     }
     if (set->target_sted > 0 || set->max_error > 0) {
@@ -426,7 +478,7 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
         }
         stm__buf_init(&trial, mem);
         for (f = 0; f < sizeof(factors) / sizeof(factors[0]) && st == STM_OK; f++) {
-            w.D = set->max_error * factors[f];
+            w.D = set->max_error * factors[f] < w.D_max ? set->max_error * factors[f] : w.D_max;
             trial.size = 0;
             st = evaluate(&w, threads, &sse, detail);
             if (st == STM_OK)
