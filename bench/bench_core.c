@@ -2,7 +2,7 @@
  * bench_core.c - speed and memory of libstm's core on every shared data set.
  *
  * For each animation (../shared/data/NAME/NAME.{obj,pc2}) and a codec and mode
- * (--codec libstm|paper, default libstm: codec 3 at its default target KG 0.5 %;
+ * (--codec trajectory|paper, default libstm: codec 3 at its default target KG 0.5 %;
  * --mode long|fixed|adaptive, default long; paper means codec 1 with omega 0.99,
  * float32 payload; fixed means blocks of 25 frames), it measures:
  *  - encode throughput: MB/s of float32 input, pushing 16 frames at a time into an
@@ -27,7 +27,7 @@
  * (adaptive: max(gamma_init, gamma_max)) or min(F, 512) (long).
  *
  * Usage: bench_core [--repeat N] [--json OUT.json] [--data DIR]
- *                   [--mode long|fixed|adaptive] [--codec libstm|paper] [NAME ...]
+ *                   [--mode long|fixed|adaptive] [--codec trajectory|paper] [NAME ...]
  */
 #include "anim_io.h"
 #include "stm.h"

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Runs the core benchmark single-threaded: the libstm codec in long blocks (the
+# Runs the core benchmark single-threaded: the trajectory codec in long blocks (the
 # defaults), then the paper's codec in fixed blocks and in the adaptive mode, and
 # writes bench/results/core.json, core-paper-fixed.json and core-adaptive.json.
 # Usage: bench/run_bench_core.sh [BUILD_DIR]   (default: build)

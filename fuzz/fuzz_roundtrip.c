@@ -11,7 +11,7 @@
  *     ||A - A'||_F <= sqrt(1 - omega) ||A - E(A)||_F,
  * that is KG <= 100 sqrt(1 - omega) percent, up to float32 rounding (the slack below).
  * Quantized payloads (codec 2) add quantization error: for them only the decode and
- * finite output are checked.  Codec 3 (the libstm codec) is checked against what it
+ * finite output are checked.  Codec 3 (the trajectory codec) is checked against what it
  * promises: with a target KG, KG <= target (up to the same slack); in the
  * error-bounded mode, every decoded coordinate within max_error of the original,
  * exactly, with no slack.

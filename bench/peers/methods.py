@@ -83,13 +83,13 @@ def libstm_codecs():
     sted = [0.1, 0.05, 0.02, 0.01, 0.005]
     bound = [1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5]
     return [
-        # The libstm codec (codec 3, the default; docs/codec.md) in long blocks, by its
+        # The trajectory codec (codec 3, the default; docs/codec.md) in long blocks, by its
         # three rate controls.
-        Libstm("libstm codec, target KG", 2,
+        Libstm("trajectory codec, target KG", 2,
                [{"target_kg": t} for t in kg]),
-        Libstm("libstm codec, target STED", 2,
+        Libstm("trajectory codec, target STED", 2,
                [{"target_sted": t} for t in sted]),
-        Libstm("libstm codec, error-bounded", 2,
+        Libstm("trajectory codec, error-bounded", 2,
                [{"max_error_rel": b} for b in bound]),
         # The paper's pipeline and its variants (codecs 1 and 2).
         Libstm("libstm adaptive, float32 (the paper)", 1,

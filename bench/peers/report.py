@@ -81,7 +81,7 @@ def plot(ds, path):
 
 
 def best_peer(ds, target, key):
-    """(rate tuple, name) of the non-libstm codec with the lowest rate at key <= target."""
+    """(rate tuple, name) of the non-trajectory codec with the lowest rate at key <= target."""
     best = ((None, None, None), None)
     for c in ds["codecs"]:
         if c["family"] == "libstm":
@@ -110,8 +110,8 @@ def whole_at(points, target, key="kg"):
 
 
 def codec_sections(run, w):
-    """The libstm codec (codec 3) against the targets of issue #8."""
-    w("## The libstm codec (codec 3) against its targets")
+    """The trajectory codec (codec 3) against the targets of issue #8."""
+    w("## The trajectory codec (codec 3) against its targets")
     w("")
     w("Positions only, as everywhere on this page; \"whole\" adds the connectivity (CONN "
       "encoding 2, docs/connectivity.md), i.e. the entire `.stm` file. Targets: at KG "
@@ -121,7 +121,7 @@ def codec_sections(run, w):
       "| ratio | encode s at 0.5 % | decode MB/s |")
     w("|---|---|---|---|---|---|---|---|---|---|")
     for ds in run["datasets"]:
-        c = codec_of(ds, "libstm codec, target KG")
+        c = codec_of(ds, "trajectory codec, target KG")
         if not c:
             continue
         rates = [rate_at(c["points"], t) for t in (1.0, 0.5, 0.1)]
@@ -137,15 +137,15 @@ def codec_sections(run, w):
     w("")
     w("### At STED 0.01")
     w("")
-    w("Rate at STED 0.01 (a fraction): the libstm codec with `target_sted`, and with "
+    w("Rate at STED 0.01 (a fraction): the trajectory codec with `target_sted`, and with "
       "`target_kg` (whichever is lower is libstm's), against the best peer at the same STED. "
       "Target: at most 1/5 of the best peer's bits.")
     w("")
     w("| data | libstm, target STED | libstm, target KG | best peer | bpvf | ratio |")
     w("|---|---|---|---|---|---|")
     for ds in run["datasets"]:
-        cs = codec_of(ds, "libstm codec, target STED")
-        ck = codec_of(ds, "libstm codec, target KG")
+        cs = codec_of(ds, "trajectory codec, target STED")
+        ck = codec_of(ds, "trajectory codec, target KG")
         if not cs or not ck:
             continue
         rs = rate_at(cs["points"], 0.01, "sted")
@@ -165,7 +165,7 @@ def codec_sections(run, w):
     w("| data | libstm 1e-3 | SZ3 1e-3 | ratio | libstm 1e-4 | SZ3 1e-4 | ratio |")
     w("|---|---|---|---|---|---|---|")
     for ds in run["datasets"]:
-        cb = codec_of(ds, "libstm codec, error-bounded")
+        cb = codec_of(ds, "trajectory codec, error-bounded")
         sz = codec_of(ds, "SZ3 (absolute bound)")
         if not cb or not sz:
             continue
@@ -296,7 +296,7 @@ def main():
       "median of the repeats, OPENBLAS_NUM_THREADS=1 (numpy's BLAS included). MB/s are of "
       "float32 positions (12 V F bytes).")
     w("- Codecs and sweeps (`bench/peers/methods.py`):")
-    w("  - the libstm codec (codec 3, long blocks) over target KG 4 % .. 0.025 %, target "
+    w("  - the trajectory codec (codec 3, long blocks) over target KG 4 % .. 0.025 %, target "
       "STED 0.1 .. 0.005 and error bounds 1e-2 .. 3e-5 of the diagonal (`max_error_rel`, "
       "relative to the whole animation's bounding box);")
     w("  - libstm (through pystm): the adaptive segmentation (the paper) and fixed blocks "

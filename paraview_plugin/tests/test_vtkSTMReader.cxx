@@ -504,7 +504,7 @@ double DefaultOf(stm_param param)
 }
 }
 
-TEST_CASE("writer defaults are libstm's: the libstm codec in long blocks, KG <= TargetKG")
+TEST_CASE("writer defaults are libstm's: the trajectory codec in long blocks, KG <= TargetKG")
 {
   vtkNew<vtkSTMWriter> writer;
   CHECK(writer->GetCodec() == DefaultOf(STM_PARAM_CODEC));
@@ -725,7 +725,7 @@ TEST_CASE("writer passes the codec parameters to libstm")
     CHECK(stm_decoder_num_segments(dec) == 3);
     stm_decoder_free(dec);
   }
-  SECTION("the libstm codec's rate control")
+  SECTION("the trajectory codec's rate control")
   {
     writer->SetMode(1);
     writer->SetTargetKG(1.5);
