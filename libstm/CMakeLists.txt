@@ -14,6 +14,7 @@ set(STM_SOURCES
   src/memory.c           # allocator hooks, byte buffers
   src/mesh.c             # cells and their edge graph
   src/groups.c           # vertex groups: labels to sorted vertex lists
+  src/linalg.c           # LAPACK with the object's allocator
   src/parallel.c         # opt-in worker threads
   src/codec.c            # the table of payload codecs (codec.h)
   src/segment_fixed.c    # fixed and long temporal blocks (Section 5.3.1 "Adapted PCA")

@@ -14,6 +14,7 @@
  *    in chunks so that no double copy of the block is made; otherwise from the thin
  *    SVD of X itself (LAPACK dgesdd).  Both give A = U_k S_k and B = V_k^T.
  */
+#include "linalg.h"
 #include "paper/pca.h"
 
 #include <cblas.h>
@@ -221,7 +222,7 @@ static stm_status fit_by_gram(const stm__mem *mem, const stm__frames_view *view,
     double *d = (double *)stm__alloc_array(mem, 3 * (size_t)chunk * tau, sizeof(double));
     double *w = NULL;
     stm_status st = STM_OK;
-    lapack_int info;
+    int info;
     if (!gram || !ev || !ev_desc || !d) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (PCA of %u frames)",
                        tau);
@@ -239,12 +240,12 @@ static stm_status fit_by_gram(const stm__mem *mem, const stm__frames_view *view,
     }
     stm__free(mem, d);
     d = NULL;
-    info = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)tau, gram,
-                          (lapack_int)tau, ev);
-    if (info != 0) {
-        st = stm__fail(detail, info < 0 ? STM_ERROR_OUT_OF_MEMORY : STM_ERROR_NUMERIC,
-                       "LAPACK dsyevd failed (info %d) on a %u x %u Gram matrix", (int)info,
-                       tau, tau);
+    st = stm__syevd(mem, 'V', tau, gram, ev, &info);
+    if (st != STM_OK) {
+        stm__fail(detail, st, st == STM_ERROR_OUT_OF_MEMORY
+                                  ? "out of memory (eigensolver of a %u x %u Gram matrix)"
+                                  : "LAPACK dsyevd failed on a %u x %u Gram matrix",
+                  tau, tau);
         goto done;
     }
     /* dsyevd sorts ascending; components are taken from the top. */
@@ -299,7 +300,7 @@ static stm_status fit_by_svd(const stm__mem *mem, const stm__frames_view *view,
     double *ev = (double *)stm__alloc_array(mem, m, sizeof(double));
     double *w = NULL, *u = NULL;
     stm_status st = STM_OK;
-    lapack_int info;
+    int info;
     if (!x || !s || !vt || !ev) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (SVD)");
         goto done;
@@ -311,12 +312,12 @@ static stm_status fit_by_svd(const stm__mem *mem, const stm__frames_view *view,
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (SVD)");
         goto done;
     }
-    info = LAPACKE_dgesdd(LAPACK_COL_MAJOR, 'S', (lapack_int)rows, (lapack_int)tau, x,
-                          (lapack_int)rows, s, u, (lapack_int)rows, vt, (lapack_int)m);
-    if (info != 0) {
-        st = stm__fail(detail, info < 0 ? STM_ERROR_OUT_OF_MEMORY : STM_ERROR_NUMERIC,
-                       "LAPACK dgesdd failed (info %d) on a %u x %u matrix", (int)info,
-                       rows, tau);
+    st = stm__gesdd(mem, rows, tau, x, s, u, rows, vt, m, &info);
+    if (st != STM_OK) {
+        stm__fail(detail, st, st == STM_ERROR_OUT_OF_MEMORY
+                                  ? "out of memory (SVD of a %u x %u matrix)"
+                                  : "LAPACK dgesdd failed on a %u x %u matrix",
+                  rows, tau);
         goto done;
     }
     for (r = 0; r < m; r++)
@@ -462,17 +463,19 @@ stm_status stm__gram_components(const stm__mem *mem, double *gram, uint32_t tau,
                                 uint32_t *k, char *detail)
 {
     double *ev = (double *)stm__alloc_array(mem, (size_t)tau * 2, sizeof(double));
-    lapack_int info;
+    int info;
     uint32_t j;
+    stm_status st;
     if (!ev)
         return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (PC count)");
-    info = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'N', 'U', (lapack_int)tau, gram, (lapack_int)tau,
-                          ev);
-    if (info != 0) {
+    st = stm__syevd(mem, 'N', tau, gram, ev, &info);
+    if (st != STM_OK) {
         stm__free(mem, ev);
-        return stm__fail(detail, info < 0 ? STM_ERROR_OUT_OF_MEMORY : STM_ERROR_NUMERIC,
-                         "LAPACK dsyevd failed (info %d) on a %u x %u Gram matrix",
-                         (int)info, tau, tau);
+        return stm__fail(detail, st, st == STM_ERROR_OUT_OF_MEMORY
+                                         ? "out of memory (eigensolver of a %u x %u Gram "
+                                           "matrix)"
+                                         : "LAPACK dsyevd failed on a %u x %u Gram matrix",
+                         tau, tau);
     }
     for (j = 0; j < tau; j++)
         ev[tau + j] = ev[tau - 1 - j];
@@ -492,19 +495,19 @@ stm_status stm__pca_temporal_basis(const stm__mem *mem, const stm__frames_view *
     double *d = (double *)stm__alloc_array(mem, 3 * (size_t)(chunk ? chunk : 1) * tau,
                                            sizeof(double));
     stm_status st = STM_OK;
-    lapack_int info;
+    int info;
     if (!gram || !ev || !d) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (group PCA)");
         goto done;
     }
     centroids(view, list, count, centre, NULL);
     accumulate_gram(view, NULL, centre, list, count, chunk ? chunk : 1, d, gram);
-    info = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)tau, gram, (lapack_int)tau,
-                          ev);
-    if (info != 0) {
-        st = stm__fail(detail, info < 0 ? STM_ERROR_OUT_OF_MEMORY : STM_ERROR_NUMERIC,
-                       "LAPACK dsyevd failed (info %d) on a %u x %u Gram matrix", (int)info,
-                       tau, tau);
+    st = stm__syevd(mem, 'V', tau, gram, ev, &info);
+    if (st != STM_OK) {
+        stm__fail(detail, st, st == STM_ERROR_OUT_OF_MEMORY
+                                  ? "out of memory (eigensolver of a %u x %u Gram matrix)"
+                                  : "LAPACK dsyevd failed on a %u x %u Gram matrix",
+                  tau, tau);
         goto done;
     }
     for (j = 0; j < tau; j++) {

@@ -4,10 +4,10 @@
  * and its eigendecomposition; or, given a temporal subspace from a one-group fit of
  * the same frames, the PCA inside it (which makes trying groupings cheap).
  */
+#include "linalg.h"
 #include "traj/traj_encode.h"
 
 #include <cblas.h>
-#include <lapacke.h>
 #include <math.h>
 
 /* Rows [v0, v0 + cnt) of the group's trajectory matrix, row-major cnt x n3. */
@@ -47,11 +47,13 @@ static stm_status eigen_components(const stm__mem *mem, double *gram, double *ev
                                    uint32_t side, stm__traj_group_fit *f, char *detail)
 {
     uint32_t r, j;
-    lapack_int info = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)side, gram,
-                                     (lapack_int)side, ev);
-    if (info != 0)
-        return stm__fail(detail, STM_ERROR_NUMERIC, "codec 3: the eigensolver failed (%d)",
-                         (int)info);
+    int info;
+    stm_status st = stm__syevd(mem, 'V', side, gram, ev, &info);
+    if (st == STM_ERROR_OUT_OF_MEMORY)
+        return stm__fail(detail, st, "out of memory (codec 3: the eigensolver of a %u x %u "
+                                     "Gram matrix)", side, side);
+    if (st != STM_OK)
+        return stm__fail(detail, st, "codec 3: the eigensolver failed (%d)", info);
     for (r = 0; r < side && ev[side - 1 - r] > 1e-13 * (ev[side - 1] > 0 ? ev[side - 1] : 0);)
         r++;
     f->r = r;
