@@ -61,7 +61,7 @@ set_tests_properties(python_pytest PROPERTIES SKIP_RETURN_CODE 77)
 # --- end Python package -------------------------------------------------------------
 # Robustness (docs/robustness.md): golden files, allocation limits and failure
 # injection, bad encoder input, threads.
-target_sources(stm_tests PRIVATE test_golden.cpp test_robustness.cpp)
+target_sources(stm_tests PRIVATE test_golden.cpp test_robustness.cpp test_hostile.cpp)
 target_compile_definitions(stm_tests PRIVATE STM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 # The writer of tests/data/ and fuzz/corpus/ (scripts/make_test_files.sh); not a test.
 add_executable(make_test_files make_test_files.c)

@@ -82,6 +82,10 @@ struct stm__codec_ops {
     /* The rank bound of the codec: 1 if a group of nv vertices in a segment of tau
      * frames may have k components (checked when a SEGM is parsed). */
     int (*group_fits)(uint32_t nv, uint32_t tau, uint32_t k);
+    /* The most vertices a segment chunk of `bytes` bytes can hold in this codec
+     * (docs/format.md), so that a header's vertex count is checked against the file
+     * when it is opened, before callers size their buffers by it. */
+    uint64_t (*max_vertices)(uint64_t bytes);
 
     /* Creates the codec's encoder for a stream (STM_ERROR_OUT_OF_MEMORY, or
      * STM_ERROR_INVALID_ARGUMENT for parameters it cannot honour). */

@@ -111,6 +111,33 @@ const char *stm_decoder_error_detail(const stm_decoder *dec)
     return dec ? dec->detail : "";
 }
 
+/* The header's vertex count against the first segment: its codec bounds the vertices a
+ * chunk of its size can hold (codec.h), so a header claiming more is corrupt before any
+ * caller sizes a frame buffer by it.  Reads 8 bytes (the segment's index and codec id,
+ * not yet CRC-checked: a wrong codec id only makes the check looser or stricter for a
+ * chunk that fails its CRC anyway when it is read). */
+static stm_status check_vertex_count(stm_decoder *dec)
+{
+    uint8_t head[8];
+    const stm__codec_ops *ops;
+    const stm__index_entry *e;
+    char ignored[STM__DETAIL_SIZE];
+    if (dec->index.num_segments == 0)
+        return STM_OK;
+    e = &dec->index.segments[0];
+    if (e->size < STM__CHUNK_HEADER + sizeof(head) ||
+        stm__source_read(&dec->source, e->offset + STM__CHUNK_HEADER, head, sizeof(head),
+                         ignored) != STM_OK)
+        return STM_OK; /* reading the segment will say what is wrong with it */
+    ops = stm__codec_find(stm__get_u32(head + 4));
+    if (ops && dec->header.num_vertices > ops->max_vertices(e->size))
+        return stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                         "the header's %u vertices cannot be coded in the first segment's "
+                         "%llu bytes",
+                         (unsigned)dec->header.num_vertices, (unsigned long long)e->size);
+    return STM_OK;
+}
+
 static stm_status open_stream(stm_decoder *dec)
 {
     stm_status st;
@@ -127,6 +154,8 @@ static stm_status open_stream(stm_decoder *dec)
         st = stm__read_stream_index(&dec->source, &dec->mem, dec->data_start,
                                     dec->header.num_vertices, stm__codec_group_fits,
                                     &dec->body, &dec->index, dec->detail);
+    if (st == STM_OK)
+        st = check_vertex_count(dec);
     if (st != STM_OK) {
         char keep[STM__DETAIL_SIZE];
         memcpy(keep, dec->detail, sizeof(keep));
@@ -315,6 +344,20 @@ static stm_status ensure_parsed(stm_decoder *dec, uint32_t s)
         stm__segment_free(&dec->mem, &dec->seg);
         st = stm__fail(dec->detail, STM_ERROR_CORRUPT,
                        "segment %u disagrees with the index", s);
+    }
+    if (st == STM_OK) {
+        /* The frame times too: the index gave them to the caller already. */
+        uint32_t i;
+        for (i = 0; i < dec->seg.num_frames; i++)
+            if (stm__get_f64(dec->seg.times + 8 * (size_t)i) !=
+                dec->index.times[e->first_frame + i])
+                break;
+        if (i < dec->seg.num_frames) {
+            stm__segment_free(&dec->mem, &dec->seg);
+            st = stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                           "segment %u: the time of its frame %u disagrees with the index", s,
+                           i);
+        }
     }
     if (st == STM_ERROR_TRUNCATED)
         st = STM_ERROR_CORRUPT; /* the index promised these bytes */

@@ -34,9 +34,9 @@ struct stm_encoder {
     stm__encoder_env env;          /* what the codec sees of the stream */
     stm__payload_encoder *payload;
 
-    float *buffer;                 /* capacity frames of 3V floats */
+    float *buffer;                 /* allocated frames of 3V floats, grown by doubling */
     double *buffer_times;
-    uint32_t capacity, buffered;
+    uint32_t capacity, allocated, buffered; /* the segmenter's window, the room, frames */
 
     stm__index_entry *index;
     uint32_t num_segments, index_capacity;
@@ -262,13 +262,16 @@ static stm_status start_output(stm_encoder *enc)
     if (st != STM_OK)
         return fail(enc, stm__fail(enc->detail, st, "out of memory (segmenter)"));
     enc->capacity = enc->segmenter->ops->max_buffered(enc->segmenter);
+    /* The buffer grows to the window as frames come: a short sequence never holds
+     * the room of a long block (512 frames). */
+    enc->allocated = enc->capacity < 8 ? enc->capacity : 8;
     enc->buffer = (float *)stm__alloc_array(&enc->mem, frame_floats,
-                                            (size_t)enc->capacity * sizeof(float));
-    enc->buffer_times = (double *)stm__alloc_array(&enc->mem, enc->capacity, sizeof(double));
+                                            (size_t)enc->allocated * sizeof(float));
+    enc->buffer_times = (double *)stm__alloc_array(&enc->mem, enc->allocated, sizeof(double));
     if (!enc->buffer || !enc->buffer_times)
         return fail(enc, stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY,
                                    "out of memory: a block of %u frames of %u vertices",
-                                   enc->capacity, enc->num_vertices));
+                                   enc->allocated, enc->num_vertices));
     enc->state = ENC_OPEN;
     st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params,
                            enc->codec->format_minor, enc->detail);
@@ -414,6 +417,34 @@ static stm_status drain(stm_encoder *enc, int final)
     return STM_OK;
 }
 
+/* Room for one more buffered frame: the buffer doubles, up to the window. */
+static stm_status grow_buffer(stm_encoder *enc)
+{
+    size_t frame_floats = 3 * (size_t)enc->num_vertices;
+    uint32_t room = enc->allocated * 2 < enc->capacity ? enc->allocated * 2 : enc->capacity;
+    float *frames;
+    double *times;
+    if (enc->buffered < enc->allocated)
+        return STM_OK;
+    frames = (float *)stm__alloc_array(&enc->mem, frame_floats, (size_t)room * sizeof(float));
+    times = (double *)stm__alloc_array(&enc->mem, room, sizeof(double));
+    if (!frames || !times) {
+        stm__free(&enc->mem, frames);
+        stm__free(&enc->mem, times);
+        return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY,
+                         "out of memory: a block of %u frames of %u vertices", room,
+                         enc->num_vertices);
+    }
+    memcpy(frames, enc->buffer, (size_t)enc->buffered * frame_floats * sizeof(float));
+    memcpy(times, enc->buffer_times, (size_t)enc->buffered * sizeof(double));
+    stm__free(&enc->mem, enc->buffer);
+    stm__free(&enc->mem, enc->buffer_times);
+    enc->buffer = frames;
+    enc->buffer_times = times;
+    enc->allocated = room;
+    return STM_OK;
+}
+
 static stm_status remember_time(stm_encoder *enc, double t)
 {
     if (enc->frames_pushed == enc->times_capacity) {
@@ -482,6 +513,8 @@ stm_status stm_encoder_push_frames(stm_encoder *enc, const float *xyz, size_t nu
         if (remember_time(enc, t) != STM_OK)
             return fail(enc, stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY,
                                        "out of memory (frame times)"));
+        if ((st = grow_buffer(enc)) != STM_OK)
+            return fail(enc, st);
         memcpy(enc->buffer + enc->buffered * frame_floats, xyz + f * frame_floats,
                frame_floats * sizeof(float));
         enc->buffer_times[enc->buffered] = t;

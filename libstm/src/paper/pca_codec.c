@@ -347,6 +347,14 @@ static stm_status pca_decoder_create(const stm__codec_ops *ops, const stm__decod
     return STM_OK;
 }
 
+/* A group without components stores no per-vertex value (its vertices are at the
+ * centroid), so a paper-codec segment can hold any number of vertices. */
+static uint64_t pca_max_vertices(uint64_t bytes)
+{
+    (void)bytes;
+    return UINT64_MAX;
+}
+
 /* Shape space (Eq. 5): a group of nv vertices over tau frames has at most
  * min(tau, 3 nv) components. */
 static int pca_group_fits(uint32_t nv, uint32_t tau, uint32_t k)
@@ -355,13 +363,13 @@ static int pca_group_fits(uint32_t nv, uint32_t tau, uint32_t k)
 }
 
 const stm__codec_ops stm__codec_paper = {
-    STM_CODEC_PAPER, "paper", 0, 0, 0, pca_group_fits,
+    STM_CODEC_PAPER, "paper", 0, 0, 0, pca_group_fits, pca_max_vertices,
     pca_encoder_create, pca_encode_segment, pca_encoder_free,
     pca_decoder_create, pca_decode_segment, pca_read_frames, pca_decoder_free,
 };
 
 const stm__codec_ops stm__codec_quantized = {
-    STM_CODEC_QUANTIZED, "quantized", 0, 0, 0, pca_group_fits,
+    STM_CODEC_QUANTIZED, "quantized", 0, 0, 0, pca_group_fits, pca_max_vertices,
     pca_encoder_create, pca_encode_segment, pca_encoder_free,
     pca_decoder_create, pca_decode_segment, pca_read_frames, pca_decoder_free,
 };

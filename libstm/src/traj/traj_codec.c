@@ -667,6 +667,13 @@ static stm_status traj_decoder_create(const stm__codec_ops *ops, const stm__deco
     return STM_OK;
 }
 
+/* The writer pads a payload to at most STM__TRAJ_INTS_PER_BYTE vertices per byte
+ * (docs/format.md), and the payload is inside the chunk. */
+static uint64_t traj_max_vertices(uint64_t bytes)
+{
+    return STM__TRAJ_INTS_PER_BYTE * bytes + 4096;
+}
+
 /* Trajectory space: a group of nv vertices over tau frames has at most
  * min(3 tau, nv) components. */
 static int traj_group_fits(uint32_t nv, uint32_t tau, uint32_t k)
@@ -675,7 +682,7 @@ static int traj_group_fits(uint32_t nv, uint32_t tau, uint32_t k)
 }
 
 const stm__codec_ops stm__codec_trajectory = {
-    STM_CODEC_TRAJECTORY, "trajectory", 1, 1, 1, traj_group_fits,
+    STM_CODEC_TRAJECTORY, "trajectory", 1, 1, 1, traj_group_fits, traj_max_vertices,
     traj_encoder_create, traj_encode_segment, traj_encoder_free,
     traj_decoder_create, traj_decode_segment, traj_read_frames, traj_decoder_free,
 };
