@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <zlib.h>
 
 /* Widest stream whose frames are read back, and the most floats read per input:
@@ -139,6 +140,22 @@ static inline void fuzz_check_memory(const fuzz_counter *c, size_t input_size)
         (double)c->peak_bytes > 8 * expanded + 262144) {
         fprintf(stderr, "input of %zu bytes: largest allocation %zu, peak %zu bytes\n",
                 input_size, c->largest, c->peak_bytes);
+        abort();
+    }
+}
+
+/* The time rule (issue 19): decoding costs O(input + output) whatever the mesh, so the
+ * CPU time of one input stays within 1 s, plus 50 us per input byte, plus 200 ns per
+ * float decoded; generous for a sanitizer build, far below what a quadratic decoder
+ * needs on crafted connectivity (15 KB of repeated triangles took 2.7 s in 0.1). */
+static inline void fuzz_check_time(clock_t start, size_t input_size, uint64_t floats)
+{
+    double spent = (double)(clock() - start) / CLOCKS_PER_SEC;
+    double allowed = 1.0 + 50e-6 * (double)input_size + 200e-9 * (double)floats;
+    if (spent > allowed) {
+        fprintf(stderr, "input of %zu bytes, %llu floats decoded: %.2f s of CPU, more than "
+                        "the %.2f s allowed\n",
+                input_size, (unsigned long long)floats, spent, allowed);
         abort();
     }
 }

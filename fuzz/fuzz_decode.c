@@ -11,7 +11,9 @@
  *  - what an open stream reports is self-consistent (frames come in segments that
  *    tile [0, F), times increase strictly);
  *  - the decoder frees all it allocates, and allocates no more than the input's size
- *    allows (fuzz_check_memory).
+ *    allows (fuzz_check_memory);
+ *  - it spends CPU time in proportion to the input and the frames decoded
+ *    (fuzz_check_time).
  */
 #include "stm.h"
 
@@ -49,6 +51,8 @@ static void decode_everything(const uint8_t *data, size_t size)
     size_t num_cells, conn_size;
     fuzz_counter counter;
     stm_allocator allocator = fuzz_counting_allocator(&counter);
+    clock_t start = clock();
+    uint64_t floats = 0;
 
     FUZZ_CHECK(stm_decoder_create(&dec, &allocator) == STM_OK);
     st = stm_decoder_open_memory(dec, data, size);
@@ -143,6 +147,7 @@ static void decode_everything(const uint8_t *data, size_t size)
             st = stm_decoder_read_frame(dec, f, frame);
             if (st != STM_OK)
                 fuzz_check_failure(st, stm_decoder_error_detail(dec));
+            floats += 3 * (uint64_t)num_vertices;
         }
         free(frame);
     }
@@ -157,4 +162,5 @@ static void decode_everything(const uint8_t *data, size_t size)
     }
     stm_decoder_free(dec);
     fuzz_check_memory(&counter, size);
+    fuzz_check_time(start, size, floats);
 }

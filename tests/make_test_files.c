@@ -16,6 +16,7 @@
 #include "stm.h"
 #include "golden_source.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -96,6 +97,77 @@ static bytes encode_wave(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t blo
                          double omega, uint32_t quant_bits)
 {
     return encode_wave_codec(nx, ny, frames, block, omega, quant_bits, 0, 0);
+}
+
+/* The meshes whose parallelograms grow with the square of their triangles (issue 19
+ * rows 1-4), as small trajectory-codec streams for the fuzz corpus: "fan" (n triangles
+ * around vertex 0), "polygon" (one cell of n corners), "repeat" (n triangles over 8
+ * vertices, a few repeated), "dense" (n random triangles over 16 vertices).  Four
+ * frames of a small motion. */
+static bytes encode_pathological(const char *kind, uint32_t n)
+{
+    bytes out = {NULL, 0, 0};
+    uint32_t V, i, f, state = 99, num_cells = 0;
+    uint32_t *points = (uint32_t *)malloc((3 * (size_t)n + 3) * sizeof(uint32_t));
+    uint32_t *offsets = (uint32_t *)malloc(((size_t)n + 2) * sizeof(uint32_t));
+    float *xyz;
+    stm_encoder *enc;
+    if (!points || !offsets)
+        die("out of memory");
+    V = !strcmp(kind, "fan") ? n + 1 : !strcmp(kind, "polygon") ? n
+        : !strcmp(kind, "repeat") ? 8 : 16;
+    offsets[0] = 0;
+    if (!strcmp(kind, "polygon")) {
+        for (i = 0; i < n; i++)
+            points[i] = i;
+        offsets[num_cells = 1] = n;
+    } else {
+        while (num_cells < n) {
+            uint32_t a, b, c, *p = points + 3 * (size_t)num_cells;
+            if (!strcmp(kind, "fan")) {
+                a = 0;
+                b = 1 + num_cells;
+                c = 1 + (num_cells + 1) % n;
+            } else {
+                state = state * 1103515245u + 12345u;
+                a = (state >> 8) % V;
+                b = (state >> 14) % V;
+                c = (state >> 20) % V;
+                if (!strcmp(kind, "repeat") && num_cells % 4) { /* mostly one triangle */
+                    a = 0;
+                    b = 1;
+                    c = 2 + num_cells % 2;
+                }
+            }
+            if (a == b || b == c || a == c)
+                continue;
+            p[0] = a;
+            p[1] = b;
+            p[2] = c;
+            num_cells++;
+            offsets[num_cells] = 3 * num_cells;
+        }
+    }
+    xyz = (float *)malloc(3 * (size_t)V * 4 * sizeof(float));
+    if (!xyz)
+        die("out of memory");
+    for (f = 0; f < 4; f++)
+        for (i = 0; i < V; i++) {
+            float t = 6.2831853f * (float)i / (float)V;
+            xyz[3 * ((size_t)f * V + i)] = cosf(t) * (1 + 0.01f * f);
+            xyz[3 * ((size_t)f * V + i) + 1] = sinf(t);
+            xyz[3 * ((size_t)f * V + i) + 2] = 0.02f * f * (float)(i % 7);
+        }
+    if (stm_encoder_create(&enc, NULL) != STM_OK ||
+        stm_encoder_set_mesh(enc, V, num_cells, NULL, offsets, points) != STM_OK ||
+        stm_encoder_open_callback(enc, append, &out) != STM_OK ||
+        stm_encoder_push_frames(enc, xyz, 4, NULL) != STM_OK || stm_encoder_finish(enc) != STM_OK)
+        die(stm_encoder_error_detail(enc));
+    stm_encoder_free(enc);
+    free(points);
+    free(offsets);
+    free(xyz);
+    return out;
 }
 
 /* ---- byte surgery on a valid stream (docs/format.md) ---- */
@@ -480,6 +552,22 @@ int main(int argc, char **argv)
     write_file(path, "seed-two-groups.stm", two.data, two.size);
     write_file(path, "seed-wave-libstm.stm", c3.data, c3.size);
     write_file(path, "seed-wave-libstm-bounded.stm", c3b.data, c3b.size);
+    {
+        /* Meshes that were quadratic to decode (issue 19 rows 1-4). */
+        static const struct {
+            const char *kind, *name;
+            uint32_t n;
+        } patho[] = {{"fan", "seed-patho-fan.stm", 3000},
+                     {"polygon", "seed-patho-polygon.stm", 2000},
+                     {"repeat", "seed-patho-repeat.stm", 20000},
+                     {"dense", "seed-patho-dense.stm", 3000}};
+        size_t k;
+        for (k = 0; k < sizeof(patho) / sizeof(patho[0]); k++) {
+            bytes p = encode_pathological(patho[k].kind, patho[k].n);
+            write_file(path, patho[k].name, p.data, p.size);
+            free(p.data);
+        }
+    }
     {
         /* 32 operations (the most the target reads), from a fixed LCG. */
         uint8_t ops[1 + 4 * 32];
