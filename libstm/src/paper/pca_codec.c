@@ -216,9 +216,7 @@ typedef struct pca_decoder {
     stm__payload_decoder base;
     uint32_t num_groups;        /* of the kept segment; 0 when none is kept */
     stm__pca_group *groups;
-    uint32_t *group_start;      /* G + 1, with more than one group */
-    uint32_t *group_vertices;   /* V: the vertices of each group, in id order */
-    float *row;                 /* one group's rows of one frame */
+    stm__group_scatter scatter; /* with more than one group */
     stm__buf scratch;           /* the inflated payload */
 } pca_decoder;
 
@@ -230,13 +228,8 @@ static void pca_drop(pca_decoder *d)
         for (g = 0; g < d->num_groups; g++)
             stm__pca_group_free(mem, &d->groups[g]);
     stm__free(mem, d->groups);
-    stm__free(mem, d->group_start);
-    stm__free(mem, d->group_vertices);
-    stm__free(mem, d->row);
+    stm__group_scatter_free(mem, &d->scatter);
     d->groups = NULL;
-    d->group_start = NULL;
-    d->group_vertices = NULL;
-    d->row = NULL;
     d->num_groups = 0;
 }
 
@@ -245,8 +238,7 @@ static stm_status pca_decode_segment(stm__payload_decoder *base, const stm__segm
 {
     pca_decoder *d = (pca_decoder *)base;
     const stm__mem *mem = base->env->mem;
-    uint32_t G = seg->num_groups, V = base->env->num_vertices, g;
-    size_t largest = 0;
+    uint32_t G = seg->num_groups, V = base->env->num_vertices;
     stm_status st;
     pca_drop(d);
     d->groups = (stm__pca_group *)stm__calloc_array(mem, G, sizeof(stm__pca_group));
@@ -259,18 +251,9 @@ static stm_status pca_decode_segment(stm__payload_decoder *base, const stm__segm
         return st;
     }
     d->num_groups = G;
-    if (G > 1) {
-        d->group_start = (uint32_t *)stm__alloc_array(mem, (size_t)G + 1, sizeof(uint32_t));
-        d->group_vertices = (uint32_t *)stm__alloc_array(mem, V, sizeof(uint32_t));
-        for (g = 0; g < G; g++)
-            if (3 * (size_t)seg->groups[g].num_vertices > largest)
-                largest = 3 * (size_t)seg->groups[g].num_vertices;
-        d->row = (float *)stm__alloc_array(mem, largest, sizeof(float));
-        if (!d->group_start || !d->group_vertices || !d->row) {
-            pca_drop(d);
-            return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
-        }
-        stm__group_lists(V, G, NULL, seg->labels, d->group_start, d->group_vertices);
+    if (G > 1 && stm__group_scatter_init(mem, &d->scatter, V, G, seg->labels) != STM_OK) {
+        pca_drop(d);
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
     }
     return STM_OK;
 }
@@ -301,7 +284,7 @@ static stm_status pca_read_frames(stm__payload_decoder *base, uint32_t t0, uint3
 {
     const pca_decoder *d = (const pca_decoder *)base;
     size_t frame_floats = 3 * (size_t)base->env->num_vertices;
-    uint32_t i, g, v;
+    uint32_t i, g;
     (void)detail;
     for (i = 0; i < count; i++) {
         float *f = xyz + i * frame_floats;
@@ -310,11 +293,8 @@ static stm_status pca_read_frames(stm__payload_decoder *base, uint32_t t0, uint3
             continue;
         }
         for (g = 0; g < d->num_groups; g++) {
-            const stm__pca_group *p = &d->groups[g];
-            const uint32_t *verts = d->group_vertices + d->group_start[g];
-            reconstruct_rows(p, t0 + i, d->row);
-            for (v = 0; v < p->n / 3; v++)
-                memcpy(f + 3 * (size_t)verts[v], d->row + 3 * (size_t)v, 3 * sizeof(float));
+            reconstruct_rows(&d->groups[g], t0 + i, d->scatter.row);
+            stm__group_scatter_rows(&d->scatter, g, f);
         }
     }
     return STM_OK;

@@ -386,9 +386,7 @@ typedef struct traj_decoder {
     uint32_t num_groups;             /* 0 when none is kept */
     uint32_t tau;
     stm__traj_group *groups;
-    uint32_t *group_start;           /* G + 1, with more than one group */
-    uint32_t *group_vertices;        /* V: each group's vertices in id order */
-    float *row;                      /* one group's rows of one frame */
+    stm__group_scatter scatter;      /* with more than one group */
     stm__traj_corr_index corr;
     stm__buf corr_bytes;             /* the correction block, owned */
     stm__traj_corr_chunk corr_chunk; /* the decoded chunk's nonzero corrections */
@@ -411,13 +409,8 @@ static void traj_drop(traj_decoder *d)
         for (g = 0; g < d->num_groups; g++)
             stm__traj_group_free(mem, &d->groups[g]);
     stm__free(mem, d->groups);
-    stm__free(mem, d->group_start);
-    stm__free(mem, d->group_vertices);
-    stm__free(mem, d->row);
+    stm__group_scatter_free(mem, &d->scatter);
     d->groups = NULL;
-    d->group_start = NULL;
-    d->group_vertices = NULL;
-    d->row = NULL;
     d->num_groups = 0;
     stm__traj_corr_index_free(mem, &d->corr);
     d->corr_cached = -1;
@@ -508,24 +501,13 @@ static stm_status traj_decode_segment(stm__payload_decoder *base, const stm__seg
     d->groups = (stm__traj_group *)stm__calloc_array(mem, G, sizeof(stm__traj_group));
     if (!d->scratch)
         d->scratch = (float *)stm__alloc_array(mem, 3 * STM__TRAJ_CHUNK, sizeof(float));
-    if (G > 1) {
-        size_t largest = 0;
-        d->group_start = (uint32_t *)stm__alloc_array(mem, (size_t)G + 1, sizeof(uint32_t));
-        d->group_vertices = (uint32_t *)stm__alloc_array(mem, V, sizeof(uint32_t));
-        for (g = 0; g < G; g++)
-            if (3 * (size_t)seg->groups[g].num_vertices > largest)
-                largest = 3 * (size_t)seg->groups[g].num_vertices;
-        d->row = (float *)stm__alloc_array(mem, largest, sizeof(float));
-    }
     if (!d->groups || !d->scratch ||
-        (G > 1 && (!d->group_start || !d->group_vertices || !d->row))) {
+        (G > 1 && stm__group_scatter_init(mem, &d->scatter, V, G, seg->labels) != STM_OK)) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
         goto done;
     }
     d->num_groups = G;
     d->tau = tau;
-    if (G > 1)
-        stm__group_lists(V, G, NULL, seg->labels, d->group_start, d->group_vertices);
     c.p = seg->payload;
     c.left = (size_t)seg->payload_size;
     c.bad = 0;
@@ -541,8 +523,8 @@ static stm_status traj_decode_segment(stm__payload_decoder *base, const stm__seg
         const stm__traversal *trav;
         stm__traj_codes codes;
         memset(&own, 0, sizeof(own));
-        st = traversal_of(d, G > 1 ? d->group_vertices + d->group_start[g] : NULL, nv, &own,
-                          &trav);
+        st = traversal_of(d, G > 1 ? d->scatter.vertices + d->scatter.start[g] : NULL, nv,
+                          &own, &trav);
         if (st != STM_OK) {
             stm__fail(detail, st, "out of memory (traversal)");
             break;
@@ -585,18 +567,14 @@ done:
 /* Frame t of the kept segment, corrections applied. */
 static stm_status read_frame(traj_decoder *d, uint32_t t, float *f, char *detail)
 {
-    uint32_t G = d->num_groups, g, v;
+    uint32_t G = d->num_groups, g;
     for (g = 0; g < G; g++) {
-        const stm__traj_group *p = &d->groups[g];
-        const uint32_t *verts;
         if (G == 1) {
-            stm__traj_reconstruct(p, t, f, d->scratch);
+            stm__traj_reconstruct(&d->groups[g], t, f, d->scratch);
             continue;
         }
-        verts = d->group_vertices + d->group_start[g];
-        stm__traj_reconstruct(p, t, d->row, d->scratch);
-        for (v = 0; v < p->num_vertices; v++)
-            memcpy(f + 3 * (size_t)verts[v], d->row + 3 * (size_t)v, 3 * sizeof(float));
+        stm__traj_reconstruct(&d->groups[g], t, d->scatter.row, d->scratch);
+        stm__group_scatter_rows(&d->scatter, g, f);
     }
     if (d->corr.present) {
         uint32_t chunk = t / d->corr.chunk_frames, local, e;
