@@ -48,6 +48,12 @@ if(TARGET stm)
   add_test(NAME stm_cli
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:stm> ${STM_SHARED_DATA_DIR}
             ${CMAKE_CURRENT_SOURCE_DIR}/data)
+  # Under ulimit -v every encode and decode ends with exit 0 or "out of memory", with
+  # OpenBLAS's threads or not (issue 19 row 10, tools/cli_blas.c); 77 = no ulimit -v.
+  add_test(NAME stm_memory_limit
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/memory_limit_test.sh $<TARGET_FILE:stm>
+            ${STM_SHARED_DATA_DIR})
+  set_tests_properties(stm_memory_limit PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800)
 endif()
 
 # --- Python package (issue #4) ----------------------------------------------------

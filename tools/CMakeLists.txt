@@ -9,6 +9,7 @@ endif()
 add_executable(stm
   stm_cli.c       # main, the command dispatch, the main help
   cli_common.c    # what the commands share (cli_common.h)
+  cli_blas.c      # OpenBLAS threads and work buffers under a memory limit
   cmd_encode.c
   cmd_decode.c
   cmd_info.c

@@ -3,6 +3,7 @@
  * sequence of OBJ frames, read batch by batch and pushed to the streaming encoder.
  */
 #include "cli_common.h"
+#include "cli_blas.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -446,6 +447,8 @@ int cmd_encode(int argc, char **argv)
             if (o.max_error_rel > 0)
                 rc = set_max_error_rel(enc, o.input, o.max_error_rel);
         }
+        if (rc == 0)
+            rc = prepare_blas_for_encoder(enc); /* cli_blas.c: under a memory limit */
         if (rc == 0)
             rc = run_encoder(enc, &in, &o);
     }

@@ -12,8 +12,8 @@
  * removes it when freed unfinished); the writers of anim_io do the same.
  */
 #include "cli_common.h"
+#include "cli_blas.h"
 
-#include <dlfcn.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -59,32 +59,10 @@ static int show_help_for(const char *command)
     return 0;
 }
 
-/*
- * libstm's LAPACK and BLAS calls work on small matrices (frames x frames, a few
- * thousand rows), where a multi-threaded OpenBLAS spends more time waking and
- * spinning its threads than computing (samba encode, 2 cores: 0.45-2 s instead of
- * 0.38 s).  The library cannot change that (it would be global state); the tool is an
- * application and asks OpenBLAS, when it is the BLAS in use, for one thread unless the
- * user chose a count through OPENBLAS_NUM_THREADS or OMP_NUM_THREADS.  libstm's own
- * threads (--threads) are separate.
- */
-static void prefer_single_threaded_blas(void)
-{
-    void *sym;
-    void (*set_threads)(int);
-    if (getenv("OPENBLAS_NUM_THREADS") || getenv("OMP_NUM_THREADS"))
-        return;
-    sym = dlsym(RTLD_DEFAULT, "openblas_set_num_threads");
-    if (!sym)
-        return;
-    memcpy(&set_threads, &sym, sizeof(set_threads)); /* object to function pointer */
-    set_threads(1);
-}
-
 int main(int argc, char **argv)
 {
     const char *cmd;
-    prefer_single_threaded_blas();
+    choose_blas_threads(); /* cli_blas.c: and under a memory limit, before main */
     if (argc < 2)
         return report(EXIT_USAGE, "no command given (see 'stm help')");
     cmd = argv[1];
