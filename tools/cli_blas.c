@@ -46,10 +46,12 @@
 
 /* OpenBLAS's BUFFER_SIZE of a default build (common_x86_64.h, common_arm64.h).  A build
  * with a larger BUFFERSIZE is caught by the alarm of reserve_one(). */
+#ifndef OPENBLAS_BUFFER_GUESS
 #if defined(__aarch64__)
 #define OPENBLAS_BUFFER_GUESS ((size_t)32 << 20)
 #else
 #define OPENBLAS_BUFFER_GUESS ((size_t)32 << 22)
+#endif
 #endif
 #define MAX_RESERVED 256 /* STM_PARAM_THREADS's maximum */
 
