@@ -19,6 +19,7 @@ C work runs with the GIL released.
 
 from __future__ import annotations
 
+from . import _blas  # first: loads _core, single-threaded OpenBLAS under a memory limit
 from . import _core
 from ._arrays import Cells, CellsLike
 from ._encode import Encoder, ParamInfo, encode, encode_file, parameters

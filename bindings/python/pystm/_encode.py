@@ -9,7 +9,7 @@ from typing import Any, BinaryIO, NamedTuple, Optional, Union
 import numpy as np
 import numpy.typing as npt
 
-from . import _core
+from . import _blas, _core
 from ._arrays import CellsLike, as_cells, as_frames, as_times
 from ._errors import BadStateError, InvalidArgumentError
 
@@ -136,6 +136,8 @@ class Encoder:
         if num_vertices < 1:
             raise InvalidArgumentError("num_vertices must be at least 1")
         cells = as_cells(self._cells, num_vertices)  # checks ids against V
+        # Under a memory limit: OpenBLAS's buffers mapped first, fewer threads if need be.
+        self._params = _blas.threads_for_encoder(self._params, _PARAMS["threads"].id)
         core = _core.Encoder()
         for pid, value in self._params:
             core.set_param(pid, value)
