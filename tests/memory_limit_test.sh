@@ -28,6 +28,11 @@ if [ ! -r "$mesh" ] || [ ! -r "$cache" ]; then
   exit 77
 fi
 command -v timeout >/dev/null || { echo "SKIP: no timeout command"; exit 77; }
+# A sanitizer build reserves its shadow memory at start: no run under a limit.
+if (ulimit -v 1000000; "$stm" --version 2>&1) | grep -q Sanitizer; then
+  echo "SKIP: $stm is a sanitizer build (its shadow memory does not fit under ulimit -v)"
+  exit 77
+fi
 
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
