@@ -88,7 +88,11 @@ void stm_aio_mesh_free(stm_aio_mesh *mesh);
  * vertex colours are checked and ignored); `f` lines give faces of 3 or more points,
  * with 1-based indices, optionally `i/t`, `i//n` or `i/t/n`, and negative indices
  * relative to the vertices read so far.  Other lines (vn, vt, g, o, s, usemtl, l,
- * comments ...) are ignored.  Faces are kept as they are: triangles, quads, polygons.
+ * comments, any keyword of ASCII letters, digits and '_', lines with nothing visible)
+ * are ignored.  A UTF-8 byte order mark at the start of the text is skipped; a keyword
+ * holding any other byte outside printable ASCII, or 'v'/'f' glued to a number, is a
+ * damaged record (STM_AIO_ERROR_FORMAT naming the line), never silently ignored.
+ * Faces are kept as they are: triangles, quads, polygons.
  * On success `*mesh` holds the mesh (free with stm_aio_mesh_free); on failure it is
  * zeroed.  STM_AIO_ERROR_IO if the file cannot be read; STM_AIO_ERROR_FORMAT for a
  * malformed number, an index of 0 or out of range, a face of fewer than 3 points, a

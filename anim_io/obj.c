@@ -248,6 +248,63 @@ static stm_aio_status parse_face_line(obj_parser *ps, char *cursor)
     return add_face(ps, points);
 }
 
+/* A keyword no OBJ writer makes, and so most likely a damaged `v` or `f` record:
+ * one with a byte outside printable ASCII (a UTF-8 byte order mark in the middle of a
+ * file, a no-break or zero-width space, a control character), or 'v' or 'f' glued to
+ * a number.  Ignoring such a line, as other unknown records are, would silently drop
+ * a vertex (and shift every face index after it) or a face.  A line that holds
+ * nothing visible (only such bytes, and no other token: the DOS end-of-file mark
+ * 0x1A, a stray byte order mark before a comment) loses nothing and is ignored. */
+static int is_damaged_keyword(const char *kw, const char *rest)
+{
+    const unsigned char *p = (const unsigned char *)kw;
+    int invisible = 0, visible = 0;
+    if ((kw[0] == 'v' || kw[0] == 'f') &&
+        (isdigit((unsigned char)kw[1]) || kw[1] == '-' || kw[1] == '+' || kw[1] == '.'))
+        return 1;
+    for (; *p; ++p) {
+        if (*p < 0x21 || *p > 0x7e)
+            invisible = 1;
+        else
+            visible = 1;
+    }
+    if (!invisible)
+        return 0;
+    while (is_space(*rest))
+        ++rest;
+    return visible || *rest != '\0';
+}
+
+/* The error of a damaged keyword (is_damaged_keyword), showing its first bytes with
+ * every byte outside printable ASCII as \xHH. */
+static stm_aio_status damaged_keyword_error(const obj_parser *ps, const char *kw)
+{
+    char shown[4 * 24 + 4];
+    size_t n = 0, i;
+    int invisible = 0;
+    for (i = 0; kw[i] && i < 24; ++i) {
+        unsigned char c = (unsigned char)kw[i];
+        if (c < 0x21 || c > 0x7e) {
+            snprintf(shown + n, sizeof shown - n, "\\x%02X", c);
+            n += 4;
+            invisible = 1;
+        } else {
+            shown[n++] = (char)c;
+        }
+    }
+    if (kw[i])
+        shown[n++] = '.', shown[n++] = '.', shown[n++] = '.';
+    shown[n] = '\0';
+    if (invisible)
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                             "%s:%lu: unexpected bytes in the record '%s' (a byte order "
+                             "mark or other invisible characters before the keyword?)",
+                             ps->name, ps->line, shown);
+    return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                         "%s:%lu: malformed record '%s' (no space after '%c'?)", ps->name,
+                         ps->line, shown, kw[0]);
+}
+
 /* One line, NUL-terminated at `eol`: the comment cut off, then the record handed to
  * its parser by keyword. */
 static stm_aio_status parse_line(obj_parser *ps, char *line, const char *eol)
@@ -268,6 +325,8 @@ static stm_aio_status parse_line(obj_parser *ps, char *line, const char *eol)
         return parse_vertex_line(ps, cursor);
     if (strcmp(kw, "f") == 0)
         return parse_face_line(ps, cursor);
+    if (is_damaged_keyword(kw, cursor))
+        return damaged_keyword_error(ps, kw);
     /* Every other record (vn, vt, vp, g, o, s, l, usemtl, mtllib, ...) is ignored. */
     return STM_AIO_OK;
 }
@@ -334,6 +393,11 @@ static stm_aio_status parse_obj_in_place(char *buf, size_t size, const char *nam
     ps.name = name ? name : "<obj>";
     ps.err = err;
     ps.err_size = err_size;
+    /* A UTF-8 byte order mark (EF BB BF), which some editors put at the start of a
+     * text file, is not part of the first line. */
+    if (size >= 3 && (unsigned char)buf[0] == 0xEF && (unsigned char)buf[1] == 0xBB &&
+        (unsigned char)buf[2] == 0xBF)
+        p += 3;
 
     if (!stm_aio__reserve((void **)&ps.offsets, &ps.offsets_cap, 1, sizeof *ps.offsets))
         st = stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,

@@ -231,7 +231,13 @@ elif cmd == "obj-edit":  # SRC DST MODE: vertex-count / faces / nan / bad-index 
         out.append(line)
     if mode == "vertex-count":
         out.append("v 0 0 0")
-    open(args[1], "w").write("\n".join(out) + "\n")
+    if mode == "bom-start":  # a UTF-8 byte order mark right before the first 'v' line
+        out = [line for line in out if not line.startswith("#")]
+        out[0] = "\ufeff" + out[0]
+    if mode == "bom-middle":  # the same mark before the 10th 'v' line
+        vs = [i for i, line in enumerate(out) if line.startswith("v ")]
+        out[vs[9]] = "\ufeff" + out[vs[9]]
+    open(args[1], "w", encoding="utf-8").write("\n".join(out) + "\n")
 elif cmd == "info-json":  # FILE V F: check the stable keys and their consistency
     j = json.load(open(args[0]))
     V, F = int(args[1]), int(args[2])
@@ -482,6 +488,25 @@ expect_fail "malformed number in --mesh" 2 "out.stm" \
     "$STM" encode --mesh bad_number.obj "$BONE_PC2" -o out.stm
 py obj-edit "$BONE_OBJ" nan_mesh.obj nan
 expect_fail "NaN in --mesh" 2 "out.stm" "$STM" encode --mesh nan_mesh.obj "$BONE_PC2" -o out.stm
+
+# A UTF-8 byte order mark (issue 19 row 6): skipped at the start of a file, so the
+# first 'v' line counts; elsewhere an error naming the line, never a vertex dropped.
+py obj-edit "$BONE_OBJ" bom_start.obj bom-start
+check "bom_start.obj starts with EF BB BF then 'v '" bash -c '[ "$(head -c 5 bom_start.obj | od -An -tx1 | tr -d " ")" = efbbbf7620 ]'
+expect_ok "encode with a --mesh starting with a byte order mark" \
+    "$STM" encode --mesh bom_start.obj "$BONE_PC2" -o bom.stm --quiet
+check "the same file as with the unmarked mesh (every vertex, the same faces)" cmp bom.stm bone.stm
+py obj-edit "$BONE_OBJ" bom_middle.obj bom-middle
+expect_fail "a byte order mark in the middle of --mesh" 2 "out.stm" \
+    "$STM" encode --mesh bom_middle.obj "$BONE_PC2" -o out.stm
+check "the message names the line and the bytes" grep -q 'bom_middle.obj:11: unexpected bytes.*\\xEF\\xBB\\xBFv' stderr.txt
+rm -rf seq_bom && mkdir seq_bom && cp objs/frame_0000[0-3].obj seq_bom/
+py obj-edit objs/frame_00000.obj seq_bom/frame_00000.obj bom-start
+py obj-edit objs/frame_00002.obj seq_bom/frame_00002.obj bom-start
+expect_ok "encode OBJ frames whose files start with a byte order mark" "$STM" encode seq_bom -o seq_bom.stm --quiet
+expect_ok "info of the OBJ frames with byte order marks" "$STM" info seq_bom.stm --json
+check "the OBJ frames keep their 754 vertices" python3 -c "
+import json; j = json.load(open('stdout.txt')); assert j['vertices'] == 754 and j['frames'] == 4, j"
 
 py pc2-nan "$BONE_PC2" nan0.pc2 0 5 nan
 expect_fail "NaN in the first PC2 frame" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" nan0.pc2 -o out.stm

@@ -511,6 +511,62 @@ TEST_CASE("Malformed OBJ text gives a format error with the line", "[anim_io]")
     CHECK(contains(parse_error("f 1 2 4\nv 0 0 0\nv 1 0 0\nv 0 1 0\n"), "test.obj:1:"));
 }
 
+TEST_CASE("A UTF-8 byte order mark is skipped at the start; invisible bytes elsewhere are an "
+          "error naming the line (issue 19 row 6)",
+          "[anim_io]")
+{
+    const std::string bom = "\xEF\xBB\xBF";
+    const std::string quad = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 4 3\n";
+    char err[512];
+    // At the start of the text (in memory and on disk), the first 'v' line counts.
+    Mesh plain, marked;
+    REQUIRE(stm_aio_parse_obj(quad.data(), quad.size(), "a.obj", &plain.m, err, sizeof err) ==
+            STM_AIO_OK);
+    const std::string with_bom = bom + quad;
+    REQUIRE(stm_aio_parse_obj(with_bom.data(), with_bom.size(), "b.obj", &marked.m, err,
+                              sizeof err) == STM_AIO_OK);
+    REQUIRE(marked.m.num_vertices == 4);
+    REQUIRE(marked.m.num_cells == 1);
+    CHECK(std::vector<float>(marked.m.positions, marked.m.positions + 12) ==
+          std::vector<float>(plain.m.positions, plain.m.positions + 12));
+    CHECK(std::vector<uint32_t>(marked.m.connectivity, marked.m.connectivity + 4) ==
+          std::vector<uint32_t>{0, 1, 3, 2});
+    TempDir tmp;
+    write_text(tmp.file("bom.obj"), with_bom);
+    Mesh from_disk;
+    REQUIRE(stm_aio_read_obj(tmp.file("bom.obj").c_str(), &from_disk.m, err, sizeof err) ==
+            STM_AIO_OK);
+    CHECK(from_disk.m.num_vertices == 4);
+    // Only the mark itself is skipped: the line numbers stay those of the file.
+    CHECK(contains(parse_error(bom + "v 0 0 0\nv 1 x 0\n"), "test.obj:2:"));
+
+    // Elsewhere, a keyword carrying invisible or non-ASCII bytes is a damaged record:
+    // ignoring it would drop a vertex and shift every face index after it.
+    std::string msg = parse_error("v 0 0 0\n" + bom + "v 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    CHECK(contains(msg, "test.obj:2:"));
+    CHECK(contains(msg, "\\xEF\\xBB\\xBFv"));
+    CHECK(contains(msg, "byte order mark"));
+    CHECK(contains(parse_error("v 0 0 0\n\xC2\xA0v 1 0 0\n"), "test.obj:2:"));      // no-break space
+    CHECK(contains(parse_error("v 0 0 0\n\xE2\x80\x8B" "f 1 1 1\n"), "test.obj:2:")); // zero-width
+    CHECK(contains(parse_error("v 0 0 0\n\x01v 1 0 0\n"), "test.obj:2:"));           // control byte
+    CHECK(contains(parse_error("v 0 0 0\n" + bom + " v 1 0 0\n"), "test.obj:2:"));    // then a space
+    // 'v' or 'f' glued to a number.
+    CHECK(contains(parse_error("v 0 0 0\nv1 0 0\n"), "test.obj:2: malformed record 'v1'"));
+    CHECK(contains(parse_error("v 0 0 0\nv-1 0 0\n"), "no space after 'v'"));
+    CHECK(contains(parse_error("v 0 0 0\nf1 1 1\n"), "no space after 'f'"));
+
+    // What is still ignored: unknown keywords of letters, digits and '_' (vt, cstype,
+    // an exporter's own records), and lines with nothing visible on them (a stray mark
+    // before a comment, the DOS end-of-file byte 0x1A).
+    const std::string ignored = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvendor_ext 1 2\nvt 0 0\n" + bom +
+                                "# comment\n\xC2\xA0\nf 1 2 3\n\x1A\n";
+    Mesh kept;
+    REQUIRE(stm_aio_parse_obj(ignored.data(), ignored.size(), "c.obj", &kept.m, err,
+                              sizeof err) == STM_AIO_OK);
+    CHECK(kept.m.num_vertices == 3);
+    CHECK(kept.m.num_cells == 1);
+}
+
 TEST_CASE("Malformed PC2 files give a format error with a message", "[anim_io]")
 {
     TempDir tmp;
