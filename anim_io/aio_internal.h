@@ -65,9 +65,23 @@ stm_aio_status stm_aio__check_finite_frame(const float *xyz, uint32_t num_vertic
 /* Sort file names in natural order: runs of digits compare as numbers. */
 void stm_aio__sort_natural(char **names, size_t count);
 
-/* Read a whole file into a malloc()ed, NUL-terminated buffer. */
-stm_aio_status stm_aio__read_whole_file(const char *path, char **out, size_t *out_size,
-                                        char *err, size_t err_size);
+/* "a directory", "a FIFO", "a character device", ... for a stat() st_mode. */
+const char *stm_aio__file_kind(unsigned long mode);
+
+/* Open `path` for binary reading and get its size.  It must be a regular file: a
+ * directory, FIFO, device or socket is STM_AIO_ERROR_IO naming what it is, refused
+ * before it is opened (so a FIFO never blocks). */
+stm_aio_status stm_aio__open_sized(const char *path, FILE **fp_out, uint64_t *size,
+                                   char *err, size_t err_size);
+
+/* STM_AIO_ERROR_UNSUPPORTED: "PATH is too large for WHAT: N bytes, the limit is L". */
+stm_aio_status stm_aio__too_large(const char *path, const char *what, uint64_t bytes,
+                                  uint64_t max_bytes, char *err, size_t err_size);
+
+/* Read a whole regular file (stm_aio__open_sized) of at most `max_bytes` into a
+ * malloc()ed, NUL-terminated buffer; a larger one is refused before any reading. */
+stm_aio_status stm_aio__read_whole_file(const char *path, uint64_t max_bytes, char **out,
+                                        size_t *out_size, char *err, size_t err_size);
 
 /* ---------------------------------------------------------------------------------
  * Byte order.  static inline: the readers and writers call them once per coordinate,
@@ -129,6 +143,10 @@ static inline int32_t as_int32(uint32_t u)
  * directory writer of obj_sequence.c.
  * ------------------------------------------------------------------------------ */
 
+/* stm_aio_read_obj with another size limit than STM_AIO_OBJ_MAX_BYTES (for tests). */
+stm_aio_status stm_aio__read_obj_limited(const char *path, uint64_t max_bytes,
+                                         stm_aio_mesh *mesh, char *err, size_t err_size);
+
 /* Format the face/line/point records of the cells once, as OBJ text. */
 stm_aio_status stm_aio__cells_to_obj_text(uint32_t num_vertices, size_t num_cells,
                                           const uint8_t *types, const uint32_t *offsets,
@@ -166,11 +184,9 @@ struct stm_aio_reader {
 /* The 12 bytes a PC2 file starts with (pc2.c); reader.c recognises PC2 by them. */
 extern const unsigned char stm_aio__pc2_signature[12];
 
-/* reader.c, for the openers of the binary caches: open `path` for binary reading and
- * get its size (it must be a regular file); check that `data_bytes` holds exactly
- * `frames` frames of `frame_bytes` bytes. */
-stm_aio_status stm_aio__open_sized(const char *path, FILE **fp_out, uint64_t *size,
-                                   char *err, size_t err_size);
+/* reader.c, for the openers of the binary caches (which open their file with
+ * stm_aio__open_sized): check that `data_bytes` holds exactly `frames` frames of
+ * `frame_bytes` bytes. */
 stm_aio_status stm_aio__check_data_size(const char *path, const char *fmt_name,
                                         uint64_t frames, uint32_t points,
                                         uint64_t frame_bytes, uint64_t data_bytes,

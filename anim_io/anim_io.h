@@ -53,7 +53,7 @@ typedef enum stm_aio_status {
     /** The frames of an OBJ sequence disagree (vertex count or faces). */
     STM_AIO_ERROR_MISMATCH = 5,
     /** Valid data the target format cannot hold (3D cells in an OBJ, more frames than
-     *  a PC2 header can count). */
+     *  a PC2 header can count), or an OBJ file larger than STM_AIO_OBJ_MAX_BYTES. */
     STM_AIO_ERROR_UNSUPPORTED = 6
 } stm_aio_status;
 
@@ -80,6 +80,15 @@ typedef struct stm_aio_mesh {
     uint32_t *connectivity;  /* cell_offsets[num_cells], 0-based */
 } stm_aio_mesh;
 
+/**
+ * The largest OBJ file read (and written: a frame whose text would be larger is
+ * refused), 4 GiB.  Reading holds the whole text and then the mesh's arrays, so it is
+ * what bounds the memory of an OBJ reader; real meshes stay far below it (4 GiB of OBJ
+ * text is some 60 million vertices with their triangles, at the 63 bytes per vertex of
+ * the shared data sets).
+ */
+#define STM_AIO_OBJ_MAX_BYTES ((uint64_t)1 << 32)
+
 /** Free the arrays of `mesh` and zero it.  NULL is a no-op. */
 void stm_aio_mesh_free(stm_aio_mesh *mesh);
 
@@ -94,7 +103,10 @@ void stm_aio_mesh_free(stm_aio_mesh *mesh);
  * damaged record (STM_AIO_ERROR_FORMAT naming the line), never silently ignored.
  * Faces are kept as they are: triangles, quads, polygons.
  * On success `*mesh` holds the mesh (free with stm_aio_mesh_free); on failure it is
- * zeroed.  STM_AIO_ERROR_IO if the file cannot be read; STM_AIO_ERROR_FORMAT for a
+ * zeroed.  STM_AIO_ERROR_IO if the file cannot be read or is not a regular file (a
+ * directory, a FIFO, a device: refused before it is opened, naming what it is);
+ * STM_AIO_ERROR_UNSUPPORTED if it is larger than STM_AIO_OBJ_MAX_BYTES (refused before
+ * anything is read); STM_AIO_ERROR_FORMAT for a
  * malformed number, an index of 0 or out of range, a face of fewer than 3 points, a
  * NaN/Inf (or float-overflowing) coordinate, or no vertex at all; messages give
  * "PATH:LINE:".
@@ -150,7 +162,10 @@ typedef struct stm_aio_reader stm_aio_reader;
  * gives the mesh (stm_aio_reader_mesh) and every later one must have the same vertex
  * count and the same faces (checked as the frames are read: STM_AIO_ERROR_MISMATCH
  * naming the file).
- * STM_AIO_ERROR_IO (missing or unreadable file, no match), STM_AIO_ERROR_FORMAT
+ * STM_AIO_ERROR_IO (missing or unreadable file, no match, a PC2/MDD/OBJ path that is
+ * not a regular file: a FIFO or a device is refused before it is opened, naming what
+ * it is), STM_AIO_ERROR_UNSUPPORTED (an OBJ frame larger than STM_AIO_OBJ_MAX_BYTES),
+ * STM_AIO_ERROR_FORMAT
  * (wrong signature or version, malformed or absurd header, truncated data, non-finite
  * start/rate/time), STM_AIO_ERROR_INVALID_ARGUMENT.  On failure *out is NULL.
  */

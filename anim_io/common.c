@@ -7,11 +7,15 @@
 
 #include <ctype.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <sys/types.h>
+#include <unistd.h>
 
 /* ---------------------------------------------------------------------------------
  * Messages
@@ -175,28 +179,131 @@ void stm_aio__sort_natural(char **names, size_t count)
     qsort(names, count, sizeof *names, natural_compare_qsort);
 }
 
-/* Read a whole file into a malloc()ed, NUL-terminated buffer. */
-stm_aio_status stm_aio__read_whole_file(const char *path, char **out, size_t *out_size,
-                                        char *err, size_t err_size)
+/* ---------------------------------------------------------------------------------
+ * Opening input files
+ * ------------------------------------------------------------------------------ */
+
+const char *stm_aio__file_kind(unsigned long mode)
 {
+    mode_t m = (mode_t)mode;
+    if (S_ISDIR(m))
+        return "a directory";
+    if (S_ISFIFO(m))
+        return "a FIFO";
+    if (S_ISCHR(m))
+        return "a character device";
+    if (S_ISBLK(m))
+        return "a block device";
+    if (S_ISSOCK(m))
+        return "a socket";
+    return "not a regular file";
+}
+
+static stm_aio_status not_regular(const char *path, mode_t mode, char *err,
+                                  size_t err_size)
+{
+    return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "%s is not a regular file (%s)",
+                         path, stm_aio__file_kind((unsigned long)mode));
+}
+
+/* Open `path` for binary reading and get its size; it must be a regular file. */
+stm_aio_status stm_aio__open_sized(const char *path, FILE **fp_out, uint64_t *size,
+                                   char *err, size_t err_size)
+{
+    struct stat sb;
+    int fd, flags;
     FILE *fp;
-    char *buf = NULL;
-    size_t cap = 0, size = 0;
-    *out = NULL;
-    *out_size = 0;
-    fp = fopen(path, "rb");
-    if (!fp)
+    *fp_out = NULL;
+    *size = 0;
+    /* Checked before opening: opening a device can have effects of its own, and a FIFO
+     * opened for reading waits for a writer. */
+    if (stat(path, &sb) != 0)
         return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot open %s: %s", path,
                              strerror(errno));
-    for (;;) {
-        size_t got;
-        if (!stm_aio__reserve((void **)&buf, &cap, size + 65536 + 1, 1)) {
-            free(buf);
-            fclose(fp);
-            return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
-                                 "%s: out of memory reading the file", path);
-        }
-        got = fread(buf + size, 1, cap - size - 1, fp);
+    if (!S_ISREG(sb.st_mode))
+        return not_regular(path, sb.st_mode, err, err_size);
+    /* O_NONBLOCK in case the name was replaced by a FIFO since; then checked again on
+     * what was opened. */
+    fd = open(path, O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
+    if (fd < 0)
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot open %s: %s", path,
+                             strerror(errno));
+    if (fstat(fd, &sb) != 0) {
+        int e = errno;
+        close(fd);
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot stat %s: %s", path,
+                             strerror(e));
+    }
+    if (!S_ISREG(sb.st_mode)) {
+        close(fd);
+        return not_regular(path, sb.st_mode, err, err_size);
+    }
+    flags = fcntl(fd, F_GETFL);
+    if (flags >= 0)
+        (void)fcntl(fd, F_SETFL, flags & ~O_NONBLOCK);
+    fp = fdopen(fd, "rb");
+    if (!fp) {
+        int e = errno;
+        close(fd);
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot open %s: %s", path,
+                             strerror(e));
+    }
+    *size = (uint64_t)sb.st_size;
+    *fp_out = fp;
+    return STM_AIO_OK;
+}
+
+/* "4 GiB" for whole GiB, else the bytes. */
+static void format_limit(char *buf, size_t size, uint64_t bytes)
+{
+    const uint64_t gib = (uint64_t)1 << 30;
+    if (bytes >= gib && bytes % gib == 0)
+        snprintf(buf, size, "%llu GiB", (unsigned long long)(bytes / gib));
+    else
+        snprintf(buf, size, "%llu bytes", (unsigned long long)bytes);
+}
+
+stm_aio_status stm_aio__too_large(const char *path, const char *what, uint64_t bytes,
+                                  uint64_t max_bytes, char *err, size_t err_size)
+{
+    char limit[48];
+    format_limit(limit, sizeof limit, max_bytes);
+    return stm_aio__fail(STM_AIO_ERROR_UNSUPPORTED, err, err_size,
+                         "%s is too large for %s: %llu bytes, the limit is %s", path, what,
+                         (unsigned long long)bytes, limit);
+}
+
+/* Read a whole regular file of at most max_bytes into a malloc()ed, NUL-terminated
+ * buffer. */
+stm_aio_status stm_aio__read_whole_file(const char *path, uint64_t max_bytes, char **out,
+                                        size_t *out_size, char *err, size_t err_size)
+{
+    FILE *fp;
+    char *buf;
+    uint64_t file_size;
+    size_t size = 0, want;
+    stm_aio_status st;
+    *out = NULL;
+    *out_size = 0;
+    st = stm_aio__open_sized(path, &fp, &file_size, err, err_size);
+    if (st != STM_AIO_OK)
+        return st;
+    if (file_size > max_bytes || file_size >= (uint64_t)((size_t)-1)) {
+        fclose(fp);
+        return stm_aio__too_large(path, "an OBJ file", file_size, max_bytes, err, err_size);
+    }
+    /* The size the file had when opened, and no more: memory is bounded by it even if
+     * the file grows while it is read. */
+    want = (size_t)file_size;
+    buf = (char *)malloc(want + 1);
+    if (!buf) {
+        fclose(fp);
+        return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
+                             "%s: out of memory reading the file (%llu bytes)", path,
+                             (unsigned long long)file_size);
+    }
+    while (size < want) {
+        size_t got = fread(buf + size, 1, want - size, fp);
         size += got;
         if (got == 0) {
             if (ferror(fp)) {
@@ -206,7 +313,7 @@ stm_aio_status stm_aio__read_whole_file(const char *path, char **out, size_t *ou
                 return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
                                      "cannot read %s: %s", path, strerror(e));
             }
-            break;
+            break; /* shorter than when opened */
         }
     }
     fclose(fp);

@@ -449,6 +449,12 @@ stm_aio_status stm_aio_parse_obj(const char *text, size_t size, const char *name
 stm_aio_status stm_aio_read_obj(const char *path, stm_aio_mesh *mesh, char *err,
                                 size_t err_size)
 {
+    return stm_aio__read_obj_limited(path, STM_AIO_OBJ_MAX_BYTES, mesh, err, err_size);
+}
+
+stm_aio_status stm_aio__read_obj_limited(const char *path, uint64_t max_bytes,
+                                         stm_aio_mesh *mesh, char *err, size_t err_size)
+{
     char *buf;
     size_t size;
     stm_aio_status st;
@@ -459,7 +465,7 @@ stm_aio_status stm_aio_read_obj(const char *path, stm_aio_mesh *mesh, char *err,
     if (!path)
         return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
                              "path is NULL");
-    st = stm_aio__read_whole_file(path, &buf, &size, err, err_size);
+    st = stm_aio__read_whole_file(path, max_bytes, &buf, &size, err, err_size);
     if (st != STM_AIO_OK)
         return st;
     st = parse_obj_in_place(buf, size, path, mesh, err, err_size);

@@ -33,32 +33,6 @@ void stm_aio_reader_close(stm_aio_reader *r)
  * Binary point caches (PC2, MDD): what their openers share
  * ------------------------------------------------------------------------------ */
 
-/* Open `path` for binary reading and get its size; it must be a regular file. */
-stm_aio_status stm_aio__open_sized(const char *path, FILE **fp_out, uint64_t *size,
-                                   char *err, size_t err_size)
-{
-    struct stat sb;
-    FILE *fp = fopen(path, "rb");
-    *fp_out = NULL;
-    if (!fp)
-        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot open %s: %s", path,
-                             strerror(errno));
-    if (fstat(fileno(fp), &sb) != 0) {
-        int e = errno;
-        fclose(fp);
-        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot stat %s: %s", path,
-                             strerror(e));
-    }
-    if (!S_ISREG(sb.st_mode)) {
-        fclose(fp);
-        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "%s is not a regular file",
-                             path);
-    }
-    *size = (uint64_t)sb.st_size;
-    *fp_out = fp;
-    return STM_AIO_OK;
-}
-
 /* Check that `data_bytes` holds exactly `frames` frames of `frame_bytes` bytes. */
 stm_aio_status stm_aio__check_data_size(const char *path, const char *fmt_name,
                                         uint64_t frames, uint32_t points,
@@ -99,7 +73,7 @@ static stm_aio_format guess_format(const char *path)
         return STM_AIO_FORMAT_MDD;
     if (stm_aio_ends_with_ci(path, ".obj") || (!exists && stm_aio__has_glob_chars(path)))
         return STM_AIO_FORMAT_OBJ_SEQUENCE;
-    if (exists) {
+    if (exists && S_ISREG(sb.st_mode)) {
         unsigned char sig[12];
         FILE *fp = fopen(path, "rb");
         int is_pc2 = 0;
@@ -132,6 +106,10 @@ stm_aio_status stm_aio_reader_open(stm_aio_reader **out, const char *path,
             if (stat(path, &sb) != 0)
                 return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
                                      "cannot open %s: %s", path, strerror(errno));
+            if (!S_ISREG(sb.st_mode))
+                return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
+                                     "%s is not a regular file (%s)", path,
+                                     stm_aio__file_kind((unsigned long)sb.st_mode));
             return stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size,
                                  "%s: unknown animation format (expected .pc2, .mdd, or "
                                  "a directory or glob of .obj frames)", path);

@@ -471,6 +471,23 @@ expect_fail "compare with one input" 1 "" "$STM" compare bone.stm
 # ---------------------------------------------------------------------------------
 expect_fail "missing input" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" missing.pc2 -o out.stm
 expect_fail "missing --mesh" 2 "out.stm" "$STM" encode --mesh missing.obj "$BONE_PC2" -o out.stm
+# OBJ reading has the regular-file check and the size cap of the other readers (issue 19
+# row 12): a device, a FIFO or a file above 4 GiB fails at once, naming it.
+expect_fail "--mesh /dev/zero fails at once" 2 "out.stm" \
+    timeout 10 "$STM" encode --mesh /dev/zero "$BONE_PC2" -o out.stm
+check "the message says /dev/zero is a device" grep -q '/dev/zero is not a regular file (a character device)' stderr.txt
+mkfifo fifo.obj fifo.pc2
+expect_fail "--mesh a FIFO fails at once" 2 "out.stm" \
+    timeout 10 "$STM" encode --mesh fifo.obj "$BONE_PC2" -o out.stm
+check "the message names the FIFO" grep -q 'fifo.obj is not a regular file (a FIFO)' stderr.txt
+expect_fail "a FIFO as the PC2 input fails at once" 2 "out.stm" \
+    timeout 10 "$STM" encode --mesh "$BONE_OBJ" fifo.pc2 -o out.stm
+check "the message names the FIFO input" grep -q 'fifo.pc2 is not a regular file (a FIFO)' stderr.txt
+cp "$BONE_OBJ" huge.obj && truncate -s 4294967297 huge.obj
+expect_fail "--mesh larger than 4 GiB fails at once" 2 "out.stm" \
+    timeout 10 "$STM" encode --mesh huge.obj "$BONE_PC2" -o out.stm
+check "the message gives the size and the limit" grep -q 'huge.obj is too large for an OBJ file: 4294967297 bytes, the limit is 4 GiB' stderr.txt
+rm -f huge.obj
 expect_fail "missing OBJ directory" 2 "out.stm" "$STM" encode missing_dir/ -o out.stm
 expect_fail "glob matching nothing" 2 "out.stm" "$STM" encode 'objs/nothing*.obj' -o out.stm
 expect_fail "unwritable output" 2 "" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o no/such/dir/out.stm

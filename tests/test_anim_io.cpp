@@ -19,6 +19,11 @@
 #include <string>
 #include <vector>
 
+// Internal to anim_io (aio_internal.h): stm_aio_read_obj with another size limit.
+extern "C" stm_aio_status stm_aio__read_obj_limited(const char *path, uint64_t max_bytes,
+                                                    stm_aio_mesh *mesh, char *err,
+                                                    size_t err_size);
+
 namespace {
 
 // A fresh directory under /tmp, removed (with everything in it) at the end of the test.
@@ -565,6 +570,56 @@ TEST_CASE("A UTF-8 byte order mark is skipped at the start; invisible bytes else
                               sizeof err) == STM_AIO_OK);
     CHECK(kept.m.num_vertices == 3);
     CHECK(kept.m.num_cells == 1);
+}
+
+TEST_CASE("OBJ reading takes regular files only, up to STM_AIO_OBJ_MAX_BYTES, and fails "
+          "at once otherwise (issue 19 row 12)",
+          "[anim_io]")
+{
+    TempDir tmp;
+    char err[512];
+    Mesh mesh;
+    // A FIFO is refused before it is opened (opening it for reading would wait for a
+    // writer), as is a device (/dev/zero would be read until memory runs out) and a
+    // directory; each message names the path and what it is.
+    const std::string fifo = tmp.file("pipe.obj");
+    REQUIRE(mkfifo(fifo.c_str(), 0666) == 0);
+    CHECK(stm_aio_read_obj(fifo.c_str(), &mesh.m, err, sizeof err) == STM_AIO_ERROR_IO);
+    CHECK(contains(err, fifo + " is not a regular file (a FIFO)"));
+    CHECK(stm_aio_read_obj("/dev/zero", &mesh.m, err, sizeof err) == STM_AIO_ERROR_IO);
+    CHECK(contains(err, "/dev/zero is not a regular file (a character device)"));
+    CHECK(stm_aio_read_obj(tmp.path().c_str(), &mesh.m, err, sizeof err) == STM_AIO_ERROR_IO);
+    CHECK(contains(err, "is not a regular file (a directory)"));
+    // The same for the animation reader, whatever the format: a FIFO named .pc2, .mdd,
+    // .obj or with no extension never blocks.
+    for (const char *name : {"pipe.pc2", "pipe.mdd", "pipe"}) {
+        REQUIRE(mkfifo(tmp.file(name).c_str(), 0666) == 0);
+        CHECK(contains(open_error(tmp.file(name), STM_AIO_ERROR_IO), "(a FIFO)"));
+    }
+    CHECK(contains(open_error(fifo, STM_AIO_ERROR_IO), "(a FIFO)"));
+    CHECK(contains(open_error("/dev/zero", STM_AIO_ERROR_IO, STM_AIO_FORMAT_PC2),
+                   "(a character device)"));
+
+    // Larger than the limit: refused from its size, before anything is read (a sparse
+    // file of 4 GiB + 1 bytes takes no disk space and no time).
+    const std::string big = tmp.file("big.obj");
+    write_text(big, "v 0 0 0\n");
+    REQUIRE(truncate(big.c_str(), static_cast<off_t>(STM_AIO_OBJ_MAX_BYTES + 1)) == 0);
+    CHECK(stm_aio_read_obj(big.c_str(), &mesh.m, err, sizeof err) == STM_AIO_ERROR_UNSUPPORTED);
+    CHECK(contains(err, big + " is too large for an OBJ file: 4294967297 bytes, the limit is "
+                              "4 GiB"));
+    CHECK(mesh.m.positions == nullptr);
+    // At the limit exactly, a file is read (here with a small limit).
+    const std::string tri = tmp.file("tri.obj");
+    const std::string text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    write_text(tri, text);
+    REQUIRE(stm_aio__read_obj_limited(tri.c_str(), text.size(), &mesh.m, err, sizeof err) ==
+            STM_AIO_OK);
+    CHECK(mesh.m.num_vertices == 3);
+    Mesh over;
+    CHECK(stm_aio__read_obj_limited(tri.c_str(), text.size() - 1, &over.m, err, sizeof err) ==
+          STM_AIO_ERROR_UNSUPPORTED);
+    CHECK(contains(err, "the limit is 31 bytes"));
 }
 
 TEST_CASE("Malformed PC2 files give a format error with a message", "[anim_io]")
