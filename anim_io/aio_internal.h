@@ -153,11 +153,21 @@ stm_aio_status stm_aio__cells_to_obj_text(uint32_t num_vertices, size_t num_cell
                                           const uint32_t *conn, char **out,
                                           size_t *out_len, char *err, size_t err_size);
 
-/* Write one OBJ file at `path` (no renaming here). */
+/* Write one OBJ file at `path` (no renaming here); STM_AIO_ERROR_UNSUPPORTED (and the
+ * file removed) when its text would exceed `max_bytes` (STM_AIO_OBJ_MAX_BYTES: what the
+ * reader takes). */
 stm_aio_status stm_aio__write_obj_text_file(const char *path, uint32_t num_vertices,
                                             const float *xyz, const char *faces,
-                                            size_t faces_len, char *err,
-                                            size_t err_size);
+                                            size_t faces_len, uint64_t max_bytes,
+                                            char *err, size_t err_size);
+
+/* stm_aio_write_obj with another size limit than STM_AIO_OBJ_MAX_BYTES (for tests). */
+stm_aio_status stm_aio__write_obj_limited(const char *path, uint64_t max_bytes,
+                                          uint32_t num_vertices, const float *xyz,
+                                          size_t num_cells, const uint8_t *cell_types,
+                                          const uint32_t *cell_offsets,
+                                          const uint32_t *connectivity, char *err,
+                                          size_t err_size);
 
 /* ---------------------------------------------------------------------------------
  * The streaming reader (reader.c), opened by one of the format files.

@@ -125,8 +125,10 @@ stm_aio_status stm_aio_parse_obj(const char *text, size_t size, const char *name
  * Write one frame as an OBJ file (v lines, then f lines for 2D cells, l lines for
  * lines and poly-lines, p lines for vertex cells).  `num_cells` may be 0 (the three
  * cell arrays may then be NULL); `cell_types` may be NULL (all polygons).
- * STM_AIO_ERROR_UNSUPPORTED for 3D cells (tetra, hexahedron, wedge, pyramid);
- * STM_AIO_ERROR_INVALID_ARGUMENT for an id >= num_vertices or a NaN/Inf coordinate.
+ * What stm_aio_read_obj would refuse is refused: STM_AIO_ERROR_UNSUPPORTED for 3D cells
+ * (tetra, hexahedron, wedge, pyramid) and for a file that would be larger than
+ * STM_AIO_OBJ_MAX_BYTES (removed); STM_AIO_ERROR_INVALID_ARGUMENT for an id >=
+ * num_vertices, a face (a 2D cell) of fewer than 3 points or a NaN/Inf coordinate.
  * Written through "PATH.partial" and renamed.
  */
 stm_aio_status stm_aio_write_obj(const char *path, uint32_t num_vertices,
@@ -227,11 +229,14 @@ typedef struct stm_aio_pc2_writer stm_aio_pc2_writer;
 /**
  * Create "PATH.partial" and write the header for `num_frames` frames of
  * `num_vertices` points (both <= INT32_MAX, else STM_AIO_ERROR_UNSUPPORTED;
- * num_vertices >= 1).  `start` and `rate` are the PC2 start frame and sample rate.
+ * num_vertices >= 1).  `start` and `rate` are the PC2 start frame and sample rate,
+ * stored as float32: each must be finite and within the float32 range (|x| <=
+ * FLT_MAX), as the reader requires, else STM_AIO_ERROR_INVALID_ARGUMENT before any
+ * file is created (NaN, Inf, 1e300).
  */
 stm_aio_status stm_aio_pc2_writer_open(stm_aio_pc2_writer **out, const char *path,
                                        uint32_t num_vertices, uint64_t num_frames,
-                                       float start, float rate, char *err,
+                                       double start, double rate, char *err,
                                        size_t err_size);
 
 /** Append `num_frames` frames.  More frames than announced, or a NaN/Inf coordinate,

@@ -511,6 +511,13 @@ stm_aio_status stm_aio__cells_to_obj_text(uint32_t num_vertices, size_t num_cell
         n = offsets[c + 1] - offsets[c];
         if (t == 5 || t == 7 || t == 9) {
             kw = 'f';
+            if (n < 3) { /* the reader refuses such a face */
+                st = stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                                   "cell %lu is a face of %lu point%s; an OBJ face needs "
+                                   "at least 3", (unsigned long)c, (unsigned long)n,
+                                   n == 1 ? "" : "s");
+                goto bad;
+            }
         } else if (t == 3 || t == 4) {
             kw = 'l';
         } else if (t == 1) {
@@ -562,20 +569,39 @@ bad:
     return st;
 }
 
-/* Write one OBJ file at `path` (no renaming here). */
+/* Write one OBJ file at `path` (no renaming here), refusing (and removing) one whose
+ * text would exceed max_bytes. */
 stm_aio_status stm_aio__write_obj_text_file(const char *path, uint32_t num_vertices,
                                             const float *xyz, const char *faces,
-                                            size_t faces_len, char *err, size_t err_size)
+                                            size_t faces_len, uint64_t max_bytes,
+                                            char *err, size_t err_size)
 {
-    FILE *fp = fopen(path, "wb");
+    FILE *fp;
     uint32_t v;
-    int ok = 1;
+    uint64_t total = faces_len;
+    int ok = 1, too_large = total > max_bytes;
+    if (too_large)
+        return stm_aio__too_large(path, "an OBJ file", total, max_bytes, err, err_size);
+    fp = fopen(path, "wb");
     if (!fp)
         return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot create %s: %s",
                              path, strerror(errno));
-    for (v = 0; v < num_vertices && ok; ++v)
-        ok = fprintf(fp, "v %.9g %.9g %.9g\n", (double)xyz[3 * (size_t)v],
-                     (double)xyz[3 * (size_t)v + 1], (double)xyz[3 * (size_t)v + 2]) > 0;
+    for (v = 0; v < num_vertices && ok && !too_large; ++v) {
+        int n = fprintf(fp, "v %.9g %.9g %.9g\n", (double)xyz[3 * (size_t)v],
+                        (double)xyz[3 * (size_t)v + 1], (double)xyz[3 * (size_t)v + 2]);
+        ok = n > 0;
+        total += (uint64_t)(n > 0 ? n : 0);
+        too_large = total > max_bytes;
+    }
+    if (too_large) {
+        fclose(fp);
+        remove(path);
+        return stm_aio__fail(STM_AIO_ERROR_UNSUPPORTED, err, err_size,
+                             "%s: the OBJ text of this frame (%lu vertices) would exceed "
+                             "%llu bytes, the most an OBJ reader here takes; write a .pc2 "
+                             "instead", path, (unsigned long)num_vertices,
+                             (unsigned long long)max_bytes);
+    }
     if (ok && faces_len)
         ok = fwrite(faces, 1, faces_len, fp) == faces_len;
     if (!ok) {
@@ -599,6 +625,18 @@ stm_aio_status stm_aio_write_obj(const char *path, uint32_t num_vertices,
                                  const uint8_t *cell_types, const uint32_t *cell_offsets,
                                  const uint32_t *connectivity, char *err, size_t err_size)
 {
+    return stm_aio__write_obj_limited(path, STM_AIO_OBJ_MAX_BYTES, num_vertices, xyz,
+                                      num_cells, cell_types, cell_offsets, connectivity,
+                                      err, err_size);
+}
+
+stm_aio_status stm_aio__write_obj_limited(const char *path, uint64_t max_bytes,
+                                          uint32_t num_vertices, const float *xyz,
+                                          size_t num_cells, const uint8_t *cell_types,
+                                          const uint32_t *cell_offsets,
+                                          const uint32_t *connectivity, char *err,
+                                          size_t err_size)
+{
     char *faces, *partial;
     size_t faces_len;
     stm_aio_status st;
@@ -617,8 +655,8 @@ stm_aio_status stm_aio_write_obj(const char *path, uint32_t num_vertices,
         free(faces);
         return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
     }
-    st = stm_aio__write_obj_text_file(partial, num_vertices, xyz, faces, faces_len, err,
-                                      err_size);
+    st = stm_aio__write_obj_text_file(partial, num_vertices, xyz, faces, faces_len,
+                                      max_bytes, err, err_size);
     free(faces);
     if (st == STM_AIO_OK && rename(partial, path) != 0) {
         st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot rename %s to %s: %s",

@@ -378,7 +378,8 @@ stm_aio_status stm_aio_obj_dir_writer_write(stm_aio_obj_dir_writer *w, const flo
             sprintf(file, "%s/frame_%05llu.obj", w->tmpdir,
                     (unsigned long long)w->next_index);
             st = stm_aio__write_obj_text_file(file, w->num_vertices, xyz + f * n,
-                                              w->faces, w->faces_len, err, err_size);
+                                              w->faces, w->faces_len,
+                                              STM_AIO_OBJ_MAX_BYTES, err, err_size);
         }
         if (st != STM_AIO_OK) {
             w->failed = 1;

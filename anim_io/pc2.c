@@ -6,6 +6,7 @@
 #include "aio_internal.h"
 
 #include <errno.h>
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -99,9 +100,15 @@ void stm_aio_pc2_writer_abort(stm_aio_pc2_writer *w)
         pc2_writer_destroy(w, 1);
 }
 
+/* A header value the reader takes back: finite as the float32 the header stores. */
+static int fits_float32(double x)
+{
+    return fabs(x) <= (double)FLT_MAX; /* false for NaN too */
+}
+
 stm_aio_status stm_aio_pc2_writer_open(stm_aio_pc2_writer **out, const char *path,
                                        uint32_t num_vertices, uint64_t num_frames,
-                                       float start, float rate, char *err,
+                                       double start, double rate, char *err,
                                        size_t err_size)
 {
     stm_aio_pc2_writer *w;
@@ -117,6 +124,13 @@ stm_aio_status stm_aio_pc2_writer_open(stm_aio_pc2_writer **out, const char *pat
         return stm_aio__fail(STM_AIO_ERROR_UNSUPPORTED, err, err_size,
                              "PC2 cannot hold %lu vertices x %llu frames (int32 counts)",
                              (unsigned long)num_vertices, (unsigned long long)num_frames);
+    /* The reader refuses a header whose start frame or sample rate is not finite. */
+    if (!fits_float32(start) || !fits_float32(rate))
+        return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                             "PC2 writer: the %s %g is not finite in float32, as a PC2 "
+                             "header stores it",
+                             fits_float32(start) ? "sample rate" : "start frame",
+                             fits_float32(start) ? rate : start);
     if ((uint64_t)num_vertices * 12u > (uint64_t)((size_t)-1))
         return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
                              "frame too large");
@@ -145,8 +159,8 @@ stm_aio_status stm_aio_pc2_writer_open(stm_aio_pc2_writer **out, const char *pat
     memcpy(h, stm_aio__pc2_signature, 12);
     store_le32(h + 12, 1);
     store_le32(h + 16, num_vertices);
-    store_le32(h + 20, float_to_bits(start));
-    store_le32(h + 24, float_to_bits(rate));
+    store_le32(h + 20, float_to_bits((float)start));
+    store_le32(h + 24, float_to_bits((float)rate));
     store_le32(h + 28, (uint32_t)num_frames);
     if (fwrite(h, 1, 32, w->fp) != 32) {
         stm_aio_status st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,

@@ -10,6 +10,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cfloat>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -19,10 +20,17 @@
 #include <string>
 #include <vector>
 
-// Internal to anim_io (aio_internal.h): stm_aio_read_obj with another size limit.
+// Internal to anim_io (aio_internal.h): stm_aio_read_obj and stm_aio_write_obj with
+// another size limit than STM_AIO_OBJ_MAX_BYTES.
 extern "C" stm_aio_status stm_aio__read_obj_limited(const char *path, uint64_t max_bytes,
                                                     stm_aio_mesh *mesh, char *err,
                                                     size_t err_size);
+extern "C" stm_aio_status stm_aio__write_obj_limited(const char *path, uint64_t max_bytes,
+                                                     uint32_t num_vertices, const float *xyz,
+                                                     size_t num_cells, const uint8_t *cell_types,
+                                                     const uint32_t *cell_offsets,
+                                                     const uint32_t *connectivity, char *err,
+                                                     size_t err_size);
 
 namespace {
 
@@ -938,6 +946,119 @@ TEST_CASE("A single OBJ frame is written atomically and reads back", "[anim_io]"
     CHECK(stm_aio_write_obj(tmp.file("no/dir/x.obj").c_str(), 5, xyz, 1, nullptr, offsets, conn,
                             err, sizeof err) == STM_AIO_ERROR_IO);
     CHECK(list_dir(tmp.path()) == std::vector<std::string>{"one.obj"});
+}
+
+TEST_CASE("Writers refuse what their readers refuse, with a message and no file (issue 19 "
+          "row 12)",
+          "[anim_io]")
+{
+    TempDir tmp;
+    char err[512];
+    const float inf = std::numeric_limits<float>::infinity();
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    std::vector<float> frame = ramp(3 * 4);
+
+    // PC2: the reader refuses a start frame or sample rate that is not finite, so the
+    // writer refuses one that is not finite as the float32 the header stores.
+    const std::string pc2 = tmp.file("out.pc2");
+    struct Case {
+        double start, rate;
+        const char *what;
+    };
+    for (const Case &c : {Case{0, nan, "sample rate nan"}, Case{1e300, 1, "start frame 1e+300"},
+                          Case{-HUGE_VAL, 1, "start frame -inf"},
+                          Case{0, 2.0 * FLT_MAX, "sample rate 6.80565e+38"}}) {
+        stm_aio_pc2_writer *w = nullptr;
+        CHECK(stm_aio_pc2_writer_open(&w, pc2.c_str(), 4, 1, c.start, c.rate, err, sizeof err) ==
+              STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(w == nullptr);
+        CHECK(contains(err, c.what));
+        CHECK(contains(err, "float32"));
+    }
+    CHECK(list_dir(tmp.path()).empty());
+    // The extremes of float32 are written and read back.
+    {
+        stm_aio_pc2_writer *w = nullptr;
+        REQUIRE(stm_aio_pc2_writer_open(&w, pc2.c_str(), 4, 1, -FLT_MAX, FLT_MAX, err,
+                                        sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_write(w, frame.data(), 1, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_close(w, err, sizeof err) == STM_AIO_OK);
+        Reader rd;
+        REQUIRE(stm_aio_reader_open(&rd.r, pc2.c_str(), STM_AIO_FORMAT_AUTO, err, sizeof err) ==
+                STM_AIO_OK);
+        float start = 0, rate = 0;
+        stm_aio_reader_pc2_timing(rd.r, &start, &rate);
+        CHECK(start == -FLT_MAX);
+        CHECK(rate == FLT_MAX);
+    }
+    // Non-finite coordinates: PC2 (at write), MDD and OBJ (before anything is created).
+    {
+        std::vector<float> bad = frame;
+        bad[5] = -inf;
+        stm_aio_pc2_writer *w = nullptr;
+        const std::string p2 = tmp.file("bad.pc2");
+        REQUIRE(stm_aio_pc2_writer_open(&w, p2.c_str(), 4, 1, 0, 1, err, sizeof err) ==
+                STM_AIO_OK);
+        CHECK(stm_aio_pc2_writer_write(w, bad.data(), 1, err, sizeof err) ==
+              STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(contains(err, "frame 0, vertex 1: non-finite z"));
+        CHECK(stm_aio_pc2_writer_close(w, err, sizeof err) != STM_AIO_OK);
+        CHECK(stm_aio_write_mdd(tmp.file("bad.mdd").c_str(), 4, 1, bad.data(), nullptr, err,
+                                sizeof err) == STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(stm_aio_write_obj(tmp.file("bad.obj").c_str(), 4, bad.data(), 0, nullptr, nullptr,
+                                nullptr, err, sizeof err) == STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(list_dir(tmp.path()) == std::vector<std::string>{"out.pc2"});
+    }
+
+    // OBJ: the reader refuses a face of fewer than 3 points, so the writer does too (for
+    // the single file and the directory writer alike).
+    const float tri[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    const uint32_t two_off[] = {0, 2};
+    const uint32_t two_conn[] = {0, 1};
+    for (uint8_t type : {uint8_t(5), uint8_t(7), uint8_t(9)}) {
+        CHECK(stm_aio_write_obj(tmp.file("f2.obj").c_str(), 3, tri, 1, &type, two_off, two_conn,
+                                err, sizeof err) == STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(contains(err, "cell 0 is a face of 2 points"));
+        stm_aio_obj_dir_writer *dw = nullptr;
+        CHECK(stm_aio_obj_dir_writer_open(&dw, tmp.file("f2").c_str(), 3, 1, &type, two_off,
+                                          two_conn, 0, err, sizeof err) ==
+              STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(dw == nullptr);
+    }
+    // ... but a line of 2 points is an 'l' record, which the reader ignores.
+    const uint8_t line = 3;
+    REQUIRE(stm_aio_write_obj(tmp.file("line.obj").c_str(), 3, tri, 1, &line, two_off, two_conn,
+                              err, sizeof err) == STM_AIO_OK);
+    Mesh lm;
+    REQUIRE(stm_aio_read_obj(tmp.file("line.obj").c_str(), &lm.m, err, sizeof err) == STM_AIO_OK);
+    CHECK(lm.m.num_cells == 0);
+
+    // OBJ: the reader refuses a file above STM_AIO_OBJ_MAX_BYTES, so the writer refuses a
+    // frame whose text would be larger, and leaves nothing (shown with a small limit).
+    const float extremes[] = {FLT_MAX, -FLT_MAX, 1.4e-45f, 0.1f, -0.0f, 3e-38f, 1, 2, 3};
+    const uint32_t tri_off[] = {0, 3};
+    const uint32_t tri_conn[] = {0, 1, 2};
+    const std::string ok = tmp.file("x.obj");
+    REQUIRE(stm_aio_write_obj(ok.c_str(), 3, extremes, 1, nullptr, tri_off, tri_conn, err,
+                              sizeof err) == STM_AIO_OK);
+    const uint64_t size = stmtest::read_file(ok).size();
+    Mesh xm;
+    REQUIRE(stm_aio_read_obj(ok.c_str(), &xm.m, err, sizeof err) == STM_AIO_OK);
+    CHECK(std::memcmp(xm.m.positions, extremes, sizeof extremes) == 0); // bit for bit
+    const std::string limited = tmp.file("limited.obj");
+    REQUIRE(stm_aio__write_obj_limited(limited.c_str(), size, 3, extremes, 1, nullptr, tri_off,
+                                       tri_conn, err, sizeof err) == STM_AIO_OK);
+    CHECK(stmtest::read_file(limited) == stmtest::read_file(ok));
+    REQUIRE(unlink(limited.c_str()) == 0);
+    for (uint64_t limit : {size - 1, uint64_t(4)}) { // in the vertices, in the faces
+        CHECK(stm_aio__write_obj_limited(limited.c_str(), limit, 3, extremes, 1, nullptr,
+                                         tri_off, tri_conn, err, sizeof err) ==
+              STM_AIO_ERROR_UNSUPPORTED);
+        CHECK(contains(err, "limited.obj"));
+        CHECK_FALSE(exists(limited));
+    }
+    for (const std::string &name : list_dir(tmp.path()))
+        CHECK(name.find("partial") == std::string::npos);
 }
 
 TEST_CASE("Status strings exist for every status", "[anim_io]")

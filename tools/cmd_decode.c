@@ -168,10 +168,18 @@ static int open_pc2_output(const decode_options *o, decode_job *job)
 {
     const double *times = job->times;
     uint64_t F = job->num_frames, i;
-    float start = (float)times[job->first];
-    float rate = F > 1 ? (float)((times[F - 1] - times[0]) / (double)(F - 1)) : 1.0f;
+    double start_d = times[job->first];
+    double rate_d = F > 1 ? (times[F - 1] - times[0]) / (double)(F - 1) : 1.0;
+    float start, rate;
     double worst = 0;
     char err[1024];
+    /* The writer refuses a start or rate outside float32 (which the PC2 reader would
+     * refuse), so they are rounded to float only once it has taken them. */
+    if (stm_aio_pc2_writer_open(&job->pw, o->output, job->num_vertices, job->count, start_d,
+                                rate_d, err, sizeof err) != STM_AIO_OK)
+        return report(EXIT_DATA, "%s", err);
+    start = (float)start_d;
+    rate = (float)rate_d;
     for (i = 0; i < job->count; ++i) {
         double expect = (double)start + (double)i * (double)rate;
         double d = fabs(times[job->first + i] - expect);
@@ -182,9 +190,6 @@ static int open_pc2_output(const decode_options *o, decode_job *job)
         warning("the frame times of %s are not evenly spaced; PC2 stores start %g and "
                 "rate %g (off by up to %g)",
                 o->input, (double)start, (double)rate, worst);
-    if (stm_aio_pc2_writer_open(&job->pw, o->output, job->num_vertices, job->count, start,
-                                rate, err, sizeof err) != STM_AIO_OK)
-        return report(EXIT_DATA, "%s", err);
     return 0;
 }
 
