@@ -83,6 +83,31 @@ stm_aio_status stm_aio__too_large(const char *path, const char *what, uint64_t b
 stm_aio_status stm_aio__read_whole_file(const char *path, uint64_t max_bytes, char **out,
                                         size_t *out_size, char *err, size_t err_size);
 
+/* The temporary outputs of the writers: "PATH.XXXXXXXX.partial" (8 hexadecimal digits
+ * from the clock, the process, `salt` and the attempt) in PATH's folder. */
+void stm_aio__temporary_name(char *out, size_t size, const char *path, const void *salt,
+                             unsigned attempt);
+
+/* Create a temporary file of this writer's own for `path`: a name of
+ * stm_aio__temporary_name opened with O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW |
+ * O_CLOEXEC (a name that exists, another writer's, is never touched: the next attempt
+ * takes another name; a symbolic link planted there is never followed).  *partial is
+ * malloc()ed.  STM_AIO_ERROR_IO if `path` is a directory or nothing can be created. */
+stm_aio_status stm_aio__create_temporary(const char *path, char **partial, FILE **fp,
+                                         char *err, size_t err_size);
+
+/* fflush, fsync and fclose `fp` (closed in every case); 0, or -1 with errno set. */
+int stm_aio__close_synced(FILE *fp);
+
+/* fsync the folder holding `path` (best effort), after a rename into it. */
+void stm_aio__sync_folder_of(const char *path);
+
+/* Finish a temporary file: close it synced (stm_aio__close_synced), rename it to `path`
+ * (which replaces a symbolic link at `path`, never its target) and sync the folder.  On
+ * failure the temporary file is removed. */
+stm_aio_status stm_aio__commit_temporary(FILE *fp, const char *partial, const char *path,
+                                         char *err, size_t err_size);
+
 /* ---------------------------------------------------------------------------------
  * Byte order.  static inline: the readers and writers call them once per coordinate,
  * and a call into another file could not be inlined.
@@ -153,13 +178,14 @@ stm_aio_status stm_aio__cells_to_obj_text(uint32_t num_vertices, size_t num_cell
                                           const uint32_t *conn, char **out,
                                           size_t *out_len, char *err, size_t err_size);
 
-/* Write one OBJ file at `path` (no renaming here); STM_AIO_ERROR_UNSUPPORTED (and the
- * file removed) when its text would exceed `max_bytes` (STM_AIO_OBJ_MAX_BYTES: what the
- * reader takes). */
-stm_aio_status stm_aio__write_obj_text_file(const char *path, uint32_t num_vertices,
-                                            const float *xyz, const char *faces,
-                                            size_t faces_len, uint64_t max_bytes,
-                                            char *err, size_t err_size);
+/* Write the OBJ text of one frame (its v lines, then `faces`) to `fp`, which stays
+ * open; `name` is the file named in messages.  STM_AIO_ERROR_UNSUPPORTED when the text
+ * would exceed `max_bytes` (STM_AIO_OBJ_MAX_BYTES: what the reader takes), found before
+ * or while writing: the caller removes the file. */
+stm_aio_status stm_aio__write_obj_text(FILE *fp, const char *name, uint32_t num_vertices,
+                                       const float *xyz, const char *faces,
+                                       size_t faces_len, uint64_t max_bytes, char *err,
+                                       size_t err_size);
 
 /* stm_aio_write_obj with another size limit than STM_AIO_OBJ_MAX_BYTES (for tests). */
 stm_aio_status stm_aio__write_obj_limited(const char *path, uint64_t max_bytes,

@@ -19,10 +19,16 @@
  *    numbers: 5 triangle, 9 quad, 7 polygon, ...), cell_offsets (num_cells+1 entries
  *    from 0) and connectivity (0-based point ids).
  *  - Readers never load a whole point cache: they stream frames into caller buffers.
- *  - Writers write to a temporary name ("PATH.partial", or a "DIR.partial.XXXXXX"
- *    directory) and rename it to the final name only on a successful close; on any
- *    failure, and on abort, the temporary output is removed.  A file or directory at
- *    the final name is therefore always complete.
+ *  - Writers write to a temporary name of their own in the output's folder,
+ *    "PATH.XXXXXXXX.partial" (8 hexadecimal digits; a file created with O_WRONLY |
+ *    O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, mode 0666, or a directory created by
+ *    mkdir), sync it to disk (fsync) and rename it to the final name only on a
+ *    successful close, then sync the folder; on any failure, and on abort, the
+ *    temporary output is removed.  A file or directory at the final name is therefore
+ *    always complete; two writers of one PATH never touch each other's temporary
+ *    output (a name that exists is skipped, never opened); a symbolic link planted at
+ *    the temporary name is never followed, and one at PATH is replaced by the rename,
+ *    its target untouched.
  *  - Objects are not thread-safe; different objects may be used from different
  *    threads.  `*_close(NULL)` and `*_abort(NULL)` are no-ops.
  *  - Numbers in OBJ files are parsed with strtod(): the LC_NUMERIC locale must use '.'
@@ -129,7 +135,7 @@ stm_aio_status stm_aio_parse_obj(const char *text, size_t size, const char *name
  * (tetra, hexahedron, wedge, pyramid) and for a file that would be larger than
  * STM_AIO_OBJ_MAX_BYTES (removed); STM_AIO_ERROR_INVALID_ARGUMENT for an id >=
  * num_vertices, a face (a 2D cell) of fewer than 3 points or a NaN/Inf coordinate.
- * Written through "PATH.partial" and renamed.
+ * Written through "PATH.XXXXXXXX.partial", synced and renamed.
  */
 stm_aio_status stm_aio_write_obj(const char *path, uint32_t num_vertices,
                                  const float *xyz, size_t num_cells,
@@ -220,14 +226,15 @@ stm_aio_status stm_aio_reader_read(stm_aio_reader *reader, float *xyz, size_t ma
                                    size_t *frames_read, char *err, size_t err_size);
 
 /* ---------------------------------------------------------------------------------
- * Streaming writers.  Each writes to a temporary name and renames on close.
+ * Streaming writers.  Each writes to a temporary name and renames on close (see the
+ * conventions at the top).
  * ------------------------------------------------------------------------------ */
 
 /** PC2 writer (samples are counted in the header, so the frame count comes first). */
 typedef struct stm_aio_pc2_writer stm_aio_pc2_writer;
 
 /**
- * Create "PATH.partial" and write the header for `num_frames` frames of
+ * Create "PATH.XXXXXXXX.partial" and write the header for `num_frames` frames of
  * `num_vertices` points (both <= INT32_MAX, else STM_AIO_ERROR_UNSUPPORTED;
  * num_vertices >= 1).  `start` and `rate` are the PC2 start frame and sample rate,
  * stored as float32: each must be finite and within the float32 range (|x| <=
@@ -245,9 +252,9 @@ stm_aio_status stm_aio_pc2_writer_write(stm_aio_pc2_writer *writer, const float 
                                         size_t num_frames, char *err, size_t err_size);
 
 /**
- * Finish: checks that every announced frame was written, flushes, closes and renames
- * "PATH.partial" to PATH.  On any failure the partial file is removed.  Frees the
- * writer in every case.
+ * Finish: checks that every announced frame was written, flushes, syncs, closes and
+ * renames the temporary file to PATH, then syncs the folder.  On any failure the
+ * temporary file is removed.  Frees the writer in every case.
  */
 stm_aio_status stm_aio_pc2_writer_close(stm_aio_pc2_writer *writer, char *err,
                                         size_t err_size);
@@ -256,9 +263,16 @@ stm_aio_status stm_aio_pc2_writer_close(stm_aio_pc2_writer *writer, char *err,
 void stm_aio_pc2_writer_abort(stm_aio_pc2_writer *writer);
 
 /**
+ * The temporary file the writer is writing ("PATH.XXXXXXXX.partial"), fixed from open
+ * to close or abort; NULL for NULL.  A program interrupted by a signal may unlink() it
+ * from its handler (copy it first: the string is freed with the writer).
+ */
+const char *stm_aio_pc2_writer_temporary_path(const stm_aio_pc2_writer *writer);
+
+/**
  * Write `num_frames` frames of `num_vertices` points as an MDD file (big-endian
- * counts, frame times, then the frames), through "PATH.partial" renamed at the end
- * (removed on failure).  `times` (num_frames floats) may be NULL: times 0, 1, 2...
+ * counts, frame times, then the frames), through "PATH.XXXXXXXX.partial" synced and
+ * renamed at the end (removed on failure).  `times` (num_frames floats) may be NULL: times 0, 1, 2...
  * Both counts <= INT32_MAX (else STM_AIO_ERROR_UNSUPPORTED); a NaN/Inf coordinate or
  * time gives STM_AIO_ERROR_INVALID_ARGUMENT before anything is written.
  */
@@ -270,10 +284,11 @@ stm_aio_status stm_aio_write_mdd(const char *path, uint32_t num_vertices, uint64
 typedef struct stm_aio_obj_dir_writer stm_aio_obj_dir_writer;
 
 /**
- * Create a temporary directory next to `dir` ("DIR.partial.XXXXXX").  `dir` must not
- * exist, or be an empty directory (it is replaced on close).  The cells are checked as
- * in stm_aio_write_obj and copied.  Frames are numbered from `first_index` in the file
- * names (5 digits at least).
+ * Create a temporary directory next to `dir` ("DIR.XXXXXXXX.partial").  `dir` must not
+ * exist, or be an empty directory (it is replaced on close; a symbolic link there is
+ * refused).  The cells are checked as in stm_aio_write_obj and copied.  Frames are
+ * numbered from `first_index` in the file names (5 digits at least); each file is
+ * created exclusively and synced when written.
  */
 stm_aio_status stm_aio_obj_dir_writer_open(stm_aio_obj_dir_writer **out, const char *dir,
                                            uint32_t num_vertices, size_t num_cells,
@@ -288,12 +303,27 @@ stm_aio_status stm_aio_obj_dir_writer_write(stm_aio_obj_dir_writer *writer,
                                             const float *xyz, size_t num_frames,
                                             char *err, size_t err_size);
 
-/** Rename the temporary directory to `dir`; on failure remove it.  Frees the writer. */
+/** Sync the temporary directory, rename it to `dir` and sync its folder; on failure
+ *  remove it.  Frees the writer. */
 stm_aio_status stm_aio_obj_dir_writer_close(stm_aio_obj_dir_writer *writer, char *err,
                                             size_t err_size);
 
 /** Remove the temporary directory and its files, free the writer.  NULL: no-op. */
 void stm_aio_obj_dir_writer_abort(stm_aio_obj_dir_writer *writer);
+
+/** The temporary directory ("DIR.XXXXXXXX.partial"), fixed from open to close or
+ *  abort; NULL for NULL. */
+const char *stm_aio_obj_dir_writer_temporary_path(const stm_aio_obj_dir_writer *writer);
+
+/**
+ * Remove the temporary directory and the frame files written into it, for a signal
+ * handler: async-signal-safe (only unlink() and rmdir(), no allocation, no stdio) and
+ * it neither frees nor changes the writer, whose state it may read at any point of a
+ * write.  The program must then exit (_exit) without using the writer again.  The
+ * writer must be live: a program should block the signal around close and abort.
+ * NULL is a no-op.
+ */
+void stm_aio_obj_dir_writer_remove_temporary(const stm_aio_obj_dir_writer *writer);
 
 #ifdef __cplusplus
 } /* extern "C" */

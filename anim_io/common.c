@@ -1,7 +1,8 @@
 /*
  * common.c - what every format of anim_io/ uses: error messages, status strings,
- * strings and growing arrays, whole-file reading, natural order of file names, the
- * finiteness check of frames to write.
+ * strings and growing arrays, opening and whole-file reading of inputs, the temporary
+ * files of the writers, natural order of file names, the finiteness check of frames to
+ * write.
  */
 #include "aio_internal.h"
 
@@ -15,6 +16,7 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/types.h>
+#include <time.h>
 #include <unistd.h>
 
 /* ---------------------------------------------------------------------------------
@@ -320,5 +322,144 @@ stm_aio_status stm_aio__read_whole_file(const char *path, uint64_t max_bytes, ch
     buf[size] = '\0';
     *out = buf;
     *out_size = size;
+    return STM_AIO_OK;
+}
+
+/* ---------------------------------------------------------------------------------
+ * Temporary outputs
+ * ------------------------------------------------------------------------------ */
+
+void stm_aio__temporary_name(char *out, size_t size, const char *path, const void *salt,
+                             unsigned attempt)
+{
+    struct timespec ts;
+    uint64_t x;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    /* The clock, the process, the caller's buffer (distinct among the live writers of
+     * one process) and the attempt, stirred by a 64-bit mixer (MurmurHash3's final
+     * step) so that close inputs give unrelated digits. */
+    x = (uint64_t)ts.tv_nsec + ((uint64_t)ts.tv_sec << 32);
+    x ^= (uint64_t)getpid() * 0x9E3779B97F4A7C15ull;
+    x ^= (uint64_t)(uintptr_t)salt << 7;
+    x += (uint64_t)attempt * 0xD6E8FEB86659FD93ull;
+    x ^= x >> 33;
+    x *= 0xFF51AFD7ED558CCDull;
+    x ^= x >> 33;
+    x *= 0xC4CEB9FE1A85EC53ull;
+    x ^= x >> 33;
+    snprintf(out, size, "%s.%08lx.partial", path, (unsigned long)(x & 0xFFFFFFFFu));
+}
+
+stm_aio_status stm_aio__create_temporary(const char *path, char **partial_out, FILE **fp_out,
+                                         char *err, size_t err_size)
+{
+    struct stat sb;
+    size_t size = strlen(path) + 32;
+    char *partial;
+    unsigned attempt;
+    int fd = -1, e = 0;
+    FILE *fp;
+    *partial_out = NULL;
+    *fp_out = NULL;
+    /* The rename at the end would fail, after all the writing. */
+    if (stat(path, &sb) == 0 && S_ISDIR(sb.st_mode))
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: it is a "
+                                                              "directory", path);
+    partial = (char *)malloc(size);
+    if (!partial)
+        return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
+    /* A name of this writer's own, created exclusively and never through a symbolic
+     * link planted at that name; a name that exists is another writer's. */
+    for (attempt = 0; attempt < 64; ++attempt) {
+        stm_aio__temporary_name(partial, size, path, partial, attempt);
+        fd = open(partial, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
+        e = errno;
+        if (fd >= 0 || e != EEXIST)
+            break;
+    }
+    if (fd < 0) {
+        stm_aio_status st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
+                                          "cannot create %s: %s", partial, strerror(e));
+        free(partial);
+        return st;
+    }
+    fp = fdopen(fd, "wb");
+    if (!fp) {
+        e = errno;
+        close(fd);
+        unlink(partial);
+        free(partial);
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot create %s: %s", path,
+                             strerror(e));
+    }
+    *partial_out = partial;
+    *fp_out = fp;
+    return STM_AIO_OK;
+}
+
+int stm_aio__close_synced(FILE *fp)
+{
+    int bad = fflush(fp) != 0, e = bad ? errno : 0;
+    /* EINVAL, EROFS: a file that cannot be synced (a special file system), not an
+     * error of the data. */
+    if (!bad && fsync(fileno(fp)) != 0 && errno != EINVAL && errno != EROFS) {
+        bad = 1;
+        e = errno;
+    }
+    if (fclose(fp) != 0 && !bad) {
+        bad = 1;
+        e = errno;
+    }
+    if (bad)
+        errno = e;
+    return bad ? -1 : 0;
+}
+
+void stm_aio__sync_folder_of(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    char *folder;
+    int fd;
+    if (!slash) {
+        folder = stm_aio__dup_string(".");
+    } else {
+        size_t n = slash == path ? 1 : (size_t)(slash - path);
+        folder = (char *)malloc(n + 1);
+        if (folder) {
+            memcpy(folder, path, n);
+            folder[n] = '\0';
+        }
+    }
+    if (!folder)
+        return;
+    /* Best effort: a folder that cannot be opened or synced (some network file
+     * systems) does not make the output any less complete. */
+    fd = open(folder, O_RDONLY | O_CLOEXEC);
+    if (fd >= 0) {
+        (void)fsync(fd);
+        close(fd);
+    }
+    free(folder);
+}
+
+stm_aio_status stm_aio__commit_temporary(FILE *fp, const char *partial, const char *path,
+                                         char *err, size_t err_size)
+{
+    /* Synced before the rename, so that PATH never names a file whose bytes are not
+     * all on disk; the folder after, so that the rename itself is. */
+    if (stm_aio__close_synced(fp) != 0) {
+        stm_aio_status st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
+                                          "cannot write %s: %s", partial, strerror(errno));
+        unlink(partial);
+        return st;
+    }
+    if (rename(partial, path) != 0) {
+        stm_aio_status st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
+                                          "cannot rename %s to %s: %s", partial, path,
+                                          strerror(errno));
+        unlink(partial);
+        return st;
+    }
+    stm_aio__sync_folder_of(path);
     return STM_AIO_OK;
 }

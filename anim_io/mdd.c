@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* ---------------------------------------------------------------------------------
  * Reading
@@ -81,8 +82,8 @@ stm_aio_status stm_aio_write_mdd(const char *path, uint32_t num_vertices, uint64
                                  size_t err_size)
 {
     unsigned char *buf;
-    char *partial;
-    FILE *fp;
+    char *partial = NULL;
+    FILE *fp = NULL;
     size_t n = 3 * (size_t)num_vertices, i;
     uint64_t f;
     stm_aio_status st = STM_AIO_OK;
@@ -102,18 +103,11 @@ stm_aio_status stm_aio_write_mdd(const char *path, uint32_t num_vertices, uint64
             STM_AIO_OK)
             return STM_AIO_ERROR_INVALID_ARGUMENT;
     }
-    partial = stm_aio__concat(path, ".partial");
     buf = (unsigned char *)malloc(n * 4 > 8 ? n * 4 : 8);
-    if (!partial || !buf) {
-        free(partial);
-        free(buf);
+    if (!buf)
         return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
-    }
-    fp = fopen(partial, "wb");
-    if (!fp) {
-        st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot create %s: %s",
-                           partial, strerror(errno));
-        free(partial);
+    st = stm_aio__create_temporary(path, &partial, &fp, err, err_size);
+    if (st != STM_AIO_OK) {
         free(buf);
         return st;
     }
@@ -133,16 +127,14 @@ stm_aio_status stm_aio_write_mdd(const char *path, uint32_t num_vertices, uint64
         if (fwrite(buf, 4, n, fp) != n)
             st = STM_AIO_ERROR_IO;
     }
-    if (fclose(fp) != 0)
-        st = STM_AIO_ERROR_IO;
-    if (st == STM_AIO_OK && rename(partial, path) != 0)
-        st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot rename %s to %s: %s",
-                           partial, path, strerror(errno));
-    else if (st != STM_AIO_OK)
+    if (st == STM_AIO_OK) {
+        st = stm_aio__commit_temporary(fp, partial, path, err, err_size);
+    } else {
         stm_aio__fail(st, err, err_size, "cannot write %s: %s", partial, strerror(errno));
-    if (st != STM_AIO_OK)
-        remove(partial);
-    else
+        fclose(fp);
+        unlink(partial);
+    }
+    if (st == STM_AIO_OK)
         stm_aio__clear_err(err, err_size);
     free(partial);
     free(buf);

@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* ---------------------------------------------------------------------------------
  * OBJ reading
@@ -569,54 +570,37 @@ bad:
     return st;
 }
 
-/* Write one OBJ file at `path` (no renaming here), refusing (and removing) one whose
- * text would exceed max_bytes. */
-stm_aio_status stm_aio__write_obj_text_file(const char *path, uint32_t num_vertices,
-                                            const float *xyz, const char *faces,
-                                            size_t faces_len, uint64_t max_bytes,
-                                            char *err, size_t err_size)
+static stm_aio_status obj_too_large(const char *name, uint32_t num_vertices,
+                                    uint64_t max_bytes, char *err, size_t err_size)
 {
-    FILE *fp;
-    uint32_t v;
+    return stm_aio__fail(STM_AIO_ERROR_UNSUPPORTED, err, err_size,
+                         "%s: the OBJ text of this frame (%lu vertices) would exceed %llu "
+                         "bytes, the most an OBJ reader here takes; write a .pc2 instead",
+                         name, (unsigned long)num_vertices, (unsigned long long)max_bytes);
+}
+
+stm_aio_status stm_aio__write_obj_text(FILE *fp, const char *name, uint32_t num_vertices,
+                                       const float *xyz, const char *faces,
+                                       size_t faces_len, uint64_t max_bytes, char *err,
+                                       size_t err_size)
+{
     uint64_t total = faces_len;
-    int ok = 1, too_large = total > max_bytes;
-    if (too_large)
-        return stm_aio__too_large(path, "an OBJ file", total, max_bytes, err, err_size);
-    fp = fopen(path, "wb");
-    if (!fp)
-        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot create %s: %s",
-                             path, strerror(errno));
-    for (v = 0; v < num_vertices && ok && !too_large; ++v) {
+    uint32_t v;
+    if (total > max_bytes)
+        return obj_too_large(name, num_vertices, max_bytes, err, err_size);
+    for (v = 0; v < num_vertices; ++v) {
         int n = fprintf(fp, "v %.9g %.9g %.9g\n", (double)xyz[3 * (size_t)v],
                         (double)xyz[3 * (size_t)v + 1], (double)xyz[3 * (size_t)v + 2]);
-        ok = n > 0;
-        total += (uint64_t)(n > 0 ? n : 0);
-        too_large = total > max_bytes;
+        if (n <= 0)
+            return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s",
+                                 name, strerror(errno));
+        total += (uint64_t)n;
+        if (total > max_bytes)
+            return obj_too_large(name, num_vertices, max_bytes, err, err_size);
     }
-    if (too_large) {
-        fclose(fp);
-        remove(path);
-        return stm_aio__fail(STM_AIO_ERROR_UNSUPPORTED, err, err_size,
-                             "%s: the OBJ text of this frame (%lu vertices) would exceed "
-                             "%llu bytes, the most an OBJ reader here takes; write a .pc2 "
-                             "instead", path, (unsigned long)num_vertices,
-                             (unsigned long long)max_bytes);
-    }
-    if (ok && faces_len)
-        ok = fwrite(faces, 1, faces_len, fp) == faces_len;
-    if (!ok) {
-        int e = errno;
-        fclose(fp);
-        remove(path);
-        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s", path,
-                             strerror(e));
-    }
-    if (fclose(fp) != 0) {
-        int e = errno;
-        remove(path);
-        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s", path,
-                             strerror(e));
-    }
+    if (faces_len && fwrite(faces, 1, faces_len, fp) != faces_len)
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s", name,
+                             strerror(errno));
     return STM_AIO_OK;
 }
 
@@ -637,8 +621,9 @@ stm_aio_status stm_aio__write_obj_limited(const char *path, uint64_t max_bytes,
                                           const uint32_t *connectivity, char *err,
                                           size_t err_size)
 {
-    char *faces, *partial;
+    char *faces, *partial = NULL;
     size_t faces_len;
+    FILE *fp = NULL;
     stm_aio_status st;
     if (!path || !xyz || num_vertices == 0)
         return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
@@ -650,20 +635,19 @@ stm_aio_status stm_aio__write_obj_limited(const char *path, uint64_t max_bytes,
                                     connectivity, &faces, &faces_len, err, err_size);
     if (st != STM_AIO_OK)
         return st;
-    partial = stm_aio__concat(path, ".partial");
-    if (!partial) {
-        free(faces);
-        return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
+    st = stm_aio__create_temporary(path, &partial, &fp, err, err_size);
+    if (st == STM_AIO_OK) {
+        st = stm_aio__write_obj_text(fp, path, num_vertices, xyz, faces, faces_len,
+                                     max_bytes, err, err_size);
+        if (st == STM_AIO_OK) {
+            st = stm_aio__commit_temporary(fp, partial, path, err, err_size);
+        } else {
+            fclose(fp);
+            unlink(partial);
+        }
+        free(partial);
     }
-    st = stm_aio__write_obj_text_file(partial, num_vertices, xyz, faces, faces_len,
-                                      max_bytes, err, err_size);
     free(faces);
-    if (st == STM_AIO_OK && rename(partial, path) != 0) {
-        st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot rename %s to %s: %s",
-                           partial, path, strerror(errno));
-        remove(partial);
-    }
-    free(partial);
     if (st == STM_AIO_OK)
         stm_aio__clear_err(err, err_size);
     return st;

@@ -7,6 +7,7 @@
 
 #include <dirent.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <glob.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -216,6 +217,7 @@ struct stm_aio_obj_dir_writer {
     uint32_t num_vertices;
     char *faces;
     size_t faces_len;
+    uint64_t first_index;
     uint64_t next_index;
     int failed;
 };
@@ -261,6 +263,49 @@ void stm_aio_obj_dir_writer_abort(stm_aio_obj_dir_writer *w)
         obj_dir_writer_destroy(w, 1);
 }
 
+const char *stm_aio_obj_dir_writer_temporary_path(const stm_aio_obj_dir_writer *w)
+{
+    return w ? w->tmpdir : NULL;
+}
+
+/* "DIR/frame_%05llu.obj" into out (of `size` bytes), by hand: no stdio, so that the
+ * signal-safe removal below can use it.  0 if it does not fit. */
+static int frame_file_name(char *out, size_t size, const char *dir, uint64_t index)
+{
+    static const char stem[] = "/frame_";
+    char digits[24];
+    size_t nd = 0, len = strlen(dir), k;
+    do {
+        digits[nd++] = (char)('0' + (int)(index % 10));
+        index /= 10;
+    } while (index);
+    while (nd < 5)
+        digits[nd++] = '0';
+    if (len + (sizeof stem - 1) + nd + 5 > size)
+        return 0;
+    memcpy(out, dir, len);
+    memcpy(out + len, stem, sizeof stem - 1);
+    len += sizeof stem - 1;
+    for (k = 0; k < nd; ++k)
+        out[len++] = digits[nd - 1 - k];
+    memcpy(out + len, ".obj", 5);
+    return 1;
+}
+
+void stm_aio_obj_dir_writer_remove_temporary(const stm_aio_obj_dir_writer *w)
+{
+    char name[4096 + 64];
+    uint64_t i;
+    if (!w || !w->tmpdir)
+        return;
+    /* The frames are written one after the other from first_index: every file up to
+     * the first name that does not exist (the one being written included). */
+    for (i = w->first_index; frame_file_name(name, sizeof name, w->tmpdir, i); ++i)
+        if (unlink(name) != 0 && errno == ENOENT)
+            break;
+    rmdir(w->tmpdir);
+}
+
 static int dir_is_empty(const char *dir)
 {
     DIR *d = opendir(dir);
@@ -290,6 +335,7 @@ stm_aio_status stm_aio_obj_dir_writer_open(stm_aio_obj_dir_writer **out, const c
     stm_aio_status st;
     size_t len;
     unsigned attempt;
+    int e = 0;
     if (!out)
         return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
                              "out is NULL");
@@ -305,7 +351,16 @@ stm_aio_status stm_aio_obj_dir_writer_open(stm_aio_obj_dir_writer **out, const c
     len = strlen(w->dir);
     while (len > 1 && w->dir[len - 1] == '/')
         w->dir[--len] = '\0';
-    if (stat(w->dir, &sb) == 0) {
+    /* lstat: the final rename cannot put a directory in place of a symbolic link, so
+     * one at DIR is refused now rather than after every frame is written. */
+    if (lstat(w->dir, &sb) == 0) {
+        if (S_ISLNK(sb.st_mode)) {
+            st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
+                               "%s is a symbolic link (give the directory it points to)",
+                               w->dir);
+            obj_dir_writer_destroy(w, 0);
+            return st;
+        }
         if (!S_ISDIR(sb.st_mode)) {
             st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
                                "%s exists and is not a directory", w->dir);
@@ -332,34 +387,73 @@ stm_aio_status stm_aio_obj_dir_writer_open(stm_aio_obj_dir_writer **out, const c
         obj_dir_writer_destroy(w, 0);
         return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
     }
-    for (attempt = 0;; ++attempt) {
-        if (attempt == 0)
-            sprintf(w->tmpdir, "%s.partial", w->dir);
-        else
-            sprintf(w->tmpdir, "%s.partial.%u", w->dir, attempt);
-        if (mkdir(w->tmpdir, 0777) == 0)
+    /* A directory of this writer's own: mkdir() creates it exclusively and never
+     * through a symbolic link; a name that exists is another writer's. */
+    for (attempt = 0; attempt < 64; ++attempt) {
+        stm_aio__temporary_name(w->tmpdir, len + 32, w->dir, w->tmpdir, attempt);
+        if (mkdir(w->tmpdir, 0777) == 0) {
+            e = 0;
             break;
-        if (errno != EEXIST || attempt >= 1000) {
-            st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
-                               "cannot create directory %s: %s", w->tmpdir,
-                               strerror(errno));
-            free(w->tmpdir);
-            w->tmpdir = NULL;
-            obj_dir_writer_destroy(w, 0);
-            return st;
         }
+        e = errno;
+        if (e != EEXIST)
+            break;
+    }
+    if (e != 0) {
+        st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot create directory %s: %s",
+                           w->tmpdir, strerror(e));
+        free(w->tmpdir);
+        w->tmpdir = NULL;
+        obj_dir_writer_destroy(w, 0);
+        return st;
     }
     w->num_vertices = num_vertices;
+    w->first_index = first_index;
     w->next_index = first_index;
     *out = w;
     stm_aio__clear_err(err, err_size);
     return STM_AIO_OK;
 }
 
+/* One frame file in the temporary directory: created exclusively, synced. */
+static stm_aio_status write_frame_file(stm_aio_obj_dir_writer *w, const char *file,
+                                       const float *xyz, char *err, size_t err_size)
+{
+    stm_aio_status st;
+    FILE *fp;
+    int fd = open(file, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
+    if (fd < 0)
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot create %s: %s", file,
+                             strerror(errno));
+    fp = fdopen(fd, "wb");
+    if (!fp) {
+        st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot create %s: %s", file,
+                           strerror(errno));
+        close(fd);
+        unlink(file);
+        return st;
+    }
+    st = stm_aio__write_obj_text(fp, file, w->num_vertices, xyz, w->faces, w->faces_len,
+                                 STM_AIO_OBJ_MAX_BYTES, err, err_size);
+    if (st != STM_AIO_OK) {
+        fclose(fp);
+        unlink(file);
+        return st;
+    }
+    /* Synced now, so that the directory renamed at close holds only complete files. */
+    if (stm_aio__close_synced(fp) != 0) {
+        st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s", file,
+                           strerror(errno));
+        unlink(file);
+        return st;
+    }
+    return STM_AIO_OK;
+}
+
 stm_aio_status stm_aio_obj_dir_writer_write(stm_aio_obj_dir_writer *w, const float *xyz,
                                             size_t num_frames, char *err, size_t err_size)
 {
-    size_t f, n;
+    size_t f, n, file_size;
     char *file;
     if (!w || (!xyz && num_frames > 0))
         return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
@@ -368,18 +462,16 @@ stm_aio_status stm_aio_obj_dir_writer_write(stm_aio_obj_dir_writer *w, const flo
         return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
                              "OBJ directory writer: an earlier write failed");
     n = (size_t)w->num_vertices * 3;
-    file = (char *)malloc(strlen(w->tmpdir) + 48);
+    file_size = strlen(w->tmpdir) + 48;
+    file = (char *)malloc(file_size);
     if (!file)
         return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
     for (f = 0; f < num_frames; ++f) {
         stm_aio_status st = stm_aio__check_finite_frame(xyz + f * n, w->num_vertices,
                                                         w->next_index, err, err_size);
         if (st == STM_AIO_OK) {
-            sprintf(file, "%s/frame_%05llu.obj", w->tmpdir,
-                    (unsigned long long)w->next_index);
-            st = stm_aio__write_obj_text_file(file, w->num_vertices, xyz + f * n,
-                                              w->faces, w->faces_len,
-                                              STM_AIO_OBJ_MAX_BYTES, err, err_size);
+            frame_file_name(file, file_size, w->tmpdir, w->next_index);
+            st = write_frame_file(w, file, xyz + f * n, err, err_size);
         }
         if (st != STM_AIO_OK) {
             w->failed = 1;
@@ -397,6 +489,7 @@ stm_aio_status stm_aio_obj_dir_writer_close(stm_aio_obj_dir_writer *w, char *err
                                             size_t err_size)
 {
     stm_aio_status st;
+    int fd;
     if (!w)
         return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
                              "writer is NULL");
@@ -407,12 +500,20 @@ stm_aio_status stm_aio_obj_dir_writer_close(stm_aio_obj_dir_writer *w, char *err
         obj_dir_writer_destroy(w, 1);
         return st;
     }
+    /* The directory's entries on disk before it is renamed (best effort, as for any
+     * folder), then the rename itself. */
+    fd = open(w->tmpdir, O_RDONLY | O_CLOEXEC);
+    if (fd >= 0) {
+        (void)fsync(fd);
+        close(fd);
+    }
     if (rename(w->tmpdir, w->dir) != 0) {
         st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot rename %s to %s: %s",
                            w->tmpdir, w->dir, strerror(errno));
         obj_dir_writer_destroy(w, 1);
         return st;
     }
+    stm_aio__sync_folder_of(w->dir);
     obj_dir_writer_destroy(w, 0);
     stm_aio__clear_err(err, err_size);
     return STM_AIO_OK;

@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 const unsigned char stm_aio__pc2_signature[12] = {'P', 'O', 'I', 'N', 'T', 'C',
                                                  'A', 'C', 'H', 'E', '2', 0};
@@ -87,7 +88,7 @@ static void pc2_writer_destroy(stm_aio_pc2_writer *w, int remove_partial)
     if (w->fp)
         fclose(w->fp);
     if (remove_partial && w->partial)
-        remove(w->partial);
+        unlink(w->partial);
     free(w->path);
     free(w->partial);
     free(w->buf);
@@ -138,23 +139,20 @@ stm_aio_status stm_aio_pc2_writer_open(stm_aio_pc2_writer **out, const char *pat
     if (!w)
         return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
     w->path = stm_aio__dup_string(path);
-    w->partial = stm_aio__concat(path, ".partial");
     w->buf = (unsigned char *)malloc((size_t)num_vertices * 12u);
-    if (!w->path || !w->partial || !w->buf) {
-        free(w->partial);
-        w->partial = NULL; /* nothing created yet */
+    if (!w->path || !w->buf) {
         pc2_writer_destroy(w, 0);
         return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
     }
     w->num_vertices = num_vertices;
     w->num_frames = num_frames;
-    w->fp = fopen(w->partial, "wb");
-    if (!w->fp) {
-        stm_aio_status st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size,
-                                          "cannot create %s: %s", w->partial,
-                                          strerror(errno));
-        pc2_writer_destroy(w, 0);
-        return st;
+    {
+        stm_aio_status st = stm_aio__create_temporary(path, &w->partial, &w->fp, err,
+                                                      err_size);
+        if (st != STM_AIO_OK) {
+            pc2_writer_destroy(w, 0);
+            return st;
+        }
     }
     memcpy(h, stm_aio__pc2_signature, 12);
     store_le32(h + 12, 1);
@@ -234,19 +232,15 @@ stm_aio_status stm_aio_pc2_writer_close(stm_aio_pc2_writer *w, char *err, size_t
     }
     fp = w->fp;
     w->fp = NULL;
-    if (fclose(fp) != 0) {
-        st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s",
-                           w->partial, strerror(errno));
-        pc2_writer_destroy(w, 1);
+    st = stm_aio__commit_temporary(fp, w->partial, w->path, err, err_size);
+    pc2_writer_destroy(w, 0); /* on failure, commit removed the temporary file */
+    if (st != STM_AIO_OK)
         return st;
-    }
-    if (rename(w->partial, w->path) != 0) {
-        st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot rename %s to %s: %s",
-                           w->partial, w->path, strerror(errno));
-        pc2_writer_destroy(w, 1);
-        return st;
-    }
-    pc2_writer_destroy(w, 0);
     stm_aio__clear_err(err, err_size);
     return STM_AIO_OK;
+}
+
+const char *stm_aio_pc2_writer_temporary_path(const stm_aio_pc2_writer *w)
+{
+    return w ? w->partial : NULL;
 }

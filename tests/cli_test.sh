@@ -7,7 +7,8 @@
 # The good path: encode (PC2, MDD, OBJ directory, OBJ glob), info, info --json,
 # decode (PC2, OBJ directory, --frame), compare.  The bad inputs: each must exit with
 # the expected non-zero status (1 usage, 2 data/IO; never a signal), print exactly one
-# "stm: error:" line, and leave no output (nor OUTPUT.partial) behind.
+# "stm: error:" line, and leave no output (nor a temporary OUTPUT.XXXXXXXX.partial)
+# behind.
 # With tests/data (the golden files of tests/make_test_files.c), also: every golden file
 # that must fail makes `info` and `decode` fail with status 2, and every golden file
 # that must decode decodes; and the bad encoder inputs of docs/robustness.md (one
@@ -82,14 +83,18 @@ expect_ok() {
     fi
 }
 
-# leftovers PATH...: prints each path, or temporary file of it (PATH.partial* of the
-# exchange-format writers, PATH.XXXXXXXX.partial of libstm's encoder), that exists.
+# leftovers PATH...: prints each path, or temporary output of it, that exists (a
+# dangling symbolic link too).  Every writer (libstm's encoder and the PC2, MDD and OBJ
+# writers of anim_io) writes PATH.XXXXXXXX.partial, a file or, for OBJ frames, a
+# directory; the names of the writers before issue 19 (PATH.partial, DIR.partial.N)
+# are looked for too, so that a writer going back to them is caught.
 leftovers() {
     local p q
     for p in "$@"; do
-        [ -e "$p" ] && echo "$p"
-        for q in "$p".partial* "$p".*.partial; do
-            [ -e "$q" ] && echo "$q"
+        p=${p%/}
+        { [ -e "$p" ] || [ -L "$p" ]; } && echo "$p"
+        for q in "$p".*.partial "$p".partial*; do
+            { [ -e "$q" ] || [ -L "$q" ]; } && echo "$q"
         done
     done
 }
@@ -368,7 +373,7 @@ check "info --json keys and consistency" py info-json info.json 754 400 bone.stm
 
 expect_ok "decode to PC2" "$STM" decode bone.stm -o bone_dec.pc2
 check "decoded PC2 header" bash -c "[ \"\$(python3 '$WORK/helper.py' pc2-header bone_dec.pc2)\" = '754 0.0 1.0 400' ]"
-check "no bone_dec.pc2.partial left" test ! -e bone_dec.pc2.partial
+check "no temporary file of bone_dec.pc2 left" bash -c '[ -z "$(ls -d bone_dec.pc2.*.partial bone_dec.pc2.partial* 2>/dev/null)" ]'
 
 expect_ok "decode to an OBJ directory" "$STM" decode bone.stm -o objs/
 check "400 OBJ frames" bash -c '[ "$(ls objs | wc -l)" -eq 400 ] && [ -f objs/frame_00000.obj ] && [ -f objs/frame_00399.obj ]'
@@ -421,6 +426,36 @@ import json; j = json.load(open('stdout.txt')); assert j['truncated'] is True an
 expect_ok "decode a truncated .stm" "$STM" decode cut.stm -o cut.pc2
 check "truncation warning" grep -q '^stm: warning: .*truncated' stderr.txt
 check "the complete frames are decoded" bash -c "python3 '$WORK/helper.py' pc2-header cut.pc2 | awk '{ exit !(\$4 > 0 && \$4 < 400) }'"
+
+# Safe output (issue 19 rows 7 and 8): each writer has a temporary file of its own,
+# created exclusively, never through a symbolic link.  Two decodes of one output at
+# once both succeed and leave one complete file; a link planted at the output is
+# replaced, its target untouched; one planted at the old fixed temporary name
+# (OUT.partial) is never opened.
+run "$STM" decode bone.stm -o same.pc2 --quiet &
+pid_a=$!
+"$STM" decode bone.stm -o same.pc2 --quiet >stdout2.txt 2>stderr2.txt
+rc_b=$?
+wait $pid_a
+rc_a=$?
+check "two decodes of one output at once both succeed" test "$rc_a" -eq 0 -a "$rc_b" -eq 0
+check "the output of the two decodes is complete" cmp same.pc2 bone_dec.pc2
+check "and nothing of either is left" bash -c '[ -z "$(ls -d same.pc2.*.partial 2>/dev/null)" ]'
+echo precious >victim.txt
+for out in linked.pc2 linked.obj linked.stm; do
+    rm -f "$out" && ln -s victim.txt "$out"
+    case $out in
+        *.stm) expect_ok "encode to a symbolic link" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o "$out" --quiet ;;
+        *.obj) expect_ok "decode --frame to a symbolic link" "$STM" decode bone.stm --frame 3 -o "$out" ;;
+        *) expect_ok "decode to a symbolic link" "$STM" decode bone.stm -o "$out" --quiet ;;
+    esac
+    check "$out is now a file and victim.txt untouched" bash -c "[ ! -L $out ] && [ -s $out ] && [ \"\$(cat victim.txt)\" = precious ]"
+done
+check "decode through a replaced link gives the whole file" cmp linked.pc2 bone_dec.pc2
+ln -s victim.txt planted.pc2.partial
+expect_ok "decode with a link planted at OUT.partial" "$STM" decode bone.stm -o planted.pc2 --quiet
+check "the planted link's target is untouched" bash -c '[ "$(cat victim.txt)" = precious ] && [ -L planted.pc2.partial ] && cmp -s planted.pc2 bone_dec.pc2'
+rm -f planted.pc2.partial
 
 # A long input (over 1000 frames) shows progress on a non-TTY stderr, not with --quiet.
 python3 - "$BONE_PC2" long.pc2 <<'PYEOF'
@@ -581,7 +616,7 @@ expect_fail "info of a .stm holding only its magic" 2 "" "$STM" info magic_only.
 mkdir -p full_dir
 echo keep >full_dir/existing.txt
 expect_fail "decode into a non-empty directory" 2 "" "$STM" decode bone.stm -o full_dir/
-check "the non-empty directory is untouched" bash -c '[ "$(ls full_dir)" = existing.txt ] && [ -z "$(ls -d full_dir.partial* 2>/dev/null)" ]'
+check "the non-empty directory is untouched" bash -c '[ "$(ls full_dir)" = existing.txt ] && [ -z "$(ls -d full_dir.*.partial full_dir.partial* 2>/dev/null)" ]'
 expect_fail "decode into a missing parent directory" 2 "" "$STM" decode bone.stm -o no/such/out.pc2
 
 expect_fail "compare with different frame counts" 2 "" "$STM" compare "$BONE_PC2" short.pc2

@@ -10,6 +10,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cfloat>
 #include <cmath>
 #include <cstdint>
@@ -230,6 +232,25 @@ bool contains(const std::string &haystack, const std::string &needle)
     return haystack.find(needle) != std::string::npos;
 }
 
+// PATH.XXXXXXXX.partial, 8 hexadecimal digits.
+bool is_temporary_name_of(const std::string &name, const std::string &path)
+{
+    const std::string tail = ".partial";
+    if (name.size() != path.size() + 1 + 8 + tail.size() || name.compare(0, path.size(), path) != 0 ||
+        name[path.size()] != '.' || name.compare(name.size() - tail.size(), tail.size(), tail) != 0)
+        return false;
+    for (size_t i = path.size() + 1; i < path.size() + 9; ++i)
+        if (!std::isxdigit(static_cast<unsigned char>(name[i])))
+            return false;
+    return true;
+}
+
+bool is_symlink(const std::string &p)
+{
+    struct stat sb;
+    return lstat(p.c_str(), &sb) == 0 && S_ISLNK(sb.st_mode);
+}
+
 } // namespace
 
 TEST_CASE("PC2 written by the streaming writer reads back identically", "[anim_io]")
@@ -249,10 +270,12 @@ TEST_CASE("PC2 written by the streaming writer reads back identically", "[anim_i
     REQUIRE(stm_aio_pc2_writer_write(w, frames.data() + 3 * 3 * V, 4, err, sizeof err) ==
             STM_AIO_OK);
     CHECK_FALSE(exists(path));
-    CHECK(exists(path + ".partial"));
+    const std::string partial = stm_aio_pc2_writer_temporary_path(w);
+    CHECK(exists(partial));
     REQUIRE(stm_aio_pc2_writer_close(w, err, sizeof err) == STM_AIO_OK);
     CHECK(exists(path));
-    CHECK_FALSE(exists(path + ".partial"));
+    CHECK_FALSE(exists(partial));
+    CHECK(list_dir(tmp.path()) == std::vector<std::string>{"anim.pc2"});
 
     struct stat sb;
     REQUIRE(stat(path.c_str(), &sb) == 0);
@@ -404,7 +427,7 @@ TEST_CASE("MDD writer gives the bytes of the format and leaves nothing on failur
     char err[512];
     REQUIRE(stm_aio_write_mdd(path.c_str(), V, F, data.data(), times.data(), err, sizeof err) ==
             STM_AIO_OK);
-    CHECK_FALSE(exists(path + ".partial"));
+    CHECK(list_dir(tmp.path()) == std::vector<std::string>{"out.mdd"});
     write_bytes(byhand, mdd_image(F, V, times, data));
     CHECK(stmtest::read_file(path) == stmtest::read_file(byhand));
 
@@ -1059,6 +1082,144 @@ TEST_CASE("Writers refuse what their readers refuse, with a message and no file 
     }
     for (const std::string &name : list_dir(tmp.path()))
         CHECK(name.find("partial") == std::string::npos);
+}
+
+TEST_CASE("Writers write through a temporary file of their own: unique, exclusive, synced, "
+          "never through a symbolic link (issue 19 rows 7 and 8)",
+          "[anim_io]")
+{
+    TempDir tmp;
+    char err[512];
+    const uint32_t V = 3;
+    std::vector<float> a = ramp(3 * V * 2, 0.5f), b = ramp(3 * V * 2, -0.25f);
+    const std::string path = tmp.file("out.pc2");
+
+    SECTION("PC2: two writers of one path never touch each other's temporary file")
+    {
+        stm_aio_pc2_writer *wa = nullptr, *wb = nullptr;
+        REQUIRE(stm_aio_pc2_writer_open(&wa, path.c_str(), V, 2, 0, 1, err, sizeof err) ==
+                STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_open(&wb, path.c_str(), V, 2, 0, 1, err, sizeof err) ==
+                STM_AIO_OK);
+        const std::string ta = stm_aio_pc2_writer_temporary_path(wa);
+        const std::string tb = stm_aio_pc2_writer_temporary_path(wb);
+        CHECK(is_temporary_name_of(ta, path));
+        CHECK(is_temporary_name_of(tb, path));
+        CHECK(ta != tb);
+        CHECK(stm_aio_pc2_writer_temporary_path(nullptr) == nullptr);
+        // The second one fails and goes: the first one's file is still there and whole.
+        REQUIRE(stm_aio_pc2_writer_write(wa, a.data(), 1, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_write(wb, b.data(), 1, err, sizeof err) == STM_AIO_OK);
+        CHECK(stm_aio_pc2_writer_close(wb, err, sizeof err) != STM_AIO_OK); // 1 of 2 frames
+        CHECK_FALSE(exists(tb));
+        REQUIRE(exists(ta));
+        REQUIRE(stm_aio_pc2_writer_write(wa, a.data() + 3 * V, 1, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_close(wa, err, sizeof err) == STM_AIO_OK);
+        CHECK(stmtest::read_file(path).size() == 32 + 12 * V * 2);
+        Reader rd;
+        REQUIRE(stm_aio_reader_open(&rd.r, path.c_str(), STM_AIO_FORMAT_AUTO, err, sizeof err) ==
+                STM_AIO_OK);
+        std::vector<float> back(a.size());
+        size_t got = 0;
+        REQUIRE(stm_aio_reader_read(rd.r, back.data(), 2, &got, err, sizeof err) == STM_AIO_OK);
+        CHECK(back == a);
+        // Both finishing: the last rename wins, and either file is complete.
+        REQUIRE(stm_aio_pc2_writer_open(&wa, path.c_str(), V, 2, 0, 1, err, sizeof err) ==
+                STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_open(&wb, path.c_str(), V, 2, 0, 1, err, sizeof err) ==
+                STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_write(wa, a.data(), 2, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_write(wb, b.data(), 2, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_close(wa, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_close(wb, err, sizeof err) == STM_AIO_OK);
+        Reader rd2;
+        REQUIRE(stm_aio_reader_open(&rd2.r, path.c_str(), STM_AIO_FORMAT_AUTO, err, sizeof err) ==
+                STM_AIO_OK);
+        REQUIRE(stm_aio_reader_read(rd2.r, back.data(), 2, &got, err, sizeof err) == STM_AIO_OK);
+        CHECK(back == b);
+        CHECK(list_dir(tmp.path()) == std::vector<std::string>{"out.pc2"});
+    }
+    SECTION("a symbolic link planted at the output path is replaced, its target untouched")
+    {
+        const std::string victim = tmp.file("victim.txt");
+        write_text(victim, "precious\n");
+        const uint32_t tri_off[] = {0, 3};
+        const uint32_t tri_conn[] = {0, 1, 2};
+        for (const char *name : {"link.pc2", "link.mdd", "link.obj"}) {
+            const std::string link = tmp.file(name);
+            REQUIRE(symlink(victim.c_str(), link.c_str()) == 0);
+            if (contains(name, ".pc2")) {
+                stm_aio_pc2_writer *w = nullptr;
+                REQUIRE(stm_aio_pc2_writer_open(&w, link.c_str(), V, 2, 0, 1, err, sizeof err) ==
+                        STM_AIO_OK);
+                REQUIRE(stm_aio_pc2_writer_write(w, a.data(), 2, err, sizeof err) == STM_AIO_OK);
+                REQUIRE(stm_aio_pc2_writer_close(w, err, sizeof err) == STM_AIO_OK);
+            } else if (contains(name, ".mdd")) {
+                REQUIRE(stm_aio_write_mdd(link.c_str(), V, 2, a.data(), nullptr, err,
+                                          sizeof err) == STM_AIO_OK);
+            } else {
+                REQUIRE(stm_aio_write_obj(link.c_str(), V, a.data(), 1, nullptr, tri_off,
+                                          tri_conn, err, sizeof err) == STM_AIO_OK);
+            }
+            CHECK_FALSE(is_symlink(link));
+            CHECK(stmtest::read_file(link).size() > 20);
+            CHECK(stmtest::read_file(victim) == std::vector<unsigned char>{'p', 'r', 'e', 'c', 'i',
+                                                                           'o', 'u', 's', '\n'});
+        }
+        CHECK(list_dir(tmp.path()).size() == 4);
+    }
+    SECTION("OBJ directories: unique temporary directories, a symbolic link at DIR refused, "
+            "and the signal-safe removal")
+    {
+        const std::string dir = tmp.file("frames");
+        stm_aio_obj_dir_writer *wa = nullptr, *wb = nullptr;
+        REQUIRE(stm_aio_obj_dir_writer_open(&wa, dir.c_str(), V, 0, nullptr, nullptr, nullptr, 0,
+                                            err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_obj_dir_writer_open(&wb, dir.c_str(), V, 0, nullptr, nullptr, nullptr,
+                                            98, err, sizeof err) == STM_AIO_OK);
+        const std::string ta = stm_aio_obj_dir_writer_temporary_path(wa);
+        const std::string tb = stm_aio_obj_dir_writer_temporary_path(wb);
+        CHECK(is_temporary_name_of(ta, dir));
+        CHECK(is_temporary_name_of(tb, dir));
+        CHECK(ta != tb);
+        REQUIRE(stm_aio_obj_dir_writer_write(wa, a.data(), 2, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_obj_dir_writer_write(wb, b.data(), 2, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_obj_dir_writer_write(wb, b.data(), 2, err, sizeof err) == STM_AIO_OK);
+        std::vector<std::string> names = list_dir(tb);
+        std::sort(names.begin(), names.end());
+        CHECK(names == std::vector<std::string>{"frame_00098.obj", "frame_00099.obj",
+                                                "frame_00100.obj", "frame_00101.obj"});
+        // What a signal handler calls: every frame file and the directory go, the
+        // writer is left as it was (abort then finds nothing to remove).
+        stm_aio_obj_dir_writer_remove_temporary(wb);
+        CHECK_FALSE(exists(tb));
+        stm_aio_obj_dir_writer_abort(wb);
+        stm_aio_obj_dir_writer_remove_temporary(nullptr);
+        REQUIRE(exists(ta));
+        REQUIRE(stm_aio_obj_dir_writer_close(wa, err, sizeof err) == STM_AIO_OK);
+        CHECK(list_dir(dir).size() == 2);
+        CHECK(list_dir(tmp.path()) == std::vector<std::string>{"frames"});
+
+        const std::string target = tmp.file("target"), link = tmp.file("linked");
+        REQUIRE(mkdir(target.c_str(), 0777) == 0);
+        REQUIRE(symlink(target.c_str(), link.c_str()) == 0);
+        CHECK(stm_aio_obj_dir_writer_open(&wa, link.c_str(), V, 0, nullptr, nullptr, nullptr, 0,
+                                          err, sizeof err) == STM_AIO_ERROR_IO);
+        CHECK(contains(err, "is a symbolic link"));
+        CHECK(list_dir(target).empty());
+    }
+    SECTION("a PC2 or MDD path that is a directory is refused before anything is written")
+    {
+        const std::string d = tmp.file("adir.pc2");
+        REQUIRE(mkdir(d.c_str(), 0777) == 0);
+        stm_aio_pc2_writer *w = nullptr;
+        CHECK(stm_aio_pc2_writer_open(&w, d.c_str(), V, 2, 0, 1, err, sizeof err) ==
+              STM_AIO_ERROR_IO);
+        CHECK(contains(err, "is a directory"));
+        CHECK(stm_aio_write_mdd(d.c_str(), V, 2, a.data(), nullptr, err, sizeof err) ==
+              STM_AIO_ERROR_IO);
+        CHECK(list_dir(tmp.path()) == std::vector<std::string>{"adir.pc2"});
+    }
 }
 
 TEST_CASE("Status strings exist for every status", "[anim_io]")

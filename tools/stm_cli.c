@@ -8,8 +8,9 @@
  * Exit status: 0 success, 1 usage error (bad command line, parameter out of range),
  * 2 data or I/O error (missing or malformed input, corrupt .stm, write failure).
  * Errors are one line on stderr starting with "stm: error: ".  Outputs are never left
- * half-written: the encoder writes OUT.stm.partial and renames it on success (and
- * removes it when freed unfinished); the writers of anim_io do the same.
+ * half-written: the encoder writes a temporary OUT.stm.XXXXXXXX.partial of its own and
+ * renames it on success (and removes it when freed unfinished); the writers of anim_io
+ * do the same.
  */
 #include "cli_common.h"
 
