@@ -207,6 +207,15 @@ int stm_aio_reader_pc2_timing(const stm_aio_reader *reader, float *start, float 
  */
 const stm_aio_mesh *stm_aio_reader_mesh(const stm_aio_reader *reader);
 
+/**
+ * The files the reader reads: `path` for PC2 and MDD (one file), the frame files of
+ * an OBJ sequence in order.  stm_aio_reader_file() returns file `index` (< the count;
+ * else NULL), owned by the reader.  A program writing an output can check that it is
+ * none of them.
+ */
+size_t stm_aio_reader_num_files(const stm_aio_reader *reader);
+const char *stm_aio_reader_file(const stm_aio_reader *reader, size_t index);
+
 /** Index of the next frame stm_aio_reader_read() returns. */
 uint64_t stm_aio_reader_tell(const stm_aio_reader *reader);
 

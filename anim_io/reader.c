@@ -197,6 +197,20 @@ const stm_aio_mesh *stm_aio_reader_mesh(const stm_aio_reader *r)
     return r && r->format == STM_AIO_FORMAT_OBJ_SEQUENCE ? &r->mesh : NULL;
 }
 
+size_t stm_aio_reader_num_files(const stm_aio_reader *r)
+{
+    if (!r)
+        return 0;
+    return r->format == STM_AIO_FORMAT_OBJ_SEQUENCE ? r->num_files : 1;
+}
+
+const char *stm_aio_reader_file(const stm_aio_reader *r, size_t index)
+{
+    if (!r || index >= stm_aio_reader_num_files(r))
+        return NULL;
+    return r->format == STM_AIO_FORMAT_OBJ_SEQUENCE ? r->files[index] : r->path;
+}
+
 uint64_t stm_aio_reader_tell(const stm_aio_reader *r)
 {
     return r ? r->next : 0;

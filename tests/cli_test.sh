@@ -527,6 +527,28 @@ expect_fail "missing OBJ directory" 2 "out.stm" "$STM" encode missing_dir/ -o ou
 expect_fail "glob matching nothing" 2 "out.stm" "$STM" encode 'objs/nothing*.obj' -o out.stm
 expect_fail "unwritable output" 2 "" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o no/such/dir/out.stm
 
+# -o equal to an input (issue 19 row 12) is refused before any work, however the path
+# is spelled (the same device and inode), and nothing is written.
+cp "$BONE_PC2" in.pc2 && cp "$BONE_OBJ" rest.obj && mkdir -p sub
+ln -f in.pc2 hard.pc2 && ln -sf in.pc2 soft.pc2
+for out in in.pc2 ./in.pc2 sub/../in.pc2 "$WORK/in.pc2" hard.pc2 soft.pc2; do
+    expect_fail "encode -o $out, the input" 1 "" "$STM" encode --mesh rest.obj in.pc2 -o "$out"
+    check "the message says the output is the input ($out)" grep -q "the output $out is the input in.pc2" stderr.txt
+done
+expect_fail "encode -o the --mesh" 1 "" "$STM" encode --mesh rest.obj in.pc2 -o ./rest.obj
+check "the message says the output is the mesh" grep -q 'the output ./rest.obj is the mesh rest.obj' stderr.txt
+check "the input and the mesh are untouched" bash -c "cmp -s in.pc2 '$BONE_PC2' && cmp -s rest.obj '$BONE_OBJ' && [ -L soft.pc2 ]"
+rm -rf seq_in && mkdir seq_in && cp objs/frame_0000[0-3].obj seq_in/ && cp seq_in/frame_00002.obj frame2.obj
+expect_fail "encode OBJ frames -o one of the frames" 1 "" "$STM" encode 'seq_in/*.obj' -o seq_in/../seq_in/frame_00002.obj
+check "the message names the frame" grep -q 'is the input frame seq_in/frame_00002.obj' stderr.txt
+check "the frame is untouched" cmp seq_in/frame_00002.obj frame2.obj
+cp bone.stm in.stm && cp bone.stm stmdata.pc2 && ln -sf in.stm in_link.pc2
+expect_fail "decode -o the input" 1 "" "$STM" decode in.stm -o ./in.stm
+check "the message says the output is the input (decode)" grep -q 'decode: the output ./in.stm is the input in.stm' stderr.txt
+expect_fail "decode -o a link to the input" 1 "" "$STM" decode in.stm -o in_link.pc2
+expect_fail "decode --frame -o the input under another name" 1 "" "$STM" decode stmdata.pc2 --frame 2 -o "$WORK/stmdata.pc2"
+check "the .stm inputs are untouched, nothing left" bash -c "cmp -s in.stm bone.stm && cmp -s stmdata.pc2 bone.stm && [ -L in_link.pc2 ] && [ -z \"\$(ls -d in.pc2.*.partial rest.obj.*.partial in.stm.*.partial in_link.pc2.*.partial stmdata.pc2.*.partial seq_in/*.partial 2>/dev/null)\" ]"
+
 py pc2-prefix "$BONE_PC2" short.pc2 399
 py obj-edit "$BONE_OBJ" extra_vertex.obj vertex-count
 expect_fail "--mesh with one vertex more than the PC2" 2 "out.stm" \

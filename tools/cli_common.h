@@ -55,6 +55,10 @@ const char *detail_or_status(const char *detail, stm_status st);
 double now_seconds(void);
 int is_directory(const char *path);
 
+/* 1 if both paths name one existing file (the same device and inode: any spelling of
+ * the path, a hard link, a symbolic link to it). */
+int same_file(const char *a, const char *b);
+
 /* Shortest %g form of x that reads back as the same double. */
 void format_double(char *buf, size_t size, double x);
 

@@ -282,6 +282,11 @@ int cmd_decode(int argc, char **argv)
     rc = parse_decode_args(argc, argv, &o);
     if (rc != 0 || o.help_shown)
         return rc;
+    /* The rename at the end would replace the input. */
+    if (same_file(o.output, o.input))
+        return report(EXIT_USAGE, "decode: the output %s is the input %s (refusing to "
+                                  "replace it)",
+                      o.output, o.input);
     job.kind = classify_output(o.output);
     if (job.kind == OUT_UNKNOWN)
         return report(EXIT_USAGE, "decode: cannot tell the output format of '%s' (use .pc2, "

@@ -305,6 +305,28 @@ static int open_encode_input(const encode_options *o, encode_input *in)
     return 0;
 }
 
+/* The output must not be an input: the rename at the end would replace it.  Before
+ * opening anything, the input and the mesh as given; once the input is open, each file
+ * it reads (the frames of a directory or a glob). */
+static int refuse_output_is_input(const encode_options *o, const stm_aio_reader *reader)
+{
+    size_t k, n = stm_aio_reader_num_files(reader);
+    if (!reader && same_file(o->output, o->input))
+        return report(EXIT_USAGE, "encode: the output %s is the input %s (refusing to "
+                                  "replace it)",
+                      o->output, o->input);
+    if (!reader && o->mesh_path && same_file(o->output, o->mesh_path))
+        return report(EXIT_USAGE, "encode: the output %s is the mesh %s (refusing to "
+                                  "replace it)",
+                      o->output, o->mesh_path);
+    for (k = 0; k < n; ++k)
+        if (same_file(o->output, stm_aio_reader_file(reader, k)))
+            return report(EXIT_USAGE, "encode: the output %s is the input frame %s "
+                                      "(refusing to replace it)",
+                          o->output, stm_aio_reader_file(reader, k));
+    return 0;
+}
+
 /* Frame times: the file's own, when it has them and they increase strictly. */
 static int use_file_times(stm_aio_reader *reader, const char *input)
 {
@@ -439,8 +461,9 @@ int cmd_encode(int argc, char **argv)
     if (rc == 0 && !o.help_shown) {
         if (is_directory(o.output))
             rc = report(EXIT_DATA, "encode: the output %s is a directory", o.output);
-        else
-            rc = open_encode_input(&o, &in);
+        else if ((rc = refuse_output_is_input(&o, NULL)) == 0 &&
+                 (rc = open_encode_input(&o, &in)) == 0)
+            rc = refuse_output_is_input(&o, in.reader);
         if (rc == 0) {
             in.use_times = use_file_times(in.reader, o.input);
             if (o.max_error_rel > 0)
