@@ -471,6 +471,77 @@ check "progress lines" grep -q 'encoding: frame .*/1200' stderr.txt
 expect_ok "encode 1200 frames --quiet" "$STM" encode --quiet --mesh "$BONE_OBJ" long.pc2 -o long.stm
 check "no progress with --quiet" test ! -s stderr.txt
 
+# SIGINT, SIGTERM and SIGHUP during encode and decode (issue 19 row 12): the handler
+# removes the temporary output and exits with 128 + the signal, and neither the output
+# nor a temporary file of it is left.
+#
+# interrupt_test NAME SIGNAL STATUS OUT CMD ARGS...: starts CMD in a job of its own (a
+# shell without job control would start it with SIGINT ignored, which the tool keeps),
+# waits until a temporary output of OUT exists, stops it (SIGSTOP: it cannot finish
+# meanwhile), sends SIGNAL, lets it go on (SIGCONT) and checks what it left.
+interrupt_test() {
+    local name=$1 sig=$2 want=$3 out=${4%/} pid i state temp problems=()
+    shift 4
+    rm -rf "$out" "$out".*.partial
+    set -m
+    "$@" >stdout.txt 2>stderr.txt &
+    pid=$!
+    set +m
+    for i in $(seq 1 3000); do
+        temp=$(ls -d "$out".*.partial 2>/dev/null)
+        [ -n "$temp" ] && break
+        sleep 0.01
+    done
+    kill -STOP "$pid" 2>/dev/null
+    for i in $(seq 1 500); do # the stop takes effect asynchronously
+        state=$(awk '{ print $3 }' "/proc/$pid/stat" 2>/dev/null)
+        [ "$state" = R ] || [ "$state" = S ] || [ "$state" = D ] || break
+        sleep 0.01
+    done
+    kill -"$sig" "$pid" 2>/dev/null
+    kill -CONT "$pid" 2>/dev/null
+    wait "$pid"
+    RC=$?
+    [ -n "$temp" ] || problems+=("no temporary output of $out appeared")
+    [ "$state" = T ] || problems+=("not running when stopped (state '$state'): too fast an input?")
+    [ "$RC" -eq "$want" ] || problems+=("exit status $RC, expected $want")
+    [ -z "$(leftovers "$out")" ] || problems+=("left behind: $(leftovers "$out")")
+    grep -q "^stm: error: interrupted by SIG$sig\$" stderr.txt || problems+=("no 'interrupted by SIG$sig' line")
+    if [ ${#problems[@]} -eq 0 ]; then
+        ok "$name"
+    else
+        not_ok "$name" "${problems[@]}" "command: $*"
+    fi
+}
+python3 - long.pc2 big.pc2 <<'PYEOF'
+import struct, sys
+data = open(sys.argv[1], "rb").read()
+sig, version, points, start, rate, samples = struct.unpack("<12siiffi", data[:32])
+open(sys.argv[2], "wb").write(struct.pack("<12siiffi", sig, version, points, start, rate,
+                                          samples * 6) + data[32:] * 6)
+PYEOF
+expect_ok "encode 7200 frames (for the decodes to interrupt)" \
+    "$STM" encode --mesh "$BONE_OBJ" big.pc2 -o big.stm --codec paper --mode fixed --quiet
+interrupt_test "SIGINT during encode: exit 130, nothing left" INT 130 int.stm \
+    "$STM" encode --mesh "$BONE_OBJ" big.pc2 -o int.stm
+interrupt_test "SIGTERM during encode: exit 143, nothing left" TERM 143 term.stm \
+    "$STM" encode --mesh "$BONE_OBJ" big.pc2 -o term.stm --quiet
+interrupt_test "SIGHUP during encode: exit 129, nothing left" HUP 129 hup.stm \
+    "$STM" encode --mesh "$BONE_OBJ" big.pc2 -o hup.stm --quiet --mode fixed
+interrupt_test "SIGINT during decode to PC2: exit 130, nothing left" INT 130 int.pc2 \
+    "$STM" decode big.stm -o int.pc2
+interrupt_test "SIGTERM during decode to OBJ frames: exit 143, nothing left" TERM 143 int_dir/ \
+    "$STM" decode big.stm -o int_dir/ --quiet
+# A job started with SIGINT ignored (no job control) keeps ignoring it.
+"$STM" decode long.stm -o ignored_dir/ --quiet >stdout.txt 2>stderr.txt &
+pid=$!
+for i in $(seq 1 3000); do [ -n "$(ls -d ignored_dir.*.partial 2>/dev/null)" ] && break; sleep 0.01; done
+kill -INT "$pid" 2>/dev/null
+wait "$pid"
+check "a decode started with SIGINT ignored keeps ignoring it and finishes" \
+    bash -c "[ $? -eq 0 ] && [ \"\$(ls ignored_dir | wc -l)\" -eq 1200 ]"
+rm -rf ignored_dir big.pc2
+
 # ---------------------------------------------------------------------------------
 # Usage errors: exit 1
 # ---------------------------------------------------------------------------------

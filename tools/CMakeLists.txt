@@ -16,7 +16,8 @@ add_executable(stm
 )
 target_compile_options(stm PRIVATE ${STM_TOOLS_WARNINGS})
 target_compile_definitions(stm PRIVATE _POSIX_C_SOURCE=200809L _FILE_OFFSET_BITS=64)
-target_link_libraries(stm PRIVATE stm::stm_static stm_anim_io m ${CMAKE_DL_LIBS})
+find_package(Threads REQUIRED)  # pthread_sigmask (the interruption handlers)
+target_link_libraries(stm PRIVATE stm::stm_static stm_anim_io Threads::Threads m ${CMAKE_DL_LIBS})
 set_target_properties(stm PROPERTIES
   OUTPUT_NAME stm
   C_STANDARD 99

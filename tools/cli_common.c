@@ -7,6 +7,8 @@
 
 #include <ctype.h>
 #include <math.h>
+#include <pthread.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -82,6 +84,103 @@ void format_double(char *buf, size_t size, double x)
         if (strtod(buf, NULL) == x)
             return;
     }
+}
+
+/* ---------------------------------------------------------------------------------
+ * Interruption
+ * ------------------------------------------------------------------------------ */
+
+static const int interrupt_signals[] = {SIGINT, SIGTERM, SIGHUP};
+#define NUM_INTERRUPT_SIGNALS (sizeof interrupt_signals / sizeof interrupt_signals[0])
+
+/* What the handler reads: set by the main thread, with the signals blocked where it
+ * matters.  The file name is a copy in a static buffer (never freed); `interrupt_file_set`
+ * says whether it holds one. */
+static char interrupt_file[8192];
+static volatile sig_atomic_t interrupt_file_set;
+static const stm_aio_obj_dir_writer *volatile interrupt_dir_writer;
+static volatile sig_atomic_t interrupt_newline_first; /* stderr is a terminal */
+static sigset_t interrupt_saved_mask;
+
+/* write() all of a NUL-terminated string to stderr; async-signal-safe. */
+static void put_stderr(const char *s)
+{
+    size_t n = 0;
+    while (s[n])
+        ++n;
+    while (n > 0) {
+        ssize_t k = write(STDERR_FILENO, s, n);
+        if (k <= 0)
+            return;
+        s += k;
+        n -= (size_t)k;
+    }
+}
+
+static void on_interrupt(int sig)
+{
+    const char *name = sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "SIGHUP";
+    if (interrupt_file_set)
+        unlink(interrupt_file);
+    if (interrupt_dir_writer)
+        stm_aio_obj_dir_writer_remove_temporary(interrupt_dir_writer);
+    if (interrupt_newline_first)
+        put_stderr("\n"); /* after a progress line or the terminal's ^C */
+    put_stderr("stm: error: interrupted by ");
+    put_stderr(name);
+    put_stderr("\n");
+    _exit(128 + sig);
+}
+
+void interrupt_install(void)
+{
+    struct sigaction sa;
+    size_t k;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_interrupt;
+    sigemptyset(&sa.sa_mask);
+    for (k = 0; k < NUM_INTERRUPT_SIGNALS; ++k)
+        sigaddset(&sa.sa_mask, interrupt_signals[k]); /* one handler at a time */
+    interrupt_newline_first = isatty(STDERR_FILENO);
+    for (k = 0; k < NUM_INTERRUPT_SIGNALS; ++k) {
+        struct sigaction old;
+        /* A signal ignored at start stays ignored: a shell without job control starts
+         * background jobs so, and nohup does it for SIGHUP. */
+        if (sigaction(interrupt_signals[k], NULL, &old) == 0 && old.sa_handler == SIG_IGN)
+            continue;
+        sigaction(interrupt_signals[k], &sa, NULL);
+    }
+}
+
+void interrupt_hold(void)
+{
+    sigset_t set;
+    size_t k;
+    sigemptyset(&set);
+    for (k = 0; k < NUM_INTERRUPT_SIGNALS; ++k)
+        sigaddset(&set, interrupt_signals[k]);
+    /* The calling thread's mask (the encoder may run worker threads): a signal is then
+     * handled by a thread that does not block it, or by this one at release. */
+    pthread_sigmask(SIG_BLOCK, &set, &interrupt_saved_mask);
+}
+
+void interrupt_release(void)
+{
+    pthread_sigmask(SIG_SETMASK, &interrupt_saved_mask, NULL);
+}
+
+void interrupt_set_file(const char *path)
+{
+    interrupt_file_set = 0;
+    if (path && strlen(path) < sizeof interrupt_file) {
+        memcpy(interrupt_file, path, strlen(path) + 1);
+        interrupt_file_set = 1;
+    }
+}
+
+void interrupt_set_dir_writer(const stm_aio_obj_dir_writer *writer)
+{
+    interrupt_dir_writer = writer;
 }
 
 /* ---------------------------------------------------------------------------------

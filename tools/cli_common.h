@@ -63,6 +63,29 @@ int same_file(const char *a, const char *b);
 void format_double(char *buf, size_t size, double x);
 
 /* ---------------------------------------------------------------------------------
+ * Interruption.  During encode and decode, SIGINT, SIGTERM and SIGHUP (each unless it
+ * was ignored when the tool started, as in a background job of a shell without job
+ * control) remove the temporary output and exit with 128 + the signal number (130,
+ * 143, 129), printing "stm: error: interrupted by SIGINT".  The handler calls only
+ * unlink(), rmdir(), write() and _exit().
+ * ------------------------------------------------------------------------------ */
+
+/* Install the handlers (once, before any output is created). */
+void interrupt_install(void);
+
+/* Block the three signals, and unblock them (a signal that came meanwhile is handled
+ * at release): around creating, finishing or abandoning an output, so that the
+ * handler never sees a temporary output half made or a writer half freed. */
+void interrupt_hold(void);
+void interrupt_release(void);
+
+/* The temporary file the handler removes (copied into a static buffer; NULL: none),
+ * and the OBJ directory writer whose temporary directory it removes (NULL: none; set
+ * and clear it while holding, and clear it before the writer is closed or aborted). */
+void interrupt_set_file(const char *path);
+void interrupt_set_dir_writer(const stm_aio_obj_dir_writer *writer);
+
+/* ---------------------------------------------------------------------------------
  * Command-line parsing: options anywhere, "--name value" or "--name=value",
  * "-o value", and "--" ending the options.
  * ------------------------------------------------------------------------------ */

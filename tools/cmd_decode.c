@@ -178,6 +178,7 @@ static int open_pc2_output(const decode_options *o, decode_job *job)
     if (stm_aio_pc2_writer_open(&job->pw, o->output, job->num_vertices, job->count, start_d,
                                 rate_d, err, sizeof err) != STM_AIO_OK)
         return report(EXIT_DATA, "%s", err);
+    interrupt_set_file(stm_aio_pc2_writer_temporary_path(job->pw));
     start = (float)start_d;
     rate = (float)rate_d;
     for (i = 0; i < job->count; ++i) {
@@ -194,18 +195,24 @@ static int open_pc2_output(const decode_options *o, decode_job *job)
 }
 
 /* The writer of the output: PC2, a directory of OBJ frames, or none (one OBJ file is
- * written at once). */
+ * written at once).  Its temporary output is named to the interruption handler with
+ * the signals held, so that none comes between its creation and its naming. */
 static int open_output(const decode_options *o, decode_job *job)
 {
     char err[1024];
+    int rc = 0;
+    interrupt_hold();
     if (job->kind == OUT_PC2)
-        return open_pc2_output(o, job);
-    if (job->kind == OUT_OBJ_DIR &&
-        stm_aio_obj_dir_writer_open(&job->dw, o->output, job->num_vertices,
-                                    job->c.num_cells, job->c.types, job->c.offsets,
-                                    job->c.conn, job->first, err, sizeof err) != STM_AIO_OK)
-        return report(EXIT_DATA, "%s", err);
-    return 0;
+        rc = open_pc2_output(o, job);
+    else if (job->kind == OUT_OBJ_DIR &&
+             stm_aio_obj_dir_writer_open(&job->dw, o->output, job->num_vertices,
+                                         job->c.num_cells, job->c.types, job->c.offsets,
+                                         job->c.conn, job->first, err,
+                                         sizeof err) != STM_AIO_OK)
+        rc = report(EXIT_DATA, "%s", err);
+    interrupt_set_dir_writer(job->dw);
+    interrupt_release();
+    return rc;
 }
 
 /* Hand n decoded frames to the writer (or write the one OBJ file). */
@@ -213,12 +220,18 @@ static stm_aio_status write_frames(const decode_options *o, decode_job *job,
                                    const float *buf, uint64_t n, char *err, size_t err_size)
 {
     const cells *c = &job->c;
+    stm_aio_status st;
     if (job->pw)
         return stm_aio_pc2_writer_write(job->pw, buf, (size_t)n, err, err_size);
     if (job->dw)
         return stm_aio_obj_dir_writer_write(job->dw, buf, (size_t)n, err, err_size);
-    return stm_aio_write_obj(o->output, job->num_vertices, buf, c->num_cells, c->types,
-                             c->offsets, c->conn, err, err_size);
+    /* One frame, written and renamed at once: the signals wait until it is done (its
+     * temporary file is the writer's own, unknown here). */
+    interrupt_hold();
+    st = stm_aio_write_obj(o->output, job->num_vertices, buf, c->num_cells, c->types,
+                           c->offsets, c->conn, err, err_size);
+    interrupt_release();
+    return st;
 }
 
 /* Decode the frames batch by batch and write them. */
@@ -260,6 +273,10 @@ static int close_output(decode_job *job)
 {
     stm_aio_status ws = STM_AIO_OK;
     char err[1024];
+    /* Held: the handler must not remove what close renames, nor see a freed writer.
+     * A signal that came meanwhile is handled at release, with a complete output. */
+    interrupt_hold();
+    interrupt_set_dir_writer(NULL);
     if (job->pw) {
         ws = stm_aio_pc2_writer_close(job->pw, err, sizeof err);
         job->pw = NULL;
@@ -267,9 +284,24 @@ static int close_output(decode_job *job)
         ws = stm_aio_obj_dir_writer_close(job->dw, err, sizeof err);
         job->dw = NULL;
     }
+    interrupt_set_file(NULL);
+    interrupt_release();
     if (ws != STM_AIO_OK)
         return report(EXIT_DATA, "%s", err);
     return 0;
+}
+
+/* After a failure: remove the temporary output (held, as close). */
+static void abort_output(decode_job *job)
+{
+    interrupt_hold();
+    interrupt_set_dir_writer(NULL);
+    stm_aio_pc2_writer_abort(job->pw);
+    stm_aio_obj_dir_writer_abort(job->dw);
+    job->pw = NULL;
+    job->dw = NULL;
+    interrupt_set_file(NULL);
+    interrupt_release();
 }
 
 int cmd_decode(int argc, char **argv)
@@ -292,6 +324,7 @@ int cmd_decode(int argc, char **argv)
         return report(EXIT_USAGE, "decode: cannot tell the output format of '%s' (use .pc2, "
                                   ".obj with --frame, or a directory ending in '/')",
                       o.output);
+    interrupt_install();
     rc = open_decode_input(&o, &job);
     if (rc == 0)
         rc = open_output(&o, &job);
@@ -305,8 +338,7 @@ int cmd_decode(int argc, char **argv)
     else if (rc == 0)
         printf("decoded %s -> %s: %llu frames, %lu vertices\n", o.input, o.output,
                (unsigned long long)job.count, (unsigned long)job.num_vertices);
-    stm_aio_pc2_writer_abort(job.pw);
-    stm_aio_obj_dir_writer_abort(job.dw);
+    abort_output(&job);
     stm_decoder_free(job.dec);
     cells_free(&job.c);
     free(job.times);

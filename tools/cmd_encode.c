@@ -404,6 +404,20 @@ static int push_all_frames(stm_encoder *enc, encode_input *in, const encode_opti
     return 0;
 }
 
+/* Open the output, and name its temporary file to the interruption handler; with the
+ * signals held, so that none comes between its creation and its naming.  The name
+ * changes only at open and at finish or free (stm.h). */
+static stm_status open_output(stm_encoder *enc, const char *output)
+{
+    stm_status st;
+    interrupt_hold();
+    st = stm_encoder_open_file(enc, output);
+    if (st == STM_OK)
+        interrupt_set_file(stm_encoder_temporary_path(enc));
+    interrupt_release();
+    return st;
+}
+
 /* Give the encoder the faces, the batch buffers and the output, push the frames,
  * finish, and print the summary line. */
 static int run_encoder(stm_encoder *enc, encode_input *in, const encode_options *o)
@@ -424,15 +438,21 @@ static int run_encoder(stm_encoder *enc, encode_input *in, const encode_options 
     if (!buf || !times) {
         rc = report(EXIT_DATA, "out of memory for %lu frames of %lu vertices",
                     (unsigned long)batch, (unsigned long)V);
-    } else if ((st = stm_encoder_open_file(enc, o->output)) != STM_OK) {
+    } else if ((st = open_output(enc, o->output)) != STM_OK) {
         rc = report(EXIT_DATA, "%s: %s", o->output,
                     detail_or_status(stm_encoder_error_detail(enc), st));
     } else {
         t0 = now_seconds();
         rc = push_all_frames(enc, in, o, buf, times, batch);
-        if (rc == 0 && (st = stm_encoder_finish(enc)) != STM_OK)
-            rc = report(EXIT_DATA, "%s: %s", o->output,
-                        detail_or_status(stm_encoder_error_detail(enc), st));
+        if (rc == 0) {
+            st = stm_encoder_finish(enc);
+            /* Renamed to the output, or removed: nothing for the handler any more (an
+             * interruption from here on leaves a complete output, or none). */
+            interrupt_set_file(NULL);
+            if (st != STM_OK)
+                rc = report(EXIT_DATA, "%s: %s", o->output,
+                            detail_or_status(stm_encoder_error_detail(enc), st));
+        }
         if (rc == 0) {
             uint64_t bytes = stm_encoder_bytes_written(enc);
             printf("encoded %s -> %s: %llu frames, %lu vertices, %llu bytes, %.4f bpvf, "
@@ -459,6 +479,7 @@ int cmd_encode(int argc, char **argv)
         return report(EXIT_DATA, "out of memory");
     rc = parse_encode_args(argc, argv, enc, &o);
     if (rc == 0 && !o.help_shown) {
+        interrupt_install();
         if (is_directory(o.output))
             rc = report(EXIT_DATA, "encode: the output %s is a directory", o.output);
         else if ((rc = refuse_output_is_input(&o, NULL)) == 0 &&
@@ -473,6 +494,7 @@ int cmd_encode(int argc, char **argv)
             rc = run_encoder(enc, &in, &o);
     }
     stm_encoder_free(enc); /* removes the temporary file if unfinished */
+    interrupt_set_file(NULL);
     stm_aio_reader_close(in.reader);
     stm_aio_mesh_free(&in.mesh);
     return rc;
