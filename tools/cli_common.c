@@ -428,6 +428,58 @@ size_t batch_frames(uint32_t num_vertices)
     return n;
 }
 
+int check_segments(stm_decoder *dec, const char *path, uint64_t first, uint64_t count)
+{
+    uint32_t s0, s1, s;
+    stm_status st;
+    if (count == 0)
+        return 0;
+    st = stm_decoder_segment_of_frame(dec, first, &s0, NULL, NULL);
+    if (st == STM_OK)
+        st = stm_decoder_segment_of_frame(dec, first + count - 1, &s1, NULL, NULL);
+    if (st != STM_OK)
+        return report(EXIT_DATA, "%s: %s", path,
+                      detail_or_status(stm_decoder_error_detail(dec), st));
+    for (s = s0; s <= s1; ++s) {
+        st = stm_decoder_segment_info(dec, s, NULL, NULL, NULL, NULL, NULL, NULL);
+        if (st != STM_OK)
+            return report(EXIT_DATA, "%s: segment %lu: %s", path, (unsigned long)s,
+                          detail_or_status(stm_decoder_error_detail(dec), st));
+    }
+    return 0;
+}
+
+void format_size(char *buf, size_t size, double bytes)
+{
+    if (bytes >= 1e9)
+        snprintf(buf, size, "%.1f GB", bytes / 1e9);
+    else if (bytes >= 1e6)
+        snprintf(buf, size, "%.1f MB", bytes / 1e6);
+    else
+        snprintf(buf, size, "%.0f bytes", bytes);
+}
+
+float *alloc_frames_or_report(uint64_t frames, uint32_t num_vertices, const char *prefix)
+{
+    double bytes = (double)frames * (double)num_vertices * 3.0 * (double)sizeof(float);
+    uint64_t n = (uint64_t)num_vertices * 3u;
+    float *p = NULL;
+    char size[32];
+    if (frames == 0 || n <= (uint64_t)((size_t)-1) / sizeof(float) / frames)
+        p = (float *)malloc(frames ? (size_t)(n * frames) * sizeof(float) : 1);
+    if (p)
+        return p;
+    format_size(size, sizeof size, bytes);
+    if (frames == 1)
+        report(EXIT_DATA, "%s%sout of memory: a frame of %lu vertices needs %s",
+               prefix ? prefix : "", prefix ? ": " : "", (unsigned long)num_vertices, size);
+    else
+        report(EXIT_DATA, "%s%sout of memory: %llu frames of %lu vertices need %s",
+               prefix ? prefix : "", prefix ? ": " : "", (unsigned long long)frames,
+               (unsigned long)num_vertices, size);
+    return NULL;
+}
+
 int open_decoder(const char *path, stm_decoder **dec)
 {
     stm_status st;

@@ -175,6 +175,22 @@ int cells_from_decoder(cells *c, const stm_decoder *dec);
 /* Frames per batch for frames of V vertices. */
 size_t batch_frames(uint32_t num_vertices);
 
+/* Check the segments of an open .stm that hold frames [first, first + count) with
+ * stm_decoder_segment_info (each chunk read and checked against its CRC, the index and
+ * the header; no payload decoded), before any buffer is sized from the header's vertex
+ * count: a header whose counts do not match its segments is then reported as the
+ * corrupt file it is, before gigabytes are asked for.  Prints the error ("PATH:
+ * segment S: ...") and returns the exit code on failure. */
+int check_segments(stm_decoder *dec, const char *path, uint64_t first, uint64_t count);
+
+/* "12.9 GB", "65.1 MB" or "900 bytes". */
+void format_size(char *buf, size_t size, double bytes);
+
+/* malloc() of the float frames of `frames` frames of V vertices; on failure prints
+ * "PREFIX: out of memory: a frame of V vertices needs X GB" (or "N frames of V
+ * vertices need X GB") and returns NULL.  `prefix` may be NULL. */
+float *alloc_frames_or_report(uint64_t frames, uint32_t num_vertices, const char *prefix);
+
 /* ---------------------------------------------------------------------------------
  * JSON output (hand-written)
  * ------------------------------------------------------------------------------ */

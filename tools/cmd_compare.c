@@ -42,15 +42,8 @@ static void animation_free(animation *an)
 
 static int alloc_frames(animation *an, const char *path)
 {
-    uint64_t n = (uint64_t)an->num_vertices * 3u;
-    if (an->num_frames && n > (uint64_t)((size_t)-1) / sizeof(float) / an->num_frames)
-        return report(EXIT_DATA, "%s: too large to hold in memory", path);
-    an->xyz = (float *)malloc(an->num_frames ? (size_t)(n * an->num_frames) * sizeof(float)
-                                             : 1);
-    if (!an->xyz)
-        return report(EXIT_DATA, "%s: out of memory for %llu frames of %lu vertices", path,
-                      (unsigned long long)an->num_frames, (unsigned long)an->num_vertices);
-    return 0;
+    an->xyz = alloc_frames_or_report(an->num_frames, an->num_vertices, path);
+    return an->xyz ? 0 : EXIT_DATA;
 }
 
 /* A .stm file, decoded whole. */
@@ -66,7 +59,9 @@ static int load_stm_file(const char *path, animation *an)
                 (unsigned long long)stm_decoder_num_frames(dec));
     an->num_vertices = stm_decoder_num_vertices(dec);
     an->num_frames = stm_decoder_num_frames(dec);
-    if ((rc = alloc_frames(an, path)) != 0) {
+    /* Every segment checked before the frames are sized from the header's counts. */
+    if ((rc = check_segments(dec, path, 0, an->num_frames)) != 0 ||
+        (rc = alloc_frames(an, path)) != 0) {
         stm_decoder_free(dec);
         return rc;
     }

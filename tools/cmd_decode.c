@@ -150,6 +150,9 @@ static int open_decode_input(const decode_options *o, decode_job *job)
         return report(EXIT_DATA, "%s holds no complete frame", o->input);
     if ((rc = choose_frames(o, job)) != 0)
         return rc;
+    /* Before any buffer is sized from the header's vertex count. */
+    if ((rc = check_segments(job->dec, o->input, job->first, job->count)) != 0)
+        return rc;
     job->times = (double *)malloc((size_t)job->num_frames * sizeof(double));
     if (!job->times)
         return report(EXIT_DATA, "out of memory");
@@ -243,8 +246,12 @@ static int decode_all_frames(const decode_options *o, decode_job *job)
     progress prog;
     char err[1024];
     int rc = 0;
-    if (!buf)
-        return report(EXIT_DATA, "out of memory");
+    if (!buf) { /* one frame at a time, then, or say what one frame needs */
+        batch = 1;
+        buf = alloc_frames_or_report(1, job->num_vertices, NULL);
+        if (!buf)
+            return EXIT_DATA;
+    }
     progress_init(&prog, "decoding", job->count, o->quiet);
     while (rc == 0 && done < job->count) {
         uint64_t n = job->count - done < batch ? job->count - done : batch;
