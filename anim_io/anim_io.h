@@ -112,7 +112,8 @@ void stm_aio_mesh_free(stm_aio_mesh *mesh);
  * zeroed.  STM_AIO_ERROR_IO if the file cannot be read or is not a regular file (a
  * directory, a FIFO, a device: refused before it is opened, naming what it is);
  * STM_AIO_ERROR_UNSUPPORTED if it is larger than STM_AIO_OBJ_MAX_BYTES (refused before
- * anything is read); STM_AIO_ERROR_FORMAT for a
+ * anything is read); STM_AIO_ERROR_FORMAT for a PC2 or .stm file (told by its
+ * signature: "PATH is a PC2 point cache, not an OBJ file"), a
  * malformed number, an index of 0 or out of range, a face of fewer than 3 points, a
  * NaN/Inf (or float-overflowing) coordinate, or no vertex at all; messages give
  * "PATH:LINE:".

@@ -381,6 +381,19 @@ static stm_aio_status finish_mesh(obj_parser *ps, stm_aio_mesh *mesh)
     return STM_AIO_OK;
 }
 
+/* Files that are certainly not OBJ text, told by their first bytes, so that the
+ * message says what was given instead of a NUL byte on line 1. */
+static const char *binary_format_name(const char *buf, size_t size)
+{
+    static const unsigned char stm_magic[8] = {0x89, 'S', 'T', 'M', '\r', '\n', 0x1A, '\n'};
+    if (size >= sizeof stm_aio__pc2_signature &&
+        memcmp(buf, stm_aio__pc2_signature, sizeof stm_aio__pc2_signature) == 0)
+        return "a PC2 point cache";
+    if (size >= sizeof stm_magic && memcmp(buf, stm_magic, sizeof stm_magic) == 0)
+        return "a .stm file";
+    return NULL;
+}
+
 /* Parse NUL-terminated text `buf` of `size` bytes, modifying it in place. */
 static stm_aio_status parse_obj_in_place(char *buf, size_t size, const char *name,
                                          stm_aio_mesh *mesh, char *err, size_t err_size)
@@ -394,6 +407,9 @@ static stm_aio_status parse_obj_in_place(char *buf, size_t size, const char *nam
     ps.name = name ? name : "<obj>";
     ps.err = err;
     ps.err_size = err_size;
+    if (binary_format_name(buf, size))
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size, "%s is %s, not an OBJ file",
+                             ps.name, binary_format_name(buf, size));
     /* A UTF-8 byte order mark (EF BB BF), which some editors put at the start of a
      * text file, is not part of the first line. */
     if (size >= 3 && (unsigned char)buf[0] == 0xEF && (unsigned char)buf[1] == 0xBB &&

@@ -627,6 +627,22 @@ expect_fail "decode -o a link to the input" 1 "" "$STM" decode in.stm -o in_link
 expect_fail "decode --frame -o the input under another name" 1 "" "$STM" decode stmdata.pc2 --frame 2 -o "$WORK/stmdata.pc2"
 check "the .stm inputs are untouched, nothing left" bash -c "cmp -s in.stm bone.stm && cmp -s stmdata.pc2 bone.stm && [ -L in_link.pc2 ] && [ -z \"\$(ls -d in.pc2.*.partial rest.obj.*.partial in.stm.*.partial in_link.pc2.*.partial stmdata.pc2.*.partial seq_in/*.partial 2>/dev/null)\" ]"
 
+# A --mesh that is not an OBJ file (issue 19 row 12): a message naming it.
+mkdir -p mesh_dir
+expect_fail "--mesh a directory" 2 "out.stm" "$STM" encode --mesh mesh_dir "$BONE_PC2" -o out.stm
+check "the message says the --mesh is a directory" grep -q 'encode: --mesh mesh_dir is a directory, not an OBJ file' stderr.txt
+expect_fail "compare --mesh a directory" 2 "" "$STM" compare "$BONE_PC2" bone.stm --mesh mesh_dir
+check "compare says the --mesh is a directory" grep -q 'compare: --mesh mesh_dir is a directory, not an OBJ file' stderr.txt
+expect_fail "--mesh a PC2" 2 "out.stm" "$STM" encode --mesh "$BONE_PC2" "$BONE_PC2" -o out.stm
+check "the message says the --mesh is a PC2" grep -q "$BONE_PC2 is a PC2 point cache, not an OBJ file" stderr.txt
+expect_fail "--mesh a .stm" 2 "out.stm" "$STM" encode --mesh bone.stm "$BONE_PC2" -o out.stm
+check "the message says the --mesh is a .stm" grep -q 'bone.stm is a .stm file, not an OBJ file' stderr.txt
+printf 'hello\n' >not_a_mesh.txt
+for m in bone.mdd not_a_mesh.txt; do
+    expect_fail "--mesh $m" 2 "out.stm" "$STM" encode --mesh "$m" "$BONE_PC2" -o out.stm
+    check "the message names $m" grep -q "^stm: error: $m" stderr.txt
+done
+
 py pc2-prefix "$BONE_PC2" short.pc2 399
 py obj-edit "$BONE_OBJ" extra_vertex.obj vertex-count
 expect_fail "--mesh with one vertex more than the PC2" 2 "out.stm" \

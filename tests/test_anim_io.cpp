@@ -651,6 +651,16 @@ TEST_CASE("OBJ reading takes regular files only, up to STM_AIO_OBJ_MAX_BYTES, an
     CHECK(stm_aio__read_obj_limited(tri.c_str(), text.size() - 1, &over.m, err, sizeof err) ==
           STM_AIO_ERROR_UNSUPPORTED);
     CHECK(contains(err, "the limit is 31 bytes"));
+
+    // A file that is certainly not OBJ text says what it is (issue 19 row 12).
+    write_bytes(tmp.file("cache.obj"), pc2_image(1, 1, 0, 1, 1, {1, 2, 3}));
+    Mesh bad;
+    CHECK(stm_aio_read_obj(tmp.file("cache.obj").c_str(), &bad.m, err, sizeof err) ==
+          STM_AIO_ERROR_FORMAT);
+    CHECK(contains(err, "cache.obj is a PC2 point cache, not an OBJ file"));
+    const std::string stm_magic("\x89STM\r\n\x1a\n\x01\x00", 10);
+    CHECK(contains(parse_error(stm_magic), "test.obj is a .stm file, not an OBJ file"));
+    CHECK(contains(parse_error(std::string("\x00\x00\x01\x90", 4)), "test.obj:1: unexpected NUL"));
 }
 
 TEST_CASE("Malformed PC2 files give a format error with a message", "[anim_io]")

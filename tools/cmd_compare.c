@@ -200,6 +200,9 @@ static int choose_sted_cells(const compare_options *o, const animation *A,
 {
     char err[1024];
     if (o->mesh_path) {
+        if (is_directory(o->mesh_path))
+            return report(EXIT_DATA, "compare: --mesh %s is a directory, not an OBJ file",
+                          o->mesh_path);
         if (stm_aio_read_obj(o->mesh_path, mesh, err, sizeof err) != STM_AIO_OK)
             return report(EXIT_DATA, "%s", err);
         if (mesh->num_vertices != A->num_vertices)

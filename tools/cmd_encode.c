@@ -292,6 +292,10 @@ static int open_encode_input(const encode_options *o, encode_input *in)
             return report(EXIT_USAGE, "encode: %s holds no faces: give the rest mesh with "
                                       "--mesh REST.obj",
                           o->input);
+        if (is_directory(o->mesh_path))
+            return report(EXIT_DATA, "encode: --mesh %s is a directory, not an OBJ file (the "
+                                     "rest mesh REST.obj)",
+                          o->mesh_path);
         if (stm_aio_read_obj(o->mesh_path, &in->mesh, err, sizeof err) != STM_AIO_OK)
             return report(EXIT_DATA, "%s", err);
         if (in->mesh.num_vertices != in->num_vertices)
