@@ -728,24 +728,28 @@ expect_fail "compare with a corrupt .stm" 2 "" "$STM" compare "$BONE_PC2" corrup
 # one thread: its own pool does not start under such a limit.
 py stm-set-vertices blocks.stm huge_v.stm 1073741824
 expect_fail "info of a header claiming 2^30 vertices" 2 "" "$STM" info huge_v.stm
-for args in "decode huge_v.stm -o out.pc2" "decode huge_v.stm --frame 30 -o out.pc2" \
-            "compare huge_v.stm blocks.stm" "compare blocks.stm huge_v.stm"; do
-    # shellcheck disable=SC2086
-    expect_fail "$args: 2^30 vertices in the header, 2 GB of address space" 2 "out.pc2" \
-        env OPENBLAS_NUM_THREADS=1 bash -c 'ulimit -v 2000000 && exec "$@"' sh "$STM" $args
-    check "$args: corrupt, naming the segment, not out of memory" \
-        bash -c "grep -q '^stm: error: huge_v.stm: segment [0-9]*: ' stderr.txt && ! grep -q 'out of memory' stderr.txt"
-done
-# When memory is really short, the message says how much was needed: a PC2 of 100 000
-# frames (a sparse file: no disk space) compared under a 500 MB limit.
-python3 -c "
-import struct, sys
-open('sparse.pc2', 'wb').write(struct.pack('<12siiffi', b'POINTCACHE2\\0', 1, 754, 0.0, 1.0, 100000))"
-truncate -s $((32 + 100000 * 754 * 12)) sparse.pc2
-expect_fail "compare more frames than memory holds" 2 "" \
-    env OPENBLAS_NUM_THREADS=1 bash -c 'ulimit -v 500000 && exec "$@"' sh "$STM" compare sparse.pc2 bone.stm
-check "the message says what the frames need" grep -q '^stm: error: sparse.pc2: out of memory: 100000 frames of 754 vertices need 904.8 MB$' stderr.txt
-rm -f sparse.pc2
+# (A sanitizer build, whose shadow memory needs terabytes of address space, cannot even
+# start under such a limit: the limited runs are then skipped.)
+if (ulimit -v 500000 && exec env OPENBLAS_NUM_THREADS=1 "$STM" --version) >/dev/null 2>&1; then
+    for args in "decode huge_v.stm -o out.pc2" "decode huge_v.stm --frame 30 -o out.pc2" \
+                "compare huge_v.stm blocks.stm" "compare blocks.stm huge_v.stm"; do
+        # shellcheck disable=SC2086
+        expect_fail "$args: 2^30 vertices in the header, 2 GB of address space" 2 "out.pc2" \
+            env OPENBLAS_NUM_THREADS=1 bash -c 'ulimit -v 2000000 && exec "$@"' sh "$STM" $args
+        check "$args: corrupt, naming the segment, not out of memory" \
+            bash -c "grep -q '^stm: error: huge_v.stm: segment [0-9]*: ' stderr.txt && ! grep -q 'out of memory' stderr.txt"
+    done
+    # When memory is really short, the message says how much was needed: a PC2 of 100 000
+    # frames (a sparse file: no disk space) compared under a 500 MB limit.
+    python3 -c "import struct; open('sparse.pc2', 'wb').write(struct.pack('<12siiffi', b'POINTCACHE2\\0', 1, 754, 0.0, 1.0, 100000))"
+    truncate -s $((32 + 100000 * 754 * 12)) sparse.pc2
+    expect_fail "compare more frames than memory holds" 2 "" \
+        env OPENBLAS_NUM_THREADS=1 bash -c 'ulimit -v 500000 && exec "$@"' sh "$STM" compare sparse.pc2 bone.stm
+    check "the message says what the frames need" grep -q '^stm: error: sparse.pc2: out of memory: 100000 frames of 754 vertices need 904.8 MB$' stderr.txt
+    rm -f sparse.pc2
+else
+    echo "skip  the runs under an address-space limit (the tool cannot start under one)"
+fi
 
 py cut bone.stm header_cut.stm 30
 expect_fail "decode a .stm cut inside its header" 2 "out.pc2" "$STM" decode header_cut.stm -o out.pc2
