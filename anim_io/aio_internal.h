@@ -65,9 +65,48 @@ stm_aio_status stm_aio__check_finite_frame(const float *xyz, uint32_t num_vertic
 /* Sort file names in natural order: runs of digits compare as numbers. */
 void stm_aio__sort_natural(char **names, size_t count);
 
-/* Read a whole file into a malloc()ed, NUL-terminated buffer. */
-stm_aio_status stm_aio__read_whole_file(const char *path, char **out, size_t *out_size,
-                                        char *err, size_t err_size);
+/* "a directory", "a FIFO", "a character device", ... for a stat() st_mode. */
+const char *stm_aio__file_kind(unsigned long mode);
+
+/* Open `path` for binary reading and get its size.  It must be a regular file: a
+ * directory, FIFO, device or socket is STM_AIO_ERROR_IO naming what it is, refused
+ * before it is opened (so a FIFO never blocks). */
+stm_aio_status stm_aio__open_sized(const char *path, FILE **fp_out, uint64_t *size,
+                                   char *err, size_t err_size);
+
+/* STM_AIO_ERROR_UNSUPPORTED: "PATH is too large for WHAT: N bytes, the limit is L". */
+stm_aio_status stm_aio__too_large(const char *path, const char *what, uint64_t bytes,
+                                  uint64_t max_bytes, char *err, size_t err_size);
+
+/* Read a whole regular file (stm_aio__open_sized) of at most `max_bytes` into a
+ * malloc()ed, NUL-terminated buffer; a larger one is refused before any reading. */
+stm_aio_status stm_aio__read_whole_file(const char *path, uint64_t max_bytes, char **out,
+                                        size_t *out_size, char *err, size_t err_size);
+
+/* The temporary outputs of the writers: "PATH.XXXXXXXX.partial" (8 hexadecimal digits
+ * from the clock, the process, `salt` and the attempt) in PATH's folder. */
+void stm_aio__temporary_name(char *out, size_t size, const char *path, const void *salt,
+                             unsigned attempt);
+
+/* Create a temporary file of this writer's own for `path`: a name of
+ * stm_aio__temporary_name opened with O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW |
+ * O_CLOEXEC (a name that exists, another writer's, is never touched: the next attempt
+ * takes another name; a symbolic link planted there is never followed).  *partial is
+ * malloc()ed.  STM_AIO_ERROR_IO if `path` is a directory or nothing can be created. */
+stm_aio_status stm_aio__create_temporary(const char *path, char **partial, FILE **fp,
+                                         char *err, size_t err_size);
+
+/* fflush, fsync and fclose `fp` (closed in every case); 0, or -1 with errno set. */
+int stm_aio__close_synced(FILE *fp);
+
+/* fsync the folder holding `path` (best effort), after a rename into it. */
+void stm_aio__sync_folder_of(const char *path);
+
+/* Finish a temporary file: close it synced (stm_aio__close_synced), rename it to `path`
+ * (which replaces a symbolic link at `path`, never its target) and sync the folder.  On
+ * failure the temporary file is removed. */
+stm_aio_status stm_aio__commit_temporary(FILE *fp, const char *partial, const char *path,
+                                         char *err, size_t err_size);
 
 /* ---------------------------------------------------------------------------------
  * Byte order.  static inline: the readers and writers call them once per coordinate,
@@ -129,17 +168,32 @@ static inline int32_t as_int32(uint32_t u)
  * directory writer of obj_sequence.c.
  * ------------------------------------------------------------------------------ */
 
+/* stm_aio_read_obj with another size limit than STM_AIO_OBJ_MAX_BYTES (for tests). */
+stm_aio_status stm_aio__read_obj_limited(const char *path, uint64_t max_bytes,
+                                         stm_aio_mesh *mesh, char *err, size_t err_size);
+
 /* Format the face/line/point records of the cells once, as OBJ text. */
 stm_aio_status stm_aio__cells_to_obj_text(uint32_t num_vertices, size_t num_cells,
                                           const uint8_t *types, const uint32_t *offsets,
                                           const uint32_t *conn, char **out,
                                           size_t *out_len, char *err, size_t err_size);
 
-/* Write one OBJ file at `path` (no renaming here). */
-stm_aio_status stm_aio__write_obj_text_file(const char *path, uint32_t num_vertices,
-                                            const float *xyz, const char *faces,
-                                            size_t faces_len, char *err,
-                                            size_t err_size);
+/* Write the OBJ text of one frame (its v lines, then `faces`) to `fp`, which stays
+ * open; `name` is the file named in messages.  STM_AIO_ERROR_UNSUPPORTED when the text
+ * would exceed `max_bytes` (STM_AIO_OBJ_MAX_BYTES: what the reader takes), found before
+ * or while writing: the caller removes the file. */
+stm_aio_status stm_aio__write_obj_text(FILE *fp, const char *name, uint32_t num_vertices,
+                                       const float *xyz, const char *faces,
+                                       size_t faces_len, uint64_t max_bytes, char *err,
+                                       size_t err_size);
+
+/* stm_aio_write_obj with another size limit than STM_AIO_OBJ_MAX_BYTES (for tests). */
+stm_aio_status stm_aio__write_obj_limited(const char *path, uint64_t max_bytes,
+                                          uint32_t num_vertices, const float *xyz,
+                                          size_t num_cells, const uint8_t *cell_types,
+                                          const uint32_t *cell_offsets,
+                                          const uint32_t *connectivity, char *err,
+                                          size_t err_size);
 
 /* ---------------------------------------------------------------------------------
  * The streaming reader (reader.c), opened by one of the format files.
@@ -166,11 +220,9 @@ struct stm_aio_reader {
 /* The 12 bytes a PC2 file starts with (pc2.c); reader.c recognises PC2 by them. */
 extern const unsigned char stm_aio__pc2_signature[12];
 
-/* reader.c, for the openers of the binary caches: open `path` for binary reading and
- * get its size (it must be a regular file); check that `data_bytes` holds exactly
- * `frames` frames of `frame_bytes` bytes. */
-stm_aio_status stm_aio__open_sized(const char *path, FILE **fp_out, uint64_t *size,
-                                   char *err, size_t err_size);
+/* reader.c, for the openers of the binary caches (which open their file with
+ * stm_aio__open_sized): check that `data_bytes` holds exactly `frames` frames of
+ * `frame_bytes` bytes. */
 stm_aio_status stm_aio__check_data_size(const char *path, const char *fmt_name,
                                         uint64_t frames, uint32_t points,
                                         uint64_t frame_bytes, uint64_t data_bytes,

@@ -19,10 +19,16 @@
  *    numbers: 5 triangle, 9 quad, 7 polygon, ...), cell_offsets (num_cells+1 entries
  *    from 0) and connectivity (0-based point ids).
  *  - Readers never load a whole point cache: they stream frames into caller buffers.
- *  - Writers write to a temporary name ("PATH.partial", or a "DIR.partial.XXXXXX"
- *    directory) and rename it to the final name only on a successful close; on any
- *    failure, and on abort, the temporary output is removed.  A file or directory at
- *    the final name is therefore always complete.
+ *  - Writers write to a temporary name of their own in the output's folder,
+ *    "PATH.XXXXXXXX.partial" (8 hexadecimal digits; a file created with O_WRONLY |
+ *    O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, mode 0666, or a directory created by
+ *    mkdir), sync it to disk (fsync) and rename it to the final name only on a
+ *    successful close, then sync the folder; on any failure, and on abort, the
+ *    temporary output is removed.  A file or directory at the final name is therefore
+ *    always complete; two writers of one PATH never touch each other's temporary
+ *    output (a name that exists is skipped, never opened); a symbolic link planted at
+ *    the temporary name is never followed, and one at PATH is replaced by the rename,
+ *    its target untouched.
  *  - Objects are not thread-safe; different objects may be used from different
  *    threads.  `*_close(NULL)` and `*_abort(NULL)` are no-ops.
  *  - Numbers in OBJ files are parsed with strtod(): the LC_NUMERIC locale must use '.'
@@ -53,7 +59,7 @@ typedef enum stm_aio_status {
     /** The frames of an OBJ sequence disagree (vertex count or faces). */
     STM_AIO_ERROR_MISMATCH = 5,
     /** Valid data the target format cannot hold (3D cells in an OBJ, more frames than
-     *  a PC2 header can count). */
+     *  a PC2 header can count), or an OBJ file larger than STM_AIO_OBJ_MAX_BYTES. */
     STM_AIO_ERROR_UNSUPPORTED = 6
 } stm_aio_status;
 
@@ -80,6 +86,15 @@ typedef struct stm_aio_mesh {
     uint32_t *connectivity;  /* cell_offsets[num_cells], 0-based */
 } stm_aio_mesh;
 
+/**
+ * The largest OBJ file read (and written: a frame whose text would be larger is
+ * refused), 4 GiB.  Reading holds the whole text and then the mesh's arrays, so it is
+ * what bounds the memory of an OBJ reader; real meshes stay far below it (4 GiB of OBJ
+ * text is some 60 million vertices with their triangles, at the 63 bytes per vertex of
+ * the shared data sets).
+ */
+#define STM_AIO_OBJ_MAX_BYTES ((uint64_t)1 << 32)
+
 /** Free the arrays of `mesh` and zero it.  NULL is a no-op. */
 void stm_aio_mesh_free(stm_aio_mesh *mesh);
 
@@ -88,9 +103,17 @@ void stm_aio_mesh_free(stm_aio_mesh *mesh);
  * vertex colours are checked and ignored); `f` lines give faces of 3 or more points,
  * with 1-based indices, optionally `i/t`, `i//n` or `i/t/n`, and negative indices
  * relative to the vertices read so far.  Other lines (vn, vt, g, o, s, usemtl, l,
- * comments ...) are ignored.  Faces are kept as they are: triangles, quads, polygons.
+ * comments, any keyword of ASCII letters, digits and '_', lines with nothing visible)
+ * are ignored.  A UTF-8 byte order mark at the start of the text is skipped; a keyword
+ * holding any other byte outside printable ASCII, or 'v'/'f' glued to a number, is a
+ * damaged record (STM_AIO_ERROR_FORMAT naming the line), never silently ignored.
+ * Faces are kept as they are: triangles, quads, polygons.
  * On success `*mesh` holds the mesh (free with stm_aio_mesh_free); on failure it is
- * zeroed.  STM_AIO_ERROR_IO if the file cannot be read; STM_AIO_ERROR_FORMAT for a
+ * zeroed.  STM_AIO_ERROR_IO if the file cannot be read or is not a regular file (a
+ * directory, a FIFO, a device: refused before it is opened, naming what it is);
+ * STM_AIO_ERROR_UNSUPPORTED if it is larger than STM_AIO_OBJ_MAX_BYTES (refused before
+ * anything is read); STM_AIO_ERROR_FORMAT for a PC2 or .stm file (told by its
+ * signature: "PATH is a PC2 point cache, not an OBJ file"), a
  * malformed number, an index of 0 or out of range, a face of fewer than 3 points, a
  * NaN/Inf (or float-overflowing) coordinate, or no vertex at all; messages give
  * "PATH:LINE:".
@@ -109,9 +132,11 @@ stm_aio_status stm_aio_parse_obj(const char *text, size_t size, const char *name
  * Write one frame as an OBJ file (v lines, then f lines for 2D cells, l lines for
  * lines and poly-lines, p lines for vertex cells).  `num_cells` may be 0 (the three
  * cell arrays may then be NULL); `cell_types` may be NULL (all polygons).
- * STM_AIO_ERROR_UNSUPPORTED for 3D cells (tetra, hexahedron, wedge, pyramid);
- * STM_AIO_ERROR_INVALID_ARGUMENT for an id >= num_vertices or a NaN/Inf coordinate.
- * Written through "PATH.partial" and renamed.
+ * What stm_aio_read_obj would refuse is refused: STM_AIO_ERROR_UNSUPPORTED for 3D cells
+ * (tetra, hexahedron, wedge, pyramid) and for a file that would be larger than
+ * STM_AIO_OBJ_MAX_BYTES (removed); STM_AIO_ERROR_INVALID_ARGUMENT for an id >=
+ * num_vertices, a face (a 2D cell) of fewer than 3 points or a NaN/Inf coordinate.
+ * Written through "PATH.XXXXXXXX.partial", synced and renamed.
  */
 stm_aio_status stm_aio_write_obj(const char *path, uint32_t num_vertices,
                                  const float *xyz, size_t num_cells,
@@ -146,7 +171,10 @@ typedef struct stm_aio_reader stm_aio_reader;
  * gives the mesh (stm_aio_reader_mesh) and every later one must have the same vertex
  * count and the same faces (checked as the frames are read: STM_AIO_ERROR_MISMATCH
  * naming the file).
- * STM_AIO_ERROR_IO (missing or unreadable file, no match), STM_AIO_ERROR_FORMAT
+ * STM_AIO_ERROR_IO (missing or unreadable file, no match, a PC2/MDD/OBJ path that is
+ * not a regular file: a FIFO or a device is refused before it is opened, naming what
+ * it is), STM_AIO_ERROR_UNSUPPORTED (an OBJ frame larger than STM_AIO_OBJ_MAX_BYTES),
+ * STM_AIO_ERROR_FORMAT
  * (wrong signature or version, malformed or absurd header, truncated data, non-finite
  * start/rate/time), STM_AIO_ERROR_INVALID_ARGUMENT.  On failure *out is NULL.
  */
@@ -180,6 +208,15 @@ int stm_aio_reader_pc2_timing(const stm_aio_reader *reader, float *start, float 
  */
 const stm_aio_mesh *stm_aio_reader_mesh(const stm_aio_reader *reader);
 
+/**
+ * The files the reader reads: `path` for PC2 and MDD (one file), the frame files of
+ * an OBJ sequence in order.  stm_aio_reader_file() returns file `index` (< the count;
+ * else NULL), owned by the reader.  A program writing an output can check that it is
+ * none of them.
+ */
+size_t stm_aio_reader_num_files(const stm_aio_reader *reader);
+const char *stm_aio_reader_file(const stm_aio_reader *reader, size_t index);
+
 /** Index of the next frame stm_aio_reader_read() returns. */
 uint64_t stm_aio_reader_tell(const stm_aio_reader *reader);
 
@@ -199,20 +236,24 @@ stm_aio_status stm_aio_reader_read(stm_aio_reader *reader, float *xyz, size_t ma
                                    size_t *frames_read, char *err, size_t err_size);
 
 /* ---------------------------------------------------------------------------------
- * Streaming writers.  Each writes to a temporary name and renames on close.
+ * Streaming writers.  Each writes to a temporary name and renames on close (see the
+ * conventions at the top).
  * ------------------------------------------------------------------------------ */
 
 /** PC2 writer (samples are counted in the header, so the frame count comes first). */
 typedef struct stm_aio_pc2_writer stm_aio_pc2_writer;
 
 /**
- * Create "PATH.partial" and write the header for `num_frames` frames of
+ * Create "PATH.XXXXXXXX.partial" and write the header for `num_frames` frames of
  * `num_vertices` points (both <= INT32_MAX, else STM_AIO_ERROR_UNSUPPORTED;
- * num_vertices >= 1).  `start` and `rate` are the PC2 start frame and sample rate.
+ * num_vertices >= 1).  `start` and `rate` are the PC2 start frame and sample rate,
+ * stored as float32: each must be finite and within the float32 range (|x| <=
+ * FLT_MAX), as the reader requires, else STM_AIO_ERROR_INVALID_ARGUMENT before any
+ * file is created (NaN, Inf, 1e300).
  */
 stm_aio_status stm_aio_pc2_writer_open(stm_aio_pc2_writer **out, const char *path,
                                        uint32_t num_vertices, uint64_t num_frames,
-                                       float start, float rate, char *err,
+                                       double start, double rate, char *err,
                                        size_t err_size);
 
 /** Append `num_frames` frames.  More frames than announced, or a NaN/Inf coordinate,
@@ -221,9 +262,9 @@ stm_aio_status stm_aio_pc2_writer_write(stm_aio_pc2_writer *writer, const float 
                                         size_t num_frames, char *err, size_t err_size);
 
 /**
- * Finish: checks that every announced frame was written, flushes, closes and renames
- * "PATH.partial" to PATH.  On any failure the partial file is removed.  Frees the
- * writer in every case.
+ * Finish: checks that every announced frame was written, flushes, syncs, closes and
+ * renames the temporary file to PATH, then syncs the folder.  On any failure the
+ * temporary file is removed.  Frees the writer in every case.
  */
 stm_aio_status stm_aio_pc2_writer_close(stm_aio_pc2_writer *writer, char *err,
                                         size_t err_size);
@@ -232,9 +273,16 @@ stm_aio_status stm_aio_pc2_writer_close(stm_aio_pc2_writer *writer, char *err,
 void stm_aio_pc2_writer_abort(stm_aio_pc2_writer *writer);
 
 /**
+ * The temporary file the writer is writing ("PATH.XXXXXXXX.partial"), fixed from open
+ * to close or abort; NULL for NULL.  A program interrupted by a signal may unlink() it
+ * from its handler (copy it first: the string is freed with the writer).
+ */
+const char *stm_aio_pc2_writer_temporary_path(const stm_aio_pc2_writer *writer);
+
+/**
  * Write `num_frames` frames of `num_vertices` points as an MDD file (big-endian
- * counts, frame times, then the frames), through "PATH.partial" renamed at the end
- * (removed on failure).  `times` (num_frames floats) may be NULL: times 0, 1, 2...
+ * counts, frame times, then the frames), through "PATH.XXXXXXXX.partial" synced and
+ * renamed at the end (removed on failure).  `times` (num_frames floats) may be NULL: times 0, 1, 2...
  * Both counts <= INT32_MAX (else STM_AIO_ERROR_UNSUPPORTED); a NaN/Inf coordinate or
  * time gives STM_AIO_ERROR_INVALID_ARGUMENT before anything is written.
  */
@@ -246,10 +294,11 @@ stm_aio_status stm_aio_write_mdd(const char *path, uint32_t num_vertices, uint64
 typedef struct stm_aio_obj_dir_writer stm_aio_obj_dir_writer;
 
 /**
- * Create a temporary directory next to `dir` ("DIR.partial.XXXXXX").  `dir` must not
- * exist, or be an empty directory (it is replaced on close).  The cells are checked as
- * in stm_aio_write_obj and copied.  Frames are numbered from `first_index` in the file
- * names (5 digits at least).
+ * Create a temporary directory next to `dir` ("DIR.XXXXXXXX.partial").  `dir` must not
+ * exist, or be an empty directory (it is replaced on close; a symbolic link there is
+ * refused).  The cells are checked as in stm_aio_write_obj and copied.  Frames are
+ * numbered from `first_index` in the file names (5 digits at least); each file is
+ * created exclusively and synced when written.
  */
 stm_aio_status stm_aio_obj_dir_writer_open(stm_aio_obj_dir_writer **out, const char *dir,
                                            uint32_t num_vertices, size_t num_cells,
@@ -264,12 +313,27 @@ stm_aio_status stm_aio_obj_dir_writer_write(stm_aio_obj_dir_writer *writer,
                                             const float *xyz, size_t num_frames,
                                             char *err, size_t err_size);
 
-/** Rename the temporary directory to `dir`; on failure remove it.  Frees the writer. */
+/** Sync the temporary directory, rename it to `dir` and sync its folder; on failure
+ *  remove it.  Frees the writer. */
 stm_aio_status stm_aio_obj_dir_writer_close(stm_aio_obj_dir_writer *writer, char *err,
                                             size_t err_size);
 
 /** Remove the temporary directory and its files, free the writer.  NULL: no-op. */
 void stm_aio_obj_dir_writer_abort(stm_aio_obj_dir_writer *writer);
+
+/** The temporary directory ("DIR.XXXXXXXX.partial"), fixed from open to close or
+ *  abort; NULL for NULL. */
+const char *stm_aio_obj_dir_writer_temporary_path(const stm_aio_obj_dir_writer *writer);
+
+/**
+ * Remove the temporary directory and the frame files written into it, for a signal
+ * handler: async-signal-safe (only unlink() and rmdir(), no allocation, no stdio) and
+ * it neither frees nor changes the writer, whose state it may read at any point of a
+ * write.  The program must then exit (_exit) without using the writer again.  The
+ * writer must be live: a program should block the signal around close and abort.
+ * NULL is a no-op.
+ */
+void stm_aio_obj_dir_writer_remove_temporary(const stm_aio_obj_dir_writer *writer);
 
 #ifdef __cplusplus
 } /* extern "C" */

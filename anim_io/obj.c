@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* ---------------------------------------------------------------------------------
  * OBJ reading
@@ -248,6 +249,63 @@ static stm_aio_status parse_face_line(obj_parser *ps, char *cursor)
     return add_face(ps, points);
 }
 
+/* A keyword no OBJ writer makes, and so most likely a damaged `v` or `f` record:
+ * one with a byte outside printable ASCII (a UTF-8 byte order mark in the middle of a
+ * file, a no-break or zero-width space, a control character), or 'v' or 'f' glued to
+ * a number.  Ignoring such a line, as other unknown records are, would silently drop
+ * a vertex (and shift every face index after it) or a face.  A line that holds
+ * nothing visible (only such bytes, and no other token: the DOS end-of-file mark
+ * 0x1A, a stray byte order mark before a comment) loses nothing and is ignored. */
+static int is_damaged_keyword(const char *kw, const char *rest)
+{
+    const unsigned char *p = (const unsigned char *)kw;
+    int invisible = 0, visible = 0;
+    if ((kw[0] == 'v' || kw[0] == 'f') &&
+        (isdigit((unsigned char)kw[1]) || kw[1] == '-' || kw[1] == '+' || kw[1] == '.'))
+        return 1;
+    for (; *p; ++p) {
+        if (*p < 0x21 || *p > 0x7e)
+            invisible = 1;
+        else
+            visible = 1;
+    }
+    if (!invisible)
+        return 0;
+    while (is_space(*rest))
+        ++rest;
+    return visible || *rest != '\0';
+}
+
+/* The error of a damaged keyword (is_damaged_keyword), showing its first bytes with
+ * every byte outside printable ASCII as \xHH. */
+static stm_aio_status damaged_keyword_error(const obj_parser *ps, const char *kw)
+{
+    char shown[4 * 24 + 4];
+    size_t n = 0, i;
+    int invisible = 0;
+    for (i = 0; kw[i] && i < 24; ++i) {
+        unsigned char c = (unsigned char)kw[i];
+        if (c < 0x21 || c > 0x7e) {
+            snprintf(shown + n, sizeof shown - n, "\\x%02X", c);
+            n += 4;
+            invisible = 1;
+        } else {
+            shown[n++] = (char)c;
+        }
+    }
+    if (kw[i])
+        shown[n++] = '.', shown[n++] = '.', shown[n++] = '.';
+    shown[n] = '\0';
+    if (invisible)
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                             "%s:%lu: unexpected bytes in the record '%s' (a byte order "
+                             "mark or other invisible characters before the keyword?)",
+                             ps->name, ps->line, shown);
+    return stm_aio__fail(STM_AIO_ERROR_FORMAT, ps->err, ps->err_size,
+                         "%s:%lu: malformed record '%s' (no space after '%c'?)", ps->name,
+                         ps->line, shown, kw[0]);
+}
+
 /* One line, NUL-terminated at `eol`: the comment cut off, then the record handed to
  * its parser by keyword. */
 static stm_aio_status parse_line(obj_parser *ps, char *line, const char *eol)
@@ -268,6 +326,8 @@ static stm_aio_status parse_line(obj_parser *ps, char *line, const char *eol)
         return parse_vertex_line(ps, cursor);
     if (strcmp(kw, "f") == 0)
         return parse_face_line(ps, cursor);
+    if (is_damaged_keyword(kw, cursor))
+        return damaged_keyword_error(ps, kw);
     /* Every other record (vn, vt, vp, g, o, s, l, usemtl, mtllib, ...) is ignored. */
     return STM_AIO_OK;
 }
@@ -321,6 +381,19 @@ static stm_aio_status finish_mesh(obj_parser *ps, stm_aio_mesh *mesh)
     return STM_AIO_OK;
 }
 
+/* Files that are certainly not OBJ text, told by their first bytes, so that the
+ * message says what was given instead of a NUL byte on line 1. */
+static const char *binary_format_name(const char *buf, size_t size)
+{
+    static const unsigned char stm_magic[8] = {0x89, 'S', 'T', 'M', '\r', '\n', 0x1A, '\n'};
+    if (size >= sizeof stm_aio__pc2_signature &&
+        memcmp(buf, stm_aio__pc2_signature, sizeof stm_aio__pc2_signature) == 0)
+        return "a PC2 point cache";
+    if (size >= sizeof stm_magic && memcmp(buf, stm_magic, sizeof stm_magic) == 0)
+        return "a .stm file";
+    return NULL;
+}
+
 /* Parse NUL-terminated text `buf` of `size` bytes, modifying it in place. */
 static stm_aio_status parse_obj_in_place(char *buf, size_t size, const char *name,
                                          stm_aio_mesh *mesh, char *err, size_t err_size)
@@ -334,6 +407,14 @@ static stm_aio_status parse_obj_in_place(char *buf, size_t size, const char *nam
     ps.name = name ? name : "<obj>";
     ps.err = err;
     ps.err_size = err_size;
+    if (binary_format_name(buf, size))
+        return stm_aio__fail(STM_AIO_ERROR_FORMAT, err, err_size, "%s is %s, not an OBJ file",
+                             ps.name, binary_format_name(buf, size));
+    /* A UTF-8 byte order mark (EF BB BF), which some editors put at the start of a
+     * text file, is not part of the first line. */
+    if (size >= 3 && (unsigned char)buf[0] == 0xEF && (unsigned char)buf[1] == 0xBB &&
+        (unsigned char)buf[2] == 0xBF)
+        p += 3;
 
     if (!stm_aio__reserve((void **)&ps.offsets, &ps.offsets_cap, 1, sizeof *ps.offsets))
         st = stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size,
@@ -385,6 +466,12 @@ stm_aio_status stm_aio_parse_obj(const char *text, size_t size, const char *name
 stm_aio_status stm_aio_read_obj(const char *path, stm_aio_mesh *mesh, char *err,
                                 size_t err_size)
 {
+    return stm_aio__read_obj_limited(path, STM_AIO_OBJ_MAX_BYTES, mesh, err, err_size);
+}
+
+stm_aio_status stm_aio__read_obj_limited(const char *path, uint64_t max_bytes,
+                                         stm_aio_mesh *mesh, char *err, size_t err_size)
+{
     char *buf;
     size_t size;
     stm_aio_status st;
@@ -395,7 +482,7 @@ stm_aio_status stm_aio_read_obj(const char *path, stm_aio_mesh *mesh, char *err,
     if (!path)
         return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
                              "path is NULL");
-    st = stm_aio__read_whole_file(path, &buf, &size, err, err_size);
+    st = stm_aio__read_whole_file(path, max_bytes, &buf, &size, err, err_size);
     if (st != STM_AIO_OK)
         return st;
     st = parse_obj_in_place(buf, size, path, mesh, err, err_size);
@@ -441,6 +528,13 @@ stm_aio_status stm_aio__cells_to_obj_text(uint32_t num_vertices, size_t num_cell
         n = offsets[c + 1] - offsets[c];
         if (t == 5 || t == 7 || t == 9) {
             kw = 'f';
+            if (n < 3) { /* the reader refuses such a face */
+                st = stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
+                                   "cell %lu is a face of %lu point%s; an OBJ face needs "
+                                   "at least 3", (unsigned long)c, (unsigned long)n,
+                                   n == 1 ? "" : "s");
+                goto bad;
+            }
         } else if (t == 3 || t == 4) {
             kw = 'l';
         } else if (t == 1) {
@@ -492,35 +586,37 @@ bad:
     return st;
 }
 
-/* Write one OBJ file at `path` (no renaming here). */
-stm_aio_status stm_aio__write_obj_text_file(const char *path, uint32_t num_vertices,
-                                            const float *xyz, const char *faces,
-                                            size_t faces_len, char *err, size_t err_size)
+static stm_aio_status obj_too_large(const char *name, uint32_t num_vertices,
+                                    uint64_t max_bytes, char *err, size_t err_size)
 {
-    FILE *fp = fopen(path, "wb");
+    return stm_aio__fail(STM_AIO_ERROR_UNSUPPORTED, err, err_size,
+                         "%s: the OBJ text of this frame (%lu vertices) would exceed %llu "
+                         "bytes, the most an OBJ reader here takes; write a .pc2 instead",
+                         name, (unsigned long)num_vertices, (unsigned long long)max_bytes);
+}
+
+stm_aio_status stm_aio__write_obj_text(FILE *fp, const char *name, uint32_t num_vertices,
+                                       const float *xyz, const char *faces,
+                                       size_t faces_len, uint64_t max_bytes, char *err,
+                                       size_t err_size)
+{
+    uint64_t total = faces_len;
     uint32_t v;
-    int ok = 1;
-    if (!fp)
-        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot create %s: %s",
-                             path, strerror(errno));
-    for (v = 0; v < num_vertices && ok; ++v)
-        ok = fprintf(fp, "v %.9g %.9g %.9g\n", (double)xyz[3 * (size_t)v],
-                     (double)xyz[3 * (size_t)v + 1], (double)xyz[3 * (size_t)v + 2]) > 0;
-    if (ok && faces_len)
-        ok = fwrite(faces, 1, faces_len, fp) == faces_len;
-    if (!ok) {
-        int e = errno;
-        fclose(fp);
-        remove(path);
-        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s", path,
-                             strerror(e));
+    if (total > max_bytes)
+        return obj_too_large(name, num_vertices, max_bytes, err, err_size);
+    for (v = 0; v < num_vertices; ++v) {
+        int n = fprintf(fp, "v %.9g %.9g %.9g\n", (double)xyz[3 * (size_t)v],
+                        (double)xyz[3 * (size_t)v + 1], (double)xyz[3 * (size_t)v + 2]);
+        if (n <= 0)
+            return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s",
+                                 name, strerror(errno));
+        total += (uint64_t)n;
+        if (total > max_bytes)
+            return obj_too_large(name, num_vertices, max_bytes, err, err_size);
     }
-    if (fclose(fp) != 0) {
-        int e = errno;
-        remove(path);
-        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s", path,
-                             strerror(e));
-    }
+    if (faces_len && fwrite(faces, 1, faces_len, fp) != faces_len)
+        return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s", name,
+                             strerror(errno));
     return STM_AIO_OK;
 }
 
@@ -529,8 +625,21 @@ stm_aio_status stm_aio_write_obj(const char *path, uint32_t num_vertices,
                                  const uint8_t *cell_types, const uint32_t *cell_offsets,
                                  const uint32_t *connectivity, char *err, size_t err_size)
 {
-    char *faces, *partial;
+    return stm_aio__write_obj_limited(path, STM_AIO_OBJ_MAX_BYTES, num_vertices, xyz,
+                                      num_cells, cell_types, cell_offsets, connectivity,
+                                      err, err_size);
+}
+
+stm_aio_status stm_aio__write_obj_limited(const char *path, uint64_t max_bytes,
+                                          uint32_t num_vertices, const float *xyz,
+                                          size_t num_cells, const uint8_t *cell_types,
+                                          const uint32_t *cell_offsets,
+                                          const uint32_t *connectivity, char *err,
+                                          size_t err_size)
+{
+    char *faces, *partial = NULL;
     size_t faces_len;
+    FILE *fp = NULL;
     stm_aio_status st;
     if (!path || !xyz || num_vertices == 0)
         return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
@@ -542,20 +651,19 @@ stm_aio_status stm_aio_write_obj(const char *path, uint32_t num_vertices,
                                     connectivity, &faces, &faces_len, err, err_size);
     if (st != STM_AIO_OK)
         return st;
-    partial = stm_aio__concat(path, ".partial");
-    if (!partial) {
-        free(faces);
-        return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
+    st = stm_aio__create_temporary(path, &partial, &fp, err, err_size);
+    if (st == STM_AIO_OK) {
+        st = stm_aio__write_obj_text(fp, path, num_vertices, xyz, faces, faces_len,
+                                     max_bytes, err, err_size);
+        if (st == STM_AIO_OK) {
+            st = stm_aio__commit_temporary(fp, partial, path, err, err_size);
+        } else {
+            fclose(fp);
+            unlink(partial);
+        }
+        free(partial);
     }
-    st = stm_aio__write_obj_text_file(partial, num_vertices, xyz, faces, faces_len, err,
-                                      err_size);
     free(faces);
-    if (st == STM_AIO_OK && rename(partial, path) != 0) {
-        st = stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot rename %s to %s: %s",
-                           partial, path, strerror(errno));
-        remove(partial);
-    }
-    free(partial);
     if (st == STM_AIO_OK)
         stm_aio__clear_err(err, err_size);
     return st;

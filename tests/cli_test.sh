@@ -7,7 +7,8 @@
 # The good path: encode (PC2, MDD, OBJ directory, OBJ glob), info, info --json,
 # decode (PC2, OBJ directory, --frame), compare.  The bad inputs: each must exit with
 # the expected non-zero status (1 usage, 2 data/IO; never a signal), print exactly one
-# "stm: error:" line, and leave no output (nor OUTPUT.partial) behind.
+# "stm: error:" line, and leave no output (nor a temporary OUTPUT.XXXXXXXX.partial)
+# behind.
 # With tests/data (the golden files of tests/make_test_files.c), also: every golden file
 # that must fail makes `info` and `decode` fail with status 2, and every golden file
 # that must decode decodes; and the bad encoder inputs of docs/robustness.md (one
@@ -82,14 +83,18 @@ expect_ok() {
     fi
 }
 
-# leftovers PATH...: prints each path, or temporary file of it (PATH.partial* of the
-# exchange-format writers, PATH.XXXXXXXX.partial of libstm's encoder), that exists.
+# leftovers PATH...: prints each path, or temporary output of it, that exists (a
+# dangling symbolic link too).  Every writer (libstm's encoder and the PC2, MDD and OBJ
+# writers of anim_io) writes PATH.XXXXXXXX.partial, a file or, for OBJ frames, a
+# directory; the names of the writers before issue 19 (PATH.partial, DIR.partial.N)
+# are looked for too, so that a writer going back to them is caught.
 leftovers() {
     local p q
     for p in "$@"; do
-        [ -e "$p" ] && echo "$p"
-        for q in "$p".partial* "$p".*.partial; do
-            [ -e "$q" ] && echo "$q"
+        p=${p%/}
+        { [ -e "$p" ] || [ -L "$p" ]; } && echo "$p"
+        for q in "$p".*.partial "$p".partial*; do
+            { [ -e "$q" ] || [ -L "$q" ]; } && echo "$q"
         done
     done
 }
@@ -202,6 +207,13 @@ elif cmd == "stm-flip-segment-byte":  # SRC DST: flip one byte inside the first 
     assert data[segm:segm + 4] == b"SEGM"
     data[segm + 24 + 100] ^= 0x5A
     open(args[1], "wb").write(bytes(data))
+elif cmd == "stm-set-vertices":  # SRC DST V: the header's vertex count, its CRC redone
+    import zlib
+    data = bytearray(open(args[0], "rb").read())
+    header_size = struct.unpack_from("<I", data, 12)[0]  # docs/format.md
+    struct.pack_into("<I", data, 20, int(args[2]))
+    struct.pack_into("<I", data, header_size - 4, zlib.crc32(bytes(data[:header_size - 4])))
+    open(args[1], "wb").write(bytes(data))
 elif cmd == "cut":  # SRC DST BYTES: keep the first BYTES bytes (negative: drop from the end)
     data = open(args[0], "rb").read()
     n = int(args[2])
@@ -231,7 +243,13 @@ elif cmd == "obj-edit":  # SRC DST MODE: vertex-count / faces / nan / bad-index 
         out.append(line)
     if mode == "vertex-count":
         out.append("v 0 0 0")
-    open(args[1], "w").write("\n".join(out) + "\n")
+    if mode == "bom-start":  # a UTF-8 byte order mark right before the first 'v' line
+        out = [line for line in out if not line.startswith("#")]
+        out[0] = "\ufeff" + out[0]
+    if mode == "bom-middle":  # the same mark before the 10th 'v' line
+        vs = [i for i, line in enumerate(out) if line.startswith("v ")]
+        out[vs[9]] = "\ufeff" + out[vs[9]]
+    open(args[1], "w", encoding="utf-8").write("\n".join(out) + "\n")
 elif cmd == "info-json":  # FILE V F: check the stable keys and their consistency
     j = json.load(open(args[0]))
     V, F = int(args[1]), int(args[2])
@@ -362,7 +380,7 @@ check "info --json keys and consistency" py info-json info.json 754 400 bone.stm
 
 expect_ok "decode to PC2" "$STM" decode bone.stm -o bone_dec.pc2
 check "decoded PC2 header" bash -c "[ \"\$(python3 '$WORK/helper.py' pc2-header bone_dec.pc2)\" = '754 0.0 1.0 400' ]"
-check "no bone_dec.pc2.partial left" test ! -e bone_dec.pc2.partial
+check "no temporary file of bone_dec.pc2 left" bash -c '[ -z "$(ls -d bone_dec.pc2.*.partial bone_dec.pc2.partial* 2>/dev/null)" ]'
 
 expect_ok "decode to an OBJ directory" "$STM" decode bone.stm -o objs/
 check "400 OBJ frames" bash -c '[ "$(ls objs | wc -l)" -eq 400 ] && [ -f objs/frame_00000.obj ] && [ -f objs/frame_00399.obj ]'
@@ -416,6 +434,36 @@ expect_ok "decode a truncated .stm" "$STM" decode cut.stm -o cut.pc2
 check "truncation warning" grep -q '^stm: warning: .*truncated' stderr.txt
 check "the complete frames are decoded" bash -c "python3 '$WORK/helper.py' pc2-header cut.pc2 | awk '{ exit !(\$4 > 0 && \$4 < 400) }'"
 
+# Safe output (issue 19 rows 7 and 8): each writer has a temporary file of its own,
+# created exclusively, never through a symbolic link.  Two decodes of one output at
+# once both succeed and leave one complete file; a link planted at the output is
+# replaced, its target untouched; one planted at the old fixed temporary name
+# (OUT.partial) is never opened.
+run "$STM" decode bone.stm -o same.pc2 --quiet &
+pid_a=$!
+"$STM" decode bone.stm -o same.pc2 --quiet >stdout2.txt 2>stderr2.txt
+rc_b=$?
+wait $pid_a
+rc_a=$?
+check "two decodes of one output at once both succeed" test "$rc_a" -eq 0 -a "$rc_b" -eq 0
+check "the output of the two decodes is complete" cmp same.pc2 bone_dec.pc2
+check "and nothing of either is left" bash -c '[ -z "$(ls -d same.pc2.*.partial 2>/dev/null)" ]'
+echo precious >victim.txt
+for out in linked.pc2 linked.obj linked.stm; do
+    rm -f "$out" && ln -s victim.txt "$out"
+    case $out in
+        *.stm) expect_ok "encode to a symbolic link" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o "$out" --quiet ;;
+        *.obj) expect_ok "decode --frame to a symbolic link" "$STM" decode bone.stm --frame 3 -o "$out" ;;
+        *) expect_ok "decode to a symbolic link" "$STM" decode bone.stm -o "$out" --quiet ;;
+    esac
+    check "$out is now a file and victim.txt untouched" bash -c "[ ! -L $out ] && [ -s $out ] && [ \"\$(cat victim.txt)\" = precious ]"
+done
+check "decode through a replaced link gives the whole file" cmp linked.pc2 bone_dec.pc2
+ln -s victim.txt planted.pc2.partial
+expect_ok "decode with a link planted at OUT.partial" "$STM" decode bone.stm -o planted.pc2 --quiet
+check "the planted link's target is untouched" bash -c '[ "$(cat victim.txt)" = precious ] && [ -L planted.pc2.partial ] && cmp -s planted.pc2 bone_dec.pc2'
+rm -f planted.pc2.partial
+
 # A long input (over 1000 frames) shows progress on a non-TTY stderr, not with --quiet.
 python3 - "$BONE_PC2" long.pc2 <<'PYEOF'
 import struct, sys
@@ -429,6 +477,77 @@ expect_ok "encode 1200 frames" "$STM" encode --mesh "$BONE_OBJ" long.pc2 -o long
 check "progress lines" grep -q 'encoding: frame .*/1200' stderr.txt
 expect_ok "encode 1200 frames --quiet" "$STM" encode --quiet --mesh "$BONE_OBJ" long.pc2 -o long.stm
 check "no progress with --quiet" test ! -s stderr.txt
+
+# SIGINT, SIGTERM and SIGHUP during encode and decode (issue 19 row 12): the handler
+# removes the temporary output and exits with 128 + the signal, and neither the output
+# nor a temporary file of it is left.
+#
+# interrupt_test NAME SIGNAL STATUS OUT CMD ARGS...: starts CMD in a job of its own (a
+# shell without job control would start it with SIGINT ignored, which the tool keeps),
+# waits until a temporary output of OUT exists, stops it (SIGSTOP: it cannot finish
+# meanwhile), sends SIGNAL, lets it go on (SIGCONT) and checks what it left.
+interrupt_test() {
+    local name=$1 sig=$2 want=$3 out=${4%/} pid i state temp problems=()
+    shift 4
+    rm -rf "$out" "$out".*.partial
+    set -m
+    "$@" >stdout.txt 2>stderr.txt &
+    pid=$!
+    set +m
+    for i in $(seq 1 3000); do
+        temp=$(ls -d "$out".*.partial 2>/dev/null)
+        [ -n "$temp" ] && break
+        sleep 0.01
+    done
+    kill -STOP "$pid" 2>/dev/null
+    for i in $(seq 1 500); do # the stop takes effect asynchronously
+        state=$(awk '{ print $3 }' "/proc/$pid/stat" 2>/dev/null)
+        [ "$state" = R ] || [ "$state" = S ] || [ "$state" = D ] || break
+        sleep 0.01
+    done
+    kill -"$sig" "$pid" 2>/dev/null
+    kill -CONT "$pid" 2>/dev/null
+    wait "$pid"
+    RC=$?
+    [ -n "$temp" ] || problems+=("no temporary output of $out appeared")
+    [ "$state" = T ] || problems+=("not running when stopped (state '$state'): too fast an input?")
+    [ "$RC" -eq "$want" ] || problems+=("exit status $RC, expected $want")
+    [ -z "$(leftovers "$out")" ] || problems+=("left behind: $(leftovers "$out")")
+    grep -q "^stm: error: interrupted by SIG$sig\$" stderr.txt || problems+=("no 'interrupted by SIG$sig' line")
+    if [ ${#problems[@]} -eq 0 ]; then
+        ok "$name"
+    else
+        not_ok "$name" "${problems[@]}" "command: $*"
+    fi
+}
+python3 - long.pc2 big.pc2 <<'PYEOF'
+import struct, sys
+data = open(sys.argv[1], "rb").read()
+sig, version, points, start, rate, samples = struct.unpack("<12siiffi", data[:32])
+open(sys.argv[2], "wb").write(struct.pack("<12siiffi", sig, version, points, start, rate,
+                                          samples * 6) + data[32:] * 6)
+PYEOF
+expect_ok "encode 7200 frames (for the decodes to interrupt)" \
+    "$STM" encode --mesh "$BONE_OBJ" big.pc2 -o big.stm --codec paper --mode fixed --quiet
+interrupt_test "SIGINT during encode: exit 130, nothing left" INT 130 int.stm \
+    "$STM" encode --mesh "$BONE_OBJ" big.pc2 -o int.stm
+interrupt_test "SIGTERM during encode: exit 143, nothing left" TERM 143 term.stm \
+    "$STM" encode --mesh "$BONE_OBJ" big.pc2 -o term.stm --quiet
+interrupt_test "SIGHUP during encode: exit 129, nothing left" HUP 129 hup.stm \
+    "$STM" encode --mesh "$BONE_OBJ" big.pc2 -o hup.stm --quiet --mode fixed
+interrupt_test "SIGINT during decode to PC2: exit 130, nothing left" INT 130 int.pc2 \
+    "$STM" decode big.stm -o int.pc2
+interrupt_test "SIGTERM during decode to OBJ frames: exit 143, nothing left" TERM 143 int_dir/ \
+    "$STM" decode big.stm -o int_dir/ --quiet
+# A job started with SIGINT ignored (no job control) keeps ignoring it.
+"$STM" decode long.stm -o ignored_dir/ --quiet >stdout.txt 2>stderr.txt &
+pid=$!
+for i in $(seq 1 3000); do [ -n "$(ls -d ignored_dir.*.partial 2>/dev/null)" ] && break; sleep 0.01; done
+kill -INT "$pid" 2>/dev/null
+wait "$pid"
+check "a decode started with SIGINT ignored keeps ignoring it and finishes" \
+    bash -c "[ $? -eq 0 ] && [ \"\$(ls ignored_dir | wc -l)\" -eq 1200 ]"
+rm -rf ignored_dir big.pc2
 
 # ---------------------------------------------------------------------------------
 # Usage errors: exit 1
@@ -465,9 +584,64 @@ expect_fail "compare with one input" 1 "" "$STM" compare bone.stm
 # ---------------------------------------------------------------------------------
 expect_fail "missing input" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" missing.pc2 -o out.stm
 expect_fail "missing --mesh" 2 "out.stm" "$STM" encode --mesh missing.obj "$BONE_PC2" -o out.stm
+# OBJ reading has the regular-file check and the size cap of the other readers (issue 19
+# row 12): a device, a FIFO or a file above 4 GiB fails at once, naming it.
+expect_fail "--mesh /dev/zero fails at once" 2 "out.stm" \
+    timeout 10 "$STM" encode --mesh /dev/zero "$BONE_PC2" -o out.stm
+check "the message says /dev/zero is a device" grep -q '/dev/zero is not a regular file (a character device)' stderr.txt
+mkfifo fifo.obj fifo.pc2
+expect_fail "--mesh a FIFO fails at once" 2 "out.stm" \
+    timeout 10 "$STM" encode --mesh fifo.obj "$BONE_PC2" -o out.stm
+check "the message names the FIFO" grep -q 'fifo.obj is not a regular file (a FIFO)' stderr.txt
+expect_fail "a FIFO as the PC2 input fails at once" 2 "out.stm" \
+    timeout 10 "$STM" encode --mesh "$BONE_OBJ" fifo.pc2 -o out.stm
+check "the message names the FIFO input" grep -q 'fifo.pc2 is not a regular file (a FIFO)' stderr.txt
+cp "$BONE_OBJ" huge.obj && truncate -s 4294967297 huge.obj
+expect_fail "--mesh larger than 4 GiB fails at once" 2 "out.stm" \
+    timeout 10 "$STM" encode --mesh huge.obj "$BONE_PC2" -o out.stm
+check "the message gives the size and the limit" grep -q 'huge.obj is too large for an OBJ file: 4294967297 bytes, the limit is 4 GiB' stderr.txt
+rm -f huge.obj
 expect_fail "missing OBJ directory" 2 "out.stm" "$STM" encode missing_dir/ -o out.stm
 expect_fail "glob matching nothing" 2 "out.stm" "$STM" encode 'objs/nothing*.obj' -o out.stm
 expect_fail "unwritable output" 2 "" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o no/such/dir/out.stm
+
+# -o equal to an input (issue 19 row 12) is refused before any work, however the path
+# is spelled (the same device and inode), and nothing is written.
+cp "$BONE_PC2" in.pc2 && cp "$BONE_OBJ" rest.obj && mkdir -p sub
+ln -f in.pc2 hard.pc2 && ln -sf in.pc2 soft.pc2
+for out in in.pc2 ./in.pc2 sub/../in.pc2 "$WORK/in.pc2" hard.pc2 soft.pc2; do
+    expect_fail "encode -o $out, the input" 1 "" "$STM" encode --mesh rest.obj in.pc2 -o "$out"
+    check "the message says the output is the input ($out)" grep -q "the output $out is the input in.pc2" stderr.txt
+done
+expect_fail "encode -o the --mesh" 1 "" "$STM" encode --mesh rest.obj in.pc2 -o ./rest.obj
+check "the message says the output is the mesh" grep -q 'the output ./rest.obj is the mesh rest.obj' stderr.txt
+check "the input and the mesh are untouched" bash -c "cmp -s in.pc2 '$BONE_PC2' && cmp -s rest.obj '$BONE_OBJ' && [ -L soft.pc2 ]"
+rm -rf seq_in && mkdir seq_in && cp objs/frame_0000[0-3].obj seq_in/ && cp seq_in/frame_00002.obj frame2.obj
+expect_fail "encode OBJ frames -o one of the frames" 1 "" "$STM" encode 'seq_in/*.obj' -o seq_in/../seq_in/frame_00002.obj
+check "the message names the frame" grep -q 'is the input frame seq_in/frame_00002.obj' stderr.txt
+check "the frame is untouched" cmp seq_in/frame_00002.obj frame2.obj
+cp bone.stm in.stm && cp bone.stm stmdata.pc2 && ln -sf in.stm in_link.pc2
+expect_fail "decode -o the input" 1 "" "$STM" decode in.stm -o ./in.stm
+check "the message says the output is the input (decode)" grep -q 'decode: the output ./in.stm is the input in.stm' stderr.txt
+expect_fail "decode -o a link to the input" 1 "" "$STM" decode in.stm -o in_link.pc2
+expect_fail "decode --frame -o the input under another name" 1 "" "$STM" decode stmdata.pc2 --frame 2 -o "$WORK/stmdata.pc2"
+check "the .stm inputs are untouched, nothing left" bash -c "cmp -s in.stm bone.stm && cmp -s stmdata.pc2 bone.stm && [ -L in_link.pc2 ] && [ -z \"\$(ls -d in.pc2.*.partial rest.obj.*.partial in.stm.*.partial in_link.pc2.*.partial stmdata.pc2.*.partial seq_in/*.partial 2>/dev/null)\" ]"
+
+# A --mesh that is not an OBJ file (issue 19 row 12): a message naming it.
+mkdir -p mesh_dir
+expect_fail "--mesh a directory" 2 "out.stm" "$STM" encode --mesh mesh_dir "$BONE_PC2" -o out.stm
+check "the message says the --mesh is a directory" grep -q 'encode: --mesh mesh_dir is a directory, not an OBJ file' stderr.txt
+expect_fail "compare --mesh a directory" 2 "" "$STM" compare "$BONE_PC2" bone.stm --mesh mesh_dir
+check "compare says the --mesh is a directory" grep -q 'compare: --mesh mesh_dir is a directory, not an OBJ file' stderr.txt
+expect_fail "--mesh a PC2" 2 "out.stm" "$STM" encode --mesh "$BONE_PC2" "$BONE_PC2" -o out.stm
+check "the message says the --mesh is a PC2" grep -q "$BONE_PC2 is a PC2 point cache, not an OBJ file" stderr.txt
+expect_fail "--mesh a .stm" 2 "out.stm" "$STM" encode --mesh bone.stm "$BONE_PC2" -o out.stm
+check "the message says the --mesh is a .stm" grep -q 'bone.stm is a .stm file, not an OBJ file' stderr.txt
+printf 'hello\n' >not_a_mesh.txt
+for m in bone.mdd not_a_mesh.txt; do
+    expect_fail "--mesh $m" 2 "out.stm" "$STM" encode --mesh "$m" "$BONE_PC2" -o out.stm
+    check "the message names $m" grep -q "^stm: error: $m" stderr.txt
+done
 
 py pc2-prefix "$BONE_PC2" short.pc2 399
 py obj-edit "$BONE_OBJ" extra_vertex.obj vertex-count
@@ -482,6 +656,25 @@ expect_fail "malformed number in --mesh" 2 "out.stm" \
     "$STM" encode --mesh bad_number.obj "$BONE_PC2" -o out.stm
 py obj-edit "$BONE_OBJ" nan_mesh.obj nan
 expect_fail "NaN in --mesh" 2 "out.stm" "$STM" encode --mesh nan_mesh.obj "$BONE_PC2" -o out.stm
+
+# A UTF-8 byte order mark (issue 19 row 6): skipped at the start of a file, so the
+# first 'v' line counts; elsewhere an error naming the line, never a vertex dropped.
+py obj-edit "$BONE_OBJ" bom_start.obj bom-start
+check "bom_start.obj starts with EF BB BF then 'v '" bash -c '[ "$(head -c 5 bom_start.obj | od -An -tx1 | tr -d " ")" = efbbbf7620 ]'
+expect_ok "encode with a --mesh starting with a byte order mark" \
+    "$STM" encode --mesh bom_start.obj "$BONE_PC2" -o bom.stm --quiet
+check "the same file as with the unmarked mesh (every vertex, the same faces)" cmp bom.stm bone.stm
+py obj-edit "$BONE_OBJ" bom_middle.obj bom-middle
+expect_fail "a byte order mark in the middle of --mesh" 2 "out.stm" \
+    "$STM" encode --mesh bom_middle.obj "$BONE_PC2" -o out.stm
+check "the message names the line and the bytes" grep -q 'bom_middle.obj:11: unexpected bytes.*\\xEF\\xBB\\xBFv' stderr.txt
+rm -rf seq_bom && mkdir seq_bom && cp objs/frame_0000[0-3].obj seq_bom/
+py obj-edit objs/frame_00000.obj seq_bom/frame_00000.obj bom-start
+py obj-edit objs/frame_00002.obj seq_bom/frame_00002.obj bom-start
+expect_ok "encode OBJ frames whose files start with a byte order mark" "$STM" encode seq_bom -o seq_bom.stm --quiet
+expect_ok "info of the OBJ frames with byte order marks" "$STM" info seq_bom.stm --json
+check "the OBJ frames keep their 754 vertices" python3 -c "
+import json; j = json.load(open('stdout.txt')); assert j['vertices'] == 754 and j['frames'] == 4, j"
 
 py pc2-nan "$BONE_PC2" nan0.pc2 0 5 nan
 expect_fail "NaN in the first PC2 frame" 2 "out.stm" "$STM" encode --mesh "$BONE_OBJ" nan0.pc2 -o out.stm
@@ -528,6 +721,36 @@ expect_fail "decode a .stm with a corrupt segment" 2 "out.pc2" "$STM" decode cor
 expect_fail "decode a corrupt .stm to OBJ frames" 2 "outdir" "$STM" decode corrupt.stm -o outdir/
 expect_fail "info of a .stm with a corrupt segment" 2 "" "$STM" info corrupt.stm
 expect_fail "compare with a corrupt .stm" 2 "" "$STM" compare "$BONE_PC2" corrupt.stm
+# A header claiming 2^30 vertices (issue 19 row 11), its CRC valid: decode and compare
+# check the segments they will read (stm_decoder_segment_info) before sizing any frame
+# buffer from that count, so the file is reported as corrupt, naming the segment, even
+# under a memory limit where the 12.9 GB of one frame could not be had.  OpenBLAS gets
+# one thread: its own pool does not start under such a limit.
+py stm-set-vertices blocks.stm huge_v.stm 1073741824
+expect_fail "info of a header claiming 2^30 vertices" 2 "" "$STM" info huge_v.stm
+# (A sanitizer build, whose shadow memory needs terabytes of address space, cannot even
+# start under such a limit: the limited runs are then skipped.)
+if (ulimit -v 500000 && exec env OPENBLAS_NUM_THREADS=1 "$STM" --version) >/dev/null 2>&1; then
+    for args in "decode huge_v.stm -o out.pc2" "decode huge_v.stm --frame 30 -o out.pc2" \
+                "compare huge_v.stm blocks.stm" "compare blocks.stm huge_v.stm"; do
+        # shellcheck disable=SC2086
+        expect_fail "$args: 2^30 vertices in the header, 2 GB of address space" 2 "out.pc2" \
+            env OPENBLAS_NUM_THREADS=1 bash -c 'ulimit -v 2000000 && exec "$@"' sh "$STM" $args
+        check "$args: corrupt, naming the segment, not out of memory" \
+            bash -c "grep -q '^stm: error: huge_v.stm: segment [0-9]*: ' stderr.txt && ! grep -q 'out of memory' stderr.txt"
+    done
+    # When memory is really short, the message says how much was needed: a PC2 of 100 000
+    # frames (a sparse file: no disk space) compared under a 500 MB limit.
+    python3 -c "import struct; open('sparse.pc2', 'wb').write(struct.pack('<12siiffi', b'POINTCACHE2\\0', 1, 754, 0.0, 1.0, 100000))"
+    truncate -s $((32 + 100000 * 754 * 12)) sparse.pc2
+    expect_fail "compare more frames than memory holds" 2 "" \
+        env OPENBLAS_NUM_THREADS=1 bash -c 'ulimit -v 500000 && exec "$@"' sh "$STM" compare sparse.pc2 bone.stm
+    check "the message says what the frames need" grep -q '^stm: error: sparse.pc2: out of memory: 100000 frames of 754 vertices need 904.8 MB$' stderr.txt
+    rm -f sparse.pc2
+else
+    echo "skip  the runs under an address-space limit (the tool cannot start under one)"
+fi
+
 py cut bone.stm header_cut.stm 30
 expect_fail "decode a .stm cut inside its header" 2 "out.pc2" "$STM" decode header_cut.stm -o out.pc2
 expect_fail "info of a .stm cut inside its header" 2 "" "$STM" info header_cut.stm
@@ -539,7 +762,7 @@ expect_fail "info of a .stm holding only its magic" 2 "" "$STM" info magic_only.
 mkdir -p full_dir
 echo keep >full_dir/existing.txt
 expect_fail "decode into a non-empty directory" 2 "" "$STM" decode bone.stm -o full_dir/
-check "the non-empty directory is untouched" bash -c '[ "$(ls full_dir)" = existing.txt ] && [ -z "$(ls -d full_dir.partial* 2>/dev/null)" ]'
+check "the non-empty directory is untouched" bash -c '[ "$(ls full_dir)" = existing.txt ] && [ -z "$(ls -d full_dir.*.partial full_dir.partial* 2>/dev/null)" ]'
 expect_fail "decode into a missing parent directory" 2 "" "$STM" decode bone.stm -o no/such/out.pc2
 
 expect_fail "compare with different frame counts" 2 "" "$STM" compare "$BONE_PC2" short.pc2

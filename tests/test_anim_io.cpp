@@ -10,6 +10,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
+#include <cfloat>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -18,6 +21,18 @@
 #include <limits>
 #include <string>
 #include <vector>
+
+// Internal to anim_io (aio_internal.h): stm_aio_read_obj and stm_aio_write_obj with
+// another size limit than STM_AIO_OBJ_MAX_BYTES.
+extern "C" stm_aio_status stm_aio__read_obj_limited(const char *path, uint64_t max_bytes,
+                                                    stm_aio_mesh *mesh, char *err,
+                                                    size_t err_size);
+extern "C" stm_aio_status stm_aio__write_obj_limited(const char *path, uint64_t max_bytes,
+                                                     uint32_t num_vertices, const float *xyz,
+                                                     size_t num_cells, const uint8_t *cell_types,
+                                                     const uint32_t *cell_offsets,
+                                                     const uint32_t *connectivity, char *err,
+                                                     size_t err_size);
 
 namespace {
 
@@ -217,6 +232,25 @@ bool contains(const std::string &haystack, const std::string &needle)
     return haystack.find(needle) != std::string::npos;
 }
 
+// PATH.XXXXXXXX.partial, 8 hexadecimal digits.
+bool is_temporary_name_of(const std::string &name, const std::string &path)
+{
+    const std::string tail = ".partial";
+    if (name.size() != path.size() + 1 + 8 + tail.size() || name.compare(0, path.size(), path) != 0 ||
+        name[path.size()] != '.' || name.compare(name.size() - tail.size(), tail.size(), tail) != 0)
+        return false;
+    for (size_t i = path.size() + 1; i < path.size() + 9; ++i)
+        if (!std::isxdigit(static_cast<unsigned char>(name[i])))
+            return false;
+    return true;
+}
+
+bool is_symlink(const std::string &p)
+{
+    struct stat sb;
+    return lstat(p.c_str(), &sb) == 0 && S_ISLNK(sb.st_mode);
+}
+
 } // namespace
 
 TEST_CASE("PC2 written by the streaming writer reads back identically", "[anim_io]")
@@ -236,10 +270,12 @@ TEST_CASE("PC2 written by the streaming writer reads back identically", "[anim_i
     REQUIRE(stm_aio_pc2_writer_write(w, frames.data() + 3 * 3 * V, 4, err, sizeof err) ==
             STM_AIO_OK);
     CHECK_FALSE(exists(path));
-    CHECK(exists(path + ".partial"));
+    const std::string partial = stm_aio_pc2_writer_temporary_path(w);
+    CHECK(exists(partial));
     REQUIRE(stm_aio_pc2_writer_close(w, err, sizeof err) == STM_AIO_OK);
     CHECK(exists(path));
-    CHECK_FALSE(exists(path + ".partial"));
+    CHECK_FALSE(exists(partial));
+    CHECK(list_dir(tmp.path()) == std::vector<std::string>{"anim.pc2"});
 
     struct stat sb;
     REQUIRE(stat(path.c_str(), &sb) == 0);
@@ -391,7 +427,7 @@ TEST_CASE("MDD writer gives the bytes of the format and leaves nothing on failur
     char err[512];
     REQUIRE(stm_aio_write_mdd(path.c_str(), V, F, data.data(), times.data(), err, sizeof err) ==
             STM_AIO_OK);
-    CHECK_FALSE(exists(path + ".partial"));
+    CHECK(list_dir(tmp.path()) == std::vector<std::string>{"out.mdd"});
     write_bytes(byhand, mdd_image(F, V, times, data));
     CHECK(stmtest::read_file(path) == stmtest::read_file(byhand));
 
@@ -509,6 +545,122 @@ TEST_CASE("Malformed OBJ text gives a format error with the line", "[anim_io]")
     CHECK(stm_aio_parse_obj(forward.data(), forward.size(), nullptr, &ok.m, err, sizeof err) ==
           STM_AIO_OK);
     CHECK(contains(parse_error("f 1 2 4\nv 0 0 0\nv 1 0 0\nv 0 1 0\n"), "test.obj:1:"));
+}
+
+TEST_CASE("A UTF-8 byte order mark is skipped at the start; invisible bytes elsewhere are an "
+          "error naming the line (issue 19 row 6)",
+          "[anim_io]")
+{
+    const std::string bom = "\xEF\xBB\xBF";
+    const std::string quad = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 4 3\n";
+    char err[512];
+    // At the start of the text (in memory and on disk), the first 'v' line counts.
+    Mesh plain, marked;
+    REQUIRE(stm_aio_parse_obj(quad.data(), quad.size(), "a.obj", &plain.m, err, sizeof err) ==
+            STM_AIO_OK);
+    const std::string with_bom = bom + quad;
+    REQUIRE(stm_aio_parse_obj(with_bom.data(), with_bom.size(), "b.obj", &marked.m, err,
+                              sizeof err) == STM_AIO_OK);
+    REQUIRE(marked.m.num_vertices == 4);
+    REQUIRE(marked.m.num_cells == 1);
+    CHECK(std::vector<float>(marked.m.positions, marked.m.positions + 12) ==
+          std::vector<float>(plain.m.positions, plain.m.positions + 12));
+    CHECK(std::vector<uint32_t>(marked.m.connectivity, marked.m.connectivity + 4) ==
+          std::vector<uint32_t>{0, 1, 3, 2});
+    TempDir tmp;
+    write_text(tmp.file("bom.obj"), with_bom);
+    Mesh from_disk;
+    REQUIRE(stm_aio_read_obj(tmp.file("bom.obj").c_str(), &from_disk.m, err, sizeof err) ==
+            STM_AIO_OK);
+    CHECK(from_disk.m.num_vertices == 4);
+    // Only the mark itself is skipped: the line numbers stay those of the file.
+    CHECK(contains(parse_error(bom + "v 0 0 0\nv 1 x 0\n"), "test.obj:2:"));
+
+    // Elsewhere, a keyword carrying invisible or non-ASCII bytes is a damaged record:
+    // ignoring it would drop a vertex and shift every face index after it.
+    std::string msg = parse_error("v 0 0 0\n" + bom + "v 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    CHECK(contains(msg, "test.obj:2:"));
+    CHECK(contains(msg, "\\xEF\\xBB\\xBFv"));
+    CHECK(contains(msg, "byte order mark"));
+    CHECK(contains(parse_error("v 0 0 0\n\xC2\xA0v 1 0 0\n"), "test.obj:2:"));      // no-break space
+    CHECK(contains(parse_error("v 0 0 0\n\xE2\x80\x8B" "f 1 1 1\n"), "test.obj:2:")); // zero-width
+    CHECK(contains(parse_error("v 0 0 0\n\x01v 1 0 0\n"), "test.obj:2:"));           // control byte
+    CHECK(contains(parse_error("v 0 0 0\n" + bom + " v 1 0 0\n"), "test.obj:2:"));    // then a space
+    // 'v' or 'f' glued to a number.
+    CHECK(contains(parse_error("v 0 0 0\nv1 0 0\n"), "test.obj:2: malformed record 'v1'"));
+    CHECK(contains(parse_error("v 0 0 0\nv-1 0 0\n"), "no space after 'v'"));
+    CHECK(contains(parse_error("v 0 0 0\nf1 1 1\n"), "no space after 'f'"));
+
+    // What is still ignored: unknown keywords of letters, digits and '_' (vt, cstype,
+    // an exporter's own records), and lines with nothing visible on them (a stray mark
+    // before a comment, the DOS end-of-file byte 0x1A).
+    const std::string ignored = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvendor_ext 1 2\nvt 0 0\n" + bom +
+                                "# comment\n\xC2\xA0\nf 1 2 3\n\x1A\n";
+    Mesh kept;
+    REQUIRE(stm_aio_parse_obj(ignored.data(), ignored.size(), "c.obj", &kept.m, err,
+                              sizeof err) == STM_AIO_OK);
+    CHECK(kept.m.num_vertices == 3);
+    CHECK(kept.m.num_cells == 1);
+}
+
+TEST_CASE("OBJ reading takes regular files only, up to STM_AIO_OBJ_MAX_BYTES, and fails "
+          "at once otherwise (issue 19 row 12)",
+          "[anim_io]")
+{
+    TempDir tmp;
+    char err[512];
+    Mesh mesh;
+    // A FIFO is refused before it is opened (opening it for reading would wait for a
+    // writer), as is a device (/dev/zero would be read until memory runs out) and a
+    // directory; each message names the path and what it is.
+    const std::string fifo = tmp.file("pipe.obj");
+    REQUIRE(mkfifo(fifo.c_str(), 0666) == 0);
+    CHECK(stm_aio_read_obj(fifo.c_str(), &mesh.m, err, sizeof err) == STM_AIO_ERROR_IO);
+    CHECK(contains(err, fifo + " is not a regular file (a FIFO)"));
+    CHECK(stm_aio_read_obj("/dev/zero", &mesh.m, err, sizeof err) == STM_AIO_ERROR_IO);
+    CHECK(contains(err, "/dev/zero is not a regular file (a character device)"));
+    CHECK(stm_aio_read_obj(tmp.path().c_str(), &mesh.m, err, sizeof err) == STM_AIO_ERROR_IO);
+    CHECK(contains(err, "is not a regular file (a directory)"));
+    // The same for the animation reader, whatever the format: a FIFO named .pc2, .mdd,
+    // .obj or with no extension never blocks.
+    for (const char *name : {"pipe.pc2", "pipe.mdd", "pipe"}) {
+        REQUIRE(mkfifo(tmp.file(name).c_str(), 0666) == 0);
+        CHECK(contains(open_error(tmp.file(name), STM_AIO_ERROR_IO), "(a FIFO)"));
+    }
+    CHECK(contains(open_error(fifo, STM_AIO_ERROR_IO), "(a FIFO)"));
+    CHECK(contains(open_error("/dev/zero", STM_AIO_ERROR_IO, STM_AIO_FORMAT_PC2),
+                   "(a character device)"));
+
+    // Larger than the limit: refused from its size, before anything is read (a sparse
+    // file of 4 GiB + 1 bytes takes no disk space and no time).
+    const std::string big = tmp.file("big.obj");
+    write_text(big, "v 0 0 0\n");
+    REQUIRE(truncate(big.c_str(), static_cast<off_t>(STM_AIO_OBJ_MAX_BYTES + 1)) == 0);
+    CHECK(stm_aio_read_obj(big.c_str(), &mesh.m, err, sizeof err) == STM_AIO_ERROR_UNSUPPORTED);
+    CHECK(contains(err, big + " is too large for an OBJ file: 4294967297 bytes, the limit is "
+                              "4 GiB"));
+    CHECK(mesh.m.positions == nullptr);
+    // At the limit exactly, a file is read (here with a small limit).
+    const std::string tri = tmp.file("tri.obj");
+    const std::string text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    write_text(tri, text);
+    REQUIRE(stm_aio__read_obj_limited(tri.c_str(), text.size(), &mesh.m, err, sizeof err) ==
+            STM_AIO_OK);
+    CHECK(mesh.m.num_vertices == 3);
+    Mesh over;
+    CHECK(stm_aio__read_obj_limited(tri.c_str(), text.size() - 1, &over.m, err, sizeof err) ==
+          STM_AIO_ERROR_UNSUPPORTED);
+    CHECK(contains(err, "the limit is 31 bytes"));
+
+    // A file that is certainly not OBJ text says what it is (issue 19 row 12).
+    write_bytes(tmp.file("cache.obj"), pc2_image(1, 1, 0, 1, 1, {1, 2, 3}));
+    Mesh bad;
+    CHECK(stm_aio_read_obj(tmp.file("cache.obj").c_str(), &bad.m, err, sizeof err) ==
+          STM_AIO_ERROR_FORMAT);
+    CHECK(contains(err, "cache.obj is a PC2 point cache, not an OBJ file"));
+    const std::string stm_magic("\x89STM\r\n\x1a\n\x01\x00", 10);
+    CHECK(contains(parse_error(stm_magic), "test.obj is a .stm file, not an OBJ file"));
+    CHECK(contains(parse_error(std::string("\x00\x00\x01\x90", 4)), "test.obj:1: unexpected NUL"));
 }
 
 TEST_CASE("Malformed PC2 files give a format error with a message", "[anim_io]")
@@ -827,6 +979,257 @@ TEST_CASE("A single OBJ frame is written atomically and reads back", "[anim_io]"
     CHECK(stm_aio_write_obj(tmp.file("no/dir/x.obj").c_str(), 5, xyz, 1, nullptr, offsets, conn,
                             err, sizeof err) == STM_AIO_ERROR_IO);
     CHECK(list_dir(tmp.path()) == std::vector<std::string>{"one.obj"});
+}
+
+TEST_CASE("Writers refuse what their readers refuse, with a message and no file (issue 19 "
+          "row 12)",
+          "[anim_io]")
+{
+    TempDir tmp;
+    char err[512];
+    const float inf = std::numeric_limits<float>::infinity();
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    std::vector<float> frame = ramp(3 * 4);
+
+    // PC2: the reader refuses a start frame or sample rate that is not finite, so the
+    // writer refuses one that is not finite as the float32 the header stores.
+    const std::string pc2 = tmp.file("out.pc2");
+    struct Case {
+        double start, rate;
+        const char *what;
+    };
+    for (const Case &c : {Case{0, nan, "sample rate nan"}, Case{1e300, 1, "start frame 1e+300"},
+                          Case{-HUGE_VAL, 1, "start frame -inf"},
+                          Case{0, 2.0 * FLT_MAX, "sample rate 6.80565e+38"}}) {
+        stm_aio_pc2_writer *w = nullptr;
+        CHECK(stm_aio_pc2_writer_open(&w, pc2.c_str(), 4, 1, c.start, c.rate, err, sizeof err) ==
+              STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(w == nullptr);
+        CHECK(contains(err, c.what));
+        CHECK(contains(err, "float32"));
+    }
+    CHECK(list_dir(tmp.path()).empty());
+    // The extremes of float32 are written and read back.
+    {
+        stm_aio_pc2_writer *w = nullptr;
+        REQUIRE(stm_aio_pc2_writer_open(&w, pc2.c_str(), 4, 1, -FLT_MAX, FLT_MAX, err,
+                                        sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_write(w, frame.data(), 1, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_close(w, err, sizeof err) == STM_AIO_OK);
+        Reader rd;
+        REQUIRE(stm_aio_reader_open(&rd.r, pc2.c_str(), STM_AIO_FORMAT_AUTO, err, sizeof err) ==
+                STM_AIO_OK);
+        float start = 0, rate = 0;
+        stm_aio_reader_pc2_timing(rd.r, &start, &rate);
+        CHECK(start == -FLT_MAX);
+        CHECK(rate == FLT_MAX);
+    }
+    // Non-finite coordinates: PC2 (at write), MDD and OBJ (before anything is created).
+    {
+        std::vector<float> bad = frame;
+        bad[5] = -inf;
+        stm_aio_pc2_writer *w = nullptr;
+        const std::string p2 = tmp.file("bad.pc2");
+        REQUIRE(stm_aio_pc2_writer_open(&w, p2.c_str(), 4, 1, 0, 1, err, sizeof err) ==
+                STM_AIO_OK);
+        CHECK(stm_aio_pc2_writer_write(w, bad.data(), 1, err, sizeof err) ==
+              STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(contains(err, "frame 0, vertex 1: non-finite z"));
+        CHECK(stm_aio_pc2_writer_close(w, err, sizeof err) != STM_AIO_OK);
+        CHECK(stm_aio_write_mdd(tmp.file("bad.mdd").c_str(), 4, 1, bad.data(), nullptr, err,
+                                sizeof err) == STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(stm_aio_write_obj(tmp.file("bad.obj").c_str(), 4, bad.data(), 0, nullptr, nullptr,
+                                nullptr, err, sizeof err) == STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(list_dir(tmp.path()) == std::vector<std::string>{"out.pc2"});
+    }
+
+    // OBJ: the reader refuses a face of fewer than 3 points, so the writer does too (for
+    // the single file and the directory writer alike).
+    const float tri[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    const uint32_t two_off[] = {0, 2};
+    const uint32_t two_conn[] = {0, 1};
+    for (uint8_t type : {uint8_t(5), uint8_t(7), uint8_t(9)}) {
+        CHECK(stm_aio_write_obj(tmp.file("f2.obj").c_str(), 3, tri, 1, &type, two_off, two_conn,
+                                err, sizeof err) == STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(contains(err, "cell 0 is a face of 2 points"));
+        stm_aio_obj_dir_writer *dw = nullptr;
+        CHECK(stm_aio_obj_dir_writer_open(&dw, tmp.file("f2").c_str(), 3, 1, &type, two_off,
+                                          two_conn, 0, err, sizeof err) ==
+              STM_AIO_ERROR_INVALID_ARGUMENT);
+        CHECK(dw == nullptr);
+    }
+    // ... but a line of 2 points is an 'l' record, which the reader ignores.
+    const uint8_t line = 3;
+    REQUIRE(stm_aio_write_obj(tmp.file("line.obj").c_str(), 3, tri, 1, &line, two_off, two_conn,
+                              err, sizeof err) == STM_AIO_OK);
+    Mesh lm;
+    REQUIRE(stm_aio_read_obj(tmp.file("line.obj").c_str(), &lm.m, err, sizeof err) == STM_AIO_OK);
+    CHECK(lm.m.num_cells == 0);
+
+    // OBJ: the reader refuses a file above STM_AIO_OBJ_MAX_BYTES, so the writer refuses a
+    // frame whose text would be larger, and leaves nothing (shown with a small limit).
+    const float extremes[] = {FLT_MAX, -FLT_MAX, 1.4e-45f, 0.1f, -0.0f, 3e-38f, 1, 2, 3};
+    const uint32_t tri_off[] = {0, 3};
+    const uint32_t tri_conn[] = {0, 1, 2};
+    const std::string ok = tmp.file("x.obj");
+    REQUIRE(stm_aio_write_obj(ok.c_str(), 3, extremes, 1, nullptr, tri_off, tri_conn, err,
+                              sizeof err) == STM_AIO_OK);
+    const uint64_t size = stmtest::read_file(ok).size();
+    Mesh xm;
+    REQUIRE(stm_aio_read_obj(ok.c_str(), &xm.m, err, sizeof err) == STM_AIO_OK);
+    CHECK(std::memcmp(xm.m.positions, extremes, sizeof extremes) == 0); // bit for bit
+    const std::string limited = tmp.file("limited.obj");
+    REQUIRE(stm_aio__write_obj_limited(limited.c_str(), size, 3, extremes, 1, nullptr, tri_off,
+                                       tri_conn, err, sizeof err) == STM_AIO_OK);
+    CHECK(stmtest::read_file(limited) == stmtest::read_file(ok));
+    REQUIRE(unlink(limited.c_str()) == 0);
+    for (uint64_t limit : {size - 1, uint64_t(4)}) { // in the vertices, in the faces
+        CHECK(stm_aio__write_obj_limited(limited.c_str(), limit, 3, extremes, 1, nullptr,
+                                         tri_off, tri_conn, err, sizeof err) ==
+              STM_AIO_ERROR_UNSUPPORTED);
+        CHECK(contains(err, "limited.obj"));
+        CHECK_FALSE(exists(limited));
+    }
+    for (const std::string &name : list_dir(tmp.path()))
+        CHECK(name.find("partial") == std::string::npos);
+}
+
+TEST_CASE("Writers write through a temporary file of their own: unique, exclusive, synced, "
+          "never through a symbolic link (issue 19 rows 7 and 8)",
+          "[anim_io]")
+{
+    TempDir tmp;
+    char err[512];
+    const uint32_t V = 3;
+    std::vector<float> a = ramp(3 * V * 2, 0.5f), b = ramp(3 * V * 2, -0.25f);
+    const std::string path = tmp.file("out.pc2");
+
+    SECTION("PC2: two writers of one path never touch each other's temporary file")
+    {
+        stm_aio_pc2_writer *wa = nullptr, *wb = nullptr;
+        REQUIRE(stm_aio_pc2_writer_open(&wa, path.c_str(), V, 2, 0, 1, err, sizeof err) ==
+                STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_open(&wb, path.c_str(), V, 2, 0, 1, err, sizeof err) ==
+                STM_AIO_OK);
+        const std::string ta = stm_aio_pc2_writer_temporary_path(wa);
+        const std::string tb = stm_aio_pc2_writer_temporary_path(wb);
+        CHECK(is_temporary_name_of(ta, path));
+        CHECK(is_temporary_name_of(tb, path));
+        CHECK(ta != tb);
+        CHECK(stm_aio_pc2_writer_temporary_path(nullptr) == nullptr);
+        // The second one fails and goes: the first one's file is still there and whole.
+        REQUIRE(stm_aio_pc2_writer_write(wa, a.data(), 1, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_write(wb, b.data(), 1, err, sizeof err) == STM_AIO_OK);
+        CHECK(stm_aio_pc2_writer_close(wb, err, sizeof err) != STM_AIO_OK); // 1 of 2 frames
+        CHECK_FALSE(exists(tb));
+        REQUIRE(exists(ta));
+        REQUIRE(stm_aio_pc2_writer_write(wa, a.data() + 3 * V, 1, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_close(wa, err, sizeof err) == STM_AIO_OK);
+        CHECK(stmtest::read_file(path).size() == 32 + 12 * V * 2);
+        Reader rd;
+        REQUIRE(stm_aio_reader_open(&rd.r, path.c_str(), STM_AIO_FORMAT_AUTO, err, sizeof err) ==
+                STM_AIO_OK);
+        std::vector<float> back(a.size());
+        size_t got = 0;
+        REQUIRE(stm_aio_reader_read(rd.r, back.data(), 2, &got, err, sizeof err) == STM_AIO_OK);
+        CHECK(back == a);
+        // Both finishing: the last rename wins, and either file is complete.
+        REQUIRE(stm_aio_pc2_writer_open(&wa, path.c_str(), V, 2, 0, 1, err, sizeof err) ==
+                STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_open(&wb, path.c_str(), V, 2, 0, 1, err, sizeof err) ==
+                STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_write(wa, a.data(), 2, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_write(wb, b.data(), 2, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_close(wa, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_pc2_writer_close(wb, err, sizeof err) == STM_AIO_OK);
+        Reader rd2;
+        REQUIRE(stm_aio_reader_open(&rd2.r, path.c_str(), STM_AIO_FORMAT_AUTO, err, sizeof err) ==
+                STM_AIO_OK);
+        REQUIRE(stm_aio_reader_read(rd2.r, back.data(), 2, &got, err, sizeof err) == STM_AIO_OK);
+        CHECK(back == b);
+        CHECK(list_dir(tmp.path()) == std::vector<std::string>{"out.pc2"});
+    }
+    SECTION("a symbolic link planted at the output path is replaced, its target untouched")
+    {
+        const std::string victim = tmp.file("victim.txt");
+        write_text(victim, "precious\n");
+        const uint32_t tri_off[] = {0, 3};
+        const uint32_t tri_conn[] = {0, 1, 2};
+        for (const char *name : {"link.pc2", "link.mdd", "link.obj"}) {
+            const std::string link = tmp.file(name);
+            REQUIRE(symlink(victim.c_str(), link.c_str()) == 0);
+            if (contains(name, ".pc2")) {
+                stm_aio_pc2_writer *w = nullptr;
+                REQUIRE(stm_aio_pc2_writer_open(&w, link.c_str(), V, 2, 0, 1, err, sizeof err) ==
+                        STM_AIO_OK);
+                REQUIRE(stm_aio_pc2_writer_write(w, a.data(), 2, err, sizeof err) == STM_AIO_OK);
+                REQUIRE(stm_aio_pc2_writer_close(w, err, sizeof err) == STM_AIO_OK);
+            } else if (contains(name, ".mdd")) {
+                REQUIRE(stm_aio_write_mdd(link.c_str(), V, 2, a.data(), nullptr, err,
+                                          sizeof err) == STM_AIO_OK);
+            } else {
+                REQUIRE(stm_aio_write_obj(link.c_str(), V, a.data(), 1, nullptr, tri_off,
+                                          tri_conn, err, sizeof err) == STM_AIO_OK);
+            }
+            CHECK_FALSE(is_symlink(link));
+            CHECK(stmtest::read_file(link).size() > 20);
+            CHECK(stmtest::read_file(victim) == std::vector<unsigned char>{'p', 'r', 'e', 'c', 'i',
+                                                                           'o', 'u', 's', '\n'});
+        }
+        CHECK(list_dir(tmp.path()).size() == 4);
+    }
+    SECTION("OBJ directories: unique temporary directories, a symbolic link at DIR refused, "
+            "and the signal-safe removal")
+    {
+        const std::string dir = tmp.file("frames");
+        stm_aio_obj_dir_writer *wa = nullptr, *wb = nullptr;
+        REQUIRE(stm_aio_obj_dir_writer_open(&wa, dir.c_str(), V, 0, nullptr, nullptr, nullptr, 0,
+                                            err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_obj_dir_writer_open(&wb, dir.c_str(), V, 0, nullptr, nullptr, nullptr,
+                                            98, err, sizeof err) == STM_AIO_OK);
+        const std::string ta = stm_aio_obj_dir_writer_temporary_path(wa);
+        const std::string tb = stm_aio_obj_dir_writer_temporary_path(wb);
+        CHECK(is_temporary_name_of(ta, dir));
+        CHECK(is_temporary_name_of(tb, dir));
+        CHECK(ta != tb);
+        REQUIRE(stm_aio_obj_dir_writer_write(wa, a.data(), 2, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_obj_dir_writer_write(wb, b.data(), 2, err, sizeof err) == STM_AIO_OK);
+        REQUIRE(stm_aio_obj_dir_writer_write(wb, b.data(), 2, err, sizeof err) == STM_AIO_OK);
+        std::vector<std::string> names = list_dir(tb);
+        std::sort(names.begin(), names.end());
+        CHECK(names == std::vector<std::string>{"frame_00098.obj", "frame_00099.obj",
+                                                "frame_00100.obj", "frame_00101.obj"});
+        // What a signal handler calls: every frame file and the directory go, the
+        // writer is left as it was (abort then finds nothing to remove).
+        stm_aio_obj_dir_writer_remove_temporary(wb);
+        CHECK_FALSE(exists(tb));
+        stm_aio_obj_dir_writer_abort(wb);
+        stm_aio_obj_dir_writer_remove_temporary(nullptr);
+        REQUIRE(exists(ta));
+        REQUIRE(stm_aio_obj_dir_writer_close(wa, err, sizeof err) == STM_AIO_OK);
+        CHECK(list_dir(dir).size() == 2);
+        CHECK(list_dir(tmp.path()) == std::vector<std::string>{"frames"});
+
+        const std::string target = tmp.file("target"), link = tmp.file("linked");
+        REQUIRE(mkdir(target.c_str(), 0777) == 0);
+        REQUIRE(symlink(target.c_str(), link.c_str()) == 0);
+        CHECK(stm_aio_obj_dir_writer_open(&wa, link.c_str(), V, 0, nullptr, nullptr, nullptr, 0,
+                                          err, sizeof err) == STM_AIO_ERROR_IO);
+        CHECK(contains(err, "is a symbolic link"));
+        CHECK(list_dir(target).empty());
+    }
+    SECTION("a PC2 or MDD path that is a directory is refused before anything is written")
+    {
+        const std::string d = tmp.file("adir.pc2");
+        REQUIRE(mkdir(d.c_str(), 0777) == 0);
+        stm_aio_pc2_writer *w = nullptr;
+        CHECK(stm_aio_pc2_writer_open(&w, d.c_str(), V, 2, 0, 1, err, sizeof err) ==
+              STM_AIO_ERROR_IO);
+        CHECK(contains(err, "is a directory"));
+        CHECK(stm_aio_write_mdd(d.c_str(), V, 2, a.data(), nullptr, err, sizeof err) ==
+              STM_AIO_ERROR_IO);
+        CHECK(list_dir(tmp.path()) == std::vector<std::string>{"adir.pc2"});
+    }
 }
 
 TEST_CASE("Status strings exist for every status", "[anim_io]")

@@ -55,8 +55,35 @@ const char *detail_or_status(const char *detail, stm_status st);
 double now_seconds(void);
 int is_directory(const char *path);
 
+/* 1 if both paths name one existing file (the same device and inode: any spelling of
+ * the path, a hard link, a symbolic link to it). */
+int same_file(const char *a, const char *b);
+
 /* Shortest %g form of x that reads back as the same double. */
 void format_double(char *buf, size_t size, double x);
+
+/* ---------------------------------------------------------------------------------
+ * Interruption.  During encode and decode, SIGINT, SIGTERM and SIGHUP (each unless it
+ * was ignored when the tool started, as in a background job of a shell without job
+ * control) remove the temporary output and exit with 128 + the signal number (130,
+ * 143, 129), printing "stm: error: interrupted by SIGINT".  The handler calls only
+ * unlink(), rmdir(), write() and _exit().
+ * ------------------------------------------------------------------------------ */
+
+/* Install the handlers (once, before any output is created). */
+void interrupt_install(void);
+
+/* Block the three signals, and unblock them (a signal that came meanwhile is handled
+ * at release): around creating, finishing or abandoning an output, so that the
+ * handler never sees a temporary output half made or a writer half freed. */
+void interrupt_hold(void);
+void interrupt_release(void);
+
+/* The temporary file the handler removes (copied into a static buffer; NULL: none),
+ * and the OBJ directory writer whose temporary directory it removes (NULL: none; set
+ * and clear it while holding, and clear it before the writer is closed or aborted). */
+void interrupt_set_file(const char *path);
+void interrupt_set_dir_writer(const stm_aio_obj_dir_writer *writer);
 
 /* ---------------------------------------------------------------------------------
  * Command-line parsing: options anywhere, "--name value" or "--name=value",
@@ -147,6 +174,22 @@ int cells_from_decoder(cells *c, const stm_decoder *dec);
 
 /* Frames per batch for frames of V vertices. */
 size_t batch_frames(uint32_t num_vertices);
+
+/* Check the segments of an open .stm that hold frames [first, first + count) with
+ * stm_decoder_segment_info (each chunk read and checked against its CRC, the index and
+ * the header; no payload decoded), before any buffer is sized from the header's vertex
+ * count: a header whose counts do not match its segments is then reported as the
+ * corrupt file it is, before gigabytes are asked for.  Prints the error ("PATH:
+ * segment S: ...") and returns the exit code on failure. */
+int check_segments(stm_decoder *dec, const char *path, uint64_t first, uint64_t count);
+
+/* "12.9 GB", "65.1 MB" or "900 bytes". */
+void format_size(char *buf, size_t size, double bytes);
+
+/* malloc() of the float frames of `frames` frames of V vertices; on failure prints
+ * "PREFIX: out of memory: a frame of V vertices needs X GB" (or "N frames of V
+ * vertices need X GB") and returns NULL.  `prefix` may be NULL. */
+float *alloc_frames_or_report(uint64_t frames, uint32_t num_vertices, const char *prefix);
 
 /* ---------------------------------------------------------------------------------
  * JSON output (hand-written)

@@ -150,6 +150,9 @@ static int open_decode_input(const decode_options *o, decode_job *job)
         return report(EXIT_DATA, "%s holds no complete frame", o->input);
     if ((rc = choose_frames(o, job)) != 0)
         return rc;
+    /* Before any buffer is sized from the header's vertex count. */
+    if ((rc = check_segments(job->dec, o->input, job->first, job->count)) != 0)
+        return rc;
     job->times = (double *)malloc((size_t)job->num_frames * sizeof(double));
     if (!job->times)
         return report(EXIT_DATA, "out of memory");
@@ -168,10 +171,19 @@ static int open_pc2_output(const decode_options *o, decode_job *job)
 {
     const double *times = job->times;
     uint64_t F = job->num_frames, i;
-    float start = (float)times[job->first];
-    float rate = F > 1 ? (float)((times[F - 1] - times[0]) / (double)(F - 1)) : 1.0f;
+    double start_d = times[job->first];
+    double rate_d = F > 1 ? (times[F - 1] - times[0]) / (double)(F - 1) : 1.0;
+    float start, rate;
     double worst = 0;
     char err[1024];
+    /* The writer refuses a start or rate outside float32 (which the PC2 reader would
+     * refuse), so they are rounded to float only once it has taken them. */
+    if (stm_aio_pc2_writer_open(&job->pw, o->output, job->num_vertices, job->count, start_d,
+                                rate_d, err, sizeof err) != STM_AIO_OK)
+        return report(EXIT_DATA, "%s", err);
+    interrupt_set_file(stm_aio_pc2_writer_temporary_path(job->pw));
+    start = (float)start_d;
+    rate = (float)rate_d;
     for (i = 0; i < job->count; ++i) {
         double expect = (double)start + (double)i * (double)rate;
         double d = fabs(times[job->first + i] - expect);
@@ -182,25 +194,28 @@ static int open_pc2_output(const decode_options *o, decode_job *job)
         warning("the frame times of %s are not evenly spaced; PC2 stores start %g and "
                 "rate %g (off by up to %g)",
                 o->input, (double)start, (double)rate, worst);
-    if (stm_aio_pc2_writer_open(&job->pw, o->output, job->num_vertices, job->count, start,
-                                rate, err, sizeof err) != STM_AIO_OK)
-        return report(EXIT_DATA, "%s", err);
     return 0;
 }
 
 /* The writer of the output: PC2, a directory of OBJ frames, or none (one OBJ file is
- * written at once). */
+ * written at once).  Its temporary output is named to the interruption handler with
+ * the signals held, so that none comes between its creation and its naming. */
 static int open_output(const decode_options *o, decode_job *job)
 {
     char err[1024];
+    int rc = 0;
+    interrupt_hold();
     if (job->kind == OUT_PC2)
-        return open_pc2_output(o, job);
-    if (job->kind == OUT_OBJ_DIR &&
-        stm_aio_obj_dir_writer_open(&job->dw, o->output, job->num_vertices,
-                                    job->c.num_cells, job->c.types, job->c.offsets,
-                                    job->c.conn, job->first, err, sizeof err) != STM_AIO_OK)
-        return report(EXIT_DATA, "%s", err);
-    return 0;
+        rc = open_pc2_output(o, job);
+    else if (job->kind == OUT_OBJ_DIR &&
+             stm_aio_obj_dir_writer_open(&job->dw, o->output, job->num_vertices,
+                                         job->c.num_cells, job->c.types, job->c.offsets,
+                                         job->c.conn, job->first, err,
+                                         sizeof err) != STM_AIO_OK)
+        rc = report(EXIT_DATA, "%s", err);
+    interrupt_set_dir_writer(job->dw);
+    interrupt_release();
+    return rc;
 }
 
 /* Hand n decoded frames to the writer (or write the one OBJ file). */
@@ -208,12 +223,18 @@ static stm_aio_status write_frames(const decode_options *o, decode_job *job,
                                    const float *buf, uint64_t n, char *err, size_t err_size)
 {
     const cells *c = &job->c;
+    stm_aio_status st;
     if (job->pw)
         return stm_aio_pc2_writer_write(job->pw, buf, (size_t)n, err, err_size);
     if (job->dw)
         return stm_aio_obj_dir_writer_write(job->dw, buf, (size_t)n, err, err_size);
-    return stm_aio_write_obj(o->output, job->num_vertices, buf, c->num_cells, c->types,
-                             c->offsets, c->conn, err, err_size);
+    /* One frame, written and renamed at once: the signals wait until it is done (its
+     * temporary file is the writer's own, unknown here). */
+    interrupt_hold();
+    st = stm_aio_write_obj(o->output, job->num_vertices, buf, c->num_cells, c->types,
+                           c->offsets, c->conn, err, err_size);
+    interrupt_release();
+    return st;
 }
 
 /* Decode the frames batch by batch and write them. */
@@ -225,8 +246,12 @@ static int decode_all_frames(const decode_options *o, decode_job *job)
     progress prog;
     char err[1024];
     int rc = 0;
-    if (!buf)
-        return report(EXIT_DATA, "out of memory");
+    if (!buf) { /* one frame at a time, then, or say what one frame needs */
+        batch = 1;
+        buf = alloc_frames_or_report(1, job->num_vertices, NULL);
+        if (!buf)
+            return EXIT_DATA;
+    }
     progress_init(&prog, "decoding", job->count, o->quiet);
     while (rc == 0 && done < job->count) {
         uint64_t n = job->count - done < batch ? job->count - done : batch;
@@ -255,6 +280,10 @@ static int close_output(decode_job *job)
 {
     stm_aio_status ws = STM_AIO_OK;
     char err[1024];
+    /* Held: the handler must not remove what close renames, nor see a freed writer.
+     * A signal that came meanwhile is handled at release, with a complete output. */
+    interrupt_hold();
+    interrupt_set_dir_writer(NULL);
     if (job->pw) {
         ws = stm_aio_pc2_writer_close(job->pw, err, sizeof err);
         job->pw = NULL;
@@ -262,9 +291,24 @@ static int close_output(decode_job *job)
         ws = stm_aio_obj_dir_writer_close(job->dw, err, sizeof err);
         job->dw = NULL;
     }
+    interrupt_set_file(NULL);
+    interrupt_release();
     if (ws != STM_AIO_OK)
         return report(EXIT_DATA, "%s", err);
     return 0;
+}
+
+/* After a failure: remove the temporary output (held, as close). */
+static void abort_output(decode_job *job)
+{
+    interrupt_hold();
+    interrupt_set_dir_writer(NULL);
+    stm_aio_pc2_writer_abort(job->pw);
+    stm_aio_obj_dir_writer_abort(job->dw);
+    job->pw = NULL;
+    job->dw = NULL;
+    interrupt_set_file(NULL);
+    interrupt_release();
 }
 
 int cmd_decode(int argc, char **argv)
@@ -277,11 +321,17 @@ int cmd_decode(int argc, char **argv)
     rc = parse_decode_args(argc, argv, &o);
     if (rc != 0 || o.help_shown)
         return rc;
+    /* The rename at the end would replace the input. */
+    if (same_file(o.output, o.input))
+        return report(EXIT_USAGE, "decode: the output %s is the input %s (refusing to "
+                                  "replace it)",
+                      o.output, o.input);
     job.kind = classify_output(o.output);
     if (job.kind == OUT_UNKNOWN)
         return report(EXIT_USAGE, "decode: cannot tell the output format of '%s' (use .pc2, "
                                   ".obj with --frame, or a directory ending in '/')",
                       o.output);
+    interrupt_install();
     rc = open_decode_input(&o, &job);
     if (rc == 0)
         rc = open_output(&o, &job);
@@ -295,8 +345,7 @@ int cmd_decode(int argc, char **argv)
     else if (rc == 0)
         printf("decoded %s -> %s: %llu frames, %lu vertices\n", o.input, o.output,
                (unsigned long long)job.count, (unsigned long)job.num_vertices);
-    stm_aio_pc2_writer_abort(job.pw);
-    stm_aio_obj_dir_writer_abort(job.dw);
+    abort_output(&job);
     stm_decoder_free(job.dec);
     cells_free(&job.c);
     free(job.times);

@@ -293,6 +293,10 @@ static int open_encode_input(const encode_options *o, encode_input *in)
             return report(EXIT_USAGE, "encode: %s holds no faces: give the rest mesh with "
                                       "--mesh REST.obj",
                           o->input);
+        if (is_directory(o->mesh_path))
+            return report(EXIT_DATA, "encode: --mesh %s is a directory, not an OBJ file (the "
+                                     "rest mesh REST.obj)",
+                          o->mesh_path);
         if (stm_aio_read_obj(o->mesh_path, &in->mesh, err, sizeof err) != STM_AIO_OK)
             return report(EXIT_DATA, "%s", err);
         if (in->mesh.num_vertices != in->num_vertices)
@@ -303,6 +307,28 @@ static int open_encode_input(const encode_options *o, encode_input *in)
     }
     if (in->num_frames == 0)
         return report(EXIT_DATA, "%s holds no frame", o->input);
+    return 0;
+}
+
+/* The output must not be an input: the rename at the end would replace it.  Before
+ * opening anything, the input and the mesh as given; once the input is open, each file
+ * it reads (the frames of a directory or a glob). */
+static int refuse_output_is_input(const encode_options *o, const stm_aio_reader *reader)
+{
+    size_t k, n = stm_aio_reader_num_files(reader);
+    if (!reader && same_file(o->output, o->input))
+        return report(EXIT_USAGE, "encode: the output %s is the input %s (refusing to "
+                                  "replace it)",
+                      o->output, o->input);
+    if (!reader && o->mesh_path && same_file(o->output, o->mesh_path))
+        return report(EXIT_USAGE, "encode: the output %s is the mesh %s (refusing to "
+                                  "replace it)",
+                      o->output, o->mesh_path);
+    for (k = 0; k < n; ++k)
+        if (same_file(o->output, stm_aio_reader_file(reader, k)))
+            return report(EXIT_USAGE, "encode: the output %s is the input frame %s "
+                                      "(refusing to replace it)",
+                          o->output, stm_aio_reader_file(reader, k));
     return 0;
 }
 
@@ -383,6 +409,20 @@ static int push_all_frames(stm_encoder *enc, encode_input *in, const encode_opti
     return 0;
 }
 
+/* Open the output, and name its temporary file to the interruption handler; with the
+ * signals held, so that none comes between its creation and its naming.  The name
+ * changes only at open and at finish or free (stm.h). */
+static stm_status open_output(stm_encoder *enc, const char *output)
+{
+    stm_status st;
+    interrupt_hold();
+    st = stm_encoder_open_file(enc, output);
+    if (st == STM_OK)
+        interrupt_set_file(stm_encoder_temporary_path(enc));
+    interrupt_release();
+    return st;
+}
+
 /* Give the encoder the faces, the batch buffers and the output, push the frames,
  * finish, and print the summary line. */
 static int run_encoder(stm_encoder *enc, encode_input *in, const encode_options *o)
@@ -403,15 +443,21 @@ static int run_encoder(stm_encoder *enc, encode_input *in, const encode_options 
     if (!buf || !times) {
         rc = report(EXIT_DATA, "out of memory for %lu frames of %lu vertices",
                     (unsigned long)batch, (unsigned long)V);
-    } else if ((st = stm_encoder_open_file(enc, o->output)) != STM_OK) {
+    } else if ((st = open_output(enc, o->output)) != STM_OK) {
         rc = report(EXIT_DATA, "%s: %s", o->output,
                     detail_or_status(stm_encoder_error_detail(enc), st));
     } else {
         t0 = now_seconds();
         rc = push_all_frames(enc, in, o, buf, times, batch);
-        if (rc == 0 && (st = stm_encoder_finish(enc)) != STM_OK)
-            rc = report(EXIT_DATA, "%s: %s", o->output,
-                        detail_or_status(stm_encoder_error_detail(enc), st));
+        if (rc == 0) {
+            st = stm_encoder_finish(enc);
+            /* Renamed to the output, or removed: nothing for the handler any more (an
+             * interruption from here on leaves a complete output, or none). */
+            interrupt_set_file(NULL);
+            if (st != STM_OK)
+                rc = report(EXIT_DATA, "%s: %s", o->output,
+                            detail_or_status(stm_encoder_error_detail(enc), st));
+        }
         if (rc == 0) {
             uint64_t bytes = stm_encoder_bytes_written(enc);
             printf("encoded %s -> %s: %llu frames, %lu vertices, %llu bytes, %.4f bpvf, "
@@ -438,10 +484,12 @@ int cmd_encode(int argc, char **argv)
         return report(EXIT_DATA, "out of memory");
     rc = parse_encode_args(argc, argv, enc, &o);
     if (rc == 0 && !o.help_shown) {
+        interrupt_install();
         if (is_directory(o.output))
             rc = report(EXIT_DATA, "encode: the output %s is a directory", o.output);
-        else
-            rc = open_encode_input(&o, &in);
+        else if ((rc = refuse_output_is_input(&o, NULL)) == 0 &&
+                 (rc = open_encode_input(&o, &in)) == 0)
+            rc = refuse_output_is_input(&o, in.reader);
         if (rc == 0) {
             in.use_times = use_file_times(in.reader, o.input);
             if (o.max_error_rel > 0)
@@ -453,6 +501,7 @@ int cmd_encode(int argc, char **argv)
             rc = run_encoder(enc, &in, &o);
     }
     stm_encoder_free(enc); /* removes the temporary file if unfinished */
+    interrupt_set_file(NULL);
     stm_aio_reader_close(in.reader);
     stm_aio_mesh_free(&in.mesh);
     return rc;
