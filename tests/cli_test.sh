@@ -736,8 +736,10 @@ if (ulimit -v 500000 && exec env OPENBLAS_NUM_THREADS=1 "$STM" --version) >/dev/
         # shellcheck disable=SC2086
         expect_fail "$args: 2^30 vertices in the header, 2 GB of address space" 2 "out.pc2" \
             env OPENBLAS_NUM_THREADS=1 bash -c 'ulimit -v 2000000 && exec "$@"' sh "$STM" $args
-        check "$args: corrupt, naming the segment, not out of memory" \
-            bash -c "grep -q '^stm: error: huge_v.stm: segment [0-9]*: ' stderr.txt && ! grep -q 'out of memory' stderr.txt"
+        # libstm refuses it at open (the first segment's chunk cannot hold 2^30
+        # vertices); a codec without that bound leaves it to the segment checks.
+        check "$args: corrupt, naming the segment or the count, not out of memory" \
+            bash -c "grep -qE '^stm: error: huge_v.stm: (segment [0-9]*: |the header.s [0-9]* vertices cannot be coded)' stderr.txt && ! grep -q 'out of memory' stderr.txt"
     done
     # When memory is really short, the message says how much was needed: a PC2 of 100 000
     # frames (a sparse file: no disk space) compared under a 500 MB limit.
