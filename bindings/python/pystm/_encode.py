@@ -94,6 +94,15 @@ class Encoder:
         with pystm.Encoder("out.stm", faces, omega=0.999) as enc:
             for batch in batches:
                 enc.push(batch)
+
+    A file-like output's ``write()`` is called from inside :meth:`push`,
+    :meth:`finish` and the opening of the output.  It may read :attr:`bytes_written`,
+    :attr:`frames_pushed` and :attr:`num_vertices` (to report progress); calling
+    :meth:`push`, :meth:`finish` or :meth:`close` from there raises BadStateError
+    and makes the running call fail too.  An exception raised by ``write()``
+    (KeyboardInterrupt included) propagates from the running call, and the encoder
+    is then failed: later pushes and finish raise BadStateError.  What ``write()``
+    already accepted stays in the file-like object.
     """
 
     def __init__(self, output: Union[PathLike, BinaryIO], cells: CellsLike,
@@ -112,7 +121,7 @@ class Encoder:
         self._num_vertices: Optional[int] = None
         self._finished = False
         self._closed = False
-        self._counts = (0, 0)
+        self._failed: Optional[str] = None
         self._memory = False
         if num_vertices is not None:
             self._start(int(num_vertices))
@@ -128,7 +137,7 @@ class Encoder:
         enc._num_vertices = None
         enc._finished = False
         enc._closed = False
-        enc._counts = (0, 0)
+        enc._failed = None
         enc._start(num_vertices)
         return enc
 
@@ -144,14 +153,24 @@ class Encoder:
             core.set_triangles(num_vertices, tris)
         else:
             core.set_mesh(num_vertices, cells.types, cells.offsets, cells.connectivity)
-        if self._memory:
-            core.open_memory()
-        elif self._path is not None:
-            core.open_file(self._path)
-        else:
-            core.open_writer(self._file)
+        # Known before the output is opened: opening writes the header through a
+        # file-like's write(), which may already query (or misuse) this encoder.
         self._core = core
         self._num_vertices = num_vertices
+        try:
+            if self._memory:
+                core.open_memory()
+            elif self._path is not None:
+                core.open_file(self._path)
+            else:
+                core.open_writer(self._file)
+        except BaseException as e:
+            # Failed (stm.h: a failed open leaves the encoder failed).  Not retried
+            # at the next push: a file-like output may already hold part of a header.
+            # The released core keeps its counts for the queries.
+            self._failed = f"opening the output failed: {type(e).__name__}: {e}"
+            core.close()
+            raise
 
     @property
     def num_vertices(self) -> Optional[int]:
@@ -160,17 +179,17 @@ class Encoder:
 
     @property
     def frames_pushed(self) -> int:
-        """Frames pushed so far."""
-        if self._core is None or self._closed:
-            return self._counts[0]
-        return self._core.frames_pushed()
+        """Frames pushed so far.  It never blocks: from inside the output's write()
+        it is the frames taken so far (those of the batch being pushed included),
+        and after :meth:`finish` or :meth:`close` the final count."""
+        return 0 if self._core is None else self._core.frames_pushed()
 
     @property
     def bytes_written(self) -> int:
-        """Bytes written to the output so far."""
-        if self._core is None or self._closed:
-            return self._counts[1]
-        return self._core.bytes_written()
+        """Bytes written to the output so far.  It never blocks: from inside the
+        output's write() it is what the output accepted before that call, and after
+        :meth:`finish` or :meth:`close` the final count."""
+        return 0 if self._core is None else self._core.bytes_written()
 
     def push(self, frames: npt.ArrayLike, times: Optional[npt.ArrayLike] = None) -> None:
         """Push one frame [V, 3] or a batch [n, V, 3] (any float dtype; converted once
@@ -179,6 +198,8 @@ class Encoder:
         raise InvalidArgumentError before anything is kept."""
         if self._finished:
             raise BadStateError("push: the encoder is finished or closed", 7)
+        if self._failed:
+            raise BadStateError(f"push: {self._failed}", 7)
         xyz = as_frames(frames, "frames", allow_single=True,
                         num_vertices=self._num_vertices)
         t = as_times(times, xyz.shape[0])
@@ -192,6 +213,8 @@ class Encoder:
         the temporary file to PATH).  Returns the total bytes written."""
         if self._finished:
             raise BadStateError("finish: the encoder is already finished or closed", 7)
+        if self._failed:
+            raise BadStateError(f"finish: {self._failed}", 7)
         if self._core is None:
             raise BadStateError("finish: no frame was pushed", 7)
         self._core.finish()
@@ -207,11 +230,13 @@ class Encoder:
 
     def close(self) -> None:
         """Release the C encoder.  An unfinished stream is abandoned (a partial file
-        is removed).  Closing twice is allowed."""
+        is removed).  Closing twice is allowed; the queries keep their final counts.
+        BadStateError from inside the output's write() (the encode then fails)."""
+        if self._closed:
+            return
+        if self._core is not None:
+            self._core.close()  # refused from inside write(): nothing changes then
         self._finished = True
-        if self._core is not None and not self._closed:
-            self._counts = (self._core.frames_pushed(), self._core.bytes_written())
-            self._core.close()
         self._closed = True
 
     def abort(self) -> None:

@@ -5,9 +5,22 @@
 // a time (stm.h), so each wrapper holds a mutex, always taken after the GIL is
 // released (never the other way round: no lock-order deadlock).  Arrays handed out
 // are allocated first and decoded into directly.
+//
+// Re-entrancy (issue 19 row 9): the encoder's output callback runs Python code
+// (file.write) on the thread that holds the encoder's mutex, inside a C call.  That
+// code may call the encoder again.  The queries (bytes_written, frames_pushed) never
+// take the mutex: they read counters published under it, and from inside write()
+// the counts as of that write.  Every call that would enter the C encoder again is
+// refused with BadStateError instead of locking the mutex a second time (which
+// would never return), and the call that is running then fails too (its write
+// callback reports a failure), so the C encoder is never entered twice nor freed
+// while it runs.
 #include "common.hpp"
 
+#include <atomic>
+#include <thread>
 #include <utility>
+#include <vector>
 
 namespace pystm {
 
@@ -17,6 +30,27 @@ namespace {
 struct call_result {
     stm_status status = STM_OK;
     std::string detail;
+};
+
+constexpr const char *kInsideWrite =
+    "called from inside the output's write(): only the queries (bytes_written, "
+    "frames_pushed, num_vertices) may be used there; the encode that called write() "
+    "fails";
+
+// Marks the thread that runs a C call of an object (holding its mutex) for the
+// duration of the call.
+class owner_scope {
+public:
+    explicit owner_scope(std::atomic<std::thread::id> &owner) : owner_(owner)
+    {
+        owner_.store(std::this_thread::get_id());
+    }
+    ~owner_scope() { owner_.store(std::thread::id()); }
+    owner_scope(const owner_scope &) = delete;
+    owner_scope &operator=(const owner_scope &) = delete;
+
+private:
+    std::atomic<std::thread::id> &owner_;
 };
 
 class Encoder {
@@ -37,14 +71,23 @@ public:
 
     void set_param(int id, double value)
     {
-        check(run([&] { return stm_encoder_set_param(enc_, static_cast<stm_param>(id), value); }),
+        check(run("set_param",
+                  [&] { return stm_encoder_set_param(enc_, static_cast<stm_param>(id), value); }),
               "set_param");
     }
 
     double get_param(int id)
     {
         double v = 0;
-        check(run([&] { return stm_encoder_get_param(enc_, static_cast<stm_param>(id), &v); }),
+        if (inside_write()) {
+            // A read-only query: the C encoder is paused in this thread's callback.
+            stm_status st = stm_encoder_get_param(enc_, static_cast<stm_param>(id), &v);
+            if (st != STM_OK)
+                raise_status(st, "get_param", stm_encoder_error_detail(enc_));
+            return v;
+        }
+        check(run("get_param",
+                  [&] { return stm_encoder_get_param(enc_, static_cast<stm_param>(id), &v); }),
               "get_param");
         return v;
     }
@@ -54,9 +97,10 @@ public:
         if (triangles.size() % 3 != 0)
             throw py::value_error("triangles must hold 3 point ids per triangle");
         size_t T = static_cast<size_t>(triangles.size() / 3);
-        check(run([&] {
-                  return stm_encoder_set_triangles(enc_, num_vertices, T, triangles.data());
-              }),
+        check(run("set_triangles",
+                  [&] {
+                      return stm_encoder_set_triangles(enc_, num_vertices, T, triangles.data());
+                  }),
               "set_triangles");
         num_vertices_ = num_vertices;
     }
@@ -66,38 +110,45 @@ public:
     {
         size_t num_cells = check_cell_arrays(types, offsets, connectivity);
         const uint8_t *tp = types ? types->data() : nullptr;
-        check(run([&] {
-                  return stm_encoder_set_mesh(enc_, num_vertices, num_cells,
-                                              num_cells ? tp : nullptr,
-                                              num_cells ? offsets.data() : nullptr,
-                                              num_cells ? connectivity.data() : nullptr);
-              }),
+        check(run("set_mesh",
+                  [&] {
+                      return stm_encoder_set_mesh(enc_, num_vertices, num_cells,
+                                                  num_cells ? tp : nullptr,
+                                                  num_cells ? offsets.data() : nullptr,
+                                                  num_cells ? connectivity.data() : nullptr);
+                  }),
               "set_mesh");
         num_vertices_ = num_vertices;
     }
 
     void open_file(const std::string &path)
     {
-        check(run([&] { return stm_encoder_open_file(enc_, path.c_str()); }), "open_file");
+        check(run("open_file", [&] { return stm_encoder_open_file(enc_, path.c_str()); }),
+              "open_file");
     }
 
     // Collect the stream in memory (for pystm.encode -> bytes); no GIL needed to write.
     void open_memory()
     {
-        check(run([&] { return stm_encoder_open_callback(enc_, &Encoder::memory_write, this); }),
+        check(run("open_callback",
+                  [&] { return stm_encoder_open_callback(enc_, &Encoder::memory_write, this); }),
               "open_callback");
     }
 
     // Write through file.write(bytes): the callback reacquires the GIL.
     void open_writer(py::object file)
     {
+        refuse_inside_write("open_callback");
         writer_ = file.attr("write");
-        check(run([&] { return stm_encoder_open_callback(enc_, &Encoder::python_write, this); }),
+        python_output_ = true;
+        check(run("open_callback",
+                  [&] { return stm_encoder_open_callback(enc_, &Encoder::python_write, this); }),
               "open_callback");
     }
 
     void push(const f32_array &xyz, const std::optional<f64_array> &times)
     {
+        refuse_inside_write("push_frames");
         if (num_vertices_ == 0)
             throw py::value_error("the mesh is not set");
         const size_t per_frame = 3 * static_cast<size_t>(num_vertices_);
@@ -107,14 +158,19 @@ public:
         if (times && static_cast<size_t>(times->size()) != n)
             throw py::value_error("times must hold one entry per frame");
         const double *tp = times ? times->data() : nullptr;
-        check(run([&] { return stm_encoder_push_frames(enc_, xyz.data(), n, tp); }),
+        check(run("push_frames",
+                  [&] { return stm_encoder_push_frames(enc_, xyz.data(), n, tp); }),
               "push_frames");
     }
 
-    void finish() { check(run([&] { return stm_encoder_finish(enc_); }), "finish"); }
+    void finish()
+    {
+        check(run("finish", [&] { return stm_encoder_finish(enc_); }), "finish");
+    }
 
     py::bytes take_bytes()
     {
+        refuse_inside_write("take_bytes");
         std::string out;
         {
             py::gil_scoped_release nogil;
@@ -124,35 +180,51 @@ public:
         return py::bytes(out);
     }
 
-    uint64_t bytes_written()
-    {
-        py::gil_scoped_release nogil;
-        std::lock_guard<std::mutex> lock(mu_);
-        return stm_encoder_bytes_written(enc_);
-    }
+    // Lock-free queries: the counts published after the last C call (inside the
+    // output's write(), the counts as of that write; after close, the final ones).
+    uint64_t bytes_written() const { return bytes_.load(); }
+    uint64_t frames_pushed() const { return frames_.load(); }
 
-    uint64_t frames_pushed()
-    {
-        py::gil_scoped_release nogil;
-        std::lock_guard<std::mutex> lock(mu_);
-        return stm_encoder_frames_pushed(enc_);
-    }
-
-    // Free the C encoder now (an unfinished file output is removed).
     void close()
     {
+        refuse_inside_write("close");
         {
             py::gil_scoped_release nogil;
             std::lock_guard<std::mutex> lock(mu_);
-            stm_encoder_free(enc_);
-            enc_ = nullptr;
+            if (enc_) {
+                publish();
+                stm_encoder_free(enc_);
+                enc_ = nullptr;
+            }
         }
         writer_ = py::object();
     }
 
 private:
-    template <class F> call_result run(F &&f)
+    bool inside_write() const { return owner_.load() == std::this_thread::get_id(); }
+
+    // Refuse a call made from inside the output's write() (the only way this thread
+    // can run Python while it holds the mutex), and make that encode fail.
+    void refuse_inside_write(const char *what)
     {
+        if (!inside_write())
+            return;
+        reentered_ = true;
+        raise_status(STM_ERROR_BAD_STATE, what, kInsideWrite);
+    }
+
+    // Under the mutex, with enc_ open: publish the counts for the lock-free queries.
+    // A Python output's byte count is what its write() accepted (python_write).
+    void publish()
+    {
+        frames_.store(stm_encoder_frames_pushed(enc_));
+        if (!python_output_)
+            bytes_.store(stm_encoder_bytes_written(enc_));
+    }
+
+    template <class F> call_result run(const char *what, F &&f)
+    {
+        refuse_inside_write(what);
         call_result r;
         py::gil_scoped_release nogil;
         std::lock_guard<std::mutex> lock(mu_);
@@ -161,7 +233,11 @@ private:
             r.detail = "the encoder is closed";
             return r;
         }
-        r.status = f();
+        {
+            owner_scope owner(owner_);
+            r.status = f();
+        }
+        publish();
         if (r.status != STM_OK)
             r.detail = stm_encoder_error_detail(enc_);
         return r;
@@ -190,11 +266,27 @@ private:
         return 0;
     }
 
+    // Raise (into pending_) the error of a write() that called a refused method but
+    // returned normally (it caught the BadStateError).
+    [[noreturn]] static void raise_reentered()
+    {
+        raise_status(STM_ERROR_BAD_STATE, "write",
+                     "push, finish or close was called from inside the output's write() "
+                     "and refused (BadStateError); write() went on, but the encode that "
+                     "called it fails");
+    }
+
     static int python_write(void *opaque, const void *data, size_t size)
     {
         auto *self = static_cast<Encoder *>(opaque);
         py::gil_scoped_acquire gil;
         try {
+            // A Ctrl-C that arrived while C worked: write() may be a C function that
+            // never looks at signals.
+            if (PyErr_CheckSignals() != 0)
+                throw py::error_already_set();
+            // This thread is inside the C call: the counts can be read directly.
+            self->frames_.store(stm_encoder_frames_pushed(self->enc_));
             const char *p = static_cast<const char *>(data);
             while (size > 0) {
                 py::object n = self->writer_(py::bytes(p, size));
@@ -208,7 +300,12 @@ private:
                 }
                 p += done;
                 size -= done;
+                self->bytes_.store(self->bytes_.load() + done);
+                if (self->reentered_)
+                    raise_reentered();
             }
+            if (PyErr_CheckSignals() != 0)
+                throw py::error_already_set();
         } catch (py::error_already_set &e) {
             self->pending_ = std::move(e);
             return 1;
@@ -222,6 +319,12 @@ private:
 
     stm_encoder *enc_ = nullptr;
     std::mutex mu_;
+    // The thread running a C call of enc_ (holding mu_), if any.
+    std::atomic<std::thread::id> owner_{};
+    std::atomic<uint64_t> frames_{0};
+    std::atomic<uint64_t> bytes_{0};
+    bool python_output_ = false;
+    bool reentered_ = false; // a refused call was made from inside write()
     uint32_t num_vertices_ = 0;
     std::string memory_;
     py::object writer_;
