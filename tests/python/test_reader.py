@@ -129,3 +129,44 @@ def test_close(bone_stream: bytes) -> None:
         reader[0]
     reader.close()  # twice is fine
     assert "closed" in repr(reader)
+
+
+def test_closed_reader_answers_nothing(bone_stream: bytes) -> None:
+    # Issue 19 row 12: after close(), len() said 60, segments [] and segment_labels
+    # IndexError.  Every query but `closed` is BadStateError now, including what the
+    # reader had cached (the frame count, the segments).
+    reader = pystm.open(bone_stream)
+    assert len(reader.segments) == 4  # cached before the close
+    frames = iter(reader)
+    next(frames)
+    reader.close()
+    calls = {
+        "len": lambda: len(reader),
+        "num_frames": lambda: reader.num_frames,
+        "reader[0]": lambda: reader[0],
+        "reader[99]": lambda: reader[99],  # not IndexError: closed comes first
+        "reader[:]": lambda: reader[:],
+        "reader[[0, 1]]": lambda: reader[[0, 1]],
+        "reader[::2]": lambda: reader[::2],
+        "iter": lambda: iter(reader),
+        "next": lambda: next(frames),
+        "read": lambda: reader.read(),
+        "num_vertices": lambda: reader.num_vertices,
+        "times": lambda: reader.times,
+        "cells": lambda: reader.cells,
+        "faces": lambda: reader.faces,
+        "segments": lambda: reader.segments,
+        "segment_labels(0)": lambda: reader.segment_labels(0),
+        "segment_labels(9)": lambda: reader.segment_labels(9),
+        "params": lambda: reader.params,
+        "is_truncated": lambda: reader.is_truncated,
+        "format_version": lambda: reader.format_version,
+        "connectivity_bytes": lambda: reader.connectivity_bytes,
+    }
+    for name, call in calls.items():
+        with pytest.raises(pystm.BadStateError, match="closed") as info:
+            call()
+        assert info.value.status == 7, name
+    assert reader.closed and "closed" in repr(reader)
+    reader.close()
+

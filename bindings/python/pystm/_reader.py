@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import operator
 import os
 from dataclasses import dataclass
 from types import TracebackType
@@ -13,6 +14,7 @@ import numpy.typing as npt
 from . import _core
 from ._arrays import Cells
 from ._encode import _PARAMS
+from ._errors import BadStateError
 
 __all__ = ["Group", "Segment", "Reader", "open"]
 
@@ -83,7 +85,13 @@ class Reader:
         self._segments: Optional[list[Segment]] = None
 
     # -- sequence protocol -------------------------------------------------------
+    def _check_open(self, what: str) -> None:
+        # A closed reader answers nothing (not even from what it cached).
+        if self._dec.closed:
+            raise BadStateError(f"{what}: the reader is closed", 7)
+
     def __len__(self) -> int:
+        self._check_open("len")
         return self._num_frames
 
     @overload
@@ -94,6 +102,7 @@ class Reader:
     def __getitem__(self, index: object) -> npt.NDArray[np.float32]:
         """Frame ``index`` as [V, 3], or the frames of a slice / index sequence as
         [n, V, 3] (float32, decoded straight into a new array)."""
+        self._check_open("reader[...]")
         n = self._num_frames
         if isinstance(index, slice):
             start, stop, step = index.indices(n)
@@ -116,12 +125,17 @@ class Reader:
         return self._dec.read_indices(np.ascontiguousarray(idx, dtype=np.uint64))
 
     def __iter__(self) -> Iterator[npt.NDArray[np.float32]]:
+        self._check_open("iter")
+        return self._frames()
+
+    def _frames(self) -> Iterator[npt.NDArray[np.float32]]:
         for t in range(self._num_frames):
             yield self._dec.read_frame(t)
 
     def read(self, first: int = 0, count: Optional[int] = None) -> npt.NDArray[np.float32]:
         """``count`` consecutive frames from ``first`` (default: to the end) as
         [count, V, 3] float32 (stm_decoder_read_frames)."""
+        self._check_open("read")
         if count is None:
             count = self._num_frames - first
         if first < 0 or count < 0 or first + count > self._num_frames:
@@ -132,21 +146,25 @@ class Reader:
     @property
     def num_frames(self) -> int:
         """Number of readable frames (complete segments only), as len()."""
+        self._check_open("num_frames")
         return self._num_frames
 
     @property
     def num_vertices(self) -> int:
         """Vertices per frame."""
+        self._check_open("num_vertices")
         return int(self._dec.num_vertices())
 
     @property
     def times(self) -> npt.NDArray[np.float64]:
         """The time of every readable frame, float64 [F]."""
+        self._check_open("times")
         return self._dec.get_times()
 
     @property
     def cells(self) -> Cells:
         """The cells as a (types, offsets, connectivity) :class:`Cells` triple."""
+        self._check_open("cells")
         types, offsets, conn = self._dec.get_cells()
         return Cells(types, offsets, conn)
 
@@ -154,6 +172,7 @@ class Reader:
     def faces(self) -> npt.NDArray[np.uint32]:
         """The cells as a [T, 3] uint32 triangle array; ValueError unless every cell
         is a triangle (use :attr:`cells` then)."""
+        self._check_open("faces")
         tris = self.cells.as_triangles()
         if tris is None:
             if self._dec.num_cells() == 0:
@@ -165,22 +184,26 @@ class Reader:
     def is_truncated(self) -> bool:
         """True if the stream has no valid index (a file cut short): only its
         complete segments are readable."""
+        self._check_open("is_truncated")
         return bool(self._dec.is_truncated())
 
     @property
     def format_version(self) -> tuple[int, int]:
         """The stream's format version (major, minor)."""
+        self._check_open("format_version")
         v = int(self._dec.format_version())
         return (v >> 8, v & 0xFF)
 
     @property
     def connectivity_bytes(self) -> int:
         """Bytes the connectivity takes in the stream (its CONN chunk)."""
+        self._check_open("connectivity_bytes")
         return int(self._dec.connectivity_bytes())
 
     @property
     def params(self) -> dict[str, float]:
         """The encoder parameters recorded in the stream, by name."""
+        self._check_open("params")
         out = {}
         for name, info in _PARAMS.items():
             value = self._dec.get_param(info.id)
@@ -192,6 +215,7 @@ class Reader:
     def segments(self) -> list[Segment]:
         """The temporal segments with their groups (each segment's chunk is read and
         CRC-checked: CorruptDataError for a damaged one)."""
+        self._check_open("segments")
         if self._segments is None:
             segs = []
             for s in range(int(self._dec.num_segments())):
@@ -204,6 +228,8 @@ class Reader:
     def segment_labels(self, segment: int) -> npt.NDArray[np.uint32]:
         """The vertex-group label (0-based) of every vertex in segment ``segment``,
         uint32 [V]."""
+        self._check_open("segment_labels")
+        segment = operator.index(segment)
         count = int(self._dec.num_segments())
         if segment < 0:
             segment += count
@@ -219,7 +245,8 @@ class Reader:
 
     def close(self) -> None:
         """Close the stream and release the decoder (and the bytes it borrowed).
-        Later reads raise BadStateError.  Closing twice is allowed."""
+        Later reads, len() and every query but :attr:`closed` raise BadStateError.
+        Closing twice is allowed."""
         self._dec.close()
 
     def __enter__(self) -> "Reader":

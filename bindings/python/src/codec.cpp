@@ -368,26 +368,37 @@ public:
             std::lock_guard<std::mutex> lock(mu_);
             stm_decoder_free(dec_);
             dec_ = nullptr;
+            closed_.store(true);
         }
         data_ = py::object();
     }
 
-    bool closed() const { return dec_ == nullptr; }
+    bool closed() const { return closed_.load(); }
 
-    template <class T, class F> T query(F &&f)
+    // A query of the open stream; BadStateError once the reader is closed (issue 19
+    // row 12: no count of 0 or stale answer from a closed reader).
+    template <class T, class F> T query(const char *what, F &&f)
     {
-        py::gil_scoped_release nogil;
-        std::lock_guard<std::mutex> lock(mu_);
-        if (!dec_)
-            return T();
-        return f(dec_);
+        T v{};
+        bool open = false;
+        {
+            py::gil_scoped_release nogil;
+            std::lock_guard<std::mutex> lock(mu_);
+            if (dec_) {
+                open = true;
+                v = f(dec_);
+            }
+        }
+        if (!open)
+            raise_status(STM_ERROR_BAD_STATE, what, "the reader is closed");
+        return v;
     }
 
     py::tuple get_cells()
     {
-        size_t nc = query<size_t>([](stm_decoder *d) { return stm_decoder_num_cells(d); });
-        size_t ns =
-            query<size_t>([](stm_decoder *d) { return stm_decoder_connectivity_size(d); });
+        size_t nc = query<size_t>("get_cells", [](stm_decoder *d) { return stm_decoder_num_cells(d); });
+        size_t ns = query<size_t>("get_cells",
+                                  [](stm_decoder *d) { return stm_decoder_connectivity_size(d); });
         u8_array types(static_cast<py::ssize_t>(nc));
         u32_array offsets(static_cast<py::ssize_t>(nc + 1));
         u32_array conn(static_cast<py::ssize_t>(ns));
@@ -400,7 +411,8 @@ public:
 
     f64_array get_times()
     {
-        uint64_t n = query<uint64_t>([](stm_decoder *d) { return stm_decoder_num_frames(d); });
+        uint64_t n = query<uint64_t>("get_times",
+                                     [](stm_decoder *d) { return stm_decoder_num_frames(d); });
         f64_array times(static_cast<py::ssize_t>(n));
         double *tp = times.mutable_data();
         check(run([&] { return stm_decoder_get_times(dec_, tp); }), "get_times");
@@ -497,7 +509,8 @@ public:
 
     uint32_t num_vertices()
     {
-        return query<uint32_t>([](stm_decoder *d) { return stm_decoder_num_vertices(d); });
+        return query<uint32_t>("num_vertices",
+                               [](stm_decoder *d) { return stm_decoder_num_vertices(d); });
     }
 
 private:
@@ -525,6 +538,7 @@ private:
 
     stm_decoder *dec_ = nullptr;
     std::mutex mu_;
+    std::atomic<bool> closed_{false};
     py::object data_;
 };
 
@@ -559,31 +573,35 @@ void bind_codec(py::module_ &m)
         .def("num_vertices", &Decoder::num_vertices)
         .def("num_frames",
              [](Decoder &d) {
-                 return d.query<uint64_t>([](stm_decoder *p) { return stm_decoder_num_frames(p); });
+                 return d.query<uint64_t>("num_frames",
+                                         [](stm_decoder *p) { return stm_decoder_num_frames(p); });
              })
         .def("num_cells",
              [](Decoder &d) {
-                 return d.query<size_t>([](stm_decoder *p) { return stm_decoder_num_cells(p); });
+                 return d.query<size_t>("num_cells",
+                                       [](stm_decoder *p) { return stm_decoder_num_cells(p); });
              })
         .def("num_segments",
              [](Decoder &d) {
                  return d.query<uint32_t>(
-                     [](stm_decoder *p) { return stm_decoder_num_segments(p); });
+                     "num_segments", [](stm_decoder *p) { return stm_decoder_num_segments(p); });
              })
         .def("is_truncated",
              [](Decoder &d) {
-                 return d.query<int>([](stm_decoder *p) { return stm_decoder_is_truncated(p); }) !=
+                 return d.query<int>("is_truncated",
+                                    [](stm_decoder *p) { return stm_decoder_is_truncated(p); }) !=
                         0;
              })
         .def("format_version",
              [](Decoder &d) {
                  return d.query<unsigned>(
-                     [](stm_decoder *p) { return stm_decoder_format_version(p); });
+                     "format_version", [](stm_decoder *p) { return stm_decoder_format_version(p); });
              })
         .def("connectivity_bytes",
              [](Decoder &d) {
-                 return d.query<uint64_t>(
-                     [](stm_decoder *p) { return stm_decoder_connectivity_bytes(p); });
+                 return d.query<uint64_t>("connectivity_bytes", [](stm_decoder *p) {
+                     return stm_decoder_connectivity_bytes(p);
+                 });
              })
         .def("get_cells", &Decoder::get_cells)
         .def("get_times", &Decoder::get_times)
