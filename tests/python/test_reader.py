@@ -170,3 +170,44 @@ def test_closed_reader_answers_nothing(bone_stream: bytes) -> None:
     assert reader.closed and "closed" in repr(reader)
     reader.close()
 
+
+@pytest.mark.parametrize("key", [
+    [], (), np.array([], dtype=np.int64), np.array([], dtype=np.uint64), [3, 1], [5],
+    [-1, 0, -60], [7, 7, 7], np.array([59, 0, 30], dtype=np.uint32),
+    np.array([[0, 1], [2, 59]]), np.arange(60) % 3 == 0, np.zeros(60, dtype=bool),
+    slice(None, None, 2), slice(5, 5), slice(5, 3), slice(-3, None), slice(None, None, -7),
+    slice(-100, 100), np.int64(-2), np.uint8(7), np.array(7), 59,
+], ids=repr)
+def test_indexing_as_numpy(bone_stream: bytes, full: np.ndarray, key: object) -> None:
+    # Issue 19 row 12: reader[[]] was TypeError.  The frames are indexed as numpy
+    # indexes an array's first axis.  A tuple is refused: numpy reads it as one index
+    # per axis (reader[t, v] would be a vertex), not as a list of frames.
+    reader = pystm.open(bone_stream)
+    if isinstance(key, tuple):
+        with pytest.raises(TypeError, match="multi-axis"):
+            reader[key]  # type: ignore[index]
+        return
+    got = reader[key]  # type: ignore[index]
+    want = full[key]  # type: ignore[index]
+    assert got.dtype == np.float32 and got.shape == want.shape
+    assert got.flags.c_contiguous
+    np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("key", [60, -61, 10**12, -(10**12), [60], [0, -61],
+                                 np.array([1, 60]), np.array([2**63], dtype=np.uint64),
+                                 np.ones(59, dtype=bool), np.ones(61, dtype=bool)], ids=repr)
+def test_index_out_of_range_as_numpy(bone_stream: bytes, full: np.ndarray, key: object) -> None:
+    reader = pystm.open(bone_stream)
+    with pytest.raises(IndexError):
+        full[key]  # type: ignore[index]
+    with pytest.raises(IndexError):
+        reader[key]  # type: ignore[index]
+
+
+@pytest.mark.parametrize("key", [1.5, [1.5], np.array([0.0]), "a", None, True,
+                                 (1, 2), [[0, 1], [2]]], ids=repr)
+def test_index_type_errors(bone_stream: bytes, key: object) -> None:
+    # Floats, strings, None, booleans as scalars, several axes, ragged lists.
+    with pytest.raises((TypeError, ValueError)):
+        pystm.open(bone_stream)[key]  # type: ignore[index]

@@ -6,7 +6,7 @@ import operator
 import os
 from dataclasses import dataclass
 from types import TracebackType
-from typing import BinaryIO, Iterator, Optional, Union, overload
+from typing import BinaryIO, Iterator, Optional, SupportsIndex, Union, cast, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -100,8 +100,11 @@ class Reader:
     def __getitem__(self, index: Union[slice, "npt.ArrayLike"]) -> npt.NDArray[np.float32]: ...
 
     def __getitem__(self, index: object) -> npt.NDArray[np.float32]:
-        """Frame ``index`` as [V, 3], or the frames of a slice / index sequence as
-        [n, V, 3] (float32, decoded straight into a new array)."""
+        """Frame ``index`` as [V, 3], or the frames of a slice, of a sequence or
+        integer array of frame indices (negative ones count from the end; an empty one
+        gives [0, V, 3]; an array of shape S gives [*S, V, 3]) or of a boolean mask of
+        len(reader) entries, as [n, V, 3]: float32, decoded straight into a new array,
+        as numpy indexes the first axis.  IndexError for an index out of range."""
         self._check_open("reader[...]")
         n = self._num_frames
         if isinstance(index, slice):
@@ -109,20 +112,49 @@ class Reader:
             if step == 1:
                 return self._dec.read_frames(start, max(0, stop - start))
             return self._dec.read_indices(np.arange(start, stop, step, dtype=np.uint64))
-        if isinstance(index, (int, np.integer)) and not isinstance(index, bool):
-            t = int(index)
-            if t < 0:
-                t += n
-            if not 0 <= t < n:
-                raise IndexError(f"frame index {index} out of range for {n} frames")
-            return self._dec.read_frame(t)
+        if isinstance(index, tuple):
+            raise TypeError("reader[a, b]: multi-axis indexing is not supported; select "
+                            "frames with an int, a slice, a list or an array (reader[t]), "
+                            "then index the returned array (reader[t][v])")
+        if not isinstance(index, (bool, np.bool_)):
+            try:
+                # An int, a numpy integer, a 0-d integer array: anything with __index__.
+                t = operator.index(cast(SupportsIndex, index))
+            except TypeError:
+                pass
+            else:
+                if not -n <= t < n:
+                    raise IndexError(f"frame index {t} is out of range for {n} frames")
+                return self._dec.read_frame(t + n if t < 0 else t)
+        idx = self._frame_indices(index)
+        frames = self._dec.read_indices(np.ascontiguousarray(idx.reshape(-1), dtype=np.uint64))
+        return frames.reshape(idx.shape + frames.shape[1:])
+
+    def _frame_indices(self, index: object) -> npt.NDArray[np.int64]:
+        """An index array or mask as non-negative frame indices, checked in range."""
+        n = self._num_frames
+        if isinstance(index, list) and len(index) == 0:
+            return np.zeros(0, np.int64)  # numpy: a[[]] is empty
         idx = np.asarray(index)
-        if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer):
-            raise TypeError("frame indices must be an int, a slice or a 1-D integer sequence")
-        idx = np.where(idx < 0, idx + n, idx)
-        if idx.size and (idx.min() < 0 or idx.max() >= n):
-            raise IndexError(f"frame index out of range for {n} frames")
-        return self._dec.read_indices(np.ascontiguousarray(idx, dtype=np.uint64))
+        if idx.ndim == 0:
+            raise TypeError("frame indices must be an int, a slice, a boolean mask or a "
+                            f"sequence or array of integers, not {type(index).__name__}")
+        if idx.dtype == np.bool_:
+            if idx.shape != (n,):
+                raise IndexError(f"a boolean index must have shape ({n},) for {n} frames, "
+                                 f"not {idx.shape}")
+            return np.flatnonzero(idx).astype(np.int64)
+        if not np.issubdtype(idx.dtype, np.integer):
+            raise TypeError("frame indices must be an int, a slice, a boolean mask or a "
+                            f"sequence or array of integers, not {type(index).__name__} "
+                            f"of {idx.dtype}")
+        if idx.size:
+            lo, hi = int(idx.min()), int(idx.max())
+            bad = lo if lo < -n else hi if hi >= n else None
+            if bad is not None:
+                raise IndexError(f"frame index {bad} is out of range for {n} frames")
+        wide = idx.astype(np.int64)
+        return np.where(wide < 0, wide + n, wide)
 
     def __iter__(self) -> Iterator[npt.NDArray[np.float32]]:
         self._check_open("iter")
