@@ -44,7 +44,9 @@ class Cells(NamedTuple):
 
 
 #: What the functions taking cells accept: a [T, 3] (or [T, k] polygon) integer
-#: array, a (types, offsets, connectivity) triple such as :class:`Cells`, or None.
+#: array or list of rows, a (types, offsets, connectivity) triple such as
+#: :class:`Cells`, or None (as ``[]``: a point cloud).  How a tuple of three is read
+#: is decided by :func:`as_cells`.
 CellsLike = Union[npt.ArrayLike, Cells, tuple[Any, Any, Any], None]
 
 
@@ -112,13 +114,74 @@ def _index_array(data: Any, name: str, dtype: Any) -> npt.NDArray[Any]:
     return np.ascontiguousarray(arr, dtype=dtype)
 
 
+def _vtk_triple(cells: tuple[Any, Any, Any]) -> Optional[tuple[Any, Any, Any]]:
+    """The three parts of a plain 3-tuple as arrays when it reads as a
+    (types, offsets, connectivity) triple, else None (see :func:`as_cells`)."""
+    parts: list[Optional[npt.NDArray[Any]]] = []
+    for k, item in enumerate(cells):
+        if item is None and k == 0:
+            parts.append(None)
+            continue
+        if item is None:
+            return None
+        try:
+            arr = np.asarray(item)
+        except ValueError:  # ragged nested sequences
+            return None
+        if arr.ndim != 1 or arr.dtype == object:
+            return None
+        parts.append(arr)
+    types, offsets, _ = parts
+    assert offsets is not None
+    if types is not None and types.shape[0] != offsets.shape[0] - 1:
+        return None
+    return parts[0], parts[1], parts[2]
+
+
+_CELLS_RULE = (
+    "cells must be None, a [T, k] integer array (or a list or tuple of T rows of k >= 3 "
+    "point ids each), a pystm.Cells, or a (types, offsets, connectivity) tuple of three "
+    "1-D arrays with len(types) == len(offsets) - 1 (types may be None)")
+
+
 def as_cells(cells: Any, num_vertices: Optional[int] = None) -> Cells:
     """Normalise a cell description to :class:`Cells` (see :data:`CellsLike`),
-    checking point ids against ``num_vertices`` when given."""
+    checking point ids against ``num_vertices`` when given.
+
+    The rule, without guessing:
+
+    - ``None`` or anything without rows (``[]``, ``()``, ``np.zeros((0, 3))``): no
+      cells, a point cloud;
+    - a :class:`Cells` is always a (types, offsets, connectivity) triple;
+    - a plain tuple of three items is a triple when ``types`` is None or 1-D,
+      ``offsets`` and ``connectivity`` are 1-D and ``len(types) == len(offsets) - 1``;
+    - anything else of rows, a list, a tuple or an array of T rows of k >= 3 point
+      ids each, is T k-point polygons (triangles for k = 3).  Three rows of equal
+      length, such as ``((0, 1, 2), (1, 2, 3), (2, 3, 0))``, are polygons: they
+      never satisfy the triple's length rule;
+    - any other tuple of three (three [T, 3] arrays, rows of different lengths) fits
+      neither reading and is refused (InvalidArgumentError naming both).
+    """
     if cells is None:
         return Cells(None, np.zeros(1, np.uint32), np.zeros(0, np.uint32))
-    if isinstance(cells, tuple) and len(cells) == 3:
-        types_in, offsets_in, conn_in = cells
+    triple: Optional[tuple[Any, Any, Any]] = None
+    if isinstance(cells, Cells):
+        triple = (cells.types, cells.offsets, cells.connectivity)
+    elif isinstance(cells, tuple) and len(cells) == 3:
+        triple = _vtk_triple(cells)
+        if triple is None:
+            try:
+                rows = np.asarray(cells)
+            except ValueError:
+                rows = None
+            if rows is None or rows.ndim != 2:
+                raise InvalidArgumentError(
+                    "cells: this tuple of three is neither a (types, offsets, "
+                    "connectivity) triple (three 1-D arrays, len(types) == len(offsets) "
+                    "- 1) nor three polygons of the same point count; pass a pystm.Cells, "
+                    "or stack the polygons into one [T, k] array (np.concatenate)")
+    if triple is not None:
+        types_in, offsets_in, conn_in = triple
         types = None if types_in is None else _index_array(types_in, "cell types", np.uint8)
         offsets = _index_array(offsets_in, "cell offsets", np.uint32)
         conn = _index_array(conn_in, "connectivity", np.uint32)
@@ -132,7 +195,17 @@ def as_cells(cells: Any, num_vertices: Optional[int] = None) -> Cells:
             raise InvalidArgumentError("cell types must hold one entry per cell")
         conn = conn[: int(offsets[-1])]
     else:
-        arr = _index_array(cells, "cells", np.uint32)
+        try:
+            arr = _index_array(cells, "cells", np.uint32)
+        except ValueError as e:
+            if isinstance(e, InvalidArgumentError):
+                raise
+            # numpy refuses ragged rows: polygons of different sizes need offsets.
+            raise InvalidArgumentError(
+                f"cells: rows of different lengths; {_CELLS_RULE}") from None
+        if arr.size == 0 and arr.ndim in (1, 2) and arr.shape[0] == 0:
+            # No rows at all: [] means what np.zeros((0, 3)) and None mean.
+            return as_cells(None)
         if arr.ndim != 2 or arr.shape[1] < 3:
             raise InvalidArgumentError(
                 f"cells must be a [T, 3] triangle array (or [T, k] polygons, or a "

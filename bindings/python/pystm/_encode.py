@@ -83,8 +83,12 @@ class Encoder:
     ``output`` is a path (written as a temporary PATH.XXXXXXXX.partial and renamed on
     success) or a binary
     file-like object with ``write(bytes)`` (it is not closed).  ``cells`` is a [T, 3]
-    triangle array, a [T, k] polygon array, a (types, offsets, connectivity) triple or
-    None (a point cloud).  ``num_vertices`` may be omitted: the first push gives it.
+    triangle array, a [T, k] polygon array (or a list or tuple of such rows), a
+    (types, offsets, connectivity) triple or None (a point cloud, as ``[]``); a tuple
+    of three is a triple only when it is a :class:`pystm.Cells` or three 1-D parts
+    with ``len(types) == len(offsets) - 1``, so three triangles are three triangles
+    (the rule: ``pystm._arrays.as_cells``).  ``num_vertices`` may be omitted: the
+    first push gives it.
     Keyword arguments are the codec parameters (see :func:`parameters`; ``lambda_``
     for ``lambda``); unset ones keep libstm's defaults.
 
@@ -286,8 +290,10 @@ def encode(verts: npt.ArrayLike, cells: CellsLike, times: Optional[npt.ArrayLike
     """Compress an animation to the bytes of a ``.stm`` stream.
 
     ``verts`` is [F, V, 3] (any float dtype, converted once to float32 C order),
-    ``cells`` a [T, 3] triangle array, a [T, k] polygon array, a
-    (types, offsets, connectivity) VTK triple (see :class:`pystm.Cells`) or None;
+    ``cells`` a [T, 3] triangle array, a [T, k] polygon array (or a list or tuple of
+    such rows), a (types, offsets, connectivity) VTK triple (see :class:`pystm.Cells`;
+    a plain tuple of three is one only with 1-D parts and ``len(types) ==
+    len(offsets) - 1``) or None (as ``[]`` or ``np.zeros((0, 3))``: a point cloud);
     ``times`` optional, F strictly increasing values.  Keyword arguments are the codec
     parameters, defaulting to libstm's (see :func:`pystm.parameters`); ``codec`` and
     ``mode`` also take the names ``"trajectory"``/``"paper"``/``"quantized"``
