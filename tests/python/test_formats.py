@@ -148,3 +148,78 @@ def test_frame_ranges() -> None:
     assert anim.verts.shape == (3, 754, 3)
     with pytest.raises(IndexError):
         formats.read_pc2(pc2, first=401)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(rate=float("nan")), "rate"), (dict(rate=float("inf")), "rate"),
+    (dict(start=1e300), "start"), (dict(start=-1e39), "start"),
+    (dict(rate=3.5e38), "rate"), (dict(start=np.float64("-inf")), "start"),
+])
+def test_pc2_writer_refuses_what_its_reader_refuses(tmp_path, sheet: tuple[np.ndarray, np.ndarray],
+                                                    kwargs: dict, name: str) -> None:
+    # Issue 19 row 12: write_pc2(rate=nan) or start=1e300 wrote a PC2 (a float32
+    # header) that its reader refuses.  Refused before any file exists, naming the
+    # argument.
+    verts, _ = sheet
+    with pytest.raises(pystm.InvalidArgumentError, match=name):
+        formats.write_pc2(tmp_path / "a.pc2", verts, **kwargs)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_pc2_writer_keeps_what_fits_float32(tmp_path, sheet: tuple[np.ndarray, np.ndarray]) -> None:
+    verts, _ = sheet
+    path = tmp_path / "a.pc2"
+    formats.write_pc2(path, verts, start=-3.0e38, rate=np.float32(1e-3))
+    _, info = formats.read_pc2(path)
+    assert info.start == np.float32(-3.0e38) and info.rate == np.float32(1e-3)
+    with pytest.raises(TypeError, match="rate"):
+        formats.write_pc2(path, verts, rate=True)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="start"):
+        formats.write_pc2(path, verts, start="0")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), 1e300, -4e38])
+def test_mdd_writer_refuses_times_its_reader_refuses(tmp_path, sheet: tuple[np.ndarray, np.ndarray],
+                                                     bad: float) -> None:
+    verts, _ = sheet
+    times = np.arange(len(verts), dtype=np.float64)
+    times[5] = bad
+    with pytest.raises(pystm.InvalidArgumentError, match=r"times\[5\]"):
+        formats.write_mdd(tmp_path / "a.mdd", verts, times)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("writer", ["pc2", "mdd", "obj", "obj_sequence"])
+def test_writers_refuse_coordinates_beyond_float32(tmp_path, sheet: tuple[np.ndarray, np.ndarray],
+                                                   writer: str) -> None:
+    # float64 coordinates that become Inf in float32 are named as too large, not as
+    # "NaN or infinite", and nothing is written.
+    verts, faces = sheet
+    verts = verts.copy()
+    verts[0, 3, 2] = 1e300
+    with pytest.raises(pystm.InvalidArgumentError, match="float32") as info:
+        if writer == "pc2":
+            formats.write_pc2(tmp_path / "a.pc2", verts)
+        elif writer == "mdd":
+            formats.write_mdd(tmp_path / "a.mdd", verts)
+        elif writer == "obj":
+            formats.write_obj(tmp_path / "a.obj", verts[0], faces)
+        else:
+            formats.write_obj_sequence(tmp_path / "seq", verts, faces)
+    assert "vertex 3" in str(info.value)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_writers_refuse_empty_frames_and_bad_first_index(tmp_path,
+                                                         sheet: tuple[np.ndarray, np.ndarray]) -> None:
+    verts, faces = sheet
+    for call in (lambda: formats.write_pc2(tmp_path / "a.pc2", np.zeros((2, 0, 3))),
+                 lambda: formats.write_mdd(tmp_path / "a.mdd", np.zeros((2, 0, 3))),
+                 lambda: formats.write_mdd(tmp_path / "a.mdd", np.zeros((0, 4, 3))),
+                 lambda: formats.write_obj(tmp_path / "a.obj", np.zeros((0, 3))),
+                 lambda: formats.write_obj_sequence(tmp_path / "s", verts, faces, -1)):
+        with pytest.raises(pystm.InvalidArgumentError):
+            call()
+    with pytest.raises(TypeError):
+        formats.write_obj_sequence(tmp_path / "s", verts, faces, 1.5)  # type: ignore[arg-type]
+    assert list(tmp_path.iterdir()) == []

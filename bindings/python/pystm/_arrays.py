@@ -13,6 +13,9 @@ from ._errors import InvalidArgumentError
 
 __all__ = ["Cells", "CellsLike", "as_frames", "as_cells", "as_times"]
 
+#: The largest finite float32.
+_F32_MAX = float(np.finfo(np.float32).max)
+
 #: VTK cell-type numbers of stm.h used below.
 CELL_TRIANGLE = 5
 CELL_POLYGON = 7
@@ -73,12 +76,36 @@ def as_frames(data: Any, name: str = "verts", *, allow_single: bool = False,
     if num_vertices is not None and arr.shape[1] != num_vertices:
         raise InvalidArgumentError(
             f"{name} has {arr.shape[1]} vertices per frame, expected {num_vertices}")
-    out = np.ascontiguousarray(arr, dtype=np.float32)
+    with np.errstate(over="ignore"):
+        out = np.ascontiguousarray(arr, dtype=np.float32)
     if not np.isfinite(out).all():
         bad = np.argwhere(~np.isfinite(out))[0]
+        value = arr[tuple(bad)]
+        if np.isfinite(value):
+            raise InvalidArgumentError(
+                f"{name} holds the coordinate {float(value):g} (frame {bad[0]}, vertex "
+                f"{bad[1]}), beyond float32's range (|x| <= {_F32_MAX:g})")
         raise InvalidArgumentError(
             f"{name} holds a NaN or infinite coordinate (frame {bad[0]}, vertex {bad[1]})")
     return out
+
+
+
+def as_float32_number(value: Any, name: str) -> float:
+    """``value`` (a real number) checked to be finite and within float32's range,
+    which is how the exchange formats store it; returned as a Python float."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)) \
+            or isinstance(value, (complex, np.complexfloating)):
+        raise TypeError(f"{name} must be a real number, not {type(value).__name__}")
+    v = float(value)
+    if not np.isfinite(v):
+        raise InvalidArgumentError(f"{name}={v!r} is not finite")
+    with np.errstate(over="ignore"):
+        fits = bool(np.isfinite(np.float32(v)))
+    if not fits:
+        raise InvalidArgumentError(
+            f"{name}={v:g} does not fit the file's float32 (|{name}| <= {_F32_MAX:g})")
+    return v
 
 
 def as_frame(data: Any, name: str = "verts") -> npt.NDArray[np.float32]:

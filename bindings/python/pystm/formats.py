@@ -10,6 +10,7 @@ write), :class:`pystm.InvalidArgumentError` and their relatives.
 
 from __future__ import annotations
 
+import operator
 import os
 from dataclasses import dataclass
 from typing import Any, Optional, Union
@@ -18,7 +19,8 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._arrays import Cells, CellsLike, as_cells, as_frame, as_frames
+from ._arrays import (_F32_MAX, Cells, CellsLike, as_cells, as_float32_number, as_frame,
+                      as_frames)
 from ._errors import FormatError, InvalidArgumentError
 
 __all__ = ["CacheInfo", "Animation", "read_pc2", "read_mdd", "read_obj_sequence",
@@ -155,25 +157,48 @@ def parse_obj(text: Union[str, bytes], name: str = "<string>"
     return pos, Cells(types, offsets, conn)
 
 
+def _writable_frames(verts: npt.ArrayLike) -> npt.NDArray[np.float32]:
+    xyz = as_frames(verts)
+    if xyz.shape[1] == 0:
+        raise InvalidArgumentError("verts must hold at least one vertex per frame")
+    return xyz
+
+
 def write_pc2(path: PathLike, verts: npt.ArrayLike, start: float = 0.0,
               rate: float = 1.0) -> None:
     """Write [F, V, 3] frames as a POINTCACHE2 file with the given start frame and
-    sample rate."""
-    xyz = as_frames(verts)
-    _core.write_pc2(_path(path), xyz, float(start), float(rate))
+    sample rate.  The header stores both as float32: a NaN, an infinity or a value
+    beyond float32's range (which the readers refuse) raises InvalidArgumentError
+    naming the argument, before any file is created."""
+    start_ = as_float32_number(start, "start")
+    rate_ = as_float32_number(rate, "rate")
+    xyz = _writable_frames(verts)
+    _core.write_pc2(_path(path), xyz, start_, rate_)
 
 
 def write_mdd(path: PathLike, verts: npt.ArrayLike,
               times: Optional[npt.ArrayLike] = None) -> None:
     """Write [F, V, 3] frames as an MDD file (LightWave / Blender point cache) with
-    one float32 time per frame (default 0, 1, 2, ...), through ``PATH.partial``."""
-    xyz = as_frames(verts)
+    one float32 time per frame (default 0, 1, 2, ...), through ``PATH.partial``.
+    A time that is NaN, infinite or beyond float32's range (which the readers
+    refuse) raises InvalidArgumentError naming it, before any file is created."""
+    xyz = _writable_frames(verts)
+    if xyz.shape[0] == 0:
+        raise InvalidArgumentError("verts must hold at least one frame (MDD)")
     t = None
     if times is not None:
-        t = np.ascontiguousarray(np.asarray(times, dtype=np.float64).astype(np.float32))
-        if t.shape != (xyz.shape[0],):
+        t64 = np.asarray(times, dtype=np.float64)
+        if t64.shape != (xyz.shape[0],):
             raise InvalidArgumentError(
-                f"times must have one value per frame ({xyz.shape[0]}), not shape {t.shape}")
+                f"times must have one value per frame ({xyz.shape[0]}), not shape "
+                f"{t64.shape}")
+        with np.errstate(over="ignore", invalid="ignore"):
+            t = np.ascontiguousarray(t64.astype(np.float32))
+        bad = np.flatnonzero(~np.isfinite(t))
+        if bad.size:
+            raise InvalidArgumentError(
+                f"times[{bad[0]}] = {t64[bad[0]]:g} is not a finite float32 (MDD stores "
+                f"float32 times, |t| <= {_F32_MAX:g})")
     _core.write_mdd(_path(path), xyz, t)
 
 
@@ -181,6 +206,8 @@ def write_obj(path: PathLike, verts: npt.ArrayLike, cells: CellsLike = None) -> 
     """Write one [V, 3] frame as an OBJ file, with the faces of ``cells`` (a [T, 3]
     array, a (types, offsets, connectivity) triple, or None for points only)."""
     xyz = as_frame(verts)
+    if xyz.shape[0] == 0:
+        raise InvalidArgumentError("verts must hold at least one vertex")
     c = as_cells(cells, xyz.shape[0])
     _core.write_obj(_path(path), xyz, c.types, c.offsets, c.connectivity)
 
@@ -188,11 +215,16 @@ def write_obj(path: PathLike, verts: npt.ArrayLike, cells: CellsLike = None) -> 
 def write_obj_sequence(directory: PathLike, verts: npt.ArrayLike, cells: CellsLike,
                        first_index: int = 0) -> None:
     """Write [F, V, 3] frames as DIR/frame_00000.obj, frame_00001.obj, ... (numbered
-    from ``first_index``).  DIR must not exist or be empty."""
-    xyz = as_frames(verts)
+    from ``first_index``, a non-negative integer).  DIR must not exist or be empty."""
+    if isinstance(first_index, (bool, np.bool_)):
+        raise TypeError("first_index must be an integer, not bool")
+    first = operator.index(first_index)
+    if not 0 <= first <= 2**63 - 1:
+        raise InvalidArgumentError(f"first_index={first} must be a non-negative integer")
+    xyz = _writable_frames(verts)
     c = as_cells(cells, xyz.shape[1])
     _core.write_obj_sequence(_path(directory), xyz, c.types, c.offsets, c.connectivity,
-                             int(first_index))
+                             first)
 
 
 def load(mesh: PathLike, cache: Optional[PathLike] = None, first: int = 0,
