@@ -53,6 +53,29 @@ private:
     std::atomic<std::thread::id> &owner_;
 };
 
+// A new float32 array of `shape`; a failed allocation becomes pystm.OutOfMemoryError
+// (a MemoryError) naming the shape and its size.
+f32_array new_frames(const char *what, std::vector<py::ssize_t> shape)
+{
+    double bytes = 4;
+    for (py::ssize_t n : shape)
+        bytes *= static_cast<double>(n);
+    try {
+        return f32_array(shape);
+    } catch (py::error_already_set &e) {
+        if (!e.matches(PyExc_MemoryError) && !e.matches(PyExc_ValueError))
+            throw;
+    } catch (const std::bad_alloc &) {
+    }
+    std::string dims;
+    for (py::ssize_t n : shape)
+        dims += (dims.empty() ? "" : ", ") + std::to_string(n);
+    char size[64];
+    snprintf(size, sizeof size, "%.3g GiB", bytes / (1024.0 * 1024.0 * 1024.0));
+    raise_status(STM_ERROR_OUT_OF_MEMORY, what,
+                 "cannot allocate the float32 [" + dims + "] result (" + size + ")");
+}
+
 class Encoder {
 public:
     Encoder()
@@ -345,7 +368,11 @@ public:
 
     void open_file(const std::string &path)
     {
-        check(run([&] { return stm_decoder_open_file(dec_, path.c_str()); }), "open_file");
+        check(run([&] {
+                  checked_.clear();
+                  return stm_decoder_open_file(dec_, path.c_str());
+              }),
+              "open_file");
         data_ = py::object();
     }
 
@@ -356,7 +383,10 @@ public:
         Py_ssize_t n = 0;
         if (PyBytes_AsStringAndSize(data.ptr(), &p, &n) != 0)
             throw py::error_already_set();
-        check(run([&] { return stm_decoder_open_memory(dec_, p, static_cast<size_t>(n)); }),
+        check(run([&] {
+                  checked_.clear();
+                  return stm_decoder_open_memory(dec_, p, static_cast<size_t>(n));
+              }),
               "open_memory");
         data_ = data;
     }
@@ -411,6 +441,7 @@ public:
 
     f64_array get_times()
     {
+        // F is bounded by the index (which holds one f64 time per frame).
         uint64_t n = query<uint64_t>("get_times",
                                      [](stm_decoder *d) { return stm_decoder_num_frames(d); });
         f64_array times(static_cast<py::ssize_t>(n));
@@ -453,6 +484,8 @@ public:
 
     u32_array segment_labels(uint32_t s)
     {
+        // The header's vertex count sizes the array: check the segment first.
+        check(run([&] { return check_segment(s); }), "segment_labels");
         u32_array labels(static_cast<py::ssize_t>(num_vertices()));
         uint32_t *lp = labels.mutable_data();
         check(run([&] { return stm_decoder_segment_labels(dec_, s, lp); }), "segment_labels");
@@ -461,7 +494,8 @@ public:
 
     f32_array read_frame(uint64_t t)
     {
-        f32_array out({static_cast<py::ssize_t>(num_vertices()), py::ssize_t(3)});
+        const uint32_t V = checked_vertices("read_frame", &t, 1, false);
+        f32_array out = new_frames("read_frame", {static_cast<py::ssize_t>(V), 3});
         float *p = out.mutable_data();
         check(run([&] { return stm_decoder_read_frame(dec_, t, p); }), "read_frame");
         return out;
@@ -469,8 +503,10 @@ public:
 
     f32_array read_frames(uint64_t first, uint64_t count)
     {
-        f32_array out({static_cast<py::ssize_t>(count),
-                       static_cast<py::ssize_t>(num_vertices()), py::ssize_t(3)});
+        const uint64_t range[2] = {first, count};
+        const uint32_t V = checked_vertices("read_frames", range, 2, true);
+        f32_array out = new_frames(
+            "read_frames", {static_cast<py::ssize_t>(count), static_cast<py::ssize_t>(V), 3});
         float *p = out.mutable_data();
         if (count == 0)
             return out;
@@ -484,11 +520,12 @@ public:
     f32_array read_indices(const u64_array &indices)
     {
         const size_t n = static_cast<size_t>(indices.size());
-        const size_t per_frame = 3 * static_cast<size_t>(num_vertices());
-        f32_array out({static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(num_vertices()),
-                       py::ssize_t(3)});
-        float *p = out.mutable_data();
         const uint64_t *idx = indices.data();
+        const uint32_t V = checked_vertices("read_frames", idx, n, false);
+        const size_t per_frame = 3 * static_cast<size_t>(V);
+        f32_array out = new_frames(
+            "read_frames", {static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(V), 3});
+        float *p = out.mutable_data();
         check(run([&] {
                   size_t i = 0;
                   while (i < n) {
@@ -514,6 +551,65 @@ public:
     }
 
 private:
+    // The vertex count, once the segments of the frames to be read are checked (see
+    // check_segment): `frames` holds n frame indices, or, with `is_range`, the pair
+    // (first, count).
+    uint32_t checked_vertices(const char *what, const uint64_t *frames, size_t n, bool is_range)
+    {
+        uint32_t V = 0;
+        check(run([&] {
+                  stm_status st = STM_OK;
+                  if (is_range)
+                      st = check_frames(frames[0], frames[1]);
+                  else
+                      for (size_t i = 0; i < n && st == STM_OK; i++)
+                          st = check_frames(frames[i], 1);
+                  V = stm_decoder_num_vertices(dec_);
+                  return st;
+              }),
+              what);
+        return V;
+    }
+
+    // Under the mutex, with a stream open.  Header trust (issue 19 row 11): the arrays
+    // handed out are sized from the header's vertex count, so before one is allocated
+    // every segment it covers is read and checked once (stm_decoder_segment_info: CRC,
+    // its header and group table against the stream's vertex count), which reads a
+    // chunk but decodes nothing.  A header whose counts the segments contradict is
+    // then CorruptDataError before anything of its size is allocated.
+    stm_status check_segment(uint32_t s)
+    {
+        if (s < checked_.size() && checked_[s])
+            return STM_OK;
+        stm_status st =
+            stm_decoder_segment_info(dec_, s, nullptr, nullptr, nullptr, nullptr, nullptr, nullptr);
+        if (st != STM_OK)
+            return st;
+        if (s >= checked_.size())
+            checked_.resize(static_cast<size_t>(s) + 1, 0);
+        checked_[s] = 1;
+        return STM_OK;
+    }
+
+    // Check the segments of frames [first, first + count).
+    stm_status check_frames(uint64_t first, uint64_t count)
+    {
+        uint64_t f = first;
+        const uint64_t end = first + count;
+        while (f < end) {
+            uint32_t s = 0, n = 0;
+            uint64_t sf = 0;
+            stm_status st = stm_decoder_segment_of_frame(dec_, f, &s, &sf, &n);
+            if (st != STM_OK)
+                return st;
+            st = check_segment(s);
+            if (st != STM_OK)
+                return st;
+            f = sf + n > f ? sf + n : f + 1;
+        }
+        return STM_OK;
+    }
+
     template <class F> call_result run(F &&f)
     {
         call_result r;
@@ -539,6 +635,7 @@ private:
     stm_decoder *dec_ = nullptr;
     std::mutex mu_;
     std::atomic<bool> closed_{false};
+    std::vector<uint8_t> checked_; // segments already checked by check_segment
     py::object data_;
 };
 
