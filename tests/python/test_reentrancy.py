@@ -31,7 +31,7 @@ PARAMS = dict(mode=0, block_frames=8, codec=1)  # several segments, so several w
 def watchdog() -> Iterator[None]:
     # A deadlock here would hang the whole run: turn it into a failure with the
     # stacks of every thread instead.
-    faulthandler.dump_traceback_later(120, exit=True)
+    faulthandler.dump_traceback_later(120, exit=True, file=sys.__stderr__)
     yield
     faulthandler.cancel_dump_traceback_later()
 
@@ -75,8 +75,10 @@ def test_progress_report_from_write_does_not_deadlock() -> None:
         assert total == len(out.getvalue()) == enc.bytes_written
         print("done", total)
     """)
+    # (Before the fix it hung at the first query, deaf to SIGINT; the timeout kills it
+    # before the watchdog below fires.)
     r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                       timeout=120)
+                       timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr
     lines = r.stdout.split("\n")
     assert sum(line.startswith("progress") for line in lines) >= 5

@@ -163,9 +163,11 @@ public:
     {
         refuse_inside_write("open_callback");
         writer_ = file.attr("write");
-        python_output_ = true;
         check(run("open_callback",
-                  [&] { return stm_encoder_open_callback(enc_, &Encoder::python_write, this); }),
+                  [&] {
+                      python_output_ = true; // read by publish(), under the mutex
+                      return stm_encoder_open_callback(enc_, &Encoder::python_write, this);
+                  }),
               "open_callback");
     }
 
