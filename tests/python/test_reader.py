@@ -129,3 +129,85 @@ def test_close(bone_stream: bytes) -> None:
         reader[0]
     reader.close()  # twice is fine
     assert "closed" in repr(reader)
+
+
+def test_closed_reader_answers_nothing(bone_stream: bytes) -> None:
+    # Issue 19 row 12: after close(), len() said 60, segments [] and segment_labels
+    # IndexError.  Every query but `closed` is BadStateError now, including what the
+    # reader had cached (the frame count, the segments).
+    reader = pystm.open(bone_stream)
+    assert len(reader.segments) == 4  # cached before the close
+    frames = iter(reader)
+    next(frames)
+    reader.close()
+    calls = {
+        "len": lambda: len(reader),
+        "num_frames": lambda: reader.num_frames,
+        "reader[0]": lambda: reader[0],
+        "reader[99]": lambda: reader[99],  # not IndexError: closed comes first
+        "reader[:]": lambda: reader[:],
+        "reader[[0, 1]]": lambda: reader[[0, 1]],
+        "reader[::2]": lambda: reader[::2],
+        "iter": lambda: iter(reader),
+        "next": lambda: next(frames),
+        "read": lambda: reader.read(),
+        "num_vertices": lambda: reader.num_vertices,
+        "times": lambda: reader.times,
+        "cells": lambda: reader.cells,
+        "faces": lambda: reader.faces,
+        "segments": lambda: reader.segments,
+        "segment_labels(0)": lambda: reader.segment_labels(0),
+        "segment_labels(9)": lambda: reader.segment_labels(9),
+        "params": lambda: reader.params,
+        "is_truncated": lambda: reader.is_truncated,
+        "format_version": lambda: reader.format_version,
+        "connectivity_bytes": lambda: reader.connectivity_bytes,
+    }
+    for name, call in calls.items():
+        with pytest.raises(pystm.BadStateError, match="closed") as info:
+            call()
+        assert info.value.status == 7, name
+    assert reader.closed and "closed" in repr(reader)
+    reader.close()
+
+
+@pytest.mark.parametrize("key", [
+    [], (), np.array([], dtype=np.int64), np.array([], dtype=np.uint64), [3, 1], [5],
+    [-1, 0, -60], [7, 7, 7], np.array([59, 0, 30], dtype=np.uint32),
+    np.array([[0, 1], [2, 59]]), np.arange(60) % 3 == 0, np.zeros(60, dtype=bool),
+    slice(None, None, 2), slice(5, 5), slice(5, 3), slice(-3, None), slice(None, None, -7),
+    slice(-100, 100), np.int64(-2), np.uint8(7), np.array(7), 59,
+], ids=repr)
+def test_indexing_as_numpy(bone_stream: bytes, full: np.ndarray, key: object) -> None:
+    # Issue 19 row 12: reader[[]] was TypeError.  The frames are indexed as numpy
+    # indexes an array's first axis.  A tuple is refused: numpy reads it as one index
+    # per axis (reader[t, v] would be a vertex), not as a list of frames.
+    reader = pystm.open(bone_stream)
+    if isinstance(key, tuple):
+        with pytest.raises(TypeError, match="multi-axis"):
+            reader[key]  # type: ignore[index]
+        return
+    got = reader[key]  # type: ignore[index]
+    want = full[key]  # type: ignore[index]
+    assert got.dtype == np.float32 and got.shape == want.shape
+    assert got.flags.c_contiguous
+    np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("key", [60, -61, 10**12, -(10**12), [60], [0, -61],
+                                 np.array([1, 60]), np.array([2**63], dtype=np.uint64),
+                                 np.ones(59, dtype=bool), np.ones(61, dtype=bool)], ids=repr)
+def test_index_out_of_range_as_numpy(bone_stream: bytes, full: np.ndarray, key: object) -> None:
+    reader = pystm.open(bone_stream)
+    with pytest.raises(IndexError):
+        full[key]  # type: ignore[index]
+    with pytest.raises(IndexError):
+        reader[key]  # type: ignore[index]
+
+
+@pytest.mark.parametrize("key", [1.5, [1.5], np.array([0.0]), "a", None, True,
+                                 (1, 2), [[0, 1], [2]]], ids=repr)
+def test_index_type_errors(bone_stream: bytes, key: object) -> None:
+    # Floats, strings, None, booleans as scalars, several axes, ragged lists.
+    with pytest.raises((TypeError, ValueError)):
+        pystm.open(bone_stream)[key]  # type: ignore[index]

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import operator
 import os
 from dataclasses import dataclass
 from types import TracebackType
-from typing import BinaryIO, Iterator, Optional, Union, overload
+from typing import BinaryIO, Iterator, Optional, SupportsIndex, Union, cast, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -13,6 +14,7 @@ import numpy.typing as npt
 from . import _core
 from ._arrays import Cells
 from ._encode import _PARAMS
+from ._errors import BadStateError
 
 __all__ = ["Group", "Segment", "Reader", "open"]
 
@@ -83,7 +85,13 @@ class Reader:
         self._segments: Optional[list[Segment]] = None
 
     # -- sequence protocol -------------------------------------------------------
+    def _check_open(self, what: str) -> None:
+        # A closed reader answers nothing (not even from what it cached).
+        if self._dec.closed:
+            raise BadStateError(f"{what}: the reader is closed", 7)
+
     def __len__(self) -> int:
+        self._check_open("len")
         return self._num_frames
 
     @overload
@@ -92,36 +100,74 @@ class Reader:
     def __getitem__(self, index: Union[slice, "npt.ArrayLike"]) -> npt.NDArray[np.float32]: ...
 
     def __getitem__(self, index: object) -> npt.NDArray[np.float32]:
-        """Frame ``index`` as [V, 3], or the frames of a slice / index sequence as
-        [n, V, 3] (float32, decoded straight into a new array)."""
+        """Frame ``index`` as [V, 3], or the frames of a slice, of a sequence or
+        integer array of frame indices (negative ones count from the end; an empty one
+        gives [0, V, 3]; an array of shape S gives [*S, V, 3]) or of a boolean mask of
+        len(reader) entries, as [n, V, 3]: float32, decoded straight into a new array,
+        as numpy indexes the first axis.  IndexError for an index out of range."""
+        self._check_open("reader[...]")
         n = self._num_frames
         if isinstance(index, slice):
             start, stop, step = index.indices(n)
             if step == 1:
                 return self._dec.read_frames(start, max(0, stop - start))
             return self._dec.read_indices(np.arange(start, stop, step, dtype=np.uint64))
-        if isinstance(index, (int, np.integer)) and not isinstance(index, bool):
-            t = int(index)
-            if t < 0:
-                t += n
-            if not 0 <= t < n:
-                raise IndexError(f"frame index {index} out of range for {n} frames")
-            return self._dec.read_frame(t)
+        if isinstance(index, tuple):
+            raise TypeError("reader[a, b]: multi-axis indexing is not supported; select "
+                            "frames with an int, a slice, a list or an array (reader[t]), "
+                            "then index the returned array (reader[t][v])")
+        if not isinstance(index, (bool, np.bool_)):
+            try:
+                # An int, a numpy integer, a 0-d integer array: anything with __index__.
+                t = operator.index(cast(SupportsIndex, index))
+            except TypeError:
+                pass
+            else:
+                if not -n <= t < n:
+                    raise IndexError(f"frame index {t} is out of range for {n} frames")
+                return self._dec.read_frame(t + n if t < 0 else t)
+        idx = self._frame_indices(index)
+        frames = self._dec.read_indices(np.ascontiguousarray(idx.reshape(-1), dtype=np.uint64))
+        return frames.reshape(idx.shape + frames.shape[1:])
+
+    def _frame_indices(self, index: object) -> npt.NDArray[np.int64]:
+        """An index array or mask as non-negative frame indices, checked in range."""
+        n = self._num_frames
+        if isinstance(index, list) and len(index) == 0:
+            return np.zeros(0, np.int64)  # numpy: a[[]] is empty
         idx = np.asarray(index)
-        if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer):
-            raise TypeError("frame indices must be an int, a slice or a 1-D integer sequence")
-        idx = np.where(idx < 0, idx + n, idx)
-        if idx.size and (idx.min() < 0 or idx.max() >= n):
-            raise IndexError(f"frame index out of range for {n} frames")
-        return self._dec.read_indices(np.ascontiguousarray(idx, dtype=np.uint64))
+        if idx.ndim == 0:
+            raise TypeError("frame indices must be an int, a slice, a boolean mask or a "
+                            f"sequence or array of integers, not {type(index).__name__}")
+        if idx.dtype == np.bool_:
+            if idx.shape != (n,):
+                raise IndexError(f"a boolean index must have shape ({n},) for {n} frames, "
+                                 f"not {idx.shape}")
+            return np.flatnonzero(idx).astype(np.int64)
+        if not np.issubdtype(idx.dtype, np.integer):
+            raise TypeError("frame indices must be an int, a slice, a boolean mask or a "
+                            f"sequence or array of integers, not {type(index).__name__} "
+                            f"of {idx.dtype}")
+        if idx.size:
+            lo, hi = int(idx.min()), int(idx.max())
+            bad = lo if lo < -n else hi if hi >= n else None
+            if bad is not None:
+                raise IndexError(f"frame index {bad} is out of range for {n} frames")
+        wide = idx.astype(np.int64)
+        return np.where(wide < 0, wide + n, wide)
 
     def __iter__(self) -> Iterator[npt.NDArray[np.float32]]:
+        self._check_open("iter")
+        return self._frames()
+
+    def _frames(self) -> Iterator[npt.NDArray[np.float32]]:
         for t in range(self._num_frames):
             yield self._dec.read_frame(t)
 
     def read(self, first: int = 0, count: Optional[int] = None) -> npt.NDArray[np.float32]:
         """``count`` consecutive frames from ``first`` (default: to the end) as
         [count, V, 3] float32 (stm_decoder_read_frames)."""
+        self._check_open("read")
         if count is None:
             count = self._num_frames - first
         if first < 0 or count < 0 or first + count > self._num_frames:
@@ -132,21 +178,25 @@ class Reader:
     @property
     def num_frames(self) -> int:
         """Number of readable frames (complete segments only), as len()."""
+        self._check_open("num_frames")
         return self._num_frames
 
     @property
     def num_vertices(self) -> int:
         """Vertices per frame."""
+        self._check_open("num_vertices")
         return int(self._dec.num_vertices())
 
     @property
     def times(self) -> npt.NDArray[np.float64]:
         """The time of every readable frame, float64 [F]."""
+        self._check_open("times")
         return self._dec.get_times()
 
     @property
     def cells(self) -> Cells:
         """The cells as a (types, offsets, connectivity) :class:`Cells` triple."""
+        self._check_open("cells")
         types, offsets, conn = self._dec.get_cells()
         return Cells(types, offsets, conn)
 
@@ -154,6 +204,7 @@ class Reader:
     def faces(self) -> npt.NDArray[np.uint32]:
         """The cells as a [T, 3] uint32 triangle array; ValueError unless every cell
         is a triangle (use :attr:`cells` then)."""
+        self._check_open("faces")
         tris = self.cells.as_triangles()
         if tris is None:
             if self._dec.num_cells() == 0:
@@ -165,22 +216,26 @@ class Reader:
     def is_truncated(self) -> bool:
         """True if the stream has no valid index (a file cut short): only its
         complete segments are readable."""
+        self._check_open("is_truncated")
         return bool(self._dec.is_truncated())
 
     @property
     def format_version(self) -> tuple[int, int]:
         """The stream's format version (major, minor)."""
+        self._check_open("format_version")
         v = int(self._dec.format_version())
         return (v >> 8, v & 0xFF)
 
     @property
     def connectivity_bytes(self) -> int:
         """Bytes the connectivity takes in the stream (its CONN chunk)."""
+        self._check_open("connectivity_bytes")
         return int(self._dec.connectivity_bytes())
 
     @property
     def params(self) -> dict[str, float]:
         """The encoder parameters recorded in the stream, by name."""
+        self._check_open("params")
         out = {}
         for name, info in _PARAMS.items():
             value = self._dec.get_param(info.id)
@@ -192,6 +247,7 @@ class Reader:
     def segments(self) -> list[Segment]:
         """The temporal segments with their groups (each segment's chunk is read and
         CRC-checked: CorruptDataError for a damaged one)."""
+        self._check_open("segments")
         if self._segments is None:
             segs = []
             for s in range(int(self._dec.num_segments())):
@@ -204,6 +260,8 @@ class Reader:
     def segment_labels(self, segment: int) -> npt.NDArray[np.uint32]:
         """The vertex-group label (0-based) of every vertex in segment ``segment``,
         uint32 [V]."""
+        self._check_open("segment_labels")
+        segment = operator.index(segment)
         count = int(self._dec.num_segments())
         if segment < 0:
             segment += count
@@ -219,7 +277,8 @@ class Reader:
 
     def close(self) -> None:
         """Close the stream and release the decoder (and the bytes it borrowed).
-        Later reads raise BadStateError.  Closing twice is allowed."""
+        Later reads, len() and every query but :attr:`closed` raise BadStateError.
+        Closing twice is allowed."""
         self._dec.close()
 
     def __enter__(self) -> "Reader":

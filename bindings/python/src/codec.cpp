@@ -5,9 +5,22 @@
 // a time (stm.h), so each wrapper holds a mutex, always taken after the GIL is
 // released (never the other way round: no lock-order deadlock).  Arrays handed out
 // are allocated first and decoded into directly.
+//
+// Re-entrancy (issue 19 row 9): the encoder's output callback runs Python code
+// (file.write) on the thread that holds the encoder's mutex, inside a C call.  That
+// code may call the encoder again.  The queries (bytes_written, frames_pushed) never
+// take the mutex: they read counters published under it, and from inside write()
+// the counts as of that write.  Every call that would enter the C encoder again is
+// refused with BadStateError instead of locking the mutex a second time (which
+// would never return), and the call that is running then fails too (its write
+// callback reports a failure), so the C encoder is never entered twice nor freed
+// while it runs.
 #include "common.hpp"
 
+#include <atomic>
+#include <thread>
 #include <utility>
+#include <vector>
 
 namespace pystm {
 
@@ -18,6 +31,50 @@ struct call_result {
     stm_status status = STM_OK;
     std::string detail;
 };
+
+constexpr const char *kInsideWrite =
+    "called from inside the output's write(): only the queries (bytes_written, "
+    "frames_pushed, num_vertices) may be used there; the encode that called write() "
+    "fails";
+
+// Marks the thread that runs a C call of an object (holding its mutex) for the
+// duration of the call.
+class owner_scope {
+public:
+    explicit owner_scope(std::atomic<std::thread::id> &owner) : owner_(owner)
+    {
+        owner_.store(std::this_thread::get_id());
+    }
+    ~owner_scope() { owner_.store(std::thread::id()); }
+    owner_scope(const owner_scope &) = delete;
+    owner_scope &operator=(const owner_scope &) = delete;
+
+private:
+    std::atomic<std::thread::id> &owner_;
+};
+
+// A new float32 array of `shape`; a failed allocation becomes pystm.OutOfMemoryError
+// (a MemoryError) naming the shape and its size.
+f32_array new_frames(const char *what, std::vector<py::ssize_t> shape)
+{
+    double bytes = 4;
+    for (py::ssize_t n : shape)
+        bytes *= static_cast<double>(n);
+    try {
+        return f32_array(shape);
+    } catch (py::error_already_set &e) {
+        if (!e.matches(PyExc_MemoryError) && !e.matches(PyExc_ValueError))
+            throw;
+    } catch (const std::bad_alloc &) {
+    }
+    std::string dims;
+    for (py::ssize_t n : shape)
+        dims += (dims.empty() ? "" : ", ") + std::to_string(n);
+    char size[64];
+    snprintf(size, sizeof size, "%.3g GiB", bytes / (1024.0 * 1024.0 * 1024.0));
+    raise_status(STM_ERROR_OUT_OF_MEMORY, what,
+                 "cannot allocate the float32 [" + dims + "] result (" + size + ")");
+}
 
 class Encoder {
 public:
@@ -37,14 +94,23 @@ public:
 
     void set_param(int id, double value)
     {
-        check(run([&] { return stm_encoder_set_param(enc_, static_cast<stm_param>(id), value); }),
+        check(run("set_param",
+                  [&] { return stm_encoder_set_param(enc_, static_cast<stm_param>(id), value); }),
               "set_param");
     }
 
     double get_param(int id)
     {
         double v = 0;
-        check(run([&] { return stm_encoder_get_param(enc_, static_cast<stm_param>(id), &v); }),
+        if (inside_write()) {
+            // A read-only query: the C encoder is paused in this thread's callback.
+            stm_status st = stm_encoder_get_param(enc_, static_cast<stm_param>(id), &v);
+            if (st != STM_OK)
+                raise_status(st, "get_param", stm_encoder_error_detail(enc_));
+            return v;
+        }
+        check(run("get_param",
+                  [&] { return stm_encoder_get_param(enc_, static_cast<stm_param>(id), &v); }),
               "get_param");
         return v;
     }
@@ -54,9 +120,10 @@ public:
         if (triangles.size() % 3 != 0)
             throw py::value_error("triangles must hold 3 point ids per triangle");
         size_t T = static_cast<size_t>(triangles.size() / 3);
-        check(run([&] {
-                  return stm_encoder_set_triangles(enc_, num_vertices, T, triangles.data());
-              }),
+        check(run("set_triangles",
+                  [&] {
+                      return stm_encoder_set_triangles(enc_, num_vertices, T, triangles.data());
+                  }),
               "set_triangles");
         num_vertices_ = num_vertices;
     }
@@ -66,38 +133,47 @@ public:
     {
         size_t num_cells = check_cell_arrays(types, offsets, connectivity);
         const uint8_t *tp = types ? types->data() : nullptr;
-        check(run([&] {
-                  return stm_encoder_set_mesh(enc_, num_vertices, num_cells,
-                                              num_cells ? tp : nullptr,
-                                              num_cells ? offsets.data() : nullptr,
-                                              num_cells ? connectivity.data() : nullptr);
-              }),
+        check(run("set_mesh",
+                  [&] {
+                      return stm_encoder_set_mesh(enc_, num_vertices, num_cells,
+                                                  num_cells ? tp : nullptr,
+                                                  num_cells ? offsets.data() : nullptr,
+                                                  num_cells ? connectivity.data() : nullptr);
+                  }),
               "set_mesh");
         num_vertices_ = num_vertices;
     }
 
     void open_file(const std::string &path)
     {
-        check(run([&] { return stm_encoder_open_file(enc_, path.c_str()); }), "open_file");
+        check(run("open_file", [&] { return stm_encoder_open_file(enc_, path.c_str()); }),
+              "open_file");
     }
 
     // Collect the stream in memory (for pystm.encode -> bytes); no GIL needed to write.
     void open_memory()
     {
-        check(run([&] { return stm_encoder_open_callback(enc_, &Encoder::memory_write, this); }),
+        check(run("open_callback",
+                  [&] { return stm_encoder_open_callback(enc_, &Encoder::memory_write, this); }),
               "open_callback");
     }
 
     // Write through file.write(bytes): the callback reacquires the GIL.
     void open_writer(py::object file)
     {
+        refuse_inside_write("open_callback");
         writer_ = file.attr("write");
-        check(run([&] { return stm_encoder_open_callback(enc_, &Encoder::python_write, this); }),
+        check(run("open_callback",
+                  [&] {
+                      python_output_ = true; // read by publish(), under the mutex
+                      return stm_encoder_open_callback(enc_, &Encoder::python_write, this);
+                  }),
               "open_callback");
     }
 
     void push(const f32_array &xyz, const std::optional<f64_array> &times)
     {
+        refuse_inside_write("push_frames");
         if (num_vertices_ == 0)
             throw py::value_error("the mesh is not set");
         const size_t per_frame = 3 * static_cast<size_t>(num_vertices_);
@@ -107,14 +183,19 @@ public:
         if (times && static_cast<size_t>(times->size()) != n)
             throw py::value_error("times must hold one entry per frame");
         const double *tp = times ? times->data() : nullptr;
-        check(run([&] { return stm_encoder_push_frames(enc_, xyz.data(), n, tp); }),
+        check(run("push_frames",
+                  [&] { return stm_encoder_push_frames(enc_, xyz.data(), n, tp); }),
               "push_frames");
     }
 
-    void finish() { check(run([&] { return stm_encoder_finish(enc_); }), "finish"); }
+    void finish()
+    {
+        check(run("finish", [&] { return stm_encoder_finish(enc_); }), "finish");
+    }
 
     py::bytes take_bytes()
     {
+        refuse_inside_write("take_bytes");
         std::string out;
         {
             py::gil_scoped_release nogil;
@@ -124,35 +205,51 @@ public:
         return py::bytes(out);
     }
 
-    uint64_t bytes_written()
-    {
-        py::gil_scoped_release nogil;
-        std::lock_guard<std::mutex> lock(mu_);
-        return stm_encoder_bytes_written(enc_);
-    }
+    // Lock-free queries: the counts published after the last C call (inside the
+    // output's write(), the counts as of that write; after close, the final ones).
+    uint64_t bytes_written() const { return bytes_.load(); }
+    uint64_t frames_pushed() const { return frames_.load(); }
 
-    uint64_t frames_pushed()
-    {
-        py::gil_scoped_release nogil;
-        std::lock_guard<std::mutex> lock(mu_);
-        return stm_encoder_frames_pushed(enc_);
-    }
-
-    // Free the C encoder now (an unfinished file output is removed).
     void close()
     {
+        refuse_inside_write("close");
         {
             py::gil_scoped_release nogil;
             std::lock_guard<std::mutex> lock(mu_);
-            stm_encoder_free(enc_);
-            enc_ = nullptr;
+            if (enc_) {
+                publish();
+                stm_encoder_free(enc_);
+                enc_ = nullptr;
+            }
         }
         writer_ = py::object();
     }
 
 private:
-    template <class F> call_result run(F &&f)
+    bool inside_write() const { return owner_.load() == std::this_thread::get_id(); }
+
+    // Refuse a call made from inside the output's write() (the only way this thread
+    // can run Python while it holds the mutex), and make that encode fail.
+    void refuse_inside_write(const char *what)
     {
+        if (!inside_write())
+            return;
+        reentered_ = true;
+        raise_status(STM_ERROR_BAD_STATE, what, kInsideWrite);
+    }
+
+    // Under the mutex, with enc_ open: publish the counts for the lock-free queries.
+    // A Python output's byte count is what its write() accepted (python_write).
+    void publish()
+    {
+        frames_.store(stm_encoder_frames_pushed(enc_));
+        if (!python_output_)
+            bytes_.store(stm_encoder_bytes_written(enc_));
+    }
+
+    template <class F> call_result run(const char *what, F &&f)
+    {
+        refuse_inside_write(what);
         call_result r;
         py::gil_scoped_release nogil;
         std::lock_guard<std::mutex> lock(mu_);
@@ -161,7 +258,11 @@ private:
             r.detail = "the encoder is closed";
             return r;
         }
-        r.status = f();
+        {
+            owner_scope owner(owner_);
+            r.status = f();
+        }
+        publish();
         if (r.status != STM_OK)
             r.detail = stm_encoder_error_detail(enc_);
         return r;
@@ -190,11 +291,27 @@ private:
         return 0;
     }
 
+    // Raise (into pending_) the error of a write() that called a refused method but
+    // returned normally (it caught the BadStateError).
+    [[noreturn]] static void raise_reentered()
+    {
+        raise_status(STM_ERROR_BAD_STATE, "write",
+                     "push, finish or close was called from inside the output's write() "
+                     "and refused (BadStateError); write() went on, but the encode that "
+                     "called it fails");
+    }
+
     static int python_write(void *opaque, const void *data, size_t size)
     {
         auto *self = static_cast<Encoder *>(opaque);
         py::gil_scoped_acquire gil;
         try {
+            // A Ctrl-C that arrived while C worked: write() may be a C function that
+            // never looks at signals.
+            if (PyErr_CheckSignals() != 0)
+                throw py::error_already_set();
+            // This thread is inside the C call: the counts can be read directly.
+            self->frames_.store(stm_encoder_frames_pushed(self->enc_));
             const char *p = static_cast<const char *>(data);
             while (size > 0) {
                 py::object n = self->writer_(py::bytes(p, size));
@@ -208,7 +325,12 @@ private:
                 }
                 p += done;
                 size -= done;
+                self->bytes_.store(self->bytes_.load() + done);
+                if (self->reentered_)
+                    raise_reentered();
             }
+            if (PyErr_CheckSignals() != 0)
+                throw py::error_already_set();
         } catch (py::error_already_set &e) {
             self->pending_ = std::move(e);
             return 1;
@@ -222,6 +344,12 @@ private:
 
     stm_encoder *enc_ = nullptr;
     std::mutex mu_;
+    // The thread running a C call of enc_ (holding mu_), if any.
+    std::atomic<std::thread::id> owner_{};
+    std::atomic<uint64_t> frames_{0};
+    std::atomic<uint64_t> bytes_{0};
+    bool python_output_ = false;
+    bool reentered_ = false; // a refused call was made from inside write()
     uint32_t num_vertices_ = 0;
     std::string memory_;
     py::object writer_;
@@ -242,7 +370,11 @@ public:
 
     void open_file(const std::string &path)
     {
-        check(run([&] { return stm_decoder_open_file(dec_, path.c_str()); }), "open_file");
+        check(run([&] {
+                  checked_.clear();
+                  return stm_decoder_open_file(dec_, path.c_str());
+              }),
+              "open_file");
         data_ = py::object();
     }
 
@@ -253,7 +385,10 @@ public:
         Py_ssize_t n = 0;
         if (PyBytes_AsStringAndSize(data.ptr(), &p, &n) != 0)
             throw py::error_already_set();
-        check(run([&] { return stm_decoder_open_memory(dec_, p, static_cast<size_t>(n)); }),
+        check(run([&] {
+                  checked_.clear();
+                  return stm_decoder_open_memory(dec_, p, static_cast<size_t>(n));
+              }),
               "open_memory");
         data_ = data;
     }
@@ -265,26 +400,37 @@ public:
             std::lock_guard<std::mutex> lock(mu_);
             stm_decoder_free(dec_);
             dec_ = nullptr;
+            closed_.store(true);
         }
         data_ = py::object();
     }
 
-    bool closed() const { return dec_ == nullptr; }
+    bool closed() const { return closed_.load(); }
 
-    template <class T, class F> T query(F &&f)
+    // A query of the open stream; BadStateError once the reader is closed (issue 19
+    // row 12: no count of 0 or stale answer from a closed reader).
+    template <class T, class F> T query(const char *what, F &&f)
     {
-        py::gil_scoped_release nogil;
-        std::lock_guard<std::mutex> lock(mu_);
-        if (!dec_)
-            return T();
-        return f(dec_);
+        T v{};
+        bool open = false;
+        {
+            py::gil_scoped_release nogil;
+            std::lock_guard<std::mutex> lock(mu_);
+            if (dec_) {
+                open = true;
+                v = f(dec_);
+            }
+        }
+        if (!open)
+            raise_status(STM_ERROR_BAD_STATE, what, "the reader is closed");
+        return v;
     }
 
     py::tuple get_cells()
     {
-        size_t nc = query<size_t>([](stm_decoder *d) { return stm_decoder_num_cells(d); });
-        size_t ns =
-            query<size_t>([](stm_decoder *d) { return stm_decoder_connectivity_size(d); });
+        size_t nc = query<size_t>("get_cells", [](stm_decoder *d) { return stm_decoder_num_cells(d); });
+        size_t ns = query<size_t>("get_cells",
+                                  [](stm_decoder *d) { return stm_decoder_connectivity_size(d); });
         u8_array types(static_cast<py::ssize_t>(nc));
         u32_array offsets(static_cast<py::ssize_t>(nc + 1));
         u32_array conn(static_cast<py::ssize_t>(ns));
@@ -297,7 +443,9 @@ public:
 
     f64_array get_times()
     {
-        uint64_t n = query<uint64_t>([](stm_decoder *d) { return stm_decoder_num_frames(d); });
+        // F is bounded by the index (which holds one f64 time per frame).
+        uint64_t n = query<uint64_t>("get_times",
+                                     [](stm_decoder *d) { return stm_decoder_num_frames(d); });
         f64_array times(static_cast<py::ssize_t>(n));
         double *tp = times.mutable_data();
         check(run([&] { return stm_decoder_get_times(dec_, tp); }), "get_times");
@@ -338,6 +486,8 @@ public:
 
     u32_array segment_labels(uint32_t s)
     {
+        // The header's vertex count sizes the array: check the segment first.
+        check(run([&] { return check_segment(s); }), "segment_labels");
         u32_array labels(static_cast<py::ssize_t>(num_vertices()));
         uint32_t *lp = labels.mutable_data();
         check(run([&] { return stm_decoder_segment_labels(dec_, s, lp); }), "segment_labels");
@@ -346,7 +496,8 @@ public:
 
     f32_array read_frame(uint64_t t)
     {
-        f32_array out({static_cast<py::ssize_t>(num_vertices()), py::ssize_t(3)});
+        const uint32_t V = checked_vertices("read_frame", &t, 1, false);
+        f32_array out = new_frames("read_frame", {static_cast<py::ssize_t>(V), 3});
         float *p = out.mutable_data();
         check(run([&] { return stm_decoder_read_frame(dec_, t, p); }), "read_frame");
         return out;
@@ -354,8 +505,10 @@ public:
 
     f32_array read_frames(uint64_t first, uint64_t count)
     {
-        f32_array out({static_cast<py::ssize_t>(count),
-                       static_cast<py::ssize_t>(num_vertices()), py::ssize_t(3)});
+        const uint64_t range[2] = {first, count};
+        const uint32_t V = checked_vertices("read_frames", range, 2, true);
+        f32_array out = new_frames(
+            "read_frames", {static_cast<py::ssize_t>(count), static_cast<py::ssize_t>(V), 3});
         float *p = out.mutable_data();
         if (count == 0)
             return out;
@@ -369,11 +522,12 @@ public:
     f32_array read_indices(const u64_array &indices)
     {
         const size_t n = static_cast<size_t>(indices.size());
-        const size_t per_frame = 3 * static_cast<size_t>(num_vertices());
-        f32_array out({static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(num_vertices()),
-                       py::ssize_t(3)});
-        float *p = out.mutable_data();
         const uint64_t *idx = indices.data();
+        const uint32_t V = checked_vertices("read_frames", idx, n, false);
+        const size_t per_frame = 3 * static_cast<size_t>(V);
+        f32_array out = new_frames(
+            "read_frames", {static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(V), 3});
+        float *p = out.mutable_data();
         check(run([&] {
                   size_t i = 0;
                   while (i < n) {
@@ -394,10 +548,70 @@ public:
 
     uint32_t num_vertices()
     {
-        return query<uint32_t>([](stm_decoder *d) { return stm_decoder_num_vertices(d); });
+        return query<uint32_t>("num_vertices",
+                               [](stm_decoder *d) { return stm_decoder_num_vertices(d); });
     }
 
 private:
+    // The vertex count, once the segments of the frames to be read are checked (see
+    // check_segment): `frames` holds n frame indices, or, with `is_range`, the pair
+    // (first, count).
+    uint32_t checked_vertices(const char *what, const uint64_t *frames, size_t n, bool is_range)
+    {
+        uint32_t V = 0;
+        check(run([&] {
+                  stm_status st = STM_OK;
+                  if (is_range)
+                      st = check_frames(frames[0], frames[1]);
+                  else
+                      for (size_t i = 0; i < n && st == STM_OK; i++)
+                          st = check_frames(frames[i], 1);
+                  V = stm_decoder_num_vertices(dec_);
+                  return st;
+              }),
+              what);
+        return V;
+    }
+
+    // Under the mutex, with a stream open.  Header trust (issue 19 row 11): the arrays
+    // handed out are sized from the header's vertex count, so before one is allocated
+    // every segment it covers is read and checked once (stm_decoder_segment_info: CRC,
+    // its header and group table against the stream's vertex count), which reads a
+    // chunk but decodes nothing.  A header whose counts the segments contradict is
+    // then CorruptDataError before anything of its size is allocated.
+    stm_status check_segment(uint32_t s)
+    {
+        if (s < checked_.size() && checked_[s])
+            return STM_OK;
+        stm_status st =
+            stm_decoder_segment_info(dec_, s, nullptr, nullptr, nullptr, nullptr, nullptr, nullptr);
+        if (st != STM_OK)
+            return st;
+        if (s >= checked_.size())
+            checked_.resize(static_cast<size_t>(s) + 1, 0);
+        checked_[s] = 1;
+        return STM_OK;
+    }
+
+    // Check the segments of frames [first, first + count).
+    stm_status check_frames(uint64_t first, uint64_t count)
+    {
+        uint64_t f = first;
+        const uint64_t end = first + count;
+        while (f < end) {
+            uint32_t s = 0, n = 0;
+            uint64_t sf = 0;
+            stm_status st = stm_decoder_segment_of_frame(dec_, f, &s, &sf, &n);
+            if (st != STM_OK)
+                return st;
+            st = check_segment(s);
+            if (st != STM_OK)
+                return st;
+            f = sf + n > f ? sf + n : f + 1;
+        }
+        return STM_OK;
+    }
+
     template <class F> call_result run(F &&f)
     {
         call_result r;
@@ -422,6 +636,8 @@ private:
 
     stm_decoder *dec_ = nullptr;
     std::mutex mu_;
+    std::atomic<bool> closed_{false};
+    std::vector<uint8_t> checked_; // segments already checked by check_segment
     py::object data_;
 };
 
@@ -456,31 +672,35 @@ void bind_codec(py::module_ &m)
         .def("num_vertices", &Decoder::num_vertices)
         .def("num_frames",
              [](Decoder &d) {
-                 return d.query<uint64_t>([](stm_decoder *p) { return stm_decoder_num_frames(p); });
+                 return d.query<uint64_t>("num_frames",
+                                         [](stm_decoder *p) { return stm_decoder_num_frames(p); });
              })
         .def("num_cells",
              [](Decoder &d) {
-                 return d.query<size_t>([](stm_decoder *p) { return stm_decoder_num_cells(p); });
+                 return d.query<size_t>("num_cells",
+                                       [](stm_decoder *p) { return stm_decoder_num_cells(p); });
              })
         .def("num_segments",
              [](Decoder &d) {
                  return d.query<uint32_t>(
-                     [](stm_decoder *p) { return stm_decoder_num_segments(p); });
+                     "num_segments", [](stm_decoder *p) { return stm_decoder_num_segments(p); });
              })
         .def("is_truncated",
              [](Decoder &d) {
-                 return d.query<int>([](stm_decoder *p) { return stm_decoder_is_truncated(p); }) !=
+                 return d.query<int>("is_truncated",
+                                    [](stm_decoder *p) { return stm_decoder_is_truncated(p); }) !=
                         0;
              })
         .def("format_version",
              [](Decoder &d) {
                  return d.query<unsigned>(
-                     [](stm_decoder *p) { return stm_decoder_format_version(p); });
+                     "format_version", [](stm_decoder *p) { return stm_decoder_format_version(p); });
              })
         .def("connectivity_bytes",
              [](Decoder &d) {
-                 return d.query<uint64_t>(
-                     [](stm_decoder *p) { return stm_decoder_connectivity_bytes(p); });
+                 return d.query<uint64_t>("connectivity_bytes", [](stm_decoder *p) {
+                     return stm_decoder_connectivity_bytes(p);
+                 });
              })
         .def("get_cells", &Decoder::get_cells)
         .def("get_times", &Decoder::get_times)
