@@ -66,8 +66,10 @@ static int load_stm_file(const char *path, animation *an)
         return rc;
     }
     if (!cells_from_decoder(&an->c, dec)) {
+        rc = report(EXIT_DATA, "%s: cannot read the cells: %s", path,
+                    detail_or_status(stm_decoder_error_detail(dec), STM_ERROR_OUT_OF_MEMORY));
         stm_decoder_free(dec);
-        return report(EXIT_DATA, "%s: cannot read the cells", path);
+        return rc;
     }
     if (an->num_frames &&
         (st = stm_decoder_read_frames(dec, 0, an->num_frames, an->xyz)) != STM_OK) {

@@ -161,7 +161,8 @@ static int open_decode_input(const decode_options *o, decode_job *job)
         return report(EXIT_DATA, "%s: %s", o->input,
                       detail_or_status(stm_decoder_error_detail(job->dec), st));
     if (job->kind != OUT_PC2 && !cells_from_decoder(&job->c, job->dec))
-        return report(EXIT_DATA, "%s: cannot read the cells", o->input);
+        return report(EXIT_DATA, "%s: cannot read the cells: %s", o->input,
+                      detail_or_status(stm_decoder_error_detail(job->dec), STM_ERROR_OUT_OF_MEMORY));
     return 0;
 }
 

@@ -1,8 +1,9 @@
 /*
  * decoder.c - the random-access decoder.
  *
- * Opening reads the header, the connectivity and the index (or, in a file cut short,
- * scans the segments: format/container_read.c).  Two things are kept between calls:
+ * Opening reads the header, checks the connectivity chunk (its cells are decoded on
+ * first use) and reads the index (or, in a file cut short, scans the segments:
+ * format/container_read.c).  Two things are kept between calls:
  * the parsed segment (its chunk read and CRC-checked, its header and group labels
  * parsed), which the segment queries need, and the decoded segment, which the payload
  * codec of that segment keeps (codec.h) so that stepping through its frames does not

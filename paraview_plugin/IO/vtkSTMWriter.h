@@ -37,7 +37,8 @@ public:
   void PrintSelf(ostream& os, vtkIndent indent) override;
 
   ///@{
-  /// The .stm file to write (libstm writes FILE.partial and renames it at the end).
+  /// The .stm file to write (libstm writes a temporary FILE.XXXXXXXX.partial and
+  /// renames it at the end).
   vtkSetStringMacro(FileName);
   vtkGetStringMacro(FileName);
   ///@}

@@ -646,7 +646,8 @@ TEST_CASE("writer with MaxErrorRel keeps every coordinate within that part of th
   REQUIRE(writer->Write() == 1);
   std::vector<float> original, decoded;
   OriginalAndDecoded(out, 40, original, decoded);
-  // The bounding box of every point of every frame: the first segment's is inside it.
+  // The bounding box of every point of every frame: the first frame's, which the
+  // writer's MaxErrorRel refers to without a ReferenceExtent, is inside it.
   double lo[3] = { 1e30, 1e30, 1e30 }, hi[3] = { -1e30, -1e30, -1e30 };
   for (size_t i = 0; i < original.size(); i++)
   {

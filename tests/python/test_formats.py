@@ -58,14 +58,14 @@ def test_mdd_round_trip(tmp_path, sheet: tuple[np.ndarray, np.ndarray]) -> None:
     back, info = formats.read_mdd(path)
     np.testing.assert_array_equal(back, verts.astype(np.float32))
     np.testing.assert_allclose(info.times, times.astype(np.float32))
-    assert not (tmp_path / "a.mdd.partial").exists()
+    assert not list(tmp_path.glob("a.mdd*.partial"))
     formats.write_mdd(path, verts)  # default times 0, 1, 2, ...
     np.testing.assert_array_equal(formats.read_mdd(path)[1].times, np.arange(len(verts)))
     bad = verts.copy()
     bad[1, 2, 0] = np.nan
     with pytest.raises(pystm.InvalidArgumentError):
         formats.write_mdd(tmp_path / "b.mdd", bad)
-    assert not (tmp_path / "b.mdd").exists() and not (tmp_path / "b.mdd.partial").exists()
+    assert not (tmp_path / "b.mdd").exists() and not list(tmp_path.glob("b.mdd*.partial"))
     with pytest.raises(pystm.InvalidArgumentError):
         formats.write_mdd(tmp_path / "c.mdd", verts, times[:-1])
 

@@ -3,7 +3,8 @@
 These call the C readers and writers of anim_io/, the same parsers the
 ``stm`` command-line tool uses, and return numpy arrays: frames as float32 [F, V, 3],
 faces as uint32 [T, 3] (or a :class:`pystm.Cells` triple for quads and polygons).
-Writers write ``PATH.partial`` and rename it on success.  Errors raise
+Writers write a temporary ``PATH.XXXXXXXX.partial`` of their own and rename it on
+success.  Errors raise
 :class:`pystm.FormatError` (malformed file), :class:`pystm.STMIOError` (cannot read or
 write), :class:`pystm.InvalidArgumentError` and their relatives.
 """
@@ -179,7 +180,7 @@ def write_pc2(path: PathLike, verts: npt.ArrayLike, start: float = 0.0,
 def write_mdd(path: PathLike, verts: npt.ArrayLike,
               times: Optional[npt.ArrayLike] = None) -> None:
     """Write [F, V, 3] frames as an MDD file (LightWave / Blender point cache) with
-    one float32 time per frame (default 0, 1, 2, ...), through ``PATH.partial``.
+    one float32 time per frame (default 0, 1, 2, ...), through a temporary ``PATH.XXXXXXXX.partial``.
     A time that is NaN, infinite or beyond float32's range (which the readers
     refuse) raises InvalidArgumentError naming it, before any file is created."""
     xyz = _writable_frames(verts)

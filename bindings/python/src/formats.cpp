@@ -182,8 +182,8 @@ void write_pc2(const std::string &path, const f32_array &verts, double start, do
     {
         py::gil_scoped_release nogil;
         stm_aio_pc2_writer *w = nullptr;
-        st = stm_aio_pc2_writer_open(&w, path.c_str(), V, F, static_cast<float>(start),
-                                     static_cast<float>(rate), err, sizeof err);
+        // The writer takes doubles and refuses what float32 cannot hold, naming it.
+        st = stm_aio_pc2_writer_open(&w, path.c_str(), V, F, start, rate, err, sizeof err);
         if (st == STM_AIO_OK) {
             st = stm_aio_pc2_writer_write(w, verts.data(), static_cast<size_t>(F), err,
                                           sizeof err);
@@ -263,7 +263,8 @@ void bind_formats(py::module_ &m)
     m.def("write_obj", &write_obj, py::arg("path"), py::arg("verts"), py::arg("types"),
           py::arg("offsets"), py::arg("connectivity"), "Write one frame as OBJ.");
     m.def("write_mdd", &write_mdd, py::arg("path"), py::arg("verts"), py::arg("times"),
-          "Write an MDD file (big-endian frame times then frames) via PATH.partial.");
+          "Write an MDD file (big-endian frame times then frames) via a temporary "
+          "PATH.XXXXXXXX.partial.");
     m.def("write_pc2", &write_pc2, py::arg("path"), py::arg("verts"), py::arg("start"),
           py::arg("rate"), "Write frames as PC2.");
     m.def("write_obj_sequence", &write_obj_sequence, py::arg("dir"), py::arg("verts"),
