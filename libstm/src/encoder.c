@@ -417,11 +417,18 @@ static stm_status drain(stm_encoder *enc, int final)
     return STM_OK;
 }
 
+/* Growing by copying costs a second buffer for a moment: beyond this many bytes the
+ * buffer goes to the whole window at once, so that a large window costs at most this
+ * much more than itself. */
+#define GROW_BYTES_MAX ((size_t)64 << 20)
+
 /* Room for one more buffered frame: the buffer doubles, up to the window. */
 static stm_status grow_buffer(stm_encoder *enc)
 {
     size_t frame_floats = 3 * (size_t)enc->num_vertices;
     uint32_t room = enc->allocated * 2 < enc->capacity ? enc->allocated * 2 : enc->capacity;
+    if ((double)room * (double)frame_floats * sizeof(float) > (double)GROW_BYTES_MAX)
+        room = enc->capacity;
     float *frames;
     double *times;
     if (enc->buffered < enc->allocated)
