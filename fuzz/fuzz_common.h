@@ -80,9 +80,15 @@ static inline void fuzz_fix_crcs(uint8_t *p, size_t size)
         fuzz_put32(p + size - 8, (uint32_t)crc32(0, p + size - 16, 8));
 }
 
-/* Counting allocator: the decoder's memory must stay bounded by the input's size
- * (docs/format.md: zlib expands at most 1032:1; buffers grow by doubling; zlib's own
- * state is about 40 KiB), and everything it allocates must be freed. */
+/* Counting allocator: the decoder's memory must stay linear in the input's size, and
+ * everything it allocates must be freed.  The rule (docs/robustness.md): a declared
+ * size is believed up to 1032:1 (zlib's largest expansion; the connectivity coder's is
+ * 1024:1), and decoding the connectivity takes a fixed multiple of what it declares:
+ * the coder's edge lists 32 bytes per 4-byte point id (8x), the trajectory codec's
+ * triangles, incidences, edges and predictor lists about 82 bytes per corner at their
+ * peak (20x at 1024:1; 9.2x measured on seed-patho-cycle, the densest connectivity
+ * the writer makes, 445:1).  Until 0.2 the rule said 2x and 8x, which such a polygon
+ * broke (found by fuzz_decode in CI). */
 typedef struct fuzz_counter {
     size_t live_blocks, live_bytes, peak_bytes, largest;
 } fuzz_counter;
@@ -136,26 +142,33 @@ static inline void fuzz_check_memory(const fuzz_counter *c, size_t input_size)
         fprintf(stderr, "leak: %zu blocks, %zu bytes\n", c->live_blocks, c->live_bytes);
         abort();
     }
-    if ((double)c->largest > 2 * expanded + 65536 ||
-        (double)c->peak_bytes > 8 * expanded + 262144) {
+    if ((double)c->largest > 8 * expanded + 65536 ||
+        (double)c->peak_bytes > 32 * expanded + 262144) {
         fprintf(stderr, "input of %zu bytes: largest allocation %zu, peak %zu bytes\n",
                 input_size, c->largest, c->peak_bytes);
         abort();
     }
 }
 
-/* The time rule (issue 19): decoding costs O(input + output) whatever the mesh, so the
- * CPU time of one input stays within 1 s, plus 50 us per input byte, plus 200 ns per
- * float decoded; generous for a sanitizer build, far below what a quadratic decoder
- * needs on crafted connectivity (15 KB of repeated triangles took 2.7 s in 0.1). */
-static inline void fuzz_check_time(clock_t start, size_t input_size, uint64_t floats)
+/* The time rule (issue 19): decoding costs O(input + output) whatever the mesh, the
+ * cells being output too (a file of a few KB may declare a million polygon corners:
+ * the connectivity coder believes 1024:1), so the CPU time of one input stays within
+ * 1 s, plus 50 us per input byte, plus 200 ns per float decoded, plus 4 us per
+ * declared cell and point id (seed-patho-cycle spends 2.2 us per corner under ASan);
+ * generous for a sanitizer build, far below what a quadratic decoder needs on crafted
+ * connectivity (15 KB of repeated triangles took 2.7 s in 0.1). */
+static inline void fuzz_check_time(clock_t start, size_t input_size, uint64_t floats,
+                                   uint64_t cell_entries)
 {
     double spent = (double)(clock() - start) / CLOCKS_PER_SEC;
-    double allowed = 1.0 + 50e-6 * (double)input_size + 200e-9 * (double)floats;
+    double allowed = 1.0 + 50e-6 * (double)input_size + 200e-9 * (double)floats +
+                     4e-6 * (double)cell_entries;
     if (spent > allowed) {
-        fprintf(stderr, "input of %zu bytes, %llu floats decoded: %.2f s of CPU, more than "
-                        "the %.2f s allowed\n",
-                input_size, (unsigned long long)floats, spent, allowed);
+        fprintf(stderr,
+                "input of %zu bytes, %llu floats decoded, %llu cells and point ids: %.2f s "
+                "of CPU, more than the %.2f s allowed\n",
+                input_size, (unsigned long long)floats, (unsigned long long)cell_entries,
+                spent, allowed);
         abort();
     }
 }

@@ -12,8 +12,8 @@
  *    tile [0, F), times increase strictly);
  *  - the decoder frees all it allocates, and allocates no more than the input's size
  *    allows (fuzz_check_memory);
- *  - it spends CPU time in proportion to the input and the frames decoded
- *    (fuzz_check_time).
+ *  - it spends CPU time in proportion to the input, the frames decoded and the cells
+ *    declared (fuzz_check_time).
  */
 #include "stm.h"
 
@@ -162,5 +162,5 @@ static void decode_everything(const uint8_t *data, size_t size)
     }
     stm_decoder_free(dec);
     fuzz_check_memory(&counter, size);
-    fuzz_check_time(start, size, floats);
+    fuzz_check_time(start, size, floats, (uint64_t)num_cells + conn_size);
 }

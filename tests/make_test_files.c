@@ -102,8 +102,10 @@ static bytes encode_wave(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t blo
 /* The meshes whose parallelograms grow with the square of their triangles (issue 19
  * rows 1-4), as small trajectory-codec streams for the fuzz corpus: "fan" (n triangles
  * around vertex 0), "polygon" (one cell of n corners), "repeat" (n triangles over 8
- * vertices, a few repeated), "dense" (n random triangles over 16 vertices).  Four
- * frames of a small motion. */
+ * vertices, a few repeated), "dense" (n random triangles over 16 vertices), "cycle"
+ * (one cell of n corners cycling over 3 vertices: the densest connectivity the writer
+ * makes, 445:1, whose decoding allocates the most per byte of the file).  Four frames
+ * of a small motion. */
 static bytes encode_pathological(const char *kind, uint32_t n)
 {
     bytes out = {NULL, 0, 0};
@@ -115,9 +117,13 @@ static bytes encode_pathological(const char *kind, uint32_t n)
     if (!points || !offsets)
         die("out of memory");
     V = !strcmp(kind, "fan") ? n + 1 : !strcmp(kind, "polygon") ? n
-        : !strcmp(kind, "repeat") ? 8 : 16;
+        : !strcmp(kind, "cycle") ? 3 : !strcmp(kind, "repeat") ? 8 : 16;
     offsets[0] = 0;
-    if (!strcmp(kind, "polygon")) {
+    if (!strcmp(kind, "cycle")) {
+        for (i = 0; i < n; i++)
+            points[i] = i == 0 ? 0 : 1 + i % 2;
+        offsets[num_cells = 1] = n;
+    } else if (!strcmp(kind, "polygon")) {
         for (i = 0; i < n; i++)
             points[i] = i;
         offsets[num_cells = 1] = n;
@@ -560,7 +566,8 @@ int main(int argc, char **argv)
         } patho[] = {{"fan", "seed-patho-fan.stm", 3000},
                      {"polygon", "seed-patho-polygon.stm", 2000},
                      {"repeat", "seed-patho-repeat.stm", 20000},
-                     {"dense", "seed-patho-dense.stm", 3000}};
+                     {"dense", "seed-patho-dense.stm", 3000},
+                     {"cycle", "seed-patho-cycle.stm", 1000000}};
         size_t k;
         for (k = 0; k < sizeof(patho) / sizeof(patho[0]); k++) {
             bytes p = encode_pathological(patho[k].kind, patho[k].n);

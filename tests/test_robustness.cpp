@@ -64,15 +64,18 @@ struct CountingAllocator {
     }
 };
 
-// What the decoder may allocate for a stream of `size` bytes: zlib expands at most
-// 1032:1 (docs/format.md), buffers grow by doubling, zlib's own state is ~40 KiB.
+// What the decoder may allocate for a stream of `size` bytes (docs/robustness.md, the
+// same rule as fuzz/fuzz_common.h): a declared size is believed up to 1032:1 (zlib's
+// largest expansion; the connectivity coder's 1024:1), and the connectivity's working
+// arrays take a fixed multiple of what it declares (the coder's edge lists 8 bytes
+// per byte of point ids, the trajectory codec's traversal about 20 at its peak).
 size_t largest_allowed(size_t size)
 {
-    return 2 * (1032 * size + 1024) + (64 << 10);
+    return 8 * (1032 * size + 1024) + (64 << 10);
 }
 size_t peak_allowed(size_t size)
 {
-    return 8 * (1032 * size + 1024) + (256 << 10);
+    return 32 * (1032 * size + 1024) + (256 << 10);
 }
 // For streams that went through a byte flip or a cut: every size the decoder trusts
 // is behind a CRC, so nothing much beyond the bytes present is ever allocated.

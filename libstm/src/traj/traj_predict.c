@@ -21,27 +21,20 @@
 
 /* ---- triangles of the cells ---- */
 
-static int add_tri(stm__tri_mesh *m, size_t *cap, uint32_t a, uint32_t b, uint32_t c,
-                   const stm__mem *mem)
+/* Appends a triangle (the array holds the fan count of every cell: no growing). */
+static void add_tri(stm__tri_mesh *m, uint32_t a, uint32_t b, uint32_t c)
 {
     if (a == b || b == c || a == c)
-        return 1; /* degenerate: predicts nothing */
-    if (m->num_tris == *cap) {
-        size_t ncap = *cap ? 2 * *cap : 256;
-        uint32_t *grown = (uint32_t *)stm__alloc_array(mem, ncap, 3 * sizeof(uint32_t));
-        if (!grown)
-            return 0;
-        if (m->num_tris)
-            memcpy(grown, m->tris, m->num_tris * 3 * sizeof(uint32_t));
-        stm__free(mem, m->tris);
-        m->tris = grown;
-        *cap = ncap;
-    }
+        return; /* degenerate: predicts nothing */
     m->tris[3 * m->num_tris] = a;
     m->tris[3 * m->num_tris + 1] = b;
     m->tris[3 * m->num_tris + 2] = c;
     m->num_tris++;
-    return 1;
+}
+
+static int is_surface(uint8_t type)
+{
+    return type == STM_CELL_TRIANGLE || type == STM_CELL_QUAD || type == STM_CELL_POLYGON;
 }
 
 stm_status stm__tri_mesh_build(const stm__mem *mem, const stm__cells *cells,
@@ -51,15 +44,23 @@ stm_status stm__tri_mesh_build(const stm__mem *mem, const stm__cells *cells,
     uint32_t i;
     memset(out, 0, sizeof(*out));
     out->num_vertices = num_vertices;
+    /* Counted first, so that the array is allocated once at its size (a doubling
+     * array held up to twice the triangles of a crafted polygon: issue 19). */
+    for (c = 0; c < cells->num_cells; c++) {
+        uint32_t n = cells->offsets[c + 1] - cells->offsets[c];
+        if (is_surface(cells->types ? cells->types[c] : STM_CELL_POLYGON) && n > 2)
+            cap += n - 2;
+    }
+    out->tris = (uint32_t *)stm__alloc_array(mem, cap + 1, 3 * sizeof(uint32_t));
+    if (!out->tris)
+        goto oom;
     for (c = 0; c < cells->num_cells; c++) {
         const uint32_t *p = cells->points + cells->offsets[c];
         uint32_t n = cells->offsets[c + 1] - cells->offsets[c];
-        uint8_t type = cells->types ? cells->types[c] : STM_CELL_POLYGON;
-        if (type != STM_CELL_TRIANGLE && type != STM_CELL_QUAD && type != STM_CELL_POLYGON)
+        if (!is_surface(cells->types ? cells->types[c] : STM_CELL_POLYGON))
             continue;
         for (i = 2; i < n; i++) /* a fan from the first point */
-            if (!add_tri(out, &cap, p[0], p[i - 1], p[i], mem))
-                goto oom;
+            add_tri(out, p[0], p[i - 1], p[i]);
     }
     out->start = (size_t *)stm__calloc_array(mem, (size_t)num_vertices + 1, sizeof(size_t));
     out->inc = (uint32_t *)stm__alloc_array(mem, 3 * out->num_tris + 1, sizeof(uint32_t));
