@@ -190,9 +190,9 @@ TEST_CASE("decoder reports its stream's facts", "[api]")
     REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
     REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
     REQUIRE(stm_decoder_is_truncated(dec) == 0);
-    // Codec 1 files are written as format 1.0 (readable by 1.0 readers); codec 3
-    // files as 1.1 (test_traj.cpp).
-    REQUIRE(stm_decoder_format_version(dec) == STM_FORMAT_VERSION_MAJOR * 256 + 0);
+    // Every file is written as format 1.2 (the segment record); 1.0 and 1.1 files
+    // still read (test_golden.cpp).
+    REQUIRE(stm_decoder_format_version(dec) == STM_FORMAT_VERSION_MAJOR * 256 + 2);
     REQUIRE(stm_decoder_num_vertices(dec) == a.num_vertices);
     REQUIRE(stm_decoder_num_frames(dec) == a.num_frames);
     REQUIRE(stm_decoder_num_cells(dec) == a.cell_types.size());
@@ -418,7 +418,7 @@ TEST_CASE("codecs and modes have the names the tools use", "[api]")
 TEST_CASE("the stable parameters are enumerated in id order", "[api]")
 {
     const unsigned n = stm_param_count();
-    REQUIRE(n == 22);
+    REQUIRE(n == 23);
     int last = 0;
     for (unsigned i = 0; i < n; i++) {
         const stm_param p = stm_param_at(i);
@@ -429,7 +429,7 @@ TEST_CASE("the stable parameters are enumerated in id order", "[api]")
         REQUIRE(stm_param_bounds(p, nullptr, nullptr, nullptr) == STM_OK);
     }
     REQUIRE(stm_param_at(0) == STM_PARAM_MODE);
-    REQUIRE(stm_param_at(n - 1) == STM_PARAM_REFERENCE_EXTENT);
+    REQUIRE(stm_param_at(n - 1) == STM_PARAM_TARGET_MOTION);
     REQUIRE((int)stm_param_at(n) == 0);
     // Every id a caller could probe before enumeration existed is either enumerated
     // or unknown; the experimental ones are known but not enumerated.

@@ -61,7 +61,7 @@ uint32_t segment_codec(const std::vector<uint8_t> &bytes, uint32_t s)
     REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
     REQUIRE(stm_decoder_segment_info(dec, s, nullptr, nullptr, nullptr, nullptr, &codec,
                                      nullptr) == STM_OK);
-    REQUIRE(stm_decoder_format_version(dec) == 257);
+    REQUIRE(stm_decoder_format_version(dec) == 258);
     stm_decoder_free(dec);
     return codec;
 }
@@ -291,9 +291,11 @@ TEST_CASE("codec 3 handles degenerate animations", "[traj]")
                                      a.cell_types.data(), a.cell_offsets.data(),
                                      a.connectivity.data()) == STM_OK);
         REQUIRE(stm_encoder_open_callback(enc, stmtest::append_bytes, &out) == STM_OK);
-        REQUIRE(stm_encoder_push_frames(enc, a.xyz.data(), a.num_frames, nullptr) == STM_OK);
-        REQUIRE(stm_encoder_finish(enc) == STM_ERROR_INVALID_ARGUMENT);
+        // Refused at the first frame (issue 14), with the finest bound achievable.
+        REQUIRE(stm_encoder_push_frames(enc, a.xyz.data(), a.num_frames, nullptr) ==
+                STM_ERROR_INVALID_ARGUMENT);
         REQUIRE(std::string(stm_encoder_error_detail(enc)).find("float32") != std::string::npos);
+        REQUIRE(std::string(stm_encoder_error_detail(enc)).find("finest") != std::string::npos);
         stm_encoder_free(enc);
     }
 }

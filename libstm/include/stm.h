@@ -84,7 +84,7 @@ extern "C" {
  * minor version is not newer; others give STM_ERROR_UNSUPPORTED.
  */
 #define STM_FORMAT_VERSION_MAJOR 1
-#define STM_FORMAT_VERSION_MINOR 1
+#define STM_FORMAT_VERSION_MINOR 2
 
 /**
  * The version of the library actually linked, as STM_VERSION_NUMBER.  Compare it with
@@ -121,7 +121,13 @@ typedef enum stm_status {
      *  changing parameters after the first frame, using a finished encoder...). */
     STM_ERROR_BAD_STATE = 7,
     /** LAPACK reported a failure (e.g. an eigensolver that did not converge). */
-    STM_ERROR_NUMERIC = 8
+    STM_ERROR_NUMERIC = 8,
+    /** Not an error: stm_encoder_finish() wrote a complete, valid file, but at least
+     *  one segment misses a promise the parameters make (the KG target, the motion
+     *  target, the error bound); stm_encoder_stats() and stm_decoder_stats() say which
+     *  and by how much.  Callers that test `!= STM_OK` treat it as a failure, as they
+     *  should unless they accept the miss. */
+    STM_WARNING_TARGET_MISSED = 9
 } stm_status;
 
 /**
@@ -303,7 +309,13 @@ typedef enum stm_param {
      *  (stm_metric_bbox_diagonal()) when the caller knows it before streaming, so that
      *  a relative bound means the same for every part of a dataset; 0 = the diagonal
      *  of the first frame.  Default 0. */
-    STM_PARAM_REFERENCE_EXTENT = 22
+    STM_PARAM_REFERENCE_EXTENT = 22,
+    /** The motion target, in percent: with STM_PARAM_TARGET_KG (no STED target, step
+     *  or bound set), every segment also keeps the RMS error of the displacement from
+     *  the file's first frame within this fraction of the RMS displacement itself
+     *  (stm_metric_motion_error()), so that a series that barely moves is not coded as
+     *  a static shape plus noise.  0 = no motion target.  Default 5.  (format 1.2) */
+    STM_PARAM_TARGET_MOTION = 23
 #ifdef STM_EXPERIMENTAL
     ,
     /* Tuning knobs of the trajectory codec for experiments (issue 17's studies, say).
@@ -453,12 +465,69 @@ STM_API stm_status stm_encoder_push_frames(stm_encoder *enc, const float *xyz,
                                            size_t num_frames, const double *times);
 
 /**
+ * stm_encoder_push_frames() for float64 coordinates: the same rules and statuses.
+ * Positions are coded relative to an origin the encoder chooses per axis from the
+ * first frame (stored in double in every segment), so that a body far from the origin
+ * keeps its precision; the file records that its input was float64
+ * (stm_decoder_input_precision()), and targets and bounds are met against these
+ * values (stm_decoder_read_frames_f64() reads them back).  Either push may follow the
+ * other.
+ */
+STM_API stm_status stm_encoder_push_frames_f64(stm_encoder *enc, const double *xyz,
+                                               size_t num_frames, const double *times);
+
+/**
+ * What a segment, a file or an encoder achieved, as recorded in each segment (format
+ * 1.2; stm_decoder_segment_stats(), stm_decoder_stats(), stm_encoder_stats()).  The
+ * errors are measured against the input as pushed (relative to each segment's
+ * origin, in double), over every frame and coordinate they cover.
+ */
+typedef struct stm_error_stats {
+    /** KG error in percent (stm_metric_kg_error()); NaN if the shape has no spread. */
+    double kg_percent;
+    /** Largest absolute coordinate error (an upper bound for float64 input: the
+     *  float32 rounding of the relative coordinates is added). */
+    double max_error;
+    /** Motion error in percent (stm_metric_motion_error(), from the file's first
+     *  frame); NaN when nothing moves. */
+    double motion_percent;
+    /** STED (fraction) of each segment on its own, frame-weighted over segments; NaN
+     *  when the mesh has no edges or the file has no record. */
+    double sted;
+    /** Sums behind the figures, so that records combine: squared error, squared
+     *  spread about each frame's centroid, squared motion error, squared motion. */
+    double kg_num, kg_den, motion_num, motion_den;
+    /** Frames covered. */
+    uint64_t num_frames;
+    /** STM_MISSED_* bits: the promises missed (0 = every one kept). */
+    uint32_t missed;
+    /** 1 if the figures are recorded (format 1.2 segments); 0 for older files, whose
+     *  other fields are then NaN or 0. */
+    uint32_t recorded;
+} stm_error_stats;
+
+/** Bits of stm_error_stats.missed. */
+#define STM_MISSED_KG 1u        /**< the KG target (STM_PARAM_TARGET_KG) */
+#define STM_MISSED_MOTION 2u    /**< the motion target (STM_PARAM_TARGET_MOTION) */
+#define STM_MISSED_BOUND 4u     /**< the error bound (STM_PARAM_MAX_ERROR[_REL]) */
+#define STM_MISSED_STED 8u      /**< the STED target (STM_PARAM_TARGET_STED) */
+
+/**
+ * The figures of every segment written so far, combined (sums added, the largest
+ * error, STED frame-weighted).  Valid after finish too.  Returns STM_OK;
+ * STM_ERROR_INVALID_ARGUMENT for NULL.
+ */
+STM_API stm_status stm_encoder_stats(const stm_encoder *enc, stm_error_stats *stats);
+
+/**
  * Encode the frames still buffered, write the index and the trailer, and close the
  * output (syncing the temporary file and renaming it to PATH).  After finish, only free and the queries
  * below work.
- * Returns STM_OK; STM_ERROR_BAD_STATE if no output is open or no frame was pushed;
- * otherwise the failures of stm_encoder_push_frames() and STM_ERROR_IO when closing or
- * renaming the file fails.
+ * Returns STM_OK; STM_WARNING_TARGET_MISSED when the file is complete but a segment
+ * missed a promise (see stm_encoder_stats(); the encoder first retries such a segment
+ * with tighter settings); STM_ERROR_BAD_STATE if no output is open or no frame was
+ * pushed; otherwise the failures of stm_encoder_push_frames() and STM_ERROR_IO when
+ * closing or renaming the file fails.
  */
 STM_API stm_status stm_encoder_finish(stm_encoder *enc);
 
@@ -633,6 +702,28 @@ STM_API stm_status stm_decoder_read_frame(stm_decoder *dec, uint64_t t, float *x
 STM_API stm_status stm_decoder_read_frames(stm_decoder *dec, uint64_t first,
                                            uint64_t count, float *xyz);
 
+/** stm_decoder_read_frames() into float64 (3*V*count doubles): each segment's origin
+ *  is added in double, so that a float64 input far from the origin comes back with
+ *  the precision it was coded with.  Same statuses. */
+STM_API stm_status stm_decoder_read_frames_f64(stm_decoder *dec, uint64_t first,
+                                               uint64_t count, double *xyz);
+
+/** 64 if the file records float64 input (any segment pushed with
+ *  stm_encoder_push_frames_f64()), 32 otherwise (and for files before format 1.2); 0
+ *  for NULL or a decoder without an open stream.  Reads segment headers only. */
+STM_API unsigned stm_decoder_input_precision(stm_decoder *dec);
+
+/** The figures recorded for segment s (stm_error_stats; recorded = 0 before format
+ *  1.2).  Reads and checks the segment's chunk; never decodes.  Returns what
+ *  stm_decoder_segment_info() returns, and STM_ERROR_INVALID_ARGUMENT for NULL stats. */
+STM_API stm_status stm_decoder_segment_stats(stm_decoder *dec, uint32_t segment,
+                                             stm_error_stats *stats);
+
+/** The figures of the whole file: every segment's record combined as
+ *  stm_encoder_stats() does (recorded = 1 only if every segment has one).  Reads every
+ *  segment chunk, decodes none.  Same statuses as stm_decoder_segment_stats(). */
+STM_API stm_status stm_decoder_stats(stm_decoder *dec, stm_error_stats *stats);
+
 /** Detail message of the decoder's last error ("" if none).  Never NULL. */
 STM_API const char *stm_decoder_error_detail(const stm_decoder *dec);
 
@@ -714,6 +805,21 @@ STM_API stm_status stm_metric_sted(uint32_t num_vertices, uint64_t num_frames,
                                    const uint32_t *connectivity,
                                    const stm_allocator *allocator, double *sted,
                                    double *sted_s, double *sted_t);
+
+/**
+ * Motion error in percent: 100 * sqrt(sum |(a_t - a_0) - (a'_t - a'_0)|^2 /
+ * sum |a_t - a_0|^2) over frames t and vertices, a_0 being frame 0 of `original` and
+ * a'_0 frame 0 of `decoded` (or `reference` and `decoded_reference`, one frame each,
+ * when not NULL: the first frame of a file whose later frames these are).  It says
+ * how much of the motion is lost, where KG (relative to the shape's spread) does not.
+ * STM_ERROR_INVALID_ARGUMENT also if a size is 0, for one of the two references
+ * without the other, or if nothing moves (the denominator is 0).
+ */
+STM_API stm_status stm_metric_motion_error(uint32_t num_vertices, uint64_t num_frames,
+                                           const float *original, const float *decoded,
+                                           const float *reference,
+                                           const float *decoded_reference,
+                                           double *motion_percent);
 
 /** Bits per vertex per frame: 8 * bytes / (V * F); 0 if V or F is 0. */
 STM_API double stm_metric_bpvf(uint64_t bytes, uint32_t num_vertices,

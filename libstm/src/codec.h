@@ -51,10 +51,16 @@ typedef struct stm__encoded_segment {
     uint32_t quant_bits;           /* the SEGM field (0 unless codec 2) */
 } stm__encoded_segment;
 
-/* Every codec's encoder starts with this. */
+/* Every codec's encoder starts with this.  The encoder (encoder.c) sets the targets
+ * before each encode_segment: it resolves the bound once, tightens the KG target for
+ * the motion target and after a miss, and takes the rounding of the placement from
+ * the bound (issue 14). */
 typedef struct stm__payload_encoder {
     const stm__codec_ops *ops;
     const stm__encoder_env *env;
+    double target_kg;      /* percent; replaces STM_PARAM_TARGET_KG (0: the parameter) */
+    double bound;          /* absolute error bound, STM_PARAM_MAX_ERROR[_REL] resolved; 0 */
+    double bound_margin;   /* what the codec keeps in reserve of the bound */
 } stm__payload_encoder;
 
 /* ---- decoding ---- */
@@ -75,7 +81,8 @@ typedef struct stm__payload_decoder {
 struct stm__codec_ops {
     uint32_t id;                   /* the SEGM codec id */
     const char *name;              /* stm_codec_name() */
-    unsigned format_minor;         /* format minor version of files it writes */
+    unsigned format_minor;         /* the least format minor version its payload needs
+                                    * (files are at least 1.2: the segment record) */
     int coded_connectivity;        /* 1: its files carry CONN encoding 2 */
     int needs_cells;               /* 1: its decoder reads the cells (decoder_env) */
 

@@ -10,6 +10,7 @@
  * decode it again.  The segment queries never decode a payload.
  */
 #include "codec.h"
+#include "metrics.h"
 #include "format/container.h"
 
 #include <math.h>
@@ -43,6 +44,8 @@ struct stm_decoder {
     stm__payload_decoder *codecs[MAX_CODEC_ID + 1];
     int64_t decoded;                 /* segment index, -1 if none */
     stm__payload_decoder *decoded_by;
+    double origin[3];                /* the decoded segment's origin (format 1.2) */
+    float *scratch;                  /* one frame, for stm_decoder_read_frames_f64 */
 };
 
 stm_status stm_decoder_create(stm_decoder **out, const stm_allocator *allocator)
@@ -84,6 +87,8 @@ static void close_stream(stm_decoder *dec)
         }
     dec->decoded = -1;
     dec->decoded_by = NULL;
+    stm__free(&dec->mem, dec->scratch);
+    dec->scratch = NULL;
     stm__source_close(&dec->source);
     stm__cells_free(&dec->mem, &dec->cells);
     dec->cells_ready = 0;
@@ -402,6 +407,7 @@ static stm_status ensure_decoded(stm_decoder *dec, uint32_t s)
         return st;
     dec->decoded = s;
     dec->decoded_by = *slot;
+    memcpy(dec->origin, dec->seg.record.origin, sizeof(dec->origin));
     return STM_OK;
 }
 
@@ -418,14 +424,16 @@ static uint32_t find_segment(const stm_decoder *dec, uint64_t t)
     return lo;
 }
 
-stm_status stm_decoder_read_frames(stm_decoder *dec, uint64_t first, uint64_t count,
-                                   float *xyz)
+/* The frames of stm_decoder_read_frames (xyz32) or _f64 (xyz64): the codec's frames
+ * relative to each segment's origin, plus the origin in double. */
+static stm_status read_frames(stm_decoder *dec, uint64_t first, uint64_t count, float *xyz32,
+                              double *xyz64)
 {
     stm_status st = check_open(dec);
-    size_t frame_floats;
+    size_t frame_floats, i;
     if (st != STM_OK)
         return st;
-    if (!xyz && count)
+    if (!xyz32 && !xyz64 && count)
         return stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT, "xyz is NULL");
     if (first >= dec->index.num_frames || count > dec->index.num_frames - first)
         return stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT,
@@ -433,22 +441,57 @@ stm_status stm_decoder_read_frames(stm_decoder *dec, uint64_t first, uint64_t co
                          (unsigned long long)first, (unsigned long long)(first + count - 1),
                          (unsigned long long)dec->index.num_frames);
     frame_floats = 3 * (size_t)dec->header.num_vertices;
+    if (xyz64 && !dec->scratch) {
+        dec->scratch = (float *)stm__alloc_array(&dec->mem, frame_floats, sizeof(float));
+        if (!dec->scratch)
+            return stm__fail(dec->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (a frame)");
+    }
     while (count > 0) {
         uint32_t s = find_segment(dec, first);
         const stm__index_entry *e = &dec->index.segments[s];
         uint32_t t0 = (uint32_t)(first - e->first_frame);
         uint32_t n = (uint32_t)(e->num_frames - t0 < count ? e->num_frames - t0 : count);
+        int placed;
         st = ensure_decoded(dec, s);
         if (st != STM_OK)
             return st;
-        st = dec->decoded_by->ops->read_frames(dec->decoded_by, t0, n, xyz, dec->detail);
-        if (st != STM_OK)
-            return st;
-        xyz += n * frame_floats;
+        placed = dec->origin[0] != 0 || dec->origin[1] != 0 || dec->origin[2] != 0;
+        if (xyz32) {
+            st = dec->decoded_by->ops->read_frames(dec->decoded_by, t0, n, xyz32, dec->detail);
+            if (st != STM_OK)
+                return st;
+            if (placed)
+                for (i = 0; i < n * frame_floats; i++)
+                    xyz32[i] = (float)((double)xyz32[i] + dec->origin[i % 3]);
+            xyz32 += n * frame_floats;
+        } else {
+            uint32_t t;
+            for (t = 0; t < n; t++) {
+                st = dec->decoded_by->ops->read_frames(dec->decoded_by, t0 + t, 1,
+                                                       dec->scratch, dec->detail);
+                if (st != STM_OK)
+                    return st;
+                for (i = 0; i < frame_floats; i++)
+                    xyz64[i] = (double)dec->scratch[i] + dec->origin[i % 3];
+                xyz64 += frame_floats;
+            }
+        }
         first += n;
         count -= n;
     }
     return STM_OK;
+}
+
+stm_status stm_decoder_read_frames(stm_decoder *dec, uint64_t first, uint64_t count,
+                                   float *xyz)
+{
+    return read_frames(dec, first, count, xyz, NULL);
+}
+
+stm_status stm_decoder_read_frames_f64(stm_decoder *dec, uint64_t first, uint64_t count,
+                                       double *xyz)
+{
+    return read_frames(dec, first, count, NULL, xyz);
 }
 
 stm_status stm_decoder_read_frame(stm_decoder *dec, uint64_t t, float *xyz)
@@ -535,5 +578,62 @@ stm_status stm_decoder_segment_labels(stm_decoder *dec, uint32_t segment, uint32
         return st;
     for (v = 0; v < dec->header.num_vertices; v++)
         labels[v] = dec->seg.labels ? dec->seg.labels[v] : 0;
+    return STM_OK;
+}
+
+unsigned stm_decoder_input_precision(stm_decoder *dec)
+{
+    if (!dec || !dec->is_open)
+        return 0;
+    if (dec->index.num_segments == 0 || ensure_parsed(dec, 0) != STM_OK)
+        return 32;
+    return dec->seg.record.placement & STM__PLACE_FLOAT64 ? 64 : 32;
+}
+
+/* Adds the record of the parsed segment to `stats`. */
+static void add_record(const stm__segment *seg, stm_error_stats *stats)
+{
+    const stm__segment_record *r = &seg->record;
+    if (!r->present) {
+        stats->recorded = 0;
+        stats->num_frames += seg->num_frames;
+        return;
+    }
+    stm__stats_add(stats, r->kg_num, r->kg_den, r->max_error, r->motion_num, r->motion_den,
+                   r->sted, seg->num_frames, r->missed);
+}
+
+stm_status stm_decoder_segment_stats(stm_decoder *dec, uint32_t segment,
+                                     stm_error_stats *stats)
+{
+    stm_status st;
+    if (!stats)
+        return dec ? stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT, "stats is NULL")
+                   : STM_ERROR_INVALID_ARGUMENT;
+    st = stm_decoder_segment_info(dec, segment, NULL, NULL, NULL, NULL, NULL, NULL);
+    if (st != STM_OK)
+        return st;
+    stm__stats_start(stats);
+    add_record(&dec->seg, stats);
+    stm__stats_finish(stats);
+    return STM_OK;
+}
+
+stm_status stm_decoder_stats(stm_decoder *dec, stm_error_stats *stats)
+{
+    stm_status st = check_open(dec);
+    uint32_t s;
+    if (st != STM_OK)
+        return st;
+    if (!stats)
+        return stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT, "stats is NULL");
+    stm__stats_start(stats);
+    for (s = 0; s < dec->index.num_segments; s++) {
+        st = stm_decoder_segment_info(dec, s, NULL, NULL, NULL, NULL, NULL, NULL);
+        if (st != STM_OK)
+            return st;
+        add_record(&dec->seg, stats);
+    }
+    stm__stats_finish(stats);
     return STM_OK;
 }

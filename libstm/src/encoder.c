@@ -7,11 +7,22 @@
  * before the buffer moves on.  Memory is therefore bounded by the window, not by the
  * length of the sequence; only the index (32 bytes per segment, 8 per frame) grows
  * with it.
+ *
+ * Placement and promises (format 1.2, issue 14): frames are buffered relative to an
+ * origin chosen per axis from the first frame (the value of a coordinate far from 0
+ * would otherwise lose its precision in float32: KG 187 % at 4e6), computed in double
+ * whether they come as float32 or float64.  Every segment is decoded again by its
+ * codec's decoder and measured against what was buffered; a segment that misses its
+ * KG or motion target is encoded again with a tighter target, and what it finally
+ * achieved is recorded in its chunk.  A miss that remains makes finish return
+ * STM_WARNING_TARGET_MISSED: never a silent success.
  */
 #include "codec.h"
 #include "format/container.h"
+#include "metrics.h"
 #include "segmenter.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 
@@ -38,10 +49,26 @@ struct stm_encoder {
     double *buffer_times;
     uint32_t capacity, allocated, buffered; /* the segmenter's window, the room, frames */
 
+    uint8_t *buffer_f64;           /* per buffered frame: pushed as float64 */
+    double *buffer_conv;           /* per buffered frame: largest |float(x - o) - (x - o)| */
+
     stm__index_entry *index;
     uint32_t num_segments, index_capacity;
     double *times;                 /* every frame's time, for the index */
     uint64_t frames_pushed, times_capacity;
+
+    /* Placement: every buffered coordinate is x - origin (format 1.2). */
+    int origin_set;
+    double origin[3];
+    double bound;                  /* the absolute error bound, 0 without one */
+    int bound_from_segment;        /* relative to the first segment's first frame */
+    /* Measuring what was written: the file's first frame (relative) and its decoding,
+     * the codec's decoder, one decoded frame, the labels as a parsed segment has them. */
+    float *ref, *ref_decoded, *check_frame;
+    uint16_t *check_labels;
+    stm__decoder_env check_env;
+    stm__payload_decoder *check;
+    stm_error_stats stats;         /* every written segment's figures, combined */
 };
 
 stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *allocator)
@@ -59,6 +86,7 @@ stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *allocator)
     enc->mem = mem;
     stm__params_defaults(&enc->params);
     stm__sink_init(&enc->sink, &enc->mem);
+    stm__stats_start(&enc->stats);
     enc->state = ENC_NEW;
     *out = enc;
     return STM_OK;
@@ -80,8 +108,16 @@ void stm_encoder_free(stm_encoder *enc)
     stm__free(&mem, enc->all_vertices);
     stm__free(&mem, enc->buffer);
     stm__free(&mem, enc->buffer_times);
+    stm__free(&mem, enc->buffer_f64);
+    stm__free(&mem, enc->buffer_conv);
     stm__free(&mem, enc->index);
     stm__free(&mem, enc->times);
+    stm__free(&mem, enc->ref);
+    stm__free(&mem, enc->ref_decoded);
+    stm__free(&mem, enc->check_frame);
+    stm__free(&mem, enc->check_labels);
+    if (enc->check)
+        enc->codec->decoder_free(enc->check);
     stm__free(&mem, enc);
 }
 
@@ -268,13 +304,29 @@ static stm_status start_output(stm_encoder *enc)
     enc->buffer = (float *)stm__alloc_array(&enc->mem, frame_floats,
                                             (size_t)enc->allocated * sizeof(float));
     enc->buffer_times = (double *)stm__alloc_array(&enc->mem, enc->allocated, sizeof(double));
-    if (!enc->buffer || !enc->buffer_times)
+    enc->buffer_f64 = (uint8_t *)stm__alloc(&enc->mem, enc->allocated);
+    enc->buffer_conv = (double *)stm__alloc_array(&enc->mem, enc->allocated, sizeof(double));
+    enc->ref = (float *)stm__alloc_array(&enc->mem, frame_floats, sizeof(float));
+    enc->ref_decoded = (float *)stm__alloc_array(&enc->mem, frame_floats, sizeof(float));
+    enc->check_frame = (float *)stm__alloc_array(&enc->mem, frame_floats, sizeof(float));
+    enc->check_labels = (uint16_t *)stm__alloc_array(&enc->mem, enc->num_vertices,
+                                                     sizeof(uint16_t));
+    if (!enc->buffer || !enc->buffer_times || !enc->buffer_f64 || !enc->buffer_conv ||
+        !enc->ref || !enc->ref_decoded || !enc->check_frame || !enc->check_labels)
         return fail(enc, stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY,
                                    "out of memory: a block of %u frames of %u vertices",
                                    enc->allocated, enc->num_vertices));
+    enc->check_env.mem = &enc->mem;
+    enc->check_env.num_vertices = enc->num_vertices;
+    enc->check_env.cells = &enc->cells;
+    st = enc->codec->decoder_create(enc->codec, &enc->check_env, &enc->check, enc->detail);
+    if (st != STM_OK)
+        return fail(enc, st);
     enc->state = ENC_OPEN;
+    /* Format 1.2 at least: every segment carries its record. */
     st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params,
-                           enc->codec->format_minor, enc->detail);
+                           enc->codec->format_minor > 2 ? enc->codec->format_minor : 2,
+                           enc->detail);
     if (st == STM_OK)
         st = stm__write_conn(&enc->sink, &enc->mem, &enc->cells,
                              (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL),
@@ -340,25 +392,166 @@ static stm_status add_index_entry(stm_encoder *enc, const stm__index_entry *e)
     return STM_OK;
 }
 
-/* Encodes the segment a plan describes with the stream's codec and writes it as one
- * SEGM chunk (Section 4.5: each segment as soon as it is complete). */
+/* The spacing of float32 at magnitude m (m > 0). */
+static double f32_spacing(double m)
+{
+    int e;
+    if (!(m > FLT_MIN))
+        return FLT_MIN * FLT_EPSILON;
+    frexp(m, &e);
+    return ldexp(1.0, e - 24);
+}
+
+/* 1 if the stream's rate control is the KG target (the trajectory codec with no STED
+ * target, no step and no bound): the one the motion target tightens. */
+static int kg_mode(const stm_encoder *enc)
+{
+    return enc->codec->id == STM_CODEC_TRAJECTORY &&
+           stm__param_get(&enc->params, STM_PARAM_STEP) == 0 &&
+           stm__param_get(&enc->params, STM_PARAM_TARGET_STED) == 0 && enc->bound == 0;
+}
+
+/* Decodes the encoded segment with the codec's own decoder and measures it against
+ * the buffered frames (and, from the file's first frame, the motion). */
+static stm_status measure_segment(stm_encoder *enc, const stm__segment_plan *plan,
+                                  const stm__encoded_segment *out, stm__error_sums *sums)
+{
+    stm__segment seg;
+    size_t frame_floats = 3 * (size_t)enc->num_vertices;
+    uint32_t t, v;
+    stm_status st;
+    memset(&seg, 0, sizeof(seg));
+    seg.index = enc->num_segments;
+    seg.codec = enc->codec->id;
+    seg.num_frames = plan->num_frames;
+    seg.seg_case = plan->seg_case;
+    seg.num_groups = out->num_groups;
+    seg.quant_bits = out->quant_bits;
+    seg.groups = (stm__group_desc *)out->groups;
+    if (out->num_groups > 1) {
+        for (v = 0; v < enc->num_vertices; v++)
+            enc->check_labels[v] = (uint16_t)out->labels[v];
+        seg.labels = enc->check_labels;
+    }
+    seg.payload = out->payload;
+    seg.payload_size = out->payload_size;
+    seg.payload_raw_size = out->payload_raw_size;
+    st = enc->check->ops->decode_segment(enc->check, &seg, enc->detail);
+    if (st != STM_OK)
+        return st;
+    memset(sums, 0, sizeof(*sums));
+    for (t = 0; t < plan->num_frames; t++) {
+        const float *orig = enc->buffer + t * frame_floats;
+        st = enc->check->ops->read_frames(enc->check, t, 1, enc->check_frame, enc->detail);
+        if (st != STM_OK)
+            return st;
+        if (enc->num_segments == 0 && t == 0)
+            memcpy(enc->ref_decoded, enc->check_frame, frame_floats * sizeof(float));
+        stm__error_sums_add(sums, enc->num_vertices, orig, enc->check_frame, enc->ref,
+                            enc->ref_decoded);
+    }
+    return STM_OK;
+}
+
+/* The most a segment is encoded again after a miss. */
+#define MAX_RETRIES 3
+
+/* Encodes the segment a plan describes with the stream's codec, measures it, encodes it
+ * again with a tighter target while it misses one (KG rate control), and writes it as
+ * one SEGM chunk with its record (Section 4.5: each segment as soon as it is
+ * complete). */
 static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan)
 {
     stm__frames_view view;
     stm__encoded_segment out;
     stm__segment seg;
     stm__index_entry entry;
+    stm__error_sums sums;
     uint64_t offset = enc->sink.written;
+    size_t frame_floats = 3 * (size_t)enc->num_vertices, i;
+    double conv = 0, target_kg = stm__param_get(&enc->params, STM_PARAM_TARGET_KG);
+    double target_motion = stm__param_get(&enc->params, STM_PARAM_TARGET_MOTION);
+    double kg = target_kg, margin, largest = 0, kg_got = 0, motion_got = 0;
+    int any_f64 = 0, any_f32 = 0, far = 0, attempt;
+    uint32_t t, missed = 0;
     stm_status st;
 
+    for (t = 0; t < plan->num_frames; t++) {
+        const float *y = enc->buffer + t * frame_floats;
+        if (enc->buffer_conv[t] > conv)
+            conv = enc->buffer_conv[t];
+        if (enc->buffer_f64[t])
+            any_f64 = 1;
+        else
+            any_f32 = 1;
+        for (i = 0; i < frame_floats; i++) {
+            double a = fabs((double)y[i] + enc->origin[i % 3]);
+            if (a > largest)
+                largest = a;
+        }
+    }
+    far = enc->origin[0] != 0 || enc->origin[1] != 0 || enc->origin[2] != 0;
+    /* The bound holds on what a reader gets: the float32 rounding of x - origin, and
+     * for float32 input read as float32 away from the origin the rounding of the sum,
+     * are taken from it. */
+    margin = conv + (any_f32 && far ? 0.5 * f32_spacing(largest) : 0.0);
+
     view.frames = enc->buffer;
-    view.stride = 3 * (size_t)enc->num_vertices;
+    view.stride = frame_floats;
     view.tau = plan->num_frames;
     view.num_vertices = enc->num_vertices;
-    memset(&out, 0, sizeof(out));
-    st = enc->codec->encode_segment(enc->payload, plan, &view, &out, enc->detail);
-    if (st != STM_OK)
-        return st;
+    if (enc->bound_from_segment && enc->num_segments == 0) {
+        double box[6] = {HUGE_VAL, HUGE_VAL, HUGE_VAL, -HUGE_VAL, -HUGE_VAL, -HUGE_VAL}, d = 0;
+        stm_metric_bbox(enc->num_vertices, 1, enc->buffer, box, &d);
+        enc->bound = stm__param_get(&enc->params, STM_PARAM_MAX_ERROR_REL) * d;
+    }
+    enc->payload->bound = enc->bound;
+    enc->payload->bound_margin = margin;
+    if (kg_mode(enc) && target_motion > 0) {
+        /* The KG target that keeps the motion error within its target: sse <=
+         * (m/100)^2 * motion_den, and KG = 100 sqrt(sse / kg_den). */
+        stm__error_sums pre;
+        memset(&pre, 0, sizeof(pre));
+        for (t = 0; t < plan->num_frames; t++)
+            stm__error_sums_add(&pre, enc->num_vertices, enc->buffer + t * frame_floats,
+                                enc->buffer + t * frame_floats, enc->ref, enc->ref);
+        if (pre.motion_den > 0 && pre.kg_den > 0) {
+            double kg_motion = target_motion * sqrt(pre.motion_den / pre.kg_den);
+            if (kg_motion < kg)
+                kg = kg_motion;
+        }
+    }
+    for (attempt = 0;; attempt++) {
+        double ratio = 1;
+        enc->payload->target_kg = kg > 1e-6 ? kg : 1e-6;
+        memset(&out, 0, sizeof(out));
+        st = enc->codec->encode_segment(enc->payload, plan, &view, &out, enc->detail);
+        if (st != STM_OK)
+            return st;
+        st = measure_segment(enc, plan, &out, &sums);
+        if (st != STM_OK)
+            return st;
+        missed = 0;
+        kg_got = stm__percent(sums.kg_num, sums.kg_den);
+        motion_got = stm__percent(sums.motion_num, sums.motion_den);
+        if (kg_mode(enc)) {
+            if (kg_got > target_kg * (1 + 1e-9)) {
+                missed |= STM_MISSED_KG;
+                ratio = target_kg / kg_got;
+            }
+            if (target_motion > 0 && motion_got > target_motion * (1 + 1e-9)) {
+                missed |= STM_MISSED_MOTION;
+                if (target_motion / motion_got < ratio)
+                    ratio = target_motion / motion_got;
+            }
+        }
+        if (enc->bound > 0 && sums.max_error + conv > enc->bound)
+            missed |= STM_MISSED_BOUND; /* the codec's guarantee failed: no retry helps */
+        if (!(missed & (STM_MISSED_KG | STM_MISSED_MOTION)) || attempt == MAX_RETRIES ||
+            enc->payload->target_kg <= 1e-6)
+            break;
+        kg = enc->payload->target_kg * ratio * 0.9;
+    }
     memset(&seg, 0, sizeof(seg));
     seg.index = enc->num_segments;
     seg.codec = enc->codec->id;
@@ -369,12 +562,25 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     seg.quant_bits = out.quant_bits;
     seg.groups = (stm__group_desc *)out.groups;
     seg.payload_raw_size = out.payload_raw_size;
+    seg.record.present = 1;
+    seg.record.placement = any_f64 ? STM__PLACE_FLOAT64 : 0;
+    memcpy(seg.record.origin, enc->origin, sizeof(enc->origin));
+    seg.record.missed = missed;
+    seg.record.kg_num = sums.kg_num;
+    seg.record.kg_den = sums.kg_den;
+    seg.record.max_error = sums.max_error + conv;
+    seg.record.motion_num = sums.motion_num;
+    seg.record.motion_den = sums.motion_den;
+    seg.record.sted = NAN; /* not measured at encode time (docs/format.md) */
     st = stm__write_segment(&enc->sink, &enc->mem, &seg, enc->buffer_times, enc->num_vertices,
                             out.labels,
                             (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL),
                             out.payload, out.payload_size, enc->detail);
     if (st != STM_OK)
         return st;
+    stm__stats_add(&enc->stats, seg.record.kg_num, seg.record.kg_den, seg.record.max_error,
+                   seg.record.motion_num, seg.record.motion_den, seg.record.sted,
+                   seg.num_frames, missed);
     entry.offset = offset;
     entry.size = enc->sink.written - offset;
     entry.first_frame = seg.first_frame;
@@ -412,6 +618,9 @@ static stm_status drain(stm_encoder *enc, int final)
                     enc->buffered * frame_floats * sizeof(float));
             memmove(enc->buffer_times, enc->buffer_times + plan.num_frames,
                     enc->buffered * sizeof(double));
+            memmove(enc->buffer_f64, enc->buffer_f64 + plan.num_frames, enc->buffered);
+            memmove(enc->buffer_conv, enc->buffer_conv + plan.num_frames,
+                    enc->buffered * sizeof(double));
         }
     }
     return STM_OK;
@@ -430,24 +639,35 @@ static stm_status grow_buffer(stm_encoder *enc)
     if ((double)room * (double)frame_floats * sizeof(float) > (double)GROW_BYTES_MAX)
         room = enc->capacity;
     float *frames;
-    double *times;
+    double *times, *conv;
+    uint8_t *f64;
     if (enc->buffered < enc->allocated)
         return STM_OK;
     frames = (float *)stm__alloc_array(&enc->mem, frame_floats, (size_t)room * sizeof(float));
     times = (double *)stm__alloc_array(&enc->mem, room, sizeof(double));
-    if (!frames || !times) {
+    conv = (double *)stm__alloc_array(&enc->mem, room, sizeof(double));
+    f64 = (uint8_t *)stm__alloc(&enc->mem, room);
+    if (!frames || !times || !conv || !f64) {
         stm__free(&enc->mem, frames);
         stm__free(&enc->mem, times);
+        stm__free(&enc->mem, conv);
+        stm__free(&enc->mem, f64);
         return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY,
                          "out of memory: a block of %u frames of %u vertices", room,
                          enc->num_vertices);
     }
     memcpy(frames, enc->buffer, (size_t)enc->buffered * frame_floats * sizeof(float));
     memcpy(times, enc->buffer_times, (size_t)enc->buffered * sizeof(double));
+    memcpy(conv, enc->buffer_conv, (size_t)enc->buffered * sizeof(double));
+    memcpy(f64, enc->buffer_f64, enc->buffered);
     stm__free(&enc->mem, enc->buffer);
     stm__free(&enc->mem, enc->buffer_times);
+    stm__free(&enc->mem, enc->buffer_conv);
+    stm__free(&enc->mem, enc->buffer_f64);
     enc->buffer = frames;
     enc->buffer_times = times;
+    enc->buffer_conv = conv;
+    enc->buffer_f64 = f64;
     enc->allocated = room;
     return STM_OK;
 }
@@ -469,8 +689,110 @@ static stm_status remember_time(stm_encoder *enc, double t)
     return STM_OK;
 }
 
-stm_status stm_encoder_push_frames(stm_encoder *enc, const float *xyz, size_t num_frames,
-                                   const double *times)
+/* Coordinate i of frame f of a batch, as pushed. */
+static double coord(const float *x32, const double *x64, size_t k)
+{
+    return x32 ? (double)x32[k] : x64[k];
+}
+
+/* The origin of one axis, from the first frame's range [lo, hi]: 0 when the range
+ * holds 0 or lies within its own extent of it (coding relative to the centre would
+ * gain nothing); else the centre, rounded to a multiple of the float32 spacing at the
+ * smallest magnitude of the range, so that float32 input stays exact relative to it
+ * (docs/format.md, "Placement"). */
+static double axis_origin(double lo, double hi)
+{
+    double centre = 0.5 * (lo + hi), extent = hi - lo, q;
+    if (lo <= 0 && hi >= 0)
+        return 0;
+    if (fabs(centre) <= extent)
+        return 0;
+    q = f32_spacing(fabs(lo) < fabs(hi) ? fabs(lo) : fabs(hi));
+    return q * floor(centre / q + 0.5);
+}
+
+/* At the first frame: the origin, the absolute error bound, and the promises that
+ * cannot be kept refused now, with the finest value achievable (issue 14). */
+static stm_status start_placement(stm_encoder *enc, const float *x32, const double *x64)
+{
+    size_t n = 3 * (size_t)enc->num_vertices, k;
+    double lo[3], hi[3], largest_rel = 0, largest = 0, diag = 0, spread = 0, c[3] = {0, 0, 0};
+    double max_error = stm__param_get(&enc->params, STM_PARAM_MAX_ERROR);
+    double rel = stm__param_get(&enc->params, STM_PARAM_MAX_ERROR_REL);
+    double extent = stm__param_get(&enc->params, STM_PARAM_REFERENCE_EXTENT);
+    double target_kg = stm__param_get(&enc->params, STM_PARAM_TARGET_KG);
+    int a;
+    for (a = 0; a < 3; a++) {
+        lo[a] = HUGE_VAL;
+        hi[a] = -HUGE_VAL;
+    }
+    for (k = 0; k < n; k++) {
+        double v = coord(x32, x64, k);
+        if (v < lo[k % 3])
+            lo[k % 3] = v;
+        if (v > hi[k % 3])
+            hi[k % 3] = v;
+        c[k % 3] += v;
+    }
+    for (a = 0; a < 3; a++) {
+        enc->origin[a] = axis_origin(lo[a], hi[a]);
+        diag += (hi[a] - lo[a]) * (hi[a] - lo[a]);
+        c[a] /= (double)enc->num_vertices;
+    }
+    diag = sqrt(diag);
+    for (k = 0; k < n; k++) {
+        double v = coord(x32, x64, k), r = fabs(v - enc->origin[k % 3]);
+        if (r > largest_rel)
+            largest_rel = r;
+        if (fabs(v) > largest)
+            largest = fabs(v);
+        spread += (v - c[k % 3]) * (v - c[k % 3]);
+    }
+    enc->origin_set = 1;
+    enc->bound = max_error > 0 ? max_error : rel > 0 ? rel * (extent > 0 ? extent : diag) : 0;
+    /* Relative to the first frame's diagonal, the bound is resolved again from the
+     * first segment's frames as the codec sees them (encode_segment): the same value
+     * up to rounding, the same bytes as before placements. */
+    enc->bound_from_segment = max_error == 0 && rel > 0 && extent == 0;
+    if (rel > 0 && max_error == 0 && !(enc->bound > 0))
+        return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
+                         "max_error_rel: the first frame's bounding box is a point, so a "
+                         "relative bound is 0; give max_error or reference_extent");
+    if (enc->bound > 0 && enc->codec->id == STM_CODEC_TRAJECTORY) {
+        /* Coded values are float32 relative to the origin; float32 input read back as
+         * float32 away from the origin is also rounded at its own magnitude. */
+        double floor_rel = f32_spacing(largest_rel), finest;
+        int far = enc->origin[0] != 0 || enc->origin[1] != 0 || enc->origin[2] != 0;
+        finest = 2 * floor_rel + (x32 && far ? f32_spacing(largest) : 0.0);
+        if (enc->bound < finest)
+            return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
+                             "the error bound %g is finer than float32 can hold here: the "
+                             "coordinates reach %g from the origin (%g, %g, %g)%s; the finest "
+                             "bound achievable is %.3g",
+                             enc->bound, largest_rel, enc->origin[0], enc->origin[1],
+                             enc->origin[2],
+                             x32 && far ? " and are read back as float32 at their own "
+                                          "magnitude"
+                                        : "",
+                             finest);
+    }
+    if (kg_mode(enc) && spread > 0) {
+        /* The KG floor: float32 rounding of every coordinate (uniform, spacing^2 / 12). */
+        double s = f32_spacing(largest_rel);
+        double floor_kg = 100.0 * sqrt((double)n * s * s / 12.0 / spread);
+        if (target_kg < 2 * floor_kg)
+            return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
+                             "target_kg %g %% is finer than float32 can hold for this shape "
+                             "(coordinates reach %g from the origin, spacing %g); the finest "
+                             "target achievable is about %.3g %%",
+                             target_kg, largest_rel, s, 2 * floor_kg);
+    }
+    return STM_OK;
+}
+
+/* The two pushes: float32 (x32) or float64 (x64) frames. */
+static stm_status push_frames(stm_encoder *enc, const float *x32, const double *x64,
+                              size_t num_frames, const double *times)
 {
     size_t f, i, frame_floats;
     stm_status st;
@@ -484,19 +806,25 @@ stm_status stm_encoder_push_frames(stm_encoder *enc, const float *xyz, size_t nu
                          "open the output before pushing frames");
     if (num_frames == 0)
         return STM_OK;
-    if (!xyz)
+    if (!x32 && !x64)
         return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT, "xyz is NULL");
     frame_floats = 3 * (size_t)enc->num_vertices;
     /* Validate the whole batch first, so that a bad batch leaves nothing behind. */
-    for (f = 0; f < num_frames; f++) {
-        const float *p = xyz + f * frame_floats;
-        for (i = 0; i < frame_floats; i++)
-            if (!isfinite(p[i]))
+    for (f = 0; f < num_frames; f++)
+        for (i = 0; i < frame_floats; i++) {
+            double v = coord(x32, x64, f * frame_floats + i);
+            if (!isfinite(v))
                 return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
                                  "frame %llu, vertex %zu: coordinate %c is not finite",
                                  (unsigned long long)(enc->frames_pushed + f), i / 3,
                                  "xyz"[i % 3]);
-    }
+            if (fabs(v) > 1e300)
+                return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
+                                 "frame %llu, vertex %zu: coordinate %c = %g is beyond the "
+                                 "1e300 this library stores",
+                                 (unsigned long long)(enc->frames_pushed + f), i / 3,
+                                 "xyz"[i % 3], v);
+        }
     last = enc->frames_pushed ? enc->times[enc->frames_pushed - 1] : -HUGE_VAL;
     if (times)
         for (f = 0; f < num_frames; f++) {
@@ -515,16 +843,47 @@ stm_status stm_encoder_push_frames(stm_encoder *enc, const float *xyz, size_t nu
                          "the previous frame's time %g",
                          (unsigned long long)enc->frames_pushed,
                          (unsigned long long)enc->frames_pushed, last);
+    if (!enc->origin_set) {
+        st = start_placement(enc, x32, x64);
+        if (st != STM_OK) {
+            enc->origin_set = 0; /* nothing of the batch kept */
+            return st;
+        }
+    }
+    /* Relative to the origin, every coordinate must fit float32 (far beyond the
+     * codecs' own limits, which then apply). */
+    for (f = 0; f < num_frames; f++)
+        for (i = 0; i < frame_floats; i++) {
+            double r = coord(x32, x64, f * frame_floats + i) - enc->origin[i % 3];
+            if (fabs(r) > 1e38)
+                return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
+                                 "frame %llu, vertex %zu: coordinate %c is %g from the origin "
+                                 "of the first frame, more than float32 holds",
+                                 (unsigned long long)(enc->frames_pushed + f), i / 3,
+                                 "xyz"[i % 3], r);
+        }
     for (f = 0; f < num_frames; f++) {
-        double t = times ? times[f] : (double)enc->frames_pushed;
+        double t = times ? times[f] : (double)enc->frames_pushed, conv = 0;
+        float *dst;
         if (remember_time(enc, t) != STM_OK)
             return fail(enc, stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY,
                                        "out of memory (frame times)"));
         if ((st = grow_buffer(enc)) != STM_OK)
             return fail(enc, st);
-        memcpy(enc->buffer + enc->buffered * frame_floats, xyz + f * frame_floats,
-               frame_floats * sizeof(float));
+        dst = enc->buffer + enc->buffered * frame_floats;
+        for (i = 0; i < frame_floats; i++) {
+            double r = coord(x32, x64, f * frame_floats + i) - enc->origin[i % 3];
+            float y = (float)r;
+            double e = fabs((double)y - r);
+            dst[i] = y;
+            if (e > conv)
+                conv = e;
+        }
+        if (enc->frames_pushed == 0)
+            memcpy(enc->ref, dst, frame_floats * sizeof(float));
         enc->buffer_times[enc->buffered] = t;
+        enc->buffer_conv[enc->buffered] = conv;
+        enc->buffer_f64[enc->buffered] = x64 ? 1 : 0;
         enc->buffered++;
         enc->frames_pushed++;
         if (enc->buffered == enc->capacity) {
@@ -538,6 +897,50 @@ stm_status stm_encoder_push_frames(stm_encoder *enc, const float *xyz, size_t nu
         }
     }
     return STM_OK;
+}
+
+stm_status stm_encoder_push_frames(stm_encoder *enc, const float *xyz, size_t num_frames,
+                                   const double *times)
+{
+    if (enc && !xyz && num_frames && check_usable(enc) == STM_OK && enc->state == ENC_OPEN)
+        return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT, "xyz is NULL");
+    return push_frames(enc, xyz ? xyz : NULL, NULL, num_frames, times);
+}
+
+stm_status stm_encoder_push_frames_f64(stm_encoder *enc, const double *xyz, size_t num_frames,
+                                       const double *times)
+{
+    if (enc && !xyz && num_frames && check_usable(enc) == STM_OK && enc->state == ENC_OPEN)
+        return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT, "xyz is NULL");
+    return push_frames(enc, NULL, xyz, num_frames, times);
+}
+
+stm_status stm_encoder_stats(const stm_encoder *enc, stm_error_stats *stats)
+{
+    if (!enc || !stats)
+        return STM_ERROR_INVALID_ARGUMENT;
+    *stats = enc->stats;
+    stm__stats_finish(stats);
+    return STM_OK;
+}
+
+/* What was missed, for the detail message of STM_WARNING_TARGET_MISSED. */
+static stm_status report_missed(stm_encoder *enc)
+{
+    stm_error_stats s;
+    stm_encoder_stats(enc, &s);
+    if (!s.missed)
+        return STM_OK;
+    return stm__fail(enc->detail, STM_WARNING_TARGET_MISSED,
+                     "the file is complete, but it misses %s%s%s%s: KG %.4g %% (target %g), "
+                     "motion error %.4g %% (target %g), largest error %.4g (bound %g)",
+                     s.missed & STM_MISSED_KG ? "the KG target " : "",
+                     s.missed & STM_MISSED_MOTION ? "the motion target " : "",
+                     s.missed & STM_MISSED_BOUND ? "the error bound " : "",
+                     s.missed & STM_MISSED_STED ? "the STED target " : "", s.kg_percent,
+                     stm__param_get(&enc->params, STM_PARAM_TARGET_KG), s.motion_percent,
+                     stm__param_get(&enc->params, STM_PARAM_TARGET_MOTION), s.max_error,
+                     enc->bound);
 }
 
 stm_status stm_encoder_finish(stm_encoder *enc)
@@ -562,5 +965,5 @@ stm_status stm_encoder_finish(stm_encoder *enc)
     enc->state = ENC_FINISHED;
     stm__free(&enc->mem, enc->buffer);
     enc->buffer = NULL;
-    return STM_OK;
+    return report_missed(enc);
 }

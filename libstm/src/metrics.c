@@ -19,6 +19,7 @@
  */
 #include "internal.h"
 #include "mesh.h"
+#include "metrics.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -96,6 +97,113 @@ stm_status stm_metric_kg_error(uint32_t num_vertices, uint64_t num_frames,
     if (!(spread2 > 0.0))
         return STM_ERROR_INVALID_ARGUMENT; /* every frame collapsed to a point */
     *kg_percent = 100.0 * sqrt(error2) / sqrt(spread2);
+    return STM_OK;
+}
+
+/* ---------------------------------------------------------------------------------
+ * Sums by frame (metrics.h), the motion error and the combination of records
+ * ------------------------------------------------------------------------------ */
+
+void stm__error_sums_add(stm__error_sums *s, uint32_t num_vertices, const float *original,
+                         const float *decoded, const float *ref, const float *ref_decoded)
+{
+    double centroid[3] = {0.0, 0.0, 0.0}, e2 = 0.0, d2 = 0.0, m2 = 0.0, me2 = 0.0;
+    double worst = s->max_error;
+    size_t i;
+    int k;
+    for (i = 0; i < num_vertices; i++)
+        for (k = 0; k < 3; k++)
+            centroid[k] += original[3 * i + k];
+    for (k = 0; k < 3; k++)
+        centroid[k] /= (double)num_vertices;
+    for (i = 0; i < 3 * (size_t)num_vertices; i++) {
+        double a = original[i], b = decoded[i], spread = a - centroid[i % 3], err = a - b;
+        d2 += spread * spread;
+        e2 += err * err;
+        if (fabs(err) > worst)
+            worst = fabs(err);
+        if (ref) {
+            double motion = a - (double)ref[i];
+            double motion_err = motion - (b - (double)ref_decoded[i]);
+            m2 += motion * motion;
+            me2 += motion_err * motion_err;
+        }
+    }
+    s->kg_num += e2;
+    s->kg_den += d2;
+    s->motion_num += me2;
+    s->motion_den += m2;
+    s->max_error = worst;
+    s->num_frames++;
+}
+
+double stm__percent(double num, double den)
+{
+    return den > 0 ? 100.0 * sqrt(num / den) : NAN;
+}
+
+void stm__stats_start(stm_error_stats *stats)
+{
+    memset(stats, 0, sizeof(*stats));
+    stats->recorded = 1;
+}
+
+void stm__stats_add(stm_error_stats *stats, double kg_num, double kg_den, double max_error,
+                    double motion_num, double motion_den, double sted, uint64_t num_frames,
+                    uint32_t missed)
+{
+    /* STED is carried frame-weighted in the sted field until stm__stats_finish (a
+     * NaN, not measured, makes the whole NaN). */
+    stats->sted += sted * (double)num_frames;
+    stats->kg_num += kg_num;
+    stats->kg_den += kg_den;
+    stats->motion_num += motion_num;
+    stats->motion_den += motion_den;
+    if (max_error > stats->max_error || max_error != max_error)
+        stats->max_error = max_error;
+    stats->num_frames += num_frames;
+    stats->missed |= missed;
+}
+
+void stm__stats_finish(stm_error_stats *stats)
+{
+    stats->kg_percent = stm__percent(stats->kg_num, stats->kg_den);
+    stats->motion_percent = stm__percent(stats->motion_num, stats->motion_den);
+    stats->sted = stats->num_frames ? stats->sted / (double)stats->num_frames : NAN;
+    if (!stats->recorded) {
+        stats->kg_percent = stats->motion_percent = stats->sted = stats->max_error = NAN;
+        stats->kg_num = stats->kg_den = stats->motion_num = stats->motion_den = NAN;
+    }
+}
+
+stm_status stm_metric_motion_error(uint32_t num_vertices, uint64_t num_frames,
+                                   const float *original, const float *decoded,
+                                   const float *reference, const float *decoded_reference,
+                                   double *motion_percent)
+{
+    size_t per_frame = (size_t)3 * num_vertices, f;
+    stm__error_sums s;
+    stm_status st;
+    if (!motion_percent || (!reference) != (!decoded_reference))
+        return STM_ERROR_INVALID_ARGUMENT;
+    st = check_animation(num_vertices, num_frames, original, decoded);
+    if (st != STM_OK)
+        return st;
+    if (reference) {
+        st = check_animation(num_vertices, 1, reference, decoded_reference);
+        if (st != STM_OK)
+            return st;
+    } else {
+        reference = original;
+        decoded_reference = decoded;
+    }
+    memset(&s, 0, sizeof(s));
+    for (f = 0; f < (size_t)num_frames; f++)
+        stm__error_sums_add(&s, num_vertices, original + f * per_frame,
+                            decoded + f * per_frame, reference, decoded_reference);
+    if (!(s.motion_den > 0.0))
+        return STM_ERROR_INVALID_ARGUMENT; /* nothing moves */
+    *motion_percent = stm__percent(s.motion_num, s.motion_den);
     return STM_OK;
 }
 

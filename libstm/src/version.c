@@ -32,6 +32,7 @@ const char *stm_status_string(stm_status status)
     case STM_ERROR_UNSUPPORTED: return "unsupported format version, codec or parameter";
     case STM_ERROR_BAD_STATE: return "call not allowed in the object's current state";
     case STM_ERROR_NUMERIC: return "numerical failure in LAPACK";
+    case STM_WARNING_TARGET_MISSED: return "the file is complete but misses a target";
     }
     return "unknown status";
 }
@@ -62,6 +63,7 @@ const stm__param_info stm__param_table[STM__NUM_PARAMS] = {
     {STM_PARAM_LONG_BLOCK_FRAMES, "long_block_frames", 2, 65536, 512, 1, STM__RECORD_ALWAYS, 0},
     {STM_PARAM_BUFFER_MB, "buffer_mb", 1, 1048576, 1024, 1, STM__RECORD_ALWAYS, 0},
     {STM_PARAM_REFERENCE_EXTENT, "reference_extent", 0, 1e300, 0, 0, STM__RECORD_IF_SET, 0},
+    {STM_PARAM_TARGET_MOTION, "target_motion", 0, 100, 5, 0, STM__RECORD_IF_SET, 0},
     /* Experimental (stm.h, STM_EXPERIMENTAL): tuning knobs of the trajectory codec. */
     {STM_PARAM_EXPERIMENTAL_KEEP_FACTOR, "experimental_keep_factor", 0, 1e9, 0, 0,
      STM__RECORD_IF_SET, 1},

@@ -34,10 +34,23 @@ typedef struct stm__group_desc {
     uint32_t components;
 } stm__group_desc;
 
+/* The segment record of format 1.2 (docs/format.md): where the coded positions sit
+ * and what the encoder achieved.  Decoded coordinates are origin + coded values. */
+#define STM__SEGM_RECORD_SIZE 84       /* bytes after its size field, format 1.2 */
+#define STM__PLACE_FLOAT64 1u          /* placement flag: the input was float64 */
+typedef struct stm__segment_record {
+    int present;                   /* 0: a segment before format 1.2 (origin 0) */
+    uint32_t placement;            /* STM__PLACE_* */
+    double origin[3];
+    uint32_t missed;               /* STM_MISSED_* */
+    double kg_num, kg_den, max_error, motion_num, motion_den, sted; /* NaN: unknown */
+} stm__segment_record;
+
 /* A parsed SEGM body.  Pointers point into the body buffer, except labels, which are
  * inflated into memory owned by the structure (NULL when there is one group). */
 typedef struct stm__segment {
     uint32_t index, codec, num_frames, seg_case, num_groups, quant_bits;
+    stm__segment_record record;
     uint64_t first_frame;
     const uint8_t *times;          /* num_frames little-endian f64 */
     stm__group_desc *groups;       /* owned */
@@ -64,7 +77,8 @@ stm_status stm__write_conn(stm__sink *sink, const stm__mem *mem, const stm__cell
                            int level, int coded, char *detail);
 
 /* Writes a SEGM chunk.  `labels` (num_vertices entries) may be NULL when
- * num_groups == 1.  `payload` is the zlib stream of payload_raw_size bytes. */
+ * num_groups == 1.  `payload` is the zlib stream of payload_raw_size bytes.  The
+ * segment's record is written when seg->record.present (format 1.2). */
 stm_status stm__write_segment(stm__sink *sink, const stm__mem *mem, const stm__segment *seg,
                               const double *times, uint32_t num_vertices,
                               const uint32_t *labels, int level, const uint8_t *payload,

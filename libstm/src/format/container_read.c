@@ -6,6 +6,7 @@
 #include "coding/conn_codec.h"
 #include "coding/zlib_codec.h"
 
+#include <float.h>
 #include <math.h>
 
 stm_status stm__read_header(const stm__source *src, const stm__mem *mem, stm__header *hdr,
@@ -228,12 +229,54 @@ done:
     return st;
 }
 
+/* A figure of the record: NaN (not measured) or finite and >= 0. */
+static int valid_figure(double x)
+{
+    return x != x || (x >= 0 && x <= DBL_MAX);
+}
+
+/* The segment record of format 1.2 (docs/format.md); the cursor ends after it. */
+static stm_status parse_record(stm__cursor *c, stm__segment_record *r, char *detail)
+{
+    uint32_t size = stm__take_u32(c), i;
+    const uint8_t *start;
+    stm__cursor rc;
+    if (c->bad || size < STM__SEGM_RECORD_SIZE || size > c->left)
+        return stm__fail(detail, STM_ERROR_CORRUPT, "segment record is cut short");
+    start = stm__take(c, size); /* later minor versions may append fields */
+    rc.p = start;
+    rc.left = size;
+    rc.bad = 0;
+    r->present = 1;
+    r->placement = stm__take_u32(&rc);
+    for (i = 0; i < 3; i++)
+        r->origin[i] = stm__take_f64(&rc);
+    r->missed = stm__take_u32(&rc);
+    (void)stm__take_u32(&rc);
+    r->kg_num = stm__take_f64(&rc);
+    r->kg_den = stm__take_f64(&rc);
+    r->max_error = stm__take_f64(&rc);
+    r->motion_num = stm__take_f64(&rc);
+    r->motion_den = stm__take_f64(&rc);
+    r->sted = stm__take_f64(&rc);
+    if (rc.bad || r->placement > STM__PLACE_FLOAT64 || r->missed > 15)
+        return stm__fail(detail, STM_ERROR_CORRUPT, "segment record is invalid");
+    for (i = 0; i < 3; i++)
+        if (!(fabs(r->origin[i]) <= 1e300))
+            return stm__fail(detail, STM_ERROR_CORRUPT, "segment origin is not finite");
+    if (!valid_figure(r->kg_num) || !valid_figure(r->kg_den) ||
+        !valid_figure(r->max_error) || !valid_figure(r->motion_num) ||
+        !valid_figure(r->motion_den) || !valid_figure(r->sted))
+        return stm__fail(detail, STM_ERROR_CORRUPT, "segment record is invalid");
+    return STM_OK;
+}
+
 stm_status stm__parse_segment(const stm__mem *mem, const uint8_t *body, size_t size,
                               uint32_t num_vertices, stm__group_rule rule, stm__segment *seg,
                               char *detail)
 {
     stm__cursor c;
-    uint32_t g, labels_encoding;
+    uint32_t g, labels_encoding, extension;
     uint64_t labels_size, vertex_sum = 0;
     const uint8_t *labels_z;
     stm_status st = STM_OK;
@@ -271,10 +314,11 @@ stm_status stm__parse_segment(const stm__mem *mem, const uint8_t *body, size_t s
             st = STM_ERROR_CORRUPT;
     }
     labels_encoding = stm__take_u32(&c);
-    (void)stm__take_u32(&c);
+    extension = stm__take_u32(&c); /* reserved (0) before format 1.2 */
     labels_size = stm__take_u64(&c);
     if (c.bad || st != STM_OK || vertex_sum != num_vertices || labels_size > c.left ||
         (seg->num_groups == 1) != (labels_encoding == 0) || labels_encoding > 1 ||
+        extension > 1 ||
         (labels_encoding == 0 && labels_size != 0)) {
         st = stm__fail(detail, STM_ERROR_CORRUPT, "segment group table is inconsistent");
         goto fail;
@@ -315,6 +359,11 @@ stm_status stm__parse_segment(const stm__mem *mem, const uint8_t *body, size_t s
             st = stm__fail(detail, st, "segment labels are invalid");
             goto fail;
         }
+    }
+    if (extension & 1) {
+        st = parse_record(&c, &seg->record, detail);
+        if (st != STM_OK)
+            goto fail;
     }
     seg->payload_raw_size = stm__take_u64(&c);
     seg->payload_size = stm__take_u64(&c);

@@ -191,8 +191,28 @@ stm_status stm__write_segment(stm__sink *sink, const stm__mem *mem, const stm__s
             goto done;
     }
     stm__buf_put_u32(&head, seg->num_groups > 1 ? 1 : 0);
-    stm__buf_put_u32(&head, 0);
+    stm__buf_put_u32(&head, seg->record.present ? 1 : 0); /* extension flags */
     stm__buf_put_u64(&head, lab.size);
+    if (!stm__buf_reserve(&tail, 4 + STM__SEGM_RECORD_SIZE + 16)) {
+        st = STM_ERROR_OUT_OF_MEMORY;
+        goto done;
+    }
+    if (seg->record.present) {
+        /* Format 1.2: the segment record, between the labels and the payload. */
+        const stm__segment_record *r = &seg->record;
+        stm__buf_put_u32(&tail, STM__SEGM_RECORD_SIZE);
+        stm__buf_put_u32(&tail, r->placement);
+        for (i = 0; i < 3; i++)
+            stm__buf_put_f64(&tail, r->origin[i]);
+        stm__buf_put_u32(&tail, r->missed);
+        stm__buf_put_u32(&tail, 0);
+        stm__buf_put_f64(&tail, r->kg_num);
+        stm__buf_put_f64(&tail, r->kg_den);
+        stm__buf_put_f64(&tail, r->max_error);
+        stm__buf_put_f64(&tail, r->motion_num);
+        stm__buf_put_f64(&tail, r->motion_den);
+        stm__buf_put_f64(&tail, r->sted);
+    }
     if (!stm__buf_put_u64(&tail, seg->payload_raw_size) ||
         !stm__buf_put_u64(&tail, payload_size)) {
         st = STM_ERROR_OUT_OF_MEMORY;

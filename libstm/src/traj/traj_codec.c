@@ -23,24 +23,12 @@ typedef struct traj_encoder {
     stm__tri_mesh tri;              /* the triangles of the spatial prediction */
     uint32_t *labels;               /* the chosen grouping of a long block */
     uint32_t *trial_labels;
-    double max_error;               /* absolute; STM_PARAM_MAX_ERROR_REL resolved */
-    int max_error_resolved;
     double keep_factor;             /* STM_PARAM_EXPERIMENTAL_KEEP_FACTOR (0: auto) */
     uint32_t max_groups;            /* STM_PARAM_EXPERIMENTAL_MAX_GROUPS */
     stm__buf payload, trial;
     stm__group_desc *desc;
     uint32_t desc_capacity;
 } traj_encoder;
-
-/* The bounding-box diagonal of frame 0 of a view: the reference length of
- * STM_PARAM_MAX_ERROR_REL when the caller declares none (stm.h). */
-static double first_frame_diagonal(const stm__frames_view *view)
-{
-    double box[6] = {HUGE_VAL, HUGE_VAL, HUGE_VAL, -HUGE_VAL, -HUGE_VAL, -HUGE_VAL}, d = 0;
-    if (stm_metric_bbox(view->num_vertices, 1, view->frames, box, &d) != STM_OK)
-        return 0;
-    return d;
-}
 
 /* Room for G group descriptions. */
 static stm_status reserve_desc(traj_encoder *enc, uint32_t G, char *detail)
@@ -283,26 +271,20 @@ static stm_status traj_encode_segment(stm__payload_encoder *e, const stm__segmen
     const stm__encoder_env *env = e->env;
     stm__traj_settings set;
     stm_status st;
-    if (!enc->max_error_resolved) {
-        /* STM_PARAM_MAX_ERROR_REL without a declared extent: relative to the first
-         * frame's bounding-box diagonal (stm.h). */
-        enc->max_error = stm__param_get(env->params, STM_PARAM_MAX_ERROR_REL) *
-                         first_frame_diagonal(view);
-        enc->max_error_resolved = 1;
-        if (!(enc->max_error > 0))
-            return stm__fail(detail, STM_ERROR_INVALID_ARGUMENT,
-                             "max_error_rel: the first frame's bounding box is a point, so a "
-                             "relative bound is 0; give max_error or reference_extent");
-    }
+    if (e->bound > 0 && !(e->bound - e->bound_margin > 0))
+        return stm__fail(detail, STM_ERROR_INVALID_ARGUMENT,
+                         "the error bound %g leaves nothing once the float32 rounding of the "
+                         "coordinates (%g) is taken from it", e->bound, e->bound_margin);
     st = reserve_desc(enc, plan->num_groups > TRAJ_MAX_GROUPS ? plan->num_groups
                                                               : TRAJ_MAX_GROUPS, detail);
     if (st != STM_OK)
         return st;
     memset(&set, 0, sizeof(set));
     set.step = stm__param_get(env->params, STM_PARAM_STEP);
-    set.target_kg = stm__param_get(env->params, STM_PARAM_TARGET_KG);
+    set.target_kg = e->target_kg > 0 ? e->target_kg
+                                     : stm__param_get(env->params, STM_PARAM_TARGET_KG);
     set.target_sted = stm__param_get(env->params, STM_PARAM_TARGET_STED);
-    set.max_error = enc->max_error;
+    set.max_error = e->bound > 0 ? e->bound - e->bound_margin : 0;
     set.keep_factor = enc->keep_factor;
     set.cells = env->cells;
     if (plan->num_groups > 1)
@@ -340,7 +322,6 @@ static stm_status traj_encoder_create(const stm__codec_ops *ops, const stm__enco
 {
     const stm__mem *mem = env->mem;
     traj_encoder *enc = (traj_encoder *)stm__alloc(mem, sizeof(*enc));
-    double extent, rel;
     stm_status st;
     *out = NULL;
     if (!enc)
@@ -361,18 +342,6 @@ static stm_status traj_encoder_create(const stm__codec_ops *ops, const stm__enco
     }
     enc->keep_factor = stm__param_get(env->params, STM_PARAM_EXPERIMENTAL_KEEP_FACTOR);
     enc->max_groups = stm__param_u32(env->params, STM_PARAM_EXPERIMENTAL_MAX_GROUPS);
-    /* The bound: absolute, or relative to the declared extent (resolved now), or to
-     * the first frame's diagonal (resolved with the first segment). */
-    enc->max_error = stm__param_get(env->params, STM_PARAM_MAX_ERROR);
-    rel = stm__param_get(env->params, STM_PARAM_MAX_ERROR_REL);
-    extent = stm__param_get(env->params, STM_PARAM_REFERENCE_EXTENT);
-    enc->max_error_resolved = 1;
-    if (enc->max_error == 0 && rel > 0) {
-        if (extent > 0)
-            enc->max_error = rel * extent;
-        else
-            enc->max_error_resolved = 0;
-    }
     *out = &enc->base;
     return STM_OK;
 }
