@@ -4,7 +4,8 @@
  * argument parsing, the progress line, inputs, cells, JSON).
  *
  * Exit status: 0 success, 1 usage error (bad command line, parameter out of range),
- * 2 data or I/O error (missing or malformed input, corrupt .stm, write failure).
+ * 2 data or I/O error (missing or malformed input, corrupt .stm, write failure), 3 a
+ * complete output that misses its target (encode without --accept-miss).
  * Errors are one line on stderr starting with "stm: error: ", printed by report().
  *
  * Include this header first: it sets the POSIX feature macros that the system
@@ -27,7 +28,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
-enum { EXIT_USAGE = 1, EXIT_DATA = 2 };
+enum { EXIT_USAGE = 1, EXIT_DATA = 2, EXIT_MISSED = 3 };
 
 /* Frames handed to the encoder (and decoded) per batch, and the memory cap of a batch. */
 #define BATCH_FRAMES 16

@@ -28,6 +28,8 @@ static const param_flag param_flags[] = {
     {"--eta", STM_PARAM_ETA, "N", "eta, rings of overlap per vertex group (4.4)"},
     {"--lambda", STM_PARAM_LAMBDA, "X", "lambda, kernel parameter of Eq. 3 (0 = auto)"},
     {"--target-kg", STM_PARAM_TARGET_KG, "X", "trajectory codec: target KG error, percent"},
+    {"--target-motion", STM_PARAM_TARGET_MOTION, "X",
+     "trajectory codec with --target-kg: target motion error, percent (0 = none)"},
     {"--target-sted", STM_PARAM_TARGET_STED, "X", "trajectory codec: target STED (a fraction)"},
     {"--step", STM_PARAM_STEP, "D", "trajectory codec: fixed step (0 = rate control)"},
     {"--max-error", STM_PARAM_MAX_ERROR, "E", "trajectory codec: bound on every coordinate"},
@@ -87,6 +89,8 @@ void print_encode_help(FILE *out)
         }
     }
     fprintf(out, "  --quiet                no progress line\n");
+    fprintf(out, "  --accept-miss          a file that misses its target (KG, motion, bound) is\n"
+                 "                         kept with a warning and exit status 0 (else 3)\n");
 }
 
 /* The bounding-box diagonal of every frame of an animation file (a separate pass). */
@@ -137,6 +141,7 @@ static int animation_diagonal(const char *path, double *diag)
 typedef struct encode_options {
     const char *input, *output, *mesh_path;
     int quiet;
+    int accept_miss;      /* --accept-miss: a missed target is a warning, exit 0 */
     int help_shown;       /* --help: the help is printed, nothing else is done */
     double max_error_rel; /* 0 when not given */
 } encode_options;
@@ -262,6 +267,10 @@ static int parse_encode_args(int argc, char **argv, stm_encoder *enc, encode_opt
             if ((rc = reject_inline_value(&a)) != 0)
                 return rc;
             o->quiet = 1;
+        } else if (args_is(&a, "--accept-miss", NULL)) {
+            if ((rc = reject_inline_value(&a)) != 0)
+                return rc;
+            o->accept_miss = 1;
         } else if ((rc = parse_encode_option(&a, enc, o)) != 0) {
             return rc;
         }
@@ -454,17 +463,31 @@ static int run_encoder(stm_encoder *enc, encode_input *in, const encode_options 
             /* Renamed to the output, or removed: nothing for the handler any more (an
              * interruption from here on leaves a complete output, or none). */
             interrupt_set_file(NULL);
-            if (st != STM_OK)
+            if (st != STM_OK && st != STM_WARNING_TARGET_MISSED)
                 rc = report(EXIT_DATA, "%s: %s", o->output,
                             detail_or_status(stm_encoder_error_detail(enc), st));
         }
         if (rc == 0) {
             uint64_t bytes = stm_encoder_bytes_written(enc);
+            stm_error_stats es;
+            stm_encoder_stats(enc, &es);
             printf("encoded %s -> %s: %llu frames, %lu vertices, %llu bytes, %.4f bpvf, "
                    "%.2f s\n",
                    o->input, o->output, (unsigned long long)in->num_frames,
                    (unsigned long)V, (unsigned long long)bytes,
                    stm_metric_bpvf(bytes, V, in->num_frames), now_seconds() - t0);
+            printf("achieved: KG %.4g %%, motion error %.4g %%, largest error %.4g\n",
+                   es.kg_percent, es.motion_percent, es.max_error);
+            if (st == STM_WARNING_TARGET_MISSED) {
+                /* The file is complete; a miss is never a plain success (issue 14). */
+                if (o->accept_miss)
+                    warning("%s: %s (kept: --accept-miss)", o->output,
+                            stm_encoder_error_detail(enc));
+                else
+                    rc = report(EXIT_MISSED, "%s: %s; the file is kept (give --accept-miss to "
+                                             "exit 0)",
+                                o->output, stm_encoder_error_detail(enc));
+            }
         }
     }
     free(buf);

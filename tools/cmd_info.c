@@ -29,6 +29,8 @@ typedef struct segment_row {
     uint32_t seg_case, codec, num_groups;
     uint32_t *group_vertices;
     uint32_t *group_components;
+    stm_error_stats stats; /* what the encoder recorded (format 1.2) */
+    double origin[3];
 } segment_row;
 
 /* What `stm info` prints, read from the decoder once. */
@@ -42,6 +44,8 @@ typedef struct file_info {
     double bpvf, bpvf_nc; /* the whole file; without the CONN chunk (if known) */
     double *times;        /* every frame's */
     segment_row *rows;    /* num_segments */
+    stm_error_stats stats; /* the whole file's */
+    unsigned precision;   /* of the input: 32 or 64 */
 } file_info;
 
 static void file_info_free(file_info *fi)
@@ -104,6 +108,10 @@ static int read_segment(file_info *fi, uint32_t s)
             st = stm_decoder_segment_group(fi->dec, s, g, &r->group_vertices[g],
                                            &r->group_components[g]);
     }
+    if (st == STM_OK)
+        st = stm_decoder_segment_stats(fi->dec, s, &r->stats);
+    if (st == STM_OK)
+        st = stm_decoder_segment_origin(fi->dec, s, r->origin);
     if (st != STM_OK)
         return report(EXIT_DATA, "%s: segment %lu: %s", fi->input, (unsigned long)s,
                       detail_or_status(stm_decoder_error_detail(fi->dec), st));
@@ -146,7 +154,44 @@ static int read_file_info(const char *input, file_info *fi)
     for (s = 0; s < fi->num_segments; ++s)
         if ((rc = read_segment(fi, s)) != 0)
             return rc;
+    if (fi->num_segments && (st = stm_decoder_stats(fi->dec, &fi->stats)) != STM_OK)
+        return report(EXIT_DATA, "%s: %s", input,
+                      detail_or_status(stm_decoder_error_detail(fi->dec), st));
+    fi->precision = stm_decoder_input_precision(fi->dec);
     return 0;
+}
+
+/* The names of the missed promises ("" when none), for the text and the JSON. */
+static const char *missed_names(uint32_t missed, char *buf, size_t size)
+{
+    static const char *const names[] = {"kg", "motion", "bound", "sted"};
+    size_t k, used = 0;
+    buf[0] = 0;
+    for (k = 0; k < 4; ++k)
+        if (missed & (1u << k)) {
+            int n = snprintf(buf + used, size - used, "%s%s", used ? "," : "", names[k]);
+            if (n < 0 || (size_t)n >= size - used)
+                break;
+            used += (size_t)n;
+        }
+    return buf;
+}
+
+/* The recorded figures as JSON members (null where not recorded). */
+static void print_stats_json(FILE *o, const stm_error_stats *es)
+{
+    char names[64];
+    fputs("\"kg_percent\": ", o);
+    json_number(o, es->recorded ? es->kg_percent : NAN);
+    fputs(", \"motion_percent\": ", o);
+    json_number(o, es->recorded ? es->motion_percent : NAN);
+    fputs(", \"max_error\": ", o);
+    json_number(o, es->recorded ? es->max_error : NAN);
+    fputs(", \"missed\": ", o);
+    if (es->recorded)
+        json_string(o, missed_names(es->missed, names, sizeof names));
+    else
+        fputs("null", o);
 }
 
 /* ---------------------------------------------------------------------------------
@@ -192,7 +237,13 @@ static void print_segments_json(FILE *o, const file_info *fi)
             fprintf(o, "%s{\"vertices\": %lu, \"components\": %lu}", g ? ", " : "",
                     (unsigned long)r->group_vertices[g],
                     (unsigned long)r->group_components[g]);
-        fputs("]}", o);
+        fputs("], \"origin\": [", o);
+        for (g = 0; g < 3; ++g) {
+            json_number(o, r->origin[g]);
+            fputs(g < 2 ? ", " : "], ", o);
+        }
+        print_stats_json(o, &r->stats);
+        fputs("}", o);
     }
     fputs(fi->num_segments ? "\n  ]\n}\n" : "]\n}\n", o);
 }
@@ -225,6 +276,10 @@ static void print_info_json(const file_info *fi)
     json_number(o, fi->bpvf);
     fputs(",\n  \"bpvf_without_connectivity\": ", o);
     json_number(o, fi->conn_bytes ? fi->bpvf_nc : NAN);
+    fprintf(o, ",\n  \"input_precision\": %u", fi->precision);
+    fputs(",\n  \"achieved\": {", o);
+    print_stats_json(o, &fi->stats);
+    fputs("}", o);
     print_params_json(o, fi->dec);
     print_segments_json(o, fi);
 }
@@ -255,16 +310,22 @@ static uint64_t print_segments_text(const file_info *fi)
     uint64_t seg_bytes = 0;
     uint32_t s, g;
     printf("segments:        %lu\n", (unsigned long)fi->num_segments);
-    printf("  %5s  %-17s %4s %5s %6s %10s  %s\n", "#", "frames", "case", "codec",
-           "groups", "bytes", "vertices/components per group");
+    printf("  %5s  %-17s %4s %5s %6s %10s %9s %9s %10s %-7s %s\n", "#", "frames", "case",
+           "codec", "groups", "bytes", "KG %", "motion %", "max error", "missed",
+           "vertices/components per group");
     for (s = 0; s < fi->num_segments; ++s) {
         const segment_row *r = &fi->rows[s];
         char range[48];
         snprintf(range, sizeof range, "%llu-%llu", (unsigned long long)r->first_frame,
                  (unsigned long long)(r->first_frame + r->num_frames - 1));
-        printf("  %5lu  %-17s %4lu %5lu %6lu %10llu  ", (unsigned long)s, range,
-               (unsigned long)r->seg_case, (unsigned long)r->codec,
-               (unsigned long)r->num_groups, (unsigned long long)r->bytes);
+        char names[64];
+        printf("  %5lu  %-17s %4lu %5lu %6lu %10llu %9.4g %9.4g %10.4g %-7s ", (unsigned long)s,
+               range, (unsigned long)r->seg_case, (unsigned long)r->codec,
+               (unsigned long)r->num_groups, (unsigned long long)r->bytes,
+               r->stats.kg_percent, r->stats.motion_percent, r->stats.max_error,
+               !r->stats.recorded ? "-"
+               : r->stats.missed  ? missed_names(r->stats.missed, names, sizeof names)
+                                  : "no");
         for (g = 0; g < r->num_groups; ++g)
             printf("%s%lu/%lu", g ? " " : "", (unsigned long)r->group_vertices[g],
                    (unsigned long)r->group_components[g]);
@@ -289,6 +350,21 @@ static void print_info_text(const file_info *fi)
     else
         printf("frames:          0\n");
     printf("truncated:       %s\n", stm_decoder_is_truncated(fi->dec) ? "yes" : "no");
+    printf("input precision: float%u\n", fi->precision);
+    if (fi->num_segments) {
+        const segment_row *r0 = &fi->rows[0];
+        printf("origin:          %.17g %.17g %.17g (segment 0)\n", r0->origin[0],
+               r0->origin[1], r0->origin[2]);
+    }
+    if (fi->stats.recorded) {
+        char names[64];
+        printf("achieved:        KG %.4g %%, motion error %.4g %%, largest error %.4g%s%s\n",
+               fi->stats.kg_percent, fi->stats.motion_percent, fi->stats.max_error,
+               fi->stats.missed ? "; MISSED: " : "",
+               fi->stats.missed ? missed_names(fi->stats.missed, names, sizeof names) : "");
+    } else {
+        printf("achieved:        not recorded (format before 1.2)\n");
+    }
     print_params_text(fi->dec);
     seg_bytes = print_segments_text(fi);
     printf("total bytes:     %llu (segments %llu", (unsigned long long)fi->file_size,

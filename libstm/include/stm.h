@@ -719,6 +719,13 @@ STM_API unsigned stm_decoder_input_precision(stm_decoder *dec);
 STM_API stm_status stm_decoder_segment_stats(stm_decoder *dec, uint32_t segment,
                                              stm_error_stats *stats);
 
+/** The origin of segment s (format 1.2; 0, 0, 0 before): its coded positions are
+ *  relative to it, and decoding adds it in double.  Reads and checks the segment's
+ *  chunk; never decodes.  Returns what stm_decoder_segment_info() returns, and
+ *  STM_ERROR_INVALID_ARGUMENT for a NULL origin. */
+STM_API stm_status stm_decoder_segment_origin(stm_decoder *dec, uint32_t segment,
+                                              double origin[3]);
+
 /** The figures of the whole file: every segment's record combined as
  *  stm_encoder_stats() does (recorded = 1 only if every segment has one).  Reads every
  *  segment chunk, decodes none.  Same statuses as stm_decoder_segment_stats(). */

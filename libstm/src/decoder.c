@@ -30,7 +30,15 @@ struct stm_decoder {
     stm__buf conn;                   /* the CONN body until decoded */
     int cells_ready;
     stm__cells cells;
-    uint64_t data_start;             /* end of the CONN chunk */
+    uint64_t conn_end;               /* end of the CONN chunk */
+    uint64_t data_start;             /* where the segments start: conn_end, or after REFS */
+    /* The reference frame of displacement segments (format 1.2's REFS chunk): its
+     * body and parsed header, and once a displacement segment is decoded, the frame
+     * itself relative to the origin, in double. */
+    stm__buf refs_body;
+    stm__segment refs;
+    int has_refs;
+    double *ref;
     stm__stream_index index;         /* the segments and the frame times */
 
     /* The parsed segment: its chunk in body, its header in seg (pointers into body). */
@@ -45,6 +53,7 @@ struct stm_decoder {
     int64_t decoded;                 /* segment index, -1 if none */
     stm__payload_decoder *decoded_by;
     double origin[3];                /* the decoded segment's origin (format 1.2) */
+    int displaced;                   /* 1: the decoded segment adds dec->ref */
     float *scratch;                  /* one frame, for stm_decoder_read_frames_f64 */
 };
 
@@ -65,6 +74,7 @@ stm_status stm_decoder_create(stm_decoder **out, const stm_allocator *allocator)
     dec->decoded = -1;
     stm__buf_init(&dec->body, &dec->mem);
     stm__buf_init(&dec->conn, &dec->mem);
+    stm__buf_init(&dec->refs_body, &dec->mem);
     *out = dec;
     return STM_OK;
 }
@@ -96,6 +106,14 @@ static void close_stream(stm_decoder *dec)
     stm__buf_init(&dec->conn, &dec->mem);
     stm__stream_index_free(&dec->mem, &dec->index);
     dec->data_start = 0;
+    dec->conn_end = 0;
+    if (dec->has_refs)
+        stm__segment_free(&dec->mem, &dec->refs);
+    dec->has_refs = 0;
+    stm__buf_free(&dec->refs_body);
+    stm__buf_init(&dec->refs_body, &dec->mem);
+    stm__free(&dec->mem, dec->ref);
+    dec->ref = NULL;
     dec->is_open = 0;
     memset(&dec->header, 0, sizeof(dec->header));
 }
@@ -144,6 +162,46 @@ static stm_status check_vertex_count(stm_decoder *dec)
     return STM_OK;
 }
 
+/* A REFS chunk right after CONN (format 1.2): read, checked and parsed now, decoded
+ * with the first displacement segment.  A stream cut inside it has no segment. */
+static stm_status read_refs(stm_decoder *dec)
+{
+    uint32_t tag, crc;
+    uint64_t size;
+    char scratch[STM__DETAIL_SIZE];
+    stm_status st = stm__read_chunk_header(&dec->source, dec->conn_end, &tag, &size, &crc,
+                                           scratch);
+    if (st != STM_OK || tag != STM__TAG_REFS)
+        return STM_OK; /* no reference (or nothing more): segments start here */
+    st = stm__read_chunk_body(&dec->source, dec->conn_end, size, crc, &dec->refs_body,
+                              dec->detail);
+    if (st == STM_ERROR_TRUNCATED && !stm__has_valid_trailer(&dec->source))
+        return STM_OK; /* cut inside the reference: a stream without segments */
+    if (st == STM_OK && dec->refs_body.size >= 8) {
+        /* The header's vertex count against the chunk, as for the first segment. */
+        const stm__codec_ops *ops = stm__codec_find(stm__get_u32(dec->refs_body.data + 4));
+        if (ops && ops->max_vertices(size) < dec->header.num_vertices)
+            return stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                             "the header's %u vertices cannot be coded in the reference "
+                             "frame's %llu bytes",
+                             (unsigned)dec->header.num_vertices, (unsigned long long)size);
+    }
+    if (st == STM_OK)
+        st = stm__parse_segment(&dec->mem, dec->refs_body.data, dec->refs_body.size,
+                                dec->header.num_vertices, stm__codec_group_fits, &dec->refs,
+                                dec->detail);
+    if (st == STM_OK && (dec->refs.num_frames != 1 || !dec->refs.record.present ||
+                         (dec->refs.record.placement & STM__PLACE_DISPLACEMENT))) {
+        stm__segment_free(&dec->mem, &dec->refs);
+        st = stm__fail(dec->detail, STM_ERROR_CORRUPT, "the reference frame is invalid");
+    }
+    if (st != STM_OK)
+        return st == STM_ERROR_TRUNCATED ? STM_ERROR_CORRUPT : st;
+    dec->has_refs = 1;
+    dec->data_start = dec->conn_end + STM__CHUNK_HEADER + size;
+    return STM_OK;
+}
+
 static stm_status open_stream(stm_decoder *dec)
 {
     stm_status st;
@@ -151,11 +209,14 @@ static stm_status open_stream(stm_decoder *dec)
     st = stm__read_header(&dec->source, &dec->mem, &dec->header, dec->detail);
     if (st == STM_OK) {
         st = stm__read_conn_chunk(&dec->source, dec->header.header_size, &dec->header,
-                                  &dec->conn, &dec->data_start, dec->detail);
+                                  &dec->conn, &dec->conn_end, dec->detail);
         if (st == STM_ERROR_TRUNCATED && stm__has_valid_trailer(&dec->source))
             st = stm__fail(dec->detail, STM_ERROR_CORRUPT,
                            "the connectivity chunk runs past the end of a complete stream");
+        dec->data_start = dec->conn_end;
     }
+    if (st == STM_OK && dec->header.minor >= 2)
+        st = read_refs(dec);
     if (st == STM_OK)
         st = stm__read_stream_index(&dec->source, &dec->mem, dec->data_start,
                                     dec->header.num_vertices, stm__codec_group_fits,
@@ -253,7 +314,7 @@ static stm_status ensure_cells(stm_decoder *dec)
 
 uint64_t stm_decoder_connectivity_bytes(const stm_decoder *dec)
 {
-    return dec && dec->is_open ? dec->data_start - dec->header.header_size : 0;
+    return dec && dec->is_open ? dec->conn_end - dec->header.header_size : 0;
 }
 
 static stm_status check_open(stm_decoder *dec)
@@ -375,6 +436,44 @@ static stm_status ensure_parsed(stm_decoder *dec, uint32_t s)
     return STM_OK;
 }
 
+/* The reference frame of displacement segments, decoded once with the payload decoder
+ * of their codec (which then holds nothing: the segment is decoded next). */
+static stm_status decode_reference(stm_decoder *dec, stm__payload_decoder *d,
+                                   const stm__codec_ops *ops)
+{
+    size_t n = 3 * (size_t)dec->header.num_vertices, i;
+    float *frame;
+    stm_status st;
+    if (!dec->has_refs)
+        return stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                         "segment %u is a displacement, but the stream has no reference frame",
+                         dec->seg.index);
+    if (dec->refs.codec != ops->id)
+        return stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                         "the reference frame's codec %u differs from segment %u's",
+                         dec->refs.codec, dec->seg.index);
+    frame = (float *)stm__alloc_array(&dec->mem, n, sizeof(float));
+    dec->ref = (double *)stm__alloc_array(&dec->mem, n, sizeof(double));
+    if (!frame || !dec->ref) {
+        stm__free(&dec->mem, frame);
+        stm__free(&dec->mem, dec->ref);
+        dec->ref = NULL;
+        return stm__fail(dec->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (reference)");
+    }
+    st = d->ops->decode_segment(d, &dec->refs, dec->detail);
+    if (st == STM_OK)
+        st = d->ops->read_frames(d, 0, 1, frame, dec->detail);
+    if (st == STM_OK)
+        for (i = 0; i < n; i++) /* relative to its own origin, then to the segments' */
+            dec->ref[i] = (double)frame[i] + dec->refs.record.origin[i % 3];
+    stm__free(&dec->mem, frame);
+    if (st != STM_OK) {
+        stm__free(&dec->mem, dec->ref);
+        dec->ref = NULL;
+    }
+    return st;
+}
+
 /* Makes segment s the decoded one, with the payload decoder of its codec. */
 static stm_status ensure_decoded(stm_decoder *dec, uint32_t s)
 {
@@ -402,12 +501,18 @@ static stm_status ensure_decoded(stm_decoder *dec, uint32_t s)
     /* The decoder replaces what it kept: nothing is decoded until this succeeds. */
     dec->decoded = -1;
     dec->decoded_by = NULL;
+    if ((dec->seg.record.placement & STM__PLACE_DISPLACEMENT) && !dec->ref) {
+        st = decode_reference(dec, *slot, ops);
+        if (st != STM_OK)
+            return st;
+    }
     st = (*slot)->ops->decode_segment(*slot, &dec->seg, dec->detail);
     if (st != STM_OK)
         return st;
     dec->decoded = s;
     dec->decoded_by = *slot;
     memcpy(dec->origin, dec->seg.record.origin, sizeof(dec->origin));
+    dec->displaced = (dec->seg.record.placement & STM__PLACE_DISPLACEMENT) != 0;
     return STM_OK;
 }
 
@@ -460,7 +565,11 @@ static stm_status read_frames(stm_decoder *dec, uint64_t first, uint64_t count, 
             st = dec->decoded_by->ops->read_frames(dec->decoded_by, t0, n, xyz32, dec->detail);
             if (st != STM_OK)
                 return st;
-            if (placed)
+            if (dec->displaced)
+                for (i = 0; i < n * frame_floats; i++) /* ref holds the reference's origin */
+                    xyz32[i] = (float)((double)xyz32[i] + dec->ref[i % frame_floats] +
+                                       (dec->origin[i % 3] - dec->refs.record.origin[i % 3]));
+            else if (placed)
                 for (i = 0; i < n * frame_floats; i++)
                     xyz32[i] = (float)((double)xyz32[i] + dec->origin[i % 3]);
             xyz32 += n * frame_floats;
@@ -471,8 +580,13 @@ static stm_status read_frames(stm_decoder *dec, uint64_t first, uint64_t count, 
                                                        dec->scratch, dec->detail);
                 if (st != STM_OK)
                     return st;
-                for (i = 0; i < frame_floats; i++)
-                    xyz64[i] = (double)dec->scratch[i] + dec->origin[i % 3];
+                if (dec->displaced)
+                    for (i = 0; i < frame_floats; i++)
+                        xyz64[i] = (double)dec->scratch[i] + dec->ref[i] +
+                                   (dec->origin[i % 3] - dec->refs.record.origin[i % 3]);
+                else
+                    for (i = 0; i < frame_floats; i++)
+                        xyz64[i] = (double)dec->scratch[i] + dec->origin[i % 3];
                 xyz64 += frame_floats;
             }
         }
@@ -635,5 +749,18 @@ stm_status stm_decoder_stats(stm_decoder *dec, stm_error_stats *stats)
         add_record(&dec->seg, stats);
     }
     stm__stats_finish(stats);
+    return STM_OK;
+}
+
+stm_status stm_decoder_segment_origin(stm_decoder *dec, uint32_t segment, double origin[3])
+{
+    stm_status st;
+    if (!origin)
+        return dec ? stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT, "origin is NULL")
+                   : STM_ERROR_INVALID_ARGUMENT;
+    st = stm_decoder_segment_info(dec, segment, NULL, NULL, NULL, NULL, NULL, NULL);
+    if (st != STM_OK)
+        return st;
+    memcpy(origin, dec->seg.record.origin, 3 * sizeof(double));
     return STM_OK;
 }

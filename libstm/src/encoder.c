@@ -51,6 +51,8 @@ struct stm_encoder {
 
     uint8_t *buffer_f64;           /* per buffered frame: pushed as float64 */
     double *buffer_conv;           /* per buffered frame: largest |float(x - o) - (x - o)| */
+    float *buffer_lo;              /* per buffered coordinate: (x - o) - (double)float(x - o),
+                                    * allocated when a coordinate first needs it */
 
     stm__index_entry *index;
     uint32_t num_segments, index_capacity;
@@ -69,6 +71,13 @@ struct stm_encoder {
     stm__decoder_env check_env;
     stm__payload_decoder *check;
     stm_error_stats stats;         /* every written segment's figures, combined */
+    /* Displacement coding (format 1.2's REFS): chosen with the first segment for a
+     * series that barely moves; frames are then buffered as x - x0. */
+    int placement_decided, displacement;
+    double *ref_abs;               /* x0 - origin, in double (3V) */
+    double *ref_err;               /* decoded reference - reference (3V) */
+    double ref_sse;                /* sum of ref_err^2 */
+    float *ref_dhat0;              /* the decoded displacement of frame 0 (3V) */
 };
 
 stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *allocator)
@@ -110,6 +119,10 @@ void stm_encoder_free(stm_encoder *enc)
     stm__free(&mem, enc->buffer_times);
     stm__free(&mem, enc->buffer_f64);
     stm__free(&mem, enc->buffer_conv);
+    stm__free(&mem, enc->buffer_lo);
+    stm__free(&mem, enc->ref_abs);
+    stm__free(&mem, enc->ref_err);
+    stm__free(&mem, enc->ref_dhat0);
     stm__free(&mem, enc->index);
     stm__free(&mem, enc->times);
     stm__free(&mem, enc->ref);
@@ -414,7 +427,8 @@ static int kg_mode(const stm_encoder *enc)
 /* Decodes the encoded segment with the codec's own decoder and measures it against
  * the buffered frames (and, from the file's first frame, the motion). */
 static stm_status measure_segment(stm_encoder *enc, const stm__segment_plan *plan,
-                                  const stm__encoded_segment *out, stm__error_sums *sums)
+                                  const stm__encoded_segment *out, int displaced,
+                                  stm__error_sums *sums)
 {
     stm__segment seg;
     size_t frame_floats = 3 * (size_t)enc->num_vertices;
@@ -445,16 +459,214 @@ static stm_status measure_segment(stm_encoder *enc, const stm__segment_plan *pla
         st = enc->check->ops->read_frames(enc->check, t, 1, enc->check_frame, enc->detail);
         if (st != STM_OK)
             return st;
-        if (enc->num_segments == 0 && t == 0)
-            memcpy(enc->ref_decoded, enc->check_frame, frame_floats * sizeof(float));
-        stm__error_sums_add(sums, enc->num_vertices, orig, enc->check_frame, enc->ref,
-                            enc->ref_decoded);
+        if (enc->num_segments == 0 && t == 0) {
+            if (displaced) {
+                /* The file's first frame as decoded: reference plus displacement. */
+                size_t i;
+                memcpy(enc->ref_dhat0, enc->check_frame, frame_floats * sizeof(float));
+                for (i = 0; i < frame_floats; i++)
+                    enc->ref_decoded[i] = (float)(enc->ref_abs[i] + enc->ref_err[i] +
+                                                  (double)enc->check_frame[i]);
+            } else {
+                memcpy(enc->ref_decoded, enc->check_frame, frame_floats * sizeof(float));
+                if (enc->displacement) {
+                    /* Later displacement segments measure their motion from it. */
+                    size_t i;
+                    for (i = 0; i < frame_floats; i++)
+                        enc->ref_dhat0[i] = (float)((double)enc->ref_decoded[i] -
+                                                    enc->ref_abs[i] - enc->ref_err[i]);
+                }
+            }
+        }
+        if (displaced)
+            stm__error_sums_add_displaced(sums, enc->num_vertices, orig, enc->check_frame,
+                                          enc->ref_abs, enc->ref_err, enc->ref_dhat0);
+        else
+            stm__error_sums_add(sums, enc->num_vertices, orig, enc->check_frame, enc->ref,
+                                enc->ref_decoded);
     }
     return STM_OK;
 }
 
 /* The most a segment is encoded again after a miss. */
 #define MAX_RETRIES 3
+
+/* Displacement coding: below this ratio of the RMS motion (from frame 0) to the RMS
+ * spread of the shape, and with the share of the squared KG budget the reference
+ * frame gets (docs/codec.md, "Placement"; measured in numpy on the shared animations
+ * with their motion scaled: 1.6-4.6x smaller files than one stream with a tightened
+ * target at 1e-4, and the only way to keep the motion at 1e-6). */
+#define DISPLACEMENT_RHO 0.1
+#define REFERENCE_SHARE 0.8
+
+/* The sums of the buffered frames of a plan as they are (no decoding). */
+static void plan_sums(const stm_encoder *enc, const stm__segment_plan *plan, int displaced,
+                      stm__error_sums *pre)
+{
+    size_t frame_floats = 3 * (size_t)enc->num_vertices;
+    uint32_t t;
+    memset(pre, 0, sizeof(*pre));
+    for (t = 0; t < plan->num_frames; t++) {
+        const float *y = enc->buffer + t * frame_floats;
+        if (displaced)
+            stm__error_sums_add_displaced(pre, enc->num_vertices, y, y, enc->ref_abs,
+                                          enc->ref_err, NULL);
+        else
+            stm__error_sums_add(pre, enc->num_vertices, y, y, enc->ref, enc->ref);
+    }
+}
+
+/* 1 if the segment moves less than DISPLACEMENT_RHO of its spread from frame 0 (its
+ * buffered frames as they are: positions before displacement coding starts,
+ * displacements after), and, once the reference is coded, if its error leaves the
+ * displacement a tenth of the KG budget at least (a shape whose spread shrinks later
+ * could not keep its KG target on the reference's error). */
+static int wants_displacement(const stm_encoder *enc, const stm__segment_plan *plan)
+{
+    stm__error_sums pre;
+    double t = stm__param_get(&enc->params, STM_PARAM_TARGET_KG) / 100.0;
+    plan_sums(enc, plan, enc->displacement, &pre);
+    if (!(pre.kg_den > 0 && pre.motion_den > 0 &&
+          pre.motion_den < DISPLACEMENT_RHO * DISPLACEMENT_RHO * pre.kg_den))
+        return 0;
+    return !enc->displacement ||
+           (double)plan->num_frames * enc->ref_sse <= 0.9 * t * t * pre.kg_den;
+}
+
+/* The KG target of the codec for a segment: the KG target, tightened to keep the
+ * motion error within its target; for displacement segments the target on the
+ * displacement's own spread that leaves the reference frame its share. */
+static double initial_target(const stm_encoder *enc, const stm__segment_plan *plan,
+                             int displaced, double target_kg, double target_motion)
+{
+    stm__error_sums pre;
+    double kg = target_kg, budget;
+    plan_sums(enc, plan, displaced, &pre);
+    if (!displaced) {
+        /* sse <= (m/100)^2 motion_den, and KG = 100 sqrt(sse / kg_den). */
+        if (target_motion > 0 && pre.motion_den > 0 && pre.kg_den > 0) {
+            double kg_motion = target_motion * sqrt(pre.motion_den / pre.kg_den);
+            if (kg_motion < kg)
+                kg = kg_motion;
+        }
+        return kg;
+    }
+    /* The squared error of the positions is the reference's (every frame) plus the
+     * displacement's: the budget of the displacement is what the reference leaves, and
+     * at most what the motion target allows. */
+    budget = target_kg * target_kg / 1e4 * pre.kg_den - (double)plan->num_frames * enc->ref_sse;
+    if (target_motion > 0 && target_motion * target_motion / 1e4 * pre.motion_den < budget)
+        budget = target_motion * target_motion / 1e4 * pre.motion_den;
+    {
+        /* As a KG target on the displacement's own spread (the codec's view). */
+        stm__error_sums own;
+        size_t frame_floats = 3 * (size_t)enc->num_vertices;
+        uint32_t t;
+        memset(&own, 0, sizeof(own));
+        for (t = 0; t < plan->num_frames; t++)
+            stm__error_sums_add(&own, enc->num_vertices, enc->buffer + t * frame_floats,
+                                enc->buffer + t * frame_floats, NULL, NULL);
+        if (!(budget > 0) || !(own.kg_den > 0))
+            return 1e-6;
+        return 100.0 * sqrt(budget / own.kg_den);
+    }
+}
+
+/* Chooses displacement coding with the first segment: codes frame 0 as the reference
+ * (one frame, REFERENCE_SHARE of the squared KG budget), writes it as the REFS chunk,
+ * and turns the buffered frames into displacements from it. */
+static stm_status start_displacement(stm_encoder *enc, const stm__segment_plan *plan)
+{
+    size_t frame_floats = 3 * (size_t)enc->num_vertices, i;
+    stm__segment_plan one;
+    stm__frames_view view;
+    stm__encoded_segment out;
+    stm__segment seg;
+    stm__error_sums sums;
+    double time0 = enc->buffer_times[0];
+    uint32_t t;
+    stm_status st;
+    (void)plan;
+    enc->ref_abs = (double *)stm__alloc_array(&enc->mem, frame_floats, sizeof(double));
+    enc->ref_err = (double *)stm__alloc_array(&enc->mem, frame_floats, sizeof(double));
+    enc->ref_dhat0 = (float *)stm__alloc_array(&enc->mem, frame_floats, sizeof(float));
+    if (!enc->ref_abs || !enc->ref_err || !enc->ref_dhat0)
+        return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (reference)");
+    for (i = 0; i < frame_floats; i++)
+        enc->ref_abs[i] = (double)enc->buffer[i] + (enc->buffer_lo ? enc->buffer_lo[i] : 0.0);
+    memset(&one, 0, sizeof(one));
+    one.num_frames = 1;
+    one.num_groups = 1;
+    view.frames = enc->buffer;
+    view.stride = frame_floats;
+    view.tau = 1;
+    view.num_vertices = enc->num_vertices;
+    enc->payload->target_kg =
+        sqrt(REFERENCE_SHARE) * stm__param_get(&enc->params, STM_PARAM_TARGET_KG);
+    memset(&out, 0, sizeof(out));
+    st = enc->codec->encode_segment(enc->payload, &one, &view, &out, enc->detail);
+    if (st != STM_OK)
+        return st;
+    /* Its decoding, as a reader gets it. */
+    memset(&seg, 0, sizeof(seg));
+    seg.index = UINT32_MAX;
+    seg.codec = enc->codec->id;
+    seg.num_frames = 1;
+    seg.num_groups = out.num_groups;
+    seg.quant_bits = out.quant_bits;
+    seg.groups = (stm__group_desc *)out.groups;
+    if (out.num_groups > 1) {
+        for (i = 0; i < enc->num_vertices; i++)
+            enc->check_labels[i] = (uint16_t)out.labels[i];
+        seg.labels = enc->check_labels;
+    }
+    seg.payload = out.payload;
+    seg.payload_size = out.payload_size;
+    seg.payload_raw_size = out.payload_raw_size;
+    st = enc->check->ops->decode_segment(enc->check, &seg, enc->detail);
+    if (st == STM_OK)
+        st = enc->check->ops->read_frames(enc->check, 0, 1, enc->check_frame, enc->detail);
+    if (st != STM_OK)
+        return st;
+    enc->ref_sse = 0;
+    for (i = 0; i < frame_floats; i++) {
+        enc->ref_err[i] = (double)enc->check_frame[i] - enc->ref_abs[i];
+        enc->ref_sse += enc->ref_err[i] * enc->ref_err[i];
+    }
+    memset(&sums, 0, sizeof(sums));
+    stm__error_sums_add(&sums, enc->num_vertices, enc->buffer, enc->check_frame, NULL, NULL);
+    seg.labels = NULL;
+    seg.first_frame = 0;
+    seg.record.present = 1;
+    seg.record.placement = enc->buffer_f64[0] ? STM__PLACE_FLOAT64 : 0;
+    memcpy(seg.record.origin, enc->origin, sizeof(enc->origin));
+    seg.record.kg_num = enc->ref_sse;
+    seg.record.kg_den = sums.kg_den;
+    seg.record.max_error = sums.max_error + enc->buffer_conv[0];
+    seg.record.motion_num = seg.record.motion_den = 0;
+    seg.record.sted = NAN;
+    st = stm__write_reference(&enc->sink, &enc->mem, &seg, &time0, enc->num_vertices,
+                              out.labels,
+                              (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL),
+                              out.payload, out.payload_size, enc->detail);
+    if (st != STM_OK)
+        return st;
+    /* From here on every frame is x - x0, in double before float32. */
+    for (t = 0; t < enc->buffered; t++) {
+        float *y = enc->buffer + t * frame_floats;
+        const float *lo = enc->buffer_lo ? enc->buffer_lo + t * frame_floats : NULL;
+        double conv = 0;
+        for (i = 0; i < frame_floats; i++) {
+            double d = (double)y[i] + (lo ? (double)lo[i] : 0.0) - enc->ref_abs[i];
+            y[i] = (float)d;
+            if (fabs((double)y[i] - d) > conv)
+                conv = fabs((double)y[i] - d);
+        }
+        enc->buffer_conv[t] = conv;
+    }
+    enc->displacement = 1;
+    return STM_OK;
+}
 
 /* Encodes the segment a plan describes with the stream's codec, measures it, encodes it
  * again with a tighter target while it misses one (KG rate control), and writes it as
@@ -467,12 +679,12 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     stm__segment seg;
     stm__index_entry entry;
     stm__error_sums sums;
-    uint64_t offset = enc->sink.written;
+    uint64_t offset;
     size_t frame_floats = 3 * (size_t)enc->num_vertices, i;
     double conv = 0, target_kg = stm__param_get(&enc->params, STM_PARAM_TARGET_KG);
     double target_motion = stm__param_get(&enc->params, STM_PARAM_TARGET_MOTION);
     double kg = target_kg, margin, largest = 0, kg_got = 0, motion_got = 0;
-    int any_f64 = 0, any_f32 = 0, far = 0, attempt;
+    int any_f64 = 0, any_f32 = 0, far = 0, attempt, displaced;
     uint32_t t, missed = 0;
     stm_status st;
 
@@ -507,20 +719,34 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     }
     enc->payload->bound = enc->bound;
     enc->payload->bound_margin = margin;
-    if (kg_mode(enc) && target_motion > 0) {
-        /* The KG target that keeps the motion error within its target: sse <=
-         * (m/100)^2 * motion_den, and KG = 100 sqrt(sse / kg_den). */
-        stm__error_sums pre;
-        memset(&pre, 0, sizeof(pre));
-        for (t = 0; t < plan->num_frames; t++)
-            stm__error_sums_add(&pre, enc->num_vertices, enc->buffer + t * frame_floats,
-                                enc->buffer + t * frame_floats, enc->ref, enc->ref);
-        if (pre.motion_den > 0 && pre.kg_den > 0) {
-            double kg_motion = target_motion * sqrt(pre.motion_den / pre.kg_den);
-            if (kg_motion < kg)
-                kg = kg_motion;
+    if (!enc->placement_decided) {
+        /* With the first segment: a series that barely moves is coded as x0 plus the
+         * displacement from it (issue 14: motion 1e-6 of the size was lost in the
+         * float32 rounding of x itself). */
+        enc->placement_decided = 1;
+        if (kg_mode(enc) && target_motion > 0 && wants_displacement(enc, plan)) {
+            st = start_displacement(enc, plan);
+            if (st != STM_OK)
+                return st;
         }
     }
+    displaced = enc->displacement && wants_displacement(enc, plan);
+    if (enc->displacement && !displaced) {
+        /* A segment that moves too much for displacement coding: positions again. */
+        for (t = 0; t < plan->num_frames; t++) {
+            float *y = enc->buffer + t * frame_floats;
+            double c = 0;
+            for (i = 0; i < frame_floats; i++) {
+                double r = (double)y[i] + enc->ref_abs[i];
+                y[i] = (float)r;
+                if (fabs((double)y[i] - r) > c)
+                    c = fabs((double)y[i] - r);
+            }
+            enc->buffer_conv[t] = c;
+        }
+    }
+    if (kg_mode(enc))
+        kg = initial_target(enc, plan, displaced, target_kg, target_motion);
     for (attempt = 0;; attempt++) {
         double ratio = 1;
         enc->payload->target_kg = kg > 1e-6 ? kg : 1e-6;
@@ -528,7 +754,7 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
         st = enc->codec->encode_segment(enc->payload, plan, &view, &out, enc->detail);
         if (st != STM_OK)
             return st;
-        st = measure_segment(enc, plan, &out, &sums);
+        st = measure_segment(enc, plan, &out, displaced, &sums);
         if (st != STM_OK)
             return st;
         missed = 0;
@@ -563,7 +789,8 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     seg.groups = (stm__group_desc *)out.groups;
     seg.payload_raw_size = out.payload_raw_size;
     seg.record.present = 1;
-    seg.record.placement = any_f64 ? STM__PLACE_FLOAT64 : 0;
+    seg.record.placement = (any_f64 ? STM__PLACE_FLOAT64 : 0) |
+                           (displaced ? STM__PLACE_DISPLACEMENT : 0);
     memcpy(seg.record.origin, enc->origin, sizeof(enc->origin));
     seg.record.missed = missed;
     seg.record.kg_num = sums.kg_num;
@@ -572,6 +799,7 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     seg.record.motion_num = sums.motion_num;
     seg.record.motion_den = sums.motion_den;
     seg.record.sted = NAN; /* not measured at encode time (docs/format.md) */
+    offset = enc->sink.written; /* after the REFS chunk, when this wrote it */
     st = stm__write_segment(&enc->sink, &enc->mem, &seg, enc->buffer_times, enc->num_vertices,
                             out.labels,
                             (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL),
@@ -621,6 +849,9 @@ static stm_status drain(stm_encoder *enc, int final)
             memmove(enc->buffer_f64, enc->buffer_f64 + plan.num_frames, enc->buffered);
             memmove(enc->buffer_conv, enc->buffer_conv + plan.num_frames,
                     enc->buffered * sizeof(double));
+            if (enc->buffer_lo)
+                memmove(enc->buffer_lo, enc->buffer_lo + plan.num_frames * frame_floats,
+                        enc->buffered * frame_floats * sizeof(float));
         }
     }
     return STM_OK;
@@ -638,11 +869,21 @@ static stm_status grow_buffer(stm_encoder *enc)
     uint32_t room = enc->allocated * 2 < enc->capacity ? enc->allocated * 2 : enc->capacity;
     if ((double)room * (double)frame_floats * sizeof(float) > (double)GROW_BYTES_MAX)
         room = enc->capacity;
-    float *frames;
+    float *frames, *lo = NULL;
     double *times, *conv;
     uint8_t *f64;
     if (enc->buffered < enc->allocated)
         return STM_OK;
+    if (enc->buffer_lo) {
+        lo = (float *)stm__alloc_array(&enc->mem, frame_floats, (size_t)room * sizeof(float));
+        if (!lo)
+            return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY,
+                             "out of memory: a block of %u frames of %u vertices", room,
+                             enc->num_vertices);
+        memcpy(lo, enc->buffer_lo, (size_t)enc->buffered * frame_floats * sizeof(float));
+        stm__free(&enc->mem, enc->buffer_lo);
+        enc->buffer_lo = lo;
+    }
     frames = (float *)stm__alloc_array(&enc->mem, frame_floats, (size_t)room * sizeof(float));
     times = (double *)stm__alloc_array(&enc->mem, room, sizeof(double));
     conv = (double *)stm__alloc_array(&enc->mem, room, sizeof(double));
@@ -873,11 +1114,35 @@ static stm_status push_frames(stm_encoder *enc, const float *x32, const double *
         dst = enc->buffer + enc->buffered * frame_floats;
         for (i = 0; i < frame_floats; i++) {
             double r = coord(x32, x64, f * frame_floats + i) - enc->origin[i % 3];
-            float y = (float)r;
-            double e = fabs((double)y - r);
+            float y;
+            double e;
+            if (enc->displacement)
+                r -= enc->ref_abs[i]; /* buffered as the displacement from x0 */
+            y = (float)r;
+            e = fabs((double)y - r);
             dst[i] = y;
             if (e > conv)
                 conv = e;
+        }
+        if (conv > 0 && !enc->displacement && !enc->buffer_lo) {
+            /* The part float32 drops, kept while displacement coding may still be
+             * chosen (it would measure the motion of x - x0 through it). */
+            enc->buffer_lo = (float *)stm__calloc_array(&enc->mem, frame_floats,
+                                                        (size_t)enc->allocated *
+                                                            sizeof(float));
+            if (!enc->buffer_lo)
+                return fail(enc, stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY,
+                                           "out of memory: a block of %u frames of %u "
+                                           "vertices",
+                                           enc->allocated, enc->num_vertices));
+        }
+        if (enc->buffer_lo) {
+            float *lo = enc->buffer_lo + enc->buffered * frame_floats;
+            for (i = 0; i < frame_floats; i++)
+                lo[i] = enc->displacement
+                            ? 0.0f
+                            : (float)(coord(x32, x64, f * frame_floats + i) -
+                                      enc->origin[i % 3] - (double)dst[i]);
         }
         if (enc->frames_pushed == 0)
             memcpy(enc->ref, dst, frame_floats * sizeof(float));
@@ -932,12 +1197,21 @@ static stm_status report_missed(stm_encoder *enc)
     if (!s.missed)
         return STM_OK;
     return stm__fail(enc->detail, STM_WARNING_TARGET_MISSED,
-                     "the file is complete, but it misses %s%s%s%s: KG %.4g %% (target %g), "
-                     "motion error %.4g %% (target %g), largest error %.4g (bound %g)",
-                     s.missed & STM_MISSED_KG ? "the KG target " : "",
-                     s.missed & STM_MISSED_MOTION ? "the motion target " : "",
-                     s.missed & STM_MISSED_BOUND ? "the error bound " : "",
-                     s.missed & STM_MISSED_STED ? "the STED target " : "", s.kg_percent,
+                     "the file is complete, but a segment misses %s%s%s%s (the whole file: KG "
+                     "%.4g %%, target %g; motion error %.4g %%, target %g; largest error %.4g, "
+                     "bound %g; stm info lists the segments)",
+                     s.missed & STM_MISSED_KG ? "the KG target" : "",
+                     s.missed & STM_MISSED_MOTION ? (s.missed & STM_MISSED_KG ? ", the motion "
+                                                                               "target"
+                                                                             : "the motion target")
+                                                  : "",
+                     s.missed & STM_MISSED_BOUND ? (s.missed & 3 ? ", the error bound"
+                                                                : "the error bound")
+                                                 : "",
+                     s.missed & STM_MISSED_STED ? (s.missed & 7 ? ", the STED target"
+                                                               : "the STED target")
+                                                : "",
+                     s.kg_percent,
                      stm__param_get(&enc->params, STM_PARAM_TARGET_KG), s.motion_percent,
                      stm__param_get(&enc->params, STM_PARAM_TARGET_MOTION), s.max_error,
                      enc->bound);

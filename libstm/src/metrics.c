@@ -137,6 +137,37 @@ void stm__error_sums_add(stm__error_sums *s, uint32_t num_vertices, const float 
     s->num_frames++;
 }
 
+void stm__error_sums_add_displaced(stm__error_sums *s, uint32_t num_vertices, const float *d,
+                                   const float *d_hat, const double *ref,
+                                   const double *ref_err, const float *d_hat0)
+{
+    double centroid[3] = {0.0, 0.0, 0.0}, e2 = 0.0, d2 = 0.0, m2 = 0.0, me2 = 0.0;
+    double worst = s->max_error;
+    size_t i;
+    int k;
+    for (i = 0; i < 3 * (size_t)num_vertices; i++)
+        centroid[i % 3] += ref[i] + (double)d[i];
+    for (k = 0; k < 3; k++)
+        centroid[k] /= (double)num_vertices;
+    for (i = 0; i < 3 * (size_t)num_vertices; i++) {
+        double motion = d[i], err = ref_err[i] + ((double)d_hat[i] - motion);
+        double spread = ref[i] + motion - centroid[i % 3];
+        double motion_err = ((double)d_hat[i] - (d_hat0 ? (double)d_hat0[i] : 0.0)) - motion;
+        d2 += spread * spread;
+        e2 += err * err;
+        if (fabs(err) > worst)
+            worst = fabs(err);
+        m2 += motion * motion;
+        me2 += motion_err * motion_err;
+    }
+    s->kg_num += e2;
+    s->kg_den += d2;
+    s->motion_num += me2;
+    s->motion_den += m2;
+    s->max_error = worst;
+    s->num_frames++;
+}
+
 double stm__percent(double num, double den)
 {
     return den > 0 ? 100.0 * sqrt(num / den) : NAN;

@@ -21,6 +21,14 @@ typedef struct stm__error_sums {
 void stm__error_sums_add(stm__error_sums *s, uint32_t num_vertices, const float *original,
                          const float *decoded, const float *ref, const float *ref_decoded);
 
+/* The same for a frame coded as a displacement (format 1.2): positions are ref + d
+ * (original) and ref + ref_err + d_hat (decoded), ref and ref_err in double; the motion
+ * is measured from d_hat0, the decoded displacement of the file's first frame (whose
+ * original displacement is 0; NULL: 0 too). */
+void stm__error_sums_add_displaced(stm__error_sums *s, uint32_t num_vertices, const float *d,
+                                   const float *d_hat, const double *ref,
+                                   const double *ref_err, const float *d_hat0);
+
 /* Combines recorded sums into public figures: stats->kg_num etc. are added, max_error
  * is the larger, sted is frame-weighted (NaN stays NaN), num_frames added; call
  * stm__stats_finish once all are in. */

@@ -25,6 +25,7 @@
 #define STM__TAG_CONN 0x4E4E4F43u   /* "CONN" read as a little-endian u32 */
 #define STM__TAG_SEGM 0x4D474553u   /* "SEGM" */
 #define STM__TAG_INDX 0x58444E49u   /* "INDX" */
+#define STM__TAG_REFS 0x53464552u   /* "REFS": the reference frame (format 1.2) */
 
 /* Fixed part of a SEGM body, before the times. */
 #define STM__SEGM_FIXED 32
@@ -38,6 +39,8 @@ typedef struct stm__group_desc {
  * and what the encoder achieved.  Decoded coordinates are origin + coded values. */
 #define STM__SEGM_RECORD_SIZE 84       /* bytes after its size field, format 1.2 */
 #define STM__PLACE_FLOAT64 1u          /* placement flag: the input was float64 */
+#define STM__PLACE_DISPLACEMENT 2u     /* coded values are displacements from the
+                                        * reference frame of the REFS chunk */
 typedef struct stm__segment_record {
     int present;                   /* 0: a segment before format 1.2 (origin 0) */
     uint32_t placement;            /* STM__PLACE_* */
@@ -83,6 +86,13 @@ stm_status stm__write_segment(stm__sink *sink, const stm__mem *mem, const stm__s
                               const double *times, uint32_t num_vertices,
                               const uint32_t *labels, int level, const uint8_t *payload,
                               size_t payload_size, char *detail);
+
+/* Writes the REFS chunk: the file's reference frame as the body of a one-frame SEGM
+ * (index 0xFFFFFFFF), which displacement segments add to their own (format 1.2). */
+stm_status stm__write_reference(stm__sink *sink, const stm__mem *mem, const stm__segment *seg,
+                                const double *times, uint32_t num_vertices,
+                                const uint32_t *labels, int level, const uint8_t *payload,
+                                size_t payload_size, char *detail);
 
 /* One index entry, kept by the encoder for every segment it wrote. */
 typedef struct stm__index_entry {

@@ -259,7 +259,8 @@ static stm_status parse_record(stm__cursor *c, stm__segment_record *r, char *det
     r->motion_num = stm__take_f64(&rc);
     r->motion_den = stm__take_f64(&rc);
     r->sted = stm__take_f64(&rc);
-    if (rc.bad || r->placement > STM__PLACE_FLOAT64 || r->missed > 15)
+    if (rc.bad || r->placement > (STM__PLACE_FLOAT64 | STM__PLACE_DISPLACEMENT) ||
+        r->missed > 15)
         return stm__fail(detail, STM_ERROR_CORRUPT, "segment record is invalid");
     for (i = 0; i < 3; i++)
         if (!(fabs(r->origin[i]) <= 1e300))

@@ -143,10 +143,11 @@ done:
     return st;
 }
 
-stm_status stm__write_segment(stm__sink *sink, const stm__mem *mem, const stm__segment *seg,
-                              const double *times, uint32_t num_vertices,
-                              const uint32_t *labels, int level, const uint8_t *payload,
-                              size_t payload_size, char *detail)
+static stm_status write_segment_chunk(stm__sink *sink, uint32_t tag, const stm__mem *mem,
+                                      const stm__segment *seg, const double *times,
+                                      uint32_t num_vertices, const uint32_t *labels,
+                                      int level, const uint8_t *payload, size_t payload_size,
+                                      char *detail)
 {
     stm__buf head, lab, tail;
     stm_status st = STM_OK;
@@ -226,7 +227,7 @@ stm_status stm__write_segment(stm__sink *sink, const stm__mem *mem, const stm__s
     sizes[2] = tail.size;
     parts[3] = payload;
     sizes[3] = payload_size;
-    st = stm__write_chunk(sink, STM__TAG_SEGM, parts, sizes, 4, detail);
+    st = stm__write_chunk(sink, tag, parts, sizes, 4, detail);
     stm__buf_free(&head);
     stm__buf_free(&lab);
     stm__buf_free(&tail);
@@ -236,6 +237,24 @@ done:
     stm__buf_free(&lab);
     stm__buf_free(&tail);
     return stm__fail(detail, st, "out of memory writing segment %u", seg->index);
+}
+
+stm_status stm__write_segment(stm__sink *sink, const stm__mem *mem, const stm__segment *seg,
+                              const double *times, uint32_t num_vertices,
+                              const uint32_t *labels, int level, const uint8_t *payload,
+                              size_t payload_size, char *detail)
+{
+    return write_segment_chunk(sink, STM__TAG_SEGM, mem, seg, times, num_vertices, labels,
+                               level, payload, payload_size, detail);
+}
+
+stm_status stm__write_reference(stm__sink *sink, const stm__mem *mem, const stm__segment *seg,
+                                const double *times, uint32_t num_vertices,
+                                const uint32_t *labels, int level, const uint8_t *payload,
+                                size_t payload_size, char *detail)
+{
+    return write_segment_chunk(sink, STM__TAG_REFS, mem, seg, times, num_vertices, labels,
+                               level, payload, payload_size, detail);
 }
 
 stm_status stm__write_index(stm__sink *sink, const stm__mem *mem,
