@@ -21,6 +21,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -98,7 +99,8 @@ struct vtkSTMWriter::Internals
   bool InWrite = false;      // inside Write()'s loop over the time steps
   vtkIdType NumPoints = 0;
   CellLayout Cells;
-  std::vector<float> Frame;
+  std::vector<float> Frame;     // float points not in VTK's standard layout
+  std::vector<double> Frame64; // double points not in the standard layout, other types
 
   void Reset()
   {
@@ -122,6 +124,8 @@ vtkSTMWriter::vtkSTMWriter()
   this->Mode = static_cast<int>(v);
   stm_param_bounds(STM_PARAM_TARGET_KG, nullptr, nullptr, &v);
   this->TargetKG = v;
+  stm_param_bounds(STM_PARAM_TARGET_MOTION, nullptr, nullptr, &v);
+  this->TargetMotion = v;
   stm_param_bounds(STM_PARAM_TARGET_STED, nullptr, nullptr, &v);
   this->TargetSTED = v;
   stm_param_bounds(STM_PARAM_MAX_ERROR, nullptr, nullptr, &v);
@@ -140,6 +144,8 @@ vtkSTMWriter::vtkSTMWriter()
   this->Groups = static_cast<int>(v);
   stm_param_bounds(STM_PARAM_GAMMA_MAX, nullptr, nullptr, &v);
   this->GammaMax = static_cast<int>(v);
+  this->LastKGPercent = this->LastMaxError = this->LastMotionPercent =
+    std::numeric_limits<double>::quiet_NaN();
 }
 
 vtkSTMWriter::~vtkSTMWriter()
@@ -248,7 +254,8 @@ int vtkSTMWriter::RequestData(
       stm_param param;
       double value;
     } params[] = { { STM_PARAM_CODEC, double(this->Codec) }, { STM_PARAM_MODE, double(this->Mode) },
-      { STM_PARAM_TARGET_KG, this->TargetKG }, { STM_PARAM_TARGET_STED, this->TargetSTED },
+      { STM_PARAM_TARGET_KG, this->TargetKG }, { STM_PARAM_TARGET_MOTION, this->TargetMotion },
+      { STM_PARAM_TARGET_STED, this->TargetSTED },
       { STM_PARAM_MAX_ERROR, this->MaxError }, { STM_PARAM_MAX_ERROR_REL, this->MaxErrorRel },
       { STM_PARAM_REFERENCE_EXTENT, this->ReferenceExtent },
       { STM_PARAM_OMEGA, this->Omega }, { STM_PARAM_QUANT_BITS, double(this->QuantBits) },
@@ -312,26 +319,53 @@ int vtkSTMWriter::RequestData(
     }
   }
 
-  // Points as float32, vertex-major: the input's own array when it already is one.
+  // Points in their own precision, vertex-major: float points as float32, double
+  // points (and any other type, converted without loss) as float64, so that a body
+  // far from the origin is not rounded to float before libstm places it.  The input's
+  // own array when it already has that layout.
   vtkPoints* pts = input->GetPoints();
-  const float* xyz = nullptr;
-  if (pts->GetDataType() == VTK_FLOAT && pts->GetData()->HasStandardMemoryLayout())
+  vtkDataArray* data = pts->GetData();
+  const bool asFloat = pts->GetDataType() == VTK_FLOAT;
+  const bool direct = data->HasStandardMemoryLayout() &&
+    (pts->GetDataType() == VTK_FLOAT || pts->GetDataType() == VTK_DOUBLE);
+  stm_status st;
+  if (asFloat)
   {
-    xyz = static_cast<const float*>(pts->GetData()->GetVoidPointer(0));
+    const float* xyz = nullptr;
+    if (direct)
+    {
+      xyz = static_cast<const float*>(data->GetVoidPointer(0));
+    }
+    else
+    {
+      in.Frame.resize(3 * static_cast<size_t>(numPoints));
+      double p[3];
+      for (vtkIdType i = 0; i < numPoints; i++)
+      {
+        pts->GetPoint(i, p);
+        for (int k = 0; k < 3; k++)
+          in.Frame[3 * i + k] = static_cast<float>(p[k]);
+      }
+      xyz = in.Frame.data();
+    }
+    st = stm_encoder_push_frames(in.Encoder, xyz, 1, &time);
   }
   else
   {
-    in.Frame.resize(3 * static_cast<size_t>(numPoints));
-    double p[3];
-    for (vtkIdType i = 0; i < numPoints; i++)
+    const double* xyz = nullptr;
+    if (direct)
     {
-      pts->GetPoint(i, p);
-      for (int k = 0; k < 3; k++)
-        in.Frame[3 * i + k] = static_cast<float>(p[k]);
+      xyz = static_cast<const double*>(data->GetVoidPointer(0));
     }
-    xyz = in.Frame.data();
+    else
+    {
+      in.Frame64.resize(3 * static_cast<size_t>(numPoints));
+      for (vtkIdType i = 0; i < numPoints; i++)
+        pts->GetPoint(i, &in.Frame64[3 * static_cast<size_t>(i)]);
+      xyz = in.Frame64.data();
+    }
+    st = stm_encoder_push_frames_f64(in.Encoder, xyz, 1, &time);
   }
-  stm_status st = stm_encoder_push_frames(in.Encoder, xyz, 1, &time);
   if (st != STM_OK)
   {
     vtkErrorMacro("Cannot write time step " << in.Step << " to " << this->FileName << ": "
@@ -356,6 +390,9 @@ int vtkSTMWriter::Write()
   }
   in.Reset();
   this->FramesWritten = 0;
+  this->LastKGPercent = this->LastMaxError = this->LastMotionPercent =
+    std::numeric_limits<double>::quiet_NaN();
+  this->LastMissedTargets = 0;
   this->SetErrorCode(vtkErrorCode::NoError);
   this->Modified();
   this->UpdateInformation(); // RequestInformation: the input's time steps
@@ -387,6 +424,39 @@ int vtkSTMWriter::Write()
     return 0;
 
   stm_status st = stm_encoder_finish(in.Encoder);
+  if (st == STM_OK || st == STM_WARNING_TARGET_MISSED)
+  {
+    stm_error_stats stats;
+    if (stm_encoder_stats(in.Encoder, &stats) == STM_OK)
+    {
+      this->LastKGPercent = stats.kg_percent;
+      this->LastMaxError = stats.max_error;
+      this->LastMotionPercent = stats.motion_percent;
+      this->LastMissedTargets = static_cast<int>(stats.missed);
+    }
+  }
+  if (st == STM_WARNING_TARGET_MISSED)
+  {
+    // The file is complete and valid, but it does not keep a promise its parameters
+    // make: never a silent success.  The file stays, so that it can be inspected
+    // (vtkSTMReader shows the same figures as field data).
+    this->FramesWritten = static_cast<vtkIdType>(numSteps);
+    if (this->AcceptMissedTarget)
+    {
+      vtkWarningMacro("Wrote " << this->FileName << " (complete and readable; accepted, "
+                               "AcceptMissedTarget is on), but it does not keep its promise: "
+                               << stm_encoder_error_detail(in.Encoder));
+      in.Reset();
+      return 1;
+    }
+    vtkErrorMacro("Wrote " << this->FileName << " (complete and readable), but it does "
+                           "not keep its promise: " << stm_encoder_error_detail(in.Encoder)
+                           << ".  Loosen the target, or set AcceptMissedTarget to accept "
+                              "such a file.");
+    in.Reset();
+    this->SetErrorCode(vtkErrorCode::UserError);
+    return 0;
+  }
   if (st != STM_OK)
   {
     vtkErrorMacro("Cannot finish " << this->FileName << ": " << stm_status_string(st) << " ("
@@ -408,6 +478,7 @@ void vtkSTMWriter::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "Codec: " << this->Codec << "\n";
   os << indent << "Mode: " << this->Mode << "\n";
   os << indent << "TargetKG: " << this->TargetKG << "\n";
+  os << indent << "TargetMotion: " << this->TargetMotion << "\n";
   os << indent << "TargetSTED: " << this->TargetSTED << "\n";
   os << indent << "MaxError: " << this->MaxError << "\n";
   os << indent << "MaxErrorRel: " << this->MaxErrorRel << "\n";
@@ -418,5 +489,10 @@ void vtkSTMWriter::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "Groups: " << this->Groups << "\n";
   os << indent << "GammaMax: " << this->GammaMax << "\n";
   os << indent << "WriteAllTimeSteps: " << this->WriteAllTimeSteps << "\n";
+  os << indent << "AcceptMissedTarget: " << this->AcceptMissedTarget << "\n";
   os << indent << "FramesWritten: " << this->FramesWritten << "\n";
+  os << indent << "LastKGPercent: " << this->LastKGPercent << "\n";
+  os << indent << "LastMaxError: " << this->LastMaxError << "\n";
+  os << indent << "LastMotionPercent: " << this->LastMotionPercent << "\n";
+  os << indent << "LastMissedTargets: " << this->LastMissedTargets << "\n";
 }

@@ -10,8 +10,24 @@
  * cells differ stops the write with an error naming the step, and no file is left.
  * An input without time steps is written as one frame.
  *
+ * Points keep their data type: float (VTK_FLOAT) points are pushed with
+ * stm_encoder_push_frames, double (VTK_DOUBLE) points with stm_encoder_push_frames_f64
+ * without a round trip through float, so that a body far from the origin keeps its
+ * precision (libstm codes it relative to an origin taken from the first frame, and
+ * the file records float64 input, which vtkSTMReader gives back as double points).
+ * Points of any other type are converted to double.
+ *
+ * Promises: when stm_encoder_finish returns STM_WARNING_TARGET_MISSED (the file is
+ * complete and valid but misses the KG or motion target or the error bound), Write()
+ * reports it with vtkErrorMacro, libstm's detail text included, and returns 0; the
+ * file is left in place for inspection.  With AcceptMissedTarget on, the same text is
+ * a vtkWarningMacro and Write() returns 1.  Either way LastMissedTargets holds the
+ * STM_MISSED_* bits and LastKGPercent, LastMaxError and LastMotionPercent what the
+ * encoder achieved (stm_encoder_stats).
+ *
  * The codec parameters mirror stm.h's STM_PARAM_*: Codec, Mode, TargetKG,
- * TargetSTED, MaxError, MaxErrorRel, ReferenceExtent (the trajectory codec, codec 3),
+ * TargetMotion, TargetSTED, MaxError, MaxErrorRel, ReferenceExtent (the trajectory
+ * codec, codec 3),
  * Omega and QuantBits (the paper codecs 1 and 2), BlockFrames, Groups, GammaMax.
  * Defaults are libstm's (stm_param_bounds), so the writer and the stm tool write the
  * same file: the trajectory codec in long blocks, rate-controlled to a KG error of
@@ -63,6 +79,14 @@ public:
   /// when TargetSTED, MaxError and MaxErrorRel are 0.
   vtkSetMacro(TargetKG, double);
   vtkGetMacro(TargetKG, double);
+  ///@}
+
+  ///@{
+  /// Codec 3 with TargetKG: motion target in percent (STM_PARAM_TARGET_MOTION, default
+  /// 5): the RMS error of the displacement from the first frame within this fraction of
+  /// the RMS displacement; 0 = off.
+  vtkSetMacro(TargetMotion, double);
+  vtkGetMacro(TargetMotion, double);
   ///@}
 
   ///@{
@@ -134,12 +158,33 @@ public:
   vtkBooleanMacro(WriteAllTimeSteps, vtkTypeBool);
   ///@}
 
+  ///@{
+  /// Off (default): a file that misses a promise (STM_WARNING_TARGET_MISSED) is an
+  /// error and Write() returns 0 (the complete file is kept).  On: a warning, and
+  /// Write() returns 1.
+  vtkSetMacro(AcceptMissedTarget, vtkTypeBool);
+  vtkGetMacro(AcceptMissedTarget, vtkTypeBool);
+  vtkBooleanMacro(AcceptMissedTarget, vtkTypeBool);
+  ///@}
+
   /// Write every time step (or the current one) to FileName; 1 on success, 0 (with
-  /// a vtkErrorMacro message, and no file left) on failure.
+  /// a vtkErrorMacro message) on failure: no file is left, except a complete file
+  /// that misses a promise while AcceptMissedTarget is off.
   int Write() override;
 
   /// Frames written by the last successful Write().
   vtkGetMacro(FramesWritten, vtkIdType);
+
+  ///@{
+  /// What the last Write() that finished a file achieved (stm_encoder_stats): KG error
+  /// in percent, largest coordinate error, motion error in percent (NaN when not
+  /// defined or before a file is finished), and the STM_MISSED_* bits (1 KG, 2 motion,
+  /// 4 error bound, 8 STED; 0 = every promise kept).
+  vtkGetMacro(LastKGPercent, double);
+  vtkGetMacro(LastMaxError, double);
+  vtkGetMacro(LastMotionPercent, double);
+  vtkGetMacro(LastMissedTargets, int);
+  ///@}
 
 protected:
   vtkSTMWriter();
@@ -157,6 +202,7 @@ protected:
   int Codec;
   int Mode;
   double TargetKG;
+  double TargetMotion;
   double TargetSTED;
   double MaxError;
   double MaxErrorRel;
@@ -167,7 +213,12 @@ protected:
   int Groups;
   int GammaMax;
   vtkTypeBool WriteAllTimeSteps = 1;
+  vtkTypeBool AcceptMissedTarget = 0;
   vtkIdType FramesWritten = 0;
+  double LastKGPercent;
+  double LastMaxError;
+  double LastMotionPercent;
+  int LastMissedTargets = 0;
 
 private:
   vtkSTMWriter(const vtkSTMWriter&) = delete;

@@ -6,7 +6,13 @@
         Reads a .stm file written by libstm: fixed cells, one frame of point positions
         per time step.  Point array stm_group holds each vertex's group in the current
         temporal segment; field data stm_segment, stm_segment_case, stm_num_groups and
-        stm_frame describe the segment.  A file cut short shows its complete frames.
+        stm_frame describe the segment.  The points are double when the file records
+        float64 input, float otherwise (field data STM_input_precision, 64 or 32).  Field
+        data STM_KG_percent, STM_max_error, STM_motion_percent and STM_missed_targets
+        (bits: 1 KG, 2 motion, 4 error bound, 8 STED; 0 = every promise kept) give what
+        the encoder recorded for the whole file, STM_segment_* the same for the current
+        segment (files of format 1.2; STM_stats_recorded is 0 for older ones).  A file
+        cut short shows its complete frames.
       </Documentation>
       <StringVectorProperty name="FileName" animateable="0" command="SetFileName"
                             number_of_elements="1" panel_visibility="never">
@@ -77,6 +83,14 @@
         segment is coded with the coarsest step that meets it.  Used when TargetSTED,
         MaxError and MaxErrorRel are 0.</Documentation>
       </DoubleVectorProperty>
+      <DoubleVectorProperty name="TargetMotion" command="SetTargetMotion" number_of_elements="1"
+                            default_values="5" panel_visibility="advanced">
+        <DoubleRangeDomain name="range" min="0" max="100"/>
+        <Documentation>trajectory codec with TargetKG: motion target in percent
+        (libstm parameter target_motion): the RMS error of the displacement from the
+        first time step stays within this fraction of the RMS displacement, so that a
+        series that barely moves keeps its motion.  0 = off.</Documentation>
+      </DoubleVectorProperty>
       <DoubleVectorProperty name="TargetSTED" command="SetTargetSTED" number_of_elements="1"
                             default_values="0" panel_visibility="advanced">
         <DoubleRangeDomain name="range" min="0" max="10"/>
@@ -134,6 +148,13 @@
                          default_values="50" panel_visibility="advanced">
         <IntRangeDomain name="range" min="2" max="1000"/>
         <Documentation>Longest temporal segment gamma_max (stm --gamma-max).</Documentation>
+      </IntVectorProperty>
+      <IntVectorProperty name="AcceptMissedTarget" command="SetAcceptMissedTarget"
+                         number_of_elements="1" default_values="0" panel_visibility="advanced">
+        <BooleanDomain name="bool"/>
+        <Documentation>Off (default): a file that misses its KG or motion target or its
+        error bound (STM_WARNING_TARGET_MISSED) is reported as an error, with what was
+        missed (the complete file is kept).  On: reported as a warning.</Documentation>
       </IntVectorProperty>
       <IntVectorProperty name="WriteAllTimeSteps" command="SetWriteAllTimeSteps"
                          number_of_elements="1" default_values="1">
