@@ -7,6 +7,7 @@
 #include "vtkAlgorithm.h"
 #include "vtkCellArray.h"
 #include "vtkCellType.h"
+#include "vtkDoubleArray.h"
 #include "vtkFieldData.h"
 #include "vtkFloatArray.h"
 #include "vtkIdTypeArray.h"
@@ -37,7 +38,13 @@ struct vtkSTMReader::Internals
   stm_decoder* Decoder = nullptr;
   bool Truncated = false;
   uint32_t NumVertices = 0;
+  unsigned Precision = 32; // stm_decoder_input_precision
   std::vector<double> Times;
+  // The whole file's recorded figures (stm_decoder_stats), read at the first
+  // RequestData; the current segment's (stm_decoder_segment_stats) with its labels.
+  bool HaveFileStats = false;
+  stm_error_stats FileStats{};
+  stm_error_stats SegmentStats{};
   // Cells, shared by every output.
   vtkSmartPointer<vtkCellArray> Cells;
   vtkSmartPointer<vtkUnsignedCharArray> CellTypes;
@@ -53,6 +60,8 @@ struct vtkSTMReader::Internals
     this->Decoder = nullptr;
     this->Truncated = false;
     this->NumVertices = 0;
+    this->Precision = 32;
+    this->HaveFileStats = false;
     this->Times.clear();
     this->Cells = nullptr;
     this->CellTypes = nullptr;
@@ -148,6 +157,11 @@ bool vtkSTMReader::GetIsTruncated() const
   return this->Internal->Truncated;
 }
 
+int vtkSTMReader::GetInputPrecision() const
+{
+  return static_cast<int>(this->Internal->Precision);
+}
+
 //------------------------------------------------------------------------------
 int vtkSTMReader::RequestInformation(
   vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
@@ -175,6 +189,7 @@ int vtkSTMReader::RequestInformation(
     in.Decoder = dec;
     in.Truncated = stm_decoder_is_truncated(dec) != 0;
     in.NumVertices = stm_decoder_num_vertices(dec);
+    in.Precision = stm_decoder_input_precision(dec) == 64 ? 64 : 32;
     const uint64_t numFrames = stm_decoder_num_frames(dec);
     if (numFrames == 0)
     {
@@ -252,6 +267,26 @@ static void AddIntField(vtkFieldData* fd, const char* name, int value)
   fd->AddArray(a);
 }
 
+static void AddDoubleField(vtkFieldData* fd, const char* name, double value)
+{
+  vtkNew<vtkDoubleArray> a;
+  a->SetName(name);
+  a->SetNumberOfTuples(1);
+  a->SetValue(0, value);
+  fd->AddArray(a);
+}
+
+// The recorded figures of one stm_error_stats as field data (prefix "STM_" for the
+// file, "STM_segment_" for the segment of the frame).
+static void AddStatsFields(vtkFieldData* fd, const char* prefix, const stm_error_stats& s)
+{
+  const std::string p(prefix);
+  AddDoubleField(fd, (p + "KG_percent").c_str(), s.kg_percent);
+  AddDoubleField(fd, (p + "max_error").c_str(), s.max_error);
+  AddDoubleField(fd, (p + "motion_percent").c_str(), s.motion_percent);
+  AddIntField(fd, (p + "missed_targets").c_str(), static_cast<int>(s.missed));
+}
+
 int vtkSTMReader::RequestData(
   vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
 {
@@ -278,13 +313,28 @@ int vtkSTMReader::RequestData(
     return 1;
   }
 
-  // One frame, decoded straight into the points' float32 storage.  A new array each
-  // time: outputs handed downstream earlier must not change under their consumers.
-  vtkNew<vtkFloatArray> xyz;
-  xyz->SetNumberOfComponents(3);
-  xyz->SetNumberOfTuples(static_cast<vtkIdType>(in.NumVertices));
-  stm_status st =
-    stm_decoder_read_frame(in.Decoder, static_cast<uint64_t>(frame), xyz->GetPointer(0));
+  // One frame, decoded straight into the points' storage: double when the file
+  // records float64 input (each segment's origin added in double), float otherwise.
+  // A new array each time: outputs handed downstream earlier must not change under
+  // their consumers.
+  vtkSmartPointer<vtkDataArray> xyz;
+  stm_status st;
+  if (in.Precision == 64)
+  {
+    vtkSmartPointer<vtkDoubleArray> d = vtkSmartPointer<vtkDoubleArray>::New();
+    d->SetNumberOfComponents(3);
+    d->SetNumberOfTuples(static_cast<vtkIdType>(in.NumVertices));
+    st = stm_decoder_read_frames_f64(in.Decoder, static_cast<uint64_t>(frame), 1, d->GetPointer(0));
+    xyz = d;
+  }
+  else
+  {
+    vtkSmartPointer<vtkFloatArray> f = vtkSmartPointer<vtkFloatArray>::New();
+    f->SetNumberOfComponents(3);
+    f->SetNumberOfTuples(static_cast<vtkIdType>(in.NumVertices));
+    st = stm_decoder_read_frame(in.Decoder, static_cast<uint64_t>(frame), f->GetPointer(0));
+    xyz = f;
+  }
   if (st != STM_OK)
   {
     vtkErrorMacro("Cannot decode frame " << frame << " of " << this->FileName << ": "
@@ -323,8 +373,32 @@ int vtkSTMReader::RequestData(
                                            << stm_decoder_error_detail(in.Decoder) << ")");
       return 0;
     }
+    st = stm_decoder_segment_stats(in.Decoder, segment, &in.SegmentStats);
+    if (st != STM_OK)
+    {
+      vtkErrorMacro("Cannot read the record of segment " << segment << " of " << this->FileName
+                                                         << ": " << stm_status_string(st) << " ("
+                                                         << stm_decoder_error_detail(in.Decoder)
+                                                         << ")");
+      return 0;
+    }
     in.Labels = labels;
     in.LabelsSegment = segment;
+  }
+  if (!in.HaveFileStats)
+  {
+    // Once per file: every segment's record combined (reads each chunk, decodes none).
+    // A damaged segment elsewhere must not hide this frame (it is reported when a
+    // time step inside it is asked for): the file's figures are then left out.
+    st = stm_decoder_stats(in.Decoder, &in.FileStats);
+    if (st != STM_OK)
+    {
+      vtkWarningMacro("Cannot read the records of every segment of "
+        << this->FileName << " (" << stm_status_string(st) << ": "
+        << stm_decoder_error_detail(in.Decoder) << "); the file's STM_* figures are left out.");
+      std::memset(&in.FileStats, 0, sizeof in.FileStats);
+    }
+    in.HaveFileStats = true;
   }
 
   output->SetPoints(points);
@@ -336,6 +410,12 @@ int vtkSTMReader::RequestData(
   AddIntField(fd, "stm_segment_case", static_cast<int>(in.SegmentCase));
   AddIntField(fd, "stm_num_groups", static_cast<int>(in.SegmentGroups));
   AddIntField(fd, "stm_frame", static_cast<int>(frame));
+  AddIntField(fd, "STM_input_precision", static_cast<int>(in.Precision));
+  AddIntField(fd, "STM_stats_recorded", in.FileStats.recorded ? 1 : 0);
+  if (in.FileStats.recorded)
+    AddStatsFields(fd, "STM_", in.FileStats);
+  if (in.SegmentStats.recorded)
+    AddStatsFields(fd, "STM_segment_", in.SegmentStats);
 
   output->GetInformation()->Set(vtkDataObject::DATA_TIME_STEP(), in.Times[frame]);
   this->CurrentFrame = frame;
@@ -351,5 +431,6 @@ void vtkSTMReader::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "Vertices: " << this->GetNumberOfVertices() << "\n";
   os << indent << "Segments: " << this->GetNumberOfSegments() << "\n";
   os << indent << "Truncated: " << this->GetIsTruncated() << "\n";
+  os << indent << "InputPrecision: " << this->GetInputPrecision() << "\n";
   os << indent << "CurrentFrame: " << this->CurrentFrame << "\n";
 }

@@ -5,8 +5,10 @@
  *
  * The reader has no input.  RequestInformation opens the file with libstm's
  * decoder and publishes the frame times as TIME_STEPS and TIME_RANGE.  RequestData
- * picks the frame nearest to UPDATE_TIME_STEP, decodes it straight into the float32
- * array of the output's vtkPoints and sets DATA_TIME_STEP.
+ * picks the frame nearest to UPDATE_TIME_STEP, decodes it straight into the array of
+ * the output's vtkPoints and sets DATA_TIME_STEP.  The points are double (VTK_DOUBLE,
+ * stm_decoder_read_frames_f64) when the file records float64 input
+ * (stm_decoder_input_precision() == 64), float (VTK_FLOAT) otherwise.
  *
  * What does not change with time is kept between time steps: the open decoder
  * (which itself keeps the last decoded segment, so stepping inside one segment does
@@ -17,7 +19,18 @@
  *  - point data "stm_group" (int): the vertex group (0-based) of each vertex in the
  *    temporal segment of the current frame, to colour the segmentation;
  *  - field data "stm_segment", "stm_segment_case" (0 = fixed block, 1..4 = the
- *    paper's cases I..IV), "stm_num_groups" and "stm_frame" (one int each).
+ *    paper's cases I..IV), "stm_num_groups" and "stm_frame" (one int each);
+ *  - field data of what the encoder achieved, as the file records it (format 1.2,
+ *    stm_decoder_stats for the whole file, stm_decoder_segment_stats for the segment
+ *    of the frame): "STM_stats_recorded" (int, 1 if every segment has a record, 0 for
+ *    older files, which then have none of the others), "STM_KG_percent",
+ *    "STM_max_error", "STM_motion_percent" (double; NaN where undefined),
+ *    "STM_missed_targets" (int, the STM_MISSED_* bits: 1 KG, 2 motion, 4 error bound,
+ *    8 STED; 0 = every promise kept), and the same four for the segment as
+ *    "STM_segment_KG_percent", "STM_segment_max_error", "STM_segment_motion_percent",
+ *    "STM_segment_missed_targets"; "STM_input_precision" (int, 32 or 64).  The whole
+ *    file's figures are read once per file, at the first RequestData (it reads every
+ *    segment chunk, decodes none).
  *
  * Errors (missing file, not a .stm file, corrupt data) go through vtkErrorMacro and
  * make the request fail.  A file cut short (no index: a crashed encoder) is read with
@@ -54,6 +67,8 @@ public:
   vtkIdType GetNumberOfVertices() const;
   vtkIdType GetNumberOfSegments() const;
   bool GetIsTruncated() const;
+  /// 64 if the file records float64 input (double output points), else 32.
+  int GetInputPrecision() const;
   ///@}
 
   /// The frame index that RequestData chose last (-1 before the first).
