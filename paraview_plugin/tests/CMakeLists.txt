@@ -40,6 +40,15 @@ add_test(NAME paraview_pvbatch_render
           ${CMAKE_CURRENT_SOURCE_DIR}/test_pvbatch_render.py
           --plugin "${STM_PV_PLUGIN}" --stm $<TARGET_FILE:stm> --tmp "${STM_PV_TEST_TMP}")
 
+# pvbatch under a virtual X server, issue 14: a float64 series far from the origin
+# keeps its type and precision through the writer and reader (MaxError bound, default
+# KG and motion targets, checked with numpy), the recorded figures reach the field
+# data, float32 stays float32, and the decoded frame renders like the original.
+add_test(NAME paraview_pvbatch_float64
+  COMMAND ${STM_XVFB_RUN} -a ${STM_PVBATCH}
+          ${CMAKE_CURRENT_SOURCE_DIR}/test_pvbatch_float64.py
+          --plugin "${STM_PV_PLUGIN}" --tmp "${STM_PV_TEST_TMP}")
+
 # .pvd -> .stm (the ParaView writer, through pvd2stm.py) within the codec's error
 # bound (default codec, --max-error-rel, paper codec with omega), .stm -> .pvd back,
 # and the error on changing connectivity.  The stm tool reads the segment codecs.
@@ -50,4 +59,4 @@ add_test(NAME paraview_pvd_roundtrip
           --tmp "${STM_PV_TEST_TMP}" --data "${STM_SHARED_DATA_DIR}")
 
 set_tests_properties(paraview_vtk_reader_writer paraview_pvpython_reader
-  paraview_pvbatch_render paraview_pvd_roundtrip PROPERTIES TIMEOUT 300 LABELS paraview)
+  paraview_pvbatch_render paraview_pvbatch_float64 paraview_pvd_roundtrip PROPERTIES TIMEOUT 300 LABELS paraview)

@@ -11,6 +11,7 @@
 #include <vtkCellType.h>
 #include <vtkCommand.h>
 #include <vtkDataArray.h>
+#include <vtkDoubleArray.h>
 #include <vtkFieldData.h>
 #include <vtkFloatArray.h>
 #include <vtkIdList.h>
@@ -229,6 +230,8 @@ public:
   int ChangeAt = -1;
   int FailAt = -1;
   int Executions = 0;
+  bool DoublePoints = false; // vtkDoubleArray points, the sheet moved by Offset
+  double Offset[3] = { 0, 0, 0 };
 
 protected:
   SheetSource() { this->SetNumberOfInputPorts(0); }
@@ -261,7 +264,17 @@ protected:
     xyz->SetNumberOfTuples(s.V());
     s.Frame(uint32_t(step), xyz->GetPointer(0));
     vtkNew<vtkPoints> pts;
-    pts->SetData(xyz);
+    if (this->DoublePoints)
+    {
+      vtkNew<vtkDoubleArray> xyz64;
+      xyz64->SetNumberOfComponents(3);
+      xyz64->SetNumberOfTuples(s.V());
+      for (vtkIdType i = 0; i < 3 * vtkIdType(s.V()); i++)
+        xyz64->SetValue(i, double(xyz->GetValue(i)) + this->Offset[i % 3]);
+      pts->SetData(xyz64);
+    }
+    else
+      pts->SetData(xyz);
     std::vector<uint32_t> tris = s.Triangles();
     size_t numTris = tris.size() / 3;
     if (this->ChangeAt >= 0 && step >= this->ChangeAt)
@@ -512,7 +525,9 @@ TEST_CASE("writer defaults are libstm's: the trajectory codec in long blocks, KG
   CHECK(writer->GetMode() == DefaultOf(STM_PARAM_MODE));
   CHECK(writer->GetMode() == 2);
   CHECK(writer->GetTargetKG() == DefaultOf(STM_PARAM_TARGET_KG));
+  CHECK(writer->GetTargetMotion() == DefaultOf(STM_PARAM_TARGET_MOTION));
   CHECK(writer->GetTargetSTED() == DefaultOf(STM_PARAM_TARGET_STED));
+  CHECK(writer->GetAcceptMissedTarget() == 0);
   CHECK(writer->GetMaxError() == DefaultOf(STM_PARAM_MAX_ERROR));
   CHECK(writer->GetMaxErrorRel() == DefaultOf(STM_PARAM_MAX_ERROR_REL));
   CHECK(writer->GetOmega() == DefaultOf(STM_PARAM_OMEGA));
@@ -556,8 +571,8 @@ TEST_CASE("the writer proxy's XML defaults are libstm's")
     const char* name;
     stm_param param;
   } props[] = { { "Codec", STM_PARAM_CODEC }, { "Mode", STM_PARAM_MODE },
-    { "TargetKG", STM_PARAM_TARGET_KG }, { "TargetSTED", STM_PARAM_TARGET_STED },
-    { "MaxError", STM_PARAM_MAX_ERROR }, { "MaxErrorRel", STM_PARAM_MAX_ERROR_REL },
+    { "TargetKG", STM_PARAM_TARGET_KG }, { "TargetMotion", STM_PARAM_TARGET_MOTION },
+    { "TargetSTED", STM_PARAM_TARGET_STED }, { "MaxError", STM_PARAM_MAX_ERROR }, { "MaxErrorRel", STM_PARAM_MAX_ERROR_REL },
     { "ReferenceExtent", STM_PARAM_REFERENCE_EXTENT },
     { "Omega", STM_PARAM_OMEGA }, { "QuantBits", STM_PARAM_QUANT_BITS },
     { "BlockFrames", STM_PARAM_BLOCK_FRAMES }, { "Groups", STM_PARAM_GROUPS },
@@ -631,6 +646,95 @@ TEST_CASE("writer with MaxError keeps every coordinate within the bound")
   REQUIRE(stm_decoder_get_param(dec, STM_PARAM_MAX_ERROR, &value) == STM_OK);
   CHECK(value == bound);
   stm_decoder_free(dec);
+}
+
+TEST_CASE("writer keeps double points double far from the origin; the reader shows the record")
+{
+  vtkNew<SheetSource> source;
+  source->DoublePoints = true;
+  source->Offset[0] = 5e5;
+  source->Offset[1] = 4e6;
+  vtkNew<vtkSTMWriter> writer;
+  const double bound = 1e-3;
+  std::string out = TempPath("sheet_f64_max_error.stm");
+  std::remove(out.c_str());
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  writer->SetMaxError(bound);
+  REQUIRE(writer->Write() == 1);
+  CHECK(writer->GetLastMissedTargets() == 0);
+  CHECK(writer->GetLastMaxError() <= bound);
+
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(out.c_str());
+  reader->UpdateInformation();
+  CHECK(reader->GetInputPrecision() == 64);
+  Sheet s;
+  std::vector<float> f32(3 * size_t(s.V()));
+  double worst = 0;
+  for (int f = 0; f < 40; f++)
+  {
+    vtkUnstructuredGrid* g = UpdateAt(reader, f);
+    REQUIRE(g->GetPoints()->GetDataType() == VTK_DOUBLE);
+    s.Frame(uint32_t(f), f32.data());
+    for (vtkIdType i = 0; i < vtkIdType(s.V()); i++)
+    {
+      double p[3];
+      g->GetPoint(i, p);
+      for (int k = 0; k < 3; k++)
+        worst = std::max(worst, std::fabs(p[k] - (double(f32[3 * i + k]) + source->Offset[k])));
+    }
+  }
+  INFO("max error " << worst);
+  CHECK(worst > 0);
+  CHECK(worst <= bound);
+  vtkFieldData* fd = reader->GetOutput()->GetFieldData();
+  REQUIRE(fd->GetArray("STM_max_error") != nullptr);
+  CHECK(fd->GetArray("STM_max_error")->GetTuple1(0) == writer->GetLastMaxError());
+  CHECK(fd->GetArray("STM_max_error")->GetTuple1(0) >= worst);
+  CHECK(fd->GetArray("STM_KG_percent")->GetTuple1(0) == writer->GetLastKGPercent());
+  CHECK(fd->GetArray("STM_missed_targets")->GetTuple1(0) == 0);
+  CHECK(fd->GetArray("STM_input_precision")->GetTuple1(0) == 64);
+  CHECK(fd->GetArray("STM_stats_recorded")->GetTuple1(0) == 1);
+}
+
+TEST_CASE("a missed target is an error, or a warning with AcceptMissedTarget")
+{
+  vtkNew<SheetSource> source;
+  source->DoublePoints = true;
+  vtkNew<vtkSTMWriter> writer;
+  Messages m(writer);
+  std::string out = TempPath("sheet_f64_missed.stm");
+  std::remove(out.c_str());
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  writer->SetTargetMotion(1e-8); // finer than the codec reaches in its retries
+  SECTION("an error by default, the complete file kept")
+  {
+    CHECK(writer->Write() == 0);
+    CHECK(m.errors == 1);
+    CHECK(m.last.find("motion target") != std::string::npos);
+    CHECK((writer->GetLastMissedTargets() & STM_MISSED_MOTION) != 0);
+    REQUIRE(FileExists(out));
+    vtkNew<vtkSTMReader> reader;
+    reader->SetFileName(out.c_str());
+    reader->UpdateInformation();
+    vtkUnstructuredGrid* g = UpdateAt(reader, 0);
+    const int missed = int(g->GetFieldData()->GetArray("STM_missed_targets")->GetTuple1(0));
+    CHECK(missed == writer->GetLastMissedTargets());
+    CHECK(g->GetFieldData()->GetArray("STM_motion_percent")->GetTuple1(0) ==
+      writer->GetLastMotionPercent());
+  }
+  SECTION("a warning with AcceptMissedTarget")
+  {
+    writer->AcceptMissedTargetOn();
+    CHECK(writer->Write() == 1);
+    CHECK(m.errors == 0);
+    CHECK(m.warnings == 1);
+    CHECK(m.last.find("motion target") != std::string::npos);
+    CHECK((writer->GetLastMissedTargets() & STM_MISSED_MOTION) != 0);
+    CHECK(FileExists(out));
+  }
 }
 
 TEST_CASE("writer with MaxErrorRel keeps every coordinate within that part of the diagonal")
