@@ -79,7 +79,8 @@ def timestep_values(proxy):
 
 
 def point_frames(proxy, what):
-    """Points of every time step of a reader proxy: times, float32 array [F, V, 3]."""
+    """Points of every time step of a reader proxy: times, array [F, V, 3], float64 when
+    the points are double (a .stm of float64 input reads back as double), else float32."""
     from vtkmodules.util import numpy_support
     from vtkmodules.vtkCommonDataModel import vtkPointSet
     times = timestep_values(proxy) or [0.0]
@@ -92,7 +93,8 @@ def point_frames(proxy, what):
                  "polydata per time step" % (what, t, data.GetClassName()))
         if data.GetNumberOfPoints() == 0:
             fail("%s: time %g has no points" % (what, t))
-        xyz = numpy_support.vtk_to_numpy(data.GetPoints().GetData()).astype(np.float32)
+        xyz = numpy_support.vtk_to_numpy(data.GetPoints().GetData())
+        xyz = xyz.astype(np.float64 if xyz.dtype == np.float64 else np.float32)
         if frames and xyz.shape != frames[0].shape:
             fail("%s: the point count changes at time %g (%d, was %d)"
                  % (what, t, xyz.shape[0], frames[0].shape[0]))
@@ -121,6 +123,21 @@ def open_pvd(path):
     return PVDReader(FileName=path)
 
 
+MISSED = ((1, "KG target"), (2, "motion target"), (4, "error bound"), (8, "STED target"))
+
+
+def recorded_figures(proxy):
+    """The STM_* field data (what the encoder recorded) of a reader proxy's output."""
+    data = proxy.GetClientSideObject().GetOutputDataObject(0)
+    fd = data.GetFieldData()
+    out = {}
+    for i in range(fd.GetNumberOfArrays()):
+        name = fd.GetArrayName(i)
+        if name and name.startswith("STM_") and not name.startswith("STM_segment_"):
+            out[name] = fd.GetArray(i).GetTuple1(0)
+    return out
+
+
 def encode(args):
     from paraview.simple import Delete, OpenDataFile, SaveData
     src = open_pvd(args.input)
@@ -134,18 +151,30 @@ def encode(args):
     SaveData(args.output, proxy=src, Codec=CODECS[args.codec], Mode=MODES[args.mode],
              TargetKG=args.target_kg, TargetSTED=args.target_sted, MaxError=args.max_error,
              MaxErrorRel=args.max_error_rel, ReferenceExtent=extent, Omega=args.omega,
-             QuantBits=args.quant_bits, BlockFrames=args.block, Groups=args.groups)
+             QuantBits=args.quant_bits, BlockFrames=args.block, Groups=args.groups,
+             TargetMotion=args.target_motion,
+             AcceptMissedTarget=1 if args.accept_missed_target else 0)
     Delete(src)
     if not os.path.isfile(args.output):
         fail("writing %s failed (see the message above)" % args.output)
     back = OpenDataFile(args.output)
     _, decoded = point_frames(back, args.output)
+    recorded = recorded_figures(back)
     Delete(back)
+    # The writer reports a missed promise as an error but keeps the complete file:
+    # the file's own record says so, and so does the exit status.
+    missed = int(recorded.get("STM_missed_targets", 0))
+    if missed and not args.accept_missed_target:
+        fail("%s is complete but misses its %s (see the message above; "
+             "--accept-missed-target accepts it)"
+             % (args.output, ", ".join(n for b, n in MISSED if missed & b)))
     kg, maxerr = errors(original, decoded)
     return {"input": args.input, "output": args.output, "frames": len(times),
             "vertices": int(original.shape[1]), "input_bytes": series_bytes(args.input),
             "output_bytes": os.path.getsize(args.output), "kg_error_percent": kg,
             "max_error": maxerr, "diagonal": diagonal(original), "codec": args.codec,
+            "target_motion": args.target_motion, "missed_targets": missed,
+            "recorded": recorded,
             "mode": args.mode, "target_kg": args.target_kg, "target_sted": args.target_sted,
             "max_error_bound": args.max_error, "max_error_rel": args.max_error_rel,
             "omega": args.omega, "quant_bits": args.quant_bits, "block": args.block,
@@ -222,6 +251,11 @@ def main(argv=None):
                    help="segmentation (default long blocks)")
     p.add_argument("--target-kg", type=float, default=0.5,
                    help="trajectory codec: target KG error in percent")
+    p.add_argument("--target-motion", type=float, default=5.0,
+                   help="trajectory codec with --target-kg: motion target in percent "
+                        "(0 = off)")
+    p.add_argument("--accept-missed-target", action="store_true",
+                   help="a complete file that misses a target is a warning, not an error")
     p.add_argument("--target-sted", type=float, default=0.0,
                    help="trajectory codec: target STED, a fraction (0 = off)")
     p.add_argument("--max-error", type=float, default=0.0,

@@ -192,6 +192,32 @@ def main():
         check(report["max_error"] <= 0.004, "libstm parameters: --max-error 0.004 wins (max error %g)"
               % report["max_error"])
 
+    # float64 far from the origin (issue 14): the defaults keep KG and the motion target
+    # on the double values; a motion target the codec cannot reach fails the convert
+    # (the writer's error, the file's record) unless --accept-missed-target.
+    far = frames.astype(np.float64) + np.array([5e5, 4e6, 0.0])
+    pvd64 = os.path.join(a.tmp, "sheet_f64.pvd")
+    anim2pvd.write_series(far, times, faces, pvd64, dtype=np.float64)
+    stm = os.path.join(a.tmp, "sheet_f64.stm")
+    res = run_pvd2stm(a, pvd64, stm)
+    check(res.returncode == 0, "float64: pvd2stm succeeds %s" % res.stderr[-400:])
+    if res.returncode == 0:
+        report = json.loads(res.stdout[res.stdout.index("{"):])
+        check(0 < report["kg_error_percent"] <= 0.5 * (1 + 1e-9) and report["missed_targets"] == 0
+              and report["recorded"].get("STM_input_precision") == 64,
+              "float64: KG %.4f %% <= 0.5 %% measured in double, nothing missed, precision 64"
+              % report["kg_error_percent"])
+    res = run_pvd2stm(a, pvd64, stm, "--target-motion", "1e-8")
+    check(res.returncode != 0 and "misses its motion target" in res.stderr and os.path.isfile(stm),
+          "float64, --target-motion 1e-8: pvd2stm fails, names the motion target, keeps the file "
+          "(%s)" % [l for l in res.stderr.splitlines() if "misses" in l][-1:])
+    res = run_pvd2stm(a, pvd64, stm, "--target-motion", "1e-8", "--accept-missed-target")
+    check(res.returncode == 0, "float64, --accept-missed-target: pvd2stm succeeds")
+    if res.returncode == 0:
+        report = json.loads(res.stdout[res.stdout.index("{"):])
+        check(report["missed_targets"] & 2, "float64, --accept-missed-target: the report lists "
+              "missed_targets %d (motion)" % report["missed_targets"])
+
     # Changing connectivity: step 5 loses a face.
     bad = os.path.join(a.tmp, "changing.pvd")
     bad_stm = os.path.join(a.tmp, "changing.stm")
