@@ -1,5 +1,5 @@
 /*
- * cmd_compare.c - `stm compare`: the KG error, STED and maximum error between a
+ * cmd_compare.c - `stm compare`: the KG error, motion error, STED and maximum error between a
  * reference animation and an approximation, each a .stm file or any input format.
  */
 #include "cli_common.h"
@@ -136,8 +136,8 @@ typedef struct compare_options {
 
 /* The measures, NaN where unavailable. */
 typedef struct comparison {
-    stm_status kg_st, max_st, sted_st;
-    double kg, max_abs, diag, sted, sted_s, sted_t;
+    stm_status kg_st, max_st, sted_st, motion_st;
+    double kg, max_abs, diag, sted, sted_s, sted_t, motion;
     const cells *sc;         /* the cells whose edges STED used; NULL: none */
     const char *sted_source; /* the file they came from */
 } comparison;
@@ -235,6 +235,10 @@ static void measure(const animation *A, const animation *B, comparison *cmp)
     cmp->sted_st = STM_ERROR_INVALID_ARGUMENT;
     cmp->kg_st = stm_metric_kg_error(A->num_vertices, A->num_frames, A->xyz, B->xyz,
                                      &cmp->kg);
+    cmp->motion_st = stm_metric_motion_error(A->num_vertices, A->num_frames, A->xyz, B->xyz,
+                                             NULL, NULL, &cmp->motion);
+    if (cmp->motion_st != STM_OK)
+        cmp->motion = NAN;
     cmp->max_st = stm_metric_max_error(A->num_vertices, A->num_frames, A->xyz, B->xyz,
                                        &cmp->max_abs, &cmp->diag);
     if (sc)
@@ -261,6 +265,8 @@ static void print_compare_json(const compare_options *o, const animation *A,
             (unsigned long)A->num_vertices, (unsigned long long)A->num_frames);
     fputs(",\n  \"kg_percent\": ", out);
     json_number(out, cmp->kg);
+    fputs(",\n  \"motion_percent\": ", out);
+    json_number(out, cmp->motion);
     fputs(",\n  \"sted\": ", out);
     json_number(out, cmp->sted);
     fputs(",\n  \"sted_spatial\": ", out);
@@ -294,6 +300,11 @@ static void print_compare_text(const compare_options *o, const animation *A,
         printf("KG error:   undefined (the reference never leaves its frame centroids)\n");
     else
         printf("KG error:   unavailable (%s)\n", stm_status_string(cmp->kg_st));
+    if (cmp->motion_st == STM_OK)
+        printf("motion:     %.6g %% (error of the displacement from frame 0, against it)\n",
+               cmp->motion);
+    else
+        printf("motion:     undefined (the reference does not move)\n");
     if (!cmp->sc)
         printf("STED:       unavailable (no cells: give --mesh REST.obj)\n");
     else if (cmp->sted_st != STM_OK)
