@@ -16,7 +16,16 @@
  * error-bounded mode, every decoded coordinate within max_error of the original,
  * exactly, with no slack.
  *
- * Input layout: 8 bytes of settings, then cells, then coordinates (missing bytes read
+ * Issue 14: the animation is placed before it is encoded, by a uniform scale (1e-6 ..
+ * 1e6) and an offset (up to 4e7 per axis) drawn from the input, and pushed as float64
+ * or as float32 (the placed values rounded: the input as given).  The promises are
+ * checked against what was pushed, read back in double (stm_decoder_read_frames_f64):
+ * the error bound exactly; the KG target unless the encoder reported it missed
+ * (STM_WARNING_TARGET_MISSED, whose file must be complete and record the miss); and a
+ * target or bound that float32 cannot hold there is refused at the first frame, with
+ * the finest value achievable in the message.
+ *
+ * Input layout: 9 bytes of settings, then cells, then coordinates (missing bytes read
  * as 0).  Cells are triangles with any ids below V (degenerate ones included) or, for
  * a quarter of the inputs each, arbitrary VTK cells with or without types: those the
  * encoder refuses must be refused as STM_ERROR_INVALID_ARGUMENT with a detail
@@ -81,10 +90,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     uint8_t types[8];
     uint32_t offsets[9], points[64];
     size_t num_cells = 0;
-    double omega, max_error, target_kg;
-    unsigned adaptive, groups, codec, bounded;
+    double omega, max_error, target_kg, scale, offset[3];
+    unsigned adaptive, groups, codec, bounded, as_f64, placement;
     uint32_t *tris;
-    float *xyz, *back;
+    float *xyz, *pushed32;
+    double *pushed, *back;
+    stm_error_stats stats;
     size_t n, i;
     stm_encoder *enc;
     stm_decoder *dec;
@@ -110,12 +121,22 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     groups = 1 + (num_tris >> 4) % 8;
     num_tris %= 16;
     mesh_mode = take(&in) % 4; /* 0, 1: triangles; 2: any cells, typed; 3: untyped */
+    placement = take(&in);
+    as_f64 = placement & 1;
+    /* Half of the inputs as they are; the others scaled by 10^-6..10^6 and moved by up
+     * to 4e7 (times the scale's order, so that the body stays small beside it). */
+    scale = placement & 2 ? pow(10.0, (double)((placement >> 2) % 13) - 6.0) : 1.0;
+    offset[0] = placement & 2 ? 4e7 * (double)(placement >> 5) / 7.0 * (scale < 1 ? 1 : scale) : 0;
+    offset[1] = -0.37 * offset[0];
+    offset[2] = 0.61 * offset[0];
     n = 3 * (size_t)V * F;
 
     tris = (uint32_t *)malloc((3 * (size_t)num_tris + 1) * sizeof(uint32_t));
     xyz = (float *)malloc(n * sizeof(float));
-    back = (float *)malloc(n * sizeof(float));
-    FUZZ_CHECK(tris && xyz && back);
+    pushed32 = (float *)malloc(n * sizeof(float));
+    pushed = (double *)malloc(n * sizeof(double));
+    back = (double *)malloc(n * sizeof(double));
+    FUZZ_CHECK(tris && xyz && pushed32 && pushed && back);
     /* Any ids below V: degenerate triangles (a repeated id) included. */
     for (i = 0; i < 3 * (size_t)num_tris; i++)
         tris[i] = take(&in) % V;
@@ -124,6 +145,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         int8_t c = (int8_t)take(&in);
         xyz[i] = (float)c / 8.0f + (i >= 3 * (size_t)V ? xyz[i - 3 * (size_t)V] : 0.0f);
     }
+    /* Placed; the float32 input is the placed values rounded, and the promises hold
+     * against the input as given. */
+    for (i = 0; i < n; i++) {
+        pushed[i] = scale * (double)xyz[i] + offset[i % 3];
+        pushed32[i] = (float)pushed[i];
+        if (!as_f64)
+            pushed[i] = pushed32[i];
+    }
+    max_error *= scale;
 
     FUZZ_CHECK(stm_encoder_create(&enc, NULL) == STM_OK);
     FUZZ_CHECK(stm_encoder_set_param(enc, STM_PARAM_MODE, adaptive) == STM_OK);
@@ -166,6 +196,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             stm_encoder_free(enc);
             free(tris);
             free(xyz);
+            free(pushed32);
+            free(pushed);
             free(back);
             return 0;
         }
@@ -174,16 +206,31 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     FUZZ_CHECK(stm_encoder_open_callback(enc, collect, &out) == STM_OK);
     for (t = 0; t < F; t += batch) {
         uint32_t m = F - t < batch ? F - t : batch;
-        st = stm_encoder_push_frames(enc, xyz + 3 * (size_t)V * t, m, NULL);
+        st = as_f64 ? stm_encoder_push_frames_f64(enc, pushed + 3 * (size_t)V * t, m, NULL)
+                    : stm_encoder_push_frames(enc, pushed32 + 3 * (size_t)V * t, m, NULL);
+        if (st == STM_ERROR_INVALID_ARGUMENT && t == 0 &&
+            strstr(stm_encoder_error_detail(enc), "finest")) {
+            /* A promise float32 cannot hold here, refused at the first frame. */
+            stm_encoder_free(enc);
+            free(out.data);
+            free(tris);
+            free(xyz);
+            free(pushed32);
+            free(pushed);
+            free(back);
+            return 0;
+        }
         if (st != STM_OK)
             fprintf(stderr, "push: %s\n", stm_encoder_error_detail(enc));
         FUZZ_CHECK(st == STM_OK);
     }
     st = stm_encoder_finish(enc);
-    if (st != STM_OK)
+    if (st != STM_OK && st != STM_WARNING_TARGET_MISSED)
         fprintf(stderr, "finish: %s\n", stm_encoder_error_detail(enc));
-    FUZZ_CHECK(st == STM_OK);
+    FUZZ_CHECK(st == STM_OK || st == STM_WARNING_TARGET_MISSED);
     FUZZ_CHECK(stm_encoder_bytes_written(enc) == out.size);
+    FUZZ_CHECK(stm_encoder_stats(enc, &stats) == STM_OK);
+    FUZZ_CHECK((st == STM_WARNING_TARGET_MISSED) == (stats.missed != 0));
     stm_encoder_free(enc);
 
     FUZZ_CHECK(stm_decoder_create(&dec, NULL) == STM_OK);
@@ -213,7 +260,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         }
         FUZZ_CHECK(next == F);
     }
-    FUZZ_CHECK(stm_decoder_read_frames(dec, 0, F, back) == STM_OK);
+    FUZZ_CHECK(stm_decoder_read_frames_f64(dec, 0, F, back) == STM_OK);
+    FUZZ_CHECK(stm_decoder_input_precision(dec) == (as_f64 ? 64u : 32u));
+    {
+        /* The file records what the encoder reported. */
+        stm_error_stats recorded;
+        FUZZ_CHECK(stm_decoder_stats(dec, &recorded) == STM_OK);
+        FUZZ_CHECK(recorded.recorded == 1 && recorded.missed == stats.missed);
+    }
     if (mesh_mode >= 2 && num_cells) {
         /* The cells come back as they were given. */
         uint8_t got_types[8];
@@ -230,7 +284,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         /* ||A - A'|| against sqrt(1 - omega) ||A - E(A)||, in double. */
         double err2 = 0, dev2 = 0, amax = 0, err, bound, slack;
         for (t = 0; t < F; t++) {
-            const float *a = xyz + 3 * (size_t)V * t, *b = back + 3 * (size_t)V * t;
+            const double *a = pushed + 3 * (size_t)V * t, *b = back + 3 * (size_t)V * t;
             double c[3] = {0, 0, 0};
             for (v = 0; v < V; v++)
                 for (i = 0; i < 3; i++)
@@ -240,40 +294,48 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 FUZZ_CHECK(isfinite(b[v]));
                 err2 += d * d;
                 dev2 += e * e;
-                amax = fabs(a[v]) > amax ? fabs(a[v]) : amax;
+                /* The magnitude the codecs work at: relative to the origin. */
+                amax = fabs(a[v] - offset[v % 3]) > amax ? fabs(a[v] - offset[v % 3]) : amax;
             }
         }
         err = sqrt(err2);
         bound = sqrt(1.0 - omega) * sqrt(dev2);
         /* float32 storage of centre, scores and coefficients: a few ulps of the
          * largest coordinate per value. */
-        slack = 1e-5 * (amax + 1.0) * sqrt((double)n) + 1e-9;
+        slack = 1e-5 * (amax + scale) * sqrt((double)n) + 1e-9 * scale;
         if (codec == 3) {
-            /* The KG target holds for the whole sequence as it holds per segment; a
-             * target below float32 rounding is met as closely as float32 allows. */
+            /* The KG target holds for the whole sequence as it holds per segment, or
+             * the encoder reported the miss. */
             bound = target_kg / 100.0 * sqrt(dev2);
             if (bounded) {
                 for (i = 0; i < n; i++)
-                    if (!(fabs((double)xyz[i] - back[i]) <= max_error)) {
-                        fprintf(stderr, "max error violated: V=%u F=%u mode=%u: coordinate "
-                                "%zu: |%.9g - %.9g| > %.9g\n", V, F, adaptive, i, xyz[i],
-                                back[i], max_error);
+                    if (!(fabs(pushed[i] - back[i]) <= max_error)) {
+                        fprintf(stderr, "max error violated: V=%u F=%u mode=%u f64=%u "
+                                "scale=%g offset=%g: coordinate %zu: |%.17g - %.17g| > "
+                                "%.9g\n", V, F, adaptive, as_f64, scale, offset[0], i,
+                                pushed[i], back[i], max_error);
                         abort();
                     }
+                FUZZ_CHECK(!(stats.missed & STM_MISSED_BOUND));
                 bound = HUGE_VAL;
+            } else if (stats.missed & STM_MISSED_KG) {
+                bound = HUGE_VAL; /* reported, not silent: the file says so */
             }
         }
         if (codec != 2 && !(err <= bound + slack)) {
             fprintf(stderr,
                     "error bound violated: mode=%u V=%u F=%u block=%u omega=%.17g "
-                    "codec=%u: |A-A'|=%.9g bound=%.9g slack=%.3g\n",
-                    adaptive, V, F, block, omega, codec, err, bound, slack);
+                    "codec=%u f64=%u scale=%g offset=%g: |A-A'|=%.9g bound=%.9g slack=%.3g\n",
+                    adaptive, V, F, block, omega, codec, as_f64, scale, offset[0], err, bound,
+                    slack);
             abort();
         }
     }
     free(out.data);
     free(tris);
     free(xyz);
+    free(pushed32);
+    free(pushed);
     free(back);
     return 0;
 }

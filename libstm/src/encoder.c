@@ -938,16 +938,20 @@ static double coord(const float *x32, const double *x64, size_t k)
 
 /* The origin of one axis, from the first frame's range [lo, hi]: 0 when the range
  * holds 0 or lies within its own extent of it (coding relative to the centre would
- * gain nothing); else the centre, rounded to a multiple of the float32 spacing at the
- * smallest magnitude of the range, so that float32 input stays exact relative to it
- * (docs/format.md, "Placement"). */
-static double axis_origin(double lo, double hi)
+ * gain nothing); else the centre: for float32 input rounded to a multiple of the
+ * float32 spacing at the smallest magnitude of the range, so that the input stays
+ * exact relative to it; for float64 input as it is (rounded to float32's spacing there,
+ * a body 5e-6 across at 1e7 would sit up to 0.5 from its origin, where float32 holds
+ * 300 steps across it) (docs/format.md, "Placement"). */
+static double axis_origin(double lo, double hi, int float64)
 {
     double centre = 0.5 * (lo + hi), extent = hi - lo, q;
     if (lo <= 0 && hi >= 0)
         return 0;
     if (fabs(centre) <= extent)
         return 0;
+    if (float64)
+        return centre;
     q = f32_spacing(fabs(lo) < fabs(hi) ? fabs(lo) : fabs(hi));
     return q * floor(centre / q + 0.5);
 }
@@ -976,7 +980,7 @@ static stm_status start_placement(stm_encoder *enc, const float *x32, const doub
         c[k % 3] += v;
     }
     for (a = 0; a < 3; a++) {
-        enc->origin[a] = axis_origin(lo[a], hi[a]);
+        enc->origin[a] = axis_origin(lo[a], hi[a], x64 != NULL);
         diag += (hi[a] - lo[a]) * (hi[a] - lo[a]);
         c[a] /= (double)enc->num_vertices;
     }
@@ -1000,11 +1004,17 @@ static stm_status start_placement(stm_encoder *enc, const float *x32, const doub
                          "max_error_rel: the first frame's bounding box is a point, so a "
                          "relative bound is 0; give max_error or reference_extent");
     if (enc->bound > 0 && enc->codec->id == STM_CODEC_TRAJECTORY) {
-        /* Coded values are float32 relative to the origin; float32 input read back as
-         * float32 away from the origin is also rounded at its own magnitude. */
-        double floor_rel = f32_spacing(largest_rel), finest;
+        /* Coded values are float32 relative to the origin (float64 input rounded to
+         * them: half a spacing), and float32 input read back as float32 away from the
+         * origin is also rounded at its own magnitude; what is left must exceed the
+         * codec's own floor, 8 float32 epsilons of the coordinates (traj_rate.c,
+         * corrections).  A later frame farther from the origin than the first can still
+         * be refused when its segment is encoded. */
+        double floor_rel = 8.0 * largest_rel * FLT_EPSILON / (1.0 - 8.0 * FLT_EPSILON);
+        double finest;
         int far = enc->origin[0] != 0 || enc->origin[1] != 0 || enc->origin[2] != 0;
-        finest = 2 * floor_rel + (x32 && far ? f32_spacing(largest) : 0.0);
+        finest = 1.01 * floor_rel + (x64 ? 0.5 * f32_spacing(largest_rel) : 0.0) +
+                 (x32 && far ? 0.5 * f32_spacing(largest) : 0.0);
         if (enc->bound < finest)
             return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
                              "the error bound %g is finer than float32 can hold here: the "
