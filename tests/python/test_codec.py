@@ -20,7 +20,7 @@ def test_default_is_codec_3_at_kg_half_percent(bone: tuple[np.ndarray, np.ndarra
     verts, faces = bone
     reader = pystm.open(pystm.encode(verts, faces))
     assert [s.codec for s in reader.segments] == [3]
-    assert reader.format_version == (1, 1)
+    assert reader.format_version == pystm.FORMAT_VERSION == (1, 2)
     kg = pystm.metrics.kg_error(verts, reader[:])
     assert 0.4 < kg <= 0.5 * (1 + 1e-4)
 

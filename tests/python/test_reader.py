@@ -74,9 +74,9 @@ def test_stream_facts(bone_stream: bytes, bone: tuple[np.ndarray, np.ndarray]) -
     assert reader.cells.offsets[-1] == faces.size
     np.testing.assert_array_equal(reader.times, np.arange(60.0))
     assert not reader.is_truncated
-    # The paper's codec is written as format 1.0, which 1.0 readers still read; the
-    # trajectory codec (3) as the newest version, pystm.FORMAT_VERSION.
-    assert reader.format_version == (1, 0) and pystm.FORMAT_VERSION == (1, 1)
+    # Every segment records its error figures since format 1.2, the paper's codec's
+    # too: every stream is written as the newest version, pystm.FORMAT_VERSION.
+    assert reader.format_version == pystm.FORMAT_VERSION == (1, 2)
     assert 0 < reader.connectivity_bytes < len(bone_stream)
     assert reader.params["block_frames"] == 16 and reader.params["omega"] == 0.999
 

@@ -44,8 +44,8 @@ def test_single_frames_to_path(tmp_path, bone: tuple[np.ndarray, np.ndarray],
     path = tmp_path / "s.stm"
     enc = pystm.Encoder(path, faces, num_vertices=verts.shape[1], **PARAMS)
     assert enc.num_vertices == verts.shape[1]
-    for frame in verts:  # [V, 3] each
-        enc.push(frame.astype(np.float64))
+    for frame in verts:  # [V, 3] each, float32 as loaded (float64 would be kept so)
+        enc.push(frame)
     # The encoder's own temporary file, PATH.XXXXXXXX.partial (stm.h).
     assert len(list(tmp_path.glob("s.stm.*.partial"))) == 1 and not path.exists()
     total = enc.finish()
@@ -146,13 +146,18 @@ def test_lambda_keyword_spellings(sheet: tuple[np.ndarray, np.ndarray]) -> None:
 def test_any_float_dtype(sheet: tuple[np.ndarray, np.ndarray]) -> None:
     verts, faces = sheet
     ref = pystm.encode(verts.astype(np.float32), faces, mode=0)
-    assert pystm.encode(verts, faces, mode=0) == ref  # float64
+    # float64 stays float64: the file records it, so its bytes differ from float32's.
+    wide = pystm.encode(verts, faces, mode=0)
+    assert pystm.open(wide).input_precision == 64 and pystm.open(ref).input_precision == 32
+    assert pystm.encode(np.asfortranarray(verts), faces, mode=0) == wide
+    assert pystm.encode(np.asarray(verts, np.longdouble), faces, mode=0) == wide
     assert pystm.encode(np.asfortranarray(verts.astype(np.float32)), faces, mode=0) == ref
     assert pystm.encode(verts.astype(np.float32)[:, ::-1][:, ::-1], faces, mode=0) == ref
     half = verts.astype(np.float16)
     assert pystm.encode(half, faces, mode=0) == pystm.encode(half.astype(np.float32), faces,
                                                              mode=0)
-    assert pystm.encode(verts.tolist(), faces.tolist(), mode=0) == ref  # nested lists
+    # Nested lists of Python floats are float64.
+    assert pystm.encode(verts.tolist(), faces.tolist(), mode=0) == wide
 
 
 def test_worker_threads_give_the_same_bytes(bone: tuple[np.ndarray, np.ndarray],

@@ -1,7 +1,8 @@
 """pystm - compression of deforming mesh animations (Python bindings of libstm).
 
 A deforming mesh animation is a fixed set of cells over V vertices whose positions
-change in each of F frames, held as a float32 [F, V, 3] array.  pystm stores it in a
+change in each of F frames, held as a float32 or float64 [F, V, 3] array (float64
+stays float64, in and out).  pystm stores it in a
 compact ``.stm`` stream with controlled error and reads any frame back at once::
 
     import pystm
@@ -10,10 +11,13 @@ compact ``.stm`` stream with controlled error and reads any frame back at once::
     reader = pystm.open(data)
     frame10 = reader[10]                                  # float32 [V, 3]
     print(pystm.metrics.kg_error(anim.verts, reader[:]))  # percent
+    print(data.stats.kg_percent, data.stats.motion_percent)  # what the encoder met
 
 Main names: :func:`encode`, :func:`encode_file`, :class:`Encoder` (streaming),
 :func:`open` / :class:`Reader` (random access), :mod:`pystm.metrics`,
-:mod:`pystm.formats`, :func:`parameters`, and the :class:`STMError` hierarchy.
+:mod:`pystm.formats`, :func:`parameters`, :class:`ErrorStats`, and the
+:class:`STMError` hierarchy (a complete stream that misses a target raises
+:class:`TargetMissedError` unless ``accept_miss=True``).
 C work runs with the GIL released.
 """
 
@@ -22,7 +26,7 @@ from __future__ import annotations
 from . import _blas  # first: loads _core, single-threaded OpenBLAS under a memory limit
 from . import _core
 from ._arrays import Cells, CellsLike
-from ._encode import Encoder, ParamInfo, encode, encode_file, parameters
+from ._encode import Encoded, Encoder, ParamInfo, encode, encode_file, parameters
 from ._errors import (
     BadStateError,
     CorruptDataError,
@@ -33,10 +37,13 @@ from ._errors import (
     OutOfMemoryError,
     STMError,
     STMIOError,
+    TargetMissedError,
+    TargetMissedWarning,
     TruncatedError,
     UnsupportedError,
 )
 from ._reader import Group, Reader, Segment, open
+from ._stats import ErrorStats
 from . import formats, metrics
 
 #: Version of the linked libstm ("MAJOR.MINOR.PATCH"), which is also the package's.
@@ -51,6 +58,8 @@ __all__ = [
     "Cells",
     "CellsLike",
     "Encoder",
+    "Encoded",
+    "ErrorStats",
     "ParamInfo",
     "encode",
     "encode_file",
@@ -72,4 +81,6 @@ __all__ = [
     "NumericError",
     "FormatError",
     "MismatchError",
+    "TargetMissedError",
+    "TargetMissedWarning",
 ]

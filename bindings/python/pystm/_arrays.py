@@ -11,7 +11,8 @@ import numpy.typing as npt
 
 from ._errors import InvalidArgumentError
 
-__all__ = ["Cells", "CellsLike", "as_frames", "as_cells", "as_times"]
+__all__ = ["Cells", "CellsLike", "as_frames", "as_frames_keep", "as_cells", "as_times",
+           "common_origin"]
 
 #: The largest finite float32.
 _F32_MAX = float(np.finfo(np.float32).max)
@@ -89,6 +90,48 @@ def as_frames(data: Any, name: str = "verts", *, allow_single: bool = False,
             f"{name} holds a NaN or infinite coordinate (frame {bad[0]}, vertex {bad[1]})")
     return out
 
+
+def keeps_float64(data: Any) -> bool:
+    """True when ``data`` is a float64 (or wider floating) array or sequence, which
+    the encoder and the metrics keep in double instead of converting to float32."""
+    dtype = getattr(data, "dtype", None)
+    if dtype is None:
+        dtype = np.asarray(data).dtype
+    return bool(np.issubdtype(dtype, np.floating) and np.dtype(dtype).itemsize >= 8)
+
+
+def as_frames_keep(data: Any, name: str = "verts", *, allow_single: bool = False,
+                   num_vertices: Optional[int] = None
+                   ) -> Union[npt.NDArray[np.float32], npt.NDArray[np.float64]]:
+    """As :func:`as_frames`, but a float64 (or wider) input stays float64 (C order,
+    checked finite): what the encoder pushes through ``stm_encoder_push_frames_f64``.
+    Every other dtype becomes float32."""
+    if not keeps_float64(data):
+        return as_frames(data, name, allow_single=allow_single, num_vertices=num_vertices)
+    arr = np.asarray(data)
+    if arr.ndim == 2 and allow_single:
+        arr = arr[np.newaxis]
+    if arr.ndim != 3 or arr.shape[2] != 3:
+        want = "[V, 3] or [n, V, 3]" if allow_single else "[F, V, 3]"
+        raise InvalidArgumentError(f"{name} must have shape {want}, got {list(arr.shape)}")
+    if num_vertices is not None and arr.shape[1] != num_vertices:
+        raise InvalidArgumentError(
+            f"{name} has {arr.shape[1]} vertices per frame, expected {num_vertices}")
+    with np.errstate(over="ignore"):
+        out = np.ascontiguousarray(arr, dtype=np.float64)
+    if not np.isfinite(out).all():
+        bad = np.argwhere(~np.isfinite(out))[0]
+        raise InvalidArgumentError(
+            f"{name} holds a NaN or infinite coordinate (frame {bad[0]}, vertex {bad[1]})")
+    return out
+
+
+def common_origin(frames: npt.NDArray[Any]) -> npt.NDArray[np.float64]:
+    """The per-axis midpoint of the bounding box of ``frames[0]`` in float64: the
+    origin that float64 arrays are shifted by (in double) before a float32 metric,
+    which the metrics do not depend on."""
+    first = np.asarray(frames[0], dtype=np.float64).reshape(-1, 3)
+    return np.asarray(0.5 * (first.min(axis=0) + first.max(axis=0)), dtype=np.float64)
 
 
 def as_float32_number(value: Any, name: str) -> float:

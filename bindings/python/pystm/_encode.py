@@ -3,17 +3,20 @@
 from __future__ import annotations
 
 import os
+import warnings
 from types import TracebackType
-from typing import Any, BinaryIO, NamedTuple, Optional, Union
+from typing import Any, BinaryIO, NamedTuple, Optional, Union, cast
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _blas, _core
-from ._arrays import CellsLike, as_cells, as_frames, as_times
-from ._errors import BadStateError, InvalidArgumentError
+from ._arrays import CellsLike, as_cells, as_frames_keep, as_times
+from ._errors import (BadStateError, InvalidArgumentError, TargetMissedError,
+                      TargetMissedWarning)
+from ._stats import ErrorStats
 
-__all__ = ["ParamInfo", "parameters", "Encoder", "encode", "encode_file"]
+__all__ = ["ParamInfo", "parameters", "Encoder", "Encoded", "encode", "encode_file"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -92,6 +95,18 @@ class Encoder:
     Keyword arguments are the codec parameters (see :func:`parameters`; ``lambda_``
     for ``lambda``); unset ones keep libstm's defaults.
 
+    Frames keep their precision: float64 frames are pushed as float64
+    (``stm_encoder_push_frames_f64``: coded relative to an origin the encoder takes
+    from the first frame, so a body far from the origin keeps its precision, and the
+    file records float64 input, which :class:`pystm.Reader` reads back as float64);
+    float32 frames (and any other dtype, converted once) as float32.
+
+    When the stream is complete but misses a promise of the parameters (the KG,
+    motion or STED target, the error bound), :meth:`finish` raises
+    :class:`pystm.TargetMissedError` (the output is kept, complete and valid);
+    with ``accept_miss=True`` (here, or given to :meth:`finish`) it issues a
+    :class:`pystm.TargetMissedWarning` instead.  :attr:`stats` gives the figures.
+
     Use as a context manager: leaving the block normally finishes the stream, leaving
     it through an exception abandons it (a partial file is removed)::
 
@@ -110,8 +125,11 @@ class Encoder:
     """
 
     def __init__(self, output: Union[PathLike, BinaryIO], cells: CellsLike,
-                 num_vertices: Optional[int] = None, **params: Any) -> None:
+                 num_vertices: Optional[int] = None, *, accept_miss: bool = False,
+                 **params: Any) -> None:
         self._params = _resolve_params(params)
+        self._accept_miss = bool(accept_miss)
+        self._stats: Optional[ErrorStats] = None
         if isinstance(output, (str, bytes, os.PathLike)):
             self._path: Optional[str] = os.fsdecode(os.fspath(output))
             self._file: Optional[BinaryIO] = None
@@ -131,9 +149,12 @@ class Encoder:
             self._start(int(num_vertices))
 
     @classmethod
-    def _to_memory(cls, cells: CellsLike, num_vertices: int, **params: Any) -> "Encoder":
+    def _to_memory(cls, cells: CellsLike, num_vertices: int, accept_miss: bool = False,
+                   **params: Any) -> "Encoder":
         enc = cls.__new__(cls)
         enc._params = _resolve_params(params)
+        enc._accept_miss = bool(accept_miss)
+        enc._stats = None
         enc._path, enc._file = None, None
         enc._memory = True
         enc._cells = as_cells(cells, num_vertices)
@@ -198,37 +219,88 @@ class Encoder:
         return 0 if self._core is None else self._core.bytes_written()
 
     def push(self, frames: npt.ArrayLike, times: Optional[npt.ArrayLike] = None) -> None:
-        """Push one frame [V, 3] or a batch [n, V, 3] (any float dtype; converted once
-        to float32).  ``times`` (optional, one per frame) must increase strictly over
+        """Push one frame [V, 3] or a batch [n, V, 3]: float64 (or wider) frames as
+        float64 (``stm_encoder_push_frames_f64``), any other dtype converted once to
+        float32 (``stm_encoder_push_frames``); the two may be mixed.  ``times`` (optional, one per frame) must increase strictly over
         the whole sequence; without it frame f gets time f.  NaN/Inf or a wrong shape
         raise InvalidArgumentError before anything is kept."""
         if self._finished:
             raise BadStateError("push: the encoder is finished or closed", 7)
         if self._failed:
             raise BadStateError(f"push: {self._failed}", 7)
-        xyz = as_frames(frames, "frames", allow_single=True,
-                        num_vertices=self._num_vertices)
+        xyz = as_frames_keep(frames, "frames", allow_single=True,
+                             num_vertices=self._num_vertices)
         t = as_times(times, xyz.shape[0])
         if self._core is None:
             self._start(xyz.shape[1])
-        assert self._core is not None
-        self._core.push(xyz, t)
+        self._push(xyz, t)
 
-    def finish(self) -> int:
+    def _push(self, xyz: Union[npt.NDArray[np.float32], npt.NDArray[np.float64]],
+              t: Optional[npt.NDArray[np.float64]]) -> None:
+        assert self._core is not None
+        if xyz.dtype == np.float64:
+            self._core.push_f64(cast(npt.NDArray[np.float64], xyz), t)
+        else:
+            self._core.push(cast(npt.NDArray[np.float32], xyz), t)
+
+    @property
+    def stats(self) -> ErrorStats:
+        """What the segments written so far achieved, combined (``stm_encoder_stats``):
+        after :meth:`finish`, the whole stream's :class:`pystm.ErrorStats` (also
+        after :meth:`close`).  BadStateError before the output is opened, or after a
+        close that did not finish."""
+        if self._stats is not None:
+            return self._stats
+        if self._core is None or self._closed:
+            raise BadStateError("stats: the encoder has no output open and did not finish", 7)
+        return ErrorStats._from_core(self._core.stats())
+
+    def finish(self, accept_miss: Optional[bool] = None) -> int:
         """Encode the buffered frames, write the index and close the output (renaming
-        the temporary file to PATH).  Returns the total bytes written."""
+        the temporary file to PATH).  Returns the total bytes written; :attr:`stats`
+        then holds the stream's figures.
+
+        If the complete stream misses a promise (``STM_WARNING_TARGET_MISSED``), raises
+        :class:`pystm.TargetMissedError` carrying the stats (the output is kept,
+        complete and valid), or, with ``accept_miss`` (default: the constructor's),
+        issues a :class:`pystm.TargetMissedWarning` and returns normally."""
         if self._finished:
             raise BadStateError("finish: the encoder is already finished or closed", 7)
         if self._failed:
             raise BadStateError(f"finish: {self._failed}", 7)
         if self._core is None:
             raise BadStateError("finish: no frame was pushed", 7)
-        self._core.finish()
+        n, status, detail = self._finish_core()
+        if status == _core.STATUS_TARGET_MISSED:
+            accept = self._accept_miss if accept_miss is None else bool(accept_miss)
+            self._missed(detail, accept, None)
+        return n
+
+    def _finish_core(self) -> tuple[int, int, str]:
+        """finish without judging a miss: (bytes written, status, detail)."""
+        assert self._core is not None
+        status, detail = self._core.finish()
         self._finished = True
+        self._stats = ErrorStats._from_core(self._core.stats())
         n = self._core.bytes_written()
         if self._file is not None and callable(getattr(self._file, "flush", None)):
             self._file.flush()
-        return n
+        return n, status, detail
+
+    def _missed(self, detail: str, accept: bool, data: Optional[bytes]) -> None:
+        """Raise TargetMissedError, or warn when the miss is accepted."""
+        where = (f"the file {self._path} is" if self._path is not None
+                 else "the stream is")
+        stats = self._stats
+        summary = stats.describe() if stats is not None else ""
+        message = (f"finish: {where} complete and valid, but misses a target "
+                   f"({summary}): {detail}")
+        if accept:
+            warnings.warn(TargetMissedWarning(message, stats, detail), stacklevel=3)
+            return
+        raise TargetMissedError(
+            message + "; pass accept_miss=True to accept such a stream",
+            int(_core.STATUS_TARGET_MISSED), detail, stats, data, self._path)
 
     def _take_bytes(self) -> bytes:
         assert self._core is not None
@@ -261,15 +333,26 @@ class Encoder:
             self.close()
 
 
-def _whole_animation(verts: npt.ArrayLike) -> npt.NDArray[np.float32]:
-    xyz = as_frames(verts)
+def _whole_animation(verts: npt.ArrayLike
+                     ) -> Union[npt.NDArray[np.float32], npt.NDArray[np.float64]]:
+    xyz = as_frames_keep(verts)
     if xyz.shape[0] == 0 or xyz.shape[1] == 0:
         raise InvalidArgumentError(
             f"verts must hold at least one frame of one vertex, got shape {list(xyz.shape)}")
     return xyz
 
 
-def _reference_extent(xyz: np.ndarray, params: dict[str, Any]) -> dict[str, Any]:
+def _diagonal(xyz: Union[npt.NDArray[np.float32], npt.NDArray[np.float64]]) -> float:
+    """Bounding-box diagonal of every point of every frame: libstm's
+    (stm_metric_bbox_diagonal) for float32, in double for float64."""
+    if xyz.dtype == np.float64:
+        pts = xyz.reshape(-1, 3)
+        return float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+    return float(_core.bbox_diagonal(cast(npt.NDArray[np.float32], xyz)))
+
+
+def _reference_extent(xyz: Union[npt.NDArray[np.float32], npt.NDArray[np.float64]],
+                      params: dict[str, Any]) -> dict[str, Any]:
     """With the whole animation at hand, ``max_error_rel`` is taken relative to its
     bounding-box diagonal, declared to libstm as ``reference_extent`` (without it, the
     C library, which streams, uses the first frame's diagonal)."""
@@ -280,18 +363,33 @@ def _reference_extent(xyz: np.ndarray, params: dict[str, Any]) -> dict[str, Any]
         raise TypeError(f"parameter max_error_rel must be a number, not {type(rel).__name__}")
     if not 0 < rel <= 1:
         raise InvalidArgumentError(f"max_error_rel = {rel} is invalid: it must be in (0, 1]")
-    diag = _core.bbox_diagonal(xyz)
+    diag = _diagonal(xyz)
     if not diag > 0:
         raise InvalidArgumentError("max_error_rel: every frame is one point, so the "
                                    "bound would be 0; give max_error instead")
     return dict(params, reference_extent=diag)
 
 
+class Encoded(bytes):
+    """The bytes of a ``.stm`` stream made by :func:`encode` (a ``bytes``
+    subclass), with what the encoder achieved in :attr:`stats`."""
+
+    #: The stream's :class:`pystm.ErrorStats` (``stm_encoder_stats`` after finish).
+    stats: ErrorStats
+
+    def __new__(cls, data: bytes, stats: ErrorStats) -> "Encoded":
+        self = super().__new__(cls, data)
+        self.stats = stats
+        return self
+
+
 def encode(verts: npt.ArrayLike, cells: CellsLike, times: Optional[npt.ArrayLike] = None,
-           **params: Any) -> bytes:
+           *, accept_miss: bool = False, **params: Any) -> Encoded:
     """Compress an animation to the bytes of a ``.stm`` stream.
 
-    ``verts`` is [F, V, 3] (any float dtype, converted once to float32 C order),
+    ``verts`` is [F, V, 3]: float64 (or wider) stays float64 (pushed with
+    ``stm_encoder_push_frames_f64``, read back as float64), any other float dtype is
+    converted once to float32 C order;
     ``cells`` a [T, 3] triangle array, a [T, k] polygon array (or a list or tuple of
     such rows), a (types, offsets, connectivity) VTK triple (see :class:`pystm.Cells`;
     a plain tuple of three is one only with 1-D parts and ``len(types) ==
@@ -301,34 +399,48 @@ def encode(verts: npt.ArrayLike, cells: CellsLike, times: Optional[npt.ArrayLike
     ``mode`` also take the names ``"trajectory"``/``"paper"``/``"quantized"``
     (``"libstm"`` is the trajectory codec's former name) and
     ``"long"``/``"adaptive"``/``"fixed"``.  By default the trajectory codec meets KG
-    0.5 %; ``target_kg``, ``target_sted``, ``step`` or ``max_error``/``max_error_rel``
+    0.5 % and a motion error of 5 % (``target_motion``); ``target_kg``,
+    ``target_sted``, ``step`` or ``max_error``/``max_error_rel``
     (every coordinate within the bound; relative to the animation's bounding-box
     diagonal, which is recorded as ``reference_extent``) choose otherwise.
+
+    Returns the bytes as :class:`pystm.Encoded`, whose ``.stats`` is what the
+    encoder achieved (:class:`pystm.ErrorStats`).  A complete stream that misses a
+    promise raises :class:`pystm.TargetMissedError` (its ``.data`` holds the bytes,
+    ``.stats`` the figures), or with ``accept_miss=True`` issues a
+    :class:`pystm.TargetMissedWarning` and returns the bytes.
     """
     xyz = _whole_animation(verts)
     t = as_times(times, xyz.shape[0])
     params = _reference_extent(xyz, params)
     enc = Encoder._to_memory(cells, xyz.shape[1], **params)
     try:
-        assert enc._core is not None
-        enc._core.push(xyz, t)
-        enc.finish()
-        return enc._take_bytes()
+        enc._push(xyz, t)
+        _, status, detail = enc._finish_core()
+        data = enc._take_bytes()
+        stats = enc.stats
+        if status == _core.STATUS_TARGET_MISSED:
+            enc._missed(detail, bool(accept_miss), data)
+        return Encoded(data, stats)
     finally:
         enc.close()
 
 
 def encode_file(path: PathLike, verts: npt.ArrayLike, cells: CellsLike,
-                times: Optional[npt.ArrayLike] = None, **params: Any) -> int:
+                times: Optional[npt.ArrayLike] = None, *, accept_miss: bool = False,
+                **params: Any) -> int:
     """Compress an animation into the file ``path`` (as :func:`encode`); returns the
     bytes written.  The file appears only when complete (its temporary
-    PATH.XXXXXXXX.partial is renamed)."""
+    PATH.XXXXXXXX.partial is renamed).  A complete file that misses a promise raises
+    :class:`pystm.TargetMissedError` (the file stays, complete and valid; ``.stats``
+    says what was missed), or with ``accept_miss=True`` warns
+    (:class:`pystm.TargetMissedWarning`).  ``pystm.open(path).stats`` reads the
+    figures back from the file."""
     xyz = _whole_animation(verts)
     t = as_times(times, xyz.shape[0])
     params = _reference_extent(xyz, params)
-    with Encoder(path, cells, xyz.shape[1], **params) as enc:
-        assert enc._core is not None
-        enc._core.push(xyz, t)
+    with Encoder(path, cells, xyz.shape[1], accept_miss=accept_miss, **params) as enc:
+        enc._push(xyz, t)
         return enc.finish()
 
 

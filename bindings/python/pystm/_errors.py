@@ -7,6 +7,11 @@ the C status number in ``.status`` and the C detail message in ``.detail``.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Optional
+
+if TYPE_CHECKING:
+    from ._stats import ErrorStats
+
 __all__ = [
     "STMError",
     "InvalidArgumentError",
@@ -19,6 +24,8 @@ __all__ = [
     "NumericError",
     "FormatError",
     "MismatchError",
+    "TargetMissedError",
+    "TargetMissedWarning",
 ]
 
 
@@ -81,6 +88,56 @@ class MismatchError(FormatError):
     """The frames of an OBJ sequence disagree in vertex count or faces."""
 
 
+class TargetMissedError(STMError):
+    """The encode finished and the stream is **complete and valid**, but at least one
+    segment misses a promise of the parameters (``STM_WARNING_TARGET_MISSED``, status
+    9): the KG target, the motion target, the error bound or the STED target.
+
+    Raised by :meth:`pystm.Encoder.finish`, :func:`pystm.encode` and
+    :func:`pystm.encode_file` unless they are given ``accept_miss=True`` (then a
+    :class:`TargetMissedWarning` is issued instead).  The output is kept: a path
+    output is in place at ``path``, :func:`pystm.encode`'s bytes are in ``data``,
+    a file-like output holds the whole stream.
+
+    Attributes:
+        stats: the encoder's :class:`pystm.ErrorStats` (``stats.missed`` names what
+            was missed), or None when not known.
+        data: the complete stream's bytes (:func:`pystm.encode`), else None.
+        path: the complete file (a path output), else None.
+    """
+
+    stats: Optional["ErrorStats"]
+    data: Optional[bytes]
+    path: Optional[str]
+
+    def __init__(self, message: str, status: int = 9, detail: str = "",
+                 stats: Optional["ErrorStats"] = None, data: Optional[bytes] = None,
+                 path: Optional[str] = None) -> None:
+        super().__init__(message, status, detail)
+        self.stats = stats
+        self.data = data
+        self.path = path
+
+
+class TargetMissedWarning(UserWarning):
+    """Issued instead of :class:`TargetMissedError` when the caller passed
+    ``accept_miss=True``: the stream is complete and valid but misses a promise.
+
+    Attributes:
+        stats: the encoder's :class:`pystm.ErrorStats`, or None.
+        detail: libstm's detail message.
+    """
+
+    stats: Optional["ErrorStats"]
+    detail: str
+
+    def __init__(self, message: str, stats: Optional["ErrorStats"] = None,
+                 detail: str = "") -> None:
+        super().__init__(message)
+        self.stats = stats
+        self.detail = detail
+
+
 # stm_status numbers (stm.h); numbered explicitly there, never reused.
 _STATUS_CLASSES: dict[int, type[STMError]] = {
     1: InvalidArgumentError,
@@ -91,6 +148,7 @@ _STATUS_CLASSES: dict[int, type[STMError]] = {
     6: UnsupportedError,
     7: BadStateError,
     8: NumericError,
+    9: TargetMissedError,  # STM_WARNING_TARGET_MISSED (pystm adds the stats itself)
 }
 
 # stm_aio_status numbers (anim_io/anim_io.h).

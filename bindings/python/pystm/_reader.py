@@ -6,7 +6,7 @@ import operator
 import os
 from dataclasses import dataclass
 from types import TracebackType
-from typing import BinaryIO, Iterator, Optional, SupportsIndex, Union, cast, overload
+from typing import Any, BinaryIO, Iterator, Optional, SupportsIndex, Union, cast, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -15,8 +15,12 @@ from . import _core
 from ._arrays import Cells
 from ._encode import _PARAMS
 from ._errors import BadStateError
+from ._stats import ErrorStats
 
 __all__ = ["Group", "Segment", "Reader", "open"]
+
+#: What a read returns: float32 frames, or float64 for a file of float64 input.
+Frames = Union[npt.NDArray[np.float32], npt.NDArray[np.float64]]
 
 #: What :func:`open` reads: a path, the bytes of a stream, or a binary file object.
 Source = Union[str, "os.PathLike[str]", bytes, bytearray, memoryview, BinaryIO]
@@ -37,7 +41,8 @@ class Segment:
 
     ``case`` is 0 for a fixed block, 1..4 for the cases I..IV of the paper's Section
     4.5; ``codec`` the payload codec id (docs/format.md); ``bytes`` the size of the
-    segment's chunk in the stream.
+    segment's chunk in the stream; ``stats`` what the encoder recorded for it
+    (:class:`pystm.ErrorStats`, ``recorded`` False before format 1.2).
     """
 
     index: int
@@ -47,6 +52,7 @@ class Segment:
     case: int
     codec: int
     groups: tuple[Group, ...]
+    stats: Optional[ErrorStats] = None
 
     @property
     def frames(self) -> range:
@@ -58,9 +64,11 @@ class Reader:
     """Random-access reader of a ``.stm`` stream (stm_decoder); see :func:`open`.
 
     ``len(reader)`` is the number of readable frames; ``reader[t]`` decodes frame t
-    (negative indices count from the end) as a new float32 [V, 3] array, and
-    ``reader[a:b:s]`` (or a sequence of indices) a float32 [n, V, 3] array; iterating
-    yields the frames in order.  A segment is decoded once and kept, so stepping
+    (negative indices count from the end) as a new [V, 3] array, and
+    ``reader[a:b:s]`` (or a sequence of indices) a [n, V, 3] array; iterating
+    yields the frames in order.  Frames are float64 when the file records float64
+    input (:attr:`input_precision` 64: ``stm_decoder_read_frames_f64``, each
+    segment's origin added in double), float32 otherwise (:attr:`dtype`).  A segment is decoded once and kept, so stepping
     through its frames is cheap.  A reader may be shared between threads (calls are
     serialised); use one reader per thread to decode in parallel.
     """
@@ -83,6 +91,8 @@ class Reader:
             raise TypeError("source must be a path, a bytes-like object or a binary file")
         self._num_frames = int(self._dec.num_frames())
         self._segments: Optional[list[Segment]] = None
+        self._precision = int(self._dec.input_precision())
+        self._f64 = self._precision == 64
 
     # -- sequence protocol -------------------------------------------------------
     def _check_open(self, what: str) -> None:
@@ -94,24 +104,36 @@ class Reader:
         self._check_open("len")
         return self._num_frames
 
-    @overload
-    def __getitem__(self, index: int) -> npt.NDArray[np.float32]: ...
-    @overload
-    def __getitem__(self, index: Union[slice, "npt.ArrayLike"]) -> npt.NDArray[np.float32]: ...
+    def _read_frame(self, t: int) -> Frames:
+        return self._dec.read_frame_f64(t) if self._f64 else self._dec.read_frame(t)
 
-    def __getitem__(self, index: object) -> npt.NDArray[np.float32]:
+    def _read_frames(self, first: int, count: int) -> Frames:
+        if self._f64:
+            return self._dec.read_frames_f64(first, count)
+        return self._dec.read_frames(first, count)
+
+    def _read_indices(self, idx: npt.NDArray[np.uint64]) -> Frames:
+        return self._dec.read_indices_f64(idx) if self._f64 else self._dec.read_indices(idx)
+
+    @overload
+    def __getitem__(self, index: int) -> Frames: ...
+    @overload
+    def __getitem__(self, index: Union[slice, "npt.ArrayLike"]) -> Frames: ...
+
+    def __getitem__(self, index: object) -> Frames:
         """Frame ``index`` as [V, 3], or the frames of a slice, of a sequence or
         integer array of frame indices (negative ones count from the end; an empty one
         gives [0, V, 3]; an array of shape S gives [*S, V, 3]) or of a boolean mask of
-        len(reader) entries, as [n, V, 3]: float32, decoded straight into a new array,
+        len(reader) entries, as [n, V, 3]: float32, or float64 when
+        :attr:`input_precision` is 64, decoded straight into a new array,
         as numpy indexes the first axis.  IndexError for an index out of range."""
         self._check_open("reader[...]")
         n = self._num_frames
         if isinstance(index, slice):
             start, stop, step = index.indices(n)
             if step == 1:
-                return self._dec.read_frames(start, max(0, stop - start))
-            return self._dec.read_indices(np.arange(start, stop, step, dtype=np.uint64))
+                return self._read_frames(start, max(0, stop - start))
+            return self._read_indices(np.arange(start, stop, step, dtype=np.uint64))
         if isinstance(index, tuple):
             raise TypeError("reader[a, b]: multi-axis indexing is not supported; select "
                             "frames with an int, a slice, a list or an array (reader[t]), "
@@ -125,9 +147,9 @@ class Reader:
             else:
                 if not -n <= t < n:
                     raise IndexError(f"frame index {t} is out of range for {n} frames")
-                return self._dec.read_frame(t + n if t < 0 else t)
+                return self._read_frame(t + n if t < 0 else t)
         idx = self._frame_indices(index)
-        frames = self._dec.read_indices(np.ascontiguousarray(idx.reshape(-1), dtype=np.uint64))
+        frames = self._read_indices(np.ascontiguousarray(idx.reshape(-1), dtype=np.uint64))
         return frames.reshape(idx.shape + frames.shape[1:])
 
     def _frame_indices(self, index: object) -> npt.NDArray[np.int64]:
@@ -156,23 +178,24 @@ class Reader:
         wide = idx.astype(np.int64)
         return np.where(wide < 0, wide + n, wide)
 
-    def __iter__(self) -> Iterator[npt.NDArray[np.float32]]:
+    def __iter__(self) -> Iterator[Frames]:
         self._check_open("iter")
         return self._frames()
 
-    def _frames(self) -> Iterator[npt.NDArray[np.float32]]:
+    def _frames(self) -> Iterator[Frames]:
         for t in range(self._num_frames):
-            yield self._dec.read_frame(t)
+            yield self._read_frame(t)
 
-    def read(self, first: int = 0, count: Optional[int] = None) -> npt.NDArray[np.float32]:
+    def read(self, first: int = 0, count: Optional[int] = None) -> Frames:
         """``count`` consecutive frames from ``first`` (default: to the end) as
-        [count, V, 3] float32 (stm_decoder_read_frames)."""
+        [count, V, 3] (stm_decoder_read_frames; float64 through
+        stm_decoder_read_frames_f64 when :attr:`input_precision` is 64)."""
         self._check_open("read")
         if count is None:
             count = self._num_frames - first
         if first < 0 or count < 0 or first + count > self._num_frames:
             raise IndexError("frame range out of range")
-        return self._dec.read_frames(first, count)
+        return self._read_frames(first, count)
 
     # -- facts about the stream --------------------------------------------------
     @property
@@ -180,6 +203,34 @@ class Reader:
         """Number of readable frames (complete segments only), as len()."""
         self._check_open("num_frames")
         return self._num_frames
+
+    @property
+    def input_precision(self) -> int:
+        """64 if the file records float64 input (any segment pushed as float64), 32
+        otherwise and for files before format 1.2 (stm_decoder_input_precision)."""
+        self._check_open("input_precision")
+        return self._precision
+
+    @property
+    def dtype(self) -> "np.dtype[np.floating[Any]]":
+        """The dtype of the frames this reader returns: float64 when
+        :attr:`input_precision` is 64, else float32."""
+        self._check_open("dtype")
+        return np.dtype(np.float64) if self._f64 else np.dtype(np.float32)
+
+    @property
+    def stats(self) -> ErrorStats:
+        """What the encoder recorded for the whole file (stm_decoder_stats: every
+        segment's record combined; ``recorded`` False unless every segment has one).
+        Reads every segment chunk, decodes none."""
+        self._check_open("stats")
+        return ErrorStats._from_core(self._dec.stats())
+
+    def segment_stats(self, segment: int) -> ErrorStats:
+        """What the encoder recorded for segment ``segment``
+        (stm_decoder_segment_stats); negative indices count from the end."""
+        self._check_open("segment_stats")
+        return ErrorStats._from_core(self._dec.segment_stats(self._segment_index(segment)))
 
     @property
     def num_vertices(self) -> int:
@@ -253,7 +304,8 @@ class Reader:
             for s in range(int(self._dec.num_segments())):
                 first, n, nbytes, case, codec, ngroups = self._dec.segment_info(s)
                 groups = tuple(Group(*self._dec.segment_group(s, g)) for g in range(ngroups))
-                segs.append(Segment(s, first, n, nbytes, case, codec, groups))
+                stats = ErrorStats._from_core(self._dec.segment_stats(s))
+                segs.append(Segment(s, first, n, nbytes, case, codec, groups, stats))
             self._segments = segs
         return list(self._segments)
 
@@ -261,13 +313,16 @@ class Reader:
         """The vertex-group label (0-based) of every vertex in segment ``segment``,
         uint32 [V]."""
         self._check_open("segment_labels")
+        return self._dec.segment_labels(self._segment_index(segment))
+
+    def _segment_index(self, segment: int) -> int:
         segment = operator.index(segment)
         count = int(self._dec.num_segments())
         if segment < 0:
             segment += count
         if not 0 <= segment < count:
             raise IndexError(f"segment {segment} out of range for {count} segments")
-        return self._dec.segment_labels(segment)
+        return segment
 
     # -- lifetime ----------------------------------------------------------------
     @property

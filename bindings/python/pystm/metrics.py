@@ -4,27 +4,45 @@ Each function takes the original and decoded animations as [F, V, 3] arrays (or 
 [V, 3] frame), converts them once to float32 and calls the C implementation with the
 GIL released; computation is in double.  NaN/Inf coordinates or mismatched shapes
 raise InvalidArgumentError.
+
+float64 inputs keep their precision far from the origin: when any array of a call is
+float64 (or wider), every array of that call is first shifted in double by one common
+origin, the midpoint of the bounding box of the original's first frame, and only the
+shifted coordinates are converted to float32.  Every metric here is invariant under
+a common translation, so the result is the same figure, computed from coordinates
+relative to the body instead of rounded at its distance from the origin.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._arrays import CellsLike, as_cells, as_frames
+from ._arrays import (CellsLike, as_cells, as_frames, as_frames_keep, common_origin,
+                      keeps_float64)
 from ._errors import InvalidArgumentError
 
 __all__ = ["kg_error", "sted", "sted_components", "StedComponents", "max_error",
-           "bbox_diagonal", "bpvf"]
+           "motion_error", "bbox_diagonal", "bpvf"]
+
+
+def _shifted(arrays: list[tuple[npt.ArrayLike, str]]) -> list[npt.NDArray[np.float32]]:
+    """The arrays as float32 [n, V, 3]; when any is float64, all shifted first (in
+    double) by the common origin of the first one's first frame."""
+    if not any(keeps_float64(a) for a, _ in arrays):
+        return [as_frames(a, name, allow_single=True) for a, name in arrays]
+    wide = [as_frames_keep(a, name, allow_single=True) for a, name in arrays]
+    origin = common_origin(wide[0])
+    return [as_frames(np.asarray(w, dtype=np.float64) - origin, name, allow_single=True)
+            for w, (_, name) in zip(wide, arrays)]
 
 
 def _pair(original: npt.ArrayLike, decoded: npt.ArrayLike
           ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
-    a = as_frames(original, "original", allow_single=True)
-    b = as_frames(decoded, "decoded", allow_single=True)
+    a, b = _shifted([(original, "original"), (decoded, "decoded")])
     if a.shape != b.shape:
         raise InvalidArgumentError(
             f"original {list(a.shape)} and decoded {list(b.shape)} differ in shape")
@@ -44,9 +62,45 @@ def max_error(original: npt.ArrayLike, decoded: npt.ArrayLike) -> float:
     return float(_core.max_error(a, b)[0])
 
 
+def motion_error(original: npt.ArrayLike, decoded: npt.ArrayLike,
+                 reference: Optional[npt.ArrayLike] = None,
+                 decoded_reference: Optional[npt.ArrayLike] = None) -> float:
+    """Motion error in percent (stm_metric_motion_error): 100 * sqrt(sum |(a_t - a_0)
+    - (a'_t - a'_0)|^2 / sum |a_t - a_0|^2) over frames t and vertices, a_0 being the
+    first frame of ``original`` and a'_0 that of ``decoded``, or ``reference`` and
+    ``decoded_reference`` (one [V, 3] frame each, both or neither) when given: the
+    first frame of the file whose later frames these are.  It says how much of the
+    motion is lost, where KG (relative to the shape's spread) does not; the encoder's
+    ``target_motion`` parameter bounds it (5 % by default).  InvalidArgumentError
+    when nothing moves."""
+    if (reference is None) != (decoded_reference is None):
+        raise InvalidArgumentError(
+            "motion_error: give both reference and decoded_reference, or neither")
+    items = [(original, "original"), (decoded, "decoded")]
+    if reference is not None and decoded_reference is not None:
+        items += [(reference, "reference"), (decoded_reference, "decoded_reference")]
+    arrays = _shifted(items)
+    a, b = arrays[0], arrays[1]
+    if a.shape != b.shape:
+        raise InvalidArgumentError(
+            f"original {list(a.shape)} and decoded {list(b.shape)} differ in shape")
+    r: Optional[npt.NDArray[np.float32]] = None
+    rb: Optional[npt.NDArray[np.float32]] = None
+    if len(arrays) == 4:
+        r, rb = arrays[2], arrays[3]
+        for arr, name in ((r, "reference"), (rb, "decoded_reference")):
+            if arr.shape != (1,) + a.shape[1:]:
+                raise InvalidArgumentError(
+                    f"{name} must be one frame [{a.shape[1]}, 3], got {list(arr.shape)}")
+    return float(_core.motion_error(a, b, r, rb))
+
+
 def bbox_diagonal(original: npt.ArrayLike) -> float:
     """Diagonal of the bounding box of the whole animation (the scale that
-    :func:`max_error` is usually divided by)."""
+    :func:`max_error` is usually divided by); float64 input in double."""
+    if keeps_float64(original):
+        pts = as_frames_keep(original, "original", allow_single=True).reshape(-1, 3)
+        return float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
     a = as_frames(original, "original", allow_single=True)
     return float(_core.bbox_diagonal(a))
 

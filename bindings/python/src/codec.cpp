@@ -53,15 +53,16 @@ private:
     std::atomic<std::thread::id> &owner_;
 };
 
-// A new float32 array of `shape`; a failed allocation becomes pystm.OutOfMemoryError
-// (a MemoryError) naming the shape and its size.
-f32_array new_frames(const char *what, std::vector<py::ssize_t> shape)
+// A new array of `shape` (float32 or float64 frames); a failed allocation becomes
+// pystm.OutOfMemoryError (a MemoryError) naming the shape and its size.
+template <class T>
+py::array_t<T, py::array::c_style> new_array(const char *what, std::vector<py::ssize_t> shape)
 {
-    double bytes = 4;
+    double bytes = sizeof(T);
     for (py::ssize_t n : shape)
         bytes *= static_cast<double>(n);
     try {
-        return f32_array(shape);
+        return py::array_t<T, py::array::c_style>(shape);
     } catch (py::error_already_set &e) {
         if (!e.matches(PyExc_MemoryError) && !e.matches(PyExc_ValueError))
             throw;
@@ -73,7 +74,18 @@ f32_array new_frames(const char *what, std::vector<py::ssize_t> shape)
     char size[64];
     snprintf(size, sizeof size, "%.3g GiB", bytes / (1024.0 * 1024.0 * 1024.0));
     raise_status(STM_ERROR_OUT_OF_MEMORY, what,
-                 "cannot allocate the float32 [" + dims + "] result (" + size + ")");
+                 std::string("cannot allocate the ") + (sizeof(T) == 8 ? "float64" : "float32") +
+                     " [" + dims + "] result (" + size + ")");
+}
+
+// stm_decoder_read_frames / _f64 by element type.
+inline stm_status read_frames_t(stm_decoder *d, uint64_t first, uint64_t count, float *p)
+{
+    return stm_decoder_read_frames(d, first, count, p);
+}
+inline stm_status read_frames_t(stm_decoder *d, uint64_t first, uint64_t count, double *p)
+{
+    return stm_decoder_read_frames_f64(d, first, count, p);
 }
 
 class Encoder {
@@ -171,7 +183,10 @@ public:
               "open_callback");
     }
 
-    void push(const f32_array &xyz, const std::optional<f64_array> &times)
+    // Float32 frames go through stm_encoder_push_frames, float64 frames through
+    // stm_encoder_push_frames_f64 (coded relative to the encoder's origin).
+    template <class T>
+    void push(const py::array_t<T, py::array::c_style> &xyz, const std::optional<f64_array> &times)
     {
         refuse_inside_write("push_frames");
         if (num_vertices_ == 0)
@@ -184,13 +199,40 @@ public:
             throw py::value_error("times must hold one entry per frame");
         const double *tp = times ? times->data() : nullptr;
         check(run("push_frames",
-                  [&] { return stm_encoder_push_frames(enc_, xyz.data(), n, tp); }),
+                  [&] {
+                      if constexpr (sizeof(T) == 8)
+                          return stm_encoder_push_frames_f64(enc_, xyz.data(), n, tp);
+                      else
+                          return stm_encoder_push_frames(enc_, xyz.data(), n, tp);
+                  }),
               "push_frames");
     }
 
-    void finish()
+    // (status, detail): STM_OK, or STM_WARNING_TARGET_MISSED for a complete file that
+    // misses a promise (the Python layer decides between an exception and a warning);
+    // every other status raises.
+    py::tuple finish()
     {
-        check(run("finish", [&] { return stm_encoder_finish(enc_); }), "finish");
+        call_result r = run("finish", [&] { return stm_encoder_finish(enc_); });
+        if (r.status == STM_WARNING_TARGET_MISSED && !pending_) {
+            return py::make_tuple(static_cast<int>(r.status), r.detail);
+        }
+        check(r, "finish");
+        return py::make_tuple(static_cast<int>(r.status), r.detail);
+    }
+
+    // stm_encoder_stats (valid after finish too), as the tuple error_stats_tuple makes.
+    py::tuple stats()
+    {
+        stm_error_stats s{};
+        if (inside_write()) {
+            stm_status st = stm_encoder_stats(enc_, &s);
+            if (st != STM_OK)
+                raise_status(st, "stats", "");
+            return error_stats_tuple(s);
+        }
+        check(run("stats", [&] { return stm_encoder_stats(enc_, &s); }), "stats");
+        return error_stats_tuple(s);
     }
 
     py::bytes take_bytes()
@@ -494,48 +536,47 @@ public:
         return labels;
     }
 
-    f32_array read_frame(uint64_t t)
+    template <class T> py::array_t<T, py::array::c_style> read_frame(uint64_t t)
     {
         const uint32_t V = checked_vertices("read_frame", &t, 1, false);
-        f32_array out = new_frames("read_frame", {static_cast<py::ssize_t>(V), 3});
-        float *p = out.mutable_data();
-        check(run([&] { return stm_decoder_read_frame(dec_, t, p); }), "read_frame");
+        auto out = new_array<T>("read_frame", {static_cast<py::ssize_t>(V), 3});
+        T *p = out.mutable_data();
+        check(run([&] { return read_frames_t(dec_, t, 1, p); }), "read_frame");
         return out;
     }
 
-    f32_array read_frames(uint64_t first, uint64_t count)
+    template <class T>
+    py::array_t<T, py::array::c_style> read_frames(uint64_t first, uint64_t count)
     {
         const uint64_t range[2] = {first, count};
         const uint32_t V = checked_vertices("read_frames", range, 2, true);
-        f32_array out = new_frames(
+        auto out = new_array<T>(
             "read_frames", {static_cast<py::ssize_t>(count), static_cast<py::ssize_t>(V), 3});
-        float *p = out.mutable_data();
+        T *p = out.mutable_data();
         if (count == 0)
             return out;
-        check(run([&] { return stm_decoder_read_frames(dec_, first, count, p); }),
-              "read_frames");
+        check(run([&] { return read_frames_t(dec_, first, count, p); }), "read_frames");
         return out;
     }
 
     // Frames at arbitrary indices (slices with a step, fancy indexing): each decoded
     // straight into its place; runs of consecutive indices go through read_frames.
-    f32_array read_indices(const u64_array &indices)
+    template <class T> py::array_t<T, py::array::c_style> read_indices(const u64_array &indices)
     {
         const size_t n = static_cast<size_t>(indices.size());
         const uint64_t *idx = indices.data();
         const uint32_t V = checked_vertices("read_frames", idx, n, false);
         const size_t per_frame = 3 * static_cast<size_t>(V);
-        f32_array out = new_frames(
+        auto out = new_array<T>(
             "read_frames", {static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(V), 3});
-        float *p = out.mutable_data();
+        T *p = out.mutable_data();
         check(run([&] {
                   size_t i = 0;
                   while (i < n) {
                       size_t j = i + 1;
                       while (j < n && idx[j] == idx[j - 1] + 1)
                           j++;
-                      stm_status st =
-                          stm_decoder_read_frames(dec_, idx[i], j - i, p + i * per_frame);
+                      stm_status st = read_frames_t(dec_, idx[i], j - i, p + i * per_frame);
                       if (st != STM_OK)
                           return st;
                       i = j;
@@ -544,6 +585,32 @@ public:
               }),
               "read_frames");
         return out;
+    }
+
+    // 64 if the file records float64 input, else 32 (stm_decoder_input_precision).
+    unsigned input_precision()
+    {
+        unsigned bits = 0;
+        check(run([&] {
+                  bits = stm_decoder_input_precision(dec_);
+                  return bits ? STM_OK : STM_ERROR_CORRUPT;
+              }),
+              "input_precision");
+        return bits;
+    }
+
+    py::tuple segment_stats(uint32_t s)
+    {
+        stm_error_stats st{};
+        check(run([&] { return stm_decoder_segment_stats(dec_, s, &st); }), "segment_stats");
+        return error_stats_tuple(st);
+    }
+
+    py::tuple stats()
+    {
+        stm_error_stats st{};
+        check(run([&] { return stm_decoder_stats(dec_, &st); }), "stats");
+        return error_stats_tuple(st);
     }
 
     uint32_t num_vertices()
@@ -656,8 +723,10 @@ void bind_codec(py::module_ &m)
         .def("open_file", &Encoder::open_file, py::arg("path"))
         .def("open_memory", &Encoder::open_memory)
         .def("open_writer", &Encoder::open_writer, py::arg("file"))
-        .def("push", &Encoder::push, py::arg("xyz"), py::arg("times"))
+        .def("push", &Encoder::push<float>, py::arg("xyz"), py::arg("times"))
+        .def("push_f64", &Encoder::push<double>, py::arg("xyz"), py::arg("times"))
         .def("finish", &Encoder::finish)
+        .def("stats", &Encoder::stats)
         .def("take_bytes", &Encoder::take_bytes)
         .def("bytes_written", &Encoder::bytes_written)
         .def("frames_pushed", &Encoder::frames_pushed)
@@ -708,9 +777,16 @@ void bind_codec(py::module_ &m)
         .def("segment_info", &Decoder::segment_info, py::arg("segment"))
         .def("segment_group", &Decoder::segment_group, py::arg("segment"), py::arg("group"))
         .def("segment_labels", &Decoder::segment_labels, py::arg("segment"))
-        .def("read_frame", &Decoder::read_frame, py::arg("t"))
-        .def("read_frames", &Decoder::read_frames, py::arg("first"), py::arg("count"))
-        .def("read_indices", &Decoder::read_indices, py::arg("indices"));
+        .def("read_frame", &Decoder::read_frame<float>, py::arg("t"))
+        .def("read_frames", &Decoder::read_frames<float>, py::arg("first"), py::arg("count"))
+        .def("read_indices", &Decoder::read_indices<float>, py::arg("indices"))
+        .def("read_frame_f64", &Decoder::read_frame<double>, py::arg("t"))
+        .def("read_frames_f64", &Decoder::read_frames<double>, py::arg("first"),
+             py::arg("count"))
+        .def("read_indices_f64", &Decoder::read_indices<double>, py::arg("indices"))
+        .def("input_precision", &Decoder::input_precision)
+        .def("segment_stats", &Decoder::segment_stats, py::arg("segment"))
+        .def("stats", &Decoder::stats);
 }
 
 } // namespace pystm

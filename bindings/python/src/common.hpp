@@ -57,6 +57,16 @@ inline size_t check_cell_arrays(const std::optional<u8_array> &types,
     return num_cells;
 }
 
+// An stm_error_stats as the tuple (kg_percent, max_error, motion_percent, sted,
+// kg_num, kg_den, motion_num, motion_den, num_frames, missed, recorded) that
+// pystm.ErrorStats is built from.
+inline py::tuple error_stats_tuple(const stm_error_stats &s)
+{
+    return py::make_tuple(s.kg_percent, s.max_error, s.motion_percent, s.sted, s.kg_num,
+                          s.kg_den, s.motion_num, s.motion_den, s.num_frames, s.missed,
+                          s.recorded);
+}
+
 void bind_codec(py::module_ &m);
 void bind_formats(py::module_ &m);
 

@@ -70,6 +70,36 @@ py::tuple max_error(const f32_array &original, const f32_array &decoded)
     return py::make_tuple(err, diag);
 }
 
+// Motion error in percent; the references (one frame [V, 3] each) both or neither.
+double motion_error(const f32_array &original, const f32_array &decoded,
+                    const std::optional<f32_array> &reference,
+                    const std::optional<f32_array> &decoded_reference)
+{
+    uint32_t V;
+    uint64_t F;
+    check_pair(original, decoded, V, F);
+    if (reference.has_value() != decoded_reference.has_value())
+        throw py::value_error("give both reference and decoded_reference, or neither");
+    const float *r = nullptr, *dr = nullptr;
+    if (reference) {
+        const size_t n = 3 * static_cast<size_t>(V);
+        if (static_cast<size_t>(reference->size()) != n ||
+            static_cast<size_t>(decoded_reference->size()) != n)
+            throw py::value_error("reference and decoded_reference must be one frame [V, 3]");
+        r = reference->data();
+        dr = decoded_reference->data();
+    }
+    double pct = 0;
+    stm_status st;
+    {
+        py::gil_scoped_release nogil;
+        st = stm_metric_motion_error(V, F, original.data(), decoded.data(), r, dr, &pct);
+    }
+    if (st != STM_OK)
+        raise_status(st, "motion_error", "");
+    return pct;
+}
+
 py::tuple sted(const f32_array &original, const f32_array &decoded,
                const std::optional<u8_array> &types, const u32_array &offsets,
                const u32_array &connectivity)
@@ -195,11 +225,19 @@ PYBIND11_MODULE(_core, m)
     m.def("probe", &probe, py::arg("head"),
           "(status, format version) of a stream's first bytes (stm_probe).");
     m.attr("PROBE_BYTES") = STM_PROBE_BYTES;
+    m.attr("STATUS_TARGET_MISSED") = static_cast<int>(STM_WARNING_TARGET_MISSED);
+    m.attr("MISSED_KG") = STM_MISSED_KG;
+    m.attr("MISSED_MOTION") = STM_MISSED_MOTION;
+    m.attr("MISSED_BOUND") = STM_MISSED_BOUND;
+    m.attr("MISSED_STED") = STM_MISSED_STED;
     m.def("bbox_diagonal", &bbox_diagonal, py::arg("frames"),
           "Bounding-box diagonal of every point of every frame (stm_metric_bbox_diagonal).");
 
     m.def("kg_error", &kg_error, py::arg("original"), py::arg("decoded"),
           "KG error in percent (stm_metric_kg_error).");
+    m.def("motion_error", &motion_error, py::arg("original"), py::arg("decoded"),
+          py::arg("reference"), py::arg("decoded_reference"),
+          "Motion error in percent (stm_metric_motion_error).");
     m.def("max_error", &max_error, py::arg("original"), py::arg("decoded"),
           "(max abs coordinate error, bbox diagonal) (stm_metric_max_error).");
     m.def("sted", &sted, py::arg("original"), py::arg("decoded"), py::arg("types"),
