@@ -5,10 +5,10 @@
    of another segment than the one last decoded) and warm (another frame of the
    segment just decoded); medians over every segment x --repeats.
 2. For every data set of ../shared/data: the size of the .pvd series of zlib-compressed
-   .vtu files (as ParaView writes them, one per frame) against the .stm written by the
-   plugin's writer (through pvd2stm.py) with the paper's codec and adaptive
-   segmentation (codec 1, float32) at omega 0.99 and 0.999, with the KG error and the
-   encode time.
+   .vtu files (as ParaView writes them, one per frame) against the .stm written by
+   pvd2stm.py (pystm's encoder; pystm from $STM_PYSTM_PATH or the interpreter) with the
+   paper's codec and adaptive segmentation (codec 1, float32) at omega 0.99 and 0.999,
+   with the KG error the file records and the encode time.
 
 Run by bench/run_bench_paraview.sh, which merges this JSON with the C++ reader timings.
 """
@@ -80,8 +80,9 @@ def sizes(data_dir, tmp, name, omegas):
     for w in omegas:
         args = argparse.Namespace(input=pvd, output=os.path.join(work, "%s_%g.stm" % (name, w)),
                                   codec="paper", mode="adaptive", target_kg=0.5,
-                                  target_sted=0.0, max_error=0.0, max_error_rel=0.0,
-                                  omega=w, quant_bits=0, block=25, groups=4)
+                                  target_motion=5.0, target_sted=0.0, max_error=0.0,
+                                  max_error_rel=0.0, omega=w, quant_bits=0, block=25,
+                                  groups=4, pystm=os.environ.get("STM_PYSTM_PATH"))
         t0 = time.perf_counter()
         rep = pvd2stm.encode(args)
         seconds = time.perf_counter() - t0

@@ -14,6 +14,8 @@ plugin="$build/lib/paraview-5.11/plugins/STMReader/STMReader.so"
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 export OPENBLAS_NUM_THREADS=1   # stable timings (docs/benchmarks-core.md does the same)
+# pvd2stm encodes with pystm: the package scripts/python_setup.sh installs.
+export STM_PYSTM_PATH="${STM_PYSTM_PATH:-$root/build/venv}"
 
 for f in "$plugin" "$build/bench/bench_paraview_reader" "$build/tools/stm"; do
   [ -e "$f" ] || { echo "missing $f: configure with -DSTM_BUILD_PARAVIEW=ON and build" >&2; exit 1; }

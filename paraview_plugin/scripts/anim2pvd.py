@@ -85,7 +85,9 @@ def build(faces, polydata):
     return data
 
 
-def write_series(frames, times, faces, pvd_path, polydata=False):
+def write_series(frames, times, faces, pvd_path, polydata=False, dtype=np.float32):
+    """Frames [F, V, 3] as a .pvd series; `dtype` is the points' VTK precision
+    (float32, as ParaView writes by default, or float64)."""
     from vtkmodules.util import numpy_support
     from vtkmodules.vtkCommonCore import vtkPoints
     data = build(faces, polydata)
@@ -96,7 +98,7 @@ def write_series(frames, times, faces, pvd_path, polydata=False):
     files = []
     for i, xyz in enumerate(frames):
         pts = vtkPoints()
-        pts.SetData(numpy_support.numpy_to_vtk(np.ascontiguousarray(xyz, dtype=np.float32),
+        pts.SetData(numpy_support.numpy_to_vtk(np.ascontiguousarray(xyz, dtype=dtype),
                                                deep=1))
         data.SetPoints(pts)
         rel = "%s/%s_%06d%s" % (stem, stem, i, ext)

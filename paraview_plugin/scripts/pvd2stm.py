@@ -3,28 +3,47 @@
 libstm .stm animation, and back.
 
     pvpython pvd2stm.py series.pvd out.stm [--codec trajectory|paper|quantized]
-                        [--mode long|adaptive|fixed] [--target-kg X] [--target-sted X]
-                        [--max-error E] [--max-error-rel X] [--omega 0.999]
-                        [--quant-bits N] [--block N] [--groups N] [--json]
+                        [--mode long|adaptive|fixed] [--target-kg X] [--target-motion X]
+                        [--target-sted X] [--max-error E] [--max-error-rel X]
+                        [--omega 0.999] [--quant-bits N] [--block N] [--groups N]
+                        [--accept-miss] [--json]
     pvpython pvd2stm.py anim.stm back.pvd [--reference series.pvd] [--json]
 
-.pvd -> .stm reads the series with ParaView's PVD reader and writes it with the
-STMReader plugin's writer (vtkSTMWriter: every time step, streamed), then reads the
-.stm back with the plugin's reader and reports the sizes before and after and the
-error: KG error (Karni & Gotsman, the paper's Eq. 11, in percent) and the largest
-coordinate error.  The defaults are libstm's (and the stm tool's): the trajectory
-codec in long blocks at a KG error of 0.5 %.  --max-error-rel is taken against the
-bounding-box diagonal of the whole series, as `stm encode` and pystm.encode do, and
-passed to the writer as its ReferenceExtent; the report gives that diagonal.  --omega and --quant-bits apply to the paper
-codecs (--codec paper|quantized).  .stm -> .pvd writes one zlib-compressed .vtu per frame (as ParaView
-writes them) into a folder next to the .pvd; with --reference it also reports the
-error against the original series.
+.pvd -> .stm reads the series with ParaView's PVD reader and encodes it with pystm
+(libstm's streaming encoder): the points keep their VTK precision, float64 points
+going in as float64 (stm_encoder_push_frames_f64: coded relative to an origin near
+the body, so a model far from the origin keeps its precision) and float32 points as
+float32.  It then reports the sizes before and after and what the file records the
+encoder achieved (pystm's Reader.stats, measured by libstm on every segment against
+the points as given): KG error (Karni & Gotsman, the paper's Eq. 11, in percent),
+motion error (the RMS error of the displacement from the first frame relative to the
+RMS displacement, in percent) and the largest coordinate error.  The defaults are
+libstm's (and the stm tool's): the trajectory codec in long blocks at a KG error of
+0.5 % and a motion error of 5 %.  --max-error-rel is taken against the bounding-box
+diagonal of the whole series, as `stm encode` and pystm.encode do, and declared as
+the reference extent; the report gives that diagonal.  --omega and --quant-bits
+apply to the paper codecs (--codec paper|quantized).
 
-The plugin is found from --plugin PATH, else $STM_PARAVIEW_PLUGIN, else it must be
-loaded already (PV_PLUGIN_PATH).  Exit status: 0 success, 1 failure, 2 bad usage.
+When the file is complete but misses a target (KG, motion, STED or the bound:
+libstm's STM_WARNING_TARGET_MISSED), pvd2stm says which, keeps the complete file and
+exits with status 3, unless --accept-miss is given (then it warns and exits 0).
+
+.stm -> .pvd reads the file with the STMReader plugin and writes one zlib-compressed
+.vtu per frame (as ParaView writes them) into a folder next to the .pvd; it reports
+the file's recorded figures, and with --reference also the errors against the
+original series (pystm.metrics).
+
+pystm is imported from --pystm DIR (a site-packages folder, or a virtual environment
+such as build/venv made by scripts/python_setup.sh), else $STM_PYSTM_PATH, else the
+interpreter's own packages.  The plugin (needed for .stm -> .pvd only) is found from
+--plugin PATH, else $STM_PARAVIEW_PLUGIN, else it must be loaded already
+(PV_PLUGIN_PATH).  Exit status: 0 success, 1 failure, 2 bad usage, 3 a target missed
+(the file is complete; see --accept-miss).
 """
 import argparse
+import glob
 import json
+import math
 import os
 import sys
 import xml.etree.ElementTree as ET
@@ -40,9 +59,32 @@ CODECS = {"trajectory": 3, "libstm": 3, "paper": 1, "quantized": 2}
 MODES = {"long": 2, "adaptive": 1, "fixed": 0}
 
 
-def fail(msg):
+EXIT_MISSED = 3
+
+
+def fail(msg, status=1):
     print("pvd2stm: error: " + msg, file=sys.stderr)
-    sys.exit(1)
+    sys.exit(status)
+
+
+def import_pystm(where):
+    """pystm, from `where` (a site-packages folder or a virtual environment), else
+    $STM_PYSTM_PATH, else the interpreter's own packages.  The folder goes to the end
+    of sys.path, so that ParaView's own numpy stays the one imported."""
+    where = where or os.environ.get("STM_PYSTM_PATH")
+    if where:
+        found = sorted(glob.glob(os.path.join(where, "lib", "python3*", "site-packages")))
+        folder = found[-1] if found else where
+        if not os.path.isdir(folder):
+            fail("--pystm %s: no such folder" % where)
+        if folder not in sys.path:
+            sys.path.append(folder)
+    try:
+        import pystm
+    except ImportError as e:
+        fail("cannot import pystm (%s): pass --pystm build/venv (made by "
+             "scripts/python_setup.sh) or set STM_PYSTM_PATH" % e)
+    return pystm
 
 
 def load_plugin(path):
@@ -78,13 +120,39 @@ def timestep_values(proxy):
     return [float(x) for x in t]
 
 
-def point_frames(proxy, what):
-    """Points of every time step of a reader proxy: times, float32 array [F, V, 3]."""
+def cells_of(data):
+    """The cells of a vtkPointSet as VTK arrays (types uint8, offsets, connectivity),
+    polydata converted as an unstructured grid (verts, lines, polys, strips)."""
+    from vtkmodules.util import numpy_support
+    from vtkmodules.vtkCommonDataModel import vtkUnstructuredGrid
+    if not isinstance(data, vtkUnstructuredGrid):
+        from vtkmodules.vtkFiltersCore import vtkAppendFilter
+        f = vtkAppendFilter()
+        f.AddInputData(data)
+        f.Update()
+        data = f.GetOutput()
+    if data.GetNumberOfCells() == 0:
+        return (np.zeros(0, np.uint8), np.zeros(1, np.int64), np.zeros(0, np.int64))
+    cells = data.GetCells()
+    return (numpy_support.vtk_to_numpy(data.GetCellTypesArray()).astype(np.uint8),
+            numpy_support.vtk_to_numpy(cells.GetOffsetsArray()).astype(np.int64),
+            numpy_support.vtk_to_numpy(cells.GetConnectivityArray()).astype(np.int64))
+
+
+def same_cells(a, b):
+    return all(x.shape == y.shape and np.array_equal(x, y) for x, y in zip(a, b))
+
+
+def point_frames(proxy, what, with_cells=False):
+    """Points of every time step of a reader proxy: times and an array [F, V, 3] in
+    the points' own precision (float64 for double VTK points, else float32); with
+    `with_cells`, also the cells of step 0, checked to be the same at every step."""
     from vtkmodules.util import numpy_support
     from vtkmodules.vtkCommonDataModel import vtkPointSet
     times = timestep_values(proxy) or [0.0]
     frames = []
-    for t in times:
+    cells = None
+    for step, t in enumerate(times):
         proxy.UpdatePipeline(t)
         data = proxy.GetClientSideObject().GetOutputDataObject(0)
         if not isinstance(data, vtkPointSet):
@@ -92,22 +160,32 @@ def point_frames(proxy, what):
                  "polydata per time step" % (what, t, data.GetClassName()))
         if data.GetNumberOfPoints() == 0:
             fail("%s: time %g has no points" % (what, t))
-        xyz = numpy_support.vtk_to_numpy(data.GetPoints().GetData()).astype(np.float32)
+        xyz = numpy_support.vtk_to_numpy(data.GetPoints().GetData())
+        xyz = xyz.astype(np.float64 if xyz.dtype == np.float64 else np.float32)
         if frames and xyz.shape != frames[0].shape:
-            fail("%s: the point count changes at time %g (%d, was %d)"
-                 % (what, t, xyz.shape[0], frames[0].shape[0]))
+            fail("%s: the connectivity changes at time step %d (t = %g): %d points where "
+                 "step 0 has %d" % (what, step, t, xyz.shape[0], frames[0].shape[0]))
+        if with_cells:
+            c = cells_of(data)
+            if cells is None:
+                cells = c
+            elif not same_cells(c, cells):
+                fail("%s: the connectivity changes at time step %d (t = %g): %d cells where "
+                     "step 0 has %d; a .stm file needs the same points and cells in every "
+                     "time step" % (what, step, t, len(c[0]), len(cells[0])))
         frames.append(xyz.copy())
+    if with_cells:
+        return times, np.stack(frames), cells
     return times, np.stack(frames)
 
 
-def errors(original, decoded):
-    """KG error in percent (E(A) = each frame's centroid) and max |a - a'|."""
-    a = original.astype(np.float64)
-    b = decoded.astype(np.float64)
-    centred = a - a.mean(axis=1, keepdims=True)
-    denom = np.linalg.norm(centred)
-    kg = 100.0 * np.linalg.norm(a - b) / denom if denom > 0 else float("nan")
-    return kg, float(np.abs(a - b).max())
+def stats_report(stats):
+    """The file's recorded figures (pystm.ErrorStats) as report entries."""
+    def num(x):
+        return None if math.isnan(x) else x
+    return {"kg_error_percent": num(stats.kg_percent), "max_error": stats.max_error,
+            "motion_error_percent": num(stats.motion_percent), "sted": num(stats.sted),
+            "missed": sorted(stats.missed), "stats_recorded": stats.recorded}
 
 
 def diagonal(frames):
@@ -122,34 +200,49 @@ def open_pvd(path):
 
 
 def encode(args):
-    from paraview.simple import Delete, OpenDataFile, SaveData
+    from paraview.simple import Delete
+    pystm = import_pystm(args.pystm)
     src = open_pvd(args.input)
-    times, original = point_frames(src, args.input)
-    if os.path.exists(args.output):
-        os.remove(args.output)
+    times, original, (types, offsets, conn) = point_frames(src, args.input, with_cells=True)
+    Delete(src)
     # As the stm tool and pystm.encode do: a relative bound is taken against the whole
     # series' diagonal (every frame is loaded anyway), declared to libstm as the
-    # reference extent and recorded in the file with MaxErrorRel.
-    extent = diagonal(original) if args.max_error_rel and not args.max_error else 0.0
-    SaveData(args.output, proxy=src, Codec=CODECS[args.codec], Mode=MODES[args.mode],
-             TargetKG=args.target_kg, TargetSTED=args.target_sted, MaxError=args.max_error,
-             MaxErrorRel=args.max_error_rel, ReferenceExtent=extent, Omega=args.omega,
-             QuantBits=args.quant_bits, BlockFrames=args.block, Groups=args.groups)
-    Delete(src)
+    # reference extent and recorded in the file with max_error_rel.
+    diag = diagonal(original)
+    extent = diag if args.max_error_rel and not args.max_error else 0.0
+    params = dict(codec=CODECS[args.codec], mode=MODES[args.mode], target_kg=args.target_kg,
+                  target_motion=args.target_motion, target_sted=args.target_sted,
+                  max_error=args.max_error, max_error_rel=args.max_error_rel,
+                  reference_extent=extent, omega=args.omega, quant_bits=args.quant_bits,
+                  block_frames=args.block, groups=args.groups)
+    missed = None
+    try:
+        with pystm.Encoder(args.output, pystm.Cells(types, offsets, conn),
+                           original.shape[1], **params) as enc:
+            enc.push(original, np.asarray(times, np.float64))
+    except pystm.TargetMissedError as e:
+        missed = e  # the file is complete: reported below
+    except (pystm.STMError, ValueError, TypeError) as e:
+        fail("cannot write %s: %s" % (args.output, e))
     if not os.path.isfile(args.output):
         fail("writing %s failed (see the message above)" % args.output)
-    back = OpenDataFile(args.output)
-    _, decoded = point_frames(back, args.output)
-    Delete(back)
-    kg, maxerr = errors(original, decoded)
-    return {"input": args.input, "output": args.output, "frames": len(times),
-            "vertices": int(original.shape[1]), "input_bytes": series_bytes(args.input),
-            "output_bytes": os.path.getsize(args.output), "kg_error_percent": kg,
-            "max_error": maxerr, "diagonal": diagonal(original), "codec": args.codec,
-            "mode": args.mode, "target_kg": args.target_kg, "target_sted": args.target_sted,
-            "max_error_bound": args.max_error, "max_error_rel": args.max_error_rel,
-            "omega": args.omega, "quant_bits": args.quant_bits, "block": args.block,
-            "groups": args.groups}
+    with pystm.open(args.output) as reader:
+        stats = reader.stats
+        precision = reader.input_precision
+    report = {"input": args.input, "output": args.output, "frames": len(times),
+              "vertices": int(original.shape[1]), "input_bytes": series_bytes(args.input),
+              "output_bytes": os.path.getsize(args.output),
+              "points_dtype": str(original.dtype), "input_precision": precision,
+              "diagonal": diag, "codec": args.codec,
+              "mode": args.mode, "target_kg": args.target_kg,
+              "target_motion": args.target_motion, "target_sted": args.target_sted,
+              "max_error_bound": args.max_error, "max_error_rel": args.max_error_rel,
+              "omega": args.omega, "quant_bits": args.quant_bits, "block": args.block,
+              "groups": args.groups}
+    report.update(stats_report(stats))
+    if missed is not None:
+        report["target_missed"] = missed.detail
+    return report
 
 
 def write_vtk_xml(data, path):
@@ -177,6 +270,9 @@ def write_pvd(pvd_path, times, files):
 
 def decode(args):
     from paraview.simple import Delete, OpenDataFile
+    from vtkmodules.util import numpy_support
+    from vtkmodules.vtkCommonCore import vtkPoints
+    pystm = import_pystm(args.pystm)
     src = OpenDataFile(args.input)
     if src is None or src.GetXMLName() != "STMReader":
         fail("%s is not read by the STMReader plugin" % args.input)
@@ -184,28 +280,54 @@ def decode(args):
     stem = os.path.splitext(os.path.basename(args.output))[0]
     folder = os.path.join(os.path.dirname(os.path.abspath(args.output)), stem)
     os.makedirs(folder, exist_ok=True)
+    # A file of float64 input is read back in float64 by pystm (the plugin's reader
+    # gives float32 points): its points replace the reader's, in the same order.
+    reader = pystm.open(args.input)
+    wide = reader.input_precision == 64
+    if wide and len(reader) != len(times):
+        fail("%s: the plugin reads %d time steps, pystm %d frames"
+             % (args.input, len(times), len(reader)))
     files, frames = [], []
     for i, t in enumerate(times):
         src.UpdatePipeline(t)
         data = src.GetClientSideObject().GetOutputDataObject(0)
+        if wide:
+            xyz = reader[i]
+            pts = vtkPoints()
+            pts.SetData(numpy_support.numpy_to_vtk(xyz, deep=1))
+            copy = data.NewInstance()
+            copy.ShallowCopy(data)
+            copy.SetPoints(pts)
+            data = copy
         rel = "%s/%s_%06d.vtu" % (stem, stem, i)
         write_vtk_xml(data, os.path.join(os.path.dirname(os.path.abspath(args.output)), rel))
         files.append(rel)
         if args.reference:
-            from vtkmodules.util import numpy_support
             frames.append(numpy_support.vtk_to_numpy(data.GetPoints().GetData()).copy())
+    reader.close()
     Delete(src)
     write_pvd(args.output, times, files)
     out = {"input": args.input, "output": args.output, "frames": len(times),
            "input_bytes": os.path.getsize(args.input),
            "output_bytes": series_bytes(args.output)}
+    with pystm.open(args.input) as reader:
+        out.update(stats_report(reader.stats))
+        out["input_precision"] = reader.input_precision
     if args.reference:
         ref = open_pvd(args.reference)
         _, original = point_frames(ref, args.reference)
         Delete(ref)
-        if original.shape != np.stack(frames).shape:
+        decoded = np.stack(frames)
+        if original.shape != decoded.shape:
             fail("%s does not have the frames and points of %s" % (args.reference, args.input))
-        out["kg_error_percent"], out["max_error"] = errors(original, np.stack(frames))
+        # Against the original series, with libstm's metrics (pystm.metrics).
+        out["reference"] = {"kg_error_percent": pystm.metrics.kg_error(original, decoded),
+                            "max_error": pystm.metrics.max_error(original, decoded)}
+        try:
+            out["reference"]["motion_error_percent"] = pystm.metrics.motion_error(
+                original, decoded)
+        except pystm.InvalidArgumentError:
+            out["reference"]["motion_error_percent"] = None  # nothing moves
         out["diagonal"] = diagonal(original)
     return out
 
@@ -222,6 +344,8 @@ def main(argv=None):
                    help="segmentation (default long blocks)")
     p.add_argument("--target-kg", type=float, default=0.5,
                    help="trajectory codec: target KG error in percent")
+    p.add_argument("--target-motion", type=float, default=5.0,
+                   help="trajectory codec: target motion error in percent (0 = off)")
     p.add_argument("--target-sted", type=float, default=0.0,
                    help="trajectory codec: target STED, a fraction (0 = off)")
     p.add_argument("--max-error", type=float, default=0.0,
@@ -236,7 +360,10 @@ def main(argv=None):
     p.add_argument("--block", type=int, default=25, help="frames per block in fixed mode")
     p.add_argument("--groups", type=int, default=4, help="maximal vertex groups")
     p.add_argument("--reference", help="original .pvd, to report the error of a decode")
-    p.add_argument("--plugin", help="path of STMReader.so")
+    p.add_argument("--accept-miss", action="store_true",
+                   help="a complete file that misses a target is a success (a warning)")
+    p.add_argument("--plugin", help="path of STMReader.so (.stm -> .pvd)")
+    p.add_argument("--pystm", help="site-packages folder or virtual environment of pystm")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     args = p.parse_args(argv)
 
@@ -244,10 +371,12 @@ def main(argv=None):
     dst_ext = os.path.splitext(args.output)[1].lower()
     if not os.path.isfile(args.input):
         fail("no such file: %s" % args.input)
-    load_plugin(args.plugin)
     if src_ext == ".pvd" and dst_ext == ".stm":
+        if args.plugin or os.environ.get("STM_PARAVIEW_PLUGIN"):
+            load_plugin(args.plugin)  # not needed to encode, but asked for
         report = encode(args)
     elif src_ext == ".stm" and dst_ext == ".pvd":
+        load_plugin(args.plugin)
         report = decode(args)
     else:
         p.print_usage(sys.stderr)
@@ -256,24 +385,49 @@ def main(argv=None):
     if args.json:
         print(json.dumps(report, indent=2))
     else:
-        ratio = report["input_bytes"] / max(report["output_bytes"], 1)
-        print("%s -> %s: %d frames" % (report["input"], report["output"], report["frames"]))
-        print("size: %d -> %d bytes (ratio %.2f)" % (report["input_bytes"],
-                                                      report["output_bytes"], ratio))
-        if "codec" in report:
-            print("codec %s, mode %s, --target-kg %g, --target-sted %g, --max-error %g, "
-                  "--max-error-rel %g, --omega %g, --quant-bits %d, --block %d, --groups %d"
-                  % (report["codec"], report["mode"], report["target_kg"],
-                     report["target_sted"], report["max_error_bound"],
-                     report["max_error_rel"], report["omega"], report["quant_bits"],
-                     report["block"], report["groups"]))
-        if "kg_error_percent" in report:
-            print("KG error: %.4f %%, max error: %g" % (report["kg_error_percent"],
-                                                       report["max_error"]), end="")
-            print(" (%g of the diagonal %g)" % (report["max_error"] / report["diagonal"],
-                                                report["diagonal"])
-                  if report.get("diagonal") else "")
+        print_report(report)
+    if report.get("target_missed"):
+        msg = ("%s is complete and valid, but misses the %s target: %s"
+               % (report["output"], " and ".join(report["missed"]) or "a",
+                  report["target_missed"]))
+        if not args.accept_miss:
+            fail(msg + "; pass --accept-miss to accept it", EXIT_MISSED)
+        print("pvd2stm: warning: " + msg, file=sys.stderr)
     return 0
+
+
+def print_report(report):
+    def pct(x):
+        return "n/a" if x is None else "%.4g %%" % x
+
+    ratio = report["input_bytes"] / max(report["output_bytes"], 1)
+    print("%s -> %s: %d frames" % (report["input"], report["output"], report["frames"]))
+    print("size: %d -> %d bytes (ratio %.2f)" % (report["input_bytes"],
+                                                  report["output_bytes"], ratio))
+    if "codec" in report:
+        print("codec %s, mode %s, --target-kg %g, --target-motion %g, --target-sted %g, "
+              "--max-error %g, --max-error-rel %g, --omega %g, --quant-bits %d, --block %d, "
+              "--groups %d; points %s"
+              % (report["codec"], report["mode"], report["target_kg"],
+                 report["target_motion"], report["target_sted"], report["max_error_bound"],
+                 report["max_error_rel"], report["omega"], report["quant_bits"],
+                 report["block"], report["groups"], report["points_dtype"]))
+    if not report.get("stats_recorded", True):
+        print("the file records no error figures (written before format 1.2)")
+    elif "max_error" in report:
+        print("recorded: KG error %s, motion error %s, max error %g"
+              % (pct(report["kg_error_percent"]), pct(report["motion_error_percent"]),
+                 report["max_error"]), end="")
+        print(" (%g of the diagonal %g)" % (report["max_error"] / report["diagonal"],
+                                            report["diagonal"])
+              if report.get("diagonal") else "")
+        if report.get("missed"):
+            print("missed: " + ", ".join(report["missed"]))
+    ref = report.get("reference")
+    if ref:
+        print("against %s: KG error %s, motion error %s, max error %g"
+              % ("the reference", pct(ref["kg_error_percent"]),
+                 pct(ref["motion_error_percent"]), ref["max_error"]))
 
 
 if __name__ == "__main__":

@@ -40,14 +40,20 @@ add_test(NAME paraview_pvbatch_render
           ${CMAKE_CURRENT_SOURCE_DIR}/test_pvbatch_render.py
           --plugin "${STM_PV_PLUGIN}" --stm $<TARGET_FILE:stm> --tmp "${STM_PV_TEST_TMP}")
 
-# .pvd -> .stm (the ParaView writer, through pvd2stm.py) within the codec's error
-# bound (default codec, --max-error-rel, paper codec with omega), .stm -> .pvd back,
-# and the error on changing connectivity.  The stm tool reads the segment codecs.
+# .pvd -> .stm (ParaView's PVD reader and pystm's encoder, through pvd2stm.py) within
+# the codec's error bound (default codec, --max-error-rel, paper codec with omega),
+# float64 points kept float64, a missed target's exit status, .stm -> .pvd back, and
+# the error on changing connectivity.  The stm tool reads the segment codecs.  pystm
+# comes from the virtual environment of scripts/python_setup.sh (skipped without it).
+if(NOT DEFINED STM_PYTHON_VENV)
+  set(STM_PYTHON_VENV "${PROJECT_BINARY_DIR}/venv")
+endif()
 add_test(NAME paraview_pvd_roundtrip
   COMMAND ${STM_PVPYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_pvd_roundtrip.py
           --plugin "${STM_PV_PLUGIN}" --pvpython ${STM_PVPYTHON} --stm $<TARGET_FILE:stm>
-          --scripts "${STM_PV_SCRIPTS}"
+          --scripts "${STM_PV_SCRIPTS}" --pystm "${STM_PYTHON_VENV}"
           --tmp "${STM_PV_TEST_TMP}" --data "${STM_SHARED_DATA_DIR}")
+set_tests_properties(paraview_pvd_roundtrip PROPERTIES SKIP_RETURN_CODE 77)
 
 set_tests_properties(paraview_vtk_reader_writer paraview_pvpython_reader
   paraview_pvbatch_render paraview_pvd_roundtrip PROPERTIES TIMEOUT 300 LABELS paraview)

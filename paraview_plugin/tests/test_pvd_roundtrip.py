@@ -1,10 +1,14 @@
-"""pvpython test of the writer and the converter: .pvd (.vtu and .vtp) -> .stm through
-pvd2stm.py (ParaView's PVD reader + the plugin's writer) stays within the codec's error
-bound (by default the trajectory codec: KG <= the 0.5 % target; with --max-error-rel X
-every coordinate within X times the bounding-box diagonal; with --codec paper and
-omega w, KG <= 100*sqrt(1-w) percent), .stm -> .pvd gives back exactly the reader's
-frames, codec parameters reach the file, and a series whose connectivity changes is
-refused with a clear error and no output file."""
+"""pvpython test of the converter: .pvd (.vtu and .vtp) -> .stm through pvd2stm.py
+(ParaView's PVD reader + pystm's encoder) stays within the codec's error bound (by
+default the trajectory codec: KG <= the 0.5 % target; with --max-error-rel X every
+coordinate within X times the bounding-box diagonal; with --codec paper and omega w,
+KG <= 100*sqrt(1-w) percent), the report gives the file's recorded figures (KG, motion
+error, max error) as an independent measurement finds them, .stm -> .pvd gives back
+exactly the reader's frames, codec parameters reach the file, float64 points far from
+the origin stay float64 and within the target, a series whose motion the file cannot
+keep exits 3 (the file complete) unless --accept-miss, and a series whose
+connectivity changes is refused with a clear error and no output file.  Exit 77
+(skipped) when pystm is not installed (scripts/python_setup.sh)."""
 import argparse
 import json
 import glob
@@ -32,8 +36,28 @@ def check(cond, what):
 
 
 def run_pvd2stm(a, *args):
-    cmd = [a.pvpython, os.path.join(SCRIPTS, "pvd2stm.py"), *args, "--plugin", a.plugin, "--json"]
+    cmd = [a.pvpython, os.path.join(SCRIPTS, "pvd2stm.py"), *args, "--plugin", a.plugin,
+           "--pystm", a.pystm, "--json"]
     return subprocess.run(cmd, capture_output=True, text=True)
+
+
+def errors(original, decoded):
+    """KG error in percent (E(A) = each frame's centroid) and max |a - a'|, in float64
+    numpy: independent of libstm's metrics and of the file's record."""
+    a = np.asarray(original, np.float64)
+    b = np.asarray(decoded, np.float64)
+    centred = a - a.mean(axis=1, keepdims=True)
+    denom = np.linalg.norm(centred)
+    kg = 100.0 * np.linalg.norm(a - b) / denom if denom > 0 else float("nan")
+    return kg, float(np.abs(a - b).max())
+
+
+def motion(original, decoded):
+    """Motion error in percent, float64 numpy (docs/metrics.md)."""
+    a = np.asarray(original, np.float64)
+    b = np.asarray(decoded, np.float64)
+    da, db = a - a[:1], b - b[:1]
+    return 100.0 * float(np.linalg.norm(da - db) / np.linalg.norm(da))
 
 
 def stm_info(a, path):
@@ -88,7 +112,7 @@ def roundtrip(a, name, frames, times, faces, polydata, omega=None, max_error_rel
     got_times, decoded = pvd2stm.point_frames(reader, stm)
     Delete(reader)
     check(np.allclose(got_times, times, rtol=0, atol=1e-6), "%s: times kept" % what)
-    kg, maxerr = pvd2stm.errors(frames, decoded)
+    kg, maxerr = errors(frames, decoded)
     if omega is not None:
         bound = 100 * math.sqrt(1 - omega)
         check(kg <= bound, "%s: KG %.4f %% <= 100*sqrt(1-%g) = %.3f %% (max error %g)"
@@ -106,8 +130,19 @@ def roundtrip(a, name, frames, times, faces, polydata, omega=None, max_error_rel
     else:
         check(0 < kg <= 0.5 * (1 + 1e-4), "%s: KG %.4f %% <= the 0.5 %% target (max error %g)"
               % (what, kg, maxerr))
-    check(abs(kg - report["kg_error_percent"]) < 1e-9, "%s: pvd2stm reports that KG" % what)
-    check(abs(maxerr - report["max_error"]) < 1e-12, "%s: pvd2stm reports that max error" % what)
+    # The report is the file's record (libstm's measure against the points as given).
+    check(abs(kg - report["kg_error_percent"]) <= 1e-6 * kg,
+          "%s: pvd2stm reports that KG (%.9g, %.9g)" % (what, report["kg_error_percent"], kg))
+    check(maxerr <= report["max_error"] * (1 + 1e-9) and
+          abs(maxerr - report["max_error"]) <= 1e-5 * maxerr,
+          "%s: pvd2stm reports that max error (%g, %g)" % (what, report["max_error"], maxerr))
+    m = motion(frames, decoded)
+    check(report.get("motion_error_percent") is not None and
+          abs(m - report["motion_error_percent"]) <= 1e-4 * m,
+          "%s: pvd2stm reports the motion error (%s, %g)"
+          % (what, report.get("motion_error_percent"), m))
+    check(report.get("missed") == [] and report.get("input_precision") == 32,
+          "%s: nothing missed, float32 points recorded as such" % what)
 
     res = run_pvd2stm(a, stm, back, "--reference", pvd)
     check(res.returncode == 0, "%s: pvd2stm .stm -> .pvd succeeds %s" % (what, res.stderr[-400:]))
@@ -120,6 +155,55 @@ def roundtrip(a, name, frames, times, faces, polydata, omega=None, max_error_rel
           % what)
 
 
+def float64_series(a, frames, times, faces):
+    """Double points 4e6 from the origin stay float64 (the file records float64 input,
+    read back within the KG target, where float32 would round them to 0.25-0.5), and a
+    motion the file cannot keep (scaled by 1e-6) exits 3 with the file complete, or 0
+    with --accept-miss."""
+    far = frames.astype(np.float64) + np.array([5e5, 4e6, 0.0])
+    pvd = os.path.join(a.tmp, "far64.pvd")
+    stm = os.path.join(a.tmp, "far64.stm")
+    back = os.path.join(a.tmp, "far64_back.pvd")
+    anim2pvd.write_series(far, times, faces, pvd, dtype=np.float64)
+    res = run_pvd2stm(a, pvd, stm)
+    check(res.returncode == 0, "float64: pvd2stm succeeds %s" % res.stderr[-400:])
+    if res.returncode == 0:
+        report = json.loads(res.stdout[res.stdout.index("{"):])
+        check(report["points_dtype"] == "float64" and report["input_precision"] == 64,
+              "float64: the points go in as float64 (%s, %s)"
+              % (report["points_dtype"], report["input_precision"]))
+        res = run_pvd2stm(a, stm, back, "--reference", pvd)
+        check(res.returncode == 0, "float64: .stm -> .pvd succeeds %s" % res.stderr[-400:])
+        src = PVDReader(FileName=back)
+        _, again = pvd2stm.point_frames(src, back)
+        Delete(src)
+        kg, maxerr = errors(far, again)
+        check(again.dtype == np.float64 and kg <= 0.5 * (1 + 1e-6) and maxerr < 0.05,
+              "float64: back as float64 within the KG target (%s, KG %.4f %%, max %g)"
+              % (again.dtype, kg, maxerr))
+        check(abs(kg - report["kg_error_percent"]) <= 1e-6 * kg,
+              "float64: the report's KG is the decode's (%.9g, %.9g)"
+              % (report["kg_error_percent"], kg))
+
+    small = frames[:1].astype(np.float64) + 1e-6 * (frames - frames[:1])
+    pvd = os.path.join(a.tmp, "frozen64.pvd")
+    stm = os.path.join(a.tmp, "frozen64.stm")
+    if os.path.exists(stm):
+        os.remove(stm)
+    anim2pvd.write_series(small, times, faces, pvd, dtype=np.float64)
+    res = run_pvd2stm(a, pvd, stm)
+    check(res.returncode == 3 and "misses the motion target" in res.stderr and
+          "--accept-miss" in res.stderr,
+          "missed target: exit 3 naming the motion target (%d, %s)"
+          % (res.returncode, res.stderr.strip()[-300:]))
+    info = stm_info(a, stm)
+    check(info is not None and info["frames"] == len(times) and not info["truncated"],
+          "missed target: the file is complete and valid")
+    res = run_pvd2stm(a, pvd, stm, "--accept-miss")
+    check(res.returncode == 0 and "warning" in res.stderr,
+          "missed target: --accept-miss exits 0 with a warning (%d)" % res.returncode)
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--plugin", required=True)
@@ -128,8 +212,16 @@ def main():
     p.add_argument("--scripts")
     p.add_argument("--tmp", required=True)
     p.add_argument("--data", required=True)
+    p.add_argument("--pystm", required=True, help="virtual environment of pystm")
     a = p.parse_args()
     os.makedirs(a.tmp, exist_ok=True)
+    probe = subprocess.run([a.pvpython, "-c", "import sys; sys.path.insert(0, %r); import "
+                            "pvd2stm; pvd2stm.import_pystm(%r)" % (SCRIPTS, a.pystm)],
+                           capture_output=True, text=True)
+    if probe.returncode != 0:
+        print("skipped: pystm is not importable from %s (run scripts/python_setup.sh): %s"
+              % (a.pystm, probe.stderr.strip()[-300:]))
+        return 77
     LoadPlugin(a.plugin, remote=False)
 
     obj, pc2 = os.path.join(a.tmp, "rt_sheet.obj"), os.path.join(a.tmp, "rt_sheet.pc2")
@@ -191,6 +283,8 @@ def main():
                                             "max_error", "max_error_rel")})
         check(report["max_error"] <= 0.004, "libstm parameters: --max-error 0.004 wins (max error %g)"
               % report["max_error"])
+
+    float64_series(a, frames, times, faces)
 
     # Changing connectivity: step 5 loses a face.
     bad = os.path.join(a.tmp, "changing.pvd")
