@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import math
+import pickle
 import time
 import warnings
 from pathlib import Path
@@ -203,6 +204,8 @@ def test_stats_match_the_decode(bone: tuple[np.ndarray, np.ndarray], dtype: Any)
     enc.close()
     assert _same_stats(enc.stats, st) and out.getvalue() == data
     assert "KG" in st.describe() and "missed" not in st.describe()
+    again = pickle.loads(pickle.dumps(data))
+    assert type(again) is pystm.Encoded and again == data and _same_stats(again.stats, st)
 
 
 # -- missed targets -------------------------------------------------------------------
@@ -371,7 +374,8 @@ def _encode(x: np.ndarray, faces: np.ndarray, **params: Any
         return None, e
 
 
-def test_rigid_motions_offsets_and_scales(bone: tuple[np.ndarray, np.ndarray]) -> None:
+@pytest.mark.parametrize("name,frames,random_cases", [("bone", 60, 7), ("samba", 30, 1)])
+def test_rigid_motions_offsets_and_scales(name: str, frames: int, random_cases: int) -> None:
     """Random rigid motions, offsets up to 1e7 and uniform scales 1e-6..1e6, float32
     and float64 input: every target (KG by default, max_error_rel, max_error) is met
     on the decode, and float64 files stay within 2 % of the untransformed input's size
@@ -382,8 +386,9 @@ def test_rigid_motions_offsets_and_scales(bone: tuple[np.ndarray, np.ndarray]) -
     coordinates' magnitude (what a float32 reading can hold); for float64 input, a
     body of fewer than 1e4 float32 steps at libstm's relative coordinates, whose
     origin is within half a float32 spacing of the body (a limit of libstm 0.2, noted
-    in the report, e.g. scale 1e-6 at 1e7)."""
-    verts, faces = bone
+    in the report, e.g. scale 1e-6 at 1e7).  bone: 60 frames, the corner cases and 7
+    random ones; samba (9971 vertices): 30 frames, three corners and one random."""
+    verts, faces = load_cut(name, frames)
     v0 = verts.astype(np.float64)
     diag0 = diag64(v0)
     rel = 1e-3
@@ -393,7 +398,9 @@ def test_rigid_motions_offsets_and_scales(bone: tuple[np.ndarray, np.ndarray]) -
     rng = np.random.default_rng(20261218)
     cases = [(1.0, 0.0), (1e-6, 0.0), (1e6, 0.0), (1.0, 1e7), (1e6, 1e7), (1e-6, 1e7),
              (1e-3, 1e7)]
-    for _ in range(7):
+    if name != "bone":
+        cases = [(1e-6, 0.0), (1e6, 1e7), (1e-3, 1e7)]
+    for _ in range(random_cases):
         cases.append((10.0 ** rng.uniform(-6, 6), 10.0 ** rng.uniform(0, 7)))
     start = time.perf_counter()
     sizes: list[tuple[float, float, str, int, float, float]] = []
@@ -440,14 +447,14 @@ def test_rigid_motions_offsets_and_scales(bone: tuple[np.ndarray, np.ndarray]) -
                     sizes.append((scale, offset, ",".join(target) or "kg", len(data), change,
                                   levels))
     elapsed = time.perf_counter() - start
-    print(f"\n{len(cases)} cases in {elapsed:.1f} s; base sizes {base}; refused:")
+    print(f"\n{name}: {len(cases)} cases in {elapsed:.1f} s; base sizes {base}; refused:")
     for line in refused:
         print("  " + line)
     for row in sizes:
         print("float64 scale %.3g offset %.3g %s: %d bytes (%+.2f %%), %.3g float32 steps"
               % (row[:4] + (100 * row[4], row[5])))
-    # The float64 cases a float64 body can hold were all encoded.
-    assert len(sizes) >= 3 * (len(cases) - 2)
+    # (A float64 case was refused only where float32 at the relative coordinates
+    # explains it: asserted above.)
     # Size: within 2 % of the untransformed input's at the same relative target.  A
     # body of fewer than 1e4 float32 steps at libstm's relative coordinates (its
     # origin is rounded to float32, a libstm 0.2 limit) is not held to it: those are
@@ -455,7 +462,7 @@ def test_rigid_motions_offsets_and_scales(bone: tuple[np.ndarray, np.ndarray]) -
     held = [r for r in sizes if r[5] >= 1e4]
     over = [r for r in held if abs(r[4]) >= 0.02]
     assert not over, over
-    assert len(held) >= 3 * (len(cases) - 3)
+    assert len(held) >= 3 * (len(cases) - 2)
     limited = [r for r in sizes if r[5] < 1e4 and abs(r[4]) >= 0.02]
     if limited:
         pytest.xfail("libstm rounds the float64 origin to float32, so a body of fewer than "

@@ -382,6 +382,10 @@ class Encoded(bytes):
         self.stats = stats
         return self
 
+    def __reduce__(self) -> tuple[type["Encoded"], tuple[bytes, ErrorStats]]:
+        """Pickled with its stats (bytes' own reduction would drop them)."""
+        return (Encoded, (bytes(self), self.stats))
+
 
 def encode(verts: npt.ArrayLike, cells: CellsLike, times: Optional[npt.ArrayLike] = None,
            *, accept_miss: bool = False, **params: Any) -> Encoded:
