@@ -86,8 +86,8 @@ def build(faces, polydata):
 
 
 def write_series(frames, times, faces, pvd_path, polydata=False, dtype=np.float32):
-    """frames [F, V, 3] as one .vtu (.vtp) per frame, points of type dtype (float32 or
-    float64), and the .pvd listing them with times."""
+    """Frames [F, V, 3] as a .pvd series; `dtype` is the points' VTK precision
+    (float32, as ParaView writes by default, or float64)."""
     from vtkmodules.util import numpy_support
     from vtkmodules.vtkCommonCore import vtkPoints
     data = build(faces, polydata)
