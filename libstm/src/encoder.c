@@ -706,7 +706,10 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     /* The bound holds on what a reader gets: the float32 rounding of x - origin, and
      * for float32 input read as float32 away from the origin the rounding of the sum,
      * are taken from it. */
-    margin = conv + (any_f32 && far ? 0.5 * f32_spacing(largest) : 0.0);
+    /* ... and, away from the origin, the double rounding of origin + value (a float64
+     * body 2e-6 across at 1e7 has 1.9e-9 between its doubles). */
+    margin = conv + (any_f32 && far ? 0.5 * f32_spacing(largest) : 0.0) +
+             (far ? largest * DBL_EPSILON : 0.0);
 
     view.frames = enc->buffer;
     view.stride = frame_floats;
@@ -771,7 +774,8 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
                     ratio = target_motion / motion_got;
             }
         }
-        if (enc->bound > 0 && sums.max_error + conv > enc->bound)
+        if (enc->bound > 0 && sums.max_error + conv + (far ? largest * DBL_EPSILON : 0.0) >
+                                  enc->bound)
             missed |= STM_MISSED_BOUND; /* the codec's guarantee failed: no retry helps */
         if (!(missed & (STM_MISSED_KG | STM_MISSED_MOTION)) || attempt == MAX_RETRIES ||
             enc->payload->target_kg <= 1e-6)
@@ -795,7 +799,7 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     seg.record.missed = missed;
     seg.record.kg_num = sums.kg_num;
     seg.record.kg_den = sums.kg_den;
-    seg.record.max_error = sums.max_error + conv;
+    seg.record.max_error = sums.max_error + conv + (far ? largest * DBL_EPSILON : 0.0);
     seg.record.motion_num = sums.motion_num;
     seg.record.motion_den = sums.motion_den;
     seg.record.sted = NAN; /* not measured at encode time (docs/format.md) */
@@ -1014,7 +1018,8 @@ static stm_status start_placement(stm_encoder *enc, const float *x32, const doub
         double finest;
         int far = enc->origin[0] != 0 || enc->origin[1] != 0 || enc->origin[2] != 0;
         finest = 1.01 * floor_rel + (x64 ? 0.5 * f32_spacing(largest_rel) : 0.0) +
-                 (x32 && far ? 0.5 * f32_spacing(largest) : 0.0);
+                 (x32 && far ? 0.5 * f32_spacing(largest) : 0.0) +
+                 (far ? 2.0 * largest * DBL_EPSILON : 0.0);
         if (enc->bound < finest)
             return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
                              "the error bound %g is finer than float32 can hold here: the "

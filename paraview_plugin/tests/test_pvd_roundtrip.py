@@ -157,9 +157,10 @@ def roundtrip(a, name, frames, times, faces, polydata, omega=None, max_error_rel
 
 def float64_series(a, frames, times, faces):
     """Double points 4e6 from the origin stay float64 (the file records float64 input,
-    read back within the KG target, where float32 would round them to 0.25-0.5), and a
-    motion the file cannot keep (scaled by 1e-6) exits 3 with the file complete, or 0
-    with --accept-miss."""
+    read back within the KG target, where float32 would round them to 0.25-0.5); a
+    motion scaled by 1e-6 is kept within the 5 % motion target (libstm codes it as the
+    first frame plus the displacement); a motion target no codec can reach (1e-6 %)
+    exits 3 with the file complete, or 0 with --accept-miss."""
     far = frames.astype(np.float64) + np.array([5e5, 4e6, 0.0])
     pvd = os.path.join(a.tmp, "far64.pvd")
     stm = os.path.join(a.tmp, "far64.stm")
@@ -192,6 +193,14 @@ def float64_series(a, frames, times, faces):
         os.remove(stm)
     anim2pvd.write_series(small, times, faces, pvd, dtype=np.float64)
     res = run_pvd2stm(a, pvd, stm)
+    check(res.returncode == 0, "small motion: kept at the defaults (%d, %s)"
+          % (res.returncode, res.stderr.strip()[-300:]))
+    if res.returncode == 0:
+        report = json.loads(res.stdout[res.stdout.index("{"):])
+        check(report["motion_error_percent"] <= 5 * (1 + 1e-6),
+              "small motion: the motion error %.4g %% <= 5 %%" % report["motion_error_percent"])
+    os.remove(stm)
+    res = run_pvd2stm(a, pvd, stm, "--target-motion", "1e-6")
     check(res.returncode == 3 and "misses the motion target" in res.stderr and
           "--accept-miss" in res.stderr,
           "missed target: exit 3 naming the motion target (%d, %s)"
@@ -199,7 +208,7 @@ def float64_series(a, frames, times, faces):
     info = stm_info(a, stm)
     check(info is not None and info["frames"] == len(times) and not info["truncated"],
           "missed target: the file is complete and valid")
-    res = run_pvd2stm(a, pvd, stm, "--accept-miss")
+    res = run_pvd2stm(a, pvd, stm, "--accept-miss", "--target-motion", "1e-6")
     check(res.returncode == 0 and "warning" in res.stderr,
           "missed target: --accept-miss exits 0 with a warning (%d)" % res.returncode)
 

@@ -211,18 +211,23 @@ def test_stats_match_the_decode(bone: tuple[np.ndarray, np.ndarray], dtype: Any)
 # -- missed targets -------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def frozen(bone: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """bone's motion scaled by 1e-6 about frame 0 (float64): displacements below what
-    float32 holds at the relative coordinates, so the 5 % motion target is missed."""
+    """bone's motion scaled by 1e-6 about frame 0 (float64), encoded with the motion
+    target UNREACHABLE sets: libstm codes such a series as its first frame plus the
+    displacement (the 5 % default is kept, test_small_motion_* below), but no codec
+    gets within 1e-6 % of a motion, so that target is missed."""
     verts, faces = bone
     v = verts.astype(np.float64)
     return v[:1] + 1e-6 * (v - v[:1]), faces
+
+
+UNREACHABLE = {"target_motion": 1e-6}
 
 
 def _check_missed(e: pystm.TargetMissedError) -> None:
     assert isinstance(e, pystm.STMError) and e.status == 9
     assert "complete" in str(e) and "accept_miss=True" in str(e)
     assert e.stats is not None and "motion" in e.stats.missed
-    assert e.stats.missed_bits & 2 and e.stats.motion_percent > TARGET_MOTION
+    assert e.stats.missed_bits & 2 and e.stats.motion_percent > UNREACHABLE["target_motion"]
     assert e.detail and "motion" in e.detail
 
 
@@ -230,7 +235,7 @@ def test_target_missed_raises_with_the_complete_stream(
         frozen: tuple[np.ndarray, np.ndarray], tmp_path: Path) -> None:
     verts, faces = frozen
     with pytest.raises(pystm.TargetMissedError) as info:
-        pystm.encode(verts, faces)
+        pystm.encode(verts, faces, **UNREACHABLE)
     e = info.value
     _check_missed(e)
     assert e.data is not None and e.path is None
@@ -245,7 +250,7 @@ def test_target_missed_raises_with_the_complete_stream(
     # encode_file: the file is in place, complete.
     path = tmp_path / "frozen.stm"
     with pytest.raises(pystm.TargetMissedError) as info:
-        pystm.encode_file(path, verts, faces)
+        pystm.encode_file(path, verts, faces, **UNREACHABLE)
     _check_missed(info.value)
     assert info.value.path == str(path) and str(path) in str(info.value)
     assert not list(tmp_path.glob("*.partial"))
@@ -255,7 +260,7 @@ def test_target_missed_raises_with_the_complete_stream(
     # The streaming encoder as a context manager: raised on leaving the block.
     out = io.BytesIO()
     with pytest.raises(pystm.TargetMissedError):
-        with pystm.Encoder(out, faces) as enc:
+        with pystm.Encoder(out, faces, **UNREACHABLE) as enc:
             enc.push(verts)
     assert len(pystm.open(out.getvalue())) == len(verts)
     assert enc.stats.missed == frozenset({"motion"})
@@ -266,7 +271,7 @@ def test_target_missed_raises_with_the_complete_stream(
 def test_accept_miss_warns(frozen: tuple[np.ndarray, np.ndarray], tmp_path: Path) -> None:
     verts, faces = frozen
     with pytest.warns(pystm.TargetMissedWarning) as rec:
-        data = pystm.encode(verts, faces, accept_miss=True)
+        data = pystm.encode(verts, faces, accept_miss=True, **UNREACHABLE)
     w = rec[0].message
     assert isinstance(w, pystm.TargetMissedWarning) and isinstance(w, UserWarning)
     assert w.stats is not None and w.stats.missed == frozenset({"motion"}) and w.detail
@@ -274,10 +279,11 @@ def test_accept_miss_warns(frozen: tuple[np.ndarray, np.ndarray], tmp_path: Path
     assert len(decode_all(data)) == len(verts)
 
     with pytest.warns(pystm.TargetMissedWarning):
-        n = pystm.encode_file(tmp_path / "a.stm", verts, faces, accept_miss=True)
+        n = pystm.encode_file(tmp_path / "a.stm", verts, faces, accept_miss=True,
+                             **UNREACHABLE)
     assert n == (tmp_path / "a.stm").stat().st_size
 
-    enc = pystm.Encoder(tmp_path / "b.stm", faces)
+    enc = pystm.Encoder(tmp_path / "b.stm", faces, **UNREACHABLE)
     enc.push(verts)
     with pytest.warns(pystm.TargetMissedWarning):
         enc.finish(accept_miss=True)
@@ -285,7 +291,8 @@ def test_accept_miss_warns(frozen: tuple[np.ndarray, np.ndarray], tmp_path: Path
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a warning would fail here
         with pytest.warns(pystm.TargetMissedWarning):
-            with pystm.Encoder(tmp_path / "c.stm", faces, accept_miss=True) as enc:
+            with pystm.Encoder(tmp_path / "c.stm", faces, accept_miss=True,
+                               **UNREACHABLE) as enc:
                 enc.push(verts)
     # The motion target off: nothing is missed, no warning, no exception.
     with warnings.catch_warnings():
