@@ -64,11 +64,10 @@ def _float_array(data: Any, name: str) -> npt.NDArray[Any]:
     return arr
 
 
-def as_frames(data: Any, name: str = "verts", *, allow_single: bool = False,
-              num_vertices: Optional[int] = None) -> npt.NDArray[np.float32]:
-    """``data`` as a C-contiguous float32 [F, V, 3] array (a [V, 3] frame becomes
-    [1, V, 3] when ``allow_single``), checked finite."""
-    arr = _float_array(data, name)
+def _frames_shape(arr: Any, name: str, allow_single: bool,
+                  num_vertices: Optional[int]) -> Any:
+    """``arr`` as [F, V, 3] (a [V, 3] frame as [1, V, 3] when ``allow_single``), or an
+    InvalidArgumentError naming the shape or the vertex count."""
     if arr.ndim == 2 and allow_single:
         arr = arr[np.newaxis]
     if arr.ndim != 3 or arr.shape[2] != 3:
@@ -77,6 +76,14 @@ def as_frames(data: Any, name: str = "verts", *, allow_single: bool = False,
     if num_vertices is not None and arr.shape[1] != num_vertices:
         raise InvalidArgumentError(
             f"{name} has {arr.shape[1]} vertices per frame, expected {num_vertices}")
+    return arr
+
+
+def as_frames(data: Any, name: str = "verts", *, allow_single: bool = False,
+              num_vertices: Optional[int] = None) -> npt.NDArray[np.float32]:
+    """``data`` as a C-contiguous float32 [F, V, 3] array (a [V, 3] frame becomes
+    [1, V, 3] when ``allow_single``), checked finite."""
+    arr = _frames_shape(_float_array(data, name), name, allow_single, num_vertices)
     with np.errstate(over="ignore"):
         out = np.ascontiguousarray(arr, dtype=np.float32)
     if not np.isfinite(out).all():
@@ -108,15 +115,7 @@ def as_frames_keep(data: Any, name: str = "verts", *, allow_single: bool = False
     Every other dtype becomes float32."""
     if not keeps_float64(data):
         return as_frames(data, name, allow_single=allow_single, num_vertices=num_vertices)
-    arr = np.asarray(data)
-    if arr.ndim == 2 and allow_single:
-        arr = arr[np.newaxis]
-    if arr.ndim != 3 or arr.shape[2] != 3:
-        want = "[V, 3] or [n, V, 3]" if allow_single else "[F, V, 3]"
-        raise InvalidArgumentError(f"{name} must have shape {want}, got {list(arr.shape)}")
-    if num_vertices is not None and arr.shape[1] != num_vertices:
-        raise InvalidArgumentError(
-            f"{name} has {arr.shape[1]} vertices per frame, expected {num_vertices}")
+    arr = _frames_shape(np.asarray(data), name, allow_single, num_vertices)
     with np.errstate(over="ignore"):
         out = np.ascontiguousarray(arr, dtype=np.float64)
     if not np.isfinite(out).all():
