@@ -64,7 +64,10 @@ class Libstm(Codec):
             yield label, dict(params)
 
     def encode(self, frames, faces, **params):
-        return self.pystm.encode(frames, faces, mode=self.mode, **params)
+        # A sweep point whose target libstm reports missed (a target at the float32
+        # floor) is kept with pystm's warning: the benchmark measures every decode
+        # itself, so the curve shows what was achieved, not what was asked.
+        return self.pystm.encode(frames, faces, mode=self.mode, accept_miss=True, **params)
 
     def decode(self, blob, shape, faces, **params):
         with self.pystm.open(blob) as reader:
