@@ -493,9 +493,10 @@ static stm_status measure_segment(stm_encoder *enc, const stm__segment_plan *pla
 
 /* Displacement coding: below this ratio of the RMS motion (from frame 0) to the RMS
  * spread of the shape, and with the share of the squared KG budget the reference
- * frame gets (docs/codec.md, "Placement"; measured in numpy on the shared animations
- * with their motion scaled: 1.6-4.6x smaller files than one stream with a tightened
- * target at 1e-4, and the only way to keep the motion at 1e-6). */
+ * frame gets (docs/codec.md; measured in numpy on series with their motion scaled by
+ * 1e-4 at the 5 % motion target: 0.13, 0.08 and 0.08 bpvf for the beam, samba and a
+ * rigid body against 0.89, 0.25 and 0.21 for one stream with a tightened target; at
+ * 1e-6 the only way that kept the motion). */
 #define DISPLACEMENT_RHO 0.1
 #define REFERENCE_SHARE 0.8
 
@@ -575,7 +576,7 @@ static double initial_target(const stm_encoder *enc, const stm__segment_plan *pl
 /* Chooses displacement coding with the first segment: codes frame 0 as the reference
  * (one frame, REFERENCE_SHARE of the squared KG budget), writes it as the REFS chunk,
  * and turns the buffered frames into displacements from it. */
-static stm_status start_displacement(stm_encoder *enc, const stm__segment_plan *plan)
+static stm_status start_displacement(stm_encoder *enc)
 {
     size_t frame_floats = 3 * (size_t)enc->num_vertices, i;
     stm__segment_plan one;
@@ -586,7 +587,6 @@ static stm_status start_displacement(stm_encoder *enc, const stm__segment_plan *
     double time0 = enc->buffer_times[0];
     uint32_t t;
     stm_status st;
-    (void)plan;
     enc->ref_abs = (double *)stm__alloc_array(&enc->mem, frame_floats, sizeof(double));
     enc->ref_err = (double *)stm__alloc_array(&enc->mem, frame_floats, sizeof(double));
     enc->ref_dhat0 = (float *)stm__alloc_array(&enc->mem, frame_floats, sizeof(float));
@@ -728,7 +728,7 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
          * float32 rounding of x itself). */
         enc->placement_decided = 1;
         if (kg_mode(enc) && target_motion > 0 && wants_displacement(enc, plan)) {
-            st = start_displacement(enc, plan);
+            st = start_displacement(enc);
             if (st != STM_OK)
                 return st;
         }
