@@ -529,6 +529,33 @@ static uint32_t find_segment(const stm_decoder *dec, uint64_t t)
     return lo;
 }
 
+/* Adds the decoded segment's origin (and for a displacement segment the reference
+ * frame, which holds the reference's own origin) to n frames, in double, rounding
+ * once to float32. */
+static void place_frames(const stm_decoder *dec, float *xyz, uint32_t n, size_t frame_floats)
+{
+    const double o0 = dec->origin[0], o1 = dec->origin[1], o2 = dec->origin[2];
+    size_t f, i;
+    if (!dec->displaced) {
+        for (i = 0; i < n * frame_floats; i += 3) {
+            xyz[i] = (float)((double)xyz[i] + o0);
+            xyz[i + 1] = (float)((double)xyz[i + 1] + o1);
+            xyz[i + 2] = (float)((double)xyz[i + 2] + o2);
+        }
+        return;
+    }
+    for (f = 0; f < n; f++) {
+        float *x = xyz + f * frame_floats;
+        const double d0 = o0 - dec->refs.record.origin[0], d1 = o1 - dec->refs.record.origin[1],
+                     d2 = o2 - dec->refs.record.origin[2];
+        for (i = 0; i < frame_floats; i += 3) {
+            x[i] = (float)((double)x[i] + dec->ref[i] + d0);
+            x[i + 1] = (float)((double)x[i + 1] + dec->ref[i + 1] + d1);
+            x[i + 2] = (float)((double)x[i + 2] + dec->ref[i + 2] + d2);
+        }
+    }
+}
+
 /* The frames of stm_decoder_read_frames (xyz32) or _f64 (xyz64): the codec's frames
  * relative to each segment's origin, plus the origin in double. */
 static stm_status read_frames(stm_decoder *dec, uint64_t first, uint64_t count, float *xyz32,
@@ -565,13 +592,8 @@ static stm_status read_frames(stm_decoder *dec, uint64_t first, uint64_t count, 
             st = dec->decoded_by->ops->read_frames(dec->decoded_by, t0, n, xyz32, dec->detail);
             if (st != STM_OK)
                 return st;
-            if (dec->displaced)
-                for (i = 0; i < n * frame_floats; i++) /* ref holds the reference's origin */
-                    xyz32[i] = (float)((double)xyz32[i] + dec->ref[i % frame_floats] +
-                                       (dec->origin[i % 3] - dec->refs.record.origin[i % 3]));
-            else if (placed)
-                for (i = 0; i < n * frame_floats; i++)
-                    xyz32[i] = (float)((double)xyz32[i] + dec->origin[i % 3]);
+            if (dec->displaced || placed)
+                place_frames(dec, xyz32, n, frame_floats);
             xyz32 += n * frame_floats;
         } else {
             uint32_t t;

@@ -732,6 +732,8 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
             if (st != STM_OK)
                 return st;
         }
+        stm__free(&enc->mem, enc->buffer_lo); /* needed no more, either way */
+        enc->buffer_lo = NULL;
     }
     displaced = enc->displacement && wants_displacement(enc, plan);
     if (enc->displacement && !displaced) {
@@ -1139,9 +1141,11 @@ static stm_status push_frames(stm_encoder *enc, const float *x32, const double *
             if (e > conv)
                 conv = e;
         }
-        if (conv > 0 && !enc->displacement && !enc->buffer_lo) {
-            /* The part float32 drops, kept while displacement coding may still be
-             * chosen (it would measure the motion of x - x0 through it). */
+        if (conv > 0 && x64 && !enc->placement_decided && !enc->buffer_lo) {
+            /* The part float32 drops of float64 input, kept until displacement coding
+             * is chosen or not (x - x0 is computed through it).  Float32 input needs
+             * none: its rounding relative to the origin, where it is not exact, is far
+             * below its own spacing. */
             enc->buffer_lo = (float *)stm__calloc_array(&enc->mem, frame_floats,
                                                         (size_t)enc->allocated *
                                                             sizeof(float));
