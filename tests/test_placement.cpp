@@ -359,3 +359,25 @@ TEST_CASE("a target that cannot be met ends in STM_WARNING_TARGET_MISSED with a 
     REQUIRE(s.motion_percent > 1e-6);
     stm_decoder_free(dec);
 }
+
+TEST_CASE("float64 input beyond float32's range reads back in float64 only", "[placement]")
+{
+    const Animation a = stmtest::load_dataset("bone", 10);
+    const double off[3] = {1e39, -2e39, 5e38};
+    const Animation64 t = transform(a, 1.0, off, 0);
+    Encoded e = encode64(t, {});
+    INFO(e.detail);
+    REQUIRE(e.status == STM_OK);
+    const Errors got = errors(t, decode64(e.bytes));
+    REQUIRE(got.kg <= 0.5 * (1 + 1e-6));
+    // float32 cannot hold these coordinates: an error naming the float64 read, not
+    // infinities.
+    stm_decoder *dec = nullptr;
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_open_memory(dec, e.bytes.data(), e.bytes.size()) == STM_OK);
+    std::vector<float> frame(3 * (size_t)a.num_vertices);
+    REQUIRE(stm_decoder_read_frame(dec, 0, frame.data()) == STM_ERROR_UNSUPPORTED);
+    REQUIRE(std::string(stm_decoder_error_detail(dec)).find("read_frames_f64") !=
+            std::string::npos);
+    stm_decoder_free(dec);
+}

@@ -691,8 +691,9 @@ STM_API stm_status stm_decoder_segment_labels(stm_decoder *dec, uint32_t segment
  * STM_ERROR_BAD_STATE if no stream is open; STM_ERROR_CORRUPT if its segment fails its
  * CRC or cannot be decoded (or, for a trajectory-codec segment, the connectivity it
  * predicts along does not decode); STM_ERROR_UNSUPPORTED if its segment uses a payload codec
- * this library does not know; STM_ERROR_IO; STM_ERROR_OUT_OF_MEMORY.  On failure the
- * contents of xyz are unspecified.
+ * this library does not know, or lies beyond float32's range (float64 input near 1e38
+ * and beyond: read it with stm_decoder_read_frames_f64); STM_ERROR_IO;
+ * STM_ERROR_OUT_OF_MEMORY.  On failure the contents of xyz are unspecified.
  */
 STM_API stm_status stm_decoder_read_frame(stm_decoder *dec, uint64_t t, float *xyz);
 

@@ -529,6 +529,13 @@ static uint32_t find_segment(const stm_decoder *dec, uint64_t t)
     return lo;
 }
 
+/* 1 if an origin is well within float32's range (a float32 read of a segment beyond
+ * it would give infinities). */
+static int within_float(const double origin[3])
+{
+    return fabs(origin[0]) < 1e38 && fabs(origin[1]) < 1e38 && fabs(origin[2]) < 1e38;
+}
+
 /* Adds the decoded segment's origin (and for a displacement segment the reference
  * frame, which holds the reference's own origin) to n frames, in double, rounding
  * once to float32. */
@@ -592,6 +599,12 @@ static stm_status read_frames(stm_decoder *dec, uint64_t first, uint64_t count, 
             st = dec->decoded_by->ops->read_frames(dec->decoded_by, t0, n, xyz32, dec->detail);
             if (st != STM_OK)
                 return st;
+            if ((placed && !within_float(dec->origin)) ||
+                (dec->displaced && !within_float(dec->refs.record.origin)))
+                return stm__fail(dec->detail, STM_ERROR_UNSUPPORTED,
+                                 "segment %u lies beyond float32's range (origin %g, %g, %g): "
+                                 "read it with stm_decoder_read_frames_f64",
+                                 s, dec->origin[0], dec->origin[1], dec->origin[2]);
             if (dec->displaced || placed)
                 place_frames(dec, xyz32, n, frame_floats);
             xyz32 += n * frame_floats;
