@@ -364,13 +364,13 @@ def test_small_motion_meets_the_motion_target(name: str) -> None:
 
 
 # -- property test: rigid motions, offsets and scales ---------------------------------
-def _float32_grid_at_relative(x: np.ndarray) -> float:
-    """An upper estimate of the float32 spacing of libstm's relative coordinates for
-    float64 input: its origin lies within half a float32 spacing of the body (libstm
-    0.2 rounds it so), so they reach that far plus the body's extent."""
+def _grid_of(x: np.ndarray) -> float:
+    """An upper estimate of the finest step libstm resolves for float64 input: the
+    float32 spacing of its relative coordinates (its origin is the body's centre, so
+    they reach the body's extent at most) or the float64 spacing of the input itself
+    at its magnitude, which decoding's origin + value rounds to, whichever is larger."""
     m = float(np.abs(x).max())
-    reach = 0.5 * float(np.spacing(np.float32(m))) + diag64(x)
-    return float(np.spacing(np.float32(reach)))
+    return max(float(np.spacing(np.float32(diag64(x)))), float(np.spacing(np.float64(m))))
 
 
 def _encode(x: np.ndarray, faces: np.ndarray, **params: Any
@@ -391,10 +391,10 @@ def test_rigid_motions_offsets_and_scales(name: str, frames: int, random_cases: 
     Refusals (InvalidArgumentError at the first frame) are accepted only where they
     are explained: for float32 input, a bound below the float32 spacing at the
     coordinates' magnitude (what a float32 reading can hold); for float64 input, a
-    body of fewer than 1e4 float32 steps at libstm's relative coordinates, whose
-    origin is within half a float32 spacing of the body (a limit of libstm 0.2, noted
-    in the report, e.g. scale 1e-6 at 1e7).  bone: 60 frames, the corner cases and 7
-    random ones; samba (9971 vertices): 30 frames, three corners and one random."""
+    bound below 1e4 steps of the grid libstm resolves there (_grid_of: float32 at the
+    relative coordinates, or float64 itself at the coordinates' magnitude, e.g. scale
+    1e-6 at 1e7).  bone: 60 frames, the corner cases and 7 random ones; samba (9971
+    vertices): 30 frames, three corners and one random."""
     verts, faces = load_cut(name, frames)
     v0 = verts.astype(np.float64)
     diag0 = diag64(v0)
@@ -434,7 +434,7 @@ def test_rigid_motions_offsets_and_scales(name: str, frames: int, random_cases: 
                         # bound libstm tightened on a retry, at finish ("below the
                         # float32 resolution").
                         assert "float32" in err.detail, (what, err.detail)
-                        assert _float32_grid_at_relative(x) > 1e-4 * d, (what, err.detail)
+                        assert _grid_of(x) > 1e-4 * d, (what, err.detail)
                     continue
                 assert data is not None
                 back = decode_all(data)
@@ -450,7 +450,7 @@ def test_rigid_motions_offsets_and_scales(name: str, frames: int, random_cases: 
                     assert max64(x, back) <= bound, (what, max64(x, back), bound)
                 if dtype == np.float64:
                     change = len(data) / base_size - 1
-                    levels = d / _float32_grid_at_relative(x)
+                    levels = d / _grid_of(x)
                     sizes.append((scale, offset, ",".join(target) or "kg", len(data), change,
                                   levels))
     elapsed = time.perf_counter() - start
@@ -458,21 +458,23 @@ def test_rigid_motions_offsets_and_scales(name: str, frames: int, random_cases: 
     for line in refused:
         print("  " + line)
     for row in sizes:
-        print("float64 scale %.3g offset %.3g %s: %d bytes (%+.2f %%), %.3g float32 steps"
+        print("float64 scale %.3g offset %.3g %s: %d bytes (%+.2f %%), %.3g grid steps"
               % (row[:4] + (100 * row[4], row[5])))
     # (A float64 case was refused only where float32 at the relative coordinates
     # explains it: asserted above.)
     # Size: within 2 % of the untransformed input's at the same relative target.  A
-    # body of fewer than 1e4 float32 steps at libstm's relative coordinates (its
-    # origin is rounded to float32, a libstm 0.2 limit) is not held to it: those are
-    # reported as an expected failure, never passed silently.
+    # body of fewer than 1e4 steps of that grid (scale 1e-6 at 1e7: about 1000 steps of
+    # float64 itself across the body, so a bound of 1e-3 of its diagonal is one step,
+    # and the double rounding of origin + value, which libstm takes from the bound,
+    # costs 8-14 % more bits) is not held to it: reported as an expected failure,
+    # never passed silently.
     held = [r for r in sizes if r[5] >= 1e4]
     over = [r for r in held if abs(r[4]) >= 0.02]
     assert not over, over
     assert len(held) >= 3 * (len(cases) - 2)
     limited = [r for r in sizes if r[5] < 1e4 and abs(r[4]) >= 0.02]
     if limited:
-        pytest.xfail("libstm rounds the float64 origin to float32, so a body of fewer than "
-                     "1e4 float32 steps there grows: " + "; ".join(
+        pytest.xfail("a body of fewer than 1e4 steps of its own float64 grid grows (the "
+                     "double rounding of the decode is taken from the bound): " + "; ".join(
                          "scale %.3g offset %.3g %s %+.1f %%" % (r[0], r[1], r[2], 100 * r[4])
                          for r in limited))
