@@ -709,9 +709,10 @@ STM_API stm_status stm_decoder_read_frames(stm_decoder *dec, uint64_t first,
 STM_API stm_status stm_decoder_read_frames_f64(stm_decoder *dec, uint64_t first,
                                                uint64_t count, double *xyz);
 
-/** 64 if the file records float64 input (any segment pushed with
- *  stm_encoder_push_frames_f64()), 32 otherwise (and for files before format 1.2); 0
- *  for NULL or a decoder without an open stream.  Reads segment headers only. */
+/** 64 if the file records float64 input (its first segment's frames were pushed with
+ *  stm_encoder_push_frames_f64(); each segment records its own, see
+ *  docs/format.md), 32 otherwise (and for files before format 1.2); 0 for NULL or a
+ *  decoder without an open stream.  Reads the first segment's header only. */
 STM_API unsigned stm_decoder_input_precision(stm_decoder *dec);
 
 /** The figures recorded for segment s (stm_error_stats; recorded = 0 before format
