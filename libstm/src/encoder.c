@@ -1055,6 +1055,7 @@ static stm_status push_frames(stm_encoder *enc, const float *x32, const double *
     size_t f, i, frame_floats;
     stm_status st;
     double last;
+    int placing;
     if (!enc)
         return STM_ERROR_INVALID_ARGUMENT;
     if ((st = check_usable(enc)) != STM_OK)
@@ -1101,7 +1102,8 @@ static stm_status push_frames(stm_encoder *enc, const float *x32, const double *
                          "the previous frame's time %g",
                          (unsigned long long)enc->frames_pushed,
                          (unsigned long long)enc->frames_pushed, last);
-    if (!enc->origin_set) {
+    placing = !enc->origin_set;
+    if (placing) {
         st = start_placement(enc, x32, x64);
         if (st != STM_OK) {
             enc->origin_set = 0; /* nothing of the batch kept */
@@ -1113,12 +1115,15 @@ static stm_status push_frames(stm_encoder *enc, const float *x32, const double *
     for (f = 0; f < num_frames; f++)
         for (i = 0; i < frame_floats; i++) {
             double r = coord(x32, x64, f * frame_floats + i) - enc->origin[i % 3];
-            if (fabs(r) > 1e38)
+            if (fabs(r) > 1e38) {
+                if (placing)
+                    enc->origin_set = 0; /* nor the origin it gave: the next batch chooses */
                 return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
                                  "frame %llu, vertex %zu: coordinate %c is %g from the origin "
                                  "of the first frame, more than float32 holds",
                                  (unsigned long long)(enc->frames_pushed + f), i / 3,
                                  "xyz"[i % 3], r);
+            }
         }
     for (f = 0; f < num_frames; f++) {
         double t = times ? times[f] : (double)enc->frames_pushed, conv = 0;
@@ -1186,16 +1191,12 @@ static stm_status push_frames(stm_encoder *enc, const float *x32, const double *
 stm_status stm_encoder_push_frames(stm_encoder *enc, const float *xyz, size_t num_frames,
                                    const double *times)
 {
-    if (enc && !xyz && num_frames && check_usable(enc) == STM_OK && enc->state == ENC_OPEN)
-        return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT, "xyz is NULL");
-    return push_frames(enc, xyz ? xyz : NULL, NULL, num_frames, times);
+    return push_frames(enc, xyz, NULL, num_frames, times);
 }
 
 stm_status stm_encoder_push_frames_f64(stm_encoder *enc, const double *xyz, size_t num_frames,
                                        const double *times)
 {
-    if (enc && !xyz && num_frames && check_usable(enc) == STM_OK && enc->state == ENC_OPEN)
-        return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT, "xyz is NULL");
     return push_frames(enc, NULL, xyz, num_frames, times);
 }
 
