@@ -342,50 +342,19 @@ typedef struct diameter_point {
     double x, y, z;
 } diameter_point;
 
-/* Scratch of one STED computation; every pointer is freed by sted_work_free. */
-typedef struct sted_work {
-    stm__mem mem;
-    stm__graph graph;
-    uint32_t *edge_ends;   /* 2 per edge: the endpoints of edge e */
-    size_t *adj_edge;      /* the edge id of each entry of graph.adj */
-    size_t *nbr_start;     /* V + 1: N(v) is nbr_edges[nbr_start[v] .. nbr_start[v+1]-1] */
-    size_t *nbr_edges;
-    uint32_t *vertex_mark; /* V: marks while growing a neighbourhood */
-    uint32_t *edge_mark;   /* E: marks while collecting its edges */
-    uint32_t *queue;       /* V: the vertices of the neighbourhood being grown */
-    double *length;        /* E: original edge lengths of the current frame */
-    double *difference;    /* E: relative edge differences of the current frame */
-    double *speed;         /* F: original temporal edge lengths of one vertex */
-    diameter_point *points; /* V: frame 0, for the diameter */
-} sted_work;
-
-static void sted_work_free(sted_work *w)
-{
-    const stm__mem *mem = &w->mem;
-    stm__graph_free(mem, &w->graph);
-    stm__free(mem, w->edge_ends);
-    stm__free(mem, w->adj_edge);
-    stm__free(mem, w->nbr_start);
-    stm__free(mem, w->nbr_edges);
-    stm__free(mem, w->vertex_mark);
-    stm__free(mem, w->edge_mark);
-    stm__free(mem, w->queue);
-    stm__free(mem, w->length);
-    stm__free(mem, w->difference);
-    stm__free(mem, w->speed);
-    stm__free(mem, w->points);
-}
-
 /* Numbers the undirected edges of the graph: edge e joins edge_ends[2e] < edge_ends[2e+1],
  * and adj_edge gives the edge id of both directions of every adjacency entry. */
-static stm_status number_edges(sted_work *w)
+static stm_status number_edges(stm__sted *w)
 {
-    const stm__graph *g = &w->graph;
+    const stm__graph *g = w->graph;
     size_t next = 0, k;
     uint32_t u;
     w->edge_ends = (uint32_t *)stm__alloc_array(&w->mem, 2 * g->num_edges + 1,
                                                 sizeof(uint32_t));
-    w->adj_edge = (size_t *)stm__alloc_array(&w->mem, 2 * g->num_edges + 1, sizeof(size_t));
+    if (g->num_edges >= UINT32_MAX)
+        return STM_ERROR_OUT_OF_MEMORY; /* edge ids are uint32 */
+    w->adj_edge = (uint32_t *)stm__alloc_array(&w->mem, 2 * g->num_edges + 1,
+                                               sizeof(uint32_t));
     if (!w->edge_ends || !w->adj_edge)
         return STM_ERROR_OUT_OF_MEMORY;
     for (u = 0; u < g->num_vertices; u++) {
@@ -394,7 +363,7 @@ static stm_status number_edges(sted_work *w)
             if (x > u) {
                 w->edge_ends[2 * next] = u;
                 w->edge_ends[2 * next + 1] = x;
-                w->adj_edge[k] = next++;
+                w->adj_edge[k] = (uint32_t)next++;
             } else {
                 /* Numbered while visiting x < u: find u in x's sorted list. */
                 size_t lo = g->start[x], hi = g->start[x + 1];
@@ -412,35 +381,43 @@ static stm_status number_edges(sted_work *w)
     return STM_OK;
 }
 
+/* The marks and queue of growing neighbourhoods, needed only while they are built. */
+typedef struct nbr_scratch {
+    uint32_t *vertex_mark; /* V: marks while growing a neighbourhood */
+    uint32_t *edge_mark;   /* E: marks while collecting its edges */
+    uint32_t *queue;       /* V: the vertices of the neighbourhood being grown */
+} nbr_scratch;
+
 /* The edges N(v) of vertex v: S = {v} grown by STED_WIDTH rings, N(v) = every edge with
  * at least one endpoint in S.  Writes them to `out` when it is not NULL and returns
  * their count.  `mark` must differ from every mark left in the mark arrays. */
-static size_t neighbourhood_edges(sted_work *w, uint32_t v, uint32_t mark, size_t *out)
+static size_t neighbourhood_edges(const stm__sted *w, nbr_scratch *x, uint32_t v,
+                                  uint32_t mark, uint32_t *out)
 {
-    const stm__graph *g = &w->graph;
+    const stm__graph *g = w->graph;
     size_t head = 0, tail = 0, count = 0, i, k;
     int ring;
-    w->queue[tail++] = v;
-    w->vertex_mark[v] = mark;
+    x->queue[tail++] = v;
+    x->vertex_mark[v] = mark;
     for (ring = 0; ring < STED_WIDTH; ring++) {
         size_t ring_end = tail;
         for (; head < ring_end; head++) {
-            uint32_t u = w->queue[head];
+            uint32_t u = x->queue[head];
             for (k = g->start[u]; k < g->start[u + 1]; k++) {
-                uint32_t x = g->adj[k];
-                if (w->vertex_mark[x] != mark) {
-                    w->vertex_mark[x] = mark;
-                    w->queue[tail++] = x;
+                uint32_t y = g->adj[k];
+                if (x->vertex_mark[y] != mark) {
+                    x->vertex_mark[y] = mark;
+                    x->queue[tail++] = y;
                 }
             }
         }
     }
     for (i = 0; i < tail; i++) {
-        uint32_t u = w->queue[i];
+        uint32_t u = x->queue[i];
         for (k = g->start[u]; k < g->start[u + 1]; k++) {
-            size_t e = w->adj_edge[k];
-            if (w->edge_mark[e] != mark) {
-                w->edge_mark[e] = mark;
+            uint32_t e = w->adj_edge[k];
+            if (x->edge_mark[e] != mark) {
+                x->edge_mark[e] = mark;
                 if (out)
                     out[count] = e;
                 count++;
@@ -452,85 +429,105 @@ static size_t neighbourhood_edges(sted_work *w, uint32_t v, uint32_t mark, size_
 
 /* The neighbourhood edge lists of every vertex, as CSR.  They do not depend on the
  * frame, so they are built once.  A vertex of very high valence makes them large
- * (a star of V vertices gives V^2 entries); an allocation failure then reports
+ * (a star of V vertices gives V^2 entries): more than `limit` entries (0: no limit)
+ * report STM_ERROR_UNSUPPORTED before they are allocated, an allocation failure
  * STM_ERROR_OUT_OF_MEMORY. */
-static stm_status build_neighbourhoods(sted_work *w)
+static stm_status build_neighbourhoods(stm__sted *w, size_t limit)
 {
-    uint32_t num_vertices = w->graph.num_vertices, v;
-    size_t num_edges = w->graph.num_edges, total = 0;
+    uint32_t num_vertices = w->graph->num_vertices, v;
+    size_t num_edges = w->graph->num_edges, total = 0;
+    stm_status st = STM_OK;
+    nbr_scratch x;
     w->nbr_start = (size_t *)stm__alloc_array(&w->mem, (size_t)num_vertices + 1,
                                               sizeof(size_t));
-    w->vertex_mark = (uint32_t *)stm__calloc_array(&w->mem, num_vertices, sizeof(uint32_t));
-    w->edge_mark = (uint32_t *)stm__calloc_array(&w->mem, num_edges + 1, sizeof(uint32_t));
-    w->queue = (uint32_t *)stm__alloc_array(&w->mem, num_vertices, sizeof(uint32_t));
-    if (!w->nbr_start || !w->vertex_mark || !w->edge_mark || !w->queue)
-        return STM_ERROR_OUT_OF_MEMORY;
+    x.vertex_mark = (uint32_t *)stm__calloc_array(&w->mem, num_vertices, sizeof(uint32_t));
+    x.edge_mark = (uint32_t *)stm__calloc_array(&w->mem, num_edges + 1, sizeof(uint32_t));
+    x.queue = (uint32_t *)stm__alloc_array(&w->mem, num_vertices, sizeof(uint32_t));
+    if (!w->nbr_start || !x.vertex_mark || !x.edge_mark || !x.queue) {
+        st = STM_ERROR_OUT_OF_MEMORY;
+        goto done;
+    }
     /* Marks are v + 1 (<= UINT32_MAX); the arrays start at 0 and are cleared between
      * the counting pass and the filling pass. */
     w->nbr_start[0] = 0;
     for (v = 0; v < num_vertices; v++) {
-        size_t count = neighbourhood_edges(w, v, v + 1, NULL);
-        if (!stm__add_size(total, count, &total))
-            return STM_ERROR_OUT_OF_MEMORY;
+        size_t count = neighbourhood_edges(w, &x, v, v + 1, NULL);
+        if (!stm__add_size(total, count, &total)) {
+            st = STM_ERROR_OUT_OF_MEMORY;
+            goto done;
+        }
         w->nbr_start[v + 1] = total;
+        if (limit && total > limit) {
+            st = STM_ERROR_UNSUPPORTED;
+            goto done;
+        }
     }
-    w->nbr_edges = (size_t *)stm__alloc_array(&w->mem, total + 1, sizeof(size_t));
-    if (!w->nbr_edges)
-        return STM_ERROR_OUT_OF_MEMORY;
-    memset(w->vertex_mark, 0, (size_t)num_vertices * sizeof(uint32_t));
-    memset(w->edge_mark, 0, (num_edges + 1) * sizeof(uint32_t));
+    w->nbr_edges = (uint32_t *)stm__alloc_array(&w->mem, total + 1, sizeof(uint32_t));
+    if (!w->nbr_edges) {
+        st = STM_ERROR_OUT_OF_MEMORY;
+        goto done;
+    }
+    memset(x.vertex_mark, 0, (size_t)num_vertices * sizeof(uint32_t));
+    memset(x.edge_mark, 0, (num_edges + 1) * sizeof(uint32_t));
     for (v = 0; v < num_vertices; v++)
-        neighbourhood_edges(w, v, v + 1, w->nbr_edges + w->nbr_start[v]);
-    return STM_OK;
+        neighbourhood_edges(w, &x, v, v + 1, w->nbr_edges + w->nbr_start[v]);
+done:
+    stm__free(&w->mem, x.vertex_mark);
+    stm__free(&w->mem, x.edge_mark);
+    stm__free(&w->mem, x.queue);
+    return st;
 }
 
-static double distance(const float *xyz, uint32_t i, uint32_t j)
+/* |p_i - p_j| of one frame, p = offset + xyz (offset NULL: 0). */
+static double distance(const float *xyz, const double *offset, uint32_t i, uint32_t j)
 {
-    double dx = (double)xyz[3 * i] - (double)xyz[3 * j];
-    double dy = (double)xyz[3 * i + 1] - (double)xyz[3 * j + 1];
-    double dz = (double)xyz[3 * i + 2] - (double)xyz[3 * j + 2];
+    double dx, dy, dz;
+    if (offset) {
+        dx = (offset[3 * i] + xyz[3 * i]) - (offset[3 * j] + xyz[3 * j]);
+        dy = (offset[3 * i + 1] + xyz[3 * i + 1]) - (offset[3 * j + 1] + xyz[3 * j + 1]);
+        dz = (offset[3 * i + 2] + xyz[3 * i + 2]) - (offset[3 * j + 2] + xyz[3 * j + 2]);
+    } else {
+        dx = (double)xyz[3 * i] - (double)xyz[3 * j];
+        dy = (double)xyz[3 * i + 1] - (double)xyz[3 * j + 1];
+        dz = (double)xyz[3 * i + 2] - (double)xyz[3 * j + 2];
+    }
     return sqrt(dx * dx + dy * dy + dz * dz);
 }
 
-/* STED_s summed over frames and vertices (not yet divided by V * F). */
-static double spatial_sum(sted_work *w, uint64_t num_frames, const float *original,
-                          const float *decoded)
+/* The spatial deviations of one frame summed over vertices (STED_s before / (V F)). */
+static double spatial_frame(stm__sted *w, const float *a, const float *b)
 {
-    uint32_t num_vertices = w->graph.num_vertices, v;
-    size_t num_edges = w->graph.num_edges, per_frame = (size_t)3 * num_vertices, f, e, k;
-    double sum = 0.0;
-    for (f = 0; f < (size_t)num_frames; f++) {
-        const float *a = original + f * per_frame, *b = decoded + f * per_frame;
-        double frame_sum = 0.0;
-        /* Per-frame edge lengths once, shared by every neighbourhood. */
-        for (e = 0; e < num_edges; e++) {
-            uint32_t i = w->edge_ends[2 * e], j = w->edge_ends[2 * e + 1];
-            double l = distance(a, i, j), l_decoded = distance(b, i, j);
-            w->length[e] = l;
-            w->difference[e] = l > 0.0 ? (l - l_decoded) / l : 0.0;
-        }
-        for (v = 0; v < num_vertices; v++) {
-            const size_t *nbr = w->nbr_edges + w->nbr_start[v];
-            size_t count = w->nbr_start[v + 1] - w->nbr_start[v];
-            double weight = 0.0, weighted = 0.0, mean, variance = 0.0;
-            for (k = 0; k < count; k++) {
-                weight += w->length[nbr[k]];
-                weighted += w->length[nbr[k]] * w->difference[nbr[k]];
-            }
-            if (!(weight > 0.0))
-                continue; /* contributes 0, still counted in V */
-            mean = weighted / weight;
-            /* Two passes: the one-pass formula cancels when the differences are
-             * nearly equal (a uniform scaling), where the deviation must be ~0. */
-            for (k = 0; k < count; k++) {
-                double d = w->difference[nbr[k]] - mean;
-                variance += w->length[nbr[k]] * d * d;
-            }
-            frame_sum += sqrt(variance / weight);
-        }
-        sum += frame_sum;
+    uint32_t num_vertices = w->graph->num_vertices, v;
+    size_t num_edges = w->graph->num_edges, e, k;
+    double frame_sum = 0.0;
+    /* Edge lengths once, shared by every neighbourhood. */
+    for (e = 0; e < num_edges; e++) {
+        uint32_t i = w->edge_ends[2 * e], j = w->edge_ends[2 * e + 1];
+        double l = distance(a, w->original_offset, i, j);
+        double l_decoded = distance(b, w->decoded_offset, i, j);
+        w->length[e] = l;
+        w->difference[e] = l > 0.0 ? (l - l_decoded) / l : 0.0;
     }
-    return sum;
+    for (v = 0; v < num_vertices; v++) {
+        const uint32_t *nbr = w->nbr_edges + w->nbr_start[v];
+        size_t count = w->nbr_start[v + 1] - w->nbr_start[v];
+        double weight = 0.0, weighted = 0.0, mean, variance = 0.0;
+        for (k = 0; k < count; k++) {
+            weight += w->length[nbr[k]];
+            weighted += w->length[nbr[k]] * w->difference[nbr[k]];
+        }
+        if (!(weight > 0.0))
+            continue; /* contributes 0, still counted in V */
+        mean = weighted / weight;
+        /* Two passes: the one-pass formula cancels when the differences are nearly
+         * equal (a uniform scaling), where the deviation must be ~0. */
+        for (k = 0; k < count; k++) {
+            double d = w->difference[nbr[k]] - mean;
+            variance += w->length[nbr[k]] * d * d;
+        }
+        frame_sum += sqrt(variance / weight);
+    }
+    return frame_sum;
 }
 
 static int farther_first(const void *pa, const void *pb)
@@ -577,17 +574,17 @@ static size_t farthest_from(const diameter_point *pts, size_t n, size_t i, doubl
  * (10^5: 5e9 tests), a cost paid once per STED call, not per frame.
  */
 static double point_set_diameter(diameter_point *pts, const float *xyz,
-                                 uint32_t num_vertices)
+                                 const double *offset, uint32_t num_vertices)
 {
     const double margin = 1.0 + 1e-12;
     double lo[3], hi[3], centre[3], best2 = 0.0, best, d2;
     size_t n = num_vertices, i, j, a;
     int k, sweep;
     for (k = 0; k < 3; k++)
-        lo[k] = hi[k] = xyz[k];
+        lo[k] = hi[k] = (offset ? offset[k] : 0.0) + xyz[k];
     for (i = 0; i < n; i++) {
         for (k = 0; k < 3; k++) {
-            double c = xyz[3 * i + k];
+            double c = (offset ? offset[3 * i + k] : 0.0) + xyz[3 * i + k];
             if (c < lo[k])
                 lo[k] = c;
             if (c > hi[k])
@@ -598,9 +595,9 @@ static double point_set_diameter(diameter_point *pts, const float *xyz,
         centre[k] = 0.5 * (lo[k] + hi[k]);
     for (i = 0; i < n; i++) {
         double dx, dy, dz;
-        pts[i].x = xyz[3 * i];
-        pts[i].y = xyz[3 * i + 1];
-        pts[i].z = xyz[3 * i + 2];
+        pts[i].x = (offset ? offset[3 * i] : 0.0) + xyz[3 * i];
+        pts[i].y = (offset ? offset[3 * i + 1] : 0.0) + xyz[3 * i + 1];
+        pts[i].z = (offset ? offset[3 * i + 2] : 0.0) + xyz[3 * i + 2];
         dx = pts[i].x - centre[0];
         dy = pts[i].y - centre[1];
         dz = pts[i].z - centre[2];
@@ -632,44 +629,129 @@ static double point_set_diameter(diameter_point *pts, const float *xyz,
     return best;
 }
 
-/* STED_t summed over frames 1..F-1 and vertices (not yet divided by V * (F-1)), for
- * F >= 2 and a diameter > 0. */
-static double temporal_sum(sted_work *w, uint64_t num_frames, const float *original,
-                           const float *decoded, double diameter)
+/* The temporal term of frame f >= 1 summed over vertices (STED_t before / (V (F-1))):
+ * a = the segment's original frames, b and p the decoded frames f and f-1.  The
+ * offsets of the positions cancel in a frame-to-frame difference. */
+static double temporal_frame(const stm__sted *w, size_t f, const float *b, const float *p)
 {
-    const double dt2 = STED_DT * STED_DT, diameter2 = diameter * diameter;
-    uint32_t num_vertices = w->graph.num_vertices, v;
-    size_t frames = (size_t)num_frames, per_frame = (size_t)3 * num_vertices, f, g;
+    const double dt2 = STED_DT * STED_DT, diameter2 = w->diameter2;
+    uint32_t num_vertices = w->graph->num_vertices, v;
+    size_t frames = (size_t)w->num_frames, per_frame = (size_t)3 * num_vertices, g;
+    /* sbar: mean of the original l_t(v, g) over f-5 < g <= f+5, clipped to 1..F-1.
+     * Every l_t is >= dt, so sbar > 0. */
+    size_t first = f > STED_WINDOW ? f - STED_WINDOW + 1 : 1;
+    size_t last = f + STED_WINDOW < frames - 1 ? f + STED_WINDOW : frames - 1;
     double sum = 0.0;
-    double *speed = w->speed;
     for (v = 0; v < num_vertices; v++) {
-        const float *a = original + (size_t)3 * v, *b = decoded + (size_t)3 * v;
-        double vertex_sum = 0.0;
-        /* speed[f] = l_t(v, f), the original temporal edge from frame f-1 to f. */
-        for (f = 1; f < frames; f++) {
-            const float *p = a + (f - 1) * per_frame, *q = a + f * per_frame;
-            double dx = (double)q[0] - p[0], dy = (double)q[1] - p[1],
-                   dz = (double)q[2] - p[2];
-            speed[f] = sqrt((dx * dx + dy * dy + dz * dz) / diameter2 + dt2);
+        const float *a = w->original + (size_t)3 * v;
+        double window = 0.0, speed = 0.0, dx, dy, dz, decoded_speed, sbar;
+        for (g = first; g <= last; g++) {
+            const float *q0 = a + (g - 1) * per_frame, *q1 = a + g * per_frame;
+            double s;
+            dx = (double)q1[0] - q0[0];
+            dy = (double)q1[1] - q0[1];
+            dz = (double)q1[2] - q0[2];
+            s = sqrt((dx * dx + dy * dy + dz * dz) / diameter2 + dt2);
+            window += s;
+            if (g == f)
+                speed = s;
         }
-        for (f = 1; f < frames; f++) {
-            const float *p = b + (f - 1) * per_frame, *q = b + f * per_frame;
-            double dx = (double)q[0] - p[0], dy = (double)q[1] - p[1],
-                   dz = (double)q[2] - p[2];
-            double decoded_speed = sqrt((dx * dx + dy * dy + dz * dz) / diameter2 + dt2);
-            /* sbar: mean of speed[g] over f-5 < g <= f+5, clipped to 1..F-1.  Every
-             * speed is >= dt, so sbar > 0. */
-            size_t first = f > STED_WINDOW ? f - STED_WINDOW + 1 : 1;
-            size_t last = f + STED_WINDOW < frames - 1 ? f + STED_WINDOW : frames - 1;
-            double window = 0.0, sbar;
-            for (g = first; g <= last; g++)
-                window += speed[g];
-            sbar = window / (double)(last - first + 1);
-            vertex_sum += fabs(decoded_speed - speed[f]) / sbar;
-        }
-        sum += vertex_sum;
+        sbar = window / (double)(last - first + 1);
+        dx = (double)b[3 * v] - p[3 * v];
+        dy = (double)b[3 * v + 1] - p[3 * v + 1];
+        dz = (double)b[3 * v + 2] - p[3 * v + 2];
+        decoded_speed = sqrt((dx * dx + dy * dy + dz * dz) / diameter2 + dt2);
+        sum += fabs(decoded_speed - speed) / sbar;
     }
     return sum;
+}
+
+void stm__sted_free(stm__sted *w)
+{
+    const stm__mem *mem = &w->mem;
+    stm__free(mem, w->edge_ends);
+    stm__free(mem, w->adj_edge);
+    stm__free(mem, w->nbr_start);
+    stm__free(mem, w->nbr_edges);
+    stm__free(mem, w->length);
+    stm__free(mem, w->difference);
+    stm__free(mem, w->previous);
+    memset(w, 0, sizeof(*w));
+}
+
+stm_status stm__sted_init(stm__sted *w, const stm__mem *mem, const stm__graph *graph,
+                          size_t limit)
+{
+    stm_status st;
+    memset(w, 0, sizeof(*w));
+    w->mem = *mem;
+    w->graph = graph;
+    st = number_edges(w);
+    if (st == STM_OK)
+        st = build_neighbourhoods(w, limit);
+    if (st == STM_OK) {
+        w->length = (double *)stm__alloc_array(&w->mem, graph->num_edges + 1,
+                                               sizeof(double));
+        w->difference = (double *)stm__alloc_array(&w->mem, graph->num_edges + 1,
+                                                   sizeof(double));
+        w->previous = (float *)stm__alloc_array(&w->mem, (size_t)3 * graph->num_vertices,
+                                                sizeof(float));
+        if (!w->length || !w->difference || !w->previous)
+            st = STM_ERROR_OUT_OF_MEMORY;
+    }
+    if (st != STM_OK)
+        stm__sted_free(w);
+    return st;
+}
+
+stm_status stm__sted_begin(stm__sted *w, uint64_t num_frames, const float *original,
+                           const double *original_offset, const double *decoded_offset)
+{
+    w->original = original;
+    w->original_offset = original_offset;
+    w->decoded_offset = decoded_offset;
+    w->num_frames = num_frames;
+    w->frame = 0;
+    w->spatial = w->temporal = 0.0;
+    w->diameter2 = 0.0;
+    if (num_frames > 1) {
+        uint32_t n = w->graph->num_vertices;
+        double diameter;
+        diameter_point *points = (diameter_point *)stm__alloc_array(&w->mem, n,
+                                                                   sizeof(diameter_point));
+        if (!points)
+            return STM_ERROR_OUT_OF_MEMORY;
+        diameter = point_set_diameter(points, original, original_offset, n);
+        stm__free(&w->mem, points);
+        if (!(diameter > 0.0))
+            return STM_ERROR_INVALID_ARGUMENT; /* frame 0 is a single point: no scale */
+        w->diameter2 = diameter * diameter;
+    }
+    return STM_OK;
+}
+
+void stm__sted_add(stm__sted *w, const float *decoded)
+{
+    size_t per_frame = (size_t)3 * w->graph->num_vertices, f = (size_t)w->frame;
+    w->spatial += spatial_frame(w, w->original + f * per_frame, decoded);
+    if (f > 0)
+        w->temporal += temporal_frame(w, f, decoded, w->previous);
+    if (f + 1 < w->num_frames)
+        memcpy(w->previous, decoded, per_frame * sizeof(float));
+    w->frame++;
+}
+
+double stm__sted_value(const stm__sted *w, double *sted_s, double *sted_t)
+{
+    double num_vertices = (double)w->graph->num_vertices, frames = (double)w->num_frames;
+    double spatial = w->spatial / (num_vertices * frames), temporal = 0.0;
+    if (w->num_frames > 1)
+        temporal = w->temporal / (num_vertices * (frames - 1));
+    if (sted_s)
+        *sted_s = spatial;
+    if (sted_t)
+        *sted_t = temporal;
+    return sqrt(spatial * spatial + STED_C * STED_C * temporal * temporal);
 }
 
 stm_status stm_metric_sted(uint32_t num_vertices, uint64_t num_frames,
@@ -678,8 +760,11 @@ stm_status stm_metric_sted(uint32_t num_vertices, uint64_t num_frames,
                            const uint32_t *connectivity, const stm_allocator *allocator,
                            double *sted, double *sted_s, double *sted_t)
 {
-    sted_work w;
-    double spatial, temporal = 0.0;
+    stm__mem mem;
+    stm__graph graph;
+    stm__sted w;
+    size_t per_frame, f;
+    double value, s, t;
     stm_status st;
     if (!sted)
         return STM_ERROR_INVALID_ARGUMENT;
@@ -690,59 +775,29 @@ stm_status stm_metric_sted(uint32_t num_vertices, uint64_t num_frames,
                              connectivity, NULL);
     if (st != STM_OK)
         return st;
-
-    memset(&w, 0, sizeof(w));
-    stm__mem_init(&w.mem, allocator);
-    st = stm__graph_build(&w.mem, &w.graph, num_vertices, num_cells, cell_types,
-                          cell_offsets, connectivity);
+    stm__mem_init(&mem, allocator);
+    memset(&graph, 0, sizeof(graph));
+    st = stm__graph_build(&mem, &graph, num_vertices, num_cells, cell_types, cell_offsets,
+                          connectivity);
     if (st != STM_OK)
-        goto done;
-    st = number_edges(&w);
-    if (st == STM_OK)
-        st = build_neighbourhoods(&w);
-    if (st != STM_OK)
-        goto done;
-    /* The neighbourhoods are built: their marks and queue are no longer needed. */
-    stm__free(&w.mem, w.vertex_mark);
-    stm__free(&w.mem, w.edge_mark);
-    stm__free(&w.mem, w.queue);
-    w.vertex_mark = w.edge_mark = w.queue = NULL;
-
-    w.length = (double *)stm__alloc_array(&w.mem, w.graph.num_edges + 1, sizeof(double));
-    w.difference = (double *)stm__alloc_array(&w.mem, w.graph.num_edges + 1,
-                                              sizeof(double));
-    if (!w.length || !w.difference) {
-        st = STM_ERROR_OUT_OF_MEMORY;
-        goto done;
-    }
-    spatial = spatial_sum(&w, num_frames, original, decoded) /
-              ((double)num_vertices * (double)num_frames);
-
-    if (num_frames > 1) {
-        double diameter;
-        w.points = (diameter_point *)stm__alloc_array(&w.mem, num_vertices,
-                                                      sizeof(diameter_point));
-        w.speed = (double *)stm__alloc_array(&w.mem, (size_t)num_frames, sizeof(double));
-        if (!w.points || !w.speed) {
-            st = STM_ERROR_OUT_OF_MEMORY;
-            goto done;
+        return st;
+    st = stm__sted_init(&w, &mem, &graph, 0);
+    if (st == STM_OK) {
+        st = stm__sted_begin(&w, num_frames, original, NULL, NULL);
+        if (st == STM_OK) {
+            per_frame = (size_t)3 * num_vertices;
+            for (f = 0; f < (size_t)num_frames; f++)
+                stm__sted_add(&w, decoded + f * per_frame);
+            value = stm__sted_value(&w, &s, &t);
+            *sted = value;
+            if (sted_s)
+                *sted_s = s;
+            if (sted_t)
+                *sted_t = t;
         }
-        diameter = point_set_diameter(w.points, original, num_vertices);
-        if (!(diameter > 0.0)) {
-            st = STM_ERROR_INVALID_ARGUMENT; /* frame 0 is a single point: no scale */
-            goto done;
-        }
-        temporal = temporal_sum(&w, num_frames, original, decoded, diameter) /
-                   ((double)num_vertices * (double)(num_frames - 1));
+        stm__sted_free(&w);
     }
-
-    *sted = sqrt(spatial * spatial + STED_C * STED_C * temporal * temporal);
-    if (sted_s)
-        *sted_s = spatial;
-    if (sted_t)
-        *sted_t = temporal;
-done:
-    sted_work_free(&w);
+    stm__graph_free(&mem, &graph);
     return st;
 }
 

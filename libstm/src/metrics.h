@@ -7,6 +7,7 @@
 #define STM_METRICS_H
 
 #include "internal.h"
+#include "mesh.h"
 
 /* Running sums over frames (docs/metrics.md): squared error, squared spread about each
  * frame's centroid, largest coordinate error, squared motion error and squared motion
@@ -37,6 +38,44 @@ void stm__stats_add(stm_error_stats *stats, double kg_num, double kg_den, double
                     double motion_num, double motion_den, double sted, uint64_t num_frames,
                     uint32_t missed);
 void stm__stats_finish(stm_error_stats *stats);
+
+/* STED (Eq. 10, docs/metrics.md) measured frame by frame, so that the encoder can
+ * record it for every segment it writes without holding the decoded segment: the
+ * original frames are at hand, the decoded ones come one at a time.  stm_metric_sted
+ * is this too, so the two agree to the bit. */
+typedef struct stm__sted {
+    stm__mem mem;
+    const stm__graph *graph;   /* the edges; not owned */
+    uint32_t *edge_ends;       /* 2 per edge: the endpoints of edge e */
+    uint32_t *adj_edge;        /* the edge id of each entry of graph->adj */
+    size_t *nbr_start;         /* V + 1: N(v) is nbr_edges[nbr_start[v] .. nbr_start[v+1]-1] */
+    uint32_t *nbr_edges;
+    double *length;            /* E: original edge lengths of the current frame */
+    double *difference;        /* E: relative edge differences of the current frame */
+    float *previous;           /* 3V: the decoded frame before the current one */
+    const float *original;     /* the segment's original frames, num_frames of them */
+    const double *original_offset, *decoded_offset; /* 3V or NULL: added to positions */
+    uint64_t num_frames, frame;
+    double diameter2, spatial, temporal;
+} stm__sted;
+
+/* Numbers the graph's edges and builds every vertex's neighbourhood (once per mesh).
+ * STM_ERROR_UNSUPPORTED if the neighbourhoods would hold more than `limit` edge ids
+ * (0: no limit; high valence makes them grow with its square),
+ * STM_ERROR_OUT_OF_MEMORY; either way nothing is left allocated. */
+stm_status stm__sted_init(stm__sted *w, const stm__mem *mem, const stm__graph *graph,
+                          size_t limit);
+/* Starts a segment of `num_frames` original frames (3V floats each, positions being
+ * original_offset + frame; the decoded ones decoded_offset + frame, offsets NULL for 0,
+ * kept by pointer): the diameter of frame 0.  STM_ERROR_INVALID_ARGUMENT if frame 0 is
+ * a single point with more than one frame (no length scale), STM_ERROR_OUT_OF_MEMORY. */
+stm_status stm__sted_begin(stm__sted *w, uint64_t num_frames, const float *original,
+                           const double *original_offset, const double *decoded_offset);
+/* Adds the next decoded frame, in order from 0. */
+void stm__sted_add(stm__sted *w, const float *decoded);
+/* STED of the frames added (all num_frames of them), its parts when not NULL. */
+double stm__sted_value(const stm__sted *w, double *sted_s, double *sted_t);
+void stm__sted_free(stm__sted *w);
 
 /* 100 sqrt(num / den), NaN when den is not positive. */
 double stm__percent(double num, double den);
