@@ -313,6 +313,96 @@ TEST_CASE("the segment records combine into the file's figures, as the decoder r
     REQUIRE(all.motion_percent == Approx(motion).epsilon(1e-6));
 }
 
+// STED of frames [first, first + n) of two [F][V][3] arrays, on the cells of `a`.
+double sted_of(const Animation &a, const float *original, const float *decoded, uint64_t n)
+{
+    double sted = NAN;
+    REQUIRE(stm_metric_sted(a.num_vertices, n, original, decoded, a.cell_types.size(),
+                            a.cell_types.data(), a.cell_offsets.data(), a.connectivity.data(),
+                            nullptr, &sted, nullptr, nullptr) == STM_OK);
+    return sted;
+}
+
+TEST_CASE("every segment records the STED of its decoded frames, and a STED target is "
+          "verified", "[placement][sted]")
+{
+    const Animation a = stmtest::load_dataset("cow", 120);
+    const size_t per = 3 * (size_t)a.num_vertices;
+    SECTION("at the KG target, in several segments")
+    {
+        auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, 3}, {STM_PARAM_MODE, 0}}, 16);
+        const std::vector<float> back = stmtest::decode_all(bytes);
+        stm_decoder *dec = nullptr;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+        const uint32_t S = stm_decoder_num_segments(dec);
+        REQUIRE(S > 1);
+        double weighted = 0;
+        for (uint32_t s = 0; s < S; s++) {
+            uint64_t first = 0;
+            uint32_t n = 0;
+            stm_error_stats one;
+            REQUIRE(stm_decoder_segment_info(dec, s, &first, &n, nullptr, nullptr, nullptr,
+                                             nullptr) == STM_OK);
+            REQUIRE(stm_decoder_segment_stats(dec, s, &one) == STM_OK);
+            // The encoder measures relative to the origin before the decoder's float32
+            // rounding of origin + value: equal up to that rounding.
+            const double sted = sted_of(a, a.xyz.data() + first * per, back.data() + first * per, n);
+            INFO("segment " << s << ": recorded " << one.sted << ", measured " << sted);
+            REQUIRE(std::isfinite(one.sted));
+            REQUIRE(one.sted > 0);
+            REQUIRE(one.sted == Approx(sted).epsilon(1e-4));
+            weighted += one.sted * n;
+        }
+        stm_error_stats all;
+        REQUIRE(stm_decoder_stats(dec, &all) == STM_OK);
+        stm_decoder_free(dec);
+        REQUIRE(all.sted == Approx(weighted / (double)a.num_frames).epsilon(1e-12));
+    }
+    SECTION("with a STED target, every segment meets it and says so")
+    {
+        const double target = 0.02;
+        auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, 3}, {STM_PARAM_MODE, 2}, {STM_PARAM_TARGET_STED, target}});
+        const std::vector<float> back = stmtest::decode_all(bytes);
+        stm_decoder *dec = nullptr;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+        for (uint32_t s = 0; s < stm_decoder_num_segments(dec); s++) {
+            uint64_t first = 0;
+            uint32_t n = 0;
+            stm_error_stats one;
+            REQUIRE(stm_decoder_segment_info(dec, s, &first, &n, nullptr, nullptr, nullptr,
+                                             nullptr) == STM_OK);
+            REQUIRE(stm_decoder_segment_stats(dec, s, &one) == STM_OK);
+            const double sted = sted_of(a, a.xyz.data() + first * per, back.data() + first * per, n);
+            INFO("segment " << s << ": recorded " << one.sted << ", measured " << sted);
+            REQUIRE(one.missed == 0);
+            REQUIRE(one.sted <= target * (1 + 1e-9));
+            REQUIRE(sted <= target * (1 + 1e-4));
+            REQUIRE(one.sted > 0.5 * target); // the search stops near it, not far below
+        }
+        stm_decoder_free(dec);
+    }
+    SECTION("for a series coded as reference plus displacement")
+    {
+        Animation small = a;
+        for (size_t i = per; i < small.xyz.size(); i++)
+            small.xyz[i] = a.xyz[i % per] + 1e-3f * (a.xyz[i] - a.xyz[i % per]);
+        auto bytes = stmtest::encode(small, {{STM_PARAM_CODEC, 3}, {STM_PARAM_MODE, 2}});
+        const std::vector<float> back = stmtest::decode_all(bytes);
+        stm_decoder *dec = nullptr;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+        stm_error_stats all;
+        REQUIRE(stm_decoder_stats(dec, &all) == STM_OK);
+        REQUIRE(stm_decoder_num_segments(dec) == 1);
+        stm_decoder_free(dec);
+        const double sted = sted_of(small, small.xyz.data(), back.data(), small.num_frames);
+        INFO("recorded " << all.sted << ", measured " << sted);
+        REQUIRE(all.sted == Approx(sted).epsilon(1e-3));
+    }
+}
+
 TEST_CASE("small motion is kept at the default settings", "[placement][motion]")
 {
     // The animation's motion scaled about frame 0: a body that barely moves, as an

@@ -476,8 +476,11 @@ static int run_encoder(stm_encoder *enc, encode_input *in, const encode_options 
                    o->input, o->output, (unsigned long long)in->num_frames,
                    (unsigned long)V, (unsigned long long)bytes,
                    stm_metric_bpvf(bytes, V, in->num_frames), now_seconds() - t0);
-            printf("achieved: KG %.4g %%, motion error %.4g %%, largest error %.4g\n",
-                   es.kg_percent, es.motion_percent, es.max_error);
+            printf("achieved: KG %.4g %%, motion error %.4g %%, largest error %.4g", es.kg_percent,
+                   es.motion_percent, es.max_error);
+            if (!isnan(es.sted))
+                printf(", STED %.4g (segments on their own)", es.sted);
+            printf("\n");
             if (st == STM_WARNING_TARGET_MISSED) {
                 /* The file is complete; a miss is never a plain success (issue 14). */
                 if (o->accept_miss)

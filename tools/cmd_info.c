@@ -187,6 +187,8 @@ static void print_stats_json(FILE *o, const stm_error_stats *es)
     json_number(o, es->recorded ? es->motion_percent : NAN);
     fputs(", \"max_error\": ", o);
     json_number(o, es->recorded ? es->max_error : NAN);
+    fputs(", \"sted\": ", o);
+    json_number(o, es->recorded ? es->sted : NAN);
     fputs(", \"missed\": ", o);
     if (es->recorded)
         json_string(o, missed_names(es->missed, names, sizeof names));
@@ -310,8 +312,8 @@ static uint64_t print_segments_text(const file_info *fi)
     uint64_t seg_bytes = 0;
     uint32_t s, g;
     printf("segments:        %lu\n", (unsigned long)fi->num_segments);
-    printf("  %5s  %-17s %4s %5s %6s %10s %9s %9s %10s %-7s %s\n", "#", "frames", "case",
-           "codec", "groups", "bytes", "KG %", "motion %", "max error", "missed",
+    printf("  %5s  %-17s %4s %5s %6s %10s %9s %9s %10s %9s %-7s %s\n", "#", "frames", "case",
+           "codec", "groups", "bytes", "KG %", "motion %", "max error", "STED", "missed",
            "vertices/components per group");
     for (s = 0; s < fi->num_segments; ++s) {
         const segment_row *r = &fi->rows[s];
@@ -319,10 +321,10 @@ static uint64_t print_segments_text(const file_info *fi)
         snprintf(range, sizeof range, "%llu-%llu", (unsigned long long)r->first_frame,
                  (unsigned long long)(r->first_frame + r->num_frames - 1));
         char names[64];
-        printf("  %5lu  %-17s %4lu %5lu %6lu %10llu %9.4g %9.4g %10.4g %-7s ", (unsigned long)s,
-               range, (unsigned long)r->seg_case, (unsigned long)r->codec,
+        printf("  %5lu  %-17s %4lu %5lu %6lu %10llu %9.4g %9.4g %10.4g %9.4g %-7s ",
+               (unsigned long)s, range, (unsigned long)r->seg_case, (unsigned long)r->codec,
                (unsigned long)r->num_groups, (unsigned long long)r->bytes,
-               r->stats.kg_percent, r->stats.motion_percent, r->stats.max_error,
+               r->stats.kg_percent, r->stats.motion_percent, r->stats.max_error, r->stats.sted,
                !r->stats.recorded ? "-"
                : r->stats.missed  ? missed_names(r->stats.missed, names, sizeof names)
                                   : "no");
@@ -358,8 +360,11 @@ static void print_info_text(const file_info *fi)
     }
     if (fi->stats.recorded) {
         char names[64];
-        printf("achieved:        KG %.4g %%, motion error %.4g %%, largest error %.4g%s%s\n",
-               fi->stats.kg_percent, fi->stats.motion_percent, fi->stats.max_error,
+        char sted[48] = "";
+        if (!isnan(fi->stats.sted))
+            snprintf(sted, sizeof sted, ", STED %.4g", fi->stats.sted);
+        printf("achieved:        KG %.4g %%, motion error %.4g %%, largest error %.4g%s%s%s\n",
+               fi->stats.kg_percent, fi->stats.motion_percent, fi->stats.max_error, sted,
                fi->stats.missed ? "; MISSED: " : "",
                fi->stats.missed ? missed_names(fi->stats.missed, names, sizeof names) : "");
     } else {

@@ -225,7 +225,9 @@ STM_API const char *stm_mode_name(stm_mode mode);
  * range and the default of each; stm_param_count() and stm_param_at() enumerate them.
  * Of the rate controls of the trajectory codec, the first that is set wins:
  * STM_PARAM_MAX_ERROR (or STM_PARAM_MAX_ERROR_REL), STM_PARAM_STEP,
- * STM_PARAM_TARGET_STED, STM_PARAM_TARGET_KG.
+ * STM_PARAM_TARGET_STED, STM_PARAM_TARGET_KG.  The paper's codecs (STM_CODEC_PAPER,
+ * STM_CODEC_QUANTIZED) honour none of them, nor STM_PARAM_TARGET_MOTION: any of these
+ * away from its default fails stm_encoder_open_* with STM_ERROR_INVALID_ARGUMENT.
  * ------------------------------------------------------------------------------ */
 typedef enum stm_param {
     /** Segmentation mode, an stm_mode.  Default STM_MODE_LONG (2). */
@@ -491,8 +493,12 @@ typedef struct stm_error_stats {
     /** Motion error in percent (stm_metric_motion_error(), from the file's first
      *  frame); NaN when nothing moves. */
     double motion_percent;
-    /** STED (fraction) of each segment on its own, frame-weighted over segments; NaN
-     *  when the mesh has no edges or the file has no record. */
+    /** STED (fraction) of each segment on its own, frame-weighted over segments,
+     *  measured by the encoder on the segment as decoded (0.3.1 on; NaN in files of
+     *  0.3.0).  NaN also when the mesh has no edges, when its vertices' neighbourhoods
+     *  are too large to hold (more than 64 edge ids per edge: very high valence) and
+     *  STED is not the target, when a segment's first frame is a single point, or when
+     *  the file has no record. */
     double sted;
     /** Sums behind the figures, so that records combine: squared error, squared
      *  spread about each frame's centroid, squared motion error, squared motion. */

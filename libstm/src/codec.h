@@ -59,6 +59,7 @@ typedef struct stm__payload_encoder {
     const stm__codec_ops *ops;
     const stm__encoder_env *env;
     double target_kg;      /* percent; replaces STM_PARAM_TARGET_KG (0: the parameter) */
+    double target_sted;    /* replaces STM_PARAM_TARGET_STED when > 0 (after a miss) */
     double bound;          /* absolute error bound, STM_PARAM_MAX_ERROR[_REL] resolved; 0 */
     double bound_margin;   /* what the codec keeps in reserve of the bound */
 } stm__payload_encoder;

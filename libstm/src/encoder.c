@@ -78,6 +78,12 @@ struct stm_encoder {
     double *ref_err;               /* decoded reference - reference (3V) */
     double ref_sse;                /* sum of ref_err^2 */
     float *ref_dhat0;              /* the decoded displacement of frame 0 (3V) */
+    /* STED of every segment (its record), where the mesh has edges: the neighbourhoods
+     * are built with the first segment; sted_offset is ref_abs + ref_err (3V), the
+     * decoded reference, for displacement segments. */
+    int sted_state;                /* 0 not yet, 1 measuring, -1 no edges */
+    stm__sted sted;
+    double *sted_offset;
 };
 
 stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *allocator)
@@ -123,6 +129,9 @@ void stm_encoder_free(stm_encoder *enc)
     stm__free(&mem, enc->ref_abs);
     stm__free(&mem, enc->ref_err);
     stm__free(&mem, enc->ref_dhat0);
+    stm__free(&mem, enc->sted_offset);
+    if (enc->sted_state == 1)
+        stm__sted_free(&enc->sted);
     stm__free(&mem, enc->index);
     stm__free(&mem, enc->times);
     stm__free(&mem, enc->ref);
@@ -291,12 +300,43 @@ static stm_status create_segmenter(stm_encoder *enc)
     }
 }
 
+/* The rate controls the paper's codecs would not honour.  Their rate is set by omega
+ * (and quant_bits); a KG, STED or motion target, a step or a bound asked of them was
+ * ignored without a word before 0.3.1 (issue 14's audit: --codec paper --target-kg 0.1
+ * gave KG 9.7 % and exit status 0), so any of them away from its default is refused.
+ * Returns the name of the first one, or NULL. */
+static const char *unhonoured_control(const stm_encoder *enc)
+{
+    static const stm_param controls[] = {STM_PARAM_TARGET_KG, STM_PARAM_TARGET_STED,
+                                         STM_PARAM_STEP, STM_PARAM_MAX_ERROR,
+                                         STM_PARAM_MAX_ERROR_REL, STM_PARAM_TARGET_MOTION};
+    size_t i;
+    if (enc->codec->id == STM_CODEC_TRAJECTORY)
+        return NULL;
+    for (i = 0; i < sizeof controls / sizeof controls[0]; i++) {
+        const stm__param_info *info = stm__param_lookup(controls[i]);
+        if (stm__param_get(&enc->params, controls[i]) != info->default_value)
+            return info->name;
+    }
+    return NULL;
+}
+
 /* Common part of the two open calls, after the sink is set up. */
 static stm_status start_output(stm_encoder *enc)
 {
     stm_status st;
     size_t frame_floats = 3 * (size_t)enc->num_vertices;
+    const char *unhonoured;
     enc->codec = stm__codec_for_params(&enc->params);
+    unhonoured = unhonoured_control(enc);
+    if (unhonoured)
+        return fail(enc, stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
+                                   "%s applies to the trajectory codec only: the %s codec's "
+                                   "rate is set by omega%s, and its figures are recorded "
+                                   "but promise nothing",
+                                   unhonoured, stm_codec_name((stm_codec)enc->codec->id),
+                                   enc->codec->id == STM_CODEC_QUANTIZED ? " and quant_bits"
+                                                                         : ""));
     enc->env.mem = &enc->mem;
     enc->env.params = &enc->params;
     enc->env.num_vertices = enc->num_vertices;
@@ -424,12 +464,69 @@ static int kg_mode(const stm_encoder *enc)
            stm__param_get(&enc->params, STM_PARAM_TARGET_STED) == 0 && enc->bound == 0;
 }
 
+/* 1 if the stream's rate control is the STED target (the trajectory codec with a STED
+ * target and no step or bound). */
+static int sted_mode(const stm_encoder *enc)
+{
+    return enc->codec->id == STM_CODEC_TRAJECTORY &&
+           stm__param_get(&enc->params, STM_PARAM_STEP) == 0 &&
+           stm__param_get(&enc->params, STM_PARAM_TARGET_STED) > 0 && enc->bound == 0;
+}
+
+/* Starts the STED of a segment (*with_sted = 1) where the mesh has edges and frame 0
+ * of the segment has an extent; the neighbourhoods are built once, with the first
+ * segment.  Positions of a displacement segment are the reference plus the buffered
+ * displacement, decoded: the decoded reference plus the decoded displacement. */
+static stm_status start_sted(stm_encoder *enc, const stm__segment_plan *plan, int displaced,
+                             int *with_sted)
+{
+    size_t frame_floats = 3 * (size_t)enc->num_vertices, i;
+    stm_status st;
+    *with_sted = 0;
+    if (enc->sted_state == 0) {
+        enc->sted_state = -1;
+        if (enc->graph.num_edges == 0)
+            return STM_OK;
+        /* A regular triangle mesh lists about 10 edge ids per edge, a tetrahedral one
+         * about 30; high valence (a fan) grows them with its square: STED is then not
+         * recorded (NaN) rather than the encode failing for want of memory, unless
+         * STED is the target (the codec's search needs them anyway). */
+        st = stm__sted_init(&enc->sted, &enc->mem, &enc->graph,
+                            sted_mode(enc) ? 0 : 64 * enc->graph.num_edges + 4096);
+        if (st == STM_ERROR_UNSUPPORTED)
+            return STM_OK;
+        if (st != STM_OK)
+            return stm__fail(enc->detail, st, "out of memory: the STED neighbourhoods of "
+                             "%u vertices", enc->num_vertices);
+        enc->sted_state = 1;
+    }
+    if (enc->sted_state != 1)
+        return STM_OK;
+    if (displaced && !enc->sted_offset) {
+        enc->sted_offset = (double *)stm__alloc_array(&enc->mem, frame_floats,
+                                                      sizeof(double));
+        if (!enc->sted_offset)
+            return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
+        for (i = 0; i < frame_floats; i++)
+            enc->sted_offset[i] = enc->ref_abs[i] + enc->ref_err[i];
+    }
+    st = stm__sted_begin(&enc->sted, plan->num_frames, enc->buffer,
+                         displaced ? enc->ref_abs : NULL, displaced ? enc->sted_offset : NULL);
+    if (st == STM_ERROR_INVALID_ARGUMENT)
+        return STM_OK; /* frame 0 is one point: STED has no length scale, NaN stays */
+    if (st != STM_OK)
+        return stm__fail(enc->detail, st, "out of memory (STED)");
+    *with_sted = 1;
+    return STM_OK;
+}
+
 /* Decodes the encoded segment with the codec's own decoder and measures it against
  * the buffered frames (and, from the file's first frame, the motion). */
 static stm_status measure_segment(stm_encoder *enc, const stm__segment_plan *plan,
                                   const stm__encoded_segment *out, int displaced,
-                                  stm__error_sums *sums)
+                                  stm__error_sums *sums, double *sted)
 {
+    int with_sted;
     stm__segment seg;
     size_t frame_floats = 3 * (size_t)enc->num_vertices;
     uint32_t t, v;
@@ -451,6 +548,10 @@ static stm_status measure_segment(stm_encoder *enc, const stm__segment_plan *pla
     seg.payload_size = out->payload_size;
     seg.payload_raw_size = out->payload_raw_size;
     st = enc->check->ops->decode_segment(enc->check, &seg, enc->detail);
+    if (st != STM_OK)
+        return st;
+    *sted = NAN;
+    st = start_sted(enc, plan, displaced, &with_sted);
     if (st != STM_OK)
         return st;
     memset(sums, 0, sizeof(*sums));
@@ -484,7 +585,11 @@ static stm_status measure_segment(stm_encoder *enc, const stm__segment_plan *pla
         else
             stm__error_sums_add(sums, enc->num_vertices, orig, enc->check_frame, enc->ref,
                                 enc->ref_decoded);
+        if (with_sted)
+            stm__sted_add(&enc->sted, enc->check_frame);
     }
+    if (with_sted)
+        *sted = stm__sted_value(&enc->sted, NULL, NULL);
     return STM_OK;
 }
 
@@ -683,7 +788,10 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     size_t frame_floats = 3 * (size_t)enc->num_vertices, i;
     double conv = 0, target_kg = stm__param_get(&enc->params, STM_PARAM_TARGET_KG);
     double target_motion = stm__param_get(&enc->params, STM_PARAM_TARGET_MOTION);
-    double kg = target_kg, margin, largest = 0, kg_got = 0, motion_got = 0;
+    double target_sted = sted_mode(enc) ? stm__param_get(&enc->params, STM_PARAM_TARGET_STED)
+                                        : 0.0;
+    double kg = target_kg, margin, largest = 0, kg_got = 0, motion_got = 0, sted_got = NAN;
+    double sted = target_sted;
     int any_f64 = 0, any_f32 = 0, far = 0, attempt, displaced;
     uint32_t t, missed = 0;
     stm_status st;
@@ -755,11 +863,12 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     for (attempt = 0;; attempt++) {
         double ratio = 1;
         enc->payload->target_kg = kg > 1e-6 ? kg : 1e-6;
+        enc->payload->target_sted = sted;
         memset(&out, 0, sizeof(out));
         st = enc->codec->encode_segment(enc->payload, plan, &view, &out, enc->detail);
         if (st != STM_OK)
             return st;
-        st = measure_segment(enc, plan, &out, displaced, &sums);
+        st = measure_segment(enc, plan, &out, displaced, &sums, &sted_got);
         if (st != STM_OK)
             return st;
         missed = 0;
@@ -776,14 +885,27 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
                     ratio = target_motion / motion_got;
             }
         }
+        /* The STED target (checked where STED could be measured: a mesh with edges;
+         * without one the codec could not search for it either). */
+        if (target_sted > 0 && !(sted_got <= target_sted * (1 + 1e-9)) && !isnan(sted_got))
+            missed |= STM_MISSED_STED;
         if (enc->bound > 0 && sums.max_error + conv + (far ? largest * DBL_EPSILON : 0.0) >
                                   enc->bound)
             missed |= STM_MISSED_BOUND; /* the codec's guarantee failed: no retry helps */
-        if (!(missed & (STM_MISSED_KG | STM_MISSED_MOTION)) || attempt == MAX_RETRIES ||
-            enc->payload->target_kg <= 1e-6)
+        if (attempt == MAX_RETRIES)
+            break;
+        if (missed & STM_MISSED_STED) {
+            /* STED grows about linearly with the step (traj_rate.c). */
+            if (!(sted > 1e-9))
+                break;
+            sted = sted * (target_sted / sted_got) * 0.9;
+            continue;
+        }
+        if (!(missed & (STM_MISSED_KG | STM_MISSED_MOTION)) || enc->payload->target_kg <= 1e-6)
             break;
         kg = enc->payload->target_kg * ratio * 0.9;
     }
+    enc->payload->target_sted = 0;
     memset(&seg, 0, sizeof(seg));
     seg.index = enc->num_segments;
     seg.codec = enc->codec->id;
@@ -804,7 +926,7 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     seg.record.max_error = sums.max_error + conv + (far ? largest * DBL_EPSILON : 0.0);
     seg.record.motion_num = sums.motion_num;
     seg.record.motion_den = sums.motion_den;
-    seg.record.sted = NAN; /* not measured at encode time (docs/format.md) */
+    seg.record.sted = sted_got; /* NaN where the mesh has no edges */
     offset = enc->sink.written; /* after the REFS chunk, when this wrote it */
     st = stm__write_segment(&enc->sink, &enc->mem, &seg, enc->buffer_times, enc->num_vertices,
                             out.labels,

@@ -283,7 +283,8 @@ static stm_status traj_encode_segment(stm__payload_encoder *e, const stm__segmen
     set.step = stm__param_get(env->params, STM_PARAM_STEP);
     set.target_kg = e->target_kg > 0 ? e->target_kg
                                      : stm__param_get(env->params, STM_PARAM_TARGET_KG);
-    set.target_sted = stm__param_get(env->params, STM_PARAM_TARGET_STED);
+    set.target_sted = e->target_sted > 0 ? e->target_sted
+                                         : stm__param_get(env->params, STM_PARAM_TARGET_STED);
     set.max_error = e->bound > 0 ? e->bound - e->bound_margin : 0;
     set.keep_factor = enc->keep_factor;
     set.cells = env->cells;
