@@ -284,6 +284,7 @@ static void AddStatsFields(vtkFieldData* fd, const char* prefix, const stm_error
   AddDoubleField(fd, (p + "KG_percent").c_str(), s.kg_percent);
   AddDoubleField(fd, (p + "max_error").c_str(), s.max_error);
   AddDoubleField(fd, (p + "motion_percent").c_str(), s.motion_percent);
+  AddDoubleField(fd, (p + "STED").c_str(), s.sted);
   AddIntField(fd, (p + "missed_targets").c_str(), static_cast<int>(s.missed));
 }
 

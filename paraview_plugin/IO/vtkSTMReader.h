@@ -24,10 +24,11 @@
  *    stm_decoder_stats for the whole file, stm_decoder_segment_stats for the segment
  *    of the frame): "STM_stats_recorded" (int, 1 if every segment has a record, 0 for
  *    older files, which then have none of the others), "STM_KG_percent",
- *    "STM_max_error", "STM_motion_percent" (double; NaN where undefined),
- *    "STM_missed_targets" (int, the STM_MISSED_* bits: 1 KG, 2 motion, 4 error bound,
- *    8 STED; 0 = every promise kept), and the same four for the segment as
- *    "STM_segment_KG_percent", "STM_segment_max_error", "STM_segment_motion_percent",
+ *    "STM_max_error", "STM_motion_percent", "STM_STED" (double; NaN where undefined:
+ *    STED of files of 0.3.0 and of meshes without edges), "STM_missed_targets" (int,
+ *    the STM_MISSED_* bits: 1 KG, 2 motion, 4 error bound, 8 STED; 0 = every promise
+ *    kept), and the same five for the segment as "STM_segment_KG_percent",
+ *    "STM_segment_max_error", "STM_segment_motion_percent", "STM_segment_STED",
  *    "STM_segment_missed_targets"; "STM_input_precision" (int, 32 or 64).  The whole
  *    file's figures are read once per file, at the first RequestData (it reads every
  *    segment chunk, decodes none).

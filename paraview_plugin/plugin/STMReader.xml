@@ -8,7 +8,7 @@
         temporal segment; field data stm_segment, stm_segment_case, stm_num_groups and
         stm_frame describe the segment.  The points are double when the file records
         float64 input, float otherwise (field data STM_input_precision, 64 or 32).  Field
-        data STM_KG_percent, STM_max_error, STM_motion_percent and STM_missed_targets
+        data STM_KG_percent, STM_max_error, STM_motion_percent, STM_STED and STM_missed_targets
         (bits: 1 KG, 2 motion, 4 error bound, 8 STED; 0 = every promise kept) give what
         the encoder recorded for the whole file, STM_segment_* the same for the current
         segment (files of format 1.2; STM_stats_recorded is 0 for older ones).  A file

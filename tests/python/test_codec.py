@@ -72,7 +72,21 @@ def test_step_and_sted(bone: tuple[np.ndarray, np.ndarray]) -> None:
     fine = pystm.open(pystm.encode(verts, faces, step=1e-3))[:]
     coarse = pystm.open(pystm.encode(verts, faces, step=1e-2))[:]
     assert pystm.metrics.kg_error(verts, fine) < pystm.metrics.kg_error(verts, coarse)
-    s = pystm.metrics.sted(verts, pystm.open(pystm.encode(verts, faces, target_sted=0.02))[:],
-                           faces)
+    encoded = pystm.encode(verts, faces, target_sted=0.02)
+    s = pystm.metrics.sted(verts, pystm.open(encoded)[:], faces)
     s = s[0] if isinstance(s, tuple) else s
     assert s <= 0.02 * (1 + 1e-9)
+    # The encoder records the STED it verified (one segment here: the file's own).
+    assert encoded.stats.ok
+    assert encoded.stats.sted == pytest.approx(s, rel=1e-4)
+    assert pystm.open(encoded).stats.sted == encoded.stats.sted
+    assert "STED" in encoded.stats.describe()
+
+
+def test_paper_codec_refuses_controls_it_ignores(bone: tuple[np.ndarray, np.ndarray]) -> None:
+    verts, faces = bone
+    for control in ({"target_kg": 0.1}, {"target_sted": 0.01}, {"step": 1e-3},
+                    {"max_error": 1e-3}, {"target_motion": 1.0}):
+        with pytest.raises(pystm.InvalidArgumentError, match="trajectory codec only"):
+            pystm.encode(verts, faces, codec="paper", **control)
+    assert len(pystm.encode(verts, faces, codec="paper")) > 0
