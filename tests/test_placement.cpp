@@ -201,11 +201,11 @@ TEST_CASE("targets hold at any offset, rotation and scale, float32 or float64",
                     base_size[m] = e.bytes.size();
                 } else {
                     // A translation and a uniform scale change almost no byte.  A
-                    // rotation changes more on robot-dance (its parts move along the
-                    // axes; quantization is per coordinate and the bound is one on
-                    // every coordinate): 1.3-2.0 % at the KG target, 2.5-4.1 % with a
-                    // bound, measured; the issue asked 2 % (docs/format.md,
-                    // "Placement").
+                    // rotation changes more on robot-dance (its parts move in axis
+                    // planes, and quantization and prediction are per coordinate; a
+                    // bound is a box on every coordinate, which a rotation turns):
+                    // 1.3-2.0 % at the KG target, 2.5-4.1 % with a bound, measured;
+                    // the issue asked 2 % (docs/codec.md, "Promises checked").
                     const double rel = std::fabs((double)e.bytes.size() - base_size[m]) /
                                        (double)base_size[m];
                     INFO("baseline " << base_size[m] << " bytes: " << 100 * rel << " % apart");
