@@ -6,6 +6,8 @@
 // (ContinueExecuting stays set while nothing executes any more).
 #include "vtkSTMWriter.h"
 
+#include "vtkCellData.h"
+#include "vtkDataArray.h"
 #include "vtkDataObject.h"
 #include "vtkErrorCode.h"
 #include "vtkIdList.h"
@@ -13,6 +15,7 @@
 #include "vtkInformationVector.h"
 #include "vtkNew.h"
 #include "vtkObjectFactory.h"
+#include "vtkPointData.h"
 #include "vtkPointSet.h"
 #include "vtkPoints.h"
 #include "vtkStreamingDemandDrivenPipeline.h"
@@ -195,6 +198,35 @@ int vtkSTMWriter::RequestUpdateExtent(vtkInformation*, vtkInformationVector** in
   return 1;
 }
 
+// The point and cell data arrays of `input` a .stm file would not hold, as
+// "point array velocity (double, 3 components), ..." (empty when there are none).
+// The reader's own stm_group and the ghost markers are not data of the user's.
+static std::string ArraysNotStored(vtkPointSet* input)
+{
+  std::string out;
+  struct
+  {
+    vtkFieldData* fd;
+    const char* what;
+  } sets[] = { { input->GetPointData(), "point" }, { input->GetCellData(), "cell" } };
+  for (const auto& set : sets)
+  {
+    for (int i = 0; set.fd && i < set.fd->GetNumberOfArrays(); i++)
+    {
+      vtkAbstractArray* a = set.fd->GetAbstractArray(i);
+      const char* name = a ? a->GetName() : nullptr;
+      const std::string n = name ? name : "(unnamed)";
+      if (n == "stm_group" || n == vtkDataSetAttributes::GhostArrayName())
+        continue;
+      out += std::string(out.empty() ? "" : ", ") + set.what + " array " + n + " (" +
+        a->GetDataTypeAsString() + ", " + std::to_string(a->GetNumberOfComponents()) +
+        (a->GetNumberOfComponents() == 1 ? " component)" : " components)");
+    }
+  }
+  return out;
+}
+
+//------------------------------------------------------------------------------
 //------------------------------------------------------------------------------
 int vtkSTMWriter::RequestData(
   vtkInformation* request, vtkInformationVector** inputVector, vtkInformationVector*)
@@ -234,6 +266,20 @@ int vtkSTMWriter::RequestData(
     time = input->GetInformation()->Get(vtkDataObject::DATA_TIME_STEP());
 
   const vtkIdType numPoints = input->GetNumberOfPoints();
+  // Every step: an array may appear in some steps only.
+  const std::string dropped = ArraysNotStored(input);
+  if (!dropped.empty() && !this->DropArrays)
+  {
+    vtkErrorMacro("Cannot write " << this->FileName << ": time step " << in.Step << " (t = "
+                                  << time << ") has " << dropped
+                                  << ", and a .stm file of this version stores positions, "
+                                     "cells and times only.  Set DropArrays to write it "
+                                     "without them.");
+    return fail();
+  }
+  if (!dropped.empty() && in.Step == 0)
+    vtkWarningMacro("Writing " << this->FileName << " without " << dropped
+                               << " (DropArrays is on).");
   if (in.Step == 0)
   {
     if (numPoints == 0)
@@ -490,6 +536,7 @@ void vtkSTMWriter::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "GammaMax: " << this->GammaMax << "\n";
   os << indent << "WriteAllTimeSteps: " << this->WriteAllTimeSteps << "\n";
   os << indent << "AcceptMissedTarget: " << this->AcceptMissedTarget << "\n";
+  os << indent << "DropArrays: " << this->DropArrays << "\n";
   os << indent << "FramesWritten: " << this->FramesWritten << "\n";
   os << indent << "LastKGPercent: " << this->LastKGPercent << "\n";
   os << indent << "LastMaxError: " << this->LastMaxError << "\n";

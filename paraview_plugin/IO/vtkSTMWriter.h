@@ -167,6 +167,17 @@ public:
   vtkBooleanMacro(AcceptMissedTarget, vtkTypeBool);
   ///@}
 
+  ///@{
+  /// Off (default): an input with point or cell data arrays is refused, with their
+  /// names, and no file is written, because a .stm file of this version holds
+  /// positions, cells and times only and nothing may be lost in silence.  On: the
+  /// arrays are left out, with a warning that names them.  The reader's own
+  /// "stm_group" and VTK's "vtkGhostType" are never counted.
+  vtkSetMacro(DropArrays, vtkTypeBool);
+  vtkGetMacro(DropArrays, vtkTypeBool);
+  vtkBooleanMacro(DropArrays, vtkTypeBool);
+  ///@}
+
   /// Write every time step (or the current one) to FileName; 1 on success, 0 (with
   /// a vtkErrorMacro message) on failure: no file is left, except a complete file
   /// that misses a promise while AcceptMissedTarget is off.
@@ -214,6 +225,7 @@ protected:
   int GammaMax;
   vtkTypeBool WriteAllTimeSteps = 1;
   vtkTypeBool AcceptMissedTarget = 0;
+  vtkTypeBool DropArrays = 0;
   vtkIdType FramesWritten = 0;
   double LastKGPercent;
   double LastMaxError;

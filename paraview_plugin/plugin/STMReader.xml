@@ -156,6 +156,14 @@
         error bound (STM_WARNING_TARGET_MISSED) is reported as an error, with what was
         missed (the complete file is kept).  On: reported as a warning.</Documentation>
       </IntVectorProperty>
+      <IntVectorProperty name="DropArrays" command="SetDropArrays"
+                         number_of_elements="1" default_values="0">
+        <BooleanDomain name="bool"/>
+        <Documentation>Off (default): an input with point or cell data arrays is refused
+        with their names (this version of .stm stores positions, cells and times only;
+        nothing is dropped in silence).  On: the file is written without them, with a
+        warning naming them.</Documentation>
+      </IntVectorProperty>
       <IntVectorProperty name="WriteAllTimeSteps" command="SetWriteAllTimeSteps"
                          number_of_elements="1" default_values="1">
         <BooleanDomain name="bool"/>

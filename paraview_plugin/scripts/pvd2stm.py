@@ -143,10 +143,44 @@ def same_cells(a, b):
     return all(x.shape == y.shape and np.array_equal(x, y) for x, y in zip(a, b))
 
 
-def point_frames(proxy, what, with_cells=False):
+#: Arrays that are not the user's data: the reader's own group labels, VTK's ghosts.
+NOT_DATA = ("stm_group", "vtkGhostType")
+
+
+def data_arrays(data):
+    """The point and cell arrays of a vtkDataSet: {(association, name): description}."""
+    found = {}
+    for assoc, fd in (("point", data.GetPointData()), ("cell", data.GetCellData())):
+        for i in range(fd.GetNumberOfArrays()):
+            a = fd.GetAbstractArray(i)
+            name = a.GetName() or "(unnamed)"
+            if name in NOT_DATA:
+                continue
+            comps = a.GetNumberOfComponents()
+            found[(assoc, name)] = "%s array %s (%s, %d component%s)" % (
+                assoc, name, a.GetDataTypeAsString(), comps, "" if comps == 1 else "s")
+    return found
+
+
+def check_arrays(found, step, t, what, drop):
+    """Refuses arrays a .stm file of this version cannot hold unless `drop` names them
+    ("*" for every one): nothing is dropped in silence."""
+    kept = [d for (assoc, name), d in sorted(found.items())
+            if drop != "*" and name not in drop]
+    if kept:
+        fail("%s: time step %d (t = %g) has %s; a .stm file of this version stores "
+             "positions, cells and times only: pass --drop-arrays %s (or "
+             "--drop-all-arrays) to convert without them"
+             % (what, step, t, ", ".join(kept),
+                ",".join(sorted({n for (_, n) in found}))))
+
+
+def point_frames(proxy, what, with_cells=False, drop=None, dropped=None):
     """Points of every time step of a reader proxy: times and an array [F, V, 3] in
     the points' own precision (float64 for double VTK points, else float32); with
-    `with_cells`, also the cells of step 0, checked to be the same at every step."""
+    `with_cells`, also the cells of step 0, checked to be the same at every step.
+    With `drop` (a set of names, or "*"), point and cell arrays are checked at every
+    step: those not named are refused, those named are collected in `dropped`."""
     from vtkmodules.util import numpy_support
     from vtkmodules.vtkCommonDataModel import vtkPointSet
     times = timestep_values(proxy) or [0.0]
@@ -160,6 +194,11 @@ def point_frames(proxy, what, with_cells=False):
                  "polydata per time step" % (what, t, data.GetClassName()))
         if data.GetNumberOfPoints() == 0:
             fail("%s: time %g has no points" % (what, t))
+        if drop is not None:
+            found = data_arrays(data)
+            check_arrays(found, step, t, what, drop)
+            if dropped is not None:
+                dropped.update(found)
         xyz = numpy_support.vtk_to_numpy(data.GetPoints().GetData())
         xyz = xyz.astype(np.float64 if xyz.dtype == np.float64 else np.float32)
         if frames and xyz.shape != frames[0].shape:
@@ -203,8 +242,15 @@ def encode(args):
     from paraview.simple import Delete
     pystm = import_pystm(args.pystm)
     src = open_pvd(args.input)
-    times, original, (types, offsets, conn) = point_frames(src, args.input, with_cells=True)
+    drop = "*" if args.drop_all_arrays else set(filter(None, args.drop_arrays.split(",")))
+    dropped = {}
+    times, original, (types, offsets, conn) = point_frames(src, args.input, with_cells=True,
+                                                           drop=drop, dropped=dropped)
     Delete(src)
+    unknown = sorted(drop - {n for (_, n) in dropped}) if drop != "*" else []
+    if unknown:
+        fail("%s: --drop-arrays names %s, which no time step has" % (args.input,
+                                                                     ", ".join(unknown)))
     # As the stm tool and pystm.encode do: a relative bound is taken against the whole
     # series' diagonal (every frame is loaded anyway), declared to libstm as the
     # reference extent and recorded in the file with max_error_rel.
@@ -232,6 +278,10 @@ def encode(args):
     report = {"input": args.input, "output": args.output, "frames": len(times),
               "vertices": int(original.shape[1]), "input_bytes": series_bytes(args.input),
               "output_bytes": os.path.getsize(args.output),
+              # What the file holds, raw: positions in their precision, times, cells.
+              "stored_raw_bytes": int(original.nbytes + 8 * len(times) + types.nbytes +
+                                      4 * (offsets.size + conn.size)),
+              "dropped_arrays": [d for _, d in sorted(dropped.items())],
               "points_dtype": str(original.dtype), "input_precision": precision,
               "diagonal": diag, "codec": args.codec,
               "mode": args.mode, "target_kg": args.target_kg,
@@ -365,6 +415,11 @@ def main(argv=None):
     p.add_argument("--plugin", help="path of STMReader.so (.stm -> .pvd)")
     p.add_argument("--pystm", help="site-packages folder or virtual environment of pystm")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--drop-arrays", default="", metavar="NAME[,NAME...]",
+                   help="convert without these point/cell arrays (this version stores "
+                        "positions, cells and times only; any other array is refused)")
+    p.add_argument("--drop-all-arrays", action="store_true",
+                   help="convert without any point or cell array")
     args = p.parse_args(argv)
 
     src_ext = os.path.splitext(args.input)[1].lower()
@@ -400,10 +455,20 @@ def print_report(report):
     def pct(x):
         return "n/a" if x is None else "%.4g %%" % x
 
-    ratio = report["input_bytes"] / max(report["output_bytes"], 1)
     print("%s -> %s: %d frames" % (report["input"], report["output"], report["frames"]))
-    print("size: %d -> %d bytes (ratio %.2f)" % (report["input_bytes"],
-                                                  report["output_bytes"], ratio))
+    if "stored_raw_bytes" in report:
+        # The ratio counts what was stored (issue 15: it counted dropped arrays too).
+        print("size: %d bytes of positions, times and cells (raw) -> %d bytes (ratio "
+              "%.2f); the series takes %d bytes"
+              % (report["stored_raw_bytes"], report["output_bytes"],
+                 report["stored_raw_bytes"] / max(report["output_bytes"], 1),
+                 report["input_bytes"]))
+    else:
+        print("size: %d -> %d bytes (ratio %.2f)"
+              % (report["input_bytes"], report["output_bytes"],
+                 report["input_bytes"] / max(report["output_bytes"], 1)))
+    if report.get("dropped_arrays"):
+        print("dropped (asked for): " + "; ".join(report["dropped_arrays"]))
     if "codec" in report:
         print("codec %s, mode %s, --target-kg %g, --target-motion %g, --target-sted %g, "
               "--max-error %g, --max-error-rel %g, --omega %g, --quant-bits %d, --block %d, "
@@ -420,7 +485,8 @@ def print_report(report):
                  report["max_error"]), end="")
         print(" (%g of the diagonal %g)" % (report["max_error"] / report["diagonal"],
                                             report["diagonal"])
-              if report.get("diagonal") else "")
+              if report.get("diagonal") else "", end="")
+        print(", STED %g" % report["sted"] if report.get("sted") is not None else "")
         if report.get("missed"):
             print("missed: " + ", ".join(report["missed"]))
     ref = report.get("reference")

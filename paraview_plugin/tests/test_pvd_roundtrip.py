@@ -213,6 +213,45 @@ def float64_series(a, frames, times, faces):
           "missed target: --accept-miss exits 0 with a warning (%d)" % res.returncode)
 
 
+def field_arrays(a):
+    """Real solver output with point arrays: refused, naming them, unless dropped."""
+    pvd = os.path.join(a.data, "fields", "beam", "beam.pvd")
+    if not os.path.isfile(pvd):
+        print("skip fields: no shared data")
+        return
+    stm = os.path.join(a.tmp, "beam.stm")
+    if os.path.exists(stm):
+        os.remove(stm)
+    res = run_pvd2stm(a, pvd, stm)
+    check(res.returncode != 0, "fields: pvd2stm refuses a series with point arrays")
+    check("point array U (double, 3 components)" in res.stderr and
+          "point array VELO" in res.stderr and "--drop-arrays" in res.stderr,
+          "fields: the refusal names the arrays and the option (%s)" % res.stderr[-300:])
+    check(not os.path.exists(stm) and not glob.glob(stm + "*.partial"),
+          "fields: no output file left")
+    res = run_pvd2stm(a, pvd, stm, "--drop-arrays", "U,VELO")
+    check(res.returncode != 0 and "point array S (" in res.stderr
+          and "point array U (" not in res.stderr,
+          "fields: --drop-arrays with other arrays left refuses those (%s)" % res.stderr[-300:])
+    res = run_pvd2stm(a, pvd, stm, "--drop-arrays", "E,ERROR,RF,S,U,VELO,no_such_array")
+    check(res.returncode != 0 and "no_such_array" in res.stderr,
+          "fields: --drop-arrays naming an array no step has is refused (%s)"
+          % res.stderr[-300:])
+    res = run_pvd2stm(a, pvd, stm, "--drop-all-arrays", "--json")
+    check(res.returncode == 0, "fields: --drop-all-arrays converts %s" % res.stderr[-400:])
+    if res.returncode == 0:
+        report = json.loads(res.stdout)
+        check(any(d == "point array U (double, 3 components)"
+                  for d in report["dropped_arrays"]),
+              "fields: the report lists the dropped arrays (%s)" % report["dropped_arrays"])
+        raw = report["frames"] * report["vertices"] * 3 * 8
+        check(raw < report["stored_raw_bytes"] < raw * 1.5,
+              "fields: the ratio counts the stored positions (%d raw bytes for %d of positions)"
+              % (report["stored_raw_bytes"], raw))
+        check(report["stored_raw_bytes"] < report["input_bytes"],
+              "fields: the series takes more than what was stored")
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--plugin", required=True)
@@ -294,6 +333,7 @@ def main():
               % report["max_error"])
 
     float64_series(a, frames, times, faces)
+    field_arrays(a)
 
     # Changing connectivity: step 5 loses a face.
     bad = os.path.join(a.tmp, "changing.pvd")

@@ -8,6 +8,7 @@
 
 #include <vtkCallbackCommand.h>
 #include <vtkCellArray.h>
+#include <vtkCellData.h>
 #include <vtkCellType.h>
 #include <vtkCommand.h>
 #include <vtkDataArray.h>
@@ -17,6 +18,7 @@
 #include <vtkIdList.h>
 #include <vtkInformation.h>
 #include <vtkInformationVector.h>
+#include <vtkIntArray.h>
 #include <vtkNew.h>
 #include <vtkObjectFactory.h>
 #include <vtkPointData.h>
@@ -231,6 +233,7 @@ public:
   int FailAt = -1;
   int Executions = 0;
   bool DoublePoints = false; // vtkDoubleArray points, the sheet moved by Offset
+  int ArrayFrom = -1;         // from this step on: point array "temperature", cell "id"
   double Offset[3] = { 0, 0, 0 };
 
 protected:
@@ -288,6 +291,19 @@ protected:
     vtkPolyData* out = vtkPolyData::GetData(info);
     out->SetPoints(pts);
     out->SetPolys(polys);
+    if (this->ArrayFrom >= 0 && step >= this->ArrayFrom)
+    {
+      vtkNew<vtkDoubleArray> temperature;
+      temperature->SetName("temperature");
+      temperature->SetNumberOfTuples(s.V());
+      temperature->Fill(300.0 + step);
+      out->GetPointData()->AddArray(temperature);
+      vtkNew<vtkIntArray> id;
+      id->SetName("id");
+      id->SetNumberOfTuples(vtkIdType(numTris));
+      id->Fill(7);
+      out->GetCellData()->AddArray(id);
+    }
     out->GetInformation()->Set(vtkDataObject::DATA_TIME_STEP(), double(step));
     return 1;
   }
@@ -874,6 +890,48 @@ TEST_CASE("writer passes the codec parameters to libstm")
     writer->SetMode(-1);
     CHECK(writer->GetCodec() == 1);
     CHECK(writer->GetMode() == 0);
+  }
+}
+
+TEST_CASE("writer refuses point and cell arrays it cannot store, or drops them when told")
+{
+  vtkNew<SheetSource> source;
+  vtkNew<vtkSTMWriter> writer;
+  Messages m(writer);
+  std::string out = TempPath("sheet_arrays.stm");
+  std::remove(out.c_str());
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  CHECK(writer->GetDropArrays() == 0);
+  SECTION("refused by default, naming every array, no file left")
+  {
+    source->ArrayFrom = 0;
+    CHECK(writer->Write() == 0);
+    CHECK(writer->GetErrorCode() != 0);
+    CHECK(m.errors == 1);
+    CHECK(m.last.find("point array temperature (double, 1 component)") != std::string::npos);
+    CHECK(m.last.find("cell array id (int, 1 component)") != std::string::npos);
+    CHECK(m.last.find("DropArrays") != std::string::npos);
+    CHECK_FALSE(FileExists(out));
+    CHECK_FALSE(PartialExists(out));
+  }
+  SECTION("an array that appears at a later step is refused there")
+  {
+    source->ArrayFrom = 5;
+    CHECK(writer->Write() == 0);
+    CHECK(m.last.find("time step 5") != std::string::npos);
+    CHECK_FALSE(FileExists(out));
+    CHECK_FALSE(PartialExists(out));
+  }
+  SECTION("written without them, with a warning, when DropArrays is on")
+  {
+    source->ArrayFrom = 0;
+    writer->DropArraysOn();
+    CHECK(writer->Write() == 1);
+    CHECK(m.errors == 0);
+    CHECK(m.warnings == 1);
+    CHECK(m.last.find("without point array temperature") != std::string::npos);
+    CHECK(FileExists(out));
   }
 }
 
