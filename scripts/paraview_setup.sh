@@ -6,7 +6,7 @@
 # python3-paraview conflicts with libvtk9-dev: do not install both (docs/paraview.md).
 set -euo pipefail
 
-packages=(paraview paraview-dev python3-paraview libopenmpi-dev
+packages=(paraview paraview-dev python3-paraview libopenmpi-dev openmpi-bin
           libdouble-conversion-dev liblz4-dev liblzma-dev libexpat1-dev libutfcpp-dev
           xvfb xauth)
 start=$(date +%s)

@@ -6,10 +6,13 @@
 
 #include "vtkAlgorithm.h"
 #include "vtkCellArray.h"
+#include "vtkCellData.h"
+#include "vtkDataSetAttributes.h"
 #include "vtkCellType.h"
 #include "vtkDoubleArray.h"
 #include "vtkFieldData.h"
 #include "vtkFloatArray.h"
+#include "vtkIdList.h"
 #include "vtkIdTypeArray.h"
 #include "vtkInformation.h"
 #include "vtkInformationVector.h"
@@ -54,6 +57,19 @@ struct vtkSTMReader::Internals
   uint32_t SegmentCase = 0;
   uint32_t SegmentGroups = 0;
 
+  // The share of a piece of a parallel run (issue 16): a disjoint part of the cells,
+  // the points they use, and the ghost cells asked for; computed once per request
+  // (pieces, piece, ghost levels) from frame 0 and reused at every time step.
+  struct Share
+  {
+    int Pieces = 0, Piece = -1, Ghosts = -1;
+    std::vector<vtkIdType> Points; // the global id of every local point
+    vtkSmartPointer<vtkCellArray> Cells;
+    vtkSmartPointer<vtkUnsignedCharArray> CellTypes;
+    vtkSmartPointer<vtkIdTypeArray> PointIds, CellIds;
+    vtkSmartPointer<vtkUnsignedCharArray> PointGhosts, CellGhosts;
+  } Piece;
+
   void Close()
   {
     stm_decoder_free(this->Decoder);
@@ -67,7 +83,10 @@ struct vtkSTMReader::Internals
     this->CellTypes = nullptr;
     this->Labels = nullptr;
     this->LabelsSegment = -1;
+    this->Piece = Share();
   }
+
+  bool MakeShare(int pieces, int piece, int ghosts, std::string& why);
 
   // The frame whose time is nearest to t (ties go to the earlier frame).
   vtkIdType NearestFrame(double t) const
@@ -160,6 +179,191 @@ bool vtkSTMReader::GetIsTruncated() const
 int vtkSTMReader::GetInputPrecision() const
 {
   return static_cast<int>(this->Internal->Precision);
+}
+
+//------------------------------------------------------------------------------
+// Recursive coordinate bisection: the cells ids[lo, hi) are split at the proportion
+// of their pieces along the longest axis of their centroids' box (ties by cell id, so
+// that every rank computes the same split), until each part is one piece.  Piece
+// sizes differ by at most one cell per level.
+static void Bisect(std::vector<vtkIdType>& ids, size_t lo, size_t hi, int first, int count,
+  const std::vector<double>& centroid, std::vector<int>& pieceOf)
+{
+  if (count <= 1 || hi - lo == 0)
+  {
+    for (size_t i = lo; i < hi; i++)
+      pieceOf[ids[i]] = first;
+    return;
+  }
+  double bmin[3] = { 1e308, 1e308, 1e308 }, bmax[3] = { -1e308, -1e308, -1e308 };
+  for (size_t i = lo; i < hi; i++)
+    for (int k = 0; k < 3; k++)
+    {
+      bmin[k] = std::min(bmin[k], centroid[3 * ids[i] + k]);
+      bmax[k] = std::max(bmax[k], centroid[3 * ids[i] + k]);
+    }
+  int axis = 0;
+  for (int k = 1; k < 3; k++)
+    if (bmax[k] - bmin[k] > bmax[axis] - bmin[axis])
+      axis = k;
+  const int left = count / 2;
+  const size_t mid = lo + static_cast<size_t>((static_cast<unsigned long long>(hi - lo) * left) / count);
+  std::nth_element(ids.begin() + lo, ids.begin() + mid, ids.begin() + hi,
+    [&](vtkIdType a, vtkIdType b) {
+      const double ca = centroid[3 * a + axis], cb = centroid[3 * b + axis];
+      return ca < cb || (ca == cb && a < b);
+    });
+  Bisect(ids, lo, mid, first, left, centroid, pieceOf);
+  Bisect(ids, mid, hi, first + left, count - left, centroid, pieceOf);
+}
+
+bool vtkSTMReader::Internals::MakeShare(int pieces, int piece, int ghosts, std::string& why)
+{
+  Share& sh = this->Piece;
+  if (sh.Pieces == pieces && sh.Piece == piece && sh.Ghosts == ghosts)
+    return true;
+  sh = Share();
+  const vtkIdType numCells = this->Cells->GetNumberOfCells();
+  const vtkIdType numPoints = static_cast<vtkIdType>(this->NumVertices);
+  // Frame 0 gives the centroids: every rank reads the same frame, so every rank
+  // computes the same partition without talking to the others.
+  std::vector<double> xyz(3 * static_cast<size_t>(numPoints));
+  stm_status st = stm_decoder_read_frames_f64(this->Decoder, 0, 1, xyz.data());
+  if (st != STM_OK)
+  {
+    why = std::string("cannot decode frame 0 to split the cells: ") + stm_status_string(st) +
+      " (" + stm_decoder_error_detail(this->Decoder) + ")";
+    return false;
+  }
+  std::vector<double> centroid(3 * static_cast<size_t>(numCells), 0.0);
+  std::vector<vtkIdType> start(static_cast<size_t>(numPoints) + 1, 0); // point -> cells (CSR)
+  vtkNew<vtkIdList> scratch;
+  for (vtkIdType c = 0; c < numCells; c++)
+  {
+    vtkIdType n;
+    const vtkIdType* pts;
+    this->Cells->GetCellAtId(c, n, pts, scratch);
+    for (vtkIdType j = 0; j < n; j++)
+    {
+      for (int k = 0; k < 3; k++)
+        centroid[3 * c + k] += xyz[3 * pts[j] + k] / static_cast<double>(n);
+      start[pts[j] + 1]++;
+    }
+  }
+  for (vtkIdType v = 0; v < numPoints; v++)
+    start[v + 1] += start[v];
+  std::vector<vtkIdType> cellsOf(static_cast<size_t>(start[numPoints]));
+  {
+    std::vector<vtkIdType> fill(start.begin(), start.end() - 1);
+    for (vtkIdType c = 0; c < numCells; c++)
+    {
+      vtkIdType n;
+      const vtkIdType* pts;
+      this->Cells->GetCellAtId(c, n, pts, scratch);
+      for (vtkIdType j = 0; j < n; j++)
+        cellsOf[fill[pts[j]]++] = c;
+    }
+  }
+  std::vector<vtkIdType> ids(static_cast<size_t>(numCells));
+  for (vtkIdType c = 0; c < numCells; c++)
+    ids[c] = c;
+  std::vector<int> pieceOf(static_cast<size_t>(numCells), 0);
+  Bisect(ids, 0, ids.size(), 0, pieces, centroid, pieceOf);
+
+  // The share: own cells (level 0), then ghost levels 1..ghosts grown through shared
+  // points; each in increasing cell id.
+  std::vector<int> level(static_cast<size_t>(numCells), -1);
+  std::vector<vtkIdType> local;
+  for (vtkIdType c = 0; c < numCells; c++)
+    if (pieceOf[c] == piece)
+    {
+      level[c] = 0;
+      local.push_back(c);
+    }
+  size_t frontier = 0;
+  for (int g = 1; g <= ghosts; g++)
+  {
+    std::vector<vtkIdType> next;
+    const size_t end = local.size();
+    for (size_t i = frontier; i < end; i++)
+    {
+      vtkIdType n;
+      const vtkIdType* pts;
+      this->Cells->GetCellAtId(local[i], n, pts, scratch);
+      for (vtkIdType j = 0; j < n; j++)
+        for (vtkIdType k = start[pts[j]]; k < start[pts[j] + 1]; k++)
+          if (level[cellsOf[k]] < 0)
+          {
+            level[cellsOf[k]] = g;
+            next.push_back(cellsOf[k]);
+          }
+    }
+    std::sort(next.begin(), next.end());
+    frontier = end;
+    local.insert(local.end(), next.begin(), next.end());
+  }
+
+  // Local points in order of first use; a point belongs to the lowest piece of the
+  // cells that use it, and is a duplicate on every other piece.
+  std::vector<vtkIdType> localOf(static_cast<size_t>(numPoints), -1);
+  vtkNew<vtkIdTypeArray> offsets, conn;
+  offsets->SetNumberOfTuples(static_cast<vtkIdType>(local.size()) + 1);
+  offsets->SetValue(0, 0);
+  sh.CellTypes = vtkSmartPointer<vtkUnsignedCharArray>::New();
+  sh.CellTypes->SetNumberOfTuples(static_cast<vtkIdType>(local.size()));
+  sh.CellIds = vtkSmartPointer<vtkIdTypeArray>::New();
+  sh.CellIds->SetName("GlobalCellIds");
+  sh.CellIds->SetNumberOfTuples(static_cast<vtkIdType>(local.size()));
+  sh.CellGhosts = vtkSmartPointer<vtkUnsignedCharArray>::New();
+  sh.CellGhosts->SetName(vtkDataSetAttributes::GhostArrayName());
+  sh.CellGhosts->SetNumberOfTuples(static_cast<vtkIdType>(local.size()));
+  std::vector<vtkIdType> connectivity;
+  for (size_t i = 0; i < local.size(); i++)
+  {
+    const vtkIdType c = local[i];
+    vtkIdType n;
+    const vtkIdType* pts;
+    this->Cells->GetCellAtId(c, n, pts, scratch);
+    for (vtkIdType j = 0; j < n; j++)
+    {
+      if (localOf[pts[j]] < 0)
+      {
+        localOf[pts[j]] = static_cast<vtkIdType>(sh.Points.size());
+        sh.Points.push_back(pts[j]);
+      }
+      connectivity.push_back(localOf[pts[j]]);
+    }
+    offsets->SetValue(static_cast<vtkIdType>(i) + 1, static_cast<vtkIdType>(connectivity.size()));
+    sh.CellTypes->SetValue(static_cast<vtkIdType>(i), this->CellTypes->GetValue(c));
+    sh.CellIds->SetValue(static_cast<vtkIdType>(i), c);
+    sh.CellGhosts->SetValue(static_cast<vtkIdType>(i),
+      level[c] > 0 ? static_cast<unsigned char>(vtkDataSetAttributes::DUPLICATECELL) : 0);
+  }
+  conn->SetNumberOfTuples(static_cast<vtkIdType>(connectivity.size()));
+  std::copy(connectivity.begin(), connectivity.end(), conn->GetPointer(0));
+  sh.Cells = vtkSmartPointer<vtkCellArray>::New();
+  sh.Cells->SetData(offsets, conn);
+  const vtkIdType numLocal = static_cast<vtkIdType>(sh.Points.size());
+  sh.PointIds = vtkSmartPointer<vtkIdTypeArray>::New();
+  sh.PointIds->SetName("GlobalPointIds");
+  sh.PointIds->SetNumberOfTuples(numLocal);
+  sh.PointGhosts = vtkSmartPointer<vtkUnsignedCharArray>::New();
+  sh.PointGhosts->SetName(vtkDataSetAttributes::GhostArrayName());
+  sh.PointGhosts->SetNumberOfTuples(numLocal);
+  for (vtkIdType i = 0; i < numLocal; i++)
+  {
+    const vtkIdType v = sh.Points[i];
+    int owner = pieces;
+    for (vtkIdType k = start[v]; k < start[v + 1]; k++)
+      owner = std::min(owner, pieceOf[cellsOf[k]]);
+    sh.PointIds->SetValue(i, v);
+    sh.PointGhosts->SetValue(
+      i, owner == piece ? 0 : static_cast<unsigned char>(vtkDataSetAttributes::DUPLICATEPOINT));
+  }
+  sh.Pieces = pieces;
+  sh.Piece = piece;
+  sh.Ghosts = ghosts;
+  return true;
 }
 
 //------------------------------------------------------------------------------
@@ -304,14 +508,31 @@ int vtkSTMReader::RequestData(
   if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_TIME_STEP()))
     frame = in.NearestFrame(outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_TIME_STEP()));
 
-  // The file is not split: in a parallel run piece 0 holds everything, the other
-  // pieces are empty (rather than each rank showing a copy).
-  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER()) &&
-    outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER()) > 0)
+  // A piece request (a parallel run, or a streaming filter): a disjoint share of the
+  // cells, with the points they use, their global ids and the ghost levels asked for.
+  int pieces = 1, piece = 0, ghosts = 0;
+  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_PIECES()))
+    pieces = outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_PIECES());
+  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER()))
+    piece = outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER());
+  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_GHOST_LEVELS()))
+    ghosts = outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_GHOST_LEVELS());
+  if (pieces < 1 || piece < 0 || piece >= pieces || ghosts < 0)
   {
-    output->Initialize();
-    output->GetInformation()->Set(vtkDataObject::DATA_TIME_STEP(), in.Times[frame]);
-    return 1;
+    vtkErrorMacro("Invalid piece request: piece " << piece << " of " << pieces << ", "
+                                                 << ghosts << " ghost levels.");
+    return 0;
+  }
+  const bool split = pieces > 1;
+  if (split)
+  {
+    std::string why;
+    if (!in.MakeShare(pieces, piece, ghosts, why))
+    {
+      vtkErrorMacro("Cannot read piece " << piece << " of " << pieces << " of " << this->FileName
+                                         << ": " << why);
+      return 0;
+    }
   }
 
   // One frame, decoded straight into the points' storage: double when the file
@@ -342,6 +563,18 @@ int vtkSTMReader::RequestData(
                                          << stm_status_string(st) << " ("
                                          << stm_decoder_error_detail(in.Decoder) << ")");
     return 0;
+  }
+  if (split)
+  {
+    // The share's points, gathered from the decoded frame.
+    const Internals::Share& sh = in.Piece;
+    vtkSmartPointer<vtkDataArray> mine;
+    mine.TakeReference(xyz->NewInstance());
+    mine->SetNumberOfComponents(3);
+    mine->SetNumberOfTuples(static_cast<vtkIdType>(sh.Points.size()));
+    for (size_t i = 0; i < sh.Points.size(); i++)
+      mine->SetTuple(static_cast<vtkIdType>(i), sh.Points[i], xyz);
+    xyz = mine;
   }
   vtkNew<vtkPoints> points;
   points->SetData(xyz);
@@ -403,8 +636,27 @@ int vtkSTMReader::RequestData(
   }
 
   output->SetPoints(points);
-  output->SetCells(in.CellTypes, in.Cells);
-  output->GetPointData()->AddArray(in.Labels);
+  if (split)
+  {
+    const Internals::Share& sh = in.Piece;
+    output->SetCells(sh.CellTypes, sh.Cells);
+    vtkNew<vtkUnsignedIntArray> labels;
+    labels->SetName("stm_group");
+    labels->SetNumberOfTuples(static_cast<vtkIdType>(sh.Points.size()));
+    for (size_t i = 0; i < sh.Points.size(); i++)
+      labels->SetValue(static_cast<vtkIdType>(i), in.Labels->GetValue(sh.Points[i]));
+    output->GetPointData()->AddArray(labels);
+    output->GetPointData()->SetGlobalIds(sh.PointIds);
+    output->GetPointData()->AddArray(sh.PointGhosts);
+    output->GetCellData()->SetGlobalIds(sh.CellIds);
+    if (ghosts > 0)
+      output->GetCellData()->AddArray(sh.CellGhosts);
+  }
+  else
+  {
+    output->SetCells(in.CellTypes, in.Cells);
+    output->GetPointData()->AddArray(in.Labels);
+  }
   output->GetPointData()->SetActiveScalars("stm_group");
   vtkFieldData* fd = output->GetFieldData();
   AddIntField(fd, "stm_segment", static_cast<int>(segment));

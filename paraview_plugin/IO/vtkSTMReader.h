@@ -33,6 +33,13 @@
  *    file's figures are read once per file, at the first RequestData (it reads every
  *    segment chunk, decodes none).
  *
+ * Pieces (a parallel run): UPDATE_PIECE_NUMBER of UPDATE_NUMBER_OF_PIECES gets a
+ * disjoint share of the cells (recursive coordinate bisection of their centroids in
+ * frame 0, balanced within one cell per level), the points they use, the ghost cells
+ * of UPDATE_NUMBER_OF_GHOST_LEVELS, "GlobalPointIds" and "GlobalCellIds" (the serial
+ * ids, set as global ids) and vtkGhostType arrays (DUPLICATEPOINT on points another
+ * piece owns, DUPLICATECELL on ghost cells); docs/paraview.md.
+ *
  * Errors (missing file, not a .stm file, corrupt data) go through vtkErrorMacro and
  * make the request fail.  A file cut short (no index: a crashed encoder) is read with
  * a warning and shows its complete frames.

@@ -49,6 +49,10 @@ add_test(NAME paraview_pvbatch_float64
           ${CMAKE_CURRENT_SOURCE_DIR}/test_pvbatch_float64.py
           --plugin "${STM_PV_PLUGIN}" --tmp "${STM_PV_TEST_TMP}")
 
+# Issue 16: pieces under MPI.  mpiexec -n 2 and -n 4 pvbatch --symmetric read samba
+# and the beam (hexahedra) in pieces, with and without a ghost level; the union equals
+# the serial read point for point, shares are disjoint, non-empty and balanced.
+find_program(STM_MPIEXEC mpiexec REQUIRED)
 # .pvd -> .stm (ParaView's PVD reader and pystm's encoder, through pvd2stm.py) within
 # the codec's error bound (default codec, --max-error-rel, paper codec with omega),
 # float64 points kept float64, a missed target's exit status, .stm -> .pvd back, and
@@ -64,5 +68,12 @@ add_test(NAME paraview_pvd_roundtrip
           --tmp "${STM_PV_TEST_TMP}" --data "${STM_SHARED_DATA_DIR}")
 set_tests_properties(paraview_pvd_roundtrip PROPERTIES SKIP_RETURN_CODE 77)
 
-set_tests_properties(paraview_vtk_reader_writer paraview_pvpython_reader
+add_test(NAME paraview_mpi_pieces
+  COMMAND ${STM_PVPYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi_pieces.py
+          --plugin "${STM_PV_PLUGIN}" --pvbatch ${STM_PVBATCH} --mpiexec ${STM_MPIEXEC}
+          --pvpython ${STM_PVPYTHON} --stm $<TARGET_FILE:stm> --pystm "${STM_PYTHON_VENV}"
+          --tmp "${STM_PV_TEST_TMP}" --data "${STM_SHARED_DATA_DIR}")
+set_tests_properties(paraview_mpi_pieces PROPERTIES SKIP_RETURN_CODE 77)
+
+set_tests_properties(paraview_mpi_pieces paraview_vtk_reader_writer paraview_pvpython_reader
   paraview_pvbatch_render paraview_pvbatch_float64 paraview_pvd_roundtrip PROPERTIES TIMEOUT 300 LABELS paraview)

@@ -16,6 +16,7 @@
 #include <vtkFieldData.h>
 #include <vtkFloatArray.h>
 #include <vtkIdList.h>
+#include <vtkIdTypeArray.h>
 #include <vtkInformation.h>
 #include <vtkInformationVector.h>
 #include <vtkIntArray.h>
@@ -26,6 +27,7 @@
 #include <vtkPolyData.h>
 #include <vtkPolyDataAlgorithm.h>
 #include <vtkStreamingDemandDrivenPipeline.h>
+#include <vtkUnsignedCharArray.h>
 #include <vtkUnsignedIntArray.h>
 #include <vtkUnstructuredGrid.h>
 
@@ -983,6 +985,59 @@ TEST_CASE("writer stops, leaving no file, when its input fails at a time step")
   stm_decoder_free(dec);
 }
 
+// The share of every piece of `pieces` (no ghost level), checked against the serial
+// output: disjoint, balanced, every cell once, the points and cells equal through the
+// global ids, every point owned once.  tests/test_mpi_pieces.py does it under MPI.
+static void CheckPieces(vtkSTMReader* reader, int pieces)
+{
+  INFO(pieces << " pieces");
+  reader->UpdatePiece(0, 1, 0);
+  vtkNew<vtkUnstructuredGrid> whole;
+  whole->DeepCopy(reader->GetOutput());
+  std::vector<int> cellSeen(size_t(whole->GetNumberOfCells()), 0);
+  std::vector<int> pointOwned(size_t(whole->GetNumberOfPoints()), 0);
+  vtkIdType smallest = whole->GetNumberOfCells(), largest = 0;
+  for (int p = 0; p < pieces; p++)
+  {
+    reader->UpdatePiece(p, pieces, 0);
+    vtkUnstructuredGrid* g = reader->GetOutput();
+    auto* pid = vtkIdTypeArray::SafeDownCast(g->GetPointData()->GetGlobalIds());
+    auto* cid = vtkIdTypeArray::SafeDownCast(g->GetCellData()->GetGlobalIds());
+    auto* ghost = vtkUnsignedCharArray::SafeDownCast(g->GetPointData()->GetArray("vtkGhostType"));
+    REQUIRE(pid != nullptr);
+    REQUIRE(cid != nullptr);
+    REQUIRE(ghost != nullptr);
+    CHECK(g->GetCellData()->GetArray("vtkGhostType") == nullptr); // no ghost level asked
+    smallest = std::min(smallest, g->GetNumberOfCells());
+    largest = std::max(largest, g->GetNumberOfCells());
+    for (vtkIdType i = 0; i < g->GetNumberOfPoints(); i++)
+    {
+      double a[3], b[3];
+      g->GetPoint(i, a);
+      whole->GetPoint(pid->GetValue(i), b);
+      REQUIRE((a[0] == b[0] && a[1] == b[1] && a[2] == b[2]));
+      if (ghost->GetValue(i) == 0)
+        pointOwned[size_t(pid->GetValue(i))]++;
+    }
+    vtkNew<vtkIdList> mine, theirs;
+    for (vtkIdType c = 0; c < g->GetNumberOfCells(); c++)
+    {
+      const vtkIdType global = cid->GetValue(c);
+      cellSeen[size_t(global)]++;
+      CHECK(g->GetCellType(c) == whole->GetCellType(global));
+      g->GetCellPoints(c, mine);
+      whole->GetCellPoints(global, theirs);
+      REQUIRE(mine->GetNumberOfIds() == theirs->GetNumberOfIds());
+      for (vtkIdType j = 0; j < mine->GetNumberOfIds(); j++)
+        REQUIRE(pid->GetValue(mine->GetId(j)) == theirs->GetId(j));
+    }
+  }
+  CHECK(std::all_of(cellSeen.begin(), cellSeen.end(), [](int n) { return n == 1; }));
+  CHECK(std::all_of(pointOwned.begin(), pointOwned.end(), [](int n) { return n == 1; }));
+  CHECK(smallest > 0);
+  CHECK(largest - smallest <= 1);
+}
+
 TEST_CASE("reader shows a point cloud as one vertex cell per point")
 {
   Sheet s;
@@ -1008,15 +1063,33 @@ TEST_CASE("reader shows a point cloud as one vertex cell per point")
   stm_decoder* dec = OpenDecoder(path);
   CheckFrame(reader, dec, 3, 3.0);
   stm_decoder_free(dec);
+  // Pieces of a cloud split its vertex cells.
+  CheckPieces(reader, 3);
 }
 
-TEST_CASE("reader gives the whole mesh to piece 0 and nothing to the other pieces")
+TEST_CASE("reader splits the cells into balanced pieces with global ids")
 {
   std::string path = EncodeSheet("sheet_pieces.stm", 20);
   vtkNew<vtkSTMReader> reader;
+  Messages m(reader);
   reader->SetFileName(path.c_str());
-  reader->UpdatePiece(1, 2, 0);
-  CHECK(reader->GetOutput()->GetNumberOfPoints() == 0);
-  reader->UpdatePiece(0, 2, 0);
-  CHECK(reader->GetOutput()->GetNumberOfPoints() == vtkIdType(Sheet().V()));
+  for (int pieces : { 2, 3, 7 })
+    CheckPieces(reader, pieces);
+  // The serial output has no piece arrays.
+  reader->UpdatePiece(0, 1, 0);
+  CHECK(reader->GetOutput()->GetPointData()->GetGlobalIds() == nullptr);
+  // More pieces than cells: some pieces are empty, not an error, and every cell is
+  // still in one piece.
+  const vtkIdType cells = reader->GetOutput()->GetNumberOfCells();
+  const int pieces = int(cells) + 2;
+  vtkIdType total = 0, empty = 0;
+  for (int p = 0; p < pieces; p++)
+  {
+    reader->UpdatePiece(p, pieces, 0);
+    total += reader->GetOutput()->GetNumberOfCells();
+    empty += reader->GetOutput()->GetNumberOfCells() == 0;
+  }
+  CHECK(total == cells);
+  CHECK(empty == 2);
+  CHECK(m.errors == 0);
 }

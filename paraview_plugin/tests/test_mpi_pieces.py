@@ -1,0 +1,241 @@
+"""Issue 16: the reader under MPI.  `mpiexec -n N pvbatch --symmetric` runs this file
+with --dump on every rank: each rank reads its piece (UPDATE_PIECE_NUMBER = rank of
+UPDATE_NUMBER_OF_PIECES = N, with and without a ghost level) at two time steps and
+saves it.  The driver (pvpython, no --dump) then checks the pieces against the serial
+read of the same file:
+
+- every rank's own cells (not ghosts) are non-empty, disjoint, balanced within 10 %,
+  and together every cell;
+- each piece's points, cell types and cells, mapped through GlobalPointIds and
+  GlobalCellIds, equal the serial read point for point (bit for bit) at both times;
+- every point is owned (vtkGhostType 0) by exactly one rank, and the owned points of
+  all ranks are every point;
+- with one ghost level, the ghost cells are exactly the cells outside the share that
+  share a point with it, marked DUPLICATECELL.
+
+Run on samba (triangles) and on the beam (hexahedra, through pvd2stm) when the shared
+data and pystm are there.
+"""
+
+import argparse
+import glob
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+DUPLICATECELL = 1   # vtkDataSetAttributes::DUPLICATECELL
+DUPLICATEPOINT = 1  # vtkDataSetAttributes::DUPLICATEPOINT
+
+
+def arrays_of(data, times_index, out):
+    """The piece `data` as numpy arrays, keyed with the time index."""
+    from vtkmodules.util import numpy_support as ns
+    pd, cd = data.GetPointData(), data.GetCellData()
+    k = "t%d_" % times_index
+    if data.GetNumberOfPoints() == 0:
+        out[k + "xyz"] = np.zeros((0, 3))
+        out[k + "pid"] = np.zeros(0, np.int64)
+        out[k + "pghost"] = np.zeros(0, np.uint8)
+    else:
+        out[k + "xyz"] = ns.vtk_to_numpy(data.GetPoints().GetData()).astype(np.float64)
+        out[k + "pid"] = ns.vtk_to_numpy(pd.GetGlobalIds()).astype(np.int64)
+        out[k + "pghost"] = ns.vtk_to_numpy(pd.GetArray("vtkGhostType")).astype(np.uint8)
+    n = data.GetNumberOfCells()
+    out[k + "cid"] = (ns.vtk_to_numpy(cd.GetGlobalIds()).astype(np.int64) if n
+                      else np.zeros(0, np.int64))
+    g = cd.GetArray("vtkGhostType")
+    out[k + "cghost"] = (ns.vtk_to_numpy(g).astype(np.uint8) if g is not None
+                         else np.zeros(n, np.uint8))
+    out[k + "types"] = (ns.vtk_to_numpy(data.GetCellTypesArray()).astype(np.uint8) if n
+                        else np.zeros(0, np.uint8))
+    cells = data.GetCells()
+    out[k + "offsets"] = (ns.vtk_to_numpy(cells.GetOffsetsArray()).astype(np.int64) if n
+                          else np.zeros(1, np.int64))
+    out[k + "conn"] = (ns.vtk_to_numpy(cells.GetConnectivityArray()).astype(np.int64) if n
+                       else np.zeros(0, np.int64))
+
+
+def dump(a):
+    from paraview.simple import LoadPlugin, OpenDataFile
+    from vtkmodules.vtkParallelCore import vtkMultiProcessController
+    c = vtkMultiProcessController.GetGlobalController()
+    rank, size = c.GetLocalProcessId(), c.GetNumberOfProcesses()
+    LoadPlugin(a.plugin, remote=False)
+    proxy = OpenDataFile(a.file)
+    times = list(proxy.TimestepValues)
+    picks = [times[0], times[len(times) // 2]]
+    out = {"times": np.array(picks)}
+    # Through ParaView's own pipeline (the piece is the rank's)...
+    proxy.UpdatePipeline(picks[0])
+    arrays_of(proxy.GetClientSideObject().GetOutputDataObject(0), 9, out)
+    # ...and through the VTK algorithm, with the ghost levels of the test.
+    alg = proxy.GetClientSideObject()
+    for i, t in enumerate(picks):
+        alg.UpdateTimeStep(t, rank, size, a.ghosts)
+        arrays_of(alg.GetOutputDataObject(0), i, out)
+    np.savez(a.prefix + "_rank%d.npz" % rank, **out)
+    return 0
+
+
+def serial(a, path, times):
+    """The serial read at `times`: points [F, V, 3] float64, types, offsets, conn."""
+    from paraview.simple import OpenDataFile, Delete
+    from vtkmodules.util import numpy_support as ns
+    r = OpenDataFile(path)
+    pts = []
+    for t in times:
+        r.UpdatePipeline(t)
+        d = r.GetClientSideObject().GetOutputDataObject(0)
+        pts.append(ns.vtk_to_numpy(d.GetPoints().GetData()).astype(np.float64))
+    cells = d.GetCells()
+    res = (np.stack(pts), ns.vtk_to_numpy(d.GetCellTypesArray()).astype(np.uint8),
+           ns.vtk_to_numpy(cells.GetOffsetsArray()).astype(np.int64),
+           ns.vtk_to_numpy(cells.GetConnectivityArray()).astype(np.int64))
+    Delete(r)
+    return res
+
+
+failures = []
+
+
+def check(ok, what):
+    print(("ok   " if ok else "FAIL ") + what)
+    if not ok:
+        failures.append(what)
+
+
+def run_ranks(a, path, n, ghosts, prefix):
+    for f in glob.glob(prefix + "_rank*.npz"):
+        os.remove(f)
+    cmd = [a.mpiexec, "--oversubscribe", "-n", str(n)]
+    if os.geteuid() == 0:
+        cmd.insert(1, "--allow-run-as-root")
+    cmd += [a.pvbatch, "--symmetric", os.path.abspath(__file__), "--dump", "--plugin",
+            a.plugin, "--file", path, "--ghosts", str(ghosts), "--prefix", prefix]
+    # pvpython is an MPI singleton: its OMPI/PMIx variables would make the child
+    # mpiexec think it runs inside a job.
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith(("OMPI_", "PMIX_", "ORTE_", "OPAL_"))}
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    check(res.returncode == 0, "%s, %d ranks, %d ghost levels: mpiexec pvbatch succeeds %s"
+          % (os.path.basename(path), n, ghosts, res.stderr[-600:]))
+    return [dict(np.load(prefix + "_rank%d.npz" % r)) for r in range(n)
+            if os.path.exists(prefix + "_rank%d.npz" % r)]
+
+
+def compare(a, path, n, ghosts):
+    what = "%s, %d ranks, %d ghost levels" % (os.path.basename(path), n, ghosts)
+    ranks = run_ranks(a, path, n, ghosts, os.path.join(a.tmp, "pieces"))
+    if len(ranks) != n:
+        check(False, "%s: every rank saved its piece (%d of %d)" % (what, len(ranks), n))
+        return
+    times = ranks[0]["times"]
+    xyz, types, offsets, conn = serial(a, path, times)
+    num_cells, num_points = len(types), xyz.shape[1]
+    cell_points = [conn[offsets[c]:offsets[c + 1]] for c in range(num_cells)]
+    # Cells by point, for the ghost check.
+    by_point = [[] for _ in range(num_points)]
+    for c, pts in enumerate(cell_points):
+        for p in pts:
+            by_point[p].append(c)
+    own_counts = []
+    owned_cells = np.zeros(num_cells, np.int64)
+    owned_points = np.zeros(num_points, np.int64)
+    for r, d in enumerate(ranks):
+        for i in (0, 1, 9):
+            k = "t%d_" % i
+            if i == 9 and ghosts:
+                continue  # ParaView's own request asks no ghost level
+            ti = 0 if i == 9 else i
+            cid, pid, cg = d[k + "cid"], d[k + "pid"], d[k + "cghost"]
+            own = cid[cg == 0]
+            if i == 0:
+                own_counts.append(len(own))
+                owned_cells[own] += 1
+                owned_points[pid[d[k + "pghost"] == 0]] += 1
+            same = (np.array_equal(d[k + "xyz"], xyz[ti][pid])
+                    and np.array_equal(d[k + "types"], types[cid]))
+            local_conn_ok = all(np.array_equal(pid[d[k + "conn"][d[k + "offsets"][j]:
+                                                              d[k + "offsets"][j + 1]]],
+                                               cell_points[c]) for j, c in enumerate(cid))
+            check(same and local_conn_ok,
+                  "%s: rank %d at time %g%s: points, types and cells equal the serial read "
+                  "through the global ids" % (what, r, times[ti],
+                                               " (ParaView's request)" if i == 9 else ""))
+            if i == 0 and ghosts:
+                want = set()
+                own_set = set(own.tolist())
+                for c in own:
+                    for p in cell_points[c]:
+                        want.update(x for x in by_point[p] if x not in own_set)
+                got = set(cid[cg == DUPLICATECELL].tolist())
+                check(got == want and not (set(cid[cg == 0].tolist()) & got),
+                      "%s: rank %d's ghost cells are the cells that share a point with its "
+                      "share (%d, %d expected)" % (what, r, len(got), len(want)))
+    check(min(own_counts) > 0, "%s: every rank's share is non-empty (%s)" % (what, own_counts))
+    check(max(own_counts) <= 1.1 * min(own_counts),
+          "%s: shares balanced within 10 %% (%s)" % (what, own_counts))
+    check(np.all(owned_cells == 1), "%s: every cell is in exactly one share" % what)
+    used = np.zeros(num_points, bool)
+    used[conn] = True
+    check(np.all(owned_points[used] == 1) and np.all(owned_points[~used] == 0),
+          "%s: every point is owned by exactly one rank" % what)
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--dump", action="store_true")
+    p.add_argument("--plugin", required=True)
+    p.add_argument("--file")
+    p.add_argument("--ghosts", type=int, default=0)
+    p.add_argument("--prefix")
+    p.add_argument("--pvbatch")
+    p.add_argument("--mpiexec")
+    p.add_argument("--pvpython")
+    p.add_argument("--tmp")
+    p.add_argument("--data")
+    p.add_argument("--stm", help="the stm tool")
+    p.add_argument("--pystm", help="virtual environment of pystm (for the beam)")
+    a = p.parse_args()
+    if a.dump:
+        return dump(a)
+    from paraview.simple import LoadPlugin
+    LoadPlugin(a.plugin, remote=False)
+    os.makedirs(a.tmp, exist_ok=True)
+    files = []
+    samba = os.path.join(a.data, "samba", "samba")
+    if os.path.isfile(samba + ".pc2"):
+        out = os.path.join(a.tmp, "pieces_samba.stm")
+        subprocess.run([a.stm, "encode", "--mesh", samba + ".obj", samba + ".pc2", "-o", out],
+                       check=True, capture_output=True)
+        files.append(out)
+    beam = os.path.join(a.data, "fields", "beam", "beam.pvd")
+    scripts = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts")
+    if os.path.isfile(beam) and a.pystm and os.path.isdir(a.pystm):
+        out = os.path.join(a.tmp, "pieces_beam.stm")
+        env = {k: v for k, v in os.environ.items()
+               if not k.startswith(("OMPI_", "PMIX_", "ORTE_", "OPAL_"))}
+        res = subprocess.run([a.pvpython, os.path.join(scripts, "pvd2stm.py"), beam, out,
+                              "--drop-all-arrays", "--pystm", a.pystm],
+                             capture_output=True, text=True, env=env)
+        check(res.returncode == 0, "beam: pvd2stm converts it %s" % res.stderr[-300:])
+        if res.returncode == 0:
+            files.append(out)
+    if not files:
+        print("skipped: no shared data")
+        return 77
+    for path in files:
+        for n in (2, 4):
+            for ghosts in (0, 1):
+                compare(a, path, n, ghosts)
+    print("%d failure(s)" % len(failures))
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    if "--dump" in sys.argv:
+        main()  # under pvbatch: sys.exit would leave MPI without finalizing
+    else:
+        sys.exit(main())
