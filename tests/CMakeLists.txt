@@ -10,6 +10,7 @@ add_executable(stm_tests
   test_roundtrip.cpp
   test_container.cpp
   test_metrics.cpp
+  test_normal_error.cpp
   test_placement.cpp
   test_mesh.cpp
   test_anim_io.cpp

@@ -816,6 +816,53 @@ STM_API stm_status stm_metric_sted(uint32_t num_vertices, uint64_t num_frames,
                                    double *sted_s, double *sted_t);
 
 /**
+ * What stm_metric_normal_error() measures: the angle between the original's and the
+ * decoded animation's vertex normals (docs/metrics.md, "Vertex-normal error"), over
+ * every vertex that lies on a face and every frame.
+ */
+typedef struct stm_normal_error {
+    /** Mean angle in degrees over the `counted` vertex-frame pairs; NaN if none. */
+    double mean_deg;
+    /** 95th percentile in degrees, nearest rank, from a histogram of 0.001-degree
+     *  bins: a measured angle at most 0.001 degree above the exact nearest-rank
+     *  value, never below it; NaN if none. */
+    double p95_deg;
+    /** Largest angle in degrees (what nearly degenerate faces dominate); NaN if none. */
+    double max_deg;
+    /** Vertex-frame pairs measured. */
+    uint64_t counted;
+    /** Vertex-frame pairs left out because the original or the decoded normal is the
+     *  zero vector (every face around the vertex collapsed, or their normals cancel
+     *  exactly). */
+    uint64_t degenerate;
+    /** Vertices on no face (only in vertex, line or poly-line cells, inside a volume,
+     *  or in no cell), left out in every frame. */
+    uint32_t faceless;
+} stm_normal_error;
+
+/**
+ * Vertex-normal error: per frame, each face is cut into the fan of its first point,
+ * triangle (p0, p1, p2) adds (p1-p0) x (p2-p0) to its three vertices (area weights),
+ * and the angle between the original's and the decoded sum at each vertex is
+ * measured.  The faces are the 2D cells (triangle, quad, polygon) and the boundary
+ * faces of the 3D cells (tetra, hexahedron, wedge, pyramid: their faces in VTK's
+ * outward order, less those that two or more 3D cells share); connectivity as in
+ * stm_encoder_set_mesh (`cell_types` NULL: all polygons).  Results in *result (its
+ * counts say what was left out); with no vertex-frame pair measured (no face, every
+ * normal zero) STM_OK with NaN angles.  `allocator` may be NULL.  Returns STM_OK;
+ * STM_ERROR_INVALID_ARGUMENT for NULL arrays or result, a size 0, a 3*V*F array size
+ * that overflows size_t, NaN/Inf coordinates and invalid cells;
+ * STM_ERROR_OUT_OF_MEMORY.  On failure *result is not written.
+ */
+STM_API stm_status stm_metric_normal_error(uint32_t num_vertices, uint64_t num_frames,
+                                           const float *original, const float *decoded,
+                                           size_t num_cells, const uint8_t *cell_types,
+                                           const uint32_t *cell_offsets,
+                                           const uint32_t *connectivity,
+                                           const stm_allocator *allocator,
+                                           stm_normal_error *result);
+
+/**
  * Motion error in percent: 100 * sqrt(sum |(a_t - a_0) - (a'_t - a'_0)|^2 /
  * sum |a_t - a_0|^2) over frames t and vertices, a_0 being frame 0 of `original` and
  * a'_0 frame 0 of `decoded` (or `reference` and `decoded_reference`, one frame each,

@@ -13,6 +13,9 @@
  *  - The largest absolute coordinate error and the bounding-box diagonal of the whole
  *    original animation, the bound that error-bounded compressors promise; the
  *    bounding box of frames read in batches.
+ *  - The vertex-normal error: the angle between the original's and the decoded
+ *    animation's area-weighted vertex normals (mean, 95th percentile, max), what
+ *    shading shows and KG hardly sees.
  *  - bpvf = 8 * bytes / (V * F).
  *
  * Every sum is accumulated in double, from the float inputs converted exactly.
@@ -743,6 +746,288 @@ stm_status stm_metric_sted(uint32_t num_vertices, uint64_t num_frames,
         *sted_t = temporal;
 done:
     sted_work_free(&w);
+    return st;
+}
+
+/* ---------------------------------------------------------------------------------
+ * Vertex-normal error
+ * ------------------------------------------------------------------------------ */
+
+#define NORMAL_DEG_PER_RAD (180.0 / 3.14159265358979323846)
+/* The percentile's histogram: bins of 0.001 degree over [0, 180]; the last bin also
+ * holds 180 itself.  2 x 180 000 entries (2.9 MB) whatever the input's size. */
+#define NORMAL_BINS_PER_DEG 1000
+#define NORMAL_BINS (180 * NORMAL_BINS_PER_DEG)
+#define NO_POINT UINT32_MAX
+
+/* The faces of the 3D cells in VTK point order, each listed counterclockwise seen
+ * from outside a positively oriented cell (docs/metrics.md); NO_POINT ends a
+ * triangle.  Checked by hand: each face's normal points away from the cell on VTK's
+ * reference cell. */
+static const uint8_t tetra_faces[4][4] = {{0, 1, 3, 255}, {1, 2, 3, 255},
+                                          {2, 0, 3, 255}, {0, 2, 1, 255}};
+static const uint8_t hex_faces[6][4] = {{0, 4, 7, 3}, {1, 2, 6, 5}, {0, 1, 5, 4},
+                                        {3, 7, 6, 2}, {0, 3, 2, 1}, {4, 5, 6, 7}};
+static const uint8_t wedge_faces[5][4] = {{0, 1, 2, 255}, {3, 5, 4, 255}, {0, 3, 4, 1},
+                                          {1, 4, 5, 2}, {0, 2, 5, 3}};
+static const uint8_t pyramid_faces[5][4] = {{0, 3, 2, 1}, {0, 1, 4, 255}, {1, 2, 4, 255},
+                                            {2, 3, 4, 255}, {3, 0, 4, 255}};
+
+/* A face of a 3D cell: its points in order, and the same sorted (the key that finds
+ * the faces two cells share). */
+typedef struct solid_face {
+    uint32_t key[4];
+    uint32_t points[4];
+} solid_face;
+
+typedef struct normal_work {
+    stm__mem mem;
+    solid_face *faces;  /* the boundary faces of the 3D cells (num_faces) */
+    size_t num_faces;
+    uint8_t *on_face;   /* V: 1 for a vertex of some triangle */
+    double *sum_a;      /* 3V: the original's vertex normals of the current frame */
+    double *sum_b;      /* 3V: the decoded ones */
+    uint64_t *bin_count; /* NORMAL_BINS */
+    double *bin_max;    /* NORMAL_BINS: the largest angle each bin received */
+} normal_work;
+
+static void normal_work_free(normal_work *w)
+{
+    stm__free(&w->mem, w->faces);
+    stm__free(&w->mem, w->on_face);
+    stm__free(&w->mem, w->sum_a);
+    stm__free(&w->mem, w->sum_b);
+    stm__free(&w->mem, w->bin_count);
+    stm__free(&w->mem, w->bin_max);
+}
+
+/* The face table of a 3D cell type; NULL for the other types. */
+static const uint8_t (*solid_face_table(uint8_t type, size_t *count))[4]
+{
+    switch (type) {
+    case STM_CELL_TETRA: *count = 4; return tetra_faces;
+    case STM_CELL_HEXAHEDRON: *count = 6; return hex_faces;
+    case STM_CELL_WEDGE: *count = 5; return wedge_faces;
+    case STM_CELL_PYRAMID: *count = 5; return pyramid_faces;
+    default: *count = 0; return NULL;
+    }
+}
+
+static int by_key(const void *pa, const void *pb)
+{
+    const uint32_t *a = ((const solid_face *)pa)->key, *b = ((const solid_face *)pb)->key;
+    int k;
+    for (k = 0; k < 4; k++)
+        if (a[k] != b[k])
+            return a[k] < b[k] ? -1 : 1;
+    return 0;
+}
+
+/* Collects the faces of the 3D cells and keeps those no other 3D cell has (the same
+ * points, in any order): a face two cells share is inside the volume, and shading
+ * shows only the outside. */
+static stm_status collect_boundary_faces(normal_work *w, size_t num_cells,
+                                         const uint8_t *types, const uint32_t *offsets,
+                                         const uint32_t *points)
+{
+    size_t total = 0, c, i, j, kept;
+    if (!types)
+        return STM_OK; /* all polygons */
+    for (c = 0; c < num_cells; c++) {
+        size_t count;
+        solid_face_table(types[c], &count);
+        total += count; /* at most 6 per cell, num_cells < UINT32_MAX: no overflow */
+    }
+    if (total == 0)
+        return STM_OK;
+    w->faces = (solid_face *)stm__alloc_array(&w->mem, total, sizeof(solid_face));
+    if (!w->faces)
+        return STM_ERROR_OUT_OF_MEMORY;
+    for (c = 0; c < num_cells; c++) {
+        size_t count, f;
+        const uint8_t(*table)[4] = solid_face_table(types[c], &count);
+        const uint32_t *p = points + offsets[c];
+        for (f = 0; f < count; f++) {
+            solid_face *face = &w->faces[w->num_faces++];
+            int k, m;
+            for (k = 0; k < 4; k++)
+                face->points[k] = table[f][k] == 255 ? NO_POINT : p[table[f][k]];
+            /* Insertion sort of 4 (NO_POINT sorts last). */
+            for (k = 0; k < 4; k++) {
+                uint32_t x = face->points[k];
+                for (m = k; m > 0 && face->key[m - 1] > x; m--)
+                    face->key[m] = face->key[m - 1];
+                face->key[m] = x;
+            }
+        }
+    }
+    qsort(w->faces, w->num_faces, sizeof(solid_face), by_key);
+    kept = 0;
+    for (i = 0; i < w->num_faces; i = j) {
+        for (j = i + 1; j < w->num_faces && by_key(&w->faces[i], &w->faces[j]) == 0; j++)
+            ;
+        if (j == i + 1)
+            w->faces[kept++] = w->faces[i];
+    }
+    w->num_faces = kept;
+    return STM_OK;
+}
+
+/* Adds the normal (p1-p0) x (p2-p0) of triangle (i0, i1, i2) of frame xyz to the sums
+ * of its three vertices. */
+static void add_triangle(double *sum, const float *xyz, uint32_t i0, uint32_t i1,
+                         uint32_t i2)
+{
+    const float *p0 = xyz + (size_t)3 * i0, *p1 = xyz + (size_t)3 * i1,
+                *p2 = xyz + (size_t)3 * i2;
+    double ux = (double)p1[0] - p0[0], uy = (double)p1[1] - p0[1], uz = (double)p1[2] - p0[2];
+    double vx = (double)p2[0] - p0[0], vy = (double)p2[1] - p0[1], vz = (double)p2[2] - p0[2];
+    double nx = uy * vz - uz * vy, ny = uz * vx - ux * vz, nz = ux * vy - uy * vx;
+    double *s;
+    s = sum + (size_t)3 * i0;
+    s[0] += nx, s[1] += ny, s[2] += nz;
+    s = sum + (size_t)3 * i1;
+    s[0] += nx, s[1] += ny, s[2] += nz;
+    s = sum + (size_t)3 * i2;
+    s[0] += nx, s[1] += ny, s[2] += nz;
+}
+
+/* Adds the fan of the first point of a face of n points to both frames' sums (and
+ * marks its vertices when `mark` is not NULL). */
+static void add_face(normal_work *w, const float *a, const float *b, const uint32_t *p,
+                     uint32_t n, uint8_t *mark)
+{
+    uint32_t i;
+    for (i = 1; i + 1 < n; i++) {
+        add_triangle(w->sum_a, a, p[0], p[i], p[i + 1]);
+        add_triangle(w->sum_b, b, p[0], p[i], p[i + 1]);
+    }
+    if (mark && n >= 3)
+        for (i = 0; i < n; i++)
+            mark[p[i]] = 1;
+}
+
+static int is_face_cell(const uint8_t *types, size_t c)
+{
+    return !types || types[c] == STM_CELL_TRIANGLE || types[c] == STM_CELL_QUAD ||
+           types[c] == STM_CELL_POLYGON;
+}
+
+/* The angle in degrees between two non-zero vectors, from atan2 of the normalised
+ * vectors' cross and dot products: accurate near 0 and 180 degrees, where acos of the
+ * dot product is not. */
+static double angle_deg(const double *a, const double *b)
+{
+    double la = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+    double lb = sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+    double ax = a[0] / la, ay = a[1] / la, az = a[2] / la;
+    double bx = b[0] / lb, by = b[1] / lb, bz = b[2] / lb;
+    double cx = ay * bz - az * by, cy = az * bx - ax * bz, cz = ax * by - ay * bx;
+    double deg = atan2(sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz) *
+                 NORMAL_DEG_PER_RAD;
+    return deg < 180.0 ? deg : 180.0;
+}
+
+static int is_zero(const double *v)
+{
+    return v[0] == 0.0 && v[1] == 0.0 && v[2] == 0.0;
+}
+
+stm_status stm_metric_normal_error(uint32_t num_vertices, uint64_t num_frames,
+                                   const float *original, const float *decoded,
+                                   size_t num_cells, const uint8_t *cell_types,
+                                   const uint32_t *cell_offsets,
+                                   const uint32_t *connectivity,
+                                   const stm_allocator *allocator, stm_normal_error *result)
+{
+    normal_work w;
+    stm_normal_error r;
+    size_t per_frame = (size_t)3 * num_vertices, f, c, i;
+    uint32_t v;
+    double sum = 0.0;
+    stm_status st;
+    if (!result)
+        return STM_ERROR_INVALID_ARGUMENT;
+    st = check_animation(num_vertices, num_frames, original, decoded);
+    if (st != STM_OK)
+        return st;
+    st = stm__cells_validate(num_vertices, num_cells, cell_types, cell_offsets,
+                             connectivity, NULL);
+    if (st != STM_OK)
+        return st;
+
+    memset(&w, 0, sizeof(w));
+    memset(&r, 0, sizeof(r));
+    stm__mem_init(&w.mem, allocator);
+    st = collect_boundary_faces(&w, num_cells, cell_types, cell_offsets, connectivity);
+    if (st != STM_OK)
+        goto done;
+    w.on_face = (uint8_t *)stm__calloc_array(&w.mem, num_vertices, 1);
+    w.sum_a = (double *)stm__alloc_array(&w.mem, per_frame, sizeof(double));
+    w.sum_b = (double *)stm__alloc_array(&w.mem, per_frame, sizeof(double));
+    w.bin_count = (uint64_t *)stm__calloc_array(&w.mem, NORMAL_BINS, sizeof(uint64_t));
+    w.bin_max = (double *)stm__calloc_array(&w.mem, NORMAL_BINS, sizeof(double));
+    if (!w.on_face || !w.sum_a || !w.sum_b || !w.bin_count || !w.bin_max) {
+        st = STM_ERROR_OUT_OF_MEMORY;
+        goto done;
+    }
+
+    r.max_deg = 0.0;
+    for (f = 0; f < (size_t)num_frames; f++) {
+        const float *a = original + f * per_frame, *b = decoded + f * per_frame;
+        /* The faces are the same in every frame: frame 0 marks their vertices. */
+        uint8_t *mark = f == 0 ? w.on_face : NULL;
+        memset(w.sum_a, 0, per_frame * sizeof(double));
+        memset(w.sum_b, 0, per_frame * sizeof(double));
+        for (c = 0; c < num_cells; c++)
+            if (is_face_cell(cell_types, c))
+                add_face(&w, a, b, connectivity + cell_offsets[c],
+                         cell_offsets[c + 1] - cell_offsets[c], mark);
+        for (i = 0; i < w.num_faces; i++) {
+            const uint32_t *p = w.faces[i].points;
+            add_face(&w, a, b, p, p[3] == NO_POINT ? 3 : 4, mark);
+        }
+        for (v = 0; v < num_vertices; v++) {
+            const double *na = w.sum_a + (size_t)3 * v, *nb = w.sum_b + (size_t)3 * v;
+            double deg;
+            size_t bin;
+            if (!w.on_face[v])
+                continue;
+            if (is_zero(na) || is_zero(nb)) {
+                r.degenerate++;
+                continue;
+            }
+            deg = angle_deg(na, nb);
+            sum += deg;
+            if (deg > r.max_deg)
+                r.max_deg = deg;
+            bin = (size_t)(deg * NORMAL_BINS_PER_DEG);
+            if (bin >= NORMAL_BINS)
+                bin = NORMAL_BINS - 1;
+            w.bin_count[bin]++;
+            if (deg > w.bin_max[bin])
+                w.bin_max[bin] = deg;
+            r.counted++;
+        }
+    }
+    for (v = 0; v < num_vertices; v++)
+        r.faceless += !w.on_face[v];
+
+    if (r.counted == 0) {
+        r.mean_deg = r.p95_deg = r.max_deg = NAN;
+    } else {
+        /* Nearest rank: the k-th smallest angle, k = ceil(0.95 N) = N - floor(N / 20)
+         * (exact in integers). */
+        uint64_t k = r.counted - r.counted / 20, seen = 0;
+        size_t bin = 0;
+        while (seen + w.bin_count[bin] < k)
+            seen += w.bin_count[bin++];
+        r.p95_deg = w.bin_max[bin];
+        r.mean_deg = sum / (double)r.counted;
+    }
+    *result = r;
+done:
+    normal_work_free(&w);
     return st;
 }
 
