@@ -290,8 +290,17 @@ elif cmd == "compare-json":  # FILE MAX_KG [sted|nosted]
     assert 0 <= j["kg_percent"] <= float(args[1]), j["kg_percent"]
     if args[2] == "sted":
         assert isinstance(j["sted"], float) and j["sted"] >= 0, j["sted"]
+        # The normal error, from the same cells: angles in [0, 180], every vertex on
+        # a face counted or degenerate in every frame.
+        mean, p95, top = j["normal_mean_deg"], j["normal_p95_deg"], j["normal_max_deg"]
+        assert all(isinstance(x, float) for x in (mean, p95, top)), (mean, p95, top)
+        assert 0 <= mean <= top <= 180 and 0 <= p95 <= top, (mean, p95, top)
+        assert (j["normal_counted"] + j["normal_degenerate"] ==
+                (j["vertices"] - j["normal_faceless"]) * j["frames"]), j
     else:
         assert j["sted"] is None, j["sted"]
+        for key in ("normal_mean_deg", "normal_p95_deg", "normal_max_deg", "normal_counted"):
+            assert j[key] is None, (key, j[key])
     assert j["max_abs_error"] >= 0 and j["bbox_diagonal"] > 0
 elif cmd == "synth":  # KIND OBJ PC2: a small animation with one oddity (see below)
     kind, obj, pc2 = args
@@ -397,14 +406,16 @@ cp stdout.txt compare.json
 check "compare --json is valid JSON" python3 -m json.tool compare.json
 check "compare --json values" py compare-json compare.json 50 sted
 expect_ok "compare text" "$STM" compare "$BONE_PC2" bone.stm
-check "compare prints KG, STED, max error" bash -c 'grep -q "^KG error:" stdout.txt && grep -q "^STED:" stdout.txt && grep -q "^max error:" stdout.txt'
+check "compare prints KG, STED, normals, max error" bash -c 'grep -q "^KG error:" stdout.txt && grep -q "^STED:" stdout.txt && grep -q "^normals:    mean [0-9.]*, p95 [0-9.]*, max [0-9.]* degrees" stdout.txt && grep -q "^max error:" stdout.txt'
 expect_ok "compare PC2 with PC2 (no cells)" "$STM" compare "$BONE_PC2" bone_dec.pc2 --json
 check "STED unavailable without cells" py compare-json stdout.txt 50 nosted
 expect_ok "compare PC2 with PC2 --mesh" "$STM" compare "$BONE_PC2" bone_dec.pc2 --mesh "$BONE_OBJ" --json
 check "STED with --mesh" py compare-json stdout.txt 50 sted
 expect_ok "compare decoded PC2 with .stm is exact" "$STM" compare bone_dec.pc2 bone.stm --json
 check "decoded PC2 equals the .stm" python3 -c "
-import json; j = json.load(open('stdout.txt')); assert j['max_abs_error'] == 0 and j['kg_percent'] == 0, j"
+import json; j = json.load(open('stdout.txt'))
+assert j['max_abs_error'] == 0 and j['kg_percent'] == 0, j
+assert j['normal_max_deg'] == 0 and j['normal_counted'] == j['vertices'] * j['frames'], j"
 
 # Other input formats.
 py pc2-to-mdd "$BONE_PC2" bone.mdd

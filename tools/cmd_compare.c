@@ -1,6 +1,7 @@
 /*
- * cmd_compare.c - `stm compare`: the KG error, motion error, STED and maximum error between a
- * reference animation and an approximation, each a .stm file or any input format.
+ * cmd_compare.c - `stm compare`: the KG error, motion error, STED, vertex-normal error and
+ * maximum error between a reference animation and an approximation, each a .stm file or
+ * any input format.
  */
 #include "cli_common.h"
 
@@ -16,13 +17,15 @@ void print_compare_help(FILE *out)
             "\n"
             "A is the reference (original), B the approximation.  Each is a .stm file, a\n"
             "PC2/MDD cache, or a directory/glob of OBJ frames; both need the same vertex\n"
-            "and frame counts.  Prints the KG error (percent), STED (a fraction; its\n"
-            "edges come from --mesh, else from the cells of A, else of B; unavailable\n"
-            "without any) and the largest absolute coordinate error, also relative to\n"
-            "the bounding-box diagonal of A.\n"
+            "and frame counts.  Prints the KG error (percent), the motion error\n"
+            "(percent), STED (a fraction) and the vertex-normal error (the angle between\n"
+            "A's and B's vertex normals in degrees: mean, 95th percentile, max), whose\n"
+            "cells come from --mesh, else from A, else from B (unavailable without any),\n"
+            "and the largest absolute coordinate error, also relative to the\n"
+            "bounding-box diagonal of A.\n"
             "\n"
             "options:\n"
-            "  --mesh REST.obj   faces for STED (also needed for nothing else)\n"
+            "  --mesh REST.obj   faces for STED and the normal error (nothing else)\n"
             "  --json            one JSON object (keys in tools/README.md)\n");
 }
 
@@ -136,9 +139,10 @@ typedef struct compare_options {
 
 /* The measures, NaN where unavailable. */
 typedef struct comparison {
-    stm_status kg_st, max_st, sted_st, motion_st;
+    stm_status kg_st, max_st, sted_st, motion_st, normal_st;
     double kg, max_abs, diag, sted, sted_s, sted_t, motion;
-    const cells *sc;         /* the cells whose edges STED used; NULL: none */
+    stm_normal_error normal; /* valid when normal_st is STM_OK */
+    const cells *sc;         /* the cells STED and the normal error used; NULL: none */
     const char *sted_source; /* the file they came from */
 } comparison;
 
@@ -194,7 +198,7 @@ static int load_both(const compare_options *o, animation *A, animation *B)
     return 0;
 }
 
-/* The cells whose edges STED uses: those of --mesh (kept in *mesh and *mesh_cells),
+/* The cells of STED and the normal error: those of --mesh (kept in *mesh and *mesh_cells),
  * else those of A, else of B; none if --mesh has no faces. */
 static int choose_sted_cells(const compare_options *o, const animation *A,
                              const animation *B, stm_aio_mesh *mesh, cells *mesh_cells,
@@ -227,12 +231,13 @@ static int choose_sted_cells(const compare_options *o, const animation *A,
     return 0;
 }
 
-/* KG error, maximum error and (with cells) STED of B against A. */
+/* KG error, motion error, maximum error and (with cells) STED and the normal error of B
+ * against A. */
 static void measure(const animation *A, const animation *B, comparison *cmp)
 {
     const cells *sc = cmp->sc;
     cmp->kg = cmp->max_abs = cmp->diag = cmp->sted = cmp->sted_s = cmp->sted_t = NAN;
-    cmp->sted_st = STM_ERROR_INVALID_ARGUMENT;
+    cmp->sted_st = cmp->normal_st = STM_ERROR_INVALID_ARGUMENT;
     cmp->kg_st = stm_metric_kg_error(A->num_vertices, A->num_frames, A->xyz, B->xyz,
                                      &cmp->kg);
     cmp->motion_st = stm_metric_motion_error(A->num_vertices, A->num_frames, A->xyz, B->xyz,
@@ -245,12 +250,39 @@ static void measure(const animation *A, const animation *B, comparison *cmp)
         cmp->sted_st = stm_metric_sted(A->num_vertices, A->num_frames, A->xyz, B->xyz,
                                        sc->num_cells, sc->types, sc->offsets, sc->conn, NULL,
                                        &cmp->sted, &cmp->sted_s, &cmp->sted_t);
+    if (sc)
+        cmp->normal_st = stm_metric_normal_error(A->num_vertices, A->num_frames, A->xyz,
+                                                 B->xyz, sc->num_cells, sc->types,
+                                                 sc->offsets, sc->conn, NULL, &cmp->normal);
     if (cmp->kg_st != STM_OK)
         cmp->kg = NAN;
     if (cmp->max_st != STM_OK)
         cmp->max_abs = cmp->diag = NAN;
     if (!sc || cmp->sted_st != STM_OK)
         cmp->sted = cmp->sted_s = cmp->sted_t = NAN;
+}
+
+/* The normal error's keys: numbers (null when unavailable or nothing was measured) and
+ * the counts (null when unavailable). */
+static void print_normal_json(FILE *out, const comparison *cmp)
+{
+    const int ok = cmp->normal_st == STM_OK;
+    fputs(",\n  \"normal_mean_deg\": ", out);
+    json_number(out, ok ? cmp->normal.mean_deg : NAN);
+    fputs(",\n  \"normal_p95_deg\": ", out);
+    json_number(out, ok ? cmp->normal.p95_deg : NAN);
+    fputs(",\n  \"normal_max_deg\": ", out);
+    json_number(out, ok ? cmp->normal.max_deg : NAN);
+    if (ok)
+        fprintf(out,
+                ",\n  \"normal_counted\": %llu,\n  \"normal_degenerate\": %llu"
+                ",\n  \"normal_faceless\": %lu",
+                (unsigned long long)cmp->normal.counted,
+                (unsigned long long)cmp->normal.degenerate,
+                (unsigned long)cmp->normal.faceless);
+    else
+        fputs(",\n  \"normal_counted\": null,\n  \"normal_degenerate\": null"
+              ",\n  \"normal_faceless\": null", out);
 }
 
 static void print_compare_json(const compare_options *o, const animation *A,
@@ -278,6 +310,7 @@ static void print_compare_json(const compare_options *o, const animation *A,
         json_string(out, cmp->sted_source);
     else
         fputs("null", out);
+    print_normal_json(out, cmp);
     fputs(",\n  \"max_abs_error\": ", out);
     json_number(out, cmp->max_abs);
     fputs(",\n  \"bbox_diagonal\": ", out);
@@ -312,6 +345,18 @@ static void print_compare_text(const compare_options *o, const animation *A,
     else
         printf("STED:       %.6g (spatial %.6g, temporal %.6g; edges from %s)\n", cmp->sted,
                cmp->sted_s, cmp->sted_t, cmp->sted_source);
+    if (!cmp->sc)
+        printf("normals:    unavailable (no cells: give --mesh REST.obj)\n");
+    else if (cmp->normal_st != STM_OK)
+        printf("normals:    unavailable (%s)\n", stm_status_string(cmp->normal_st));
+    else if (cmp->normal.counted == 0)
+        printf("normals:    unavailable (no face, or every normal zero)\n");
+    else
+        printf("normals:    mean %.3f, p95 %.3f, max %.3f degrees (%llu vertex-frames; "
+               "%llu zero normals and %lu vertices on no face left out)\n",
+               cmp->normal.mean_deg, cmp->normal.p95_deg, cmp->normal.max_deg,
+               (unsigned long long)cmp->normal.counted,
+               (unsigned long long)cmp->normal.degenerate, (unsigned long)cmp->normal.faceless);
     if (cmp->max_st == STM_OK)
         printf("max error:  %.6g (%.6g of the bbox diagonal %.6g)\n", cmp->max_abs,
                cmp->diag > 0 ? cmp->max_abs / cmp->diag : 0.0, cmp->diag);

@@ -30,7 +30,7 @@ static void print_main_help(FILE *out)
             "  encode   compress a PC2/MDD point cache or a sequence of OBJ frames\n"
             "  decode   decompress a .stm file to PC2 or OBJ frames\n"
             "  info     describe a .stm file (header, segments, sizes)\n"
-            "  compare  measure the error between two animations (KG, STED, max error)\n"
+            "  compare  measure the error between two animations (KG, STED, normals, max error)\n"
             "  help     show this help, or 'stm help COMMAND'\n"
             "\n"
             "options: --version, --help\n"
