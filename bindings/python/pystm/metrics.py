@@ -25,8 +25,8 @@ from ._arrays import (CellsLike, as_cells, as_frames, as_frames_keep, common_ori
                       keeps_float64)
 from ._errors import InvalidArgumentError
 
-__all__ = ["kg_error", "sted", "sted_components", "StedComponents", "max_error",
-           "motion_error", "bbox_diagonal", "bpvf"]
+__all__ = ["kg_error", "sted", "sted_components", "StedComponents", "normal_error",
+           "NormalError", "max_error", "motion_error", "bbox_diagonal", "bpvf"]
 
 
 def _shifted(arrays: list[tuple[npt.ArrayLike, str]]) -> list[npt.NDArray[np.float32]]:
@@ -127,6 +127,42 @@ def sted_components(original: npt.ArrayLike, decoded: npt.ArrayLike,
 def sted(original: npt.ArrayLike, decoded: npt.ArrayLike, cells: CellsLike) -> float:
     """STED (Vasa & Skala 2011) as a fraction; see :func:`sted_components`."""
     return sted_components(original, decoded, cells).sted
+
+
+class NormalError(NamedTuple):
+    """The angle between original and decoded vertex normals, in degrees, over every
+    vertex on a face and every frame (docs/metrics.md), and what was left out."""
+
+    mean: float
+    """Mean angle; NaN when nothing was measured."""
+    p95: float
+    """95th percentile, nearest rank, to 0.001 degree (a measured angle, never below
+    the exact value); NaN when nothing was measured."""
+    max: float
+    """Largest angle; NaN when nothing was measured."""
+    counted: int
+    """Vertex-frame pairs measured."""
+    degenerate: int
+    """Vertex-frame pairs left out: the original or decoded normal is zero."""
+    faceless: int
+    """Vertices on no face (lines, vertex cells, inside a volume), left out."""
+
+
+def normal_error(original: npt.ArrayLike, decoded: npt.ArrayLike,
+                 cells: CellsLike) -> NormalError:
+    """Vertex-normal error (stm_metric_normal_error): per frame, each face of
+    ``cells`` (a [T, 3] array or a (types, offsets, connectivity) triple; 2D cells and
+    the boundary faces of 3D cells) fanned from its first point, each triangle's
+    normal (p1-p0) x (p2-p0) added to its vertices, and the angle between the
+    original's and the decoded vertex normal measured.  Returns mean, 95th percentile
+    and max in degrees with the counts of what was left out (NaN angles when no
+    vertex lies on a face)."""
+    a, b = _pair(original, decoded)
+    c = as_cells(cells, a.shape[1])
+    mean, p95, top, counted, degenerate, faceless = _core.normal_error(
+        a, b, c.types, c.offsets, c.connectivity)
+    return NormalError(float(mean), float(p95), float(top), int(counted), int(degenerate),
+                       int(faceless))
 
 
 def bpvf(num_bytes: int, num_vertices: int, num_frames: int) -> float:

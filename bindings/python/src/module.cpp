@@ -121,6 +121,29 @@ py::tuple sted(const f32_array &original, const f32_array &decoded,
     return py::make_tuple(s, ss, stt);
 }
 
+// (mean, p95, max) in degrees and the counts (counted, degenerate, faceless).
+py::tuple normal_error(const f32_array &original, const f32_array &decoded,
+                       const std::optional<u8_array> &types, const u32_array &offsets,
+                       const u32_array &connectivity)
+{
+    uint32_t V;
+    uint64_t F;
+    check_pair(original, decoded, V, F);
+    size_t num_cells = check_cell_arrays(types, offsets, connectivity);
+    const uint8_t *tp = types ? types->data() : nullptr;
+    stm_normal_error e{};
+    stm_status st;
+    {
+        py::gil_scoped_release nogil;
+        st = stm_metric_normal_error(V, F, original.data(), decoded.data(), num_cells, tp,
+                                     offsets.data(), connectivity.data(), nullptr, &e);
+    }
+    if (st != STM_OK)
+        raise_status(st, "normal_error", "");
+    return py::make_tuple(e.mean_deg, e.p95_deg, e.max_deg, e.counted, e.degenerate,
+                          e.faceless);
+}
+
 double bbox_diagonal(const f32_array &frames)
 {
     if (frames.ndim() != 3 || frames.shape(2) != 3)
@@ -243,6 +266,10 @@ PYBIND11_MODULE(_core, m)
     m.def("sted", &sted, py::arg("original"), py::arg("decoded"), py::arg("types"),
           py::arg("offsets"), py::arg("connectivity"),
           "(sted, sted_s, sted_t) as fractions (stm_metric_sted).");
+    m.def("normal_error", &normal_error, py::arg("original"), py::arg("decoded"),
+          py::arg("types"), py::arg("offsets"), py::arg("connectivity"),
+          "(mean, p95, max degrees, counted, degenerate, faceless) "
+          "(stm_metric_normal_error).");
     m.def(
         "bpvf",
         [](uint64_t bytes, uint32_t V, uint64_t F) { return stm_metric_bpvf(bytes, V, F); },
