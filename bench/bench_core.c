@@ -16,6 +16,8 @@
  *    included): every segment's facts and every group's vertices and components,
  *    which read and check each segment's chunk but decode no payload; reported in ms
  *    and as a fraction of the full decode's time (issue 13: at most 1/10);
+ *  - quality: the KG error and the vertex-normal error (mean and 95th percentile in
+ *    degrees, stm_metric_normal_error on the OBJ's triangles) of the decoded frames;
  *  - encoder peak memory: the largest number of bytes live through the encoder's
  *    allocator hook (so it counts exactly libstm's heap; LAPACK's and zlib's internal
  *    workspaces that bypass the hook are not in it - zlib's are routed through it),
@@ -75,7 +77,7 @@ typedef struct result {
     uint32_t V;
     uint64_t F;
     size_t bytes;
-    double bpvf, kg;
+    double bpvf, kg, normal_mean, normal_p95;
     double enc_mbs, dec_mbs, cold_ms, warm_ms, info_ms, info_ratio;
     size_t peak, block_bytes, conn_bytes;
 } result;
@@ -220,6 +222,15 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
         stm_decoder_read_frames(dec, 0, r->F, out);
         stm_decoder_free(dec);
         stm_metric_kg_error(r->V, r->F, xyz, out, &r->kg);
+        {
+            stm_normal_error ne;
+            if (stm_metric_normal_error(r->V, r->F, xyz, out, mesh.num_cells, mesh.cell_types,
+                                        mesh.cell_offsets, mesh.connectivity, NULL,
+                                        &ne) != STM_OK)
+                die(name, "normal error");
+            r->normal_mean = ne.mean_deg;
+            r->normal_p95 = ne.p95_deg;
+        }
     }
     {
         double mb = frame_floats * r->F * sizeof(float) / 1e6;
@@ -278,15 +289,16 @@ int main(int argc, char **argv)
            codec == 1 ? "paper codec (float32 PCA + zlib, omega 0.99)"
                       : "trajectory codec at KG 0.5 %",
            repeat);
-    printf("%-13s %6s %4s %9s %6s %7s %9s %9s %8s %8s %8s %6s %9s %7s\n", "data", "V", "F",
-           "bytes", "bpvf", "KG%", "enc MB/s", "dec MB/s", "cold ms", "warm ms", "info ms",
-           "/dec", "peak MB", "x block");
+    printf("%-13s %6s %4s %9s %6s %7s %6s %6s %9s %9s %8s %8s %8s %6s %9s %7s\n", "data", "V",
+           "F", "bytes", "bpvf", "KG%", "n.mean", "n.p95", "enc MB/s", "dec MB/s", "cold ms",
+           "warm ms", "info ms", "/dec", "peak MB", "x block");
     for (i = 0; i < num_names; i++) {
         result *r = &res[i];
         run(dir, names[i], repeat, mode, codec, r);
-        printf("%-13s %6u %4llu %9zu %6.2f %7.3f %9.1f %9.1f %8.3f %8.4f %8.3f %6.3f %9.2f "
-               "%7.2f\n",
-               r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg, r->enc_mbs,
+        printf("%-13s %6u %4llu %9zu %6.2f %7.3f %6.2f %6.2f %9.1f %9.1f %8.3f %8.4f %8.3f "
+               "%6.3f %9.2f %7.2f\n",
+               r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg,
+               r->normal_mean, r->normal_p95, r->enc_mbs,
                r->dec_mbs, r->cold_ms, r->warm_ms, r->info_ms, r->info_ratio, r->peak / 1e6,
                (double)r->peak / (double)(r->block_bytes + r->conn_bytes));
         fflush(stdout);
@@ -304,13 +316,14 @@ int main(int argc, char **argv)
             result *r = &res[i];
             fprintf(jf,
                     "    {\"data\": \"%s\", \"vertices\": %u, \"frames\": %llu, \"bytes\": %zu, "
-                    "\"bpvf\": %.4f, \"kg_percent\": %.5f, \"encode_mb_s\": %.2f, "
+                    "\"bpvf\": %.4f, \"kg_percent\": %.5f, \"normal_mean_deg\": %.4f, "
+                    "\"normal_p95_deg\": %.4f, \"encode_mb_s\": %.2f, "
                     "\"decode_mb_s\": %.2f, \"frame_cold_ms\": %.4f, \"frame_warm_ms\": %.5f, "
                     "\"info_ms\": %.4f, \"info_over_decode\": %.4f, "
                     "\"encoder_peak_bytes\": %zu, \"block_bytes\": %zu, "
                     "\"connectivity_bytes\": %zu}%s\n",
                     r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg,
-                    r->enc_mbs, r->dec_mbs, r->cold_ms, r->warm_ms, r->info_ms, r->info_ratio,
+                    r->normal_mean, r->normal_p95, r->enc_mbs, r->dec_mbs, r->cold_ms, r->warm_ms, r->info_ms, r->info_ratio,
                     r->peak, r->block_bytes,
                     r->conn_bytes, i + 1 < num_names ? "," : "");
         }
