@@ -836,7 +836,8 @@ static stm_status collect_boundary_faces(normal_work *w, size_t num_cells,
     for (c = 0; c < num_cells; c++) {
         size_t count;
         solid_face_table(types[c], &count);
-        total += count; /* at most 6 per cell, num_cells < UINT32_MAX: no overflow */
+        if (!stm__add_size(total, count, &total))
+            return STM_ERROR_OUT_OF_MEMORY;
     }
     if (total == 0)
         return STM_OK;
@@ -972,7 +973,6 @@ stm_status stm_metric_normal_error(uint32_t num_vertices, uint64_t num_frames,
         goto done;
     }
 
-    r.max_deg = 0.0;
     for (f = 0; f < (size_t)num_frames; f++) {
         const float *a = original + f * per_frame, *b = decoded + f * per_frame;
         /* The faces are the same in every frame: frame 0 marks their vertices. */
