@@ -11,6 +11,10 @@
 #include "vtkDataObject.h"
 #include "vtkErrorCode.h"
 #include "vtkIdList.h"
+#include "vtkIdTypeArray.h"
+#include "vtkMultiProcessController.h"
+#include "vtkUnsignedCharArray.h"
+#include "vtkUnstructuredGrid.h"
 #include "vtkInformation.h"
 #include "vtkInformationVector.h"
 #include "vtkNew.h"
@@ -22,6 +26,7 @@
 
 #include <stm.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -104,6 +109,7 @@ struct vtkSTMWriter::Internals
   CellLayout Cells;
   std::vector<float> Frame;     // float points not in VTK's standard layout
   std::vector<double> Frame64; // double points not in the standard layout, other types
+  std::string PieceArrays;     // under MPI: the arrays of the pieces (ArraysNotStored)
 
   void Reset()
   {
@@ -195,6 +201,15 @@ int vtkSTMWriter::RequestUpdateExtent(vtkInformation*, vtkInformationVector** in
   vtkInformation* inInfo = inputVector[0]->GetInformationObject(0);
   if (!in.Times.empty() && in.Step < in.Times.size())
     inInfo->Set(vtkStreamingDemandDrivenPipeline::UPDATE_TIME_STEP(), in.Times[in.Step]);
+  // Under MPI each rank asks for its own piece (RequestData gathers them).
+  vtkMultiProcessController* ctrl = vtkMultiProcessController::GetGlobalController();
+  if (ctrl && ctrl->GetNumberOfProcesses() > 1)
+  {
+    inInfo->Set(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER(), ctrl->GetLocalProcessId());
+    inInfo->Set(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_PIECES(),
+      ctrl->GetNumberOfProcesses());
+    inInfo->Set(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_GHOST_LEVELS(), 0);
+  }
   return 1;
 }
 
@@ -216,8 +231,11 @@ static std::string ArraysNotStored(vtkPointSet* input)
       vtkAbstractArray* a = set.fd->GetAbstractArray(i);
       const char* name = a ? a->GetName() : nullptr;
       const std::string n = name ? name : "(unnamed)";
-      if (n == "stm_group" || n == vtkDataSetAttributes::GhostArrayName())
-        continue;
+      if (n == "stm_group" || n == vtkDataSetAttributes::GhostArrayName() ||
+        a == static_cast<vtkAbstractArray*>(set.fd == input->GetPointData()
+            ? input->GetPointData()->GetGlobalIds()
+            : input->GetCellData()->GetGlobalIds()))
+        continue; // the reader's labels, ghost markers, global ids: structure, not data
       out += std::string(out.empty() ? "" : ", ") + set.what + " array " + n + " (" +
         a->GetDataTypeAsString() + ", " + std::to_string(a->GetNumberOfComponents()) +
         (a->GetNumberOfComponents() == 1 ? " component)" : " components)");
@@ -228,26 +246,206 @@ static std::string ArraysNotStored(vtkPointSet* input)
 
 //------------------------------------------------------------------------------
 //------------------------------------------------------------------------------
+// The pieces of every rank (Gather to rank 0) as one grid.  With global point ids on
+// every non-empty piece (vtkSTMReader's, or D3's), points go back to those ids and
+// each cell is kept once (ghost cells, vtkGhostType DUPLICATECELL, are left out;
+// global cell ids, when every piece has them, give the cells' order), so that a file
+// read in pieces is written as it was read.  Without them the pieces are appended in
+// rank order, and points on the boundaries between pieces are duplicated
+// (*duplicated is set).  nullptr, with `why`, when the pieces cannot be merged.
+static vtkSmartPointer<vtkUnstructuredGrid> MergePieces(
+  const std::vector<vtkSmartPointer<vtkDataObject>>& all, std::string& why, bool* duplicated)
+{
+  std::vector<vtkPointSet*> sets;
+  bool ids = true, cellIds = true, asDouble = false;
+  vtkIdType maxId = -1;
+  *duplicated = false;
+  for (size_t r = 0; r < all.size(); r++)
+  {
+    vtkPointSet* ps = vtkPointSet::SafeDownCast(all[r]);
+    if (!ps)
+    {
+      why = "the piece of rank " + std::to_string(r) + " is not a point set";
+      return nullptr;
+    }
+    if (ps->GetNumberOfPoints() == 0)
+      continue;
+    sets.push_back(ps);
+    auto* pid = vtkIdTypeArray::SafeDownCast(ps->GetPointData()->GetGlobalIds());
+    if (!pid)
+      ids = false;
+    else
+      for (vtkIdType i = 0; i < pid->GetNumberOfTuples(); i++)
+        maxId = std::max(maxId, pid->GetValue(i));
+    if (!vtkIdTypeArray::SafeDownCast(ps->GetCellData()->GetGlobalIds()))
+      cellIds = false;
+    if (ps->GetPoints()->GetDataType() != VTK_FLOAT)
+      asDouble = true;
+  }
+  vtkNew<vtkPoints> points;
+  points->SetDataType(asDouble ? VTK_DOUBLE : VTK_FLOAT);
+  std::vector<vtkIdType> base(sets.size(), 0); // without ids: each piece's first point
+  if (ids && !sets.empty())
+  {
+    points->SetNumberOfPoints(maxId + 1);
+    std::vector<char> seen(static_cast<size_t>(maxId + 1), 0);
+    for (vtkPointSet* ps : sets)
+    {
+      auto* pid = vtkIdTypeArray::SafeDownCast(ps->GetPointData()->GetGlobalIds());
+      for (vtkIdType i = 0; i < ps->GetNumberOfPoints(); i++)
+      {
+        points->SetPoint(pid->GetValue(i), ps->GetPoint(i));
+        seen[static_cast<size_t>(pid->GetValue(i))] = 1;
+      }
+    }
+    const auto gap = std::find(seen.begin(), seen.end(), 0);
+    if (gap != seen.end())
+    {
+      why = "the pieces' global point ids leave out id " + std::to_string(gap - seen.begin());
+      return nullptr;
+    }
+  }
+  else
+  {
+    for (size_t k = 0; k < sets.size(); k++)
+    {
+      base[k] = points->GetNumberOfPoints();
+      for (vtkIdType i = 0; i < sets[k]->GetNumberOfPoints(); i++)
+        points->InsertNextPoint(sets[k]->GetPoint(i));
+    }
+    *duplicated = sets.size() > 1;
+  }
+  struct Cell
+  {
+    vtkIdType order;
+    int type;
+    std::vector<vtkIdType> pts;
+  };
+  std::vector<Cell> cells;
+  vtkNew<vtkIdList> list;
+  for (size_t k = 0; k < sets.size(); k++)
+  {
+    vtkPointSet* ps = sets[k];
+    auto* pid = vtkIdTypeArray::SafeDownCast(ps->GetPointData()->GetGlobalIds());
+    auto* cid = vtkIdTypeArray::SafeDownCast(ps->GetCellData()->GetGlobalIds());
+    auto* ghost = vtkUnsignedCharArray::SafeDownCast(
+      ps->GetCellData()->GetArray(vtkDataSetAttributes::GhostArrayName()));
+    for (vtkIdType c = 0; c < ps->GetNumberOfCells(); c++)
+    {
+      if (ghost && (ghost->GetValue(c) & vtkDataSetAttributes::DUPLICATECELL))
+        continue;
+      Cell cell;
+      cell.order = cellIds ? cid->GetValue(c) : static_cast<vtkIdType>(cells.size());
+      cell.type = ps->GetCellType(c);
+      ps->GetCellPoints(c, list);
+      for (vtkIdType j = 0; j < list->GetNumberOfIds(); j++)
+        cell.pts.push_back(ids ? pid->GetValue(list->GetId(j)) : base[k] + list->GetId(j));
+      cells.push_back(std::move(cell));
+    }
+  }
+  if (cellIds)
+  {
+    std::sort(cells.begin(), cells.end(), [](const Cell& a, const Cell& b) { return a.order < b.order; });
+    for (size_t i = 1; i < cells.size(); i++)
+      if (cells[i].order == cells[i - 1].order)
+      {
+        why = "two pieces hold global cell " + std::to_string(cells[i].order) +
+          " without marking one as a ghost";
+        return nullptr;
+      }
+  }
+  auto grid = vtkSmartPointer<vtkUnstructuredGrid>::New();
+  grid->SetPoints(points);
+  grid->Allocate(static_cast<vtkIdType>(cells.size()));
+  for (const Cell& c : cells)
+    grid->InsertNextCell(c.type, static_cast<vtkIdType>(c.pts.size()), c.pts.data());
+  return grid;
+}
+
+//------------------------------------------------------------------------------
 int vtkSTMWriter::RequestData(
-  vtkInformation* request, vtkInformationVector** inputVector, vtkInformationVector*)
+  vtkInformation*, vtkInformationVector** inputVector, vtkInformationVector*)
 {
   Internals& in = *this->Internal;
   this->SetErrorCode(vtkErrorCode::NoError);
+  if (!in.InWrite)
+  {
+    vtkErrorMacro("vtkSTMWriter writes in Write(), not in Update().");
+    in.Reset();
+    this->SetErrorCode(vtkErrorCode::UserError);
+    return 0;
+  }
+  vtkInformation* inInfo = inputVector[0]->GetInformationObject(0);
+  vtkPointSet* input = vtkPointSet::GetData(inInfo);
+  vtkMultiProcessController* ctrl = vtkMultiProcessController::GetGlobalController();
+  if (!ctrl || ctrl->GetNumberOfProcesses() < 2)
+    return this->WriteStep(input);
+
+  // Under MPI (pvbatch, pvserver): every rank's piece goes to rank 0, which writes the
+  // one file; rank 0's outcome goes back to every rank, so that all leave the time
+  // loop together.
+  vtkSmartPointer<vtkDataObject> mine;
+  if (input)
+  {
+    mine.TakeReference(input->NewInstance());
+    mine->ShallowCopy(input);
+  }
+  else
+    mine = vtkSmartPointer<vtkUnstructuredGrid>::New();
+  std::vector<vtkSmartPointer<vtkDataObject>> all;
+  ctrl->Gather(mine, all, 0);
+  int ok = 0;
+  if (ctrl->GetLocalProcessId() == 0)
+  {
+    std::string why;
+    bool duplicated = false;
+    vtkSmartPointer<vtkUnstructuredGrid> merged = MergePieces(all, why, &duplicated);
+    if (!merged)
+    {
+      vtkErrorMacro("Cannot write " << (this->FileName ? this->FileName : "") << ": time step "
+                                    << in.Step << " comes in " << all.size()
+                                    << " pieces that cannot be merged: " << why << ".");
+      in.Reset();
+      this->SetErrorCode(vtkErrorCode::UserError);
+    }
+    else
+    {
+      if (duplicated && in.Step == 0)
+        vtkWarningMacro("The " << all.size() << " pieces of the input have no global point "
+                               "ids: they are written one after the other, with the points "
+                               "on their boundaries duplicated.");
+      if (input && input->GetInformation()->Has(vtkDataObject::DATA_TIME_STEP()))
+        merged->GetInformation()->Set(vtkDataObject::DATA_TIME_STEP(),
+          input->GetInformation()->Get(vtkDataObject::DATA_TIME_STEP()));
+      in.PieceArrays.clear();
+      for (const auto& piece : all)
+        if (in.PieceArrays.empty() && vtkPointSet::SafeDownCast(piece))
+          in.PieceArrays = ArraysNotStored(vtkPointSet::SafeDownCast(piece));
+      ok = this->WriteStep(merged) && this->GetErrorCode() == vtkErrorCode::NoError;
+    }
+  }
+  ctrl->Broadcast(&ok, 1, 0);
+  if (!ok)
+  {
+    in.Reset();
+    this->SetErrorCode(vtkErrorCode::UserError);
+    return 0;
+  }
+  if (ctrl->GetLocalProcessId() != 0)
+    in.Step++;
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+int vtkSTMWriter::WriteStep(vtkPointSet* input)
+{
+  Internals& in = *this->Internal;
   // On any failure: stop the time loop, drop the encoder (and its partial file).
-  (void)request;
   auto fail = [&]() {
     in.Reset();
     this->SetErrorCode(vtkErrorCode::UserError);
     return 0;
   };
-
-  if (!in.InWrite)
-  {
-    vtkErrorMacro("vtkSTMWriter writes in Write(), not in Update().");
-    return fail();
-  }
-  vtkInformation* inInfo = inputVector[0]->GetInformationObject(0);
-  vtkPointSet* input = vtkPointSet::GetData(inInfo);
   if (!input)
   {
     vtkErrorMacro("The input is not a vtkPointSet (unstructured grid or polydata).");
@@ -267,7 +465,9 @@ int vtkSTMWriter::RequestData(
 
   const vtkIdType numPoints = input->GetNumberOfPoints();
   // Every step: an array may appear in some steps only.
-  const std::string dropped = ArraysNotStored(input);
+  std::string dropped = ArraysNotStored(input);
+  if (dropped.empty())
+    dropped = in.PieceArrays; // under MPI, the merged grid has none of the pieces' arrays
   if (!dropped.empty() && !this->DropArrays)
   {
     vtkErrorMacro("Cannot write " << this->FileName << ": time step " << in.Step << " (t = "
@@ -468,7 +668,35 @@ int vtkSTMWriter::Write()
   in.InWrite = false;
   if (this->GetErrorCode() != vtkErrorCode::NoError)
     return 0;
+  vtkMultiProcessController* ctrl = vtkMultiProcessController::GetGlobalController();
+  if (!ctrl || ctrl->GetNumberOfProcesses() < 2)
+    return this->FinishWrite(numSteps);
+  // Rank 0 holds the encoder; every rank returns its outcome and figures.
+  double result[6] = { 0, 0, 0, 0, 0, 0 };
+  if (ctrl->GetLocalProcessId() == 0)
+  {
+    result[0] = this->FinishWrite(numSteps);
+    result[1] = static_cast<double>(this->FramesWritten);
+    result[2] = this->LastKGPercent;
+    result[3] = this->LastMaxError;
+    result[4] = this->LastMotionPercent;
+    result[5] = this->LastMissedTargets;
+  }
+  ctrl->Broadcast(result, 6, 0);
+  this->FramesWritten = static_cast<vtkIdType>(result[1]);
+  this->LastKGPercent = result[2];
+  this->LastMaxError = result[3];
+  this->LastMotionPercent = result[4];
+  this->LastMissedTargets = static_cast<int>(result[5]);
+  if (result[0] == 0)
+    this->SetErrorCode(vtkErrorCode::UserError);
+  return result[0] != 0 ? 1 : 0;
+}
 
+//------------------------------------------------------------------------------
+int vtkSTMWriter::FinishWrite(size_t numSteps)
+{
+  Internals& in = *this->Internal;
   stm_status st = stm_encoder_finish(in.Encoder);
   if (st == STM_OK || st == STM_WARNING_TARGET_MISSED)
   {

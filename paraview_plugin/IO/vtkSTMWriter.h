@@ -25,6 +25,11 @@
  * STM_MISSED_* bits and LastKGPercent, LastMaxError and LastMotionPercent what the
  * encoder achieved (stm_encoder_stats).
  *
+ * Under MPI (a vtkMultiProcessController with more than one process) each rank asks
+ * for its piece, rank 0 gathers and merges the pieces of every step (by their global
+ * point ids when they have them, ghost cells left out) and writes the one file, and
+ * broadcasts the outcome: every rank's Write() returns the same.
+ *
  * The codec parameters mirror stm.h's STM_PARAM_*: Codec, Mode, TargetKG,
  * TargetMotion, TargetSTED, MaxError, MaxErrorRel, ReferenceExtent (the trajectory
  * codec, codec 3),
@@ -44,6 +49,8 @@
 
 #include "vtkIOSTMModule.h" // For export macro
 #include "vtkWriter.h"
+
+class vtkPointSet;
 
 class VTKIOSTM_EXPORT vtkSTMWriter : public vtkWriter
 {
@@ -207,6 +214,11 @@ protected:
   int RequestInformation(vtkInformation*, vtkInformationVector**, vtkInformationVector*);
   int RequestUpdateExtent(vtkInformation*, vtkInformationVector**, vtkInformationVector*);
   int RequestData(vtkInformation*, vtkInformationVector**, vtkInformationVector*) override;
+  /// One time step of `input` into the encoder (the whole mesh: under MPI, rank 0
+  /// with every rank's piece merged).
+  int WriteStep(vtkPointSet* input);
+  /// Finishes the file after the last step; Write()'s outcome.
+  int FinishWrite(size_t numSteps);
   void WriteData() override {} // RequestData does the work, one time step per pass
 
   char* FileName = nullptr;

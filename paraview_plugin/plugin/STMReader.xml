@@ -30,7 +30,8 @@
   </ProxyGroup>
 
   <ProxyGroup name="writers">
-    <WriterProxy name="STMWriter" class="vtkSTMWriter" label="STM Writer">
+    <WriterProxy name="STMWriter" class="vtkSTMWriter" label="STM Writer"
+                 supports_parallel="1">
       <Documentation short_help="Writes every time step as a libstm (.stm) animation.">
         Writes a temporal unstructured grid or polydata whose cells do not change as a
         .stm file (all time steps), compressed by libstm.  The default trajectory codec

@@ -15,6 +15,11 @@ read of the same file:
 
 Run on samba (triangles) and on the beam (hexahedra, through pvd2stm) when the shared
 data and pystm are there.
+
+The writer under MPI (--save: `mpiexec -n N pvbatch`, the script on rank 0 calls
+SaveData): every rank's piece is gathered to rank 0, which writes one file; read back,
+it equals the serial SaveData's file frame for frame.  The beam's .pvd (point arrays)
+is refused under MPI as in serial, and written with DropArrays.
 """
 
 import argparse
@@ -79,6 +84,14 @@ def dump(a):
     return 0
 
 
+def save(a):
+    from paraview.simple import LoadPlugin, OpenDataFile, SaveData
+    LoadPlugin(a.plugin, remote=False)
+    proxy = OpenDataFile(a.file)
+    SaveData(a.out, proxy=proxy, DropArrays=1 if a.drop else 0)
+    return 0
+
+
 def serial(a, path, times):
     """The serial read at `times`: points [F, V, 3] float64, types, offsets, conn."""
     from paraview.simple import OpenDataFile, Delete
@@ -116,13 +129,56 @@ def run_ranks(a, path, n, ghosts, prefix):
             a.plugin, "--file", path, "--ghosts", str(ghosts), "--prefix", prefix]
     # pvpython is an MPI singleton: its OMPI/PMIx variables would make the child
     # mpiexec think it runs inside a job.
-    env = {k: v for k, v in os.environ.items()
-           if not k.startswith(("OMPI_", "PMIX_", "ORTE_", "OPAL_"))}
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=clean_env())
     check(res.returncode == 0, "%s, %d ranks, %d ghost levels: mpiexec pvbatch succeeds %s"
           % (os.path.basename(path), n, ghosts, res.stderr[-600:]))
     return [dict(np.load(prefix + "_rank%d.npz" % r)) for r in range(n)
             if os.path.exists(prefix + "_rank%d.npz" % r)]
+
+
+def clean_env():
+    return {k: v for k, v in os.environ.items()
+            if not k.startswith(("OMPI_", "PMIX_", "ORTE_", "OPAL_"))}
+
+
+def run_save(a, path, n, out, drop=False):
+    """SaveData of `path` to `out` with n ranks (n = 1: plain pvbatch)."""
+    if os.path.exists(out):
+        os.remove(out)
+    cmd = [a.pvbatch, os.path.abspath(__file__), "--save", "--plugin", a.plugin,
+           "--file", path, "--out", out] + (["--drop"] if drop else [])
+    if n > 1:
+        cmd = [a.mpiexec, "--oversubscribe", "-n", str(n)] + cmd
+        if os.geteuid() == 0:
+            cmd.insert(1, "--allow-run-as-root")
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=clean_env())
+
+
+def compare_writes(a, path, drop=False):
+    name = os.path.basename(path)
+    ser = os.path.join(a.tmp, "write_serial.stm")
+    res = run_save(a, path, 1, ser, drop)
+    check(os.path.exists(ser), "%s: serial SaveData writes %s" % (name, res.stderr[-300:]))
+    for n in (2, 4):
+        par = os.path.join(a.tmp, "write_%d.stm" % n)
+        res = run_save(a, path, n, par, drop)
+        check(os.path.exists(par), "%s: SaveData with %d ranks writes one file %s"
+              % (name, n, res.stderr[-300:]))
+        if not (os.path.exists(par) and os.path.exists(ser)):
+            continue
+        times = [0.0]
+        from paraview.simple import OpenDataFile, Delete
+        r = OpenDataFile(par)
+        times = list(r.TimestepValues)
+        Delete(r)
+        got = serial(a, par, times)
+        want = serial(a, ser, times)
+        check(all(np.array_equal(x, y) for x, y in zip(got, want)),
+              "%s: the file written with %d ranks reads back equal to the serial write "
+              "(%d frames, every point, cells)" % (name, n, len(times)))
+        with open(par, "rb") as f1, open(ser, "rb") as f2:
+            print("     (%d ranks: the files are %s)"
+                  % (n, "byte-identical" if f1.read() == f2.read() else "not byte-identical"))
 
 
 def compare(a, path, n, ghosts):
@@ -187,6 +243,9 @@ def compare(a, path, n, ghosts):
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--dump", action="store_true")
+    p.add_argument("--save", action="store_true")
+    p.add_argument("--out")
+    p.add_argument("--drop", action="store_true")
     p.add_argument("--plugin", required=True)
     p.add_argument("--file")
     p.add_argument("--ghosts", type=int, default=0)
@@ -201,6 +260,8 @@ def main():
     a = p.parse_args()
     if a.dump:
         return dump(a)
+    if a.save:
+        return save(a)
     from paraview.simple import LoadPlugin
     LoadPlugin(a.plugin, remote=False)
     os.makedirs(a.tmp, exist_ok=True)
@@ -230,12 +291,24 @@ def main():
         for n in (2, 4):
             for ghosts in (0, 1):
                 compare(a, path, n, ghosts)
+        compare_writes(a, path)
+    if os.path.isfile(beam):
+        # A .pvd with point arrays: refused under MPI too (no file), written with
+        # DropArrays.
+        out = os.path.join(a.tmp, "write_beam_arrays.stm")
+        res = run_save(a, beam, 2, out)
+        check(not os.path.exists(out) and not glob.glob(out + "*.partial") and
+              "point array U (double, 3 components)" in res.stdout + res.stderr,
+              "beam .pvd with 2 ranks: the arrays are refused by name, no file")
+        res = run_save(a, beam, 2, out, drop=True)
+        check(os.path.exists(out), "beam .pvd with 2 ranks and DropArrays: written %s"
+              % res.stderr[-300:])
     print("%d failure(s)" % len(failures))
     return 1 if failures else 0
 
 
 if __name__ == "__main__":
-    if "--dump" in sys.argv:
+    if "--dump" in sys.argv or "--save" in sys.argv:
         main()  # under pvbatch: sys.exit would leave MPI without finalizing
     else:
         sys.exit(main())
