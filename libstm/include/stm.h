@@ -72,7 +72,7 @@ extern "C" {
 
 /** Library version.  CMake reads these three lines to set the project version. */
 #define STM_VERSION_MAJOR 0
-#define STM_VERSION_MINOR 3
+#define STM_VERSION_MINOR 4
 #define STM_VERSION_PATCH 0
 /** The library version as one number, major*10000 + minor*100 + patch. */
 #define STM_VERSION_NUMBER \
@@ -494,7 +494,7 @@ typedef struct stm_error_stats {
      *  frame); NaN when nothing moves. */
     double motion_percent;
     /** STED (fraction) of each segment on its own, frame-weighted over segments,
-     *  measured by the encoder on the segment as decoded (0.3.1 on; NaN in files of
+     *  measured by the encoder on the segment as decoded (0.4.0 on; NaN in files of
      *  0.3.0).  NaN also when the mesh has no edges, when its vertices' neighbourhoods
      *  are too large to hold (more than 64 edge ids per edge: very high valence) and
      *  STED is not the target, when a segment's first frame is a single point, or when

@@ -302,7 +302,7 @@ static stm_status create_segmenter(stm_encoder *enc)
 
 /* The rate controls the paper's codecs would not honour.  Their rate is set by omega
  * (and quant_bits); a KG, STED or motion target, a step or a bound asked of them was
- * ignored without a word before 0.3.1 (issue 14's audit: --codec paper --target-kg 0.1
+ * ignored without a word before 0.4.0 (issue 14's audit: --codec paper --target-kg 0.1
  * gave KG 9.7 % and exit status 0), so any of them away from its default is refused.
  * Returns the name of the first one, or NULL. */
 static const char *unhonoured_control(const stm_encoder *enc)

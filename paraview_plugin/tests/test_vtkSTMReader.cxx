@@ -712,7 +712,7 @@ TEST_CASE("writer keeps double points double far from the origin; the reader sho
   CHECK(fd->GetArray("STM_max_error")->GetTuple1(0) >= worst);
   CHECK(fd->GetArray("STM_KG_percent")->GetTuple1(0) == writer->GetLastKGPercent());
   CHECK(fd->GetArray("STM_missed_targets")->GetTuple1(0) == 0);
-  // STED is recorded where the mesh has edges (0.3.1 on).
+  // STED is recorded where the mesh has edges (0.4.0 on).
   REQUIRE(fd->GetArray("STM_STED") != nullptr);
   CHECK(std::isfinite(fd->GetArray("STM_STED")->GetTuple1(0)));
   CHECK(fd->GetArray("STM_STED")->GetTuple1(0) > 0);
