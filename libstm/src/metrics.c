@@ -632,40 +632,50 @@ static double point_set_diameter(diameter_point *pts, const float *xyz,
     return best;
 }
 
+/* The original temporal edge l_t(v, g) from frame g-1 to g of the segment. */
+static double original_speed(const stm__sted *w, uint32_t v, size_t g)
+{
+    const size_t per_frame = (size_t)3 * w->graph->num_vertices;
+    const float *q0 = w->original + (g - 1) * per_frame + (size_t)3 * v, *q1 = q0 + per_frame;
+    double dx = (double)q1[0] - q0[0], dy = (double)q1[1] - q0[1], dz = (double)q1[2] - q0[2];
+    return sqrt((dx * dx + dy * dy + dz * dz) / w->diameter2 + STED_DT * STED_DT);
+}
+
 /* The temporal term of frame f >= 1 summed over vertices (STED_t before / (V (F-1))):
- * a = the segment's original frames, b and p the decoded frames f and f-1.  The
- * offsets of the positions cancel in a frame-to-frame difference. */
-static double temporal_frame(const stm__sted *w, size_t f, const float *b, const float *p)
+ * b and p the decoded frames f and f-1.  The offsets of the positions cancel in a
+ * frame-to-frame difference.  sbar(v, f), the mean of the original l_t(v, g) over
+ * f-5 < g <= f+5 clipped to 1..F-1, comes from a running sum per vertex (frame f's
+ * window differs from frame f-1's by at most one speed at each end), so each frame
+ * costs 3 square roots per vertex rather than 11.  Every l_t is >= dt: sbar > 0. */
+static double temporal_frame(stm__sted *w, size_t f, const float *b, const float *p)
 {
     const double dt2 = STED_DT * STED_DT, diameter2 = w->diameter2;
     uint32_t num_vertices = w->graph->num_vertices, v;
-    size_t frames = (size_t)w->num_frames, per_frame = (size_t)3 * num_vertices, g;
-    /* sbar: mean of the original l_t(v, g) over f-5 < g <= f+5, clipped to 1..F-1.
-     * Every l_t is >= dt, so sbar > 0. */
+    size_t frames = (size_t)w->num_frames, g;
     size_t first = f > STED_WINDOW ? f - STED_WINDOW + 1 : 1;
     size_t last = f + STED_WINDOW < frames - 1 ? f + STED_WINDOW : frames - 1;
     double sum = 0.0;
     for (v = 0; v < num_vertices; v++) {
-        const float *a = w->original + (size_t)3 * v;
-        double window = 0.0, speed = 0.0, dx, dy, dz, decoded_speed, sbar;
-        for (g = first; g <= last; g++) {
-            const float *q0 = a + (g - 1) * per_frame, *q1 = a + g * per_frame;
-            double s;
-            dx = (double)q1[0] - q0[0];
-            dy = (double)q1[1] - q0[1];
-            dz = (double)q1[2] - q0[2];
-            s = sqrt((dx * dx + dy * dy + dz * dz) / diameter2 + dt2);
-            window += s;
-            if (g == f)
-                speed = s;
+        double window = 0.0, dx, dy, dz, decoded_speed, speed = original_speed(w, v, f);
+        if (f == 1) {
+            for (g = first; g <= last; g++)
+                window += original_speed(w, v, g);
+        } else {
+            window = w->window[v];
+            if (last > w->window_last)
+                window += original_speed(w, v, last);
+            if (first > w->window_first)
+                window -= original_speed(w, v, w->window_first);
         }
-        sbar = window / (double)(last - first + 1);
+        w->window[v] = window;
         dx = (double)b[3 * v] - p[3 * v];
         dy = (double)b[3 * v + 1] - p[3 * v + 1];
         dz = (double)b[3 * v + 2] - p[3 * v + 2];
         decoded_speed = sqrt((dx * dx + dy * dy + dz * dz) / diameter2 + dt2);
-        sum += fabs(decoded_speed - speed) / sbar;
+        sum += fabs(decoded_speed - speed) / (window / (double)(last - first + 1));
     }
+    w->window_first = first;
+    w->window_last = last;
     return sum;
 }
 
@@ -679,6 +689,7 @@ void stm__sted_free(stm__sted *w)
     stm__free(mem, w->length);
     stm__free(mem, w->difference);
     stm__free(mem, w->previous);
+    stm__free(mem, w->window);
     memset(w, 0, sizeof(*w));
 }
 
@@ -699,7 +710,8 @@ stm_status stm__sted_init(stm__sted *w, const stm__mem *mem, const stm__graph *g
                                                    sizeof(double));
         w->previous = (float *)stm__alloc_array(&w->mem, (size_t)3 * graph->num_vertices,
                                                 sizeof(float));
-        if (!w->length || !w->difference || !w->previous)
+        w->window = (double *)stm__alloc_array(&w->mem, graph->num_vertices, sizeof(double));
+        if (!w->length || !w->difference || !w->previous || !w->window)
             st = STM_ERROR_OUT_OF_MEMORY;
     }
     if (st != STM_OK)

@@ -53,6 +53,8 @@ typedef struct stm__sted {
     double *length;            /* E: original edge lengths of the current frame */
     double *difference;        /* E: relative edge differences of the current frame */
     float *previous;           /* 3V: the decoded frame before the current one */
+    double *window;            /* V: the running sums of the speed normaliser */
+    size_t window_first, window_last; /* the frames of the last window */
     const float *original;     /* the segment's original frames, num_frames of them */
     const double *original_offset, *decoded_offset; /* 3V or NULL: added to positions */
     uint64_t num_frames, frame;
