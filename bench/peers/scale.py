@@ -6,7 +6,7 @@ a slow drift, FRAMES frames (default 200; 2.4 GB of float32), is generated one f
 a time and pushed into pystm.Encoder, so that the whole input never exists in memory.
 Reports the encode time (generation timed apart), throughput in MB/s of float32 input,
 the process's peak resident memory, and a KG spot check on a few decoded frames.
-Usage: scale.py [--n N] [--frames F] [--out JSON] [--path OUT.stm]
+Usage: scale.py [--n N] [--frames F] [--out JSON] [--path OUT.stm] [--keep]
 """
 
 from __future__ import annotations
@@ -50,6 +50,7 @@ def main():
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "results",
                                                   "scale.json"))
     ap.add_argument("--path", default="scale.stm")
+    ap.add_argument("--keep", action="store_true", help="keep the .stm (bench/run_bench_mpi.sh)")
     args = ap.parse_args()
     n, F = args.n, args.frames
     g = np.linspace(0.0, 1.0, n)
@@ -85,7 +86,8 @@ def main():
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     with open(args.out, "w") as f:
         json.dump(res, f, indent=1)
-    os.remove(args.path)
+    if not args.keep:
+        os.remove(args.path)
     print(json.dumps(res, indent=1))
 
 

@@ -492,6 +492,15 @@ static void AddStatsFields(vtkFieldData* fd, const char* prefix, const stm_error
   AddIntField(fd, (p + "missed_targets").c_str(), static_cast<int>(s.missed));
 }
 
+// The points `ids` of a frame of 3V values, in that order.
+template <typename T>
+static void GatherPoints(const std::vector<vtkIdType>& ids, const T* frame, T* out)
+{
+  for (size_t i = 0; i < ids.size(); i++)
+    for (int k = 0; k < 3; k++)
+      out[3 * i + k] = frame[3 * ids[i] + k];
+}
+
 int vtkSTMReader::RequestData(
   vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
 {
@@ -572,8 +581,12 @@ int vtkSTMReader::RequestData(
     mine.TakeReference(xyz->NewInstance());
     mine->SetNumberOfComponents(3);
     mine->SetNumberOfTuples(static_cast<vtkIdType>(sh.Points.size()));
-    for (size_t i = 0; i < sh.Points.size(); i++)
-      mine->SetTuple(static_cast<vtkIdType>(i), sh.Points[i], xyz);
+    if (in.Precision == 64)
+      GatherPoints(sh.Points, vtkDoubleArray::SafeDownCast(xyz)->GetPointer(0),
+        vtkDoubleArray::SafeDownCast(mine)->GetPointer(0));
+    else
+      GatherPoints(sh.Points, vtkFloatArray::SafeDownCast(xyz)->GetPointer(0),
+        vtkFloatArray::SafeDownCast(mine)->GetPointer(0));
     xyz = mine;
   }
   vtkNew<vtkPoints> points;
