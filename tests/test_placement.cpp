@@ -323,6 +323,19 @@ double sted_of(const Animation &a, const float *original, const float *decoded, 
     return sted;
 }
 
+// Segment s's record (*one, *num_frames) and the STED the metric measures on its
+// frames of `a` and `back` (decoded).
+double segment_sted(stm_decoder *dec, uint32_t s, const Animation &a,
+                    const std::vector<float> &back, stm_error_stats *one, uint32_t *num_frames)
+{
+    const size_t per = 3 * (size_t)a.num_vertices;
+    uint64_t first = 0;
+    REQUIRE(stm_decoder_segment_info(dec, s, &first, num_frames, nullptr, nullptr, nullptr,
+                                     nullptr) == STM_OK);
+    REQUIRE(stm_decoder_segment_stats(dec, s, one) == STM_OK);
+    return sted_of(a, a.xyz.data() + first * per, back.data() + first * per, *num_frames);
+}
+
 TEST_CASE("every segment records the STED of its decoded frames, and a STED target is "
           "verified", "[placement][sted]")
 {
@@ -339,15 +352,11 @@ TEST_CASE("every segment records the STED of its decoded frames, and a STED targ
         REQUIRE(S > 1);
         double weighted = 0;
         for (uint32_t s = 0; s < S; s++) {
-            uint64_t first = 0;
             uint32_t n = 0;
             stm_error_stats one;
-            REQUIRE(stm_decoder_segment_info(dec, s, &first, &n, nullptr, nullptr, nullptr,
-                                             nullptr) == STM_OK);
-            REQUIRE(stm_decoder_segment_stats(dec, s, &one) == STM_OK);
             // The encoder measures relative to the origin before the decoder's float32
             // rounding of origin + value: equal up to that rounding.
-            const double sted = sted_of(a, a.xyz.data() + first * per, back.data() + first * per, n);
+            const double sted = segment_sted(dec, s, a, back, &one, &n);
             INFO("segment " << s << ": recorded " << one.sted << ", measured " << sted);
             REQUIRE(std::isfinite(one.sted));
             REQUIRE(one.sted > 0);
@@ -368,13 +377,9 @@ TEST_CASE("every segment records the STED of its decoded frames, and a STED targ
         REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
         REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
         for (uint32_t s = 0; s < stm_decoder_num_segments(dec); s++) {
-            uint64_t first = 0;
             uint32_t n = 0;
             stm_error_stats one;
-            REQUIRE(stm_decoder_segment_info(dec, s, &first, &n, nullptr, nullptr, nullptr,
-                                             nullptr) == STM_OK);
-            REQUIRE(stm_decoder_segment_stats(dec, s, &one) == STM_OK);
-            const double sted = sted_of(a, a.xyz.data() + first * per, back.data() + first * per, n);
+            const double sted = segment_sted(dec, s, a, back, &one, &n);
             INFO("segment " << s << ": recorded " << one.sted << ", measured " << sted);
             REQUIRE(one.missed == 0);
             REQUIRE(one.sted <= target * (1 + 1e-9));

@@ -61,6 +61,20 @@ static stm_status check_animation(uint32_t num_vertices, uint64_t num_frames,
     return STM_OK;
 }
 
+/* check_animation, and cells valid for the vertices (the metrics on a mesh). */
+static stm_status check_mesh_animation(uint32_t num_vertices, uint64_t num_frames,
+                                       const float *original, const float *decoded,
+                                       size_t num_cells, const uint8_t *cell_types,
+                                       const uint32_t *cell_offsets,
+                                       const uint32_t *connectivity)
+{
+    stm_status st = check_animation(num_vertices, num_frames, original, decoded);
+    if (st != STM_OK)
+        return st;
+    return stm__cells_validate(num_vertices, num_cells, cell_types, cell_offsets,
+                               connectivity, NULL);
+}
+
 /* ---------------------------------------------------------------------------------
  * KG error (Eq. 11)
  * ------------------------------------------------------------------------------ */
@@ -783,11 +797,8 @@ stm_status stm_metric_sted(uint32_t num_vertices, uint64_t num_frames,
     stm_status st;
     if (!sted)
         return STM_ERROR_INVALID_ARGUMENT;
-    st = check_animation(num_vertices, num_frames, original, decoded);
-    if (st != STM_OK)
-        return st;
-    st = stm__cells_validate(num_vertices, num_cells, cell_types, cell_offsets,
-                             connectivity, NULL);
+    st = check_mesh_animation(num_vertices, num_frames, original, decoded, num_cells,
+                              cell_types, cell_offsets, connectivity);
     if (st != STM_OK)
         return st;
     stm__mem_init(&mem, allocator);
@@ -1016,11 +1027,8 @@ stm_status stm_metric_normal_error(uint32_t num_vertices, uint64_t num_frames,
     stm_status st;
     if (!result)
         return STM_ERROR_INVALID_ARGUMENT;
-    st = check_animation(num_vertices, num_frames, original, decoded);
-    if (st != STM_OK)
-        return st;
-    st = stm__cells_validate(num_vertices, num_cells, cell_types, cell_offsets,
-                             connectivity, NULL);
+    st = check_mesh_animation(num_vertices, num_frames, original, decoded, num_cells,
+                              cell_types, cell_offsets, connectivity);
     if (st != STM_OK)
         return st;
 
