@@ -388,6 +388,35 @@ TEST_CASE("every segment records the STED of its decoded frames, and a STED targ
         }
         stm_decoder_free(dec);
     }
+    SECTION("a STED target finer than float32 allows is reported as missed")
+    {
+        Animation cut = a;
+        cut.num_frames = 20;
+        cut.xyz.resize(20 * per);
+        std::vector<uint8_t> bytes;
+        stm_encoder *enc = nullptr;
+        REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+        REQUIRE(stm_encoder_set_param(enc, STM_PARAM_TARGET_STED, 1e-7) == STM_OK);
+        REQUIRE(stm_encoder_set_mesh(enc, cut.num_vertices, cut.cell_types.size(),
+                                     cut.cell_types.data(), cut.cell_offsets.data(),
+                                     cut.connectivity.data()) == STM_OK);
+        REQUIRE(stm_encoder_open_callback(enc, stmtest::append_bytes, &bytes) == STM_OK);
+        REQUIRE(stm_encoder_push_frames(enc, cut.xyz.data(), 20, nullptr) == STM_OK);
+        const stm_status st = stm_encoder_finish(enc);
+        const std::string detail = stm_encoder_error_detail(enc);
+        stm_error_stats stats;
+        REQUIRE(stm_encoder_stats(enc, &stats) == STM_OK);
+        stm_encoder_free(enc);
+        INFO(detail);
+        REQUIRE(st == STM_WARNING_TARGET_MISSED);
+        REQUIRE((stats.missed & STM_MISSED_STED) != 0);
+        REQUIRE(stats.sted > 1e-7);
+        REQUIRE(detail.find("the STED target") != std::string::npos);
+        REQUIRE(detail.find("target 1e-07") != std::string::npos);
+        // The file is complete and says the same.
+        const std::vector<float> back = stmtest::decode_all(bytes);
+        REQUIRE(sted_of(cut, cut.xyz.data(), back.data(), 20) == Approx(stats.sted).epsilon(1e-4));
+    }
     SECTION("for a series coded as reference plus displacement")
     {
         Animation small = a;

@@ -1341,7 +1341,7 @@ static stm_status report_missed(stm_encoder *enc)
     return stm__fail(enc->detail, STM_WARNING_TARGET_MISSED,
                      "the file is complete, but a segment misses %s%s%s%s (the whole file: KG "
                      "%.4g %%, target %g; motion error %.4g %%, target %g; largest error %.4g, "
-                     "bound %g; stm info lists the segments)",
+                     "bound %g; STED %.4g, target %g; stm info lists the segments)",
                      s.missed & STM_MISSED_KG ? "the KG target" : "",
                      s.missed & STM_MISSED_MOTION ? (s.missed & STM_MISSED_KG ? ", the motion "
                                                                                "target"
@@ -1356,7 +1356,7 @@ static stm_status report_missed(stm_encoder *enc)
                      s.kg_percent,
                      stm__param_get(&enc->params, STM_PARAM_TARGET_KG), s.motion_percent,
                      stm__param_get(&enc->params, STM_PARAM_TARGET_MOTION), s.max_error,
-                     enc->bound);
+                     enc->bound, s.sted, stm__param_get(&enc->params, STM_PARAM_TARGET_STED));
 }
 
 stm_status stm_encoder_finish(stm_encoder *enc)
