@@ -7,6 +7,9 @@
 #include "vtkSTMWriter.h"
 
 #include "vtkCellData.h"
+#include "vtkCellType.h"
+#include "vtkCellTypes.h"
+#include "vtkCompositeDataSet.h"
 #include "vtkDataArray.h"
 #include "vtkDataObject.h"
 #include "vtkErrorCode.h"
@@ -71,10 +74,29 @@ struct CellLayout
   }
 };
 
+// What to do with a cell type libstm does not store, for the error message.
+const char* AdviceFor(int type)
+{
+  if (type == VTK_TRIANGLE_STRIP)
+    return "apply Triangulate first";
+  if (type == VTK_POLYHEDRON || type == VTK_CONVEX_POINT_SET)
+    return "apply Tetrahedralize first";
+  if (type == VTK_EMPTY_CELL)
+    return "remove the empty cells first (Clean to Grid)";
+  // Quadratic, bi- and tri-quadratic, Lagrange and Bezier cells.
+  return "apply Tessellate (or Extract Surface, then Triangulate) first: libstm stores "
+         "linear cells";
+}
+
 // The cells of any vtkPointSet in libstm's layout; false (with a reason) for a cell
-// libstm cannot store.
+// libstm cannot store.  VTK_VOXEL and VTK_PIXEL (a hexahedron and a quad whose points
+// VTK numbers row by row) are stored as VTK_HEXAHEDRON and VTK_QUAD with their points
+// in those types' order: the same cells, which the reader gives back under those
+// types.
 bool GatherCells(vtkPointSet* ds, CellLayout& out, std::string& why)
 {
+  static const int voxelToHex[8] = { 0, 1, 3, 2, 4, 5, 7, 6 };
+  static const int pixelToQuad[4] = { 0, 1, 3, 2 };
   out = CellLayout();
   const vtkIdType numCells = ds->GetNumberOfCells();
   out.Types.reserve(static_cast<size_t>(numCells));
@@ -83,16 +105,21 @@ bool GatherCells(vtkPointSet* ds, CellLayout& out, std::string& why)
   for (vtkIdType c = 0; c < numCells; c++)
   {
     const int type = ds->GetCellType(c);
-    if (!IsSupportedCellType(type))
+    const bool voxel = type == VTK_VOXEL, pixel = type == VTK_PIXEL;
+    if (!IsSupportedCellType(type) && !voxel && !pixel)
     {
-      why = "cell " + std::to_string(c) + " has VTK type " + std::to_string(type) +
-        ", which libstm does not store (triangulate triangle strips first)";
+      const char* name = vtkCellTypes::GetClassNameFromTypeId(type);
+      why = "cell " + std::to_string(c) + " is a " + (name ? name : "cell") + " (VTK type " +
+        std::to_string(type) + "), which libstm does not store: " + AdviceFor(type);
       return false;
     }
     ds->GetCellPoints(c, ids);
-    out.Types.push_back(static_cast<uint8_t>(type));
+    out.Types.push_back(static_cast<uint8_t>(voxel ? VTK_HEXAHEDRON : pixel ? VTK_QUAD : type));
     for (vtkIdType i = 0; i < ids->GetNumberOfIds(); i++)
-      out.Connectivity.push_back(static_cast<uint32_t>(ids->GetId(i)));
+    {
+      const vtkIdType j = voxel ? voxelToHex[i] : pixel ? pixelToQuad[i] : i;
+      out.Connectivity.push_back(static_cast<uint32_t>(ids->GetId(j)));
+    }
     out.Offsets.push_back(static_cast<uint32_t>(out.Connectivity.size()));
   }
   return true;

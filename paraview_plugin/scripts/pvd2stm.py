@@ -134,9 +134,33 @@ def cells_of(data):
     if data.GetNumberOfCells() == 0:
         return (np.zeros(0, np.uint8), np.zeros(1, np.int64), np.zeros(0, np.int64))
     cells = data.GetCells()
-    return (numpy_support.vtk_to_numpy(data.GetCellTypesArray()).astype(np.uint8),
-            numpy_support.vtk_to_numpy(cells.GetOffsetsArray()).astype(np.int64),
-            numpy_support.vtk_to_numpy(cells.GetConnectivityArray()).astype(np.int64))
+    types = numpy_support.vtk_to_numpy(data.GetCellTypesArray()).astype(np.uint8)
+    offsets = numpy_support.vtk_to_numpy(cells.GetOffsetsArray()).astype(np.int64)
+    conn = numpy_support.vtk_to_numpy(cells.GetConnectivityArray()).astype(np.int64)
+    bad = np.flatnonzero(~np.isin(types, STORED_TYPES + [VTK_VOXEL, VTK_PIXEL]))
+    if bad.size:
+        from vtkmodules.vtkCommonDataModel import vtkCellTypes
+        t = int(types[bad[0]])
+        name = vtkCellTypes.GetClassNameFromTypeId(t) or "cell"
+        fail("cell %d is a %s (VTK type %d), which libstm does not store: %s"
+             % (bad[0], name, t, ADVICE.get(t, "apply Tessellate (or Extract Surface, then "
+                                             "Triangulate) first: libstm stores linear cells")))
+    # Voxels and pixels are hexahedra and quads whose points VTK numbers row by row:
+    # stored as those types, points reordered (as the ParaView writer does).
+    for t, order, new in ((VTK_VOXEL, [0, 1, 3, 2, 4, 5, 7, 6], 12), (VTK_PIXEL, [0, 1, 3, 2], 9)):
+        for c in np.flatnonzero(types == t):
+            ids = conn[offsets[c]:offsets[c + 1]].copy()
+            conn[offsets[c]:offsets[c + 1]] = ids[order]
+            types[c] = new
+    return types, offsets, conn
+
+
+#: VTK cell types libstm stores (stm_cell_type: vertex, poly-vertex excluded), and what
+#: to do with some others.
+STORED_TYPES = [1, 3, 4, 5, 7, 9, 10, 12, 13, 14]
+VTK_PIXEL, VTK_VOXEL = 8, 11
+ADVICE = {6: "apply Triangulate first", 42: "apply Tetrahedralize first",
+          41: "apply Tetrahedralize first", 0: "remove the empty cells first"}
 
 
 def same_cells(a, b):
@@ -191,7 +215,9 @@ def point_frames(proxy, what, with_cells=False, drop=None, dropped=None):
         data = proxy.GetClientSideObject().GetOutputDataObject(0)
         if not isinstance(data, vtkPointSet):
             fail("%s: time %g holds a %s; a .stm file needs one unstructured grid or "
-                 "polydata per time step" % (what, t, data.GetClassName()))
+                 "polydata per time step%s" % (what, t, data.GetClassName(),
+                                               " (apply MergeBlocks first)"
+                                               if data.IsA("vtkCompositeDataSet") else ""))
         if data.GetNumberOfPoints() == 0:
             fail("%s: time %g has no points" % (what, t))
         if drop is not None:

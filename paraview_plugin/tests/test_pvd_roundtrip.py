@@ -213,6 +213,55 @@ def float64_series(a, frames, times, faces):
           "missed target: --accept-miss exits 0 with a warning (%d)" % res.returncode)
 
 
+def voxel_cells(a):
+    """A series of voxels and pixels: stored as hexahedra and quads with the same points;
+    a quadratic tetrahedron is refused by name."""
+    from vtkmodules.vtkCommonDataModel import vtkUnstructuredGrid, vtkCellArray
+    from vtkmodules.vtkCommonCore import vtkPoints
+    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridWriter
+    def series(name, cells, npts):
+        files = []
+        for step in range(3):
+            g = vtkUnstructuredGrid()
+            p = vtkPoints()
+            for i in range(npts):
+                p.InsertNextPoint(i % 3, (i // 3) % 2 + 0.01 * step * i, i // 6)
+            g.SetPoints(p)
+            for t, ids in cells:
+                g.InsertNextCell(t, len(ids), ids)
+            f = os.path.join(a.tmp, "%s_%d.vtu" % (name, step))
+            w = vtkXMLUnstructuredGridWriter()
+            w.SetFileName(f)
+            w.SetInputData(g)
+            w.Write()
+            files.append(os.path.basename(f))
+        pvd = os.path.join(a.tmp, name + ".pvd")
+        pvd2stm.write_pvd(pvd, [0.0, 1.0, 2.0], files)
+        return pvd
+    vox = [(11, [0, 1, 3, 4, 6, 7, 9, 10]), (11, [1, 2, 4, 5, 7, 8, 10, 11]), (8, [6, 7, 9, 10])]
+    pvd = series("voxels", vox, 12)
+    stm = os.path.join(a.tmp, "voxels.stm")
+    res = run_pvd2stm(a, pvd, stm)
+    check(res.returncode == 0, "voxels: pvd2stm converts voxels and pixels %s" % res.stderr[-300:])
+    if res.returncode == 0:
+        from paraview.simple import OpenDataFile, Delete
+        r = OpenDataFile(stm)
+        r.UpdatePipeline(0.0)
+        d = r.GetClientSideObject().GetOutputDataObject(0)
+        types = [d.GetCellType(c) for c in range(d.GetNumberOfCells())]
+        hex0 = [d.GetCell(0).GetPointId(i) for i in range(8)]
+        check(types == [12, 12, 9] and hex0 == [0, 1, 4, 3, 6, 7, 10, 9],
+              "voxels: read back as hexahedra and a quad in their point order (%s, %s)"
+              % (types, hex0))
+        Delete(r)
+    pvd = series("quadratic", [(24, list(range(10)))], 10)
+    stm = os.path.join(a.tmp, "quadratic.stm")
+    res = run_pvd2stm(a, pvd, stm)
+    check(res.returncode != 0 and "vtkQuadraticTetra (VTK type 24)" in res.stderr
+          and not os.path.exists(stm),
+          "quadratic: a quadratic tetrahedron is refused by name (%s)" % res.stderr[-200:])
+
+
 def field_arrays(a):
     """Real solver output with point arrays: refused, naming them, unless dropped."""
     pvd = os.path.join(a.data, "fields", "beam", "beam.pvd")
@@ -334,6 +383,7 @@ def main():
 
     float64_series(a, frames, times, faces)
     field_arrays(a)
+    voxel_cells(a)
 
     # Changing connectivity: step 5 loses a face.
     bad = os.path.join(a.tmp, "changing.pvd")

@@ -7,6 +7,7 @@
 #include "vtkSTMWriter.h"
 
 #include <vtkCallbackCommand.h>
+#include <vtkCell.h>
 #include <vtkCellArray.h>
 #include <vtkCellData.h>
 #include <vtkCellType.h>
@@ -935,6 +936,72 @@ TEST_CASE("writer refuses point and cell arrays it cannot store, or drops them w
     CHECK(m.last.find("without point array temperature") != std::string::npos);
     CHECK(FileExists(out));
   }
+}
+
+TEST_CASE("writer stores voxels and pixels as hexahedra and quads, and names the cells it refuses")
+{
+  // Two voxels side by side and a pixel on top: VTK numbers their points row by row.
+  vtkNew<vtkPoints> pts;
+  for (int z = 0; z < 2; z++)
+    for (int y = 0; y < 2; y++)
+      for (int x = 0; x < 3; x++)
+        pts->InsertNextPoint(x, y + 0.1 * x * x, z + 0.05 * y);
+  vtkNew<vtkUnstructuredGrid> grid;
+  grid->SetPoints(pts);
+  auto id = [](int x, int y, int z) { return vtkIdType(x + 3 * y + 6 * z); };
+  for (int x = 0; x < 2; x++)
+  {
+    vtkIdType v[8] = { id(x, 0, 0), id(x + 1, 0, 0), id(x, 1, 0), id(x + 1, 1, 0), id(x, 0, 1),
+      id(x + 1, 0, 1), id(x, 1, 1), id(x + 1, 1, 1) };
+    grid->InsertNextCell(VTK_VOXEL, 8, v);
+  }
+  vtkIdType p[4] = { id(0, 0, 1), id(1, 0, 1), id(0, 1, 1), id(1, 1, 1) };
+  grid->InsertNextCell(VTK_PIXEL, 4, p);
+  vtkNew<vtkSTMWriter> writer;
+  Messages m(writer);
+  std::string out = TempPath("voxels.stm");
+  std::remove(out.c_str());
+  writer->SetInputData(grid);
+  writer->SetFileName(out.c_str());
+  REQUIRE(writer->Write() == 1);
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(out.c_str());
+  reader->Update();
+  vtkUnstructuredGrid* back = reader->GetOutput();
+  REQUIRE(back->GetNumberOfCells() == 3);
+  CHECK(back->GetCellType(0) == VTK_HEXAHEDRON);
+  CHECK(back->GetCellType(2) == VTK_QUAD);
+  // The same cells: each voxel's points are the hexahedron's, in hexahedron order.
+  const int order[8] = { 0, 1, 3, 2, 4, 5, 7, 6 };
+  vtkNew<vtkIdList> ids;
+  for (vtkIdType c = 0; c < 2; c++)
+  {
+    back->GetCellPoints(c, ids);
+    vtkCell* voxel = grid->GetCell(c);
+    for (int i = 0; i < 8; i++)
+      CHECK(ids->GetId(i) == voxel->GetPointId(order[i]));
+  }
+  back->GetCellPoints(2, ids);
+  CHECK((ids->GetId(0) == p[0] && ids->GetId(1) == p[1] && ids->GetId(2) == p[3] &&
+    ids->GetId(3) == p[2]));
+  CHECK(m.errors == 0);
+
+  // A quadratic tetrahedron is refused by name, with what to do, and no file.
+  vtkNew<vtkUnstructuredGrid> quadratic;
+  vtkNew<vtkPoints> qp;
+  for (int i = 0; i < 10; i++)
+    qp->InsertNextPoint(i % 3, (i / 3) % 3, i / 9);
+  quadratic->SetPoints(qp);
+  vtkIdType q[10] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9 };
+  quadratic->InsertNextCell(VTK_QUADRATIC_TETRA, 10, q);
+  std::string out2 = TempPath("quadratic.stm");
+  std::remove(out2.c_str());
+  writer->SetInputData(quadratic);
+  writer->SetFileName(out2.c_str());
+  CHECK(writer->Write() == 0);
+  CHECK(m.last.find("vtkQuadraticTetra (VTK type 24)") != std::string::npos);
+  CHECK(m.last.find("Tessellate") != std::string::npos);
+  CHECK_FALSE(FileExists(out2));
 }
 
 TEST_CASE("writer stops with an error when the connectivity changes")
