@@ -83,6 +83,7 @@ def measure(codec, frames, faces, params, repeat, diag):
     if abs(kg_c - kg_n) > 1e-6 * max(abs(kg_n), 1e-300) and abs(kg_c - kg_n) > 1e-12:
         raise RuntimeError(f"{codec.name}: KG of libstm {kg_c!r} and numpy {kg_n!r} disagree")
     sted = pystm.metrics.sted(frames, out, faces)
+    normals = pystm.metrics.normal_error(frames, out, faces)
     max_abs = float(np.max(np.abs(out.astype(np.float64) - frames.astype(np.float64))))
     pos = codec.position_bytes(blob)
     return {
@@ -93,6 +94,8 @@ def measure(codec, frames, faces, params, repeat, diag):
         "kg": kg_c,
         "kg_numpy": kg_n,
         "sted": float(sted[0] if isinstance(sted, (tuple, list)) else sted),
+        "normal_mean_deg": float(normals.mean),
+        "normal_p95_deg": float(normals.p95),
         "max_error_rel": max_abs / diag,
         "encode_mb_s": mb / t_enc,
         "decode_mb_s": mb / t_dec,
@@ -121,7 +124,8 @@ def run_dataset(data_dir, name, repeat, max_frames, log):
             p["params"] = label
             entry["points"].append(p)
             log(f"  {name:13s} {codec.name:45s} {label:28s} bpvf {p['bpvf']:8.3f} "
-                f"KG {p['kg']:9.4f} STED {p['sted']:.5f} maxrel {p['max_error_rel']:.2e} "
+                f"KG {p['kg']:9.4f} STED {p['sted']:.5f} normals {p['normal_mean_deg']:.2f}/"
+                f"{p['normal_p95_deg']:.2f} maxrel {p['max_error_rel']:.2e} "
                 f"enc {p['encode_mb_s']:7.1f} dec {p['decode_mb_s']:7.1f} MB/s")
             if p["kg"] < KG_STOP:
                 break

@@ -57,11 +57,12 @@ def plot(ds, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(16, 5))
-    for ax, key, label in zip(axes, ["kg", "sted", "max_error_rel"],
-                              ["KG error (%)", "STED (fraction)", "max error / bbox diagonal"]):
+    fig, axes = plt.subplots(1, 4, figsize=(21, 5))
+    for ax, key, label in zip(axes, ["kg", "sted", "normal_mean_deg", "max_error_rel"],
+                              ["KG error (%)", "STED (fraction)", "mean normal error (degrees)",
+                               "max error / bbox diagonal"]):
         for c in ds["codecs"]:
-            pts = [p for p in c["points"] if p[key] > 0]
+            pts = [p for p in c["points"] if p.get(key, 0) > 0]
             if not pts:
                 continue
             pts.sort(key=lambda p: p["bpvf"])
@@ -156,6 +157,29 @@ def codec_sections(run, w):
         w(f"| {ds['name']} | {fmt_rate(rs)} | {fmt_rate(rk)} | {pn or 'not reached'} | "
           f"{(pf or '') + format(pr, '.3g') if pr else '-'} | {ratio} |")
     w("")
+    w("### At a mean normal error of 1 degree")
+    w("")
+    w("Rate at a mean vertex-normal error of 1 degree (docs/metrics.md; issue 17's target "
+      "for the default, with its 95th percentile at most 3 degrees): the trajectory codec with "
+      "`target_sted` and with `target_kg` (whichever is lower), against the best peer.")
+    w("")
+    w("| data | libstm, target STED | libstm, target KG | p95 there (degrees) | best peer | bpvf | ratio |")
+    w("|---|---|---|---|---|---|---|")
+    for ds in run["datasets"]:
+        cs = codec_of(ds, "trajectory codec, target STED")
+        ck = codec_of(ds, "trajectory codec, target KG")
+        if not cs or not ck or not all("normal_mean_deg" in p for p in cs["points"] + ck["points"]):
+            continue
+        rs = rate_at(cs["points"], 1.0, "normal_mean_deg")
+        rk = rate_at(ck["points"], 1.0, "normal_mean_deg")
+        (pr, pf, _), pn = best_peer(ds, 1.0, "normal_mean_deg")
+        both = [r for r in (rs, rk) if r[0] is not None]
+        best = min(both, key=lambda r: r[0]) if both else None
+        ratio = f"{best[0] / pr:.3f} (1/{pr / best[0]:.1f})" if pr and best else "-"
+        p95 = f"{best[2]['normal_p95_deg']:.2f}" if best and best[2] else "-"
+        w(f"| {ds['name']} | {fmt_rate(rs)} | {fmt_rate(rk)} | {p95} | {pn or 'not reached'} | "
+          f"{(pf or '') + format(pr, '.3g') if pr else '-'} | {ratio} |")
+    w("")
     w("### Error-bounded: against SZ3 at the same bound")
     w("")
     w("Rate at a maximum coordinate error of 1e-3 and 1e-4 of the bounding-box diagonal "
@@ -239,20 +263,23 @@ def main():
         w("Rate (bpvf) each method needs to reach a KG error, and its speed at KG 0.5 % "
           "(the nearest measured point at or below the target).")
         w("")
-        w("| method | KG 1 % | KG 0.5 % | KG 0.1 % | STED at KG 0.5 % | max err / diag at KG 0.5 % | "
-          "encode MB/s | decode MB/s |")
-        w("|---|---|---|---|---|---|---|---|")
+        w("| method | KG 1 % | KG 0.5 % | KG 0.1 % | STED at KG 0.5 % | normals mean / p95 ° at KG 0.5 % "
+          "| max err / diag at KG 0.5 % | encode MB/s | decode MB/s |")
+        w("|---|---|---|---|---|---|---|---|---|")
         for c in ds["codecs"]:
             rates = [rate_at(c["points"], t) for t in run["kg_targets"]]
             near = rates[1][2]
             speed = (f"{near['encode_mb_s']:.1f} | {near['decode_mb_s']:.1f}" if near else "- | -")
-            extra = (f"{near['sted']:.4f} | {near['max_error_rel']:.2e}" if near else "- | -")
+            normals = (f"{near['normal_mean_deg']:.2f} / {near['normal_p95_deg']:.2f}"
+                       if near and "normal_mean_deg" in near else "-")
+            extra = (f"{near['sted']:.4f} | {normals} | {near['max_error_rel']:.2e}" if near
+                     else "- | - | -")
             w(f"| {c['name']} | " + " | ".join(fmt_rate(r) for r in rates) +
               f" | {extra} | {speed} |")
             if c.get("failures"):
                 w(f"| &nbsp;&nbsp;(failed settings: "
                   + "; ".join(f"{x['params']}: {x['error'][:60]}" for x in c["failures"])
-                  + ") |||||||")
+                  + ") ||||||||")
         img = f"img/peers-{ds['name']}.png"
         plot(ds, os.path.join(docs, img))
         w("")
