@@ -48,6 +48,8 @@ set(STM_SOURCES
   src/traj/traj_predict.c       # traversal and integer spatial prediction
   src/traj/traj_reconstruct.c   # the one reconstruction loop (decoder and encoder)
   src/traj/payload_traj.c       # the payload bytes (docs/format.md)
+  # fields/: point and cell arrays beside the positions (format 1.3, docs/fields.md).
+  src/fields/arrays_stub.c
 )
 # Codec 3's reconstruction must give the same floats in the encoder (error-bounded
 # mode) and in every decoder: no fused multiply-adds anywhere in the library.  Its

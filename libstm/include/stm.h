@@ -72,7 +72,7 @@ extern "C" {
 
 /** Library version.  CMake reads these three lines to set the project version. */
 #define STM_VERSION_MAJOR 0
-#define STM_VERSION_MINOR 4
+#define STM_VERSION_MINOR 5
 #define STM_VERSION_PATCH 0
 /** The library version as one number, major*10000 + minor*100 + patch. */
 #define STM_VERSION_NUMBER \
@@ -84,7 +84,7 @@ extern "C" {
  * minor version is not newer; others give STM_ERROR_UNSUPPORTED.
  */
 #define STM_FORMAT_VERSION_MAJOR 1
-#define STM_FORMAT_VERSION_MINOR 2
+#define STM_FORMAT_VERSION_MINOR 3
 
 /**
  * The version of the library actually linked, as STM_VERSION_NUMBER.  Compare it with
@@ -517,6 +517,7 @@ typedef struct stm_error_stats {
 #define STM_MISSED_MOTION 2u    /**< the motion target (STM_PARAM_TARGET_MOTION) */
 #define STM_MISSED_BOUND 4u     /**< the error bound (STM_PARAM_MAX_ERROR[_REL]) */
 #define STM_MISSED_STED 8u      /**< the STED target (STM_PARAM_TARGET_STED) */
+#define STM_MISSED_ARRAY 16u    /**< an array's error bound (stm_encoder_set_array_bound) */
 
 /**
  * The figures of every segment written so far, combined (sums added, the largest
@@ -552,6 +553,139 @@ STM_API const char *stm_encoder_temporary_path(const stm_encoder *enc);
 
 /** Detail message of the encoder's last error ("" if none).  Never NULL. */
 STM_API const char *stm_encoder_error_detail(const stm_encoder *enc);
+
+/* ---------------------------------------------------------------------------------
+ * Arrays: point and cell data beside the positions (format 1.3, docs/fields.md).
+ *
+ * A file holds any number of named arrays.  Each is point data (one tuple per vertex)
+ * or cell data (one tuple per cell), has 1 to STM_ARRAY_MAX_COMPONENTS components of
+ * one stm_dtype, and is static (one set of values for the whole file) or time-varying
+ * (values at every frame, random access per frame as for positions).  Integer arrays
+ * and static arrays are stored exactly; float arrays are stored exactly unless an
+ * error bound is set (stm_encoder_set_array_bound), which then holds on every value.
+ *
+ *   stm_encoder_set_mesh(enc, ...);
+ *   stm_encoder_add_array(enc, "velocity", STM_POINT_DATA, STM_DTYPE_FLOAT64, 3, 0, &v);
+ *   stm_encoder_set_array_bound(enc, v, 0, 1e-4, 0);          optional
+ *   stm_encoder_open_file(enc, "out.stm");
+ *   for each batch: stm_encoder_push_array(enc, v, values, n);  then push_frames(.., n, ..)
+ *
+ * A file without arrays is written as format 1.2, byte for byte as before; a file with
+ * arrays is format 1.3, which readers before 0.5.0 refuse (STM_ERROR_UNSUPPORTED)
+ * instead of showing the positions without the arrays.
+ * ------------------------------------------------------------------------------ */
+
+/** Element types of arrays (the numbers are the format's, docs/format.md). */
+typedef enum stm_dtype {
+    STM_DTYPE_INT8 = 1,
+    STM_DTYPE_UINT8 = 2,
+    STM_DTYPE_INT16 = 3,
+    STM_DTYPE_UINT16 = 4,
+    STM_DTYPE_INT32 = 5,
+    STM_DTYPE_UINT32 = 6,
+    STM_DTYPE_INT64 = 7,
+    STM_DTYPE_UINT64 = 8,
+    STM_DTYPE_FLOAT32 = 9,
+    STM_DTYPE_FLOAT64 = 10
+} stm_dtype;
+
+/** Bytes of one element of `dtype` (1, 2, 4 or 8), or 0 for an unknown dtype. */
+STM_API size_t stm_dtype_size(stm_dtype dtype);
+
+/** A static name of a dtype ("int8", ..., "uint64", "float32", "float64"), or NULL. */
+STM_API const char *stm_dtype_name(stm_dtype dtype);
+
+/** What an array's tuples belong to. */
+typedef enum stm_association {
+    STM_POINT_DATA = 0, /**< one tuple per vertex */
+    STM_CELL_DATA = 1   /**< one tuple per cell, in the order of the cells */
+} stm_association;
+
+/** Flag of stm_encoder_add_array(): one set of values for the whole file. */
+#define STM_ARRAY_STATIC 1u
+/** Most components of one array (a 3x3 tensor). */
+#define STM_ARRAY_MAX_COMPONENTS 9
+/** Longest array name, in bytes of UTF-8 (without the terminating zero). */
+#define STM_ARRAY_MAX_NAME 255
+/** Most arrays in one file. */
+#define STM_MAX_ARRAYS 4096
+
+/**
+ * Declare an array.  After the mesh is set, before the output is opened.  `name` is
+ * 1 to STM_ARRAY_MAX_NAME bytes without a zero byte, unique among the arrays of its
+ * association; `flags` is 0 or STM_ARRAY_STATIC.  *index (may be NULL) receives the
+ * array's index (0, 1, ... in declaration order), which the decoder gives it too.
+ * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL encoder or name, an empty,
+ * too long or duplicate name, an unknown association, dtype or flag, 0 or more than
+ * STM_ARRAY_MAX_COMPONENTS components, cell data on a mesh without cells, or more
+ * than STM_MAX_ARRAYS arrays (nothing declared, the encoder usable);
+ * STM_ERROR_BAD_STATE before the mesh is set or once the output is open;
+ * STM_ERROR_OUT_OF_MEMORY.
+ */
+STM_API stm_status stm_encoder_add_array(stm_encoder *enc, const char *name,
+                                         stm_association association, stm_dtype dtype,
+                                         uint32_t components, uint32_t flags,
+                                         uint32_t *index);
+
+/**
+ * An error bound for a float array: every decoded value is within `max_error` of the
+ * original, or, when max_error is 0, within max_error_rel times a reference range:
+ * `reference_range` when it is not 0 (the caller knows the range of the whole series,
+ * as the `stm` tool, pystm and pvd2stm do), otherwise the range (largest minus
+ * smallest value, over every component) of the first batch pushed.  Both 0: stored
+ * exactly (the default).  A value that the bound cannot hold in the array's dtype, or
+ * that is not finite, is stored exactly.  Before the output is opened.
+ * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL encoder, an unknown index, an
+ * integer array, a negative or non-finite figure (nothing changed);
+ * STM_ERROR_BAD_STATE once the output is open.
+ */
+STM_API stm_status stm_encoder_set_array_bound(stm_encoder *enc, uint32_t index,
+                                               double max_error, double max_error_rel,
+                                               double reference_range);
+
+/**
+ * Push the values of an array, in its dtype: `num_frames` frames of N x components
+ * elements (N = the vertex count for point data, the cell count for cell data; tuple
+ * by tuple, components adjacent).  A static array is pushed once, with num_frames = 1,
+ * before the first stm_encoder_push_frames().  A time-varying array's frames are
+ * pushed before the positions of the same frames: when frames are pushed, every
+ * time-varying array must hold values for them.  The values are copied.  After the
+ * output is opened.
+ * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL encoder or values, an unknown
+ * index, num_frames other than 1 for a static array (nothing kept, the encoder
+ * usable); STM_ERROR_BAD_STATE if no output is open, for a static array pushed twice
+ * or after the first frames; STM_ERROR_OUT_OF_MEMORY.
+ */
+STM_API stm_status stm_encoder_push_array(stm_encoder *enc, uint32_t index,
+                                          const void *values, size_t num_frames);
+
+/** What is stored of an array and how well (stm_encoder_array_stats(),
+ *  stm_decoder_array_stats()). */
+typedef struct stm_array_stats {
+    /** Bytes of its coded values in the stream (their chunk parts, docs/format.md). */
+    uint64_t bytes;
+    /** Values stored (frames x tuples x components; the static ones once). */
+    uint64_t num_values;
+    /** The absolute bound the values were coded with (the largest over segments);
+     *  0 for an array stored exactly. */
+    double bound;
+    /** Largest absolute error of a decoded value, measured by the encoder on what it
+     *  wrote (0 for exact storage; NaN and infinities, stored exactly, count 0). */
+    double max_error;
+    /** RMS error of the decoded values, measured likewise. */
+    double rms_error;
+    /** Values stored exactly because the bound could not hold them in the dtype or
+     *  they are not finite. */
+    uint64_t exact_values;
+    /** 1 if a value misses the bound (never expected: the encoder checks every one;
+     *  a miss is STM_WARNING_TARGET_MISSED with STM_MISSED_ARRAY). */
+    uint32_t missed;
+} stm_array_stats;
+
+/** The figures of array `index` over every segment written so far.  Returns STM_OK;
+ *  STM_ERROR_INVALID_ARGUMENT for a NULL pointer or an unknown index. */
+STM_API stm_status stm_encoder_array_stats(const stm_encoder *enc, uint32_t index,
+                                           stm_array_stats *stats);
 
 /* ---------------------------------------------------------------------------------
  * Decoder, random access.
@@ -738,6 +872,61 @@ STM_API stm_status stm_decoder_segment_origin(stm_decoder *dec, uint32_t segment
  *  stm_encoder_stats() does (recorded = 1 only if every segment has one).  Reads every
  *  segment chunk, decodes none.  Same statuses as stm_decoder_segment_stats(). */
 STM_API stm_status stm_decoder_stats(stm_decoder *dec, stm_error_stats *stats);
+
+/* ---- Arrays (format 1.3) --------------------------------------------------------- */
+
+/** Arrays in the open stream (0 for none, for NULL, or before 1.3). */
+STM_API uint32_t stm_decoder_num_arrays(const stm_decoder *dec);
+
+/** The declaration of an array. */
+typedef struct stm_array_info {
+    /** Its name, zero-terminated; valid while the stream is open. */
+    const char *name;
+    stm_association association;
+    stm_dtype dtype;
+    uint32_t components;
+    /** STM_ARRAY_STATIC or 0. */
+    uint32_t flags;
+    /** The bound as the encoder was given it (stm_encoder_set_array_bound; 0, 0, 0:
+     *  stored exactly); the absolute bound it resolved to is in stm_array_stats. */
+    double max_error, max_error_rel, reference_range;
+    /** Tuples per frame: the vertex count or the cell count. */
+    uint64_t num_tuples;
+} stm_array_info;
+
+/** The declaration of array `index`.  Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a
+ *  NULL pointer or an index at or past stm_decoder_num_arrays(); STM_ERROR_BAD_STATE if
+ *  no stream is open. */
+STM_API stm_status stm_decoder_array_info(const stm_decoder *dec, uint32_t index,
+                                          stm_array_info *info);
+
+/** The index of the array of that name and association.  Returns STM_OK;
+ *  STM_ERROR_INVALID_ARGUMENT for a NULL pointer or no such array; STM_ERROR_BAD_STATE
+ *  if no stream is open. */
+STM_API stm_status stm_decoder_find_array(const stm_decoder *dec, const char *name,
+                                          stm_association association, uint32_t *index);
+
+/**
+ * Decode the values of array `index` at frames [first, first + count) into `values`,
+ * in the array's own dtype: count x num_tuples x components elements.  A static array
+ * gives its one set of values for every frame asked.  Stepping forward through the
+ * frames of a segment continues where the last read stopped; reading backwards
+ * within a segment decodes it again from its first frame.
+ * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL pointer, an unknown index or
+ * frames outside [0, num_frames); STM_ERROR_BAD_STATE if no stream is open;
+ * STM_ERROR_CORRUPT if the array's chunk fails its CRC, is missing or does not decode;
+ * STM_ERROR_IO; STM_ERROR_OUT_OF_MEMORY.  On failure the contents of values are
+ * unspecified.
+ */
+STM_API stm_status stm_decoder_read_array(stm_decoder *dec, uint32_t index, uint64_t first,
+                                          uint64_t count, void *values);
+
+/** The figures recorded for array `index` over every segment (reads every segment's
+ *  array chunk, decodes none).  Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL
+ *  pointer or an unknown index; STM_ERROR_BAD_STATE if no stream is open;
+ *  STM_ERROR_CORRUPT; STM_ERROR_IO; STM_ERROR_OUT_OF_MEMORY. */
+STM_API stm_status stm_decoder_array_stats(stm_decoder *dec, uint32_t index,
+                                           stm_array_stats *stats);
 
 /** Detail message of the decoder's last error ("" if none).  Never NULL. */
 STM_API const char *stm_decoder_error_detail(const stm_decoder *dec);
