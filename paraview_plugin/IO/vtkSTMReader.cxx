@@ -9,6 +9,8 @@
 #include "vtkCellData.h"
 #include "vtkDataSetAttributes.h"
 #include "vtkCellType.h"
+#include "vtkCommand.h"
+#include "vtkDataArraySelection.h"
 #include "vtkDoubleArray.h"
 #include "vtkFieldData.h"
 #include "vtkFloatArray.h"
@@ -23,6 +25,16 @@
 #include "vtkPoints.h"
 #include "vtkSmartPointer.h"
 #include "vtkStreamingDemandDrivenPipeline.h"
+#include "vtkTypeFloat32Array.h"
+#include "vtkTypeFloat64Array.h"
+#include "vtkTypeInt16Array.h"
+#include "vtkTypeInt32Array.h"
+#include "vtkTypeInt64Array.h"
+#include "vtkTypeInt8Array.h"
+#include "vtkTypeUInt16Array.h"
+#include "vtkTypeUInt32Array.h"
+#include "vtkTypeUInt64Array.h"
+#include "vtkTypeUInt8Array.h"
 #include "vtkUnsignedCharArray.h"
 #include "vtkUnsignedIntArray.h"
 #include "vtkUnstructuredGrid.h"
@@ -57,6 +69,25 @@ struct vtkSTMReader::Internals
   uint32_t SegmentCase = 0;
   uint32_t SegmentGroups = 0;
 
+  // The arrays of the file (format 1.3), in the file's order.  A static array is
+  // decoded once (Full) and, under pieces, gathered once per share (Piece).
+  struct Array
+  {
+    uint32_t Index = 0;
+    std::string Name;
+    stm_association Association = STM_POINT_DATA;
+    stm_dtype DType = STM_DTYPE_FLOAT32;
+    uint32_t Components = 1;
+    bool Static = false;
+    uint64_t Tuples = 0;
+    int StatsState = 0; // 0 not read yet, 1 read, -1 could not be read
+    stm_array_stats Stats{};
+    vtkSmartPointer<vtkDataArray> Full, Piece;
+    int PieceGeneration = -1;
+  };
+  std::vector<Array> Arrays;
+  int ShareGeneration = 0; // bumped whenever the share changes
+
   // The share of a piece of a parallel run (issue 16): a disjoint part of the cells,
   // the points they use, and the ghost cells asked for; computed once per request
   // (pieces, piece, ghost levels) from frame 0 and reused at every time step.
@@ -84,6 +115,8 @@ struct vtkSTMReader::Internals
     this->Labels = nullptr;
     this->LabelsSegment = -1;
     this->Piece = Share();
+    this->Arrays.clear();
+    this->ShareGeneration++;
   }
 
   bool MakeShare(int pieces, int piece, int ghosts, std::string& why);
@@ -103,9 +136,16 @@ struct vtkSTMReader::Internals
 
 //------------------------------------------------------------------------------
 vtkSTMReader::vtkSTMReader()
-  : Internal(new Internals)
+  : PointDataArraySelection(vtkDataArraySelection::New())
+  , CellDataArraySelection(vtkDataArraySelection::New())
+  , Internal(new Internals)
 {
   this->SetNumberOfInputPorts(0);
+  // A changed selection re-executes the reader (the file stays open).
+  this->PointDataArraySelection->AddObserver(
+    vtkCommand::ModifiedEvent, this, &vtkSTMReader::Modified);
+  this->CellDataArraySelection->AddObserver(
+    vtkCommand::ModifiedEvent, this, &vtkSTMReader::Modified);
 }
 
 //------------------------------------------------------------------------------
@@ -114,6 +154,51 @@ vtkSTMReader::~vtkSTMReader()
   this->Internal->Close();
   delete this->Internal;
   delete[] this->FileName;
+  this->PointDataArraySelection->RemoveAllObservers();
+  this->CellDataArraySelection->RemoveAllObservers();
+  this->PointDataArraySelection->Delete();
+  this->CellDataArraySelection->Delete();
+}
+
+//------------------------------------------------------------------------------
+int vtkSTMReader::GetNumberOfPointArrays()
+{
+  return this->PointDataArraySelection->GetNumberOfArrays();
+}
+
+const char* vtkSTMReader::GetPointArrayName(int index)
+{
+  return this->PointDataArraySelection->GetArrayName(index);
+}
+
+int vtkSTMReader::GetPointArrayStatus(const char* name)
+{
+  return this->PointDataArraySelection->ArrayIsEnabled(name);
+}
+
+void vtkSTMReader::SetPointArrayStatus(const char* name, int status)
+{
+  this->PointDataArraySelection->SetArraySetting(name, status);
+}
+
+int vtkSTMReader::GetNumberOfCellArrays()
+{
+  return this->CellDataArraySelection->GetNumberOfArrays();
+}
+
+const char* vtkSTMReader::GetCellArrayName(int index)
+{
+  return this->CellDataArraySelection->GetArrayName(index);
+}
+
+int vtkSTMReader::GetCellArrayStatus(const char* name)
+{
+  return this->CellDataArraySelection->ArrayIsEnabled(name);
+}
+
+void vtkSTMReader::SetCellArrayStatus(const char* name, int status)
+{
+  this->CellDataArraySelection->SetArraySetting(name, status);
 }
 
 //------------------------------------------------------------------------------
@@ -223,6 +308,7 @@ bool vtkSTMReader::Internals::MakeShare(int pieces, int piece, int ghosts, std::
   if (sh.Pieces == pieces && sh.Piece == piece && sh.Ghosts == ghosts)
     return true;
   sh = Share();
+  this->ShareGeneration++;
   const vtkIdType numCells = this->Cells->GetNumberOfCells();
   const vtkIdType numPoints = static_cast<vtkIdType>(this->NumVertices);
   // Frame 0 gives the centroids: every rank reads the same frame, so every rank
@@ -363,6 +449,7 @@ bool vtkSTMReader::Internals::MakeShare(int pieces, int piece, int ghosts, std::
   sh.Pieces = pieces;
   sh.Piece = piece;
   sh.Ghosts = ghosts;
+  this->ShareGeneration++;
   return true;
 }
 
@@ -445,6 +532,43 @@ int vtkSTMReader::RequestInformation(
     in.Cells->SetData(vtkOffsets, vtkConn);
     in.CellTypes = types;
 
+    // The file's arrays (none before format 1.3).  The selections keep the status of
+    // names they already know (a script may set them before the file is read) and
+    // enable new ones; names the file does not have are removed.
+    std::vector<std::string> pointNames, cellNames;
+    const uint32_t numArrays = stm_decoder_num_arrays(dec);
+    for (uint32_t i = 0; i < numArrays; i++)
+    {
+      stm_array_info info;
+      st = stm_decoder_array_info(dec, i, &info);
+      if (st != STM_OK)
+      {
+        vtkErrorMacro("Cannot read array " << i << " of " << this->FileName << ": "
+                                           << stm_status_string(st) << " ("
+                                           << stm_decoder_error_detail(dec) << ")");
+        in.Close();
+        return 0;
+      }
+      Internals::Array a;
+      a.Index = i;
+      a.Name = info.name ? info.name : "";
+      a.Association = info.association;
+      a.DType = info.dtype;
+      a.Components = info.components;
+      a.Static = (info.flags & STM_ARRAY_STATIC) != 0;
+      a.Tuples = info.num_tuples;
+      (a.Association == STM_CELL_DATA ? cellNames : pointNames).push_back(a.Name);
+      in.Arrays.push_back(std::move(a));
+    }
+    auto publish = [](vtkDataArraySelection* sel, const std::vector<std::string>& names) {
+      std::vector<const char*> p;
+      for (const std::string& n : names)
+        p.push_back(n.c_str());
+      sel->SetArrays(p.empty() ? nullptr : p.data(), static_cast<int>(p.size()));
+    };
+    publish(this->PointDataArraySelection, pointNames);
+    publish(this->CellDataArraySelection, cellNames);
+
     if (in.Truncated)
     {
       vtkWarningMacro(<< this->FileName << " was cut short (no index); showing its "
@@ -499,6 +623,42 @@ static void GatherPoints(const std::vector<vtkIdType>& ids, const T* frame, T* o
   for (size_t i = 0; i < ids.size(); i++)
     for (int k = 0; k < 3; k++)
       out[3 * i + k] = frame[3 * ids[i] + k];
+}
+
+// A new VTK array of the type that holds `dtype` exactly.
+static vtkDataArray* NewArrayOf(stm_dtype dtype)
+{
+  switch (dtype)
+  {
+    case STM_DTYPE_INT8: return vtkTypeInt8Array::New();
+    case STM_DTYPE_UINT8: return vtkTypeUInt8Array::New();
+    case STM_DTYPE_INT16: return vtkTypeInt16Array::New();
+    case STM_DTYPE_UINT16: return vtkTypeUInt16Array::New();
+    case STM_DTYPE_INT32: return vtkTypeInt32Array::New();
+    case STM_DTYPE_UINT32: return vtkTypeUInt32Array::New();
+    case STM_DTYPE_INT64: return vtkTypeInt64Array::New();
+    case STM_DTYPE_UINT64: return vtkTypeUInt64Array::New();
+    case STM_DTYPE_FLOAT32: return vtkFloatArray::New();
+    case STM_DTYPE_FLOAT64: return vtkDoubleArray::New();
+  }
+  return nullptr;
+}
+
+// The tuples `ids` of `src` (any type, standard layout) into a new array of its type.
+static vtkSmartPointer<vtkDataArray> GatherTuples(vtkDataArray* src, const std::vector<vtkIdType>& ids)
+{
+  vtkSmartPointer<vtkDataArray> out;
+  out.TakeReference(src->NewInstance());
+  out->SetName(src->GetName());
+  out->SetNumberOfComponents(src->GetNumberOfComponents());
+  out->SetNumberOfTuples(static_cast<vtkIdType>(ids.size()));
+  const size_t tuple = static_cast<size_t>(src->GetDataTypeSize()) *
+    static_cast<size_t>(src->GetNumberOfComponents());
+  const char* from = static_cast<const char*>(src->GetVoidPointer(0));
+  char* to = static_cast<char*>(out->GetVoidPointer(0));
+  for (size_t i = 0; i < ids.size(); i++)
+    std::memcpy(to + i * tuple, from + static_cast<size_t>(ids[i]) * tuple, tuple);
+  return out;
 }
 
 int vtkSTMReader::RequestData(
@@ -672,6 +832,106 @@ int vtkSTMReader::RequestData(
   }
   output->GetPointData()->SetActiveScalars("stm_group");
   vtkFieldData* fd = output->GetFieldData();
+
+  // The enabled arrays: a static one decoded once per file (and gathered once per
+  // share), a time-varying one at this frame; a piece keeps the tuples of its points
+  // and of its cells (ghosts included), in the piece's order.
+  std::vector<vtkIdType> shareCells;
+  if (split)
+  {
+    vtkIdTypeArray* ids = in.Piece.CellIds;
+    shareCells.assign(ids->GetPointer(0), ids->GetPointer(0) + ids->GetNumberOfTuples());
+  }
+  const vtkIdType outCells = output->GetNumberOfCells();
+  for (Internals::Array& a : in.Arrays)
+  {
+    const bool cell = a.Association == STM_CELL_DATA;
+    vtkDataArraySelection* sel =
+      cell ? this->CellDataArraySelection : this->PointDataArraySelection;
+    if (!sel->ArrayIsEnabled(a.Name.c_str()))
+      continue;
+    const char* what = cell ? "cell" : "point";
+    const uint64_t expect = cell ? static_cast<uint64_t>(in.Cells->GetNumberOfCells())
+                                 : static_cast<uint64_t>(in.NumVertices);
+    if (a.Tuples != expect)
+    {
+      vtkErrorMacro("Cannot read " << what << " array " << a.Name << " of " << this->FileName
+                                   << ": it has " << a.Tuples << " tuples where the mesh has "
+                                   << expect);
+      return 0;
+    }
+    vtkSmartPointer<vtkDataArray> full = a.Static ? a.Full : nullptr;
+    if (!full)
+    {
+      full.TakeReference(NewArrayOf(a.DType));
+      if (!full)
+      {
+        vtkErrorMacro("Cannot read " << what << " array " << a.Name << " of " << this->FileName
+                                     << ": unknown dtype " << static_cast<int>(a.DType));
+        return 0;
+      }
+      full->SetName(a.Name.c_str());
+      full->SetNumberOfComponents(static_cast<int>(a.Components));
+      full->SetNumberOfTuples(static_cast<vtkIdType>(a.Tuples));
+      st = stm_decoder_read_array(in.Decoder, a.Index, a.Static ? 0 : static_cast<uint64_t>(frame),
+        1, full->GetVoidPointer(0));
+      if (st != STM_OK)
+      {
+        vtkErrorMacro("Cannot decode " << what << " array " << a.Name << " at frame " << frame
+                                       << " of " << this->FileName << ": "
+                                       << stm_status_string(st) << " ("
+                                       << stm_decoder_error_detail(in.Decoder) << ")");
+        return 0;
+      }
+      if (a.Static)
+        a.Full = full;
+    }
+    vtkSmartPointer<vtkDataArray> mine = full;
+    if (split)
+    {
+      if (a.Static && a.Piece && a.PieceGeneration == in.ShareGeneration)
+        mine = a.Piece;
+      else
+      {
+        mine = GatherTuples(full, cell ? shareCells : in.Piece.Points);
+        if (a.Static)
+        {
+          a.Piece = mine;
+          a.PieceGeneration = in.ShareGeneration;
+        }
+      }
+    }
+    if (cell && mine->GetNumberOfTuples() != outCells)
+    {
+      vtkErrorMacro("Cannot read cell array " << a.Name << " of " << this->FileName
+                                              << ": the file has no cells to carry it");
+      return 0;
+    }
+    (cell ? static_cast<vtkDataSetAttributes*>(output->GetCellData())
+          : static_cast<vtkDataSetAttributes*>(output->GetPointData()))
+      ->AddArray(mine);
+    if (a.StatsState == 0)
+    {
+      // Once per file and array: its chunks' records (read, not decoded).
+      a.StatsState = stm_decoder_array_stats(in.Decoder, a.Index, &a.Stats) == STM_OK ? 1 : -1;
+      if (a.StatsState < 0)
+        vtkWarningMacro("Cannot read the record of " << what << " array " << a.Name << " of "
+                                                     << this->FileName << " ("
+                                                     << stm_decoder_error_detail(in.Decoder)
+                                                     << "); its STM_* figures are left out.");
+    }
+    if (a.StatsState > 0)
+    {
+      const std::string p = std::string("STM_") + what + "_" + a.Name + "_";
+      AddDoubleField(fd, (p + "bound").c_str(), a.Stats.bound);
+      AddDoubleField(fd, (p + "max_error").c_str(), a.Stats.max_error);
+      vtkNew<vtkTypeInt64Array> bytes;
+      bytes->SetName((p + "bytes").c_str());
+      bytes->SetNumberOfTuples(1);
+      bytes->SetValue(0, static_cast<vtkTypeInt64>(a.Stats.bytes));
+      fd->AddArray(bytes);
+    }
+  }
   AddIntField(fd, "stm_segment", static_cast<int>(segment));
   AddIntField(fd, "stm_segment_case", static_cast<int>(in.SegmentCase));
   AddIntField(fd, "stm_num_groups", static_cast<int>(in.SegmentGroups));

@@ -33,12 +33,26 @@
  *    file's figures are read once per file, at the first RequestData (it reads every
  *    segment chunk, decodes none).
  *
+ * Arrays of the file (format 1.3): every point and cell array the file holds is
+ * offered through PointDataArraySelection and CellDataArraySelection (the names are
+ * known after UpdateInformation(); every array is enabled by default, as VTK's
+ * readers do), and only the enabled ones are decoded.  Each keeps its name, dtype
+ * (int8..uint64 as vtkTypeInt8Array..vtkTypeUInt64Array, float32 as vtkFloatArray,
+ * float64 as vtkDoubleArray) and components.  A static array is decoded once and
+ * shared by the outputs of every time step; a time-varying one is decoded at the
+ * frame of the request.  Field data per enabled array, with ASSOC "point" or "cell":
+ * "STM_ASSOC_NAME_bound" (double, the absolute bound it was coded with, 0 = exact),
+ * "STM_ASSOC_NAME_max_error" (double, the largest error the encoder measured) and
+ * "STM_ASSOC_NAME_bytes" (vtkTypeInt64, the bytes of its coded values).
+ *
  * Pieces (a parallel run): UPDATE_PIECE_NUMBER of UPDATE_NUMBER_OF_PIECES gets a
  * disjoint share of the cells (recursive coordinate bisection of their centroids in
  * frame 0, balanced within one cell per level), the points they use, the ghost cells
  * of UPDATE_NUMBER_OF_GHOST_LEVELS, "GlobalPointIds" and "GlobalCellIds" (the serial
  * ids, set as global ids) and vtkGhostType arrays (DUPLICATEPOINT on points another
- * piece owns, DUPLICATECELL on ghost cells); docs/paraview.md.
+ * piece owns, DUPLICATECELL on ghost cells); docs/paraview.md.  A piece carries its
+ * share of every enabled array: point arrays for its points, cell arrays for its
+ * cells, ghosts included.
  *
  * Errors (missing file, not a .stm file, corrupt data) go through vtkErrorMacro and
  * make the request fail.  A file cut short (no index: a crashed encoder) is read with
@@ -51,6 +65,8 @@
 #include "vtkUnstructuredGridAlgorithm.h"
 
 #include <string>
+
+class vtkDataArraySelection;
 
 class VTKIOSTM_EXPORT vtkSTMReader : public vtkUnstructuredGridAlgorithm
 {
@@ -79,6 +95,22 @@ public:
   int GetInputPrecision() const;
   ///@}
 
+  ///@{
+  /// Point and cell array selection (the file's arrays, after UpdateInformation();
+  /// all enabled by default).  Status 1 = decode and output the array, 0 = leave it
+  /// out.  Changing a status re-executes the reader without reopening the file.
+  vtkDataArraySelection* GetPointDataArraySelection() { return this->PointDataArraySelection; }
+  vtkDataArraySelection* GetCellDataArraySelection() { return this->CellDataArraySelection; }
+  int GetNumberOfPointArrays();
+  const char* GetPointArrayName(int index);
+  int GetPointArrayStatus(const char* name);
+  void SetPointArrayStatus(const char* name, int status);
+  int GetNumberOfCellArrays();
+  const char* GetCellArrayName(int index);
+  int GetCellArrayStatus(const char* name);
+  void SetCellArrayStatus(const char* name, int status);
+  ///@}
+
   /// The frame index that RequestData chose last (-1 before the first).
   vtkGetMacro(CurrentFrame, vtkIdType);
 
@@ -91,6 +123,8 @@ protected:
 
   char* FileName = nullptr;
   vtkIdType CurrentFrame = -1;
+  vtkDataArraySelection* PointDataArraySelection;
+  vtkDataArraySelection* CellDataArraySelection;
 
 private:
   vtkSTMReader(const vtkSTMReader&) = delete;

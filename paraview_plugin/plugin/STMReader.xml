@@ -11,13 +11,47 @@
         data STM_KG_percent, STM_max_error, STM_motion_percent, STM_STED and STM_missed_targets
         (bits: 1 KG, 2 motion, 4 error bound, 8 STED; 0 = every promise kept) give what
         the encoder recorded for the whole file, STM_segment_* the same for the current
-        segment (files of format 1.2; STM_stats_recorded is 0 for older ones).  A file
+        segment (files of format 1.2; STM_stats_recorded is 0 for older ones).  The
+        file's point and cell arrays (format 1.3) are offered in PointArrayStatus and
+        CellArrayStatus, with their names, dtypes and components; field data
+        STM_point_NAME_bound / _max_error / _bytes (and STM_cell_...) give each read
+        array's bound (0 = exact), largest recorded error and coded bytes.  A file
         cut short shows its complete frames.
       </Documentation>
       <StringVectorProperty name="FileName" animateable="0" command="SetFileName"
                             number_of_elements="1" panel_visibility="never">
         <FileListDomain name="files"/>
         <Documentation>The .stm file to read.</Documentation>
+      </StringVectorProperty>
+      <StringVectorProperty name="PointArrayInfo" information_only="1">
+        <ArraySelectionInformationHelper attribute_name="Point"/>
+      </StringVectorProperty>
+      <StringVectorProperty name="PointArrayStatus" command="SetPointArrayStatus"
+                            number_of_elements="0" repeat_command="1"
+                            number_of_elements_per_command="2" element_types="2 0"
+                            information_property="PointArrayInfo">
+        <ArraySelectionDomain name="array_list">
+          <RequiredProperties>
+            <Property name="PointArrayInfo" function="ArrayList"/>
+          </RequiredProperties>
+        </ArraySelectionDomain>
+        <Documentation>The point arrays of the file to read (all by default); only the
+        selected ones are decoded.  Names, dtypes and components are the file's.</Documentation>
+      </StringVectorProperty>
+      <StringVectorProperty name="CellArrayInfo" information_only="1">
+        <ArraySelectionInformationHelper attribute_name="Cell"/>
+      </StringVectorProperty>
+      <StringVectorProperty name="CellArrayStatus" command="SetCellArrayStatus"
+                            number_of_elements="0" repeat_command="1"
+                            number_of_elements_per_command="2" element_types="2 0"
+                            information_property="CellArrayInfo">
+        <ArraySelectionDomain name="array_list">
+          <RequiredProperties>
+            <Property name="CellArrayInfo" function="ArrayList"/>
+          </RequiredProperties>
+        </ArraySelectionDomain>
+        <Documentation>The cell arrays of the file to read (all by default); only the
+        selected ones are decoded.</Documentation>
       </StringVectorProperty>
       <DoubleVectorProperty name="TimestepValues" information_only="1" repeatable="1">
         <TimeStepsInformationHelper/>
