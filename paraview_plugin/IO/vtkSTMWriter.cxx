@@ -11,6 +11,7 @@
 #include "vtkCellTypes.h"
 #include "vtkCompositeDataSet.h"
 #include "vtkDataArray.h"
+#include "vtkDataSetAttributes.h"
 #include "vtkDataObject.h"
 #include "vtkErrorCode.h"
 #include "vtkIdList.h"
@@ -32,7 +33,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
+#include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -136,7 +140,29 @@ struct vtkSTMWriter::Internals
   CellLayout Cells;
   std::vector<float> Frame;     // float points not in VTK's standard layout
   std::vector<double> Frame64; // double points not in the standard layout, other types
-  std::string PieceArrays;     // under MPI: the arrays of the pieces (ArraysNotStored)
+
+  // The point and cell arrays stored (declared at step 0, pushed at every step).
+  struct Array
+  {
+    std::string Name;
+    bool Cell = false;
+    int VtkType = 0;
+    stm_dtype DType = STM_DTYPE_FLOAT64;
+    int Components = 1;
+    uint32_t Index = 0;
+  };
+  std::vector<Array> Arrays;
+  // The arrays of the step being written, in the order of Arrays from step 1 on.
+  std::vector<std::pair<Array, vtkDataArray*>> Found;
+  // What the last finished file stored (GetStoredArray*).
+  struct Stored
+  {
+    int Association;
+    std::string Name;
+    stm_array_stats Stats;
+  };
+  std::vector<Stored> Report;
+  std::string ReportText;
 
   void Reset()
   {
@@ -145,6 +171,8 @@ struct vtkSTMWriter::Internals
     this->Step = 0;
     this->NumPoints = 0;
     this->Cells = CellLayout();
+    this->Arrays.clear();
+    this->Found.clear();
   }
 };
 
@@ -189,6 +217,7 @@ vtkSTMWriter::~vtkSTMWriter()
   this->Internal->Reset();
   delete this->Internal;
   this->SetFileName(nullptr);
+  this->SetDropArrayNames(nullptr);
 }
 
 int vtkSTMWriter::FillInputPortInformation(int, vtkInformation* info)
@@ -240,33 +269,68 @@ int vtkSTMWriter::RequestUpdateExtent(vtkInformation*, vtkInformationVector** in
   return 1;
 }
 
-// The point and cell data arrays of `input` a .stm file would not hold, as
-// "point array velocity (double, 3 components), ..." (empty when there are none).
-// The reader's own stm_group and the ghost markers are not data of the user's.
-static std::string ArraysNotStored(vtkPointSet* input)
+// The libstm dtype that holds VTK type `type` exactly; false for types a .stm file
+// cannot hold (bit, string, variant arrays and the like).
+static bool DTypeOf(int type, stm_dtype* out)
 {
-  std::string out;
-  struct
+  const bool long8 = sizeof(long) == 8, id8 = sizeof(vtkIdType) == 8;
+  switch (type)
   {
-    vtkFieldData* fd;
-    const char* what;
-  } sets[] = { { input->GetPointData(), "point" }, { input->GetCellData(), "cell" } };
-  for (const auto& set : sets)
+    case VTK_CHAR: *out = std::numeric_limits<char>::is_signed ? STM_DTYPE_INT8 : STM_DTYPE_UINT8; return true;
+    case VTK_SIGNED_CHAR: *out = STM_DTYPE_INT8; return true;
+    case VTK_UNSIGNED_CHAR: *out = STM_DTYPE_UINT8; return true;
+    case VTK_SHORT: *out = STM_DTYPE_INT16; return true;
+    case VTK_UNSIGNED_SHORT: *out = STM_DTYPE_UINT16; return true;
+    case VTK_INT: *out = STM_DTYPE_INT32; return true;
+    case VTK_UNSIGNED_INT: *out = STM_DTYPE_UINT32; return true;
+    case VTK_LONG: *out = long8 ? STM_DTYPE_INT64 : STM_DTYPE_INT32; return true;
+    case VTK_UNSIGNED_LONG: *out = long8 ? STM_DTYPE_UINT64 : STM_DTYPE_UINT32; return true;
+    case VTK_LONG_LONG: *out = STM_DTYPE_INT64; return true;
+    case VTK_UNSIGNED_LONG_LONG: *out = STM_DTYPE_UINT64; return true;
+    case VTK_ID_TYPE: *out = id8 ? STM_DTYPE_INT64 : STM_DTYPE_INT32; return true;
+    case VTK_FLOAT: *out = STM_DTYPE_FLOAT32; return true;
+    case VTK_DOUBLE: *out = STM_DTYPE_FLOAT64; return true;
+    default: return false;
+  }
+}
+
+// libstm's name of a dtype ("float64"), never NULL.
+static std::string stm_dtype_name_or(stm_dtype d)
+{
+  const char* n = stm_dtype_name(d);
+  return n ? n : ("dtype " + std::to_string(static_cast<int>(d)));
+}
+
+// "point array velocity (double, 3 components)"
+static std::string Describe(bool cell, vtkAbstractArray* a)
+{
+  const char* name = a->GetName();
+  const int nc = a->GetNumberOfComponents();
+  return std::string(cell ? "cell" : "point") + " array " + (name && *name ? name : "(unnamed)") +
+    " (" + a->GetDataTypeAsString() + ", " + std::to_string(nc) +
+    (nc == 1 ? " component)" : " components)");
+}
+
+// Structure rather than data: the reader's own group labels (it computes them again)
+// and VTK's ghost markers.
+static bool IsStructure(vtkAbstractArray* a)
+{
+  const char* name = a ? a->GetName() : nullptr;
+  return name && (std::strcmp(name, "stm_group") == 0 ||
+                   std::strcmp(name, vtkDataSetAttributes::GhostArrayName()) == 0);
+}
+
+// The comma-separated names of DropArrayNames, trimmed.
+static std::set<std::string> SplitNames(const char* list)
+{
+  std::set<std::string> out;
+  std::string item;
+  std::istringstream in(list ? list : "");
+  while (std::getline(in, item, ','))
   {
-    for (int i = 0; set.fd && i < set.fd->GetNumberOfArrays(); i++)
-    {
-      vtkAbstractArray* a = set.fd->GetAbstractArray(i);
-      const char* name = a ? a->GetName() : nullptr;
-      const std::string n = name ? name : "(unnamed)";
-      if (n == "stm_group" || n == vtkDataSetAttributes::GhostArrayName() ||
-        a == static_cast<vtkAbstractArray*>(set.fd == input->GetPointData()
-            ? input->GetPointData()->GetGlobalIds()
-            : input->GetCellData()->GetGlobalIds()))
-        continue; // the reader's labels, ghost markers, global ids: structure, not data
-      out += std::string(out.empty() ? "" : ", ") + set.what + " array " + n + " (" +
-        a->GetDataTypeAsString() + ", " + std::to_string(a->GetNumberOfComponents()) +
-        (a->GetNumberOfComponents() == 1 ? " component)" : " components)");
-    }
+    const size_t b = item.find_first_not_of(" \t"), e = item.find_last_not_of(" \t");
+    if (b != std::string::npos)
+      out.insert(item.substr(b, e - b + 1));
   }
   return out;
 }
@@ -279,11 +343,16 @@ static std::string ArraysNotStored(vtkPointSet* input)
 // global cell ids, when every piece has them, give the cells' order), so that a file
 // read in pieces is written as it was read.  Without them the pieces are appended in
 // rank order, and points on the boundaries between pieces are duplicated
-// (*duplicated is set).  nullptr, with `why`, when the pieces cannot be merged.
+// (*duplicated is set).  Point and cell arrays come along (every piece must have the
+// same ones: same name, type and components), point arrays at the merged points,
+// cell arrays following their cells; the global ids the pieces are merged by do not
+// (the merged points and cells are in their order).  nullptr, with `why`, when the
+// pieces cannot be merged.
 static vtkSmartPointer<vtkUnstructuredGrid> MergePieces(
   const std::vector<vtkSmartPointer<vtkDataObject>>& all, std::string& why, bool* duplicated)
 {
   std::vector<vtkPointSet*> sets;
+  std::vector<size_t> rankOf;
   bool ids = true, cellIds = true, asDouble = false;
   vtkIdType maxId = -1;
   *duplicated = false;
@@ -298,6 +367,7 @@ static vtkSmartPointer<vtkUnstructuredGrid> MergePieces(
     if (ps->GetNumberOfPoints() == 0)
       continue;
     sets.push_back(ps);
+    rankOf.push_back(r);
     auto* pid = vtkIdTypeArray::SafeDownCast(ps->GetPointData()->GetGlobalIds());
     if (!pid)
       ids = false;
@@ -347,6 +417,8 @@ static vtkSmartPointer<vtkUnstructuredGrid> MergePieces(
     vtkIdType order;
     int type;
     std::vector<vtkIdType> pts;
+    size_t set;
+    vtkIdType local;
   };
   std::vector<Cell> cells;
   vtkNew<vtkIdList> list;
@@ -364,6 +436,8 @@ static vtkSmartPointer<vtkUnstructuredGrid> MergePieces(
       Cell cell;
       cell.order = cellIds ? cid->GetValue(c) : static_cast<vtkIdType>(cells.size());
       cell.type = ps->GetCellType(c);
+      cell.set = k;
+      cell.local = c;
       ps->GetCellPoints(c, list);
       for (vtkIdType j = 0; j < list->GetNumberOfIds(); j++)
         cell.pts.push_back(ids ? pid->GetValue(list->GetId(j)) : base[k] + list->GetId(j));
@@ -386,6 +460,80 @@ static vtkSmartPointer<vtkUnstructuredGrid> MergePieces(
   grid->Allocate(static_cast<vtkIdType>(cells.size()));
   for (const Cell& c : cells)
     grid->InsertNextCell(c.type, static_cast<vtkIdType>(c.pts.size()), c.pts.data());
+
+  // The arrays, as the first non-empty piece has them; every other piece must agree.
+  for (int cellData = 0; cellData < 2 && !sets.empty(); cellData++)
+  {
+    auto attrs = [&](vtkPointSet* ps) -> vtkDataSetAttributes* {
+      return cellData ? static_cast<vtkDataSetAttributes*>(ps->GetCellData())
+                      : static_cast<vtkDataSetAttributes*>(ps->GetPointData());
+    };
+    const char* what = cellData ? "cell" : "point";
+    vtkDataSetAttributes* first = attrs(sets[0]);
+    const vtkIdType count = cellData ? static_cast<vtkIdType>(cells.size()) : points->GetNumberOfPoints();
+    std::vector<vtkAbstractArray*> from(sets.size());
+    for (size_t k = 1; k < sets.size(); k++)
+      for (int i = 0; i < attrs(sets[k])->GetNumberOfArrays(); i++)
+      {
+        vtkAbstractArray* a = attrs(sets[k])->GetAbstractArray(i);
+        if (a && a != attrs(sets[k])->GetGlobalIds() && a->GetName() &&
+          std::strcmp(a->GetName(), vtkDataSetAttributes::GhostArrayName()) != 0 &&
+          !first->GetAbstractArray(a->GetName()))
+        {
+          why = "the piece of rank " + std::to_string(rankOf[k]) + " has " +
+            Describe(cellData != 0, a) + ", which rank " + std::to_string(rankOf[0]) +
+            "'s piece has not";
+          return nullptr;
+        }
+      }
+    for (int i = 0; i < first->GetNumberOfArrays(); i++)
+    {
+      vtkAbstractArray* ref = first->GetAbstractArray(i);
+      if (!ref || ref == first->GetGlobalIds() ||
+        (ref->GetName() && std::strcmp(ref->GetName(), vtkDataSetAttributes::GhostArrayName()) == 0))
+        continue;
+      const std::string name = ref->GetName() ? ref->GetName() : "";
+      for (size_t k = 0; k < sets.size(); k++)
+      {
+        vtkAbstractArray* a = name.empty() ? (k == 0 ? ref : nullptr)
+                                           : attrs(sets[k])->GetAbstractArray(name.c_str());
+        if (!a || a->GetDataType() != ref->GetDataType() ||
+          a->GetNumberOfComponents() != ref->GetNumberOfComponents())
+        {
+          why = "the piece of rank " + std::to_string(rankOf[k]) +
+            (a ? " has " + Describe(cellData != 0, a) + " where rank " +
+                 std::to_string(rankOf[0]) + " has " + Describe(cellData != 0, ref)
+               : " has no " + std::string(what) + " array " +
+                 (name.empty() ? std::string("(unnamed)") : name) + ", which rank " +
+                 std::to_string(rankOf[0]) + "'s piece has");
+          return nullptr;
+        }
+        from[k] = a;
+      }
+      vtkSmartPointer<vtkAbstractArray> out;
+      out.TakeReference(ref->NewInstance());
+      out->SetName(ref->GetName());
+      out->SetNumberOfComponents(ref->GetNumberOfComponents());
+      out->SetNumberOfTuples(count);
+      if (cellData)
+      {
+        for (size_t j = 0; j < cells.size(); j++)
+          out->SetTuple(static_cast<vtkIdType>(j), cells[j].local, from[cells[j].set]);
+      }
+      else
+      {
+        for (size_t k = 0; k < sets.size(); k++)
+        {
+          auto* pid = vtkIdTypeArray::SafeDownCast(sets[k]->GetPointData()->GetGlobalIds());
+          for (vtkIdType p = 0; p < sets[k]->GetNumberOfPoints(); p++)
+            out->SetTuple(ids ? pid->GetValue(p) : base[k] + p, p, from[k]);
+        }
+      }
+      (cellData ? static_cast<vtkDataSetAttributes*>(grid->GetCellData())
+                : static_cast<vtkDataSetAttributes*>(grid->GetPointData()))
+        ->AddArray(out);
+    }
+  }
   return grid;
 }
 
@@ -444,10 +592,6 @@ int vtkSTMWriter::RequestData(
       if (input && input->GetInformation()->Has(vtkDataObject::DATA_TIME_STEP()))
         merged->GetInformation()->Set(vtkDataObject::DATA_TIME_STEP(),
           input->GetInformation()->Get(vtkDataObject::DATA_TIME_STEP()));
-      in.PieceArrays.clear();
-      for (const auto& piece : all)
-        if (in.PieceArrays.empty() && vtkPointSet::SafeDownCast(piece))
-          in.PieceArrays = ArraysNotStored(vtkPointSet::SafeDownCast(piece));
       ok = this->WriteStep(merged) && this->GetErrorCode() == vtkErrorCode::NoError;
     }
   }
@@ -461,6 +605,146 @@ int vtkSTMWriter::RequestData(
   if (ctrl->GetLocalProcessId() != 0)
     in.Step++;
   return 1;
+}
+
+//------------------------------------------------------------------------------
+bool vtkSTMWriter::CollectArrays(vtkPointSet* input, double time, std::string& why)
+{
+  Internals& in = *this->Internal;
+  in.Found.clear();
+  const std::set<std::string> dropNames = SplitNames(this->DropArrayNames);
+  std::set<std::string> matched;
+  std::vector<std::string> problems, dropped;
+  std::set<std::string> badNames;
+  const std::string at = "time step " + std::to_string(in.Step) + " (t = " + [&] {
+    std::ostringstream o;
+    o << time;
+    return o.str();
+  }() + ")";
+  for (int cellData = 0; cellData < 2; cellData++)
+  {
+    vtkDataSetAttributes* attrs = cellData ? static_cast<vtkDataSetAttributes*>(input->GetCellData())
+                                           : static_cast<vtkDataSetAttributes*>(input->GetPointData());
+    const bool cell = cellData != 0;
+    const vtkIdType tuples = cell ? input->GetNumberOfCells() : input->GetNumberOfPoints();
+    std::set<std::string> seen;
+    for (int i = 0; attrs && i < attrs->GetNumberOfArrays(); i++)
+    {
+      vtkAbstractArray* a = attrs->GetAbstractArray(i);
+      if (!a || IsStructure(a))
+        continue;
+      const std::string name = a->GetName() ? a->GetName() : "";
+      if (this->DropArrays || dropNames.count(name))
+      {
+        matched.insert(name);
+        dropped.push_back(Describe(cell, a));
+        continue;
+      }
+      vtkDataArray* da = vtkDataArray::SafeDownCast(a);
+      stm_dtype dtype = STM_DTYPE_FLOAT64;
+      const int nc = a->GetNumberOfComponents();
+      std::string problem;
+      if (name.empty())
+        problem = "has no name (a .stm file stores named arrays)";
+      else if (name.size() > STM_ARRAY_MAX_NAME)
+        problem = "has a name longer than " + std::to_string(STM_ARRAY_MAX_NAME) + " bytes";
+      else if (!seen.insert(name).second)
+        problem = "has the name of another " + std::string(cell ? "cell" : "point") + " array";
+      else if (!da || !DTypeOf(a->GetDataType(), &dtype))
+        problem = std::string("holds ") + a->GetDataTypeAsString() +
+          " values (a .stm file stores 8- to 64-bit integers, float and double)";
+      else if (nc < 1 || nc > STM_ARRAY_MAX_COMPONENTS)
+        problem = "has " + std::to_string(nc) + " components (a .stm file stores 1 to " +
+          std::to_string(STM_ARRAY_MAX_COMPONENTS) + "; Extract Component splits it)";
+      else if (a->GetNumberOfTuples() != tuples)
+        problem = "has " + std::to_string(a->GetNumberOfTuples()) + " tuples for " +
+          std::to_string(tuples) + (cell ? " cells" : " points");
+      if (!problem.empty())
+      {
+        problems.push_back(Describe(cell, a) + " " + problem);
+        badNames.insert(name.empty() ? "(unnamed)" : name);
+        continue;
+      }
+      Internals::Array rec;
+      rec.Name = name;
+      rec.Cell = cell;
+      rec.VtkType = a->GetDataType();
+      rec.DType = dtype;
+      rec.Components = nc;
+      in.Found.emplace_back(rec, da);
+    }
+  }
+  if (in.Step == 0)
+  {
+    for (const std::string& n : dropNames)
+      if (!matched.count(n))
+        problems.push_back("DropArrayNames names " + n +
+          ", which time step 0 has neither as a point nor as a cell array");
+    if (!dropped.empty())
+    {
+      std::string list;
+      for (const std::string& d : dropped)
+        list += (list.empty() ? "" : ", ") + d;
+      vtkWarningMacro("Writing " << this->FileName << " without " << list << " ("
+                                 << (this->DropArrays ? "DropArrays is on" : "DropArrayNames")
+                                 << ").");
+    }
+  }
+  else
+  {
+    // The arrays of step 0, in their order, with the same type and components.
+    std::vector<std::pair<Internals::Array, vtkDataArray*>> ordered;
+    std::vector<bool> used(in.Found.size(), false);
+    for (const Internals::Array& a : in.Arrays)
+    {
+      size_t j = 0;
+      while (j < in.Found.size() && !(in.Found[j].first.Cell == a.Cell && in.Found[j].first.Name == a.Name))
+        j++;
+      const std::string what = std::string(a.Cell ? "cell" : "point") + " array " + a.Name;
+      if (j == in.Found.size())
+      {
+        if (!badNames.count(a.Name))
+          problems.push_back("no " + what + ", which time step 0 has (a .stm file stores an "
+                             "array at every time step)");
+        badNames.insert(a.Name);
+        continue;
+      }
+      used[j] = true;
+      Internals::Array now = in.Found[j].first;
+      if (now.Components != a.Components || now.DType != a.DType)
+      {
+        problems.push_back(Describe(a.Cell, in.Found[j].second) + " where time step 0 has " +
+          stm_dtype_name_or(a.DType) + ", " + std::to_string(a.Components) +
+          " components (a .stm file keeps an array's type and components)");
+        badNames.insert(a.Name);
+        continue;
+      }
+      now.Index = a.Index;
+      now.VtkType = a.VtkType; // converted to step 0's type if it differs
+      ordered.emplace_back(now, in.Found[j].second);
+    }
+    for (size_t j = 0; j < in.Found.size(); j++)
+      if (!used[j])
+      {
+        problems.push_back(Describe(in.Found[j].first.Cell, in.Found[j].second) +
+          ", which time step 0 has not (a .stm file stores an array at every time step)");
+        badNames.insert(in.Found[j].first.Name);
+      }
+    in.Found.swap(ordered);
+  }
+  if (problems.empty())
+    return true;
+  why = at + " has ";
+  for (size_t i = 0; i < problems.size(); i++)
+    why += (i ? "; " : "") + problems[i];
+  std::string names;
+  for (const std::string& n : badNames)
+    names += (names.empty() ? "" : ",") + n;
+  why += ".";
+  if (!names.empty())
+    why += "  Leave " + std::string(badNames.size() == 1 ? "it" : "them") +
+      " out with DropArrayNames=" + names + " (or DropArrays to leave out every array).";
+  return false;
 }
 
 //------------------------------------------------------------------------------
@@ -491,22 +775,17 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
     time = input->GetInformation()->Get(vtkDataObject::DATA_TIME_STEP());
 
   const vtkIdType numPoints = input->GetNumberOfPoints();
-  // Every step: an array may appear in some steps only.
-  std::string dropped = ArraysNotStored(input);
-  if (dropped.empty())
-    dropped = in.PieceArrays; // under MPI, the merged grid has none of the pieces' arrays
-  if (!dropped.empty() && !this->DropArrays)
+  // The arrays of this step that are to be stored (every step: an array may appear
+  // in some steps only); their problems are all named in one message.
+  std::vector<std::pair<Internals::Array, vtkDataArray*>>& found = in.Found;
   {
-    vtkErrorMacro("Cannot write " << this->FileName << ": time step " << in.Step << " (t = "
-                                  << time << ") has " << dropped
-                                  << ", and a .stm file of this version stores positions, "
-                                     "cells and times only.  Set DropArrays to write it "
-                                     "without them.");
-    return fail();
+    std::string why;
+    if (!this->CollectArrays(input, time, why))
+    {
+      vtkErrorMacro("Cannot write " << this->FileName << ": " << why);
+      return fail();
+    }
   }
-  if (!dropped.empty() && in.Step == 0)
-    vtkWarningMacro("Writing " << this->FileName << " without " << dropped
-                               << " (DropArrays is on).");
   if (in.Step == 0)
   {
     if (numPoints == 0)
@@ -551,6 +830,24 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
         numCells ? in.Cells.Types.data() : nullptr, numCells ? in.Cells.Offsets.data() : nullptr,
         numCells ? in.Cells.Connectivity.data() : nullptr);
     }
+    for (size_t i = 0; st == STM_OK && i < found.size(); i++)
+    {
+      Internals::Array& a = found[i].first;
+      st = stm_encoder_add_array(in.Encoder, a.Name.c_str(), a.Cell ? STM_CELL_DATA : STM_POINT_DATA,
+        a.DType, static_cast<uint32_t>(a.Components), 0, &a.Index);
+      const bool isFloat = a.DType == STM_DTYPE_FLOAT32 || a.DType == STM_DTYPE_FLOAT64;
+      if (st == STM_OK && isFloat && this->ArrayErrorRel > 0)
+        st = stm_encoder_set_array_bound(in.Encoder, a.Index, 0, this->ArrayErrorRel, 0);
+      if (st != STM_OK)
+      {
+        vtkErrorMacro("Cannot write " << this->FileName << ": cannot store "
+                                      << Describe(a.Cell, found[i].second) << ": "
+                                      << stm_status_string(st) << " ("
+                                      << stm_encoder_error_detail(in.Encoder) << ")");
+        return fail();
+      }
+      in.Arrays.push_back(a);
+    }
     if (st == STM_OK)
       st = stm_encoder_open_file(in.Encoder, this->FileName);
     if (st != STM_OK)
@@ -588,6 +885,29 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
                                     << in.Step << " (t = " << time << "): " << why
                                     << ".  A .stm file needs the same points and cells in "
                                        "every time step.");
+      return fail();
+    }
+  }
+
+  // The arrays' values of this frame, before its positions (stm.h), in their dtype.
+  for (size_t i = 0; i < found.size(); i++)
+  {
+    const Internals::Array& a = in.Arrays[i];
+    vtkDataArray* src = found[i].second;
+    vtkSmartPointer<vtkDataArray> copy;
+    if (!src->HasStandardMemoryLayout() || src->GetDataType() != a.VtkType)
+    {
+      copy.TakeReference(vtkDataArray::CreateDataArray(a.VtkType));
+      copy->DeepCopy(src);
+      src = copy;
+    }
+    const stm_status ast = stm_encoder_push_array(in.Encoder, a.Index, src->GetVoidPointer(0), 1);
+    if (ast != STM_OK)
+    {
+      vtkErrorMacro("Cannot write time step " << in.Step << " of " << Describe(a.Cell, src)
+                                              << " to " << this->FileName << ": "
+                                              << stm_status_string(ast) << " ("
+                                              << stm_encoder_error_detail(in.Encoder) << ")");
       return fail();
     }
   }
@@ -663,6 +983,8 @@ int vtkSTMWriter::Write()
   }
   in.Reset();
   this->FramesWritten = 0;
+  in.Report.clear();
+  in.ReportText.clear();
   this->LastKGPercent = this->LastMaxError = this->LastMotionPercent =
     std::numeric_limits<double>::quiet_NaN();
   this->LastMissedTargets = 0;
@@ -735,6 +1057,21 @@ int vtkSTMWriter::FinishWrite(size_t numSteps)
       this->LastMotionPercent = stats.motion_percent;
       this->LastMissedTargets = static_cast<int>(stats.missed);
     }
+    for (const Internals::Array& a : in.Arrays)
+    {
+      Internals::Stored rec{ a.Cell ? 1 : 0, a.Name, stm_array_stats{} };
+      if (stm_encoder_array_stats(in.Encoder, a.Index, &rec.Stats) != STM_OK)
+        continue;
+      std::ostringstream line;
+      line << (a.Cell ? "cell" : "point") << " array " << a.Name << " ("
+           << stm_dtype_name_or(a.DType) << ", " << a.Components << " components): "
+           << (rec.Stats.bound > 0 ? "bound " : "exact") ;
+      if (rec.Stats.bound > 0)
+        line << rec.Stats.bound << ", max error " << rec.Stats.max_error;
+      line << ", " << rec.Stats.bytes << " bytes for " << rec.Stats.num_values << " values\n";
+      in.ReportText += line.str();
+      in.Report.push_back(rec);
+    }
   }
   if (st == STM_WARNING_TARGET_MISSED)
   {
@@ -772,6 +1109,48 @@ int vtkSTMWriter::FinishWrite(size_t numSteps)
 }
 
 //------------------------------------------------------------------------------
+int vtkSTMWriter::GetNumberOfStoredArrays() const
+{
+  return static_cast<int>(this->Internal->Report.size());
+}
+
+#define STM_STORED(i, expr, none)                                                          \
+  ((i) >= 0 && static_cast<size_t>(i) < this->Internal->Report.size()                      \
+      ? (this->Internal->Report[static_cast<size_t>(i)].expr)                               \
+      : (none))
+
+int vtkSTMWriter::GetStoredArrayAssociation(int i) const
+{
+  return STM_STORED(i, Association, -1);
+}
+
+const char* vtkSTMWriter::GetStoredArrayName(int i) const
+{
+  return STM_STORED(i, Name.c_str(), nullptr);
+}
+
+double vtkSTMWriter::GetStoredArrayBound(int i) const
+{
+  return STM_STORED(i, Stats.bound, std::numeric_limits<double>::quiet_NaN());
+}
+
+double vtkSTMWriter::GetStoredArrayMaxError(int i) const
+{
+  return STM_STORED(i, Stats.max_error, std::numeric_limits<double>::quiet_NaN());
+}
+
+double vtkSTMWriter::GetStoredArrayBytes(int i) const
+{
+  return STM_STORED(i, Stats.bytes, 0);
+}
+#undef STM_STORED
+
+const char* vtkSTMWriter::GetStoredArraysReport() const
+{
+  return this->Internal->ReportText.c_str();
+}
+
+//------------------------------------------------------------------------------
 void vtkSTMWriter::PrintSelf(ostream& os, vtkIndent indent)
 {
   this->Superclass::PrintSelf(os, indent);
@@ -792,6 +1171,8 @@ void vtkSTMWriter::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "WriteAllTimeSteps: " << this->WriteAllTimeSteps << "\n";
   os << indent << "AcceptMissedTarget: " << this->AcceptMissedTarget << "\n";
   os << indent << "DropArrays: " << this->DropArrays << "\n";
+  os << indent << "DropArrayNames: " << (this->DropArrayNames ? this->DropArrayNames : "") << "\n";
+  os << indent << "ArrayErrorRel: " << this->ArrayErrorRel << "\n";
   os << indent << "FramesWritten: " << this->FramesWritten << "\n";
   os << indent << "LastKGPercent: " << this->LastKGPercent << "\n";
   os << indent << "LastMaxError: " << this->LastMaxError << "\n";

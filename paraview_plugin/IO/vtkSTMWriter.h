@@ -30,6 +30,17 @@
  * point ids when they have them, ghost cells left out) and writes the one file, and
  * broadcasts the outcome: every rank's Write() returns the same.
  *
+ * Point and cell arrays (format 1.3): every array of the input is stored, in its
+ * dtype (8- to 64-bit integers, float32, float64; char as int8, vtkIdType and long as
+ * int64) with its components (1 to 9), at every time step; exactly by default, float
+ * arrays within ArrayErrorRel of their first step's range when that is set.  Cell
+ * arrays follow the cells (their order is kept; voxels and pixels are stored as
+ * hexahedra and quads with their points reordered, not the cells).  An array that
+ * cannot be stored (string, bit or other non-numeric arrays, more than 9
+ * components, an unnamed or duplicate name, an array missing in a later step or
+ * changing its type or components) fails the write with a message naming it and
+ * what to do; DropArrayNames leaves named arrays out, DropArrays every array.
+ *
  * The codec parameters mirror stm.h's STM_PARAM_*: Codec, Mode, TargetKG,
  * TargetMotion, TargetSTED, MaxError, MaxErrorRel, ReferenceExtent (the trajectory
  * codec, codec 3),
@@ -49,6 +60,8 @@
 
 #include "vtkIOSTMModule.h" // For export macro
 #include "vtkWriter.h"
+
+#include <string> // For CollectArrays
 
 class vtkPointSet;
 
@@ -175,14 +188,30 @@ public:
   ///@}
 
   ///@{
-  /// Off (default): an input with point or cell data arrays is refused, with their
-  /// names, and no file is written, because a .stm file of this version holds
-  /// positions, cells and times only and nothing may be lost in silence.  On: the
-  /// arrays are left out, with a warning that names them.  The reader's own
-  /// "stm_group" and VTK's "vtkGhostType" are never counted.
+  /// Off (default): every point and cell array is stored (see the class comment).
+  /// On: no array is stored, with a warning that names them.  The reader's own
+  /// "stm_group" and VTK's "vtkGhostType" are never stored.
   vtkSetMacro(DropArrays, vtkTypeBool);
   vtkGetMacro(DropArrays, vtkTypeBool);
   vtkBooleanMacro(DropArrays, vtkTypeBool);
+  ///@}
+
+  ///@{
+  /// Comma-separated names of point or cell arrays to leave out (with a warning that
+  /// names them); a name that time step 0 has neither as a point nor as a cell array
+  /// fails the write.  Empty (default): none.
+  vtkSetStringMacro(DropArrayNames);
+  vtkGetStringMacro(DropArrayNames);
+  ///@}
+
+  ///@{
+  /// Float and double arrays: 0 (default) = stored exactly, bit for bit; X > 0 =
+  /// every decoded value within X times the array's range (largest minus smallest
+  /// value over every component) in the first time step written, which libstm
+  /// guarantees on every value (stm_encoder_set_array_bound).  Integer arrays are
+  /// always exact.
+  vtkSetClampMacro(ArrayErrorRel, double, 0.0, 1.0);
+  vtkGetMacro(ArrayErrorRel, double);
   ///@}
 
   /// Write every time step (or the current one) to FileName; 1 on success, 0 (with
@@ -204,6 +233,20 @@ public:
   vtkGetMacro(LastMissedTargets, int);
   ///@}
 
+  ///@{
+  /// The arrays the last Write() that finished a file stored (on rank 0 under MPI),
+  /// in the file's order, with what stm_encoder_array_stats says: association (0
+  /// point, 1 cell), name, the absolute bound (0 = exact), the largest error
+  /// measured, the bytes of their coded values; and all of it as one line per array.
+  int GetNumberOfStoredArrays() const;
+  int GetStoredArrayAssociation(int i) const;
+  const char* GetStoredArrayName(int i) const;
+  double GetStoredArrayBound(int i) const;
+  double GetStoredArrayMaxError(int i) const;
+  double GetStoredArrayBytes(int i) const;
+  const char* GetStoredArraysReport() const;
+  ///@}
+
 protected:
   vtkSTMWriter();
   ~vtkSTMWriter() override;
@@ -217,6 +260,9 @@ protected:
   /// One time step of `input` into the encoder (the whole mesh: under MPI, rank 0
   /// with every rank's piece merged).
   int WriteStep(vtkPointSet* input);
+  /// The arrays of `input` to store at this step, checked against step 0's; false
+  /// with a message naming every array that cannot be stored and what to do.
+  bool CollectArrays(vtkPointSet* input, double time, std::string& why);
   /// Finishes the file after the last step; Write()'s outcome.
   int FinishWrite(size_t numSteps);
   void WriteData() override {} // RequestData does the work, one time step per pass
@@ -238,6 +284,8 @@ protected:
   vtkTypeBool WriteAllTimeSteps = 1;
   vtkTypeBool AcceptMissedTarget = 0;
   vtkTypeBool DropArrays = 0;
+  char* DropArrayNames = nullptr;
+  double ArrayErrorRel = 0;
   vtkIdType FramesWritten = 0;
   double LastKGPercent;
   double LastMaxError;

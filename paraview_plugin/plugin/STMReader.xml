@@ -70,7 +70,9 @@
         Writes a temporal unstructured grid or polydata whose cells do not change as a
         .stm file (all time steps), compressed by libstm.  The default trajectory codec
         keeps the KG error at TargetKG percent, or every coordinate within MaxError (or
-        MaxErrorRel of a bounding-box diagonal); the paper codecs use Omega.
+        MaxErrorRel of a bounding-box diagonal); the paper codecs use Omega.  Every
+        point and cell array is stored too, exactly (or float arrays within
+        ArrayErrorRel of their range); DropArrayNames and DropArrays leave arrays out.
       </Documentation>
       <InputProperty name="Input" command="SetInputConnection">
         <ProxyGroupDomain name="groups">
@@ -191,13 +193,29 @@
         error bound (STM_WARNING_TARGET_MISSED) is reported as an error, with what was
         missed (the complete file is kept).  On: reported as a warning.</Documentation>
       </IntVectorProperty>
+      <DoubleVectorProperty name="ArrayErrorRel" command="SetArrayErrorRel"
+                            number_of_elements="1" default_values="0">
+        <DoubleRangeDomain name="range" min="0" max="1"/>
+        <Documentation>Point and cell arrays of float or double values: 0 (default) =
+        stored exactly, bit for bit; above 0 = every decoded value within ArrayErrorRel
+        times the array's range (largest minus smallest value) in the first time step
+        written (the writer streams the time steps, so it does not know the later
+        ones' range).  Integer arrays are always stored exactly.</Documentation>
+      </DoubleVectorProperty>
+      <StringVectorProperty name="DropArrayNames" command="SetDropArrayNames"
+                            number_of_elements="1" default_values="">
+        <Documentation>Comma-separated names of point or cell arrays to leave out (a
+        warning names them); a name the first time step does not have fails the
+        write.  Every other array is stored.</Documentation>
+      </StringVectorProperty>
       <IntVectorProperty name="DropArrays" command="SetDropArrays"
                          number_of_elements="1" default_values="0">
         <BooleanDomain name="bool"/>
-        <Documentation>Off (default): an input with point or cell data arrays is refused
-        with their names (this version of .stm stores positions, cells and times only;
-        nothing is dropped in silence).  On: the file is written without them, with a
-        warning naming them.</Documentation>
+        <Documentation>Off (default): every point and cell array is stored, and an array
+        that cannot be (strings, bits, more than 9 components, missing in a later time
+        step, changing its type or components) fails the write with its name; nothing
+        is dropped in silence.  On: no array is stored, with a warning naming
+        them.</Documentation>
       </IntVectorProperty>
       <IntVectorProperty name="WriteAllTimeSteps" command="SetWriteAllTimeSteps"
                          number_of_elements="1" default_values="1">
