@@ -20,7 +20,20 @@
 #include <vtkIdTypeArray.h>
 #include <vtkInformation.h>
 #include <vtkInformationVector.h>
+#include <vtkBitArray.h>
 #include <vtkIntArray.h>
+#include <vtkStringArray.h>
+#include <vtkTypeInt16Array.h>
+#include <vtkTypeInt64Array.h>
+#include <vtkTypeInt8Array.h>
+#include <vtkTypeUInt16Array.h>
+#include <vtkTypeUInt32Array.h>
+#include <vtkTypeUInt64Array.h>
+#include <vtkTypeUInt8Array.h>
+#include <vtkDataArraySelection.h>
+#include <vtkCharArray.h>
+#include <vtkLongLongArray.h>
+#include <vtkUnsignedShortArray.h>
 #include <vtkNew.h>
 #include <vtkObjectFactory.h>
 #include <vtkPointData.h>
@@ -896,7 +909,7 @@ TEST_CASE("writer passes the codec parameters to libstm")
   }
 }
 
-TEST_CASE("writer refuses point and cell arrays it cannot store, or drops them when told")
+TEST_CASE("writer stores point and cell arrays, or drops them when told")
 {
   vtkNew<SheetSource> source;
   vtkNew<vtkSTMWriter> writer;
@@ -906,23 +919,28 @@ TEST_CASE("writer refuses point and cell arrays it cannot store, or drops them w
   writer->SetInputConnection(source->GetOutputPort());
   writer->SetFileName(out.c_str());
   CHECK(writer->GetDropArrays() == 0);
-  SECTION("refused by default, naming every array, no file left")
+  SECTION("stored by default, every one")
   {
     source->ArrayFrom = 0;
-    CHECK(writer->Write() == 0);
-    CHECK(writer->GetErrorCode() != 0);
-    CHECK(m.errors == 1);
-    CHECK(m.last.find("point array temperature (double, 1 component)") != std::string::npos);
-    CHECK(m.last.find("cell array id (int, 1 component)") != std::string::npos);
-    CHECK(m.last.find("DropArrays") != std::string::npos);
-    CHECK_FALSE(FileExists(out));
-    CHECK_FALSE(PartialExists(out));
+    REQUIRE(writer->Write() == 1);
+    CHECK(m.errors == 0);
+    REQUIRE(writer->GetNumberOfStoredArrays() == 2);
+    CHECK(std::string(writer->GetStoredArrayName(0)) == "temperature");
+    CHECK(writer->GetStoredArrayAssociation(0) == 0);
+    CHECK(std::string(writer->GetStoredArrayName(1)) == "id");
+    CHECK(writer->GetStoredArrayAssociation(1) == 1);
+    CHECK(writer->GetStoredArrayBound(0) == 0);
+    CHECK(writer->GetStoredArrayBytes(0) > 0);
+    CHECK(std::string(writer->GetStoredArraysReport()).find("point array temperature (float64, 1 components): exact") != std::string::npos);
   }
-  SECTION("an array that appears at a later step is refused there")
+  SECTION("an array that appears at a later step is refused there, naming it")
   {
     source->ArrayFrom = 5;
     CHECK(writer->Write() == 0);
+    CHECK(writer->GetErrorCode() != 0);
     CHECK(m.last.find("time step 5") != std::string::npos);
+    CHECK(m.last.find("point array temperature (double, 1 component), which time step 0 has not") != std::string::npos);
+    CHECK(m.last.find("DropArrayNames=id,temperature") != std::string::npos);
     CHECK_FALSE(FileExists(out));
     CHECK_FALSE(PartialExists(out));
   }
@@ -934,7 +952,11 @@ TEST_CASE("writer refuses point and cell arrays it cannot store, or drops them w
     CHECK(m.errors == 0);
     CHECK(m.warnings == 1);
     CHECK(m.last.find("without point array temperature") != std::string::npos);
+    CHECK(writer->GetNumberOfStoredArrays() == 0);
     CHECK(FileExists(out));
+    stm_decoder* dec = OpenDecoder(out);
+    CHECK(stm_decoder_num_arrays(dec) == 0);
+    stm_decoder_free(dec);
   }
 }
 
@@ -1159,4 +1181,623 @@ TEST_CASE("reader splits the cells into balanced pieces with global ids")
   CHECK(total == cells);
   CHECK(empty == 2);
   CHECK(m.errors == 0);
+}
+
+//------------------------------------------------------------------------------
+// Point and cell arrays (issue 15): the writer stores them, the reader gives them
+// back with their names, types and components, selected, in pieces.
+namespace
+{
+// The sheet with arrays of every kind of dtype, changing with the step; Extra adds
+// an array a .stm file cannot hold, or makes one change between steps.
+class FieldSheet : public SheetSource
+{
+public:
+  static FieldSheet* New();
+  vtkTypeMacro(FieldSheet, SheetSource);
+  std::string Extra; // "", "string", "bit", "wide", "vanish", "reshape"
+
+protected:
+  int RequestData(vtkInformation* r, vtkInformationVector** iv, vtkInformationVector* ov) override
+  {
+    if (!this->Superclass::RequestData(r, iv, ov))
+      return 0;
+    vtkInformation* info = ov->GetInformationObject(0);
+    vtkPolyData* out = vtkPolyData::GetData(info);
+    const int step = int(std::lround(out->GetInformation()->Get(vtkDataObject::DATA_TIME_STEP())));
+    const vtkIdType V = out->GetNumberOfPoints(), C = out->GetNumberOfCells();
+    vtkPointData* pd = out->GetPointData();
+    vtkCellData* cd = out->GetCellData();
+    if (!(this->Extra == "vanish" && step >= 5))
+    {
+      vtkNew<vtkDoubleArray> a;
+      a->SetName("temperature");
+      a->SetNumberOfTuples(V);
+      for (vtkIdType i = 0; i < V; i++)
+        a->SetValue(i, 300 + 20 * std::sin(0.3 * double(i) + 0.1 * step) + 1e-7 * std::cos(double(i * i)));
+      if (step == 7)
+        a->SetValue(0, std::nan(""));
+      pd->AddArray(a);
+    }
+    {
+      const int nc = (this->Extra == "reshape" && step >= 3) ? 2 : 3;
+      vtkNew<vtkFloatArray> a;
+      a->SetName("velocity");
+      a->SetNumberOfComponents(nc);
+      a->SetNumberOfTuples(V);
+      for (vtkIdType i = 0; i < V; i++)
+        for (int k = 0; k < nc; k++)
+          a->SetTypedComponent(i, k, float(std::cos(0.07 * double(i) * (k + 1) + 0.15 * step) * (k + 1)));
+      pd->AddArray(a);
+    }
+    {
+      vtkNew<vtkIdTypeArray> a;
+      a->SetName("node_id");
+      a->SetNumberOfTuples(V);
+      for (vtkIdType i = 0; i < V; i++)
+        a->SetValue(i, (vtkIdType(1) << 40) + i * 1000003);
+      pd->AddArray(a);
+    }
+    {
+      vtkNew<vtkCharArray> a;
+      a->SetName("flag");
+      a->SetNumberOfTuples(V);
+      for (vtkIdType i = 0; i < V; i++)
+        a->SetValue(i, static_cast<char>(int((i + step) % 7) - 3));
+      pd->AddArray(a);
+    }
+    {
+      vtkNew<vtkUnsignedShortArray> a;
+      a->SetName("level");
+      a->SetNumberOfComponents(2);
+      a->SetNumberOfTuples(V);
+      for (vtkIdType i = 0; i < V; i++)
+      {
+        a->SetTypedComponent(i, 0, static_cast<unsigned short>((i * 13 + step) % 65536));
+        a->SetTypedComponent(i, 1, static_cast<unsigned short>(65535 - i));
+      }
+      pd->AddArray(a);
+    }
+    {
+      vtkNew<vtkTypeUInt64Array> a;
+      a->SetName("big");
+      a->SetNumberOfTuples(V);
+      for (vtkIdType i = 0; i < V; i++)
+        a->SetValue(i, (vtkTypeUInt64(1) << 63) + vtkTypeUInt64(i) * vtkTypeUInt64(step + 1) * 977);
+      pd->AddArray(a);
+    }
+    {
+      vtkNew<vtkIntArray> a;
+      a->SetName("material");
+      a->SetNumberOfTuples(C);
+      for (vtkIdType c = 0; c < C; c++)
+        a->SetValue(c, int(c % 5) - 2);
+      cd->AddArray(a);
+    }
+    {
+      vtkNew<vtkDoubleArray> a;
+      a->SetName("stress");
+      a->SetNumberOfComponents(9);
+      a->SetNumberOfTuples(C);
+      for (vtkIdType c = 0; c < C; c++)
+        for (int k = 0; k < 9; k++)
+          a->SetTypedComponent(c, k, 1e6 * std::sin(0.1 * double(c) + k + 0.05 * step));
+      cd->AddArray(a);
+    }
+    {
+      vtkNew<vtkTypeUInt8Array> a;
+      a->SetName("u8");
+      a->SetNumberOfTuples(C);
+      for (vtkIdType c = 0; c < C; c++)
+        a->SetValue(c, static_cast<vtkTypeUInt8>((c + step) % 256));
+      cd->AddArray(a);
+    }
+    {
+      vtkNew<vtkTypeInt16Array> a;
+      a->SetName("i16");
+      a->SetNumberOfTuples(C);
+      for (vtkIdType c = 0; c < C; c++)
+        a->SetValue(c, static_cast<vtkTypeInt16>(-3 * c + step));
+      cd->AddArray(a);
+    }
+    {
+      vtkNew<vtkLongLongArray> a;
+      a->SetName("i64");
+      a->SetNumberOfTuples(C);
+      for (vtkIdType c = 0; c < C; c++)
+        a->SetValue(c, -(long long)c * 1000000000000LL - step);
+      cd->AddArray(a);
+    }
+    {
+      vtkNew<vtkTypeUInt32Array> a;
+      a->SetName("u32");
+      a->SetNumberOfTuples(C);
+      for (vtkIdType c = 0; c < C; c++)
+        a->SetValue(c, static_cast<vtkTypeUInt32>(4000000000u - c * 7 - step));
+      cd->AddArray(a);
+    }
+    if (this->Extra == "string")
+    {
+      vtkNew<vtkStringArray> a;
+      a->SetName("label");
+      a->SetNumberOfTuples(V);
+      for (vtkIdType i = 0; i < V; i++)
+        a->SetValue(i, "v" + std::to_string(i));
+      pd->AddArray(a);
+    }
+    if (this->Extra == "bit")
+    {
+      vtkNew<vtkBitArray> a;
+      a->SetName("mask");
+      a->SetNumberOfTuples(C);
+      for (vtkIdType c = 0; c < C; c++)
+        a->SetValue(c, int(c & 1));
+      cd->AddArray(a);
+    }
+    if (this->Extra == "wide")
+    {
+      vtkNew<vtkDoubleArray> a;
+      a->SetName("wide");
+      a->SetNumberOfComponents(12);
+      a->SetNumberOfTuples(V);
+      a->Fill(1.0);
+      pd->AddArray(a);
+    }
+    return 1;
+  }
+};
+vtkStandardNewMacro(FieldSheet);
+
+// The VTK type the reader gives each array of FieldSheet.
+struct Expected
+{
+  const char* name;
+  bool cell;
+  int type;
+  int components;
+  bool isFloat;
+};
+const Expected kFieldArrays[] = {
+  { "temperature", false, VTK_DOUBLE, 1, true },
+  { "velocity", false, VTK_FLOAT, 3, true },
+  { "node_id", false, VTK_TYPE_INT64, 1, false },
+  { "flag", false, VTK_TYPE_INT8, 1, false },
+  { "level", false, VTK_TYPE_UINT16, 2, false },
+  { "big", false, VTK_TYPE_UINT64, 1, false },
+  { "material", true, VTK_TYPE_INT32, 1, false },
+  { "stress", true, VTK_DOUBLE, 9, true },
+  { "u8", true, VTK_TYPE_UINT8, 1, false },
+  { "i16", true, VTK_TYPE_INT16, 1, false },
+  { "i64", true, VTK_TYPE_INT64, 1, false },
+  { "u32", true, VTK_TYPE_UINT32, 1, false },
+};
+
+vtkDataArray* ArrayOf(vtkDataSet* ds, const Expected& e)
+{
+  return e.cell ? ds->GetCellData()->GetArray(e.name) : ds->GetPointData()->GetArray(e.name);
+}
+
+// Range (largest minus smallest finite value over every component).
+double RangeOf(vtkDataArray* a)
+{
+  double lo = 1e308, hi = -1e308;
+  for (vtkIdType i = 0; i < a->GetNumberOfValues(); i++)
+  {
+    const double v = a->GetComponent(i / a->GetNumberOfComponents(), int(i % a->GetNumberOfComponents()));
+    if (std::isfinite(v))
+    {
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+  }
+  return hi - lo;
+}
+
+// `got` equals `want`: bit for bit when bound is 0, else every value within bound
+// (non-finite values exactly).  Returns the number of values that differ.
+long long Differences(vtkDataArray* want, vtkDataArray* got, double bound)
+{
+  if (!got || got->GetNumberOfTuples() != want->GetNumberOfTuples() ||
+    got->GetNumberOfComponents() != want->GetNumberOfComponents() ||
+    got->GetDataTypeSize() != want->GetDataTypeSize())
+    return -1;
+  const int nc = want->GetNumberOfComponents();
+  long long bad = 0;
+  if (bound == 0)
+  {
+    const size_t es = size_t(want->GetDataTypeSize());
+    const char* a = static_cast<const char*>(want->GetVoidPointer(0));
+    const char* b = static_cast<const char*>(got->GetVoidPointer(0));
+    for (vtkIdType i = 0; i < want->GetNumberOfValues(); i++)
+      bad += std::memcmp(a + i * es, b + i * es, es) != 0;
+    return bad;
+  }
+  for (vtkIdType t = 0; t < want->GetNumberOfTuples(); t++)
+    for (int k = 0; k < nc; k++)
+    {
+      const double x = want->GetComponent(t, k), y = got->GetComponent(t, k);
+      if (std::isfinite(x) ? !(std::fabs(x - y) <= bound) : std::memcmp(&x, &y, sizeof x) != 0)
+        bad++;
+    }
+  return bad;
+}
+
+std::string WriteFieldSheet(const std::string& name, double rel)
+{
+  vtkNew<FieldSheet> source;
+  vtkNew<vtkSTMWriter> writer;
+  Messages m(writer);
+  std::string out = TempPath(name);
+  std::remove(out.c_str());
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  writer->SetArrayErrorRel(rel);
+  INFO(m.last);
+  REQUIRE(writer->Write() == 1);
+  CHECK(m.errors == 0);
+  CHECK(writer->GetNumberOfStoredArrays() == 12);
+  return out;
+}
+}
+
+TEST_CASE("writer and reader: point and cell arrays of every dtype round trip exactly")
+{
+  const std::string path = WriteFieldSheet("fields_exact.stm", 0);
+  vtkNew<FieldSheet> source;
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(path.c_str());
+  reader->UpdateInformation();
+  REQUIRE(reader->GetNumberOfPointArrays() == 6);
+  REQUIRE(reader->GetNumberOfCellArrays() == 6);
+  CHECK(std::string(reader->GetPointArrayName(0)) == "temperature");
+  CHECK(std::string(reader->GetCellArrayName(1)) == "stress");
+  for (double t : { 0.0, 1.0, 7.0, 20.0, 39.0, 5.0 })
+  {
+    source->UpdateTimeStep(t);
+    vtkPolyData* want = source->GetOutput();
+    vtkUnstructuredGrid* got = UpdateAt(reader, t);
+    for (const Expected& e : kFieldArrays)
+    {
+      INFO("t = " << t << ", array " << e.name);
+      vtkDataArray* g = ArrayOf(got, e);
+      REQUIRE(g);
+      CHECK(g->GetDataType() == e.type);
+      CHECK(g->GetNumberOfComponents() == e.components);
+      CHECK(Differences(ArrayOf(want, e), g, 0) == 0);
+    }
+    // Exact arrays: bound 0 and their bytes in the field data.
+    vtkDataArray* bound = got->GetFieldData()->GetArray("STM_point_temperature_bound");
+    REQUIRE(bound);
+    CHECK(bound->GetTuple1(0) == 0);
+    vtkDataArray* bytes = got->GetFieldData()->GetArray("STM_cell_stress_bytes");
+    REQUIRE(bytes);
+    CHECK(bytes->GetTuple1(0) > 0);
+  }
+}
+
+TEST_CASE("writer's ArrayErrorRel bounds every float value by its first step's range; integers stay exact")
+{
+  const double rel = 1e-3;
+  const std::string path = WriteFieldSheet("fields_bounded.stm", rel);
+  vtkNew<FieldSheet> source;
+  source->UpdateTimeStep(0.0);
+  std::vector<double> bounds;
+  for (const Expected& e : kFieldArrays)
+    bounds.push_back(e.isFloat ? rel * RangeOf(ArrayOf(source->GetOutput(), e)) : 0.0);
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(path.c_str());
+  for (int step = 0; step < 40; step++)
+  {
+    source->UpdateTimeStep(step);
+    vtkUnstructuredGrid* got = UpdateAt(reader, step);
+    for (size_t i = 0; i < sizeof kFieldArrays / sizeof kFieldArrays[0]; i++)
+    {
+      const Expected& e = kFieldArrays[i];
+      INFO("step " << step << ", array " << e.name << ", bound " << bounds[i]);
+      CHECK(Differences(ArrayOf(source->GetOutput(), e), ArrayOf(got, e), bounds[i] * (1 + 1e-12)) == 0);
+      if (step == 0)
+      {
+        const std::string p = std::string("STM_") + (e.cell ? "cell_" : "point_") + e.name + "_";
+        vtkDataArray* b = got->GetFieldData()->GetArray((p + "bound").c_str());
+        vtkDataArray* me = got->GetFieldData()->GetArray((p + "max_error").c_str());
+        REQUIRE(b);
+        REQUIRE(me);
+        if (e.isFloat)
+        {
+          CHECK(b->GetTuple1(0) > 0);
+          CHECK(b->GetTuple1(0) <= bounds[i] * (1 + 1e-9));
+          CHECK(me->GetTuple1(0) <= b->GetTuple1(0));
+        }
+        else
+          CHECK(b->GetTuple1(0) == 0);
+      }
+    }
+  }
+  // A bounded float array costs fewer bytes than the exact one.
+  vtkNew<vtkSTMReader> exact;
+  exact->SetFileName(WriteFieldSheet("fields_exact2.stm", 0).c_str());
+  exact->Update();
+  reader->UpdateTimeStep(0);
+  CHECK(reader->GetOutput()->GetFieldData()->GetArray("STM_cell_stress_bytes")->GetTuple1(0) <
+    exact->GetOutput()->GetFieldData()->GetArray("STM_cell_stress_bytes")->GetTuple1(0));
+}
+
+TEST_CASE("reader's array selection: deselected arrays are absent, selected ones present")
+{
+  const std::string path = WriteFieldSheet("fields_select.stm", 0);
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(path.c_str());
+  reader->UpdateInformation();
+  CHECK(reader->GetPointArrayStatus("velocity") == 1);
+  reader->SetPointArrayStatus("velocity", 0);
+  reader->SetCellArrayStatus("stress", 0);
+  reader->SetCellArrayStatus("u8", 0);
+  CHECK(reader->GetPointArrayStatus("velocity") == 0);
+  vtkUnstructuredGrid* out = UpdateAt(reader, 3);
+  CHECK_FALSE(out->GetPointData()->GetArray("velocity"));
+  CHECK_FALSE(out->GetCellData()->GetArray("stress"));
+  CHECK_FALSE(out->GetCellData()->GetArray("u8"));
+  CHECK_FALSE(out->GetFieldData()->GetArray("STM_cell_stress_bytes"));
+  CHECK(out->GetPointData()->GetArray("temperature"));
+  CHECK(out->GetCellData()->GetArray("material"));
+  CHECK(out->GetPointData()->GetArray("stm_group"));
+  // Selecting again re-executes (the same time step) and brings it back.
+  reader->GetCellDataArraySelection()->EnableArray("stress");
+  out = UpdateAt(reader, 3);
+  CHECK(out->GetCellData()->GetArray("stress"));
+  reader->GetPointDataArraySelection()->DisableAllArrays();
+  reader->GetCellDataArraySelection()->DisableAllArrays();
+  out = UpdateAt(reader, 3);
+  CHECK(out->GetPointData()->GetNumberOfArrays() == 1); // stm_group
+  CHECK(out->GetCellData()->GetNumberOfArrays() == 0);
+  // A new file keeps the statuses of the names it shares.
+  reader->SetFileName(WriteFieldSheet("fields_select2.stm", 0).c_str());
+  reader->UpdateInformation();
+  CHECK(reader->GetNumberOfPointArrays() == 6);
+  CHECK(reader->GetPointArrayStatus("temperature") == 0);
+}
+
+TEST_CASE("reader in pieces: every piece carries its points' and cells' share of every array")
+{
+  const std::string path = WriteFieldSheet("fields_pieces.stm", 0);
+  vtkNew<vtkSTMReader> serial;
+  serial->SetFileName(path.c_str());
+  for (double t : { 7.0, 8.0 })
+  {
+    serial->UpdateTimeStep(t);
+    vtkNew<vtkUnstructuredGrid> whole;
+    whole->DeepCopy(serial->GetOutput());
+    for (int ghosts : { 0, 1 })
+    {
+      const int pieces = 3;
+      std::vector<int> cellsSeen(size_t(whole->GetNumberOfCells()), 0);
+      for (int p = 0; p < pieces; p++)
+      {
+        vtkNew<vtkSTMReader> reader;
+        reader->SetFileName(path.c_str());
+        reader->UpdateTimeStep(t, p, pieces, ghosts);
+        vtkUnstructuredGrid* out = reader->GetOutput();
+        auto* pid = vtkIdTypeArray::SafeDownCast(out->GetPointData()->GetGlobalIds());
+        auto* cid = vtkIdTypeArray::SafeDownCast(out->GetCellData()->GetGlobalIds());
+        REQUIRE(pid);
+        REQUIRE(cid);
+        REQUIRE(out->GetNumberOfCells() > 0);
+        for (vtkIdType c = 0; c < out->GetNumberOfCells(); c++)
+          cellsSeen[size_t(cid->GetValue(c))]++;
+        for (const Expected& e : kFieldArrays)
+        {
+          INFO("t " << t << ", piece " << p << ", ghosts " << ghosts << ", array " << e.name);
+          vtkDataArray* mine = ArrayOf(out, e);
+          vtkDataArray* all = ArrayOf(whole, e);
+          REQUIRE(mine);
+          REQUIRE(mine->GetDataType() == all->GetDataType());
+          vtkIdTypeArray* ids = e.cell ? cid : pid;
+          REQUIRE(mine->GetNumberOfTuples() == ids->GetNumberOfTuples());
+          const size_t tuple = size_t(all->GetDataTypeSize()) * size_t(all->GetNumberOfComponents());
+          long long bad = 0;
+          for (vtkIdType i = 0; i < ids->GetNumberOfTuples(); i++)
+            bad += std::memcmp(static_cast<char*>(mine->GetVoidPointer(0)) + size_t(i) * tuple,
+                     static_cast<char*>(all->GetVoidPointer(0)) + size_t(ids->GetValue(i)) * tuple,
+                     tuple) != 0;
+          CHECK(bad == 0);
+        }
+      }
+      // Every cell in some piece (with ghosts, some in two).
+      CHECK(std::count(cellsSeen.begin(), cellsSeen.end(), 0) == 0);
+      if (ghosts > 0)
+        CHECK(std::count_if(cellsSeen.begin(), cellsSeen.end(), [](int n) { return n > 1; }) > 0);
+    }
+  }
+}
+
+TEST_CASE("reader gives a static array at every time step, a time-varying one per step")
+{
+  // Written with libstm's C API: the ParaView writer stores every array per step.
+  Sheet s;
+  std::vector<uint32_t> tris = s.Triangles();
+  const uint32_t frames = 30, V = s.V();
+  const size_t C = tris.size() / 3;
+  const std::string path = TempPath("fields_static.stm");
+  stm_encoder* enc = nullptr;
+  REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+  REQUIRE(stm_encoder_set_triangles(enc, V, C, tris.data()) == STM_OK);
+  uint32_t rest = 0, region = 0, heat = 0;
+  REQUIRE(stm_encoder_add_array(enc, "rest", STM_POINT_DATA, STM_DTYPE_FLOAT64, 3, STM_ARRAY_STATIC, &rest) == STM_OK);
+  REQUIRE(stm_encoder_add_array(enc, "region", STM_CELL_DATA, STM_DTYPE_INT32, 1, STM_ARRAY_STATIC, &region) == STM_OK);
+  REQUIRE(stm_encoder_add_array(enc, "heat", STM_POINT_DATA, STM_DTYPE_FLOAT32, 1, 0, &heat) == STM_OK);
+  REQUIRE(stm_encoder_open_file(enc, path.c_str()) == STM_OK);
+  std::vector<double> restValues(3 * size_t(V));
+  for (size_t i = 0; i < restValues.size(); i++)
+    restValues[i] = std::sqrt(double(i) + 0.5);
+  std::vector<int32_t> regionValues(C);
+  for (size_t c = 0; c < C; c++)
+    regionValues[c] = int32_t(c * 31 % 11) - 5;
+  REQUIRE(stm_encoder_push_array(enc, rest, restValues.data(), 1) == STM_OK);
+  REQUIRE(stm_encoder_push_array(enc, region, regionValues.data(), 1) == STM_OK);
+  auto heatAt = [&](uint32_t f) {
+    std::vector<float> h(V);
+    for (uint32_t i = 0; i < V; i++)
+      h[i] = float(std::exp(-0.01 * double(i)) * (1 + f));
+    return h;
+  };
+  std::vector<float> xyz(3 * size_t(V));
+  for (uint32_t f = 0; f < frames; f++)
+  {
+    std::vector<float> h = heatAt(f);
+    REQUIRE(stm_encoder_push_array(enc, heat, h.data(), 1) == STM_OK);
+    s.Frame(f, xyz.data());
+    const double t = f;
+    REQUIRE(stm_encoder_push_frames(enc, xyz.data(), 1, &t) == STM_OK);
+  }
+  REQUIRE(stm_encoder_finish(enc) == STM_OK);
+  stm_encoder_free(enc);
+
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(path.c_str());
+  vtkDataArray* firstRest = nullptr;
+  for (int pieces : { 1, 2 })
+    for (double t : { 0.0, 5.0, 29.0, 12.0 })
+    {
+      INFO("t " << t << ", pieces " << pieces);
+      reader->UpdateTimeStep(t, 0, pieces, 0);
+      vtkUnstructuredGrid* out = reader->GetOutput();
+      auto* r = vtkDoubleArray::SafeDownCast(out->GetPointData()->GetArray("rest"));
+      auto* g = vtkIntArray::SafeDownCast(out->GetCellData()->GetArray("region"));
+      auto* h = vtkFloatArray::SafeDownCast(out->GetPointData()->GetArray("heat"));
+      REQUIRE(r);
+      REQUIRE(g);
+      REQUIRE(h);
+      REQUIRE(r->GetNumberOfComponents() == 3);
+      auto* pid = vtkIdTypeArray::SafeDownCast(out->GetPointData()->GetGlobalIds());
+      auto* cid = vtkIdTypeArray::SafeDownCast(out->GetCellData()->GetGlobalIds());
+      const std::vector<float> hv = heatAt(uint32_t(t));
+      long long bad = 0;
+      for (vtkIdType i = 0; i < out->GetNumberOfPoints(); i++)
+      {
+        const vtkIdType v = pid ? pid->GetValue(i) : i;
+        for (int k = 0; k < 3; k++)
+          bad += r->GetTypedComponent(i, k) != restValues[3 * size_t(v) + k];
+        bad += h->GetValue(i) != hv[size_t(v)];
+      }
+      for (vtkIdType c = 0; c < out->GetNumberOfCells(); c++)
+        bad += g->GetValue(c) != regionValues[size_t(cid ? cid->GetValue(c) : c)];
+      CHECK(bad == 0);
+      // Serial: the static array is decoded once and shared by every time step.
+      if (pieces == 1)
+      {
+        if (!firstRest)
+          firstRest = r;
+        CHECK(r == firstRest);
+      }
+    }
+}
+
+TEST_CASE("writer refuses arrays a .stm file cannot hold, naming them and what to do")
+{
+  vtkNew<FieldSheet> source;
+  vtkNew<vtkSTMWriter> writer;
+  Messages m(writer);
+  const std::string out = TempPath("fields_refused.stm");
+  std::remove(out.c_str());
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  struct Case
+  {
+    const char* extra;
+    const char* says[3];
+    const char* drop;
+  } cases[] = {
+    { "string", { "time step 0", "point array label (string, 1 component) holds string values", "DropArrayNames=label" }, "label" },
+    { "bit", { "time step 0", "cell array mask (bit, 1 component)", "DropArrayNames=mask" }, "mask" },
+    { "wide", { "point array wide (double, 12 components) has 12 components", "Extract Component", "DropArrayNames=wide" }, "wide" },
+    { "vanish", { "time step 5", "no point array temperature, which time step 0 has", "DropArrayNames=temperature" }, "temperature" },
+    { "reshape", { "time step 3", "point array velocity (float, 2 components) where time step 0 has float32, 3 components", "DropArrayNames=velocity" }, "velocity" },
+  };
+  for (const Case& c : cases)
+  {
+    INFO("case " << c.extra << ": " << m.last);
+    source->Extra = c.extra;
+    source->Modified();
+    m.errors = 0;
+    writer->SetDropArrayNames(nullptr);
+    CHECK(writer->Write() == 0);
+    CHECK(writer->GetErrorCode() != 0);
+    CHECK(m.errors == 1);
+    for (const char* say : c.says)
+      CHECK(m.last.find(say) != std::string::npos);
+    CHECK_FALSE(FileExists(out));
+    CHECK_FALSE(PartialExists(out));
+    // Left out by name: written, with the other arrays, and a warning naming it.
+    writer->SetDropArrayNames(c.drop);
+    m.errors = m.warnings = 0;
+    CHECK(writer->Write() == 1);
+    CHECK(m.errors == 0);
+    CHECK(m.warnings == 1);
+    CHECK(m.last.find(std::string("array ") + c.drop) != std::string::npos);
+    CHECK(writer->GetNumberOfStoredArrays() == (std::string(c.drop) == "temperature" || std::string(c.drop) == "velocity" ? 11 : 12));
+    REQUIRE(FileExists(out));
+    stm_decoder* dec = OpenDecoder(out);
+    uint32_t idx = 0;
+    CHECK(stm_decoder_find_array(dec, c.drop, STM_POINT_DATA, &idx) != STM_OK);
+    CHECK(stm_decoder_find_array(dec, c.drop, STM_CELL_DATA, &idx) != STM_OK);
+    CHECK(stm_decoder_num_arrays(dec) == uint32_t(writer->GetNumberOfStoredArrays()));
+    stm_decoder_free(dec);
+    std::remove(out.c_str());
+  }
+  SECTION("a DropArrayNames name that no array has fails the write")
+  {
+    source->Extra = "";
+    source->Modified();
+    writer->SetDropArrayNames("velocity, nope");
+    m.errors = 0;
+    CHECK(writer->Write() == 0);
+    CHECK(m.last.find("DropArrayNames names nope") != std::string::npos);
+    CHECK_FALSE(FileExists(out));
+  }
+}
+
+TEST_CASE("writer: cell arrays of voxels and pixels keep the cells' order")
+{
+  vtkNew<vtkPoints> pts;
+  for (int z = 0; z < 2; z++)
+    for (int y = 0; y < 2; y++)
+      for (int x = 0; x < 3; x++)
+        pts->InsertNextPoint(x, y + 0.1 * x * x, z + 0.05 * y);
+  vtkNew<vtkUnstructuredGrid> grid;
+  grid->SetPoints(pts);
+  auto id = [](int x, int y, int z) { return vtkIdType(x + 3 * y + 6 * z); };
+  vtkIdType p[4] = { id(0, 0, 1), id(1, 0, 1), id(0, 1, 1), id(1, 1, 1) };
+  grid->InsertNextCell(VTK_PIXEL, 4, p); // a pixel first, then two voxels
+  for (int x = 0; x < 2; x++)
+  {
+    vtkIdType v[8] = { id(x, 0, 0), id(x + 1, 0, 0), id(x, 1, 0), id(x + 1, 1, 0), id(x, 0, 1),
+      id(x + 1, 0, 1), id(x, 1, 1), id(x + 1, 1, 1) };
+    grid->InsertNextCell(VTK_VOXEL, 8, v);
+  }
+  vtkNew<vtkIntArray> cellValue;
+  cellValue->SetName("cell_value");
+  for (int v : { 10, 20, 30 })
+    cellValue->InsertNextValue(v);
+  grid->GetCellData()->AddArray(cellValue);
+  vtkNew<vtkFloatArray> pointValue;
+  pointValue->SetName("point_value");
+  for (vtkIdType i = 0; i < 12; i++)
+    pointValue->InsertNextValue(float(i) * 1.5f);
+  grid->GetPointData()->AddArray(pointValue);
+  vtkNew<vtkSTMWriter> writer;
+  const std::string out = TempPath("voxels_arrays.stm");
+  writer->SetInputData(grid);
+  writer->SetFileName(out.c_str());
+  REQUIRE(writer->Write() == 1);
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(out.c_str());
+  reader->Update();
+  vtkUnstructuredGrid* back = reader->GetOutput();
+  REQUIRE(back->GetNumberOfCells() == 3);
+  CHECK(back->GetCellType(0) == VTK_QUAD);
+  CHECK(back->GetCellType(1) == VTK_HEXAHEDRON);
+  vtkDataArray* cv = back->GetCellData()->GetArray("cell_value");
+  REQUIRE(cv);
+  CHECK(Differences(cellValue, cv, 0) == 0);
+  CHECK(Differences(pointValue, back->GetPointData()->GetArray("point_value"), 0) == 0);
 }
