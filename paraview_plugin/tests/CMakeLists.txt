@@ -49,6 +49,15 @@ add_test(NAME paraview_pvbatch_float64
           ${CMAKE_CURRENT_SOURCE_DIR}/test_pvbatch_float64.py
           --plugin "${STM_PV_PLUGIN}" --tmp "${STM_PV_TEST_TMP}")
 
+# pvbatch under a virtual X server, issue 15: point and cell arrays through SaveData
+# and OpenDataFile (every dtype, exact and ArrayErrorRel, PointArrayStatus and
+# CellArrayStatus, DropArrayNames, a string array refused by name); the beam saved
+# with its arrays and rendered coloured by |S| next to the original.
+add_test(NAME paraview_pvbatch_fields
+  COMMAND ${STM_XVFB_RUN} -a ${STM_PVBATCH}
+          ${CMAKE_CURRENT_SOURCE_DIR}/test_pvbatch_fields.py
+          --plugin "${STM_PV_PLUGIN}" --tmp "${STM_PV_TEST_TMP}" --data "${STM_SHARED_DATA_DIR}")
+
 # Issue 16: pieces under MPI.  mpiexec -n 2 and -n 4 pvbatch --symmetric read samba
 # and the beam (hexahedra) in pieces, with and without a ghost level; the union equals
 # the serial read point for point, shares are disjoint, non-empty and balanced.
@@ -76,4 +85,4 @@ add_test(NAME paraview_mpi_pieces
 set_tests_properties(paraview_mpi_pieces PROPERTIES SKIP_RETURN_CODE 77)
 
 set_tests_properties(paraview_mpi_pieces paraview_vtk_reader_writer paraview_pvpython_reader
-  paraview_pvbatch_render paraview_pvbatch_float64 paraview_pvd_roundtrip PROPERTIES TIMEOUT 300 LABELS paraview)
+  paraview_pvbatch_render paraview_pvbatch_float64 paraview_pvbatch_fields paraview_pvd_roundtrip PROPERTIES TIMEOUT 300 LABELS paraview)
