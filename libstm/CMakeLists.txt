@@ -49,7 +49,8 @@ set(STM_SOURCES
   src/traj/traj_reconstruct.c   # the one reconstruction loop (decoder and encoder)
   src/traj/payload_traj.c       # the payload bytes (docs/format.md)
   # fields/: point and cell arrays beside the positions (format 1.3, docs/fields.md).
-  src/fields/arrays_stub.c
+  src/fields/arrays.c           # the array directory, records, the encoder's set of arrays
+  src/fields/array_codec.c      # one block of values: symbols, prediction, range coding
 )
 # Codec 3's reconstruction must give the same floats in the encoder (error-bounded
 # mode) and in every decoder: no fused multiply-adds anywhere in the library.  Its

@@ -448,7 +448,8 @@ TEST_CASE("stm_probe recognises the start of a stream", "[api]")
     const auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY}});
     unsigned version = 0;
     REQUIRE(stm_probe(bytes.data(), bytes.size(), &version) == STM_OK);
-    REQUIRE(version == 256u * STM_FORMAT_VERSION_MAJOR + STM_FORMAT_VERSION_MINOR);
+    // A file without arrays is format 1.2 (1.3 is written only with arrays).
+    REQUIRE(version == 256u * STM_FORMAT_VERSION_MAJOR + 2);
     REQUIRE(stm_probe(bytes.data(), STM_PROBE_BYTES, nullptr) == STM_OK);
     // Cut short: a prefix of the magic is "truncated", any other start "corrupt".
     REQUIRE(stm_probe(bytes.data(), 5, nullptr) == STM_ERROR_TRUNCATED);

@@ -10,6 +10,7 @@
  * decode it again.  The segment queries never decode a payload.
  */
 #include "codec.h"
+#include "fields/arrays.h"
 #include "metrics.h"
 #include "format/container.h"
 
@@ -55,6 +56,19 @@ struct stm_decoder {
     double origin[3];                /* the decoded segment's origin (format 1.2) */
     int displaced;                   /* 1: the decoded segment adds dec->ref */
     float *scratch;                  /* one frame, for stm_decoder_read_frames_f64 */
+
+    /* Arrays (format 1.3): the directory, where each static array's ASTA chunk is, the
+     * AVAR body of one segment with where each array's record sits in it, and per
+     * array a cursor that decodes its frames of one segment forward. */
+    stm__array_decl *arrays;
+    uint32_t num_arrays;
+    int has_varying;
+    uint64_t *asta;                  /* per array: its ASTA chunk's offset, 0 if none */
+    stm__buf avar, asta_body;
+    int64_t avar_segment;            /* the segment avar holds, -1 if none */
+    size_t *avar_at;                 /* per array: its record's offset in avar */
+    stm__array_cursor *cursors;
+    int64_t *cursor_segment;         /* per array: its cursor's segment, -1 if none */
 };
 
 stm_status stm_decoder_create(stm_decoder **out, const stm_allocator *allocator)
@@ -75,6 +89,9 @@ stm_status stm_decoder_create(stm_decoder **out, const stm_allocator *allocator)
     stm__buf_init(&dec->body, &dec->mem);
     stm__buf_init(&dec->conn, &dec->mem);
     stm__buf_init(&dec->refs_body, &dec->mem);
+    stm__buf_init(&dec->avar, &dec->mem);
+    stm__buf_init(&dec->asta_body, &dec->mem);
+    dec->avar_segment = -1;
     *out = dec;
     return STM_OK;
 }
@@ -84,6 +101,38 @@ static void drop_parsed(stm_decoder *dec)
     stm__segment_free(&dec->mem, &dec->seg);
     memset(&dec->seg, 0, sizeof(dec->seg));
     dec->parsed = -1;
+}
+
+static void drop_cursors(stm_decoder *dec)
+{
+    uint32_t i;
+    for (i = 0; dec->cursors && i < dec->num_arrays; i++) {
+        if (dec->cursor_segment[i] >= 0)
+            stm__array_cursor_free(&dec->cursors[i]);
+        dec->cursor_segment[i] = -1;
+    }
+}
+
+static void close_arrays(stm_decoder *dec)
+{
+    drop_cursors(dec);
+    stm__free(&dec->mem, dec->arrays);
+    stm__free(&dec->mem, dec->asta);
+    stm__free(&dec->mem, dec->avar_at);
+    stm__free(&dec->mem, dec->cursors);
+    stm__free(&dec->mem, dec->cursor_segment);
+    dec->arrays = NULL;
+    dec->asta = NULL;
+    dec->avar_at = NULL;
+    dec->cursors = NULL;
+    dec->cursor_segment = NULL;
+    dec->num_arrays = 0;
+    dec->has_varying = 0;
+    dec->avar_segment = -1;
+    stm__buf_free(&dec->avar);
+    stm__buf_init(&dec->avar, &dec->mem);
+    stm__buf_free(&dec->asta_body);
+    stm__buf_init(&dec->asta_body, &dec->mem);
 }
 
 static void close_stream(stm_decoder *dec)
@@ -114,6 +163,7 @@ static void close_stream(stm_decoder *dec)
     stm__buf_init(&dec->refs_body, &dec->mem);
     stm__free(&dec->mem, dec->ref);
     dec->ref = NULL;
+    close_arrays(dec);
     dec->is_open = 0;
     memset(&dec->header, 0, sizeof(dec->header));
 }
@@ -127,6 +177,8 @@ void stm_decoder_free(stm_decoder *dec)
     close_stream(dec);
     stm__buf_free(&dec->body);
     stm__buf_free(&dec->conn);
+    stm__buf_free(&dec->avar);
+    stm__buf_free(&dec->asta_body);
     stm__free(&mem, dec);
 }
 
@@ -162,19 +214,13 @@ static stm_status check_vertex_count(stm_decoder *dec)
     return STM_OK;
 }
 
-/* A REFS chunk right after CONN (format 1.2): read, checked and parsed now, decoded
- * with the first displacement segment.  A stream cut inside it has no segment. */
-static stm_status read_refs(stm_decoder *dec)
+/* The REFS chunk at `offset` (format 1.2): read, checked and parsed now, decoded with
+ * the first displacement segment.  A stream cut inside it has no segment (has_refs
+ * stays 0). */
+static stm_status read_refs(stm_decoder *dec, uint64_t offset, uint64_t size, uint32_t crc)
 {
-    uint32_t tag, crc;
-    uint64_t size;
-    char scratch[STM__DETAIL_SIZE];
-    stm_status st = stm__read_chunk_header(&dec->source, dec->conn_end, &tag, &size, &crc,
-                                           scratch);
-    if (st != STM_OK || tag != STM__TAG_REFS)
-        return STM_OK; /* no reference (or nothing more): segments start here */
-    st = stm__read_chunk_body(&dec->source, dec->conn_end, size, crc, &dec->refs_body,
-                              dec->detail);
+    stm_status st = stm__read_chunk_body(&dec->source, offset, size, crc, &dec->refs_body,
+                                         dec->detail);
     if (st == STM_ERROR_TRUNCATED && !stm__has_valid_trailer(&dec->source))
         return STM_OK; /* cut inside the reference: a stream without segments */
     if (st == STM_OK && dec->refs_body.size >= 8) {
@@ -198,7 +244,130 @@ static stm_status read_refs(stm_decoder *dec)
     if (st != STM_OK)
         return st == STM_ERROR_TRUNCATED ? STM_ERROR_CORRUPT : st;
     dec->has_refs = 1;
-    dec->data_start = dec->conn_end + STM__CHUNK_HEADER + size;
+    return STM_OK;
+}
+
+/* The ARRD chunk at `offset` (format 1.3).  *cut is set for a stream cut inside it
+ * (then it has no segment). */
+static stm_status read_directory(stm_decoder *dec, uint64_t offset, uint64_t size,
+                                 uint32_t crc, int *cut)
+{
+    uint32_t i;
+    stm_status st = stm__read_chunk_body(&dec->source, offset, size, crc, &dec->asta_body,
+                                         dec->detail);
+    *cut = 0;
+    if (st == STM_ERROR_TRUNCATED && !stm__has_valid_trailer(&dec->source)) {
+        *cut = 1;
+        return STM_OK;
+    }
+    if (st == STM_OK)
+        st = stm__arrays_parse_directory(&dec->mem, dec->asta_body.data, dec->asta_body.size,
+                                         dec->header.num_vertices, dec->header.num_cells,
+                                         &dec->arrays, &dec->num_arrays, dec->detail);
+    dec->asta_body.size = 0;
+    if (st != STM_OK)
+        return st == STM_ERROR_TRUNCATED ? STM_ERROR_CORRUPT : st;
+    dec->asta = (uint64_t *)stm__calloc_array(&dec->mem, dec->num_arrays, sizeof(uint64_t));
+    dec->avar_at = (size_t *)stm__calloc_array(&dec->mem, dec->num_arrays, sizeof(size_t));
+    dec->cursors = (stm__array_cursor *)stm__calloc_array(&dec->mem, dec->num_arrays,
+                                                          sizeof(stm__array_cursor));
+    dec->cursor_segment = (int64_t *)stm__alloc_array(&dec->mem, dec->num_arrays,
+                                                      sizeof(int64_t));
+    if (!dec->asta || !dec->avar_at || !dec->cursors || !dec->cursor_segment)
+        return stm__fail(dec->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (arrays)");
+    for (i = 0; i < dec->num_arrays; i++)
+        dec->cursor_segment[i] = -1;
+    dec->has_varying = stm__arrays_any_varying(dec->arrays, dec->num_arrays);
+    return STM_OK;
+}
+
+/* The chunks between CONN and the first segment: REFS (format 1.2), ARRD and the ASTA
+ * chunks (1.3), in the order the encoder writes them; the segments start after them. */
+static stm_status read_preamble(stm_decoder *dec)
+{
+    uint64_t offset = dec->conn_end;
+    int seen_directory = 0;
+    for (;;) {
+        uint32_t tag, crc;
+        uint64_t size;
+        char scratch[STM__DETAIL_SIZE];
+        stm_status st = stm__read_chunk_header(&dec->source, offset, &tag, &size, &crc,
+                                               scratch);
+        if (st != STM_OK)
+            break; /* nothing more (or cut): segments start here */
+        if (tag == STM__TAG_REFS && !dec->has_refs) {
+            st = read_refs(dec, offset, size, crc);
+            if (st != STM_OK)
+                return st;
+            if (!dec->has_refs)
+                break;
+        } else if (dec->header.minor >= 3 && tag == STM__TAG_ARRD && !seen_directory) {
+            int cut;
+            st = read_directory(dec, offset, size, crc, &cut);
+            if (st != STM_OK)
+                return st;
+            if (cut)
+                break;
+            seen_directory = 1;
+        } else if (seen_directory && tag == STM__TAG_ASTA) {
+            uint8_t head[8];
+            uint32_t a;
+            if (size > dec->source.size - offset - STM__CHUNK_HEADER ||
+                size < sizeof(head) ||
+                stm__source_read(&dec->source, offset + STM__CHUNK_HEADER, head, sizeof(head),
+                                 scratch) != STM_OK)
+                break; /* cut inside it: no segment follows */
+            a = stm__get_u32(head);
+            if (a >= dec->num_arrays || !(dec->arrays[a].flags & STM_ARRAY_STATIC) ||
+                dec->asta[a] || stm__get_u32(head + 4))
+                return stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                                 "a static array chunk names array %u, which is not a static "
+                                 "array or has its values already",
+                                 a);
+            dec->asta[a] = offset;
+        } else {
+            break;
+        }
+        offset += STM__CHUNK_HEADER + size;
+    }
+    dec->data_start = offset;
+    return STM_OK;
+}
+
+/* 1 if the AVAR chunk of segment s is all in the stream (for a stream cut short). */
+static int avar_complete(const stm_decoder *dec, uint32_t s)
+{
+    const stm__index_entry *e = &dec->index.segments[s];
+    uint32_t tag, crc;
+    uint64_t size;
+    char scratch[STM__DETAIL_SIZE];
+    return stm__read_chunk_header(&dec->source, e->offset + e->size, &tag, &size, &crc,
+                                  scratch) == STM_OK &&
+           tag == STM__TAG_AVAR &&
+           size <= dec->source.size - (e->offset + e->size) - STM__CHUNK_HEADER;
+}
+
+/* After the index: every static array has its values once a segment exists, and in a
+ * stream cut short the last segment counts only with its arrays' chunk. */
+static stm_status check_arrays(stm_decoder *dec)
+{
+    uint32_t i;
+    if (!dec->num_arrays || dec->index.num_segments == 0)
+        return STM_OK;
+    for (i = 0; i < dec->num_arrays; i++)
+        if ((dec->arrays[i].flags & STM_ARRAY_STATIC) && !dec->asta[i])
+            return stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                             "static array \"%s\" has no values", dec->arrays[i].name);
+    if (dec->index.truncated && dec->has_varying &&
+        !avar_complete(dec, dec->index.num_segments - 1)) {
+        const stm__index_entry *e = &dec->index.segments[dec->index.num_segments - 1];
+        dec->index.num_frames -= e->num_frames;
+        dec->index.num_segments--;
+        stm__fail(dec->detail, STM_OK,
+                  "the stream has no index (cut short): %u complete segments, %llu frames "
+                  "recovered",
+                  dec->index.num_segments, (unsigned long long)dec->index.num_frames);
+    }
     return STM_OK;
 }
 
@@ -216,11 +385,13 @@ static stm_status open_stream(stm_decoder *dec)
         dec->data_start = dec->conn_end;
     }
     if (st == STM_OK && dec->header.minor >= 2)
-        st = read_refs(dec);
+        st = read_preamble(dec);
     if (st == STM_OK)
         st = stm__read_stream_index(&dec->source, &dec->mem, dec->data_start,
                                     dec->header.num_vertices, stm__codec_group_fits,
                                     &dec->body, &dec->index, dec->detail);
+    if (st == STM_OK)
+        st = check_arrays(dec);
     if (st == STM_OK)
         st = check_vertex_count(dec);
     if (st != STM_OK) {
@@ -797,5 +968,265 @@ stm_status stm_decoder_segment_origin(stm_decoder *dec, uint32_t segment, double
     if (st != STM_OK)
         return st;
     memcpy(origin, dec->seg.record.origin, 3 * sizeof(double));
+    return STM_OK;
+}
+
+/* ---- arrays (format 1.3) ---- */
+
+uint32_t stm_decoder_num_arrays(const stm_decoder *dec)
+{
+    return dec && dec->is_open ? dec->num_arrays : 0;
+}
+
+stm_status stm_decoder_array_info(const stm_decoder *dec, uint32_t index, stm_array_info *info)
+{
+    const stm__array_decl *d;
+    if (!dec || !info)
+        return STM_ERROR_INVALID_ARGUMENT;
+    if (!dec->is_open)
+        return STM_ERROR_BAD_STATE;
+    if (index >= dec->num_arrays)
+        return STM_ERROR_INVALID_ARGUMENT;
+    d = &dec->arrays[index];
+    info->name = d->name;
+    info->association = d->association;
+    info->dtype = d->dtype;
+    info->components = d->components;
+    info->flags = d->flags;
+    info->max_error = d->max_error;
+    info->max_error_rel = d->max_error_rel;
+    info->reference_range = d->reference_range;
+    info->num_tuples = d->num_tuples;
+    return STM_OK;
+}
+
+stm_status stm_decoder_find_array(const stm_decoder *dec, const char *name,
+                                  stm_association association, uint32_t *index)
+{
+    uint32_t i;
+    if (!dec || !name || !index)
+        return STM_ERROR_INVALID_ARGUMENT;
+    if (!dec->is_open)
+        return STM_ERROR_BAD_STATE;
+    for (i = 0; i < dec->num_arrays; i++)
+        if (dec->arrays[i].association == association && strcmp(dec->arrays[i].name, name) == 0) {
+            *index = i;
+            return STM_OK;
+        }
+    return STM_ERROR_INVALID_ARGUMENT;
+}
+
+static stm__array_shape array_shape(const stm__array_decl *d, uint32_t num_frames)
+{
+    stm__array_shape shape;
+    shape.dtype = d->dtype;
+    shape.components = d->components;
+    shape.num_tuples = d->num_tuples;
+    shape.num_frames = num_frames;
+    return shape;
+}
+
+/* Reads static array a's ASTA chunk into asta_body and parses its record. */
+static stm_status read_static(stm_decoder *dec, uint32_t a, stm__array_record *r)
+{
+    uint32_t tag, crc;
+    uint64_t size;
+    stm__cursor c;
+    stm_status st;
+    if (!dec->asta[a])
+        return stm__fail(dec->detail, STM_ERROR_CORRUPT, "static array \"%s\" has no values",
+                         dec->arrays[a].name);
+    st = stm__read_chunk_header(&dec->source, dec->asta[a], &tag, &size, &crc, dec->detail);
+    if (st == STM_OK)
+        st = stm__read_chunk_body(&dec->source, dec->asta[a], size, crc, &dec->asta_body,
+                                  dec->detail);
+    if (st != STM_OK)
+        return st == STM_ERROR_TRUNCATED ? STM_ERROR_CORRUPT : st;
+    c.p = dec->asta_body.data + 8;
+    c.left = dec->asta_body.size - 8;
+    c.bad = 0;
+    st = stm__arrays_take_record(&c, r, dec->detail);
+    if (st == STM_OK && (r->array != a || c.left != 0))
+        st = stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                       "static array \"%s\": its chunk is invalid", dec->arrays[a].name);
+    return st;
+}
+
+/* Reads and checks the AVAR chunk of segment s into dec->avar: one record per
+ * time-varying array, in directory order. */
+static stm_status load_avar(stm_decoder *dec, uint32_t s)
+{
+    const stm__index_entry *e = &dec->index.segments[s];
+    uint64_t offset = e->offset + e->size, size;
+    uint32_t tag, crc, count, a = 0, k;
+    stm__cursor c;
+    stm_status st;
+    if (dec->avar_segment == (int64_t)s)
+        return STM_OK;
+    drop_cursors(dec);
+    dec->avar_segment = -1;
+    st = stm__read_chunk_header(&dec->source, offset, &tag, &size, &crc, dec->detail);
+    if (st == STM_OK && tag != STM__TAG_AVAR)
+        st = stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                       "segment %u: its arrays' chunk is missing", s);
+    if (st == STM_OK)
+        st = stm__read_chunk_body(&dec->source, offset, size, crc, &dec->avar, dec->detail);
+    if (st != STM_OK)
+        return st == STM_ERROR_TRUNCATED ? STM_ERROR_CORRUPT : st;
+    c.p = dec->avar.data;
+    c.left = dec->avar.size;
+    c.bad = 0;
+    if (stm__take_u32(&c) != s)
+        return stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                         "segment %u: its arrays' chunk names another segment", s);
+    count = stm__take_u32(&c);
+    for (k = 0; k < count && !c.bad; k++) {
+        stm__array_record r;
+        size_t at = dec->avar.size - c.left;
+        while (a < dec->num_arrays && (dec->arrays[a].flags & STM_ARRAY_STATIC))
+            a++;
+        st = stm__arrays_take_record(&c, &r, dec->detail);
+        if (st != STM_OK)
+            return st;
+        if (a >= dec->num_arrays || r.array != a)
+            return stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                             "segment %u: its arrays' chunk does not follow the directory", s);
+        dec->avar_at[a++] = at;
+    }
+    while (a < dec->num_arrays && (dec->arrays[a].flags & STM_ARRAY_STATIC))
+        a++;
+    if (c.bad || k != count || a != dec->num_arrays || c.left != 0)
+        return stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                         "segment %u: its arrays' chunk does not hold every time-varying "
+                         "array",
+                         s);
+    dec->avar_segment = s;
+    return STM_OK;
+}
+
+static stm_status avar_record(stm_decoder *dec, uint32_t a, stm__array_record *r)
+{
+    stm__cursor c;
+    c.p = dec->avar.data + dec->avar_at[a];
+    c.left = dec->avar.size - dec->avar_at[a];
+    c.bad = 0;
+    return stm__arrays_take_record(&c, r, dec->detail);
+}
+
+stm_status stm_decoder_read_array(stm_decoder *dec, uint32_t index, uint64_t first,
+                                  uint64_t count, void *values)
+{
+    const stm__array_decl *d;
+    size_t frame_bytes;
+    uint64_t k;
+    stm_status st;
+    if (!dec || !values)
+        return STM_ERROR_INVALID_ARGUMENT;
+    if ((st = check_open(dec)) != STM_OK)
+        return st;
+    if (index >= dec->num_arrays)
+        return stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT, "array %u does not exist",
+                         index);
+    if (first >= dec->index.num_frames || count > dec->index.num_frames - first)
+        return stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT,
+                         "frames %llu to %llu are not all in the stream's %llu",
+                         (unsigned long long)first, (unsigned long long)(first + count),
+                         (unsigned long long)dec->index.num_frames);
+    d = &dec->arrays[index];
+    frame_bytes = (size_t)(d->num_tuples * d->components * stm_dtype_size(d->dtype));
+    if (count == 0)
+        return STM_OK;
+    if (d->flags & STM_ARRAY_STATIC) {
+        stm__array_record r;
+        stm__array_cursor cur;
+        stm__array_shape shape = array_shape(d, 1);
+        st = read_static(dec, index, &r);
+        if (st == STM_OK)
+            st = stm__array_cursor_start(&cur, &dec->mem, &shape, r.block,
+                                         (size_t)r.block_size, dec->detail);
+        if (st != STM_OK)
+            return st;
+        st = stm__array_cursor_next(&cur, values, dec->detail);
+        stm__array_cursor_free(&cur);
+        for (k = 1; st == STM_OK && k < count; k++)
+            memcpy((uint8_t *)values + k * frame_bytes, values, frame_bytes);
+        return st;
+    }
+    for (k = 0; k < count; k++) {
+        uint64_t t = first + k;
+        uint32_t s = find_segment(dec, t);
+        const stm__index_entry *e = &dec->index.segments[s];
+        uint32_t local = (uint32_t)(t - e->first_frame);
+        stm__array_cursor *cur = &dec->cursors[index];
+        st = load_avar(dec, s);
+        if (st != STM_OK)
+            return st;
+        if (dec->cursor_segment[index] != (int64_t)s || cur->next_frame > local) {
+            stm__array_record r;
+            stm__array_shape shape = array_shape(d, e->num_frames);
+            if (dec->cursor_segment[index] >= 0)
+                stm__array_cursor_free(cur);
+            dec->cursor_segment[index] = -1;
+            st = avar_record(dec, index, &r);
+            if (st == STM_OK)
+                st = stm__array_cursor_start(cur, &dec->mem, &shape, r.block,
+                                             (size_t)r.block_size, dec->detail);
+            if (st != STM_OK) {
+                stm__array_cursor_free(cur);
+                return st;
+            }
+            dec->cursor_segment[index] = s;
+        }
+        while (st == STM_OK && cur->next_frame < local)
+            st = stm__array_cursor_next(cur, NULL, dec->detail);
+        if (st == STM_OK)
+            st = stm__array_cursor_next(cur, (uint8_t *)values + k * frame_bytes, dec->detail);
+        if (st != STM_OK) {
+            stm__array_cursor_free(cur);
+            dec->cursor_segment[index] = -1;
+            return st;
+        }
+    }
+    return STM_OK;
+}
+
+stm_status stm_decoder_array_stats(stm_decoder *dec, uint32_t index, stm_array_stats *stats)
+{
+    const stm__array_decl *d;
+    double sse = 0;
+    uint64_t tuple_values;
+    uint32_t s;
+    stm_status st;
+    if (!dec || !stats)
+        return STM_ERROR_INVALID_ARGUMENT;
+    if ((st = check_open(dec)) != STM_OK)
+        return st;
+    if (index >= dec->num_arrays)
+        return stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT, "array %u does not exist",
+                         index);
+    d = &dec->arrays[index];
+    tuple_values = d->num_tuples * d->components;
+    memset(stats, 0, sizeof(*stats));
+    if (d->flags & STM_ARRAY_STATIC) {
+        stm__array_record r;
+        if (dec->index.num_segments == 0)
+            return STM_OK;
+        st = read_static(dec, index, &r);
+        if (st != STM_OK)
+            return st;
+        stm__array_stats_add(stats, &sse, &r, tuple_values);
+    } else {
+        for (s = 0; s < dec->index.num_segments; s++) {
+            stm__array_record r;
+            st = load_avar(dec, s);
+            if (st == STM_OK)
+                st = avar_record(dec, index, &r);
+            if (st != STM_OK)
+                return st;
+            stm__array_stats_add(stats, &sse, &r,
+                                 tuple_values * dec->index.segments[s].num_frames);
+        }
+    }
+    stm__array_stats_finish(stats, sse);
     return STM_OK;
 }

@@ -18,6 +18,7 @@
  * STM_WARNING_TARGET_MISSED: never a silent success.
  */
 #include "codec.h"
+#include "fields/arrays.h"
 #include "format/container.h"
 #include "metrics.h"
 #include "segmenter.h"
@@ -84,6 +85,9 @@ struct stm_encoder {
     int sted_state;                /* 0 not yet, 1 measuring, -1 no edges */
     stm__sted sted;
     double *sted_offset;
+    /* Point and cell arrays (format 1.3): declared before open, their values pushed
+     * ahead of the positions and written with the segments that hold their frames. */
+    stm__array_set arrays;
 };
 
 stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *allocator)
@@ -102,6 +106,7 @@ stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *allocator)
     stm__params_defaults(&enc->params);
     stm__sink_init(&enc->sink, &enc->mem);
     stm__stats_start(&enc->stats);
+    stm__arrays_init(&enc->arrays, &enc->mem);
     enc->state = ENC_NEW;
     *out = enc;
     return STM_OK;
@@ -130,6 +135,7 @@ void stm_encoder_free(stm_encoder *enc)
     stm__free(&mem, enc->ref_err);
     stm__free(&mem, enc->ref_dhat0);
     stm__free(&mem, enc->sted_offset);
+    stm__arrays_free(&enc->arrays);
     if (enc->sted_state == 1)
         stm__sted_free(&enc->sted);
     stm__free(&mem, enc->index);
@@ -293,6 +299,7 @@ static stm_status create_segmenter(stm_encoder *enc)
                                               &enc->segmenter);
     case STM_MODE_LONG:
         return stm__segmenter_long_create(&enc->mem, &enc->params, &enc->graph,
+                                          stm__arrays_frame_bytes(&enc->arrays),
                                           &enc->segmenter);
     default:
         return stm__segmenter_fixed_create(&enc->mem, &enc->params, &enc->graph,
@@ -376,14 +383,19 @@ static stm_status start_output(stm_encoder *enc)
     if (st != STM_OK)
         return fail(enc, st);
     enc->state = ENC_OPEN;
-    /* Format 1.2 at least: every segment carries its record. */
+    /* Format 1.2 at least: every segment carries its record; 1.3 with arrays only, so
+     * that a file without them has the bytes it always had. */
     st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params,
-                           enc->codec->format_minor > 2 ? enc->codec->format_minor : 2,
+                           enc->arrays.count ? 3
+                           : enc->codec->format_minor > 2 ? enc->codec->format_minor
+                                                          : 2,
                            enc->detail);
     if (st == STM_OK)
         st = stm__write_conn(&enc->sink, &enc->mem, &enc->cells,
                              (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL),
                              enc->codec->coded_connectivity, enc->detail);
+    if (st == STM_OK && enc->arrays.count)
+        st = stm__arrays_write_directory(&enc->arrays, &enc->sink, enc->detail);
     return st == STM_OK ? STM_OK : fail(enc, st);
 }
 
@@ -773,6 +785,16 @@ static stm_status start_displacement(stm_encoder *enc)
     return STM_OK;
 }
 
+/* An array block whose decoding missed its promise (never expected: every value is
+ * checked as it is coded) marks the stream's figures. */
+static void note_array_misses(stm_encoder *enc)
+{
+    uint32_t i;
+    for (i = 0; i < enc->arrays.count; i++)
+        if (enc->arrays.arrays[i].stats.missed)
+            enc->stats.missed |= STM_MISSED_ARRAY;
+}
+
 /* Encodes the segment a plan describes with the stream's codec, measures it, encodes it
  * again with a tighter target while it misses one (KG rate control), and writes it as
  * one SEGM chunk with its record (Section 4.5: each segment as soon as it is
@@ -941,7 +963,16 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     entry.size = enc->sink.written - offset;
     entry.first_frame = seg.first_frame;
     entry.num_frames = seg.num_frames;
-    return add_index_entry(enc, &entry);
+    st = add_index_entry(enc, &entry);
+    if (st == STM_OK && enc->arrays.count) {
+        /* The segment's frames of every time-varying array: its AVAR chunk, right
+         * after its SEGM (the index points at the SEGM; a reader finds the AVAR at its
+         * end). */
+        st = stm__arrays_write_segment(&enc->arrays, &enc->sink, seg.index, seg.num_frames,
+                                       enc->detail);
+        note_array_misses(enc);
+    }
+    return st;
 }
 
 /* Plans and writes segments from the front of the buffer while the segmenter can. */
@@ -1224,6 +1255,11 @@ static stm_status push_frames(stm_encoder *enc, const float *x32, const double *
                          "the previous frame's time %g",
                          (unsigned long long)enc->frames_pushed,
                          (unsigned long long)enc->frames_pushed, last);
+    /* Every array must hold these frames (pushed ahead of the positions). */
+    if (enc->arrays.count &&
+        (st = stm__arrays_check_frames(&enc->arrays, enc->frames_pushed, num_frames,
+                                       enc->detail)) != STM_OK)
+        return st;
     placing = !enc->origin_set;
     if (placing) {
         st = start_placement(enc, x32, x64);
@@ -1247,6 +1283,10 @@ static stm_status push_frames(stm_encoder *enc, const float *x32, const double *
                                  "xyz"[i % 3], r);
             }
         }
+    /* The static arrays go out before the first segment (format 1.3). */
+    if (enc->frames_pushed == 0 && enc->arrays.count &&
+        (st = stm__arrays_write_static(&enc->arrays, &enc->sink, enc->detail)) != STM_OK)
+        return fail(enc, st);
     for (f = 0; f < num_frames; f++) {
         double t = times ? times[f] : (double)enc->frames_pushed, conv = 0;
         float *dst;
@@ -1339,7 +1379,7 @@ static stm_status report_missed(stm_encoder *enc)
     if (!s.missed)
         return STM_OK;
     return stm__fail(enc->detail, STM_WARNING_TARGET_MISSED,
-                     "the file is complete, but a segment misses %s%s%s%s (the whole file: KG "
+                     "the file is complete, but a segment misses %s%s%s%s%s (the whole file: KG "
                      "%.4g %%, target %g; motion error %.4g %%, target %g; largest error %.4g, "
                      "bound %g; STED %.4g, target %g; stm info lists the segments)",
                      s.missed & STM_MISSED_KG ? "the KG target" : "",
@@ -1353,6 +1393,11 @@ static stm_status report_missed(stm_encoder *enc)
                      s.missed & STM_MISSED_STED ? (s.missed & 7 ? ", the STED target"
                                                                : "the STED target")
                                                 : "",
+                     s.missed & STM_MISSED_ARRAY ? (s.missed & 15 ? ", an array's bound "
+                                                                   "(stm info lists them)"
+                                                                 : "an array's bound (stm "
+                                                                   "info lists them)")
+                                                 : "",
                      s.kg_percent,
                      stm__param_get(&enc->params, STM_PARAM_TARGET_KG), s.motion_percent,
                      stm__param_get(&enc->params, STM_PARAM_TARGET_MOTION), s.max_error,
@@ -1362,6 +1407,7 @@ static stm_status report_missed(stm_encoder *enc)
 stm_status stm_encoder_finish(stm_encoder *enc)
 {
     stm_status st;
+    uint32_t i;
     if (!enc)
         return STM_ERROR_INVALID_ARGUMENT;
     if ((st = check_usable(enc)) != STM_OK)
@@ -1370,6 +1416,15 @@ stm_status stm_encoder_finish(stm_encoder *enc)
         return stm__fail(enc->detail, STM_ERROR_BAD_STATE,
                          enc->state != ENC_OPEN ? "no output is open"
                                                 : "no frame was pushed: nothing to finish");
+    for (i = 0; i < enc->arrays.count; i++) {
+        const stm__array_state *a = &enc->arrays.arrays[i];
+        if (!(a->decl.flags & STM_ARRAY_STATIC) && a->pushed != enc->frames_pushed)
+            return stm__fail(enc->detail, STM_ERROR_BAD_STATE,
+                             "array \"%s\" holds %llu frames, the positions %llu: push the "
+                             "positions of its last frames before finishing",
+                             a->decl.name, (unsigned long long)a->pushed,
+                             (unsigned long long)enc->frames_pushed);
+    }
     st = drain(enc, 1);
     if (st == STM_OK)
         st = stm__write_index(&enc->sink, &enc->mem, enc->index, enc->num_segments,
@@ -1382,4 +1437,66 @@ stm_status stm_encoder_finish(stm_encoder *enc)
     stm__free(&enc->mem, enc->buffer);
     enc->buffer = NULL;
     return report_missed(enc);
+}
+
+/* ---- arrays (format 1.3; fields/arrays.c) ---- */
+
+stm_status stm_encoder_add_array(stm_encoder *enc, const char *name,
+                                 stm_association association, stm_dtype dtype,
+                                 uint32_t components, uint32_t flags, uint32_t *index)
+{
+    stm_status st;
+    if (!enc)
+        return STM_ERROR_INVALID_ARGUMENT;
+    if ((st = check_usable(enc)) != STM_OK)
+        return st;
+    if (enc->state != ENC_MESH)
+        return stm__fail(enc->detail, STM_ERROR_BAD_STATE,
+                         enc->state == ENC_NEW ? "set the mesh before declaring arrays"
+                                               : "declare arrays before opening the output");
+    return stm__arrays_add(&enc->arrays, name, association, dtype, components, flags,
+                           association == STM_CELL_DATA ? (uint64_t)enc->cells.num_cells
+                                                        : (uint64_t)enc->num_vertices,
+                           index, enc->detail);
+}
+
+stm_status stm_encoder_set_array_bound(stm_encoder *enc, uint32_t index, double max_error,
+                                       double max_error_rel, double reference_range)
+{
+    stm_status st;
+    if (!enc)
+        return STM_ERROR_INVALID_ARGUMENT;
+    if ((st = check_usable(enc)) != STM_OK)
+        return st;
+    if (enc->state != ENC_MESH && enc->state != ENC_NEW)
+        return stm__fail(enc->detail, STM_ERROR_BAD_STATE,
+                         "set array bounds before opening the output");
+    return stm__arrays_set_bound(&enc->arrays, index, max_error, max_error_rel,
+                                 reference_range, enc->detail);
+}
+
+stm_status stm_encoder_push_array(stm_encoder *enc, uint32_t index, const void *values,
+                                  size_t num_frames)
+{
+    stm_status st;
+    if (!enc)
+        return STM_ERROR_INVALID_ARGUMENT;
+    if ((st = check_usable(enc)) != STM_OK)
+        return st;
+    if (enc->state != ENC_OPEN)
+        return stm__fail(enc->detail, STM_ERROR_BAD_STATE,
+                         "open the output before pushing array values");
+    st = stm__arrays_push(&enc->arrays, index, values, num_frames, enc->frames_pushed,
+                          enc->detail);
+    return st == STM_ERROR_OUT_OF_MEMORY ? fail(enc, st) : st;
+}
+
+stm_status stm_encoder_array_stats(const stm_encoder *enc, uint32_t index,
+                                   stm_array_stats *stats)
+{
+    if (!enc || !stats || index >= enc->arrays.count)
+        return STM_ERROR_INVALID_ARGUMENT;
+    *stats = enc->arrays.arrays[index].stats;
+    stm__array_stats_finish(stats, enc->arrays.arrays[index].sse);
+    return STM_OK;
 }

@@ -58,13 +58,16 @@ stm_status stm__segmenter_fixed_create(const stm__mem *mem, const stm__params *p
 }
 
 stm_status stm__segmenter_long_create(const stm__mem *mem, const stm__params *params,
-                                      const stm__graph *graph, stm__segmenter **out)
+                                      const stm__graph *graph, double extra_frame_bytes,
+                                      stm__segmenter **out)
 {
     stm_status st = stm__segmenter_fixed_create(mem, params, graph, out);
     if (st == STM_OK) {
-        /* The buffer budget caps the block: 12 bytes per vertex and frame. */
+        /* The buffer budget caps the block: 12 bytes per vertex and frame, and the
+         * frames of the time-varying arrays. */
         double budget = stm__param_get(params, STM_PARAM_BUFFER_MB) * 1048576.0;
-        double frames = floor(budget / (12.0 * (graph->num_vertices ? graph->num_vertices : 1)));
+        double frames = floor(budget / (12.0 * (graph->num_vertices ? graph->num_vertices : 1) +
+                                        extra_frame_bytes));
         uint32_t block = stm__param_u32(params, STM_PARAM_LONG_BLOCK_FRAMES);
         if (frames < block)
             block = frames < 2 ? 2 : (uint32_t)frames;

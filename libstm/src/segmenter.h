@@ -56,9 +56,11 @@ stm_status stm__segmenter_fixed_create(const stm__mem *mem, const stm__params *p
                                        const stm__graph *graph, stm__segmenter **out);
 
 /* Long blocks for codec 3 (STM_PARAM_MODE = 2): STM_PARAM_LONG_BLOCK_FRAMES frames,
- * fewer when the buffer would exceed STM_PARAM_BUFFER_MB; one group. */
+ * fewer when the buffer would exceed STM_PARAM_BUFFER_MB (12 bytes per vertex and
+ * frame, plus extra_frame_bytes per frame: the time-varying arrays); one group. */
 stm_status stm__segmenter_long_create(const stm__mem *mem, const stm__params *params,
-                                      const stm__graph *graph, stm__segmenter **out);
+                                      const stm__graph *graph, double extra_frame_bytes,
+                                      stm__segmenter **out);
 
 /* Sections 4.1-4.5: the paper's adaptive spatio-temporal segmentation
  * (segment_adaptive.c). */

@@ -1,0 +1,523 @@
+// Point and cell arrays beside the positions (format 1.3, issue 15): every dtype round
+// trips, exact storage bit for bit, bounded storage within its bound on every value,
+// random access, segments, the API's refusals, streams cut short or damaged.
+#include "test_support.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+
+using namespace stmtest;
+
+namespace {
+
+struct ArraySpec {
+    std::string name;
+    stm_association assoc;
+    stm_dtype dtype;
+    uint32_t components;
+    uint32_t flags;
+    double max_error = 0, max_error_rel = 0, reference_range = 0;
+    std::vector<uint8_t> values;  // frames x tuples x components elements (1 frame if static)
+};
+
+size_t tuples_of(const Animation &a, const ArraySpec &s)
+{
+    return s.assoc == STM_POINT_DATA ? a.num_vertices : a.cell_types.size();
+}
+
+// Values of a dtype that move smoothly over frames, with the dtype's extremes here
+// and there (and NaN, infinities and -0 for floats).
+std::vector<uint8_t> make_values(stm_dtype dtype, size_t frames, size_t tuples, uint32_t comps,
+                                 uint32_t seed, bool specials)
+{
+    size_t n = frames * tuples * comps, es = stm_dtype_size(dtype);
+    std::vector<uint8_t> out(n * es);
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> noise(-1, 1);
+    for (size_t k = 0; k < n; k++) {
+        size_t f = k / (tuples * comps), i = (k / comps) % tuples, c = k % comps;
+        double smooth = 100.0 * std::sin(0.05 * (double)i + 0.3 * (double)c) +
+                        3.0 * (double)f + noise(rng);
+        uint8_t *p = out.data() + k * es;
+        bool special = specials && (k % 97 == 5);
+        switch (dtype) {
+        case STM_DTYPE_INT8: { int8_t v = special ? INT8_MIN : (int8_t)((int)smooth % 100); std::memcpy(p, &v, 1); break; }
+        case STM_DTYPE_UINT8: { uint8_t v = special ? 255 : (uint8_t)((int)std::fabs(smooth) % 200); std::memcpy(p, &v, 1); break; }
+        case STM_DTYPE_INT16: { int16_t v = special ? INT16_MAX : (int16_t)(smooth * 10); std::memcpy(p, &v, 2); break; }
+        case STM_DTYPE_UINT16: { uint16_t v = special ? 65535 : (uint16_t)(std::fabs(smooth) * 10); std::memcpy(p, &v, 2); break; }
+        case STM_DTYPE_INT32: { int32_t v = special ? INT32_MIN : (int32_t)(smooth * 1000); std::memcpy(p, &v, 4); break; }
+        case STM_DTYPE_UINT32: { uint32_t v = special ? UINT32_MAX : (uint32_t)(i * 7 + f); std::memcpy(p, &v, 4); break; }
+        case STM_DTYPE_INT64: { int64_t v = special ? INT64_MIN : (int64_t)(smooth * 1e6); std::memcpy(p, &v, 8); break; }
+        case STM_DTYPE_UINT64: { uint64_t v = special ? UINT64_MAX : (uint64_t)(i * 1000003ull + f); std::memcpy(p, &v, 8); break; }
+        case STM_DTYPE_FLOAT32: {
+            float v = (float)smooth;
+            if (special) {
+                const float sp[4] = {std::numeric_limits<float>::quiet_NaN(),
+                                     std::numeric_limits<float>::infinity(), -0.0f,
+                                     std::numeric_limits<float>::max()};
+                v = sp[(k / 97) % 4];
+            }
+            std::memcpy(p, &v, 4);
+            break;
+        }
+        case STM_DTYPE_FLOAT64: {
+            double v = smooth * 1.000001;
+            if (special) {
+                const double sp[4] = {-std::numeric_limits<double>::infinity(),
+                                      std::numeric_limits<double>::quiet_NaN(), -0.0,
+                                      std::numeric_limits<double>::denorm_min()};
+                v = sp[(k / 97) % 4];
+            }
+            std::memcpy(p, &v, 8);
+            break;
+        }
+        }
+    }
+    return out;
+}
+
+double as_double(stm_dtype d, const uint8_t *p)
+{
+    if (d == STM_DTYPE_FLOAT32) {
+        float f;
+        std::memcpy(&f, p, 4);
+        return f;
+    }
+    double x;
+    std::memcpy(&x, p, 8);
+    return x;
+}
+
+// Encodes `a` with the arrays, pushing batches of `batch` frames (arrays first).
+std::vector<uint8_t> encode_with_arrays(const Animation &a, const std::vector<ArraySpec> &specs,
+                                        const Params &params, size_t batch,
+                                        std::vector<stm_array_stats> *stats = nullptr,
+                                        stm_status expect_finish = STM_OK)
+{
+    std::vector<uint8_t> out;
+    stm_encoder *enc = nullptr;
+    REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    for (const auto &p : params)
+        REQUIRE(stm_encoder_set_param(enc, p.first, p.second) == STM_OK);
+    REQUIRE(stm_encoder_set_mesh(enc, a.num_vertices, a.cell_types.size(), a.cell_types.data(),
+                                 a.cell_offsets.data(), a.connectivity.data()) == STM_OK);
+    for (size_t i = 0; i < specs.size(); i++) {
+        uint32_t index = 99;
+        const ArraySpec &s = specs[i];
+        REQUIRE(stm_encoder_add_array(enc, s.name.c_str(), s.assoc, s.dtype, s.components,
+                                      s.flags, &index) == STM_OK);
+        REQUIRE(index == i);
+        if (s.max_error > 0 || s.max_error_rel > 0)
+            REQUIRE(stm_encoder_set_array_bound(enc, index, s.max_error, s.max_error_rel,
+                                                s.reference_range) == STM_OK);
+    }
+    REQUIRE(stm_encoder_open_callback(enc, append_bytes, &out) == STM_OK);
+    for (size_t i = 0; i < specs.size(); i++)
+        if (specs[i].flags & STM_ARRAY_STATIC)
+            REQUIRE(stm_encoder_push_array(enc, (uint32_t)i, specs[i].values.data(), 1) ==
+                    STM_OK);
+    for (uint64_t f = 0; f < a.num_frames; f += batch) {
+        size_t n = (size_t)std::min<uint64_t>(batch, a.num_frames - f);
+        for (size_t i = 0; i < specs.size(); i++) {
+            const ArraySpec &s = specs[i];
+            if (s.flags & STM_ARRAY_STATIC)
+                continue;
+            size_t frame_bytes = tuples_of(a, s) * s.components * stm_dtype_size(s.dtype);
+            REQUIRE(stm_encoder_push_array(enc, (uint32_t)i, s.values.data() + f * frame_bytes,
+                                           n) == STM_OK);
+        }
+        INFO(stm_encoder_error_detail(enc));
+        REQUIRE(stm_encoder_push_frames(enc, a.frame(f), n, nullptr) == STM_OK);
+    }
+    INFO(stm_encoder_error_detail(enc));
+    REQUIRE(stm_encoder_finish(enc) == expect_finish);
+    if (stats) {
+        stats->resize(specs.size());
+        for (size_t i = 0; i < specs.size(); i++)
+            REQUIRE(stm_encoder_array_stats(enc, (uint32_t)i, &(*stats)[i]) == STM_OK);
+    }
+    stm_encoder_free(enc);
+    return out;
+}
+
+// Checks every array of the stream against its spec: exact ones bit for bit, bounded
+// ones within their bound (finite values; the others bit for bit).
+void check_arrays(const Animation &a, const std::vector<ArraySpec> &specs,
+                  const std::vector<uint8_t> &bytes, uint64_t frames)
+{
+    stm_decoder *dec = nullptr;
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+    REQUIRE(stm_decoder_num_frames(dec) == frames);
+    REQUIRE(stm_decoder_num_arrays(dec) == specs.size());
+    for (size_t i = 0; i < specs.size(); i++) {
+        const ArraySpec &s = specs[i];
+        stm_array_info info;
+        REQUIRE(stm_decoder_array_info(dec, (uint32_t)i, &info) == STM_OK);
+        REQUIRE(std::string(info.name) == s.name);
+        REQUIRE(info.association == s.assoc);
+        REQUIRE(info.dtype == s.dtype);
+        REQUIRE(info.components == s.components);
+        REQUIRE(info.flags == s.flags);
+        REQUIRE(info.num_tuples == tuples_of(a, s));
+        uint32_t found = 99;
+        REQUIRE(stm_decoder_find_array(dec, s.name.c_str(), s.assoc, &found) == STM_OK);
+        REQUIRE(found == i);
+        size_t es = stm_dtype_size(s.dtype), frame_bytes = tuples_of(a, s) * s.components * es;
+        std::vector<uint8_t> got(frame_bytes * frames);
+        INFO("array " << s.name);
+        REQUIRE(stm_decoder_read_array(dec, (uint32_t)i, 0, frames, got.data()) == STM_OK);
+        stm_array_stats st;
+        REQUIRE(stm_decoder_array_stats(dec, (uint32_t)i, &st) == STM_OK);
+        double bound = st.bound, worst = 0;
+        for (uint64_t f = 0; f < frames; f++) {
+            const uint8_t *want = s.values.data() + ((s.flags & STM_ARRAY_STATIC) ? 0 : f * frame_bytes);
+            const uint8_t *have = got.data() + f * frame_bytes;
+            if (bound == 0) {
+                REQUIRE(std::memcmp(want, have, frame_bytes) == 0);
+                continue;
+            }
+            for (size_t k = 0; k < frame_bytes / es; k++) {
+                double x = as_double(s.dtype, want + k * es), y = as_double(s.dtype, have + k * es);
+                if (std::isfinite(x)) {
+                    REQUIRE(std::fabs(y - x) <= bound);
+                    worst = std::max(worst, std::fabs(y - x));
+                } else {
+                    REQUIRE(std::memcmp(want + k * es, have + k * es, es) == 0);
+                }
+            }
+        }
+        if (bound > 0) {
+            REQUIRE(st.max_error == worst);  // the encoder measured what a reader gets
+            REQUIRE(st.missed == 0);
+        }
+    }
+    stm_decoder_free(dec);
+}
+
+Animation wave_with_quads(uint64_t frames)
+{
+    return make_wave(9, 7, frames);
+}
+
+}  // namespace
+
+TEST_CASE("arrays of every dtype round trip: exact bit for bit, bounded within the bound",
+          "[arrays]")
+{
+    Animation a = wave_with_quads(23);
+    const stm_dtype dtypes[] = {STM_DTYPE_INT8,   STM_DTYPE_UINT8,  STM_DTYPE_INT16,
+                                STM_DTYPE_UINT16, STM_DTYPE_INT32,  STM_DTYPE_UINT32,
+                                STM_DTYPE_INT64,  STM_DTYPE_UINT64, STM_DTYPE_FLOAT32,
+                                STM_DTYPE_FLOAT64};
+    std::vector<ArraySpec> specs;
+    uint32_t seed = 1;
+    for (stm_dtype d : dtypes)
+        for (int cell = 0; cell < 2; cell++)
+            for (int stat = 0; stat < 2; stat++) {
+                ArraySpec s;
+                s.name = std::string(stm_dtype_name(d)) + (cell ? "_cell" : "_point") +
+                         (stat ? "_static" : "");
+                s.assoc = cell ? STM_CELL_DATA : STM_POINT_DATA;
+                s.dtype = d;
+                s.components = 1 + (seed % 4) * 2;  // 1, 3, 5, 7
+                s.flags = stat ? STM_ARRAY_STATIC : 0;
+                s.values = make_values(d, stat ? 1 : a.num_frames, tuples_of(a, s),
+                                       s.components, seed++, true);
+                specs.push_back(s);
+            }
+    // Bounded floats: absolute, relative to a declared range, relative to the first batch.
+    for (stm_dtype d : {STM_DTYPE_FLOAT32, STM_DTYPE_FLOAT64}) {
+        ArraySpec s;
+        s.assoc = STM_POINT_DATA;
+        s.dtype = d;
+        s.components = 3;
+        s.flags = 0;
+        s.values = make_values(d, a.num_frames, a.num_vertices, 3, seed++, true);
+        s.name = std::string("bounded_abs_") + stm_dtype_name(d);
+        s.max_error = 0.01;
+        specs.push_back(s);
+        s.name = std::string("bounded_rel_") + stm_dtype_name(d);
+        s.max_error = 0;
+        s.max_error_rel = 1e-4;
+        s.reference_range = 300;
+        specs.push_back(s);
+        s.name = std::string("bounded_first_") + stm_dtype_name(d);
+        s.reference_range = 0;
+        s.flags = STM_ARRAY_STATIC;
+        s.values.resize(a.num_vertices * 3 * stm_dtype_size(d));
+        specs.push_back(s);
+    }
+    std::vector<stm_array_stats> enc_stats;
+    for (size_t batch : {size_t(1), size_t(5), size_t(23)}) {
+        auto bytes = encode_with_arrays(a, specs, {{STM_PARAM_MODE, 0}, {STM_PARAM_BLOCK_FRAMES, 10}},
+                                        batch, &enc_stats);
+        check_arrays(a, specs, bytes, a.num_frames);
+    }
+    // The bounded arrays are smaller than exact storage, and say what they met.
+    for (size_t i = 0; i < specs.size(); i++) {
+        const ArraySpec &s = specs[i];
+        INFO(s.name);
+        if (s.max_error > 0)
+            REQUIRE(enc_stats[i].bound == s.max_error);
+        if (s.max_error_rel > 0 && s.reference_range > 0)
+            REQUIRE(enc_stats[i].bound == s.max_error_rel * s.reference_range);
+        if (s.max_error > 0 || s.max_error_rel > 0) {
+            REQUIRE(enc_stats[i].bound > 0);
+            REQUIRE(enc_stats[i].max_error <= enc_stats[i].bound);
+            REQUIRE(enc_stats[i].exact_values > 0);  // the NaN, infinities and extremes
+            REQUIRE(enc_stats[i].bytes < s.values.size() / 2);
+        } else {
+            REQUIRE(enc_stats[i].bound == 0);
+            REQUIRE(enc_stats[i].max_error == 0);
+        }
+    }
+}
+
+TEST_CASE("a file with arrays is format 1.3, one without stays 1.2 byte for byte", "[arrays]")
+{
+    Animation a = wave_with_quads(6);
+    const Params traj = {{STM_PARAM_CODEC, 3}, {STM_PARAM_MODE, 2}};
+    auto plain = encode(a, traj);
+    auto again = encode_with_arrays(a, {}, traj, 7);
+    REQUIRE(plain == again);
+    stm_decoder *dec = nullptr;
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_open_memory(dec, plain.data(), plain.size()) == STM_OK);
+    REQUIRE(stm_decoder_format_version(dec) == 256u + 2);
+    REQUIRE(stm_decoder_num_arrays(dec) == 0);
+    ArraySpec s{"t", STM_POINT_DATA, STM_DTYPE_FLOAT32, 1, 0};
+    s.values = make_values(STM_DTYPE_FLOAT32, a.num_frames, a.num_vertices, 1, 3, false);
+    auto with = encode_with_arrays(a, {s}, traj, 7);
+    REQUIRE(stm_decoder_open_memory(dec, with.data(), with.size()) == STM_OK);
+    REQUIRE(stm_decoder_format_version(dec) == 256u + 3);
+    // The positions are those of the file without arrays.
+    std::vector<float> p(3 * a.num_vertices * a.num_frames);
+    REQUIRE(stm_decoder_read_frames(dec, 0, a.num_frames, p.data()) == STM_OK);
+    REQUIRE(p == decode_all(plain));
+    stm_decoder_free(dec);
+}
+
+TEST_CASE("arrays read in any order equal the sequential read", "[arrays]")
+{
+    Animation a = wave_with_quads(37);
+    ArraySpec s{"v", STM_POINT_DATA, STM_DTYPE_FLOAT64, 3, 0};
+    s.values = make_values(STM_DTYPE_FLOAT64, a.num_frames, a.num_vertices, 3, 11, false);
+    ArraySpec c{"id", STM_CELL_DATA, STM_DTYPE_INT32, 1, 0};
+    c.values = make_values(STM_DTYPE_INT32, a.num_frames, a.cell_types.size(), 1, 12, false);
+    auto bytes = encode_with_arrays(a, {s, c}, {{STM_PARAM_MODE, 0}, {STM_PARAM_BLOCK_FRAMES, 8}}, 4);
+    stm_decoder *dec = nullptr;
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+    REQUIRE(stm_decoder_num_segments(dec) == 5);
+    size_t fb = a.num_vertices * 3 * 8, cb = a.cell_types.size() * 4;
+    std::mt19937 rng(5);
+    for (int k = 0; k < 200; k++) {
+        uint64_t f = rng() % a.num_frames, n = 1 + rng() % std::min<uint64_t>(5, a.num_frames - f);
+        std::vector<uint8_t> got(fb * n), gotc(cb * n);
+        REQUIRE(stm_decoder_read_array(dec, k % 2, f, n, k % 2 ? gotc.data() : got.data()) == STM_OK);
+        if (k % 2)
+            REQUIRE(std::memcmp(gotc.data(), c.values.data() + f * cb, cb * n) == 0);
+        else
+            REQUIRE(std::memcmp(got.data(), s.values.data() + f * fb, fb * n) == 0);
+        // Interleaved with positions.
+        std::vector<float> xyz(3 * a.num_vertices);
+        REQUIRE(stm_decoder_read_frame(dec, f, xyz.data()) == STM_OK);
+    }
+    std::vector<uint8_t> one(fb);
+    REQUIRE(stm_decoder_read_array(dec, 0, a.num_frames, 1, one.data()) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_decoder_read_array(dec, 2, 0, 1, one.data()) == STM_ERROR_INVALID_ARGUMENT);
+    uint32_t idx;
+    REQUIRE(stm_decoder_find_array(dec, "v", STM_CELL_DATA, &idx) == STM_ERROR_INVALID_ARGUMENT);
+    stm_decoder_free(dec);
+}
+
+TEST_CASE("the array API refuses what it cannot store, naming the array", "[arrays][api]")
+{
+    Animation a = wave_with_quads(4);
+    stm_encoder *enc = nullptr;
+    std::vector<uint8_t> out;
+    uint32_t idx;
+    REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_add_array(enc, "x", STM_POINT_DATA, STM_DTYPE_FLOAT32, 1, 0, &idx) ==
+            STM_ERROR_BAD_STATE);  // before the mesh
+    REQUIRE(stm_encoder_set_mesh(enc, a.num_vertices, a.cell_types.size(), a.cell_types.data(),
+                                 a.cell_offsets.data(), a.connectivity.data()) == STM_OK);
+    REQUIRE(stm_encoder_add_array(enc, "", STM_POINT_DATA, STM_DTYPE_FLOAT32, 1, 0, &idx) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_add_array(enc, nullptr, STM_POINT_DATA, STM_DTYPE_FLOAT32, 1, 0, &idx) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_add_array(enc, std::string(256, 'a').c_str(), STM_POINT_DATA,
+                                  STM_DTYPE_FLOAT32, 1, 0, &idx) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_add_array(enc, "x", STM_POINT_DATA, (stm_dtype)11, 1, 0, &idx) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_add_array(enc, "x", STM_POINT_DATA, STM_DTYPE_FLOAT32, 0, 0, &idx) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_add_array(enc, "x", STM_POINT_DATA, STM_DTYPE_FLOAT32, 10, 0, &idx) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_add_array(enc, "x", STM_POINT_DATA, STM_DTYPE_FLOAT32, 1, 4, &idx) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_add_array(enc, "x", (stm_association)2, STM_DTYPE_FLOAT32, 1, 0, &idx) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_add_array(enc, "velocity", STM_POINT_DATA, STM_DTYPE_FLOAT32, 3, 0, &idx) ==
+            STM_OK);
+    REQUIRE(idx == 0);
+    REQUIRE(stm_encoder_add_array(enc, "velocity", STM_POINT_DATA, STM_DTYPE_FLOAT64, 3, 0, &idx) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(std::string(stm_encoder_error_detail(enc)).find("velocity") != std::string::npos);
+    // The same name as cell data is another array.
+    REQUIRE(stm_encoder_add_array(enc, "velocity", STM_CELL_DATA, STM_DTYPE_INT16, 1, 0, &idx) ==
+            STM_OK);
+    REQUIRE(stm_encoder_add_array(enc, "material", STM_CELL_DATA, STM_DTYPE_UINT8, 1,
+                                  STM_ARRAY_STATIC, &idx) == STM_OK);
+    REQUIRE(stm_encoder_set_array_bound(enc, 1, 0.1, 0, 0) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(std::string(stm_encoder_error_detail(enc)).find("integer") != std::string::npos);
+    REQUIRE(stm_encoder_set_array_bound(enc, 0, -1, 0, 0) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_array_bound(enc, 0, NAN, 0, 0) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_array_bound(enc, 7, 0.1, 0, 0) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_array_bound(enc, 0, 0.1, 0, 0) == STM_OK);
+    REQUIRE(stm_encoder_push_array(enc, 0, a.xyz.data(), 1) == STM_ERROR_BAD_STATE);  // not open
+    REQUIRE(stm_encoder_open_callback(enc, append_bytes, &out) == STM_OK);
+    REQUIRE(stm_encoder_add_array(enc, "late", STM_POINT_DATA, STM_DTYPE_FLOAT32, 1, 0, &idx) ==
+            STM_ERROR_BAD_STATE);
+    // Positions before the arrays: refused, nothing kept, the encoder usable.
+    REQUIRE(stm_encoder_push_frames(enc, a.frame(0), 1, nullptr) == STM_ERROR_BAD_STATE);
+    REQUIRE(std::string(stm_encoder_error_detail(enc)).find("\"velocity\" holds 0 frames") !=
+            std::string::npos);
+    REQUIRE(stm_encoder_frames_pushed(enc) == 0);
+    std::vector<uint8_t> mat(a.cell_types.size(), 3);
+    std::vector<int16_t> cv(a.cell_types.size() * 2, 7);
+    REQUIRE(stm_encoder_push_array(enc, 0, a.xyz.data(), 2) == STM_OK);
+    REQUIRE(stm_encoder_push_array(enc, 1, cv.data(), 2) == STM_OK);
+    REQUIRE(stm_encoder_push_frames(enc, a.frame(0), 1, nullptr) == STM_ERROR_BAD_STATE);
+    REQUIRE(std::string(stm_encoder_error_detail(enc)).find("static array \"material\"") !=
+            std::string::npos);
+    REQUIRE(stm_encoder_push_array(enc, 2, mat.data(), 2) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_push_array(enc, 2, nullptr, 1) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_push_array(enc, 2, mat.data(), 1) == STM_OK);
+    REQUIRE(stm_encoder_push_array(enc, 2, mat.data(), 1) == STM_ERROR_BAD_STATE);
+    REQUIRE(stm_encoder_push_array(enc, 3, mat.data(), 1) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_push_frames(enc, a.frame(0), 1, nullptr) == STM_OK);
+    // Frames of arrays ahead of the positions at finish: refused, not dropped.
+    REQUIRE(stm_encoder_finish(enc) == STM_ERROR_BAD_STATE);
+    REQUIRE(std::string(stm_encoder_error_detail(enc)).find("holds 2 frames") != std::string::npos);
+    REQUIRE(stm_encoder_push_frames(enc, a.frame(1), 1, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_finish(enc) == STM_OK);
+    stm_encoder_free(enc);
+    REQUIRE(stm_dtype_size(STM_DTYPE_UINT16) == 2);
+    REQUIRE(stm_dtype_size((stm_dtype)0) == 0);
+    REQUIRE(std::string(stm_dtype_name(STM_DTYPE_FLOAT64)) == "float64");
+    REQUIRE(stm_dtype_name((stm_dtype)11) == nullptr);
+    // Cell data on a point cloud.
+    REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_set_mesh(enc, 5, 0, nullptr, nullptr, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_add_array(enc, "c", STM_CELL_DATA, STM_DTYPE_FLOAT32, 1, 0, &idx) ==
+            STM_ERROR_INVALID_ARGUMENT);
+    stm_encoder_free(enc);
+}
+
+TEST_CASE("a stream with arrays cut short keeps the segments whose arrays are whole",
+          "[arrays][robustness]")
+{
+    Animation a = wave_with_quads(12);
+    ArraySpec s{"u", STM_POINT_DATA, STM_DTYPE_FLOAT32, 3, 0};
+    s.values = make_values(STM_DTYPE_FLOAT32, a.num_frames, a.num_vertices, 3, 21, false);
+    ArraySpec m{"m", STM_CELL_DATA, STM_DTYPE_UINT16, 1, STM_ARRAY_STATIC};
+    m.values = make_values(STM_DTYPE_UINT16, 1, a.cell_types.size(), 1, 22, false);
+    auto bytes = encode_with_arrays(a, {m, s}, {{STM_PARAM_MODE, 0}, {STM_PARAM_BLOCK_FRAMES, 4}}, 3);
+    size_t fb = a.num_vertices * 3 * 4;
+    uint64_t last_frames = 0;
+    for (size_t cut = 0; cut < bytes.size(); cut += 7) {
+        std::vector<uint8_t> part(bytes.begin(), bytes.begin() + cut);
+        stm_decoder *dec = nullptr;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        stm_status st = stm_decoder_open_memory(dec, part.data(), part.size());
+        if (st == STM_OK) {
+            uint64_t n = stm_decoder_num_frames(dec);
+            REQUIRE(n >= last_frames);
+            last_frames = n;
+            if (n) {
+                std::vector<uint8_t> got(fb * n);
+                INFO("cut at " << cut);
+                REQUIRE(stm_decoder_read_array(dec, 1, 0, n, got.data()) == STM_OK);
+                REQUIRE(std::memcmp(got.data(), s.values.data(), fb * n) == 0);
+                std::vector<uint8_t> mm(m.values.size());
+                REQUIRE(stm_decoder_read_array(dec, 0, n - 1, 1, mm.data()) == STM_OK);
+                REQUIRE(mm == m.values);
+            }
+        } else {
+            REQUIRE((st == STM_ERROR_TRUNCATED || st == STM_ERROR_CORRUPT));
+        }
+        stm_decoder_free(dec);
+    }
+    REQUIRE(last_frames == 12);
+    // Cut inside the last segment's AVAR chunk: its SEGM is whole, but it is not kept.
+    size_t avar = 0;
+    for (size_t k = 0; k + 4 <= bytes.size(); k++)
+        if (std::memcmp(bytes.data() + k, "AVAR", 4) == 0)
+            avar = k;
+    REQUIRE(avar > 0);
+    uint64_t avar_size;
+    std::memcpy(&avar_size, bytes.data() + avar + 8, 8);
+    for (size_t cut : {avar, avar + 24, avar + 24 + (size_t)avar_size - 1,
+                       avar + 24 + (size_t)avar_size}) {
+        std::vector<uint8_t> part(bytes.begin(), bytes.begin() + cut);
+        stm_decoder *dec = nullptr;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_open_memory(dec, part.data(), part.size()) == STM_OK);
+        REQUIRE(stm_decoder_is_truncated(dec) == 1);
+        REQUIRE(stm_decoder_num_frames(dec) == (cut == avar + 24 + avar_size ? 12u : 8u));
+        stm_decoder_free(dec);
+    }
+}
+
+TEST_CASE("a damaged stream with arrays is reported or harmless", "[arrays][robustness]")
+{
+    Animation a = wave_with_quads(6);
+    ArraySpec s{"u", STM_POINT_DATA, STM_DTYPE_FLOAT64, 2, 0, 0.001};
+    s.values = make_values(STM_DTYPE_FLOAT64, a.num_frames, a.num_vertices, 2, 31, true);
+    ArraySpec m{"m", STM_CELL_DATA, STM_DTYPE_INT8, 1, STM_ARRAY_STATIC};
+    m.values = make_values(STM_DTYPE_INT8, 1, a.cell_types.size(), 1, 32, false);
+    auto bytes = encode_with_arrays(a, {m, s}, {{STM_PARAM_MODE, 0}, {STM_PARAM_BLOCK_FRAMES, 3}}, 6);
+    std::vector<uint8_t> ref_u(a.num_vertices * 2 * 8 * a.num_frames), ref_m(m.values.size());
+    {
+        stm_decoder *dec = nullptr;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+        REQUIRE(stm_decoder_read_array(dec, 1, 0, a.num_frames, ref_u.data()) == STM_OK);
+        REQUIRE(stm_decoder_read_array(dec, 0, 0, 1, ref_m.data()) == STM_OK);
+        stm_decoder_free(dec);
+    }
+    for (size_t k = 0; k < bytes.size(); k++) {
+        std::vector<uint8_t> bad = bytes;
+        bad[k] ^= 0x5A;
+        stm_decoder *dec = nullptr;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        stm_status st = stm_decoder_open_memory(dec, bad.data(), bad.size());
+        if (st == STM_OK && stm_decoder_num_arrays(dec) == 2 &&
+            stm_decoder_num_frames(dec) == a.num_frames) {
+            std::vector<uint8_t> u(ref_u.size()), mm(ref_m.size());
+            stm_status su = stm_decoder_read_array(dec, 1, 0, a.num_frames, u.data());
+            stm_status sm = stm_decoder_read_array(dec, 0, 0, 1, mm.data());
+            INFO("byte " << k);
+            REQUIRE((su == STM_OK || su == STM_ERROR_CORRUPT));
+            REQUIRE((sm == STM_OK || sm == STM_ERROR_CORRUPT));
+            if (su == STM_OK)
+                REQUIRE(u == ref_u);
+            if (sm == STM_OK)
+                REQUIRE(mm == ref_m);
+            if (su != STM_OK || sm != STM_OK)
+                REQUIRE(std::string(stm_decoder_error_detail(dec)).size() > 0);
+        } else if (st != STM_OK) {
+            REQUIRE((st == STM_ERROR_CORRUPT || st == STM_ERROR_TRUNCATED ||
+                     st == STM_ERROR_UNSUPPORTED));
+        }
+        stm_decoder_free(dec);
+    }
+}
