@@ -238,7 +238,7 @@ def test_synthetic(a):
     Delete(ssrc)
 
 
-def render(proxy, t, png, array, title):
+def render(proxy, t, png, array, title, rng):
     from paraview.simple import (ColorBy, CreateRenderView, Delete, GetDisplayProperties,
                                  Render, SaveScreenshot, Show, Text)
     view = CreateRenderView()
@@ -253,14 +253,16 @@ def render(proxy, t, png, array, title):
     disp = Show(proxy, view)
     ColorBy(disp, ("POINTS", array, "Magnitude"))
     lut = disp.LookupTable
-    lut.RescaleTransferFunction(0.0, 6.0e8)
+    lut.RescaleTransferFunction(rng[0], rng[1])
     label = Text(Text=title)
     td = Show(label, view)
     td.Color = [0, 0, 0]
+    Render(view)  # the first render resets the camera: set it after
     view.CameraPosition = [50, -260, 120]
     view.CameraFocalPoint = [50, 5, 5]
     view.CameraViewUp = [0, 0, 1]
     view.ResetCamera()
+    view.GetActiveCamera().Dolly(1.45)
     Render(view)
     SaveScreenshot(png, view, ImageResolution=[640, 360])
     Delete(view)
@@ -275,7 +277,9 @@ def test_beam(a):
     src = PVDReader(FileName=beam)
     times = list(src.TimestepValues)
     out = os.path.join(a.tmp, "fields_beam.stm")
-    SaveData(out, proxy=src)
+    # Positions within 1e-5 of the diagonal, so that the images compare the arrays
+    # (the default KG 0.5 % visibly ripples the faces of this thin beam).
+    SaveData(out, proxy=src, MaxErrorRel=1e-5)
     check(os.path.exists(out), "beam: SaveData stores it with its arrays")
     if not os.path.exists(out):
         return
@@ -293,9 +297,11 @@ def test_beam(a):
     from vtkmodules.vtkIOImage import vtkPNGReader
     from vtkmodules.util import numpy_support as ns
     imgs = []
+    mag = np.linalg.norm(want[("point", "S")], axis=1)
+    rng = (float(mag.min()), float(mag.max()))
     for proxy, name in ((src, "original"), (r, "decoded")):
         png = os.path.join(a.images or a.tmp, "fields_beam_%s.png" % name)
-        render(proxy, t, png, "S", "beam t = %g, |S|, %s" % (t, name))
+        render(proxy, t, png, "S", "beam t = %g, |S|, %s" % (t, name), rng)
         rd = vtkPNGReader()
         rd.SetFileName(png)
         rd.Update()
