@@ -13,13 +13,20 @@ read of the same file:
 - with one ghost level, the ghost cells are exactly the cells outside the share that
   share a point with it, marked DUPLICATECELL.
 
-Run on samba (triangles) and on the beam (hexahedra, through pvd2stm) when the shared
-data and pystm are there.
+- every piece carries its share of every array of the file (issue 15): each point
+  array's tuples equal the serial read's at the piece's global point ids, each cell
+  array's at its global cell ids (ghosts included), bit for bit, dtype kept, and
+  every array of the serial read is on every rank.
+
+Run on samba (triangles, no arrays) and on the beam (hexahedra with the point arrays
+U, VELO, S, E, RF, ERROR, written by the plugin's writer from the .pvd) when the shared
+data is there.
 
 The writer under MPI (--save: `mpiexec -n N pvbatch`, the script on rank 0 calls
 SaveData): every rank's piece is gathered to rank 0, which writes one file; read back,
-it equals the serial SaveData's file frame for frame.  The beam's .pvd (point arrays)
-is refused under MPI as in serial, and written with DropArrays.
+it equals the serial SaveData's file frame for frame, arrays included.  The beam's
+.pvd is written with its arrays under 2 ranks too, equal to the serial write, and
+without them with DropArrays.
 """
 
 import argparse
@@ -60,6 +67,23 @@ def arrays_of(data, times_index, out):
                           else np.zeros(1, np.int64))
     out[k + "conn"] = (ns.vtk_to_numpy(cells.GetConnectivityArray()).astype(np.int64) if n
                        else np.zeros(0, np.int64))
+    for tag, attrs in (("pa_", pd), ("ca_", cd)):
+        for name, values in data_arrays(attrs).items():
+            out[k + tag + name] = values
+
+
+STRUCTURE = ("vtkGhostType", "GlobalPointIds", "GlobalCellIds")
+
+
+def data_arrays(attrs):
+    """The arrays of a vtkPointData / vtkCellData as numpy, without the piece structure."""
+    from vtkmodules.util import numpy_support as ns
+    res = {}
+    for i in range(attrs.GetNumberOfArrays()):
+        a = attrs.GetArray(i)
+        if a is not None and a.GetName() not in STRUCTURE:
+            res[a.GetName()] = ns.vtk_to_numpy(a).copy()
+    return res
 
 
 def dump(a):
@@ -92,22 +116,23 @@ def save(a):
     return 0
 
 
-def serial(a, path, times):
+def serial(a, path, times, with_arrays=False):
     """The serial read at `times`: points [F, V, 3] float64, types, offsets, conn."""
     from paraview.simple import OpenDataFile, Delete
     from vtkmodules.util import numpy_support as ns
     r = OpenDataFile(path)
-    pts = []
+    pts, arrays = [], []
     for t in times:
         r.UpdatePipeline(t)
         d = r.GetClientSideObject().GetOutputDataObject(0)
         pts.append(ns.vtk_to_numpy(d.GetPoints().GetData()).astype(np.float64))
+        arrays.append((data_arrays(d.GetPointData()), data_arrays(d.GetCellData())))
     cells = d.GetCells()
     res = (np.stack(pts), ns.vtk_to_numpy(d.GetCellTypesArray()).astype(np.uint8),
            ns.vtk_to_numpy(cells.GetOffsetsArray()).astype(np.int64),
            ns.vtk_to_numpy(cells.GetConnectivityArray()).astype(np.int64))
     Delete(r)
-    return res
+    return res if not with_arrays else res + (arrays,)
 
 
 failures = []
@@ -171,11 +196,16 @@ def compare_writes(a, path, drop=False):
         r = OpenDataFile(par)
         times = list(r.TimestepValues)
         Delete(r)
-        got = serial(a, par, times)
-        want = serial(a, ser, times)
-        check(all(np.array_equal(x, y) for x, y in zip(got, want)),
+        got = serial(a, par, times, with_arrays=True)
+        want = serial(a, ser, times, with_arrays=True)
+        same_arrays = all(sorted(g[i]) == sorted(w[i]) and
+                          all(g[i][k].dtype == w[i][k].dtype and
+                              np.array_equal(g[i][k], w[i][k]) for k in w[i])
+                          for g, w in zip(got[4], want[4]) for i in (0, 1))
+        names = sorted(want[4][0][0]) + sorted(want[4][0][1])
+        check(all(np.array_equal(x, y) for x, y in zip(got[:4], want[:4])) and same_arrays,
               "%s: the file written with %d ranks reads back equal to the serial write "
-              "(%d frames, every point, cells)" % (name, n, len(times)))
+              "(%d frames, every point, cells, arrays %s)" % (name, n, len(times), names))
         with open(par, "rb") as f1, open(ser, "rb") as f2:
             print("     (%d ranks: the files are %s)"
                   % (n, "byte-identical" if f1.read() == f2.read() else "not byte-identical"))
@@ -188,7 +218,7 @@ def compare(a, path, n, ghosts):
         check(False, "%s: every rank saved its piece (%d of %d)" % (what, len(ranks), n))
         return
     times = ranks[0]["times"]
-    xyz, types, offsets, conn = serial(a, path, times)
+    xyz, types, offsets, conn, arrays = serial(a, path, times, with_arrays=True)
     num_cells, num_points = len(types), xyz.shape[1]
     cell_points = [conn[offsets[c]:offsets[c + 1]] for c in range(num_cells)]
     # Cells by point, for the ghost check.
@@ -220,6 +250,20 @@ def compare(a, path, n, ghosts):
                   "%s: rank %d at time %g%s: points, types and cells equal the serial read "
                   "through the global ids" % (what, r, times[ti],
                                                " (ParaView's request)" if i == 9 else ""))
+            bad = []
+            for tag, ids, whole in (("pa_", pid, arrays[ti][0]), ("ca_", cid, arrays[ti][1])):
+                mine = {key[len(k + tag):]: d[key] for key in d if key.startswith(k + tag)}
+                if sorted(mine) != sorted(whole):
+                    bad.append("%s names %s != %s" % (tag, sorted(mine), sorted(whole)))
+                    continue
+                for name, values in whole.items():
+                    if mine[name].dtype != values.dtype or \
+                            not np.array_equal(mine[name], values[ids]):
+                        bad.append(tag + name)
+            check(not bad, "%s: rank %d at time %g%s: its share of every array (%d point, %d "
+                  "cell) equals the serial read's at its global ids %s"
+                  % (what, r, times[ti], " (ParaView's request)" if i == 9 else "",
+                     len(arrays[ti][0]), len(arrays[ti][1]), bad[:3]))
             if i == 0 and ghosts:
                 want = set()
                 own_set = set(own.tolist())
@@ -273,16 +317,13 @@ def main():
                        check=True, capture_output=True)
         files.append(out)
     beam = os.path.join(a.data, "fields", "beam", "beam.pvd")
-    scripts = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts")
-    if os.path.isfile(beam) and a.pystm and os.path.isdir(a.pystm):
+    if os.path.isfile(beam):
+        # The beam with its arrays, written by the plugin's writer (serial pvbatch).
         out = os.path.join(a.tmp, "pieces_beam.stm")
-        env = {k: v for k, v in os.environ.items()
-               if not k.startswith(("OMPI_", "PMIX_", "ORTE_", "OPAL_"))}
-        res = subprocess.run([a.pvpython, os.path.join(scripts, "pvd2stm.py"), beam, out,
-                              "--drop-all-arrays", "--pystm", a.pystm],
-                             capture_output=True, text=True, env=env)
-        check(res.returncode == 0, "beam: pvd2stm converts it %s" % res.stderr[-300:])
-        if res.returncode == 0:
+        res = run_save(a, beam, 1, out)
+        check(os.path.exists(out), "beam: SaveData writes it with its arrays %s"
+              % res.stderr[-300:])
+        if os.path.exists(out):
             files.append(out)
     if not files:
         print("skipped: no shared data")
@@ -293,16 +334,33 @@ def main():
                 compare(a, path, n, ghosts)
         compare_writes(a, path)
     if os.path.isfile(beam):
-        # A .pvd with point arrays: refused under MPI too (no file), written with
-        # DropArrays.
+        # The .pvd itself (no global ids: the PVD reader gives rank 0 the whole mesh)
+        # under 2 ranks: its arrays are stored, as in serial; DropArrays leaves them out.
+        ser = os.path.join(a.tmp, "write_beam_serial.stm")
+        res = run_save(a, beam, 1, ser)
         out = os.path.join(a.tmp, "write_beam_arrays.stm")
         res = run_save(a, beam, 2, out)
-        check(not os.path.exists(out) and not glob.glob(out + "*.partial") and
-              "point array U (double, 3 components)" in res.stdout + res.stderr,
-              "beam .pvd with 2 ranks: the arrays are refused by name, no file")
+        check(os.path.exists(out), "beam .pvd with 2 ranks: written with its arrays %s"
+              % res.stderr[-300:])
+        if os.path.exists(out) and os.path.exists(ser):
+            from paraview.simple import OpenDataFile, Delete
+            r = OpenDataFile(ser)
+            times = list(r.TimestepValues)[:3]
+            Delete(r)
+            got = serial(a, out, times, with_arrays=True)
+            want = serial(a, ser, times, with_arrays=True)
+            check(sorted(set(got[4][0][0]) - {"stm_group"}) == ["E", "ERROR", "RF", "S", "U", "VELO"] and
+                  all(np.array_equal(got[4][j][0][k], want[4][j][0][k])
+                      for j in range(len(times)) for k in want[4][j][0]),
+                  "beam .pvd with 2 ranks: its arrays %s read back equal to the serial write"
+                  % sorted(got[4][0][0]))
         res = run_save(a, beam, 2, out, drop=True)
         check(os.path.exists(out), "beam .pvd with 2 ranks and DropArrays: written %s"
               % res.stderr[-300:])
+        if os.path.exists(out):
+            got = serial(a, out, [0.0], with_arrays=True)
+            check(not got[4][0][0] or list(got[4][0][0]) == ["stm_group"],
+                  "beam .pvd with DropArrays: no array stored (%s)" % list(got[4][0][0]))
     print("%d failure(s)" % len(failures))
     return 1 if failures else 0
 
