@@ -18,7 +18,8 @@ read of the same file:
   array's at its global cell ids (ghosts included), bit for bit, dtype kept, and
   every array of the serial read is on every rank.
 
-Run on samba (triangles, no arrays) and on the beam (hexahedra with the point arrays
+Run on a synthetic hexahedral bar with point and cell arrays of eight dtypes, on
+samba (triangles, no arrays) and on the beam (hexahedra with the point arrays
 U, VELO, S, E, RF, ERROR, written by the plugin's writer from the .pvd) when the shared
 data is there.
 
@@ -325,6 +326,16 @@ def main():
               % res.stderr[-300:])
         if os.path.exists(out):
             files.append(out)
+    # A synthetic bar with point and cell arrays of several dtypes (test_pvbatch_fields'
+    # series), written by the plugin: cell arrays in pieces and through the gather.
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from test_pvbatch_fields import make_series
+    bar_pvd = make_series(os.path.join(a.tmp, "pieces_bar"))
+    bar = os.path.join(a.tmp, "pieces_bar.stm")
+    res = run_save(a, bar_pvd, 1, bar)
+    check(os.path.exists(bar), "bar: SaveData writes it with its arrays %s" % res.stderr[-300:])
+    if os.path.exists(bar):
+        files.append(bar)
     if not files:
         print("skipped: no shared data")
         return 77
