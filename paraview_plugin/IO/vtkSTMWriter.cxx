@@ -680,15 +680,6 @@ bool vtkSTMWriter::CollectArrays(vtkPointSet* input, double time, std::string& w
       if (!matched.count(n))
         problems.push_back("DropArrayNames names " + n +
           ", which time step 0 has neither as a point nor as a cell array");
-    if (!dropped.empty())
-    {
-      std::string list;
-      for (const std::string& d : dropped)
-        list += (list.empty() ? "" : ", ") + d;
-      vtkWarningMacro("Writing " << this->FileName << " without " << list << " ("
-                                 << (this->DropArrays ? "DropArrays is on" : "DropArrayNames")
-                                 << ").");
-    }
   }
   else
   {
@@ -733,8 +724,19 @@ bool vtkSTMWriter::CollectArrays(vtkPointSet* input, double time, std::string& w
     in.Found.swap(ordered);
   }
   if (problems.empty())
+  {
+    if (in.Step == 0 && !dropped.empty())
+    {
+      std::string list;
+      for (const std::string& d : dropped)
+        list += (list.empty() ? "" : ", ") + d;
+      vtkWarningMacro("Writing " << this->FileName << " without " << list << " ("
+                                 << (this->DropArrays ? "DropArrays is on" : "DropArrayNames")
+                                 << ").");
+    }
     return true;
-  why = at + " has ";
+  }
+  why = at + ": ";
   for (size_t i = 0; i < problems.size(); i++)
     why += (i ? "; " : "") + problems[i];
   std::string names;
