@@ -521,3 +521,151 @@ TEST_CASE("a damaged stream with arrays is reported or harmless", "[arrays][robu
         stm_decoder_free(dec);
     }
 }
+
+// ---- the block codec's modes, through its internal interface ----
+
+extern "C" {
+#include "fields/array_codec.h"
+#include "mesh.h"
+}
+
+namespace {
+
+struct Block {
+    std::vector<uint8_t> bytes;
+    stm__array_figures fig{};
+};
+
+Block code_block(const stm__array_shape &shape, const void *values, double bound)
+{
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    stm__buf out;
+    stm__buf_init(&out, &mem);
+    char detail[256] = "";
+    Block b;
+    INFO(detail);
+    REQUIRE(stm__array_encode(&mem, &shape, values, bound, &out, &b.fig, detail) == STM_OK);
+    b.bytes.assign(out.data, out.data + out.size);
+    stm__buf_free(&out);
+    return b;
+}
+
+std::vector<uint8_t> decode_block(const stm__array_shape &shape, const Block &b)
+{
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    stm__array_cursor cur;
+    char detail[256] = "";
+    size_t frame = (size_t)shape.num_tuples * shape.components * stm_dtype_size(shape.dtype);
+    std::vector<uint8_t> out(frame * shape.num_frames);
+    REQUIRE(stm__array_cursor_start(&cur, &mem, &shape, b.bytes.data(), b.bytes.size(), detail) ==
+            STM_OK);
+    for (uint32_t f = 0; f < shape.num_frames; f++)
+        REQUIRE(stm__array_cursor_next(&cur, out.data() + f * frame, detail) == STM_OK);
+    REQUIRE(stm__array_cursor_next(&cur, out.data(), detail) == STM_ERROR_CORRUPT);
+    stm__array_cursor_free(&cur);
+    return out;
+}
+
+}  // namespace
+
+TEST_CASE("the array codec predicts along the mesh, deflates repeated bytes, and decodes "
+          "what it coded",
+          "[arrays]")
+{
+    // A 30 x 20 quad grid whose vertex ids are shuffled: a field linear in the grid
+    // coordinates is smooth on the mesh and noise in id order.
+    const uint32_t nx = 30, ny = 20, n = nx * ny;
+    std::vector<uint32_t> id(n);
+    for (uint32_t i = 0; i < n; i++)
+        id[i] = i;
+    std::mt19937 rng(7);
+    std::shuffle(id.begin(), id.end(), rng);
+    std::vector<uint8_t> types;
+    std::vector<uint32_t> offsets{0}, points;
+    for (uint32_t y = 0; y + 1 < ny; y++)
+        for (uint32_t x = 0; x + 1 < nx; x++) {
+            uint32_t q[4] = {id[y * nx + x], id[y * nx + x + 1], id[(y + 1) * nx + x + 1],
+                             id[(y + 1) * nx + x]};
+            points.insert(points.end(), q, q + 4);
+            offsets.push_back((uint32_t)points.size());
+            types.push_back(STM_CELL_QUAD);
+        }
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    stm__graph graph{};
+    REQUIRE(stm__graph_build(&mem, &graph, n, types.size(), types.data(), offsets.data(),
+                             points.data()) == STM_OK);
+    stm__cells cells{n, types.size(), types.data(), offsets.data(), points.data()};
+    stm__array_mesh mesh{};
+    REQUIRE(stm__array_mesh_build(&mem, &graph, &cells, &mesh) == STM_OK);
+    const uint32_t frames = 5;
+    std::vector<double> linear(frames * n * 2);
+    for (uint32_t f = 0; f < frames; f++)
+        for (uint32_t y = 0; y < ny; y++)
+            for (uint32_t x = 0; x < nx; x++)
+                for (uint32_t c = 0; c < 2; c++)
+                    linear[(f * n + id[y * nx + x]) * 2 + c] =
+                        0.37 * x - 1.1 * y + 0.01 * f + 5.0 * c + 1e-3 * std::sin(x * y + f);
+    stm__array_shape with{STM_DTYPE_FLOAT64, 2, n, frames, &mesh};
+    stm__array_shape without{STM_DTYPE_FLOAT64, 2, n, frames, nullptr};
+    for (double bound : {1e-3, 1e-6}) {
+        Block a = code_block(with, linear.data(), bound);
+        Block b = code_block(without, linear.data(), bound);
+        INFO("bound " << bound << ": " << a.bytes.size() << " bytes on the mesh, "
+                      << b.bytes.size() << " in id order");
+        REQUIRE(stm__array_block_uses_mesh(a.bytes.data(), a.bytes.size()) == 1);
+        REQUIRE(stm__array_block_uses_mesh(b.bytes.data(), b.bytes.size()) == 0);
+        // At 1e-6 the sine term (1e-3) is what costs, along the mesh or not.
+        REQUIRE(a.bytes.size() * (bound > 1e-4 ? 2 : 1) < b.bytes.size());
+        for (const Block *blk : {&a, &b}) {
+            auto got = decode_block(blk == &a ? with : without, *blk);
+            const double *y = reinterpret_cast<const double *>(got.data());
+            double worst = 0;
+            for (size_t k = 0; k < linear.size(); k++)
+                worst = std::max(worst, std::fabs(y[k] - linear[k]));
+            REQUIRE(worst <= bound);
+            REQUIRE(worst == blk->fig.max_error);
+            REQUIRE(blk->fig.mismatch == 0);
+        }
+        // A mesh-coded block needs the mesh: without it, it is corrupt.
+        stm__array_cursor cur;
+        char detail[256];
+        REQUIRE(stm__array_cursor_start(&cur, &mem, &without, a.bytes.data(), a.bytes.size(),
+                                        detail) == STM_ERROR_CORRUPT);
+        stm__array_cursor_free(&cur);
+    }
+    // Exact storage along the mesh, bit for bit.
+    Block e = code_block(with, linear.data(), 0);
+    REQUIRE(decode_block(with, e) ==
+            std::vector<uint8_t>((const uint8_t *)linear.data(),
+                                 (const uint8_t *)(linear.data() + linear.size())));
+    // Values that repeat a few patterns: deflated (mode 2), exact.
+    std::vector<double> repeated(frames * n * 2);
+    const double pattern[5] = {26.9071, -0.223566, 11.2829, 1e-5, 3.0};
+    for (size_t k = 0; k < repeated.size(); k++)
+        repeated[k] = pattern[(k * 7 + k / 3) % 5];
+    Block d = code_block(without, repeated.data(), 0);
+    REQUIRE(d.bytes[1] == 2);
+    REQUIRE(decode_block(without, d) ==
+            std::vector<uint8_t>((const uint8_t *)repeated.data(),
+                                 (const uint8_t *)(repeated.data() + repeated.size())));
+    // Cut short or damaged: corrupt, never beyond the block.
+    for (const Block *blk : {&e, &d}) {
+        for (size_t cut : {size_t(0), size_t(15), blk->bytes.size() / 2}) {
+            stm__array_cursor cur;
+            char detail[256];
+            const stm__array_shape &shape = blk == &e ? with : without;
+            stm_status st = stm__array_cursor_start(&cur, &mem, &shape, blk->bytes.data(), cut,
+                                                    detail);
+            std::vector<uint8_t> frame(n * 2 * 8);
+            for (uint32_t f = 0; st == STM_OK && f < frames; f++)
+                st = stm__array_cursor_next(&cur, frame.data(), detail);
+            REQUIRE(st == STM_ERROR_CORRUPT);
+            stm__array_cursor_free(&cur);
+        }
+    }
+    stm__array_mesh_free(&mem, &mesh);
+    stm__graph_free(&mem, &graph);
+}

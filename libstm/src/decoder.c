@@ -69,6 +69,9 @@ struct stm_decoder {
     size_t *avar_at;                 /* per array: its record's offset in avar */
     stm__array_cursor *cursors;
     int64_t *cursor_segment;         /* per array: its cursor's segment, -1 if none */
+    stm__array_mesh mesh;            /* the mesh order, built for the first block that
+                                      * uses it */
+    int mesh_ready;
 };
 
 stm_status stm_decoder_create(stm_decoder **out, const stm_allocator *allocator)
@@ -116,6 +119,8 @@ static void drop_cursors(stm_decoder *dec)
 static void close_arrays(stm_decoder *dec)
 {
     drop_cursors(dec);
+    stm__array_mesh_free(&dec->mem, &dec->mesh);
+    dec->mesh_ready = 0;
     stm__free(&dec->mem, dec->arrays);
     stm__free(&dec->mem, dec->asta);
     stm__free(&dec->mem, dec->avar_at);
@@ -1023,7 +1028,39 @@ static stm__array_shape array_shape(const stm__array_decl *d, uint32_t num_frame
     shape.components = d->components;
     shape.num_tuples = d->num_tuples;
     shape.num_frames = num_frames;
+    shape.mesh = NULL;
     return shape;
+}
+
+/* Starts a cursor on a block; a point-data block coded along the mesh gets the mesh
+ * order, built from the cells on first need (as the encoder built it). */
+static stm_status start_cursor(stm_decoder *dec, stm__array_cursor *cur, const stm__array_decl *d,
+                               uint32_t num_frames, const stm__array_record *r)
+{
+    stm__array_shape shape = array_shape(d, num_frames);
+    if (d->association == STM_POINT_DATA &&
+        stm__array_block_uses_mesh(r->block, (size_t)r->block_size)) {
+        if (!dec->mesh_ready) {
+            stm__graph graph;
+            stm_status st = ensure_cells(dec);
+            if (st != STM_OK)
+                return st;
+            memset(&graph, 0, sizeof(graph));
+            st = stm__graph_build(&dec->mem, &graph, dec->header.num_vertices,
+                                  dec->cells.num_cells, dec->cells.types, dec->cells.offsets,
+                                  dec->cells.points);
+            if (st == STM_OK && graph.num_edges)
+                st = stm__array_mesh_build(&dec->mem, &graph, &dec->cells, &dec->mesh);
+            stm__graph_free(&dec->mem, &graph);
+            if (st != STM_OK)
+                return stm__fail(dec->detail, st, "out of memory (mesh order)");
+            dec->mesh_ready = 1;
+        }
+        if (dec->mesh.n)
+            shape.mesh = &dec->mesh;
+    }
+    return stm__array_cursor_start(cur, &dec->mem, &shape, r->block, (size_t)r->block_size,
+                                   dec->detail);
 }
 
 /* Reads static array a's ASTA chunk into asta_body and parses its record. */
@@ -1139,13 +1176,14 @@ stm_status stm_decoder_read_array(stm_decoder *dec, uint32_t index, uint64_t fir
     if (d->flags & STM_ARRAY_STATIC) {
         stm__array_record r;
         stm__array_cursor cur;
-        stm__array_shape shape = array_shape(d, 1);
+        memset(&cur, 0, sizeof(cur));
         st = read_static(dec, index, &r);
         if (st == STM_OK)
-            st = stm__array_cursor_start(&cur, &dec->mem, &shape, r.block,
-                                         (size_t)r.block_size, dec->detail);
-        if (st != STM_OK)
+            st = start_cursor(dec, &cur, d, 1, &r);
+        if (st != STM_OK) {
+            stm__array_cursor_free(&cur);
             return st;
+        }
         st = stm__array_cursor_next(&cur, values, dec->detail);
         stm__array_cursor_free(&cur);
         for (k = 1; st == STM_OK && k < count; k++)
@@ -1163,14 +1201,13 @@ stm_status stm_decoder_read_array(stm_decoder *dec, uint32_t index, uint64_t fir
             return st;
         if (dec->cursor_segment[index] != (int64_t)s || cur->next_frame > local) {
             stm__array_record r;
-            stm__array_shape shape = array_shape(d, e->num_frames);
             if (dec->cursor_segment[index] >= 0)
                 stm__array_cursor_free(cur);
             dec->cursor_segment[index] = -1;
+            memset(cur, 0, sizeof(*cur));
             st = avar_record(dec, index, &r);
             if (st == STM_OK)
-                st = stm__array_cursor_start(cur, &dec->mem, &shape, r.block,
-                                             (size_t)r.block_size, dec->detail);
+                st = start_cursor(dec, cur, d, e->num_frames, &r);
             if (st != STM_OK) {
                 stm__array_cursor_free(cur);
                 return st;

@@ -395,6 +395,8 @@ static stm_status start_output(stm_encoder *enc)
                              (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL),
                              enc->codec->coded_connectivity, enc->detail);
     if (st == STM_OK && enc->arrays.count)
+        st = stm__arrays_use_graph(&enc->arrays, &enc->graph, &enc->cells, enc->detail);
+    if (st == STM_OK && enc->arrays.count)
         st = stm__arrays_write_directory(&enc->arrays, &enc->sink, enc->detail);
     return st == STM_OK ? STM_OK : fail(enc, st);
 }

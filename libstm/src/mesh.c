@@ -283,3 +283,29 @@ void stm__graph_free(const stm__mem *mem, stm__graph *g)
     stm__free(mem, g->adj);
     memset(g, 0, sizeof(*g));
 }
+
+/* The faces of the 3D cells in VTK point order, each listed counterclockwise seen
+ * from outside a positively oriented cell (docs/metrics.md); 255 ends a
+ * triangle.  Checked by hand: each face's normal points away from the cell on VTK's
+ * reference cell. */
+static const uint8_t tetra_faces[4][4] = {{0, 1, 3, 255}, {1, 2, 3, 255},
+                                          {2, 0, 3, 255}, {0, 2, 1, 255}};
+static const uint8_t hex_faces[6][4] = {{0, 4, 7, 3}, {1, 2, 6, 5}, {0, 1, 5, 4},
+                                        {3, 7, 6, 2}, {0, 3, 2, 1}, {4, 5, 6, 7}};
+static const uint8_t wedge_faces[5][4] = {{0, 1, 2, 255}, {3, 5, 4, 255}, {0, 3, 4, 1},
+                                          {1, 4, 5, 2}, {0, 2, 5, 3}};
+static const uint8_t pyramid_faces[5][4] = {{0, 3, 2, 1}, {0, 1, 4, 255}, {1, 2, 4, 255},
+                                            {2, 3, 4, 255}, {3, 0, 4, 255}};
+
+/* The face table of a 3D cell type (*count faces of up to 4 points, 255 ending a
+ * triangle); NULL with *count = 0 for the other types. */
+const uint8_t (*stm__cell_faces(uint8_t type, size_t *count))[4]
+{
+    switch (type) {
+    case STM_CELL_TETRA: *count = 4; return tetra_faces;
+    case STM_CELL_HEXAHEDRON: *count = 6; return hex_faces;
+    case STM_CELL_WEDGE: *count = 5; return wedge_faces;
+    case STM_CELL_PYRAMID: *count = 5; return pyramid_faces;
+    default: *count = 0; return NULL;
+    }
+}

@@ -55,4 +55,9 @@ stm_status stm__graph_build(const stm__mem *mem, stm__graph *g, uint32_t num_ver
 
 void stm__graph_free(const stm__mem *mem, stm__graph *g);
 
+/* The faces of a 3D cell type in VTK point order, counterclockwise seen from outside
+ * (*count faces of up to 4 points, 255 ending a triangle); NULL with *count = 0 for
+ * the other types.  Used by the vertex-normal error and the arrays' mesh order. */
+const uint8_t (*stm__cell_faces(uint8_t type, size_t *count))[4];
+
 #endif /* STM_MESH_H */

@@ -838,19 +838,6 @@ stm_status stm_metric_sted(uint32_t num_vertices, uint64_t num_frames,
 #define NORMAL_BINS (180 * NORMAL_BINS_PER_DEG)
 #define NO_POINT UINT32_MAX
 
-/* The faces of the 3D cells in VTK point order, each listed counterclockwise seen
- * from outside a positively oriented cell (docs/metrics.md); NO_POINT ends a
- * triangle.  Checked by hand: each face's normal points away from the cell on VTK's
- * reference cell. */
-static const uint8_t tetra_faces[4][4] = {{0, 1, 3, 255}, {1, 2, 3, 255},
-                                          {2, 0, 3, 255}, {0, 2, 1, 255}};
-static const uint8_t hex_faces[6][4] = {{0, 4, 7, 3}, {1, 2, 6, 5}, {0, 1, 5, 4},
-                                        {3, 7, 6, 2}, {0, 3, 2, 1}, {4, 5, 6, 7}};
-static const uint8_t wedge_faces[5][4] = {{0, 1, 2, 255}, {3, 5, 4, 255}, {0, 3, 4, 1},
-                                          {1, 4, 5, 2}, {0, 2, 5, 3}};
-static const uint8_t pyramid_faces[5][4] = {{0, 3, 2, 1}, {0, 1, 4, 255}, {1, 2, 4, 255},
-                                            {2, 3, 4, 255}, {3, 0, 4, 255}};
-
 /* A face of a 3D cell: its points in order, and the same sorted (the key that finds
  * the faces two cells share). */
 typedef struct solid_face {
@@ -879,18 +866,6 @@ static void normal_work_free(normal_work *w)
     stm__free(&w->mem, w->bin_max);
 }
 
-/* The face table of a 3D cell type; NULL for the other types. */
-static const uint8_t (*solid_face_table(uint8_t type, size_t *count))[4]
-{
-    switch (type) {
-    case STM_CELL_TETRA: *count = 4; return tetra_faces;
-    case STM_CELL_HEXAHEDRON: *count = 6; return hex_faces;
-    case STM_CELL_WEDGE: *count = 5; return wedge_faces;
-    case STM_CELL_PYRAMID: *count = 5; return pyramid_faces;
-    default: *count = 0; return NULL;
-    }
-}
-
 static int by_key(const void *pa, const void *pb)
 {
     const uint32_t *a = ((const solid_face *)pa)->key, *b = ((const solid_face *)pb)->key;
@@ -913,7 +888,7 @@ static stm_status collect_boundary_faces(normal_work *w, size_t num_cells,
         return STM_OK; /* all polygons */
     for (c = 0; c < num_cells; c++) {
         size_t count;
-        solid_face_table(types[c], &count);
+        stm__cell_faces(types[c], &count);
         if (!stm__add_size(total, count, &total))
             return STM_ERROR_OUT_OF_MEMORY;
     }
@@ -924,7 +899,7 @@ static stm_status collect_boundary_faces(normal_work *w, size_t num_cells,
         return STM_ERROR_OUT_OF_MEMORY;
     for (c = 0; c < num_cells; c++) {
         size_t count, f;
-        const uint8_t(*table)[4] = solid_face_table(types[c], &count);
+        const uint8_t(*table)[4] = stm__cell_faces(types[c], &count);
         const uint32_t *p = points + offsets[c];
         for (f = 0; f < count; f++) {
             solid_face *face = &w->faces[w->num_faces++];

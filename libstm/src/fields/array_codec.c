@@ -3,11 +3,30 @@
  * (array_codec.h says what each step is; docs/format.md has the block's bytes).
  */
 #include "fields/array_codec.h"
+#include "coding/zlib_codec.h"
 
 #include <math.h>
+#include <stdlib.h>
 
-enum { MODE_EXACT = 0, MODE_GRID = 1 };
-enum { PRED_NONE = 0, PRED_TUPLE = 1, PRED_FRAME = 2, PRED_LORENZO = 3, NUM_PREDICTORS = 4 };
+/* Block modes: exact symbols, grid symbols (range coded, predicted), or the values'
+ * little-endian bytes deflated (exact; for data that repeats byte patterns the
+ * predictors miss, such as solver output printed with 6 digits). */
+enum { MODE_EXACT = 0, MODE_GRID = 1, MODE_DEFLATE = 2 };
+enum {
+    PRED_NONE = 0,
+    PRED_TUPLE = 1,        /* the previous tuple */
+    PRED_FRAME = 2,        /* the same tuple in the previous frame */
+    PRED_LORENZO = 3,      /* both: previous frame + previous tuple's change */
+    PRED_MESH_AVG = 4,     /* mesh order: the parallelograms' mean, else the decoded
+                            * neighbours' mean */
+    PRED_MESH_LORENZO = 5, /* previous frame + the same of the changes */
+    NUM_PREDICTORS = 6
+};
+#define ESTIMATE_VALUES 4194304.0  /* values the predictor choice looks at, at most (the
+                                    * first frames of a larger block; 1 at least) */
+#define MESH_DENSITY 128.0         /* most values per byte of a mesh-predicted block, so
+                                    * that its order and its two frames of symbols stay
+                                    * within the decoder's allocation bound */
 
 #define GRID_MAX 1125899906842624.0 /* 2^50: the largest |g| of a bounded value */
 #define ESCAPE_CLASS 63             /* a residual class only exact blocks can reach */
@@ -113,29 +132,267 @@ static uint64_t grid_bits(stm_dtype d, int64_t g, double step)
     }
 }
 
-/* ---- prediction ---- */
+/* ---- the mesh order ---- */
 
-/* The prediction of tuple i's component from the previous frame's symbols (prev, or
- * NULL in a block's first frame) and the current frame's previous tuple (cur_prev,
- * valid when i > 0; prev_prev is the previous frame's at i - 1). */
-static uint64_t predict(unsigned predictor, int has_prev_frame, uint64_t i, uint64_t prev,
-                        uint64_t cur_prev, uint64_t prev_prev)
+/* Adds parallelogram (a, b, c) to position p's list unless it is full or holds it. */
+static void add_parallelogram(uint32_t *pg, uint8_t *count, uint32_t p, uint32_t a,
+                              uint32_t b, uint32_t c)
 {
-    switch (predictor) {
-    case PRED_TUPLE:
-        return i ? cur_prev : 0;
-    case PRED_FRAME:
-        return has_prev_frame ? prev : (i ? cur_prev : 0);
-    case PRED_LORENZO:
-        if (has_prev_frame)
-            return i ? prev + cur_prev - prev_prev : prev;
-        return i ? cur_prev : 0;
-    default:
-        return 0;
+    uint32_t *list = pg + (size_t)p * 3 * STM__ARRAY_MESH_PARALLELOGRAMS;
+    uint32_t k;
+    if (a > c) { /* a + c - b is symmetric in a and c */
+        uint32_t t = a;
+        a = c;
+        c = t;
+    }
+    for (k = 0; k < count[p]; k++)
+        if (list[3 * k] == a && list[3 * k + 1] == b && list[3 * k + 2] == c)
+            return;
+    if (count[p] == STM__ARRAY_MESH_PARALLELOGRAMS)
+        return;
+    list[3 * k] = a;
+    list[3 * k + 1] = b;
+    list[3 * k + 2] = c;
+    count[p]++;
+}
+
+/* An edge of a triangle face and the face's third vertex (sorted by edge). */
+typedef struct edge_opposite {
+    uint32_t lo, hi, opp;
+} edge_opposite;
+
+static int by_edge(const void *pa, const void *pb)
+{
+    const edge_opposite *a = (const edge_opposite *)pa, *b = (const edge_opposite *)pb;
+    if (a->lo != b->lo)
+        return a->lo < b->lo ? -1 : 1;
+    if (a->hi != b->hi)
+        return a->hi < b->hi ? -1 : 1;
+    return a->opp < b->opp ? -1 : a->opp > b->opp;
+}
+
+/* The faces of cell c: 2D cells of 3 or 4 points are their own face; 3D cells their
+ * table's.  Calls back with each face's points (3 or 4). */
+typedef void (*face_fn)(void *ctx, const uint32_t *v, unsigned n);
+static void for_each_face(const stm__cells *cells, size_t c, face_fn fn, void *ctx)
+{
+    const uint32_t *p = cells->points + cells->offsets[c];
+    uint32_t n = cells->offsets[c + 1] - cells->offsets[c];
+    uint8_t type = cells->types ? cells->types[c] : STM_CELL_POLYGON;
+    size_t count, f;
+    const uint8_t(*table)[4] = stm__cell_faces(type, &count);
+    if (!table) {
+        if ((type == STM_CELL_TRIANGLE || type == STM_CELL_QUAD || type == STM_CELL_POLYGON) &&
+            (n == 3 || n == 4))
+            fn(ctx, p, n);
+        return;
+    }
+    for (f = 0; f < count; f++) {
+        uint32_t v[4];
+        unsigned k, m = table[f][3] == 255 ? 3 : 4;
+        for (k = 0; k < m; k++)
+            v[k] = p[table[f][k]];
+        fn(ctx, v, m);
     }
 }
 
+typedef struct face_pass {
+    const uint32_t *pos;
+    uint32_t *pg;
+    uint8_t *count;
+    edge_opposite *edges;  /* the second pass: triangle edges, sorted */
+    size_t num_edges, filled;
+    int collect;           /* 1: collect triangle edges; 0: add parallelograms */
+} face_pass;
+
+static void face_visit(void *ctx, const uint32_t *v, unsigned n)
+{
+    face_pass *fp = (face_pass *)ctx;
+    unsigned k;
+    if (n == 4) {
+        if (fp->collect)
+            return;
+        for (k = 0; k < 4; k++) {
+            uint32_t p = fp->pos[v[k]], a = fp->pos[v[(k + 1) & 3]], b = fp->pos[v[(k + 2) & 3]],
+                     c = fp->pos[v[(k + 3) & 3]];
+            if (a < p && b < p && c < p)
+                add_parallelogram(fp->pg, fp->count, p, a, b, c);
+        }
+        return;
+    }
+    for (k = 0; k < 3; k++) {
+        uint32_t x = v[(k + 1) % 3], y = v[(k + 2) % 3];
+        edge_opposite e;
+        e.lo = x < y ? x : y;
+        e.hi = x < y ? y : x;
+        e.opp = v[k];
+        if (fp->collect) {
+            if (fp->edges)
+                fp->edges[fp->filled] = e;
+            fp->filled++;
+        } else {
+            /* Vertex v[k] opposite edge xy: the triangles on the other side. */
+            uint32_t p = fp->pos[v[k]], a = fp->pos[x], c = fp->pos[y];
+            size_t lo = 0, hi = fp->num_edges, scanned;
+            if (!(a < p && c < p))
+                continue;
+            while (lo < hi) {
+                size_t mid = lo + (hi - lo) / 2;
+                const edge_opposite *m = &fp->edges[mid];
+                if (m->lo < e.lo || (m->lo == e.lo && m->hi < e.hi))
+                    lo = mid + 1;
+                else
+                    hi = mid;
+            }
+            for (scanned = 0; lo < fp->num_edges && scanned < 8 && fp->edges[lo].lo == e.lo &&
+                              fp->edges[lo].hi == e.hi;
+                 lo++, scanned++) {
+                uint32_t b = fp->pos[fp->edges[lo].opp];
+                if (fp->edges[lo].opp != v[k] && b < p) {
+                    add_parallelogram(fp->pg, fp->count, p, a, b, c);
+                    break;
+                }
+            }
+        }
+    }
+}
+
+stm_status stm__array_mesh_build(const stm__mem *mem, const stm__graph *graph,
+                                 const stm__cells *cells, stm__array_mesh *out)
+{
+    uint32_t n = graph->num_vertices, head = 0, tail = 0, s, p;
+    uint32_t *pos, *pg;
+    uint8_t *count;
+    size_t total = 0, c;
+    face_pass fp;
+    memset(out, 0, sizeof(*out));
+    out->n = n;
+    out->order = (uint32_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint32_t));
+    out->nb_start = (uint32_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint32_t));
+    out->pg_start = (uint32_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint32_t));
+    pos = (uint32_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint32_t));
+    out->nb = (uint32_t *)stm__alloc_array(mem, (size_t)n * STM__ARRAY_MESH_NEIGHBOURS + 1,
+                                           sizeof(uint32_t));
+    pg = (uint32_t *)stm__alloc_array(mem, (size_t)n * 3 * STM__ARRAY_MESH_PARALLELOGRAMS + 1,
+                                      sizeof(uint32_t));
+    count = (uint8_t *)stm__calloc_array(mem, (size_t)n + 1, 1);
+    memset(&fp, 0, sizeof(fp));
+    if (!out->order || !out->nb_start || !out->pg_start || !pos || !out->nb || !pg || !count)
+        goto oom;
+    for (s = 0; s < n; s++)
+        pos[s] = UINT32_MAX;
+    /* Breadth first from each unvisited vertex in id order. */
+    for (s = 0; s < n; s++) {
+        if (pos[s] != UINT32_MAX)
+            continue;
+        pos[s] = tail;
+        out->order[tail++] = s;
+        while (head < tail) {
+            uint32_t v = out->order[head++];
+            size_t e;
+            for (e = graph->start[v]; e < graph->start[v + 1]; e++) {
+                uint32_t w = graph->adj[e];
+                if (pos[w] == UINT32_MAX) {
+                    pos[w] = tail;
+                    out->order[tail++] = w;
+                }
+            }
+        }
+    }
+    /* Earlier neighbours, the first STM__ARRAY_MESH_NEIGHBOURS in position order. */
+    for (p = 0; p < n; p++) {
+        uint32_t v = out->order[p], k = 0, i, j;
+        uint32_t *list = out->nb + total;
+        size_t e;
+        out->nb_start[p] = (uint32_t)total;
+        for (e = graph->start[v]; e < graph->start[v + 1]; e++) {
+            uint32_t q = pos[graph->adj[e]];
+            if (q >= p || (k == STM__ARRAY_MESH_NEIGHBOURS && q > list[k - 1]))
+                continue;
+            i = k < STM__ARRAY_MESH_NEIGHBOURS ? k++ : k - 1;
+            for (j = i; j > 0 && list[j - 1] > q; j--)
+                list[j] = list[j - 1];
+            list[j] = q;
+        }
+        total += k;
+    }
+    out->nb_start[n] = (uint32_t)total;
+    /* Parallelograms: the quads, then the triangles through their sorted edges. */
+    fp.pos = pos;
+    fp.pg = pg;
+    fp.count = count;
+    fp.collect = 1;
+    for (c = 0; c < cells->num_cells; c++)
+        for_each_face(cells, c, face_visit, &fp);
+    if (fp.filled) {
+        fp.edges = (edge_opposite *)stm__alloc_array(mem, fp.filled, sizeof(edge_opposite));
+        if (!fp.edges)
+            goto oom;
+        fp.num_edges = fp.filled;
+        fp.filled = 0;
+        for (c = 0; c < cells->num_cells; c++)
+            for_each_face(cells, c, face_visit, &fp);
+        qsort(fp.edges, fp.num_edges, sizeof(edge_opposite), by_edge);
+    }
+    fp.collect = 0;
+    for (c = 0; c < cells->num_cells; c++)
+        for_each_face(cells, c, face_visit, &fp);
+    stm__free(mem, fp.edges);
+    /* Compacted, in place (each list moves to or before where it was). */
+    total = 0;
+    for (p = 0; p < n; p++) {
+        size_t k;
+        out->pg_start[p] = (uint32_t)total;
+        for (k = 0; k < 3 * (size_t)count[p]; k++)
+            pg[total + k] = pg[(size_t)p * 3 * STM__ARRAY_MESH_PARALLELOGRAMS + k];
+        total += 3 * (size_t)count[p];
+    }
+    out->pg_start[n] = (uint32_t)total;
+    out->pg = pg;
+    stm__free(mem, pos);
+    stm__free(mem, count);
+    return STM_OK;
+oom:
+    stm__free(mem, fp.edges);
+    stm__free(mem, pos);
+    stm__free(mem, pg);
+    stm__free(mem, count);
+    stm__array_mesh_free(mem, out);
+    return STM_ERROR_OUT_OF_MEMORY;
+}
+
+void stm__array_mesh_free(const stm__mem *mem, stm__array_mesh *m)
+{
+    stm__free(mem, m->order);
+    stm__free(mem, m->nb_start);
+    stm__free(mem, m->nb);
+    stm__free(mem, m->pg_start);
+    stm__free(mem, m->pg);
+    memset(m, 0, sizeof(*m));
+}
+
+int stm__array_block_uses_mesh(const uint8_t *block, size_t size)
+{
+    return size >= STM__ARRAY_BLOCK_HEADER &&
+           (block[0] == PRED_MESH_AVG || block[0] == PRED_MESH_LORENZO);
+}
+
+static int mesh_predictor(unsigned p)
+{
+    return p == PRED_MESH_AVG || p == PRED_MESH_LORENZO;
+}
+
 /* ---- the residual model ---- */
+
+/* One residual model per component: zero flag, sign, the bit-length class 0..63 as a
+ * 6-level binary tree, the two bits below the leading one; contexts 0..2 from the
+ * previous residual of the component. */
+typedef struct stm__array_model {
+    stm__rc_prob zero[3];
+    stm__rc_prob sign;
+    stm__rc_prob cls[3][64];
+    stm__rc_prob mant[64][3];
+} stm__array_model;
 
 static void model_init(stm__array_model *m)
 {
@@ -243,8 +500,6 @@ static uint64_t dec_residual(stm__rc_dec *d, stm__array_model *m, unsigned *ctx,
     return neg ? (uint64_t)0 - mag : mag;
 }
 
-/* ---- encoding ---- */
-
 /* The symbol of element k (exact or grid mode), and for the grid whether it escapes. */
 static uint64_t symbol(const stm__array_shape *s, const void *values, size_t k, int mode,
                        double step, double bound, int *escape)
@@ -263,42 +518,295 @@ static uint64_t symbol(const stm__array_shape *s, const void *values, size_t k, 
     }
 }
 
-/* Estimated bits of every predictor over the block, to choose one. */
-static stm_status choose_predictor(const stm__mem *mem, const stm__array_shape *s,
-                                   const void *values, int mode, double step, double bound,
-                                   unsigned *best)
+/* ---- one frame: prediction, then coding, decoding or estimating ---- */
+
+enum { OP_ESTIMATE, OP_ENCODE, OP_DECODE };
+
+/* One pass over a block.  Symbols are kept by position (the tuple order, or the mesh
+ * order for the mesh predictors); index predictors update one buffer in place
+ * (cur == prev), mesh predictors read the neighbours' previous-frame values and so
+ * keep two. */
+typedef struct pass {
+    const stm__array_shape *s;
+    unsigned predictor;
+    int mode;
+    double step, bound;
+    uint64_t *cur, *prev;
+    stm__array_model *model;
+    unsigned ctx[STM_ARRAY_MAX_COMPONENTS];
+    const void *values;        /* encoding and estimating: the block's values */
+    stm__rc_enc *enc;
+    stm__rc_dec *dec;
+    void *out;                 /* decoding: one frame, or NULL */
+    double cost;               /* estimating */
+    uint64_t escapes;
+} pass;
+
+/* base plus the neighbours' mean of (a[q] - b[q]), or of (a[q] - base) when b is NULL,
+ * in wrapping integers: the differences as signed 64-bit values, their mean in double,
+ * summed in a fixed order, so the same numbers on every machine and never an
+ * overflow. */
+static uint64_t add_mean_change(uint64_t base, const uint32_t *nb, uint32_t count,
+                                const uint64_t *a, const uint64_t *b, uint32_t C, uint32_t c)
 {
-    size_t row = (size_t)s->num_tuples * s->components, i;
-    uint64_t *prev = (uint64_t *)stm__alloc_array(mem, row ? row : 1, sizeof(uint64_t));
-    double cost[NUM_PREDICTORS] = {0, 0, 0, 0};
-    uint32_t f, c, p;
-    if (!prev)
-        return STM_ERROR_OUT_OF_MEMORY;
-    for (f = 0; f < s->num_frames; f++) {
-        for (c = 0; c < s->components; c++) {
-            uint64_t cur_prev = 0, prev_prev = 0;
-            for (i = 0; i < s->num_tuples; i++) {
-                size_t k = i * s->components + c;
-                int escape;
-                uint64_t sym = symbol(s, values, (size_t)f * row + k, mode, step, bound,
-                                      &escape);
-                for (p = 0; p < NUM_PREDICTORS; p++) {
-                    uint64_t r = sym - predict(p, f > 0, i, prev[k], cur_prev, prev_prev);
-                    uint64_t mag = (r >> 63) ? (uint64_t)0 - r : r;
-                    cost[p] += r == 0 ? 0.2 : 8.0 + bit_class(mag);
+    double acc = 0, mean;
+    uint32_t k;
+    for (k = 0; k < count; k++) {
+        size_t q = (size_t)nb[k] * C + c;
+        acc += (double)(int64_t)(a[q] - (b ? b[q] : base));
+    }
+    mean = acc / (double)count;
+    if (mean > 4611686018427387904.0)
+        mean = 4611686018427387904.0;
+    if (mean < -4611686018427387904.0)
+        mean = -4611686018427387904.0;
+    return base + (uint64_t)(int64_t)llround(mean);
+}
+
+/* base plus the mean over parallelograms (a, b, c) of a[a] + a[c] - a[b] - b[a] - b[c] +
+ * b[b] (the change of the parallelogram's prediction since the previous frame), or,
+ * when b is NULL, of a[a] + a[c] - a[b] - base (the prediction itself); as above. */
+static uint64_t add_mean_parallelogram(uint64_t base, const uint32_t *pg, uint32_t count,
+                                       const uint64_t *a, const uint64_t *b, uint32_t C,
+                                       uint32_t c)
+{
+    double acc = 0, mean;
+    uint32_t k;
+    for (k = 0; k < count; k++) {
+        size_t qa = (size_t)pg[3 * k] * C + c, qb = (size_t)pg[3 * k + 1] * C + c,
+               qc = (size_t)pg[3 * k + 2] * C + c;
+        uint64_t v = a[qa] + a[qc] - a[qb];
+        acc += (double)(int64_t)(v - (b ? b[qa] + b[qc] - b[qb] : base));
+    }
+    mean = acc / (double)count;
+    if (mean > 4611686018427387904.0)
+        mean = 4611686018427387904.0;
+    if (mean < -4611686018427387904.0)
+        mean = -4611686018427387904.0;
+    return base + (uint64_t)(int64_t)llround(mean);
+}
+
+static void run_frame(pass *ps, uint32_t f)
+{
+    const stm__array_shape *s = ps->s;
+    const stm__array_mesh *mesh = mesh_predictor(ps->predictor) ? s->mesh : NULL;
+    uint32_t C = s->components, c;
+    size_t row = (size_t)s->num_tuples * C;
+    int has_prev = f > 0, grid = ps->mode == MODE_GRID;
+    uint64_t p;
+    for (c = 0; c < C; c++) {
+        stm__array_model *m = &ps->model[c];
+        uint64_t cur_prev = 0, prev_prev = 0;
+        for (p = 0; p < s->num_tuples; p++) {
+            size_t at = (size_t)p * C + c;
+            size_t tuple = mesh ? mesh->order[p] : (size_t)p;
+            size_t k = tuple * C + c; /* the element in the frame */
+            uint64_t pred, sym, bits = 0;
+            int escape = 0;
+            if (mesh) {
+                const uint32_t *nb = mesh->nb + mesh->nb_start[p];
+                const uint32_t *pg = mesh->pg + mesh->pg_start[p];
+                uint32_t count = mesh->nb_start[p + 1] - mesh->nb_start[p];
+                uint32_t pgs = (mesh->pg_start[p + 1] - mesh->pg_start[p]) / 3;
+                if (ps->predictor == PRED_MESH_LORENZO && has_prev)
+                    pred = pgs     ? add_mean_parallelogram(ps->prev[at], pg, pgs, ps->cur,
+                                                            ps->prev, C, c)
+                           : count ? add_mean_change(ps->prev[at], nb, count, ps->cur,
+                                                     ps->prev, C, c)
+                                   : ps->prev[at];
+                else if (pgs)
+                    pred = add_mean_parallelogram(ps->cur[(size_t)pg[0] * C + c], pg, pgs,
+                                                  ps->cur, NULL, C, c);
+                else if (count)
+                    pred = add_mean_change(ps->cur[(size_t)nb[0] * C + c], nb, count, ps->cur,
+                                           NULL, C, c);
+                else
+                    pred = has_prev ? ps->prev[at] : 0;
+            } else {
+                uint64_t here = ps->prev[at];
+                switch (ps->predictor) {
+                case PRED_TUPLE: pred = p ? cur_prev : 0; break;
+                case PRED_FRAME: pred = has_prev ? here : (p ? cur_prev : 0); break;
+                case PRED_LORENZO:
+                    pred = has_prev ? (p ? here + cur_prev - prev_prev : here) : (p ? cur_prev : 0);
+                    break;
+                default: pred = 0; break;
                 }
-                prev_prev = f > 0 ? prev[k] : 0;
-                cur_prev = sym;
-                prev[k] = sym;
+                prev_prev = has_prev ? here : 0;
             }
+            if (ps->dec) {
+                uint64_t r = dec_residual(ps->dec, m, &ps->ctx[c], grid, &escape);
+                if (escape) {
+                    if (s->dtype == STM_DTYPE_FLOAT64)
+                        bits = (uint64_t)stm__rc_dec_direct(ps->dec, 32) << 32;
+                    bits |= stm__rc_dec_direct(ps->dec, 32);
+                    sym = (uint64_t)grid_index(bits_to_double(s->dtype, bits), ps->step);
+                } else {
+                    sym = pred + r;
+                    if (grid) {
+                        /* A valid block's indices lie within 2^50; garbage is clamped so
+                         * that the product stays finite and defined. */
+                        int64_t g = (int64_t)sym;
+                        if (g > (int64_t)GRID_MAX || g < -(int64_t)GRID_MAX)
+                            g = 0;
+                        sym = (uint64_t)g;
+                        bits = grid_bits(s->dtype, g, ps->step);
+                    } else {
+                        bits = is_float(s->dtype) ? unorder_float(s->dtype, sym) : sym;
+                    }
+                }
+                if (ps->out)
+                    store_bits(s->dtype, ps->out, k, bits);
+            } else {
+                sym = symbol(s, ps->values, (size_t)f * row + k, ps->mode, ps->step, ps->bound,
+                             &escape);
+                if (ps->enc) {
+                    enc_residual(ps->enc, m, &ps->ctx[c], sym - pred, escape);
+                    if (escape) {
+                        bits = load_bits(s->dtype, ps->values, (size_t)f * row + k);
+                        if (s->dtype == STM_DTYPE_FLOAT64)
+                            stm__rc_enc_direct(ps->enc, (uint32_t)(bits >> 32), 32);
+                        stm__rc_enc_direct(ps->enc, (uint32_t)bits, 32);
+                        ps->escapes++;
+                    }
+                } else {
+                    uint64_t r = sym - pred, mag = (r >> 63) ? (uint64_t)0 - r : r;
+                    ps->cost += r == 0 ? 0.2 : 8.0 + bit_class(mag);
+                }
+            }
+            cur_prev = sym;
+            ps->cur[at] = sym;
         }
     }
-    stm__free(mem, prev);
-    *best = PRED_NONE;
-    for (p = 1; p < NUM_PREDICTORS; p++)
-        if (cost[p] < cost[*best])
-            *best = p;
+    if (ps->cur != ps->prev) {
+        uint64_t *t = ps->prev;
+        ps->prev = ps->cur;
+        ps->cur = t;
+    }
+}
+
+/* Buffers of a pass: one frame of symbols, two for a mesh predictor. */
+static stm_status pass_start(pass *ps, const stm__mem *mem, const stm__array_shape *s,
+                             unsigned predictor, int mode, double step, double bound)
+{
+    size_t row = (size_t)s->num_tuples * s->components;
+    uint32_t c;
+    memset(ps, 0, sizeof(*ps));
+    ps->s = s;
+    ps->predictor = predictor;
+    ps->mode = mode;
+    ps->step = step;
+    ps->bound = bound;
+    ps->prev = (uint64_t *)stm__calloc_array(mem, row ? row : 1, sizeof(uint64_t));
+    ps->cur = ps->prev;
+    if (ps->prev && mesh_predictor(predictor)) {
+        ps->cur = (uint64_t *)stm__calloc_array(mem, row ? row : 1, sizeof(uint64_t));
+        if (!ps->cur) {
+            stm__free(mem, ps->prev);
+            ps->prev = NULL;
+        }
+    }
+    ps->model = (stm__array_model *)stm__alloc_array(mem, s->components, sizeof(stm__array_model));
+    if (!ps->prev || !ps->model) {
+        if (ps->cur != ps->prev)
+            stm__free(mem, ps->cur);
+        stm__free(mem, ps->prev);
+        stm__free(mem, ps->model);
+        memset(ps, 0, sizeof(*ps));
+        return STM_ERROR_OUT_OF_MEMORY;
+    }
+    for (c = 0; c < s->components; c++)
+        model_init(&ps->model[c]);
     return STM_OK;
+}
+
+static void pass_free(const stm__mem *mem, pass *ps)
+{
+    if (ps->cur != ps->prev)
+        stm__free(mem, ps->cur);
+    stm__free(mem, ps->prev);
+    stm__free(mem, ps->model);
+    memset(ps, 0, sizeof(*ps));
+}
+
+/* ---- encoding ---- */
+
+/* Codes the block with one predictor, appending to out. */
+static stm_status encode_with(const stm__mem *mem, const stm__array_shape *shape,
+                              const void *values, unsigned predictor, int mode, double step,
+                              double bound, stm__buf *out, uint64_t *escapes)
+{
+    uint8_t header[STM__ARRAY_BLOCK_HEADER];
+    stm__rc_enc rc;
+    pass ps;
+    uint32_t f;
+    stm_status st;
+    memset(header, 0, sizeof(header));
+    header[0] = (uint8_t)predictor;
+    header[1] = (uint8_t)mode;
+    stm__put_f64(header + 8, step);
+    if (!stm__buf_append(out, header, sizeof(header)))
+        return STM_ERROR_OUT_OF_MEMORY;
+    st = pass_start(&ps, mem, shape, predictor, mode, step, bound);
+    if (st != STM_OK)
+        return st;
+    ps.values = values;
+    ps.enc = &rc;
+    stm__rc_enc_init(&rc, out);
+    for (f = 0; f < shape->num_frames; f++)
+        run_frame(&ps, f);
+    *escapes = ps.escapes;
+    pass_free(mem, &ps);
+    return stm__rc_enc_finish(&rc);
+}
+
+/* The block's values as little-endian bytes, each frame deflated on its own (u32 size,
+ * then the stream), so that a reader inflates one frame at a time; replaces the block
+ * at `start` of out when that is smaller. */
+static stm_status try_deflate(const stm__mem *mem, const stm__array_shape *shape,
+                              const void *values, stm__buf *out, size_t start)
+{
+    size_t es = stm_dtype_size(shape->dtype), row, k;
+    size_t coded = out->size - start;
+    uint8_t header[STM__ARRAY_BLOCK_HEADER];
+    stm__buf z;
+    uint8_t *le;
+    uint32_t f;
+    stm_status st = STM_OK;
+    row = (size_t)shape->num_tuples * shape->components;
+    le = (uint8_t *)stm__alloc(mem, row * es + 1);
+    if (!le)
+        return STM_ERROR_OUT_OF_MEMORY;
+    stm__buf_init(&z, mem);
+    memset(header, 0, sizeof(header));
+    header[1] = MODE_DEFLATE;
+    if (!stm__buf_append(&z, header, sizeof(header)))
+        st = STM_ERROR_OUT_OF_MEMORY;
+    for (f = 0; st == STM_OK && f < shape->num_frames && z.size < coded; f++) {
+        size_t at;
+        for (k = 0; k < row; k++) {
+            uint64_t bits = load_bits(shape->dtype, values, (size_t)f * row + k);
+            size_t b;
+            for (b = 0; b < es; b++)
+                le[k * es + b] = (uint8_t)(bits >> (8 * b));
+        }
+        at = z.size;
+        if (!stm__buf_put_u32(&z, 0)) {
+            st = STM_ERROR_OUT_OF_MEMORY;
+            break;
+        }
+        st = stm__deflate_all(mem, &z, le, row * es, 6);
+        if (st == STM_OK)
+            stm__put_u32(z.data + at, (uint32_t)(z.size - at - 4));
+    }
+    stm__free(mem, le);
+    if (st == STM_OK && f == shape->num_frames && z.size < coded) {
+        out->size = start;
+        if (!stm__buf_append(out, z.data, z.size))
+            st = STM_ERROR_OUT_OF_MEMORY;
+    }
+    stm__buf_free(&z);
+    return st;
 }
 
 stm_status stm__array_encode(const stm__mem *mem, const stm__array_shape *shape,
@@ -309,61 +817,43 @@ stm_status stm__array_encode(const stm__mem *mem, const stm__array_shape *shape,
     int mode = (bound > 0 && is_float(shape->dtype)) ? MODE_GRID : MODE_EXACT;
     /* Just under twice the bound, so that rounding the product rarely escapes. */
     double step = mode == MODE_GRID ? 2.0 * bound * (1.0 - 1.0 / 1048576.0) : 0.0;
-    unsigned predictor, ctx[STM_ARRAY_MAX_COMPONENTS];
-    stm__array_model *model;
-    uint64_t *prev;
-    uint8_t header[STM__ARRAY_BLOCK_HEADER];
-    stm__rc_enc rc;
-    uint32_t f, c;
-    stm_status st;
+    double best_cost = HUGE_VAL;
+    unsigned predictor = PRED_NONE, p;
+    double fit = row ? floor(ESTIMATE_VALUES / (double)row) : 1.0;
+    uint32_t f, frames = fit >= shape->num_frames ? shape->num_frames : fit < 1 ? 1 : (uint32_t)fit;
+    stm_status st = STM_OK;
     memset(fig, 0, sizeof(*fig));
-    st = choose_predictor(mem, shape, values, mode, step, bound, &predictor);
-    if (st != STM_OK)
-        return stm__fail(detail, st, "out of memory (array block)");
-    memset(header, 0, sizeof(header));
-    header[0] = (uint8_t)predictor;
-    header[1] = (uint8_t)mode;
-    stm__put_f64(header + 8, step);
-    if (!stm__buf_append(out, header, sizeof(header)))
-        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (array block)");
-    model = (stm__array_model *)stm__alloc_array(mem, shape->components, sizeof(*model));
-    prev = (uint64_t *)stm__alloc_array(mem, row ? row : 1, sizeof(uint64_t));
-    if (!model || !prev) {
-        stm__free(mem, model);
-        stm__free(mem, prev);
-        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (array block)");
-    }
-    for (c = 0; c < shape->components; c++) {
-        model_init(&model[c]);
-        ctx[c] = 0;
-    }
-    stm__rc_enc_init(&rc, out);
-    for (f = 0; f < shape->num_frames; f++) {
-        for (c = 0; c < shape->components; c++) {
-            uint64_t cur_prev = 0, prev_prev = 0;
-            for (i = 0; i < shape->num_tuples; i++) {
-                size_t k = i * shape->components + c;
-                size_t at = (size_t)f * row + k;
-                int escape;
-                uint64_t sym = symbol(shape, values, at, mode, step, bound, &escape);
-                uint64_t pred = predict(predictor, f > 0, i, prev[k], cur_prev, prev_prev);
-                enc_residual(&rc, &model[c], &ctx[c], sym - pred, escape);
-                if (escape) {
-                    uint64_t bits = load_bits(shape->dtype, values, at);
-                    if (shape->dtype == STM_DTYPE_FLOAT64)
-                        stm__rc_enc_direct(&rc, (uint32_t)(bits >> 32), 32);
-                    stm__rc_enc_direct(&rc, (uint32_t)bits, 32);
-                    fig->exact_values++;
-                }
-                prev_prev = f > 0 ? prev[k] : 0;
-                cur_prev = sym;
-                prev[k] = sym;
-            }
+    /* The predictor of least estimated cost (over the first frames of a large block). */
+    for (p = 0; p < NUM_PREDICTORS && st == STM_OK; p++) {
+        pass ps;
+        if (mesh_predictor(p) && (!shape->mesh || shape->mesh->n != shape->num_tuples))
+            continue;
+        st = pass_start(&ps, mem, shape, p, mode, step, bound);
+        if (st != STM_OK)
+            break;
+        ps.values = values;
+        for (f = 0; f < frames; f++)
+            run_frame(&ps, f);
+        if (ps.cost < best_cost) {
+            best_cost = ps.cost;
+            predictor = p;
         }
+        pass_free(mem, &ps);
     }
-    stm__free(mem, model);
-    stm__free(mem, prev);
-    st = stm__rc_enc_finish(&rc);
+    if (st == STM_OK)
+        st = encode_with(mem, shape, values, predictor, mode, step, bound, out,
+                         &fig->exact_values);
+    /* A mesh-predicted block keeps two frames in the decoder: at most MESH_DENSITY
+     * values per byte, or the best other predictor instead. */
+    if (st == STM_OK && mesh_predictor(predictor) &&
+        (double)row > MESH_DENSITY * (double)(out->size - start - STM__ARRAY_BLOCK_HEADER)) {
+        out->size = start;
+        st = encode_with(mem, shape, values, PRED_LORENZO, mode, step, bound, out,
+                         &fig->exact_values);
+    }
+    /* Exact blocks: deflated bytes instead when they are smaller. */
+    if (st == STM_OK && mode == MODE_EXACT)
+        st = try_deflate(mem, shape, values, out, start);
     if (st != STM_OK)
         return stm__fail(detail, st, "out of memory (array block)");
 
@@ -416,9 +906,8 @@ stm_status stm__array_cursor_start(stm__array_cursor *c, const stm__mem *mem,
                                    const stm__array_shape *shape, const uint8_t *block,
                                    size_t size, char *detail)
 {
-    size_t row;
-    double values;
-    uint32_t k;
+    double values, row;
+    pass *ps;
     memset(c, 0, sizeof(*c));
     c->mem = mem;
     c->shape = *shape;
@@ -427,68 +916,72 @@ stm_status stm__array_cursor_start(stm__array_cursor *c, const stm__mem *mem,
     c->predictor = block[0];
     c->mode = block[1];
     c->step = stm__get_f64(block + 8);
+    if (c->mode == MODE_DEFLATE) {
+        size_t raw = (size_t)shape->num_tuples * shape->components * stm_dtype_size(shape->dtype);
+        if (c->predictor || block[2] || block[3] || stm__get_u32(block + 4) || c->step != 0)
+            return stm__fail(detail, STM_ERROR_CORRUPT, "an array block's header is invalid");
+        c->inflated = (uint8_t *)stm__alloc(mem, raw + 1);
+        if (!c->inflated)
+            return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (array values)");
+        c->deflated.p = block + STM__ARRAY_BLOCK_HEADER;
+        c->deflated.left = size - STM__ARRAY_BLOCK_HEADER;
+        c->deflated.bad = 0;
+        return STM_OK;
+    }
     if (c->predictor >= NUM_PREDICTORS || c->mode > MODE_GRID || block[2] || block[3] ||
         stm__get_u32(block + 4) ||
         (c->mode == MODE_GRID ? !(is_float(shape->dtype) && isfinite(c->step) && c->step > 0)
-                              : c->step != 0))
+                              : c->step != 0) ||
+        (mesh_predictor(c->predictor) &&
+         (!shape->mesh || shape->mesh->n != shape->num_tuples)))
         return stm__fail(detail, STM_ERROR_CORRUPT, "an array block's header is invalid");
-    values = (double)shape->num_tuples * shape->components * shape->num_frames;
-    if (values > 1024.0 * (double)(size - STM__ARRAY_BLOCK_HEADER) + 4096.0)
+    row = (double)shape->num_tuples * shape->components;
+    values = row * shape->num_frames;
+    if (values > 1024.0 * (double)(size - STM__ARRAY_BLOCK_HEADER) + 4096.0 ||
+        (mesh_predictor(c->predictor) &&
+         row > MESH_DENSITY * (double)(size - STM__ARRAY_BLOCK_HEADER) + 4096.0))
         return stm__fail(detail, STM_ERROR_CORRUPT,
                          "an array block of %zu bytes cannot hold %.0f values", size, values);
-    row = (size_t)shape->num_tuples * shape->components;
-    c->prev = (uint64_t *)stm__calloc_array(mem, row ? row : 1, sizeof(uint64_t));
-    if (!c->prev)
+    ps = (pass *)stm__alloc(mem, sizeof(pass));
+    if (!ps || pass_start(ps, mem, shape, c->predictor, (int)c->mode, c->step, 0) != STM_OK) {
+        stm__free(mem, ps);
         return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (array values)");
-    for (k = 0; k < shape->components; k++)
-        model_init(&c->model[k]);
+    }
+    c->pass = ps;
     stm__rc_dec_init(&c->rc, block + STM__ARRAY_BLOCK_HEADER, size - STM__ARRAY_BLOCK_HEADER);
+    ps->dec = &c->rc;
     return STM_OK;
 }
 
 stm_status stm__array_cursor_next(stm__array_cursor *c, void *out, char *detail)
 {
-    const stm__array_shape *s = &c->shape;
-    int has_prev = c->next_frame > 0, grid = c->mode == MODE_GRID;
-    uint64_t i;
-    uint32_t k;
-    if (c->next_frame >= s->num_frames)
-        return stm__fail(detail, STM_ERROR_CORRUPT, "internal error: past an array block");
-    for (k = 0; k < s->components; k++) {
-        uint64_t cur_prev = 0, prev_prev = 0;
-        for (i = 0; i < s->num_tuples; i++) {
-            size_t at = (size_t)i * s->components + k;
-            int escape;
-            uint64_t pred = predict(c->predictor, has_prev, i, c->prev[at], cur_prev, prev_prev);
-            uint64_t r = dec_residual(&c->rc, &c->model[k], &c->ctx[k], grid, &escape);
-            uint64_t sym, bits;
-            if (escape) {
-                bits = 0;
-                if (s->dtype == STM_DTYPE_FLOAT64)
-                    bits = (uint64_t)stm__rc_dec_direct(&c->rc, 32) << 32;
-                bits |= stm__rc_dec_direct(&c->rc, 32);
-                sym = (uint64_t)grid_index(bits_to_double(s->dtype, bits), c->step);
-            } else {
-                sym = pred + r;
-                if (grid) {
-                    /* A valid block's indices lie within 2^50; garbage is clamped so
-                     * that the product stays finite and defined. */
-                    int64_t g = (int64_t)sym;
-                    if (g > (int64_t)GRID_MAX || g < -(int64_t)GRID_MAX)
-                        g = 0;
-                    sym = (uint64_t)g;
-                    bits = grid_bits(s->dtype, g, c->step);
-                } else {
-                    bits = is_float(s->dtype) ? unorder_float(s->dtype, sym) : sym;
-                }
-            }
-            if (out)
-                store_bits(s->dtype, out, at, bits);
-            prev_prev = has_prev ? c->prev[at] : 0;
-            cur_prev = sym;
-            c->prev[at] = sym;
+    pass *ps = (pass *)c->pass;
+    if (c->inflated && c->next_frame < c->shape.num_frames) {
+        /* One deflated frame: its size checked against zlib's largest expansion before
+         * it is inflated into the frame buffer. */
+        size_t es = stm_dtype_size(c->shape.dtype);
+        size_t row = (size_t)c->shape.num_tuples * c->shape.components, k;
+        uint32_t zsize = stm__take_u32(&c->deflated);
+        const uint8_t *z = stm__take(&c->deflated, zsize);
+        if (!z || (double)(row * es) > (double)stm__inflate_bound(zsize) ||
+            stm__inflate_exact(c->mem, z, zsize, c->inflated, row * es) != STM_OK ||
+            (c->next_frame + 1 == c->shape.num_frames && c->deflated.left != 0))
+            return stm__fail(detail, STM_ERROR_CORRUPT, "an array block does not inflate");
+        for (k = 0; out && k < row; k++) {
+            uint64_t bits = 0;
+            size_t b;
+            for (b = 0; b < es; b++)
+                bits |= (uint64_t)c->inflated[k * es + b] << (8 * b);
+            store_bits(c->shape.dtype, out, k, bits);
         }
+        c->next_frame++;
+        return STM_OK;
     }
+    if (!ps || c->next_frame >= c->shape.num_frames)
+        return stm__fail(detail, STM_ERROR_CORRUPT, "internal error: past an array block");
+    ps->s = &c->shape;
+    ps->out = out;
+    run_frame(ps, c->next_frame);
     c->next_frame++;
     if (stm__rc_dec_overrun(&c->rc))
         return stm__fail(detail, STM_ERROR_CORRUPT, "an array block runs out before its end");
@@ -497,6 +990,11 @@ stm_status stm__array_cursor_next(stm__array_cursor *c, void *out, char *detail)
 
 void stm__array_cursor_free(stm__array_cursor *c)
 {
-    stm__free(c->mem, c->prev);
-    c->prev = NULL;
+    stm__free(c->mem, c->inflated);
+    c->inflated = NULL;
+    if (c->pass) {
+        pass_free(c->mem, (pass *)c->pass);
+        stm__free(c->mem, c->pass);
+    }
+    c->pass = NULL;
 }

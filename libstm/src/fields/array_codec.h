@@ -14,32 +14,72 @@
  *                     bound (not finite, too large, or moved out of the bound by the
  *                     dtype's rounding) is an escape: its bits are stored as they are.
  *
- * Symbols are predicted from symbols already coded (none, the previous tuple, the same
- * tuple in the previous frame, or both as a Lorenzo predictor), the encoder choosing
- * the predictor of least estimated cost per block, and the residuals (wrapping 64-bit
- * differences) are range coded with an adaptive model per component.  Everything is
+ * Symbols are predicted from symbols already coded: none, the previous tuple, the same
+ * tuple in the previous frame, both as a Lorenzo predictor, or, for point data, along
+ * the mesh (tuples visited breadth first: the average of the decoded neighbours, or
+ * the previous frame plus the neighbours' average change, a Lorenzo predictor on the
+ * mesh).  The encoder chooses the predictor of least estimated cost per block, and
+ * the residuals (wrapping 64-bit differences) are range coded with an adaptive model
+ * per component.  Everything is
  * integer arithmetic but g * step, one correctly rounded product: the decoder's values
  * are the encoder's on every machine.
  *
+ * Exact blocks may instead be the values' little-endian bytes deflated, when that is
+ * smaller (solver output printed with a few digits repeats byte patterns that no
+ * predictor sees).
+ *
  * The decoder is a cursor that decodes frame after frame and keeps one frame of
- * symbols (8 N C bytes), so that a reader stepping forward never decodes a frame
- * twice and never holds a block.
+ * symbols (8 N C bytes; two with a mesh predictor), so that a reader stepping forward
+ * never decodes a frame twice and never holds a block (a deflated block's frames are
+ * deflated one by one, and inflated so).
  */
 #ifndef STM_ARRAY_CODEC_H
 #define STM_ARRAY_CODEC_H
 
 #include "internal.h"
 #include "coding/range_coder.h"
+#include "mesh.h"
 
 /* Bytes of a block's header: u8 predictor, u8 mode, u16 0, u32 0, f64 step. */
 #define STM__ARRAY_BLOCK_HEADER 16
+
+/* The order in which the mesh predictors visit the tuples of point data: breadth
+ * first over the edge graph.  Per position, its earlier neighbours (at most
+ * STM__ARRAY_MESH_NEIGHBOURS, the first in position order) and its parallelograms (at
+ * most STM__ARRAY_MESH_PARALLELOGRAMS): a quad face (p, a, b, c) of a cell with a, b, c
+ * earlier, or a triangle face (p, a, c) with a, c earlier and, across its edge ac, a
+ * triangle (a, b, c) with b earlier, each predicting a + c - b (exact for a field
+ * linear over the face).  Positions everywhere. */
+#define STM__ARRAY_MESH_NEIGHBOURS 4
+#define STM__ARRAY_MESH_PARALLELOGRAMS 4
+typedef struct stm__array_mesh {
+    uint32_t n;
+    uint32_t *order;       /* position -> vertex */
+    uint32_t *nb_start;    /* n + 1 */
+    uint32_t *nb;
+    uint32_t *pg_start;    /* n + 1 */
+    uint32_t *pg;          /* 3 per parallelogram: a, b, c */
+} stm__array_mesh;
+
+/* Builds the order from the edge graph and the faces of the cells (validated). */
+stm_status stm__array_mesh_build(const stm__mem *mem, const stm__graph *graph,
+                                 const stm__cells *cells, stm__array_mesh *out);
+void stm__array_mesh_free(const stm__mem *mem, stm__array_mesh *m);
 
 typedef struct stm__array_shape {
     stm_dtype dtype;
     uint32_t components;   /* 1 .. STM_ARRAY_MAX_COMPONENTS */
     uint64_t num_tuples;   /* N */
     uint32_t num_frames;   /* F, at least 1 */
+    /* Point data: the mesh order (n == N), which the mesh predictors need; NULL for
+     * cell data and meshes without edges. */
+    const stm__array_mesh *mesh;
 } stm__array_shape;
+
+/* 1 if a block needs the mesh order (its predictor is a mesh predictor): the decoder
+ * builds the order only then.  The block must be at least STM__ARRAY_BLOCK_HEADER
+ * bytes (0 otherwise). */
+int stm__array_block_uses_mesh(const uint8_t *block, size_t size);
 
 /* What the encoder measured on a block, decoding it as a reader will. */
 typedef struct stm__array_figures {
@@ -58,31 +98,23 @@ stm_status stm__array_encode(const stm__mem *mem, const stm__array_shape *shape,
 
 /* ---- decoding ---- */
 
-/* One residual model: zero flag, sign, the bit-length class 0..63 as a 6-level
- * binary tree, the two bits below the leading one. */
-typedef struct stm__array_model {
-    stm__rc_prob zero[3];
-    stm__rc_prob sign;
-    stm__rc_prob cls[3][64];
-    stm__rc_prob mant[64][3];
-} stm__array_model;
-
 typedef struct stm__array_cursor {
     const stm__mem *mem;
     stm__array_shape shape;
     unsigned predictor, mode;
     double step;
     stm__rc_dec rc;
-    stm__array_model model[STM_ARRAY_MAX_COMPONENTS];
-    unsigned ctx[STM_ARRAY_MAX_COMPONENTS];
-    uint64_t *prev;          /* N C symbols of the frame before next_frame */
+    void *pass;              /* the decoding pass: models and symbols (array_codec.c) */
+    uint8_t *inflated;       /* a deflated block: one frame's bytes */
+    stm__cursor deflated;    /* its frames still to inflate */
     uint32_t next_frame;     /* frames decoded so far */
 } stm__array_cursor;
 
 /* Starts decoding a block of `size` bytes at `block` (borrowed: it must stay valid
  * while the cursor is used).  STM_ERROR_CORRUPT for a header that is not valid, or
  * for more values than 1024 per byte of the block (the densest a valid block can be
- * is 728: every value costs at least 0.011 bits); STM_ERROR_OUT_OF_MEMORY. */
+ * is 728: every value costs at least 0.011 bits; 128 per frame for a mesh predictor, whose
+ * blocks the encoder keeps at most that dense); STM_ERROR_OUT_OF_MEMORY. */
 stm_status stm__array_cursor_start(stm__array_cursor *c, const stm__mem *mem,
                                    const stm__array_shape *shape, const uint8_t *block,
                                    size_t size, char *detail);

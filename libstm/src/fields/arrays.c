@@ -177,7 +177,22 @@ void stm__arrays_free(stm__array_set *set)
         stm__free(set->mem, set->arrays[i].values);
     stm__free(set->mem, set->arrays);
     stm__buf_free(&set->scratch);
+    stm__array_mesh_free(set->mem, &set->mesh);
     memset(set, 0, sizeof(*set));
+}
+
+stm_status stm__arrays_use_graph(stm__array_set *set, const stm__graph *graph,
+                                 const stm__cells *cells, char *detail)
+{
+    uint32_t i;
+    for (i = 0; i < set->count; i++)
+        if (set->arrays[i].decl.association == STM_POINT_DATA)
+            break;
+    if (i == set->count || graph->num_edges == 0 || set->mesh.n)
+        return STM_OK;
+    if (stm__array_mesh_build(set->mem, graph, cells, &set->mesh) != STM_OK)
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (mesh order)");
+    return STM_OK;
 }
 
 stm_status stm__arrays_add(stm__array_set *set, const char *name, stm_association assoc,
@@ -449,6 +464,7 @@ static stm_status code_block(stm__array_set *set, uint32_t index, uint32_t num_f
     shape.components = a->decl.components;
     shape.num_tuples = a->decl.num_tuples;
     shape.num_frames = num_frames;
+    shape.mesh = a->decl.association == STM_POINT_DATA && set->mesh.n ? &set->mesh : NULL;
     memset(rec, 0, sizeof(rec));
     if (!stm__buf_append(&set->scratch, rec, sizeof(rec)))
         return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (array values)");

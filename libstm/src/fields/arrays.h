@@ -79,10 +79,16 @@ typedef struct stm__array_set {
     stm__array_state *arrays;
     uint32_t count, capacity;
     stm__buf scratch;        /* one chunk body */
+    stm__array_mesh mesh;    /* the mesh order of point data (mesh.n = 0 without edges) */
 } stm__array_set;
 
 void stm__arrays_init(stm__array_set *set, const stm__mem *mem);
 void stm__arrays_free(stm__array_set *set);
+
+/* Builds the mesh order of point data from the edge graph (when it has edges and a
+ * point array is declared), for the mesh predictors. */
+stm_status stm__arrays_use_graph(stm__array_set *set, const stm__graph *graph,
+                                 const stm__cells *cells, char *detail);
 
 /* Declares an array (its checks are stm_encoder_add_array's).  num_tuples is V or the
  * cell count. */
