@@ -151,6 +151,45 @@ static void decode_everything(const uint8_t *data, size_t size)
         }
         free(frame);
     }
+    /* Arrays (format 1.3): every declaration, the recorded figures, and every frame of
+     * each array of a sane width, in its dtype. */
+    {
+        uint32_t a, na = stm_decoder_num_arrays(dec);
+        for (a = 0; a < na; a++) {
+            stm_array_info info;
+            stm_array_stats stats;
+            uint32_t found = 0;
+            uint64_t width, budget;
+            FUZZ_CHECK(stm_decoder_array_info(dec, a, &info) == STM_OK);
+            FUZZ_CHECK(info.name && info.name[0] && strlen(info.name) <= STM_ARRAY_MAX_NAME);
+            FUZZ_CHECK(stm_dtype_size(info.dtype) != 0 && info.components >= 1 &&
+                       info.components <= STM_ARRAY_MAX_COMPONENTS);
+            FUZZ_CHECK(stm_decoder_find_array(dec, info.name, info.association, &found) ==
+                           STM_OK &&
+                       found == a);
+            st = stm_decoder_array_stats(dec, a, &stats);
+            if (st != STM_OK)
+                fuzz_check_failure(st, stm_decoder_error_detail(dec));
+            width = info.num_tuples * info.components;
+            if (!num_frames || width > 3 * (uint64_t)FUZZ_MAX_VERTICES)
+                continue;
+            budget = FUZZ_MAX_FLOATS / (width ? width : 1);
+            {
+                uint8_t *values = (uint8_t *)malloc((size_t)width * 8 + 1);
+                FUZZ_CHECK(values);
+                for (f = 0; f < num_frames && f < budget; f++) {
+                    st = stm_decoder_read_array(dec, a, f, 1, values);
+                    if (st != STM_OK) {
+                        fuzz_check_failure(st, stm_decoder_error_detail(dec));
+                        break;
+                    }
+                    floats += width;
+                }
+                free(values);
+            }
+        }
+        FUZZ_CHECK(stm_decoder_array_info(dec, na, NULL) == STM_ERROR_INVALID_ARGUMENT);
+    }
     /* Out-of-range requests are argument errors, never reads. */
     {
         float one[3];

@@ -7,7 +7,9 @@
  * repair every CRC of the stream first, see fuzz_fix_crcs), then n operations
  * of 4 bytes (u16 frame pick, u8 count, u8 kind), then the stream itself.  The
  * decoder documents that a frame read alone equals the same frame read in a batch,
- * whatever was read before: results are compared bit for bit.
+ * whatever was read before: results are compared bit for bit.  An operation of kind 2
+ * with an odd count byte reads one frame of an array (format 1.3) instead, against the
+ * second decoder's read of it.
  */
 #include "stm.h"
 
@@ -98,9 +100,30 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             if (st != STM_OK)
                 fuzz_check_failure(st, stm_decoder_error_detail(dec));
             break;
-        case 2: { /* segment facts */
+        case 2: { /* segment facts, or (odd ops) a frame of an array */
             uint32_t s = (uint32_t)(t % num_segments), n = 0, groups = 0, g;
             uint64_t first = 0;
+            uint32_t na = stm_decoder_num_arrays(dec);
+            if ((op[2] & 1) && na) {
+                /* Read where this decoder's cursors are, against a fresh read by the
+                 * reference decoder. */
+                stm_array_info info;
+                uint32_t a = (op[2] >> 1) % na;
+                size_t bytes;
+                FUZZ_CHECK(stm_decoder_array_info(dec, a, &info) == STM_OK);
+                bytes = (size_t)(info.num_tuples * info.components * stm_dtype_size(info.dtype));
+                if (bytes <= 4 * frame_floats * sizeof(float)) {
+                    stm_status rs;
+                    st = stm_decoder_read_array(dec, a, t, 1, got);
+                    rs = stm_decoder_read_array(ref, a, t, 1, want);
+                    FUZZ_CHECK(rs == st);
+                    if (st == STM_OK)
+                        FUZZ_CHECK(memcmp(got, want, bytes) == 0);
+                    else
+                        fuzz_check_failure(st, stm_decoder_error_detail(dec));
+                }
+                break;
+            }
             st = stm_decoder_segment_info(dec, s, &first, &n, NULL, NULL, NULL, &groups);
             if (st != STM_OK) {
                 fuzz_check_failure(st, stm_decoder_error_detail(dec));

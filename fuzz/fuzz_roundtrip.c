@@ -31,6 +31,12 @@
  * encoder refuses must be refused as STM_ERROR_INVALID_ARGUMENT with a detail
  * message, and those it takes come back unchanged from the decoder.  Coordinates are small integers plus a fraction, so float32 rounding stays
  * far below the bound.
+ *
+ * Issue 15: for half of the inputs, a point array and (with cells) a cell array of a
+ * dtype, component count, static flag and bound drawn from the input, their values the
+ * input's raw bytes (so any bit pattern: NaN, infinities, denormals, extremes), pushed
+ * ahead of each batch; they must come back bit for bit when exact, and within their
+ * bound on every finite value (the others bit for bit) when bounded.
  */
 #include "stm.h"
 
@@ -100,7 +106,17 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     stm_encoder *enc;
     stm_decoder *dec;
     stm_status st;
+    struct {
+        stm_association assoc;
+        stm_dtype dtype;
+        uint32_t comps, flags, tuples, frames, index;
+        size_t es, n;
+        double bound;
+        uint8_t *values;
+    } arr[2];
+    uint32_t num_arrays = 0, a;
 
+    memset(arr, 0, sizeof(arr));
     in.p = data;
     in.left = size;
     V = 1 + take(&in) % 24;
@@ -203,14 +219,52 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         }
         num_tris = (uint32_t)num_cells;
     }
+    /* Arrays (issue 15): declared before open, pushed ahead of the positions. */
+    num_arrays = (placement & 0x80) ? (num_tris ? 2 : 1) : 0;
+    for (a = 0; a < num_arrays; a++) {
+        uint8_t b = take(&in);
+        arr[a].assoc = a == 0 ? STM_POINT_DATA : STM_CELL_DATA;
+        arr[a].dtype = (stm_dtype)(1 + b % 10);
+        arr[a].comps = 1 + (b >> 4) % 4;
+        arr[a].flags = (b & 0x80) ? STM_ARRAY_STATIC : 0;
+        arr[a].tuples = a == 0 ? V : num_tris;
+        arr[a].frames = arr[a].flags ? 1 : F;
+        arr[a].es = stm_dtype_size(arr[a].dtype);
+        arr[a].bound = 0;
+        b = take(&in);
+        if ((arr[a].dtype == STM_DTYPE_FLOAT32 || arr[a].dtype == STM_DTYPE_FLOAT64) && (b & 1))
+            arr[a].bound = pow(10.0, -(double)(b >> 1) / 8.0); /* 1 .. 1e-16 */
+        arr[a].n = (size_t)arr[a].frames * arr[a].tuples * arr[a].comps * arr[a].es;
+        arr[a].values = (uint8_t *)malloc(arr[a].n + 1);
+        FUZZ_CHECK(arr[a].values);
+        for (i = 0; i < arr[a].n; i++)
+            arr[a].values[i] = take(&in);
+        FUZZ_CHECK(stm_encoder_add_array(enc, a ? "cells" : "points", arr[a].assoc,
+                                         arr[a].dtype, arr[a].comps, arr[a].flags,
+                                         &arr[a].index) == STM_OK);
+        if (arr[a].bound > 0)
+            FUZZ_CHECK(stm_encoder_set_array_bound(enc, arr[a].index, arr[a].bound, 0, 0) ==
+                       STM_OK);
+    }
     FUZZ_CHECK(stm_encoder_open_callback(enc, collect, &out) == STM_OK);
+    for (a = 0; a < num_arrays; a++)
+        if (arr[a].flags)
+            FUZZ_CHECK(stm_encoder_push_array(enc, arr[a].index, arr[a].values, 1) == STM_OK);
     for (t = 0; t < F; t += batch) {
         uint32_t m = F - t < batch ? F - t : batch;
+        for (a = 0; a < num_arrays; a++)
+            if (!arr[a].flags)
+                FUZZ_CHECK(stm_encoder_push_array(
+                               enc, arr[a].index,
+                               arr[a].values + (size_t)t * arr[a].tuples * arr[a].comps * arr[a].es,
+                               m) == STM_OK);
         st = as_f64 ? stm_encoder_push_frames_f64(enc, pushed + 3 * (size_t)V * t, m, NULL)
                     : stm_encoder_push_frames(enc, pushed32 + 3 * (size_t)V * t, m, NULL);
         if (st == STM_ERROR_INVALID_ARGUMENT && t == 0 &&
             strstr(stm_encoder_error_detail(enc), "finest")) {
             /* A promise float32 cannot hold here, refused at the first frame. */
+            for (a = 0; a < num_arrays; a++)
+                free(arr[a].values);
             stm_encoder_free(enc);
             free(out.data);
             free(tris);
@@ -267,6 +321,45 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         stm_error_stats recorded;
         FUZZ_CHECK(stm_decoder_stats(dec, &recorded) == STM_OK);
         FUZZ_CHECK(recorded.recorded == 1 && recorded.missed == stats.missed);
+    }
+    FUZZ_CHECK(stm_decoder_num_arrays(dec) == num_arrays);
+    for (a = 0; a < num_arrays; a++) {
+        /* Exact: bit for bit; bounded: every finite value within the bound. */
+        size_t frame_bytes = (size_t)arr[a].tuples * arr[a].comps * arr[a].es, k;
+        uint8_t *got = (uint8_t *)malloc((size_t)F * frame_bytes + 1);
+        FUZZ_CHECK(got);
+        FUZZ_CHECK(stm_decoder_read_array(dec, arr[a].index, 0, F, got) == STM_OK);
+        for (t = 0; t < F; t++) {
+            const uint8_t *want = arr[a].values + (arr[a].flags ? 0 : (size_t)t * frame_bytes);
+            const uint8_t *have = got + (size_t)t * frame_bytes;
+            if (arr[a].bound == 0) {
+                FUZZ_CHECK(memcmp(want, have, frame_bytes) == 0);
+                continue;
+            }
+            for (k = 0; k < frame_bytes; k += arr[a].es) {
+                double x, y;
+                if (arr[a].es == 4) {
+                    float fx, fy;
+                    memcpy(&fx, want + k, 4);
+                    memcpy(&fy, have + k, 4);
+                    x = fx;
+                    y = fy;
+                } else {
+                    memcpy(&x, want + k, 8);
+                    memcpy(&y, have + k, 8);
+                }
+                if (isfinite(x)) {
+                    if (!(fabs(y - x) <= arr[a].bound)) {
+                        fprintf(stderr, "array bound violated: %.17g -> %.17g, bound %g\n", x, y,
+                                arr[a].bound);
+                        abort();
+                    }
+                } else {
+                    FUZZ_CHECK(memcmp(want + k, have + k, arr[a].es) == 0);
+                }
+            }
+        }
+        free(got);
     }
     if (mesh_mode >= 2 && num_cells) {
         /* The cells come back as they were given. */
@@ -337,5 +430,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     free(pushed32);
     free(pushed);
     free(back);
+    for (a = 0; a < num_arrays; a++)
+        free(arr[a].values);
     return 0;
 }

@@ -44,4 +44,28 @@ static inline size_t golden_wave_triangles(uint32_t nx, uint32_t ny, uint32_t *t
     return n;
 }
 
+/* The arrays of good-wave-arrays.stm (format 1.3), over the same wave: values of frame
+ * f, vertex v = j*nx+i, or cell c.  "temperature" (float64, 1 component, varying; coded
+ * with the absolute bound GOLDEN_TEMPERATURE_BOUND), "velocity" (float32, 3, varying,
+ * exact), "flag" (uint8, 1, varying, exact), "material" (int32 cell data, 1, static,
+ * exact). */
+#define GOLDEN_TEMPERATURE_BOUND 1e-3
+static inline double golden_temperature(uint32_t nx, uint32_t ny, uint32_t f, uint32_t v)
+{
+    double x = (v % nx) / (double)nx, y = (v / nx) / (double)ny;
+    return 300.0 + 20.0 * sin(3 * x + 0.2 * f) * y + 0.5 * f;
+}
+static inline float golden_velocity(uint32_t f, uint32_t v, uint32_t c)
+{
+    return (float)(0.01 * (c + 1) * cos(0.3 * f + 0.1 * v));
+}
+static inline uint8_t golden_flag(uint32_t f, uint32_t v)
+{
+    return (uint8_t)((v + f / 7) % 3 == 0);
+}
+static inline int32_t golden_material(uint32_t c)
+{
+    return (int32_t)(c / 10) - 2;
+}
+
 #endif

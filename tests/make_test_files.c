@@ -93,6 +93,69 @@ static bytes encode_wave_codec(uint32_t nx, uint32_t ny, uint32_t frames, uint32
     return out;
 }
 
+/* The wave with the arrays of golden_source.h (format 1.3): codec 3 at KG 1 % in
+ * fixed blocks, so that every segment carries its arrays' chunk. */
+static bytes encode_wave_arrays(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t block)
+{
+    bytes out = {NULL, 0, 0};
+    uint32_t V = nx * ny, f, v, c, k;
+    size_t T = golden_wave_triangles(nx, ny, NULL);
+    uint32_t *tris = (uint32_t *)malloc((3 * T + 1) * sizeof(uint32_t));
+    float *xyz = (float *)malloc(3 * (size_t)V * frames * sizeof(float));
+    double *temp = (double *)malloc(V * sizeof(double));
+    float *vel = (float *)malloc(3 * V * sizeof(float));
+    uint8_t *flag = (uint8_t *)malloc(V);
+    int32_t *mat = (int32_t *)malloc(T * sizeof(int32_t));
+    stm_encoder *enc;
+    uint32_t it, iv, ifl, im;
+    if (!tris || !xyz || !temp || !vel || !flag || !mat)
+        die("out of memory");
+    golden_wave_triangles(nx, ny, tris);
+    golden_wave_frames(nx, ny, frames, xyz);
+    for (c = 0; c < T; c++)
+        mat[c] = golden_material(c);
+    if (stm_encoder_create(&enc, NULL) != STM_OK ||
+        stm_encoder_set_param(enc, STM_PARAM_MODE, 0) != STM_OK ||
+        stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, block) != STM_OK ||
+        stm_encoder_set_param(enc, STM_PARAM_TARGET_KG, 1.0) != STM_OK ||
+        stm_encoder_set_triangles(enc, V, T, tris) != STM_OK ||
+        stm_encoder_add_array(enc, "temperature", STM_POINT_DATA, STM_DTYPE_FLOAT64, 1, 0,
+                              &it) != STM_OK ||
+        stm_encoder_set_array_bound(enc, it, GOLDEN_TEMPERATURE_BOUND, 0, 0) != STM_OK ||
+        stm_encoder_add_array(enc, "velocity", STM_POINT_DATA, STM_DTYPE_FLOAT32, 3, 0, &iv) !=
+            STM_OK ||
+        stm_encoder_add_array(enc, "flag", STM_POINT_DATA, STM_DTYPE_UINT8, 1, 0, &ifl) !=
+            STM_OK ||
+        stm_encoder_add_array(enc, "material", STM_CELL_DATA, STM_DTYPE_INT32, 1,
+                              STM_ARRAY_STATIC, &im) != STM_OK ||
+        stm_encoder_open_callback(enc, append, &out) != STM_OK ||
+        stm_encoder_push_array(enc, im, mat, 1) != STM_OK)
+        die(stm_encoder_error_detail(enc));
+    for (f = 0; f < frames; f++) {
+        for (v = 0; v < V; v++) {
+            temp[v] = golden_temperature(nx, ny, f, v);
+            flag[v] = golden_flag(f, v);
+            for (k = 0; k < 3; k++)
+                vel[3 * v + k] = golden_velocity(f, v, k);
+        }
+        if (stm_encoder_push_array(enc, it, temp, 1) != STM_OK ||
+            stm_encoder_push_array(enc, iv, vel, 1) != STM_OK ||
+            stm_encoder_push_array(enc, ifl, flag, 1) != STM_OK ||
+            stm_encoder_push_frames(enc, xyz + 3 * (size_t)V * f, 1, NULL) != STM_OK)
+            die(stm_encoder_error_detail(enc));
+    }
+    if (stm_encoder_finish(enc) != STM_OK)
+        die(stm_encoder_error_detail(enc));
+    stm_encoder_free(enc);
+    free(tris);
+    free(xyz);
+    free(temp);
+    free(vel);
+    free(flag);
+    free(mat);
+    return out;
+}
+
 static bytes encode_wave(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t block,
                          double omega, uint32_t quant_bits)
 {
@@ -442,6 +505,33 @@ int main(int argc, char **argv)
            "3.17");
     /* Cut inside the index: every segment remains. */
     golden("good-cut-in-index.stm", &f32, idx + 30, "OK", "OK", 30, 1, "wave-6-5-30", "3.17");
+    /* Format 1.3: arrays beside the positions (checked against golden_source.h by
+     * test_arrays.cpp), the same cut inside the third segment's arrays chunk, and a
+     * directory naming an unknown dtype. */
+    {
+        bytes ar = encode_wave_arrays(6, 5, 30, 8), cut;
+        size_t at = header_size(&ar), avar[8], n = 0;
+        while (at + 4 <= ar.size && n < 8) {
+            if (memcmp(ar.data + at, "AVAR", 4) == 0)
+                avar[n++] = at;
+            at = at + 24 + (size_t)get64(ar.data + at + 8);
+        }
+        if (n != 4)
+            die("good-wave-arrays.stm: expected 4 arrays chunks");
+        golden("good-wave-arrays.stm", &ar, ar.size, "OK", "OK", 30, 0, "wave-6-5-30", "1.0");
+        golden("good-wave-arrays-cut-in-arrays-3.stm", &ar, avar[2] + 40, "OK", "OK", 16, 1,
+               "wave-6-5-30", "1.0");
+        cut = copy_of(&ar);
+        at = next_chunk(&cut, header_size(&cut)); /* the ARRD chunk after CONN */
+        if (memcmp(cut.data + at, "ARRD", 4) != 0)
+            die("good-wave-arrays.stm: no directory after the connectivity");
+        /* count (4), name length (2), "temperature" (11), association, then dtype */
+        cut.data[at + 24 + 4 + 2 + 11 + 1] = 11;
+        fix_chunk_crcs(&cut, at);
+        golden("bad-arrays-unknown-dtype.stm", &cut, cut.size, "CORRUPT", "-", 0, 0, "-", "-");
+        free(cut.data);
+        free(ar.data);
+    }
     /* Header and connectivity only. */
     golden("good-no-segment.stm", &f32, seg0, "OK", "-", 0, 1, "-", "-");
     /* Two vertex groups per segment, written by hand (labels, per-group payloads). */

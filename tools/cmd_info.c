@@ -17,9 +17,11 @@ void print_info_help(FILE *out)
             "usage: stm info IN.stm [--json]\n"
             "\n"
             "Prints the header (vertices, cells, frames, format version, recorded\n"
-            "parameters), every segment (frames, case, codec, groups, bytes), the total\n"
-            "size and the bits per vertex per frame.  --json prints one JSON object\n"
-            "(keys documented in tools/README.md).\n");
+            "parameters), every segment (frames, case, codec, groups, bytes), every\n"
+            "point and cell array (dtype, components, static or not, the bound it was\n"
+            "coded with, bytes, bits per value, the largest and RMS error the encoder\n"
+            "measured), the total size and the bits per vertex per frame.  --json\n"
+            "prints one JSON object (keys documented in tools/README.md).\n");
 }
 
 typedef struct segment_row {
@@ -46,6 +48,10 @@ typedef struct file_info {
     segment_row *rows;    /* num_segments */
     stm_error_stats stats; /* the whole file's */
     unsigned precision;   /* of the input: 32 or 64 */
+    uint32_t num_arrays;  /* format 1.3 */
+    stm_array_info *array_info;
+    stm_array_stats *array_stats;
+    uint64_t array_bytes; /* all arrays' coded values */
 } file_info;
 
 static void file_info_free(file_info *fi)
@@ -58,6 +64,8 @@ static void file_info_free(file_info *fi)
         }
     free(fi->rows);
     free(fi->times);
+    free(fi->array_info);
+    free(fi->array_stats);
     stm_decoder_free(fi->dec);
 }
 
@@ -118,6 +126,36 @@ static int read_segment(file_info *fi, uint32_t s)
     return 0;
 }
 
+/* Every array's declaration and recorded figures (format 1.3). */
+static int read_arrays(file_info *fi)
+{
+    uint32_t i;
+    stm_status st = STM_OK;
+    fi->num_arrays = stm_decoder_num_arrays(fi->dec);
+    if (!fi->num_arrays)
+        return 0;
+    fi->array_info = (stm_array_info *)calloc(fi->num_arrays, sizeof *fi->array_info);
+    fi->array_stats = (stm_array_stats *)calloc(fi->num_arrays, sizeof *fi->array_stats);
+    if (!fi->array_info || !fi->array_stats)
+        return report(EXIT_DATA, "out of memory");
+    for (i = 0; i < fi->num_arrays && st == STM_OK; ++i) {
+        st = stm_decoder_array_info(fi->dec, i, &fi->array_info[i]);
+        if (st == STM_OK)
+            st = stm_decoder_array_stats(fi->dec, i, &fi->array_stats[i]);
+        fi->array_bytes += fi->array_stats[i].bytes;
+    }
+    if (st != STM_OK)
+        return report(EXIT_DATA, "%s: array %lu: %s", fi->input, (unsigned long)(i - 1),
+                      detail_or_status(stm_decoder_error_detail(fi->dec), st));
+    return 0;
+}
+
+/* Bits per stored value of an array. */
+static double array_bits_per_value(const stm_array_stats *a)
+{
+    return a->num_values ? 8.0 * (double)a->bytes / (double)a->num_values : NAN;
+}
+
 /* Open the file and read everything that is printed. */
 static int read_file_info(const char *input, file_info *fi)
 {
@@ -158,6 +196,8 @@ static int read_file_info(const char *input, file_info *fi)
         return report(EXIT_DATA, "%s: %s", input,
                       detail_or_status(stm_decoder_error_detail(fi->dec), st));
     fi->precision = stm_decoder_input_precision(fi->dec);
+    if ((rc = read_arrays(fi)) != 0)
+        return rc;
     return 0;
 }
 
@@ -247,7 +287,39 @@ static void print_segments_json(FILE *o, const file_info *fi)
         print_stats_json(o, &r->stats);
         fputs("}", o);
     }
-    fputs(fi->num_segments ? "\n  ]\n}\n" : "]\n}\n", o);
+    fputs(fi->num_segments ? "\n  ]" : "]", o); /* the object is closed after the arrays */
+}
+
+static void print_arrays_json(FILE *o, const file_info *fi)
+{
+    uint32_t i;
+    fprintf(o, ",\n  \"array_bytes\": %llu", (unsigned long long)fi->array_bytes);
+    fprintf(o, ",\n  \"arrays\": [");
+    for (i = 0; i < fi->num_arrays; ++i) {
+        const stm_array_info *a = &fi->array_info[i];
+        const stm_array_stats *st = &fi->array_stats[i];
+        fprintf(o, "%s\n    {\"name\": ", i ? "," : "");
+        json_string(o, a->name);
+        fprintf(o, ", \"association\": \"%s\", \"dtype\": \"%s\", \"components\": %lu, "
+                   "\"static\": %s, \"bound\": ",
+                a->association == STM_CELL_DATA ? "cell" : "point", stm_dtype_name(a->dtype),
+                (unsigned long)a->components, (a->flags & STM_ARRAY_STATIC) ? "true" : "false");
+        json_number(o, st->bound);
+        fputs(", \"max_error_rel\": ", o);
+        json_number(o, a->max_error_rel);
+        fputs(", \"reference_range\": ", o);
+        json_number(o, a->reference_range);
+        fprintf(o, ", \"bytes\": %llu, \"values\": %llu, \"bits_per_value\": ",
+                (unsigned long long)st->bytes, (unsigned long long)st->num_values);
+        json_number(o, array_bits_per_value(st));
+        fputs(", \"max_error\": ", o);
+        json_number(o, st->max_error);
+        fputs(", \"rms_error\": ", o);
+        json_number(o, st->rms_error);
+        fprintf(o, ", \"exact_values\": %llu, \"missed\": %s}",
+                (unsigned long long)st->exact_values, st->missed ? "true" : "false");
+    }
+    fprintf(o, "%s]\n}\n", fi->num_arrays ? "\n  " : "");
 }
 
 static void print_info_json(const file_info *fi)
@@ -284,6 +356,7 @@ static void print_info_json(const file_info *fi)
     fputs("}", o);
     print_params_json(o, fi->dec);
     print_segments_json(o, fi);
+    print_arrays_json(o, fi);
 }
 
 /* ---------------------------------------------------------------------------------
@@ -337,6 +410,33 @@ static uint64_t print_segments_text(const file_info *fi)
     return seg_bytes;
 }
 
+/* The array table (format 1.3): what is stored of each array and how well. */
+static void print_arrays_text(const file_info *fi)
+{
+    uint32_t i;
+    if (!fi->num_arrays)
+        return;
+    printf("arrays:          %lu\n", (unsigned long)fi->num_arrays);
+    printf("  %-24s %-5s %-7s %4s %-6s %11s %10s %9s %11s %11s %8s %s\n", "name", "of",
+           "dtype", "comp", "kind", "bound", "bytes", "bits/val", "max error", "rms error",
+           "exact", "missed");
+    for (i = 0; i < fi->num_arrays; ++i) {
+        const stm_array_info *a = &fi->array_info[i];
+        const stm_array_stats *st = &fi->array_stats[i];
+        char bound[32];
+        if (st->bound > 0)
+            snprintf(bound, sizeof bound, "%.4g", st->bound);
+        else
+            snprintf(bound, sizeof bound, "exact");
+        printf("  %-24s %-5s %-7s %4lu %-6s %11s %10llu %9.4g %11.4g %11.4g %8llu %s\n",
+               a->name, a->association == STM_CELL_DATA ? "cell" : "point",
+               stm_dtype_name(a->dtype), (unsigned long)a->components,
+               (a->flags & STM_ARRAY_STATIC) ? "static" : "varies", bound,
+               (unsigned long long)st->bytes, array_bits_per_value(st), st->max_error,
+               st->rms_error, (unsigned long long)st->exact_values, st->missed ? "YES" : "no");
+    }
+}
+
 static void print_info_text(const file_info *fi)
 {
     uint64_t F = fi->num_frames, seg_bytes;
@@ -372,14 +472,20 @@ static void print_info_text(const file_info *fi)
     }
     print_params_text(fi->dec);
     seg_bytes = print_segments_text(fi);
+    print_arrays_text(fi);
     printf("total bytes:     %llu (segments %llu", (unsigned long long)fi->file_size,
            (unsigned long long)seg_bytes);
     if (fi->conn_bytes)
         printf(", connectivity %llu", (unsigned long long)fi->conn_bytes);
+    if (fi->num_arrays)
+        printf(", arrays %llu", (unsigned long long)fi->array_bytes);
     printf(")\n");
     printf("bpvf:            %.4f", fi->bpvf);
     if (fi->conn_bytes)
         printf(" (%.4f without connectivity)", fi->bpvf_nc);
+    if (fi->num_arrays)
+        printf("; positions alone %.4f",
+               stm_metric_bpvf(seg_bytes, fi->num_vertices, fi->num_frames));
     printf("\n");
 }
 
