@@ -820,6 +820,25 @@ if [ -n "$GOLDEN" ]; then
     done <"$GOLDEN/expected.txt"
 fi
 
+# Arrays (format 1.3): listed by info, named when decode cannot write them.
+if [ -n "$GOLDEN" ]; then
+    expect_ok "info of a file with arrays" "$STM" info "$GOLDEN/good-wave-arrays.stm"
+    check "info lists the arrays with their bounds" bash -c \
+        "grep -E -q '^  temperature +point float64 +1 varies +0.001 ' stdout.txt &&
+         grep -E -q '^  material +cell +int32 +1 static +exact ' stdout.txt"
+    expect_ok "info --json of a file with arrays" "$STM" info --json "$GOLDEN/good-wave-arrays.stm"
+    check "info --json gives the arrays" python3 -c "
+import json; d = json.load(open('stdout.txt'))
+a = {x['name']: x for x in d['arrays']}
+assert set(a) == {'temperature', 'velocity', 'flag', 'material'}, a
+assert a['temperature']['bound'] == 0.001 and a['temperature']['max_error'] <= 0.001
+assert a['material']['static'] and a['material']['association'] == 'cell'
+assert d['array_bytes'] == sum(x['bytes'] for x in d['arrays'])"
+    expect_ok "decode of a file with arrays" "$STM" decode "$GOLDEN/good-wave-arrays.stm" -o arrays.pc2
+    check "decode names the arrays it cannot write" grep -q \
+        "holds 4 point/cell arrays (temperature, velocity, flag, material)" stderr.txt
+fi
+
 echo
 echo "$PASS passed, $FAIL failed"
 [ "$FAIL" -eq 0 ]

@@ -669,3 +669,60 @@ TEST_CASE("the array codec predicts along the mesh, deflates repeated bytes, and
     stm__array_mesh_free(&mem, &mesh);
     stm__graph_free(&mem, &graph);
 }
+
+// ---- the golden file of format 1.3 ----
+
+extern "C" {
+#include "golden_source.h"
+}
+
+TEST_CASE("good-wave-arrays.stm (format 1.3) decodes its arrays as they were made",
+          "[arrays][golden]")
+{
+    auto bytes = read_file(std::string(STM_TEST_DATA_DIR) + "/good-wave-arrays.stm");
+    stm_decoder *dec = nullptr;
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+    REQUIRE(stm_decoder_format_version(dec) == 256u + 3);
+    REQUIRE(stm_decoder_num_arrays(dec) == 4);
+    const uint32_t nx = 6, ny = 5, V = nx * ny, F = 30;
+    const size_t T = golden_wave_triangles(nx, ny, nullptr);
+    uint32_t it, iv, ifl, im;
+    REQUIRE(stm_decoder_find_array(dec, "temperature", STM_POINT_DATA, &it) == STM_OK);
+    REQUIRE(stm_decoder_find_array(dec, "velocity", STM_POINT_DATA, &iv) == STM_OK);
+    REQUIRE(stm_decoder_find_array(dec, "flag", STM_POINT_DATA, &ifl) == STM_OK);
+    REQUIRE(stm_decoder_find_array(dec, "material", STM_CELL_DATA, &im) == STM_OK);
+    std::vector<double> temp(V);
+    std::vector<float> vel(3 * V);
+    std::vector<uint8_t> flag(V);
+    std::vector<int32_t> mat(T);
+    for (uint32_t f = 0; f < F; f++) {
+        REQUIRE(stm_decoder_read_array(dec, it, f, 1, temp.data()) == STM_OK);
+        REQUIRE(stm_decoder_read_array(dec, iv, f, 1, vel.data()) == STM_OK);
+        REQUIRE(stm_decoder_read_array(dec, ifl, f, 1, flag.data()) == STM_OK);
+        REQUIRE(stm_decoder_read_array(dec, im, f, 1, mat.data()) == STM_OK);
+        for (uint32_t v = 0; v < V; v++) {
+            REQUIRE(std::fabs(temp[v] - golden_temperature(nx, ny, f, v)) <=
+                    GOLDEN_TEMPERATURE_BOUND);
+            REQUIRE(flag[v] == golden_flag(f, v));
+            for (uint32_t c = 0; c < 3; c++)
+                REQUIRE(vel[3 * v + c] == golden_velocity(f, v, c));
+        }
+        for (size_t c = 0; c < T; c++)
+            REQUIRE(mat[c] == golden_material((uint32_t)c));
+    }
+    stm_array_stats st;
+    REQUIRE(stm_decoder_array_stats(dec, it, &st) == STM_OK);
+    REQUIRE(st.bound == GOLDEN_TEMPERATURE_BOUND);
+    REQUIRE(st.num_values == (uint64_t)V * F);
+    stm_decoder_free(dec);
+    // Cut inside the third segment's arrays: two segments remain, with their arrays.
+    bytes = read_file(std::string(STM_TEST_DATA_DIR) + "/good-wave-arrays-cut-in-arrays-3.stm");
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+    REQUIRE(stm_decoder_num_frames(dec) == 16);
+    REQUIRE(stm_decoder_read_array(dec, ifl, 15, 1, flag.data()) == STM_OK);
+    for (uint32_t v = 0; v < V; v++)
+        REQUIRE(flag[v] == golden_flag(15, v));
+    stm_decoder_free(dec);
+}

@@ -20,7 +20,8 @@ void print_decode_help(FILE *out)
             "frame_00000.obj, ... (a path ending in '/', an existing directory, or a path\n"
             "without extension; the directory must not exist or be empty), or with\n"
             "--frame one OBJ file.  A truncated .stm gives a warning and its complete\n"
-            "frames.\n"
+            "frames.  Point and cell arrays (format 1.3) are not written to PC2 or OBJ:\n"
+            "a warning names them (pystm, ParaView and pvd2stm read them).\n"
             "\n"
             "options:\n"
             "  -o, --output PATH   output\n"
@@ -135,6 +136,30 @@ static int choose_frames(const decode_options *o, decode_job *job)
 
 /* Open the .stm file, choose the frames, and read the frame times and (for OBJ
  * outputs) the cells. */
+/* PC2 and OBJ hold positions (and OBJ faces) only: a file's arrays are named, never
+ * left out in silence. */
+static void warn_arrays_left(const char *input, const stm_decoder *dec)
+{
+    uint32_t n = stm_decoder_num_arrays(dec), i;
+    char names[256];
+    size_t used = 0;
+    if (!n)
+        return;
+    names[0] = 0;
+    for (i = 0; i < n && used + 8 < sizeof names; i++) {
+        stm_array_info info;
+        int k;
+        if (stm_decoder_array_info(dec, i, &info) != STM_OK)
+            continue;
+        k = snprintf(names + used, sizeof names - used, "%s%s", i ? ", " : "", info.name);
+        used = k > 0 && (size_t)k < sizeof names - used ? used + (size_t)k : sizeof names - 1;
+    }
+    warning("%s holds %lu point/cell arrays (%s%s) that PC2 and OBJ cannot hold: they are not "
+            "written; read them with pystm (Reader.point_data, Reader.cell_data), ParaView or "
+            "pvd2stm",
+            input, (unsigned long)n, names, i < n ? ", ..." : "");
+}
+
 static int open_decode_input(const decode_options *o, decode_job *job)
 {
     stm_status st;
@@ -148,6 +173,7 @@ static int open_decode_input(const decode_options *o, decode_job *job)
                 o->input, (unsigned long long)job->num_frames);
     if (job->num_frames == 0)
         return report(EXIT_DATA, "%s holds no complete frame", o->input);
+    warn_arrays_left(o->input, job->dec);
     if ((rc = choose_frames(o, job)) != 0)
         return rc;
     /* Before any buffer is sized from the header's vertex count. */
