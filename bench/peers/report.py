@@ -203,6 +203,33 @@ def codec_sections(run, w):
     w("")
 
 
+def render_fields(w, path):
+    """The fields section (issue 15) from bench/results/fields.json (bench/fields)."""
+    with open(path) as f:
+        r = json.load(f)
+    w(f"## Field data: {r['data']} ({r['points']} points, {r['cells']} hexahedra, "
+      f"{r['frames']} steps)")
+    w("")
+    w("Every point array of real solver output (CalculiX, `../shared/data/fields/beam`: "
+      "float64 values printed with 6 significant digits), stored on its own, in bits per "
+      "value; the bounds are absolute, 1e-3 and 1e-5 of each array's range, and every "
+      "stored array was decoded and checked (exact ones bit for bit, bounded ones on every "
+      "value). SZ3 and zfp get the better of two layouts ([F, N, C] and [C, F, N]). "
+      "`bench/fields/run.sh` makes this section.")
+    w("")
+    w("| array | exact: libstm | fpzip | zlib -9 | 1e-3: libstm | SZ3 | zfp | libstm/SZ3 | "
+      "1e-5: libstm | SZ3 | zfp | libstm/SZ3 |")
+    w("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for row in r["rows"]:
+        e = row["exact"]
+        cells = [f"{row['array']} ({row['components']})", f"{e['libstm']:.2f}",
+                 f"{e['fpzip']:.2f}", f"{e['zlib']:.2f}"]
+        for b in row["bounded"]:
+            cells += [f"{b['libstm']:.3f}", f"{b['sz3']:.3f}", f"{b['zfp']:.3f}",
+                      f"1/{b['sz3'] / b['libstm']:.1f}"]
+        w("| " + " | ".join(cells) + " |")
+    w("")
+
 def main():
     peers_path, out_md = sys.argv[1], sys.argv[2]
     scale_path = sys.argv[3] if len(sys.argv) > 3 else None
@@ -307,6 +334,10 @@ def main():
           f"Spot check of the result: KG {s['kg_sample']:.4f} % on frames "
           f"{s['sample_frames']} decoded back.")
         w("")
+
+    fields_path = os.path.join(os.path.dirname(peers_path), "fields.json")
+    if os.path.exists(fields_path):
+        render_fields(w, fields_path)
 
     w("## How measured")
     w("")

@@ -561,8 +561,8 @@ STM_API const char *stm_encoder_error_detail(const stm_encoder *enc);
  * or cell data (one tuple per cell), has 1 to STM_ARRAY_MAX_COMPONENTS components of
  * one stm_dtype, and is static (one set of values for the whole file) or time-varying
  * (values at every frame, random access per frame as for positions).  Integer arrays
- * and static arrays are stored exactly; float arrays are stored exactly unless an
- * error bound is set (stm_encoder_set_array_bound), which then holds on every value.
+ * are stored exactly; float arrays, static or not, are stored exactly unless an error
+ * bound is set (stm_encoder_set_array_bound), which then holds on every value.
  *
  *   stm_encoder_set_mesh(enc, ...);
  *   stm_encoder_add_array(enc, "velocity", STM_POINT_DATA, STM_DTYPE_FLOAT64, 3, 0, &v);
