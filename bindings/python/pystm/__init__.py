@@ -15,7 +15,9 @@ compact ``.stm`` stream with controlled error and reads any frame back at once::
 
 Main names: :func:`encode`, :func:`encode_file`, :class:`Encoder` (streaming),
 :func:`open` / :class:`Reader` (random access), :mod:`pystm.metrics`,
-:mod:`pystm.formats`, :func:`parameters`, :class:`ErrorStats`, and the
+:mod:`pystm.formats`, :func:`parameters`, :class:`ErrorStats`, point and cell
+arrays (``encode(..., point_data=..., cell_data=..., bounds=...)``,
+:func:`static`, :class:`ArraySpec`, ``Reader.point_data``, :class:`ArrayStats`), and the
 :class:`STMError` hierarchy (a complete stream that misses a target raises
 :class:`TargetMissedError` unless ``accept_miss=True``).
 C work runs with the GIL released.
@@ -42,6 +44,8 @@ from ._errors import (
     TruncatedError,
     UnsupportedError,
 )
+from ._fields import (ArrayBound, ArrayMap, ArrayReader, ArraySpec, ArrayStats, Static,
+                      static)
 from ._reader import Group, Reader, Segment, open
 from ._stats import ErrorStats
 from . import formats, metrics
@@ -68,6 +72,13 @@ __all__ = [
     "Segment",
     "Group",
     "open",
+    "static",
+    "Static",
+    "ArraySpec",
+    "ArrayStats",
+    "ArrayBound",
+    "ArrayReader",
+    "ArrayMap",
     "formats",
     "metrics",
     "STMError",

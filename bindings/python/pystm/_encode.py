@@ -14,6 +14,9 @@ from . import _blas, _core
 from ._arrays import CellsLike, as_cells, as_frames_keep, as_times
 from ._errors import (BadStateError, InvalidArgumentError, TargetMissedError,
                       TargetMissedWarning)
+from ._fields import DTYPES as _DTYPE_IDS
+from ._fields import (_ASSOC, ArraysLike, ArrayStats, BoundsLike, _Decl, _stats_from,
+                      batch_values, check_static, declare_full, declare_stream)
 from ._stats import ErrorStats
 
 __all__ = ["ParamInfo", "parameters", "Encoder", "Encoded", "encode", "encode_file"]
@@ -107,6 +110,14 @@ class Encoder:
     with ``accept_miss=True`` (here, or given to :meth:`finish`) it issues a
     :class:`pystm.TargetMissedWarning` instead.  :attr:`stats` gives the figures.
 
+    Point and cell arrays (format 1.3) are declared here: ``point_data`` and
+    ``cell_data`` map names to :class:`pystm.ArraySpec` ``(dtype, components)`` for a
+    time-varying array, whose values then come with every :meth:`push`, or to
+    :func:`pystm.static` values ([N, C] or [N]), stored once.  ``bounds`` gives float
+    arrays an error bound (see :func:`encode`; a relative bound ``("rel", x)`` is
+    taken against ``("rel", x, reference_range)`` when given, else against the
+    range of the first batch).  :attr:`array_stats` lists what was stored.
+
     Use as a context manager: leaving the block normally finishes the stream, leaving
     it through an exception abandons it (a partial file is removed)::
 
@@ -125,9 +136,12 @@ class Encoder:
     """
 
     def __init__(self, output: Union[PathLike, BinaryIO], cells: CellsLike,
-                 num_vertices: Optional[int] = None, *, accept_miss: bool = False,
-                 **params: Any) -> None:
+                 num_vertices: Optional[int] = None, *, point_data: ArraysLike = None,
+                 cell_data: ArraysLike = None, bounds: BoundsLike = None,
+                 accept_miss: bool = False, **params: Any) -> None:
         self._params = _resolve_params(params)
+        self._decls: list[_Decl] = declare_stream(point_data, cell_data, bounds)
+        self._array_stats: Optional[tuple[ArrayStats, ...]] = None
         self._accept_miss = bool(accept_miss)
         self._stats: Optional[ErrorStats] = None
         if isinstance(output, (str, bytes, os.PathLike)):
@@ -150,9 +164,11 @@ class Encoder:
 
     @classmethod
     def _to_memory(cls, cells: CellsLike, num_vertices: int, accept_miss: bool = False,
-                   **params: Any) -> "Encoder":
+                   decls: Optional[list[_Decl]] = None, **params: Any) -> "Encoder":
         enc = cls.__new__(cls)
         enc._params = _resolve_params(params)
+        enc._decls = list(decls or [])
+        enc._array_stats = None
         enc._accept_miss = bool(accept_miss)
         enc._stats = None
         enc._path, enc._file = None, None
@@ -170,6 +186,7 @@ class Encoder:
         if num_vertices < 1:
             raise InvalidArgumentError("num_vertices must be at least 1")
         cells = as_cells(self._cells, num_vertices)  # checks ids against V
+        check_static(self._decls, num_vertices, len(cells.offsets) - 1)
         # Under a memory limit: OpenBLAS's buffers mapped first, fewer threads if need be.
         self._params = _blas.threads_for_encoder(self._params, _PARAMS["threads"].id)
         core = _core.Encoder()
@@ -180,6 +197,11 @@ class Encoder:
             core.set_triangles(num_vertices, tris)
         else:
             core.set_mesh(num_vertices, cells.types, cells.offsets, cells.connectivity)
+        for d in self._decls:
+            d.index = core.add_array(d.name, _ASSOC[d.association], _DTYPE_IDS[d.dtype],
+                                     d.components, int(_core.ARRAY_STATIC) if d.static else 0)
+            if not d.bound.exact:
+                core.set_array_bound(d.index, *d.bound)
         # Known before the output is opened: opening writes the header through a
         # file-like's write(), which may already query (or misuse) this encoder.
         self._core = core
@@ -197,6 +219,15 @@ class Encoder:
             # The released core keeps its counts for the queries.
             self._failed = f"opening the output failed: {type(e).__name__}: {e}"
             core.close()
+            raise
+        # Static arrays: once, before the first positions.
+        try:
+            for d in self._decls:
+                if d.static:
+                    assert d.values is not None
+                    core.push_array(d.index, d.values, 1)
+        except BaseException as e:
+            self._failed = f"pushing a static array failed: {type(e).__name__}: {e}"
             raise
 
     @property
@@ -218,12 +249,17 @@ class Encoder:
         :meth:`finish` or :meth:`close` the final count."""
         return 0 if self._core is None else self._core.bytes_written()
 
-    def push(self, frames: npt.ArrayLike, times: Optional[npt.ArrayLike] = None) -> None:
+    def push(self, frames: npt.ArrayLike, times: Optional[npt.ArrayLike] = None, *,
+             point_data: ArraysLike = None, cell_data: ArraysLike = None) -> None:
         """Push one frame [V, 3] or a batch [n, V, 3]: float64 (or wider) frames as
         float64 (``stm_encoder_push_frames_f64``), any other dtype converted once to
         float32 (``stm_encoder_push_frames``); the two may be mixed.  ``times`` (optional, one per frame) must increase strictly over
-        the whole sequence; without it frame f gets time f.  NaN/Inf or a wrong shape
-        raise InvalidArgumentError before anything is kept."""
+        the whole sequence; without it frame f gets time f.  ``point_data`` and
+        ``cell_data`` hold the values of every time-varying array declared to the
+        Encoder for these frames, ``[n, N, C]`` or ``[n, N]`` (for one frame [V, 3],
+        ``[N, C]`` or ``[N]`` too), in the declared dtype; they are pushed before the
+        positions (``stm_encoder_push_array``).  NaN/Inf positions, a wrong shape or
+        a missing, undeclared or mistyped array raise before anything is kept."""
         if self._finished:
             raise BadStateError("push: the encoder is finished or closed", 7)
         if self._failed:
@@ -231,13 +267,25 @@ class Encoder:
         xyz = as_frames_keep(frames, "frames", allow_single=True,
                              num_vertices=self._num_vertices)
         t = as_times(times, xyz.shape[0])
+        batch = batch_values(self._decls, point_data, cell_data, xyz.shape[0], xyz.shape[1],
+                             len(self._cells.offsets) - 1, np.ndim(frames) == 2)
         if self._core is None:
             self._start(xyz.shape[1])
-        self._push(xyz, t)
+        self._push(xyz, t, batch)
 
     def _push(self, xyz: Union[npt.NDArray[np.float32], npt.NDArray[np.float64]],
-              t: Optional[npt.NDArray[np.float64]]) -> None:
+              t: Optional[npt.NDArray[np.float64]],
+              batch: Optional[list[tuple[_Decl, npt.NDArray[Any]]]] = None) -> None:
         assert self._core is not None
+        n = xyz.shape[0]
+        for i, (d, values) in enumerate(batch or []):
+            try:
+                self._core.push_array(d.index, values, n)
+            except BaseException as e:
+                if i:  # earlier arrays hold these frames, the positions do not
+                    self._failed = (f"pushing {d.label} failed after other arrays of the "
+                                    f"batch: {type(e).__name__}: {e}")
+                raise
         if xyz.dtype == np.float64:
             self._core.push_f64(cast(npt.NDArray[np.float64], xyz), t)
         else:
@@ -254,6 +302,26 @@ class Encoder:
         if self._core is None or self._closed:
             raise BadStateError("stats: the encoder has no output open and did not finish", 7)
         return ErrorStats._from_core(self._core.stats())
+
+    @property
+    def array_stats(self) -> tuple[ArrayStats, ...]:
+        """Every declared array with what is stored of it so far
+        (``stm_encoder_array_stats``: bytes, bound, errors), in declaration order;
+        after :meth:`finish`, the whole stream's (also after :meth:`close`)."""
+        if self._array_stats is not None:
+            return self._array_stats
+        if self._core is None or self._closed:
+            if not self._decls:
+                return ()
+            raise BadStateError("array_stats: the encoder has no output open and did not "
+                                "finish", 7)
+        return self._read_array_stats()
+
+    def _read_array_stats(self) -> tuple[ArrayStats, ...]:
+        assert self._core is not None
+        return tuple(_stats_from(self._core.array_stats(d.index), d.name, d.association,
+                                 d.dtype, d.components, d.static, d.bound)
+                     for d in self._decls)
 
     def finish(self, accept_miss: Optional[bool] = None) -> int:
         """Encode the buffered frames, write the index and close the output (renaming
@@ -282,6 +350,7 @@ class Encoder:
         status, detail = self._core.finish()
         self._finished = True
         self._stats = ErrorStats._from_core(self._core.stats())
+        self._array_stats = self._read_array_stats()
         n = self._core.bytes_written()
         if self._file is not None and callable(getattr(self._file, "flush", None)):
             self._file.flush()
@@ -295,6 +364,9 @@ class Encoder:
         summary = stats.describe() if stats is not None else ""
         message = (f"finish: {where} complete and valid, but misses a target "
                    f"({summary}): {detail}")
+        missed_arrays = [a.describe() for a in (self._array_stats or ()) if a.missed]
+        if missed_arrays:
+            message += "; arrays that miss their bound: " + "; ".join(missed_arrays)
         if accept:
             warnings.warn(TargetMissedWarning(message, stats, detail), stacklevel=3)
             return
@@ -372,23 +444,44 @@ def _reference_extent(xyz: Union[npt.NDArray[np.float32], npt.NDArray[np.float64
 
 class Encoded(bytes):
     """The bytes of a ``.stm`` stream made by :func:`encode` (a ``bytes``
-    subclass), with what the encoder achieved in :attr:`stats`."""
+    subclass), with what the encoder achieved in :attr:`stats` and, for every array
+    it stored, in :attr:`arrays`."""
 
     #: The stream's :class:`pystm.ErrorStats` (``stm_encoder_stats`` after finish).
     stats: ErrorStats
+    #: Every array stored, in declaration order (:class:`pystm.ArrayStats`: bytes,
+    #: bound, errors; ``stm_encoder_array_stats``); empty without arrays.
+    arrays: tuple[ArrayStats, ...]
 
-    def __new__(cls, data: bytes, stats: ErrorStats) -> "Encoded":
+    def __new__(cls, data: bytes, stats: ErrorStats,
+                arrays: tuple[ArrayStats, ...] = ()) -> "Encoded":
         self = super().__new__(cls, data)
         self.stats = stats
+        self.arrays = tuple(arrays)
         return self
 
-    def __reduce__(self) -> tuple[type["Encoded"], tuple[bytes, ErrorStats]]:
+    def __reduce__(self) -> tuple[type["Encoded"],
+                                  tuple[bytes, ErrorStats, tuple[ArrayStats, ...]]]:
         """Pickled with its stats (bytes' own reduction would drop them)."""
-        return (Encoded, (bytes(self), self.stats))
+        return (Encoded, (bytes(self), self.stats, self.arrays))
+
+
+def _arrays_of(xyz: Union[npt.NDArray[np.float32], npt.NDArray[np.float64]],
+               cells: CellsLike, point_data: ArraysLike, cell_data: ArraysLike,
+               bounds: BoundsLike) -> list[_Decl]:
+    if point_data is None and cell_data is None:
+        if bounds:
+            raise InvalidArgumentError("bounds given without point_data or cell_data")
+        return []
+    num_cells = len(as_cells(cells, xyz.shape[1]).offsets) - 1
+    return declare_full(point_data, cell_data, bounds, xyz.shape[0], xyz.shape[1],
+                        num_cells)
 
 
 def encode(verts: npt.ArrayLike, cells: CellsLike, times: Optional[npt.ArrayLike] = None,
-           *, accept_miss: bool = False, **params: Any) -> Encoded:
+           *, point_data: ArraysLike = None, cell_data: ArraysLike = None,
+           bounds: BoundsLike = None, accept_miss: bool = False,
+           **params: Any) -> Encoded:
     """Compress an animation to the bytes of a ``.stm`` stream.
 
     ``verts`` is [F, V, 3]: float64 (or wider) stays float64 (pushed with
@@ -408,43 +501,63 @@ def encode(verts: npt.ArrayLike, cells: CellsLike, times: Optional[npt.ArrayLike
     (every coordinate within the bound; relative to the animation's bounding-box
     diagonal, which is recorded as ``reference_extent``) choose otherwise.
 
+    ``point_data`` and ``cell_data`` (format 1.3) map names to arrays: time-varying
+    ``[F, N, C]`` or ``[F, N]`` (N the vertex count, or the cell count for cell
+    data; 1..9 components), or static, wrapped as ``pystm.static(values)``
+    (``[N, C]`` or ``[N]``).  Their dtype is kept (int8..int64, uint8..uint64,
+    float32, float64; any other is TypeError naming the array).  Every array is
+    stored exactly unless ``bounds`` gives a float array a bound: ``{name: x}`` (every
+    value within x), ``{name: ("rel", x)}`` (within x times the array's range over
+    the whole series, declared as its reference range) or ``("rel", x, range)``; a
+    key may be ``("point", name)`` or ``("cell", name)`` where both have the name.
+
     Returns the bytes as :class:`pystm.Encoded`, whose ``.stats`` is what the
-    encoder achieved (:class:`pystm.ErrorStats`).  A complete stream that misses a
+    encoder achieved (:class:`pystm.ErrorStats`) and ``.arrays`` every array
+    stored with its bytes, bound and errors (:class:`pystm.ArrayStats`).  A complete stream that misses a
     promise raises :class:`pystm.TargetMissedError` (its ``.data`` holds the bytes,
     ``.stats`` the figures), or with ``accept_miss=True`` issues a
     :class:`pystm.TargetMissedWarning` and returns the bytes.
     """
     xyz = _whole_animation(verts)
     t = as_times(times, xyz.shape[0])
+    decls = _arrays_of(xyz, cells, point_data, cell_data, bounds)
     params = _reference_extent(xyz, params)
-    enc = Encoder._to_memory(cells, xyz.shape[1], **params)
+    enc = Encoder._to_memory(cells, xyz.shape[1], decls=decls, **params)
     try:
-        enc._push(xyz, t)
+        enc._push(xyz, t, [(d, d.values) for d in decls if not d.static
+                           and d.values is not None])
         _, status, detail = enc._finish_core()
         data = enc._take_bytes()
         stats = enc.stats
         if status == _core.STATUS_TARGET_MISSED:
             enc._missed(detail, bool(accept_miss), data)
-        return Encoded(data, stats)
+        return Encoded(data, stats, enc.array_stats)
     finally:
         enc.close()
 
 
 def encode_file(path: PathLike, verts: npt.ArrayLike, cells: CellsLike,
-                times: Optional[npt.ArrayLike] = None, *, accept_miss: bool = False,
-                **params: Any) -> int:
+                times: Optional[npt.ArrayLike] = None, *, point_data: ArraysLike = None,
+                cell_data: ArraysLike = None, bounds: BoundsLike = None,
+                accept_miss: bool = False, **params: Any) -> int:
     """Compress an animation into the file ``path`` (as :func:`encode`); returns the
     bytes written.  The file appears only when complete (its temporary
     PATH.XXXXXXXX.partial is renamed).  A complete file that misses a promise raises
     :class:`pystm.TargetMissedError` (the file stays, complete and valid; ``.stats``
     says what was missed), or with ``accept_miss=True`` warns
     (:class:`pystm.TargetMissedWarning`).  ``pystm.open(path).stats`` reads the
-    figures back from the file."""
+    figures back from the file, ``pystm.open(path).array_stats`` those of every
+    array stored (``point_data``, ``cell_data`` and ``bounds`` as for :func:`encode`)."""
     xyz = _whole_animation(verts)
     t = as_times(times, xyz.shape[0])
+    decls = _arrays_of(xyz, cells, point_data, cell_data, bounds)
     params = _reference_extent(xyz, params)
-    with Encoder(path, cells, xyz.shape[1], accept_miss=accept_miss, **params) as enc:
-        enc._push(xyz, t)
+    enc = Encoder(path, cells, None, accept_miss=accept_miss, **params)
+    enc._decls = decls  # checked with the values at hand, declared when opened
+    with enc:
+        enc._start(xyz.shape[1])
+        enc._push(xyz, t, [(d, d.values) for d in decls if not d.static
+                           and d.values is not None])
         return enc.finish()
 
 

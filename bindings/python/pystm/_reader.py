@@ -15,6 +15,7 @@ from . import _core
 from ._arrays import Cells
 from ._encode import _PARAMS
 from ._errors import BadStateError
+from ._fields import ArrayMap, ArrayReader, ArrayStats
 from ._stats import ErrorStats
 
 __all__ = ["Group", "Segment", "Reader", "open"]
@@ -93,6 +94,7 @@ class Reader:
         self._segments: Optional[list[Segment]] = None
         self._precision = int(self._dec.input_precision())
         self._f64 = self._precision == 64
+        self._arrays: Optional[list[ArrayReader]] = None
 
     # -- sequence protocol -------------------------------------------------------
     def _check_open(self, what: str) -> None:
@@ -294,6 +296,42 @@ class Reader:
                 out[name] = float(value)
         return out
 
+    # -- arrays (format 1.3) ------------------------------------------------------
+    def _array_list(self) -> list[ArrayReader]:
+        if self._arrays is None:
+            self._arrays = [ArrayReader(self, i, self._dec.array_info(i))
+                            for i in range(int(self._dec.num_arrays()))]
+        return self._arrays
+
+    @property
+    def arrays(self) -> tuple[ArrayReader, ...]:
+        """Every array of the file (point and cell data) in declaration order, as
+        :class:`pystm.ArrayReader` (empty for files before format 1.3)."""
+        self._check_open("arrays")
+        return tuple(self._array_list())
+
+    @property
+    def point_data(self) -> ArrayMap:
+        """The point arrays by name: a mapping of lazy per-frame
+        :class:`pystm.ArrayReader` (``reader.point_data["U"][t]``: frame t's values,
+        [V, C] in the array's dtype)."""
+        self._check_open("point_data")
+        return ArrayMap([a for a in self._array_list() if a.association == "point"])
+
+    @property
+    def cell_data(self) -> ArrayMap:
+        """The cell arrays by name, as :attr:`point_data` ([num_cells, C] per frame)."""
+        self._check_open("cell_data")
+        return ArrayMap([a for a in self._array_list() if a.association == "cell"])
+
+    @property
+    def array_stats(self) -> tuple[ArrayStats, ...]:
+        """What the file records of every array (:class:`pystm.ArrayStats`: bytes,
+        bound, errors; ``stm_decoder_array_stats``, reads every segment's array
+        chunks, decodes none), in declaration order."""
+        self._check_open("array_stats")
+        return tuple(a.stats for a in self._array_list())
+
     @property
     def segments(self) -> list[Segment]:
         """The temporal segments with their groups (each segment's chunk is read and
@@ -346,8 +384,9 @@ class Reader:
     def __repr__(self) -> str:
         if self.closed:
             return "<pystm.Reader closed>"
+        n = len(self._array_list())
         return (f"<pystm.Reader {self._name!r}: {self._num_frames} frames, "
-                f"{self.num_vertices} vertices>")
+                f"{self.num_vertices} vertices" + (f", {n} arrays>" if n else ">"))
 
 
 def open(source: Source) -> Reader:

@@ -15,6 +15,7 @@ MISSED_NAMES: dict[str, int] = {
     "motion": int(_core.MISSED_MOTION),
     "bound": int(_core.MISSED_BOUND),
     "sted": int(_core.MISSED_STED),
+    "array": int(_core.MISSED_ARRAY),
 }
 
 
@@ -38,8 +39,8 @@ class ErrorStats:
         num_frames: frames covered.
         missed: the promises missed, as names: ``"kg"`` (``target_kg``),
             ``"motion"`` (``target_motion``), ``"bound"`` (``max_error`` /
-            ``max_error_rel``), ``"sted"`` (``target_sted``); empty when every one
-            was kept.
+            ``max_error_rel``), ``"sted"`` (``target_sted``), ``"array"`` (an array's
+            bound, see :class:`pystm.ArrayStats`); empty when every one was kept.
         missed_bits: the same as the ``STM_MISSED_*`` bits of stm.h.
         recorded: False for files before format 1.2, which record no figures (the
             others are then NaN or 0).

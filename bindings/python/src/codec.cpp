@@ -88,6 +88,66 @@ inline stm_status read_frames_t(stm_decoder *d, uint64_t first, uint64_t count, 
     return stm_decoder_read_frames_f64(d, first, count, p);
 }
 
+// The numpy dtype of an stm_dtype (native byte order); a null dtype for an unknown one.
+py::dtype numpy_dtype(stm_dtype d)
+{
+    switch (d) {
+    case STM_DTYPE_INT8: return py::dtype::of<int8_t>();
+    case STM_DTYPE_UINT8: return py::dtype::of<uint8_t>();
+    case STM_DTYPE_INT16: return py::dtype::of<int16_t>();
+    case STM_DTYPE_UINT16: return py::dtype::of<uint16_t>();
+    case STM_DTYPE_INT32: return py::dtype::of<int32_t>();
+    case STM_DTYPE_UINT32: return py::dtype::of<uint32_t>();
+    case STM_DTYPE_INT64: return py::dtype::of<int64_t>();
+    case STM_DTYPE_UINT64: return py::dtype::of<uint64_t>();
+    case STM_DTYPE_FLOAT32: return py::dtype::of<float>();
+    case STM_DTYPE_FLOAT64: return py::dtype::of<double>();
+    }
+    return py::dtype();
+}
+
+// A new C-ordered array of an stm_dtype; a failed allocation becomes
+// pystm.OutOfMemoryError naming the shape, its dtype and its size.
+py::array new_typed_array(const char *what, stm_dtype d, std::vector<py::ssize_t> shape)
+{
+    py::dtype dt = numpy_dtype(d);
+    if (!dt)
+        raise_status(STM_ERROR_CORRUPT, what, "the array has an unknown dtype");
+    double bytes = static_cast<double>(stm_dtype_size(d));
+    for (py::ssize_t n : shape)
+        bytes *= static_cast<double>(n);
+    try {
+        return py::array(dt, shape);
+    } catch (py::error_already_set &e) {
+        if (!e.matches(PyExc_MemoryError) && !e.matches(PyExc_ValueError))
+            throw;
+    } catch (const std::bad_alloc &) {
+    }
+    std::string dims;
+    for (py::ssize_t n : shape)
+        dims += (dims.empty() ? "" : ", ") + std::to_string(n);
+    char size[64];
+    snprintf(size, sizeof size, "%.3g GiB", bytes / (1024.0 * 1024.0 * 1024.0));
+    const char *name = stm_dtype_name(d);
+    raise_status(STM_ERROR_OUT_OF_MEMORY, what,
+                 std::string("cannot allocate the ") + (name ? name : "array") + " [" + dims +
+                     "] result (" + size + ")");
+}
+
+// An stm_array_stats as the tuple (bytes, num_values, bound, max_error, rms_error,
+// exact_values, missed) that pystm.ArrayStats is built from.
+const char *dtype_name(stm_dtype d)
+{
+    const char *n = stm_dtype_name(d);
+    return n ? n : "an unknown dtype";
+}
+
+py::tuple array_stats_tuple(const stm_array_stats &s)
+{
+    return py::make_tuple(s.bytes, s.num_values, s.bound, s.max_error, s.rms_error,
+                          s.exact_values, s.missed);
+}
+
 class Encoder {
 public:
     Encoder()
@@ -138,6 +198,7 @@ public:
                   }),
               "set_triangles");
         num_vertices_ = num_vertices;
+        num_cells_ = T;
     }
 
     void set_mesh(uint32_t num_vertices, const std::optional<u8_array> &types,
@@ -154,6 +215,7 @@ public:
                   }),
               "set_mesh");
         num_vertices_ = num_vertices;
+        num_cells_ = num_cells;
     }
 
     void open_file(const std::string &path)
@@ -206,6 +268,88 @@ public:
                           return stm_encoder_push_frames(enc_, xyz.data(), n, tp);
                   }),
               "push_frames");
+    }
+
+    // stm_encoder_add_array; returns the array's index.  The declaration is kept, so
+    // that push_array can check the buffer it hands to C (which reads num_frames x
+    // tuples x components elements from it).
+    uint32_t add_array(const std::string &name, int association, int dtype,
+                       uint32_t components, uint32_t flags)
+    {
+        if (name.find('\0') != std::string::npos)
+            raise_status(STM_ERROR_INVALID_ARGUMENT, "add_array",
+                         "array name '" + name.substr(0, name.find('\0')) +
+                             "...' holds a zero byte");
+        uint32_t index = 0;
+        check(run("add_array",
+                  [&] {
+                      return stm_encoder_add_array(
+                          enc_, name.c_str(), static_cast<stm_association>(association),
+                          static_cast<stm_dtype>(dtype), components, flags, &index);
+                  }),
+              "add_array");
+        if (index >= arrays_.size())
+            arrays_.resize(static_cast<size_t>(index) + 1);
+        arrays_[index] = {static_cast<stm_dtype>(dtype), components,
+                          association == STM_CELL_DATA ? num_cells_ : num_vertices_, name};
+        return index;
+    }
+
+    void set_array_bound(uint32_t index, double max_error, double max_error_rel,
+                         double reference_range)
+    {
+        check(run("set_array_bound",
+                  [&] {
+                      return stm_encoder_set_array_bound(enc_, index, max_error, max_error_rel,
+                                                         reference_range);
+                  }),
+              "set_array_bound");
+    }
+
+    // stm_encoder_push_array: `values` must be C-ordered, in native byte order, of the
+    // array's dtype and hold exactly num_frames x tuples x components elements.
+    void push_array(uint32_t index, const py::array &values, size_t num_frames)
+    {
+        refuse_inside_write("push_array");
+        if (index >= arrays_.size() || arrays_[index].components == 0)
+            raise_status(STM_ERROR_INVALID_ARGUMENT, "push_array",
+                         "no array of index " + std::to_string(index) + " is declared");
+        const array_decl &a = arrays_[index];
+        py::dtype want = numpy_dtype(a.dtype);
+        if (!values.dtype().is(want) &&
+            !(values.dtype().kind() == want.kind() &&
+              values.dtype().itemsize() == want.itemsize() &&
+              values.dtype().attr("isnative").cast<bool>()))
+            throw py::type_error("array '" + a.name + "' holds " +
+                                 std::string(py::str(values.dtype())) + " values, declared " +
+                                 dtype_name(a.dtype));
+        if (!(values.flags() & py::array::c_style))
+            throw py::value_error("array '" + a.name + "': values must be C-contiguous");
+        const double want_n = static_cast<double>(num_frames) * static_cast<double>(a.tuples) *
+                              static_cast<double>(a.components);
+        if (static_cast<double>(values.size()) != want_n)
+            raise_status(STM_ERROR_INVALID_ARGUMENT, "push_array",
+                         "array '" + a.name + "': " + std::to_string(values.size()) +
+                             " values for " + std::to_string(num_frames) + " frame(s) of " +
+                             std::to_string(a.tuples) + " x " + std::to_string(a.components));
+        const void *p = values.data();
+        check(run("push_array",
+                  [&] { return stm_encoder_push_array(enc_, index, p, num_frames); }),
+              "push_array");
+    }
+
+    py::tuple array_stats(uint32_t index)
+    {
+        stm_array_stats s{};
+        if (inside_write()) {
+            stm_status st = stm_encoder_array_stats(enc_, index, &s);
+            if (st != STM_OK)
+                raise_status(st, "array_stats", stm_encoder_error_detail(enc_));
+            return array_stats_tuple(s);
+        }
+        check(run("array_stats", [&] { return stm_encoder_array_stats(enc_, index, &s); }),
+              "array_stats");
+        return array_stats_tuple(s);
     }
 
     // (status, detail): STM_OK, or STM_WARNING_TARGET_MISSED for a complete file that
@@ -393,6 +537,14 @@ private:
     bool python_output_ = false;
     bool reentered_ = false; // a refused call was made from inside write()
     uint32_t num_vertices_ = 0;
+    size_t num_cells_ = 0;
+    struct array_decl {
+        stm_dtype dtype = STM_DTYPE_FLOAT32;
+        uint32_t components = 0;
+        size_t tuples = 0;
+        std::string name;
+    };
+    std::vector<array_decl> arrays_; // by index, as declared
     std::string memory_;
     py::object writer_;
     std::optional<py::error_already_set> pending_;
@@ -613,6 +765,104 @@ public:
         return error_stats_tuple(st);
     }
 
+    // ---- arrays (format 1.3) ----------------------------------------------------
+
+    uint32_t num_arrays()
+    {
+        return query<uint32_t>("num_arrays",
+                               [](stm_decoder *d) { return stm_decoder_num_arrays(d); });
+    }
+
+    // (name, association, dtype, components, flags, max_error, max_error_rel,
+    //  reference_range, num_tuples)
+    py::tuple array_info(uint32_t index)
+    {
+        stm_array_info info{};
+        std::string name;
+        check(run([&] {
+                  stm_status st = stm_decoder_array_info(dec_, index, &info);
+                  if (st == STM_OK)
+                      name = info.name ? info.name : ""; // copied while the stream is locked
+                  return st;
+              }),
+              "array_info");
+        return py::make_tuple(py::bytes(name), static_cast<int>(info.association),
+                              static_cast<int>(info.dtype), info.components, info.flags,
+                              info.max_error, info.max_error_rel, info.reference_range,
+                              info.num_tuples);
+    }
+
+    // The index of the array of that name and association, or None.
+    py::object find_array(const std::string &name, int association)
+    {
+        uint32_t index = 0;
+        call_result r = run([&] {
+            return stm_decoder_find_array(dec_, name.c_str(),
+                                          static_cast<stm_association>(association), &index);
+        });
+        if (r.status == STM_ERROR_INVALID_ARGUMENT)
+            return py::none();
+        check(r, "find_array");
+        return py::int_(index);
+    }
+
+    // Frames [first, first + count) of array `index` as [count, tuples, components] in
+    // the array's dtype.  As for frames, the segments the read covers are checked
+    // before the result (sized from the declaration's tuple count) is allocated.
+    py::array read_array(uint32_t index, uint64_t first, uint64_t count)
+    {
+        const uint64_t range[2] = {first, count};
+        stm_array_info info = checked_array("read_array", index, range, 2, true);
+        py::array out = new_typed_array(
+            "read_array", info.dtype,
+            {static_cast<py::ssize_t>(count), static_cast<py::ssize_t>(info.num_tuples),
+             static_cast<py::ssize_t>(info.components)});
+        if (count == 0)
+            return out;
+        void *p = out.mutable_data();
+        check(run([&] { return stm_decoder_read_array(dec_, index, first, count, p); }),
+              "read_array");
+        return out;
+    }
+
+    // The frames of `indices` (runs of consecutive ones read together).
+    py::array read_array_indices(uint32_t index, const u64_array &indices)
+    {
+        const size_t n = static_cast<size_t>(indices.size());
+        const uint64_t *idx = indices.data();
+        stm_array_info info = checked_array("read_array", index, idx, n, false);
+        py::array out = new_typed_array(
+            "read_array", info.dtype,
+            {static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(info.num_tuples),
+             static_cast<py::ssize_t>(info.components)});
+        const size_t per_frame = static_cast<size_t>(info.num_tuples) * info.components *
+                                 stm_dtype_size(info.dtype);
+        char *p = static_cast<char *>(out.mutable_data());
+        check(run([&] {
+                  size_t i = 0;
+                  while (i < n) {
+                      size_t j = i + 1;
+                      while (j < n && idx[j] == idx[j - 1] + 1)
+                          j++;
+                      stm_status st =
+                          stm_decoder_read_array(dec_, index, idx[i], j - i, p + i * per_frame);
+                      if (st != STM_OK)
+                          return st;
+                      i = j;
+                  }
+                  return STM_OK;
+              }),
+              "read_array");
+        return out;
+    }
+
+    py::tuple array_stats(uint32_t index)
+    {
+        stm_array_stats st{};
+        check(run([&] { return stm_decoder_array_stats(dec_, index, &st); }), "array_stats");
+        return array_stats_tuple(st);
+    }
+
     uint32_t num_vertices()
     {
         return query<uint32_t>("num_vertices",
@@ -620,6 +870,29 @@ public:
     }
 
 private:
+    // The declaration of array `index`, once the segments of the frames to be read are
+    // checked (as checked_vertices does for the positions).
+    stm_array_info checked_array(const char *what, uint32_t index, const uint64_t *frames,
+                                 size_t n, bool is_range)
+    {
+        stm_array_info info{};
+        check(run([&] {
+                  stm_status st = stm_decoder_array_info(dec_, index, &info);
+                  if (st != STM_OK)
+                      return st;
+                  if (is_range)
+                      st = check_frames(frames[0], frames[1]);
+                  else
+                      for (size_t i = 0; i < n && st == STM_OK; i++)
+                          st = check_frames(frames[i], 1);
+                  return st;
+              }),
+              what);
+        if (stm_dtype_size(info.dtype) == 0 || info.components == 0)
+            raise_status(STM_ERROR_CORRUPT, what, "the array's declaration is invalid");
+        return info;
+    }
+
     // The vertex count, once the segments of the frames to be read are checked (see
     // check_segment): `frames` holds n frame indices, or, with `is_range`, the pair
     // (first, count).
@@ -730,6 +1003,13 @@ void bind_codec(py::module_ &m)
         .def("take_bytes", &Encoder::take_bytes)
         .def("bytes_written", &Encoder::bytes_written)
         .def("frames_pushed", &Encoder::frames_pushed)
+        .def("add_array", &Encoder::add_array, py::arg("name"), py::arg("association"),
+             py::arg("dtype"), py::arg("components"), py::arg("flags"))
+        .def("set_array_bound", &Encoder::set_array_bound, py::arg("index"),
+             py::arg("max_error"), py::arg("max_error_rel"), py::arg("reference_range"))
+        .def("push_array", &Encoder::push_array, py::arg("index"), py::arg("values"),
+             py::arg("num_frames"))
+        .def("array_stats", &Encoder::array_stats, py::arg("index"))
         .def("close", &Encoder::close);
 
     py::class_<Decoder>(m, "Decoder", "Private wrapper of stm_decoder; use pystm.open.")
@@ -786,7 +1066,15 @@ void bind_codec(py::module_ &m)
         .def("read_indices_f64", &Decoder::read_indices<double>, py::arg("indices"))
         .def("input_precision", &Decoder::input_precision)
         .def("segment_stats", &Decoder::segment_stats, py::arg("segment"))
-        .def("stats", &Decoder::stats);
+        .def("stats", &Decoder::stats)
+        .def("num_arrays", &Decoder::num_arrays)
+        .def("array_info", &Decoder::array_info, py::arg("index"))
+        .def("find_array", &Decoder::find_array, py::arg("name"), py::arg("association"))
+        .def("read_array", &Decoder::read_array, py::arg("index"), py::arg("first"),
+             py::arg("count"))
+        .def("read_array_indices", &Decoder::read_array_indices, py::arg("index"),
+             py::arg("indices"))
+        .def("array_stats", &Decoder::array_stats, py::arg("index"));
 }
 
 } // namespace pystm

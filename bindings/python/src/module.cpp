@@ -253,6 +253,29 @@ PYBIND11_MODULE(_core, m)
     m.attr("MISSED_MOTION") = STM_MISSED_MOTION;
     m.attr("MISSED_BOUND") = STM_MISSED_BOUND;
     m.attr("MISSED_STED") = STM_MISSED_STED;
+    m.attr("MISSED_ARRAY") = STM_MISSED_ARRAY;
+    m.attr("ARRAY_STATIC") = STM_ARRAY_STATIC;
+    m.attr("ARRAY_MAX_COMPONENTS") = STM_ARRAY_MAX_COMPONENTS;
+    m.attr("ARRAY_MAX_NAME") = STM_ARRAY_MAX_NAME;
+    m.attr("MAX_ARRAYS") = STM_MAX_ARRAYS;
+    m.attr("POINT_DATA") = static_cast<int>(STM_POINT_DATA);
+    m.attr("CELL_DATA") = static_cast<int>(STM_CELL_DATA);
+    m.def(
+        "dtype_table",
+        [] {
+            // stm_dtype number -> (name, element bytes), from the linked library.
+            py::dict out;
+            for (int d = 1; d < 64; d++) {
+                size_t size = stm_dtype_size(static_cast<stm_dtype>(d));
+                if (size == 0)
+                    continue;
+                const char *name = stm_dtype_name(static_cast<stm_dtype>(d));
+                out[py::int_(d)] = py::make_tuple(name ? py::object(py::str(name)) : py::none(),
+                                                  size);
+            }
+            return out;
+        },
+        "The array dtypes of stm.h: {stm_dtype number: (name or None, element bytes)}.");
     m.def("bbox_diagonal", &bbox_diagonal, py::arg("frames"),
           "Bounding-box diagonal of every point of every frame (stm_metric_bbox_diagonal).");
 
