@@ -6,6 +6,8 @@ libstm .stm animation, and back.
                         [--mode long|adaptive|fixed] [--target-kg X] [--target-motion X]
                         [--target-sted X] [--max-error E] [--max-error-rel X]
                         [--omega 0.999] [--quant-bits N] [--block N] [--groups N]
+                        [--array-error-rel X] [--array-bound NAME=REL]
+                        [--drop-arrays NAME,...] [--drop-all-arrays]
                         [--accept-miss] [--json]
     pvpython pvd2stm.py anim.stm back.pvd [--reference series.pvd] [--json]
 
@@ -24,12 +26,26 @@ diagonal of the whole series, as `stm encode` and pystm.encode do, and declared 
 the reference extent; the report gives that diagonal.  --omega and --quant-bits
 apply to the paper codecs (--codec paper|quantized).
 
+Every point and cell array of the series is stored (format 1.3) in its own type:
+stored once (static) when it is identical in every step, else at every step, exactly
+by default.  --array-error-rel X stores every time-varying float array within X
+times its range over the whole series (the range is declared to libstm as the
+array's reference range); --array-bound NAME=REL sets one array's (0: exact).
+Integer and static arrays are always exact.  An array that cannot be stored
+(strings, bits, more than 9 components, a component count or type that changes
+between steps, an array missing from some steps) is refused, naming it, unless
+--drop-arrays NAME,... or --drop-all-arrays leaves it out.  The report lists every
+array stored with its bound, bytes and the largest and RMS errors libstm measured,
+and the ratio counts what was stored (positions, times, cells and arrays).
+
 When the file is complete but misses a target (KG, motion, STED or the bound:
 libstm's STM_WARNING_TARGET_MISSED), pvd2stm says which, keeps the complete file and
 exits with status 3, unless --accept-miss is given (then it warns and exits 0).
 
 .stm -> .pvd reads the file with the STMReader plugin and writes one zlib-compressed
-.vtu per frame (as ParaView writes them) into a folder next to the .pvd; it reports
+.vtu per frame (as ParaView writes them) into a folder next to the .pvd, with the
+file's arrays as pystm reads them (their own dtype; they replace any array of the
+same name the plugin gives); it reports
 the file's recorded figures, and with --reference also the errors against the
 original series (pystm.metrics).
 
@@ -170,41 +186,136 @@ def same_cells(a, b):
 #: Arrays that are not the user's data: the reader's own group labels, VTK's ghosts.
 NOT_DATA = ("stm_group", "vtkGhostType")
 
+#: numpy dtypes a .stm array holds (stm_dtype of stm.h).
+STORABLE = ("int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64",
+            "float32", "float64")
+MAX_COMPONENTS = 9
 
-def data_arrays(data):
-    """The point and cell arrays of a vtkDataSet: {(association, name): description}."""
-    found = {}
+
+def describe_array(assoc, a):
+    comps = a.GetNumberOfComponents()
+    return "%s array %s (%s, %d component%s)" % (
+        assoc, a.GetName() or "(unnamed)", a.GetDataTypeAsString(), comps,
+        "" if comps == 1 else "s")
+
+
+def gather_arrays(data, step, store):
+    """Adds the point and cell arrays of one time step to `store`:
+    {(association, name): {"desc", "steps": {step: numpy values or None}, "problem"}}.
+    Arrays numpy cannot hold as numbers (strings, bits, variants) get a problem."""
+    from vtkmodules.util import numpy_support
+    from vtkmodules.vtkCommonCore import vtkBitArray, vtkDataArray
     for assoc, fd in (("point", data.GetPointData()), ("cell", data.GetCellData())):
         for i in range(fd.GetNumberOfArrays()):
             a = fd.GetAbstractArray(i)
             name = a.GetName() or "(unnamed)"
             if name in NOT_DATA:
                 continue
-            comps = a.GetNumberOfComponents()
-            found[(assoc, name)] = "%s array %s (%s, %d component%s)" % (
-                assoc, name, a.GetDataTypeAsString(), comps, "" if comps == 1 else "s")
-    return found
+            e = store.setdefault((assoc, name), {"desc": describe_array(assoc, a),
+                                                 "steps": {}, "problem": None})
+            if isinstance(a, vtkBitArray):
+                e["problem"] = "a bit array (vtkBitArray): store it as unsigned char"
+                e["steps"][step] = None
+            elif not isinstance(a, vtkDataArray):
+                e["problem"] = "a %s: only numbers can be stored" % a.GetClassName()
+                e["steps"][step] = None
+            else:
+                v = numpy_support.vtk_to_numpy(a).copy()
+                e["steps"][step] = v.reshape(v.shape[0], -1) if v.ndim > 1 else v
 
 
-def check_arrays(found, step, t, what, drop):
-    """Refuses arrays a .stm file of this version cannot hold unless `drop` names them
-    ("*" for every one): nothing is dropped in silence."""
-    kept = [d for (assoc, name), d in sorted(found.items())
-            if drop != "*" and name not in drop]
-    if kept:
-        fail("%s: time step %d (t = %g) has %s; a .stm file of this version stores "
-             "positions, cells and times only: pass --drop-arrays %s (or "
-             "--drop-all-arrays) to convert without them"
-             % (what, step, t, ", ".join(kept),
-                ",".join(sorted({n for (_, n) in found}))))
+def settle_arrays(store, num_steps, what, drop):
+    """The arrays to store, from what gather_arrays collected over every step, as
+    (stored, dropped): stored a list of {"association", "name", "desc", "values"
+    ([F, N] or [F, N, C], or one step's for a static one), "static"}; dropped the
+    descriptions of the arrays `drop` names ("*": all).  An array that cannot be
+    stored and is not dropped is refused, naming it: nothing is left out in silence."""
+    stored, dropped, problems = [], [], []
+    for (assoc, name), e in sorted(store.items()):
+        if drop == "*" or name in drop:
+            dropped.append(e["desc"])
+            continue
+        steps = e["steps"]
+        if e["problem"]:
+            problems.append("%s is %s" % (e["desc"], e["problem"]))
+            continue
+        if len(steps) < num_steps:
+            missing = [i for i in range(num_steps) if i not in steps]
+            problems.append("%s is missing from time step%s %s (present in %d of %d)"
+                            % (e["desc"], "s" if len(missing) > 1 else "",
+                               ", ".join(str(i) for i in missing[:5]) +
+                               (", ..." if len(missing) > 5 else ""), len(steps), num_steps))
+            continue
+        shapes = {i: v.shape[1:] for i, v in steps.items()}
+        first = shapes[0]
+        other = next((i for i in range(num_steps) if shapes[i] != first), None)
+        if other is not None:
+            c0 = first[0] if first else 1
+            c1 = shapes[other][0] if shapes[other] else 1
+            problems.append("%s has %d component%s at time step 0 and %d at time step %d"
+                            % (e["desc"], c0, "" if c0 == 1 else "s", c1, other))
+            continue
+        dtypes = {i: v.dtype for i, v in steps.items()}
+        other = next((i for i in range(num_steps) if dtypes[i] != dtypes[0]), None)
+        if other is not None:
+            problems.append("%s is %s at time step 0 and %s at time step %d"
+                            % (e["desc"], dtypes[0], dtypes[other], other))
+            continue
+        if dtypes[0].name not in STORABLE:
+            problems.append("%s has the type %s, which a .stm file does not store"
+                            % (e["desc"], dtypes[0]))
+            continue
+        comps = first[0] if first else 1
+        if comps > MAX_COMPONENTS:
+            problems.append("%s has %d components; a .stm array has at most %d"
+                            % (e["desc"], comps, MAX_COMPONENTS))
+            continue
+        values = np.stack([steps[i] for i in range(num_steps)])
+        equal_nan = values.dtype.kind == "f"
+        static = all(np.array_equal(values[i], values[0], equal_nan=equal_nan)
+                     for i in range(1, num_steps))
+        stored.append({"association": assoc, "name": name, "desc": e["desc"],
+                       "values": values[0] if static else values, "static": static})
+    if problems:
+        names = sorted({n for (_, n), e in store.items() if drop != "*" and n not in drop
+                        and any(p.startswith(e["desc"]) for p in problems)})
+        fail("%s: %s cannot be stored in a .stm file; pass --drop-arrays %s (or "
+             "--drop-all-arrays) to convert without %s"
+             % (what, "; ".join(problems), ",".join(names),
+                "it" if len(problems) == 1 else "them"))
+    return stored, dropped
 
 
-def point_frames(proxy, what, with_cells=False, drop=None, dropped=None):
+def array_range(values):
+    """Largest minus smallest finite value over every component and step."""
+    finite = values[np.isfinite(values)]
+    return float(finite.max().astype(np.float64) - finite.min().astype(np.float64)) \
+        if finite.size else 0.0
+
+
+def parse_array_bounds(specs):
+    """--array-bound NAME=REL (repeatable, or comma-separated) as {name: rel}."""
+    out = {}
+    for spec in specs or []:
+        for item in filter(None, spec.split(",")):
+            name, sep, value = item.rpartition("=")
+            try:
+                rel = float(value)
+            except ValueError:
+                rel = -1
+            if not sep or not name or not (0 <= rel <= 1) or not math.isfinite(rel):
+                fail("--array-bound %s: expected NAME=REL with REL in [0, 1] (0: exact)"
+                     % item, 2)
+            out[name] = rel
+    return out
+
+
+def point_frames(proxy, what, with_cells=False, arrays=None):
     """Points of every time step of a reader proxy: times and an array [F, V, 3] in
     the points' own precision (float64 for double VTK points, else float32); with
     `with_cells`, also the cells of step 0, checked to be the same at every step.
-    With `drop` (a set of names, or "*"), point and cell arrays are checked at every
-    step: those not named are refused, those named are collected in `dropped`."""
+    With `arrays` (a dict), the point and cell arrays of every step are gathered into
+    it (gather_arrays; settle_arrays decides what is stored)."""
     from vtkmodules.util import numpy_support
     from vtkmodules.vtkCommonDataModel import vtkPointSet
     times = timestep_values(proxy) or [0.0]
@@ -220,11 +331,8 @@ def point_frames(proxy, what, with_cells=False, drop=None, dropped=None):
                                                if data.IsA("vtkCompositeDataSet") else ""))
         if data.GetNumberOfPoints() == 0:
             fail("%s: time %g has no points" % (what, t))
-        if drop is not None:
-            found = data_arrays(data)
-            check_arrays(found, step, t, what, drop)
-            if dropped is not None:
-                dropped.update(found)
+        if arrays is not None:
+            gather_arrays(data, step, arrays)
         xyz = numpy_support.vtk_to_numpy(data.GetPoints().GetData())
         xyz = xyz.astype(np.float64 if xyz.dtype == np.float64 else np.float32)
         if frames and xyz.shape != frames[0].shape:
@@ -269,14 +377,17 @@ def encode(args):
     pystm = import_pystm(args.pystm)
     src = open_pvd(args.input)
     drop = "*" if args.drop_all_arrays else set(filter(None, args.drop_arrays.split(",")))
-    dropped = {}
+    gathered = {}
     times, original, (types, offsets, conn) = point_frames(src, args.input, with_cells=True,
-                                                           drop=drop, dropped=dropped)
+                                                           arrays=gathered)
     Delete(src)
-    unknown = sorted(drop - {n for (_, n) in dropped}) if drop != "*" else []
+    unknown = sorted(drop - {n for (_, n) in gathered}) if drop != "*" else []
     if unknown:
         fail("%s: --drop-arrays names %s, which no time step has" % (args.input,
                                                                      ", ".join(unknown)))
+    stored, dropped = settle_arrays(gathered, len(times), args.input, drop)
+    del gathered
+    point_data, cell_data, bounds = array_declarations(stored, args)
     # As the stm tool and pystm.encode do: a relative bound is taken against the whole
     # series' diagonal (every frame is loaded anyway), declared to libstm as the
     # reference extent and recorded in the file with max_error_rel.
@@ -290,8 +401,15 @@ def encode(args):
     missed = None
     try:
         with pystm.Encoder(args.output, pystm.Cells(types, offsets, conn),
-                           original.shape[1], **params) as enc:
-            enc.push(original, np.asarray(times, np.float64))
+                           original.shape[1], point_data=point_data, cell_data=cell_data,
+                           bounds=bounds, **params) as enc:
+            # Every time-varying array's frames with the positions of the same frames.
+            batch = {"point": {}, "cell": {}}
+            for a in stored:
+                if not a["static"]:
+                    batch[a["association"]][a["name"]] = a["values"]
+            enc.push(original, np.asarray(times, np.float64), point_data=batch["point"],
+                     cell_data=batch["cell"])
     except pystm.TargetMissedError as e:
         missed = e  # the file is complete: reported below
     except (pystm.STMError, ValueError, TypeError) as e:
@@ -301,13 +419,21 @@ def encode(args):
     with pystm.open(args.output) as reader:
         stats = reader.stats
         precision = reader.input_precision
+        array_stats = reader.array_stats
     report = {"input": args.input, "output": args.output, "frames": len(times),
               "vertices": int(original.shape[1]), "input_bytes": series_bytes(args.input),
               "output_bytes": os.path.getsize(args.output),
-              # What the file holds, raw: positions in their precision, times, cells.
+              # What the file holds, raw: positions in their precision, times, cells
+              # and every array stored (a static one once).
               "stored_raw_bytes": int(original.nbytes + 8 * len(times) + types.nbytes +
-                                      4 * (offsets.size + conn.size)),
-              "dropped_arrays": [d for _, d in sorted(dropped.items())],
+                                      4 * (offsets.size + conn.size) +
+                                      sum(a["values"].nbytes for a in stored)),
+              "positions_raw_bytes": int(original.nbytes),
+              "arrays_raw_bytes": int(sum(a["values"].nbytes for a in stored)),
+              "arrays": [array_report(a, st) for a, st in zip(stored, array_stats)],
+              "arrays_bytes": int(sum(st.bytes for st in array_stats)),
+              "array_error_rel": args.array_error_rel,
+              "dropped_arrays": dropped,
               "points_dtype": str(original.dtype), "input_precision": precision,
               "diagonal": diag, "codec": args.codec,
               "mode": args.mode, "target_kg": args.target_kg,
@@ -319,6 +445,50 @@ def encode(args):
     if missed is not None:
         report["target_missed"] = missed.detail
     return report
+
+
+def array_declarations(stored, args):
+    """point_data, cell_data and bounds for pystm.Encoder: a time-varying array as a
+    pystm.ArraySpec (its values pushed with the positions), a static one (the same in
+    every step) as pystm.static(values), stored once.  Every array is exact unless
+    --array-error-rel or --array-bound gives a float array a relative bound, which is
+    declared with the array's range over the whole series as its reference range."""
+    import pystm
+    overrides = parse_array_bounds(args.array_bound)
+    names = {a["name"] for a in stored}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        fail("%s: --array-bound names %s, which is not an array stored"
+             % (args.input, ", ".join(unknown)), 2)
+    decl = {"point": {}, "cell": {}}
+    bounds = {}
+    for a in stored:
+        v = a["values"]
+        comps = 1 if v.ndim == (1 if a["static"] else 2) else v.shape[-1]
+        decl[a["association"]][a["name"]] = (pystm.static(v) if a["static"] else
+                                             pystm.ArraySpec(v.dtype, comps))
+        rel = overrides.get(a["name"], args.array_error_rel)
+        if a["name"] in overrides and v.dtype.kind != "f" and rel:
+            fail("%s: --array-bound %s: %s is stored exactly (only float arrays take a "
+                 "bound)" % (args.input, a["name"], a["desc"]), 2)
+        a["rel"] = rel if v.dtype.kind == "f" and not a["static"] else 0.0
+        a["range"] = array_range(v) if v.dtype.kind == "f" else None
+        if a["rel"]:
+            bounds[(a["association"], a["name"])] = ("rel", a["rel"], a["range"])
+    return decl["point"], decl["cell"], bounds
+
+
+def array_report(a, st):
+    """One stored array in the report: what it is, its bound, bytes and errors (as
+    the file records them, pystm.ArrayStats)."""
+    v = a["values"]
+    return {"association": a["association"], "name": a["name"], "dtype": str(v.dtype),
+            "components": 1 if v.ndim == (1 if a["static"] else 2) else int(v.shape[-1]),
+            "static": a["static"], "bytes": st.bytes, "raw_bytes": int(v.nbytes),
+            "bits_per_value": st.bits_per_value, "bound": st.bound,
+            "max_error_rel": a["rel"], "reference_range": a["range"],
+            "max_error": st.max_error, "rms_error": st.rms_error,
+            "exact_values": st.exact_values, "missed": st.missed}
 
 
 def write_vtk_xml(data, path):
@@ -360,7 +530,8 @@ def decode(args):
     # gives float32 points): its points replace the reader's, in the same order.
     reader = pystm.open(args.input)
     wide = reader.input_precision == 64
-    if wide and len(reader) != len(times):
+    arrays = reader.arrays
+    if (wide or arrays) and len(reader) != len(times):
         fail("%s: the plugin reads %d time steps, pystm %d frames"
              % (args.input, len(times), len(reader)))
     files, frames = [], []
@@ -374,6 +545,19 @@ def decode(args):
             copy = data.NewInstance()
             copy.ShallowCopy(data)
             copy.SetPoints(pts)
+            data = copy
+        if arrays:
+            # The arrays as pystm reads them, in their own dtype (replacing any the
+            # plugin's reader gives under the same name).
+            copy = data.NewInstance()
+            copy.ShallowCopy(data)
+            for arr in arrays:
+                fd = copy.GetPointData() if arr.association == "point" else copy.GetCellData()
+                values = np.ascontiguousarray(arr[i])
+                va = numpy_support.numpy_to_vtk(values, deep=1)
+                va.SetName(arr.name)
+                fd.RemoveArray(arr.name)
+                fd.AddArray(va)
             data = copy
         rel = "%s/%s_%06d.vtu" % (stem, stem, i)
         write_vtk_xml(data, os.path.join(os.path.dirname(os.path.abspath(args.output)), rel))
@@ -389,6 +573,11 @@ def decode(args):
     with pystm.open(args.input) as reader:
         out.update(stats_report(reader.stats))
         out["input_precision"] = reader.input_precision
+        out["arrays"] = [{"association": st.association, "name": st.name,
+                          "dtype": st.dtype, "components": st.components,
+                          "static": st.static, "bytes": st.bytes, "bound": st.bound,
+                          "max_error": st.max_error, "rms_error": st.rms_error}
+                         for st in reader.array_stats]
     if args.reference:
         ref = open_pvd(args.reference)
         _, original = point_frames(ref, args.reference)
@@ -442,10 +631,17 @@ def main(argv=None):
     p.add_argument("--pystm", help="site-packages folder or virtual environment of pystm")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--drop-arrays", default="", metavar="NAME[,NAME...]",
-                   help="convert without these point/cell arrays (this version stores "
-                        "positions, cells and times only; any other array is refused)")
+                   help="convert without these point/cell arrays (every other array is "
+                        "stored; one that cannot be is refused, naming it)")
     p.add_argument("--drop-all-arrays", action="store_true",
                    help="convert without any point or cell array")
+    p.add_argument("--array-error-rel", type=float, default=0.0, metavar="X",
+                   help="store every time-varying float array within X times its range "
+                        "over the whole series (0 = exact, the default; integer and "
+                        "static arrays are always exact)")
+    p.add_argument("--array-bound", action="append", metavar="NAME=REL",
+                   help="the relative bound of one float array, overriding "
+                        "--array-error-rel (0 = exact); repeatable")
     args = p.parse_args(argv)
 
     src_ext = os.path.splitext(args.input)[1].lower()
@@ -484,9 +680,11 @@ def print_report(report):
     print("%s -> %s: %d frames" % (report["input"], report["output"], report["frames"]))
     if "stored_raw_bytes" in report:
         # The ratio counts what was stored (issue 15: it counted dropped arrays too).
-        print("size: %d bytes of positions, times and cells (raw) -> %d bytes (ratio "
+        print("size: %d bytes of positions, times, cells%s (raw) -> %d bytes (ratio "
               "%.2f); the series takes %d bytes"
-              % (report["stored_raw_bytes"], report["output_bytes"],
+              % (report["stored_raw_bytes"],
+                 " and %d arrays" % len(report["arrays"]) if report.get("arrays") else "",
+                 report["output_bytes"],
                  report["stored_raw_bytes"] / max(report["output_bytes"], 1),
                  report["input_bytes"]))
     else:
@@ -495,6 +693,19 @@ def print_report(report):
                  report["input_bytes"] / max(report["output_bytes"], 1)))
     if report.get("dropped_arrays"):
         print("dropped (asked for): " + "; ".join(report["dropped_arrays"]))
+    for a in report.get("arrays", []):
+        kind = "static" if a["static"] else "time-varying"
+        if a.get("bound"):
+            how = ("bound %.4g (%g of its range %.6g), max error %.4g, rms %.4g"
+                   % (a["bound"], a["max_error_rel"], a["reference_range"], a["max_error"],
+                      a["rms_error"]) if a.get("max_error_rel")
+                   else "bound %.4g, max error %.4g, rms %.4g"
+                   % (a["bound"], a["max_error"], a["rms_error"]))
+        else:
+            how = "exact"
+        print("stored: %s array %s (%s x%d, %s): %d bytes%s, %s"
+              % (a["association"], a["name"], a["dtype"], a["components"], kind, a["bytes"],
+                 " of %d raw" % a["raw_bytes"] if "raw_bytes" in a else "", how))
     if "codec" in report:
         print("codec %s, mode %s, --target-kg %g, --target-motion %g, --target-sted %g, "
               "--max-error %g, --max-error-rel %g, --omega %g, --quant-bits %d, --block %d, "
