@@ -20,7 +20,9 @@ def test_default_is_codec_3_at_kg_half_percent(bone: tuple[np.ndarray, np.ndarra
     verts, faces = bone
     reader = pystm.open(pystm.encode(verts, faces))
     assert [s.codec for s in reader.segments] == [3]
-    assert reader.format_version == pystm.FORMAT_VERSION == (1, 2)
+    # A file without arrays stays format 1.2 (files with arrays are 1.3, the newest
+    # version, pystm.FORMAT_VERSION; test_fields.py).
+    assert reader.format_version == (1, 2) and pystm.FORMAT_VERSION == (1, 3)
     kg = pystm.metrics.kg_error(verts, reader[:])
     assert 0.4 < kg <= 0.5 * (1 + 1e-4)
 

@@ -207,7 +207,7 @@ def _items(arrays: ArraysLike, what: str) -> list[tuple[str, Any]]:
         pairs = list(arrays.items())
     else:
         try:
-            pairs = [tuple(p) for p in arrays]  # type: ignore[union-attr]
+            pairs = [cast(tuple[str, Any], tuple(p)) for p in arrays]
         except TypeError:
             raise TypeError(f"{what} must be a mapping from names to arrays, or a "
                             f"sequence of (name, array) pairs") from None
@@ -245,7 +245,7 @@ def _dtype_of(values: Any, label: str) -> np.dtype[Any]:
             hint = " (strings and objects cannot be stored)"
         raise TypeError(f"{label}: dtype {dt} cannot be stored; an array holds int8..int64, "
                         f"uint8..uint64, float32 or float64 values{hint}")
-    return native
+    return cast("np.dtype[Any]", native)
 
 
 def _as_values(values: Any, label: str, dtype: Optional[np.dtype[Any]] = None
@@ -615,8 +615,8 @@ class ArrayReader:
             start, stop, step = index.indices(n)
             if step == 1:
                 return self._shaped(dec.read_array(self._index, start, max(0, stop - start)))
-            idx = np.arange(start, stop, step, dtype=np.uint64)
-            return self._shaped(dec.read_array_indices(self._index, idx))
+            steps = np.arange(start, stop, step, dtype=np.uint64)
+            return self._shaped(dec.read_array_indices(self._index, steps))
         if isinstance(index, tuple):
             raise TypeError("a[t, v]: multi-axis indexing is not supported; select frames, "
                             "then index the returned array (a[t][v])")
