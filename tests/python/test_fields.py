@@ -188,7 +188,7 @@ def test_indexing_like_the_reader() -> None:
         a[0, 1]
     with pytest.raises(ValueError, match="time-varying"):
         a.values
-    with pytest.raises(KeyError, match="'u', 's'"):
+    with pytest.raises(KeyError, match="the arrays are: u, s"):
         r.point_data["nope"]
     assert len(r.cell_data) == 0 and [x.name for x in r.arrays] == ["u", "s"]
     r.close()

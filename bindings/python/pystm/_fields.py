@@ -295,6 +295,8 @@ def _varying_values(values: Any, label: str, frames: int, tuples: int,
     per = "vertex" if label.startswith("point") else "cell"
     if single and arr.ndim in (1, 2) and shape[0] == tuples:
         arr = arr.reshape((1,) + arr.shape)
+        if arr.ndim == 2:
+            arr = arr.reshape(arr.shape + (1,))
     if arr.ndim == 2:
         if shape == [frames, tuples]:
             arr = arr.reshape(frames, tuples, 1)
