@@ -419,7 +419,7 @@ def encode(args):
     with pystm.open(args.output) as reader:
         stats = reader.stats
         precision = reader.input_precision
-        array_stats = reader.array_stats
+        array_stats = {(st.association, st.name): st for st in reader.array_stats}
     report = {"input": args.input, "output": args.output, "frames": len(times),
               "vertices": int(original.shape[1]), "input_bytes": series_bytes(args.input),
               "output_bytes": os.path.getsize(args.output),
@@ -430,8 +430,10 @@ def encode(args):
                                       sum(a["values"].nbytes for a in stored)),
               "positions_raw_bytes": int(original.nbytes),
               "arrays_raw_bytes": int(sum(a["values"].nbytes for a in stored)),
-              "arrays": [array_report(a, st) for a, st in zip(stored, array_stats)],
-              "arrays_bytes": int(sum(st.bytes for st in array_stats)),
+              # Matched by association and name: the file's order is its declaration's.
+              "arrays": [array_report(a, array_stats[(a["association"], a["name"])])
+                         for a in stored],
+              "arrays_bytes": int(sum(st.bytes for st in array_stats.values())),
               "array_error_rel": args.array_error_rel,
               "dropped_arrays": dropped,
               "points_dtype": str(original.dtype), "input_precision": precision,
@@ -703,8 +705,9 @@ def print_report(report):
                    % (a["bound"], a["max_error"], a["rms_error"]))
         else:
             how = "exact"
-        print("stored: %s array %s (%s x%d, %s): %d bytes%s, %s"
-              % (a["association"], a["name"], a["dtype"], a["components"], kind, a["bytes"],
+        print("%s: %s array %s (%s x%d, %s): %d bytes%s, %s"
+              % ("stored" if "raw_bytes" in a else "in the file", a["association"],
+                 a["name"], a["dtype"], a["components"], kind, a["bytes"],
                  " of %d raw" % a["raw_bytes"] if "raw_bytes" in a else "", how))
     if "codec" in report:
         print("codec %s, mode %s, --target-kg %g, --target-motion %g, --target-sted %g, "

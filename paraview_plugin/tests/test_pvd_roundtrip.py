@@ -262,43 +262,248 @@ def voxel_cells(a):
           "quadratic: a quadratic tetrahedron is refused by name (%s)" % res.stderr[-200:])
 
 
+def read_arrays(a, pvd):
+    """Every point and cell array of every step of a .pvd, as ParaView's PVD reader
+    gives them: {(association, name): [F, N] or [F, N, C]}, and the times."""
+    src = PVDReader(FileName=pvd)
+    gathered = {}
+    times, _ = pvd2stm.point_frames(src, pvd, arrays=gathered)
+    Delete(src)
+    out = {}
+    for key, e in gathered.items():
+        if key[1] == "stm_group":
+            continue
+        out[key] = np.stack([e["steps"][i] for i in range(len(times))])
+    return out
+
+
+def value_range(v):
+    f = v[np.isfinite(v)].astype(np.float64)
+    return float(f.max() - f.min())
+
+
 def field_arrays(a):
-    """Real solver output with point arrays: refused, naming them, unless dropped."""
+    """Real solver output (the beam's six float64 point arrays): every array stored,
+    exactly by default (back bit for bit in .stm -> .pvd), within --array-error-rel of
+    its range over the whole series on every value when bounded (--array-bound for
+    one), the report giving each array's bound, bytes and measured error; dropping
+    named arrays and refusing unknown names still work."""
     pvd = os.path.join(a.data, "fields", "beam", "beam.pvd")
     if not os.path.isfile(pvd):
         print("skip fields: no shared data")
         return
-    stm = os.path.join(a.tmp, "beam.stm")
-    if os.path.exists(stm):
-        os.remove(stm)
-    res = run_pvd2stm(a, pvd, stm)
-    check(res.returncode != 0, "fields: pvd2stm refuses a series with point arrays")
-    check("point array U (double, 3 components)" in res.stderr and
-          "point array VELO" in res.stderr and "--drop-arrays" in res.stderr,
-          "fields: the refusal names the arrays and the option (%s)" % res.stderr[-300:])
-    check(not os.path.exists(stm) and not glob.glob(stm + "*.partial"),
-          "fields: no output file left")
+    original = read_arrays(a, pvd)
+    names = sorted(n for (_, n) in original)
+    check(names == ["E", "ERROR", "RF", "S", "U", "VELO"], "fields: the beam has %s" % names)
+    array_bytes = {}
+    for tag, args, rel in (("exact", [], {}),
+                           ("bounded", ["--array-error-rel", "1e-3", "--array-bound", "ERROR=1e-5"],
+                            dict({n: 1e-3 for n in names}, ERROR=1e-5))):
+        stm = os.path.join(a.tmp, "beam_%s.stm" % tag)
+        back = os.path.join(a.tmp, "beam_%s_back.pvd" % tag)
+        res = run_pvd2stm(a, pvd, stm, *args)
+        check(res.returncode == 0, "fields %s: pvd2stm stores the arrays %s" % (tag, res.stderr[-400:]))
+        if res.returncode:
+            continue
+        report = json.loads(res.stdout[res.stdout.index("{"):])
+        listed = {(x["association"], x["name"]): x for x in report["arrays"]}
+        check(set(listed) == set(original) and report["dropped_arrays"] == [],
+              "fields %s: the report lists every array stored (%s)" % (tag, sorted(listed)))
+        raw = sum(v.nbytes for v in original.values())
+        cells = 2880 + 4 * (2881 + 8 * 2880)  # 2880 hexahedra: types, offsets, ids
+        check(report["arrays_raw_bytes"] == raw and report["positions_raw_bytes"] ==
+              40 * 3969 * 3 * 8 and report["stored_raw_bytes"] ==
+              report["positions_raw_bytes"] + raw + 8 * report["frames"] + cells,
+              "fields %s: the ratio counts positions, times, cells and arrays (%d raw bytes "
+              "of arrays, %d in all)" % (tag, raw, report["stored_raw_bytes"]))
+        array_bytes[tag] = sum(x["bytes"] for x in report["arrays"])
+        check(sum(x["bytes"] for x in report["arrays"]) < report["output_bytes"],
+              "fields %s: the arrays' bytes are part of the file's" % tag)
+        res = run_pvd2stm(a, stm, back)
+        check(res.returncode == 0, "fields %s: .stm -> .pvd succeeds %s" % (tag, res.stderr[-400:]))
+        if res.returncode:
+            continue
+        again = read_arrays(a, back)
+        check(set(again) == set(original), "fields %s: every array comes back (%s)"
+              % (tag, sorted(again)))
+        for key, want in sorted(original.items()):
+            got = again.get(key)
+            entry = listed.get(key, {})
+            if got is None or got.shape != want.shape or got.dtype != want.dtype:
+                check(False, "fields %s: %s back as %s %s (want %s %s)"
+                      % (tag, key[1], None if got is None else got.dtype,
+                         None if got is None else got.shape, want.dtype, want.shape))
+                continue
+            if not rel:
+                check(got.tobytes() == want.tobytes() and entry.get("bound") == 0 and
+                      entry.get("max_error") == 0 and not entry.get("static"),
+                      "fields exact: %s back bit for bit, reported exact" % key[1])
+            else:
+                bound = rel[key[1]] * value_range(want)
+                err = float(np.abs(got.astype(np.float64) - want).max())
+                check(err <= bound, "fields bounded: %s within %g of its range: max error %g "
+                      "<= %g" % (key[1], rel[key[1]], err, bound))
+                check(0 < entry.get("bound", 0) <= bound * (1 + 1e-12) and
+                      abs(entry.get("reference_range", 0) - value_range(want)) <=
+                      1e-12 * value_range(want) and
+                      abs(entry.get("max_error", -1) - err) <= 1e-6 * bound,
+                      "fields bounded: %s reported with its bound %g (of range %g) and "
+                      "measured error %g (%s)" % (key[1], entry.get("bound", 0),
+                                                  entry.get("reference_range", 0),
+                                                  entry.get("max_error", -1), err))
+    if len(array_bytes) == 2:
+        check(array_bytes["bounded"] < array_bytes["exact"] / 10,
+              "fields: bounded arrays take less than a tenth of the exact ones (%s)"
+              % array_bytes)
+    stm = os.path.join(a.tmp, "beam_drop.stm")
     res = run_pvd2stm(a, pvd, stm, "--drop-arrays", "U,VELO")
-    check(res.returncode != 0 and "point array S (" in res.stderr
-          and "point array U (" not in res.stderr,
-          "fields: --drop-arrays with other arrays left refuses those (%s)" % res.stderr[-300:])
-    res = run_pvd2stm(a, pvd, stm, "--drop-arrays", "E,ERROR,RF,S,U,VELO,no_such_array")
+    check(res.returncode == 0, "fields: --drop-arrays U,VELO converts %s" % res.stderr[-300:])
+    if res.returncode == 0:
+        report = json.loads(res.stdout[res.stdout.index("{"):])
+        check(sorted(x["name"] for x in report["arrays"]) == ["E", "ERROR", "RF", "S"] and
+              "point array U (double, 3 components)" in report["dropped_arrays"],
+              "fields: the dropped arrays are listed, the others stored (%s, %s)"
+              % ([x["name"] for x in report["arrays"]], report["dropped_arrays"]))
+    res = run_pvd2stm(a, pvd, stm, "--drop-arrays", "U,no_such_array")
     check(res.returncode != 0 and "no_such_array" in res.stderr,
           "fields: --drop-arrays naming an array no step has is refused (%s)"
           % res.stderr[-300:])
+    res = run_pvd2stm(a, pvd, stm, "--array-bound", "nope=1e-3")
+    check(res.returncode == 2 and "nope" in res.stderr,
+          "fields: --array-bound naming no array is refused (%s)" % res.stderr[-200:])
     res = run_pvd2stm(a, pvd, stm, "--drop-all-arrays", "--json")
     check(res.returncode == 0, "fields: --drop-all-arrays converts %s" % res.stderr[-400:])
     if res.returncode == 0:
         report = json.loads(res.stdout)
-        check(any(d == "point array U (double, 3 components)"
-                  for d in report["dropped_arrays"]),
+        check(report["arrays"] == [] and any(d == "point array U (double, 3 components)"
+                                             for d in report["dropped_arrays"]),
               "fields: the report lists the dropped arrays (%s)" % report["dropped_arrays"])
         raw = report["frames"] * report["vertices"] * 3 * 8
         check(raw < report["stored_raw_bytes"] < raw * 1.5,
-              "fields: the ratio counts the stored positions (%d raw bytes for %d of positions)"
-              % (report["stored_raw_bytes"], raw))
-        check(report["stored_raw_bytes"] < report["input_bytes"],
-              "fields: the series takes more than what was stored")
+              "fields: without arrays the ratio counts the stored positions (%d raw bytes "
+              "for %d of positions)" % (report["stored_raw_bytes"], raw))
+
+
+def synthetic_arrays(a):
+    """What the beam lacks: cell data, integer and static arrays, float32 ones; and
+    arrays that cannot be stored (strings, bits, a component count that changes, an
+    array missing from a step), refused by name unless dropped."""
+    from vtkmodules.util import numpy_support
+    from vtkmodules.vtkCommonCore import vtkBitArray, vtkPoints, vtkStringArray
+    from vtkmodules.vtkCommonDataModel import vtkUnstructuredGrid
+    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridWriter
+    nx, steps = 6, 4
+    rng = np.random.default_rng(11)
+    npts = nx * nx * 2
+    cells = []
+    for i in range(nx - 1):
+        for j in range(nx - 1):
+            b = i * nx + j
+            cells.append([b, b + 1, b + nx + 1, b + nx,
+                          b + nx * nx, b + 1 + nx * nx, b + nx + 1 + nx * nx, b + nx + nx * nx])
+    ncells = len(cells)
+    base = np.array([(i % nx, (i // nx) % nx, i // (nx * nx)) for i in range(npts)], float)
+    fields = {
+        ("point", "temperature"): [rng.random(npts).astype(np.float32) for _ in range(steps)],
+        ("point", "GlobalNodeId"): [np.arange(npts, dtype=np.int64)] * steps,
+        ("point", "velocity"): [rng.standard_normal((npts, 3)) for _ in range(steps)],
+        ("cell", "von_mises"): [rng.random(ncells) * 1e3 for _ in range(steps)],
+        ("cell", "material_id"): [(np.arange(ncells) % 3).astype(np.int8)] * steps,
+        ("cell", "counts"): [rng.integers(0, 60000, (ncells, 2)).astype(np.uint16)
+                             for _ in range(steps)],
+    }
+
+    def series(name, extra=None):
+        files = []
+        for step in range(steps):
+            g = vtkUnstructuredGrid()
+            p = vtkPoints()
+            p.SetData(numpy_support.numpy_to_vtk(base + 0.05 * step * np.sin(base), deep=1))
+            g.SetPoints(p)
+            for c in cells:
+                g.InsertNextCell(12, 8, c)
+            for (assoc, n), vals in fields.items():
+                va = numpy_support.numpy_to_vtk(np.ascontiguousarray(vals[step]), deep=1)
+                va.SetName(n)
+                (g.GetPointData() if assoc == "point" else g.GetCellData()).AddArray(va)
+            if extra:
+                extra(g, step)
+            f = os.path.join(a.tmp, "%s_%d.vtu" % (name, step))
+            w = vtkXMLUnstructuredGridWriter()
+            w.SetFileName(f)
+            w.SetInputData(g)
+            w.Write()
+            files.append(os.path.basename(f))
+        pvd = os.path.join(a.tmp, name + ".pvd")
+        pvd2stm.write_pvd(pvd, [0.1 * i for i in range(steps)], files)
+        return pvd
+
+    pvd = series("synth")
+    stm = os.path.join(a.tmp, "synth.stm")
+    back = os.path.join(a.tmp, "synth_back.pvd")
+    res = run_pvd2stm(a, pvd, stm, "--array-error-rel", "1e-4")
+    check(res.returncode == 0, "synthetic: pvd2stm stores point and cell arrays %s"
+          % res.stderr[-400:])
+    if res.returncode == 0:
+        report = json.loads(res.stdout[res.stdout.index("{"):])
+        listed = {(x["association"], x["name"]): x for x in report["arrays"]}
+        check(set(listed) == set(fields), "synthetic: every array listed (%s)" % sorted(listed))
+        statics = sorted(n for (_, n), x in listed.items() if x["static"])
+        check(statics == ["GlobalNodeId", "material_id"],
+              "synthetic: the arrays identical in every step are static (%s)" % statics)
+        check(all((x["bound"] > 0) == (x["dtype"].startswith("float") and not x["static"])
+                  for x in listed.values()),
+              "synthetic: only time-varying float arrays take the bound (%s)"
+              % {n: x["bound"] for (_, n), x in listed.items()})
+        res = run_pvd2stm(a, stm, back)
+        check(res.returncode == 0, "synthetic: .stm -> .pvd succeeds %s" % res.stderr[-400:])
+        original = read_arrays(a, pvd)
+        again = read_arrays(a, back) if res.returncode == 0 else {}
+        for key, want in sorted(original.items()):
+            got = again.get(key)
+            ok = got is not None and got.shape == want.shape and got.dtype == want.dtype
+            if ok and listed[key]["bound"] == 0:
+                ok = got.tobytes() == want.tobytes()
+                how = "bit for bit"
+            elif ok:
+                err = float(np.abs(got.astype(np.float64) - want).max())
+                ok = err <= 1e-4 * value_range(want)
+                how = "within 1e-4 of its range (%g)" % err
+            else:
+                how = "with its dtype and shape (%s)" % (None if got is None else
+                                                          (got.dtype, got.shape))
+            check(ok, "synthetic: %s array %s (%s) back %s" % (key[0], key[1], want.dtype, how))
+
+    def strings(g, step):
+        s = vtkStringArray()
+        s.SetName("label")
+        for _ in range(npts):
+            s.InsertNextValue("x")
+        g.GetPointData().AddArray(s)
+        b = vtkBitArray()
+        b.SetName("flags")
+        b.SetNumberOfTuples(ncells)
+        g.GetCellData().AddArray(b)
+        if step != 2:
+            va = numpy_support.numpy_to_vtk(np.zeros(npts), deep=1)
+            va.SetName("partial")
+            g.GetPointData().AddArray(va)
+        va = numpy_support.numpy_to_vtk(np.zeros((npts, 1 if step < 3 else 3)), deep=1)
+        va.SetName("shifting")
+        g.GetPointData().AddArray(va)
+    pvd = series("unstorable", strings)
+    stm = os.path.join(a.tmp, "unstorable.stm")
+    res = run_pvd2stm(a, pvd, stm)
+    err = res.stderr
+    check(res.returncode == 1 and "point array label (string" in err and
+          "cell array flags (bit" in err and "point array partial" in err and
+          "missing from time step 2" in err and "point array shifting" in err and
+          "1 component at time step 0 and 3 at time step 3" in err and
+          "--drop-arrays flags,label,partial,shifting" in err and not os.path.exists(stm),
+          "synthetic: strings, bits, a missing step and changing components are refused by "
+          "name, no file (%s)" % err[-600:])
+    res = run_pvd2stm(a, pvd, stm, "--drop-arrays", "flags,label,partial,shifting")
+    check(res.returncode == 0, "synthetic: they convert when dropped %s" % res.stderr[-300:])
 
 
 def main():
@@ -383,6 +588,7 @@ def main():
 
     float64_series(a, frames, times, faces)
     field_arrays(a)
+    synthetic_arrays(a)
     voxel_cells(a)
 
     # Changing connectivity: step 5 loses a face.
