@@ -336,6 +336,22 @@ def test_bad_shapes_and_names_are_refused_by_name() -> None:
     assert not r.point_data["sq"].static and np.array_equal(r.point_data["sq"][3], sq[3])
 
 
+def test_bound_on_a_static_array_holds() -> None:
+    verts, quads, times = _mesh()
+    V = verts.shape[1]
+    s = np.random.default_rng(2).random(V) * 100
+    data = pystm.encode(verts, quads, point_data={"s": pystm.static(s)},
+                        bounds={"s": ("rel", 1e-2)})
+    acc = pystm.open(data).point_data["s"]
+    err = np.abs(acc.values - s).max()
+    assert acc.static and err <= 1e-2 * _indep_range(s)
+    assert data.arrays[0].max_error == pytest.approx(err, rel=1e-9, abs=1e-300)
+    # Any byte order in, native out, values kept.
+    be = np.random.default_rng(4).random((verts.shape[0], V)).astype(">f8")
+    r = pystm.open(pystm.encode(verts, quads, point_data={"b": be}))
+    assert r.point_data["b"].dtype == np.float64 and np.array_equal(r.point_data["b"][:], be)
+
+
 def test_relative_bound_on_a_constant_array() -> None:
     # The range is 0, so is the bound: the values come back exactly.
     verts, quads, times = _mesh(F=3)
