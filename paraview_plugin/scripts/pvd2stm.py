@@ -279,9 +279,10 @@ def settle_arrays(store, num_steps, what, drop):
     if problems:
         names = sorted({n for (_, n), e in store.items() if drop != "*" and n not in drop
                         and any(p.startswith(e["desc"]) for p in problems)})
-        fail("%s: %s cannot be stored in a .stm file; pass --drop-arrays %s (or "
+        fail("%s: %s cannot be stored in a .stm file: %s; pass --drop-arrays %s (or "
              "--drop-all-arrays) to convert without %s"
-             % (what, "; ".join(problems), ",".join(names),
+             % (what, "this array" if len(problems) == 1 else "these arrays",
+                "; ".join(problems), ",".join(names),
                 "it" if len(problems) == 1 else "them"))
     return stored, dropped
 

@@ -493,6 +493,8 @@ def synthetic_arrays(a):
         g.GetPointData().AddArray(va)
     pvd = series("unstorable", strings)
     stm = os.path.join(a.tmp, "unstorable.stm")
+    if os.path.exists(stm):
+        os.remove(stm)  # from an earlier run
     res = run_pvd2stm(a, pvd, stm)
     err = res.stderr
     check(res.returncode == 1 and "point array label (string" in err and
