@@ -384,7 +384,10 @@ class Reader:
     def __repr__(self) -> str:
         if self.closed:
             return "<pystm.Reader closed>"
-        n = len(self._array_list())
+        try:
+            n = len(self._array_list())
+        except Exception:  # a damaged declaration: the reads will say so
+            n = 0
         return (f"<pystm.Reader {self._name!r}: {self._num_frames} frames, "
                 f"{self.num_vertices} vertices" + (f", {n} arrays>" if n else ">"))
 
