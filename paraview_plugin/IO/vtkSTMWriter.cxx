@@ -35,6 +35,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <set>
 #include <sstream>
 #include <string>
@@ -163,6 +164,10 @@ struct vtkSTMWriter::Internals
   };
   std::vector<Stored> Report;
   std::string ReportText;
+  // ArrayRangeOfAllSteps: a first pass over the time steps that only measures the
+  // float arrays' ranges (finite values, every component), keyed (cell?, name).
+  bool PrePass = false;
+  std::map<std::pair<bool, std::string>, std::pair<double, double>> Ranges;
 
   void Reset()
   {
@@ -218,6 +223,7 @@ vtkSTMWriter::~vtkSTMWriter()
   delete this->Internal;
   this->SetFileName(nullptr);
   this->SetDropArrayNames(nullptr);
+  this->SetArrayBounds(nullptr);
 }
 
 int vtkSTMWriter::FillInputPortInformation(int, vtkInformation* info)
@@ -333,6 +339,30 @@ static std::set<std::string> SplitNames(const char* list)
       out.insert(item.substr(b, e - b + 1));
   }
   return out;
+}
+
+// ArrayBounds "NAME=REL,NAME=REL" as {name: rel}; false with a reason for a malformed
+// entry or a REL outside [0, 1].
+static bool ParseBounds(const char* list, std::map<std::string, double>& out, std::string& why)
+{
+  out.clear();
+  for (const std::string& item : SplitNames(list))
+  {
+    const size_t eq = item.rfind('=');
+    char* end = nullptr;
+    const std::string name = eq == std::string::npos ? "" : item.substr(0, eq);
+    const std::string value = eq == std::string::npos ? "" : item.substr(eq + 1);
+    const double rel = value.empty() ? -1 : std::strtod(value.c_str(), &end);
+    const size_t nb = name.find_last_not_of(" \t");
+    if (name.empty() || nb == std::string::npos || value.empty() || !end || *end != 0 ||
+      !(rel >= 0 && rel <= 1))
+    {
+      why = "ArrayBounds entry \"" + item + "\" is not NAME=REL with REL in [0, 1] (0: exact)";
+      return false;
+    }
+    out[name.substr(0, nb + 1)] = rel;
+  }
+  return true;
 }
 
 //------------------------------------------------------------------------------
@@ -680,6 +710,25 @@ bool vtkSTMWriter::CollectArrays(vtkPointSet* input, double time, std::string& w
       if (!matched.count(n))
         problems.push_back("DropArrayNames names " + n +
           ", which time step 0 has neither as a point nor as a cell array");
+    std::map<std::string, double> bounds;
+    std::string bad;
+    if (!ParseBounds(this->ArrayBounds, bounds, bad))
+      problems.push_back(bad);
+    for (const auto& b : bounds)
+    {
+      bool isFloat = false, stored = false;
+      for (const auto& f : in.Found)
+        if (f.first.Name == b.first)
+        {
+          stored = true;
+          isFloat = isFloat || f.first.DType == STM_DTYPE_FLOAT32 || f.first.DType == STM_DTYPE_FLOAT64;
+        }
+      if (!stored)
+        problems.push_back("ArrayBounds names " + b.first + ", which is not an array stored");
+      else if (!isFloat)
+        problems.push_back("ArrayBounds names " + b.first +
+          ", an integer array (integer arrays are stored exactly)");
+    }
   }
   else
   {
@@ -725,7 +774,7 @@ bool vtkSTMWriter::CollectArrays(vtkPointSet* input, double time, std::string& w
   }
   if (problems.empty())
   {
-    if (in.Step == 0 && !dropped.empty())
+    if (in.Step == 0 && !dropped.empty() && !in.PrePass)
     {
       std::string list;
       for (const std::string& d : dropped)
@@ -788,6 +837,37 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
       return fail();
     }
   }
+  if (in.PrePass)
+  {
+    // ArrayRangeOfAllSteps: measure the float arrays, encode nothing yet.
+    if (in.Step == 0)
+    {
+      in.Arrays.clear();
+      for (const auto& f : found)
+        in.Arrays.push_back(f.first);
+    }
+    for (const auto& f : found)
+    {
+      if (f.first.DType != STM_DTYPE_FLOAT32 && f.first.DType != STM_DTYPE_FLOAT64)
+        continue;
+      auto key = std::make_pair(f.first.Cell, f.first.Name);
+      auto it = in.Ranges.find(key);
+      if (it == in.Ranges.end())
+        it = in.Ranges.emplace(key, std::make_pair(1e308, -1e308)).first;
+      for (int k = 0; k < f.first.Components; k++)
+      {
+        double r[2];
+        f.second->GetFiniteRange(r, k);
+        if (r[0] <= r[1])
+        {
+          it->second.first = std::min(it->second.first, r[0]);
+          it->second.second = std::max(it->second.second, r[1]);
+        }
+      }
+    }
+    in.Step++;
+    return 1;
+  }
   if (in.Step == 0)
   {
     if (numPoints == 0)
@@ -832,14 +912,27 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
         numCells ? in.Cells.Types.data() : nullptr, numCells ? in.Cells.Offsets.data() : nullptr,
         numCells ? in.Cells.Connectivity.data() : nullptr);
     }
+    std::map<std::string, double> bounds;
+    {
+      std::string ignored; // checked by CollectArrays
+      ParseBounds(this->ArrayBounds, bounds, ignored);
+    }
     for (size_t i = 0; st == STM_OK && i < found.size(); i++)
     {
       Internals::Array& a = found[i].first;
       st = stm_encoder_add_array(in.Encoder, a.Name.c_str(), a.Cell ? STM_CELL_DATA : STM_POINT_DATA,
         a.DType, static_cast<uint32_t>(a.Components), 0, &a.Index);
       const bool isFloat = a.DType == STM_DTYPE_FLOAT32 || a.DType == STM_DTYPE_FLOAT64;
-      if (st == STM_OK && isFloat && this->ArrayErrorRel > 0)
-        st = stm_encoder_set_array_bound(in.Encoder, a.Index, 0, this->ArrayErrorRel, 0);
+      const auto own = bounds.find(a.Name);
+      const double rel = own != bounds.end() ? own->second : this->ArrayErrorRel;
+      // The reference: the whole series' range when the first pass measured it, else
+      // 0, which makes libstm take the range of this first step.
+      double reference = 0;
+      const auto range = in.Ranges.find(std::make_pair(a.Cell, a.Name));
+      if (range != in.Ranges.end() && range->second.second > range->second.first)
+        reference = range->second.second - range->second.first;
+      if (st == STM_OK && isFloat && rel > 0)
+        st = stm_encoder_set_array_bound(in.Encoder, a.Index, 0, rel, reference);
       if (st != STM_OK)
       {
         vtkErrorMacro("Cannot write " << this->FileName << ": cannot store "
@@ -995,6 +1088,14 @@ int vtkSTMWriter::Write()
   this->UpdateInformation(); // RequestInformation: the input's time steps
   const size_t numSteps = in.Times.empty() ? 1 : in.Times.size();
   in.InWrite = true;
+  in.Ranges.clear();
+  const bool rangePass = this->ArrayRangeOfAllSteps &&
+    (this->ArrayErrorRel > 0 || (this->ArrayBounds && *this->ArrayBounds));
+  for (int pass = rangePass ? 0 : 1; pass < 2 && this->GetErrorCode() == vtkErrorCode::NoError; pass++)
+  {
+  in.PrePass = pass == 0;
+  in.Step = 0;
+  in.Arrays.clear();
   while (in.Step < numSteps)
   {
     const size_t step = in.Step;
@@ -1016,6 +1117,8 @@ int vtkSTMWriter::Write()
       break;
     }
   }
+  }
+  in.PrePass = false;
   in.InWrite = false;
   if (this->GetErrorCode() != vtkErrorCode::NoError)
     return 0;
@@ -1175,6 +1278,8 @@ void vtkSTMWriter::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "DropArrays: " << this->DropArrays << "\n";
   os << indent << "DropArrayNames: " << (this->DropArrayNames ? this->DropArrayNames : "") << "\n";
   os << indent << "ArrayErrorRel: " << this->ArrayErrorRel << "\n";
+  os << indent << "ArrayBounds: " << (this->ArrayBounds ? this->ArrayBounds : "") << "\n";
+  os << indent << "ArrayRangeOfAllSteps: " << this->ArrayRangeOfAllSteps << "\n";
   os << indent << "FramesWritten: " << this->FramesWritten << "\n";
   os << indent << "LastKGPercent: " << this->LastKGPercent << "\n";
   os << indent << "LastMaxError: " << this->LastMaxError << "\n";

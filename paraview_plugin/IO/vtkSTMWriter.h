@@ -214,6 +214,25 @@ public:
   vtkGetMacro(ArrayErrorRel, double);
   ///@}
 
+  ///@{
+  /// Per-array relative bounds overriding ArrayErrorRel, "NAME=REL,NAME=REL" (REL in
+  /// [0, 1]; 0 = exact), as pvd2stm's --array-bound; naming an array that is not
+  /// stored, or an integer array, fails the write.  Empty (default): none.
+  vtkSetStringMacro(ArrayBounds);
+  vtkGetStringMacro(ArrayBounds);
+  ///@}
+
+  ///@{
+  /// Off (default): ArrayErrorRel and ArrayBounds are relative to each array's range
+  /// in the first time step.  On: the writer first reads every time step once to
+  /// measure each float array's range over the whole series (finite values, every
+  /// component), and the bounds are relative to that, as pvd2stm's are; the input is
+  /// then read twice.
+  vtkSetMacro(ArrayRangeOfAllSteps, vtkTypeBool);
+  vtkGetMacro(ArrayRangeOfAllSteps, vtkTypeBool);
+  vtkBooleanMacro(ArrayRangeOfAllSteps, vtkTypeBool);
+  ///@}
+
   /// Write every time step (or the current one) to FileName; 1 on success, 0 (with
   /// a vtkErrorMacro message) on failure: no file is left, except a complete file
   /// that misses a promise while AcceptMissedTarget is off.
@@ -286,6 +305,8 @@ protected:
   vtkTypeBool DropArrays = 0;
   char* DropArrayNames = nullptr;
   double ArrayErrorRel = 0;
+  char* ArrayBounds = nullptr;
+  vtkTypeBool ArrayRangeOfAllSteps = 0;
   vtkIdType FramesWritten = 0;
   double LastKGPercent;
   double LastMaxError;

@@ -200,8 +200,23 @@
         stored exactly, bit for bit; above 0 = every decoded value within ArrayErrorRel
         times the array's range (largest minus smallest value) in the first time step
         written (the writer streams the time steps, so it does not know the later
-        ones' range).  Integer arrays are always stored exactly.</Documentation>
+        ones' range; ArrayRangeOfAllSteps takes the whole series' range instead).
+        Integer arrays are always stored exactly.</Documentation>
       </DoubleVectorProperty>
+      <StringVectorProperty name="ArrayBounds" command="SetArrayBounds"
+                            number_of_elements="1" default_values="">
+        <Documentation>Per-array relative bounds that override ArrayErrorRel,
+        "NAME=REL,NAME=REL" (REL in [0, 1], 0 = exact; pvd2stm's --array-bound).  Naming
+        an array that is not stored, or an integer array, fails the write.</Documentation>
+      </StringVectorProperty>
+      <IntVectorProperty name="ArrayRangeOfAllSteps" command="SetArrayRangeOfAllSteps"
+                         number_of_elements="1" default_values="0" panel_visibility="advanced">
+        <BooleanDomain name="bool"/>
+        <Documentation>Off (default): ArrayErrorRel and ArrayBounds are relative to each
+        array's range in the first time step.  On: every time step is read once first
+        to measure each float array's range over the whole series, and the bounds are
+        relative to that (as pvd2stm's); the input is read twice.</Documentation>
+      </IntVectorProperty>
       <StringVectorProperty name="DropArrayNames" command="SetDropArrayNames"
                             number_of_elements="1" default_values="">
         <Documentation>Comma-separated names of point or cell arrays to leave out (a

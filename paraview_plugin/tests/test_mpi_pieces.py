@@ -76,6 +76,16 @@ def arrays_of(data, times_index, out):
 STRUCTURE = ("vtkGhostType", "GlobalPointIds", "GlobalCellIds")
 
 
+def serial_arrays(proxy, t):
+    """Point and cell arrays of a proxy's output at time t, keyed by name."""
+    proxy.UpdatePipeline(t)
+    d = proxy.GetClientSideObject().GetOutputDataObject(0)
+    res = data_arrays(d.GetPointData())
+    res.update(data_arrays(d.GetCellData()))
+    res.pop("stm_group", None)
+    return res
+
+
 def data_arrays(attrs):
     """The arrays of a vtkPointData / vtkCellData as numpy, without the piece structure."""
     from vtkmodules.util import numpy_support as ns
@@ -113,7 +123,10 @@ def save(a):
     from paraview.simple import LoadPlugin, OpenDataFile, SaveData
     LoadPlugin(a.plugin, remote=False)
     proxy = OpenDataFile(a.file)
-    SaveData(a.out, proxy=proxy, DropArrays=1 if a.drop else 0)
+    props = dict(kv.split("=", 1) for kv in a.props.split(";") if kv) if a.props else {}
+    props = {k: (float(v) if k == "ArrayErrorRel" else int(v) if k == "ArrayRangeOfAllSteps"
+                 else v) for k, v in props.items()}
+    SaveData(a.out, proxy=proxy, DropArrays=1 if a.drop else 0, **props)
     return 0
 
 
@@ -167,12 +180,13 @@ def clean_env():
             if not k.startswith(("OMPI_", "PMIX_", "ORTE_", "OPAL_"))}
 
 
-def run_save(a, path, n, out, drop=False):
+def run_save(a, path, n, out, drop=False, props=""):
     """SaveData of `path` to `out` with n ranks (n = 1: plain pvbatch)."""
     if os.path.exists(out):
         os.remove(out)
     cmd = [a.pvbatch, os.path.abspath(__file__), "--save", "--plugin", a.plugin,
-           "--file", path, "--out", out] + (["--drop"] if drop else [])
+           "--file", path, "--out", out] + (["--drop"] if drop else []) + \
+          (["--props", props] if props else [])
     if n > 1:
         cmd = [a.mpiexec, "--oversubscribe", "-n", str(n)] + cmd
         if os.geteuid() == 0:
@@ -291,6 +305,7 @@ def main():
     p.add_argument("--save", action="store_true")
     p.add_argument("--out")
     p.add_argument("--drop", action="store_true")
+    p.add_argument("--props", default="", help="writer properties, NAME=VALUE;...")
     p.add_argument("--plugin", required=True)
     p.add_argument("--file")
     p.add_argument("--ghosts", type=int, default=0)
@@ -336,6 +351,42 @@ def main():
     check(os.path.exists(bar), "bar: SaveData writes it with its arrays %s" % res.stderr[-300:])
     if os.path.exists(bar):
         files.append(bar)
+        # Bounds relative to the whole series' range (the writer's first pass runs on
+        # the gathered steps): the same file with 1 and 2 ranks, every bound honoured.
+        props = "ArrayErrorRel=1e-3;ArrayRangeOfAllSteps=1"
+        b1, b2 = (os.path.join(a.tmp, "bar_range_%d.stm" % n) for n in (1, 2))
+        r1, r2 = run_save(a, bar_pvd, 1, b1, props=props), run_save(a, bar_pvd, 2, b2, props=props)
+        same = os.path.exists(b1) and os.path.exists(b2) and \
+            open(b1, "rb").read() == open(b2, "rb").read()
+        check(same, "bar with ArrayRangeOfAllSteps: 2 ranks write the serial file byte for "
+              "byte %s" % (r1.stderr + r2.stderr)[-300:])
+        if os.path.exists(b2):
+            from paraview.simple import OpenDataFile, PVDReader, Delete
+            src, got = PVDReader(FileName=bar_pvd), OpenDataFile(b2)
+            times = list(src.TimestepValues)
+            want = [serial_arrays(src, t) for t in times]
+            rng = {k: float(max(np.nanmax(w[k]) for w in want) - min(np.nanmin(w[k]) for w in want))
+                   for k in want[0] if want[0][k].dtype.kind == "f"}
+            over = []
+            for t, w in zip(times, want):
+                g = serial_arrays(got, t)
+                for k, v in w.items():
+                    lim = 1e-3 * rng[k] * (1 + 1e-12) if k in rng else 0.0
+                    if np.max(np.abs(g[k].astype(np.float64) - v.astype(np.float64))) > lim:
+                        over.append((t, k))
+            check(not over, "bar with ArrayRangeOfAllSteps, 2 ranks: every float value within "
+                  "1e-3 of its range over all steps, integers exact %s" % over[:3])
+            got.UpdatePipeline(times[0])
+            fd = got.GetClientSideObject().GetOutputDataObject(0).GetFieldData()
+            recorded = {k: fd.GetArray("STM_%s_%s_bound" % ("cell" if k in ("S", "mat", "cnt")
+                                                            else "point", k)).GetValue(0)
+                        for k in rng}
+            check(all(abs(recorded[k] - 1e-3 * rng[k]) <= 1e-9 * rng[k] for k in rng),
+                  "bar with ArrayRangeOfAllSteps: each float array's recorded bound is 1e-3 of "
+                  "its range over all steps (U's is 0 at step 0) %s"
+                  % {k: "%.4g/%.4g" % (recorded[k], 1e-3 * rng[k]) for k in rng})
+            Delete(got)
+            Delete(src)
     if not files:
         print("skipped: no shared data")
         return 77

@@ -1334,6 +1334,16 @@ protected:
         a->SetValue(c, int(c & 1));
       cd->AddArray(a);
     }
+    if (this->Extra == "grow")
+    {
+      // Zero at step 0, growing with the steps: its first step's range is 0.
+      vtkNew<vtkDoubleArray> a;
+      a->SetName("grow");
+      a->SetNumberOfTuples(V);
+      for (vtkIdType i = 0; i < V; i++)
+        a->SetValue(i, 0.01 * double(i) * step + 1e-9 * std::sin(double(i)) * step);
+      pd->AddArray(a);
+    }
     if (this->Extra == "wide")
     {
       vtkNew<vtkDoubleArray> a;
@@ -1800,4 +1810,90 @@ TEST_CASE("writer: cell arrays of voxels and pixels keep the cells' order")
   REQUIRE(cv);
   CHECK(Differences(cellValue, cv, 0) == 0);
   CHECK(Differences(pointValue, back->GetPointData()->GetArray("point_value"), 0) == 0);
+}
+
+TEST_CASE("writer's ArrayBounds override ArrayErrorRel per array; ArrayRangeOfAllSteps takes the series' range")
+{
+  vtkNew<FieldSheet> source;
+  vtkNew<vtkSTMWriter> writer;
+  Messages m(writer);
+  const std::string out = TempPath("fields_bounds.stm");
+  std::remove(out.c_str());
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  SECTION("per-array bounds")
+  {
+    writer->SetArrayErrorRel(1e-3);
+    writer->SetArrayBounds("temperature=1e-2, stress=0");
+    INFO(m.last);
+    REQUIRE(writer->Write() == 1);
+    source->UpdateTimeStep(0);
+    const double tRange = RangeOf(source->GetOutput()->GetPointData()->GetArray("temperature"));
+    const double vRange = RangeOf(source->GetOutput()->GetPointData()->GetArray("velocity"));
+    vtkNew<vtkSTMReader> reader;
+    reader->SetFileName(out.c_str());
+    vtkUnstructuredGrid* got = UpdateAt(reader, 4);
+    vtkFieldData* fd = got->GetFieldData();
+    CHECK(fd->GetArray("STM_point_temperature_bound")->GetTuple1(0) ==
+      Approx(1e-2 * tRange).epsilon(1e-9));
+    CHECK(fd->GetArray("STM_point_velocity_bound")->GetTuple1(0) == Approx(1e-3 * vRange).epsilon(1e-9));
+    CHECK(fd->GetArray("STM_cell_stress_bound")->GetTuple1(0) == 0);
+    source->UpdateTimeStep(4);
+    vtkDataSet* want = source->GetOutput();
+    CHECK(Differences(want->GetCellData()->GetArray("stress"), got->GetCellData()->GetArray("stress"), 0) == 0);
+    CHECK(Differences(want->GetPointData()->GetArray("temperature"),
+            got->GetPointData()->GetArray("temperature"), 1e-2 * tRange * (1 + 1e-12)) == 0);
+    CHECK(Differences(want->GetPointData()->GetArray("temperature"),
+            got->GetPointData()->GetArray("temperature"), 1e-3 * tRange) > 0); // the looser bound is used
+  }
+  SECTION("ArrayBounds naming an integer array, an array not stored, or a bad value fails")
+  {
+    for (const char* bad : { "material=1e-3", "nope=1e-3", "temperature=2", "temperature" })
+    {
+      writer->SetArrayBounds(bad);
+      m.errors = 0;
+      CHECK(writer->Write() == 0);
+      CHECK(m.errors == 1);
+      CHECK(m.last.find("ArrayBounds") != std::string::npos);
+      CHECK_FALSE(FileExists(out));
+    }
+  }
+  SECTION("a float array that is zero at step 0: exact by default, bounded by the series' range with ArrayRangeOfAllSteps")
+  {
+    source->Extra = "grow";
+    writer->SetArrayErrorRel(1e-3);
+    REQUIRE(writer->Write() == 1);
+    vtkNew<vtkSTMReader> reader;
+    reader->SetFileName(out.c_str());
+    CHECK(UpdateAt(reader, 0)->GetFieldData()->GetArray("STM_point_grow_bound")->GetTuple1(0) == 0);
+    const double exactBytes = reader->GetOutput()->GetFieldData()->GetArray("STM_point_grow_bytes")->GetTuple1(0);
+
+    writer->ArrayRangeOfAllStepsOn();
+    const int before = source->Executions;
+    REQUIRE(writer->Write() == 1);
+    CHECK(source->Executions - before == 2 * source->NumSteps); // read twice
+    double lo = 1e308, hi = -1e308;
+    for (int step = 0; step < source->NumSteps; step++)
+    {
+      source->UpdateTimeStep(step);
+      double r[2];
+      source->GetOutput()->GetPointData()->GetArray("grow")->GetRange(r, 0);
+      lo = std::min(lo, r[0]);
+      hi = std::max(hi, r[1]);
+    }
+    const double bound = 1e-3 * (hi - lo);
+    vtkNew<vtkSTMReader> again;
+    again->SetFileName(out.c_str());
+    CHECK(UpdateAt(again, 0)->GetFieldData()->GetArray("STM_point_grow_bound")->GetTuple1(0) ==
+      Approx(bound).epsilon(1e-9));
+    CHECK(again->GetOutput()->GetFieldData()->GetArray("STM_point_grow_bytes")->GetTuple1(0) < exactBytes);
+    long long bad = 0;
+    for (int step = 0; step < source->NumSteps; step++)
+    {
+      source->UpdateTimeStep(step);
+      bad += Differences(source->GetOutput()->GetPointData()->GetArray("grow"),
+        UpdateAt(again, step)->GetPointData()->GetArray("grow"), bound * (1 + 1e-12));
+    }
+    CHECK(bad == 0);
+  }
 }
