@@ -151,6 +151,7 @@ struct vtkSTMWriter::Internals
     stm_dtype DType = STM_DTYPE_FLOAT64;
     int Components = 1;
     uint32_t Index = 0;
+    bool Static = false; // declared STM_ARRAY_STATIC: pushed at step 0 only
   };
   std::vector<Array> Arrays;
   // The arrays of the step being written, in the order of Arrays from step 1 on.
@@ -168,6 +169,10 @@ struct vtkSTMWriter::Internals
   // float arrays' ranges (finite values, every component), keyed (cell?, name).
   bool PrePass = false;
   std::map<std::pair<bool, std::string>, std::pair<double, double>> Ranges;
+  // DetectStaticArrays: step 0's values of every array, and the arrays found to
+  // change in the first pass; the others are static.
+  std::map<std::pair<bool, std::string>, vtkSmartPointer<vtkDataArray>> First;
+  std::set<std::pair<bool, std::string>> Varies;
 
   void Reset()
   {
@@ -760,6 +765,7 @@ bool vtkSTMWriter::CollectArrays(vtkPointSet* input, double time, std::string& w
         continue;
       }
       now.Index = a.Index;
+      now.Static = a.Static;
       now.VtkType = a.VtkType; // converted to step 0's type if it differs
       ordered.emplace_back(now, in.Found[j].second);
     }
@@ -846,6 +852,31 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
       for (const auto& f : found)
         in.Arrays.push_back(f.first);
     }
+    for (size_t i = 0; this->DetectStaticArrays && i < found.size(); i++)
+    {
+      // Values in step 0's type and layout, compared byte for byte with step 0's.
+      const Internals::Array& a = in.Arrays[i];
+      const auto key = std::make_pair(a.Cell, a.Name);
+      vtkSmartPointer<vtkDataArray> v = found[i].second;
+      if (!v->HasStandardMemoryLayout() || v->GetDataType() != a.VtkType || in.Step == 0)
+      {
+        vtkSmartPointer<vtkDataArray> copy;
+        copy.TakeReference(vtkDataArray::CreateDataArray(a.VtkType));
+        copy->DeepCopy(v);
+        v = copy;
+      }
+      if (in.Step == 0)
+        in.First[key] = v;
+      else if (!in.Varies.count(key))
+      {
+        vtkDataArray* first = in.First[key];
+        const size_t bytes = static_cast<size_t>(first->GetNumberOfValues()) *
+          static_cast<size_t>(first->GetDataTypeSize());
+        if (v->GetNumberOfValues() != first->GetNumberOfValues() ||
+          std::memcmp(v->GetVoidPointer(0), first->GetVoidPointer(0), bytes) != 0)
+          in.Varies.insert(key);
+      }
+    }
     for (const auto& f : found)
     {
       if (f.first.DType != STM_DTYPE_FLOAT32 && f.first.DType != STM_DTYPE_FLOAT64)
@@ -920,8 +951,10 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
     for (size_t i = 0; st == STM_OK && i < found.size(); i++)
     {
       Internals::Array& a = found[i].first;
+      const auto key = std::make_pair(a.Cell, a.Name);
+      a.Static = this->DetectStaticArrays && in.First.count(key) && !in.Varies.count(key);
       st = stm_encoder_add_array(in.Encoder, a.Name.c_str(), a.Cell ? STM_CELL_DATA : STM_POINT_DATA,
-        a.DType, static_cast<uint32_t>(a.Components), 0, &a.Index);
+        a.DType, static_cast<uint32_t>(a.Components), a.Static ? STM_ARRAY_STATIC : 0, &a.Index);
       const bool isFloat = a.DType == STM_DTYPE_FLOAT32 || a.DType == STM_DTYPE_FLOAT64;
       const auto own = bounds.find(a.Name);
       const double rel = own != bounds.end() ? own->second : this->ArrayErrorRel;
@@ -988,6 +1021,8 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
   for (size_t i = 0; i < found.size(); i++)
   {
     const Internals::Array& a = in.Arrays[i];
+    if (a.Static && in.Step > 0)
+      continue; // pushed once, at step 0 (the first pass found it the same at every step)
     vtkDataArray* src = found[i].second;
     vtkSmartPointer<vtkDataArray> copy;
     if (!src->HasStandardMemoryLayout() || src->GetDataType() != a.VtkType)
@@ -1089,13 +1124,18 @@ int vtkSTMWriter::Write()
   const size_t numSteps = in.Times.empty() ? 1 : in.Times.size();
   in.InWrite = true;
   in.Ranges.clear();
-  const bool rangePass = this->ArrayRangeOfAllSteps &&
-    (this->ArrayErrorRel > 0 || (this->ArrayBounds && *this->ArrayBounds));
+  in.First.clear();
+  in.Varies.clear();
+  const bool rangePass = this->DetectStaticArrays || (this->ArrayRangeOfAllSteps &&
+    (this->ArrayErrorRel > 0 || (this->ArrayBounds && *this->ArrayBounds)));
   for (int pass = rangePass ? 0 : 1; pass < 2 && this->GetErrorCode() == vtkErrorCode::NoError; pass++)
   {
   in.PrePass = pass == 0;
   in.Step = 0;
   in.Arrays.clear();
+  if (pass == 1)
+    for (auto& f : in.First)
+      f.second = nullptr; // only the names are needed now
   while (in.Step < numSteps)
   {
     const size_t step = in.Step;
@@ -1169,7 +1209,8 @@ int vtkSTMWriter::FinishWrite(size_t numSteps)
         continue;
       std::ostringstream line;
       line << (a.Cell ? "cell" : "point") << " array " << a.Name << " ("
-           << stm_dtype_name_or(a.DType) << ", " << a.Components << " components): "
+           << stm_dtype_name_or(a.DType) << ", " << a.Components << " components"
+           << (a.Static ? ", static" : "") << "): "
            << (rec.Stats.bound > 0 ? "bound " : "exact") ;
       if (rec.Stats.bound > 0)
         line << rec.Stats.bound << ", max error " << rec.Stats.max_error;
@@ -1280,6 +1321,7 @@ void vtkSTMWriter::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "ArrayErrorRel: " << this->ArrayErrorRel << "\n";
   os << indent << "ArrayBounds: " << (this->ArrayBounds ? this->ArrayBounds : "") << "\n";
   os << indent << "ArrayRangeOfAllSteps: " << this->ArrayRangeOfAllSteps << "\n";
+  os << indent << "DetectStaticArrays: " << this->DetectStaticArrays << "\n";
   os << indent << "FramesWritten: " << this->FramesWritten << "\n";
   os << indent << "LastKGPercent: " << this->LastKGPercent << "\n";
   os << indent << "LastMaxError: " << this->LastMaxError << "\n";

@@ -233,6 +233,16 @@ public:
   vtkBooleanMacro(ArrayRangeOfAllSteps, vtkTypeBool);
   ///@}
 
+  ///@{
+  /// Off (default): every array is stored at every time step.  On: the writer first
+  /// reads every time step once, and an array whose values are the same, byte for
+  /// byte, at every step is stored once (STM_ARRAY_STATIC; the reader then decodes
+  /// it once and gives it at every step); the input is read twice.
+  vtkSetMacro(DetectStaticArrays, vtkTypeBool);
+  vtkGetMacro(DetectStaticArrays, vtkTypeBool);
+  vtkBooleanMacro(DetectStaticArrays, vtkTypeBool);
+  ///@}
+
   /// Write every time step (or the current one) to FileName; 1 on success, 0 (with
   /// a vtkErrorMacro message) on failure: no file is left, except a complete file
   /// that misses a promise while AcceptMissedTarget is off.
@@ -307,6 +317,7 @@ protected:
   double ArrayErrorRel = 0;
   char* ArrayBounds = nullptr;
   vtkTypeBool ArrayRangeOfAllSteps = 0;
+  vtkTypeBool DetectStaticArrays = 0;
   vtkIdType FramesWritten = 0;
   double LastKGPercent;
   double LastMaxError;

@@ -217,6 +217,14 @@
         to measure each float array's range over the whole series, and the bounds are
         relative to that (as pvd2stm's); the input is read twice.</Documentation>
       </IntVectorProperty>
+      <IntVectorProperty name="DetectStaticArrays" command="SetDetectStaticArrays"
+                         number_of_elements="1" default_values="0" panel_visibility="advanced">
+        <BooleanDomain name="bool"/>
+        <Documentation>On: every time step is read once first, and an array whose values
+        are the same at every step (material ids, a rest shape) is stored once, as a
+        static array; the input is read twice.  Off (default): every array is stored at
+        every step.</Documentation>
+      </IntVectorProperty>
       <StringVectorProperty name="DropArrayNames" command="SetDropArrayNames"
                             number_of_elements="1" default_values="">
         <Documentation>Comma-separated names of point or cell arrays to leave out (a

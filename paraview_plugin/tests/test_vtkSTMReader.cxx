@@ -1897,3 +1897,48 @@ TEST_CASE("writer's ArrayBounds override ArrayErrorRel per array; ArrayRangeOfAl
     CHECK(bad == 0);
   }
 }
+
+TEST_CASE("writer's DetectStaticArrays stores arrays that never change once")
+{
+  vtkNew<FieldSheet> source;
+  vtkNew<vtkSTMWriter> writer;
+  Messages m(writer);
+  const std::string out = TempPath("fields_static_detect.stm");
+  std::remove(out.c_str());
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  writer->DetectStaticArraysOn();
+  const int before = source->Executions;
+  INFO(m.last);
+  REQUIRE(writer->Write() == 1);
+  CHECK(source->Executions - before == 2 * source->NumSteps);
+  CHECK(std::string(writer->GetStoredArraysReport()).find("point array node_id (int64, 1 components, static)") != std::string::npos);
+  stm_decoder* dec = OpenDecoder(out);
+  REQUIRE(stm_decoder_num_arrays(dec) == 12);
+  for (uint32_t i = 0; i < 12; i++)
+  {
+    stm_array_info info;
+    REQUIRE(stm_decoder_array_info(dec, i, &info) == STM_OK);
+    const std::string name = info.name;
+    INFO("array " << name);
+    CHECK(((info.flags & STM_ARRAY_STATIC) != 0) == (name == "node_id" || name == "material"));
+  }
+  stm_decoder_free(dec);
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(out.c_str());
+  vtkDataArray* firstNode = nullptr;
+  for (double t : { 0.0, 9.0, 39.0, 3.0 })
+  {
+    source->UpdateTimeStep(t);
+    vtkUnstructuredGrid* got = UpdateAt(reader, t);
+    for (const Expected& e : kFieldArrays)
+    {
+      INFO("t = " << t << ", array " << e.name);
+      CHECK(Differences(ArrayOf(source->GetOutput(), e), ArrayOf(got, e), 0) == 0);
+    }
+    vtkDataArray* node = got->GetPointData()->GetArray("node_id");
+    if (!firstNode)
+      firstNode = node;
+    CHECK(node == firstNode); // decoded once, shared by every time step
+  }
+}
