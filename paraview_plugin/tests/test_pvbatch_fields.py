@@ -205,6 +205,42 @@ def test_synthetic(a):
               "bounded: STM_cell_S_bound %g in (0, %g]" % (s_bound, bound[("cell", "S")]))
         Delete(r)
 
+    # The first pass through the proxy: ranges over the series, a per-array bound, and
+    # the arrays that never change stored once.
+    series = os.path.join(a.tmp, "fields_bar_series.stm")
+    SaveData(series, proxy=src, ArrayErrorRel=rel, ArrayRangeOfAllSteps=1, ArrayBounds="T=0",
+             DetectStaticArrays=1)
+    check(os.path.exists(series), "SaveData with ArrayRangeOfAllSteps, ArrayBounds, "
+          "DetectStaticArrays writes a file")
+    if os.path.exists(series):
+        r = OpenDataFile(series)
+        whole = {k: max(np.nanmax(w[k]) for w in want) - min(np.nanmin(w[k]) for w in want)
+                 for k in want[0] if want[0][k].dtype.kind == "f"}
+        addresses, worst, keep = {}, {}, []
+        for t, w in zip(times, want):
+            got, d = arrays_at(r, t)
+            for key, values in w.items():
+                err = float(np.max(np.abs(got[key].astype(np.float64) - values.astype(np.float64))))
+                worst[key] = max(worst.get(key, 0.0), err)
+            attrs = (("point", d.GetPointData()), ("cell", d.GetCellData()))
+            for assoc, at in attrs:
+                for i in range(at.GetNumberOfArrays()):
+                    keep.append(at.GetArray(i))  # held, so that no address is reused
+                    addresses.setdefault((assoc, at.GetArray(i).GetName()), set()).add(
+                        at.GetArray(i).GetAddressAsString("vtkDataArray"))
+            fd = d.GetFieldData()
+        limits = {k: (rel * whole[k] if k in whole and k != ("point", "T") else 0.0) for k in worst}
+        check(all(worst[k] <= limits[k] * (1 + 1e-12) for k in worst) and
+              fd.GetArray("STM_point_U_bound").GetValue(0) > 0 and
+              fd.GetArray("STM_point_T_bound").GetValue(0) == 0,
+              "series ranges: U bounded by %g of its range over all steps (0 at step 0), T exact "
+              "(ArrayBounds T=0), the rest within bound %s" % (rel, {k[1]: "%.3g/%.3g" % (worst[k], limits[k])
+                                                                    for k in worst}))
+        shared = sorted(k[1] for k, v in addresses.items() if len(v) == 1 and k[1] != "stm_group")
+        check(shared == ["mat", "node"], "DetectStaticArrays: node and mat (the arrays that never "
+              "change) are one array object at every step (%s)" % shared)
+        Delete(r)
+
     # DropArrayNames, and a string array refused by name.
     dropped = os.path.join(a.tmp, "fields_bar_dropped.stm")
     SaveData(dropped, proxy=src, DropArrayNames="S,big")
