@@ -726,3 +726,64 @@ TEST_CASE("good-wave-arrays.stm (format 1.3) decodes its arrays as they were mad
         REQUIRE(flag[v] == golden_flag(15, v));
     stm_decoder_free(dec);
 }
+
+TEST_CASE("a trilinear field on hexahedra is predicted by the solids", "[arrays]")
+{
+    // A 7 x 6 x 5 grid of hexahedra, vertex ids shuffled.
+    const uint32_t nx = 8, ny = 7, nz = 6, n = nx * ny * nz;
+    std::vector<uint32_t> id(n);
+    for (uint32_t i = 0; i < n; i++)
+        id[i] = i;
+    std::mt19937 rng(9);
+    std::shuffle(id.begin(), id.end(), rng);
+    auto at = [&](uint32_t x, uint32_t y, uint32_t z) { return id[(z * ny + y) * nx + x]; };
+    std::vector<uint8_t> types;
+    std::vector<uint32_t> offsets{0}, points;
+    for (uint32_t z = 0; z + 1 < nz; z++)
+        for (uint32_t y = 0; y + 1 < ny; y++)
+            for (uint32_t x = 0; x + 1 < nx; x++) {
+                uint32_t h[8] = {at(x, y, z),         at(x + 1, y, z),     at(x + 1, y + 1, z),
+                                 at(x, y + 1, z),     at(x, y, z + 1),     at(x + 1, y, z + 1),
+                                 at(x + 1, y + 1, z + 1), at(x, y + 1, z + 1)};
+                points.insert(points.end(), h, h + 8);
+                offsets.push_back((uint32_t)points.size());
+                types.push_back(STM_CELL_HEXAHEDRON);
+            }
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    stm__graph graph{};
+    REQUIRE(stm__graph_build(&mem, &graph, n, types.size(), types.data(), offsets.data(),
+                             points.data()) == STM_OK);
+    stm__cells cells{n, types.size(), types.data(), offsets.data(), points.data()};
+    stm__array_mesh mesh{};
+    REQUIRE(stm__array_mesh_build(&mem, &graph, &cells, &mesh) == STM_OK);
+    uint32_t with_solid = 0;
+    for (uint32_t p = 0; p < n; p++)
+        with_solid += mesh.solid[p] != UINT32_MAX;
+    REQUIRE(with_solid == (nx - 1) * (ny - 1) * (nz - 1)); // every hexahedron predicts one
+    // Exactly trilinear on the grid (integers: no rounding anywhere): stored exactly, the
+    // solids' residuals are all zero, so it costs far less than the parallelograms' do.
+    const uint32_t frames = 3;
+    std::vector<int32_t> tri(frames * n);
+    for (uint32_t f = 0; f < frames; f++)
+        for (uint32_t z = 0; z < nz; z++)
+            for (uint32_t y = 0; y < ny; y++)
+                for (uint32_t x = 0; x < nx; x++)
+                    tri[f * n + at(x, y, z)] =
+                        (int32_t)(1000 * x * y * z + 37 * x * y - 11 * y * z + 5 * x + f * 7);
+    stm__array_shape shape{STM_DTYPE_INT32, 1, n, frames, &mesh};
+    Block b = code_block(shape, tri.data(), 0);
+    INFO(b.bytes.size() << " bytes, predictor " << (int)b.bytes[0]);
+    REQUIRE((b.bytes[0] == 6 || b.bytes[0] == 7));
+    // The same without the solids (predictors 6 and 7 then fall back to 4 and 5).
+    std::vector<uint32_t> kept(mesh.solid, mesh.solid + n);
+    std::fill(mesh.solid, mesh.solid + n, UINT32_MAX);
+    Block flat = code_block(shape, tri.data(), 0);
+    std::copy(kept.begin(), kept.end(), mesh.solid);
+    INFO("without solids " << flat.bytes.size() << " bytes");
+    REQUIRE(b.bytes.size() < flat.bytes.size());  // 439 against 524 bytes when written
+    REQUIRE(decode_block(shape, b) == std::vector<uint8_t>((const uint8_t *)tri.data(),
+                                                           (const uint8_t *)(tri.data() + tri.size())));
+    stm__array_mesh_free(&mem, &mesh);
+    stm__graph_free(&mem, &graph);
+}

@@ -122,8 +122,12 @@ def main():
     shared, out = sys.argv[1], sys.argv[2]
     import pystm
 
-    times, points, cells, arrays = read_pvd(os.path.join(shared, "fields/beam/beam.pvd"))
+    times, points, hexes, arrays = read_pvd(os.path.join(shared, "fields/beam/beam.pvd"))
     F, V = points.shape[:2]
+    # VTK cells (types, offsets, connectivity): hexahedra, not 8-point polygons, so that
+    # libstm sees their edges and faces as the solver's mesh has them.
+    cells = (np.full(len(hexes), 12, np.uint8),
+             np.arange(0, 8 * len(hexes) + 1, 8, dtype=np.uint32), hexes.ravel())
     rows = []
     for name, a in arrays.items():
         n = a.size
@@ -143,7 +147,7 @@ def main():
                                    "sz3": 8 * sz3(a, bound) / n, "zfp": 8 * zfp(a, bound) / n})
         rows.append(row)
         print(name, json.dumps(row), flush=True)
-    result = {"data": "beam", "frames": F, "points": V, "cells": len(cells),
+    result = {"data": "beam", "frames": F, "points": V, "cells": len(hexes),
               "machine": platform.processor() or platform.machine(),
               "pystm": pystm.__version__, "rows": rows}
     with open(out, "w") as f:

@@ -20,7 +20,10 @@ enum {
     PRED_MESH_AVG = 4,     /* mesh order: the parallelograms' mean, else the decoded
                             * neighbours' mean */
     PRED_MESH_LORENZO = 5, /* previous frame + the same of the changes */
-    NUM_PREDICTORS = 6
+    PRED_MESH_SOLID = 6,   /* mesh order: a hexahedron's 7 other corners, signed (exact
+                            * for a trilinear field), else as 4 */
+    PRED_MESH_SOLID_LORENZO = 7, /* previous frame + the same of the changes, else as 5 */
+    NUM_PREDICTORS = 8
 };
 #define ESTIMATE_VALUES 4194304.0  /* values the predictor choice looks at, at most (the
                                     * first frames of a larger block; 1 at least) */
@@ -317,6 +320,52 @@ stm_status stm__array_mesh_build(const stm__mem *mem, const stm__graph *graph,
         total += k;
     }
     out->nb_start[n] = (uint32_t)total;
+    /* Solids: the first hexahedron (in cell order) whose other 7 corners come before a
+     * vertex in the order, its corners as positions, one edge away first. */
+    out->solid = (uint32_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint32_t));
+    if (!out->solid)
+        goto oom;
+    for (p = 0; p < n; p++)
+        out->solid[p] = UINT32_MAX;
+    {
+        size_t num_solids = 0;
+        for (c = 0; c < cells->num_cells; c++)
+            if (cells->types && cells->types[c] == STM_CELL_HEXAHEDRON)
+                num_solids++;
+        if (num_solids > n)
+            num_solids = n;
+        out->solid_corners = (uint32_t *)stm__alloc_array(mem, 7 * num_solids + 1,
+                                                          sizeof(uint32_t));
+        if (!out->solid_corners)
+            goto oom;
+        num_solids = 0;
+        for (c = 0; c < cells->num_cells; c++) {
+            /* VTK's hexahedron: corner k at (x, y, z) bits below. */
+            static const uint8_t xyz[8] = {0, 1, 3, 2, 4, 5, 7, 6};
+            const uint32_t *h = cells->points + cells->offsets[c];
+            uint32_t last = 0, k, m, at[3] = {0, 3, 6};
+            if (!cells->types || cells->types[c] != STM_CELL_HEXAHEDRON)
+                continue;
+            for (k = 1; k < 8; k++)
+                if (pos[h[k]] > pos[h[last]])
+                    last = k;
+            for (k = 0; k < 8; k++)
+                if (k != last && pos[h[k]] == pos[h[last]])
+                    break; /* a repeated corner: no solid */
+            if (k < 8 || out->solid[pos[h[last]]] != UINT32_MAX)
+                continue;
+            for (k = 0; k < 8; k++) {
+                unsigned d = 0, x;
+                if (k == last)
+                    continue;
+                for (x = xyz[k] ^ xyz[last]; x; x >>= 1)
+                    d += x & 1u;
+                m = d == 1 ? at[0]++ : d == 2 ? at[1]++ : at[2]++;
+                out->solid_corners[7 * num_solids + m] = pos[h[k]];
+            }
+            out->solid[pos[h[last]]] = (uint32_t)num_solids++;
+        }
+    }
     /* Parallelograms: the quads, then the triangles through their sorted edges. */
     fp.pos = pos;
     fp.pg = pg;
@@ -363,6 +412,8 @@ oom:
 
 void stm__array_mesh_free(const stm__mem *mem, stm__array_mesh *m)
 {
+    stm__free(mem, m->solid);
+    stm__free(mem, m->solid_corners);
     stm__free(mem, m->order);
     stm__free(mem, m->nb_start);
     stm__free(mem, m->nb);
@@ -374,12 +425,12 @@ void stm__array_mesh_free(const stm__mem *mem, stm__array_mesh *m)
 int stm__array_block_uses_mesh(const uint8_t *block, size_t size)
 {
     return size >= STM__ARRAY_BLOCK_HEADER &&
-           (block[0] == PRED_MESH_AVG || block[0] == PRED_MESH_LORENZO);
+           block[0] >= PRED_MESH_AVG && block[0] < NUM_PREDICTORS;
 }
 
 static int mesh_predictor(unsigned p)
 {
-    return p == PRED_MESH_AVG || p == PRED_MESH_LORENZO;
+    return p >= PRED_MESH_AVG && p < NUM_PREDICTORS;
 }
 
 /* ---- the residual model ---- */
@@ -586,6 +637,27 @@ static uint64_t add_mean_parallelogram(uint64_t base, const uint32_t *pg, uint32
     return base + (uint64_t)(int64_t)llround(mean);
 }
 
+/* A hexahedron's prediction of its last corner: the signed sum of its 7 other corners
+ * (+ for those an odd number of edges away, - for the others), exact for a trilinear
+ * field, in wrapping integers (exact, no mean); with b, base plus the same sum of the
+ * changes a - b. */
+static uint64_t add_solid(uint64_t base, const uint32_t *corners, const uint64_t *a,
+                          const uint64_t *b, uint32_t C, uint32_t c)
+{
+    /* corners[0..2] one edge away, [3..5] two, [6] three. */
+    uint64_t sum = base;
+    unsigned k;
+    for (k = 0; k < 7; k++) {
+        size_t q = (size_t)corners[k] * C + c;
+        uint64_t v = b ? a[q] - b[q] : a[q];
+        if (k < 3 || k == 6)
+            sum += v;
+        else
+            sum -= v;
+    }
+    return sum;
+}
+
 static void run_frame(pass *ps, uint32_t f)
 {
     const stm__array_shape *s = ps->s;
@@ -608,7 +680,14 @@ static void run_frame(pass *ps, uint32_t f)
                 const uint32_t *pg = mesh->pg + mesh->pg_start[p];
                 uint32_t count = mesh->nb_start[p + 1] - mesh->nb_start[p];
                 uint32_t pgs = (mesh->pg_start[p + 1] - mesh->pg_start[p]) / 3;
-                if (ps->predictor == PRED_MESH_LORENZO && has_prev)
+                int solid = ps->predictor >= PRED_MESH_SOLID && mesh->solid[p] != UINT32_MAX;
+                int lorenzo = (ps->predictor == PRED_MESH_LORENZO ||
+                               ps->predictor == PRED_MESH_SOLID_LORENZO) && has_prev;
+                if (solid)
+                    pred = add_solid(lorenzo ? ps->prev[at] : 0,
+                                     mesh->solid_corners + 7 * (size_t)mesh->solid[p], ps->cur,
+                                     lorenzo ? ps->prev : NULL, C, c);
+                else if (lorenzo)
                     pred = pgs     ? add_mean_parallelogram(ps->prev[at], pg, pgs, ps->cur,
                                                             ps->prev, C, c)
                            : count ? add_mean_change(ps->prev[at], nb, count, ps->cur,

@@ -49,7 +49,9 @@
  * most STM__ARRAY_MESH_PARALLELOGRAMS): a quad face (p, a, b, c) of a cell with a, b, c
  * earlier, or a triangle face (p, a, c) with a, c earlier and, across its edge ac, a
  * triangle (a, b, c) with b earlier, each predicting a + c - b (exact for a field
- * linear over the face).  Positions everywhere. */
+ * linear over the face); and its solid: the first hexahedron of which it is the last
+ * corner in the order, predicting the signed sum of the other 7 (exact for a trilinear
+ * field).  Positions everywhere. */
 #define STM__ARRAY_MESH_NEIGHBOURS 4
 #define STM__ARRAY_MESH_PARALLELOGRAMS 4
 typedef struct stm__array_mesh {
@@ -59,6 +61,10 @@ typedef struct stm__array_mesh {
     uint32_t *nb;
     uint32_t *pg_start;    /* n + 1 */
     uint32_t *pg;          /* 3 per parallelogram: a, b, c */
+    /* Per position, the hexahedron that predicts it (UINT32_MAX: none): its other 7
+     * corners, as positions, all earlier: 3 one edge away, 3 two, 1 three. */
+    uint32_t *solid;
+    uint32_t *solid_corners;
 } stm__array_mesh;
 
 /* Builds the order from the edge graph and the faces of the cells (validated). */
