@@ -311,11 +311,14 @@ TEST_CASE("arrays read in any order equal the sequential read", "[arrays]")
     s.values = make_values(STM_DTYPE_FLOAT64, a.num_frames, a.num_vertices, 3, 11, false);
     ArraySpec c{"id", STM_CELL_DATA, STM_DTYPE_INT32, 1, 0};
     c.values = make_values(STM_DTYPE_INT32, a.num_frames, a.cell_types.size(), 1, 12, false);
-    auto bytes = encode_with_arrays(a, {s, c}, {{STM_PARAM_MODE, 0}, {STM_PARAM_BLOCK_FRAMES, 8}}, 4);
+    // Segments of 8 frames, and one of 37 (three chunks of the array codec).
+    const uint32_t block = GENERATE(8u, 37u);
+    auto bytes = encode_with_arrays(a, {s, c},
+                                    {{STM_PARAM_MODE, 0}, {STM_PARAM_BLOCK_FRAMES, block}}, 4);
     stm_decoder *dec = nullptr;
     REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
     REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
-    REQUIRE(stm_decoder_num_segments(dec) == 5);
+    REQUIRE(stm_decoder_num_segments(dec) == (block == 8 ? 5u : 1u));
     size_t fb = a.num_vertices * 3 * 8, cb = a.cell_types.size() * 4;
     std::mt19937 rng(5);
     for (int k = 0; k < 200; k++) {

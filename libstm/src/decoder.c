@@ -1199,7 +1199,7 @@ stm_status stm_decoder_read_array(stm_decoder *dec, uint32_t index, uint64_t fir
         st = load_avar(dec, s);
         if (st != STM_OK)
             return st;
-        if (dec->cursor_segment[index] != (int64_t)s || cur->next_frame > local) {
+        if (dec->cursor_segment[index] != (int64_t)s) {
             stm__array_record r;
             if (dec->cursor_segment[index] >= 0)
                 stm__array_cursor_free(cur);
@@ -1214,8 +1214,8 @@ stm_status stm_decoder_read_array(stm_decoder *dec, uint32_t index, uint64_t fir
             }
             dec->cursor_segment[index] = s;
         }
-        while (st == STM_OK && cur->next_frame < local)
-            st = stm__array_cursor_next(cur, NULL, dec->detail);
+        if (cur->next_frame != local)
+            st = stm__array_cursor_seek(cur, local, dec->detail);
         if (st == STM_OK)
             st = stm__array_cursor_next(cur, (uint8_t *)values + k * frame_bytes, dec->detail);
         if (st != STM_OK) {

@@ -658,13 +658,15 @@ static uint64_t add_solid(uint64_t base, const uint32_t *corners, const uint64_t
     return sum;
 }
 
-static void run_frame(pass *ps, uint32_t f)
+/* Frame f of the block; has_prev is 0 at the first frame of a chunk (the chunk's
+ * prediction starts afresh there). */
+static void run_frame(pass *ps, uint32_t f, int has_prev)
 {
     const stm__array_shape *s = ps->s;
     const stm__array_mesh *mesh = mesh_predictor(ps->predictor) ? s->mesh : NULL;
     uint32_t C = s->components, c;
     size_t row = (size_t)s->num_tuples * C;
-    int has_prev = f > 0, grid = ps->mode == MODE_GRID;
+    int grid = ps->mode == MODE_GRID;
     uint64_t p;
     for (c = 0; c < C; c++) {
         stm__array_model *m = &ps->model[c];
@@ -820,23 +822,43 @@ static stm_status encode_with(const stm__mem *mem, const stm__array_shape *shape
     pass ps;
     uint32_t f;
     stm_status st;
+    uint32_t chunks = (shape->num_frames + STM__ARRAY_CHUNK_FRAMES - 1) / STM__ARRAY_CHUNK_FRAMES;
+    uint32_t k, c;
+    size_t table;
     memset(header, 0, sizeof(header));
     header[0] = (uint8_t)predictor;
     header[1] = (uint8_t)mode;
+    stm__put_u16(header + 2, STM__ARRAY_CHUNK_FRAMES);
     stm__put_f64(header + 8, step);
     if (!stm__buf_append(out, header, sizeof(header)))
         return STM_ERROR_OUT_OF_MEMORY;
+    /* The chunks' sizes, filled in as they are coded. */
+    table = out->size;
+    for (k = 0; k < chunks; k++)
+        if (!stm__buf_put_u64(out, 0))
+            return STM_ERROR_OUT_OF_MEMORY;
     st = pass_start(&ps, mem, shape, predictor, mode, step, bound);
     if (st != STM_OK)
         return st;
     ps.values = values;
     ps.enc = &rc;
-    stm__rc_enc_init(&rc, out);
-    for (f = 0; f < shape->num_frames; f++)
-        run_frame(&ps, f);
+    for (k = 0; k < chunks && st == STM_OK; k++) {
+        size_t begin = out->size;
+        uint32_t first = k * STM__ARRAY_CHUNK_FRAMES;
+        for (c = 0; c < shape->components; c++) {
+            model_init(&ps.model[c]);
+            ps.ctx[c] = 0;
+        }
+        stm__rc_enc_init(&rc, out);
+        for (f = first; f < shape->num_frames && f < first + STM__ARRAY_CHUNK_FRAMES; f++)
+            run_frame(&ps, f, f > first);
+        st = stm__rc_enc_finish(&rc);
+        if (st == STM_OK)
+            stm__put_u64(out->data + table + 8 * (size_t)k, (uint64_t)(out->size - begin));
+    }
     *escapes = ps.escapes;
     pass_free(mem, &ps);
-    return stm__rc_enc_finish(&rc);
+    return st;
 }
 
 /* The block's values as little-endian bytes, each frame deflated on its own (u32 size,
@@ -912,7 +934,7 @@ stm_status stm__array_encode(const stm__mem *mem, const stm__array_shape *shape,
             break;
         ps.values = values;
         for (f = 0; f < frames; f++)
-            run_frame(&ps, f);
+            run_frame(&ps, f, f % STM__ARRAY_CHUNK_FRAMES != 0);
         if (ps.cost < best_cost) {
             best_cost = ps.cost;
             predictor = p;
@@ -981,6 +1003,8 @@ stm_status stm__array_encode(const stm__mem *mem, const stm__array_shape *shape,
 
 /* ---- decoding ---- */
 
+static void start_chunk(stm__array_cursor *c, uint32_t k);
+
 stm_status stm__array_cursor_start(stm__array_cursor *c, const stm__mem *mem,
                                    const stm__array_shape *shape, const uint8_t *block,
                                    size_t size, char *detail)
@@ -1005,9 +1029,11 @@ stm_status stm__array_cursor_start(stm__array_cursor *c, const stm__mem *mem,
         c->deflated.p = block + STM__ARRAY_BLOCK_HEADER;
         c->deflated.left = size - STM__ARRAY_BLOCK_HEADER;
         c->deflated.bad = 0;
+        c->deflated_start = c->deflated;
         return STM_OK;
     }
-    if (c->predictor >= NUM_PREDICTORS || c->mode > MODE_GRID || block[2] || block[3] ||
+    c->chunk_frames = stm__get_u16(block + 2);
+    if (c->predictor >= NUM_PREDICTORS || c->mode > MODE_GRID || c->chunk_frames == 0 ||
         stm__get_u32(block + 4) ||
         (c->mode == MODE_GRID ? !(is_float(shape->dtype) && isfinite(c->step) && c->step > 0)
                               : c->step != 0) ||
@@ -1021,15 +1047,78 @@ stm_status stm__array_cursor_start(stm__array_cursor *c, const stm__mem *mem,
          row > MESH_DENSITY * (double)(size - STM__ARRAY_BLOCK_HEADER) + 4096.0))
         return stm__fail(detail, STM_ERROR_CORRUPT,
                          "an array block of %zu bytes cannot hold %.0f values", size, values);
+    /* The chunk table: one u64 size per chunk of chunk_frames frames, the streams
+     * filling the rest of the block exactly. */
+    {
+        uint64_t chunks = ((uint64_t)shape->num_frames + c->chunk_frames - 1) / c->chunk_frames;
+        uint64_t left = size - STM__ARRAY_BLOCK_HEADER, total = 0, k;
+        if (chunks > left / 8)
+            return stm__fail(detail, STM_ERROR_CORRUPT, "an array block's chunk table is cut");
+        c->table = block + STM__ARRAY_BLOCK_HEADER;
+        c->streams = c->table + 8 * chunks;
+        for (k = 0; k < chunks; k++) {
+            uint64_t z = stm__get_u64(c->table + 8 * k);
+            if (z > left - 8 * chunks - total)
+                return stm__fail(detail, STM_ERROR_CORRUPT,
+                                 "an array block's chunk sizes exceed it");
+            total += z;
+        }
+        if (total != left - 8 * chunks)
+            return stm__fail(detail, STM_ERROR_CORRUPT,
+                             "an array block's chunk sizes do not fill it");
+    }
     ps = (pass *)stm__alloc(mem, sizeof(pass));
     if (!ps || pass_start(ps, mem, shape, c->predictor, (int)c->mode, c->step, 0) != STM_OK) {
         stm__free(mem, ps);
         return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (array values)");
     }
     c->pass = ps;
-    stm__rc_dec_init(&c->rc, block + STM__ARRAY_BLOCK_HEADER, size - STM__ARRAY_BLOCK_HEADER);
     ps->dec = &c->rc;
+    start_chunk(c, 0);
     return STM_OK;
+}
+
+/* Positions the cursor at the first frame of chunk k: its stream, fresh models. */
+static void start_chunk(stm__array_cursor *c, uint32_t k)
+{
+    pass *ps = (pass *)c->pass;
+    const uint8_t *at = c->streams;
+    uint32_t j, comp;
+    for (j = 0; j < k; j++)
+        at += stm__get_u64(c->table + 8 * (size_t)j);
+    stm__rc_dec_init(&c->rc, at, (size_t)stm__get_u64(c->table + 8 * (size_t)k));
+    for (comp = 0; comp < c->shape.components; comp++) {
+        model_init(&ps->model[comp]);
+        ps->ctx[comp] = 0;
+    }
+    c->next_frame = k * c->chunk_frames;
+}
+
+stm_status stm__array_cursor_seek(stm__array_cursor *c, uint32_t frame, char *detail)
+{
+    stm_status st = STM_OK;
+    if (frame >= c->shape.num_frames)
+        return stm__fail(detail, STM_ERROR_CORRUPT, "internal error: past an array block");
+    if (c->inflated) {
+        /* Deflated frames: walk their sizes, inflating none. */
+        if (frame < c->next_frame) {
+            c->deflated = c->deflated_start;
+            c->next_frame = 0;
+        }
+        while (c->next_frame < frame) {
+            uint32_t zsize = stm__take_u32(&c->deflated);
+            if (!stm__take(&c->deflated, zsize))
+                return stm__fail(detail, STM_ERROR_CORRUPT, "an array block does not inflate");
+            c->next_frame++;
+        }
+        return STM_OK;
+    }
+    /* Another chunk, or back in this one: start the frame's chunk afresh. */
+    if (frame < c->next_frame || frame / c->chunk_frames != c->next_frame / c->chunk_frames)
+        start_chunk(c, frame / c->chunk_frames);
+    while (st == STM_OK && c->next_frame < frame)
+        st = stm__array_cursor_next(c, NULL, detail);
+    return st;
 }
 
 stm_status stm__array_cursor_next(stm__array_cursor *c, void *out, char *detail)
@@ -1058,9 +1147,15 @@ stm_status stm__array_cursor_next(stm__array_cursor *c, void *out, char *detail)
     }
     if (!ps || c->next_frame >= c->shape.num_frames)
         return stm__fail(detail, STM_ERROR_CORRUPT, "internal error: past an array block");
+    if (c->next_frame % c->chunk_frames == 0 && c->next_frame > 0) {
+        /* The previous chunk must have ended within its stream. */
+        if (stm__rc_dec_overrun(&c->rc))
+            return stm__fail(detail, STM_ERROR_CORRUPT, "an array block runs out before its end");
+        start_chunk(c, c->next_frame / c->chunk_frames);
+    }
     ps->s = &c->shape;
     ps->out = out;
-    run_frame(ps, c->next_frame);
+    run_frame(ps, c->next_frame, c->next_frame % c->chunk_frames != 0);
     c->next_frame++;
     if (stm__rc_dec_overrun(&c->rc))
         return stm__fail(detail, STM_ERROR_CORRUPT, "an array block runs out before its end");

@@ -40,8 +40,13 @@
 #include "coding/range_coder.h"
 #include "mesh.h"
 
-/* Bytes of a block's header: u8 predictor, u8 mode, u16 0, u32 0, f64 step. */
+/* Bytes of a block's header: u8 predictor, u8 mode, u16 chunk frames (0 for a deflated
+ * block), u32 0, f64 step. */
 #define STM__ARRAY_BLOCK_HEADER 16
+/* Frames per chunk of a range-coded block: each chunk is its own stream, predicted
+ * without the frames before it, so that a frame is reached by decoding at most this
+ * many (random access per frame, as for positions). */
+#define STM__ARRAY_CHUNK_FRAMES 16
 
 /* The order in which the mesh predictors visit the tuples of point data: breadth
  * first over the edge graph.  Per position, its earlier neighbours (at most
@@ -113,6 +118,9 @@ typedef struct stm__array_cursor {
     void *pass;              /* the decoding pass: models and symbols (array_codec.c) */
     uint8_t *inflated;       /* a deflated block: one frame's bytes */
     stm__cursor deflated;    /* its frames still to inflate */
+    stm__cursor deflated_start;
+    uint32_t chunk_frames;   /* range-coded blocks: frames per independent chunk */
+    const uint8_t *table, *streams; /* their sizes (u64 each) and streams */
     uint32_t next_frame;     /* frames decoded so far */
 } stm__array_cursor;
 
@@ -129,6 +137,12 @@ stm_status stm__array_cursor_start(stm__array_cursor *c, const stm__mem *mem,
  * STM_ERROR_CORRUPT when the stream runs out (checked after the last frame) or when
  * called past the last frame. */
 stm_status stm__array_cursor_next(stm__array_cursor *c, void *out, char *detail);
+
+/* Positions the cursor so that the next stm__array_cursor_next() gives `frame`: from
+ * the start of its chunk when it lies behind the cursor or in another chunk (at most
+ * STM__ARRAY_CHUNK_FRAMES - 1 frames decoded and dropped), else forward.  Deflated
+ * blocks skip frames without inflating them.  STM_ERROR_CORRUPT as next. */
+stm_status stm__array_cursor_seek(stm__array_cursor *c, uint32_t frame, char *detail);
 
 void stm__array_cursor_free(stm__array_cursor *c);
 
