@@ -1150,6 +1150,18 @@ static stm_status avar_record(stm_decoder *dec, uint32_t a, stm__array_record *r
     return stm__arrays_take_record(&c, r, dec->detail);
 }
 
+/* An open stream and an array of it. */
+static stm_status check_array(stm_decoder *dec, uint32_t index)
+{
+    stm_status st = check_open(dec);
+    if (st != STM_OK)
+        return st;
+    if (index >= dec->num_arrays)
+        return stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT, "array %u does not exist",
+                         index);
+    return STM_OK;
+}
+
 stm_status stm_decoder_read_array(stm_decoder *dec, uint32_t index, uint64_t first,
                                   uint64_t count, void *values)
 {
@@ -1157,13 +1169,10 @@ stm_status stm_decoder_read_array(stm_decoder *dec, uint32_t index, uint64_t fir
     size_t frame_bytes;
     uint64_t k;
     stm_status st;
-    if (!dec || !values)
+    if (!values)
         return STM_ERROR_INVALID_ARGUMENT;
-    if ((st = check_open(dec)) != STM_OK)
+    if ((st = check_array(dec, index)) != STM_OK)
         return st;
-    if (index >= dec->num_arrays)
-        return stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT, "array %u does not exist",
-                         index);
     if (first >= dec->index.num_frames || count > dec->index.num_frames - first)
         return stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT,
                          "frames %llu to %llu are not all in the stream's %llu",
@@ -1234,13 +1243,10 @@ stm_status stm_decoder_array_stats(stm_decoder *dec, uint32_t index, stm_array_s
     uint64_t tuple_values;
     uint32_t s;
     stm_status st;
-    if (!dec || !stats)
+    if (!stats)
         return STM_ERROR_INVALID_ARGUMENT;
-    if ((st = check_open(dec)) != STM_OK)
+    if ((st = check_array(dec, index)) != STM_OK)
         return st;
-    if (index >= dec->num_arrays)
-        return stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT, "array %u does not exist",
-                         index);
     d = &dec->arrays[index];
     tuple_values = d->num_tuples * d->components;
     memset(stats, 0, sizeof(*stats));

@@ -1204,6 +1204,20 @@ static stm_status start_placement(stm_encoder *enc, const float *x32, const doub
 }
 
 /* The two pushes: float32 (x32) or float64 (x64) frames. */
+/* A push needs a usable encoder with its output open; `what` names what is pushed. */
+static stm_status check_pushing(stm_encoder *enc, const char *what)
+{
+    stm_status st;
+    if (!enc)
+        return STM_ERROR_INVALID_ARGUMENT;
+    if ((st = check_usable(enc)) != STM_OK)
+        return st;
+    if (enc->state != ENC_OPEN)
+        return stm__fail(enc->detail, STM_ERROR_BAD_STATE, "open the output before pushing %s",
+                         what);
+    return STM_OK;
+}
+
 static stm_status push_frames(stm_encoder *enc, const float *x32, const double *x64,
                               size_t num_frames, const double *times)
 {
@@ -1211,13 +1225,8 @@ static stm_status push_frames(stm_encoder *enc, const float *x32, const double *
     stm_status st;
     double last;
     int placing;
-    if (!enc)
-        return STM_ERROR_INVALID_ARGUMENT;
-    if ((st = check_usable(enc)) != STM_OK)
+    if ((st = check_pushing(enc, "frames")) != STM_OK)
         return st;
-    if (enc->state != ENC_OPEN)
-        return stm__fail(enc->detail, STM_ERROR_BAD_STATE,
-                         "open the output before pushing frames");
     if (num_frames == 0)
         return STM_OK;
     if (!x32 && !x64)
@@ -1481,13 +1490,8 @@ stm_status stm_encoder_push_array(stm_encoder *enc, uint32_t index, const void *
                                   size_t num_frames)
 {
     stm_status st;
-    if (!enc)
-        return STM_ERROR_INVALID_ARGUMENT;
-    if ((st = check_usable(enc)) != STM_OK)
+    if ((st = check_pushing(enc, "array values")) != STM_OK)
         return st;
-    if (enc->state != ENC_OPEN)
-        return stm__fail(enc->detail, STM_ERROR_BAD_STATE,
-                         "open the output before pushing array values");
     st = stm__arrays_push(&enc->arrays, index, values, num_frames, enc->frames_pushed,
                           enc->detail);
     return st == STM_ERROR_OUT_OF_MEMORY ? fail(enc, st) : st;
