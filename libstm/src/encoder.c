@@ -1203,7 +1203,6 @@ static stm_status start_placement(stm_encoder *enc, const float *x32, const doub
     return STM_OK;
 }
 
-/* The two pushes: float32 (x32) or float64 (x64) frames. */
 /* A push needs a usable encoder with its output open; `what` names what is pushed. */
 static stm_status check_pushing(stm_encoder *enc, const char *what)
 {
@@ -1218,6 +1217,7 @@ static stm_status check_pushing(stm_encoder *enc, const char *what)
     return STM_OK;
 }
 
+/* The two pushes: float32 (x32) or float64 (x64) frames. */
 static stm_status push_frames(stm_encoder *enc, const float *x32, const double *x64,
                               size_t num_frames, const double *times)
 {
