@@ -16,6 +16,8 @@ float64 point arrays) with meshio, and for every array [F, N, C]:
   accuracy, tolerance = the bound), each peer given both layouts, [F, N, C] and
   [C, F, N], and keeping the smaller.
 
+Then the whole series (positions, cells, times, every array) against its zlib .pvd.
+
 Every stored array is decoded and compared with the original: bit for bit for exact
 storage, every value within the bound otherwise; a miss is an error, never a figure.
 Times are not the point of this benchmark (one run each, reported for scale).
@@ -147,7 +149,27 @@ def main():
                                    "sz3": 8 * sz3(a, bound) / n, "zfp": 8 * zfp(a, bound) / n})
         rows.append(row)
         print(name, json.dumps(row), flush=True)
+    # The whole series (positions, cells, times and every array) against its own
+    # zlib-compressed .pvd of .vtu files: exact arrays, then every array bounded at 1e-3
+    # and 1e-5 of its range, positions at the default (KG 0.5 %) and within 1e-5 of the
+    # diagonal.
+    folder = os.path.join(shared, "fields/beam")
+    pvd_bytes = sum(os.path.getsize(os.path.join(folder, f)) for f in os.listdir(folder)
+                    if f.endswith((".vtu", ".pvd")))
+    whole = []
+    for rel in (0,) + BOUNDS:
+        for pos in ({}, {"max_error_rel": 1e-5}):
+            kw = dict(pos)
+            if rel:
+                kw["bounds"] = {k: ("rel", rel) for k in arrays}
+            data = pystm.encode(points, cells, times, point_data=arrays, **kw)
+            whole.append({"arrays_rel": rel, "positions": pos.get("max_error_rel", "KG 0.5 %"),
+                          "bytes": len(data), "ratio": pvd_bytes / len(data),
+                          "positions_kg": data.stats.kg_percent,
+                          "positions_max_error": data.stats.max_error})
+            print("whole series", json.dumps(whole[-1]), flush=True)
     result = {"data": "beam", "frames": F, "points": V, "cells": len(hexes),
+              "pvd_bytes": pvd_bytes, "whole": whole,
               "machine": platform.processor() or platform.machine(),
               "pystm": pystm.__version__, "rows": rows}
     with open(out, "w") as f:

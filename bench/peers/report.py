@@ -229,6 +229,20 @@ def render_fields(w, path):
                       f"1/{b['sz3'] / b['libstm']:.1f}"]
         w("| " + " | ".join(cells) + " |")
     w("")
+    if "whole" in r:
+        w(f"The whole series (positions, cells, times and every array) against its "
+          f"zlib-compressed `.pvd` of `.vtu` files ({r['pvd_bytes'] / 1e6:.1f} MB):")
+        w("")
+        w("| arrays | positions | `.stm` bytes | ratio to the `.pvd` | positions: KG % | "
+          "largest error |")
+        w("|---|---|---|---|---|---|")
+        for x in r["whole"]:
+            arrays = "exact" if not x["arrays_rel"] else f"{x['arrays_rel']:g} of each range"
+            pos = x["positions"] if isinstance(x["positions"], str) else \
+                f"within {x['positions']:g} of the diagonal"
+            w(f"| {arrays} | {pos} | {x['bytes']:,} | {x['ratio']:.1f} | "
+              f"{x['positions_kg']:.4f} | {x['positions_max_error']:.3g} |")
+        w("")
 
 def main():
     peers_path, out_md = sys.argv[1], sys.argv[2]
