@@ -43,6 +43,21 @@ def test_three_triangles_encode_as_triangles() -> None:
     np.testing.assert_array_equal(pystm.open(want).faces, TRIS)
 
 
+def test_rows_of_a_solid_cell_count_warn_and_stay_polygons() -> None:
+    # [C, 8] is how meshio hands out hexahedra: the rule (k-point polygons) stands, but
+    # the user is told, with the triple that would make them hexahedra.
+    rows = np.arange(16, dtype=np.uint32).reshape(2, 8)
+    with pytest.warns(UserWarning, match=r"2 rows of 8 point ids .* hexahedra.*full\(2, 12"):
+        cells = as_cells(rows, 16)
+    assert cells.types is None
+    np.testing.assert_array_equal(cells.offsets, [0, 8, 16])
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        as_cells(np.arange(8).reshape(2, 4), 8)  # quads: no warning
+        as_cells(pystm.Cells(np.full(2, 12, np.uint8), np.arange(0, 17, 8), rows.ravel()), 16)
+
+
 def test_three_equal_rows_of_quads_are_quads() -> None:
     cells = as_cells(((0, 1, 2, 3), (1, 2, 3, 4), (2, 3, 4, 0)), 5)
     np.testing.assert_array_equal(cells.offsets, [0, 4, 8, 12])

@@ -4,6 +4,7 @@ any C work starts."""
 
 from __future__ import annotations
 
+import warnings
 from typing import Any, NamedTuple, Optional, Union
 
 import numpy as np
@@ -213,6 +214,11 @@ _CELLS_RULE = (
     "1-D arrays with len(types) == len(offsets) - 1 (types may be None)")
 
 
+# Point counts of VTK's solid cells, which a [C, k] array of rows may well mean.
+_SOLID_POINTS = {5: "pyramids", 6: "wedges", 8: "hexahedra"}
+_SOLID_TYPES = {5: 14, 6: 13, 8: 12}
+
+
 def as_cells(cells: Any, num_vertices: Optional[int] = None) -> Cells:
     """Normalise a cell description to :class:`Cells` (see :data:`CellsLike`),
     checking point ids against ``num_vertices`` when given.
@@ -280,6 +286,17 @@ def as_cells(cells: Any, num_vertices: Optional[int] = None) -> Cells:
                 f"cells must be a [T, 3] triangle array (or [T, k] polygons, or a "
                 f"(types, offsets, connectivity) tuple), got shape {list(arr.shape)}")
         n, k = arr.shape
+        if k in _SOLID_POINTS:
+            # The rule stands (k-point polygons), but [C, 8] is also how meshio and
+            # solvers hand out hexahedra: say so, once per call, rather than let a
+            # volume mesh pass as polygons in silence (its edges, faces and the arrays'
+            # mesh prediction would be those of polygons).
+            warnings.warn(
+                f"cells: {n} rows of {k} point ids are taken as {k}-point polygons; if "
+                f"they are {_SOLID_POINTS[k]}, pass VTK cells instead: "
+                f"pystm.Cells(np.full({n}, {_SOLID_TYPES[k]}, np.uint8), "
+                f"np.arange(0, {k} * {n} + 1, {k}), rows.ravel())",
+                UserWarning, stacklevel=3)
         types = None
         offsets = np.arange(0, (n + 1) * k, k, dtype=np.uint32)
         conn = np.ascontiguousarray(arr.reshape(-1))
