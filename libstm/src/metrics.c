@@ -838,25 +838,7 @@ stm_status stm_metric_sted(uint32_t num_vertices, uint64_t num_frames,
 #define NORMAL_BINS (180 * NORMAL_BINS_PER_DEG)
 #define NO_POINT UINT32_MAX
 
-/* A face of a 3D cell: its points in order, and the same sorted (the key that finds
- * the faces two cells share). */
-typedef struct solid_face {
-    uint32_t key[4];
-    uint32_t points[4];
-} solid_face;
-
-typedef struct normal_work {
-    stm__mem mem;
-    solid_face *faces;  /* the boundary faces of the 3D cells (num_faces) */
-    size_t num_faces;
-    uint8_t *on_face;   /* V: 1 for a vertex of some triangle */
-    double *sum_a;      /* 3V: the original's vertex normals of the current frame */
-    double *sum_b;      /* 3V: the decoded ones */
-    uint64_t *bin_count; /* NORMAL_BINS */
-    double *bin_max;    /* NORMAL_BINS: the largest angle each bin received */
-} normal_work;
-
-static void normal_work_free(normal_work *w)
+static void normal_free_all(stm__normal *w)
 {
     stm__free(&w->mem, w->faces);
     stm__free(&w->mem, w->on_face);
@@ -864,11 +846,21 @@ static void normal_work_free(normal_work *w)
     stm__free(&w->mem, w->sum_b);
     stm__free(&w->mem, w->bin_count);
     stm__free(&w->mem, w->bin_max);
+    w->faces = NULL;
+    w->on_face = NULL;
+    w->sum_a = w->sum_b = w->bin_max = NULL;
+    w->bin_count = NULL;
+}
+
+void stm__normal_free(stm__normal *w)
+{
+    normal_free_all(w);
 }
 
 static int by_key(const void *pa, const void *pb)
 {
-    const uint32_t *a = ((const solid_face *)pa)->key, *b = ((const solid_face *)pb)->key;
+    const uint32_t *a = ((const stm__solid_face *)pa)->key,
+                   *b = ((const stm__solid_face *)pb)->key;
     int k;
     for (k = 0; k < 4; k++)
         if (a[k] != b[k])
@@ -879,7 +871,7 @@ static int by_key(const void *pa, const void *pb)
 /* Collects the faces of the 3D cells and keeps those no other 3D cell has (the same
  * points, in any order): a face two cells share is inside the volume, and shading
  * shows only the outside. */
-static stm_status collect_boundary_faces(normal_work *w, size_t num_cells,
+static stm_status collect_boundary_faces(stm__normal *w, size_t num_cells,
                                          const uint8_t *types, const uint32_t *offsets,
                                          const uint32_t *points)
 {
@@ -894,7 +886,7 @@ static stm_status collect_boundary_faces(normal_work *w, size_t num_cells,
     }
     if (total == 0)
         return STM_OK;
-    w->faces = (solid_face *)stm__alloc_array(&w->mem, total, sizeof(solid_face));
+    w->faces = (stm__solid_face *)stm__alloc_array(&w->mem, total, sizeof(stm__solid_face));
     if (!w->faces)
         return STM_ERROR_OUT_OF_MEMORY;
     for (c = 0; c < num_cells; c++) {
@@ -902,7 +894,7 @@ static stm_status collect_boundary_faces(normal_work *w, size_t num_cells,
         const uint8_t(*table)[4] = stm__cell_faces(types[c], &count);
         const uint32_t *p = points + offsets[c];
         for (f = 0; f < count; f++) {
-            solid_face *face = &w->faces[w->num_faces++];
+            stm__solid_face *face = &w->faces[w->num_faces++];
             int k, m;
             for (k = 0; k < 4; k++)
                 face->points[k] = table[f][k] == 255 ? NO_POINT : p[table[f][k]];
@@ -915,7 +907,7 @@ static stm_status collect_boundary_faces(normal_work *w, size_t num_cells,
             }
         }
     }
-    qsort(w->faces, w->num_faces, sizeof(solid_face), by_key);
+    qsort(w->faces, w->num_faces, sizeof(stm__solid_face), by_key);
     kept = 0;
     for (i = 0; i < w->num_faces; i = j) {
         for (j = i + 1; j < w->num_faces && by_key(&w->faces[i], &w->faces[j]) == 0; j++)
@@ -927,17 +919,29 @@ static stm_status collect_boundary_faces(normal_work *w, size_t num_cells,
     return STM_OK;
 }
 
-/* Adds the normal (p1-p0) x (p2-p0) of triangle (i0, i1, i2) of frame xyz to the sums
- * of its three vertices. */
-static void add_triangle(double *sum, const float *xyz, uint32_t i0, uint32_t i1,
-                         uint32_t i2)
+/* One point of a frame: offset + xyz in double (offset NULL: 0). */
+static void frame_point(double *q, const float *xyz, const double *offset, uint32_t i)
 {
-    const float *p0 = xyz + (size_t)3 * i0, *p1 = xyz + (size_t)3 * i1,
-                *p2 = xyz + (size_t)3 * i2;
-    double ux = (double)p1[0] - p0[0], uy = (double)p1[1] - p0[1], uz = (double)p1[2] - p0[2];
-    double vx = (double)p2[0] - p0[0], vy = (double)p2[1] - p0[1], vz = (double)p2[2] - p0[2];
-    double nx = uy * vz - uz * vy, ny = uz * vx - ux * vz, nz = ux * vy - uy * vx;
+    size_t k = (size_t)3 * i;
+    q[0] = (double)xyz[k] + (offset ? offset[k] : 0.0);
+    q[1] = (double)xyz[k + 1] + (offset ? offset[k + 1] : 0.0);
+    q[2] = (double)xyz[k + 2] + (offset ? offset[k + 2] : 0.0);
+}
+
+/* Adds the normal (p1-p0) x (p2-p0) of triangle (i0, i1, i2) of a frame to the sums
+ * of its three vertices. */
+static void add_triangle(double *sum, const float *xyz, const double *offset, uint32_t i0,
+                         uint32_t i1, uint32_t i2)
+{
+    double p0[3], p1[3], p2[3];
+    double ux, uy, uz, vx, vy, vz, nx, ny, nz;
     double *s;
+    frame_point(p0, xyz, offset, i0);
+    frame_point(p1, xyz, offset, i1);
+    frame_point(p2, xyz, offset, i2);
+    ux = p1[0] - p0[0], uy = p1[1] - p0[1], uz = p1[2] - p0[2];
+    vx = p2[0] - p0[0], vy = p2[1] - p0[1], vz = p2[2] - p0[2];
+    nx = uy * vz - uz * vy, ny = uz * vx - ux * vz, nz = ux * vy - uy * vx;
     s = sum + (size_t)3 * i0;
     s[0] += nx, s[1] += ny, s[2] += nz;
     s = sum + (size_t)3 * i1;
@@ -948,13 +952,13 @@ static void add_triangle(double *sum, const float *xyz, uint32_t i0, uint32_t i1
 
 /* Adds the fan of the first point of a face of n points to both frames' sums (and
  * marks its vertices when `mark` is not NULL). */
-static void add_face(normal_work *w, const float *a, const float *b, const uint32_t *p,
-                     uint32_t n, uint8_t *mark)
+static void add_face(stm__normal *w, const float *a, const double *a_off, const float *b,
+                     const double *b_off, const uint32_t *p, uint32_t n, uint8_t *mark)
 {
     uint32_t i;
     for (i = 1; i + 1 < n; i++) {
-        add_triangle(w->sum_a, a, p[0], p[i], p[i + 1]);
-        add_triangle(w->sum_b, b, p[0], p[i], p[i + 1]);
+        add_triangle(w->sum_a, a, a_off, p[0], p[i], p[i + 1]);
+        add_triangle(w->sum_b, b, b_off, p[0], p[i], p[i + 1]);
     }
     if (mark && n >= 3)
         for (i = 0; i < n; i++)
@@ -987,82 +991,102 @@ static int is_zero(const double *v)
     return v[0] == 0.0 && v[1] == 0.0 && v[2] == 0.0;
 }
 
-stm_status stm_metric_normal_error(uint32_t num_vertices, uint64_t num_frames,
-                                   const float *original, const float *decoded,
-                                   size_t num_cells, const uint8_t *cell_types,
-                                   const uint32_t *cell_offsets,
-                                   const uint32_t *connectivity,
-                                   const stm_allocator *allocator, stm_normal_error *result)
+stm_status stm__normal_init(stm__normal *w, const stm__mem *mem, uint32_t num_vertices,
+                            const stm__cells *cells)
 {
-    normal_work w;
-    stm_normal_error r;
-    size_t per_frame = (size_t)3 * num_vertices, f, c, i;
-    uint32_t v;
-    double sum = 0.0;
+    size_t per_frame = (size_t)3 * num_vertices, c, i;
     stm_status st;
-    if (!result)
-        return STM_ERROR_INVALID_ARGUMENT;
-    st = check_mesh_animation(num_vertices, num_frames, original, decoded, num_cells,
-                              cell_types, cell_offsets, connectivity);
-    if (st != STM_OK)
+    memset(w, 0, sizeof(*w));
+    w->mem = *mem;
+    w->cells = cells;
+    w->num_vertices = num_vertices;
+    st = collect_boundary_faces(w, cells->num_cells, cells->types, cells->offsets,
+                                cells->points);
+    if (st == STM_OK) {
+        w->on_face = (uint8_t *)stm__calloc_array(&w->mem, num_vertices, 1);
+        w->sum_a = (double *)stm__alloc_array(&w->mem, per_frame, sizeof(double));
+        w->sum_b = (double *)stm__alloc_array(&w->mem, per_frame, sizeof(double));
+        w->bin_count = (uint64_t *)stm__calloc_array(&w->mem, NORMAL_BINS, sizeof(uint64_t));
+        w->bin_max = (double *)stm__calloc_array(&w->mem, NORMAL_BINS, sizeof(double));
+        if (!w->on_face || !w->sum_a || !w->sum_b || !w->bin_count || !w->bin_max)
+            st = STM_ERROR_OUT_OF_MEMORY;
+    }
+    if (st != STM_OK) {
+        normal_free_all(w);
         return st;
+    }
+    /* The faces are the same in every frame: mark their vertices once. */
+    for (c = 0; c < cells->num_cells; c++)
+        if (is_face_cell(cells->types, c) && cells->offsets[c + 1] - cells->offsets[c] >= 3)
+            for (i = cells->offsets[c]; i < cells->offsets[c + 1]; i++)
+                w->on_face[cells->points[i]] = 1;
+    for (c = 0; c < w->num_faces; c++)
+        for (i = 0; i < (w->faces[c].points[3] == NO_POINT ? 3u : 4u); i++)
+            w->on_face[w->faces[c].points[i]] = 1;
+    for (i = 0; i < num_vertices; i++)
+        w->faceless += !w->on_face[i];
+    stm__normal_reset(w);
+    return STM_OK;
+}
 
-    memset(&w, 0, sizeof(w));
+void stm__normal_reset(stm__normal *w)
+{
+    memset(w->bin_count, 0, NORMAL_BINS * sizeof(uint64_t));
+    memset(w->bin_max, 0, NORMAL_BINS * sizeof(double));
+    w->sum = 0.0;
+    w->max_deg = 0.0;
+    w->counted = w->degenerate = 0;
+}
+
+void stm__normal_add(stm__normal *w, const float *original, const double *original_offset,
+                     const float *decoded, const double *decoded_offset)
+{
+    const stm__cells *cells = w->cells;
+    size_t per_frame = (size_t)3 * w->num_vertices, c, i;
+    uint32_t v;
+    memset(w->sum_a, 0, per_frame * sizeof(double));
+    memset(w->sum_b, 0, per_frame * sizeof(double));
+    for (c = 0; c < cells->num_cells; c++)
+        if (is_face_cell(cells->types, c))
+            add_face(w, original, original_offset, decoded, decoded_offset,
+                     cells->points + cells->offsets[c],
+                     cells->offsets[c + 1] - cells->offsets[c], NULL);
+    for (i = 0; i < w->num_faces; i++) {
+        const uint32_t *p = w->faces[i].points;
+        add_face(w, original, original_offset, decoded, decoded_offset, p,
+                 p[3] == NO_POINT ? 3 : 4, NULL);
+    }
+    for (v = 0; v < w->num_vertices; v++) {
+        const double *na = w->sum_a + (size_t)3 * v, *nb = w->sum_b + (size_t)3 * v;
+        double deg;
+        size_t bin;
+        if (!w->on_face[v])
+            continue;
+        if (is_zero(na) || is_zero(nb)) {
+            w->degenerate++;
+            continue;
+        }
+        deg = angle_deg(na, nb);
+        w->sum += deg;
+        if (deg > w->max_deg)
+            w->max_deg = deg;
+        bin = (size_t)(deg * NORMAL_BINS_PER_DEG);
+        if (bin >= NORMAL_BINS)
+            bin = NORMAL_BINS - 1;
+        w->bin_count[bin]++;
+        if (deg > w->bin_max[bin])
+            w->bin_max[bin] = deg;
+        w->counted++;
+    }
+}
+
+void stm__normal_value(const stm__normal *w, stm_normal_error *result)
+{
+    stm_normal_error r;
     memset(&r, 0, sizeof(r));
-    stm__mem_init(&w.mem, allocator);
-    st = collect_boundary_faces(&w, num_cells, cell_types, cell_offsets, connectivity);
-    if (st != STM_OK)
-        goto done;
-    w.on_face = (uint8_t *)stm__calloc_array(&w.mem, num_vertices, 1);
-    w.sum_a = (double *)stm__alloc_array(&w.mem, per_frame, sizeof(double));
-    w.sum_b = (double *)stm__alloc_array(&w.mem, per_frame, sizeof(double));
-    w.bin_count = (uint64_t *)stm__calloc_array(&w.mem, NORMAL_BINS, sizeof(uint64_t));
-    w.bin_max = (double *)stm__calloc_array(&w.mem, NORMAL_BINS, sizeof(double));
-    if (!w.on_face || !w.sum_a || !w.sum_b || !w.bin_count || !w.bin_max) {
-        st = STM_ERROR_OUT_OF_MEMORY;
-        goto done;
-    }
-
-    for (f = 0; f < (size_t)num_frames; f++) {
-        const float *a = original + f * per_frame, *b = decoded + f * per_frame;
-        /* The faces are the same in every frame: frame 0 marks their vertices. */
-        uint8_t *mark = f == 0 ? w.on_face : NULL;
-        memset(w.sum_a, 0, per_frame * sizeof(double));
-        memset(w.sum_b, 0, per_frame * sizeof(double));
-        for (c = 0; c < num_cells; c++)
-            if (is_face_cell(cell_types, c))
-                add_face(&w, a, b, connectivity + cell_offsets[c],
-                         cell_offsets[c + 1] - cell_offsets[c], mark);
-        for (i = 0; i < w.num_faces; i++) {
-            const uint32_t *p = w.faces[i].points;
-            add_face(&w, a, b, p, p[3] == NO_POINT ? 3 : 4, mark);
-        }
-        for (v = 0; v < num_vertices; v++) {
-            const double *na = w.sum_a + (size_t)3 * v, *nb = w.sum_b + (size_t)3 * v;
-            double deg;
-            size_t bin;
-            if (!w.on_face[v])
-                continue;
-            if (is_zero(na) || is_zero(nb)) {
-                r.degenerate++;
-                continue;
-            }
-            deg = angle_deg(na, nb);
-            sum += deg;
-            if (deg > r.max_deg)
-                r.max_deg = deg;
-            bin = (size_t)(deg * NORMAL_BINS_PER_DEG);
-            if (bin >= NORMAL_BINS)
-                bin = NORMAL_BINS - 1;
-            w.bin_count[bin]++;
-            if (deg > w.bin_max[bin])
-                w.bin_max[bin] = deg;
-            r.counted++;
-        }
-    }
-    for (v = 0; v < num_vertices; v++)
-        r.faceless += !w.on_face[v];
-
+    r.counted = w->counted;
+    r.degenerate = w->degenerate;
+    r.faceless = w->faceless;
     if (r.counted == 0) {
         r.mean_deg = r.p95_deg = r.max_deg = NAN;
     } else {
@@ -1070,15 +1094,48 @@ stm_status stm_metric_normal_error(uint32_t num_vertices, uint64_t num_frames,
          * (exact in integers). */
         uint64_t k = r.counted - r.counted / 20, seen = 0;
         size_t bin = 0;
-        while (seen + w.bin_count[bin] < k)
-            seen += w.bin_count[bin++];
-        r.p95_deg = w.bin_max[bin];
-        r.mean_deg = sum / (double)r.counted;
+        while (seen + w->bin_count[bin] < k)
+            seen += w->bin_count[bin++];
+        r.p95_deg = w->bin_max[bin];
+        r.mean_deg = w->sum / (double)r.counted;
+        r.max_deg = w->max_deg;
     }
     *result = r;
-done:
-    normal_work_free(&w);
-    return st;
+}
+
+stm_status stm_metric_normal_error(uint32_t num_vertices, uint64_t num_frames,
+                                   const float *original, const float *decoded,
+                                   size_t num_cells, const uint8_t *cell_types,
+                                   const uint32_t *cell_offsets,
+                                   const uint32_t *connectivity,
+                                   const stm_allocator *allocator, stm_normal_error *result)
+{
+    stm__normal w;
+    stm__cells cells;
+    stm__mem mem;
+    size_t per_frame = (size_t)3 * num_vertices, f;
+    stm_status st;
+    if (!result)
+        return STM_ERROR_INVALID_ARGUMENT;
+    st = check_mesh_animation(num_vertices, num_frames, original, decoded, num_cells,
+                              cell_types, cell_offsets, connectivity);
+    if (st != STM_OK)
+        return st;
+    /* The caller's cells, by pointer (nothing is written through them). */
+    memset(&cells, 0, sizeof(cells));
+    cells.num_cells = num_cells;
+    cells.types = (uint8_t *)(uintptr_t)cell_types;
+    cells.offsets = (uint32_t *)(uintptr_t)cell_offsets;
+    cells.points = (uint32_t *)(uintptr_t)connectivity;
+    stm__mem_init(&mem, allocator);
+    st = stm__normal_init(&w, &mem, num_vertices, &cells);
+    if (st != STM_OK)
+        return st;
+    for (f = 0; f < (size_t)num_frames; f++)
+        stm__normal_add(&w, original + f * per_frame, NULL, decoded + f * per_frame, NULL);
+    stm__normal_value(&w, result);
+    stm__normal_free(&w);
+    return STM_OK;
 }
 
 /* ---------------------------------------------------------------------------------

@@ -79,6 +79,41 @@ void stm__sted_add(stm__sted *w, const float *decoded);
 double stm__sted_value(const stm__sted *w, double *sted_s, double *sted_t);
 void stm__sted_free(stm__sted *w);
 
+/* The vertex-normal error (stm_metric_normal_error(), docs/metrics.md) measured frame
+ * by frame, so that the encoder can check a segment's against a target while it
+ * decodes it; stm_metric_normal_error is this too, so the two agree to the bit. */
+typedef struct stm__solid_face {
+    uint32_t key[4];    /* the points sorted: the key that finds shared faces */
+    uint32_t points[4]; /* in order; UINT32_MAX for the 4th of a triangle */
+} stm__solid_face;
+
+typedef struct stm__normal {
+    stm__mem mem;
+    const stm__cells *cells;   /* not owned */
+    uint32_t num_vertices, faceless;
+    stm__solid_face *faces;    /* the boundary faces of the 3D cells (num_faces) */
+    size_t num_faces;
+    uint8_t *on_face;          /* V: 1 for a vertex of some face */
+    double *sum_a, *sum_b;     /* 3V: the original's and the decoded vertex normals */
+    uint64_t *bin_count;       /* the percentile's histogram (0.001-degree bins) */
+    double *bin_max;           /* the largest angle each bin received */
+    double sum, max_deg;
+    uint64_t counted, degenerate;
+} stm__normal;
+
+/* Collects the faces of `cells` (kept by pointer) and starts empty (2.9 MB for the
+ * histogram whatever the mesh).  STM_ERROR_OUT_OF_MEMORY leaves nothing allocated. */
+stm_status stm__normal_init(stm__normal *w, const stm__mem *mem, uint32_t num_vertices,
+                            const stm__cells *cells);
+/* Forgets the frames added (a new segment). */
+void stm__normal_reset(stm__normal *w);
+/* Adds one frame pair: positions are offset + frame (offsets 3V or NULL for 0). */
+void stm__normal_add(stm__normal *w, const float *original, const double *original_offset,
+                     const float *decoded, const double *decoded_offset);
+/* The figures of the frames added since the last reset. */
+void stm__normal_value(const stm__normal *w, stm_normal_error *result);
+void stm__normal_free(stm__normal *w);
+
 /* 100 sqrt(num / den), NaN when den is not positive. */
 double stm__percent(double num, double den);
 
