@@ -19,6 +19,7 @@ add_executable(stm_tests
   test_traj.cpp
   test_conn_codec.cpp
   test_arrays.cpp
+  test_visual_default.cpp
 )
 target_link_libraries(stm_tests PRIVATE stm::stm_static stm_anim_io Catch2::Catch2 ZLIB::ZLIB)
 # The white-box tests include internal headers.

@@ -141,6 +141,8 @@ struct Measured {
     std::vector<uint8_t> bytes;
     size_t encode_peak = 0, decode_peak = 0;
     double kg = 0;
+    stm_status status = STM_OK;
+    std::string detail;
 };
 
 Measured encode_decode(const Animation &a)
@@ -155,8 +157,12 @@ Measured encode_decode(const Animation &a)
                                      a.connectivity.data()) == STM_OK);
         REQUIRE(stm_encoder_open_callback(enc, stmtest::append_bytes, &m.bytes) == STM_OK);
         REQUIRE(stm_encoder_push_frames(enc, a.xyz.data(), a.num_frames, nullptr) == STM_OK);
-        INFO(stm_encoder_error_detail(enc));
-        REQUIRE(stm_encoder_finish(enc) == STM_OK);
+        // The visual default (STED and vertex normals) may be out of reach on meshes
+        // such as these; a miss is reported, and KG 0.5 % is kept either way.
+        m.status = stm_encoder_finish(enc);
+        m.detail = stm_encoder_error_detail(enc);
+        INFO(m.detail);
+        REQUIRE((m.status == STM_OK || m.status == STM_WARNING_TARGET_MISSED));
         stm_encoder_free(enc);
         m.encode_peak = alloc.peak;
     }
@@ -195,7 +201,8 @@ TEST_CASE("pathological meshes cost memory linear in their triangles", "[hostile
         INFO(kind << ": " << a.num_vertices << " vertices, " << a.cell_types.size()
                   << " cells, " << m.bytes.size() << " bytes; encoder peak " << m.encode_peak
                   << " (grid " << grid.encode_peak << "), decoder peak " << m.decode_peak
-                  << " (grid " << grid.decode_peak << "), KG " << m.kg);
+                  << " (grid " << grid.decode_peak << "), KG " << m.kg << "; "
+                  << m.detail);
         REQUIRE(m.kg <= 0.5 * (1 + 1e-4));
         // Within a small multiple of a grid of as many triangles (the grid has about
         // half as many vertices as triangles, a fan as many as triangles).

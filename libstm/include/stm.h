@@ -12,8 +12,10 @@
  *    vertex group, a PCA of the vertex trajectories, one quantization step tied across
  *    basis, mean and coefficients, integer prediction of the coefficients from their
  *    mesh neighbours, and adaptive range coding.  It meets a target KG error
- *    (STM_PARAM_TARGET_KG, 0.5 % by default), a target STED, a fixed step, or a bound
- *    on every coordinate's error (STM_PARAM_MAX_ERROR, STM_PARAM_MAX_ERROR_REL);
+ *    that looks like the original (by default: STED and vertex-normal error within
+ *    the visual default's figures, STM_VISUAL_*), a target KG error
+ *    (STM_PARAM_TARGET_KG), a target STED, a fixed step, or a bound on every
+ *    coordinate's error (STM_PARAM_MAX_ERROR, STM_PARAM_MAX_ERROR_REL);
  *  - the paper's storage (STM_CODEC_PAPER; "Spatio-temporal segmentation based
  *    adaptive compression of dynamic mesh sequences", Sections 4.4-4.5): every vertex
  *    group as a mean plus a truncated PCA in float32, deflated, with the paper's
@@ -72,7 +74,7 @@ extern "C" {
 
 /** Library version.  CMake reads these three lines to set the project version. */
 #define STM_VERSION_MAJOR 0
-#define STM_VERSION_MINOR 5
+#define STM_VERSION_MINOR 6
 #define STM_VERSION_PATCH 0
 /** The library version as one number, major*10000 + minor*100 + patch. */
 #define STM_VERSION_NUMBER \
@@ -223,11 +225,24 @@ STM_API const char *stm_mode_name(stm_mode mode);
  * the set can grow without breaking the ABI.  Every value is passed as a double;
  * integer parameters must hold integral values.  stm_param_bounds() gives the valid
  * range and the default of each; stm_param_count() and stm_param_at() enumerate them.
- * Of the rate controls of the trajectory codec, the first that is set wins:
+ * Of the rate controls of the trajectory codec, the first that is set (not 0) wins:
  * STM_PARAM_MAX_ERROR (or STM_PARAM_MAX_ERROR_REL), STM_PARAM_STEP,
- * STM_PARAM_TARGET_STED, STM_PARAM_TARGET_KG.  The paper's codecs (STM_CODEC_PAPER,
- * STM_CODEC_QUANTIZED) honour none of them, nor STM_PARAM_TARGET_MOTION: any of these
- * away from its default fails stm_encoder_open_* with STM_ERROR_INVALID_ARGUMENT.
+ * STM_PARAM_TARGET_STED, STM_PARAM_TARGET_KG.  With none set (the default, 0.6.0 on)
+ * the encoder meets the visual default: every segment, as decoded, has
+ *   - STED (docs/metrics.md) at most STM_VISUAL_STED (0.01),
+ *   - a mean vertex-normal error (stm_metric_normal_error()) at most
+ *     STM_VISUAL_NORMAL_MEAN (1 degree) and a 95th percentile at most
+ *     STM_VISUAL_NORMAL_P95 (3 degrees), or STM_PARAM_TARGET_NORMAL[_P95] when set,
+ *   - a KG error at most STM_VISUAL_KG (0.5 %, the default before 0.6.0) and the
+ *     motion target (STM_PARAM_TARGET_MOTION),
+ * where the mesh lets them be measured (STED needs edges, the normals faces): the
+ * coarsest step found by the KG search that keeps all of them (docs/codec.md,
+ * "The visual default").  A point cloud gets the KG and motion targets alone.  The
+ * normal targets also tighten a KG or STED target they are set beside; with a step
+ * or a bound they are refused.  The paper's codecs (STM_CODEC_PAPER,
+ * STM_CODEC_QUANTIZED) honour none of these controls, nor STM_PARAM_TARGET_MOTION:
+ * any of them away from its default fails stm_encoder_open_* with
+ * STM_ERROR_INVALID_ARGUMENT.
  * ------------------------------------------------------------------------------ */
 typedef enum stm_param {
     /** Segmentation mode, an stm_mode.  Default STM_MODE_LONG (2). */
@@ -283,7 +298,8 @@ typedef enum stm_param {
     /** Trajectory codec: target KG error in percent (docs/metrics.md); the encoder
      *  finds the coarsest step whose decoded segment meets it (closed loop, per
      *  segment, so the whole stream meets it too).  Used when no other rate control is
-     *  set.  Default 0.5. */
+     *  set; 0 = off: the visual default above.  Default 0 (0.5 before 0.6.0, which is
+     *  what `target_kg 0.5` still gives: KG alone, the shading not checked). */
     STM_PARAM_TARGET_KG = 16,
     /** Trajectory codec: target STED (a fraction, docs/metrics.md) of every segment;
      *  0 = off.  Default 0. */
@@ -317,7 +333,17 @@ typedef enum stm_param {
      *  the file's first frame within this fraction of the RMS displacement itself
      *  (stm_metric_motion_error()), so that a series that barely moves is not coded as
      *  a static shape plus noise.  0 = no motion target.  Default 5.  (format 1.2) */
-    STM_PARAM_TARGET_MOTION = 23
+    STM_PARAM_TARGET_MOTION = 23,
+    /** Trajectory codec: the mean vertex-normal error of every segment, in degrees
+     *  (stm_metric_normal_error(), measured by the encoder on the segment as decoded),
+     *  kept within this by a finer step; with the visual default it replaces
+     *  STM_VISUAL_NORMAL_MEAN, with a KG or STED target it is checked beside it.
+     *  Needs faces (a mesh without any records nothing and promises nothing); refused
+     *  with STM_PARAM_STEP or a bound.  0 = off.  Default 0.  (0.6.0) */
+    STM_PARAM_TARGET_NORMAL = 24,
+    /** The same for the 95th percentile of the vertex-normal error, in degrees; with
+     *  the visual default it replaces STM_VISUAL_NORMAL_P95.  Default 0.  (0.6.0) */
+    STM_PARAM_TARGET_NORMAL_P95 = 25
 #ifdef STM_EXPERIMENTAL
     ,
     /* Tuning knobs of the trajectory codec for experiments (issue 17's studies, say).
@@ -335,6 +361,13 @@ typedef enum stm_param {
     STM_PARAM_EXPERIMENTAL_MAX_GROUPS = 1002
 #endif
 } stm_param;
+
+/** The visual default's figures (the rate controls above, docs/codec.md): STED, mean
+ *  and 95th-percentile vertex-normal error in degrees, and KG error in percent. */
+#define STM_VISUAL_STED 0.01
+#define STM_VISUAL_NORMAL_MEAN 1.0
+#define STM_VISUAL_NORMAL_P95 3.0
+#define STM_VISUAL_KG 0.5
 
 /**
  * Valid range and default of a parameter.  Any of the output pointers may be NULL.
@@ -518,6 +551,8 @@ typedef struct stm_error_stats {
 #define STM_MISSED_BOUND 4u     /**< the error bound (STM_PARAM_MAX_ERROR[_REL]) */
 #define STM_MISSED_STED 8u      /**< the STED target (STM_PARAM_TARGET_STED) */
 #define STM_MISSED_ARRAY 16u    /**< an array's error bound (stm_encoder_set_array_bound) */
+#define STM_MISSED_NORMAL 32u   /**< the vertex-normal error (STM_PARAM_TARGET_NORMAL[_P95]
+                                 *   or the visual default's) */
 
 /**
  * The figures of every segment written so far, combined (sums added, the largest
@@ -1056,6 +1091,20 @@ STM_API stm_status stm_metric_normal_error(uint32_t num_vertices, uint64_t num_f
                                            const uint32_t *connectivity,
                                            const stm_allocator *allocator,
                                            stm_normal_error *result);
+
+/**
+ * The vertex-normal error of the segments an encoder has written so far, as it
+ * measured each on the segment as decoded (after finish too): `counted`, `degenerate`
+ * and the mean over every segment's vertex-frame pairs, `p95_deg` and `max_deg` the
+ * largest of the segments' (so each segment's 95th percentile is at most p95_deg).
+ * Measured only where a normal target applies (STM_PARAM_TARGET_NORMAL[_P95] or the
+ * visual default) and the mesh has faces; otherwise counted is 0 and the angles NaN.
+ * The file does not record these figures (format 1.2's segment record has no field
+ * for them): a segment that missed a normal target is reported by
+ * stm_encoder_finish() (STM_WARNING_TARGET_MISSED, STM_MISSED_NORMAL in
+ * stm_encoder_stats()).  Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for NULL.  (0.6.0)
+ */
+STM_API stm_status stm_encoder_normal_error(const stm_encoder *enc, stm_normal_error *result);
 
 /**
  * Motion error in percent: 100 * sqrt(sum |(a_t - a_0) - (a'_t - a'_0)|^2 /

@@ -60,6 +60,8 @@ typedef struct stm__payload_encoder {
     const stm__encoder_env *env;
     double target_kg;      /* percent; replaces STM_PARAM_TARGET_KG (0: the parameter) */
     double target_sted;    /* replaces STM_PARAM_TARGET_STED when > 0 (after a miss) */
+    double keep_factor;    /* the trajectory codec's keep factor when > 0 (the visual
+                            * default's); 0: the codec's own choice */
     double bound;          /* absolute error bound, STM_PARAM_MAX_ERROR[_REL] resolved; 0 */
     double bound_margin;   /* what the codec keeps in reserve of the bound */
 } stm__payload_encoder;

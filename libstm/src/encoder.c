@@ -24,8 +24,10 @@
 #include "segmenter.h"
 
 #include <float.h>
+#include <stdarg.h>
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 enum encoder_state { ENC_NEW, ENC_MESH, ENC_OPEN, ENC_FINISHED, ENC_FAILED };
 
@@ -85,6 +87,16 @@ struct stm_encoder {
     int sted_state;                /* 0 not yet, 1 measuring, -1 no edges */
     stm__sted sted;
     double *sted_offset;
+    /* The vertex-normal error of every segment, where the mesh has faces (the visual
+     * default and STM_PARAM_TARGET_NORMAL[_P95] check it): its measure, built with
+     * the first segment, and the figures of the segments written so far. */
+    int normal_state;              /* 0 not yet, 1 measuring, -1 no faces */
+    stm__normal normal;
+    double normal_sum, normal_p95, normal_max;
+    uint64_t normal_counted, normal_degenerate;
+    /* The visual default: the ratio of the last segment's final KG target to its
+     * first, where the next segment's search starts. */
+    double visual_scale;
     /* Point and cell arrays (format 1.3): declared before open, their values pushed
      * ahead of the positions and written with the segments that hold their frames. */
     stm__array_set arrays;
@@ -108,6 +120,7 @@ stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *allocator)
     stm__stats_start(&enc->stats);
     stm__arrays_init(&enc->arrays, &enc->mem);
     enc->state = ENC_NEW;
+    enc->visual_scale = 1;
     *out = enc;
     return STM_OK;
 }
@@ -138,6 +151,8 @@ void stm_encoder_free(stm_encoder *enc)
     stm__arrays_free(&enc->arrays);
     if (enc->sted_state == 1)
         stm__sted_free(&enc->sted);
+    if (enc->normal_state == 1)
+        stm__normal_free(&enc->normal);
     stm__free(&mem, enc->index);
     stm__free(&mem, enc->times);
     stm__free(&mem, enc->ref);
@@ -316,7 +331,9 @@ static const char *unhonoured_control(const stm_encoder *enc)
 {
     static const stm_param controls[] = {STM_PARAM_TARGET_KG, STM_PARAM_TARGET_STED,
                                          STM_PARAM_STEP, STM_PARAM_MAX_ERROR,
-                                         STM_PARAM_MAX_ERROR_REL, STM_PARAM_TARGET_MOTION};
+                                         STM_PARAM_MAX_ERROR_REL, STM_PARAM_TARGET_MOTION,
+                                         STM_PARAM_TARGET_NORMAL,
+                                         STM_PARAM_TARGET_NORMAL_P95};
     size_t i;
     if (enc->codec->id == STM_CODEC_TRAJECTORY)
         return NULL;
@@ -344,6 +361,18 @@ static stm_status start_output(stm_encoder *enc)
                                    unhonoured, stm_codec_name((stm_codec)enc->codec->id),
                                    enc->codec->id == STM_CODEC_QUANTIZED ? " and quant_bits"
                                                                          : ""));
+    if ((stm__param_get(&enc->params, STM_PARAM_TARGET_NORMAL) > 0 ||
+         stm__param_get(&enc->params, STM_PARAM_TARGET_NORMAL_P95) > 0) &&
+        (stm__param_get(&enc->params, STM_PARAM_STEP) > 0 ||
+         stm__param_get(&enc->params, STM_PARAM_MAX_ERROR) > 0 ||
+         stm__param_get(&enc->params, STM_PARAM_MAX_ERROR_REL) > 0))
+        return fail(enc, stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
+                                   "target_normal%s works with the KG or STED target or the "
+                                   "visual default; a fixed step or an error bound sets the "
+                                   "step itself",
+                                   stm__param_get(&enc->params, STM_PARAM_TARGET_NORMAL) > 0
+                                       ? ""
+                                       : "_p95"));
     enc->env.mem = &enc->mem;
     enc->env.params = &enc->params;
     enc->env.num_vertices = enc->num_vertices;
@@ -487,16 +516,74 @@ static int sted_mode(const stm_encoder *enc)
            stm__param_get(&enc->params, STM_PARAM_TARGET_STED) > 0 && enc->bound == 0;
 }
 
+/* The KG target of the KG rate control: the caller's, or, with the visual default,
+ * STM_VISUAL_KG, where its search starts and which it keeps too. */
+static double kg_target(const stm_encoder *enc)
+{
+    double t = stm__param_get(&enc->params, STM_PARAM_TARGET_KG);
+    return t > 0 ? t : STM_VISUAL_KG;
+}
+
+/* 1 with the visual default: the trajectory codec with no rate control set (stm.h). */
+static int visual_mode(const stm_encoder *enc)
+{
+    return kg_mode(enc) && stm__param_get(&enc->params, STM_PARAM_TARGET_KG) == 0 &&
+           stm__param_get(&enc->params, STM_PARAM_MAX_ERROR) == 0 &&
+           stm__param_get(&enc->params, STM_PARAM_MAX_ERROR_REL) == 0;
+}
+
+/* The vertex-normal targets a segment is checked against (0: none): the caller's, or
+ * the visual default's. */
+static void normal_targets(const stm_encoder *enc, double *mean, double *p95)
+{
+    int visual = visual_mode(enc);
+    *mean = stm__param_get(&enc->params, STM_PARAM_TARGET_NORMAL);
+    *p95 = stm__param_get(&enc->params, STM_PARAM_TARGET_NORMAL_P95);
+    if (visual && *mean == 0)
+        *mean = STM_VISUAL_NORMAL_MEAN;
+    if (visual && *p95 == 0)
+        *p95 = STM_VISUAL_NORMAL_P95;
+    if (!kg_mode(enc) && !sted_mode(enc))
+        *mean = *p95 = 0; /* refused at open */
+}
+
+/* Starts the normal error of a segment: builds the faces with the first segment
+ * (*with_normal = 0 where the mesh has none, or nothing asks for it). */
+static stm_status start_normal(stm_encoder *enc, int *with_normal)
+{
+    double mean, p95;
+    stm_status st;
+    *with_normal = 0;
+    normal_targets(enc, &mean, &p95);
+    if (mean == 0 && p95 == 0)
+        return STM_OK;
+    if (enc->normal_state == 0) {
+        enc->normal_state = -1;
+        st = stm__normal_init(&enc->normal, &enc->mem, enc->num_vertices, &enc->cells);
+        if (st != STM_OK)
+            return stm__fail(enc->detail, st, "out of memory: the faces of %u vertices",
+                             enc->num_vertices);
+        if (enc->normal.faceless == enc->num_vertices)
+            stm__normal_free(&enc->normal);
+        else
+            enc->normal_state = 1;
+    }
+    if (enc->normal_state != 1)
+        return STM_OK;
+    stm__normal_reset(&enc->normal);
+    *with_normal = 1;
+    return STM_OK;
+}
+
 /* Starts the STED of a segment (*with_sted = 1) where the mesh has edges and frame 0
  * of the segment has an extent; the neighbourhoods are built once, with the first
  * segment.  Positions of a displacement segment are the reference plus the buffered
  * displacement, decoded: the decoded reference plus the decoded displacement. */
-static stm_status start_sted(stm_encoder *enc, const stm__segment_plan *plan, int displaced,
-                             int *with_sted)
+/* Builds the STED neighbourhoods once, with the first segment (or the reference
+ * frame): sted_state 1, or -1 where the mesh has no edges or they would not fit. */
+static stm_status ensure_sted(stm_encoder *enc)
 {
-    size_t frame_floats = 3 * (size_t)enc->num_vertices, i;
     stm_status st;
-    *with_sted = 0;
     if (enc->sted_state == 0) {
         enc->sted_state = -1;
         if (enc->graph.num_edges == 0)
@@ -514,16 +601,16 @@ static stm_status start_sted(stm_encoder *enc, const stm__segment_plan *plan, in
                              "%u vertices", enc->num_vertices);
         enc->sted_state = 1;
     }
-    if (enc->sted_state != 1)
-        return STM_OK;
-    if (displaced && !enc->sted_offset) {
-        enc->sted_offset = (double *)stm__alloc_array(&enc->mem, frame_floats,
-                                                      sizeof(double));
-        if (!enc->sted_offset)
-            return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
-        for (i = 0; i < frame_floats; i++)
-            enc->sted_offset[i] = enc->ref_abs[i] + enc->ref_err[i];
-    }
+    return STM_OK;
+}
+
+static stm_status start_sted(stm_encoder *enc, const stm__segment_plan *plan, int displaced,
+                             int *with_sted)
+{
+    stm_status st = ensure_sted(enc);
+    *with_sted = 0;
+    if (st != STM_OK || enc->sted_state != 1)
+        return st;
     st = stm__sted_begin(&enc->sted, plan->num_frames, enc->buffer,
                          displaced ? enc->ref_abs : NULL, displaced ? enc->sted_offset : NULL);
     if (st == STM_ERROR_INVALID_ARGUMENT)
@@ -538,9 +625,10 @@ static stm_status start_sted(stm_encoder *enc, const stm__segment_plan *plan, in
  * the buffered frames (and, from the file's first frame, the motion). */
 static stm_status measure_segment(stm_encoder *enc, const stm__segment_plan *plan,
                                   const stm__encoded_segment *out, int displaced,
-                                  stm__error_sums *sums, double *sted)
+                                  stm__error_sums *sums, double *sted,
+                                  stm_normal_error *normal)
 {
-    int with_sted;
+    int with_sted, with_normal;
     stm__segment seg;
     size_t frame_floats = 3 * (size_t)enc->num_vertices;
     uint32_t t, v;
@@ -566,8 +654,12 @@ static stm_status measure_segment(stm_encoder *enc, const stm__segment_plan *pla
         return st;
     *sted = NAN;
     st = start_sted(enc, plan, displaced, &with_sted);
+    if (st == STM_OK)
+        st = start_normal(enc, &with_normal);
     if (st != STM_OK)
         return st;
+    memset(normal, 0, sizeof(*normal));
+    normal->mean_deg = normal->p95_deg = normal->max_deg = NAN;
     memset(sums, 0, sizeof(*sums));
     for (t = 0; t < plan->num_frames; t++) {
         const float *orig = enc->buffer + t * frame_floats;
@@ -601,11 +693,24 @@ static stm_status measure_segment(stm_encoder *enc, const stm__segment_plan *pla
                                 enc->ref_decoded);
         if (with_sted)
             stm__sted_add(&enc->sted, enc->check_frame);
+        if (with_normal)
+            stm__normal_add(&enc->normal, orig, displaced ? enc->ref_abs : NULL,
+                            enc->check_frame, displaced ? enc->sted_offset : NULL);
     }
     if (with_sted)
         *sted = stm__sted_value(&enc->sted, NULL, NULL);
+    if (with_normal)
+        stm__normal_value(&enc->normal, normal);
     return STM_OK;
 }
+
+/* The keep factor of the visual default (traj_rate.c's KEEP_FACTOR is 4): at STED
+ * 0.01 with the KG search, 64 took 1.239 bpvf on samba against 1.334 with 4, 1.991
+ * against 2.315 on vellum-cloth, 1.972 against 2.085 on horse-gallop (16: 1.270, 2.313,
+ * 1.989). */
+#define VISUAL_KEEP_FACTOR 64
+/* What the visual default's search asks below a target it missed. */
+#define VISUAL_MARGIN 0.95
 
 /* The most a segment is encoded again after a miss. */
 #define MAX_RETRIES 3
@@ -644,7 +749,7 @@ static void plan_sums(const stm_encoder *enc, const stm__segment_plan *plan, int
 static int wants_displacement(const stm_encoder *enc, const stm__segment_plan *plan)
 {
     stm__error_sums pre;
-    double t = stm__param_get(&enc->params, STM_PARAM_TARGET_KG) / 100.0;
+    double t = kg_target(enc) / 100.0;
     plan_sums(enc, plan, enc->displacement, &pre);
     if (!(pre.kg_den > 0 && pre.motion_den > 0 &&
           pre.motion_den < DISPLACEMENT_RHO * DISPLACEMENT_RHO * pre.kg_den))
@@ -703,8 +808,9 @@ static stm_status start_displacement(stm_encoder *enc)
     stm__encoded_segment out;
     stm__segment seg;
     stm__error_sums sums;
-    double time0 = enc->buffer_times[0];
+    double time0 = enc->buffer_times[0], mean_target, p95_target;
     uint32_t t;
+    int attempt;
     stm_status st;
     enc->ref_abs = (double *)stm__alloc_array(&enc->mem, frame_floats, sizeof(double));
     enc->ref_err = (double *)stm__alloc_array(&enc->mem, frame_floats, sizeof(double));
@@ -720,38 +826,83 @@ static stm_status start_displacement(stm_encoder *enc)
     view.stride = frame_floats;
     view.tau = 1;
     view.num_vertices = enc->num_vertices;
-    enc->payload->target_kg =
-        sqrt(REFERENCE_SHARE) * stm__param_get(&enc->params, STM_PARAM_TARGET_KG);
-    memset(&out, 0, sizeof(out));
-    st = enc->codec->encode_segment(enc->payload, &one, &view, &out, enc->detail);
-    if (st != STM_OK)
-        return st;
-    /* Its decoding, as a reader gets it. */
-    memset(&seg, 0, sizeof(seg));
-    seg.index = UINT32_MAX;
-    seg.codec = enc->codec->id;
-    seg.num_frames = 1;
-    seg.num_groups = out.num_groups;
-    seg.quant_bits = out.quant_bits;
-    seg.groups = (stm__group_desc *)out.groups;
-    if (out.num_groups > 1) {
-        for (i = 0; i < enc->num_vertices; i++)
-            enc->check_labels[i] = (uint16_t)out.labels[i];
-        seg.labels = enc->check_labels;
+    enc->payload->target_kg = sqrt(REFERENCE_SHARE) * kg_target(enc);
+    for (attempt = 0;; attempt++) {
+        stm_normal_error ne;
+        double ratio = 1;
+        int with_normal;
+        memset(&out, 0, sizeof(out));
+        st = enc->codec->encode_segment(enc->payload, &one, &view, &out, enc->detail);
+        if (st != STM_OK)
+            return st;
+        /* Its decoding, as a reader gets it. */
+        memset(&seg, 0, sizeof(seg));
+        seg.index = UINT32_MAX;
+        seg.codec = enc->codec->id;
+        seg.num_frames = 1;
+        seg.num_groups = out.num_groups;
+        seg.quant_bits = out.quant_bits;
+        seg.groups = (stm__group_desc *)out.groups;
+        if (out.num_groups > 1) {
+            for (i = 0; i < enc->num_vertices; i++)
+                enc->check_labels[i] = (uint16_t)out.labels[i];
+            seg.labels = enc->check_labels;
+        }
+        seg.payload = out.payload;
+        seg.payload_size = out.payload_size;
+        seg.payload_raw_size = out.payload_raw_size;
+        st = enc->check->ops->decode_segment(enc->check, &seg, enc->detail);
+        if (st == STM_OK)
+            st = enc->check->ops->read_frames(enc->check, 0, 1, enc->check_frame,
+                                              enc->detail);
+        if (st == STM_OK)
+            st = start_normal(enc, &with_normal);
+        if (st == STM_OK && visual_mode(enc))
+            st = ensure_sted(enc);
+        if (st != STM_OK)
+            return st;
+        if (attempt == MAX_RETRIES)
+            break;
+        /* Every frame's error is the reference's plus the displacement's: the
+         * reference gets half of the visual default's STED and of each normal target
+         * (the figures are checked on every segment afterwards). */
+        if (visual_mode(enc) && enc->sted_state == 1 &&
+            stm__sted_begin(&enc->sted, 1, enc->buffer, NULL, NULL) == STM_OK) {
+            double sted_ref;
+            stm__sted_add(&enc->sted, enc->check_frame);
+            sted_ref = stm__sted_value(&enc->sted, NULL, NULL);
+            if (sted_ref > 0.5 * STM_VISUAL_STED)
+                ratio = 0.5 * STM_VISUAL_STED / sted_ref;
+        }
+        if (with_normal) {
+            stm__normal_add(&enc->normal, enc->buffer, NULL, enc->check_frame, NULL);
+            stm__normal_value(&enc->normal, &ne);
+        } else {
+            memset(&ne, 0, sizeof(ne));
+        }
+        normal_targets(enc, &mean_target, &p95_target);
+        if (mean_target > 0 && ne.counted && ne.mean_deg > 0.5 * mean_target &&
+            0.5 * mean_target / ne.mean_deg < ratio)
+            ratio = 0.5 * mean_target / ne.mean_deg;
+        if (p95_target > 0 && ne.counted && ne.p95_deg > 0.5 * p95_target &&
+            0.5 * p95_target / ne.p95_deg < ratio)
+            ratio = 0.5 * p95_target / ne.p95_deg;
+        if (ratio >= 1 || enc->payload->target_kg <= 1e-6)
+            break;
+        enc->payload->target_kg *= ratio * 0.9;
     }
-    seg.payload = out.payload;
-    seg.payload_size = out.payload_size;
-    seg.payload_raw_size = out.payload_raw_size;
-    st = enc->check->ops->decode_segment(enc->check, &seg, enc->detail);
-    if (st == STM_OK)
-        st = enc->check->ops->read_frames(enc->check, 0, 1, enc->check_frame, enc->detail);
-    if (st != STM_OK)
-        return st;
     enc->ref_sse = 0;
     for (i = 0; i < frame_floats; i++) {
         enc->ref_err[i] = (double)enc->check_frame[i] - enc->ref_abs[i];
         enc->ref_sse += enc->ref_err[i] * enc->ref_err[i];
     }
+    /* The decoded reference, where STED and the normals measure displacement
+     * segments from. */
+    enc->sted_offset = (double *)stm__alloc_array(&enc->mem, frame_floats, sizeof(double));
+    if (!enc->sted_offset)
+        return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (reference)");
+    for (i = 0; i < frame_floats; i++)
+        enc->sted_offset[i] = enc->ref_abs[i] + enc->ref_err[i];
     memset(&sums, 0, sizeof(sums));
     stm__error_sums_add(&sums, enc->num_vertices, enc->buffer, enc->check_frame, NULL, NULL);
     seg.labels = NULL;
@@ -810,12 +961,14 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     stm__error_sums sums;
     uint64_t offset;
     size_t frame_floats = 3 * (size_t)enc->num_vertices, i;
-    double conv = 0, target_kg = stm__param_get(&enc->params, STM_PARAM_TARGET_KG);
+    double conv = 0, target_kg = kg_target(enc), normal_mean, normal_p95;
     double target_motion = stm__param_get(&enc->params, STM_PARAM_TARGET_MOTION);
     double target_sted = sted_mode(enc) ? stm__param_get(&enc->params, STM_PARAM_TARGET_STED)
                                         : 0.0;
     double kg = target_kg, margin, largest = 0, kg_got = 0, motion_got = 0, sted_got = NAN;
-    double sted = target_sted;
+    double sted = target_sted, visual_sted = visual_mode(enc) ? STM_VISUAL_STED : 0.0, kg0;
+    stm_normal_error normal_got;
+    double last_sted = NAN, last_normal = NAN;
     int any_f64 = 0, any_f32 = 0, far = 0, attempt, displaced;
     uint32_t t, missed = 0;
     stm_status st;
@@ -884,6 +1037,15 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     }
     if (kg_mode(enc))
         kg = initial_target(enc, plan, displaced, target_kg, target_motion);
+    /* The visual default starts where the last segment ended (its STED and shading
+     * asked for a finer step than the KG target alone). */
+    if (visual_mode(enc))
+        kg *= enc->visual_scale;
+    kg0 = kg;
+    normal_targets(enc, &normal_mean, &normal_p95);
+    /* Fewer components at a finer step: the coefficients' white quantization noise is
+     * what STED and shading see (docs/codec.md, "The visual default"). */
+    enc->payload->keep_factor = visual_mode(enc) ? VISUAL_KEEP_FACTOR : 0;
     for (attempt = 0;; attempt++) {
         double ratio = 1;
         enc->payload->target_kg = kg > 1e-6 ? kg : 1e-6;
@@ -892,7 +1054,7 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
         st = enc->codec->encode_segment(enc->payload, plan, &view, &out, enc->detail);
         if (st != STM_OK)
             return st;
-        st = measure_segment(enc, plan, &out, displaced, &sums, &sted_got);
+        st = measure_segment(enc, plan, &out, displaced, &sums, &sted_got, &normal_got);
         if (st != STM_OK)
             return st;
         missed = 0;
@@ -910,24 +1072,70 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
             }
         }
         /* The STED target (checked where STED could be measured: a mesh with edges;
-         * without one the codec could not search for it either). */
-        if (target_sted > 0 && !(sted_got <= target_sted * (1 + 1e-9)) && !isnan(sted_got))
+         * without one the codec could not search for it either), and the visual
+         * default's. */
+        if (target_sted > 0 && !(sted_got <= target_sted * (1 + 1e-9)) && !isnan(sted_got)) {
             missed |= STM_MISSED_STED;
+            ratio = target_sted / sted_got;
+        }
+        if (visual_sted > 0 && !(sted_got <= visual_sted * (1 + 1e-9)) && !isnan(sted_got)) {
+            missed |= STM_MISSED_STED;
+            if (visual_sted / sted_got < ratio)
+                ratio = visual_sted / sted_got;
+        }
+        /* The vertex-normal targets (where the mesh has faces). */
+        if (normal_mean > 0 && normal_got.counted &&
+            !(normal_got.mean_deg <= normal_mean * (1 + 1e-9))) {
+            missed |= STM_MISSED_NORMAL;
+            if (normal_mean / normal_got.mean_deg < ratio)
+                ratio = normal_mean / normal_got.mean_deg;
+        }
+        if (normal_p95 > 0 && normal_got.counted &&
+            !(normal_got.p95_deg <= normal_p95 * (1 + 1e-9))) {
+            missed |= STM_MISSED_NORMAL;
+            if (normal_p95 / normal_got.p95_deg < ratio)
+                ratio = normal_p95 / normal_got.p95_deg;
+        }
         if (enc->bound > 0 && sums.max_error + conv + (far ? largest * DBL_EPSILON : 0.0) >
                                   enc->bound)
             missed |= STM_MISSED_BOUND; /* the codec's guarantee failed: no retry helps */
-        if (attempt == MAX_RETRIES)
+        if (attempt == MAX_RETRIES || !(missed & ~STM_MISSED_BOUND))
             break;
-        if (missed & STM_MISSED_STED) {
-            /* STED grows about linearly with the step (traj_rate.c). */
+        if (sted_mode(enc)) {
+            /* STED (and the normals' angles) grow about linearly with the step
+             * (traj_rate.c). */
             if (!(sted > 1e-9))
                 break;
-            sted = sted * (target_sted / sted_got) * 0.9;
+            sted = sted * ratio * 0.9;
             continue;
         }
-        if (!(missed & (STM_MISSED_KG | STM_MISSED_MOTION)) || enc->payload->target_kg <= 1e-6)
+        if (!kg_mode(enc) || enc->payload->target_kg <= 1e-6)
             break;
-        kg = enc->payload->target_kg * ratio * 0.9;
+        /* STED and the normals' angles follow the step closely near the target: a
+         * smaller margin than KG's (at the visual default 0.95 took 1-4 % fewer bits
+         * than 0.9 on chicken, cow, horse-gallop and samba, 4 % more on bone, which
+         * needed one more try). */
+        if (missed & (STM_MISSED_STED | STM_MISSED_NORMAL)) {
+            /* From what the target gave, where the codec came in below it (its step
+             * is the coarsest that meets the target, and the PCA's truncation moves
+             * in steps); a try that changed nothing (the figures are the last try's)
+             * halves it once more. */
+            double base = enc->payload->target_kg;
+            if (!displaced && kg_got > 0 && kg_got < base)
+                base = kg_got;
+            if (attempt > 0 && sted_got == last_sted && normal_got.mean_deg == last_normal)
+                base *= 0.5;
+            last_sted = sted_got;
+            last_normal = normal_got.mean_deg;
+            kg = base * ratio * VISUAL_MARGIN;
+        } else {
+            kg = enc->payload->target_kg * ratio * 0.9;
+        }
+    }
+    if (visual_mode(enc) && kg0 > 0) {
+        /* The final target against the segment's own start, unscaled. */
+        double r = enc->payload->target_kg / (kg0 / enc->visual_scale);
+        enc->visual_scale = r < 1 ? r : 1;
     }
     enc->payload->target_sted = 0;
     memset(&seg, 0, sizeof(seg));
@@ -944,7 +1152,10 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     seg.record.placement = (any_f64 ? STM__PLACE_FLOAT64 : 0) |
                            (displaced ? STM__PLACE_DISPLACEMENT : 0);
     memcpy(seg.record.origin, enc->origin, sizeof(enc->origin));
-    seg.record.missed = missed;
+    /* The record's field knows bits 0-3 (format 1.2: a reader refuses others); a
+     * normal miss is the encoder's warning and stats (stm_encoder_normal_error). */
+    seg.record.missed = missed & (STM_MISSED_KG | STM_MISSED_MOTION | STM_MISSED_BOUND |
+                                  STM_MISSED_STED);
     seg.record.kg_num = sums.kg_num;
     seg.record.kg_den = sums.kg_den;
     seg.record.max_error = sums.max_error + conv + (far ? largest * DBL_EPSILON : 0.0);
@@ -961,6 +1172,15 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     stm__stats_add(&enc->stats, seg.record.kg_num, seg.record.kg_den, seg.record.max_error,
                    seg.record.motion_num, seg.record.motion_den, seg.record.sted,
                    seg.num_frames, missed);
+    if (normal_got.counted) {
+        enc->normal_sum += normal_got.mean_deg * (double)normal_got.counted;
+        enc->normal_counted += normal_got.counted;
+        enc->normal_degenerate += normal_got.degenerate;
+        if (normal_got.p95_deg > enc->normal_p95)
+            enc->normal_p95 = normal_got.p95_deg;
+        if (normal_got.max_deg > enc->normal_max)
+            enc->normal_max = normal_got.max_deg;
+    }
     entry.offset = offset;
     entry.size = enc->sink.written - offset;
     entry.first_frame = seg.first_frame;
@@ -1126,7 +1346,7 @@ static stm_status start_placement(stm_encoder *enc, const float *x32, const doub
     double max_error = stm__param_get(&enc->params, STM_PARAM_MAX_ERROR);
     double rel = stm__param_get(&enc->params, STM_PARAM_MAX_ERROR_REL);
     double extent = stm__param_get(&enc->params, STM_PARAM_REFERENCE_EXTENT);
-    double target_kg = stm__param_get(&enc->params, STM_PARAM_TARGET_KG);
+    double target_kg = kg_target(enc);
     int a;
     for (a = 0; a < 3; a++) {
         lo[a] = HUGE_VAL;
@@ -1382,37 +1602,74 @@ stm_status stm_encoder_stats(const stm_encoder *enc, stm_error_stats *stats)
     return STM_OK;
 }
 
-/* What was missed, for the detail message of STM_WARNING_TARGET_MISSED. */
+stm_status stm_encoder_normal_error(const stm_encoder *enc, stm_normal_error *result)
+{
+    stm_normal_error r;
+    if (!enc || !result)
+        return STM_ERROR_INVALID_ARGUMENT;
+    memset(&r, 0, sizeof(r));
+    r.counted = enc->normal_counted;
+    r.degenerate = enc->normal_degenerate;
+    r.faceless = enc->normal_state == 1 ? enc->normal.faceless : 0;
+    if (r.counted == 0) {
+        r.mean_deg = r.p95_deg = r.max_deg = NAN;
+    } else {
+        r.mean_deg = enc->normal_sum / (double)r.counted;
+        r.p95_deg = enc->normal_p95;
+        r.max_deg = enc->normal_max;
+    }
+    *result = r;
+    return STM_OK;
+}
+
+/* Appends to a message, as far as it fits. */
+static void append(char *buf, size_t size, const char *fmt, ...)
+{
+    size_t used = strlen(buf);
+    va_list ap;
+    if (used + 1 >= size)
+        return;
+    va_start(ap, fmt);
+    vsnprintf(buf + used, size - used, fmt, ap);
+    va_end(ap);
+}
+
+/* What was missed, for the detail message of STM_WARNING_TARGET_MISSED: each missed
+ * promise with the whole file's figure and its target (a detail message holds 255
+ * bytes, so only the missed ones). */
 static stm_status report_missed(stm_encoder *enc)
 {
     stm_error_stats s;
+    stm_normal_error ne;
+    double mean_target, p95_target;
+    char msg[STM__DETAIL_SIZE];
+    memset(&ne, 0, sizeof(ne));
     stm_encoder_stats(enc, &s);
+    stm_encoder_normal_error(enc, &ne);
+    normal_targets(enc, &mean_target, &p95_target);
     if (!s.missed)
         return STM_OK;
-    return stm__fail(enc->detail, STM_WARNING_TARGET_MISSED,
-                     "the file is complete, but a segment misses %s%s%s%s%s (the whole file: KG "
-                     "%.4g %%, target %g; motion error %.4g %%, target %g; largest error %.4g, "
-                     "bound %g; STED %.4g, target %g; stm info lists the segments)",
-                     s.missed & STM_MISSED_KG ? "the KG target" : "",
-                     s.missed & STM_MISSED_MOTION ? (s.missed & STM_MISSED_KG ? ", the motion "
-                                                                               "target"
-                                                                             : "the motion target")
-                                                  : "",
-                     s.missed & STM_MISSED_BOUND ? (s.missed & 3 ? ", the error bound"
-                                                                : "the error bound")
-                                                 : "",
-                     s.missed & STM_MISSED_STED ? (s.missed & 7 ? ", the STED target"
-                                                               : "the STED target")
-                                                : "",
-                     s.missed & STM_MISSED_ARRAY ? (s.missed & 15 ? ", an array's bound "
-                                                                   "(stm info lists them)"
-                                                                 : "an array's bound (stm "
-                                                                   "info lists them)")
-                                                 : "",
-                     s.kg_percent,
-                     stm__param_get(&enc->params, STM_PARAM_TARGET_KG), s.motion_percent,
-                     stm__param_get(&enc->params, STM_PARAM_TARGET_MOTION), s.max_error,
-                     enc->bound, s.sted, stm__param_get(&enc->params, STM_PARAM_TARGET_STED));
+    snprintf(msg, sizeof msg, "the file is complete, but a segment misses");
+    if (s.missed & STM_MISSED_KG)
+        append(msg, sizeof msg, " the KG target (file %.4g %%, target %g);", s.kg_percent,
+               kg_target(enc));
+    if (s.missed & STM_MISSED_MOTION)
+        append(msg, sizeof msg, " the motion target (file %.4g %%, target %g);",
+               s.motion_percent, stm__param_get(&enc->params, STM_PARAM_TARGET_MOTION));
+    if (s.missed & STM_MISSED_BOUND)
+        append(msg, sizeof msg, " the error bound (largest %.4g, bound %g);", s.max_error,
+               enc->bound);
+    if (s.missed & STM_MISSED_STED)
+        append(msg, sizeof msg, " the STED target (file %.4g, target %g);", s.sted,
+               visual_mode(enc) ? STM_VISUAL_STED
+                                : stm__param_get(&enc->params, STM_PARAM_TARGET_STED));
+    if (s.missed & STM_MISSED_NORMAL)
+        append(msg, sizeof msg, " the vertex-normal target (mean %.3g, p95 %.3g deg; "
+               "targets %g, %g);", ne.mean_deg, ne.p95_deg, mean_target, p95_target);
+    if (s.missed & STM_MISSED_ARRAY)
+        append(msg, sizeof msg, " an array's bound;");
+    append(msg, sizeof msg, " stm info lists the segments");
+    return stm__fail(enc->detail, STM_WARNING_TARGET_MISSED, "%s", msg);
 }
 
 stm_status stm_encoder_finish(stm_encoder *enc)

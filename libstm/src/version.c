@@ -56,7 +56,7 @@ const stm__param_info stm__param_table[STM__NUM_PARAMS] = {
     {STM_PARAM_ZLIB_LEVEL, "zlib_level", 1, 9, 6, 1, STM__RECORD_ALWAYS, 0},
     {STM_PARAM_CODEC, "codec", 1, 3, STM_CODEC_TRAJECTORY, 1, STM__RECORD_ALWAYS, 0},
     {STM_PARAM_STEP, "step", 0, 1e29, 0, 0, STM__RECORD_ALWAYS, 0}, /* STM__TRAJ_STEP_MAX */
-    {STM_PARAM_TARGET_KG, "target_kg", 1e-6, 100, 0.5, 0, STM__RECORD_ALWAYS, 0},
+    {STM_PARAM_TARGET_KG, "target_kg", 0, 100, 0, 0, STM__RECORD_ALWAYS, 0}, /* 0.5 before 0.6.0 */
     {STM_PARAM_TARGET_STED, "target_sted", 0, 10, 0, 0, STM__RECORD_ALWAYS, 0},
     {STM_PARAM_MAX_ERROR, "max_error", 0, 1e30, 0, 0, STM__RECORD_ALWAYS, 0},
     {STM_PARAM_MAX_ERROR_REL, "max_error_rel", 0, 1, 0, 0, STM__RECORD_ALWAYS, 0},
@@ -64,6 +64,8 @@ const stm__param_info stm__param_table[STM__NUM_PARAMS] = {
     {STM_PARAM_BUFFER_MB, "buffer_mb", 1, 1048576, 1024, 1, STM__RECORD_ALWAYS, 0},
     {STM_PARAM_REFERENCE_EXTENT, "reference_extent", 0, 1e300, 0, 0, STM__RECORD_IF_SET, 0},
     {STM_PARAM_TARGET_MOTION, "target_motion", 0, 100, 5, 0, STM__RECORD_IF_SET, 0},
+    {STM_PARAM_TARGET_NORMAL, "target_normal", 0, 180, 0, 0, STM__RECORD_IF_SET, 0},
+    {STM_PARAM_TARGET_NORMAL_P95, "target_normal_p95", 0, 180, 0, 0, STM__RECORD_IF_SET, 0},
     /* Experimental (stm.h, STM_EXPERIMENTAL): tuning knobs of the trajectory codec. */
     {STM_PARAM_EXPERIMENTAL_KEEP_FACTOR, "experimental_keep_factor", 0, 1e9, 0, 0,
      STM__RECORD_IF_SET, 1},

@@ -286,7 +286,7 @@ static stm_status traj_encode_segment(stm__payload_encoder *e, const stm__segmen
     set.target_sted = e->target_sted > 0 ? e->target_sted
                                          : stm__param_get(env->params, STM_PARAM_TARGET_STED);
     set.max_error = e->bound > 0 ? e->bound - e->bound_margin : 0;
-    set.keep_factor = enc->keep_factor;
+    set.keep_factor = enc->keep_factor > 0 ? enc->keep_factor : e->keep_factor;
     set.cells = env->cells;
     if (plan->num_groups > 1)
         st = encode_planned(enc, plan, view, &set, out, detail);
