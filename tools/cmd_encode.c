@@ -27,10 +27,15 @@ static const param_flag param_flags[] = {
     {"--rho", STM_PARAM_RHO, "X", "rho, fraction of edges labelled rigid (4.2.1)"},
     {"--eta", STM_PARAM_ETA, "N", "eta, rings of overlap per vertex group (4.4)"},
     {"--lambda", STM_PARAM_LAMBDA, "X", "lambda, kernel parameter of Eq. 3 (0 = auto)"},
-    {"--target-kg", STM_PARAM_TARGET_KG, "X", "trajectory codec: target KG error, percent"},
+    {"--target-kg", STM_PARAM_TARGET_KG, "X",
+     "trajectory codec: target KG error, percent (0 = the visual default)"},
     {"--target-motion", STM_PARAM_TARGET_MOTION, "X",
-     "trajectory codec with --target-kg: target motion error, percent (0 = none)"},
+     "trajectory codec, KG target or the default: target motion error, percent (0 = none)"},
     {"--target-sted", STM_PARAM_TARGET_STED, "X", "trajectory codec: target STED (a fraction)"},
+    {"--target-normal", STM_PARAM_TARGET_NORMAL, "DEG",
+     "trajectory codec: mean vertex-normal error, degrees (0 = the default's, 1)"},
+    {"--target-normal-p95", STM_PARAM_TARGET_NORMAL_P95, "DEG",
+     "the same for its 95th percentile (0 = the default's, 3)"},
     {"--step", STM_PARAM_STEP, "D", "trajectory codec: fixed step (0 = rate control)"},
     {"--max-error", STM_PARAM_MAX_ERROR, "E", "trajectory codec: bound on every coordinate"},
     {"--long-block", STM_PARAM_LONG_BLOCK_FRAMES, "N", "frames per block in long mode"},
@@ -55,6 +60,15 @@ void print_encode_help(FILE *out)
             "it must share.  OBJ frames (all *.obj of a directory, or a glob pattern, in\n"
             "natural order) carry their own faces, which must be the same in every frame.\n"
             "PC2 frame times are start + i * rate, MDD times come from the file.\n"
+            "\n"
+            "By default the file looks like the original: every segment of the trajectory\n"
+            "codec, as decoded, has STED at most 0.01, vertex normals within 1 degree on\n"
+            "average and 3 degrees at the 95th percentile, a KG error at most 0.5 %% and the\n"
+            "motion error within --target-motion (STED needs edges, the normals faces; a\n"
+            "point cloud gets KG and motion alone).  The encoder checks each promise on what\n"
+            "it wrote: a miss is a warning and exit status 3.  --target-kg, --target-sted,\n"
+            "--step and --max-error[-rel] replace it (0.5.0's default was --target-kg 0.5:\n"
+            "smaller files whose shading is visibly rough).\n"
             "\n"
             "options:\n"
             "  -o, --output OUT.stm   output file (written as a temporary\n"
@@ -89,8 +103,9 @@ void print_encode_help(FILE *out)
         }
     }
     fprintf(out, "  --quiet                no progress line\n");
-    fprintf(out, "  --accept-miss          a file that misses its target (KG, motion, bound) is\n"
-                 "                         kept with a warning and exit status 0 (else 3)\n");
+    fprintf(out, "  --accept-miss          a file that misses a target (KG, motion, bound, STED,\n"
+                 "                         normals) is kept with a warning and exit status 0\n"
+                 "                         (else 3)\n");
 }
 
 /* The bounding-box diagonal of every frame of an animation file (a separate pass). */
@@ -480,6 +495,12 @@ static int run_encoder(stm_encoder *enc, encode_input *in, const encode_options 
                    es.motion_percent, es.max_error);
             if (!isnan(es.sted))
                 printf(", STED %.4g (segments on their own)", es.sted);
+            {
+                stm_normal_error ne;
+                if (stm_encoder_normal_error(enc, &ne) == STM_OK && ne.counted)
+                    printf(", vertex normals %.3g deg mean, %.3g p95 (largest segment's)",
+                           ne.mean_deg, ne.p95_deg);
+            }
             printf("\n");
             if (st == STM_WARNING_TARGET_MISSED) {
                 /* The file is complete; a miss is never a plain success (issue 14). */

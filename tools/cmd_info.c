@@ -204,10 +204,10 @@ static int read_file_info(const char *input, file_info *fi)
 /* The names of the missed promises ("" when none), for the text and the JSON. */
 static const char *missed_names(uint32_t missed, char *buf, size_t size)
 {
-    static const char *const names[] = {"kg", "motion", "bound", "sted"};
+    static const char *const names[] = {"kg", "motion", "bound", "sted", "array", "normal"};
     size_t k, used = 0;
     buf[0] = 0;
-    for (k = 0; k < 4; ++k)
+    for (k = 0; k < 6; ++k)
         if (missed & (1u << k)) {
             int n = snprintf(buf + used, size - used, "%s%s", used ? "," : "", names[k]);
             if (n < 0 || (size_t)n >= size - used)
@@ -239,6 +239,49 @@ static void print_stats_json(FILE *o, const stm_error_stats *es)
 /* ---------------------------------------------------------------------------------
  * JSON (keys in tools/README.md)
  * ------------------------------------------------------------------------------ */
+
+/* A recorded parameter, 0 when the file does not have it. */
+static double param_or_zero(const stm_decoder *dec, stm_param p)
+{
+    double v = 0;
+    return stm_decoder_get_param(dec, p, &v) == STM_OK ? v : 0;
+}
+
+/* The rate control the file was written with, from its parameters (stm.h: the first
+ * control set wins; none set is the visual default, target_kg 0, which files before
+ * 0.6.0 cannot have): a key for the JSON and a sentence for the text. */
+static const char *rate_control(const stm_decoder *dec, char *text, size_t size)
+{
+    double mean = param_or_zero(dec, STM_PARAM_TARGET_NORMAL);
+    double p95 = param_or_zero(dec, STM_PARAM_TARGET_NORMAL_P95);
+    if (param_or_zero(dec, STM_PARAM_CODEC) != STM_CODEC_TRAJECTORY) {
+        snprintf(text, size, "omega (the paper's codecs promise no error)");
+        return "omega";
+    }
+    if (param_or_zero(dec, STM_PARAM_MAX_ERROR) > 0 ||
+        param_or_zero(dec, STM_PARAM_MAX_ERROR_REL) > 0) {
+        snprintf(text, size, "error bound on every coordinate");
+        return "bound";
+    }
+    if (param_or_zero(dec, STM_PARAM_STEP) > 0) {
+        snprintf(text, size, "fixed step");
+        return "step";
+    }
+    if (param_or_zero(dec, STM_PARAM_TARGET_STED) > 0) {
+        snprintf(text, size, "STED target %g", param_or_zero(dec, STM_PARAM_TARGET_STED));
+        return "sted";
+    }
+    if (param_or_zero(dec, STM_PARAM_TARGET_KG) > 0) {
+        snprintf(text, size, "KG target %g %%", param_or_zero(dec, STM_PARAM_TARGET_KG));
+        return "kg";
+    }
+    snprintf(text, size,
+             "the visual default (STED <= %g, vertex normals <= %g deg mean and %g deg "
+             "95th percentile, KG <= %g %%)",
+             STM_VISUAL_STED, mean > 0 ? mean : STM_VISUAL_NORMAL_MEAN,
+             p95 > 0 ? p95 : STM_VISUAL_NORMAL_P95, STM_VISUAL_KG);
+    return "visual";
+}
 
 /* "params": every parameter this library knows that the file records. */
 static void print_params_json(FILE *o, const stm_decoder *dec)
@@ -354,6 +397,11 @@ static void print_info_json(const file_info *fi)
     fputs(",\n  \"achieved\": {", o);
     print_stats_json(o, &fi->stats);
     fputs("}", o);
+    {
+        char text[256];
+        fputs(",\n  \"rate_control\": ", o);
+        json_string(o, rate_control(fi->dec, text, sizeof text));
+    }
     print_params_json(o, fi->dec);
     print_segments_json(o, fi);
     print_arrays_json(o, fi);
@@ -469,6 +517,11 @@ static void print_info_text(const file_info *fi)
                fi->stats.missed ? missed_names(fi->stats.missed, names, sizeof names) : "");
     } else {
         printf("achieved:        not recorded (format before 1.2)\n");
+    }
+    {
+        char text[256];
+        rate_control(fi->dec, text, sizeof text);
+        printf("rate control:    %s\n", text);
     }
     print_params_text(fi->dec);
     seg_bytes = print_segments_text(fi);

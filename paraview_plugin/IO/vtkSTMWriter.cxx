@@ -202,6 +202,10 @@ vtkSTMWriter::vtkSTMWriter()
   this->TargetMotion = v;
   stm_param_bounds(STM_PARAM_TARGET_STED, nullptr, nullptr, &v);
   this->TargetSTED = v;
+  stm_param_bounds(STM_PARAM_TARGET_NORMAL, nullptr, nullptr, &v);
+  this->TargetNormal = v;
+  stm_param_bounds(STM_PARAM_TARGET_NORMAL_P95, nullptr, nullptr, &v);
+  this->TargetNormalP95 = v;
   stm_param_bounds(STM_PARAM_MAX_ERROR, nullptr, nullptr, &v);
   this->MaxError = v;
   stm_param_bounds(STM_PARAM_MAX_ERROR_REL, nullptr, nullptr, &v);
@@ -921,6 +925,8 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
     } params[] = { { STM_PARAM_CODEC, double(this->Codec) }, { STM_PARAM_MODE, double(this->Mode) },
       { STM_PARAM_TARGET_KG, this->TargetKG }, { STM_PARAM_TARGET_MOTION, this->TargetMotion },
       { STM_PARAM_TARGET_STED, this->TargetSTED },
+      { STM_PARAM_TARGET_NORMAL, this->TargetNormal },
+      { STM_PARAM_TARGET_NORMAL_P95, this->TargetNormalP95 },
       { STM_PARAM_MAX_ERROR, this->MaxError }, { STM_PARAM_MAX_ERROR_REL, this->MaxErrorRel },
       { STM_PARAM_REFERENCE_EXTENT, this->ReferenceExtent },
       { STM_PARAM_OMEGA, this->Omega }, { STM_PARAM_QUANT_BITS, double(this->QuantBits) },
@@ -1306,6 +1312,8 @@ void vtkSTMWriter::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "TargetKG: " << this->TargetKG << "\n";
   os << indent << "TargetMotion: " << this->TargetMotion << "\n";
   os << indent << "TargetSTED: " << this->TargetSTED << "\n";
+  os << indent << "TargetNormal: " << this->TargetNormal << "\n";
+  os << indent << "TargetNormalP95: " << this->TargetNormalP95 << "\n";
   os << indent << "MaxError: " << this->MaxError << "\n";
   os << indent << "MaxErrorRel: " << this->MaxErrorRel << "\n";
   os << indent << "ReferenceExtent: " << this->ReferenceExtent << "\n";

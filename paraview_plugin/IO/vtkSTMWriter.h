@@ -18,7 +18,8 @@
  * Points of any other type are converted to double.
  *
  * Promises: when stm_encoder_finish returns STM_WARNING_TARGET_MISSED (the file is
- * complete and valid but misses the KG or motion target or the error bound), Write()
+ * complete and valid but misses a target (KG, motion, STED, vertex normals) or the
+ * error bound), Write()
  * reports it with vtkErrorMacro, libstm's detail text included, and returns 0; the
  * file is left in place for inspection.  With AcceptMissedTarget on, the same text is
  * a vtkWarningMacro and Write() returns 1.  Either way LastMissedTargets holds the
@@ -42,12 +43,12 @@
  * what to do; DropArrayNames leaves named arrays out, DropArrays every array.
  *
  * The codec parameters mirror stm.h's STM_PARAM_*: Codec, Mode, TargetKG,
- * TargetMotion, TargetSTED, MaxError, MaxErrorRel, ReferenceExtent (the trajectory
- * codec, codec 3),
+ * TargetMotion, TargetSTED, TargetNormal, TargetNormalP95, MaxError, MaxErrorRel,
+ * ReferenceExtent (the trajectory codec, codec 3),
  * Omega and QuantBits (the paper codecs 1 and 2), BlockFrames, Groups, GammaMax.
  * Defaults are libstm's (stm_param_bounds), so the writer and the stm tool write the
- * same file: the trajectory codec in long blocks, rate-controlled to a KG error of
- * TargetKG percent.
+ * same file: the trajectory codec in long blocks at libstm's visual default (STED,
+ * vertex normals and KG checked on every segment; stm.h).
  *
  * MaxErrorRel is passed as STM_PARAM_MAX_ERROR_REL and ReferenceExtent as
  * STM_PARAM_REFERENCE_EXTENT: the bound is MaxErrorRel times ReferenceExtent when that
@@ -95,14 +96,15 @@ public:
   ///@}
 
   ///@{
-  /// Codec 3: target KG error in percent (STM_PARAM_TARGET_KG, default 0.5); used
-  /// when TargetSTED, MaxError and MaxErrorRel are 0.
+  /// Codec 3: target KG error in percent (STM_PARAM_TARGET_KG); used when TargetSTED,
+  /// MaxError and MaxErrorRel are 0.  0 (the default) = libstm's visual default (stm.h:
+  /// STED 0.01, vertex normals 1 degree mean and 3 at the 95th percentile, KG 0.5 %).
   vtkSetMacro(TargetKG, double);
   vtkGetMacro(TargetKG, double);
   ///@}
 
   ///@{
-  /// Codec 3 with TargetKG: motion target in percent (STM_PARAM_TARGET_MOTION, default
+  /// Codec 3 with TargetKG or the visual default: motion target in percent (STM_PARAM_TARGET_MOTION, default
   /// 5): the RMS error of the displacement from the first frame within this fraction of
   /// the RMS displacement; 0 = off.
   vtkSetMacro(TargetMotion, double);
@@ -114,6 +116,16 @@ public:
   /// off (default).  Takes precedence over TargetKG.
   vtkSetMacro(TargetSTED, double);
   vtkGetMacro(TargetSTED, double);
+  ///@}
+
+  ///@{
+  /// Codec 3: mean and 95th-percentile vertex-normal error of every segment in degrees
+  /// (STM_PARAM_TARGET_NORMAL, STM_PARAM_TARGET_NORMAL_P95); 0 = the visual default's
+  /// (1 and 3), or off beside TargetKG or TargetSTED.  Default 0.
+  vtkSetMacro(TargetNormal, double);
+  vtkGetMacro(TargetNormal, double);
+  vtkSetMacro(TargetNormalP95, double);
+  vtkGetMacro(TargetNormalP95, double);
   ///@}
 
   ///@{
@@ -302,6 +314,8 @@ protected:
   double TargetKG;
   double TargetMotion;
   double TargetSTED;
+  double TargetNormal;
+  double TargetNormalP95;
   double MaxError;
   double MaxErrorRel;
   double ReferenceExtent;

@@ -68,9 +68,12 @@
                  supports_parallel="1">
       <Documentation short_help="Writes every time step as a libstm (.stm) animation.">
         Writes a temporal unstructured grid or polydata whose cells do not change as a
-        .stm file (all time steps), compressed by libstm.  The default trajectory codec
-        keeps the KG error at TargetKG percent, or every coordinate within MaxError (or
-        MaxErrorRel of a bounding-box diagonal); the paper codecs use Omega.  Every
+        .stm file (all time steps), compressed by libstm.  By default the trajectory
+        codec writes a file that looks like the original (every segment with STED at
+        most 0.01 and vertex normals within 1 degree on average, 3 at the 95th
+        percentile, KG at most 0.5 %: libstm's visual default); TargetKG, TargetSTED,
+        MaxError or MaxErrorRel (of a bounding-box diagonal) replace it; the paper
+        codecs use Omega.  Every
         point and cell array is stored too, exactly (or float arrays within
         ArrayErrorRel of their range); DropArrayNames and DropArrays leave arrays out.
       </Documentation>
@@ -114,16 +117,18 @@
         (stm --mode long|adaptive|fixed).</Documentation>
       </IntVectorProperty>
       <DoubleVectorProperty name="TargetKG" command="SetTargetKG" number_of_elements="1"
-                            default_values="0.5">
-        <DoubleRangeDomain name="range" min="0.000001" max="100"/>
+                            default_values="0">
+        <DoubleRangeDomain name="range" min="0" max="100"/>
         <Documentation>trajectory codec: target KG error in percent (stm --target-kg); each
         segment is coded with the coarsest step that meets it.  Used when TargetSTED,
-        MaxError and MaxErrorRel are 0.</Documentation>
+        MaxError and MaxErrorRel are 0.  0 (the default) = the visual default (STED 0.01,
+        vertex normals 1 degree mean and 3 at the 95th percentile, KG 0.5 %); 0.5 is
+        the default of libstm 0.5.0, smaller files with visibly rough shading.</Documentation>
       </DoubleVectorProperty>
       <DoubleVectorProperty name="TargetMotion" command="SetTargetMotion" number_of_elements="1"
                             default_values="5" panel_visibility="advanced">
         <DoubleRangeDomain name="range" min="0" max="100"/>
-        <Documentation>trajectory codec with TargetKG: motion target in percent
+        <Documentation>trajectory codec with TargetKG or the visual default: motion target in percent
         (libstm parameter target_motion): the RMS error of the displacement from the
         first time step stays within this fraction of the RMS displacement, so that a
         series that barely moves keeps its motion.  0 = off.</Documentation>
@@ -133,6 +138,20 @@
         <DoubleRangeDomain name="range" min="0" max="10"/>
         <Documentation>trajectory codec: target STED of every segment, a fraction
         (stm --target-sted); 0 = off.  Takes precedence over TargetKG.</Documentation>
+      </DoubleVectorProperty>
+      <DoubleVectorProperty name="TargetNormal" command="SetTargetNormal" number_of_elements="1"
+                            default_values="0" panel_visibility="advanced">
+        <DoubleRangeDomain name="range" min="0" max="180"/>
+        <Documentation>trajectory codec: mean vertex-normal error of every segment in
+        degrees (stm --target-normal), checked beside TargetKG or TargetSTED or in place
+        of the visual default's 1 degree; 0 = the visual default's, or off beside a
+        target.  Refused with MaxError or MaxErrorRel.</Documentation>
+      </DoubleVectorProperty>
+      <DoubleVectorProperty name="TargetNormalP95" command="SetTargetNormalP95"
+                            number_of_elements="1" default_values="0" panel_visibility="advanced">
+        <DoubleRangeDomain name="range" min="0" max="180"/>
+        <Documentation>trajectory codec: the same for the 95th percentile of the
+        vertex-normal error (stm --target-normal-p95; the visual default's is 3).</Documentation>
       </DoubleVectorProperty>
       <DoubleVectorProperty name="MaxError" command="SetMaxError" number_of_elements="1"
                             default_values="0">

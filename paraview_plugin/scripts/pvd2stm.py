@@ -4,7 +4,8 @@ libstm .stm animation, and back.
 
     pvpython pvd2stm.py series.pvd out.stm [--codec trajectory|paper|quantized]
                         [--mode long|adaptive|fixed] [--target-kg X] [--target-motion X]
-                        [--target-sted X] [--max-error E] [--max-error-rel X]
+                        [--target-sted X] [--target-normal DEG] [--target-normal-p95 DEG]
+                        [--max-error E] [--max-error-rel X]
                         [--omega 0.999] [--quant-bits N] [--block N] [--groups N]
                         [--array-error-rel X] [--array-bound NAME=REL]
                         [--drop-arrays NAME,...] [--drop-all-arrays]
@@ -20,8 +21,10 @@ encoder achieved (pystm's Reader.stats, measured by libstm on every segment agai
 the points as given): KG error (Karni & Gotsman, the paper's Eq. 11, in percent),
 motion error (the RMS error of the displacement from the first frame relative to the
 RMS displacement, in percent) and the largest coordinate error.  The defaults are
-libstm's (and the stm tool's): the trajectory codec in long blocks at a KG error of
-0.5 % and a motion error of 5 %.  --max-error-rel is taken against the bounding-box
+libstm's (and the stm tool's): the trajectory codec in long blocks at libstm's visual
+default (every segment with STED at most 0.01, vertex normals within 1 degree on
+average and 3 at the 95th percentile, KG at most 0.5 % and a motion error of 5 %;
+--target-kg 0.5 gives 0.5.0's smaller files with visibly rough shading).  --max-error-rel is taken against the bounding-box
 diagonal of the whole series, as `stm encode` and pystm.encode do, and declared as
 the reference extent; the report gives that diagonal.  --omega and --quant-bits
 apply to the paper codecs (--codec paper|quantized).
@@ -396,6 +399,7 @@ def encode(args):
     extent = diag if args.max_error_rel and not args.max_error else 0.0
     params = dict(codec=CODECS[args.codec], mode=MODES[args.mode], target_kg=args.target_kg,
                   target_motion=args.target_motion, target_sted=args.target_sted,
+                  target_normal=args.target_normal, target_normal_p95=args.target_normal_p95,
                   max_error=args.max_error, max_error_rel=args.max_error_rel,
                   reference_extent=extent, omega=args.omega, quant_bits=args.quant_bits,
                   block_frames=args.block, groups=args.groups)
@@ -441,6 +445,8 @@ def encode(args):
               "diagonal": diag, "codec": args.codec,
               "mode": args.mode, "target_kg": args.target_kg,
               "target_motion": args.target_motion, "target_sted": args.target_sted,
+              "target_normal": args.target_normal,
+              "target_normal_p95": args.target_normal_p95,
               "max_error_bound": args.max_error, "max_error_rel": args.max_error_rel,
               "omega": args.omega, "quant_bits": args.quant_bits, "block": args.block,
               "groups": args.groups}
@@ -610,12 +616,19 @@ def main(argv=None):
                    help="payload codec (default trajectory; libstm is its former name)")
     p.add_argument("--mode", choices=("long", "adaptive", "fixed"), default="long",
                    help="segmentation (default long blocks)")
-    p.add_argument("--target-kg", type=float, default=0.5,
-                   help="trajectory codec: target KG error in percent")
+    p.add_argument("--target-kg", type=float, default=0.0,
+                   help="trajectory codec: target KG error in percent (0 = the visual "
+                        "default)")
     p.add_argument("--target-motion", type=float, default=5.0,
                    help="trajectory codec: target motion error in percent (0 = off)")
     p.add_argument("--target-sted", type=float, default=0.0,
                    help="trajectory codec: target STED, a fraction (0 = off)")
+    p.add_argument("--target-normal", type=float, default=0.0,
+                   help="trajectory codec: mean vertex-normal error in degrees (0 = the "
+                        "visual default's 1, or off beside a target)")
+    p.add_argument("--target-normal-p95", type=float, default=0.0,
+                   help="trajectory codec: its 95th percentile in degrees (0 = the visual "
+                        "default's 3, or off beside a target)")
     p.add_argument("--max-error", type=float, default=0.0,
                    help="trajectory codec: bound on every coordinate's error (0 = off)")
     p.add_argument("--max-error-rel", type=float, default=0.0,
@@ -712,10 +725,12 @@ def print_report(report):
                  " of %d raw" % a["raw_bytes"] if "raw_bytes" in a else "", how))
     if "codec" in report:
         print("codec %s, mode %s, --target-kg %g, --target-motion %g, --target-sted %g, "
+              "--target-normal %g, --target-normal-p95 %g, "
               "--max-error %g, --max-error-rel %g, --omega %g, --quant-bits %d, --block %d, "
               "--groups %d; points %s"
               % (report["codec"], report["mode"], report["target_kg"],
-                 report["target_motion"], report["target_sted"], report["max_error_bound"],
+                 report["target_motion"], report["target_sted"], report["target_normal"],
+                 report["target_normal_p95"], report["max_error_bound"],
                  report["max_error_rel"], report["omega"], report["quant_bits"],
                  report["block"], report["groups"], report["points_dtype"]))
     if not report.get("stats_recorded", True):

@@ -86,3 +86,7 @@ set_tests_properties(paraview_mpi_pieces PROPERTIES SKIP_RETURN_CODE 77)
 
 set_tests_properties(paraview_mpi_pieces paraview_vtk_reader_writer paraview_pvpython_reader
   paraview_pvbatch_render paraview_pvbatch_float64 paraview_pvbatch_fields paraview_pvd_roundtrip PROPERTIES TIMEOUT 300 LABELS paraview)
+# The two that encode samba and the beam several times at the visual default (0.6.0:
+# two or three encodes at a finer step each) took 180 s and 265 s on a loaded 2-core
+# machine: a guard, not a speed target.
+set_tests_properties(paraview_mpi_pieces paraview_pvd_roundtrip PROPERTIES TIMEOUT 900)

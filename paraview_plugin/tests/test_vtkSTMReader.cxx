@@ -549,7 +549,7 @@ double DefaultOf(stm_param param)
 }
 }
 
-TEST_CASE("writer defaults are libstm's: the trajectory codec in long blocks, KG <= TargetKG")
+TEST_CASE("writer defaults are libstm's: the trajectory codec in long blocks, the visual default")
 {
   vtkNew<vtkSTMWriter> writer;
   CHECK(writer->GetCodec() == DefaultOf(STM_PARAM_CODEC));
@@ -559,6 +559,8 @@ TEST_CASE("writer defaults are libstm's: the trajectory codec in long blocks, KG
   CHECK(writer->GetTargetKG() == DefaultOf(STM_PARAM_TARGET_KG));
   CHECK(writer->GetTargetMotion() == DefaultOf(STM_PARAM_TARGET_MOTION));
   CHECK(writer->GetTargetSTED() == DefaultOf(STM_PARAM_TARGET_STED));
+  CHECK(writer->GetTargetNormal() == DefaultOf(STM_PARAM_TARGET_NORMAL));
+  CHECK(writer->GetTargetNormalP95() == DefaultOf(STM_PARAM_TARGET_NORMAL_P95));
   CHECK(writer->GetAcceptMissedTarget() == 0);
   CHECK(writer->GetMaxError() == DefaultOf(STM_PARAM_MAX_ERROR));
   CHECK(writer->GetMaxErrorRel() == DefaultOf(STM_PARAM_MAX_ERROR_REL));
@@ -578,9 +580,16 @@ TEST_CASE("writer defaults are libstm's: the trajectory codec in long blocks, KG
   CHECK(writer->GetFramesWritten() == 40);
   CHECK(FileCodec(out) == 3);
   stm_decoder* dec = OpenDecoder(out);
-  double mode = -1;
+  double mode = -1, target_kg = -1;
   REQUIRE(stm_decoder_get_param(dec, STM_PARAM_MODE, &mode) == STM_OK);
   CHECK(mode == 2);
+  // The visual default (stm.h): recorded as target_kg 0, its STED in the records.
+  REQUIRE(stm_decoder_get_param(dec, STM_PARAM_TARGET_KG, &target_kg) == STM_OK);
+  CHECK(target_kg == 0);
+  stm_error_stats stats;
+  REQUIRE(stm_decoder_stats(dec, &stats) == STM_OK);
+  CHECK(stats.sted <= STM_VISUAL_STED * (1 + 1e-9));
+  CHECK(stats.missed == 0);
   stm_decoder_free(dec);
 
   std::vector<float> original, decoded;
@@ -588,7 +597,7 @@ TEST_CASE("writer defaults are libstm's: the trajectory codec in long blocks, KG
   double kg = 0;
   REQUIRE(stm_metric_kg_error(Sheet().V(), 40, original.data(), decoded.data(), &kg) == STM_OK);
   CHECK(kg > 0);
-  CHECK(kg <= writer->GetTargetKG() * (1 + 1e-4));
+  CHECK(kg <= STM_VISUAL_KG * (1 + 1e-4));
 }
 
 TEST_CASE("the writer proxy's XML defaults are libstm's")
@@ -604,7 +613,8 @@ TEST_CASE("the writer proxy's XML defaults are libstm's")
     stm_param param;
   } props[] = { { "Codec", STM_PARAM_CODEC }, { "Mode", STM_PARAM_MODE },
     { "TargetKG", STM_PARAM_TARGET_KG }, { "TargetMotion", STM_PARAM_TARGET_MOTION },
-    { "TargetSTED", STM_PARAM_TARGET_STED }, { "MaxError", STM_PARAM_MAX_ERROR }, { "MaxErrorRel", STM_PARAM_MAX_ERROR_REL },
+    { "TargetSTED", STM_PARAM_TARGET_STED }, { "TargetNormal", STM_PARAM_TARGET_NORMAL },
+    { "TargetNormalP95", STM_PARAM_TARGET_NORMAL_P95 }, { "MaxError", STM_PARAM_MAX_ERROR }, { "MaxErrorRel", STM_PARAM_MAX_ERROR_REL },
     { "ReferenceExtent", STM_PARAM_REFERENCE_EXTENT },
     { "Omega", STM_PARAM_OMEGA }, { "QuantBits", STM_PARAM_QUANT_BITS },
     { "BlockFrames", STM_PARAM_BLOCK_FRAMES }, { "Groups", STM_PARAM_GROUPS },

@@ -16,15 +16,53 @@ def _diag(verts: np.ndarray) -> float:
     return pystm.metrics.bbox_diagonal(verts)
 
 
-def test_default_is_codec_3_at_kg_half_percent(bone: tuple[np.ndarray, np.ndarray]) -> None:
+def test_default_is_codec_3_at_the_visual_default(bone: tuple[np.ndarray, np.ndarray]) -> None:
     verts, faces = bone
-    reader = pystm.open(pystm.encode(verts, faces))
+    data = pystm.encode(verts, faces)
+    reader = pystm.open(data)
     assert [s.codec for s in reader.segments] == [3]
     # A file without arrays stays format 1.2 (files with arrays are 1.3, the newest
     # version, pystm.FORMAT_VERSION; test_fields.py).
     assert reader.format_version == (1, 2) and pystm.FORMAT_VERSION == (1, 3)
-    kg = pystm.metrics.kg_error(verts, reader[:])
-    assert 0.4 < kg <= 0.5 * (1 + 1e-4)
+    assert reader.params["target_kg"] == 0  # the visual default, recorded
+    back = reader[:]
+    # The visual default's promises, measured here on what a reader gets.
+    assert pystm.metrics.kg_error(verts, back) <= 0.5 * (1 + 1e-4)
+    assert pystm.metrics.sted(verts, back, faces) <= 0.01 * (1 + 1e-6)
+    ne = pystm.metrics.normal_error(verts, back, faces)
+    assert ne.mean <= 1.0 and ne.p95 <= 3.0, ne
+    # The encoder measured the same (one segment, frames at the origin).
+    assert data.normal_error is not None
+    assert data.normal_error.counted == ne.counted
+    assert data.normal_error.mean == pytest.approx(ne.mean, rel=1e-9)
+    assert data.normal_error.p95 == pytest.approx(ne.p95, rel=1e-9)
+    # 0.5.0's default, asked for: KG 0.5 % alone, fewer bits and rougher shading.
+    kg_data = pystm.encode(verts, faces, target_kg=0.5)
+    kg_back = pystm.open(kg_data)[:]
+    assert 0.4 < pystm.metrics.kg_error(verts, kg_back) <= 0.5 * (1 + 1e-4)
+    assert len(kg_data) < len(data)
+    assert pystm.metrics.normal_error(verts, kg_back, faces).mean > ne.mean
+    assert kg_data.normal_error is not None and kg_data.normal_error.counted == 0
+
+
+def test_normal_targets(bone: tuple[np.ndarray, np.ndarray]) -> None:
+    verts, faces = bone
+    verts = verts[:60]
+    # Beside a KG target, a normal target tightens it.
+    data = pystm.encode(verts, faces, target_kg=1.0, target_normal=0.5, target_normal_p95=1.5)
+    ne = pystm.metrics.normal_error(verts, pystm.open(data)[:], faces)
+    assert ne.mean <= 0.5 and ne.p95 <= 1.5, ne
+    loose = pystm.open(pystm.encode(verts, faces, target_kg=1.0))[:]
+    assert pystm.metrics.normal_error(verts, loose, faces).mean > 0.5
+    # With a bound or a step the step is set: refused, naming the parameter.
+    with pytest.raises(pystm.InvalidArgumentError, match="target_normal"):
+        pystm.encode(verts, faces, max_error_rel=1e-3, target_normal=1.0)
+    with pytest.raises(pystm.InvalidArgumentError, match="target_normal_p95"):
+        pystm.encode(verts, faces, step=0.01, target_normal_p95=2.0)
+    # Out of reach: a warning or TargetMissedError naming the normals, never silence.
+    with pytest.raises(pystm.TargetMissedError, match="vertex-normal") as e:
+        pystm.encode(verts, faces, target_kg=1.0, target_normal=1e-6)
+    assert e.value.stats is not None and "normal" in e.value.stats.missed
 
 
 @pytest.mark.parametrize("target", [1.0, 0.1])

@@ -21,7 +21,7 @@ import pytest
 import pystm
 from conftest import load_cut
 
-TARGET_KG = 0.5  # libstm's default target_kg
+TARGET_KG = 0.5  # the KG target asked for (0.5.0's default)
 TARGET_MOTION = 5.0  # libstm's default target_motion
 # A figure measured at its target may exceed it by the rounding of the sums.
 SLACK = 1 + 1e-6
@@ -399,7 +399,10 @@ def test_rigid_motions_offsets_and_scales(name: str, frames: int, random_cases: 
     v0 = verts.astype(np.float64)
     diag0 = diag64(v0)
     rel = 1e-3
-    targets: list[dict[str, float]] = [{}, {"max_error_rel": rel}, {"max_error": rel * diag0}]
+    # The KG target (0.5.0's default) explicitly: the visual default's retries land a
+    # few per cent apart under rigid motions (test_codec.py covers its promises).
+    targets: list[dict[str, float]] = [{"target_kg": TARGET_KG}, {"max_error_rel": rel},
+                                       {"max_error": rel * diag0}]
     base = [len(pystm.encode(v0, faces, **t)) for t in targets]
 
     rng = np.random.default_rng(20261218)
@@ -440,7 +443,7 @@ def test_rigid_motions_offsets_and_scales(name: str, frames: int, random_cases: 
                 back = decode_all(data)
                 assert back.dtype == x.dtype, what
                 assert data.stats.ok, what
-                if not target:
+                if "target_kg" in target:
                     kg = kg64(x, back)
                     if math.isnan(kg):  # float32 collapsed the body to one point
                         assert np.array_equal(back, x), what
@@ -451,7 +454,7 @@ def test_rigid_motions_offsets_and_scales(name: str, frames: int, random_cases: 
                 if dtype == np.float64:
                     change = len(data) / base_size - 1
                     levels = d / _grid_of(x)
-                    sizes.append((scale, offset, ",".join(target) or "kg", len(data), change,
+                    sizes.append((scale, offset, ",".join(target), len(data), change,
                                   levels))
     elapsed = time.perf_counter() - start
     print(f"\n{name}: {len(cases)} cases in {elapsed:.1f} s; base sizes {base}; refused:")

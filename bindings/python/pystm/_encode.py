@@ -18,6 +18,7 @@ from ._fields import DTYPES as _DTYPE_IDS
 from ._fields import (_ASSOC, ArraysLike, ArrayStats, BoundsLike, _Decl, _stats_from,
                       batch_values, check_static, declare_full, declare_stream)
 from ._stats import ErrorStats
+from .metrics import NormalError
 
 __all__ = ["ParamInfo", "parameters", "Encoder", "Encoded", "encode", "encode_file"]
 
@@ -144,6 +145,7 @@ class Encoder:
         self._array_stats: Optional[tuple[ArrayStats, ...]] = None
         self._accept_miss = bool(accept_miss)
         self._stats: Optional[ErrorStats] = None
+        self._normal_error: Optional[NormalError] = None
         if isinstance(output, (str, bytes, os.PathLike)):
             self._path: Optional[str] = os.fsdecode(os.fspath(output))
             self._file: Optional[BinaryIO] = None
@@ -171,6 +173,7 @@ class Encoder:
         enc._array_stats = None
         enc._accept_miss = bool(accept_miss)
         enc._stats = None
+        enc._normal_error = None
         enc._path, enc._file = None, None
         enc._memory = True
         enc._cells = as_cells(cells, num_vertices)
@@ -304,6 +307,22 @@ class Encoder:
         return ErrorStats._from_core(self._core.stats())
 
     @property
+    def normal_error(self) -> NormalError:
+        """The vertex-normal error of the segments written so far as the encoder
+        measured it (``stm_encoder_normal_error``): mean over every segment, ``p95`` and
+        ``max`` the largest segment's; measured only where a normal target applies
+        (``target_normal`` / ``target_normal_p95`` or the visual default) and the mesh
+        has faces, else ``counted`` is 0 and the angles NaN.  After :meth:`finish`,
+        the whole stream's (also after :meth:`close`).  BadStateError as for
+        :attr:`stats`."""
+        if self._normal_error is not None:
+            return self._normal_error
+        if self._core is None or self._closed:
+            raise BadStateError("normal_error: the encoder has no output open and did not "
+                                "finish", 7)
+        return _normal_from_core(self._core.normal_error())
+
+    @property
     def array_stats(self) -> tuple[ArrayStats, ...]:
         """Every declared array with what is stored of it so far
         (``stm_encoder_array_stats``: bytes, bound, errors), in declaration order;
@@ -350,6 +369,7 @@ class Encoder:
         status, detail = self._core.finish()
         self._finished = True
         self._stats = ErrorStats._from_core(self._core.stats())
+        self._normal_error = _normal_from_core(self._core.normal_error())
         self._array_stats = self._read_array_stats()
         n = self._core.bytes_written()
         if self._file is not None and callable(getattr(self._file, "flush", None)):
@@ -444,26 +464,38 @@ def _reference_extent(xyz: Union[npt.NDArray[np.float32], npt.NDArray[np.float64
 
 class Encoded(bytes):
     """The bytes of a ``.stm`` stream made by :func:`encode` (a ``bytes``
-    subclass), with what the encoder achieved in :attr:`stats` and, for every array
-    it stored, in :attr:`arrays`."""
+    subclass), with what the encoder achieved in :attr:`stats` and
+    :attr:`normal_error` and, for every array it stored, in :attr:`arrays`."""
 
     #: The stream's :class:`pystm.ErrorStats` (``stm_encoder_stats`` after finish).
     stats: ErrorStats
     #: Every array stored, in declaration order (:class:`pystm.ArrayStats`: bytes,
     #: bound, errors; ``stm_encoder_array_stats``); empty without arrays.
     arrays: tuple[ArrayStats, ...]
+    #: The vertex-normal error the encoder measured (:attr:`Encoder.normal_error`);
+    #: None when not given.
+    normal_error: Optional[NormalError]
 
     def __new__(cls, data: bytes, stats: ErrorStats,
-                arrays: tuple[ArrayStats, ...] = ()) -> "Encoded":
+                arrays: tuple[ArrayStats, ...] = (),
+                normal_error: Optional[NormalError] = None) -> "Encoded":
         self = super().__new__(cls, data)
         self.stats = stats
         self.arrays = tuple(arrays)
+        self.normal_error = normal_error
         return self
 
     def __reduce__(self) -> tuple[type["Encoded"],
-                                  tuple[bytes, ErrorStats, tuple[ArrayStats, ...]]]:
+                                  tuple[bytes, ErrorStats, tuple[ArrayStats, ...],
+                                        Optional[NormalError]]]:
         """Pickled with its stats (bytes' own reduction would drop them)."""
-        return (Encoded, (bytes(self), self.stats, self.arrays))
+        return (Encoded, (bytes(self), self.stats, self.arrays, self.normal_error))
+
+
+def _normal_from_core(t: tuple[float, float, float, int, int, int]) -> NormalError:
+    mean, p95, top, counted, degenerate, faceless = t
+    return NormalError(float(mean), float(p95), float(top), int(counted), int(degenerate),
+                       int(faceless))
 
 
 def _arrays_of(xyz: Union[npt.NDArray[np.float32], npt.NDArray[np.float64]],
@@ -531,7 +563,7 @@ def encode(verts: npt.ArrayLike, cells: CellsLike, times: Optional[npt.ArrayLike
         stats = enc.stats
         if status == _core.STATUS_TARGET_MISSED:
             enc._missed(detail, bool(accept_miss), data)
-        return Encoded(data, stats, enc.array_stats)
+        return Encoded(data, stats, enc.array_stats, enc.normal_error)
     finally:
         enc.close()
 

@@ -16,6 +16,7 @@ MISSED_NAMES: dict[str, int] = {
     "bound": int(_core.MISSED_BOUND),
     "sted": int(_core.MISSED_STED),
     "array": int(_core.MISSED_ARRAY),
+    "normal": int(_core.MISSED_NORMAL),
 }
 
 
@@ -39,8 +40,11 @@ class ErrorStats:
         num_frames: frames covered.
         missed: the promises missed, as names: ``"kg"`` (``target_kg``),
             ``"motion"`` (``target_motion``), ``"bound"`` (``max_error`` /
-            ``max_error_rel``), ``"sted"`` (``target_sted``), ``"array"`` (an array's
-            bound, see :class:`pystm.ArrayStats`); empty when every one was kept.
+            ``max_error_rel``), ``"sted"`` (``target_sted``, or the visual default's
+            STED), ``"array"`` (an array's bound, see :class:`pystm.ArrayStats`),
+            ``"normal"`` (``target_normal`` / ``target_normal_p95`` or the visual
+            default's, reported by the encoder only: a file's records do not hold
+            it); empty when every one was kept.
         missed_bits: the same as the ``STM_MISSED_*`` bits of stm.h.
         recorded: False for files before format 1.2, which record no figures (the
             others are then NaN or 0).

@@ -379,6 +379,17 @@ public:
         return error_stats_tuple(s);
     }
 
+    // stm_encoder_normal_error: (mean, p95, max) in degrees and (counted, degenerate,
+    // faceless), as pystm._core.normal_error gives them.
+    py::tuple normal_error()
+    {
+        stm_normal_error e{};
+        check(run("normal_error", [&] { return stm_encoder_normal_error(enc_, &e); }),
+              "normal_error");
+        return py::make_tuple(e.mean_deg, e.p95_deg, e.max_deg, e.counted, e.degenerate,
+                              e.faceless);
+    }
+
     py::bytes take_bytes()
     {
         refuse_inside_write("take_bytes");
@@ -1000,6 +1011,7 @@ void bind_codec(py::module_ &m)
         .def("push_f64", &Encoder::push<double>, py::arg("xyz"), py::arg("times"))
         .def("finish", &Encoder::finish)
         .def("stats", &Encoder::stats)
+        .def("normal_error", &Encoder::normal_error)
         .def("take_bytes", &Encoder::take_bytes)
         .def("bytes_written", &Encoder::bytes_written)
         .def("frames_pushed", &Encoder::frames_pushed)
