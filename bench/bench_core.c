@@ -2,7 +2,8 @@
  * bench_core.c - speed and memory of libstm's core on every shared data set.
  *
  * For each animation (../shared/data/NAME/NAME.{obj,pc2}) and a codec and mode
- * (--codec trajectory|paper, default libstm: codec 3 at its default target KG 0.5 %;
+ * (--codec trajectory|paper, default libstm: codec 3 at its default, the visual default
+ * of stm.h, or at --target-kg X;
  * --mode long|fixed|adaptive, default long; paper means codec 1 with omega 0.99,
  * float32 payload; fixed means blocks of 25 frames), it measures:
  *  - encode throughput: MB/s of float32 input, pushing 16 frames at a time into an
@@ -16,8 +17,11 @@
  *    included): every segment's facts and every group's vertices and components,
  *    which read and check each segment's chunk but decode no payload; reported in ms
  *    and as a fraction of the full decode's time (issue 13: at most 1/10);
- *  - quality: the KG error and the vertex-normal error (mean and 95th percentile in
- *    degrees, stm_metric_normal_error on the OBJ's triangles) of the decoded frames;
+ *  - quality: the KG error, STED (stm_metric_sted) and the vertex-normal error (mean
+ *    and 95th percentile in degrees, stm_metric_normal_error on the OBJ's triangles)
+ *    of the decoded frames;
+ *  - encode time: the median wall time of one encode, in seconds (the same runs as
+ *    the encode throughput);
  *  - encoder peak memory: the largest number of bytes live through the encoder's
  *    allocator hook (so it counts exactly libstm's heap; LAPACK's and zlib's internal
  *    workspaces that bypass the hook are not in it - zlib's are routed through it),
@@ -28,7 +32,7 @@
  * The memory reference is the frames the encoder buffers: 25 (fixed), 50
  * (adaptive: max(gamma_init, gamma_max)) or min(F, 512) (long).
  *
- * Usage: bench_core [--repeat N] [--json OUT.json] [--data DIR]
+ * Usage: bench_core [--repeat N] [--json OUT.json] [--data DIR] [--target-kg X]
  *                   [--mode long|fixed|adaptive] [--codec trajectory|paper] [NAME ...]
  */
 #include "anim_io.h"
@@ -77,7 +81,7 @@ typedef struct result {
     uint32_t V;
     uint64_t F;
     size_t bytes;
-    double bpvf, kg, normal_mean, normal_p95;
+    double bpvf, kg, sted, normal_mean, normal_p95, enc_s;
     double enc_mbs, dec_mbs, cold_ms, warm_ms, info_ms, info_ratio;
     size_t peak, block_bytes, conn_bytes;
 } result;
@@ -93,7 +97,8 @@ static int buffered_frames(int mode, uint64_t F)
     return mode == 1 ? 50 : mode == 0 ? 25 : (int)(F < 512 ? F : 512);
 }
 
-static void run(const char *dir, const char *name, int repeat, int mode, int codec, result *r)
+static void run(const char *dir, const char *name, int repeat, int mode, int codec,
+                double target_kg, result *r)
 {
     char path[4096], err[512];
     stm_aio_mesh mesh;
@@ -148,6 +153,8 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
         stm_encoder_set_param(enc, STM_PARAM_CODEC, codec);
         if (mode == 0)
             stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, 25);
+        if (target_kg > 0 && codec == 3)
+            stm_encoder_set_param(enc, STM_PARAM_TARGET_KG, target_kg);
         if (stm_encoder_set_mesh(enc, r->V, mesh.num_cells, mesh.cell_types, mesh.cell_offsets,
                                  mesh.connectivity) != STM_OK ||
             stm_encoder_open_callback(enc, membuf_write, &m) != STM_OK)
@@ -222,6 +229,10 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
         stm_decoder_read_frames(dec, 0, r->F, out);
         stm_decoder_free(dec);
         stm_metric_kg_error(r->V, r->F, xyz, out, &r->kg);
+        if (stm_metric_sted(r->V, r->F, xyz, out, mesh.num_cells, mesh.cell_types,
+                            mesh.cell_offsets, mesh.connectivity, NULL, &r->sted, NULL,
+                            NULL) != STM_OK)
+            r->sted = NAN;
         {
             stm_normal_error ne;
             if (stm_metric_normal_error(r->V, r->F, xyz, out, mesh.num_cells, mesh.cell_types,
@@ -235,6 +246,7 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
     {
         double mb = frame_floats * r->F * sizeof(float) / 1e6;
         r->enc_mbs = mb / median(t_enc, repeat);
+        r->enc_s = median(t_enc, repeat);
         r->dec_mbs = mb / median(t_dec, repeat);
         r->cold_ms = 1e3 * median(t_cold, repeat);
         r->warm_ms = 1e3 * median(t_warm, repeat);
@@ -258,12 +270,16 @@ int main(int argc, char **argv)
                                 "samba", "vellum-cloth"};
     const char *names[16];
     int num_names = 0, repeat = 5, i, mode = 2, codec = 3;
+    double target_kg = 0;
+    char control[64];
     const char *json = NULL, *dir = STM_SHARED_DATA_DIR;
     result res[16];
     FILE *jf;
     for (i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--repeat") && i + 1 < argc)
             repeat = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--target-kg") && i + 1 < argc)
+            target_kg = atof(argv[++i]);
         else if (!strcmp(argv[i], "--json") && i + 1 < argc)
             json = argv[++i];
         else if (!strcmp(argv[i], "--data") && i + 1 < argc)
@@ -287,18 +303,22 @@ int main(int argc, char **argv)
            mode == 1 ? "adaptive segmentation" : mode == 0 ? "fixed blocks of 25"
                                                            : "long blocks of up to 512",
            codec == 1 ? "paper codec (float32 PCA + zlib, omega 0.99)"
-                      : "trajectory codec at KG 0.5 %",
+                      : (target_kg > 0 ? (snprintf(control, sizeof control,
+                                                   "trajectory codec at KG %g %%", target_kg),
+                                          control)
+                                       : "trajectory codec at the visual default"),
            repeat);
-    printf("%-13s %6s %4s %9s %6s %7s %6s %6s %9s %9s %8s %8s %8s %6s %9s %7s\n", "data", "V",
-           "F", "bytes", "bpvf", "KG%", "n.mean", "n.p95", "enc MB/s", "dec MB/s", "cold ms",
-           "warm ms", "info ms", "/dec", "peak MB", "x block");
+    printf("%-13s %6s %4s %9s %6s %7s %7s %6s %6s %7s %9s %9s %8s %8s %8s %6s %9s %7s\n",
+           "data", "V", "F", "bytes", "bpvf", "KG%", "STED", "n.mean", "n.p95", "enc s",
+           "enc MB/s", "dec MB/s", "cold ms", "warm ms", "info ms", "/dec", "peak MB",
+           "x block");
     for (i = 0; i < num_names; i++) {
         result *r = &res[i];
-        run(dir, names[i], repeat, mode, codec, r);
-        printf("%-13s %6u %4llu %9zu %6.2f %7.3f %6.2f %6.2f %9.1f %9.1f %8.3f %8.4f %8.3f "
-               "%6.3f %9.2f %7.2f\n",
-               r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg,
-               r->normal_mean, r->normal_p95, r->enc_mbs,
+        run(dir, names[i], repeat, mode, codec, target_kg, r);
+        printf("%-13s %6u %4llu %9zu %6.2f %7.3f %7.4f %6.2f %6.2f %7.2f %9.1f %9.1f %8.3f "
+               "%8.4f %8.3f %6.3f %9.2f %7.2f\n",
+               r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg, r->sted,
+               r->normal_mean, r->normal_p95, r->enc_s, r->enc_mbs,
                r->dec_mbs, r->cold_ms, r->warm_ms, r->info_ms, r->info_ratio, r->peak / 1e6,
                (double)r->peak / (double)(r->block_bytes + r->conn_bytes));
         fflush(stdout);
@@ -309,21 +329,22 @@ int main(int argc, char **argv)
             die(json, "cannot write");
         fprintf(jf, "{\n  \"library_version\": \"%s\",\n  \"repeat\": %d,\n"
                     "  \"params\": {\"mode\": %d, \"codec\": %d, \"block_frames\": 25, "
-                    "\"omega\": 0.99, \"target_kg\": 0.5},\n"
+                    "\"omega\": 0.99, \"target_kg\": %g},\n"
                     "  \"results\": [\n",
-                stm_version_string(), repeat, mode, codec);
+                stm_version_string(), repeat, mode, codec, target_kg);
         for (i = 0; i < num_names; i++) {
             result *r = &res[i];
             fprintf(jf,
                     "    {\"data\": \"%s\", \"vertices\": %u, \"frames\": %llu, \"bytes\": %zu, "
-                    "\"bpvf\": %.4f, \"kg_percent\": %.5f, \"normal_mean_deg\": %.4f, "
-                    "\"normal_p95_deg\": %.4f, \"encode_mb_s\": %.2f, "
+                    "\"bpvf\": %.4f, \"kg_percent\": %.5f, \"sted\": %.6f, "
+                    "\"normal_mean_deg\": %.4f, "
+                    "\"normal_p95_deg\": %.4f, \"encode_s\": %.4f, \"encode_mb_s\": %.2f, "
                     "\"decode_mb_s\": %.2f, \"frame_cold_ms\": %.4f, \"frame_warm_ms\": %.5f, "
                     "\"info_ms\": %.4f, \"info_over_decode\": %.4f, "
                     "\"encoder_peak_bytes\": %zu, \"block_bytes\": %zu, "
                     "\"connectivity_bytes\": %zu}%s\n",
-                    r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg,
-                    r->normal_mean, r->normal_p95, r->enc_mbs, r->dec_mbs, r->cold_ms, r->warm_ms, r->info_ms, r->info_ratio,
+                    r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg, r->sted,
+                    r->normal_mean, r->normal_p95, r->enc_s, r->enc_mbs, r->dec_mbs, r->cold_ms, r->warm_ms, r->info_ms, r->info_ratio,
                     r->peak, r->block_bytes,
                     r->conn_bytes, i + 1 < num_names ? "," : "");
         }

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs the core benchmark single-threaded: the trajectory codec in long blocks (the
-# defaults), then the paper's codec in fixed blocks and in the adaptive mode, and
-# writes bench/results/core.json, core-paper-fixed.json and core-adaptive.json.
+# defaults: the visual default), the same at KG 0.5 % (0.5.0's default), then the
+# paper's codec in fixed blocks and in the adaptive mode, and writes
+# bench/results/core.json, core-kg05.json, core-paper-fixed.json and core-adaptive.json.
 # Usage: bench/run_bench_core.sh [BUILD_DIR]   (default: build)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -9,6 +10,7 @@ build=${1:-$here/../build}
 mkdir -p "$here/results"
 export OPENBLAS_NUM_THREADS=1
 "$build/bench/bench_core" --repeat 7 --json "$here/results/core.json"
+"$build/bench/bench_core" --repeat 7 --target-kg 0.5 --json "$here/results/core-kg05.json"
 "$build/bench/bench_core" --repeat 7 --codec paper --mode fixed \
     --json "$here/results/core-paper-fixed.json"
 "$build/bench/bench_core" --repeat 7 --codec paper --mode adaptive \
