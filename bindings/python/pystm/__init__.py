@@ -17,7 +17,9 @@ Main names: :func:`encode`, :func:`encode_file`, :class:`Encoder` (streaming),
 :func:`open` / :class:`Reader` (random access), :mod:`pystm.metrics`,
 :mod:`pystm.formats`, :func:`parameters`, :class:`ErrorStats`, point and cell
 arrays (``encode(..., point_data=..., cell_data=..., bounds=...)``,
-:func:`static`, :class:`ArraySpec`, ``Reader.point_data``, :class:`ArrayStats`), and the
+:func:`static`, :class:`ArraySpec`, ``Reader.point_data``, :class:`ArrayStats`),
+:func:`read_pvd` (a ``.pvd`` series of ``.vtu`` files, read with meshio) and
+``Reader.to_vtk`` / ``Reader.to_pyvista`` (a frame for VTK or PyVista), and the
 :class:`STMError` hierarchy (a complete stream that misses a target raises
 :class:`TargetMissedError` unless ``accept_miss=True``).
 C work runs with the GIL released.
@@ -47,6 +49,7 @@ from ._errors import (
 from ._fields import (ArrayBound, ArrayMap, ArrayReader, ArraySpec, ArrayStats, Static,
                       static)
 from ._reader import Group, Reader, Segment, open
+from ._series import PvdSeries, read_pvd
 from ._stats import ErrorStats
 from . import formats, metrics
 
@@ -79,6 +82,8 @@ __all__ = [
     "ArrayBound",
     "ArrayReader",
     "ArrayMap",
+    "read_pvd",
+    "PvdSeries",
     "formats",
     "metrics",
     "STMError",

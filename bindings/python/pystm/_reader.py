@@ -6,7 +6,8 @@ import operator
 import os
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Any, BinaryIO, Iterator, Optional, SupportsIndex, Union, cast, overload
+from typing import (TYPE_CHECKING, Any, BinaryIO, Iterator, Optional, SupportsIndex, Union,
+                    cast, overload)
 
 import numpy as np
 import numpy.typing as npt
@@ -17,6 +18,11 @@ from ._encode import _PARAMS
 from ._errors import BadStateError
 from ._fields import ArrayMap, ArrayReader, ArrayStats
 from ._stats import ErrorStats
+
+if TYPE_CHECKING:
+    import pyvista  # type: ignore[import-not-found, unused-ignore]
+    from vtkmodules.vtkCommonDataModel import (  # type: ignore[import-not-found, unused-ignore]
+        vtkUnstructuredGrid)
 
 __all__ = ["Group", "Segment", "Reader", "open"]
 
@@ -361,6 +367,37 @@ class Reader:
         if not 0 <= segment < count:
             raise IndexError(f"segment {segment} out of range for {count} segments")
         return segment
+
+    # -- handing a frame to VTK and PyVista -----------------------------------------
+    def _frame_parts(self, frame: int, what: str
+                     ) -> tuple[Frames, Cells, dict[str, npt.NDArray[Any]],
+                                dict[str, npt.NDArray[Any]]]:
+        self._check_open(what)
+        t = operator.index(frame)
+        n = self._num_frames
+        if not -n <= t < n:
+            raise IndexError(f"frame index {t} is out of range for {n} frames")
+        arrays = self._array_list()
+        return (self[t], self.cells,
+                {a.name: a[t] for a in arrays if a.association == "point"},
+                {a.name: a[t] for a in arrays if a.association == "cell"})
+
+    def to_vtk(self, frame: int) -> "vtkUnstructuredGrid":
+        """Frame ``frame`` (negative counts from the end) as a new
+        ``vtkUnstructuredGrid`` of VTK's ``vtk`` package: its points (float64 for a
+        file of float64 input, else float32), the cells with their VTK types, and
+        every point and cell array of the frame under its name in its dtype (VTK
+        arrays of the matching type), every value copied.  ImportError (saying
+        ``pip install vtk``) when VTK is not installed."""
+        from ._vtk import grid
+        return grid(*self._frame_parts(frame, "to_vtk"))
+
+    def to_pyvista(self, frame: int) -> "pyvista.UnstructuredGrid":
+        """Frame ``frame`` as a new ``pyvista.UnstructuredGrid``, as :meth:`to_vtk`
+        makes it (``grid.points``, ``grid.celltypes``, ``grid.point_data[name]``...).
+        ImportError (saying ``pip install pyvista``) when PyVista is not installed."""
+        from ._vtk import pyvista_grid
+        return pyvista_grid(*self._frame_parts(frame, "to_pyvista"))
 
     # -- lifetime ----------------------------------------------------------------
     @property
