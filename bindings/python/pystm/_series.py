@@ -40,16 +40,15 @@ __all__ = ["PvdSeries", "read_pvd", "MESHIO_CELL_TYPES"]
 SeriesArray = Union[npt.NDArray[Any], Static]
 
 #: meshio's names of the cell types libstm stores, with their VTK numbers (stm.h's
-#: stm_cell_type).  ``pixel`` (VTK 8) is stored as a quad, its points reordered.
+#: stm_cell_type).
 MESHIO_CELL_TYPES: dict[str, int] = {
-    "vertex": 1, "line": 3, "triangle": 5, "polygon": 7, "pixel": 9, "quad": 9,
+    "vertex": 1, "line": 3, "triangle": 5, "polygon": 7, "quad": 9,
     "tetra": 10, "hexahedron": 12, "wedge": 13, "pyramid": 14,
 }
 
 #: Point orders that turn meshio's cells into VTK's: meshio numbers a wedge as gmsh
-#: does (its first triangle the other way round; the permutation is its own inverse),
-#: and a pixel row by row where a VTK quad goes round.
-_TO_VTK_ORDER = {"wedge": [0, 2, 1, 3, 5, 4], "pixel": [0, 1, 3, 2]}
+#: does, its first triangle the other way round (the permutation is its own inverse).
+_TO_VTK_ORDER = {"wedge": [0, 2, 1, 3, 5, 4]}
 
 #: The VTK XML types meshio reads (and a .stm array stores), as numpy dtypes.
 _VTK_XML_TYPES = {
@@ -205,10 +204,22 @@ def _meshio() -> Any:
                           ) from e
 
 
-def _read_vtu(meshio: Any, path: str, sk: _Skeleton, tmp: list[str]) -> Any:
-    """meshio's Mesh of a .vtu.  meshio refuses a whole file for one array it cannot
-    read (strings, bits): such arrays, already dropped or refused by the caller, are
-    cut from a temporary copy that meshio reads instead."""
+def _read_vtu(meshio: Any, path: str, sk: _Skeleton, tmp: list[str], where: str) -> Any:
+    """meshio's Mesh of a .vtu (a ValueError saying so when meshio fails on it)."""
+    try:
+        return _meshio_read(meshio, path, sk, tmp)
+    except OSError:
+        raise
+    except Exception as e:  # meshio's ReadError, or a KeyError on a cell it lacks
+        raise ValueError(f"{where}: meshio cannot read it ({type(e).__name__}: {e}); "
+                         f"meshio lacks some VTK cell types (pixels, voxels, triangle "
+                         f"strips, poly-lines) that pvd2stm (ParaView) reads") from e
+
+
+def _meshio_read(meshio: Any, path: str, sk: _Skeleton, tmp: list[str]) -> Any:
+    """meshio refuses a whole file for one array it cannot read (strings, bits): such
+    arrays, already dropped or refused by the caller, are cut from a temporary copy
+    that meshio reads instead."""
     cut = [d for d in sk.arrays if not d.numeric]
     if not cut:
         return meshio.read(path, file_format="vtu")
@@ -532,7 +543,7 @@ def read_pvd(path: Union[str, "os.PathLike[str]"], *,
             npoints, ncells = sk.pieces[0]
             for d in sk.arrays:
                 seen_names.add(d.name)
-            m = _read_vtu(meshio, s.file, sk, tmp)
+            m = _read_vtu(meshio, s.file, sk, tmp, where)
             pts = np.asarray(m.points)
             if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] != npoints:
                 raise ValueError(f"{where}: meshio read points of shape {list(pts.shape)} "
