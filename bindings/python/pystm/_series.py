@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import operator
 import os
 import re
 import tempfile
@@ -404,9 +405,9 @@ class PvdSeries:
     def array(self, name: str, association: str = "point") -> npt.NDArray[Any]:
         """The values of one array at every step, [F, N, C] (or [F, N]), a static one
         repeated (a read-only broadcast view)."""
-        arrays = self.point_data if association == "point" else self.cell_data
         if association not in ("point", "cell"):
             raise ValueError(f"association must be 'point' or 'cell', not {association!r}")
+        arrays = self.point_data if association == "point" else self.cell_data
         if name not in arrays:
             raise KeyError(f"no {association} array {name!r}; the {association} arrays "
                            f"are: {', '.join(arrays) or 'none'}")
@@ -421,6 +422,7 @@ class PvdSeries:
         """Step ``step``'s (negative counts from the end) points [V, 3], point arrays
         and cell arrays ([N, C] or [N] each, static ones included)."""
         f = self.num_frames
+        step = operator.index(step)
         if not -f <= step < f:
             raise IndexError(f"step {step} is out of range for {f} steps")
         step %= f
