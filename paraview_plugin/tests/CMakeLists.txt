@@ -40,6 +40,15 @@ add_test(NAME paraview_pvbatch_render
           ${CMAKE_CURRENT_SOURCE_DIR}/test_pvbatch_render.py
           --plugin "${STM_PV_PLUGIN}" --stm $<TARGET_FILE:stm> --tmp "${STM_PV_TEST_TMP}")
 
+# pvbatch under a virtual X server, issue 17: samba at the default renders close to
+# the original with smooth shading, and clearly closer than at KG 0.5 % (0.5.0's).
+add_test(NAME paraview_pvbatch_shading
+  COMMAND ${STM_XVFB_RUN} -a ${STM_PVBATCH}
+          ${CMAKE_CURRENT_SOURCE_DIR}/test_pvbatch_shading.py
+          --plugin "${STM_PV_PLUGIN}" --stm $<TARGET_FILE:stm> --tmp "${STM_PV_TEST_TMP}"
+          --data "${STM_SHARED_DATA_DIR}")
+set_tests_properties(paraview_pvbatch_shading PROPERTIES SKIP_RETURN_CODE 77)
+
 # pvbatch under a virtual X server, issue 14: a float64 series far from the origin
 # keeps its type and precision through the writer and reader (MaxError bound, default
 # KG and motion targets, checked with numpy), the recorded figures reach the field
@@ -85,7 +94,8 @@ add_test(NAME paraview_mpi_pieces
 set_tests_properties(paraview_mpi_pieces PROPERTIES SKIP_RETURN_CODE 77)
 
 set_tests_properties(paraview_mpi_pieces paraview_vtk_reader_writer paraview_pvpython_reader
-  paraview_pvbatch_render paraview_pvbatch_float64 paraview_pvbatch_fields paraview_pvd_roundtrip PROPERTIES TIMEOUT 300 LABELS paraview)
+  paraview_pvbatch_render paraview_pvbatch_shading paraview_pvbatch_float64 paraview_pvbatch_fields
+  paraview_pvd_roundtrip PROPERTIES TIMEOUT 300 LABELS paraview)
 # The two that encode samba and the beam several times at the visual default (0.6.0:
 # two or three encodes at a finer step each) took 180 s and 265 s on a loaded 2-core
 # machine: a guard, not a speed target.
