@@ -60,7 +60,7 @@ class Libstm(Codec):
 
     def sweep(self, frames):
         for params in self.grid:
-            label = ", ".join(f"{k} {v}" for k, v in params.items())
+            label = ", ".join(f"{k} {v}" for k, v in params.items()) or "the default"
             yield label, dict(params)
 
     def encode(self, frames, faces, **params):
@@ -76,6 +76,10 @@ class Libstm(Codec):
     def position_bytes(self, blob):
         with self.pystm.open(blob) as reader:
             return len(blob) - reader.connectivity_bytes
+
+
+#: The name of the one-point method that is libstm's default (report.py marks it).
+DEFAULT_NAME = "trajectory codec, the default"
 
 
 def libstm_codecs():
@@ -94,6 +98,9 @@ def libstm_codecs():
                [{"target_sted": t} for t in sted]),
         Libstm("trajectory codec, error-bounded", 2,
                [{"max_error_rel": b} for b in bound]),
+        # Its default (no rate control: the visual default of stm.h), one point: the
+        # operating point a user gets.
+        Libstm(DEFAULT_NAME, 2, [{}]),
         # The paper's pipeline and its variants (codecs 1 and 2).
         Libstm("libstm adaptive, float32 (the paper)", 1,
                [{"codec": 1, "omega": w} for w in omegas]),

@@ -16,6 +16,8 @@ import math
 import os
 import sys
 
+from methods import DEFAULT_NAME
+
 
 def front(points, key="kg"):
     pts = sorted((p for p in points if p[key] > 0 or key == "kg"), key=lambda p: p["bpvf"])
@@ -66,9 +68,18 @@ def plot(ds, path):
             if not pts:
                 continue
             pts.sort(key=lambda p: p["bpvf"])
+            if c["name"] == DEFAULT_NAME:
+                # The operating point of the default: a star on every plot.
+                ax.plot([p["bpvf"] for p in pts], [p[key] for p in pts], "*", color="red",
+                        markersize=15, label=c["name"], zorder=5)
+                continue
             style = "-o" if c["family"] == "libstm" else "--."
             ax.plot([p["bpvf"] for p in pts], [p[key] for p in pts], style, label=c["name"],
                     markersize=4, linewidth=1.2 if c["family"] == "libstm" else 0.9)
+        if key == "sted":
+            ax.axhline(0.01, color="grey", linewidth=0.8, linestyle=":")
+        if key == "normal_mean_deg":
+            ax.axhline(1.0, color="grey", linewidth=0.8, linestyle=":")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("bpvf (positions, connectivity left out)")
@@ -79,6 +90,13 @@ def plot(ds, path):
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
+
+
+def visual(p):
+    """The default's visual criteria met by a measured point."""
+    return (p.get("sted", math.inf) <= 0.01 * (1 + 1e-6) and
+            p.get("normal_mean_deg", math.inf) <= 1.0 and
+            p.get("normal_p95_deg", math.inf) <= 3.0)
 
 
 def best_peer(ds, target, key):
@@ -179,6 +197,36 @@ def codec_sections(run, w):
         p95 = f"{best[2]['normal_p95_deg']:.2f}" if best and best[2] else "-"
         w(f"| {ds['name']} | {fmt_rate(rs)} | {fmt_rate(rk)} | {p95} | {pn or 'not reached'} | "
           f"{(pf or '') + format(pr, '.3g') if pr else '-'} | {ratio} |")
+    w("")
+    w("### The default")
+    w("")
+    w("The default's operating point (no rate control given: libstm's visual default, "
+      "docs/codec.md; the red star on every plot) against its promise (STED <= 0.01, mean "
+      "normal error <= 1 degree, its 95th percentile <= 3 degrees, KG <= 0.5 %; measured "
+      "here on the decode) and against the best peer point that meets the same three "
+      "visual criteria.")
+    w("")
+    w("| data | bpvf | whole | KG % | STED | normals mean / p95 ° | promise | best peer meeting it "
+      "| bpvf | ratio | encode s |")
+    w("|---|---|---|---|---|---|---|---|---|---|---|")
+    for ds in run["datasets"]:
+        c = codec_of(ds, DEFAULT_NAME)
+        if not c or not c["points"] or "normal_mean_deg" not in c["points"][0]:
+            continue
+        p = c["points"][0]
+        kept = visual(p) and p["kg"] <= 0.5 * (1 + 1e-6)
+        peer, pn = None, None
+        for o in ds["codecs"]:
+            if o["family"] == "libstm":
+                continue
+            for q in o["points"]:
+                if visual(q) and (peer is None or q["bpvf"] < peer["bpvf"]):
+                    peer, pn = q, o["name"]
+        ratio = f"{p['bpvf'] / peer['bpvf']:.3f} (1/{peer['bpvf'] / p['bpvf']:.1f})" if peer else "-"
+        w(f"| {ds['name']} | {p['bpvf']:.3g} | {p['bpvf_whole']:.3g} | {p['kg']:.3f} | "
+          f"{p['sted']:.4f} | {p['normal_mean_deg']:.2f} / {p['normal_p95_deg']:.2f} | "
+          f"{'kept' if kept else 'MISSED'} | {pn or 'none'} | "
+          f"{format(peer['bpvf'], '.3g') if peer else '-'} | {ratio} | {p['encode_s']:.2f} |")
     w("")
     w("### Error-bounded: against SZ3 at the same bound")
     w("")
