@@ -23,6 +23,7 @@ struct ArraySpec {
     uint32_t components;
     uint32_t flags;
     double max_error = 0, max_error_rel = 0, reference_range = 0;
+    double rms_error = 0, rms_error_rel = 0, rms_range = 0;  // stm_encoder_set_array_target_rms
     std::vector<uint8_t> values;  // frames x tuples x components elements (1 frame if static)
 };
 
@@ -116,6 +117,9 @@ std::vector<uint8_t> encode_with_arrays(const Animation &a, const std::vector<Ar
         if (s.max_error > 0 || s.max_error_rel > 0)
             REQUIRE(stm_encoder_set_array_bound(enc, index, s.max_error, s.max_error_rel,
                                                 s.reference_range) == STM_OK);
+        if (s.rms_error > 0 || s.rms_error_rel > 0)
+            REQUIRE(stm_encoder_set_array_target_rms(enc, index, s.rms_error, s.rms_error_rel,
+                                                     s.rms_range) == STM_OK);
     }
     REQUIRE(stm_encoder_open_callback(enc, append_bytes, &out) == STM_OK);
     for (size_t i = 0; i < specs.size(); i++)
@@ -789,4 +793,240 @@ TEST_CASE("a trilinear field on hexahedra is predicted by the solids", "[arrays]
                                                            (const uint8_t *)(tri.data() + tri.size())));
     stm__array_mesh_free(&mem, &mesh);
     stm__graph_free(&mem, &graph);
+}
+
+namespace {
+
+// The RMS error of the decoded array `index` over frames [first, first + count) (a
+// static array: its one frame), computed here from the original values.
+struct Errors {
+    double rms = 0, max = 0;
+};
+
+Errors measure(stm_decoder *dec, uint32_t index, const ArraySpec &s, size_t tuples,
+               uint64_t first, uint64_t count)
+{
+    size_t es = stm_dtype_size(s.dtype), row = tuples * s.components;
+    bool stat = (s.flags & STM_ARRAY_STATIC) != 0;
+    std::vector<uint8_t> got(row * es * count);
+    REQUIRE(stm_decoder_read_array(dec, index, first, count, got.data()) == STM_OK);
+    double sse = 0;
+    Errors e;
+    uint64_t frames = stat ? 1 : count;
+    for (uint64_t f = 0; f < frames; f++)
+        for (size_t k = 0; k < row; k++) {
+            const uint8_t *want = s.values.data() + ((stat ? 0 : first + f) * row + k) * es;
+            double x = as_double(s.dtype, want), y = as_double(s.dtype, got.data() + (f * row + k) * es);
+            if (!std::isfinite(x)) {
+                REQUIRE(std::memcmp(want, got.data() + (f * row + k) * es, es) == 0);
+                continue;
+            }
+            double err = std::fabs(y - x);
+            sse += err * err;
+            e.max = std::max(e.max, err);
+        }
+    e.rms = std::sqrt(sse / (double)(frames * row));
+    return e;
+}
+
+std::vector<uint8_t> float64_values(const std::vector<double> &v)
+{
+    std::vector<uint8_t> out(v.size() * 8);
+    std::memcpy(out.data(), v.data(), out.size());
+    return out;
+}
+
+}  // namespace
+
+TEST_CASE("an RMS target holds on every segment, alone or with a bound", "[arrays]")
+{
+    Animation a = make_wave(30, 20, 23);  // 600 vertices, quads; segments of 10, 10, 3
+    const size_t V = a.num_vertices, F = a.num_frames;
+    std::mt19937 rng(17);
+    std::uniform_real_distribution<double> u(-1, 1);
+    std::vector<double> noise(F * V * 3), smooth(F * V), sparse(F * V), lumpy(V);
+    for (size_t k = 0; k < noise.size(); k++)
+        noise[k] = 50.0 * u(rng);  // range about 100
+    for (size_t f = 0; f < F; f++)
+        for (size_t i = 0; i < V; i++) {
+            double x = (double)(i % 30), y = (double)(i / 30);
+            smooth[f * V + i] = 10.0 * std::sin(0.2 * x + 0.05 * (double)f) * std::cos(0.15 * y);
+            // A reaction force: zero but at a few supports.
+            sparse[f * V + i] = i % 37 == 0 ? 1000.0 * std::sin(0.3 * (double)f + (double)i) : 0.0;
+        }
+    // Values on the half steps of the first grid tried (whose errors are then all as
+    // large as its bound: RMS sqrt(3) times the target), which the search must tighten.
+    const double T = 0.01, b0 = std::sqrt(3.0) * T, s0 = 2 * b0 * (1.0 - 1.0 / 1048576.0);
+    for (size_t i = 0; i < V; i++)
+        lumpy[i] = s0 * ((double)(i % 50) + 0.5);
+    ArraySpec rnd{"noise", STM_POINT_DATA, STM_DTYPE_FLOAT64, 3, 0};
+    rnd.values = float64_values(noise);
+    rnd.rms_error_rel = 1e-3;  // of the first batch's range
+    ArraySpec smo{"smooth", STM_POINT_DATA, STM_DTYPE_FLOAT64, 1, 0};
+    smo.values = float64_values(smooth);
+    smo.rms_error_rel = 1e-4;
+    smo.rms_range = 20;
+    ArraySpec spa{"sparse", STM_POINT_DATA, STM_DTYPE_FLOAT64, 1, 0};
+    spa.values = float64_values(sparse);
+    spa.rms_error = 0.5;
+    ArraySpec tight = smo;  // a bound tighter than the target: the bound decides
+    tight.name = "tight";
+    tight.max_error = 1e-4;
+    tight.rms_error_rel = 0;
+    tight.rms_error = 1e-3;
+    ArraySpec loose = rnd;  // a bound looser than the target: both hold
+    loose.name = "loose";
+    loose.max_error = 1.0;
+    loose.rms_error_rel = 0;
+    loose.rms_error = 0.2;
+    ArraySpec lum{"lumpy", STM_POINT_DATA, STM_DTYPE_FLOAT64, 1, STM_ARRAY_STATIC};
+    lum.values = float64_values(lumpy);
+    lum.rms_error = T;
+    ArraySpec f32{"float32", STM_CELL_DATA, STM_DTYPE_FLOAT32, 2, 0};
+    f32.values = make_values(STM_DTYPE_FLOAT32, F, a.cell_types.size(), 2, 9, true);
+    f32.rms_error = 0.05;
+    std::vector<ArraySpec> specs = {rnd, smo, spa, tight, loose, lum, f32};
+
+    std::vector<stm_array_stats> st;
+    auto bytes = encode_with_arrays(a, specs, {{STM_PARAM_MODE, 0}, {STM_PARAM_BLOCK_FRAMES, 10}},
+                                    4, &st);
+    std::vector<stm_array_stats> exact_st;
+    std::vector<ArraySpec> exact = specs;
+    for (auto &s : exact)
+        s.rms_error = s.rms_error_rel = s.max_error = 0;
+    encode_with_arrays(a, exact, {{STM_PARAM_MODE, 0}, {STM_PARAM_BLOCK_FRAMES, 10}}, 23,
+                       &exact_st);
+
+    stm_decoder *dec = nullptr;
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+    REQUIRE(stm_decoder_num_segments(dec) == 3);
+    double first_range = 0;
+    {
+        auto mm = std::minmax_element(noise.begin(), noise.begin() + 4 * V * 3);
+        first_range = *mm.second - *mm.first;
+    }
+    const double targets[] = {1e-3 * first_range, 1e-4 * 20, 0.5, 1e-3, 0.2, T, 0.05};
+    for (size_t i = 0; i < specs.size(); i++) {
+        const ArraySpec &s = specs[i];
+        const double target = targets[i];
+        size_t tuples = tuples_of(a, s);
+        INFO("array " << s.name << ", target " << target);
+        stm_array_info info;
+        REQUIRE(stm_decoder_array_info(dec, (uint32_t)i, &info) == STM_OK);
+        // The file records the bound as declared only (the target is not stored).
+        REQUIRE(info.max_error == s.max_error);
+        REQUIRE(info.max_error_rel == 0);
+        stm_array_stats ds;
+        REQUIRE(stm_decoder_array_stats(dec, (uint32_t)i, &ds) == STM_OK);
+        REQUIRE(ds.missed == 0);
+        REQUIRE(st[i].missed == 0);
+        REQUIRE(ds.bound == st[i].bound);
+        REQUIRE(ds.bound > 0);
+        // Every segment meets the target, measured here on the decoded values.
+        double sse = 0, worst = 0;
+        uint64_t n = 0;
+        for (uint32_t g = 0; g < 3; g++) {
+            uint64_t first;
+            uint32_t count;
+            REQUIRE(stm_decoder_segment_info(dec, g, &first, &count, nullptr, nullptr, nullptr,
+                                             nullptr) == STM_OK);
+            Errors e = measure(dec, (uint32_t)i, s, tuples, first, count);
+            INFO("segment " << g << ": rms " << e.rms << ", max " << e.max);
+            REQUIRE(e.rms <= target);
+            REQUIRE(e.max <= ds.bound);
+            if (s.max_error > 0)
+                REQUIRE(e.max <= s.max_error);
+            uint64_t values = (s.flags & STM_ARRAY_STATIC ? 1 : count) * tuples * s.components;
+            sse += e.rms * e.rms * (double)values;
+            worst = std::max(worst, e.max);
+            n += values;
+            if (s.flags & STM_ARRAY_STATIC)
+                break;
+        }
+        double rms = std::sqrt(sse / (double)n);
+        REQUIRE(rms <= target);
+        REQUIRE(std::fabs(rms - st[i].rms_error) <= 1e-9 * target);  // what the encoder measured
+        REQUIRE(worst == st[i].max_error);
+        // Not finer than it needs: the RMS is near the target (the bound decides for
+        // "tight"), and it costs less than exact storage.
+        if (s.name == "tight")
+            REQUIRE(st[i].bound == s.max_error);
+        else if (s.name != "float32")  // its NaNs and extremes are stored exactly
+            REQUIRE(rms >= 0.7 * target);
+        REQUIRE(st[i].bytes < exact_st[i].bytes);
+    }
+    // The noise is coded on about the grid of sqrt(3) times the target; the sparse
+    // field's zeros sit on every grid, so its bound grows far beyond that.
+    REQUIRE(st[0].bound >= 1.5 * targets[0]);
+    REQUIRE(st[2].bound > 4 * std::sqrt(3.0) * 0.5);
+    // The lumpy values left an RMS of the first grid's bound: the search tightened.
+    REQUIRE(st[5].bound < b0);
+    stm_decoder_free(dec);
+}
+
+TEST_CASE("the RMS target's refusals change nothing", "[arrays][api]")
+{
+    Animation a = make_wave(9, 7, 3);
+    stm_encoder *enc = nullptr;
+    std::vector<uint8_t> out;
+    uint32_t v, id;
+    REQUIRE(stm_encoder_set_array_target_rms(nullptr, 0, 0.1, 0, 0) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_set_array_target_rms(enc, 0, 0.1, 0, 0) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_mesh(enc, a.num_vertices, a.cell_types.size(), a.cell_types.data(),
+                                 a.cell_offsets.data(), a.connectivity.data()) == STM_OK);
+    REQUIRE(stm_encoder_add_array(enc, "v", STM_POINT_DATA, STM_DTYPE_FLOAT32, 1, 0, &v) == STM_OK);
+    REQUIRE(stm_encoder_add_array(enc, "id", STM_POINT_DATA, STM_DTYPE_INT32, 1, 0, &id) == STM_OK);
+    REQUIRE(stm_encoder_set_array_target_rms(enc, v, 0, 0.01, 0) == STM_OK);
+    REQUIRE(stm_encoder_set_array_target_rms(enc, id, 0.1, 0, 0) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(std::string(stm_encoder_error_detail(enc)).find("\"id\" is int32") != std::string::npos);
+    REQUIRE(stm_encoder_set_array_target_rms(enc, 2, 0.1, 0, 0) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_array_target_rms(enc, v, -0.1, 0, 0) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_array_target_rms(enc, v, 0, NAN, 0) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_array_target_rms(enc, v, 0, 0.01, INFINITY) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_encoder_set_array_target_rms(enc, v, 0, 0.01, -1) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(std::string(stm_encoder_error_detail(enc)).find("RMS target") != std::string::npos);
+    REQUIRE(stm_encoder_open_callback(enc, append_bytes, &out) == STM_OK);
+    REQUIRE(stm_encoder_set_array_target_rms(enc, v, 0, 0.5, 0) == STM_ERROR_BAD_STATE);
+    // The target of before the refusals holds: 1 % of the first batch's range.
+    std::vector<float> vals(a.num_vertices * a.num_frames);
+    std::vector<int32_t> ids(a.num_vertices * a.num_frames, 4);
+    for (size_t k = 0; k < vals.size(); k++)
+        vals[k] = (float)std::sin(0.37 * (double)k) * 3.0f;
+    REQUIRE(stm_encoder_push_array(enc, v, vals.data(), a.num_frames) == STM_OK);
+    REQUIRE(stm_encoder_push_array(enc, id, ids.data(), a.num_frames) == STM_OK);
+    REQUIRE(stm_encoder_push_frames(enc, a.frame(0), a.num_frames, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_finish(enc) == STM_OK);
+    stm_array_stats st;
+    REQUIRE(stm_encoder_array_stats(enc, v, &st) == STM_OK);
+    auto mm = std::minmax_element(vals.begin(), vals.end());
+    double target = 0.01 * ((double)*mm.second - (double)*mm.first);
+    REQUIRE(st.bound > 0);
+    REQUIRE(st.rms_error <= target);
+    REQUIRE(st.rms_error >= 0.5 * target);
+    REQUIRE(stm_encoder_array_stats(enc, id, &st) == STM_OK);
+    REQUIRE(st.bound == 0);
+    stm_encoder_free(enc);
+    // A target relative to a first batch of one value: RMS 0, stored exactly.
+    REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+    REQUIRE(stm_encoder_set_mesh(enc, a.num_vertices, a.cell_types.size(), a.cell_types.data(),
+                                 a.cell_offsets.data(), a.connectivity.data()) == STM_OK);
+    REQUIRE(stm_encoder_add_array(enc, "v", STM_POINT_DATA, STM_DTYPE_FLOAT32, 1, 0, &v) == STM_OK);
+    REQUIRE(stm_encoder_set_array_bound(enc, v, 0.5, 0, 0) == STM_OK);
+    REQUIRE(stm_encoder_set_array_target_rms(enc, v, 0, 0.01, 0) == STM_OK);
+    out.clear();
+    REQUIRE(stm_encoder_open_callback(enc, append_bytes, &out) == STM_OK);
+    std::vector<float> flat(a.num_vertices, 2.5f);
+    for (uint64_t f = 0; f < a.num_frames; f++) {
+        if (f == 1)
+            flat[3] = 7.25f;
+        REQUIRE(stm_encoder_push_array(enc, v, flat.data(), 1) == STM_OK);
+        REQUIRE(stm_encoder_push_frames(enc, a.frame(f), 1, nullptr) == STM_OK);
+    }
+    REQUIRE(stm_encoder_finish(enc) == STM_OK);
+    REQUIRE(stm_encoder_array_stats(enc, v, &st) == STM_OK);
+    REQUIRE(st.bound == 0);
+    REQUIRE(st.rms_error == 0);
+    stm_encoder_free(enc);
 }

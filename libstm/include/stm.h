@@ -517,7 +517,8 @@ typedef struct stm_error_stats {
 #define STM_MISSED_MOTION 2u    /**< the motion target (STM_PARAM_TARGET_MOTION) */
 #define STM_MISSED_BOUND 4u     /**< the error bound (STM_PARAM_MAX_ERROR[_REL]) */
 #define STM_MISSED_STED 8u      /**< the STED target (STM_PARAM_TARGET_STED) */
-#define STM_MISSED_ARRAY 16u    /**< an array's error bound (stm_encoder_set_array_bound) */
+#define STM_MISSED_ARRAY 16u    /**< an array's error bound or RMS target
+                                     (stm_encoder_set_array_bound, _target_rms) */
 
 /**
  * The figures of every segment written so far, combined (sums added, the largest
@@ -562,11 +563,14 @@ STM_API const char *stm_encoder_error_detail(const stm_encoder *enc);
  * one stm_dtype, and is static (one set of values for the whole file) or time-varying
  * (values at every frame, random access per frame as for positions).  Integer arrays
  * are stored exactly; float arrays, static or not, are stored exactly unless an error
- * bound is set (stm_encoder_set_array_bound), which then holds on every value.
+ * bound is set (stm_encoder_set_array_bound), which then holds on every value, or a
+ * target RMS error (stm_encoder_set_array_target_rms), which then holds on every
+ * segment, or both.
  *
  *   stm_encoder_set_mesh(enc, ...);
  *   stm_encoder_add_array(enc, "velocity", STM_POINT_DATA, STM_DTYPE_FLOAT64, 3, 0, &v);
  *   stm_encoder_set_array_bound(enc, v, 0, 1e-4, 0);          optional
+ *   stm_encoder_set_array_target_rms(enc, v, 0, 1e-5, 0);     optional
  *   stm_encoder_open_file(enc, "out.stm");
  *   for each batch: stm_encoder_push_array(enc, v, values, n);  then push_frames(.., n, ..)
  *
@@ -644,6 +648,28 @@ STM_API stm_status stm_encoder_set_array_bound(stm_encoder *enc, uint32_t index,
                                                double reference_range);
 
 /**
+ * A target RMS error for a float array: the RMS error of the decoded values of every
+ * block (a static array's values; a time-varying array's frames of one segment), and
+ * so of the whole file, is at most `rms_error`, or, when rms_error is 0, at most
+ * rms_error_rel times a reference range: `reference_range` when it is not 0, otherwise
+ * the range of the first batch pushed (as stm_encoder_set_array_bound; a first batch
+ * of one value gives RMS 0: stored exactly).  Both 0: no target (the default).  The
+ * encoder codes each block on the coarsest grid it finds whose RMS error, measured on
+ * the block decoded again, meets the target (a few tries per block), within the error
+ * bound when one is set too: both then hold.  A block that still misses (never
+ * expected: its last try has a bound of the target) is recorded as missed,
+ * STM_WARNING_TARGET_MISSED with STM_MISSED_ARRAY at finish.  The file records the
+ * bound each block was coded with and its measured errors (stm_decoder_array_stats),
+ * not the target.  Before the output is opened.
+ * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL encoder, an unknown index, an
+ * integer array, a negative or non-finite figure (nothing changed);
+ * STM_ERROR_BAD_STATE once the output is open.
+ */
+STM_API stm_status stm_encoder_set_array_target_rms(stm_encoder *enc, uint32_t index,
+                                                    double rms_error, double rms_error_rel,
+                                                    double reference_range);
+
+/**
  * Push the values of an array, in its dtype: `num_frames` frames of N x components
  * elements (N = the vertex count for point data, the cell count for cell data; tuple
  * by tuple, components adjacent).  A static array is pushed once, with num_frames = 1,
@@ -666,8 +692,9 @@ typedef struct stm_array_stats {
     uint64_t bytes;
     /** Values stored (frames x tuples x components; the static ones once). */
     uint64_t num_values;
-    /** The absolute bound the values were coded with (the largest over segments);
-     *  0 for an array stored exactly. */
+    /** The absolute bound the values were coded with (the largest over segments;
+     *  with an RMS target, the bound the encoder chose); 0 for an array stored
+     *  exactly. */
     double bound;
     /** Largest absolute error of a decoded value, measured by the encoder on what it
      *  wrote (0 for exact storage; NaN and infinities, stored exactly, count 0). */
@@ -677,8 +704,9 @@ typedef struct stm_array_stats {
     /** Values stored exactly because the bound could not hold them in the dtype or
      *  they are not finite. */
     uint64_t exact_values;
-    /** 1 if a value misses the bound (never expected: the encoder checks every one;
-     *  a miss is STM_WARNING_TARGET_MISSED with STM_MISSED_ARRAY). */
+    /** 1 if a value misses the bound or a block's RMS error the target (never
+     *  expected: the encoder checks every value; a miss is STM_WARNING_TARGET_MISSED
+     *  with STM_MISSED_ARRAY). */
     uint32_t missed;
 } stm_array_stats;
 
@@ -888,7 +916,8 @@ typedef struct stm_array_info {
     /** STM_ARRAY_STATIC or 0. */
     uint32_t flags;
     /** The bound as the encoder was given it (stm_encoder_set_array_bound; 0, 0, 0:
-     *  stored exactly); the absolute bound it resolved to is in stm_array_stats. */
+     *  none, stored exactly unless an RMS target was set, which the file does not
+     *  record); the absolute bound each block was coded with is in stm_array_stats. */
     double max_error, max_error_rel, reference_range;
     /** Tuples per frame: the vertex count or the cell count. */
     uint64_t num_tuples;

@@ -1405,9 +1405,11 @@ static stm_status report_missed(stm_encoder *enc)
                                                                : "the STED target")
                                                 : "",
                      s.missed & STM_MISSED_ARRAY ? (s.missed & 15 ? ", an array's bound "
-                                                                   "(stm info lists them)"
-                                                                 : "an array's bound (stm "
-                                                                   "info lists them)")
+                                                                   "or RMS target (stm info "
+                                                                   "lists them)"
+                                                                 : "an array's bound or RMS "
+                                                                   "target (stm info lists "
+                                                                   "them)")
                                                  : "",
                      s.kg_percent,
                      stm__param_get(&enc->params, STM_PARAM_TARGET_KG), s.motion_percent,
@@ -1484,6 +1486,21 @@ stm_status stm_encoder_set_array_bound(stm_encoder *enc, uint32_t index, double 
                          "set array bounds before opening the output");
     return stm__arrays_set_bound(&enc->arrays, index, max_error, max_error_rel,
                                  reference_range, enc->detail);
+}
+
+stm_status stm_encoder_set_array_target_rms(stm_encoder *enc, uint32_t index, double rms_error,
+                                            double rms_error_rel, double reference_range)
+{
+    stm_status st;
+    if (!enc)
+        return STM_ERROR_INVALID_ARGUMENT;
+    if ((st = check_usable(enc)) != STM_OK)
+        return st;
+    if (enc->state != ENC_MESH && enc->state != ENC_NEW)
+        return stm__fail(enc->detail, STM_ERROR_BAD_STATE,
+                         "set array RMS targets before opening the output");
+    return stm__arrays_set_target_rms(&enc->arrays, index, rms_error, rms_error_rel,
+                                      reference_range, enc->detail);
 }
 
 stm_status stm_encoder_push_array(stm_encoder *enc, uint32_t index, const void *values,

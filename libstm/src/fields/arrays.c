@@ -168,6 +168,7 @@ void stm__arrays_init(stm__array_set *set, const stm__mem *mem)
     memset(set, 0, sizeof(*set));
     set->mem = mem;
     stm__buf_init(&set->scratch, mem);
+    stm__buf_init(&set->best, mem);
 }
 
 void stm__arrays_free(stm__array_set *set)
@@ -177,6 +178,7 @@ void stm__arrays_free(stm__array_set *set)
         stm__free(set->mem, set->arrays[i].values);
     stm__free(set->mem, set->arrays);
     stm__buf_free(&set->scratch);
+    stm__buf_free(&set->best);
     stm__array_mesh_free(set->mem, &set->mesh);
     memset(set, 0, sizeof(*set));
 }
@@ -259,6 +261,7 @@ stm_status stm__arrays_add(stm__array_set *set, const char *name, stm_associatio
     a->decl.flags = flags;
     a->decl.num_tuples = num_tuples;
     a->bound = -1;
+    a->rms_target = -1;
     a->frame_bytes = num_tuples * components * stm_dtype_size(dtype);
     if (index)
         *index = set->count;
@@ -266,54 +269,110 @@ stm_status stm__arrays_add(stm__array_set *set, const char *name, stm_associatio
     return STM_OK;
 }
 
+/* The checks of a bound or an RMS target: a float array, three finite figures not
+ * negative.  NULL with *detail set otherwise. */
+static stm__array_state *lossy_array(stm__array_set *set, uint32_t index, const char *what,
+                                     double absolute, double relative, double reference_range,
+                                     char *detail)
+{
+    stm__array_state *a;
+    if (index >= set->count) {
+        stm__fail(detail, STM_ERROR_INVALID_ARGUMENT, "array %u is not declared", index);
+        return NULL;
+    }
+    a = &set->arrays[index];
+    if (!is_float(a->decl.dtype)) {
+        stm__fail(detail, STM_ERROR_INVALID_ARGUMENT,
+                  "array \"%s\" is %s: integer arrays are stored exactly, without %s",
+                  a->decl.name, stm_dtype_name(a->decl.dtype), what);
+        return NULL;
+    }
+    if (!(absolute >= 0 && absolute <= DBL_MAX) || !(relative >= 0 && relative <= DBL_MAX) ||
+        !(reference_range >= 0 && reference_range <= DBL_MAX)) {
+        stm__fail(detail, STM_ERROR_INVALID_ARGUMENT,
+                  "array \"%s\": %s and a range are finite and not negative", a->decl.name,
+                  what);
+        return NULL;
+    }
+    return a;
+}
+
 stm_status stm__arrays_set_bound(stm__array_set *set, uint32_t index, double max_error,
                                  double max_error_rel, double reference_range, char *detail)
 {
-    stm__array_state *a;
-    if (index >= set->count)
-        return stm__fail(detail, STM_ERROR_INVALID_ARGUMENT, "array %u is not declared", index);
-    a = &set->arrays[index];
-    if (!is_float(a->decl.dtype))
-        return stm__fail(detail, STM_ERROR_INVALID_ARGUMENT,
-                         "array \"%s\" is %s: integer arrays are stored exactly, without a bound",
-                         a->decl.name, stm_dtype_name(a->decl.dtype));
-    if (!(max_error >= 0 && max_error <= DBL_MAX) ||
-        !(max_error_rel >= 0 && max_error_rel <= DBL_MAX) ||
-        !(reference_range >= 0 && reference_range <= DBL_MAX))
-        return stm__fail(detail, STM_ERROR_INVALID_ARGUMENT,
-                         "array \"%s\": a bound and a range are finite and not negative",
-                         a->decl.name);
+    stm__array_state *a = lossy_array(set, index, "a bound", max_error, max_error_rel,
+                                      reference_range, detail);
+    if (!a)
+        return STM_ERROR_INVALID_ARGUMENT;
     a->decl.max_error = max_error;
     a->decl.max_error_rel = max_error_rel;
     a->decl.reference_range = reference_range;
     return STM_OK;
 }
 
-/* The absolute bound of an array, from its first values. */
+stm_status stm__arrays_set_target_rms(stm__array_set *set, uint32_t index, double rms_error,
+                                      double rms_error_rel, double reference_range,
+                                      char *detail)
+{
+    stm__array_state *a = lossy_array(set, index, "an RMS target", rms_error, rms_error_rel,
+                                      reference_range, detail);
+    if (!a)
+        return STM_ERROR_INVALID_ARGUMENT;
+    a->rms_error = rms_error;
+    a->rms_error_rel = rms_error_rel;
+    a->rms_range = reference_range;
+    return STM_OK;
+}
+
+/* Largest minus smallest finite value of a float array's first batch (0 if none). */
+static double batch_range(const stm__array_decl *d, const void *values, size_t num_frames)
+{
+    size_t n = (size_t)(num_frames * d->num_tuples * d->components), k;
+    double lo = HUGE_VAL, hi = -HUGE_VAL;
+    for (k = 0; k < n; k++) {
+        double x = d->dtype == STM_DTYPE_FLOAT32 ? (double)((const float *)values)[k]
+                                                : ((const double *)values)[k];
+        if (isfinite(x)) {
+            lo = x < lo ? x : lo;
+            hi = x > hi ? x : hi;
+        }
+    }
+    return hi > lo ? hi - lo : 0.0;
+}
+
+/* An absolute figure from a declared pair: `absolute` when not 0, else relative times
+ * the declared range, or the first batch's (*range: computed once, -1 before). */
+static double resolve(double absolute, double relative, double declared_range, double *range,
+                      const stm__array_decl *d, const void *values, size_t num_frames)
+{
+    double r = declared_range, x;
+    if (absolute > 0)
+        return absolute;
+    if (relative > 0 && r == 0) {
+        if (*range < 0)
+            *range = batch_range(d, values, num_frames);
+        r = *range;
+    }
+    x = relative * r;
+    return x <= DBL_MAX ? x : 0.0;
+}
+
+/* The absolute bound and RMS target of an array, from its first values (0: none). */
 static void resolve_bound(stm__array_state *a, const void *values, size_t num_frames)
 {
     const stm__array_decl *d = &a->decl;
-    double range = d->reference_range;
-    if (d->max_error > 0) {
-        a->bound = d->max_error;
-        return;
+    double range = -1;
+    a->bound = resolve(d->max_error, d->max_error_rel, d->reference_range, &range, d, values,
+                       num_frames);
+    a->rms_target = 0;
+    if (a->rms_error > 0 || a->rms_error_rel > 0) {
+        a->rms_target = resolve(a->rms_error, a->rms_error_rel, a->rms_range, &range, d,
+                                values, num_frames);
+        /* RMS 0 (a target relative to the range of a first batch of one value): only
+         * exact storage holds it. */
+        if (a->rms_target == 0)
+            a->bound = 0;
     }
-    if (d->max_error_rel > 0 && range == 0) {
-        size_t n = (size_t)(num_frames * d->num_tuples * d->components), k;
-        double lo = HUGE_VAL, hi = -HUGE_VAL;
-        for (k = 0; k < n; k++) {
-            double x = d->dtype == STM_DTYPE_FLOAT32 ? (double)((const float *)values)[k]
-                                                    : ((const double *)values)[k];
-            if (isfinite(x)) {
-                lo = x < lo ? x : lo;
-                hi = x > hi ? x : hi;
-            }
-        }
-        range = hi > lo ? hi - lo : 0.0;
-    }
-    a->bound = d->max_error_rel * range; /* 0: exact */
-    if (!(a->bound <= DBL_MAX))
-        a->bound = 0;
 }
 
 stm_status stm__arrays_push(stm__array_set *set, uint32_t index, const void *values,
@@ -448,6 +507,90 @@ stm_status stm__arrays_write_directory(const stm__array_set *set, stm__sink *sin
     return st;
 }
 
+/* Tries of an RMS search per block (code_block), the last one, unless an earlier try
+ * met the target, with a bound of the target itself (every error within the bound,
+ * so their RMS too). */
+#define RMS_TRIES 4
+/* A try whose RMS is below this fraction of the target is followed by a coarser one;
+ * new bounds aim at RMS_AIM of it, and grow at most RMS_GROWTH times per try. */
+#define RMS_LOOSEN 0.9
+#define RMS_AIM 0.98
+#define RMS_GROWTH 4.0
+
+/* Searches the largest bound (at most the declared one, if any) whose block meets the
+ * RMS target a->rms_target, leaving the block at `start` of set->scratch and its
+ * figures in *fig; *bound is the bound it was coded with, *met 0 if no try met it.
+ * A uniform grid of step s = 2 b leaves an RMS error of about s / sqrt(12) = b /
+ * sqrt(3) where the values vary over many steps, less where they sit on the grid
+ * (zeros): the first try takes b = sqrt(3) T, and each next one scales the bound by
+ * the RMS missed or left over. */
+static stm_status rms_search(stm__array_set *set, stm__array_state *a,
+                             const stm__array_shape *shape, size_t start, double *bound,
+                             stm__array_figures *fig, int *met, char *detail)
+{
+    const double target = a->rms_target, cap = a->bound > 0 ? a->bound : HUGE_VAL;
+    const double n = (double)shape->num_frames * (double)shape->num_tuples * shape->components;
+    double b = sqrt(3.0) * target, best = 0;
+    stm__array_figures best_fig;
+    int t, last_is_best = 0;
+    stm_status st;
+    memset(&best_fig, 0, sizeof(best_fig));
+    if (b > cap)
+        b = cap;
+    for (t = 0; t < RMS_TRIES; t++) {
+        double rms, next;
+        set->scratch.size = start;
+        st = stm__array_encode(set->mem, shape, a->values, b, &set->scratch, fig, detail);
+        if (st != STM_OK)
+            return st;
+        rms = sqrt(fig->sse / n);
+        last_is_best = 0;
+        if (!fig->mismatch && rms <= target) {
+            if (b > best) {
+                best = b;
+                best_fig = *fig;
+                last_is_best = 1;
+                set->best.size = 0;
+                if (t + 1 < RMS_TRIES &&
+                    !stm__buf_append(&set->best, set->scratch.data + start,
+                                     set->scratch.size - start))
+                    return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY,
+                                     "out of memory (array values)");
+            }
+            if (b >= cap || rms >= RMS_LOOSEN * target)
+                break;
+            next = rms > 0 ? b * RMS_AIM * target / rms : HUGE_VAL;
+            if (next > RMS_GROWTH * b)
+                next = RMS_GROWTH * b;
+            if (next > cap)
+                next = cap;
+        } else {
+            if (best > 0)
+                break; /* a coarser try missed: the best one stands */
+            next = rms > target ? b * RMS_AIM * target / rms : b / 2;
+            /* No need to go below the target: with b = T every error is within T. */
+            if (next < target || t + 2 == RMS_TRIES)
+                next = target < b ? target : b / 2;
+        }
+        b = next;
+    }
+    if (best > 0) {
+        *met = 1;
+        *bound = best;
+        *fig = best_fig;
+        if (!last_is_best) {
+            set->scratch.size = start;
+            if (!stm__buf_append(&set->scratch, set->best.data, set->best.size))
+                return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY,
+                                 "out of memory (array values)");
+        }
+    } else {
+        *met = 0; /* the last try's block and figures stay, recorded as missed */
+        *bound = b;
+    }
+    return STM_OK;
+}
+
 /* Codes `num_frames` frames of array a into set->scratch as one record. */
 static stm_status code_block(stm__array_set *set, uint32_t index, uint32_t num_frames,
                              char *detail)
@@ -459,6 +602,7 @@ static stm_status code_block(stm__array_set *set, uint32_t index, uint32_t num_f
     size_t at = set->scratch.size;
     uint8_t rec[STM__ARRAY_RECORD_SIZE];
     double bound = a->bound > 0 ? a->bound : 0.0;
+    int met = 1;
     stm_status st;
     shape.dtype = a->decl.dtype;
     shape.components = a->decl.components;
@@ -468,12 +612,17 @@ static stm_status code_block(stm__array_set *set, uint32_t index, uint32_t num_f
     memset(rec, 0, sizeof(rec));
     if (!stm__buf_append(&set->scratch, rec, sizeof(rec)))
         return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (array values)");
-    st = stm__array_encode(set->mem, &shape, a->values, bound, &set->scratch, &fig, detail);
+    if (a->rms_target > 0)
+        st = rms_search(set, a, &shape, at + STM__ARRAY_RECORD_SIZE, &bound, &fig, &met,
+                        detail);
+    else
+        st = stm__array_encode(set->mem, &shape, a->values, bound, &set->scratch, &fig,
+                               detail);
     if (st != STM_OK)
         return st;
     memset(&r, 0, sizeof(r));
     r.array = index;
-    r.missed = fig.mismatch ? 1u : 0u;
+    r.missed = fig.mismatch || !met ? 1u : 0u;
     r.bound = bound;
     r.max_error = fig.max_error;
     r.sse = fig.sse;

@@ -64,6 +64,12 @@ stm_status stm__arrays_take_record(stm__cursor *c, stm__array_record *r, char *d
 typedef struct stm__array_state {
     stm__array_decl decl;
     double bound;            /* resolved with the first values pushed; -1 before */
+    /* The RMS target as declared (stm_encoder_set_array_target_rms; all 0: none; not
+     * in the file, whose records carry what each block was coded with and met) and
+     * resolved with the first values (the absolute RMS error allowed per block; -1
+     * before). */
+    double rms_error, rms_error_rel, rms_range;
+    double rms_target;
     uint8_t *values;         /* buffered frames not yet written (time-varying) or the
                               * static values until written */
     uint64_t frame_bytes;    /* N C element bytes */
@@ -79,6 +85,7 @@ typedef struct stm__array_set {
     stm__array_state *arrays;
     uint32_t count, capacity;
     stm__buf scratch;        /* one chunk body */
+    stm__buf best;           /* the best block of an RMS search (code_block) */
     stm__array_mesh mesh;    /* the mesh order of point data (mesh.n = 0 without edges) */
 } stm__array_set;
 
@@ -97,6 +104,11 @@ stm_status stm__arrays_add(stm__array_set *set, const char *name, stm_associatio
                            uint64_t num_tuples, uint32_t *index, char *detail);
 stm_status stm__arrays_set_bound(stm__array_set *set, uint32_t index, double max_error,
                                  double max_error_rel, double reference_range, char *detail);
+
+/* A target RMS error per block (its checks are stm_encoder_set_array_target_rms's). */
+stm_status stm__arrays_set_target_rms(stm__array_set *set, uint32_t index, double rms_error,
+                                      double rms_error_rel, double reference_range,
+                                      char *detail);
 
 /* Copies `num_frames` frames of values; `positions_pushed` is the frames of positions
  * pushed so far (a time-varying array may run ahead of them, never behind). */
