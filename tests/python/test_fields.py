@@ -457,3 +457,112 @@ def test_beam_bounded(beam: dict[str, Any], rel: float) -> None:
         assert acc.stats.max_error == pytest.approx(err.max(), rel=1e-6, abs=1e-9 * rng)
     exact = pystm.encode(beam["points"], beam["cells"], beam["times"], point_data=arrays)
     assert sum(a.bytes for a in data.arrays) < sum(a.bytes for a in exact.arrays)
+
+
+def _segment_rms(r: pystm.Reader, name: str, want: np.ndarray) -> list[float]:
+    """The RMS error of each segment of point array `name`, measured here."""
+    got = r.point_data[name][:].astype(np.float64)
+    err = got - want.astype(np.float64)
+    return [float(np.sqrt(np.mean(err[s.first_frame:s.first_frame + s.num_frames] ** 2)))
+            for s in r.segments]
+
+
+@pytest.mark.parametrize("rel", [1e-3, 1e-4])
+def test_rms_target_holds_on_every_segment(rel: float) -> None:
+    verts, quads, times = _mesh(F=24, n=12)
+    F, V = verts.shape[:2]
+    t = np.arange(F)[:, None, None]
+    rng = np.random.default_rng(3)
+    smooth = np.sin(3 * verts.astype(np.float64) + 0.2 * t) * 50
+    noisy = rng.standard_normal((F, V, 2)) * 10
+    arrays = {"smooth": smooth, "noisy": noisy.astype(np.float32)}
+    data = pystm.encode(verts, quads, times, point_data=arrays, block_frames=8, mode="fixed",
+                        target_motion=0,
+                        bounds={"smooth": ("rms_rel", rel), "noisy": ("rms_rel", rel)})
+    r = pystm.open(data)
+    assert len(r.segments) == 3
+    enc = {a.name: a for a in data.arrays}
+    for name, want in arrays.items():
+        target = rel * _indep_range(want)
+        per_segment = _segment_rms(r, name, want)
+        assert max(per_segment) <= target, (name, per_segment, target)
+        err = r.point_data[name][:].astype(np.float64) - want.astype(np.float64)
+        whole = float(np.sqrt(np.mean(err ** 2)))
+        st = enc[name]
+        # The encoder's record is the measure, and the target is not overshot by much:
+        # a coarser grid would have missed it.
+        assert st.rms_error == pytest.approx(whole, rel=1e-6)
+        assert 0.7 * target <= whole <= target
+        assert st.rms_target == pystm.ArrayRmsTarget(0.0, rel, pytest.approx(
+            _indep_range(want), rel=1e-12))
+        assert st.declared.exact and not st.exact and not st.missed
+        assert "target" in st.describe()
+        # Not recorded in the file: the reader sees the bound coded with and the errors.
+        rs = r.point_data[name].stats
+        assert rs.rms_target.none and rs.bound == st.bound
+        assert rs.rms_error == pytest.approx(whole, rel=1e-6)
+        assert "chosen for an RMS target" in rs.describe()
+    assert data.stats.ok
+
+
+def test_rms_target_with_a_bound_and_streaming(tmp_path: Path) -> None:
+    verts, quads, times = _mesh(F=12, n=10)
+    F, V = verts.shape[:2]
+    field = np.random.default_rng(5).uniform(-1, 1, (F, V)) * 100
+    # Both hold: every value within the bound, every segment's RMS within the target.
+    data = pystm.encode(verts, quads, times, point_data={"f": field}, block_frames=6,
+                        mode="fixed", target_motion=0, bounds={"f": [("abs", 0.5), ("rms", 0.1)]})
+    r = pystm.open(data)
+    err = np.abs(r.point_data["f"][:] - field)
+    assert err.max() <= 0.5
+    assert max(_segment_rms(r, "f", field)) <= 0.1
+    st = data.arrays[0]
+    assert st.declared == pystm.ArrayBound(0.5, 0.0, 0.0)
+    assert st.rms_target == pystm.ArrayRmsTarget(0.1, 0.0, 0.0)
+    assert st.bound < 0.5  # the target decided
+    # The streaming Encoder: a relative target against a declared range, batch by batch,
+    # gives the bytes of pystm.encode.
+    rng_f = _indep_range(field)
+    bounds = {"f": ("rms_rel", 1e-3, rng_f)}
+    one = pystm.encode(verts, quads, times, point_data={"f": field}, bounds=bounds)
+    path = tmp_path / "s.stm"
+    with pystm.Encoder(path, quads, point_data={"f": pystm.ArraySpec(np.float64)},
+                       bounds=bounds) as enc:
+        for k in range(0, F, 5):
+            enc.push(verts[k:k + 5], times[k:k + 5], point_data={"f": field[k:k + 5]})
+    assert path.read_bytes() == bytes(one)
+    assert enc.array_stats[0].rms_target == pystm.ArrayRmsTarget(0.0, 1e-3, rng_f)
+    assert enc.array_stats[0].rms_error <= 1e-3 * rng_f
+
+
+@pytest.mark.parametrize("spec, match", [
+    (("rms", -1.0), "not a finite"),
+    (("rms_rel", 2.0), "at most 1"),
+    (("rms_rel", float("nan")), "not a finite"),
+    ([("rel", 1e-3), ("abs", 1.0)], "one bound and one RMS target"),
+    ([("rms", 1.0), ("rms_rel", 1e-3)], "one bound and one RMS target"),
+    ([], "one bound and one RMS target"),
+    (("rmsx", 1.0), "an RMS target"),
+])
+def test_rms_target_refusals(spec: Any, match: str) -> None:
+    verts, quads, times = _mesh()
+    f = np.zeros(verts.shape[:2])
+    with pytest.raises(pystm.InvalidArgumentError, match=match):
+        pystm.encode(verts, quads, times, point_data={"f": f}, bounds={"f": spec})
+    ids = np.zeros(verts.shape[:2], np.int32)
+    with pytest.raises(pystm.InvalidArgumentError, match="stored exactly"):
+        pystm.encode(verts, quads, times, point_data={"i": ids}, bounds={"i": ("rms", 1.0)})
+
+
+@pytest.mark.parametrize("rel", [1e-3, 1e-4])
+def test_beam_rms_target(beam: dict[str, Any], rel: float) -> None:
+    arrays = beam["arrays"]
+    data = pystm.encode(beam["points"], beam["cells"], beam["times"], point_data=arrays,
+                        bounds={n: ("rms_rel", rel) for n in arrays})
+    r = pystm.open(data)
+    for name, want in arrays.items():
+        target = rel * _indep_range(want)
+        per_segment = _segment_rms(r, name, want)
+        assert max(per_segment) <= target, (name, per_segment, target)
+        assert r.point_data[name].stats.bound > 0
+    assert data.stats.ok

@@ -44,8 +44,8 @@ from ._errors import (
     TruncatedError,
     UnsupportedError,
 )
-from ._fields import (ArrayBound, ArrayMap, ArrayReader, ArraySpec, ArrayStats, Static,
-                      static)
+from ._fields import (ArrayBound, ArrayMap, ArrayReader, ArrayRmsTarget, ArraySpec,
+                      ArrayStats, Static, static)
 from ._reader import Group, Reader, Segment, open
 from ._stats import ErrorStats
 from . import formats, metrics
@@ -77,6 +77,7 @@ __all__ = [
     "ArraySpec",
     "ArrayStats",
     "ArrayBound",
+    "ArrayRmsTarget",
     "ArrayReader",
     "ArrayMap",
     "formats",

@@ -114,9 +114,9 @@ class Encoder:
     ``cell_data`` map names to :class:`pystm.ArraySpec` ``(dtype, components)`` for a
     time-varying array, whose values then come with every :meth:`push`, or to
     :func:`pystm.static` values ([N, C] or [N]), stored once.  ``bounds`` gives float
-    arrays an error bound (see :func:`encode`; a relative bound ``("rel", x)`` is
-    taken against ``("rel", x, reference_range)`` when given, else against the
-    range of the first batch).  :attr:`array_stats` lists what was stored.
+    arrays an error bound or an RMS target (see :func:`encode`; a relative one,
+    ``("rel", x)`` or ``("rms_rel", x)``, is taken against the reference range given
+    as its third item, else against the range of the first batch).  :attr:`array_stats` lists what was stored.
 
     Use as a context manager: leaving the block normally finishes the stream, leaving
     it through an exception abandons it (a partial file is removed)::
@@ -202,6 +202,8 @@ class Encoder:
                                      d.components, int(_core.ARRAY_STATIC) if d.static else 0)
             if not d.bound.exact:
                 core.set_array_bound(d.index, *d.bound)
+            if not d.rms.none:
+                core.set_array_target_rms(d.index, *d.rms)
         # Known before the output is opened: opening writes the header through a
         # file-like's write(), which may already query (or misuse) this encoder.
         self._core = core
@@ -320,7 +322,7 @@ class Encoder:
     def _read_array_stats(self) -> tuple[ArrayStats, ...]:
         assert self._core is not None
         return tuple(_stats_from(self._core.array_stats(d.index), d.name, d.association,
-                                 d.dtype, d.components, d.static, d.bound)
+                                 d.dtype, d.components, d.static, d.bound, d.rms)
                      for d in self._decls)
 
     def finish(self, accept_miss: Optional[bool] = None) -> int:
@@ -508,8 +510,11 @@ def encode(verts: npt.ArrayLike, cells: CellsLike, times: Optional[npt.ArrayLike
     float32, float64; any other is TypeError naming the array).  Every array is
     stored exactly unless ``bounds`` gives a float array a bound: ``{name: x}`` (every
     value within x), ``{name: ("rel", x)}`` (within x times the array's range over
-    the whole series, declared as its reference range) or ``("rel", x, range)``; a
-    key may be ``("point", name)`` or ``("cell", name)`` where both have the name.
+    the whole series, declared as its reference range) or ``("rel", x, range)``, or
+    a target RMS error on every segment: ``("rms", x)``, ``("rms_rel", x)`` (x times
+    that range) or ``("rms_rel", x, range)``, or a list of one bound and one target
+    (both hold); a key may be ``("point", name)`` or ``("cell", name)`` where both
+    have the name.
 
     Returns the bytes as :class:`pystm.Encoded`, whose ``.stats`` is what the
     encoder achieved (:class:`pystm.ErrorStats`) and ``.arrays`` every array

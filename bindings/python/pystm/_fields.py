@@ -25,7 +25,8 @@ from ._errors import InvalidArgumentError
 if TYPE_CHECKING:
     from ._reader import Reader
 
-__all__ = ["static", "Static", "ArraySpec", "ArrayStats", "ArrayBound", "ArrayReader",
+__all__ = ["static", "Static", "ArraySpec", "ArrayStats", "ArrayBound", "ArrayRmsTarget",
+           "ArrayReader",
            "ArrayMap", "ArraysLike", "BoundsLike", "DTYPES"]
 
 #: The stm_dtype numbers of stm.h by numpy dtype (native byte order).
@@ -93,6 +94,27 @@ class ArrayBound(NamedTuple):
         return self.max_error == 0 and self.max_error_rel == 0
 
 
+class ArrayRmsTarget(NamedTuple):
+    """The RMS target an array was declared with
+    (``stm_encoder_set_array_target_rms``): an absolute ``rms_error``, or
+    ``rms_error_rel`` times ``reference_range`` (0: the range of the first batch); all
+    0 for none.  It holds on every segment, so on the whole file.  Files do not record
+    it (they record the bound each segment was coded with and the errors measured):
+    only the encoder's :class:`ArrayStats` carry it."""
+
+    rms_error: float
+    rms_error_rel: float
+    reference_range: float
+
+    @property
+    def none(self) -> bool:
+        """True when no RMS target was declared."""
+        return self.rms_error == 0 and self.rms_error_rel == 0
+
+
+_NO_RMS = ArrayRmsTarget(0.0, 0.0, 0.0)
+
+
 #: What ``point_data`` and ``cell_data`` take: a mapping (or a sequence of pairs)
 #: from names to arrays (time-varying), :func:`static` arrays, or, for the streaming
 #: :class:`pystm.Encoder`, :class:`ArraySpec` declarations.
@@ -100,7 +122,10 @@ ArraysLike = Union[Mapping[str, Any], Iterable[tuple[str, Any]], None]
 
 #: What ``bounds`` takes: a mapping from array names (or ``("point", name)`` /
 #: ``("cell", name)`` pairs) to a bound: a number (absolute), ``("abs", x)``,
-#: ``("rel", x)`` (relative to the array's range) or ``("rel", x, range)``.
+#: ``("rel", x)`` (relative to the array's range) or ``("rel", x, range)``; or to a
+#: target RMS error: ``("rms", x)`` (absolute), ``("rms_rel", x)`` or
+#: ``("rms_rel", x, range)``; or to a list of one bound and one RMS target (both
+#: hold), such as ``[("rel", 1e-3), ("rms_rel", 1e-4)]``.
 BoundsLike = Optional[Mapping[Union[str, tuple[str, str]], Any]]
 
 
@@ -121,8 +146,12 @@ class ArrayStats:
             value (0 for exact storage).
         exact_values: values stored exactly because the bound could not hold them
             in the dtype, or they are not finite.
-        missed: True if a value misses the bound (never expected).
+        missed: True if a value misses the bound, or a segment's RMS error the RMS
+            target (never expected).
         declared: the bound as declared (:class:`ArrayBound`).
+        rms_target: the RMS target as declared (:class:`ArrayRmsTarget`; the
+            encoder's stats only: a file does not record it, and a Reader's stats
+            hold zeros).
     """
 
     name: str
@@ -138,6 +167,7 @@ class ArrayStats:
     exact_values: int
     missed: bool
     declared: ArrayBound
+    rms_target: ArrayRmsTarget = _NO_RMS
 
     @property
     def exact(self) -> bool:
@@ -159,24 +189,33 @@ class ArrayStats:
             text += "exact"
         else:
             d = self.declared
-            how = (f"relative {d.max_error_rel:g} of range {d.reference_range:g}"
-                   if d.max_error == 0 and d.max_error_rel else "absolute")
+            if d.exact:
+                how = "chosen for an RMS target"
+            elif d.max_error == 0:
+                how = f"relative {d.max_error_rel:g} of range {d.reference_range:g}"
+            else:
+                how = "absolute"
             text += (f"bound {self.bound:.4g} ({how}), max error {self.max_error:.4g}, "
                      f"rms {self.rms_error:.4g}")
+            t = self.rms_target
+            if not t.none:
+                text += (f" (target {t.rms_error:g})" if t.rms_error else
+                         f" (target {t.rms_error_rel:g} of range "
+                         f"{t.reference_range or 'of the first batch'})")
             if self.exact_values:
                 text += f", {self.exact_values} values exact"
         if self.missed:
-            text += ", MISSED the bound"
+            text += ", MISSED its bound or RMS target"
         return text
 
 
 def _stats_from(row: tuple[int, int, float, float, float, int, int], name: str,
                 association: str, dtype: np.dtype[Any], components: int, is_static: bool,
-                declared: ArrayBound) -> ArrayStats:
+                declared: ArrayBound, rms_target: ArrayRmsTarget = _NO_RMS) -> ArrayStats:
     nbytes, nvalues, bound, mx, rms, exact, missed = row
     return ArrayStats(name, association, dtype.name, int(components), bool(is_static),
                       int(nbytes), int(nvalues), float(bound), float(mx), float(rms),
-                      int(exact), bool(missed), declared)
+                      int(exact), bool(missed), declared, rms_target)
 
 
 # -- declaring and checking ---------------------------------------------------------
@@ -193,6 +232,7 @@ class _Decl:
     static: bool
     values: Optional[npt.NDArray[Any]] = None  # [F or 1, N, C]
     bound: ArrayBound = ArrayBound(0.0, 0.0, 0.0)
+    rms: ArrayRmsTarget = _NO_RMS
     index: int = -1
 
     @property
@@ -321,7 +361,8 @@ def _varying_values(values: Any, label: str, frames: int, tuples: int,
 
 
 def _parse_bound(spec: Any, label: str) -> tuple[str, float, Optional[float]]:
-    """A bound as ("abs" | "rel", x, reference range or None)."""
+    """A bound or an RMS target as ("abs" | "rel" | "rms" | "rms_rel", x, reference
+    range or None)."""
     def number(x: Any) -> float:
         if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
             raise TypeError(f"bounds for {label}: expected a number, not {x!r}")
@@ -333,19 +374,21 @@ def _parse_bound(spec: Any, label: str) -> tuple[str, float, Optional[float]]:
 
     if isinstance(spec, tuple) and spec and isinstance(spec[0], str):
         kind = spec[0]
-        if kind == "abs" and len(spec) == 2:
-            return "abs", number(spec[1]), None
-        if kind == "rel" and len(spec) in (2, 3):
+        if kind in ("abs", "rms") and len(spec) == 2:
+            return kind, number(spec[1]), None
+        if kind in ("rel", "rms_rel") and len(spec) in (2, 3):
             rng = number(spec[2]) if len(spec) == 3 else None
             x = number(spec[1])
             if x > 1:
                 raise InvalidArgumentError(
                     f"bounds for {label}: a relative bound is a fraction of the range, "
                     f"at most 1, not {x!r}")
-            return "rel", x, rng
+            return kind, x, rng
         raise InvalidArgumentError(
             f"bounds for {label}: {spec!r}; expected a number (absolute), ('abs', x), "
-            f"('rel', x) or ('rel', x, reference_range)")
+            f"('rel', x), ('rel', x, reference_range), an RMS target ('rms', x), "
+            f"('rms_rel', x) or ('rms_rel', x, reference_range), or a list of one bound "
+            f"and one RMS target")
     return "abs", number(spec), None
 
 
@@ -387,13 +430,27 @@ def _apply_bounds(decls: list[_Decl], bounds: BoundsLike) -> None:
             raise InvalidArgumentError(
                 f"bounds for {d.label}: an {d.dtype} array is always stored exactly; "
                 f"only float arrays take a bound")
-        kind, x, rng = _parse_bound(spec, d.label)
-        if kind == "abs":
-            d.bound = ArrayBound(x, 0.0, 0.0)
-        else:
-            if rng is None:
+        combined = isinstance(spec, list) or (
+            isinstance(spec, tuple) and bool(spec) and
+            all(isinstance(item, (tuple, list)) for item in spec))
+        parsed = [_parse_bound(tuple(item) if isinstance(item, list) else item, d.label)
+                  for item in (spec if combined else [spec])]
+        rms = [p for p in parsed if p[0].startswith("rms")]
+        if not parsed or len(rms) > 1 or len(parsed) - len(rms) > 1:
+            raise InvalidArgumentError(
+                f"bounds for {d.label}: {spec!r}; a list holds one bound and one RMS "
+                f"target, such as [('rel', 1e-3), ('rms_rel', 1e-4)]")
+        for kind, x, rng in parsed:
+            if kind in ("rel", "rms_rel") and rng is None:
                 rng = _value_range(d.values) if d.values is not None else 0.0
-            d.bound = ArrayBound(0.0, x, rng)
+            if kind == "abs":
+                d.bound = ArrayBound(x, 0.0, 0.0)
+            elif kind == "rel":
+                d.bound = ArrayBound(0.0, x, float(rng or 0.0))
+            elif kind == "rms":
+                d.rms = ArrayRmsTarget(x, 0.0, 0.0)
+            else:
+                d.rms = ArrayRmsTarget(0.0, x, float(rng or 0.0))
 
 
 def declare_full(point_data: ArraysLike, cell_data: ArraysLike, bounds: BoundsLike,

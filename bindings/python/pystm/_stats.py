@@ -40,7 +40,7 @@ class ErrorStats:
         missed: the promises missed, as names: ``"kg"`` (``target_kg``),
             ``"motion"`` (``target_motion``), ``"bound"`` (``max_error`` /
             ``max_error_rel``), ``"sted"`` (``target_sted``), ``"array"`` (an array's
-            bound, see :class:`pystm.ArrayStats`); empty when every one was kept.
+            bound or RMS target, see :class:`pystm.ArrayStats`); empty when every one was kept.
         missed_bits: the same as the ``STM_MISSED_*`` bits of stm.h.
         recorded: False for files before format 1.2, which record no figures (the
             others are then NaN or 0).

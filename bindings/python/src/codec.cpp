@@ -306,6 +306,17 @@ public:
               "set_array_bound");
     }
 
+    void set_array_target_rms(uint32_t index, double rms_error, double rms_error_rel,
+                              double reference_range)
+    {
+        check(run("set_array_target_rms",
+                  [&] {
+                      return stm_encoder_set_array_target_rms(enc_, index, rms_error,
+                                                              rms_error_rel, reference_range);
+                  }),
+              "set_array_target_rms");
+    }
+
     // stm_encoder_push_array: `values` must be C-ordered, in native byte order, of the
     // array's dtype and hold exactly num_frames x tuples x components elements.
     void push_array(uint32_t index, const py::array &values, size_t num_frames)
@@ -1007,6 +1018,8 @@ void bind_codec(py::module_ &m)
              py::arg("dtype"), py::arg("components"), py::arg("flags"))
         .def("set_array_bound", &Encoder::set_array_bound, py::arg("index"),
              py::arg("max_error"), py::arg("max_error_rel"), py::arg("reference_range"))
+        .def("set_array_target_rms", &Encoder::set_array_target_rms, py::arg("index"),
+             py::arg("rms_error"), py::arg("rms_error_rel"), py::arg("reference_range"))
         .def("push_array", &Encoder::push_array, py::arg("index"), py::arg("values"),
              py::arg("num_frames"))
         .def("array_stats", &Encoder::array_stats, py::arg("index"))
