@@ -7,6 +7,7 @@ libstm .stm animation, and back.
                         [--target-sted X] [--max-error E] [--max-error-rel X]
                         [--omega 0.999] [--quant-bits N] [--block N] [--groups N]
                         [--array-error-rel X] [--array-bound NAME=REL]
+                        [--array-rms-rel X] [--array-rms NAME=REL]
                         [--drop-arrays NAME,...] [--drop-all-arrays]
                         [--accept-miss] [--json]
     pvpython pvd2stm.py anim.stm back.pvd [--reference series.pvd] [--json]
@@ -31,7 +32,10 @@ stored once (static) when it is identical in every step, else at every step, exa
 by default.  --array-error-rel X stores every time-varying float array within X
 times its range over the whole series (the range is declared to libstm as the
 array's reference range); --array-bound NAME=REL sets one array's (0: exact).
-Integer and static arrays are always exact.  An array that cannot be stored
+--array-rms-rel X gives every time-varying float array a target RMS error of X times
+its range instead (libstm chooses the coarsest grid that meets it on every segment,
+so on the whole file), --array-rms NAME=REL one array's (0: none); with a bound too,
+both hold.  Integer and static arrays are always exact.  An array that cannot be stored
 (strings, bits, more than 9 components, a component count or type that changes
 between steps, an array missing from some steps) is refused, naming it, unless
 --drop-arrays NAME,... or --drop-all-arrays leaves it out.  The report lists every
@@ -294,8 +298,9 @@ def array_range(values):
         if finite.size else 0.0
 
 
-def parse_array_bounds(specs):
-    """--array-bound NAME=REL (repeatable, or comma-separated) as {name: rel}."""
+def parse_array_bounds(specs, option="--array-bound", zero="exact"):
+    """--array-bound (or --array-rms) NAME=REL, repeatable or comma-separated, as
+    {name: rel}."""
     out = {}
     for spec in specs or []:
         for item in filter(None, spec.split(",")):
@@ -305,8 +310,8 @@ def parse_array_bounds(specs):
             except ValueError:
                 rel = -1
             if not sep or not name or not (0 <= rel <= 1) or not math.isfinite(rel):
-                fail("--array-bound %s: expected NAME=REL with REL in [0, 1] (0: exact)"
-                     % item, 2)
+                fail("%s %s: expected NAME=REL with REL in [0, 1] (0: %s)"
+                     % (option, item, zero), 2)
             out[name] = rel
     return out
 
@@ -436,6 +441,7 @@ def encode(args):
                          for a in stored],
               "arrays_bytes": int(sum(st.bytes for st in array_stats.values())),
               "array_error_rel": args.array_error_rel,
+              "array_rms_rel": args.array_rms_rel,
               "dropped_arrays": dropped,
               "points_dtype": str(original.dtype), "input_precision": precision,
               "diagonal": diag, "codec": args.codec,
@@ -454,15 +460,18 @@ def array_declarations(stored, args):
     """point_data, cell_data and bounds for pystm.Encoder: a time-varying array as a
     pystm.ArraySpec (its values pushed with the positions), a static one (the same in
     every step) as pystm.static(values), stored once.  Every array is exact unless
-    --array-error-rel or --array-bound gives a float array a relative bound, which is
-    declared with the array's range over the whole series as its reference range."""
+    --array-error-rel or --array-bound gives a float array a relative bound, or
+    --array-rms-rel or --array-rms a relative RMS target (or both), which are declared
+    with the array's range over the whole series as their reference range."""
     import pystm
     overrides = parse_array_bounds(args.array_bound)
+    rms_overrides = parse_array_bounds(args.array_rms, "--array-rms", "none")
     names = {a["name"] for a in stored}
-    unknown = sorted(set(overrides) - names)
-    if unknown:
-        fail("%s: --array-bound names %s, which is not an array stored"
-             % (args.input, ", ".join(unknown)), 2)
+    for option, given in (("--array-bound", overrides), ("--array-rms", rms_overrides)):
+        unknown = sorted(set(given) - names)
+        if unknown:
+            fail("%s: %s names %s, which is not an array stored"
+                 % (args.input, option, ", ".join(unknown)), 2)
     decl = {"point": {}, "cell": {}}
     bounds = {}
     for a in stored:
@@ -471,13 +480,20 @@ def array_declarations(stored, args):
         decl[a["association"]][a["name"]] = (pystm.static(v) if a["static"] else
                                              pystm.ArraySpec(v.dtype, comps))
         rel = overrides.get(a["name"], args.array_error_rel)
-        if a["name"] in overrides and v.dtype.kind != "f" and rel:
-            fail("%s: --array-bound %s: %s is stored exactly (only float arrays take a "
-                 "bound)" % (args.input, a["name"], a["desc"]), 2)
-        a["rel"] = rel if v.dtype.kind == "f" and not a["static"] else 0.0
+        rms = rms_overrides.get(a["name"], args.array_rms_rel)
+        for option, given, x, what in (("--array-bound", overrides, rel, "a bound"),
+                                       ("--array-rms", rms_overrides, rms, "an RMS target")):
+            if a["name"] in given and v.dtype.kind != "f" and x:
+                fail("%s: %s %s: %s is stored exactly (only float arrays take %s)"
+                     % (args.input, option, a["name"], a["desc"], what), 2)
+        lossy = v.dtype.kind == "f" and not a["static"]
+        a["rel"] = rel if lossy else 0.0
+        a["rms_rel"] = rms if lossy else 0.0
         a["range"] = array_range(v) if v.dtype.kind == "f" else None
-        if a["rel"]:
-            bounds[(a["association"], a["name"])] = ("rel", a["rel"], a["range"])
+        spec = ([("rel", a["rel"], a["range"])] if a["rel"] else []) + \
+               ([("rms_rel", a["rms_rel"], a["range"])] if a["rms_rel"] else [])
+        if spec:
+            bounds[(a["association"], a["name"])] = spec[0] if len(spec) == 1 else spec
     return decl["point"], decl["cell"], bounds
 
 
@@ -489,7 +505,8 @@ def array_report(a, st):
             "components": 1 if v.ndim == (1 if a["static"] else 2) else int(v.shape[-1]),
             "static": a["static"], "bytes": st.bytes, "raw_bytes": int(v.nbytes),
             "bits_per_value": st.bits_per_value, "bound": st.bound,
-            "max_error_rel": a["rel"], "reference_range": a["range"],
+            "max_error_rel": a["rel"], "rms_error_rel": a["rms_rel"],
+            "reference_range": a["range"],
             "max_error": st.max_error, "rms_error": st.rms_error,
             "exact_values": st.exact_values, "missed": st.missed}
 
@@ -645,6 +662,13 @@ def main(argv=None):
     p.add_argument("--array-bound", action="append", metavar="NAME=REL",
                    help="the relative bound of one float array, overriding "
                         "--array-error-rel (0 = exact); repeatable")
+    p.add_argument("--array-rms-rel", type=float, default=0.0, metavar="X",
+                   help="a target RMS error of X times its range over the whole series "
+                        "for every time-varying float array, on every segment (0 = none, "
+                        "the default); with --array-error-rel both hold")
+    p.add_argument("--array-rms", action="append", metavar="NAME=REL",
+                   help="the relative RMS target of one float array, overriding "
+                        "--array-rms-rel (0 = none); repeatable")
     args = p.parse_args(argv)
 
     src_ext = os.path.splitext(args.input)[1].lower()
@@ -704,6 +728,9 @@ def print_report(report):
                       a["rms_error"]) if a.get("max_error_rel")
                    else "bound %.4g, max error %.4g, rms %.4g"
                    % (a["bound"], a["max_error"], a["rms_error"]))
+            if a.get("rms_error_rel"):
+                how += " (target %g of its range: %.4g)" % (
+                    a["rms_error_rel"], a["rms_error_rel"] * a["reference_range"])
         else:
             how = "exact"
         print("%s: %s array %s (%s x%d, %s): %d bytes%s, %s"

@@ -384,6 +384,68 @@ def field_arrays(a):
               "for %d of positions)" % (report["stored_raw_bytes"], raw))
 
 
+def field_rms(a):
+    """--array-rms-rel X: every time-varying float array of the beam comes back with an
+    RMS error, measured here on every segment (fixed blocks of 16 frames), within X
+    times its range over the whole series (--array-rms NAME=REL for one array); with
+    --array-bound too, every value within the bound as well; the report gives the
+    target and the RMS libstm measured; an unknown name, a value out of [0, 1] and a
+    target on nothing float are refused."""
+    pvd = os.path.join(a.data, "fields", "beam", "beam.pvd")
+    if not os.path.isfile(pvd):
+        print("skip field RMS: no shared data")
+        return
+    original = read_arrays(a, pvd)
+    names = sorted(n for (_, n) in original)
+    target = dict({n: 1e-3 for n in names}, ERROR=1e-4)
+    stm = os.path.join(a.tmp, "beam_rms.stm")
+    back = os.path.join(a.tmp, "beam_rms_back.pvd")
+    res = run_pvd2stm(a, pvd, stm, "--array-rms-rel", "1e-3", "--array-rms", "ERROR=1e-4",
+                      "--array-bound", "S=1e-3", "--mode", "fixed", "--block", "16",
+                      "--max-error-rel", "1e-5")
+    check(res.returncode == 0, "field RMS: pvd2stm stores the arrays %s" % res.stderr[-400:])
+    if res.returncode:
+        return
+    report = json.loads(res.stdout[res.stdout.index("{"):])
+    listed = {x["name"]: x for x in report["arrays"]}
+    info = stm_info(a, stm)
+    segments = [(s["first_frame"], s["last_frame"] + 1) for s in info["segments"]] if info else []
+    check(len(segments) == 3, "field RMS: 40 steps in blocks of 16 are 3 segments (%s)" % segments)
+    res = run_pvd2stm(a, stm, back)
+    check(res.returncode == 0, "field RMS: .stm -> .pvd succeeds %s" % res.stderr[-400:])
+    if res.returncode:
+        return
+    again = read_arrays(a, back)
+    for key, want in sorted(original.items()):
+        name = key[1]
+        got = again.get(key)
+        if got is None or got.shape != want.shape:
+            check(False, "field RMS: %s comes back" % name)
+            continue
+        rng = value_range(want)
+        err = got.astype(np.float64) - want
+        worst = max(float(np.sqrt(np.mean(err[f:e] ** 2))) for f, e in segments)
+        entry = listed.get(name, {})
+        check(worst <= target[name] * rng and entry.get("bound", 0) > 0 and
+              not entry.get("missed"),
+              "field RMS: %s's RMS error within %g of its range on every segment (%g <= %g)"
+              % (name, target[name], worst, target[name] * rng))
+        check(entry.get("rms_error_rel") == target[name] and
+              abs(entry.get("rms_error", -1) - float(np.sqrt(np.mean(err ** 2)))) <=
+              1e-6 * target[name] * rng,
+              "field RMS: %s reported with its target and the RMS measured (%s)"
+              % (name, {k: entry.get(k) for k in ("rms_error_rel", "rms_error")}))
+        if name == "S":
+            check(float(np.abs(err).max()) <= 1e-3 * rng,
+                  "field RMS: S within its bound too (%g)" % float(np.abs(err).max()))
+    for bad, what in ((("--array-rms", "nope=1e-3"), "nope"),
+                      (("--array-rms", "U=2"), "--array-rms U=2"),
+                      (("--array-rms-rel", "-1"), "")):
+        res = run_pvd2stm(a, pvd, stm, *bad)
+        check(res.returncode != 0 and what in res.stderr,
+              "field RMS: %s is refused (%s)" % (" ".join(bad), res.stderr[-200:]))
+
+
 def synthetic_arrays(a):
     """What the beam lacks: cell data, integer and static arrays, float32 ones; and
     arrays that cannot be stored (strings, bits, a component count that changes, an
@@ -590,6 +652,7 @@ def main():
 
     float64_series(a, frames, times, faces)
     field_arrays(a)
+    field_rms(a)
     synthetic_arrays(a)
     voxel_cells(a)
 
