@@ -513,7 +513,7 @@ stm_status stm__arrays_write_directory(const stm__array_set *set, stm__sink *sin
 #define RMS_TRIES 4
 /* A try whose RMS is below this fraction of the target is followed by a coarser one;
  * new bounds aim at RMS_AIM of it, and grow at most RMS_GROWTH times per try. */
-#define RMS_LOOSEN 0.9
+#define RMS_LOOSEN 0.95
 #define RMS_AIM 0.98
 #define RMS_GROWTH 4.0
 
