@@ -36,7 +36,10 @@
  * dtype, component count, static flag and bound drawn from the input, their values the
  * input's raw bytes (so any bit pattern: NaN, infinities, denormals, extremes), pushed
  * ahead of each batch; they must come back bit for bit when exact, and within their
- * bound on every finite value (the others bit for bit) when bounded.
+ * bound on every finite value (the others bit for bit) when bounded.  A float array the
+ * input leaves exact gets, for half of the inputs, a target RMS error instead: every
+ * segment's RMS error (non-finite values exact, counted as 0) within it, nothing
+ * reported missed.
  */
 #include "stm.h"
 
@@ -111,7 +114,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         stm_dtype dtype;
         uint32_t comps, flags, tuples, frames, index;
         size_t es, n;
-        double bound;
+        double bound, rms;
         uint8_t *values;
     } arr[2];
     uint32_t num_arrays = 0, a;
@@ -234,6 +237,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         b = take(&in);
         if ((arr[a].dtype == STM_DTYPE_FLOAT32 || arr[a].dtype == STM_DTYPE_FLOAT64) && (b & 1))
             arr[a].bound = pow(10.0, -(double)(b >> 1) / 8.0); /* 1 .. 1e-16 */
+        else if ((arr[a].dtype == STM_DTYPE_FLOAT32 || arr[a].dtype == STM_DTYPE_FLOAT64) &&
+                 (b & 2))
+            arr[a].rms = pow(10.0, -(double)(b >> 2) / 4.0); /* 1 .. 1e-16 */
         arr[a].n = (size_t)arr[a].frames * arr[a].tuples * arr[a].comps * arr[a].es;
         arr[a].values = (uint8_t *)malloc(arr[a].n + 1);
         FUZZ_CHECK(arr[a].values);
@@ -244,6 +250,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                                          &arr[a].index) == STM_OK);
         if (arr[a].bound > 0)
             FUZZ_CHECK(stm_encoder_set_array_bound(enc, arr[a].index, arr[a].bound, 0, 0) ==
+                       STM_OK);
+        if (arr[a].rms > 0)
+            FUZZ_CHECK(stm_encoder_set_array_target_rms(enc, arr[a].index, arr[a].rms, 0, 0) ==
                        STM_OK);
     }
     FUZZ_CHECK(stm_encoder_open_callback(enc, collect, &out) == STM_OK);
@@ -327,12 +336,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         /* Exact: bit for bit; bounded: every finite value within the bound. */
         size_t frame_bytes = (size_t)arr[a].tuples * arr[a].comps * arr[a].es, k;
         uint8_t *got = (uint8_t *)malloc((size_t)F * frame_bytes + 1);
-        FUZZ_CHECK(got);
+        double *frame_sse = (double *)calloc((size_t)F, sizeof(double)); /* RMS targets */
+        FUZZ_CHECK(got && frame_sse);
         FUZZ_CHECK(stm_decoder_read_array(dec, arr[a].index, 0, F, got) == STM_OK);
         for (t = 0; t < F; t++) {
+            double sse = 0;
             const uint8_t *want = arr[a].values + (arr[a].flags ? 0 : (size_t)t * frame_bytes);
             const uint8_t *have = got + (size_t)t * frame_bytes;
-            if (arr[a].bound == 0) {
+            if (arr[a].bound == 0 && arr[a].rms == 0) {
                 FUZZ_CHECK(memcmp(want, have, frame_bytes) == 0);
                 continue;
             }
@@ -348,7 +359,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                     memcpy(&x, want + k, 8);
                     memcpy(&y, have + k, 8);
                 }
-                if (isfinite(x)) {
+                if (isfinite(x) && arr[a].rms > 0) {
+                    sse += (y - x) * (y - x);
+                } else if (isfinite(x)) {
                     if (!(fabs(y - x) <= arr[a].bound)) {
                         fprintf(stderr, "array bound violated: %.17g -> %.17g, bound %g\n", x, y,
                                 arr[a].bound);
@@ -358,7 +371,33 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                     FUZZ_CHECK(memcmp(want + k, have + k, arr[a].es) == 0);
                 }
             }
+            frame_sse[t] = sse;
         }
+        if (arr[a].rms > 0) {
+            /* Every block's RMS error within the target: a static array's one set of
+             * values, a time-varying one's frames of each segment. */
+            stm_array_stats ast;
+            uint32_t s, segments = arr[a].flags ? 1 : stm_decoder_num_segments(dec);
+            for (s = 0; s < segments; s++) {
+                uint64_t first = 0, values;
+                uint32_t frames = 1;
+                double sum = 0;
+                if (!arr[a].flags)
+                    FUZZ_CHECK(stm_decoder_segment_info(dec, s, &first, &frames, NULL, NULL,
+                                                        NULL, NULL) == STM_OK);
+                for (t = (uint32_t)first; t < first + frames; t++)
+                    sum += frame_sse[t];
+                values = (uint64_t)frames * arr[a].tuples * arr[a].comps;
+                if (!(sqrt(sum / (double)values) <= arr[a].rms)) {
+                    fprintf(stderr, "array RMS target missed: segment %u, RMS %.17g, target %g\n",
+                            s, sqrt(sum / (double)values), arr[a].rms);
+                    abort();
+                }
+            }
+            FUZZ_CHECK(stm_decoder_array_stats(dec, arr[a].index, &ast) == STM_OK);
+            FUZZ_CHECK(ast.missed == 0);
+        }
+        free(frame_sse);
         free(got);
     }
     if (mesh_mode >= 2 && num_cells) {
