@@ -966,6 +966,10 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
         reference = range->second.second - range->second.first;
       if (st == STM_OK && isFloat && rel > 0)
         st = stm_encoder_set_array_bound(in.Encoder, a.Index, 0, rel, reference);
+      // An RMS target, unless ArrayBounds asks for this array exactly (NAME=0).
+      if (st == STM_OK && isFloat && this->ArrayRmsRel > 0 &&
+        !(own != bounds.end() && own->second == 0))
+        st = stm_encoder_set_array_target_rms(in.Encoder, a.Index, 0, this->ArrayRmsRel, reference);
       if (st != STM_OK)
       {
         vtkErrorMacro("Cannot write " << this->FileName << ": cannot store "
@@ -1127,7 +1131,8 @@ int vtkSTMWriter::Write()
   in.First.clear();
   in.Varies.clear();
   const bool rangePass = this->DetectStaticArrays || (this->ArrayRangeOfAllSteps &&
-    (this->ArrayErrorRel > 0 || (this->ArrayBounds && *this->ArrayBounds)));
+    (this->ArrayErrorRel > 0 || this->ArrayRmsRel > 0 ||
+      (this->ArrayBounds && *this->ArrayBounds)));
   for (int pass = rangePass ? 0 : 1; pass < 2 && this->GetErrorCode() == vtkErrorCode::NoError; pass++)
   {
   in.PrePass = pass == 0;
@@ -1319,6 +1324,7 @@ void vtkSTMWriter::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "DropArrays: " << this->DropArrays << "\n";
   os << indent << "DropArrayNames: " << (this->DropArrayNames ? this->DropArrayNames : "") << "\n";
   os << indent << "ArrayErrorRel: " << this->ArrayErrorRel << "\n";
+  os << indent << "ArrayRmsRel: " << this->ArrayRmsRel << "\n";
   os << indent << "ArrayBounds: " << (this->ArrayBounds ? this->ArrayBounds : "") << "\n";
   os << indent << "ArrayRangeOfAllSteps: " << this->ArrayRangeOfAllSteps << "\n";
   os << indent << "DetectStaticArrays: " << this->DetectStaticArrays << "\n";

@@ -215,6 +215,16 @@ public:
   ///@}
 
   ///@{
+  /// Float and double arrays: 0 (default) = no target; X > 0 = a target RMS error of X
+  /// times the array's range (as for ArrayErrorRel: its first step's, or the series'
+  /// with ArrayRangeOfAllSteps) on every segment, for which libstm chooses the coarsest
+  /// grid that meets it (stm_encoder_set_array_target_rms).  With ArrayErrorRel or
+  /// ArrayBounds both hold; an array ArrayBounds makes exact (NAME=0) stays exact.
+  vtkSetClampMacro(ArrayRmsRel, double, 0.0, 1.0);
+  vtkGetMacro(ArrayRmsRel, double);
+  ///@}
+
+  ///@{
   /// Per-array relative bounds overriding ArrayErrorRel, "NAME=REL,NAME=REL" (REL in
   /// [0, 1]; 0 = exact), as pvd2stm's --array-bound; naming an array that is not
   /// stored, or an integer array, fails the write.  Empty (default): none.
@@ -223,7 +233,7 @@ public:
   ///@}
 
   ///@{
-  /// Off (default): ArrayErrorRel and ArrayBounds are relative to each array's range
+  /// Off (default): ArrayErrorRel, ArrayBounds and ArrayRmsRel are relative to each array's range
   /// in the first time step.  On: the writer first reads every time step once to
   /// measure each float array's range over the whole series (finite values, every
   /// component), and the bounds are relative to that, as pvd2stm's are; the input is
@@ -315,6 +325,7 @@ protected:
   vtkTypeBool DropArrays = 0;
   char* DropArrayNames = nullptr;
   double ArrayErrorRel = 0;
+  double ArrayRmsRel = 0;
   char* ArrayBounds = nullptr;
   vtkTypeBool ArrayRangeOfAllSteps = 0;
   vtkTypeBool DetectStaticArrays = 0;

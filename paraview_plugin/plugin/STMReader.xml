@@ -203,6 +203,16 @@
         ones' range; ArrayRangeOfAllSteps takes the whole series' range instead).
         Integer arrays are always stored exactly.</Documentation>
       </DoubleVectorProperty>
+      <DoubleVectorProperty name="ArrayRmsRel" command="SetArrayRmsRel"
+                            number_of_elements="1" default_values="0">
+        <DoubleRangeDomain name="range" min="0" max="1"/>
+        <Documentation>Point and cell arrays of float or double values: 0 (default) = no
+        target; above 0 = a target RMS error of ArrayRmsRel times the array's range (as
+        for ArrayErrorRel) on every segment, libstm choosing the coarsest grid that
+        meets it (pvd2stm's --array-rms-rel).  With ArrayErrorRel or ArrayBounds both
+        hold; an array that ArrayBounds stores exactly (NAME=0) stays
+        exact.</Documentation>
+      </DoubleVectorProperty>
       <StringVectorProperty name="ArrayBounds" command="SetArrayBounds"
                             number_of_elements="1" default_values="">
         <Documentation>Per-array relative bounds that override ArrayErrorRel,
@@ -212,7 +222,7 @@
       <IntVectorProperty name="ArrayRangeOfAllSteps" command="SetArrayRangeOfAllSteps"
                          number_of_elements="1" default_values="0" panel_visibility="advanced">
         <BooleanDomain name="bool"/>
-        <Documentation>Off (default): ArrayErrorRel and ArrayBounds are relative to each
+        <Documentation>Off (default): ArrayErrorRel, ArrayBounds and ArrayRmsRel are relative to each
         array's range in the first time step.  On: every time step is read once first
         to measure each float array's range over the whole series, and the bounds are
         relative to that (as pvd2stm's); the input is read twice.</Documentation>

@@ -1942,3 +1942,65 @@ TEST_CASE("writer's DetectStaticArrays stores arrays that never change once")
     CHECK(node == firstNode); // decoded once, shared by every time step
   }
 }
+
+TEST_CASE("writer's ArrayRmsRel: every float array's RMS error within it over the file, ArrayBounds NAME=0 stays exact")
+{
+  vtkNew<FieldSheet> source;
+  vtkNew<vtkSTMWriter> writer;
+  Messages m(writer);
+  const std::string out = TempPath("fields_rms.stm");
+  std::remove(out.c_str());
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  writer->SetArrayRmsRel(1e-3);
+  writer->SetArrayBounds("stress=0");
+  INFO(m.last);
+  REQUIRE(writer->Write() == 1);
+  CHECK(m.errors == 0);
+  source->UpdateTimeStep(0);
+  const double tRange = RangeOf(source->GetOutput()->GetPointData()->GetArray("temperature"));
+  const double vRange = RangeOf(source->GetOutput()->GetPointData()->GetArray("velocity"));
+  vtkNew<vtkSTMReader> reader;
+  reader->SetFileName(out.c_str());
+  // The RMS error over every step and value, measured here (the file's segments each
+  // meet the target, so the whole file does).
+  double sse[2] = { 0, 0 }, n[2] = { 0, 0 };
+  long long stressDiffers = 0;
+  for (int step = 0; step < source->NumSteps; step++)
+  {
+    source->UpdateTimeStep(step);
+    vtkDataSet* want = source->GetOutput();
+    vtkUnstructuredGrid* got = UpdateAt(reader, step);
+    const char* names[2] = { "temperature", "velocity" };
+    for (int k = 0; k < 2; k++)
+    {
+      vtkDataArray* w = want->GetPointData()->GetArray(names[k]);
+      vtkDataArray* g = got->GetPointData()->GetArray(names[k]);
+      REQUIRE(g);
+      for (vtkIdType i = 0; i < w->GetNumberOfValues(); i++)
+      {
+        const int c = w->GetNumberOfComponents();
+        const double x = w->GetComponent(i / c, int(i % c)), y = g->GetComponent(i / c, int(i % c));
+        if (std::isfinite(x))
+        {
+          sse[k] += (y - x) * (y - x);
+        }
+        else
+        {
+          CHECK(std::memcmp(&x, &y, sizeof x) == 0);
+        }
+        n[k] += 1;
+      }
+    }
+    stressDiffers += Differences(want->GetCellData()->GetArray("stress"), got->GetCellData()->GetArray("stress"), 0);
+  }
+  const double rmsT = std::sqrt(sse[0] / n[0]), rmsV = std::sqrt(sse[1] / n[1]);
+  INFO("temperature RMS " << rmsT << " of range " << tRange << ", velocity RMS " << rmsV << " of " << vRange);
+  CHECK(rmsT <= 1e-3 * tRange);
+  CHECK(rmsV <= 1e-3 * vRange);
+  CHECK(rmsT >= 0.5e-3 * tRange); // the coarsest grid that meets it, not exact storage
+  CHECK(stressDiffers == 0);
+  vtkFieldData* fd = reader->GetOutput()->GetFieldData();
+  CHECK(fd->GetArray("STM_point_temperature_bound")->GetTuple1(0) > 0);
+  CHECK(fd->GetArray("STM_cell_stress_bound")->GetTuple1(0) == 0);
+}
