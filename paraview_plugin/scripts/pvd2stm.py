@@ -42,8 +42,8 @@ between steps, an array missing from some steps) is refused, naming it, unless
 array stored with its bound, bytes and the largest and RMS errors libstm measured,
 and the ratio counts what was stored (positions, times, cells and arrays).
 
-When the file is complete but misses a target (KG, motion, STED or the bound:
-libstm's STM_WARNING_TARGET_MISSED), pvd2stm says which, keeps the complete file and
+When the file is complete but misses a target (KG, motion, STED or the bound, or an
+array's bound or RMS target: libstm's STM_WARNING_TARGET_MISSED), pvd2stm says which, keeps the complete file and
 exits with status 3, unless --accept-miss is given (then it warns and exits 0).
 
 .stm -> .pvd reads the file with the STMReader plugin and writes one zlib-compressed
