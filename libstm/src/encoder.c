@@ -1667,7 +1667,7 @@ static stm_status report_missed(stm_encoder *enc)
         append(msg, sizeof msg, " the vertex-normal target (mean %.3g, p95 %.3g deg; "
                "targets %g, %g);", ne.mean_deg, ne.p95_deg, mean_target, p95_target);
     if (s.missed & STM_MISSED_ARRAY)
-        append(msg, sizeof msg, " an array's bound;");
+        append(msg, sizeof msg, " an array's bound or RMS target (stm info lists them);");
     append(msg, sizeof msg, " stm info lists the segments");
     return stm__fail(enc->detail, STM_WARNING_TARGET_MISSED, "%s", msg);
 }
@@ -1741,6 +1741,21 @@ stm_status stm_encoder_set_array_bound(stm_encoder *enc, uint32_t index, double 
                          "set array bounds before opening the output");
     return stm__arrays_set_bound(&enc->arrays, index, max_error, max_error_rel,
                                  reference_range, enc->detail);
+}
+
+stm_status stm_encoder_set_array_target_rms(stm_encoder *enc, uint32_t index, double rms_error,
+                                            double rms_error_rel, double reference_range)
+{
+    stm_status st;
+    if (!enc)
+        return STM_ERROR_INVALID_ARGUMENT;
+    if ((st = check_usable(enc)) != STM_OK)
+        return st;
+    if (enc->state != ENC_MESH && enc->state != ENC_NEW)
+        return stm__fail(enc->detail, STM_ERROR_BAD_STATE,
+                         "set array RMS targets before opening the output");
+    return stm__arrays_set_target_rms(&enc->arrays, index, rms_error, rms_error_rel,
+                                      reference_range, enc->detail);
 }
 
 stm_status stm_encoder_push_array(stm_encoder *enc, uint32_t index, const void *values,

@@ -46,8 +46,8 @@ from ._errors import (
     TruncatedError,
     UnsupportedError,
 )
-from ._fields import (ArrayBound, ArrayMap, ArrayReader, ArraySpec, ArrayStats, Static,
-                      static)
+from ._fields import (ArrayBound, ArrayMap, ArrayReader, ArrayRmsTarget, ArraySpec,
+                      ArrayStats, Static, static)
 from ._reader import Group, Reader, Segment, open
 from ._series import PvdSeries, read_pvd
 from ._stats import ErrorStats
@@ -80,6 +80,7 @@ __all__ = [
     "ArraySpec",
     "ArrayStats",
     "ArrayBound",
+    "ArrayRmsTarget",
     "ArrayReader",
     "ArrayMap",
     "read_pvd",

@@ -41,10 +41,10 @@ class ErrorStats:
         missed: the promises missed, as names: ``"kg"`` (``target_kg``),
             ``"motion"`` (``target_motion``), ``"bound"`` (``max_error`` /
             ``max_error_rel``), ``"sted"`` (``target_sted``, or the visual default's
-            STED), ``"array"`` (an array's bound, see :class:`pystm.ArrayStats`),
-            ``"normal"`` (``target_normal`` / ``target_normal_p95`` or the visual
-            default's, reported by the encoder only: a file's records do not hold
-            it); empty when every one was kept.
+            STED), ``"array"`` (an array's bound or RMS target, see
+            :class:`pystm.ArrayStats`), ``"normal"`` (``target_normal`` /
+            ``target_normal_p95`` or the visual default's, reported by the encoder
+            only: a file's records do not hold it); empty when every one was kept.
         missed_bits: the same as the ``STM_MISSED_*`` bits of stm.h.
         recorded: False for files before format 1.2, which record no figures (the
             others are then NaN or 0).
