@@ -575,10 +575,6 @@ static stm_status start_normal(stm_encoder *enc, int *with_normal)
     return STM_OK;
 }
 
-/* Starts the STED of a segment (*with_sted = 1) where the mesh has edges and frame 0
- * of the segment has an extent; the neighbourhoods are built once, with the first
- * segment.  Positions of a displacement segment are the reference plus the buffered
- * displacement, decoded: the decoded reference plus the decoded displacement. */
 /* Builds the STED neighbourhoods once, with the first segment (or the reference
  * frame): sted_state 1, or -1 where the mesh has no edges or they would not fit. */
 static stm_status ensure_sted(stm_encoder *enc)
@@ -604,6 +600,10 @@ static stm_status ensure_sted(stm_encoder *enc)
     return STM_OK;
 }
 
+/* Starts the STED of a segment (*with_sted = 1) where the mesh has edges and frame 0
+ * of the segment has an extent.  Positions of a displacement segment are the
+ * reference plus the buffered displacement, decoded: the decoded reference plus the
+ * decoded displacement. */
 static stm_status start_sted(stm_encoder *enc, const stm__segment_plan *plan, int displaced,
                              int *with_sted)
 {
