@@ -1728,8 +1728,9 @@ stm_status stm_encoder_add_array(stm_encoder *enc, const char *name,
                            index, enc->detail);
 }
 
-stm_status stm_encoder_set_array_bound(stm_encoder *enc, uint32_t index, double max_error,
-                                       double max_error_rel, double reference_range)
+/* An array's bound or RMS target is set on a usable encoder before its output is
+ * open; `what` names it for the message. */
+static stm_status check_before_open(stm_encoder *enc, const char *what)
 {
     stm_status st;
     if (!enc)
@@ -1737,8 +1738,17 @@ stm_status stm_encoder_set_array_bound(stm_encoder *enc, uint32_t index, double 
     if ((st = check_usable(enc)) != STM_OK)
         return st;
     if (enc->state != ENC_MESH && enc->state != ENC_NEW)
-        return stm__fail(enc->detail, STM_ERROR_BAD_STATE,
-                         "set array bounds before opening the output");
+        return stm__fail(enc->detail, STM_ERROR_BAD_STATE, "set %s before opening the output",
+                         what);
+    return STM_OK;
+}
+
+stm_status stm_encoder_set_array_bound(stm_encoder *enc, uint32_t index, double max_error,
+                                       double max_error_rel, double reference_range)
+{
+    stm_status st = check_before_open(enc, "array bounds");
+    if (st != STM_OK)
+        return st;
     return stm__arrays_set_bound(&enc->arrays, index, max_error, max_error_rel,
                                  reference_range, enc->detail);
 }
@@ -1746,14 +1756,9 @@ stm_status stm_encoder_set_array_bound(stm_encoder *enc, uint32_t index, double 
 stm_status stm_encoder_set_array_target_rms(stm_encoder *enc, uint32_t index, double rms_error,
                                             double rms_error_rel, double reference_range)
 {
-    stm_status st;
-    if (!enc)
-        return STM_ERROR_INVALID_ARGUMENT;
-    if ((st = check_usable(enc)) != STM_OK)
+    stm_status st = check_before_open(enc, "array RMS targets");
+    if (st != STM_OK)
         return st;
-    if (enc->state != ENC_MESH && enc->state != ENC_NEW)
-        return stm__fail(enc->detail, STM_ERROR_BAD_STATE,
-                         "set array RMS targets before opening the output");
     return stm__arrays_set_target_rms(&enc->arrays, index, rms_error, rms_error_rel,
                                       reference_range, enc->detail);
 }
