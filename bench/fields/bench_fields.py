@@ -151,7 +151,7 @@ def main():
         print(name, json.dumps(row), flush=True)
     # The whole series (positions, cells, times and every array) against its own
     # zlib-compressed .pvd of .vtu files: exact arrays, then every array bounded at 1e-3
-    # and 1e-5 of its range, positions at the default (KG 0.5 %) and within 1e-5 of the
+    # and 1e-5 of its range, positions at the default (the visual default) and within 1e-5 of the
     # diagonal.
     folder = os.path.join(shared, "fields/beam")
     pvd_bytes = sum(os.path.getsize(os.path.join(folder, f)) for f in os.listdir(folder)
@@ -163,7 +163,7 @@ def main():
             if rel:
                 kw["bounds"] = {k: ("rel", rel) for k in arrays}
             data = pystm.encode(points, cells, times, point_data=arrays, **kw)
-            whole.append({"arrays_rel": rel, "positions": pos.get("max_error_rel", "KG 0.5 %"),
+            whole.append({"arrays_rel": rel, "positions": pos.get("max_error_rel", "the default"),
                           "bytes": len(data), "ratio": pvd_bytes / len(data),
                           "positions_kg": data.stats.kg_percent,
                           "positions_max_error": data.stats.max_error})

@@ -59,7 +59,7 @@ def plot(ds, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 4, figsize=(21, 5))
+    fig, axes = plt.subplots(1, 4, figsize=(21, 6.2))
     for ax, key, label in zip(axes, ["kg", "sted", "normal_mean_deg", "max_error_rel"],
                               ["KG error (%)", "STED (fraction)", "mean normal error (degrees)",
                                "max error / bbox diagonal"]):
@@ -85,9 +85,11 @@ def plot(ds, path):
         ax.set_xlabel("bpvf (positions, connectivity left out)")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=7, loc="best")
+    # Below the plots, so that it hides no point (the default's star among them).
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=5, frameon=False)
     fig.suptitle(f"{ds['name']} ({ds['vertices']} vertices, {ds['frames']} frames)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.17, 1, 1))
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
