@@ -366,6 +366,8 @@ expect_ok "encode PC2" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o bone.stm
 check "encode wrote bone.stm" test -s bone.stm
 check "no temporary file of bone.stm left" bash -c '[ -z "$(ls bone.stm*.partial 2>/dev/null)" ]'
 check "encode summary line" grep -E -q '400 frames, 754 vertices, [0-9]+ bytes, [0-9.]+ bpvf' stdout.txt
+check "encode reports the vertex normals of the visual default" \
+    grep -E -q 'STED 0\.0[0-9]+ .*vertex normals [0-9.]+ deg mean' stdout.txt
 
 expect_ok "encode with every parameter flag" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" \
     -o params.stm --mode fixed --block 40 --omega 0.999 --quant-bits 12 --threads 2 \
@@ -381,11 +383,24 @@ expect_ok "info" "$STM" info bone.stm
 check "info shows the vertices" grep -E -q '^vertices: +754' stdout.txt
 check "info shows the frames" grep -E -q '^frames: +400' stdout.txt
 check "info shows bpvf" grep -E -q '^bpvf: ' stdout.txt
+check "info names the visual default" grep -E -q '^rate control: +the visual default' stdout.txt
 
 expect_ok "info --json" "$STM" info bone.stm --json
 cp stdout.txt info.json
 check "info --json is valid JSON" python3 -m json.tool info.json
 check "info --json keys and consistency" py info-json info.json 754 400 bone.stm
+check "info --json: the visual default" python3 -c "
+import json; j = json.load(open('info.json'))
+assert j['rate_control'] == 'visual' and j['params']['target_kg'] == 0, j['rate_control']"
+expect_ok "encode at --target-kg 0.5" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o kg.stm \
+    --target-kg 0.5 --quiet
+expect_ok "info --json of the KG encode" "$STM" info kg.stm --json
+check "info --json: a KG target" python3 -c "
+import json; j = json.load(open('stdout.txt'))
+assert j['rate_control'] == 'kg' and j['params']['target_kg'] == 0.5, j['rate_control']"
+expect_fail "--target-normal with --max-error is refused" 2 "refused.stm" "$STM" encode \
+    --mesh "$BONE_OBJ" "$BONE_PC2" -o refused.stm --max-error 0.01 --target-normal 1
+check "the refusal names target_normal" grep -q 'target_normal' stderr.txt
 
 expect_ok "decode to PC2" "$STM" decode bone.stm -o bone_dec.pc2
 check "decoded PC2 header" bash -c "[ \"\$(python3 '$WORK/helper.py' pc2-header bone_dec.pc2)\" = '754 0.0 1.0 400' ]"
