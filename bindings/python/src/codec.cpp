@@ -53,6 +53,21 @@ private:
     std::atomic<std::thread::id> &owner_;
 };
 
+// The pystm.OutOfMemoryError of a result that could not be allocated: its element type,
+// shape and size.
+[[noreturn]] void raise_no_memory(const char *what, const char *type,
+                                  const std::vector<py::ssize_t> &shape, double bytes)
+{
+    std::string dims;
+    for (py::ssize_t n : shape)
+        dims += (dims.empty() ? "" : ", ") + std::to_string(n);
+    char size[64];
+    snprintf(size, sizeof size, "%.3g GiB", bytes / (1024.0 * 1024.0 * 1024.0));
+    raise_status(STM_ERROR_OUT_OF_MEMORY, what,
+                 std::string("cannot allocate the ") + type + " [" + dims + "] result (" + size +
+                     ")");
+}
+
 // A new array of `shape` (float32 or float64 frames); a failed allocation becomes
 // pystm.OutOfMemoryError (a MemoryError) naming the shape and its size.
 template <class T>
@@ -68,14 +83,7 @@ py::array_t<T, py::array::c_style> new_array(const char *what, std::vector<py::s
             throw;
     } catch (const std::bad_alloc &) {
     }
-    std::string dims;
-    for (py::ssize_t n : shape)
-        dims += (dims.empty() ? "" : ", ") + std::to_string(n);
-    char size[64];
-    snprintf(size, sizeof size, "%.3g GiB", bytes / (1024.0 * 1024.0 * 1024.0));
-    raise_status(STM_ERROR_OUT_OF_MEMORY, what,
-                 std::string("cannot allocate the ") + (sizeof(T) == 8 ? "float64" : "float32") +
-                     " [" + dims + "] result (" + size + ")");
+    raise_no_memory(what, sizeof(T) == 8 ? "float64" : "float32", shape, bytes);
 }
 
 // stm_decoder_read_frames / _f64 by element type.
@@ -123,15 +131,8 @@ py::array new_typed_array(const char *what, stm_dtype d, std::vector<py::ssize_t
             throw;
     } catch (const std::bad_alloc &) {
     }
-    std::string dims;
-    for (py::ssize_t n : shape)
-        dims += (dims.empty() ? "" : ", ") + std::to_string(n);
-    char size[64];
-    snprintf(size, sizeof size, "%.3g GiB", bytes / (1024.0 * 1024.0 * 1024.0));
     const char *name = stm_dtype_name(d);
-    raise_status(STM_ERROR_OUT_OF_MEMORY, what,
-                 std::string("cannot allocate the ") + (name ? name : "array") + " [" + dims +
-                     "] result (" + size + ")");
+    raise_no_memory(what, name ? name : "array", shape, bytes);
 }
 
 // An stm_array_stats as the tuple (bytes, num_values, bound, max_error, rms_error,
