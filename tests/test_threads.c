@@ -57,10 +57,12 @@ static size_t num_tris;
 /* The configurations the threads alternate between: fixed blocks in float32 and
  * quantized, and the adaptive segmentation with 3 worker threads of its own (its
  * Algorithm 2 and group PCAs then run on threads inside each encoder). */
-#define CONFIGS 3
-static const double quant_bits[CONFIGS] = {0, 12, 0};
-static const double mode[CONFIGS] = {0, 0, 1};
-static const double inner_threads[CONFIGS] = {1, 1, 3};
+#define CONFIGS 4
+static const double quant_bits[CONFIGS] = {0, 12, 0, 0};
+static const double mode[CONFIGS] = {0, 0, 1, 2};
+static const double inner_threads[CONFIGS] = {1, 1, 3, 1};
+/* Config 3: long blocks at KG 0.5 %; decoded (order 3) by a decoder with worker
+ * threads of its own, whose groups and frames then run in parallel. */
 static bytes lone_bytes[CONFIGS];
 static float *lone_frames[CONFIGS];
 
@@ -71,7 +73,8 @@ static int encode(int config, bytes *out)
     out->size = 0;
     if (stm_encoder_create(&enc, NULL) != STM_OK)
         return 0;
-    ok = stm_encoder_set_param(enc, STM_PARAM_MODE, mode[config]) == STM_OK &&
+    ok = (config != 3 || stm_encoder_set_param(enc, STM_PARAM_TARGET_KG, 0.5) == STM_OK) &&
+         stm_encoder_set_param(enc, STM_PARAM_MODE, mode[config]) == STM_OK &&
          stm_encoder_set_param(enc, STM_PARAM_THREADS, inner_threads[config]) == STM_OK &&
          stm_encoder_set_param(enc, STM_PARAM_GAMMA_INIT, 12) == STM_OK &&
          stm_encoder_set_param(enc, STM_PARAM_GAMMA_MAX, 16) == STM_OK &&
@@ -96,9 +99,12 @@ static int decode(const bytes *in, int order, float *frames)
     int ok, i;
     if (stm_decoder_create(&dec, NULL) != STM_OK)
         return 0;
-    ok = stm_decoder_open_memory(dec, in->data, in->size) == STM_OK &&
+    ok = (order < 3 || stm_decoder_set_threads(dec, 3) == STM_OK) &&
+         stm_decoder_open_memory(dec, in->data, in->size) == STM_OK &&
          stm_decoder_num_frames(dec) == FRAMES;
-    for (i = 0; ok && i < FRAMES; i++) {
+    if (ok && order >= 3) /* one batch: the frames reconstruct in parallel */
+        ok = stm_decoder_read_frames(dec, 0, FRAMES, frames) == STM_OK;
+    for (i = 0; ok && order < 3 && i < FRAMES; i++) {
         int t = order == 0 ? i : order == 1 ? FRAMES - 1 - i : (i * 7 + order) % FRAMES;
         ok = stm_decoder_read_frame(dec, (uint64_t)t, frames + ff * t) == STM_OK;
     }
@@ -127,7 +133,7 @@ static void *work(void *arg)
         int config = (j->id + r) % CONFIGS;
         size_t i;
         /* Decode the lone encoding: bitwise equal to the lone decoding. */
-        if (!decode(&lone_bytes[config], (j->id + r) % 3, frames) ||
+        if (!decode(&lone_bytes[config], (j->id + r) % 4, frames) ||
             memcmp(frames, lone_frames[config], n * sizeof(float)) != 0) {
             fprintf(stderr, "thread %d round %d: decoded frames differ\n", j->id, r);
             j->failures++;

@@ -234,6 +234,126 @@ TEST_CASE("codec 3 frames read alone equal frames read in a batch", "[traj]")
     }
 }
 
+TEST_CASE("the decoder's thread count changes no bit of any frame", "[traj][threads]")
+{
+    // Several segments and groups (the groups decode in parallel), with and without
+    // the error-bounded mode's corrections (applied after the parallel reconstruction),
+    // read whole, in batches crossing segments and frame by frame.
+    const Animation a = stmtest::load_dataset("samba", 80);
+    for (double bound : {0.0, 0.002}) {
+        auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, 3},
+                                         {STM_PARAM_MODE, 2},
+                                         {STM_PARAM_LONG_BLOCK_FRAMES, 30},
+                                         {STM_PARAM_TARGET_KG, 0.5},
+                                         {STM_PARAM_MAX_ERROR, bound}});
+        const auto serial = stmtest::decode_all(bytes);
+        for (uint32_t threads : {2u, 3u, 8u}) {
+            stm_decoder *dec;
+            REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+            REQUIRE(stm_decoder_set_threads(dec, threads) == STM_OK);
+            REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+            uint32_t groups = 0;
+            REQUIRE(stm_decoder_segment_info(dec, 1, nullptr, nullptr, nullptr, nullptr,
+                                             nullptr, &groups) == STM_OK);
+            REQUIRE(groups > 1);
+            std::vector<float> all(serial.size());
+            REQUIRE(stm_decoder_read_frames(dec, 0, a.num_frames, all.data()) == STM_OK);
+            REQUIRE(all == serial);
+            const size_t fv = 3 * (size_t)a.num_vertices;
+            std::vector<float> batch(7 * fv);
+            for (uint64_t f = 0; f + 7 <= a.num_frames; f += 11) {
+                REQUIRE(stm_decoder_read_frames(dec, f, 7, batch.data()) == STM_OK);
+                REQUIRE(std::equal(batch.begin(), batch.end(),
+                                   serial.begin() + (ptrdiff_t)(f * fv)));
+            }
+            stm_decoder_free(dec);
+        }
+    }
+}
+
+TEST_CASE("a damaged group fails alike on one thread and on several", "[traj][threads]")
+{
+    const Animation a = stmtest::load_dataset("samba", 30);
+    auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, 3}, {STM_PARAM_TARGET_KG, 0.5}});
+    // Flip bytes inside the segment's payload (the chunk CRC is fixed afterwards by
+    // nothing: the decoder must see the damage as a CRC failure or as corrupt data in
+    // both cases, never a crash, and report the same status).
+    stm_decoder *probe;
+    REQUIRE(stm_decoder_create(&probe, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_open_memory(probe, bytes.data(), bytes.size()) == STM_OK);
+    const uint64_t conn = stm_decoder_connectivity_bytes(probe);
+    stm_decoder_free(probe);
+    for (size_t at : {conn + 200, conn + 2000, bytes.size() / 2, bytes.size() - 300}) {
+        auto bad = bytes;
+        bad[at] ^= 0x5A;
+        stm_status got[2];
+        for (int t = 0; t < 2; t++) {
+            stm_decoder *dec;
+            REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+            REQUIRE(stm_decoder_set_threads(dec, t ? 2 : 1) == STM_OK);
+            std::vector<float> out(3 * (size_t)a.num_vertices * a.num_frames);
+            got[t] = stm_decoder_open_memory(dec, bad.data(), bad.size());
+            if (got[t] == STM_OK)
+                got[t] = stm_decoder_read_frames(dec, 0, a.num_frames, out.data());
+            stm_decoder_free(dec);
+        }
+        REQUIRE(got[0] == got[1]);
+    }
+    stm_decoder *dec;
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_set_threads(dec, 0) == STM_ERROR_INVALID_ARGUMENT);
+    REQUIRE(stm_decoder_set_threads(nullptr, 2) == STM_ERROR_INVALID_ARGUMENT);
+    stm_decoder_free(dec);
+}
+
+TEST_CASE("the reconstruction is the stated sum, bit for bit, at every group size",
+          "[traj][reconstruct]")
+{
+    // traj.h: mean + c_0 w_0 + c_1 w_1 + ... in increasing j, each product rounded to
+    // float32 before its addition.  Sizes cover the vector blocks (16 and 8 lanes) and
+    // every tail; values of mixed magnitudes make any reordering visible.
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> u(-1.f, 1.f);
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    for (uint32_t nv : {1u, 7u, 8u, 9u, 15u, 16u, 17u, 23u, 24u, 25u, 100u, 1031u}) {
+        for (uint32_t k : {0u, 1u, 5u, 33u}) {
+            if (k > nv)
+                continue;
+            const uint32_t tau = 3;
+            stm__traj_group g;
+            REQUIRE(stm__traj_group_alloc(&mem, &g, nv, tau, k) == STM_OK);
+            for (uint32_t i = 0; i < 3 * tau; i++)
+                g.mean[i] = u(rng) * 100.f;
+            for (uint32_t i = 0; i < 3 * tau * k; i++)
+                g.basis[i] = u(rng) * (i % 3 ? 1e-3f : 1.f);
+            for (uint32_t i = 0; i < k * nv; i++)
+                g.coeff[i] = u(rng) * (i % 5 ? 10.f : 1e4f);
+            std::vector<uint32_t> verts(nv);
+            for (uint32_t v = 0; v < nv; v++)
+                verts[v] = 2 * (nv - 1 - v) + 1; // scattered, reversed
+            std::vector<float> plain(3 * (size_t)nv), scattered(6 * (size_t)nv, -7.f);
+            for (uint32_t t = 0; t < tau; t++) {
+                stm__traj_reconstruct(&g, t, nullptr, plain.data());
+                stm__traj_reconstruct(&g, t, verts.data(), scattered.data());
+                for (uint32_t v = 0; v < nv; v++)
+                    for (uint32_t ax = 0; ax < 3; ax++) {
+                        volatile float sum = g.mean[3 * t + ax];
+                        for (uint32_t j = 0; j < k; j++) {
+                            volatile float prod =
+                                g.coeff[(size_t)j * nv + v] * g.basis[(size_t)(3 * t + ax) * k + j];
+                            sum = sum + prod;
+                        }
+                        REQUIRE(plain[3 * (size_t)v + ax] == sum);
+                        REQUIRE(scattered[3 * (size_t)verts[v] + ax] == sum);
+                        REQUIRE(scattered[3 * (size_t)(verts[v] - 1) + ax] == -7.f);
+                    }
+            }
+            stm__traj_group_free(&mem, &g);
+        }
+    }
+}
+
 TEST_CASE("threads and batch sizes do not change a codec 3 file", "[traj]")
 {
     const Animation a = stmtest::load_dataset("samba", 40);

@@ -776,6 +776,19 @@ STM_API stm_status stm_decoder_create(stm_decoder **out, const stm_allocator *al
 STM_API void stm_decoder_free(stm_decoder *dec);
 
 /**
+ * Worker threads the decoder may use (the calling thread included); 1, the default,
+ * does everything in the calling thread.  With more, the trajectory codec decodes the
+ * vertex groups of a segment in parallel (each group is its own range-coded stream)
+ * and a stm_decoder_read_frames() call of several frames reconstructs them in
+ * parallel.  The frames do not depend on it: every coordinate is computed by the same
+ * operations in the same order (bit for bit, on every thread count).  With more than
+ * 1, the allocator hooks are called from the worker threads too (they must be
+ * thread-safe; malloc is).  May be called at any time, also between reads.  Returns
+ * STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL decoder or 0 threads.  (0.7.0)
+ */
+STM_API stm_status stm_decoder_set_threads(stm_decoder *dec, uint32_t threads);
+
+/**
  * Open a `.stm` file, closing the stream open before.  The file stays open until free
  * or the next open.
  * Returns STM_OK (also for a file cut short after its connectivity: see

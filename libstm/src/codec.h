@@ -73,6 +73,7 @@ typedef struct stm__decoder_env {
     const stm__mem *mem;
     uint32_t num_vertices;
     const stm__cells *cells;       /* decoded before decode_segment if needs_cells */
+    uint32_t threads;              /* stm_decoder_set_threads(), at least 1 */
 } stm__decoder_env;
 
 /* Every codec's decoder starts with this. */

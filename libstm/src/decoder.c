@@ -50,6 +50,7 @@ struct stm_decoder {
     /* One payload decoder per codec met, created on first use, and the segment the
      * decoded one holds. */
     stm__decoder_env env;
+    uint32_t threads;                /* stm_decoder_set_threads(), kept across opens */
     stm__payload_decoder *codecs[MAX_CODEC_ID + 1];
     int64_t decoded;                 /* segment index, -1 if none */
     stm__payload_decoder *decoded_by;
@@ -95,7 +96,21 @@ stm_status stm_decoder_create(stm_decoder **out, const stm_allocator *allocator)
     stm__buf_init(&dec->avar, &dec->mem);
     stm__buf_init(&dec->asta_body, &dec->mem);
     dec->avar_segment = -1;
+    dec->threads = 1;
+    dec->env.threads = 1;
     *out = dec;
+    return STM_OK;
+}
+
+stm_status stm_decoder_set_threads(stm_decoder *dec, uint32_t threads)
+{
+    if (!dec)
+        return STM_ERROR_INVALID_ARGUMENT;
+    if (threads == 0)
+        return stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT,
+                         "the decoder needs at least 1 thread");
+    dec->threads = threads;
+    dec->env.threads = threads; /* the payload decoders read it through env */
     return STM_OK;
 }
 
@@ -409,6 +424,7 @@ static stm_status open_stream(stm_decoder *dec)
     dec->env.mem = &dec->mem;
     dec->env.num_vertices = dec->header.num_vertices;
     dec->env.cells = &dec->cells;
+    dec->env.threads = dec->threads;
     dec->is_open = 1;
     return STM_OK;
 }

@@ -47,12 +47,13 @@ stm_status stm__traj_group_alloc(const stm__mem *mem, stm__traj_group *g, uint32
                                  uint32_t tau, uint32_t k);
 void stm__traj_group_free(const stm__mem *mem, stm__traj_group *g);
 
-/* Writes frame t of the group into rows (3 V_g floats, vertex-major xyz).  `scratch`
- * holds at least 3 * STM__TRAJ_CHUNK floats.  Every caller uses this function, so a
- * frame decoded alone, in a batch or by the encoder is bitwise the same. */
-#define STM__TRAJ_CHUNK 1024
-void stm__traj_reconstruct(const stm__traj_group *g, uint32_t t, float *rows,
-                           float *scratch);
+/* Writes frame t of the group: vertex v's xyz to frame + 3 * verts[v], or, with
+ * verts NULL, to frame + 3 v (vertex-major xyz).  Every caller uses this function, so a
+ * frame decoded alone, in a batch, on another thread or by the encoder is bitwise the
+ * same: each coordinate is the sum above in its stated order, whatever the vector
+ * width. */
+void stm__traj_reconstruct(const stm__traj_group *g, uint32_t t, const uint32_t *verts,
+                           float *frame);
 
 /* ---- the traversal and prediction (traj_predict.c) ---- */
 

@@ -5,6 +5,7 @@
  */
 #include "codec.h"
 #include "groups.h"
+#include "parallel.h"
 #include "coding/zlib_codec.h"
 #include "traj/traj.h"
 
@@ -361,7 +362,6 @@ typedef struct traj_decoder {
     stm__buf corr_bytes;             /* the correction block, owned */
     stm__traj_corr_chunk corr_chunk; /* the decoded chunk's nonzero corrections */
     int64_t corr_cached;             /* chunk in corr_chunk, -1 if none */
-    float *scratch;                  /* 3 STM__TRAJ_CHUNK */
     /* The mesh structures of the prediction, built on first use; the traversal of
      * every vertex (one-group segments) is kept across segments. */
     int mesh_ready;
@@ -386,10 +386,8 @@ static void traj_drop(traj_decoder *d)
     d->corr_cached = -1;
 }
 
-/* The traversal of a group (verts NULL: every vertex, kept across segments), building
- * the mesh structures on first use. */
-static stm_status traversal_of(traj_decoder *d, const uint32_t *verts, uint32_t n,
-                               stm__traversal *own, const stm__traversal **out)
+/* The mesh structures of the prediction, built on first use. */
+static stm_status ensure_mesh(traj_decoder *d)
 {
     const stm__decoder_env *env = d->base.env;
     const stm__mem *mem = env->mem;
@@ -406,6 +404,19 @@ static stm_status traversal_of(traj_decoder *d, const uint32_t *verts, uint32_t 
         }
         d->mesh_ready = 1;
     }
+    return STM_OK;
+}
+
+/* The traversal of a group (verts NULL: every vertex, kept across segments), building
+ * the mesh structures on first use.  With verts, only `own` is written (the mesh
+ * structures must exist: ensure_mesh), so that groups may run on several threads. */
+static stm_status traversal_of(traj_decoder *d, const uint32_t *verts, uint32_t n,
+                               stm__traversal *own, const stm__traversal **out)
+{
+    const stm__mem *mem = d->base.env->mem;
+    stm_status st = ensure_mesh(d);
+    if (st != STM_OK)
+        return st;
     if (!verts) {
         if (!d->trav_all_ready) {
             uint32_t *all = (uint32_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint32_t));
@@ -454,6 +465,122 @@ static stm_status check_segment(const traj_decoder *d, const stm__segment *seg, 
     return STM_OK;
 }
 
+/* Group g of the segment from the cursor (at the group's first byte) into
+ * d->groups[g].  Writes only d->groups[g] once the mesh structures exist (G > 1), so
+ * that groups may be decoded on several threads. */
+static stm_status decode_group(traj_decoder *d, const stm__segment *seg, uint32_t g,
+                               stm__cursor *c, char *detail)
+{
+    const stm__mem *mem = d->base.env->mem;
+    const uint32_t G = seg->num_groups, nv = seg->groups[g].num_vertices;
+    stm__traversal own;
+    const stm__traversal *trav;
+    stm__traj_codes codes;
+    stm_status st;
+    memset(&own, 0, sizeof(own));
+    st = traversal_of(d, G > 1 ? d->scatter.vertices + d->scatter.start[g] : NULL, nv, &own,
+                      &trav);
+    if (st != STM_OK)
+        return stm__fail(detail, st, "out of memory (traversal)");
+    st = stm__traj_read_group(mem, c, nv, seg->num_frames, seg->groups[g].components, trav,
+                              &codes, detail);
+    if (G > 1)
+        stm__traversal_free(mem, &own);
+    if (st != STM_OK)
+        return st;
+    st = stm__traj_codes_dequantize(mem, &codes, &d->groups[g]);
+    stm__traj_codes_free(mem, &codes);
+    if (st != STM_OK)
+        stm__fail(detail, st, "out of memory (segment %u)", seg->index);
+    return st;
+}
+
+/* Skips one group's bytes (docs/format.md, codec 3 payload: u32 k, f32 step, f32
+ * mean step, u8[4] mean orders, f32[k] basis steps, u8[k] orders, u8[k] predictors,
+ * u64 stream size, the stream); 0 if they are not all there.  Only finds where each
+ * group starts: decode_group checks what the bytes say. */
+static int skip_group(stm__cursor *c, uint32_t k)
+{
+    uint64_t size;
+    if (!stm__take(c, 4 + 12 + 6 * (size_t)k))
+        return 0;
+    size = stm__take_u64(c);
+    if (c->bad || size > c->left)
+        return 0;
+    stm__take(c, (size_t)size);
+    return !c->bad;
+}
+
+typedef struct group_job {
+    traj_decoder *d;
+    const stm__segment *seg;
+    stm__cursor *at;  /* each group's bytes */
+    char *details;    /* STM__DETAIL_SIZE per group */
+} group_job;
+
+static stm_status group_task(void *ctx, uint32_t g)
+{
+    group_job *job = (group_job *)ctx;
+    stm__cursor c = job->at[g];
+    stm_status st = decode_group(job->d, job->seg, g, &c, job->details + (size_t)g * STM__DETAIL_SIZE);
+    if (st == STM_OK && c.left != 0) /* a group shorter than its own stream size said */
+        st = stm__fail(job->details + (size_t)g * STM__DETAIL_SIZE, STM_ERROR_CORRUPT,
+                       "segment %u: group %u is inconsistent", job->seg->index, g);
+    return st;
+}
+
+/* The groups of a segment on env->threads threads: each group is a range-coded stream
+ * of its own, preceded by its byte count, so a scan of the headers finds where each
+ * starts.  Where the scan fails the groups are decoded in order, which reports the
+ * first damage as the serial decoder does. */
+static stm_status decode_groups_parallel(traj_decoder *d, const stm__segment *seg,
+                                         stm__cursor *c, char *detail)
+{
+    const stm__mem *mem = d->base.env->mem;
+    const uint32_t G = seg->num_groups;
+    stm__cursor scan = *c;
+    group_job job;
+    uint32_t g;
+    stm_status st;
+    job.at = (stm__cursor *)stm__alloc_array(mem, G, sizeof(stm__cursor));
+    job.details = (char *)stm__calloc_array(mem, G, STM__DETAIL_SIZE);
+    if (!job.at || !job.details) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
+        goto done;
+    }
+    for (g = 0; g < G; g++) {
+        const uint8_t *start = scan.p;
+        if (!skip_group(&scan, seg->groups[g].components))
+            break;
+        job.at[g].p = start;
+        job.at[g].left = (size_t)(scan.p - start);
+        job.at[g].bad = 0;
+    }
+    if (g < G || (st = ensure_mesh(d)) != STM_OK) {
+        /* Damaged (or no memory for the mesh): the serial path says what. */
+        for (g = 0, st = STM_OK; g < G && st == STM_OK; g++)
+            st = decode_group(d, seg, g, c, detail);
+        goto done;
+    }
+    job.d = d;
+    job.seg = seg;
+    st = stm__parallel_for(d->base.env->threads, G, group_task, &job);
+    if (st != STM_OK) {
+        for (g = 0; g < G && job.details[(size_t)g * STM__DETAIL_SIZE] == 0; g++)
+            ;
+        if (g < G)
+            memcpy(detail, job.details + (size_t)g * STM__DETAIL_SIZE, STM__DETAIL_SIZE);
+        else
+            stm__fail(detail, st, "segment %u: a group does not decode", seg->index);
+    } else {
+        *c = scan;
+    }
+done:
+    stm__free(mem, job.at);
+    stm__free(mem, job.details);
+    return st;
+}
+
 /* Parses and dequantizes every group of the segment (traj.h, docs/format.md), and
  * indexes its correction block. */
 static stm_status traj_decode_segment(stm__payload_decoder *base, const stm__segment *seg,
@@ -469,9 +596,7 @@ static stm_status traj_decode_segment(stm__payload_decoder *base, const stm__seg
     if ((st = check_segment(d, seg, detail)) != STM_OK)
         return st;
     d->groups = (stm__traj_group *)stm__calloc_array(mem, G, sizeof(stm__traj_group));
-    if (!d->scratch)
-        d->scratch = (float *)stm__alloc_array(mem, 3 * STM__TRAJ_CHUNK, sizeof(float));
-    if (!d->groups || !d->scratch ||
+    if (!d->groups ||
         (G > 1 && stm__group_scatter_init(mem, &d->scatter, V, G, seg->labels) != STM_OK)) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
         goto done;
@@ -487,29 +612,11 @@ static stm_status traj_decode_segment(stm__payload_decoder *base, const stm__seg
                        seg->index);
         goto done;
     }
-    for (g = 0; g < G && st == STM_OK; g++) {
-        uint32_t nv = seg->groups[g].num_vertices;
-        stm__traversal own;
-        const stm__traversal *trav;
-        stm__traj_codes codes;
-        memset(&own, 0, sizeof(own));
-        st = traversal_of(d, G > 1 ? d->scatter.vertices + d->scatter.start[g] : NULL, nv,
-                          &own, &trav);
-        if (st != STM_OK) {
-            stm__fail(detail, st, "out of memory (traversal)");
-            break;
-        }
-        st = stm__traj_read_group(mem, &c, nv, tau, seg->groups[g].components, trav, &codes,
-                                  detail);
-        if (G > 1)
-            stm__traversal_free(mem, &own);
-        if (st != STM_OK)
-            break;
-        st = stm__traj_codes_dequantize(mem, &codes, &d->groups[g]);
-        stm__traj_codes_free(mem, &codes);
-        if (st != STM_OK)
-            stm__fail(detail, st, "out of memory (segment %u)", seg->index);
-    }
+    if (base->env->threads > 1 && G > 1)
+        st = decode_groups_parallel(d, seg, &c, detail);
+    else
+        for (g = 0; g < G && st == STM_OK; g++)
+            st = decode_group(d, seg, g, &c, detail);
     if (st == STM_OK && flags & 1) {
         /* Keep the correction bytes: the segment's body is reused by the next read. */
         d->corr_bytes.size = 0;
@@ -534,18 +641,19 @@ done:
     return st;
 }
 
-/* Frame t of the kept segment, corrections applied. */
-static stm_status read_frame(traj_decoder *d, uint32_t t, float *f, char *detail)
+/* Frame t of the kept segment before its corrections. */
+static void reconstruct(const traj_decoder *d, uint32_t t, float *f)
 {
     uint32_t G = d->num_groups, g;
-    for (g = 0; g < G; g++) {
-        if (G == 1) {
-            stm__traj_reconstruct(&d->groups[g], t, f, d->scratch);
-            continue;
-        }
-        stm__traj_reconstruct(&d->groups[g], t, d->scatter.row, d->scratch);
-        stm__group_scatter_rows(&d->scatter, g, f);
-    }
+    for (g = 0; g < G; g++)
+        stm__traj_reconstruct(&d->groups[g], t,
+                              G > 1 ? d->scatter.vertices + d->scatter.start[g] : NULL, f);
+}
+
+/* The corrections of frame t (the error-bounded mode), decoding their chunk when it is
+ * not the cached one. */
+static stm_status correct_frame(traj_decoder *d, uint32_t t, float *f, char *detail)
+{
     if (d->corr.present) {
         uint32_t chunk = t / d->corr.chunk_frames, local, e;
         const stm__traj_corr_chunk *cc = &d->corr_chunk;
@@ -565,14 +673,46 @@ static stm_status read_frame(traj_decoder *d, uint32_t t, float *f, char *detail
     return STM_OK;
 }
 
+typedef struct frames_job {
+    const traj_decoder *d;
+    uint32_t t0;
+    float *xyz;
+    size_t frame_floats;
+} frames_job;
+
+static stm_status frame_task(void *ctx, uint32_t i)
+{
+    const frames_job *job = (const frames_job *)ctx;
+    reconstruct(job->d, job->t0 + i, job->xyz + i * job->frame_floats);
+    return STM_OK;
+}
+
 static stm_status traj_read_frames(stm__payload_decoder *base, uint32_t t0, uint32_t count,
                                    float *xyz, char *detail)
 {
     traj_decoder *d = (traj_decoder *)base;
     size_t frame_floats = 3 * (size_t)base->env->num_vertices;
     uint32_t i;
+    if (base->env->threads > 1 && count > 1) {
+        /* Frames on several threads (each writes its own frame, from the kept
+         * segment, read only); the corrections, which cache a decoded chunk, after. */
+        frames_job job;
+        job.d = d;
+        job.t0 = t0;
+        job.xyz = xyz;
+        job.frame_floats = frame_floats;
+        stm__parallel_for(base->env->threads, count, frame_task, &job);
+        for (i = 0; i < count; i++) {
+            stm_status st = correct_frame(d, t0 + i, xyz + i * frame_floats, detail);
+            if (st != STM_OK)
+                return st;
+        }
+        return STM_OK;
+    }
     for (i = 0; i < count; i++) {
-        stm_status st = read_frame(d, t0 + i, xyz + i * frame_floats, detail);
+        stm_status st;
+        reconstruct(d, t0 + i, xyz + i * frame_floats);
+        st = correct_frame(d, t0 + i, xyz + i * frame_floats, detail);
         if (st != STM_OK)
             return st;
     }
@@ -595,7 +735,6 @@ static void traj_decoder_free(stm__payload_decoder *base)
         stm__traversal_free(mem, &d->trav_all);
     stm__buf_free(&d->corr_bytes);
     stm__traj_corr_chunk_free(mem, &d->corr_chunk);
-    stm__free(mem, d->scratch);
     stm__free(mem, d);
 }
 

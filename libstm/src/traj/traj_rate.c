@@ -78,20 +78,9 @@ static stm_status evaluate(seg_work *w, uint32_t threads, double *sse, char *det
  * frame-major) with the decoder's own reconstruction. */
 static stm_status decode_codes(seg_work *w, float *out, char *detail)
 {
-    uint32_t g, t, v;
+    uint32_t g, t;
     size_t fv = 3 * (size_t)w->view->num_vertices;
-    float *scratch = (float *)stm__alloc_array(w->mem, 3 * STM__TRAJ_CHUNK, sizeof(float));
-    float *rows = NULL;
     stm_status st = STM_OK;
-    uint32_t largest = 0;
-    for (g = 0; g < w->G; g++)
-        if (w->fits[g].nv > largest)
-            largest = w->fits[g].nv;
-    rows = (float *)stm__alloc_array(w->mem, 3 * (size_t)largest, sizeof(float));
-    if (!scratch || !rows) {
-        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3)");
-        goto done;
-    }
     for (g = 0; g < w->G && st == STM_OK; g++) {
         stm__traj_group dg;
         const stm__traj_group_fit *f = &w->fits[g];
@@ -100,21 +89,10 @@ static stm_status decode_codes(seg_work *w, float *out, char *detail)
             stm__fail(detail, st, "out of memory (codec 3)");
             break;
         }
-        for (t = 0; t < f->tau; t++) {
-            float *fr = out + (size_t)t * fv;
-            stm__traj_reconstruct(&dg, t, rows, scratch);
-            if (w->G == 1) {
-                memcpy(fr, rows, 3 * (size_t)f->nv * sizeof(float));
-                continue;
-            }
-            for (v = 0; v < f->nv; v++)
-                memcpy(fr + 3 * (size_t)f->verts[v], rows + 3 * (size_t)v, 3 * sizeof(float));
-        }
+        for (t = 0; t < f->tau; t++)
+            stm__traj_reconstruct(&dg, t, w->G > 1 ? f->verts : NULL, out + (size_t)t * fv);
         stm__traj_group_free(w->mem, &dg);
     }
-done:
-    stm__free(w->mem, scratch);
-    stm__free(w->mem, rows);
     return st;
 }
 

@@ -1,57 +1,196 @@
 /*
  * traj_reconstruct.c - codec 3's reconstruction of one frame of one vertex group
  * (traj.h).  The decoder and the encoder's error-bounded mode both call it, so the
- * floats the encoder corrects are the floats every decoder produces: the sum runs in
- * increasing component order, in float32, without contraction into fused
- * multiply-adds (-ffp-contract=off, libstm/CMakeLists.txt), one element at a time;
- * vectorising across vertices does not change any element's operations.
+ * floats the encoder corrects are the floats every decoder produces.
  *
- * Work is V_g x 3 x k multiply-adds per frame, in chunks of STM__TRAJ_CHUNK vertices
- * so that the planar accumulators and the coefficient rows stay in cache.
+ * Fixed summation order: every coordinate is mean + c_0 w_0 + c_1 w_1 + ... summed in
+ * increasing component order, in float32, each product rounded before its addition
+ * (no fused multiply-adds: -ffp-contract=off for the whole library,
+ * libstm/CMakeLists.txt).  The kernel vectorises across vertices only: STM__RECON_LANES
+ * vertices' accumulators stay in registers while the k components stream past, which
+ * changes no element's sequence of operations, so any vector width (SSE2, AVX2, none)
+ * gives the same bits.  Issue 18: the sum is never reordered, split or handed to BLAS.
+ *
+ * Work is V_g x 3 x k multiply-adds per frame.  The coefficient rows are read once per
+ * block of lanes (coeff[j * V_g + v]: the lanes of one component are contiguous); the
+ * accumulators are written once, straight to the caller's frame (vertex-major xyz, at
+ * the group's vertex ids when the segment has several groups).
  */
 #include "traj/traj.h"
 
-static void accumulate(const float *restrict coeff, size_t stride, uint32_t k,
-                       const float *restrict bx, const float *restrict by,
-                       const float *restrict bz, uint32_t count, float *restrict x,
-                       float *restrict y, float *restrict z)
+/* Vertices per register block: 8 floats per axis, 24 accumulators (6 SSE or 3 AVX
+ * registers). */
+#define STM__RECON_LANES 8
+
+/* One block of exactly STM__RECON_LANES vertices. */
+#if defined(__GNUC__) || defined(__clang__)
+/* GCC and Clang vector extensions: two 4-float vectors per axis, in registers for the
+ * whole loop over components; element i of a vector is lane i's own sum. */
+typedef float stm__v4 __attribute__((vector_size(16)));
+
+static stm__v4 load4(const float *p)
 {
-    uint32_t j, v;
+    stm__v4 v;
+    memcpy(&v, p, sizeof(v));
+    return v;
+}
+
+static void block_full(const float *restrict coeff, size_t stride, uint32_t k,
+                       const float *restrict bx, const float *restrict by,
+                       const float *restrict bz, float mx, float my, float mz,
+                       float *restrict out /* 3 * STM__RECON_LANES, planar */)
+{
+    stm__v4 x0 = {mx, mx, mx, mx}, x1 = x0, y0 = {my, my, my, my}, y1 = y0,
+            z0 = {mz, mz, mz, mz}, z1 = z0;
+    uint32_t j;
+    for (j = 0; j < k; j++) {
+        const float *c = coeff + (size_t)j * stride;
+        const stm__v4 c0 = load4(c), c1 = load4(c + 4);
+        const stm__v4 wx = {bx[j], bx[j], bx[j], bx[j]}, wy = {by[j], by[j], by[j], by[j]},
+                      wz = {bz[j], bz[j], bz[j], bz[j]};
+        x0 += c0 * wx;
+        x1 += c1 * wx;
+        y0 += c0 * wy;
+        y1 += c1 * wy;
+        z0 += c0 * wz;
+        z1 += c1 * wz;
+    }
+    memcpy(out, &x0, sizeof(x0));
+    memcpy(out + 4, &x1, sizeof(x1));
+    memcpy(out + 8, &y0, sizeof(y0));
+    memcpy(out + 12, &y1, sizeof(y1));
+    memcpy(out + 16, &z0, sizeof(z0));
+    memcpy(out + 20, &z1, sizeof(z1));
+}
+#else
+static void block_full(const float *restrict coeff, size_t stride, uint32_t k,
+                       const float *restrict bx, const float *restrict by,
+                       const float *restrict bz, float mx, float my, float mz,
+                       float *restrict out /* 3 * STM__RECON_LANES, planar */)
+{
+    float x[STM__RECON_LANES], y[STM__RECON_LANES], z[STM__RECON_LANES];
+    uint32_t i, j;
+    for (i = 0; i < STM__RECON_LANES; i++) {
+        x[i] = mx;
+        y[i] = my;
+        z[i] = mz;
+    }
     for (j = 0; j < k; j++) {
         const float *restrict c = coeff + (size_t)j * stride;
         const float wx = bx[j], wy = by[j], wz = bz[j];
-        for (v = 0; v < count; v++) {
-            const float cv = c[v];
-            x[v] += cv * wx;
-            y[v] += cv * wy;
-            z[v] += cv * wz;
+        for (i = 0; i < STM__RECON_LANES; i++) {
+            x[i] += c[i] * wx;
+            y[i] += c[i] * wy;
+            z[i] += c[i] * wz;
         }
+    }
+    for (i = 0; i < STM__RECON_LANES; i++) {
+        out[i] = x[i];
+        out[STM__RECON_LANES + i] = y[i];
+        out[2 * STM__RECON_LANES + i] = z[i];
+    }
+}
+#endif
+
+#if (defined(__x86_64__) || defined(__i386__)) && (defined(__GNUC__) || defined(__clang__))
+#define STM__RECON_AVX2 1
+/* With AVX2 (chosen at run time, stm__traj_reconstruct): 2 * STM__RECON_LANES
+ * vertices, two 8-float vectors per axis.  The target attribute enables no FMA, and
+ * -ffp-contract=off would forbid contraction anyway: the same operations as
+ * block_full, twice as many lanes. */
+__attribute__((target("avx2"))) static void
+block_avx2(const float *restrict coeff, size_t stride, uint32_t k, const float *restrict bx,
+           const float *restrict by, const float *restrict bz, float mx, float my, float mz,
+           float *restrict out /* 6 * STM__RECON_LANES, planar */)
+{
+    typedef float v8 __attribute__((vector_size(32)));
+    v8 x0 = {mx, mx, mx, mx, mx, mx, mx, mx}, x1 = x0,
+       y0 = {my, my, my, my, my, my, my, my}, y1 = y0,
+       z0 = {mz, mz, mz, mz, mz, mz, mz, mz}, z1 = z0;
+    uint32_t j;
+    for (j = 0; j < k; j++) {
+        const float *c = coeff + (size_t)j * stride;
+        v8 c0, c1, wx, wy, wz;
+        memcpy(&c0, c, sizeof(c0));
+        memcpy(&c1, c + 8, sizeof(c1));
+        wx = (v8){bx[j], bx[j], bx[j], bx[j], bx[j], bx[j], bx[j], bx[j]};
+        wy = (v8){by[j], by[j], by[j], by[j], by[j], by[j], by[j], by[j]};
+        wz = (v8){bz[j], bz[j], bz[j], bz[j], bz[j], bz[j], bz[j], bz[j]};
+        x0 += c0 * wx;
+        x1 += c1 * wx;
+        y0 += c0 * wy;
+        y1 += c1 * wy;
+        z0 += c0 * wz;
+        z1 += c1 * wz;
+    }
+    memcpy(out, &x0, sizeof(x0));
+    memcpy(out + 8, &x1, sizeof(x1));
+    memcpy(out + 16, &y0, sizeof(y0));
+    memcpy(out + 24, &y1, sizeof(y1));
+    memcpy(out + 32, &z0, sizeof(z0));
+    memcpy(out + 40, &z1, sizeof(z1));
+}
+#endif
+
+/* The last block of `count` < STM__RECON_LANES vertices: the same operations, one lane at
+ * a time. */
+static void block_tail(const float *coeff, size_t stride, uint32_t k, const float *bx,
+                       const float *by, const float *bz, float mx, float my, float mz,
+                       uint32_t count, float *out)
+{
+    uint32_t i, j;
+    for (i = 0; i < count; i++) {
+        float x = mx, y = my, z = mz;
+        for (j = 0; j < k; j++) {
+            const float c = coeff[(size_t)j * stride + i];
+            x += c * bx[j];
+            y += c * by[j];
+            z += c * bz[j];
+        }
+        out[i] = x;
+        out[STM__RECON_LANES + i] = y;
+        out[2 * STM__RECON_LANES + i] = z;
     }
 }
 
-void stm__traj_reconstruct(const stm__traj_group *g, uint32_t t, float *rows, float *scratch)
+/* Writes a planar block of `count` vertices (x at block[i], y at block[lanes + i], z at
+ * block[2 lanes + i]) to the frame. */
+static void store_block(const float *block, uint32_t lanes, uint32_t count, uint32_t v0,
+                        const uint32_t *verts, float *frame)
+{
+    uint32_t i;
+    for (i = 0; i < count; i++) {
+        float *r = frame + 3 * (size_t)(verts ? verts[v0 + i] : v0 + i);
+        r[0] = block[i];
+        r[1] = block[lanes + i];
+        r[2] = block[2 * lanes + i];
+    }
+}
+
+void stm__traj_reconstruct(const stm__traj_group *g, uint32_t t, const uint32_t *verts,
+                           float *frame)
 {
     const uint32_t k = g->k, nv = g->num_vertices;
     const float *bx = g->basis + (size_t)(3 * t) * k;
     const float *by = bx + k, *bz = by + k;
     const float mx = g->mean[3 * (size_t)t], my = g->mean[3 * (size_t)t + 1],
                 mz = g->mean[3 * (size_t)t + 2];
-    float *x = scratch, *y = scratch + STM__TRAJ_CHUNK, *z = scratch + 2 * STM__TRAJ_CHUNK;
-    uint32_t v0, v, count;
-    for (v0 = 0; v0 < nv; v0 += count) {
-        count = nv - v0 < STM__TRAJ_CHUNK ? nv - v0 : STM__TRAJ_CHUNK;
-        for (v = 0; v < count; v++) {
-            x[v] = mx;
-            y[v] = my;
-            z[v] = mz;
+    float block[6 * STM__RECON_LANES];
+    uint32_t v0 = 0;
+#ifdef STM__RECON_AVX2
+    if (__builtin_cpu_supports("avx2"))
+        for (; nv - v0 >= 2 * STM__RECON_LANES; v0 += 2 * STM__RECON_LANES) {
+            block_avx2(g->coeff + v0, nv, k, bx, by, bz, mx, my, mz, block);
+            store_block(block, 2 * STM__RECON_LANES, 2 * STM__RECON_LANES, v0, verts, frame);
         }
-        accumulate(g->coeff + v0, nv, k, bx, by, bz, count, x, y, z);
-        for (v = 0; v < count; v++) {
-            float *r = rows + 3 * (size_t)(v0 + v);
-            r[0] = x[v];
-            r[1] = y[v];
-            r[2] = z[v];
-        }
+#endif
+    for (; nv - v0 >= STM__RECON_LANES; v0 += STM__RECON_LANES) {
+        block_full(g->coeff + v0, nv, k, bx, by, bz, mx, my, mz, block);
+        store_block(block, STM__RECON_LANES, STM__RECON_LANES, v0, verts, frame);
+    }
+    if (v0 < nv) {
+        block_tail(g->coeff + v0, nv, k, bx, by, bz, mx, my, mz, nv - v0, block);
+        store_block(block, STM__RECON_LANES, nv - v0, v0, verts, frame);
     }
 }
 
