@@ -410,6 +410,9 @@ expect_ok "decode to an OBJ directory" "$STM" decode bone.stm -o objs/
 check "400 OBJ frames" bash -c '[ "$(ls objs | wc -l)" -eq 400 ] && [ -f objs/frame_00000.obj ] && [ -f objs/frame_00399.obj ]'
 check "OBJ frames have the faces" bash -c '[ "$(grep -c "^f " objs/frame_00123.obj)" -eq 1504 ]'
 
+expect_ok "decode with 2 threads" "$STM" decode bone.stm --threads 2 -o bone_dec2.pc2
+check "2 decoder threads write the same PC2" cmp -s bone_dec.pc2 bone_dec2.pc2
+
 expect_ok "decode --frame to PC2" "$STM" decode bone.stm --frame 123 -o frame123.pc2
 check "one-sample PC2 holds frame 123" py pc2-frame-equals bone_dec.pc2 123 frame123.pc2
 check "one-sample PC2 header" bash -c "python3 '$WORK/helper.py' pc2-header frame123.pc2 | grep -q '^754 123.0 1.0 1$'"
@@ -601,6 +604,7 @@ expect_fail "decode without -o" 1 "" "$STM" decode bone.stm
 expect_fail "decode to an unknown extension" 1 "out.xyz" "$STM" decode bone.stm -o out.xyz
 expect_fail "decode every frame to one .obj" 1 "out.obj" "$STM" decode bone.stm -o out.obj
 expect_fail "decode --frame out of range" 1 "out.pc2" "$STM" decode bone.stm --frame 400 -o out.pc2
+expect_fail "decode --threads 0" 1 "out.pc2" "$STM" decode bone.stm --threads 0 -o out.pc2
 expect_fail "decode --frame not a number" 1 "out.pc2" "$STM" decode bone.stm --frame -1 -o out.pc2
 expect_fail "info without input" 1 "" "$STM" info
 expect_fail "compare with one input" 1 "" "$STM" compare bone.stm

@@ -26,6 +26,9 @@ void print_decode_help(FILE *out)
             "options:\n"
             "  -o, --output PATH   output\n"
             "  --frame T           decode only frame T (counted from 0)\n"
+            "  --threads N         worker threads of the decoder (default 1): the vertex\n"
+            "                      groups of a segment and the frames of a batch in\n"
+            "                      parallel; the frames are the same bit for bit\n"
             "  --quiet             no progress line\n");
 }
 
@@ -53,6 +56,7 @@ typedef struct decode_options {
     const char *input, *output;
     const char *frame_arg; /* --frame as given; NULL: every frame */
     uint64_t first;        /* the frame of --frame, else 0 */
+    uint64_t threads;      /* --threads, default 1 */
     int quiet;
     int help_shown;        /* --help: the help is printed, nothing else is done */
 } decode_options;
@@ -76,6 +80,7 @@ static int parse_decode_args(int argc, char **argv, decode_options *o)
     args a;
     int rc;
     memset(o, 0, sizeof *o);
+    o->threads = 1;
     args_init(&a, "decode", argc, argv);
     while (args_next(&a)) {
         if (a.positional) {
@@ -94,6 +99,14 @@ static int parse_decode_args(int argc, char **argv, decode_options *o)
         } else if (args_is(&a, "--output", "-o")) {
             if (!(o->output = args_value(&a)))
                 return EXIT_USAGE;
+        } else if (args_is(&a, "--threads", NULL)) {
+            const char *v = args_value(&a);
+            if (!v)
+                return EXIT_USAGE;
+            if (!parse_u64(v, &o->threads) || o->threads < 1 || o->threads > 256)
+                return report(EXIT_USAGE, "decode: --threads expects a thread count from 1 "
+                                          "to 256, not '%s'",
+                              v);
         } else if (args_is(&a, "--frame", NULL)) {
             if (!(o->frame_arg = args_value(&a)))
                 return EXIT_USAGE;
@@ -166,6 +179,7 @@ static int open_decode_input(const decode_options *o, decode_job *job)
     int rc;
     if ((rc = open_decoder(o->input, &job->dec)) != 0)
         return rc;
+    stm_decoder_set_threads(job->dec, (uint32_t)o->threads); /* 1..256: cannot fail */
     job->num_vertices = stm_decoder_num_vertices(job->dec);
     job->num_frames = stm_decoder_num_frames(job->dec);
     if (stm_decoder_is_truncated(job->dec))

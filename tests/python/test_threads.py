@@ -7,6 +7,7 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+import pytest
 
 import pystm
 
@@ -49,3 +50,23 @@ def test_two_encoders_at_once(bone: tuple[np.ndarray, np.ndarray], bone_stream: 
                                omega=0.999) for _ in range(2)]
         results = [f.result() for f in futures]
     assert results[0] == results[1] == bone_stream
+
+
+def test_decoder_threads_give_the_same_frames() -> None:
+    # Reader(threads=N): the decoder's own worker threads (stm_decoder_set_threads)
+    # decode the groups of a segment and the frames of a slice in parallel, to the
+    # bits of one thread.
+    from conftest import load_cut
+    frames, faces = load_cut("samba", 40)
+    data = pystm.encode(frames, faces, target_kg=0.5)
+    one = pystm.open(data)
+    assert max(g.num_vertices for g in one.segments[0].groups) < frames.shape[1]
+    expected = one[:]
+    for threads in (2, 4):
+        reader = pystm.open(data, threads=threads)
+        np.testing.assert_array_equal(reader[:], expected)
+        np.testing.assert_array_equal(reader[5:17], expected[5:17])
+        np.testing.assert_array_equal(reader[33], expected[33])
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="threads"):
+            pystm.open(data, threads=bad)  # type: ignore[arg-type]

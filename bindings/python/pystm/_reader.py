@@ -77,11 +77,16 @@ class Reader:
     input (:attr:`input_precision` 64: ``stm_decoder_read_frames_f64``, each
     segment's origin added in double), float32 otherwise (:attr:`dtype`).  A segment is decoded once and kept, so stepping
     through its frames is cheap.  A reader may be shared between threads (calls are
-    serialised); use one reader per thread to decode in parallel.
+    serialised); use one reader per thread to decode in parallel, or ``threads`` > 1
+    (``stm_decoder_set_threads``): the reader's own worker threads then decode the
+    vertex groups of a segment and the frames of a slice in parallel, to the same bits.
     """
 
-    def __init__(self, source: Source) -> None:
+    def __init__(self, source: Source, threads: int = 1) -> None:
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise ValueError(f"threads must be an integer of at least 1, not {threads!r}")
         self._dec = _core.Decoder()
+        self._dec.set_threads(threads)
         if not isinstance(source, (bytes, bytearray, memoryview, str, os.PathLike)) and \
                 callable(getattr(source, "read", None)):
             source = source.read()  # a binary file-like object: read it whole
@@ -429,11 +434,12 @@ class Reader:
                 f"{self.num_vertices} vertices" + (f", {n} arrays>" if n else ">"))
 
 
-def open(source: Source) -> Reader:
+def open(source: Source, threads: int = 1) -> Reader:
     """Open a ``.stm`` stream from a path, from bytes (kept alive by the reader; a
     bytearray or memoryview is copied once), or from a binary file object (read whole).
+    ``threads``: worker threads of the reader's decoder (see :class:`Reader`).
 
     Raises STMIOError (cannot open), CorruptDataError, TruncatedError (not even the
     header is complete) or UnsupportedError (newer format).
     """
-    return Reader(source)
+    return Reader(source, threads)

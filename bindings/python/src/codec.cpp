@@ -624,6 +624,19 @@ public:
 
     bool closed() const { return closed_.load(); }
 
+    // stm_decoder_set_threads: kept by the decoder across opens.
+    void set_threads(uint32_t threads)
+    {
+        stm_status st;
+        {
+            py::gil_scoped_release nogil;
+            std::lock_guard<std::mutex> lock(mu_);
+            st = dec_ ? stm_decoder_set_threads(dec_, threads) : STM_ERROR_BAD_STATE;
+        }
+        if (st != STM_OK)
+            raise_status(st, "set_threads", dec_ ? stm_decoder_error_detail(dec_) : "");
+    }
+
     // A query of the open stream; BadStateError once the reader is closed (issue 19
     // row 12: no count of 0 or stale answer from a closed reader).
     template <class T, class F> T query(const char *what, F &&f)
@@ -1043,6 +1056,7 @@ void bind_codec(py::module_ &m)
         .def("open_file", &Decoder::open_file, py::arg("path"))
         .def("open_memory", &Decoder::open_memory, py::arg("data"))
         .def("close", &Decoder::close)
+        .def("set_threads", &Decoder::set_threads, py::arg("threads"))
         .def_property_readonly("closed", &Decoder::closed)
         .def("num_vertices", &Decoder::num_vertices)
         .def("num_frames",
