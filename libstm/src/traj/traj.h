@@ -102,6 +102,24 @@ stm_status stm__traversal_build(const stm__mem *mem, const stm__graph *graph,
                                 stm__traversal *out);
 void stm__traversal_free(const stm__mem *mem, stm__traversal *t);
 
+/* The per-vertex and per-triangle scratch of stm__traversal_build, allocated and set
+ * once for a mesh and handed from group to group: each build leaves it as it found it
+ * (resetting only its own vertices), so the groups of a segment cost the size of the
+ * groups, not G times the mesh (issue 18: on a 1M-vertex sheet of 16 groups every
+ * group paid 4 fresh V-sized arrays).  One workspace per thread. */
+typedef struct stm__traversal_ws {
+    uint32_t num_vertices;
+    uint32_t *local, *pos_of, *mark, *idof; /* V + 1 each; local, pos_of, mark: NONE */
+    uint32_t *edge;                         /* 3 per triangle, written before read */
+} stm__traversal_ws;
+
+stm_status stm__traversal_ws_init(const stm__mem *mem, stm__traversal_ws *ws,
+                                  uint32_t num_vertices, size_t num_tris);
+void stm__traversal_ws_free(const stm__mem *mem, stm__traversal_ws *ws);
+stm_status stm__traversal_build_ws(const stm__mem *mem, stm__traversal_ws *ws,
+                                   const stm__graph *graph, const stm__tri_mesh *tri,
+                                   const uint32_t *verts, uint32_t n, stm__traversal *out);
+
 /* Predictors of a coefficient column. */
 #define STM__PRED_NONE 0
 #define STM__PRED_NEIGHBOURS 1     /* average of the earlier neighbours */

@@ -369,6 +369,10 @@ typedef struct traj_decoder {
     stm__tri_mesh tri;
     stm__traversal trav_all;
     int trav_all_ready;
+    /* Traversal workspaces (traj.h), one per thread that decodes groups, made on first
+     * use and kept: a segment's groups then cost their own size, not G meshes. */
+    stm__traversal_ws *ws;
+    uint32_t num_ws;
 } traj_decoder;
 
 static void traj_drop(traj_decoder *d)
@@ -410,8 +414,8 @@ static stm_status ensure_mesh(traj_decoder *d)
 /* The traversal of a group (verts NULL: every vertex, kept across segments), building
  * the mesh structures on first use.  With verts, only `own` is written (the mesh
  * structures must exist: ensure_mesh), so that groups may run on several threads. */
-static stm_status traversal_of(traj_decoder *d, const uint32_t *verts, uint32_t n,
-                               stm__traversal *own, const stm__traversal **out)
+static stm_status traversal_of(traj_decoder *d, stm__traversal_ws *ws, const uint32_t *verts,
+                               uint32_t n, stm__traversal *own, const stm__traversal **out)
 {
     const stm__mem *mem = d->base.env->mem;
     stm_status st = ensure_mesh(d);
@@ -434,9 +438,32 @@ static stm_status traversal_of(traj_decoder *d, const uint32_t *verts, uint32_t 
         *out = &d->trav_all;
         return STM_OK;
     }
-    st = stm__traversal_build(mem, &d->graph, &d->tri, verts, n, own);
+    st = stm__traversal_build_ws(mem, ws, &d->graph, &d->tri, verts, n, own);
     *out = own;
     return st;
+}
+
+/* At least `count` traversal workspaces (the mesh structures must exist). */
+static stm_status ensure_workspaces(traj_decoder *d, uint32_t count)
+{
+    const stm__mem *mem = d->base.env->mem;
+    stm__traversal_ws *grown;
+    if (d->num_ws >= count)
+        return STM_OK;
+    grown = (stm__traversal_ws *)stm__calloc_array(mem, count, sizeof(*grown));
+    if (!grown)
+        return STM_ERROR_OUT_OF_MEMORY;
+    if (d->num_ws)
+        memcpy(grown, d->ws, d->num_ws * sizeof(*grown));
+    stm__free(mem, d->ws);
+    d->ws = grown;
+    for (; d->num_ws < count; d->num_ws++) {
+        stm_status st = stm__traversal_ws_init(mem, &d->ws[d->num_ws], d->base.env->num_vertices,
+                                               d->tri.num_tris);
+        if (st != STM_OK)
+            return st;
+    }
+    return STM_OK;
 }
 
 /* Checks a segment's header against the codec's limits before anything is allocated
@@ -469,7 +496,7 @@ static stm_status check_segment(const traj_decoder *d, const stm__segment *seg, 
  * d->groups[g].  Writes only d->groups[g] once the mesh structures exist (G > 1), so
  * that groups may be decoded on several threads. */
 static stm_status decode_group(traj_decoder *d, const stm__segment *seg, uint32_t g,
-                               stm__cursor *c, char *detail)
+                               stm__traversal_ws *ws, stm__cursor *c, char *detail)
 {
     const stm__mem *mem = d->base.env->mem;
     const uint32_t G = seg->num_groups, nv = seg->groups[g].num_vertices;
@@ -478,8 +505,8 @@ static stm_status decode_group(traj_decoder *d, const stm__segment *seg, uint32_
     stm__traj_codes codes;
     stm_status st;
     memset(&own, 0, sizeof(own));
-    st = traversal_of(d, G > 1 ? d->scatter.vertices + d->scatter.start[g] : NULL, nv, &own,
-                      &trav);
+    st = traversal_of(d, ws, G > 1 ? d->scatter.vertices + d->scatter.start[g] : NULL, nv,
+                      &own, &trav);
     if (st != STM_OK)
         return stm__fail(detail, st, "out of memory (traversal)");
     st = stm__traj_read_group(mem, c, nv, seg->num_frames, seg->groups[g].components, trav,
@@ -514,25 +541,36 @@ static int skip_group(stm__cursor *c, uint32_t k)
 typedef struct group_job {
     traj_decoder *d;
     const stm__segment *seg;
-    stm__cursor *at;  /* each group's bytes */
-    char *details;    /* STM__DETAIL_SIZE per group */
+    uint32_t tasks;       /* task i decodes groups i, i + tasks, ... with workspace i */
+    stm__cursor *at;      /* each group's bytes */
+    stm_status *status;   /* per group */
+    char *details;        /* STM__DETAIL_SIZE per group */
 } group_job;
 
-static stm_status group_task(void *ctx, uint32_t g)
+static stm_status group_task(void *ctx, uint32_t i)
 {
     group_job *job = (group_job *)ctx;
-    stm__cursor c = job->at[g];
-    stm_status st = decode_group(job->d, job->seg, g, &c, job->details + (size_t)g * STM__DETAIL_SIZE);
-    if (st == STM_OK && c.left != 0) /* a group shorter than its own stream size said */
-        st = stm__fail(job->details + (size_t)g * STM__DETAIL_SIZE, STM_ERROR_CORRUPT,
-                       "segment %u: group %u is inconsistent", job->seg->index, g);
-    return st;
+    uint32_t g;
+    for (g = i; g < job->seg->num_groups; g += job->tasks) {
+        stm__cursor c = job->at[g];
+        char *detail = job->details + (size_t)g * STM__DETAIL_SIZE;
+        stm_status st = decode_group(job->d, job->seg, g, &job->d->ws[i], &c, detail);
+        if (st == STM_OK && c.left != 0) /* shorter than its own stream size said */
+            st = stm__fail(detail, STM_ERROR_CORRUPT, "segment %u: group %u is inconsistent",
+                           job->seg->index, g);
+        job->status[g] = st;
+        if (st != STM_OK)
+            return st; /* the later groups of this task are not needed */
+    }
+    return STM_OK;
 }
 
 /* The groups of a segment on env->threads threads: each group is a range-coded stream
  * of its own, preceded by its byte count, so a scan of the headers finds where each
- * starts.  Where the scan fails the groups are decoded in order, which reports the
- * first damage as the serial decoder does. */
+ * starts.  The first failing group (in group order) is reported; where the scan fails
+ * the groups are decoded in order, which reports the damage as the serial decoder
+ * does.  The groups are dealt to the tasks in a fixed pattern, so which workspace a
+ * group uses never changes what it decodes to. */
 static stm_status decode_groups_parallel(traj_decoder *d, const stm__segment *seg,
                                          stm__cursor *c, char *detail)
 {
@@ -542,9 +580,11 @@ static stm_status decode_groups_parallel(traj_decoder *d, const stm__segment *se
     group_job job;
     uint32_t g;
     stm_status st;
+    job.tasks = d->base.env->threads < G ? d->base.env->threads : G;
     job.at = (stm__cursor *)stm__alloc_array(mem, G, sizeof(stm__cursor));
+    job.status = (stm_status *)stm__calloc_array(mem, G, sizeof(stm_status));
     job.details = (char *)stm__calloc_array(mem, G, STM__DETAIL_SIZE);
-    if (!job.at || !job.details) {
+    if (!job.at || !job.status || !job.details) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
         goto done;
     }
@@ -556,27 +596,30 @@ static stm_status decode_groups_parallel(traj_decoder *d, const stm__segment *se
         job.at[g].left = (size_t)(scan.p - start);
         job.at[g].bad = 0;
     }
-    if (g < G || (st = ensure_mesh(d)) != STM_OK) {
-        /* Damaged (or no memory for the mesh): the serial path says what. */
+    if (g < G || ensure_mesh(d) != STM_OK || ensure_workspaces(d, job.tasks) != STM_OK) {
+        /* Damaged (or no memory for more workspaces): the serial path says what. */
         for (g = 0, st = STM_OK; g < G && st == STM_OK; g++)
-            st = decode_group(d, seg, g, c, detail);
+            st = ensure_workspaces(d, 1) == STM_OK
+                     ? decode_group(d, seg, g, &d->ws[0], c, detail)
+                     : stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (traversal)");
         goto done;
     }
     job.d = d;
     job.seg = seg;
-    st = stm__parallel_for(d->base.env->threads, G, group_task, &job);
-    if (st != STM_OK) {
-        for (g = 0; g < G && job.details[(size_t)g * STM__DETAIL_SIZE] == 0; g++)
-            ;
-        if (g < G)
-            memcpy(detail, job.details + (size_t)g * STM__DETAIL_SIZE, STM__DETAIL_SIZE);
-        else
-            stm__fail(detail, st, "segment %u: a group does not decode", seg->index);
-    } else {
+    for (g = 0; g < G; g++)
+        job.status[g] = STM_OK;
+    st = stm__parallel_for(job.tasks, job.tasks, group_task, &job);
+    for (g = 0; g < G && job.status[g] == STM_OK; g++)
+        ;
+    if (g < G) { /* the first failing group, whichever task met it first */
+        st = job.status[g];
+        memcpy(detail, job.details + (size_t)g * STM__DETAIL_SIZE, STM__DETAIL_SIZE);
+    } else if (st == STM_OK) {
         *c = scan;
     }
 done:
     stm__free(mem, job.at);
+    stm__free(mem, job.status);
     stm__free(mem, job.details);
     return st;
 }
@@ -615,8 +658,20 @@ static stm_status traj_decode_segment(stm__payload_decoder *base, const stm__seg
     if (base->env->threads > 1 && G > 1)
         st = decode_groups_parallel(d, seg, &c, detail);
     else
-        for (g = 0; g < G && st == STM_OK; g++)
-            st = decode_group(d, seg, g, &c, detail);
+        for (g = 0; g < G && st == STM_OK; g++) {
+            stm__traversal_ws *ws = NULL; /* one group: the cached traversal of all */
+            if (G > 1) {
+                st = ensure_mesh(d);
+                if (st == STM_OK)
+                    st = ensure_workspaces(d, 1);
+                if (st != STM_OK) {
+                    stm__fail(detail, st, "out of memory (traversal)");
+                    break;
+                }
+                ws = &d->ws[0];
+            }
+            st = decode_group(d, seg, g, ws, &c, detail);
+        }
     if (st == STM_OK && flags & 1) {
         /* Keep the correction bytes: the segment's body is reused by the next read. */
         d->corr_bytes.size = 0;
@@ -733,6 +788,9 @@ static void traj_decoder_free(stm__payload_decoder *base)
     }
     if (d->trav_all_ready)
         stm__traversal_free(mem, &d->trav_all);
+    while (d->num_ws > 0)
+        stm__traversal_ws_free(mem, &d->ws[--d->num_ws]);
+    stm__free(mem, d->ws);
     stm__buf_free(&d->corr_bytes);
     stm__traj_corr_chunk_free(mem, &d->corr_chunk);
     stm__free(mem, d);

@@ -213,32 +213,56 @@ static int list_predictors(const stm__mem *mem, const stm__graph *graph,
            grow(mem, &t->up, &cap_up, 1);
 }
 
-stm_status stm__traversal_build(const stm__mem *mem, const stm__graph *graph,
-                                const stm__tri_mesh *tri, const uint32_t *verts, uint32_t n,
-                                stm__traversal *out)
+stm_status stm__traversal_ws_init(const stm__mem *mem, stm__traversal_ws *ws,
+                                  uint32_t num_vertices, size_t num_tris)
 {
-    uint32_t *local = NULL, *pos_of = NULL, *mark = NULL, *idof = NULL, *edge = NULL;
+    uint32_t i;
+    memset(ws, 0, sizeof(*ws));
+    if (num_tris > (UINT32_MAX - 1) / 3)
+        return STM_ERROR_OUT_OF_MEMORY; /* edge ids are 32-bit */
+    ws->num_vertices = num_vertices;
+    ws->local = (uint32_t *)stm__alloc_array(mem, (size_t)num_vertices + 1, sizeof(uint32_t));
+    ws->pos_of = (uint32_t *)stm__alloc_array(mem, (size_t)num_vertices + 1, sizeof(uint32_t));
+    ws->mark = (uint32_t *)stm__alloc_array(mem, (size_t)num_vertices + 1, sizeof(uint32_t));
+    ws->idof = (uint32_t *)stm__alloc_array(mem, (size_t)num_vertices + 1, sizeof(uint32_t));
+    ws->edge = (uint32_t *)stm__alloc_array(mem, 3 * num_tris + 1, sizeof(uint32_t));
+    if (!ws->local || !ws->pos_of || !ws->mark || !ws->idof || !ws->edge) {
+        stm__traversal_ws_free(mem, ws);
+        return STM_ERROR_OUT_OF_MEMORY;
+    }
+    for (i = 0; i < num_vertices; i++)
+        ws->local[i] = ws->pos_of[i] = ws->mark[i] = NONE;
+    return STM_OK;
+}
+
+void stm__traversal_ws_free(const stm__mem *mem, stm__traversal_ws *ws)
+{
+    stm__free(mem, ws->local);
+    stm__free(mem, ws->pos_of);
+    stm__free(mem, ws->mark);
+    stm__free(mem, ws->idof);
+    stm__free(mem, ws->edge);
+    memset(ws, 0, sizeof(*ws));
+}
+
+stm_status stm__traversal_build_ws(const stm__mem *mem, stm__traversal_ws *ws,
+                                   const stm__graph *graph, const stm__tri_mesh *tri,
+                                   const uint32_t *verts, uint32_t n, stm__traversal *out)
+{
+    uint32_t *local = ws->local, *pos_of = ws->pos_of;
     uint32_t head, tail, s, i;
     size_t e;
-    uint32_t V = graph->num_vertices;
+    int ok;
     memset(out, 0, sizeof(*out));
     out->n = n;
-    if (tri->num_tris > (UINT32_MAX - 1) / 3)
-        return STM_ERROR_OUT_OF_MEMORY; /* edge ids are 32-bit */
-    local = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
-    pos_of = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
-    mark = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
-    idof = (uint32_t *)stm__alloc_array(mem, (size_t)V + 1, sizeof(uint32_t));
-    edge = (uint32_t *)stm__alloc_array(mem, 3 * tri->num_tris + 1, sizeof(uint32_t));
     out->order = (uint32_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint32_t));
     out->nb_start = (size_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(size_t));
     out->pg_start = (size_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(size_t));
     out->up_start = (size_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(size_t));
-    if (!local || !pos_of || !mark || !idof || !edge || !out->order || !out->nb_start ||
-        !out->pg_start || !out->up_start)
-        goto oom;
-    for (i = 0; i < V; i++)
-        local[i] = pos_of[i] = mark[i] = NONE;
+    if (!out->order || !out->nb_start || !out->pg_start || !out->up_start) {
+        stm__traversal_free(mem, out);
+        return STM_ERROR_OUT_OF_MEMORY;
+    }
     for (i = 0; i < n; i++)
         local[verts[i]] = i;
     /* Breadth first; pos_of (by global id) doubles as the visited mark. */
@@ -259,23 +283,32 @@ stm_status stm__traversal_build(const stm__mem *mem, const stm__graph *graph,
             }
         }
     }
-    out->num_edges = number_edges(tri, verts, n, pos_of, mark, idof, edge);
-    if (!list_predictors(mem, graph, tri, verts, pos_of, edge, out))
-        goto oom;
-    stm__free(mem, local);
-    stm__free(mem, pos_of);
-    stm__free(mem, mark);
-    stm__free(mem, idof);
-    stm__free(mem, edge);
+    out->num_edges = number_edges(tri, verts, n, pos_of, ws->mark, ws->idof, ws->edge);
+    ok = list_predictors(mem, graph, tri, verts, pos_of, ws->edge, out);
+    /* Leave the workspace as found: only the group's own vertices were set (mark is
+     * set on triangle corners inside the group only). */
+    for (i = 0; i < n; i++)
+        local[verts[i]] = pos_of[verts[i]] = ws->mark[verts[i]] = NONE;
+    if (!ok) {
+        stm__traversal_free(mem, out);
+        return STM_ERROR_OUT_OF_MEMORY;
+    }
     return STM_OK;
-oom:
-    stm__free(mem, local);
-    stm__free(mem, pos_of);
-    stm__free(mem, mark);
-    stm__free(mem, idof);
-    stm__free(mem, edge);
-    stm__traversal_free(mem, out);
-    return STM_ERROR_OUT_OF_MEMORY;
+}
+
+stm_status stm__traversal_build(const stm__mem *mem, const stm__graph *graph,
+                                const stm__tri_mesh *tri, const uint32_t *verts, uint32_t n,
+                                stm__traversal *out)
+{
+    stm__traversal_ws ws;
+    stm_status st = stm__traversal_ws_init(mem, &ws, graph->num_vertices, tri->num_tris);
+    if (st != STM_OK) {
+        memset(out, 0, sizeof(*out));
+        return st;
+    }
+    st = stm__traversal_build_ws(mem, &ws, graph, tri, verts, n, out);
+    stm__traversal_ws_free(mem, &ws);
+    return st;
 }
 
 void stm__traversal_free(const stm__mem *mem, stm__traversal *t)
