@@ -44,6 +44,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 typedef struct counting {
     size_t live, peak;
@@ -83,6 +84,10 @@ typedef struct result {
     size_t bytes;
     double bpvf, kg, sted, normal_mean, normal_p95, enc_s;
     double enc_mbs, dec_mbs, cold_ms, warm_ms, info_ms, info_ratio;
+    /* Issue 18: the full decode on 2 decoder threads, a memcpy of the same output
+     * bytes, the decode written to a PC2 file as `stm decode` writes it, and the same
+     * bytes written raw (both through a temporary file, synced, renamed). */
+    double dec2_mbs, copy_mbs, pc2_ms, raw_ms;
     size_t peak, block_bytes, conn_bytes;
 } result;
 
@@ -97,6 +102,85 @@ static int buffered_frames(int mode, uint64_t F)
     return mode == 1 ? 50 : mode == 0 ? 25 : (int)(F < 512 ? F : 512);
 }
 
+static int bench_fsync(FILE *fp)
+{
+    return fsync(fileno(fp));
+}
+
+/* Decodes the whole stream into `out` on `threads` decoder threads, open included. */
+static double time_decode(const membuf *m, uint64_t F, uint32_t threads, float *out,
+                          const char *name)
+{
+    stm_decoder *dec;
+    double t0 = now(), t;
+    if (stm_decoder_create(&dec, NULL) != STM_OK || stm_decoder_set_threads(dec, threads) ||
+        stm_decoder_open_memory(dec, m->data, m->size) != STM_OK)
+        die(name, "open");
+    if (stm_decoder_read_frames(dec, 0, F, out) != STM_OK)
+        die(name, stm_decoder_error_detail(dec));
+    t = now() - t0;
+    stm_decoder_free(dec);
+    return t;
+}
+
+/* What `stm decode IN.stm -o OUT.pc2` does once its input is open: frames decoded in
+ * batches of 64 into one buffer and written by anim_io's PC2 writer (a temporary
+ * file, synced, renamed into place).  The file is removed after. */
+static double time_decode_to_pc2(const membuf *m, uint32_t V, uint64_t F, float *buf,
+                                 const char *path, const char *name)
+{
+    stm_decoder *dec;
+    stm_aio_pc2_writer *w;
+    char err[512];
+    uint64_t f;
+    double t0 = now(), t;
+    if (stm_decoder_create(&dec, NULL) != STM_OK ||
+        stm_decoder_open_memory(dec, m->data, m->size) != STM_OK)
+        die(name, "open");
+    if (stm_aio_pc2_writer_open(&w, path, V, F, 0, 1, err, sizeof err) != STM_AIO_OK)
+        die(path, err);
+    for (f = 0; f < F; f += 64) {
+        size_t n = F - f < 64 ? (size_t)(F - f) : 64;
+        if (stm_decoder_read_frames(dec, f, n, buf) != STM_OK)
+            die(name, stm_decoder_error_detail(dec));
+        if (stm_aio_pc2_writer_write(w, buf, n, err, sizeof err) != STM_AIO_OK)
+            die(path, err);
+    }
+    if (stm_aio_pc2_writer_close(w, err, sizeof err) != STM_AIO_OK)
+        die(path, err);
+    t = now() - t0;
+    stm_decoder_free(dec);
+    remove(path);
+    return t;
+}
+
+/* The baseline: the same bytes (the PC2's 32-byte header and the frames, from memory)
+ * written as the writer writes them: a temporary file, one fwrite per 64 frames,
+ * flushed, synced, closed and renamed; removed after. */
+static double time_raw_write(const float *xyz, size_t frame_floats, uint64_t F,
+                             const char *path, const char *name)
+{
+    char tmp[4200];
+    unsigned char header[32] = {0};
+    FILE *fp;
+    uint64_t f;
+    double t0 = now(), t;
+    snprintf(tmp, sizeof tmp, "%s.raw.partial", path);
+    fp = fopen(tmp, "wb");
+    if (!fp || fwrite(header, 1, sizeof header, fp) != sizeof header)
+        die(name, "cannot write the raw baseline");
+    for (f = 0; f < F; f += 64) {
+        size_t n = (F - f < 64 ? (size_t)(F - f) : 64) * frame_floats;
+        if (fwrite(xyz + f * frame_floats, sizeof(float), n, fp) != n)
+            die(name, "cannot write the raw baseline");
+    }
+    if (fflush(fp) != 0 || bench_fsync(fp) != 0 || fclose(fp) != 0 || rename(tmp, path) != 0)
+        die(name, "cannot write the raw baseline");
+    t = now() - t0;
+    remove(path);
+    return t;
+}
+
 static void run(const char *dir, const char *name, int repeat, int mode, int codec,
                 double target_kg, result *r)
 {
@@ -105,7 +189,9 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
     stm_aio_reader *rd;
     float *xyz, *out;
     size_t frame_floats, got;
-    double *t_enc, *t_dec, *t_cold, *t_warm, *t_info;
+    double *t_enc, *t_dec, *t_cold, *t_warm, *t_info, *t_dec2, *t_copy, *t_pc2, *t_raw;
+    float *copy;
+    char pc2_path[4096];
     int i;
     membuf m = {NULL, 0, 0};
     uint32_t s, nseg;
@@ -124,8 +210,10 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
     frame_floats = 3 * (size_t)r->V;
     xyz = (float *)malloc(frame_floats * r->F * sizeof(float));
     out = (float *)malloc(frame_floats * r->F * sizeof(float));
-    if (!xyz || !out)
+    copy = (float *)malloc(frame_floats * r->F * sizeof(float));
+    if (!xyz || !out || !copy)
         die(name, "out of memory");
+    memset(copy, 0, frame_floats * r->F * sizeof(float)); /* no page faults in the memcpy */
     if (stm_aio_reader_read(rd, xyz, r->F, &got, err, sizeof(err)) != STM_AIO_OK)
         die(path, err);
     stm_aio_reader_close(rd);
@@ -136,6 +224,12 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
     t_cold = (double *)calloc((size_t)repeat, sizeof(double));
     t_warm = (double *)calloc((size_t)repeat, sizeof(double));
     t_info = (double *)calloc((size_t)repeat, sizeof(double));
+    t_dec2 = (double *)calloc((size_t)repeat, sizeof(double));
+    t_copy = (double *)calloc((size_t)repeat, sizeof(double));
+    t_pc2 = (double *)calloc((size_t)repeat, sizeof(double));
+    t_raw = (double *)calloc((size_t)repeat, sizeof(double));
+    snprintf(pc2_path, sizeof pc2_path, "%s/bench_core_%s_%ld.pc2",
+             getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp", name, (long)getpid());
     for (i = 0; i < repeat; i++) {
         counting c = {0, 0};
         stm_allocator alloc;
@@ -221,6 +315,15 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
         }
         stm_decoder_free(dec);
         t_info[i] = now() - t0;
+
+        /* Issue 18's comparisons, alternating within the repeat so that the
+         * machine's drift hits each alike. */
+        t_dec2[i] = time_decode(&m, r->F, 2, out, name);
+        t0 = now();
+        memcpy(copy, out, frame_floats * r->F * sizeof(float));
+        t_copy[i] = now() - t0;
+        t_pc2[i] = time_decode_to_pc2(&m, r->V, r->F, copy, pc2_path, name);
+        t_raw[i] = time_raw_write(out, frame_floats, r->F, pc2_path, name);
     }
     {
         stm_decoder *dec;
@@ -252,12 +355,21 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
         r->warm_ms = 1e3 * median(t_warm, repeat);
         r->info_ms = 1e3 * median(t_info, repeat);
         r->info_ratio = median(t_info, repeat) / median(t_dec, repeat);
+        r->dec2_mbs = mb / median(t_dec2, repeat);
+        r->copy_mbs = mb / median(t_copy, repeat);
+        r->pc2_ms = 1e3 * median(t_pc2, repeat);
+        r->raw_ms = 1e3 * median(t_raw, repeat);
     }
     free(t_enc);
     free(t_dec);
     free(t_cold);
     free(t_warm);
     free(t_info);
+    free(t_dec2);
+    free(t_copy);
+    free(t_pc2);
+    free(t_raw);
+    free(copy);
     free(m.data);
     free(xyz);
     free(out);
@@ -323,6 +435,16 @@ int main(int argc, char **argv)
                (double)r->peak / (double)(r->block_bytes + r->conn_bytes));
         fflush(stdout);
     }
+    printf("\nDecode (issue 18), the same runs: full decode on 1 and 2 decoder threads, a "
+           "memcpy of its output, decode written to PC2 against the same bytes written raw\n");
+    printf("%-13s %9s %9s %9s %8s %9s %9s %7s\n", "data", "dec MB/s", "2 thr", "memcpy",
+           "/memcpy", "PC2 ms", "raw ms", "PC2/raw");
+    for (i = 0; i < num_names; i++) {
+        const result *r = &res[i];
+        printf("%-13s %9.1f %9.1f %9.1f %8.3f %9.2f %9.2f %7.2f\n", r->name, r->dec_mbs,
+               r->dec2_mbs, r->copy_mbs, r->dec_mbs / r->copy_mbs, r->pc2_ms, r->raw_ms,
+               r->pc2_ms / r->raw_ms);
+    }
     if (json) {
         jf = fopen(json, "w");
         if (!jf)
@@ -341,11 +463,13 @@ int main(int argc, char **argv)
                     "\"normal_p95_deg\": %.4f, \"encode_s\": %.4f, \"encode_mb_s\": %.2f, "
                     "\"decode_mb_s\": %.2f, \"frame_cold_ms\": %.4f, \"frame_warm_ms\": %.5f, "
                     "\"info_ms\": %.4f, \"info_over_decode\": %.4f, "
+                    "\"decode_2_threads_mb_s\": %.2f, \"memcpy_mb_s\": %.2f, "
+                    "\"decode_to_pc2_ms\": %.3f, \"raw_write_ms\": %.3f, "
                     "\"encoder_peak_bytes\": %zu, \"block_bytes\": %zu, "
                     "\"connectivity_bytes\": %zu}%s\n",
                     r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg, r->sted,
                     r->normal_mean, r->normal_p95, r->enc_s, r->enc_mbs, r->dec_mbs, r->cold_ms, r->warm_ms, r->info_ms, r->info_ratio,
-                    r->peak, r->block_bytes,
+                    r->dec2_mbs, r->copy_mbs, r->pc2_ms, r->raw_ms, r->peak, r->block_bytes,
                     r->conn_bytes, i + 1 < num_names ? "," : "");
         }
         fprintf(jf, "  ]\n}\n");

@@ -1,11 +1,12 @@
 // bench_paraview_reader: time for vtkSTMReader (the ParaView plugin's VTK reader, no
 // ParaView around it) to update to a new time step (issue #5, item 6).  Not a test.
 //
-//   bench_paraview_reader FILE.stm [REPEATS]
+//   bench_paraview_reader FILE.stm [REPEATS] [DECODER_THREADS]
 //
 // Prints one JSON object: the open time (RequestInformation: header, cells, segment
 // table), the "cold" update (a frame of a segment other than the one last decoded:
-// inflate the segment, then reconstruct the frame) and the "warm" update (another
+// inflate the segment, then reconstruct the frame; with one segment, the first update
+// of a freshly opened reader) and the "warm" update (another
 // frame of the segment just decoded: reconstruction only), as medians over every
 // segment times REPEATS, with min and max.  Each update is reader->UpdateTimeStep(t),
 // the whole VTK pipeline pass.
@@ -58,11 +59,12 @@ int main(int argc, char** argv)
 {
   if (argc < 2)
   {
-    std::fprintf(stderr, "usage: %s FILE.stm [REPEATS]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s FILE.stm [REPEATS] [DECODER_THREADS]\n", argv[0]);
     return 2;
   }
   const char* path = argv[1];
   const int repeats = argc > 2 ? std::atoi(argv[2]) : 5;
+  const int threads = argc > 3 ? std::atoi(argv[3]) : 1;
 
   std::vector<double> openMs;
   for (int r = 0; r < repeats; r++)
@@ -78,6 +80,7 @@ int main(int argc, char** argv)
 
   vtkNew<vtkSTMReader> reader;
   reader->SetFileName(path);
+  reader->SetDecoderThreads(threads);
   reader->UpdateInformation();
   vtkInformation* info = reader->GetOutputInformation(0);
   const int numTimes = info->Length(vtkStreamingDemandDrivenPipeline::TIME_STEPS());
@@ -109,12 +112,27 @@ int main(int argc, char** argv)
     for (int s = 0; s < numSegments; s++)
     {
       // Cold: coming from another segment (the previous one, or the last for s = 0).
+      // With one segment, a fresh reader (opened untimed) whose segment is not decoded.
       int prev = s > 0 ? s - 1 : numSegments - 1;
+      double t0;
       if (numSegments > 1)
+      {
         reader->UpdateTimeStep(times[first[prev]]);
-      double t0 = Now();
-      reader->UpdateTimeStep(times[first[s] + count[s] / 2]);
-      coldMs.push_back(Now() - t0);
+        t0 = Now();
+        reader->UpdateTimeStep(times[first[s] + count[s] / 2]);
+        coldMs.push_back(Now() - t0);
+      }
+      else
+      {
+        vtkNew<vtkSTMReader> fresh;
+        fresh->SetFileName(path);
+        fresh->SetDecoderThreads(threads);
+        fresh->UpdateInformation();
+        t0 = Now();
+        fresh->UpdateTimeStep(times[first[s] + count[s] / 2]);
+        coldMs.push_back(Now() - t0);
+        reader->UpdateTimeStep(times[first[s] + count[s] / 2]);
+      }
       // Warm: the other frames of the segment just decoded.
       for (int k = 0; k < count[s]; k++)
       {
@@ -127,8 +145,9 @@ int main(int argc, char** argv)
     }
   }
 
-  std::printf("{\n  \"file\": \"%s\",\n  \"frames\": %d,\n  \"vertices\": %lld,\n  \"segments\": %d,\n",
-    path, numTimes, static_cast<long long>(reader->GetNumberOfVertices()), numSegments);
+  std::printf("{\n  \"file\": \"%s\",\n  \"frames\": %d,\n  \"vertices\": %lld,\n  \"segments\": %d,\n"
+              "  \"decoder_threads\": %d,\n",
+    path, numTimes, static_cast<long long>(reader->GetNumberOfVertices()), numSegments, threads);
   PrintStats("open", Summarize(openMs), false);
   PrintStats("cold_update", Summarize(coldMs), false);
   PrintStats("warm_update", Summarize(warmMs), true);

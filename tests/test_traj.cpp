@@ -271,6 +271,31 @@ TEST_CASE("the decoder's thread count changes no bit of any frame", "[traj][thre
     }
 }
 
+TEST_CASE("one large frame shared between threads is the frame of one thread",
+          "[traj][threads]")
+{
+    // 40000 vertices: a single-frame read on several threads splits the frame into
+    // slices of vertices (traj_codec.c), with the corrections applied after.
+    const Animation a = stmtest::make_wave(200, 200, 12);
+    for (double bound : {0.0, 1e-4}) {
+        auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, 3},
+                                         {STM_PARAM_TARGET_KG, 0.5},
+                                         {STM_PARAM_MAX_ERROR, bound}});
+        const auto serial = stmtest::decode_all(bytes);
+        const size_t fv = 3 * (size_t)a.num_vertices;
+        stm_decoder *dec;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_set_threads(dec, 3) == STM_OK);
+        REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+        std::vector<float> one(fv);
+        for (uint64_t f : {5u, 0u, 11u, 6u}) {
+            REQUIRE(stm_decoder_read_frame(dec, f, one.data()) == STM_OK);
+            REQUIRE(std::equal(one.begin(), one.end(), serial.begin() + (ptrdiff_t)(f * fv)));
+        }
+        stm_decoder_free(dec);
+    }
+}
+
 TEST_CASE("a damaged group fails alike on one thread and on several", "[traj][threads]")
 {
     const Animation a = stmtest::load_dataset("samba", 30);

@@ -454,6 +454,22 @@ bool vtkSTMReader::Internals::MakeShare(int pieces, int piece, int ghosts, std::
 }
 
 //------------------------------------------------------------------------------
+void vtkSTMReader::SetDecoderThreads(int threads)
+{
+  if (threads < 1)
+  {
+    vtkErrorMacro("DecoderThreads must be at least 1, not " << threads);
+    return;
+  }
+  if (threads == this->DecoderThreads)
+    return;
+  this->DecoderThreads = threads;
+  if (this->Internal->Decoder) // the open decoder takes it at once; no reopening
+    stm_decoder_set_threads(this->Internal->Decoder, static_cast<uint32_t>(threads));
+  this->Modified();
+}
+
+//------------------------------------------------------------------------------
 int vtkSTMReader::RequestInformation(
   vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
 {
@@ -467,6 +483,8 @@ int vtkSTMReader::RequestInformation(
     }
     stm_decoder* dec = nullptr;
     stm_status st = stm_decoder_create(&dec, nullptr);
+    if (st == STM_OK)
+      st = stm_decoder_set_threads(dec, static_cast<uint32_t>(this->DecoderThreads));
     if (st == STM_OK)
       st = stm_decoder_open_file(dec, this->FileName);
     if (st != STM_OK)
@@ -958,5 +976,6 @@ void vtkSTMReader::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "Segments: " << this->GetNumberOfSegments() << "\n";
   os << indent << "Truncated: " << this->GetIsTruncated() << "\n";
   os << indent << "InputPrecision: " << this->GetInputPrecision() << "\n";
+  os << indent << "DecoderThreads: " << this->DecoderThreads << "\n";
   os << indent << "CurrentFrame: " << this->CurrentFrame << "\n";
 }

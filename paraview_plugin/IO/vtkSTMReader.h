@@ -111,6 +111,15 @@ public:
   void SetCellArrayStatus(const char* name, int status);
   ///@}
 
+  ///@{
+  /// Worker threads of the decoder (stm_decoder_set_threads; default 1, at least 1):
+  /// with more, a segment's vertex groups decode in parallel and a time step of a
+  /// large mesh (32768 vertices or more) is reconstructed in slices on several
+  /// threads.  The points are the same bit for bit.  Takes effect at the next update.
+  void SetDecoderThreads(int threads);
+  vtkGetMacro(DecoderThreads, int);
+  ///@}
+
   /// The frame index that RequestData chose last (-1 before the first).
   vtkGetMacro(CurrentFrame, vtkIdType);
 
@@ -123,6 +132,7 @@ protected:
 
   char* FileName = nullptr;
   vtkIdType CurrentFrame = -1;
+  int DecoderThreads = 1;
   vtkDataArraySelection* PointDataArraySelection;
   vtkDataArraySelection* CellDataArraySelection;
 

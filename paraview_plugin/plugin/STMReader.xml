@@ -57,6 +57,15 @@
         <TimeStepsInformationHelper/>
         <Documentation>The times of the file's frames.</Documentation>
       </DoubleVectorProperty>
+      <IntVectorProperty name="DecoderThreads" command="SetDecoderThreads"
+                         number_of_elements="1" default_values="1"
+                         panel_visibility="advanced">
+        <IntRangeDomain name="range" min="1" max="256"/>
+        <Documentation>Worker threads of the decoder: a segment's vertex groups decode
+        in parallel, and a time step of a mesh of 32768 vertices or more is
+        reconstructed on several threads. The points are the same bit for bit.
+        Default 1.</Documentation>
+      </IntVectorProperty>
       <Hints>
         <ReaderFactory extensions="stm" file_description="libstm Animation Files"/>
       </Hints>

@@ -415,6 +415,34 @@ TEST_CASE("reader points equal the C decoder on the samba animation")
   stm_decoder_free(dec);
 }
 
+TEST_CASE("reader points are the same bit for bit with decoder threads")
+{
+  std::string path = TempPath("samba.stm");
+  if (!FileExists(path))
+  {
+    WARN("no " << path << ": skipped");
+    return;
+  }
+  stm_decoder* dec = OpenDecoder(path);
+  vtkNew<vtkSTMReader> reader;
+  CHECK(reader->GetDecoderThreads() == 1);
+  reader->SetDecoderThreads(2);
+  CHECK(reader->GetDecoderThreads() == 2);
+  reader->SetFileName(path.c_str());
+  for (uint64_t f : { 3, 0, 174 })
+    CheckFrame(reader, dec, f, double(f));
+  reader->SetDecoderThreads(3); // the open decoder takes it at once
+  CheckFrame(reader, dec, 90, 90.0);
+  {
+    Messages m(reader);
+    reader->SetDecoderThreads(0); // refused, named
+    CHECK(m.errors == 1);
+    CHECK(m.last.find("DecoderThreads") != std::string::npos);
+    CHECK(reader->GetDecoderThreads() == 3);
+  }
+  stm_decoder_free(dec);
+}
+
 TEST_CASE("reader reports a missing file through vtkErrorMacro")
 {
   vtkNew<vtkSTMReader> reader;

@@ -54,6 +54,11 @@ void stm__traj_group_free(const stm__mem *mem, stm__traj_group *g);
  * width. */
 void stm__traj_reconstruct(const stm__traj_group *g, uint32_t t, const uint32_t *verts,
                            float *frame);
+/* The same for the group's vertices begin .. end-1 only (the others are not touched),
+ * so that one frame can be shared between threads: each vertex's sum is that of
+ * stm__traj_reconstruct, whatever the range. */
+void stm__traj_reconstruct_range(const stm__traj_group *g, uint32_t t, uint32_t begin,
+                                 uint32_t end, const uint32_t *verts, float *frame);
 
 /* ---- the traversal and prediction (traj_predict.c) ---- */
 

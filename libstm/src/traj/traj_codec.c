@@ -742,12 +742,68 @@ static stm_status frame_task(void *ctx, uint32_t i)
     return STM_OK;
 }
 
+/* Vertices per task when one frame is shared between threads: enough to outweigh a
+ * task's hand-out, a multiple of every vector block. */
+#define SLICE_VERTICES 8192u
+
+typedef struct slice_job {
+    const traj_decoder *d;
+    uint32_t t;
+    float *frame;
+    uint32_t *first_slice; /* per group, num_groups + 1: its first task */
+} slice_job;
+
+static stm_status slice_task(void *ctx, uint32_t i)
+{
+    const slice_job *job = (const slice_job *)ctx;
+    const traj_decoder *d = job->d;
+    const uint32_t G = d->num_groups;
+    uint32_t g = 0, begin, end;
+    while (job->first_slice[g + 1] <= i)
+        g++;
+    begin = (i - job->first_slice[g]) * SLICE_VERTICES;
+    end = d->groups[g].num_vertices - begin < SLICE_VERTICES ? d->groups[g].num_vertices
+                                                               : begin + SLICE_VERTICES;
+    stm__traj_reconstruct_range(&d->groups[g], job->t, begin, end,
+                                G > 1 ? d->scatter.vertices + d->scatter.start[g] : NULL,
+                                job->frame);
+    return STM_OK;
+}
+
+/* One frame on several threads, in slices of SLICE_VERTICES vertices of a group
+ * (disjoint vertices: each slice writes its own coordinates); 0 if there is too
+ * little work or no memory for the slice table (the caller then works alone). */
+static int reconstruct_sliced(const traj_decoder *d, uint32_t t, float *f)
+{
+    const stm__mem *mem = d->base.env->mem;
+    const uint32_t G = d->num_groups;
+    slice_job job;
+    uint32_t g;
+    if (d->base.env->num_vertices < 4 * SLICE_VERTICES)
+        return 0;
+    job.first_slice = (uint32_t *)stm__alloc_array(mem, (size_t)G + 1, sizeof(uint32_t));
+    if (!job.first_slice)
+        return 0;
+    job.first_slice[0] = 0;
+    for (g = 0; g < G; g++)
+        job.first_slice[g + 1] = job.first_slice[g] +
+                                 (d->groups[g].num_vertices + SLICE_VERTICES - 1) / SLICE_VERTICES;
+    job.d = d;
+    job.t = t;
+    job.frame = f;
+    stm__parallel_for(d->base.env->threads, job.first_slice[G], slice_task, &job);
+    stm__free(mem, job.first_slice);
+    return 1;
+}
+
 static stm_status traj_read_frames(stm__payload_decoder *base, uint32_t t0, uint32_t count,
                                    float *xyz, char *detail)
 {
     traj_decoder *d = (traj_decoder *)base;
     size_t frame_floats = 3 * (size_t)base->env->num_vertices;
     uint32_t i;
+    if (base->env->threads > 1 && count == 1 && reconstruct_sliced(d, t0, xyz))
+        return correct_frame(d, t0, xyz, detail);
     if (base->env->threads > 1 && count > 1) {
         /* Frames on several threads (each writes its own frame, from the kept
          * segment, read only); the corrections, which cache a decoded chunk, after. */

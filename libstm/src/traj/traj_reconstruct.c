@@ -170,26 +170,32 @@ static void store_block(const float *block, uint32_t lanes, uint32_t count, uint
 void stm__traj_reconstruct(const stm__traj_group *g, uint32_t t, const uint32_t *verts,
                            float *frame)
 {
-    const uint32_t k = g->k, nv = g->num_vertices;
+    stm__traj_reconstruct_range(g, t, 0, g->num_vertices, verts, frame);
+}
+
+void stm__traj_reconstruct_range(const stm__traj_group *g, uint32_t t, uint32_t begin,
+                                 uint32_t end, const uint32_t *verts, float *frame)
+{
+    const uint32_t k = g->k, nv = end, stride = g->num_vertices;
     const float *bx = g->basis + (size_t)(3 * t) * k;
     const float *by = bx + k, *bz = by + k;
     const float mx = g->mean[3 * (size_t)t], my = g->mean[3 * (size_t)t + 1],
                 mz = g->mean[3 * (size_t)t + 2];
     float block[6 * STM__RECON_LANES];
-    uint32_t v0 = 0;
+    uint32_t v0 = begin;
 #ifdef STM__RECON_AVX2
     if (__builtin_cpu_supports("avx2"))
         for (; nv - v0 >= 2 * STM__RECON_LANES; v0 += 2 * STM__RECON_LANES) {
-            block_avx2(g->coeff + v0, nv, k, bx, by, bz, mx, my, mz, block);
+            block_avx2(g->coeff + v0, stride, k, bx, by, bz, mx, my, mz, block);
             store_block(block, 2 * STM__RECON_LANES, 2 * STM__RECON_LANES, v0, verts, frame);
         }
 #endif
     for (; nv - v0 >= STM__RECON_LANES; v0 += STM__RECON_LANES) {
-        block_full(g->coeff + v0, nv, k, bx, by, bz, mx, my, mz, block);
+        block_full(g->coeff + v0, stride, k, bx, by, bz, mx, my, mz, block);
         store_block(block, STM__RECON_LANES, STM__RECON_LANES, v0, verts, frame);
     }
     if (v0 < nv) {
-        block_tail(g->coeff + v0, nv, k, bx, by, bz, mx, my, mz, nv - v0, block);
+        block_tail(g->coeff + v0, stride, k, bx, by, bz, mx, my, mz, nv - v0, block);
         store_block(block, STM__RECON_LANES, nv - v0, v0, verts, frame);
     }
 }
