@@ -153,19 +153,22 @@ static inline void rc_dec_normalize(stm__rc_dec *d)
     }
 }
 
-/* Branchless: the bit is as often 0 as 1 where it carries information, so a branch
- * on it is mispredicted about as often as it is taken.  The same arithmetic as the
- * encoder's rc_enc_bit, selected by a mask. */
 static inline int rc_dec_bit(stm__rc_dec *d, stm__rc_prob *p)
 {
-    const uint32_t prob = *p, bound = (d->range >> STM__RC_PROB_BITS) * prob;
-    const uint32_t one = 0u - (uint32_t)(d->code >= bound); /* all ones for bit 1 */
-    d->code -= bound & one;
-    d->range = (bound & ~one) | ((d->range - bound) & one);
-    *p = (stm__rc_prob)(prob + (((RC_ONE - prob) >> RC_MOVE) & ~one) -
-                        ((prob >> RC_MOVE) & one));
+    uint32_t bound = (d->range >> STM__RC_PROB_BITS) * *p;
+    int bit;
+    if (d->code < bound) {
+        d->range = bound;
+        *p = (stm__rc_prob)(*p + ((RC_ONE - *p) >> RC_MOVE));
+        bit = 0;
+    } else {
+        d->code -= bound;
+        d->range -= bound;
+        *p = (stm__rc_prob)(*p - (*p >> RC_MOVE));
+        bit = 1;
+    }
     rc_dec_normalize(d);
-    return (int)(one & 1u);
+    return bit;
 }
 
 static inline uint32_t rc_dec_direct(stm__rc_dec *d, int nbits)
