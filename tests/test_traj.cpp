@@ -296,6 +296,67 @@ TEST_CASE("one large frame shared between threads is the frame of one thread",
     }
 }
 
+TEST_CASE("a vertex subset decodes only its groups, its vertices bit for bit",
+          "[traj][subset]")
+{
+    const Animation a = stmtest::load_dataset("samba", 60);
+    const size_t fv = 3 * (size_t)a.num_vertices;
+    for (double bound : {0.0, 0.002}) {
+        auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, 3},
+                                         {STM_PARAM_MODE, 2},
+                                         {STM_PARAM_LONG_BLOCK_FRAMES, 30},
+                                         {STM_PARAM_TARGET_KG, 0.5},
+                                         {STM_PARAM_MAX_ERROR, bound}});
+        const auto serial = stmtest::decode_all(bytes);
+        for (uint32_t threads : {1u, 2u}) {
+            stm_decoder *dec;
+            REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+            REQUIRE(stm_decoder_set_vertex_subset(dec, 0, nullptr) == STM_ERROR_BAD_STATE);
+            REQUIRE(stm_decoder_set_threads(dec, threads) == STM_OK);
+            REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+            REQUIRE(stm_decoder_num_segments(dec) == 2);
+            // A piece: the vertices of segment 0's group 0 and a few of group 2.
+            std::vector<uint32_t> labels(a.num_vertices), ids;
+            uint32_t groups = 0;
+            REQUIRE(stm_decoder_segment_labels(dec, 0, labels.data()) == STM_OK);
+            REQUIRE(stm_decoder_segment_info(dec, 0, nullptr, nullptr, nullptr, nullptr,
+                                             nullptr, &groups) == STM_OK);
+            REQUIRE(groups >= 4);
+            for (uint32_t v = 0; v < a.num_vertices; v++)
+                if (labels[v] == 0 || (labels[v] == 2 && v % 50 == 0))
+                    ids.push_back(v);
+            std::reverse(ids.begin(), ids.end());
+            ids.push_back(ids[0]); // repeats are allowed
+            // Refusals change nothing.
+            uint32_t beyond = a.num_vertices;
+            REQUIRE(stm_decoder_set_vertex_subset(dec, 1, &beyond) == STM_ERROR_INVALID_ARGUMENT);
+            REQUIRE(stm_decoder_set_vertex_subset(dec, 3, nullptr) == STM_ERROR_INVALID_ARGUMENT);
+            REQUIRE(stm_decoder_set_vertex_subset(dec, ids.size(), ids.data()) == STM_OK);
+            std::vector<float> frames(serial.size(), -1.f);
+            REQUIRE(stm_decoder_read_frames(dec, 0, a.num_frames, frames.data()) == STM_OK);
+            for (uint64_t f = 0; f < a.num_frames; f++)
+                for (uint32_t v : ids)
+                    for (int ax = 0; ax < 3; ax++)
+                        REQUIRE(frames[f * fv + 3 * v + ax] == serial[f * fv + 3 * v + ax]);
+            uint64_t decoded = 0, skipped = 0;
+            REQUIRE(stm_decoder_group_counts(dec, &decoded, &skipped) == STM_OK);
+            CHECK(skipped > 0);
+            CHECK(decoded + skipped >= groups);
+            CHECK(decoded < skipped); // 2 of at least 4 groups in segment 0
+            // One frame at a time, and float64 out, the same.
+            std::vector<double> f64(fv);
+            REQUIRE(stm_decoder_read_frames_f64(dec, 41, 1, f64.data()) == STM_OK);
+            for (uint32_t v : ids)
+                REQUIRE((float)f64[3 * v] == serial[41 * fv + 3 * v]);
+            // count 0: every vertex again, the whole frames.
+            REQUIRE(stm_decoder_set_vertex_subset(dec, 0, nullptr) == STM_OK);
+            REQUIRE(stm_decoder_read_frames(dec, 0, a.num_frames, frames.data()) == STM_OK);
+            REQUIRE(frames == serial);
+            stm_decoder_free(dec);
+        }
+    }
+}
+
 TEST_CASE("a damaged group fails alike on one thread and on several", "[traj][threads]")
 {
     const Animation a = stmtest::load_dataset("samba", 30);

@@ -789,6 +789,34 @@ STM_API void stm_decoder_free(stm_decoder *dec);
 STM_API stm_status stm_decoder_set_threads(stm_decoder *dec, uint32_t threads);
 
 /**
+ * Tell the decoder which vertices the caller will read, so that it decodes only what
+ * they need: a reader of one piece of a mesh (ParaView under MPI) then spends the
+ * time and memory of its piece.  The trajectory codec decodes only the vertex groups
+ * of a segment that hold one of the `count` vertices `ids` (any order, repeats
+ * allowed; the groups are the segment's own, stm_decoder_segment_labels()); the
+ * other codecs decode everything.  Afterwards stm_decoder_read_frames() and
+ * _read_frames_f64() write the listed vertices' coordinates exactly as without a
+ * subset, bit for bit; the coordinates of the other vertices are unspecified (some
+ * are left as the buffer held them).  count 0 (ids may then be NULL) restores the
+ * default: every vertex.  The list is copied; a segment decoded before is decoded
+ * again at the next read.  Opening a stream clears the subset.  Arrays
+ * (stm_decoder_read_array) are not affected.  Returns STM_OK;
+ * STM_ERROR_INVALID_ARGUMENT for a NULL decoder, NULL ids with a count, or an id at
+ * or beyond num_vertices (nothing changed); STM_ERROR_BAD_STATE if no stream is open;
+ * STM_ERROR_OUT_OF_MEMORY.  (0.7.0)
+ */
+STM_API stm_status stm_decoder_set_vertex_subset(stm_decoder *dec, size_t count,
+                                                 const uint32_t *ids);
+
+/** Vertex groups the decoder has decoded and skipped (stm_decoder_set_vertex_subset)
+ *  since the stream was opened, over every segment and every read, so that a caller can
+ *  see the subset at work.  Either pointer may be NULL.  Returns STM_OK;
+ *  STM_ERROR_INVALID_ARGUMENT for a NULL decoder; STM_ERROR_BAD_STATE if no stream is
+ *  open.  (0.7.0) */
+STM_API stm_status stm_decoder_group_counts(const stm_decoder *dec, uint64_t *decoded,
+                                            uint64_t *skipped);
+
+/**
  * Open a `.stm` file, closing the stream open before.  The file stays open until free
  * or the next open.
  * Returns STM_OK (also for a file cut short after its connectivity: see

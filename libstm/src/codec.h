@@ -73,7 +73,13 @@ typedef struct stm__decoder_env {
     const stm__mem *mem;
     uint32_t num_vertices;
     const stm__cells *cells;       /* decoded before decode_segment if needs_cells */
-    uint32_t threads;              /* stm_decoder_set_threads(), at least 1 */
+    uint32_t threads;              /* stm_decoder_set_threads(); 0 or 1: none */
+    const uint8_t *needed;         /* stm_decoder_set_vertex_subset(): 1 per vertex the
+                                    * caller reads, NULL for all; a codec may skip
+                                    * what no needed vertex depends on */
+    uint64_t *group_counts;        /* [2]: groups decoded and skipped, counted by the
+                                    * codecs that skip (stm_decoder_group_counts);
+                                    * NULL: not counted (the encoder's check) */
 } stm__decoder_env;
 
 /* Every codec's decoder starts with this. */

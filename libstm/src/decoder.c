@@ -51,6 +51,8 @@ struct stm_decoder {
      * decoded one holds. */
     stm__decoder_env env;
     uint32_t threads;                /* stm_decoder_set_threads(), kept across opens */
+    uint8_t *needed;                 /* stm_decoder_set_vertex_subset(), V bytes or NULL */
+    uint64_t group_counts[2];        /* stm_decoder_group_counts(): decoded, skipped */
     stm__payload_decoder *codecs[MAX_CODEC_ID + 1];
     int64_t decoded;                 /* segment index, -1 if none */
     stm__payload_decoder *decoded_by;
@@ -184,6 +186,9 @@ static void close_stream(stm_decoder *dec)
     stm__free(&dec->mem, dec->ref);
     dec->ref = NULL;
     close_arrays(dec);
+    stm__free(&dec->mem, dec->needed);
+    dec->needed = NULL;
+    dec->env.needed = NULL;
     dec->is_open = 0;
     memset(&dec->header, 0, sizeof(dec->header));
 }
@@ -425,6 +430,9 @@ static stm_status open_stream(stm_decoder *dec)
     dec->env.num_vertices = dec->header.num_vertices;
     dec->env.cells = &dec->cells;
     dec->env.threads = dec->threads;
+    dec->env.needed = NULL;
+    dec->group_counts[0] = dec->group_counts[1] = 0;
+    dec->env.group_counts = dec->group_counts;
     dec->is_open = 1;
     return STM_OK;
 }
@@ -515,6 +523,49 @@ static stm_status check_open(stm_decoder *dec)
         return STM_ERROR_INVALID_ARGUMENT;
     if (!dec->is_open)
         return stm__fail(dec->detail, STM_ERROR_BAD_STATE, "no stream is open");
+    return STM_OK;
+}
+
+stm_status stm_decoder_set_vertex_subset(stm_decoder *dec, size_t count, const uint32_t *ids)
+{
+    stm_status st = check_open(dec);
+    uint8_t *needed = NULL;
+    size_t i;
+    if (st != STM_OK)
+        return st;
+    if (count && !ids)
+        return stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT, "ids is NULL");
+    for (i = 0; i < count; i++)
+        if (ids[i] >= dec->header.num_vertices)
+            return stm__fail(dec->detail, STM_ERROR_INVALID_ARGUMENT,
+                             "vertex %u (entry %zu) is beyond the %u vertices", ids[i], i,
+                             dec->header.num_vertices);
+    if (count) {
+        needed = (uint8_t *)stm__calloc_array(&dec->mem, (size_t)dec->header.num_vertices + 1, 1);
+        if (!needed)
+            return stm__fail(dec->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (subset)");
+        for (i = 0; i < count; i++)
+            needed[ids[i]] = 1;
+    }
+    stm__free(&dec->mem, dec->needed);
+    dec->needed = needed;
+    dec->env.needed = needed;
+    dec->decoded = -1; /* decoded for the old subset */
+    dec->decoded_by = NULL;
+    return STM_OK;
+}
+
+stm_status stm_decoder_group_counts(const stm_decoder *dec, uint64_t *decoded,
+                                    uint64_t *skipped)
+{
+    if (!dec)
+        return STM_ERROR_INVALID_ARGUMENT;
+    if (!dec->is_open)
+        return STM_ERROR_BAD_STATE;
+    if (decoded)
+        *decoded = dec->group_counts[0];
+    if (skipped)
+        *skipped = dec->group_counts[1];
     return STM_OK;
 }
 
@@ -652,9 +703,12 @@ static stm_status decode_reference(stm_decoder *dec, stm__payload_decoder *d,
         dec->ref = NULL;
         return stm__fail(dec->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (reference)");
     }
+    /* The reference is kept for every later subset: decoded whole. */
+    dec->env.needed = NULL;
     st = d->ops->decode_segment(d, &dec->refs, dec->detail);
     if (st == STM_OK)
         st = d->ops->read_frames(d, 0, 1, frame, dec->detail);
+    dec->env.needed = dec->needed;
     if (st == STM_OK)
         for (i = 0; i < n; i++) /* relative to its own origin, then to the segments' */
             dec->ref[i] = (double)frame[i] + dec->refs.record.origin[i % 3];

@@ -522,6 +522,22 @@ static stm_status decode_group(traj_decoder *d, const stm__segment *seg, uint32_
     return st;
 }
 
+/* 1 if the caller reads a vertex of group g (stm_decoder_set_vertex_subset). */
+static int group_wanted(const traj_decoder *d, const stm__segment *seg, uint32_t g)
+{
+    const uint8_t *needed = d->base.env->needed;
+    const uint32_t *verts;
+    uint32_t i, n;
+    if (!needed || seg->num_groups == 1)
+        return 1; /* a subset is never empty */
+    verts = d->scatter.vertices + d->scatter.start[g];
+    n = d->scatter.start[g + 1] - d->scatter.start[g];
+    for (i = 0; i < n; i++)
+        if (needed[verts[i]])
+            return 1;
+    return 0;
+}
+
 /* Skips one group's bytes (docs/format.md, codec 3 payload: u32 k, f32 step, f32
  * mean step, u8[4] mean orders, f32[k] basis steps, u8[k] orders, u8[k] predictors,
  * u64 stream size, the stream); 0 if they are not all there.  Only finds where each
@@ -538,11 +554,45 @@ static int skip_group(stm__cursor *c, uint32_t k)
     return !c->bad;
 }
 
+/* The groups in order from the cursor, the unwanted ones skipped (their bytes are
+ * still checked to be there; a group that cannot be skipped is decoded, which says
+ * what is wrong with it). */
+static stm_status decode_groups_serial(traj_decoder *d, const stm__segment *seg,
+                                       const uint8_t *wanted, stm__cursor *c, char *detail)
+{
+    const uint32_t G = seg->num_groups;
+    uint32_t g;
+    stm_status st = STM_OK;
+    for (g = 0; g < G && st == STM_OK; g++) {
+        stm__traversal_ws *ws = NULL; /* one group: the cached traversal of all */
+        if (!wanted[g]) {
+            stm__cursor probe = *c;
+            if (skip_group(&probe, seg->groups[g].components)) {
+                *c = probe;
+                continue;
+            }
+        }
+        if (G > 1) {
+            st = ensure_mesh(d);
+            if (st == STM_OK)
+                st = ensure_workspaces(d, 1);
+            if (st != STM_OK) {
+                stm__fail(detail, st, "out of memory (traversal)");
+                break;
+            }
+            ws = &d->ws[0];
+        }
+        st = decode_group(d, seg, g, ws, c, detail);
+    }
+    return st;
+}
+
 typedef struct group_job {
     traj_decoder *d;
     const stm__segment *seg;
     uint32_t tasks;       /* task i decodes groups i, i + tasks, ... with workspace i */
     stm__cursor *at;      /* each group's bytes */
+    const uint8_t *wanted; /* per group: 0 = left empty (stm_decoder_set_vertex_subset) */
     stm_status *status;   /* per group */
     char *details;        /* STM__DETAIL_SIZE per group */
 } group_job;
@@ -553,6 +603,8 @@ static stm_status group_task(void *ctx, uint32_t i)
     uint32_t g;
     for (g = i; g < job->seg->num_groups; g += job->tasks) {
         stm__cursor c = job->at[g];
+        if (!job->wanted[g])
+            continue;
         char *detail = job->details + (size_t)g * STM__DETAIL_SIZE;
         stm_status st = decode_group(job->d, job->seg, g, &job->d->ws[i], &c, detail);
         if (st == STM_OK && c.left != 0) /* shorter than its own stream size said */
@@ -572,7 +624,7 @@ static stm_status group_task(void *ctx, uint32_t i)
  * does.  The groups are dealt to the tasks in a fixed pattern, so which workspace a
  * group uses never changes what it decodes to. */
 static stm_status decode_groups_parallel(traj_decoder *d, const stm__segment *seg,
-                                         stm__cursor *c, char *detail)
+                                         const uint8_t *wanted, stm__cursor *c, char *detail)
 {
     const stm__mem *mem = d->base.env->mem;
     const uint32_t G = seg->num_groups;
@@ -598,14 +650,12 @@ static stm_status decode_groups_parallel(traj_decoder *d, const stm__segment *se
     }
     if (g < G || ensure_mesh(d) != STM_OK || ensure_workspaces(d, job.tasks) != STM_OK) {
         /* Damaged (or no memory for more workspaces): the serial path says what. */
-        for (g = 0, st = STM_OK; g < G && st == STM_OK; g++)
-            st = ensure_workspaces(d, 1) == STM_OK
-                     ? decode_group(d, seg, g, &d->ws[0], c, detail)
-                     : stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (traversal)");
+        st = decode_groups_serial(d, seg, wanted, c, detail);
         goto done;
     }
     job.d = d;
     job.seg = seg;
+    job.wanted = wanted;
     for (g = 0; g < G; g++)
         job.status[g] = STM_OK;
     st = stm__parallel_for(job.tasks, job.tasks, group_task, &job);
@@ -633,6 +683,7 @@ static stm_status traj_decode_segment(stm__payload_decoder *base, const stm__seg
     const stm__mem *mem = base->env->mem;
     uint32_t V = base->env->num_vertices;
     uint32_t G = seg->num_groups, g, flags, tau = seg->num_frames;
+    uint8_t *wanted;
     stm__cursor c;
     stm_status st;
     traj_drop(d);
@@ -655,23 +706,21 @@ static stm_status traj_decode_segment(stm__payload_decoder *base, const stm__seg
                        seg->index);
         goto done;
     }
+    wanted = (uint8_t *)stm__alloc(mem, G);
+    if (!wanted) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory");
+        goto done;
+    }
+    for (g = 0; g < G; g++) {
+        wanted[g] = (uint8_t)group_wanted(d, seg, g);
+        if (base->env->group_counts) /* NULL in the encoder's own check */
+            base->env->group_counts[wanted[g] ? 0 : 1]++;
+    }
     if (base->env->threads > 1 && G > 1)
-        st = decode_groups_parallel(d, seg, &c, detail);
+        st = decode_groups_parallel(d, seg, wanted, &c, detail);
     else
-        for (g = 0; g < G && st == STM_OK; g++) {
-            stm__traversal_ws *ws = NULL; /* one group: the cached traversal of all */
-            if (G > 1) {
-                st = ensure_mesh(d);
-                if (st == STM_OK)
-                    st = ensure_workspaces(d, 1);
-                if (st != STM_OK) {
-                    stm__fail(detail, st, "out of memory (traversal)");
-                    break;
-                }
-                ws = &d->ws[0];
-            }
-            st = decode_group(d, seg, g, ws, &c, detail);
-        }
+        st = decode_groups_serial(d, seg, wanted, &c, detail);
+    stm__free(mem, wanted);
     if (st == STM_OK && flags & 1) {
         /* Keep the correction bytes: the segment's body is reused by the next read. */
         d->corr_bytes.size = 0;
@@ -701,8 +750,9 @@ static void reconstruct(const traj_decoder *d, uint32_t t, float *f)
 {
     uint32_t G = d->num_groups, g;
     for (g = 0; g < G; g++)
-        stm__traj_reconstruct(&d->groups[g], t,
-                              G > 1 ? d->scatter.vertices + d->scatter.start[g] : NULL, f);
+        if (d->groups[g].mean) /* else skipped (stm_decoder_set_vertex_subset) */
+            stm__traj_reconstruct(&d->groups[g], t,
+                                  G > 1 ? d->scatter.vertices + d->scatter.start[g] : NULL, f);
 }
 
 /* The corrections of frame t (the error-bounded mode), decoding their chunk when it is
@@ -722,8 +772,17 @@ static stm_status correct_frame(traj_decoder *d, uint32_t t, float *f, char *det
             d->corr_cached = chunk;
         }
         local = t - chunk * d->corr.chunk_frames;
-        for (e = cc->frame_start[local]; e < cc->frame_start[local + 1]; e++)
-            f[cc->index[e]] = stm__traj_apply_corr(f[cc->index[e]], cc->value[e], d->corr.step);
+        if (d->base.env->needed) { /* only where the frame was reconstructed */
+            const uint8_t *needed = d->base.env->needed;
+            for (e = cc->frame_start[local]; e < cc->frame_start[local + 1]; e++)
+                if (needed[cc->index[e] / 3])
+                    f[cc->index[e]] =
+                        stm__traj_apply_corr(f[cc->index[e]], cc->value[e], d->corr.step);
+        } else {
+            for (e = cc->frame_start[local]; e < cc->frame_start[local + 1]; e++)
+                f[cc->index[e]] =
+                    stm__traj_apply_corr(f[cc->index[e]], cc->value[e], d->corr.step);
+        }
     }
     return STM_OK;
 }
