@@ -87,6 +87,9 @@ struct vtkSTMReader::Internals
   };
   std::vector<Array> Arrays;
   int ShareGeneration = 0; // bumped whenever the share changes
+  // The share whose points the decoder was told to decode (stm_decoder_set_vertex_subset);
+  // -1: none (every vertex).
+  int SubsetGeneration = -1;
 
   // The share of a piece of a parallel run (issue 16): a disjoint part of the cells,
   // the points they use, and the ghost cells asked for; computed once per request
@@ -117,6 +120,7 @@ struct vtkSTMReader::Internals
     this->Piece = Share();
     this->Arrays.clear();
     this->ShareGeneration++;
+    this->SubsetGeneration = -1;
   }
 
   bool MakeShare(int pieces, int piece, int ghosts, std::string& why);
@@ -454,6 +458,23 @@ bool vtkSTMReader::Internals::MakeShare(int pieces, int piece, int ghosts, std::
 }
 
 //------------------------------------------------------------------------------
+vtkTypeUInt64 vtkSTMReader::GetDecodedGroups() const
+{
+  uint64_t decoded = 0;
+  if (this->Internal->Decoder)
+    stm_decoder_group_counts(this->Internal->Decoder, &decoded, nullptr);
+  return decoded;
+}
+
+vtkTypeUInt64 vtkSTMReader::GetSkippedGroups() const
+{
+  uint64_t skipped = 0;
+  if (this->Internal->Decoder)
+    stm_decoder_group_counts(this->Internal->Decoder, nullptr, &skipped);
+  return skipped;
+}
+
+//------------------------------------------------------------------------------
 void vtkSTMReader::SetDecoderThreads(int threads)
 {
   if (threads < 1)
@@ -720,6 +741,25 @@ int vtkSTMReader::RequestData(
                                          << ": " << why);
       return 0;
     }
+  }
+  // The decoder decodes only the vertex groups of the share's points (its own and its
+  // ghosts'): the time and memory of a time step fall as ranks are added (issue 16).
+  // Told once per share; a serial read after a piece read gets every vertex again.
+  const int subset = split ? in.ShareGeneration : -1;
+  if (subset != in.SubsetGeneration)
+  {
+    std::vector<uint32_t> ids(in.Piece.Points.begin(), in.Piece.Points.end());
+    stm_status sst = stm_decoder_set_vertex_subset(
+      in.Decoder, split ? ids.size() : 0, split ? ids.data() : nullptr);
+    if (sst != STM_OK)
+    {
+      vtkErrorMacro("Cannot restrict the decoder to piece " << piece << ": "
+                                                         << stm_status_string(sst) << " ("
+                                                         << stm_decoder_error_detail(in.Decoder)
+                                                         << ")");
+      return 0;
+    }
+    in.SubsetGeneration = subset;
   }
 
   // One frame, decoded straight into the points' storage: double when the file

@@ -1221,6 +1221,30 @@ TEST_CASE("reader splits the cells into balanced pieces with global ids")
   CHECK(m.errors == 0);
 }
 
+TEST_CASE("reader pieces of samba decode only their vertex groups, points bit for bit")
+{
+  // samba's one segment has 16 vertex groups; a spatial quarter of the dancer needs
+  // a few of them (stm_decoder_set_vertex_subset), and its points still equal the
+  // serial read's at their global ids (CheckPieces), with decoder threads too.
+  std::string path = TempPath("samba.stm");
+  if (!FileExists(path))
+  {
+    WARN("no " << path << ": skipped");
+    return;
+  }
+  for (int threads : { 1, 2 })
+  {
+    vtkNew<vtkSTMReader> reader;
+    Messages m(reader);
+    reader->SetDecoderThreads(threads);
+    reader->SetFileName(path.c_str());
+    CheckPieces(reader, 4);
+    CHECK(reader->GetSkippedGroups() > 0);
+    CHECK(reader->GetDecodedGroups() > 0);
+    CHECK(m.errors == 0);
+  }
+}
+
 //------------------------------------------------------------------------------
 // Point and cell arrays (issue 15): the writer stores them, the reader gives them
 // back with their names, types and components, selected, in pieces.
