@@ -7,7 +7,8 @@ each update; the first update includes the split of the cells (frame 0 decoded o
 Each rank reports its cells and points, the median and largest time of the updates
 after the first, the bytes it read (rchar of /proc/self/io: every read the process
 made between opening and the last update, so the Python modules it imported then are
-in it too) and its peak resident memory.  Rank 0 gathers the reports (mpi4py) and
+in it too), its peak resident memory, and the vertex groups its decoder decoded and
+skipped (a piece decodes only the groups of its points: stm_decoder_set_vertex_subset).  Rank 0 gathers the reports (mpi4py) and
 writes them as JSON.
 """
 import argparse
@@ -48,8 +49,11 @@ def main():
         t0 = time.perf_counter()
         proxy.UpdatePipeline(t)
         updates.append(time.perf_counter() - t0)
-    data = proxy.GetClientSideObject().GetOutputDataObject(0)
+    reader = proxy.GetClientSideObject()
+    data = reader.GetOutputDataObject(0)
     report = {"rank": comm.Get_rank(), "cells": data.GetNumberOfCells(),
+              "groups_decoded": int(reader.GetDecodedGroups()),
+              "groups_skipped": int(reader.GetSkippedGroups()),
               "points": data.GetNumberOfPoints(), "open_s": open_s,
               "first_update_s": updates[0],
               "update_median_s": statistics.median(updates[1:]),

@@ -1,26 +1,41 @@
 #!/usr/bin/env bash
-# The reader under MPI (issue 16, item 5; not a test): a 1M-vertex, 200-step .stm (the
-# scale run's waving sheet, bench/peers/scale.py --keep), read by 1, 2 and 4 ranks of
-# pvbatch (mpiexec --oversubscribe: this machine has 2 cores, so 4 ranks share them);
-# per rank the time to update one time step, the bytes read and the peak memory.
+# The reader under MPI (issue 16, item 5; not a test): two files, each read by 1, 2 and
+# 4 ranks of pvbatch (mpiexec --oversubscribe: this machine has 2 cores, so 4 ranks
+# share them); per rank the time to update one time step, the bytes read, the peak
+# memory and the vertex groups decoded and skipped:
+#  - a 1M-vertex, 200-step .stm (the scale run's waving sheet, bench/peers/scale.py
+#    --keep, KG 0.5 %: one vertex group per segment);
+#  - samba split twice 1-to-4 (bench/playback/subdivide.py: 159506 vertices, 175
+#    frames) at the visual default: 16 groups, so a rank's piece decodes a few.
 # Writes bench/results/mpi.json; docs/paraview.md quotes it.
-#   bash bench/run_bench_mpi.sh [BUILD_DIR]
+#   bash bench/run_bench_mpi.sh [BUILD_DIR] [DATA_DIR]
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="$(cd "${1:-$root/build}" && pwd)"
+data="${2:-$root/../shared/data}"
 plugin="$build/lib/paraview-5.11/plugins/STMReader/STMReader.so"
-file="$build/mpi_bench.stm"
+sheet="$build/mpi_bench.stm"
+samba="$build/mpi_bench_samba160k.stm"
 export OPENBLAS_NUM_THREADS=1
-[ -f "$file" ] || "$build/venv/bin/python" "$root/bench/peers/scale.py" --keep \
-    --out "$build/mpi_bench_scale.json" --path "$file" > /dev/null
+[ -f "$sheet" ] || "$build/venv/bin/python" "$root/bench/peers/scale.py" --keep \
+    --out "$build/mpi_bench_scale.json" --path "$sheet" > /dev/null
+if [ ! -f "$samba" ]; then
+  "$build/venv/bin/python" "$root/bench/playback/subdivide.py" "$data" samba 2 \
+      "$build/samba160k" > /dev/null
+  "$build/tools/stm" encode --quiet --threads 2 --mesh "$build/samba160k.obj" \
+      "$build/samba160k.pc2" -o "$samba" > /dev/null
+  rm -f "$build/samba160k.pc2" "$build/samba160k.obj"
+fi
 as_root=()
 [ "$(id -u)" != 0 ] || as_root=(--allow-run-as-root)
 runs=()
-for n in 1 2 4; do
-  out="$build/mpi_bench_$n.json"
-  mpiexec "${as_root[@]}" --oversubscribe -n "$n" pvbatch --symmetric \
-      "$root/bench/bench_mpi.py" --plugin "$plugin" --file "$file" --out "$out"
-  runs+=("$out")
+for file in "$sheet" "$samba"; do
+  for n in 1 2 4; do
+    out="$build/mpi_bench_$(basename "$file" .stm)_$n.json"
+    mpiexec "${as_root[@]}" --oversubscribe -n "$n" pvbatch --symmetric \
+        "$root/bench/bench_mpi.py" --plugin "$plugin" --file "$file" --out "$out"
+    runs+=("$out")
+  done
 done
 python3 - "$root/bench/results/mpi.json" "${runs[@]}" <<'PY'
 import json, sys
@@ -28,8 +43,10 @@ runs = [json.load(open(p)) for p in sys.argv[2:]]
 json.dump({"runs": runs}, open(sys.argv[1], "w"), indent=1)
 for r in runs:
     for x in r["per_rank"]:
-        print("%d ranks, rank %d: %d cells, %d points, update median %.3f s (max %.3f, first "
-              "%.3f), read %.1f MB, peak %.0f MB" % (r["ranks"], x["rank"], x["cells"],
-              x["points"], x["update_median_s"], x["update_max_s"], x["first_update_s"],
-              x["bytes_read"] / 1e6, x["peak_rss_bytes"] / 1e6))
+        print("%s, %d ranks, rank %d: %d cells, %d points, update median %.3f s (max %.3f, "
+              "first %.3f), read %.1f MB, peak %.0f MB, groups %d decoded, %d skipped"
+              % (r["file"].rsplit("/", 1)[-1], r["ranks"], x["rank"], x["cells"],
+                 x["points"], x["update_median_s"], x["update_max_s"], x["first_update_s"],
+                 x["bytes_read"] / 1e6, x["peak_rss_bytes"] / 1e6, x["groups_decoded"],
+                 x["groups_skipped"]))
 PY
