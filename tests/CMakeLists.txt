@@ -18,6 +18,7 @@ add_executable(stm_tests
   test_range_coder.cpp
   test_traj.cpp
   test_conn_codec.cpp
+  test_conn_traversal.cpp
   test_arrays.cpp
   test_visual_default.cpp
 )
