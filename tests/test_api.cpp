@@ -418,7 +418,7 @@ TEST_CASE("codecs and modes have the names the tools use", "[api]")
 TEST_CASE("the stable parameters are enumerated in id order", "[api]")
 {
     const unsigned n = stm_param_count();
-    REQUIRE(n == 25);
+    REQUIRE(n == 26);
     int last = 0;
     for (unsigned i = 0; i < n; i++) {
         const stm_param p = stm_param_at(i);
@@ -429,7 +429,7 @@ TEST_CASE("the stable parameters are enumerated in id order", "[api]")
         REQUIRE(stm_param_bounds(p, nullptr, nullptr, nullptr) == STM_OK);
     }
     REQUIRE(stm_param_at(0) == STM_PARAM_MODE);
-    REQUIRE(stm_param_at(n - 1) == STM_PARAM_TARGET_NORMAL_P95);
+    REQUIRE(stm_param_at(n - 1) == STM_PARAM_REORDER);
     REQUIRE((int)stm_param_at(n) == 0);
     // Every id a caller could probe before enumeration existed is either enumerated
     // or unknown; the experimental ones are known but not enumerated.

@@ -86,7 +86,7 @@ extern "C" {
  * minor version is not newer; others give STM_ERROR_UNSUPPORTED.
  */
 #define STM_FORMAT_VERSION_MAJOR 1
-#define STM_FORMAT_VERSION_MINOR 3
+#define STM_FORMAT_VERSION_MINOR 4
 
 /**
  * The version of the library actually linked, as STM_VERSION_NUMBER.  Compare it with
@@ -343,7 +343,21 @@ typedef enum stm_param {
     STM_PARAM_TARGET_NORMAL = 24,
     /** The same for the 95th percentile of the vertex-normal error, in degrees; with
      *  the visual default it replaces STM_VISUAL_NORMAL_P95.  Default 0.  (0.6.0) */
-    STM_PARAM_TARGET_NORMAL_P95 = 25
+    STM_PARAM_TARGET_NORMAL_P95 = 25,
+    /** The order of the vertices and cells in the file.  0 = as given (default).  1 =
+     *  the file may reorder them for the smallest connectivity: when the output opens,
+     *  the encoder numbers the vertices and orders the cells along a traversal of the
+     *  mesh (a triangle reached through an edge may also start at another of its
+     *  points, orientation kept), and permutes alike every frame pushed (float32 and
+     *  float64) and every point and cell array; the decoded file is the mesh in that
+     *  order.  A mesh of triangles only is then coded in about 2 bits per triangle
+     *  (CONN encoding 3, format 1.4: older readers refuse the file as a newer
+     *  version); other meshes keep CONN encoding 2, in the new order.  2 = the same,
+     *  and the input ids are stored losslessly as static uint32 arrays
+     *  "stm_original_point_ids" (decoded vertex v was input vertex ids[v]) and, with
+     *  cells, "stm_original_cell_ids", declared after the caller's arrays.  Default
+     *  0.  (after 0.6.0) */
+    STM_PARAM_REORDER = 26
 #ifdef STM_EXPERIMENTAL
     ,
     /* Tuning knobs of the trajectory codec for experiments (issue 17's studies, say).

@@ -18,6 +18,7 @@
  * STM_WARNING_TARGET_MISSED: never a silent success.
  */
 #include "codec.h"
+#include "coding/conn_traversal.h"
 #include "fields/arrays.h"
 #include "format/container.h"
 #include "metrics.h"
@@ -100,6 +101,12 @@ struct stm_encoder {
     /* Point and cell arrays (format 1.3): declared before open, their values pushed
      * ahead of the positions and written with the segments that hold their frames. */
     stm__array_set arrays;
+    /* STM_PARAM_REORDER (coding/conn_traversal.h), set when the output opens:
+     * vorder[file vertex] = input vertex, corder[file cell] = input cell; NULL keeps the
+     * input order.  Every frame and array pushed is permuted through them.  With
+     * reorder 2, the arrays holding them (UINT32_MAX: none). */
+    uint32_t *vorder, *corder;
+    uint32_t original_point_ids, original_cell_ids;
 };
 
 stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *allocator)
@@ -120,6 +127,7 @@ stm_status stm_encoder_create(stm_encoder **out, const stm_allocator *allocator)
     stm__stats_start(&enc->stats);
     stm__arrays_init(&enc->arrays, &enc->mem);
     enc->state = ENC_NEW;
+    enc->original_point_ids = enc->original_cell_ids = UINT32_MAX;
     enc->visual_scale = 1;
     *out = enc;
     return STM_OK;
@@ -159,6 +167,8 @@ void stm_encoder_free(stm_encoder *enc)
     stm__free(&mem, enc->ref_decoded);
     stm__free(&mem, enc->check_frame);
     stm__free(&mem, enc->check_labels);
+    stm__free(&mem, enc->vorder);
+    stm__free(&mem, enc->corder);
     if (enc->check)
         enc->codec->decoder_free(enc->check);
     stm__free(&mem, enc);
@@ -346,8 +356,44 @@ static const char *unhonoured_control(const stm_encoder *enc)
 }
 
 /* Common part of the two open calls, after the sink is set up. */
+/* STM_PARAM_REORDER: the cells and the numbering of the traversal (conn_traversal.h)
+ * replace the input's, the edge graph is built again, and with reorder 2 the arrays of
+ * the original ids are declared (after the caller's).  Before the codec sees the mesh. */
+static stm_status apply_reorder(stm_encoder *enc)
+{
+    unsigned mode = stm__param_u32(&enc->params, STM_PARAM_REORDER);
+    stm__cells cells;
+    stm_status st;
+    if (mode == 0)
+        return STM_OK;
+    st = stm__conn_trav_order(&enc->mem, &enc->cells, &cells, &enc->vorder, &enc->corder,
+                              enc->detail);
+    if (st != STM_OK)
+        return st;
+    stm__cells_free(&enc->mem, &enc->cells);
+    enc->cells = cells;
+    stm__graph_free(&enc->mem, &enc->graph);
+    st = stm__graph_build(&enc->mem, &enc->graph, enc->num_vertices, cells.num_cells,
+                          cells.types, cells.offsets, cells.points);
+    if (st != STM_OK)
+        return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (mesh)");
+    if (mode == 2) {
+        st = stm__arrays_add(&enc->arrays, "stm_original_point_ids", STM_POINT_DATA,
+                             STM_DTYPE_UINT32, 1, STM_ARRAY_STATIC, enc->num_vertices,
+                             &enc->original_point_ids, enc->detail);
+        if (st == STM_OK && cells.num_cells)
+            st = stm__arrays_add(&enc->arrays, "stm_original_cell_ids", STM_CELL_DATA,
+                                 STM_DTYPE_UINT32, 1, STM_ARRAY_STATIC,
+                                 (uint64_t)cells.num_cells, &enc->original_cell_ids,
+                                 enc->detail);
+    }
+    return st;
+}
+
 static stm_status start_output(stm_encoder *enc)
 {
+    stm__buf conn3;
+    int traversal = 0;
     stm_status st;
     size_t frame_floats = 3 * (size_t)enc->num_vertices;
     const char *unhonoured;
@@ -373,6 +419,9 @@ static stm_status start_output(stm_encoder *enc)
                                    stm__param_get(&enc->params, STM_PARAM_TARGET_NORMAL) > 0
                                        ? ""
                                        : "_p95"));
+    st = apply_reorder(enc);
+    if (st != STM_OK)
+        return fail(enc, st);
     enc->env.mem = &enc->mem;
     enc->env.params = &enc->params;
     enc->env.num_vertices = enc->num_vertices;
@@ -412,21 +461,42 @@ static stm_status start_output(stm_encoder *enc)
     if (st != STM_OK)
         return fail(enc, st);
     enc->state = ENC_OPEN;
+    /* A reordered mesh of triangles gets CONN encoding 3 (format 1.4); coded first,
+     * since the header's version depends on it. */
+    stm__buf_init(&conn3, &enc->mem);
+    if (enc->vorder) {
+        st = stm__conn_encode_traversal(&enc->mem, &enc->cells, &conn3, enc->detail);
+        if (st != STM_OK && st != STM_ERROR_NUMERIC) {
+            stm__buf_free(&conn3);
+            return fail(enc, st);
+        }
+        traversal = st == STM_OK;
+    }
     /* Format 1.2 at least: every segment carries its record; 1.3 with arrays only, so
-     * that a file without them has the bytes it always had. */
+     * that a file without them has the bytes it always had; 1.4 with encoding 3. */
     st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params,
-                           enc->arrays.count ? 3
+                           traversal ? 4
+                           : enc->arrays.count ? 3
                            : enc->codec->format_minor > 2 ? enc->codec->format_minor
                                                           : 2,
                            enc->detail);
-    if (st == STM_OK)
+    if (st == STM_OK && traversal)
+        st = stm__write_conn_traversal(&enc->sink, &conn3, enc->detail);
+    else if (st == STM_OK)
         st = stm__write_conn(&enc->sink, &enc->mem, &enc->cells,
                              (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL),
                              enc->codec->coded_connectivity, enc->detail);
+    stm__buf_free(&conn3);
     if (st == STM_OK && enc->arrays.count)
         st = stm__arrays_use_graph(&enc->arrays, &enc->graph, &enc->cells, enc->detail);
     if (st == STM_OK && enc->arrays.count)
         st = stm__arrays_write_directory(&enc->arrays, &enc->sink, enc->detail);
+    if (st == STM_OK && enc->original_point_ids != UINT32_MAX)
+        st = stm__arrays_push(&enc->arrays, enc->original_point_ids, enc->vorder, 1, 0,
+                              enc->detail);
+    if (st == STM_OK && enc->original_cell_ids != UINT32_MAX)
+        st = stm__arrays_push(&enc->arrays, enc->original_cell_ids, enc->corder, 1, 0,
+                              enc->detail);
     return st == STM_OK ? STM_OK : fail(enc, st);
 }
 
@@ -1581,16 +1651,52 @@ static stm_status push_frames(stm_encoder *enc, const float *x32, const double *
     return STM_OK;
 }
 
+/* Copies `num_frames` frames of `tuples` tuples of `tuple_bytes` into dst in the
+ * file's order: tuple t of a frame is tuple order[t] of the input frame. */
+static void permute_frames(void *dst, const void *src, size_t num_frames, size_t tuples,
+                           size_t tuple_bytes, const uint32_t *order)
+{
+    size_t f, t;
+    for (f = 0; f < num_frames; f++) {
+        uint8_t *d = (uint8_t *)dst + f * tuples * tuple_bytes;
+        const uint8_t *s = (const uint8_t *)src + f * tuples * tuple_bytes;
+        for (t = 0; t < tuples; t++)
+            memcpy(d + t * tuple_bytes, s + (size_t)order[t] * tuple_bytes, tuple_bytes);
+    }
+}
+
+/* The two pushes in the file's vertex order (STM_PARAM_REORDER): the batch is copied
+ * permuted, then pushed as given. */
+static stm_status push_frames_reordered(stm_encoder *enc, const float *x32, const double *x64,
+                                        size_t num_frames, const double *times)
+{
+    size_t size = x32 ? sizeof(float) : sizeof(double), frame = 3 * (size_t)enc->num_vertices;
+    void *copy;
+    stm_status st;
+    if (!enc->vorder || num_frames == 0 || (!x32 && !x64) || enc->state != ENC_OPEN)
+        return push_frames(enc, x32, x64, num_frames, times);
+    if (num_frames > SIZE_MAX / frame / size / 2 ||
+        !(copy = stm__alloc_array(&enc->mem, num_frames * frame, size)))
+        return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY,
+                         "out of memory: reordering %zu frames", num_frames);
+    permute_frames(copy, x32 ? (const void *)x32 : (const void *)x64, num_frames,
+                   enc->num_vertices, 3 * size, enc->vorder);
+    st = push_frames(enc, x32 ? (const float *)copy : NULL, x32 ? NULL : (const double *)copy,
+                     num_frames, times);
+    stm__free(&enc->mem, copy);
+    return st;
+}
+
 stm_status stm_encoder_push_frames(stm_encoder *enc, const float *xyz, size_t num_frames,
                                    const double *times)
 {
-    return push_frames(enc, xyz, NULL, num_frames, times);
+    return push_frames_reordered(enc, xyz, NULL, num_frames, times);
 }
 
 stm_status stm_encoder_push_frames_f64(stm_encoder *enc, const double *xyz, size_t num_frames,
                                        const double *times)
 {
-    return push_frames(enc, NULL, xyz, num_frames, times);
+    return push_frames_reordered(enc, NULL, xyz, num_frames, times);
 }
 
 stm_status stm_encoder_stats(const stm_encoder *enc, stm_error_stats *stats)
@@ -1767,10 +1873,28 @@ stm_status stm_encoder_push_array(stm_encoder *enc, uint32_t index, const void *
                                   size_t num_frames)
 {
     stm_status st;
+    void *copy = NULL;
     if ((st = check_pushing(enc, "array values")) != STM_OK)
         return st;
+    if (enc->vorder && values && num_frames > 0 && index < enc->arrays.count) {
+        /* The file's order (STM_PARAM_REORDER): a permuted copy is pushed. */
+        const stm__array_decl *d = &enc->arrays.arrays[index].decl;
+        size_t tuple = (size_t)d->components * stm_dtype_size(d->dtype);
+        size_t tuples = (size_t)d->num_tuples;
+        if (tuples > 0 && num_frames > SIZE_MAX / tuples / tuple / 2)
+            return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY,
+                             "out of memory: reordering %zu frames", num_frames);
+        copy = stm__alloc(&enc->mem, num_frames * tuples * tuple + 1);
+        if (!copy)
+            return stm__fail(enc->detail, STM_ERROR_OUT_OF_MEMORY,
+                             "out of memory: reordering %zu frames", num_frames);
+        permute_frames(copy, values, num_frames, tuples, tuple,
+                       d->association == STM_CELL_DATA ? enc->corder : enc->vorder);
+        values = copy;
+    }
     st = stm__arrays_push(&enc->arrays, index, values, num_frames, enc->frames_pushed,
                           enc->detail);
+    stm__free(&enc->mem, copy);
     return st == STM_ERROR_OUT_OF_MEMORY ? fail(enc, st) : st;
 }
 

@@ -66,6 +66,7 @@ const stm__param_info stm__param_table[STM__NUM_PARAMS] = {
     {STM_PARAM_TARGET_MOTION, "target_motion", 0, 100, 5, 0, STM__RECORD_IF_SET, 0},
     {STM_PARAM_TARGET_NORMAL, "target_normal", 0, 180, 0, 0, STM__RECORD_IF_SET, 0},
     {STM_PARAM_TARGET_NORMAL_P95, "target_normal_p95", 0, 180, 0, 0, STM__RECORD_IF_SET, 0},
+    {STM_PARAM_REORDER, "reorder", 0, 2, 0, 1, STM__RECORD_IF_SET, 0},
     /* Experimental (stm.h, STM_EXPERIMENTAL): tuning knobs of the trajectory codec. */
     {STM_PARAM_EXPERIMENTAL_KEEP_FACTOR, "experimental_keep_factor", 0, 1e9, 0, 0,
      STM__RECORD_IF_SET, 1},

@@ -74,6 +74,15 @@ stm_status stm__write_header(stm__sink *sink, uint32_t num_vertices,
 stm_status stm__write_chunk(stm__sink *sink, uint32_t tag, const void *const *parts,
                             const size_t *sizes, size_t num_parts, char *detail);
 
+/* CONN encoding 3 (format 1.4): the traversal coder's stream of the cells
+ * (coding/conn_traversal.h) into `out`.  STM_ERROR_NUMERIC when encoding 3 does not
+ * apply (cells other than triangles, ids beyond its limit, or a stream denser than a
+ * reader believes): the caller writes encoding 2 or 1 with stm__write_conn. */
+stm_status stm__conn_encode_traversal(const stm__mem *mem, const stm__cells *cells,
+                                      stm__buf *out, char *detail);
+/* The CONN chunk of encoding 3 around a stream of stm__conn_encode_traversal. */
+stm_status stm__write_conn_traversal(stm__sink *sink, const stm__buf *stream, char *detail);
+
 /* The CONN chunk: encoding 1 (zlib, level) or, with `coded`, encoding 2 (range
  * coded, format 1.1: written with codec 3). */
 stm_status stm__write_conn(stm__sink *sink, const stm__mem *mem, const stm__cells *cells,

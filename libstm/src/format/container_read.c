@@ -4,6 +4,7 @@
  */
 #include "format/container.h"
 #include "coding/conn_codec.h"
+#include "coding/conn_traversal.h"
 #include "coding/zlib_codec.h"
 
 #include <float.h>
@@ -150,12 +151,13 @@ stm_status stm__read_conn_chunk(const stm__source *src, uint64_t offset,
     expect = 5 * hdr->num_cells + 4 * hdr->connectivity_size;
     encoding = body->size >= 16 ? stm__get_u32(body->data) : 0;
     raw_size = body->size >= 16 ? stm__get_u64(body->data + 8) : 0;
-    if (encoding == 2) {
+    if (encoding == 2 || encoding == 3) {
         /* Encoding 2 (format 1.1): raw_size is the coded size.  The writer keeps the
          * raw arrays within 1024 bytes per coded byte (else it writes encoding 1;
          * the densest measured mesh is at ~24:1), so larger counts are not believed
-         * before allocating, as zlib's 1032:1 for encoding 1. */
-        if (hdr->minor < 1 || raw_size != body->size - 16 ||
+         * before allocating, as zlib's 1032:1 for encoding 1.
+         * Encoding 3 (format 1.4, the traversal coder) follows the same rules. */
+        if (hdr->minor < (encoding == 2 ? 1 : 4) || raw_size != body->size - 16 ||
             expect > 1024 * (uint64_t)(body->size - 16) + 4096)
             return stm__fail(detail, STM_ERROR_CORRUPT,
                              "the connectivity chunk is inconsistent");
@@ -175,9 +177,12 @@ stm_status stm__decode_conn(const stm__mem *mem, const stm__header *hdr, const s
     size_t n = (size_t)hdr->num_cells, total = (size_t)hdr->connectivity_size, c;
     uint64_t raw_size = stm__get_u64(body->data + 8);
     memset(cells, 0, sizeof(*cells));
-    if (stm__get_u32(body->data) == 2) {
-        st = stm__conn_decode(mem, body->data + 16, body->size - 16, hdr->num_vertices, n,
-                              total, cells, detail);
+    if (stm__get_u32(body->data) == 2 || stm__get_u32(body->data) == 3) {
+        st = stm__get_u32(body->data) == 2
+                 ? stm__conn_decode(mem, body->data + 16, body->size - 16, hdr->num_vertices,
+                                    n, total, cells, detail)
+                 : stm__conn_trav_decode(mem, body->data + 16, body->size - 16,
+                                         hdr->num_vertices, n, total, cells, detail);
         if (st == STM_OK) {
             cells->num_vertices = hdr->num_vertices;
             st = stm__cells_validate(hdr->num_vertices, n, cells->types, cells->offsets,

@@ -3,6 +3,7 @@
  */
 #include "format/container.h"
 #include "coding/conn_codec.h"
+#include "coding/conn_traversal.h"
 #include "coding/zlib_codec.h"
 
 stm_status stm__write_header(stm__sink *sink, uint32_t num_vertices,
@@ -96,6 +97,41 @@ static stm_status write_conn_coded(stm__sink *sink, const stm__mem *mem,
     }
     stm__buf_free(&out);
     return st;
+}
+
+/* A reader believes at most 1024 raw bytes (5 per cell, 4 per point id) per coded byte
+ * of encodings 2 and 3, plus 4096 (docs/format.md). */
+static int conn_too_dense(const stm__cells *cells, size_t coded)
+{
+    size_t n = cells->num_cells;
+    return 5 * (uint64_t)n + 4 * (uint64_t)(n ? cells->offsets[n] : 0) >
+           1024 * (uint64_t)coded + 4096;
+}
+
+stm_status stm__conn_encode_traversal(const stm__mem *mem, const stm__cells *cells,
+                                      stm__buf *out, char *detail)
+{
+    stm_status st = stm__conn_trav_encode(mem, cells, out, detail);
+    if (st == STM_OK && conn_too_dense(cells, out->size))
+        st = STM_ERROR_NUMERIC;
+    if (st != STM_OK)
+        out->size = 0;
+    return st;
+}
+
+stm_status stm__write_conn_traversal(stm__sink *sink, const stm__buf *stream, char *detail)
+{
+    uint8_t head[16];
+    const void *parts[2];
+    size_t sizes[2];
+    stm__put_u32(head, 3);
+    stm__put_u32(head + 4, 0);
+    stm__put_u64(head + 8, stream->size);
+    parts[0] = head;
+    sizes[0] = sizeof(head);
+    parts[1] = stream->data;
+    sizes[1] = stream->size;
+    return stm__write_chunk(sink, STM__TAG_CONN, parts, sizes, 2, detail);
 }
 
 stm_status stm__write_conn(stm__sink *sink, const stm__mem *mem, const stm__cells *cells,
