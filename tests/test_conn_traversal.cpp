@@ -12,6 +12,7 @@ extern "C" {
 #include "test_support.hpp"
 
 #include <catch2/catch.hpp>
+#include <zlib.h>
 
 #include <algorithm>
 #include <chrono>
@@ -475,5 +476,346 @@ TEST_CASE("traversal decoder: timing of the shared meshes", "[conn_traversal][.t
         std::sort(t0.begin(), t0.end());
         WARN(name << ": decode median enc2 kept " << t0[7] << " ms, enc2 reordered " << t2[7]
                   << " ms, enc3 " << t3[7] << " ms");
+    }
+}
+
+namespace {
+
+struct Decoded {
+    unsigned version = 0;
+    uint64_t conn_bytes = 0;
+    TMesh mesh;
+    std::vector<float> xyz;
+    stm_decoder *dec = nullptr;
+    std::vector<uint8_t> bytes;
+    explicit Decoded(std::vector<uint8_t> b) : bytes(std::move(b))
+    {
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+        version = stm_decoder_format_version(dec);
+        conn_bytes = stm_decoder_connectivity_bytes(dec);
+        size_t nc = stm_decoder_num_cells(dec), total = stm_decoder_connectivity_size(dec);
+        mesh.num_vertices = stm_decoder_num_vertices(dec);
+        mesh.types.resize(nc);
+        mesh.offsets.resize(nc + 1);
+        mesh.points.resize(total);
+        REQUIRE(stm_decoder_get_cells(dec, mesh.types.data(), mesh.offsets.data(),
+                                      mesh.points.data()) == STM_OK);
+        xyz.resize((size_t)stm_decoder_num_frames(dec) * 3 * mesh.num_vertices);
+        REQUIRE(stm_decoder_read_frames(dec, 0, stm_decoder_num_frames(dec), xyz.data()) ==
+                STM_OK);
+    }
+    ~Decoded() { stm_decoder_free(dec); }
+    std::vector<uint32_t> ids(const char *name, stm_association assoc, size_t n)
+    {
+        uint32_t index = 0;
+        REQUIRE(stm_decoder_find_array(dec, name, assoc, &index) == STM_OK);
+        std::vector<uint32_t> v(n);
+        REQUIRE(stm_decoder_read_array(dec, index, 0, 1, v.data()) == STM_OK);
+        return v;
+    }
+};
+
+// The decoded cells are the input's permuted: cell c is input cell corder[c] with its
+// ids through vorder (up to a rotation of a triangle).
+void check_cells(const TMesh &in, const Decoded &d, const std::vector<uint32_t> &vorder,
+                 const std::vector<uint32_t> &corder)
+{
+    Order r;
+    r.mesh = d.mesh;
+    r.vorder = vorder;
+    r.corder = corder;
+    check_order(in, r);
+}
+
+} // namespace
+
+TEST_CASE("STM_PARAM_REORDER: the shared sets round-trip reordered, ids map back",
+          "[conn_traversal][roundtrip]")
+{
+    for (const std::string &name : stmtest::dataset_names()) {
+        INFO(name);
+        stmtest::Animation a = stmtest::load_dataset(name, 12);
+        TMesh in = from_animation(a);
+        const stmtest::Params base = {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY},
+                                      {STM_PARAM_MODE, STM_MODE_LONG},
+                                      {STM_PARAM_TARGET_KG, 0.5}};
+        Decoded kept(stmtest::encode(a, base));
+        stmtest::Params p1 = base, p2 = base;
+        p1.push_back({STM_PARAM_REORDER, 1});
+        p2.push_back({STM_PARAM_REORDER, 2});
+        Decoded d1(stmtest::encode(a, p1));
+        Decoded d2(stmtest::encode(a, p2));
+        CHECK(kept.version == 256u + 2u);
+        CHECK(d1.version == 256u + 4u);
+        CHECK(d2.version == 256u + 4u);
+        double bits = 8.0 * (double)(d1.conn_bytes - 40) / (double)in.types.size();
+        WARN(name << ": CONN " << kept.conn_bytes << " B kept, " << d1.conn_bytes
+                  << " B reordered (" << bits << " bits/tri)");
+        CHECK(bits <= 3.0);
+        // Reorder 1 and 2 give the same mesh and positions; 2 maps back.
+        REQUIRE(d1.mesh.points == d2.mesh.points);
+        std::vector<uint32_t> vorder = d2.ids("stm_original_point_ids", STM_POINT_DATA,
+                                              in.num_vertices);
+        std::vector<uint32_t> corder = d2.ids("stm_original_cell_ids", STM_CELL_DATA,
+                                              in.types.size());
+        check_cells(in, d2, vorder, corder);
+        // Positions: decoded vertex v against input vertex vorder[v], as good as kept.
+        std::vector<float> back(d2.xyz.size());
+        for (uint64_t f = 0; f < a.num_frames; f++)
+            for (uint32_t v = 0; v < in.num_vertices; v++)
+                for (int k = 0; k < 3; k++)
+                    back[(f * in.num_vertices + vorder[v]) * 3 + k] =
+                        d2.xyz[(f * in.num_vertices + v) * 3 + k];
+        double kg = stmtest::kg_error(a, back);
+        CHECK(kg <= 0.5 * 1.0001);
+        CHECK(kg <= 2 * stmtest::kg_error(a, kept.xyz) + 1e-9);
+    }
+}
+
+TEST_CASE("STM_PARAM_REORDER: point and cell arrays are permuted alike, f64 frames too",
+          "[conn_traversal][arrays]")
+{
+    stmtest::Animation a = stmtest::make_wave(16, 11, 9);
+    const uint32_t nv = a.num_vertices;
+    const size_t nc = a.cell_types.size();
+    // Shuffle the cells so that the reorder has work to do.
+    std::mt19937 rng(3);
+    {
+        std::vector<size_t> perm(nc);
+        for (size_t c = 0; c < nc; c++)
+            perm[c] = c;
+        std::shuffle(perm.begin(), perm.end(), rng);
+        std::vector<uint32_t> conn;
+        for (size_t c : perm)
+            for (uint32_t k = a.cell_offsets[c]; k < a.cell_offsets[c + 1]; k++)
+                conn.push_back(a.connectivity[k]);
+        a.connectivity = conn;
+    }
+    TMesh in = from_animation(a);
+    for (int mode = 0; mode <= 2; mode++) {
+        INFO("reorder " << mode);
+        std::vector<uint8_t> out;
+        stm_encoder *enc = nullptr;
+        REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+        REQUIRE(stm_encoder_set_mesh(enc, nv, nc, a.cell_types.data(), a.cell_offsets.data(),
+                                     a.connectivity.data()) == STM_OK);
+        // Set after the mesh: the order is computed when the output opens.
+        REQUIRE(stm_encoder_set_param(enc, STM_PARAM_REORDER, mode) == STM_OK);
+        REQUIRE(stm_encoder_set_param(enc, STM_PARAM_MAX_ERROR, 1e-4) == STM_OK);
+        uint32_t pid = 0, cid = 0, tid = 0;
+        REQUIRE(stm_encoder_add_array(enc, "pid", STM_POINT_DATA, STM_DTYPE_INT32, 1,
+                                      STM_ARRAY_STATIC, &pid) == STM_OK);
+        REQUIRE(stm_encoder_add_array(enc, "cid", STM_CELL_DATA, STM_DTYPE_UINT16, 2, 0,
+                                      &cid) == STM_OK);
+        REQUIRE(stm_encoder_add_array(enc, "temp", STM_POINT_DATA, STM_DTYPE_FLOAT64, 3, 0,
+                                      &tid) == STM_OK);
+        REQUIRE(stm_encoder_open_callback(enc, stmtest::append_bytes, &out) == STM_OK);
+        std::vector<int32_t> pvals(nv);
+        for (uint32_t v = 0; v < nv; v++)
+            pvals[v] = (int32_t)(v * 7 + 1);
+        REQUIRE(stm_encoder_push_array(enc, pid, pvals.data(), 1) == STM_OK);
+        for (uint64_t f = 0; f < a.num_frames; f++) {
+            std::vector<uint16_t> cv(2 * nc);
+            for (size_t c = 0; c < nc; c++) {
+                cv[2 * c] = (uint16_t)c;
+                cv[2 * c + 1] = (uint16_t)(f + 100);
+            }
+            std::vector<double> tv(3 * nv);
+            for (uint32_t v = 0; v < nv; v++)
+                for (int k = 0; k < 3; k++)
+                    tv[3 * v + k] = (double)v + 0.25 * k + (double)f;
+            REQUIRE(stm_encoder_push_array(enc, cid, cv.data(), 1) == STM_OK);
+            REQUIRE(stm_encoder_push_array(enc, tid, tv.data(), 1) == STM_OK);
+            std::vector<double> x64(a.frame(f), a.frame(f) + 3 * nv);
+            stm_status st = f % 2 ? stm_encoder_push_frames_f64(enc, x64.data(), 1, nullptr)
+                                  : stm_encoder_push_frames(enc, a.frame(f), 1, nullptr);
+            INFO(stm_encoder_error_detail(enc));
+            REQUIRE(st == STM_OK);
+        }
+        REQUIRE(stm_encoder_finish(enc) == STM_OK);
+        stm_encoder_free(enc);
+        Decoded d(out);
+        CHECK(d.version == 256u + (mode ? 4u : 3u));
+        std::vector<uint32_t> vorder(nv), corder(nc);
+        if (mode == 2) {
+            vorder = d.ids("stm_original_point_ids", STM_POINT_DATA, nv);
+            corder = d.ids("stm_original_cell_ids", STM_CELL_DATA, nc);
+        } else {
+            // Without the ids, the static array of distinct values gives them back.
+            uint32_t index = 0;
+            REQUIRE(stm_decoder_find_array(d.dec, "pid", STM_POINT_DATA, &index) == STM_OK);
+            std::vector<int32_t> pv(nv);
+            REQUIRE(stm_decoder_read_array(d.dec, index, 0, 1, pv.data()) == STM_OK);
+            for (uint32_t v = 0; v < nv; v++)
+                vorder[v] = (uint32_t)((pv[v] - 1) / 7);
+            REQUIRE(stm_decoder_find_array(d.dec, "cid", STM_CELL_DATA, &index) == STM_OK);
+            std::vector<uint16_t> cv(2 * nc);
+            REQUIRE(stm_decoder_read_array(d.dec, index, 0, 1, cv.data()) == STM_OK);
+            for (size_t c = 0; c < nc; c++)
+                corder[c] = cv[2 * c];
+            if (mode == 0)
+                for (uint32_t v = 0; v < nv; v++)
+                    REQUIRE(vorder[v] == v);
+        }
+        check_cells(in, d, vorder, corder);
+        // Arrays: every frame through the same permutation.
+        uint32_t pi = 0, ci = 0, ti = 0;
+        REQUIRE(stm_decoder_find_array(d.dec, "pid", STM_POINT_DATA, &pi) == STM_OK);
+        REQUIRE(stm_decoder_find_array(d.dec, "cid", STM_CELL_DATA, &ci) == STM_OK);
+        REQUIRE(stm_decoder_find_array(d.dec, "temp", STM_POINT_DATA, &ti) == STM_OK);
+        CHECK(pi == 0);
+        CHECK(ci == 1);
+        CHECK(ti == 2);
+        CHECK(stm_decoder_num_arrays(d.dec) == (mode == 2 ? 5u : 3u));
+        std::vector<int32_t> pv(nv);
+        REQUIRE(stm_decoder_read_array(d.dec, pi, 0, 1, pv.data()) == STM_OK);
+        for (uint32_t v = 0; v < nv; v++)
+            REQUIRE(pv[v] == (int32_t)(vorder[v] * 7 + 1));
+        for (uint64_t f = 0; f < a.num_frames; f++) {
+            std::vector<uint16_t> cv(2 * nc);
+            REQUIRE(stm_decoder_read_array(d.dec, ci, f, 1, cv.data()) == STM_OK);
+            for (size_t c = 0; c < nc; c++) {
+                REQUIRE(cv[2 * c] == corder[c]);
+                REQUIRE(cv[2 * c + 1] == f + 100);
+            }
+            std::vector<double> tv(3 * nv);
+            REQUIRE(stm_decoder_read_array(d.dec, ti, f, 1, tv.data()) == STM_OK);
+            for (uint32_t v = 0; v < nv; v++)
+                for (int k = 0; k < 3; k++)
+                    REQUIRE(std::fabs(tv[3 * v + k] -
+                                      ((double)vorder[v] + 0.25 * k + (double)f)) < 1e-6);
+            // Positions within the bound, against the input vertex.
+            for (uint32_t v = 0; v < nv; v++)
+                for (int k = 0; k < 3; k++)
+                    REQUIRE(std::fabs(d.xyz[(f * nv + v) * 3 + k] -
+                                      a.frame(f)[3 * vorder[v] + k]) <= 1.01e-4);
+        }
+    }
+}
+
+TEST_CASE("STM_PARAM_REORDER: other meshes keep encoding 2 in the new order; bad values",
+          "[conn_traversal][api]")
+{
+    SECTION("mixed and volumetric cells, isolated vertices, a point cloud")
+    {
+        stmtest::Animation a;
+        a.num_vertices = 24;
+        a.num_frames = 3;
+        auto add = [&](uint8_t t, std::vector<uint32_t> ids) {
+            a.cell_types.push_back(t);
+            a.connectivity.insert(a.connectivity.end(), ids.begin(), ids.end());
+            a.cell_offsets.push_back((uint32_t)a.connectivity.size());
+        };
+        add(STM_CELL_HEXAHEDRON, {0, 1, 2, 3, 4, 5, 6, 7});
+        add(STM_CELL_TETRA, {20, 21, 22, 23});
+        add(STM_CELL_QUAD, {4, 5, 6, 7});
+        add(STM_CELL_TRIANGLE, {7, 6, 12});
+        add(STM_CELL_WEDGE, {12, 13, 14, 15, 16, 17});
+        add(STM_CELL_VERTEX, {19});
+        for (uint64_t f = 0; f < a.num_frames; f++)
+            for (uint32_t v = 0; v < a.num_vertices; v++) {
+                a.xyz.push_back((float)v);
+                a.xyz.push_back((float)(v % 5) + 0.1f * (float)f);
+                a.xyz.push_back((float)(v % 3));
+            }
+        TMesh in = from_animation(a);
+        Decoded d(stmtest::encode(a, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY},
+                                      {STM_PARAM_MAX_ERROR, 1e-3},
+                                      {STM_PARAM_REORDER, 2}}));
+        CHECK(d.version == 256u + 3u); // arrays, CONN encoding 2
+        std::vector<uint32_t> vorder = d.ids("stm_original_point_ids", STM_POINT_DATA, 24);
+        std::vector<uint32_t> corder = d.ids("stm_original_cell_ids", STM_CELL_DATA, 6);
+        check_cells(in, d, vorder, corder);
+        for (uint64_t f = 0; f < a.num_frames; f++)
+            for (uint32_t v = 0; v < 24; v++)
+                for (int k = 0; k < 3; k++)
+                    REQUIRE(std::fabs(d.xyz[(f * 24 + v) * 3 + k] -
+                                      a.frame(f)[3 * vorder[v] + k]) <= 1.01e-3);
+        stmtest::Animation cloud = a;
+        cloud.cell_types.clear();
+        cloud.cell_offsets = {0};
+        cloud.connectivity.clear();
+        Decoded dc(stmtest::encode(cloud, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY},
+                                           {STM_PARAM_MAX_ERROR, 1e-3},
+                                           {STM_PARAM_REORDER, 2}}));
+        std::vector<uint32_t> ids = dc.ids("stm_original_point_ids", STM_POINT_DATA, 24);
+        for (uint32_t v = 0; v < 24; v++)
+            CHECK(ids[v] == v);
+        uint32_t index = 0;
+        CHECK(stm_decoder_find_array(dc.dec, "stm_original_cell_ids", STM_CELL_DATA, &index) ==
+              STM_ERROR_INVALID_ARGUMENT);
+    }
+    SECTION("invalid values are refused, naming the parameter")
+    {
+        stm_encoder *enc = nullptr;
+        REQUIRE(stm_encoder_create(&enc, nullptr) == STM_OK);
+        for (double bad : {-1.0, 3.0, 0.5, 1e9}) {
+            REQUIRE(stm_encoder_set_param(enc, STM_PARAM_REORDER, bad) ==
+                    STM_ERROR_INVALID_ARGUMENT);
+            CHECK(std::string(stm_encoder_error_detail(enc)).find("reorder") !=
+                  std::string::npos);
+        }
+        double v = -1;
+        REQUIRE(stm_encoder_get_param(enc, STM_PARAM_REORDER, &v) == STM_OK);
+        CHECK(v == 0);
+        CHECK(std::string(stm_param_name(STM_PARAM_REORDER)) == "reorder");
+        stm_encoder_free(enc);
+    }
+}
+
+TEST_CASE("CONN encoding 3 in a file: refused before format 1.4, corrupt streams",
+          "[conn_traversal][hostile]")
+{
+    stmtest::Animation a = stmtest::load_dataset("bone", 6);
+    std::vector<uint8_t> bytes = stmtest::encode(
+        a, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY}, {STM_PARAM_MAX_ERROR, 1e-3},
+            {STM_PARAM_REORDER, 1}});
+    REQUIRE(bytes[10] == 4);
+    // The header's CRC covers the version: patch it as an older writer would have.
+    SECTION("a 1.3 header with encoding 3 is corrupt at open")
+    {
+        std::vector<uint8_t> old(bytes);
+        old[10] = 3;
+        uint32_t hsize = old[12] | old[13] << 8 | old[14] << 16 | (uint32_t)old[15] << 24;
+        uint32_t crc = (uint32_t)crc32(0, old.data(), hsize - 4);
+        for (int k = 0; k < 4; k++)
+            old[hsize - 4 + k] = (uint8_t)(crc >> (8 * k));
+        stm_decoder *dec = nullptr;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        CHECK(stm_decoder_open_memory(dec, old.data(), old.size()) == STM_ERROR_CORRUPT);
+        CHECK(std::string(stm_decoder_error_detail(dec)).find("connectivity") !=
+              std::string::npos);
+        // A 1.5 header: a newer version, unsupported (what a 1.3 reader says of 1.4).
+        old[10] = 5;
+        crc = (uint32_t)crc32(0, old.data(), hsize - 4);
+        for (int k = 0; k < 4; k++)
+            old[hsize - 4 + k] = (uint8_t)(crc >> (8 * k));
+        CHECK(stm_decoder_open_memory(dec, old.data(), old.size()) == STM_ERROR_UNSUPPORTED);
+        stm_decoder_free(dec);
+    }
+    SECTION("bit flips and truncations of the whole file never crash")
+    {
+        std::mt19937 rng(9);
+        for (int trial = 0; trial < 150; trial++) {
+            std::vector<uint8_t> bad(bytes);
+            if (trial % 3 == 0)
+                bad.resize(rng() % bad.size());
+            else
+                bad[rng() % std::min<size_t>(bad.size(), 4096)] ^= (uint8_t)(1u << (rng() % 8));
+            stm_decoder *dec = nullptr;
+            REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+            if (stm_decoder_open_memory(dec, bad.data(), bad.size()) == STM_OK) {
+                size_t nc = stm_decoder_num_cells(dec), total = stm_decoder_connectivity_size(dec);
+                std::vector<uint8_t> t(nc + 1);
+                std::vector<uint32_t> o(nc + 1), p(total + 1);
+                stm_status st = stm_decoder_get_cells(dec, t.data(), o.data(), p.data());
+                CHECK((st == STM_OK || st == STM_ERROR_CORRUPT));
+                if (st == STM_OK)
+                    for (size_t k = 0; k < total; k++)
+                        REQUIRE(p[k] < stm_decoder_num_vertices(dec));
+            }
+            stm_decoder_free(dec);
+        }
     }
 }
