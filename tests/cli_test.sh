@@ -402,6 +402,21 @@ expect_fail "--target-normal with --max-error is refused" 2 "refused.stm" "$STM"
     --mesh "$BONE_OBJ" "$BONE_PC2" -o refused.stm --max-error 0.01 --target-normal 1
 check "the refusal names target_normal" grep -q 'target_normal' stderr.txt
 
+expect_ok "encode --reorder 2 at --target-kg 0.5" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" \
+    -o reorder.stm --target-kg 0.5 --reorder 2 --quiet
+expect_ok "info --json of the reordered encode" "$STM" info reorder.stm --json
+check "--reorder 2: recorded, format 1.4, the original ids, connectivity under 3 bits per triangle" python3 -c "
+import json; j = json.load(open('stdout.txt'))
+assert j['params']['reorder'] == 2 and j['format_version'] == '1.4', j['format_version']
+names = sorted(a['name'] for a in j['arrays'])
+assert names == ['stm_original_cell_ids', 'stm_original_point_ids'], names
+assert 8 * (j['connectivity_bytes'] - 40) <= 3 * 1504, j['connectivity_bytes']"
+expect_ok "decode the reordered file to OBJ" "$STM" decode reorder.stm --frame 0 -o reorder0.obj
+check "the reordered OBJ has every face" bash -c '[ "$(grep -c "^f " reorder0.obj)" -eq 1504 ]'
+expect_fail "--reorder 3 is refused" 1 "refused.stm" "$STM" encode \
+    --mesh "$BONE_OBJ" "$BONE_PC2" -o refused.stm --reorder 3
+check "the refusal names reorder" grep -q 'reorder' stderr.txt
+
 expect_ok "decode to PC2" "$STM" decode bone.stm -o bone_dec.pc2
 check "decoded PC2 header" bash -c "[ \"\$(python3 '$WORK/helper.py' pc2-header bone_dec.pc2)\" = '754 0.0 1.0 400' ]"
 check "no temporary file of bone_dec.pc2 left" bash -c '[ -z "$(ls -d bone_dec.pc2.*.partial bone_dec.pc2.partial* 2>/dev/null)" ]'
