@@ -45,10 +45,11 @@ static const param_flag param_flags[] = {
     {"--threads", STM_PARAM_THREADS, "N", "worker threads of the encoder"},
     {"--zlib-level", STM_PARAM_ZLIB_LEVEL, "N", "zlib level of the payload (Eq. 6)"},
     {"--reorder", STM_PARAM_REORDER, "N",
-     "vertex and cell order: 0 as given; 1 the file's own traversal order, for the\n"
-     "                         smallest connectivity (about 2 bits per triangle, format\n"
-     "                         1.4); 2 the same, and the input ids kept as the arrays\n"
-     "                         stm_original_point_ids and stm_original_cell_ids"},
+     "order of vertices and cells: 0 as given; 1 the file's\n"
+     "                         own (a traversal: about 2 bits per triangle for the\n"
+     "                         connectivity, format 1.4); 2 the same, and the input ids\n"
+     "                         kept as the arrays stm_original_point_ids and\n"
+     "                         stm_original_cell_ids"},
 };
 #define NUM_PARAM_FLAGS (sizeof param_flags / sizeof param_flags[0])
 
