@@ -759,6 +759,22 @@ TEST_CASE("STM_PARAM_REORDER: other meshes keep encoding 2 in the new order; bad
         double v = -1;
         REQUIRE(stm_encoder_get_param(enc, STM_PARAM_REORDER, &v) == STM_OK);
         CHECK(v == 0);
+        // A bad coordinate is named by the caller's vertex id, not the file's.
+        stmtest::Animation w = stmtest::make_wave(6, 5, 2);
+        REQUIRE(stm_encoder_set_param(enc, STM_PARAM_REORDER, 1) == STM_OK);
+        REQUIRE(stm_encoder_set_mesh(enc, w.num_vertices, w.cell_types.size(),
+                                     w.cell_types.data(), w.cell_offsets.data(),
+                                     w.connectivity.data()) == STM_OK);
+        std::vector<uint8_t> sink;
+        REQUIRE(stm_encoder_open_callback(enc, stmtest::append_bytes, &sink) == STM_OK);
+        std::vector<float> bad(w.xyz.begin(), w.xyz.begin() + 3 * w.num_vertices);
+        bad[3 * 17 + 1] = NAN;
+        REQUIRE(stm_encoder_push_frames(enc, bad.data(), 1, nullptr) ==
+                STM_ERROR_INVALID_ARGUMENT);
+        CHECK(std::string(stm_encoder_error_detail(enc)).find("vertex 17:") !=
+              std::string::npos);
+        REQUIRE(stm_encoder_get_param(enc, STM_PARAM_REORDER, &v) == STM_OK);
+        CHECK(v == 1);
         CHECK(std::string(stm_param_name(STM_PARAM_REORDER)) == "reorder");
         stm_encoder_free(enc);
     }

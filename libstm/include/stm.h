@@ -355,7 +355,8 @@ typedef enum stm_param {
      *  version); other meshes keep CONN encoding 2, in the new order.  2 = the same,
      *  and the input ids are stored losslessly as static uint32 arrays
      *  "stm_original_point_ids" (decoded vertex v was input vertex ids[v]) and, with
-     *  cells, "stm_original_cell_ids", declared after the caller's arrays.  Default
+     *  cells, "stm_original_cell_ids", declared after the caller's arrays.  Each
+     *  push is copied once to be permuted; messages name the caller's vertex ids.  Default
      *  0.  (after 0.6.0) */
     STM_PARAM_REORDER = 26
 #ifdef STM_EXPERIMENTAL

@@ -1507,6 +1507,12 @@ static stm_status check_pushing(stm_encoder *enc, const char *what)
     return STM_OK;
 }
 
+/* The caller's number of file vertex v (STM_PARAM_REORDER), for messages. */
+static size_t input_vertex(const stm_encoder *enc, size_t v)
+{
+    return enc->vorder ? (size_t)enc->vorder[v] : v;
+}
+
 /* The two pushes: float32 (x32) or float64 (x64) frames. */
 static stm_status push_frames(stm_encoder *enc, const float *x32, const double *x64,
                               size_t num_frames, const double *times)
@@ -1529,13 +1535,15 @@ static stm_status push_frames(stm_encoder *enc, const float *x32, const double *
             if (!isfinite(v))
                 return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
                                  "frame %llu, vertex %zu: coordinate %c is not finite",
-                                 (unsigned long long)(enc->frames_pushed + f), i / 3,
+                                 (unsigned long long)(enc->frames_pushed + f),
+                                 input_vertex(enc, i / 3),
                                  "xyz"[i % 3]);
             if (fabs(v) > 1e300)
                 return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
                                  "frame %llu, vertex %zu: coordinate %c = %g is beyond the "
                                  "1e300 this library stores",
-                                 (unsigned long long)(enc->frames_pushed + f), i / 3,
+                                 (unsigned long long)(enc->frames_pushed + f),
+                                 input_vertex(enc, i / 3),
                                  "xyz"[i % 3], v);
         }
     last = enc->frames_pushed ? enc->times[enc->frames_pushed - 1] : -HUGE_VAL;
@@ -1580,7 +1588,8 @@ static stm_status push_frames(stm_encoder *enc, const float *x32, const double *
                 return stm__fail(enc->detail, STM_ERROR_INVALID_ARGUMENT,
                                  "frame %llu, vertex %zu: coordinate %c is %g from the origin "
                                  "of the first frame, more than float32 holds",
-                                 (unsigned long long)(enc->frames_pushed + f), i / 3,
+                                 (unsigned long long)(enc->frames_pushed + f),
+                                 input_vertex(enc, i / 3),
                                  "xyz"[i % 3], r);
             }
         }
