@@ -372,6 +372,32 @@ TEST_CASE("traversal coder: other cells are not applicable and reorder breadth f
     CHECK(!stm__conn_trav_applicable(&fc));
 }
 
+TEST_CASE("traversal order: pathological meshes take linear time", "[conn_traversal]")
+{
+    const uint32_t n = 60000;
+    SECTION("a book: every triangle on edge 0-1")
+    {
+        TMesh b;
+        b.num_vertices = n + 2;
+        for (uint32_t i = 0; i < n; i++)
+            b.tri(i % 2 ? 1 : 0, i % 2 ? 0 : 1, i + 2);
+        Order r = reorder(b);
+        check_order(b, r);
+        round_trip3(r.mesh);
+    }
+    SECTION("a fan of quads and a hub of lines (the breadth-first order)")
+    {
+        TMesh f;
+        f.num_vertices = 2 * n + 2;
+        for (uint32_t i = 0; i < n; i++)
+            f.add(STM_CELL_QUAD, {0, 2 * i + 1, 2 * i + 2, 2 * i + 3});
+        for (uint32_t i = 0; i < n; i++)
+            f.add(STM_CELL_LINE, {0, 2 * i + 2});
+        Order r = reorder(f);
+        check_order(f, r);
+    }
+}
+
 TEST_CASE("traversal decoder: truncated, bit-flipped and garbage streams fail cleanly",
           "[conn_traversal]")
 {

@@ -24,6 +24,7 @@
 #define CT_SCAN 32     /* list nodes walked per look-up */
 #define CT_KINDS 4     /* vertex kinds: seed point 0, 1, 2; third vertex of a gate */
 #define CT_NONE 0xFFFFFFFFu
+#define CT_ORDER_SCAN 256 /* incidence entries the order looks at per gate */
 
 typedef struct ct_node {
     uint32_t id;    /* the neighbour */
@@ -522,6 +523,11 @@ stm_status stm__conn_trav_order(const stm__mem *mem, const stm__cells *in, stm__
                 lo = inc.start[b];
                 hi = inc.start[b + 1];
             }
+            /* Bounded, so that an edge of many triangles between two vertices of many
+             * triangles costs no quadratic time: what is not seen here is reached
+             * through another gate or as a seed (the coder takes any order). */
+            if (hi - lo > CT_ORDER_SCAN)
+                hi = lo + CT_ORDER_SCAN;
             for (i = lo; i < hi; i++) {
                 uint32_t tc = inc.cells[i];
                 t = in->points + 3 * (size_t)tc;
@@ -579,7 +585,8 @@ stm_status stm__conn_trav_order(const stm__mem *mem, const stm__cells *in, stm__
     } else {
         /* Breadth first over the vertices in their new order: each vertex brings its
          * unplaced cells (in input order), which number their new points. */
-        size_t ptr = 0, off = 0;
+        size_t ptr = 0, off = 0, scan = 0;
+        int scanning = 0; /* scan is a position in the list of vorder[ptr] */
         while (placed < nc) {
             size_t cell;
             if (ptr == next_id) {
@@ -588,17 +595,18 @@ stm_status stm__conn_trav_order(const stm__mem *mem, const stm__cells *in, stm__
                 cell = seed;
             } else {
                 uint32_t v = vorder[ptr];
-                size_t i;
-                cell = (size_t)-1;
-                for (i = inc.start[v]; i < inc.start[v + 1]; i++)
-                    if (!done[inc.cells[i]]) {
-                        cell = inc.cells[i];
-                        break;
-                    }
-                if (cell == (size_t)-1) {
+                if (!scanning) {
+                    scan = inc.start[v];
+                    scanning = 1;
+                }
+                while (scan < inc.start[v + 1] && done[inc.cells[scan]])
+                    scan++;
+                if (scan == inc.start[v + 1]) {
                     ptr++;
+                    scanning = 0;
                     continue;
                 }
+                cell = inc.cells[scan];
             }
             done[cell] = 1;
             corder[placed] = (uint32_t)cell;
