@@ -24,6 +24,9 @@ extern "C" {
 #include <string>
 #include <vector>
 
+// The encoding 3 stream of torus(6, 4) reordered (the test at the end of this file).
+#define PINNED_TORUS_6_4 "0000000022bd7eb759bf2044bc6d0cb30ede097ad86585c5"
+
 namespace {
 
 struct TMesh {
@@ -860,4 +863,20 @@ TEST_CASE("CONN encoding 3 in a file: refused before format 1.4, corrupt streams
             stm_decoder_free(dec);
         }
     }
+}
+
+TEST_CASE("traversal coder: the stream of a small torus is pinned", "[conn_traversal]")
+{
+    // docs/connectivity.md "Encoding 3" is normative: a change of these bytes is a change
+    // of the format (files already written would decode to other cells).
+    TMesh t = torus(6, 4);
+    Order r = reorder(t);
+    std::vector<uint8_t> bytes = round_trip3(r.mesh);
+    std::string hex;
+    for (uint8_t b : bytes) {
+        char h[3];
+        snprintf(h, sizeof h, "%02x", b);
+        hex += h;
+    }
+    CHECK(hex == PINNED_TORUS_6_4);
 }
