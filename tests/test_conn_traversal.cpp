@@ -868,7 +868,9 @@ TEST_CASE("CONN encoding 3 in a file: refused before format 1.4, corrupt streams
 TEST_CASE("traversal coder: the stream of a small torus is pinned", "[conn_traversal]")
 {
     // docs/connectivity.md "Encoding 3" is normative: a change of these bytes is a change
-    // of the format (files already written would decode to other cells).
+    // of the format (files already written would decode to other cells) or of the
+    // traversal order (then only the new bytes must be pinned, after checking that the
+    // old ones still decode to the old cells).
     TMesh t = torus(6, 4);
     Order r = reorder(t);
     std::vector<uint8_t> bytes = round_trip3(r.mesh);
