@@ -413,6 +413,14 @@ assert names == ['stm_original_cell_ids', 'stm_original_point_ids'], names
 assert 8 * (j['connectivity_bytes'] - 40) <= 3 * 1504, j['connectivity_bytes']"
 expect_ok "decode the reordered file to OBJ" "$STM" decode reorder.stm --frame 0 -o reorder0.obj
 check "the reordered OBJ has every face" bash -c '[ "$(grep -c "^f " reorder0.obj)" -eq 1504 ]'
+expect_ok "compare the input with the --reorder 2 file" "$STM" compare "$BONE_PC2" reorder.stm --json
+check "compare maps the original ids back: KG and STED as the encoder measured them" python3 -c "
+import json; j = json.load(open('stdout.txt'))
+assert j['kg_percent'] <= 0.5 * 1.001 and j['sted'] < 0.05, j"
+expect_ok "encode --reorder 1" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" -o reorder1.stm \
+    --target-kg 0.5 --reorder 1 --quiet
+expect_ok "compare the input with the --reorder 1 file" "$STM" compare "$BONE_PC2" reorder1.stm
+check "compare warns that a --reorder 1 file keeps no ids" grep -q 'keeps no original ids' stderr.txt
 expect_fail "--reorder 3 is refused" 1 "refused.stm" "$STM" encode \
     --mesh "$BONE_OBJ" "$BONE_PC2" -o refused.stm --reorder 3
 check "the refusal names reorder" grep -q 'reorder' stderr.txt

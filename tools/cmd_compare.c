@@ -24,6 +24,10 @@ void print_compare_help(FILE *out)
             "and the largest absolute coordinate error, also relative to the\n"
             "bounding-box diagonal of A.\n"
             "\n"
+            "A .stm file written with --reorder 2 is compared in the input's vertex order:\n"
+            "its vertices and cells are mapped back through its stm_original_point_ids.\n"
+            "One written with --reorder 1 keeps no ids: a warning says so.\n"
+            "\n"
             "options:\n"
             "  --mesh REST.obj   faces for STED and the normal error (nothing else)\n"
             "  --json            one JSON object (keys in tools/README.md)\n");
@@ -47,6 +51,72 @@ static int alloc_frames(animation *an, const char *path)
 {
     an->xyz = alloc_frames_or_report(an->num_frames, an->num_vertices, path);
     return an->xyz ? 0 : EXIT_DATA;
+}
+
+/* A file written with STM_PARAM_REORDER 2: its frames and cells are mapped back to the
+ * input's vertex order through stm_original_point_ids (checked to be a permutation).
+ * 0, or an exit status. */
+static int map_back_ids(const char *path, stm_decoder *dec, animation *an)
+{
+    uint32_t index, V = an->num_vertices, v, *ids, *seen;
+    stm_array_info info;
+    double reorder = 0;
+    float *xyz;
+    uint64_t f;
+    size_t k;
+    if (stm_decoder_find_array(dec, "stm_original_point_ids", STM_POINT_DATA, &index) !=
+        STM_OK) {
+        if (stm_decoder_get_param(dec, STM_PARAM_REORDER, &reorder) == STM_OK && reorder > 0)
+            warning("%s was written with --reorder %g and keeps no original ids: its "
+                    "vertices are compared in the file's order",
+                    path, reorder);
+        return 0;
+    }
+    if (stm_decoder_array_info(dec, index, &info) != STM_OK || info.dtype != STM_DTYPE_UINT32 ||
+        info.components != 1)
+        return report(EXIT_DATA, "%s: stm_original_point_ids is not one uint32 per vertex",
+                      path);
+    ids = (uint32_t *)malloc((size_t)V * sizeof(uint32_t) + 1);
+    seen = (uint32_t *)calloc((size_t)V + 1, sizeof(uint32_t));
+    xyz = an->num_frames ? alloc_frames_or_report(an->num_frames, V, path) : NULL;
+    if (an->num_frames && !xyz) { /* reported */
+        free(ids);
+        free(seen);
+        return EXIT_DATA;
+    }
+    if (!ids || !seen) {
+        free(ids);
+        free(seen);
+        free(xyz);
+        return report(EXIT_DATA, "%s: out of memory mapping the original ids", path);
+    }
+    if (stm_decoder_read_array(dec, index, 0, 1, ids) != STM_OK) {
+        free(ids);
+        free(seen);
+        free(xyz);
+        return report(EXIT_DATA, "%s: %s", path, stm_decoder_error_detail(dec));
+    }
+    for (v = 0; v < V; v++) {
+        if (ids[v] >= V || seen[ids[v]]) {
+            free(ids);
+            free(seen);
+            free(xyz);
+            return report(EXIT_DATA, "%s: stm_original_point_ids is not a permutation", path);
+        }
+        seen[ids[v]] = 1;
+    }
+    for (f = 0; f < an->num_frames; f++)
+        for (v = 0; v < V; v++)
+            memcpy(xyz + (f * V + ids[v]) * 3, an->xyz + (f * V + v) * 3, 3 * sizeof(float));
+    if (an->num_frames) {
+        free(an->xyz);
+        an->xyz = xyz;
+    }
+    for (k = 0; an->c.present && an->c.num_cells && k < an->c.offsets[an->c.num_cells]; k++)
+        an->c.conn[k] = ids[an->c.conn[k]];
+    free(ids);
+    free(seen);
+    return 0;
 }
 
 /* A .stm file, decoded whole. */
@@ -78,6 +148,10 @@ static int load_stm_file(const char *path, animation *an)
         (st = stm_decoder_read_frames(dec, 0, an->num_frames, an->xyz)) != STM_OK) {
         rc = report(EXIT_DATA, "%s: %s", path,
                     detail_or_status(stm_decoder_error_detail(dec), st));
+        stm_decoder_free(dec);
+        return rc;
+    }
+    if ((rc = map_back_ids(path, dec, an)) != 0) {
         stm_decoder_free(dec);
         return rc;
     }
