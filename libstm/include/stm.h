@@ -74,7 +74,7 @@ extern "C" {
 
 /** Library version.  CMake reads these three lines to set the project version. */
 #define STM_VERSION_MAJOR 0
-#define STM_VERSION_MINOR 6
+#define STM_VERSION_MINOR 7
 #define STM_VERSION_PATCH 0
 /** The library version as one number, major*10000 + minor*100 + patch. */
 #define STM_VERSION_NUMBER \
@@ -357,7 +357,7 @@ typedef enum stm_param {
      *  "stm_original_point_ids" (decoded vertex v was input vertex ids[v]) and, with
      *  cells, "stm_original_cell_ids", declared after the caller's arrays.  Each
      *  push is copied once to be permuted; messages name the caller's vertex ids.  Default
-     *  0.  (after 0.6.0) */
+     *  0.  (0.7.0) */
     STM_PARAM_REORDER = 26
 #ifdef STM_EXPERIMENTAL
     ,

@@ -206,6 +206,8 @@ vtkSTMWriter::vtkSTMWriter()
   this->TargetNormal = v;
   stm_param_bounds(STM_PARAM_TARGET_NORMAL_P95, nullptr, nullptr, &v);
   this->TargetNormalP95 = v;
+  stm_param_bounds(STM_PARAM_REORDER, nullptr, nullptr, &v);
+  this->Reorder = static_cast<int>(v);
   stm_param_bounds(STM_PARAM_MAX_ERROR, nullptr, nullptr, &v);
   this->MaxError = v;
   stm_param_bounds(STM_PARAM_MAX_ERROR_REL, nullptr, nullptr, &v);
@@ -927,6 +929,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
       { STM_PARAM_TARGET_STED, this->TargetSTED },
       { STM_PARAM_TARGET_NORMAL, this->TargetNormal },
       { STM_PARAM_TARGET_NORMAL_P95, this->TargetNormalP95 },
+      { STM_PARAM_REORDER, double(this->Reorder) },
       { STM_PARAM_MAX_ERROR, this->MaxError }, { STM_PARAM_MAX_ERROR_REL, this->MaxErrorRel },
       { STM_PARAM_REFERENCE_EXTENT, this->ReferenceExtent },
       { STM_PARAM_OMEGA, this->Omega }, { STM_PARAM_QUANT_BITS, double(this->QuantBits) },
@@ -1319,6 +1322,7 @@ void vtkSTMWriter::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "TargetSTED: " << this->TargetSTED << "\n";
   os << indent << "TargetNormal: " << this->TargetNormal << "\n";
   os << indent << "TargetNormalP95: " << this->TargetNormalP95 << "\n";
+  os << indent << "Reorder: " << this->Reorder << "\n";
   os << indent << "MaxError: " << this->MaxError << "\n";
   os << indent << "MaxErrorRel: " << this->MaxErrorRel << "\n";
   os << indent << "ReferenceExtent: " << this->ReferenceExtent << "\n";

@@ -129,6 +129,16 @@ public:
   ///@}
 
   ///@{
+  /// Let the file reorder the points and cells for the smallest connectivity
+  /// (STM_PARAM_REORDER): 0 = keep the input's order (default); 1 = reorder (a mesh of
+  /// triangles then costs about 2 bits per triangle); 2 = reorder and store the input
+  /// ids as the point array stm_original_point_ids (and stm_original_cell_ids).  A file
+  /// read back has its points and cells in the file's order.
+  vtkSetClampMacro(Reorder, int, 0, 2);
+  vtkGetMacro(Reorder, int);
+  ///@}
+
+  ///@{
   /// Codec 3: every decoded coordinate within this absolute distance of the input
   /// (STM_PARAM_MAX_ERROR); 0 = off (default).  Wins over MaxErrorRel.
   vtkSetMacro(MaxError, double);
@@ -326,6 +336,7 @@ protected:
   double TargetSTED;
   double TargetNormal;
   double TargetNormalP95;
+  int Reorder;
   double MaxError;
   double MaxErrorRel;
   double ReferenceExtent;

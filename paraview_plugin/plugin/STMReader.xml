@@ -162,6 +162,19 @@
         <Documentation>trajectory codec: the same for the 95th percentile of the
         vertex-normal error (stm --target-normal-p95; the visual default's is 3).</Documentation>
       </DoubleVectorProperty>
+      <IntVectorProperty name="Reorder" command="SetReorder" number_of_elements="1"
+                         default_values="0" panel_visibility="advanced">
+        <EnumerationDomain name="enum">
+          <Entry value="0" text="keep the order"/>
+          <Entry value="1" text="reorder for the smallest connectivity"/>
+          <Entry value="2" text="reorder, keep the input ids as arrays"/>
+        </EnumerationDomain>
+        <Documentation>Let the file reorder the points and cells for the smallest
+        connectivity (stm --reorder): a mesh of triangles then costs about 2 bits per
+        triangle instead of 9-25. The file is read back in its own order; 2 also
+        stores the input ids as the arrays stm_original_point_ids and
+        stm_original_cell_ids. Default 0 (keep the order).</Documentation>
+      </IntVectorProperty>
       <DoubleVectorProperty name="MaxError" command="SetMaxError" number_of_elements="1"
                             default_values="0">
         <DoubleRangeDomain name="range" min="0"/>

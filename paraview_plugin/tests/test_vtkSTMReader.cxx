@@ -589,6 +589,7 @@ TEST_CASE("writer defaults are libstm's: the trajectory codec in long blocks, th
   CHECK(writer->GetTargetSTED() == DefaultOf(STM_PARAM_TARGET_STED));
   CHECK(writer->GetTargetNormal() == DefaultOf(STM_PARAM_TARGET_NORMAL));
   CHECK(writer->GetTargetNormalP95() == DefaultOf(STM_PARAM_TARGET_NORMAL_P95));
+  CHECK(writer->GetReorder() == DefaultOf(STM_PARAM_REORDER));
   CHECK(writer->GetAcceptMissedTarget() == 0);
   CHECK(writer->GetMaxError() == DefaultOf(STM_PARAM_MAX_ERROR));
   CHECK(writer->GetMaxErrorRel() == DefaultOf(STM_PARAM_MAX_ERROR_REL));
@@ -628,6 +629,53 @@ TEST_CASE("writer defaults are libstm's: the trajectory codec in long blocks, th
   CHECK(kg <= STM_VISUAL_KG * (1 + 1e-4));
 }
 
+TEST_CASE("writer Reorder 2 stores a smaller connectivity and the input ids")
+{
+  vtkNew<SheetSource> source;
+  size_t conn[2] = { 0, 0 };
+  for (int reorder : { 0, 2 })
+  {
+    INFO("Reorder " << reorder);
+    vtkNew<vtkSTMWriter> writer;
+    std::string out = TempPath("sheet_reorder_" + std::to_string(reorder) + ".stm");
+    std::remove(out.c_str());
+    writer->SetInputConnection(source->GetOutputPort());
+    writer->SetFileName(out.c_str());
+    writer->SetReorder(reorder);
+    writer->SetMaxError(1e-3);
+    REQUIRE(writer->Write() == 1);
+    stm_decoder* dec = OpenDecoder(out);
+    conn[reorder / 2] = stm_decoder_connectivity_bytes(dec);
+    stm_decoder_free(dec);
+    if (reorder == 0)
+      continue;
+    std::vector<float> original, decoded;
+    OriginalAndDecoded(out, 40, original, decoded);
+    vtkNew<vtkSTMReader> reader;
+    reader->SetFileName(out.c_str());
+    reader->UpdateInformation();
+    vtkInformation* info = reader->GetOutputInformation(0);
+    const double* times = info->Get(vtkStreamingDemandDrivenPipeline::TIME_STEPS());
+    reader->UpdateTimeStep(times[5]);
+    vtkUnstructuredGrid* g = reader->GetOutput();
+    auto* ids = vtkUnsignedIntArray::SafeDownCast(g->GetPointData()->GetArray("stm_original_point_ids"));
+    REQUIRE(ids != nullptr);
+    const size_t V = size_t(g->GetNumberOfPoints());
+    double worst = 0;
+    for (size_t i = 0; i < V; i++)
+    {
+      double p[3];
+      g->GetPoint(vtkIdType(i), p);
+      const size_t in = ids->GetValue(vtkIdType(i));
+      REQUIRE(in < V);
+      for (int a = 0; a < 3; a++)
+        worst = std::max(worst, std::fabs(p[a] - double(original[3 * (5 * V + in) + a])));
+    }
+    CHECK(worst <= 1e-3 * (1 + 1e-6));
+  }
+  CHECK(conn[1] < conn[0]);
+}
+
 TEST_CASE("the writer proxy's XML defaults are libstm's")
 {
   // ParaView shows the XML's default_values, not the C++ object's: they must agree.
@@ -642,7 +690,8 @@ TEST_CASE("the writer proxy's XML defaults are libstm's")
   } props[] = { { "Codec", STM_PARAM_CODEC }, { "Mode", STM_PARAM_MODE },
     { "TargetKG", STM_PARAM_TARGET_KG }, { "TargetMotion", STM_PARAM_TARGET_MOTION },
     { "TargetSTED", STM_PARAM_TARGET_STED }, { "TargetNormal", STM_PARAM_TARGET_NORMAL },
-    { "TargetNormalP95", STM_PARAM_TARGET_NORMAL_P95 }, { "MaxError", STM_PARAM_MAX_ERROR }, { "MaxErrorRel", STM_PARAM_MAX_ERROR_REL },
+    { "TargetNormalP95", STM_PARAM_TARGET_NORMAL_P95 }, { "Reorder", STM_PARAM_REORDER },
+    { "MaxError", STM_PARAM_MAX_ERROR }, { "MaxErrorRel", STM_PARAM_MAX_ERROR_REL },
     { "ReferenceExtent", STM_PARAM_REFERENCE_EXTENT },
     { "Omega", STM_PARAM_OMEGA }, { "QuantBits", STM_PARAM_QUANT_BITS },
     { "BlockFrames", STM_PARAM_BLOCK_FRAMES }, { "Groups", STM_PARAM_GROUPS },
