@@ -33,7 +33,10 @@
  * (adaptive: max(gamma_init, gamma_max)) or min(F, 512) (long).
  *
  * Usage: bench_core [--repeat N] [--json OUT.json] [--data DIR] [--target-kg X]
- *                   [--mode long|fixed|adaptive] [--codec trajectory|paper] [NAME ...]
+ *                   [--mode long|fixed|adaptive] [--codec trajectory|paper]
+ *                   [--reorder 1] [NAME ...]
+ * --reorder 1: the file reorders vertices and cells (STM_PARAM_REORDER, issue 18); the
+ * quality figures are taken after putting the decoded frames back in input order.
  */
 #include "anim_io.h"
 #include "stm.h"
@@ -181,8 +184,50 @@ static double time_raw_write(const float *xyz, size_t frame_floats, uint64_t F,
     return t;
 }
 
+/* With --reorder: the permutation the encoder chose, from a second encode with
+ * STM_PARAM_REORDER 2 (its stm_original_point_ids; the same permutation as 1's, checked
+ * on the decoded frames), so that the decoded frames can be compared with the input
+ * in its own order.  Untimed. */
+static uint32_t *original_ids(const char *name, const result *r, const stm_aio_mesh *mesh,
+                              const float *xyz, int mode, double target_kg,
+                              const float *decoded1)
+{
+    stm_encoder *enc;
+    stm_decoder *dec;
+    membuf m2 = {NULL, 0, 0};
+    uint32_t index, *ids = (uint32_t *)malloc((size_t)r->V * sizeof(uint32_t));
+    size_t n = 3 * (size_t)r->V * r->F;
+    float *decoded2 = (float *)malloc(n * sizeof(float));
+    if (!ids || !decoded2 || stm_encoder_create(&enc, NULL) != STM_OK)
+        die(name, "out of memory");
+    stm_encoder_set_param(enc, STM_PARAM_MODE, mode);
+    stm_encoder_set_param(enc, STM_PARAM_REORDER, 2);
+    if (target_kg > 0)
+        stm_encoder_set_param(enc, STM_PARAM_TARGET_KG, target_kg);
+    if (stm_encoder_set_mesh(enc, r->V, mesh->num_cells, mesh->cell_types, mesh->cell_offsets,
+                             mesh->connectivity) != STM_OK ||
+        stm_encoder_open_callback(enc, membuf_write, &m2) != STM_OK ||
+        stm_encoder_push_frames(enc, xyz, r->F, NULL) != STM_OK ||
+        stm_encoder_finish(enc) != STM_OK)
+        die(name, stm_encoder_error_detail(enc));
+    stm_encoder_free(enc);
+    if (stm_decoder_create(&dec, NULL) != STM_OK ||
+        stm_decoder_open_memory(dec, m2.data, m2.size) != STM_OK ||
+        stm_decoder_find_array(dec, "stm_original_point_ids", STM_POINT_DATA, &index) !=
+            STM_OK ||
+        stm_decoder_read_array(dec, index, 0, 1, ids) != STM_OK ||
+        stm_decoder_read_frames(dec, 0, r->F, decoded2) != STM_OK)
+        die(name, "the reorder 2 file does not read back");
+    stm_decoder_free(dec);
+    if (memcmp(decoded1, decoded2, n * sizeof(float)) != 0)
+        die(name, "reorder 1 and 2 decode to different frames: the ids do not apply");
+    free(decoded2);
+    free(m2.data);
+    return ids;
+}
+
 static void run(const char *dir, const char *name, int repeat, int mode, int codec,
-                double target_kg, result *r)
+                double target_kg, int reorder, result *r)
 {
     char path[4096], err[512];
     stm_aio_mesh mesh;
@@ -249,6 +294,8 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
             stm_encoder_set_param(enc, STM_PARAM_BLOCK_FRAMES, 25);
         if (target_kg > 0 && codec == 3)
             stm_encoder_set_param(enc, STM_PARAM_TARGET_KG, target_kg);
+        if (reorder)
+            stm_encoder_set_param(enc, STM_PARAM_REORDER, reorder);
         if (stm_encoder_set_mesh(enc, r->V, mesh.num_cells, mesh.cell_types, mesh.cell_offsets,
                                  mesh.connectivity) != STM_OK ||
             stm_encoder_open_callback(enc, membuf_write, &m) != STM_OK)
@@ -331,6 +378,17 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
         stm_decoder_open_memory(dec, m.data, m.size);
         stm_decoder_read_frames(dec, 0, r->F, out);
         stm_decoder_free(dec);
+        if (reorder) { /* back to the input's vertex order (copy is free by now) */
+            uint32_t *ids = original_ids(name, r, &mesh, xyz, mode, target_kg, out);
+            uint64_t f;
+            uint32_t v;
+            for (f = 0; f < r->F; f++)
+                for (v = 0; v < r->V; v++)
+                    memcpy(copy + f * frame_floats + 3 * (size_t)ids[v],
+                           out + f * frame_floats + 3 * (size_t)v, 3 * sizeof(float));
+            memcpy(out, copy, frame_floats * r->F * sizeof(float));
+            free(ids);
+        }
         stm_metric_kg_error(r->V, r->F, xyz, out, &r->kg);
         if (stm_metric_sted(r->V, r->F, xyz, out, mesh.num_cells, mesh.cell_types,
                             mesh.cell_offsets, mesh.connectivity, NULL, &r->sted, NULL,
@@ -383,6 +441,7 @@ int main(int argc, char **argv)
     const char *names[16];
     int num_names = 0, repeat = 5, i, mode = 2, codec = 3;
     double target_kg = 0;
+    int reorder = 0;
     char control[64];
     const char *json = NULL, *dir = STM_SHARED_DATA_DIR;
     result res[16];
@@ -392,6 +451,8 @@ int main(int argc, char **argv)
             repeat = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--target-kg") && i + 1 < argc)
             target_kg = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--reorder") && i + 1 < argc)
+            reorder = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--json") && i + 1 < argc)
             json = argv[++i];
         else if (!strcmp(argv[i], "--data") && i + 1 < argc)
@@ -410,7 +471,7 @@ int main(int argc, char **argv)
         for (i = 0; i < 7; i++)
             names[num_names++] = all[i];
     printf("libstm %s bench_core: %s, %s; 'x block' is against the buffered frames; "
-           "median of %d runs\n",
+           "median of %d runs%s\n",
            stm_version_string(),
            mode == 1 ? "adaptive segmentation" : mode == 0 ? "fixed blocks of 25"
                                                            : "long blocks of up to 512",
@@ -419,14 +480,14 @@ int main(int argc, char **argv)
                                                    "trajectory codec at KG %g %%", target_kg),
                                           control)
                                        : "trajectory codec at the visual default"),
-           repeat);
+           repeat, reorder ? "; reordered (--reorder 1)" : "");
     printf("%-13s %6s %4s %9s %6s %7s %7s %6s %6s %7s %9s %9s %8s %8s %8s %6s %9s %7s\n",
            "data", "V", "F", "bytes", "bpvf", "KG%", "STED", "n.mean", "n.p95", "enc s",
            "enc MB/s", "dec MB/s", "cold ms", "warm ms", "info ms", "/dec", "peak MB",
            "x block");
     for (i = 0; i < num_names; i++) {
         result *r = &res[i];
-        run(dir, names[i], repeat, mode, codec, target_kg, r);
+        run(dir, names[i], repeat, mode, codec, target_kg, reorder, r);
         printf("%-13s %6u %4llu %9zu %6.2f %7.3f %7.4f %6.2f %6.2f %7.2f %9.1f %9.1f %8.3f "
                "%8.4f %8.3f %6.3f %9.2f %7.2f\n",
                r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg, r->sted,
@@ -451,9 +512,9 @@ int main(int argc, char **argv)
             die(json, "cannot write");
         fprintf(jf, "{\n  \"library_version\": \"%s\",\n  \"repeat\": %d,\n"
                     "  \"params\": {\"mode\": %d, \"codec\": %d, \"block_frames\": 25, "
-                    "\"omega\": 0.99, \"target_kg\": %g},\n"
+                    "\"omega\": 0.99, \"target_kg\": %g, \"reorder\": %d},\n"
                     "  \"results\": [\n",
-                stm_version_string(), repeat, mode, codec, target_kg);
+                stm_version_string(), repeat, mode, codec, target_kg, reorder);
         for (i = 0; i < num_names; i++) {
             result *r = &res[i];
             fprintf(jf,
