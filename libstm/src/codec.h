@@ -64,6 +64,15 @@ typedef struct stm__payload_encoder {
                             * default's); 0: the codec's own choice */
     double bound;          /* absolute error bound, STM_PARAM_MAX_ERROR[_REL] resolved; 0 */
     double bound_margin;   /* what the codec keeps in reserve of the bound */
+    /* The visual default's estimate (NULL: none): given the decoded segment (tau x 3V
+     * floats, frame-major; only frames t with t % probe_stride == 0 and the frames
+     * before them are filled), *excess is the worst of measured / target of the
+     * criteria the encoder will check (at most 1: all met).  With it, the trajectory
+     * codec's KG search goes on to the coarsest step whose estimate is just below 1,
+     * on the grouping it chose at the KG target. */
+    stm_status (*probe)(void *ctx, const float *decoded, uint32_t stride, double *excess);
+    void *probe_ctx;
+    uint32_t probe_stride;
 } stm__payload_encoder;
 
 /* ---- decoding ---- */

@@ -704,6 +704,50 @@ static stm_status measure_segment(stm_encoder *enc, const stm__segment_plan *pla
     return STM_OK;
 }
 
+/* The visual default's estimate during the codec's search (codec.h,
+ * stm__payload_encoder.probe): STED (stm__sted_estimate) and the vertex normals of
+ * every stride-th frame of the decoded segment, against the targets measure_segment
+ * checks on every frame afterwards. */
+typedef struct visual_probe_ctx {
+    stm_encoder *enc;
+    const stm__segment_plan *plan;
+    int displaced, with_sted, with_normal;
+    double normal_mean, normal_p95;
+} visual_probe_ctx;
+
+/* About this many frames of a segment are estimated. */
+#define VISUAL_PROBE_FRAMES 40
+
+static stm_status visual_probe(void *ctx, const float *decoded, uint32_t stride,
+                               double *excess)
+{
+    visual_probe_ctx *p = (visual_probe_ctx *)ctx;
+    stm_encoder *enc = p->enc;
+    size_t frame_floats = 3 * (size_t)enc->num_vertices;
+    double worst = 0;
+    uint32_t t;
+    if (p->with_sted) {
+        double sted = stm__sted_estimate(&enc->sted, decoded, stride);
+        if (sted / STM_VISUAL_STED > worst)
+            worst = sted / STM_VISUAL_STED;
+    }
+    if (p->with_normal) {
+        stm_normal_error ne;
+        stm__normal_reset(&enc->normal);
+        for (t = 0; t < p->plan->num_frames; t += stride)
+            stm__normal_add(&enc->normal, enc->buffer + t * frame_floats,
+                            p->displaced ? enc->ref_abs : NULL, decoded + t * frame_floats,
+                            p->displaced ? enc->sted_offset : NULL);
+        stm__normal_value(&enc->normal, &ne);
+        if (ne.counted && p->normal_mean > 0 && ne.mean_deg / p->normal_mean > worst)
+            worst = ne.mean_deg / p->normal_mean;
+        if (ne.counted && p->normal_p95 > 0 && ne.p95_deg / p->normal_p95 > worst)
+            worst = ne.p95_deg / p->normal_p95;
+    }
+    *excess = worst;
+    return STM_OK;
+}
+
 /* The keep factor of the visual default (traj_rate.c's KEEP_FACTOR is 4): at STED
  * 0.01 with the KG search, 64 took 1.239 bpvf on samba against 1.334 with 4, 1.991
  * against 2.315 on vellum-cloth, 1.972 against 2.085 on horse-gallop (16: 1.270, 2.313,
@@ -968,6 +1012,7 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     double kg = target_kg, margin, largest = 0, kg_got = 0, motion_got = 0, sted_got = NAN;
     double sted = target_sted, visual_sted = visual_mode(enc) ? STM_VISUAL_STED : 0.0, kg0;
     stm_normal_error normal_got;
+    visual_probe_ctx probe;
     double last_sted = NAN, last_normal = NAN;
     int any_f64 = 0, any_f32 = 0, far = 0, attempt, displaced;
     uint32_t t, missed = 0;
@@ -1046,10 +1091,34 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     /* Fewer components at a finer step: the coefficients' white quantization noise is
      * what STED and shading see (docs/codec.md, "The visual default"). */
     enc->payload->keep_factor = visual_mode(enc) ? VISUAL_KEEP_FACTOR : 0;
+    /* The visual default's first try searches its step on an estimate of STED and the
+     * normals (every VISUAL_PROBE_FRAMES-th part of the frames) inside the codec,
+     * rather than being coded at the KG target, measured, and coded again. */
+    probe.enc = enc;
+    probe.plan = plan;
+    probe.displaced = displaced;
+    probe.with_sted = probe.with_normal = 0;
+    probe.normal_mean = normal_mean;
+    probe.normal_p95 = normal_p95;
+    if (visual_mode(enc)) {
+        st = start_sted(enc, plan, displaced, &probe.with_sted);
+        if (st == STM_OK)
+            st = start_normal(enc, &probe.with_normal);
+        if (st != STM_OK)
+            return st;
+    }
     for (attempt = 0;; attempt++) {
         double ratio = 1;
         enc->payload->target_kg = kg > 1e-6 ? kg : 1e-6;
         enc->payload->target_sted = sted;
+        enc->payload->probe = NULL;
+        if (attempt == 0 && (probe.with_sted || probe.with_normal)) {
+            enc->payload->probe = visual_probe;
+            enc->payload->probe_ctx = &probe;
+            enc->payload->probe_stride = plan->num_frames / VISUAL_PROBE_FRAMES > 1
+                                             ? plan->num_frames / VISUAL_PROBE_FRAMES
+                                             : 1;
+        }
         memset(&out, 0, sizeof(out));
         st = enc->codec->encode_segment(enc->payload, plan, &view, &out, enc->detail);
         if (st != STM_OK)
@@ -1132,6 +1201,7 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
             kg = enc->payload->target_kg * ratio * 0.9;
         }
     }
+    enc->payload->probe = NULL;
     if (visual_mode(enc) && kg0 > 0) {
         /* The final target against the segment's own start, unscaled. */
         double r = enc->payload->target_kg / (kg0 / enc->visual_scale);

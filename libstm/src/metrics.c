@@ -770,6 +770,49 @@ void stm__sted_add(stm__sted *w, const float *decoded)
     w->frame++;
 }
 
+/* The temporal term of one frame f >= 1 on its own (temporal_frame without the running
+ * window: its window summed directly). */
+static double temporal_single(const stm__sted *w, size_t f, const float *b, const float *p)
+{
+    const double dt2 = STED_DT * STED_DT, diameter2 = w->diameter2;
+    uint32_t num_vertices = w->graph->num_vertices, v;
+    size_t frames = (size_t)w->num_frames, g;
+    size_t first = f > STED_WINDOW ? f - STED_WINDOW + 1 : 1;
+    size_t last = f + STED_WINDOW < frames - 1 ? f + STED_WINDOW : frames - 1;
+    double sum = 0.0;
+    for (v = 0; v < num_vertices; v++) {
+        double window = 0.0, dx, dy, dz, decoded_speed, speed = original_speed(w, v, f);
+        for (g = first; g <= last; g++)
+            window += original_speed(w, v, g);
+        dx = (double)b[3 * v] - p[3 * v];
+        dy = (double)b[3 * v + 1] - p[3 * v + 1];
+        dz = (double)b[3 * v + 2] - p[3 * v + 2];
+        decoded_speed = sqrt((dx * dx + dy * dy + dz * dz) / diameter2 + dt2);
+        sum += fabs(decoded_speed - speed) / (window / (double)(last - first + 1));
+    }
+    return sum;
+}
+
+double stm__sted_estimate(stm__sted *w, const float *decoded, uint32_t stride)
+{
+    size_t per_frame = (size_t)3 * w->graph->num_vertices, f, ns = 0, nt = 0;
+    double spatial = 0.0, temporal = 0.0, num_vertices = (double)w->graph->num_vertices;
+    if (stride < 1)
+        stride = 1;
+    for (f = 0; f < (size_t)w->num_frames; f += stride) {
+        const float *b = decoded + f * per_frame;
+        spatial += spatial_frame(w, w->original + f * per_frame, b);
+        ns++;
+        if (f > 0) {
+            temporal += temporal_single(w, f, b, b - per_frame);
+            nt++;
+        }
+    }
+    spatial /= num_vertices * (double)ns;
+    temporal = nt ? temporal / (num_vertices * (double)nt) : 0.0;
+    return sqrt(spatial * spatial + STED_C * STED_C * temporal * temporal);
+}
+
 double stm__sted_value(const stm__sted *w, double *sted_s, double *sted_t)
 {
     double num_vertices = (double)w->graph->num_vertices, frames = (double)w->num_frames;

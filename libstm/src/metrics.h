@@ -77,6 +77,12 @@ stm_status stm__sted_begin(stm__sted *w, uint64_t num_frames, const float *origi
 void stm__sted_add(stm__sted *w, const float *decoded);
 /* STED of the frames added (all num_frames of them), its parts when not NULL. */
 double stm__sted_value(const stm__sted *w, double *sted_s, double *sted_t);
+/* An estimate of the STED of a whole segment (begun, nothing added needed) from
+ * frames 0, stride, 2 stride, ... of `decoded` (num_frames x 3V floats; those frames
+ * and the ones before them are read): their spatial terms and their temporal terms
+ * (each against the frame before it).  stride 1 is the STED of every frame, up to the
+ * order of the sums.  The encoder's visual default uses it to search its step. */
+double stm__sted_estimate(stm__sted *w, const float *decoded, uint32_t stride);
 void stm__sted_free(stm__sted *w);
 
 /* The vertex-normal error (stm_metric_normal_error(), docs/metrics.md) measured frame

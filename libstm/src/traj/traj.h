@@ -252,6 +252,17 @@ typedef struct stm__traj_settings {
      * min(its rank, max(2 k, k + 32)), allocated with mem; the caller frees it. */
     double **export_basis;
     uint32_t *export_rank;
+    /* > 1 (with export_basis): the basis exported is of the rank that rule gives at a
+     * step export_finer times finer, and *export_rank_coarse receives the rule's rank
+     * at the step found (the basis's first columns). */
+    double export_finer;
+    uint32_t *export_rank_coarse;
+    /* With a KG target: the visual estimate (codec.h, stm__payload_encoder.probe);
+     * the step is then the coarsest whose estimate is at most 1 and whose error still
+     * meets the KG target. */
+    stm_status (*probe)(void *ctx, const float *decoded, uint32_t stride, double *excess);
+    void *probe_ctx;
+    uint32_t probe_stride;
 } stm__traj_settings;
 
 /* Encodes one segment (all its groups, and the correction in the error-bounded mode)

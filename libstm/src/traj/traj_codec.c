@@ -15,6 +15,10 @@
  * are compared. */
 #define TRAJ_MAX_GROUPS 16
 #define PROXY_KG 0.1
+/* The visual default's chosen grouping searches in the temporal subspace of the rank
+ * the one-group encoding would keep at a step this much finer than its KG target's
+ * (samba: the step that meets its STED is 4-5 times finer than KG 0.5 %'s). */
+#define VISUAL_RANK_FINER 4.0
 
 /* ==== encoder ==== */
 
@@ -196,28 +200,42 @@ static stm_status encode_grouped(traj_encoder *enc, const stm__frames_view *view
     stm__traj_settings trial_set = set;
     size_t cost, best_cost;
     double *basis = NULL;
-    uint32_t rank = 0;
+    uint32_t rank = 0, coarse_rank = 0;
     int grouping, proxy;
     stm_status st;
     grouping = stm__param_u32(env->params, STM_PARAM_MODE) == STM_MODE_LONG &&
                env->num_vertices >= 256 && enc->max_groups > 1;
-    proxy = grouping && (set.target_sted > 0 || set.max_error > 0);
-    if (proxy) {
+    proxy = grouping && (set.target_sted > 0 || set.max_error > 0 || set.probe);
+    if (proxy && !set.probe) {
         trial_set.target_sted = 0;
         trial_set.max_error = 0;
         trial_set.step = 0;
         trial_set.target_kg = PROXY_KG;
     }
+    /* The visual default's groupings are compared at its KG target, without the
+     * estimate; the chosen one then searches the step with it. */
+    trial_set.probe = NULL;
     /* The one-group encoding also gives the temporal subspace in which the groupings'
      * PCAs are then computed (cheaply). */
     trial_set.export_basis = &basis;
     trial_set.export_rank = &rank;
+    if (set.probe) {
+        /* The visual default's step is finer than its KG target's: the chosen
+         * grouping's search gets a temporal subspace large enough for it, the trials
+         * the one of the KG target (its first columns). */
+        trial_set.export_finer = VISUAL_RANK_FINER;
+        trial_set.export_rank_coarse = &coarse_rank;
+    }
     st = trial(enc, view, grouping ? &trial_set : &set, 1, NULL, &enc->payload, best_k,
                &best_cost, detail);
     trial_set.export_basis = NULL;
     trial_set.export_rank = NULL;
+    trial_set.export_finer = 0;
+    trial_set.export_rank_coarse = NULL;
+    if (!set.probe || coarse_rank == 0 || coarse_rank > rank)
+        coarse_rank = rank;
     trial_set.prior = basis;
-    trial_set.prior_rank = rank;
+    trial_set.prior_rank = coarse_rank;
     set.prior = basis;
     set.prior_rank = rank;
     if (st == STM_OK && grouping && rank > 0)
@@ -236,7 +254,8 @@ static stm_status encode_grouped(traj_encoder *enc, const stm__frames_view *view
         }
         best_cost = SIZE_MAX;
         for (i = 0; i < n && st == STM_OK; i++) {
-            set.keep_factor = enc->keep_factor > 0 ? enc->keep_factor : keeps[i];
+            if (!set.probe) /* the visual default keeps its own */
+                set.keep_factor = enc->keep_factor > 0 ? enc->keep_factor : keeps[i];
             st = trial(enc, view, &set, best_G, best_G > 1 ? enc->labels : NULL, &enc->trial,
                        kk, &cost, detail);
             if (st == STM_OK && cost < best_cost) {
@@ -288,6 +307,11 @@ static stm_status traj_encode_segment(stm__payload_encoder *e, const stm__segmen
     set.max_error = e->bound > 0 ? e->bound - e->bound_margin : 0;
     set.keep_factor = enc->keep_factor > 0 ? enc->keep_factor : e->keep_factor;
     set.cells = env->cells;
+    if (set.step == 0 && set.target_sted == 0 && set.max_error == 0 && e->probe) {
+        set.probe = e->probe;
+        set.probe_ctx = e->probe_ctx;
+        set.probe_stride = e->probe_stride > 0 ? e->probe_stride : 1;
+    }
     if (plan->num_groups > 1)
         st = encode_planned(enc, plan, view, &set, out, detail);
     else

@@ -12,6 +12,10 @@
 #include <float.h>
 #include <math.h>
 
+/* What the visual default's estimate aims at (below 1: the estimate is taken on a
+ * part of the frames). */
+#define VISUAL_AIM 0.985
+
 /* ---- the segment ---- */
 
 typedef struct seg_work {
@@ -75,8 +79,16 @@ static stm_status evaluate(seg_work *w, uint32_t threads, double *sse, char *det
 }
 
 /* Decodes the segment from the current codes into out (tau frames of 3V floats,
- * frame-major) with the decoder's own reconstruction. */
+ * frame-major) with the decoder's own reconstruction; with stride > 1 only frames t
+ * with t % stride == 0 and the frames before them. */
+static stm_status decode_frames(seg_work *w, float *out, uint32_t stride, char *detail);
+
 static stm_status decode_codes(seg_work *w, float *out, char *detail)
+{
+    return decode_frames(w, out, 1, detail);
+}
+
+static stm_status decode_frames(seg_work *w, float *out, uint32_t stride, char *detail)
 {
     uint32_t g, t, v;
     size_t fv = 3 * (size_t)w->view->num_vertices;
@@ -102,6 +114,8 @@ static stm_status decode_codes(seg_work *w, float *out, char *detail)
         }
         for (t = 0; t < f->tau; t++) {
             float *fr = out + (size_t)t * fv;
+            if (stride > 1 && t % stride != 0 && (t + 1) % stride != 0)
+                continue;
             stm__traj_reconstruct(&dg, t, rows, scratch);
             if (w->G == 1) {
                 memcpy(fr, rows, 3 * (size_t)f->nv * sizeof(float));
@@ -238,6 +252,101 @@ static stm_status measure_sted(seg_work *w, void *ctx, double *value, char *deta
                          c->cells->num_cells, c->cells->types, c->cells->offsets,
                          c->cells->points, NULL, value, NULL, NULL);
     return st == STM_OK ? STM_OK : stm__fail(detail, st, "codec 3: STED of the segment failed");
+}
+
+typedef struct visual_ctx {
+    const stm__traj_settings *set;
+    float *decoded;
+    double target_sse; /* the KG target's squared error */
+} visual_ctx;
+
+/* The visual estimate against 1, or the KG error against its target where that is
+ * worse (both grow about linearly with the step). */
+static stm_status measure_visual(seg_work *w, void *ctx, double *value, char *detail)
+{
+    visual_ctx *c = (visual_ctx *)ctx;
+    double excess = 0, sse = 0, kg;
+    uint32_t g;
+    stm_status st = decode_frames(w, c->decoded, c->set->probe_stride, detail);
+    if (st != STM_OK)
+        return st;
+    st = c->set->probe(c->set->probe_ctx, c->decoded, c->set->probe_stride, &excess);
+    if (st != STM_OK)
+        return stm__fail(detail, st, "codec 3: the visual estimate failed");
+    for (g = 0; g < w->G; g++)
+        sse += w->sse[g];
+    kg = c->target_sse > 0 ? sqrt(sse / c->target_sse) : 0;
+    *value = excess > kg ? excess : kg;
+    return STM_OK;
+}
+
+/*
+ * The visual default's search, from the step at w->D whose measure `value` is above
+ * VISUAL_AIM: the coarsest step whose measure is within [0.97, 1] VISUAL_AIM.  The
+ * measure grows as D^p with p about 0.6-0.9 (samba: 0.66 near the target), so each
+ * next step is the secant's in log-log of the last two (p = 0.8 from the first),
+ * kept inside the bracket; at most 10 evaluations, then the finest that met it (or
+ * halving until one does).  Leaves the codes of the chosen step in w.
+ */
+static stm_status search_visual(seg_work *w, uint32_t threads, visual_ctx *vc, double value,
+                                char *detail)
+{
+    double D = w->D, ok_D = 0, bad_D = w->D, p = 0.8, prev_D = w->D, prev_v = value, sse;
+    double want = 0.985 * VISUAL_AIM;
+    int it;
+    stm_status st;
+    for (it = 0; it < 10; it++) {
+        double next = prev_D * pow(want / prev_v, 1.0 / p), v;
+        if (ok_D > 0 && next <= ok_D)
+            next = sqrt(ok_D * bad_D);
+        if (next >= bad_D)
+            next = ok_D > 0 ? sqrt(ok_D * bad_D) : bad_D * 0.7;
+        if (next < w->D_min)
+            next = w->D_min;
+        if (next == D && next == w->D_min)
+            break;
+        D = next;
+        w->D = D;
+        if ((st = evaluate(w, threads, &sse, detail)) != STM_OK)
+            return st;
+        if ((st = measure_visual(w, vc, &v, detail)) != STM_OK)
+            return st;
+        if (v <= VISUAL_AIM) {
+            ok_D = D;
+            if (v >= 0.97 * VISUAL_AIM)
+                return STM_OK;
+        } else {
+            bad_D = D;
+        }
+        if (v > 0 && prev_v > 0 && D != prev_D && v != prev_v) {
+            double q = log(v / prev_v) / log(D / prev_D);
+            p = q < 0.3 ? 0.3 : q > 2.0 ? 2.0 : q;
+        }
+        prev_D = D;
+        prev_v = v;
+        if (ok_D > 0 && bad_D / ok_D < 1.01)
+            break;
+    }
+    if (ok_D <= 0) {
+        /* Not met yet: halve until it is (the encoder measures what is written). */
+        for (it = 0; it < 20 && D > w->D_min; it++) {
+            double v;
+            D = D * 0.5 > w->D_min ? D * 0.5 : w->D_min;
+            w->D = D;
+            if ((st = evaluate(w, threads, &sse, detail)) != STM_OK)
+                return st;
+            if ((st = measure_visual(w, vc, &v, detail)) != STM_OK)
+                return st;
+            if (v <= VISUAL_AIM)
+                return STM_OK;
+        }
+        return STM_OK;
+    }
+    if (w->D != ok_D) {
+        w->D = ok_D;
+        return evaluate(w, threads, &sse, detail);
+    }
+    return STM_OK;
 }
 
 /*
@@ -456,7 +565,7 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
         w.D_max = STM__TRAJ_STEP_MAX;
         w.floor_sse = (double)frame_floats * view->tau * (m * FLT_EPSILON) * (m * FLT_EPSILON);
     }
-    if (set->target_sted > 0 || set->max_error > 0) {
+    if (set->target_sted > 0 || set->max_error > 0 || set->probe) {
         decoded = (float *)stm__alloc_array(mem, frame_floats, (size_t)view->tau * sizeof(float));
         if (!decoded) {
             st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3)");
@@ -518,6 +627,19 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
                 target = w.floor_sse;
             st = search_step(&w, threads, model_step(&w, target), target, 2.0, measure_sse,
                              NULL, detail);
+            if (st == STM_OK && set->probe) {
+                /* The visual default: from the KG target's step, the coarsest step
+                 * whose estimate is within VISUAL_AIM (the encoder measures every
+                 * frame of what is written; a miss there is encoded again). */
+                visual_ctx vc;
+                double value;
+                vc.set = set;
+                vc.decoded = decoded;
+                vc.target_sse = target;
+                st = measure_visual(&w, &vc, &value, detail);
+                if (st == STM_OK && value > VISUAL_AIM)
+                    st = search_visual(&w, threads, &vc, value, detail);
+            }
         }
         if (st == STM_OK)
             st = write_payload(&w, NULL, 0, out, detail);
@@ -530,6 +652,15 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
         uint32_t k = w.codes[0].k, R = k + 32 > 2 * k ? k + 32 : 2 * k;
         if (R > f->r)
             R = f->r;
+        if (set->export_finer > 1 && set->export_rank_coarse) {
+            uint32_t kf = stm__traj_components_at(f, w.D / set->export_finer);
+            *set->export_rank_coarse = R;
+            if (kf < k)
+                kf = k;
+            R = kf + 32 > 2 * kf ? kf + 32 : 2 * kf;
+            if (R > f->r)
+                R = f->r;
+        }
         *set->export_basis = NULL;
         *set->export_rank = 0;
         if (R > 0) {
