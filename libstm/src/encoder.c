@@ -713,38 +713,54 @@ typedef struct visual_probe_ctx {
     const stm__segment_plan *plan;
     int displaced, with_sted, with_normal;
     double normal_mean, normal_p95;
+    double bias; /* the estimate is multiplied by it (1; more after a miss) */
 } visual_probe_ctx;
 
-/* About this many frames of a segment are estimated. */
+/* The frames of a segment the estimate takes: every stride-th, so that about
+ * VISUAL_PROBE_WORK vertex-frames (and at least VISUAL_PROBE_FRAMES frames) are
+ * measured.  (chicken, 3030 vertices: every 10th of 400 frames put the normals' 95th
+ * percentile 4 % below what every frame gave.) */
 #define VISUAL_PROBE_FRAMES 40
+#define VISUAL_PROBE_WORK 400000.0
+
+static uint32_t probe_stride(const stm_encoder *enc, uint32_t num_frames)
+{
+    double frames = VISUAL_PROBE_WORK / (enc->num_vertices > 0 ? enc->num_vertices : 1);
+    uint32_t stride;
+    if (frames < VISUAL_PROBE_FRAMES)
+        frames = VISUAL_PROBE_FRAMES;
+    stride = (uint32_t)((double)num_frames / frames);
+    return stride > 1 ? stride : 1;
+}
 
 static stm_status visual_probe(void *ctx, const float *decoded, uint32_t stride,
                                double *excess)
 {
     visual_probe_ctx *p = (visual_probe_ctx *)ctx;
     stm_encoder *enc = p->enc;
-    size_t frame_floats = 3 * (size_t)enc->num_vertices;
     double worst = 0;
-    uint32_t t;
     if (p->with_sted) {
-        double sted = stm__sted_estimate(&enc->sted, decoded, stride);
+        double sted = 0;
+        stm_status st = stm__sted_estimate(&enc->sted, decoded, stride, &sted);
+        if (st != STM_OK)
+            return stm__fail(enc->detail, st, "out of memory (STED)");
         if (sted / STM_VISUAL_STED > worst)
             worst = sted / STM_VISUAL_STED;
     }
     if (p->with_normal) {
         stm_normal_error ne;
-        stm__normal_reset(&enc->normal);
-        for (t = 0; t < p->plan->num_frames; t += stride)
-            stm__normal_add(&enc->normal, enc->buffer + t * frame_floats,
-                            p->displaced ? enc->ref_abs : NULL, decoded + t * frame_floats,
-                            p->displaced ? enc->sted_offset : NULL);
-        stm__normal_value(&enc->normal, &ne);
+        stm_status st = stm__normal_estimate(&enc->normal, enc->buffer,
+                                             p->displaced ? enc->ref_abs : NULL, decoded,
+                                             p->displaced ? enc->sted_offset : NULL,
+                                             p->plan->num_frames, stride, &ne);
+        if (st != STM_OK)
+            return stm__fail(enc->detail, st, "out of memory (vertex normals)");
         if (ne.counted && p->normal_mean > 0 && ne.mean_deg / p->normal_mean > worst)
             worst = ne.mean_deg / p->normal_mean;
         if (ne.counted && p->normal_p95 > 0 && ne.p95_deg / p->normal_p95 > worst)
             worst = ne.p95_deg / p->normal_p95;
     }
-    *excess = worst;
+    *excess = worst * p->bias;
     return STM_OK;
 }
 
@@ -1014,7 +1030,8 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     stm_normal_error normal_got;
     visual_probe_ctx probe;
     double last_sted = NAN, last_normal = NAN;
-    int any_f64 = 0, any_f32 = 0, far = 0, attempt, displaced;
+    int any_f64 = 0, any_f32 = 0, far = 0, attempt, displaced, use_probe, probed = 0;
+    int probe_retries = 0;
     uint32_t t, missed = 0;
     stm_status st;
 
@@ -1092,14 +1109,15 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
      * what STED and shading see (docs/codec.md, "The visual default"). */
     enc->payload->keep_factor = visual_mode(enc) ? VISUAL_KEEP_FACTOR : 0;
     /* The visual default's first try searches its step on an estimate of STED and the
-     * normals (every VISUAL_PROBE_FRAMES-th part of the frames) inside the codec,
-     * rather than being coded at the KG target, measured, and coded again. */
+     * normals (probe_stride) inside the codec, rather than being coded at the KG
+     * target, measured, and coded again. */
     probe.enc = enc;
     probe.plan = plan;
     probe.displaced = displaced;
     probe.with_sted = probe.with_normal = 0;
     probe.normal_mean = normal_mean;
     probe.normal_p95 = normal_p95;
+    probe.bias = 1;
     if (visual_mode(enc)) {
         st = start_sted(enc, plan, displaced, &probe.with_sted);
         if (st == STM_OK)
@@ -1107,17 +1125,20 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
         if (st != STM_OK)
             return st;
     }
+    use_probe = probe.with_sted || probe.with_normal;
+    if (probe.with_normal)
+        stm__normal_forget_estimate(&enc->normal); /* a new segment */
     for (attempt = 0;; attempt++) {
         double ratio = 1;
         enc->payload->target_kg = kg > 1e-6 ? kg : 1e-6;
         enc->payload->target_sted = sted;
         enc->payload->probe = NULL;
-        if (attempt == 0 && (probe.with_sted || probe.with_normal)) {
+        probed = use_probe;
+        use_probe = 0;
+        if (probed) {
             enc->payload->probe = visual_probe;
             enc->payload->probe_ctx = &probe;
-            enc->payload->probe_stride = plan->num_frames / VISUAL_PROBE_FRAMES > 1
-                                             ? plan->num_frames / VISUAL_PROBE_FRAMES
-                                             : 1;
+            enc->payload->probe_stride = probe_stride(enc, plan->num_frames);
         }
         memset(&out, 0, sizeof(out));
         st = enc->codec->encode_segment(enc->payload, plan, &view, &out, enc->detail);
@@ -1184,6 +1205,16 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
          * smaller margin than KG's (at the visual default 0.95 took 1-4 % fewer bits
          * than 0.9 on chicken, cow, horse-gallop and samba, 4 % more on bone, which
          * needed one more try). */
+        if (probed && probe_retries == 0 &&
+            !(missed & ~(STM_MISSED_STED | STM_MISSED_NORMAL | STM_MISSED_BOUND))) {
+            /* The estimate was short of what every frame gave: the same search once
+             * more, the estimate scaled by the shortfall (its step met the estimate
+             * within 0.955-0.985). */
+            probe.bias *= 1.0 / (ratio * 0.97);
+            probe_retries++;
+            use_probe = 1;
+            continue;
+        }
         if (missed & (STM_MISSED_STED | STM_MISSED_NORMAL)) {
             /* From what the target gave, where the codec came in below it (its step
              * is the coarsest that meets the target, and the PCA's truncation moves

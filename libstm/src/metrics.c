@@ -511,27 +511,37 @@ static double distance(const float *xyz, const double *offset, uint32_t i, uint3
     return sqrt(dx * dx + dy * dy + dz * dz);
 }
 
+static double spatial_sum(stm__sted *w);
+
 /* The spatial deviations of one frame summed over vertices (STED_s before / (V F)). */
 static double spatial_frame(stm__sted *w, const float *a, const float *b)
 {
-    uint32_t num_vertices = w->graph->num_vertices, v;
-    size_t num_edges = w->graph->num_edges, e, k;
-    double frame_sum = 0.0;
+    size_t num_edges = w->graph->num_edges, e;
     /* Edge lengths once, shared by every neighbourhood. */
     for (e = 0; e < num_edges; e++) {
         uint32_t i = w->edge_ends[2 * e], j = w->edge_ends[2 * e + 1];
         double l = distance(a, w->original_offset, i, j);
         double l_decoded = distance(b, w->decoded_offset, i, j);
-        w->length[e] = l;
-        w->difference[e] = l > 0.0 ? (l - l_decoded) / l : 0.0;
+        w->length[2 * e] = l;
+        w->length[2 * e + 1] = l > 0.0 ? (l - l_decoded) / l : 0.0;
     }
+    return spatial_sum(w);
+}
+
+/* spatial_frame's sum over the neighbourhoods, from the edges' pairs in w->length. */
+static double spatial_sum(stm__sted *w)
+{
+    uint32_t num_vertices = w->graph->num_vertices, v;
+    size_t k;
+    double frame_sum = 0.0;
     for (v = 0; v < num_vertices; v++) {
         const uint32_t *nbr = w->nbr_edges + w->nbr_start[v];
         size_t count = w->nbr_start[v + 1] - w->nbr_start[v];
         double weight = 0.0, weighted = 0.0, mean, variance = 0.0;
         for (k = 0; k < count; k++) {
-            weight += w->length[nbr[k]];
-            weighted += w->length[nbr[k]] * w->difference[nbr[k]];
+            const double *ld = w->length + 2 * (size_t)nbr[k];
+            weight += ld[0];
+            weighted += ld[0] * ld[1];
         }
         if (!(weight > 0.0))
             continue; /* contributes 0, still counted in V */
@@ -539,8 +549,9 @@ static double spatial_frame(stm__sted *w, const float *a, const float *b)
         /* Two passes: the one-pass formula cancels when the differences are nearly
          * equal (a uniform scaling), where the deviation must be ~0. */
         for (k = 0; k < count; k++) {
-            double d = w->difference[nbr[k]] - mean;
-            variance += w->length[nbr[k]] * d * d;
+            const double *ld = w->length + 2 * (size_t)nbr[k];
+            double d = ld[1] - mean;
+            variance += ld[0] * d * d;
         }
         frame_sum += sqrt(variance / weight);
     }
@@ -701,9 +712,10 @@ void stm__sted_free(stm__sted *w)
     stm__free(mem, w->nbr_start);
     stm__free(mem, w->nbr_edges);
     stm__free(mem, w->length);
-    stm__free(mem, w->difference);
     stm__free(mem, w->previous);
     stm__free(mem, w->window);
+    stm__free(mem, w->est_length);
+    stm__free(mem, w->est_speed);
     memset(w, 0, sizeof(*w));
 }
 
@@ -718,14 +730,12 @@ stm_status stm__sted_init(stm__sted *w, const stm__mem *mem, const stm__graph *g
     if (st == STM_OK)
         st = build_neighbourhoods(w, limit);
     if (st == STM_OK) {
-        w->length = (double *)stm__alloc_array(&w->mem, graph->num_edges + 1,
+        w->length = (double *)stm__alloc_array(&w->mem, 2 * (graph->num_edges + 1),
                                                sizeof(double));
-        w->difference = (double *)stm__alloc_array(&w->mem, graph->num_edges + 1,
-                                                   sizeof(double));
         w->previous = (float *)stm__alloc_array(&w->mem, (size_t)3 * graph->num_vertices,
                                                 sizeof(float));
         w->window = (double *)stm__alloc_array(&w->mem, graph->num_vertices, sizeof(double));
-        if (!w->length || !w->difference || !w->previous || !w->window)
+        if (!w->length || !w->previous || !w->window)
             st = STM_ERROR_OUT_OF_MEMORY;
     }
     if (st != STM_OK)
@@ -743,6 +753,7 @@ stm_status stm__sted_begin(stm__sted *w, uint64_t num_frames, const float *origi
     w->frame = 0;
     w->spatial = w->temporal = 0.0;
     w->diameter2 = 0.0;
+    w->est_ready = 0;
     if (num_frames > 1) {
         uint32_t n = w->graph->num_vertices;
         double diameter;
@@ -770,47 +781,89 @@ void stm__sted_add(stm__sted *w, const float *decoded)
     w->frame++;
 }
 
-/* The temporal term of one frame f >= 1 on its own (temporal_frame without the running
- * window: its window summed directly). */
-static double temporal_single(const stm__sted *w, size_t f, const float *b, const float *p)
+/* The original side of the estimate's frames (every stride-th): edge lengths, and for
+ * f >= 1 each vertex's speed and the mean of its window (temporal_frame's). */
+static stm_status estimate_cache(stm__sted *w, uint32_t stride)
 {
-    const double dt2 = STED_DT * STED_DT, diameter2 = w->diameter2;
     uint32_t num_vertices = w->graph->num_vertices, v;
-    size_t frames = (size_t)w->num_frames, g;
-    size_t first = f > STED_WINDOW ? f - STED_WINDOW + 1 : 1;
-    size_t last = f + STED_WINDOW < frames - 1 ? f + STED_WINDOW : frames - 1;
-    double sum = 0.0;
-    for (v = 0; v < num_vertices; v++) {
-        double window = 0.0, dx, dy, dz, decoded_speed, speed = original_speed(w, v, f);
-        for (g = first; g <= last; g++)
-            window += original_speed(w, v, g);
-        dx = (double)b[3 * v] - p[3 * v];
-        dy = (double)b[3 * v + 1] - p[3 * v + 1];
-        dz = (double)b[3 * v + 2] - p[3 * v + 2];
-        decoded_speed = sqrt((dx * dx + dy * dy + dz * dz) / diameter2 + dt2);
-        sum += fabs(decoded_speed - speed) / (window / (double)(last - first + 1));
-    }
-    return sum;
-}
-
-double stm__sted_estimate(stm__sted *w, const float *decoded, uint32_t stride)
-{
-    size_t per_frame = (size_t)3 * w->graph->num_vertices, f, ns = 0, nt = 0;
-    double spatial = 0.0, temporal = 0.0, num_vertices = (double)w->graph->num_vertices;
-    if (stride < 1)
-        stride = 1;
-    for (f = 0; f < (size_t)w->num_frames; f += stride) {
-        const float *b = decoded + f * per_frame;
-        spatial += spatial_frame(w, w->original + f * per_frame, b);
-        ns++;
-        if (f > 0) {
-            temporal += temporal_single(w, f, b, b - per_frame);
-            nt++;
+    size_t num_edges = w->graph->num_edges, per_frame = (size_t)3 * num_vertices;
+    size_t frames = (size_t)w->num_frames, n = (frames + stride - 1) / stride, f, e, g, c;
+    if (w->est_ready && w->est_stride == stride && w->est_count == n)
+        return STM_OK;
+    stm__free(&w->mem, w->est_length);
+    stm__free(&w->mem, w->est_speed);
+    w->est_ready = 0;
+    w->est_length = (float *)stm__alloc_array(&w->mem, n * num_edges + 1, sizeof(float));
+    w->est_speed = (float *)stm__alloc_array(&w->mem, 2 * n * (size_t)num_vertices + 1,
+                                             sizeof(float));
+    if (!w->est_length || !w->est_speed)
+        return STM_ERROR_OUT_OF_MEMORY;
+    for (c = 0, f = 0; f < frames; f += stride, c++) {
+        const float *a = w->original + f * per_frame;
+        float *len = w->est_length + c * num_edges, *sp = w->est_speed + 2 * c * num_vertices;
+        for (e = 0; e < num_edges; e++)
+            len[e] = (float)distance(a, w->original_offset, w->edge_ends[2 * e],
+                                     w->edge_ends[2 * e + 1]);
+        if (f == 0)
+            continue;
+        {
+            size_t first = f > STED_WINDOW ? f - STED_WINDOW + 1 : 1;
+            size_t last = f + STED_WINDOW < frames - 1 ? f + STED_WINDOW : frames - 1;
+            for (v = 0; v < num_vertices; v++) {
+                double window = 0.0;
+                for (g = first; g <= last; g++)
+                    window += original_speed(w, v, g);
+                sp[2 * v] = (float)original_speed(w, v, f);
+                sp[2 * v + 1] = (float)(window / (double)(last - first + 1));
+            }
         }
     }
-    spatial /= num_vertices * (double)ns;
-    temporal = nt ? temporal / (num_vertices * (double)nt) : 0.0;
-    return sqrt(spatial * spatial + STED_C * STED_C * temporal * temporal);
+    w->est_stride = stride;
+    w->est_count = n;
+    w->est_ready = 1;
+    return STM_OK;
+}
+
+stm_status stm__sted_estimate(stm__sted *w, const float *decoded, uint32_t stride,
+                              double *sted)
+{
+    uint32_t num_vertices = w->graph->num_vertices, v;
+    size_t per_frame = (size_t)3 * num_vertices, num_edges = w->graph->num_edges, f, c, e;
+    size_t ns = 0, nt = 0;
+    double spatial = 0.0, temporal = 0.0, dt2 = STED_DT * STED_DT;
+    stm_status st;
+    if (stride < 1)
+        stride = 1;
+    st = estimate_cache(w, stride);
+    if (st != STM_OK)
+        return st;
+    for (c = 0, f = 0; f < (size_t)w->num_frames; f += stride, c++) {
+        const float *b = decoded + f * per_frame, *p = b - per_frame;
+        const float *len = w->est_length + c * num_edges;
+        const float *sp = w->est_speed + 2 * c * num_vertices;
+        for (e = 0; e < num_edges; e++) {
+            double l = len[e];
+            double l_decoded = distance(b, w->decoded_offset, w->edge_ends[2 * e],
+                                        w->edge_ends[2 * e + 1]);
+            w->length[2 * e] = l;
+            w->length[2 * e + 1] = l > 0.0 ? (l - l_decoded) / l : 0.0;
+        }
+        spatial += spatial_sum(w);
+        ns++;
+        if (f == 0)
+            continue;
+        for (v = 0; v < num_vertices; v++) {
+            double dx = (double)b[3 * v] - p[3 * v], dy = (double)b[3 * v + 1] - p[3 * v + 1];
+            double dz = (double)b[3 * v + 2] - p[3 * v + 2];
+            double decoded_speed = sqrt((dx * dx + dy * dy + dz * dz) / w->diameter2 + dt2);
+            temporal += fabs(decoded_speed - (double)sp[2 * v]) / (double)sp[2 * v + 1];
+        }
+        nt++;
+    }
+    spatial /= (double)num_vertices * (double)ns;
+    temporal = nt ? temporal / ((double)num_vertices * (double)nt) : 0.0;
+    *sted = sqrt(spatial * spatial + STED_C * STED_C * temporal * temporal);
+    return STM_OK;
 }
 
 double stm__sted_value(const stm__sted *w, double *sted_s, double *sted_t)
@@ -889,6 +942,9 @@ static void normal_free_all(stm__normal *w)
     stm__free(&w->mem, w->sum_b);
     stm__free(&w->mem, w->bin_count);
     stm__free(&w->mem, w->bin_max);
+    stm__free(&w->mem, w->est_normals);
+    w->est_normals = NULL;
+    w->est_ready = 0;
     w->faces = NULL;
     w->on_face = NULL;
     w->sum_a = w->sum_b = w->bin_max = NULL;
@@ -1121,6 +1177,90 @@ void stm__normal_add(stm__normal *w, const float *original, const double *origin
             w->bin_max[bin] = deg;
         w->counted++;
     }
+}
+
+/* The vertex-normal sums of one frame (every face). */
+static void frame_sums(stm__normal *w, const float *xyz, const double *offset, double *sum)
+{
+    const stm__cells *cells = w->cells;
+    size_t c, i;
+    uint32_t k;
+    memset(sum, 0, (size_t)3 * w->num_vertices * sizeof(double));
+    for (c = 0; c < cells->num_cells; c++)
+        if (is_face_cell(cells->types, c)) {
+            const uint32_t *p = cells->points + cells->offsets[c];
+            uint32_t n = cells->offsets[c + 1] - cells->offsets[c];
+            for (k = 1; k + 1 < n; k++)
+                add_triangle(sum, xyz, offset, p[0], p[k], p[k + 1]);
+        }
+    for (i = 0; i < w->num_faces; i++) {
+        const uint32_t *p = w->faces[i].points;
+        uint32_t n = p[3] == NO_POINT ? 3 : 4;
+        for (k = 1; k + 1 < n; k++)
+            add_triangle(sum, xyz, offset, p[0], p[k], p[k + 1]);
+    }
+}
+
+void stm__normal_forget_estimate(stm__normal *w)
+{
+    w->est_ready = 0;
+}
+
+stm_status stm__normal_estimate(stm__normal *w, const float *original,
+                                const double *original_offset, const float *decoded,
+                                const double *decoded_offset, uint64_t num_frames,
+                                uint32_t stride, stm_normal_error *result)
+{
+    size_t per_frame = (size_t)3 * w->num_vertices, n, f, c, i;
+    uint32_t v;
+    if (stride < 1)
+        stride = 1;
+    n = ((size_t)num_frames + stride - 1) / stride;
+    if (!w->est_ready || w->est_stride != stride || w->est_count != n) {
+        stm__free(&w->mem, w->est_normals);
+        w->est_normals = (float *)stm__alloc_array(&w->mem, n * per_frame + 1, sizeof(float));
+        if (!w->est_normals)
+            return STM_ERROR_OUT_OF_MEMORY;
+        for (c = 0, f = 0; f < (size_t)num_frames; f += stride, c++) {
+            float *out = w->est_normals + c * per_frame;
+            frame_sums(w, original + f * per_frame, original_offset, w->sum_a);
+            for (i = 0; i < per_frame; i++)
+                out[i] = (float)w->sum_a[i];
+        }
+        w->est_stride = stride;
+        w->est_count = n;
+        w->est_ready = 1;
+    }
+    stm__normal_reset(w);
+    for (c = 0, f = 0; f < (size_t)num_frames; f += stride, c++) {
+        const float *na_f = w->est_normals + c * per_frame;
+        frame_sums(w, decoded + f * per_frame, decoded_offset, w->sum_b);
+        for (v = 0; v < w->num_vertices; v++) {
+            double na[3], deg;
+            const double *nb = w->sum_b + (size_t)3 * v;
+            size_t bin;
+            if (!w->on_face[v])
+                continue;
+            na[0] = na_f[3 * v], na[1] = na_f[3 * v + 1], na[2] = na_f[3 * v + 2];
+            if (is_zero(na) || is_zero(nb)) {
+                w->degenerate++;
+                continue;
+            }
+            deg = angle_deg(na, nb);
+            w->sum += deg;
+            if (deg > w->max_deg)
+                w->max_deg = deg;
+            bin = (size_t)(deg * NORMAL_BINS_PER_DEG);
+            if (bin >= NORMAL_BINS)
+                bin = NORMAL_BINS - 1;
+            w->bin_count[bin]++;
+            if (deg > w->bin_max[bin])
+                w->bin_max[bin] = deg;
+            w->counted++;
+        }
+    }
+    stm__normal_value(w, result);
+    return STM_OK;
 }
 
 void stm__normal_value(const stm__normal *w, stm_normal_error *result)

@@ -50,8 +50,9 @@ typedef struct stm__sted {
     uint32_t *adj_edge;        /* the edge id of each entry of graph->adj */
     size_t *nbr_start;         /* V + 1: N(v) is nbr_edges[nbr_start[v] .. nbr_start[v+1]-1] */
     uint32_t *nbr_edges;
-    double *length;            /* E: original edge lengths of the current frame */
-    double *difference;        /* E: relative edge differences of the current frame */
+    double *length;            /* 2E: of the current frame, each edge's original length
+                                * and its relative difference, side by side (one
+                                * neighbourhood reads both) */
     float *previous;           /* 3V: the decoded frame before the current one */
     double *window;            /* V: the running sums of the speed normaliser */
     size_t window_first, window_last; /* the frames of the last window */
@@ -59,6 +60,12 @@ typedef struct stm__sted {
     const double *original_offset, *decoded_offset; /* 3V or NULL: added to positions */
     uint64_t num_frames, frame;
     double diameter2, spatial, temporal;
+    /* stm__sted_estimate's original side (edge lengths; speeds and window means),
+     * kept from one estimate of a segment to the next. */
+    float *est_length, *est_speed;
+    uint32_t est_stride;
+    size_t est_count;
+    int est_ready;
 } stm__sted;
 
 /* Numbers the graph's edges and builds every vertex's neighbourhood (once per mesh).
@@ -77,12 +84,15 @@ stm_status stm__sted_begin(stm__sted *w, uint64_t num_frames, const float *origi
 void stm__sted_add(stm__sted *w, const float *decoded);
 /* STED of the frames added (all num_frames of them), its parts when not NULL. */
 double stm__sted_value(const stm__sted *w, double *sted_s, double *sted_t);
-/* An estimate of the STED of a whole segment (begun, nothing added needed) from
+/* An estimate of the STED of a whole segment (begun; nothing need be added) from
  * frames 0, stride, 2 stride, ... of `decoded` (num_frames x 3V floats; those frames
  * and the ones before them are read): their spatial terms and their temporal terms
- * (each against the frame before it).  stride 1 is the STED of every frame, up to the
- * order of the sums.  The encoder's visual default uses it to search its step. */
-double stm__sted_estimate(stm__sted *w, const float *decoded, uint32_t stride);
+ * (each against the frame before it), the original's side kept in float from the
+ * first estimate after stm__sted_begin.  stride 1 is the STED of every frame up to
+ * that rounding and the order of the sums.  The encoder's visual default searches its
+ * step on it.  STM_ERROR_OUT_OF_MEMORY. */
+stm_status stm__sted_estimate(stm__sted *w, const float *decoded, uint32_t stride,
+                              double *sted);
 void stm__sted_free(stm__sted *w);
 
 /* The vertex-normal error (stm_metric_normal_error(), docs/metrics.md) measured frame
@@ -105,6 +115,11 @@ typedef struct stm__normal {
     double *bin_max;           /* the largest angle each bin received */
     double sum, max_deg;
     uint64_t counted, degenerate;
+    /* stm__normal_estimate's original vertex normals (float), until forgotten. */
+    float *est_normals;
+    uint32_t est_stride;
+    size_t est_count;
+    int est_ready;
 } stm__normal;
 
 /* Collects the faces of `cells` (kept by pointer) and starts empty (2.9 MB for the
@@ -119,6 +134,16 @@ void stm__normal_add(stm__normal *w, const float *original, const double *origin
 /* The figures of the frames added since the last reset. */
 void stm__normal_value(const stm__normal *w, stm_normal_error *result);
 void stm__normal_free(stm__normal *w);
+/* The figures of frames 0, stride, 2 stride, ... of a segment (num_frames frames of
+ * 3V floats each, positions offset + frame), added since a reset of its own: an
+ * estimate of the segment's for the visual default's search.  The original's normals
+ * are kept (float) from one call to the next until stm__normal_forget_estimate (a new
+ * segment).  STM_ERROR_OUT_OF_MEMORY. */
+stm_status stm__normal_estimate(stm__normal *w, const float *original,
+                                const double *original_offset, const float *decoded,
+                                const double *decoded_offset, uint64_t num_frames,
+                                uint32_t stride, stm_normal_error *result);
+void stm__normal_forget_estimate(stm__normal *w);
 
 /* 100 sqrt(num / den), NaN when den is not positive. */
 double stm__percent(double num, double den);
