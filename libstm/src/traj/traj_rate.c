@@ -284,14 +284,15 @@ static stm_status measure_visual(seg_work *w, void *ctx, double *value, char *de
  * The visual default's search, from the step at w->D whose measure `value` is above
  * VISUAL_AIM: the coarsest step whose measure is within [0.97, 1] VISUAL_AIM.  The
  * measure grows as D^p with p about 0.6-0.9 (samba: 0.66 near the target), so each
- * next step is the secant's in log-log of the last two (p = 0.8 from the first),
- * kept inside the bracket; at most 10 evaluations, then the finest that met it (or
- * halving until one does).  Leaves the codes of the chosen step in w.
+ * next step is the secant's in log-log of the last two (p = 0.75 from the first),
+ * kept inside the bracket; at most 10 evaluations or a bracket within 2 % (the PCA's
+ * truncation makes the measure jump: bone), then the coarsest that met it (or halving
+ * until one does).  Leaves the codes of the chosen step in w.
  */
 static stm_status search_visual(seg_work *w, uint32_t threads, visual_ctx *vc, double value,
                                 char *detail)
 {
-    double D = w->D, ok_D = 0, bad_D = w->D, p = 0.8, prev_D = w->D, prev_v = value, sse;
+    double D = w->D, ok_D = 0, bad_D = w->D, p = 0.75, prev_D = w->D, prev_v = value, sse;
     double want = 0.985 * VISUAL_AIM;
     int it;
     stm_status st;
@@ -324,7 +325,7 @@ static stm_status search_visual(seg_work *w, uint32_t threads, visual_ctx *vc, d
         }
         prev_D = D;
         prev_v = v;
-        if (ok_D > 0 && bad_D / ok_D < 1.01)
+        if (ok_D > 0 && bad_D / ok_D < 1.02)
             break;
     }
     if (ok_D <= 0) {
