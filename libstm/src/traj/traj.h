@@ -263,6 +263,11 @@ typedef struct stm__traj_settings {
     stm_status (*probe)(void *ctx, const float *decoded, uint32_t stride, double *excess);
     void *probe_ctx;
     uint32_t probe_stride;
+    /* When not NULL, for one group without a prior: the group's PCA is taken from it
+     * when it holds one (mean set, the same keep factor) and left in it otherwise, for
+     * the next encoding of the same frames; the caller frees it
+     * (stm__traj_fit_free). */
+    struct stm__traj_group_fit *one_fit;
 } stm__traj_settings;
 
 /* Encodes one segment (all its groups, and the correction in the error-bounded mode)

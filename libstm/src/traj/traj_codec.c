@@ -7,6 +7,7 @@
 #include "groups.h"
 #include "coding/zlib_codec.h"
 #include "traj/traj.h"
+#include "traj/traj_encode.h"
 
 #include <math.h>
 
@@ -201,6 +202,7 @@ static stm_status encode_grouped(traj_encoder *enc, const stm__frames_view *view
     size_t cost, best_cost;
     double *basis = NULL;
     uint32_t rank = 0, coarse_rank = 0;
+    stm__traj_group_fit one;
     int grouping, proxy;
     stm_status st;
     grouping = stm__param_u32(env->params, STM_PARAM_MODE) == STM_MODE_LONG &&
@@ -219,7 +221,11 @@ static stm_status encode_grouped(traj_encoder *enc, const stm__frames_view *view
      * PCAs are then computed (cheaply). */
     trial_set.export_basis = &basis;
     trial_set.export_rank = &rank;
+    memset(&one, 0, sizeof(one));
     if (set.probe) {
+        /* The one-group PCA serves the search again when no grouping wins. */
+        trial_set.one_fit = &one;
+        set.one_fit = &one;
         /* The visual default's step is finer than its KG target's: the chosen
          * grouping's search gets a temporal subspace large enough for it, the trials
          * the one of the KG target (its first columns). */
@@ -266,6 +272,7 @@ static stm_status encode_grouped(traj_encoder *enc, const stm__frames_view *view
         }
     }
     stm__free(mem, basis);
+    stm__traj_fit_free(mem, &one);
     if (st != STM_OK)
         return st;
     out->num_groups = best_G;

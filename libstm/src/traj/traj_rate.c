@@ -520,6 +520,7 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
 {
     seg_work w;
     uint32_t g;
+    int reuse = 0;
     stm_status st = STM_OK;
     float *decoded = NULL;
     int32_t *corr = NULL;
@@ -552,10 +553,23 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
         w.prior = set->prior;
         w.prior_rank = set->prior_rank;
     }
-    st = stm__parallel_for(threads, num_groups, fit_task, &w);
-    if (st != STM_OK) {
-        first_detail(&w, st, detail);
-        goto done;
+    reuse = set->one_fit && num_groups == 1 && !w.prior;
+    if (reuse && set->one_fit->mean && set->one_fit->keep == w.fits[0].keep) {
+        stm__traj_group_fit *c = set->one_fit;
+        w.fits[0].mean = c->mean;
+        w.fits[0].r = c->r;
+        w.fits[0].sv2 = c->sv2;
+        w.fits[0].W = c->W;
+        w.fits[0].total = c->total;
+    } else {
+        reuse = reuse && !set->one_fit->mean;
+        st = stm__parallel_for(threads, num_groups, fit_task, &w);
+        if (st != STM_OK) {
+            first_detail(&w, st, detail);
+            goto done;
+        }
+        if (reuse)
+            *set->one_fit = w.fits[0]; /* kept there, freed by the caller */
     }
     {
         /* Steps below the float32 resolution of the coordinates buy nothing; errors
@@ -678,6 +692,8 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
 done:
     if (st != STM_OK)
         out->size = start;
+    if (reuse && w.fits && set->one_fit->mean == w.fits[0].mean)
+        memset(&w.fits[0], 0, sizeof(w.fits[0])); /* the caller's */
     if (w.fits)
         for (g = 0; g < num_groups; g++)
             stm__traj_fit_free(mem, &w.fits[g]);
