@@ -719,9 +719,11 @@ typedef struct visual_probe_ctx {
 /* The frames of a segment the estimate takes: every stride-th, so that about
  * VISUAL_PROBE_WORK vertex-frames (and at least VISUAL_PROBE_FRAMES frames) are
  * measured.  (chicken, 3030 vertices: every 10th of 400 frames put the normals' 95th
- * percentile 4 % below what every frame gave.) */
+ * percentile 4 % below what every frame gave and missed, every 8th did not; bone, 754
+ * vertices and 400 frames, took 0.63 s with every frame, 0.51 with every 2nd, where the
+ * encodes before the search took 0.56.) */
 #define VISUAL_PROBE_FRAMES 40
-#define VISUAL_PROBE_WORK 400000.0
+#define VISUAL_PROBE_WORK 150000.0
 
 static uint32_t probe_stride(const stm_encoder *enc, uint32_t num_frames)
 {

@@ -281,23 +281,60 @@ static stm_status measure_visual(seg_work *w, void *ctx, double *value, char *de
 }
 
 /*
- * The visual default's search, from the step at w->D whose measure `value` is above
- * VISUAL_AIM: the coarsest step whose measure is within [0.97, 1] VISUAL_AIM.  The
- * measure grows as D^p with p about 0.6-0.9 (samba: 0.66 near the target), so each
- * next step is the secant's in log-log of the last two (p = 0.75 from the first),
- * kept inside the bracket; at most 10 evaluations or a bracket within 2 % (the PCA's
- * truncation makes the measure jump: bone), then the coarsest that met it (or halving
- * until one does).  Leaves the codes of the chosen step in w.
+ * The visual default's search below the KG target's step D_kg (the codes of which
+ * are in w): the coarsest step whose measure is within [0.97, 1] VISUAL_AIM, or D_kg
+ * if its measure is at most VISUAL_AIM.  It starts at the power of 2 at or below D_kg,
+ * not at D_kg itself (which the KG search leaves anywhere within 3 % of its target):
+ * its path, and so the step it finds, is then the same for the same frames translated
+ * or scaled (tests/test_placement.cpp: within 0.5 % of the bytes).  The measure grows
+ * as D^p with p about 0.6-0.9 (samba: 0.66 near the target), so each next step is the
+ * secant's in log-log of the last two (p = 0.75 from the first), kept inside the
+ * bracket; at most 10 evaluations or a bracket within 2 % (the PCA's truncation makes
+ * the measure jump: bone), then the coarsest that met it (or halving until one does).
+ * Leaves the codes of the chosen step in w.
  */
-static stm_status search_visual(seg_work *w, uint32_t threads, visual_ctx *vc, double value,
-                                char *detail)
+static stm_status search_visual(seg_work *w, uint32_t threads, visual_ctx *vc, char *detail)
 {
-    double D = w->D, ok_D = 0, bad_D = w->D, p = 0.75, prev_D = w->D, prev_v = value, sse;
-    double want = 0.985 * VISUAL_AIM;
+    double D_kg = w->D, D = exp2(floor(log2(w->D))), ok_D = 0, bad_D = 0, p = 0.75, sse;
+    double prev_D, prev_v, v, want = 0.985 * VISUAL_AIM;
     int it;
     stm_status st;
+    if (D < w->D_min)
+        D = w->D_min;
+    if (D < D_kg) {
+        w->D = D;
+        if ((st = evaluate(w, threads, &sse, detail)) != STM_OK)
+            return st;
+    }
+    if ((st = measure_visual(w, vc, &v, detail)) != STM_OK)
+        return st;
+    if (v <= VISUAL_AIM) {
+        double v_kg;
+        ok_D = D;
+        if (D == D_kg || v >= 0.97 * VISUAL_AIM)
+            return STM_OK;
+        /* Finer than needed: is D_kg itself within the estimate? */
+        w->D = D_kg;
+        if ((st = evaluate(w, threads, &sse, detail)) != STM_OK)
+            return st;
+        if ((st = measure_visual(w, vc, &v_kg, detail)) != STM_OK)
+            return st;
+        if (v_kg <= VISUAL_AIM)
+            return STM_OK;
+        bad_D = D_kg;
+        prev_D = D_kg;
+        prev_v = v_kg;
+        if (v > 0 && v_kg != v) {
+            double q = log(v_kg / v) / log(D_kg / D);
+            p = q < 0.3 ? 0.3 : q > 2.0 ? 2.0 : q;
+        }
+    } else {
+        bad_D = D;
+        prev_D = D;
+        prev_v = v;
+    }
     for (it = 0; it < 10; it++) {
-        double next = prev_D * pow(want / prev_v, 1.0 / p), v;
+        double next = prev_D * pow(want / prev_v, 1.0 / p);
         if (ok_D > 0 && next <= ok_D)
             next = sqrt(ok_D * bad_D);
         if (next >= bad_D)
@@ -331,7 +368,6 @@ static stm_status search_visual(seg_work *w, uint32_t threads, visual_ctx *vc, d
     if (ok_D <= 0) {
         /* Not met yet: halve until it is (the encoder measures what is written). */
         for (it = 0; it < 20 && D > w->D_min; it++) {
-            double v;
             D = D * 0.5 > w->D_min ? D * 0.5 : w->D_min;
             w->D = D;
             if ((st = evaluate(w, threads, &sse, detail)) != STM_OK)
@@ -647,13 +683,10 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
                  * whose estimate is within VISUAL_AIM (the encoder measures every
                  * frame of what is written; a miss there is encoded again). */
                 visual_ctx vc;
-                double value;
                 vc.set = set;
                 vc.decoded = decoded;
                 vc.target_sse = target;
-                st = measure_visual(&w, &vc, &value, detail);
-                if (st == STM_OK && value > VISUAL_AIM)
-                    st = search_visual(&w, threads, &vc, value, detail);
+                st = search_visual(&w, threads, &vc, detail);
             }
         }
         if (st == STM_OK)
