@@ -41,6 +41,13 @@ typedef struct stm__traj_group_fit {
     double *W;           /* r columns of n3: W[j * n3 + i] */
     double total;        /* ||X0||^2 */
     double keep;         /* the keep factor of stm__traj_components_at */
+    /* W's first w_done columns are computed; stm__traj_fit_in computes the others when
+     * they are asked for (stm__traj_fit_basis) from P (n3 x R, the caller's) and U (its
+     * eigenvectors, R x R, increasing). */
+    uint32_t w_done;
+    const double *P;
+    double *U;
+    uint32_t R;
 } stm__traj_group_fit;
 
 /* ---- traj_fit.c ---- */
@@ -56,6 +63,8 @@ stm_status stm__traj_fit(const stm__mem *mem, const stm__frames_view *view,
 stm_status stm__traj_fit_in(const stm__mem *mem, const stm__frames_view *view,
                             stm__traj_group_fit *f, const double *P, uint32_t R, char *detail);
 void stm__traj_fit_free(const stm__mem *mem, stm__traj_group_fit *f);
+/* Makes W's first k columns available (k at most r). */
+void stm__traj_fit_basis(stm__traj_group_fit *f, uint32_t k);
 
 /* ---- traj_quantize.c ---- */
 

@@ -36,7 +36,21 @@ void stm__traj_fit_free(const stm__mem *mem, stm__traj_group_fit *f)
     stm__free(mem, f->mean);
     stm__free(mem, f->sv2);
     stm__free(mem, f->W);
-    f->mean = f->sv2 = f->W = NULL;
+    stm__free(mem, f->U);
+    f->mean = f->sv2 = f->W = f->U = NULL;
+    f->w_done = 0;
+}
+
+void stm__traj_fit_basis(stm__traj_group_fit *f, uint32_t k)
+{
+    uint32_t j, R = f->R;
+    if (k > f->r)
+        k = f->r;
+    for (j = f->w_done; j < k; j++)
+        cblas_dgemv(CblasColMajor, CblasNoTrans, (int)f->n3, (int)R, 1.0, f->P, (int)f->n3,
+                    f->U + (size_t)(R - 1 - j) * R, 1, 0.0, f->W + (size_t)j * f->n3, 1);
+    if (k > f->w_done)
+        f->w_done = k;
 }
 
 /* The eigendecomposition of a group's Gram matrix (side x side, destroyed: its
@@ -113,10 +127,13 @@ stm_status stm__traj_fit_in(const stm__mem *mem, const stm__frames_view *view, s
     }
     if ((st = eigen_components(mem, gram, ev, R, f, detail)) != STM_OK)
         goto done;
-    for (j = 0; j < f->r; j++) {
-        cblas_dgemv(CblasColMajor, CblasNoTrans, (int)n3, (int)R, 1.0, P, (int)n3,
-                    gram + (size_t)(R - 1 - j) * R, 1, 0.0, f->W + (size_t)j * n3, 1);
-    }
+    /* The basis P U, column by column when asked for: a group keeps far fewer
+     * components than the subspace has (samba, 16 groups: 5-15 of 98-188). */
+    f->P = P;
+    f->U = gram;
+    f->R = R;
+    f->w_done = 0;
+    gram = NULL;
     goto done;
 oom:
     st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY,
@@ -182,6 +199,7 @@ stm_status stm__traj_fit(const stm__mem *mem, const stm__frames_view *view, stm_
         f->total += gram[i * side + i];
     if ((st = eigen_components(mem, gram, ev, side, f, detail)) != STM_OK)
         goto done;
+    f->w_done = f->r;
     for (j = 0; j < f->r; j++) {
         const double *vec = gram + (size_t)(side - 1 - j) * side;
         if (n3 <= nv) {

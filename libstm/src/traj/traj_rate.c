@@ -49,6 +49,7 @@ static stm_status fit_task(void *ctx, uint32_t g)
 static stm_status quantize_task(void *ctx, uint32_t g)
 {
     seg_work *w = (seg_work *)ctx;
+    stm__traj_fit_basis(&w->fits[g], stm__traj_components_at(&w->fits[g], w->D));
     stm__traj_codes_free(w->mem, &w->codes[g]);
     return stm__traj_quantize_group(w->mem, w->view, &w->fits[g], w->D, &w->codes[g], &w->sse[g],
                           w->details[g]);
@@ -597,6 +598,7 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
         w.fits[0].sv2 = c->sv2;
         w.fits[0].W = c->W;
         w.fits[0].total = c->total;
+        w.fits[0].w_done = c->w_done;
     } else {
         reuse = reuse && !set->one_fit->mean;
         st = stm__parallel_for(threads, num_groups, fit_task, &w);
@@ -696,7 +698,7 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
         for (g = 0; g < num_groups; g++)
             components[g] = w.codes[g].k;
     if (st == STM_OK && set->export_basis && num_groups == 1) {
-        const stm__traj_group_fit *f = &w.fits[0];
+        stm__traj_group_fit *f = &w.fits[0];
         uint32_t k = w.codes[0].k, R = k + 32 > 2 * k ? k + 32 : 2 * k;
         if (R > f->r)
             R = f->r;
@@ -718,6 +720,7 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
                 st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3)");
                 goto done;
             }
+            stm__traj_fit_basis(f, R);
             memcpy(*set->export_basis, f->W, (size_t)R * f->n3 * sizeof(double));
             *set->export_rank = R;
         }
