@@ -12,6 +12,10 @@
 #include <float.h>
 #include <math.h>
 
+/* What the visual default's estimate aims at (below 1: the estimate is taken on a
+ * part of the frames). */
+#define VISUAL_AIM 0.985
+
 /* ---- the segment ---- */
 
 typedef struct seg_work {
@@ -45,6 +49,7 @@ static stm_status fit_task(void *ctx, uint32_t g)
 static stm_status quantize_task(void *ctx, uint32_t g)
 {
     seg_work *w = (seg_work *)ctx;
+    stm__traj_fit_basis(&w->fits[g], stm__traj_components_at(&w->fits[g], w->D));
     stm__traj_codes_free(w->mem, &w->codes[g]);
     return stm__traj_quantize_group(w->mem, w->view, &w->fits[g], w->D, &w->codes[g], &w->sse[g],
                           w->details[g]);
@@ -75,8 +80,16 @@ static stm_status evaluate(seg_work *w, uint32_t threads, double *sse, char *det
 }
 
 /* Decodes the segment from the current codes into out (tau frames of 3V floats,
- * frame-major) with the decoder's own reconstruction. */
+ * frame-major) with the decoder's own reconstruction; with stride > 1 only frames t
+ * with t % stride == 0 and the frames before them. */
+static stm_status decode_frames(seg_work *w, float *out, uint32_t stride, char *detail);
+
 static stm_status decode_codes(seg_work *w, float *out, char *detail)
+{
+    return decode_frames(w, out, 1, detail);
+}
+
+static stm_status decode_frames(seg_work *w, float *out, uint32_t stride, char *detail)
 {
     uint32_t g, t;
     size_t fv = 3 * (size_t)w->view->num_vertices;
@@ -89,8 +102,11 @@ static stm_status decode_codes(seg_work *w, float *out, char *detail)
             stm__fail(detail, st, "out of memory (codec 3)");
             break;
         }
-        for (t = 0; t < f->tau; t++)
+        for (t = 0; t < f->tau; t++) {
+            if (stride > 1 && t % stride != 0 && (t + 1) % stride != 0)
+                continue;
             stm__traj_reconstruct(&dg, t, w->G > 1 ? f->verts : NULL, out + (size_t)t * fv);
+        }
         stm__traj_group_free(w->mem, &dg);
     }
     return st;
@@ -216,6 +232,138 @@ static stm_status measure_sted(seg_work *w, void *ctx, double *value, char *deta
                          c->cells->num_cells, c->cells->types, c->cells->offsets,
                          c->cells->points, NULL, value, NULL, NULL);
     return st == STM_OK ? STM_OK : stm__fail(detail, st, "codec 3: STED of the segment failed");
+}
+
+typedef struct visual_ctx {
+    const stm__traj_settings *set;
+    float *decoded;
+    double target_sse; /* the KG target's squared error */
+} visual_ctx;
+
+/* The visual estimate against 1, or the KG error against its target where that is
+ * worse (both grow about linearly with the step). */
+static stm_status measure_visual(seg_work *w, void *ctx, double *value, char *detail)
+{
+    visual_ctx *c = (visual_ctx *)ctx;
+    double excess = 0, sse = 0, kg;
+    uint32_t g;
+    stm_status st = decode_frames(w, c->decoded, c->set->probe_stride, detail);
+    if (st != STM_OK)
+        return st;
+    st = c->set->probe(c->set->probe_ctx, c->decoded, c->set->probe_stride, &excess);
+    if (st != STM_OK)
+        return stm__fail(detail, st, "codec 3: the visual estimate failed");
+    for (g = 0; g < w->G; g++)
+        sse += w->sse[g];
+    kg = c->target_sse > 0 ? sqrt(sse / c->target_sse) : 0;
+    *value = excess > kg ? excess : kg;
+    return STM_OK;
+}
+
+/*
+ * The visual default's search below the KG target's step D_kg (the codes of which
+ * are in w): the coarsest step whose measure is within [0.97, 1] VISUAL_AIM, or D_kg
+ * if its measure is at most VISUAL_AIM.  It starts at the power of 2 at or below D_kg,
+ * not at D_kg itself (which the KG search leaves anywhere within 3 % of its target):
+ * its path, and so the step it finds, is then the same for the same frames translated
+ * or scaled (tests/test_placement.cpp: within 0.5 % of the bytes).  The measure grows
+ * as D^p with p about 0.6-0.9 (samba: 0.66 near the target), so each next step is the
+ * secant's in log-log of the last two (p = 0.75 from the first), kept inside the
+ * bracket; at most 10 evaluations or a bracket within 2 % (the PCA's truncation makes
+ * the measure jump: bone), then the coarsest that met it (or halving until one does).
+ * Leaves the codes of the chosen step in w.
+ */
+static stm_status search_visual(seg_work *w, uint32_t threads, visual_ctx *vc, char *detail)
+{
+    double D_kg = w->D, D = exp2(floor(log2(w->D))), ok_D = 0, bad_D = 0, p = 0.75, sse;
+    double prev_D, prev_v, v, want = 0.985 * VISUAL_AIM;
+    int it;
+    stm_status st;
+    if (D < w->D_min)
+        D = w->D_min;
+    if (D < D_kg) {
+        w->D = D;
+        if ((st = evaluate(w, threads, &sse, detail)) != STM_OK)
+            return st;
+    }
+    if ((st = measure_visual(w, vc, &v, detail)) != STM_OK)
+        return st;
+    if (v <= VISUAL_AIM) {
+        double v_kg;
+        ok_D = D;
+        if (D == D_kg || v >= 0.97 * VISUAL_AIM)
+            return STM_OK;
+        /* Finer than needed: is D_kg itself within the estimate? */
+        w->D = D_kg;
+        if ((st = evaluate(w, threads, &sse, detail)) != STM_OK)
+            return st;
+        if ((st = measure_visual(w, vc, &v_kg, detail)) != STM_OK)
+            return st;
+        if (v_kg <= VISUAL_AIM)
+            return STM_OK;
+        bad_D = D_kg;
+        prev_D = D_kg;
+        prev_v = v_kg;
+        if (v > 0 && v_kg != v) {
+            double q = log(v_kg / v) / log(D_kg / D);
+            p = q < 0.3 ? 0.3 : q > 2.0 ? 2.0 : q;
+        }
+    } else {
+        bad_D = D;
+        prev_D = D;
+        prev_v = v;
+    }
+    for (it = 0; it < 10; it++) {
+        double next = prev_D * pow(want / prev_v, 1.0 / p);
+        if (ok_D > 0 && next <= ok_D)
+            next = sqrt(ok_D * bad_D);
+        if (next >= bad_D)
+            next = ok_D > 0 ? sqrt(ok_D * bad_D) : bad_D * 0.7;
+        if (next < w->D_min)
+            next = w->D_min;
+        if (next == D && next == w->D_min)
+            break;
+        D = next;
+        w->D = D;
+        if ((st = evaluate(w, threads, &sse, detail)) != STM_OK)
+            return st;
+        if ((st = measure_visual(w, vc, &v, detail)) != STM_OK)
+            return st;
+        if (v <= VISUAL_AIM) {
+            ok_D = D;
+            if (v >= 0.97 * VISUAL_AIM)
+                return STM_OK;
+        } else {
+            bad_D = D;
+        }
+        if (v > 0 && prev_v > 0 && D != prev_D && v != prev_v) {
+            double q = log(v / prev_v) / log(D / prev_D);
+            p = q < 0.3 ? 0.3 : q > 2.0 ? 2.0 : q;
+        }
+        prev_D = D;
+        prev_v = v;
+        if (ok_D > 0 && bad_D / ok_D < 1.02)
+            break;
+    }
+    if (ok_D <= 0) {
+        /* Not met yet: halve until it is (the encoder measures what is written). */
+        for (it = 0; it < 20 && D > w->D_min; it++) {
+            D = D * 0.5 > w->D_min ? D * 0.5 : w->D_min;
+            w->D = D;
+            if ((st = evaluate(w, threads, &sse, detail)) != STM_OK)
+                return st;
+            if ((st = measure_visual(w, vc, &v, detail)) != STM_OK)
+                return st;
+            if (v <= VISUAL_AIM)
+                return STM_OK;
+        }
+        return STM_OK;
+    }
+    if (w->D != ok_D) {
+        w->D = ok_D;
+        return evaluate(w, threads, &sse, detail);
+    }
+    return STM_OK;
 }
 
 /*
@@ -388,6 +536,7 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
 {
     seg_work w;
     uint32_t g;
+    int reuse = 0;
     stm_status st = STM_OK;
     float *decoded = NULL;
     int32_t *corr = NULL;
@@ -420,10 +569,24 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
         w.prior = set->prior;
         w.prior_rank = set->prior_rank;
     }
-    st = stm__parallel_for(threads, num_groups, fit_task, &w);
-    if (st != STM_OK) {
-        first_detail(&w, st, detail);
-        goto done;
+    reuse = set->one_fit && num_groups == 1 && !w.prior;
+    if (reuse && set->one_fit->mean && set->one_fit->keep == w.fits[0].keep) {
+        stm__traj_group_fit *c = set->one_fit;
+        w.fits[0].mean = c->mean;
+        w.fits[0].r = c->r;
+        w.fits[0].sv2 = c->sv2;
+        w.fits[0].W = c->W;
+        w.fits[0].total = c->total;
+        w.fits[0].w_done = c->w_done;
+    } else {
+        reuse = reuse && !set->one_fit->mean;
+        st = stm__parallel_for(threads, num_groups, fit_task, &w);
+        if (st != STM_OK) {
+            first_detail(&w, st, detail);
+            goto done;
+        }
+        if (reuse)
+            *set->one_fit = w.fits[0]; /* kept there, freed by the caller */
     }
     {
         /* Steps below the float32 resolution of the coordinates buy nothing; errors
@@ -434,7 +597,7 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
         w.D_max = STM__TRAJ_STEP_MAX;
         w.floor_sse = (double)frame_floats * view->tau * (m * FLT_EPSILON) * (m * FLT_EPSILON);
     }
-    if (set->target_sted > 0 || set->max_error > 0) {
+    if (set->target_sted > 0 || set->max_error > 0 || set->probe) {
         decoded = (float *)stm__alloc_array(mem, frame_floats, (size_t)view->tau * sizeof(float));
         if (!decoded) {
             st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3)");
@@ -496,6 +659,16 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
                 target = w.floor_sse;
             st = search_step(&w, threads, model_step(&w, target), target, 2.0, measure_sse,
                              NULL, detail);
+            if (st == STM_OK && set->probe) {
+                /* The visual default: from the KG target's step, the coarsest step
+                 * whose estimate is within VISUAL_AIM (the encoder measures every
+                 * frame of what is written; a miss there is encoded again). */
+                visual_ctx vc;
+                vc.set = set;
+                vc.decoded = decoded;
+                vc.target_sse = target;
+                st = search_visual(&w, threads, &vc, detail);
+            }
         }
         if (st == STM_OK)
             st = write_payload(&w, NULL, 0, out, detail);
@@ -504,10 +677,19 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
         for (g = 0; g < num_groups; g++)
             components[g] = w.codes[g].k;
     if (st == STM_OK && set->export_basis && num_groups == 1) {
-        const stm__traj_group_fit *f = &w.fits[0];
+        stm__traj_group_fit *f = &w.fits[0];
         uint32_t k = w.codes[0].k, R = k + 32 > 2 * k ? k + 32 : 2 * k;
         if (R > f->r)
             R = f->r;
+        if (set->export_finer > 1 && set->export_rank_coarse) {
+            uint32_t kf = stm__traj_components_at(f, w.D / set->export_finer);
+            *set->export_rank_coarse = R;
+            if (kf < k)
+                kf = k;
+            R = kf + 32 > 2 * kf ? kf + 32 : 2 * kf;
+            if (R > f->r)
+                R = f->r;
+        }
         *set->export_basis = NULL;
         *set->export_rank = 0;
         if (R > 0) {
@@ -517,6 +699,7 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
                 st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3)");
                 goto done;
             }
+            stm__traj_fit_basis(f, R);
             memcpy(*set->export_basis, f->W, (size_t)R * f->n3 * sizeof(double));
             *set->export_rank = R;
         }
@@ -524,6 +707,8 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
 done:
     if (st != STM_OK)
         out->size = start;
+    if (reuse && w.fits && set->one_fit->mean == w.fits[0].mean)
+        memset(&w.fits[0], 0, sizeof(w.fits[0])); /* the caller's */
     if (w.fits)
         for (g = 0; g < num_groups; g++)
             stm__traj_fit_free(mem, &w.fits[g]);
