@@ -49,11 +49,11 @@ def main():
         t0 = time.perf_counter()
         proxy.UpdatePipeline(t)
         updates.append(time.perf_counter() - t0)
-    reader = proxy.GetClientSideObject()
-    data = reader.GetOutputDataObject(0)
+    data = proxy.GetClientSideObject().GetOutputDataObject(0)
+    proxy.UpdatePropertyInformation()  # the reader's own counts, on this rank
     report = {"rank": comm.Get_rank(), "cells": data.GetNumberOfCells(),
-              "groups_decoded": int(reader.GetDecodedGroups()),
-              "groups_skipped": int(reader.GetSkippedGroups()),
+              "groups_decoded": int(proxy.GetProperty("DecodedGroups").GetData()),
+              "groups_skipped": int(proxy.GetProperty("SkippedGroups").GetData()),
               "points": data.GetNumberOfPoints(), "open_s": open_s,
               "first_update_s": updates[0],
               "update_median_s": statistics.median(updates[1:]),

@@ -458,20 +458,20 @@ bool vtkSTMReader::Internals::MakeShare(int pieces, int piece, int ghosts, std::
 }
 
 //------------------------------------------------------------------------------
-vtkTypeUInt64 vtkSTMReader::GetDecodedGroups() const
+vtkIdType vtkSTMReader::GetDecodedGroups()
 {
   uint64_t decoded = 0;
   if (this->Internal->Decoder)
     stm_decoder_group_counts(this->Internal->Decoder, &decoded, nullptr);
-  return decoded;
+  return static_cast<vtkIdType>(decoded);
 }
 
-vtkTypeUInt64 vtkSTMReader::GetSkippedGroups() const
+vtkIdType vtkSTMReader::GetSkippedGroups()
 {
   uint64_t skipped = 0;
   if (this->Internal->Decoder)
     stm_decoder_group_counts(this->Internal->Decoder, nullptr, &skipped);
-  return skipped;
+  return static_cast<vtkIdType>(skipped);
 }
 
 //------------------------------------------------------------------------------

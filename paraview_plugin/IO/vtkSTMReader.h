@@ -124,8 +124,8 @@ public:
   /// Vertex groups the decoder decoded and skipped since the file was opened
   /// (stm_decoder_group_counts): a piece request decodes only the groups of its
   /// points, so a rank's share shows here.  0 before the first update.
-  vtkTypeUInt64 GetDecodedGroups() const;
-  vtkTypeUInt64 GetSkippedGroups() const;
+  vtkIdType GetDecodedGroups();
+  vtkIdType GetSkippedGroups();
   ///@}
 
   /// The frame index that RequestData chose last (-1 before the first).

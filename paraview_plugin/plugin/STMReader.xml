@@ -57,6 +57,18 @@
         <TimeStepsInformationHelper/>
         <Documentation>The times of the file's frames.</Documentation>
       </DoubleVectorProperty>
+      <IdTypeVectorProperty name="DecodedGroups" command="GetDecodedGroups"
+                            information_only="1">
+        <SimpleIdTypeInformationHelper/>
+        <Documentation>Vertex groups this process's decoder has decoded since the file
+        was opened (a piece decodes only the groups of its points).</Documentation>
+      </IdTypeVectorProperty>
+      <IdTypeVectorProperty name="SkippedGroups" command="GetSkippedGroups"
+                            information_only="1">
+        <SimpleIdTypeInformationHelper/>
+        <Documentation>Vertex groups this process's decoder has skipped since the file
+        was opened: those holding none of its piece's points.</Documentation>
+      </IdTypeVectorProperty>
       <IntVectorProperty name="DecoderThreads" command="SetDecoderThreads"
                          number_of_elements="1" default_values="1"
                          panel_visibility="advanced">
