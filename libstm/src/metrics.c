@@ -1090,6 +1090,29 @@ static int is_zero(const double *v)
     return v[0] == 0.0 && v[1] == 0.0 && v[2] == 0.0;
 }
 
+/* Counts the angle between one vertex's two normals (or a degenerate vertex) into the
+ * running mean, maximum and histogram. */
+static void tally_angle(stm__normal *w, const double *na, const double *nb)
+{
+    double deg;
+    size_t bin;
+    if (is_zero(na) || is_zero(nb)) {
+        w->degenerate++;
+        return;
+    }
+    deg = angle_deg(na, nb);
+    w->sum += deg;
+    if (deg > w->max_deg)
+        w->max_deg = deg;
+    bin = (size_t)(deg * NORMAL_BINS_PER_DEG);
+    if (bin >= NORMAL_BINS)
+        bin = NORMAL_BINS - 1;
+    w->bin_count[bin]++;
+    if (deg > w->bin_max[bin])
+        w->bin_max[bin] = deg;
+    w->counted++;
+}
+
 stm_status stm__normal_init(stm__normal *w, const stm__mem *mem, uint32_t num_vertices,
                             const stm__cells *cells)
 {
@@ -1157,25 +1180,8 @@ void stm__normal_add(stm__normal *w, const float *original, const double *origin
     }
     for (v = 0; v < w->num_vertices; v++) {
         const double *na = w->sum_a + (size_t)3 * v, *nb = w->sum_b + (size_t)3 * v;
-        double deg;
-        size_t bin;
-        if (!w->on_face[v])
-            continue;
-        if (is_zero(na) || is_zero(nb)) {
-            w->degenerate++;
-            continue;
-        }
-        deg = angle_deg(na, nb);
-        w->sum += deg;
-        if (deg > w->max_deg)
-            w->max_deg = deg;
-        bin = (size_t)(deg * NORMAL_BINS_PER_DEG);
-        if (bin >= NORMAL_BINS)
-            bin = NORMAL_BINS - 1;
-        w->bin_count[bin]++;
-        if (deg > w->bin_max[bin])
-            w->bin_max[bin] = deg;
-        w->counted++;
+        if (w->on_face[v])
+            tally_angle(w, na, nb);
     }
 }
 
@@ -1236,27 +1242,12 @@ stm_status stm__normal_estimate(stm__normal *w, const float *original,
         const float *na_f = w->est_normals + c * per_frame;
         frame_sums(w, decoded + f * per_frame, decoded_offset, w->sum_b);
         for (v = 0; v < w->num_vertices; v++) {
-            double na[3], deg;
+            double na[3];
             const double *nb = w->sum_b + (size_t)3 * v;
-            size_t bin;
             if (!w->on_face[v])
                 continue;
             na[0] = na_f[3 * v], na[1] = na_f[3 * v + 1], na[2] = na_f[3 * v + 2];
-            if (is_zero(na) || is_zero(nb)) {
-                w->degenerate++;
-                continue;
-            }
-            deg = angle_deg(na, nb);
-            w->sum += deg;
-            if (deg > w->max_deg)
-                w->max_deg = deg;
-            bin = (size_t)(deg * NORMAL_BINS_PER_DEG);
-            if (bin >= NORMAL_BINS)
-                bin = NORMAL_BINS - 1;
-            w->bin_count[bin]++;
-            if (deg > w->bin_max[bin])
-                w->bin_max[bin] = deg;
-            w->counted++;
+            tally_angle(w, na, nb);
         }
     }
     stm__normal_value(w, result);
