@@ -212,3 +212,31 @@ def test_index_type_errors(bone_stream: bytes, key: object) -> None:
     # Floats, strings, None, booleans as scalars, several axes, ragged lists.
     with pytest.raises((TypeError, ValueError)):
         pystm.open(bone_stream)[key]  # type: ignore[index]
+
+
+def test_reordered_file_back_in_input_order() -> None:
+    # reorder=2 (STM_PARAM_REORDER): the file's vertices are a permutation of the
+    # input's, with the ids kept; to_input_order puts frames back, every coordinate
+    # within the bound.
+    from conftest import load_cut
+    verts, faces = load_cut("robot-dance", 20)
+    for reorder in (0, 1, 2):
+        r = pystm.open(pystm.encode(verts, faces, reorder=reorder, max_error=1e-3))
+        frames = r[:]
+        if reorder == 1:
+            assert r.original_point_ids is None
+            with pytest.raises(ValueError, match="reorder=1"):
+                r.to_input_order(frames)
+            continue
+        ids = r.original_point_ids
+        if reorder == 0:
+            assert ids is None
+        else:
+            assert ids is not None and ids.dtype == np.uint32
+            assert np.array_equal(np.sort(ids), np.arange(verts.shape[1]))
+            assert not np.array_equal(ids, np.arange(verts.shape[1]))
+        back = r.to_input_order(frames)
+        assert np.abs(back - verts).max() <= 1e-3 * (1 + 1e-6)
+        np.testing.assert_array_equal(r.to_input_order(frames[7]), back[7])
+        with pytest.raises(ValueError, match="expected"):
+            r.to_input_order(frames[:, :5])

@@ -336,6 +336,39 @@ class Reader:
         return ArrayMap([a for a in self._array_list() if a.association == "cell"])
 
     @property
+    def original_point_ids(self) -> Optional[npt.NDArray[np.uint32]]:
+        """For a file written with ``reorder=2`` (``STM_PARAM_REORDER``), the input id
+        of every vertex of the file (decoded vertex v was input vertex ``ids[v]``),
+        [V] uint32; None for a file that keeps the input's order or records no ids
+        (``reorder=1``)."""
+        self._check_open("original_point_ids")
+        a = self.point_data.get("stm_original_point_ids")
+        if a is None:
+            return None
+        return np.asarray(a[0]).reshape(-1).astype(np.uint32, copy=False)
+
+    def to_input_order(self, frames: npt.ArrayLike) -> Frames:
+        """Frames read from this file ([V, 3] or [..., V, 3]) put back in the input's
+        vertex order, as a new array: ``out[..., ids[v], :] = frames[..., v, :]``
+        (:attr:`original_point_ids`).  A file in the input's order gives a copy.
+        ValueError for a reordered file without ids (``reorder=1``) or frames of another
+        vertex count."""
+        self._check_open("to_input_order")
+        x = np.asarray(frames)
+        if x.ndim < 2 or x.shape[-2:] != (self.num_vertices, 3):
+            raise ValueError(f"frames of shape [..., {self.num_vertices}, 3] expected, "
+                             f"not {list(x.shape)}")
+        ids = self.original_point_ids
+        if ids is None:
+            if self.params.get("reorder", 0):
+                raise ValueError("the file was reordered without its input ids (reorder=1): "
+                                 "its vertices cannot be put back in the input's order")
+            return x.copy()
+        out = np.empty_like(x)
+        out[..., ids, :] = x
+        return out
+
+    @property
     def array_stats(self) -> tuple[ArrayStats, ...]:
         """What the file records of every array (:class:`pystm.ArrayStats`: bytes,
         bound, errors; ``stm_decoder_array_stats``, reads every segment's array
