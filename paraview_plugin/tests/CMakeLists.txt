@@ -96,6 +96,11 @@ set_tests_properties(paraview_mpi_pieces PROPERTIES SKIP_RETURN_CODE 77)
 set_tests_properties(paraview_mpi_pieces paraview_vtk_reader_writer paraview_pvpython_reader
   paraview_pvbatch_render paraview_pvbatch_shading paraview_pvbatch_float64 paraview_pvbatch_fields
   paraview_pvd_roundtrip PROPERTIES TIMEOUT 300 LABELS paraview)
+# xvfb-run -a picks a free display by probing lock files: two started at once can pick
+# the same one, and the second dies with "bad X server connection" (seen in a CI run
+# of ctest -j2: paraview_pvbatch_float64 aborted, 0.7.0). One virtual X server at a time.
+set_tests_properties(paraview_pvbatch_render paraview_pvbatch_shading paraview_pvbatch_float64
+  paraview_pvbatch_fields PROPERTIES RESOURCE_LOCK stm_xvfb)
 # The two that encode samba and the beam several times at the visual default (0.6.0:
 # two or three encodes at a finer step each) took 180 s and 265 s on a loaded 2-core
 # machine: a guard, not a speed target.
