@@ -9,6 +9,7 @@
 #include "vtkCellData.h"
 #include "vtkCellType.h"
 #include "vtkCellTypes.h"
+#include "vtkCommunicator.h"
 #include "vtkCompositeDataSet.h"
 #include "vtkDataArray.h"
 #include "vtkDataSetAttributes.h"
@@ -30,10 +31,14 @@
 
 #include <stm.h>
 
+#include <vtksys/SystemTools.hxx>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <set>
@@ -162,6 +167,18 @@ struct vtkSTMWriter::Internals
     int Association;
     std::string Name;
     stm_array_stats Stats;
+    std::string What; // "(float64, 3 components, static)"
+
+    std::string Line() const
+    {
+      std::ostringstream line;
+      line << (this->Association ? "cell" : "point") << " array " << this->Name << " "
+           << this->What << ": " << (this->Stats.bound > 0 ? "bound " : "exact");
+      if (this->Stats.bound > 0)
+        line << this->Stats.bound << ", max error " << this->Stats.max_error;
+      line << ", " << this->Stats.bytes << " bytes for " << this->Stats.num_values << " values\n";
+      return line.str();
+    }
   };
   std::vector<Stored> Report;
   std::string ReportText;
@@ -174,6 +191,18 @@ struct vtkSTMWriter::Internals
   std::map<std::pair<bool, std::string>, vtkSmartPointer<vtkDataArray>> First;
   std::set<std::pair<bool, std::string>> Varies;
 
+  // The file the encoder writes: FileName, or this rank's part of a .pstm.
+  std::string Path;
+  // A partitioned write (FileName ends in .pstm): one part per rank with a piece.
+  bool Parts = false;
+  bool NoPart = false;   // this rank's piece is empty at step 0: it writes no part
+  bool Complete = false; // FinishWrite left a complete file at Path
+  double Box[6] = { 1e308, -1e308, 1e308, -1e308, 1e308, -1e308 }; // first pass
+  double SharedExtent = 0; // the reference extent every rank agreed on
+  bool StoreIds = false;   // the pieces' GlobalIds, as stm_global_point_ids
+  uint32_t IdsIndex = 0;
+  std::vector<int64_t> Ids; // step 0's global point ids, checked at every later step
+
   void Reset()
   {
     stm_encoder_free(this->Encoder); // removes the temporary file when unfinished
@@ -183,8 +212,66 @@ struct vtkSTMWriter::Internals
     this->Cells = CellLayout();
     this->Arrays.clear();
     this->Found.clear();
+    this->Ids.clear();
   }
 };
+
+namespace
+{
+// The controller of a parallel run, or nullptr for one process.
+vtkMultiProcessController* Parallel()
+{
+  vtkMultiProcessController* c = vtkMultiProcessController::GetGlobalController();
+  return c && c->GetNumberOfProcesses() > 1 ? c : nullptr;
+}
+
+// v[i] = op over every rank of v[i] (nothing to do for one process).
+void ReduceAll(std::vector<double>& v, int op)
+{
+  if (vtkMultiProcessController* c = Parallel())
+  {
+    std::vector<double> out(v.size());
+    c->AllReduce(v.data(), out.data(), static_cast<vtkIdType>(v.size()), op);
+    v.swap(out);
+  }
+}
+
+int RankOf()
+{
+  vtkMultiProcessController* c = Parallel();
+  return c ? c->GetLocalProcessId() : 0;
+}
+
+bool IsIndexName(const char* name)
+{
+  const std::string n = name ? name : "";
+  return n.size() > 5 && vtksys::SystemTools::LowerCase(n.substr(n.size() - 5)) == ".pstm";
+}
+
+// The part of rank `rank` of the index `index`: its path relative to the index's
+// directory (STEM/STEM_RANK.stm, docs/format.md) and the path to open.
+std::string PartEntry(const std::string& index, int rank)
+{
+  const std::string stem = vtksys::SystemTools::GetFilenameWithoutLastExtension(
+    vtksys::SystemTools::GetFilenameName(index));
+  return stem + "/" + stem + "_" + std::to_string(rank) + ".stm";
+}
+
+std::string PartPath(const std::string& index, int rank)
+{
+  const std::string dir = vtksys::SystemTools::GetFilenamePath(index);
+  return (dir.empty() ? std::string() : dir + "/") + PartEntry(index, rank);
+}
+
+// FNV-1a of a string, exact in a double.
+double Signature(const std::string& text)
+{
+  uint32_t h = 2166136261u;
+  for (unsigned char c : text)
+    h = (h ^ c) * 16777619u;
+  return static_cast<double>(h);
+}
+}
 
 //------------------------------------------------------------------------------
 vtkSTMWriter::vtkSTMWriter()
@@ -593,6 +680,41 @@ int vtkSTMWriter::RequestData(
   }
   vtkInformation* inInfo = inputVector[0]->GetInformationObject(0);
   vtkPointSet* input = vtkPointSet::GetData(inInfo);
+  if (in.Parts)
+  {
+    // A partitioned write: every rank its own part; a rank whose piece is empty at
+    // step 0 writes none.  Then every rank learns whether every rank succeeded, so
+    // that one failure stops all of them at the same step.
+    const size_t step = in.Step;
+    int ok = 1;
+    const vtkIdType n = input ? input->GetNumberOfPoints() : 0;
+    if (step == 0)
+      in.NoPart = n == 0;
+    if (!in.NoPart)
+      ok = this->WriteStep(input) && this->GetErrorCode() == vtkErrorCode::NoError;
+    else if (n > 0)
+    {
+      vtkErrorMacro("Cannot write " << this->FileName << ": the piece of rank " << RankOf()
+                                    << " is empty at time step 0 but has " << n
+                                    << " points at time step " << step
+                                    << " (a part needs the same points at every step).");
+      ok = 0;
+    }
+    else
+      in.Step++;
+    std::vector<double> all(1, ok);
+    ReduceAll(all, vtkCommunicator::MIN_OP);
+    if (all[0] == 0)
+    {
+      if (ok)
+        vtkErrorMacro("Cannot write " << this->FileName << ": another rank failed at time step "
+                                      << step << " (its message says why).");
+      in.Reset();
+      this->SetErrorCode(vtkErrorCode::UserError);
+      return 0;
+    }
+    return 1;
+  }
   vtkMultiProcessController* ctrl = vtkMultiProcessController::GetGlobalController();
   if (!ctrl || ctrl->GetNumberOfProcesses() < 2)
     return this->WriteStep(input);
@@ -674,6 +796,8 @@ bool vtkSTMWriter::CollectArrays(vtkPointSet* input, double time, std::string& w
       vtkAbstractArray* a = attrs->GetAbstractArray(i);
       if (!a || IsStructure(a))
         continue;
+      if (in.Parts && !cell && a == attrs->GetGlobalIds())
+        continue; // stored as stm_global_point_ids (WriteStep)
       const std::string name = a->GetName() ? a->GetName() : "";
       if (this->DropArrays || dropNames.count(name))
       {
@@ -791,7 +915,7 @@ bool vtkSTMWriter::CollectArrays(vtkPointSet* input, double time, std::string& w
       std::string list;
       for (const std::string& d : dropped)
         list += (list.empty() ? "" : ", ") + d;
-      vtkWarningMacro("Writing " << this->FileName << " without " << list << " ("
+      vtkWarningMacro("Writing " << in.Path << " without " << list << " ("
                                  << (this->DropArrays ? "DropArrays is on" : "DropArrayNames")
                                  << ").");
     }
@@ -845,7 +969,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
     std::string why;
     if (!this->CollectArrays(input, time, why))
     {
-      vtkErrorMacro("Cannot write " << this->FileName << ": " << why);
+      vtkErrorMacro("Cannot write " << in.Path << ": " << why);
       return fail();
     }
   }
@@ -857,6 +981,21 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
       in.Arrays.clear();
       for (const auto& f : found)
         in.Arrays.push_back(f.first);
+      vtkDataArray* gid = input->GetPointData()->GetGlobalIds();
+      in.StoreIds = in.Parts && gid && gid->GetNumberOfComponents() == 1 &&
+        gid->GetNumberOfTuples() == numPoints && gid->GetDataType() != VTK_FLOAT &&
+        gid->GetDataType() != VTK_DOUBLE;
+    }
+    if (in.Parts && numPoints > 0)
+    {
+      // A partitioned write: the bounds of every step, for the shared reference extent.
+      double b[6];
+      input->GetPoints()->GetBounds(b);
+      for (int k = 0; k < 3; k++)
+      {
+        in.Box[2 * k] = std::min(in.Box[2 * k], b[2 * k]);
+        in.Box[2 * k + 1] = std::max(in.Box[2 * k + 1], b[2 * k + 1]);
+      }
     }
     for (size_t i = 0; this->DetectStaticArrays && i < found.size(); i++)
     {
@@ -915,7 +1054,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
     std::string why;
     if (!GatherCells(input, in.Cells, why))
     {
-      vtkErrorMacro("Cannot write " << this->FileName << ": " << why << ".");
+      vtkErrorMacro("Cannot write " << in.Path << ": " << why << ".");
       return fail();
     }
     in.NumPoints = numPoints;
@@ -931,7 +1070,8 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
       { STM_PARAM_TARGET_NORMAL_P95, this->TargetNormalP95 },
       { STM_PARAM_REORDER, double(this->Reorder) },
       { STM_PARAM_MAX_ERROR, this->MaxError }, { STM_PARAM_MAX_ERROR_REL, this->MaxErrorRel },
-      { STM_PARAM_REFERENCE_EXTENT, this->ReferenceExtent },
+      { STM_PARAM_REFERENCE_EXTENT,
+        this->ReferenceExtent > 0 || !in.Parts ? this->ReferenceExtent : in.SharedExtent },
       { STM_PARAM_OMEGA, this->Omega }, { STM_PARAM_QUANT_BITS, double(this->QuantBits) },
       { STM_PARAM_BLOCK_FRAMES, double(this->BlockFrames) },
       { STM_PARAM_GROUPS, double(this->Groups) }, { STM_PARAM_GAMMA_MAX, double(this->GammaMax) } };
@@ -981,7 +1121,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
         st = stm_encoder_set_array_target_rms(in.Encoder, a.Index, 0, this->ArrayRmsRel, reference);
       if (st != STM_OK)
       {
-        vtkErrorMacro("Cannot write " << this->FileName << ": cannot store "
+        vtkErrorMacro("Cannot write " << in.Path << ": cannot store "
                                       << Describe(a.Cell, found[i].second) << ": "
                                       << stm_status_string(st) << " ("
                                       << stm_encoder_error_detail(in.Encoder) << ")");
@@ -989,11 +1129,35 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
       }
       in.Arrays.push_back(a);
     }
+    if (st == STM_OK && in.StoreIds)
+    {
+      // The pieces' global point ids (a partitioned write): the part's points in the
+      // whole dataset, stored exactly, once.
+      st = stm_encoder_add_array(in.Encoder, "stm_global_point_ids", STM_POINT_DATA,
+        STM_DTYPE_INT64, 1, STM_ARRAY_STATIC, &in.IdsIndex);
+      if (st != STM_OK)
+      {
+        vtkErrorMacro("Cannot write " << in.Path << ": cannot store the global point ids: "
+                                      << stm_status_string(st) << " ("
+                                      << stm_encoder_error_detail(in.Encoder) << ")");
+        return fail();
+      }
+    }
+    if (st == STM_OK && in.Parts)
+    {
+      const std::string dir = vtksys::SystemTools::GetFilenamePath(in.Path);
+      if (!dir.empty() && !vtksys::SystemTools::MakeDirectory(dir))
+      {
+        vtkErrorMacro("Cannot write " << in.Path << ": cannot make the directory " << dir
+                                      << " of the parts.");
+        return fail();
+      }
+    }
     if (st == STM_OK)
-      st = stm_encoder_open_file(in.Encoder, this->FileName);
+      st = stm_encoder_open_file(in.Encoder, in.Path.c_str());
     if (st != STM_OK)
     {
-      vtkErrorMacro("Cannot write " << this->FileName << ": " << stm_status_string(st) << " ("
+      vtkErrorMacro("Cannot write " << in.Path << ": " << stm_status_string(st) << " ("
                                     << (in.Encoder ? stm_encoder_error_detail(in.Encoder) : "")
                                     << ")");
       return fail();
@@ -1022,10 +1186,40 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
     }
     if (!why.empty())
     {
-      vtkErrorMacro("Cannot write " << this->FileName << ": the connectivity changes at time step "
+      vtkErrorMacro("Cannot write " << in.Path << ": the connectivity changes at time step "
                                     << in.Step << " (t = " << time << "): " << why
                                     << ".  A .stm file needs the same points and cells in "
                                        "every time step.");
+      return fail();
+    }
+  }
+
+  if (in.StoreIds)
+  {
+    // The global ids are pushed once; a piece whose ids change would be misread.
+    vtkDataArray* gid = input->GetPointData()->GetGlobalIds();
+    const bool same = gid && gid->GetNumberOfComponents() == 1 &&
+      gid->GetNumberOfTuples() == numPoints;
+    std::vector<int64_t> ids(same ? static_cast<size_t>(numPoints) : 0);
+    for (size_t i = 0; i < ids.size(); i++)
+      ids[i] = static_cast<int64_t>(gid->GetTuple1(static_cast<vtkIdType>(i)));
+    if (in.Step == 0)
+    {
+      in.Ids = ids;
+      const stm_status ist = stm_encoder_push_array(in.Encoder, in.IdsIndex, in.Ids.data(), 1);
+      if (ist != STM_OK)
+      {
+        vtkErrorMacro("Cannot write the global point ids to " << in.Path << ": "
+                                                              << stm_status_string(ist) << " ("
+                                                              << stm_encoder_error_detail(in.Encoder)
+                                                              << ")");
+        return fail();
+      }
+    }
+    else if (!same || ids != in.Ids)
+    {
+      vtkErrorMacro("Cannot write " << in.Path << ": the piece's global point ids change at time step "
+                                    << in.Step << " (a part stores them once).");
       return fail();
     }
   }
@@ -1048,7 +1242,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
     if (ast != STM_OK)
     {
       vtkErrorMacro("Cannot write time step " << in.Step << " of " << Describe(a.Cell, src)
-                                              << " to " << this->FileName << ": "
+                                              << " to " << in.Path << ": "
                                               << stm_status_string(ast) << " ("
                                               << stm_encoder_error_detail(in.Encoder) << ")");
       return fail();
@@ -1104,7 +1298,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
   }
   if (st != STM_OK)
   {
-    vtkErrorMacro("Cannot write time step " << in.Step << " to " << this->FileName << ": "
+    vtkErrorMacro("Cannot write time step " << in.Step << " to " << in.Path << ": "
                                             << stm_status_string(st) << " ("
                                             << stm_encoder_error_detail(in.Encoder) << ")");
     return fail();
@@ -1139,11 +1333,30 @@ int vtkSTMWriter::Write()
   in.Ranges.clear();
   in.First.clear();
   in.Varies.clear();
-  const bool rangePass = this->DetectStaticArrays || (this->ArrayRangeOfAllSteps &&
+  in.Parts = IsIndexName(this->FileName);
+  in.Path = !this->FileName ? std::string() : in.Parts ? PartPath(this->FileName, RankOf()) : this->FileName;
+  in.NoPart = in.Complete = in.StoreIds = false;
+  in.SharedExtent = 0;
+  for (int k = 0; k < 6; k++)
+    in.Box[k] = k % 2 ? -1e308 : 1e308;
+  // A partitioned write always takes the first pass: the ranks agree on the parts'
+  // reference extent and arrays from it.
+  const bool rangePass = in.Parts || this->DetectStaticArrays || (this->ArrayRangeOfAllSteps &&
     (this->ArrayErrorRel > 0 || this->ArrayRmsRel > 0 ||
       (this->ArrayBounds && *this->ArrayBounds)));
   for (int pass = rangePass ? 0 : 1; pass < 2 && this->GetErrorCode() == vtkErrorCode::NoError; pass++)
   {
+  if (pass == 1 && in.Parts)
+  {
+    std::string why;
+    if (!this->ShareFirstPass(why))
+    {
+      vtkErrorMacro("Cannot write " << this->FileName << ": " << why);
+      in.Reset();
+      this->SetErrorCode(vtkErrorCode::UserError);
+      break;
+    }
+  }
   in.PrePass = pass == 0;
   in.Step = 0;
   in.Arrays.clear();
@@ -1176,6 +1389,8 @@ int vtkSTMWriter::Write()
   in.InWrite = false;
   if (this->GetErrorCode() != vtkErrorCode::NoError)
     return 0;
+  if (in.Parts)
+    return this->FinishParts(numSteps);
   vtkMultiProcessController* ctrl = vtkMultiProcessController::GetGlobalController();
   if (!ctrl || ctrl->GetNumberOfProcesses() < 2)
     return this->FinishWrite(numSteps);
@@ -1202,6 +1417,223 @@ int vtkSTMWriter::Write()
 }
 
 //------------------------------------------------------------------------------
+bool vtkSTMWriter::ShareFirstPass(std::string& why)
+{
+  Internals& in = *this->Internal;
+  const double big = 1e308;
+  const bool mine = !in.NoPart;
+  // First, fixed sizes: whether any rank has a piece, how many arrays the pieces
+  // have and what they are (a signature that must be the same on every piece).
+  std::string sig;
+  for (const Internals::Array& a : in.Arrays)
+    sig += std::string(a.Cell ? "cell " : "point ") + a.Name + " " + stm_dtype_name_or(a.DType) +
+      " " + std::to_string(a.Components) + "\n";
+  const double h = Signature(sig), n = static_cast<double>(in.Arrays.size());
+  std::vector<double> lo{ mine ? h : big, mine ? n : big, mine ? 0.0 : 1.0 };
+  std::vector<double> hi{ mine ? h : -big, mine ? n : -big };
+  ReduceAll(lo, vtkCommunicator::MIN_OP);
+  ReduceAll(hi, vtkCommunicator::MAX_OP);
+  if (lo[2] == 1)
+  {
+    why = "the input has no points.";
+    return false;
+  }
+  if (lo[0] != hi[0] || lo[1] != hi[1])
+  {
+    std::string list = sig.empty() ? "none\n" : sig;
+    std::replace(list.begin(), list.end(), '\n', ';');
+    list.pop_back();
+    why = "the pieces of the ranks do not have the same point and cell arrays (the piece of rank " +
+      std::to_string(RankOf()) + " has: " + (mine ? list : std::string("no points")) +
+      "); the parts of one dataset need the same arrays.";
+    return false;
+  }
+  // Then per array and for the points: the ranges over every piece and step, whether
+  // the array changes anywhere, and whether every piece has global point ids.
+  const size_t na = static_cast<size_t>(hi[1]);
+  std::vector<double> mins(4 + na, big), maxs(5 + 2 * na, -big);
+  if (mine)
+  {
+    mins[0] = in.StoreIds ? 1 : 0;
+    maxs[0] = in.StoreIds ? 1 : 0;
+    for (int k = 0; k < 3; k++)
+    {
+      mins[1 + k] = in.Box[2 * k];
+      maxs[1 + k] = in.Box[2 * k + 1];
+    }
+    for (size_t i = 0; i < na; i++)
+    {
+      const auto key = std::make_pair(in.Arrays[i].Cell, in.Arrays[i].Name);
+      const auto r = in.Ranges.find(key);
+      if (r != in.Ranges.end())
+      {
+        mins[4 + i] = r->second.first;
+        maxs[4 + i] = r->second.second;
+      }
+      maxs[4 + na + i] = in.Varies.count(key) ? 1 : 0;
+    }
+    maxs[4 + 2 * na] = 1; // ranks with a piece
+  }
+  else
+    maxs[4 + 2 * na] = 0;
+  std::vector<double> pieces(1, mine ? 1.0 : 0.0);
+  ReduceAll(mins, vtkCommunicator::MIN_OP);
+  ReduceAll(maxs, vtkCommunicator::MAX_OP);
+  ReduceAll(pieces, vtkCommunicator::SUM_OP);
+  double d2 = 0;
+  for (int k = 0; k < 3; k++)
+  {
+    const double e = maxs[1 + k] - mins[1 + k];
+    if (e > 0)
+      d2 += e * e;
+  }
+  in.SharedExtent = std::isfinite(d2) ? std::sqrt(d2) : 0;
+  in.StoreIds = mins[0] == 1;
+  if (!in.StoreIds && pieces[0] > 1 && RankOf() == 0)
+    vtkWarningMacro("Writing " << this->FileName << " in " << pieces[0] << " parts without global "
+                               << "point ids ("
+                               << (maxs[0] == 1 ? "some pieces have none" : "the pieces have none")
+                               << "): the points on the boundaries between parts read back "
+                                  "duplicated.");
+  for (size_t i = 0; mine && i < na; i++)
+  {
+    const auto key = std::make_pair(in.Arrays[i].Cell, in.Arrays[i].Name);
+    if (mins[4 + i] <= maxs[4 + i])
+      in.Ranges[key] = std::make_pair(mins[4 + i], maxs[4 + i]);
+    if (maxs[4 + na + i] > 0)
+      in.Varies.insert(key);
+  }
+  return true;
+}
+
+//------------------------------------------------------------------------------
+int vtkSTMWriter::FinishParts(size_t numSteps)
+{
+  Internals& in = *this->Internal;
+  vtkMultiProcessController* ctrl = Parallel();
+  const int ranks = ctrl ? ctrl->GetNumberOfProcesses() : 1, rank = RankOf();
+  // The part's counts, before FinishWrite resets the encoder's state.
+  const std::vector<double> mineCounts{ in.NoPart ? -1.0 : static_cast<double>(in.NumPoints),
+    in.NoPart ? -1.0 : static_cast<double>(in.Cells.Types.size()) };
+  int ok = 1;
+  if (!in.NoPart)
+    ok = this->FinishWrite(numSteps);
+  else
+    in.Reset();
+
+  // Every part complete?  The figures: the worst part's; the stored arrays' bytes
+  // and values summed over the parts, their errors the largest.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto orLow = [](double v) { return std::isnan(v) ? -1e308 : v; };
+  std::vector<double> lo{ static_cast<double>(ok), in.NoPart || in.Complete ? 1.0 : 0.0 };
+  std::vector<double> hi{ orLow(this->LastKGPercent), orLow(this->LastMaxError),
+    orLow(this->LastMotionPercent), static_cast<double>(in.Report.size()) };
+  ReduceAll(lo, vtkCommunicator::MIN_OP);
+  ReduceAll(hi, vtkCommunicator::MAX_OP);
+  int missed = this->LastMissedTargets, allMissed = missed;
+  if (ctrl)
+    ctrl->AllReduce(&missed, &allMissed, 1, vtkCommunicator::BITWISE_OR_OP);
+  const size_t nr = static_cast<size_t>(hi[3]);
+  std::vector<double> sums(2 * nr, 0), worst(2 * nr, -1e308);
+  if (in.Report.size() == nr)
+    for (size_t i = 0; i < nr; i++)
+    {
+      sums[2 * i] = static_cast<double>(in.Report[i].Stats.bytes);
+      sums[2 * i + 1] = static_cast<double>(in.Report[i].Stats.num_values);
+      worst[2 * i] = in.Report[i].Stats.max_error;
+      worst[2 * i + 1] = in.Report[i].Stats.bound;
+    }
+  ReduceAll(sums, vtkCommunicator::SUM_OP);
+  ReduceAll(worst, vtkCommunicator::MAX_OP);
+  this->LastKGPercent = hi[0] > -1e308 ? hi[0] : nan;
+  this->LastMaxError = hi[1] > -1e308 ? hi[1] : nan;
+  this->LastMotionPercent = hi[2] > -1e308 ? hi[2] : nan;
+  this->LastMissedTargets = allMissed;
+  if (in.Report.size() == nr)
+  {
+    in.ReportText.clear();
+    for (size_t i = 0; i < nr; i++)
+    {
+      Internals::Stored& r = in.Report[i];
+      r.Stats.bytes = static_cast<uint64_t>(sums[2 * i]);
+      r.Stats.num_values = static_cast<uint64_t>(sums[2 * i + 1]);
+      r.Stats.max_error = worst[2 * i];
+      r.Stats.bound = worst[2 * i + 1];
+      in.ReportText += r.Line();
+    }
+  }
+
+  // The index, by rank 0, when every part is complete: the parts' counts gathered,
+  // written to a temporary file and renamed, so that no index exists unless every
+  // part it lists does.
+  const bool complete = lo[1] == 1;
+  std::vector<double> counts(2 * static_cast<size_t>(ranks));
+  if (ctrl)
+    ctrl->Gather(mineCounts.data(), counts.data(), 2, 0);
+  else
+    counts = mineCounts;
+  int indexOk = 0;
+  std::string indexWhy;
+  if (rank == 0 && complete)
+  {
+    const std::string tmp = std::string(this->FileName) + ".partial";
+    {
+      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+      size_t parts = 0;
+      for (int r = 0; r < ranks; r++)
+        parts += counts[2 * static_cast<size_t>(r)] >= 0 ? 1 : 0;
+      out << "# libstm partitioned dataset (docs/format.md, \"Partitioned datasets\")\n"
+          << "pstm 1\nparts " << parts << "\n";
+      for (int r = 0; r < ranks; r++)
+        if (counts[2 * static_cast<size_t>(r)] >= 0)
+          out << "part " << static_cast<long long>(counts[2 * static_cast<size_t>(r)]) << " "
+              << static_cast<long long>(counts[2 * static_cast<size_t>(r) + 1]) << " "
+              << PartEntry(this->FileName, r)
+              << "\n";
+      out.flush();
+      indexOk = out.good() ? 1 : 0;
+    }
+    if (indexOk && std::rename(tmp.c_str(), this->FileName) != 0)
+      indexOk = 0;
+    if (!indexOk)
+    {
+      vtksys::SystemTools::RemoveFile(tmp);
+      indexWhy = "cannot write the index " + tmp + " or rename it";
+    }
+  }
+  if (ctrl)
+    ctrl->Broadcast(&indexOk, 1, 0);
+  else if (!complete)
+    indexOk = 0;
+  if (!indexOk)
+  {
+    // No index: the parts go too (nothing half-written that looks like a dataset).
+    if (in.Complete)
+      vtksys::SystemTools::RemoveFile(in.Path);
+    if (rank == 0)
+      vtkErrorMacro("Cannot write " << this->FileName << ": "
+                                    << (!complete ? "a part could not be written (its rank's "
+                                                    "message says why); every part is removed"
+                                                  : indexWhy)
+                                    << ".");
+    this->FramesWritten = 0;
+    this->SetErrorCode(vtkErrorCode::UserError);
+    return 0;
+  }
+  this->FramesWritten = static_cast<vtkIdType>(numSteps);
+  if (lo[0] == 0)
+  {
+    // Complete parts, an index, but a promise missed (or another error) on a part.
+    if (ok && rank == 0)
+      vtkErrorMacro("Wrote " << this->FileName << ", but a part misses its promise or failed "
+                                                  "to finish (its rank's message says which).");
+    this->SetErrorCode(vtkErrorCode::UserError);
+    return 0;
+  }
+  return 1;
+}
+
+//------------------------------------------------------------------------------
 int vtkSTMWriter::FinishWrite(size_t numSteps)
 {
   Internals& in = *this->Internal;
@@ -1216,21 +1648,23 @@ int vtkSTMWriter::FinishWrite(size_t numSteps)
       this->LastMotionPercent = stats.motion_percent;
       this->LastMissedTargets = static_cast<int>(stats.missed);
     }
+    in.Complete = true;
     for (const Internals::Array& a : in.Arrays)
     {
-      Internals::Stored rec{ a.Cell ? 1 : 0, a.Name, stm_array_stats{} };
+      Internals::Stored rec{ a.Cell ? 1 : 0, a.Name, stm_array_stats{},
+        "(" + stm_dtype_name_or(a.DType) + ", " + std::to_string(a.Components) + " components" +
+          (a.Static ? ", static)" : ")") };
       if (stm_encoder_array_stats(in.Encoder, a.Index, &rec.Stats) != STM_OK)
         continue;
-      std::ostringstream line;
-      line << (a.Cell ? "cell" : "point") << " array " << a.Name << " ("
-           << stm_dtype_name_or(a.DType) << ", " << a.Components << " components"
-           << (a.Static ? ", static" : "") << "): "
-           << (rec.Stats.bound > 0 ? "bound " : "exact") ;
-      if (rec.Stats.bound > 0)
-        line << rec.Stats.bound << ", max error " << rec.Stats.max_error;
-      line << ", " << rec.Stats.bytes << " bytes for " << rec.Stats.num_values << " values\n";
-      in.ReportText += line.str();
+      in.ReportText += rec.Line();
       in.Report.push_back(rec);
+    }
+    Internals::Stored ids{ 0, "stm_global_point_ids", stm_array_stats{},
+      "(int64, 1 component, static)" };
+    if (in.StoreIds && stm_encoder_array_stats(in.Encoder, in.IdsIndex, &ids.Stats) == STM_OK)
+    {
+      in.ReportText += ids.Line();
+      in.Report.push_back(ids);
     }
   }
   if (st == STM_WARNING_TARGET_MISSED)
@@ -1241,13 +1675,13 @@ int vtkSTMWriter::FinishWrite(size_t numSteps)
     this->FramesWritten = static_cast<vtkIdType>(numSteps);
     if (this->AcceptMissedTarget)
     {
-      vtkWarningMacro("Wrote " << this->FileName << " (complete and readable; accepted, "
+      vtkWarningMacro("Wrote " << in.Path << " (complete and readable; accepted, "
                                "AcceptMissedTarget is on), but it does not keep its promise: "
                                << stm_encoder_error_detail(in.Encoder));
       in.Reset();
       return 1;
     }
-    vtkErrorMacro("Wrote " << this->FileName << " (complete and readable), but it does "
+    vtkErrorMacro("Wrote " << in.Path << " (complete and readable), but it does "
                            "not keep its promise: " << stm_encoder_error_detail(in.Encoder)
                            << ".  Loosen the target, or set AcceptMissedTarget to accept "
                               "such a file.");
@@ -1257,7 +1691,7 @@ int vtkSTMWriter::FinishWrite(size_t numSteps)
   }
   if (st != STM_OK)
   {
-    vtkErrorMacro("Cannot finish " << this->FileName << ": " << stm_status_string(st) << " ("
+    vtkErrorMacro("Cannot finish " << in.Path << ": " << stm_status_string(st) << " ("
                                    << stm_encoder_error_detail(in.Encoder) << ")");
     in.Reset();
     this->SetErrorCode(vtkErrorCode::UserError);

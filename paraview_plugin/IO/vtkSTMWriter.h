@@ -27,9 +27,27 @@
  * encoder achieved (stm_encoder_stats).
  *
  * Under MPI (a vtkMultiProcessController with more than one process) each rank asks
- * for its piece, rank 0 gathers and merges the pieces of every step (by their global
- * point ids when they have them, ghost cells left out) and writes the one file, and
- * broadcasts the outcome: every rank's Write() returns the same.
+ * for its piece.  To a FileName ending in .stm, rank 0 gathers and merges the pieces
+ * of every step (by their global point ids when they have them, ghost cells left out)
+ * and writes the one file, and broadcasts the outcome: every rank's Write() returns
+ * the same.
+ *
+ * To a FileName ending in .pstm (a partitioned dataset, docs/format.md "Partitioned
+ * datasets"), every rank with a non-empty piece encodes it to its own part,
+ * STEM/STEM_RANK.stm beside the index, in parallel, and rank 0 writes the index last
+ * (through a temporary file and a rename).  The ranks agree first, in a pass over the
+ * time steps that encodes nothing, on what makes the parts one dataset: the same
+ * arrays (named if not), one reference extent (the bounding-box diagonal of every
+ * piece over every step, unless ReferenceExtent is set) and each float array's range
+ * over every piece and step, so that MaxErrorRel and ArrayErrorRel mean the same on
+ * every part.  The pieces' global point ids (point data GlobalIds), when every
+ * non-empty piece has them, are stored as the static point array
+ * stm_global_point_ids; without them a warning says that the parts' boundary points
+ * will read back duplicated.  After every step the ranks agree on the outcome, so a
+ * failure on one rank stops all; a failed write removes every part and leaves no
+ * index.  The figures (LastKGPercent, LastMaxError, LastMotionPercent) are the worst
+ * part's, LastMissedTargets the union of every part's, and the stored arrays' bytes
+ * the sum over the parts.  Without MPI a .pstm is one part.
  *
  * Point and cell arrays (format 1.3): every array of the input is stored, in its
  * dtype (8- to 64-bit integers, float32, float64; char as int8, vtkIdType and long as
@@ -75,7 +93,7 @@ public:
 
   ///@{
   /// The .stm file to write (libstm writes a temporary FILE.XXXXXXXX.partial and
-  /// renames it at the end).
+  /// renames it at the end), or a .pstm index of one part per rank (see above).
   vtkSetStringMacro(FileName);
   vtkGetStringMacro(FileName);
   ///@}
@@ -326,6 +344,14 @@ protected:
   bool CollectArrays(vtkPointSet* input, double time, std::string& why);
   /// Finishes the file after the last step; Write()'s outcome.
   int FinishWrite(size_t numSteps);
+  /// A partitioned write, after the first pass: the ranks agree on the arrays, the
+  /// reference extent, the arrays' ranges and which arrays are static; false (on
+  /// every rank) with a reason when the pieces cannot be one dataset.
+  bool ShareFirstPass(std::string& why);
+  /// A partitioned write, after the last step: every rank finishes its part, rank 0
+  /// writes the index when every part is complete, the figures are combined;
+  /// Write()'s outcome, the same on every rank.
+  int FinishParts(size_t numSteps);
   void WriteData() override {} // RequestData does the work, one time step per pass
 
   char* FileName = nullptr;

@@ -311,7 +311,7 @@
       <Hints>
         <Property name="Input" show="0"/>
         <Property name="FileName" show="0"/>
-        <WriterFactory extensions="stm" file_description="libstm Animation Files"/>
+        <WriterFactory extensions="stm pstm" file_description="libstm Animation Files"/>
       </Hints>
     </WriterProxy>
   </ProxyGroup>

@@ -93,7 +93,16 @@ add_test(NAME paraview_mpi_pieces
           --tmp "${STM_PV_TEST_TMP}" --data "${STM_SHARED_DATA_DIR}")
 set_tests_properties(paraview_mpi_pieces PROPERTIES SKIP_RETURN_CODE 77)
 
-set_tests_properties(paraview_mpi_pieces paraview_vtk_reader_writer paraview_pvpython_reader
+# Issue 16: SaveData to a .pstm under mpiexec -n 2 and -n 3 pvbatch writes one part
+# per rank and the index: every point and cell once, one reference extent and one
+# range per array for every part, bounds honoured; an empty rank writes no part; a
+# part that cannot be written leaves no index and no part.
+add_test(NAME paraview_mpi_write_parts
+  COMMAND ${STM_PVPYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi_write_parts.py
+          --plugin "${STM_PV_PLUGIN}" --pvbatch ${STM_PVBATCH} --mpiexec ${STM_MPIEXEC}
+          --stm $<TARGET_FILE:stm> --tmp "${STM_PV_TEST_TMP}" --data "${STM_SHARED_DATA_DIR}")
+
+set_tests_properties(paraview_mpi_pieces paraview_mpi_write_parts paraview_vtk_reader_writer paraview_pvpython_reader
   paraview_pvbatch_render paraview_pvbatch_shading paraview_pvbatch_float64 paraview_pvbatch_fields
   paraview_pvd_roundtrip PROPERTIES TIMEOUT 300 LABELS paraview)
 # xvfb-run -a picks a free display by probing lock files: two started at once can pick
