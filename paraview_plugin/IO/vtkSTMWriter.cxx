@@ -199,9 +199,12 @@ struct vtkSTMWriter::Internals
   bool Complete = false; // FinishWrite left a complete file at Path
   double Box[6] = { 1e308, -1e308, 1e308, -1e308, 1e308, -1e308 }; // first pass
   double SharedExtent = 0; // the reference extent every rank agreed on
-  bool StoreIds = false;   // the pieces' GlobalIds, as stm_global_point_ids
-  uint32_t IdsIndex = 0;
-  std::vector<int64_t> Ids; // step 0's global point ids, checked at every later step
+  // The pieces' point and cell GlobalIds, stored as stm_global_point_ids and
+  // stm_global_cell_ids ([0] points, [1] cells) when every piece has them; step 0's
+  // values are checked at every later step.
+  bool StoreIds[2] = { false, false };
+  uint32_t IdsIndex[2] = { 0, 0 };
+  std::vector<int64_t> Ids[2];
 
   void Reset()
   {
@@ -212,7 +215,8 @@ struct vtkSTMWriter::Internals
     this->Cells = CellLayout();
     this->Arrays.clear();
     this->Found.clear();
-    this->Ids.clear();
+    this->Ids[0].clear();
+    this->Ids[1].clear();
   }
 };
 
@@ -261,6 +265,14 @@ std::string PartPath(const std::string& index, int rank)
 {
   const std::string dir = vtksys::SystemTools::GetFilenamePath(index);
   return (dir.empty() ? std::string() : dir + "/") + PartEntry(index, rank);
+}
+
+// The point (or cell) GlobalIds of a piece when they are one integer per point (cell).
+vtkDataArray* GlobalIdsOf(vtkPointSet* ds, bool cells)
+{
+  vtkDataArray* a = cells ? ds->GetCellData()->GetGlobalIds() : ds->GetPointData()->GetGlobalIds();
+  const vtkIdType n = cells ? ds->GetNumberOfCells() : ds->GetNumberOfPoints();
+  return a && a->GetNumberOfComponents() == 1 && a->GetNumberOfTuples() == n ? a : nullptr;
 }
 
 // FNV-1a of a string, exact in a double.
@@ -796,8 +808,8 @@ bool vtkSTMWriter::CollectArrays(vtkPointSet* input, double time, std::string& w
       vtkAbstractArray* a = attrs->GetAbstractArray(i);
       if (!a || IsStructure(a))
         continue;
-      if (in.Parts && !cell && a == attrs->GetGlobalIds())
-        continue; // stored as stm_global_point_ids (WriteStep)
+      if (in.Parts && a == attrs->GetGlobalIds())
+        continue; // stored as stm_global_point_ids / stm_global_cell_ids (WriteStep)
       const std::string name = a->GetName() ? a->GetName() : "";
       if (this->DropArrays || dropNames.count(name))
       {
@@ -981,10 +993,12 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
       in.Arrays.clear();
       for (const auto& f : found)
         in.Arrays.push_back(f.first);
-      vtkDataArray* gid = input->GetPointData()->GetGlobalIds();
-      in.StoreIds = in.Parts && gid && gid->GetNumberOfComponents() == 1 &&
-        gid->GetNumberOfTuples() == numPoints && gid->GetDataType() != VTK_FLOAT &&
-        gid->GetDataType() != VTK_DOUBLE;
+      for (int c = 0; c < 2; c++)
+      {
+        vtkDataArray* gid = GlobalIdsOf(input, c != 0);
+        in.StoreIds[c] = in.Parts && gid && gid->GetDataType() != VTK_FLOAT &&
+          gid->GetDataType() != VTK_DOUBLE;
+      }
     }
     if (in.Parts && numPoints > 0)
     {
@@ -1129,15 +1143,18 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
       }
       in.Arrays.push_back(a);
     }
-    if (st == STM_OK && in.StoreIds)
+    for (int c = 0; c < 2 && st == STM_OK; c++)
     {
-      // The pieces' global point ids (a partitioned write): the part's points in the
-      // whole dataset, stored exactly, once.
-      st = stm_encoder_add_array(in.Encoder, "stm_global_point_ids", STM_POINT_DATA,
-        STM_DTYPE_INT64, 1, STM_ARRAY_STATIC, &in.IdsIndex);
+      // The pieces' global ids (a partitioned write): the part's points and cells in
+      // the whole dataset, stored exactly, once.
+      if (!in.StoreIds[c])
+        continue;
+      st = stm_encoder_add_array(in.Encoder, c ? "stm_global_cell_ids" : "stm_global_point_ids",
+        c ? STM_CELL_DATA : STM_POINT_DATA, STM_DTYPE_INT64, 1, STM_ARRAY_STATIC, &in.IdsIndex[c]);
       if (st != STM_OK)
       {
-        vtkErrorMacro("Cannot write " << in.Path << ": cannot store the global point ids: "
+        vtkErrorMacro("Cannot write " << in.Path << ": cannot store the global "
+                                      << (c ? "cell" : "point") << " ids: "
                                       << stm_status_string(st) << " ("
                                       << stm_encoder_error_detail(in.Encoder) << ")");
         return fail();
@@ -1194,32 +1211,33 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
     }
   }
 
-  if (in.StoreIds)
+  for (int c = 0; c < 2; c++)
   {
     // The global ids are pushed once; a piece whose ids change would be misread.
-    vtkDataArray* gid = input->GetPointData()->GetGlobalIds();
-    const bool same = gid && gid->GetNumberOfComponents() == 1 &&
-      gid->GetNumberOfTuples() == numPoints;
-    std::vector<int64_t> ids(same ? static_cast<size_t>(numPoints) : 0);
+    if (!in.StoreIds[c])
+      continue;
+    vtkDataArray* gid = GlobalIdsOf(input, c != 0);
+    std::vector<int64_t> ids(gid ? static_cast<size_t>(gid->GetNumberOfTuples()) : 0);
     for (size_t i = 0; i < ids.size(); i++)
       ids[i] = static_cast<int64_t>(gid->GetTuple1(static_cast<vtkIdType>(i)));
+    const char* what = c ? "cell" : "point";
     if (in.Step == 0)
     {
-      in.Ids = ids;
-      const stm_status ist = stm_encoder_push_array(in.Encoder, in.IdsIndex, in.Ids.data(), 1);
+      in.Ids[c] = ids;
+      const stm_status ist = stm_encoder_push_array(in.Encoder, in.IdsIndex[c], in.Ids[c].data(), 1);
       if (ist != STM_OK)
       {
-        vtkErrorMacro("Cannot write the global point ids to " << in.Path << ": "
-                                                              << stm_status_string(ist) << " ("
-                                                              << stm_encoder_error_detail(in.Encoder)
-                                                              << ")");
+        vtkErrorMacro("Cannot write the global " << what << " ids to " << in.Path << ": "
+                                                 << stm_status_string(ist) << " ("
+                                                 << stm_encoder_error_detail(in.Encoder) << ")");
         return fail();
       }
     }
-    else if (!same || ids != in.Ids)
+    else if (!gid || ids != in.Ids[c])
     {
-      vtkErrorMacro("Cannot write " << in.Path << ": the piece's global point ids change at time step "
-                                    << in.Step << " (a part stores them once).");
+      vtkErrorMacro("Cannot write " << in.Path << ": the piece's global " << what
+                                    << " ids change at time step " << in.Step
+                                    << " (a part stores them once).");
       return fail();
     }
   }
@@ -1335,7 +1353,7 @@ int vtkSTMWriter::Write()
   in.Varies.clear();
   in.Parts = IsIndexName(this->FileName);
   in.Path = !this->FileName ? std::string() : in.Parts ? PartPath(this->FileName, RankOf()) : this->FileName;
-  in.NoPart = in.Complete = in.StoreIds = false;
+  in.NoPart = in.Complete = in.StoreIds[0] = in.StoreIds[1] = false;
   in.SharedExtent = 0;
   for (int k = 0; k < 6; k++)
     in.Box[k] = k % 2 ? -1e308 : 1e308;
@@ -1449,17 +1467,19 @@ bool vtkSTMWriter::ShareFirstPass(std::string& why)
     return false;
   }
   // Then per array and for the points: the ranges over every piece and step, whether
-  // the array changes anywhere, and whether every piece has global point ids.
+  // the array changes anywhere, and whether every piece has global point and cell ids:
+  // mins and maxs hold [point ids?, cell ids?, the box (3), the ranges (na)], maxs then
+  // whether each array varies (na).
   const size_t na = static_cast<size_t>(hi[1]);
-  std::vector<double> mins(4 + na, big), maxs(5 + 2 * na, -big);
+  std::vector<double> mins(5 + na, big), maxs(5 + 2 * na, -big);
   if (mine)
   {
-    mins[0] = in.StoreIds ? 1 : 0;
-    maxs[0] = in.StoreIds ? 1 : 0;
+    for (int c = 0; c < 2; c++)
+      mins[c] = maxs[c] = in.StoreIds[c] ? 1 : 0;
     for (int k = 0; k < 3; k++)
     {
-      mins[1 + k] = in.Box[2 * k];
-      maxs[1 + k] = in.Box[2 * k + 1];
+      mins[2 + k] = in.Box[2 * k];
+      maxs[2 + k] = in.Box[2 * k + 1];
     }
     for (size_t i = 0; i < na; i++)
     {
@@ -1467,15 +1487,12 @@ bool vtkSTMWriter::ShareFirstPass(std::string& why)
       const auto r = in.Ranges.find(key);
       if (r != in.Ranges.end())
       {
-        mins[4 + i] = r->second.first;
-        maxs[4 + i] = r->second.second;
+        mins[5 + i] = r->second.first;
+        maxs[5 + i] = r->second.second;
       }
-      maxs[4 + na + i] = in.Varies.count(key) ? 1 : 0;
+      maxs[5 + na + i] = in.Varies.count(key) ? 1 : 0;
     }
-    maxs[4 + 2 * na] = 1; // ranks with a piece
   }
-  else
-    maxs[4 + 2 * na] = 0;
   std::vector<double> pieces(1, mine ? 1.0 : 0.0);
   ReduceAll(mins, vtkCommunicator::MIN_OP);
   ReduceAll(maxs, vtkCommunicator::MAX_OP);
@@ -1483,24 +1500,29 @@ bool vtkSTMWriter::ShareFirstPass(std::string& why)
   double d2 = 0;
   for (int k = 0; k < 3; k++)
   {
-    const double e = maxs[1 + k] - mins[1 + k];
+    const double e = maxs[2 + k] - mins[2 + k];
     if (e > 0)
       d2 += e * e;
   }
   in.SharedExtent = std::isfinite(d2) ? std::sqrt(d2) : 0;
-  in.StoreIds = mins[0] == 1;
-  if (!in.StoreIds && pieces[0] > 1 && RankOf() == 0)
+  in.StoreIds[0] = mins[0] == 1;
+  in.StoreIds[1] = mins[1] == 1;
+  if (!in.StoreIds[0] && pieces[0] > 1 && RankOf() == 0)
     vtkWarningMacro("Writing " << this->FileName << " in " << pieces[0] << " parts without global "
                                << "point ids ("
                                << (maxs[0] == 1 ? "some pieces have none" : "the pieces have none")
                                << "): the points on the boundaries between parts read back "
                                   "duplicated.");
+  if (!in.StoreIds[1] && maxs[1] == 1 && RankOf() == 0)
+    vtkWarningMacro("Writing " << this->FileName << " without the global cell ids that some "
+                               << "pieces have and some not: the parts keep their cells in "
+                                  "their pieces' order.");
   for (size_t i = 0; mine && i < na; i++)
   {
     const auto key = std::make_pair(in.Arrays[i].Cell, in.Arrays[i].Name);
-    if (mins[4 + i] <= maxs[4 + i])
-      in.Ranges[key] = std::make_pair(mins[4 + i], maxs[4 + i]);
-    if (maxs[4 + na + i] > 0)
+    if (mins[5 + i] <= maxs[5 + i])
+      in.Ranges[key] = std::make_pair(mins[5 + i], maxs[5 + i]);
+    if (maxs[5 + na + i] > 0)
       in.Varies.insert(key);
   }
   return true;
@@ -1659,12 +1681,15 @@ int vtkSTMWriter::FinishWrite(size_t numSteps)
       in.ReportText += rec.Line();
       in.Report.push_back(rec);
     }
-    Internals::Stored ids{ 0, "stm_global_point_ids", stm_array_stats{},
-      "(int64, 1 component, static)" };
-    if (in.StoreIds && stm_encoder_array_stats(in.Encoder, in.IdsIndex, &ids.Stats) == STM_OK)
+    for (int c = 0; c < 2; c++)
     {
-      in.ReportText += ids.Line();
-      in.Report.push_back(ids);
+      Internals::Stored ids{ c, c ? "stm_global_cell_ids" : "stm_global_point_ids",
+        stm_array_stats{}, "(int64, 1 component, static)" };
+      if (in.StoreIds[c] && stm_encoder_array_stats(in.Encoder, in.IdsIndex[c], &ids.Stats) == STM_OK)
+      {
+        in.ReportText += ids.Line();
+        in.Report.push_back(ids);
+      }
     }
   }
   if (st == STM_WARNING_TARGET_MISSED)

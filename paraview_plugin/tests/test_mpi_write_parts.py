@@ -6,8 +6,9 @@ the plugin's reader on each part file and the stm tool:
 
 - the index: `pstm 1`, one `part` record per rank with a piece, its counts equal to
   the part's header, every part file present;
-- the parts carry `stm_global_point_ids`: together they hold every point and every
-  cell of the serial read exactly once (cells compared through the ids);
+- the parts carry `stm_global_point_ids` and `stm_global_cell_ids`: together they
+  hold every point and every cell of the serial read exactly once (cells compared
+  through the point ids), and each cell's global id names its cell;
 - one error reference: every part records the same reference extent, the diagonal of
   the bounding box of the whole dataset over all its frames, and every point of every
   part at several times is within MaxErrorRel of it of the serial read;
@@ -186,6 +187,12 @@ def check_parts(a, name, src, index, ranks, bound_rel, float_arrays=()):
             if t == picks[0]:
                 seen_pts[ids] += 1
                 seen_cells += [tuple(sorted(ids[list(c)])) for c in p["cells"]]
+                cids = p["cell"].get("stm_global_cell_ids")
+                check(cids is not None and len(cids) == len(p["cells"]) and
+                      all(tuple(sorted(ids[list(c)])) == tuple(sorted(ser0["cells"][g]))
+                          for c, g in zip(p["cells"], cids.astype(np.int64))),
+                      "%s: part %s has stm_global_cell_ids, each naming its cell of the serial "
+                      "read" % (name, rel))
                 for k in float_arrays:
                     bound = p["fd"].get("STM_point_%s_bound" % k, -1)
                     rng = max(float(np.max(frames[u]["point"][k])) for u in times) - \
