@@ -440,6 +440,104 @@ TEST_CASE("the reconstruction is the stated sum, bit for bit, at every group siz
     }
 }
 
+TEST_CASE("int8 and int16 coefficient columns reconstruct the bits of their floats",
+          "[traj][reconstruct]")
+{
+    // traj.h: a column held as integers q is (float)q * step where it is read, the
+    // float the decoder would otherwise store.  Every block size and tail (16, 8,
+    // scalar), columns of all three widths mixed, extreme integers of each width.
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(-1.f, 1.f);
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    const float step = 0.0123f;
+    for (uint32_t nv : {1u, 7u, 8u, 9u, 16u, 17u, 25u, 33u, 1031u}) {
+        for (uint32_t k : {1u, 3u, 7u}) {
+            const uint32_t tau = 2;
+            std::vector<uint8_t> width(k);
+            for (uint32_t j = 0; j < k; j++)
+                width[j] = uint8_t(j % 3 == 0 ? 1 : j % 3 == 1 ? 2 : 4);
+            stm__traj_group f, c;
+            REQUIRE(stm__traj_group_alloc(&mem, &f, nv, tau, k) == STM_OK);
+            REQUIRE(stm__traj_group_alloc_cols(&mem, &c, nv, tau, k, width.data(), step) == STM_OK);
+            for (uint32_t i = 0; i < 3 * tau; i++)
+                f.mean[i] = c.mean[i] = u(rng) * 100.f;
+            for (uint32_t i = 0; i < 3 * tau * k; i++)
+                f.basis[i] = c.basis[i] = u(rng);
+            for (uint32_t j = 0; j < k; j++) {
+                const int32_t lim = width[j] == 1 ? 127 : width[j] == 2 ? 32767 : 5000000;
+                unsigned char *col = c.col_data + c.col_offset[j];
+                for (uint32_t v = 0; v < nv; v++) {
+                    int32_t q = v % 4 == 0   ? lim
+                                : v % 4 == 1 ? -lim - (width[j] < 4)
+                                             : int32_t(u(rng) * float(lim));
+                    const float val = float(q) * step;
+                    f.coeff[(size_t)j * nv + v] = val;
+                    if (width[j] == 1) {
+                        const int8_t b = int8_t(q);
+                        memcpy(col + v, &b, 1);
+                    } else if (width[j] == 2) {
+                        const int16_t b = int16_t(q);
+                        memcpy(col + 2 * (size_t)v, &b, 2);
+                    } else {
+                        memcpy(col + 4 * (size_t)v, &val, 4);
+                    }
+                }
+            }
+            std::vector<float> a(3 * (size_t)nv), b(3 * (size_t)nv);
+            for (uint32_t t = 0; t < tau; t++) {
+                stm__traj_reconstruct(&f, t, nullptr, a.data());
+                stm__traj_reconstruct(&c, t, nullptr, b.data());
+                REQUIRE(memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0);
+                // A range starting mid-block, as a thread's slice does.
+                std::fill(b.begin(), b.end(), 0.f);
+                stm__traj_reconstruct_range(&c, t, nv / 3, nv, nullptr, b.data());
+                REQUIRE(memcmp(a.data() + 3 * (size_t)(nv / 3), b.data() + 3 * (size_t)(nv / 3),
+                               3 * (size_t)(nv - nv / 3) * sizeof(float)) == 0);
+            }
+            stm__traj_group_free(&mem, &f);
+            stm__traj_group_free(&mem, &c);
+        }
+    }
+}
+
+TEST_CASE("the decoder keeps each coefficient column in the narrowest form", "[traj][reconstruct]")
+{
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    stm__traj_codes codes;
+    const uint32_t nv = 5, tau = 2, k = 3;
+    REQUIRE(stm__traj_codes_alloc(&mem, &codes, nv, tau, k) == STM_OK);
+    codes.step = 0.5f;
+    codes.mean_step = 1.f;
+    for (uint32_t j = 0; j < k; j++)
+        codes.basis_step[j] = 1.f;
+    for (uint32_t i = 0; i < 3 * tau; i++)
+        codes.mean_q[i] = 0;
+    for (uint32_t i = 0; i < 3 * tau * k; i++)
+        codes.basis_q[i] = 1;
+    const int32_t cols[3][5] = {{-128, 127, 0, 1, -1}, {-129, 5, 0, 0, 0}, {40000, 0, 0, 0, -2}};
+    for (uint32_t j = 0; j < k; j++)
+        for (uint32_t v = 0; v < nv; v++)
+            codes.coeff_q[j * nv + v] = cols[j][v];
+    stm__traj_group g;
+    REQUIRE(stm__traj_codes_dequantize(&mem, &codes, &g) == STM_OK);
+    REQUIRE(g.col_width != nullptr);
+    CHECK(g.col_width[0] == 1);
+    CHECK(g.col_width[1] == 2);
+    CHECK(g.col_width[2] == 4);
+    std::vector<float> xyz(3 * nv);
+    stm__traj_reconstruct(&g, 0, nullptr, xyz.data());
+    for (uint32_t v = 0; v < nv; v++) {
+        float sum = 0.f;
+        for (uint32_t j = 0; j < k; j++)
+            sum = sum + float(cols[j][v]) * 0.5f * 1.f;
+        CHECK(xyz[3 * v] == sum);
+    }
+    stm__traj_group_free(&mem, &g);
+    stm__traj_codes_free(&mem, &codes);
+}
+
 TEST_CASE("threads and batch sizes do not change a codec 3 file", "[traj]")
 {
     const Animation a = stmtest::load_dataset("samba", 40);

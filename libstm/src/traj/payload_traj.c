@@ -48,7 +48,25 @@ stm_status stm__traj_codes_dequantize(const stm__mem *mem, const stm__traj_codes
 {
     size_t i, n3 = 3 * (size_t)c->tau;
     uint32_t j;
-    stm_status st = stm__traj_group_alloc(mem, out, c->nv, c->tau, c->k);
+    stm_status st;
+    /* Each coefficient column in the narrowest form that holds its integers
+     * (traj.h): int8, int16, or the dequantized floats. */
+    uint8_t *width = (uint8_t *)stm__alloc_array(mem, (size_t)c->k + 1, 1);
+    if (!width)
+        return STM_ERROR_OUT_OF_MEMORY;
+    for (j = 0; j < c->k; j++) {
+        const int32_t *q = c->coeff_q + (size_t)j * c->nv;
+        int32_t lo = 0, hi = 0;
+        for (i = 0; i < c->nv; i++) {
+            lo = q[i] < lo ? q[i] : lo;
+            hi = q[i] > hi ? q[i] : hi;
+        }
+        width[j] = (uint8_t)(lo >= INT8_MIN && hi <= INT8_MAX     ? 1
+                             : lo >= INT16_MIN && hi <= INT16_MAX ? 2
+                                                                  : 4);
+    }
+    st = stm__traj_group_alloc_cols(mem, out, c->nv, c->tau, c->k, width, c->step);
+    stm__free(mem, width);
     if (st != STM_OK)
         return st;
     for (i = 0; i < n3; i++)
@@ -56,8 +74,23 @@ stm_status stm__traj_codes_dequantize(const stm__mem *mem, const stm__traj_codes
     for (j = 0; j < c->k; j++)
         for (i = 0; i < n3; i++)
             out->basis[i * c->k + j] = (float)c->basis_q[j * n3 + i] * c->basis_step[j];
-    for (i = 0; i < (size_t)c->k * c->nv; i++)
-        out->coeff[i] = (float)c->coeff_q[i] * c->step;
+    for (j = 0; j < c->k; j++) {
+        const int32_t *q = c->coeff_q + (size_t)j * c->nv;
+        unsigned char *col = out->col_data + out->col_offset[j];
+        if (out->col_width[j] == 1) {
+            int8_t *d = (int8_t *)col;
+            for (i = 0; i < c->nv; i++)
+                d[i] = (int8_t)q[i];
+        } else if (out->col_width[j] == 2) {
+            int16_t *d = (int16_t *)(void *)col;
+            for (i = 0; i < c->nv; i++)
+                d[i] = (int16_t)q[i];
+        } else {
+            float *d = (float *)(void *)col;
+            for (i = 0; i < c->nv; i++)
+                d[i] = (float)q[i] * c->step;
+        }
+    }
     return STM_OK;
 }
 

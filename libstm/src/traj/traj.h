@@ -32,19 +32,37 @@
 
 /* The decoded form of one group.  Position of group vertex v (in increasing id
  * order), segment frame t, axis a:
- *     mean[3t + a] + sum_j coeff[j * V_g + v] * basis[(3t + a) * k + j]
- * summed in increasing j, in float32. */
+ *     mean[3t + a] + sum_j c_j[v] * basis[(3t + a) * k + j]
+ * summed in increasing j, in float32, where column j of the coefficients, c_j, is
+ * held in one of two ways:
+ *   - col_width NULL: the floats coeff[j * V_g + v] (stm__traj_group_alloc);
+ *   - col_width[j] 1 or 2: the int8 or int16 integers q at col_data + col_offset[j],
+ *     c_j[v] = (float)q[v] * col_step, computed where it is used (the float product
+ *     of an exact conversion: the same float as dequantized ahead); col_width[j] 4:
+ *     floats there.  stm__traj_codes_dequantize gives each column the narrowest
+ *     form that holds its integers, so that a frame reads 1 or 2 bytes per
+ *     coefficient instead of 4: a large mesh's frame is bound by that traffic
+ *     (issue 18). */
 typedef struct stm__traj_group {
     uint32_t num_vertices; /* V_g */
     uint32_t tau;
     uint32_t k;
     float *mean;           /* 3 tau */
     float *basis;          /* 3 tau * k */
-    float *coeff;          /* k * V_g */
+    float *coeff;          /* k * V_g, or NULL with col_width */
+    unsigned char *col_data;
+    uint8_t *col_width;    /* k, or NULL */
+    size_t *col_offset;    /* k: byte offsets into col_data */
+    float col_step;
 } stm__traj_group;
 
+/* Float columns (coeff). */
 stm_status stm__traj_group_alloc(const stm__mem *mem, stm__traj_group *g, uint32_t nv,
                                  uint32_t tau, uint32_t k);
+/* Columns of the widths width[0..k-1] (1, 2 or 4 bytes per value), with col_step. */
+stm_status stm__traj_group_alloc_cols(const stm__mem *mem, stm__traj_group *g, uint32_t nv,
+                                      uint32_t tau, uint32_t k, const uint8_t *width,
+                                      float step);
 void stm__traj_group_free(const stm__mem *mem, stm__traj_group *g);
 
 /* Writes frame t of the group: vertex v's xyz to frame + 3 * verts[v], or, with
