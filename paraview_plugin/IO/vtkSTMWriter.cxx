@@ -334,6 +334,7 @@ vtkSTMWriter::~vtkSTMWriter()
   this->SetFileName(nullptr);
   this->SetDropArrayNames(nullptr);
   this->SetArrayBounds(nullptr);
+  this->SetArrayRmsTargets(nullptr);
 }
 
 int vtkSTMWriter::FillInputPortInformation(int, vtkInformation* info)
@@ -451,9 +452,10 @@ static std::set<std::string> SplitNames(const char* list)
   return out;
 }
 
-// ArrayBounds "NAME=REL,NAME=REL" as {name: rel}; false with a reason for a malformed
-// entry or a REL outside [0, 1].
-static bool ParseBounds(const char* list, std::map<std::string, double>& out, std::string& why)
+// ArrayBounds (or ArrayRmsTargets, `property`) "NAME=REL,NAME=REL" as {name: rel};
+// false with a reason for a malformed entry or a REL outside [0, 1].
+static bool ParseBounds(const char* list, std::map<std::string, double>& out, std::string& why,
+  const char* property = "ArrayBounds")
 {
   out.clear();
   for (const std::string& item : SplitNames(list))
@@ -467,7 +469,8 @@ static bool ParseBounds(const char* list, std::map<std::string, double>& out, st
     if (name.empty() || nb == std::string::npos || value.empty() || !end || *end != 0 ||
       !(rel >= 0 && rel <= 1))
     {
-      why = "ArrayBounds entry \"" + item + "\" is not NAME=REL with REL in [0, 1] (0: exact)";
+      why = std::string(property) + " entry \"" + item + "\" is not NAME=REL with REL in [0, 1] (0: " +
+        (std::strcmp(property, "ArrayBounds") == 0 ? "exact" : "none") + ")";
       return false;
     }
     out[name.substr(0, nb + 1)] = rel;
@@ -857,24 +860,30 @@ bool vtkSTMWriter::CollectArrays(vtkPointSet* input, double time, std::string& w
       if (!matched.count(n))
         problems.push_back("DropArrayNames names " + n +
           ", which time step 0 has neither as a point nor as a cell array");
-    std::map<std::string, double> bounds;
-    std::string bad;
-    if (!ParseBounds(this->ArrayBounds, bounds, bad))
-      problems.push_back(bad);
-    for (const auto& b : bounds)
+    const char* props[2] = { "ArrayBounds", "ArrayRmsTargets" };
+    const char* lists[2] = { this->ArrayBounds, this->ArrayRmsTargets };
+    for (int p = 0; p < 2; p++)
     {
-      bool isFloat = false, stored = false;
-      for (const auto& f : in.Found)
-        if (f.first.Name == b.first)
-        {
-          stored = true;
-          isFloat = isFloat || f.first.DType == STM_DTYPE_FLOAT32 || f.first.DType == STM_DTYPE_FLOAT64;
-        }
-      if (!stored)
-        problems.push_back("ArrayBounds names " + b.first + ", which is not an array stored");
-      else if (!isFloat)
-        problems.push_back("ArrayBounds names " + b.first +
-          ", an integer array (integer arrays are stored exactly)");
+      std::map<std::string, double> bounds;
+      std::string bad;
+      if (!ParseBounds(lists[p], bounds, bad, props[p]))
+        problems.push_back(bad);
+      for (const auto& b : bounds)
+      {
+        bool isFloat = false, stored = false;
+        for (const auto& f : in.Found)
+          if (f.first.Name == b.first)
+          {
+            stored = true;
+            isFloat = isFloat || f.first.DType == STM_DTYPE_FLOAT32 || f.first.DType == STM_DTYPE_FLOAT64;
+          }
+        if (!stored)
+          problems.push_back(std::string(props[p]) + " names " + b.first +
+            ", which is not an array stored");
+        else if (!isFloat)
+          problems.push_back(std::string(props[p]) + " names " + b.first +
+            ", an integer array (integer arrays are stored exactly)");
+      }
     }
   }
   else
@@ -1106,10 +1115,11 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
         numCells ? in.Cells.Types.data() : nullptr, numCells ? in.Cells.Offsets.data() : nullptr,
         numCells ? in.Cells.Connectivity.data() : nullptr);
     }
-    std::map<std::string, double> bounds;
+    std::map<std::string, double> bounds, rmsTargets;
     {
       std::string ignored; // checked by CollectArrays
       ParseBounds(this->ArrayBounds, bounds, ignored);
+      ParseBounds(this->ArrayRmsTargets, rmsTargets, ignored, "ArrayRmsTargets");
     }
     for (size_t i = 0; st == STM_OK && i < found.size(); i++)
     {
@@ -1129,10 +1139,12 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
         reference = range->second.second - range->second.first;
       if (st == STM_OK && isFloat && rel > 0)
         st = stm_encoder_set_array_bound(in.Encoder, a.Index, 0, rel, reference);
-      // An RMS target, unless ArrayBounds asks for this array exactly (NAME=0).
-      if (st == STM_OK && isFloat && this->ArrayRmsRel > 0 &&
-        !(own != bounds.end() && own->second == 0))
-        st = stm_encoder_set_array_target_rms(in.Encoder, a.Index, 0, this->ArrayRmsRel, reference);
+      // An RMS target (ArrayRmsTargets' own, else ArrayRmsRel), unless ArrayBounds asks
+      // for this array exactly (NAME=0).
+      const auto ownRms = rmsTargets.find(a.Name);
+      const double rms = ownRms != rmsTargets.end() ? ownRms->second : this->ArrayRmsRel;
+      if (st == STM_OK && isFloat && rms > 0 && !(own != bounds.end() && own->second == 0))
+        st = stm_encoder_set_array_target_rms(in.Encoder, a.Index, 0, rms, reference);
       if (st != STM_OK)
       {
         vtkErrorMacro("Cannot write " << in.Path << ": cannot store "
@@ -1361,7 +1373,7 @@ int vtkSTMWriter::Write()
   // reference extent and arrays from it.
   const bool rangePass = in.Parts || this->DetectStaticArrays || (this->ArrayRangeOfAllSteps &&
     (this->ArrayErrorRel > 0 || this->ArrayRmsRel > 0 ||
-      (this->ArrayBounds && *this->ArrayBounds)));
+      (this->ArrayBounds && *this->ArrayBounds) || (this->ArrayRmsTargets && *this->ArrayRmsTargets)));
   for (int pass = rangePass ? 0 : 1; pass < 2 && this->GetErrorCode() == vtkErrorCode::NoError; pass++)
   {
   if (pass == 1 && in.Parts)
@@ -1797,6 +1809,8 @@ void vtkSTMWriter::PrintSelf(ostream& os, vtkIndent indent)
   os << indent << "ArrayErrorRel: " << this->ArrayErrorRel << "\n";
   os << indent << "ArrayRmsRel: " << this->ArrayRmsRel << "\n";
   os << indent << "ArrayBounds: " << (this->ArrayBounds ? this->ArrayBounds : "") << "\n";
+  os << indent << "ArrayRmsTargets: " << (this->ArrayRmsTargets ? this->ArrayRmsTargets : "")
+     << "\n";
   os << indent << "ArrayRangeOfAllSteps: " << this->ArrayRangeOfAllSteps << "\n";
   os << indent << "DetectStaticArrays: " << this->DetectStaticArrays << "\n";
   os << indent << "FramesWritten: " << this->FramesWritten << "\n";

@@ -273,6 +273,14 @@ public:
   ///@}
 
   ///@{
+  /// Per-array RMS targets overriding ArrayRmsRel, "NAME=REL,NAME=REL" (REL in [0, 1];
+  /// 0 = no target for that array), as pvd2stm's --array-rms; naming an array that is
+  /// not stored, or an integer array, fails the write.  Empty (default): none.
+  vtkSetStringMacro(ArrayRmsTargets);
+  vtkGetStringMacro(ArrayRmsTargets);
+  ///@}
+
+  ///@{
   /// Off (default): ArrayErrorRel, ArrayBounds and ArrayRmsRel are relative to each array's range
   /// in the first time step.  On: the writer first reads every time step once to
   /// measure each float array's range over the whole series (finite values, every
@@ -378,6 +386,7 @@ protected:
   double ArrayErrorRel = 0;
   double ArrayRmsRel = 0;
   char* ArrayBounds = nullptr;
+  char* ArrayRmsTargets = nullptr;
   vtkTypeBool ArrayRangeOfAllSteps = 0;
   vtkTypeBool DetectStaticArrays = 0;
   vtkIdType FramesWritten = 0;

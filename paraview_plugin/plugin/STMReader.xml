@@ -272,6 +272,13 @@
         "NAME=REL,NAME=REL" (REL in [0, 1], 0 = exact; pvd2stm's --array-bound).  Naming
         an array that is not stored, or an integer array, fails the write.</Documentation>
       </StringVectorProperty>
+      <StringVectorProperty name="ArrayRmsTargets" command="SetArrayRmsTargets"
+                            number_of_elements="1" default_values="">
+        <Documentation>Per-array RMS targets that override ArrayRmsRel,
+        "NAME=REL,NAME=REL" (REL in [0, 1], 0 = no target for that array; pvd2stm's
+        --array-rms).  Naming an array that is not stored, or an integer array, fails
+        the write.</Documentation>
+      </StringVectorProperty>
       <IntVectorProperty name="ArrayRangeOfAllSteps" command="SetArrayRangeOfAllSteps"
                          number_of_elements="1" default_values="0" panel_visibility="advanced">
         <BooleanDomain name="bool"/>

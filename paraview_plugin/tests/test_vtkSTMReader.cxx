@@ -2115,3 +2115,58 @@ TEST_CASE("writer's ArrayRmsRel: every float array's RMS error within it over th
   CHECK(fd->GetArray("STM_point_temperature_bound")->GetTuple1(0) > 0);
   CHECK(fd->GetArray("STM_cell_stress_bound")->GetTuple1(0) == 0);
 }
+
+TEST_CASE("writer's ArrayRmsTargets override ArrayRmsRel per array; a bad entry fails")
+{
+  vtkNew<FieldSheet> source;
+  vtkNew<vtkSTMWriter> writer;
+  Messages m(writer);
+  const std::string out = TempPath("fields_rms_own.stm");
+  writer->SetInputConnection(source->GetOutputPort());
+  writer->SetFileName(out.c_str());
+  SECTION("one array's own target, the others' none")
+  {
+    std::remove(out.c_str());
+    writer->SetArrayRmsTargets("temperature=1e-2");
+    INFO(m.last);
+    REQUIRE(writer->Write() == 1);
+    source->UpdateTimeStep(0);
+    const double tRange = RangeOf(source->GetOutput()->GetPointData()->GetArray("temperature"));
+    vtkNew<vtkSTMReader> reader;
+    reader->SetFileName(out.c_str());
+    double sse = 0, n = 0;
+    long long others = 0;
+    for (int step = 0; step < source->NumSteps; step++)
+    {
+      source->UpdateTimeStep(step);
+      vtkDataSet* want = source->GetOutput();
+      vtkUnstructuredGrid* got = UpdateAt(reader, step);
+      vtkDataArray* w = want->GetPointData()->GetArray("temperature");
+      vtkDataArray* g = got->GetPointData()->GetArray("temperature");
+      REQUIRE(g);
+      for (vtkIdType i = 0; i < w->GetNumberOfTuples(); i++)
+        if (std::isfinite(w->GetTuple1(i)))
+        {
+          sse += (g->GetTuple1(i) - w->GetTuple1(i)) * (g->GetTuple1(i) - w->GetTuple1(i));
+          n += 1;
+        }
+      others += Differences(want->GetPointData()->GetArray("velocity"), got->GetPointData()->GetArray("velocity"), 0);
+      others += Differences(want->GetCellData()->GetArray("stress"), got->GetCellData()->GetArray("stress"), 0);
+    }
+    const double rms = std::sqrt(sse / n);
+    INFO("temperature RMS " << rms << " of range " << tRange);
+    CHECK(rms <= 1e-2 * tRange);
+    CHECK(rms >= 0.5e-2 * tRange); // its own target, not ArrayRmsRel's (none) nor exact
+    CHECK(others == 0);            // no target: exact
+  }
+  SECTION("naming an integer array, an array not stored, or a bad value fails")
+  {
+    for (const char* bad : { "node_id=1e-3", "nosuch=1e-3", "temperature=2", "temperature" })
+    {
+      writer->SetArrayRmsTargets(bad);
+      INFO(bad);
+      CHECK(writer->Write() == 0);
+      CHECK(m.last.find("ArrayRmsTargets") != std::string::npos);
+    }
+  }
+}
