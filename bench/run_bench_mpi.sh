@@ -6,7 +6,10 @@
 #  - a 1M-vertex, 200-step .stm (the scale run's waving sheet, bench/peers/scale.py
 #    --keep, KG 0.5 %: one vertex group per segment);
 #  - samba split twice 1-to-4 (bench/playback/subdivide.py: 159506 vertices, 175
-#    frames) at the visual default: 16 groups, so a rank's piece decodes a few.
+#    frames) at the visual default: 16 groups, so a rank's piece decodes a few;
+#  - the same sheet as a partitioned dataset (.pstm, 4 parts), written from the .stm by
+#    the plugin's writer under mpiexec -n 4 pvbatch at KG 0.5 % (bench/mpi_write_parts.py;
+#    its time is reported): a rank opens only its parts.
 # Writes bench/results/mpi.json; docs/paraview.md quotes it.
 #   bash bench/run_bench_mpi.sh [BUILD_DIR] [DATA_DIR]
 set -euo pipefail
@@ -28,10 +31,16 @@ if [ ! -f "$samba" ]; then
 fi
 as_root=()
 [ "$(id -u)" != 0 ] || as_root=(--allow-run-as-root)
+parts="$build/mpi_bench_parts.pstm"
+if [ ! -f "$parts" ]; then
+  mpiexec "${as_root[@]}" --oversubscribe -n 4 pvbatch "$root/bench/mpi_write_parts.py" \
+      --plugin "$plugin" --file "$sheet" --out "$parts" --props "TargetKG=0.5" \
+      --report "$build/mpi_bench_parts_write.json"
+fi
 runs=()
-for file in "$sheet" "$samba"; do
+for file in "$sheet" "$samba" "$parts"; do
   for n in 1 2 4; do
-    out="$build/mpi_bench_$(basename "$file" .stm)_$n.json"
+    out="$build/mpi_bench_$(basename "${file%.*}")_$n.json"
     mpiexec "${as_root[@]}" --oversubscribe -n "$n" pvbatch --symmetric \
         "$root/bench/bench_mpi.py" --plugin "$plugin" --file "$file" --out "$out"
     runs+=("$out")
@@ -39,8 +48,15 @@ for file in "$sheet" "$samba"; do
 done
 python3 - "$root/bench/results/mpi.json" "${runs[@]}" <<'PY'
 import json, sys
+import os
 runs = [json.load(open(p)) for p in sys.argv[2:]]
-json.dump({"runs": runs}, open(sys.argv[1], "w"), indent=1)
+out = {"runs": runs}
+write = os.path.join(os.path.dirname(sys.argv[2]), "mpi_bench_parts_write.json")
+if os.path.exists(write):
+    out["parts_write"] = json.load(open(write))
+    print("parts written by %d ranks in %.1f s: %s" % (out["parts_write"]["ranks"],
+          out["parts_write"]["seconds"], out["parts_write"]["index"]))
+json.dump(out, open(sys.argv[1], "w"), indent=1)
 for r in runs:
     for x in r["per_rank"]:
         print("%s, %d ranks, rank %d: %d cells, %d points, update median %.3f s (max %.3f, "
