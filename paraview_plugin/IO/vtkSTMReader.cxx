@@ -3,6 +3,7 @@
 // UPDATE_TIME_STEP honoured in RequestData) and caches what does not change with time
 // as vtkOpenFOAMReader's CacheMesh does.
 #include "vtkSTMReader.h"
+#include "vtkSTMPartitions.h"
 
 #include "vtkAlgorithm.h"
 #include "vtkCellArray.h"
@@ -42,14 +43,19 @@
 #include <stm.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <cstring>
+#include <memory>
 #include <vector>
 
 vtkStandardNewMacro(vtkSTMReader);
 
 struct vtkSTMReader::Internals
 {
+  // A .pstm index: its parts, each read by its own vtkSTMReader (vtkSTMPartitions.h);
+  // everything below is then unused.
+  std::unique_ptr<vtkSTMPartitionedData> Parts;
   stm_decoder* Decoder = nullptr;
   bool Truncated = false;
   uint32_t NumVertices = 0;
@@ -106,6 +112,7 @@ struct vtkSTMReader::Internals
 
   void Close()
   {
+    this->Parts.reset();
     stm_decoder_free(this->Decoder);
     this->Decoder = nullptr;
     this->Truncated = false;
@@ -227,10 +234,30 @@ void vtkSTMReader::SetFileName(const char* name)
 }
 
 //------------------------------------------------------------------------------
+// A .pstm index is known by its extension (any case).
+static bool IsIndexName(const char* name)
+{
+  const size_t n = name ? std::strlen(name) : 0;
+  if (n < 5)
+    return false;
+  std::string ext(name + n - 5);
+  for (char& c : ext)
+    c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".pstm";
+}
+
 int vtkSTMReader::CanReadFile(const char* name)
 {
   if (!name)
     return 0;
+  // A .pstm file is ours whatever its first record: opening it says what is wrong.
+  if (IsIndexName(name))
+  {
+    FILE* f = std::fopen(name, "rb");
+    if (f)
+      std::fclose(f);
+    return f ? 1 : 0;
+  }
   FILE* f = std::fopen(name, "rb");
   if (!f)
     return 0;
@@ -250,7 +277,43 @@ vtkIdType vtkSTMReader::GetNumberOfFrames() const
 
 vtkIdType vtkSTMReader::GetNumberOfVertices() const
 {
+  if (this->Internal->Parts)
+    return static_cast<vtkIdType>(this->Internal->Parts->GetTotalPoints());
   return static_cast<vtkIdType>(this->Internal->NumVertices);
+}
+
+vtkIdType vtkSTMReader::GetNumberOfFileCells() const
+{
+  const Internals& in = *this->Internal;
+  if (in.Parts)
+  {
+    vtkIdType n = 0;
+    for (const stm_parts::PartRecord& r : in.Parts->GetIndex().Parts)
+      n += static_cast<vtkIdType>(r.Cells);
+    return n;
+  }
+  return in.Decoder ? static_cast<vtkIdType>(stm_decoder_num_cells(in.Decoder)) : 0;
+}
+
+int vtkSTMReader::GetIsPartitioned() const
+{
+  return this->Internal->Parts ? 1 : 0;
+}
+
+int vtkSTMReader::GetNumberOfParts() const
+{
+  return this->Internal->Parts ? static_cast<int>(this->Internal->Parts->GetIndex().Parts.size())
+                               : 0;
+}
+
+const std::vector<double>& vtkSTMReader::GetTimes() const
+{
+  return this->Internal->Times;
+}
+
+std::string vtkSTMReader::GetArraySignature() const
+{
+  return this->Internal->Decoder ? stm_parts::ArraySignature(this->Internal->Decoder) : "";
 }
 
 vtkIdType vtkSTMReader::GetNumberOfSegments() const
@@ -460,6 +523,12 @@ bool vtkSTMReader::Internals::MakeShare(int pieces, int piece, int ghosts, std::
 //------------------------------------------------------------------------------
 vtkIdType vtkSTMReader::GetDecodedGroups()
 {
+  if (this->Internal->Parts)
+  {
+    vtkIdType d, s;
+    this->Internal->Parts->GroupCounts(d, s);
+    return d;
+  }
   uint64_t decoded = 0;
   if (this->Internal->Decoder)
     stm_decoder_group_counts(this->Internal->Decoder, &decoded, nullptr);
@@ -468,6 +537,12 @@ vtkIdType vtkSTMReader::GetDecodedGroups()
 
 vtkIdType vtkSTMReader::GetSkippedGroups()
 {
+  if (this->Internal->Parts)
+  {
+    vtkIdType d, s;
+    this->Internal->Parts->GroupCounts(d, s);
+    return s;
+  }
   uint64_t skipped = 0;
   if (this->Internal->Decoder)
     stm_decoder_group_counts(this->Internal->Decoder, nullptr, &skipped);
@@ -495,7 +570,29 @@ int vtkSTMReader::RequestInformation(
   vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
 {
   Internals& in = *this->Internal;
-  if (!in.Decoder)
+  if (!in.Decoder && !in.Parts && this->FileName && IsIndexName(this->FileName))
+  {
+    // A .pstm index: parsed, and part 0 probed for the times and arrays; the parts a
+    // request needs are opened by RequestData.
+    std::unique_ptr<vtkSTMPartitionedData> parts(new vtkSTMPartitionedData);
+    std::string why;
+    if (!parts->Open(this->FileName, why))
+    {
+      vtkErrorMacro("Cannot read the partitioned dataset " << this->FileName << ": " << why);
+      return 0;
+    }
+    in.Times = parts->GetTimes();
+    auto publish = [](vtkDataArraySelection* sel, const std::vector<std::string>& names) {
+      std::vector<const char*> p;
+      for (const std::string& n : names)
+        p.push_back(n.c_str());
+      sel->SetArrays(p.empty() ? nullptr : p.data(), static_cast<int>(p.size()));
+    };
+    publish(this->PointDataArraySelection, parts->GetPointArrayNames());
+    publish(this->CellDataArraySelection, parts->GetCellArrayNames());
+    in.Parts = std::move(parts);
+  }
+  if (!in.Decoder && !in.Parts)
   {
     if (!this->FileName || !*this->FileName)
     {
@@ -706,6 +803,8 @@ int vtkSTMReader::RequestData(
   Internals& in = *this->Internal;
   vtkInformation* outInfo = outputVector->GetInformationObject(0);
   vtkUnstructuredGrid* output = vtkUnstructuredGrid::GetData(outInfo);
+  if (in.Parts)
+    return this->RequestPartitioned(outInfo, output);
   if (!in.Decoder || in.Times.empty())
   {
     vtkErrorMacro("No .stm file is open.");
@@ -745,8 +844,11 @@ int vtkSTMReader::RequestData(
   // The decoder decodes only the vertex groups of the share's points (its own and its
   // ghosts'): the time and memory of a time step fall as ranks are added (issue 16).
   // Told once per share; a serial read after a piece read gets every vertex again.
+  // An empty share (more pieces than cells) decodes nothing at all: a subset of 0 ids
+  // would mean every vertex to stm_decoder_set_vertex_subset.
+  const bool nothing = split && in.Piece.Points.empty();
   const int subset = split ? in.ShareGeneration : -1;
-  if (subset != in.SubsetGeneration)
+  if (!nothing && subset != in.SubsetGeneration)
   {
     std::vector<uint32_t> ids(in.Piece.Points.begin(), in.Piece.Points.end());
     stm_status sst = stm_decoder_set_vertex_subset(
@@ -768,7 +870,16 @@ int vtkSTMReader::RequestData(
   // their consumers.
   vtkSmartPointer<vtkDataArray> xyz;
   stm_status st;
-  if (in.Precision == 64)
+  if (nothing)
+  {
+    if (in.Precision == 64)
+      xyz = vtkSmartPointer<vtkDoubleArray>::New();
+    else
+      xyz = vtkSmartPointer<vtkFloatArray>::New();
+    xyz->SetNumberOfComponents(3);
+    st = STM_OK;
+  }
+  else if (in.Precision == 64)
   {
     vtkSmartPointer<vtkDoubleArray> d = vtkSmartPointer<vtkDoubleArray>::New();
     d->SetNumberOfComponents(3);
@@ -791,7 +902,7 @@ int vtkSTMReader::RequestData(
                                          << stm_decoder_error_detail(in.Decoder) << ")");
     return 0;
   }
-  if (split)
+  if (split && !nothing)
   {
     // The share's points, gathered from the decoded frame.
     const Internals::Share& sh = in.Piece;
@@ -930,9 +1041,10 @@ int vtkSTMReader::RequestData(
       }
       full->SetName(a.Name.c_str());
       full->SetNumberOfComponents(static_cast<int>(a.Components));
-      full->SetNumberOfTuples(static_cast<vtkIdType>(a.Tuples));
-      st = stm_decoder_read_array(in.Decoder, a.Index, a.Static ? 0 : static_cast<uint64_t>(frame),
-        1, full->GetVoidPointer(0));
+      full->SetNumberOfTuples(nothing ? 0 : static_cast<vtkIdType>(a.Tuples));
+      st = nothing ? STM_OK
+                   : stm_decoder_read_array(in.Decoder, a.Index,
+                       a.Static ? 0 : static_cast<uint64_t>(frame), 1, full->GetVoidPointer(0));
       if (st != STM_OK)
       {
         vtkErrorMacro("Cannot decode " << what << " array " << a.Name << " at frame " << frame
@@ -941,7 +1053,7 @@ int vtkSTMReader::RequestData(
                                        << stm_decoder_error_detail(in.Decoder) << ")");
         return 0;
       }
-      if (a.Static)
+      if (a.Static && !nothing)
         a.Full = full;
     }
     vtkSmartPointer<vtkDataArray> mine = full;
@@ -1001,6 +1113,47 @@ int vtkSTMReader::RequestData(
   if (in.SegmentStats.recorded)
     AddStatsFields(fd, "STM_segment_", in.SegmentStats);
 
+  output->GetInformation()->Set(vtkDataObject::DATA_TIME_STEP(), in.Times[frame]);
+  this->CurrentFrame = frame;
+  return 1;
+}
+
+//------------------------------------------------------------------------------
+int vtkSTMReader::RequestPartitioned(vtkInformation* outInfo, vtkUnstructuredGrid* output)
+{
+  Internals& in = *this->Internal;
+  vtkIdType frame = 0;
+  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_TIME_STEP()))
+    frame = in.NearestFrame(outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_TIME_STEP()));
+  int pieces = 1, piece = 0, ghosts = 0;
+  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_PIECES()))
+    pieces = outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_PIECES());
+  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER()))
+    piece = outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER());
+  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_GHOST_LEVELS()))
+    ghosts = outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_GHOST_LEVELS());
+  if (pieces < 1 || piece < 0 || piece >= pieces || ghosts < 0)
+  {
+    vtkErrorMacro("Invalid piece request: piece " << piece << " of " << pieces << ", "
+                                                 << ghosts << " ghost levels.");
+    return 0;
+  }
+  std::string why;
+  std::vector<std::string> warnings;
+  vtkNew<vtkUnstructuredGrid> piecegrid;
+  const bool ok = in.Parts->Read(in.Times[frame], pieces, piece, ghosts,
+    this->PointDataArraySelection, this->CellDataArraySelection, this->DecoderThreads, piecegrid,
+    why, warnings);
+  for (const std::string& w : warnings)
+    vtkWarningMacro(<< this->FileName << ": " << w);
+  if (!ok)
+  {
+    // Nothing of a failed request reaches the output.
+    vtkErrorMacro("Cannot read the partitioned dataset " << this->FileName << ": " << why);
+    output->Initialize();
+    return 0;
+  }
+  output->ShallowCopy(piecegrid);
   output->GetInformation()->Set(vtkDataObject::DATA_TIME_STEP(), in.Times[frame]);
   this->CurrentFrame = frame;
   return 1;

@@ -65,8 +65,10 @@
 #include "vtkUnstructuredGridAlgorithm.h"
 
 #include <string>
+#include <vector>
 
 class vtkDataArraySelection;
+class vtkUnstructuredGrid;
 
 class VTKIOSTM_EXPORT vtkSTMReader : public vtkUnstructuredGridAlgorithm
 {
@@ -76,13 +78,16 @@ public:
   void PrintSelf(ostream& os, vtkIndent indent) override;
 
   ///@{
-  /// The .stm file to read.
+  /// The .stm file to read, or a .pstm index of a partitioned dataset (docs/format.md,
+  /// "Partitioned datasets"): its parts are read as one dataset, each rank of a
+  /// parallel run opening only the parts it is given (docs/paraview.md).
   void SetFileName(const char* name);
   vtkGetStringMacro(FileName);
   ///@}
 
-  /// 1 if the file starts with the .stm magic bytes, else 0 (ParaView's reader
-  /// factory calls it after matching the extension).
+  /// 1 if the file starts with the .stm magic bytes, or is a .pstm index (its first
+  /// record "pstm <version>"), else 0 (ParaView's reader factory calls it after
+  /// matching the extension).
   int CanReadFile(const char* name);
 
   ///@{
@@ -93,7 +98,22 @@ public:
   bool GetIsTruncated() const;
   /// 64 if the file records float64 input (double output points), else 32.
   int GetInputPrecision() const;
+  /// The cells the file's header records (0 for a point cloud, which reads as one
+  /// VTK_VERTEX per point); for a .pstm index, the sum over its parts.
+  vtkIdType GetNumberOfFileCells() const;
+  /// 1 when the file is a .pstm index of a partitioned dataset (after
+  /// UpdateInformation()), 0 for a single .stm file.
+  int GetIsPartitioned() const;
+  /// Parts of a .pstm index (0 for a single file).
+  int GetNumberOfParts() const;
   ///@}
+
+#ifndef __VTK_WRAP__
+  /// The frame times, and the arrays of the file as one line per array
+  /// ("association name dtype xcomponents"): the parts of a .pstm index must agree.
+  const std::vector<double>& GetTimes() const;
+  std::string GetArraySignature() const;
+#endif
 
   ///@{
   /// Point and cell array selection (the file's arrays, after UpdateInformation();
@@ -147,6 +167,9 @@ protected:
 private:
   vtkSTMReader(const vtkSTMReader&) = delete;
   void operator=(const vtkSTMReader&) = delete;
+
+  // RequestData of a .pstm index (vtkSTMPartitionedData does the work).
+  int RequestPartitioned(vtkInformation* outInfo, vtkUnstructuredGrid* output);
 
   struct Internals;
   Internals* Internal;

@@ -79,7 +79,7 @@
         Default 1.</Documentation>
       </IntVectorProperty>
       <Hints>
-        <ReaderFactory extensions="stm" file_description="libstm Animation Files"/>
+        <ReaderFactory extensions="stm pstm" file_description="libstm Animation Files"/>
       </Hints>
     </SourceProxy>
   </ProxyGroup>
