@@ -402,6 +402,18 @@ def encode(args):
     # reference extent and recorded in the file with max_error_rel.
     diag = diagonal(original)
     extent = diag if args.max_error_rel and not args.max_error else 0.0
+    report = write_stm(pystm, args, args.output, times, original, (types, offsets, conn),
+                       stored, point_data, cell_data, bounds, extent)
+    report.update({"input": args.input, "input_bytes": series_bytes(args.input),
+                   "dropped_arrays": dropped, "diagonal": diag})
+    return report
+
+
+def write_stm(pystm, args, output, times, original, cells, stored, point_data, cell_data,
+              bounds, extent):
+    """Encodes one .stm file (a whole series, or one part of a partitioned dataset) with
+    pystm and returns its report (sizes, what was stored, the recorded figures)."""
+    types, offsets, conn = cells
     params = dict(codec=CODECS[args.codec], mode=MODES[args.mode], target_kg=args.target_kg,
                   target_motion=args.target_motion, target_sted=args.target_sted,
                   target_normal=args.target_normal, target_normal_p95=args.target_normal_p95,
@@ -410,7 +422,7 @@ def encode(args):
                   block_frames=args.block, groups=args.groups)
     missed = None
     try:
-        with pystm.Encoder(args.output, pystm.Cells(types, offsets, conn),
+        with pystm.Encoder(output, pystm.Cells(types, offsets, conn),
                            original.shape[1], point_data=point_data, cell_data=cell_data,
                            bounds=bounds, **params) as enc:
             # Every time-varying array's frames with the positions of the same frames.
@@ -423,16 +435,16 @@ def encode(args):
     except pystm.TargetMissedError as e:
         missed = e  # the file is complete: reported below
     except (pystm.STMError, ValueError, TypeError) as e:
-        fail("cannot write %s: %s" % (args.output, e))
-    if not os.path.isfile(args.output):
-        fail("writing %s failed (see the message above)" % args.output)
-    with pystm.open(args.output) as reader:
+        fail("cannot write %s: %s" % (output, e))
+    if not os.path.isfile(output):
+        fail("writing %s failed (see the message above)" % output)
+    with pystm.open(output) as reader:
         stats = reader.stats
         precision = reader.input_precision
         array_stats = {(st.association, st.name): st for st in reader.array_stats}
-    report = {"input": args.input, "output": args.output, "frames": len(times),
-              "vertices": int(original.shape[1]), "input_bytes": series_bytes(args.input),
-              "output_bytes": os.path.getsize(args.output),
+    report = {"output": output, "frames": len(times),
+              "vertices": int(original.shape[1]), "cells": int(len(types)),
+              "output_bytes": os.path.getsize(output),
               # What the file holds, raw: positions in their precision, times, cells
               # and every array stored (a static one once).
               "stored_raw_bytes": int(original.nbytes + 8 * len(times) + types.nbytes +
@@ -446,9 +458,8 @@ def encode(args):
               "arrays_bytes": int(sum(st.bytes for st in array_stats.values())),
               "array_error_rel": args.array_error_rel,
               "array_rms_rel": args.array_rms_rel,
-              "dropped_arrays": dropped,
               "points_dtype": str(original.dtype), "input_precision": precision,
-              "diagonal": diag, "codec": args.codec,
+              "reference_extent": extent, "codec": args.codec,
               "mode": args.mode, "target_kg": args.target_kg,
               "target_motion": args.target_motion, "target_sted": args.target_sted,
               "target_normal": args.target_normal,
@@ -462,7 +473,215 @@ def encode(args):
     return report
 
 
-def array_declarations(stored, args):
+def pvd_pieces(pvd_path):
+    """The time steps of a .pvd and the piece files of each: [(time, [file, ...])],
+    sorted by time; a .pvtu (or .pvtp) step lists its pieces, a .vtu (.vtp) step is one
+    piece.  Every step must have the same number of pieces (named otherwise)."""
+    base = os.path.dirname(os.path.abspath(pvd_path))
+    steps = {}
+    for ds in ET.parse(pvd_path).getroot().iter("DataSet"):
+        f, t = ds.get("file"), float(ds.get("timestep", "0"))
+        if not f:
+            continue
+        if t in steps:
+            fail("%s: time %g has two datasets (%s and %s); a partitioned dataset needs one "
+                 ".pvtu or .vtu per time step" % (pvd_path, t, steps[t], f))
+        steps[t] = f
+    if not steps:
+        fail("%s lists no DataSet" % pvd_path)
+    out = []
+    for t in sorted(steps):
+        f = os.path.join(base, steps[t])
+        ext = os.path.splitext(f)[1].lower()
+        if ext in (".pvtu", ".pvtp"):
+            root = ET.parse(f).getroot()
+            d = os.path.dirname(f)
+            pieces = [os.path.join(d, pc.get("Source")) for pc in root.iter("Piece")
+                      if pc.get("Source")]
+            if not pieces:
+                fail("%s (time %g) lists no piece" % (steps[t], t))
+        elif ext in (".vtu", ".vtp"):
+            pieces = [f]
+        else:
+            fail("%s (time %g): a .pvd for a .pstm must list .pvtu, .pvtp, .vtu or .vtp "
+                 "files" % (steps[t], t))
+        if out and len(pieces) != len(out[0][1]):
+            fail("%s: time %g (%s) has %d pieces where time %g has %d; every time step must "
+                 "have the same pieces" % (pvd_path, t, steps[t], len(pieces), out[0][0],
+                                           len(out[0][1])))
+        out.append((t, pieces))
+    return out
+
+
+def read_piece(path):
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader, vtkXMLUnstructuredGridReader
+    if not os.path.isfile(path):
+        fail("no such piece file: %s" % path)
+    r = vtkXMLPolyDataReader() if path.lower().endswith(".vtp") else \
+        vtkXMLUnstructuredGridReader()
+    r.SetFileName(path)
+    r.Update()
+    data = r.GetOutputDataObject(0)
+    if data is None or data.GetNumberOfPoints() == 0:
+        fail("%s: cannot read it, or it has no points" % path)
+    return data
+
+
+def encode_partitioned(args):
+    """.pvd of .pvtu (or .vtu) -> a .pstm index over one .stm part per piece
+    (docs/format.md, "Partitioned datasets"): the parts in OUT/OUT_<k>.stm next to
+    the index, every part encoded with the whole dataset's diagonal as its reference
+    extent and every float array's range over all parts as its reference range; the
+    pieces' GlobalIds stored as the static int64 point array stm_global_point_ids when
+    every piece has them; the index written last (a temporary file, renamed)."""
+    from vtkmodules.util import numpy_support
+    pystm = import_pystm(args.pystm)
+    steps = pvd_pieces(args.input)
+    times = [t for t, _ in steps]
+    num_pieces = len(steps[0][1])
+    drop = "*" if args.drop_all_arrays else set(filter(None, args.drop_arrays.split(",")))
+    pieces = []  # per piece: frames, cells, stored arrays, dropped, global ids
+    seen = set()  # array names met in any piece
+    input_bytes = os.path.getsize(args.input)
+    for k in range(num_pieces):
+        frames, cells, gathered, gids = [], None, {}, []
+        for step, (t, files) in enumerate(steps):
+            path = files[k]
+            input_bytes += os.path.getsize(path) if os.path.isfile(path) else 0
+            data = read_piece(path)
+            g = data.GetPointData().GetGlobalIds()
+            gids.append(None if g is None else
+                        (g.GetName(), numpy_support.vtk_to_numpy(g).astype(np.int64).copy()))
+            gather_arrays(data, step, gathered)
+            if g is not None:
+                gathered.pop(("point", g.GetName() or "(unnamed)"), None)
+            xyz = numpy_support.vtk_to_numpy(data.GetPoints().GetData())
+            xyz = xyz.astype(np.float64 if xyz.dtype == np.float64 else np.float32)
+            what = "piece %d (%s)" % (k, os.path.basename(path))
+            if frames and xyz.shape != frames[0].shape:
+                fail("%s: the connectivity changes at time step %d (t = %g): %d points where "
+                     "step 0 has %d" % (what, step, t, xyz.shape[0], frames[0].shape[0]))
+            c = cells_of(data)
+            if cells is None:
+                cells = c
+            elif not same_cells(c, cells):
+                fail("%s: the connectivity changes at time step %d (t = %g): %d cells where "
+                     "step 0 has %d; a .stm file needs the same points and cells in every "
+                     "time step" % (what, step, t, len(c[0]), len(cells[0])))
+            frames.append(xyz.copy())
+        what = "piece %d of %s" % (k, args.input)
+        have = [x is not None for x in gids]
+        if any(have) and not all(have):
+            fail("%s has global point ids in some time steps only" % what)
+        ids = None
+        if all(have):
+            ids = gids[0][1]
+            if any(not np.array_equal(x[1], ids) for x in gids[1:]):
+                fail("%s: its global point ids (%s) change between time steps"
+                     % (what, gids[0][0]))
+        seen.update(n for (_, n) in gathered)
+        stored, dropped = settle_arrays(gathered, len(times), what, drop)
+        pieces.append({"frames": np.stack(frames), "cells": cells, "stored": stored,
+                       "dropped": dropped, "ids": ids})
+    unknown = sorted(drop - seen) if drop != "*" else []
+    if unknown:
+        fail("%s: --drop-arrays names %s, which no time step has"
+             % (args.input, ", ".join(unknown)))
+    # Every part has the same arrays (name, association, dtype, components).
+    def signature(p):
+        return sorted((a["association"], a["name"], str(a["values"].dtype),
+                       a["values"].shape[1:] if a["static"] else a["values"].shape[2:])
+                      for a in p["stored"])
+    for k, p in enumerate(pieces[1:], 1):
+        if signature(p) != signature(pieces[0]):
+            fail("piece %d of %s does not have the arrays of piece 0 (%s where piece 0 has "
+                 "%s); every part of a .pstm needs the same arrays"
+                 % (k, args.input, signature(p), signature(pieces[0])))
+    with_ids = all(p["ids"] is not None for p in pieces)
+    if not with_ids and any(p["ids"] is not None for p in pieces):
+        fail("%s: pieces %s have global point ids (GlobalIds) and pieces %s do not; they "
+             "must be in every piece or in none" % (
+                 args.input, ",".join(str(k) for k, p in enumerate(pieces) if p["ids"] is not None),
+                 ",".join(str(k) for k, p in enumerate(pieces) if p["ids"] is None)))
+    # One error reference for every part: the diagonal of the whole dataset over all
+    # frames, and each float array's range over every part and step.
+    lo = np.min([p["frames"].reshape(-1, 3).astype(np.float64).min(axis=0) for p in pieces], axis=0)
+    hi = np.max([p["frames"].reshape(-1, 3).astype(np.float64).max(axis=0) for p in pieces], axis=0)
+    diag = float(np.linalg.norm(hi - lo))
+    ranges = {}
+    for a0 in pieces[0]["stored"]:
+        key = (a0["association"], a0["name"])
+        vals = [a["values"] for p in pieces for a in p["stored"]
+                if (a["association"], a["name"]) == key]
+        finite = [v[np.isfinite(v)] for v in vals] if a0["values"].dtype.kind == "f" else []
+        finite = [f for f in finite if f.size]
+        ranges[key] = (float(max(f.max() for f in finite).astype(np.float64) -
+                             min(f.min() for f in finite).astype(np.float64))
+                       if finite else 0.0)
+    out = os.path.abspath(args.output)
+    stem = os.path.splitext(os.path.basename(out))[0]
+    folder = os.path.join(os.path.dirname(out), stem)
+    os.makedirs(folder, exist_ok=True)
+    reports, records, missed = [], [], []
+    for k, p in enumerate(pieces):
+        stored = list(p["stored"])
+        if with_ids:
+            stored.append({"association": "point", "name": "stm_global_point_ids",
+                           "desc": "global point ids", "values": p["ids"], "static": True})
+        point_data, cell_data, bounds = array_declarations(stored, args, ranges)
+        rel = "%s/%s_%d.stm" % (stem, stem, k)
+        rep = write_stm(pystm, args, os.path.join(os.path.dirname(out), rel), times,
+                        p["frames"], p["cells"], stored, point_data, cell_data, bounds, diag)
+        rep["part"] = k
+        rep["path"] = rel
+        reports.append(rep)
+        records.append("part %d %d %s" % (p["frames"].shape[1], len(p["cells"][0]), rel))
+        if rep.get("target_missed"):
+            missed.append("part %d (%s): %s" % (k, rel, rep["target_missed"]))
+    tmp = out + ".partial"
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write("# libstm partitioned dataset (docs/format.md, \"Partitioned datasets\")\n")
+        f.write("# written by pvd2stm from %s\n" % os.path.basename(args.input))
+        f.write("pstm 1\nparts %d\n" % len(records))
+        for r in records:
+            f.write(r + "\n")
+    os.replace(tmp, out)
+    index_bytes = os.path.getsize(out)
+    report = {"input": args.input, "output": args.output, "frames": len(times),
+              "parts": reports, "global_point_ids": with_ids, "diagonal": diag,
+              "reference_extent": diag, "input_bytes": input_bytes, "index_bytes": index_bytes,
+              "output_bytes": index_bytes + sum(r["output_bytes"] for r in reports),
+              "stored_raw_bytes": sum(r["stored_raw_bytes"] for r in reports),
+              "dropped_arrays": sorted({d for p in pieces for d in p["dropped"]}),
+              "missed": sorted({m for r in reports for m in r.get("missed", [])})}
+    if missed:
+        report["target_missed"] = "; ".join(missed)
+    return report
+
+
+def print_partitioned_report(report):
+    print("%s -> %s: %d frames, %d parts%s" % (
+        report["input"], report["output"], report["frames"], len(report["parts"]),
+        ", global point ids" if report["global_point_ids"] else
+        " (no global point ids: parts are concatenated)"))
+    for r in report["parts"]:
+        print("part %d: %s: %d points, %d cells, %d bytes of %d raw (ratio %.2f), KG %s, "
+              "max error %g" % (r["part"], r["path"], r["vertices"], r["cells"],
+                                r["output_bytes"], r["stored_raw_bytes"],
+                                r["stored_raw_bytes"] / max(r["output_bytes"], 1),
+                                "n/a" if r["kg_error_percent"] is None
+                                else "%.4g %%" % r["kg_error_percent"], r["max_error"]))
+    print("total: %d bytes of positions, times, cells and arrays (raw) -> %d bytes (%d parts "
+          "+ the index's %d; ratio %.2f); the series takes %d bytes; reference extent %g "
+          "(the diagonal of the whole dataset)"
+          % (report["stored_raw_bytes"], report["output_bytes"], len(report["parts"]),
+             report["index_bytes"], report["stored_raw_bytes"] / max(report["output_bytes"], 1),
+             report["input_bytes"], report["reference_extent"]))
+    if report.get("dropped_arrays"):
+        print("dropped (asked for): " + "; ".join(report["dropped_arrays"]))
+
+
+def array_declarations(stored, args, ranges=None):
     """point_data, cell_data and bounds for pystm.Encoder: a time-varying array as a
     pystm.ArraySpec (its values pushed with the positions), a static one (the same in
     every step) as pystm.static(values), stored once.  Every array is exact unless
@@ -495,7 +714,8 @@ def array_declarations(stored, args):
         lossy = v.dtype.kind == "f" and not a["static"]
         a["rel"] = rel if lossy else 0.0
         a["rms_rel"] = rms if lossy else 0.0
-        a["range"] = array_range(v) if v.dtype.kind == "f" else None
+        a["range"] = (array_range(v) if ranges is None else
+                      ranges[(a["association"], a["name"])]) if v.dtype.kind == "f" else None
         spec = ([("rel", a["rel"], a["range"])] if a["rel"] else []) + \
                ([("rms_rel", a["rms_rel"], a["range"])] if a["rms_rel"] else [])
         if spec:
@@ -688,7 +908,9 @@ def main(argv=None):
     dst_ext = os.path.splitext(args.output)[1].lower()
     if not os.path.isfile(args.input):
         fail("no such file: %s" % args.input)
-    if src_ext == ".pvd" and dst_ext == ".stm":
+    if src_ext == ".pvd" and dst_ext == ".pstm":
+        report = encode_partitioned(args)
+    elif src_ext == ".pvd" and dst_ext == ".stm":
         if args.plugin or os.environ.get("STM_PARAVIEW_PLUGIN"):
             load_plugin(args.plugin)  # not needed to encode, but asked for
         report = encode(args)
@@ -697,10 +919,12 @@ def main(argv=None):
         report = decode(args)
     else:
         p.print_usage(sys.stderr)
-        print("pvd2stm: convert .pvd to .stm or .stm to .pvd", file=sys.stderr)
+        print("pvd2stm: convert .pvd to .stm or .pstm, or .stm to .pvd", file=sys.stderr)
         return 2
     if args.json:
         print(json.dumps(report, indent=2))
+    elif "parts" in report:
+        print_partitioned_report(report)
     else:
         print_report(report)
     if report.get("target_missed"):
