@@ -105,3 +105,16 @@ set_tests_properties(paraview_pvbatch_render paraview_pvbatch_shading paraview_p
 # two or three encodes at a finer step each) took 180 s and 265 s on a loaded 2-core
 # machine: a guard, not a speed target.
 set_tests_properties(paraview_mpi_pieces paraview_pvd_roundtrip PROPERTIES TIMEOUT 900)
+
+# Issue 16, partitioned datasets: a .pvd of .pvtu pieces (3 pieces with GlobalIds, a
+# point and a cell array, 20 steps) through pvd2stm to a .pstm index; its serial read
+# within the bounds, mpiexec -n 2 (3 parts >= 2 ranks) and -n 4 (3 parts < 4 ranks)
+# pvbatch --symmetric equal to it by global id; a missing, corrupt, truncated or
+# miscounted part and bad indexes give errors naming them.
+add_test(NAME paraview_mpi_pstm
+  COMMAND ${STM_PVPYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi_pstm.py
+          --plugin "${STM_PV_PLUGIN}" --pvbatch ${STM_PVBATCH} --mpiexec ${STM_MPIEXEC}
+          --pvpython ${STM_PVPYTHON} --scripts "${STM_PV_SCRIPTS}" --pystm "${STM_PYTHON_VENV}"
+          --tmp "${STM_PV_TEST_TMP}")
+set_tests_properties(paraview_mpi_pstm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
+  LABELS paraview)
