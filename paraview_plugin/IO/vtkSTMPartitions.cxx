@@ -34,8 +34,9 @@ const char* const GlobalIdsName = "stm_global_point_ids";
 
 std::string Index::PathOf(size_t part) const
 {
-  return this->Directory.empty() ? this->Parts[part].Path
-                                 : this->Directory + "/" + this->Parts[part].Path;
+  if (this->Directory.empty())
+    return this->Parts[part].Path;
+  return this->Directory + (this->Directory.back() == '/' ? "" : "/") + this->Parts[part].Path;
 }
 
 static bool ParseCount(const std::string& s, uint64_t& v)
@@ -52,8 +53,6 @@ bool ParseIndex(const std::string& path, Index& index, std::string& why)
   index.File = path;
   const size_t slash = path.find_last_of('/');
   index.Directory = slash == std::string::npos ? "" : path.substr(0, slash == 0 ? 1 : slash);
-  if (slash == 0)
-    index.Directory = "";
   std::ifstream in(path, std::ios::binary);
   if (!in)
   {
