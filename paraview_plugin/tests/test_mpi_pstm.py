@@ -426,6 +426,26 @@ def run_open(a, path):
     return res.returncode, res.stdout + res.stderr
 
 
+def other_part(a, src_folder, base, name, time_scale, extra):
+    """Piece 1 of the series alone (its .vtu files) at times scaled by `time_scale`,
+    converted with `extra` options to base/NAME.pstm: a part NAME/NAME_0.stm with piece
+    1's counts, to put in an index beside the good parts."""
+    pvd = os.path.join(src_folder, name + ".pvd")
+    with open(pvd, "w") as f:
+        f.write('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
+                '<Collection>\n')
+        for t in range(STEPS):
+            f.write('<DataSet timestep="%r" group="" part="0" file="sheet_1_%02d.vtu"/>\n'
+                    % (t * 0.5 * time_scale, t))
+        f.write('</Collection>\n</VTKFile>\n')
+    res = subprocess.run([a.pvpython, os.path.join(a.scripts, "pvd2stm.py"), pvd,
+                          os.path.join(base, name + ".pstm"), "--max-error-rel", "1e-3",
+                          "--pystm", a.pystm] + extra, capture_output=True, text=True,
+                         timeout=600, env=clean_env())
+    check(res.returncode == 0, "%s: piece 1 alone converted %s" % (name, res.stderr[-300:]))
+    return "%s/%s_0.stm" % (name, name)
+
+
 def error_cases(a, index, records):
     base = os.path.join(a.tmp, "pstm_err")
     shutil.rmtree(base, ignore_errors=True)
@@ -442,7 +462,14 @@ def error_cases(a, index, records):
     cut2 = os.path.join(base, "sheet", "cut_2.stm")
     open(cut2, "wb").write(open(os.path.join(base, "sheet", "sheet_2.stm"), "rb").read()[:300])
     n1 = records[1][0]
+    shifted = other_part(a, os.path.dirname(index), base, "shift", 2.0, [])
+    noheight = other_part(a, os.path.dirname(index), base, "noheight", 1.0,
+                          ["--drop-arrays", "height"])
     cases = [
+        ("other times", good.replace("sheet/sheet_1.stm", shifted),
+         [shifted, "frame 1 is at time 1 where part 0 has 0.5"]),
+        ("other arrays", good.replace("sheet/sheet_1.stm", noheight),
+         [noheight, "does not have the arrays of part 0"]),
         ("missing part", good.replace("sheet/sheet_1.stm", "sheet/gone_1.stm"),
          ["sheet/gone_1.stm", "missing"]),
         ("corrupt part", good.replace("sheet/sheet_1.stm", "sheet/bad_1.stm"),

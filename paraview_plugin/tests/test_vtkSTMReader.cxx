@@ -1259,14 +1259,35 @@ TEST_CASE("reader splits the cells into balanced pieces with global ids")
   const vtkIdType cells = reader->GetOutput()->GetNumberOfCells();
   const int pieces = int(cells) + 2;
   vtkIdType total = 0, empty = 0;
+  int emptyPiece = -1;
   for (int p = 0; p < pieces; p++)
   {
     reader->UpdatePiece(p, pieces, 0);
     total += reader->GetOutput()->GetNumberOfCells();
     empty += reader->GetOutput()->GetNumberOfCells() == 0;
+    if (reader->GetOutput()->GetNumberOfCells() == 0)
+      emptyPiece = p;
   }
   CHECK(total == cells);
   CHECK(empty == 2);
+  CHECK(m.errors == 0);
+  // An empty piece decodes no frame (its empty vertex subset must not mean "every
+  // vertex"): after the split (which decodes frame 0 whole, once), stepping through
+  // every time step decodes no group.
+  vtkNew<vtkSTMReader> fresh;
+  fresh->SetFileName(path.c_str());
+  REQUIRE(emptyPiece >= 0);
+  fresh->UpdatePiece(emptyPiece, pieces, 0);
+  CHECK(fresh->GetOutput()->GetNumberOfCells() == 0);
+  CHECK(fresh->GetOutput()->GetNumberOfPoints() == 0);
+  const vtkIdType afterSplit = fresh->GetDecodedGroups();
+  INFO("segments " << fresh->GetNumberOfSegments());
+  for (vtkIdType f = fresh->GetNumberOfFrames() - 1; f >= 0; f--)
+  {
+    fresh->UpdateTimeStep(fresh->GetTimes()[size_t(f)], emptyPiece, pieces, 0);
+    CHECK(fresh->GetOutput()->GetNumberOfPoints() == 0);
+  }
+  CHECK(fresh->GetDecodedGroups() == afterSplit);
   CHECK(m.errors == 0);
 }
 
