@@ -12,6 +12,16 @@ libstm .stm animation, and back.
                         [--drop-arrays NAME,...] [--drop-all-arrays]
                         [--accept-miss] [--json]
     pvpython pvd2stm.py anim.stm back.pvd [--reference series.pvd] [--json]
+    pvpython pvd2stm.py series.pvd out.pstm [the same options as to .stm]
+
+.pvd -> .pstm (a .pvd of .pvtu pieces, or of .vtu files: one piece) writes a
+partitioned dataset (docs/format.md, "Partitioned datasets"): one .stm part per
+piece in out/out_<k>.stm, each encoded as a whole series is, with the bounding-box
+diagonal of the whole dataset over all frames as every part's reference extent and
+each float array's range over all parts as its reference range; the pieces'
+GlobalIds become the static int64 point array stm_global_point_ids when every piece
+has them; the index out.pstm is written last (a temporary file, renamed).  The
+report gives every part and the total (the parts plus the index).
 
 .pvd -> .stm reads the series with ParaView's PVD reader and encodes it with pystm
 (libstm's streaming encoder): the points keep their VTK precision, float64 points
