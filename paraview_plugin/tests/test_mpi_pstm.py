@@ -629,6 +629,24 @@ def main():
     else:
         check(False, "a .pvtu series to .stm succeeds %s" % res.stderr[-400:])
 
+    # pvd2stm refuses a series whose steps have different piece counts, naming the step.
+    two = open(os.path.join(folder, "sheet_01.pvtu")).read()
+    two = two.replace('<Piece Source="sheet_2_01.vtu"/>\n', "")
+    with open(os.path.join(folder, "two_01.pvtu"), "w") as f:
+        f.write(two)
+    bad = os.path.join(folder, "uneven.pvd")
+    with open(bad, "w") as f:
+        f.write('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
+                '<Collection>\n<DataSet timestep="0" file="sheet_00.pvtu"/>\n'
+                '<DataSet timestep="0.5" file="two_01.pvtu"/>\n</Collection>\n</VTKFile>\n')
+    res = subprocess.run([a.pvpython, pvd2stm, bad, os.path.join(folder, "uneven.pstm"),
+                          "--pystm", a.pystm], capture_output=True, text=True, timeout=600,
+                         env=clean_env())
+    check(res.returncode == 1 and "time 0.5 (two_01.pvtu) has 2 pieces where time 0 has 3"
+          in res.stderr and not os.path.exists(os.path.join(folder, "uneven.pstm")),
+          "pvd2stm: steps with different piece counts are refused, naming the step, no "
+          "index: %s" % res.stderr.strip()[-300:])
+
     print("%d failures" % len(failures))
     return 1 if failures else 0
 
