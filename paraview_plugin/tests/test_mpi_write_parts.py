@@ -19,7 +19,9 @@ the plugin's reader on each part file and the stm tool:
   and the index lists one;
 - a part that cannot be written (its path taken by a directory) fails SaveData on
   every rank: no index, no part left, a message naming the dataset;
-- serial pvbatch to a .pstm writes one part.
+- serial pvbatch to a .pstm writes one part;
+- the index read back with the reader as one dataset (serially) has every point once
+  in global id order within the bound, and its GlobalCellIds name the original cells.
 """
 
 import argparse
@@ -214,6 +216,24 @@ def check_parts(a, name, src, index, ranks, bound_rel, float_arrays=()):
         check(e <= 1e-3 * rng * (1 + 1e-9), "%s: %s within its bound (%.4g <= %.4g)"
               % (name, k, e, 1e-3 * rng))
     check(exact, "%s: every other point array exact, every cell array present" % name)
+    # The index read back as one dataset (the reader, serially): every point once, in
+    # global id order, within the bound; every cell, its global id naming it.
+    for t in picks:
+        whole = read(index, t)
+        want = frames[t]
+        n_ok = len(whole["xyz"]) == len(want["xyz"]) and len(whole["cells"]) == len(want["cells"])
+        check(n_ok, "%s: the index reads as one dataset of %d points and %d cells (%d, %d)"
+              % (name, len(want["xyz"]), len(want["cells"]), len(whole["xyz"]), len(whole["cells"])))
+        if not n_ok:
+            break
+        gc = whole["cell"].get("GlobalCellIds")
+        check(gc is not None and all(tuple(sorted(c)) == tuple(sorted(want["cells"][g]))
+                                     for c, g in zip(whole["cells"], gc.astype(np.int64))),
+              "%s: the index read's GlobalCellIds name each cell of the original" % name)
+        err = float(np.max(np.abs(whole["xyz"] - want["xyz"])))
+        check(err <= bound_rel * diag * (1 + 1e-9),
+              "%s: the index read at t=%g within the bound (%.4g <= %.4g)"
+              % (name, t, err, bound_rel * diag))
     return parts
 
 
