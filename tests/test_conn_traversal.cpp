@@ -831,8 +831,8 @@ TEST_CASE("CONN encoding 3 in a file: refused before format 1.4, corrupt streams
         CHECK(stm_decoder_open_memory(dec, old.data(), old.size()) == STM_ERROR_CORRUPT);
         CHECK(std::string(stm_decoder_error_detail(dec)).find("connectivity") !=
               std::string::npos);
-        // A 1.5 header: a newer version, unsupported (what a 1.3 reader says of 1.4).
-        old[10] = 5;
+        // A newer version, unsupported (what a 1.3 reader says of 1.4).
+        old[10] = (uint8_t)(STM_FORMAT_VERSION_MINOR + 1);
         crc = (uint32_t)crc32(0, old.data(), hsize - 4);
         for (int k = 0; k < 4; k++)
             old[hsize - 4 + k] = (uint8_t)(crc >> (8 * k));

@@ -30,6 +30,13 @@ Animation load_dataset(const std::string &name, uint64_t max_frames = 0);
 // A small synthetic animation: a grid of triangles bending and moving.
 Animation make_wave(uint32_t nx, uint32_t ny, uint64_t frames);
 
+// A bending finite-element mesh of n x n (x n) grid cells, all of one VTK cell type:
+// a linear one (line, triangle, quad, tetra, hexahedron, wedge, pyramid) or a quadratic
+// one of stm.h, whose mid-edge, face and volume nodes are shared between neighbouring
+// cells as a finite-element mesh's are, in VTK point order.  Tetrahedra: 6 per grid
+// cube; wedges: 2; pyramids: 6 around an added cube centre.
+Animation make_fe_mesh(uint8_t type, uint32_t n, uint64_t frames);
+
 using Params = std::vector<std::pair<stm_param, double>>;
 
 // A stm_write_fn appending to the std::vector<uint8_t> that opaque points to.

@@ -86,7 +86,7 @@ extern "C" {
  * minor version is not newer; others give STM_ERROR_UNSUPPORTED.
  */
 #define STM_FORMAT_VERSION_MAJOR 1
-#define STM_FORMAT_VERSION_MINOR 4
+#define STM_FORMAT_VERSION_MINOR 5
 
 /**
  * The version of the library actually linked, as STM_VERSION_NUMBER.  Compare it with
@@ -176,7 +176,32 @@ typedef enum stm_cell_type {
     STM_CELL_TETRA = 10,      /* 4 points, 6 edges */
     STM_CELL_HEXAHEDRON = 12, /* 8 points, 12 edges, VTK point order */
     STM_CELL_WEDGE = 13,      /* 6 points, 9 edges, VTK point order */
-    STM_CELL_PYRAMID = 14     /* 5 points, 8 edges, VTK point order */
+    STM_CELL_PYRAMID = 14,    /* 5 points, 8 edges, VTK point order */
+    /* Quadratic cells (format 1.5: a file that holds one is written as 1.5), in VTK's
+     * point order: the corners as in the linear cell, then one mid-edge node per edge
+     * of the linear cell in the order VTK lists them, then any centre nodes.  Each
+     * edge of the linear cell counts as two edges, corner-mid and mid-corner; a
+     * centre node is joined to the mid nodes around it (docs/connectivity.md). */
+    STM_CELL_QUADRATIC_EDGE = 21,          /* 3 points: the ends 0, 1, then the mid 2 */
+    STM_CELL_QUADRATIC_TRIANGLE = 22,      /* 6 points: corners 0-2, mids (0,1) (1,2) (2,0) */
+    STM_CELL_QUADRATIC_QUAD = 23,          /* 8 points: corners 0-3, mids (0,1) .. (3,0) */
+    STM_CELL_QUADRATIC_TETRA = 24,         /* 10 points: corners 0-3, mids (0,1) (1,2)
+                                              (2,0) (0,3) (1,3) (2,3) */
+    STM_CELL_QUADRATIC_HEXAHEDRON = 25,    /* 20 points: corners 0-7, mids (0,1) (1,2)
+                                              (2,3) (3,0) (4,5) (5,6) (6,7) (7,4) (0,4)
+                                              (1,5) (2,6) (3,7) */
+    STM_CELL_QUADRATIC_WEDGE = 26,         /* 15 points: corners 0-5, mids (0,1) (1,2)
+                                              (2,0) (3,4) (4,5) (5,3) (0,3) (1,4) (2,5) */
+    STM_CELL_QUADRATIC_PYRAMID = 27,       /* 13 points: corners 0-4, mids (0,1) (1,2)
+                                              (2,3) (3,0) (0,4) (1,4) (2,4) (3,4) */
+    STM_CELL_BIQUADRATIC_QUAD = 28,        /* 9 points: the quadratic quad's 8, then the
+                                              centre 8 */
+    STM_CELL_TRIQUADRATIC_HEXAHEDRON = 29, /* 27 points: the quadratic hexahedron's 20,
+                                              the face centres 20-25 of the faces x=0,
+                                              x=1, y=0, y=1, z=0, z=1 (of VTK's reference
+                                              cell), then the volume centre 26 */
+    STM_CELL_BIQUADRATIC_TRIANGLE = 34     /* 7 points: the quadratic triangle's 6, then
+                                              the centre 6 */
 } stm_cell_type;
 
 /* ---------------------------------------------------------------------------------

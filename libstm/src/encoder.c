@@ -390,6 +390,17 @@ static stm_status apply_reorder(stm_encoder *enc)
     return st;
 }
 
+/* The format minor version the cells need (mesh.h): 5 with a quadratic cell, else 0. */
+static int cells_minor(const stm__cells *cells)
+{
+    size_t c;
+    int need = 0;
+    for (c = 0; c < cells->num_cells && need < 5; c++)
+        if (stm__cell_format_minor(cells->types[c]) > need)
+            need = stm__cell_format_minor(cells->types[c]);
+    return need;
+}
+
 static stm_status start_output(stm_encoder *enc)
 {
     stm__buf conn3;
@@ -473,10 +484,12 @@ static stm_status start_output(stm_encoder *enc)
         traversal = st == STM_OK;
     }
     /* Format 1.2 at least: every segment carries its record; 1.3 with arrays only, so
-     * that a file without them has the bytes it always had; 1.4 with encoding 3. */
+     * that a file without them has the bytes it always had; 1.4 with encoding 3; 1.5
+     * with a quadratic cell (never with encoding 3, which codes triangles only). */
     st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params,
-                           traversal ? 4
-                           : enc->arrays.count ? 3
+                           cells_minor(&enc->cells) > 4 ? (unsigned)cells_minor(&enc->cells)
+                           : traversal                  ? 4
+                           : enc->arrays.count          ? 3
                            : enc->codec->format_minor > 2 ? enc->codec->format_minor
                                                           : 2,
                            enc->detail);

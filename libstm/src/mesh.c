@@ -19,8 +19,23 @@ int stm__cell_point_count(uint8_t type)
     case STM_CELL_HEXAHEDRON: return 8;
     case STM_CELL_WEDGE: return 6;
     case STM_CELL_PYRAMID: return 5;
+    case STM_CELL_QUADRATIC_EDGE: return 3;
+    case STM_CELL_QUADRATIC_TRIANGLE: return 6;
+    case STM_CELL_QUADRATIC_QUAD: return 8;
+    case STM_CELL_QUADRATIC_TETRA: return 10;
+    case STM_CELL_QUADRATIC_HEXAHEDRON: return 20;
+    case STM_CELL_QUADRATIC_WEDGE: return 15;
+    case STM_CELL_QUADRATIC_PYRAMID: return 13;
+    case STM_CELL_BIQUADRATIC_QUAD: return 9;
+    case STM_CELL_TRIQUADRATIC_HEXAHEDRON: return 27;
+    case STM_CELL_BIQUADRATIC_TRIANGLE: return 7;
     default: return 0;
     }
+}
+
+int stm__cell_format_minor(uint8_t type)
+{
+    return type >= STM_CELL_QUADRATIC_EDGE && stm__cell_point_count(type) > 0 ? 5 : 0;
 }
 
 stm_status stm__cells_validate(uint32_t num_vertices, size_t num_cells,
@@ -128,6 +143,101 @@ static const uint8_t wedge_edges[9][2] = {{0, 1}, {1, 2}, {2, 0}, {3, 4}, {4, 5}
 static const uint8_t pyramid_edges[8][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0},
                                             {0, 4}, {1, 4}, {2, 4}, {3, 4}};
 
+/* The quadratic cells (format 1.5), generated from the linear tables above and VTK's
+ * point order: corners first, then one mid-edge node per edge of the linear cell in
+ * the order of its edge table (tetra_edges, hex_edges, wedge_edges, pyramid_edges; a
+ * triangle's (0,1), (1,2), (2,0), a quad's (0,1) .. (3,0)), then the centre nodes.
+ *
+ * Edges: every edge (a, b) of the linear cell with its mid node m gives the two edges
+ * (a, m) and (m, b), in table order.  A centre node is joined to the mid nodes of its
+ * face (a biquadratic quad's node 8 to 4-7, a biquadratic triangle's node 6 to 3-5,
+ * a triquadratic hexahedron's face node 20 + f to the mid nodes of face f of
+ * hex_faces), and the volume node 26 to the six face nodes.  These are the lines of
+ * the cell's own node grid, the isoparametric lines through its nodes, so each node
+ * is joined to the nodes it is interpolated between, and a cell of n points has at
+ * most 2n edges, as the linear cells (conn_codec.c's list pool relies on that).  The
+ * centre nodes are not joined to corners: a corner is two grid steps from the centre.
+ *
+ * Faces and tiles: each face of a 3D quadratic cell is split into linear pieces,
+ * with the orientation of its linear face: a 6-point triangle into its 4 corner-mid
+ * triangles (a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca); an 8-point quad into
+ * 4 corner triangles and the quad of its mid nodes; a 9-point quad (with its centre e)
+ * into 4 quads (a, ab, e, da) ...; a 7-point triangle into 3 quads (a, ab, e, ca) ....
+ * The 2D quadratic cells are split the same way (their "tiles").  A face shared by
+ * two 3D cells gives the same pieces in both, so the vertex-normal metric still finds
+ * the inside faces by their points; and a vertex normal sums the pieces around each
+ * node, mid nodes included, as shading a quadratic surface through its nodes does. */
+static const uint8_t qtetra_edges[12][2] = {
+    {0, 4}, {4, 1}, {1, 5}, {5, 2}, {2, 6}, {6, 0}, {0, 7}, {7, 3}, {1, 8}, {8, 3}, {2, 9},
+    {9, 3}};
+static const uint8_t qtetra_faces[16][4] = {
+    {0, 4, 7, 255}, {4, 1, 8, 255}, {7, 8, 3, 255}, {4, 8, 7, 255}, {1, 5, 8, 255},
+    {5, 2, 9, 255}, {8, 9, 3, 255}, {5, 9, 8, 255}, {2, 6, 9, 255}, {6, 0, 7, 255},
+    {9, 7, 3, 255}, {6, 7, 9, 255}, {0, 6, 4, 255}, {6, 2, 5, 255}, {4, 5, 1, 255},
+    {6, 5, 4, 255}};
+static const uint8_t qhex_edges[24][2] = {
+    {0, 8}, {8, 1}, {1, 9}, {9, 2}, {2, 10}, {10, 3}, {3, 11}, {11, 0}, {4, 12}, {12, 5},
+    {5, 13}, {13, 6}, {6, 14}, {14, 7}, {7, 15}, {15, 4}, {0, 16}, {16, 4}, {1, 17},
+    {17, 5}, {2, 18}, {18, 6}, {3, 19}, {19, 7}};
+static const uint8_t qhex_faces[30][4] = {
+    {0, 16, 11, 255}, {16, 4, 15, 255}, {15, 7, 19, 255}, {19, 3, 11, 255},
+    {16, 15, 19, 11}, {1, 9, 17, 255}, {9, 2, 18, 255}, {18, 6, 13, 255}, {13, 5, 17, 255},
+    {9, 18, 13, 17}, {0, 8, 16, 255}, {8, 1, 17, 255}, {17, 5, 12, 255}, {12, 4, 16, 255},
+    {8, 17, 12, 16}, {3, 19, 10, 255}, {19, 7, 14, 255}, {14, 6, 18, 255},
+    {18, 2, 10, 255}, {19, 14, 18, 10}, {0, 11, 8, 255}, {11, 3, 10, 255}, {10, 2, 9, 255},
+    {9, 1, 8, 255}, {11, 10, 9, 8}, {4, 12, 15, 255}, {12, 5, 13, 255}, {13, 6, 14, 255},
+    {14, 7, 15, 255}, {12, 13, 14, 15}};
+static const uint8_t qwedge_edges[18][2] = {
+    {0, 6}, {6, 1}, {1, 7}, {7, 2}, {2, 8}, {8, 0}, {3, 9}, {9, 4}, {4, 10}, {10, 5},
+    {5, 11}, {11, 3}, {0, 12}, {12, 3}, {1, 13}, {13, 4}, {2, 14}, {14, 5}};
+static const uint8_t qwedge_faces[23][4] = {
+    {0, 6, 8, 255}, {6, 1, 7, 255}, {8, 7, 2, 255}, {6, 7, 8, 255}, {3, 11, 9, 255},
+    {11, 5, 10, 255}, {9, 10, 4, 255}, {11, 10, 9, 255}, {0, 12, 6, 255}, {12, 3, 9, 255},
+    {9, 4, 13, 255}, {13, 1, 6, 255}, {12, 9, 13, 6}, {1, 13, 7, 255}, {13, 4, 10, 255},
+    {10, 5, 14, 255}, {14, 2, 7, 255}, {13, 10, 14, 7}, {0, 8, 12, 255}, {8, 2, 14, 255},
+    {14, 5, 11, 255}, {11, 3, 12, 255}, {8, 14, 11, 12}};
+static const uint8_t qpyramid_edges[16][2] = {
+    {0, 5}, {5, 1}, {1, 6}, {6, 2}, {2, 7}, {7, 3}, {3, 8}, {8, 0}, {0, 9}, {9, 4},
+    {1, 10}, {10, 4}, {2, 11}, {11, 4}, {3, 12}, {12, 4}};
+static const uint8_t qpyramid_faces[21][4] = {
+    {0, 8, 5, 255}, {8, 3, 7, 255}, {7, 2, 6, 255}, {6, 1, 5, 255}, {8, 7, 6, 5},
+    {0, 5, 9, 255}, {5, 1, 10, 255}, {9, 10, 4, 255}, {5, 10, 9, 255}, {1, 6, 10, 255},
+    {6, 2, 11, 255}, {10, 11, 4, 255}, {6, 11, 10, 255}, {2, 7, 11, 255}, {7, 3, 12, 255},
+    {11, 12, 4, 255}, {7, 12, 11, 255}, {3, 8, 12, 255}, {8, 0, 9, 255}, {12, 9, 4, 255},
+    {8, 9, 12, 255}};
+static const uint8_t triqhex_edges[54][2] = {
+    {0, 8}, {8, 1}, {1, 9}, {9, 2}, {2, 10}, {10, 3}, {3, 11}, {11, 0}, {4, 12}, {12, 5},
+    {5, 13}, {13, 6}, {6, 14}, {14, 7}, {7, 15}, {15, 4}, {0, 16}, {16, 4}, {1, 17},
+    {17, 5}, {2, 18}, {18, 6}, {3, 19}, {19, 7}, {20, 16}, {20, 15}, {20, 19}, {20, 11},
+    {21, 9}, {21, 18}, {21, 13}, {21, 17}, {22, 8}, {22, 17}, {22, 12}, {22, 16}, {23, 19},
+    {23, 14}, {23, 18}, {23, 10}, {24, 11}, {24, 10}, {24, 9}, {24, 8}, {25, 12}, {25, 13},
+    {25, 14}, {25, 15}, {26, 20}, {26, 21}, {26, 22}, {26, 23}, {26, 24}, {26, 25}};
+static const uint8_t triqhex_faces[24][4] = {
+    {0, 16, 20, 11}, {16, 4, 15, 20}, {20, 15, 7, 19}, {11, 20, 19, 3}, {1, 9, 21, 17},
+    {9, 2, 18, 21}, {21, 18, 6, 13}, {17, 21, 13, 5}, {0, 8, 22, 16}, {8, 1, 17, 22},
+    {22, 17, 5, 12}, {16, 22, 12, 4}, {3, 19, 23, 10}, {19, 7, 14, 23}, {23, 14, 6, 18},
+    {10, 23, 18, 2}, {0, 11, 24, 8}, {11, 3, 10, 24}, {24, 10, 2, 9}, {8, 24, 9, 1},
+    {4, 12, 25, 15}, {12, 5, 13, 25}, {25, 13, 6, 14}, {15, 25, 14, 7}};
+static const uint8_t qtri_edges[6][2] = {
+    {0, 3}, {3, 1}, {1, 4}, {4, 2}, {2, 5}, {5, 0}};
+static const uint8_t qtri_tiles[4][4] = {
+    {0, 3, 5, 255}, {3, 1, 4, 255}, {5, 4, 2, 255}, {3, 4, 5, 255}};
+static const uint8_t biqtri_edges[9][2] = {
+    {0, 3}, {3, 1}, {1, 4}, {4, 2}, {2, 5}, {5, 0}, {6, 3}, {6, 4}, {6, 5}};
+static const uint8_t biqtri_tiles[3][4] = {
+    {0, 3, 6, 5}, {3, 1, 4, 6}, {6, 4, 2, 5}};
+static const uint8_t qquad_edges[8][2] = {
+    {0, 4}, {4, 1}, {1, 5}, {5, 2}, {2, 6}, {6, 3}, {3, 7}, {7, 0}};
+static const uint8_t qquad_tiles[5][4] = {
+    {0, 4, 7, 255}, {4, 1, 5, 255}, {5, 2, 6, 255}, {6, 3, 7, 255}, {4, 5, 6, 7}};
+static const uint8_t biqquad_edges[12][2] = {
+    {0, 4}, {4, 1}, {1, 5}, {5, 2}, {2, 6}, {6, 3}, {3, 7}, {7, 0}, {8, 4}, {8, 5}, {8, 6},
+    {8, 7}};
+static const uint8_t biqquad_tiles[4][4] = {
+    {0, 4, 8, 7}, {4, 1, 5, 8}, {8, 5, 2, 6}, {7, 8, 6, 3}};
+static const uint8_t qedge_edges[2][2] = {
+    {0, 2}, {2, 1}};
+
 /* Calls emit(a, b) for every edge of a cell; the same edge may come several times. */
 typedef struct edge_sink {
     uint64_t *pairs;   /* NULL: count only */
@@ -160,13 +270,35 @@ static void cell_edges(edge_sink *s, uint8_t type, const uint32_t *p, uint32_t n
     case STM_CELL_HEXAHEDRON: table = hex_edges; m = 12; break;
     case STM_CELL_WEDGE: table = wedge_edges; m = 9; break;
     case STM_CELL_PYRAMID: table = pyramid_edges; m = 8; break;
-    default: /* triangle, quad, polygon: the closed boundary */
+    default:
+        if (type >= STM_CELL_QUADRATIC_EDGE) {
+            table = stm__cell_quadratic_edges(type, &m);
+            break;
+        }
+        /* triangle, quad, polygon: the closed boundary */
         for (i = 0; i < n; i++)
             sink_edge(s, p[i], p[(i + 1) % n]);
         return;
     }
     for (i = 0; i < m; i++)
         sink_edge(s, p[table[i][0]], p[table[i][1]]);
+}
+
+const uint8_t (*stm__cell_quadratic_edges(uint8_t type, size_t *count))[2]
+{
+    switch (type) {
+    case STM_CELL_QUADRATIC_EDGE: *count = 2; return qedge_edges;
+    case STM_CELL_QUADRATIC_TRIANGLE: *count = 6; return qtri_edges;
+    case STM_CELL_QUADRATIC_QUAD: *count = 8; return qquad_edges;
+    case STM_CELL_QUADRATIC_TETRA: *count = 12; return qtetra_edges;
+    case STM_CELL_QUADRATIC_HEXAHEDRON: *count = 24; return qhex_edges;
+    case STM_CELL_QUADRATIC_WEDGE: *count = 18; return qwedge_edges;
+    case STM_CELL_QUADRATIC_PYRAMID: *count = 16; return qpyramid_edges;
+    case STM_CELL_BIQUADRATIC_QUAD: *count = 12; return biqquad_edges;
+    case STM_CELL_TRIQUADRATIC_HEXAHEDRON: *count = 54; return triqhex_edges;
+    case STM_CELL_BIQUADRATIC_TRIANGLE: *count = 9; return biqtri_edges;
+    default: *count = 0; return NULL;
+    }
 }
 
 static int cmp_u32(const void *a, const void *b)
@@ -306,6 +438,22 @@ const uint8_t (*stm__cell_faces(uint8_t type, size_t *count))[4]
     case STM_CELL_HEXAHEDRON: *count = 6; return hex_faces;
     case STM_CELL_WEDGE: *count = 5; return wedge_faces;
     case STM_CELL_PYRAMID: *count = 5; return pyramid_faces;
+    case STM_CELL_QUADRATIC_TETRA: *count = 16; return qtetra_faces;
+    case STM_CELL_QUADRATIC_HEXAHEDRON: *count = 30; return qhex_faces;
+    case STM_CELL_QUADRATIC_WEDGE: *count = 23; return qwedge_faces;
+    case STM_CELL_QUADRATIC_PYRAMID: *count = 21; return qpyramid_faces;
+    case STM_CELL_TRIQUADRATIC_HEXAHEDRON: *count = 24; return triqhex_faces;
+    default: *count = 0; return NULL;
+    }
+}
+
+const uint8_t (*stm__cell_tiles(uint8_t type, size_t *count))[4]
+{
+    switch (type) {
+    case STM_CELL_QUADRATIC_TRIANGLE: *count = 4; return qtri_tiles;
+    case STM_CELL_QUADRATIC_QUAD: *count = 5; return qquad_tiles;
+    case STM_CELL_BIQUADRATIC_QUAD: *count = 4; return biqquad_tiles;
+    case STM_CELL_BIQUADRATIC_TRIANGLE: *count = 3; return biqtri_tiles;
     default: *count = 0; return NULL;
     }
 }

@@ -32,6 +32,15 @@ typedef struct stm__graph {
  * 0 unknown type. */
 int stm__cell_point_count(uint8_t type);
 
+/* The format minor version a file needs to hold a cell of `type`: 5 for the
+ * quadratic cells (STM_CELL_QUADRATIC_EDGE and after), 0 for the others. */
+int stm__cell_format_minor(uint8_t type);
+
+/* The edges of a quadratic cell type in VTK point order (*count pairs of local point
+ * indices; mesh.c says which); NULL with *count = 0 for the other types.  Used by the
+ * edge graph and by the connectivity coder (docs/connectivity.md). */
+const uint8_t (*stm__cell_quadratic_edges(uint8_t type, size_t *count))[2];
+
 /* Checks the cells (types, counts, ids < num_vertices, offsets monotone from 0) and
  * copies them into `out`.  `types` may be NULL: every cell is a polygon, stored as a
  * triangle when it has 3 points and as a quad when it has 4. */
@@ -56,8 +65,14 @@ stm_status stm__graph_build(const stm__mem *mem, stm__graph *g, uint32_t num_ver
 void stm__graph_free(const stm__mem *mem, stm__graph *g);
 
 /* The faces of a 3D cell type in VTK point order, counterclockwise seen from outside
- * (*count faces of up to 4 points, 255 ending a triangle); NULL with *count = 0 for
- * the other types.  Used by the vertex-normal error and the arrays' mesh order. */
+ * (*count faces of up to 4 points, 255 ending a triangle; a quadratic cell's faces
+ * split into linear pieces); NULL with *count = 0 for the other types.  Used by the vertex-normal error and the arrays' mesh order. */
 const uint8_t (*stm__cell_faces(uint8_t type, size_t *count))[4];
+
+/* The linear pieces of the surface of a 2D quadratic cell (quadratic and biquadratic
+ * triangles and quads), in the cell's orientation (*count pieces of up to 4 points,
+ * 255 ending a triangle); NULL with *count = 0 for the other types.  The 3D quadratic
+ * cells' faces (stm__cell_faces) are split into pieces the same way. */
+const uint8_t (*stm__cell_tiles(uint8_t type, size_t *count))[4];
 
 #endif /* STM_MESH_H */

@@ -967,9 +967,30 @@ static int by_key(const void *pa, const void *pb)
     return 0;
 }
 
+/* Appends the faces of a table (3D faces or 2D tiles) of one cell to w->faces. */
+static void append_faces(stm__normal *w, const uint8_t (*table)[4], size_t count,
+                         const uint32_t *p)
+{
+    size_t f;
+    for (f = 0; f < count; f++) {
+        stm__solid_face *face = &w->faces[w->num_faces++];
+        int k, m;
+        for (k = 0; k < 4; k++)
+            face->points[k] = table[f][k] == 255 ? NO_POINT : p[table[f][k]];
+        /* Insertion sort of 4 (NO_POINT sorts last). */
+        for (k = 0; k < 4; k++) {
+            uint32_t x = face->points[k];
+            for (m = k; m > 0 && face->key[m - 1] > x; m--)
+                face->key[m] = face->key[m - 1];
+            face->key[m] = x;
+        }
+    }
+}
+
 /* Collects the faces of the 3D cells and keeps those no other 3D cell has (the same
  * points, in any order): a face two cells share is inside the volume, and shading
- * shows only the outside. */
+ * shows only the outside.  Then appends the linear pieces of the 2D quadratic cells
+ * (stm__cell_tiles), which are surfaces as they are, as the linear 2D cells are. */
 static stm_status collect_boundary_faces(stm__normal *w, size_t num_cells,
                                          const uint8_t *types, const uint32_t *offsets,
                                          const uint32_t *points)
@@ -978,9 +999,10 @@ static stm_status collect_boundary_faces(stm__normal *w, size_t num_cells,
     if (!types)
         return STM_OK; /* all polygons */
     for (c = 0; c < num_cells; c++) {
-        size_t count;
+        size_t count, tiles;
         stm__cell_faces(types[c], &count);
-        if (!stm__add_size(total, count, &total))
+        stm__cell_tiles(types[c], &tiles);
+        if (!stm__add_size(total, count + tiles, &total))
             return STM_ERROR_OUT_OF_MEMORY;
     }
     if (total == 0)
@@ -989,22 +1011,9 @@ static stm_status collect_boundary_faces(stm__normal *w, size_t num_cells,
     if (!w->faces)
         return STM_ERROR_OUT_OF_MEMORY;
     for (c = 0; c < num_cells; c++) {
-        size_t count, f;
+        size_t count;
         const uint8_t(*table)[4] = stm__cell_faces(types[c], &count);
-        const uint32_t *p = points + offsets[c];
-        for (f = 0; f < count; f++) {
-            stm__solid_face *face = &w->faces[w->num_faces++];
-            int k, m;
-            for (k = 0; k < 4; k++)
-                face->points[k] = table[f][k] == 255 ? NO_POINT : p[table[f][k]];
-            /* Insertion sort of 4 (NO_POINT sorts last). */
-            for (k = 0; k < 4; k++) {
-                uint32_t x = face->points[k];
-                for (m = k; m > 0 && face->key[m - 1] > x; m--)
-                    face->key[m] = face->key[m - 1];
-                face->key[m] = x;
-            }
-        }
+        append_faces(w, table, count, points + offsets[c]);
     }
     qsort(w->faces, w->num_faces, sizeof(stm__solid_face), by_key);
     kept = 0;
@@ -1015,6 +1024,11 @@ static stm_status collect_boundary_faces(stm__normal *w, size_t num_cells,
             w->faces[kept++] = w->faces[i];
     }
     w->num_faces = kept;
+    for (c = 0; c < num_cells; c++) {
+        size_t count;
+        const uint8_t(*table)[4] = stm__cell_tiles(types[c], &count);
+        append_faces(w, table, count, points + offsets[c]);
+    }
     return STM_OK;
 }
 

@@ -23,7 +23,7 @@ def test_default_is_codec_3_at_the_visual_default(bone: tuple[np.ndarray, np.nda
     assert [s.codec for s in reader.segments] == [3]
     # A file without arrays stays format 1.2 (files with arrays are 1.3, the newest
     # version, pystm.FORMAT_VERSION; test_fields.py).
-    assert reader.format_version == (1, 2) and pystm.FORMAT_VERSION == (1, 4)
+    assert reader.format_version == (1, 2) and pystm.FORMAT_VERSION == (1, 5)
     assert reader.params["target_kg"] == 0  # the visual default, recorded
     back = reader[:]
     # The visual default's promises, measured here on what a reader gets.

@@ -77,7 +77,7 @@ def test_stream_facts(bone_stream: bytes, bone: tuple[np.ndarray, np.ndarray]) -
     # Every segment records its error figures since format 1.2, the paper's codec's
     # too.  A file without arrays stays format 1.2 (files with arrays are 1.3, the newest
     # version, pystm.FORMAT_VERSION; test_fields.py).
-    assert reader.format_version == (1, 2) and pystm.FORMAT_VERSION == (1, 4)
+    assert reader.format_version == (1, 2) and pystm.FORMAT_VERSION == (1, 5)
     assert 0 < reader.connectivity_bytes < len(bone_stream)
     assert reader.params["block_frames"] == 16 and reader.params["omega"] == 0.999
 

@@ -216,7 +216,15 @@ static void cc_add_cell_edges(cc_model *m, uint8_t type, const uint32_t *ids,
     case STM_CELL_HEXAHEDRON: table = cc_hex_edges; count = 12; break;
     case STM_CELL_WEDGE: table = cc_wedge_edges; count = 9; break;
     case STM_CELL_PYRAMID: table = cc_pyramid_edges; count = 8; break;
-    default: /* triangle, quad, polygon: the closed boundary */
+    default:
+        if (type >= STM_CELL_QUADRATIC_EDGE) {
+            /* The quadratic cells (format 1.5): mesh.c's tables, at most 2n edges. */
+            size_t edges = 0;
+            table = stm__cell_quadratic_edges(type, &edges);
+            count = (uint32_t)edges;
+            break;
+        }
+        /* triangle, quad, polygon: the closed boundary */
         for (i = 0; i < n; i++)
             cc_edge(m, ids, loc, i, i + 1 < n ? i + 1 : 0);
         return;

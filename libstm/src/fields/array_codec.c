@@ -175,7 +175,7 @@ static int by_edge(const void *pa, const void *pb)
 }
 
 /* The faces of cell c: 2D cells of 3 or 4 points are their own face; 3D cells their
- * table's.  Calls back with each face's points (3 or 4). */
+ * table's; 2D quadratic cells their linear pieces (mesh.h).  Calls back with each face's points (3 or 4). */
 typedef void (*face_fn)(void *ctx, const uint32_t *v, unsigned n);
 static void for_each_face(const stm__cells *cells, size_t c, face_fn fn, void *ctx)
 {
@@ -184,6 +184,8 @@ static void for_each_face(const stm__cells *cells, size_t c, face_fn fn, void *c
     uint8_t type = cells->types ? cells->types[c] : STM_CELL_POLYGON;
     size_t count, f;
     const uint8_t(*table)[4] = stm__cell_faces(type, &count);
+    if (!table)
+        table = stm__cell_tiles(type, &count); /* a 2D quadratic cell: its pieces */
     if (!table) {
         if ((type == STM_CELL_TRIANGLE || type == STM_CELL_QUAD || type == STM_CELL_POLYGON) &&
             (n == 3 || n == 4))

@@ -169,6 +169,22 @@ stm_status stm__read_conn_chunk(const stm__source *src, uint64_t offset,
     return STM_OK;
 }
 
+/* A cell type newer than the file (a quadratic cell, format 1.5, in an older file) is
+ * corrupt: no writer of that version could have written it. */
+static stm_status check_cell_versions(const stm__header *hdr, const stm__cells *cells,
+                                      char *detail)
+{
+    size_t c;
+    for (c = 0; c < cells->num_cells; c++)
+        if (stm__cell_format_minor(cells->types[c]) > (int)hdr->minor)
+            return stm__fail(detail, STM_ERROR_CORRUPT,
+                             "cell %zu has VTK cell type %u, of format 1.%d, in a file of "
+                             "format 1.%u",
+                             c, (unsigned)cells->types[c],
+                             stm__cell_format_minor(cells->types[c]), (unsigned)hdr->minor);
+    return STM_OK;
+}
+
 stm_status stm__decode_conn(const stm__mem *mem, const stm__header *hdr, const stm__buf *body,
                             stm__cells *cells, char *detail)
 {
@@ -189,6 +205,8 @@ stm_status stm__decode_conn(const stm__mem *mem, const stm__header *hdr, const s
                                      cells->points, detail);
             if (st != STM_OK)
                 st = STM_ERROR_CORRUPT;
+            else
+                st = check_cell_versions(hdr, cells, detail);
         }
         goto done;
     }
@@ -227,6 +245,8 @@ stm_status stm__decode_conn(const stm__mem *mem, const stm__header *hdr, const s
                              detail);
     if (st != STM_OK)
         st = STM_ERROR_CORRUPT;
+    else
+        st = check_cell_versions(hdr, cells, detail);
 done:
     stm__free(mem, raw);
     if (st != STM_OK)

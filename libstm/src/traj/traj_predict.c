@@ -48,8 +48,11 @@ stm_status stm__tri_mesh_build(const stm__mem *mem, const stm__cells *cells,
      * array held up to twice the triangles of a crafted polygon: issue 19). */
     for (c = 0; c < cells->num_cells; c++) {
         uint32_t n = cells->offsets[c + 1] - cells->offsets[c];
+        size_t tiles = 0;
         if (is_surface(cells->types ? cells->types[c] : STM_CELL_POLYGON) && n > 2)
             cap += n - 2;
+        else if (cells->types && stm__cell_tiles(cells->types[c], &tiles))
+            cap += 2 * tiles; /* a quadratic surface: its linear pieces, quads as 2 */
     }
     out->tris = (uint32_t *)stm__alloc_array(mem, cap + 1, 3 * sizeof(uint32_t));
     if (!out->tris)
@@ -57,6 +60,14 @@ stm_status stm__tri_mesh_build(const stm__mem *mem, const stm__cells *cells,
     for (c = 0; c < cells->num_cells; c++) {
         const uint32_t *p = cells->points + cells->offsets[c];
         uint32_t n = cells->offsets[c + 1] - cells->offsets[c];
+        size_t tiles = 0, k;
+        const uint8_t(*tile)[4] =
+            cells->types ? stm__cell_tiles(cells->types[c], &tiles) : NULL;
+        for (k = 0; k < tiles; k++) { /* a quadratic surface (mesh.h), each piece fanned */
+            add_tri(out, p[tile[k][0]], p[tile[k][1]], p[tile[k][2]]);
+            if (tile[k][3] != 255)
+                add_tri(out, p[tile[k][0]], p[tile[k][2]], p[tile[k][3]]);
+        }
         if (!is_surface(cells->types ? cells->types[c] : STM_CELL_POLYGON))
             continue;
         for (i = 2; i < n; i++) /* a fan from the first point */
