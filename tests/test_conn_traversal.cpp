@@ -882,3 +882,40 @@ TEST_CASE("traversal coder: the stream of a small torus is pinned", "[conn_trave
     }
     CHECK(hex == PINNED_TORUS_6_4);
 }
+
+TEST_CASE("STM_PARAM_REORDER: quadratic cells keep encoding 2, format 1.5, in the new order",
+          "[conn_traversal][quadratic]")
+{
+    // Quadratic triangles are not triangles: the traversal coder does not apply, the
+    // breadth-first order does, and the file is 1.5 with CONN encoding 2.
+    for (uint8_t type : {(uint8_t)STM_CELL_QUADRATIC_TRIANGLE, (uint8_t)STM_CELL_QUADRATIC_TETRA,
+                         (uint8_t)STM_CELL_TRIQUADRATIC_HEXAHEDRON}) {
+        INFO("VTK cell type " << (int)type);
+        stmtest::Animation a = stmtest::make_fe_mesh(type, 3, 5);
+        TMesh in = from_animation(a);
+        for (double reorder : {1.0, 2.0}) {
+            Decoded d(stmtest::encode(a, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY},
+                                          {STM_PARAM_MAX_ERROR, 1e-3},
+                                          {STM_PARAM_REORDER, reorder}}));
+            CHECK(d.version == 256u + 5u);
+            uint32_t hsize = d.bytes[12] | d.bytes[13] << 8 | d.bytes[14] << 16 |
+                             (uint32_t)d.bytes[15] << 24;
+            CHECK(d.bytes[hsize + 24] == 2); // CONN encoding 2
+            std::vector<uint32_t> vorder, corder;
+            if (reorder == 2) {
+                vorder = d.ids("stm_original_point_ids", STM_POINT_DATA, a.num_vertices);
+                corder = d.ids("stm_original_cell_ids", STM_CELL_DATA, a.cell_types.size());
+                check_cells(in, d, vorder, corder);
+            } else {
+                REQUIRE(d.mesh.types == in.types); // one type: the same multiset
+                REQUIRE(d.mesh.points.size() == in.points.size());
+                continue;
+            }
+            for (uint64_t f = 0; f < a.num_frames; f++)
+                for (uint32_t v = 0; v < a.num_vertices; v++)
+                    for (int k = 0; k < 3; k++)
+                        REQUIRE(std::fabs(d.xyz[(f * a.num_vertices + v) * 3 + k] -
+                                          a.frame(f)[3 * vorder[v] + k]) <= 1.0001e-3);
+        }
+    }
+}

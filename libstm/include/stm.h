@@ -164,7 +164,9 @@ typedef int (*stm_write_fn)(void *opaque, const void *data, size_t size);
 /* ---------------------------------------------------------------------------------
  * Cell types: the VTK cell-type numbers, so that VTK arrays can be passed unchanged.
  * Edges used by the codec and by STED are derived from the cells: the boundary
- * edges of each face for 2D cells, the edges of the solid for 3D cells.
+ * edges of each face for 2D cells, the edges of the solid for 3D cells.  Other VTK
+ * types (Lagrange and Bezier cells, polyhedra, the other quadratic variants such as
+ * VTK_QUADRATIC_LINEAR_QUAD) are refused as invalid arguments.
  * ------------------------------------------------------------------------------ */
 typedef enum stm_cell_type {
     STM_CELL_VERTEX = 1,      /* 1 point, no edge */
@@ -1186,7 +1188,8 @@ typedef struct stm_normal_error {
  * and the angle between the original's and the decoded sum at each vertex is
  * measured.  The faces are the 2D cells (triangle, quad, polygon) and the boundary
  * faces of the 3D cells (tetra, hexahedron, wedge, pyramid: their faces in VTK's
- * outward order, less those that two or more 3D cells share); connectivity as in
+ * outward order, less those that two or more 3D cells share); a quadratic cell's faces
+ * are cut into linear pieces through its nodes (docs/metrics.md); connectivity as in
  * stm_encoder_set_mesh (`cell_types` NULL: all polygons).  Results in *result (its
  * counts say what was left out); with no vertex-frame pair measured (no face, every
  * normal zero) STM_OK with NaN angles.  `allocator` may be NULL.  Returns STM_OK;

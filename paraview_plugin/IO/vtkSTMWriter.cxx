@@ -60,6 +60,16 @@ bool IsSupportedCellType(int type)
     case STM_CELL_HEXAHEDRON:
     case STM_CELL_WEDGE:
     case STM_CELL_PYRAMID:
+    case STM_CELL_QUADRATIC_EDGE:
+    case STM_CELL_QUADRATIC_TRIANGLE:
+    case STM_CELL_QUADRATIC_QUAD:
+    case STM_CELL_QUADRATIC_TETRA:
+    case STM_CELL_QUADRATIC_HEXAHEDRON:
+    case STM_CELL_QUADRATIC_WEDGE:
+    case STM_CELL_QUADRATIC_PYRAMID:
+    case STM_CELL_BIQUADRATIC_QUAD:
+    case STM_CELL_TRIQUADRATIC_HEXAHEDRON:
+    case STM_CELL_BIQUADRATIC_TRIANGLE:
       return true;
     default:
       return false;
@@ -88,9 +98,15 @@ const char* AdviceFor(int type)
     return "apply Tetrahedralize first";
   if (type == VTK_EMPTY_CELL)
     return "remove the empty cells first (Clean to Grid)";
-  // Quadratic, bi- and tri-quadratic, Lagrange and Bezier cells.
-  return "apply Tessellate (or Extract Surface, then Triangulate) first: libstm stores "
-         "linear cells";
+  // Variable-order Lagrange and Bezier cells (and the abstract higher-order ones).
+  if (type >= VTK_HIGHER_ORDER_EDGE && type <= VTK_BEZIER_PYRAMID)
+    return "apply Tessellate first: libstm stores linear cells and VTK's fixed-size "
+           "quadratic cells (VTK types 21-29 and 34), not Lagrange or Bezier cells of "
+           "any order";
+  // The other quadratic variants (quadratic-linear, cubic line, quadratic polygon,
+  // triquadratic pyramid) and anything else.
+  return "apply Tessellate first: libstm stores linear cells and the quadratic cells of "
+         "VTK types 21-29 and 34";
 }
 
 // The cells of any vtkPointSet in libstm's layout; false (with a reason) for a cell

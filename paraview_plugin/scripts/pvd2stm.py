@@ -166,8 +166,7 @@ def cells_of(data):
         t = int(types[bad[0]])
         name = vtkCellTypes.GetClassNameFromTypeId(t) or "cell"
         fail("cell %d is a %s (VTK type %d), which libstm does not store: %s"
-             % (bad[0], name, t, ADVICE.get(t, "apply Tessellate (or Extract Surface, then "
-                                             "Triangulate) first: libstm stores linear cells")))
+             % (bad[0], name, t, advice_for(t)))
     # Voxels and pixels are hexahedra and quads whose points VTK numbers row by row:
     # stored as those types, points reordered (as the ParaView writer does).
     for t, order, new in ((VTK_VOXEL, [0, 1, 3, 2, 4, 5, 7, 6], 12), (VTK_PIXEL, [0, 1, 3, 2], 9)):
@@ -178,12 +177,24 @@ def cells_of(data):
     return types, offsets, conn
 
 
-#: VTK cell types libstm stores (stm_cell_type: vertex, poly-vertex excluded), and what
-#: to do with some others.
-STORED_TYPES = [1, 3, 4, 5, 7, 9, 10, 12, 13, 14]
+#: VTK cell types libstm stores (stm_cell_type: vertex, poly-vertex excluded; the
+#: fixed-size quadratic cells 21-29 and 34, format 1.5), and what to do with some others.
+STORED_TYPES = [1, 3, 4, 5, 7, 9, 10, 12, 13, 14, 21, 22, 23, 24, 25, 26, 27, 28, 29, 34]
 VTK_PIXEL, VTK_VOXEL = 8, 11
 ADVICE = {6: "apply Triangulate first", 42: "apply Tetrahedralize first",
           41: "apply Tetrahedralize first", 0: "remove the empty cells first"}
+
+
+def advice_for(t):
+    """What to do with a VTK cell type libstm does not store (the writer's AdviceFor)."""
+    if t in ADVICE:
+        return ADVICE[t]
+    if 60 <= t <= 81:  # higher-order, Lagrange and Bezier cells of any order
+        return ("apply Tessellate first: libstm stores linear cells and VTK's fixed-size "
+                "quadratic cells (VTK types 21-29 and 34), not Lagrange or Bezier cells of "
+                "any order")
+    return ("apply Tessellate first: libstm stores linear cells and the quadratic cells "
+            "of VTK types 21-29 and 34")
 
 
 def same_cells(a, b):

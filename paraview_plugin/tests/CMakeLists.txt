@@ -34,6 +34,14 @@ add_test(NAME paraview_pvpython_reader
           --data "${STM_SHARED_DATA_DIR}")
 set_tests_properties(paraview_pvpython_reader PROPERTIES FIXTURES_REQUIRED stm_pv_samba)
 
+# pvpython, issue 15 item 7: quadratic hexahedra and tetrahedra through SaveData
+# (MaxError) and OpenDataFile with their VTK types, point order and positions within
+# the bound (format 1.5); a Lagrange tetrahedron refused.
+add_test(NAME paraview_pvpython_quadratic
+  COMMAND ${STM_PVPYTHON} --force-offscreen-rendering
+          ${CMAKE_CURRENT_SOURCE_DIR}/test_pvpython_quadratic.py
+          --plugin "${STM_PV_PLUGIN}" --tmp "${STM_PV_TEST_TMP}")
+
 # pvbatch under a virtual X server: two time steps rendered to PNG, not blank, differ.
 add_test(NAME paraview_pvbatch_render
   COMMAND ${STM_XVFB_RUN} -a ${STM_PVBATCH}

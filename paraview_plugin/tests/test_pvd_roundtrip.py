@@ -215,7 +215,8 @@ def float64_series(a, frames, times, faces):
 
 def voxel_cells(a):
     """A series of voxels and pixels: stored as hexahedra and quads with the same points;
-    a quadratic tetrahedron is refused by name."""
+    a quadratic tetrahedron is stored as it is; a Lagrange tetrahedron is refused by
+    name."""
     from vtkmodules.vtkCommonDataModel import vtkUnstructuredGrid, vtkCellArray
     from vtkmodules.vtkCommonCore import vtkPoints
     from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridWriter
@@ -257,9 +258,23 @@ def voxel_cells(a):
     pvd = series("quadratic", [(24, list(range(10)))], 10)
     stm = os.path.join(a.tmp, "quadratic.stm")
     res = run_pvd2stm(a, pvd, stm)
-    check(res.returncode != 0 and "vtkQuadraticTetra (VTK type 24)" in res.stderr
-          and not os.path.exists(stm),
-          "quadratic: a quadratic tetrahedron is refused by name (%s)" % res.stderr[-200:])
+    check(res.returncode == 0, "quadratic: pvd2stm stores a quadratic tetrahedron %s"
+          % res.stderr[-300:])
+    if res.returncode == 0:
+        from paraview.simple import OpenDataFile, Delete
+        r = OpenDataFile(stm)
+        r.UpdatePipeline(0.0)
+        d = r.GetClientSideObject().GetOutputDataObject(0)
+        ids = [d.GetCell(0).GetPointId(i) for i in range(d.GetCell(0).GetNumberOfPoints())]
+        check(d.GetNumberOfCells() == 1 and d.GetCellType(0) == 24 and ids == list(range(10)),
+              "quadratic: read back as a quadratic tetrahedron in its point order (%s)" % ids)
+        Delete(r)
+    pvd = series("lagrange", [(71, list(range(10)))], 10)
+    stm = os.path.join(a.tmp, "lagrange.stm")
+    res = run_pvd2stm(a, pvd, stm)
+    check(res.returncode != 0 and "vtkLagrangeTetra (VTK type 71)" in res.stderr
+          and "Lagrange" in res.stderr and not os.path.exists(stm),
+          "lagrange: a Lagrange tetrahedron is refused by name (%s)" % res.stderr[-200:])
 
 
 def read_arrays(a, pvd):

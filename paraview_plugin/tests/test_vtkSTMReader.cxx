@@ -1095,7 +1095,8 @@ TEST_CASE("writer stores voxels and pixels as hexahedra and quads, and names the
     ids->GetId(3) == p[2]));
   CHECK(m.errors == 0);
 
-  // A quadratic tetrahedron is refused by name, with what to do, and no file.
+  // A quadratic tetrahedron is stored (format 1.5); a Lagrange tetrahedron of the same
+  // 10 points is refused by name, with what to do, and no file.
   vtkNew<vtkUnstructuredGrid> quadratic;
   vtkNew<vtkPoints> qp;
   for (int i = 0; i < 10; i++)
@@ -1107,8 +1108,16 @@ TEST_CASE("writer stores voxels and pixels as hexahedra and quads, and names the
   std::remove(out2.c_str());
   writer->SetInputData(quadratic);
   writer->SetFileName(out2.c_str());
+  CHECK(writer->Write() == 1);
+  CHECK(FileExists(out2));
+  std::remove(out2.c_str());
+  vtkNew<vtkUnstructuredGrid> lagrange;
+  lagrange->SetPoints(qp);
+  lagrange->InsertNextCell(VTK_LAGRANGE_TETRAHEDRON, 10, q);
+  writer->SetInputData(lagrange);
   CHECK(writer->Write() == 0);
-  CHECK(m.last.find("vtkQuadraticTetra (VTK type 24)") != std::string::npos);
+  CHECK(m.last.find("vtkLagrangeTetra (VTK type 71)") != std::string::npos);
+  CHECK(m.last.find("Lagrange") != std::string::npos);
   CHECK(m.last.find("Tessellate") != std::string::npos);
   CHECK_FALSE(FileExists(out2));
 }

@@ -543,10 +543,13 @@ def test_strings_and_bits_refused_unless_dropped(tmp_path: Path) -> None:
 
 def test_cells_libstm_does_not_store(tmp_path: Path) -> None:
     pts = np.random.default_rng(2).uniform(size=(6, 3))
-    m = meshio.Mesh(pts, [("triangle6", np.arange(6)[None])])
+    # A Lagrange triangle of order 2 (the 6-point quadratic triangle, triangle6, is
+    # stored: test_quadratic.py).
+    m = meshio.Mesh(pts, [("VTK_LAGRANGE_TRIANGLE", np.arange(6)[None])])
     meshio.write(tmp_path / "t6.vtu", m, file_format="vtu")
-    with pytest.raises(ValueError, match="meshio type 'triangle6', which libstm does not "
-                                         "store; libstm stores linear cells"):
+    with pytest.raises(ValueError, match="meshio type 'VTK_LAGRANGE_TRIANGLE', which libstm "
+                                         "does not store; libstm stores linear cells and "
+                                         "the fixed-size quadratic ones"):
         _read(_pvd(tmp_path, ["t6.vtu"], [0.0]))
     # A pixel, which meshio fails on.
     _ascii_vtu(tmp_path / "px.vtu", pts[:4], [8], [(0, 1, 2, 3)])

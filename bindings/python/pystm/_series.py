@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from vtkmodules.vtkCommonDataModel import (  # type: ignore[import-not-found, unused-ignore]
         vtkUnstructuredGrid)
 
-__all__ = ["PvdSeries", "read_pvd", "MESHIO_CELL_TYPES"]
+__all__ = ["PvdSeries", "read_pvd", "MESHIO_CELL_TYPES", "MESHIO_NAMES", "meshio_cells"]
 
 #: A step's array as read_pvd returns it: [F, N] / [F, N, C] values, or a
 #: :class:`pystm.Static` of [N] / [N, C] values.
@@ -45,7 +45,14 @@ SeriesArray = Union[npt.NDArray[Any], Static]
 MESHIO_CELL_TYPES: dict[str, int] = {
     "vertex": 1, "line": 3, "triangle": 5, "polygon": 7, "quad": 9,
     "tetra": 10, "hexahedron": 12, "wedge": 13, "pyramid": 14,
+    # The fixed-size quadratic cells (format 1.5), in VTK's point order, which is
+    # meshio's for these types.
+    "line3": 21, "triangle6": 22, "quad8": 23, "tetra10": 24, "hexahedron20": 25,
+    "wedge15": 26, "pyramid13": 27, "quad9": 28, "hexahedron27": 29, "triangle7": 34,
 }
+
+#: The other direction: meshio's name of each VTK cell type libstm stores.
+MESHIO_NAMES: dict[int, str] = {v: k for k, v in MESHIO_CELL_TYPES.items()}
 
 #: Point orders that turn meshio's cells into VTK's: meshio numbers a wedge as gmsh
 #: does, its first triangle the other way round (the permutation is its own inverse).
@@ -58,8 +65,10 @@ _VTK_XML_TYPES = {
     "Float32": np.float32, "Float64": np.float64,
 }
 
-_LINEAR_ADVICE = ("libstm stores linear cells: convert them first (ParaView's "
-                  "Tessellate, or keep their corner points)")
+_LINEAR_ADVICE = ("libstm stores linear cells and the fixed-size quadratic ones "
+                  "(line3, triangle6, triangle7, quad8, quad9, tetra10, hexahedron20, "
+                  "hexahedron27, wedge15, pyramid13): convert the others first "
+                  "(ParaView's Tessellate, or keep their corner points)")
 
 
 def _advice(cell_type: str) -> str:
@@ -70,7 +79,41 @@ def _advice(cell_type: str) -> str:
     if re.search(r"\d", cell_type) or cell_type.startswith("VTK_"):
         return _LINEAR_ADVICE
     return "libstm stores vertices, lines, triangles, polygons, quads, tetrahedra, " \
-           "hexahedra, wedges and pyramids"
+           "hexahedra, wedges and pyramids, and their fixed-size quadratic versions"
+
+
+def meshio_cells(cells: Cells) -> list[tuple[str, npt.NDArray[np.uint32]]]:
+    """VTK cells (a :class:`pystm.Cells`, e.g. ``Reader.cells``) as meshio's cell
+    blocks: a list of (meshio type name, [C, k] point ids), one block per run of
+    consecutive cells of one type and size, in the cells' order, with meshio's point
+    order (its linear wedge is numbered the other way round).  ``meshio.Mesh(points,
+    meshio_cells(cells))`` is then the mesh, quadratic cells included.  A ValueError
+    names a cell type meshio has no fixed-size block for (poly-lines)."""
+    offsets = np.asarray(cells.offsets, np.int64)
+    conn = np.asarray(cells.connectivity, np.uint32)
+    n = len(offsets) - 1
+    sizes = np.diff(offsets)
+    types = (np.asarray(cells.types, np.uint8) if cells.types is not None
+             else np.full(n, 7, np.uint8))
+    blocks: list[tuple[str, npt.NDArray[np.uint32]]] = []
+    c = 0
+    while c < n:
+        t, k = int(types[c]), int(sizes[c])
+        e = c + 1
+        while e < n and int(types[e]) == t and int(sizes[e]) == k:
+            e += 1
+        name = MESHIO_NAMES.get(t)
+        if name is None:
+            raise ValueError(f"cell {c} has the VTK type {t}, which meshio has no "
+                             f"fixed-size cell block for")
+        if name == "polygon" and k == 3:
+            name = "triangle"
+        data = conn[offsets[c]:offsets[e]].reshape(e - c, k)
+        if name in _TO_VTK_ORDER:
+            data = data[:, _TO_VTK_ORDER[name]]
+        blocks.append((name, data))
+        c = e
+    return blocks
 
 
 # -- the .pvd collection -------------------------------------------------------------
@@ -494,7 +537,8 @@ def read_pvd(path: Union[str, "os.PathLike[str]"], *,
     their dtype.  Refused with a ValueError naming what (nothing is left out in
     silence): several data sets at one timestep (a partitioned series) or a ``.vtu``
     of several pieces; points or cells that change between steps; a cell type libstm
-    does not store (quadratic cells, polyhedra; also any cell meshio cannot read,
+    does not store (Lagrange and other variable-order cells, polyhedra; the fixed-size
+    quadratic cells ``line3`` ... ``triangle7`` are stored; also any cell meshio cannot read,
     such as VTK voxels or poly-lines); a point or cell array that is not a number
     (strings, bits), has more than 9 components, is missing from some steps, or
     changes its component count or dtype; unless ``drop`` names it.

@@ -1,4 +1,6 @@
-"""Reading and writing PC2, MDD, OBJ and OBJ-sequence animations.
+"""Reading and writing PC2, MDD, OBJ and OBJ-sequence animations; meshio's cell
+names (``MESHIO_CELL_TYPES``: meshio name to VTK type, ``MESHIO_NAMES`` the other way,
+quadratic cells included, and ``meshio_cells`` for meshio's cell blocks of VTK cells).
 
 These call the C readers and writers of anim_io/, the same parsers the
 ``stm`` command-line tool uses, and return numpy arrays: frames as float32 [F, V, 3],
@@ -23,10 +25,12 @@ from . import _core
 from ._arrays import (_F32_MAX, Cells, CellsLike, as_cells, as_float32_number, as_frame,
                       as_frames)
 from ._errors import FormatError, InvalidArgumentError
+from ._series import MESHIO_CELL_TYPES, MESHIO_NAMES, meshio_cells
 
 __all__ = ["CacheInfo", "Animation", "read_pc2", "read_mdd", "read_obj_sequence",
            "read_animation", "read_obj", "read_obj_cells", "parse_obj", "write_pc2",
-           "write_mdd", "write_obj", "write_obj_sequence", "load"]
+           "write_mdd", "write_obj", "write_obj_sequence", "load",
+           "MESHIO_CELL_TYPES", "MESHIO_NAMES", "meshio_cells"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
