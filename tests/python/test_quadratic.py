@@ -40,12 +40,21 @@ def test_meshio_names_both_ways() -> None:
         assert meshio_to_vtk_type[name] == vtk
 
 
+def _meshio_holds(name: str) -> bool:
+    """meshio 5.3.5 has no topological dimension for wedge15, pyramid13 and triangle7,
+    so it can neither make nor read a mesh of them (a KeyError)."""
+    from meshio._mesh import topological_dimension
+    return name in topological_dimension
+
+
 def test_quadratic_series_round_trip(tmp_path: Path) -> None:
     rng = np.random.default_rng(7)
-    # Two cells of every quadratic type (sharing no points), then two linear tetrahedra:
-    # a mixed mesh, in blocks as meshio keeps them.
+    # Two cells of every quadratic type meshio holds (sharing no points), then two
+    # linear tetrahedra: a mixed mesh, in blocks as meshio keeps them.
     blocks, n = [], 0
     for name, (_, k) in QUADRATIC.items():
+        if not _meshio_holds(name):
+            continue
         blocks.append((name, np.arange(n, n + 2 * k).reshape(2, k)))
         n += 2 * k
     blocks.append(("tetra", np.arange(n, n + 8).reshape(2, 4)))
@@ -86,6 +95,27 @@ def test_quadratic_series_round_trip(tmp_path: Path) -> None:
             assert np.array_equal(c.data, want)
     # A 1.5 file with pystm's version check: pystm.FORMAT_VERSION is 1.5.
     assert pystm.FORMAT_VERSION == (1, 5)
+
+
+def test_quadratic_types_meshio_lacks(tmp_path: Path) -> None:
+    # The types meshio cannot hold are refused by read_pvd as meshio's failure, named
+    # (not as a type libstm does not store); pystm.encode stores them all the same.
+    from test_series import _ascii_vtu
+    for name, (vtk, k) in QUADRATIC.items():
+        pts = np.random.default_rng(vtk).uniform(size=(k, 3))
+        cells = pystm.Cells(np.array([vtk], np.uint8), np.array([0, k], np.uint32),
+                            np.arange(k, dtype=np.uint32))
+        frames = np.stack([pts, pts + 0.01]).astype(np.float32)
+        with pystm.open(pystm.encode(frames, cells, max_error=1e-4)) as r:
+            assert r.format_version == (1, 5)
+            assert np.array_equal(r.cells.types, [vtk])
+            assert np.array_equal(r.cells.connectivity, np.arange(k))
+            assert formats.meshio_cells(r.cells)[0][0] == name
+        if _meshio_holds(name):
+            continue
+        _ascii_vtu(tmp_path / f"{name}.vtu", pts, [vtk], [list(range(k))])
+        with pytest.raises(ValueError, match="meshio cannot read it"):
+            pystm.read_pvd(_pvd(tmp_path, [f"{name}.vtu"], [0.0]))
 
 
 def test_meshio_cells_wedge_order_and_polygons() -> None:
