@@ -490,7 +490,8 @@ STM_API stm_status stm_encoder_get_param(const stm_encoder *enc, stm_param param
  * `connectivity[cell_offsets[c] .. cell_offsets[c+1]-1]`; `cell_offsets` has
  * num_cells+1 entries starting at 0.  `cell_types` may be NULL, meaning all cells are
  * polygons (triangles when they have 3 points).  With num_cells = 0 the three arrays
- * may be NULL (a point cloud: no edges).
+ * may be NULL (a point cloud: no edges).  A mesh with a quadratic cell
+ * (STM_CELL_QUADRATIC_EDGE and after) is written as format 1.5.
  * The arrays are copied.  Must be called once, before the output is opened.
  * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for num_vertices = 0 or above 2^30, a
  * point id >= num_vertices, an unknown cell type, a point count that does not fit the
