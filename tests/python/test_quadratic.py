@@ -83,6 +83,12 @@ def test_quadratic_series_round_trip(tmp_path: Path) -> None:
         assert np.array_equal(r.cells.connectivity, series.cells.connectivity)
         for f in range(len(times)):
             assert np.abs(r[f].astype(np.float64) - series.verts[f]).max() <= 1e-4 * 1.0001
+        # The point array, predicted along the quadratic cells' pieces, within its bound.
+        acc = r.point_data["T"]
+        got = np.asarray(acc[:], np.float64)
+        want = np.asarray(series.point_data["T"], np.float64)
+        assert got.shape == want.shape
+        assert np.abs(got - want).max() <= max(float(acc.bound), 0.0) * 1.0001 + 1e-12
         # Back to meshio: the same blocks, written and read again by meshio.
         back = formats.meshio_cells(r.cells)
         assert [nm for nm, _ in back] == [nm for nm, _ in blocks]
