@@ -144,9 +144,10 @@ static const uint8_t pyramid_edges[8][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0},
                                             {0, 4}, {1, 4}, {2, 4}, {3, 4}};
 
 /* The quadratic cells (format 1.5), generated from the linear tables above and VTK's
- * point order: corners first, then one mid-edge node per edge of the linear cell in
- * the order of its edge table (tetra_edges, hex_edges, wedge_edges, pyramid_edges; a
- * triangle's (0,1), (1,2), (2,0), a quad's (0,1) .. (3,0)), then the centre nodes.
+ * point order (scripts/gen_quadratic_tables.py prints them): corners first, then one
+ * mid-edge node per edge of the linear cell in the order of its edge table
+ * (tetra_edges, hex_edges, wedge_edges, pyramid_edges; a triangle's (0,1), (1,2),
+ * (2,0), a quad's (0,1) .. (3,0)), then the centre nodes.
  *
  * Edges: every edge (a, b) of the linear cell with its mid node m gives the two edges
  * (a, m) and (m, b), in table order.  A centre node is joined to the mid nodes of its
