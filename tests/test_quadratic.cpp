@@ -431,6 +431,45 @@ TEST_CASE("quadratic cells: format 1.5, refused by older versions' rules",
     }
 }
 
+TEST_CASE("quadratic cells: a cell whose point count does not fit its type is corrupt",
+          "[quadratic][hostile]")
+{
+    // Encoding 1 stores each cell's size: retype the first quadratic tetra (10 points)
+    // as a quadratic quad (8), or as a type of no fixed size, and rewrite the chunk.
+    stmtest::Animation a = stmtest::make_fe_mesh(STM_CELL_QUADRATIC_TETRA, 2, 3);
+    std::vector<uint8_t> bytes = stmtest::encode(a, kQuantized);
+    size_t at = header_size(bytes), body = (size_t)conn_body_size(bytes);
+    REQUIRE(bytes[at + 24] == 1);
+    uint64_t raw_size = 0;
+    for (int k = 7; k >= 0; k--)
+        raw_size = raw_size << 8 | bytes[at + 24 + 8 + k];
+    for (uint8_t retype : {(uint8_t)STM_CELL_QUADRATIC_QUAD, (uint8_t)STM_CELL_TRIQUADRATIC_HEXAHEDRON,
+                           (uint8_t)30 /* VTK_QUADRATIC_LINEAR_QUAD */}) {
+        INFO("retyped as " << (int)retype);
+        std::vector<uint8_t> raw((size_t)raw_size);
+        uLongf got = (uLongf)raw.size();
+        REQUIRE(uncompress(raw.data(), &got, bytes.data() + at + 40, (uLong)(body - 16)) == Z_OK);
+        REQUIRE(got == raw.size());
+        REQUIRE(raw[0] == STM_CELL_QUADRATIC_TETRA);
+        raw[0] = retype;
+        std::vector<uint8_t> z(compressBound((uLong)raw.size()));
+        uLongf zsize = (uLongf)z.size();
+        REQUIRE(compress2(z.data(), &zsize, raw.data(), (uLong)raw.size(), 6) == Z_OK);
+        z.resize(zsize);
+        std::vector<uint8_t> bad(bytes.begin(), bytes.begin() + (long)at + 40);
+        uint64_t new_body = 16 + z.size();
+        for (int k = 0; k < 8; k++)
+            bad[at + 8 + k] = (uint8_t)(new_body >> (8 * k));
+        bad.insert(bad.end(), z.begin(), z.end());
+        fix_conn_crc(bad);
+        // The stream ends after CONN (the rest would sit at other offsets): it opens as
+        // a cut file without segments, and its cells are corrupt.
+        Read r = read_all(bad, false);
+        REQUIRE(r.open == STM_OK);
+        CHECK(r.cells == STM_ERROR_CORRUPT);
+    }
+}
+
 TEST_CASE("quadratic cells: truncated and bit-flipped CONN chunks fail cleanly",
           "[quadratic][hostile]")
 {
