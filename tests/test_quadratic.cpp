@@ -312,7 +312,7 @@ TEST_CASE("quadratic cells: a mesh of every type round-trips, cells exact, posit
     }
 }
 
-TEST_CASE("quadratic cells: mixed with linear cells; linear files keep their version",
+TEST_CASE("quadratic cells: mixed with linear cells, and linear files keep their version",
           "[quadratic][roundtrip]")
 {
     stmtest::Animation lin = stmtest::make_fe_mesh(STM_CELL_TETRA, 3, 6);
