@@ -86,7 +86,7 @@ extern "C" {
  * minor version is not newer; others give STM_ERROR_UNSUPPORTED.
  */
 #define STM_FORMAT_VERSION_MAJOR 1
-#define STM_FORMAT_VERSION_MINOR 4
+#define STM_FORMAT_VERSION_MINOR 5
 
 /**
  * The version of the library actually linked, as STM_VERSION_NUMBER.  Compare it with
@@ -164,7 +164,9 @@ typedef int (*stm_write_fn)(void *opaque, const void *data, size_t size);
 /* ---------------------------------------------------------------------------------
  * Cell types: the VTK cell-type numbers, so that VTK arrays can be passed unchanged.
  * Edges used by the codec and by STED are derived from the cells: the boundary
- * edges of each face for 2D cells, the edges of the solid for 3D cells.
+ * edges of each face for 2D cells, the edges of the solid for 3D cells.  Other VTK
+ * types (Lagrange and Bezier cells, polyhedra, the other quadratic variants such as
+ * VTK_QUADRATIC_LINEAR_QUAD) are refused as invalid arguments.
  * ------------------------------------------------------------------------------ */
 typedef enum stm_cell_type {
     STM_CELL_VERTEX = 1,      /* 1 point, no edge */
@@ -176,7 +178,32 @@ typedef enum stm_cell_type {
     STM_CELL_TETRA = 10,      /* 4 points, 6 edges */
     STM_CELL_HEXAHEDRON = 12, /* 8 points, 12 edges, VTK point order */
     STM_CELL_WEDGE = 13,      /* 6 points, 9 edges, VTK point order */
-    STM_CELL_PYRAMID = 14     /* 5 points, 8 edges, VTK point order */
+    STM_CELL_PYRAMID = 14,    /* 5 points, 8 edges, VTK point order */
+    /* Quadratic cells (format 1.5: a file that holds one is written as 1.5), in VTK's
+     * point order: the corners as in the linear cell, then one mid-edge node per edge
+     * of the linear cell in the order VTK lists them, then any centre nodes.  Each
+     * edge of the linear cell counts as two edges, corner-mid and mid-corner; a
+     * centre node is joined to the mid nodes around it (docs/connectivity.md). */
+    STM_CELL_QUADRATIC_EDGE = 21,          /* 3 points: the ends 0, 1, then the mid 2 */
+    STM_CELL_QUADRATIC_TRIANGLE = 22,      /* 6 points: corners 0-2, mids (0,1) (1,2) (2,0) */
+    STM_CELL_QUADRATIC_QUAD = 23,          /* 8 points: corners 0-3, mids (0,1) .. (3,0) */
+    STM_CELL_QUADRATIC_TETRA = 24,         /* 10 points: corners 0-3, mids (0,1) (1,2)
+                                              (2,0) (0,3) (1,3) (2,3) */
+    STM_CELL_QUADRATIC_HEXAHEDRON = 25,    /* 20 points: corners 0-7, mids (0,1) (1,2)
+                                              (2,3) (3,0) (4,5) (5,6) (6,7) (7,4) (0,4)
+                                              (1,5) (2,6) (3,7) */
+    STM_CELL_QUADRATIC_WEDGE = 26,         /* 15 points: corners 0-5, mids (0,1) (1,2)
+                                              (2,0) (3,4) (4,5) (5,3) (0,3) (1,4) (2,5) */
+    STM_CELL_QUADRATIC_PYRAMID = 27,       /* 13 points: corners 0-4, mids (0,1) (1,2)
+                                              (2,3) (3,0) (0,4) (1,4) (2,4) (3,4) */
+    STM_CELL_BIQUADRATIC_QUAD = 28,        /* 9 points: the quadratic quad's 8, then the
+                                              centre 8 */
+    STM_CELL_TRIQUADRATIC_HEXAHEDRON = 29, /* 27 points: the quadratic hexahedron's 20,
+                                              the face centres 20-25 of the faces x=0,
+                                              x=1, y=0, y=1, z=0, z=1 (of VTK's reference
+                                              cell), then the volume centre 26 */
+    STM_CELL_BIQUADRATIC_TRIANGLE = 34     /* 7 points: the quadratic triangle's 6, then
+                                              the centre 6 */
 } stm_cell_type;
 
 /* ---------------------------------------------------------------------------------
@@ -463,7 +490,8 @@ STM_API stm_status stm_encoder_get_param(const stm_encoder *enc, stm_param param
  * `connectivity[cell_offsets[c] .. cell_offsets[c+1]-1]`; `cell_offsets` has
  * num_cells+1 entries starting at 0.  `cell_types` may be NULL, meaning all cells are
  * polygons (triangles when they have 3 points).  With num_cells = 0 the three arrays
- * may be NULL (a point cloud: no edges).
+ * may be NULL (a point cloud: no edges).  A mesh with a quadratic cell
+ * (STM_CELL_QUADRATIC_EDGE and after) is written as format 1.5.
  * The arrays are copied.  Must be called once, before the output is opened.
  * Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for num_vertices = 0 or above 2^30, a
  * point id >= num_vertices, an unknown cell type, a point count that does not fit the
@@ -1161,7 +1189,8 @@ typedef struct stm_normal_error {
  * and the angle between the original's and the decoded sum at each vertex is
  * measured.  The faces are the 2D cells (triangle, quad, polygon) and the boundary
  * faces of the 3D cells (tetra, hexahedron, wedge, pyramid: their faces in VTK's
- * outward order, less those that two or more 3D cells share); connectivity as in
+ * outward order, less those that two or more 3D cells share); a quadratic cell's faces
+ * are cut into linear pieces through its nodes (docs/metrics.md); connectivity as in
  * stm_encoder_set_mesh (`cell_types` NULL: all polygons).  Results in *result (its
  * counts say what was left out); with no vertex-frame pair measured (no face, every
  * normal zero) STM_OK with NaN angles.  `allocator` may be NULL.  Returns STM_OK;
