@@ -309,6 +309,28 @@ struct Probe
 const char* const Structure[] = { "GlobalPointIds", "GlobalCellIds", "vtkGhostType",
   "stm_global_point_ids", "stm_global_cell_ids" };
 
+// out[dst[i]] = from[src[i]] for every i: tuple bytes copied when both arrays have the
+// same type and VTK's standard layout (a VTK InsertTuples goes value by value through
+// virtual calls: most of a 1M-point step), else InsertTuples.
+void CopyTuples(vtkDataArray* out, vtkIdList* dst, vtkIdList* src, vtkDataArray* from)
+{
+  const vtkIdType n = dst->GetNumberOfIds();
+  if (out->GetDataType() != from->GetDataType() || !out->HasStandardMemoryLayout() ||
+    !from->HasStandardMemoryLayout() || out->GetNumberOfComponents() != from->GetNumberOfComponents())
+  {
+    out->InsertTuples(dst, src, from);
+    return;
+  }
+  const size_t bytes =
+    static_cast<size_t>(out->GetNumberOfComponents()) * static_cast<size_t>(out->GetDataTypeSize());
+  unsigned char* o = static_cast<unsigned char*>(out->GetVoidPointer(0));
+  const unsigned char* f = static_cast<const unsigned char*>(from->GetVoidPointer(0));
+  const vtkIdType* d = dst->GetPointer(0);
+  const vtkIdType* s = src->GetPointer(0);
+  for (vtkIdType i = 0; i < n; i++)
+    std::memcpy(o + static_cast<size_t>(d[i]) * bytes, f + static_cast<size_t>(s[i]) * bytes, bytes);
+}
+
 bool IsStructure(const char* name)
 {
   if (!name)
@@ -580,100 +602,184 @@ bool vtkSTMPartitionedData::Read(double time, int pieces, int piece, int ghosts,
     s.Grid = vtkSmartPointer<vtkUnstructuredGrid>::New();
     s.Grid->ShallowCopy(r->GetOutput());
     vtkPointData* pd = s.Grid->GetPointData();
-    const vtkIdType np = s.Grid->GetNumberOfPoints();
-    vtkIdTypeArray* local = split ? vtkIdTypeArray::SafeDownCast(pd->GetGlobalIds()) : nullptr;
     s.PointGhost = split ? vtkUnsignedCharArray::SafeDownCast(pd->GetArray("vtkGhostType")) : nullptr;
     vtkDataArray* gids = this->GlobalIds ? pd->GetArray(stm_parts::GlobalIdsName) : nullptr;
-    if (this->GlobalIds && (!gids || gids->GetNumberOfTuples() != np))
+    if (this->GlobalIds && (!gids || gids->GetNumberOfTuples() != s.Grid->GetNumberOfPoints()))
     {
       why = name + " has no " + stm_parts::GlobalIdsName + " array where part 0 has it";
       return false;
     }
-    s.Gid.resize(static_cast<size_t>(np));
-    for (vtkIdType i = 0; i < np; i++)
-    {
-      const vtkIdType l = local ? local->GetValue(i) : i;
-      s.Gid[i] = gids ? static_cast<vtkIdType>(gids->GetComponent(i, 0)) : pointOffset[k] + l;
-    }
     srcs.push_back(std::move(s));
   }
 
-  // Points merged by global id, in increasing id, the copy of the lowest part kept
-  // (without global ids every id is distinct: the parts are concatenated).
-  struct Ref
+  // The structure of the merge, from the cache when the request and the parts' cells
+  // are those of the last time step (MergeCache).
+  MergeCache& mc = this->Merge;
+  bool reuse = mc.Key == key && mc.Parts.size() == srcs.size();
+  for (size_t i = 0; reuse && i < srcs.size(); i++)
+    reuse = mc.Parts[i] == srcs[i].Part && mc.CellsOf[i] == srcs[i].Grid->GetCells() &&
+      mc.PointsOf[i] == srcs[i].Grid->GetNumberOfPoints() &&
+      mc.CellsCount[i] == srcs[i].Grid->GetNumberOfCells();
+  if (!reuse)
   {
-    vtkIdType Gid;
-    int Src;
-    vtkIdType Local;
-  };
-  std::vector<Ref> refs;
-  for (size_t s = 0; s < srcs.size(); s++)
-    for (size_t i = 0; i < srcs[s].Gid.size(); i++)
-      refs.push_back({ srcs[s].Gid[i], static_cast<int>(s), static_cast<vtkIdType>(i) });
-  std::sort(refs.begin(), refs.end(), [](const Ref& a, const Ref& b) {
-    return a.Gid < b.Gid || (a.Gid == b.Gid && a.Src < b.Src);
-  });
-  std::vector<std::vector<vtkIdType>> outOf(srcs.size());
-  for (size_t s = 0; s < srcs.size(); s++)
-    outOf[s].assign(srcs[s].Gid.size(), -1);
-  std::vector<Ref> kept;
-  for (const Ref& r : refs)
-  {
-    if (kept.empty() || kept.back().Gid != r.Gid)
-      kept.push_back(r);
-    outOf[r.Src][r.Local] = static_cast<vtkIdType>(kept.size()) - 1;
-  }
-  const vtkIdType numOut = static_cast<vtkIdType>(kept.size());
-
-  // Points: double if any part's are.
-  int pointType = VTK_FLOAT;
-  for (const Src& s : srcs)
-    if (s.Grid->GetPoints() && s.Grid->GetPoints()->GetDataType() == VTK_DOUBLE)
-      pointType = VTK_DOUBLE;
-  vtkNew<vtkPoints> points;
-  points->SetDataType(pointType);
-  points->SetNumberOfPoints(numOut);
-  for (vtkIdType j = 0; j < numOut; j++)
-    points->GetData()->SetTuple(j, kept[j].Local, srcs[kept[j].Src].Grid->GetPoints()->GetData());
-  output->SetPoints(points);
-
-  // Cells in part order, their points renumbered.
-  vtkNew<vtkIdTypeArray> offsets, conn, cellIds;
-  vtkNew<vtkUnsignedCharArray> types, cellGhosts;
-  offsets->InsertNextValue(0);
-  cellIds->SetName("GlobalCellIds");
-  cellGhosts->SetName(vtkDataSetAttributes::GhostArrayName());
-  for (size_t s = 0; s < srcs.size(); s++)
-  {
-    vtkUnstructuredGrid* g = srcs[s].Grid;
-    const vtkIdType nc = g->GetNumberOfCells();
-    vtkIdTypeArray* localCells =
-      split ? vtkIdTypeArray::SafeDownCast(g->GetCellData()->GetGlobalIds()) : nullptr;
-    vtkUnsignedCharArray* cg =
-      split ? vtkUnsignedCharArray::SafeDownCast(g->GetCellData()->GetArray("vtkGhostType")) : nullptr;
-    // The cells' global ids as the writer stored them (docs/format.md), when the part has
-    // them; else the part's cell offset in the index plus the cell's id in the part.
-    vtkDataArray* stored = g->GetCellData()->GetArray(stm_parts::GlobalCellIdsName);
-    vtkCellArray* cells = g->GetCells();
-    vtkNew<vtkIdList> pts;
-    for (vtkIdType c = 0; c < nc; c++)
+    // Global ids of every source point: stored, or the concatenation's.
+    for (Src& s : srcs)
     {
-      cells->GetCellAtId(c, pts);
-      for (vtkIdType j = 0; j < pts->GetNumberOfIds(); j++)
-        conn->InsertNextValue(outOf[s][pts->GetId(j)]);
-      offsets->InsertNextValue(conn->GetNumberOfTuples());
-      types->InsertNextValue(static_cast<unsigned char>(g->GetCellType(c)));
-      const vtkIdType local = localCells ? localCells->GetValue(c) : c;
-      // (A part reader's cell arrays are already its piece's, in its cells' order.)
-      cellIds->InsertNextValue(stored && c < stored->GetNumberOfTuples()
-          ? static_cast<vtkIdType>(stored->GetTuple1(c))
-          : cellOffset[srcs[s].Part] + local);
-      cellGhosts->InsertNextValue(cg ? cg->GetValue(c) : 0);
+      vtkPointData* pd = s.Grid->GetPointData();
+      const vtkIdType np = s.Grid->GetNumberOfPoints();
+      vtkIdTypeArray* local = split ? vtkIdTypeArray::SafeDownCast(pd->GetGlobalIds()) : nullptr;
+      vtkDataArray* gids = this->GlobalIds ? pd->GetArray(stm_parts::GlobalIdsName) : nullptr;
+      s.Gid.resize(static_cast<size_t>(np));
+      for (vtkIdType i = 0; i < np; i++)
+      {
+        const vtkIdType l = local ? local->GetValue(i) : i;
+        s.Gid[i] = gids ? static_cast<vtkIdType>(gids->GetComponent(i, 0)) : pointOffset[s.Part] + l;
+      }
     }
+
+    // Points merged by global id, in increasing id, the copy of the lowest part kept
+    // (without global ids every id is distinct: the parts are concatenated).
+    struct Ref
+    {
+      vtkIdType Gid;
+      int Src;
+      vtkIdType Local;
+    };
+    std::vector<Ref> refs;
+    for (size_t s = 0; s < srcs.size(); s++)
+      for (size_t i = 0; i < srcs[s].Gid.size(); i++)
+        refs.push_back({ srcs[s].Gid[i], static_cast<int>(s), static_cast<vtkIdType>(i) });
+    std::sort(refs.begin(), refs.end(), [](const Ref& a, const Ref& b) {
+      return a.Gid < b.Gid || (a.Gid == b.Gid && a.Src < b.Src);
+    });
+    std::vector<std::vector<vtkIdType>> outOf(srcs.size());
+    for (size_t s = 0; s < srcs.size(); s++)
+      outOf[s].assign(srcs[s].Gid.size(), -1);
+    std::vector<Ref> kept;
+    for (const Ref& r : refs)
+    {
+      if (kept.empty() || kept.back().Gid != r.Gid)
+        kept.push_back(r);
+      outOf[r.Src][r.Local] = static_cast<vtkIdType>(kept.size()) - 1;
+    }
+    mc = MergeCache();
+    mc.NumPoints = static_cast<vtkIdType>(kept.size());
+    for (const Src& s : srcs)
+    {
+      mc.Parts.push_back(s.Part);
+      mc.CellsOf.push_back(s.Grid->GetCells());
+      mc.PointsOf.push_back(s.Grid->GetNumberOfPoints());
+      mc.CellsCount.push_back(s.Grid->GetNumberOfCells());
+      mc.Dst.push_back(vtkSmartPointer<vtkIdList>::New());
+      mc.Src.push_back(vtkSmartPointer<vtkIdList>::New());
+    }
+    for (vtkIdType j = 0; j < mc.NumPoints; j++)
+    {
+      mc.Dst[kept[j].Src]->InsertNextId(j);
+      mc.Src[kept[j].Src]->InsertNextId(kept[j].Local);
+    }
+    // Points: double if any part's are.
+    mc.PointType = VTK_FLOAT;
+    for (const Src& s : srcs)
+      if (s.Grid->GetPoints() && s.Grid->GetPoints()->GetDataType() == VTK_DOUBLE)
+        mc.PointType = VTK_DOUBLE;
+
+    // Cells in part order, their points renumbered.
+    vtkNew<vtkIdTypeArray> offsets, conn;
+    mc.CellIds = vtkSmartPointer<vtkIdTypeArray>::New();
+    mc.Types = vtkSmartPointer<vtkUnsignedCharArray>::New();
+    mc.CellGhosts = vtkSmartPointer<vtkUnsignedCharArray>::New();
+    offsets->InsertNextValue(0);
+    mc.CellIds->SetName("GlobalCellIds");
+    mc.CellGhosts->SetName(vtkDataSetAttributes::GhostArrayName());
+    for (size_t s = 0; s < srcs.size(); s++)
+    {
+      vtkUnstructuredGrid* g = srcs[s].Grid;
+      const vtkIdType nc = g->GetNumberOfCells();
+      vtkIdTypeArray* localCells =
+        split ? vtkIdTypeArray::SafeDownCast(g->GetCellData()->GetGlobalIds()) : nullptr;
+      vtkUnsignedCharArray* cg =
+        split ? vtkUnsignedCharArray::SafeDownCast(g->GetCellData()->GetArray("vtkGhostType")) : nullptr;
+      // The cells' global ids as the writer stored them (docs/format.md), when the part
+      // has them; else the part's cell offset in the index plus the cell's id in the part.
+      vtkDataArray* stored = g->GetCellData()->GetArray(stm_parts::GlobalCellIdsName);
+      vtkCellArray* cells = g->GetCells();
+      vtkNew<vtkIdList> pts;
+      for (vtkIdType c = 0; c < nc; c++)
+      {
+        cells->GetCellAtId(c, pts);
+        for (vtkIdType j = 0; j < pts->GetNumberOfIds(); j++)
+          conn->InsertNextValue(outOf[s][pts->GetId(j)]);
+        offsets->InsertNextValue(conn->GetNumberOfTuples());
+        mc.Types->InsertNextValue(static_cast<unsigned char>(g->GetCellType(c)));
+        const vtkIdType local = localCells ? localCells->GetValue(c) : c;
+        // (A part reader's cell arrays are already its piece's, in its cells' order.)
+        mc.CellIds->InsertNextValue(stored && c < stored->GetNumberOfTuples()
+            ? static_cast<vtkIdType>(stored->GetTuple1(c))
+            : cellOffset[srcs[s].Part] + local);
+        mc.CellGhosts->InsertNextValue(cg ? cg->GetValue(c) : 0);
+      }
+    }
+    mc.Cells = vtkSmartPointer<vtkCellArray>::New();
+    mc.Cells->SetData(offsets, conn);
+
+    // Global point ids: the stored ones (or the concatenation's).
+    mc.PointIds = vtkSmartPointer<vtkIdTypeArray>::New();
+    mc.PointIds->SetName("GlobalPointIds");
+    mc.PointIds->SetNumberOfTuples(mc.NumPoints);
+    std::vector<vtkIdType> mine(static_cast<size_t>(mc.NumPoints));
+    for (vtkIdType j = 0; j < mc.NumPoints; j++)
+      mine[j] = kept[j].Gid;
+    std::copy(mine.begin(), mine.end(), mc.PointIds->GetPointer(0));
+
+    if (pieces > 1)
+    {
+      // DUPLICATEPOINT on a point that a lower part holds too (read from those parts'
+      // static global ids, once per request), or that another rank of a split part owns.
+      if (this->GlobalIds && as.First > 0 &&
+        !(this->DupPieces == pieces && this->DupPiece == piece && this->DupGhosts == ghosts))
+      {
+        std::vector<char> dup;
+        if (!this->LowerPartIds(as.First, mine, dup, why))
+        {
+          this->Merge = MergeCache();
+          return false;
+        }
+        this->DupIds.clear();
+        for (size_t j = 0; j < mine.size(); j++)
+          if (dup[j])
+            this->DupIds.push_back(mine[j]);
+        this->DupPieces = pieces;
+        this->DupPiece = piece;
+        this->DupGhosts = ghosts;
+      }
+      const bool lower = this->GlobalIds && as.First > 0;
+      mc.PointGhosts = vtkSmartPointer<vtkUnsignedCharArray>::New();
+      mc.PointGhosts->SetName(vtkDataSetAttributes::GhostArrayName());
+      mc.PointGhosts->SetNumberOfTuples(mc.NumPoints);
+      for (vtkIdType j = 0; j < mc.NumPoints; j++)
+      {
+        const Src& s = srcs[kept[j].Src];
+        bool d = s.PointGhost && s.PointGhost->GetValue(kept[j].Local) != 0;
+        if (!d && lower)
+          d = std::binary_search(this->DupIds.begin(), this->DupIds.end(), mine[j]);
+        mc.PointGhosts->SetValue(
+          j, d ? static_cast<unsigned char>(vtkDataSetAttributes::DUPLICATEPOINT) : 0);
+      }
+    }
+    mc.Key = key;
   }
-  vtkNew<vtkCellArray> outCells;
-  outCells->SetData(offsets, conn);
-  output->SetCells(types, outCells);
+  const vtkIdType numOut = mc.NumPoints;
+
+  // This time step: the kept copies' points, then the arrays.
+  vtkNew<vtkPoints> points;
+  points->SetDataType(mc.PointType);
+  points->SetNumberOfPoints(numOut);
+  for (size_t s = 0; s < srcs.size(); s++)
+    if (mc.Dst[s]->GetNumberOfIds() > 0)
+      CopyTuples(points->GetData(), mc.Dst[s], mc.Src[s], srcs[s].Grid->GetPoints()->GetData());
+  output->SetPoints(points);
+  output->SetCells(mc.Types, mc.Cells);
 
   // Point arrays (part 0's names) at the kept copies, cell arrays in part order.
   vtkPointData* opd = output->GetPointData();
@@ -688,16 +794,18 @@ bool vtkSTMPartitionedData::Read(double time, int pieces, int piece, int ghosts,
     out->SetName(src0->GetName());
     out->SetNumberOfComponents(src0->GetNumberOfComponents());
     out->SetNumberOfTuples(numOut);
-    for (vtkIdType j = 0; j < numOut; j++)
+    for (size_t k = 0; k < srcs.size(); k++)
     {
-      vtkDataArray* from = srcs[kept[j].Src].Grid->GetPointData()->GetArray(src0->GetName());
-      if (!from)
+      if (mc.Dst[k]->GetNumberOfIds() == 0)
+        continue;
+      vtkDataArray* from = srcs[k].Grid->GetPointData()->GetArray(src0->GetName());
+      if (!from || from->GetNumberOfComponents() != src0->GetNumberOfComponents())
       {
-        why = "part " + std::to_string(srcs[kept[j].Src].Part) + " has no point array " +
-          src0->GetName();
+        why = "part " + std::to_string(srcs[k].Part) + " has no point array " +
+          src0->GetName() + " like part " + std::to_string(srcs[0].Part) + "'s";
         return false;
       }
-      out->SetTuple(j, kept[j].Local, from);
+      CopyTuples(out, mc.Dst[k], mc.Src[k], from);
     }
     opd->AddArray(out);
   }
@@ -712,68 +820,35 @@ bool vtkSTMPartitionedData::Read(double time, int pieces, int piece, int ghosts,
     out.TakeReference(src0->NewInstance());
     out->SetName(src0->GetName());
     out->SetNumberOfComponents(src0->GetNumberOfComponents());
-    out->SetNumberOfTuples(cellIds->GetNumberOfTuples());
+    out->SetNumberOfTuples(mc.CellIds->GetNumberOfTuples());
     vtkIdType j = 0;
     for (const Src& s : srcs)
     {
       vtkDataArray* from = s.Grid->GetCellData()->GetArray(src0->GetName());
-      if (!from)
+      const vtkIdType nc = s.Grid->GetNumberOfCells();
+      if (!from || from->GetNumberOfComponents() != src0->GetNumberOfComponents() ||
+        from->GetNumberOfTuples() < nc)
       {
-        why = "part " + std::to_string(s.Part) + " has no cell array " + src0->GetName();
+        why = "part " + std::to_string(s.Part) + " has no cell array " + src0->GetName() +
+          " like part " + std::to_string(srcs[0].Part) + "'s";
         return false;
       }
-      for (vtkIdType c = 0; c < s.Grid->GetNumberOfCells(); c++)
-        out->SetTuple(j++, c, from);
+      if (nc > 0)
+        out->InsertTuples(j, nc, 0, from);
+      j += nc;
     }
     ocd->AddArray(out);
   }
   opd->SetActiveScalars("stm_group");
 
-  // Global ids: the stored ones (or the concatenation's), and the cells' in part order.
-  vtkNew<vtkIdTypeArray> pointIds;
-  pointIds->SetName("GlobalPointIds");
-  pointIds->SetNumberOfTuples(numOut);
-  std::vector<vtkIdType> mine(static_cast<size_t>(numOut));
-  for (vtkIdType j = 0; j < numOut; j++)
-    mine[j] = kept[j].Gid;
-  std::copy(mine.begin(), mine.end(), pointIds->GetPointer(0));
-  opd->SetGlobalIds(pointIds);
-  ocd->SetGlobalIds(cellIds);
-
+  // Global ids and ghost flags (the request's, from the cache).
+  opd->SetGlobalIds(mc.PointIds);
+  ocd->SetGlobalIds(mc.CellIds);
   if (pieces > 1)
   {
-    // DUPLICATEPOINT on a point that a lower part holds too (read from those parts'
-    // static global ids, once per request), or that another rank of a split part owns.
-    if (this->GlobalIds && as.First > 0 &&
-      !(this->DupPieces == pieces && this->DupPiece == piece && this->DupGhosts == ghosts))
-    {
-      std::vector<char> dup;
-      if (!this->LowerPartIds(as.First, mine, dup, why))
-        return false;
-      this->DupIds.clear();
-      for (size_t j = 0; j < mine.size(); j++)
-        if (dup[j])
-          this->DupIds.push_back(mine[j]);
-      this->DupPieces = pieces;
-      this->DupPiece = piece;
-      this->DupGhosts = ghosts;
-    }
-    const bool lower = this->GlobalIds && as.First > 0;
-    vtkNew<vtkUnsignedCharArray> pointGhosts;
-    pointGhosts->SetName(vtkDataSetAttributes::GhostArrayName());
-    pointGhosts->SetNumberOfTuples(numOut);
-    for (vtkIdType j = 0; j < numOut; j++)
-    {
-      const Src& s = srcs[kept[j].Src];
-      bool d = s.PointGhost && s.PointGhost->GetValue(kept[j].Local) != 0;
-      if (!d && lower)
-        d = std::binary_search(this->DupIds.begin(), this->DupIds.end(), mine[j]);
-      pointGhosts->SetValue(
-        j, d ? static_cast<unsigned char>(vtkDataSetAttributes::DUPLICATEPOINT) : 0);
-    }
-    opd->AddArray(pointGhosts);
+    opd->AddArray(mc.PointGhosts);
     if (ghosts > 0)
-      ocd->AddArray(cellGhosts);
+      ocd->AddArray(mc.CellGhosts);
   }
 
   // Field data: part First's (its segment and recorded figures), and where the piece is.

@@ -22,8 +22,12 @@
 #include <string>
 #include <vector>
 
+class vtkCellArray;
 class vtkDataArraySelection;
+class vtkIdList;
+class vtkIdTypeArray;
 class vtkSTMReader;
+class vtkUnsignedCharArray;
 class vtkUnstructuredGrid;
 struct stm_decoder;
 
@@ -105,6 +109,24 @@ private:
   int DupPieces = 0, DupPiece = -1, DupGhosts = -1;
   std::vector<vtkIdType> DupIds; // sorted global ids that a lower part holds too
   std::array<int, 3> WarnedGhosts = { { 0, -1, -1 } }; // the request last warned about
+  // The merge's structure for one request, reused at every time step while the parts
+  // give the same cells (their readers share their cells between steps): which copy
+  // of each point is kept (per source part, its points' output and local ids), the
+  // merged cells, the global ids and the ghost flags.  A time step then only gathers
+  // points and arrays.
+  struct MergeCache
+  {
+    std::array<int, 3> Key = { { 0, -1, -1 } };
+    std::vector<int> Parts;
+    std::vector<vtkSmartPointer<vtkCellArray>> CellsOf; // held: compared by identity
+    std::vector<vtkIdType> PointsOf, CellsCount;
+    std::vector<vtkSmartPointer<vtkIdList>> Dst, Src; // kept points: output id, local id
+    vtkIdType NumPoints = 0;
+    int PointType = 0;
+    vtkSmartPointer<vtkCellArray> Cells;
+    vtkSmartPointer<vtkUnsignedCharArray> Types, CellGhosts, PointGhosts;
+    vtkSmartPointer<vtkIdTypeArray> CellIds, PointIds;
+  } Merge;
 };
 
 #endif
