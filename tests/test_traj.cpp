@@ -501,12 +501,15 @@ TEST_CASE("int8 and int16 coefficient columns reconstruct the bits of their floa
     }
 }
 
-TEST_CASE("the decoder keeps each coefficient column in the narrowest form", "[traj][reconstruct]")
+TEST_CASE("the decoder keeps each coefficient column of a large group in the narrowest form", "[traj][reconstruct]")
 {
     stm__mem mem;
     stm__mem_init(&mem, nullptr);
     stm__traj_codes codes;
-    const uint32_t nv = 5, tau = 2, k = 3;
+    // Large enough for the compact form (STM__TRAJ_COMPACT_BYTES); the first five
+    // vertices hold the extremes, the others 0.
+    const uint32_t nv = 30000, tau = 2, k = 3;
+    static_assert(size_t(nv) * k * sizeof(float) >= STM__TRAJ_COMPACT_BYTES, "compact");
     REQUIRE(stm__traj_codes_alloc(&mem, &codes, nv, tau, k) == STM_OK);
     codes.step = 0.5f;
     codes.mean_step = 1.f;
@@ -519,7 +522,7 @@ TEST_CASE("the decoder keeps each coefficient column in the narrowest form", "[t
     const int32_t cols[3][5] = {{-128, 127, 0, 1, -1}, {-129, 5, 0, 0, 0}, {40000, 0, 0, 0, -2}};
     for (uint32_t j = 0; j < k; j++)
         for (uint32_t v = 0; v < nv; v++)
-            codes.coeff_q[j * nv + v] = cols[j][v];
+            codes.coeff_q[j * nv + v] = v < 5 ? cols[j][v] : 0;
     stm__traj_group g;
     REQUIRE(stm__traj_codes_dequantize(&mem, &codes, &g) == STM_OK);
     REQUIRE(g.col_width != nullptr);
@@ -528,13 +531,28 @@ TEST_CASE("the decoder keeps each coefficient column in the narrowest form", "[t
     CHECK(g.col_width[2] == 4);
     std::vector<float> xyz(3 * nv);
     stm__traj_reconstruct(&g, 0, nullptr, xyz.data());
-    for (uint32_t v = 0; v < nv; v++) {
+    for (uint32_t v = 0; v < 5; v++) {
         float sum = 0.f;
         for (uint32_t j = 0; j < k; j++)
             sum = sum + float(cols[j][v]) * 0.5f * 1.f;
         CHECK(xyz[3 * v] == sum);
     }
     stm__traj_group_free(&mem, &g);
+    // A small group keeps floats (in cache, the conversion would cost).
+    stm__traj_codes small;
+    REQUIRE(stm__traj_codes_alloc(&mem, &small, 5, tau, k) == STM_OK);
+    small.step = 0.5f;
+    small.mean_step = 1.f;
+    for (uint32_t j = 0; j < k; j++)
+        small.basis_step[j] = 1.f;
+    std::fill(small.mean_q, small.mean_q + 3 * tau, 0);
+    std::fill(small.basis_q, small.basis_q + 3 * tau * k, 1);
+    std::fill(small.coeff_q, small.coeff_q + 5 * k, 3);
+    REQUIRE(stm__traj_codes_dequantize(&mem, &small, &g) == STM_OK);
+    REQUIRE(g.col_width != nullptr);
+    CHECK(g.col_width[0] == 4);
+    stm__traj_group_free(&mem, &g);
+    stm__traj_codes_free(&mem, &small);
     stm__traj_codes_free(&mem, &codes);
 }
 

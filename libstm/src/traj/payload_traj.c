@@ -50,7 +50,11 @@ stm_status stm__traj_codes_dequantize(const stm__mem *mem, const stm__traj_codes
     uint32_t j;
     stm_status st;
     /* Each coefficient column in the narrowest form that holds its integers
-     * (traj.h): int8, int16, or the dequantized floats. */
+     * (traj.h): int8, int16, or the dequantized floats, when the group's floats would
+     * outgrow STM__TRAJ_COMPACT_BYTES; a smaller group stays in cache, where a frame
+     * is bound by arithmetic rather than traffic and the conversion would cost (A/B on
+     * the shared sets: 3-20 % slower full decodes with every group compact). */
+    const int compact = (size_t)c->k * c->nv * sizeof(float) >= STM__TRAJ_COMPACT_BYTES;
     uint8_t *width = (uint8_t *)stm__alloc_array(mem, (size_t)c->k + 1, 1);
     if (!width)
         return STM_ERROR_OUT_OF_MEMORY;
@@ -61,7 +65,8 @@ stm_status stm__traj_codes_dequantize(const stm__mem *mem, const stm__traj_codes
             lo = q[i] < lo ? q[i] : lo;
             hi = q[i] > hi ? q[i] : hi;
         }
-        width[j] = (uint8_t)(lo >= INT8_MIN && hi <= INT8_MAX     ? 1
+        width[j] = (uint8_t)(!compact                              ? 4
+                             : lo >= INT8_MIN && hi <= INT8_MAX     ? 1
                              : lo >= INT16_MIN && hi <= INT16_MAX ? 2
                                                                   : 4);
     }

@@ -39,10 +39,10 @@
  *   - col_width[j] 1 or 2: the int8 or int16 integers q at col_data + col_offset[j],
  *     c_j[v] = (float)q[v] * col_step, computed where it is used (the float product
  *     of an exact conversion: the same float as dequantized ahead); col_width[j] 4:
- *     floats there.  stm__traj_codes_dequantize gives each column the narrowest
- *     form that holds its integers, so that a frame reads 1 or 2 bytes per
- *     coefficient instead of 4: a large mesh's frame is bound by that traffic
- *     (issue 18). */
+ *     floats there.  stm__traj_codes_dequantize gives each column of a large
+ *     group (STM__TRAJ_COMPACT_BYTES) the narrowest form that holds its integers,
+ *     so that a frame reads 1 or 2 bytes per coefficient instead of 4: a large
+ *     mesh's frame is bound by that traffic (issue 18). */
 typedef struct stm__traj_group {
     uint32_t num_vertices; /* V_g */
     uint32_t tau;
@@ -55,6 +55,10 @@ typedef struct stm__traj_group {
     size_t *col_offset;    /* k: byte offsets into col_data */
     float col_step;
 } stm__traj_group;
+
+/* The float coefficients' bytes (k x V_g x 4) from which stm__traj_codes_dequantize
+ * keeps a group's columns compact (traj.h above). */
+#define STM__TRAJ_COMPACT_BYTES ((size_t)256 * 1024)
 
 /* Float columns (coeff). */
 stm_status stm__traj_group_alloc(const stm__mem *mem, stm__traj_group *g, uint32_t nv,

@@ -29,17 +29,30 @@
  * registers). */
 #define STM__RECON_LANES 8
 
-/* Where column j's values for vertices v0.. are, and in which form (traj.h). */
+/* Where column j's values for vertices v0.. are, and in which form (traj.h): the
+ * start and width of every column, resolved once per call for up to STM__RECON_COLS
+ * columns (the loop over blocks then reads them from the stack), from the group
+ * beyond that. */
+#define STM__RECON_COLS 64
 typedef struct stm__cols {
     const unsigned char *data; /* col_data, or the floats coeff */
     const uint8_t *width;      /* NULL: float columns of `stride` values */
     const size_t *offset;
     size_t stride;
     float step;
+    const unsigned char *start[STM__RECON_COLS];
+    unsigned char w[STM__RECON_COLS];
+    /* Every column float, column j at fbase + j * stride (the small groups, which
+     * stay in cache): the kernels then take their plain float loop. */
+    const float *fbase;
 } stm__cols;
 
 static const unsigned char *col_at(const stm__cols *c, uint32_t j, size_t v0, unsigned *w)
 {
+    if (j < STM__RECON_COLS) {
+        *w = c->w[j];
+        return c->start[j] + v0 * c->w[j];
+    }
     if (!c->width) {
         *w = 4;
         return c->data + ((size_t)j * c->stride + v0) * sizeof(float);
@@ -126,11 +139,19 @@ static void block_full(const stm__cols *cols, size_t v0, uint32_t k,
             z0 = {mz, mz, mz, mz}, z1 = z0;
     uint32_t j;
     for (j = 0; j < k; j++) {
-        unsigned w;
-        const unsigned char *c = col_at(cols, j, v0, &w);
-        const stm__v4 c0 = load4(c, w, cols->step), c1 = load4(c + 4 * w, w, cols->step);
+        stm__v4 c0, c1;
         const stm__v4 wx = {bx[j], bx[j], bx[j], bx[j]}, wy = {by[j], by[j], by[j], by[j]},
                       wz = {bz[j], bz[j], bz[j], bz[j]};
+        if (cols->fbase) {
+            const float *f = cols->fbase + (size_t)j * cols->stride + v0;
+            memcpy(&c0, f, sizeof(c0));
+            memcpy(&c1, f + 4, sizeof(c1));
+        } else {
+            unsigned w;
+            const unsigned char *c = col_at(cols, j, v0, &w);
+            c0 = load4(c, w, cols->step);
+            c1 = load4(c + 4 * w, w, cols->step);
+        }
         x0 += c0 * wx;
         x1 += c1 * wx;
         y0 += c0 * wy;
@@ -210,12 +231,20 @@ block_avx2(const stm__cols *cols, size_t v0, uint32_t k, const float *restrict b
             z0 = {mz, mz, mz, mz, mz, mz, mz, mz}, z1 = z0;
     uint32_t j;
     for (j = 0; j < k; j++) {
-        unsigned w;
-        const unsigned char *c = col_at(cols, j, v0, &w);
-        const stm__v8 c0 = load8(c, w, cols->step), c1 = load8(c + 8 * w, w, cols->step);
+        stm__v8 c0, c1;
         const stm__v8 wx = {bx[j], bx[j], bx[j], bx[j], bx[j], bx[j], bx[j], bx[j]},
                       wy = {by[j], by[j], by[j], by[j], by[j], by[j], by[j], by[j]},
                       wz = {bz[j], bz[j], bz[j], bz[j], bz[j], bz[j], bz[j], bz[j]};
+        if (cols->fbase) {
+            const float *f = cols->fbase + (size_t)j * cols->stride + v0;
+            memcpy(&c0, f, sizeof(c0));
+            memcpy(&c1, f + 8, sizeof(c1));
+        } else {
+            unsigned w;
+            const unsigned char *c = col_at(cols, j, v0, &w);
+            c0 = load8(c, w, cols->step);
+            c1 = load8(c + 8 * w, w, cols->step);
+        }
         x0 += c0 * wx;
         x1 += c1 * wx;
         y0 += c0 * wy;
@@ -291,6 +320,24 @@ void stm__traj_reconstruct_range(const stm__traj_group *g, uint32_t t, uint32_t 
     cols.offset = g->col_offset;
     cols.stride = g->num_vertices;
     cols.step = g->col_step;
+    cols.fbase = g->col_width ? NULL : g->coeff;
+    if (g->col_width) {
+        /* All 4 bytes wide: the offsets are j * V_g * 4 (no padding between float
+         * columns), the float layout. */
+        uint32_t j, all = 1;
+        for (j = 0; j < k; j++)
+            all &= g->col_width[j] == 4 && g->col_offset[j] == (size_t)j * g->num_vertices * 4;
+        if (all)
+            cols.fbase = (const float *)(const void *)g->col_data;
+    }
+    {
+        uint32_t j;
+        for (j = 0; j < k && j < STM__RECON_COLS; j++) {
+            cols.w[j] = (unsigned char)(cols.width ? cols.width[j] : 4);
+            cols.start[j] = cols.width ? cols.data + cols.offset[j]
+                                       : cols.data + (size_t)j * cols.stride * sizeof(float);
+        }
+    }
 #ifdef STM__RECON_AVX2
     if (__builtin_cpu_supports("avx2"))
         for (; nv - v0 >= 2 * STM__RECON_LANES; v0 += 2 * STM__RECON_LANES) {
