@@ -101,7 +101,7 @@ add_test(NAME paraview_mpi_pieces
           --tmp "${STM_PV_TEST_TMP}" --data "${STM_SHARED_DATA_DIR}")
 set_tests_properties(paraview_mpi_pieces PROPERTIES SKIP_RETURN_CODE 77)
 
-# Issue 16: SaveData to a .pstm under mpiexec -n 2 and -n 3 pvbatch writes one part
+# Issue 16: SaveData to a .pstm under mpiexec -n 2 and -n 4 pvbatch writes one part
 # per rank and the index: every point and cell once, one reference extent and one
 # range per array for every part, bounds honoured; an empty rank writes no part; a
 # part that cannot be written leaves no index and no part.

@@ -1,5 +1,5 @@
 """Issue 16: the writer writes a partitioned dataset (.pstm, docs/format.md
-"Partitioned datasets").  The driver (pvpython) runs `mpiexec -n N pvbatch` on this
+"Partitioned datasets").  The driver (pvpython) runs `mpiexec -n N pvbatch` (N = 2, 4) on this
 file with --save: every rank reads its piece of a .stm (with global point ids) and
 SaveData writes one part per rank plus the index.  It then checks, part by part, with
 the plugin's reader on each part file and the stm tool:
@@ -21,7 +21,9 @@ the plugin's reader on each part file and the stm tool:
   every rank: no index, no part left, a message naming the dataset;
 - serial pvbatch to a .pstm writes one part;
 - the index read back with the reader as one dataset (serially) has every point once
-  in global id order within the bound, and its GlobalCellIds name the original cells.
+  in global id order within the bound, and its GlobalCellIds name the original cells;
+- it reads back within twice the bound of the serial SaveData's file (both are within
+  the bound of the original).
 """
 
 import argparse
@@ -234,7 +236,25 @@ def check_parts(a, name, src, index, ranks, bound_rel, float_arrays=()):
         check(err <= bound_rel * diag * (1 + 1e-9),
               "%s: the index read at t=%g within the bound (%.4g <= %.4g)"
               % (name, t, err, bound_rel * diag))
-    return parts
+    return diag
+
+
+def compare_serial(name, index, serial, bound):
+    """The parallel write against the serial SaveData of the same source: both within
+    `bound` of the original, so within 2 x bound of each other, point for point (by
+    global id: the index reads in global id order, the serial file in the source's)."""
+    times = read(serial, 0.0, arrays=False)["times"]
+    worst = 0.0
+    for t in (times[0], times[len(times) // 2], times[-1]):
+        par, ser = read(index, t, arrays=False), read(serial, t, arrays=False)
+        if len(par["xyz"]) != len(ser["xyz"]):
+            check(False, "%s: the index and the serial write have the same points (%d, %d)"
+                  % (name, len(par["xyz"]), len(ser["xyz"])))
+            return
+        worst = max(worst, float(np.max(np.abs(par["xyz"] - ser["xyz"]))))
+    check(worst <= 2 * bound * (1 + 1e-9),
+          "%s: the parallel write reads back within 2 x the bound of the serial write "
+          "(%.4g <= %.4g)" % (name, worst, 2 * bound))
 
 
 def main():
@@ -276,12 +296,17 @@ def main():
     for name, src, props, rel, floats in sources:
         if not os.path.exists(src):
             continue
-        for n in (2, 3):
+        serial = os.path.join(tmp, "%s_serial.stm" % name)
+        res = run_save(a, src, 1, serial, props)
+        check(os.path.exists(serial), "%s: the serial SaveData writes %s" % (name, res.stderr[-300:]))
+        for n in (2, 4):
             index = os.path.join(tmp, "%s_%d.pstm" % (name, n))
             res = run_save(a, src, n, index, props)
             check(res.returncode == 0, "%s, %d ranks: mpiexec pvbatch SaveData succeeds %s"
                   % (name, n, res.stderr[-400:]))
-            check_parts(a, "%s, %d ranks" % (name, n), src, index, n, rel, floats)
+            diag = check_parts(a, "%s, %d ranks" % (name, n), src, index, n, rel, floats)
+            if diag and os.path.exists(serial):
+                compare_serial("%s, %d ranks" % (name, n), index, serial, rel * diag)
 
     # The PVD reader gives rank 0 the whole bar and rank 1 nothing: one part.
     index = os.path.join(tmp, "bar_pvd.pstm")
