@@ -57,6 +57,9 @@ const char *stm_aio__axis_name(size_t axis);
 /* 1 if s holds a glob(3) character (* ? or [). */
 int stm_aio__has_glob_chars(const char *s);
 
+/* 1 if one of the n floats is NaN or infinite, else 0 (vectorizable; no position). */
+int stm_aio__any_non_finite(const float *x, size_t n);
+
 /* STM_AIO_ERROR_INVALID_ARGUMENT naming the frame and vertex of the first NaN/Inf of
  * a frame to write. */
 stm_aio_status stm_aio__check_finite_frame(const float *xyz, uint32_t num_vertices,
@@ -95,6 +98,12 @@ void stm_aio__temporary_name(char *out, size_t size, const char *path, const voi
  * malloc()ed.  STM_AIO_ERROR_IO if `path` is a directory or nothing can be created. */
 stm_aio_status stm_aio__create_temporary(const char *path, char **partial, FILE **fp,
                                          char *err, size_t err_size);
+
+/* fflush `fp`, then have the system start writing bytes [from, from + length) of its
+ * file to the disk without waiting (Linux: sync_file_range; elsewhere only the flush),
+ * so that the final fsync waits for less.  0, or -1 with errno set when the flush
+ * fails. */
+int stm_aio__start_writeback(FILE *fp, uint64_t from, uint64_t length);
 
 /* fflush, fsync and fclose `fp` (closed in every case); 0, or -1 with errno set. */
 int stm_aio__close_synced(FILE *fp);

@@ -4,6 +4,9 @@
  * files of the writers, natural order of file names, the finiteness check of frames to
  * write.
  */
+#if defined(__linux__) && !defined(_GNU_SOURCE)
+#define _GNU_SOURCE /* sync_file_range */
+#endif
 #include "aio_internal.h"
 
 #include <ctype.h>
@@ -123,10 +126,27 @@ int stm_aio__has_glob_chars(const char *s)
     return strpbrk(s, "*?[") != NULL;
 }
 
+int stm_aio__any_non_finite(const float *x, size_t n)
+{
+    /* A float is NaN or infinite exactly when its 8 exponent bits are all ones.  No
+     * early exit and no library call, so that compilers vectorize the loop: a frame
+     * to write is tested at memory speed, and only a bad one is searched again. */
+    uint32_t bad = 0;
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        uint32_t u;
+        memcpy(&u, x + i, 4);
+        bad |= (uint32_t)((u & 0x7f800000u) == 0x7f800000u);
+    }
+    return bad != 0;
+}
+
 stm_aio_status stm_aio__check_finite_frame(const float *xyz, uint32_t num_vertices,
                                            uint64_t frame, char *err, size_t err_size)
 {
     size_t i, n = (size_t)num_vertices * 3;
+    if (!stm_aio__any_non_finite(xyz, n))
+        return STM_AIO_OK;
     for (i = 0; i < n; ++i)
         if (!isfinite(xyz[i]))
             return stm_aio__fail(STM_AIO_ERROR_INVALID_ARGUMENT, err, err_size,
@@ -395,6 +415,23 @@ stm_aio_status stm_aio__create_temporary(const char *path, char **partial_out, F
     *partial_out = partial;
     *fp_out = fp;
     return STM_AIO_OK;
+}
+
+int stm_aio__start_writeback(FILE *fp, uint64_t from, uint64_t length)
+{
+    if (fflush(fp) != 0)
+        return -1;
+#if defined(__linux__) && defined(SYNC_FILE_RANGE_WRITE)
+    /* Asks the kernel to start writing these pages to the disk and returns at once
+     * (no wait, no metadata): the disk works while the caller computes the next
+     * frames, and the fsync of close waits for what is left.  Best effort: a file
+     * system that cannot (EINVAL, ESPIPE) is synced by close all the same. */
+    (void)sync_file_range(fileno(fp), (off_t)from, (off_t)length, SYNC_FILE_RANGE_WRITE);
+#else
+    (void)from;
+    (void)length;
+#endif
+    return 0;
 }
 
 int stm_aio__close_synced(FILE *fp)

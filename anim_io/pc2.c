@@ -80,8 +80,22 @@ struct stm_aio_pc2_writer {
     uint64_t num_frames;
     uint64_t written;
     int failed;
-    unsigned char *buf; /* one frame */
+    unsigned char *buf;     /* one frame, little-endian (big-endian hosts) */
+    uint64_t offset;        /* bytes written so far, header included */
+    uint64_t writeback_end; /* bytes handed to stm_aio__start_writeback */
 };
+
+/* The writer has the system write its bytes to the disk every WRITEBACK_BYTES, while
+ * its caller decodes the next frames, instead of all of them in close's fsync: `stm
+ * decode` to PC2 then waits for the disk only for the last of them (issue 18). */
+#define WRITEBACK_BYTES ((uint64_t)1 << 20)
+
+#if defined(__BYTE_ORDER__) && defined(__ORDER_LITTLE_ENDIAN__) &&                       \
+    __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+#define PC2_HOST_IS_LE 1 /* the frames are written as they are in memory */
+#else
+#define PC2_HOST_IS_LE 0
+#endif
 
 static void pc2_writer_destroy(stm_aio_pc2_writer *w, int remove_partial)
 {
@@ -167,6 +181,7 @@ stm_aio_status stm_aio_pc2_writer_open(stm_aio_pc2_writer **out, const char *pat
         pc2_writer_destroy(w, 1);
         return st;
     }
+    w->offset = 32;
     *out = w;
     stm_aio__clear_err(err, err_size);
     return STM_AIO_OK;
@@ -189,21 +204,43 @@ stm_aio_status stm_aio_pc2_writer_write(stm_aio_pc2_writer *w, const float *xyz,
                              (unsigned long long)w->num_frames);
     }
     n = (size_t)w->num_vertices * 3;
-    for (f = 0; f < num_frames; ++f) {
-        const float *src = xyz + f * n;
-        if (stm_aio__check_finite_frame(src, w->num_vertices, w->written, err,
+    /* Every frame is checked before any is written, so a frame with a NaN leaves the
+     * frames before it of this call unwritten too (the writer has failed either way,
+     * and close removes its file). */
+    for (f = 0; f < num_frames; ++f)
+        if (stm_aio__check_finite_frame(xyz + f * n, w->num_vertices, w->written + f, err,
                                         err_size) != STM_AIO_OK) {
             w->failed = 1;
             return STM_AIO_ERROR_INVALID_ARGUMENT;
         }
-        for (i = 0; i < n; ++i)
-            store_le32(w->buf + 4 * i, float_to_bits(src[i]));
-        if (fwrite(w->buf, 4, n, w->fp) != n) {
+    for (f = 0; f < num_frames; ++f) {
+        const float *src = xyz + f * n;
+        size_t count = n;
+        const void *bytes = src;
+        if (PC2_HOST_IS_LE) {
+            count = n * (num_frames - f); /* the rest of the call at once */
+        } else {
+            for (i = 0; i < n; ++i)
+                store_le32(w->buf + 4 * i, float_to_bits(src[i]));
+            bytes = w->buf;
+        }
+        if (fwrite(bytes, 4, count, w->fp) != count) {
             w->failed = 1;
             return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s",
                                  w->partial, strerror(errno));
         }
-        w->written++;
+        w->offset += 4 * (uint64_t)count;
+        w->written += count / n;
+        f += count / n - 1;
+    }
+    if (w->offset - w->writeback_end >= WRITEBACK_BYTES) {
+        if (stm_aio__start_writeback(w->fp, w->writeback_end,
+                                     w->offset - w->writeback_end) != 0) {
+            w->failed = 1;
+            return stm_aio__fail(STM_AIO_ERROR_IO, err, err_size, "cannot write %s: %s",
+                                 w->partial, strerror(errno));
+        }
+        w->writeback_end = w->offset;
     }
     stm_aio__clear_err(err, err_size);
     return STM_AIO_OK;

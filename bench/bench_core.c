@@ -38,10 +38,14 @@
  * --reorder 1: the file reorders vertices and cells (STM_PARAM_REORDER, issue 18); the
  * quality figures are taken after putting the decoded frames back in input order.
  */
+#if defined(__linux__) && !defined(_GNU_SOURCE)
+#define _GNU_SOURCE /* sync_file_range */
+#endif
 #include "anim_io.h"
 #include "stm.h"
 #include "bench_util.h"
 
+#include <fcntl.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -126,9 +130,20 @@ static double time_decode(const membuf *m, uint64_t F, uint32_t threads, float *
     return t;
 }
 
+/* The frames per batch of `stm decode` (tools/cli_common.c batch_frames: 16, halved
+ * while a batch exceeds 64 MiB). */
+static size_t decode_batch(uint32_t V)
+{
+    size_t n = 16;
+    while (n > 1 && (size_t)V * 12u * n > ((size_t)64 << 20))
+        n /= 2;
+    return n;
+}
+
 /* What `stm decode IN.stm -o OUT.pc2` does once its input is open: frames decoded in
- * batches of 64 into one buffer and written by anim_io's PC2 writer (a temporary
- * file, synced, renamed into place).  The file is removed after. */
+ * batches (decode_batch) into one buffer and written by anim_io's PC2 writer (a
+ * temporary file whose bytes go to the disk as they come, synced and renamed into
+ * place).  The file is removed after. */
 static double time_decode_to_pc2(const membuf *m, uint32_t V, uint64_t F, float *buf,
                                  const char *path, const char *name)
 {
@@ -136,14 +151,15 @@ static double time_decode_to_pc2(const membuf *m, uint32_t V, uint64_t F, float 
     stm_aio_pc2_writer *w;
     char err[512];
     uint64_t f;
+    size_t batch = decode_batch(V);
     double t0 = now(), t;
     if (stm_decoder_create(&dec, NULL) != STM_OK ||
         stm_decoder_open_memory(dec, m->data, m->size) != STM_OK)
         die(name, "open");
     if (stm_aio_pc2_writer_open(&w, path, V, F, 0, 1, err, sizeof err) != STM_AIO_OK)
         die(path, err);
-    for (f = 0; f < F; f += 64) {
-        size_t n = F - f < 64 ? (size_t)(F - f) : 64;
+    for (f = 0; f < F; f += batch) {
+        size_t n = F - f < batch ? (size_t)(F - f) : batch;
         if (stm_decoder_read_frames(dec, f, n, buf) != STM_OK)
             die(name, stm_decoder_error_detail(dec));
         if (stm_aio_pc2_writer_write(w, buf, n, err, sizeof err) != STM_AIO_OK)
@@ -158,27 +174,54 @@ static double time_decode_to_pc2(const membuf *m, uint32_t V, uint64_t F, float 
 }
 
 /* The baseline: the same bytes (the PC2's 32-byte header and the frames, from memory)
- * written as the writer writes them: a temporary file, one fwrite per 64 frames,
- * flushed, synced, closed and renamed; removed after. */
-static double time_raw_write(const float *xyz, size_t frame_floats, uint64_t F,
-                             const char *path, const char *name)
+ * written as the writer writes them: a temporary file, one fwrite per batch, the
+ * disk's writing started every MiB (sync_file_range on Linux, as anim_io's
+ * stm_aio__start_writeback), flushed, synced, closed, renamed and the folder synced;
+ * removed after. */
+static double time_raw_write(const float *xyz, uint32_t V, uint64_t F, const char *path,
+                             const char *name)
 {
     char tmp[4200];
     unsigned char header[32] = {0};
     FILE *fp;
-    uint64_t f;
+    uint64_t f, offset = 32, started = 0;
+    size_t frame_floats = 3 * (size_t)V, batch = decode_batch(V);
+    int dir;
     double t0 = now(), t;
     snprintf(tmp, sizeof tmp, "%s.raw.partial", path);
     fp = fopen(tmp, "wb");
     if (!fp || fwrite(header, 1, sizeof header, fp) != sizeof header)
         die(name, "cannot write the raw baseline");
-    for (f = 0; f < F; f += 64) {
-        size_t n = (F - f < 64 ? (size_t)(F - f) : 64) * frame_floats;
+    for (f = 0; f < F; f += batch) {
+        size_t n = (F - f < batch ? (size_t)(F - f) : batch) * frame_floats;
         if (fwrite(xyz + f * frame_floats, sizeof(float), n, fp) != n)
             die(name, "cannot write the raw baseline");
+        offset += 4 * (uint64_t)n;
+        if (offset - started >= ((uint64_t)1 << 20)) {
+            if (fflush(fp) != 0)
+                die(name, "cannot write the raw baseline");
+#if defined(__linux__) && defined(SYNC_FILE_RANGE_WRITE)
+            (void)sync_file_range(fileno(fp), (off_t)started, (off_t)(offset - started),
+                                  SYNC_FILE_RANGE_WRITE);
+#endif
+            started = offset;
+        }
     }
     if (fflush(fp) != 0 || bench_fsync(fp) != 0 || fclose(fp) != 0 || rename(tmp, path) != 0)
         die(name, "cannot write the raw baseline");
+    { /* the folder, as the writer syncs it after its rename */
+        char folder[4200];
+        char *slash;
+        snprintf(folder, sizeof folder, "%s", path);
+        slash = strrchr(folder, '/');
+        if (slash)
+            *(slash == folder ? slash + 1 : slash) = '\0';
+        dir = open(slash ? folder : ".", O_RDONLY);
+    }
+    if (dir >= 0) {
+        (void)fsync(dir);
+        close(dir);
+    }
     t = now() - t0;
     remove(path);
     return t;
@@ -370,7 +413,7 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
         memcpy(copy, out, frame_floats * r->F * sizeof(float));
         t_copy[i] = now() - t0;
         t_pc2[i] = time_decode_to_pc2(&m, r->V, r->F, copy, pc2_path, name);
-        t_raw[i] = time_raw_write(out, frame_floats, r->F, pc2_path, name);
+        t_raw[i] = time_raw_write(out, r->V, r->F, pc2_path, name);
     }
     {
         stm_decoder *dec;

@@ -34,6 +34,9 @@ extern "C" stm_aio_status stm_aio__write_obj_limited(const char *path, uint64_t 
                                                      const uint32_t *connectivity, char *err,
                                                      size_t err_size);
 
+// Internal to anim_io (aio_internal.h): the vectorizable NaN/Inf test of frames to write.
+extern "C" int stm_aio__any_non_finite(const float *x, size_t n);
+
 namespace {
 
 // A fresh directory under /tmp, removed (with everything in it) at the end of the test.
@@ -373,6 +376,97 @@ TEST_CASE("PC2 writer leaves no output on failure or abort", "[anim_io]")
     }
     stm_aio_pc2_writer_abort(nullptr);
     CHECK(list_dir(tmp.path()).empty());
+}
+
+TEST_CASE("PC2 writer: megabytes in uneven batches are the frames' little-endian bytes; "
+          "a NaN in a later frame of a batch fails it with that frame",
+          "[anim_io]")
+{
+    // 30000 vertices x 13 frames (4.7 MB): batches of 5, 1, 7 frames, so the writer
+    // starts the disk's writing (every MiB) in the middle of the file and at its end.
+    TempDir tmp;
+    const uint32_t V = 30000;
+    const uint64_t F = 13;
+    const std::string path = tmp.file("big.pc2");
+    std::vector<float> frames(3 * (size_t)V * F);
+    for (size_t i = 0; i < frames.size(); ++i)
+        frames[i] = (float)((double)(i % 9973) * 0.37 - 1000.0) * (i % 2 ? 1e-30f : 1e30f);
+    frames[11] = -0.0f;
+    frames[12] = std::numeric_limits<float>::denorm_min();
+    frames[13] = std::numeric_limits<float>::max();
+    frames[14] = -std::numeric_limits<float>::max();
+    char err[512];
+    stm_aio_pc2_writer *w = nullptr;
+    REQUIRE(stm_aio_pc2_writer_open(&w, path.c_str(), V, F, 0, 1, err, sizeof err) ==
+            STM_AIO_OK);
+    const size_t per = 3 * (size_t)V;
+    REQUIRE(stm_aio_pc2_writer_write(w, frames.data(), 5, err, sizeof err) == STM_AIO_OK);
+    REQUIRE(stm_aio_pc2_writer_write(w, frames.data() + 5 * per, 1, err, sizeof err) ==
+            STM_AIO_OK);
+    REQUIRE(stm_aio_pc2_writer_write(w, frames.data() + 6 * per, 7, err, sizeof err) ==
+            STM_AIO_OK);
+    REQUIRE(stm_aio_pc2_writer_close(w, err, sizeof err) == STM_AIO_OK);
+
+    FILE *fp = std::fopen(path.c_str(), "rb");
+    REQUIRE(fp);
+    std::vector<unsigned char> bytes(32 + 4 * frames.size() + 1);
+    size_t got = std::fread(bytes.data(), 1, bytes.size(), fp);
+    std::fclose(fp);
+    REQUIRE(got == 32 + 4 * frames.size());
+    size_t mismatches = 0;
+    for (size_t i = 0; i < frames.size(); ++i) {
+        uint32_t u;
+        std::memcpy(&u, &frames[i], 4);
+        const unsigned char *b = bytes.data() + 32 + 4 * i;
+        uint32_t le = (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 |
+                      (uint32_t)b[3] << 24;
+        mismatches += le != u;
+    }
+    CHECK(mismatches == 0);
+
+    // A NaN in the third frame of a batch of four: the error names frame 2 (counted
+    // over the file), and nothing is left.
+    std::vector<float> bad(frames.begin(), frames.begin() + 4 * per);
+    bad[2 * per + 3 * 777 + 1] = std::numeric_limits<float>::quiet_NaN();
+    const std::string path2 = tmp.file("bad.pc2");
+    REQUIRE(stm_aio_pc2_writer_open(&w, path2.c_str(), V, 4, 0, 1, err, sizeof err) ==
+            STM_AIO_OK);
+    CHECK(stm_aio_pc2_writer_write(w, bad.data(), 4, err, sizeof err) ==
+          STM_AIO_ERROR_INVALID_ARGUMENT);
+    CHECK(contains(err, "frame 2, vertex 777: non-finite y"));
+    CHECK(stm_aio_pc2_writer_close(w, err, sizeof err) != STM_AIO_OK);
+    CHECK(list_dir(tmp.path()) == std::vector<std::string>{"big.pc2"});
+}
+
+TEST_CASE("The finiteness test of frames to write flags NaN and both infinities at any "
+          "place, and nothing finite",
+          "[anim_io]")
+{
+    const float finite[] = {0.0f, -0.0f, 1.0f, -3.5e-41f /* subnormal */,
+                            std::numeric_limits<float>::denorm_min(),
+                            std::numeric_limits<float>::min(),
+                            std::numeric_limits<float>::max(),
+                            -std::numeric_limits<float>::max()};
+    const float bad[] = {std::numeric_limits<float>::quiet_NaN(),
+                         -std::numeric_limits<float>::quiet_NaN(),
+                         std::numeric_limits<float>::signaling_NaN(),
+                         std::numeric_limits<float>::infinity(),
+                         -std::numeric_limits<float>::infinity()};
+    // Every length up to 67 (the vector loop's tails), every place.
+    for (size_t n = 1; n <= 67; ++n) {
+        std::vector<float> x(n);
+        for (size_t i = 0; i < n; ++i)
+            x[i] = finite[i % 8];
+        CHECK(stm_aio__any_non_finite(x.data(), n) == 0);
+        for (size_t at = 0; at < n; ++at)
+            for (float b : bad) {
+                float keep = x[at];
+                x[at] = b;
+                CHECK(stm_aio__any_non_finite(x.data(), n) == 1);
+                x[at] = keep;
+            }
+    }
+    CHECK(stm_aio__any_non_finite(nullptr, 0) == 0);
 }
 
 TEST_CASE("MDD written big-endian by hand is read with its times", "[anim_io]")
