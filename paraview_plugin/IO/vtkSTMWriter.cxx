@@ -46,6 +46,15 @@
 #include <string>
 #include <vector>
 
+// vtkErrorMacro, with the message kept for LastWriteError.
+#define STMWriterError(x)                                                                     \
+  do                                                                                       \
+  {                                                                                        \
+    std::ostringstream stmWriterMessage_;                                                  \
+    stmWriterMessage_ << x;                                                                \
+    this->ReportError(stmWriterMessage_.str());                                            \
+  } while (0)
+
 vtkStandardNewMacro(vtkSTMWriter);
 
 namespace
@@ -154,6 +163,7 @@ bool GatherCells(vtkPointSet* ds, CellLayout& out, std::string& why)
 
 struct vtkSTMWriter::Internals
 {
+  std::string LastWriteError; // the errors of the last Write(), one per line
   stm_encoder* Encoder = nullptr;
   std::vector<double> Times; // the input's TIME_STEPS; empty = one frame
   size_t Step = 0;           // the time step being written
@@ -704,7 +714,7 @@ int vtkSTMWriter::RequestData(
   this->SetErrorCode(vtkErrorCode::NoError);
   if (!in.InWrite)
   {
-    vtkErrorMacro("vtkSTMWriter writes in Write(), not in Update().");
+    STMWriterError("vtkSTMWriter writes in Write(), not in Update().");
     in.Reset();
     this->SetErrorCode(vtkErrorCode::UserError);
     return 0;
@@ -725,7 +735,7 @@ int vtkSTMWriter::RequestData(
       ok = this->WriteStep(input) && this->GetErrorCode() == vtkErrorCode::NoError;
     else if (n > 0)
     {
-      vtkErrorMacro("Cannot write " << this->FileName << ": the piece of rank " << RankOf()
+      STMWriterError("Cannot write " << this->FileName << ": the piece of rank " << RankOf()
                                     << " is empty at time step 0 but has " << n
                                     << " points at time step " << step
                                     << " (a part needs the same points at every step).");
@@ -738,7 +748,7 @@ int vtkSTMWriter::RequestData(
     if (all[0] == 0)
     {
       if (ok)
-        vtkErrorMacro("Cannot write " << this->FileName << ": another rank failed at time step "
+        STMWriterError("Cannot write " << this->FileName << ": another rank failed at time step "
                                       << step << " (its message says why).");
       in.Reset();
       this->SetErrorCode(vtkErrorCode::UserError);
@@ -771,7 +781,7 @@ int vtkSTMWriter::RequestData(
     vtkSmartPointer<vtkUnstructuredGrid> merged = MergePieces(all, why, &duplicated);
     if (!merged)
     {
-      vtkErrorMacro("Cannot write " << (this->FileName ? this->FileName : "") << ": time step "
+      STMWriterError("Cannot write " << (this->FileName ? this->FileName : "") << ": time step "
                                     << in.Step << " comes in " << all.size()
                                     << " pieces that cannot be merged: " << why << ".");
       in.Reset();
@@ -983,12 +993,12 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
   };
   if (!input)
   {
-    vtkErrorMacro("The input is not a vtkPointSet (unstructured grid or polydata).");
+    STMWriterError("The input is not a vtkPointSet (unstructured grid or polydata).");
     return fail();
   }
   if (!this->FileName || !*this->FileName)
   {
-    vtkErrorMacro("No file name set.");
+    STMWriterError("No file name set.");
     return fail();
   }
   const size_t numSteps = in.Times.empty() ? 1 : in.Times.size();
@@ -1006,7 +1016,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
     std::string why;
     if (!this->CollectArrays(input, time, why))
     {
-      vtkErrorMacro("Cannot write " << in.Path << ": " << why);
+      STMWriterError("Cannot write " << in.Path << ": " << why);
       return fail();
     }
   }
@@ -1087,13 +1097,13 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
   {
     if (numPoints == 0)
     {
-      vtkErrorMacro("The input has no points.");
+      STMWriterError("The input has no points.");
       return fail();
     }
     std::string why;
     if (!GatherCells(input, in.Cells, why))
     {
-      vtkErrorMacro("Cannot write " << in.Path << ": " << why << ".");
+      STMWriterError("Cannot write " << in.Path << ": " << why << ".");
       return fail();
     }
     in.NumPoints = numPoints;
@@ -1119,7 +1129,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
       st = stm_encoder_set_param(in.Encoder, params[i].param, params[i].value);
       if (st != STM_OK)
       {
-        vtkErrorMacro("Invalid " << stm_param_name(params[i].param) << " = " << params[i].value
+        STMWriterError("Invalid " << stm_param_name(params[i].param) << " = " << params[i].value
                                  << ": " << stm_encoder_error_detail(in.Encoder));
         return fail();
       }
@@ -1163,7 +1173,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
         st = stm_encoder_set_array_target_rms(in.Encoder, a.Index, 0, rms, reference);
       if (st != STM_OK)
       {
-        vtkErrorMacro("Cannot write " << in.Path << ": cannot store "
+        STMWriterError("Cannot write " << in.Path << ": cannot store "
                                       << Describe(a.Cell, found[i].second) << ": "
                                       << stm_status_string(st) << " ("
                                       << stm_encoder_error_detail(in.Encoder) << ")");
@@ -1181,7 +1191,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
         c ? STM_CELL_DATA : STM_POINT_DATA, STM_DTYPE_INT64, 1, STM_ARRAY_STATIC, &in.IdsIndex[c]);
       if (st != STM_OK)
       {
-        vtkErrorMacro("Cannot write " << in.Path << ": cannot store the global "
+        STMWriterError("Cannot write " << in.Path << ": cannot store the global "
                                       << (c ? "cell" : "point") << " ids: "
                                       << stm_status_string(st) << " ("
                                       << stm_encoder_error_detail(in.Encoder) << ")");
@@ -1193,7 +1203,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
       const std::string dir = vtksys::SystemTools::GetFilenamePath(in.Path);
       if (!dir.empty() && !vtksys::SystemTools::MakeDirectory(dir))
       {
-        vtkErrorMacro("Cannot write " << in.Path << ": cannot make the directory " << dir
+        STMWriterError("Cannot write " << in.Path << ": cannot make the directory " << dir
                                       << " of the parts.");
         return fail();
       }
@@ -1202,7 +1212,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
       st = stm_encoder_open_file(in.Encoder, in.Path.c_str());
     if (st != STM_OK)
     {
-      vtkErrorMacro("Cannot write " << in.Path << ": " << stm_status_string(st) << " ("
+      STMWriterError("Cannot write " << in.Path << ": " << stm_status_string(st) << " ("
                                     << (in.Encoder ? stm_encoder_error_detail(in.Encoder) : "")
                                     << ")");
       return fail();
@@ -1231,7 +1241,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
     }
     if (!why.empty())
     {
-      vtkErrorMacro("Cannot write " << in.Path << ": the connectivity changes at time step "
+      STMWriterError("Cannot write " << in.Path << ": the connectivity changes at time step "
                                     << in.Step << " (t = " << time << "): " << why
                                     << ".  A .stm file needs the same points and cells in "
                                        "every time step.");
@@ -1255,7 +1265,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
       const stm_status ist = stm_encoder_push_array(in.Encoder, in.IdsIndex[c], in.Ids[c].data(), 1);
       if (ist != STM_OK)
       {
-        vtkErrorMacro("Cannot write the global " << what << " ids to " << in.Path << ": "
+        STMWriterError("Cannot write the global " << what << " ids to " << in.Path << ": "
                                                  << stm_status_string(ist) << " ("
                                                  << stm_encoder_error_detail(in.Encoder) << ")");
         return fail();
@@ -1263,7 +1273,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
     }
     else if (!gid || ids != in.Ids[c])
     {
-      vtkErrorMacro("Cannot write " << in.Path << ": the piece's global " << what
+      STMWriterError("Cannot write " << in.Path << ": the piece's global " << what
                                     << " ids change at time step " << in.Step
                                     << " (a part stores them once).");
       return fail();
@@ -1287,7 +1297,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
     const stm_status ast = stm_encoder_push_array(in.Encoder, a.Index, src->GetVoidPointer(0), 1);
     if (ast != STM_OK)
     {
-      vtkErrorMacro("Cannot write time step " << in.Step << " of " << Describe(a.Cell, src)
+      STMWriterError("Cannot write time step " << in.Step << " of " << Describe(a.Cell, src)
                                               << " to " << in.Path << ": "
                                               << stm_status_string(ast) << " ("
                                               << stm_encoder_error_detail(in.Encoder) << ")");
@@ -1344,7 +1354,7 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
   }
   if (st != STM_OK)
   {
-    vtkErrorMacro("Cannot write time step " << in.Step << " to " << in.Path << ": "
+    STMWriterError("Cannot write time step " << in.Step << " to " << in.Path << ": "
                                             << stm_status_string(st) << " ("
                                             << stm_encoder_error_detail(in.Encoder) << ")");
     return fail();
@@ -1358,10 +1368,36 @@ int vtkSTMWriter::WriteStep(vtkPointSet* input)
 //------------------------------------------------------------------------------
 int vtkSTMWriter::Write()
 {
+  this->Internal->LastWriteError.clear();
+  this->LastWriteOK = 0;
+  const int ok = this->WriteAll();
+  this->LastWriteOK = ok ? 1 : 0;
+  return ok;
+}
+
+//------------------------------------------------------------------------------
+const char* vtkSTMWriter::GetLastWriteError() const
+{
+  return this->Internal->LastWriteError.c_str();
+}
+
+//------------------------------------------------------------------------------
+void vtkSTMWriter::ReportError(const std::string& message)
+{
+  std::string& all = this->Internal->LastWriteError;
+  if (!all.empty())
+    all += "\n";
+  all += message;
+  vtkErrorMacro(<< message);
+}
+
+//------------------------------------------------------------------------------
+int vtkSTMWriter::WriteAll()
+{
   Internals& in = *this->Internal;
   if (this->GetNumberOfInputConnections(0) < 1)
   {
-    vtkErrorMacro("No input.");
+    STMWriterError("No input.");
     return 0;
   }
   in.Reset();
@@ -1397,7 +1433,7 @@ int vtkSTMWriter::Write()
     std::string why;
     if (!this->ShareFirstPass(why))
     {
-      vtkErrorMacro("Cannot write " << this->FileName << ": " << why);
+      STMWriterError("Cannot write " << this->FileName << ": " << why);
       in.Reset();
       this->SetErrorCode(vtkErrorCode::UserError);
       break;
@@ -1420,7 +1456,7 @@ int vtkSTMWriter::Write()
     }
     if (in.Step == step)
     {
-      vtkErrorMacro("Cannot write " << (this->FileName ? this->FileName : "")
+      STMWriterError("Cannot write " << (this->FileName ? this->FileName : "")
                                     << ": the input failed to produce time step " << step
                                     << (in.Times.empty() ? "" : " (t = ")
                                     << (in.Times.empty() ? 0.0 : in.Times[step])
@@ -1661,7 +1697,7 @@ int vtkSTMWriter::FinishParts(size_t numSteps)
     if (in.Complete)
       vtksys::SystemTools::RemoveFile(in.Path);
     if (rank == 0)
-      vtkErrorMacro("Cannot write " << this->FileName << ": "
+      STMWriterError("Cannot write " << this->FileName << ": "
                                     << (!complete ? "a part could not be written (its rank's "
                                                     "message says why); every part is removed"
                                                   : indexWhy)
@@ -1675,7 +1711,7 @@ int vtkSTMWriter::FinishParts(size_t numSteps)
   {
     // Complete parts, an index, but a promise missed (or another error) on a part.
     if (ok && rank == 0)
-      vtkErrorMacro("Wrote " << this->FileName << ", but a part misses its promise or failed "
+      STMWriterError("Wrote " << this->FileName << ", but a part misses its promise or failed "
                                                   "to finish (its rank's message says which).");
     this->SetErrorCode(vtkErrorCode::UserError);
     return 0;
@@ -1702,7 +1738,8 @@ int vtkSTMWriter::FinishWrite(size_t numSteps)
     for (const Internals::Array& a : in.Arrays)
     {
       Internals::Stored rec{ a.Cell ? 1 : 0, a.Name, stm_array_stats{},
-        "(" + stm_dtype_name_or(a.DType) + ", " + std::to_string(a.Components) + " components" +
+        "(" + stm_dtype_name_or(a.DType) + ", " + std::to_string(a.Components) +
+          (a.Components == 1 ? " component" : " components") +
           (a.Static ? ", static)" : ")") };
       if (stm_encoder_array_stats(in.Encoder, a.Index, &rec.Stats) != STM_OK)
         continue;
@@ -1734,7 +1771,7 @@ int vtkSTMWriter::FinishWrite(size_t numSteps)
       in.Reset();
       return 1;
     }
-    vtkErrorMacro("Wrote " << in.Path << " (complete and readable), but it does "
+    STMWriterError("Wrote " << in.Path << " (complete and readable), but it does "
                            "not keep its promise: " << stm_encoder_error_detail(in.Encoder)
                            << ".  Loosen the target, or set AcceptMissedTarget to accept "
                               "such a file.");
@@ -1744,7 +1781,7 @@ int vtkSTMWriter::FinishWrite(size_t numSteps)
   }
   if (st != STM_OK)
   {
-    vtkErrorMacro("Cannot finish " << in.Path << ": " << stm_status_string(st) << " ("
+    STMWriterError("Cannot finish " << in.Path << ": " << stm_status_string(st) << " ("
                                    << stm_encoder_error_detail(in.Encoder) << ")");
     in.Reset();
     this->SetErrorCode(vtkErrorCode::UserError);

@@ -310,6 +310,15 @@ public:
   vtkGetMacro(FramesWritten, vtkIdType);
 
   ///@{
+  /// The outcome of the last Write(), for scripts (ParaView's SaveData ignores a
+  /// writer's failure): LastWriteOK is 1 when it returned 1, 0 when it failed, -1
+  /// before any Write(); LastWriteError holds the errors it reported, one per line
+  /// (empty on success). The plugin's proxy exposes both as information properties.
+  vtkGetMacro(LastWriteOK, int);
+  const char* GetLastWriteError() const;
+  ///@}
+
+  ///@{
   /// What the last Write() that finished a file achieved (stm_encoder_stats): KG error
   /// in percent, largest coordinate error, motion error in percent (NaN when not
   /// defined or before a file is finished), and the STM_MISSED_* bits (1 KG, 2 motion,
@@ -394,8 +403,14 @@ protected:
   double LastMaxError;
   double LastMotionPercent;
   int LastMissedTargets = 0;
+  int LastWriteOK = -1;
 
 private:
+  /// Write()'s work; Write() records its outcome.
+  int WriteAll();
+  /// Reports an error as vtkErrorMacro does and keeps it for LastWriteError.
+  void ReportError(const std::string& message);
+
   vtkSTMWriter(const vtkSTMWriter&) = delete;
   void operator=(const vtkSTMWriter&) = delete;
 

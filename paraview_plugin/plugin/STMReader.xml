@@ -315,6 +315,47 @@
         <BooleanDomain name="bool"/>
         <Documentation>Write every time step (default) or only the current one.</Documentation>
       </IntVectorProperty>
+      <IntVectorProperty name="LastWriteOK" command="GetLastWriteOK" information_only="1">
+        <SimpleIntInformationHelper/>
+        <Documentation>1 when the last write succeeded, 0 when it failed (its file is
+        not there, or is complete but misses a promise: see LastWriteError), -1 before
+        any. paraview.simple.SaveData ignores a writer's failure; a script that must
+        know creates the writer (CreateWriter), calls UpdatePipeline() and
+        UpdatePropertyInformation(), and reads this.</Documentation>
+      </IntVectorProperty>
+      <StringVectorProperty name="LastWriteError" command="GetLastWriteError"
+                            information_only="1">
+        <SimpleStringInformationHelper/>
+        <Documentation>The errors of the last write, one per line; empty when it
+        succeeded.</Documentation>
+      </StringVectorProperty>
+      <IdTypeVectorProperty name="FramesWritten" command="GetFramesWritten"
+                            information_only="1">
+        <SimpleIdTypeInformationHelper/>
+        <Documentation>Frames written by the last successful write.</Documentation>
+      </IdTypeVectorProperty>
+      <DoubleVectorProperty name="LastKGPercent" command="GetLastKGPercent"
+                            information_only="1">
+        <SimpleDoubleInformationHelper/>
+        <Documentation>KG error (percent) of the last file written.</Documentation>
+      </DoubleVectorProperty>
+      <DoubleVectorProperty name="LastMaxError" command="GetLastMaxError"
+                            information_only="1">
+        <SimpleDoubleInformationHelper/>
+        <Documentation>Largest coordinate error of the last file written.</Documentation>
+      </DoubleVectorProperty>
+      <IntVectorProperty name="LastMissedTargets" command="GetLastMissedTargets"
+                         information_only="1">
+        <SimpleIntInformationHelper/>
+        <Documentation>The promises the last file misses (STM_MISSED_* bits: 1 KG, 2
+        motion, 4 error bound, 8 STED); 0 when it keeps every one.</Documentation>
+      </IntVectorProperty>
+      <StringVectorProperty name="StoredArraysReport" command="GetStoredArraysReport"
+                            information_only="1">
+        <SimpleStringInformationHelper/>
+        <Documentation>One line per point or cell array the last file stores: its
+        name, bound, largest error and bytes.</Documentation>
+      </StringVectorProperty>
       <Hints>
         <Property name="Input" show="0"/>
         <Property name="FileName" show="0"/>

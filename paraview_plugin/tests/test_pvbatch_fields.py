@@ -271,6 +271,35 @@ def test_synthetic(a):
           % text[-400:].replace("\n", " "))
     SaveData(refused, proxy=ssrc, DropArrayNames="label")
     check(os.path.exists(refused), "...and is written with DropArrayNames=label")
+    os.remove(refused)
+
+    # What a script that must know does, since SaveData ignores the writer's failure:
+    # the writer proxy's LastWriteOK and LastWriteError (issue 15 item 7).
+    from paraview.simple import CreateWriter
+    w = CreateWriter(refused, ssrc)
+    w.UpdatePropertyInformation()
+    before = w.GetProperty("LastWriteOK").GetData()
+    m = Messages()  # the expected error, kept out of the log
+    w.UpdatePipeline()
+    m.close()
+    w.UpdatePropertyInformation()
+    ok, err = w.GetProperty("LastWriteOK").GetData(), w.GetProperty("LastWriteError").GetData()
+    check(before == -1 and ok == 0 and "point array label (string, 1 component)" in err and
+          not os.path.exists(refused),
+          "the writer proxy says the write failed and why: LastWriteOK %s -> %s, LastWriteError "
+          "%r, no file" % (before, ok, err[:160]))
+    w.DropArrayNames = "label"
+    w.UpdatePipeline()
+    w.UpdatePropertyInformation()
+    ok, err = w.GetProperty("LastWriteOK").GetData(), w.GetProperty("LastWriteError").GetData()
+    frames = w.GetProperty("FramesWritten").GetData()
+    report = w.GetProperty("StoredArraysReport").GetData()
+    kg = w.GetProperty("LastKGPercent").GetData()
+    check(ok == 1 and err == "" and frames == 3 and os.path.exists(refused) and
+          "T" in report and 0 <= kg <= 0.5,
+          "...and that it succeeded, with DropArrayNames=label: LastWriteOK %s, error %r, "
+          "FramesWritten %s, KG %s %%, arrays %r" % (ok, err, frames, kg, report[:200]))
+    Delete(w)
     Delete(ssrc)
 
 
