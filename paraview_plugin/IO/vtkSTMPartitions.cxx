@@ -309,6 +309,17 @@ struct Probe
 const char* const Structure[] = { "GlobalPointIds", "GlobalCellIds", "vtkGhostType",
   "stm_global_point_ids", "stm_global_cell_ids" };
 
+// A new array of like's type, name and components, with `tuples` tuples.
+vtkSmartPointer<vtkDataArray> NewLike(vtkDataArray* like, vtkIdType tuples)
+{
+  vtkSmartPointer<vtkDataArray> out;
+  out.TakeReference(like->NewInstance());
+  out->SetName(like->GetName());
+  out->SetNumberOfComponents(like->GetNumberOfComponents());
+  out->SetNumberOfTuples(tuples);
+  return out;
+}
+
 // out[dst[i]] = from[src[i]] for every i: tuple bytes copied when both arrays have the
 // same type and VTK's standard layout (a VTK InsertTuples goes value by value through
 // virtual calls: most of a 1M-point step), else InsertTuples.
@@ -789,11 +800,7 @@ bool vtkSTMPartitionedData::Read(double time, int pieces, int piece, int ghosts,
     vtkDataArray* src0 = pd0->GetArray(a);
     if (!src0 || IsStructure(src0->GetName()))
       continue;
-    vtkSmartPointer<vtkDataArray> out;
-    out.TakeReference(src0->NewInstance());
-    out->SetName(src0->GetName());
-    out->SetNumberOfComponents(src0->GetNumberOfComponents());
-    out->SetNumberOfTuples(numOut);
+    vtkSmartPointer<vtkDataArray> out = NewLike(src0, numOut);
     for (size_t k = 0; k < srcs.size(); k++)
     {
       if (mc.Dst[k]->GetNumberOfIds() == 0)
@@ -816,11 +823,7 @@ bool vtkSTMPartitionedData::Read(double time, int pieces, int piece, int ghosts,
     vtkDataArray* src0 = cd0->GetArray(a);
     if (!src0 || IsStructure(src0->GetName()))
       continue;
-    vtkSmartPointer<vtkDataArray> out;
-    out.TakeReference(src0->NewInstance());
-    out->SetName(src0->GetName());
-    out->SetNumberOfComponents(src0->GetNumberOfComponents());
-    out->SetNumberOfTuples(mc.CellIds->GetNumberOfTuples());
+    vtkSmartPointer<vtkDataArray> out = NewLike(src0, mc.CellIds->GetNumberOfTuples());
     vtkIdType j = 0;
     for (const Src& s : srcs)
     {

@@ -47,6 +47,8 @@
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <sstream>
+#include <string>
 #include <vector>
 
 vtkStandardNewMacro(vtkSTMReader);
@@ -797,6 +799,42 @@ static vtkSmartPointer<vtkDataArray> GatherTuples(vtkDataArray* src, const std::
   return out;
 }
 
+// What a request asks of the reader: the time (when it names one) and the piece, with
+// the ghost levels. False, with the reason, when the piece request is not valid.
+struct PieceRequest
+{
+  bool HasTime = false;
+  double Time = 0;
+  int Pieces = 1, Piece = 0, Ghosts = 0;
+};
+
+static bool ReadRequest(vtkInformation* outInfo, PieceRequest& r, std::string& why)
+{
+  using SDDP = vtkStreamingDemandDrivenPipeline;
+  r = PieceRequest();
+  if (outInfo->Has(SDDP::UPDATE_TIME_STEP()))
+  {
+    r.HasTime = true;
+    r.Time = outInfo->Get(SDDP::UPDATE_TIME_STEP());
+  }
+  if (outInfo->Has(SDDP::UPDATE_NUMBER_OF_PIECES()))
+    r.Pieces = outInfo->Get(SDDP::UPDATE_NUMBER_OF_PIECES());
+  if (outInfo->Has(SDDP::UPDATE_PIECE_NUMBER()))
+    r.Piece = outInfo->Get(SDDP::UPDATE_PIECE_NUMBER());
+  if (outInfo->Has(SDDP::UPDATE_NUMBER_OF_GHOST_LEVELS()))
+    r.Ghosts = outInfo->Get(SDDP::UPDATE_NUMBER_OF_GHOST_LEVELS());
+  if (r.Pieces < 1 || r.Piece < 0 || r.Piece >= r.Pieces || r.Ghosts < 0)
+  {
+    std::ostringstream m;
+    m << "Invalid piece request: piece " << r.Piece << " of " << r.Pieces << ", " << r.Ghosts
+      << " ghost levels.";
+    why = m.str();
+    return false;
+  }
+  return true;
+}
+
+//------------------------------------------------------------------------------
 int vtkSTMReader::RequestData(
   vtkInformation*, vtkInformationVector**, vtkInformationVector* outputVector)
 {
@@ -811,25 +849,17 @@ int vtkSTMReader::RequestData(
     return 0;
   }
 
-  vtkIdType frame = 0;
-  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_TIME_STEP()))
-    frame = in.NearestFrame(outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_TIME_STEP()));
-
   // A piece request (a parallel run, or a streaming filter): a disjoint share of the
   // cells, with the points they use, their global ids and the ghost levels asked for.
-  int pieces = 1, piece = 0, ghosts = 0;
-  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_PIECES()))
-    pieces = outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_PIECES());
-  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER()))
-    piece = outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER());
-  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_GHOST_LEVELS()))
-    ghosts = outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_GHOST_LEVELS());
-  if (pieces < 1 || piece < 0 || piece >= pieces || ghosts < 0)
+  PieceRequest req;
+  std::string bad;
+  if (!ReadRequest(outInfo, req, bad))
   {
-    vtkErrorMacro("Invalid piece request: piece " << piece << " of " << pieces << ", "
-                                                 << ghosts << " ghost levels.");
+    vtkErrorMacro(<< bad);
     return 0;
   }
+  const vtkIdType frame = req.HasTime ? in.NearestFrame(req.Time) : 0;
+  const int pieces = req.Pieces, piece = req.Piece, ghosts = req.Ghosts;
   const bool split = pieces > 1;
   if (split)
   {
@@ -1122,23 +1152,16 @@ int vtkSTMReader::RequestData(
 int vtkSTMReader::RequestPartitioned(vtkInformation* outInfo, vtkUnstructuredGrid* output)
 {
   Internals& in = *this->Internal;
-  vtkIdType frame = 0;
-  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_TIME_STEP()))
-    frame = in.NearestFrame(outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_TIME_STEP()));
-  int pieces = 1, piece = 0, ghosts = 0;
-  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_PIECES()))
-    pieces = outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_PIECES());
-  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER()))
-    piece = outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_PIECE_NUMBER());
-  if (outInfo->Has(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_GHOST_LEVELS()))
-    ghosts = outInfo->Get(vtkStreamingDemandDrivenPipeline::UPDATE_NUMBER_OF_GHOST_LEVELS());
-  if (pieces < 1 || piece < 0 || piece >= pieces || ghosts < 0)
+  PieceRequest req;
+  std::string why;
+  if (!ReadRequest(outInfo, req, why))
   {
-    vtkErrorMacro("Invalid piece request: piece " << piece << " of " << pieces << ", "
-                                                 << ghosts << " ghost levels.");
+    vtkErrorMacro(<< why);
     return 0;
   }
-  std::string why;
+  const vtkIdType frame = req.HasTime ? in.NearestFrame(req.Time) : 0;
+  const int pieces = req.Pieces, piece = req.Piece, ghosts = req.Ghosts;
+  why.clear();
   std::vector<std::string> warnings;
   vtkNew<vtkUnstructuredGrid> piecegrid;
   const bool ok = in.Parts->Read(in.Times[frame], pieces, piece, ghosts,
