@@ -60,9 +60,24 @@ static bytes copy_of(const bytes *b)
 /* Encodes the wave nx x ny x frames (fixed blocks, mode 0) with the paper's codec 1
  * (or 2 with quant_bits), or with codec 3 at a target KG when target_kg > 0 (and an
  * absolute error bound when max_error > 0). */
+static bytes encode_wave_reordered(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t block,
+                                   double omega, uint32_t quant_bits, double target_kg,
+                                   double max_error, uint32_t reorder);
+
 static bytes encode_wave_codec(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t block,
                                double omega, uint32_t quant_bits, double target_kg,
                                double max_error)
+{
+    return encode_wave_reordered(nx, ny, frames, block, omega, quant_bits, target_kg,
+                                 max_error, 0);
+}
+
+/* As encode_wave_codec, with STM_PARAM_REORDER (2: the file holds the vertices and
+ * cells in a traversal order, CONN encoding 3 of format 1.4, and the input ids as the
+ * static point array stm_original_point_ids). */
+static bytes encode_wave_reordered(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t block,
+                                   double omega, uint32_t quant_bits, double target_kg,
+                                   double max_error, uint32_t reorder)
 {
     bytes out = {NULL, 0, 0};
     uint32_t V = nx * ny;
@@ -82,6 +97,7 @@ static bytes encode_wave_codec(uint32_t nx, uint32_t ny, uint32_t frames, uint32
         stm_encoder_set_param(enc, STM_PARAM_CODEC, target_kg > 0 ? 3 : 1) != STM_OK ||
         (target_kg > 0 && stm_encoder_set_param(enc, STM_PARAM_TARGET_KG, target_kg) != STM_OK) ||
         stm_encoder_set_param(enc, STM_PARAM_MAX_ERROR, max_error) != STM_OK ||
+        (reorder && stm_encoder_set_param(enc, STM_PARAM_REORDER, reorder) != STM_OK) ||
         stm_encoder_set_triangles(enc, V, T, tris) != STM_OK ||
         stm_encoder_open_callback(enc, append, &out) != STM_OK ||
         stm_encoder_push_frames(enc, xyz, frames, NULL) != STM_OK ||
@@ -500,6 +516,14 @@ int main(int argc, char **argv)
     golden("good-wave-libstm.stm", &c3, c3.size, "OK", "OK", 30, 0, "wave-6-5-30", "1.0");
     golden("good-wave-libstm-bounded.stm", &c3b, c3b.size, "OK", "OK", 30, 0, "wave-6-5-30",
            "- 0.01");
+    /* Codec 3 at KG 1 % on the wave reordered (format 1.4, CONN encoding 3, 0.7.0):
+     * test_golden reads it back in input order through stm_original_point_ids. */
+    {
+        bytes ro = encode_wave_reordered(6, 5, 30, 8, 0.99, 0, 1.0, 0, 2);
+        golden("good-wave-reordered.stm", &ro, ro.size, "OK", "OK", 30, 0, "wave-6-5-30",
+               "1.0");
+        free(ro.data);
+    }
     /* Cut in the middle of the third segment: two complete segments remain. */
     golden("good-cut-in-segment-3.stm", &f32, seg2 + 40, "OK", "OK", 16, 1, "wave-6-5-30",
            "3.17");

@@ -9,6 +9,8 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -65,6 +67,21 @@ std::string status_name(stm_status st)
     return "unknown";
 }
 
+// Triangles as a sorted list, each rotated so that its smallest id comes first (its
+// orientation kept).
+std::vector<std::array<uint32_t, 3>> canonical_triangles(const std::vector<uint32_t> &t)
+{
+    std::vector<std::array<uint32_t, 3>> out;
+    for (size_t i = 0; i + 2 < t.size(); i += 3) {
+        std::array<uint32_t, 3> a = {t[i], t[i + 1], t[i + 2]};
+        while (a[0] > a[1] || a[0] > a[2])
+            a = {a[1], a[2], a[0]};
+        out.push_back(a);
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
 }  // namespace
 
 TEST_CASE("golden files decode within their bound or fail with their status", "[golden]")
@@ -111,6 +128,32 @@ TEST_CASE("golden files decode within their bound or fail with their status", "[
                 std::vector<float> src(3 * (size_t)V * nf);
                 golden_wave_frames(nx, ny, nf, src.data());
                 src.resize(out.size()); // a cut file holds the first frames only
+                // A reordered file (STM_PARAM_REORDER 2) holds the vertices in its own
+                // order and the input ids as stm_original_point_ids: back to input order.
+                uint32_t ids_index = 0;
+                std::vector<uint32_t> ids;
+                if (stm_decoder_find_array(dec, "stm_original_point_ids", STM_POINT_DATA,
+                                           &ids_index) == STM_OK) {
+                    stm_array_info info;
+                    REQUIRE(stm_decoder_array_info(dec, ids_index, &info) == STM_OK);
+                    REQUIRE(info.dtype == STM_DTYPE_UINT32);
+                    REQUIRE(info.components == 1);
+                    ids.resize(V);
+                    REQUIRE(stm_decoder_read_array(dec, ids_index, 0, 1, ids.data()) ==
+                            STM_OK);
+                    std::vector<char> seen(V, 0);
+                    for (uint32_t id : ids) {
+                        REQUIRE(id < V);
+                        REQUIRE(!seen[id]);
+                        seen[id] = 1;
+                    }
+                    std::vector<float> in_order(out.size());
+                    for (size_t f = 0; f < e.frames; f++)
+                        for (uint32_t v = 0; v < V; v++)
+                            for (int k = 0; k < 3; k++)
+                                in_order[(f * V + ids[v]) * 3 + k] = out[(f * V + v) * 3 + k];
+                    out.swap(in_order);
+                }
                 double kg = -1;
                 REQUIRE(stm_metric_kg_error(V, e.frames, src.data(), out.data(), &kg) ==
                         STM_OK);
@@ -128,7 +171,17 @@ TEST_CASE("golden files decode within their bound or fail with their status", "[
                 golden_wave_triangles(nx, ny, tris.data());
                 std::vector<uint32_t> conn(stm_decoder_connectivity_size(dec));
                 REQUIRE(stm_decoder_get_cells(dec, nullptr, nullptr, conn.data()) == STM_OK);
-                REQUIRE(conn == tris);
+                if (ids.empty()) {
+                    REQUIRE(conn == tris);
+                } else {
+                    // Reordered: the same triangles, each with its orientation, in
+                    // another order and numbering.
+                    REQUIRE(stm_decoder_format_version(dec) >= 256 + 4); // format 1.4: CONN encoding 3
+                    REQUIRE(conn.size() == tris.size());
+                    for (uint32_t &id : conn)
+                        id = ids[id];
+                    REQUIRE(canonical_triangles(conn) == canonical_triangles(tris));
+                }
                 good += from_file;
             }
             stm_decoder_free(dec);
