@@ -4,12 +4,15 @@
 #     (the Catch2 suite, the fuzz corpus replay, the thread test, the stm tool test);
 #  2. valgrind memcheck on the Release build of bootstrap (build/) for a subset of the
 #     Catch2 suite and the corpus replay, failing on any error or definite leak;
-#  3. build-tsan/: gcc -fsanitize=thread, the thread test only.
-#   scripts/sanitize.sh [asan|valgrind|tsan]...   (default: all three)
+#  3. build-tsan/: gcc -fsanitize=thread, the thread test only;
+#  4. build-portable/: -DSTM_PORTABLE_KERNELS, the reconstruction kernels of machines
+#     without SSE2 (GCC's vector extensions, no intrinsics, no AVX2) on this x86 machine:
+#     the codec, golden and round-trip tests, which check its bits against the plain sum.
+#   scripts/sanitize.sh [asan|valgrind|tsan|portable]...   (default: all four)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 steps=("$@")
-[ ${#steps[@]} -gt 0 ] || steps=(asan valgrind tsan)
+[ ${#steps[@]} -gt 0 ] || steps=(asan valgrind tsan portable)
 jobs=${STM_JOBS:-2}
 
 asan() {
@@ -43,6 +46,15 @@ valgrind_run() {
   echo "valgrind: no error"
 }
 
+portable() {
+  echo "== portable kernels: build-portable/ (no x86 intrinsics, no AVX2)"
+  cmake -S . -B build-portable -G Ninja -DCMAKE_BUILD_TYPE=Release \
+    -DCMAKE_C_FLAGS="-DSTM_PORTABLE_KERNELS" -DSTM_WERROR=ON -DSTM_BUILD_SHARED=OFF \
+    -DSTM_BUILD_TOOLS=OFF -DSTM_BUILD_BENCH=OFF -DSTM_BUILD_EXAMPLES=OFF >/dev/null
+  cmake --build build-portable -j"$jobs" --target stm_tests
+  OPENBLAS_NUM_THREADS=1 build-portable/tests/stm_tests "[traj],[golden],[roundtrip]"
+}
+
 tsan() {
   echo "== ThreadSanitizer: build-tsan/ (thread test only)"
   cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=None \
@@ -66,7 +78,8 @@ for s in "${steps[@]}"; do
     asan) asan ;;
     valgrind) valgrind_run ;;
     tsan) tsan ;;
-    *) echo "unknown step $s (asan, valgrind, tsan)" >&2; exit 2 ;;
+    portable) portable ;;
+    *) echo "unknown step $s (asan, valgrind, tsan, portable)" >&2; exit 2 ;;
   esac
   echo "== $s took $((SECONDS - start)) s"
 done

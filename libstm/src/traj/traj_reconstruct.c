@@ -21,7 +21,12 @@
  */
 #include "traj/traj.h"
 
-#if defined(__x86_64__) || defined(__i386__)
+/* STM_PORTABLE_KERNELS (a build option): no x86 intrinsics and no AVX2 kernel, so that
+ * an x86 build runs the path of machines without SSE2 (ARM, say): GCC and Clang vector
+ * extensions, or plain C with other compilers.  scripts/sanitize.sh portable builds
+ * and tests it. */
+#if (defined(__x86_64__) || defined(__i386__)) && !defined(STM_PORTABLE_KERNELS)
+#define STM__RECON_X86 1
 #include <immintrin.h>
 #endif
 
@@ -95,7 +100,7 @@ typedef int16_t stm__v4i16 __attribute__((vector_size(8)));
 static stm__v4 load4(const unsigned char *p, unsigned w, float step)
 {
     stm__v4 v;
-#if defined(__SSE2__)
+#if defined(__SSE2__) && defined(STM__RECON_X86)
     if (w <= 2) {
         __m128i q;
         if (w == 1) {
@@ -198,7 +203,7 @@ static void block_full(const stm__cols *cols, size_t v0, uint32_t k,
 }
 #endif
 
-#if (defined(__x86_64__) || defined(__i386__)) && (defined(__GNUC__) || defined(__clang__))
+#if defined(STM__RECON_X86) && (defined(__GNUC__) || defined(__clang__))
 #define STM__RECON_AVX2 1
 /* With AVX2 (chosen at run time, stm__traj_reconstruct): 2 * STM__RECON_LANES
  * vertices, two 8-float vectors per axis.  The target attribute enables no FMA, and
