@@ -63,6 +63,9 @@ static bytes copy_of(const bytes *b)
 static bytes encode_wave_reordered(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t block,
                                    double omega, uint32_t quant_bits, double target_kg,
                                    double max_error, uint32_t reorder);
+static bytes encode_wave_timed(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t block,
+                               double omega, uint32_t quant_bits, double target_kg,
+                               double max_error, uint32_t reorder, const double *times);
 
 static bytes encode_wave_codec(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t block,
                                double omega, uint32_t quant_bits, double target_kg,
@@ -78,6 +81,15 @@ static bytes encode_wave_codec(uint32_t nx, uint32_t ny, uint32_t frames, uint32
 static bytes encode_wave_reordered(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t block,
                                    double omega, uint32_t quant_bits, double target_kg,
                                    double max_error, uint32_t reorder)
+{
+    return encode_wave_timed(nx, ny, frames, block, omega, quant_bits, target_kg, max_error,
+                             reorder, NULL);
+}
+
+/* As encode_wave_reordered, with the frames' times (NULL: 0, 1, 2, ...). */
+static bytes encode_wave_timed(uint32_t nx, uint32_t ny, uint32_t frames, uint32_t block,
+                               double omega, uint32_t quant_bits, double target_kg,
+                               double max_error, uint32_t reorder, const double *times)
 {
     bytes out = {NULL, 0, 0};
     uint32_t V = nx * ny;
@@ -100,7 +112,7 @@ static bytes encode_wave_reordered(uint32_t nx, uint32_t ny, uint32_t frames, ui
         (reorder && stm_encoder_set_param(enc, STM_PARAM_REORDER, reorder) != STM_OK) ||
         stm_encoder_set_triangles(enc, V, T, tris) != STM_OK ||
         stm_encoder_open_callback(enc, append, &out) != STM_OK ||
-        stm_encoder_push_frames(enc, xyz, frames, NULL) != STM_OK ||
+        stm_encoder_push_frames(enc, xyz, frames, times) != STM_OK ||
         stm_encoder_finish(enc) != STM_OK)
         die(stm_encoder_error_detail(enc));
     stm_encoder_free(enc);
@@ -374,6 +386,10 @@ static bytes two_group_stream(const bytes *prefix, size_t data_start, uint32_t n
         die("out of memory");
     golden_wave_frames(nx, ny, frames, xyz);
     put_bytes(&out, prefix->data, data_start);
+    /* The chunks below have the layout of format 1.0 (times as a list, no records):
+     * the header says so, whatever version wrote the prefix. */
+    out.data[10] = 0;
+    fix_header_crc(&out);
     for (first = 0; first < frames; first += tau, S++) {
         uint32_t n = frames - first < tau ? frames - first : tau;
         bytes body = {NULL, 0, 0}, labels = {NULL, 0, 0}, payload = {NULL, 0, 0};
@@ -523,6 +539,23 @@ int main(int argc, char **argv)
         golden("good-wave-reordered.stm", &ro, ro.size, "OK", "OK", 30, 0, "wave-6-5-30",
                "1.0");
         free(ro.data);
+    }
+    /* Format 1.6 (0.9.0): codec 3 at KG 1 % in blocks of 8, the times 0, 1, ... stored
+     * as a progression in every segment and the index; and the same with times that
+     * are no progression (t = f + f^2 / 64), stored as lists. */
+    {
+        double times[30];
+        unsigned f;
+        bytes pr = encode_wave_timed(6, 5, 30, 8, 0.99, 0, 1.0, 0, 0, NULL), li;
+        for (f = 0; f < 30; f++)
+            times[f] = (double)f + (double)(f * f) / 64.0;
+        li = encode_wave_timed(6, 5, 30, 8, 0.99, 0, 1.0, 0, 0, times);
+        golden("good-wave-times-progression.stm", &pr, pr.size, "OK", "OK", 30, 0,
+               "wave-6-5-30", "1.0");
+        golden("good-wave-times-list.stm", &li, li.size, "OK", "OK", 30, 0, "wave-6-5-30",
+               "1.0");
+        free(pr.data);
+        free(li.data);
     }
     /* Cut in the middle of the third segment: two complete segments remain. */
     golden("good-cut-in-segment-3.stm", &f32, seg2 + 40, "OK", "OK", 16, 1, "wave-6-5-30",

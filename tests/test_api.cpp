@@ -190,9 +190,9 @@ TEST_CASE("decoder reports its stream's facts", "[api]")
     REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
     REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
     REQUIRE(stm_decoder_is_truncated(dec) == 0);
-    // Every file is written as format 1.2 (the segment record); 1.0 and 1.1 files
-    // still read (test_golden.cpp).
-    REQUIRE(stm_decoder_format_version(dec) == STM_FORMAT_VERSION_MAJOR * 256 + 2);
+    // Every file is written as format 1.6 (0.9.0: times stored as a progression when
+    // they are one); 1.0 to 1.5 files still read (test_golden.cpp).
+    REQUIRE(stm_decoder_format_version(dec) == STM_FORMAT_VERSION_MAJOR * 256 + 6);
     REQUIRE(stm_decoder_num_vertices(dec) == a.num_vertices);
     REQUIRE(stm_decoder_num_frames(dec) == a.num_frames);
     REQUIRE(stm_decoder_num_cells(dec) == a.cell_types.size());
@@ -448,8 +448,8 @@ TEST_CASE("stm_probe recognises the start of a stream", "[api]")
     const auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY}});
     unsigned version = 0;
     REQUIRE(stm_probe(bytes.data(), bytes.size(), &version) == STM_OK);
-    // A file without arrays is format 1.2 (1.3 is written only with arrays).
-    REQUIRE(version == 256u * STM_FORMAT_VERSION_MAJOR + 2);
+    // Every file is format 1.6 (0.9.0), with or without arrays.
+    REQUIRE(version == 256u * STM_FORMAT_VERSION_MAJOR + 6);
     REQUIRE(stm_probe(bytes.data(), STM_PROBE_BYTES, nullptr) == STM_OK);
     // Cut short: a prefix of the magic is "truncated", any other start "corrupt".
     REQUIRE(stm_probe(bytes.data(), 5, nullptr) == STM_ERROR_TRUNCATED);

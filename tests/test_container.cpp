@@ -135,7 +135,7 @@ TEST_CASE("segments with several vertex groups decode every vertex from its grou
                             a.cell_offsets.data(), a.connectivity.data(), detail) == STM_OK);
     stm__params params;
     stm__params_defaults(&params);
-    REQUIRE(stm__write_header(&sink, V, &cells, &params, 0, detail) == STM_OK);
+    REQUIRE(stm__write_header(&sink, V, &cells, &params, 6, detail) == STM_OK);
     REQUIRE(stm__write_conn(&sink, &mem, &cells, 6, 0, detail) == STM_OK);
 
     // Two segments of 6 frames; labels differ between them.

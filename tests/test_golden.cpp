@@ -112,6 +112,16 @@ TEST_CASE("golden files decode within their bound or fail with their status", "[
             }
             REQUIRE(stm_decoder_num_frames(dec) == e.frames);
             REQUIRE(stm_decoder_is_truncated(dec) == e.truncated);
+            if (e.source != "-" && e.frames) {
+                // The times: 0, 1, 2, ... (a progression in 1.6 files), or those of the
+                // list file, exactly.
+                std::vector<double> times(e.frames);
+                REQUIRE(stm_decoder_get_times(dec, times.data()) == STM_OK);
+                const bool list = e.file.find("times-list") != std::string::npos;
+                for (size_t f = 0; f < e.frames; f++)
+                    REQUIRE(times[f] == (list ? (double)f + (double)(f * f) / 64.0
+                                              : (double)f));
+            }
             const uint32_t V = stm_decoder_num_vertices(dec);
             std::vector<float> out(3 * (size_t)V * e.frames);
             if (e.frames) {

@@ -275,29 +275,42 @@ TEST_CASE("a header's vertex count the first segment cannot hold is corrupt at o
 TEST_CASE("segment times that disagree with the index are corrupt", "[hostile][container]")
 {
     // Row 12: a SEGM chunk whose frame times differ from the index's was accepted.
+    // Format 1.6 stores a segment's times as a list (times that are no progression) or
+    // as a first time and a step: either way, changed, only the index can tell.
     const Animation a = stmtest::make_wave(6, 5, 10);
-    auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY},
-                                     {STM_PARAM_MODE, STM_MODE_LONG}});
-    // The SEGM chunk follows the CONN chunk; its times start 32 bytes into its body.
-    const size_t header = fuzz_get32(bytes.data() + 12);
-    const size_t conn_body = fuzz_get32(bytes.data() + header + 8);
-    const size_t segm = header + 24 + conn_body;
-    REQUIRE(std::memcmp(bytes.data() + segm, "SEGM", 4) == 0);
-    const size_t time3 = segm + 24 + 32 + 8 * 3;
-    double t;
-    std::memcpy(&t, bytes.data() + time3, 8);
-    REQUIRE(t == 3.0);
-    t = 3.5; // still between its neighbours, so only the index can tell
-    std::memcpy(bytes.data() + time3, &t, 8);
-    fuzz_fix_crcs(bytes.data(), bytes.size());
-    stm_decoder *dec;
-    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
-    REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
-    std::vector<float> frame(3 * (size_t)a.num_vertices);
-    REQUIRE(stm_decoder_read_frame(dec, 0, frame.data()) == STM_ERROR_CORRUPT);
-    REQUIRE(std::string(stm_decoder_error_detail(dec)).find("disagrees with the index") !=
-            std::string::npos);
-    REQUIRE(stm_decoder_segment_info(dec, 0, nullptr, nullptr, nullptr, nullptr, nullptr,
-                                     nullptr) == STM_ERROR_CORRUPT);
-    stm_decoder_free(dec);
+    for (int progression = 0; progression < 2; progression++) {
+        INFO((progression ? "a progression" : "a list"));
+        std::vector<double> times(a.num_frames);
+        for (size_t f = 0; f < times.size(); f++)
+            times[f] = progression ? (double)f : (double)f + 0.01 * (double)(f * f);
+        auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY},
+                                         {STM_PARAM_MODE, STM_MODE_LONG}},
+                                     7, &times);
+        // The SEGM chunk follows the CONN chunk; its times encoding is 32 bytes into its
+        // body, then the list or the first time and the step.
+        const size_t header = fuzz_get32(bytes.data() + 12);
+        const size_t conn_body = fuzz_get32(bytes.data() + header + 8);
+        const size_t segm = header + 24 + conn_body;
+        REQUIRE(std::memcmp(bytes.data() + segm, "SEGM", 4) == 0);
+        REQUIRE(fuzz_get32(bytes.data() + segm + 24 + 32) == (uint32_t)progression);
+        const size_t at = segm + 24 + 40 + (progression ? 8 : 8 * 3);
+        double t;
+        std::memcpy(&t, bytes.data() + at, 8);
+        REQUIRE(t == (progression ? 1.0 : times[3]));
+        // Still increasing, so only the index can tell: time 3 of the list a little
+        // later, or the step a little longer.
+        t = progression ? 1.0 + 1.0 / 1024 : 3.5;
+        std::memcpy(bytes.data() + at, &t, 8);
+        fuzz_fix_crcs(bytes.data(), bytes.size());
+        stm_decoder *dec;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+        std::vector<float> frame(3 * (size_t)a.num_vertices);
+        REQUIRE(stm_decoder_read_frame(dec, 0, frame.data()) == STM_ERROR_CORRUPT);
+        REQUIRE(std::string(stm_decoder_error_detail(dec)).find("disagrees with the index") !=
+                std::string::npos);
+        REQUIRE(stm_decoder_segment_info(dec, 0, nullptr, nullptr, nullptr, nullptr, nullptr,
+                                         nullptr) == STM_ERROR_CORRUPT);
+        stm_decoder_free(dec);
+    }
 }

@@ -145,7 +145,7 @@ void check_round_trip(const stmtest::Animation &a, const Read &r, double bound)
 {
     REQUIRE(r.open == STM_OK);
     REQUIRE(r.cells == STM_OK);
-    CHECK(r.version == 256u + 5u);
+    CHECK(r.version == 256u + 6u);
     REQUIRE(r.types == a.cell_types);
     REQUIRE(r.offsets == a.cell_offsets);
     REQUIRE(r.points == a.connectivity);
@@ -302,7 +302,7 @@ TEST_CASE("quadratic cells: a mesh of every type round-trips, cells exact, posit
         stmtest::Animation a = stmtest::make_fe_mesh(t.type, n, 9);
         for (const stmtest::Params &params : {kTrajectory, kQuantized}) {
             std::vector<uint8_t> bytes = stmtest::encode(a, params, 4);
-            REQUIRE(bytes[10] == 5);
+            REQUIRE(bytes[10] == 6); // every file is 1.6 (0.9.0)
             REQUIRE(bytes[11] == 0);
             // Codec 3 codes the cells with encoding 2, codec 2 with encoding 1.
             CHECK(bytes[header_size(bytes) + 24] == (params == kTrajectory ? 2 : 1));
@@ -312,7 +312,7 @@ TEST_CASE("quadratic cells: a mesh of every type round-trips, cells exact, posit
     }
 }
 
-TEST_CASE("quadratic cells: mixed with linear cells, and linear files keep their version",
+TEST_CASE("quadratic cells: mixed with linear cells, and linear files alike",
           "[quadratic][roundtrip]")
 {
     stmtest::Animation lin = stmtest::make_fe_mesh(STM_CELL_TETRA, 3, 6);
@@ -321,10 +321,10 @@ TEST_CASE("quadratic cells: mixed with linear cells, and linear files keep their
     stmtest::Animation a = concat(concat(lin, quad), tri);
     for (const stmtest::Params &params : {kTrajectory, kQuantized}) {
         std::vector<uint8_t> bytes = stmtest::encode(a, params, 5);
-        CHECK(bytes[10] == 5);
+        CHECK(bytes[10] == 6);
         check_round_trip(a, read_all(bytes), bound_of(params));
         std::vector<uint8_t> linear = stmtest::encode(lin, params, 5);
-        CHECK(linear[10] == 2); // as before: nothing of 1.5 in it
+        CHECK(linear[10] == 6); // every file is 1.6 (0.9.0), quadratic cells or not
     }
     // Interleaved cells.
     stmtest::Animation mixed = a;
@@ -410,18 +410,24 @@ TEST_CASE("quadratic cells: format 1.5, refused by older versions' rules",
     stmtest::Animation a = stmtest::make_fe_mesh(STM_CELL_QUADRATIC_TETRA, 2, 4);
     for (const stmtest::Params &params : {kTrajectory, kQuantized}) {
         std::vector<uint8_t> bytes = stmtest::encode(a, params);
-        REQUIRE(bytes[10] == 5);
-        // A 1.6 header: a newer version, unsupported (what a 1.4 reader, library
-        // 0.7.0, says of this 1.5 file).
+        REQUIRE(bytes[10] == 6);
+        // A 1.7 header: a newer version, unsupported (what a 1.5 reader, library
+        // 0.8.0, says of a 1.6 file).
         std::vector<uint8_t> newer(bytes);
-        newer[10] = 6;
+        newer[10] = 7;
         fix_header_crc(newer);
         Read r = read_all(newer);
         CHECK(r.open == STM_ERROR_UNSUPPORTED);
-        CHECK(r.detail.find("1.6") != std::string::npos);
+        CHECK(r.detail.find("1.7") != std::string::npos);
         // A 1.4 header with quadratic cells: no 1.4 writer wrote it, corrupt when the
-        // cells are decoded.
-        std::vector<uint8_t> older(bytes);
+        // cells are decoded.  The file is cut before its index, whose 1.6 layout a 1.4
+        // header would misread at open: the scan then keeps no segment (their 1.6
+        // layout neither) and the cells are decoded on their own.
+        uint64_t index_at = 0;
+        for (int k = 7; k >= 0; k--)
+            index_at = index_at << 8 | bytes[bytes.size() - 16 + (size_t)k];
+        REQUIRE(index_at < bytes.size());
+        std::vector<uint8_t> older(bytes.begin(), bytes.begin() + (long)index_at);
         older[10] = 4;
         fix_header_crc(older);
         r = read_all(older);

@@ -61,7 +61,7 @@ uint32_t segment_codec(const std::vector<uint8_t> &bytes, uint32_t s)
     REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
     REQUIRE(stm_decoder_segment_info(dec, s, nullptr, nullptr, nullptr, nullptr, &codec,
                                      nullptr) == STM_OK);
-    REQUIRE(stm_decoder_format_version(dec) == 258);
+    REQUIRE(stm_decoder_format_version(dec) == 256 + 6); // every file is 1.6 (0.9.0)
     stm_decoder_free(dec);
     return codec;
 }

@@ -259,8 +259,8 @@ static stm_status read_refs(stm_decoder *dec, uint64_t offset, uint64_t size, ui
     }
     if (st == STM_OK)
         st = stm__parse_segment(&dec->mem, dec->refs_body.data, dec->refs_body.size,
-                                dec->header.num_vertices, stm__codec_group_fits, &dec->refs,
-                                dec->detail);
+                                dec->header.minor, dec->header.num_vertices,
+                                stm__codec_group_fits, &dec->refs, dec->detail);
     if (st == STM_OK && (dec->refs.num_frames != 1 || !dec->refs.record.present ||
                          (dec->refs.record.placement & STM__PLACE_DISPLACEMENT))) {
         stm__segment_free(&dec->mem, &dec->refs);
@@ -412,7 +412,7 @@ static stm_status open_stream(stm_decoder *dec)
     if (st == STM_OK && dec->header.minor >= 2)
         st = read_preamble(dec);
     if (st == STM_OK)
-        st = stm__read_stream_index(&dec->source, &dec->mem, dec->data_start,
+        st = stm__read_stream_index(&dec->source, &dec->mem, dec->header.minor, dec->data_start,
                                     dec->header.num_vertices, stm__codec_group_fits,
                                     &dec->body, &dec->index, dec->detail);
     if (st == STM_OK)
@@ -646,7 +646,7 @@ static stm_status ensure_parsed(stm_decoder *dec, uint32_t s)
         st = stm__read_chunk_body(&dec->source, e->offset, body_size, crc, &dec->body,
                                   dec->detail);
     if (st == STM_OK)
-        st = stm__parse_segment(&dec->mem, dec->body.data, dec->body.size,
+        st = stm__parse_segment(&dec->mem, dec->body.data, dec->body.size, dec->header.minor,
                                 dec->header.num_vertices, stm__codec_group_fits, &dec->seg,
                                 dec->detail);
     if (st == STM_OK && (dec->seg.first_frame != e->first_frame ||
@@ -659,7 +659,7 @@ static stm_status ensure_parsed(stm_decoder *dec, uint32_t s)
         /* The frame times too: the index gave them to the caller already. */
         uint32_t i;
         for (i = 0; i < dec->seg.num_frames; i++)
-            if (stm__get_f64(dec->seg.times + 8 * (size_t)i) !=
+            if (stm__segment_time(&dec->seg, i) !=
                 dec->index.times[e->first_frame + i])
                 break;
         if (i < dec->seg.num_frames) {

@@ -390,17 +390,6 @@ static stm_status apply_reorder(stm_encoder *enc)
     return st;
 }
 
-/* The format minor version the cells need (mesh.h): 5 with a quadratic cell, else 0. */
-static int cells_minor(const stm__cells *cells)
-{
-    size_t c;
-    int need = 0;
-    for (c = 0; c < cells->num_cells && need < 5; c++)
-        if (stm__cell_format_minor(cells->types[c]) > need)
-            need = stm__cell_format_minor(cells->types[c]);
-    return need;
-}
-
 static stm_status start_output(stm_encoder *enc)
 {
     stm__buf conn3;
@@ -483,15 +472,11 @@ static stm_status start_output(stm_encoder *enc)
         }
         traversal = st == STM_OK;
     }
-    /* Format 1.2 at least: every segment carries its record; 1.3 with arrays only, so
-     * that a file without them has the bytes it always had; 1.4 with encoding 3; 1.5
-     * with a quadratic cell (never with encoding 3, which codes triangles only). */
-    st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params,
-                           cells_minor(&enc->cells) > 4 ? (unsigned)cells_minor(&enc->cells)
-                           : traversal                  ? 4
-                           : enc->arrays.count          ? 3
-                           : enc->codec->format_minor > 2 ? enc->codec->format_minor
-                                                          : 2,
+    /* Format 1.6 for every file (library 0.9.0): its SEGM, REFS and INDX chunks say
+     * how their times are stored, a progression when they are one (8 bytes per frame
+     * twice before).  What 1.2 to 1.5 added (segment records, arrays, encoding 3,
+     * quadratic cells) is all allowed in 1.6. */
+    st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params, 6,
                            enc->detail);
     if (st == STM_OK && traversal)
         st = stm__write_conn_traversal(&enc->sink, &conn3, enc->detail);

@@ -1018,7 +1018,7 @@ TEST_CASE("writer stores point and cell arrays, or drops them when told")
     CHECK(writer->GetStoredArrayAssociation(1) == 1);
     CHECK(writer->GetStoredArrayBound(0) == 0);
     CHECK(writer->GetStoredArrayBytes(0) > 0);
-    CHECK(std::string(writer->GetStoredArraysReport()).find("point array temperature (float64, 1 components): exact") != std::string::npos);
+    CHECK(std::string(writer->GetStoredArraysReport()).find("point array temperature (float64, 1 component): exact") != std::string::npos);
   }
   SECTION("an array that appears at a later step is refused there, naming it")
   {
@@ -2053,7 +2053,7 @@ TEST_CASE("writer's DetectStaticArrays stores arrays that never change once")
   INFO(m.last);
   REQUIRE(writer->Write() == 1);
   CHECK(source->Executions - before == 2 * source->NumSteps);
-  CHECK(std::string(writer->GetStoredArraysReport()).find("point array node_id (int64, 1 components, static)") != std::string::npos);
+  CHECK(std::string(writer->GetStoredArraysReport()).find("point array node_id (int64, 1 component, static)") != std::string::npos);
   stm_decoder* dec = OpenDecoder(out);
   REQUIRE(stm_decoder_num_arrays(dec) == 12);
   for (uint32_t i = 0; i < 12; i++)

@@ -21,9 +21,9 @@ def test_default_is_codec_3_at_the_visual_default(bone: tuple[np.ndarray, np.nda
     data = pystm.encode(verts, faces)
     reader = pystm.open(data)
     assert [s.codec for s in reader.segments] == [3]
-    # A file without arrays stays format 1.2 (files with arrays are 1.3, the newest
-    # version, pystm.FORMAT_VERSION; test_fields.py).
-    assert reader.format_version == (1, 2) and pystm.FORMAT_VERSION == (1, 5)
+    # Every file is format 1.6 (0.9.0: times as a progression when they are one), the
+    # newest version, pystm.FORMAT_VERSION.
+    assert reader.format_version == (1, 6) and pystm.FORMAT_VERSION == (1, 6)
     assert reader.params["target_kg"] == 0  # the visual default, recorded
     back = reader[:]
     # The visual default's promises, measured here on what a reader gets.

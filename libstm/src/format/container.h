@@ -55,7 +55,11 @@ typedef struct stm__segment {
     uint32_t index, codec, num_frames, seg_case, num_groups, quant_bits;
     stm__segment_record record;
     uint64_t first_frame;
-    const uint8_t *times;          /* num_frames little-endian f64 */
+    /* The frames' times (stm__segment_time): a list (times_list, num_frames
+     * little-endian f64) or, from format 1.6, a progression (times_list NULL): time i
+     * is times_first + i * times_step. */
+    const uint8_t *times_list;
+    double times_first, times_step;
     stm__group_desc *groups;       /* owned */
     uint16_t *labels;              /* owned; NULL when num_groups == 1 */
     const uint8_t *payload;
@@ -88,9 +92,11 @@ stm_status stm__write_conn_traversal(stm__sink *sink, const stm__buf *stream, ch
 stm_status stm__write_conn(stm__sink *sink, const stm__mem *mem, const stm__cells *cells,
                            int level, int coded, char *detail);
 
-/* Writes a SEGM chunk.  `labels` (num_vertices entries) may be NULL when
- * num_groups == 1.  `payload` is the zlib stream of payload_raw_size bytes.  The
- * segment's record is written when seg->record.present (format 1.2). */
+/* Writes a SEGM chunk in the layout of format 1.6 (the header must say 1.6): its
+ * times as a progression when they are one (stm__times_progression), else the list.
+ * `labels` (num_vertices entries) may be NULL when num_groups == 1.  `payload` is the
+ * zlib stream of payload_raw_size bytes.  The segment's record is written when
+ * seg->record.present (format 1.2). */
 stm_status stm__write_segment(stm__sink *sink, const stm__mem *mem, const stm__segment *seg,
                               const double *times, uint32_t num_vertices,
                               const uint32_t *labels, int level, const uint8_t *payload,
@@ -109,7 +115,8 @@ typedef struct stm__index_entry {
     uint32_t num_frames;
 } stm__index_entry;
 
-/* Writes the INDX chunk and the trailer. */
+/* Writes the INDX chunk (format 1.6 layout: the times as a progression when they are
+ * one, else the list) and the trailer. */
 stm_status stm__write_index(stm__sink *sink, const stm__mem *mem,
                             const stm__index_entry *entries, uint32_t num_segments,
                             const double *times, uint64_t num_frames, char *detail);
@@ -153,11 +160,22 @@ stm_status stm__decode_conn(const stm__mem *mem, const stm__header *hdr, const s
  * frames may have k components (stm__codec_group_fits in codec.h). */
 typedef int (*stm__group_rule)(uint32_t codec, uint32_t nv, uint32_t tau, uint32_t k);
 
-/* Parses a SEGM body (checked structure, sizes, labels and, with `rule`, the groups'
- * ranks). */
+/* Parses a SEGM body of a file of format 1.`minor` (checked structure, sizes, labels
+ * and, with `rule`, the groups' ranks). */
 stm_status stm__parse_segment(const stm__mem *mem, const uint8_t *body, size_t size,
-                              uint32_t num_vertices, stm__group_rule rule, stm__segment *seg,
-                              char *detail);
+                              unsigned minor, uint32_t num_vertices, stm__group_rule rule,
+                              stm__segment *seg, char *detail);
+/* The time of frame i of a parsed segment. */
+double stm__segment_time(const stm__segment *seg, uint32_t i);
+
+/* Format 1.6's times: 1 with *first and *step when every t[i] is exactly first + i *
+ * step in double (no fused multiply-add), step > 0 (0 when n == 1); else 0 (a list).
+ * A segment's progression also needs at most STM__TIMES_PER_BYTE frames per byte of
+ * its payload (plus STM__TIMES_SLACK), so that a reader's work stays bounded by the
+ * bytes that carry it. */
+int stm__times_progression(const double *t, uint64_t n, double *first, double *step);
+#define STM__TIMES_PER_BYTE 64
+#define STM__TIMES_SLACK 4096
 void stm__segment_free(const stm__mem *mem, stm__segment *seg);
 
 /* The segments of a stream and the time of every frame. */
@@ -176,7 +194,7 @@ typedef struct stm__stream_index {
  * or an index that disagrees with itself, is STM_ERROR_CORRUPT.  `body` is a scratch
  * buffer. */
 stm_status stm__read_stream_index(const stm__source *src, const stm__mem *mem,
-                                  uint64_t data_start, uint32_t num_vertices,
+                                  unsigned minor, uint64_t data_start, uint32_t num_vertices,
                                   stm__group_rule rule, stm__buf *body,
                                   stm__stream_index *idx, char *detail);
 void stm__stream_index_free(const stm__mem *mem, stm__stream_index *idx);

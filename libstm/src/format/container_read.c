@@ -297,12 +297,18 @@ static stm_status parse_record(stm__cursor *c, stm__segment_record *r, char *det
     return STM_OK;
 }
 
+double stm__segment_time(const stm__segment *seg, uint32_t i)
+{
+    return seg->times_list ? stm__get_f64(seg->times_list + 8 * (size_t)i)
+                           : seg->times_first + (double)i * seg->times_step;
+}
+
 stm_status stm__parse_segment(const stm__mem *mem, const uint8_t *body, size_t size,
-                              uint32_t num_vertices, stm__group_rule rule, stm__segment *seg,
-                              char *detail)
+                              unsigned minor, uint32_t num_vertices, stm__group_rule rule,
+                              stm__segment *seg, char *detail)
 {
     stm__cursor c;
-    uint32_t g, labels_encoding, extension;
+    uint32_t g, labels_encoding, extension, times_encoding = 0;
     uint64_t labels_size, vertex_sum = 0;
     const uint8_t *labels_z;
     stm_status st = STM_OK;
@@ -317,11 +323,25 @@ stm_status stm__parse_segment(const stm__mem *mem, const uint8_t *body, size_t s
     seg->seg_case = stm__take_u32(&c);
     seg->num_groups = stm__take_u32(&c);
     seg->quant_bits = stm__take_u32(&c);
+    if (minor >= 6) {
+        /* Format 1.6: u32 times encoding (0 list, 1 progression), u32 0. */
+        times_encoding = stm__take_u32(&c);
+        if (stm__take_u32(&c) != 0 || times_encoding > 1)
+            return stm__fail(detail, STM_ERROR_CORRUPT, "segment times encoding is invalid");
+    }
     if (c.bad || seg->num_frames == 0 || seg->num_groups == 0 ||
         seg->num_groups > num_vertices || seg->num_groups > 65536 || seg->seg_case > 4 ||
-        (uint64_t)seg->num_frames * 8 > c.left)
+        (times_encoding == 0 && (uint64_t)seg->num_frames * 8 > c.left))
         return stm__fail(detail, STM_ERROR_CORRUPT, "segment descriptor is inconsistent");
-    seg->times = stm__take(&c, (size_t)seg->num_frames * 8);
+    if (times_encoding == 0) {
+        seg->times_list = stm__take(&c, (size_t)seg->num_frames * 8);
+    } else {
+        seg->times_first = stm__take_f64(&c);
+        seg->times_step = stm__take_f64(&c);
+        if (c.bad || !isfinite(seg->times_first) || !isfinite(seg->times_step) ||
+            (seg->num_frames > 1 ? !(seg->times_step > 0) : seg->times_step != 0))
+            return stm__fail(detail, STM_ERROR_CORRUPT, "segment times are invalid");
+    }
     if ((uint64_t)seg->num_groups * 8 > c.left)
         return stm__fail(detail, STM_ERROR_CORRUPT, "segment group table is cut short");
     seg->groups = (stm__group_desc *)stm__alloc_array(mem, seg->num_groups,
@@ -394,7 +414,10 @@ stm_status stm__parse_segment(const stm__mem *mem, const uint8_t *body, size_t s
     seg->payload_raw_size = stm__take_u64(&c);
     seg->payload_size = stm__take_u64(&c);
     if (c.bad || seg->payload_size != c.left ||
-        seg->payload_raw_size > stm__inflate_bound(seg->payload_size)) {
+        seg->payload_raw_size > stm__inflate_bound(seg->payload_size) ||
+        (!seg->times_list && (uint64_t)seg->num_frames >
+                                 (uint64_t)STM__TIMES_PER_BYTE * seg->payload_size +
+                                     STM__TIMES_SLACK)) {
         st = stm__fail(detail, STM_ERROR_CORRUPT, "segment payload sizes are inconsistent");
         goto fail;
     }
@@ -435,9 +458,13 @@ void stm__stream_index_free(const stm__mem *mem, stm__stream_index *idx)
 }
 
 /* Reads the index through the trailer.  STM_ERROR_TRUNCATED means "no trailer". */
-static stm_status read_index(const stm__source *src, const stm__mem *mem, uint64_t data_start,
-                             stm__buf *body, stm__stream_index *idx, char *detail)
+static stm_status read_index(const stm__source *src, const stm__mem *mem, unsigned minor,
+                             uint64_t data_start, stm__buf *body, stm__stream_index *idx,
+                             char *detail)
 {
+    uint32_t times_encoding = 0;
+    double first = 0, step = 0;
+    uint64_t list;
     uint8_t trailer[STM__TRAILER_SIZE];
     uint64_t index_offset, body_size = 0, s, f, expect_first = 0;
     uint32_t tag = 0, crc = 0;
@@ -472,16 +499,27 @@ static stm_status read_index(const stm__source *src, const stm__mem *mem, uint64
     idx->num_segments = stm__take_u32(&c);
     (void)stm__take_u32(&c);
     idx->num_frames = stm__take_u64(&c);
+    /* Format 1.6: after the entries, u32 times encoding (0 list, 1 progression), u32 0,
+     * then the list or f64 first, f64 step. */
+    if (minor >= 6 && !c.bad && (uint64_t)idx->num_segments * STM__INDEX_ENTRY + 8 <= c.left) {
+        const uint8_t *tail = c.p + (size_t)idx->num_segments * STM__INDEX_ENTRY;
+        times_encoding = stm__get_u32(tail);
+        if (times_encoding > 1 || stm__get_u32(tail + 4) != 0)
+            return stm__fail(detail, STM_ERROR_CORRUPT, "the index times encoding is invalid");
+    } else if (minor >= 6) {
+        return stm__fail(detail, STM_ERROR_CORRUPT, "the index sizes are inconsistent");
+    }
     /* The counts must account for the body exactly: nothing is allocated beyond
-     * what the file holds. */
-    if (c.bad || idx->num_frames > c.left / 8 ||
-        (uint64_t)idx->num_segments * STM__INDEX_ENTRY + 8 * idx->num_frames != c.left ||
+     * what the file holds (a progression: at most STM__TIMES_PER_BYTE frames per byte
+     * of each segment's chunk, checked with the entries before the times are made). */
+    list = times_encoding ? 16 : 8 * idx->num_frames;
+    if (c.bad || (times_encoding == 0 && idx->num_frames > c.left / 8) ||
+        (uint64_t)idx->num_segments * STM__INDEX_ENTRY + (minor >= 6 ? 8 : 0) + list != c.left ||
         idx->num_segments == 0 || idx->num_frames == 0)
         return stm__fail(detail, STM_ERROR_CORRUPT, "the index sizes are inconsistent");
     idx->segments = (stm__index_entry *)stm__alloc_array(mem, idx->num_segments,
                                                          sizeof(stm__index_entry));
-    idx->times = (double *)stm__alloc_array(mem, (size_t)idx->num_frames, sizeof(double));
-    if (!idx->segments || !idx->times)
+    if (!idx->segments)
         return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (index)");
     for (s = 0; s < idx->num_segments; s++) {
         stm__index_entry *e = &idx->segments[s];
@@ -493,6 +531,7 @@ static stm_status read_index(const stm__source *src, const stm__mem *mem, uint64
         if (e->offset < data_start || e->size < STM__CHUNK_HEADER ||
             e->size > index_offset - e->offset || e->first_frame != expect_first ||
             e->num_frames == 0 || e->num_frames > idx->num_frames - expect_first ||
+            (uint64_t)e->num_frames > (uint64_t)STM__TIMES_PER_BYTE * e->size + STM__TIMES_SLACK ||
             (s > 0 && e->offset < idx->segments[s - 1].offset + idx->segments[s - 1].size))
             return stm__fail(detail, STM_ERROR_CORRUPT, "index entry %llu is invalid",
                              (unsigned long long)s);
@@ -501,17 +540,30 @@ static stm_status read_index(const stm__source *src, const stm__mem *mem, uint64
     if (expect_first != idx->num_frames)
         return stm__fail(detail, STM_ERROR_CORRUPT,
                          "the index segments do not cover its frames");
+    if (minor >= 6) {
+        (void)stm__take_u32(&c);
+        (void)stm__take_u32(&c);
+    }
+    if (times_encoding) {
+        first = stm__take_f64(&c);
+        step = stm__take_f64(&c);
+    }
+    idx->times = (double *)stm__alloc_array(mem, (size_t)idx->num_frames, sizeof(double));
+    if (!idx->times)
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (index)");
     for (f = 0; f < idx->num_frames; f++) {
-        idx->times[f] = stm__take_f64(&c);
+        idx->times[f] = times_encoding ? first + (double)f * step : stm__take_f64(&c);
         if (!isfinite(idx->times[f]) || (f > 0 && !(idx->times[f] > idx->times[f - 1])))
             return stm__fail(detail, STM_ERROR_CORRUPT, "the frame times are invalid");
     }
+    if (times_encoding && (idx->num_frames > 1 ? !(step > 0) : step != 0))
+        return stm__fail(detail, STM_ERROR_CORRUPT, "the frame times are invalid");
     return STM_OK;
 }
 
 /* Appends one segment found by scanning; 0 on allocation failure. */
 static int scan_append(const stm__mem *mem, stm__stream_index *idx, uint32_t *cap_segments,
-                       uint64_t *cap_times, const stm__index_entry *e, const uint8_t *times)
+                       uint64_t *cap_times, const stm__index_entry *e, const stm__segment *seg)
 {
     uint32_t i;
     if (idx->num_segments == *cap_segments) {
@@ -542,15 +594,15 @@ static int scan_append(const stm__mem *mem, stm__stream_index *idx, uint32_t *ca
     }
     idx->segments[idx->num_segments++] = *e;
     for (i = 0; i < e->num_frames; i++)
-        idx->times[idx->num_frames + i] = stm__get_f64(times + 8 * (size_t)i);
+        idx->times[idx->num_frames + i] = stm__segment_time(seg, i);
     idx->num_frames += e->num_frames;
     return 1;
 }
 
 /* Recovery for a stream without a valid trailer: keep every complete segment. */
-static stm_status scan_segments(const stm__source *src, const stm__mem *mem, uint64_t offset,
-                                uint32_t num_vertices, stm__group_rule rule, stm__buf *body,
-                                stm__stream_index *idx, char *detail)
+static stm_status scan_segments(const stm__source *src, const stm__mem *mem, unsigned minor,
+                                uint64_t offset, uint32_t num_vertices, stm__group_rule rule,
+                                stm__buf *body, stm__stream_index *idx, char *detail)
 {
     uint32_t cap_segments = 0;
     uint64_t cap_times = 0;
@@ -575,7 +627,8 @@ static stm_status scan_segments(const stm__source *src, const stm__mem *mem, uin
             return stm__fail(detail, st, "out of memory scanning segments");
         if (st != STM_OK)
             break;
-        st = stm__parse_segment(mem, body->data, body->size, num_vertices, rule, &seg, ignored);
+        st = stm__parse_segment(mem, body->data, body->size, minor, num_vertices, rule, &seg,
+                                ignored);
         if (st == STM_ERROR_OUT_OF_MEMORY)
             return stm__fail(detail, st, "out of memory scanning segments");
         if (st != STM_OK)
@@ -584,8 +637,8 @@ static stm_status scan_segments(const stm__source *src, const stm__mem *mem, uin
         if (seg.first_frame != idx->num_frames || seg.index != idx->num_segments)
             st = STM_ERROR_CORRUPT;
         for (i = 0; st == STM_OK && i < seg.num_frames; i++) {
-            double t = stm__get_f64(seg.times + 8 * (size_t)i);
-            double prev = i ? stm__get_f64(seg.times + 8 * (size_t)(i - 1))
+            double t = stm__segment_time(&seg, i);
+            double prev = i ? stm__segment_time(&seg, i - 1)
                             : idx->num_frames ? idx->times[idx->num_frames - 1] : -HUGE_VAL;
             if (!isfinite(t) || !(t > prev))
                 st = STM_ERROR_CORRUPT;
@@ -595,7 +648,7 @@ static stm_status scan_segments(const stm__source *src, const stm__mem *mem, uin
             e.size = STM__CHUNK_HEADER + body_size;
             e.first_frame = seg.first_frame;
             e.num_frames = seg.num_frames;
-            if (!scan_append(mem, idx, &cap_segments, &cap_times, &e, seg.times)) {
+            if (!scan_append(mem, idx, &cap_segments, &cap_times, &e, &seg)) {
                 stm__segment_free(mem, &seg);
                 return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY,
                                  "out of memory scanning segments");
@@ -610,16 +663,16 @@ static stm_status scan_segments(const stm__source *src, const stm__mem *mem, uin
 }
 
 stm_status stm__read_stream_index(const stm__source *src, const stm__mem *mem,
-                                  uint64_t data_start, uint32_t num_vertices,
+                                  unsigned minor, uint64_t data_start, uint32_t num_vertices,
                                   stm__group_rule rule, stm__buf *body,
                                   stm__stream_index *idx, char *detail)
 {
     stm_status st;
     memset(idx, 0, sizeof(*idx));
-    st = read_index(src, mem, data_start, body, idx, detail);
+    st = read_index(src, mem, minor, data_start, body, idx, detail);
     if (st == STM_ERROR_TRUNCATED) {
         stm__stream_index_free(mem, idx);
-        st = scan_segments(src, mem, data_start, num_vertices, rule, body, idx, detail);
+        st = scan_segments(src, mem, minor, data_start, num_vertices, rule, body, idx, detail);
         if (st == STM_OK)
             stm__fail(detail, STM_OK,
                       "the stream has no index (cut short): %u complete segments, "

@@ -6,6 +6,8 @@
 #include "coding/conn_traversal.h"
 #include "coding/zlib_codec.h"
 
+#include <math.h>
+
 stm_status stm__write_header(stm__sink *sink, uint32_t num_vertices,
                              const stm__cells *cells, const stm__params *params,
                              unsigned format_minor, char *detail)
@@ -193,7 +195,7 @@ static stm_status write_segment_chunk(stm__sink *sink, uint32_t tag, const stm__
     stm__buf_init(&head, mem);
     stm__buf_init(&lab, mem);
     stm__buf_init(&tail, mem);
-    if (!stm__buf_reserve(&head, STM__SEGM_FIXED + 8 * (size_t)seg->num_frames +
+    if (!stm__buf_reserve(&head, STM__SEGM_FIXED + 8 + 8 * (size_t)seg->num_frames +
                                      8 * (size_t)seg->num_groups + 16)) {
         st = STM_ERROR_OUT_OF_MEMORY;
         goto done;
@@ -205,8 +207,23 @@ static stm_status write_segment_chunk(stm__sink *sink, uint32_t tag, const stm__
     stm__buf_put_u32(&head, seg->seg_case);
     stm__buf_put_u32(&head, seg->num_groups);
     stm__buf_put_u32(&head, seg->quant_bits);
-    for (i = 0; i < seg->num_frames; i++)
-        stm__buf_put_f64(&head, times[i]);
+    /* Format 1.6: the times as a progression when they are one (and the payload is
+     * large enough for a reader to accept it), else the list. */
+    {
+        double first = 0, step = 0;
+        int prog = stm__times_progression(times, seg->num_frames, &first, &step) &&
+                   (uint64_t)seg->num_frames <=
+                       (uint64_t)STM__TIMES_PER_BYTE * payload_size + STM__TIMES_SLACK;
+        stm__buf_put_u32(&head, prog ? 1 : 0);
+        stm__buf_put_u32(&head, 0);
+        if (prog) {
+            stm__buf_put_f64(&head, first);
+            stm__buf_put_f64(&head, step);
+        } else {
+            for (i = 0; i < seg->num_frames; i++)
+                stm__buf_put_f64(&head, times[i]);
+        }
+    }
     for (i = 0; i < seg->num_groups; i++) {
         stm__buf_put_u32(&head, seg->groups[i].num_vertices);
         stm__buf_put_u32(&head, seg->groups[i].components);
@@ -305,7 +322,7 @@ stm_status stm__write_index(stm__sink *sink, const stm__mem *mem,
     const void *parts[1];
     size_t sizes[1];
     stm__buf_init(&b, mem);
-    if (!stm__buf_reserve(&b, 16 + (size_t)STM__INDEX_ENTRY * num_segments +
+    if (!stm__buf_reserve(&b, 32 + (size_t)STM__INDEX_ENTRY * num_segments +
                                   8 * (size_t)num_frames))
         return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory writing the index");
     stm__buf_put_u32(&b, num_segments);
@@ -318,8 +335,20 @@ stm_status stm__write_index(stm__sink *sink, const stm__mem *mem,
         stm__buf_put_u32(&b, entries[s].num_frames);
         stm__buf_put_u32(&b, 0);
     }
-    for (f = 0; f < num_frames; f++)
-        stm__buf_put_f64(&b, times[f]);
+    {
+        /* Format 1.6: the times as a progression when they are one, else the list. */
+        double first = 0, step = 0;
+        int prog = stm__times_progression(times, num_frames, &first, &step);
+        stm__buf_put_u32(&b, prog ? 1 : 0);
+        stm__buf_put_u32(&b, 0);
+        if (prog) {
+            stm__buf_put_f64(&b, first);
+            stm__buf_put_f64(&b, step);
+        } else {
+            for (f = 0; f < num_frames; f++)
+                stm__buf_put_f64(&b, times[f]);
+        }
+    }
     parts[0] = b.data;
     sizes[0] = b.size;
     st = stm__write_chunk(sink, STM__TAG_INDX, parts, sizes, 1, detail);
@@ -330,4 +359,34 @@ stm_status stm__write_index(stm__sink *sink, const stm__mem *mem,
     stm__put_u32(trailer + 8, stm__crc32(0, trailer, 8));
     memcpy(trailer + 12, STM__TRAILER_MAGIC, 4);
     return stm__sink_write(sink, trailer, sizeof(trailer), detail);
+}
+
+int stm__times_progression(const double *t, uint64_t n, double *first, double *step)
+{
+    /* Two candidate steps: the first difference and the mean one; the first that gives
+     * every time exactly. */
+    double cand[2];
+    int c;
+    uint64_t i;
+    *first = n ? t[0] : 0;
+    *step = 0;
+    if (n == 0 || !isfinite(t[0]))
+        return 0;
+    if (n == 1)
+        return 1;
+    cand[0] = t[1] - t[0];
+    cand[1] = (t[n - 1] - t[0]) / (double)(n - 1);
+    for (c = 0; c < 2; c++) {
+        double d = cand[c];
+        if (!(d > 0) || !isfinite(d))
+            continue;
+        for (i = 0; i < n; i++)
+            if (t[0] + (double)i * d != t[i])
+                break;
+        if (i == n) {
+            *step = d;
+            return 1;
+        }
+    }
+    return 0;
 }
