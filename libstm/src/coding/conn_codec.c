@@ -506,7 +506,7 @@ static uint32_t cc_dec_tree(stm__rc_dec *d, stm__rc_prob *tree, int bits)
     uint32_t node = 1;
     int i;
     for (i = 0; i < bits; i++)
-        node = 2 * node + (uint32_t)stm__rc_dec_bit(d, &tree[node]);
+        node = 2 * node + (uint32_t)stm__rc_dec_bit_data(d, &tree[node]);
     return node - (1u << bits);
 }
 
@@ -518,21 +518,21 @@ static int cc_dec_point(stm__rc_dec *d, cc_model *m, uint32_t *ids, const uint32
     unsigned pos = cc_pos(j), s;
     int32_t diff;
     if (j > 0 && (n = cc_candidates(m, ids, loc, j, cand)) > 0) {
-        if (!stm__rc_dec_bit(d, &m->nb_hit[pos][(n < CC_NBLEN ? n : CC_NBLEN) - 1])) {
-            for (k = 0; k + 1 < n && stm__rc_dec_bit(d, &m->nb_idx[pos][k]); k++) {
+        if (!stm__rc_dec_bit_fast(d, &m->nb_hit[pos][(n < CC_NBLEN ? n : CC_NBLEN) - 1])) {
+            for (k = 0; k + 1 < n && stm__rc_dec_bit_fast(d, &m->nb_idx[pos][k]); k++) {
             }
             ids[j] = cand[k];
             return 1;
         }
     }
-    if (m->cache_count > 0 && !stm__rc_dec_bit(d, &m->cache_hit[pos])) {
+    if (m->cache_count > 0 && !stm__rc_dec_bit_fast(d, &m->cache_hit[pos])) {
         k = cc_dec_tree(d, m->cache_tree[j > 0], CC_CACHE_BITS);
         if (k >= m->cache_count)
             return 0;
         ids[j] = m->cache[k];
         return 1;
     }
-    if (!stm__rc_dec_bit(d, &m->new_hit[pos])) {
+    if (!stm__rc_dec_bit_fast(d, &m->new_hit[pos])) {
         ids[j] = m->recent[0] = cc_successor(m, 0);
         return 1;
     }
@@ -578,7 +578,7 @@ stm_status stm__conn_decode(const stm__mem *mem, const uint8_t *data, size_t siz
         uint8_t type = m.prev_type;
         int want;
         uint32_t n, j, *ids = out->points + off, *loc = m.locals + off;
-        if (stm__rc_dec_bit(&d, &m.type_same))
+        if (stm__rc_dec_bit_fast(&d, &m.type_same))
             type = (uint8_t)cc_dec_tree(&d, m.type_tree, 8);
         m.prev_type = type;
         want = stm__cell_point_count(type);
@@ -587,7 +587,7 @@ stm_status stm__conn_decode(const stm__mem *mem, const uint8_t *data, size_t siz
         if (want < 0) {
             unsigned kind = cc_size_kind(type);
             int64_t sz = m.prev_size[kind];
-            if (stm__rc_dec_bit(&d, &m.size_same[kind]))
+            if (stm__rc_dec_bit_fast(&d, &m.size_same[kind]))
                 sz += stm__rc_dec_int(&d, &m.size_diff, kind);
             if (sz < -want || sz > (int64_t)(total_points - off))
                 goto corrupt;

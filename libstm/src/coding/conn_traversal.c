@@ -315,14 +315,14 @@ static int ct_dec_vertex(stm__rc_dec *d, ct_model *m, unsigned kind, uint32_t a1
     uint32_t cand[CT_NCAND], n = ct_candidates(m, a1, a2, cand), k;
     unsigned cls = ct_cls(n);
     int64_t v;
-    if (!stm__rc_dec_bit(d, &m->is_new[kind][cls])) {
+    if (!stm__rc_dec_bit_fast(d, &m->is_new[kind][cls])) {
         if (m->next_new >= m->limit)
             return 0;
         *id = m->next_new++;
         return 1;
     }
-    if (n > 0 && !stm__rc_dec_bit(d, &m->hit[kind][cls])) {
-        for (k = 0; k + 1 < n && stm__rc_dec_bit(d, &m->idx[kind == 3][k]); k++) {
+    if (n > 0 && !stm__rc_dec_bit_fast(d, &m->hit[kind][cls])) {
+        for (k = 0; k + 1 < n && stm__rc_dec_bit_fast(d, &m->idx[kind == 3][k]); k++) {
         }
         *id = cand[k];
         return 1;
@@ -382,16 +382,16 @@ stm_status stm__conn_trav_decode(const stm__mem *mem, const uint8_t *data, size_
             m.qhead++;
             if (ct_count(&m, a, b) >= 2)
                 continue;
-            if (stm__rc_dec_bit(&d, &m.attach[m.qhead < m.qtail])) {
+            if (stm__rc_dec_bit_fast(&d, &m.attach[m.qhead < m.qtail])) {
                 if (stm__rc_dec_overrun(&d))
                     goto corrupt;
                 continue;
             }
             if (!ct_dec_vertex(&d, &m, 3, b, a, &w))
                 goto corrupt;
-            flip = stm__rc_dec_bit(&d, &m.flip);
-            if (stm__rc_dec_bit(&d, &m.rot_nz[flip]))
-                rot = 1 + stm__rc_dec_bit(&d, &m.rot_two[flip]);
+            flip = stm__rc_dec_bit_fast(&d, &m.flip);
+            if (stm__rc_dec_bit_fast(&d, &m.rot_nz[flip]))
+                rot = 1 + stm__rc_dec_bit_fast(&d, &m.rot_two[flip]);
             base[0] = flip ? a : b;
             base[1] = flip ? b : a;
             base[2] = w;

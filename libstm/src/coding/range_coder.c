@@ -18,7 +18,7 @@
 
 #define RC_TOP (1u << 24)
 #define RC_ONE (1u << STM__RC_PROB_BITS) /* probability 1.0 */
-#define RC_MOVE 5                        /* adaptation: move 1/32 towards the bit */
+#define RC_MOVE STM__RC_MOVE
 
 void stm__rc_prob_init(stm__rc_prob *p, size_t count)
 {
@@ -183,7 +183,7 @@ static inline uint32_t rc_dec_direct(stm__rc_dec *d, int nbits)
         zero = 0u - (d->code >> 31);
         d->code += d->range & zero;
         v = (v << 1) | (zero + 1u);
-        rc_dec_normalize(d);
+        stm__rc_dec_norm1(d); /* range >= 2^23 here: one byte is enough */
     }
     return v;
 }
@@ -279,23 +279,33 @@ void stm__rc_enc_int(stm__rc_enc *e, stm__int_model *m, unsigned ctx, int32_t v)
 
 int32_t stm__rc_dec_int(stm__rc_dec *d, stm__int_model *m, unsigned ctx)
 {
+    /* The decoder's state is held in a local copy (registers) and written back once;
+     * the bits are those of stm__rc_dec_bit and rc_dec_direct, in the same order (the
+     * sign and the mantissa bits without a branch: they are the least predictable). */
+    stm__rc_dec s = *d;
     uint32_t mag;
-    int negative, cls, i, node;
+    int negative, cls, node;
     ctx = int_ctx(ctx);
-    if (!rc_dec_bit(d, &m->zero[ctx]))
+    if (!stm__rc_dec_bit_fast(&s, &m->zero[ctx])) {
+        *d = s;
         return 0;
-    negative = rc_dec_bit(d, &m->sign);
+    }
+    negative = stm__rc_dec_bit_data(&s, &m->sign);
     cls = 0;
-    while (cls < STM__INT_CLASSES - 1 && rc_dec_bit(d, &m->cls[ctx][cls]))
+    while (cls < STM__INT_CLASSES - 1 && stm__rc_dec_bit_fast(&s, &m->cls[ctx][cls]))
         cls++;
     node = 1;
-    for (i = 0; i < cls && i < 2; i++)
-        node = 2 * node + rc_dec_bit(d, &m->mant[cls][node - 1]);
+    if (cls > 0) {
+        node = 2 + stm__rc_dec_bit_data(&s, &m->mant[cls][0]);
+        if (cls > 1)
+            node = 2 * node + stm__rc_dec_bit_data(&s, &m->mant[cls][node - 1]);
+    }
     /* node now holds the leading one and the adaptive bits; cls <= 30, so mag fits in
      * 31 bits. */
     mag = (uint32_t)node;
     if (cls > 2)
-        mag = (mag << (cls - 2)) | rc_dec_direct(d, cls - 2);
+        mag = (mag << (cls - 2)) | rc_dec_direct(&s, cls - 2);
+    *d = s;
     return negative ? -(int32_t)mag : (int32_t)mag;
 }
 

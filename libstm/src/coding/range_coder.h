@@ -28,6 +28,7 @@
 
 #define STM__RC_PROB_BITS 12 /* probabilities are 12-bit: P(bit==0) = p / 4096 */
 #define STM__RC_PROB_INIT (1u << (STM__RC_PROB_BITS - 1))
+#define STM__RC_MOVE 5 /* adaptation: a context moves 1/32 of the way towards each bit */
 /* Zero bytes a decoder of a valid stream may feed itself past the end. */
 #define STM__RC_SLACK 4
 
@@ -70,6 +71,60 @@ uint32_t stm__rc_dec_direct(stm__rc_dec *d, int nbits);
 /* 1 if the decoder needed more bytes than the stream had beyond what the encoder's
  * flush guarantees (STM__RC_SLACK), i.e. the stream was corrupt or truncated. */
 int stm__rc_dec_overrun(const stm__rc_dec *d);
+
+/*
+ * Inline decoding of one adaptive bit, for the decoders' inner loops (the functions
+ * above do the same).  A context always holds a probability in [31, 4065] (the
+ * adaptation below cannot leave it), and range >= 2^24 before a bit, so both
+ * outcomes leave range >= (2^24 >> 12) * 31 > 2^16: one byte always renormalises, and
+ * the `if` below is the `while` of the generic decoder.  The bit is returned by a
+ * branch (for bits that steer the caller); stm__rc_dec_bit_data computes it without
+ * one (for bits that are data), the same bit and the same state.
+ */
+static inline void stm__rc_dec_norm1(stm__rc_dec *d)
+{
+    if (d->range < (1u << 24)) {
+        uint8_t byte = 0;
+        if (d->p < d->end)
+            byte = *d->p++;
+        else if (d->overrun < UINT32_MAX)
+            d->overrun++;
+        d->range <<= 8;
+        d->code = (d->code << 8) | byte;
+    }
+}
+
+static inline int stm__rc_dec_bit_fast(stm__rc_dec *d, stm__rc_prob *p)
+{
+    const uint32_t q = *p;
+    const uint32_t bound = (d->range >> STM__RC_PROB_BITS) * q;
+    int bit;
+    if (d->code < bound) {
+        d->range = bound;
+        *p = (stm__rc_prob)(q + (((1u << STM__RC_PROB_BITS) - q) >> STM__RC_MOVE));
+        bit = 0;
+    } else {
+        d->code -= bound;
+        d->range -= bound;
+        *p = (stm__rc_prob)(q - (q >> STM__RC_MOVE));
+        bit = 1;
+    }
+    stm__rc_dec_norm1(d);
+    return bit;
+}
+
+static inline int stm__rc_dec_bit_data(stm__rc_dec *d, stm__rc_prob *p)
+{
+    const uint32_t q = *p;
+    const uint32_t bound = (d->range >> STM__RC_PROB_BITS) * q;
+    const uint32_t one = 0u - (uint32_t)(d->code >= bound); /* all ones for a 1 */
+    const uint32_t q0 = q + (((1u << STM__RC_PROB_BITS) - q) >> 5), q1 = q - (q >> STM__RC_MOVE);
+    d->code -= bound & one;
+    d->range = (bound & ~one) | ((d->range - bound) & one);
+    *p = (stm__rc_prob)((q0 & ~one) | (q1 & one));
+    stm__rc_dec_norm1(d);
+    return (int)(one & 1u);
+}
 
 /* ---- Adaptive signed integers ------------------------------------------------- */
 

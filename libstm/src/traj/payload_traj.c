@@ -600,7 +600,7 @@ stm_status stm__traj_decode_corr_chunk(const stm__mem *mem, const stm__traj_corr
     stm__int_model_init(&m);
     stm__rc_dec_init(&d, idx->chunk[chunk], idx->chunk_size[chunk]);
     for (v = 0; v < num_vertices && st == STM_OK; v++) {
-        if (!stm__rc_dec_bit(&d, &any))
+        if (!stm__rc_dec_bit_fast(&d, &any))
             continue;
         coded += 3 * (uint64_t)frames;
         if (coded > limit || stm__rc_dec_overrun(&d)) {
