@@ -70,8 +70,11 @@ typedef struct cc_model {
     uint32_t cache[CC_CACHE];
     uint32_t cache_count;
     uint32_t recent[CC_RECENT];
-    /* id -> local index: keys hold id + 1 (0: empty slot). */
-    uint32_t *keys, *vals;
+    /* id -> local index: keys hold id + 1 (0: empty slot).  When the table would take
+     * at least as much memory as a plain array over the ids, the decoder uses that
+     * array (direct, CC_NONE for ids not seen yet) instead: the same indices, without
+     * hashing and with the locality of the ids. */
+    uint32_t *keys, *vals, *direct;
     size_t mask;
     int shift; /* 64 - log2(slots): the hash takes the top bits of a product */
     uint32_t num_local;
@@ -95,14 +98,17 @@ static void cc_free(const stm__mem *mem, cc_model *m)
 {
     stm__free(mem, m->keys);
     stm__free(mem, m->vals);
+    stm__free(mem, m->direct);
     stm__free(mem, m->head);
     stm__free(mem, m->nodes);
     stm__free(mem, m->locals);
     stm__free(mem, m->cost);
 }
 
+/* direct_ok: every id passed to cc_local will be below num_vertices (the decoder's
+ * ids are, by construction; the encoder's are its caller's). */
 static int cc_init(const stm__mem *mem, cc_model *m, uint32_t num_vertices,
-                   size_t total_points)
+                   size_t total_points, int direct_ok)
 {
     size_t distinct = total_points < num_vertices ? total_points : num_vertices;
     size_t slots = 16, i;
@@ -133,8 +139,14 @@ static int cc_init(const stm__mem *mem, cc_model *m, uint32_t num_vertices,
     }
     m->mask = slots - 1;
     m->shift = 64 - bits;
-    m->keys = (uint32_t *)stm__calloc_array(mem, slots, sizeof(uint32_t));
-    m->vals = (uint32_t *)stm__alloc_array(mem, slots, sizeof(uint32_t));
+    if (direct_ok && num_vertices <= 2 * slots) {
+        m->direct = (uint32_t *)stm__alloc_array(mem, num_vertices, sizeof(uint32_t));
+        if (m->direct)
+            memset(m->direct, 0xFF, (size_t)num_vertices * sizeof(uint32_t));
+    } else {
+        m->keys = (uint32_t *)stm__calloc_array(mem, slots, sizeof(uint32_t));
+        m->vals = (uint32_t *)stm__alloc_array(mem, slots, sizeof(uint32_t));
+    }
     m->head = (uint32_t *)stm__alloc_array(mem, distinct + 1, sizeof(uint32_t));
     /* A cell of n points has at most 2n edges (a hexahedron: 12 for 8), each added
      * to two lists. */
@@ -143,14 +155,23 @@ static int cc_init(const stm__mem *mem, cc_model *m, uint32_t num_vertices,
     m->node_cap = 4 * total_points + 8;
     m->nodes = (cc_node *)stm__alloc_array(mem, m->node_cap, sizeof(cc_node));
     m->locals = (uint32_t *)stm__alloc_array(mem, total_points + 1, sizeof(uint32_t));
-    return m->keys && m->vals && m->head && m->nodes && m->locals;
+    return (m->direct || (m->keys && m->vals)) && m->head && m->nodes && m->locals;
 }
 
 /* The local index of id, added (with an empty list) when new. */
 static uint32_t cc_local(cc_model *m, uint32_t id)
 {
-    size_t h = (size_t)(((uint64_t)id * 0x9E3779B97F4A7C15ull) >> m->shift);
+    size_t h;
     uint32_t key = id + 1u;
+    if (m->direct) { /* id < num_vertices (cc_init) */
+        if (m->direct[id] == CC_NONE) {
+            m->direct[id] = m->num_local;
+            m->head[m->num_local] = CC_NONE;
+            return m->num_local++;
+        }
+        return m->direct[id];
+    }
+    h = (size_t)(((uint64_t)id * 0x9E3779B97F4A7C15ull) >> m->shift);
     for (;;) {
         uint32_t k = m->keys[h];
         if (k == key)
@@ -274,8 +295,7 @@ static void cc_cache_touch(cc_model *m, uint32_t id)
         else
             k = CC_CACHE - 1;
     }
-    for (; k > 0; k--)
-        m->cache[k] = m->cache[k - 1];
+    memmove(m->cache + 1, m->cache, k * sizeof(m->cache[0]));
     m->cache[0] = id;
 }
 
@@ -450,7 +470,7 @@ stm_status stm__conn_encode(const stm__mem *mem, const stm__cells *cells, stm__b
     stm_status st;
     if (cells->num_vertices == 0)
         return stm__fail(detail, STM_ERROR_INVALID_ARGUMENT, "the mesh has no vertices");
-    if (!cc_init(mem, &m, cells->num_vertices, total)) {
+    if (!cc_init(mem, &m, cells->num_vertices, total, 0)) {
         cc_free(mem, &m);
         return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (connectivity)");
     }
@@ -566,7 +586,7 @@ stm_status stm__conn_decode(const stm__mem *mem, const uint8_t *data, size_t siz
     out->offsets = (uint32_t *)stm__alloc_array(mem, num_cells + 1, sizeof(uint32_t));
     out->points = (uint32_t *)stm__alloc_array(mem, total_points + 1, sizeof(uint32_t));
     if (!out->types || !out->offsets || !out->points || !cc_init(mem, &m, num_vertices,
-                                                                  total_points)) {
+                                                                  total_points, 1)) {
         if (out->types && out->offsets && out->points)
             cc_free(mem, &m);
         stm__cells_free(mem, out);
