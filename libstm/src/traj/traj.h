@@ -138,6 +138,8 @@ typedef struct stm__traversal_ws {
     uint32_t num_vertices;
     uint32_t *local, *pos_of, *mark, *idof; /* V + 1 each; local, pos_of, mark: NONE */
     uint32_t *edge;                         /* 3 per triangle, written before read */
+    uint8_t *corner; /* per incidence (tri->inc): the vertex's corner, 3 for a triangle
+                      * outside the group; written before read */
 } stm__traversal_ws;
 
 stm_status stm__traversal_ws_init(const stm__mem *mem, stm__traversal_ws *ws,

@@ -141,10 +141,12 @@ static int push(const stm__mem *mem, uint32_t **arr, size_t *cap, size_t *len, u
  * group): edge[3 t + c] receives the local id of the edge opposite corner c of
  * triangle t.  An edge {u, w}, u < w, is numbered while visiting u, with the mark of
  * w (mark[w] == u) telling whether {u, w} already has an id; so the work is the
- * incidences of the group's vertices, whatever the mesh. */
+ * incidences of the group's vertices, whatever the mesh.  corner[x] receives u's
+ * corner in the triangle of incidence x (3 when the triangle is not the group's), for
+ * list_predictors. */
 static uint32_t number_edges(const stm__tri_mesh *tri, const uint32_t *verts, uint32_t n,
                              const uint32_t *pos_of, uint32_t *mark, uint32_t *idof,
-                             uint32_t *edge)
+                             uint32_t *edge, uint8_t *corner)
 {
     uint32_t s, count = 0, c;
     size_t x;
@@ -152,14 +154,21 @@ static uint32_t number_edges(const stm__tri_mesh *tri, const uint32_t *verts, ui
         const uint32_t u = verts[s];
         for (x = tri->start[u]; x < tri->start[u + 1]; x++) {
             const uint32_t t = tri->inc[x], *tv = tri->tris + 3 * (size_t)t;
-            if (pos_of[tv[0]] == NONE || pos_of[tv[1]] == NONE || pos_of[tv[2]] == NONE)
+            uint32_t cu;
+            if (pos_of[tv[0]] == NONE || pos_of[tv[1]] == NONE || pos_of[tv[2]] == NONE) {
+                corner[x] = 3;
                 continue;
+            }
+            /* The corners are distinct (add_tri drops degenerate triangles). */
+            cu = tv[0] == u ? 0u : tv[1] == u ? 1u : 2u;
+            corner[x] = (uint8_t)cu;
             for (c = 0; c < 3; c++) {
-                /* The edge opposite corner c, when u is its lower end. */
-                uint32_t p = tv[(c + 1) % 3], q = tv[(c + 2) % 3], w;
-                if (p != u && q != u)
+                /* The edge opposite corner c, when u is its lower end: c != cu, and
+                 * its other end is the third corner. */
+                uint32_t w;
+                if (c == cu)
                     continue;
-                w = p == u ? q : p;
+                w = tv[3 - c - cu];
                 if (w < u)
                     continue;
                 if (mark[w] != u) {
@@ -177,7 +186,8 @@ static uint32_t number_edges(const stm__tri_mesh *tri, const uint32_t *verts, ui
  * earlier, and the edges opposite each position (0 on allocation failure). */
 static int list_predictors(const stm__mem *mem, const stm__graph *graph,
                            const stm__tri_mesh *tri, const uint32_t *verts,
-                           const uint32_t *pos_of, const uint32_t *edge, stm__traversal *t)
+                           const uint32_t *pos_of, const uint32_t *edge,
+                           const uint8_t *corner, stm__traversal *t)
 {
     size_t nnb = 0, npg = 0, nup = 0, e, x, cap_nb = 0, cap_pg = 0, cap_up = 0;
     uint32_t i, c;
@@ -196,10 +206,9 @@ static int list_predictors(const stm__mem *mem, const stm__graph *graph,
         for (x = tri->start[gv]; x < tri->start[gv + 1]; x++) {
             const uint32_t tt = tri->inc[x], *tv = tri->tris + 3 * (size_t)tt;
             uint32_t pa, pb, id;
-            if (pos_of[tv[0]] == NONE || pos_of[tv[1]] == NONE || pos_of[tv[2]] == NONE)
+            c = corner[x]; /* gv's corner (number_edges), 3: not the group's */
+            if (c == 3)
                 continue;
-            for (c = 0; tv[c] != gv; c++)
-                ;
             id = edge[3 * (size_t)tt + c];
             /* gv is the opposite vertex d of the parallelograms across this edge. */
             if (!push(mem, &t->up, &cap_up, &nup, id))
@@ -237,7 +246,8 @@ stm_status stm__traversal_ws_init(const stm__mem *mem, stm__traversal_ws *ws,
     ws->mark = (uint32_t *)stm__alloc_array(mem, (size_t)num_vertices + 1, sizeof(uint32_t));
     ws->idof = (uint32_t *)stm__alloc_array(mem, (size_t)num_vertices + 1, sizeof(uint32_t));
     ws->edge = (uint32_t *)stm__alloc_array(mem, 3 * num_tris + 1, sizeof(uint32_t));
-    if (!ws->local || !ws->pos_of || !ws->mark || !ws->idof || !ws->edge) {
+    ws->corner = (uint8_t *)stm__alloc_array(mem, 3 * num_tris + 1, 1);
+    if (!ws->local || !ws->pos_of || !ws->mark || !ws->idof || !ws->edge || !ws->corner) {
         stm__traversal_ws_free(mem, ws);
         return STM_ERROR_OUT_OF_MEMORY;
     }
@@ -253,6 +263,7 @@ void stm__traversal_ws_free(const stm__mem *mem, stm__traversal_ws *ws)
     stm__free(mem, ws->mark);
     stm__free(mem, ws->idof);
     stm__free(mem, ws->edge);
+    stm__free(mem, ws->corner);
     memset(ws, 0, sizeof(*ws));
 }
 
@@ -294,8 +305,9 @@ stm_status stm__traversal_build_ws(const stm__mem *mem, stm__traversal_ws *ws,
             }
         }
     }
-    out->num_edges = number_edges(tri, verts, n, pos_of, ws->mark, ws->idof, ws->edge);
-    ok = list_predictors(mem, graph, tri, verts, pos_of, ws->edge, out);
+    out->num_edges =
+        number_edges(tri, verts, n, pos_of, ws->mark, ws->idof, ws->edge, ws->corner);
+    ok = list_predictors(mem, graph, tri, verts, pos_of, ws->edge, ws->corner, out);
     /* Leave the workspace as found: only the group's own vertices were set (mark is
      * set on triangle corners inside the group only). */
     for (i = 0; i < n; i++)
