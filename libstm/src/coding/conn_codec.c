@@ -20,8 +20,9 @@
  *
  * Contexts are separated by the position of the point in its cell (0, 1, 2, 3+).
  * Adjacency lists are singly linked lists in one pool of nodes; a vertex's list is
- * looked up through an open-addressing hash table from id to a dense local index, so
- * memory depends on the number of points only.  docs/connectivity.md is the normative
+ * looked up through an open-addressing hash table from id to a dense local index (in
+ * the decoder, an array over the ids when that is no larger), so memory depends on the
+ * number of points only.  docs/connectivity.md is the normative
  * description of the stream; keep the two in step.
  */
 #include "coding/conn_codec.h"
