@@ -20,8 +20,9 @@
  *
  * Contexts are separated by the position of the point in its cell (0, 1, 2, 3+).
  * Adjacency lists are singly linked lists in one pool of nodes; a vertex's list is
- * looked up through an open-addressing hash table from id to a dense local index, so
- * memory depends on the number of points only.  docs/connectivity.md is the normative
+ * looked up through an open-addressing hash table from id to a dense local index (in
+ * the decoder, an array over the ids when that is no larger), so memory depends on the
+ * number of points only.  docs/connectivity.md is the normative
  * description of the stream; keep the two in step.
  */
 #include "coding/conn_codec.h"
@@ -70,8 +71,11 @@ typedef struct cc_model {
     uint32_t cache[CC_CACHE];
     uint32_t cache_count;
     uint32_t recent[CC_RECENT];
-    /* id -> local index: keys hold id + 1 (0: empty slot). */
-    uint32_t *keys, *vals;
+    /* id -> local index: keys hold id + 1 (0: empty slot).  When the table would take
+     * at least as much memory as a plain array over the ids, the decoder uses that
+     * array (direct, CC_NONE for ids not seen yet) instead: the same indices, without
+     * hashing and with the locality of the ids. */
+    uint32_t *keys, *vals, *direct;
     size_t mask;
     int shift; /* 64 - log2(slots): the hash takes the top bits of a product */
     uint32_t num_local;
@@ -95,14 +99,17 @@ static void cc_free(const stm__mem *mem, cc_model *m)
 {
     stm__free(mem, m->keys);
     stm__free(mem, m->vals);
+    stm__free(mem, m->direct);
     stm__free(mem, m->head);
     stm__free(mem, m->nodes);
     stm__free(mem, m->locals);
     stm__free(mem, m->cost);
 }
 
+/* direct_ok: every id passed to cc_local will be below num_vertices (the decoder's
+ * ids are, by construction; the encoder's are its caller's). */
 static int cc_init(const stm__mem *mem, cc_model *m, uint32_t num_vertices,
-                   size_t total_points)
+                   size_t total_points, int direct_ok)
 {
     size_t distinct = total_points < num_vertices ? total_points : num_vertices;
     size_t slots = 16, i;
@@ -133,8 +140,14 @@ static int cc_init(const stm__mem *mem, cc_model *m, uint32_t num_vertices,
     }
     m->mask = slots - 1;
     m->shift = 64 - bits;
-    m->keys = (uint32_t *)stm__calloc_array(mem, slots, sizeof(uint32_t));
-    m->vals = (uint32_t *)stm__alloc_array(mem, slots, sizeof(uint32_t));
+    if (direct_ok && num_vertices <= 2 * slots) {
+        m->direct = (uint32_t *)stm__alloc_array(mem, num_vertices, sizeof(uint32_t));
+        if (m->direct)
+            memset(m->direct, 0xFF, (size_t)num_vertices * sizeof(uint32_t));
+    } else {
+        m->keys = (uint32_t *)stm__calloc_array(mem, slots, sizeof(uint32_t));
+        m->vals = (uint32_t *)stm__alloc_array(mem, slots, sizeof(uint32_t));
+    }
     m->head = (uint32_t *)stm__alloc_array(mem, distinct + 1, sizeof(uint32_t));
     /* A cell of n points has at most 2n edges (a hexahedron: 12 for 8), each added
      * to two lists. */
@@ -143,14 +156,23 @@ static int cc_init(const stm__mem *mem, cc_model *m, uint32_t num_vertices,
     m->node_cap = 4 * total_points + 8;
     m->nodes = (cc_node *)stm__alloc_array(mem, m->node_cap, sizeof(cc_node));
     m->locals = (uint32_t *)stm__alloc_array(mem, total_points + 1, sizeof(uint32_t));
-    return m->keys && m->vals && m->head && m->nodes && m->locals;
+    return (m->direct || (m->keys && m->vals)) && m->head && m->nodes && m->locals;
 }
 
 /* The local index of id, added (with an empty list) when new. */
 static uint32_t cc_local(cc_model *m, uint32_t id)
 {
-    size_t h = (size_t)(((uint64_t)id * 0x9E3779B97F4A7C15ull) >> m->shift);
+    size_t h;
     uint32_t key = id + 1u;
+    if (m->direct) { /* id < num_vertices (cc_init) */
+        if (m->direct[id] == CC_NONE) {
+            m->direct[id] = m->num_local;
+            m->head[m->num_local] = CC_NONE;
+            return m->num_local++;
+        }
+        return m->direct[id];
+    }
+    h = (size_t)(((uint64_t)id * 0x9E3779B97F4A7C15ull) >> m->shift);
     for (;;) {
         uint32_t k = m->keys[h];
         if (k == key)
@@ -274,8 +296,7 @@ static void cc_cache_touch(cc_model *m, uint32_t id)
         else
             k = CC_CACHE - 1;
     }
-    for (; k > 0; k--)
-        m->cache[k] = m->cache[k - 1];
+    memmove(m->cache + 1, m->cache, k * sizeof(m->cache[0]));
     m->cache[0] = id;
 }
 
@@ -450,7 +471,7 @@ stm_status stm__conn_encode(const stm__mem *mem, const stm__cells *cells, stm__b
     stm_status st;
     if (cells->num_vertices == 0)
         return stm__fail(detail, STM_ERROR_INVALID_ARGUMENT, "the mesh has no vertices");
-    if (!cc_init(mem, &m, cells->num_vertices, total)) {
+    if (!cc_init(mem, &m, cells->num_vertices, total, 0)) {
         cc_free(mem, &m);
         return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (connectivity)");
     }
@@ -506,7 +527,7 @@ static uint32_t cc_dec_tree(stm__rc_dec *d, stm__rc_prob *tree, int bits)
     uint32_t node = 1;
     int i;
     for (i = 0; i < bits; i++)
-        node = 2 * node + (uint32_t)stm__rc_dec_bit(d, &tree[node]);
+        node = 2 * node + (uint32_t)stm__rc_dec_bit_data(d, &tree[node]);
     return node - (1u << bits);
 }
 
@@ -518,21 +539,21 @@ static int cc_dec_point(stm__rc_dec *d, cc_model *m, uint32_t *ids, const uint32
     unsigned pos = cc_pos(j), s;
     int32_t diff;
     if (j > 0 && (n = cc_candidates(m, ids, loc, j, cand)) > 0) {
-        if (!stm__rc_dec_bit(d, &m->nb_hit[pos][(n < CC_NBLEN ? n : CC_NBLEN) - 1])) {
-            for (k = 0; k + 1 < n && stm__rc_dec_bit(d, &m->nb_idx[pos][k]); k++) {
+        if (!stm__rc_dec_bit_fast(d, &m->nb_hit[pos][(n < CC_NBLEN ? n : CC_NBLEN) - 1])) {
+            for (k = 0; k + 1 < n && stm__rc_dec_bit_fast(d, &m->nb_idx[pos][k]); k++) {
             }
             ids[j] = cand[k];
             return 1;
         }
     }
-    if (m->cache_count > 0 && !stm__rc_dec_bit(d, &m->cache_hit[pos])) {
+    if (m->cache_count > 0 && !stm__rc_dec_bit_fast(d, &m->cache_hit[pos])) {
         k = cc_dec_tree(d, m->cache_tree[j > 0], CC_CACHE_BITS);
         if (k >= m->cache_count)
             return 0;
         ids[j] = m->cache[k];
         return 1;
     }
-    if (!stm__rc_dec_bit(d, &m->new_hit[pos])) {
+    if (!stm__rc_dec_bit_fast(d, &m->new_hit[pos])) {
         ids[j] = m->recent[0] = cc_successor(m, 0);
         return 1;
     }
@@ -566,7 +587,7 @@ stm_status stm__conn_decode(const stm__mem *mem, const uint8_t *data, size_t siz
     out->offsets = (uint32_t *)stm__alloc_array(mem, num_cells + 1, sizeof(uint32_t));
     out->points = (uint32_t *)stm__alloc_array(mem, total_points + 1, sizeof(uint32_t));
     if (!out->types || !out->offsets || !out->points || !cc_init(mem, &m, num_vertices,
-                                                                  total_points)) {
+                                                                  total_points, 1)) {
         if (out->types && out->offsets && out->points)
             cc_free(mem, &m);
         stm__cells_free(mem, out);
@@ -578,7 +599,7 @@ stm_status stm__conn_decode(const stm__mem *mem, const uint8_t *data, size_t siz
         uint8_t type = m.prev_type;
         int want;
         uint32_t n, j, *ids = out->points + off, *loc = m.locals + off;
-        if (stm__rc_dec_bit(&d, &m.type_same))
+        if (stm__rc_dec_bit_fast(&d, &m.type_same))
             type = (uint8_t)cc_dec_tree(&d, m.type_tree, 8);
         m.prev_type = type;
         want = stm__cell_point_count(type);
@@ -587,7 +608,7 @@ stm_status stm__conn_decode(const stm__mem *mem, const uint8_t *data, size_t siz
         if (want < 0) {
             unsigned kind = cc_size_kind(type);
             int64_t sz = m.prev_size[kind];
-            if (stm__rc_dec_bit(&d, &m.size_same[kind]))
+            if (stm__rc_dec_bit_fast(&d, &m.size_same[kind]))
                 sz += stm__rc_dec_int(&d, &m.size_diff, kind);
             if (sz < -want || sz > (int64_t)(total_points - off))
                 goto corrupt;
