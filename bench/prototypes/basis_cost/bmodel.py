@@ -141,7 +141,7 @@ class Setup:
         for s in self.subs:
             f = s.fit
             Vg = f.V
-            Dm = D / np.sqrt(Vg)
+            Dm = D * kw.get('bfm', 1.0) / np.sqrt(Vg)   # bfm: a coarser mean step too
             if variant == 'union' and kw.get('mu', False):
                 a = Upinv @ (f.m - mg)
                 qa = round_half_away(a / Dm)
