@@ -208,6 +208,9 @@ class Setup:
                     bits['mean'] = 0.0
                 else:
                     bf = kw.get('bf', 1.0)
+                    if 'bfs' in kw and k > 0:   # a factor per column growing with S_j: (S_j / S_last)^beta, clipped to [bf, cmax]
+                        beta, cmax = kw['bfs']
+                        bf = np.clip(bf * (S / S[-1]) ** beta, bf, cmax)
                     Qw = round_half_away(W * S / (D * bf))
                     Wq = Qw * (D * bf / np.maximum(S, 1e-300))
                     bits['basis'] += (lag_series_bits(Qw, F, kw['lag']) if 'lag' in kw

@@ -21,6 +21,8 @@ VARIANTS = [
     ('oracle_free_basis', 'base', dict(oracle=True)), ('bf3_k32', 'base', dict(bf=3.0, _G=32)), ('oracle_k32', 'base', dict(oracle=True, _G=32)), ('kmeans32', 'base', dict(_G=32)),
     ('keepv16', 'base', dict(keepv=16.0)), ('keepv32', 'base', dict(keepv=32.0)), ('bf3_keepv32', 'base', dict(bf=3.0, keepv=32.0)),
     ('bf3_bfm3', 'base', dict(bf=3.0, bfm=3.0)), ('bfm3', 'base', dict(bfm=3.0)),
+    ('bfs.5_8', 'base', dict(bfs=(0.5, 8.0), bf=1.0)), ('bfs.5_16_b2', 'base', dict(bfs=(0.5, 16.0), bf=2.0)),
+    ('bfs1_32_b2', 'base', dict(bfs=(1.0, 32.0), bf=2.0)), ('bfs.5_8_b3', 'base', dict(bfs=(0.5, 8.0), bf=3.0)),
     ('two_r3', 'two', dict(r0=3)), ('two_r12', 'two', dict(r0=12)),
 ]
 if os.environ.get('LAG'):   # the period found by period.py (horse-gallop: 24)
