@@ -23,6 +23,7 @@ VARIANTS = [
     ('bf3_bfm3', 'base', dict(bf=3.0, bfm=3.0)), ('bfm3', 'base', dict(bfm=3.0)),
     ('bfs.5_8', 'base', dict(bfs=(0.5, 8.0), bf=1.0)), ('bfs.5_16_b2', 'base', dict(bfs=(0.5, 16.0), bf=2.0)),
     ('bfs1_32_b2', 'base', dict(bfs=(1.0, 32.0), bf=2.0)), ('bfs.5_8_b3', 'base', dict(bfs=(0.5, 8.0), bf=3.0)),
+    ('bf3_k8', 'base', dict(bf=3.0, _G=8)), ('bf3_k16', 'base', dict(bf=3.0, _G=16)),
     ('two_r3', 'two', dict(r0=3)), ('two_r12', 'two', dict(r0=12)),
 ]
 if os.environ.get('LAG'):   # the period found by period.py (horse-gallop: 24)
