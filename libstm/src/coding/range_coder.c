@@ -153,22 +153,11 @@ static inline void rc_dec_normalize(stm__rc_dec *d)
     }
 }
 
+/* One adaptive bit: the header's inline decoder (one byte always renormalises after a
+ * bit, range_coder.h says why), so that there is one definition of the bit. */
 static inline int rc_dec_bit(stm__rc_dec *d, stm__rc_prob *p)
 {
-    uint32_t bound = (d->range >> STM__RC_PROB_BITS) * *p;
-    int bit;
-    if (d->code < bound) {
-        d->range = bound;
-        *p = (stm__rc_prob)(*p + ((RC_ONE - *p) >> RC_MOVE));
-        bit = 0;
-    } else {
-        d->code -= bound;
-        d->range -= bound;
-        *p = (stm__rc_prob)(*p - (*p >> RC_MOVE));
-        bit = 1;
-    }
-    rc_dec_normalize(d);
-    return bit;
+    return stm__rc_dec_bit_fast(d, p);
 }
 
 static inline uint32_t rc_dec_direct(stm__rc_dec *d, int nbits)
