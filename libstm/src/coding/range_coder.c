@@ -145,14 +145,6 @@ static inline uint8_t rc_next(stm__rc_dec *d)
     return 0;
 }
 
-static inline void rc_dec_normalize(stm__rc_dec *d)
-{
-    while (d->range < RC_TOP) {
-        d->range <<= 8;
-        d->code = (d->code << 8) | rc_next(d);
-    }
-}
-
 /* One adaptive bit: the header's inline decoder (one byte always renormalises after a
  * bit, range_coder.h says why), so that there is one definition of the bit. */
 static inline int rc_dec_bit(stm__rc_dec *d, stm__rc_prob *p)
