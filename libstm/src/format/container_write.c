@@ -181,6 +181,27 @@ done:
     return st;
 }
 
+/* Format 1.6's times block of a SEGM (or REFS) chunk and of the INDX chunk
+ * (docs/format.md): `u32 times encoding`, `u32 0`, then encoding 1's `f64 first`,
+ * `f64 step` when `allow_progression` and the n times are a progression
+ * (stm__times_progression), else encoding 0's `f64[n]` list: 24 bytes or 8 + 8 * n,
+ * into space the caller has reserved. */
+static void put_times(stm__buf *b, const double *times, uint64_t n, int allow_progression)
+{
+    double first = 0, step = 0;
+    uint64_t i;
+    int prog = allow_progression && stm__times_progression(times, n, &first, &step);
+    stm__buf_put_u32(b, prog ? 1 : 0);
+    stm__buf_put_u32(b, 0);
+    if (prog) {
+        stm__buf_put_f64(b, first);
+        stm__buf_put_f64(b, step);
+    } else {
+        for (i = 0; i < n; i++)
+            stm__buf_put_f64(b, times[i]);
+    }
+}
+
 static stm_status write_segment_chunk(stm__sink *sink, uint32_t tag, const stm__mem *mem,
                                       const stm__segment *seg, const double *times,
                                       uint32_t num_vertices, const uint32_t *labels,
@@ -207,23 +228,11 @@ static stm_status write_segment_chunk(stm__sink *sink, uint32_t tag, const stm__
     stm__buf_put_u32(&head, seg->seg_case);
     stm__buf_put_u32(&head, seg->num_groups);
     stm__buf_put_u32(&head, seg->quant_bits);
-    /* Format 1.6: the times as a progression when they are one (and the payload is
-     * large enough for a reader to accept it), else the list. */
-    {
-        double first = 0, step = 0;
-        int prog = stm__times_progression(times, seg->num_frames, &first, &step) &&
-                   (uint64_t)seg->num_frames <=
-                       (uint64_t)STM__TIMES_PER_BYTE * payload_size + STM__TIMES_SLACK;
-        stm__buf_put_u32(&head, prog ? 1 : 0);
-        stm__buf_put_u32(&head, 0);
-        if (prog) {
-            stm__buf_put_f64(&head, first);
-            stm__buf_put_f64(&head, step);
-        } else {
-            for (i = 0; i < seg->num_frames; i++)
-                stm__buf_put_f64(&head, times[i]);
-        }
-    }
+    /* Format 1.6: a progression only when the payload is large enough for a reader
+     * to accept it (docs/format.md). */
+    put_times(&head, times, seg->num_frames,
+              (uint64_t)seg->num_frames <=
+                  (uint64_t)STM__TIMES_PER_BYTE * payload_size + STM__TIMES_SLACK);
     for (i = 0; i < seg->num_groups; i++) {
         stm__buf_put_u32(&head, seg->groups[i].num_vertices);
         stm__buf_put_u32(&head, seg->groups[i].components);
@@ -316,7 +325,7 @@ stm_status stm__write_index(stm__sink *sink, const stm__mem *mem,
 {
     stm__buf b;
     uint32_t s;
-    uint64_t f, offset = sink->written;
+    uint64_t offset = sink->written;
     uint8_t trailer[STM__TRAILER_SIZE];
     stm_status st;
     const void *parts[1];
@@ -335,20 +344,9 @@ stm_status stm__write_index(stm__sink *sink, const stm__mem *mem,
         stm__buf_put_u32(&b, entries[s].num_frames);
         stm__buf_put_u32(&b, 0);
     }
-    {
-        /* Format 1.6: the times as a progression when they are one, else the list. */
-        double first = 0, step = 0;
-        int prog = stm__times_progression(times, num_frames, &first, &step);
-        stm__buf_put_u32(&b, prog ? 1 : 0);
-        stm__buf_put_u32(&b, 0);
-        if (prog) {
-            stm__buf_put_f64(&b, first);
-            stm__buf_put_f64(&b, step);
-        } else {
-            for (f = 0; f < num_frames; f++)
-                stm__buf_put_f64(&b, times[f]);
-        }
-    }
+    /* Format 1.6: the index's times may always be a progression (a reader bounds the
+     * frames by each entry's chunk size instead, docs/format.md). */
+    put_times(&b, times, num_frames, 1);
     parts[0] = b.data;
     sizes[0] = b.size;
     st = stm__write_chunk(sink, STM__TAG_INDX, parts, sizes, 1, detail);
