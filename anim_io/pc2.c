@@ -80,7 +80,7 @@ struct stm_aio_pc2_writer {
     uint64_t num_frames;
     uint64_t written;
     int failed;
-    unsigned char *buf;     /* one frame, little-endian (big-endian hosts) */
+    unsigned char *buf;     /* one frame, little-endian (big-endian hosts; else NULL) */
     uint64_t offset;        /* bytes written so far, header included */
     uint64_t writeback_end; /* bytes handed to stm_aio__start_writeback */
 };
@@ -153,8 +153,11 @@ stm_aio_status stm_aio_pc2_writer_open(stm_aio_pc2_writer **out, const char *pat
     if (!w)
         return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
     w->path = stm_aio__dup_string(path);
-    w->buf = (unsigned char *)malloc((size_t)num_vertices * 12u);
-    if (!w->path || !w->buf) {
+    /* Only a big-endian host converts its frames; a little-endian one writes the
+     * caller's as they are. */
+    if (!PC2_HOST_IS_LE)
+        w->buf = (unsigned char *)malloc((size_t)num_vertices * 12u);
+    if (!w->path || (!PC2_HOST_IS_LE && !w->buf)) {
         pc2_writer_destroy(w, 0);
         return stm_aio__fail(STM_AIO_ERROR_OUT_OF_MEMORY, err, err_size, "out of memory");
     }
