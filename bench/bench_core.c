@@ -94,7 +94,7 @@ typedef struct result {
     /* Issue 18: the full decode on 2 decoder threads, a memcpy of the same output
      * bytes, the decode written to a PC2 file as `stm decode` writes it, and the same
      * bytes written raw (both through a temporary file, synced, renamed). */
-    double dec2_mbs, copy_mbs, pc2_ms, raw_ms;
+    double dec2_mbs, copy_mbs, pc2_ms, pc2t_ms, raw_ms;
     size_t peak, block_bytes, conn_bytes;
 } result;
 
@@ -140,12 +140,12 @@ static size_t decode_batch(uint32_t V)
     return n;
 }
 
-/* What `stm decode IN.stm -o OUT.pc2` does once its input is open: frames decoded in
+/* What `stm decode IN.stm -o OUT.pc2 [--threads N]` does once its input is open: frames decoded in
  * batches (decode_batch) into one buffer and written by anim_io's PC2 writer (a
  * temporary file whose bytes go to the disk as they come, synced and renamed into
  * place).  The file is removed after. */
-static double time_decode_to_pc2(const membuf *m, uint32_t V, uint64_t F, float *buf,
-                                 const char *path, const char *name)
+static double time_decode_to_pc2(const membuf *m, uint32_t V, uint64_t F, uint32_t threads,
+                                 float *buf, const char *path, const char *name)
 {
     stm_decoder *dec;
     stm_aio_pc2_writer *w;
@@ -153,7 +153,7 @@ static double time_decode_to_pc2(const membuf *m, uint32_t V, uint64_t F, float 
     uint64_t f;
     size_t batch = decode_batch(V);
     double t0 = now(), t;
-    if (stm_decoder_create(&dec, NULL) != STM_OK ||
+    if (stm_decoder_create(&dec, NULL) != STM_OK || stm_decoder_set_threads(dec, threads) ||
         stm_decoder_open_memory(dec, m->data, m->size) != STM_OK)
         die(name, "open");
     if (stm_aio_pc2_writer_open(&w, path, V, F, 0, 1, err, sizeof err) != STM_AIO_OK)
@@ -277,7 +277,7 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
     stm_aio_reader *rd;
     float *xyz, *out;
     size_t frame_floats, got;
-    double *t_enc, *t_dec, *t_cold, *t_warm, *t_info, *t_dec2, *t_copy, *t_pc2, *t_raw;
+    double *t_enc, *t_dec, *t_cold, *t_warm, *t_info, *t_dec2, *t_copy, *t_pc2, *t_pc2t, *t_raw;
     float *copy;
     char pc2_path[4096];
     int i;
@@ -315,6 +315,7 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
     t_dec2 = (double *)calloc((size_t)repeat, sizeof(double));
     t_copy = (double *)calloc((size_t)repeat, sizeof(double));
     t_pc2 = (double *)calloc((size_t)repeat, sizeof(double));
+    t_pc2t = (double *)calloc((size_t)repeat, sizeof(double));
     t_raw = (double *)calloc((size_t)repeat, sizeof(double));
     snprintf(pc2_path, sizeof pc2_path, "%s/bench_core_%s_%ld.pc2",
              getenv("TMPDIR") ? getenv("TMPDIR") : "/tmp", name, (long)getpid());
@@ -412,8 +413,9 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
         t0 = now();
         memcpy(copy, out, frame_floats * r->F * sizeof(float));
         t_copy[i] = now() - t0;
-        t_pc2[i] = time_decode_to_pc2(&m, r->V, r->F, copy, pc2_path, name);
+        t_pc2[i] = time_decode_to_pc2(&m, r->V, r->F, 1, copy, pc2_path, name);
         t_raw[i] = time_raw_write(out, r->V, r->F, pc2_path, name);
+        t_pc2t[i] = time_decode_to_pc2(&m, r->V, r->F, 2, copy, pc2_path, name);
     }
     {
         stm_decoder *dec;
@@ -460,6 +462,7 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
         r->copy_mbs = mb / median(t_copy, repeat);
         r->pc2_ms = 1e3 * median(t_pc2, repeat);
         r->raw_ms = 1e3 * median(t_raw, repeat);
+        r->pc2t_ms = 1e3 * median(t_pc2t, repeat);
     }
     free(t_enc);
     free(t_dec);
@@ -469,6 +472,7 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
     free(t_dec2);
     free(t_copy);
     free(t_pc2);
+    free(t_pc2t);
     free(t_raw);
     free(copy);
     free(m.data);
@@ -540,14 +544,15 @@ int main(int argc, char **argv)
         fflush(stdout);
     }
     printf("\nDecode (issue 18), the same runs: full decode on 1 and 2 decoder threads, a "
-           "memcpy of its output, decode written to PC2 against the same bytes written raw\n");
-    printf("%-13s %9s %9s %9s %8s %9s %9s %7s\n", "data", "dec MB/s", "2 thr", "memcpy",
-           "/memcpy", "PC2 ms", "raw ms", "PC2/raw");
+           "memcpy of its output, decode written to PC2 (1 and 2 decoder threads) against "
+           "the same bytes written raw\n");
+    printf("%-13s %9s %9s %9s %8s %9s %9s %7s %9s %7s\n", "data", "dec MB/s", "2 thr", "memcpy",
+           "/memcpy", "PC2 ms", "raw ms", "PC2/raw", "PC2 2thr", "/raw");
     for (i = 0; i < num_names; i++) {
         const result *r = &res[i];
-        printf("%-13s %9.1f %9.1f %9.1f %8.3f %9.2f %9.2f %7.2f\n", r->name, r->dec_mbs,
-               r->dec2_mbs, r->copy_mbs, r->dec_mbs / r->copy_mbs, r->pc2_ms, r->raw_ms,
-               r->pc2_ms / r->raw_ms);
+        printf("%-13s %9.1f %9.1f %9.1f %8.3f %9.2f %9.2f %7.2f %9.2f %7.2f\n", r->name,
+               r->dec_mbs, r->dec2_mbs, r->copy_mbs, r->dec_mbs / r->copy_mbs, r->pc2_ms,
+               r->raw_ms, r->pc2_ms / r->raw_ms, r->pc2t_ms, r->pc2t_ms / r->raw_ms);
     }
     if (json) {
         jf = fopen(json, "w");
@@ -568,12 +573,13 @@ int main(int argc, char **argv)
                     "\"decode_mb_s\": %.2f, \"frame_cold_ms\": %.4f, \"frame_warm_ms\": %.5f, "
                     "\"info_ms\": %.4f, \"info_over_decode\": %.4f, "
                     "\"decode_2_threads_mb_s\": %.2f, \"memcpy_mb_s\": %.2f, "
-                    "\"decode_to_pc2_ms\": %.3f, \"raw_write_ms\": %.3f, "
+                    "\"decode_to_pc2_ms\": %.3f, \"decode_to_pc2_2_threads_ms\": %.3f, "
+                    "\"raw_write_ms\": %.3f, "
                     "\"encoder_peak_bytes\": %zu, \"block_bytes\": %zu, "
                     "\"connectivity_bytes\": %zu}%s\n",
                     r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg, r->sted,
                     r->normal_mean, r->normal_p95, r->enc_s, r->enc_mbs, r->dec_mbs, r->cold_ms, r->warm_ms, r->info_ms, r->info_ratio,
-                    r->dec2_mbs, r->copy_mbs, r->pc2_ms, r->raw_ms, r->peak, r->block_bytes,
+                    r->dec2_mbs, r->copy_mbs, r->pc2_ms, r->pc2t_ms, r->raw_ms, r->peak, r->block_bytes,
                     r->conn_bytes, i + 1 < num_names ? "," : "");
         }
         fprintf(jf, "  ]\n}\n");

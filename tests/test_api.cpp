@@ -437,9 +437,10 @@ TEST_CASE("the stable parameters are enumerated in id order", "[api]")
     for (int id = 1; id < 4096; id++)
         if (stm_param_name((stm_param)id) != nullptr)
             known++;
-    REQUIRE(known == n + 2);
+    REQUIRE(known == n + 3);
     REQUIRE(std::string(stm_param_name((stm_param)1001)) == "experimental_keep_factor");
     REQUIRE(std::string(stm_param_name((stm_param)1002)) == "experimental_max_groups");
+    REQUIRE(std::string(stm_param_name((stm_param)1003)) == "experimental_basis_step_factor");
 }
 
 TEST_CASE("stm_probe recognises the start of a stream", "[api]")

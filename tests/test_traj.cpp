@@ -163,6 +163,51 @@ TEST_CASE("the experimental knobs change what they say", "[traj]")
     REQUIRE(k2 < k1);
 }
 
+TEST_CASE("the basis step factor is 3 under STED targets and 1 under KG and the bound",
+          "[traj]")
+{
+    // traj_encode.h: STED targets and the visual default quantize the bases and means
+    // 3 times coarser than the coefficients' tied step; KG targets, a fixed step and
+    // the error bound keep 1.  The default (0) must be the same file as the factor
+    // said outright, the other factor a different file, and every target still met.
+    const Animation a = stmtest::load_dataset("samba", 40);
+    const Params base = {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY},
+                         {STM_PARAM_MODE, STM_MODE_LONG},
+                         {STM_PARAM_EXPERIMENTAL_MAX_GROUPS, 1}};
+    struct Case {
+        const char *what;
+        Params params;
+        double factor;
+    };
+    const Case cases[] = {
+        {"STED 0.01", {{STM_PARAM_TARGET_STED, 0.01}}, 3},
+        {"the visual default", {}, 3},
+        {"KG 0.5 %", {{STM_PARAM_TARGET_KG, 0.5}}, 1},
+        {"a fixed step", {{STM_PARAM_STEP, 0.01}}, 1},
+        {"the error bound", {{STM_PARAM_MAX_ERROR_REL, 1e-3}}, 1},
+    };
+    for (const Case &c : cases) {
+        INFO(c.what);
+        Params p = base, said = base, other = base;
+        p.insert(p.end(), c.params.begin(), c.params.end());
+        said = p;
+        other = p;
+        said.push_back({STM_PARAM_EXPERIMENTAL_BASIS_STEP_FACTOR, c.factor});
+        other.push_back({STM_PARAM_EXPERIMENTAL_BASIS_STEP_FACTOR, c.factor == 3 ? 1 : 3});
+        const auto def = stmtest::encode(a, p);
+        const auto with = stmtest::encode(a, said);
+        const auto without = stmtest::encode(a, other);
+        // The records differ (the file says which parameters were set): compare the
+        // decoded frames, which are the bases' and coefficients' steps at work.
+        const auto fd = stmtest::decode_all(def), fw = stmtest::decode_all(with),
+                   fo = stmtest::decode_all(without);
+        REQUIRE(fd == fw);
+        REQUIRE(fd != fo);
+        if (c.factor == 3)
+            CHECK(sted(a, fd) <= 0.01 * (1 + 1e-6));
+    }
+}
+
 TEST_CASE("the error bound holds in several segments, groups and the adaptive mode", "[traj]")
 {
     const Animation a = stmtest::load_dataset("samba", 60);

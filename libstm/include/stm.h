@@ -74,7 +74,7 @@ extern "C" {
 
 /** Library version.  CMake reads these three lines to set the project version. */
 #define STM_VERSION_MAJOR 0
-#define STM_VERSION_MINOR 9
+#define STM_VERSION_MINOR 10
 #define STM_VERSION_PATCH 0
 /** The library version as one number, major*10000 + minor*100 + patch. */
 #define STM_VERSION_NUMBER \
@@ -400,7 +400,12 @@ typedef enum stm_param {
     STM_PARAM_EXPERIMENTAL_KEEP_FACTOR = 1001,
     /** The most k-means vertex groups the trajectory codec tries in STM_MODE_LONG
      *  (1 = one group only).  Default 16. */
-    STM_PARAM_EXPERIMENTAL_MAX_GROUPS = 1002
+    STM_PARAM_EXPERIMENTAL_MAX_GROUPS = 1002,
+    /** The trajectory codec quantizes a group's basis column j with step c D / S_j and
+     *  its mean with c D / sqrt(V_g) (D the coefficients' step, S_j the column's
+     *  singular value, V_g the group's vertices; docs/codec.md); this is c, 0 = the
+     *  codec's choice (3 since 0.10.0; 1 before).  Default 0.  (0.10.0) */
+    STM_PARAM_EXPERIMENTAL_BASIS_STEP_FACTOR = 1003
 #endif
 } stm_param;
 

@@ -23,7 +23,7 @@ typedef struct stm__param_info {
 } stm__param_info;
 
 /* Number of entries in the table, and the entries in id order. */
-#define STM__NUM_PARAMS 28
+#define STM__NUM_PARAMS 29
 extern const stm__param_info stm__param_table[STM__NUM_PARAMS];
 
 /* The table entry of `id`, or NULL if unknown. */

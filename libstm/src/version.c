@@ -72,6 +72,8 @@ const stm__param_info stm__param_table[STM__NUM_PARAMS] = {
      STM__RECORD_IF_SET, 1},
     {STM_PARAM_EXPERIMENTAL_MAX_GROUPS, "experimental_max_groups", 1, 16, 16, 1,
      STM__RECORD_IF_SET, 1},
+    {STM_PARAM_EXPERIMENTAL_BASIS_STEP_FACTOR, "experimental_basis_step_factor", 0, 64, 0, 0,
+     STM__RECORD_IF_SET, 1},
 };
 
 int stm__param_index(stm_param id)

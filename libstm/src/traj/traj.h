@@ -290,6 +290,7 @@ typedef struct stm__traj_settings {
     double target_sted;    /* fraction, 0 = off */
     double max_error;      /* absolute, 0 = off */
     double keep_factor;    /* components kept while variance > this x noise; 0 = 4 */
+    double basis_factor;   /* c of the basis and mean steps (traj_quantize.c); 0 = 1 */
     const stm__cells *cells; /* for STED */
     /* Optional temporal subspace (3 tau x rank, column j at prior[j * 3 tau]) from a
      * one-group encoding of the same frames: the group PCAs are then computed inside

@@ -30,6 +30,7 @@ typedef struct traj_encoder {
     uint32_t *labels;               /* the chosen grouping of a long block */
     uint32_t *trial_labels;
     double keep_factor;             /* STM_PARAM_EXPERIMENTAL_KEEP_FACTOR (0: auto) */
+    double basis_factor;            /* STM_PARAM_EXPERIMENTAL_BASIS_STEP_FACTOR (0: auto) */
     uint32_t max_groups;            /* STM_PARAM_EXPERIMENTAL_MAX_GROUPS */
     stm__buf payload, trial;
     stm__group_desc *desc;
@@ -218,6 +219,11 @@ static stm_status encode_grouped(traj_encoder *enc, const stm__frames_view *view
     /* The visual default's groupings are compared at its KG target, without the
      * estimate; the chosen one then searches the step with it. */
     trial_set.probe = NULL;
+    /* ... and with the KG targets' basis step factor (1, traj_encode.h): at c = 3 a KG
+     * target's sizes of one group and of a grouping came within rounding of each
+     * other on bone, and which won changed with a translation of the input. */
+    if (proxy && enc->basis_factor == 0)
+        trial_set.basis_factor = 1.0;
     /* The one-group encoding also gives the temporal subspace in which the groupings'
      * PCAs are then computed (cheaply). */
     trial_set.export_basis = &basis;
@@ -320,6 +326,11 @@ static stm_status traj_encode_segment(stm__payload_encoder *e, const stm__segmen
         set.probe_ctx = e->probe_ctx;
         set.probe_stride = e->probe_stride > 0 ? e->probe_stride : 1;
     }
+    /* The basis step factor (traj_encode.h): coarser bases where STED decides. */
+    set.basis_factor = enc->basis_factor > 0 ? enc->basis_factor
+                       : set.step == 0 && set.max_error == 0 && (set.target_sted > 0 || set.probe)
+                           ? STM__TRAJ_BASIS_FACTOR_STED
+                           : 1.0;
     if (plan->num_groups > 1)
         st = encode_planned(enc, plan, view, &set, out, detail);
     else
@@ -374,6 +385,7 @@ static stm_status traj_encoder_create(const stm__codec_ops *ops, const stm__enco
         return stm__fail(detail, st, "out of memory (triangles)");
     }
     enc->keep_factor = stm__param_get(env->params, STM_PARAM_EXPERIMENTAL_KEEP_FACTOR);
+    enc->basis_factor = stm__param_get(env->params, STM_PARAM_EXPERIMENTAL_BASIS_STEP_FACTOR);
     enc->max_groups = stm__param_u32(env->params, STM_PARAM_EXPERIMENTAL_MAX_GROUPS);
     *out = &enc->base;
     return STM_OK;

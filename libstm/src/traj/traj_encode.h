@@ -24,6 +24,11 @@
  * (stm__traj_settings.keep_factor): fewer components at a finer step trade white
  * coefficient noise, which STED punishes, for smooth truncation error. */
 #define KEEP_FACTOR 4.0
+/* The factor c of the basis and mean steps (traj_quantize.c) under a STED target and
+ * the visual default; KG targets, a fixed step and the error bound keep c = 1, which
+ * measured fewer bits for them (docs/codec.md).  The experimental parameter
+ * STM_PARAM_EXPERIMENTAL_BASIS_STEP_FACTOR overrides both. */
+#define STM__TRAJ_BASIS_FACTOR_STED 3.0
 #define GATHER_ROWS 2048
 /* Rows of the gather buffer of a group of nv vertices. */
 #define CHUNK_ROWS(nv) ((nv) < GATHER_ROWS ? (nv) : GATHER_ROWS)
@@ -41,6 +46,7 @@ typedef struct stm__traj_group_fit {
     double *W;           /* r columns of n3: W[j * n3 + i] */
     double total;        /* ||X0||^2 */
     double keep;         /* the keep factor of stm__traj_components_at */
+    double bfac;         /* the basis and mean steps' factor c (traj_quantize.c) */
     /* W's first w_done columns are computed; stm__traj_fit_in computes the others when
      * they are asked for (stm__traj_fit_basis) from P (n3 x R, the caller's) and U (its
      * eigenvectors, R x R, increasing). */

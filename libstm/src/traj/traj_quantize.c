@@ -1,12 +1,24 @@
 /*
  * traj_quantize.c - the trajectory codec's tied quantization (traj_encode.h).
  *
- * Quantization with one step D (the "tied" step):
+ * Quantization with one step D (the "tied" step) and a factor c (f->bfac):
  *   coefficients        step D
- *   basis column j      step D / S_j     (so S_j w_j is quantized with step D)
- *   mean trajectory     step D / sqrt(V_g)
- * so each part adds about 3 tau D^2 / 12 (basis, mean) or V_g k D^2 / 12
- * (coefficients) of squared error.  Component j is kept while S_j^2 / V_g, the
+ *   basis column j      step c D / S_j   (so S_j w_j is quantized with step c D)
+ *   mean trajectory     step c D / sqrt(V_g)
+ * so each part adds about 3 tau c^2 D^2 / 12 (basis, mean) or V_g k D^2 / 12
+ * (coefficients) of squared error.  c = 1 spends as much error on a basis value as on
+ * a coefficient; but a group's basis and mean are 3 tau (k + 1) values against V_g k
+ * coefficients, and they are coded once per segment while the coefficients'
+ * refit to the decoded basis (below) absorbs part of the basis error.  The study in
+ * bench/prototypes/basis_cost (RESULTS.md) found the bits at equal STED lowest at
+ * c = 3 to 4 (0.90-0.95x of c = 1 on six of the seven shared sets, 0.99x vellum-cloth;
+ * c = 6 loses); with this encoder (docs/codec.md) the same held for STED targets and the
+ * visual default, while KG targets and the error bound spent more bits at c = 3: KG is
+ * the squared error itself, which the coarser basis raises, while STED and the normals
+ * see little of a basis error: it is one temporal noise per column, spread over the
+ * vertices by their coefficients, so neighbouring vertices move alike (smooth along
+ * the surface) where coefficient noise is white.  So c =
+ * STM__TRAJ_BASIS_FACTOR_STED there and 1 otherwise (traj_codec.c).  Component j is kept while S_j^2 / V_g, the
  * variance of its coefficients, exceeds KEEP_FACTOR times the quantization noise
  * D^2 / 12: below that its coefficients quantize to almost nothing.  The coefficients
  * are then fitted to the decoded basis and mean (least squares) and quantized.
@@ -56,7 +68,7 @@ stm_status stm__traj_quantize_group(const stm__mem *mem, const stm__frames_view 
     /* The basis columns first: a column that quantizes to all zeros ends the basis
      * (the later ones have less energy still). */
     for (j = 0; j < k; j++) {
-        double bs = D / sqrt(f->sv2[j]);
+        double bs = f->bfac * D / sqrt(f->sv2[j]);
         int any = 0;
         for (i = 0; i < n3 && !any; i++)
             any = quantize(f->W[(size_t)j * n3 + i], (float)bs) != 0;
@@ -71,7 +83,7 @@ stm_status stm__traj_quantize_group(const stm__mem *mem, const stm__frames_view 
     for (i = 0; i < n3; i++)
         if (fabs(f->mean[i]) > maxabs)
             maxabs = fabs(f->mean[i]);
-    mean_step = (float)(D / sqrt((double)f->nv));
+    mean_step = (float)(f->bfac * D / sqrt((double)f->nv));
     if (maxabs / mean_step > STM__TRAJ_QMAX / 4)
         mean_step = (float)(maxabs / (STM__TRAJ_QMAX / 4));
     codes->mean_step = mean_step;
@@ -90,7 +102,7 @@ stm_status stm__traj_quantize_group(const stm__mem *mem, const stm__frames_view 
         mhat[i] = (double)((float)codes->mean_q[i] * mean_step);
     }
     for (j = 0; j < k; j++) {
-        float bs = (float)(D / sqrt(f->sv2[j]));
+        float bs = (float)(f->bfac * D / sqrt(f->sv2[j]));
         codes->basis_step[j] = bs;
         for (i = 0; i < n3; i++) {
             int32_t q = quantize(f->W[(size_t)j * n3 + i], bs);
@@ -195,7 +207,7 @@ double stm__traj_model_sse(const stm__traj_group_fit *fits, uint32_t G, double D
         for (j = 0; j < k; j++)
             kept += f->sv2[j];
         e += (f->total - kept > 0 ? f->total - kept : 0) +
-             ((double)f->nv * k + (double)f->n3 * (k + 1)) * D * D / 12.0;
+             ((double)f->nv * k + (double)f->n3 * (k + 1) * f->bfac * f->bfac) * D * D / 12.0;
     }
     return e;
 }

@@ -564,6 +564,7 @@ stm_status stm__traj_encode_segment(const stm__mem *mem, const stm__frames_view 
         w.fits[g].tau = view->tau;
         w.fits[g].n3 = 3 * (size_t)view->tau;
         w.fits[g].keep = set->keep_factor > 0 ? set->keep_factor : KEEP_FACTOR;
+        w.fits[g].bfac = set->basis_factor > 0 ? set->basis_factor : 1.0;
     }
     if (set->prior && set->prior_rank > 0) {
         w.prior = set->prior;
