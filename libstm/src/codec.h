@@ -62,6 +62,9 @@ typedef struct stm__payload_encoder {
     double target_sted;    /* replaces STM_PARAM_TARGET_STED when > 0 (after a miss) */
     double keep_factor;    /* the trajectory codec's keep factor when > 0 (the visual
                             * default's); 0: the codec's own choice */
+    int sted_decides;      /* the visual default or a STED target (not a bound): STED
+                            * and the normals decide the rate, in every attempt of a
+                            * segment (the trajectory codec's basis step, traj_encode.h) */
     double bound;          /* absolute error bound, STM_PARAM_MAX_ERROR[_REL] resolved; 0 */
     double bound_margin;   /* what the codec keeps in reserve of the bound */
     /* The visual default's estimate (NULL: none): given the decoded segment (tau x 3V

@@ -1178,6 +1178,7 @@ static stm_status encode_segment(stm_encoder *enc, const stm__segment_plan *plan
     /* Fewer components at a finer step: the coefficients' white quantization noise is
      * what STED and shading see (docs/codec.md, "The visual default"). */
     enc->payload->keep_factor = visual_mode(enc) ? VISUAL_KEEP_FACTOR : 0;
+    enc->payload->sted_decides = visual_mode(enc) || sted_mode(enc);
     /* The visual default's first try searches its step on an estimate of STED and the
      * normals (probe_stride) inside the codec, rather than being coded at the KG
      * target, measured, and coded again. */

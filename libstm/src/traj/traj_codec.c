@@ -326,9 +326,10 @@ static stm_status traj_encode_segment(stm__payload_encoder *e, const stm__segmen
         set.probe_ctx = e->probe_ctx;
         set.probe_stride = e->probe_stride > 0 ? e->probe_stride : 1;
     }
-    /* The basis step factor (traj_encode.h): coarser bases where STED decides. */
+    /* The basis step factor (traj_encode.h): coarser bases where STED decides, in
+     * every attempt (a retry of the visual default may search a KG target alone). */
     set.basis_factor = enc->basis_factor > 0 ? enc->basis_factor
-                       : set.step == 0 && set.max_error == 0 && (set.target_sted > 0 || set.probe)
+                       : e->sted_decides && set.step == 0 && set.max_error == 0
                            ? STM__TRAJ_BASIS_FACTOR_STED
                            : 1.0;
     if (plan->num_groups > 1)
