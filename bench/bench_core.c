@@ -140,8 +140,8 @@ static size_t decode_batch(uint32_t V)
     return n;
 }
 
-/* What `stm decode IN.stm -o OUT.pc2 [--threads N]` does once its input is open: frames decoded in
- * batches (decode_batch) into one buffer and written by anim_io's PC2 writer (a
+/* What `stm decode IN.stm -o OUT.pc2 [--threads N]` does once its input is open:
+ * frames decoded in batches (decode_batch) into one buffer and written by anim_io's PC2 writer (a
  * temporary file whose bytes go to the disk as they come, synced and renamed into
  * place).  The file is removed after. */
 static double time_decode_to_pc2(const membuf *m, uint32_t V, uint64_t F, uint32_t threads,
@@ -277,7 +277,8 @@ static void run(const char *dir, const char *name, int repeat, int mode, int cod
     stm_aio_reader *rd;
     float *xyz, *out;
     size_t frame_floats, got;
-    double *t_enc, *t_dec, *t_cold, *t_warm, *t_info, *t_dec2, *t_copy, *t_pc2, *t_pc2t, *t_raw;
+    double *t_enc, *t_dec, *t_cold, *t_warm, *t_info, *t_dec2, *t_copy, *t_pc2, *t_pc2t;
+    double *t_raw;
     float *copy;
     char pc2_path[4096];
     int i;
@@ -546,8 +547,8 @@ int main(int argc, char **argv)
     printf("\nDecode (issue 18), the same runs: full decode on 1 and 2 decoder threads, a "
            "memcpy of its output, decode written to PC2 (1 and 2 decoder threads) against "
            "the same bytes written raw\n");
-    printf("%-13s %9s %9s %9s %8s %9s %9s %7s %9s %7s\n", "data", "dec MB/s", "2 thr", "memcpy",
-           "/memcpy", "PC2 ms", "raw ms", "PC2/raw", "PC2 2thr", "/raw");
+    printf("%-13s %9s %9s %9s %8s %9s %9s %7s %9s %7s\n", "data", "dec MB/s", "2 thr",
+           "memcpy", "/memcpy", "PC2 ms", "raw ms", "PC2/raw", "PC2 2thr", "/raw");
     for (i = 0; i < num_names; i++) {
         const result *r = &res[i];
         printf("%-13s %9.1f %9.1f %9.1f %8.3f %9.2f %9.2f %7.2f %9.2f %7.2f\n", r->name,
@@ -579,8 +580,8 @@ int main(int argc, char **argv)
                     "\"connectivity_bytes\": %zu}%s\n",
                     r->name, r->V, (unsigned long long)r->F, r->bytes, r->bpvf, r->kg, r->sted,
                     r->normal_mean, r->normal_p95, r->enc_s, r->enc_mbs, r->dec_mbs, r->cold_ms, r->warm_ms, r->info_ms, r->info_ratio,
-                    r->dec2_mbs, r->copy_mbs, r->pc2_ms, r->pc2t_ms, r->raw_ms, r->peak, r->block_bytes,
-                    r->conn_bytes, i + 1 < num_names ? "," : "");
+                    r->dec2_mbs, r->copy_mbs, r->pc2_ms, r->pc2t_ms, r->raw_ms, r->peak,
+                    r->block_bytes, r->conn_bytes, i + 1 < num_names ? "," : "");
         }
         fprintf(jf, "  ]\n}\n");
         fclose(jf);

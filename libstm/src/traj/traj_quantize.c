@@ -6,21 +6,24 @@
  *   basis column j      step c D / S_j   (so S_j w_j is quantized with step c D)
  *   mean trajectory     step c D / sqrt(V_g)
  * so each part adds about 3 tau c^2 D^2 / 12 (basis, mean) or V_g k D^2 / 12
- * (coefficients) of squared error.  c = 1 spends as much error on a basis value as on
- * a coefficient; but a group's basis and mean are 3 tau (k + 1) values against V_g k
- * coefficients, and they are coded once per segment while the coefficients'
- * refit to the decoded basis (below) absorbs part of the basis error.  The study in
- * bench/prototypes/basis_cost (RESULTS.md) found the bits at equal STED lowest at
- * c = 3 to 4 (0.90-0.95x of c = 1 on six of the seven shared sets, 0.99x vellum-cloth;
- * c = 6 loses); with this encoder (docs/codec.md) the same held for STED targets and the
- * visual default, while KG targets and the error bound spent more bits at c = 3: KG is
- * the squared error itself, which the coarser basis raises, while STED and the normals
- * see little of a basis error: it is one temporal noise per column, spread over the
- * vertices by their coefficients, so neighbouring vertices move alike (smooth along
- * the surface) where coefficient noise is white.  So c =
- * STM__TRAJ_BASIS_FACTOR_STED there and 1 otherwise (traj_codec.c).  Component j is kept while S_j^2 / V_g, the
- * variance of its coefficients, exceeds KEEP_FACTOR times the quantization noise
- * D^2 / 12: below that its coefficients quantize to almost nothing.  The coefficients
+ * (coefficients) of squared error.
+ *
+ * c = 1 spends as much error on a basis value as on a coefficient; but a group's basis
+ * and mean are 3 tau (k + 1) values against V_g k coefficients, coded once per segment,
+ * and the coefficients' refit to the decoded basis (below) absorbs part of the basis
+ * error.  The study in bench/prototypes/basis_cost (RESULTS.md) found the bits at equal
+ * STED lowest at c = 3 to 4 (0.90-0.95x of c = 1 on six of the seven shared sets,
+ * 0.99x vellum-cloth; c = 6 loses).  With this encoder (docs/codec.md) the same held
+ * for STED targets and the visual default, while KG targets and the error bound spent
+ * more bits at c = 3: KG is the squared error itself, which the coarser basis raises,
+ * while STED and the normals see little of a basis error (one temporal noise per
+ * column, spread over the vertices by their coefficients, so that neighbouring
+ * vertices move alike: smooth along the surface, where coefficient noise is white).
+ * So c = STM__TRAJ_BASIS_FACTOR_STED there and 1 otherwise (traj_codec.c).
+ *
+ * Component j is kept while S_j^2 / V_g, the variance of its coefficients, exceeds
+ * KEEP_FACTOR times the quantization noise D^2 / 12: below that its coefficients
+ * quantize to almost nothing.  The coefficients
  * are then fitted to the decoded basis and mean (least squares) and quantized.
  */
 #include "traj/traj_encode.h"
