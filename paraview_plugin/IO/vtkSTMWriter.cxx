@@ -33,6 +33,10 @@
 
 #include <vtksys/SystemTools.hxx>
 
+#ifdef __linux__
+#include <dlfcn.h>
+#endif
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -59,6 +63,62 @@ vtkStandardNewMacro(vtkSTMWriter);
 
 namespace
 {
+// One OpenBLAS thread while a write runs, the count restored after (as the stm tool runs
+// OpenBLAS, tools/cli_blas.c).  The trajectory codec's PCA calls BLAS and LAPACK, and
+// OpenBLAS splits their sums by its thread count, so the last bits of a basis step,
+// and so the file, depended on the cores OpenBLAS saw: the same input written by one
+// pvbatch and by 2 MPI ranks (rank 0 bound to one core) differed in 30 bytes, the
+// decoded frames by 2.4e-6 (test_mpi_pieces.py).  libstm's own threads are opt-in; this
+// makes OpenBLAS's so for the writer.  Both sonames: Debian's liblapack.so.3 calls
+// libopenblas.so.0, libstm's BLAS calls go to libblas.so.3, and each keeps its own count.
+class OneBlasThread
+{
+public:
+  OneBlasThread()
+  {
+#ifdef __linux__
+    static const char* const names[] = { "libopenblas.so.0", "libblas.so.3" };
+    for (const char* name : names)
+    {
+      void* lib = dlopen(name, RTLD_LAZY | RTLD_NOLOAD); // only one already loaded
+      if (!lib)
+        continue;
+      void* setSym = dlsym(lib, "openblas_set_num_threads");
+      void* getSym = dlsym(lib, "openblas_get_num_threads");
+      if (setSym && getSym && this->Count < 2)
+      {
+        Saved& s = this->Kept[this->Count++];
+        std::memcpy(&s.Set, &setSym, sizeof(s.Set)); // object to function pointer
+        int (*get)(void) = nullptr;
+        std::memcpy(&get, &getSym, sizeof(get));
+        s.Threads = get();
+        s.Set(1);
+      }
+      dlclose(lib); // the library stays loaded: it was before
+    }
+#endif
+  }
+  ~OneBlasThread()
+  {
+    while (this->Count > 0)
+    {
+      const Saved& s = this->Kept[--this->Count];
+      s.Set(s.Threads);
+    }
+  }
+  OneBlasThread(const OneBlasThread&) = delete;
+  OneBlasThread& operator=(const OneBlasThread&) = delete;
+
+private:
+  struct Saved
+  {
+    void (*Set)(int);
+    int Threads;
+  };
+  Saved Kept[2];
+  int Count = 0;
+};
+
 // The VTK cell types libstm accepts (stm.h, stm_cell_type).
 bool IsSupportedCellType(int type)
 {
@@ -1370,6 +1430,7 @@ int vtkSTMWriter::Write()
 {
   this->Internal->LastWriteError.clear();
   this->LastWriteOK = 0;
+  OneBlasThread oneBlasThread; // the same file whatever the cores (above)
   const int ok = this->WriteAll();
   this->LastWriteOK = ok ? 1 : 0;
   return ok;
