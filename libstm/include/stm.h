@@ -404,7 +404,9 @@ typedef enum stm_param {
     /** The trajectory codec quantizes a group's basis column j with step c D / S_j and
      *  its mean with c D / sqrt(V_g) (D the coefficients' step, S_j the column's
      *  singular value, V_g the group's vertices; docs/codec.md); this is c, 0 = the
-     *  codec's choice (3 since 0.10.0; 1 before).  Default 0.  (0.10.0) */
+     *  codec's choice: 3 under a STED target and at the visual default, 1 under a KG
+     *  target, a step or an error bound (1 everywhere before 0.10.0).  Default 0.
+     *  (0.10.0) */
     STM_PARAM_EXPERIMENTAL_BASIS_STEP_FACTOR = 1003
 #endif
 } stm_param;
