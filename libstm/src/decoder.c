@@ -1110,6 +1110,12 @@ static stm_status start_cursor(stm_decoder *dec, stm__array_cursor *cur, const s
     stm__array_shape shape = array_shape(d, num_frames);
     if (d->association == STM_POINT_DATA &&
         stm__array_block_uses_mesh(r->block, (size_t)r->block_size)) {
+        if (!stm__array_mesh_row_fits((size_t)r->block_size,
+                                      (double)shape.num_tuples * shape.components))
+            return stm__fail(dec->detail, STM_ERROR_CORRUPT,
+                             "array \"%s\": a block of %zu bytes cannot hold %llu points",
+                             d->name, (size_t)r->block_size,
+                             (unsigned long long)shape.num_tuples);
         if (!dec->mesh_ready) {
             stm__graph graph;
             stm_status st = ensure_cells(dec);

@@ -424,6 +424,12 @@ void stm__array_mesh_free(const stm__mem *mem, stm__array_mesh *m)
     memset(m, 0, sizeof(*m));
 }
 
+int stm__array_mesh_row_fits(size_t size, double row)
+{
+    return size >= STM__ARRAY_BLOCK_HEADER &&
+           !(row > MESH_DENSITY * (double)(size - STM__ARRAY_BLOCK_HEADER) + 4096.0);
+}
+
 int stm__array_block_uses_mesh(const uint8_t *block, size_t size)
 {
     return size >= STM__ARRAY_BLOCK_HEADER &&
@@ -1045,8 +1051,7 @@ stm_status stm__array_cursor_start(stm__array_cursor *c, const stm__mem *mem,
     row = (double)shape->num_tuples * shape->components;
     values = row * shape->num_frames;
     if (values > 1024.0 * (double)(size - STM__ARRAY_BLOCK_HEADER) + 4096.0 ||
-        (mesh_predictor(c->predictor) &&
-         row > MESH_DENSITY * (double)(size - STM__ARRAY_BLOCK_HEADER) + 4096.0))
+        (mesh_predictor(c->predictor) && !stm__array_mesh_row_fits(size, row)))
         return stm__fail(detail, STM_ERROR_CORRUPT,
                          "an array block of %zu bytes cannot hold %.0f values", size, values);
     /* The chunk table: one u64 size per chunk of chunk_frames frames, the streams

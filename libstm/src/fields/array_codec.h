@@ -87,6 +87,13 @@ typedef struct stm__array_shape {
     const stm__array_mesh *mesh;
 } stm__array_shape;
 
+/* 1 if a mesh-predicted block of `size` bytes may hold `row` values per frame (at most
+ * MESH_DENSITY per byte of the block, plus 4096; the encoder keeps its mesh blocks
+ * within that): the decoder asks before it builds the mesh order such a block needs,
+ * which takes O(vertices) memory, so that a header's vertex count is never believed
+ * beyond the block's bytes. */
+int stm__array_mesh_row_fits(size_t size, double row);
+
 /* 1 if a block needs the mesh order (its predictor is a mesh predictor): the decoder
  * builds the order only then.  The block must be at least STM__ARRAY_BLOCK_HEADER
  * bytes (0 otherwise). */
