@@ -4,7 +4,10 @@
 find_package(Catch2 2 REQUIRED)
 find_program(STM_PVPYTHON pvpython REQUIRED)
 find_program(STM_PVBATCH pvbatch REQUIRED)
-find_program(STM_XVFB_RUN xvfb-run REQUIRED)
+find_program(STM_XVFB_RUN_PROGRAM xvfb-run REQUIRED)
+# xvfb-run through a wrapper that runs a test again when its virtual X server was lost
+# ("bad X server connection"; xvfb_run.sh says when it was seen).
+set(STM_XVFB_RUN ${CMAKE_CURRENT_SOURCE_DIR}/xvfb_run.sh)
 
 set(STM_PV_TEST_TMP "${CMAKE_CURRENT_BINARY_DIR}/tmp")
 file(MAKE_DIRECTORY "${STM_PV_TEST_TMP}")
