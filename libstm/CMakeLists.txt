@@ -30,6 +30,7 @@ set(STM_SOURCES
   src/coding/range_coder.c      # adaptive binary range coder, integer models
   src/coding/conn_codec.c       # CONN encoding 2: range-coded cells (docs/connectivity.md)
   src/coding/conn_traversal.c   # reordering, CONN encoding 3: the traversal coder
+  src/coding/conn_order.c       # CONN encoding 4: traversal + permutations back (not written yet)
   # paper/: the paper's method (Sections 4.1-4.5) and its PCA payloads (codecs 1, 2).
   src/paper/temporal_cut.c      # Section 4.1, Eq. 1-3: initial temporal cut (kernel MMD)
   src/paper/vertex_clustering.c # Section 4.2.1: rigid edges, rigid regions, region growing

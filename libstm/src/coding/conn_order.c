@@ -1,0 +1,790 @@
+/*
+ * conn_order.c - CONN encoding 4: encoding 3's traversal stream, then the permutations
+ * back to the input cell order, rotations and vertex ids (docs/connectivity.md,
+ * "Encoding 4 (order-keeping traversal), not yet written by the writer").
+ *
+ * The encoder and the decoder run one routine (co_run) that codes or decodes each
+ * decision through co_bit / co_int, so that both sides walk the same states: every list
+ * is built from what the decoder knows (the traversal cells, their traversal positions,
+ * the cells placed so far and the ids decoded so far), never from the input order.
+ */
+#include "coding/conn_order.h"
+
+#include "coding/conn_traversal.h"
+#include "coding/range_coder.h"
+
+#include <math.h>
+
+#define CO_NONE 0xFFFFFFFFu
+#define CO_NCAND 16  /* candidate cells per input cell */
+#define CO_RECENT 8  /* recently placed cells whose edges give candidates */
+#define CO_SCAN 64   /* incidence entries scanned per vertex */
+#define CO_NBASE 8   /* bases of a ranked or based value */
+#define CO_NNB 32    /* coded neighbours collected for a vertex's bases */
+#define CO_NTYP 13   /* candidate types: E 0..8, V 9..11, T 12; 13 = a miss (X) */
+#define CO_NROT 16   /* rotation contexts: nnew 0..3, or 4 + 4 e + nnew across an edge */
+#define CO_HEADER 5  /* mode byte, u32 length of the encoding-3 part */
+
+/* ---- The set of unused values 0..n-1 (a Fenwick tree) ------------------------------ */
+
+typedef struct co_fen {
+    uint32_t n, left, top; /* top: the largest power of two <= n (0 when n == 0) */
+    uint32_t *t;           /* t[1..n] */
+} co_fen;
+
+static int co_fen_init(const stm__mem *mem, co_fen *f, uint32_t n)
+{
+    uint32_t i;
+    f->n = f->left = n;
+    f->t = (uint32_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint32_t));
+    if (!f->t)
+        return 0;
+    f->t[0] = 0;
+    for (i = 1; i <= n; i++)
+        f->t[i] = i & (0u - i); /* every value unused */
+    for (f->top = 1; f->top <= n / 2; f->top <<= 1) {
+    }
+    if (n == 0)
+        f->top = 0;
+    return 1;
+}
+
+/* Unused values below x. */
+static uint32_t co_fen_rank(const co_fen *f, uint32_t x)
+{
+    uint32_t s = 0;
+    for (; x > 0; x &= x - 1)
+        s += f->t[x];
+    return s;
+}
+
+static void co_fen_remove(co_fen *f, uint32_t x)
+{
+    uint32_t i;
+    for (i = x + 1; i <= f->n; i += i & (0u - i))
+        f->t[i]--;
+    f->left--;
+}
+
+/* The unused value of rank k (k < left). */
+static uint32_t co_fen_select(const co_fen *f, uint32_t k)
+{
+    uint32_t pos = 0, rem = k + 1, step;
+    for (step = f->top; step; step >>= 1)
+        if (pos + step <= f->n && f->t[pos + step] < rem) {
+            pos += step;
+            rem -= f->t[pos];
+        }
+    return pos;
+}
+
+/* ---- Coding or decoding one decision ------------------------------------------------ */
+
+typedef struct co_io {
+    int enc;
+    stm__rc_enc *e;
+    stm__rc_dec *d;
+} co_io;
+
+static int co_bit(co_io *io, stm__rc_prob *p, int bit)
+{
+    if (io->enc) {
+        stm__rc_enc_bit(io->e, p, bit);
+        return bit != 0;
+    }
+    return stm__rc_dec_bit_fast(io->d, p);
+}
+
+static int32_t co_int(co_io *io, stm__int_model *m, unsigned ctx, int32_t v)
+{
+    if (io->enc) {
+        stm__rc_enc_int(io->e, m, ctx, v);
+        return v;
+    }
+    return stm__rc_dec_int(io->d, m, ctx);
+}
+
+/* Truncated unary k in [0, n-1] (n >= 1): for i = 0 .. n-2, bit(ctx[min(i, nctx-1)]) =
+ * k > i, stopping after the first 0. */
+static uint32_t co_unary(co_io *io, stm__rc_prob *ctx, uint32_t nctx, uint32_t k, uint32_t n)
+{
+    uint32_t i;
+    for (i = 0; i + 1 < n; i++)
+        if (!co_bit(io, &ctx[i < nctx ? i : nctx - 1], k > i))
+            break;
+    return i;
+}
+
+static double co_bit_cost(stm__rc_prob p, int bit)
+{
+    double q = (double)p / 4096.0;
+    return -log2(bit ? 1.0 - q : q);
+}
+
+static double co_unary_cost(const stm__rc_prob *ctx, uint32_t nctx, uint32_t k, uint32_t n)
+{
+    double c = 0;
+    uint32_t i;
+    for (i = 0; i + 1 < n; i++) {
+        c += co_bit_cost(ctx[i < nctx ? i : nctx - 1], k > i);
+        if (k == i)
+            break;
+    }
+    return c;
+}
+
+/* d wrapped modulo n into [-h, n-1-h], h = floor((n-1)/2). */
+static int32_t co_wrap(int64_t d, uint32_t n)
+{
+    int64_t h = ((int64_t)n - 1) / 2;
+    d %= (int64_t)n;
+    if (d < 0)
+        d += n;
+    if (d > (int64_t)n - 1 - h)
+        d -= n;
+    return (int32_t)d;
+}
+
+static uint32_t co_unwrap(int64_t base, int32_t d, uint32_t n)
+{
+    int64_t v = (base + d) % (int64_t)n;
+    return (uint32_t)(v < 0 ? v + n : v);
+}
+
+/* A value given by the choice of a base and a difference. */
+typedef struct co_based_model {
+    stm__rc_prob succ;
+    stm__rc_prob k[CO_NBASE - 1];
+    stm__int_model d;
+} co_based_model;
+
+static void co_based_init(co_based_model *m)
+{
+    m->succ = STM__RC_PROB_INIT;
+    stm__rc_prob_init(m->k, CO_NBASE - 1);
+    stm__int_model_init(&m->d);
+}
+
+/* The encoder's base (first cheapest) for the difference function diff. */
+static uint32_t co_pick(const co_based_model *m, const int64_t *dv, uint32_t nb)
+{
+    uint32_t i, best = 0;
+    double bc = 0;
+    for (i = 0; i < nb; i++) {
+        double c = stm__int_model_cost(&m->d, 0, (int32_t)dv[i]) +
+                   co_unary_cost(m->k, CO_NBASE - 1, i, nb);
+        if (i == 0 || c < bc) {
+            bc = c;
+            best = i;
+        }
+    }
+    return best;
+}
+
+/* A value of f (unused): with use_succ a bit "not the smallest unused value"; then the
+ * base (truncated unary over nb >= 1 bases) and the difference of ranks among the unused
+ * values, wrapped modulo their number.  *x is the value (given when encoding).  0 when
+ * no value is left (corrupt).  The value is not removed from f. */
+static int co_ranked(co_io *io, co_based_model *m, const co_fen *f, const uint32_t *bases,
+                     uint32_t nb, int use_succ, uint32_t *x)
+{
+    uint32_t n = f->left, bi = 0, i;
+    int32_t d = 0;
+    if (n == 0)
+        return 0;
+    if (use_succ) {
+        uint32_t s = co_fen_select(f, 0);
+        if (!co_bit(io, &m->succ, io->enc ? *x != s : 0)) {
+            *x = s;
+            return 1;
+        }
+    }
+    if (io->enc) {
+        int64_t dv[CO_NBASE];
+        uint32_t rx = co_fen_rank(f, *x);
+        for (i = 0; i < nb; i++)
+            dv[i] = co_wrap((int64_t)rx - co_fen_rank(f, bases[i]), n);
+        bi = co_pick(m, dv, nb);
+        d = (int32_t)dv[bi];
+    }
+    bi = co_unary(io, m->k, CO_NBASE - 1, bi, nb);
+    d = co_int(io, &m->d, 0, d);
+    if (!io->enc)
+        *x = co_fen_select(f, co_unwrap(co_fen_rank(f, bases[bi]), d, n));
+    return 1;
+}
+
+/* A value in [0, n): the base and the difference wrapped modulo n. */
+static void co_based(co_io *io, co_based_model *m, const uint32_t *bases, uint32_t nb,
+                     uint32_t n, uint32_t *x)
+{
+    uint32_t bi = 0, i;
+    int32_t d = 0;
+    if (io->enc) {
+        int64_t dv[CO_NBASE];
+        for (i = 0; i < nb; i++)
+            dv[i] = co_wrap((int64_t)*x - bases[i], n);
+        bi = co_pick(m, dv, nb);
+        d = (int32_t)dv[bi];
+    }
+    bi = co_unary(io, m->k, CO_NBASE - 1, bi, nb);
+    d = co_int(io, &m->d, 0, d);
+    if (!io->enc)
+        *x = co_unwrap(bases[bi], d, n);
+}
+
+/* Appends v to the list of distinct values b (at most CO_NBASE). */
+static void co_add_base(uint32_t *b, uint32_t *nb, uint32_t v)
+{
+    uint32_t i;
+    if (*nb >= CO_NBASE)
+        return;
+    for (i = 0; i < *nb; i++)
+        if (b[i] == v)
+            return;
+    b[(*nb)++] = v;
+}
+
+/* ---- The state both sides share --------------------------------------------------- */
+
+typedef struct co_state {
+    size_t nc;          /* T */
+    uint32_t limit;     /* L = min(V, 3T): every id is below it */
+    int mode;           /* 0: a missed cell as a ranked position; 1: by a seen corner */
+    const uint32_t *q;  /* the traversal cells (traversal ids), 3 T */
+    uint32_t *istart;   /* incidence of traversal vertices (L + 1), in traversal order */
+    uint32_t *icell;    /* 3 T */
+    uint32_t *unpl;     /* per vertex: its incidence entries of unplaced cells */
+    uint8_t *placed;    /* T */
+    uint8_t *rot;       /* T: placed cell t's input corner j is q[t][(j + rot) % 3] */
+    uint32_t *stamp;    /* T */
+    uint32_t stampv;
+    uint32_t *inid;     /* L: the input id of a traversal vertex, CO_NONE until coded */
+    uint32_t *inv;      /* L: the traversal vertex of an input id, CO_NONE if none */
+    uint32_t *lastc;    /* L: when the vertex's id was coded */
+    uint32_t *vstamp;   /* L */
+    uint32_t vstampv;
+    co_fen ft, fv;      /* unplaced traversal positions; unused input ids */
+    uint32_t recent[CO_RECENT], nrecent, nxt_t, step, prev_id, max_id;
+    unsigned prevt;
+    stm__rc_prob cand[CO_NTYP][CO_NTYP + 1];
+    stm__rc_prob seen[4];
+    stm__rc_prob cidx[CO_SCAN - 1];
+    stm__rc_prob rot_nz[CO_NROT], rot_two[CO_NROT];
+    co_based_model cellx, cellm, vid;
+} co_state;
+
+static void co_free(const stm__mem *mem, co_state *s)
+{
+    stm__free(mem, s->istart);
+    stm__free(mem, s->icell);
+    stm__free(mem, s->unpl);
+    stm__free(mem, s->placed);
+    stm__free(mem, s->rot);
+    stm__free(mem, s->stamp);
+    stm__free(mem, s->inid);
+    stm__free(mem, s->inv);
+    stm__free(mem, s->lastc);
+    stm__free(mem, s->vstamp);
+    stm__free(mem, s->ft.t);
+    stm__free(mem, s->fv.t);
+    memset(s, 0, sizeof(*s));
+}
+
+/* Allocates and resets everything for one pass over the T traversal cells q. */
+static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t nc,
+                   uint32_t limit, int mode)
+{
+    size_t k, i;
+    memset(s, 0, sizeof(*s));
+    s->nc = nc;
+    s->limit = limit;
+    s->mode = mode;
+    s->q = q;
+    s->istart = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 2, sizeof(uint32_t));
+    s->icell = (uint32_t *)stm__alloc_array(mem, 3 * nc + 1, sizeof(uint32_t));
+    s->unpl = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
+    s->placed = (uint8_t *)stm__calloc_array(mem, nc + 1, 1);
+    s->rot = (uint8_t *)stm__calloc_array(mem, nc + 1, 1);
+    s->stamp = (uint32_t *)stm__calloc_array(mem, nc + 1, sizeof(uint32_t));
+    s->inid = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
+    s->inv = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
+    s->lastc = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
+    s->vstamp = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
+    if (!s->istart || !s->icell || !s->unpl || !s->placed || !s->rot || !s->stamp ||
+        !s->inid || !s->inv || !s->lastc || !s->vstamp ||
+        !co_fen_init(mem, &s->ft, (uint32_t)nc) || !co_fen_init(mem, &s->fv, limit))
+        return 0;
+    for (k = 0; k < 3 * nc; k++)
+        s->istart[q[k] + 2]++;
+    for (k = 0; k < limit; k++) {
+        s->unpl[k] = s->istart[k + 2];
+        s->istart[k + 2] += s->istart[k + 1];
+    }
+    for (i = 0; i < nc; i++)
+        for (k = 0; k < 3; k++)
+            s->icell[s->istart[q[3 * i + k] + 1]++] = (uint32_t)i;
+    for (k = 0; k < limit; k++) {
+        s->inid[k] = CO_NONE;
+        s->inv[k] = CO_NONE;
+    }
+    s->prevt = CO_NTYP;
+    stm__rc_prob_init(&s->cand[0][0], sizeof(s->cand) / sizeof(stm__rc_prob));
+    stm__rc_prob_init(s->seen, 4);
+    stm__rc_prob_init(s->cidx, CO_SCAN - 1);
+    stm__rc_prob_init(s->rot_nz, CO_NROT);
+    stm__rc_prob_init(s->rot_two, CO_NROT);
+    co_based_init(&s->cellx);
+    co_based_init(&s->cellm);
+    co_based_init(&s->vid);
+    return 1;
+}
+
+static int co_has(const uint32_t *t, uint32_t v)
+{
+    return t[0] == v || t[1] == v || t[2] == v;
+}
+
+/* Corner j of placed cell t in its input rotation. */
+static uint32_t co_corner(const co_state *s, uint32_t t, unsigned j)
+{
+    return s->q[3 * (size_t)t + (j + s->rot[t]) % 3];
+}
+
+typedef struct co_cands {
+    uint32_t n;
+    uint32_t cell[CO_NCAND];
+    uint8_t typ[CO_NCAND];
+    uint32_t u[CO_NCAND], v[CO_NCAND]; /* the edge (u, v) of an E candidate */
+} co_cands;
+
+static void co_add_cand(co_state *s, co_cands *c, uint32_t d, unsigned typ, uint32_t u,
+                        uint32_t v)
+{
+    s->stamp[d] = s->stampv;
+    c->cell[c->n] = d;
+    c->typ[c->n] = (uint8_t)typ;
+    c->u[c->n] = u;
+    c->v[c->n] = v;
+    c->n++;
+}
+
+/* The candidates: the unplaced cells across the edges of the recent cells (in their
+ * input rotation), around the distinct corners of the last one, then the first unplaced
+ * cell in traversal order; at most CO_NCAND, each once. */
+static void co_candidates(co_state *s, co_cands *c)
+{
+    uint32_t j, e, i;
+    c->n = 0;
+    s->stampv++;
+    for (j = 0; j < s->nrecent && c->n < CO_NCAND; j++) {
+        uint32_t r = s->recent[j];
+        for (e = 0; e < 3 && c->n < CO_NCAND; e++) {
+            uint32_t u = co_corner(s, r, e), v = co_corner(s, r, (e + 1) % 3), w, lo, hi;
+            if (u == v || !s->unpl[u] || !s->unpl[v])
+                continue;
+            w = s->istart[u + 1] - s->istart[u] <= s->istart[v + 1] - s->istart[v] ? u : v;
+            lo = s->istart[w];
+            hi = s->istart[w + 1];
+            if (hi - lo > CO_SCAN)
+                hi = lo + CO_SCAN;
+            for (i = lo; i < hi && c->n < CO_NCAND; i++) {
+                uint32_t d = s->icell[i];
+                if (s->placed[d] || s->stamp[d] == s->stampv ||
+                    !co_has(s->q + 3 * (size_t)d, u) || !co_has(s->q + 3 * (size_t)d, v))
+                    continue;
+                co_add_cand(s, c, d, (j < 2 ? j : 2) * 3 + e, u, v);
+            }
+        }
+    }
+    if (s->nrecent) {
+        uint32_t r = s->recent[0], x[3], ci = 0;
+        for (j = 0; j < 3; j++) {
+            uint32_t v = co_corner(s, r, j), lo, hi;
+            x[j] = v;
+            if ((j >= 1 && x[0] == v) || (j == 2 && x[1] == v))
+                continue; /* a repeated corner */
+            if (s->unpl[v]) {
+                lo = s->istart[v];
+                hi = s->istart[v + 1];
+                if (hi - lo > CO_SCAN)
+                    hi = lo + CO_SCAN;
+                for (i = lo; i < hi && c->n < CO_NCAND; i++) {
+                    uint32_t d = s->icell[i];
+                    if (!s->placed[d] && s->stamp[d] != s->stampv)
+                        co_add_cand(s, c, d, 9 + ci, CO_NONE, CO_NONE);
+                }
+            }
+            ci++;
+        }
+    }
+    while (s->nxt_t < s->nc && s->placed[s->nxt_t])
+        s->nxt_t++;
+    if (s->nxt_t < s->nc && c->n < CO_NCAND && s->stamp[s->nxt_t] != s->stampv)
+        co_add_cand(s, c, s->nxt_t, 12, CO_NONE, CO_NONE);
+}
+
+/* The smallest input id among the coded corners of cell d, CO_NONE if none. */
+static uint32_t co_min_seen(const co_state *s, uint32_t d)
+{
+    uint32_t k, m = CO_NONE;
+    for (k = 0; k < 3; k++) {
+        uint32_t id = s->inid[s->q[3 * (size_t)d + k]];
+        if (id != CO_NONE && id < m)
+            m = id;
+    }
+    return m;
+}
+
+/* Mode 1's list: the unplaced cells among the first CO_SCAN incidence entries of
+ * vertex tv (traversal order) whose smallest coded corner is s0. */
+static uint32_t co_seen_list(co_state *s, uint32_t tv, uint32_t s0, uint32_t *lst)
+{
+    uint32_t lo = s->istart[tv], hi = s->istart[tv + 1], i, n = 0;
+    if (hi - lo > CO_SCAN)
+        hi = lo + CO_SCAN;
+    s->stampv++;
+    for (i = lo; i < hi; i++) {
+        uint32_t d = s->icell[i];
+        if (s->placed[d] || s->stamp[d] == s->stampv)
+            continue;
+        s->stamp[d] = s->stampv;
+        if (co_min_seen(s, d) == s0)
+            lst[n++] = d;
+    }
+    return n;
+}
+
+/* Which traversal cell comes next, when the candidates missed it.  *t is given when
+ * encoding.  0 when corrupt. */
+static int co_missed(co_state *s, co_io *io, uint32_t *t)
+{
+    uint32_t bases[CO_NBASE], nb = 0, j, lst[CO_SCAN];
+    if (s->mode == 1) {
+        uint32_t s0 = CO_NONE, n = 0, k = 0, tv = CO_NONE;
+        int no_seen = 1;
+        if (io->enc) {
+            s0 = co_min_seen(s, *t);
+            if (s0 != CO_NONE) {
+                n = co_seen_list(s, s->inv[s0], s0, lst);
+                for (k = 0; k < n && lst[k] != *t; k++) {
+                }
+                no_seen = k == n;
+            }
+        }
+        no_seen = co_bit(io, &s->seen[s->prevt < 9 ? 0 : s->prevt < 12 ? 1 : s->prevt - 10],
+                         no_seen);
+        if (!no_seen) {
+            for (j = 0; j < s->nrecent && j < 4; j++)
+                co_add_base(bases, &nb, co_min_seen(s, s->recent[j]));
+            if (!nb)
+                bases[nb++] = 0;
+            co_based(io, &s->cellm, bases, nb, s->limit, &s0);
+            if (!io->enc) {
+                tv = s->inv[s0];
+                if (tv == CO_NONE)
+                    return 0;
+                n = co_seen_list(s, tv, s0, lst);
+                if (!n)
+                    return 0;
+            }
+            k = co_unary(io, s->cidx, CO_SCAN - 1, k, n);
+            *t = lst[k];
+            return 1;
+        }
+    }
+    for (j = 0; j < s->nrecent && j < 4; j++)
+        co_add_base(bases, &nb, s->recent[j]);
+    if (!nb)
+        bases[nb++] = 0;
+    return co_ranked(io, &s->cellx, &s->ft, bases, nb, 0, t);
+}
+
+/* The bases of vertex v's input id: the previous id, the largest so far, then the ids
+ * of v's coded neighbours (among its first CO_SCAN incidence entries), most recently
+ * coded first. */
+static uint32_t co_vertex_bases(co_state *s, uint32_t v, uint32_t *bases)
+{
+    uint32_t nbv[CO_NNB], nn = 0, nb = 0, lo = s->istart[v], hi = s->istart[v + 1], i, k;
+    if (s->step) {
+        co_add_base(bases, &nb, s->prev_id);
+        co_add_base(bases, &nb, s->max_id);
+    }
+    if (hi - lo > CO_SCAN)
+        hi = lo + CO_SCAN;
+    s->vstampv++;
+    s->vstamp[v] = s->vstampv;
+    for (i = lo; i < hi && nn < CO_NNB; i++) {
+        const uint32_t *p = s->q + 3 * (size_t)s->icell[i];
+        for (k = 0; k < 3 && nn < CO_NNB; k++) {
+            uint32_t w = p[k], m;
+            if (s->vstamp[w] == s->vstampv || s->inid[w] == CO_NONE)
+                continue;
+            s->vstamp[w] = s->vstampv;
+            for (m = nn; m > 0 && s->lastc[nbv[m - 1]] < s->lastc[w]; m--)
+                nbv[m] = nbv[m - 1];
+            nbv[m] = w;
+            nn++;
+        }
+    }
+    for (i = 0; i < nn && nb < CO_NBASE; i++)
+        co_add_base(bases, &nb, s->inid[nbv[i]]);
+    if (!nb)
+        bases[nb++] = 0;
+    return nb;
+}
+
+/* Codes (or decodes) every input cell in input order.  Encoding: tpos[c] and rin[c] are
+ * input cell c's traversal position and rotation, vid[v] the input id of traversal
+ * vertex v.  Decoding: out receives the cells with their input ids.  0 when corrupt. */
+static int co_run(co_state *s, co_io *io, const uint32_t *tpos, const uint8_t *rin,
+                  const uint32_t *vid, uint32_t *out)
+{
+    size_t c;
+    for (c = 0; c < s->nc; c++) {
+        co_cands cd;
+        uint32_t t = io->enc ? tpos[c] : 0, k, i, x[3], f = 0, nnew = 0, sym = 0, r;
+        unsigned ctx, hit_typ = CO_NTYP;
+        const uint32_t *p;
+        co_candidates(s, &cd);
+        for (k = 0; k < cd.n; k++)
+            if (!co_bit(io, &s->cand[cd.typ[k]][s->prevt], io->enc ? cd.cell[k] != t : 1))
+                break;
+        if (k < cd.n) {
+            t = cd.cell[k];
+            hit_typ = cd.typ[k];
+        } else if (!co_missed(s, io, &t) || t >= s->nc || s->placed[t]) {
+            return 0;
+        }
+        s->placed[t] = 1;
+        co_fen_remove(&s->ft, t);
+        p = s->q + 3 * (size_t)t;
+        for (i = 0; i < 3; i++)
+            s->unpl[p[i]]--;
+        /* The rotation: the position in the input cell of an anchor corner f of p. */
+        for (i = 0; i < 3; i++)
+            if (s->inid[p[i]] == CO_NONE && (i == 0 || p[i] != p[0]) && (i < 2 || p[2] != p[1]))
+                nnew++;
+        ctx = nnew;
+        if (nnew == 1 || nnew == 2) {
+            for (f = 0; f < 2 && (s->inid[p[f]] == CO_NONE) != (nnew == 1); f++) {
+            }
+        } else if (nnew == 0) {
+            for (i = 1; i < 3; i++)
+                if (s->inid[p[i]] < s->inid[p[f]])
+                    f = i;
+        }
+        if (hit_typ < 9) {
+            for (i = 0; i < 3 && !(p[i] == cd.v[k] && p[(i + 1) % 3] == cd.u[k]); i++) {
+            }
+            if (i < 3) {
+                f = i;
+                ctx = 4 + 4 * (hit_typ % 3) + nnew;
+            }
+        }
+        if (io->enc)
+            sym = (f + 3 - rin[c]) % 3;
+        if (co_bit(io, &s->rot_nz[ctx], sym != 0))
+            sym = 1 + (uint32_t)co_bit(io, &s->rot_two[ctx], sym == 2);
+        else
+            sym = 0;
+        r = (f + 3 - sym) % 3;
+        s->rot[t] = (uint8_t)r;
+        /* The input ids of the corners met for the first time. */
+        for (i = 0; i < 3; i++) {
+            uint32_t v = p[(i + r) % 3], bases[CO_NBASE], nb, id;
+            x[i] = v;
+            if (s->inid[v] != CO_NONE)
+                continue;
+            nb = co_vertex_bases(s, v, bases);
+            id = io->enc ? vid[v] : 0;
+            if (!co_ranked(io, &s->vid, &s->fv, bases, nb, 1, &id))
+                return 0;
+            co_fen_remove(&s->fv, id);
+            s->inid[v] = id;
+            s->inv[id] = v;
+            s->lastc[v] = s->step++;
+            s->prev_id = id;
+            if (s->step == 1 || id > s->max_id)
+                s->max_id = id;
+        }
+        if (out)
+            for (i = 0; i < 3; i++)
+                out[3 * c + i] = s->inid[x[i]];
+        if (s->nrecent < CO_RECENT)
+            s->nrecent++;
+        memmove(s->recent + 1, s->recent, (s->nrecent - 1) * sizeof(uint32_t));
+        s->recent[0] = t;
+        s->prevt = hit_typ;
+        if (!io->enc && stm__rc_dec_overrun(io->d))
+            return 0;
+    }
+    return 1;
+}
+
+/* ---- Encoder -------------------------------------------------------------------- */
+
+int stm__conn_order_applicable(const stm__cells *cells)
+{
+    return stm__conn_trav_applicable(cells);
+}
+
+static uint32_t co_limit(uint32_t num_vertices, size_t num_cells)
+{
+    uint64_t limit = 3 * (uint64_t)num_cells;
+    return limit < num_vertices ? (uint32_t)limit : num_vertices;
+}
+
+stm_status stm__conn_order_encode(const stm__mem *mem, const stm__cells *cells, stm__buf *out,
+                                  char *detail)
+{
+    size_t nc = cells->num_cells, c;
+    uint32_t limit, *vorder = NULL, *corder = NULL, *tpos = NULL, *vid = NULL;
+    uint8_t *rin = NULL, head[CO_HEADER];
+    stm__cells tc;
+    stm__buf e3, perm[2];
+    co_state s;
+    stm_status st = STM_OK;
+    int mode, best = 0;
+    if (!stm__conn_order_applicable(cells))
+        return STM_ERROR_NUMERIC;
+    limit = co_limit(cells->num_vertices, nc);
+    memset(&s, 0, sizeof(s));
+    stm__buf_init(&e3, mem);
+    stm__buf_init(&perm[0], mem);
+    stm__buf_init(&perm[1], mem);
+    st = stm__conn_trav_order(mem, cells, &tc, &vorder, &corder, detail);
+    if (st != STM_OK)
+        goto done;
+    st = stm__conn_trav_encode(mem, &tc, &e3, detail);
+    if (st != STM_OK) {
+        if (st == STM_ERROR_NUMERIC) /* cannot happen: the traversal numbering is within L */
+            st = stm__fail(detail, STM_ERROR_NUMERIC, "encoding 3 refused the traversal");
+        goto cleanup;
+    }
+    tpos = (uint32_t *)stm__alloc_array(mem, nc + 1, sizeof(uint32_t));
+    rin = (uint8_t *)stm__alloc_array(mem, nc + 1, 1);
+    vid = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
+    if (!tpos || !rin || !vid) {
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (connectivity)");
+        goto cleanup;
+    }
+    for (c = 0; c < limit; c++)
+        vid[c] = vorder[c];
+    for (c = 0; c < nc; c++) {
+        const uint32_t *in = cells->points + 3 * (size_t)corder[c], *q = tc.points + 3 * c;
+        unsigned r;
+        tpos[corder[c]] = (uint32_t)c;
+        /* input corner j is q[(j + r) % 3]: the traversal only rotates */
+        for (r = 0; r < 2; r++)
+            if (vorder[q[r]] == in[0] && vorder[q[(r + 1) % 3]] == in[1] &&
+                vorder[q[(r + 2) % 3]] == in[2])
+                break;
+        rin[corder[c]] = (uint8_t)r;
+    }
+    for (mode = 0; mode < 2; mode++) {
+        stm__rc_enc e;
+        co_io io;
+        if (!co_init(mem, &s, tc.points, nc, limit, mode)) {
+            st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (connectivity)");
+            goto cleanup;
+        }
+        stm__rc_enc_init(&e, &perm[mode]);
+        io.enc = 1;
+        io.e = &e;
+        io.d = NULL;
+        co_run(&s, &io, tpos, rin, vid, NULL);
+        co_free(mem, &s);
+        st = stm__rc_enc_finish(&e);
+        if (st != STM_OK) {
+            st = stm__fail(detail, st, "out of memory (connectivity)");
+            goto cleanup;
+        }
+    }
+    best = perm[1].size < perm[0].size;
+    head[0] = (uint8_t)best;
+    stm__put_u32(head + 1, (uint32_t)e3.size);
+    if (e3.size > UINT32_MAX || !stm__buf_append(out, head, CO_HEADER) ||
+        (e3.size && !stm__buf_append(out, e3.data, e3.size)) ||
+        (perm[best].size && !stm__buf_append(out, perm[best].data, perm[best].size)))
+        st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (connectivity)");
+cleanup:
+    stm__cells_free(mem, &tc);
+done:
+    co_free(mem, &s);
+    stm__free(mem, vorder);
+    stm__free(mem, corder);
+    stm__free(mem, tpos);
+    stm__free(mem, rin);
+    stm__free(mem, vid);
+    stm__buf_free(&e3);
+    stm__buf_free(&perm[0]);
+    stm__buf_free(&perm[1]);
+    return st;
+}
+
+/* ---- Decoder ------------------------------------------------------------------ */
+
+stm_status stm__conn_order_decode(const stm__mem *mem, const uint8_t *data, size_t size,
+                                  uint32_t num_vertices, size_t num_cells, size_t total_points,
+                                  stm__cells *out, char *detail)
+{
+    stm__cells tc;
+    co_state s;
+    stm__rc_dec d;
+    co_io io;
+    uint32_t limit;
+    size_t len, k;
+    stm_status st;
+    memset(out, 0, sizeof(*out));
+    memset(&s, 0, sizeof(s));
+    if (num_vertices == 0)
+        return stm__fail(detail, STM_ERROR_CORRUPT, "the mesh has no vertices");
+    if (num_cells >= (1u << 30) || total_points != 3 * num_cells)
+        return stm__fail(detail, STM_ERROR_CORRUPT,
+                         "encoding 4 holds triangles only (%zu cells, %zu points)", num_cells,
+                         total_points);
+    if (size < CO_HEADER || data[0] > 1 || stm__get_u32(data + 1) > size - CO_HEADER)
+        return stm__fail(detail, STM_ERROR_CORRUPT, "the connectivity stream is corrupt");
+    len = stm__get_u32(data + 1);
+    limit = co_limit(num_vertices, num_cells);
+    st = stm__conn_trav_decode(mem, data + CO_HEADER, len, num_vertices, num_cells,
+                               total_points, &tc, detail);
+    if (st != STM_OK)
+        return st;
+    for (k = 0; k < total_points; k++)
+        if (tc.points[k] >= limit) { /* encoding 3 keeps ids below L: cannot happen */
+            stm__cells_free(mem, &tc);
+            return stm__fail(detail, STM_ERROR_CORRUPT, "the connectivity stream is corrupt");
+        }
+    out->num_vertices = num_vertices;
+    out->num_cells = num_cells;
+    out->types = (uint8_t *)stm__alloc_array(mem, num_cells + 1, 1);
+    out->offsets = (uint32_t *)stm__alloc_array(mem, num_cells + 1, sizeof(uint32_t));
+    out->points = (uint32_t *)stm__alloc_array(mem, total_points + 1, sizeof(uint32_t));
+    if (!out->types || !out->offsets || !out->points ||
+        !co_init(mem, &s, tc.points, num_cells, limit, data[0])) {
+        co_free(mem, &s);
+        stm__cells_free(mem, &tc);
+        stm__cells_free(mem, out);
+        return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (connectivity)");
+    }
+    stm__rc_dec_init(&d, data + CO_HEADER + len, size - CO_HEADER - len);
+    io.enc = 0;
+    io.e = NULL;
+    io.d = &d;
+    if (!co_run(&s, &io, NULL, NULL, NULL, out->points) || stm__rc_dec_overrun(&d)) {
+        co_free(mem, &s);
+        stm__cells_free(mem, &tc);
+        stm__cells_free(mem, out);
+        return stm__fail(detail, STM_ERROR_CORRUPT, "the connectivity stream is corrupt");
+    }
+    co_free(mem, &s);
+    stm__cells_free(mem, &tc);
+    out->offsets[0] = 0;
+    for (k = 0; k < num_cells; k++) {
+        out->types[k] = STM_CELL_TRIANGLE;
+        out->offsets[k + 1] = (uint32_t)(3 * (k + 1));
+    }
+    return STM_OK;
+}
