@@ -19,6 +19,7 @@ add_executable(stm_tests
   test_traj.cpp
   test_conn_codec.cpp
   test_conn_traversal.cpp
+  test_conn_order.cpp
   test_quadratic.cpp
   test_arrays.cpp
   test_visual_default.cpp

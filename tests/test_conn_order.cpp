@@ -1,0 +1,508 @@
+// CONN encoding 4 (conn_order.h, docs/connectivity.md "Encoding 4"): exact round trips
+// of the shared meshes in their own order and shuffled (vertex ids, cell order,
+// rotations), of synthetic meshes (one triangle, components, non-manifold edges, unused
+// vertices, degenerate triangles, a grid), bits per triangle below encoding 2's, and
+// decoding of truncated, bit-flipped and random streams.
+extern "C" {
+#include "coding/conn_codec.h"
+#include "coding/conn_order.h"
+#include "coding/conn_traversal.h"
+}
+
+#include "test_support.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <numeric>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace {
+
+struct OMesh {
+    uint32_t num_vertices = 1;
+    std::vector<uint8_t> types;
+    std::vector<uint32_t> offsets{0};
+    std::vector<uint32_t> points;
+    void tri(uint32_t a, uint32_t b, uint32_t c)
+    {
+        types.push_back(STM_CELL_TRIANGLE);
+        points.insert(points.end(), {a, b, c});
+        offsets.push_back((uint32_t)points.size());
+    }
+    stm__cells cells() const
+    {
+        stm__cells c;
+        c.num_vertices = num_vertices;
+        c.num_cells = types.size();
+        c.types = const_cast<uint8_t *>(types.data());
+        c.offsets = const_cast<uint32_t *>(offsets.data());
+        c.points = const_cast<uint32_t *>(points.data());
+        return c;
+    }
+};
+
+OMesh from_animation(const stmtest::Animation &a)
+{
+    OMesh m;
+    m.num_vertices = a.num_vertices;
+    m.types = a.cell_types;
+    m.offsets = a.cell_offsets;
+    m.points = a.connectivity;
+    return m;
+}
+
+// Random vertex ids, cell order and rotations (the prototype's leak test).
+OMesh shuffled(const OMesh &m, unsigned seed)
+{
+    std::mt19937 rng(seed);
+    std::vector<uint32_t> perm(m.num_vertices), order(m.types.size());
+    std::iota(perm.begin(), perm.end(), 0u);
+    std::iota(order.begin(), order.end(), 0u);
+    std::shuffle(perm.begin(), perm.end(), rng);
+    std::shuffle(order.begin(), order.end(), rng);
+    OMesh s;
+    s.num_vertices = m.num_vertices;
+    for (uint32_t c : order) {
+        const uint32_t *p = m.points.data() + 3 * (size_t)c;
+        unsigned r = rng() % 3;
+        s.tri(perm[p[r]], perm[p[(r + 1) % 3]], perm[p[(r + 2) % 3]]);
+    }
+    return s;
+}
+
+std::vector<uint8_t> encode4(const OMesh &m)
+{
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    stm__cells c = m.cells();
+    stm__buf buf;
+    stm__buf_init(&buf, &mem);
+    char detail[STM__DETAIL_SIZE] = "";
+    REQUIRE(stm__conn_order_applicable(&c));
+    stm_status st = stm__conn_order_encode(&mem, &c, &buf, detail);
+    INFO(detail);
+    REQUIRE(st == STM_OK);
+    std::vector<uint8_t> out(buf.data, buf.data + buf.size);
+    stm__buf_free(&buf);
+    return out;
+}
+
+size_t encode2_size(const OMesh &m)
+{
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    stm__cells c = m.cells();
+    stm__buf buf;
+    stm__buf_init(&buf, &mem);
+    char detail[STM__DETAIL_SIZE] = "";
+    REQUIRE(stm__conn_encode(&mem, &c, &buf, detail) == STM_OK);
+    size_t n = buf.size;
+    stm__buf_free(&buf);
+    return n;
+}
+
+// The encoding-3 part's length (bytes 1-4 of the stream).
+size_t enc3_part(const std::vector<uint8_t> &b)
+{
+    return (size_t)b[1] | ((size_t)b[2] << 8) | ((size_t)b[3] << 16) | ((size_t)b[4] << 24);
+}
+
+// Decodes from an exactly sized heap copy (ASan sees any overread).
+stm_status decode4(const std::vector<uint8_t> &bytes, uint32_t nv, size_t nc, size_t total,
+                   OMesh *out)
+{
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    std::vector<uint8_t> copy(bytes);
+    stm__cells c;
+    char detail[STM__DETAIL_SIZE] = "";
+    stm_status st = stm__conn_order_decode(&mem, copy.empty() ? nullptr : copy.data(),
+                                           copy.size(), nv, nc, total, &c, detail);
+    if (st == STM_OK) {
+        REQUIRE(c.num_cells == nc);
+        REQUIRE(stm__cells_validate(nv, nc, c.types, c.offsets, c.points, detail) == STM_OK);
+        for (size_t k = 0; k < total; k++)
+            REQUIRE(c.points[k] < nv);
+        if (out) {
+            out->num_vertices = nv;
+            out->types.assign(c.types, c.types + nc);
+            out->offsets.assign(c.offsets, c.offsets + nc + 1);
+            out->points.assign(c.points, c.points + total);
+        }
+        stm__cells_free(&mem, &c);
+    } else {
+        INFO(detail);
+        REQUIRE((st == STM_ERROR_CORRUPT || st == STM_ERROR_OUT_OF_MEMORY));
+        REQUIRE(detail[0] != '\0');
+        REQUIRE(c.types == nullptr);
+        REQUIRE(c.offsets == nullptr);
+        REQUIRE(c.points == nullptr);
+    }
+    return st;
+}
+
+std::vector<uint8_t> round_trip4(const OMesh &m)
+{
+    std::vector<uint8_t> bytes = encode4(m);
+    OMesh back;
+    REQUIRE(decode4(bytes, m.num_vertices, m.types.size(), m.points.size(), &back) == STM_OK);
+    REQUIRE(back.types == m.types);
+    REQUIRE(back.offsets == m.offsets);
+    REQUIRE(back.points == m.points);
+    return bytes;
+}
+
+OMesh grid(const stmtest::Animation &a) { return from_animation(a); }
+
+} // namespace
+
+TEST_CASE("encoding 4: the shared meshes round-trip in their order, below encoding 2",
+          "[conn_order]")
+{
+    std::printf("| mesh | triangles | enc. 2 | enc. 3 | enc. 4 | mode | enc. 2 shuffled | "
+                "enc. 3 shuffled | enc. 4 shuffled |\n");
+    for (const std::string &name : stmtest::dataset_names()) {
+        stmtest::Animation a = stmtest::load_dataset(name, 1);
+        OMesh m = from_animation(a);
+        const double nt = (double)m.types.size();
+        std::vector<uint8_t> b4 = round_trip4(m);
+        double bits4 = 8.0 * (double)b4.size() / nt, bits3 = 8.0 * (double)enc3_part(b4) / nt;
+        double bits2 = 8.0 * (double)encode2_size(m) / nt;
+        OMesh s = shuffled(m, 7);
+        std::vector<uint8_t> s4 = round_trip4(s);
+        double sbits4 = 8.0 * (double)s4.size() / nt, sbits3 = 8.0 * (double)enc3_part(s4) / nt;
+        double sbits2 = 8.0 * (double)encode2_size(s) / nt;
+        std::printf("| %s | %zu | %.2f | %.2f | %.2f | %d | %.2f | %.2f | %.2f |\n",
+                    name.c_str(), m.types.size(), bits2, bits3, bits4, (int)b4[0], sbits2,
+                    sbits3, sbits4);
+        WARN(name << ": encoding 2 " << bits2 << " bits/tri, encoding 4 " << bits4
+                  << " (its encoding-3 part " << bits3 << ", mode " << (int)b4[0]
+                  << "); shuffled: encoding 2 " << sbits2 << ", encoding 4 " << sbits4);
+        CHECK(bits4 < bits2);
+        CHECK(sbits4 < sbits2);
+    }
+}
+
+TEST_CASE("encoding 4: shuffled ids, shuffled cells and rotated cells round-trip",
+          "[conn_order]")
+{
+    stmtest::Animation a = stmtest::load_dataset("cow", 1);
+    OMesh m = from_animation(a);
+    std::mt19937 rng(3);
+    SECTION("vertex ids only")
+    {
+        std::vector<uint32_t> perm(m.num_vertices);
+        std::iota(perm.begin(), perm.end(), 0u);
+        std::shuffle(perm.begin(), perm.end(), rng);
+        OMesh s = m;
+        for (uint32_t &id : s.points)
+            id = perm[id];
+        round_trip4(s);
+    }
+    SECTION("cell order only")
+    {
+        std::vector<uint32_t> order(m.types.size());
+        std::iota(order.begin(), order.end(), 0u);
+        std::shuffle(order.begin(), order.end(), rng);
+        OMesh s;
+        s.num_vertices = m.num_vertices;
+        for (uint32_t c : order)
+            s.tri(m.points[3 * c], m.points[3 * c + 1], m.points[3 * c + 2]);
+        round_trip4(s);
+    }
+    SECTION("rotations only")
+    {
+        OMesh s;
+        s.num_vertices = m.num_vertices;
+        for (size_t c = 0; c < m.types.size(); c++) {
+            unsigned r = rng() % 3;
+            const uint32_t *p = m.points.data() + 3 * c;
+            s.tri(p[r], p[(r + 1) % 3], p[(r + 2) % 3]);
+        }
+        round_trip4(s);
+    }
+    SECTION("everything, several seeds")
+    {
+        for (unsigned seed = 20; seed < 23; seed++)
+            round_trip4(shuffled(m, seed));
+    }
+}
+
+TEST_CASE("encoding 4: small and odd meshes round-trip", "[conn_order]")
+{
+    SECTION("one triangle, in every rotation, ids anywhere below 3")
+    {
+        for (uint32_t r = 0; r < 3; r++) {
+            OMesh t;
+            t.num_vertices = 3;
+            uint32_t p[3] = {2, 0, 1};
+            t.tri(p[r], p[(r + 1) % 3], p[(r + 2) % 3]);
+            round_trip4(t);
+        }
+        OMesh big;
+        big.num_vertices = 1000; // ids below min(V, 3 T) = 3
+        big.tri(1, 2, 0);
+        round_trip4(big);
+    }
+    SECTION("no cells")
+    {
+        OMesh e;
+        e.num_vertices = 5;
+        round_trip4(e);
+    }
+    SECTION("two components, interleaved")
+    {
+        OMesh m;
+        m.num_vertices = 8;
+        m.tri(0, 1, 2);
+        m.tri(4, 5, 6);
+        m.tri(2, 1, 3);
+        m.tri(6, 5, 7);
+        round_trip4(m);
+    }
+    SECTION("non-manifold edges: a book and a bow tie")
+    {
+        OMesh m;
+        m.num_vertices = 12;
+        for (uint32_t i = 2; i < 8; i++)
+            m.tri(i % 2 ? 0 : 1, i % 2 ? 1 : 0, i);
+        m.tri(8, 9, 0);
+        m.tri(10, 11, 0);
+        m.tri(1, 0, 2); // the same triangle twice, reversed
+        m.tri(0, 1, 2);
+        round_trip4(m);
+    }
+    SECTION("unused vertices among and after the used ones")
+    {
+        OMesh m;
+        m.num_vertices = 40;
+        m.tri(3, 7, 11);
+        m.tri(7, 3, 0);
+        m.tri(11, 7, 5);
+        m.tri(5, 7, 8);
+        round_trip4(m);
+        OMesh n = m;
+        n.num_vertices = 12; // L = min(V, 3 T) = 12: ids 1, 2, 4, 6, 9, 10 unused below it
+        round_trip4(n);
+        n.tri(1, 2, 4); // 5 cells, V = 12 < 15: L = V
+        round_trip4(n);
+    }
+    SECTION("degenerate triangles")
+    {
+        OMesh m;
+        m.num_vertices = 6;
+        m.tri(0, 0, 1);
+        m.tri(0, 1, 2);
+        m.tri(3, 3, 3);
+        m.tri(2, 1, 2);
+        m.tri(4, 5, 5);
+        round_trip4(m);
+    }
+    SECTION("generated grids, as generated and shuffled")
+    {
+        OMesh w = grid(stmtest::make_wave(40, 30, 1));
+        std::vector<uint8_t> b = round_trip4(w);
+        WARN("make_wave 40x30: " << 8.0 * (double)b.size() / (double)w.types.size()
+                                 << " bits/tri (encoding 2 "
+                                 << 8.0 * (double)encode2_size(w) / (double)w.types.size()
+                                 << ")");
+        round_trip4(shuffled(w, 1));
+        round_trip4(grid(stmtest::make_wave(2, 2, 1)));
+        round_trip4(shuffled(grid(stmtest::make_wave(7, 3, 1)), 4));
+    }
+    SECTION("random triangles on few vertices (many on each edge)")
+    {
+        std::mt19937 rng(9);
+        for (int trial = 0; trial < 50; trial++) {
+            OMesh m;
+            m.num_vertices = 3 + rng() % 20;
+            size_t n = 1 + rng() % 200;
+            for (size_t c = 0; c < n; c++) {
+                uint32_t lim = std::min<uint32_t>(m.num_vertices, (uint32_t)(3 * n));
+                m.tri(rng() % lim, rng() % lim, rng() % lim);
+            }
+            round_trip4(m);
+        }
+    }
+    SECTION("a fan and a book of many triangles (capped scans)")
+    {
+        OMesh f;
+        const uint32_t n = 3000;
+        f.num_vertices = n + 2;
+        for (uint32_t i = 0; i < n; i++)
+            f.tri(0, i + 1, i + 2);
+        round_trip4(f);
+        round_trip4(shuffled(f, 2));
+        OMesh b;
+        b.num_vertices = n + 2;
+        for (uint32_t i = 0; i < n; i++)
+            b.tri(i % 2 ? 1 : 0, i % 2 ? 0 : 1, i + 2);
+        round_trip4(shuffled(b, 3));
+    }
+}
+
+TEST_CASE("encoding 4: only meshes encoding 3 can code", "[conn_order]")
+{
+    OMesh far;
+    far.num_vertices = 10;
+    far.tri(0, 1, 9); // 9 >= 3 T
+    stm__cells c = far.cells();
+    CHECK(!stm__conn_order_applicable(&c));
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    stm__buf buf;
+    stm__buf_init(&buf, &mem);
+    char detail[STM__DETAIL_SIZE] = "";
+    CHECK(stm__conn_order_encode(&mem, &c, &buf, detail) == STM_ERROR_NUMERIC);
+    stm__buf_free(&buf);
+    stmtest::Animation a = stmtest::load_dataset("bone", 1);
+    OMesh m = from_animation(a);
+    stm__cells mc = m.cells();
+    CHECK(stm__conn_order_applicable(&mc) == stm__conn_trav_applicable(&mc));
+}
+
+TEST_CASE("encoding 4 decoder: truncated, bit-flipped and garbage streams fail cleanly",
+          "[conn_order][robustness]")
+{
+    std::vector<OMesh> meshes;
+    meshes.push_back(from_animation(stmtest::load_dataset("bone", 1)));
+    meshes.push_back(shuffled(from_animation(stmtest::load_dataset("robot-dance", 1)), 5));
+    OMesh small;
+    small.num_vertices = 30;
+    small.tri(0, 1, 2);
+    small.tri(2, 1, 3);
+    small.tri(7, 8, 9);
+    small.tri(3, 1, 0);
+    small.tri(9, 8, 4);
+    meshes.push_back(small);
+    for (size_t mi = 0; mi < meshes.size(); mi++) {
+        const OMesh &m = meshes[mi];
+        std::vector<uint8_t> bytes = round_trip4(m);
+        const uint32_t nv = m.num_vertices;
+        const size_t nc = m.types.size(), total = m.points.size();
+        // Every truncation (the largest stream: every 3rd).
+        size_t stride = bytes.size() > 2000 ? 3 : 1;
+        for (size_t n = 0; n < bytes.size(); n += stride) {
+            std::vector<uint8_t> cut(bytes.begin(), bytes.begin() + (long)n);
+            decode4(cut, nv, nc, total, nullptr);
+        }
+        if (bytes.size() > 40) {
+            std::vector<uint8_t> cut(bytes.begin(), bytes.begin() + (long)(bytes.size() / 2));
+            CHECK(decode4(cut, nv, nc, total, nullptr) == STM_ERROR_CORRUPT);
+        }
+        // Bit flips anywhere, and in the permutation part only (behind the encoding-3
+        // part, so that its decoder runs on valid traversal cells).
+        std::mt19937 rng(11 + (unsigned)mi);
+        size_t e3 = enc3_part(bytes) + 5;
+        int ok = 0;
+        for (int trial = 0; trial < 2000; trial++) {
+            std::vector<uint8_t> bad(bytes);
+            int flips = 1 + (int)(rng() % 3);
+            for (int f = 0; f < flips; f++) {
+                size_t at = trial % 2 && bytes.size() > e3
+                                ? e3 + rng() % (bytes.size() - e3)
+                                : rng() % bad.size();
+                bad[at] ^= (uint8_t)(1u << (rng() % 8));
+            }
+            ok += decode4(bad, nv, nc, total, nullptr) == STM_OK;
+        }
+        WARN("mesh " << mi << ": " << bytes.size() << " bytes, " << ok
+                     << " of 2000 bit-flipped streams decoded to valid cells");
+        CHECK(decode4(bytes, nv, nc, total + 1, nullptr) == STM_ERROR_CORRUPT);
+        CHECK(decode4(bytes, 0, nc, total, nullptr) == STM_ERROR_CORRUPT);
+        CHECK(decode4(bytes, nv, 100 * nc, 300 * nc, nullptr) == STM_ERROR_CORRUPT);
+        OMesh back;
+        REQUIRE(decode4(bytes, 1u << 30, nc, total, &back) == STM_OK);
+        // Other mode byte, lengths beyond the stream.
+        std::vector<uint8_t> bad(bytes);
+        bad[0] = 2;
+        CHECK(decode4(bad, nv, nc, total, nullptr) == STM_ERROR_CORRUPT);
+        bad = bytes;
+        bad[0] ^= 1;
+        decode4(bad, nv, nc, total, nullptr);
+        bad = bytes;
+        bad[4] = 0xff;
+        CHECK(decode4(bad, nv, nc, total, nullptr) == STM_ERROR_CORRUPT);
+    }
+    std::mt19937 rng(5);
+    for (int trial = 0; trial < 3000; trial++) {
+        std::vector<uint8_t> junk(rng() % 400);
+        for (uint8_t &b : junk)
+            b = (uint8_t)rng();
+        if (junk.size() >= 5 && trial % 2) { // a plausible header
+            junk[0] = (uint8_t)(rng() % 2);
+            uint32_t len = (uint32_t)(rng() % (junk.size() - 4));
+            junk[1] = (uint8_t)len;
+            junk[2] = (uint8_t)(len >> 8);
+            junk[3] = junk[4] = 0;
+        }
+        uint32_t v = 1 + rng() % 3000;
+        size_t cells = rng() % 1000;
+        decode4(junk, v, cells, 3 * cells, nullptr);
+    }
+}
+
+TEST_CASE("encoding 4 decoder: timing of the shared meshes", "[conn_order][.timing]")
+{
+    for (const std::string &name : stmtest::dataset_names()) {
+        stmtest::Animation a = stmtest::load_dataset(name, 1);
+        OMesh m = from_animation(a);
+        stm__mem mem;
+        stm__mem_init(&mem, nullptr);
+        char detail[STM__DETAIL_SIZE] = "";
+        stm__cells c0 = m.cells(), tc;
+        uint32_t *vo = nullptr, *co = nullptr;
+        REQUIRE(stm__conn_trav_order(&mem, &c0, &tc, &vo, &co, detail) == STM_OK);
+        stm__buf b2, b3, b4;
+        stm__buf_init(&b2, &mem);
+        stm__buf_init(&b3, &mem);
+        stm__buf_init(&b4, &mem);
+        REQUIRE(stm__conn_encode(&mem, &c0, &b2, detail) == STM_OK);
+        REQUIRE(stm__conn_trav_encode(&mem, &tc, &b3, detail) == STM_OK);
+        REQUIRE(stm__conn_order_encode(&mem, &c0, &b4, detail) == STM_OK);
+        std::vector<double> t2, t3, t4;
+        auto ms = [](std::chrono::steady_clock::time_point s) {
+            return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
+                                                             s)
+                .count();
+        };
+        for (int k = 0; k < 15; k++) {
+            stm__cells out;
+            auto s = std::chrono::steady_clock::now();
+            REQUIRE(stm__conn_decode(&mem, b2.data, b2.size, m.num_vertices, m.types.size(),
+                                     m.points.size(), &out, detail) == STM_OK);
+            t2.push_back(ms(s));
+            stm__cells_free(&mem, &out);
+            s = std::chrono::steady_clock::now();
+            REQUIRE(stm__conn_trav_decode(&mem, b3.data, b3.size, m.num_vertices,
+                                          m.types.size(), m.points.size(), &out,
+                                          detail) == STM_OK);
+            t3.push_back(ms(s));
+            stm__cells_free(&mem, &out);
+            s = std::chrono::steady_clock::now();
+            REQUIRE(stm__conn_order_decode(&mem, b4.data, b4.size, m.num_vertices,
+                                           m.types.size(), m.points.size(), &out,
+                                           detail) == STM_OK);
+            t4.push_back(ms(s));
+            stm__cells_free(&mem, &out);
+        }
+        std::sort(t2.begin(), t2.end());
+        std::sort(t3.begin(), t3.end());
+        std::sort(t4.begin(), t4.end());
+        std::printf("| %s | %.2f ms | %.2f ms | %.2f ms |\n", name.c_str(), t2[7], t3[7], t4[7]);
+        WARN(name << ": decode median enc2 (input order) " << t2[7] << " ms, enc3 (reordered) "
+                  << t3[7] << " ms, enc4 (input order) " << t4[7] << " ms");
+        stm__buf_free(&b2);
+        stm__buf_free(&b3);
+        stm__buf_free(&b4);
+        stm__cells_free(&mem, &tc);
+        stm__free(&mem, vo);
+        stm__free(&mem, co);
+    }
+}
