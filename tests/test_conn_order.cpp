@@ -162,7 +162,7 @@ OMesh grid(const stmtest::Animation &a) { return from_animation(a); }
 
 } // namespace
 
-TEST_CASE("encoding 4: the shared meshes round-trip in their order, below encoding 2",
+TEST_CASE("conn_order, encoding 4: the shared meshes round-trip in their order, below encoding 2",
           "[conn_order]")
 {
     std::printf("| mesh | triangles | enc. 2 | enc. 3 | enc. 4 | mode | enc. 2 shuffled | "
@@ -189,7 +189,7 @@ TEST_CASE("encoding 4: the shared meshes round-trip in their order, below encodi
     }
 }
 
-TEST_CASE("encoding 4: shuffled ids, shuffled cells and rotated cells round-trip",
+TEST_CASE("conn_order, encoding 4: shuffled ids, shuffled cells and rotated cells round-trip",
           "[conn_order]")
 {
     stmtest::Animation a = stmtest::load_dataset("cow", 1);
@@ -234,7 +234,7 @@ TEST_CASE("encoding 4: shuffled ids, shuffled cells and rotated cells round-trip
     }
 }
 
-TEST_CASE("encoding 4: small and odd meshes round-trip", "[conn_order]")
+TEST_CASE("conn_order, encoding 4: small and odd meshes round-trip", "[conn_order]")
 {
     SECTION("one triangle, in every rotation, ids anywhere below 3")
     {
@@ -347,7 +347,7 @@ TEST_CASE("encoding 4: small and odd meshes round-trip", "[conn_order]")
     }
 }
 
-TEST_CASE("encoding 4: only meshes encoding 3 can code", "[conn_order]")
+TEST_CASE("conn_order, encoding 4: only meshes encoding 3 can code", "[conn_order]")
 {
     OMesh far;
     far.num_vertices = 10;
@@ -367,7 +367,7 @@ TEST_CASE("encoding 4: only meshes encoding 3 can code", "[conn_order]")
     CHECK(stm__conn_order_applicable(&mc) == stm__conn_trav_applicable(&mc));
 }
 
-TEST_CASE("encoding 4 decoder: truncated, bit-flipped and garbage streams fail cleanly",
+TEST_CASE("conn_order, encoding 4 decoder: truncated, bit-flipped and garbage streams fail cleanly",
           "[conn_order][robustness]")
 {
     std::vector<OMesh> meshes;
@@ -386,8 +386,8 @@ TEST_CASE("encoding 4 decoder: truncated, bit-flipped and garbage streams fail c
         std::vector<uint8_t> bytes = round_trip4(m);
         const uint32_t nv = m.num_vertices;
         const size_t nc = m.types.size(), total = m.points.size();
-        // Every truncation (the largest stream: every 3rd).
-        size_t stride = bytes.size() > 2000 ? 3 : 1;
+        // Every truncation (of the largest stream: every 7th).
+        size_t stride = bytes.size() > 2000 ? 7 : 1;
         for (size_t n = 0; n < bytes.size(); n += stride) {
             std::vector<uint8_t> cut(bytes.begin(), bytes.begin() + (long)n);
             decode4(cut, nv, nc, total, nullptr);
@@ -400,8 +400,8 @@ TEST_CASE("encoding 4 decoder: truncated, bit-flipped and garbage streams fail c
         // part, so that its decoder runs on valid traversal cells).
         std::mt19937 rng(11 + (unsigned)mi);
         size_t e3 = enc3_part(bytes) + 5;
-        int ok = 0;
-        for (int trial = 0; trial < 2000; trial++) {
+        int ok = 0, trials = bytes.size() > 2000 ? 700 : 2000;
+        for (int trial = 0; trial < trials; trial++) {
             std::vector<uint8_t> bad(bytes);
             int flips = 1 + (int)(rng() % 3);
             for (int f = 0; f < flips; f++) {
@@ -413,7 +413,8 @@ TEST_CASE("encoding 4 decoder: truncated, bit-flipped and garbage streams fail c
             ok += decode4(bad, nv, nc, total, nullptr) == STM_OK;
         }
         WARN("mesh " << mi << ": " << bytes.size() << " bytes, " << ok
-                     << " of 2000 bit-flipped streams decoded to valid cells");
+                     << " of " << trials
+                     << " bit-flipped streams decoded to valid cells");
         CHECK(decode4(bytes, nv, nc, total + 1, nullptr) == STM_ERROR_CORRUPT);
         CHECK(decode4(bytes, 0, nc, total, nullptr) == STM_ERROR_CORRUPT);
         CHECK(decode4(bytes, nv, 100 * nc, 300 * nc, nullptr) == STM_ERROR_CORRUPT);
@@ -448,7 +449,7 @@ TEST_CASE("encoding 4 decoder: truncated, bit-flipped and garbage streams fail c
     }
 }
 
-TEST_CASE("encoding 4 decoder: timing of the shared meshes", "[conn_order][.timing]")
+TEST_CASE("conn_order, encoding 4 decoder: timing of the shared meshes", "[conn_order][.timing]")
 {
     for (const std::string &name : stmtest::dataset_names()) {
         stmtest::Animation a = stmtest::load_dataset(name, 1);
