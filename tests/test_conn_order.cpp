@@ -162,7 +162,7 @@ OMesh grid(const stmtest::Animation &a) { return from_animation(a); }
 
 } // namespace
 
-TEST_CASE("conn_order, encoding 4: the shared meshes round-trip in their order, below encoding 2",
+TEST_CASE("conn_order encoding 4: the shared meshes round-trip in their order, below encoding 2",
           "[conn_order]")
 {
     std::printf("| mesh | triangles | enc. 2 | enc. 3 | enc. 4 | mode | enc. 2 shuffled | "
@@ -189,7 +189,7 @@ TEST_CASE("conn_order, encoding 4: the shared meshes round-trip in their order, 
     }
 }
 
-TEST_CASE("conn_order, encoding 4: shuffled ids, shuffled cells and rotated cells round-trip",
+TEST_CASE("conn_order encoding 4: shuffled ids, shuffled cells and rotated cells round-trip",
           "[conn_order]")
 {
     stmtest::Animation a = stmtest::load_dataset("cow", 1);
@@ -234,7 +234,7 @@ TEST_CASE("conn_order, encoding 4: shuffled ids, shuffled cells and rotated cell
     }
 }
 
-TEST_CASE("conn_order, encoding 4: small and odd meshes round-trip", "[conn_order]")
+TEST_CASE("conn_order encoding 4: small and odd meshes round-trip", "[conn_order]")
 {
     SECTION("one triangle, in every rotation, ids anywhere below 3")
     {
@@ -347,7 +347,7 @@ TEST_CASE("conn_order, encoding 4: small and odd meshes round-trip", "[conn_orde
     }
 }
 
-TEST_CASE("conn_order, encoding 4: only meshes encoding 3 can code", "[conn_order]")
+TEST_CASE("conn_order encoding 4: only meshes encoding 3 can code", "[conn_order]")
 {
     OMesh far;
     far.num_vertices = 10;
@@ -367,7 +367,7 @@ TEST_CASE("conn_order, encoding 4: only meshes encoding 3 can code", "[conn_orde
     CHECK(stm__conn_order_applicable(&mc) == stm__conn_trav_applicable(&mc));
 }
 
-TEST_CASE("conn_order, encoding 4 decoder: truncated, bit-flipped and garbage streams fail cleanly",
+TEST_CASE("conn_order encoding 4 decoder: truncated, bit-flipped and garbage streams fail cleanly",
           "[conn_order][robustness]")
 {
     std::vector<OMesh> meshes;
@@ -449,7 +449,7 @@ TEST_CASE("conn_order, encoding 4 decoder: truncated, bit-flipped and garbage st
     }
 }
 
-TEST_CASE("conn_order, encoding 4 decoder: timing of the shared meshes", "[conn_order][.timing]")
+TEST_CASE("conn_order encoding 4 decoder: timing of the shared meshes", "[conn_order][.timing]")
 {
     for (const std::string &name : stmtest::dataset_names()) {
         stmtest::Animation a = stmtest::load_dataset(name, 1);
