@@ -17,6 +17,8 @@ extern "C" {
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <numeric>
 #include <random>
 #include <string>
@@ -159,6 +161,41 @@ std::vector<uint8_t> round_trip4(const OMesh &m)
 }
 
 OMesh grid(const stmtest::Animation &a) { return from_animation(a); }
+
+// Counts live blocks and bytes and their peak; fails the fail_at-th allocation.
+struct CountingAlloc {
+    long allocations = 0, live = 0, fail_at = 0;
+    size_t live_bytes = 0, peak_bytes = 0;
+    stm_allocator hooks;
+    CountingAlloc()
+    {
+        hooks.opaque = this;
+        hooks.alloc = [](void *o, size_t n) -> void * {
+            auto *c = static_cast<CountingAlloc *>(o);
+            if (++c->allocations == c->fail_at)
+                return nullptr;
+            auto *p = static_cast<unsigned char *>(std::malloc(n + 16));
+            if (!p)
+                return nullptr;
+            std::memcpy(p, &n, sizeof(n));
+            c->live++;
+            c->live_bytes += n;
+            c->peak_bytes = std::max(c->peak_bytes, c->live_bytes);
+            return p + 16;
+        };
+        hooks.free = [](void *o, void *p) {
+            if (!p)
+                return;
+            auto *c = static_cast<CountingAlloc *>(o);
+            auto *base = static_cast<unsigned char *>(p) - 16;
+            size_t n;
+            std::memcpy(&n, base, sizeof(n));
+            c->live--;
+            c->live_bytes -= n;
+            std::free(base);
+        };
+    }
+};
 
 } // namespace
 
@@ -505,5 +542,66 @@ TEST_CASE("conn_order encoding 4 decoder: timing of the shared meshes", "[conn_o
         stm__cells_free(&mem, &tc);
         stm__free(&mem, vo);
         stm__free(&mem, co);
+    }
+}
+
+TEST_CASE("conn_order encoding 4: every allocation failing, and the decoder's peak memory",
+          "[conn_order][robustness]")
+{
+    OMesh m = shuffled(grid(stmtest::make_wave(9, 7, 1)), 6);
+    std::vector<uint8_t> bytes = round_trip4(m);
+    const size_t nc = m.types.size();
+    char detail[STM__DETAIL_SIZE];
+    for (int pass = 0; pass < 2; pass++) {
+        long n = 1;
+        for (;; n++) {
+            CountingAlloc ca;
+            ca.fail_at = n;
+            stm__mem mem;
+            stm__mem_init(&mem, &ca.hooks);
+            stm_status st;
+            detail[0] = '\0';
+            if (pass == 0) {
+                stm__cells c = m.cells();
+                stm__buf buf;
+                stm__buf_init(&buf, &mem);
+                st = stm__conn_order_encode(&mem, &c, &buf, detail);
+                if (st == STM_OK)
+                    REQUIRE(std::vector<uint8_t>(buf.data, buf.data + buf.size) == bytes);
+                stm__buf_free(&buf);
+            } else {
+                stm__cells out;
+                st = stm__conn_order_decode(&mem, bytes.data(), bytes.size(), m.num_vertices,
+                                            nc, 3 * nc, &out, detail);
+                if (st == STM_OK) {
+                    REQUIRE(std::vector<uint32_t>(out.points, out.points + 3 * nc) == m.points);
+                    stm__cells_free(&mem, &out);
+                } else {
+                    REQUIRE(out.points == nullptr);
+                }
+            }
+            REQUIRE(ca.live == 0);
+            if (st == STM_OK)
+                break;
+            REQUIRE(st == STM_ERROR_OUT_OF_MEMORY);
+            REQUIRE(detail[0] != '\0');
+        }
+        WARN((pass ? "decode: " : "encode: ") << n - 1 << " allocation failures injected");
+    }
+    for (const char *name : {"bone", "samba"}) {
+        OMesh big = from_animation(stmtest::load_dataset(name, 1));
+        std::vector<uint8_t> b = encode4(big);
+        CountingAlloc ca;
+        stm__mem mem;
+        stm__mem_init(&mem, &ca.hooks);
+        stm__cells out;
+        REQUIRE(stm__conn_order_decode(&mem, b.data(), b.size(), big.num_vertices,
+                                       big.types.size(), big.points.size(), &out,
+                                       detail) == STM_OK);
+        stm__cells_free(&mem, &out);
+        double per_point = (double)ca.peak_bytes / (double)big.points.size();
+        WARN(name << ": decoder peak " << ca.peak_bytes << " bytes, " << per_point
+                  << " per point id");
+        CHECK(per_point < 48.0);
     }
 }
