@@ -24,6 +24,15 @@ extern "C" {
 #include <string>
 #include <vector>
 
+// The encoding 4 stream of make_wave(9, 7) shuffled with seed 6 (the last test).
+#define PINNED_WAVE_9_7                                                                    \
+    "00240000000000000022bd7eb9e13449714fa8e945b1eaac118dda4ce636133f4f37e71ffe74d009313fa76" \
+    "7145b16bce34a8090aa8345e7a0c5f193b1bb7fd924fe6027a32456da2deef6f92c34fc2f3e2b3725f05d4" \
+    "55ad1b9d7a0031a80e686cece2ec87a62b90232c55259f14fe86392f1e9bc9f8f3c34bfe8c84a9ec9a89ba" \
+    "7f23bec206c5b316cba512e5713d7c8da76833b90d2b9c1191dcf96ad48de3b76d4aecb047a9cf0543d135" \
+    "f1a9c5a8de97a516263b49921137c814b10a01cc30611120dca3ef9f97ecdcf7a83100f516142c75e965ec" \
+    "8378f0cd72090b66486834c645f6a1ca0f759a1bd890964"
+
 namespace {
 
 struct OMesh {
@@ -199,7 +208,7 @@ struct CountingAlloc {
 
 } // namespace
 
-TEST_CASE("conn_order encoding 4: the shared meshes round-trip in their order, below encoding 2",
+TEST_CASE("conn_order encoding 4: the shared meshes round-trip in their order below encoding 2",
           "[conn_order]")
 {
     std::printf("| mesh | triangles | enc. 2 | enc. 3 | enc. 4 | mode | enc. 2 shuffled | "
@@ -226,7 +235,7 @@ TEST_CASE("conn_order encoding 4: the shared meshes round-trip in their order, b
     }
 }
 
-TEST_CASE("conn_order encoding 4: shuffled ids, shuffled cells and rotated cells round-trip",
+TEST_CASE("conn_order encoding 4: shuffled ids and cells and rotated cells round-trip",
           "[conn_order]")
 {
     stmtest::Animation a = stmtest::load_dataset("cow", 1);
@@ -404,7 +413,7 @@ TEST_CASE("conn_order encoding 4: only meshes encoding 3 can code", "[conn_order
     CHECK(stm__conn_order_applicable(&mc) == stm__conn_trav_applicable(&mc));
 }
 
-TEST_CASE("conn_order encoding 4 decoder: truncated, bit-flipped and garbage streams fail cleanly",
+TEST_CASE("conn_order encoding 4 decoder: truncated and bit-flipped and garbage streams fail cleanly",
           "[conn_order][robustness]")
 {
     std::vector<OMesh> meshes;
@@ -545,7 +554,7 @@ TEST_CASE("conn_order encoding 4 decoder: timing of the shared meshes", "[conn_o
     }
 }
 
-TEST_CASE("conn_order encoding 4: every allocation failing, and the decoder's peak memory",
+TEST_CASE("conn_order encoding 4: every allocation failing and the decoder's peak memory",
           "[conn_order][robustness]")
 {
     OMesh m = shuffled(grid(stmtest::make_wave(9, 7, 1)), 6);
@@ -604,4 +613,20 @@ TEST_CASE("conn_order encoding 4: every allocation failing, and the decoder's pe
                   << " per point id");
         CHECK(per_point < 48.0);
     }
+}
+
+TEST_CASE("conn_order encoding 4: the stream of a small mesh is pinned", "[conn_order]")
+{
+    // Any change of the stream (the models, the candidate lists, the caps) shows here;
+    // a round trip alone cannot see it, the encoder and the decoder share their code.
+    OMesh m = shuffled(grid(stmtest::make_wave(9, 7, 1)), 6);
+    std::vector<uint8_t> b = encode4(m);
+    std::string hex;
+    char h[3];
+    for (uint8_t x : b) {
+        std::snprintf(h, sizeof(h), "%02x", x);
+        hex += h;
+    }
+    std::printf("pinned: %s\n", hex.c_str());
+    CHECK(hex == PINNED_WAVE_9_7);
 }
