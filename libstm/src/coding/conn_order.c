@@ -16,6 +16,7 @@
 #include <math.h>
 
 #define CO_NONE 0xFFFFFFFFu
+#define CO_MULTI 0xFFFFFFFEu /* an edge of more than one other cell: scan it */
 #define CO_NCAND 16  /* candidate cells per input cell */
 #define CO_RECENT 8  /* recently placed cells whose edges give candidates */
 #define CO_SCAN 64   /* incidence entries scanned per vertex */
@@ -255,6 +256,8 @@ typedef struct co_state {
     uint32_t *istart;   /* incidence of traversal vertices (L + 1), in traversal order */
     uint32_t *icell;    /* 3 T */
     uint32_t *unpl;     /* per vertex: its incidence entries of unplaced cells */
+    uint32_t *epart;    /* 3 T: the one other cell the scan of edge i of cell t finds
+                         * (CO_NONE: none; CO_MULTI: more, scan it when needed) */
     uint8_t *placed;    /* T */
     uint8_t *rot;       /* T: placed cell t's input corner j is q[t][(j + rot) % 3] */
     uint32_t *stamp;    /* T */
@@ -279,6 +282,7 @@ static void co_free(const stm__mem *mem, co_state *s)
     stm__free(mem, s->istart);
     stm__free(mem, s->icell);
     stm__free(mem, s->unpl);
+    stm__free(mem, s->epart);
     stm__free(mem, s->placed);
     stm__free(mem, s->rot);
     stm__free(mem, s->stamp);
@@ -289,6 +293,42 @@ static void co_free(const stm__mem *mem, co_state *s)
     stm__free(mem, s->ft.t);
     stm__free(mem, s->fv.t);
     memset(s, 0, sizeof(*s));
+}
+
+static int co_has(const uint32_t *t, uint32_t v)
+{
+    return t[0] == v || t[1] == v || t[2] == v;
+}
+
+/* The first incidence entries (CO_SCAN) of whichever of u, v has fewer (u on a tie). */
+static void co_edge_range(const co_state *s, uint32_t u, uint32_t v, uint32_t *lo, uint32_t *hi)
+{
+    uint32_t w = s->istart[u + 1] - s->istart[u] <= s->istart[v + 1] - s->istart[v] ? u : v;
+    *lo = s->istart[w];
+    *hi = s->istart[w + 1];
+    if (*hi - *lo > CO_SCAN)
+        *hi = *lo + CO_SCAN;
+}
+
+/* The cells other than t that the scan of edge (u, v) finds: CO_NONE, one, or CO_MULTI.
+ * The candidates of the edge are those of them not placed, so a single one needs no scan
+ * per cell (the same list: the stream does not depend on this shortcut). */
+static uint32_t co_edge_scan(const co_state *s, uint32_t t, uint32_t u, uint32_t v)
+{
+    uint32_t lo, hi, i, found = CO_NONE;
+    if (u == v)
+        return CO_NONE;
+    co_edge_range(s, u, v, &lo, &hi);
+    for (i = lo; i < hi; i++) {
+        uint32_t d = s->icell[i];
+        if (d == t || d == found || !co_has(s->q + 3 * (size_t)d, u) ||
+            !co_has(s->q + 3 * (size_t)d, v))
+            continue;
+        if (found != CO_NONE)
+            return CO_MULTI;
+        found = d;
+    }
+    return found;
 }
 
 /* Allocates and resets everything for one pass over the T traversal cells q. */
@@ -304,6 +344,7 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     s->istart = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 2, sizeof(uint32_t));
     s->icell = (uint32_t *)stm__alloc_array(mem, 3 * nc + 1, sizeof(uint32_t));
     s->unpl = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
+    s->epart = (uint32_t *)stm__alloc_array(mem, 3 * nc + 1, sizeof(uint32_t));
     s->placed = (uint8_t *)stm__calloc_array(mem, nc + 1, 1);
     s->rot = (uint8_t *)stm__calloc_array(mem, nc + 1, 1);
     s->stamp = (uint32_t *)stm__calloc_array(mem, nc + 1, sizeof(uint32_t));
@@ -311,7 +352,7 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     s->inv = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->lastc = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->vstamp = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
-    if (!s->istart || !s->icell || !s->unpl || !s->placed || !s->rot || !s->stamp ||
+    if (!s->istart || !s->icell || !s->unpl || !s->epart || !s->placed || !s->rot || !s->stamp ||
         !s->inid || !s->inv || !s->lastc || !s->vstamp ||
         !co_fen_init(mem, &s->ft, (uint32_t)nc) || !co_fen_init(mem, &s->fv, limit))
         return 0;
@@ -324,6 +365,8 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     for (i = 0; i < nc; i++)
         for (k = 0; k < 3; k++)
             s->icell[s->istart[q[3 * i + k] + 1]++] = (uint32_t)i;
+    for (i = 0; i < 3 * nc; i++)
+        s->epart[i] = co_edge_scan(s, (uint32_t)(i / 3), q[i], q[i % 3 == 2 ? i - 2 : i + 1]);
     for (k = 0; k < limit; k++) {
         s->inid[k] = CO_NONE;
         s->inv[k] = CO_NONE;
@@ -340,15 +383,12 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     return 1;
 }
 
-static int co_has(const uint32_t *t, uint32_t v)
-{
-    return t[0] == v || t[1] == v || t[2] == v;
-}
+static const uint8_t co_mod3[6] = {0, 1, 2, 0, 1, 2};
 
 /* Corner j of placed cell t in its input rotation. */
 static uint32_t co_corner(const co_state *s, uint32_t t, unsigned j)
 {
-    return s->q[3 * (size_t)t + (j + s->rot[t]) % 3];
+    return s->q[3 * (size_t)t + co_mod3[j + s->rot[t]]];
 }
 
 typedef struct co_cands {
@@ -380,14 +420,17 @@ static void co_candidates(co_state *s, co_cands *c)
     for (j = 0; j < s->nrecent && c->n < CO_NCAND; j++) {
         uint32_t r = s->recent[j];
         for (e = 0; e < 3 && c->n < CO_NCAND; e++) {
-            uint32_t u = co_corner(s, r, e), v = co_corner(s, r, (e + 1) % 3), w, lo, hi;
-            if (u == v || !s->unpl[u] || !s->unpl[v])
+            unsigned qe = co_mod3[e + s->rot[r]];
+            uint32_t u = co_corner(s, r, e), v = co_corner(s, r, e + 1), lo, hi,
+                     d1 = s->epart[3 * (size_t)r + qe];
+            if (d1 != CO_MULTI) { /* edge qe of q[r] is (u, v): the same scan */
+                if (d1 != CO_NONE && !s->placed[d1] && s->stamp[d1] != s->stampv)
+                    co_add_cand(s, c, d1, (j < 2 ? j : 2) * 3 + e, u, v);
                 continue;
-            w = s->istart[u + 1] - s->istart[u] <= s->istart[v + 1] - s->istart[v] ? u : v;
-            lo = s->istart[w];
-            hi = s->istart[w + 1];
-            if (hi - lo > CO_SCAN)
-                hi = lo + CO_SCAN;
+            }
+            if (!s->unpl[u] || !s->unpl[v])
+                continue;
+            co_edge_range(s, u, v, &lo, &hi);
             for (i = lo; i < hi && c->n < CO_NCAND; i++) {
                 uint32_t d = s->icell[i];
                 if (s->placed[d] || s->stamp[d] == s->stampv ||
