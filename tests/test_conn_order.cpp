@@ -414,7 +414,7 @@ TEST_CASE("conn_order encoding 4: only meshes encoding 3 can code", "[conn_order
 }
 
 TEST_CASE("conn_order encoding 4 decoder: truncated and bit-flipped and garbage streams fail cleanly",
-          "[conn_order][robustness]")
+          "[conn_order][hostile]")
 {
     std::vector<OMesh> meshes;
     meshes.push_back(from_animation(stmtest::load_dataset("bone", 1)));
