@@ -539,10 +539,27 @@ TEST_CASE("conn_order encoding 4 decoder: timing of the shared meshes", "[conn_o
             t4.push_back(ms(s));
             stm__cells_free(&mem, &out);
         }
+        std::vector<double> e2, e4;
+        for (int k = 0; k < 15; k++) {
+            stm__buf b;
+            stm__buf_init(&b, &mem);
+            auto s = std::chrono::steady_clock::now();
+            REQUIRE(stm__conn_encode(&mem, &c0, &b, detail) == STM_OK);
+            e2.push_back(ms(s));
+            stm__buf_free(&b);
+            stm__buf_init(&b, &mem);
+            s = std::chrono::steady_clock::now();
+            REQUIRE(stm__conn_order_encode(&mem, &c0, &b, detail) == STM_OK);
+            e4.push_back(ms(s));
+            stm__buf_free(&b);
+        }
         std::sort(t2.begin(), t2.end());
         std::sort(t3.begin(), t3.end());
         std::sort(t4.begin(), t4.end());
-        std::printf("| %s | %.2f ms | %.2f ms | %.2f ms |\n", name.c_str(), t2[7], t3[7], t4[7]);
+        std::sort(e2.begin(), e2.end());
+        std::sort(e4.begin(), e4.end());
+        std::printf("| %s | %.2f ms | %.2f ms | %.2f ms | encode %.2f ms | %.2f ms |\n",
+                    name.c_str(), t2[7], t3[7], t4[7], e2[7], e4[7]);
         WARN(name << ": decode median enc2 (input order) " << t2[7] << " ms, enc3 (reordered) "
                   << t3[7] << " ms, enc4 (input order) " << t4[7] << " ms");
         stm__buf_free(&b2);
