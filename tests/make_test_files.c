@@ -532,6 +532,10 @@ int main(int argc, char **argv)
     golden("good-wave-libstm.stm", &c3, c3.size, "OK", "OK", 30, 0, "wave-6-5-30", "1.0");
     golden("good-wave-libstm-bounded.stm", &c3b, c3b.size, "OK", "OK", 30, 0, "wave-6-5-30",
            "- 0.01");
+    /* Format 1.7 (0.11.0): the same codec 3 file, whose CONN chunk is now encoding 4
+     * (the order-keeping traversal, shorter than encoding 2 on the wave);
+     * good-wave-libstm.stm above was written by 0.10.0 and is 1.6 with encoding 2. */
+    golden("good-wave-conn4.stm", &c3, c3.size, "OK", "OK", 30, 0, "wave-6-5-30", "1.0");
     /* Codec 3 at KG 1 % on the wave reordered (format 1.4, CONN encoding 3, 0.7.0):
      * test_golden reads it back in input order through stm_original_point_ids. */
     {

@@ -12,6 +12,7 @@ extern "C" {
 #include "test_support.hpp"
 
 #include <catch2/catch.hpp>
+#include <zlib.h>
 
 #include <algorithm>
 #include <chrono>
@@ -646,4 +647,84 @@ TEST_CASE("conn_order encoding 4: the stream of a small mesh is pinned", "[conn_
     }
     std::printf("pinned: %s\n", hex.c_str());
     CHECK(hex == PINNED_WAVE_9_7);
+}
+
+namespace {
+
+// Sets the header's minor version and repairs the header's CRC (its last 4 bytes).
+void set_minor(std::vector<uint8_t> &b, uint8_t minor)
+{
+    b[10] = minor;
+    uint32_t hsize = b[12] | b[13] << 8 | b[14] << 16 | (uint32_t)b[15] << 24;
+    uint32_t crc = (uint32_t)crc32(0, b.data(), hsize - 4);
+    for (int k = 0; k < 4; k++)
+        b[hsize - 4 + k] = (uint8_t)(crc >> (8 * k));
+}
+
+// The u32 encoding of the file's CONN chunk (right after the header).
+uint32_t conn_encoding(const std::vector<uint8_t> &b)
+{
+    uint32_t hsize = b[12] | b[13] << 8 | b[14] << 16 | (uint32_t)b[15] << 24;
+    REQUIRE(b.size() >= hsize + 28);
+    REQUIRE(std::memcmp(b.data() + hsize, "CONN", 4) == 0);
+    return b[hsize + 24] | b[hsize + 25] << 8 | b[hsize + 26] << 16 |
+           (uint32_t)b[hsize + 27] << 24;
+}
+
+} // namespace
+
+TEST_CASE("conn_order encoding 4 in a file: written when shorter as format 1.7, read back "
+          "bit for bit, refused under an older header",
+          "[conn_order][hostile]")
+{
+    const stmtest::Params trajectory = {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY},
+                                        {STM_PARAM_TARGET_KG, 0.5}};
+    for (const std::string &name : {std::string("bone"), std::string("vellum-cloth")}) {
+        INFO(name);
+        stmtest::Animation a = stmtest::load_dataset(name, 4);
+        std::vector<uint8_t> bytes = stmtest::encode(a, trajectory);
+        REQUIRE(bytes[10] == 7);
+        REQUIRE(conn_encoding(bytes) == 4);
+        stm_decoder *dec = nullptr;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+        REQUIRE(stm_decoder_format_version(dec) == 256 + 7);
+        std::vector<uint8_t> types(stm_decoder_num_cells(dec));
+        std::vector<uint32_t> offsets(types.size() + 1), conn(stm_decoder_connectivity_size(dec));
+        REQUIRE(stm_decoder_get_cells(dec, types.data(), offsets.data(), conn.data()) == STM_OK);
+        CHECK(types == a.cell_types);
+        CHECK(offsets == a.cell_offsets);
+        CHECK(conn == a.connectivity);
+        // Shorter than encoding 2 would have been (24 chunk header + 16 bytes before
+        // the stream).
+        OMesh m;
+        m.num_vertices = a.num_vertices;
+        m.types = a.cell_types;
+        m.offsets = a.cell_offsets;
+        m.points = a.connectivity;
+        CHECK(stm_decoder_connectivity_bytes(dec) - 40 < encode2_size(m));
+        stm_decoder_free(dec);
+        // Under a 1.6 header (no 1.6 writer wrote encoding 4): corrupt at open, with a
+        // detail that says where.
+        std::vector<uint8_t> old(bytes);
+        set_minor(old, 6);
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        CHECK(stm_decoder_open_memory(dec, old.data(), old.size()) == STM_ERROR_CORRUPT);
+        CHECK(std::string(stm_decoder_error_detail(dec)).find("connectivity") !=
+              std::string::npos);
+        // A newer minor version: unsupported, as a 1.6 reader says of this file.
+        set_minor(old, STM_FORMAT_VERSION_MINOR + 1);
+        CHECK(stm_decoder_open_memory(dec, old.data(), old.size()) == STM_ERROR_UNSUPPORTED);
+        stm_decoder_free(dec);
+    }
+    // Cells other than triangles keep encoding 2 and format 1.6.
+    stmtest::Animation quads = stmtest::make_fe_mesh(STM_CELL_QUAD, 6, 3);
+    std::vector<uint8_t> qb = stmtest::encode(quads, trajectory);
+    CHECK(qb[10] == 6);
+    CHECK(conn_encoding(qb) == 2);
+    // The paper's codec writes encoding 1 (zlib) and 1.6.
+    stmtest::Animation tri = stmtest::load_dataset("bone", 4);
+    std::vector<uint8_t> pb = stmtest::encode(tri, {{STM_PARAM_CODEC, STM_CODEC_PAPER}});
+    CHECK(pb[10] == 6);
+    CHECK(conn_encoding(pb) == 1);
 }

@@ -575,7 +575,9 @@ TEST_CASE("STM_PARAM_REORDER: the shared sets round-trip reordered, ids map back
         p2.push_back({STM_PARAM_REORDER, 2});
         Decoded d1(stmtest::encode(a, p1));
         Decoded d2(stmtest::encode(a, p2));
-        CHECK(kept.version == 256u + 6u); // every file is 1.6 (0.9.0)
+        // Kept in order, a shared mesh's triangles take CONN encoding 4 (1.7, 0.11.0),
+        // shorter than encoding 2 on each; reordered, encoding 3 (1.6).
+        CHECK(kept.version == 256u + 7u);
         CHECK(d1.version == 256u + 6u);
         CHECK(d2.version == 256u + 6u);
         double bits = 8.0 * (double)(d1.conn_bytes - 40) / (double)in.types.size();
@@ -665,7 +667,8 @@ TEST_CASE("STM_PARAM_REORDER: point and cell arrays are permuted alike, f64 fram
         REQUIRE(stm_encoder_finish(enc) == STM_OK);
         stm_encoder_free(enc);
         Decoded d(out);
-        CHECK(d.version == 256u + 6u);
+        // Kept in order: CONN encoding 4 (1.7); reordered: encoding 3 (1.6).
+        CHECK(d.version == (mode == 0 ? 256u + 7u : 256u + 6u));
         std::vector<uint32_t> vorder(nv), corder(nc);
         if (mode == 2) {
             vorder = d.ids("stm_original_point_ids", STM_POINT_DATA, nv);

@@ -181,6 +181,16 @@ TEST_CASE("golden files decode within their bound or fail with their status", "[
                 golden_wave_triangles(nx, ny, tris.data());
                 std::vector<uint32_t> conn(stm_decoder_connectivity_size(dec));
                 REQUIRE(stm_decoder_get_cells(dec, nullptr, nullptr, conn.data()) == STM_OK);
+                if (e.file.find("conn4") != std::string::npos) {
+                    // Format 1.7: the CONN chunk (24-byte chunk header, then its u32
+                    // encoding) is encoding 4, the order-keeping traversal.
+                    REQUIRE(stm_decoder_format_version(dec) == 256 + 7);
+                    const char tag[4] = {'C', 'O', 'N', 'N'};
+                    auto at = std::search(bytes.begin(), bytes.end(), tag, tag + 4);
+                    REQUIRE(bytes.end() - at >= 28);
+                    REQUIRE(at[24] == 4);
+                    REQUIRE(at[25] == 0);
+                }
                 if (ids.empty()) {
                     REQUIRE(conn == tris);
                 } else {

@@ -61,7 +61,10 @@ uint32_t segment_codec(const std::vector<uint8_t> &bytes, uint32_t s)
     REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
     REQUIRE(stm_decoder_segment_info(dec, s, nullptr, nullptr, nullptr, nullptr, &codec,
                                      nullptr) == STM_OK);
-    REQUIRE(stm_decoder_format_version(dec) == 256 + 6); // every file is 1.6 (0.9.0)
+    // Every file is 1.6 (0.9.0), or 1.7 when its CONN chunk is encoding 4 (0.11.0: a
+    // mesh of triangles kept in its order).
+    const unsigned version = stm_decoder_format_version(dec);
+    REQUIRE((version == 256 + 6 || version == 256 + 7));
     stm_decoder_free(dec);
     return codec;
 }

@@ -74,7 +74,7 @@ extern "C" {
 
 /** Library version.  CMake reads these three lines to set the project version. */
 #define STM_VERSION_MAJOR 0
-#define STM_VERSION_MINOR 10
+#define STM_VERSION_MINOR 11
 #define STM_VERSION_PATCH 0
 /** The library version as one number, major*10000 + minor*100 + patch. */
 #define STM_VERSION_NUMBER \
@@ -86,7 +86,7 @@ extern "C" {
  * minor version is not newer; others give STM_ERROR_UNSUPPORTED.
  */
 #define STM_FORMAT_VERSION_MAJOR 1
-#define STM_FORMAT_VERSION_MINOR 6
+#define STM_FORMAT_VERSION_MINOR 7
 
 /**
  * The version of the library actually linked, as STM_VERSION_NUMBER.  Compare it with

@@ -392,8 +392,7 @@ static stm_status apply_reorder(stm_encoder *enc)
 
 static stm_status start_output(stm_encoder *enc)
 {
-    stm__buf conn3;
-    int traversal = 0;
+    stm__conn_plan conn;
     stm_status st;
     size_t frame_floats = 3 * (size_t)enc->num_vertices;
     const char *unhonoured;
@@ -461,30 +460,23 @@ static stm_status start_output(stm_encoder *enc)
     if (st != STM_OK)
         return fail(enc, st);
     enc->state = ENC_OPEN;
-    /* A reordered mesh of triangles gets CONN encoding 3 (format 1.4); coded first,
-     * since the header's version depends on it. */
-    stm__buf_init(&conn3, &enc->mem);
-    if (enc->vorder) {
-        st = stm__conn_encode_traversal(&enc->mem, &enc->cells, &conn3, enc->detail);
-        if (st != STM_OK && st != STM_ERROR_NUMERIC) {
-            stm__buf_free(&conn3);
-            return fail(enc, st);
-        }
-        traversal = st == STM_OK;
-    }
-    /* Format 1.6 for every file (library 0.9.0): its SEGM, REFS and INDX chunks say
-     * how their times are stored, a progression when they are one (8 bytes per frame
-     * twice before).  What 1.2 to 1.5 added (segment records, arrays, encoding 3,
-     * quadratic cells) is all allowed in 1.6. */
-    st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params, 6,
-                           enc->detail);
-    if (st == STM_OK && traversal)
-        st = stm__write_conn_traversal(&enc->sink, &conn3, enc->detail);
-    else if (st == STM_OK)
-        st = stm__write_conn(&enc->sink, &enc->mem, &enc->cells,
-                             (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL),
-                             enc->codec->coded_connectivity, enc->detail);
-    stm__buf_free(&conn3);
+    /* The CONN encoding (stm__conn_plan_make): 3 for a reordered mesh of triangles,
+     * else the shorter of 4 and 2 with codec 3.  Coded first, since the header's
+     * version depends on it: format 1.7 for encoding 4 (library 0.11.0), else 1.6
+     * (library 0.9.0), whose SEGM, REFS and INDX chunks say how their times are stored,
+     * a progression when they are one.  What 1.2 to 1.5 added (segment records,
+     * arrays, encoding 3, quadratic cells) is all allowed in 1.6. */
+    st = stm__conn_plan_make(&enc->mem, &enc->cells, enc->vorder != NULL,
+                             enc->codec->coded_connectivity, &conn, enc->detail);
+    if (st != STM_OK)
+        return fail(enc, st);
+    st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params,
+                           stm__conn_plan_minor(&conn), enc->detail);
+    if (st == STM_OK)
+        st = stm__write_conn_plan(&enc->sink, &enc->mem, &enc->cells, &conn,
+                                  (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL),
+                                  enc->detail);
+    stm__conn_plan_free(&conn);
     if (st == STM_OK && enc->arrays.count)
         st = stm__arrays_use_graph(&enc->arrays, &enc->graph, &enc->cells, enc->detail);
     if (st == STM_OK && enc->arrays.count)

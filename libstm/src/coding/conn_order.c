@@ -1,7 +1,7 @@
 /*
  * conn_order.c - CONN encoding 4: encoding 3's traversal stream, then the permutations
  * back to the input cell order, rotations and vertex ids (docs/connectivity.md,
- * "Encoding 4 (order-keeping traversal), not yet written by the writer").
+ * "Encoding 4 (order-keeping traversal)").
  *
  * The encoder and the decoder run one routine (co_run) that codes or decodes each
  * decision through co_bit / co_int, so that both sides walk the same states: every list

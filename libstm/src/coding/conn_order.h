@@ -1,8 +1,8 @@
 /*
- * conn_order.h - CONN encoding 4 (docs/connectivity.md, "Encoding 4 (order-keeping
- * traversal), not yet written by the writer", describes the stream bit by bit): a mesh
- * of triangles in its own cell order, rotations and vertex numbering, coded as the
- * encoding-3 stream of its traversal order followed by the permutations back.
+ * conn_order.h - CONN encoding 4 of format 1.7 (docs/connectivity.md, "Encoding 4
+ * (order-keeping traversal)", describes the stream bit by bit): a mesh of triangles in
+ * its own cell order, rotations and vertex numbering, coded as the encoding-3 stream of
+ * its traversal order followed by the permutations back.
  *
  * Encoding 3 (conn_traversal.h) codes a triangle mesh in about 2 bits per triangle, but
  * only in the order of its traversal.  Encoding 4 keeps the input: after the encoding-3
@@ -17,7 +17,8 @@
  * meshes where encoding 2 needs 9-25.  Memory and work are linear in the number of
  * point ids (every scan of an incidence list is capped), whatever V.
  *
- * Not used by the file writer or reader yet.
+ * The writer (format/container_write.c, stm__conn_plan_make) uses it with codec 3 when
+ * its stream is shorter than encoding 2's; the reader decodes it in stm__decode_conn.
  */
 #ifndef STM_CONN_ORDER_H
 #define STM_CONN_ORDER_H

@@ -78,17 +78,35 @@ stm_status stm__write_header(stm__sink *sink, uint32_t num_vertices,
 stm_status stm__write_chunk(stm__sink *sink, uint32_t tag, const void *const *parts,
                             const size_t *sizes, size_t num_parts, char *detail);
 
-/* CONN encoding 3 (format 1.4): the traversal coder's stream of the cells
- * (coding/conn_traversal.h) into `out`.  STM_ERROR_NUMERIC when encoding 3 does not
- * apply (cells other than triangles, ids beyond its limit, or a stream denser than a
- * reader believes): the caller writes encoding 2 or 1 with stm__write_conn. */
-stm_status stm__conn_encode_traversal(const stm__mem *mem, const stm__cells *cells,
-                                      stm__buf *out, char *detail);
-/* The CONN chunk of encoding 3 around a stream of stm__conn_encode_traversal. */
-stm_status stm__write_conn_traversal(stm__sink *sink, const stm__buf *stream, char *detail);
+/* The CONN chunk a writer chose (stm__conn_plan_make): its encoding and, for the
+ * range-coded encodings 2 to 4, their stream. */
+typedef struct stm__conn_plan {
+    uint32_t encoding; /* 1 zlib, 2 range coded, 3 traversal order, 4 order-keeping */
+    stm__buf stream;   /* encodings 2-4: the stream after the chunk's 16 bytes */
+} stm__conn_plan;
+
+/* Chooses the CONN encoding of the cells (docs/format.md, "CONN"):
+ * - `traversal` (the cells and numbering of stm__conn_trav_order, STM_PARAM_REORDER):
+ *   encoding 3 when it applies (triangles only);
+ * - else with `coded` (codec 3): the shorter of encoding 4 (format 1.7, triangles only)
+ *   and encoding 2;
+ * - encoding 1 (zlib) when none of these applies or each stream is denser than a
+ *   reader believes (1024 raw bytes per coded byte plus 4096).
+ * The header's minor version depends on the choice (stm__conn_plan_minor), so the
+ * plan is made before the header is written. */
+stm_status stm__conn_plan_make(const stm__mem *mem, const stm__cells *cells, int traversal,
+                               int coded, stm__conn_plan *plan, char *detail);
+/* The format minor version a file with this CONN chunk is written in: 7 for encoding 4,
+ * else 6. */
+unsigned stm__conn_plan_minor(const stm__conn_plan *plan);
+/* Writes the CONN chunk of the plan (encoding 1 deflates the cells at `level`). */
+stm_status stm__write_conn_plan(stm__sink *sink, const stm__mem *mem, const stm__cells *cells,
+                                const stm__conn_plan *plan, int level, char *detail);
+void stm__conn_plan_free(stm__conn_plan *plan);
 
 /* The CONN chunk: encoding 1 (zlib, level) or, with `coded`, encoding 2 (range
- * coded, format 1.1: written with codec 3). */
+ * coded, format 1.1: written with codec 3).  (stm__conn_plan_make and
+ * stm__write_conn_plan are the writer's; this stays for tests of encodings 1 and 2.) */
 stm_status stm__write_conn(stm__sink *sink, const stm__mem *mem, const stm__cells *cells,
                            int level, int coded, char *detail);
 

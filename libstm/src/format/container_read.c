@@ -5,6 +5,7 @@
 #include "format/container.h"
 #include "coding/conn_codec.h"
 #include "coding/conn_traversal.h"
+#include "coding/conn_order.h"
 #include "coding/zlib_codec.h"
 
 #include <float.h>
@@ -151,13 +152,14 @@ stm_status stm__read_conn_chunk(const stm__source *src, uint64_t offset,
     expect = 5 * hdr->num_cells + 4 * hdr->connectivity_size;
     encoding = body->size >= 16 ? stm__get_u32(body->data) : 0;
     raw_size = body->size >= 16 ? stm__get_u64(body->data + 8) : 0;
-    if (encoding == 2 || encoding == 3) {
+    if (encoding >= 2 && encoding <= 4) {
         /* Encoding 2 (format 1.1): raw_size is the coded size.  The writer keeps the
          * raw arrays within 1024 bytes per coded byte (else it writes encoding 1;
          * the densest measured mesh is at ~24:1), so larger counts are not believed
          * before allocating, as zlib's 1032:1 for encoding 1.
-         * Encoding 3 (format 1.4, the traversal coder) follows the same rules. */
-        if (hdr->minor < (encoding == 2 ? 1 : 4) || raw_size != body->size - 16 ||
+         * Encodings 3 (format 1.4, the traversal coder) and 4 (format 1.7, the
+         * order-keeping traversal) follow the same rules. */
+        if (hdr->minor < (encoding == 2 ? 1 : encoding == 3 ? 4 : 7) || raw_size != body->size - 16 ||
             expect > 1024 * (uint64_t)(body->size - 16) + 4096)
             return stm__fail(detail, STM_ERROR_CORRUPT,
                              "the connectivity chunk is inconsistent");
@@ -192,13 +194,20 @@ stm_status stm__decode_conn(const stm__mem *mem, const stm__header *hdr, const s
     stm_status st;
     size_t n = (size_t)hdr->num_cells, total = (size_t)hdr->connectivity_size, c;
     uint64_t raw_size = stm__get_u64(body->data + 8);
+    uint32_t encoding;
     memset(cells, 0, sizeof(*cells));
-    if (stm__get_u32(body->data) == 2 || stm__get_u32(body->data) == 3) {
-        st = stm__get_u32(body->data) == 2
-                 ? stm__conn_decode(mem, body->data + 16, body->size - 16, hdr->num_vertices,
-                                    n, total, cells, detail)
-                 : stm__conn_trav_decode(mem, body->data + 16, body->size - 16,
-                                         hdr->num_vertices, n, total, cells, detail);
+    encoding = stm__get_u32(body->data);
+    if (encoding >= 2 && encoding <= 4) {
+        const uint8_t *data = body->data + 16;
+        size_t size = body->size - 16;
+        if (encoding == 2)
+            st = stm__conn_decode(mem, data, size, hdr->num_vertices, n, total, cells, detail);
+        else if (encoding == 3)
+            st = stm__conn_trav_decode(mem, data, size, hdr->num_vertices, n, total, cells,
+                                       detail);
+        else
+            st = stm__conn_order_decode(mem, data, size, hdr->num_vertices, n, total, cells,
+                                        detail);
         if (st == STM_OK) {
             cells->num_vertices = hdr->num_vertices;
             st = stm__cells_validate(hdr->num_vertices, n, cells->types, cells->offsets,

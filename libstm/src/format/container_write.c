@@ -3,6 +3,7 @@
  */
 #include "format/container.h"
 #include "coding/conn_codec.h"
+#include "coding/conn_order.h"
 #include "coding/conn_traversal.h"
 #include "coding/zlib_codec.h"
 
@@ -68,41 +69,8 @@ stm_status stm__write_chunk(stm__sink *sink, uint32_t tag, const void *const *pa
     return st;
 }
 
-/* CONN encoding 2 (format 1.1): the range-coded cells of docs/connectivity.md, about
- * half of zlib's bytes. */
-static stm_status write_conn_coded(stm__sink *sink, const stm__mem *mem,
-                                   const stm__cells *cells, char *detail)
-{
-    stm__buf out;
-    uint8_t head[16];
-    const void *parts[2];
-    size_t sizes[2];
-    stm_status st;
-    stm__buf_init(&out, mem);
-    st = stm__conn_encode(mem, cells, &out, detail);
-    if (st == STM_OK && 5 * (uint64_t)cells->num_cells +
-                                4 * (uint64_t)(cells->num_cells ? cells->offsets[cells->num_cells] : 0) >
-                            1024 * (uint64_t)out.size + 4096) {
-        /* Denser than a reader believes (docs/format.md): zlib instead. */
-        stm__buf_free(&out);
-        return STM_ERROR_NUMERIC; /* the caller falls back to encoding 1 */
-    }
-    if (st == STM_OK) {
-        stm__put_u32(head, 2);
-        stm__put_u32(head + 4, 0);
-        stm__put_u64(head + 8, out.size);
-        parts[0] = head;
-        sizes[0] = sizeof(head);
-        parts[1] = out.data;
-        sizes[1] = out.size;
-        st = stm__write_chunk(sink, STM__TAG_CONN, parts, sizes, 2, detail);
-    }
-    stm__buf_free(&out);
-    return st;
-}
-
 /* A reader believes at most 1024 raw bytes (5 per cell, 4 per point id) per coded byte
- * of encodings 2 and 3, plus 4096 (docs/format.md). */
+ * of encodings 2 to 4, plus 4096 (docs/format.md). */
 static int conn_too_dense(const stm__cells *cells, size_t coded)
 {
     size_t n = cells->num_cells;
@@ -110,10 +78,15 @@ static int conn_too_dense(const stm__cells *cells, size_t coded)
            1024 * (uint64_t)coded + 4096;
 }
 
-stm_status stm__conn_encode_traversal(const stm__mem *mem, const stm__cells *cells,
-                                      stm__buf *out, char *detail)
+/* The stream of a range-coded encoding (2: conn_codec.h, 3: conn_traversal.h,
+ * 4: conn_order.h) into `out`; STM_ERROR_NUMERIC (out emptied) when the encoding does
+ * not apply or its stream is denser than a reader believes. */
+static stm_status encode_stream(uint32_t encoding, const stm__mem *mem, const stm__cells *cells,
+                                stm__buf *out, char *detail)
 {
-    stm_status st = stm__conn_trav_encode(mem, cells, out, detail);
+    stm_status st = encoding == 2   ? stm__conn_encode(mem, cells, out, detail)
+                    : encoding == 3 ? stm__conn_trav_encode(mem, cells, out, detail)
+                                    : stm__conn_order_encode(mem, cells, out, detail);
     if (st == STM_OK && conn_too_dense(cells, out->size))
         st = STM_ERROR_NUMERIC;
     if (st != STM_OK)
@@ -121,12 +94,14 @@ stm_status stm__conn_encode_traversal(const stm__mem *mem, const stm__cells *cel
     return st;
 }
 
-stm_status stm__write_conn_traversal(stm__sink *sink, const stm__buf *stream, char *detail)
+/* A CONN chunk of encoding 2, 3 or 4: u32 encoding, u32 0, u64 stream bytes, stream. */
+static stm_status write_conn_stream(stm__sink *sink, uint32_t encoding, const stm__buf *stream,
+                                    char *detail)
 {
     uint8_t head[16];
     const void *parts[2];
     size_t sizes[2];
-    stm__put_u32(head, 3);
+    stm__put_u32(head, encoding);
     stm__put_u32(head + 4, 0);
     stm__put_u64(head + 8, stream->size);
     parts[0] = head;
@@ -136,8 +111,9 @@ stm_status stm__write_conn_traversal(stm__sink *sink, const stm__buf *stream, ch
     return stm__write_chunk(sink, STM__TAG_CONN, parts, sizes, 2, detail);
 }
 
-stm_status stm__write_conn(stm__sink *sink, const stm__mem *mem, const stm__cells *cells,
-                           int level, int coded, char *detail)
+/* CONN encoding 1: the raw cell arrays, deflated. */
+static stm_status write_conn_zlib(stm__sink *sink, const stm__mem *mem, const stm__cells *cells,
+                                  int level, char *detail)
 {
     size_t n = cells->num_cells, total = n ? cells->offsets[n] : 0, raw_size, c;
     stm__buf raw, out;
@@ -145,11 +121,6 @@ stm_status stm__write_conn(stm__sink *sink, const stm__mem *mem, const stm__cell
     stm_status st;
     const void *parts[2];
     size_t sizes[2];
-    if (coded) {
-        st = write_conn_coded(sink, mem, cells, detail);
-        if (st != STM_ERROR_NUMERIC)
-            return st;
-    }
     stm__buf_init(&raw, mem);
     stm__buf_init(&out, mem);
     raw_size = 5 * n + 4 * total;
@@ -179,6 +150,83 @@ done:
     stm__buf_free(&raw);
     stm__buf_free(&out);
     return st;
+}
+
+stm_status stm__conn_plan_make(const stm__mem *mem, const stm__cells *cells, int traversal,
+                               int coded, stm__conn_plan *plan, char *detail)
+{
+    stm__buf four;
+    stm_status st;
+    plan->encoding = 1;
+    stm__buf_init(&plan->stream, mem);
+    if (traversal) {
+        st = encode_stream(3, mem, cells, &plan->stream, detail);
+        if (st == STM_OK)
+            plan->encoding = 3;
+        if (st != STM_ERROR_NUMERIC)
+            goto done;
+    }
+    if (!coded)
+        return STM_OK;
+    st = encode_stream(2, mem, cells, &plan->stream, detail);
+    if (st == STM_OK)
+        plan->encoding = 2;
+    else if (st != STM_ERROR_NUMERIC)
+        goto done;
+    /* Encoding 4 keeps the order at about 2-6 bits per triangle less than encoding 2 on
+     * the shared meshes (docs/connectivity.md), but may lose on a mesh without
+     * locality: the shorter stream is written. */
+    stm__buf_init(&four, mem);
+    st = encode_stream(4, mem, cells, &four, detail);
+    if (st == STM_OK && (plan->encoding != 2 || four.size < plan->stream.size)) {
+        stm__buf_free(&plan->stream);
+        plan->stream = four;
+        plan->encoding = 4;
+    } else {
+        stm__buf_free(&four);
+    }
+    if (st == STM_ERROR_NUMERIC)
+        st = STM_OK;
+done:
+    if (st != STM_OK)
+        stm__conn_plan_free(plan);
+    return st;
+}
+
+unsigned stm__conn_plan_minor(const stm__conn_plan *plan)
+{
+    return plan->encoding == 4 ? 7 : 6;
+}
+
+stm_status stm__write_conn_plan(stm__sink *sink, const stm__mem *mem, const stm__cells *cells,
+                                const stm__conn_plan *plan, int level, char *detail)
+{
+    if (plan->encoding == 1)
+        return write_conn_zlib(sink, mem, cells, level, detail);
+    return write_conn_stream(sink, plan->encoding, &plan->stream, detail);
+}
+
+void stm__conn_plan_free(stm__conn_plan *plan)
+{
+    stm__buf_free(&plan->stream);
+    plan->encoding = 1;
+}
+
+stm_status stm__write_conn(stm__sink *sink, const stm__mem *mem, const stm__cells *cells,
+                           int level, int coded, char *detail)
+{
+    if (coded) {
+        stm__buf out;
+        stm_status st;
+        stm__buf_init(&out, mem);
+        st = encode_stream(2, mem, cells, &out, detail);
+        if (st == STM_OK)
+            st = write_conn_stream(sink, 2, &out, detail);
+        stm__buf_free(&out);
+        if (st != STM_ERROR_NUMERIC)
+            return st;
+    }
+    return write_conn_zlib(sink, mem, cells, level, detail);
 }
 
 /* Format 1.6's times block of a SEGM (or REFS) chunk and of the INDX chunk
