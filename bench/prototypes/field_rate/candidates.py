@@ -83,20 +83,25 @@ def xcomp(R, src=None):
     return out
 
 
-names = sys.argv[1:] or ["S", "E", "RF", "ERROR"]
-out = {}
-for name in names:
-    a = z["a_" + name]
-    for rel in (1e-3, 1e-5):
-        G, step, bound, e = grid(a, rel)
-        b, p, R = best_mesh(G)
-        row = {"predictor": p, "grid_max_err_over_bound": e, "base": base_bits(R), "ctx": ctx_bits(R)}
-        if R.shape[2] > 1:
-            row["xcomp"] = ctx_bits(xcomp(R))
-        if name == "E":
-            GS = grid(z["a_S"], rel)[0]
-            RS = best_mesh(GS)[2]
-            row["xarray"] = ctx_bits(xcomp(R, RS))
-        out[f"{name}@{rel:g}"] = row
-        print(name, rel, {k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}, flush=True)
-json.dump(out, open(os.path.join(HERE, "candidates_%s.json" % "_".join(names)), "w"), indent=1)
+def main():
+  names = sys.argv[1:] or ["S", "E", "RF", "ERROR"]
+  out = {}
+  for name in names:
+      a = z["a_" + name]
+      for rel in (1e-3, 1e-5):
+          G, step, bound, e = grid(a, rel)
+          b, p, R = best_mesh(G)
+          row = {"predictor": p, "grid_max_err_over_bound": e, "base": base_bits(R), "ctx": ctx_bits(R)}
+          if R.shape[2] > 1:
+              row["xcomp"] = ctx_bits(xcomp(R))
+          if name == "E":
+              GS = grid(z["a_S"], rel)[0]
+              RS = best_mesh(GS)[2]
+              row["xarray"] = ctx_bits(xcomp(R, RS))
+          out[f"{name}@{rel:g}"] = row
+          print(name, rel, {k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}, flush=True)
+  json.dump(out, open(os.path.join(HERE, "candidates_%s.json" % "_".join(names)), "w"), indent=1)
+
+
+if __name__ == "__main__":
+    main()
