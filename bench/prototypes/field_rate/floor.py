@@ -32,7 +32,7 @@ for name in ("S", "E", "RF", "ERROR"):
         for m in (mj, mk)) / rng)
 rep = json.load(open(os.path.join(HERE, "repro.json")))
 adapt = {}
-for f in ("adaptive_RF.json", "adaptive_S_E_ERROR.json"):
+for f in ("adaptive_S_E_RF_ERROR.json",):
     p = os.path.join(HERE, f)
     if os.path.exists(p):
         adapt.update(json.load(open(p)))
