@@ -18,6 +18,7 @@ $PY ctx2.py                              # ctx2_S_E_RF_ERROR.json
 $PY bias.py                              # bias_S_E_RF_ERROR.json
 $PY combos.py S E                        # combos_S_E.json
 $PY mixing.py                            # mixing_S_E_RF_ERROR.json
+$PY extra.py                             # extra_S_E_ERROR.json
 $PY where_bits.py > where_bits.txt
 $PY floor.py > /dev/null                 # floor.json
 $PY causality.py > causality.txt

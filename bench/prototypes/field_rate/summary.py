@@ -7,7 +7,7 @@ real, rep = J("real.json"), J("repro.json")
 d = {}
 for f in ("candidates_S_E_RF_ERROR.json", "explore_time.json", "interp_S_E_RF_ERROR.json",
           "lsblend_S_E_RF_ERROR.json", "ctx2_S_E_RF_ERROR.json", "combos_S_E.json",
-          "mixing_S_E_RF_ERROR.json", "adaptive_S_E_RF_ERROR.json"):
+          "mixing_S_E_RF_ERROR.json", "adaptive_S_E_RF_ERROR.json", "extra_S_E_ERROR.json"):
     for k, v in J(f).items():
         d.setdefault(k, {}).update({f.split("_")[0] + ":" + kk: vv for kk, vv in v.items()})
 cols = [("current (model)", lambda r, k: rep[k]["model_c_choice"]),
@@ -20,6 +20,7 @@ cols = [("current (model)", lambda r, k: rep[k]["model_c_choice"]),
         ("adaptive pred + ctx", lambda r, k: min(v for kk, v in r.items() if kk.startswith("adaptive:adapt"))),
         ("ctx+sign", lambda r, k: min(r["ctx2:mesh ctx+sign"], r["ctx2:mesh ctx6+sign"])),
         ("counts+mix (best)", lambda r, k: min(v for kk, v in r.items() if kk.startswith("mixing:counts"))),
+        ("counts+mix, 6 levels or xcomp", lambda r, k: min([v for kk, v in r.items() if kk.startswith("extra:") and "counts" in kk] or [float("nan")])),
         ("oracle choice (not achievable)", lambda r, k: r["adaptive:oracle (not achievable)"])]
 print("| array @ bound | libstm (pystm) | SZ3 | SZ3/3 | " + " | ".join(c for c, _ in cols) + " | best achievable / SZ3 |")
 print("|" + "---|" * (5 + len(cols)))
