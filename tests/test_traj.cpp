@@ -172,7 +172,7 @@ TEST_CASE("the basis step factor is 3 under STED targets and 1 under KG and the 
     // traj_encode.h: STED targets and the visual default quantize the bases and means
     // 3 times coarser than the coefficients' tied step; KG targets, a fixed step and
     // the error bound keep 1.  The default (0) must be the same file as the factor
-    // said outright, the other factor a different file, and every target still met.
+    // said outright, the other factor a different file, and each target met.
     const Animation a = stmtest::load_dataset("samba", 40);
     const Params base = {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY},
                          {STM_PARAM_MODE, STM_MODE_LONG},
@@ -191,10 +191,9 @@ TEST_CASE("the basis step factor is 3 under STED targets and 1 under KG and the 
     };
     for (const Case &c : cases) {
         INFO(c.what);
-        Params p = base, said = base, other = base;
+        Params p = base;
         p.insert(p.end(), c.params.begin(), c.params.end());
-        said = p;
-        other = p;
+        Params said = p, other = p;
         said.push_back({STM_PARAM_EXPERIMENTAL_BASIS_STEP_FACTOR, c.factor});
         other.push_back({STM_PARAM_EXPERIMENTAL_BASIS_STEP_FACTOR, c.factor == 3 ? 1 : 3});
         const auto def = stmtest::encode(a, p);
@@ -206,8 +205,13 @@ TEST_CASE("the basis step factor is 3 under STED targets and 1 under KG and the 
                    fo = stmtest::decode_all(without);
         REQUIRE(fd == fw);
         REQUIRE(fd != fo);
+        // Each target met at the codec's factor.
         if (c.factor == 3)
             CHECK(sted(a, fd) <= 0.01 * (1 + 1e-6));
+        if (std::string(c.what) == "KG 0.5 %")
+            CHECK(stmtest::kg_error(a, fd) <= 0.5 * (1 + 1e-4));
+        if (std::string(c.what) == "the error bound")
+            CHECK(max_abs_error(a, fd) <= 1e-3 * first_frame_diagonal(a)); // no extent declared
     }
 }
 
