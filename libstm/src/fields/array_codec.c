@@ -27,6 +27,8 @@ enum {
 };
 #define ESTIMATE_VALUES 4194304.0  /* values the predictor choice looks at, at most (the
                                     * first frames of a larger block; 1 at least) */
+#define CHOICE_CODED 3             /* predictors of least estimated cost range coded to
+                                    * choose among them */
 #define MESH_DENSITY 128.0         /* most values per byte of a mesh-predicted block, so
                                     * that its order and its two frames of symbols stay
                                     * within the decoder's allocation bound */
@@ -926,15 +928,17 @@ stm_status stm__array_encode(const stm__mem *mem, const stm__array_shape *shape,
     int mode = (bound > 0 && is_float(shape->dtype)) ? MODE_GRID : MODE_EXACT;
     /* Just under twice the bound, so that rounding the product rarely escapes. */
     double step = mode == MODE_GRID ? 2.0 * bound * (1.0 - 1.0 / 1048576.0) : 0.0;
-    double best_cost = HUGE_VAL;
-    unsigned predictor = PRED_NONE, p;
+    double cost[NUM_PREDICTORS];
+    unsigned predictor = PRED_NONE, p, k;
     double fit = row ? floor(ESTIMATE_VALUES / (double)row) : 1.0;
     uint32_t f, frames = fit >= shape->num_frames ? shape->num_frames : fit < 1 ? 1 : (uint32_t)fit;
     stm_status st = STM_OK;
     memset(fig, 0, sizeof(*fig));
-    /* The predictor of least estimated cost (over the first frames of a large block). */
+    /* Every predictor's estimated cost over the first frames of a large block (a quick
+     * pass without the range coder)... */
     for (p = 0; p < NUM_PREDICTORS && st == STM_OK; p++) {
         pass ps;
+        cost[p] = HUGE_VAL;
         if (mesh_predictor(p) && (!shape->mesh || shape->mesh->n != shape->num_tuples))
             continue;
         st = pass_start(&ps, mem, shape, p, mode, step, bound);
@@ -943,15 +947,51 @@ stm_status stm__array_encode(const stm__mem *mem, const stm__array_shape *shape,
         ps.values = values;
         for (f = 0; f < frames; f++)
             run_frame(&ps, f, f % STM__ARRAY_CHUNK_FRAMES != 0);
-        if (ps.cost < best_cost) {
-            best_cost = ps.cost;
-            predictor = p;
-        }
+        cost[p] = ps.cost;
         pass_free(mem, &ps);
     }
-    if (st == STM_OK)
-        st = encode_with(mem, shape, values, predictor, mode, step, bound, out,
-                         &fig->exact_values);
+    /* ...then the CHOICE_CODED best of them range coded over those frames, the one of
+     * fewest bytes kept: the estimate's ranking missed by up to 20 % (RF of the beam at
+     * 1e-3 of its range, bench/prototypes/field_rate). */
+    /* When those frames are the whole block, the best trial is the block itself. */
+    if (st == STM_OK) {
+        stm__array_shape prefix = *shape;
+        stm__buf trial, best;
+        uint64_t escapes = 0, best_escapes = 0;
+        int have = 0;
+        prefix.num_frames = frames;
+        stm__buf_init(&trial, mem);
+        stm__buf_init(&best, mem);
+        for (k = 0; k < CHOICE_CODED && st == STM_OK; k++) {
+            unsigned next = NUM_PREDICTORS;
+            for (p = 0; p < NUM_PREDICTORS; p++)
+                if (cost[p] < HUGE_VAL && (next == NUM_PREDICTORS || cost[p] < cost[next]))
+                    next = p;
+            if (next == NUM_PREDICTORS)
+                break;
+            cost[next] = HUGE_VAL;
+            trial.size = 0;
+            st = encode_with(mem, &prefix, values, next, mode, step, bound, &trial, &escapes);
+            if (st == STM_OK && (!have || trial.size < best.size)) {
+                stm__buf swap = best;
+                best = trial;
+                trial = swap;
+                best_escapes = escapes;
+                predictor = next;
+                have = 1;
+            }
+        }
+        if (st == STM_OK && have && frames == shape->num_frames) {
+            if (!stm__buf_append(out, best.data, best.size))
+                st = STM_ERROR_OUT_OF_MEMORY;
+            fig->exact_values = best_escapes;
+        } else if (st == STM_OK) {
+            st = encode_with(mem, shape, values, predictor, mode, step, bound, out,
+                             &fig->exact_values);
+        }
+        stm__buf_free(&trial);
+        stm__buf_free(&best);
+    }
     /* A mesh-predicted block keeps two frames in the decoder: at most MESH_DENSITY
      * values per byte, or the best other predictor instead. */
     if (st == STM_OK && mesh_predictor(predictor) &&
