@@ -371,7 +371,9 @@ typedef enum stm_param {
     /** The same for the 95th percentile of the vertex-normal error, in degrees; with
      *  the visual default it replaces STM_VISUAL_NORMAL_P95.  Default 0.  (0.6.0) */
     STM_PARAM_TARGET_NORMAL_P95 = 25,
-    /** The order of the vertices and cells in the file.  0 = as given (default).  1 =
+    /** The order of the vertices and cells in the file.  0 = as given (default; with
+     *  the trajectory codec a mesh of triangles then costs 7-19 bits per triangle on
+     *  the shared meshes, CONN encoding 4, format 1.7, since 0.11.0).  1 =
      *  the file may reorder them for the smallest connectivity: when the output opens,
      *  the encoder numbers the vertices and orders the cells along a traversal of the
      *  mesh (a triangle reached through an edge may also start at another of its
