@@ -5,6 +5,7 @@ extern "C" {
 #include "coding/conn_codec.h"
 }
 
+#include "cell_list.hpp"
 #include "test_support.hpp"
 
 #include <catch2/catch.hpp>
@@ -20,38 +21,9 @@ extern "C" {
 
 namespace {
 
-struct Mesh {
-    uint32_t num_vertices = 1;
-    std::vector<uint8_t> types;
-    std::vector<uint32_t> offsets{0};
-    std::vector<uint32_t> points;
-    void add(uint8_t type, const std::vector<uint32_t> &ids)
-    {
-        types.push_back(type);
-        points.insert(points.end(), ids.begin(), ids.end());
-        offsets.push_back((uint32_t)points.size());
-    }
-    stm__cells cells() const
-    {
-        stm__cells c;
-        c.num_vertices = num_vertices;
-        c.num_cells = types.size();
-        c.types = const_cast<uint8_t *>(types.data());
-        c.offsets = const_cast<uint32_t *>(offsets.data());
-        c.points = const_cast<uint32_t *>(points.data());
-        return c;
-    }
-};
+using Mesh = stmtest::CellList;
 
-Mesh from_animation(const stmtest::Animation &a)
-{
-    Mesh m;
-    m.num_vertices = a.num_vertices;
-    m.types = a.cell_types;
-    m.offsets = a.cell_offsets;
-    m.points = a.connectivity;
-    return m;
-}
+Mesh from_animation(const stmtest::Animation &a) { return stmtest::cells_of(a); }
 
 std::vector<uint8_t> encode(const Mesh &m)
 {

@@ -9,6 +9,7 @@ extern "C" {
 #include "coding/conn_traversal.h"
 }
 
+#include "cell_list.hpp"
 #include "test_support.hpp"
 
 #include <catch2/catch.hpp>
@@ -36,38 +37,9 @@ extern "C" {
 
 namespace {
 
-struct OMesh {
-    uint32_t num_vertices = 1;
-    std::vector<uint8_t> types;
-    std::vector<uint32_t> offsets{0};
-    std::vector<uint32_t> points;
-    void tri(uint32_t a, uint32_t b, uint32_t c)
-    {
-        types.push_back(STM_CELL_TRIANGLE);
-        points.insert(points.end(), {a, b, c});
-        offsets.push_back((uint32_t)points.size());
-    }
-    stm__cells cells() const
-    {
-        stm__cells c;
-        c.num_vertices = num_vertices;
-        c.num_cells = types.size();
-        c.types = const_cast<uint8_t *>(types.data());
-        c.offsets = const_cast<uint32_t *>(offsets.data());
-        c.points = const_cast<uint32_t *>(points.data());
-        return c;
-    }
-};
+using OMesh = stmtest::CellList;
 
-OMesh from_animation(const stmtest::Animation &a)
-{
-    OMesh m;
-    m.num_vertices = a.num_vertices;
-    m.types = a.cell_types;
-    m.offsets = a.cell_offsets;
-    m.points = a.connectivity;
-    return m;
-}
+OMesh from_animation(const stmtest::Animation &a) { return stmtest::cells_of(a); }
 
 // Random vertex ids, cell order and rotations (the prototype's leak test).
 OMesh shuffled(const OMesh &m, unsigned seed)
@@ -697,12 +669,7 @@ TEST_CASE("conn_order encoding 4 in a file: written when shorter as format 1.7, 
         CHECK(conn == a.connectivity);
         // Shorter than encoding 2 would have been (24 chunk header + 16 bytes before
         // the stream).
-        OMesh m;
-        m.num_vertices = a.num_vertices;
-        m.types = a.cell_types;
-        m.offsets = a.cell_offsets;
-        m.points = a.connectivity;
-        CHECK(stm_decoder_connectivity_bytes(dec) - 40 < encode2_size(m));
+        CHECK(stm_decoder_connectivity_bytes(dec) - 40 < encode2_size(from_animation(a)));
         stm_decoder_free(dec);
         // Under a 1.6 header (no 1.6 writer wrote encoding 4): corrupt at open, with a
         // detail that says where.

@@ -9,6 +9,7 @@ extern "C" {
 #include "coding/conn_traversal.h"
 }
 
+#include "cell_list.hpp"
 #include "test_support.hpp"
 
 #include <catch2/catch.hpp>
@@ -29,39 +30,9 @@ extern "C" {
 
 namespace {
 
-struct TMesh {
-    uint32_t num_vertices = 1;
-    std::vector<uint8_t> types;
-    std::vector<uint32_t> offsets{0};
-    std::vector<uint32_t> points;
-    void add(uint8_t type, const std::vector<uint32_t> &ids)
-    {
-        types.push_back(type);
-        points.insert(points.end(), ids.begin(), ids.end());
-        offsets.push_back((uint32_t)points.size());
-    }
-    void tri(uint32_t a, uint32_t b, uint32_t c) { add(STM_CELL_TRIANGLE, {a, b, c}); }
-    stm__cells cells() const
-    {
-        stm__cells c;
-        c.num_vertices = num_vertices;
-        c.num_cells = types.size();
-        c.types = const_cast<uint8_t *>(types.data());
-        c.offsets = const_cast<uint32_t *>(offsets.data());
-        c.points = const_cast<uint32_t *>(points.data());
-        return c;
-    }
-};
+using TMesh = stmtest::CellList;
 
-TMesh from_animation(const stmtest::Animation &a)
-{
-    TMesh m;
-    m.num_vertices = a.num_vertices;
-    m.types = a.cell_types;
-    m.offsets = a.cell_offsets;
-    m.points = a.connectivity;
-    return m;
-}
+TMesh from_animation(const stmtest::Animation &a) { return stmtest::cells_of(a); }
 
 struct Order {
     TMesh mesh;
