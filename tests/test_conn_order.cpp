@@ -728,3 +728,157 @@ TEST_CASE("conn_order encoding 4 in a file: written when shorter as format 1.7, 
     CHECK(pb[10] == 6);
     CHECK(conn_encoding(pb) == 1);
 }
+
+namespace {
+
+// The meshes whose encoding-4 streams are pinned by their CRC-32 below: the seven
+// shared meshes as given and shuffled (seed 7), and synthetic meshes that take the
+// coder's other paths (grids, a fan and a book of 3000 triangles past the capped
+// scans, non-manifold edges, degenerate and repeated triangles, random meshes of many
+// triangles on few vertices).
+std::vector<std::pair<std::string, OMesh>> pinned_meshes()
+{
+    std::vector<std::pair<std::string, OMesh>> v;
+    for (const std::string &name : stmtest::dataset_names()) {
+        OMesh m = from_animation(stmtest::load_dataset(name, 1));
+        v.emplace_back(name, m);
+        v.emplace_back(name + "-shuffled7", shuffled(m, 7));
+    }
+    OMesh w = grid(stmtest::make_wave(40, 30, 1));
+    v.emplace_back("wave40x30", w);
+    v.emplace_back("wave40x30-shuffled1", shuffled(w, 1));
+    OMesh f, b, nm, dg;
+    const uint32_t n = 3000;
+    f.num_vertices = b.num_vertices = n + 2;
+    for (uint32_t i = 0; i < n; i++) {
+        f.tri(0, i + 1, i + 2);
+        b.tri(i % 2 ? 1 : 0, i % 2 ? 0 : 1, i + 2);
+    }
+    v.emplace_back("fan3000", f);
+    v.emplace_back("fan3000-shuffled2", shuffled(f, 2));
+    v.emplace_back("book3000", b);
+    v.emplace_back("book3000-shuffled3", shuffled(b, 3));
+    nm.num_vertices = 12;
+    for (uint32_t i = 2; i < 8; i++)
+        nm.tri(i % 2 ? 0 : 1, i % 2 ? 1 : 0, i);
+    nm.tri(8, 9, 0);
+    nm.tri(10, 11, 0);
+    nm.tri(1, 0, 2);
+    nm.tri(0, 1, 2);
+    v.emplace_back("book-bowtie", nm);
+    dg.num_vertices = 6;
+    dg.tri(0, 0, 1);
+    dg.tri(0, 1, 2);
+    dg.tri(3, 3, 3);
+    dg.tri(2, 1, 2);
+    dg.tri(4, 5, 5);
+    v.emplace_back("degenerate", dg);
+    std::mt19937 rng(9);
+    for (int trial = 0; trial < 20; trial++) {
+        OMesh m;
+        m.num_vertices = 3 + rng() % 20;
+        size_t nc = 1 + rng() % 200;
+        for (size_t c = 0; c < nc; c++) {
+            uint32_t lim = std::min<uint32_t>(m.num_vertices, (uint32_t)(3 * nc));
+            m.tri(rng() % lim, rng() % lim, rng() % lim);
+        }
+        v.emplace_back("random" + std::to_string(trial), m);
+    }
+    return v;
+}
+
+uint32_t crc_of(const void *data, size_t size)
+{
+    return (uint32_t)crc32(crc32(0, nullptr, 0), static_cast<const Bytef *>(data), (uInt)size);
+}
+
+} // namespace
+
+// The stream sizes and CRC-32s of the encoder as of library 0.11.0 (format 1.7): the
+// stream is fixed, so any speed-up of the coder must leave every one of them as it is.
+// STM_CONN4_DUMP=dir also writes every stream to dir/NAME.bin (to compare with cmp).
+TEST_CASE("conn_order encoding 4: the streams of the shared and synthetic meshes are pinned",
+          "[conn_order]")
+{
+    static const struct {
+        const char *name;
+        size_t size;
+        uint32_t crc;
+    } pinned[] = {
+        {"", 0, 0},
+    };
+    const char *dump = std::getenv("STM_CONN4_DUMP");
+    for (const auto &nm : pinned_meshes()) {
+        std::vector<uint8_t> b = round_trip4(nm.second);
+        uint32_t crc = crc_of(b.data(), b.size());
+        std::printf("        {\"%s\", %zu, 0x%08xu},\n", nm.first.c_str(), b.size(), crc);
+        if (dump) {
+            std::string path = std::string(dump) + "/" + nm.first + ".bin";
+            FILE *fp = std::fopen(path.c_str(), "wb");
+            REQUIRE(fp);
+            REQUIRE(std::fwrite(b.data(), 1, b.size(), fp) == b.size());
+            std::fclose(fp);
+        }
+        bool found = false;
+        for (const auto &p : pinned)
+            if (nm.first == p.name) {
+                found = true;
+                INFO(nm.first);
+                CHECK(b.size() == p.size);
+                CHECK(crc == p.crc);
+            }
+        INFO(nm.first << " is not in the table");
+        CHECK(found);
+    }
+}
+
+// A digest of what the decoder makes of damaged streams (truncations, bit flips, random
+// bytes): the status of each and the cells of those that decode.  Not a check: run it
+// with two builds of the decoder and compare the printed digests (a change of the
+// decoder that keeps the stream must also keep what it does with any other input).
+TEST_CASE("conn_order encoding 4 decoder: digest of its answers to damaged streams",
+          "[conn_order][.digest]")
+{
+    uint32_t digest = 0;
+    long ok = 0, total = 0;
+    auto fold = [&](const std::vector<uint8_t> &bytes, uint32_t nv, size_t nc) {
+        OMesh back;
+        stm_status st = decode4(bytes, nv, nc, 3 * nc, &back);
+        digest = (uint32_t)crc32(digest, reinterpret_cast<const Bytef *>(&st), sizeof(st));
+        if (st == STM_OK) {
+            digest = (uint32_t)crc32(digest, reinterpret_cast<const Bytef *>(back.points.data()),
+                                     (uInt)(back.points.size() * sizeof(uint32_t)));
+            ok++;
+        }
+        total++;
+    };
+    std::mt19937 rng(12);
+    for (const auto &nm : pinned_meshes()) {
+        const OMesh &m = nm.second;
+        std::vector<uint8_t> bytes = encode4(m);
+        const size_t nc = m.types.size(), e3 = enc3_part(bytes) + 5;
+        const int trials = bytes.size() > 4000 ? 60 : 300;
+        for (int trial = 0; trial < trials; trial++) {
+            std::vector<uint8_t> bad(bytes);
+            int flips = 1 + (int)(rng() % 3);
+            for (int f = 0; f < flips; f++) {
+                size_t at = trial % 4 && bytes.size() > e3 ? e3 + rng() % (bytes.size() - e3)
+                                                           : rng() % bad.size();
+                bad[at] ^= (uint8_t)(1u << (rng() % 8));
+            }
+            if (trial % 5 == 0)
+                bad.resize(e3 + rng() % (bad.size() - e3 + 1));
+            fold(bad, m.num_vertices, nc);
+        }
+        if (bytes.size() > e3)
+            for (int trial = 0; trial < 20; trial++) {
+                std::vector<uint8_t> junk(bytes.begin(), bytes.begin() + (long)e3);
+                junk.resize(bytes.size());
+                for (size_t k = e3; k < junk.size(); k++)
+                    junk[k] = (uint8_t)rng();
+                fold(junk, m.num_vertices, nc);
+            }
+    }
+    std::printf("damaged streams: %ld, decoded to cells: %ld, digest %08x\n", total, ok, digest);
+    WARN("damaged streams " << total << ", decoded " << ok << ", digest " << std::hex << digest);
+}
