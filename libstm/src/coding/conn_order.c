@@ -17,6 +17,7 @@
 
 #define CO_NONE 0xFFFFFFFFu
 #define CO_MULTI 0xFFFFFFFEu /* an edge of more than one other cell: scan it */
+#define CO_UNSET 0xFFFFFFFDu /* an edge not scanned yet */
 #define CO_NCAND 16  /* candidate cells per input cell */
 #define CO_RECENT 8  /* recently placed cells whose edges give candidates */
 #define CO_SCAN 64   /* incidence entries scanned per vertex */
@@ -182,24 +183,17 @@ static uint32_t co_pick(const co_based_model *m, const int64_t *dv, uint32_t nb)
     return best;
 }
 
-/* A value of f (unused): with use_succ a bit "not the smallest unused value"; then the
- * base (truncated unary over nb >= 1 bases) and the difference of ranks among the unused
- * values, wrapped modulo their number.  *x is the value (given when encoding).  0 when
- * no value is left (corrupt).  The value is not removed from f. */
+/* A value of f (unused): the base (truncated unary over nb >= 1 bases) and the difference
+ * of ranks among the unused values, wrapped modulo their number.  *x is the value (given
+ * when encoding).  0 when no value is left (corrupt).  The value is not removed from f.
+ * (The vertex ids' model first codes a bit "not the smallest unused value": co_vertex_id.) */
 static int co_ranked(co_io *io, co_based_model *m, const co_fen *f, const uint32_t *bases,
-                     uint32_t nb, int use_succ, uint32_t *x)
+                     uint32_t nb, uint32_t *x)
 {
     uint32_t n = f->left, bi = 0, i;
     int32_t d = 0;
     if (n == 0)
         return 0;
-    if (use_succ) {
-        uint32_t s = co_fen_select(f, 0);
-        if (!co_bit(io, &m->succ, io->enc ? *x != s : 0)) {
-            *x = s;
-            return 1;
-        }
-    }
     if (io->enc) {
         int64_t dv[CO_NBASE];
         uint32_t rx = co_fen_rank(f, *x);
@@ -257,7 +251,8 @@ typedef struct co_state {
     uint32_t *icell;    /* 3 T */
     uint32_t *unpl;     /* per vertex: its incidence entries of unplaced cells */
     uint32_t *epart;    /* 3 T: the one other cell the scan of edge i of cell t finds
-                         * (CO_NONE: none; CO_MULTI: more, scan it when needed) */
+                         * (CO_NONE: none; CO_MULTI: more, scan it when needed; CO_UNSET:
+                         * not scanned yet, done on first use) */
     uint8_t *placed;    /* T */
     uint8_t *rot;       /* T: placed cell t's input corner j is q[t][(j + rot) % 3] */
     uint32_t *stamp;    /* T */
@@ -269,6 +264,7 @@ typedef struct co_state {
     uint32_t vstampv;
     co_fen ft, fv;      /* unplaced traversal positions; unused input ids */
     uint32_t recent[CO_RECENT], nrecent, nxt_t, step, prev_id, max_id;
+    uint32_t min_id;    /* no id below it is unused: the smallest of Sv is at or after it */
     unsigned prevt;
     stm__rc_prob cand[CO_NTYP][CO_NTYP + 1];
     stm__rc_prob seen[4];
@@ -366,7 +362,7 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
         for (k = 0; k < 3; k++)
             s->icell[s->istart[q[3 * i + k] + 1]++] = (uint32_t)i;
     for (i = 0; i < 3 * nc; i++)
-        s->epart[i] = co_edge_scan(s, (uint32_t)(i / 3), q[i], q[i % 3 == 2 ? i - 2 : i + 1]);
+        s->epart[i] = CO_UNSET;
     for (k = 0; k < limit; k++) {
         s->inid[k] = CO_NONE;
         s->inv[k] = CO_NONE;
@@ -385,65 +381,87 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
 
 static const uint8_t co_mod3[6] = {0, 1, 2, 0, 1, 2};
 
-/* Corner j of placed cell t in its input rotation. */
-static uint32_t co_corner(const co_state *s, uint32_t t, unsigned j)
+/* The other cell of edge i (0..2) of traversal cell t as co_edge_scan finds it, scanned
+ * on first use and kept (q does not change). */
+static uint32_t co_epart(co_state *s, uint32_t t, unsigned i)
 {
-    return s->q[3 * (size_t)t + co_mod3[j + s->rot[t]]];
+    uint32_t *e = &s->epart[3 * (size_t)t + i];
+    if (*e == CO_UNSET) {
+        const uint32_t *p = s->q + 3 * (size_t)t;
+        *e = co_edge_scan(s, t, p[i], p[co_mod3[i + 1]]);
+    }
+    return *e;
 }
 
-typedef struct co_cands {
-    uint32_t n;
-    uint32_t cell[CO_NCAND];
-    uint8_t typ[CO_NCAND];
-    uint32_t u[CO_NCAND], v[CO_NCAND]; /* the edge (u, v) of an E candidate */
-} co_cands;
+/* The candidate that was the cell: its type and, for an edge candidate, the edge. */
+typedef struct co_hit {
+    uint32_t n;    /* candidates coded so far */
+    uint32_t cell, u, v;
+    unsigned typ;
+} co_hit;
 
-static void co_add_cand(co_state *s, co_cands *c, uint32_t d, unsigned typ, uint32_t u,
-                        uint32_t v)
+/* Codes (or decodes) whether candidate d of type typ is the cell (*t when encoding):
+ * 1 on a hit, filling h.  A candidate that is not the cell is stamped, so that it is
+ * not offered again in this list. */
+static int co_try(co_state *s, co_io *io, co_hit *h, uint32_t t, uint32_t d, unsigned typ,
+                  uint32_t u, uint32_t v)
 {
-    s->stamp[d] = s->stampv;
-    c->cell[c->n] = d;
-    c->typ[c->n] = (uint8_t)typ;
-    c->u[c->n] = u;
-    c->v[c->n] = v;
-    c->n++;
+    h->n++;
+    if (co_bit(io, &s->cand[typ][s->prevt], io->enc ? d != t : 1)) {
+        s->stamp[d] = s->stampv;
+        return 0;
+    }
+    h->cell = d;
+    h->typ = typ;
+    h->u = u;
+    h->v = v;
+    return 1;
 }
 
 /* The candidates: the unplaced cells across the edges of the recent cells (in their
  * input rotation), around the distinct corners of the last one, then the first unplaced
- * cell in traversal order; at most CO_NCAND, each once. */
-static void co_candidates(co_state *s, co_cands *c)
+ * cell in traversal order; at most CO_NCAND, each once.  They are generated in this
+ * order and each is coded as soon as it is known (one bit: is it the cell?), so the list
+ * stops at the hit: the bits are those of the whole list coded in order, the rest of
+ * the list is never needed.  Returns 1 on a hit (h says which), 0 when every candidate
+ * answered no or there was none. */
+static int co_find(co_state *s, co_io *io, uint32_t t, co_hit *h)
 {
     uint32_t j, e, i;
-    c->n = 0;
+    h->n = 0;
     s->stampv++;
-    for (j = 0; j < s->nrecent && c->n < CO_NCAND; j++) {
-        uint32_t r = s->recent[j];
-        for (e = 0; e < 3 && c->n < CO_NCAND; e++) {
-            unsigned qe = co_mod3[e + s->rot[r]];
-            uint32_t u = co_corner(s, r, e), v = co_corner(s, r, e + 1), lo, hi,
-                     d1 = s->epart[3 * (size_t)r + qe];
+    for (j = 0; j < s->nrecent && h->n < CO_NCAND; j++) {
+        const uint32_t r = s->recent[j], *qr = s->q + 3 * (size_t)r;
+        const unsigned rr = s->rot[r], tb = (j < 2 ? j : 2) * 3;
+        for (e = 0; e < 3 && h->n < CO_NCAND; e++) {
+            const unsigned qe = co_mod3[e + rr];
+            const uint32_t u = qr[qe], v = qr[co_mod3[qe + 1]], d1 = co_epart(s, r, qe);
+            uint32_t lo, hi;
             if (d1 != CO_MULTI) { /* edge qe of q[r] is (u, v): the same scan */
-                if (d1 != CO_NONE && !s->placed[d1] && s->stamp[d1] != s->stampv)
-                    co_add_cand(s, c, d1, (j < 2 ? j : 2) * 3 + e, u, v);
+                if (d1 != CO_NONE && !s->placed[d1] && s->stamp[d1] != s->stampv &&
+                    co_try(s, io, h, t, d1, tb + e, u, v))
+                    return 1;
                 continue;
             }
             if (!s->unpl[u] || !s->unpl[v])
                 continue;
             co_edge_range(s, u, v, &lo, &hi);
-            for (i = lo; i < hi && c->n < CO_NCAND; i++) {
+            for (i = lo; i < hi && h->n < CO_NCAND; i++) {
                 uint32_t d = s->icell[i];
                 if (s->placed[d] || s->stamp[d] == s->stampv ||
                     !co_has(s->q + 3 * (size_t)d, u) || !co_has(s->q + 3 * (size_t)d, v))
                     continue;
-                co_add_cand(s, c, d, (j < 2 ? j : 2) * 3 + e, u, v);
+                if (co_try(s, io, h, t, d, tb + e, u, v))
+                    return 1;
             }
         }
     }
-    if (s->nrecent) {
-        uint32_t r = s->recent[0], x[3], ci = 0;
+    if (s->nrecent && h->n < CO_NCAND) {
+        const uint32_t r = s->recent[0], *qr = s->q + 3 * (size_t)r;
+        const unsigned rr = s->rot[r];
+        uint32_t x[3], ci = 0;
         for (j = 0; j < 3; j++) {
-            uint32_t v = co_corner(s, r, j), lo, hi;
+            uint32_t v = qr[co_mod3[j + rr]], lo, hi;
             x[j] = v;
             if ((j >= 1 && x[0] == v) || (j == 2 && x[1] == v))
                 continue; /* a repeated corner */
@@ -452,10 +470,11 @@ static void co_candidates(co_state *s, co_cands *c)
                 hi = s->istart[v + 1];
                 if (hi - lo > CO_SCAN)
                     hi = lo + CO_SCAN;
-                for (i = lo; i < hi && c->n < CO_NCAND; i++) {
+                for (i = lo; i < hi && h->n < CO_NCAND; i++) {
                     uint32_t d = s->icell[i];
-                    if (!s->placed[d] && s->stamp[d] != s->stampv)
-                        co_add_cand(s, c, d, 9 + ci, CO_NONE, CO_NONE);
+                    if (!s->placed[d] && s->stamp[d] != s->stampv &&
+                        co_try(s, io, h, t, d, 9 + ci, CO_NONE, CO_NONE))
+                        return 1;
                 }
             }
             ci++;
@@ -463,8 +482,10 @@ static void co_candidates(co_state *s, co_cands *c)
     }
     while (s->nxt_t < s->nc && s->placed[s->nxt_t])
         s->nxt_t++;
-    if (s->nxt_t < s->nc && c->n < CO_NCAND && s->stamp[s->nxt_t] != s->stampv)
-        co_add_cand(s, c, s->nxt_t, 12, CO_NONE, CO_NONE);
+    if (s->nxt_t < s->nc && h->n < CO_NCAND && s->stamp[s->nxt_t] != s->stampv &&
+        co_try(s, io, h, t, s->nxt_t, 12, CO_NONE, CO_NONE))
+        return 1;
+    return 0;
 }
 
 /* The smallest input id among the coded corners of cell d, CO_NONE if none. */
@@ -540,7 +561,7 @@ static int co_missed(co_state *s, co_io *io, uint32_t *t)
         co_add_base(bases, &nb, s->recent[j]);
     if (!nb)
         bases[nb++] = 0;
-    return co_ranked(io, &s->cellx, &s->ft, bases, nb, 0, t);
+    return co_ranked(io, &s->cellx, &s->ft, bases, nb, t);
 }
 
 /* The bases of vertex v's input id: the previous id, the largest so far, then the ids
@@ -577,6 +598,26 @@ static uint32_t co_vertex_bases(co_state *s, uint32_t v, uint32_t *bases)
     return nb;
 }
 
+/* The input id of vertex v, met for the first time (*id given when encoding): a ranked
+ * value of Sv with the bit "not the smallest unused id" first; the bases, which take a
+ * scan, only when that bit is 1.  0 when corrupt (no id left). */
+static int co_vertex_id(co_state *s, co_io *io, uint32_t v, uint32_t *id)
+{
+    uint32_t bases[CO_NBASE], nb;
+    if (s->fv.left == 0)
+        return 0;
+    /* The smallest unused id (co_fen_select(&s->fv, 0)): ids are only ever used, so it
+     * only moves up; one is left below L. */
+    while (s->min_id < s->limit && s->inv[s->min_id] != CO_NONE)
+        s->min_id++;
+    if (!co_bit(io, &s->vid.succ, io->enc ? *id != s->min_id : 0)) {
+        *id = s->min_id;
+        return 1;
+    }
+    nb = co_vertex_bases(s, v, bases);
+    return co_ranked(io, &s->vid, &s->fv, bases, nb, id);
+}
+
 /* Codes (or decodes) every input cell in input order.  Encoding: tpos[c] and rin[c] are
  * input cell c's traversal position and rotation, vid[v] the input id of traversal
  * vertex v.  Decoding: out receives the cells with their input ids.  0 when corrupt. */
@@ -585,17 +626,13 @@ static int co_run(co_state *s, co_io *io, const uint32_t *tpos, const uint8_t *r
 {
     size_t c;
     for (c = 0; c < s->nc; c++) {
-        co_cands cd;
-        uint32_t t = io->enc ? tpos[c] : 0, k, i, x[3], f = 0, nnew = 0, sym = 0, r;
+        co_hit h;
+        uint32_t t = io->enc ? tpos[c] : 0, i, x[3], f = 0, nnew = 0, sym = 0, r;
         unsigned ctx, hit_typ = CO_NTYP;
         const uint32_t *p;
-        co_candidates(s, &cd);
-        for (k = 0; k < cd.n; k++)
-            if (!co_bit(io, &s->cand[cd.typ[k]][s->prevt], io->enc ? cd.cell[k] != t : 1))
-                break;
-        if (k < cd.n) {
-            t = cd.cell[k];
-            hit_typ = cd.typ[k];
+        if (co_find(s, io, t, &h)) {
+            t = h.cell;
+            hit_typ = h.typ;
         } else if (!co_missed(s, io, &t) || t >= s->nc || s->placed[t]) {
             return 0;
         }
@@ -618,7 +655,7 @@ static int co_run(co_state *s, co_io *io, const uint32_t *tpos, const uint8_t *r
                     f = i;
         }
         if (hit_typ < 9) {
-            for (i = 0; i < 3 && !(p[i] == cd.v[k] && p[(i + 1) % 3] == cd.u[k]); i++) {
+            for (i = 0; i < 3 && !(p[i] == h.v && p[(i + 1) % 3] == h.u); i++) {
             }
             if (i < 3) {
                 f = i;
@@ -635,13 +672,12 @@ static int co_run(co_state *s, co_io *io, const uint32_t *tpos, const uint8_t *r
         s->rot[t] = (uint8_t)r;
         /* The input ids of the corners met for the first time. */
         for (i = 0; i < 3; i++) {
-            uint32_t v = p[(i + r) % 3], bases[CO_NBASE], nb, id;
+            uint32_t v = p[(i + r) % 3], id;
             x[i] = v;
             if (s->inid[v] != CO_NONE)
                 continue;
-            nb = co_vertex_bases(s, v, bases);
             id = io->enc ? vid[v] : 0;
-            if (!co_ranked(io, &s->vid, &s->fv, bases, nb, 1, &id))
+            if (!co_vertex_id(s, io, v, &id))
                 return 0;
             co_fen_remove(&s->fv, id);
             s->inid[v] = id;
