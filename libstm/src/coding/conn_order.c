@@ -17,7 +17,6 @@
 
 #define CO_NONE 0xFFFFFFFFu
 #define CO_MULTI 0xFFFFFFFEu /* an edge of more than one other cell: scan it */
-#define CO_UNSET 0xFFFFFFFDu /* an edge not scanned yet */
 #define CO_NCAND 16  /* candidate cells per input cell */
 #define CO_RECENT 8  /* recently placed cells whose edges give candidates */
 #define CO_SCAN 64   /* incidence entries scanned per vertex */
@@ -27,43 +26,98 @@
 #define CO_NROT 16   /* rotation contexts: nnew 0..3, or 4 + 4 e + nnew across an edge */
 #define CO_HEADER 5  /* mode byte, u32 length of the encoding-3 part */
 
-/* ---- The set of unused values 0..n-1 (a Fenwick tree) ------------------------------ */
+/* ---- The set of unused values 0..n-1 ---------------------------------------------- */
 
+/* A bitmap of the unused values, 64 to a word, and a Fenwick tree of the words' counts:
+ * removing a value is a bit and O(log(n / 64)) counts, a rank or a select the same plus
+ * one word; 1/8 + 1/16 byte per value where a tree over the values took 4. */
 typedef struct co_fen {
-    uint32_t n, left, top; /* top: the largest power of two <= n (0 when n == 0) */
-    uint32_t *t;           /* t[1..n] */
+    uint32_t n, left;  /* values, unused values */
+    uint32_t nw, top;  /* words; the largest power of two <= nw (0 when nw == 0) */
+    uint64_t *w;       /* bit i % 64 of w[i / 64]: value i is unused */
+    uint32_t *t;       /* t[1..nw], the Fenwick tree of the words' bit counts */
 } co_fen;
 
+static unsigned co_popcount(uint64_t x)
+{
+#if defined(__GNUC__) || defined(__clang__)
+    return (unsigned)__builtin_popcountll(x);
+#else
+    x = x - ((x >> 1) & 0x5555555555555555u);
+    x = (x & 0x3333333333333333u) + ((x >> 2) & 0x3333333333333333u);
+    x = (x + (x >> 4)) & 0x0F0F0F0F0F0F0F0Fu;
+    return (unsigned)((x * 0x0101010101010101u) >> 56);
+#endif
+}
+
+static unsigned co_ctz(uint64_t x) /* x != 0 */
+{
+#if defined(__GNUC__) || defined(__clang__)
+    return (unsigned)__builtin_ctzll(x);
+#else
+    unsigned i = 0;
+    while (!(x & 1u)) {
+        x >>= 1;
+        i++;
+    }
+    return i;
+#endif
+}
+
+/* One block: the words, then the tree (nw + 1 counts). */
 static int co_fen_init(const stm__mem *mem, co_fen *f, uint32_t n)
 {
     uint32_t i;
     f->n = f->left = n;
-    f->t = (uint32_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint32_t));
-    if (!f->t)
+    f->nw = (n + 63) / 64;
+    f->w = (uint64_t *)stm__alloc_array(mem, (size_t)f->nw + (f->nw + 2) / 2 + 1,
+                                        sizeof(uint64_t));
+    if (!f->w)
         return 0;
+    f->t = (uint32_t *)(void *)(f->w + f->nw);
+    for (i = 0; i < f->nw; i++)
+        f->w[i] = ~(uint64_t)0;
+    if (n % 64)
+        f->w[f->nw - 1] = ((uint64_t)1 << (n % 64)) - 1;
     f->t[0] = 0;
-    for (i = 1; i <= n; i++)
-        f->t[i] = i & (0u - i); /* every value unused */
-    for (f->top = 1; f->top <= n / 2; f->top <<= 1) {
+    for (i = 1; i <= f->nw; i++)
+        f->t[i] = co_popcount(f->w[i - 1]);
+    for (i = 1; i <= f->nw; i++) {
+        uint32_t j = i + (i & (0u - i));
+        if (j <= f->nw)
+            f->t[j] += f->t[i];
     }
-    if (n == 0)
+    for (f->top = 1; f->top <= f->nw / 2; f->top <<= 1) {
+    }
+    if (f->nw == 0)
         f->top = 0;
     return 1;
 }
 
-/* Unused values below x. */
+static void co_fen_free(const stm__mem *mem, co_fen *f)
+{
+    stm__free(mem, f->w);
+    f->w = NULL;
+    f->t = NULL;
+}
+
+/* Unused values below x (x <= n). */
 static uint32_t co_fen_rank(const co_fen *f, uint32_t x)
 {
-    uint32_t s = 0;
-    for (; x > 0; x &= x - 1)
-        s += f->t[x];
+    uint32_t s = 0, k = x / 64;
+    if (x % 64)
+        s = co_popcount(f->w[k] & (((uint64_t)1 << (x % 64)) - 1));
+    for (; k > 0; k &= k - 1)
+        s += f->t[k];
     return s;
 }
 
+/* x, unused, becomes used. */
 static void co_fen_remove(co_fen *f, uint32_t x)
 {
     uint32_t i;
-    for (i = x + 1; i <= f->n; i += i & (0u - i))
+    f->w[x / 64] &= ~((uint64_t)1 << (x % 64));
+    for (i = x / 64 + 1; i <= f->nw; i += i & (0u - i))
         f->t[i]--;
     f->left--;
 }
@@ -71,13 +125,28 @@ static void co_fen_remove(co_fen *f, uint32_t x)
 /* The unused value of rank k (k < left). */
 static uint32_t co_fen_select(const co_fen *f, uint32_t k)
 {
-    uint32_t pos = 0, rem = k + 1, step;
+    uint32_t pos = 0, rem = k, step;
+    uint64_t w;
+    unsigned c;
     for (step = f->top; step; step >>= 1)
-        if (pos + step <= f->n && f->t[pos + step] < rem) {
+        if (pos + step <= f->nw && f->t[pos + step] <= rem) {
             pos += step;
             rem -= f->t[pos];
         }
-    return pos;
+    /* The word pos holds it, as its unused value of rank rem (< its count). */
+    w = f->w[pos];
+    c = co_popcount(w & 0xFFFFFFFFu);
+    if (rem >= c) {
+        rem -= c;
+        w >>= 32;
+        pos = 2 * pos + 1;
+    } else {
+        w &= 0xFFFFFFFFu;
+        pos = 2 * pos;
+    }
+    for (; rem > 0; rem--)
+        w &= w - 1;
+    return 32 * pos + co_ctz(w);
 }
 
 /* ---- Coding or decoding one decision ------------------------------------------------ */
@@ -250,9 +319,6 @@ typedef struct co_state {
     uint32_t *istart;   /* incidence of traversal vertices (L + 1), in traversal order */
     uint32_t *icell;    /* 3 T */
     uint32_t *unpl;     /* per vertex: its incidence entries of unplaced cells */
-    uint32_t *epart;    /* 3 T: the one other cell the scan of edge i of cell t finds
-                         * (CO_NONE: none; CO_MULTI: more, scan it when needed; CO_UNSET:
-                         * not scanned yet, done on first use) */
     uint8_t *placed;    /* T */
     uint8_t *rot;       /* T: placed cell t's input corner j is q[t][(j + rot) % 3] */
     uint32_t *stamp;    /* T */
@@ -264,6 +330,15 @@ typedef struct co_state {
     uint32_t vstampv;
     co_fen ft, fv;      /* unplaced traversal positions; unused input ids */
     uint32_t recent[CO_RECENT], nrecent, nxt_t, step, prev_id, max_id;
+    /* The edges of the recent cells, scanned once when the cell is placed: edge e (input
+     * corners e, e + 1) of recent[j] is redge[(rhead + j) % CO_RECENT][e]; bit 3 j + e of
+     * rlive is clear once it can give no candidate any more (its one other cell placed,
+     * none, or an end with no unplaced cell left: all final). */
+    struct {
+        uint32_t d;    /* the one other cell the scan finds; CO_MULTI: more, scan it */
+        uint32_t u, v; /* the edge */
+    } redge[CO_RECENT][3];
+    uint32_t rhead, rlive;
     uint32_t min_id;    /* no id below it is unused: the smallest of Sv is at or after it */
     unsigned prevt;
     stm__rc_prob cand[CO_NTYP][CO_NTYP + 1];
@@ -278,7 +353,6 @@ static void co_free(const stm__mem *mem, co_state *s)
     stm__free(mem, s->istart);
     stm__free(mem, s->icell);
     stm__free(mem, s->unpl);
-    stm__free(mem, s->epart);
     stm__free(mem, s->placed);
     stm__free(mem, s->rot);
     stm__free(mem, s->stamp);
@@ -286,8 +360,8 @@ static void co_free(const stm__mem *mem, co_state *s)
     stm__free(mem, s->inv);
     stm__free(mem, s->lastc);
     stm__free(mem, s->vstamp);
-    stm__free(mem, s->ft.t);
-    stm__free(mem, s->fv.t);
+    co_fen_free(mem, &s->ft);
+    co_fen_free(mem, &s->fv);
     memset(s, 0, sizeof(*s));
 }
 
@@ -340,7 +414,6 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     s->istart = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 2, sizeof(uint32_t));
     s->icell = (uint32_t *)stm__alloc_array(mem, 3 * nc + 1, sizeof(uint32_t));
     s->unpl = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
-    s->epart = (uint32_t *)stm__alloc_array(mem, 3 * nc + 1, sizeof(uint32_t));
     s->placed = (uint8_t *)stm__calloc_array(mem, nc + 1, 1);
     s->rot = (uint8_t *)stm__calloc_array(mem, nc + 1, 1);
     s->stamp = (uint32_t *)stm__calloc_array(mem, nc + 1, sizeof(uint32_t));
@@ -348,7 +421,7 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     s->inv = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->lastc = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->vstamp = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
-    if (!s->istart || !s->icell || !s->unpl || !s->epart || !s->placed || !s->rot || !s->stamp ||
+    if (!s->istart || !s->icell || !s->unpl || !s->placed || !s->rot || !s->stamp ||
         !s->inid || !s->inv || !s->lastc || !s->vstamp ||
         !co_fen_init(mem, &s->ft, (uint32_t)nc) || !co_fen_init(mem, &s->fv, limit))
         return 0;
@@ -361,8 +434,6 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     for (i = 0; i < nc; i++)
         for (k = 0; k < 3; k++)
             s->icell[s->istart[q[3 * i + k] + 1]++] = (uint32_t)i;
-    for (i = 0; i < 3 * nc; i++)
-        s->epart[i] = CO_UNSET;
     for (k = 0; k < limit; k++) {
         s->inid[k] = CO_NONE;
         s->inv[k] = CO_NONE;
@@ -380,18 +451,6 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
 }
 
 static const uint8_t co_mod3[6] = {0, 1, 2, 0, 1, 2};
-
-/* The other cell of edge i (0..2) of traversal cell t as co_edge_scan finds it, scanned
- * on first use and kept (q does not change). */
-static uint32_t co_epart(co_state *s, uint32_t t, unsigned i)
-{
-    uint32_t *e = &s->epart[3 * (size_t)t + i];
-    if (*e == CO_UNSET) {
-        const uint32_t *p = s->q + 3 * (size_t)t;
-        *e = co_edge_scan(s, t, p[i], p[co_mod3[i + 1]]);
-    }
-    return *e;
-}
 
 /* The candidate that was the cell: its type and, for an edge candidate, the edge. */
 typedef struct co_hit {
@@ -427,31 +486,36 @@ static int co_try(co_state *s, co_io *io, co_hit *h, uint32_t t, uint32_t d, uns
  * answered no or there was none. */
 static int co_find(co_state *s, co_io *io, uint32_t t, co_hit *h)
 {
-    uint32_t j, e, i;
+    uint32_t j, i;
     h->n = 0;
     s->stampv++;
-    for (j = 0; j < s->nrecent && h->n < CO_NCAND; j++) {
-        const uint32_t r = s->recent[j], *qr = s->q + 3 * (size_t)r;
-        const unsigned rr = s->rot[r], tb = (j < 2 ? j : 2) * 3;
-        for (e = 0; e < 3 && h->n < CO_NCAND; e++) {
-            const unsigned qe = co_mod3[e + rr];
-            const uint32_t u = qr[qe], v = qr[co_mod3[qe + 1]], d1 = co_epart(s, r, qe);
+    {
+        uint32_t live = s->rlive;
+        while (live && h->n < CO_NCAND) { /* the edges of recent[j], e = 0, 1, 2, in order */
+            const unsigned b = co_ctz(live), rj = b / 3, re = b % 3;
+            const unsigned typ = (rj < 2 ? rj : 2) * 3 + re, slot = (s->rhead + rj) % CO_RECENT;
+            const uint32_t d1 = s->redge[slot][re].d, u = s->redge[slot][re].u,
+                           v = s->redge[slot][re].v;
             uint32_t lo, hi;
-            if (d1 != CO_MULTI) { /* edge qe of q[r] is (u, v): the same scan */
-                if (d1 != CO_NONE && !s->placed[d1] && s->stamp[d1] != s->stampv &&
-                    co_try(s, io, h, t, d1, tb + e, u, v))
+            live &= live - 1;
+            if (d1 != CO_MULTI) {
+                if (s->placed[d1])
+                    s->rlive &= ~(1u << b);
+                else if (s->stamp[d1] != s->stampv && co_try(s, io, h, t, d1, typ, u, v))
                     return 1;
                 continue;
             }
-            if (!s->unpl[u] || !s->unpl[v])
+            if (!s->unpl[u] || !s->unpl[v]) {
+                s->rlive &= ~(1u << b);
                 continue;
+            }
             co_edge_range(s, u, v, &lo, &hi);
             for (i = lo; i < hi && h->n < CO_NCAND; i++) {
                 uint32_t d = s->icell[i];
                 if (s->placed[d] || s->stamp[d] == s->stampv ||
                     !co_has(s->q + 3 * (size_t)d, u) || !co_has(s->q + 3 * (size_t)d, v))
                     continue;
-                if (co_try(s, io, h, t, d, tb + e, u, v))
+                if (co_try(s, io, h, t, d, typ, u, v))
                     return 1;
             }
         }
@@ -618,6 +682,29 @@ static int co_vertex_id(co_state *s, co_io *io, uint32_t v, uint32_t *id)
     return co_ranked(io, &s->vid, &s->fv, bases, nb, id);
 }
 
+/* Cell t (placed, its rotation known) becomes recent[0]; its edges are scanned. */
+static void co_push_recent(co_state *s, uint32_t t)
+{
+    const uint32_t *p = s->q + 3 * (size_t)t;
+    const unsigned r = s->rot[t];
+    unsigned e, live = 0;
+    if (s->nrecent < CO_RECENT)
+        s->nrecent++;
+    memmove(s->recent + 1, s->recent, (s->nrecent - 1) * sizeof(uint32_t));
+    s->recent[0] = t;
+    s->rhead = (s->rhead + CO_RECENT - 1) % CO_RECENT;
+    for (e = 0; e < 3; e++) {
+        const unsigned qe = co_mod3[e + r];
+        const uint32_t u = p[qe], v = p[co_mod3[qe + 1]], d = co_edge_scan(s, t, u, v);
+        s->redge[s->rhead][e].d = d;
+        s->redge[s->rhead][e].u = u;
+        s->redge[s->rhead][e].v = v;
+        if (d != CO_NONE && (d == CO_MULTI || !s->placed[d]))
+            live |= 1u << e;
+    }
+    s->rlive = ((s->rlive << 3) | live) & ((1u << (3 * CO_RECENT)) - 1);
+}
+
 /* Codes (or decodes) every input cell in input order.  Encoding: tpos[c] and rin[c] are
  * input cell c's traversal position and rotation, vid[v] the input id of traversal
  * vertex v.  Decoding: out receives the cells with their input ids.  0 when corrupt. */
@@ -690,10 +777,7 @@ static int co_run(co_state *s, co_io *io, const uint32_t *tpos, const uint8_t *r
         if (out)
             for (i = 0; i < 3; i++)
                 out[3 * c + i] = s->inid[x[i]];
-        if (s->nrecent < CO_RECENT)
-            s->nrecent++;
-        memmove(s->recent + 1, s->recent, (s->nrecent - 1) * sizeof(uint32_t));
-        s->recent[0] = t;
+        co_push_recent(s, t);
         s->prevt = hit_typ;
         if (!io->enc && stm__rc_dec_overrun(io->d))
             return 0;
