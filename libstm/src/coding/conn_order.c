@@ -17,6 +17,7 @@
 
 #define CO_NONE 0xFFFFFFFFu
 #define CO_MULTI 0xFFFFFFFEu /* an edge of more than one other cell: scan it */
+#define CO_UNSET 0xFFFFFFFDu /* (co_edges) an edge not scanned yet */
 #define CO_NCAND 16  /* candidate cells per input cell */
 #define CO_RECENT 8  /* recently placed cells whose edges give candidates */
 #define CO_SCAN 64   /* incidence entries scanned per vertex */
@@ -38,16 +39,13 @@ typedef struct co_fen {
     uint32_t *t;       /* t[1..nw], the Fenwick tree of the words' bit counts */
 } co_fen;
 
+/* (SWAR: __builtin_popcountll is a libgcc call on baseline x86-64.) */
 static unsigned co_popcount(uint64_t x)
 {
-#if defined(__GNUC__) || defined(__clang__)
-    return (unsigned)__builtin_popcountll(x);
-#else
     x = x - ((x >> 1) & 0x5555555555555555u);
     x = (x & 0x3333333333333333u) + ((x >> 2) & 0x3333333333333333u);
     x = (x + (x >> 4)) & 0x0F0F0F0F0F0F0F0Fu;
     return (unsigned)((x * 0x0101010101010101u) >> 56);
-#endif
 }
 
 static unsigned co_ctz(uint64_t x) /* x != 0 */
@@ -319,6 +317,8 @@ typedef struct co_state {
     uint32_t *istart;   /* incidence of traversal vertices (L + 1), in traversal order */
     uint32_t *icell;    /* 3 T */
     uint32_t *unpl;     /* per vertex: its incidence entries of unplaced cells */
+    uint32_t *epart;    /* 3 T: the one other cell the scan of edge i of cell t finds
+                         * (CO_NONE: none; CO_MULTI: more, scan it when needed) */
     uint8_t *placed;    /* T */
     uint8_t *rot;       /* T: placed cell t's input corner j is q[t][(j + rot) % 3] */
     uint32_t *stamp;    /* T */
@@ -353,6 +353,7 @@ static void co_free(const stm__mem *mem, co_state *s)
     stm__free(mem, s->istart);
     stm__free(mem, s->icell);
     stm__free(mem, s->unpl);
+    stm__free(mem, s->epart);
     stm__free(mem, s->placed);
     stm__free(mem, s->rot);
     stm__free(mem, s->stamp);
@@ -364,6 +365,8 @@ static void co_free(const stm__mem *mem, co_state *s)
     co_fen_free(mem, &s->fv);
     memset(s, 0, sizeof(*s));
 }
+
+static const uint8_t co_mod3[6] = {0, 1, 2, 0, 1, 2};
 
 static int co_has(const uint32_t *t, uint32_t v)
 {
@@ -382,23 +385,55 @@ static void co_edge_range(const co_state *s, uint32_t u, uint32_t v, uint32_t *l
 
 /* The cells other than t that the scan of edge (u, v) finds: CO_NONE, one, or CO_MULTI.
  * The candidates of the edge are those of them not placed, so a single one needs no scan
- * per cell (the same list: the stream does not depend on this shortcut). */
+ * per cell (the same list: the stream does not depend on this shortcut).  A cell of the
+ * scanned vertex's list holds that vertex, so only the other end is looked for. */
 static uint32_t co_edge_scan(const co_state *s, uint32_t t, uint32_t u, uint32_t v)
 {
-    uint32_t lo, hi, i, found = CO_NONE;
+    uint32_t lo, hi, i, found = CO_NONE, o;
     if (u == v)
         return CO_NONE;
-    co_edge_range(s, u, v, &lo, &hi);
+    co_edge_range(s, u, v, &lo, &hi); /* the list of u or v, as below */
+    o = s->istart[u + 1] - s->istart[u] <= s->istart[v + 1] - s->istart[v] ? v : u;
     for (i = lo; i < hi; i++) {
-        uint32_t d = s->icell[i];
-        if (d == t || d == found || !co_has(s->q + 3 * (size_t)d, u) ||
-            !co_has(s->q + 3 * (size_t)d, v))
-            continue;
-        if (found != CO_NONE)
-            return CO_MULTI;
-        found = d;
+        const uint32_t d = s->icell[i], *c = s->q + 3 * (size_t)d;
+        if (((c[0] == o) | (c[1] == o) | (c[2] == o)) && d != t && d != found) {
+            if (found != CO_NONE)
+                return CO_MULTI;
+            found = d;
+        }
     }
     return found;
+}
+
+/* epart of every edge: the scans of co_edge_scan, in traversal order (neighbours are
+ * near in t and in the ids, so the lists and cells read are mostly in cache).  When
+ * neither end has more than CO_SCAN entries the scans see every cell of the edge, so a
+ * single other cell d means the edge's cells are t and d: d's scans of that edge find t,
+ * set without scanning. */
+static void co_edges(co_state *s)
+{
+    const uint32_t *q = s->q;
+    size_t t, k;
+    unsigned i, j;
+    for (k = 0; k < 3 * s->nc; k++)
+        s->epart[k] = CO_UNSET;
+    for (t = 0; t < s->nc; t++)
+        for (i = 0; i < 3; i++) {
+            const uint32_t u = q[3 * t + i], v = q[3 * t + co_mod3[i + 1]];
+            uint32_t d;
+            if (s->epart[3 * t + i] != CO_UNSET)
+                continue;
+            d = s->epart[3 * t + i] = co_edge_scan(s, (uint32_t)t, u, v);
+            if (d == CO_NONE || d == CO_MULTI || s->istart[u + 1] - s->istart[u] > CO_SCAN ||
+                s->istart[v + 1] - s->istart[v] > CO_SCAN)
+                continue;
+            for (j = 0; j < 3; j++) {
+                const uint32_t a = q[3 * (size_t)d + j], b = q[3 * (size_t)d + co_mod3[j + 1]];
+                if (((a == u && b == v) || (a == v && b == u)) &&
+                    s->epart[3 * (size_t)d + j] == CO_UNSET)
+                    s->epart[3 * (size_t)d + j] = (uint32_t)t;
+            }
+        }
 }
 
 /* Allocates and resets everything for one pass over the T traversal cells q. */
@@ -414,6 +449,7 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     s->istart = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 2, sizeof(uint32_t));
     s->icell = (uint32_t *)stm__alloc_array(mem, 3 * nc + 1, sizeof(uint32_t));
     s->unpl = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
+    s->epart = (uint32_t *)stm__alloc_array(mem, 3 * nc + 1, sizeof(uint32_t));
     s->placed = (uint8_t *)stm__calloc_array(mem, nc + 1, 1);
     s->rot = (uint8_t *)stm__calloc_array(mem, nc + 1, 1);
     s->stamp = (uint32_t *)stm__calloc_array(mem, nc + 1, sizeof(uint32_t));
@@ -421,7 +457,7 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     s->inv = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->lastc = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->vstamp = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
-    if (!s->istart || !s->icell || !s->unpl || !s->placed || !s->rot || !s->stamp ||
+    if (!s->istart || !s->icell || !s->unpl || !s->epart || !s->placed || !s->rot || !s->stamp ||
         !s->inid || !s->inv || !s->lastc || !s->vstamp ||
         !co_fen_init(mem, &s->ft, (uint32_t)nc) || !co_fen_init(mem, &s->fv, limit))
         return 0;
@@ -434,6 +470,7 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     for (i = 0; i < nc; i++)
         for (k = 0; k < 3; k++)
             s->icell[s->istart[q[3 * i + k] + 1]++] = (uint32_t)i;
+    co_edges(s);
     for (k = 0; k < limit; k++) {
         s->inid[k] = CO_NONE;
         s->inv[k] = CO_NONE;
@@ -449,8 +486,6 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     co_based_init(&s->vid);
     return 1;
 }
-
-static const uint8_t co_mod3[6] = {0, 1, 2, 0, 1, 2};
 
 /* The candidate that was the cell: its type and, for an edge candidate, the edge. */
 typedef struct co_hit {
@@ -525,7 +560,7 @@ static int co_find(co_state *s, co_io *io, uint32_t t, co_hit *h)
         const unsigned rr = s->rot[r];
         uint32_t x[3], ci = 0;
         for (j = 0; j < 3; j++) {
-            uint32_t v = qr[co_mod3[j + rr]], lo, hi;
+            uint32_t v = qr[co_mod3[j + rr]], lo, hi, left;
             x[j] = v;
             if ((j >= 1 && x[0] == v) || (j == 2 && x[1] == v))
                 continue; /* a repeated corner */
@@ -534,9 +569,13 @@ static int co_find(co_state *s, co_io *io, uint32_t t, co_hit *h)
                 hi = s->istart[v + 1];
                 if (hi - lo > CO_SCAN)
                     hi = lo + CO_SCAN;
-                for (i = lo; i < hi && h->n < CO_NCAND; i++) {
+                /* (unpl[v] entries in all are of unplaced cells: none after them) */
+                for (i = lo, left = s->unpl[v]; i < hi && left && h->n < CO_NCAND; i++) {
                     uint32_t d = s->icell[i];
-                    if (!s->placed[d] && s->stamp[d] != s->stampv &&
+                    if (s->placed[d])
+                        continue;
+                    left--;
+                    if (s->stamp[d] != s->stampv &&
                         co_try(s, io, h, t, d, 9 + ci, CO_NONE, CO_NONE))
                         return 1;
                 }
@@ -682,7 +721,7 @@ static int co_vertex_id(co_state *s, co_io *io, uint32_t v, uint32_t *id)
     return co_ranked(io, &s->vid, &s->fv, bases, nb, id);
 }
 
-/* Cell t (placed, its rotation known) becomes recent[0]; its edges are scanned. */
+/* Cell t (placed, its rotation known) becomes recent[0], with its edges. */
 static void co_push_recent(co_state *s, uint32_t t)
 {
     const uint32_t *p = s->q + 3 * (size_t)t;
@@ -695,7 +734,7 @@ static void co_push_recent(co_state *s, uint32_t t)
     s->rhead = (s->rhead + CO_RECENT - 1) % CO_RECENT;
     for (e = 0; e < 3; e++) {
         const unsigned qe = co_mod3[e + r];
-        const uint32_t u = p[qe], v = p[co_mod3[qe + 1]], d = co_edge_scan(s, t, u, v);
+        const uint32_t u = p[qe], v = p[co_mod3[qe + 1]], d = s->epart[3 * (size_t)t + qe];
         s->redge[s->rhead][e].d = d;
         s->redge[s->rhead][e].u = u;
         s->redge[s->rhead][e].v = v;
