@@ -308,23 +308,81 @@ stm_status stm__conn_trav_encode(const stm__mem *mem, const stm__cells *cells, s
 
 /* ---- Decoder ------------------------------------------------------------------ */
 
-/* Decodes a vertex into *id; 0 when the stream is invalid. */
+/* The candidates of ct_candidates, generated on demand (the decoder needs only as many
+ * as its bits ask for: two for the context, then one past the index being read): the
+ * same passes over the same lists in the same order, so any prefix is ct_candidates'. */
+typedef struct ct_gen {
+    uint32_t a1, a2, cur, count;
+    int pass, steps;
+    uint32_t cand[CT_NCAND];
+} ct_gen;
+
+static void ct_gen_pass(const ct_model *m, ct_gen *g)
+{
+    uint32_t anchor = (g->pass & 1) ? g->a2 : g->a1;
+    g->cur = anchor == CT_NONE ? CT_NONE : m->head[anchor];
+    g->steps = 0;
+}
+
+static void ct_gen_init(const ct_model *m, ct_gen *g, uint32_t a1, uint32_t a2)
+{
+    g->a1 = a1;
+    g->a2 = a2;
+    g->count = 0;
+    g->pass = 0;
+    ct_gen_pass(m, g);
+}
+
+/* Generates until there are `want` (<= CT_NCAND) candidates or no more. */
+static void ct_gen_until(const ct_model *m, ct_gen *g, uint32_t want)
+{
+    while (g->count < want) {
+        const ct_node *nd;
+        if (g->cur == CT_NONE || g->steps >= CT_SCAN) {
+            if (++g->pass >= 4)
+                return;
+            ct_gen_pass(m, g);
+            continue;
+        }
+        nd = &m->nodes[g->cur];
+        if ((nd->count == 1) == (g->pass < 2) && nd->id != g->a1 && nd->id != g->a2) {
+            uint32_t k;
+            for (k = 0; k < g->count && g->cand[k] != nd->id; k++) {
+            }
+            if (k == g->count)
+                g->cand[g->count++] = nd->id;
+        }
+        g->cur = nd->next;
+        g->steps++;
+    }
+}
+
+/* Decodes a vertex into *id; 0 when the stream is invalid.  The candidates are generated
+ * only as far as the bits need them (ct_gen): the same bits as with the whole list. */
 static int ct_dec_vertex(stm__rc_dec *d, ct_model *m, unsigned kind, uint32_t a1,
                          uint32_t a2, uint32_t *id)
 {
-    uint32_t cand[CT_NCAND], n = ct_candidates(m, a1, a2, cand), k;
-    unsigned cls = ct_cls(n);
+    ct_gen g;
+    uint32_t k;
+    unsigned cls;
     int64_t v;
+    ct_gen_init(m, &g, a1, a2);
+    ct_gen_until(m, &g, 2);
+    cls = ct_cls(g.count);
     if (!stm__rc_dec_bit_fast(d, &m->is_new[kind][cls])) {
         if (m->next_new >= m->limit)
             return 0;
         *id = m->next_new++;
         return 1;
     }
-    if (n > 0 && !stm__rc_dec_bit_fast(d, &m->hit[kind][cls])) {
-        for (k = 0; k + 1 < n && stm__rc_dec_bit_fast(d, &m->idx[kind == 3][k]); k++) {
+    if (g.count > 0 && !stm__rc_dec_bit_fast(d, &m->hit[kind][cls])) {
+        /* k < n - 1 of the whole list: one candidate past k is needed */
+        for (k = 0;; k++) {
+            ct_gen_until(m, &g, k + 2 < CT_NCAND ? k + 2 : CT_NCAND);
+            if (k + 1 >= g.count || !stm__rc_dec_bit_fast(d, &m->idx[kind == 3][k]))
+                break;
         }
-        *id = cand[k];
+        *id = g.cand[k];
         return 1;
     }
     v = (int64_t)m->next_new + stm__rc_dec_int(d, &m->expl, kind == 3 ? 0u : 1u);
