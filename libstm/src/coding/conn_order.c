@@ -18,6 +18,7 @@
 #define CO_NONE 0xFFFFFFFFu
 #define CO_MULTI 0xFFFFFFFEu /* an edge of more than one other cell: scan it */
 #define CO_UNSET 0xFFFFFFFDu /* (co_edges) an edge not scanned yet */
+#define CO_PLACED 0xFFFFFFFFu /* stamp of a placed cell: above every stamp value */
 #define CO_NCAND 16  /* candidate cells per input cell */
 #define CO_RECENT 8  /* recently placed cells whose edges give candidates */
 #define CO_SCAN 64   /* incidence entries scanned per vertex */
@@ -319,9 +320,9 @@ typedef struct co_state {
     uint32_t *unpl;     /* per vertex: its incidence entries of unplaced cells */
     uint32_t *epart;    /* 3 T: the one other cell the scan of edge i of cell t finds
                          * (CO_NONE: none; CO_MULTI: more, scan it when needed) */
-    uint8_t *placed;    /* T */
     uint8_t *rot;       /* T: placed cell t's input corner j is q[t][(j + rot) % 3] */
-    uint32_t *stamp;    /* T */
+    uint32_t *stamp;    /* T: CO_PLACED once placed, else stampv when already in the list
+                         * being made (so stamp >= stampv: placed or listed) */
     uint32_t stampv;
     uint32_t *inid;     /* L: the input id of a traversal vertex, CO_NONE until coded */
     uint32_t *inv;      /* L: the traversal vertex of an input id, CO_NONE if none */
@@ -354,7 +355,6 @@ static void co_free(const stm__mem *mem, co_state *s)
     stm__free(mem, s->icell);
     stm__free(mem, s->unpl);
     stm__free(mem, s->epart);
-    stm__free(mem, s->placed);
     stm__free(mem, s->rot);
     stm__free(mem, s->stamp);
     stm__free(mem, s->inid);
@@ -450,14 +450,13 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     s->icell = (uint32_t *)stm__alloc_array(mem, 3 * nc + 1, sizeof(uint32_t));
     s->unpl = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->epart = (uint32_t *)stm__alloc_array(mem, 3 * nc + 1, sizeof(uint32_t));
-    s->placed = (uint8_t *)stm__calloc_array(mem, nc + 1, 1);
     s->rot = (uint8_t *)stm__calloc_array(mem, nc + 1, 1);
     s->stamp = (uint32_t *)stm__calloc_array(mem, nc + 1, sizeof(uint32_t));
     s->inid = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->inv = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->lastc = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->vstamp = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
-    if (!s->istart || !s->icell || !s->unpl || !s->epart || !s->placed || !s->rot || !s->stamp ||
+    if (!s->istart || !s->icell || !s->unpl || !s->epart || !s->rot || !s->stamp ||
         !s->inid || !s->inv || !s->lastc || !s->vstamp ||
         !co_fen_init(mem, &s->ft, (uint32_t)nc) || !co_fen_init(mem, &s->fv, limit))
         return 0;
@@ -534,9 +533,10 @@ static int co_find(co_state *s, co_io *io, uint32_t t, co_hit *h)
             uint32_t lo, hi;
             live &= live - 1;
             if (d1 != CO_MULTI) {
-                if (s->placed[d1])
+                const uint32_t sd = s->stamp[d1];
+                if (sd == CO_PLACED)
                     s->rlive &= ~(1u << b);
-                else if (s->stamp[d1] != s->stampv && co_try(s, io, h, t, d1, typ, u, v))
+                else if (sd != s->stampv && co_try(s, io, h, t, d1, typ, u, v))
                     return 1;
                 continue;
             }
@@ -547,8 +547,7 @@ static int co_find(co_state *s, co_io *io, uint32_t t, co_hit *h)
             co_edge_range(s, u, v, &lo, &hi);
             for (i = lo; i < hi && h->n < CO_NCAND; i++) {
                 uint32_t d = s->icell[i];
-                if (s->placed[d] || s->stamp[d] == s->stampv ||
-                    !co_has(s->q + 3 * (size_t)d, u) || !co_has(s->q + 3 * (size_t)d, v))
+                if (s->stamp[d] >= s->stampv || !co_has(s->q + 3 * (size_t)d, u) || !co_has(s->q + 3 * (size_t)d, v))
                     continue;
                 if (co_try(s, io, h, t, d, typ, u, v))
                     return 1;
@@ -571,11 +570,11 @@ static int co_find(co_state *s, co_io *io, uint32_t t, co_hit *h)
                     hi = lo + CO_SCAN;
                 /* (unpl[v] entries in all are of unplaced cells: none after them) */
                 for (i = lo, left = s->unpl[v]; i < hi && left && h->n < CO_NCAND; i++) {
-                    uint32_t d = s->icell[i];
-                    if (s->placed[d])
+                    const uint32_t d = s->icell[i], sd = s->stamp[d];
+                    if (sd == CO_PLACED)
                         continue;
                     left--;
-                    if (s->stamp[d] != s->stampv &&
+                    if (sd != s->stampv &&
                         co_try(s, io, h, t, d, 9 + ci, CO_NONE, CO_NONE))
                         return 1;
                 }
@@ -583,7 +582,7 @@ static int co_find(co_state *s, co_io *io, uint32_t t, co_hit *h)
             ci++;
         }
     }
-    while (s->nxt_t < s->nc && s->placed[s->nxt_t])
+    while (s->nxt_t < s->nc && s->stamp[s->nxt_t] == CO_PLACED)
         s->nxt_t++;
     if (s->nxt_t < s->nc && h->n < CO_NCAND && s->stamp[s->nxt_t] != s->stampv &&
         co_try(s, io, h, t, s->nxt_t, 12, CO_NONE, CO_NONE))
@@ -607,13 +606,17 @@ static uint32_t co_min_seen(const co_state *s, uint32_t d)
  * vertex tv (traversal order) whose smallest coded corner is s0. */
 static uint32_t co_seen_list(co_state *s, uint32_t tv, uint32_t s0, uint32_t *lst)
 {
-    uint32_t lo = s->istart[tv], hi = s->istart[tv + 1], i, n = 0;
+    uint32_t lo = s->istart[tv], hi = s->istart[tv + 1], i, n = 0, left;
     if (hi - lo > CO_SCAN)
         hi = lo + CO_SCAN;
     s->stampv++;
-    for (i = lo; i < hi; i++) {
-        uint32_t d = s->icell[i];
-        if (s->placed[d] || s->stamp[d] == s->stampv)
+    /* (tv has unpl[tv] entries of unplaced cells in all: none after them) */
+    for (i = lo, left = s->unpl[tv]; i < hi && left; i++) {
+        const uint32_t d = s->icell[i], sd = s->stamp[d];
+        if (sd == CO_PLACED)
+            continue;
+        left--;
+        if (sd == s->stampv) /* listed */
             continue;
         s->stamp[d] = s->stampv;
         if (co_min_seen(s, d) == s0)
@@ -738,7 +741,7 @@ static void co_push_recent(co_state *s, uint32_t t)
         s->redge[s->rhead][e].d = d;
         s->redge[s->rhead][e].u = u;
         s->redge[s->rhead][e].v = v;
-        if (d != CO_NONE && (d == CO_MULTI || !s->placed[d]))
+        if (d != CO_NONE && (d == CO_MULTI || s->stamp[d] != CO_PLACED))
             live |= 1u << e;
     }
     s->rlive = ((s->rlive << 3) | live) & ((1u << (3 * CO_RECENT)) - 1);
@@ -759,10 +762,10 @@ static int co_run(co_state *s, co_io *io, const uint32_t *tpos, const uint8_t *r
         if (co_find(s, io, t, &h)) {
             t = h.cell;
             hit_typ = h.typ;
-        } else if (!co_missed(s, io, &t) || t >= s->nc || s->placed[t]) {
+        } else if (!co_missed(s, io, &t) || t >= s->nc || s->stamp[t] == CO_PLACED) {
             return 0;
         }
-        s->placed[t] = 1;
+        s->stamp[t] = CO_PLACED;
         co_fen_remove(&s->ft, t);
         p = s->q + 3 * (size_t)t;
         for (i = 0; i < 3; i++)
