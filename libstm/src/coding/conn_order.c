@@ -156,7 +156,15 @@ typedef struct co_io {
     stm__rc_dec *d;
 } co_io;
 
-static int co_bit(co_io *io, stm__rc_prob *p, int bit)
+/* The decoders' inner loops call it everywhere: always inlined (a call each was 5 % of the
+ * decode). */
+#if defined(__GNUC__) || defined(__clang__)
+#define CO_INLINE __attribute__((always_inline)) inline
+#else
+#define CO_INLINE inline
+#endif
+
+static CO_INLINE int co_bit(co_io *io, stm__rc_prob *p, int bit)
 {
     if (io->enc) {
         stm__rc_enc_bit(io->e, p, bit);
