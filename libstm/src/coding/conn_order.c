@@ -17,6 +17,8 @@
 
 #define CO_NONE 0xFFFFFFFFu
 #define CO_MULTI 0xFFFFFFFEu /* an edge of more than one other cell: scan it */
+#define CO_UNSET 0xFFFFFFFDu /* (co_edges) an edge not scanned yet */
+#define CO_PLACED 0xFFFFFFFFu /* stamp of a placed cell: above every stamp value */
 #define CO_NCAND 16  /* candidate cells per input cell */
 #define CO_RECENT 8  /* recently placed cells whose edges give candidates */
 #define CO_SCAN 64   /* incidence entries scanned per vertex */
@@ -26,43 +28,95 @@
 #define CO_NROT 16   /* rotation contexts: nnew 0..3, or 4 + 4 e + nnew across an edge */
 #define CO_HEADER 5  /* mode byte, u32 length of the encoding-3 part */
 
-/* ---- The set of unused values 0..n-1 (a Fenwick tree) ------------------------------ */
+/* ---- The set of unused values 0..n-1 ---------------------------------------------- */
 
+/* A bitmap of the unused values, 64 to a word, and a Fenwick tree of the words' counts:
+ * removing a value is a bit and O(log(n / 64)) counts, a rank or a select the same plus
+ * one word; 1/8 + 1/16 byte per value where a tree over the values took 4. */
 typedef struct co_fen {
-    uint32_t n, left, top; /* top: the largest power of two <= n (0 when n == 0) */
-    uint32_t *t;           /* t[1..n] */
+    uint32_t n, left;  /* values, unused values */
+    uint32_t nw, top;  /* words; the largest power of two <= nw (0 when nw == 0) */
+    uint64_t *w;       /* bit i % 64 of w[i / 64]: value i is unused */
+    uint32_t *t;       /* t[1..nw], the Fenwick tree of the words' bit counts */
 } co_fen;
 
+/* (SWAR: __builtin_popcountll is a libgcc call on baseline x86-64.) */
+static unsigned co_popcount(uint64_t x)
+{
+    x = x - ((x >> 1) & 0x5555555555555555u);
+    x = (x & 0x3333333333333333u) + ((x >> 2) & 0x3333333333333333u);
+    x = (x + (x >> 4)) & 0x0F0F0F0F0F0F0F0Fu;
+    return (unsigned)((x * 0x0101010101010101u) >> 56);
+}
+
+static unsigned co_ctz(uint64_t x) /* x != 0 */
+{
+#if defined(__GNUC__) || defined(__clang__)
+    return (unsigned)__builtin_ctzll(x);
+#else
+    unsigned i = 0;
+    while (!(x & 1u)) {
+        x >>= 1;
+        i++;
+    }
+    return i;
+#endif
+}
+
+/* One block: the words, then the tree (nw + 1 counts). */
 static int co_fen_init(const stm__mem *mem, co_fen *f, uint32_t n)
 {
     uint32_t i;
     f->n = f->left = n;
-    f->t = (uint32_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint32_t));
-    if (!f->t)
+    f->nw = (n + 63) / 64;
+    f->w = (uint64_t *)stm__alloc_array(mem, (size_t)f->nw + (f->nw + 2) / 2 + 1,
+                                        sizeof(uint64_t));
+    if (!f->w)
         return 0;
+    f->t = (uint32_t *)(void *)(f->w + f->nw);
+    for (i = 0; i < f->nw; i++)
+        f->w[i] = ~(uint64_t)0;
+    if (n % 64)
+        f->w[f->nw - 1] = ((uint64_t)1 << (n % 64)) - 1;
     f->t[0] = 0;
-    for (i = 1; i <= n; i++)
-        f->t[i] = i & (0u - i); /* every value unused */
-    for (f->top = 1; f->top <= n / 2; f->top <<= 1) {
+    for (i = 1; i <= f->nw; i++)
+        f->t[i] = co_popcount(f->w[i - 1]);
+    for (i = 1; i <= f->nw; i++) {
+        uint32_t j = i + (i & (0u - i));
+        if (j <= f->nw)
+            f->t[j] += f->t[i];
     }
-    if (n == 0)
+    for (f->top = 1; f->top <= f->nw / 2; f->top <<= 1) {
+    }
+    if (f->nw == 0)
         f->top = 0;
     return 1;
 }
 
-/* Unused values below x. */
+static void co_fen_free(const stm__mem *mem, co_fen *f)
+{
+    stm__free(mem, f->w);
+    f->w = NULL;
+    f->t = NULL;
+}
+
+/* Unused values below x (x <= n). */
 static uint32_t co_fen_rank(const co_fen *f, uint32_t x)
 {
-    uint32_t s = 0;
-    for (; x > 0; x &= x - 1)
-        s += f->t[x];
+    uint32_t s = 0, k = x / 64;
+    if (x % 64)
+        s = co_popcount(f->w[k] & (((uint64_t)1 << (x % 64)) - 1));
+    for (; k > 0; k &= k - 1)
+        s += f->t[k];
     return s;
 }
 
+/* x, unused, becomes used. */
 static void co_fen_remove(co_fen *f, uint32_t x)
 {
     uint32_t i;
-    for (i = x + 1; i <= f->n; i += i & (0u - i))
+    f->w[x / 64] &= ~((uint64_t)1 << (x % 64));
+    for (i = x / 64 + 1; i <= f->nw; i += i & (0u - i))
         f->t[i]--;
     f->left--;
 }
@@ -70,13 +124,28 @@ static void co_fen_remove(co_fen *f, uint32_t x)
 /* The unused value of rank k (k < left). */
 static uint32_t co_fen_select(const co_fen *f, uint32_t k)
 {
-    uint32_t pos = 0, rem = k + 1, step;
+    uint32_t pos = 0, rem = k, step;
+    uint64_t w;
+    unsigned c;
     for (step = f->top; step; step >>= 1)
-        if (pos + step <= f->n && f->t[pos + step] < rem) {
+        if (pos + step <= f->nw && f->t[pos + step] <= rem) {
             pos += step;
             rem -= f->t[pos];
         }
-    return pos;
+    /* The word pos holds it, as its unused value of rank rem (< its count). */
+    w = f->w[pos];
+    c = co_popcount(w & 0xFFFFFFFFu);
+    if (rem >= c) {
+        rem -= c;
+        w >>= 32;
+        pos = 2 * pos + 1;
+    } else {
+        w &= 0xFFFFFFFFu;
+        pos = 2 * pos;
+    }
+    for (; rem > 0; rem--)
+        w &= w - 1;
+    return 32 * pos + co_ctz(w);
 }
 
 /* ---- Coding or decoding one decision ------------------------------------------------ */
@@ -87,7 +156,15 @@ typedef struct co_io {
     stm__rc_dec *d;
 } co_io;
 
-static int co_bit(co_io *io, stm__rc_prob *p, int bit)
+/* The decoders' inner loops call it everywhere: always inlined (a call each was 5 % of the
+ * decode). */
+#if defined(__GNUC__) || defined(__clang__)
+#define CO_INLINE __attribute__((always_inline)) inline
+#else
+#define CO_INLINE inline
+#endif
+
+static CO_INLINE int co_bit(co_io *io, stm__rc_prob *p, int bit)
 {
     if (io->enc) {
         stm__rc_enc_bit(io->e, p, bit);
@@ -182,24 +259,17 @@ static uint32_t co_pick(const co_based_model *m, const int64_t *dv, uint32_t nb)
     return best;
 }
 
-/* A value of f (unused): with use_succ a bit "not the smallest unused value"; then the
- * base (truncated unary over nb >= 1 bases) and the difference of ranks among the unused
- * values, wrapped modulo their number.  *x is the value (given when encoding).  0 when
- * no value is left (corrupt).  The value is not removed from f. */
+/* A value of f (unused): the base (truncated unary over nb >= 1 bases) and the difference
+ * of ranks among the unused values, wrapped modulo their number.  *x is the value (given
+ * when encoding).  0 when no value is left (corrupt).  The value is not removed from f.
+ * (The vertex ids' model first codes a bit "not the smallest unused value": co_vertex_id.) */
 static int co_ranked(co_io *io, co_based_model *m, const co_fen *f, const uint32_t *bases,
-                     uint32_t nb, int use_succ, uint32_t *x)
+                     uint32_t nb, uint32_t *x)
 {
     uint32_t n = f->left, bi = 0, i;
     int32_t d = 0;
     if (n == 0)
         return 0;
-    if (use_succ) {
-        uint32_t s = co_fen_select(f, 0);
-        if (!co_bit(io, &m->succ, io->enc ? *x != s : 0)) {
-            *x = s;
-            return 1;
-        }
-    }
     if (io->enc) {
         int64_t dv[CO_NBASE];
         uint32_t rx = co_fen_rank(f, *x);
@@ -258,9 +328,9 @@ typedef struct co_state {
     uint32_t *unpl;     /* per vertex: its incidence entries of unplaced cells */
     uint32_t *epart;    /* 3 T: the one other cell the scan of edge i of cell t finds
                          * (CO_NONE: none; CO_MULTI: more, scan it when needed) */
-    uint8_t *placed;    /* T */
     uint8_t *rot;       /* T: placed cell t's input corner j is q[t][(j + rot) % 3] */
-    uint32_t *stamp;    /* T */
+    uint32_t *stamp;    /* T: CO_PLACED once placed, else stampv when already in the list
+                         * being made (so stamp >= stampv: placed or listed) */
     uint32_t stampv;
     uint32_t *inid;     /* L: the input id of a traversal vertex, CO_NONE until coded */
     uint32_t *inv;      /* L: the traversal vertex of an input id, CO_NONE if none */
@@ -269,6 +339,16 @@ typedef struct co_state {
     uint32_t vstampv;
     co_fen ft, fv;      /* unplaced traversal positions; unused input ids */
     uint32_t recent[CO_RECENT], nrecent, nxt_t, step, prev_id, max_id;
+    /* The edges of the recent cells, scanned once when the cell is placed: edge e (input
+     * corners e, e + 1) of recent[j] is redge[(rhead + j) % CO_RECENT][e]; bit 3 j + e of
+     * rlive is clear once it can give no candidate any more (its one other cell placed,
+     * none, or an end with no unplaced cell left: all final). */
+    struct {
+        uint32_t d;    /* the one other cell the scan finds; CO_MULTI: more, scan it */
+        uint32_t u, v; /* the edge */
+    } redge[CO_RECENT][3];
+    uint32_t rhead, rlive;
+    uint32_t min_id;    /* no id below it is unused: the smallest of Sv is at or after it */
     unsigned prevt;
     stm__rc_prob cand[CO_NTYP][CO_NTYP + 1];
     stm__rc_prob seen[4];
@@ -283,17 +363,18 @@ static void co_free(const stm__mem *mem, co_state *s)
     stm__free(mem, s->icell);
     stm__free(mem, s->unpl);
     stm__free(mem, s->epart);
-    stm__free(mem, s->placed);
     stm__free(mem, s->rot);
     stm__free(mem, s->stamp);
     stm__free(mem, s->inid);
     stm__free(mem, s->inv);
     stm__free(mem, s->lastc);
     stm__free(mem, s->vstamp);
-    stm__free(mem, s->ft.t);
-    stm__free(mem, s->fv.t);
+    co_fen_free(mem, &s->ft);
+    co_fen_free(mem, &s->fv);
     memset(s, 0, sizeof(*s));
 }
+
+static const uint8_t co_mod3[6] = {0, 1, 2, 0, 1, 2};
 
 static int co_has(const uint32_t *t, uint32_t v)
 {
@@ -312,23 +393,55 @@ static void co_edge_range(const co_state *s, uint32_t u, uint32_t v, uint32_t *l
 
 /* The cells other than t that the scan of edge (u, v) finds: CO_NONE, one, or CO_MULTI.
  * The candidates of the edge are those of them not placed, so a single one needs no scan
- * per cell (the same list: the stream does not depend on this shortcut). */
+ * per cell (the same list: the stream does not depend on this shortcut).  A cell of the
+ * scanned vertex's list holds that vertex, so only the other end is looked for. */
 static uint32_t co_edge_scan(const co_state *s, uint32_t t, uint32_t u, uint32_t v)
 {
-    uint32_t lo, hi, i, found = CO_NONE;
+    uint32_t lo, hi, i, found = CO_NONE, o;
     if (u == v)
         return CO_NONE;
-    co_edge_range(s, u, v, &lo, &hi);
+    co_edge_range(s, u, v, &lo, &hi); /* the list of u or v, as below */
+    o = s->istart[u + 1] - s->istart[u] <= s->istart[v + 1] - s->istart[v] ? v : u;
     for (i = lo; i < hi; i++) {
-        uint32_t d = s->icell[i];
-        if (d == t || d == found || !co_has(s->q + 3 * (size_t)d, u) ||
-            !co_has(s->q + 3 * (size_t)d, v))
-            continue;
-        if (found != CO_NONE)
-            return CO_MULTI;
-        found = d;
+        const uint32_t d = s->icell[i], *c = s->q + 3 * (size_t)d;
+        if (((c[0] == o) | (c[1] == o) | (c[2] == o)) && d != t && d != found) {
+            if (found != CO_NONE)
+                return CO_MULTI;
+            found = d;
+        }
     }
     return found;
+}
+
+/* epart of every edge: the scans of co_edge_scan, in traversal order (neighbours are
+ * near in t and in the ids, so the lists and cells read are mostly in cache).  When
+ * neither end has more than CO_SCAN entries the scans see every cell of the edge, so a
+ * single other cell d means the edge's cells are t and d: d's scans of that edge find t,
+ * set without scanning. */
+static void co_edges(co_state *s)
+{
+    const uint32_t *q = s->q;
+    size_t t, k;
+    unsigned i, j;
+    for (k = 0; k < 3 * s->nc; k++)
+        s->epart[k] = CO_UNSET;
+    for (t = 0; t < s->nc; t++)
+        for (i = 0; i < 3; i++) {
+            const uint32_t u = q[3 * t + i], v = q[3 * t + co_mod3[i + 1]];
+            uint32_t d;
+            if (s->epart[3 * t + i] != CO_UNSET)
+                continue;
+            d = s->epart[3 * t + i] = co_edge_scan(s, (uint32_t)t, u, v);
+            if (d == CO_NONE || d == CO_MULTI || s->istart[u + 1] - s->istart[u] > CO_SCAN ||
+                s->istart[v + 1] - s->istart[v] > CO_SCAN)
+                continue;
+            for (j = 0; j < 3; j++) {
+                const uint32_t a = q[3 * (size_t)d + j], b = q[3 * (size_t)d + co_mod3[j + 1]];
+                if (((a == u && b == v) || (a == v && b == u)) &&
+                    s->epart[3 * (size_t)d + j] == CO_UNSET)
+                    s->epart[3 * (size_t)d + j] = (uint32_t)t;
+            }
+        }
 }
 
 /* Allocates and resets everything for one pass over the T traversal cells q. */
@@ -345,14 +458,13 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     s->icell = (uint32_t *)stm__alloc_array(mem, 3 * nc + 1, sizeof(uint32_t));
     s->unpl = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->epart = (uint32_t *)stm__alloc_array(mem, 3 * nc + 1, sizeof(uint32_t));
-    s->placed = (uint8_t *)stm__calloc_array(mem, nc + 1, 1);
     s->rot = (uint8_t *)stm__calloc_array(mem, nc + 1, 1);
     s->stamp = (uint32_t *)stm__calloc_array(mem, nc + 1, sizeof(uint32_t));
     s->inid = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->inv = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->lastc = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->vstamp = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
-    if (!s->istart || !s->icell || !s->unpl || !s->epart || !s->placed || !s->rot || !s->stamp ||
+    if (!s->istart || !s->icell || !s->unpl || !s->epart || !s->rot || !s->stamp ||
         !s->inid || !s->inv || !s->lastc || !s->vstamp ||
         !co_fen_init(mem, &s->ft, (uint32_t)nc) || !co_fen_init(mem, &s->fv, limit))
         return 0;
@@ -365,8 +477,7 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     for (i = 0; i < nc; i++)
         for (k = 0; k < 3; k++)
             s->icell[s->istart[q[3 * i + k] + 1]++] = (uint32_t)i;
-    for (i = 0; i < 3 * nc; i++)
-        s->epart[i] = co_edge_scan(s, (uint32_t)(i / 3), q[i], q[i % 3 == 2 ? i - 2 : i + 1]);
+    co_edges(s);
     for (k = 0; k < limit; k++) {
         s->inid[k] = CO_NONE;
         s->inv[k] = CO_NONE;
@@ -383,67 +494,80 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     return 1;
 }
 
-static const uint8_t co_mod3[6] = {0, 1, 2, 0, 1, 2};
+/* The candidate that was the cell: its type and, for an edge candidate, the edge. */
+typedef struct co_hit {
+    uint32_t n;    /* candidates coded so far */
+    uint32_t cell, u, v;
+    unsigned typ;
+} co_hit;
 
-/* Corner j of placed cell t in its input rotation. */
-static uint32_t co_corner(const co_state *s, uint32_t t, unsigned j)
+/* Codes (or decodes) whether candidate d of type typ is the cell (*t when encoding):
+ * 1 on a hit, filling h.  A candidate that is not the cell is stamped, so that it is
+ * not offered again in this list. */
+static int co_try(co_state *s, co_io *io, co_hit *h, uint32_t t, uint32_t d, unsigned typ,
+                  uint32_t u, uint32_t v)
 {
-    return s->q[3 * (size_t)t + co_mod3[j + s->rot[t]]];
-}
-
-typedef struct co_cands {
-    uint32_t n;
-    uint32_t cell[CO_NCAND];
-    uint8_t typ[CO_NCAND];
-    uint32_t u[CO_NCAND], v[CO_NCAND]; /* the edge (u, v) of an E candidate */
-} co_cands;
-
-static void co_add_cand(co_state *s, co_cands *c, uint32_t d, unsigned typ, uint32_t u,
-                        uint32_t v)
-{
-    s->stamp[d] = s->stampv;
-    c->cell[c->n] = d;
-    c->typ[c->n] = (uint8_t)typ;
-    c->u[c->n] = u;
-    c->v[c->n] = v;
-    c->n++;
+    h->n++;
+    if (co_bit(io, &s->cand[typ][s->prevt], io->enc ? d != t : 1)) {
+        s->stamp[d] = s->stampv;
+        return 0;
+    }
+    h->cell = d;
+    h->typ = typ;
+    h->u = u;
+    h->v = v;
+    return 1;
 }
 
 /* The candidates: the unplaced cells across the edges of the recent cells (in their
  * input rotation), around the distinct corners of the last one, then the first unplaced
- * cell in traversal order; at most CO_NCAND, each once. */
-static void co_candidates(co_state *s, co_cands *c)
+ * cell in traversal order; at most CO_NCAND, each once.  They are generated in this
+ * order and each is coded as soon as it is known (one bit: is it the cell?), so the list
+ * stops at the hit: the bits are those of the whole list coded in order, the rest of
+ * the list is never needed.  Returns 1 on a hit (h says which), 0 when every candidate
+ * answered no or there was none. */
+static int co_find(co_state *s, co_io *io, uint32_t t, co_hit *h)
 {
-    uint32_t j, e, i;
-    c->n = 0;
+    uint32_t j, i;
+    h->n = 0;
     s->stampv++;
-    for (j = 0; j < s->nrecent && c->n < CO_NCAND; j++) {
-        uint32_t r = s->recent[j];
-        for (e = 0; e < 3 && c->n < CO_NCAND; e++) {
-            unsigned qe = co_mod3[e + s->rot[r]];
-            uint32_t u = co_corner(s, r, e), v = co_corner(s, r, e + 1), lo, hi,
-                     d1 = s->epart[3 * (size_t)r + qe];
-            if (d1 != CO_MULTI) { /* edge qe of q[r] is (u, v): the same scan */
-                if (d1 != CO_NONE && !s->placed[d1] && s->stamp[d1] != s->stampv)
-                    co_add_cand(s, c, d1, (j < 2 ? j : 2) * 3 + e, u, v);
+    {
+        uint32_t live = s->rlive;
+        while (live && h->n < CO_NCAND) { /* the edges of recent[j], e = 0, 1, 2, in order */
+            const unsigned b = co_ctz(live), rj = b / 3, re = b % 3;
+            const unsigned typ = (rj < 2 ? rj : 2) * 3 + re, slot = (s->rhead + rj) % CO_RECENT;
+            const uint32_t d1 = s->redge[slot][re].d, u = s->redge[slot][re].u,
+                           v = s->redge[slot][re].v;
+            uint32_t lo, hi;
+            live &= live - 1;
+            if (d1 != CO_MULTI) {
+                const uint32_t sd = s->stamp[d1];
+                if (sd == CO_PLACED)
+                    s->rlive &= ~(1u << b);
+                else if (sd != s->stampv && co_try(s, io, h, t, d1, typ, u, v))
+                    return 1;
                 continue;
             }
-            if (!s->unpl[u] || !s->unpl[v])
+            if (!s->unpl[u] || !s->unpl[v]) {
+                s->rlive &= ~(1u << b);
                 continue;
+            }
             co_edge_range(s, u, v, &lo, &hi);
-            for (i = lo; i < hi && c->n < CO_NCAND; i++) {
+            for (i = lo; i < hi && h->n < CO_NCAND; i++) {
                 uint32_t d = s->icell[i];
-                if (s->placed[d] || s->stamp[d] == s->stampv ||
-                    !co_has(s->q + 3 * (size_t)d, u) || !co_has(s->q + 3 * (size_t)d, v))
+                if (s->stamp[d] >= s->stampv || !co_has(s->q + 3 * (size_t)d, u) || !co_has(s->q + 3 * (size_t)d, v))
                     continue;
-                co_add_cand(s, c, d, (j < 2 ? j : 2) * 3 + e, u, v);
+                if (co_try(s, io, h, t, d, typ, u, v))
+                    return 1;
             }
         }
     }
-    if (s->nrecent) {
-        uint32_t r = s->recent[0], x[3], ci = 0;
+    if (s->nrecent && h->n < CO_NCAND) {
+        const uint32_t r = s->recent[0], *qr = s->q + 3 * (size_t)r;
+        const unsigned rr = s->rot[r];
+        uint32_t x[3], ci = 0;
         for (j = 0; j < 3; j++) {
-            uint32_t v = co_corner(s, r, j), lo, hi;
+            uint32_t v = qr[co_mod3[j + rr]], lo, hi, left;
             x[j] = v;
             if ((j >= 1 && x[0] == v) || (j == 2 && x[1] == v))
                 continue; /* a repeated corner */
@@ -452,19 +576,26 @@ static void co_candidates(co_state *s, co_cands *c)
                 hi = s->istart[v + 1];
                 if (hi - lo > CO_SCAN)
                     hi = lo + CO_SCAN;
-                for (i = lo; i < hi && c->n < CO_NCAND; i++) {
-                    uint32_t d = s->icell[i];
-                    if (!s->placed[d] && s->stamp[d] != s->stampv)
-                        co_add_cand(s, c, d, 9 + ci, CO_NONE, CO_NONE);
+                /* (unpl[v] entries in all are of unplaced cells: none after them) */
+                for (i = lo, left = s->unpl[v]; i < hi && left && h->n < CO_NCAND; i++) {
+                    const uint32_t d = s->icell[i], sd = s->stamp[d];
+                    if (sd == CO_PLACED)
+                        continue;
+                    left--;
+                    if (sd != s->stampv &&
+                        co_try(s, io, h, t, d, 9 + ci, CO_NONE, CO_NONE))
+                        return 1;
                 }
             }
             ci++;
         }
     }
-    while (s->nxt_t < s->nc && s->placed[s->nxt_t])
+    while (s->nxt_t < s->nc && s->stamp[s->nxt_t] == CO_PLACED)
         s->nxt_t++;
-    if (s->nxt_t < s->nc && c->n < CO_NCAND && s->stamp[s->nxt_t] != s->stampv)
-        co_add_cand(s, c, s->nxt_t, 12, CO_NONE, CO_NONE);
+    if (s->nxt_t < s->nc && h->n < CO_NCAND && s->stamp[s->nxt_t] != s->stampv &&
+        co_try(s, io, h, t, s->nxt_t, 12, CO_NONE, CO_NONE))
+        return 1;
+    return 0;
 }
 
 /* The smallest input id among the coded corners of cell d, CO_NONE if none. */
@@ -483,13 +614,17 @@ static uint32_t co_min_seen(const co_state *s, uint32_t d)
  * vertex tv (traversal order) whose smallest coded corner is s0. */
 static uint32_t co_seen_list(co_state *s, uint32_t tv, uint32_t s0, uint32_t *lst)
 {
-    uint32_t lo = s->istart[tv], hi = s->istart[tv + 1], i, n = 0;
+    uint32_t lo = s->istart[tv], hi = s->istart[tv + 1], i, n = 0, left;
     if (hi - lo > CO_SCAN)
         hi = lo + CO_SCAN;
     s->stampv++;
-    for (i = lo; i < hi; i++) {
-        uint32_t d = s->icell[i];
-        if (s->placed[d] || s->stamp[d] == s->stampv)
+    /* (tv has unpl[tv] entries of unplaced cells in all: none after them) */
+    for (i = lo, left = s->unpl[tv]; i < hi && left; i++) {
+        const uint32_t d = s->icell[i], sd = s->stamp[d];
+        if (sd == CO_PLACED)
+            continue;
+        left--;
+        if (sd == s->stampv) /* listed */
             continue;
         s->stamp[d] = s->stampv;
         if (co_min_seen(s, d) == s0)
@@ -540,7 +675,7 @@ static int co_missed(co_state *s, co_io *io, uint32_t *t)
         co_add_base(bases, &nb, s->recent[j]);
     if (!nb)
         bases[nb++] = 0;
-    return co_ranked(io, &s->cellx, &s->ft, bases, nb, 0, t);
+    return co_ranked(io, &s->cellx, &s->ft, bases, nb, t);
 }
 
 /* The bases of vertex v's input id: the previous id, the largest so far, then the ids
@@ -577,6 +712,49 @@ static uint32_t co_vertex_bases(co_state *s, uint32_t v, uint32_t *bases)
     return nb;
 }
 
+/* The input id of vertex v, met for the first time (*id given when encoding): a ranked
+ * value of Sv with the bit "not the smallest unused id" first; the bases, which take a
+ * scan, only when that bit is 1.  0 when corrupt (no id left). */
+static int co_vertex_id(co_state *s, co_io *io, uint32_t v, uint32_t *id)
+{
+    uint32_t bases[CO_NBASE], nb;
+    if (s->fv.left == 0)
+        return 0;
+    /* The smallest unused id (co_fen_select(&s->fv, 0)): ids are only ever used, so it
+     * only moves up; one is left below L. */
+    while (s->min_id < s->limit && s->inv[s->min_id] != CO_NONE)
+        s->min_id++;
+    if (!co_bit(io, &s->vid.succ, io->enc ? *id != s->min_id : 0)) {
+        *id = s->min_id;
+        return 1;
+    }
+    nb = co_vertex_bases(s, v, bases);
+    return co_ranked(io, &s->vid, &s->fv, bases, nb, id);
+}
+
+/* Cell t (placed, its rotation known) becomes recent[0], with its edges. */
+static void co_push_recent(co_state *s, uint32_t t)
+{
+    const uint32_t *p = s->q + 3 * (size_t)t;
+    const unsigned r = s->rot[t];
+    unsigned e, live = 0;
+    if (s->nrecent < CO_RECENT)
+        s->nrecent++;
+    memmove(s->recent + 1, s->recent, (s->nrecent - 1) * sizeof(uint32_t));
+    s->recent[0] = t;
+    s->rhead = (s->rhead + CO_RECENT - 1) % CO_RECENT;
+    for (e = 0; e < 3; e++) {
+        const unsigned qe = co_mod3[e + r];
+        const uint32_t u = p[qe], v = p[co_mod3[qe + 1]], d = s->epart[3 * (size_t)t + qe];
+        s->redge[s->rhead][e].d = d;
+        s->redge[s->rhead][e].u = u;
+        s->redge[s->rhead][e].v = v;
+        if (d != CO_NONE && (d == CO_MULTI || s->stamp[d] != CO_PLACED))
+            live |= 1u << e;
+    }
+    s->rlive = ((s->rlive << 3) | live) & ((1u << (3 * CO_RECENT)) - 1);
+}
+
 /* Codes (or decodes) every input cell in input order.  Encoding: tpos[c] and rin[c] are
  * input cell c's traversal position and rotation, vid[v] the input id of traversal
  * vertex v.  Decoding: out receives the cells with their input ids.  0 when corrupt. */
@@ -585,21 +763,17 @@ static int co_run(co_state *s, co_io *io, const uint32_t *tpos, const uint8_t *r
 {
     size_t c;
     for (c = 0; c < s->nc; c++) {
-        co_cands cd;
-        uint32_t t = io->enc ? tpos[c] : 0, k, i, x[3], f = 0, nnew = 0, sym = 0, r;
+        co_hit h;
+        uint32_t t = io->enc ? tpos[c] : 0, i, x[3], f = 0, nnew = 0, sym = 0, r;
         unsigned ctx, hit_typ = CO_NTYP;
         const uint32_t *p;
-        co_candidates(s, &cd);
-        for (k = 0; k < cd.n; k++)
-            if (!co_bit(io, &s->cand[cd.typ[k]][s->prevt], io->enc ? cd.cell[k] != t : 1))
-                break;
-        if (k < cd.n) {
-            t = cd.cell[k];
-            hit_typ = cd.typ[k];
-        } else if (!co_missed(s, io, &t) || t >= s->nc || s->placed[t]) {
+        if (co_find(s, io, t, &h)) {
+            t = h.cell;
+            hit_typ = h.typ;
+        } else if (!co_missed(s, io, &t) || t >= s->nc || s->stamp[t] == CO_PLACED) {
             return 0;
         }
-        s->placed[t] = 1;
+        s->stamp[t] = CO_PLACED;
         co_fen_remove(&s->ft, t);
         p = s->q + 3 * (size_t)t;
         for (i = 0; i < 3; i++)
@@ -618,7 +792,7 @@ static int co_run(co_state *s, co_io *io, const uint32_t *tpos, const uint8_t *r
                     f = i;
         }
         if (hit_typ < 9) {
-            for (i = 0; i < 3 && !(p[i] == cd.v[k] && p[(i + 1) % 3] == cd.u[k]); i++) {
+            for (i = 0; i < 3 && !(p[i] == h.v && p[(i + 1) % 3] == h.u); i++) {
             }
             if (i < 3) {
                 f = i;
@@ -635,13 +809,12 @@ static int co_run(co_state *s, co_io *io, const uint32_t *tpos, const uint8_t *r
         s->rot[t] = (uint8_t)r;
         /* The input ids of the corners met for the first time. */
         for (i = 0; i < 3; i++) {
-            uint32_t v = p[(i + r) % 3], bases[CO_NBASE], nb, id;
+            uint32_t v = p[(i + r) % 3], id;
             x[i] = v;
             if (s->inid[v] != CO_NONE)
                 continue;
-            nb = co_vertex_bases(s, v, bases);
             id = io->enc ? vid[v] : 0;
-            if (!co_ranked(io, &s->vid, &s->fv, bases, nb, 1, &id))
+            if (!co_vertex_id(s, io, v, &id))
                 return 0;
             co_fen_remove(&s->fv, id);
             s->inid[v] = id;
@@ -654,10 +827,7 @@ static int co_run(co_state *s, co_io *io, const uint32_t *tpos, const uint8_t *r
         if (out)
             for (i = 0; i < 3; i++)
                 out[3 * c + i] = s->inid[x[i]];
-        if (s->nrecent < CO_RECENT)
-            s->nrecent++;
-        memmove(s->recent + 1, s->recent, (s->nrecent - 1) * sizeof(uint32_t));
-        s->recent[0] = t;
+        co_push_recent(s, t);
         s->prevt = hit_typ;
         if (!io->enc && stm__rc_dec_overrun(io->d))
             return 0;
