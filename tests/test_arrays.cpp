@@ -284,7 +284,7 @@ TEST_CASE("arrays of every dtype round trip: exact bit for bit, bounded within t
     }
 }
 
-TEST_CASE("a file without arrays declared has the bytes of a plain encode; every file is 1.6", "[arrays]")
+TEST_CASE("a file without arrays declared has the bytes of a plain encode; with quads it is 1.6 with or without arrays", "[arrays]")
 {
     Animation a = wave_with_quads(6);
     const Params traj = {{STM_PARAM_CODEC, 3}, {STM_PARAM_MODE, 2}};

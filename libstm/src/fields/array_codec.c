@@ -952,8 +952,8 @@ stm_status stm__array_encode(const stm__mem *mem, const stm__array_shape *shape,
     }
     /* ...then the CHOICE_CODED best of them range coded over those frames, the one of
      * fewest bytes kept: the estimate's ranking missed by up to 20 % (RF of the beam at
-     * 1e-3 of its range, bench/prototypes/field_rate). */
-    /* When those frames are the whole block, the best trial is the block itself. */
+     * 1e-3 of its range, bench/prototypes/field_rate).  When those frames are the whole
+     * block, the best trial is the block itself. */
     if (st == STM_OK) {
         stm__array_shape prefix = *shape;
         stm__buf trial, best;

@@ -159,7 +159,8 @@ stm_status stm__read_conn_chunk(const stm__source *src, uint64_t offset,
          * before allocating, as zlib's 1032:1 for encoding 1.
          * Encodings 3 (format 1.4, the traversal coder) and 4 (format 1.7, the
          * order-keeping traversal) follow the same rules. */
-        if (hdr->minor < (encoding == 2 ? 1 : encoding == 3 ? 4 : 7) || raw_size != body->size - 16 ||
+        unsigned since = encoding == 2 ? 1 : encoding == 3 ? 4 : 7;
+        if (hdr->minor < since || raw_size != body->size - 16 ||
             expect > 1024 * (uint64_t)(body->size - 16) + 4096)
             return stm__fail(detail, STM_ERROR_CORRUPT,
                              "the connectivity chunk is inconsistent");
