@@ -31,7 +31,9 @@ target_include_directories(stm_tests PRIVATE ${PROJECT_SOURCE_DIR}/libstm/src)
 # them (test_traj.cpp tests the experimental knobs).
 target_compile_definitions(stm_tests PRIVATE STM_SHARED_DATA_DIR="${STM_SHARED_DATA_DIR}"
                            STM_EXPERIMENTAL)
-catch_discover_tests(stm_tests)
+# -w NoTests: a test whose name ctest cannot pass back exactly (a ';' is a CMake list
+# separator and cuts it) fails instead of running nothing and passing.
+catch_discover_tests(stm_tests EXTRA_ARGS -w NoTests)
 
 # The public header is strict C99 (compile-only check).
 add_library(stm_header_c99 OBJECT header_c99.c)

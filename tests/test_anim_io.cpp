@@ -378,7 +378,7 @@ TEST_CASE("PC2 writer leaves no output on failure or abort", "[anim_io]")
     CHECK(list_dir(tmp.path()).empty());
 }
 
-TEST_CASE("PC2 writer: megabytes in uneven batches are the frames' little-endian bytes; "
+TEST_CASE("PC2 writer: megabytes in uneven batches are the frames' little-endian bytes and "
           "a NaN in a later frame of a batch fails it with that frame",
           "[anim_io]")
 {
@@ -587,7 +587,7 @@ TEST_CASE("OBJ parser keeps polygons and understands slashes and negative indice
     CHECK(conn == std::vector<uint32_t>{0, 1, 2, 0, 2, 3, 1, 1, 4, 5, 6, 2, 1, 4, 5});
 }
 
-TEST_CASE("OBJ file with no faces is a point cloud; a file read from disk gives the path",
+TEST_CASE("OBJ file with no faces is a point cloud and a file read from disk gives the path",
           "[anim_io]")
 {
     TempDir tmp;
@@ -641,7 +641,7 @@ TEST_CASE("Malformed OBJ text gives a format error with the line", "[anim_io]")
     CHECK(contains(parse_error("f 1 2 4\nv 0 0 0\nv 1 0 0\nv 0 1 0\n"), "test.obj:1:"));
 }
 
-TEST_CASE("A UTF-8 byte order mark is skipped at the start; invisible bytes elsewhere are an "
+TEST_CASE("A UTF-8 byte order mark is skipped at the start and invisible bytes elsewhere are an "
           "error naming the line (issue 19 row 6)",
           "[anim_io]")
 {

@@ -697,7 +697,7 @@ TEST_CASE("STM_PARAM_REORDER: point and cell arrays are permuted alike, f64 fram
     }
 }
 
-TEST_CASE("STM_PARAM_REORDER: other meshes keep encoding 2 in the new order; bad values",
+TEST_CASE("STM_PARAM_REORDER: other meshes keep encoding 2 in the new order and bad values are refused",
           "[conn_traversal][api]")
 {
     SECTION("mixed and volumetric cells, isolated vertices, a point cloud")
