@@ -28,6 +28,7 @@ set(STM_SOURCES
   # coding/: entropy coders shared by the payloads and the connectivity.
   src/coding/zlib_codec.c       # Section 4.4, Eq. 6-7: zlib streams; CRC32
   src/coding/range_coder.c      # adaptive binary range coder, integer models
+  src/coding/counted_model.c    # counted two-rate integer model (codec 3 model 1)
   src/coding/conn_codec.c       # CONN encoding 2: range-coded cells (docs/connectivity.md)
   src/coding/conn_traversal.c   # reordering, CONN encoding 3: the traversal coder
   src/coding/conn_order.c       # CONN encoding 4: traversal + permutations back (not written yet)

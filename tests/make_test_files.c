@@ -536,6 +536,9 @@ int main(int argc, char **argv)
      * (the order-keeping traversal, shorter than encoding 2 on the wave);
      * good-wave-libstm.stm above was written by 0.10.0 and is 1.6 with encoding 2. */
     golden("good-wave-conn4.stm", &c3, c3.size, "OK", "OK", 30, 0, "wave-6-5-30", "1.0");
+    /* Format 1.8 (0.12.0): the same codec 3 file, its groups range coded with model 1
+     * (counted_model.h); good-wave-conn4.stm above was written by 0.11.0 (model 0). */
+    golden("good-wave-model1.stm", &c3, c3.size, "OK", "OK", 30, 0, "wave-6-5-30", "1.0");
     /* Codec 3 at KG 1 % on the wave reordered (format 1.4, CONN encoding 3, 0.7.0):
      * test_golden reads it back in input order through stm_original_point_ids. */
     {

@@ -449,9 +449,8 @@ TEST_CASE("stm_probe recognises the start of a stream", "[api]")
     const auto bytes = stmtest::encode(a, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY}});
     unsigned version = 0;
     REQUIRE(stm_probe(bytes.data(), bytes.size(), &version) == STM_OK);
-    // Codec 3 on a wave of triangles kept in order: CONN encoding 4, format 1.7
-    // (0.11.0), with or without arrays.
-    REQUIRE(version == 256u * STM_FORMAT_VERSION_MAJOR + 7);
+    // Codec 3: its entropy model 1, format 1.8 (0.12.0), with or without arrays.
+    REQUIRE(version == 256u * STM_FORMAT_VERSION_MAJOR + 8);
     REQUIRE(stm_probe(bytes.data(), STM_PROBE_BYTES, nullptr) == STM_OK);
     // Cut short: a prefix of the magic is "truncated", any other start "corrupt".
     REQUIRE(stm_probe(bytes.data(), 5, nullptr) == STM_ERROR_TRUNCATED);

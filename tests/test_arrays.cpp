@@ -295,15 +295,15 @@ TEST_CASE("a file without arrays declared has the bytes of a plain encode and ar
     stm_decoder *dec = nullptr;
     REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
     REQUIRE(stm_decoder_open_memory(dec, plain.data(), plain.size()) == STM_OK);
-    // The wave's triangles kept in order: CONN encoding 4, format 1.7 (0.11.0), with
-    // or without arrays (1.3's arrays are allowed in every later version).
-    REQUIRE(stm_decoder_format_version(dec) == 256u + 7);
+    // Codec 3: format 1.8 (0.12.0, its entropy model 1), with or without arrays
+    // (1.3's arrays are allowed in every later version).
+    REQUIRE(stm_decoder_format_version(dec) == 256u + 8);
     REQUIRE(stm_decoder_num_arrays(dec) == 0);
     ArraySpec s{"t", STM_POINT_DATA, STM_DTYPE_FLOAT32, 1, 0};
     s.values = make_values(STM_DTYPE_FLOAT32, a.num_frames, a.num_vertices, 1, 3, false);
     auto with = encode_with_arrays(a, {s}, traj, 7);
     REQUIRE(stm_decoder_open_memory(dec, with.data(), with.size()) == STM_OK);
-    REQUIRE(stm_decoder_format_version(dec) == 256u + 7);
+    REQUIRE(stm_decoder_format_version(dec) == 256u + 8);
     // The positions are those of the file without arrays.
     std::vector<float> p(3 * a.num_vertices * a.num_frames);
     REQUIRE(stm_decoder_read_frames(dec, 0, a.num_frames, p.data()) == STM_OK);

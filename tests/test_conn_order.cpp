@@ -626,11 +626,7 @@ namespace {
 // Sets the header's minor version and repairs the header's CRC (its last 4 bytes).
 void set_minor(std::vector<uint8_t> &b, uint8_t minor)
 {
-    b[10] = minor;
-    uint32_t hsize = b[12] | b[13] << 8 | b[14] << 16 | (uint32_t)b[15] << 24;
-    uint32_t crc = (uint32_t)crc32(0, b.data(), hsize - 4);
-    for (int k = 0; k < 4; k++)
-        b[hsize - 4 + k] = (uint8_t)(crc >> (8 * k));
+    stmtest::set_format_minor(b, minor);
 }
 
 // The u32 encoding of the file's CONN chunk (right after the header).
@@ -645,8 +641,8 @@ uint32_t conn_encoding(const std::vector<uint8_t> &b)
 
 } // namespace
 
-TEST_CASE("conn_order encoding 4 in a file: written when shorter as format 1.7, read back "
-          "bit for bit, refused under an older header",
+TEST_CASE("conn_order encoding 4 in a file: written when shorter, read back bit for bit, "
+          "refused under an older header",
           "[conn_order][hostile]")
 {
     const stmtest::Params trajectory = {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY},
@@ -655,12 +651,12 @@ TEST_CASE("conn_order encoding 4 in a file: written when shorter as format 1.7, 
         INFO(name);
         stmtest::Animation a = stmtest::load_dataset(name, 4);
         std::vector<uint8_t> bytes = stmtest::encode(a, trajectory);
-        REQUIRE(bytes[10] == 7);
+        REQUIRE(bytes[10] == 8); // codec 3's files are 1.8 (encoding 4 came with 1.7)
         REQUIRE(conn_encoding(bytes) == 4);
         stm_decoder *dec = nullptr;
         REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
         REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
-        REQUIRE(stm_decoder_format_version(dec) == 256 + 7);
+        REQUIRE(stm_decoder_format_version(dec) == 256 + 8);
         std::vector<uint8_t> types(stm_decoder_num_cells(dec));
         std::vector<uint32_t> offsets(types.size() + 1), conn(stm_decoder_connectivity_size(dec));
         REQUIRE(stm_decoder_get_cells(dec, types.data(), offsets.data(), conn.data()) == STM_OK);
@@ -684,10 +680,10 @@ TEST_CASE("conn_order encoding 4 in a file: written when shorter as format 1.7, 
         CHECK(stm_decoder_open_memory(dec, old.data(), old.size()) == STM_ERROR_UNSUPPORTED);
         stm_decoder_free(dec);
     }
-    // Cells other than triangles keep encoding 2 and format 1.6.
+    // Cells other than triangles keep encoding 2 (format 1.8: codec 3).
     stmtest::Animation quads = stmtest::make_fe_mesh(STM_CELL_QUAD, 6, 3);
     std::vector<uint8_t> qb = stmtest::encode(quads, trajectory);
-    CHECK(qb[10] == 6);
+    CHECK(qb[10] == 8);
     CHECK(conn_encoding(qb) == 2);
     // The paper's codec writes encoding 1 (zlib) and 1.6.
     stmtest::Animation tri = stmtest::load_dataset("bone", 4);

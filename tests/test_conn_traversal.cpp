@@ -546,11 +546,12 @@ TEST_CASE("STM_PARAM_REORDER: the shared sets round-trip reordered, ids map back
         p2.push_back({STM_PARAM_REORDER, 2});
         Decoded d1(stmtest::encode(a, p1));
         Decoded d2(stmtest::encode(a, p2));
-        // Kept in order, a shared mesh's triangles take CONN encoding 4 (1.7, 0.11.0),
-        // shorter than encoding 2 on each; reordered, encoding 3 (1.6).
-        CHECK(kept.version == 256u + 7u);
-        CHECK(d1.version == 256u + 6u);
-        CHECK(d2.version == 256u + 6u);
+        // Kept in order, a shared mesh's triangles take CONN encoding 4, shorter than
+        // encoding 2 on each; reordered, encoding 3.  Every codec 3 file is 1.8 (0.12.0:
+        // its entropy model 1).
+        CHECK(kept.version == 256u + 8u);
+        CHECK(d1.version == 256u + 8u);
+        CHECK(d2.version == 256u + 8u);
         double bits = 8.0 * (double)(d1.conn_bytes - 40) / (double)in.types.size();
         WARN(name << ": CONN " << kept.conn_bytes << " B kept, " << d1.conn_bytes
                   << " B reordered (" << bits << " bits/tri)");
@@ -638,8 +639,8 @@ TEST_CASE("STM_PARAM_REORDER: point and cell arrays are permuted alike, f64 fram
         REQUIRE(stm_encoder_finish(enc) == STM_OK);
         stm_encoder_free(enc);
         Decoded d(out);
-        // Kept in order: CONN encoding 4 (1.7); reordered: encoding 3 (1.6).
-        CHECK(d.version == (mode == 0 ? 256u + 7u : 256u + 6u));
+        // Kept in order: CONN encoding 4; reordered: encoding 3; codec 3: format 1.8.
+        CHECK(d.version == 256u + 8u);
         std::vector<uint32_t> vorder(nv), corder(nc);
         if (mode == 2) {
             vorder = d.ids("stm_original_point_ids", STM_POINT_DATA, nv);
@@ -726,7 +727,7 @@ TEST_CASE("STM_PARAM_REORDER: other meshes keep encoding 2 in the new order and 
         Decoded d(stmtest::encode(a, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY},
                                       {STM_PARAM_MAX_ERROR, 1e-3},
                                       {STM_PARAM_REORDER, 2}}));
-        CHECK(d.version == 256u + 6u); // arrays, CONN encoding 2, format 1.6
+        CHECK(d.version == 256u + 8u); // arrays, CONN encoding 2, codec 3: format 1.8
         std::vector<uint32_t> vorder = d.ids("stm_original_point_ids", STM_POINT_DATA, 24);
         std::vector<uint32_t> corder = d.ids("stm_original_cell_ids", STM_CELL_DATA, 6);
         check_cells(in, d, vorder, corder);
@@ -790,7 +791,7 @@ TEST_CASE("CONN encoding 3 in a file: refused before format 1.4, corrupt streams
     std::vector<uint8_t> bytes = stmtest::encode(
         a, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY}, {STM_PARAM_MAX_ERROR, 1e-3},
             {STM_PARAM_REORDER, 1}});
-    REQUIRE(bytes[10] == 6);
+    REQUIRE(bytes[10] == 8);
     // The header's CRC covers the version: patch it as an older writer would have.
     SECTION("a 1.3 header with encoding 3 is corrupt at open")
     {
@@ -871,7 +872,7 @@ TEST_CASE("STM_PARAM_REORDER: quadratic cells keep encoding 2, format 1.5, in th
             Decoded d(stmtest::encode(a, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY},
                                           {STM_PARAM_MAX_ERROR, 1e-3},
                                           {STM_PARAM_REORDER, reorder}}));
-            CHECK(d.version == 256u + 6u);
+            CHECK(d.version == 256u + 8u); // codec 3
             uint32_t hsize = d.bytes[12] | d.bytes[13] << 8 | d.bytes[14] << 16 |
                              (uint32_t)d.bytes[15] << 24;
             CHECK(d.bytes[hsize + 24] == 2); // CONN encoding 2

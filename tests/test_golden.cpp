@@ -181,6 +181,11 @@ TEST_CASE("golden files decode within their bound or fail with their status", "[
                 golden_wave_triangles(nx, ny, tris.data());
                 std::vector<uint32_t> conn(stm_decoder_connectivity_size(dec));
                 REQUIRE(stm_decoder_get_cells(dec, nullptr, nullptr, conn.data()) == STM_OK);
+                if (e.file.find("model1") != std::string::npos) {
+                    // Format 1.8: codec 3 with its entropy model 1 (the model byte is
+                    // checked by test_traj's file-level case).
+                    REQUIRE(stm_decoder_format_version(dec) == 256 + 8);
+                }
                 if (e.file.find("conn4") != std::string::npos) {
                     // Format 1.7: the CONN chunk (24-byte chunk header, then its u32
                     // encoding) is encoding 4, the order-keeping traversal.

@@ -205,11 +205,13 @@ TEST_CASE("targets hold at any offset, rotation and scale, float32 or float64",
                     // planes, and quantization and prediction are per coordinate; a
                     // bound is a box on every coordinate, which a rotation turns):
                     // 1.3-2.0 % at the KG target, 2.5-4.1 % with a bound, measured;
-                    // the issue asked 2 % (docs/codec.md, "Promises checked").
+                    // the issue asked 2 % (docs/codec.md, "Promises checked").  Codec 3's
+                    // model 1 (0.12.0) gains more on the unrotated file, whose zeros
+                    // line up with the axes: 2.7-3.9 % and 3.2-5.1 % since, measured.
                     const double rel = std::fabs((double)e.bytes.size() - base_size[m]) /
                                        (double)base_size[m];
                     INFO("baseline " << base_size[m] << " bytes: " << 100 * rel << " % apart");
-                    CHECK(rel < (c.seed == 0 ? 0.005 : 0.05));
+                    CHECK(rel < (c.seed == 0 ? 0.005 : 0.06));
                 }
             }
         }

@@ -141,11 +141,11 @@ Read read_all(const std::vector<uint8_t> &bytes, bool frames = true)
     return r;
 }
 
-void check_round_trip(const stmtest::Animation &a, const Read &r, double bound)
+void check_round_trip(const stmtest::Animation &a, const Read &r, double bound, unsigned minor)
 {
     REQUIRE(r.open == STM_OK);
     REQUIRE(r.cells == STM_OK);
-    CHECK(r.version == 256u + 6u);
+    CHECK(r.version == 256u + minor);
     REQUIRE(r.types == a.cell_types);
     REQUIRE(r.offsets == a.cell_offsets);
     REQUIRE(r.points == a.connectivity);
@@ -197,6 +197,13 @@ const stmtest::Params kQuantized = {{STM_PARAM_CODEC, STM_CODEC_QUANTIZED}};
 double bound_of(const stmtest::Params &params)
 {
     return params == kTrajectory ? 1e-3 : 0.5;
+}
+
+// The format minor version of a file: codec 3's are 1.8 (0.12.0, its entropy model 1),
+// the others 1.6 (0.9.0), quadratic cells (1.5) or not.
+unsigned minor_of(const stmtest::Params &params)
+{
+    return params == kTrajectory ? 8u : 6u;
 }
 
 } // namespace
@@ -302,12 +309,12 @@ TEST_CASE("quadratic cells: a mesh of every type round-trips, cells exact, posit
         stmtest::Animation a = stmtest::make_fe_mesh(t.type, n, 9);
         for (const stmtest::Params &params : {kTrajectory, kQuantized}) {
             std::vector<uint8_t> bytes = stmtest::encode(a, params, 4);
-            REQUIRE(bytes[10] == 6); // every file is 1.6 (0.9.0)
+            REQUIRE(bytes[10] == minor_of(params));
             REQUIRE(bytes[11] == 0);
             // Codec 3 codes the cells with encoding 2, codec 2 with encoding 1.
             CHECK(bytes[header_size(bytes) + 24] == (params == kTrajectory ? 2 : 1));
             Read r = read_all(bytes);
-            check_round_trip(a, r, bound_of(params));
+            check_round_trip(a, r, bound_of(params), minor_of(params));
         }
     }
 }
@@ -321,10 +328,10 @@ TEST_CASE("quadratic cells: mixed with linear cells, and linear files alike",
     stmtest::Animation a = concat(concat(lin, quad), tri);
     for (const stmtest::Params &params : {kTrajectory, kQuantized}) {
         std::vector<uint8_t> bytes = stmtest::encode(a, params, 5);
-        CHECK(bytes[10] == 6);
-        check_round_trip(a, read_all(bytes), bound_of(params));
+        CHECK(bytes[10] == minor_of(params));
+        check_round_trip(a, read_all(bytes), bound_of(params), minor_of(params));
         std::vector<uint8_t> linear = stmtest::encode(lin, params, 5);
-        CHECK(linear[10] == 6); // every file is 1.6 (0.9.0), quadratic cells or not
+        CHECK(linear[10] == minor_of(params)); // quadratic cells or not
     }
     // Interleaved cells.
     stmtest::Animation mixed = a;
@@ -342,7 +349,7 @@ TEST_CASE("quadratic cells: mixed with linear cells, and linear files alike",
                 mixed.cell_offsets.push_back((uint32_t)mixed.connectivity.size());
             }
     REQUIRE(mixed.cell_types.size() == a.cell_types.size());
-    check_round_trip(mixed, read_all(stmtest::encode(mixed, kTrajectory, 5)), 1e-3);
+    check_round_trip(mixed, read_all(stmtest::encode(mixed, kTrajectory, 5)), 1e-3, 8u);
 }
 
 TEST_CASE("quadratic cells: the vertex-normal metric shades their linear pieces",
@@ -410,15 +417,16 @@ TEST_CASE("quadratic cells: format 1.5, refused by older versions' rules",
     stmtest::Animation a = stmtest::make_fe_mesh(STM_CELL_QUADRATIC_TETRA, 2, 4);
     for (const stmtest::Params &params : {kTrajectory, kQuantized}) {
         std::vector<uint8_t> bytes = stmtest::encode(a, params);
-        REQUIRE(bytes[10] == 6);
-        // A 1.8 header: a newer version, unsupported (what a 1.5 reader, library
-        // 0.8.0, says of a 1.6 file).
+        REQUIRE(bytes[10] == minor_of(params));
+        // A newer header: unsupported (what a 1.5 reader, library 0.8.0, says of a 1.6
+        // file).
         std::vector<uint8_t> newer(bytes);
         newer[10] = STM_FORMAT_VERSION_MINOR + 1;
         fix_header_crc(newer);
         Read r = read_all(newer);
         CHECK(r.open == STM_ERROR_UNSUPPORTED);
-        CHECK(r.detail.find("1.8") != std::string::npos);
+        CHECK(r.detail.find("1." + std::to_string(STM_FORMAT_VERSION_MINOR + 1)) !=
+              std::string::npos);
         // A 1.4 header with quadratic cells: no 1.4 writer wrote it, corrupt when the
         // cells are decoded.  The file is cut before its index, whose 1.6 layout a 1.4
         // header would misread at open: the scan then keeps no segment (their 1.6

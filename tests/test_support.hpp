@@ -51,6 +51,10 @@ std::vector<float> decode_all(const std::vector<uint8_t> &bytes);
 
 double kg_error(const Animation &a, const std::vector<float> &decoded);
 
+// Sets the header's format minor version (byte 10) and its CRC, as a writer of that
+// version would have written them.
+void set_format_minor(std::vector<uint8_t> &bytes, uint8_t minor);
+
 // Every byte of a file.  REQUIREs that it can be read.
 std::vector<uint8_t> read_file(const std::string &path);
 

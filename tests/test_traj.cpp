@@ -61,10 +61,10 @@ uint32_t segment_codec(const std::vector<uint8_t> &bytes, uint32_t s)
     REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
     REQUIRE(stm_decoder_segment_info(dec, s, nullptr, nullptr, nullptr, nullptr, &codec,
                                      nullptr) == STM_OK);
-    // Every file is 1.6 (0.9.0), or 1.7 when its CONN chunk is encoding 4 (0.11.0: a
-    // mesh of triangles kept in its order).
+    // Codec 3's files are 1.8 (0.12.0: its entropy model 1), the paper codecs' 1.6
+    // (0.9.0).
     const unsigned version = stm_decoder_format_version(dec);
-    REQUIRE((version == 256 + 6 || version == 256 + 7));
+    REQUIRE(version == (codec == 3 ? 256u + 8u : 256u + 6u));
     stm_decoder_free(dec);
     return codec;
 }
@@ -727,29 +727,59 @@ TEST_CASE("the decoder's integers equal the encoder's", "[traj][predict]")
                 j == 0 ? (int32_t)(verts[v] % 97) - 48
                 : j == 1 ? (v % 2 ? STM__TRAJ_QMAX / 4 : -STM__TRAJ_QMAX / 4)
                          : small(rng);
-    stm__buf out;
-    stm__buf_init(&out, &mem);
     char detail[STM__DETAIL_SIZE] = "";
-    REQUIRE(stm__traj_write_group(&mem, &codes, &trav, 0, &out, detail) == STM_OK);
-    stm__cursor c{out.data, out.size, 0};
-    stm__traj_codes back;
-    REQUIRE(stm__traj_read_group(&mem, &c, nv, tau, k, &trav, &back, detail) == STM_OK);
-    REQUIRE(c.left == 0);
-    REQUIRE(std::equal(codes.mean_q, codes.mean_q + 3 * tau, back.mean_q));
-    REQUIRE(std::equal(codes.basis_q, codes.basis_q + 3 * tau * k, back.basis_q));
-    REQUIRE(std::equal(codes.coeff_q, codes.coeff_q + (size_t)k * nv, back.coeff_q));
-    REQUIRE(back.step == codes.step);
-    REQUIRE(back.mean_step == codes.mean_step);
-    // Every cut of the stream is refused, never read past.
-    for (size_t cut = 0; cut < out.size; cut += 1 + out.size / 200) {
-        stm__cursor cc{out.data, cut, 0};
-        stm__traj_codes junk;
-        REQUIRE(stm__traj_read_group(&mem, &cc, nv, tau, k, &trav, &junk, detail) ==
-                STM_ERROR_CORRUPT);
+    size_t sizes[2] = {0, 0};
+    for (unsigned model = 0; model < 2; model++) {
+        INFO("model " << model);
+        stm__buf out;
+        stm__buf_init(&out, &mem);
+        REQUIRE(stm__traj_write_group(&mem, &codes, &trav, model, 0, &out, detail) == STM_OK);
+        sizes[model] = out.size;
+        stm__cursor c{out.data, out.size, 0};
+        stm__traj_codes back;
+        REQUIRE(stm__traj_read_group(&mem, &c, nv, tau, k, &trav, 8, &back, detail) == STM_OK);
+        REQUIRE(c.left == 0);
+        REQUIRE(std::equal(codes.mean_q, codes.mean_q + 3 * tau, back.mean_q));
+        REQUIRE(std::equal(codes.basis_q, codes.basis_q + 3 * tau * k, back.basis_q));
+        REQUIRE(std::equal(codes.coeff_q, codes.coeff_q + (size_t)k * nv, back.coeff_q));
+        REQUIRE(back.step == codes.step);
+        REQUIRE(back.mean_step == codes.mean_step);
+        stm__traj_codes_free(&mem, &back);
+        // Every cut of the stream is refused, never read past.
+        for (size_t cut = 0; cut < out.size; cut += 1 + out.size / 200) {
+            stm__cursor cc{out.data, cut, 0};
+            stm__traj_codes junk;
+            REQUIRE(stm__traj_read_group(&mem, &cc, nv, tau, k, &trav, 8, &junk, detail) ==
+                    STM_ERROR_CORRUPT);
+        }
+        // The model byte (the fourth mean order, after k, step and mean step): model 1
+        // is refused in a 1.7 file, an unknown model in any.
+        const size_t model_at = 4 + 4 + 4 + 3;
+        REQUIRE(out.data[model_at] == model);
+        {
+            stm__cursor cc{out.data, out.size, 0};
+            stm__traj_codes junk;
+            REQUIRE(stm__traj_read_group(&mem, &cc, nv, tau, k, &trav, 7, &junk, detail) ==
+                    (model == 0 ? STM_OK : STM_ERROR_CORRUPT));
+            if (model == 0)
+                stm__traj_codes_free(&mem, &junk);
+            else
+                REQUIRE(std::string(detail).find("model 1") != std::string::npos);
+        }
+        out.data[model_at] = 2;
+        {
+            stm__cursor cc{out.data, out.size, 0};
+            stm__traj_codes junk;
+            REQUIRE(stm__traj_read_group(&mem, &cc, nv, tau, k, &trav, 8, &junk, detail) ==
+                    STM_ERROR_CORRUPT);
+        }
+        stm__buf_free(&out);
     }
+    // Random residuals are model 1's worst case: its counted contexts must still not
+    // lose more than a few bytes to model 0's on them.
+    INFO("model 0 " << sizes[0] << " B, model 1 " << sizes[1] << " B");
+    REQUIRE(sizes[1] <= sizes[0] + sizes[0] / 50);
     stm__traj_codes_free(&mem, &codes);
-    stm__traj_codes_free(&mem, &back);
-    stm__buf_free(&out);
     stm__traversal_free(&mem, &trav);
     stm__tri_mesh_free(&mem, &tri);
     stm__graph_free(&mem, &graph);
@@ -1173,4 +1203,40 @@ TEST_CASE("k-means with fewer vertices than groups, and with identical trajector
         CHECK(r.groups == 2);
         CHECK(same_partition(r.labels, truth));
     }
+}
+
+TEST_CASE("codec 3 model 1 in a file: format 1.8, the same floats as model 0, refused under "
+          "a 1.7 header",
+          "[traj][hostile]")
+{
+    // The same encode of the golden wave by 0.11.0 (model 0, format 1.7) and by this
+    // library (model 1, 1.8): the codes are the same, so are the decoded floats, bit
+    // for bit; model 1's stream is not longer.
+    const std::string dir = std::string(STM_TEST_DATA_DIR) + "/";
+    const std::vector<uint8_t> m0 = stmtest::read_file(dir + "good-wave-conn4.stm");
+    const std::vector<uint8_t> m1 = stmtest::read_file(dir + "good-wave-model1.stm");
+    REQUIRE(m0[10] == 7);
+    REQUIRE(m1[10] == 8);
+    CHECK(stmtest::decode_all(m0) == stmtest::decode_all(m1));
+    CHECK(m1.size() <= m0.size());
+    // A shared mesh, as the encoder writes it now.
+    const stmtest::Animation a = stmtest::load_dataset("bone", 8);
+    std::vector<uint8_t> bytes =
+        stmtest::encode(a, {{STM_PARAM_CODEC, STM_CODEC_TRAJECTORY}, {STM_PARAM_TARGET_KG, 0.5}});
+    REQUIRE(bytes[10] == 8);
+    REQUIRE(stmtest::kg_error(a, stmtest::decode_all(bytes)) <= 0.5 * (1 + 1e-6));
+    // Under a 1.7 header (no 1.7 writer wrote model 1) the file opens (1.7 has all its
+    // chunks) and its segment is corrupt, with a detail that names the model.
+    std::vector<uint8_t> old(bytes);
+    stmtest::set_format_minor(old, 7);
+    stm_decoder *dec = nullptr;
+    REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+    REQUIRE(stm_decoder_open_memory(dec, old.data(), old.size()) == STM_OK);
+    std::vector<float> frame(3 * (size_t)a.num_vertices);
+    CHECK(stm_decoder_read_frames(dec, 0, 1, frame.data()) == STM_ERROR_CORRUPT);
+    CHECK(std::string(stm_decoder_error_detail(dec)).find("model 1") != std::string::npos);
+    // A newer minor version: unsupported, as a 1.7 reader says of this file.
+    stmtest::set_format_minor(old, STM_FORMAT_VERSION_MINOR + 1);
+    CHECK(stm_decoder_open_memory(dec, old.data(), old.size()) == STM_ERROR_UNSUPPORTED);
+    stm_decoder_free(dec);
 }

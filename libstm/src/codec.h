@@ -84,6 +84,7 @@ typedef struct stm__payload_encoder {
 typedef struct stm__decoder_env {
     const stm__mem *mem;
     uint32_t num_vertices;
+    unsigned format_minor;         /* the file's format minor version */
     const stm__cells *cells;       /* decoded before decode_segment if needs_cells */
     uint32_t threads;              /* stm_decoder_set_threads(); 0 or 1: none */
     const uint8_t *needed;         /* stm_decoder_set_vertex_subset(): 1 per vertex the
@@ -103,8 +104,9 @@ typedef struct stm__payload_decoder {
 struct stm__codec_ops {
     uint32_t id;                   /* the SEGM codec id */
     const char *name;              /* stm_codec_name() */
-    unsigned format_minor;         /* the least format minor version its payload needs
-                                    * (files are at least 1.2: the segment record) */
+    unsigned format_minor;         /* the least format minor version the payload its
+                                    * encoder writes needs (the header's is at least this
+                                    * and the CONN chunk's; files are at least 1.6) */
     int coded_connectivity;        /* 1: its files carry CONN encoding 2 */
     int needs_cells;               /* 1: its decoder reads the cells (decoder_env) */
 

@@ -428,6 +428,7 @@ static stm_status open_stream(stm_decoder *dec)
     }
     dec->env.mem = &dec->mem;
     dec->env.num_vertices = dec->header.num_vertices;
+    dec->env.format_minor = dec->header.minor;
     dec->env.cells = &dec->cells;
     dec->env.threads = dec->threads;
     dec->env.needed = NULL;

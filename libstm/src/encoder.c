@@ -393,6 +393,7 @@ static stm_status apply_reorder(stm_encoder *enc)
 static stm_status start_output(stm_encoder *enc)
 {
     stm__conn_plan conn;
+    unsigned minor;
     stm_status st;
     size_t frame_floats = 3 * (size_t)enc->num_vertices;
     const char *unhonoured;
@@ -462,7 +463,8 @@ static stm_status start_output(stm_encoder *enc)
     enc->state = ENC_OPEN;
     /* The CONN encoding (stm__conn_plan_make): 3 for a reordered mesh of triangles,
      * else the shorter of 4 and 2 with codec 3.  Coded first, since the header's
-     * version depends on it: format 1.7 for encoding 4 (library 0.11.0), else 1.6
+     * version depends on it and on the codec: format 1.8 for codec 3 (its entropy
+     * model 1, library 0.12.0), else 1.7 for encoding 4 (library 0.11.0), else 1.6
      * (library 0.9.0), whose SEGM, REFS and INDX chunks say how their times are stored,
      * a progression when they are one.  What 1.2 to 1.5 added (segment records,
      * arrays, encoding 3, quadratic cells) is all allowed in 1.6. */
@@ -470,8 +472,12 @@ static stm_status start_output(stm_encoder *enc)
                              enc->codec->coded_connectivity, &conn, enc->detail);
     if (st != STM_OK)
         return fail(enc, st);
-    st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params,
-                           stm__conn_plan_minor(&conn), enc->detail);
+    minor = stm__conn_plan_minor(&conn);
+    if (enc->codec->format_minor > minor)
+        minor = enc->codec->format_minor;
+    enc->check_env.format_minor = minor;
+    st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params, minor,
+                           enc->detail);
     if (st == STM_OK)
         st = stm__write_conn_plan(&enc->sink, &enc->mem, &enc->cells, &conn,
                                   (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL),

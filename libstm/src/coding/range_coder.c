@@ -104,6 +104,21 @@ void stm__rc_enc_bit(stm__rc_enc *e, stm__rc_prob *p, int bit)
     rc_enc_bit(e, p, bit);
 }
 
+void stm__rc_enc_bit_q(stm__rc_enc *e, uint32_t q, int bit)
+{
+    uint32_t bound = (e->range >> STM__RC_PROB_BITS) * q;
+    if (!bit) {
+        e->range = bound;
+    } else {
+        e->low += bound;
+        e->range -= bound;
+    }
+    while (e->range < RC_TOP) {
+        e->range <<= 8;
+        rc_shift_low(e);
+    }
+}
+
 void stm__rc_enc_direct(stm__rc_enc *e, uint32_t value, int nbits)
 {
     if (nbits > 32)

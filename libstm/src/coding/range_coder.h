@@ -50,6 +50,9 @@ typedef struct stm__rc_enc {
 void stm__rc_enc_init(stm__rc_enc *e, stm__buf *out);
 /* Codes `bit` (0 or nonzero) with the adaptive context *p, and updates *p. */
 void stm__rc_enc_bit(stm__rc_enc *e, stm__rc_prob *p, int bit);
+/* Codes `bit` with P(bit == 0) = q / 4096, q in [31, 4065] (the models that keep their
+ * own state, counted_model.h); nothing is updated. */
+void stm__rc_enc_bit_q(stm__rc_enc *e, uint32_t q, int bit);
 /* Codes the low `nbits` bits of value (nbits in 0..32) as equiprobable bits, MSB first. */
 void stm__rc_enc_direct(stm__rc_enc *e, uint32_t value, int nbits);
 /* Flushes the stream; STM_ERROR_OUT_OF_MEMORY if any append failed (out then holds an
@@ -107,6 +110,23 @@ static inline int stm__rc_dec_bit_fast(stm__rc_dec *d, stm__rc_prob *p)
         d->code -= bound;
         d->range -= bound;
         *p = (stm__rc_prob)(q - (q >> STM__RC_MOVE));
+        bit = 1;
+    }
+    stm__rc_dec_norm1(d);
+    return bit;
+}
+
+/* The bit of stm__rc_enc_bit_q: q in [31, 4065], as a context's (same renormalisation). */
+static inline int stm__rc_dec_bit_q(stm__rc_dec *d, uint32_t q)
+{
+    const uint32_t bound = (d->range >> STM__RC_PROB_BITS) * q;
+    int bit;
+    if (d->code < bound) {
+        d->range = bound;
+        bit = 0;
+    } else {
+        d->code -= bound;
+        d->range -= bound;
         bit = 1;
     }
     stm__rc_dec_norm1(d);

@@ -4,11 +4,17 @@
  * Per group: the steps and the per-column choices in the clear, then one range-coded
  * stream with the mean trajectory, the basis columns (each predicted along time with
  * the order recorded for it) and the coefficient columns (each predicted on the mesh
- * with the predictor recorded for it, traj_predict.c).  One adaptive integer model
- * per column (range_coder.c).  The error-bounded mode appends a correction block cut
+ * with the predictor recorded for it, traj_predict.c).  Model 0 (formats 1.0-1.7):
+ * one adaptive integer model per column and per sequence (range_coder.h), started
+ * afresh each time.  Model 1 (format 1.8, counted_model.h): one counted two-rate model
+ * for the group's sequences and one for its coefficient columns, each carried from
+ * column to column, finer contexts, and the cubic order for a sequence; 1.9-5.1 %
+ * fewer bytes on the shared sets (bench/prototypes/coef_model).  The error-bounded mode
+ * appends a correction block cut
  * into chunks of frames, each its own range-coded stream, so that reading one frame
  * decodes one chunk.
  */
+#include "coding/counted_model.h"
 #include "coding/range_coder.h"
 #include "traj/traj.h"
 
@@ -107,7 +113,10 @@ static int64_t time_pred(const int32_t *s, size_t stride, uint32_t t, uint32_t o
         return 0;
     if (order == 1 || t == 1)
         return s[(t - 1) * stride];
-    return 2 * (int64_t)s[(t - 1) * stride] - s[(t - 2) * stride];
+    if (order == 2 || t == 2)
+        return 2 * (int64_t)s[(t - 1) * stride] - s[(t - 2) * stride];
+    return 3 * (int64_t)s[(t - 1) * stride] - 3 * (int64_t)s[(t - 2) * stride] +
+           s[(t - 3) * stride]; /* order 3 (model 1 only) */
 }
 
 static unsigned mag_ctx(int64_t r)
@@ -168,6 +177,73 @@ static int dec_sequence(stm__rc_dec *d, int32_t *s, size_t stride, uint32_t tau,
     return 1;
 }
 
+/* Model 1's sequence context: the previous two residuals' magnitudes. */
+static unsigned seq_ctx1(int64_t r1, int64_t r2)
+{
+    uint64_t m = (uint64_t)(r1 < 0 ? -r1 : r1) + (uint64_t)(r2 < 0 ? -r2 : r2);
+    return m == 0 ? 0 : m <= 2 ? 1 : m <= 6 ? 2 : 3;
+}
+
+/* Model 1: codes the sequence, or with e NULL returns its cost and updates m alone. */
+static double enc_sequence1(stm__rc_enc *e, stm__cint_model *m, const int32_t *s, size_t stride,
+                            uint32_t tau, uint32_t order)
+{
+    uint32_t t;
+    int64_t r1 = 0, r2 = 0;
+    unsigned ctx = 1;
+    double bits = 0;
+    for (t = 0; t < tau; t++) {
+        int64_t r = s[t * stride] - time_pred(s, stride, t, order);
+        if (e)
+            stm__rc_enc_cint(e, m, ctx, (int32_t)r);
+        else
+            bits += stm__cint_cost_update(m, ctx, (int32_t)r);
+        r2 = r1;
+        r1 = r;
+        ctx = seq_ctx1(r1, r2);
+    }
+    return bits;
+}
+
+static int dec_sequence1(stm__rc_dec *d, stm__cint_model *m, int32_t *s, size_t stride,
+                         uint32_t tau, uint32_t order)
+{
+    uint32_t t;
+    int64_t r1 = 0, r2 = 0;
+    unsigned ctx = 1;
+    for (t = 0; t < tau; t++) {
+        int64_t r = stm__rc_dec_cint(d, m, ctx);
+        int64_t v = time_pred(s, stride, t, order) + r;
+        if (v > QMAX || v < -QMAX)
+            return 0;
+        s[t * stride] = (int32_t)v;
+        r2 = r1;
+        r1 = r;
+        ctx = seq_ctx1(r1, r2);
+    }
+    return 1;
+}
+
+/* Model 1: the order (0..3) of least cost for `axes` sequences (stride 3) coded one
+ * after the other from m's state (m itself is not changed). */
+static uint32_t choose_order1(const stm__cint_model *m, const int32_t *s, uint32_t axes,
+                              uint32_t tau)
+{
+    double best = HUGE_VAL;
+    uint32_t o, a, pick = 0;
+    for (o = 0; o < 4; o++) {
+        stm__cint_model trial = *m;
+        double cost = 0;
+        for (a = 0; a < axes; a++)
+            cost += enc_sequence1(NULL, &trial, s + a, 3, tau, o);
+        if (cost < best) {
+            best = cost;
+            pick = o;
+        }
+    }
+    return pick;
+}
+
 /* ---- coefficient columns ---- */
 
 static uint32_t choose_pred(const stm__traversal *trav, const int32_t *vals,
@@ -211,8 +287,8 @@ static size_t min_bytes_for(uint64_t ints)
 }
 
 stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
-                                 const stm__traversal *trav, size_t min_stream, stm__buf *out,
-                                 char *detail)
+                                 const stm__traversal *trav, unsigned model, size_t min_stream,
+                                 stm__buf *out, char *detail)
 {
     size_t n3 = 3 * (size_t)c->tau, size_at;
     uint32_t j, i, a;
@@ -221,6 +297,7 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
     uint8_t mean_order[4] = {0, 0, 0, 0};
     stm__pg_state pg;
     stm__rc_enc e;
+    stm__cint_model sm1, cm1; /* model 1: the sequences', the coefficients' */
     stm_status st = STM_OK;
     int ok = 1;
 
@@ -233,14 +310,32 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3 payload)");
         goto done;
     }
-    for (a = 0; a < 3; a++)
+    for (a = 0; a < 3 && model == 0; a++)
         mean_order[a] = (uint8_t)choose_order(c->mean_q + a, 3, c->tau);
+    mean_order[3] = (uint8_t)model;
     for (j = 0; j < c->k; j++) {
-        /* One order per column, judged on its x axis sequence. */
-        orders[j] = (uint8_t)choose_order(c->basis_q + j * n3, 3, c->tau);
+        /* Model 0: one order per column, judged on its x axis sequence (model 1 judges
+         * all three axes by their coded cost, below). */
+        orders[j] = model == 0 ? (uint8_t)choose_order(c->basis_q + j * n3, 3, c->tau) : 0;
         for (i = 0; i < trav->n; i++)
             byp[i] = c->coeff_q[(size_t)j * c->nv + trav->order[i]];
         preds[j] = (uint8_t)choose_pred(trav, byp, &pg);
+    }
+    if (model == 1) {
+        /* The orders of model 1 depend on the model's state as the sequences before
+         * them leave it: chosen by coding them in a scratch stream first (the same
+         * choices as the coding below makes, which the header must carry). */
+        stm__cint_model sm;
+        stm__cint_model_init(&sm);
+        for (a = 0; a < 3; a++) {
+            mean_order[a] = (uint8_t)choose_order1(&sm, c->mean_q + a, 1, c->tau);
+            enc_sequence1(NULL, &sm, c->mean_q + a, 3, c->tau, mean_order[a]);
+        }
+        for (j = 0; j < c->k; j++) {
+            orders[j] = (uint8_t)choose_order1(&sm, c->basis_q + j * n3, 3, c->tau);
+            for (a = 0; a < 3; a++)
+                enc_sequence1(NULL, &sm, c->basis_q + j * n3 + a, 3, c->tau, orders[j]);
+        }
     }
     ok &= stm__buf_put_u32(out, c->k);
     ok &= stm__buf_put_f32(out, c->step);
@@ -259,11 +354,21 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
         goto done;
     }
     stm__rc_enc_init(&e, out);
-    for (a = 0; a < 3; a++)
-        enc_sequence(&e, c->mean_q + a, 3, c->tau, mean_order[a]);
-    for (j = 0; j < c->k; j++)
+    if (model == 0) {
         for (a = 0; a < 3; a++)
-            enc_sequence(&e, c->basis_q + j * n3 + a, 3, c->tau, orders[j]);
+            enc_sequence(&e, c->mean_q + a, 3, c->tau, mean_order[a]);
+        for (j = 0; j < c->k; j++)
+            for (a = 0; a < 3; a++)
+                enc_sequence(&e, c->basis_q + j * n3 + a, 3, c->tau, orders[j]);
+    } else {
+        stm__cint_model_init(&sm1);
+        for (a = 0; a < 3; a++)
+            enc_sequence1(&e, &sm1, c->mean_q + a, 3, c->tau, mean_order[a]);
+        for (j = 0; j < c->k; j++)
+            for (a = 0; a < 3; a++)
+                enc_sequence1(&e, &sm1, c->basis_q + j * n3 + a, 3, c->tau, orders[j]);
+        stm__cint_model_init(&cm1); /* one coefficient model for every column */
+    }
     for (j = 0; j < c->k; j++) {
         stm__int_model m;
         stm__int_model_init(&m);
@@ -272,11 +377,13 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
         stm__pg_state_reset(&pg);
         for (i = 0; i < trav->n; i++) {
             int64_t r = byp[i] - stm__predict(trav, preds[j], byp, i, &pg);
-            unsigned ctx = stm__predict_ctx(trav, resid, i);
+            if (model == 0)
+                stm__rc_enc_int(&e, &m, stm__predict_ctx(trav, resid, i), (int32_t)r);
+            else
+                stm__rc_enc_cint(&e, &cm1, stm__predict_ctx5(trav, resid, i), (int32_t)r);
             if (preds[j] == STM__PRED_PARALLELOGRAM)
                 stm__predict_decoded(trav, byp, i, &pg);
             resid[i] = (int32_t)r;
-            stm__rc_enc_int(&e, &m, ctx, (int32_t)r);
         }
     }
     st = stm__rc_enc_finish(&e);
@@ -306,7 +413,7 @@ static int step_ok(float s)
 
 stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv,
                                 uint32_t tau, uint32_t k, const stm__traversal *trav,
-                                stm__traj_codes *out, char *detail)
+                                unsigned format_minor, stm__traj_codes *out, char *detail)
 {
     size_t n3 = 3 * (size_t)tau;
     uint32_t j, i, a, kk;
@@ -315,6 +422,8 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
     int32_t *byp = NULL, *resid = NULL;
     stm__pg_state pg;
     stm__rc_dec d;
+    stm__cint_model m1; /* model 1 */
+    unsigned model, max_order;
     stm_status st;
 
     memset(out, 0, sizeof(*out));
@@ -355,13 +464,23 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
         st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: the group is larger than its stream");
         goto fail;
     }
-    if (!step_ok(out->step) || !step_ok(out->mean_step) || mean_order[0] > 2 ||
-        mean_order[1] > 2 || mean_order[2] > 2 || mean_order[3] != 0) {
+    /* The fourth byte is the model: 0, or 1 in format 1.8 and later. */
+    model = mean_order[3];
+    if (model > 1 || (model == 1 && format_minor < STM__TRAJ_MODEL1_MINOR)) {
+        st = stm__fail(detail, STM_ERROR_CORRUPT,
+                       "codec 3: model %u of a group in a format 1.%u file (model 1 needs "
+                       "1.8)", model, format_minor);
+        goto fail;
+    }
+    max_order = model == 1 ? 3 : 2;
+    if (!step_ok(out->step) || !step_ok(out->mean_step) || mean_order[0] > max_order ||
+        mean_order[1] > max_order || mean_order[2] > max_order) {
         st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: invalid steps or orders");
         goto fail;
     }
     for (j = 0; j < k; j++)
-        if (!step_ok(out->basis_step[j]) || orders[j] > 2 || preds[j] >= STM__PRED_COUNT) {
+        if (!step_ok(out->basis_step[j]) || orders[j] > max_order ||
+            preds[j] >= STM__PRED_COUNT) {
             st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: invalid column %u", j);
             goto fail;
         }
@@ -372,20 +491,33 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
         goto fail;
     }
     stm__rc_dec_init(&d, stream, (size_t)stream_size);
-    for (a = 0; a < 3; a++)
-        if (!dec_sequence(&d, out->mean_q + a, 3, tau, mean_order[a]))
-            goto bad_values;
-    for (j = 0; j < k; j++)
+    if (model == 0) {
         for (a = 0; a < 3; a++)
-            if (!dec_sequence(&d, out->basis_q + j * n3 + a, 3, tau, orders[j]))
+            if (!dec_sequence(&d, out->mean_q + a, 3, tau, mean_order[a]))
                 goto bad_values;
+        for (j = 0; j < k; j++)
+            for (a = 0; a < 3; a++)
+                if (!dec_sequence(&d, out->basis_q + j * n3 + a, 3, tau, orders[j]))
+                    goto bad_values;
+    } else {
+        stm__cint_model_init(&m1);
+        for (a = 0; a < 3; a++)
+            if (!dec_sequence1(&d, &m1, out->mean_q + a, 3, tau, mean_order[a]))
+                goto bad_values;
+        for (j = 0; j < k; j++)
+            for (a = 0; a < 3; a++)
+                if (!dec_sequence1(&d, &m1, out->basis_q + j * n3 + a, 3, tau, orders[j]))
+                    goto bad_values;
+        stm__cint_model_init(&m1); /* the coefficients' model, for every column */
+    }
     for (j = 0; j < k; j++) {
         stm__int_model m;
         stm__int_model_init(&m);
         stm__pg_state_reset(&pg);
         for (i = 0; i < trav->n; i++) {
-            unsigned ctx = stm__predict_ctx(trav, resid, i);
-            int64_t r = stm__rc_dec_int(&d, &m, ctx);
+            int64_t r = model == 0
+                            ? stm__rc_dec_int(&d, &m, stm__predict_ctx(trav, resid, i))
+                            : stm__rc_dec_cint(&d, &m1, stm__predict_ctx5(trav, resid, i));
             int64_t v = stm__predict(trav, preds[j], byp, i, &pg) + r;
             if (v > QMAX || v < -QMAX)
                 goto bad_values;

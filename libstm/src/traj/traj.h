@@ -184,6 +184,10 @@ void stm__predict_decoded(const stm__traversal *t, const int32_t *vals, uint32_t
 /* The context (0..2) of the residual at position i from the earlier residuals of its
  * neighbours (indexed by position). */
 unsigned stm__predict_ctx(const stm__traversal *t, const int32_t *resid, uint32_t i);
+/* Model 1's context of vertex i (0..4) from the same residuals: 1 without earlier
+ * neighbours, 0 when they are all 0, else by 4 x their mean magnitude: at most 2, 4,
+ * 10, or more. */
+unsigned stm__predict_ctx5(const stm__traversal *t, const int32_t *resid, uint32_t i);
 
 /* ---- the payload (payload_traj.c) ---- */
 
@@ -220,21 +224,28 @@ void stm__traj_codes_free(const stm__mem *mem, stm__traj_codes *c);
 stm_status stm__traj_codes_dequantize(const stm__mem *mem, const stm__traj_codes *c,
                                       stm__traj_group *out);
 
-/* Appends one group's codes (range coded) to out; the coded stream is padded to at
- * least `min_stream` bytes (and to what STM__TRAJ_INTS_PER_BYTE requires). */
+/* Codec 3's entropy models (the fourth byte of a group's mean orders): model 0 of
+ * formats 1.0-1.7, model 1 (counted_model.h) of 1.8, which the encoder writes. */
+#define STM__TRAJ_MODEL_WRITTEN 1
+#define STM__TRAJ_MODEL1_MINOR 8 /* the least format minor version with model 1 */
+
+/* Appends one group's codes (range coded with `model`, 0 or 1) to out; the coded stream
+ * is padded to at least `min_stream` bytes (and to what STM__TRAJ_INTS_PER_BYTE
+ * requires). */
 stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
-                                 const stm__traversal *trav, size_t min_stream, stm__buf *out,
-                                 char *detail);
+                                 const stm__traversal *trav, unsigned model, size_t min_stream,
+                                 stm__buf *out, char *detail);
 
 /* Appends the correction block: corrections for tau frames of V vertices. */
 stm_status stm__traj_write_corr(const stm__mem *mem, float step, uint32_t chunk_frames,
                                 uint32_t tau, uint32_t num_vertices, const int32_t *corr,
                                 stm__buf *out, char *detail);
 
-/* Parses one group at the cursor into codes (allocated here) using its traversal. */
+/* Parses one group at the cursor into codes (allocated here) using its traversal;
+ * format_minor is the file's (model 1 is CORRUPT below STM__TRAJ_MODEL1_MINOR). */
 stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv,
                                 uint32_t tau, uint32_t k, const stm__traversal *trav,
-                                stm__traj_codes *out, char *detail);
+                                unsigned format_minor, stm__traj_codes *out, char *detail);
 
 /* The parsed correction block: chunk offsets into the payload, decoded on demand. */
 typedef struct stm__traj_corr_index {

@@ -554,7 +554,7 @@ static stm_status decode_group(traj_decoder *d, const stm__segment *seg, uint32_
     if (st != STM_OK)
         return stm__fail(detail, st, "out of memory (traversal)");
     st = stm__traj_read_group(mem, c, nv, seg->num_frames, seg->groups[g].components, trav,
-                              &codes, detail);
+                              d->base.env->format_minor, &codes, detail);
     if (G > 1)
         stm__traversal_free(mem, &own);
     if (st != STM_OK)
@@ -986,7 +986,7 @@ static int traj_group_fits(uint32_t nv, uint32_t tau, uint32_t k)
 }
 
 const stm__codec_ops stm__codec_trajectory = {
-    STM_CODEC_TRAJECTORY, "trajectory", 1, 1, 1, traj_group_fits, traj_max_vertices,
+    STM_CODEC_TRAJECTORY, "trajectory", STM__TRAJ_MODEL1_MINOR, 1, 1, traj_group_fits, traj_max_vertices,
     traj_encoder_create, traj_encode_segment, traj_encoder_free,
     traj_decoder_create, traj_decode_segment, traj_read_frames, traj_decoder_free,
 };

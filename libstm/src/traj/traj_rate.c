@@ -173,7 +173,8 @@ static stm_status write_payload(seg_work *w, const int32_t *corr, float corr_ste
         size_t min_stream = g == 0 ? (w->view->num_vertices + STM__TRAJ_INTS_PER_BYTE - 1) /
                                          STM__TRAJ_INTS_PER_BYTE
                                    : 0;
-        st = stm__traj_write_group(w->mem, &w->codes[g], &trav, min_stream, out, detail);
+        st = stm__traj_write_group(w->mem, &w->codes[g], &trav, STM__TRAJ_MODEL_WRITTEN,
+                                   min_stream, out, detail);
         stm__traversal_free(w->mem, &trav);
     }
     if (st == STM_OK && corr)

@@ -1,0 +1,182 @@
+/*
+ * counted_model.c - the counted two-rate integer model of counted_model.h.
+ */
+#include "coding/counted_model.h"
+
+#include <math.h>
+
+/* The rate 1/(n + 1.5) in 1/65536: round(131072 / (2n + 3)) for n = 0..127. */
+static const uint16_t rate_of[STM__CINT_COUNT_MAX + 1] = {
+    43691, 26214, 18725, 14564, 11916, 10082, 8738, 7710, 6899, 6242, 5699, 5243, 4855,
+    4520, 4228, 3972, 3745, 3542, 3361, 3197, 3048, 2913, 2789, 2675, 2570, 2473, 2383,
+    2300, 2222, 2149, 2081, 2016, 1956, 1900, 1846, 1796, 1748, 1702, 1659, 1618, 1579,
+    1542, 1507, 1473, 1440, 1409, 1380, 1351, 1324, 1298, 1273, 1248, 1225, 1202, 1181,
+    1160, 1140, 1120, 1101, 1083, 1066, 1049, 1032, 1016, 1001, 986, 971, 957, 943, 930,
+    917, 904, 892, 880, 868, 857, 846, 835, 824, 814, 804, 794, 785, 776, 767, 758, 749,
+    741, 732, 724, 716, 708, 701, 694, 686, 679, 672, 665, 659, 652, 646, 639, 633, 627,
+    621, 615, 610, 604, 599, 593, 588, 583, 577, 572, 567, 563, 558, 553, 548, 544, 539,
+    535, 531, 526, 522, 518, 514, 510};
+
+#define FAST_FLOOR 4096u /* 1/16 */
+#define SLOW_FLOOR 512u  /* 1/128 */
+
+/* The probability a context codes with: the mean of its estimates in 12 bits, within
+ * the coder's [31, 4065]. */
+static inline uint32_t ctx_q(const stm__cint_ctx *c)
+{
+    uint32_t q = ((uint32_t)c->fast + c->slow) >> 5;
+    return q < 31 ? 31 : (q > 4065 ? 4065 : q);
+}
+
+/* Both estimates move towards the bit; (65536 - p) r < 2^32 and r < 65536 keep them
+ * in [1, 65535]. */
+static inline void ctx_update(stm__cint_ctx *c, int bit)
+{
+    const uint32_t r = rate_of[c->n];
+    const uint32_t rf = r > FAST_FLOOR ? r : FAST_FLOOR, rs = r > SLOW_FLOOR ? r : SLOW_FLOOR;
+    uint32_t f = c->fast, s = c->slow;
+    if (!bit) {
+        f += ((65536u - f) * rf) >> 16;
+        s += ((65536u - s) * rs) >> 16;
+    } else {
+        f -= (f * rf) >> 16;
+        s -= (s * rs) >> 16;
+    }
+    c->fast = (uint16_t)f;
+    c->slow = (uint16_t)s;
+    if (c->n < STM__CINT_COUNT_MAX)
+        c->n++;
+}
+
+static inline void enc_bit(stm__rc_enc *e, stm__cint_ctx *c, int bit)
+{
+    stm__rc_enc_bit_q(e, ctx_q(c), bit);
+    ctx_update(c, bit);
+}
+
+static inline int dec_bit(stm__rc_dec *d, stm__cint_ctx *c)
+{
+    int bit = stm__rc_dec_bit_q(d, ctx_q(c));
+    ctx_update(c, bit);
+    return bit;
+}
+
+static double cost_bit(stm__cint_ctx *c, int bit)
+{
+    uint32_t q = ctx_q(c);
+    ctx_update(c, bit);
+    return (double)STM__RC_PROB_BITS - log2((double)(bit ? (1u << STM__RC_PROB_BITS) - q : q));
+}
+
+void stm__cint_model_init(stm__cint_model *m)
+{
+    stm__cint_ctx *c = (stm__cint_ctx *)m;
+    size_t i, n = sizeof(*m) / sizeof(*c);
+    for (i = 0; i < n; i++) {
+        c[i].fast = c[i].slow = 32768;
+        c[i].n = 0;
+    }
+}
+
+static unsigned clamp_ctx(unsigned ctx)
+{
+    return ctx < STM__CINT_CTX ? ctx : STM__CINT_CTX - 1;
+}
+
+static uint32_t magnitude(int32_t v) /* |v|, INT32_MIN taken as -(2^31-1) */
+{
+    if (v == INT32_MIN)
+        return 0x7FFFFFFFu;
+    return v < 0 ? (uint32_t)-v : (uint32_t)v;
+}
+
+static int bit_class(uint32_t m) /* floor(log2 m), m >= 1 */
+{
+    int e = 0;
+    while (m >> (e + 1))
+        e++;
+    return e;
+}
+
+void stm__rc_enc_cint(stm__rc_enc *e, stm__cint_model *m, unsigned ctx, int32_t v)
+{
+    uint32_t mag;
+    int cls, i, node;
+    ctx = clamp_ctx(ctx);
+    if (v == 0) {
+        enc_bit(e, &m->zero[ctx], 0);
+        return;
+    }
+    enc_bit(e, &m->zero[ctx], 1);
+    enc_bit(e, &m->sign, v < 0);
+    mag = magnitude(v);
+    cls = bit_class(mag);
+    for (i = 0; i < STM__INT_CLASSES - 1; i++) {
+        enc_bit(e, &m->cls[ctx][i], cls > i);
+        if (cls == i)
+            break;
+    }
+    node = 1;
+    for (i = cls - 1; i >= 0 && i >= cls - 2; i--) {
+        int bit = (int)((mag >> i) & 1u);
+        enc_bit(e, &m->mant[cls][node - 1], bit);
+        node = 2 * node + bit;
+    }
+    if (cls > 2)
+        stm__rc_enc_direct(e, mag, cls - 2);
+}
+
+int32_t stm__rc_dec_cint(stm__rc_dec *d, stm__cint_model *m, unsigned ctx)
+{
+    stm__rc_dec s = *d; /* in registers, written back once (as stm__rc_dec_int) */
+    uint32_t mag;
+    int negative, cls, node;
+    ctx = clamp_ctx(ctx);
+    if (!dec_bit(&s, &m->zero[ctx])) {
+        *d = s;
+        return 0;
+    }
+    negative = dec_bit(&s, &m->sign);
+    cls = 0;
+    while (cls < STM__INT_CLASSES - 1 && dec_bit(&s, &m->cls[ctx][cls]))
+        cls++;
+    node = 1;
+    if (cls > 0) {
+        node = 2 + dec_bit(&s, &m->mant[cls][0]);
+        if (cls > 1)
+            node = 2 * node + dec_bit(&s, &m->mant[cls][node - 1]);
+    }
+    /* cls <= 30, so mag fits in 31 bits. */
+    mag = (uint32_t)node;
+    if (cls > 2)
+        mag = (mag << (cls - 2)) | stm__rc_dec_direct(&s, cls - 2);
+    *d = s;
+    return negative ? -(int32_t)mag : (int32_t)mag;
+}
+
+double stm__cint_cost_update(stm__cint_model *m, unsigned ctx, int32_t v)
+{
+    uint32_t mag;
+    int cls, i, node;
+    double bits;
+    ctx = clamp_ctx(ctx);
+    if (v == 0)
+        return cost_bit(&m->zero[ctx], 0);
+    bits = cost_bit(&m->zero[ctx], 1) + cost_bit(&m->sign, v < 0);
+    mag = magnitude(v);
+    cls = bit_class(mag);
+    for (i = 0; i < STM__INT_CLASSES - 1; i++) {
+        bits += cost_bit(&m->cls[ctx][i], cls > i);
+        if (cls == i)
+            break;
+    }
+    node = 1;
+    for (i = cls - 1; i >= 0 && i >= cls - 2; i--) {
+        int bit = (int)((mag >> i) & 1u);
+        bits += cost_bit(&m->mant[cls][node - 1], bit);
+        node = 2 * node + bit;
+    }
+    if (cls > 2)
+        bits += cls - 2;
+    return bits;
+}

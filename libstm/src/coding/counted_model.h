@@ -1,0 +1,55 @@
+/*
+ * counted_model.h - the counted two-rate model for signed integers: codec 3's model 1
+ * (format 1.8, docs/format.md "Codec 3 payload"; the measurements behind it are in
+ * bench/prototypes/coef_model/README.md).
+ *
+ * The binarization is range_coder.h's (a zero flag, a sign, the bit-length class in
+ * unary, two adaptive bits below the leading one, the rest direct); what differs is
+ * the probability of each binary decision.  A context holds two estimates of
+ * P(bit == 0) in 16 bits and the count n of bits it has seen (at most 127).  After each
+ * bit both move towards it by a rate of 1/(n + 1.5) (so the first bits of a context
+ * count as much as a running mean would give them) that never falls below 1/16 for
+ * the fast estimate and 1/128 for the slow one; a bit is coded with their mean.  A
+ * context that has seen few bits therefore learns fast, where range_coder.h's fixed
+ * 1/32 needs tens of bits to leave 1/2, and an old one follows both recent and long
+ * statistics.  codec 3 keeps one such model for a group's coefficient columns and one
+ * for its mean and basis sequences, carried from column to column, where model 0
+ * started every column and every sequence afresh.
+ *
+ * Every operation is integer arithmetic on fixed tables: the decoder's bits are the
+ * encoder's on every machine.
+ */
+#ifndef STM_COUNTED_MODEL_H
+#define STM_COUNTED_MODEL_H
+
+#include "coding/range_coder.h"
+
+/* Contexts of the zero flag and of the class (larger values act as the last). */
+#define STM__CINT_CTX 5
+
+typedef struct stm__cint_ctx {
+    uint16_t fast, slow; /* P(bit == 0) in 1/65536, both in [1, 65535] */
+    uint8_t n;           /* bits seen, at most STM__CINT_COUNT_MAX */
+} stm__cint_ctx;
+
+#define STM__CINT_COUNT_MAX 127
+
+typedef struct stm__cint_model {
+    stm__cint_ctx zero[STM__CINT_CTX];
+    stm__cint_ctx sign;
+    stm__cint_ctx cls[STM__CINT_CTX][STM__INT_CLASSES - 1]; /* unary position i: e > i? */
+    stm__cint_ctx mant[STM__INT_CLASSES][3];                /* tree nodes 1, 2, 3 */
+} stm__cint_model;
+
+/* Every context at P = 1/2, n = 0. */
+void stm__cint_model_init(stm__cint_model *m);
+/* Codes v (INT32_MIN is coded as -(2^31-1)) with context set ctx, and updates m. */
+void stm__rc_enc_cint(stm__rc_enc *e, stm__cint_model *m, unsigned ctx, int32_t v);
+/* Decodes what stm__rc_enc_cint coded; never fails on garbage: returns a value in
+ * [-(2^31-1), 2^31-1]. */
+int32_t stm__rc_dec_cint(stm__rc_dec *d, stm__cint_model *m, unsigned ctx);
+/* The bits coding v would cost in m's state, updating m as coding would (the
+ * encoder's trials on a copy of a model). */
+double stm__cint_cost_update(stm__cint_model *m, unsigned ctx, int32_t v);
+
+#endif /* STM_COUNTED_MODEL_H */
