@@ -61,8 +61,8 @@ def test_every_dtype_round_trips_exactly(dtype: Any) -> None:
                         point_data={"pv": pv, "ps": pystm.static(ps)},
                         cell_data={"cv": cv, "cs": pystm.static(cs)})
     r = pystm.open(data)
-    # Quads: no CONN encoding 4 (triangles only), so format 1.6, one below the newest.
-    assert r.format_version == (1, 6) and pystm.FORMAT_VERSION == (1, 7)
+    # Codec 3: format 1.8 (its entropy model 1, 0.12.0), the newest, arrays or not.
+    assert r.format_version == (1, 8) and pystm.FORMAT_VERSION == (1, 8)
     assert list(r.point_data) == ["pv", "ps"] and list(r.cell_data) == ["cv", "cs"]
     for acc, want, static, comps in ((r.point_data["pv"], pv, False, 3),
                                      (r.point_data["ps"], ps, True, 1),
@@ -432,7 +432,7 @@ def test_beam_exact(beam: dict[str, Any]) -> None:
     assert set(arrays) == {"U", "VELO", "S", "E", "RF", "ERROR"}
     data = pystm.encode(beam["points"], beam["cells"], beam["times"], point_data=arrays)
     r = pystm.open(data)
-    assert r.format_version == (1, 6) and r.dtype == np.float64
+    assert r.format_version == (1, 8) and r.dtype == np.float64
     for name, want in arrays.items():
         got = r.point_data[name][:]
         assert got.dtype == np.float64 and got.tobytes() == want.tobytes(), name

@@ -77,7 +77,7 @@ def test_quadratic_series_round_trip(tmp_path: Path) -> None:
     out = tmp_path / "q.stm"
     series.encode_file(out, max_error=1e-4)
     with pystm.open(out) as r:
-        assert r.format_version == (1, 6)
+        assert r.format_version == (1, 8)  # codec 3 (0.12.0)
         assert np.array_equal(r.cells.types, series.cells.types)
         assert np.array_equal(r.cells.offsets, series.cells.offsets)
         assert np.array_equal(r.cells.connectivity, series.cells.connectivity)
@@ -99,9 +99,8 @@ def test_quadratic_series_round_trip(tmp_path: Path) -> None:
         assert [c.type for c in again.cells] == [nm for nm, _ in blocks]
         for c, (_, want) in zip(again.cells, blocks):
             assert np.array_equal(c.data, want)
-    # pystm's version check: quadratic cells are 1.6 (no CONN encoding 4, which codes
-    # triangles only); pystm.FORMAT_VERSION is 1.7 (0.11.0).
-    assert pystm.FORMAT_VERSION == (1, 7)
+    # pystm's version check: codec 3's files are 1.8 (0.12.0), the newest.
+    assert pystm.FORMAT_VERSION == (1, 8)
 
 
 def test_quadratic_types_meshio_lacks(tmp_path: Path) -> None:
@@ -114,7 +113,7 @@ def test_quadratic_types_meshio_lacks(tmp_path: Path) -> None:
                             np.arange(k, dtype=np.uint32))
         frames = np.stack([pts, pts + 0.01]).astype(np.float32)
         with pystm.open(pystm.encode(frames, cells, max_error=1e-4)) as r:
-            assert r.format_version == (1, 6)
+            assert r.format_version == (1, 8)
             assert np.array_equal(r.cells.types, [vtk])
             assert np.array_equal(r.cells.connectivity, np.arange(k))
             assert formats.meshio_cells(r.cells)[0][0] == name

@@ -83,6 +83,11 @@ static unsigned clamp_ctx(unsigned ctx)
     return ctx < STM__CINT_CTX ? ctx : STM__CINT_CTX - 1;
 }
 
+static unsigned clamp_sign(unsigned sctx)
+{
+    return sctx < STM__CINT_SIGN_CTX ? sctx : STM__CINT_SIGN_CTX - 1;
+}
+
 static uint32_t magnitude(int32_t v) /* |v|, INT32_MIN taken as -(2^31-1) */
 {
     if (v == INT32_MIN)
@@ -98,17 +103,19 @@ static int bit_class(uint32_t m) /* floor(log2 m), m >= 1 */
     return e;
 }
 
-void stm__rc_enc_cint(stm__rc_enc *e, stm__cint_model *m, unsigned ctx, int32_t v)
+void stm__rc_enc_cint(stm__rc_enc *e, stm__cint_model *m, unsigned ctx, unsigned sctx,
+                      int32_t v)
 {
     uint32_t mag;
     int cls, i, node;
     ctx = clamp_ctx(ctx);
+    sctx = clamp_sign(sctx);
     if (v == 0) {
         enc_bit(e, &m->zero[ctx], 0);
         return;
     }
     enc_bit(e, &m->zero[ctx], 1);
-    enc_bit(e, &m->sign, v < 0);
+    enc_bit(e, &m->sign[sctx], v < 0);
     mag = magnitude(v);
     cls = bit_class(mag);
     for (i = 0; i < STM__INT_CLASSES - 1; i++) {
@@ -126,17 +133,18 @@ void stm__rc_enc_cint(stm__rc_enc *e, stm__cint_model *m, unsigned ctx, int32_t 
         stm__rc_enc_direct(e, mag, cls - 2);
 }
 
-int32_t stm__rc_dec_cint(stm__rc_dec *d, stm__cint_model *m, unsigned ctx)
+int32_t stm__rc_dec_cint(stm__rc_dec *d, stm__cint_model *m, unsigned ctx, unsigned sctx)
 {
     stm__rc_dec s = *d; /* in registers, written back once (as stm__rc_dec_int) */
     uint32_t mag;
     int negative, cls, node;
     ctx = clamp_ctx(ctx);
+    sctx = clamp_sign(sctx);
     if (!dec_bit(&s, &m->zero[ctx])) {
         *d = s;
         return 0;
     }
-    negative = dec_bit(&s, &m->sign);
+    negative = dec_bit(&s, &m->sign[sctx]);
     cls = 0;
     while (cls < STM__INT_CLASSES - 1 && dec_bit(&s, &m->cls[ctx][cls]))
         cls++;
@@ -154,15 +162,16 @@ int32_t stm__rc_dec_cint(stm__rc_dec *d, stm__cint_model *m, unsigned ctx)
     return negative ? -(int32_t)mag : (int32_t)mag;
 }
 
-double stm__cint_cost_update(stm__cint_model *m, unsigned ctx, int32_t v)
+double stm__cint_cost_update(stm__cint_model *m, unsigned ctx, unsigned sctx, int32_t v)
 {
     uint32_t mag;
     int cls, i, node;
     double bits;
     ctx = clamp_ctx(ctx);
+    sctx = clamp_sign(sctx);
     if (v == 0)
         return cost_bit(&m->zero[ctx], 0);
-    bits = cost_bit(&m->zero[ctx], 1) + cost_bit(&m->sign, v < 0);
+    bits = cost_bit(&m->zero[ctx], 1) + cost_bit(&m->sign[sctx], v < 0);
     mag = magnitude(v);
     cls = bit_class(mag);
     for (i = 0; i < STM__INT_CLASSES - 1; i++) {

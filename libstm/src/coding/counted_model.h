@@ -12,9 +12,10 @@
  * the fast estimate and 1/128 for the slow one; a bit is coded with their mean.  A
  * context that has seen few bits therefore learns fast, where range_coder.h's fixed
  * 1/32 needs tens of bits to leave 1/2, and an old one follows both recent and long
- * statistics.  codec 3 keeps one such model for a group's coefficient columns and one
- * for its mean and basis sequences, carried from column to column, where model 0
- * started every column and every sequence afresh.
+ * statistics.  The sign has contexts of its own (from a neighbour's sign, which the
+ * caller gives), where range_coder.h's model has one.  codec 3 keeps one such model for
+ * a group's coefficient columns and one for its mean and basis sequences, carried from
+ * column to column, where model 0 started every column and every sequence afresh.
  *
  * Every operation is integer arithmetic on fixed tables: the decoder's bits are the
  * encoder's on every machine.
@@ -24,8 +25,10 @@
 
 #include "coding/range_coder.h"
 
-/* Contexts of the zero flag and of the class (larger values act as the last). */
+/* Contexts of the zero flag and of the class, and of the sign (larger values act as
+ * the last). */
 #define STM__CINT_CTX 5
+#define STM__CINT_SIGN_CTX 3
 
 typedef struct stm__cint_ctx {
     uint16_t fast, slow; /* P(bit == 0) in 1/65536, both in [1, 65535] */
@@ -36,20 +39,29 @@ typedef struct stm__cint_ctx {
 
 typedef struct stm__cint_model {
     stm__cint_ctx zero[STM__CINT_CTX];
-    stm__cint_ctx sign;
+    stm__cint_ctx sign[STM__CINT_SIGN_CTX];
     stm__cint_ctx cls[STM__CINT_CTX][STM__INT_CLASSES - 1]; /* unary position i: e > i? */
     stm__cint_ctx mant[STM__INT_CLASSES][3];                /* tree nodes 1, 2, 3 */
 } stm__cint_model;
 
 /* Every context at P = 1/2, n = 0. */
 void stm__cint_model_init(stm__cint_model *m);
-/* Codes v (INT32_MIN is coded as -(2^31-1)) with context set ctx, and updates m. */
-void stm__rc_enc_cint(stm__rc_enc *e, stm__cint_model *m, unsigned ctx, int32_t v);
+/* Codes v (INT32_MIN is coded as -(2^31-1)) with context set ctx and sign context
+ * sctx, and updates m. */
+void stm__rc_enc_cint(stm__rc_enc *e, stm__cint_model *m, unsigned ctx, unsigned sctx,
+                      int32_t v);
 /* Decodes what stm__rc_enc_cint coded; never fails on garbage: returns a value in
  * [-(2^31-1), 2^31-1]. */
-int32_t stm__rc_dec_cint(stm__rc_dec *d, stm__cint_model *m, unsigned ctx);
+int32_t stm__rc_dec_cint(stm__rc_dec *d, stm__cint_model *m, unsigned ctx, unsigned sctx);
 /* The bits coding v would cost in m's state, updating m as coding would (the
  * encoder's trials on a copy of a model). */
-double stm__cint_cost_update(stm__cint_model *m, unsigned ctx, int32_t v);
+double stm__cint_cost_update(stm__cint_model *m, unsigned ctx, unsigned sctx, int32_t v);
+
+/* The sign context of a value from a signed neighbour (a sum or the previous value):
+ * 0 for 0, 1 for positive, 2 for negative. */
+static inline unsigned stm__cint_sign_ctx(int64_t x)
+{
+    return x == 0 ? 0u : x > 0 ? 1u : 2u;
+}
 
 #endif /* STM_COUNTED_MODEL_H */

@@ -8,8 +8,9 @@
  * one adaptive integer model per column and per sequence (range_coder.h), started
  * afresh each time.  Model 1 (format 1.8, counted_model.h): one counted two-rate model
  * for the group's sequences and one for its coefficient columns, each carried from
- * column to column, finer contexts, and the cubic order for a sequence; 1.9-5.1 %
- * fewer bytes on the shared sets (bench/prototypes/coef_model).  The error-bounded mode
+ * column to column, finer contexts, sign contexts, the cubic order for a sequence, and
+ * orders and predictors chosen by coded size; 1.5-6.0 % smaller files on the shared
+ * sets at the default (bench/prototypes/coef_model).  The error-bounded mode
  * appends a correction block cut
  * into chunks of frames, each its own range-coded stream, so that reading one frame
  * decodes one chunk.
@@ -195,9 +196,9 @@ static double enc_sequence1(stm__rc_enc *e, stm__cint_model *m, const int32_t *s
     for (t = 0; t < tau; t++) {
         int64_t r = s[t * stride] - time_pred(s, stride, t, order);
         if (e)
-            stm__rc_enc_cint(e, m, ctx, (int32_t)r);
+            stm__rc_enc_cint(e, m, ctx, stm__cint_sign_ctx(r1), (int32_t)r);
         else
-            bits += stm__cint_cost_update(m, ctx, (int32_t)r);
+            bits += stm__cint_cost_update(m, ctx, stm__cint_sign_ctx(r1), (int32_t)r);
         r2 = r1;
         r1 = r;
         ctx = seq_ctx1(r1, r2);
@@ -212,7 +213,7 @@ static int dec_sequence1(stm__rc_dec *d, stm__cint_model *m, int32_t *s, size_t 
     int64_t r1 = 0, r2 = 0;
     unsigned ctx = 1;
     for (t = 0; t < tau; t++) {
-        int64_t r = stm__rc_dec_cint(d, m, ctx);
+        int64_t r = stm__rc_dec_cint(d, m, ctx, stm__cint_sign_ctx(r1));
         int64_t v = time_pred(s, stride, t, order) + r;
         if (v > QMAX || v < -QMAX)
             return 0;
@@ -265,6 +266,46 @@ static uint32_t choose_pred(const stm__traversal *trav, const int32_t *vals,
             pick = p;
         }
     }
+    return pick;
+}
+
+/* Model 1: the coded cost of column vals (traversal order) with predictor p from m's
+ * state, m updated as coding would; resid is scratch of trav->n values. */
+static double column_cost1(const stm__traversal *trav, uint32_t p, const int32_t *vals,
+                           stm__pg_state *pg, stm__cint_model *m, int32_t *resid)
+{
+    double bits = 0;
+    uint32_t i;
+    stm__pg_state_reset(pg);
+    for (i = 0; i < trav->n; i++) {
+        int64_t r = vals[i] - stm__predict(trav, p, vals, i, pg);
+        unsigned sc, cx = stm__predict_ctx5(trav, resid, i, &sc);
+        bits += stm__cint_cost_update(m, cx, sc, (int32_t)r);
+        if (p == STM__PRED_PARALLELOGRAM)
+            stm__predict_decoded(trav, vals, i, pg);
+        resid[i] = (int32_t)r;
+    }
+    return bits;
+}
+
+/* Model 1: the predictor of least coded cost for the column from m's state; m is
+ * left as coding the column with it leaves it. */
+static uint32_t choose_pred1(const stm__traversal *trav, const int32_t *vals, stm__pg_state *pg,
+                             stm__cint_model *m, int32_t *resid)
+{
+    double best = HUGE_VAL;
+    uint32_t p, pick = STM__PRED_NONE;
+    stm__cint_model after = *m;
+    for (p = 0; p < STM__PRED_COUNT; p++) {
+        stm__cint_model trial = *m;
+        double cost = column_cost1(trav, p, vals, pg, &trial, resid);
+        if (cost < best) {
+            best = cost;
+            pick = p;
+            after = trial;
+        }
+    }
+    *m = after;
     return pick;
 }
 
@@ -336,6 +377,13 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
             for (a = 0; a < 3; a++)
                 enc_sequence1(NULL, &sm, c->basis_q + j * n3 + a, 3, c->tau, orders[j]);
         }
+        /* The spatial predictors likewise, by their coded cost. */
+        stm__cint_model_init(&cm1);
+        for (j = 0; j < c->k; j++) {
+            for (i = 0; i < trav->n; i++)
+                byp[i] = c->coeff_q[(size_t)j * c->nv + trav->order[i]];
+            preds[j] = (uint8_t)choose_pred1(trav, byp, &pg, &cm1, resid);
+        }
     }
     ok &= stm__buf_put_u32(out, c->k);
     ok &= stm__buf_put_f32(out, c->step);
@@ -377,10 +425,12 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
         stm__pg_state_reset(&pg);
         for (i = 0; i < trav->n; i++) {
             int64_t r = byp[i] - stm__predict(trav, preds[j], byp, i, &pg);
-            if (model == 0)
+            if (model == 0) {
                 stm__rc_enc_int(&e, &m, stm__predict_ctx(trav, resid, i), (int32_t)r);
-            else
-                stm__rc_enc_cint(&e, &cm1, stm__predict_ctx5(trav, resid, i), (int32_t)r);
+            } else {
+                unsigned sc, cx = stm__predict_ctx5(trav, resid, i, &sc);
+                stm__rc_enc_cint(&e, &cm1, cx, sc, (int32_t)r);
+            }
             if (preds[j] == STM__PRED_PARALLELOGRAM)
                 stm__predict_decoded(trav, byp, i, &pg);
             resid[i] = (int32_t)r;
@@ -515,9 +565,13 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
         stm__int_model_init(&m);
         stm__pg_state_reset(&pg);
         for (i = 0; i < trav->n; i++) {
-            int64_t r = model == 0
-                            ? stm__rc_dec_int(&d, &m, stm__predict_ctx(trav, resid, i))
-                            : stm__rc_dec_cint(&d, &m1, stm__predict_ctx5(trav, resid, i));
+            int64_t r;
+            if (model == 0) {
+                r = stm__rc_dec_int(&d, &m, stm__predict_ctx(trav, resid, i));
+            } else {
+                unsigned sc, cx = stm__predict_ctx5(trav, resid, i, &sc);
+                r = stm__rc_dec_cint(&d, &m1, cx, sc);
+            }
             int64_t v = stm__predict(trav, preds[j], byp, i, &pg) + r;
             if (v > QMAX || v < -QMAX)
                 goto bad_values;

@@ -186,8 +186,9 @@ void stm__predict_decoded(const stm__traversal *t, const int32_t *vals, uint32_t
 unsigned stm__predict_ctx(const stm__traversal *t, const int32_t *resid, uint32_t i);
 /* Model 1's context of vertex i (0..4) from the same residuals: 1 without earlier
  * neighbours, 0 when they are all 0, else by 4 x their mean magnitude: at most 2, 4,
- * 10, or more. */
-unsigned stm__predict_ctx5(const stm__traversal *t, const int32_t *resid, uint32_t i);
+ * 10, or more; *sign_ctx gets the sign context of their sum (stm__cint_sign_ctx). */
+unsigned stm__predict_ctx5(const stm__traversal *t, const int32_t *resid, uint32_t i,
+                           unsigned *sign_ctx);
 
 /* ---- the payload (payload_traj.c) ---- */
 

@@ -450,16 +450,21 @@ unsigned stm__predict_ctx(const stm__traversal *t, const int32_t *resid, uint32_
     return s <= (uint64_t)(e - b) ? 1 : 2;
 }
 
-unsigned stm__predict_ctx5(const stm__traversal *t, const int32_t *resid, uint32_t i)
+unsigned stm__predict_ctx5(const stm__traversal *t, const int32_t *resid, uint32_t i,
+                           unsigned *sign_ctx)
 {
     size_t x, b = t->nb_start[i], e = t->nb_start[i + 1];
     uint64_t s = 0, m4;
+    int64_t sum = 0;
+    *sign_ctx = 0;
     if (e == b)
         return 1;
     for (x = b; x < e; x++) {
         int32_t r = resid[t->nb[x]];
         s += (uint64_t)(r < 0 ? -(int64_t)r : r);
+        sum += r;
     }
+    *sign_ctx = sum == 0 ? 0u : sum > 0 ? 1u : 2u;
     if (s == 0)
         return 0;
     m4 = 4 * s / (uint64_t)(e - b);
