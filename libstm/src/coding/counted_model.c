@@ -61,11 +61,19 @@ static inline int dec_bit(stm__rc_dec *d, stm__cint_ctx *c)
     return bit;
 }
 
-static double cost_bit(stm__cint_ctx *c, int bit)
+static double cost_bit(const stm__cint_costs *costs, stm__cint_ctx *c, int bit)
 {
     uint32_t q = ctx_q(c);
     ctx_update(c, bit);
-    return (double)STM__RC_PROB_BITS - log2((double)(bit ? (1u << STM__RC_PROB_BITS) - q : q));
+    return costs->bits[bit ? (1u << STM__RC_PROB_BITS) - q : q];
+}
+
+void stm__cint_costs_init(stm__cint_costs *c)
+{
+    uint32_t q;
+    c->bits[0] = 32.0f; /* never looked up: q stays in [31, 4065] */
+    for (q = 1; q <= (1u << STM__RC_PROB_BITS); q++)
+        c->bits[q] = (float)((double)STM__RC_PROB_BITS - log2((double)q));
 }
 
 void stm__cint_model_init(stm__cint_model *m)
@@ -162,7 +170,8 @@ int32_t stm__rc_dec_cint(stm__rc_dec *d, stm__cint_model *m, unsigned ctx, unsig
     return negative ? -(int32_t)mag : (int32_t)mag;
 }
 
-double stm__cint_cost_update(stm__cint_model *m, unsigned ctx, unsigned sctx, int32_t v)
+double stm__cint_cost_update(stm__cint_model *m, const stm__cint_costs *costs, unsigned ctx,
+                             unsigned sctx, int32_t v)
 {
     uint32_t mag;
     int cls, i, node;
@@ -170,19 +179,19 @@ double stm__cint_cost_update(stm__cint_model *m, unsigned ctx, unsigned sctx, in
     ctx = clamp_ctx(ctx);
     sctx = clamp_sign(sctx);
     if (v == 0)
-        return cost_bit(&m->zero[ctx], 0);
-    bits = cost_bit(&m->zero[ctx], 1) + cost_bit(&m->sign[sctx], v < 0);
+        return cost_bit(costs, &m->zero[ctx], 0);
+    bits = cost_bit(costs, &m->zero[ctx], 1) + cost_bit(costs, &m->sign[sctx], v < 0);
     mag = magnitude(v);
     cls = bit_class(mag);
     for (i = 0; i < STM__INT_CLASSES - 1; i++) {
-        bits += cost_bit(&m->cls[ctx][i], cls > i);
+        bits += cost_bit(costs, &m->cls[ctx][i], cls > i);
         if (cls == i)
             break;
     }
     node = 1;
     for (i = cls - 1; i >= 0 && i >= cls - 2; i--) {
         int bit = (int)((mag >> i) & 1u);
-        bits += cost_bit(&m->mant[cls][node - 1], bit);
+        bits += cost_bit(costs, &m->mant[cls][node - 1], bit);
         node = 2 * node + bit;
     }
     if (cls > 2)

@@ -53,9 +53,17 @@ void stm__rc_enc_cint(stm__rc_enc *e, stm__cint_model *m, unsigned ctx, unsigned
 /* Decodes what stm__rc_enc_cint coded; never fails on garbage: returns a value in
  * [-(2^31-1), 2^31-1]. */
 int32_t stm__rc_dec_cint(stm__rc_dec *d, stm__cint_model *m, unsigned ctx, unsigned sctx);
+/* The cost in bits of coding a 0 with each 12-bit probability q (a 1 costs
+ * bits[4096 - q]): the encoder's trials look it up instead of calling log2. */
+typedef struct stm__cint_costs {
+    float bits[(1u << STM__RC_PROB_BITS) + 1];
+} stm__cint_costs;
+void stm__cint_costs_init(stm__cint_costs *c);
+
 /* The bits coding v would cost in m's state, updating m as coding would (the
  * encoder's trials on a copy of a model). */
-double stm__cint_cost_update(stm__cint_model *m, unsigned ctx, unsigned sctx, int32_t v);
+double stm__cint_cost_update(stm__cint_model *m, const stm__cint_costs *costs, unsigned ctx,
+                             unsigned sctx, int32_t v);
 
 /* The sign context of a value from a signed neighbour (a sum or the previous value):
  * 0 for 0, 1 for positive, 2 for negative. */

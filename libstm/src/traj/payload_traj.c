@@ -186,8 +186,8 @@ static unsigned seq_ctx1(int64_t r1, int64_t r2)
 }
 
 /* Model 1: codes the sequence, or with e NULL returns its cost and updates m alone. */
-static double enc_sequence1(stm__rc_enc *e, stm__cint_model *m, const int32_t *s, size_t stride,
-                            uint32_t tau, uint32_t order)
+static double enc_sequence1(stm__rc_enc *e, stm__cint_model *m, const stm__cint_costs *costs,
+                            const int32_t *s, size_t stride, uint32_t tau, uint32_t order)
 {
     uint32_t t;
     int64_t r1 = 0, r2 = 0;
@@ -198,7 +198,7 @@ static double enc_sequence1(stm__rc_enc *e, stm__cint_model *m, const int32_t *s
         if (e)
             stm__rc_enc_cint(e, m, ctx, stm__cint_sign_ctx(r1), (int32_t)r);
         else
-            bits += stm__cint_cost_update(m, ctx, stm__cint_sign_ctx(r1), (int32_t)r);
+            bits += stm__cint_cost_update(m, costs, ctx, stm__cint_sign_ctx(r1), (int32_t)r);
         r2 = r1;
         r1 = r;
         ctx = seq_ctx1(r1, r2);
@@ -227,8 +227,8 @@ static int dec_sequence1(stm__rc_dec *d, stm__cint_model *m, int32_t *s, size_t 
 
 /* Model 1: the order (0..3) of least cost for `axes` sequences (stride 3) coded one
  * after the other from m's state (m itself is not changed). */
-static uint32_t choose_order1(const stm__cint_model *m, const int32_t *s, uint32_t axes,
-                              uint32_t tau)
+static uint32_t choose_order1(const stm__cint_model *m, const stm__cint_costs *costs,
+                              const int32_t *s, uint32_t axes, uint32_t tau)
 {
     double best = HUGE_VAL;
     uint32_t o, a, pick = 0;
@@ -236,7 +236,7 @@ static uint32_t choose_order1(const stm__cint_model *m, const int32_t *s, uint32
         stm__cint_model trial = *m;
         double cost = 0;
         for (a = 0; a < axes; a++)
-            cost += enc_sequence1(NULL, &trial, s + a, 3, tau, o);
+            cost += enc_sequence1(NULL, &trial, costs, s + a, 3, tau, o);
         if (cost < best) {
             best = cost;
             pick = o;
@@ -272,7 +272,8 @@ static uint32_t choose_pred(const stm__traversal *trav, const int32_t *vals,
 /* Model 1: the coded cost of column vals (traversal order) with predictor p from m's
  * state, m updated as coding would; resid is scratch of trav->n values. */
 static double column_cost1(const stm__traversal *trav, uint32_t p, const int32_t *vals,
-                           stm__pg_state *pg, stm__cint_model *m, int32_t *resid)
+                           stm__pg_state *pg, stm__cint_model *m, const stm__cint_costs *costs,
+                           int32_t *resid)
 {
     double bits = 0;
     uint32_t i;
@@ -280,7 +281,7 @@ static double column_cost1(const stm__traversal *trav, uint32_t p, const int32_t
     for (i = 0; i < trav->n; i++) {
         int64_t r = vals[i] - stm__predict(trav, p, vals, i, pg);
         unsigned sc, cx = stm__predict_ctx5(trav, resid, i, &sc);
-        bits += stm__cint_cost_update(m, cx, sc, (int32_t)r);
+        bits += stm__cint_cost_update(m, costs, cx, sc, (int32_t)r);
         if (p == STM__PRED_PARALLELOGRAM)
             stm__predict_decoded(trav, vals, i, pg);
         resid[i] = (int32_t)r;
@@ -291,14 +292,14 @@ static double column_cost1(const stm__traversal *trav, uint32_t p, const int32_t
 /* Model 1: the predictor of least coded cost for the column from m's state; m is
  * left as coding the column with it leaves it. */
 static uint32_t choose_pred1(const stm__traversal *trav, const int32_t *vals, stm__pg_state *pg,
-                             stm__cint_model *m, int32_t *resid)
+                             stm__cint_model *m, const stm__cint_costs *costs, int32_t *resid)
 {
     double best = HUGE_VAL;
     uint32_t p, pick = STM__PRED_NONE;
     stm__cint_model after = *m;
     for (p = 0; p < STM__PRED_COUNT; p++) {
         stm__cint_model trial = *m;
-        double cost = column_cost1(trav, p, vals, pg, &trial, resid);
+        double cost = column_cost1(trav, p, vals, pg, &trial, costs, resid);
         if (cost < best) {
             best = cost;
             pick = p;
@@ -358,6 +359,9 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
         /* Model 0: one order per column, judged on its x axis sequence (model 1 judges
          * all three axes by their coded cost, below). */
         orders[j] = model == 0 ? (uint8_t)choose_order(c->basis_q + j * n3, 3, c->tau) : 0;
+        preds[j] = 0;
+        if (model != 0)
+            continue; /* model 1 judges the predictors by their coded cost, below */
         for (i = 0; i < trav->n; i++)
             byp[i] = c->coeff_q[(size_t)j * c->nv + trav->order[i]];
         preds[j] = (uint8_t)choose_pred(trav, byp, &pg);
@@ -367,23 +371,30 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
          * them leave it: chosen by coding them in a scratch stream first (the same
          * choices as the coding below makes, which the header must carry). */
         stm__cint_model sm;
+        stm__cint_costs *costs = (stm__cint_costs *)stm__alloc(mem, sizeof(*costs));
+        if (!costs) {
+            st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3 payload)");
+            goto done;
+        }
+        stm__cint_costs_init(costs);
         stm__cint_model_init(&sm);
         for (a = 0; a < 3; a++) {
-            mean_order[a] = (uint8_t)choose_order1(&sm, c->mean_q + a, 1, c->tau);
-            enc_sequence1(NULL, &sm, c->mean_q + a, 3, c->tau, mean_order[a]);
+            mean_order[a] = (uint8_t)choose_order1(&sm, costs, c->mean_q + a, 1, c->tau);
+            enc_sequence1(NULL, &sm, costs, c->mean_q + a, 3, c->tau, mean_order[a]);
         }
         for (j = 0; j < c->k; j++) {
-            orders[j] = (uint8_t)choose_order1(&sm, c->basis_q + j * n3, 3, c->tau);
+            orders[j] = (uint8_t)choose_order1(&sm, costs, c->basis_q + j * n3, 3, c->tau);
             for (a = 0; a < 3; a++)
-                enc_sequence1(NULL, &sm, c->basis_q + j * n3 + a, 3, c->tau, orders[j]);
+                enc_sequence1(NULL, &sm, costs, c->basis_q + j * n3 + a, 3, c->tau, orders[j]);
         }
         /* The spatial predictors likewise, by their coded cost. */
         stm__cint_model_init(&cm1);
         for (j = 0; j < c->k; j++) {
             for (i = 0; i < trav->n; i++)
                 byp[i] = c->coeff_q[(size_t)j * c->nv + trav->order[i]];
-            preds[j] = (uint8_t)choose_pred1(trav, byp, &pg, &cm1, resid);
+            preds[j] = (uint8_t)choose_pred1(trav, byp, &pg, &cm1, costs, resid);
         }
+        stm__free(mem, costs);
     }
     ok &= stm__buf_put_u32(out, c->k);
     ok &= stm__buf_put_f32(out, c->step);
@@ -411,10 +422,10 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
     } else {
         stm__cint_model_init(&sm1);
         for (a = 0; a < 3; a++)
-            enc_sequence1(&e, &sm1, c->mean_q + a, 3, c->tau, mean_order[a]);
+            enc_sequence1(&e, &sm1, NULL, c->mean_q + a, 3, c->tau, mean_order[a]);
         for (j = 0; j < c->k; j++)
             for (a = 0; a < 3; a++)
-                enc_sequence1(&e, &sm1, c->basis_q + j * n3 + a, 3, c->tau, orders[j]);
+                enc_sequence1(&e, &sm1, NULL, c->basis_q + j * n3 + a, 3, c->tau, orders[j]);
         stm__cint_model_init(&cm1); /* one coefficient model for every column */
     }
     for (j = 0; j < c->k; j++) {
