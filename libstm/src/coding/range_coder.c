@@ -154,19 +154,7 @@ static inline int rc_dec_bit(stm__rc_dec *d, stm__rc_prob *p)
 
 static inline uint32_t rc_dec_direct(stm__rc_dec *d, int nbits)
 {
-    uint32_t v = 0;
-    while (nbits-- > 0) {
-        /* Branchless: code < 2 * range in a valid stream, so the subtraction wraps
-         * (top bit set) exactly when the bit is 0; garbage only gives garbage bits. */
-        uint32_t zero;
-        d->range >>= 1;
-        d->code -= d->range;
-        zero = 0u - (d->code >> 31);
-        d->code += d->range & zero;
-        v = (v << 1) | (zero + 1u);
-        stm__rc_dec_norm1(d); /* range >= 2^23 here: one byte is enough */
-    }
-    return v;
+    return stm__rc_dec_direct_fast(d, nbits);
 }
 
 void stm__rc_dec_init(stm__rc_dec *d, const uint8_t *data, size_t size)
@@ -261,33 +249,12 @@ void stm__rc_enc_int(stm__rc_enc *e, stm__int_model *m, unsigned ctx, int32_t v)
 int32_t stm__rc_dec_int(stm__rc_dec *d, stm__int_model *m, unsigned ctx)
 {
     /* The decoder's state is held in a local copy (registers) and written back once;
-     * the bits are those of stm__rc_dec_bit and rc_dec_direct, in the same order (the
-     * sign and the mantissa bits without a branch: they are the least predictable). */
+     * the bits are those of stm__rc_dec_bit and rc_dec_direct, in the same order
+     * (range_coder.h's inline decoder, the one definition). */
     stm__rc_dec s = *d;
-    uint32_t mag;
-    int negative, cls, node;
-    ctx = int_ctx(ctx);
-    if (!stm__rc_dec_bit_fast(&s, &m->zero[ctx])) {
-        *d = s;
-        return 0;
-    }
-    negative = stm__rc_dec_bit_data(&s, &m->sign);
-    cls = 0;
-    while (cls < STM__INT_CLASSES - 1 && stm__rc_dec_bit_fast(&s, &m->cls[ctx][cls]))
-        cls++;
-    node = 1;
-    if (cls > 0) {
-        node = 2 + stm__rc_dec_bit_data(&s, &m->mant[cls][0]);
-        if (cls > 1)
-            node = 2 * node + stm__rc_dec_bit_data(&s, &m->mant[cls][node - 1]);
-    }
-    /* node now holds the leading one and the adaptive bits; cls <= 30, so mag fits in
-     * 31 bits. */
-    mag = (uint32_t)node;
-    if (cls > 2)
-        mag = (mag << (cls - 2)) | rc_dec_direct(&s, cls - 2);
+    const int32_t v = stm__rc_dec_int_fast(&s, m, ctx);
     *d = s;
-    return negative ? -(int32_t)mag : (int32_t)mag;
+    return v;
 }
 
 /* Cost in bits of coding `bit` with context p. */

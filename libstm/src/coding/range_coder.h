@@ -154,6 +154,53 @@ void stm__int_model_init(stm__int_model *m);
 void stm__rc_enc_int(stm__rc_enc *e, stm__int_model *m, unsigned ctx, int32_t v);
 /* Never fails on garbage: returns a value in [-(2^31-1), 2^31-1]. */
 int32_t stm__rc_dec_int(stm__rc_dec *d, stm__int_model *m, unsigned ctx);
+
+/* nbits (0..32) equiprobable bits, MSB first, inline (stm__rc_dec_direct is this).
+ * Branchless: code < 2 * range in a valid stream, so the subtraction wraps (top bit
+ * set) exactly when the bit is 0; garbage only gives garbage bits. */
+static inline uint32_t stm__rc_dec_direct_fast(stm__rc_dec *d, int nbits)
+{
+    uint32_t v = 0;
+    while (nbits-- > 0) {
+        uint32_t zero;
+        d->range >>= 1;
+        d->code -= d->range;
+        zero = 0u - (d->code >> 31);
+        d->code += d->range & zero;
+        v = (v << 1) | (zero + 1u);
+        stm__rc_dec_norm1(d); /* range >= 2^23 here: one byte is enough */
+    }
+    return v;
+}
+
+/* stm__rc_dec_int inline, for a decoder's inner loop that keeps *d in registers
+ * across many integers (the coefficient columns of codec 3, payload_traj.c): the same
+ * bits in the same order, so the same value and state (stm__rc_dec_int is this). */
+static inline int32_t stm__rc_dec_int_fast(stm__rc_dec *d, stm__int_model *m, unsigned ctx)
+{
+    uint32_t mag;
+    int negative, cls, node;
+    ctx = ctx < STM__INT_CTX ? ctx : STM__INT_CTX - 1;
+    if (!stm__rc_dec_bit_fast(d, &m->zero[ctx]))
+        return 0;
+    /* The sign and the mantissa bits without a branch: the least predictable. */
+    negative = stm__rc_dec_bit_data(d, &m->sign);
+    cls = 0;
+    while (cls < STM__INT_CLASSES - 1 && stm__rc_dec_bit_fast(d, &m->cls[ctx][cls]))
+        cls++;
+    node = 1;
+    if (cls > 0) {
+        node = 2 + stm__rc_dec_bit_data(d, &m->mant[cls][0]);
+        if (cls > 1)
+            node = 2 * node + stm__rc_dec_bit_data(d, &m->mant[cls][node - 1]);
+    }
+    /* node now holds the leading one and the adaptive bits; cls <= 30, so mag fits in
+     * 31 bits. */
+    mag = (uint32_t)node;
+    if (cls > 2)
+        mag = (mag << (cls - 2)) | stm__rc_dec_direct_fast(d, cls - 2);
+    return negative ? -(int32_t)mag : (int32_t)mag;
+}
 /* Estimated cost in bits of coding v in the model's current state (for encoder
  * decisions); the model is not updated. */
 double stm__int_model_cost(const stm__int_model *m, unsigned ctx, int32_t v);

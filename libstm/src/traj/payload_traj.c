@@ -153,19 +153,33 @@ static void enc_sequence(stm__rc_enc *e, const int32_t *s, size_t stride, uint32
 static int dec_sequence(stm__rc_dec *d, int32_t *s, size_t stride, uint32_t tau,
                         uint32_t order)
 {
+    /* The decoder's state in a local copy (registers) for the whole sequence, the
+     * integer decoder inline (range_coder.h): the same bits as stm__rc_dec_int.  The
+     * previous two values are carried along rather than read back. */
+    stm__rc_dec dl = *d;
     stm__int_model m;
     uint32_t t;
     unsigned ctx = 1;
+    int64_t prev = 0, prev2 = 0;
+    int ok = 1;
     stm__int_model_init(&m);
     for (t = 0; t < tau; t++) {
-        int64_t r = stm__rc_dec_int(d, &m, ctx);
-        int64_t v = time_pred(s, stride, t, order) + r;
-        if (v > QMAX || v < -QMAX)
-            return 0;
+        const int64_t r = stm__rc_dec_int_fast(&dl, &m, ctx);
+        const int64_t p = order == 0 || t == 0 ? 0
+                          : order == 1 || t == 1 ? prev
+                                                 : 2 * prev - prev2;
+        const int64_t v = p + r;
+        if (v > QMAX || v < -QMAX) {
+            ok = 0;
+            break;
+        }
         s[t * stride] = (int32_t)v;
+        prev2 = prev;
+        prev = v;
         ctx = mag_ctx(r);
     }
-    return 1;
+    *d = dl;
+    return ok;
 }
 
 /* ---- coefficient columns ---- */
@@ -304,6 +318,65 @@ static int step_ok(float s)
     return isfinite(s) && s > 0 && s <= STM__TRAJ_STEP_MAX;
 }
 
+/* Decodes one coefficient column predicted with the parallelograms into vals (by
+ * position), resid receiving the residuals: per position the context from the earlier
+ * residuals, the residual, the prediction plus the residual, the edges' sums.  The
+ * decoder's state is a local copy for the whole column (registers), written back at
+ * the end; every step is traj_predict.c's and range_coder.c's, inline.  0 when a
+ * value leaves +-QMAX. */
+static int dec_column_pg(stm__rc_dec *dp, const stm__traversal *trav, stm__pg_state *pg,
+                         int32_t *vals, int32_t *resid)
+{
+    stm__rc_dec d = *dp;
+    stm__int_model m;
+    uint32_t i;
+    int ok = 1;
+    stm__int_model_init(&m);
+    for (i = 0; i < trav->n; i++) {
+        const unsigned ctx = stm__predict_ctx_inline(trav, resid, i);
+        const int64_t r = stm__rc_dec_int_fast(&d, &m, ctx);
+        const int64_t v = stm__predict_inline(trav, STM__PRED_PARALLELOGRAM, vals, i, pg) + r;
+        if (v > QMAX || v < -QMAX) {
+            ok = 0;
+            break;
+        }
+        resid[i] = (int32_t)r;
+        vals[i] = (int32_t)v;
+        stm__predict_decoded_inline(trav, (int32_t)v, i, pg);
+    }
+    *dp = d;
+    return ok;
+}
+
+/* The same for a column predicted from the neighbours (pred NEIGHBOURS) or not at all
+ * (NONE): no edge sums. */
+static int dec_column(stm__rc_dec *dp, const stm__traversal *trav, uint32_t pred,
+                      int32_t *vals, int32_t *resid)
+{
+    stm__rc_dec d = *dp;
+    stm__int_model m;
+    uint32_t i;
+    int ok = 1;
+    stm__int_model_init(&m);
+    for (i = 0; i < trav->n; i++) {
+        const unsigned ctx = stm__predict_ctx_inline(trav, resid, i);
+        const int64_t r = stm__rc_dec_int_fast(&d, &m, ctx);
+        const int64_t v =
+            (pred == STM__PRED_NEIGHBOURS ? stm__predict_inline(trav, STM__PRED_NEIGHBOURS,
+                                                                vals, i, NULL)
+                                          : 0) +
+            r;
+        if (v > QMAX || v < -QMAX) {
+            ok = 0;
+            break;
+        }
+        resid[i] = (int32_t)r;
+        vals[i] = (int32_t)v;
+    }
+    *dp = d;
+    return ok;
+}
+
 stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv,
                                 uint32_t tau, uint32_t k, const stm__traversal *trav,
                                 stm__traj_codes *out, char *detail)
@@ -380,20 +453,11 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
             if (!dec_sequence(&d, out->basis_q + j * n3 + a, 3, tau, orders[j]))
                 goto bad_values;
     for (j = 0; j < k; j++) {
-        stm__int_model m;
-        stm__int_model_init(&m);
         stm__pg_state_reset(&pg);
-        for (i = 0; i < trav->n; i++) {
-            unsigned ctx = stm__predict_ctx(trav, resid, i);
-            int64_t r = stm__rc_dec_int(&d, &m, ctx);
-            int64_t v = stm__predict(trav, preds[j], byp, i, &pg) + r;
-            if (v > QMAX || v < -QMAX)
-                goto bad_values;
-            resid[i] = (int32_t)r;
-            byp[i] = (int32_t)v;
-            if (preds[j] == STM__PRED_PARALLELOGRAM)
-                stm__predict_decoded(trav, byp, i, &pg);
-        }
+        if (!(preds[j] == STM__PRED_PARALLELOGRAM
+                  ? dec_column_pg(&d, trav, &pg, byp, resid)
+                  : dec_column(&d, trav, preds[j], byp, resid)))
+            goto bad_values;
         for (i = 0; i < trav->n; i++)
             out->coeff_q[(size_t)j * nv + trav->order[i]] = byp[i];
     }

@@ -185,6 +185,7 @@ void stm__predict_decoded(const stm__traversal *t, const int32_t *vals, uint32_t
  * neighbours (indexed by position). */
 unsigned stm__predict_ctx(const stm__traversal *t, const int32_t *resid, uint32_t i);
 
+
 /* ---- the payload (payload_traj.c) ---- */
 
 /* Bound of every quantized integer (so that predictions and residuals fit in 32
@@ -200,6 +201,93 @@ unsigned stm__predict_ctx(const stm__traversal *t, const int32_t *resid, uint32_
  * no valid file exceeds this, and every allocation stays within about 1024 bytes
  * per byte of the file, like zlib's 1032:1 (docs/format.md). */
 #define STM__TRAJ_INTS_PER_BYTE 128
+
+/* stm__predict, stm__predict_decoded and stm__predict_ctx as inline functions (they are these), for the decoder's
+ * loop over a coefficient column (payload_traj.c), which then keeps its state in
+ * registers; stm__predict_decoded_inline takes the value vals[i] itself. */
+
+/* s / n rounded to nearest, halves away from zero (n > 0).  When |s| and n fit 31
+ * bits (every real mesh) the quotient is taken in 32 bits, the same integer as the
+ * 64-bit division's (which a crafted mesh's wrapped sums still take). */
+static inline int64_t stm__round_div(int64_t s, int64_t n)
+{
+    if (s > -((int64_t)1 << 31) && s < ((int64_t)1 << 31) && n < ((int64_t)1 << 31)) {
+        const uint32_t m = (uint32_t)(s >= 0 ? s : -s), h = (uint32_t)n / 2u;
+        const int64_t q = (int64_t)((m + h) / (uint32_t)n);
+        return s >= 0 ? q : -q;
+    }
+    return s >= 0 ? (s + n / 2) / n : -((-s + n / 2) / n);
+}
+
+/* Predictions are averages of values within +-STM__TRAJ_QMAX (parallelograms of
+ * three), so within this bound; a crafted mesh whose sums wrapped modulo 2^64 is held
+ * to it too, so that a residual always fits 32 bits. */
+#define STM__PRED_LIMIT (3 * (int64_t)STM__TRAJ_QMAX)
+
+static inline int64_t stm__predict_inline(const stm__traversal *t, uint32_t pred,
+                                          const int32_t *vals, uint32_t i,
+                                          const stm__pg_state *pg)
+{
+    size_t x, b, e;
+    int64_t sum = 0;
+    if (pred == STM__PRED_PARALLELOGRAM) {
+        /* Per triangle (i, a, b): every decoded d across ab gives a + b - d, so the
+         * triangle adds count x (a + b) - sum(d); modulo 2^64, exact for any real mesh
+         * (docs/format.md gives the rule as the average over the listed
+         * parallelograms). */
+        uint64_t total = 0, count = 0;
+        b = t->pg_start[i];
+        e = t->pg_start[i + 1];
+        for (x = b; x < e; x++) {
+            const uint32_t *r = t->pg + 3 * x;
+            const uint64_t c = pg->count[r[0]];
+            total += c * (uint64_t)((int64_t)vals[r[1]] + vals[r[2]]) - pg->sum[r[0]];
+            count += c;
+        }
+        if (count > 0) {
+            int64_t p = stm__round_div((int64_t)total, (int64_t)count);
+            return p > STM__PRED_LIMIT ? STM__PRED_LIMIT : p < -STM__PRED_LIMIT ? -STM__PRED_LIMIT : p;
+        }
+        pred = STM__PRED_NEIGHBOURS;
+    }
+    if (pred == STM__PRED_NEIGHBOURS) {
+        b = t->nb_start[i];
+        e = t->nb_start[i + 1];
+        if (e > b) {
+            for (x = b; x < e; x++)
+                sum += vals[t->nb[x]];
+            return stm__round_div(sum, (int64_t)(e - b));
+        }
+    }
+    return 0;
+}
+
+static inline void stm__predict_decoded_inline(const stm__traversal *t, int32_t value,
+                                               uint32_t i, stm__pg_state *pg)
+{
+    size_t x;
+    const uint64_t v = (uint64_t)(int64_t)value;
+    for (x = t->up_start[i]; x < t->up_start[i + 1]; x++) {
+        pg->count[t->up[x]]++;
+        pg->sum[t->up[x]] += v;
+    }
+}
+
+static inline unsigned stm__predict_ctx_inline(const stm__traversal *t, const int32_t *resid,
+                                               uint32_t i)
+{
+    size_t x, b = t->nb_start[i], e = t->nb_start[i + 1];
+    uint64_t s = 0;
+    if (e == b)
+        return 1;
+    for (x = b; x < e; x++) {
+        int32_t r = resid[t->nb[x]];
+        s += (uint64_t)(r < 0 ? -(int64_t)r : r);
+    }
+    if (s == 0)
+        return 0;
+    return s <= (uint64_t)(e - b) ? 1 : 2;
+}
 
 /* One group ready to be written: the integers and the steps. */
 typedef struct stm__traj_codes {

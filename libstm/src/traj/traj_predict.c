@@ -376,76 +376,21 @@ void stm__pg_state_free(const stm__mem *mem, stm__pg_state *s)
 
 /* ---- prediction ---- */
 
-/* s / n rounded to nearest, halves away from zero (n > 0). */
-static int64_t round_div(int64_t s, int64_t n)
-{
-    return s >= 0 ? (s + n / 2) / n : -((-s + n / 2) / n);
-}
-
-/* Predictions are averages of values within +-STM__TRAJ_QMAX (parallelograms of
- * three), so within this bound; a crafted mesh whose sums wrapped modulo 2^64 is held
- * to it too, so that a residual always fits 32 bits. */
-#define PRED_LIMIT (3 * (int64_t)STM__TRAJ_QMAX)
-
+/* The bodies are traj.h's inline functions (one definition; the decoder's column loop
+ * inlines them, payload_traj.c). */
 int64_t stm__predict(const stm__traversal *t, uint32_t pred, const int32_t *vals, uint32_t i,
                      const stm__pg_state *pg)
 {
-    size_t x, b, e;
-    int64_t sum = 0;
-    if (pred == STM__PRED_PARALLELOGRAM) {
-        /* Per triangle (i, a, b): every decoded d across ab gives a + b - d, so the
-         * triangle adds count x (a + b) - sum(d); modulo 2^64, exact for any real mesh
-         * (docs/format.md gives the rule as the average over the listed
-         * parallelograms). */
-        uint64_t total = 0, count = 0;
-        b = t->pg_start[i];
-        e = t->pg_start[i + 1];
-        for (x = b; x < e; x++) {
-            const uint32_t *r = t->pg + 3 * x;
-            const uint64_t c = pg->count[r[0]];
-            total += c * (uint64_t)((int64_t)vals[r[1]] + vals[r[2]]) - pg->sum[r[0]];
-            count += c;
-        }
-        if (count > 0) {
-            int64_t p = round_div((int64_t)total, (int64_t)count);
-            return p > PRED_LIMIT ? PRED_LIMIT : p < -PRED_LIMIT ? -PRED_LIMIT : p;
-        }
-        pred = STM__PRED_NEIGHBOURS;
-    }
-    if (pred == STM__PRED_NEIGHBOURS) {
-        b = t->nb_start[i];
-        e = t->nb_start[i + 1];
-        if (e > b) {
-            for (x = b; x < e; x++)
-                sum += vals[t->nb[x]];
-            return round_div(sum, (int64_t)(e - b));
-        }
-    }
-    return 0;
+    return stm__predict_inline(t, pred, vals, i, pg);
 }
 
 void stm__predict_decoded(const stm__traversal *t, const int32_t *vals, uint32_t i,
                           stm__pg_state *pg)
 {
-    size_t x;
-    const uint64_t v = (uint64_t)(int64_t)vals[i];
-    for (x = t->up_start[i]; x < t->up_start[i + 1]; x++) {
-        pg->count[t->up[x]]++;
-        pg->sum[t->up[x]] += v;
-    }
+    stm__predict_decoded_inline(t, vals[i], i, pg);
 }
 
 unsigned stm__predict_ctx(const stm__traversal *t, const int32_t *resid, uint32_t i)
 {
-    size_t x, b = t->nb_start[i], e = t->nb_start[i + 1];
-    uint64_t s = 0;
-    if (e == b)
-        return 1;
-    for (x = b; x < e; x++) {
-        int32_t r = resid[t->nb[x]];
-        s += (uint64_t)(r < 0 ? -(int64_t)r : r);
-    }
-    if (s == 0)
-        return 0;
-    return s <= (uint64_t)(e - b) ? 1 : 2;
+    return stm__predict_ctx_inline(t, resid, i);
 }
