@@ -318,6 +318,74 @@ static int step_ok(float s)
     return isfinite(s) && s > 0 && s <= STM__TRAJ_STEP_MAX;
 }
 
+/* The contexts of a group's columns, pushed rather than pulled: stm__predict_ctx sums
+ * the magnitudes of the earlier neighbours' residuals when position i is reached,
+ * which puts a loop of loads before the first decision of every integer.  Here each
+ * residual is added, once decoded, to the sums of the later positions it neighbours
+ * (later[later_start[p] ..] lists them, one entry per entry of nb), so that position
+ * i's sum (of the same integers, modulo 2^64 like stm__predict_ctx's) is ready when
+ * it is reached.  The lists are made once per group (O(entries of nb)). */
+typedef struct ctx_push {
+    size_t *later_start; /* n + 1 */
+    uint32_t *later;
+    uint64_t *sum;       /* n: per position, the magnitudes pushed so far */
+} ctx_push;
+
+static int ctx_push_init(const stm__mem *mem, const stm__traversal *trav, ctx_push *cp)
+{
+    const uint32_t n = trav->n;
+    const size_t entries = trav->nb_start[n];
+    size_t x, *fill;
+    uint32_t i;
+    cp->later_start = (size_t *)stm__calloc_array(mem, (size_t)n + 1, sizeof(size_t));
+    cp->later = (uint32_t *)stm__alloc_array(mem, entries + 1, sizeof(uint32_t));
+    cp->sum = (uint64_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint64_t));
+    fill = (size_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(size_t));
+    if (!cp->later_start || !cp->later || !cp->sum || !fill) {
+        stm__free(mem, fill);
+        return 0;
+    }
+    for (x = 0; x < entries; x++)
+        cp->later_start[trav->nb[x] + 1]++; /* nb entries are earlier positions < n */
+    for (i = 0; i < n; i++)
+        cp->later_start[i + 1] += cp->later_start[i];
+    memcpy(fill, cp->later_start, ((size_t)n + 1) * sizeof(size_t));
+    for (i = 0; i < n; i++)
+        for (x = trav->nb_start[i]; x < trav->nb_start[i + 1]; x++)
+            cp->later[fill[trav->nb[x]]++] = i;
+    stm__free(mem, fill);
+    return 1;
+}
+
+static void ctx_push_free(const stm__mem *mem, ctx_push *cp)
+{
+    stm__free(mem, cp->later_start);
+    stm__free(mem, cp->later);
+    stm__free(mem, cp->sum);
+}
+
+/* stm__predict_ctx of position i from the pushed sum. */
+static unsigned ctx_pushed(const stm__traversal *trav, const ctx_push *cp, uint32_t i)
+{
+    const uint64_t count = (uint64_t)(trav->nb_start[i + 1] - trav->nb_start[i]);
+    if (count == 0)
+        return 1;
+    if (cp->sum[i] == 0)
+        return 0;
+    return cp->sum[i] <= count ? 1 : 2;
+}
+
+/* Pushes residual r of position i to the later positions it neighbours. */
+static void ctx_push_resid(ctx_push *cp, int64_t r, uint32_t i)
+{
+    if (r != 0) {
+        const uint64_t m = (uint64_t)(r < 0 ? -r : r);
+        size_t x;
+        for (x = cp->later_start[i]; x < cp->later_start[i + 1]; x++)
+            cp->sum[cp->later[x]] += m;
+    }
+}
+
 /* Decodes one coefficient column predicted with the parallelograms into vals (by
  * position), resid receiving the residuals: per position the context from the earlier
  * residuals, the residual, the prediction plus the residual, the edges' sums.  The
@@ -325,15 +393,16 @@ static int step_ok(float s)
  * the end; every step is traj_predict.c's and range_coder.c's, inline.  0 when a
  * value leaves +-QMAX. */
 static int dec_column_pg(stm__rc_dec *dp, const stm__traversal *trav, stm__pg_state *pg,
-                         int32_t *vals, int32_t *resid)
+                         ctx_push *cp, int32_t *vals, int32_t *resid)
 {
     stm__rc_dec d = *dp;
     stm__int_model m;
     uint32_t i;
     int ok = 1;
     stm__int_model_init(&m);
+    memset(cp->sum, 0, (size_t)trav->n * sizeof(uint64_t));
     for (i = 0; i < trav->n; i++) {
-        const unsigned ctx = stm__predict_ctx_inline(trav, resid, i);
+        const unsigned ctx = ctx_pushed(trav, cp, i);
         const int64_t r = stm__rc_dec_int_fast(&d, &m, ctx);
         const int64_t v = stm__predict_inline(trav, STM__PRED_PARALLELOGRAM, vals, i, pg) + r;
         if (v > QMAX || v < -QMAX) {
@@ -342,6 +411,7 @@ static int dec_column_pg(stm__rc_dec *dp, const stm__traversal *trav, stm__pg_st
         }
         resid[i] = (int32_t)r;
         vals[i] = (int32_t)v;
+        ctx_push_resid(cp, r, i);
         stm__predict_decoded_inline(trav, (int32_t)v, i, pg);
     }
     *dp = d;
@@ -351,15 +421,16 @@ static int dec_column_pg(stm__rc_dec *dp, const stm__traversal *trav, stm__pg_st
 /* The same for a column predicted from the neighbours (pred NEIGHBOURS) or not at all
  * (NONE): no edge sums. */
 static int dec_column(stm__rc_dec *dp, const stm__traversal *trav, uint32_t pred,
-                      int32_t *vals, int32_t *resid)
+                      ctx_push *cp, int32_t *vals, int32_t *resid)
 {
     stm__rc_dec d = *dp;
     stm__int_model m;
     uint32_t i;
     int ok = 1;
     stm__int_model_init(&m);
+    memset(cp->sum, 0, (size_t)trav->n * sizeof(uint64_t));
     for (i = 0; i < trav->n; i++) {
-        const unsigned ctx = stm__predict_ctx_inline(trav, resid, i);
+        const unsigned ctx = ctx_pushed(trav, cp, i);
         const int64_t r = stm__rc_dec_int_fast(&d, &m, ctx);
         const int64_t v =
             (pred == STM__PRED_NEIGHBOURS ? stm__predict_inline(trav, STM__PRED_NEIGHBOURS,
@@ -372,6 +443,7 @@ static int dec_column(stm__rc_dec *dp, const stm__traversal *trav, uint32_t pred
         }
         resid[i] = (int32_t)r;
         vals[i] = (int32_t)v;
+        ctx_push_resid(cp, r, i);
     }
     *dp = d;
     return ok;
@@ -387,11 +459,13 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
     uint64_t stream_size;
     int32_t *byp = NULL, *resid = NULL;
     stm__pg_state pg;
+    ctx_push cp;
     stm__rc_dec d;
     stm_status st;
 
     memset(out, 0, sizeof(*out));
     memset(&pg, 0, sizeof(pg));
+    memset(&cp, 0, sizeof(cp));
     kk = stm__take_u32(c);
     if (c->bad || kk != k)
         return stm__fail(detail, STM_ERROR_CORRUPT,
@@ -440,7 +514,8 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
         }
     byp = (int32_t *)stm__alloc_array(mem, (size_t)nv + 1, sizeof(int32_t));
     resid = (int32_t *)stm__alloc_array(mem, (size_t)nv + 1, sizeof(int32_t));
-    if (!byp || !resid || stm__pg_state_alloc(mem, trav, &pg) != STM_OK) {
+    if (!byp || !resid || stm__pg_state_alloc(mem, trav, &pg) != STM_OK ||
+        (k > 0 && !ctx_push_init(mem, trav, &cp))) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3 group)");
         goto fail;
     }
@@ -455,8 +530,8 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
     for (j = 0; j < k; j++) {
         stm__pg_state_reset(&pg);
         if (!(preds[j] == STM__PRED_PARALLELOGRAM
-                  ? dec_column_pg(&d, trav, &pg, byp, resid)
-                  : dec_column(&d, trav, preds[j], byp, resid)))
+                  ? dec_column_pg(&d, trav, &pg, &cp, byp, resid)
+                  : dec_column(&d, trav, preds[j], &cp, byp, resid)))
             goto bad_values;
         for (i = 0; i < trav->n; i++)
             out->coeff_q[(size_t)j * nv + trav->order[i]] = byp[i];
@@ -467,6 +542,7 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
     }
     stm__free(mem, byp);
     stm__free(mem, resid);
+    ctx_push_free(mem, &cp);
     stm__pg_state_free(mem, &pg);
     return STM_OK;
 bad_values:
@@ -474,6 +550,7 @@ bad_values:
 fail:
     stm__free(mem, byp);
     stm__free(mem, resid);
+    ctx_push_free(mem, &cp);
     stm__pg_state_free(mem, &pg);
     stm__traj_codes_free(mem, out);
     return st;
