@@ -5,8 +5,7 @@
 
 #include <math.h>
 
-/* The rate 1/(n + 1.5) in 1/65536: round(131072 / (2n + 3)) for n = 0..127. */
-static const uint16_t rate_of[STM__CINT_COUNT_MAX + 1] = {
+const uint16_t stm__cint_rate[STM__CINT_COUNT_MAX + 1] = {
     43691, 26214, 18725, 14564, 11916, 10082, 8738, 7710, 6899, 6242, 5699, 5243, 4855,
     4520, 4228, 3972, 3745, 3542, 3361, 3197, 3048, 2913, 2789, 2675, 2570, 2473, 2383,
     2300, 2222, 2149, 2081, 2016, 1956, 1900, 1846, 1796, 1748, 1702, 1659, 1618, 1579,
@@ -17,54 +16,16 @@ static const uint16_t rate_of[STM__CINT_COUNT_MAX + 1] = {
     621, 615, 610, 604, 599, 593, 588, 583, 577, 572, 567, 563, 558, 553, 548, 544, 539,
     535, 531, 526, 522, 518, 514, 510};
 
-#define FAST_FLOOR 4096u /* 1/16 */
-#define SLOW_FLOOR 512u  /* 1/128 */
-
-/* The probability a context codes with: the mean of its estimates in 12 bits, within
- * the coder's [31, 4065]. */
-static inline uint32_t ctx_q(const stm__cint_ctx *c)
-{
-    uint32_t q = ((uint32_t)c->fast + c->slow) >> 5;
-    return q < 31 ? 31 : (q > 4065 ? 4065 : q);
-}
-
-/* Both estimates move towards the bit; (65536 - p) r < 2^32 and r < 65536 keep them
- * in [1, 65535]. */
-static inline void ctx_update(stm__cint_ctx *c, int bit)
-{
-    const uint32_t r = rate_of[c->n];
-    const uint32_t rf = r > FAST_FLOOR ? r : FAST_FLOOR, rs = r > SLOW_FLOOR ? r : SLOW_FLOOR;
-    uint32_t f = c->fast, s = c->slow;
-    if (!bit) {
-        f += ((65536u - f) * rf) >> 16;
-        s += ((65536u - s) * rs) >> 16;
-    } else {
-        f -= (f * rf) >> 16;
-        s -= (s * rs) >> 16;
-    }
-    c->fast = (uint16_t)f;
-    c->slow = (uint16_t)s;
-    if (c->n < STM__CINT_COUNT_MAX)
-        c->n++;
-}
-
 static inline void enc_bit(stm__rc_enc *e, stm__cint_ctx *c, int bit)
 {
-    stm__rc_enc_bit_q(e, ctx_q(c), bit);
-    ctx_update(c, bit);
-}
-
-static inline int dec_bit(stm__rc_dec *d, stm__cint_ctx *c)
-{
-    int bit = stm__rc_dec_bit_q(d, ctx_q(c));
-    ctx_update(c, bit);
-    return bit;
+    stm__rc_enc_bit_q(e, stm__cint_q(c), bit);
+    stm__cint_update(c, bit);
 }
 
 static double cost_bit(const stm__cint_costs *costs, stm__cint_ctx *c, int bit)
 {
-    uint32_t q = ctx_q(c);
-    ctx_update(c, bit);
+    uint32_t q = stm__cint_q(c);
+    stm__cint_update(c, bit);
     return costs->bits[bit ? (1u << STM__RC_PROB_BITS) - q : q];
 }
 
@@ -139,35 +100,6 @@ void stm__rc_enc_cint(stm__rc_enc *e, stm__cint_model *m, unsigned ctx, unsigned
     }
     if (cls > 2)
         stm__rc_enc_direct(e, mag, cls - 2);
-}
-
-int32_t stm__rc_dec_cint(stm__rc_dec *d, stm__cint_model *m, unsigned ctx, unsigned sctx)
-{
-    stm__rc_dec s = *d; /* in registers, written back once (as stm__rc_dec_int) */
-    uint32_t mag;
-    int negative, cls, node;
-    ctx = clamp_ctx(ctx);
-    sctx = clamp_sign(sctx);
-    if (!dec_bit(&s, &m->zero[ctx])) {
-        *d = s;
-        return 0;
-    }
-    negative = dec_bit(&s, &m->sign[sctx]);
-    cls = 0;
-    while (cls < STM__INT_CLASSES - 1 && dec_bit(&s, &m->cls[ctx][cls]))
-        cls++;
-    node = 1;
-    if (cls > 0) {
-        node = 2 + dec_bit(&s, &m->mant[cls][0]);
-        if (cls > 1)
-            node = 2 * node + dec_bit(&s, &m->mant[cls][node - 1]);
-    }
-    /* cls <= 30, so mag fits in 31 bits. */
-    mag = (uint32_t)node;
-    if (cls > 2)
-        mag = (mag << (cls - 2)) | stm__rc_dec_direct(&s, cls - 2);
-    *d = s;
-    return negative ? -(int32_t)mag : (int32_t)mag;
 }
 
 double stm__cint_cost_update(stm__cint_model *m, const stm__cint_costs *costs, unsigned ctx,

@@ -44,6 +44,47 @@ typedef struct stm__cint_model {
     stm__cint_ctx mant[STM__INT_CLASSES][3];                /* tree nodes 1, 2, 3 */
 } stm__cint_model;
 
+/* The rate 1/(n + 1.5) in 1/65536: round(131072 / (2n + 3)) for n = 0..127. */
+extern const uint16_t stm__cint_rate[STM__CINT_COUNT_MAX + 1];
+#define STM__CINT_FAST_FLOOR 4096u /* 1/16 */
+#define STM__CINT_SLOW_FLOOR 512u  /* 1/128 */
+
+/* The probability a context codes with: the mean of its estimates in 12 bits, within
+ * the coder's [31, 4065]. */
+static inline uint32_t stm__cint_q(const stm__cint_ctx *c)
+{
+    const uint32_t q = ((uint32_t)c->fast + c->slow) >> 5;
+    return q < 31 ? 31 : (q > 4065 ? 4065 : q);
+}
+
+/* Both estimates move towards the bit; (65536 - p) r < 2^32 and r < 65536 keep them
+ * in [1, 65535]. */
+static inline void stm__cint_update(stm__cint_ctx *c, int bit)
+{
+    const uint32_t r = stm__cint_rate[c->n];
+    const uint32_t rf = r > STM__CINT_FAST_FLOOR ? r : STM__CINT_FAST_FLOOR;
+    const uint32_t rs = r > STM__CINT_SLOW_FLOOR ? r : STM__CINT_SLOW_FLOOR;
+    uint32_t f = c->fast, s = c->slow;
+    if (!bit) {
+        f += ((65536u - f) * rf) >> 16;
+        s += ((65536u - s) * rs) >> 16;
+    } else {
+        f -= (f * rf) >> 16;
+        s -= (s * rs) >> 16;
+    }
+    c->fast = (uint16_t)f;
+    c->slow = (uint16_t)s;
+    if (c->n < STM__CINT_COUNT_MAX)
+        c->n++;
+}
+
+static inline int stm__cint_dec_bit(stm__rc_dec *d, stm__cint_ctx *c)
+{
+    const int bit = stm__rc_dec_bit_q(d, stm__cint_q(c));
+    stm__cint_update(c, bit);
+    return bit;
+}
+
 /* Every context at P = 1/2, n = 0. */
 void stm__cint_model_init(stm__cint_model *m);
 /* Codes v (INT32_MIN is coded as -(2^31-1)) with context set ctx and sign context
@@ -51,8 +92,33 @@ void stm__cint_model_init(stm__cint_model *m);
 void stm__rc_enc_cint(stm__rc_enc *e, stm__cint_model *m, unsigned ctx, unsigned sctx,
                       int32_t v);
 /* Decodes what stm__rc_enc_cint coded; never fails on garbage: returns a value in
- * [-(2^31-1), 2^31-1]. */
-int32_t stm__rc_dec_cint(stm__rc_dec *d, stm__cint_model *m, unsigned ctx, unsigned sctx);
+ * [-(2^31-1), 2^31-1].  Inline, for decoders that keep *d in registers across many
+ * integers (codec 3's columns, payload_traj.c). */
+static inline int32_t stm__rc_dec_cint(stm__rc_dec *d, stm__cint_model *m, unsigned ctx,
+                                       unsigned sctx)
+{
+    uint32_t mag;
+    int negative, cls, node;
+    ctx = ctx < STM__CINT_CTX ? ctx : STM__CINT_CTX - 1;
+    sctx = sctx < STM__CINT_SIGN_CTX ? sctx : STM__CINT_SIGN_CTX - 1;
+    if (!stm__cint_dec_bit(d, &m->zero[ctx]))
+        return 0;
+    negative = stm__cint_dec_bit(d, &m->sign[sctx]);
+    cls = 0;
+    while (cls < STM__INT_CLASSES - 1 && stm__cint_dec_bit(d, &m->cls[ctx][cls]))
+        cls++;
+    node = 1;
+    if (cls > 0) {
+        node = 2 + stm__cint_dec_bit(d, &m->mant[cls][0]);
+        if (cls > 1)
+            node = 2 * node + stm__cint_dec_bit(d, &m->mant[cls][node - 1]);
+    }
+    /* cls <= 30, so mag fits in 31 bits. */
+    mag = (uint32_t)node;
+    if (cls > 2)
+        mag = (mag << (cls - 2)) | stm__rc_dec_direct_fast(d, cls - 2);
+    return negative ? -(int32_t)mag : (int32_t)mag;
+}
 /* The cost in bits of coding a 0 with each 12-bit probability q (a 1 costs
  * bits[4096 - q]): the encoder's trials look it up instead of calling log2. */
 typedef struct stm__cint_costs {

@@ -163,19 +163,33 @@ static void enc_sequence(stm__rc_enc *e, const int32_t *s, size_t stride, uint32
 static int dec_sequence(stm__rc_dec *d, int32_t *s, size_t stride, uint32_t tau,
                         uint32_t order)
 {
+    /* The decoder's state in a local copy (registers) for the whole sequence, the
+     * integer decoder inline (range_coder.h): the same bits as stm__rc_dec_int.  The
+     * previous two values are carried along rather than read back. */
+    stm__rc_dec dl = *d;
     stm__int_model m;
     uint32_t t;
     unsigned ctx = 1;
+    int64_t prev = 0, prev2 = 0;
+    int ok = 1;
     stm__int_model_init(&m);
     for (t = 0; t < tau; t++) {
-        int64_t r = stm__rc_dec_int(d, &m, ctx);
-        int64_t v = time_pred(s, stride, t, order) + r;
-        if (v > QMAX || v < -QMAX)
-            return 0;
+        const int64_t r = stm__rc_dec_int_fast(&dl, &m, ctx);
+        const int64_t p = order == 0 || t == 0 ? 0
+                          : order == 1 || t == 1 ? prev
+                                                 : 2 * prev - prev2;
+        const int64_t v = p + r;
+        if (v > QMAX || v < -QMAX) {
+            ok = 0;
+            break;
+        }
         s[t * stride] = (int32_t)v;
+        prev2 = prev;
+        prev = v;
         ctx = mag_ctx(r);
     }
-    return 1;
+    *d = dl;
+    return ok;
 }
 
 /* Model 1's sequence context: the previous two residuals' magnitudes. */
@@ -209,20 +223,25 @@ static double enc_sequence1(stm__rc_enc *e, stm__cint_model *m, const stm__cint_
 static int dec_sequence1(stm__rc_dec *d, stm__cint_model *m, int32_t *s, size_t stride,
                          uint32_t tau, uint32_t order)
 {
+    stm__rc_dec dl = *d; /* in registers for the whole sequence (as dec_sequence) */
     uint32_t t;
     int64_t r1 = 0, r2 = 0;
     unsigned ctx = 1;
+    int ok = 1;
     for (t = 0; t < tau; t++) {
-        int64_t r = stm__rc_dec_cint(d, m, ctx, stm__cint_sign_ctx(r1));
+        int64_t r = stm__rc_dec_cint(&dl, m, ctx, stm__cint_sign_ctx(r1));
         int64_t v = time_pred(s, stride, t, order) + r;
-        if (v > QMAX || v < -QMAX)
-            return 0;
+        if (v > QMAX || v < -QMAX) {
+            ok = 0;
+            break;
+        }
         s[t * stride] = (int32_t)v;
         r2 = r1;
         r1 = r;
         ctx = seq_ctx1(r1, r2);
     }
-    return 1;
+    *d = dl;
+    return ok;
 }
 
 /* Model 1: the order (0..3) of least cost for `axes` sequences (stride 3) coded one
@@ -472,6 +491,169 @@ static int step_ok(float s)
     return isfinite(s) && s > 0 && s <= STM__TRAJ_STEP_MAX;
 }
 
+/* The contexts of a group's columns, pushed rather than pulled: stm__predict_ctx sums
+ * the magnitudes of the earlier neighbours' residuals when position i is reached,
+ * which puts a loop of loads before the first decision of every integer.  Here each
+ * residual is added, once decoded, to the sums of the later positions it neighbours
+ * (later[later_start[p] ..] lists them, one entry per entry of nb), so that position
+ * i's sum (of the same integers, modulo 2^64 like stm__predict_ctx's) is ready when
+ * it is reached.  The lists are made once per group (O(entries of nb)). */
+typedef struct ctx_push {
+    size_t *later_start; /* n + 1 */
+    uint32_t *later;
+    uint64_t *sum;       /* n: per position, the magnitudes pushed so far */
+    int64_t *ssum;       /* n: the residuals themselves (model 1's sign), or NULL */
+} ctx_push;
+
+static int ctx_push_init(const stm__mem *mem, const stm__traversal *trav, int signs,
+                         ctx_push *cp)
+{
+    const uint32_t n = trav->n;
+    const size_t entries = trav->nb_start[n];
+    size_t x, *fill;
+    uint32_t i;
+    cp->later_start = (size_t *)stm__calloc_array(mem, (size_t)n + 1, sizeof(size_t));
+    cp->later = (uint32_t *)stm__alloc_array(mem, entries + 1, sizeof(uint32_t));
+    cp->sum = (uint64_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint64_t));
+    cp->ssum = signs ? (int64_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(int64_t)) : NULL;
+    fill = (size_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(size_t));
+    if (!cp->later_start || !cp->later || !cp->sum || (signs && !cp->ssum) || !fill) {
+        stm__free(mem, fill);
+        return 0;
+    }
+    for (x = 0; x < entries; x++)
+        cp->later_start[trav->nb[x] + 1]++; /* nb entries are earlier positions < n */
+    for (i = 0; i < n; i++)
+        cp->later_start[i + 1] += cp->later_start[i];
+    memcpy(fill, cp->later_start, ((size_t)n + 1) * sizeof(size_t));
+    for (i = 0; i < n; i++)
+        for (x = trav->nb_start[i]; x < trav->nb_start[i + 1]; x++)
+            cp->later[fill[trav->nb[x]]++] = i;
+    stm__free(mem, fill);
+    return 1;
+}
+
+static void ctx_push_free(const stm__mem *mem, ctx_push *cp)
+{
+    stm__free(mem, cp->later_start);
+    stm__free(mem, cp->later);
+    stm__free(mem, cp->sum);
+    stm__free(mem, cp->ssum);
+}
+
+/* stm__predict_ctx of position i from the pushed sum. */
+static unsigned ctx_pushed(const stm__traversal *trav, const ctx_push *cp, uint32_t i)
+{
+    const uint64_t count = (uint64_t)(trav->nb_start[i + 1] - trav->nb_start[i]);
+    if (count == 0)
+        return 1;
+    if (cp->sum[i] == 0)
+        return 0;
+    return cp->sum[i] <= count ? 1 : 2;
+}
+
+/* stm__predict_ctx5 of position i from the pushed sums (model 1). */
+static unsigned ctx5_pushed(const stm__traversal *trav, const ctx_push *cp, uint32_t i,
+                            unsigned *sign_ctx)
+{
+    const uint64_t count = (uint64_t)(trav->nb_start[i + 1] - trav->nb_start[i]);
+    *sign_ctx = stm__cint_sign_ctx(cp->ssum[i]);
+    if (count == 0)
+        return 1;
+    return stm__predict_level5(cp->sum[i], count);
+}
+
+/* Pushes residual r of position i to the later positions it neighbours. */
+static void ctx_push_resid(ctx_push *cp, int64_t r, uint32_t i)
+{
+    if (r != 0) {
+        const uint64_t m = (uint64_t)(r < 0 ? -r : r);
+        size_t x;
+        for (x = cp->later_start[i]; x < cp->later_start[i + 1]; x++)
+            cp->sum[cp->later[x]] += m;
+        if (cp->ssum)
+            for (x = cp->later_start[i]; x < cp->later_start[i + 1]; x++)
+                cp->ssum[cp->later[x]] += r;
+    }
+}
+
+/* One residual of a column: model 0 (m1 NULL, its fresh model m) or model 1. */
+static inline int64_t dec_resid(stm__rc_dec *d, const stm__traversal *trav, const ctx_push *cp,
+                                stm__int_model *m, stm__cint_model *m1, uint32_t i)
+{
+    if (!m1)
+        return stm__rc_dec_int_fast(d, m, ctx_pushed(trav, cp, i));
+    {
+        unsigned sc, cx = ctx5_pushed(trav, cp, i, &sc);
+        return stm__rc_dec_cint(d, m1, cx, sc);
+    }
+}
+
+/* Decodes one coefficient column predicted with the parallelograms into vals (by
+ * position), resid receiving the residuals: per position the context from the earlier
+ * residuals, the residual, the prediction plus the residual, the edges' sums.  The
+ * decoder's state is a local copy for the whole column (registers), written back at
+ * the end; every step is traj_predict.c's and range_coder.c's, inline.  0 when a
+ * value leaves +-QMAX. */
+static int dec_column_pg(stm__rc_dec *dp, const stm__traversal *trav, stm__pg_state *pg,
+                         ctx_push *cp, stm__cint_model *m1, int32_t *vals, int32_t *resid)
+{
+    stm__rc_dec d = *dp;
+    stm__int_model m;
+    uint32_t i;
+    int ok = 1;
+    stm__int_model_init(&m);
+    memset(cp->sum, 0, (size_t)trav->n * sizeof(uint64_t));
+    if (cp->ssum)
+        memset(cp->ssum, 0, (size_t)trav->n * sizeof(int64_t));
+    for (i = 0; i < trav->n; i++) {
+        const int64_t r = dec_resid(&d, trav, cp, &m, m1, i);
+        const int64_t v = stm__predict_inline(trav, STM__PRED_PARALLELOGRAM, vals, i, pg) + r;
+        if (v > QMAX || v < -QMAX) {
+            ok = 0;
+            break;
+        }
+        resid[i] = (int32_t)r;
+        vals[i] = (int32_t)v;
+        ctx_push_resid(cp, r, i);
+        stm__predict_decoded_inline(trav, (int32_t)v, i, pg);
+    }
+    *dp = d;
+    return ok;
+}
+
+/* The same for a column predicted from the neighbours (pred NEIGHBOURS) or not at all
+ * (NONE): no edge sums. */
+static int dec_column(stm__rc_dec *dp, const stm__traversal *trav, uint32_t pred,
+                      ctx_push *cp, stm__cint_model *m1, int32_t *vals, int32_t *resid)
+{
+    stm__rc_dec d = *dp;
+    stm__int_model m;
+    uint32_t i;
+    int ok = 1;
+    stm__int_model_init(&m);
+    memset(cp->sum, 0, (size_t)trav->n * sizeof(uint64_t));
+    if (cp->ssum)
+        memset(cp->ssum, 0, (size_t)trav->n * sizeof(int64_t));
+    for (i = 0; i < trav->n; i++) {
+        const int64_t r = dec_resid(&d, trav, cp, &m, m1, i);
+        const int64_t v =
+            (pred == STM__PRED_NEIGHBOURS ? stm__predict_inline(trav, STM__PRED_NEIGHBOURS,
+                                                                vals, i, NULL)
+                                          : 0) +
+            r;
+        if (v > QMAX || v < -QMAX) {
+            ok = 0;
+            break;
+        }
+        resid[i] = (int32_t)r;
+        vals[i] = (int32_t)v;
+        ctx_push_resid(cp, r, i);
+    }
+    *dp = d;
+    return ok;
+}
+
 stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv,
                                 uint32_t tau, uint32_t k, const stm__traversal *trav,
                                 unsigned format_minor, stm__traj_codes *out, char *detail)
@@ -482,6 +664,7 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
     uint64_t stream_size;
     int32_t *byp = NULL, *resid = NULL;
     stm__pg_state pg;
+    ctx_push cp;
     stm__rc_dec d;
     stm__cint_model m1; /* model 1 */
     unsigned model, max_order;
@@ -489,6 +672,7 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
 
     memset(out, 0, sizeof(*out));
     memset(&pg, 0, sizeof(pg));
+    memset(&cp, 0, sizeof(cp));
     kk = stm__take_u32(c);
     if (c->bad || kk != k)
         return stm__fail(detail, STM_ERROR_CORRUPT,
@@ -547,7 +731,8 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
         }
     byp = (int32_t *)stm__alloc_array(mem, (size_t)nv + 1, sizeof(int32_t));
     resid = (int32_t *)stm__alloc_array(mem, (size_t)nv + 1, sizeof(int32_t));
-    if (!byp || !resid || stm__pg_state_alloc(mem, trav, &pg) != STM_OK) {
+    if (!byp || !resid || stm__pg_state_alloc(mem, trav, &pg) != STM_OK ||
+        (k > 0 && !ctx_push_init(mem, trav, model == 1, &cp))) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3 group)");
         goto fail;
     }
@@ -572,25 +757,11 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
         stm__cint_model_init(&m1); /* the coefficients' model, for every column */
     }
     for (j = 0; j < k; j++) {
-        stm__int_model m;
-        stm__int_model_init(&m);
         stm__pg_state_reset(&pg);
-        for (i = 0; i < trav->n; i++) {
-            int64_t r;
-            if (model == 0) {
-                r = stm__rc_dec_int(&d, &m, stm__predict_ctx(trav, resid, i));
-            } else {
-                unsigned sc, cx = stm__predict_ctx5(trav, resid, i, &sc);
-                r = stm__rc_dec_cint(&d, &m1, cx, sc);
-            }
-            int64_t v = stm__predict(trav, preds[j], byp, i, &pg) + r;
-            if (v > QMAX || v < -QMAX)
-                goto bad_values;
-            resid[i] = (int32_t)r;
-            byp[i] = (int32_t)v;
-            if (preds[j] == STM__PRED_PARALLELOGRAM)
-                stm__predict_decoded(trav, byp, i, &pg);
-        }
+        if (!(preds[j] == STM__PRED_PARALLELOGRAM
+                  ? dec_column_pg(&d, trav, &pg, &cp, model ? &m1 : NULL, byp, resid)
+                  : dec_column(&d, trav, preds[j], &cp, model ? &m1 : NULL, byp, resid)))
+            goto bad_values;
         for (i = 0; i < trav->n; i++)
             out->coeff_q[(size_t)j * nv + trav->order[i]] = byp[i];
     }
@@ -600,6 +771,7 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
     }
     stm__free(mem, byp);
     stm__free(mem, resid);
+    ctx_push_free(mem, &cp);
     stm__pg_state_free(mem, &pg);
     return STM_OK;
 bad_values:
@@ -607,6 +779,7 @@ bad_values:
 fail:
     stm__free(mem, byp);
     stm__free(mem, resid);
+    ctx_push_free(mem, &cp);
     stm__pg_state_free(mem, &pg);
     stm__traj_codes_free(mem, out);
     return st;
