@@ -405,9 +405,9 @@ check "the refusal names target_normal" grep -q 'target_normal' stderr.txt
 expect_ok "encode --reorder 2 at --target-kg 0.5" "$STM" encode --mesh "$BONE_OBJ" "$BONE_PC2" \
     -o reorder.stm --target-kg 0.5 --reorder 2 --quiet
 expect_ok "info --json of the reordered encode" "$STM" info reorder.stm --json
-check "--reorder 2: recorded, format 1.6, the original ids, connectivity under 3 bits per triangle" python3 -c "
+check "--reorder 2: recorded, format 1.8, the original ids, connectivity under 3 bits per triangle" python3 -c "
 import json; j = json.load(open('stdout.txt'))
-assert j['params']['reorder'] == 2 and j['format_version'] == '1.6', j['format_version']
+assert j['params']['reorder'] == 2 and j['format_version'] == '1.8', j['format_version']
 names = sorted(a['name'] for a in j['arrays'])
 assert names == ['stm_original_cell_ids', 'stm_original_point_ids'], names
 assert 8 * (j['connectivity_bytes'] - 40) <= 3 * 1504, j['connectivity_bytes']"

@@ -3,7 +3,7 @@ quadratic hexahedra (VTK_QUADRATIC_HEXAHEDRON, 20 points) and quadratic tetrahed
 (VTK_QUADRATIC_TETRA, 10 points), built here from linear cells plus shared mid-edge
 points, written as a .pvd of .vtu files, saved with the plugin's writer (SaveData,
 MaxError 1e-3) and read back with its reader: the same cell types, the same points in
-the same order, every coordinate of every frame within 1e-3; the file is format 1.6 (every file since 0.9.0 without CONN encoding 4, which codes triangles only).
+the same order, every coordinate of every frame within 1e-3; the file is format 1.8 (every file of the trajectory codec since 0.12.0).
 A Lagrange tetrahedron is refused by SaveData with a message naming it."""
 import argparse
 import os
@@ -131,7 +131,7 @@ def main():
         return
     with open(stm, "rb") as f:
         head = f.read(12)
-    check(head[8] == 1 and head[10] == 6, "the file is format 1.6 (%d.%d)" % (head[8], head[10]))
+    check(head[8] == 1 and head[10] == 8, "the file is format 1.8 (%d.%d)" % (head[8], head[10]))
 
     r = OpenDataFile(stm)
     check(r is not None and r.GetXMLName() == "STMReader", "OpenDataFile picks STMReader")
