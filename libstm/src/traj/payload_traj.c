@@ -4,11 +4,18 @@
  * Per group: the steps and the per-column choices in the clear, then one range-coded
  * stream with the mean trajectory, the basis columns (each predicted along time with
  * the order recorded for it) and the coefficient columns (each predicted on the mesh
- * with the predictor recorded for it, traj_predict.c).  One adaptive integer model
- * per column (range_coder.c).  The error-bounded mode appends a correction block cut
+ * with the predictor recorded for it, traj_predict.c).  Model 0 (formats 1.0-1.7):
+ * one adaptive integer model per column and per sequence (range_coder.h), started
+ * afresh each time.  Model 1 (format 1.8, counted_model.h): one counted two-rate model
+ * for the group's sequences and one for its coefficient columns, each carried from
+ * column to column, finer contexts, sign contexts, the cubic order for a sequence, and
+ * orders and predictors chosen by coded size; 1.5-6.0 % smaller files on the shared
+ * sets at the default (bench/prototypes/coef_model).  The error-bounded mode
+ * appends a correction block cut
  * into chunks of frames, each its own range-coded stream, so that reading one frame
  * decodes one chunk.
  */
+#include "coding/counted_model.h"
 #include "coding/range_coder.h"
 #include "traj/traj.h"
 
@@ -107,7 +114,10 @@ static int64_t time_pred(const int32_t *s, size_t stride, uint32_t t, uint32_t o
         return 0;
     if (order == 1 || t == 1)
         return s[(t - 1) * stride];
-    return 2 * (int64_t)s[(t - 1) * stride] - s[(t - 2) * stride];
+    if (order == 2 || t == 2)
+        return 2 * (int64_t)s[(t - 1) * stride] - s[(t - 2) * stride];
+    return 3 * (int64_t)s[(t - 1) * stride] - 3 * (int64_t)s[(t - 2) * stride] +
+           s[(t - 3) * stride]; /* order 3 (model 1 only) */
 }
 
 static unsigned mag_ctx(int64_t r)
@@ -153,19 +163,105 @@ static void enc_sequence(stm__rc_enc *e, const int32_t *s, size_t stride, uint32
 static int dec_sequence(stm__rc_dec *d, int32_t *s, size_t stride, uint32_t tau,
                         uint32_t order)
 {
+    /* The decoder's state in a local copy (registers) for the whole sequence, the
+     * integer decoder inline (range_coder.h): the same bits as stm__rc_dec_int.  The
+     * previous two values are carried along rather than read back. */
+    stm__rc_dec dl = *d;
     stm__int_model m;
     uint32_t t;
     unsigned ctx = 1;
+    int64_t prev = 0, prev2 = 0;
+    int ok = 1;
     stm__int_model_init(&m);
     for (t = 0; t < tau; t++) {
-        int64_t r = stm__rc_dec_int(d, &m, ctx);
-        int64_t v = time_pred(s, stride, t, order) + r;
-        if (v > QMAX || v < -QMAX)
-            return 0;
+        const int64_t r = stm__rc_dec_int_fast(&dl, &m, ctx);
+        const int64_t p = order == 0 || t == 0 ? 0
+                          : order == 1 || t == 1 ? prev
+                                                 : 2 * prev - prev2;
+        const int64_t v = p + r;
+        if (v > QMAX || v < -QMAX) {
+            ok = 0;
+            break;
+        }
         s[t * stride] = (int32_t)v;
+        prev2 = prev;
+        prev = v;
         ctx = mag_ctx(r);
     }
-    return 1;
+    *d = dl;
+    return ok;
+}
+
+/* Model 1's sequence context: the previous two residuals' magnitudes. */
+static unsigned seq_ctx1(int64_t r1, int64_t r2)
+{
+    uint64_t m = (uint64_t)(r1 < 0 ? -r1 : r1) + (uint64_t)(r2 < 0 ? -r2 : r2);
+    return m == 0 ? 0 : m <= 2 ? 1 : m <= 6 ? 2 : 3;
+}
+
+/* Model 1: codes the sequence, or with e NULL returns its cost and updates m alone. */
+static double enc_sequence1(stm__rc_enc *e, stm__cint_model *m, const stm__cint_costs *costs,
+                            const int32_t *s, size_t stride, uint32_t tau, uint32_t order)
+{
+    uint32_t t;
+    int64_t r1 = 0, r2 = 0;
+    unsigned ctx = 1;
+    double bits = 0;
+    for (t = 0; t < tau; t++) {
+        int64_t r = s[t * stride] - time_pred(s, stride, t, order);
+        if (e)
+            stm__rc_enc_cint(e, m, ctx, stm__cint_sign_ctx(r1), (int32_t)r);
+        else
+            bits += stm__cint_cost_update(m, costs, ctx, stm__cint_sign_ctx(r1), (int32_t)r);
+        r2 = r1;
+        r1 = r;
+        ctx = seq_ctx1(r1, r2);
+    }
+    return bits;
+}
+
+static int dec_sequence1(stm__rc_dec *d, stm__cint_model *m, int32_t *s, size_t stride,
+                         uint32_t tau, uint32_t order)
+{
+    stm__rc_dec dl = *d; /* in registers for the whole sequence (as dec_sequence) */
+    uint32_t t;
+    int64_t r1 = 0, r2 = 0;
+    unsigned ctx = 1;
+    int ok = 1;
+    for (t = 0; t < tau; t++) {
+        int64_t r = stm__rc_dec_cint(&dl, m, ctx, stm__cint_sign_ctx(r1));
+        int64_t v = time_pred(s, stride, t, order) + r;
+        if (v > QMAX || v < -QMAX) {
+            ok = 0;
+            break;
+        }
+        s[t * stride] = (int32_t)v;
+        r2 = r1;
+        r1 = r;
+        ctx = seq_ctx1(r1, r2);
+    }
+    *d = dl;
+    return ok;
+}
+
+/* Model 1: the order (0..3) of least cost for `axes` sequences (stride 3) coded one
+ * after the other from m's state (m itself is not changed). */
+static uint32_t choose_order1(const stm__cint_model *m, const stm__cint_costs *costs,
+                              const int32_t *s, uint32_t axes, uint32_t tau)
+{
+    double best = HUGE_VAL;
+    uint32_t o, a, pick = 0;
+    for (o = 0; o < 4; o++) {
+        stm__cint_model trial = *m;
+        double cost = 0;
+        for (a = 0; a < axes; a++)
+            cost += enc_sequence1(NULL, &trial, costs, s + a, 3, tau, o);
+        if (cost < best) {
+            best = cost;
+            pick = o;
+        }
+    }
+    return pick;
 }
 
 /* ---- coefficient columns ---- */
@@ -192,6 +288,47 @@ static uint32_t choose_pred(const stm__traversal *trav, const int32_t *vals,
     return pick;
 }
 
+/* Model 1: the coded cost of column vals (traversal order) with predictor p from m's
+ * state, m updated as coding would; resid is scratch of trav->n values. */
+static double column_cost1(const stm__traversal *trav, uint32_t p, const int32_t *vals,
+                           stm__pg_state *pg, stm__cint_model *m, const stm__cint_costs *costs,
+                           int32_t *resid)
+{
+    double bits = 0;
+    uint32_t i;
+    stm__pg_state_reset(pg);
+    for (i = 0; i < trav->n; i++) {
+        int64_t r = vals[i] - stm__predict(trav, p, vals, i, pg);
+        unsigned sc, cx = stm__predict_ctx5(trav, resid, i, &sc);
+        bits += stm__cint_cost_update(m, costs, cx, sc, (int32_t)r);
+        if (p == STM__PRED_PARALLELOGRAM)
+            stm__predict_decoded(trav, vals, i, pg);
+        resid[i] = (int32_t)r;
+    }
+    return bits;
+}
+
+/* Model 1: the predictor of least coded cost for the column from m's state; m is
+ * left as coding the column with it leaves it. */
+static uint32_t choose_pred1(const stm__traversal *trav, const int32_t *vals, stm__pg_state *pg,
+                             stm__cint_model *m, const stm__cint_costs *costs, int32_t *resid)
+{
+    double best = HUGE_VAL;
+    uint32_t p, pick = STM__PRED_NONE;
+    stm__cint_model after = *m;
+    for (p = 0; p < STM__PRED_COUNT; p++) {
+        stm__cint_model trial = *m;
+        double cost = column_cost1(trav, p, vals, pg, &trial, costs, resid);
+        if (cost < best) {
+            best = cost;
+            pick = p;
+            after = trial;
+        }
+    }
+    *m = after;
+    return pick;
+}
+
 /* Pads the coded stream that started at `at` with zero bytes to `min_bytes`. */
 static int pad_stream(stm__buf *out, size_t at, size_t min_bytes)
 {
@@ -211,8 +348,8 @@ static size_t min_bytes_for(uint64_t ints)
 }
 
 stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
-                                 const stm__traversal *trav, size_t min_stream, stm__buf *out,
-                                 char *detail)
+                                 const stm__traversal *trav, unsigned model, size_t min_stream,
+                                 stm__buf *out, char *detail)
 {
     size_t n3 = 3 * (size_t)c->tau, size_at;
     uint32_t j, i, a;
@@ -221,6 +358,7 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
     uint8_t mean_order[4] = {0, 0, 0, 0};
     stm__pg_state pg;
     stm__rc_enc e;
+    stm__cint_model sm1, cm1; /* model 1: the sequences', the coefficients' */
     stm_status st = STM_OK;
     int ok = 1;
 
@@ -233,14 +371,49 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3 payload)");
         goto done;
     }
-    for (a = 0; a < 3; a++)
+    for (a = 0; a < 3 && model == 0; a++)
         mean_order[a] = (uint8_t)choose_order(c->mean_q + a, 3, c->tau);
+    mean_order[3] = (uint8_t)model;
     for (j = 0; j < c->k; j++) {
-        /* One order per column, judged on its x axis sequence. */
-        orders[j] = (uint8_t)choose_order(c->basis_q + j * n3, 3, c->tau);
+        /* Model 0: one order per column, judged on its x axis sequence (model 1 judges
+         * all three axes by their coded cost, below). */
+        orders[j] = model == 0 ? (uint8_t)choose_order(c->basis_q + j * n3, 3, c->tau) : 0;
+        preds[j] = 0;
+        if (model != 0)
+            continue; /* model 1 judges the predictors by their coded cost, below */
         for (i = 0; i < trav->n; i++)
             byp[i] = c->coeff_q[(size_t)j * c->nv + trav->order[i]];
         preds[j] = (uint8_t)choose_pred(trav, byp, &pg);
+    }
+    if (model == 1) {
+        /* The orders of model 1 depend on the model's state as the sequences before
+         * them leave it: chosen by coding them in a scratch stream first (the same
+         * choices as the coding below makes, which the header must carry). */
+        stm__cint_model sm;
+        stm__cint_costs *costs = (stm__cint_costs *)stm__alloc(mem, sizeof(*costs));
+        if (!costs) {
+            st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3 payload)");
+            goto done;
+        }
+        stm__cint_costs_init(costs);
+        stm__cint_model_init(&sm);
+        for (a = 0; a < 3; a++) {
+            mean_order[a] = (uint8_t)choose_order1(&sm, costs, c->mean_q + a, 1, c->tau);
+            enc_sequence1(NULL, &sm, costs, c->mean_q + a, 3, c->tau, mean_order[a]);
+        }
+        for (j = 0; j < c->k; j++) {
+            orders[j] = (uint8_t)choose_order1(&sm, costs, c->basis_q + j * n3, 3, c->tau);
+            for (a = 0; a < 3; a++)
+                enc_sequence1(NULL, &sm, costs, c->basis_q + j * n3 + a, 3, c->tau, orders[j]);
+        }
+        /* The spatial predictors likewise, by their coded cost. */
+        stm__cint_model_init(&cm1);
+        for (j = 0; j < c->k; j++) {
+            for (i = 0; i < trav->n; i++)
+                byp[i] = c->coeff_q[(size_t)j * c->nv + trav->order[i]];
+            preds[j] = (uint8_t)choose_pred1(trav, byp, &pg, &cm1, costs, resid);
+        }
+        stm__free(mem, costs);
     }
     ok &= stm__buf_put_u32(out, c->k);
     ok &= stm__buf_put_f32(out, c->step);
@@ -259,11 +432,21 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
         goto done;
     }
     stm__rc_enc_init(&e, out);
-    for (a = 0; a < 3; a++)
-        enc_sequence(&e, c->mean_q + a, 3, c->tau, mean_order[a]);
-    for (j = 0; j < c->k; j++)
+    if (model == 0) {
         for (a = 0; a < 3; a++)
-            enc_sequence(&e, c->basis_q + j * n3 + a, 3, c->tau, orders[j]);
+            enc_sequence(&e, c->mean_q + a, 3, c->tau, mean_order[a]);
+        for (j = 0; j < c->k; j++)
+            for (a = 0; a < 3; a++)
+                enc_sequence(&e, c->basis_q + j * n3 + a, 3, c->tau, orders[j]);
+    } else {
+        stm__cint_model_init(&sm1);
+        for (a = 0; a < 3; a++)
+            enc_sequence1(&e, &sm1, NULL, c->mean_q + a, 3, c->tau, mean_order[a]);
+        for (j = 0; j < c->k; j++)
+            for (a = 0; a < 3; a++)
+                enc_sequence1(&e, &sm1, NULL, c->basis_q + j * n3 + a, 3, c->tau, orders[j]);
+        stm__cint_model_init(&cm1); /* one coefficient model for every column */
+    }
     for (j = 0; j < c->k; j++) {
         stm__int_model m;
         stm__int_model_init(&m);
@@ -272,11 +455,15 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
         stm__pg_state_reset(&pg);
         for (i = 0; i < trav->n; i++) {
             int64_t r = byp[i] - stm__predict(trav, preds[j], byp, i, &pg);
-            unsigned ctx = stm__predict_ctx(trav, resid, i);
+            if (model == 0) {
+                stm__rc_enc_int(&e, &m, stm__predict_ctx(trav, resid, i), (int32_t)r);
+            } else {
+                unsigned sc, cx = stm__predict_ctx5(trav, resid, i, &sc);
+                stm__rc_enc_cint(&e, &cm1, cx, sc, (int32_t)r);
+            }
             if (preds[j] == STM__PRED_PARALLELOGRAM)
                 stm__predict_decoded(trav, byp, i, &pg);
             resid[i] = (int32_t)r;
-            stm__rc_enc_int(&e, &m, ctx, (int32_t)r);
         }
     }
     st = stm__rc_enc_finish(&e);
@@ -304,9 +491,172 @@ static int step_ok(float s)
     return isfinite(s) && s > 0 && s <= STM__TRAJ_STEP_MAX;
 }
 
+/* The contexts of a group's columns, pushed rather than pulled: stm__predict_ctx sums
+ * the magnitudes of the earlier neighbours' residuals when position i is reached,
+ * which puts a loop of loads before the first decision of every integer.  Here each
+ * residual is added, once decoded, to the sums of the later positions it neighbours
+ * (later[later_start[p] ..] lists them, one entry per entry of nb), so that position
+ * i's sum (of the same integers, modulo 2^64 like stm__predict_ctx's) is ready when
+ * it is reached.  The lists are made once per group (O(entries of nb)). */
+typedef struct ctx_push {
+    size_t *later_start; /* n + 1 */
+    uint32_t *later;
+    uint64_t *sum;       /* n: per position, the magnitudes pushed so far */
+    int64_t *ssum;       /* n: the residuals themselves (model 1's sign), or NULL */
+} ctx_push;
+
+static int ctx_push_init(const stm__mem *mem, const stm__traversal *trav, int signs,
+                         ctx_push *cp)
+{
+    const uint32_t n = trav->n;
+    const size_t entries = trav->nb_start[n];
+    size_t x, *fill;
+    uint32_t i;
+    cp->later_start = (size_t *)stm__calloc_array(mem, (size_t)n + 1, sizeof(size_t));
+    cp->later = (uint32_t *)stm__alloc_array(mem, entries + 1, sizeof(uint32_t));
+    cp->sum = (uint64_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint64_t));
+    cp->ssum = signs ? (int64_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(int64_t)) : NULL;
+    fill = (size_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(size_t));
+    if (!cp->later_start || !cp->later || !cp->sum || (signs && !cp->ssum) || !fill) {
+        stm__free(mem, fill);
+        return 0;
+    }
+    for (x = 0; x < entries; x++)
+        cp->later_start[trav->nb[x] + 1]++; /* nb entries are earlier positions < n */
+    for (i = 0; i < n; i++)
+        cp->later_start[i + 1] += cp->later_start[i];
+    memcpy(fill, cp->later_start, ((size_t)n + 1) * sizeof(size_t));
+    for (i = 0; i < n; i++)
+        for (x = trav->nb_start[i]; x < trav->nb_start[i + 1]; x++)
+            cp->later[fill[trav->nb[x]]++] = i;
+    stm__free(mem, fill);
+    return 1;
+}
+
+static void ctx_push_free(const stm__mem *mem, ctx_push *cp)
+{
+    stm__free(mem, cp->later_start);
+    stm__free(mem, cp->later);
+    stm__free(mem, cp->sum);
+    stm__free(mem, cp->ssum);
+}
+
+/* stm__predict_ctx of position i from the pushed sum. */
+static unsigned ctx_pushed(const stm__traversal *trav, const ctx_push *cp, uint32_t i)
+{
+    const uint64_t count = (uint64_t)(trav->nb_start[i + 1] - trav->nb_start[i]);
+    if (count == 0)
+        return 1;
+    if (cp->sum[i] == 0)
+        return 0;
+    return cp->sum[i] <= count ? 1 : 2;
+}
+
+/* stm__predict_ctx5 of position i from the pushed sums (model 1). */
+static unsigned ctx5_pushed(const stm__traversal *trav, const ctx_push *cp, uint32_t i,
+                            unsigned *sign_ctx)
+{
+    const uint64_t count = (uint64_t)(trav->nb_start[i + 1] - trav->nb_start[i]);
+    *sign_ctx = stm__cint_sign_ctx(cp->ssum[i]);
+    if (count == 0)
+        return 1;
+    return stm__predict_level5(cp->sum[i], count);
+}
+
+/* Pushes residual r of position i to the later positions it neighbours. */
+static void ctx_push_resid(ctx_push *cp, int64_t r, uint32_t i)
+{
+    if (r != 0) {
+        const uint64_t m = (uint64_t)(r < 0 ? -r : r);
+        size_t x;
+        for (x = cp->later_start[i]; x < cp->later_start[i + 1]; x++)
+            cp->sum[cp->later[x]] += m;
+        if (cp->ssum)
+            for (x = cp->later_start[i]; x < cp->later_start[i + 1]; x++)
+                cp->ssum[cp->later[x]] += r;
+    }
+}
+
+/* One residual of a column: model 0 (m1 NULL, its fresh model m) or model 1. */
+static inline int64_t dec_resid(stm__rc_dec *d, const stm__traversal *trav, const ctx_push *cp,
+                                stm__int_model *m, stm__cint_model *m1, uint32_t i)
+{
+    if (!m1)
+        return stm__rc_dec_int_fast(d, m, ctx_pushed(trav, cp, i));
+    {
+        unsigned sc, cx = ctx5_pushed(trav, cp, i, &sc);
+        return stm__rc_dec_cint(d, m1, cx, sc);
+    }
+}
+
+/* Decodes one coefficient column predicted with the parallelograms into vals (by
+ * position), resid receiving the residuals: per position the context from the earlier
+ * residuals, the residual, the prediction plus the residual, the edges' sums.  The
+ * decoder's state is a local copy for the whole column (registers), written back at
+ * the end; every step is traj_predict.c's and range_coder.c's, inline.  0 when a
+ * value leaves +-QMAX. */
+static int dec_column_pg(stm__rc_dec *dp, const stm__traversal *trav, stm__pg_state *pg,
+                         ctx_push *cp, stm__cint_model *m1, int32_t *vals, int32_t *resid)
+{
+    stm__rc_dec d = *dp;
+    stm__int_model m;
+    uint32_t i;
+    int ok = 1;
+    stm__int_model_init(&m);
+    memset(cp->sum, 0, (size_t)trav->n * sizeof(uint64_t));
+    if (cp->ssum)
+        memset(cp->ssum, 0, (size_t)trav->n * sizeof(int64_t));
+    for (i = 0; i < trav->n; i++) {
+        const int64_t r = dec_resid(&d, trav, cp, &m, m1, i);
+        const int64_t v = stm__predict_inline(trav, STM__PRED_PARALLELOGRAM, vals, i, pg) + r;
+        if (v > QMAX || v < -QMAX) {
+            ok = 0;
+            break;
+        }
+        resid[i] = (int32_t)r;
+        vals[i] = (int32_t)v;
+        ctx_push_resid(cp, r, i);
+        stm__predict_decoded_inline(trav, (int32_t)v, i, pg);
+    }
+    *dp = d;
+    return ok;
+}
+
+/* The same for a column predicted from the neighbours (pred NEIGHBOURS) or not at all
+ * (NONE): no edge sums. */
+static int dec_column(stm__rc_dec *dp, const stm__traversal *trav, uint32_t pred,
+                      ctx_push *cp, stm__cint_model *m1, int32_t *vals, int32_t *resid)
+{
+    stm__rc_dec d = *dp;
+    stm__int_model m;
+    uint32_t i;
+    int ok = 1;
+    stm__int_model_init(&m);
+    memset(cp->sum, 0, (size_t)trav->n * sizeof(uint64_t));
+    if (cp->ssum)
+        memset(cp->ssum, 0, (size_t)trav->n * sizeof(int64_t));
+    for (i = 0; i < trav->n; i++) {
+        const int64_t r = dec_resid(&d, trav, cp, &m, m1, i);
+        const int64_t v =
+            (pred == STM__PRED_NEIGHBOURS ? stm__predict_inline(trav, STM__PRED_NEIGHBOURS,
+                                                                vals, i, NULL)
+                                          : 0) +
+            r;
+        if (v > QMAX || v < -QMAX) {
+            ok = 0;
+            break;
+        }
+        resid[i] = (int32_t)r;
+        vals[i] = (int32_t)v;
+        ctx_push_resid(cp, r, i);
+    }
+    *dp = d;
+    return ok;
+}
+
 stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv,
                                 uint32_t tau, uint32_t k, const stm__traversal *trav,
-                                stm__traj_codes *out, char *detail)
+                                unsigned format_minor, stm__traj_codes *out, char *detail)
 {
     size_t n3 = 3 * (size_t)tau;
     uint32_t j, i, a, kk;
@@ -314,11 +664,15 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
     uint64_t stream_size;
     int32_t *byp = NULL, *resid = NULL;
     stm__pg_state pg;
+    ctx_push cp;
     stm__rc_dec d;
+    stm__cint_model m1; /* model 1 */
+    unsigned model, max_order;
     stm_status st;
 
     memset(out, 0, sizeof(*out));
     memset(&pg, 0, sizeof(pg));
+    memset(&cp, 0, sizeof(cp));
     kk = stm__take_u32(c);
     if (c->bad || kk != k)
         return stm__fail(detail, STM_ERROR_CORRUPT,
@@ -355,45 +709,59 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
         st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: the group is larger than its stream");
         goto fail;
     }
-    if (!step_ok(out->step) || !step_ok(out->mean_step) || mean_order[0] > 2 ||
-        mean_order[1] > 2 || mean_order[2] > 2 || mean_order[3] != 0) {
+    /* The fourth byte is the model: 0, or 1 in format 1.8 and later. */
+    model = mean_order[3];
+    if (model > 1 || (model == 1 && format_minor < STM__TRAJ_MODEL1_MINOR)) {
+        st = stm__fail(detail, STM_ERROR_CORRUPT,
+                       "codec 3: model %u of a group in a format 1.%u file (model 1 needs "
+                       "1.8)", model, format_minor);
+        goto fail;
+    }
+    max_order = model == 1 ? 3 : 2;
+    if (!step_ok(out->step) || !step_ok(out->mean_step) || mean_order[0] > max_order ||
+        mean_order[1] > max_order || mean_order[2] > max_order) {
         st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: invalid steps or orders");
         goto fail;
     }
     for (j = 0; j < k; j++)
-        if (!step_ok(out->basis_step[j]) || orders[j] > 2 || preds[j] >= STM__PRED_COUNT) {
+        if (!step_ok(out->basis_step[j]) || orders[j] > max_order ||
+            preds[j] >= STM__PRED_COUNT) {
             st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: invalid column %u", j);
             goto fail;
         }
     byp = (int32_t *)stm__alloc_array(mem, (size_t)nv + 1, sizeof(int32_t));
     resid = (int32_t *)stm__alloc_array(mem, (size_t)nv + 1, sizeof(int32_t));
-    if (!byp || !resid || stm__pg_state_alloc(mem, trav, &pg) != STM_OK) {
+    if (!byp || !resid || stm__pg_state_alloc(mem, trav, &pg) != STM_OK ||
+        (k > 0 && !ctx_push_init(mem, trav, model == 1, &cp))) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3 group)");
         goto fail;
     }
     stm__rc_dec_init(&d, stream, (size_t)stream_size);
-    for (a = 0; a < 3; a++)
-        if (!dec_sequence(&d, out->mean_q + a, 3, tau, mean_order[a]))
-            goto bad_values;
-    for (j = 0; j < k; j++)
+    if (model == 0) {
         for (a = 0; a < 3; a++)
-            if (!dec_sequence(&d, out->basis_q + j * n3 + a, 3, tau, orders[j]))
+            if (!dec_sequence(&d, out->mean_q + a, 3, tau, mean_order[a]))
                 goto bad_values;
+        for (j = 0; j < k; j++)
+            for (a = 0; a < 3; a++)
+                if (!dec_sequence(&d, out->basis_q + j * n3 + a, 3, tau, orders[j]))
+                    goto bad_values;
+    } else {
+        stm__cint_model_init(&m1);
+        for (a = 0; a < 3; a++)
+            if (!dec_sequence1(&d, &m1, out->mean_q + a, 3, tau, mean_order[a]))
+                goto bad_values;
+        for (j = 0; j < k; j++)
+            for (a = 0; a < 3; a++)
+                if (!dec_sequence1(&d, &m1, out->basis_q + j * n3 + a, 3, tau, orders[j]))
+                    goto bad_values;
+        stm__cint_model_init(&m1); /* the coefficients' model, for every column */
+    }
     for (j = 0; j < k; j++) {
-        stm__int_model m;
-        stm__int_model_init(&m);
         stm__pg_state_reset(&pg);
-        for (i = 0; i < trav->n; i++) {
-            unsigned ctx = stm__predict_ctx(trav, resid, i);
-            int64_t r = stm__rc_dec_int(&d, &m, ctx);
-            int64_t v = stm__predict(trav, preds[j], byp, i, &pg) + r;
-            if (v > QMAX || v < -QMAX)
-                goto bad_values;
-            resid[i] = (int32_t)r;
-            byp[i] = (int32_t)v;
-            if (preds[j] == STM__PRED_PARALLELOGRAM)
-                stm__predict_decoded(trav, byp, i, &pg);
-        }
+        if (!(preds[j] == STM__PRED_PARALLELOGRAM
+                  ? dec_column_pg(&d, trav, &pg, &cp, model ? &m1 : NULL, byp, resid)
+                  : dec_column(&d, trav, preds[j], &cp, model ? &m1 : NULL, byp, resid)))
+            goto bad_values;
         for (i = 0; i < trav->n; i++)
             out->coeff_q[(size_t)j * nv + trav->order[i]] = byp[i];
     }
@@ -403,6 +771,7 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
     }
     stm__free(mem, byp);
     stm__free(mem, resid);
+    ctx_push_free(mem, &cp);
     stm__pg_state_free(mem, &pg);
     return STM_OK;
 bad_values:
@@ -410,6 +779,7 @@ bad_values:
 fail:
     stm__free(mem, byp);
     stm__free(mem, resid);
+    ctx_push_free(mem, &cp);
     stm__pg_state_free(mem, &pg);
     stm__traj_codes_free(mem, out);
     return st;

@@ -184,6 +184,20 @@ void stm__predict_decoded(const stm__traversal *t, const int32_t *vals, uint32_t
 /* The context (0..2) of the residual at position i from the earlier residuals of its
  * neighbours (indexed by position). */
 unsigned stm__predict_ctx(const stm__traversal *t, const int32_t *resid, uint32_t i);
+/* Model 1's context of vertex i (0..4) from the same residuals: 1 without earlier
+ * neighbours, 0 when they are all 0, else by 4 x their mean magnitude: at most 2, 4,
+ * 10, or more; *sign_ctx gets the sign context of their sum (stm__cint_sign_ctx). */
+unsigned stm__predict_ctx5(const stm__traversal *t, const int32_t *resid, uint32_t i,
+                           unsigned *sign_ctx);
+/* The level (0..4) of stm__predict_ctx5 from the magnitudes' sum s of count >= 1
+ * neighbours: floor(4 s / count) compared without a division. */
+static inline unsigned stm__predict_level5(uint64_t s, uint64_t count)
+{
+    if (s == 0)
+        return 0;
+    return 4 * s < 3 * count ? 1 : 4 * s < 5 * count ? 2 : 4 * s < 11 * count ? 3 : 4;
+}
+
 
 /* ---- the payload (payload_traj.c) ---- */
 
@@ -200,6 +214,93 @@ unsigned stm__predict_ctx(const stm__traversal *t, const int32_t *resid, uint32_
  * no valid file exceeds this, and every allocation stays within about 1024 bytes
  * per byte of the file, like zlib's 1032:1 (docs/format.md). */
 #define STM__TRAJ_INTS_PER_BYTE 128
+
+/* stm__predict, stm__predict_decoded and stm__predict_ctx as inline functions (they are these), for the decoder's
+ * loop over a coefficient column (payload_traj.c), which then keeps its state in
+ * registers; stm__predict_decoded_inline takes the value vals[i] itself. */
+
+/* s / n rounded to nearest, halves away from zero (n > 0).  When |s| and n fit 31
+ * bits (every real mesh) the quotient is taken in 32 bits, the same integer as the
+ * 64-bit division's (which a crafted mesh's wrapped sums still take). */
+static inline int64_t stm__round_div(int64_t s, int64_t n)
+{
+    if (s > -((int64_t)1 << 31) && s < ((int64_t)1 << 31) && n < ((int64_t)1 << 31)) {
+        const uint32_t m = (uint32_t)(s >= 0 ? s : -s), h = (uint32_t)n / 2u;
+        const int64_t q = (int64_t)((m + h) / (uint32_t)n);
+        return s >= 0 ? q : -q;
+    }
+    return s >= 0 ? (s + n / 2) / n : -((-s + n / 2) / n);
+}
+
+/* Predictions are averages of values within +-STM__TRAJ_QMAX (parallelograms of
+ * three), so within this bound; a crafted mesh whose sums wrapped modulo 2^64 is held
+ * to it too, so that a residual always fits 32 bits. */
+#define STM__PRED_LIMIT (3 * (int64_t)STM__TRAJ_QMAX)
+
+static inline int64_t stm__predict_inline(const stm__traversal *t, uint32_t pred,
+                                          const int32_t *vals, uint32_t i,
+                                          const stm__pg_state *pg)
+{
+    size_t x, b, e;
+    int64_t sum = 0;
+    if (pred == STM__PRED_PARALLELOGRAM) {
+        /* Per triangle (i, a, b): every decoded d across ab gives a + b - d, so the
+         * triangle adds count x (a + b) - sum(d); modulo 2^64, exact for any real mesh
+         * (docs/format.md gives the rule as the average over the listed
+         * parallelograms). */
+        uint64_t total = 0, count = 0;
+        b = t->pg_start[i];
+        e = t->pg_start[i + 1];
+        for (x = b; x < e; x++) {
+            const uint32_t *r = t->pg + 3 * x;
+            const uint64_t c = pg->count[r[0]];
+            total += c * (uint64_t)((int64_t)vals[r[1]] + vals[r[2]]) - pg->sum[r[0]];
+            count += c;
+        }
+        if (count > 0) {
+            int64_t p = stm__round_div((int64_t)total, (int64_t)count);
+            return p > STM__PRED_LIMIT ? STM__PRED_LIMIT : p < -STM__PRED_LIMIT ? -STM__PRED_LIMIT : p;
+        }
+        pred = STM__PRED_NEIGHBOURS;
+    }
+    if (pred == STM__PRED_NEIGHBOURS) {
+        b = t->nb_start[i];
+        e = t->nb_start[i + 1];
+        if (e > b) {
+            for (x = b; x < e; x++)
+                sum += vals[t->nb[x]];
+            return stm__round_div(sum, (int64_t)(e - b));
+        }
+    }
+    return 0;
+}
+
+static inline void stm__predict_decoded_inline(const stm__traversal *t, int32_t value,
+                                               uint32_t i, stm__pg_state *pg)
+{
+    size_t x;
+    const uint64_t v = (uint64_t)(int64_t)value;
+    for (x = t->up_start[i]; x < t->up_start[i + 1]; x++) {
+        pg->count[t->up[x]]++;
+        pg->sum[t->up[x]] += v;
+    }
+}
+
+static inline unsigned stm__predict_ctx_inline(const stm__traversal *t, const int32_t *resid,
+                                               uint32_t i)
+{
+    size_t x, b = t->nb_start[i], e = t->nb_start[i + 1];
+    uint64_t s = 0;
+    if (e == b)
+        return 1;
+    for (x = b; x < e; x++) {
+        int32_t r = resid[t->nb[x]];
+        s += (uint64_t)(r < 0 ? -(int64_t)r : r);
+    }
+    if (s == 0)
+        return 0;
+    return s <= (uint64_t)(e - b) ? 1 : 2;
+}
 
 /* One group ready to be written: the integers and the steps. */
 typedef struct stm__traj_codes {
@@ -220,21 +321,28 @@ void stm__traj_codes_free(const stm__mem *mem, stm__traj_codes *c);
 stm_status stm__traj_codes_dequantize(const stm__mem *mem, const stm__traj_codes *c,
                                       stm__traj_group *out);
 
-/* Appends one group's codes (range coded) to out; the coded stream is padded to at
- * least `min_stream` bytes (and to what STM__TRAJ_INTS_PER_BYTE requires). */
+/* Codec 3's entropy models (the fourth byte of a group's mean orders): model 0 of
+ * formats 1.0-1.7, model 1 (counted_model.h) of 1.8, which the encoder writes. */
+#define STM__TRAJ_MODEL_WRITTEN 1
+#define STM__TRAJ_MODEL1_MINOR 8 /* the least format minor version with model 1 */
+
+/* Appends one group's codes (range coded with `model`, 0 or 1) to out; the coded stream
+ * is padded to at least `min_stream` bytes (and to what STM__TRAJ_INTS_PER_BYTE
+ * requires). */
 stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
-                                 const stm__traversal *trav, size_t min_stream, stm__buf *out,
-                                 char *detail);
+                                 const stm__traversal *trav, unsigned model, size_t min_stream,
+                                 stm__buf *out, char *detail);
 
 /* Appends the correction block: corrections for tau frames of V vertices. */
 stm_status stm__traj_write_corr(const stm__mem *mem, float step, uint32_t chunk_frames,
                                 uint32_t tau, uint32_t num_vertices, const int32_t *corr,
                                 stm__buf *out, char *detail);
 
-/* Parses one group at the cursor into codes (allocated here) using its traversal. */
+/* Parses one group at the cursor into codes (allocated here) using its traversal;
+ * format_minor is the file's (model 1 is CORRUPT below STM__TRAJ_MODEL1_MINOR). */
 stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv,
                                 uint32_t tau, uint32_t k, const stm__traversal *trav,
-                                stm__traj_codes *out, char *detail);
+                                unsigned format_minor, stm__traj_codes *out, char *detail);
 
 /* The parsed correction block: chunk offsets into the payload, decoded on demand. */
 typedef struct stm__traj_corr_index {
