@@ -22,6 +22,7 @@ add_executable(stm_tests
   test_conn_order.cpp
   test_quadratic.cpp
   test_arrays.cpp
+  test_array_model.cpp
   test_visual_default.cpp
 )
 target_link_libraries(stm_tests PRIVATE stm::stm_static stm_anim_io Catch2::Catch2 ZLIB::ZLIB)

@@ -498,7 +498,7 @@ static void golden(const char *name, const bytes *b, size_t size, const char *op
 int main(int argc, char **argv)
 {
     char path[4096];
-    bytes f32, q16, one, two, b, c3, c3b;
+    bytes f32, q16, one, two, b, c3, c3b, wm1;
     size_t conn, seg0, seg1, seg2, idx;
     if (argc != 3)
         die("usage: make_test_files TESTS_DATA_DIR FUZZ_CORPUS_DIR");
@@ -593,6 +593,12 @@ int main(int argc, char **argv)
         free(cut.data);
         free(ar.data);
     }
+    /* Format 1.8: the same wave and arrays as written since residual model 1 (issue
+     * 15): the bounded temperature makes the file 1.8, and its blocks use model 1
+     * where it is smaller (checked by test_arrays.cpp).  Also a fuzz seed. */
+    wm1 = encode_wave_arrays(6, 5, 30, 8);
+    golden("good-wave-arrays-model1.stm", &wm1, wm1.size, "OK", "OK", 30, 0, "wave-6-5-30",
+           "1.0");
     /* Header and connectivity only. */
     golden("good-no-segment.stm", &f32, seg0, "OK", "-", 0, 1, "-", "-");
     /* Two vertex groups per segment, written by hand (labels, per-group payloads). */
@@ -709,6 +715,7 @@ int main(int argc, char **argv)
     write_file(path, "seed-two-groups.stm", two.data, two.size);
     write_file(path, "seed-wave-libstm.stm", c3.data, c3.size);
     write_file(path, "seed-wave-libstm-bounded.stm", c3b.data, c3b.size);
+    write_file(path, "seed-wave-arrays-model1.stm", wm1.data, wm1.size);
     {
         /* Meshes that were quadratic to decode (issue 19 rows 1-4). */
         static const struct {
@@ -790,5 +797,6 @@ int main(int argc, char **argv)
     free(two.data);
     free(c3.data);
     free(c3b.data);
+    free(wm1.data);
     return 0;
 }

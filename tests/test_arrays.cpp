@@ -311,6 +311,34 @@ TEST_CASE("a file without arrays declared has the bytes of a plain encode and ar
     stm_decoder_free(dec);
 }
 
+TEST_CASE("a file with a bounded float array is format 1.8 and reads back within its bound",
+          "[arrays][model1]")
+{
+    // Its blocks may use residual model 1 (format 1.8, issue 15): the header, written
+    // before any block, says 1.8 for every file with a float array declared with a
+    // bound or an RMS target, whatever the blocks choose; exact arrays keep the
+    // version (the test above).
+    Animation a = wave_with_quads(20);
+    const Params traj = {{STM_PARAM_CODEC, 3}, {STM_PARAM_MODE, 2}};
+    for (int kind = 0; kind < 3; kind++) {
+        ArraySpec s{"t", STM_POINT_DATA, STM_DTYPE_FLOAT32, 3, 0};
+        if (kind == 0)
+            s.max_error_rel = 1e-3;
+        else if (kind == 1)
+            s.max_error = 0.05;
+        else
+            s.rms_error_rel = 1e-3;
+        s.values = make_values(STM_DTYPE_FLOAT32, a.num_frames, a.num_vertices, 3, 21, kind == 1);
+        auto bytes = encode_with_arrays(a, {s}, traj, 7);
+        stm_decoder *dec = nullptr;
+        REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
+        REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
+        REQUIRE(stm_decoder_format_version(dec) == 256u + 8);
+        stm_decoder_free(dec);
+        check_arrays(a, {s}, bytes, a.num_frames);
+    }
+}
+
 TEST_CASE("arrays read in any order equal the sequential read", "[arrays]")
 {
     Animation a = wave_with_quads(37);
@@ -686,14 +714,20 @@ extern "C" {
 #include "golden_source.h"
 }
 
-TEST_CASE("good-wave-arrays.stm (format 1.3) decodes its arrays as they were made",
+TEST_CASE("good-wave-arrays.stm (format 1.3) and good-wave-arrays-model1.stm (1.8) decode "
+          "their arrays as they were made",
           "[arrays][golden]")
 {
-    auto bytes = read_file(std::string(STM_TEST_DATA_DIR) + "/good-wave-arrays.stm");
+  // The same wave and arrays, written by library 0.5.0 (1.3) and with residual model 1
+  // (1.8, issue 15: the bounded temperature's blocks use it where it is smaller).
+  for (unsigned minor : {3u, 8u}) {
+    INFO("format 1." << minor);
+    auto bytes = read_file(std::string(STM_TEST_DATA_DIR) +
+                           (minor == 3 ? "/good-wave-arrays.stm" : "/good-wave-arrays-model1.stm"));
     stm_decoder *dec = nullptr;
     REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
     REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
-    REQUIRE(stm_decoder_format_version(dec) == 256u + 3);
+    REQUIRE(stm_decoder_format_version(dec) == 256u + minor);
     REQUIRE(stm_decoder_num_arrays(dec) == 4);
     const uint32_t nx = 6, ny = 5, V = nx * ny, F = 30;
     const size_t T = golden_wave_triangles(nx, ny, nullptr);
@@ -726,6 +760,8 @@ TEST_CASE("good-wave-arrays.stm (format 1.3) decodes its arrays as they were mad
     REQUIRE(st.bound == GOLDEN_TEMPERATURE_BOUND);
     REQUIRE(st.num_values == (uint64_t)V * F);
     stm_decoder_free(dec);
+    if (minor != 3)
+        continue;
     // Cut inside the third segment's arrays: two segments remain, with their arrays.
     bytes = read_file(std::string(STM_TEST_DATA_DIR) + "/good-wave-arrays-cut-in-arrays-3.stm");
     REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
@@ -735,6 +771,7 @@ TEST_CASE("good-wave-arrays.stm (format 1.3) decodes its arrays as they were mad
     for (uint32_t v = 0; v < V; v++)
         REQUIRE(flag[v] == golden_flag(15, v));
     stm_decoder_free(dec);
+  }
 }
 
 TEST_CASE("a trilinear field on hexahedra is predicted by the solids", "[arrays]")

@@ -411,14 +411,14 @@ TEST_CASE("quadratic cells: format 1.5, refused by older versions' rules",
     for (const stmtest::Params &params : {kTrajectory, kQuantized}) {
         std::vector<uint8_t> bytes = stmtest::encode(a, params);
         REQUIRE(bytes[10] == 6);
-        // A 1.8 header: a newer version, unsupported (what a 1.5 reader, library
+        // A 1.9 header: a newer version, unsupported (what a 1.5 reader, library
         // 0.8.0, says of a 1.6 file).
         std::vector<uint8_t> newer(bytes);
         newer[10] = STM_FORMAT_VERSION_MINOR + 1;
         fix_header_crc(newer);
         Read r = read_all(newer);
         CHECK(r.open == STM_ERROR_UNSUPPORTED);
-        CHECK(r.detail.find("1.8") != std::string::npos);
+        CHECK(r.detail.find("1.9") != std::string::npos);
         // A 1.4 header with quadratic cells: no 1.4 writer wrote it, corrupt when the
         // cells are decoded.  The file is cut before its index, whose 1.6 layout a 1.4
         // header would misread at open: the scan then keeps no segment (their 1.6

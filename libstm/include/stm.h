@@ -86,7 +86,7 @@ extern "C" {
  * minor version is not newer; others give STM_ERROR_UNSUPPORTED.
  */
 #define STM_FORMAT_VERSION_MAJOR 1
-#define STM_FORMAT_VERSION_MINOR 7
+#define STM_FORMAT_VERSION_MINOR 8
 
 /**
  * The version of the library actually linked, as STM_VERSION_NUMBER.  Compare it with

@@ -394,6 +394,7 @@ static stm_status start_output(stm_encoder *enc)
 {
     stm__conn_plan conn;
     stm_status st;
+    unsigned minor;
     size_t frame_floats = 3 * (size_t)enc->num_vertices;
     const char *unhonoured;
     enc->codec = stm__codec_for_params(&enc->params);
@@ -470,8 +471,13 @@ static stm_status start_output(stm_encoder *enc)
                              enc->codec->coded_connectivity, &conn, enc->detail);
     if (st != STM_OK)
         return fail(enc, st);
-    st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params,
-                           stm__conn_plan_minor(&conn), enc->detail);
+    /* Format 1.8 for a file with a bounded (or RMS-targeted) float array, whose
+     * blocks may use residual model 1 (stm__arrays_format_minor; issue 15). */
+    minor = stm__conn_plan_minor(&conn);
+    if (stm__arrays_format_minor(&enc->arrays) > minor)
+        minor = stm__arrays_format_minor(&enc->arrays);
+    st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params, minor,
+                           enc->detail);
     if (st == STM_OK)
         st = stm__write_conn_plan(&enc->sink, &enc->mem, &enc->cells, &conn,
                                   (int)stm__param_u32(&enc->params, STM_PARAM_ZLIB_LEVEL),

@@ -21,9 +21,10 @@ def test_default_is_codec_3_at_the_visual_default(bone: tuple[np.ndarray, np.nda
     data = pystm.encode(verts, faces)
     reader = pystm.open(data)
     assert [s.codec for s in reader.segments] == [3]
-    # Bone's triangles in their own order get CONN encoding 4 (0.11.0), so format 1.7,
-    # the newest version, pystm.FORMAT_VERSION; a file without it is 1.6.
-    assert reader.format_version == (1, 7) and pystm.FORMAT_VERSION == (1, 7)
+    # Bone's triangles in their own order get CONN encoding 4 (0.11.0), so format 1.7;
+    # a file without it is 1.6.  The newest version, pystm.FORMAT_VERSION, is 1.8 (a
+    # bounded float array, whose blocks may use residual model 1).
+    assert reader.format_version == (1, 7) and pystm.FORMAT_VERSION == (1, 8)
     assert reader.params["target_kg"] == 0  # the visual default, recorded
     back = reader[:]
     # The visual default's promises, measured here on what a reader gets.

@@ -61,8 +61,9 @@ def test_every_dtype_round_trips_exactly(dtype: Any) -> None:
                         point_data={"pv": pv, "ps": pystm.static(ps)},
                         cell_data={"cv": cv, "cs": pystm.static(cs)})
     r = pystm.open(data)
-    # Quads: no CONN encoding 4 (triangles only), so format 1.6, one below the newest.
-    assert r.format_version == (1, 6) and pystm.FORMAT_VERSION == (1, 7)
+    # Quads: no CONN encoding 4 (triangles only) and exact arrays only (no residual
+    # model 1), so format 1.6, two below the newest (1.8).
+    assert r.format_version == (1, 6) and pystm.FORMAT_VERSION == (1, 8)
     assert list(r.point_data) == ["pv", "ps"] and list(r.cell_data) == ["cv", "cs"]
     for acc, want, static, comps in ((r.point_data["pv"], pv, False, 3),
                                      (r.point_data["ps"], ps, True, 1),

@@ -100,8 +100,8 @@ def test_quadratic_series_round_trip(tmp_path: Path) -> None:
         for c, (_, want) in zip(again.cells, blocks):
             assert np.array_equal(c.data, want)
     # pystm's version check: quadratic cells are 1.6 (no CONN encoding 4, which codes
-    # triangles only); pystm.FORMAT_VERSION is 1.7 (0.11.0).
-    assert pystm.FORMAT_VERSION == (1, 7)
+    # triangles only); pystm.FORMAT_VERSION is 1.8 (bounded arrays' residual model 1).
+    assert pystm.FORMAT_VERSION == (1, 8)
 
 
 def test_quadratic_types_meshio_lacks(tmp_path: Path) -> None:

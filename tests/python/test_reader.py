@@ -75,9 +75,10 @@ def test_stream_facts(bone_stream: bytes, bone: tuple[np.ndarray, np.ndarray]) -
     np.testing.assert_array_equal(reader.times, np.arange(60.0))
     assert not reader.is_truncated
     # Every segment records its error figures since format 1.2, the paper's codec's
-    # too.  The paper's codec writes CONN encoding 1 (zlib), so format 1.6 (0.9.0), one
-    # below the newest, pystm.FORMAT_VERSION (1.7: CONN encoding 4, 0.11.0).
-    assert reader.format_version == (1, 6) and pystm.FORMAT_VERSION == (1, 7)
+    # too.  The paper's codec writes CONN encoding 1 (zlib), so format 1.6 (0.9.0),
+    # below the newest, pystm.FORMAT_VERSION (1.8: residual model 1 of bounded arrays;
+    # 1.7: CONN encoding 4, 0.11.0).
+    assert reader.format_version == (1, 6) and pystm.FORMAT_VERSION == (1, 8)
     assert 0 < reader.connectivity_bytes < len(bone_stream)
     assert reader.params["block_frames"] == 16 and reader.params["omega"] == 0.999
 

@@ -5,6 +5,8 @@
 #include "fields/array_codec.h"
 #include "coding/zlib_codec.h"
 
+#include "fields/array_mix_tables.h"
+
 #include <math.h>
 #include <stdlib.h>
 
@@ -12,6 +14,11 @@
  * little-endian bytes deflated (exact; for data that repeats byte patterns the
  * predictors miss, such as solver output printed with 6 digits). */
 enum { MODE_EXACT = 0, MODE_GRID = 1, MODE_DEFLATE = 2 };
+/* Residual models (the block header's byte 4): 0 the 3-context model of format 1.3 on,
+ * 1 the mixed model of format 1.8, grid blocks only (model 1 below). */
+enum { MODEL_BASIC = 0, MODEL_MIXED = 1, NUM_MODELS = 2 };
+/* The first format minor version whose blocks may use model 1. */
+#define MODEL_MIXED_SINCE 8
 enum {
     PRED_NONE = 0,
     PRED_TUPLE = 1,        /* the previous tuple */
@@ -583,6 +590,55 @@ static uint64_t symbol(const stm__array_shape *s, const void *values, size_t k, 
 
 enum { OP_ESTIMATE, OP_ENCODE, OP_DECODE };
 
+/* ---- residual model 1: contexts from the neighbours, counts, mixing (format 1.8) ---- */
+
+/* Model 1 (issue 15; bench/prototypes/field_rate/mixing.py and extra.py, "counts+mix,
+ * 6 levels"), for grid blocks: the binarisation of model 0 (zero flag, sign, class tree,
+ * two modelled mantissa bits, the rest direct), with
+ *  - contexts for the zero flag and the class tree from the previous residual of the
+ *    component (model 0's 3) x the mean |residual| of the tuple's earlier mesh
+ *    neighbours in this frame (the previous tuple for predictors 0-3; FM_LEVELS levels)
+ *    x that of the same tuple in the previous frame, with the previous component's at
+ *    the tuple (FM_LEVELS levels);
+ *  - a sign context (27) from the signs of the neighbours' residual sum, of the tuple's
+ *    residual in the previous frame and of the previous component's;
+ *  - count-based adaptation: a context moves 1/(n + 1.5) of the way towards its n-th
+ *    bit, never less than 1/64 (stm__fm_rate);
+ *  - for the zero flag and each class-tree node, the probability actually coded is a
+ *    logistic mix of that context and model 0's 3-context one (also counted), with two
+ *    weights per decision learnt online (learning rate 0.02).
+ * Every step is integer arithmetic on the constant tables of array_mix_tables.h, so
+ * that the decoder gives the same bits everywhere. */
+#define FM_LEVELS 6                          /* activity levels per context input */
+#define FM_CTX (3 * FM_LEVELS * FM_LEVELS)   /* zero-flag and class-tree contexts */
+#define FM_SIGN_CTX 27                       /* sign contexts */
+#define FM_ACT_CAP 127                       /* |residual| kept per value, at most */
+#define FM_W_INIT 19661                      /* a mixing weight's start, 0.3 in 1/65536 */
+#define FM_W_MAX (1 << 22)                   /* |weight| at most 64 (never reached on
+                                              * data; bounds the arithmetic) */
+#define FM_LR 1311                           /* learning rate 0.02, in 1/65536 */
+#define FM_P_MIN 31                          /* the 12-bit probabilities coded stay in */
+#define FM_P_MAX 4065                        /* [31, 4065], as model 0's (range_coder.h) */
+
+/* A counted binary context: P(bit == 0) in 1/65536, kept in [16, 65520], and the bits
+ * it has seen (saturating at 63). */
+typedef struct fm_bit {
+    uint16_t p, n;
+} fm_bit;
+
+/* Model 1 of one component.  The FM_CTX rows of `tree` (slot 0 the zero flag, slot
+ * node 1..63 the class tree) are reset lazily, on a row's first use in a chunk (stamp
+ * != epoch), so that starting a chunk costs what model 0's does. */
+typedef struct stm__array_model1 {
+    fm_bit tree[FM_CTX][64];
+    uint32_t stamp[FM_CTX];
+    uint32_t epoch;
+    fm_bit base[3][64];  /* model 0's contexts, counted, the mix's second input */
+    fm_bit sign[FM_SIGN_CTX];
+    fm_bit mant[64][3];
+    int32_t w[64][2];    /* per decision (slot as in tree): the two weights, 1/65536 */
+} stm__array_model1;
+
 /* One pass over a block.  Symbols are kept by position (the tuple order, or the mesh
  * order for the mesh predictors); index predictors update one buffer in place
  * (cur == prev), mesh predictors read the neighbours' previous-frame values and so
@@ -601,7 +657,237 @@ typedef struct pass {
     void *out;                 /* decoding: one frame, or NULL */
     double cost;               /* estimating */
     uint64_t escapes;
+    unsigned model_id;         /* the residual model: 0, or 1 (then model1 and act) */
+    stm__array_model1 *model1; /* model 1, per component */
+    int8_t *act;               /* model 1: each value's residual, clamped (fm_contexts) */
 } pass;
+
+static void fm_bits_init(fm_bit *b, size_t n)
+{
+    size_t k;
+    for (k = 0; k < n; k++) {
+        b[k].p = 32768;
+        b[k].n = 0;
+    }
+}
+
+/* A fresh model for a chunk (memory from pass_start, stamps zeroed there). */
+static void model1_init(stm__array_model1 *m)
+{
+    size_t k;
+    if (++m->epoch == 0) { /* wrapped: every row is stale again */
+        memset(m->stamp, 0, sizeof(m->stamp));
+        m->epoch = 1;
+    }
+    fm_bits_init(&m->base[0][0], 3 * 64);
+    fm_bits_init(m->sign, FM_SIGN_CTX);
+    fm_bits_init(&m->mant[0][0], 64 * 3);
+    for (k = 0; k < 64; k++)
+        m->w[k][0] = m->w[k][1] = FM_W_INIT;
+}
+
+static fm_bit *model1_row(stm__array_model1 *m, unsigned cx)
+{
+    if (m->stamp[cx] != m->epoch) {
+        fm_bits_init(m->tree[cx], 64);
+        m->stamp[cx] = m->epoch;
+    }
+    return m->tree[cx];
+}
+
+/* floor(x / 2^n), defined for negative x too (>> of a negative value is not). */
+static int64_t fm_floor_shift(int64_t x, unsigned n)
+{
+    return x >= 0 ? x >> n : -(int64_t)((((uint64_t)-x) + (((uint64_t)1 << n) - 1)) >> n);
+}
+
+static unsigned fm_p12(const fm_bit *b)
+{
+    unsigned q = (unsigned)b->p >> 4;
+    return q < FM_P_MIN ? FM_P_MIN : q > FM_P_MAX ? FM_P_MAX : q;
+}
+
+static void fm_update(fm_bit *b, int bit)
+{
+    uint32_t p = b->p, r = stm__fm_rate[b->n];
+    if (bit)
+        p -= (p * r) >> 16;
+    else
+        p += ((65536u - p) * r) >> 16;
+    b->p = (uint16_t)(p < 16 ? 16 : p > 65520 ? 65520 : p);
+    if (b->n < 63)
+        b->n++;
+}
+
+/* Codes `bit` (encoding) or decodes one (decoding) with the 12-bit P(0) q. */
+static int fm_io(pass *ps, unsigned q, int bit)
+{
+    stm__rc_prob t = (stm__rc_prob)q; /* a copy: the coder's update is dropped */
+    if (ps->enc) {
+        stm__rc_enc_bit(ps->enc, &t, bit);
+        return bit;
+    }
+    return stm__rc_dec_bit(ps->dec, &t);
+}
+
+/* A counted bit, coded with its own probability. */
+static int fm_plain(pass *ps, fm_bit *b, int bit)
+{
+    bit = fm_io(ps, fm_p12(b), bit);
+    fm_update(b, bit);
+    return bit;
+}
+
+/* A mixed bit: the logits of a and b weighted by w, squashed, coded; then w moves by
+ * the learning rate times the error times each logit, and a and b are updated. */
+static int fm_mixed(pass *ps, fm_bit *a, fm_bit *b, int32_t *w, int bit)
+{
+    int32_t sa = stm__fm_stretch[a->p >> 4], sb = stm__fm_stretch[b->p >> 4], err;
+    int64_t t = fm_floor_shift((int64_t)w[0] * sa + (int64_t)w[1] * sb, 16), nw;
+    unsigned q, k;
+    if (t > 2047)
+        t = 2047;
+    if (t < -2048)
+        t = -2048;
+    q = stm__fm_squash[t + 2048];
+    q = q < FM_P_MIN ? FM_P_MIN : q > FM_P_MAX ? FM_P_MAX : q;
+    bit = fm_io(ps, q, bit);
+    err = (bit ? 0 : 4096) - (int32_t)q;
+    for (k = 0; k < 2; k++) {
+        nw = w[k] + fm_floor_shift((int64_t)err * (k ? sb : sa) * FM_LR, 20);
+        w[k] = (int32_t)(nw > FM_W_MAX ? FM_W_MAX : nw < -FM_W_MAX ? -FM_W_MAX : nw);
+    }
+    fm_update(a, bit);
+    fm_update(b, bit);
+    return bit;
+}
+
+/* The level 0..FM_LEVELS-1 of the mean num / den (den >= 1) of |residuals|: 0, under
+ * 0.75, 1.75, 3.5, 7.5, above (ctx2.py's q6). */
+static unsigned fm_level(uint32_t num, uint32_t den)
+{
+    unsigned l;
+    if (num == 0)
+        l = 0;
+    else if (4 * num < 3 * den)
+        l = 1;
+    else if (4 * num < 7 * den)
+        l = 2;
+    else if (2 * num < 7 * den)
+        l = 3;
+    else if (2 * num < 15 * den)
+        l = 4;
+    else
+        l = 5;
+    return l < FM_LEVELS ? l : FM_LEVELS - 1;
+}
+
+static int fm_signum(int v)
+{
+    return (v > 0) - (v < 0);
+}
+
+/* The contexts of the value at `at` (tuple position p, component c): *cx for the zero
+ * flag and the class tree (before the previous-residual part), *sx for the sign.  act
+ * holds each value's residual clamped to +-FM_ACT_CAP (an escape: FM_ACT_CAP): this
+ * frame's for positions before p and for component c - 1 at p, the previous frame's
+ * at `at` itself (read only when has_prev), so that one buffer serves.  nb: the
+ * earlier mesh neighbours' positions (count of them), or NULL for the previous tuple
+ * (count 1, or 0 at the first). */
+static void fm_contexts(const int8_t *act, size_t at, uint32_t c, uint32_t C,
+                        const uint32_t *nb, uint32_t count, int has_prev, unsigned *cx,
+                        unsigned *sx)
+{
+    uint32_t sum = 0, k, num, den;
+    int sgn = 0, prev = has_prev ? act[at] : 0, comp = c ? act[at - 1] : 0;
+    for (k = 0; k < count; k++) {
+        /* nb NULL: the one neighbour is the previous tuple (predictors 0-3) */
+        int v = act[nb ? (size_t)nb[k] * C + c : at - C];
+        sum += (uint32_t)(v < 0 ? -v : v);
+        sgn += fm_signum(v);
+    }
+    num = 2u * (uint32_t)(prev < 0 ? -prev : prev);
+    den = 2;
+    if (c) {
+        num += (uint32_t)(comp < 0 ? -comp : comp);
+        den = 3;
+    }
+    *cx = fm_level(sum, count ? count : 1) * FM_LEVELS + fm_level(num, den);
+    *sx = (unsigned)((fm_signum(sgn) + 1) * 9 + (fm_signum(prev) + 1) * 3 + fm_signum(comp) + 1);
+}
+
+/* Codes (encoding: r, *escape given) or decodes (decoding: returned, *escape set) one
+ * residual of a grid block with model 1; *pc is model 0's context, cx and sx from
+ * fm_contexts. */
+static uint64_t fm_residual(pass *ps, stm__array_model1 *m, unsigned *pc, unsigned cx,
+                            unsigned sx, uint64_t r, int *escape)
+{
+    fm_bit *row = model1_row(m, *pc * (FM_LEVELS * FM_LEVELS) + cx), *base = m->base[*pc];
+    int enc = ps->enc != NULL, neg = 0, nonzero;
+    unsigned cls = 0, node = 1, b;
+    uint64_t mag = 0;
+    if (enc) {
+        neg = !*escape && (r >> 63);
+        mag = neg ? (uint64_t)0 - r : r;
+        cls = *escape ? ESCAPE_CLASS : mag ? bit_class(mag) : 0;
+    }
+    nonzero = fm_mixed(ps, &row[0], &base[0], m->w[0], enc ? (*escape || r != 0) : 0);
+    if (!nonzero) {
+        *pc = 0;
+        if (!enc)
+            *escape = 0;
+        return 0;
+    }
+    neg = fm_plain(ps, &m->sign[sx], enc ? neg : 0);
+    for (b = 6; b-- > 0;) {
+        int bit = fm_mixed(ps, &row[node], &base[node], m->w[node],
+                           enc ? (int)((cls >> b) & 1u) : 0);
+        node = 2 * node + (unsigned)bit;
+    }
+    cls = node - 64;
+    *pc = next_ctx(0, cls);
+    if (!enc) {
+        *escape = cls == ESCAPE_CLASS;
+        if (*escape)
+            return 0;
+        mag = (uint64_t)1 << cls;
+    } else if (*escape) {
+        return 0;
+    }
+    if (cls >= 1) {
+        int b1 = fm_plain(ps, &m->mant[cls][0], (int)((mag >> (cls - 1)) & 1u));
+        if (!enc)
+            mag |= (uint64_t)b1 << (cls - 1);
+        if (cls >= 2) {
+            int rest = (int)cls - 2, b2 = fm_plain(ps, &m->mant[cls][1 + b1],
+                                                   (int)((mag >> (cls - 2)) & 1u));
+            if (!enc)
+                mag |= (uint64_t)b2 << (cls - 2);
+            if (enc) {
+                if (rest > 32) {
+                    stm__rc_enc_direct(ps->enc,
+                                       (uint32_t)(mag >> 32) & ((1u << (rest - 32)) - 1u),
+                                       rest - 32);
+                    rest = 32;
+                }
+                if (rest > 0)
+                    stm__rc_enc_direct(ps->enc,
+                                       (uint32_t)mag & (rest == 32 ? 0xFFFFFFFFu
+                                                                   : ((1u << rest) - 1u)),
+                                       rest);
+            } else {
+                if (rest > 32) {
+                    mag |= (uint64_t)stm__rc_dec_direct(ps->dec, rest - 32) << 32;
+                    rest = 32;
+                }
+                if (rest > 0)
+                    mag |= stm__rc_dec_direct(ps->dec, rest);
+            }
+        }
+    }
+    return neg ? (uint64_t)0 - mag : mag;
+}
+
 
 /* base plus the neighbours' mean of (a[q] - b[q]), or of (a[q] - base) when b is NULL,
  * in wrapping integers: the differences as signed 64-bit values, their mean in double,
@@ -685,7 +971,8 @@ static void run_frame(pass *ps, uint32_t f, int has_prev)
             size_t at = (size_t)p * C + c;
             size_t tuple = mesh ? mesh->order[p] : (size_t)p;
             size_t k = tuple * C + c; /* the element in the frame */
-            uint64_t pred, sym, bits = 0;
+            uint64_t pred, sym, bits = 0, res = 0;
+            unsigned cx = 0, sx = 0;
             int escape = 0;
             if (mesh) {
                 const uint32_t *nb = mesh->nb + mesh->nb_start[p];
@@ -725,8 +1012,18 @@ static void run_frame(pass *ps, uint32_t f, int has_prev)
                 }
                 prev_prev = has_prev ? here : 0;
             }
+            if (ps->model1) {
+                /* Model 1's contexts: the earlier mesh neighbours, or the previous
+                 * tuple. */
+                const uint32_t *nb = mesh ? mesh->nb + mesh->nb_start[p] : NULL;
+                uint32_t count = mesh ? mesh->nb_start[p + 1] - mesh->nb_start[p] : p ? 1 : 0;
+                fm_contexts(ps->act, at, c, C, nb, count, has_prev, &cx, &sx);
+            }
             if (ps->dec) {
-                uint64_t r = dec_residual(ps->dec, m, &ps->ctx[c], grid, &escape);
+                uint64_t r = ps->model1 ? fm_residual(ps, &ps->model1[c], &ps->ctx[c], cx, sx,
+                                                      0, &escape)
+                                        : dec_residual(ps->dec, m, &ps->ctx[c], grid, &escape);
+                res = r;
                 if (escape) {
                     if (s->dtype == STM_DTYPE_FLOAT64)
                         bits = (uint64_t)stm__rc_dec_direct(ps->dec, 32) << 32;
@@ -751,8 +1048,12 @@ static void run_frame(pass *ps, uint32_t f, int has_prev)
             } else {
                 sym = symbol(s, ps->values, (size_t)f * row + k, ps->mode, ps->step, ps->bound,
                              &escape);
+                res = sym - pred;
                 if (ps->enc) {
-                    enc_residual(ps->enc, m, &ps->ctx[c], sym - pred, escape);
+                    if (ps->model1)
+                        fm_residual(ps, &ps->model1[c], &ps->ctx[c], cx, sx, res, &escape);
+                    else
+                        enc_residual(ps->enc, m, &ps->ctx[c], res, escape);
                     if (escape) {
                         bits = load_bits(s->dtype, ps->values, (size_t)f * row + k);
                         if (s->dtype == STM_DTYPE_FLOAT64)
@@ -765,6 +1066,12 @@ static void run_frame(pass *ps, uint32_t f, int has_prev)
                     ps->cost += r == 0 ? 0.2 : 8.0 + bit_class(mag);
                 }
             }
+            if (ps->model1) {
+                int64_t v = (int64_t)res;
+                ps->act[at] = (int8_t)(escape || v > FM_ACT_CAP ? FM_ACT_CAP
+                                       : v < -FM_ACT_CAP   ? -FM_ACT_CAP
+                                                           : v);
+            }
             cur_prev = sym;
             ps->cur[at] = sym;
         }
@@ -776,9 +1083,23 @@ static void run_frame(pass *ps, uint32_t f, int has_prev)
     }
 }
 
-/* Buffers of a pass: one frame of symbols, two for a mesh predictor. */
+static void pass_free(const stm__mem *mem, pass *ps);
+
+/* Fresh models of component c for a chunk. */
+static void models_init(pass *ps, uint32_t c)
+{
+    if (ps->model1)
+        model1_init(&ps->model1[c]);
+    else
+        model_init(&ps->model[c]);
+    ps->ctx[c] = 0;
+}
+
+/* Buffers of a pass: one frame of symbols, two for a mesh predictor; model 1 and one
+ * frame of clamped residuals with `model` 1. */
 static stm_status pass_start(pass *ps, const stm__mem *mem, const stm__array_shape *s,
-                             unsigned predictor, int mode, double step, double bound)
+                             unsigned predictor, unsigned model, int mode, double step,
+                             double bound)
 {
     size_t row = (size_t)s->num_tuples * s->components;
     uint32_t c;
@@ -806,8 +1127,18 @@ static stm_status pass_start(pass *ps, const stm__mem *mem, const stm__array_sha
         memset(ps, 0, sizeof(*ps));
         return STM_ERROR_OUT_OF_MEMORY;
     }
+    ps->model_id = model;
+    if (model == MODEL_MIXED) {
+        ps->model1 = (stm__array_model1 *)stm__calloc_array(mem, s->components,
+                                                            sizeof(stm__array_model1));
+        ps->act = (int8_t *)stm__calloc_array(mem, row ? row : 1, 1);
+        if (!ps->model1 || !ps->act) {
+            pass_free(mem, ps);
+            return STM_ERROR_OUT_OF_MEMORY;
+        }
+    }
     for (c = 0; c < s->components; c++)
-        model_init(&ps->model[c]);
+        models_init(ps, c);
     return STM_OK;
 }
 
@@ -817,15 +1148,18 @@ static void pass_free(const stm__mem *mem, pass *ps)
         stm__free(mem, ps->cur);
     stm__free(mem, ps->prev);
     stm__free(mem, ps->model);
+    stm__free(mem, ps->model1);
+    stm__free(mem, ps->act);
     memset(ps, 0, sizeof(*ps));
 }
 
 /* ---- encoding ---- */
 
-/* Codes the block with one predictor, appending to out. */
+/* Codes the block with one predictor and one residual model, appending to out. */
 static stm_status encode_with(const stm__mem *mem, const stm__array_shape *shape,
-                              const void *values, unsigned predictor, int mode, double step,
-                              double bound, stm__buf *out, uint64_t *escapes)
+                              const void *values, unsigned predictor, unsigned model,
+                              int mode, double step, double bound, stm__buf *out,
+                              uint64_t *escapes)
 {
     uint8_t header[STM__ARRAY_BLOCK_HEADER];
     stm__rc_enc rc;
@@ -839,6 +1173,7 @@ static stm_status encode_with(const stm__mem *mem, const stm__array_shape *shape
     header[0] = (uint8_t)predictor;
     header[1] = (uint8_t)mode;
     stm__put_u16(header + 2, STM__ARRAY_CHUNK_FRAMES);
+    header[4] = (uint8_t)model;
     stm__put_f64(header + 8, step);
     if (!stm__buf_append(out, header, sizeof(header)))
         return STM_ERROR_OUT_OF_MEMORY;
@@ -847,7 +1182,7 @@ static stm_status encode_with(const stm__mem *mem, const stm__array_shape *shape
     for (k = 0; k < chunks; k++)
         if (!stm__buf_put_u64(out, 0))
             return STM_ERROR_OUT_OF_MEMORY;
-    st = pass_start(&ps, mem, shape, predictor, mode, step, bound);
+    st = pass_start(&ps, mem, shape, predictor, model, mode, step, bound);
     if (st != STM_OK)
         return st;
     ps.values = values;
@@ -855,10 +1190,8 @@ static stm_status encode_with(const stm__mem *mem, const stm__array_shape *shape
     for (k = 0; k < chunks && st == STM_OK; k++) {
         size_t begin = out->size;
         uint32_t first = k * STM__ARRAY_CHUNK_FRAMES;
-        for (c = 0; c < shape->components; c++) {
-            model_init(&ps.model[c]);
-            ps.ctx[c] = 0;
-        }
+        for (c = 0; c < shape->components; c++)
+            models_init(&ps, c);
         stm__rc_enc_init(&rc, out);
         for (f = first; f < shape->num_frames && f < first + STM__ARRAY_CHUNK_FRAMES; f++)
             run_frame(&ps, f, f > first);
@@ -924,16 +1257,27 @@ stm_status stm__array_encode(const stm__mem *mem, const stm__array_shape *shape,
                              const void *values, double bound, stm__buf *out,
                              stm__array_figures *fig, char *detail)
 {
+    return stm__array_encode_models(mem, shape, values, bound, STM__ARRAY_MODELS_ALL, out,
+                                    fig, detail);
+}
+
+stm_status stm__array_encode_models(const stm__mem *mem, const stm__array_shape *shape,
+                                    const void *values, double bound, unsigned models,
+                                    stm__buf *out, stm__array_figures *fig, char *detail)
+{
     size_t row = (size_t)shape->num_tuples * shape->components, i, start = out->size;
     int mode = (bound > 0 && is_float(shape->dtype)) ? MODE_GRID : MODE_EXACT;
     /* Just under twice the bound, so that rounding the product rarely escapes. */
     double step = mode == MODE_GRID ? 2.0 * bound * (1.0 - 1.0 / 1048576.0) : 0.0;
     double cost[NUM_PREDICTORS];
-    unsigned predictor = PRED_NONE, p, k;
+    unsigned predictor = PRED_NONE, model = MODEL_BASIC, p, k, m;
     double fit = row ? floor(ESTIMATE_VALUES / (double)row) : 1.0;
     uint32_t f, frames = fit >= shape->num_frames ? shape->num_frames : fit < 1 ? 1 : (uint32_t)fit;
     stm_status st = STM_OK;
     memset(fig, 0, sizeof(*fig));
+    /* Model 1 codes grid blocks only; other blocks, and an empty mask, take model 0. */
+    if (mode != MODE_GRID || !(models & STM__ARRAY_MODELS_ALL))
+        models = STM__ARRAY_MODELS_BASIC;
     /* Every predictor's estimated cost over the first frames of a large block (a quick
      * pass without the range coder)... */
     for (p = 0; p < NUM_PREDICTORS && st == STM_OK; p++) {
@@ -941,7 +1285,7 @@ stm_status stm__array_encode(const stm__mem *mem, const stm__array_shape *shape,
         cost[p] = HUGE_VAL;
         if (mesh_predictor(p) && (!shape->mesh || shape->mesh->n != shape->num_tuples))
             continue;
-        st = pass_start(&ps, mem, shape, p, mode, step, bound);
+        st = pass_start(&ps, mem, shape, p, MODEL_BASIC, mode, step, bound);
         if (st != STM_OK)
             break;
         ps.values = values;
@@ -970,15 +1314,24 @@ stm_status stm__array_encode(const stm__mem *mem, const stm__array_shape *shape,
             if (next == NUM_PREDICTORS)
                 break;
             cost[next] = HUGE_VAL;
-            trial.size = 0;
-            st = encode_with(mem, &prefix, values, next, mode, step, bound, &trial, &escapes);
-            if (st == STM_OK && (!have || trial.size < best.size)) {
-                stm__buf swap = best;
-                best = trial;
-                trial = swap;
-                best_escapes = escapes;
-                predictor = next;
-                have = 1;
+            /* Each residual model allowed (model 1: grid blocks), model 0 first: a
+             * block keeps model 0, byte for byte what it was before model 1, unless
+             * model 1 is smaller. */
+            for (m = 0; m < NUM_MODELS && st == STM_OK; m++) {
+                if (!(models & (1u << m)))
+                    continue;
+                trial.size = 0;
+                st = encode_with(mem, &prefix, values, next, m, mode, step, bound, &trial,
+                                 &escapes);
+                if (st == STM_OK && (!have || trial.size < best.size)) {
+                    stm__buf swap = best;
+                    best = trial;
+                    trial = swap;
+                    best_escapes = escapes;
+                    predictor = next;
+                    model = m;
+                    have = 1;
+                }
             }
         }
         if (st == STM_OK && have && frames == shape->num_frames) {
@@ -986,7 +1339,7 @@ stm_status stm__array_encode(const stm__mem *mem, const stm__array_shape *shape,
                 st = STM_ERROR_OUT_OF_MEMORY;
             fig->exact_values = best_escapes;
         } else if (st == STM_OK) {
-            st = encode_with(mem, shape, values, predictor, mode, step, bound, out,
+            st = encode_with(mem, shape, values, predictor, model, mode, step, bound, out,
                              &fig->exact_values);
         }
         stm__buf_free(&trial);
@@ -997,7 +1350,7 @@ stm_status stm__array_encode(const stm__mem *mem, const stm__array_shape *shape,
     if (st == STM_OK && mesh_predictor(predictor) &&
         (double)row > MESH_DENSITY * (double)(out->size - start - STM__ARRAY_BLOCK_HEADER)) {
         out->size = start;
-        st = encode_with(mem, shape, values, PRED_LORENZO, mode, step, bound, out,
+        st = encode_with(mem, shape, values, PRED_LORENZO, model, mode, step, bound, out,
                          &fig->exact_values);
     }
     /* Exact blocks: deflated bytes instead when they are smaller. */
@@ -1057,6 +1410,14 @@ stm_status stm__array_cursor_start(stm__array_cursor *c, const stm__mem *mem,
                                    const stm__array_shape *shape, const uint8_t *block,
                                    size_t size, char *detail)
 {
+    return stm__array_cursor_open(c, mem, shape, block, size, STM_FORMAT_VERSION_MINOR,
+                                  detail);
+}
+
+stm_status stm__array_cursor_open(stm__array_cursor *c, const stm__mem *mem,
+                                  const stm__array_shape *shape, const uint8_t *block,
+                                  size_t size, unsigned format_minor, char *detail)
+{
     double values, row;
     pass *ps;
     memset(c, 0, sizeof(*c));
@@ -1081,8 +1442,12 @@ stm_status stm__array_cursor_start(stm__array_cursor *c, const stm__mem *mem,
         return STM_OK;
     }
     c->chunk_frames = stm__get_u16(block + 2);
+    c->model = block[4];
+    /* Model 1: grid blocks of format 1.8 on. */
     if (c->predictor >= NUM_PREDICTORS || c->mode > MODE_GRID || c->chunk_frames == 0 ||
-        stm__get_u32(block + 4) ||
+        block[5] || block[6] || block[7] || c->model >= NUM_MODELS ||
+        (c->model == MODEL_MIXED &&
+         (c->mode != MODE_GRID || format_minor < MODEL_MIXED_SINCE)) ||
         (c->mode == MODE_GRID ? !(is_float(shape->dtype) && isfinite(c->step) && c->step > 0)
                               : c->step != 0) ||
         (mesh_predictor(c->predictor) &&
@@ -1115,7 +1480,8 @@ stm_status stm__array_cursor_start(stm__array_cursor *c, const stm__mem *mem,
                              "an array block's chunk sizes do not fill it");
     }
     ps = (pass *)stm__alloc(mem, sizeof(pass));
-    if (!ps || pass_start(ps, mem, shape, c->predictor, (int)c->mode, c->step, 0) != STM_OK) {
+    if (!ps || pass_start(ps, mem, shape, c->predictor, c->model, (int)c->mode, c->step, 0) !=
+                   STM_OK) {
         stm__free(mem, ps);
         return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (array values)");
     }
@@ -1134,10 +1500,8 @@ static void start_chunk(stm__array_cursor *c, uint32_t k)
     for (j = 0; j < k; j++)
         at += stm__get_u64(c->table + 8 * (size_t)j);
     stm__rc_dec_init(&c->rc, at, (size_t)stm__get_u64(c->table + 8 * (size_t)k));
-    for (comp = 0; comp < c->shape.components; comp++) {
-        model_init(&ps->model[comp]);
-        ps->ctx[comp] = 0;
-    }
+    for (comp = 0; comp < c->shape.components; comp++)
+        models_init(ps, comp);
     c->next_frame = k * c->chunk_frames;
 }
 

@@ -41,7 +41,8 @@
 #include "mesh.h"
 
 /* Bytes of a block's header: u8 predictor, u8 mode, u16 chunk frames (0 for a deflated
- * block), u32 0, f64 step. */
+ * block), u8 residual model (format 1.8: 0 or, for a grid block, 1; 0 before), u8[3]
+ * 0, f64 step. */
 #define STM__ARRAY_BLOCK_HEADER 16
 /* Frames per chunk of a range-coded block: each chunk is its own stream, predicted
  * without the frames before it, so that a frame is reached by decoding at most this
@@ -114,12 +115,27 @@ stm_status stm__array_encode(const stm__mem *mem, const stm__array_shape *shape,
                              const void *values, double bound, stm__buf *out,
                              stm__array_figures *fig, char *detail);
 
+/* The residual models the encoder may choose among, as a mask (bit m: model m): model
+ * 0, the 3-context model of format 1.3 on, and model 1, format 1.8's model of contexts
+ * from the decoded neighbours, counts and mixing (array_codec.c), for grid blocks
+ * only.  stm__array_encode allows both and keeps, per block, the smaller; a file whose
+ * blocks may use model 1 must be 1.8 or later (stm__arrays_format_minor). */
+#define STM__ARRAY_MODELS_BASIC 1u
+#define STM__ARRAY_MODELS_MIXED 2u
+#define STM__ARRAY_MODELS_ALL 3u
+/* stm__array_encode with the models of the mask `models` only (blocks that are not
+ * grid blocks, and an empty mask, take model 0). */
+stm_status stm__array_encode_models(const stm__mem *mem, const stm__array_shape *shape,
+                                    const void *values, double bound, unsigned models,
+                                    stm__buf *out, stm__array_figures *fig, char *detail);
+
 /* ---- decoding ---- */
 
 typedef struct stm__array_cursor {
     const stm__mem *mem;
     stm__array_shape shape;
     unsigned predictor, mode;
+    unsigned model;          /* the residual model: 0, or 1 (format 1.8) */
     double step;
     stm__rc_dec rc;
     void *pass;              /* the decoding pass: models and symbols (array_codec.c) */
@@ -139,6 +155,15 @@ typedef struct stm__array_cursor {
 stm_status stm__array_cursor_start(stm__array_cursor *c, const stm__mem *mem,
                                    const stm__array_shape *shape, const uint8_t *block,
                                    size_t size, char *detail);
+
+/* stm__array_cursor_start for a block of a file of format minor version
+ * `format_minor`: a block using residual model 1 in a file older than 1.8 is corrupt
+ * (as is an unknown model, or model 1 on a block that is not a grid block, whatever
+ * the version).  stm__array_cursor_start takes the newest version this library reads
+ * (STM_FORMAT_VERSION_MINOR); a reader of files should pass the header's. */
+stm_status stm__array_cursor_open(stm__array_cursor *c, const stm__mem *mem,
+                                  const stm__array_shape *shape, const uint8_t *block,
+                                  size_t size, unsigned format_minor, char *detail);
 
 /* Decodes the next frame into `out` (N C elements of the dtype; NULL to skip it).
  * STM_ERROR_CORRUPT when the stream runs out (checked after the last frame) or when

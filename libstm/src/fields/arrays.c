@@ -133,6 +133,18 @@ stm_status stm__arrays_take_record(stm__cursor *c, stm__array_record *r, char *d
     return STM_OK;
 }
 
+unsigned stm__arrays_format_minor(const stm__array_set *set)
+{
+    uint32_t i;
+    for (i = 0; i < set->count; i++) {
+        const stm__array_state *a = &set->arrays[i];
+        if (a->decl.max_error > 0 || a->decl.max_error_rel > 0 || a->rms_error > 0 ||
+            a->rms_error_rel > 0)
+            return 8;
+    }
+    return 0;
+}
+
 int stm__arrays_any_varying(const stm__array_decl *decls, uint32_t count)
 {
     uint32_t i;

@@ -134,6 +134,13 @@ stm_status stm__arrays_write_static(stm__array_set *set, stm__sink *sink, char *
  * written when no array is time-varying. */
 stm_status stm__arrays_write_segment(stm__array_set *set, stm__sink *sink, uint32_t segment,
                                      uint32_t num_frames, char *detail);
+/* The format minor version the arrays need: 8 (format 1.8, array blocks that may use
+ * residual model 1, array_codec.h) when a float array has a bound or an RMS target
+ * declared, the only arrays coded on a grid, else 0 (no requirement).  The header is
+ * written before any block is coded, so this is decided by the declarations, not by
+ * the model each block ends up with. */
+unsigned stm__arrays_format_minor(const stm__array_set *set);
+
 /* 1 if an array is time-varying. */
 int stm__arrays_any_varying(const stm__array_decl *decls, uint32_t count);
 
