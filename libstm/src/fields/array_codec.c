@@ -617,8 +617,14 @@ enum { OP_ESTIMATE, OP_ENCODE, OP_DECODE };
 #define FM_W_MAX (1 << 22)                   /* |weight| at most 64 (never reached on
                                               * data; bounds the arithmetic) */
 #define FM_LR 1311                           /* learning rate 0.02, in 1/65536 */
-#define FM_P_MIN 31                          /* the 12-bit probabilities coded stay in */
-#define FM_P_MAX 4065                        /* [31, 4065], as model 0's (range_coder.h) */
+#define FM_P_MIN 1                          /* the 12-bit probabilities coded stay in */
+#define FM_P_MAX 4095                        /* [1, 4095] (model 0's: [31, 4065]), */
+#define FM_ZERO_MIN 23                       /* the zero flag's in [23, 4073]: every */
+#define FM_ZERO_MAX 4073                     /* value costs at least 0.0081 bits (at most
+                                              * 985 values per byte), so the cursor's
+                                              * 1024 values per byte check holds.  The
+                                              * clamp of model 0 would cost 4-10 % on the
+                                              * beam (S at 1e-3: 0.459 against 0.444). */
 
 /* A counted binary context: P(bit == 0) in 1/65536, kept in [16, 65520], and the bits
  * it has seen (saturating at 63). */
@@ -707,6 +713,26 @@ static unsigned fm_p12(const fm_bit *b)
     return q < FM_P_MIN ? FM_P_MIN : q > FM_P_MAX ? FM_P_MAX : q;
 }
 
+/* Decodes a bit of the fixed 12-bit P(0) q in [1, 4095] (the coder's decoding of an
+ * adaptive bit without its update).  A probability below 31 or above 4065 may leave
+ * the range as low as 2^12, so the range is renormalised by up to two bytes, which
+ * brings it back to at least 2^24 (the encoder's stm__rc_enc_bit loops). */
+static int fm_dec_bit(stm__rc_dec *d, unsigned q)
+{
+    const uint32_t bound = (d->range >> STM__RC_PROB_BITS) * q;
+    int bit = 0;
+    if (d->code < bound) {
+        d->range = bound;
+    } else {
+        d->code -= bound;
+        d->range -= bound;
+        bit = 1;
+    }
+    stm__rc_dec_norm1(d);
+    stm__rc_dec_norm1(d);
+    return bit;
+}
+
 static void fm_update(fm_bit *b, int bit)
 {
     uint32_t p = b->p, r = stm__fm_rate[b->n];
@@ -727,7 +753,7 @@ static int fm_io(pass *ps, unsigned q, int bit)
         stm__rc_enc_bit(ps->enc, &t, bit);
         return bit;
     }
-    return stm__rc_dec_bit(ps->dec, &t);
+    return fm_dec_bit(ps->dec, q);
 }
 
 /* A counted bit, coded with its own probability. */
@@ -738,9 +764,11 @@ static int fm_plain(pass *ps, fm_bit *b, int bit)
     return bit;
 }
 
-/* A mixed bit: the logits of a and b weighted by w, squashed, coded; then w moves by
- * the learning rate times the error times each logit, and a and b are updated. */
-static int fm_mixed(pass *ps, fm_bit *a, fm_bit *b, int32_t *w, int bit)
+/* A mixed bit: the logits of a and b weighted by w, squashed, clamped to [lo, hi],
+ * coded; then w moves by the learning rate times the error times each logit, and a
+ * and b are updated. */
+static int fm_mixed(pass *ps, fm_bit *a, fm_bit *b, int32_t *w, unsigned lo, unsigned hi,
+                    int bit)
 {
     int32_t sa = stm__fm_stretch[a->p >> 4], sb = stm__fm_stretch[b->p >> 4], err;
     int64_t t = fm_floor_shift((int64_t)w[0] * sa + (int64_t)w[1] * sb, 16), nw;
@@ -750,7 +778,7 @@ static int fm_mixed(pass *ps, fm_bit *a, fm_bit *b, int32_t *w, int bit)
     if (t < -2048)
         t = -2048;
     q = stm__fm_squash[t + 2048];
-    q = q < FM_P_MIN ? FM_P_MIN : q > FM_P_MAX ? FM_P_MAX : q;
+    q = q < lo ? lo : q > hi ? hi : q;
     bit = fm_io(ps, q, bit);
     err = (bit ? 0 : 4096) - (int32_t)q;
     for (k = 0; k < 2; k++) {
@@ -831,7 +859,8 @@ static uint64_t fm_residual(pass *ps, stm__array_model1 *m, unsigned *pc, unsign
         mag = neg ? (uint64_t)0 - r : r;
         cls = *escape ? ESCAPE_CLASS : mag ? bit_class(mag) : 0;
     }
-    nonzero = fm_mixed(ps, &row[0], &base[0], m->w[0], enc ? (*escape || r != 0) : 0);
+    nonzero = fm_mixed(ps, &row[0], &base[0], m->w[0], FM_ZERO_MIN, FM_ZERO_MAX,
+                       enc ? (*escape || r != 0) : 0);
     if (!nonzero) {
         *pc = 0;
         if (!enc)
@@ -840,7 +869,7 @@ static uint64_t fm_residual(pass *ps, stm__array_model1 *m, unsigned *pc, unsign
     }
     neg = fm_plain(ps, &m->sign[sx], enc ? neg : 0);
     for (b = 6; b-- > 0;) {
-        int bit = fm_mixed(ps, &row[node], &base[node], m->w[node],
+        int bit = fm_mixed(ps, &row[node], &base[node], m->w[node], FM_P_MIN, FM_P_MAX,
                            enc ? (int)((cls >> b) & 1u) : 0);
         node = 2 * node + (unsigned)bit;
     }

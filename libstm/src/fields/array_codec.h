@@ -150,7 +150,8 @@ typedef struct stm__array_cursor {
 /* Starts decoding a block of `size` bytes at `block` (borrowed: it must stay valid
  * while the cursor is used).  STM_ERROR_CORRUPT for a header that is not valid, or
  * for more values than 1024 per byte of the block (the densest a valid block can be
- * is 728: every value costs at least 0.011 bits; 128 per frame for a mesh predictor, whose
+ * is 728 with residual model 0, whose every value costs at least 0.011 bits, and 985
+ * with model 1, at least 0.0081 bits; 128 per frame for a mesh predictor, whose
  * blocks the encoder keeps at most that dense); STM_ERROR_OUT_OF_MEMORY. */
 stm_status stm__array_cursor_start(stm__array_cursor *c, const stm__mem *mem,
                                    const stm__array_shape *shape, const uint8_t *block,
