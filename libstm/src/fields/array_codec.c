@@ -765,22 +765,24 @@ static int fm_plain(pass *ps, fm_bit *b, int bit)
 }
 
 /* A mixed bit: the logits of a and b weighted by w, squashed, clamped to [lo, hi],
- * coded; then w moves by the learning rate times the error times each logit, and a
+ * coded; then w moves by the learning rate times the error of the squashed value
+ * (before the clamp: with the clamp's error, the weights of a near-certain zero flag
+ * grew without end, which cost 3 % on the beam's S at 1e-3) times each logit, and a
  * and b are updated. */
 static int fm_mixed(pass *ps, fm_bit *a, fm_bit *b, int32_t *w, unsigned lo, unsigned hi,
                     int bit)
 {
     int32_t sa = stm__fm_stretch[a->p >> 4], sb = stm__fm_stretch[b->p >> 4], err;
     int64_t t = fm_floor_shift((int64_t)w[0] * sa + (int64_t)w[1] * sb, 16), nw;
-    unsigned q, k;
+    unsigned mixed, q, k;
     if (t > 2047)
         t = 2047;
     if (t < -2048)
         t = -2048;
-    q = stm__fm_squash[t + 2048];
-    q = q < lo ? lo : q > hi ? hi : q;
+    mixed = stm__fm_squash[t + 2048];
+    q = mixed < lo ? lo : mixed > hi ? hi : mixed;
     bit = fm_io(ps, q, bit);
-    err = (bit ? 0 : 4096) - (int32_t)q;
+    err = (bit ? 0 : 4096) - (int32_t)mixed;
     for (k = 0; k < 2; k++) {
         nw = w[k] + fm_floor_shift((int64_t)err * (k ? sb : sa) * FM_LR, 20);
         w[k] = (int32_t)(nw > FM_W_MAX ? FM_W_MAX : nw < -FM_W_MAX ? -FM_W_MAX : nw);
