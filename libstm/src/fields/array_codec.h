@@ -161,7 +161,8 @@ stm_status stm__array_cursor_start(stm__array_cursor *c, const stm__mem *mem,
  * `format_minor`: a block using residual model 1 in a file older than 1.8 is corrupt
  * (as is an unknown model, or model 1 on a block that is not a grid block, whatever
  * the version).  stm__array_cursor_start takes the newest version this library reads
- * (STM_FORMAT_VERSION_MINOR); a reader of files should pass the header's. */
+ * (STM_FORMAT_VERSION_MINOR); a reader of files should pass the header's (decoder.c's
+ * start_cursor is to call this with dec->header.minor). */
 stm_status stm__array_cursor_open(stm__array_cursor *c, const stm__mem *mem,
                                   const stm__array_shape *shape, const uint8_t *block,
                                   size_t size, unsigned format_minor, char *detail);
