@@ -1136,8 +1136,9 @@ static stm_status start_cursor(stm_decoder *dec, stm__array_cursor *cur, const s
         if (dec->mesh.n)
             shape.mesh = &dec->mesh;
     }
-    return stm__array_cursor_start(cur, &dec->mem, &shape, r->block, (size_t)r->block_size,
-                                   dec->detail);
+    /* The header's version: residual model 1 is corrupt in a file older than 1.8. */
+    return stm__array_cursor_open(cur, &dec->mem, &shape, r->block, (size_t)r->block_size,
+                                  dec->header.minor, dec->detail);
 }
 
 /* Reads static array a's ASTA chunk into asta_body and parses its record. */

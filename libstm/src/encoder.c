@@ -472,9 +472,15 @@ static stm_status start_output(stm_encoder *enc)
                              enc->codec->coded_connectivity, &conn, enc->detail);
     if (st != STM_OK)
         return fail(enc, st);
+    /* The least minor version of what the file holds: the CONN encoding's, the
+     * codec's (1.8 for codec 3's model 1), and 1.8 for a bounded (or RMS-targeted)
+     * float array, whose blocks may use residual model 1 (stm__arrays_format_minor;
+     * issue 15). */
     minor = stm__conn_plan_minor(&conn);
     if (enc->codec->format_minor > minor)
         minor = enc->codec->format_minor;
+    if (stm__arrays_format_minor(&enc->arrays) > minor)
+        minor = stm__arrays_format_minor(&enc->arrays);
     enc->check_env.format_minor = minor;
     st = stm__write_header(&enc->sink, enc->num_vertices, &enc->cells, &enc->params, minor,
                            enc->detail);
