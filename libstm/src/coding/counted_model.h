@@ -17,8 +17,9 @@
  * a group's coefficient columns and one for its mean and basis sequences, carried from
  * column to column, where model 0 started every column and every sequence afresh.
  *
- * Every operation is integer arithmetic on fixed tables: the decoder's bits are the
- * encoder's on every machine.
+ * Every operation of coding is integer arithmetic on fixed tables: the decoder's bits
+ * are the encoder's on every machine.  Only the encoder's cost estimates
+ * (stm__cint_cost_update) use log2, which steers its choices, never a coded bit.
  */
 #ifndef STM_COUNTED_MODEL_H
 #define STM_COUNTED_MODEL_H

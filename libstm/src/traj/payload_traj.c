@@ -10,10 +10,9 @@
  * for the group's sequences and one for its coefficient columns, each carried from
  * column to column, finer contexts, sign contexts, the cubic order for a sequence, and
  * orders and predictors chosen by coded size; 1.5-6.0 % smaller files on the shared
- * sets at the default (bench/prototypes/coef_model).  The error-bounded mode
- * appends a correction block cut
- * into chunks of frames, each its own range-coded stream, so that reading one frame
- * decodes one chunk.
+ * sets at the default (bench/prototypes/coef_model).  The error-bounded mode appends a
+ * correction block cut into chunks of frames, each its own range-coded stream, so that
+ * reading one frame decodes one chunk.
  */
 #include "coding/counted_model.h"
 #include "coding/range_coder.h"
@@ -387,8 +386,9 @@ stm_status stm__traj_write_group(const stm__mem *mem, const stm__traj_codes *c,
     }
     if (model == 1) {
         /* The orders of model 1 depend on the model's state as the sequences before
-         * them leave it: chosen by coding them in a scratch stream first (the same
-         * choices as the coding below makes, which the header must carry). */
+         * them leave it: chosen first by pricing each on a copy of a scratch model that
+         * goes through what the coding below goes through (the header, written
+         * before the stream, must carry them). */
         stm__cint_model sm;
         stm__cint_costs *costs = (stm__cint_costs *)stm__alloc(mem, sizeof(*costs));
         if (!costs) {
