@@ -21,6 +21,12 @@
  * the one-group encoding would keep at a step this much finer than its KG target's
  * (samba: the step that meets its STED is 4-5 times finer than KG 0.5 %'s). */
 #define VISUAL_RANK_FINER 4.0
+/* Where the proxy decides, the runner-up of the trials also runs the real search when
+ * its proxy size is within this fraction of the winner's: the proxy ranks near-ties
+ * poorly (bone at STED 0.01: two groups 0.13 % smaller than one at the proxy, 10 %
+ * larger at the target; horse-gallop reordered at the visual default: 8 groups 0.8 %
+ * smaller than 16 at the proxy, 10 % larger at the target). */
+#define RUNNER_UP_MARGIN 0.03
 
 /* ==== encoder ==== */
 
@@ -29,6 +35,7 @@ typedef struct traj_encoder {
     stm__tri_mesh tri;              /* the triangles of the spatial prediction */
     uint32_t *labels;               /* the chosen grouping of a long block */
     uint32_t *trial_labels;
+    uint32_t *second_labels;        /* the runner-up grouping of the trials */
     double keep_factor;             /* STM_PARAM_EXPERIMENTAL_KEEP_FACTOR (0: auto) */
     double basis_factor;            /* STM_PARAM_EXPERIMENTAL_BASIS_STEP_FACTOR (0: auto) */
     uint32_t max_groups;            /* STM_PARAM_EXPERIMENTAL_MAX_GROUPS */
@@ -145,13 +152,21 @@ static stm_status encode_planned(traj_encoder *enc, const stm__segment_plan *pla
     return st;
 }
 
+/* The second best of the trials (try_groupings): its group count (0: none), its
+ * labels in enc->second_labels when G > 1, its trial size. */
+typedef struct runner_up {
+    uint32_t G;
+    size_t cost;
+} runner_up;
+
 /* The k-means groupings of a long block: 4 groups, then 8 and 16 while each wins over
  * the best so far, else 2.  (Measured in docs/codec.md: the best count was 1 to 16.)
  * On return enc->payload and enc->labels hold the best encoding of those tried with
  * trial_set, starting from the one-group result already in enc->payload. */
 static stm_status try_groupings(traj_encoder *enc, const stm__frames_view *view,
                                 const stm__traj_settings *trial_set, uint32_t *best_G,
-                                uint32_t *best_k, size_t *best_cost, char *detail)
+                                uint32_t *best_k, size_t *best_cost, runner_up *second,
+                                char *detail)
 {
     const stm__encoder_env *env = enc->base.env;
     uint32_t want = 4, trial_G, k[TRAJ_MAX_GROUPS];
@@ -171,6 +186,12 @@ static stm_status try_groupings(traj_encoder *enc, const stm__frames_view *view,
             cost = SIZE_MAX;
         }
         if (cost < *best_cost) {
+            /* The winner so far becomes the runner-up. */
+            second->G = *best_G;
+            second->cost = *best_cost;
+            if (*best_G > 1)
+                memcpy(enc->second_labels, enc->labels,
+                       env->num_vertices * sizeof(uint32_t));
             swap_bufs(&enc->payload, &enc->trial);
             *best_cost = cost;
             *best_G = trial_G;
@@ -181,6 +202,12 @@ static stm_status try_groupings(traj_encoder *enc, const stm__frames_view *view,
             grew = 1;
             want *= 2;
         } else {
+            if (cost < second->cost) {
+                second->G = trial_G;
+                second->cost = cost;
+                memcpy(enc->second_labels, enc->trial_labels,
+                       env->num_vertices * sizeof(uint32_t));
+            }
             if (grew || want == 2)
                 break;
             want = 2;
@@ -189,10 +216,45 @@ static stm_status try_groupings(traj_encoder *enc, const stm__frames_view *view,
     return st;
 }
 
+/* The real search (set) on G groups given by labels (ignored for one group) into
+ * enc->payload when it is smaller than *best_cost, updating *best_cost and best_k and
+ * setting *won (if not NULL).  Groupings search in the one-group encoding's temporal
+ * subspace (basis, rank); one group runs the full PCA.  For STED also with fewer
+ * components at finer steps (keep factors 64 and 1024: the white noise of the
+ * coefficients is what STED punishes; vellum-cloth at STED 0.01: 1.61 bpvf with 4,
+ * 0.87 with 1024); the smallest result is kept. */
+static stm_status real_search(traj_encoder *enc, const stm__frames_view *view,
+                              stm__traj_settings *set, uint32_t G, const uint32_t *labels,
+                              const double *basis, uint32_t rank, size_t *best_cost,
+                              uint32_t *best_k, int *won, char *detail)
+{
+    static const double keeps[] = {4, 64, 1024};
+    unsigned n = set->target_sted > 0 && enc->keep_factor == 0 ? 3 : 1, i;
+    uint32_t kk[TRAJ_MAX_GROUPS];
+    size_t cost;
+    stm_status st = STM_OK;
+    set->prior = G > 1 ? basis : NULL;
+    set->prior_rank = G > 1 ? rank : 0;
+    for (i = 0; i < n && st == STM_OK; i++) {
+        if (!set->probe) /* the visual default keeps its own */
+            set->keep_factor = enc->keep_factor > 0 ? enc->keep_factor : keeps[i];
+        st = trial(enc, view, set, G, G > 1 ? labels : NULL, &enc->trial, kk, &cost, detail);
+        if (st == STM_OK && cost < *best_cost) {
+            swap_bufs(&enc->payload, &enc->trial);
+            *best_cost = cost;
+            memcpy(best_k, kk, G * sizeof(uint32_t));
+            if (won)
+                *won = 1;
+        }
+    }
+    return st;
+}
+
 /* A one-group plan of the long-block mode: one group first; then k-means groupings,
  * keeping the smallest result.  The STED and error-bounded searches are slow, so the
  * grouping is chosen with a KG target of PROXY_KG instead, and only the chosen
- * grouping runs the real search. */
+ * grouping runs the real search, with the runner-up when the proxy leaves them within
+ * RUNNER_UP_MARGIN. */
 static stm_status encode_grouped(traj_encoder *enc, const stm__frames_view *view,
                                  stm__traj_settings set, stm__encoded_segment *out,
                                  char *detail)
@@ -201,10 +263,11 @@ static stm_status encode_grouped(traj_encoder *enc, const stm__frames_view *view
     const stm__mem *mem = env->mem;
     uint32_t g, best_k[TRAJ_MAX_GROUPS], best_G = 1;
     stm__traj_settings trial_set = set;
-    size_t cost, best_cost;
+    size_t best_cost;
     double *basis = NULL;
     uint32_t rank = 0, coarse_rank = 0;
     stm__traj_group_fit one;
+    runner_up second = {0, SIZE_MAX};
     int grouping, proxy;
     stm_status st;
     grouping = stm__param_u32(env->params, STM_PARAM_MODE) == STM_MODE_LONG &&
@@ -249,32 +312,26 @@ static stm_status encode_grouped(traj_encoder *enc, const stm__frames_view *view
         coarse_rank = rank;
     trial_set.prior = basis;
     trial_set.prior_rank = coarse_rank;
-    set.prior = basis;
-    set.prior_rank = rank;
     if (st == STM_OK && grouping && rank > 0)
-        st = try_groupings(enc, view, &trial_set, &best_G, best_k, &best_cost, detail);
+        st = try_groupings(enc, view, &trial_set, &best_G, best_k, &best_cost, &second,
+                           detail);
     if (st == STM_OK && grouping && rank > 0 && proxy) {
-        /* The real search on the chosen grouping (one group: the full PCA).  For STED
-         * also with fewer components at finer steps (keep factors 64 and 1024: the
-         * white noise of the coefficients is what STED punishes; vellum-cloth at STED
-         * 0.01: 1.61 bpvf with 4, 0.87 with 1024); the smallest result is kept. */
-        static const double keeps[] = {4, 64, 1024};
-        unsigned n = set.target_sted > 0 && enc->keep_factor == 0 ? 3 : 1, i;
-        uint32_t kk[TRAJ_MAX_GROUPS];
-        if (best_G == 1) {
-            set.prior = NULL;
-            set.prior_rank = 0;
-        }
+        /* The real search on the chosen grouping, then on the runner-up when the proxy
+         * could not tell them apart. */
+        const double proxy_cost = (double)best_cost;
         best_cost = SIZE_MAX;
-        for (i = 0; i < n && st == STM_OK; i++) {
-            if (!set.probe) /* the visual default keeps its own */
-                set.keep_factor = enc->keep_factor > 0 ? enc->keep_factor : keeps[i];
-            st = trial(enc, view, &set, best_G, best_G > 1 ? enc->labels : NULL, &enc->trial,
-                       kk, &cost, detail);
-            if (st == STM_OK && cost < best_cost) {
-                swap_bufs(&enc->payload, &enc->trial);
-                best_cost = cost;
-                memcpy(best_k, kk, best_G * sizeof(uint32_t));
+        st = real_search(enc, view, &set, best_G, enc->labels, basis, rank, &best_cost, best_k,
+                         NULL, detail);
+        if (st == STM_OK && second.G > 0 &&
+            (double)second.cost <= proxy_cost * (1.0 + RUNNER_UP_MARGIN)) {
+            int won = 0;
+            st = real_search(enc, view, &set, second.G, enc->second_labels, basis, rank,
+                             &best_cost, best_k, &won, detail);
+            if (st == STM_OK && won) {
+                best_G = second.G;
+                if (best_G > 1)
+                    memcpy(enc->labels, enc->second_labels,
+                           env->num_vertices * sizeof(uint32_t));
             }
         }
     }
@@ -356,6 +413,7 @@ static void traj_encoder_free(stm__payload_encoder *e)
     stm__tri_mesh_free(mem, &enc->tri);
     stm__free(mem, enc->labels);
     stm__free(mem, enc->trial_labels);
+    stm__free(mem, enc->second_labels);
     stm__buf_free(&enc->payload);
     stm__buf_free(&enc->trial);
     stm__free(mem, enc->desc);
@@ -379,7 +437,8 @@ static stm_status traj_encoder_create(const stm__codec_ops *ops, const stm__enco
     st = stm__tri_mesh_build(mem, env->cells, env->num_vertices, &enc->tri);
     enc->labels = (uint32_t *)stm__alloc_array(mem, env->num_vertices, sizeof(uint32_t));
     enc->trial_labels = (uint32_t *)stm__alloc_array(mem, env->num_vertices, sizeof(uint32_t));
-    if (st == STM_OK && (!enc->labels || !enc->trial_labels))
+    enc->second_labels = (uint32_t *)stm__alloc_array(mem, env->num_vertices, sizeof(uint32_t));
+    if (st == STM_OK && (!enc->labels || !enc->trial_labels || !enc->second_labels))
         st = STM_ERROR_OUT_OF_MEMORY;
     if (st != STM_OK) {
         traj_encoder_free(&enc->base);
