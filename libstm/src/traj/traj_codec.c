@@ -23,10 +23,14 @@
 #define VISUAL_RANK_FINER 4.0
 /* Where the proxy decides, the runner-up of the trials also runs the real search when
  * its proxy size is within this fraction of the winner's: the proxy ranks near-ties
- * poorly (bone at STED 0.01: two groups 0.13 % smaller than one at the proxy, 10 %
- * larger at the target; horse-gallop reordered at the visual default: 8 groups 0.8 %
- * smaller than 16 at the proxy, 10 % larger at the target). */
-#define RUNNER_UP_MARGIN 0.03
+ * poorly.  Measured on the shared sets (visual default, STED 0.01 and 1e-3 of the
+ * diagonal, each with and without reordering): the runner-up won at 0.13 % (bone at
+ * STED 0.01: one group 10 % smaller than two at the target), 0.79 % (horse-gallop
+ * reordered at the visual default, 16 groups against 8: 7 %) and 1.56 % (vellum-cloth
+ * reordered, one group against two: 3 %); it lost at 0.13-1.41 % (bone, chicken: cheap
+ * searches) and 1.8-1.9 % (cow at STED 0.01, whose second search of 16 groups doubles
+ * the encode); beyond, never tried, 3.0-17 %. */
+#define RUNNER_UP_MARGIN 0.017
 
 /* ==== encoder ==== */
 
