@@ -133,6 +133,19 @@ static inline int stm__rc_dec_bit_q(stm__rc_dec *d, uint32_t q)
     return bit;
 }
 
+/* stm__rc_dec_bit_q without a branch on the bit (as stm__rc_dec_bit_data below, for
+ * the bits that are data: counted_model.h's sign and mantissa bits); the same bit and
+ * the same state. */
+static inline int stm__rc_dec_bit_q_data(stm__rc_dec *d, uint32_t q)
+{
+    const uint32_t bound = (d->range >> STM__RC_PROB_BITS) * q;
+    const uint32_t one = 0u - (uint32_t)(d->code >= bound); /* all ones for a 1 */
+    d->code -= bound & one;
+    d->range = (bound & ~one) | ((d->range - bound) & one);
+    stm__rc_dec_norm1(d);
+    return (int)(one & 1u);
+}
+
 static inline int stm__rc_dec_bit_data(stm__rc_dec *d, stm__rc_prob *p)
 {
     const uint32_t q = *p;

@@ -577,8 +577,10 @@ static void ctx_push_resid(ctx_push *cp, int64_t r, uint32_t i)
     }
 }
 
-/* One residual of a column: model 0 (m1 NULL, its fresh model m) or model 1. */
-static inline int64_t dec_resid(stm__rc_dec *d, const stm__traversal *trav, const ctx_push *cp,
+/* One residual of a column: model 0 (m1 NULL, its fresh model m) or model 1.  Always
+ * inline (counted_model.h's macro): called, it takes the decoder's state out of the
+ * column loop's registers. */
+static STM__CINT_INLINE int64_t dec_resid(stm__rc_dec *d, const stm__traversal *trav, const ctx_push *cp,
                                 stm__int_model *m, stm__cint_model *m1, uint32_t i)
 {
     if (!m1)
