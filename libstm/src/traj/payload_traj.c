@@ -498,11 +498,21 @@ static int step_ok(float s)
  * (later[later_start[p] ..] lists them, one entry per entry of nb), so that position
  * i's sum (of the same integers, modulo 2^64 like stm__predict_ctx's) is ready when
  * it is reached.  The lists are made once per group (O(entries of nb)). */
+typedef struct ctx_acc {
+    uint64_t sum;  /* the magnitudes pushed so far */
+    int64_t ssum;  /* the residuals themselves (model 1's sign context; model 0: 0) */
+} ctx_acc;
+
 typedef struct ctx_push {
     size_t *later_start; /* n + 1 */
     uint32_t *later;
-    uint64_t *sum;       /* n: per position, the magnitudes pushed so far */
-    int64_t *ssum;       /* n: the residuals themselves (model 1's sign), or NULL */
+    /* n: per position, both sums side by side, so that a push touches one line per
+     * later neighbour and model 1 pushes both in one loop.  Zero at the start of every
+     * column: zeroed once (calloc), and each position's sums are cleared when they
+     * are read, after which nothing pushes to it again in that column (pushes go to
+     * later positions only), so no column needs a memset of its own. */
+    ctx_acc *acc;
+    int signs; /* model 1: the signed sums too */
 } ctx_push;
 
 static int ctx_push_init(const stm__mem *mem, const stm__traversal *trav, int signs,
@@ -514,10 +524,10 @@ static int ctx_push_init(const stm__mem *mem, const stm__traversal *trav, int si
     uint32_t i;
     cp->later_start = (size_t *)stm__calloc_array(mem, (size_t)n + 1, sizeof(size_t));
     cp->later = (uint32_t *)stm__alloc_array(mem, entries + 1, sizeof(uint32_t));
-    cp->sum = (uint64_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(uint64_t));
-    cp->ssum = signs ? (int64_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(int64_t)) : NULL;
+    cp->acc = (ctx_acc *)stm__calloc_array(mem, (size_t)n + 1, sizeof(ctx_acc));
+    cp->signs = signs;
     fill = (size_t *)stm__alloc_array(mem, (size_t)n + 1, sizeof(size_t));
-    if (!cp->later_start || !cp->later || !cp->sum || (signs && !cp->ssum) || !fill) {
+    if (!cp->later_start || !cp->later || !cp->acc || !fill) {
         stm__free(mem, fill);
         return 0;
     }
@@ -537,30 +547,34 @@ static void ctx_push_free(const stm__mem *mem, ctx_push *cp)
 {
     stm__free(mem, cp->later_start);
     stm__free(mem, cp->later);
-    stm__free(mem, cp->sum);
-    stm__free(mem, cp->ssum);
+    stm__free(mem, cp->acc);
 }
 
-/* stm__predict_ctx of position i from the pushed sum. */
-static unsigned ctx_pushed(const stm__traversal *trav, const ctx_push *cp, uint32_t i)
+/* stm__predict_ctx of position i from the pushed sum, which it clears (ctx_push). */
+static unsigned ctx_pushed(const stm__traversal *trav, ctx_push *cp, uint32_t i)
 {
     const uint64_t count = (uint64_t)(trav->nb_start[i + 1] - trav->nb_start[i]);
+    const uint64_t sum = cp->acc[i].sum;
+    cp->acc[i].sum = 0;
     if (count == 0)
         return 1;
-    if (cp->sum[i] == 0)
+    if (sum == 0)
         return 0;
-    return cp->sum[i] <= count ? 1 : 2;
+    return sum <= count ? 1 : 2;
 }
 
-/* stm__predict_ctx5 of position i from the pushed sums (model 1). */
-static unsigned ctx5_pushed(const stm__traversal *trav, const ctx_push *cp, uint32_t i,
+/* stm__predict_ctx5 of position i from the pushed sums (model 1), which it clears. */
+static unsigned ctx5_pushed(const stm__traversal *trav, ctx_push *cp, uint32_t i,
                             unsigned *sign_ctx)
 {
     const uint64_t count = (uint64_t)(trav->nb_start[i + 1] - trav->nb_start[i]);
-    *sign_ctx = stm__cint_sign_ctx(cp->ssum[i]);
+    const ctx_acc a = cp->acc[i];
+    cp->acc[i].sum = 0;
+    cp->acc[i].ssum = 0;
+    *sign_ctx = stm__cint_sign_ctx(a.ssum);
     if (count == 0)
         return 1;
-    return stm__predict_level5(cp->sum[i], count);
+    return stm__predict_level5(a.sum, count);
 }
 
 /* Pushes residual r of position i to the later positions it neighbours. */
@@ -568,19 +582,24 @@ static void ctx_push_resid(ctx_push *cp, int64_t r, uint32_t i)
 {
     if (r != 0) {
         const uint64_t m = (uint64_t)(r < 0 ? -r : r);
+        const size_t b = cp->later_start[i], e = cp->later_start[i + 1];
         size_t x;
-        for (x = cp->later_start[i]; x < cp->later_start[i + 1]; x++)
-            cp->sum[cp->later[x]] += m;
-        if (cp->ssum)
-            for (x = cp->later_start[i]; x < cp->later_start[i + 1]; x++)
-                cp->ssum[cp->later[x]] += r;
+        if (cp->signs)
+            for (x = b; x < e; x++) {
+                ctx_acc *a = &cp->acc[cp->later[x]];
+                a->sum += m;
+                a->ssum += r;
+            }
+        else
+            for (x = b; x < e; x++)
+                cp->acc[cp->later[x]].sum += m;
     }
 }
 
 /* One residual of a column: model 0 (m1 NULL, its fresh model m) or model 1.  Always
  * inline (counted_model.h's macro): called, it takes the decoder's state out of the
  * column loop's registers. */
-static STM__CINT_INLINE int64_t dec_resid(stm__rc_dec *d, const stm__traversal *trav, const ctx_push *cp,
+static STM__CINT_INLINE int64_t dec_resid(stm__rc_dec *d, const stm__traversal *trav, ctx_push *cp,
                                 stm__int_model *m, stm__cint_model *m1, uint32_t i)
 {
     if (!m1)
@@ -592,22 +611,20 @@ static STM__CINT_INLINE int64_t dec_resid(stm__rc_dec *d, const stm__traversal *
 }
 
 /* Decodes one coefficient column predicted with the parallelograms into vals (by
- * position), resid receiving the residuals: per position the context from the earlier
- * residuals, the residual, the prediction plus the residual, the edges' sums.  The
- * decoder's state is a local copy for the whole column (registers), written back at
- * the end; every step is traj_predict.c's and range_coder.c's, inline.  0 when a
- * value leaves +-QMAX. */
+ * position): per position the context from the earlier residuals, the residual, the
+ * prediction plus the residual, the edges' sums.  The decoder's state is a local copy
+ * for the whole column (registers), written back at the end; every step is
+ * traj_predict.c's and range_coder.c's, inline.  Model 0's fresh model is set up only
+ * when it is used (m1 NULL).  0 when a value leaves +-QMAX. */
 static int dec_column_pg(stm__rc_dec *dp, const stm__traversal *trav, stm__pg_state *pg,
-                         ctx_push *cp, stm__cint_model *m1, int32_t *vals, int32_t *resid)
+                         ctx_push *cp, stm__cint_model *m1, int32_t *vals)
 {
     stm__rc_dec d = *dp;
     stm__int_model m;
     uint32_t i;
     int ok = 1;
-    stm__int_model_init(&m);
-    memset(cp->sum, 0, (size_t)trav->n * sizeof(uint64_t));
-    if (cp->ssum)
-        memset(cp->ssum, 0, (size_t)trav->n * sizeof(int64_t));
+    if (!m1)
+        stm__int_model_init(&m);
     for (i = 0; i < trav->n; i++) {
         const int64_t r = dec_resid(&d, trav, cp, &m, m1, i);
         const int64_t v = stm__predict_inline(trav, STM__PRED_PARALLELOGRAM, vals, i, pg) + r;
@@ -615,7 +632,6 @@ static int dec_column_pg(stm__rc_dec *dp, const stm__traversal *trav, stm__pg_st
             ok = 0;
             break;
         }
-        resid[i] = (int32_t)r;
         vals[i] = (int32_t)v;
         ctx_push_resid(cp, r, i);
         stm__predict_decoded_inline(trav, (int32_t)v, i, pg);
@@ -627,16 +643,14 @@ static int dec_column_pg(stm__rc_dec *dp, const stm__traversal *trav, stm__pg_st
 /* The same for a column predicted from the neighbours (pred NEIGHBOURS) or not at all
  * (NONE): no edge sums. */
 static int dec_column(stm__rc_dec *dp, const stm__traversal *trav, uint32_t pred,
-                      ctx_push *cp, stm__cint_model *m1, int32_t *vals, int32_t *resid)
+                      ctx_push *cp, stm__cint_model *m1, int32_t *vals)
 {
     stm__rc_dec d = *dp;
     stm__int_model m;
     uint32_t i;
     int ok = 1;
-    stm__int_model_init(&m);
-    memset(cp->sum, 0, (size_t)trav->n * sizeof(uint64_t));
-    if (cp->ssum)
-        memset(cp->ssum, 0, (size_t)trav->n * sizeof(int64_t));
+    if (!m1)
+        stm__int_model_init(&m);
     for (i = 0; i < trav->n; i++) {
         const int64_t r = dec_resid(&d, trav, cp, &m, m1, i);
         const int64_t v =
@@ -648,7 +662,6 @@ static int dec_column(stm__rc_dec *dp, const stm__traversal *trav, uint32_t pred
             ok = 0;
             break;
         }
-        resid[i] = (int32_t)r;
         vals[i] = (int32_t)v;
         ctx_push_resid(cp, r, i);
     }
@@ -664,8 +677,9 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
     uint32_t j, i, a, kk;
     const uint8_t *mean_order, *orders = NULL, *preds = NULL, *p, *stream;
     uint64_t stream_size;
-    int32_t *byp = NULL, *resid = NULL;
+    int32_t *byp = NULL;
     stm__pg_state pg;
+    int pg_used = 0; /* a parallelogram column has left sums in pg */
     ctx_push cp;
     stm__rc_dec d;
     stm__cint_model m1; /* model 1 */
@@ -732,8 +746,7 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
             goto fail;
         }
     byp = (int32_t *)stm__alloc_array(mem, (size_t)nv + 1, sizeof(int32_t));
-    resid = (int32_t *)stm__alloc_array(mem, (size_t)nv + 1, sizeof(int32_t));
-    if (!byp || !resid || stm__pg_state_alloc(mem, trav, &pg) != STM_OK ||
+    if (!byp || stm__pg_state_alloc(mem, trav, &pg) != STM_OK ||
         (k > 0 && !ctx_push_init(mem, trav, model == 1, &cp))) {
         st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (codec 3 group)");
         goto fail;
@@ -759,10 +772,14 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
         stm__cint_model_init(&m1); /* the coefficients' model, for every column */
     }
     for (j = 0; j < k; j++) {
-        stm__pg_state_reset(&pg);
+        /* The edge sums start from zero in every parallelogram column (allocated so);
+         * the other columns do not read them. */
+        if (preds[j] == STM__PRED_PARALLELOGRAM && pg_used)
+            stm__pg_state_reset(&pg);
+        pg_used |= preds[j] == STM__PRED_PARALLELOGRAM;
         if (!(preds[j] == STM__PRED_PARALLELOGRAM
-                  ? dec_column_pg(&d, trav, &pg, &cp, model ? &m1 : NULL, byp, resid)
-                  : dec_column(&d, trav, preds[j], &cp, model ? &m1 : NULL, byp, resid)))
+                  ? dec_column_pg(&d, trav, &pg, &cp, model ? &m1 : NULL, byp)
+                  : dec_column(&d, trav, preds[j], &cp, model ? &m1 : NULL, byp)))
             goto bad_values;
         for (i = 0; i < trav->n; i++)
             out->coeff_q[(size_t)j * nv + trav->order[i]] = byp[i];
@@ -772,7 +789,6 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
         goto fail;
     }
     stm__free(mem, byp);
-    stm__free(mem, resid);
     ctx_push_free(mem, &cp);
     stm__pg_state_free(mem, &pg);
     return STM_OK;
@@ -780,7 +796,6 @@ bad_values:
     st = stm__fail(detail, STM_ERROR_CORRUPT, "codec 3: a decoded value is out of range");
 fail:
     stm__free(mem, byp);
-    stm__free(mem, resid);
     ctx_push_free(mem, &cp);
     stm__pg_state_free(mem, &pg);
     stm__traj_codes_free(mem, out);
