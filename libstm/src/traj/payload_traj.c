@@ -222,19 +222,27 @@ static double enc_sequence1(stm__rc_enc *e, stm__cint_model *m, const stm__cint_
 static int dec_sequence1(stm__rc_dec *d, stm__cint_model *m, int32_t *s, size_t stride,
                          uint32_t tau, uint32_t order)
 {
-    stm__rc_dec dl = *d; /* in registers for the whole sequence (as dec_sequence) */
+    /* In registers for the whole sequence (as dec_sequence): the decoder's state and
+     * the previous three values, carried along rather than read back through the
+     * stride (time_pred's integers: the same 64-bit sums, lower orders at t < order). */
+    stm__rc_dec dl = *d;
     uint32_t t;
-    int64_t r1 = 0, r2 = 0;
+    int64_t r1 = 0, r2 = 0, p1 = 0, p2 = 0, p3 = 0;
     unsigned ctx = 1;
     int ok = 1;
     for (t = 0; t < tau; t++) {
-        int64_t r = stm__rc_dec_cint(&dl, m, ctx, stm__cint_sign_ctx(r1));
-        int64_t v = time_pred(s, stride, t, order) + r;
+        const int64_t r = stm__rc_dec_cint(&dl, m, ctx, stm__cint_sign_ctx(r1));
+        const uint32_t o = t < order ? t : order;
+        const int64_t p = o == 0 ? 0 : o == 1 ? p1 : o == 2 ? 2 * p1 - p2 : 3 * p1 - 3 * p2 + p3;
+        const int64_t v = p + r;
         if (v > QMAX || v < -QMAX) {
             ok = 0;
             break;
         }
         s[t * stride] = (int32_t)v;
+        p3 = p2;
+        p2 = p1;
+        p1 = v;
         r2 = r1;
         r1 = r;
         ctx = seq_ctx1(r1, r2);
