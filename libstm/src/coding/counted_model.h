@@ -162,11 +162,15 @@ static STM__CINT_INLINE int32_t stm__rc_dec_cint(stm__rc_dec *d, stm__cint_model
         if (cls > 1)
             node = 2 * node + stm__cint_dec_bit_data(d, &m->mant[cls][node - 1]);
     }
-    /* cls <= 30, so mag fits in 31 bits. */
+    /* cls <= 30, so mag fits in 31 bits; the sign is applied without a branch (it is
+     * the least predictable bit): (mag ^ -1) + 1 = -mag. */
     mag = (uint32_t)node;
     if (cls > 2)
         mag = (mag << (cls - 2)) | stm__rc_dec_direct_fast(d, cls - 2);
-    return negative ? -(int32_t)mag : (int32_t)mag;
+    {
+        const uint32_t neg = 0u - (uint32_t)negative;
+        return (int32_t)((mag ^ neg) + (neg & 1u));
+    }
 }
 /* The cost in bits of coding a 0 with each 12-bit probability q (a 1 costs
  * bits[4096 - q]): the encoder's trials look it up instead of calling log2. */
@@ -184,7 +188,7 @@ double stm__cint_cost_update(stm__cint_model *m, const stm__cint_costs *costs, u
  * 0 for 0, 1 for positive, 2 for negative. */
 static inline unsigned stm__cint_sign_ctx(int64_t x)
 {
-    return x == 0 ? 0u : x > 0 ? 1u : 2u;
+    return (unsigned)(x != 0) + (unsigned)(x < 0); /* no branch: signs are data */
 }
 
 #endif /* STM_COUNTED_MODEL_H */

@@ -245,7 +245,11 @@ static int dec_sequence1(stm__rc_dec *d, stm__cint_model *m, int32_t *s, size_t 
         p1 = v;
         r2 = r1;
         r1 = r;
-        ctx = seq_ctx1(r1, r2);
+        {
+            /* seq_ctx1 without branches (the residuals are data): the same level. */
+            const uint64_t m2 = (uint64_t)(r1 < 0 ? -r1 : r1) + (uint64_t)(r2 < 0 ? -r2 : r2);
+            ctx = (unsigned)(m2 != 0) + (unsigned)(m2 > 2) + (unsigned)(m2 > 6);
+        }
     }
     *d = dl;
     return ok;
@@ -582,7 +586,10 @@ static unsigned ctx5_pushed(const stm__traversal *trav, ctx_push *cp, uint32_t i
     *sign_ctx = stm__cint_sign_ctx(a.ssum);
     if (count == 0)
         return 1;
-    return stm__predict_level5(a.sum, count);
+    /* stm__predict_level5 without branches (the same wrapped 64-bit comparisons; with
+     * count >= 1 a zero sum passes none of them): the level is data. */
+    return (unsigned)(a.sum != 0) + (unsigned)(4 * a.sum >= 3 * count) +
+           (unsigned)(4 * a.sum >= 5 * count) + (unsigned)(4 * a.sum >= 11 * count);
 }
 
 /* Pushes residual r of position i to the later positions it neighbours. */
