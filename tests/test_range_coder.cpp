@@ -2,6 +2,7 @@
 // trips of bits, direct bits and integers, coded sizes against the entropy, the cost
 // estimate, and decoding of truncated and garbage streams.
 extern "C" {
+#include "coding/counted_model.h"
 #include "coding/range_coder.h"
 }
 
@@ -529,5 +530,130 @@ TEST_CASE("range coder: garbage streams decode safely", "[range_coder]")
             for (stm__rc_prob q : probs)
                 REQUIRE((q > 0 && q < (1u << STM__RC_PROB_BITS)));
         }
+    }
+}
+
+// ---- The counted two-rate model (counted_model.h, codec 3's model 1) ----------------
+
+namespace {
+
+// One context of docs/format.md's rule, written out as the format states it (the
+// model's own code keeps its q and takes its rates from a table, and updates data bits
+// without a branch; these tests hold it to the rule).
+struct RefCtx {
+    uint32_t f = 32768, s = 32768, n = 0;
+    uint32_t q() const
+    {
+        uint32_t v = (f + s) >> 5;
+        return v < 31 ? 31 : v > 4065 ? 4065 : v;
+    }
+    void update(int bit)
+    {
+        uint32_t r = (uint32_t)std::lround(131072.0 / (2.0 * n + 3.0));
+        uint32_t rf = std::max(r, 4096u), rs = std::max(r, 512u);
+        if (!bit) {
+            f += ((65536 - f) * rf) >> 16;
+            s += ((65536 - s) * rs) >> 16;
+        } else {
+            f -= (f * rf) >> 16;
+            s -= (s * rs) >> 16;
+        }
+        if (n < 127)
+            n++;
+    }
+};
+
+bool same(const RefCtx &r, const stm__cint_ctx &c)
+{
+    return c.fast == r.f && c.slow == r.s && c.n == r.n && stm__cint_q(&c) == r.q();
+}
+
+} // namespace
+
+TEST_CASE("counted model: the rate table is the format's formula", "[range_coder]")
+{
+    for (uint32_t n = 0; n <= STM__CINT_COUNT_MAX; n++) {
+        uint32_t r = (uint32_t)std::lround(131072.0 / (2.0 * n + 3.0));
+        INFO("n = " << n);
+        REQUIRE(stm__cint_rate[n].fast == std::max(r, STM__CINT_FAST_FLOOR));
+        REQUIRE(stm__cint_rate[n].slow == std::max(r, STM__CINT_SLOW_FLOOR));
+    }
+}
+
+TEST_CASE("counted model: both updates follow the format's rule", "[range_coder]")
+{
+    // Runs of either bit drive the estimates to both ends (and q to both clamps),
+    // random bits keep them in between; the steering update and the branchless one
+    // must give the rule's state after every bit.
+    std::mt19937 rng(7);
+    for (int pattern = 0; pattern < 6; pattern++) {
+        RefCtx ref;
+        stm__cint_model m;
+        stm__cint_model_init(&m);
+        stm__cint_ctx a = m.zero[0], b = m.zero[0];
+        REQUIRE(same(ref, a));
+        for (int i = 0; i < 3000; i++) {
+            int bit;
+            switch (pattern) {
+            case 0: bit = 0; break;
+            case 1: bit = 1; break;
+            case 2: bit = (i / 400) & 1; break;
+            case 3: bit = (rng() % 16) == 0; break;
+            case 4: bit = (rng() % 16) != 0; break;
+            default: bit = (int)(rng() & 1u); break;
+            }
+            ref.update(bit);
+            stm__cint_update(&a, bit);
+            stm__cint_update_data(&b, bit);
+            INFO("pattern " << pattern << " bit " << i);
+            REQUIRE(same(ref, a));
+            REQUIRE(same(ref, b));
+        }
+    }
+}
+
+TEST_CASE("counted model: integers round trip with every context", "[range_coder]")
+{
+    std::mt19937 rng(11);
+    std::vector<int32_t> v;
+    std::vector<unsigned> ctx, sctx;
+    for (int i = 0; i < 20000; i++) {
+        int32_t x;
+        switch (rng() % 5) {
+        case 0: x = 0; break;
+        case 1: x = (int32_t)(rng() % 7) - 3; break;
+        case 2: x = (int32_t)(rng() % 2001) - 1000; break;
+        case 3: x = (int32_t)(rng() >> (rng() % 32)) * ((rng() & 1) ? 1 : -1); break;
+        default: x = (rng() & 1) ? kMax : -kMax; break;
+        }
+        v.push_back(x);
+        ctx.push_back(rng() % 7); // 5 and 6 act as 4
+        sctx.push_back(rng() % 4); // 3 acts as 2
+    }
+    Enc enc;
+    stm__cint_model me;
+    stm__cint_model_init(&me);
+    for (size_t i = 0; i < v.size(); i++)
+        stm__rc_enc_cint(&enc.rc, &me, ctx[i], sctx[i], v[i]);
+    Dec dec(enc.bytes());
+    stm__cint_model md;
+    stm__cint_model_init(&md);
+    for (size_t i = 0; i < v.size(); i++) {
+        int32_t x = stm__rc_dec_cint(&dec.rc, &md, ctx[i], sctx[i]);
+        if (x != v[i]) {
+            INFO("value " << i);
+            REQUIRE(x == v[i]);
+        }
+    }
+    REQUIRE(stm__rc_dec_overrun(&dec.rc) == 0);
+    // The decoder's model ends in the encoder's state, context by context (fields,
+    // not bytes: a context has a padding byte).
+    const stm__cint_ctx *ce = (const stm__cint_ctx *)&me, *cd = (const stm__cint_ctx *)&md;
+    for (size_t i = 0; i < sizeof(me) / sizeof(*ce); i++) {
+        INFO("context " << i);
+        REQUIRE(ce[i].fast == cd[i].fast);
+        REQUIRE(ce[i].slow == cd[i].slow);
+        REQUIRE(ce[i].q == cd[i].q);
+        REQUIRE(ce[i].n == cd[i].n);
     }
 }
