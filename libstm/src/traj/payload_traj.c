@@ -611,13 +611,14 @@ static void ctx_push_resid(ctx_push *cp, int64_t r, uint32_t i)
     }
 }
 
-/* One residual of a column: model 0 (m1 NULL, its fresh model m) or model 1.  Always
+/* One residual of a column: model 0 (its fresh model m) or model 1 (m1).  Always
  * inline (counted_model.h's macro): called, it takes the decoder's state out of the
  * column loop's registers. */
 static STM__CINT_INLINE int64_t dec_resid(stm__rc_dec *d, const stm__traversal *trav, ctx_push *cp,
-                                stm__int_model *m, stm__cint_model *m1, uint32_t i)
+                                          stm__int_model *m, stm__cint_model *m1, uint32_t i,
+                                          const int model1)
 {
-    if (!m1)
+    if (!model1)
         return stm__rc_dec_int_fast(d, m, ctx_pushed(trav, cp, i));
     {
         unsigned sc, cx = ctx5_pushed(trav, cp, i, &sc);
@@ -625,23 +626,35 @@ static STM__CINT_INLINE int64_t dec_resid(stm__rc_dec *d, const stm__traversal *
     }
 }
 
+/* The column decoders are instantiated once per model (model1 a constant; the
+ * dec_column*0 and dec_column*1 functions below) and kept out of stm__traj_read_group:
+ * with both models' decoders in one loop, or inlined into that large function, GCC
+ * kept the decoder's range, code and pointer on the stack, a store and a load in
+ * every bit's chain, where alone (as dec_sequence1) they stay in registers. */
+#if defined(__GNUC__) || defined(__clang__)
+#define DEC_NOINLINE __attribute__((noinline))
+#else
+#define DEC_NOINLINE
+#endif
+
 /* Decodes one coefficient column predicted with the parallelograms into vals (by
  * position): per position the context from the earlier residuals, the residual, the
  * prediction plus the residual, the edges' sums.  The decoder's state is a local copy
  * for the whole column (registers), written back at the end; every step is
  * traj_predict.c's and range_coder.c's, inline.  Model 0's fresh model is set up only
- * when it is used (m1 NULL).  0 when a value leaves +-QMAX. */
-static int dec_column_pg(stm__rc_dec *dp, const stm__traversal *trav, stm__pg_state *pg,
-                         ctx_push *cp, stm__cint_model *m1, int32_t *vals)
+ * when it is used.  0 when a value leaves +-QMAX. */
+static STM__CINT_INLINE int column_pg(stm__rc_dec *dp, const stm__traversal *trav,
+                                      stm__pg_state *pg, ctx_push *cp, stm__cint_model *m1,
+                                      int32_t *vals, const int model1)
 {
     stm__rc_dec d = *dp;
     stm__int_model m;
     uint32_t i;
     int ok = 1;
-    if (!m1)
+    if (!model1)
         stm__int_model_init(&m);
     for (i = 0; i < trav->n; i++) {
-        const int64_t r = dec_resid(&d, trav, cp, &m, m1, i);
+        const int64_t r = dec_resid(&d, trav, cp, &m, m1, i, model1);
         const int64_t v = stm__predict_inline(trav, STM__PRED_PARALLELOGRAM, vals, i, pg) + r;
         if (v > QMAX || v < -QMAX) {
             ok = 0;
@@ -657,17 +670,18 @@ static int dec_column_pg(stm__rc_dec *dp, const stm__traversal *trav, stm__pg_st
 
 /* The same for a column predicted from the neighbours (pred NEIGHBOURS) or not at all
  * (NONE): no edge sums. */
-static int dec_column(stm__rc_dec *dp, const stm__traversal *trav, uint32_t pred,
-                      ctx_push *cp, stm__cint_model *m1, int32_t *vals)
+static STM__CINT_INLINE int column_nb(stm__rc_dec *dp, const stm__traversal *trav,
+                                      uint32_t pred, ctx_push *cp, stm__cint_model *m1,
+                                      int32_t *vals, const int model1)
 {
     stm__rc_dec d = *dp;
     stm__int_model m;
     uint32_t i;
     int ok = 1;
-    if (!m1)
+    if (!model1)
         stm__int_model_init(&m);
     for (i = 0; i < trav->n; i++) {
-        const int64_t r = dec_resid(&d, trav, cp, &m, m1, i);
+        const int64_t r = dec_resid(&d, trav, cp, &m, m1, i, model1);
         const int64_t v =
             (pred == STM__PRED_NEIGHBOURS ? stm__predict_inline(trav, STM__PRED_NEIGHBOURS,
                                                                 vals, i, NULL)
@@ -682,6 +696,31 @@ static int dec_column(stm__rc_dec *dp, const stm__traversal *trav, uint32_t pred
     }
     *dp = d;
     return ok;
+}
+
+DEC_NOINLINE static int dec_column_pg0(stm__rc_dec *dp, const stm__traversal *trav,
+                                       stm__pg_state *pg, ctx_push *cp, int32_t *vals)
+{
+    return column_pg(dp, trav, pg, cp, NULL, vals, 0);
+}
+
+DEC_NOINLINE static int dec_column_pg1(stm__rc_dec *dp, const stm__traversal *trav,
+                                       stm__pg_state *pg, ctx_push *cp, stm__cint_model *m1,
+                                       int32_t *vals)
+{
+    return column_pg(dp, trav, pg, cp, m1, vals, 1);
+}
+
+DEC_NOINLINE static int dec_column0(stm__rc_dec *dp, const stm__traversal *trav, uint32_t pred,
+                                    ctx_push *cp, int32_t *vals)
+{
+    return column_nb(dp, trav, pred, cp, NULL, vals, 0);
+}
+
+DEC_NOINLINE static int dec_column1(stm__rc_dec *dp, const stm__traversal *trav, uint32_t pred,
+                                    ctx_push *cp, stm__cint_model *m1, int32_t *vals)
+{
+    return column_nb(dp, trav, pred, cp, m1, vals, 1);
 }
 
 stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv,
@@ -793,8 +832,10 @@ stm_status stm__traj_read_group(const stm__mem *mem, stm__cursor *c, uint32_t nv
             stm__pg_state_reset(&pg);
         pg_used |= preds[j] == STM__PRED_PARALLELOGRAM;
         if (!(preds[j] == STM__PRED_PARALLELOGRAM
-                  ? dec_column_pg(&d, trav, &pg, &cp, model ? &m1 : NULL, byp)
-                  : dec_column(&d, trav, preds[j], &cp, model ? &m1 : NULL, byp)))
+                  ? (model ? dec_column_pg1(&d, trav, &pg, &cp, &m1, byp)
+                           : dec_column_pg0(&d, trav, &pg, &cp, byp))
+                  : (model ? dec_column1(&d, trav, preds[j], &cp, &m1, byp)
+                           : dec_column0(&d, trav, preds[j], &cp, byp))))
             goto bad_values;
         for (i = 0; i < trav->n; i++)
             out->coeff_q[(size_t)j * nv + trav->order[i]] = byp[i];
