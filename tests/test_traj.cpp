@@ -71,6 +71,31 @@ uint32_t segment_codec(const std::vector<uint8_t> &bytes, uint32_t s)
 
 } // namespace
 
+TEST_CASE("the predictions' rounded division by a reciprocal equals the hardware's",
+          "[traj]")
+{
+    /* stm__div_u32 multiplies by a table for divisors 2..63: every divisor, at the ends
+     * of the range, around every multiple near them and at random dividends. */
+    std::mt19937_64 rng(7);
+    for (uint32_t d = 1; d < 80; d++) {
+        std::vector<uint32_t> xs = {0u, 1u, d - 1u, d, d + 1u, UINT32_MAX, UINT32_MAX - 1u,
+                                    UINT32_MAX / d * d, UINT32_MAX / d * d - 1u,
+                                    0x80000000u, 0x7FFFFFFFu};
+        for (int k = 0; k < 20000; k++)
+            xs.push_back((uint32_t)rng());
+        for (uint32_t x : xs)
+            if (stm__div_u32(x, d) != x / d)
+                FAIL("x " << x << " d " << d);
+        for (int k = 0; k < 2000; k++) {
+            const int64_t s = (int64_t)(rng() % (1ull << 32)) - ((int64_t)1 << 31) + 1;
+            const int64_t want = s >= 0 ? (s + d / 2) / d : -((-s + (int64_t)(d / 2)) / d);
+            if (stm__round_div(s, d) != want)
+                FAIL("s " << s << " d " << d);
+        }
+    }
+    SUCCEED();
+}
+
 TEST_CASE("codec 3 meets its KG target on every shared data set", "[traj]")
 {
     for (const std::string &name : stmtest::dataset_names()) {

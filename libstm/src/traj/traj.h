@@ -219,15 +219,45 @@ static inline unsigned stm__predict_level5(uint64_t s, uint64_t count)
  * loop over a coefficient column (payload_traj.c), which then keeps its state in
  * registers; stm__predict_decoded_inline takes the value vals[i] itself. */
 
+/* floor(x / d) for every 32-bit x by a multiplication: with M = floor((2^64 - 1) / d) + 1,
+ * the high 64 bits of M x (Lemire, Kaser and Kurz, "Faster remainder by direct
+ * computation", 2019: exact for x, d < 2^32, d >= 2).  The divisors of the predictions
+ * are neighbour and parallelogram counts, nearly always below STM__DIV_TABLE; a
+ * hardware division costs 20-40 cycles in the decoder's chain of every value. */
+#define STM__DIV_TABLE 64
+#if defined(__SIZEOF_INT128__)
+#define STM__DIV_M(d) (UINT64_MAX / (d) + 1)
+#define STM__DIV_M4(d) STM__DIV_M(d), STM__DIV_M(d + 1), STM__DIV_M(d + 2), STM__DIV_M(d + 3)
+#define STM__DIV_M16(d) STM__DIV_M4(d), STM__DIV_M4(d + 4), STM__DIV_M4(d + 8), STM__DIV_M4(d + 12)
+static const uint64_t stm__div_magic[STM__DIV_TABLE] = {
+    0, 0, STM__DIV_M(2), STM__DIV_M(3), STM__DIV_M4(4), STM__DIV_M4(8), STM__DIV_M4(12),
+    STM__DIV_M16(16), STM__DIV_M16(32), STM__DIV_M16(48)};
+#undef STM__DIV_M16
+#undef STM__DIV_M4
+#undef STM__DIV_M
+__extension__ typedef unsigned __int128 stm__u128; /* (-pedantic: a GNU extension) */
+#endif
+
+static inline uint32_t stm__div_u32(uint32_t x, uint32_t d)
+{
+#if defined(__SIZEOF_INT128__)
+    if (d >= 2 && d < STM__DIV_TABLE)
+        return (uint32_t)(((stm__u128)stm__div_magic[d] * x) >> 64);
+#endif
+    return x / d;
+}
+
 /* s / n rounded to nearest, halves away from zero (n > 0).  When |s| and n fit 31
  * bits (every real mesh) the quotient is taken in 32 bits, the same integer as the
- * 64-bit division's (which a crafted mesh's wrapped sums still take). */
+ * 64-bit division's (which a crafted mesh's wrapped sums still take); the sign is
+ * applied without a branch (it follows the data). */
 static inline int64_t stm__round_div(int64_t s, int64_t n)
 {
     if (s > -((int64_t)1 << 31) && s < ((int64_t)1 << 31) && n < ((int64_t)1 << 31)) {
-        const uint32_t m = (uint32_t)(s >= 0 ? s : -s), h = (uint32_t)n / 2u;
-        const int64_t q = (int64_t)((m + h) / (uint32_t)n);
-        return s >= 0 ? q : -q;
+        const int64_t neg = -(int64_t)(s < 0); /* 0 or -1 */
+        const uint32_t m = (uint32_t)((s ^ neg) - neg), h = (uint32_t)n / 2u;
+        const int64_t q = (int64_t)stm__div_u32(m + h, (uint32_t)n);
+        return (q ^ neg) - neg;
     }
     return s >= 0 ? (s + n / 2) / n : -((-s + n / 2) / n);
 }
