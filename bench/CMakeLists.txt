@@ -15,3 +15,13 @@ target_compile_options(bench_segmentation PRIVATE -Wall -Wextra)
 target_compile_definitions(bench_segmentation PRIVATE _POSIX_C_SOURCE=200809L
   STM_SHARED_DATA_DIR="${STM_SHARED_DATA_DIR}")
 set_target_properties(bench_segmentation PROPERTIES C_STANDARD 99)
+
+# bench_arrays: the array coder's encode and decode time on the beam, through the
+# public API and the block coder alone (internal headers: model 0 forced too), for an
+# A/B of two builds (issue 15, residual model 1).  Not a test.
+add_executable(bench_arrays bench_arrays.c)
+target_link_libraries(bench_arrays PRIVATE stm::stm_static m)
+target_include_directories(bench_arrays PRIVATE ${PROJECT_SOURCE_DIR}/libstm/src)
+target_compile_options(bench_arrays PRIVATE -Wall -Wextra)
+target_compile_definitions(bench_arrays PRIVATE _POSIX_C_SOURCE=200809L)
+set_target_properties(bench_arrays PROPERTIES C_STANDARD 99)
