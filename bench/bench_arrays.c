@@ -23,12 +23,16 @@
  *         ask for.
  *
  * Every decoded value of both is checked against its bound (exit 1 on a miss).  Times
- * are medians over the repeats, in ms.  With OUT_DIR the first repeat's files are
+ * are medians over the repeats, in ms of the process's CPU time (all its threads;
+ * clock_gettime(CLOCK_PROCESS_CPUTIME_ID)), which a shared machine's other load
+ * disturbs far less than the wall clock (it stops while the process waits for a core;
+ * caches and memory bandwidth are still shared).  With OUT_DIR the first repeat's files are
  * written there (NAME_1e-03.stm, ...) so that two builds' bytes can be compared.  The
  * machine's other load is not controlled: alternate the builds and compare medians.
  * With ARRAY (OUT_DIR "-" for none) only that array's block coder runs, with the
  * default models and no file (for a profiler: `valgrind --tool=callgrind
- * --toggle-collect=stm__array_cursor_next bench_arrays BEAM.raw 1 - S`).
+ * --toggle-collect=stm__array_cursor_next bench_arrays BEAM.raw 1 - S`), and the
+ * fastest repeat is printed too.
  */
 #include "stm.h"
 #include "bench_util.h"
@@ -40,6 +44,14 @@
 #include <stdio.h>
 
 #define MAX_ARRAYS 16
+
+/* CPU seconds of the process (see the top; now() of bench_util.h times the run). */
+static double cpu_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
 
 typedef struct beam {
     uint32_t frames, points, hexes, num_arrays;
@@ -147,11 +159,11 @@ static double decode_file(const beam *b, int a, const membuf *file, double bound
     int ok = stm_decoder_create(&dec, NULL) == STM_OK &&
              stm_decoder_open_memory(dec, file->data, file->size) == STM_OK &&
              stm_decoder_find_array(dec, b->names[a], STM_POINT_DATA, &idx) == STM_OK;
-    t0 = now();
+    t0 = cpu_now();
     for (f = 0; ok && f < b->frames; f++)
         ok = stm_decoder_read_array(dec, idx, f, 1, frame + f * row) == STM_OK;
     if (ok)
-        secs = now() - t0;
+        secs = cpu_now() - t0;
     if (ok && !within(b->values[a], frame, row * b->frames, bound)) {
         fprintf(stderr, "%s: a value outside its bound (file)\n", b->names[a]);
         secs = -1;
@@ -172,11 +184,11 @@ static int block_run(const stm__mem *mem, const stm__array_shape *shape, const d
     char detail[256] = "";
     size_t row = (size_t)shape->num_tuples * shape->components;
     uint32_t f;
-    double t0 = now();
+    double t0 = cpu_now();
     stm_status st;
     stm__buf_init(&out, mem);
     st = stm__array_encode_models(mem, shape, values, bound, models, &out, &fig, detail);
-    *enc_s = now() - t0;
+    *enc_s = cpu_now() - t0;
     if (st != STM_OK || fig.mismatch) {
         fprintf(stderr, "block encode: %s %s\n", stm_status_string(st), detail);
         stm__buf_free(&out);
@@ -184,11 +196,11 @@ static int block_run(const stm__mem *mem, const stm__array_shape *shape, const d
     }
     *bytes = out.size;
     *model = out.data[4];
-    t0 = now();
+    t0 = cpu_now();
     st = stm__array_cursor_start(&cur, mem, shape, out.data, out.size, detail);
     for (f = 0; st == STM_OK && f < shape->num_frames; f++)
         st = stm__array_cursor_next(&cur, frames + f * row, detail);
-    *dec_s = now() - t0;
+    *dec_s = cpu_now() - t0;
     stm__array_cursor_free(&cur);
     stm__buf_free(&out);
     if (st != STM_OK) {
@@ -219,6 +231,7 @@ int main(int argc, char **argv)
     stm__cells cells;
     size_t most = 0;
     int ri;
+    double wall = now();
     if (argc < 2 || repeats < 1 || !load(argv[1], &b)) {
         fprintf(stderr, "usage: bench_arrays BEAM.raw [REPEATS [OUT_DIR]] (bench/fields/beam_raw.py)\n");
         return 2;
@@ -249,10 +262,10 @@ int main(int argc, char **argv)
         return 1;
 
     for (ri = 0; ri < repeats && !only; ri++) {
-        double t0 = now();
+        double t0 = cpu_now();
         if (encode_file(&b, types, offsets, -1, 0, 0, &file) != STM_OK)
             return 1;
-        pos_t[ri] = now() - t0;
+        pos_t[ri] = cpu_now() - t0;
     }
     pos_ms = only ? 0 : 1e3 * median(pos_t, repeats);
     printf("# %s, %u steps, %u points; libstm %s; medians of %d, ms; pos (positions alone) %.1f\n",
@@ -282,7 +295,7 @@ int main(int argc, char **argv)
             size_t bytes = 0, bb = 0, mb = 0;
             unsigned model = 0, m0 = 0;
             for (ri = 0; ri < repeats; ri++) {
-                double t0 = now();
+                double t0 = cpu_now();
                 if (only) {
                     fe[ri] = fd[ri] = me[ri] = md[ri] = 0;
                     if (!block_run(&mem, &shape, b.values[a], bound, STM__ARRAY_MODELS_ALL,
@@ -292,7 +305,7 @@ int main(int argc, char **argv)
                 }
                 if (encode_file(&b, types, offsets, (int)a, rels[r], hi - lo, &file) != STM_OK)
                     return 1;
-                fe[ri] = now() - t0;
+                fe[ri] = cpu_now() - t0;
                 bytes = file.size;
                 if (out_dir && ri == 0) {
                     char path[1024];
@@ -316,10 +329,13 @@ int main(int argc, char **argv)
                    b.names[a], rels[r], 1e3 * median(fe, repeats), 1e3 * median(fd, repeats),
                    bytes, 1e3 * median(be, repeats), 1e3 * median(bd, repeats), model, bb,
                    1e3 * median(me, repeats), 1e3 * median(md, repeats));
+            if (only) /* median() sorted them: the fastest repeats, less hit by the load */
+                printf("#      fastest: blk_enc %.1f blk_dec %.2f\n", 1e3 * be[0], 1e3 * bd[0]);
             fflush(stdout);
             free(fe);
         }
     }
+    printf("# %.1f s of wall clock in all\n", now() - wall);
     stm__array_mesh_free(&mem, &amesh);
     stm__graph_free(&mem, &graph);
     free(file.data);
