@@ -646,9 +646,12 @@ typedef struct stm__array_model1 {
 } stm__array_model1;
 
 /* One pass over a block.  Symbols are kept by position (the tuple order, or the mesh
- * order for the mesh predictors); index predictors update one buffer in place
- * (cur == prev), mesh predictors read the neighbours' previous-frame values and so
- * keep two. */
+ * order for the mesh predictors), component-major: a frame is coded component after
+ * component, each over every position, and reads the neighbours of its own component
+ * only, so that one component's plane (8 N bytes) is what a pass walks through rather
+ * than the whole frame's 8 N C with a stride (S of the beam: 31 KB against 190 KB).
+ * Index predictors update one buffer in place (cur == prev), mesh predictors read the
+ * neighbours' previous-frame values and so keep two. */
 typedef struct pass {
     const stm__array_shape *s;
     unsigned predictor;
@@ -665,7 +668,8 @@ typedef struct pass {
     uint64_t escapes;
     unsigned model_id;         /* the residual model: 0, or 1 (then model1 and act) */
     stm__array_model1 *model1; /* model 1, per component */
-    int8_t *act;               /* model 1: each value's residual, clamped (fm_contexts) */
+    int8_t *act;               /* model 1: each value's residual, clamped (fm_contexts),
+                                * component-major as the symbols */
 } pass;
 
 static void fm_bits_init(fm_bit *b, size_t n)
@@ -701,10 +705,16 @@ static fm_bit *model1_row(stm__array_model1 *m, unsigned cx)
     return m->tree[cx];
 }
 
-/* floor(x / 2^n), defined for negative x too (>> of a negative value is not). */
+/* floor(x / 2^n) for n <= 20 and |x| < 2^40, defined for negative x too (>> of a
+ * negative value is not) and without a branch: x + 2^40 is positive, and 2^40 a
+ * multiple of 2^n, so shifting the sum as unsigned and taking 2^(40 - n) off again is
+ * the floor.  Both uses stay far inside: the mix's w_a s_a + w_b s_b has |w| <= 2^22
+ * and |s| <= 2307 < 2^12 (under 2^35), a weight's step err s 1311 has |err| <= 4096
+ * (under 2^35). */
+#define FM_FLOOR_BIAS ((uint64_t)1 << 40)
 static int64_t fm_floor_shift(int64_t x, unsigned n)
 {
-    return x >= 0 ? x >> n : -(int64_t)((((uint64_t)-x) + (((uint64_t)1 << n) - 1)) >> n);
+    return (int64_t)(((uint64_t)x + FM_FLOOR_BIAS) >> n) - (int64_t)(FM_FLOOR_BIAS >> n);
 }
 
 static unsigned fm_p12(const fm_bit *b)
@@ -733,16 +743,18 @@ static int fm_dec_bit(stm__rc_dec *d, unsigned q)
     return bit;
 }
 
-static void fm_update(fm_bit *b, int bit)
+/* Counts bit into b: P moves by P x rate >> 16 towards it, clamped to [16, 65520].  A
+ * 0 only raises P and a 1 only lowers it (from a P within the clamp), so each outcome
+ * needs one side of the clamp; both are computed and one is kept, without a branch on
+ * the bit (the least predictable thing here). */
+static inline void fm_update(fm_bit *b, int bit)
 {
-    uint32_t p = b->p, r = stm__fm_rate[b->n];
-    if (bit)
-        p -= (p * r) >> 16;
-    else
-        p += ((65536u - p) * r) >> 16;
-    b->p = (uint16_t)(p < 16 ? 16 : p > 65520 ? 65520 : p);
-    if (b->n < 63)
-        b->n++;
+    uint32_t p = b->p, n = b->n, r = stm__fm_rate[n];
+    uint32_t up = p + (((65536u - p) * r) >> 16), down = p - ((p * r) >> 16);
+    up = up > 65520 ? 65520 : up;
+    down = down < 16 ? 16 : down;
+    b->p = (uint16_t)(bit ? down : up);
+    b->n = (uint16_t)(n + (n < 63));
 }
 
 /* Codes `bit` (encoding) or decodes one (decoding) with the 12-bit P(0) q. */
@@ -764,31 +776,64 @@ static int fm_plain(pass *ps, fm_bit *b, int bit)
     return bit;
 }
 
-/* A mixed bit: the logits of a and b weighted by w, squashed, clamped to [lo, hi],
- * coded; then w moves by the learning rate times the error of the squashed value
- * (before the clamp: with the clamp's error, the weights of a near-certain zero flag
- * grew without end, which cost 3 % on the beam's S at 1e-3) times each logit, and a
- * and b are updated. */
+/* The mix of counted contexts a and b under weights w: the 12-bit probability
+ * squash[t + 2048] before its clamp, t = floor((w_a s_a + w_b s_b) / 65536) clamped to
+ * [-2048, 2047], s = stretch of each context's P; *sa and *sb get the logits, which
+ * fm_learn needs again. */
+static inline unsigned fm_mix(const fm_bit *a, const fm_bit *b, const int32_t *w, int32_t *sa,
+                              int32_t *sb)
+{
+    int64_t t;
+    *sa = stm__fm_stretch[a->p >> 4];
+    *sb = stm__fm_stretch[b->p >> 4];
+    t = fm_floor_shift((int64_t)w[0] * *sa + (int64_t)w[1] * *sb, 16);
+    t = t > 2047 ? 2047 : t < -2048 ? -2048 : t;
+    return stm__fm_squash[t + 2048];
+}
+
+/* After a mixed bit: w moves by the learning rate times the error of the squashed value
+ * `mixed` (before the clamp: with the clamp's error, the weights of a near-certain zero
+ * flag grew without end, which cost 3 % on the beam's S at 1e-3) times each logit, and
+ * a and b are counted. */
+static inline void fm_learn(fm_bit *a, fm_bit *b, int32_t *w, int32_t sa, int32_t sb,
+                            unsigned mixed, int bit)
+{
+    int32_t err = (bit ? 0 : 4096) - (int32_t)mixed;
+    int64_t wa = w[0] + fm_floor_shift((int64_t)err * sa * FM_LR, 20);
+    int64_t wb = w[1] + fm_floor_shift((int64_t)err * sb * FM_LR, 20);
+    w[0] = (int32_t)(wa > FM_W_MAX ? FM_W_MAX : wa < -FM_W_MAX ? -FM_W_MAX : wa);
+    w[1] = (int32_t)(wb > FM_W_MAX ? FM_W_MAX : wb < -FM_W_MAX ? -FM_W_MAX : wb);
+    fm_update(a, bit);
+    fm_update(b, bit);
+}
+
+/* A mixed bit: the mix of a and b, clamped to [lo, hi], coded; then fm_learn. */
 static int fm_mixed(pass *ps, fm_bit *a, fm_bit *b, int32_t *w, unsigned lo, unsigned hi,
                     int bit)
 {
-    int32_t sa = stm__fm_stretch[a->p >> 4], sb = stm__fm_stretch[b->p >> 4], err;
-    int64_t t = fm_floor_shift((int64_t)w[0] * sa + (int64_t)w[1] * sb, 16), nw;
-    unsigned mixed, q, k;
-    if (t > 2047)
-        t = 2047;
-    if (t < -2048)
-        t = -2048;
-    mixed = stm__fm_squash[t + 2048];
-    q = mixed < lo ? lo : mixed > hi ? hi : mixed;
-    bit = fm_io(ps, q, bit);
-    err = (bit ? 0 : 4096) - (int32_t)mixed;
-    for (k = 0; k < 2; k++) {
-        nw = w[k] + fm_floor_shift((int64_t)err * (k ? sb : sa) * FM_LR, 20);
-        w[k] = (int32_t)(nw > FM_W_MAX ? FM_W_MAX : nw < -FM_W_MAX ? -FM_W_MAX : nw);
-    }
-    fm_update(a, bit);
+    int32_t sa, sb;
+    unsigned mixed = fm_mix(a, b, w, &sa, &sb);
+    bit = fm_io(ps, mixed < lo ? lo : mixed > hi ? hi : mixed, bit);
+    fm_learn(a, b, w, sa, sb, mixed, bit);
+    return bit;
+}
+
+/* fm_plain and fm_mixed of the decoder alone, on a decoder state the caller keeps in a
+ * local (fm_dec_residual): the same bits and the same state. */
+static inline int fm_dec_plain(stm__rc_dec *d, fm_bit *b)
+{
+    int bit = fm_dec_bit(d, fm_p12(b));
     fm_update(b, bit);
+    return bit;
+}
+
+static inline int fm_dec_mixed(stm__rc_dec *d, fm_bit *a, fm_bit *b, int32_t *w, unsigned lo,
+                               unsigned hi)
+{
+    int32_t sa, sb;
+    unsigned mixed = fm_mix(a, b, w, &sa, &sb);
+    int bit = fm_dec_bit(d, mixed < lo ? lo : mixed > hi ? hi : mixed);
+    fm_learn(a, b, w, sa, sb, mixed, bit);
     return bit;
 }
 
@@ -796,20 +841,11 @@ static int fm_mixed(pass *ps, fm_bit *a, fm_bit *b, int32_t *w, unsigned lo, uns
  * 0.75, 1.75, 3.5, 7.5, above (ctx2.py's q6). */
 static unsigned fm_level(uint32_t num, uint32_t den)
 {
-    unsigned l;
-    if (num == 0)
-        l = 0;
-    else if (4 * num < 3 * den)
-        l = 1;
-    else if (4 * num < 7 * den)
-        l = 2;
-    else if (2 * num < 7 * den)
-        l = 3;
-    else if (2 * num < 15 * den)
-        l = 4;
-    else
-        l = 5;
-    return l < FM_LEVELS ? l : FM_LEVELS - 1;
+    /* The thresholds rise, so the level is the number of them the mean reaches (num 0
+     * reaches none, den >= 1): compares summed, without the branches of a chain,
+     * whose outcome is the data's. */
+    return (unsigned)(num != 0) + (4 * num >= 3 * den) + (4 * num >= 7 * den) +
+           (2 * num >= 7 * den) + (2 * num >= 15 * den);
 }
 
 static int fm_signum(int v)
@@ -817,28 +853,28 @@ static int fm_signum(int v)
     return (v > 0) - (v < 0);
 }
 
-/* The contexts of the value at `at` (tuple position p, component c): *cx for the zero
- * flag and the class tree (before the previous-residual part), *sx for the sign.  act
- * holds each value's residual clamped to +-FM_ACT_CAP (an escape: FM_ACT_CAP): this
- * frame's for positions before p and for component c - 1 at p, the previous frame's
- * at `at` itself (read only when has_prev), so that one buffer serves.  nb: the
- * earlier mesh neighbours' positions (count of them), or NULL for the previous tuple
- * (count 1, or 0 at the first). */
-static void fm_contexts(const int8_t *act, size_t at, uint32_t c, uint32_t C,
+/* The contexts of the value at tuple position p of component c: *cx for the zero flag
+ * and the class tree (before the previous-residual part), *sx for the sign.  act is
+ * component c's plane of each value's residual clamped to +-FM_ACT_CAP (an escape:
+ * FM_ACT_CAP): this frame's for positions before p, the previous frame's at p itself
+ * (read only when has_prev), so that one buffer serves; comp is component c - 1's
+ * plane (this frame's), NULL for c = 0.  nb: the earlier mesh neighbours' positions
+ * (count of them), or NULL for the previous tuple (count 1, or 0 at the first). */
+static void fm_contexts(const int8_t *act, const int8_t *comp_act, size_t p,
                         const uint32_t *nb, uint32_t count, int has_prev, unsigned *cx,
                         unsigned *sx)
 {
     uint32_t sum = 0, k, num, den;
-    int sgn = 0, prev = has_prev ? act[at] : 0, comp = c ? act[at - 1] : 0;
+    int sgn = 0, prev = has_prev ? act[p] : 0, comp = comp_act ? comp_act[p] : 0;
     for (k = 0; k < count; k++) {
         /* nb NULL: the one neighbour is the previous tuple (predictors 0-3) */
-        int v = act[nb ? (size_t)nb[k] * C + c : at - C];
+        int v = act[nb ? (size_t)nb[k] : p - 1];
         sum += (uint32_t)(v < 0 ? -v : v);
         sgn += fm_signum(v);
     }
     num = 2u * (uint32_t)(prev < 0 ? -prev : prev);
     den = 2;
-    if (c) {
+    if (comp_act) {
         num += (uint32_t)(comp < 0 ? -comp : comp);
         den = 3;
     }
@@ -920,6 +956,66 @@ static uint64_t fm_residual(pass *ps, stm__array_model1 *m, unsigned *pc, unsign
 }
 
 
+/* fm_residual's decoding alone (the decoder's inner loop): the same bits in the same
+ * order, so the same residual and state.  The coder's state is copied to a local for
+ * the value, so that it stays in registers: through the pointer, every store to a
+ * weight (int32_t, which may alias the state's uint32_t) would make the compiler
+ * reload it. */
+static uint64_t fm_dec_residual(stm__rc_dec *dec, stm__array_model1 *m, unsigned *pc,
+                                unsigned cx, unsigned sx, int *escape)
+{
+    stm__rc_dec d = *dec;
+    fm_bit *row = model1_row(m, *pc * (FM_LEVELS * FM_LEVELS) + cx), *base = m->base[*pc];
+    unsigned node = 1, cls, b;
+    uint64_t mag;
+    int neg;
+    *escape = 0;
+    if (!fm_dec_mixed(&d, &row[0], &base[0], m->w[0], FM_ZERO_MIN, FM_ZERO_MAX)) {
+        *dec = d;
+        *pc = 0;
+        return 0;
+    }
+    neg = fm_dec_plain(&d, &m->sign[sx]);
+    for (b = 0; b < 6; b++)
+        node = 2 * node + (unsigned)fm_dec_mixed(&d, &row[node], &base[node], m->w[node],
+                                                 FM_P_MIN, FM_P_MAX);
+    cls = node - 64;
+    *pc = next_ctx(0, cls);
+    if (cls == ESCAPE_CLASS) {
+        *dec = d;
+        *escape = 1;
+        return 0;
+    }
+    mag = (uint64_t)1 << cls;
+    if (cls >= 1) {
+        int b1 = fm_dec_plain(&d, &m->mant[cls][0]);
+        mag |= (uint64_t)b1 << (cls - 1);
+        if (cls >= 2) {
+            int rest = (int)cls - 2;
+            mag |= (uint64_t)fm_dec_plain(&d, &m->mant[cls][1 + b1]) << (cls - 2);
+            if (rest > 32) {
+                mag |= (uint64_t)stm__rc_dec_direct_fast(&d, rest - 32) << 32;
+                rest = 32;
+            }
+            if (rest > 0)
+                mag |= stm__rc_dec_direct_fast(&d, rest);
+        }
+    }
+    *dec = d;
+    return neg ? (uint64_t)0 - mag : mag;
+}
+
+/* llround(x) for |x| <= 2^62 (the means below, clamped there), inline: the libm call
+ * was a tenth of a mesh-predicted block's decoding.  The conversion truncates; for
+ * |x| < 2^52 the truncation and x - it are exact (Sterbenz), and from 2^52 on x is an
+ * integer (frac 0), so a half is rounded away from zero exactly as llround does. */
+static int64_t round_half_away(double x)
+{
+    int64_t i = (int64_t)x;
+    double frac = x - (double)i;
+    return i + (frac >= 0.5) - (frac <= -0.5);
+}
+
 /* base plus the neighbours' mean of (a[q] - b[q]), or of (a[q] - base) when b is NULL,
  * in wrapping integers: the differences as signed 64-bit values, their mean in double,
  * summed in a fixed order, so the same numbers on every machine and never an
@@ -938,7 +1034,7 @@ static uint64_t add_mean_change(uint64_t base, const uint32_t *nb, uint32_t coun
         mean = 4611686018427387904.0;
     if (mean < -4611686018427387904.0)
         mean = -4611686018427387904.0;
-    return base + (uint64_t)(int64_t)llround(mean);
+    return base + (uint64_t)round_half_away(mean);
 }
 
 /* base plus the mean over parallelograms (a, b, c) of a[a] + a[c] - a[b] - b[a] - b[c] +
@@ -961,7 +1057,7 @@ static uint64_t add_mean_parallelogram(uint64_t base, const uint32_t *pg, uint32
         mean = 4611686018427387904.0;
     if (mean < -4611686018427387904.0)
         mean = -4611686018427387904.0;
-    return base + (uint64_t)(int64_t)llround(mean);
+    return base + (uint64_t)round_half_away(mean);
 }
 
 /* A hexahedron's prediction of its last corner: the signed sum of its 7 other corners
@@ -992,14 +1088,18 @@ static void run_frame(pass *ps, uint32_t f, int has_prev)
     const stm__array_shape *s = ps->s;
     const stm__array_mesh *mesh = mesh_predictor(ps->predictor) ? s->mesh : NULL;
     uint32_t C = s->components, c;
-    size_t row = (size_t)s->num_tuples * C;
+    size_t N = (size_t)s->num_tuples, row = N * C;
     int grid = ps->mode == MODE_GRID;
     uint64_t p;
     for (c = 0; c < C; c++) {
         stm__array_model *m = &ps->model[c];
         uint64_t cur_prev = 0, prev_prev = 0;
+        /* Component c's planes (the buffers are component-major: see pass_start). */
+        uint64_t *cur = ps->cur + c * N, *prv = ps->prev + c * N;
+        int8_t *act = ps->act ? ps->act + c * N : NULL;
+        const int8_t *comp_act = act && c ? act - N : NULL;
         for (p = 0; p < s->num_tuples; p++) {
-            size_t at = (size_t)p * C + c;
+            size_t at = (size_t)p;
             size_t tuple = mesh ? mesh->order[p] : (size_t)p;
             size_t k = tuple * C + c; /* the element in the frame */
             uint64_t pred, sym, bits = 0, res = 0;
@@ -1014,25 +1114,21 @@ static void run_frame(pass *ps, uint32_t f, int has_prev)
                 int lorenzo = (ps->predictor == PRED_MESH_LORENZO ||
                                ps->predictor == PRED_MESH_SOLID_LORENZO) && has_prev;
                 if (solid)
-                    pred = add_solid(lorenzo ? ps->prev[at] : 0,
-                                     mesh->solid_corners + 7 * (size_t)mesh->solid[p], ps->cur,
-                                     lorenzo ? ps->prev : NULL, C, c);
+                    pred = add_solid(lorenzo ? prv[at] : 0,
+                                     mesh->solid_corners + 7 * (size_t)mesh->solid[p], cur,
+                                     lorenzo ? prv : NULL, 1, 0);
                 else if (lorenzo)
-                    pred = pgs     ? add_mean_parallelogram(ps->prev[at], pg, pgs, ps->cur,
-                                                            ps->prev, C, c)
-                           : count ? add_mean_change(ps->prev[at], nb, count, ps->cur,
-                                                     ps->prev, C, c)
-                                   : ps->prev[at];
+                    pred = pgs     ? add_mean_parallelogram(prv[at], pg, pgs, cur, prv, 1, 0)
+                           : count ? add_mean_change(prv[at], nb, count, cur, prv, 1, 0)
+                                   : prv[at];
                 else if (pgs)
-                    pred = add_mean_parallelogram(ps->cur[(size_t)pg[0] * C + c], pg, pgs,
-                                                  ps->cur, NULL, C, c);
+                    pred = add_mean_parallelogram(cur[pg[0]], pg, pgs, cur, NULL, 1, 0);
                 else if (count)
-                    pred = add_mean_change(ps->cur[(size_t)nb[0] * C + c], nb, count, ps->cur,
-                                           NULL, C, c);
+                    pred = add_mean_change(cur[nb[0]], nb, count, cur, NULL, 1, 0);
                 else
-                    pred = has_prev ? ps->prev[at] : 0;
+                    pred = has_prev ? prv[at] : 0;
             } else {
-                uint64_t here = ps->prev[at];
+                uint64_t here = prv[at];
                 switch (ps->predictor) {
                 case PRED_TUPLE: pred = p ? cur_prev : 0; break;
                 case PRED_FRAME: pred = has_prev ? here : (p ? cur_prev : 0); break;
@@ -1048,11 +1144,11 @@ static void run_frame(pass *ps, uint32_t f, int has_prev)
                  * tuple. */
                 const uint32_t *nb = mesh ? mesh->nb + mesh->nb_start[p] : NULL;
                 uint32_t count = mesh ? mesh->nb_start[p + 1] - mesh->nb_start[p] : p ? 1 : 0;
-                fm_contexts(ps->act, at, c, C, nb, count, has_prev, &cx, &sx);
+                fm_contexts(act, comp_act, at, nb, count, has_prev, &cx, &sx);
             }
             if (ps->dec) {
-                uint64_t r = ps->model1 ? fm_residual(ps, &ps->model1[c], &ps->ctx[c], cx, sx,
-                                                      0, &escape)
+                uint64_t r = ps->model1 ? fm_dec_residual(ps->dec, &ps->model1[c], &ps->ctx[c],
+                                                          cx, sx, &escape)
                                         : dec_residual(ps->dec, m, &ps->ctx[c], grid, &escape);
                 res = r;
                 if (escape) {
@@ -1099,12 +1195,12 @@ static void run_frame(pass *ps, uint32_t f, int has_prev)
             }
             if (ps->model1) {
                 int64_t v = (int64_t)res;
-                ps->act[at] = (int8_t)(escape || v > FM_ACT_CAP ? FM_ACT_CAP
+                act[at] = (int8_t)(escape || v > FM_ACT_CAP ? FM_ACT_CAP
                                        : v < -FM_ACT_CAP   ? -FM_ACT_CAP
                                                            : v);
             }
             cur_prev = sym;
-            ps->cur[at] = sym;
+            cur[at] = sym;
         }
     }
     if (ps->cur != ps->prev) {
