@@ -645,6 +645,18 @@ typedef struct stm__array_model1 {
     int32_t w[64][2];    /* per decision (slot as in tree): the two weights, 1/65536 */
 } stm__array_model1;
 
+/* fm_contexts' arithmetic as lookups, filled per pass (fm_tables_init; constant for
+ * it): per clamped residual r (as a byte), |r| + (sign(r) + 1) x 2^9, so that one sum
+ * over the at most 4 neighbours gives both the sum of |r| (under 2^9) and that of the
+ * signs; the levels of the neighbours' mean (per count 0..4 and sum) and of the
+ * tuple's in time (per c > 0 and numerator). */
+#define FM_NB_SIGN 9
+typedef struct fm_tables {
+    uint16_t nb[256];
+    uint8_t level_nb[STM__ARRAY_MESH_NEIGHBOURS + 1][STM__ARRAY_MESH_NEIGHBOURS * FM_ACT_CAP + 1];
+    uint8_t level_t[2][3 * FM_ACT_CAP + 1];
+} fm_tables;
+
 /* One pass over a block.  Symbols are kept by position (the tuple order, or the mesh
  * order for the mesh predictors), component-major: a frame is coded component after
  * component, each over every position, and reads the neighbours of its own component
@@ -670,6 +682,7 @@ typedef struct pass {
     stm__array_model1 *model1; /* model 1, per component */
     int8_t *act;               /* model 1: each value's residual, clamped (fm_contexts),
                                 * component-major as the symbols */
+    fm_tables fm;              /* model 1: fm_contexts' lookups */
 } pass;
 
 static void fm_bits_init(fm_bit *b, size_t n)
@@ -757,23 +770,18 @@ static inline void fm_update(fm_bit *b, int bit)
     b->n = (uint16_t)(n + (n < 63));
 }
 
-/* Codes `bit` (encoding) or decodes one (decoding) with the 12-bit P(0) q. */
-static int fm_io(pass *ps, unsigned q, int bit)
+/* Codes `bit` with the 12-bit P(0) q (fm_dec_bit decodes it). */
+static void fm_enc_bit(stm__rc_enc *e, unsigned q, int bit)
 {
     stm__rc_prob t = (stm__rc_prob)q; /* a copy: the coder's update is dropped */
-    if (ps->enc) {
-        stm__rc_enc_bit(ps->enc, &t, bit);
-        return bit;
-    }
-    return fm_dec_bit(ps->dec, q);
+    stm__rc_enc_bit(e, &t, bit);
 }
 
 /* A counted bit, coded with its own probability. */
-static int fm_plain(pass *ps, fm_bit *b, int bit)
+static void fm_enc_plain(stm__rc_enc *e, fm_bit *b, int bit)
 {
-    bit = fm_io(ps, fm_p12(b), bit);
+    fm_enc_bit(e, fm_p12(b), bit);
     fm_update(b, bit);
-    return bit;
 }
 
 /* The mix of counted contexts a and b under weights w: the 12-bit probability
@@ -808,18 +816,17 @@ static inline void fm_learn(fm_bit *a, fm_bit *b, int32_t *w, int32_t sa, int32_
 }
 
 /* A mixed bit: the mix of a and b, clamped to [lo, hi], coded; then fm_learn. */
-static int fm_mixed(pass *ps, fm_bit *a, fm_bit *b, int32_t *w, unsigned lo, unsigned hi,
-                    int bit)
+static inline void fm_enc_mixed(stm__rc_enc *e, fm_bit *a, fm_bit *b, int32_t *w, unsigned lo,
+                                unsigned hi, int bit)
 {
     int32_t sa, sb;
     unsigned mixed = fm_mix(a, b, w, &sa, &sb);
-    bit = fm_io(ps, mixed < lo ? lo : mixed > hi ? hi : mixed, bit);
+    fm_enc_bit(e, mixed < lo ? lo : mixed > hi ? hi : mixed, bit);
     fm_learn(a, b, w, sa, sb, mixed, bit);
-    return bit;
 }
 
-/* fm_plain and fm_mixed of the decoder alone, on a decoder state the caller keeps in a
- * local (fm_dec_residual): the same bits and the same state. */
+/* fm_enc_plain and fm_enc_mixed of the decoder, on a decoder state the caller keeps in
+ * a local (fm_dec_residual): the same bits and the same state. */
 static inline int fm_dec_plain(stm__rc_dec *d, fm_bit *b)
 {
     int bit = fm_dec_bit(d, fm_p12(b));
@@ -853,110 +860,90 @@ static int fm_signum(int v)
     return (v > 0) - (v < 0);
 }
 
+static void fm_tables_init(fm_tables *t)
+{
+    unsigned k, n;
+    for (k = 0; k < 256; k++) {
+        int v = (int8_t)(uint8_t)k;
+        t->nb[k] = (uint16_t)((unsigned)(v < 0 ? -v : v) + ((unsigned)(fm_signum(v) + 1) << FM_NB_SIGN));
+    }
+    for (n = 0; n <= STM__ARRAY_MESH_NEIGHBOURS; n++)
+        for (k = 0; k <= STM__ARRAY_MESH_NEIGHBOURS * FM_ACT_CAP; k++)
+            t->level_nb[n][k] = (uint8_t)fm_level(k, n ? n : 1);
+    for (k = 0; k <= 3 * FM_ACT_CAP; k++) {
+        t->level_t[0][k] = (uint8_t)fm_level(k, 2);
+        t->level_t[1][k] = (uint8_t)fm_level(k, 3);
+    }
+}
+
 /* The contexts of the value at tuple position p of component c: *cx for the zero flag
  * and the class tree (before the previous-residual part), *sx for the sign.  act is
  * component c's plane of each value's residual clamped to +-FM_ACT_CAP (an escape:
  * FM_ACT_CAP): this frame's for positions before p, the previous frame's at p itself
- * (read only when has_prev), so that one buffer serves; comp is component c - 1's
+ * (read only when has_prev), so that one buffer serves; comp_act is component c - 1's
  * plane (this frame's), NULL for c = 0.  nb: the earlier mesh neighbours' positions
- * (count of them), or NULL for the previous tuple (count 1, or 0 at the first). */
-static void fm_contexts(const int8_t *act, const int8_t *comp_act, size_t p,
-                        const uint32_t *nb, uint32_t count, int has_prev, unsigned *cx,
-                        unsigned *sx)
+ * (count of them), or NULL for the previous tuple (count 1, or 0 at the first); t
+ * the pass's lookups. */
+static void fm_contexts(const fm_tables *t, const int8_t *act, const int8_t *comp_act,
+                        size_t p, const uint32_t *nb, uint32_t count, int has_prev,
+                        unsigned *cx, unsigned *sx)
 {
-    uint32_t sum = 0, k, num, den;
-    int sgn = 0, prev = has_prev ? act[p] : 0, comp = comp_act ? comp_act[p] : 0;
-    for (k = 0; k < count; k++) {
-        /* nb NULL: the one neighbour is the previous tuple (predictors 0-3) */
-        int v = act[nb ? (size_t)nb[k] : p - 1];
-        sum += (uint32_t)(v < 0 ? -v : v);
-        sgn += fm_signum(v);
-    }
-    num = 2u * (uint32_t)(prev < 0 ? -prev : prev);
-    den = 2;
-    if (comp_act) {
-        num += (uint32_t)(comp < 0 ? -comp : comp);
-        den = 3;
-    }
-    *cx = fm_level(sum, count ? count : 1) * FM_LEVELS + fm_level(num, den);
+    uint32_t packed = 0, k, num, sum;
+    int sgn, prev = has_prev ? act[p] : 0, comp = comp_act ? comp_act[p] : 0;
+    for (k = 0; k < count; k++) /* nb NULL: the previous tuple (predictors 0-3) */
+        packed += t->nb[(uint8_t)act[nb ? (size_t)nb[k] : p - 1]];
+    sum = packed & ((1u << FM_NB_SIGN) - 1);
+    sgn = (int)(packed >> FM_NB_SIGN) - (int)count;
+    num = 2u * (uint32_t)(prev < 0 ? -prev : prev) + (uint32_t)(comp < 0 ? -comp : comp);
+    *cx = t->level_nb[count][sum] * FM_LEVELS + t->level_t[comp_act != NULL][num];
     *sx = (unsigned)((fm_signum(sgn) + 1) * 9 + (fm_signum(prev) + 1) * 3 + fm_signum(comp) + 1);
 }
 
-/* Codes (encoding: r, *escape given) or decodes (decoding: returned, *escape set) one
- * residual of a grid block with model 1; *pc is model 0's context, cx and sx from
- * fm_contexts. */
-static uint64_t fm_residual(pass *ps, stm__array_model1 *m, unsigned *pc, unsigned cx,
-                            unsigned sx, uint64_t r, int *escape)
+/* Codes residual r of a grid block with model 1 (escape: the escape mark instead);
+ * *pc is model 0's context, cx and sx from fm_contexts.  The binarisation of model 0:
+ * the zero flag and the 6 class-tree bits mixed, the sign and the two mantissa bits
+ * counted, the rest direct. */
+static void fm_enc_residual(stm__rc_enc *e, stm__array_model1 *m, unsigned *pc, unsigned cx,
+                            unsigned sx, uint64_t r, int escape)
 {
     fm_bit *row = model1_row(m, *pc * (FM_LEVELS * FM_LEVELS) + cx), *base = m->base[*pc];
-    int enc = ps->enc != NULL, neg = 0, nonzero;
-    unsigned cls = 0, node = 1, b;
-    uint64_t mag = 0;
-    if (enc) {
-        neg = !*escape && (r >> 63);
-        mag = neg ? (uint64_t)0 - r : r;
-        cls = *escape ? ESCAPE_CLASS : mag ? bit_class(mag) : 0;
-    }
-    nonzero = fm_mixed(ps, &row[0], &base[0], m->w[0], FM_ZERO_MIN, FM_ZERO_MAX,
-                       enc ? (*escape || r != 0) : 0);
-    if (!nonzero) {
+    int neg = !escape && (r >> 63);
+    uint64_t mag = neg ? (uint64_t)0 - r : r;
+    unsigned cls = escape ? ESCAPE_CLASS : mag ? bit_class(mag) : 0, node = 1, b;
+    fm_enc_mixed(e, &row[0], &base[0], m->w[0], FM_ZERO_MIN, FM_ZERO_MAX, escape || r != 0);
+    if (!escape && r == 0) {
         *pc = 0;
-        if (!enc)
-            *escape = 0;
-        return 0;
+        return;
     }
-    neg = fm_plain(ps, &m->sign[sx], enc ? neg : 0);
+    fm_enc_plain(e, &m->sign[sx], neg);
     for (b = 6; b-- > 0;) {
-        int bit = fm_mixed(ps, &row[node], &base[node], m->w[node], FM_P_MIN, FM_P_MAX,
-                           enc ? (int)((cls >> b) & 1u) : 0);
+        int bit = (int)((cls >> b) & 1u);
+        fm_enc_mixed(e, &row[node], &base[node], m->w[node], FM_P_MIN, FM_P_MAX, bit);
         node = 2 * node + (unsigned)bit;
     }
-    cls = node - 64;
     *pc = next_ctx(0, cls);
-    if (!enc) {
-        *escape = cls == ESCAPE_CLASS;
-        if (*escape)
-            return 0;
-        mag = (uint64_t)1 << cls;
-    } else if (*escape) {
-        return 0;
-    }
+    if (escape)
+        return;
     if (cls >= 1) {
-        int b1 = fm_plain(ps, &m->mant[cls][0], (int)((mag >> (cls - 1)) & 1u));
-        if (!enc)
-            mag |= (uint64_t)b1 << (cls - 1);
+        int b1 = (int)((mag >> (cls - 1)) & 1u);
+        fm_enc_plain(e, &m->mant[cls][0], b1);
         if (cls >= 2) {
-            int rest = (int)cls - 2, b2 = fm_plain(ps, &m->mant[cls][1 + b1],
-                                                   (int)((mag >> (cls - 2)) & 1u));
-            if (!enc)
-                mag |= (uint64_t)b2 << (cls - 2);
-            if (enc) {
-                if (rest > 32) {
-                    stm__rc_enc_direct(ps->enc,
-                                       (uint32_t)(mag >> 32) & ((1u << (rest - 32)) - 1u),
-                                       rest - 32);
-                    rest = 32;
-                }
-                if (rest > 0)
-                    stm__rc_enc_direct(ps->enc,
-                                       (uint32_t)mag & (rest == 32 ? 0xFFFFFFFFu
-                                                                   : ((1u << rest) - 1u)),
-                                       rest);
-            } else {
-                if (rest > 32) {
-                    mag |= (uint64_t)stm__rc_dec_direct(ps->dec, rest - 32) << 32;
-                    rest = 32;
-                }
-                if (rest > 0)
-                    mag |= stm__rc_dec_direct(ps->dec, rest);
+            int rest = (int)cls - 2;
+            fm_enc_plain(e, &m->mant[cls][1 + b1], (int)((mag >> (cls - 2)) & 1u));
+            if (rest > 32) {
+                stm__rc_enc_direct(e, (uint32_t)(mag >> 32) & ((1u << (rest - 32)) - 1u),
+                                   rest - 32);
+                rest = 32;
             }
+            if (rest > 0)
+                stm__rc_enc_direct(e, (uint32_t)mag & (rest == 32 ? 0xFFFFFFFFu
+                                                                  : ((1u << rest) - 1u)),
+                                   rest);
         }
     }
-    return neg ? (uint64_t)0 - mag : mag;
 }
 
-
-/* fm_residual's decoding alone (the decoder's inner loop): the same bits in the same
+/* fm_enc_residual's decoding (the decoder's inner loop): the same bits in the same
  * order, so the same residual and state.  The coder's state is copied to a local for
  * the value, so that it stays in registers: through the pointer, every store to a
  * weight (int32_t, which may alias the state's uint32_t) would make the compiler
@@ -1144,7 +1131,7 @@ static void run_frame(pass *ps, uint32_t f, int has_prev)
                  * tuple. */
                 const uint32_t *nb = mesh ? mesh->nb + mesh->nb_start[p] : NULL;
                 uint32_t count = mesh ? mesh->nb_start[p + 1] - mesh->nb_start[p] : p ? 1 : 0;
-                fm_contexts(act, comp_act, at, nb, count, has_prev, &cx, &sx);
+                fm_contexts(&ps->fm, act, comp_act, at, nb, count, has_prev, &cx, &sx);
             }
             if (ps->dec) {
                 uint64_t r = ps->model1 ? fm_dec_residual(ps->dec, &ps->model1[c], &ps->ctx[c],
@@ -1178,7 +1165,7 @@ static void run_frame(pass *ps, uint32_t f, int has_prev)
                 res = sym - pred;
                 if (ps->enc) {
                     if (ps->model1)
-                        fm_residual(ps, &ps->model1[c], &ps->ctx[c], cx, sx, res, &escape);
+                        fm_enc_residual(ps->enc, &ps->model1[c], &ps->ctx[c], cx, sx, res, escape);
                     else
                         enc_residual(ps->enc, m, &ps->ctx[c], res, escape);
                     if (escape) {
@@ -1263,6 +1250,7 @@ static stm_status pass_start(pass *ps, const stm__mem *mem, const stm__array_sha
             pass_free(mem, ps);
             return STM_ERROR_OUT_OF_MEMORY;
         }
+        fm_tables_init(&ps->fm);
     }
     for (c = 0; c < s->components; c++)
         models_init(ps, c);
