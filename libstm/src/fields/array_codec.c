@@ -115,6 +115,19 @@ static uint64_t unorder_float(stm_dtype d, uint64_t s)
     return (s >> 63) ? (s & ~((uint64_t)1 << 63)) : ~s;
 }
 
+/* llround(x) for |x| <= 2^62 (grid indices, within 2^50, and the mesh predictors'
+ * means, clamped to 2^62), inline: the libm call was ~2 % of a mesh-predicted block's
+ * decoding, and the encoder makes one per value and pass for its symbols.  The
+ * conversion truncates; for |x| < 2^52 the truncation and x - it are exact (Sterbenz),
+ * and from 2^52 on x is an integer (frac 0), so a half is rounded away from zero
+ * exactly as llround does. */
+static int64_t round_half_away(double x)
+{
+    int64_t i = (int64_t)x;
+    double frac = x - (double)i;
+    return i + (frac >= 0.5) - (frac <= -0.5);
+}
+
 /* The grid index of x: a function of x alone, so that the decoder computes the same
  * one for an escaped value from its stored bits. */
 static int64_t grid_index(double x, double step)
@@ -125,7 +138,7 @@ static int64_t grid_index(double x, double step)
     q = x / step;
     if (!(fabs(q) <= GRID_MAX))
         return 0;
-    return (int64_t)llround(q);
+    return round_half_away(q);
 }
 
 /* The decoded value of grid index g in the dtype, as its bits. */
@@ -990,17 +1003,6 @@ static uint64_t fm_dec_residual(stm__rc_dec *dec, stm__array_model1 *m, unsigned
     }
     *dec = d;
     return neg ? (uint64_t)0 - mag : mag;
-}
-
-/* llround(x) for |x| <= 2^62 (the means below, clamped there), inline: the libm call
- * was a tenth of a mesh-predicted block's decoding.  The conversion truncates; for
- * |x| < 2^52 the truncation and x - it are exact (Sterbenz), and from 2^52 on x is an
- * integer (frac 0), so a half is rounded away from zero exactly as llround does. */
-static int64_t round_half_away(double x)
-{
-    int64_t i = (int64_t)x;
-    double frac = x - (double)i;
-    return i + (frac >= 0.5) - (frac <= -0.5);
 }
 
 /* base plus the neighbours' mean of (a[q] - b[q]), or of (a[q] - base) when b is NULL,
