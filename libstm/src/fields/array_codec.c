@@ -496,6 +496,19 @@ static unsigned next_ctx(unsigned zero, unsigned e)
     return zero ? 0 : (e < 3 ? 1 : 2);
 }
 
+/* The rest bits of a magnitude below its two adaptive mantissa bits, direct (both
+ * models; up to 61 of them, in two calls above 32). */
+static void enc_low_bits(stm__rc_enc *e, uint64_t mag, int rest)
+{
+    if (rest > 32) {
+        stm__rc_enc_direct(e, (uint32_t)(mag >> 32) & ((1u << (rest - 32)) - 1u), rest - 32);
+        rest = 32;
+    }
+    if (rest > 0)
+        stm__rc_enc_direct(e, (uint32_t)mag & (rest == 32 ? 0xFFFFFFFFu : ((1u << rest) - 1u)),
+                           rest);
+}
+
 /* Codes residual r; escape codes the escape mark instead (class 63, no mantissa). */
 static void enc_residual(stm__rc_enc *e, stm__array_model *m, unsigned *ctx, uint64_t r,
                          int escape)
@@ -527,15 +540,7 @@ static void enc_residual(stm__rc_enc *e, stm__array_model *m, unsigned *ctx, uin
         if (cls >= 2) {
             int rest = (int)cls - 2;
             stm__rc_enc_bit(e, &m->mant[cls][1 + b1], (int)((mag >> (cls - 2)) & 1u));
-            if (rest > 32) {
-                stm__rc_enc_direct(e, (uint32_t)(mag >> 32) & ((1u << (rest - 32)) - 1u),
-                                   rest - 32);
-                rest = 32;
-            }
-            if (rest > 0)
-                stm__rc_enc_direct(e, (uint32_t)mag & (rest == 32 ? 0xFFFFFFFFu
-                                                                   : ((1u << rest) - 1u)),
-                                   rest);
+            enc_low_bits(e, mag, rest);
         }
     }
 }
@@ -943,15 +948,7 @@ static void fm_enc_residual(stm__rc_enc *e, stm__array_model1 *m, unsigned *pc, 
         if (cls >= 2) {
             int rest = (int)cls - 2;
             fm_enc_plain(e, &m->mant[cls][1 + b1], (int)((mag >> (cls - 2)) & 1u));
-            if (rest > 32) {
-                stm__rc_enc_direct(e, (uint32_t)(mag >> 32) & ((1u << (rest - 32)) - 1u),
-                                   rest - 32);
-                rest = 32;
-            }
-            if (rest > 0)
-                stm__rc_enc_direct(e, (uint32_t)mag & (rest == 32 ? 0xFFFFFFFFu
-                                                                  : ((1u << rest) - 1u)),
-                                   rest);
+            enc_low_bits(e, mag, rest);
         }
     }
 }
