@@ -106,36 +106,16 @@ void stm__tri_mesh_free(const stm__mem *mem, stm__tri_mesh *m)
 /* ---- the traversal ---- */
 
 #define NONE UINT32_MAX
+#define UNVISITED (UINT32_MAX - 1) /* (stm__traversal_build_ws) a group vertex not reached */
 
-/* Grows a uint32 array to hold at least `need` entries (doubling). */
-static int grow(const stm__mem *mem, uint32_t **arr, size_t *cap, size_t need)
-{
-    size_t ncap;
-    uint32_t *bigger;
-    if (need <= *cap)
-        return 1;
-    ncap = *cap ? *cap : 1024;
-    while (ncap < need)
-        ncap *= 2;
-    bigger = (uint32_t *)stm__alloc_array(mem, ncap, sizeof(uint32_t));
-    if (!bigger)
-        return 0;
-    if (*cap)
-        memcpy(bigger, *arr, *cap * sizeof(uint32_t));
-    stm__free(mem, *arr);
-    *arr = bigger;
-    *cap = ncap;
-    return 1;
-}
-
-/* Appends v to a growable list; 0 on allocation failure. */
-static int push(const stm__mem *mem, uint32_t **arr, size_t *cap, size_t *len, uint32_t v)
-{
-    if (!grow(mem, arr, cap, *len + 1))
-        return 0;
-    (*arr)[(*len)++] = v;
-    return 1;
-}
+/* The sizes of a traversal's three lists, counted while its order and its edges are
+ * made, so that each list is allocated once at its size (doubling arrays reallocated
+ * and copied every list several times per group, and held up to twice its size). */
+typedef struct trav_counts {
+    size_t nb; /* earlier neighbours, over all positions */
+    size_t pg; /* triangles (i, a, b) with a and b earlier */
+    size_t up; /* incidences of the group's triangles */
+} trav_counts;
 
 /* Numbers the edges of the group's triangles (those with all three vertices in the
  * group): edge[3 t + c] receives the local id of the edge opposite corner c of
@@ -143,25 +123,31 @@ static int push(const stm__mem *mem, uint32_t **arr, size_t *cap, size_t *len, u
  * w (mark[w] == u) telling whether {u, w} already has an id; so the work is the
  * incidences of the group's vertices, whatever the mesh.  corner[x] receives u's
  * corner in the triangle of incidence x (3 when the triangle is not the group's), for
- * list_predictors. */
+ * list_predictors, which lists each such incidence once (cnt->up) and a triangle
+ * (u, a, b) with a and b before u in the order (cnt->pg): counted here, where the
+ * three positions are at hand. */
 static uint32_t number_edges(const stm__tri_mesh *tri, const uint32_t *verts, uint32_t n,
                              const uint32_t *pos_of, uint32_t *mark, uint32_t *idof,
-                             uint32_t *edge, uint8_t *corner)
+                             uint32_t *edge, uint8_t *corner, trav_counts *cnt)
 {
     uint32_t s, count = 0, c;
-    size_t x;
+    size_t x, nup = 0, npg = 0;
     for (s = 0; s < n; s++) {
         const uint32_t u = verts[s];
         for (x = tri->start[u]; x < tri->start[u + 1]; x++) {
             const uint32_t t = tri->inc[x], *tv = tri->tris + 3 * (size_t)t;
-            uint32_t cu;
-            if (pos_of[tv[0]] == NONE || pos_of[tv[1]] == NONE || pos_of[tv[2]] == NONE) {
+            const uint32_t p0 = pos_of[tv[0]], p1 = pos_of[tv[1]], p2 = pos_of[tv[2]];
+            uint32_t cu, pu;
+            if (p0 == NONE || p1 == NONE || p2 == NONE) {
                 corner[x] = 3;
                 continue;
             }
             /* The corners are distinct (add_tri drops degenerate triangles). */
             cu = tv[0] == u ? 0u : tv[1] == u ? 1u : 2u;
             corner[x] = (uint8_t)cu;
+            pu = cu == 0 ? p0 : cu == 1 ? p1 : p2;
+            nup++;
+            npg += (p0 <= pu) & (p1 <= pu) & (p2 <= pu); /* u's own is equal */
             for (c = 0; c < 3; c++) {
                 /* The edge opposite corner c, when u is its lower end: c != cu, and
                  * its other end is the third corner. */
@@ -179,29 +165,39 @@ static uint32_t number_edges(const stm__tri_mesh *tri, const uint32_t *verts, ui
             }
         }
     }
+    cnt->up = nup;
+    cnt->pg = npg;
     return count;
 }
 
 /* Lists, in one pass, the earlier neighbours, the triangles (i, a, b) with a and b
- * earlier, and the edges opposite each position (0 on allocation failure). */
+ * earlier, and the edges opposite each position, into lists of the sizes cnt counted
+ * (0 on allocation failure; never NULL, so that the traversal of a group without edges
+ * is valid too). */
 static int list_predictors(const stm__mem *mem, const stm__graph *graph,
                            const stm__tri_mesh *tri, const uint32_t *verts,
                            const uint32_t *pos_of, const uint32_t *edge,
-                           const uint8_t *corner, stm__traversal *t)
+                           const uint8_t *corner, const trav_counts *cnt, stm__traversal *t)
 {
-    size_t nnb = 0, npg = 0, nup = 0, e, x, cap_nb = 0, cap_pg = 0, cap_up = 0;
-    uint32_t i, c;
+    size_t nnb = 0, npg = 0, nup = 0, e, x;
+    uint32_t i, c, *nb, *pg, *up;
+    t->nb = (uint32_t *)stm__alloc_array(mem, cnt->nb + 1, sizeof(uint32_t));
+    t->pg = (uint32_t *)stm__alloc_array(mem, 3 * cnt->pg + 1, sizeof(uint32_t));
+    t->up = (uint32_t *)stm__alloc_array(mem, cnt->up + 1, sizeof(uint32_t));
+    if (!t->nb || !t->pg || !t->up)
+        return 0;
+    nb = t->nb;
+    pg = t->pg;
+    up = t->up;
     for (i = 0; i < t->n; i++) {
         uint32_t gv = verts[t->order[i]];
         t->nb_start[i] = nnb;
         t->pg_start[i] = npg;
         t->up_start[i] = nup;
-        if (!grow(mem, &t->nb, &cap_nb, nnb + (graph->start[gv + 1] - graph->start[gv])))
-            return 0;
         for (e = graph->start[gv]; e < graph->start[gv + 1]; e++) {
             uint32_t p = pos_of[graph->adj[e]];
             if (p != NONE && p < i)
-                t->nb[nnb++] = p;
+                nb[nnb++] = p;
         }
         for (x = tri->start[gv]; x < tri->start[gv + 1]; x++) {
             const uint32_t tt = tri->inc[x], *tv = tri->tris + 3 * (size_t)tt;
@@ -211,16 +207,13 @@ static int list_predictors(const stm__mem *mem, const stm__graph *graph,
                 continue;
             id = edge[3 * (size_t)tt + c];
             /* gv is the opposite vertex d of the parallelograms across this edge. */
-            if (!push(mem, &t->up, &cap_up, &nup, id))
-                return 0;
+            up[nup++] = id;
             pa = pos_of[tv[(c + 1) % 3]];
             pb = pos_of[tv[(c + 2) % 3]];
             if (pa < i && pb < i) {
-                if (!grow(mem, &t->pg, &cap_pg, 3 * (npg + 1)))
-                    return 0;
-                t->pg[3 * npg] = id;
-                t->pg[3 * npg + 1] = pa;
-                t->pg[3 * npg + 2] = pb;
+                pg[3 * npg] = id;
+                pg[3 * npg + 1] = pa;
+                pg[3 * npg + 2] = pb;
                 npg++;
             }
         }
@@ -228,9 +221,7 @@ static int list_predictors(const stm__mem *mem, const stm__graph *graph,
     t->nb_start[t->n] = nnb;
     t->pg_start[t->n] = npg;
     t->up_start[t->n] = nup;
-    /* Never NULL, so that the traversal of a group without edges is valid too. */
-    return grow(mem, &t->nb, &cap_nb, 1) && grow(mem, &t->pg, &cap_pg, 1) &&
-           grow(mem, &t->up, &cap_up, 1);
+    return 1;
 }
 
 stm_status stm__traversal_ws_init(const stm__mem *mem, stm__traversal_ws *ws,
@@ -274,6 +265,7 @@ stm_status stm__traversal_build_ws(const stm__mem *mem, stm__traversal_ws *ws,
     uint32_t *local = ws->local, *pos_of = ws->pos_of;
     uint32_t head, tail, s, i;
     size_t e;
+    trav_counts cnt = {0, 0, 0};
     int ok;
     memset(out, 0, sizeof(*out));
     out->n = n;
@@ -285,29 +277,38 @@ stm_status stm__traversal_build_ws(const stm__mem *mem, stm__traversal_ws *ws,
         stm__traversal_free(mem, out);
         return STM_ERROR_OUT_OF_MEMORY;
     }
-    for (i = 0; i < n; i++)
+    /* pos_of of the group's vertices is UNVISITED until they are reached, so that the
+     * search reads one array per edge (pos_of: NONE outside the group, UNVISITED, or the
+     * position) and local only once per vertex. */
+    for (i = 0; i < n; i++) {
         local[verts[i]] = i;
+        pos_of[verts[i]] = UNVISITED;
+    }
     /* Breadth first; pos_of (by global id) doubles as the visited mark. */
     head = tail = 0;
     for (s = 0; s < n; s++) {
-        if (pos_of[verts[s]] != NONE)
+        if (pos_of[verts[s]] != UNVISITED)
             continue;
         pos_of[verts[s]] = tail;
         out->order[tail++] = s;
         while (head < tail) {
-            uint32_t gv = verts[out->order[head++]];
+            const uint32_t at = head, gv = verts[out->order[head++]];
             for (e = graph->start[gv]; e < graph->start[gv + 1]; e++) {
-                uint32_t w = graph->adj[e];
-                if (local[w] != NONE && pos_of[w] == NONE) {
+                const uint32_t w = graph->adj[e], pw = pos_of[w];
+                if (pw == UNVISITED) {
                     pos_of[w] = tail;
                     out->order[tail++] = local[w];
+                } else if (pw < at) {
+                    /* An earlier neighbour of position at (list_predictors): a
+                     * neighbour without a position yet gets one after it. */
+                    cnt.nb++;
                 }
             }
         }
     }
     out->num_edges =
-        number_edges(tri, verts, n, pos_of, ws->mark, ws->idof, ws->edge, ws->corner);
-    ok = list_predictors(mem, graph, tri, verts, pos_of, ws->edge, ws->corner, out);
+        number_edges(tri, verts, n, pos_of, ws->mark, ws->idof, ws->edge, ws->corner, &cnt);
+    ok = list_predictors(mem, graph, tri, verts, pos_of, ws->edge, ws->corner, &cnt, out);
     /* Leave the workspace as found: only the group's own vertices were set (mark is
      * set on triangle corners inside the group only). */
     for (i = 0; i < n; i++)
