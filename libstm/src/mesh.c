@@ -302,12 +302,6 @@ const uint8_t (*stm__cell_quadratic_edges(uint8_t type, size_t *count))[2]
     }
 }
 
-static int cmp_u32(const void *a, const void *b)
-{
-    uint32_t x = *(const uint32_t *)a, y = *(const uint32_t *)b;
-    return (x > y) - (x < y);
-}
-
 stm_status stm__graph_build(const stm__mem *mem, stm__graph *g, uint32_t num_vertices,
                             size_t num_cells, const uint8_t *types,
                             const uint32_t *offsets, const uint32_t *points)
@@ -330,43 +324,38 @@ stm_status stm__graph_build(const stm__mem *mem, stm__graph *g, uint32_t num_ver
         cell_edges(&s, types ? types[c] : (uint8_t)STM_CELL_POLYGON, points + offsets[c], n);
     }
     {
-        /* Sort the pairs (lo << 32 | hi) and drop duplicates: a counting sort by lo,
-         * then an insertion sort of each lo's short list of hi (the same order as
-         * sorting the 64-bit keys, several times faster than qsort). */
-        size_t *bucket = (size_t *)stm__calloc_array(mem, (size_t)num_vertices + 1,
-                                                     sizeof(size_t));
-        uint32_t *his = (uint32_t *)stm__alloc_array(mem, s.count + 1, sizeof(uint32_t));
-        size_t v, a, b;
-        if (!bucket || !his) {
+        /* Sort the pairs (lo << 32 | hi) and drop duplicates: two counting sorts, by hi
+         * then (stable) by lo, which leave them in the order of the 64-bit keys with no
+         * comparison (the insertion sort of each lo's list of hi it replaced mispredicted
+         * a branch at about every step; a hub took qsort). */
+        size_t *bucket = (size_t *)stm__alloc_array(mem, (size_t)num_vertices + 1,
+                                                    sizeof(size_t));
+        uint64_t *tmp = (uint64_t *)stm__alloc_array(mem, s.count + 1, sizeof(uint64_t));
+        size_t v;
+        if (!bucket || !tmp) {
             stm__free(mem, bucket);
-            stm__free(mem, his);
+            stm__free(mem, tmp);
             goto oom;
         }
+        memset(bucket, 0, ((size_t)num_vertices + 1) * sizeof(size_t));
         for (i = 0; i < s.count; i++)
-            bucket[(uint32_t)(s.pairs[i] >> 32) + 1]++;
+            bucket[(uint32_t)s.pairs[i] + 1]++;
         for (v = 0; v < num_vertices; v++)
             bucket[v + 1] += bucket[v];
         for (i = 0; i < s.count; i++)
-            his[bucket[(uint32_t)(s.pairs[i] >> 32)]++] = (uint32_t)s.pairs[i];
-        /* bucket[v] is now the end of v's list; its start is bucket[v - 1]. */
-        for (v = 0; v < num_vertices; v++) {
-            size_t lo = v ? bucket[v - 1] : 0, hi = bucket[v];
-            if (hi - lo > 32) {
-                qsort(his + lo, hi - lo, sizeof(uint32_t), cmp_u32); /* a hub */
-            } else {
-                for (a = lo + 1; a < hi; a++) {
-                    uint32_t x = his[a];
-                    for (b = a; b > lo && his[b - 1] > x; b--)
-                        his[b] = his[b - 1];
-                    his[b] = x;
-                }
-            }
-            for (a = lo; a < hi; a++)
-                if (a == lo || his[a] != his[a - 1])
-                    s.pairs[unique++] = (uint64_t)v << 32 | his[a];
-        }
+            tmp[bucket[(uint32_t)s.pairs[i]]++] = s.pairs[i];
+        memset(bucket, 0, ((size_t)num_vertices + 1) * sizeof(size_t));
+        for (i = 0; i < s.count; i++)
+            bucket[(uint32_t)(tmp[i] >> 32) + 1]++;
+        for (v = 0; v < num_vertices; v++)
+            bucket[v + 1] += bucket[v];
+        for (i = 0; i < s.count; i++)
+            s.pairs[bucket[(uint32_t)(tmp[i] >> 32)]++] = tmp[i];
+        for (i = 0; i < s.count; i++)
+            if (i == 0 || s.pairs[i] != s.pairs[i - 1])
+                s.pairs[unique++] = s.pairs[i];
         stm__free(mem, bucket);
-        stm__free(mem, his);
+        stm__free(mem, tmp);
     }
     g->num_edges = unique;
     g->adj = (uint32_t *)stm__alloc_array(mem, 2 * unique + 1, sizeof(uint32_t));
@@ -379,7 +368,7 @@ stm_status stm__graph_build(const stm__mem *mem, stm__graph *g, uint32_t num_ver
     for (i = 0; i < num_vertices; i++)
         g->start[i + 1] += g->start[i];
     {
-        /* Scatter both directions of every edge; the lists are sorted below. */
+        /* Scatter both directions of every edge (the lists come out sorted: below). */
         size_t *fill = (size_t *)stm__alloc_array(mem, (size_t)num_vertices + 1,
                                                   sizeof(size_t));
         if (!fill)
@@ -392,16 +381,10 @@ stm_status stm__graph_build(const stm__mem *mem, stm__graph *g, uint32_t num_ver
         }
         stm__free(mem, fill);
     }
-    /* Insertion sort per vertex: neighbour lists are short. */
-    for (i = 0; i < num_vertices; i++) {
-        size_t a, b;
-        for (a = g->start[i] + 1; a < g->start[i + 1]; a++) {
-            uint32_t v = g->adj[a];
-            for (b = a; b > g->start[i] && g->adj[b - 1] > v; b--)
-                g->adj[b] = g->adj[b - 1];
-            g->adj[b] = v;
-        }
-    }
+    /* Each list is sorted as scattered (no sort needed): the pairs are in key order, so a vertex x
+     * first receives its lower neighbours (the pairs (lo, x), in increasing lo), then
+     * its higher ones (the pairs (x, hi), after every pair of a smaller lo, in
+     * increasing hi). */
     stm__free(mem, s.pairs);
     return STM_OK;
 oom:
