@@ -318,6 +318,17 @@ static void co_add_base(uint32_t *b, uint32_t *nb, uint32_t v)
 
 /* ---- The state both sides share --------------------------------------------------- */
 
+/* What both sides keep per traversal vertex, side by side: the lists read two or three
+ * of them for the same vertex (the rotation and the new corners: inid and unpl; a
+ * vertex's bases: vstamp, inid and lastc), so one cache line serves where four arrays
+ * took up to four. */
+typedef struct co_vert {
+    uint32_t inid;   /* the input id, CO_NONE until coded */
+    uint32_t unpl;   /* its incidence entries of unplaced cells */
+    uint32_t lastc;  /* when its id was coded */
+    uint32_t vstamp; /* vstampv: already met by the bases being gathered */
+} co_vert;
+
 typedef struct co_state {
     size_t nc;          /* T */
     uint32_t limit;     /* L = min(V, 3T): every id is below it */
@@ -325,17 +336,14 @@ typedef struct co_state {
     const uint32_t *q;  /* the traversal cells (traversal ids), 3 T */
     uint32_t *istart;   /* incidence of traversal vertices (L + 1), in traversal order */
     uint32_t *icell;    /* 3 T */
-    uint32_t *unpl;     /* per vertex: its incidence entries of unplaced cells */
     uint32_t *epart;    /* 3 T: the one other cell the scan of edge i of cell t finds
                          * (CO_NONE: none; CO_MULTI: more, scan it when needed) */
     uint8_t *rot;       /* T: placed cell t's input corner j is q[t][(j + rot) % 3] */
     uint32_t *stamp;    /* T: CO_PLACED once placed, else stampv when already in the list
                          * being made (so stamp >= stampv: placed or listed) */
     uint32_t stampv;
-    uint32_t *inid;     /* L: the input id of a traversal vertex, CO_NONE until coded */
+    co_vert *vx;        /* L */
     uint32_t *inv;      /* L: the traversal vertex of an input id, CO_NONE if none */
-    uint32_t *lastc;    /* L: when the vertex's id was coded */
-    uint32_t *vstamp;   /* L */
     uint32_t vstampv;
     co_fen ft, fv;      /* unplaced traversal positions; unused input ids */
     uint32_t recent[CO_RECENT], nrecent, nxt_t, step, prev_id, max_id;
@@ -361,14 +369,11 @@ static void co_free(const stm__mem *mem, co_state *s)
 {
     stm__free(mem, s->istart);
     stm__free(mem, s->icell);
-    stm__free(mem, s->unpl);
     stm__free(mem, s->epart);
     stm__free(mem, s->rot);
     stm__free(mem, s->stamp);
-    stm__free(mem, s->inid);
+    stm__free(mem, s->vx);
     stm__free(mem, s->inv);
-    stm__free(mem, s->lastc);
-    stm__free(mem, s->vstamp);
     co_fen_free(mem, &s->ft);
     co_fen_free(mem, &s->fv);
     memset(s, 0, sizeof(*s));
@@ -456,22 +461,18 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
     s->q = q;
     s->istart = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 2, sizeof(uint32_t));
     s->icell = (uint32_t *)stm__alloc_array(mem, 3 * nc + 1, sizeof(uint32_t));
-    s->unpl = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
     s->epart = (uint32_t *)stm__alloc_array(mem, 3 * nc + 1, sizeof(uint32_t));
     s->rot = (uint8_t *)stm__calloc_array(mem, nc + 1, 1);
     s->stamp = (uint32_t *)stm__calloc_array(mem, nc + 1, sizeof(uint32_t));
-    s->inid = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
+    s->vx = (co_vert *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(co_vert));
     s->inv = (uint32_t *)stm__alloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
-    s->lastc = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
-    s->vstamp = (uint32_t *)stm__calloc_array(mem, (size_t)limit + 1, sizeof(uint32_t));
-    if (!s->istart || !s->icell || !s->unpl || !s->epart || !s->rot || !s->stamp ||
-        !s->inid || !s->inv || !s->lastc || !s->vstamp ||
+    if (!s->istart || !s->icell || !s->epart || !s->rot || !s->stamp || !s->vx || !s->inv ||
         !co_fen_init(mem, &s->ft, (uint32_t)nc) || !co_fen_init(mem, &s->fv, limit))
         return 0;
     for (k = 0; k < 3 * nc; k++)
         s->istart[q[k] + 2]++;
     for (k = 0; k < limit; k++) {
-        s->unpl[k] = s->istart[k + 2];
+        s->vx[k].unpl = s->istart[k + 2];
         s->istart[k + 2] += s->istart[k + 1];
     }
     for (i = 0; i < nc; i++)
@@ -479,7 +480,9 @@ static int co_init(const stm__mem *mem, co_state *s, const uint32_t *q, size_t n
             s->icell[s->istart[q[3 * i + k] + 1]++] = (uint32_t)i;
     co_edges(s);
     for (k = 0; k < limit; k++) {
-        s->inid[k] = CO_NONE;
+        s->vx[k].inid = CO_NONE;
+        s->vx[k].lastc = 0;
+        s->vx[k].vstamp = 0;
         s->inv[k] = CO_NONE;
     }
     s->prevt = CO_NTYP;
@@ -548,7 +551,7 @@ static int co_find(co_state *s, co_io *io, uint32_t t, co_hit *h)
                     return 1;
                 continue;
             }
-            if (!s->unpl[u] || !s->unpl[v]) {
+            if (!s->vx[u].unpl || !s->vx[v].unpl) {
                 s->rlive &= ~(1u << b);
                 continue;
             }
@@ -571,21 +574,30 @@ static int co_find(co_state *s, co_io *io, uint32_t t, co_hit *h)
             x[j] = v;
             if ((j >= 1 && x[0] == v) || (j == 2 && x[1] == v))
                 continue; /* a repeated corner */
-            if (s->unpl[v]) {
+            if (s->vx[v].unpl) {
+                uint32_t lst[CO_SCAN], n = 0, prev = CO_NONE, k;
                 lo = s->istart[v];
                 hi = s->istart[v + 1];
                 if (hi - lo > CO_SCAN)
                     hi = lo + CO_SCAN;
-                /* (unpl[v] entries in all are of unplaced cells: none after them) */
-                for (i = lo, left = s->unpl[v]; i < hi && left && h->n < CO_NCAND; i++) {
+                /* The cells neither placed nor listed, in list order, gathered without a
+                 * branch per entry (placed or not is unpredictable), then tried in that
+                 * order: the same candidates as trying each when met, since a try only
+                 * stamps its own cell, whose other entries are adjacent to it (co_init
+                 * lists cell by cell): prev drops them.  (unpl[v] entries in all are of
+                 * unplaced cells: none after them.) */
+                for (i = lo, left = s->vx[v].unpl; i < hi && left; i++) {
                     const uint32_t d = s->icell[i], sd = s->stamp[d];
-                    if (sd == CO_PLACED)
-                        continue;
-                    left--;
-                    if (sd != s->stampv &&
-                        co_try(s, io, h, t, d, 9 + ci, CO_NONE, CO_NONE))
-                        return 1;
+                    const uint32_t live = sd != CO_PLACED,
+                                   take = live & (sd != s->stampv) & (d != prev);
+                    left -= live;
+                    lst[n] = d;
+                    n += take;
+                    prev = take ? d : prev;
                 }
+                for (k = 0; k < n && h->n < CO_NCAND; k++)
+                    if (co_try(s, io, h, t, lst[k], 9 + ci, CO_NONE, CO_NONE))
+                        return 1;
             }
             ci++;
         }
@@ -603,7 +615,7 @@ static uint32_t co_min_seen(const co_state *s, uint32_t d)
 {
     uint32_t k, m = CO_NONE;
     for (k = 0; k < 3; k++) {
-        uint32_t id = s->inid[s->q[3 * (size_t)d + k]];
+        uint32_t id = s->vx[s->q[3 * (size_t)d + k]].inid;
         if (id != CO_NONE && id < m)
             m = id;
     }
@@ -619,7 +631,7 @@ static uint32_t co_seen_list(co_state *s, uint32_t tv, uint32_t s0, uint32_t *ls
         hi = lo + CO_SCAN;
     s->stampv++;
     /* (tv has unpl[tv] entries of unplaced cells in all: none after them) */
-    for (i = lo, left = s->unpl[tv]; i < hi && left; i++) {
+    for (i = lo, left = s->vx[tv].unpl; i < hi && left; i++) {
         const uint32_t d = s->icell[i], sd = s->stamp[d];
         if (sd == CO_PLACED)
             continue;
@@ -683,7 +695,14 @@ static int co_missed(co_state *s, co_io *io, uint32_t *t)
  * coded first. */
 static uint32_t co_vertex_bases(co_state *s, uint32_t v, uint32_t *bases)
 {
-    uint32_t nbv[CO_NNB], nn = 0, nb = 0, lo = s->istart[v], hi = s->istart[v + 1], i, k;
+    /* The neighbours' (lastc, inid) are collected in scan order without a branch on
+     * each corner (met or not, coded or not: a misprediction in three), then sorted by
+     * lastc, most recent first: the lastc are distinct (one per coded vertex), so this
+     * is the order of the insertion as each was met.  Marking a corner not coded yet
+     * as met changes nothing: it stays uncoded through this scan, and the next one
+     * has a new vstampv. */
+    uint32_t nlc[CO_NNB], nid[CO_NNB], nn = 0, nb = 0, lo = s->istart[v],
+                                       hi = s->istart[v + 1], i, k, m;
     if (s->step) {
         co_add_base(bases, &nb, s->prev_id);
         co_add_base(bases, &nb, s->max_id);
@@ -691,22 +710,29 @@ static uint32_t co_vertex_bases(co_state *s, uint32_t v, uint32_t *bases)
     if (hi - lo > CO_SCAN)
         hi = lo + CO_SCAN;
     s->vstampv++;
-    s->vstamp[v] = s->vstampv;
+    s->vx[v].vstamp = s->vstampv;
     for (i = lo; i < hi && nn < CO_NNB; i++) {
         const uint32_t *p = s->q + 3 * (size_t)s->icell[i];
         for (k = 0; k < 3 && nn < CO_NNB; k++) {
-            uint32_t w = p[k], m;
-            if (s->vstamp[w] == s->vstampv || s->inid[w] == CO_NONE)
-                continue;
-            s->vstamp[w] = s->vstampv;
-            for (m = nn; m > 0 && s->lastc[nbv[m - 1]] < s->lastc[w]; m--)
-                nbv[m] = nbv[m - 1];
-            nbv[m] = w;
-            nn++;
+            co_vert *w = &s->vx[p[k]];
+            const uint32_t take = (w->vstamp != s->vstampv) & (w->inid != CO_NONE);
+            w->vstamp = s->vstampv;
+            nlc[nn] = w->lastc; /* (nn < CO_NNB here) */
+            nid[nn] = w->inid;
+            nn += take;
         }
     }
+    for (i = 1; i < nn; i++) {
+        const uint32_t lc = nlc[i], id = nid[i];
+        for (m = i; m > 0 && nlc[m - 1] < lc; m--) {
+            nlc[m] = nlc[m - 1];
+            nid[m] = nid[m - 1];
+        }
+        nlc[m] = lc;
+        nid[m] = id;
+    }
     for (i = 0; i < nn && nb < CO_NBASE; i++)
-        co_add_base(bases, &nb, s->inid[nbv[i]]);
+        co_add_base(bases, &nb, nid[i]);
     if (!nb)
         bases[nb++] = 0;
     return nb;
@@ -777,18 +803,18 @@ static int co_run(co_state *s, co_io *io, const uint32_t *tpos, const uint8_t *r
         co_fen_remove(&s->ft, t);
         p = s->q + 3 * (size_t)t;
         for (i = 0; i < 3; i++)
-            s->unpl[p[i]]--;
+            s->vx[p[i]].unpl--;
         /* The rotation: the position in the input cell of an anchor corner f of p. */
         for (i = 0; i < 3; i++)
-            if (s->inid[p[i]] == CO_NONE && (i == 0 || p[i] != p[0]) && (i < 2 || p[2] != p[1]))
+            if (s->vx[p[i]].inid == CO_NONE && (i == 0 || p[i] != p[0]) && (i < 2 || p[2] != p[1]))
                 nnew++;
         ctx = nnew;
         if (nnew == 1 || nnew == 2) {
-            for (f = 0; f < 2 && (s->inid[p[f]] == CO_NONE) != (nnew == 1); f++) {
+            for (f = 0; f < 2 && (s->vx[p[f]].inid == CO_NONE) != (nnew == 1); f++) {
             }
         } else if (nnew == 0) {
             for (i = 1; i < 3; i++)
-                if (s->inid[p[i]] < s->inid[p[f]])
+                if (s->vx[p[i]].inid < s->vx[p[f]].inid)
                     f = i;
         }
         if (hit_typ < 9) {
@@ -811,22 +837,22 @@ static int co_run(co_state *s, co_io *io, const uint32_t *tpos, const uint8_t *r
         for (i = 0; i < 3; i++) {
             uint32_t v = p[(i + r) % 3], id;
             x[i] = v;
-            if (s->inid[v] != CO_NONE)
+            if (s->vx[v].inid != CO_NONE)
                 continue;
             id = io->enc ? vid[v] : 0;
             if (!co_vertex_id(s, io, v, &id))
                 return 0;
             co_fen_remove(&s->fv, id);
-            s->inid[v] = id;
+            s->vx[v].inid = id;
             s->inv[id] = v;
-            s->lastc[v] = s->step++;
+            s->vx[v].lastc = s->step++;
             s->prev_id = id;
             if (s->step == 1 || id > s->max_id)
                 s->max_id = id;
         }
         if (out)
             for (i = 0; i < 3; i++)
-                out[3 * c + i] = s->inid[x[i]];
+                out[3 * c + i] = s->vx[x[i]].inid;
         co_push_recent(s, t);
         s->prevt = hit_typ;
         if (!io->enc && stm__rc_dec_overrun(io->d))
