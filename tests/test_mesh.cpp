@@ -8,6 +8,10 @@ extern "C" {
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <random>
+#include <set>
+
 using namespace stmtest;
 
 static size_t edges_of(uint32_t nv, const std::vector<uint8_t> &types,
@@ -115,4 +119,63 @@ TEST_CASE("polygons without types are stored as triangles quads or polygons", "[
     CHECK(types[1] == STM_CELL_TRIANGLE);
     CHECK(types[2] == STM_CELL_TRIANGLE);
     stm_decoder_free(dec);
+}
+
+TEST_CASE("the edge graph is the sorted set of every cell's edges", "[mesh]")
+{
+    // Random cells of several types on few vertices, with hubs (a vertex in many cells:
+    // more than 32 neighbours), repeated and degenerate cells, against a std::set.
+    std::mt19937 rng(18);
+    for (int m = 0; m < 20; m++) {
+        const uint32_t nv = 5 + (uint32_t)(rng() % 400);
+        std::vector<uint8_t> types;
+        std::vector<uint32_t> offsets{0}, pts;
+        std::vector<std::set<uint32_t>> ref(nv);
+        const int ncells = 1 + (int)(rng() % 3000);
+        for (int c = 0; c < ncells; c++) {
+            static const uint8_t kinds[] = {STM_CELL_TRIANGLE, STM_CELL_TRIANGLE, STM_CELL_QUAD,
+                                            STM_CELL_POLYGON, STM_CELL_LINE, STM_CELL_TETRA,
+                                            STM_CELL_POLY_LINE, STM_CELL_VERTEX};
+            const uint8_t type = kinds[rng() % 8];
+            const uint32_t np = type == STM_CELL_TRIANGLE ? 3 : type == STM_CELL_QUAD ? 4
+                                : type == STM_CELL_POLYGON ? 5 + rng() % 4
+                                : type == STM_CELL_LINE ? 2 : type == STM_CELL_TETRA ? 4
+                                : type == STM_CELL_POLY_LINE ? 3 : 1;
+            std::vector<uint32_t> p;
+            for (uint32_t k = 0; k < np; k++)
+                p.push_back(c % 5 == 0 && k == 0 ? 0 : (uint32_t)(rng() % (rng() % 4 ? 12 : nv)) % nv);
+            // The edges of the cell, as mesh.c defines them.
+            std::vector<std::pair<uint32_t, uint32_t>> e;
+            if (type == STM_CELL_TETRA)
+                e = {{p[0], p[1]}, {p[1], p[2]}, {p[2], p[0]}, {p[0], p[3]}, {p[1], p[3]}, {p[2], p[3]}};
+            else if (type == STM_CELL_LINE || type == STM_CELL_POLY_LINE)
+                for (uint32_t k = 0; k + 1 < np; k++)
+                    e.push_back({p[k], p[k + 1]});
+            else if (type != STM_CELL_VERTEX)
+                for (uint32_t k = 0; k < np; k++)
+                    e.push_back({p[k], p[(k + 1) % np]});
+            for (auto &x : e)
+                if (x.first != x.second) {
+                    ref[x.first].insert(x.second);
+                    ref[x.second].insert(x.first);
+                }
+            types.push_back(type);
+            pts.insert(pts.end(), p.begin(), p.end());
+            offsets.push_back((uint32_t)pts.size());
+        }
+        stm__mem mem;
+        stm__graph g;
+        stm__mem_init(&mem, nullptr);
+        REQUIRE(stm__graph_build(&mem, &g, nv, types.size(), types.data(), offsets.data(),
+                                 pts.data()) == STM_OK);
+        size_t edges = 0;
+        for (uint32_t v = 0; v < nv; v++) {
+            INFO("mesh " << m << " vertex " << v);
+            REQUIRE(g.start[v + 1] - g.start[v] == ref[v].size());
+            REQUIRE(std::equal(ref[v].begin(), ref[v].end(), g.adj + g.start[v]));
+            edges += ref[v].size();
+        }
+        REQUIRE(g.num_edges == edges / 2);
+        stm__graph_free(&mem, &g);
+    }
 }

@@ -1240,3 +1240,154 @@ TEST_CASE("codec 3 model 1 in a file: format 1.8, the same floats as model 0, re
     CHECK(stm_decoder_open_memory(dec, old.data(), old.size()) == STM_ERROR_UNSUPPORTED);
     stm_decoder_free(dec);
 }
+
+// The traversal written out from its definition (traj.h, traj_predict.c), to hold
+// stm__traversal_build to the same arrays when its work is reorganised (issue 18: the
+// lists are counted and allocated once, the search reads one array per edge).
+static void check_traversal_against_definition(const stm__mem *mem, const stm__graph &graph,
+                                               const stm__tri_mesh &tri,
+                                               const std::vector<uint32_t> &verts)
+{
+    const uint32_t NONE = UINT32_MAX, n = (uint32_t)verts.size();
+    std::vector<uint32_t> local(graph.num_vertices, NONE), pos(graph.num_vertices, NONE);
+    for (uint32_t i = 0; i < n; i++)
+        local[verts[i]] = i;
+    // Breadth first from the smallest unvisited vertex, neighbours in adjacency order.
+    std::vector<uint32_t> order;
+    for (uint32_t s = 0; s < n; s++) {
+        if (pos[verts[s]] != NONE)
+            continue;
+        pos[verts[s]] = (uint32_t)order.size();
+        order.push_back(s);
+        for (size_t head = order.size() - 1; head < order.size(); head++) {
+            const uint32_t gv = verts[order[head]];
+            for (size_t e = graph.start[gv]; e < graph.start[gv + 1]; e++) {
+                const uint32_t w = graph.adj[e];
+                if (local[w] != NONE && pos[w] == NONE) {
+                    pos[w] = (uint32_t)order.size();
+                    order.push_back(local[w]);
+                }
+            }
+        }
+    }
+    auto in_group = [&](uint32_t t) {
+        const uint32_t *tv = tri.tris + 3 * (size_t)t;
+        return pos[tv[0]] != NONE && pos[tv[1]] != NONE && pos[tv[2]] != NONE;
+    };
+    // Edge ids: first met in group order, from the lower end.
+    std::map<std::pair<uint32_t, uint32_t>, uint32_t> id;
+    for (uint32_t s = 0; s < n; s++) {
+        const uint32_t u = verts[s];
+        for (size_t x = tri.start[u]; x < tri.start[u + 1]; x++) {
+            const uint32_t t = tri.inc[x], *tv = tri.tris + 3 * (size_t)t;
+            if (!in_group(t))
+                continue;
+            const unsigned cu = tv[0] == u ? 0 : tv[1] == u ? 1 : 2;
+            for (unsigned c = 0; c < 3; c++) { // the edge opposite c, from its lower end u
+                if (c == cu)
+                    continue;
+                const uint32_t w = tv[3 - c - cu];
+                if (w > u && !id.count({u, w}))
+                    id.emplace(std::make_pair(u, w), (uint32_t)id.size());
+            }
+        }
+    }
+    auto edge_id = [&](uint32_t a, uint32_t b) { return id.at({std::min(a, b), std::max(a, b)}); };
+    std::vector<size_t> nb_start, pg_start, up_start;
+    std::vector<uint32_t> nb, pg, up;
+    for (uint32_t i = 0; i < n; i++) {
+        const uint32_t gv = verts[order[i]];
+        nb_start.push_back(nb.size());
+        pg_start.push_back(pg.size() / 3);
+        up_start.push_back(up.size());
+        for (size_t e = graph.start[gv]; e < graph.start[gv + 1]; e++)
+            if (pos[graph.adj[e]] < i)
+                nb.push_back(pos[graph.adj[e]]);
+        for (size_t x = tri.start[gv]; x < tri.start[gv + 1]; x++) {
+            const uint32_t t = tri.inc[x], *tv = tri.tris + 3 * (size_t)t;
+            if (!in_group(t))
+                continue;
+            const unsigned c = tv[0] == gv ? 0 : tv[1] == gv ? 1 : 2;
+            const uint32_t a = tv[(c + 1) % 3], b = tv[(c + 2) % 3], e = edge_id(a, b);
+            up.push_back(e);
+            if (pos[a] < i && pos[b] < i) {
+                pg.push_back(e);
+                pg.push_back(pos[a]);
+                pg.push_back(pos[b]);
+            }
+        }
+    }
+    nb_start.push_back(nb.size());
+    pg_start.push_back(pg.size() / 3);
+    up_start.push_back(up.size());
+
+    stm__traversal trav;
+    REQUIRE(stm__traversal_build(mem, &graph, &tri, verts.data(), n, &trav) == STM_OK);
+    REQUIRE(trav.n == n);
+    REQUIRE(trav.num_edges == id.size());
+    REQUIRE(std::equal(order.begin(), order.end(), trav.order));
+    REQUIRE(std::equal(nb_start.begin(), nb_start.end(), trav.nb_start));
+    REQUIRE(std::equal(pg_start.begin(), pg_start.end(), trav.pg_start));
+    REQUIRE(std::equal(up_start.begin(), up_start.end(), trav.up_start));
+    REQUIRE(std::equal(nb.begin(), nb.end(), trav.nb));
+    REQUIRE(std::equal(pg.begin(), pg.end(), trav.pg));
+    REQUIRE(std::equal(up.begin(), up.end(), trav.up));
+    stm__traversal_free(mem, &trav);
+}
+
+TEST_CASE("the traversal's lists are those of their definition", "[traj][predict]")
+{
+    stm__mem mem;
+    stm__mem_init(&mem, nullptr);
+    std::mt19937 rng(18);
+    for (int m = 0; m < 2; m++) {
+        // A shared mesh, then a random one of triangles, quads, polygons and lines on
+        // few vertices (hubs, repeated and degenerate cells).
+        uint32_t nv;
+        std::vector<uint8_t> types;
+        std::vector<uint32_t> offsets{0}, pts;
+        if (m == 0) {
+            const Animation a = stmtest::load_dataset("robot-dance", 2);
+            nv = a.num_vertices;
+            types = a.cell_types;
+            offsets = a.cell_offsets;
+            pts = a.connectivity;
+        } else {
+            nv = 300;
+            std::uniform_int_distribution<uint32_t> vd(0, nv - 1), kind(0, 9);
+            for (int c = 0; c < 2000; c++) {
+                const uint32_t k = kind(rng);
+                const uint8_t type = k < 6 ? STM_CELL_TRIANGLE : k < 8 ? STM_CELL_QUAD
+                                     : k < 9 ? STM_CELL_POLYGON : STM_CELL_LINE;
+                const uint32_t np = type == STM_CELL_TRIANGLE ? 3 : type == STM_CELL_QUAD ? 4
+                                    : type == STM_CELL_POLYGON ? 6 : 2;
+                const uint32_t base = vd(rng) % (nv - 8);
+                for (uint32_t p = 0; p < np; p++) // near ids, sometimes one far or repeated
+                    pts.push_back(c % 17 == 0 ? 5 : rng() % 9 == 0 ? vd(rng) : base + rng() % 8);
+                types.push_back(type);
+                offsets.push_back((uint32_t)pts.size());
+            }
+        }
+        INFO("mesh " << m);
+        stm__cells cells;
+        REQUIRE(stm__cells_copy(&mem, &cells, nv, types.size(), types.data(), offsets.data(),
+                                pts.data(), nullptr) == STM_OK);
+        stm__graph graph;
+        REQUIRE(stm__graph_build(&mem, &graph, nv, cells.num_cells, cells.types, cells.offsets,
+                                 cells.points) == STM_OK);
+        stm__tri_mesh tri;
+        REQUIRE(stm__tri_mesh_build(&mem, &cells, nv, &tri) == STM_OK);
+        for (int g = 0; g < 4; g++) {
+            INFO("group " << g);
+            std::vector<uint32_t> verts;
+            for (uint32_t v = 0; v < nv; v++)
+                if (g == 0 || (g == 1 && (v % 3 == 0 || v < nv / 2)) ||
+                    (g == 2 && rng() % 2) || (g == 3 && v % 7 == 1))
+                    verts.push_back(v);
+            check_traversal_against_definition(&mem, graph, tri, verts);
+        }
+        stm__tri_mesh_free(&mem, &tri);
+        stm__graph_free(&mem, &graph);
+        stm__cells_free(&mem, &cells);
+    }
+}
