@@ -506,8 +506,10 @@ typedef struct co_hit {
 
 /* Codes (or decodes) whether candidate d of type typ is the cell (*t when encoding):
  * 1 on a hit, filling h.  A candidate that is not the cell is stamped, so that it is
- * not offered again in this list. */
-static int co_try(co_state *s, co_io *io, co_hit *h, uint32_t t, uint32_t d, unsigned typ,
+ * not offered again in this list.  Always inlined: co_find calls it for each of up to
+ * 16 candidates per cell, and the call was 5 % of the connectivity decode (inlined, it
+ * decoded 1.02-1.04x faster). */
+static CO_INLINE int co_try(co_state *s, co_io *io, co_hit *h, uint32_t t, uint32_t d, unsigned typ,
                   uint32_t u, uint32_t v)
 {
     h->n++;
