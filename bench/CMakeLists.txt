@@ -25,3 +25,13 @@ target_include_directories(bench_arrays PRIVATE ${PROJECT_SOURCE_DIR}/libstm/src
 target_compile_options(bench_arrays PRIVATE -Wall -Wextra)
 target_compile_definitions(bench_arrays PRIVATE _POSIX_C_SOURCE=200809L)
 set_target_properties(bench_arrays PROPERTIES C_STANDARD 99)
+
+# bench_ab_decode: an interleaved A/B of two libstm.so builds' decoding in one process
+# (issue 18; the two builds' decoded floats compared).  Not a test.  Linux (dlmopen).
+if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+  add_executable(bench_ab_decode bench_ab_decode.c)
+  target_include_directories(bench_ab_decode PRIVATE ${PROJECT_SOURCE_DIR}/libstm/include)
+  target_link_libraries(bench_ab_decode PRIVATE ${CMAKE_DL_LIBS})
+  target_compile_options(bench_ab_decode PRIVATE -Wall -Wextra)
+  set_target_properties(bench_ab_decode PROPERTIES C_STANDARD 99)
+endif()
