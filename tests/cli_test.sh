@@ -255,13 +255,14 @@ elif cmd == "info-json":  # FILE V F: check the stable keys and their consistenc
     V, F = int(args[1]), int(args[2])
     for key, typ in [("vertices", int), ("frames", int), ("bytes", int), ("bpvf", float),
                      ("segments", list), ("truncated", bool), ("format_version", str),
-                     ("cells", int), ("params", dict)]:
+                     ("cells", int), ("params", dict), ("connectivity_encoding", int)]:
         assert key in j, "missing key " + key
         assert isinstance(j[key], typ) or (typ is float and isinstance(j[key], int)), key
     assert j["vertices"] == V and j["frames"] == F, (j["vertices"], j["frames"])
     assert j["bytes"] == os.path.getsize(args[3]), "bytes"
     assert abs(j["bpvf"] - 8.0 * j["bytes"] / (V * F)) < 1e-9, "bpvf"
     assert j["truncated"] is (len(args) > 4 and args[4] == "truncated"), "truncated flag"
+    assert 1 <= j["connectivity_encoding"] <= 4, "connectivity_encoding"
     nxt = 0
     for s in j["segments"]:
         for key in ("first_frame", "last_frame", "bytes", "case", "groups"):
@@ -384,6 +385,8 @@ check "info shows the vertices" grep -E -q '^vertices: +754' stdout.txt
 check "info shows the frames" grep -E -q '^frames: +400' stdout.txt
 check "info shows bpvf" grep -E -q '^bpvf: ' stdout.txt
 check "info names the visual default" grep -E -q '^rate control: +the visual default' stdout.txt
+check "info names the connectivity's encoding" \
+    grep -E -q '^connectivity: +encoding 4 \(the order-keeping traversal coder\)' stdout.txt
 
 expect_ok "info --json" "$STM" info bone.stm --json
 cp stdout.txt info.json
@@ -408,6 +411,7 @@ expect_ok "info --json of the reordered encode" "$STM" info reorder.stm --json
 check "--reorder 2: recorded, format 1.8, the original ids, connectivity under 3 bits per triangle" python3 -c "
 import json; j = json.load(open('stdout.txt'))
 assert j['params']['reorder'] == 2 and j['format_version'] == '1.8', j['format_version']
+assert j['connectivity_encoding'] == 3, j['connectivity_encoding']
 names = sorted(a['name'] for a in j['arrays'])
 assert names == ['stm_original_cell_ids', 'stm_original_point_ids'], names
 assert 8 * (j['connectivity_bytes'] - 40) <= 3 * 1504, j['connectivity_bytes']"

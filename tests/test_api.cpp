@@ -237,6 +237,9 @@ TEST_CASE("decoder reports its stream's facts", "[api]")
     // Header + connectivity + segments + index + trailer make up the stream.
     const uint64_t conn_bytes = stm_decoder_connectivity_bytes(dec);
     REQUIRE(conn_bytes > 24);
+    // The paper's codec stores the cells deflated: CONN encoding 1.
+    REQUIRE(stm_decoder_connectivity_encoding(dec) == 1u);
+    REQUIRE(stm_decoder_connectivity_encoding(nullptr) == 0u);
     REQUIRE(conn_bytes + bytes_total < bytes.size());
     REQUIRE(stm_decoder_segment_info(dec, 4, nullptr, nullptr, nullptr, nullptr, nullptr,
                                      nullptr) == STM_ERROR_INVALID_ARGUMENT);

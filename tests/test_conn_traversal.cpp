@@ -484,6 +484,7 @@ namespace {
 struct Decoded {
     unsigned version = 0;
     uint64_t conn_bytes = 0;
+    uint32_t conn_encoding = 0;
     TMesh mesh;
     std::vector<float> xyz;
     stm_decoder *dec = nullptr;
@@ -494,6 +495,7 @@ struct Decoded {
         REQUIRE(stm_decoder_open_memory(dec, bytes.data(), bytes.size()) == STM_OK);
         version = stm_decoder_format_version(dec);
         conn_bytes = stm_decoder_connectivity_bytes(dec);
+        conn_encoding = stm_decoder_connectivity_encoding(dec);
         size_t nc = stm_decoder_num_cells(dec), total = stm_decoder_connectivity_size(dec);
         mesh.num_vertices = stm_decoder_num_vertices(dec);
         mesh.types.resize(nc);
@@ -552,6 +554,9 @@ TEST_CASE("STM_PARAM_REORDER: the shared sets round-trip reordered, ids map back
         CHECK(kept.version == 256u + 8u);
         CHECK(d1.version == 256u + 8u);
         CHECK(d2.version == 256u + 8u);
+        CHECK(kept.conn_encoding == 4u);
+        CHECK(d1.conn_encoding == 3u);
+        CHECK(d2.conn_encoding == 3u);
         double bits = 8.0 * (double)(d1.conn_bytes - 40) / (double)in.types.size();
         WARN(name << ": CONN " << kept.conn_bytes << " B kept, " << d1.conn_bytes
                   << " B reordered (" << bits << " bits/tri)");

@@ -103,6 +103,7 @@ struct Read {
     stm_status open = STM_OK, cells = STM_OK;
     unsigned version = 0;
     uint64_t conn_bytes = 0;
+    uint32_t conn_encoding = 0;
     std::vector<uint8_t> types;
     std::vector<uint32_t> offsets, points;
     std::vector<float> xyz;
@@ -118,6 +119,7 @@ Read read_all(const std::vector<uint8_t> &bytes, bool frames = true)
     if (r.open == STM_OK) {
         r.version = stm_decoder_format_version(dec);
         r.conn_bytes = stm_decoder_connectivity_bytes(dec);
+        r.conn_encoding = stm_decoder_connectivity_encoding(dec);
         size_t nc = stm_decoder_num_cells(dec), total = stm_decoder_connectivity_size(dec);
         r.types.resize(nc + 1);
         r.offsets.resize(nc + 1);
@@ -315,6 +317,7 @@ TEST_CASE("quadratic cells: a mesh of every type round-trips, cells exact, posit
             CHECK(bytes[header_size(bytes) + 24] == (params == kTrajectory ? 2 : 1));
             Read r = read_all(bytes);
             check_round_trip(a, r, bound_of(params), minor_of(params));
+            CHECK(r.conn_encoding == (params == kTrajectory ? 2u : 1u)); // as the decoder says
         }
     }
 }

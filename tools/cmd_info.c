@@ -42,6 +42,7 @@ typedef struct file_info {
     uint32_t num_vertices, num_segments;
     uint64_t num_frames, file_size, conn_bytes;
     size_t num_cells, conn_size;
+    uint32_t conn_encoding; /* the CONN chunk's (1..4, stm_decoder_connectivity_encoding) */
     unsigned format_version;
     double bpvf, bpvf_nc; /* the whole file; without the CONN chunk (if known) */
     double *times;        /* every frame's */
@@ -176,6 +177,7 @@ static int read_file_info(const char *input, file_info *fi)
     fi->conn_size = stm_decoder_connectivity_size(fi->dec);
     fi->format_version = stm_decoder_format_version(fi->dec);
     fi->conn_bytes = stm_decoder_connectivity_bytes(fi->dec);
+    fi->conn_encoding = stm_decoder_connectivity_encoding(fi->dec);
     fi->bpvf = stm_metric_bpvf(fi->file_size, fi->num_vertices, fi->num_frames);
     if (fi->conn_bytes)
         fi->bpvf_nc = stm_metric_bpvf(fi->file_size - fi->conn_bytes, fi->num_vertices,
@@ -376,6 +378,7 @@ static void print_info_json(const file_info *fi)
     fprintf(o, ",\n  \"vertices\": %lu", (unsigned long)fi->num_vertices);
     fprintf(o, ",\n  \"cells\": %llu", (unsigned long long)fi->num_cells);
     fprintf(o, ",\n  \"connectivity_size\": %llu", (unsigned long long)fi->conn_size);
+    fprintf(o, ",\n  \"connectivity_encoding\": %lu", (unsigned long)fi->conn_encoding);
     fprintf(o, ",\n  \"frames\": %llu", (unsigned long long)F);
     fputs(",\n  \"first_time\": ", o);
     json_number(o, F ? fi->times[0] : NAN);
@@ -485,6 +488,18 @@ static void print_arrays_text(const file_info *fi)
     }
 }
 
+/* What each CONN encoding is (docs/format.md, docs/connectivity.md). */
+static const char *conn_encoding_name(uint32_t encoding)
+{
+    switch (encoding) {
+    case 1: return "the cell arrays deflated";
+    case 2: return "the cells range coded in their order";
+    case 3: return "the traversal coder, cells and vertices in the file's order";
+    case 4: return "the order-keeping traversal coder";
+    default: return "unknown";
+    }
+}
+
 static void print_info_text(const file_info *fi)
 {
     uint64_t F = fi->num_frames, seg_bytes;
@@ -494,6 +509,8 @@ static void print_info_text(const file_info *fi)
     printf("vertices:        %lu\n", (unsigned long)fi->num_vertices);
     printf("cells:           %llu (%llu point ids)\n", (unsigned long long)fi->num_cells,
            (unsigned long long)fi->conn_size);
+    printf("connectivity:    encoding %lu (%s)\n", (unsigned long)fi->conn_encoding,
+           conn_encoding_name(fi->conn_encoding));
     if (F)
         printf("frames:          %llu (times %g .. %g)\n", (unsigned long long)F,
                fi->times[0], fi->times[F - 1]);

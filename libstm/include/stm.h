@@ -924,6 +924,16 @@ STM_API stm_status stm_decoder_get_cells(const stm_decoder *dec, uint8_t *cell_t
  */
 STM_API uint64_t stm_decoder_connectivity_bytes(const stm_decoder *dec);
 
+/**
+ * How the connectivity is coded (the `CONN` chunk's encoding, docs/format.md and
+ * docs/connectivity.md), read at open without decoding it: 1 = the cell arrays
+ * deflated (zlib); 2 = the cells range coded in their order (format 1.1); 3 = the
+ * traversal coder of a reordered triangle mesh (STM_PARAM_REORDER, format 1.4); 4 =
+ * the order-keeping traversal coder of a triangle mesh in its own order (format 1.7).
+ * 0 if no stream is open.  (0.12.0)
+ */
+STM_API uint32_t stm_decoder_connectivity_encoding(const stm_decoder *dec);
+
 /** Copy the time of every readable frame into `times` (num_frames doubles).
  *  Returns STM_OK; STM_ERROR_INVALID_ARGUMENT for a NULL pointer; STM_ERROR_BAD_STATE if
  *  no stream is open. */

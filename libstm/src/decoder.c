@@ -32,6 +32,7 @@ struct stm_decoder {
     int cells_ready;
     stm__cells cells;
     uint64_t conn_end;               /* end of the CONN chunk */
+    uint32_t conn_encoding;          /* its encoding (1..4), kept once the body is freed */
     uint64_t data_start;             /* where the segments start: conn_end, or after REFS */
     /* The reference frame of displacement segments (format 1.2's REFS chunk): its
      * body and parsed header, and once a displacement segment is decoded, the frame
@@ -178,6 +179,7 @@ static void close_stream(stm_decoder *dec)
     stm__stream_index_free(&dec->mem, &dec->index);
     dec->data_start = 0;
     dec->conn_end = 0;
+    dec->conn_encoding = 0;
     if (dec->has_refs)
         stm__segment_free(&dec->mem, &dec->refs);
     dec->has_refs = 0;
@@ -408,6 +410,8 @@ static stm_status open_stream(stm_decoder *dec)
             st = stm__fail(dec->detail, STM_ERROR_CORRUPT,
                            "the connectivity chunk runs past the end of a complete stream");
         dec->data_start = dec->conn_end;
+        if (st == STM_OK) /* checked by stm__read_conn_chunk: 1..4, 16 bytes or more */
+            dec->conn_encoding = stm__get_u32(dec->conn.data);
     }
     if (st == STM_OK && dec->header.minor >= 2)
         st = read_preamble(dec);
@@ -516,6 +520,11 @@ static stm_status ensure_cells(stm_decoder *dec)
 uint64_t stm_decoder_connectivity_bytes(const stm_decoder *dec)
 {
     return dec && dec->is_open ? dec->conn_end - dec->header.header_size : 0;
+}
+
+uint32_t stm_decoder_connectivity_encoding(const stm_decoder *dec)
+{
+    return dec && dec->is_open ? dec->conn_encoding : 0;
 }
 
 static stm_status check_open(stm_decoder *dec)

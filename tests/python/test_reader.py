@@ -79,6 +79,7 @@ def test_stream_facts(bone_stream: bytes, bone: tuple[np.ndarray, np.ndarray]) -
     # below the newest, pystm.FORMAT_VERSION (1.8: codec 3's model 1, 0.12.0).
     assert reader.format_version == (1, 6) and pystm.FORMAT_VERSION == (1, 8)
     assert 0 < reader.connectivity_bytes < len(bone_stream)
+    assert reader.connectivity_encoding == 1  # the paper's codec deflates the cells
     assert reader.params["block_frames"] == 16 and reader.params["omega"] == 0.999
 
 
@@ -163,6 +164,7 @@ def test_closed_reader_answers_nothing(bone_stream: bytes) -> None:
         "is_truncated": lambda: reader.is_truncated,
         "format_version": lambda: reader.format_version,
         "connectivity_bytes": lambda: reader.connectivity_bytes,
+        "connectivity_encoding": lambda: reader.connectivity_encoding,
     }
     for name, call in calls.items():
         with pytest.raises(pystm.BadStateError, match="closed") as info:
@@ -222,6 +224,9 @@ def test_reordered_file_back_in_input_order() -> None:
     verts, faces = load_cut("robot-dance", 20)
     for reorder in (0, 1, 2):
         r = pystm.open(pystm.encode(verts, faces, reorder=reorder, max_error=1e-3))
+        # A triangle mesh: the order-keeping traversal coder, or the traversal coder
+        # once the file has its own order.
+        assert r.connectivity_encoding == (4 if reorder == 0 else 3)
         frames = r[:]
         if reorder == 1:
             assert r.original_point_ids is None

@@ -297,6 +297,15 @@ class Reader:
         return int(self._dec.connectivity_bytes())
 
     @property
+    def connectivity_encoding(self) -> int:
+        """How the connectivity is coded (its CONN chunk's encoding, docs/format.md):
+        1 the cell arrays deflated, 2 range coded in their order, 3 the traversal coder
+        of a reordered triangle mesh (``reorder``), 4 the order-keeping traversal coder
+        (stm_decoder_connectivity_encoding)."""
+        self._check_open("connectivity_encoding")
+        return int(self._dec.connectivity_encoding())
+
+    @property
     def params(self) -> dict[str, float]:
         """The encoder parameters recorded in the stream, by name."""
         self._check_open("params")

@@ -1091,6 +1091,12 @@ void bind_codec(py::module_ &m)
                      return stm_decoder_connectivity_bytes(p);
                  });
              })
+        .def("connectivity_encoding",
+             [](Decoder &d) {
+                 return d.query<uint32_t>("connectivity_encoding", [](stm_decoder *p) {
+                     return stm_decoder_connectivity_encoding(p);
+                 });
+             })
         .def("get_cells", &Decoder::get_cells)
         .def("get_times", &Decoder::get_times)
         .def("get_param", &Decoder::get_param, py::arg("id"))
