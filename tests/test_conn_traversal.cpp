@@ -13,7 +13,6 @@ extern "C" {
 #include "test_support.hpp"
 
 #include <catch2/catch.hpp>
-#include <zlib.h>
 
 #include <algorithm>
 #include <chrono>
@@ -801,21 +800,14 @@ TEST_CASE("CONN encoding 3 in a file: refused before format 1.4, corrupt streams
     SECTION("a 1.3 header with encoding 3 is corrupt at open")
     {
         std::vector<uint8_t> old(bytes);
-        old[10] = 3;
-        uint32_t hsize = old[12] | old[13] << 8 | old[14] << 16 | (uint32_t)old[15] << 24;
-        uint32_t crc = (uint32_t)crc32(0, old.data(), hsize - 4);
-        for (int k = 0; k < 4; k++)
-            old[hsize - 4 + k] = (uint8_t)(crc >> (8 * k));
+        stmtest::set_format_minor(old, 3);
         stm_decoder *dec = nullptr;
         REQUIRE(stm_decoder_create(&dec, nullptr) == STM_OK);
         CHECK(stm_decoder_open_memory(dec, old.data(), old.size()) == STM_ERROR_CORRUPT);
         CHECK(std::string(stm_decoder_error_detail(dec)).find("connectivity") !=
               std::string::npos);
         // A newer version, unsupported (what a 1.3 reader says of 1.4).
-        old[10] = (uint8_t)(STM_FORMAT_VERSION_MINOR + 1);
-        crc = (uint32_t)crc32(0, old.data(), hsize - 4);
-        for (int k = 0; k < 4; k++)
-            old[hsize - 4 + k] = (uint8_t)(crc >> (8 * k));
+        stmtest::set_format_minor(old, (uint8_t)(STM_FORMAT_VERSION_MINOR + 1));
         CHECK(stm_decoder_open_memory(dec, old.data(), old.size()) == STM_ERROR_UNSUPPORTED);
         stm_decoder_free(dec);
     }

@@ -32,14 +32,6 @@ Opened open(const std::vector<uint8_t> &bytes, size_t size)
     return {st, dec};
 }
 
-// Rewrites the header CRC after a deliberate change to the header.
-void fix_header_crc(std::vector<uint8_t> &b)
-{
-    uint32_t size = b[12] | (b[13] << 8) | (b[14] << 16) | ((uint32_t)b[15] << 24);
-    uint32_t crc = (uint32_t)crc32(0, b.data(), size - 4);
-    for (int i = 0; i < 4; i++)
-        b[size - 4 + i] = (uint8_t)(crc >> (8 * i));
-}
 
 struct Fixture {
     Animation a = make_wave(6, 5, 30);

@@ -158,13 +158,7 @@ void check_round_trip(const stmtest::Animation &a, const Read &r, double bound, 
     CHECK(worst <= bound * 1.0001);
 }
 
-void fix_header_crc(std::vector<uint8_t> &b)
-{
-    uint32_t hsize = b[12] | b[13] << 8 | b[14] << 16 | (uint32_t)b[15] << 24;
-    uint32_t crc = (uint32_t)crc32(0, b.data(), hsize - 4);
-    for (int k = 0; k < 4; k++)
-        b[hsize - 4 + k] = (uint8_t)(crc >> (8 * k));
-}
+using stmtest::fix_header_crc;
 
 uint32_t header_size(const std::vector<uint8_t> &b)
 {

@@ -267,16 +267,22 @@ int append_bytes(void *opaque, const void *data, size_t size)
     return 0;
 }
 
-void set_format_minor(std::vector<uint8_t> &b, uint8_t minor)
+void fix_header_crc(std::vector<uint8_t> &b)
 {
     REQUIRE(b.size() >= 16);
-    b[10] = minor;
     const uint32_t hsize = b[12] | b[13] << 8 | b[14] << 16 | (uint32_t)b[15] << 24;
     REQUIRE(hsize >= 20);
     REQUIRE(hsize <= b.size());
     const uint32_t crc = (uint32_t)crc32(0, b.data(), hsize - 4);
     for (int k = 0; k < 4; k++)
         b[hsize - 4 + k] = (uint8_t)(crc >> (8 * k));
+}
+
+void set_format_minor(std::vector<uint8_t> &b, uint8_t minor)
+{
+    REQUIRE(b.size() >= 16);
+    b[10] = minor;
+    fix_header_crc(b);
 }
 
 std::vector<uint8_t> encode(const Animation &a, const Params &params, size_t batch,

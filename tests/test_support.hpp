@@ -51,6 +51,10 @@ std::vector<float> decode_all(const std::vector<uint8_t> &bytes);
 
 double kg_error(const Animation &a, const std::vector<float> &decoded);
 
+// Rewrites the header's CRC after a deliberate change to the header, as a writer of
+// such a header would have written it.
+void fix_header_crc(std::vector<uint8_t> &bytes);
+
 // Sets the header's format minor version (byte 10) and its CRC, as a writer of that
 // version would have written them.
 void set_format_minor(std::vector<uint8_t> &bytes, uint8_t minor);
