@@ -3,8 +3,10 @@
  *
  *   bench_ab_decode A/libstm.so B/libstm.so REPEATS FILE.stm...
  *   (environment: COLD=1 times the first frame of a freshly opened decoder instead of
- *   every frame; an argument A.stm=B.stm gives each build its own file of the same
- *   animation, for a build that cannot read the other's format version)
+ *   every frame; CELLS=1 times stm_decoder_get_cells instead, the connectivity's decoding
+ *   alone, which the first frame also pays but among the first segment's costs; an
+ *   argument A.stm=B.stm gives each build its own file of the same animation, for a
+ *   build that cannot read the other's format version)
  *
  * Both shared libraries are loaded into this one process (dlmopen, each in a namespace
  * of its own, so that two builds with the same soname stay apart) and every repeat
@@ -17,7 +19,7 @@
  * per file the medians of A's and B's wall-clock times and the median of the per-pair
  * ratios A / B (above 1: B is faster).  The decoded floats of A and B are compared
  * byte for byte ("same" or "DIFF"); a build change meant to be bit-exact must say
- * "same".  Not a test.
+ * "same" (with CELLS=1: the cell types, offsets and point ids).  Not a test.
  */
 #define _GNU_SOURCE /* dlmopen */
 #include "stm.h"
@@ -33,6 +35,9 @@ typedef struct build {
     stm_status (*open_memory)(stm_decoder *, const void *, size_t);
     uint32_t (*num_vertices)(const stm_decoder *);
     uint64_t (*num_frames)(const stm_decoder *);
+    size_t (*num_cells)(const stm_decoder *);
+    size_t (*connectivity_size)(const stm_decoder *);
+    stm_status (*get_cells)(const stm_decoder *, uint8_t *, uint32_t *, uint32_t *);
     stm_status (*read_frames)(stm_decoder *, uint64_t, uint64_t, float *);
     void (*destroy)(stm_decoder *);
 } build;
@@ -79,6 +84,9 @@ static void load(build *b, const char *path)
     sym(lib, "stm_decoder_num_vertices", &b->num_vertices);
     sym(lib, "stm_decoder_num_frames", &b->num_frames);
     sym(lib, "stm_decoder_read_frames", &b->read_frames);
+    sym(lib, "stm_decoder_num_cells", &b->num_cells);
+    sym(lib, "stm_decoder_connectivity_size", &b->connectivity_size);
+    sym(lib, "stm_decoder_get_cells", &b->get_cells);
     sym(lib, "stm_decoder_free", &b->destroy);
 }
 
@@ -99,7 +107,8 @@ static unsigned char *read_file(const char *path, size_t *size)
     return bytes;
 }
 
-/* One decode; the time in seconds, or -1 on an error. */
+/* One decode; the time in seconds, or -1 on an error.  frames 0: the cells, into out as
+ * num_cells + 1 offsets, the point ids, then the types. */
 static double decode(const build *b, const void *bytes, size_t size, uint64_t frames,
                      float *out)
 {
@@ -109,8 +118,12 @@ static double decode(const build *b, const void *bytes, size_t size, uint64_t fr
     if (b->create(&d, NULL) != STM_OK)
         return -1;
     st = b->open_memory(d, bytes, size);
-    if (st == STM_OK)
+    if (st == STM_OK && frames == 0) {
+        uint32_t *offsets = (uint32_t *)(void *)out, *ids = offsets + b->num_cells(d) + 1;
+        st = b->get_cells(d, (uint8_t *)(ids + b->connectivity_size(d)), offsets, ids);
+    } else if (st == STM_OK) {
         st = b->read_frames(d, 0, frames, out);
+    }
     b->destroy(d);
     return st == STM_OK ? now() - t : -1;
 }
@@ -118,15 +131,16 @@ static double decode(const build *b, const void *bytes, size_t size, uint64_t fr
 int main(int argc, char **argv)
 {
     build a, b;
-    int repeats, f, r, cold = getenv("COLD") != NULL, failed = 0;
+    int repeats, f, r, cold = getenv("COLD") != NULL, cells = getenv("CELLS") != NULL,
+                       failed = 0;
     if (argc < 5 || (repeats = atoi(argv[3])) < 1) {
         fprintf(stderr, "usage: bench_ab_decode A.so B.so REPEATS FILE.stm...\n");
         return 1;
     }
     load(&a, argv[1]);
     load(&b, argv[2]);
-    printf("%-28s %10s %10s %10s  %s\n", "file", "A ms", "B ms", "A/B", cold ? "(first frame)"
-                                                                           : "(every frame)");
+    printf("%-28s %10s %10s %10s  %s\n", "file", "A ms", "B ms", "A/B",
+           cells ? "(cells)" : cold ? "(first frame)" : "(every frame)");
     for (f = 4; f < argc; f++) {
         char path_a[4096], *path_b;
         size_t size_a, size_b;
@@ -148,8 +162,10 @@ int main(int argc, char **argv)
             fprintf(stderr, "bench_ab_decode: A cannot open %s\n", path_a);
             return 2;
         }
-        frames = cold ? 1 : a.num_frames(d);
+        frames = cells ? 0 : cold ? 1 : a.num_frames(d);
         floats = (size_t)a.num_vertices(d) * 3 * (size_t)frames;
+        if (cells) /* 4-byte words: the offsets, the ids, the types (rounded up) */
+            floats = a.num_cells(d) + 1 + a.connectivity_size(d) + a.num_cells(d) / 4 + 1;
         a.destroy(d);
         out_a = (float *)calloc(floats, sizeof(float));
         out_b = (float *)calloc(floats, sizeof(float));
