@@ -150,10 +150,14 @@ static uint32_t co_fen_select(const co_fen *f, uint32_t k)
 
 /* ---- Coding or decoding one decision ------------------------------------------------ */
 
+/* The range decoder's state is held here by value: co_run_dec keeps it in a local co_io
+ * with everything it calls inlined, so that the compiler keeps it in registers (through
+ * a pointer, or once its address escaped to a call, every bit stored and reloaded the
+ * range and the code: every store to a uint32_t array might have changed them). */
 typedef struct co_io {
     int enc;
     stm__rc_enc *e;
-    stm__rc_dec *d;
+    stm__rc_dec d;
 } co_io;
 
 /* The decoders' inner loops call it everywhere: always inlined (a call each was 5 % of the
@@ -170,7 +174,7 @@ static CO_INLINE int co_bit(co_io *io, stm__rc_prob *p, int bit)
         stm__rc_enc_bit(io->e, p, bit);
         return bit != 0;
     }
-    return stm__rc_dec_bit_fast(io->d, p);
+    return stm__rc_dec_bit_fast(&io->d, p);
 }
 
 static int32_t co_int(co_io *io, stm__int_model *m, unsigned ctx, int32_t v)
@@ -179,7 +183,7 @@ static int32_t co_int(co_io *io, stm__int_model *m, unsigned ctx, int32_t v)
         stm__rc_enc_int(io->e, m, ctx, v);
         return v;
     }
-    return stm__rc_dec_int(io->d, m, ctx);
+    return stm__rc_dec_int_fast(&io->d, m, ctx); /* (inline: stm__rc_dec_int is a call) */
 }
 
 /* Truncated unary k in [0, n-1] (n >= 1): for i = 0 .. n-2, bit(ctx[min(i, nctx-1)]) =
@@ -765,10 +769,14 @@ static void co_push_recent(co_state *s, uint32_t t)
 {
     const uint32_t *p = s->q + 3 * (size_t)t;
     const unsigned r = s->rot[t];
-    unsigned e, live = 0;
+    unsigned e, j, live = 0;
     if (s->nrecent < CO_RECENT)
         s->nrecent++;
-    memmove(s->recent + 1, s->recent, (s->nrecent - 1) * sizeof(uint32_t));
+    /* All of them, used or not (those past nrecent are never read): a move of a fixed
+     * size is inlined, where memmove of nrecent - 1 entries was a call, for which the
+     * decoder had to store its state (co_run_dec). */
+    for (j = CO_RECENT - 1; j > 0; j--)
+        s->recent[j] = s->recent[j - 1];
     s->recent[0] = t;
     s->rhead = (s->rhead + CO_RECENT - 1) % CO_RECENT;
     for (e = 0; e < 3; e++) {
@@ -857,10 +865,38 @@ static int co_run(co_state *s, co_io *io, const uint32_t *tpos, const uint8_t *r
                 out[3 * c + i] = s->vx[x[i]].inid;
         co_push_recent(s, t);
         s->prevt = hit_typ;
-        if (!io->enc && stm__rc_dec_overrun(io->d))
+        if (!io->enc && stm__rc_dec_overrun_fast(&io->d))
             return 0;
     }
     return 1;
+}
+
+/* co_run for each side.  The decoder's is co_run with everything it calls inlined
+ * (flatten): io.enc is known to be 0 there and the range decoder's state, a local, stays
+ * in registers (co_io); the connectivity decoded 1.01-1.09x faster. */
+static int co_run_enc(co_state *s, stm__rc_enc *e, const uint32_t *tpos, const uint8_t *rin,
+                      const uint32_t *vid)
+{
+    co_io io;
+    io.enc = 1;
+    io.e = e;
+    memset(&io.d, 0, sizeof(io.d));
+    return co_run(s, &io, tpos, rin, vid, NULL);
+}
+
+#if defined(__GNUC__) || defined(__clang__)
+__attribute__((flatten))
+#endif
+static int co_run_dec(co_state *s, stm__rc_dec *d, uint32_t *out)
+{
+    co_io io;
+    int ok;
+    io.enc = 0;
+    io.e = NULL;
+    io.d = *d;
+    ok = co_run(s, &io, NULL, NULL, NULL, out);
+    *d = io.d;
+    return ok;
 }
 
 /* ---- Encoder -------------------------------------------------------------------- */
@@ -925,16 +961,12 @@ stm_status stm__conn_order_encode(const stm__mem *mem, const stm__cells *cells, 
     }
     for (mode = 0; mode < 2; mode++) {
         stm__rc_enc e;
-        co_io io;
         if (!co_init(mem, &s, tc.points, nc, limit, mode)) {
             st = stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (connectivity)");
             goto cleanup;
         }
         stm__rc_enc_init(&e, &perm[mode]);
-        io.enc = 1;
-        io.e = &e;
-        io.d = NULL;
-        co_run(&s, &io, tpos, rin, vid, NULL);
+        co_run_enc(&s, &e, tpos, rin, vid);
         co_free(mem, &s);
         st = stm__rc_enc_finish(&e);
         if (st != STM_OK) {
@@ -973,7 +1005,6 @@ stm_status stm__conn_order_decode(const stm__mem *mem, const uint8_t *data, size
     stm__cells tc;
     co_state s;
     stm__rc_dec d;
-    co_io io;
     uint32_t limit;
     size_t len, k;
     stm_status st;
@@ -1011,10 +1042,7 @@ stm_status stm__conn_order_decode(const stm__mem *mem, const uint8_t *data, size
         return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (connectivity)");
     }
     stm__rc_dec_init(&d, data + CO_HEADER + len, size - CO_HEADER - len);
-    io.enc = 0;
-    io.e = NULL;
-    io.d = &d;
-    if (!co_run(&s, &io, NULL, NULL, NULL, out->points) || stm__rc_dec_overrun(&d)) {
+    if (!co_run_dec(&s, &d, out->points) || stm__rc_dec_overrun(&d)) {
         co_free(mem, &s);
         stm__cells_free(mem, &tc);
         stm__cells_free(mem, out);

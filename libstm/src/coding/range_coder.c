@@ -198,7 +198,7 @@ uint32_t stm__rc_dec_direct(stm__rc_dec *d, int nbits)
 
 int stm__rc_dec_overrun(const stm__rc_dec *d)
 {
-    return d->overrun > STM__RC_SLACK;
+    return stm__rc_dec_overrun_fast(d);
 }
 
 /* ---- Signed integers ---------------------------------------------------------- */

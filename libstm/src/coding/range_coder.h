@@ -74,6 +74,12 @@ uint32_t stm__rc_dec_direct(stm__rc_dec *d, int nbits);
 /* 1 if the decoder needed more bytes than the stream had beyond what the encoder's
  * flush guarantees (STM__RC_SLACK), i.e. the stream was corrupt or truncated. */
 int stm__rc_dec_overrun(const stm__rc_dec *d);
+/* The same, inline: a decoder that keeps its state in a local (in registers) would
+ * have to store it for a call (stm__rc_dec_overrun is this). */
+static inline int stm__rc_dec_overrun_fast(const stm__rc_dec *d)
+{
+    return d->overrun > STM__RC_SLACK;
+}
 
 /*
  * Inline decoding of one adaptive bit, for the decoders' inner loops (the functions
