@@ -107,10 +107,11 @@ static uint32_t ct_count(const ct_model *m, uint32_t a, uint32_t b)
     return n == CT_NONE ? 0 : m->nodes[n].count;
 }
 
-/* One more triangle on edge (a, b), in a's list: b moves to the front. */
-static void ct_link(ct_model *m, uint32_t a, uint32_t b)
+/* One more triangle on edge (a, b), in a's list: b moves to the front.  fresh: b is
+ * known not to be in a's list (ct_add_triangle), so no walk is needed to say so. */
+static void ct_link(ct_model *m, uint32_t a, uint32_t b, int fresh)
 {
-    uint32_t prev = CT_NONE, n = ct_find(m, a, b, &prev);
+    uint32_t prev = CT_NONE, n = fresh ? CT_NONE : ct_find(m, a, b, &prev);
     if (n != CT_NONE) {
         if (m->nodes[n].count < 255)
             m->nodes[n].count++;
@@ -122,7 +123,7 @@ static void ct_link(ct_model *m, uint32_t a, uint32_t b)
         return;
     }
     if (m->num_nodes >= m->node_cap)
-        return; /* cannot happen: 6 nodes per triangle at most */
+        return; /* cannot happen: 6 nodes per triangle at most (so links stay paired) */
     m->nodes[m->num_nodes].id = b;
     m->nodes[m->num_nodes].count = 1;
     m->nodes[m->num_nodes].next = m->head[a];
@@ -138,15 +139,20 @@ static void ct_push_gate(ct_model *m, uint32_t a, uint32_t b)
     m->qtail++;
 }
 
-/* Adds a coded triangle's edges (p0 p1, p1 p2, p2 p0; repeated ids skipped). */
+/* Adds a coded triangle's edges (p0 p1, p1 p2, p2 p0; repeated ids skipped).  Links are
+ * made in pairs and lists only grow, so an end whose list is empty (a vertex just met:
+ * most triangles bring one) is in no list, and the other end is not in its: both links
+ * insert without a walk (a failed walk was the whole list, up to CT_SCAN dependent
+ * loads). */
 static void ct_add_triangle(ct_model *m, const uint32_t *p)
 {
     int i;
     for (i = 0; i < 3; i++) {
         uint32_t x = p[i], y = p[i == 2 ? 0 : i + 1];
         if (x != y) {
-            ct_link(m, x, y);
-            ct_link(m, y, x);
+            const int fresh = m->head[x] == CT_NONE || m->head[y] == CT_NONE;
+            ct_link(m, x, y, fresh);
+            ct_link(m, y, x, fresh);
         }
     }
 }
@@ -385,7 +391,7 @@ static int ct_dec_vertex(stm__rc_dec *d, ct_model *m, unsigned kind, uint32_t a1
         *id = g.cand[k];
         return 1;
     }
-    v = (int64_t)m->next_new + stm__rc_dec_int(d, &m->expl, kind == 3 ? 0u : 1u);
+    v = (int64_t)m->next_new + stm__rc_dec_int_fast(d, &m->expl, kind == 3 ? 0u : 1u);
     if (v < 0 || v >= (int64_t)m->limit)
         return 0;
     *id = (uint32_t)v;
@@ -394,6 +400,12 @@ static int ct_dec_vertex(stm__rc_dec *d, ct_model *m, unsigned kind, uint32_t a1
     return 1;
 }
 
+/* Everything it calls is inlined (flatten), so that the range decoder's state, a local,
+ * stays in registers: through calls it lived in memory, and each bit stored and
+ * reloaded it. */
+#if defined(__GNUC__) || defined(__clang__)
+__attribute__((flatten))
+#endif
 stm_status stm__conn_trav_decode(const stm__mem *mem, const uint8_t *data, size_t size,
                                  uint32_t num_vertices, size_t num_cells, size_t total_points,
                                  stm__cells *out, char *detail)
@@ -441,7 +453,7 @@ stm_status stm__conn_trav_decode(const stm__mem *mem, const uint8_t *data, size_
             if (ct_count(&m, a, b) >= 2)
                 continue;
             if (stm__rc_dec_bit_fast(&d, &m.attach[m.qhead < m.qtail])) {
-                if (stm__rc_dec_overrun(&d))
+                if (stm__rc_dec_overrun_fast(&d))
                     goto corrupt;
                 continue;
             }
@@ -462,10 +474,10 @@ stm_status stm__conn_trav_decode(const stm__mem *mem, const uint8_t *data, size_
         out->types[c] = STM_CELL_TRIANGLE;
         out->offsets[c + 1] = (uint32_t)(3 * (c + 1));
         c++;
-        if (stm__rc_dec_overrun(&d))
+        if (stm__rc_dec_overrun_fast(&d))
             goto corrupt;
     }
-    if (stm__rc_dec_overrun(&d))
+    if (stm__rc_dec_overrun_fast(&d))
         goto corrupt;
     ct_free(mem, &m);
     return STM_OK;
