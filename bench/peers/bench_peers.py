@@ -165,6 +165,9 @@ def main():
         "frames_cut": args.frames,
         "kg_targets": KG_TARGETS,
         "seconds": time.perf_counter() - t0,
+        # What the run shared the machine with, if the one who ran it says so
+        # (STM_BENCH_NOTE): the report prints it under the date.
+        "note": os.environ.get("STM_BENCH_NOTE", ""),
         "datasets": runs,
     }
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)

@@ -264,7 +264,10 @@ class NumpyPCA(Codec):
         self.name = f"{scope}, {'16-bit' if quantized else 'float32'} + zlib"
 
     def sweep(self, frames):
-        for e in [0.9, 0.99, 0.999, 0.9999, 0.99999, 0.999999, 0.9999999]:
+        # From 0.5: at 0.9 the whole-sequence PCA already met STED 0.01 on robot-dance
+        # (its error is smooth), so the rate it needs there was only bounded, and the
+        # ratio against it flattered libstm.
+        for e in [0.5, 0.7, 0.8, 0.9, 0.99, 0.999, 0.9999, 0.99999, 0.999999, 0.9999999]:
             yield f"energy {e}", {"energy": e}
 
     def encode(self, frames, faces, energy):

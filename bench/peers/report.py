@@ -317,6 +317,9 @@ def main():
       + (f"; every sequence cut to {run['frames_cut']} frames" if run["frames_cut"] else "")
       + f". Whole run: {run['seconds']:.0f} s.")
     w("")
+    if run.get("note"):
+        w(f"Conditions of this run: {run['note']}")
+        w("")
     w("**bpvf counts positions only**: every codec's bytes except the connectivity "
       "(libstm's CONN chunk is subtracted; the peers store none). libstm's whole-file rate, "
       "connectivity included, is in `peers.json` (`bpvf_whole`).")
