@@ -43,6 +43,16 @@ enum {
 #define GRID_MAX 1125899906842624.0 /* 2^50: the largest |g| of a bounded value */
 #define ESCAPE_CLASS 63             /* a residual class only exact blocks can reach */
 
+/* The helpers of the decoder's and the encoder's inner loops (prediction, model 1's
+ * contexts): always inlined.  Left to itself, the compiler stopped inlining them into
+ * the decoder once the encoder's walks called them too (4 % more instructions per
+ * decoded value, callgrind on S of the beam). */
+#if defined(__GNUC__) || defined(__clang__)
+#define AC_INLINE __attribute__((always_inline)) inline
+#else
+#define AC_INLINE inline
+#endif
+
 /* ---- values and symbols ---- */
 
 static int is_float(stm_dtype d)
@@ -483,12 +493,19 @@ static void model_init(stm__array_model *m)
     stm__rc_prob_init(&m->mant[0][0], 64 * 3);
 }
 
-static unsigned bit_class(uint64_t m) /* floor(log2 m), m >= 1 */
+/* floor(log2 m), m >= 1: one instruction where the compiler has it (the encoder's
+ * estimates and trials take one per value and pass; the loop took one step per bit,
+ * 15-20 for the beam's residuals at 1e-5). */
+static unsigned bit_class(uint64_t m)
 {
+#if defined(__GNUC__) || defined(__clang__)
+    return 63u - (unsigned)__builtin_clzll(m);
+#else
     unsigned e = 0;
     while (m >>= 1)
         e++;
     return e;
+#endif
 }
 
 static unsigned next_ctx(unsigned zero, unsigned e)
@@ -604,9 +621,7 @@ static uint64_t symbol(const stm__array_shape *s, const void *values, size_t k, 
     }
 }
 
-/* ---- one frame: prediction, then coding, decoding or estimating ---- */
-
-enum { OP_ESTIMATE, OP_ENCODE, OP_DECODE };
+/* ---- one frame: prediction, then coding or decoding ---- */
 
 /* ---- residual model 1: contexts from the neighbours, counts, mixing (format 1.8) ---- */
 
@@ -675,27 +690,24 @@ typedef struct fm_tables {
     uint8_t level_t[2][3 * FM_ACT_CAP + 1];
 } fm_tables;
 
-/* One pass over a block.  Symbols are kept by position (the tuple order, or the mesh
- * order for the mesh predictors), component-major: a frame is coded component after
- * component, each over every position, and reads the neighbours of its own component
- * only, so that one component's plane (8 N bytes) is what a pass walks through rather
- * than the whole frame's 8 N C with a stride (S of the beam: 31 KB against 190 KB).
+/* The decoder's pass over a block.  Symbols are kept by position (the tuple order, or
+ * the mesh order for the mesh predictors), component-major: a frame is coded component
+ * after component, each over every position, and reads the neighbours of its own
+ * component only, so that one component's plane (8 N bytes) is what a pass walks
+ * through rather than the whole frame's 8 N C with a stride (S of the beam: 31 KB
+ * against 190 KB).
  * Index predictors update one buffer in place (cur == prev), mesh predictors read the
  * neighbours' previous-frame values and so keep two. */
 typedef struct pass {
     const stm__array_shape *s;
     unsigned predictor;
     int mode;
-    double step, bound;
+    double step;
     uint64_t *cur, *prev;
     stm__array_model *model;
     unsigned ctx[STM_ARRAY_MAX_COMPONENTS];
-    const void *values;        /* encoding and estimating: the block's values */
-    stm__rc_enc *enc;
     stm__rc_dec *dec;
-    void *out;                 /* decoding: one frame, or NULL */
-    double cost;               /* estimating */
-    uint64_t escapes;
+    void *out;                 /* one frame, or NULL */
     unsigned model_id;         /* the residual model: 0, or 1 (then model1 and act) */
     stm__array_model1 *model1; /* model 1, per component */
     int8_t *act;               /* model 1: each value's residual, clamped (fm_contexts),
@@ -902,9 +914,9 @@ static void fm_tables_init(fm_tables *t)
  * plane (this frame's), NULL for c = 0.  nb: the earlier mesh neighbours' positions
  * (count of them), or NULL for the previous tuple (count 1, or 0 at the first); t
  * the pass's lookups. */
-static void fm_contexts(const fm_tables *t, const int8_t *act, const int8_t *comp_act,
-                        size_t p, const uint32_t *nb, uint32_t count, int has_prev,
-                        unsigned *cx, unsigned *sx)
+static AC_INLINE void fm_contexts(const fm_tables *t, const int8_t *act,
+                                  const int8_t *comp_act, size_t p, const uint32_t *nb,
+                                  uint32_t count, int has_prev, unsigned *cx, unsigned *sx)
 {
     uint32_t packed = 0, k, num, sum;
     int sgn, prev = has_prev ? act[p] : 0, comp = comp_act ? comp_act[p] : 0;
@@ -1006,8 +1018,9 @@ static uint64_t fm_dec_residual(stm__rc_dec *dec, stm__array_model1 *m, unsigned
  * in wrapping integers: the differences as signed 64-bit values, their mean in double,
  * summed in a fixed order, so the same numbers on every machine and never an
  * overflow. */
-static uint64_t add_mean_change(uint64_t base, const uint32_t *nb, uint32_t count,
-                                const uint64_t *a, const uint64_t *b, uint32_t C, uint32_t c)
+static AC_INLINE uint64_t add_mean_change(uint64_t base, const uint32_t *nb, uint32_t count,
+                                          const uint64_t *a, const uint64_t *b, uint32_t C,
+                                          uint32_t c)
 {
     double acc = 0, mean;
     uint32_t k;
@@ -1026,9 +1039,9 @@ static uint64_t add_mean_change(uint64_t base, const uint32_t *nb, uint32_t coun
 /* base plus the mean over parallelograms (a, b, c) of a[a] + a[c] - a[b] - b[a] - b[c] +
  * b[b] (the change of the parallelogram's prediction since the previous frame), or,
  * when b is NULL, of a[a] + a[c] - a[b] - base (the prediction itself); as above. */
-static uint64_t add_mean_parallelogram(uint64_t base, const uint32_t *pg, uint32_t count,
-                                       const uint64_t *a, const uint64_t *b, uint32_t C,
-                                       uint32_t c)
+static AC_INLINE uint64_t add_mean_parallelogram(uint64_t base, const uint32_t *pg,
+                                                 uint32_t count, const uint64_t *a,
+                                                 const uint64_t *b, uint32_t C, uint32_t c)
 {
     double acc = 0, mean;
     uint32_t k;
@@ -1050,8 +1063,9 @@ static uint64_t add_mean_parallelogram(uint64_t base, const uint32_t *pg, uint32
  * (+ for those an odd number of edges away, - for the others), exact for a trilinear
  * field, in wrapping integers (exact, no mean); with b, base plus the same sum of the
  * changes a - b. */
-static uint64_t add_solid(uint64_t base, const uint32_t *corners, const uint64_t *a,
-                          const uint64_t *b, uint32_t C, uint32_t c)
+static AC_INLINE uint64_t add_solid(uint64_t base, const uint32_t *corners,
+                                    const uint64_t *a, const uint64_t *b, uint32_t C,
+                                    uint32_t c)
 {
     /* corners[0..2] one edge away, [3..5] two, [6] three. */
     uint64_t sum = base;
@@ -1067,14 +1081,44 @@ static uint64_t add_solid(uint64_t base, const uint32_t *corners, const uint64_t
     return sum;
 }
 
-/* Frame f of the block; has_prev is 0 at the first frame of a chunk (the chunk's
- * prediction starts afresh there). */
-static void run_frame(pass *ps, uint32_t f, int has_prev)
+/* The prediction of mesh predictor `predictor` at position p of one component's
+ * planes: cur this frame's symbols (read at earlier positions only), prv the previous
+ * frame's (read only when has_prev), both in position order.  The decoder (run_frame)
+ * and the encoder's trials (trial_frame) share it. */
+static AC_INLINE uint64_t mesh_predict(const stm__array_mesh *mesh, unsigned predictor,
+                                       size_t p, const uint64_t *cur, const uint64_t *prv,
+                                       int has_prev)
+{
+    const uint32_t *nb = mesh->nb + mesh->nb_start[p];
+    const uint32_t *pg = mesh->pg + mesh->pg_start[p];
+    uint32_t count = mesh->nb_start[p + 1] - mesh->nb_start[p];
+    uint32_t pgs = (mesh->pg_start[p + 1] - mesh->pg_start[p]) / 3;
+    int solid = predictor >= PRED_MESH_SOLID && mesh->solid[p] != UINT32_MAX;
+    int lorenzo = (predictor == PRED_MESH_LORENZO || predictor == PRED_MESH_SOLID_LORENZO) &&
+                  has_prev;
+    if (solid)
+        return add_solid(lorenzo ? prv[p] : 0, mesh->solid_corners + 7 * (size_t)mesh->solid[p],
+                         cur, lorenzo ? prv : NULL, 1, 0);
+    if (lorenzo)
+        return pgs     ? add_mean_parallelogram(prv[p], pg, pgs, cur, prv, 1, 0)
+               : count ? add_mean_change(prv[p], nb, count, cur, prv, 1, 0)
+                       : prv[p];
+    if (pgs)
+        return add_mean_parallelogram(cur[pg[0]], pg, pgs, cur, NULL, 1, 0);
+    if (count)
+        return add_mean_change(cur[nb[0]], nb, count, cur, NULL, 1, 0);
+    return has_prev ? prv[p] : 0;
+}
+
+/* Decodes frame f of the block; has_prev is 0 at the first frame of a chunk (the
+ * chunk's prediction starts afresh there).  (The encoder has its own walks over its
+ * symbols: estimate_index, estimate_mesh, trial_frame.) */
+static void run_frame(pass *ps, int has_prev)
 {
     const stm__array_shape *s = ps->s;
     const stm__array_mesh *mesh = mesh_predictor(ps->predictor) ? s->mesh : NULL;
     uint32_t C = s->components, c;
-    size_t N = (size_t)s->num_tuples, row = N * C;
+    size_t N = (size_t)s->num_tuples;
     int grid = ps->mode == MODE_GRID;
     uint64_t p;
     for (c = 0; c < C; c++) {
@@ -1088,31 +1132,11 @@ static void run_frame(pass *ps, uint32_t f, int has_prev)
             size_t at = (size_t)p;
             size_t tuple = mesh ? mesh->order[p] : (size_t)p;
             size_t k = tuple * C + c; /* the element in the frame */
-            uint64_t pred, sym, bits = 0, res = 0;
+            uint64_t pred, sym, bits = 0, res;
             unsigned cx = 0, sx = 0;
             int escape = 0;
             if (mesh) {
-                const uint32_t *nb = mesh->nb + mesh->nb_start[p];
-                const uint32_t *pg = mesh->pg + mesh->pg_start[p];
-                uint32_t count = mesh->nb_start[p + 1] - mesh->nb_start[p];
-                uint32_t pgs = (mesh->pg_start[p + 1] - mesh->pg_start[p]) / 3;
-                int solid = ps->predictor >= PRED_MESH_SOLID && mesh->solid[p] != UINT32_MAX;
-                int lorenzo = (ps->predictor == PRED_MESH_LORENZO ||
-                               ps->predictor == PRED_MESH_SOLID_LORENZO) && has_prev;
-                if (solid)
-                    pred = add_solid(lorenzo ? prv[at] : 0,
-                                     mesh->solid_corners + 7 * (size_t)mesh->solid[p], cur,
-                                     lorenzo ? prv : NULL, 1, 0);
-                else if (lorenzo)
-                    pred = pgs     ? add_mean_parallelogram(prv[at], pg, pgs, cur, prv, 1, 0)
-                           : count ? add_mean_change(prv[at], nb, count, cur, prv, 1, 0)
-                                   : prv[at];
-                else if (pgs)
-                    pred = add_mean_parallelogram(cur[pg[0]], pg, pgs, cur, NULL, 1, 0);
-                else if (count)
-                    pred = add_mean_change(cur[nb[0]], nb, count, cur, NULL, 1, 0);
-                else
-                    pred = has_prev ? prv[at] : 0;
+                pred = mesh_predict(mesh, ps->predictor, at, cur, prv, has_prev);
             } else {
                 uint64_t here = prv[at];
                 switch (ps->predictor) {
@@ -1132,53 +1156,30 @@ static void run_frame(pass *ps, uint32_t f, int has_prev)
                 uint32_t count = mesh ? mesh->nb_start[p + 1] - mesh->nb_start[p] : p ? 1 : 0;
                 fm_contexts(&ps->fm, act, comp_act, at, nb, count, has_prev, &cx, &sx);
             }
-            if (ps->dec) {
-                uint64_t r = ps->model1 ? fm_dec_residual(ps->dec, &ps->model1[c], &ps->ctx[c],
-                                                          cx, sx, &escape)
-                                        : dec_residual(ps->dec, m, &ps->ctx[c], grid, &escape);
-                res = r;
-                if (escape) {
-                    if (s->dtype == STM_DTYPE_FLOAT64)
-                        bits = (uint64_t)stm__rc_dec_direct(ps->dec, 32) << 32;
-                    bits |= stm__rc_dec_direct(ps->dec, 32);
-                    sym = (uint64_t)grid_index(bits_to_double(s->dtype, bits), ps->step);
-                } else {
-                    sym = pred + r;
-                    if (grid) {
-                        /* A valid block's indices lie within 2^50; garbage is clamped so
-                         * that the product stays finite and defined. */
-                        int64_t g = (int64_t)sym;
-                        if (g > (int64_t)GRID_MAX || g < -(int64_t)GRID_MAX)
-                            g = 0;
-                        sym = (uint64_t)g;
-                        bits = grid_bits(s->dtype, g, ps->step);
-                    } else {
-                        bits = is_float(s->dtype) ? unorder_float(s->dtype, sym) : sym;
-                    }
-                }
-                if (ps->out)
-                    store_bits(s->dtype, ps->out, k, bits);
+            res = ps->model1 ? fm_dec_residual(ps->dec, &ps->model1[c], &ps->ctx[c], cx, sx,
+                                               &escape)
+                             : dec_residual(ps->dec, m, &ps->ctx[c], grid, &escape);
+            if (escape) {
+                if (s->dtype == STM_DTYPE_FLOAT64)
+                    bits = (uint64_t)stm__rc_dec_direct(ps->dec, 32) << 32;
+                bits |= stm__rc_dec_direct(ps->dec, 32);
+                sym = (uint64_t)grid_index(bits_to_double(s->dtype, bits), ps->step);
             } else {
-                sym = symbol(s, ps->values, (size_t)f * row + k, ps->mode, ps->step, ps->bound,
-                             &escape);
-                res = sym - pred;
-                if (ps->enc) {
-                    if (ps->model1)
-                        fm_enc_residual(ps->enc, &ps->model1[c], &ps->ctx[c], cx, sx, res, escape);
-                    else
-                        enc_residual(ps->enc, m, &ps->ctx[c], res, escape);
-                    if (escape) {
-                        bits = load_bits(s->dtype, ps->values, (size_t)f * row + k);
-                        if (s->dtype == STM_DTYPE_FLOAT64)
-                            stm__rc_enc_direct(ps->enc, (uint32_t)(bits >> 32), 32);
-                        stm__rc_enc_direct(ps->enc, (uint32_t)bits, 32);
-                        ps->escapes++;
-                    }
+                sym = pred + res;
+                if (grid) {
+                    /* A valid block's indices lie within 2^50; garbage is clamped so
+                     * that the product stays finite and defined. */
+                    int64_t g = (int64_t)sym;
+                    if (g > (int64_t)GRID_MAX || g < -(int64_t)GRID_MAX)
+                        g = 0;
+                    sym = (uint64_t)g;
+                    bits = grid_bits(s->dtype, g, ps->step);
                 } else {
-                    uint64_t r = sym - pred, mag = (r >> 63) ? (uint64_t)0 - r : r;
-                    ps->cost += r == 0 ? 0.2 : 8.0 + bit_class(mag);
+                    bits = is_float(s->dtype) ? unorder_float(s->dtype, sym) : sym;
                 }
             }
+            if (ps->out)
+                store_bits(s->dtype, ps->out, k, bits);
             if (ps->model1) {
                 int64_t v = (int64_t)res;
                 act[at] = (int8_t)(escape || v > FM_ACT_CAP ? FM_ACT_CAP
@@ -1211,8 +1212,7 @@ static void models_init(pass *ps, uint32_t c)
 /* Buffers of a pass: one frame of symbols, two for a mesh predictor; model 1 and one
  * frame of clamped residuals with `model` 1. */
 static stm_status pass_start(pass *ps, const stm__mem *mem, const stm__array_shape *s,
-                             unsigned predictor, unsigned model, int mode, double step,
-                             double bound)
+                             unsigned predictor, unsigned model, int mode, double step)
 {
     size_t row = (size_t)s->num_tuples * s->components;
     uint32_t c;
@@ -1221,7 +1221,6 @@ static stm_status pass_start(pass *ps, const stm__mem *mem, const stm__array_sha
     ps->predictor = predictor;
     ps->mode = mode;
     ps->step = step;
-    ps->bound = bound;
     ps->prev = (uint64_t *)stm__calloc_array(mem, row ? row : 1, sizeof(uint64_t));
     ps->cur = ps->prev;
     if (ps->prev && mesh_predictor(predictor)) {
@@ -1269,52 +1268,361 @@ static void pass_free(const stm__mem *mem, pass *ps)
 
 /* ---- encoding ---- */
 
-/* Codes the block with one predictor and one residual model, appending to out. */
-static stm_status encode_with(const stm__mem *mem, const stm__array_shape *shape,
-                              const void *values, unsigned predictor, unsigned model,
-                              int mode, double step, double bound, stm__buf *out,
+/* The encoder's symbols.  A block is passed over about 14 times (8 predictors
+ * estimated, 3 coded with each of 2 models, then decoded), and a grid symbol costs a
+ * division, a product and the escape test (symbol()), so the symbols of the frames the
+ * choice looks at (at most ESTIMATE_VALUES values, else one frame) are computed once
+ * per block and kept in the values' order: 8 bytes per value, 32 MB at most.  Frames
+ * after them (a block larger than that, coded once with the chosen predictor) are
+ * computed one at a time into two frames of spill.  A grid symbol lies within 2^50,
+ * so its bits 62 and 63 are equal (the sign): an escape is marked by flipping bit 62.
+ * Exact symbols use all 64 bits, but never escape. */
+#define SYM_ESCAPE ((uint64_t)1 << 62)
+
+typedef struct enc_symbols {
+    const stm__array_shape *s;
+    const void *values;
+    int mode;
+    double step, bound;
+    uint64_t *cache;        /* frames [0, cached) */
+    uint32_t cached;
+    uint64_t *spill[2];     /* frame f >= cached in spill[f & 1], when allocated */
+    uint32_t spill_frame[2];
+} enc_symbols;
+
+static inline uint64_t sym_get(uint64_t s, int grid, int *escape)
+{
+    uint64_t e = grid ? ((s >> 62) ^ (s >> 63)) & 1u : 0;
+    *escape = (int)e;
+    return s ^ (e << 62);
+}
+
+/* count symbols from element `first` of the values into out, escapes marked. */
+static void fill_symbols(const enc_symbols *es, size_t first, size_t count, uint64_t *out)
+{
+    size_t k;
+    for (k = 0; k < count; k++) {
+        int escape;
+        uint64_t g = symbol(es->s, es->values, first + k, es->mode, es->step, es->bound,
+                            &escape);
+        out[k] = escape ? g ^ SYM_ESCAPE : g;
+    }
+}
+
+/* Frame f's symbols (row of them, marked). */
+static const uint64_t *frame_symbols(enc_symbols *es, uint32_t f)
+{
+    size_t row = (size_t)es->s->num_tuples * es->s->components;
+    unsigned b = f & 1u;
+    if (f < es->cached)
+        return es->cache + (size_t)f * row;
+    if (es->spill_frame[b] != f) {
+        fill_symbols(es, (size_t)f * row, row, es->spill[b]);
+        es->spill_frame[b] = f;
+    }
+    return es->spill[b];
+}
+
+/* The estimated bits of residual r (the predictor choice's first ranking). */
+static inline double residual_cost(uint64_t r)
+{
+    uint64_t mag = (r >> 63) ? (uint64_t)0 - r : r;
+    return r == 0 ? 0.2 : 8.0 + bit_class(mag);
+}
+
+/* The estimated cost of predictors 0-3 over the first `frames` frames (cached), added
+ * to cost[0..3]: the four in one walk, each summed in the order of its own pass of
+ * before (frame, component, tuple), so the same doubles.  The previous frame and the
+ * previous tuple are the cached symbols themselves. */
+static void estimate_index(enc_symbols *es, uint32_t frames, double *cost)
+{
+    const stm__array_shape *s = es->s;
+    uint32_t C = s->components, c, f;
+    size_t N = (size_t)s->num_tuples, p;
+    int grid = es->mode == MODE_GRID, escape;
+    for (f = 0; f < frames; f++) {
+        int has_prev = f % STM__ARRAY_CHUNK_FRAMES != 0;
+        const uint64_t *fr = frame_symbols(es, f);
+        const uint64_t *pf = has_prev ? frame_symbols(es, f - 1) : fr;
+        for (c = 0; c < C; c++) {
+            double c0 = cost[0], c1 = cost[1], c2 = cost[2], c3 = cost[3];
+            uint64_t cur_prev = 0, prev_prev = 0;
+            for (p = 0; p < N; p++) {
+                size_t k = p * C + c;
+                uint64_t sym = sym_get(fr[k], grid, &escape);
+                uint64_t here = has_prev ? sym_get(pf[k], grid, &escape) : 0;
+                uint64_t tuple = p ? cur_prev : 0;
+                c0 += residual_cost(sym);
+                c1 += residual_cost(sym - tuple);
+                c2 += residual_cost(sym - (has_prev ? here : tuple));
+                c3 += residual_cost(
+                    sym - (has_prev ? (p ? here + cur_prev - prev_prev : here) : tuple));
+                prev_prev = here;
+                cur_prev = sym;
+            }
+            cost[0] = c0;
+            cost[1] = c1;
+            cost[2] = c2;
+            cost[3] = c3;
+        }
+    }
+}
+
+/* Component c of frame symbols fr in position order (marks dropped). */
+static void gather_plane(const stm__array_mesh *mesh, const uint64_t *fr, uint32_t C,
+                         uint32_t c, int grid, uint64_t *plane)
+{
+    size_t p;
+    int escape;
+    for (p = 0; p < mesh->n; p++)
+        plane[p] = sym_get(fr[(size_t)mesh->order[p] * C + c], grid, &escape);
+}
+
+/* The same for the mesh predictors 4-7, added to cost[4..7], with two planes of N
+ * symbols (cur, prv): one walk in the mesh order, in which predictor 6 is 4 and 7 is
+ * 5 wherever a position has no solid, and 5 and 7 are 4 and 6 at a chunk's first
+ * frame (mesh_predict). */
+static void estimate_mesh(enc_symbols *es, uint32_t frames, uint64_t *cur, uint64_t *prv,
+                          double *cost)
+{
+    const stm__array_shape *s = es->s;
+    const stm__array_mesh *mesh = s->mesh;
+    uint32_t C = s->components, c, f;
+    size_t N = (size_t)s->num_tuples, p;
+    int grid = es->mode == MODE_GRID;
+    for (f = 0; f < frames; f++) {
+        int has_prev = f % STM__ARRAY_CHUNK_FRAMES != 0;
+        const uint64_t *fr = frame_symbols(es, f);
+        for (c = 0; c < C; c++) {
+            double c4 = cost[4], c5 = cost[5], c6 = cost[6], c7 = cost[7];
+            gather_plane(mesh, fr, C, c, grid, cur);
+            if (has_prev)
+                gather_plane(mesh, frame_symbols(es, f - 1), C, c, grid, prv);
+            for (p = 0; p < N; p++) {
+                const uint32_t *nb = mesh->nb + mesh->nb_start[p];
+                const uint32_t *pg = mesh->pg + mesh->pg_start[p];
+                uint32_t count = mesh->nb_start[p + 1] - mesh->nb_start[p];
+                uint32_t pgs = (mesh->pg_start[p + 1] - mesh->pg_start[p]) / 3;
+                uint64_t sym = cur[p], avg, lor, sol, sol_lor;
+                avg = pgs     ? add_mean_parallelogram(cur[pg[0]], pg, pgs, cur, NULL, 1, 0)
+                      : count ? add_mean_change(cur[nb[0]], nb, count, cur, NULL, 1, 0)
+                      : has_prev ? prv[p]
+                                 : 0;
+                lor = !has_prev ? avg
+                      : pgs     ? add_mean_parallelogram(prv[p], pg, pgs, cur, prv, 1, 0)
+                      : count   ? add_mean_change(prv[p], nb, count, cur, prv, 1, 0)
+                                : prv[p];
+                sol = avg;
+                sol_lor = lor;
+                if (mesh->solid[p] != UINT32_MAX) {
+                    const uint32_t *corners = mesh->solid_corners + 7 * (size_t)mesh->solid[p];
+                    sol = add_solid(0, corners, cur, NULL, 1, 0);
+                    sol_lor = has_prev ? add_solid(prv[p], corners, cur, prv, 1, 0) : sol;
+                }
+                c4 += residual_cost(sym - avg);
+                c5 += residual_cost(sym - lor);
+                c6 += residual_cost(sym - sol);
+                c7 += residual_cost(sym - sol_lor);
+            }
+            cost[4] = c4;
+            cost[5] = c5;
+            cost[6] = c6;
+            cost[7] = c7;
+        }
+    }
+}
+
+/* One coding of a block with one predictor and one or both residual models at once:
+ * the symbols and the prediction, the same for both, are computed once for both
+ * coders. */
+typedef struct trial_coder {
+    enc_symbols *es;
+    unsigned predictor;
+    int live[NUM_MODELS];         /* the model is still coded (not given up) */
+    stm__rc_enc rc[NUM_MODELS];
+    stm__array_model *model;      /* model 0, per component */
+    stm__array_model1 *model1;    /* model 1, per component */
+    unsigned ctx[NUM_MODELS][STM_ARRAY_MAX_COMPONENTS];
+    int8_t *act;                  /* model 1: as pass's */
+    fm_tables fm;
+    uint64_t *cur, *prv;          /* mesh predictors: one component's planes */
+    uint64_t escapes;
+} trial_coder;
+
+/* An escape's bits, after its mark. */
+static void enc_escape_bits(stm__rc_enc *e, stm_dtype d, uint64_t bits)
+{
+    if (d == STM_DTYPE_FLOAT64)
+        stm__rc_enc_direct(e, (uint32_t)(bits >> 32), 32);
+    stm__rc_enc_direct(e, (uint32_t)bits, 32);
+}
+
+/* Frame f of a trial: run_frame's encoding, from the symbols of es, for every live
+ * model. */
+static void trial_frame(trial_coder *t, uint32_t f, int has_prev)
+{
+    const stm__array_shape *s = t->es->s;
+    const stm__array_mesh *mesh = mesh_predictor(t->predictor) ? s->mesh : NULL;
+    uint32_t C = s->components, c;
+    size_t N = (size_t)s->num_tuples, row = N * C, p;
+    int grid = t->es->mode == MODE_GRID, m0 = t->live[MODEL_BASIC], m1 = t->live[MODEL_MIXED];
+    const uint64_t *fr = frame_symbols(t->es, f);
+    const uint64_t *pf = has_prev ? frame_symbols(t->es, f - 1) : fr;
+    for (c = 0; c < C; c++) {
+        uint64_t cur_prev = 0, prev_prev = 0;
+        int8_t *act = m1 ? t->act + c * N : NULL;
+        const int8_t *comp_act = act && c ? act - N : NULL;
+        if (mesh) {
+            gather_plane(mesh, fr, C, c, grid, t->cur);
+            if (has_prev)
+                gather_plane(mesh, pf, C, c, grid, t->prv);
+        }
+        for (p = 0; p < N; p++) {
+            size_t k = (mesh ? (size_t)mesh->order[p] : p) * C + c;
+            int escape, e2;
+            uint64_t sym = sym_get(fr[k], grid, &escape), pred, res;
+            if (mesh) {
+                pred = mesh_predict(mesh, t->predictor, p, t->cur, t->prv, has_prev);
+            } else {
+                uint64_t here = has_prev ? sym_get(pf[k], grid, &e2) : 0;
+                switch (t->predictor) {
+                case PRED_TUPLE: pred = p ? cur_prev : 0; break;
+                case PRED_FRAME: pred = has_prev ? here : (p ? cur_prev : 0); break;
+                case PRED_LORENZO:
+                    pred = has_prev ? (p ? here + cur_prev - prev_prev : here) : (p ? cur_prev : 0);
+                    break;
+                default: pred = 0; break;
+                }
+                prev_prev = here;
+            }
+            res = sym - pred;
+            if (m0) {
+                enc_residual(&t->rc[MODEL_BASIC], &t->model[c], &t->ctx[MODEL_BASIC][c], res,
+                             escape);
+                if (escape)
+                    enc_escape_bits(&t->rc[MODEL_BASIC], s->dtype,
+                                    load_bits(s->dtype, t->es->values, (size_t)f * row + k));
+            }
+            if (m1) {
+                unsigned cx, sx;
+                int64_t v = (int64_t)res;
+                fm_contexts(&t->fm, act, comp_act, p, mesh ? mesh->nb + mesh->nb_start[p] : NULL,
+                            mesh ? mesh->nb_start[p + 1] - mesh->nb_start[p] : p ? 1 : 0,
+                            has_prev, &cx, &sx);
+                fm_enc_residual(&t->rc[MODEL_MIXED], &t->model1[c], &t->ctx[MODEL_MIXED][c], cx,
+                                sx, res, escape);
+                if (escape)
+                    enc_escape_bits(&t->rc[MODEL_MIXED], s->dtype,
+                                    load_bits(s->dtype, t->es->values, (size_t)f * row + k));
+                act[p] = (int8_t)(escape || v > FM_ACT_CAP ? FM_ACT_CAP
+                                  : v < -FM_ACT_CAP        ? -FM_ACT_CAP
+                                                           : v);
+            }
+            t->escapes += (uint64_t)escape;
+            cur_prev = sym;
+        }
+    }
+}
+
+/* Codes the block `shape` (its frames from es) with one predictor and each residual
+ * model m of the mask `models`, appending model m's block to out[m].  A model whose
+ * bytes (out[m]'s, from where it started) reach `limit` is given up at the end of a
+ * frame (done[m] 0, out[m] left with a part): the bytes only grow, so it could not
+ * have been smaller than a block of `limit` bytes, which is all the caller asks of it
+ * (every other block, done[m] 1).  *escapes: the escapes coded. */
+static stm_status encode_with(const stm__mem *mem, enc_symbols *es,
+                              const stm__array_shape *shape, unsigned predictor,
+                              unsigned models, stm__buf **out, size_t limit, int *done,
                               uint64_t *escapes)
 {
-    uint8_t header[STM__ARRAY_BLOCK_HEADER];
-    stm__rc_enc rc;
-    pass ps;
-    uint32_t f;
-    stm_status st;
     uint32_t chunks = (shape->num_frames + STM__ARRAY_CHUNK_FRAMES - 1) / STM__ARRAY_CHUNK_FRAMES;
-    uint32_t k, c;
-    size_t table;
-    memset(header, 0, sizeof(header));
-    header[0] = (uint8_t)predictor;
-    header[1] = (uint8_t)mode;
-    stm__put_u16(header + 2, STM__ARRAY_CHUNK_FRAMES);
-    header[4] = (uint8_t)model;
-    stm__put_f64(header + 8, step);
-    if (!stm__buf_append(out, header, sizeof(header)))
-        return STM_ERROR_OUT_OF_MEMORY;
-    /* The chunks' sizes, filled in as they are coded. */
-    table = out->size;
-    for (k = 0; k < chunks; k++)
-        if (!stm__buf_put_u64(out, 0))
+    uint32_t k, c, f;
+    size_t start[NUM_MODELS], table[NUM_MODELS], begin[NUM_MODELS];
+    size_t N = (size_t)shape->num_tuples, row = N * shape->components;
+    stm_status st = STM_OK;
+    unsigned m;
+    trial_coder t;
+    memset(&t, 0, sizeof(t));
+    t.es = es;
+    t.predictor = predictor;
+    for (m = 0; m < NUM_MODELS; m++) {
+        uint8_t header[STM__ARRAY_BLOCK_HEADER];
+        done[m] = 0;
+        if (!(models & (1u << m)))
+            continue;
+        t.live[m] = 1;
+        memset(header, 0, sizeof(header));
+        header[0] = (uint8_t)predictor;
+        header[1] = (uint8_t)es->mode;
+        stm__put_u16(header + 2, STM__ARRAY_CHUNK_FRAMES);
+        header[4] = (uint8_t)m;
+        stm__put_f64(header + 8, es->step);
+        start[m] = out[m]->size;
+        if (!stm__buf_append(out[m], header, sizeof(header)))
             return STM_ERROR_OUT_OF_MEMORY;
-    st = pass_start(&ps, mem, shape, predictor, model, mode, step, bound);
-    if (st != STM_OK)
-        return st;
-    ps.values = values;
-    ps.enc = &rc;
-    for (k = 0; k < chunks && st == STM_OK; k++) {
-        size_t begin = out->size;
-        uint32_t first = k * STM__ARRAY_CHUNK_FRAMES;
-        for (c = 0; c < shape->components; c++)
-            models_init(&ps, c);
-        stm__rc_enc_init(&rc, out);
-        for (f = first; f < shape->num_frames && f < first + STM__ARRAY_CHUNK_FRAMES; f++)
-            run_frame(&ps, f, f > first);
-        st = stm__rc_enc_finish(&rc);
-        if (st == STM_OK)
-            stm__put_u64(out->data + table + 8 * (size_t)k, (uint64_t)(out->size - begin));
+        /* The chunks' sizes, filled in as they are coded. */
+        table[m] = out[m]->size;
+        for (k = 0; k < chunks; k++)
+            if (!stm__buf_put_u64(out[m], 0))
+                return STM_ERROR_OUT_OF_MEMORY;
     }
-    *escapes = ps.escapes;
-    pass_free(mem, &ps);
+    if (t.live[MODEL_BASIC])
+        t.model = (stm__array_model *)stm__alloc_array(mem, shape->components,
+                                                       sizeof(stm__array_model));
+    if (t.live[MODEL_MIXED]) {
+        /* calloc: model1_init needs the rows' stamps zeroed. */
+        t.model1 = (stm__array_model1 *)stm__calloc_array(mem, shape->components,
+                                                          sizeof(stm__array_model1));
+        t.act = (int8_t *)stm__calloc_array(mem, row ? row : 1, 1);
+        fm_tables_init(&t.fm);
+    }
+    if (mesh_predictor(predictor)) {
+        t.cur = (uint64_t *)stm__calloc_array(mem, N ? N : 1, sizeof(uint64_t));
+        t.prv = (uint64_t *)stm__calloc_array(mem, N ? N : 1, sizeof(uint64_t));
+    }
+    if ((t.live[MODEL_BASIC] && !t.model) || (t.live[MODEL_MIXED] && (!t.model1 || !t.act)) ||
+        (mesh_predictor(predictor) && (!t.cur || !t.prv)))
+        st = STM_ERROR_OUT_OF_MEMORY;
+    for (k = 0; k < chunks && st == STM_OK && (t.live[0] || t.live[1]); k++) {
+        uint32_t first = k * STM__ARRAY_CHUNK_FRAMES;
+        for (m = 0; m < NUM_MODELS; m++) {
+            if (!t.live[m])
+                continue;
+            for (c = 0; c < shape->components; c++) {
+                if (m == MODEL_BASIC)
+                    model_init(&t.model[c]);
+                else
+                    model1_init(&t.model1[c]);
+                t.ctx[m][c] = 0;
+            }
+            begin[m] = out[m]->size;
+            stm__rc_enc_init(&t.rc[m], out[m]);
+        }
+        for (f = first; f < shape->num_frames && f < first + STM__ARRAY_CHUNK_FRAMES; f++) {
+            trial_frame(&t, f, f > first);
+            for (m = 0; m < NUM_MODELS; m++)
+                if (t.live[m] && out[m]->size - start[m] >= limit)
+                    t.live[m] = 0;
+            if (!t.live[0] && !t.live[1])
+                break;
+        }
+        for (m = 0; m < NUM_MODELS && st == STM_OK; m++) {
+            if (!t.live[m])
+                continue;
+            st = stm__rc_enc_finish(&t.rc[m]);
+            if (st == STM_OK)
+                stm__put_u64(out[m]->data + table[m] + 8 * (size_t)k,
+                             (uint64_t)(out[m]->size - begin[m]));
+        }
+    }
+    for (m = 0; m < NUM_MODELS; m++)
+        done[m] = st == STM_OK && t.live[m];
+    *escapes = t.escapes;
+    stm__free(mem, t.model);
+    stm__free(mem, t.model1);
+    stm__free(mem, t.act);
+    stm__free(mem, t.cur);
+    stm__free(mem, t.prv);
     return st;
 }
 
@@ -1385,6 +1693,7 @@ stm_status stm__array_encode_models(const stm__mem *mem, const stm__array_shape 
     double step = mode == MODE_GRID ? 2.0 * bound * (1.0 - 1.0 / 1048576.0) : 0.0;
     double cost[NUM_PREDICTORS];
     unsigned predictor = PRED_NONE, model = MODEL_BASIC, p, k, m;
+    enc_symbols es;
     double fit = row ? floor(ESTIMATE_VALUES / (double)row) : 1.0;
     uint32_t f, frames = fit >= shape->num_frames ? shape->num_frames : fit < 1 ? 1 : (uint32_t)fit;
     stm_status st = STM_OK;
@@ -1392,21 +1701,44 @@ stm_status stm__array_encode_models(const stm__mem *mem, const stm__array_shape 
     /* Model 1 codes grid blocks only; other blocks, and an empty mask, take model 0. */
     if (mode != MODE_GRID || !(models & STM__ARRAY_MODELS_ALL))
         models = STM__ARRAY_MODELS_BASIC;
+    /* The symbols of the frames the choice looks at, once (enc_symbols). */
+    memset(&es, 0, sizeof(es));
+    es.s = shape;
+    es.values = values;
+    es.mode = mode;
+    es.step = step;
+    es.bound = bound;
+    es.cached = frames;
+    es.spill_frame[0] = es.spill_frame[1] = UINT32_MAX;
+    es.cache = (uint64_t *)stm__alloc_array(mem, (size_t)frames * row + 1, sizeof(uint64_t));
+    if (frames < shape->num_frames) {
+        es.spill[0] = (uint64_t *)stm__alloc_array(mem, row + 1, sizeof(uint64_t));
+        es.spill[1] = (uint64_t *)stm__alloc_array(mem, row + 1, sizeof(uint64_t));
+    }
+    if (!es.cache || (frames < shape->num_frames && (!es.spill[0] || !es.spill[1])))
+        st = STM_ERROR_OUT_OF_MEMORY;
+    else
+        fill_symbols(&es, 0, (size_t)frames * row, es.cache);
     /* Every predictor's estimated cost over the first frames of a large block (a quick
-     * pass without the range coder)... */
-    for (p = 0; p < NUM_PREDICTORS && st == STM_OK; p++) {
-        pass ps;
-        cost[p] = HUGE_VAL;
-        if (mesh_predictor(p) && (!shape->mesh || shape->mesh->n != shape->num_tuples))
-            continue;
-        st = pass_start(&ps, mem, shape, p, MODEL_BASIC, mode, step, bound);
-        if (st != STM_OK)
-            break;
-        ps.values = values;
-        for (f = 0; f < frames; f++)
-            run_frame(&ps, f, f % STM__ARRAY_CHUNK_FRAMES != 0);
-        cost[p] = ps.cost;
-        pass_free(mem, &ps);
+     * pass without the range coder), the index predictors in one walk and the mesh
+     * predictors in another... */
+    for (p = 0; p < NUM_PREDICTORS; p++)
+        cost[p] = p < PRED_MESH_AVG ? 0.0 : HUGE_VAL;
+    if (st == STM_OK)
+        estimate_index(&es, frames, cost);
+    if (st == STM_OK && shape->mesh && shape->mesh->n == shape->num_tuples) {
+        size_t n = (size_t)shape->num_tuples;
+        uint64_t *cur = (uint64_t *)stm__calloc_array(mem, n + 1, sizeof(uint64_t));
+        uint64_t *prv = (uint64_t *)stm__calloc_array(mem, n + 1, sizeof(uint64_t));
+        if (cur && prv) {
+            for (p = PRED_MESH_AVG; p < NUM_PREDICTORS; p++)
+                cost[p] = 0.0;
+            estimate_mesh(&es, frames, cur, prv, cost);
+        } else {
+            st = STM_ERROR_OUT_OF_MEMORY;
+        }
+        stm__free(mem, cur);
+        stm__free(mem, prv);
     }
     /* ...then the CHOICE_CODED best of them range coded over those frames, the one of
      * fewest bytes kept: the estimate's ranking missed by up to 20 % (RF of the beam at
@@ -1414,33 +1746,38 @@ stm_status stm__array_encode_models(const stm__mem *mem, const stm__array_shape 
      * block, the best trial is the block itself. */
     if (st == STM_OK) {
         stm__array_shape prefix = *shape;
-        stm__buf trial, best;
+        stm__buf trial[NUM_MODELS], best;
         uint64_t escapes = 0, best_escapes = 0;
-        int have = 0;
+        int have = 0, done[NUM_MODELS];
         prefix.num_frames = frames;
-        stm__buf_init(&trial, mem);
+        for (m = 0; m < NUM_MODELS; m++)
+            stm__buf_init(&trial[m], mem);
         stm__buf_init(&best, mem);
         for (k = 0; k < CHOICE_CODED && st == STM_OK; k++) {
             unsigned next = NUM_PREDICTORS;
+            stm__buf *outs[NUM_MODELS];
             for (p = 0; p < NUM_PREDICTORS; p++)
                 if (cost[p] < HUGE_VAL && (next == NUM_PREDICTORS || cost[p] < cost[next]))
                     next = p;
             if (next == NUM_PREDICTORS)
                 break;
             cost[next] = HUGE_VAL;
-            /* Each residual model allowed (model 1: grid blocks), model 0 first: a
-             * block keeps model 0, byte for byte what it was before model 1, unless
-             * model 1 is smaller. */
+            /* Each residual model allowed (model 1: grid blocks), coded side by side, and
+             * taken in the order model 0, model 1: a block keeps model 0, byte for byte
+             * what it was before model 1, unless model 1 is smaller.  A trial can only
+             * be kept if it is smaller than the best so far, so one that reaches its
+             * size is given up (encode_with). */
+            for (m = 0; m < NUM_MODELS; m++) {
+                trial[m].size = 0;
+                outs[m] = &trial[m];
+            }
+            st = encode_with(mem, &es, &prefix, next, models, outs, have ? best.size : SIZE_MAX,
+                             done, &escapes);
             for (m = 0; m < NUM_MODELS && st == STM_OK; m++) {
-                if (!(models & (1u << m)))
-                    continue;
-                trial.size = 0;
-                st = encode_with(mem, &prefix, values, next, m, mode, step, bound, &trial,
-                                 &escapes);
-                if (st == STM_OK && (!have || trial.size < best.size)) {
+                if (done[m] && (!have || trial[m].size < best.size)) {
                     stm__buf swap = best;
-                    best = trial;
-                    trial = swap;
+                    best = trial[m];
+                    trial[m] = swap;
                     best_escapes = escapes;
                     predictor = next;
                     model = m;
@@ -1453,20 +1790,28 @@ stm_status stm__array_encode_models(const stm__mem *mem, const stm__array_shape 
                 st = STM_ERROR_OUT_OF_MEMORY;
             fig->exact_values = best_escapes;
         } else if (st == STM_OK) {
-            st = encode_with(mem, shape, values, predictor, model, mode, step, bound, out,
+            stm__buf *outs[NUM_MODELS] = {NULL, NULL};
+            outs[model] = out;
+            st = encode_with(mem, &es, shape, predictor, 1u << model, outs, SIZE_MAX, done,
                              &fig->exact_values);
         }
-        stm__buf_free(&trial);
+        for (m = 0; m < NUM_MODELS; m++)
+            stm__buf_free(&trial[m]);
         stm__buf_free(&best);
+        /* A mesh-predicted block keeps two frames in the decoder: at most MESH_DENSITY
+         * values per byte, or the best other predictor instead. */
+        if (st == STM_OK && mesh_predictor(predictor) &&
+            (double)row > MESH_DENSITY * (double)(out->size - start - STM__ARRAY_BLOCK_HEADER)) {
+            stm__buf *outs[NUM_MODELS] = {NULL, NULL};
+            outs[model] = out;
+            out->size = start;
+            st = encode_with(mem, &es, shape, PRED_LORENZO, 1u << model, outs, SIZE_MAX, done,
+                             &fig->exact_values);
+        }
     }
-    /* A mesh-predicted block keeps two frames in the decoder: at most MESH_DENSITY
-     * values per byte, or the best other predictor instead. */
-    if (st == STM_OK && mesh_predictor(predictor) &&
-        (double)row > MESH_DENSITY * (double)(out->size - start - STM__ARRAY_BLOCK_HEADER)) {
-        out->size = start;
-        st = encode_with(mem, shape, values, PRED_LORENZO, model, mode, step, bound, out,
-                         &fig->exact_values);
-    }
+    stm__free(mem, es.cache);
+    stm__free(mem, es.spill[0]);
+    stm__free(mem, es.spill[1]);
     /* Exact blocks: deflated bytes instead when they are smaller. */
     if (st == STM_OK && mode == MODE_EXACT)
         st = try_deflate(mem, shape, values, out, start);
@@ -1601,7 +1946,7 @@ stm_status stm__array_cursor_open(stm__array_cursor *c, const stm__mem *mem,
                              "an array block's chunk sizes do not fill it");
     }
     ps = (pass *)stm__alloc(mem, sizeof(pass));
-    if (!ps || pass_start(ps, mem, shape, c->predictor, c->model, (int)c->mode, c->step, 0) !=
+    if (!ps || pass_start(ps, mem, shape, c->predictor, c->model, (int)c->mode, c->step) !=
                    STM_OK) {
         stm__free(mem, ps);
         return stm__fail(detail, STM_ERROR_OUT_OF_MEMORY, "out of memory (array values)");
@@ -1687,7 +2032,7 @@ stm_status stm__array_cursor_next(stm__array_cursor *c, void *out, char *detail)
     }
     ps->s = &c->shape;
     ps->out = out;
-    run_frame(ps, c->next_frame, c->next_frame % c->chunk_frames != 0);
+    run_frame(ps, c->next_frame % c->chunk_frames != 0);
     c->next_frame++;
     if (stm__rc_dec_overrun(&c->rc))
         return stm__fail(detail, STM_ERROR_CORRUPT, "an array block runs out before its end");
