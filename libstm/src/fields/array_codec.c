@@ -513,6 +513,36 @@ static unsigned next_ctx(unsigned zero, unsigned e)
     return zero ? 0 : (e < 3 ? 1 : 2);
 }
 
+/* The range coder's bit for the encoders below, inline: coding/range_coder.c's
+ * stm__rc_enc_bit is a call per bit (12 % of the encoder's time on the beam, and the
+ * state it keeps in memory around each).  The same arithmetic (bound, range, low, and
+ * the context's move of 1/2^STM__RC_MOVE); only a bit that leaves the range under
+ * 2^24, about one in 8 bits coded, which renormalises and writes bytes, is left to
+ * stm__rc_enc_bit_q, which codes it from the same state with the same q: the same
+ * bytes. */
+#define ENC_TOP (1u << 24) /* range_coder.c's RC_TOP */
+static AC_INLINE void enc_bit_q(stm__rc_enc *e, uint32_t q, int bit)
+{
+    uint32_t bound = (e->range >> STM__RC_PROB_BITS) * q;
+    uint32_t range = bit ? e->range - bound : bound;
+    if (range < ENC_TOP) {
+        stm__rc_enc_bit_q(e, q, bit);
+        return;
+    }
+    if (bit)
+        e->low += bound;
+    e->range = range;
+}
+
+/* An adaptive bit: stm__rc_enc_bit's. */
+static AC_INLINE void enc_bit(stm__rc_enc *e, stm__rc_prob *p, int bit)
+{
+    uint32_t q = *p;
+    *p = (stm__rc_prob)(bit ? q - (q >> STM__RC_MOVE)
+                            : q + (((1u << STM__RC_PROB_BITS) - q) >> STM__RC_MOVE));
+    enc_bit_q(e, q, bit);
+}
+
 /* The rest bits of a magnitude below its two adaptive mantissa bits, direct (both
  * models; up to 61 of them, in two calls above 32). */
 static void enc_low_bits(stm__rc_enc *e, uint64_t mag, int rest)
@@ -534,18 +564,18 @@ static void enc_residual(stm__rc_enc *e, stm__array_model *m, unsigned *ctx, uin
     uint64_t mag;
     int neg;
     if (!escape && r == 0) {
-        stm__rc_enc_bit(e, &m->zero[*ctx], 1);
+        enc_bit(e, &m->zero[*ctx], 1);
         *ctx = 0;
         return;
     }
-    stm__rc_enc_bit(e, &m->zero[*ctx], 0);
+    enc_bit(e, &m->zero[*ctx], 0);
     neg = !escape && (r >> 63);
     mag = neg ? (uint64_t)0 - r : r;
-    stm__rc_enc_bit(e, &m->sign, neg);
+    enc_bit(e, &m->sign, neg);
     cls = escape ? ESCAPE_CLASS : bit_class(mag);
     for (b = 6; b-- > 0;) {
         int bit = (int)((cls >> b) & 1u);
-        stm__rc_enc_bit(e, &m->cls[*ctx][node], bit);
+        enc_bit(e, &m->cls[*ctx][node], bit);
         node = 2 * node + (unsigned)bit;
     }
     *ctx = next_ctx(0, cls);
@@ -553,10 +583,10 @@ static void enc_residual(stm__rc_enc *e, stm__array_model *m, unsigned *ctx, uin
         return;
     if (cls >= 1) {
         int b1 = (int)((mag >> (cls - 1)) & 1u);
-        stm__rc_enc_bit(e, &m->mant[cls][0], b1);
+        enc_bit(e, &m->mant[cls][0], b1);
         if (cls >= 2) {
             int rest = (int)cls - 2;
-            stm__rc_enc_bit(e, &m->mant[cls][1 + b1], (int)((mag >> (cls - 2)) & 1u));
+            enc_bit(e, &m->mant[cls][1 + b1], (int)((mag >> (cls - 2)) & 1u));
             enc_low_bits(e, mag, rest);
         }
     }
@@ -801,14 +831,13 @@ static inline void fm_update(fm_bit *b, int bit)
 }
 
 /* Codes `bit` with the 12-bit P(0) q (fm_dec_bit decodes it). */
-static void fm_enc_bit(stm__rc_enc *e, unsigned q, int bit)
+static AC_INLINE void fm_enc_bit(stm__rc_enc *e, unsigned q, int bit)
 {
-    stm__rc_prob t = (stm__rc_prob)q; /* a copy: the coder's update is dropped */
-    stm__rc_enc_bit(e, &t, bit);
+    enc_bit_q(e, q, bit);
 }
 
 /* A counted bit, coded with its own probability. */
-static void fm_enc_plain(stm__rc_enc *e, fm_bit *b, int bit)
+static AC_INLINE void fm_enc_plain(stm__rc_enc *e, fm_bit *b, int bit)
 {
     fm_enc_bit(e, fm_p12(b), bit);
     fm_update(b, bit);
