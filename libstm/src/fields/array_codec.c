@@ -127,7 +127,7 @@ static uint64_t unorder_float(stm_dtype d, uint64_t s)
 
 /* llround(x) for |x| <= 2^62 (grid indices, within 2^50, and the mesh predictors'
  * means, clamped to 2^62), inline: the libm call was ~2 % of a mesh-predicted block's
- * decoding, and the encoder makes one per value and pass for its symbols.  The
+ * decoding, and the encoder makes one per value for its symbols.  The
  * conversion truncates; for |x| < 2^52 the truncation and x - it are exact (Sterbenz),
  * and from 2^52 on x is an integer (frac 0), so a half is rounded away from zero
  * exactly as llround does. */
@@ -494,8 +494,7 @@ static void model_init(stm__array_model *m)
 }
 
 /* floor(log2 m), m >= 1: one instruction where the compiler has it (the encoder's
- * estimates and trials take one per value and pass; the loop took one step per bit,
- * 15-20 for the beam's residuals at 1e-5). */
+ * estimates and trials take one per value and pass; the loop took a step per bit). */
 static unsigned bit_class(uint64_t m)
 {
 #if defined(__GNUC__) || defined(__clang__)
@@ -517,7 +516,7 @@ static unsigned next_ctx(unsigned zero, unsigned e)
  * stm__rc_enc_bit is a call per bit (12 % of the encoder's time on the beam, and the
  * state it keeps in memory around each).  The same arithmetic (bound, range, low, and
  * the context's move of 1/2^STM__RC_MOVE); only a bit that leaves the range under
- * 2^24, about one in 8 bits coded, which renormalises and writes bytes, is left to
+ * 2^24, which renormalises and writes bytes (about once per byte written), is left to
  * stm__rc_enc_bit_q, which codes it from the same state with the same q: the same
  * bytes. */
 #define ENC_TOP (1u << 24) /* range_coder.c's RC_TOP */
@@ -1139,7 +1138,7 @@ static AC_INLINE uint64_t mesh_predict(const stm__array_mesh *mesh, unsigned pre
     return has_prev ? prv[p] : 0;
 }
 
-/* Decodes frame f of the block; has_prev is 0 at the first frame of a chunk (the
+/* Decodes the next frame of the block; has_prev is 0 at the first frame of a chunk (the
  * chunk's prediction starts afresh there).  (The encoder has its own walks over its
  * symbols: estimate_index, estimate_mesh, trial_frame.) */
 static void run_frame(pass *ps, int has_prev)
