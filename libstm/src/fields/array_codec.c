@@ -1113,6 +1113,21 @@ static AC_INLINE uint64_t add_solid(uint64_t base, const uint32_t *corners,
  * planes: cur this frame's symbols (read at earlier positions only), prv the previous
  * frame's (read only when has_prev), both in position order.  The decoder (run_frame)
  * and the encoder's trials (trial_frame) share it. */
+/* The predictors without a mesh (format.md "The block"), of the tuple's symbol `here`
+ * in the previous frame (0 without one), the previous tuple's `cur_prev` in this frame
+ * and `prev_prev` in the previous frame; `later` is 0 for the frame's first tuple. */
+static AC_INLINE uint64_t plain_predict(unsigned predictor, int later, int has_prev,
+                                        uint64_t here, uint64_t cur_prev, uint64_t prev_prev)
+{
+    switch (predictor) {
+    case PRED_TUPLE: return later ? cur_prev : 0;
+    case PRED_FRAME: return has_prev ? here : (later ? cur_prev : 0);
+    case PRED_LORENZO:
+        return has_prev ? (later ? here + cur_prev - prev_prev : here) : (later ? cur_prev : 0);
+    default: return 0;
+    }
+}
+
 static AC_INLINE uint64_t mesh_predict(const stm__array_mesh *mesh, unsigned predictor,
                                        size_t p, const uint64_t *cur, const uint64_t *prv,
                                        int has_prev)
@@ -1166,16 +1181,9 @@ static void run_frame(pass *ps, int has_prev)
             if (mesh) {
                 pred = mesh_predict(mesh, ps->predictor, at, cur, prv, has_prev);
             } else {
-                uint64_t here = prv[at];
-                switch (ps->predictor) {
-                case PRED_TUPLE: pred = p ? cur_prev : 0; break;
-                case PRED_FRAME: pred = has_prev ? here : (p ? cur_prev : 0); break;
-                case PRED_LORENZO:
-                    pred = has_prev ? (p ? here + cur_prev - prev_prev : here) : (p ? cur_prev : 0);
-                    break;
-                default: pred = 0; break;
-                }
-                prev_prev = has_prev ? here : 0;
+                uint64_t here = has_prev ? prv[at] : 0;
+                pred = plain_predict(ps->predictor, p != 0, has_prev, here, cur_prev, prev_prev);
+                prev_prev = here;
             }
             if (ps->model1) {
                 /* Model 1's contexts: the earlier mesh neighbours, or the previous
@@ -1513,14 +1521,7 @@ static void trial_frame(trial_coder *t, uint32_t f, int has_prev)
                 pred = mesh_predict(mesh, t->predictor, p, t->cur, t->prv, has_prev);
             } else {
                 uint64_t here = has_prev ? sym_get(pf[k], grid, &e2) : 0;
-                switch (t->predictor) {
-                case PRED_TUPLE: pred = p ? cur_prev : 0; break;
-                case PRED_FRAME: pred = has_prev ? here : (p ? cur_prev : 0); break;
-                case PRED_LORENZO:
-                    pred = has_prev ? (p ? here + cur_prev - prev_prev : here) : (p ? cur_prev : 0);
-                    break;
-                default: pred = 0; break;
-                }
+                pred = plain_predict(t->predictor, p != 0, has_prev, here, cur_prev, prev_prev);
                 prev_prev = here;
             }
             res = sym - pred;
