@@ -630,6 +630,48 @@ std::vector<uint8_t> decode_block(const stm__array_shape &shape, const Block &b)
 
 }  // namespace
 
+TEST_CASE("a block larger than the encoder's symbol window round-trips, escapes included",
+          "[arrays]")
+{
+    // The encoder keeps the grid symbols of the frames its predictor choice looks at,
+    // at most 4M values (array_codec.c, ESTIMATE_VALUES); later frames are computed one
+    // at a time into two frames of spill.  2 x 1M values per frame, 3 frames: frame 2
+    // takes the spill path.  A NaN, an infinity and a huge value in every frame are
+    // escapes, marked in the cached and the spilled symbols alike.
+    const uint32_t n = 1000000, c = 2, frames = 3;
+    const size_t row = (size_t)n * c;
+    std::vector<double> v(row * frames);
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> noise(-1e-3, 1e-3);
+    for (uint32_t f = 0; f < frames; f++)
+        for (size_t k = 0; k < row; k++)
+            v[f * row + k] = std::sin(1e-4 * (double)k + 0.3 * f) + noise(rng);
+    for (uint32_t f = 0; f < frames; f++) {
+        v[f * row + 17] = std::numeric_limits<double>::quiet_NaN();
+        v[f * row + 1000001] = -std::numeric_limits<double>::infinity();
+        v[f * row + row - 3] = 1e300;
+    }
+    stm__array_shape shape{STM_DTYPE_FLOAT64, c, n, frames, nullptr};
+    for (double bound : {1e-3, 0.0}) {
+        INFO("bound " << bound);
+        Block b = code_block(shape, v.data(), bound);
+        CHECK(b.fig.mismatch == 0);
+        CHECK(b.fig.max_error <= bound);
+        std::vector<uint8_t> raw = decode_block(shape, b);
+        const double *got = reinterpret_cast<const double *>(raw.data());
+        size_t misses = 0, exact = 0;
+        for (size_t k = 0; k < v.size(); k++) {
+            if (!std::isfinite(v[k]) || std::fabs(v[k]) > 1e200 || bound == 0) {
+                exact += std::memcmp(&got[k], &v[k], sizeof(double)) == 0;
+                continue;
+            }
+            misses += !(std::fabs(got[k] - v[k]) <= bound);
+        }
+        CHECK(misses == 0);
+        CHECK(exact == (bound == 0 ? v.size() : (size_t)3 * frames));
+    }
+}
+
 TEST_CASE("the array codec predicts along the mesh, deflates repeated bytes, and decodes "
           "what it coded",
           "[arrays]")
